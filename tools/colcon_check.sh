@@ -17,7 +17,7 @@ if ! colcon --log-base "$work/log" build --base-paths "$root/glory_ws/src" \
   exit 1
 fi
 n=$(ls "$work/install" | grep -c '^glory_' || true)
-for p in glory_msgs glory_vision glory_sim glory_planner glory_radio glory_bringup; do
+for p in glory_msgs glory_common glory_vision glory_sim glory_planner glory_radio glory_bringup; do
   test -f "$work/install/$p/share/$p/package.xml" || { echo "colcon-check: $p not installed" >&2; exit 1; }
 done
 echo "colcon-check: $n packages built and installed with colcon"

@@ -5,13 +5,14 @@ find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MotorCommand.msg"
   "msg/WeightState.msg"
   "msg/PlannerStatus.msg"
   "msg/TrackerStatus.msg"
-  DEPENDENCIES std_msgs geometry_msgs
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 
 # Wheels of ROS 2 from PyPI carry the wheel builder's include paths in their exported

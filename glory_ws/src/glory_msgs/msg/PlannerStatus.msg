@@ -21,3 +21,6 @@ float64 cross_track
 string strategy
 # Human-readable reason for the phase (rejections, holds).
 string text
+# When the current goal was accepted (node clock; zero when there is no goal). Mission clocks
+# start here, not at the first status a watcher happens to receive.
+builtin_interfaces/Time goal_stamp

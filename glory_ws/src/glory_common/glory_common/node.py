@@ -1,0 +1,164 @@
+"""The rclpy side of the house pattern: one declare, one --help, one diagnostics helper, one main.
+
+Every Glory node:
+- keeps one table of ``glory_common.params.Param`` rows (``PARAMS``),
+- calls :func:`declare` once: every row declared with its description and range, every value
+  validated (an integer where a float is declared is accepted), an unknown ``-p`` name refused;
+  a bad value raises ``ParamError`` (one line: name, value, allowed range),
+- builds its ``/diagnostics`` with :func:`diag_status`,
+- has ``main(args=None)`` = :func:`run_node`, which prints ``--help`` from the table, turns a
+  ``ParamError`` into one line on stderr and exit 2 before anything moves, and shuts down
+  cleanly on SIGINT.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Mapping, Sequence
+import enum
+import sys
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from glory_common.params import Param, ParamError, validate
+
+# Parameters rclpy or the ROS tools may set on any node.
+_ALWAYS_ALLOWED = ('use_sim_time', 'start_type_description_service')
+
+
+class DiagLevel(enum.IntEnum):
+    """diagnostic_msgs/DiagnosticStatus levels."""
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+    STALE = 3
+
+
+def descriptor(p: Param) -> ParameterDescriptor:
+    """The ParameterDescriptor of a row: description with unit, range as a constraint."""
+    unit = f' [{p.unit}]' if p.unit else ''
+    return ParameterDescriptor(
+        description=p.description + unit,
+        additional_constraints=p.allowed(),
+        read_only=not p.dynamic,
+        dynamic_typing=True,  # our validation decides, so an int for a float is accepted
+    )
+
+
+def declare(node: Node, table: Sequence[Param]) -> dict[str, Any]:
+    """Declare every row on ``node``; return the validated values by name.
+
+    Raises ParamError for a value outside its row's range or of the wrong type, and for a
+    ``-p`` override that names no row.
+    """
+    by_name = {p.name: p for p in table}
+    values: dict[str, Any] = {}
+    for p in table:
+        default = p.default
+        if isinstance(default, list) and not default:
+            # rclpy cannot infer a type from an empty list; an empty list of the item kind.
+            default = {'float': [0.0], 'int': [0], 'str': [''], 'bool': [False]}[p.item_kind][:0]
+        try:
+            param = node.declare_parameter(p.name, default, descriptor(p))
+        except Exception as exc:  # rclpy's own refusals (e.g. a value it cannot represent)
+            raise ParamError(f'parameter {p.name!r}: {exc}') from None
+        values[p.name] = validate(p, param.value)
+    overrides = getattr(node, '_parameter_overrides', {}) or {}
+    unknown = sorted(
+        n
+        for n in overrides
+        if n not in by_name and n not in _ALWAYS_ALLOWED and not n.startswith('qos_overrides.')
+    )
+    if unknown:
+        raise ParamError(
+            f'unknown parameter {unknown[0]!r} for node {node.get_name()}'
+            f'{" (and " + ", ".join(map(repr, unknown[1:])) + ")" if unknown[1:] else ""}; '
+            f'known: {", ".join(sorted(by_name))}'
+        )
+
+    def on_set(changes: list[Any]) -> SetParametersResult:
+        for change in changes:
+            p = by_name.get(change.name)
+            if p is None:
+                continue
+            try:
+                validate(p, change.value)
+            except ParamError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    return values
+
+
+def diag_status(
+    name: str,
+    hardware_id: str,
+    level: DiagLevel | int | str,
+    message: str,
+    values: Mapping[str, Any],
+) -> DiagnosticStatus:
+    """A DiagnosticStatus with string key/values; ``level`` a DiagLevel, its value or name."""
+    if isinstance(level, str):
+        level = DiagLevel[level]
+    return DiagnosticStatus(
+        level=bytes([int(level)]),
+        name=name,
+        message=message,
+        hardware_id=hardware_id,
+        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
+    )
+
+
+def handle_help(description: str, table: Sequence[Param], args: Sequence[str] | None) -> None:
+    """Print usage with the parameter table and exit 0 when --help/-h is among the arguments."""
+    from rclpy.utilities import remove_ros_args
+
+    argv = list(sys.argv if args is None else args)
+    parser = argparse.ArgumentParser(
+        prog=argv[0] if argv else None,
+        description=description,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog='parameters (--ros-args -p name:=value, or --params-file FILE.yaml):\n'
+        + '\n'.join('  ' + p.help_line() for p in table),
+    )
+    parser.parse_known_args(remove_ros_args(argv)[1:])
+
+
+def run_node(
+    make_node: Callable[[], Node],
+    description: str,
+    table: Sequence[Param],
+    args: Sequence[str] | None = None,
+    *,
+    errors: tuple[type[BaseException], ...] = (),
+) -> int:
+    """The Jazzy main: --help, init, build, spin until SIGINT, clean shutdown; the exit code.
+
+    A ParamError (or one of ``errors``: a bad config file, a missing device the node cannot
+    start without) while building the node is one line on stderr and exit 2.
+    """
+    handle_help(description, table, args)
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParamError, *errors) as exc:
+        prog = (list(sys.argv if args is None else args) or ['node'])[0]
+        print(f'{prog}: {exc}', file=sys.stderr, flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,257 @@
+"""The house pattern's parameter table, without ROS.
+
+A node's parameters are one table of :class:`Param` (name, default, description, unit, range).
+Where a parameter belongs to a library's config dataclass, the dataclass field *is* the table
+entry: declare it with :func:`setting` and call :func:`validate_fields` in ``__post_init__``,
+so the range holds for every user of the core, not only for the node. :func:`params_of` turns
+those fields into ``Param`` rows; the node adds its own (topics, periods) and hands the whole
+table to ``glory_common.node.declare``.
+
+A bad value is a :class:`ParamError` whose text is one line: the parameter, the value, what is
+allowed and how to set it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+#: Scalar kinds a parameter can have; a list parameter has ``kind`` 'list' and an item kind.
+KINDS = ('bool', 'int', 'float', 'str')
+
+
+class ParamError(ValueError):
+    """A parameter value that a node or a config refuses (the text is one line)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Param:
+    """One row of a node's parameter table.
+
+    ``min``/``max`` bound a number or every item of a number list (``min_open``/``max_open``
+    make the bound exclusive); ``choices`` lists the allowed strings; ``lengths`` the allowed
+    lengths of a list; ``item`` the item kind of a list whose default is empty. ``dynamic``
+    parameters may be changed at run time (validated the same way); the others are read-only.
+    """
+
+    name: str
+    default: Any
+    description: str
+    unit: str = ''
+    min: float | None = None
+    max: float | None = None
+    min_open: bool = False
+    max_open: bool = False
+    choices: tuple[str, ...] | None = None
+    lengths: tuple[int, ...] | None = None
+    item: str | None = None
+    dynamic: bool = False
+
+    def __post_init__(self) -> None:
+        if isinstance(self.default, tuple):
+            object.__setattr__(self, 'default', list(self.default))
+        if self.kind == 'list' and self.item_kind not in KINDS:
+            raise TypeError(f'parameter {self.name!r}: list item kind {self.item_kind!r} unknown')
+        # The default must satisfy the table itself.
+        validate(self, self.default)
+
+    @property
+    def kind(self) -> str:
+        d = self.default
+        if isinstance(d, bool):
+            return 'bool'
+        if isinstance(d, int):
+            return 'int'
+        if isinstance(d, float):
+            return 'float'
+        if isinstance(d, str):
+            return 'str'
+        if isinstance(d, (list, tuple)):
+            return 'list'
+        raise TypeError(f'parameter {self.name!r}: unsupported default {d!r}')
+
+    @property
+    def item_kind(self) -> str | None:
+        if self.kind != 'list':
+            return None
+        if self.item is not None:
+            return self.item
+        if not self.default:
+            return None
+        return Param(self.name, self.default[0], '').kind
+
+    def allowed(self) -> str:
+        """What the parameter accepts, as text (for errors, --help and descriptors)."""
+        kind = self.kind if self.kind != 'list' else f'list of {self.item_kind}'
+        parts = [kind]
+        if self.min is not None or self.max is not None:
+            lo = '-inf' if self.min is None else f'{self.min:g}'
+            hi = 'inf' if self.max is None else f'{self.max:g}'
+            lb = '(' if self.min_open or self.min is None else '['
+            rb = ')' if self.max_open or self.max is None else ']'
+            parts.append(f'in {lb}{lo}, {hi}{rb}')
+        if self.choices:
+            parts.append('one of ' + ', '.join(repr(c) for c in self.choices))
+        if self.lengths:
+            parts.append('of length ' + ' or '.join(str(n) for n in self.lengths))
+        return ' '.join(parts) + (f' [{self.unit}]' if self.unit else '')
+
+    def help_line(self) -> str:
+        unit = f' [{self.unit}]' if self.unit else ''
+        return (
+            f'{self.name} (default {self.default!r}; {self.allowed()}): {self.description}{unit}'
+        )
+
+
+def _fail(p: Param, value: Any, why: str) -> ParamError:
+    return ParamError(
+        f'parameter {p.name!r}: {value!r} {why}; allowed: {p.allowed()} '
+        f'({p.description}); set it with -p {p.name}:=VALUE'
+    )
+
+
+def _scalar(p: Param, kind: str, value: Any, whole: Any) -> Any:
+    if kind == 'bool':
+        if not isinstance(value, bool):
+            raise _fail(p, whole, 'is not a bool (true or false)')
+        return value
+    if kind == 'str':
+        if not isinstance(value, str):
+            raise _fail(p, whole, 'is not a string')
+        if p.choices and value not in p.choices:
+            raise _fail(p, whole, 'is not an allowed value')
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _fail(p, whole, f'is not a{"n integer" if kind == "int" else " number"}')
+    if kind == 'int':
+        if isinstance(value, float):
+            if not value.is_integer():
+                raise _fail(p, whole, 'is not an integer')
+            value = int(value)
+    else:
+        value = float(
+            value
+        )  # an integer where a float is declared is accepted, as ROS users type it
+        if not math.isfinite(value):
+            raise _fail(p, whole, 'is not finite')
+    if p.min is not None and (value < p.min or (p.min_open and value == p.min)):
+        raise _fail(p, whole, 'is out of range')
+    if p.max is not None and (value > p.max or (p.max_open and value == p.max)):
+        raise _fail(p, whole, 'is out of range')
+    return value
+
+
+def validate(p: Param, value: Any) -> Any:
+    """``value`` checked against the row and converted (int -> float, tuple -> list)."""
+    if p.kind != 'list':
+        return _scalar(p, p.kind, value, value)
+    if not isinstance(value, (list, tuple)):
+        raise _fail(p, value, 'is not a list')
+    if p.lengths is not None and len(value) not in p.lengths:
+        raise _fail(p, value, f'has length {len(value)}')
+    kind = p.item_kind
+    return [_scalar(p, kind, v, value) for v in value] if kind else list(value)
+
+
+def validate_all(table: Iterable[Param], values: Mapping[str, Any]) -> dict[str, Any]:
+    """Every row of ``table`` validated from ``values`` (a missing one takes its default)."""
+    return {p.name: validate(p, values.get(p.name, p.default)) for p in table}
+
+
+# ------------------------------------------------------------------ config dataclass fields
+
+
+def setting(default: Any, description: str, **range_: Any) -> Any:
+    """A config dataclass field that carries its parameter row (description, unit, range)."""
+    meta = {'param': (description, range_)}
+    if isinstance(default, list):
+        default = tuple(default)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def params_of(cls: Any, *, exclude: Sequence[str] = ()) -> list[Param]:
+    """The ``Param`` rows of a config dataclass's :func:`setting` fields, in field order."""
+    rows = []
+    for f in dataclasses.fields(cls):
+        if 'param' not in f.metadata or f.name in exclude:
+            continue
+        description, range_ = f.metadata['param']
+        rows.append(Param(f.name, f.default, description, **range_))
+    return rows
+
+
+def validate_fields(obj: Any) -> None:
+    """Validate (and normalise) every :func:`setting` field of a dataclass instance.
+
+    Call it from ``__post_init__``. Lists are stored as tuples, ints declared as floats as
+    floats. Raises ParamError naming the field.
+    """
+    for p in params_of(type(obj)):
+        value = validate(p, getattr(obj, p.name))
+        if isinstance(value, list):
+            value = tuple(value)
+        object.__setattr__(obj, p.name, value)
+
+
+def config_kwargs(cls: Any, values: Mapping[str, Any]) -> dict[str, Any]:
+    """The entries of ``values`` that are :func:`setting` fields of ``cls`` (for ``cls(**…)``)."""
+    names = {p.name for p in params_of(cls)}
+    return {k: v for k, v in values.items() if k in names}
+
+
+# ------------------------------------------------------------------------ agreement checks
+
+
+def table_disagreements(
+    table: Sequence[Param], params_file: str | Path, node_name: str
+) -> list[str]:
+    """Where a node's table and its shipped params YAML disagree (empty list: they agree).
+
+    The YAML must list every row, with the row's default, and nothing else.
+    """
+    data = yaml.safe_load(Path(params_file).read_text()) or {}
+    try:
+        values = data[node_name]['ros__parameters']
+    except (KeyError, TypeError):
+        return [f'{params_file}: no {node_name}.ros__parameters section']
+    problems = []
+    names = [p.name for p in table]
+    if len(set(names)) != len(names):
+        problems.append(f'duplicate names in the table: {sorted(names)}')
+    for p in table:
+        if not p.description:
+            problems.append(f'{p.name}: no description')
+        if p.name not in values:
+            problems.append(f'{p.name}: missing from {params_file}')
+            continue
+        try:
+            got = validate(p, values[p.name])
+        except ParamError as exc:
+            problems.append(f'{params_file}: {exc}')
+            continue
+        want = validate(p, p.default)
+        if got != want:
+            problems.append(f'{p.name}: {params_file} has {got!r}, the table {want!r}')
+    for name in sorted(set(values) - set(names)):
+        problems.append(f'{name}: in {params_file} but not declared by {node_name}')
+    return problems
+
+
+def dataclass_disagreements(table: Sequence[Param], cls: Any) -> list[str]:
+    """Rows of ``table`` named like a field of ``cls`` whose default differs from the field's."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    problems = []
+    for p in table:
+        f = fields.get(p.name)
+        if f is None or f.default is dataclasses.MISSING:
+            continue
+        want = f.default
+        want = list(want) if isinstance(want, tuple) else want
+        if validate(p, want) != validate(p, p.default):
+            problems.append(f'{p.name}: table default {p.default!r}, {cls.__name__} {want!r}')
+    return problems

@@ -1,0 +1,126 @@
+"""glory_common.params and glory_common.node: the house pattern's table, validation, declare."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from glory_common.params import (
+    Param,
+    ParamError,
+    dataclass_disagreements,
+    params_of,
+    setting,
+    table_disagreements,
+    validate,
+    validate_fields,
+)
+import pytest
+
+
+def test_numbers_bool_str_and_lists():
+    rate = Param('step_rate', 100.0, 'steps per second', unit='Hz', min=0.0, min_open=True)
+    assert validate(rate, 50) == 50.0 and isinstance(validate(rate, 50), float)
+    for bad, why in [
+        (0.0, 'out of range'),
+        (-1, 'out of range'),
+        ('fast', 'not a number'),
+        (True, 'not a number'),
+        (float('nan'), 'not finite'),
+    ]:
+        with pytest.raises(ParamError, match=why) as exc:
+            validate(rate, bad)
+        text = str(exc.value)
+        assert "'step_rate'" in text and '\n' not in text and '(0, inf)' in text
+    n = Param('queue_depth', 8, 'steps', min=1, max=100)
+    assert validate(n, 3.0) == 3
+    with pytest.raises(ParamError, match='not an integer'):
+        validate(n, 2.5)
+    with pytest.raises(ParamError, match='out of range'):
+        validate(n, 101)
+    mode = Param('model_level', 'static', 'level', choices=('static', 'complete'))
+    with pytest.raises(ParamError, match='not an allowed value'):
+        validate(mode, 'dynamic')
+    flag = Param('lockstep', False, 'lockstep')
+    with pytest.raises(ParamError, match='not a bool'):
+        validate(flag, 1)
+    pos = Param('initial_position', [0.0, 0.0], 'x, y', unit='m', lengths=(2,))
+    assert validate(pos, [1, 2]) == [1.0, 2.0]
+    with pytest.raises(ParamError, match='length 3'):
+        validate(pos, [1.0, 2.0, 3.0])
+    with pytest.raises(ParamError, match='not a number'):
+        validate(pos, [1.0, 'a'])
+
+
+def test_a_default_outside_its_own_range_is_a_programming_error():
+    with pytest.raises(ParamError):
+        Param('x', -1.0, 'x', min=0.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Cfg:
+    brake_decel: float = setting(
+        0.07, 'planned deceleration', unit='m/s^2', min=0.0, min_open=True
+    )
+    weights: tuple = setting((0.0, 0.0), 'two numbers', lengths=(2,))
+    other: int = 3
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+def test_config_dataclass_fields_are_the_table_and_enforce_it():
+    rows = params_of(_Cfg)
+    assert [r.name for r in rows] == ['brake_decel', 'weights']
+    assert rows[0].unit == 'm/s^2'
+    assert _Cfg(brake_decel=1).brake_decel == 1.0
+    assert _Cfg(weights=[1, 2]).weights == (1.0, 2.0)
+    with pytest.raises(ParamError, match="'brake_decel'"):
+        _Cfg(brake_decel=-1.0)
+    assert dataclass_disagreements(rows, _Cfg) == []
+    assert dataclass_disagreements([Param('brake_decel', 0.5, 'x')], _Cfg)
+
+
+def test_params_file_agreement(tmp_path):
+    rows = [Param('a', 1.0, 'a'), Param('b', 'x', 'b')]
+    good = tmp_path / 'good.yaml'
+    good.write_text('n:\n  ros__parameters:\n    a: 1\n    b: x\n')
+    assert table_disagreements(rows, good, 'n') == []
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('n:\n  ros__parameters:\n    a: 2.0\n    c: 1\n')
+    problems = '\n'.join(table_disagreements(rows, bad, 'n'))
+    assert 'a:' in problems and 'b: missing' in problems and 'c: in' in problems
+
+
+def test_declare_on_a_real_node_validates_and_refuses_unknown_names():
+    from glory_common.node import declare
+    import rclpy
+    from rclpy.node import Node
+
+    rows = [Param('rate', 10.0, 'rate', min=0.0, min_open=True), Param('name', 'a', 'name')]
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, args=['x', '--ros-args', '-p', 'rate:=5'])
+    try:
+        node = Node('glory_common_test', context=ctx)
+        values = declare(node, rows)
+        assert values == {'rate': 5.0, 'name': 'a'}
+        assert node.get_parameter('rate').get_parameter_value().integer_value == 5
+        result = node.set_parameters([rclpy.parameter.Parameter('rate', value=1.0)])
+        assert not result[0].successful  # read-only unless the row is dynamic
+        node.destroy_node()
+        for argv, match in [
+            (['rate:=-1.0'], "'rate'.*out of range"),
+            (['rate:=fast'], "'rate'.*not a number"),
+            (['ratee:=1.0'], "unknown parameter 'ratee'"),
+        ]:
+            args = ['x', '--ros-args'] + [a for v in argv for a in ('-p', v)]
+            ctx2 = rclpy.Context()
+            rclpy.init(context=ctx2, args=args)
+            try:
+                node = Node('glory_common_test', context=ctx2)
+                with pytest.raises(ParamError, match=match):
+                    declare(node, rows)
+                node.destroy_node()
+            finally:
+                rclpy.shutdown(context=ctx2)
+    finally:
+        rclpy.shutdown(context=ctx)
