@@ -9,7 +9,7 @@ STAMPS := $(VENV)/.glory
 MSGS := glory_ws/src/glory_msgs
 PKGS := glory_common glory_vision glory_sim glory_planner glory_radio glory_bringup
 PKG_SETUPS := $(foreach p,$(PKGS),glory_ws/src/$(p)/setup.py glory_ws/src/$(p)/package.xml)
-MSG_SRCS := $(wildcard $(MSGS)/msg/*.msg $(MSGS)/srv/*.srv) $(MSGS)/CMakeLists.txt \
+MSG_SRCS := $(wildcard $(MSGS)/msg/*.msg $(MSGS)/srv/*.srv $(MSGS)/action/*.action) $(MSGS)/CMakeLists.txt \
 	$(MSGS)/package.xml $(wildcard $(MSGS)/cmake/*.cmake)
 ROS_ENV := CMAKE_PREFIX_PATH=$(abspath $(VENV)) AMENT_PREFIX_PATH=$(abspath $(VENV))
 PYTEST_ARGS ?=

@@ -6,13 +6,18 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(builtin_interfaces REQUIRED)
+find_package(nav_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MotorCommand.msg"
   "msg/WeightState.msg"
   "msg/PlannerStatus.msg"
   "msg/TrackerStatus.msg"
-  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
+  "action/NavigateToPose.action"
+  "action/FollowWaypoints.action"
+  "action/FollowPath.action"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs action_msgs
 )
 
 # Wheels of ROS 2 from PyPI carry the wheel builder's include paths in their exported

@@ -22,9 +22,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
+from glory_common.params import setting, validate_fields
+from glory_common.rotations import rolling_rotation
 import numpy as np
 
-from .estimator import Estimator, roll_rotation
+from .estimator import Estimator
 from .motor import MOTOR_MOVEMENT, movement_float
 from .robot import RobotConstants
 
@@ -35,27 +37,62 @@ _MM_ACTIVE = np.abs(_MM).sum(axis=1)
 
 @dataclass(frozen=True)
 class ClosedLoopConfig:
-    """Gains and limits of the closed-loop strategy (SI units)."""
+    """Gains and limits of the closed-loop strategy (SI units); ranges enforced here."""
 
-    cruise_fraction: float = 0.95  # cruise speed as a fraction of the sustainable top speed
+    cruise_fraction: float = setting(
+        0.95,
+        'closed loop: cruise speed / sustainable top speed',
+        min=0.0,
+        min_open=True,
+        max=1.0,
+    )
     # derive the cruise from the ESTIMATED rolling resistance (clipped to [0.5, 2] x the
     # configured one) instead of the configured value
-    adaptive_cruise: bool = True
-    cruise_speed_max: float = 0.25  # m/s, hard cap on the cruise speed
-    accel_max: float = 0.25  # m/s^2, bound of the desired acceleration
-    brake_decel: float = 0.07  # m/s^2, planned deceleration toward the goal
-    k_stop: float = 1.0  # 1/s, speed per metre of remaining distance near the goal
-    k_velocity: float = 2.5  # 1/s, velocity error -> desired acceleration
-    k_cross: float = 1.2  # 1/s, cross-track error -> lateral speed
-    cross_speed_max: float = 0.06  # m/s
+    adaptive_cruise: bool = setting(
+        True, 'closed loop: cruise from the estimated rolling resistance'
+    )
+    cruise_speed_max: float = setting(
+        0.25, 'hard cap on the cruise speed', unit='m/s', min=0.0, min_open=True
+    )
+    accel_max: float = setting(
+        0.25, 'bound of the desired acceleration', unit='m/s^2', min=0.0, min_open=True
+    )
+    brake_decel: float = setting(
+        0.07, 'closed loop: planned deceleration', unit='m/s^2', min=0.0, min_open=True
+    )
+    k_stop: float = setting(
+        1.0,
+        'speed per metre of remaining distance near the goal',
+        unit='1/s',
+        min=0.0,
+        min_open=True,
+    )
+    k_velocity: float = setting(
+        2.5, 'velocity error -> desired acceleration', unit='1/s', min=0.0, min_open=True
+    )
+    k_cross: float = setting(1.2, 'cross-track error -> lateral speed', unit='1/s', min=0.0)
+    cross_speed_max: float = setting(0.06, 'bound of the lateral speed', unit='m/s', min=0.0)
     # the gains above are for this step rate; at another rate they scale with
     # sqrt(rate / gain_reference_rate), like the COM slew rate's effect on the top speed
-    gain_reference_rate: float = 100.0
-    com_max: float = 0.012  # m, bound of the desired horizontal COM offset
-    com_z_target: float = 0.0  # m, desired vertical COM offset (world)
-    weight_vertical: float = 0.3  # cost weight of the vertical COM error
-    weight_null: float = 2e-3  # cost weight of the mean weight position off the middle
-    weight_motion: float = 1e-12  # m^2 per moving motor (prefer holding on a tie)
+    gain_reference_rate: float = setting(
+        100.0, 'step rate the gains are set for', unit='steps/s', min=0.0, min_open=True
+    )
+    com_max: float = setting(
+        0.012, 'bound of the desired horizontal COM offset', unit='m', min=0.0, min_open=True
+    )
+    com_z_target: float = setting(
+        0.0, 'desired vertical COM offset (world)', unit='m', min=-0.05, max=0.05
+    )
+    weight_vertical: float = setting(0.3, 'cost weight of the vertical COM error', min=0.0)
+    weight_null: float = setting(
+        2e-3, 'cost weight of the mean weight position off the middle', min=0.0
+    )
+    weight_motion: float = setting(
+        1e-12, 'cost per moving motor (prefer holding on a tie)', unit='m^2', min=0.0
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
 
 
 class ClosedLoopStrategy:
@@ -133,7 +170,7 @@ class ClosedLoopStrategy:
         self.h_target = h
         self.v_target = v_des
         # orientation at the end of this step (rolling on with the estimated velocity)
-        R_next = roll_rotation(v * self.dt, rb.R) @ est.R
+        R_next = rolling_rotation(v * self.dt, rb.R) @ est.R
         cb = rb.com_body(steps) + est.bias
         w0 = R_next @ cb  # (3,)
         W = R_next @ self._D  # (3, 81)

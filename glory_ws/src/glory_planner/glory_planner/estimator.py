@@ -31,7 +31,8 @@ from collections import deque
 from dataclasses import dataclass
 import math
 
-from glory_sim.model import quat_normalize, quat_to_matrix
+from glory_common.params import setting, validate_fields
+from glory_common.rotations import matrix_to_rotvec, rolling_rotation, rotvec_to_matrix
 import numpy as np
 
 from .robot import RobotConstants
@@ -43,80 +44,68 @@ _J = np.array([[0.0, -1.0], [1.0, 0.0]])  # e_z x (.) on the plane
 
 @dataclass(frozen=True)
 class EstimatorConfig:
-    """Noise and prior settings of the estimator (SI units)."""
+    """Noise and prior settings of the estimator (SI units); ranges enforced here."""
 
-    pos_noise: float = 0.002  # m, std of a tracked position
-    accel_noise: float = 0.03  # m/s^2 / sqrt(Hz), unmodelled acceleration
-    bias_prior: float = 0.004  # m, prior std of each body COM-bias component
-    bias_walk: float = 2e-5  # m / sqrt(s)
-    friction_prior_rel: float = 0.5  # prior std of c relative to the nominal value
-    friction_walk: float = 0.02  # N m s/rad / sqrt(s)
-    disturbance_prior: float = 0.08  # m/s^2 (a 0.5 deg slope is ~0.06 m/s^2)
-    disturbance_walk: float = 0.01  # m/s^2 / sqrt(s) (slopes vary along the floor)
-    yaw_prior: float = 0.12  # rad (initial heading error)
-    yaw_walk: float = 0.003  # rad / sqrt(s)
-    gate: float = 0.08  # m, innovations larger than this (plus 4 sigma) are rejected
-    reinit_after: int = 15  # consecutive rejected fixes before re-initialising the position
-    orientation_min_confidence: float = 0.5  # use the stripe orientation above this
-    orientation_gain: float = 0.3  # fraction of the orientation error corrected per fix
-    orientation_gate: float = 0.6  # rad: a stripe orientation further off is not used
-    # (the stripes have symmetric solutions; one far from the estimate is a wrong branch)
-    history: float = 1.0  # s of stored estimates for delayed measurements
-
-
-def rot_from_vec(theta: np.ndarray) -> np.ndarray:
-    """Rotation matrix exp([theta]x) (Rodrigues), theta a rotation vector in rad."""
-    tx, ty, tz = float(theta[0]), float(theta[1]), float(theta[2])
-    a2 = tx * tx + ty * ty + tz * tz
-    if a2 < 1e-24:
-        return np.eye(3)
-    a = math.sqrt(a2)
-    s = math.sin(a) / a
-    c = (1.0 - math.cos(a)) / a2
-    return np.array(
-        [
-            [1.0 - c * (ty * ty + tz * tz), c * tx * ty - s * tz, c * tx * tz + s * ty],
-            [c * tx * ty + s * tz, 1.0 - c * (tx * tx + tz * tz), c * ty * tz - s * tx],
-            [c * tx * tz - s * ty, c * ty * tz + s * tx, 1.0 - c * (tx * tx + ty * ty)],
-        ]
+    pos_noise: float = setting(
+        0.002, 'std of a tracked position', unit='m', min=0.0, min_open=True
+    )
+    accel_noise: float = setting(
+        0.03, 'unmodelled acceleration', unit='m/s^2/sqrt(Hz)', min=0.0, min_open=True
+    )
+    bias_prior: float = setting(
+        0.004, 'prior std of each body COM-bias component', unit='m', min=0.0, min_open=True
+    )
+    bias_walk: float = setting(2e-5, 'random walk of the COM bias', unit='m/sqrt(s)', min=0.0)
+    friction_prior_rel: float = setting(
+        0.5, 'prior std of the rolling resistance relative to the nominal', min=0.0
+    )
+    friction_walk: float = setting(
+        0.02, 'random walk of the rolling resistance', unit='N m s/rad/sqrt(s)', min=0.0
+    )
+    disturbance_prior: float = setting(
+        0.08, 'prior std of the floor disturbance (0.5 deg is ~0.06 m/s^2)', unit='m/s^2', min=0.0
+    )
+    disturbance_walk: float = setting(
+        0.01,
+        'random walk of the floor disturbance (slopes vary along the floor)',
+        unit='m/s^2/sqrt(s)',
+        min=0.0,
+    )
+    yaw_prior: float = setting(0.12, 'prior std of the initial heading error', unit='rad', min=0.0)
+    yaw_walk: float = setting(
+        0.003, 'random walk of the heading error', unit='rad/sqrt(s)', min=0.0
+    )
+    gate: float = setting(
+        0.08,
+        'innovations larger than this (plus 4 sigma) are rejected',
+        unit='m',
+        min=0.0,
+        min_open=True,
+    )
+    reinit_after: int = setting(
+        15, 'consecutive rejected fixes before re-initialising the position', min=1
+    )
+    orientation_min_confidence: float = setting(
+        0.5, 'use the stripe orientation above this confidence', min=0.0, max=1.0
+    )
+    orientation_gain: float = setting(
+        0.3, 'fraction of the orientation error corrected per fix', min=0.0, min_open=True, max=1.0
+    )
+    # the stripes have symmetric solutions; one far from the estimate is a wrong branch
+    orientation_gate: float = setting(
+        0.6,
+        'a stripe orientation further off is not used',
+        unit='rad',
+        min=0.0,
+        min_open=True,
+        max=math.pi,
+    )
+    history: float = setting(
+        1.0, 'stored estimates for delayed measurements', unit='s', min=0.0, min_open=True
     )
 
-
-def vec_from_rot(Rm: np.ndarray) -> np.ndarray:
-    """Rotation vector (rad) of a rotation matrix (log map)."""
-    c = max(-1.0, min(1.0, 0.5 * (float(np.trace(Rm)) - 1.0)))
-    a = math.acos(c)
-    w = np.array([Rm[2, 1] - Rm[1, 2], Rm[0, 2] - Rm[2, 0], Rm[1, 0] - Rm[0, 1]])
-    if a < 1e-9:
-        return 0.5 * w
-    if a > math.pi - 1e-6:
-        # near pi: axis from the symmetric part
-        B = 0.5 * (Rm + np.eye(3))
-        k = np.sqrt(np.clip(np.diag(B), 0.0, None))
-        i = int(np.argmax(k))
-        k = B[i] / max(k[i], 1e-12)
-        return a * k / np.linalg.norm(k)
-    return a * w / (2.0 * math.sin(a))
-
-
-def roll_rotation(dp: np.ndarray, R: float) -> np.ndarray:
-    """Rotation of a ball of radius R rolling without slip by the floor displacement dp."""
-    return rot_from_vec((-float(dp[1]) / R, float(dp[0]) / R, 0.0))
-
-
-def quat_to_rot(q: tuple[float, float, float, float]) -> np.ndarray:
-    """Rotation matrix (body -> map) of a quaternion (w, x, y, z), via glory_sim."""
-    return np.array(quat_to_matrix(quat_normalize(q)))
-
-
-def rot_to_quat(Rm: np.ndarray) -> tuple[float, float, float, float]:
-    """Unit quaternion (w, x, y, z) of a rotation matrix (w >= 0)."""
-    v = vec_from_rot(Rm)
-    a = float(np.linalg.norm(v))
-    if a < 1e-12:
-        return (1.0, 0.0, 0.0, 0.0)
-    s = math.sin(0.5 * a) / a
-    return (math.cos(0.5 * a), v[0] * s, v[1] * s, v[2] * s)
+    def __post_init__(self) -> None:
+        validate_fields(self)
 
 
 class Estimator:
@@ -239,7 +228,7 @@ class Estimator:
 
     def _roll(self, dp: np.ndarray) -> None:
         if dp[0] != 0.0 or dp[1] != 0.0:
-            self.R = roll_rotation(dp, self.robot.R) @ self.R
+            self.R = rolling_rotation(dp, self.robot.R) @ self.R
 
     def _at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Position and orientation at time t as believed now: the stored estimate (position
@@ -297,11 +286,11 @@ class Estimator:
         self.P = self.P - K @ PHt.T
         self.P = 0.5 * (self.P + self.P.T)
         # the position correction is a displacement of the ball: roll the orientation by it
-        dR = roll_rotation(dx[IP : IP + 2], self.robot.R)
+        dR = rolling_rotation(dx[IP : IP + 2], self.robot.R)
         # fold the yaw error into the orientation (error-state reset)
         psi = self.x[IPSI]
         if psi != 0.0:
-            dR = rot_from_vec((0.0, 0.0, psi)) @ dR
+            dR = rotvec_to_matrix((0.0, 0.0, psi)) @ dR
             self.x[IPSI] = 0.0
         self.R = dR @ self.R
         self._cp = self._cp + dx[IP : IP + 2]
@@ -315,12 +304,12 @@ class Estimator:
         if confidence < self.cfg.orientation_min_confidence:
             return False
         _, R_then = self._at(t_stamp)
-        err = vec_from_rot(np.asarray(R_meas) @ R_then.T)
+        err = matrix_to_rotvec(np.asarray(R_meas) @ R_then.T)
         if not np.all(np.isfinite(err)) or float(np.linalg.norm(err)) > self.cfg.orientation_gate:
             self.orientation_rejected += 1
             return False
         self.orientation_used += 1
-        dR = rot_from_vec(self.cfg.orientation_gain * err)
+        dR = rotvec_to_matrix(self.cfg.orientation_gain * err)
         self.R = dR @ self.R
         self._cR = dR @ self._cR
         return True

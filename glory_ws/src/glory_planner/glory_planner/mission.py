@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 import math
 
+from glory_common.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix, rotvec_to_matrix
 from glory_sim.model import (
     Disturbances,
     Model,
@@ -24,7 +25,6 @@ from glory_sim.model import (
 )
 import numpy as np
 
-from .estimator import quat_to_rot, rot_from_vec, rot_to_quat
 from .motor import is_valid_command
 from .planner import Planner, PlannerConfig
 
@@ -186,7 +186,7 @@ def run_mission(
             q = None
             if spec.orientation:
                 noise = rng.normal(0.0, spec.orientation_noise, 3)
-                q = rot_to_quat(rot_from_vec(noise) @ quat_to_rot(model.quat))
+                q = matrix_to_quat_wxyz(rotvec_to_matrix(noise) @ quat_wxyz_to_matrix(model.quat))
             queue.append((t + latency, t, zx, zy, q))
             next_frame += frame_dt
         while queue and queue[0][0] <= t + 1e-9:
@@ -217,7 +217,7 @@ def run_mission(
         est_xy.append(tuple(planner.est.position))
         phases.append(planner.phase)
         if k % 10 == 0 and planner.est.initialised:
-            E = planner.est.R @ quat_to_rot(model.quat).T
+            E = planner.est.R @ quat_wxyz_to_matrix(model.quat).T
             ang = math.acos(max(-1.0, min(1.0, 0.5 * (float(np.trace(E)) - 1.0))))
             ori_err_max = max(ori_err_max, ang)
         v = model.velocity
@@ -289,7 +289,7 @@ class _Vision:
 
     def frame(self, model: Model, t: float, planner: Planner):
         x, y = model.position
-        img = self.renderer.render((x, y, self.R), quat_to_rot(model.quat))
+        img = self.renderer.render((x, y, self.R), quat_wxyz_to_matrix(model.quat))
         if self.frames % 30 == 0 and planner.est.initialised:
             # the planner's orientation resolves the stripes' symmetry (tracker prior topic)
             self.tracker.set_orientation_prior(planner.est.R)
@@ -303,6 +303,6 @@ class _Vision:
         q = None
         conf = 0.0
         if res.orientation is not None and res.orientation_resolved:
-            q = rot_to_quat(res.orientation)
+            q = matrix_to_quat_wxyz(res.orientation)
             conf = float(res.orientation_confidence)
         return float(res.position[0]), float(res.position[1]), (q, conf)

@@ -33,25 +33,48 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
+from glory_common.params import setting, validate_fields
+from glory_common.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
 from glory_sim.model import Model, RobotParams, make_params
+from glory_sim.model.sim import LEVELS
 import numpy as np
 
-from .estimator import quat_to_rot, rot_to_quat
 from .motor import MOTOR_MOVEMENT, motor_movement_for, status_index
+from .outcomes import ProfilePhase
 from .robot import RobotConstants
 
 
 @dataclass(frozen=True)
 class PaperConfig:
-    """Settings of the paper strategy."""
+    """Settings of the paper strategy; ranges enforced here."""
 
-    moment_fraction: float = 0.3  # fraction of the maximum moment used to accelerate (Sec. 5.3)
-    optimum_speed: float = 0.15  # m/s, cruise ("optimum velocity"), omega = v / R
-    window: int = 6  # neighbours of the crossing examined by the selection
+    moment_fraction: float = setting(
+        0.3,
+        'paper: fraction of the maximum moment used to accelerate (Sec. 5.3)',
+        min=0.0,
+        min_open=True,
+        max=1.0,
+    )
+    optimum_speed: float = setting(
+        0.15,
+        'paper: cruise speed ("optimum velocity")',
+        unit='m/s',
+        min=0.0,
+        min_open=True,
+        max=1.0,
+    )
+    window: int = setting(
+        6, 'paper: neighbours of the crossing examined by the selection', min=1, max=81
+    )
     # Ours (the paper is silent on the travel): among equally good candidates prefer the one
     # that keeps the weights nearest the middle of their travel (0 disables).
-    travel_tiebreak: float = 0.2
-    model_level: str = 'static'  # level of the internal analytical model
+    travel_tiebreak: float = setting(0.2, 'paper: weight of the mid-travel tie-break', min=0.0)
+    model_level: str = setting(
+        'static', 'paper: level of the internal analytical model', choices=LEVELS
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
 
 
 class OmegaProfile:
@@ -114,18 +137,18 @@ class OmegaProfile:
             return -self.alpha_dec
         return 0.0
 
-    def phase(self, t: float) -> str:
-        """'accelerate', 'cruise', 'decelerate' or 'done'."""
+    def phase(self, t: float) -> ProfilePhase:
+        """The part of the profile time t (s) falls in."""
         if t < self.t0:
-            return 'accelerate'
+            return ProfilePhase.ACCELERATE
         r = t - self.t0
         if r < self.t_acc:
-            return 'accelerate'
+            return ProfilePhase.ACCELERATE
         if r < self.t_acc + self.t_cruise:
-            return 'cruise'
+            return ProfilePhase.CRUISE
         if r < self.t_acc + self.t_cruise + self.t_dec:
-            return 'decelerate'
-        return 'done'
+            return ProfilePhase.DECELERATE
+        return ProfilePhase.DONE
 
     def area(self, n: int = 20000) -> float:
         """Numerical area under omega(t) (rad), for checks: equals theta."""
@@ -205,7 +228,7 @@ class PaperStrategy:
             self.model_params,
             level=self.cfg.model_level,
             position=tuple(self.start),
-            quat=rot_to_quat(R0),
+            quat=matrix_to_quat_wxyz(R0),
             omega=tuple(omega0) if omega0 is not None else (0.0, 0.0, 0.0),
             steps=tuple(int(s) for s in steps),
             dt=self.dt,
@@ -220,8 +243,8 @@ class PaperStrategy:
     def active(self) -> bool:
         return self.profile is not None
 
-    def phase(self, t: float) -> str:
-        return self.profile.phase(t - self.t_start) if self.profile else 'done'
+    def phase(self, t: float) -> ProfilePhase:
+        return self.profile.phase(t - self.t_start) if self.profile else ProfilePhase.DONE
 
     def believed_position(self) -> np.ndarray:
         """Where the internal (open-loop) model thinks the robot is, m."""
@@ -258,7 +281,7 @@ class PaperStrategy:
         None: reversal and the hard travel limits. Forbidden rows are changed to zeros.
         """
         rb = self.robot
-        R = quat_to_rot(self.model.quat)
+        R = quat_wxyz_to_matrix(self.model.quat)
         if allowed is None:
             movement = motor_movement_for(previous, steps, rb.step_min, rb.step_max)
         else:

@@ -18,66 +18,120 @@ from collections import deque
 from dataclasses import dataclass, field
 import math
 
-from glory_sim.model import Model, RobotParams, make_params
+from glory_common.params import ParamError, setting, validate_fields
+from glory_common.rotations import quat_wxyz_normalize, quat_wxyz_to_matrix
+from glory_sim.model import PRESETS, Model, RobotParams, make_params, preset_quaternion
 import numpy as np
 
 from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
-from .estimator import Estimator, EstimatorConfig, quat_to_rot
+from .estimator import Estimator, EstimatorConfig
 from .motor import HOLD, MOTOR_MOVEMENT, allowed_mask, is_valid_command
+from .outcomes import Phase, ProfilePhase
+from .pairing import OrientationPairing
 from .paper import PaperConfig, PaperStrategy
 from .robot import RobotConstants
 
-# Phases (same numbers as glory_msgs/PlannerStatus)
-IDLE, ACCELERATING, CRUISING, DECELERATING, REACHED, HOLDING, REJECTED = range(7)
-PHASE_NAMES = ('IDLE', 'ACCELERATING', 'CRUISING', 'DECELERATING', 'REACHED', 'HOLDING',
-               'REJECTED')  # fmt: skip
 STRATEGIES = ('closed_loop', 'paper')
 
 
-class PlannerConfigError(ValueError):
+class PlannerConfigError(ParamError):
     """A planner setting is invalid (names the setting, the value and what is allowed)."""
 
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    """Planner options (SI units). See config/planner.yaml for the node's defaults."""
+    """Planner options (SI units); ranges enforced here. config/planner.yaml: the node's."""
 
-    strategy: str = 'closed_loop'
-    step_rate: float = 100.0  # steps/s: one command per step period
-    frame_id: str = 'map'  # the only frame goals may be given in
-    accept_empty_frame: bool = True  # a goal with frame_id '' is taken as map
-    arena: tuple[float, float, float, float] = (-0.4, 2.0, -0.4, 2.8)  # x_min x_max y_min y_max
-    pose_timeout: float = 0.5  # s without a pose -> HOLDING (all motors 0)
+    strategy: str = setting(
+        'closed_loop', "'closed_loop' (default) or 'paper' (Sec. 5, open loop)", choices=STRATEGIES
+    )
+    step_rate: float = setting(
+        100.0,
+        'stepper step rate: one MotorCommand per step period',
+        unit='steps/s',
+        min=1.0,
+        max=1000.0,
+    )
+    frame_id: str = setting('map', 'the only frame goals and poses may be given in')
+    accept_empty_frame: bool = setting(
+        True, "take a /goal_pose with an empty frame_id as being in 'map'"
+    )
+    arena: tuple[float, ...] = setting(
+        (-0.4, 2.0, -0.4, 2.8),
+        'goal area [x_min, x_max, y_min, y_max] (map)',
+        unit='m',
+        lengths=(4,),
+    )
+    pose_timeout: float = setting(
+        0.5,
+        'without /glory/pose for this long: holding (all motors 0)',
+        unit='s',
+        min=0.0,
+        min_open=True,
+    )
     # steps kept free at each end of the travel: missed steps make the real weight lag the
     # commanded count, so a command at the very limit could be beyond it in reality
-    travel_margin: int = 20
-    goal_tolerance: float = 0.01  # m, REACHED inside this distance ...
-    reached_speed: float = 0.01  # m/s ... and below this speed
-    friction: float = math.nan  # N m s/rad assumed by the planner; NaN -> robot params
-    initial_steps: tuple[int, int, int, int] | None = None  # None -> middle of the travel
-    initial_quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)  # (w, x, y, z)
+    travel_margin: int = setting(20, "steps kept free at each end of the weights' travel", min=0)
+    goal_tolerance: float = setting(
+        0.01, 'REACHED inside this distance of the goal', unit='m', min=0.0, min_open=True
+    )
+    reached_speed: float = setting(
+        0.01, 'REACHED only below this speed', unit='m/s', min=0.0, min_open=True
+    )
+    friction: float = setting(
+        -1.0,
+        'rolling resistance the planner assumes (< 0: the robot parameters)',
+        unit='N m s/rad',
+        min=-1.0,
+    )
+    initial_orientation: str = setting(
+        'paper_6_1',
+        'orientation preset at start (glory_sim presets)',
+        choices=tuple(sorted(PRESETS)),
+    )
+    initial_quat: tuple[float, ...] = setting(
+        (0.0,), 'initial orientation (w, x, y, z) body->map; [0] = use the preset', lengths=(1, 4)
+    )
+    initial_steps: tuple[int, ...] = setting(
+        (0,),
+        'initial weight steps (4 ints); [0] = middle of the travel',
+        lengths=(1, 4),
+        item='int',
+    )
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     closed_loop: ClosedLoopConfig = field(default_factory=ClosedLoopConfig)
     paper: PaperConfig = field(default_factory=PaperConfig)
 
-    def validate(self) -> PlannerConfig:
-        if self.strategy not in STRATEGIES:
-            raise PlannerConfigError(
-                f'planner strategy {self.strategy!r}: must be one of {", ".join(STRATEGIES)}'
-            )
-        for name in ('step_rate', 'pose_timeout', 'goal_tolerance', 'reached_speed'):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise PlannerConfigError(f'planner {name} = {v!r}: must be a finite number > 0')
+    def __post_init__(self) -> None:
+        if self.initial_steps is None:  # older callers: None = middle of the travel
+            object.__setattr__(self, 'initial_steps', (0,))
+        validate_fields(self)
         a = self.arena
-        if len(a) != 4 or not all(math.isfinite(v) for v in a) or a[0] >= a[1] or a[2] >= a[3]:
-            raise PlannerConfigError(
-                f'planner arena = {a!r}: need [x_min, x_max, y_min, y_max] with min < max (m)'
+        if a[0] >= a[1] or a[2] >= a[3]:
+            raise ParamError(
+                f"parameter 'arena': {list(a)} has min >= max; give [x_min, x_max, y_min, "
+                'y_max] in m with min < max; set it with -p arena:=[...]'
             )
-        q = self.initial_quat
-        if len(q) != 4 or not all(math.isfinite(v) for v in q) or math.hypot(*q) < 1e-9:
-            raise PlannerConfigError(f'planner initial_quat = {q!r}: need a unit (w, x, y, z)')
+        if len(self.initial_quat) == 4 and math.hypot(*self.initial_quat) < 1e-9:
+            raise ParamError(
+                f"parameter 'initial_quat': {list(self.initial_quat)} is not a rotation; "
+                'give a unit (w, x, y, z) or [0] for the preset'
+            )
+
+    def validate(self) -> PlannerConfig:
+        """Kept for callers: the ranges are enforced at construction."""
         return self
+
+    @property
+    def friction_or_nan(self) -> float:
+        """The configured friction, NaN when it is to come from the robot parameters."""
+        return self.friction if self.friction >= 0 else math.nan
+
+    def start_quat(self) -> tuple[float, float, float, float]:
+        """The start orientation (w, x, y, z): initial_quat, else the preset."""
+        if len(self.initial_quat) == 4:
+            return quat_wxyz_normalize(self.initial_quat)
+        return tuple(preset_quaternion(self.initial_orientation))
 
 
 @dataclass(frozen=True)
@@ -90,7 +144,7 @@ class GoalResult:
 class Status:
     """What the node publishes as glory_msgs/PlannerStatus."""
 
-    phase: int
+    phase: Phase
     goal: tuple[float, float]
     distance_remaining: float
     speed: float
@@ -99,19 +153,25 @@ class Status:
     text: str
 
 
+_PROFILE_PHASE = {
+    ProfilePhase.ACCELERATE: Phase.ACCELERATING,
+    ProfilePhase.CRUISE: Phase.CRUISING,
+    ProfilePhase.DECELERATE: Phase.DECELERATING,
+    ProfilePhase.DONE: Phase.REACHED,
+}
+
+
 class Planner:
     """Goal-driven planner (paper or closed-loop strategy) for one robot."""
 
     def __init__(self, config: PlannerConfig, params: RobotParams | None = None) -> None:
-        self.cfg = config.validate()
+        self.cfg = config
         self.params = params if params is not None else make_params()
         self.robot = RobotConstants.from_params(self.params)
         rb = self.robot
         fr = self.cfg.friction
-        self.friction = float(fr) if math.isfinite(fr) else self.params.rolling_resistance
-        if self.friction < 0:
-            raise PlannerConfigError(f'planner friction = {fr!r}: must be >= 0 N m s/rad')
-        if self.cfg.initial_steps is None:
+        self.friction = float(fr) if fr >= 0 else self.params.rolling_resistance
+        if len(self.cfg.initial_steps) != 4:
             steps = Model(self.params).steps  # glory_sim's default: middle of the travel
         else:
             steps = tuple(int(s) for s in self.cfg.initial_steps)
@@ -130,7 +190,7 @@ class Planner:
             )
         self.lim_lo, self.lim_hi = rb.step_min + m, rb.step_max - m
         self.previous = HOLD.copy()
-        self.R0 = quat_to_rot(self.cfg.initial_quat)
+        self.R0 = quat_wxyz_to_matrix(self.cfg.start_quat())
         self.est = Estimator(rb, self.cfg.estimator, self.friction)
         self.closed = ClosedLoopStrategy(
             rb, self.cfg.closed_loop, self.cfg.step_rate, self.friction
@@ -141,7 +201,7 @@ class Planner:
         self.dt = 1.0 / self.cfg.step_rate
         self.goal: np.ndarray | None = None
         self.start = np.zeros(2)
-        self.phase = IDLE
+        self.phase = Phase.IDLE
         self.text = 'no goal yet'
         self.stopping = False
         self.stopped = False
@@ -157,6 +217,7 @@ class Planner:
         self._start_pending = False
         self.weights_used = 0
         self.weights_ignored = 0
+        self.pairing = OrientationPairing()
 
     # ------------------------------------------------------------------ inputs
     def set_goal(self, x: float, y: float, frame_id: str, now: float) -> GoalResult:
@@ -164,9 +225,11 @@ class Planner:
         reason = self._check_goal(x, y, frame_id)
         if reason:
             self.n_rejected_goals += 1
-            if self.goal is None or self.phase in (IDLE, REJECTED, HOLDING, REACHED):
-                self.phase = REJECTED
-            self.text = f'goal rejected: {reason}'
+            if not self.running:
+                # nothing runs: the rejection is the planner's state
+                self.phase = Phase.REJECTED
+                self.text = f'goal rejected: {reason}'
+            # else the running goal keeps its phase and text; the caller reports it once
             return GoalResult(False, reason)
         self.goal = np.array([float(x), float(y)])
         self.start = self.est.position.copy() if self.est.initialised else np.zeros(2)
@@ -174,13 +237,22 @@ class Planner:
         self.stopped = False
         self.reached_time = None
         self.goal_time = now
-        self.phase = ACCELERATING
+        self.phase = Phase.ACCELERATING
         self.text = f'goal ({x:.3f}, {y:.3f}) m accepted'
         # without a pose yet, the straight line (and the paper's profile) starts at the first
         self._start_pending = not self.est.initialised
         if self.cfg.strategy == 'paper' and not self._start_pending:
             self.paper.start_mission(now, self.start, self.goal, self.est.R, self.steps)
         return GoalResult(True, '')
+
+    @property
+    def running(self) -> bool:
+        """A goal is being driven to (or held after stop/reach is not yet reported)."""
+        return (
+            self.goal is not None
+            and not self.stopped
+            and self.phase not in (Phase.IDLE, Phase.REACHED, Phase.REJECTED)
+        )
 
     def _check_goal(self, x: float, y: float, frame_id: str) -> str:
         if not (math.isfinite(x) and math.isfinite(y)):
@@ -198,13 +270,13 @@ class Planner:
 
     def stop(self, now: float) -> None:
         """Decelerate and hold (closed loop: brake to a stop point and hold it)."""
-        if self.goal is None or self.phase in (IDLE, REJECTED):
-            self.phase = HOLDING
+        if self.goal is None or self.phase in (Phase.IDLE, Phase.REJECTED):
+            self.phase = Phase.HOLDING
             self.text = 'stop requested: holding'
             self.stopped = True
             return
         self.stopping = True
-        self.phase = DECELERATING
+        self.phase = Phase.DECELERATING
         self.text = 'stop requested: decelerating'
         if self.cfg.strategy == 'paper':
             self.paper.stop(now)
@@ -233,7 +305,7 @@ class Planner:
         z = np.array([x, y], dtype=float)
         R_meas = None
         if quat is not None and all(math.isfinite(c) for c in quat) and math.hypot(*quat) > 0.5:
-            R_meas = quat_to_rot(quat)
+            R_meas = quat_wxyz_to_matrix(quat)
         if not self.est.initialised:
             # the start orientation is the configured one: a stripe fit may be a symmetric
             # branch until the tracker has our prior; later fixes are gated against it
@@ -250,6 +322,20 @@ class Planner:
             self.on_orientation(stamp, quat, orientation_confidence)
         return ok
 
+    def on_pose_orientation(self, stamp: float, quat: tuple[float, float, float, float]) -> None:
+        """A pose's stripe orientation; used once the TrackerStatus of the same image stamp
+        (its confidence) is here too (whichever arrives first waits, `OrientationPairing`)."""
+        pair = self.pairing.add_orientation(stamp, quat)
+        if pair is not None:
+            self.on_orientation(*pair)
+
+    def on_tracker_confidence(self, stamp: float, confidence: float) -> None:
+        """A TrackerStatus's orientation confidence (0..1; non-finite taken as 0)."""
+        c = confidence if math.isfinite(confidence) else 0.0
+        pair = self.pairing.add_confidence(stamp, c)
+        if pair is not None:
+            self.on_orientation(*pair)
+
     def on_orientation(
         self, stamp: float, quat: tuple[float, float, float, float], confidence: float
     ) -> bool:
@@ -259,7 +345,9 @@ class Planner:
             return False
         if not all(math.isfinite(c) for c in quat) or math.hypot(*quat) < 0.5:
             return False
-        return self.est.update_orientation(min(stamp, self.est.t), quat_to_rot(quat), confidence)
+        return self.est.update_orientation(
+            min(stamp, self.est.t), quat_wxyz_to_matrix(quat), confidence
+        )
 
     def on_weights(self, stamp: float, steps: np.ndarray | list[int]) -> bool:
         """Weight feedback: step counts at ``stamp``; commands stamped at or after it are
@@ -311,8 +399,8 @@ class Planner:
         cfg = self.cfg
         pose_silent = now - self.last_pose_time > cfg.pose_timeout
         if not self.pose_ever or pose_silent:
-            if self.pose_ever or self.phase not in (IDLE, REJECTED):
-                self.phase = HOLDING
+            if self.pose_ever or self.phase not in (Phase.IDLE, Phase.REJECTED):
+                self.phase = Phase.HOLDING
                 self.text = (
                     f'pose stream silent for more than {cfg.pose_timeout} s: holding'
                     if self.pose_ever
@@ -322,8 +410,12 @@ class Planner:
             return HOLD.copy()
         if self._paused:
             self._paused = False
-            if self.phase == HOLDING and self.text.startswith(('pose', 'no pose')):
-                self.phase = ACCELERATING if self.goal is not None and not self.stopped else IDLE
+            if self.phase == Phase.HOLDING and self.text.startswith(('pose', 'no pose')):
+                self.phase = (
+                    Phase.ACCELERATING
+                    if self.goal is not None and not self.stopped
+                    else Phase.IDLE
+                )
                 self.text = 'poses back: resuming' if self.goal is not None else 'no goal yet'
         if self.goal is None:
             return HOLD.copy()
@@ -350,22 +442,28 @@ class Planner:
         speed = math.hypot(*est.velocity)
         if dist <= cfg.goal_tolerance and speed <= cfg.reached_speed:
             if self.stopping:
-                self.phase = HOLDING
+                self.phase = Phase.HOLDING
                 self.text = 'stopped: holding position'
                 self.stopped = True
             else:
-                if self.phase != REACHED:
+                if self.phase != Phase.REACHED:
                     self.reached_time = now
-                self.phase = REACHED
+                self.phase = Phase.REACHED
                 self.text = 'goal reached: holding position'
-        elif self.phase == REACHED and dist <= 3.0 * cfg.goal_tolerance:
+        elif self.phase == Phase.REACHED and dist <= 3.0 * cfg.goal_tolerance:
             pass
         elif not self.stopped:
             vd = math.hypot(*v_des)
             if self.stopping or vd < speed - 0.01 or vd < 0.95 * self.closed.cruise_speed:
-                self.phase = DECELERATING if speed > vd or self.stopping else ACCELERATING
+                self.phase = (
+                    Phase.DECELERATING if speed > vd or self.stopping else Phase.ACCELERATING
+                )
             else:
-                self.phase = CRUISING if speed >= 0.9 * self.closed.cruise_speed else ACCELERATING
+                self.phase = (
+                    Phase.CRUISING
+                    if speed >= 0.9 * self.closed.cruise_speed
+                    else Phase.ACCELERATING
+                )
         return MOTOR_MOVEMENT[idx].copy()
 
     def _decide_paper(self, now: float, allowed: np.ndarray) -> np.ndarray:
@@ -373,19 +471,15 @@ class Planner:
         idx = self.paper.decide(now, self.steps, self.previous, allowed)
         if not allowed[idx]:
             idx = 0
+        done = ph is ProfilePhase.DONE
         if self.stopping:
-            self.phase = DECELERATING if ph != 'done' else HOLDING
-            if ph == 'done':
+            self.phase = Phase.HOLDING if done else Phase.DECELERATING
+            if done:
                 self.stopped = True
                 self.text = 'stopped'
         else:
-            self.phase = {
-                'accelerate': ACCELERATING,
-                'cruise': CRUISING,
-                'decelerate': DECELERATING,
-                'done': REACHED,
-            }[ph]
-            if ph == 'done':
+            self.phase = _PROFILE_PHASE[ph]
+            if done:
                 self.text = 'profile complete (open loop): at the goal by the model'
         return MOTOR_MOVEMENT[idx].copy()
 

@@ -12,30 +12,29 @@ node clock: with the lockstep simulator one tick = one simulated step = one comm
 from __future__ import annotations
 
 import math
-import sys
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, QuaternionStamped
+from glory_common.node import DiagLevel, declare, diag_status, run_node
+from glory_common.params import Param, config_kwargs, params_of
+from glory_common.rotations import matrix_to_quat_wxyz
 from glory_msgs.msg import MotorCommand, PlannerStatus, TrackerStatus, WeightState
-from glory_sim.model import (
-    ParamError,
-    default_robot_yaml,
-    load_params,
-    make_params,
-    preset_quaternion,
-)
+from glory_sim.model import ParamError as RobotParamError
+from glory_sim.model import default_robot_yaml, load_params, make_params
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
 from std_srvs.srv import Trigger
 
 from .closed_loop import ClosedLoopConfig
-from .estimator import EstimatorConfig, rot_to_quat
+from .estimator import EstimatorConfig
+from .outcomes import Phase
 from .paper import PaperConfig
-from .planner import HOLDING, PHASE_NAMES, Planner, PlannerConfig, PlannerConfigError
+from .planner import Planner, PlannerConfig, PlannerConfigError
+
+DESCRIPTION = 'Glory planner: goal -> one motor command per stepper step (paper Sec. 5).'
+NODE_NAME = 'glory_planner'
 
 RELIABLE = QoSProfile(
     depth=10,
@@ -50,83 +49,57 @@ COMMANDS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
 )
 
-# name: (default, description)
-PARAMETERS: dict[str, tuple[object, str]] = {
-    'strategy': ('closed_loop', "'closed_loop' (default) or 'paper' (Sec. 5, open loop)"),
-    'step_rate': (100.0, 'stepper step rate, steps/s: one MotorCommand per step period'),
-    'frame_id': ('map', 'the only frame goals and poses may be given in'),
-    'accept_empty_frame': (True, "take a goal with an empty frame_id as being in 'map'"),
-    'arena': ([-0.4, 2.0, -0.4, 2.8], 'goal area [x_min, x_max, y_min, y_max], m (map)'),
-    'pose_timeout': (0.5, 's without /glory/pose before holding (all motors 0)'),
-    'goal_tolerance': (0.01, 'm: REACHED inside this distance of the goal'),
-    'reached_speed': (0.01, 'm/s: REACHED only below this speed'),
-    'friction': (-1.0, 'rolling resistance the planner assumes, N m s/rad (<0: robot_params)'),
-    'robot_params': ('', "robot YAML (glory_sim format); '' = glory_sim's config/robot.yaml"),
-    'initial_orientation': ('paper_6_1', 'orientation preset at start (glory_sim presets)'),
-    'initial_quat': ([0.0], 'initial orientation (w, x, y, z) body->map; [0] = use the preset'),
-    'initial_steps': ([0], 'initial weight steps (4 ints); [0] = middle of the travel'),
-    'status_rate': (10.0, 'Hz of /glory/planner/status'),
-    'diagnostics_period': (1.0, 's between /diagnostics messages'),
-    'cruise_fraction': (0.95, 'closed loop: cruise speed / sustainable top speed'),
-    'adaptive_cruise': (True, 'closed loop: cruise from the estimated rolling resistance'),
-    'brake_decel': (0.07, 'closed loop: planned deceleration, m/s^2'),
-    'pos_noise': (0.002, 'estimator: std of a tracked position, m'),
-    'orientation_min_confidence': (0.5, 'use the stripe orientation above this confidence'),
-    'moment_fraction': (0.3, 'paper: fraction of the maximum moment used to accelerate'),
-    'optimum_speed': (0.15, 'paper: cruise speed, m/s'),
-}
+
+def _rows(cls, names: tuple[str, ...]) -> list[Param]:
+    rows = {p.name: p for p in params_of(cls)}
+    return [rows[n] for n in names]
+
+
+#: The node's parameter table: the core configs' rows (ranges enforced there) + node rows.
+PARAMS: list[Param] = [
+    *params_of(PlannerConfig),
+    *_rows(EstimatorConfig, ('pos_noise', 'orientation_min_confidence')),
+    *_rows(ClosedLoopConfig, ('cruise_fraction', 'adaptive_cruise', 'brake_decel')),
+    *_rows(PaperConfig, ('moment_fraction', 'optimum_speed')),
+    Param('robot_params', '', "robot YAML (glory_sim format); '' = glory_sim's config/robot.yaml"),
+    Param(
+        'status_rate',
+        10.0,
+        'rate of /glory/planner/status',
+        unit='Hz',
+        min=0.0,
+        min_open=True,
+        max=1000.0,
+    ),  # fmt: skip
+    Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.01),
+]
+
+
+def build_config(values: dict) -> PlannerConfig:
+    """The core config from the declared values (each sub-config takes its own rows)."""
+    return PlannerConfig(
+        **config_kwargs(PlannerConfig, values),
+        estimator=EstimatorConfig(**config_kwargs(EstimatorConfig, values)),
+        closed_loop=ClosedLoopConfig(**config_kwargs(ClosedLoopConfig, values)),
+        paper=PaperConfig(**config_kwargs(PaperConfig, values)),
+    )
+
+
+def stamp_seconds(msg) -> float:
+    """Header stamp of a message, s."""
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
 class PlannerNode(Node):
     def __init__(self) -> None:
-        super().__init__('glory_planner')
-        for name, (default, text) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=text))
-        g = self.get_parameter
-        try:
-            robot = self._robot_params(g('robot_params').value)
-            q = [float(v) for v in g('initial_quat').value]
-            if len(q) != 4:
-                q = list(preset_quaternion(g('initial_orientation').value))
-            steps = [int(v) for v in g('initial_steps').value]
-            fr = float(g('friction').value)
-            cfg = PlannerConfig(
-                strategy=g('strategy').value,
-                step_rate=float(g('step_rate').value),
-                frame_id=g('frame_id').value,
-                accept_empty_frame=bool(g('accept_empty_frame').value),
-                arena=tuple(float(v) for v in g('arena').value),
-                pose_timeout=float(g('pose_timeout').value),
-                goal_tolerance=float(g('goal_tolerance').value),
-                reached_speed=float(g('reached_speed').value),
-                friction=fr if fr >= 0 else math.nan,
-                initial_steps=tuple(steps) if len(steps) == 4 else None,
-                initial_quat=tuple(q),
-                estimator=EstimatorConfig(
-                    pos_noise=float(g('pos_noise').value),
-                    orientation_min_confidence=float(g('orientation_min_confidence').value),
-                ),
-                closed_loop=ClosedLoopConfig(
-                    cruise_fraction=float(g('cruise_fraction').value),
-                    adaptive_cruise=bool(g('adaptive_cruise').value),
-                    brake_decel=float(g('brake_decel').value),
-                ),
-                paper=PaperConfig(
-                    moment_fraction=float(g('moment_fraction').value),
-                    optimum_speed=float(g('optimum_speed').value),
-                ),
-            )
-            self.planner = Planner(cfg, robot)
-        except (PlannerConfigError, ParamError, KeyError, ValueError) as exc:
-            self.get_logger().fatal(f'bad planner parameters: {exc}')
-            raise
+        super().__init__(NODE_NAME)
+        values = declare(self, PARAMS)
+        cfg = build_config(values)
+        self.planner = Planner(cfg, self._robot_params(values['robot_params']))
         self.seq = 0
-        self.orientation_confidence = 0.0
-        self.tracker_state = None
-        self.confidence_by_stamp: dict[float, float] = {}
-        self.pending_orientation: tuple[float, tuple] | None = None
         self.poses = 0
         self.goals = 0
+        self.goal_stamp = Time(clock_type=self.get_clock().clock_type).to_msg()
         self.pub_cmd = self.create_publisher(MotorCommand, 'glory/motor_cmd', COMMANDS)
         self.pub_status = self.create_publisher(PlannerStatus, 'glory/planner/status', RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
@@ -140,8 +113,8 @@ class PlannerNode(Node):
         self.create_service(Trigger, '~/stop', self.on_stop)
         rate = cfg.step_rate
         self.create_timer(1.0 / rate, self.on_tick)
-        self.status_every = max(1, int(round(rate / max(float(g('status_rate').value), 1e-3))))
-        self.create_timer(max(float(g('diagnostics_period').value), 0.05), self.on_diagnostics)
+        self.status_every = max(1, int(round(rate / values['status_rate'])))
+        self.create_timer(values['diagnostics_period'], self.on_diagnostics)
         self.get_logger().info(
             f'planner ready: strategy {cfg.strategy}, {rate:g} steps/s, cruise '
             f'{self.planner.closed.cruise_speed:.3f} m/s, arena {list(cfg.arena)}'
@@ -155,16 +128,12 @@ class PlannerNode(Node):
             return load_params(path)
         try:
             return load_params(default_robot_yaml())
-        except ParamError as exc:
+        except RobotParamError as exc:
             self.get_logger().warning(f'{exc}: using the Table 1 defaults of glory_sim')
             return make_params()
 
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
-
-    @staticmethod
-    def stamp_seconds(msg) -> float:
-        return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
     # ------------------------------------------------------------------ callbacks
     def on_goal(self, msg: PoseStamped) -> None:
@@ -173,6 +142,7 @@ class PlannerNode(Node):
         res = self.planner.set_goal(float(p.x), float(p.y), msg.header.frame_id, now)
         if res.accepted:
             self.goals += 1
+            self.goal_stamp = self.get_clock().now().to_msg()
             self.get_logger().info(f'goal accepted: ({p.x:.3f}, {p.y:.3f}) m')
         else:
             self.get_logger().warning(f'goal rejected: {res.reason}')
@@ -187,42 +157,22 @@ class PlannerNode(Node):
             )
             return
         o = msg.pose.orientation
-        quat = (float(o.w), float(o.x), float(o.y), float(o.z))
-        t = self.stamp_seconds(msg)
-        ok = self.planner.on_pose(
-            t, float(msg.pose.position.x), float(msg.pose.position.y), None, 0.0, self.now()
-        )
-        if ok:
+        t = stamp_seconds(msg)
+        pos = msg.pose.position
+        if self.planner.on_pose(t, float(pos.x), float(pos.y), None, 0.0, self.now()):
             self.poses += 1
             if self.poses <= 10:  # early: the tracker needs the prior to resolve the stripes
                 self.publish_prior()
-            # the orientation goes with the TrackerStatus of the same image (same stamp)
-            conf = self.confidence_by_stamp.pop(t, None)
-            if conf is not None:
-                self.planner.on_orientation(t, quat, conf)
-            else:
-                self.pending_orientation = (t, quat)
+            self.planner.on_pose_orientation(t, (float(o.w), float(o.x), float(o.y), float(o.z)))
 
     def on_tracker(self, msg: TrackerStatus) -> None:
-        c = float(msg.orientation_confidence)
-        c = c if math.isfinite(c) else 0.0
-        self.orientation_confidence = c
-        self.tracker_state = int(msg.state)
-        t = self.stamp_seconds(msg)
-        pend = self.pending_orientation
-        if pend is not None and abs(pend[0] - t) < 1e-6:
-            self.pending_orientation = None
-            self.planner.on_orientation(t, pend[1], c)
-        else:
-            self.confidence_by_stamp[t] = c
-            while len(self.confidence_by_stamp) > 10:
-                self.confidence_by_stamp.pop(next(iter(self.confidence_by_stamp)))
+        self.planner.on_tracker_confidence(stamp_seconds(msg), float(msg.orientation_confidence))
 
     def on_weights(self, msg: WeightState) -> None:
         steps = np.asarray(msg.steps, dtype=np.int64)
-        if not self.planner.on_weights(self.stamp_seconds(msg), steps):
+        if not self.planner.on_weights(stamp_seconds(msg), steps):
             self.get_logger().warning(
-                f'glory/weights stamped {self.stamp_seconds(msg):.3f} s with steps '
+                f'glory/weights stamped {stamp_seconds(msg):.3f} s with steps '
                 f'{steps.tolist()} ignored: wrong size, outside the travel, or a stamp far from '
                 'the commands sent (same clock? use_sim_time)',
                 throttle_duration_sec=5.0,
@@ -232,7 +182,7 @@ class PlannerNode(Node):
         self.planner.stop(self.now())
         self.get_logger().info('stop requested: decelerating and holding')
         response.success = True
-        response.message = f'stopping ({PHASE_NAMES[self.planner.phase]})'
+        response.message = f'stopping ({self.planner.phase.name})'
         return response
 
     def on_tick(self) -> None:
@@ -247,36 +197,45 @@ class PlannerNode(Node):
         self.pub_cmd.publish(cmd)
         self.seq += 1
         if self.planner.phase != prev_phase:
-            if self.planner.phase == HOLDING:
+            if self.planner.phase == Phase.HOLDING:
                 self.get_logger().warning(self.planner.text)
             else:
-                self.get_logger().info(
-                    f'phase {PHASE_NAMES[self.planner.phase]}: {self.planner.text}'
-                )
+                self.get_logger().info(f'phase {self.planner.phase.name}: {self.planner.text}')
             self.publish_status(now)
         elif self.seq % self.status_every == 0:
             self.publish_status(now)
 
     def publish_status(self, now: float, rejected_text: str | None = None) -> None:
-        s = self.planner.status(now)
+        """The planner's status; ``rejected_text``: a goal just refused, reported once. While
+        another goal runs the status keeps that goal's phase (only the text tells)."""
+        pl = self.planner
+        s = pl.status(now)
         msg = PlannerStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = self.planner.cfg.frame_id
-        msg.phase = PlannerStatus.REJECTED if rejected_text is not None else s.phase
+        msg.header.frame_id = pl.cfg.frame_id
+        msg.phase = int(s.phase)
         msg.goal.x, msg.goal.y = s.goal
-        msg.goal.z = self.planner.robot.R if math.isfinite(s.goal[0]) else math.nan
+        msg.goal.z = pl.robot.R if math.isfinite(s.goal[0]) else math.nan
         msg.distance_remaining = s.distance_remaining
         msg.speed = s.speed
         msg.cross_track = s.cross_track
         msg.strategy = s.strategy
-        msg.text = f'goal rejected: {rejected_text}' if rejected_text is not None else s.text
+        msg.text = s.text
+        if rejected_text is not None:
+            if pl.running:
+                msg.text = f'goal rejected: {rejected_text} (the running goal continues)'
+            else:
+                msg.phase = int(Phase.REJECTED)
+                msg.text = f'goal rejected: {rejected_text}'
+        if pl.goal is not None:
+            msg.goal_stamp = self.goal_stamp
         self.pub_status.publish(msg)
 
     def publish_prior(self) -> None:
         """The planner's orientation estimate: resolves the stripes' symmetry in the tracker."""
         if not self.planner.est.initialised:
             return
-        w, x, y, z = rot_to_quat(self.planner.est.R)
+        w, x, y, z = matrix_to_quat_wxyz(self.planner.est.R)
         msg = QuaternionStamped()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.planner.cfg.frame_id
@@ -286,59 +245,39 @@ class PlannerNode(Node):
     def on_diagnostics(self) -> None:
         self.publish_prior()
         pl = self.planner
-        st = DiagnosticStatus()
-        st.name = 'glory_planner'
-        st.hardware_id = 'glory'
-        if pl.phase == HOLDING and pl.text.startswith(('pose', 'no pose')):
-            st.level = DiagnosticStatus.WARN
-        elif pl.phase == HOLDING or pl.phase == 6:
-            st.level = DiagnosticStatus.WARN
-        else:
-            st.level = DiagnosticStatus.OK
-        st.message = f'{PHASE_NAMES[pl.phase]}: {pl.text}'
+        level = DiagLevel.WARN if pl.phase in (Phase.HOLDING, Phase.REJECTED) else DiagLevel.OK
         est = pl.est
         values = {
             'strategy': pl.cfg.strategy,
-            'commands_sent': str(self.seq),
-            'goals_accepted': str(self.goals),
-            'goals_rejected': str(pl.n_rejected_goals),
-            'poses_used': str(est.accepted),
-            'poses_rejected': str(est.rejected),
-            'orientation_fixes_used': str(est.orientation_used),
-            'orientation_fixes_gated': str(est.orientation_rejected),
-            'weights_steps': str(pl.steps.tolist()),
-            'weights_messages_used': str(pl.weights_used),
-            'weights_messages_ignored': str(pl.weights_ignored),
-            'com_bias_estimate_m': str(np.round(est.bias, 5).tolist()),
+            'commands_sent': self.seq,
+            'goals_accepted': self.goals,
+            'goals_rejected': pl.n_rejected_goals,
+            'poses_used': est.accepted,
+            'poses_rejected': est.rejected,
+            'orientation_fixes_used': est.orientation_used,
+            'orientation_fixes_gated': est.orientation_rejected,
+            'weights_steps': pl.steps.tolist(),
+            'weights_messages_used': pl.weights_used,
+            'weights_messages_ignored': pl.weights_ignored,
+            'com_bias_estimate_m': np.round(est.bias, 5).tolist(),
             'friction_estimate': f'{est.friction:.3f}',
-            'floor_disturbance_estimate': str(np.round(est.disturbance, 4).tolist()),
+            'floor_disturbance_estimate': np.round(est.disturbance, 4).tolist(),
             'cruise_speed': f'{pl.closed.cruise_speed:.3f}',
         }
-        st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [st]
+        arr.status = [
+            diag_status(NODE_NAME, 'glory', level, f'{pl.phase.name}: {pl.text}', values)
+        ]
         self.pub_diag.publish(arr)
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = PlannerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (PlannerConfigError, ParamError, KeyError, ValueError):
-        code = 2  # already logged as fatal with the parameter and value
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+def main(args=None) -> int:
+    """Entry point: the planner node until SIGINT; exit 2 on a bad parameter."""
+    return run_node(
+        PlannerNode, DESCRIPTION, PARAMS, args, errors=(PlannerConfigError, RobotParamError)
+    )
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

@@ -9,7 +9,8 @@ import math
 from glory_planner.closed_loop import ClosedLoopConfig
 from glory_planner.estimator import EstimatorConfig
 from glory_planner.mission import MissionSpec, disturbed_spec, run_mission
-from glory_planner.planner import HOLDING, REACHED, PlannerConfig
+from glory_planner.outcomes import Phase
+from glory_planner.planner import PlannerConfig
 from glory_planner.robot import RobotConstants
 import numpy as np
 import pytest
@@ -25,7 +26,7 @@ def test_paper_mission_6_2_closed_loop(level):
     assert r.final_error <= 0.01, r.final_error
     assert r.max_cross_track <= 0.03, r.max_cross_track
     assert r.time_to_2cm <= 16.0, r.time_to_2cm
-    assert r.phase[-1] == REACHED
+    assert r.phase[-1] == Phase.REACHED
 
 
 @pytest.mark.parametrize('seed', [0, 1, 5, 17])  # 17: missed steps near a travel end
@@ -55,20 +56,21 @@ def test_orientation_from_position_increments_survives_a_com_bias(heading_error_
 
 def test_sustainable_top_speed_matches_the_simulator():
     """The derived top speed (docs/planner.md) is what the simulated weights sustain:
-    asked for it the ball holds it; asked for 10% more, the speed collapses."""
+    asked for it the ball holds it; asked for 10% more, the speed collapses. (cruise_fraction
+    is at most 1: the 10 % more comes from telling the planner a friction 1.21 x lower.)"""
     rb = RobotConstants.from_params()
     v_derived = rb.sustainable_speed(100.0, 0.8)
     plateau = {}
     for frac in (1.0, 1.1):
         cfg = PlannerConfig(
             closed_loop=ClosedLoopConfig(
-                cruise_fraction=frac, cruise_speed_max=1.0, adaptive_cruise=False
+                cruise_fraction=1.0, cruise_speed_max=1.0, adaptive_cruise=False
             ),
             estimator=EstimatorConfig(pos_noise=1e-4),
         )
         spec = MissionSpec(start=(-0.3, -0.3), goal=(1.9, 2.7), duration=13.0,
                            stop_when_settled=0, pos_noise=1e-4, latency_frames=0,
-                           camera_rate=100.0)  # fmt: skip
+                           camera_rate=100.0, friction_factor=frac**-2)  # fmt: skip
         r = run_mission(spec, cfg)
         v = np.hypot(*np.diff(r.true_xy, axis=0).T) * 100.0
         t = r.t[1:]
@@ -100,7 +102,7 @@ def test_new_goal_mid_mission_preempts():
     r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((6.0, 'goal', -0.2, 0.3),),
                                 duration=40.0))  # fmt: skip
     assert math.hypot(r.true_xy[-1, 0] + 0.2, r.true_xy[-1, 1] - 0.3) <= 0.01
-    assert r.phase[-1] == REACHED and r.refused == 0
+    assert r.phase[-1] == Phase.REACHED and r.refused == 0
 
 
 def test_stop_mid_mission_brakes_and_holds():
@@ -112,13 +114,13 @@ def test_stop_mid_mission_brakes_and_holds():
     assert v[i - 10] > 0.15  # it was cruising
     assert np.hypot(*(r.true_xy[-1] - r.true_xy[i])) < 0.4  # about v^2 / (2 a_brake)
     assert v[-100:].max() < 0.01  # and holds
-    assert r.phase[-1] == HOLDING
+    assert r.phase[-1] == Phase.HOLDING
 
 
 def test_camera_blackout_holds_then_resumes():
     r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((5.0, 'blackout', 1.5),),
                                 duration=35.0))  # fmt: skip
-    assert HOLDING in set(r.phase.tolist())
+    assert Phase.HOLDING in set(r.phase.tolist())
     assert r.final_error <= 0.01 and r.max_cross_track <= 0.03
 
 

@@ -124,6 +124,21 @@ def test_lockstep_commands_goal_rejection_hold_and_stop(start_node, ros_node):
     d.tick(60)
     moving = d.cmds.messages[n0:]
     assert any(np.any(m.direction) for m in moving)
+    # the goal's acceptance stamp (node clock = sim time) is in every status from now on
+    acc = [s for s in d.status.messages if 'accepted' in s.text][0]
+    t_acc = acc.goal_stamp.sec + acc.goal_stamp.nanosec * 1e-9
+    assert 0.0 < t_acc <= d.k * 0.01
+    # a bad goal while this one runs: reported once, the running goal keeps its phase
+    d.status.clear()
+    d.send_goal(9.0, 1.0)
+    wait_for(lambda: any('rejected' in s.text for s in d.status.messages), 10)
+    d.tick(30)
+    rej = [s for s in d.status.messages if 'rejected' in s.text]
+    assert len(rej) == 1 and rej[0].phase != PlannerStatus.REJECTED, rej
+    assert 'running goal continues' in rej[0].text
+    after = d.status.messages[d.status.messages.index(rej[0]) + 1 :]
+    assert after and all(s.phase != PlannerStatus.REJECTED for s in after)
+    assert all(s.goal_stamp == acc.goal_stamp for s in after)
     prev = np.zeros(4, int)
     for m in d.cmds.messages:
         assert not np.any(prev * np.asarray(m.direction) < 0)  # never a reversal
@@ -163,7 +178,13 @@ def test_help_and_bad_parameters(start_node):
 
     out = subprocess.run([sys.executable, str(NODE), '--help'], capture_output=True, text=True)
     assert out.returncode == 0 and 'strategy' in out.stdout
-    proc = start_node(NODE, params={'strategy': 'warp'})
-    wait_for(lambda: not proc.alive(), 20)
-    assert proc.popen.returncode != 0
-    assert "strategy 'warp'" in proc.log()
+    for name, value in [('strategy', 'warp'), ('brake_decel', -1.0), ('cruise_fraction', -3.0),
+                        ('status_rate', -1.0), ('diagnostics_period', 0.0)]:  # fmt: skip
+        proc = start_node(NODE, params={name: value})
+        wait_for(lambda p=proc: not p.alive(), 30)
+        assert proc.popen.returncode == 2, proc.log()
+        lines = [ln for ln in proc.log().splitlines() if f"'{name}'" in ln]
+        assert len(lines) == 1 and 'Traceback' not in proc.log(), proc.log()
+    # an integer where a float is declared is accepted
+    proc = start_node(NODE, params={'brake_decel': 1, 'step_rate': 50})
+    proc.wait_log('planner ready', 30)

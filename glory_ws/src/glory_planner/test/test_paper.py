@@ -2,9 +2,10 @@
 
 import math
 
-from glory_planner.estimator import quat_to_rot
+from glory_common.rotations import quat_wxyz_to_matrix
 from glory_planner.mission import MissionSpec, run_mission
 from glory_planner.motor import MOTOR_MOVEMENT
+from glory_planner.outcomes import ProfilePhase
 from glory_planner.paper import (
     OmegaProfile,
     ratios,
@@ -26,7 +27,7 @@ def test_omega_profile_area_is_distance_over_radius(theta):
     # phases of Fig. 5 in order
     names = [prof.phase(t) for t in np.linspace(0, prof.duration + 0.1, 300)]
     order = [n for i, n in enumerate(names) if i == 0 or n != names[i - 1]]
-    assert order[0] == 'accelerate' and order[-1] == 'done'
+    assert order[0] is ProfilePhase.ACCELERATE and order[-1] is ProfilePhase.DONE
 
 
 def test_triangular_profile_when_too_short_for_the_cruise():
@@ -46,7 +47,7 @@ def test_stop_at_decelerates_from_the_current_speed():
 
 def test_weight_position_follows_eqs_12_to_14():
     rb = RobotConstants.from_params()
-    R = quat_to_rot(preset_quaternion('paper_6_1'))
+    R = quat_wxyz_to_matrix(preset_quaternion('paper_6_1'))
     pos = np.array([0.10, 0.15, 0.12, 0.20])
     wp = weight_positions_world(MOTOR_MOVEMENT, pos, R, rb.spokes, rb.step)
     assert wp.shape == (81, 4, 2)
@@ -65,7 +66,7 @@ def test_selection_points_the_com_at_the_target_in_every_quadrant(target):
     """Eq. (11) with the sign slip corrected: the weights' horizontal first moment turns
     toward (x, y), not (x, -y)."""
     rb = RobotConstants.from_params()
-    R = quat_to_rot(preset_quaternion('paper_6_1'))
+    R = quat_wxyz_to_matrix(preset_quaternion('paper_6_1'))
     t = np.array(target)
     steps = np.full(4, 434)
     for _ in range(300):

@@ -3,16 +3,10 @@ property that every command obeys the no-reversal rule and the travel limits."""
 
 import math
 
+from glory_common.params import ParamError
 from glory_planner.motor import is_valid_command
-from glory_planner.planner import (
-    ACCELERATING,
-    HOLDING,
-    IDLE,
-    REJECTED,
-    Planner,
-    PlannerConfig,
-    PlannerConfigError,
-)
+from glory_planner.outcomes import Phase
+from glory_planner.planner import Planner, PlannerConfig, PlannerConfigError
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
@@ -53,7 +47,7 @@ def test_bad_goals_are_rejected_and_the_robot_keeps_holding(x, y, frame, words):
         pl = ready(strategy)
         res = pl.set_goal(x, y, frame, 0.0)
         assert not res.accepted and words in res.reason
-        assert pl.phase == REJECTED
+        assert pl.phase == Phase.REJECTED
         assert words in pl.status(0.0).text
         cmds = run(pl, 0.0, 50)
         assert not cmds.any()
@@ -66,7 +60,7 @@ def test_bad_goal_during_a_mission_does_not_disturb_it():
     run(pl, 0.0, 100)
     assert not pl.set_goal(math.nan, 0.0, 'map', 1.0).accepted
     assert pl.goal.tolist() == [1.0, 1.0]
-    assert pl.phase != REJECTED
+    assert pl.phase != Phase.REJECTED
 
 
 def test_empty_frame_is_map_by_default_and_can_be_refused():
@@ -80,14 +74,14 @@ def test_silent_pose_stream_holds_and_resumes():
     assert pl.set_goal(1.6, 2.4, 'map', 0.0).accepted
     cmds = run(pl, 0.0, 100)
     assert cmds.any()
-    # poses stop: after pose_timeout (0.5 s) every command is all-zero, phase HOLDING
+    # poses stop: after pose_timeout (0.5 s) every command is all-zero, phase Phase.HOLDING
     cmds = run(pl, 1.0, 120, pose=False)
     late = cmds[60:]
     assert not late.any()
-    assert pl.phase == HOLDING and 'silent' in pl.status(2.2).text
+    assert pl.phase == Phase.HOLDING and 'silent' in pl.status(2.2).text
     # poses return: moving again
     cmds = run(pl, 2.2, 100)
-    assert pl.phase != HOLDING
+    assert pl.phase != Phase.HOLDING
     assert cmds.any()
 
 
@@ -95,7 +89,7 @@ def test_no_pose_yet_holds():
     pl = Planner(PlannerConfig())
     assert pl.set_goal(1.0, 1.0, 'map', 0.0).accepted
     assert not np.array([pl.step(k * 0.01) for k in range(20)]).any()
-    assert pl.phase == HOLDING
+    assert pl.phase == Phase.HOLDING
 
 
 def test_goal_before_the_first_pose_starts_the_line_there():
@@ -130,22 +124,22 @@ def test_new_goal_preempts():
     run(pl, 0.0, 200)
     pl.set_goal(-0.2, 0.5, 'map', 2.0)
     assert pl.goal.tolist() == [-0.2, 0.5]
-    assert pl.phase == ACCELERATING
+    assert pl.phase == Phase.ACCELERATING
     assert np.allclose(pl.start, pl.est.position)
 
 
 def test_stop_when_idle_holds():
     pl = ready()
     pl.stop(0.0)
-    assert pl.phase == HOLDING
+    assert pl.phase == Phase.HOLDING
     assert not run(pl, 0.0, 30).any()
-    assert pl.phase in (HOLDING, IDLE)
+    assert pl.phase in (Phase.HOLDING, Phase.IDLE)
 
 
 def test_bad_config_is_named():
-    with pytest.raises(PlannerConfigError, match='strategy'):
+    with pytest.raises(ParamError, match='strategy'):
         Planner(PlannerConfig(strategy='fast'))
-    with pytest.raises(PlannerConfigError, match='arena'):
+    with pytest.raises(ParamError, match='arena'):
         Planner(PlannerConfig(arena=(1.0, 0.0, 0.0, 1.0)))
     with pytest.raises(PlannerConfigError, match='initial_steps'):
         Planner(PlannerConfig(initial_steps=(0, 400, 400, 400)))

@@ -1,0 +1,68 @@
+"""The node's parameter table agrees with config/planner.yaml and the core configs, and the
+core configs enforce the ranges (issue 13 §3: values that broke a mission are refused)."""
+
+from pathlib import Path
+
+from glory_common.params import ParamError, dataclass_disagreements, table_disagreements
+from glory_msgs.action import FollowPath, FollowWaypoints, NavigateToPose
+from glory_msgs.msg import PlannerStatus
+from glory_planner.closed_loop import ClosedLoopConfig
+from glory_planner.estimator import EstimatorConfig
+from glory_planner.outcomes import GoalError, Phase
+from glory_planner.paper import PaperConfig
+from glory_planner.planner import PlannerConfig
+from glory_planner.planner_node import NODE_NAME, PARAMS
+import pytest
+
+YAML = Path(__file__).resolve().parents[1] / 'config' / 'planner.yaml'
+
+
+def test_table_agrees_with_the_params_file():
+    assert table_disagreements(PARAMS, YAML, NODE_NAME) == []
+
+
+@pytest.mark.parametrize('cls', [PlannerConfig, EstimatorConfig, ClosedLoopConfig, PaperConfig])
+def test_table_agrees_with_the_core_configs(cls):
+    assert dataclass_disagreements(PARAMS, cls) == []
+
+
+def test_phase_enum_equals_the_message_constants():
+    for ph in Phase:
+        assert getattr(PlannerStatus, ph.name) == ph.value
+    assert _constants(PlannerStatus) == {ph.name: ph.value for ph in Phase}
+
+
+def _constants(cls) -> dict[str, int]:
+    return {n: getattr(cls, n) for n in dir(cls) if n.isupper() and n != 'SLOT_TYPES'}
+
+
+@pytest.mark.parametrize('action', [NavigateToPose, FollowWaypoints, FollowPath])
+def test_goal_error_enum_equals_the_action_result_constants(action):
+    assert _constants(action.Result) == {e.name: e.value for e in GoalError}
+
+
+@pytest.mark.parametrize(
+    'cls, name, value',
+    [
+        (ClosedLoopConfig, 'brake_decel', -1.0),  # sqrt of a negative at the first goal
+        (ClosedLoopConfig, 'brake_decel', 0.0),
+        (ClosedLoopConfig, 'cruise_fraction', -3.0),  # never braked, ran above the cap
+        (ClosedLoopConfig, 'cruise_fraction', 1.5),
+        (PlannerConfig, 'step_rate', 0.0),
+        (PlannerConfig, 'pose_timeout', -0.1),
+        (PlannerConfig, 'goal_tolerance', 0.0),
+        (PlannerConfig, 'strategy', 'warp'),
+        (PlannerConfig, 'initial_steps', (1, 2)),
+        (EstimatorConfig, 'pos_noise', 0.0),
+        (EstimatorConfig, 'orientation_min_confidence', 2.0),
+        (PaperConfig, 'moment_fraction', 0.0),
+        (PaperConfig, 'optimum_speed', float('nan')),
+    ],
+)
+def test_core_configs_refuse_out_of_range_values(cls, name, value):
+    with pytest.raises(ParamError, match=name):
+        cls(**{name: value})
+
+
+def test_an_integer_for_a_float_is_accepted():
+    assert ClosedLoopConfig(brake_decel=1).brake_decel == 1.0
