@@ -6,7 +6,10 @@ glory_planner:
     step_rate: 100.0                     # stepper step rate: one MotorCommand per step period [ste
     frame_id: map                        # the only frame goals and poses may be given in
     accept_empty_frame: true             # take a /goal_pose with an empty frame_id as being in 'ma
-    arena: [-0.4, 2.0, -0.4, 2.8]        # goal area [x_min, x_max, y_min, y_max] (map) [m]
+    arena: []                            # ball-centre area: [x_min, x_max, y_min, y_max] or a conv
+    arena_margin: 0.05                   # margin inside the camera-derived arena [m]
+    camera_calibration: ''               # camera YAML for the default arena; '' = glory_vision's c
+    moving_goal_window: 0.5              # /goal_pose messages closer than this in time form a movi
     pose_timeout: 0.5                    # without /glory/pose for this long: holding (all motors 0
     travel_margin: 20                    # steps kept free at each end of the weights' travel
     goal_tolerance: 0.01                 # REACHED inside this distance of the goal [m]
@@ -22,6 +25,10 @@ glory_planner:
     brake_decel: 0.07                    # closed loop: planned deceleration [m/s^2]
     moment_fraction: 0.3                 # paper: fraction of the maximum moment used to accelerate
     optimum_speed: 0.15                  # paper: cruise speed ("optimum velocity") [m/s]
+    corner_deviation: 0.05               # path: largest distance of a rounded corner from the path
+    lateral_accel_max: 0.05              # path: bound of the centripetal acceleration [m/s^2]
+    max_waypoints: 1000                  # waypoints accepted in one goal
+    max_path_points: 20000               # poses accepted in one path
     robot_params: ''                     # robot YAML (glory_sim format); '' = glory_sim's config/r
     status_rate: 10.0                    # rate of /glory/planner/status [Hz]
     diagnostics_period: 1.0              # period of /diagnostics [s]

@@ -1,11 +1,12 @@
 """The arena: the convex floor polygon the ball's centre must stay in (map frame, m; no ROS).
 
 Default (`camera_arena`): the part of the floor the calibrated camera sees, minus the ball's
-radius and a margin. The ball lies inside the vertical cylinder of radius R around its centre,
-between z = 0 and z = 2R; for a camera above the ball looking down, the image footprint on a
-horizontal plane shrinks with height, so a centre that is R inside the footprint at z = 2R has
-its whole ball in the image. The footprint is the image border back-projected through the
-camera model (lens distortion included), its convex hull shrunk by R + margin.
+radius and a margin: the image border back-projected through the camera model (lens
+distortion included) onto the floor z = 0, its convex hull shrunk by R + margin, so the
+ball's footprint stays on the floor the camera sees. Near that edge the top of the ball can
+leave the image (parallax: with the shipped calibration the whole silhouette is in the image
+only inside the footprint at z = 2R shrunk by R, x [-0.27, 1.87], y [-0.34, 2.74] m; the
+tracker then sees a cut outline); set `arena` to restrict the floor further.
 
 Everything here is convex: inside = on the inner side of every edge, and the clearance of a
 point (its distance to the nearest edge line, negative outside) is one min over the edges.
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+import functools
 
 import numpy as np
 
@@ -145,7 +147,7 @@ def camera_arena(camera, radius_m: float, margin_m: float, samples: int = 16) ->
     """The floor the camera sees minus the ball radius and ``margin_m`` (module docstring).
 
     camera: glory_vision.camera.CameraModel. The border of the image is sampled ``samples``
-    times per side and back-projected to the plane z = 2 R.
+    times per side and back-projected to the floor (z = 0).
     """
     W, H = camera.width, camera.height
     s = np.linspace(0.0, 1.0, samples, endpoint=False)
@@ -160,7 +162,7 @@ def camera_arena(camera, radius_m: float, margin_m: float, samples: int = 16) ->
         )
         - 0.5
     )
-    pts = camera.pixels_to_plane(border, 2.0 * radius_m)[:, :2]
+    pts = camera.pixels_to_plane(border, 0.0)[:, :2]
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     if len(pts) < 3:
         raise ArenaError('the camera does not see the floor (no image border ray hits it)')
@@ -169,8 +171,10 @@ def camera_arena(camera, radius_m: float, margin_m: float, samples: int = 16) ->
     return Arena(convex_hull(pts)).shrunk(radius_m + margin_m)
 
 
+@functools.lru_cache(maxsize=8)
 def default_arena(radius_m: float, margin_m: float, camera_path: str = '') -> Arena:
-    """`camera_arena` of the calibration file (glory_vision's config/camera.yaml if '')."""
+    """`camera_arena` of the calibration file (glory_vision's config/camera.yaml if '');
+    cached per file (the file is read once per process)."""
     from glory_vision.camera import load_camera
 
     return camera_arena(load_camera(camera_path or None), radius_m, margin_m)

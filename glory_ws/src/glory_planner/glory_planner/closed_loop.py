@@ -1,10 +1,15 @@
 """The closed-loop strategy: re-planned from the tracked state at every step.
 
-Outer loop (world frame): along the straight start-goal line a desired speed
-v_along = min(v_cruise, sqrt(2 a_brake s), k_stop s) (s = remaining distance along the
-line), plus a cross-track velocity -k_ct e_ct that pulls the ball back onto the line; the
-velocity error sets a desired acceleration, and the planar rolling model turns it into the
-desired horizontal offset of the centre of mass (Eqs. (8)-(10) in the moving frame):
+Outer loop (world frame): along the active route (the straight start-goal line, or a
+smoothed path, `path.Route`) a desired speed v_along = min(v_cruise, v_max, v_curve(s + v
+tau), sqrt(2 a_brake s), k_stop s) (s = remaining distance to the next stop, v_curve the
+curvature limit looked ahead by tau), plus a cross-track velocity -k_ct e_ct that pulls the
+ball back onto the route and, on a curve, the centripetal feed-forward v^2 kappa. A moving
+goal adds its estimated velocity and pursues its predicted position. The arena guard then
+limits the speed toward every edge to what can still brake before it (and pushes a ball that
+is outside back in). The velocity error sets a desired acceleration, and the planar rolling
+model turns it into the desired horizontal offset of the centre of mass (Eqs. (8)-(10) in the
+moving frame):
 
     M g R h = I_P (a - d) + c v          (moment about the contact point)
 
@@ -26,9 +31,13 @@ from glory_common.params import setting, validate_fields
 from glory_common.rotations import rolling_rotation
 import numpy as np
 
+from .arena import Arena
 from .estimator import Estimator
 from .motor import MOTOR_MOVEMENT, movement_float
+from .outcomes import ProfilePhase
+from .path import Route
 from .robot import RobotConstants
+from .strategy import Decision, StepContext
 
 _MM = movement_float()
 _MM_MEAN = _MM.mean(axis=1)
@@ -87,6 +96,12 @@ class ClosedLoopConfig:
     weight_null: float = setting(
         2e-3, 'cost weight of the mean weight position off the middle', min=0.0
     )
+    edge_brake_decel: float = setting(
+        0.05, 'deceleration planned toward an arena edge', unit='m/s^2', min=0.0, min_open=True
+    )
+    lookahead_time: float = setting(
+        0.25, 'the route direction and curvature are taken this far ahead', unit='s', min=0.0
+    )
     weight_motion: float = setting(
         1e-12, 'cost per moving motor (prefer holding on a tie)', unit='m^2', min=0.0
     )
@@ -121,29 +136,96 @@ class ClosedLoopStrategy:
         v_sus = self.robot.sustainable_speed(step_rate, friction)
         self.cruise_speed = min(self.cfg.cruise_fraction * v_sus, self.cfg.cruise_speed_max)
 
-    def desired_velocity(
-        self, p: np.ndarray, start: np.ndarray, goal: np.ndarray, braking: bool = False
-    ) -> tuple[np.ndarray, float, float]:
-        """Desired world velocity (m/s), remaining along-line distance (m), cross-track (m)."""
-        cfg = self.cfg
-        line = goal - start
-        L = math.hypot(line[0], line[1])
-        if L < 1e-9:
-            u = goal - p
-            n_u = math.hypot(u[0], u[1])
-            u = u / n_u if n_u > 1e-9 else np.array([1.0, 0.0])
+    def cruise_speed_cap(self) -> float:
+        """The fastest a goal may ask for, m/s: the cruise (a fraction of the sustainable
+        top speed for the estimated friction, capped)."""
+        return self.cruise_speed
+
+    # ------------------------------------------------------------------ strategy interface
+    name = 'closed_loop'
+
+    def begin(self, now: float, route: Route, est: Estimator, steps: np.ndarray) -> None:
+        """Nothing to plan ahead: the loop re-plans from the estimate at every step."""
+
+    def brake(self, now: float) -> None:
+        """The planner replaces the route by the braking point ahead (Planner.stop)."""
+
+    def after_step(self, direction: np.ndarray) -> None:
+        pass
+
+    def decide_step(self, ctx: StepContext) -> Decision:
+        """Strategy interface: the status for this step (module docstring)."""
+        est = ctx.est
+        if self.cfg.adaptive_cruise:
+            c = min(max(est.friction, 0.5 * self.friction_nominal), 2.0 * self.friction_nominal)
+            self.set_cruise_for_friction(self.step_rate, c)
+        v_des, a_ff = self.route_velocity(ctx)
+        v_des = self.arena_guard(ctx.arena, est.position, v_des)
+        idx = self.decide(est, v_des, ctx.steps, ctx.allowed, a_ff)
+        speed = math.hypot(*est.velocity)
+        vd = math.hypot(*v_des)
+        cruise = min(self.cruise_speed, ctx.speed_limit)
+        if ctx.stopping or vd < speed - 0.01 or vd < 0.95 * cruise:
+            motion = (
+                ProfilePhase.DECELERATE if speed > vd or ctx.stopping else ProfilePhase.ACCELERATE
+            )
         else:
-            u = line / L
-        n = np.array([-u[1], u[0]])
-        s = float(u @ (goal - p))
-        e_ct = float(n @ (p - goal))
+            motion = ProfilePhase.CRUISE if speed >= 0.9 * cruise else ProfilePhase.ACCELERATE
+        return Decision(idx, motion, vd)
+
+    def route_velocity(self, ctx: StepContext) -> tuple[np.ndarray, np.ndarray]:
+        """Desired world velocity (m/s) and acceleration feed-forward (m/s^2) on the route,
+        or toward a moving goal's predicted position."""
+        cfg = self.cfg
+        est = ctx.est
+        p = est.position
+        cruise = min(self.cruise_speed, ctx.speed_limit)
+        if ctx.target_point is not None:
+            d = ctx.target_point - p
+            dist = math.hypot(d[0], d[1])
+            mag = min(cruise, math.sqrt(2.0 * cfg.brake_decel * dist), self.k_stop * dist)
+            v = ctx.target_velocity + (mag / dist * d if dist > 1e-9 else 0.0)
+            nv = math.hypot(v[0], v[1])
+            if nv > cfg.cruise_speed_max:
+                v = v * (cfg.cruise_speed_max / nv)
+            return v, np.zeros(2)
+        pr = ctx.progress
+        route = pr.route
+        i = pr.index
+        t = route.tangent[i]
+        n = np.array([-t[1], t[0]])
+        s_rem = pr.next_stop() - pr.s_free
+        speed = math.hypot(*est.velocity)
+        j = route.index_at(pr.s + speed * cfg.lookahead_time)
+        t_la = route.tangent[j]
         mag = min(
-            self.cruise_speed,
-            math.sqrt(2.0 * cfg.brake_decel * abs(s)),
-            self.k_stop * abs(s),
+            cruise,
+            float(route.v_curve[j]),
+            math.sqrt(2.0 * cfg.brake_decel * abs(s_rem)),
+            self.k_stop * abs(s_rem),
         )
+        e_ct = pr.cross_track
         v_ct = -max(-cfg.cross_speed_max, min(cfg.cross_speed_max, self.k_cross * e_ct))
-        return math.copysign(mag, s) * u + v_ct * n, s, e_ct
+        v_des = math.copysign(mag, s_rem) * t_la + v_ct * n
+        k = float(route.kappa[j])
+        a_ff = (mag * mag * k) * np.array([-t_la[1], t_la[0]]) if k != 0.0 else np.zeros(2)
+        return v_des, a_ff
+
+    def arena_guard(self, arena: Arena, p: np.ndarray, v_des: np.ndarray) -> np.ndarray:
+        """v_des with its component toward each edge limited to what still brakes before it
+        (min(sqrt(2 a_e c), k_stop c), c the clearance); outside an edge, at least k_stop c
+        back in."""
+        a = self.cfg.edge_brake_decel
+        v = np.array(v_des, dtype=float)
+        for c, n in zip(arena.edge_clearances(p), arena.normals, strict=True):
+            if c >= 0.0:
+                floor = -min(math.sqrt(2.0 * a * c), self.k_stop * c)
+            else:
+                floor = self.k_stop * -c
+            vn = float(n @ v)
+            if vn < floor:
+                v += (floor - vn) * n
+        return v
 
     def decide(
         self,
@@ -151,12 +233,16 @@ class ClosedLoopStrategy:
         v_des: np.ndarray,
         steps: np.ndarray,
         allowed: np.ndarray,
+        a_ff: np.ndarray | None = None,
     ) -> int:
-        """Index into MOTOR_MOVEMENT of the status to command now."""
+        """Index into MOTOR_MOVEMENT of the status to command now (desired velocity v_des
+        m/s, acceleration feed-forward a_ff m/s^2)."""
         cfg = self.cfg
         rb = self.robot
         v = est.velocity
         a_cmd = self.k_velocity * (v_des - v)
+        if a_ff is not None:
+            a_cmd = a_cmd + a_ff
         na = math.hypot(a_cmd[0], a_cmd[1])
         if na > cfg.accel_max:
             a_cmd *= cfg.accel_max / na

@@ -25,6 +25,7 @@ from glory_sim.model import (
 )
 import numpy as np
 
+from .goals import GoalRequest
 from .motor import is_valid_command
 from .planner import Planner, PlannerConfig
 
@@ -54,6 +55,12 @@ class MissionSpec:
     strategy: str = 'closed_loop'
     seed: int = 0
     stop_when_settled: float = 3.0  # s after entering 1 cm and slow, stop early (0: never)
+    # the goal as a request (waypoints, a path) instead of ``goal``; sent at the first pose
+    request: GoalRequest | None = None
+    # a moving goal: ('circle', cx, cy, radius m, speed m/s) sent as /goal_pose at
+    # target_rate Hz from the first pose on
+    target: tuple | None = None
+    target_rate: float = 10.0
     # scripted events (t s, action, *args): ('goal', x, y) preempts, ('stop',) calls stop,
     # ('blackout', seconds) drops every camera fix for that long
     events: tuple = ()
@@ -152,6 +159,10 @@ def run_mission(
     ori_err_max = 0.0  # rad, largest angle between estimated and true orientation
     settled_since = None
     goal_sent = False
+    routes: list[np.ndarray] = []  # the planner's route when the goal was sent
+    targets: list[np.ndarray] = []  # a moving goal's true position per step
+    t_target0 = next_target = 0.0
+    t_goal = math.nan
     top_speed = 0.0
     vision = _Vision(model) if spec.tracker == 'render' else None
     events = sorted(spec.events, key=lambda e: e[0])
@@ -199,9 +210,26 @@ def run_mission(
                 conf = 0.9 if q is not None else 0.0
             planner.on_pose(stamp, zx, zy, q, conf, t)
         if not goal_sent and planner.pose_ever:
-            res = planner.set_goal(goal[0], goal[1], 'map', t)
+            if spec.request is not None:
+                res = planner.start_goal(spec.request, t)
+                goal = np.asarray(spec.request.points[-1], dtype=float)
+            elif spec.target is not None:
+                goal = _target(spec.target, 0.0)
+                res = planner.set_goal(goal[0], goal[1], 'map', t)
+                t_target0, next_target = t, t + 1.0 / spec.target_rate
+            else:
+                res = planner.set_goal(goal[0], goal[1], 'map', t)
             assert res.accepted, res.reason
             goal_sent = True
+            routes.append(planner.route.xy.copy())
+        elif spec.target is not None and goal_sent and t >= next_target - 1e-9:
+            goal = _target(spec.target, t - t_target0)
+            planner.set_goal(goal[0], goal[1], 'map', t)
+            next_target += 1.0 / spec.target_rate
+        if spec.target is not None and goal_sent:
+            targets.append(_target(spec.target, t + dt - t_target0))
+        if goal_sent and math.isnan(t_goal):
+            t_goal = t
         prev = planner.previous.copy()
         steps_before = planner.steps.copy()
         cmd = planner.step(t)
@@ -265,8 +293,36 @@ def run_mission(
             'orientation_rejected': planner.est.orientation_rejected,
             'frames_lost': vision.lost if vision is not None else 0,
             'first_refusal': refusals[0] if refusals else '',
+            'route': routes[0] if routes else None,
+            't_goal': t_goal,
+            'targets': np.asarray(targets),
+            'reached_time': planner.reached_time,
+            'planner': planner,
         },
     )
+
+
+def _target(spec: tuple, t: float) -> np.ndarray:
+    """Position (m) of a scripted moving goal at t s after its start."""
+    kind, cx, cy, r, v = spec
+    if kind != 'circle':
+        raise ValueError(f'unknown moving target {spec!r}')
+    a = v * t / r
+    return np.array([cx + r * math.cos(a), cy + r * math.sin(a)])
+
+
+def route_deviation(xy: np.ndarray, route: np.ndarray) -> np.ndarray:
+    """Distance (m) of each point of xy (N, 2) to the polyline ``route`` (M, 2)."""
+    a, b = route[:-1], route[1:]
+    ab = b - a
+    L2 = np.maximum(np.einsum('ij,ij->i', ab, ab), 1e-18)
+    out = np.empty(len(xy))
+    for k in range(0, len(xy), 256):
+        p = xy[k : k + 256, None, :]
+        f = np.clip(np.einsum('nmj,mj->nm', p - a[None], ab) / L2[None], 0.0, 1.0)
+        d = p - (a[None] + f[..., None] * ab[None])
+        out[k : k + 256] = np.sqrt(np.min(np.einsum('nmj,nmj->nm', d, d), axis=1))
+    return out
 
 
 class _Vision:

@@ -39,9 +39,12 @@ from glory_sim.model import Model, RobotParams, make_params
 from glory_sim.model.sim import LEVELS
 import numpy as np
 
+from .estimator import Estimator
 from .motor import MOTOR_MOVEMENT, motor_movement_for, status_index
 from .outcomes import ProfilePhase
+from .path import Route
 from .robot import RobotConstants
+from .strategy import Decision, StepContext
 
 
 @dataclass(frozen=True)
@@ -233,6 +236,27 @@ class PaperStrategy:
             steps=tuple(int(s) for s in steps),
             dt=self.dt,
         )
+
+    # ------------------------------------------------------------------ strategy interface
+    name = 'paper'
+
+    def begin(self, now: float, route: Route, est: Estimator, steps: np.ndarray) -> None:
+        """Plan the straight line from the route's start to its end (straight goals only)."""
+        self.start_mission(now, route.xy[0], route.end, est.R, steps)
+
+    def brake(self, now: float) -> None:
+        self.stop(now)
+
+    def decide_step(self, ctx: StepContext) -> Decision:
+        ph = self.phase(ctx.now)
+        idx = self.decide(ctx.now, ctx.steps, ctx.previous, ctx.allowed)
+        if not ctx.allowed[idx]:
+            idx = 0
+        return Decision(idx, ph, self.believed_speed())
+
+    def after_step(self, direction: np.ndarray) -> None:
+        if self.active:
+            self.advance(direction)
 
     def stop(self, t: float) -> None:
         """Decelerate from the profile's current angular velocity."""

@@ -7,9 +7,10 @@ ball to the goal, waypoints and nav_msgs/Path give more):
    `min_point_spacing` are merged (a repeated point is not an error); fewer than two distinct
    points is a degenerate path (refused by the caller with the reason).
 2. **Corner rounding.** Each interior vertex with turn angle theta is replaced by a circular arc
-   tangent to both segments, radius r = min(corner_radius, half of each adjacent segment /
-   tan(theta / 2), and, for waypoints the ball must pass, the radius whose arc passes the
-   vertex at `max_corner_deviation`: r (1 / cos(theta / 2) - 1) = deviation).
+   tangent to both segments, the largest the geometry allows (half of the shorter adjacent
+   segment / tan(theta / 2): on a densely sampled curve this recovers its own radius) within
+   the allowed deviation: the arc passes the vertex at r (1 / cos(theta / 2) - 1) <=
+   `corner_deviation` (paths), or half the tolerance (waypoints the ball must pass).
 3. **Resampling** every `spacing` m; tangent and signed curvature per sample (the arcs' exact
    1/r, 0 on straight parts).
 4. **Speed profile.** The curvature limit: on a curve of curvature k at speed v the world COM
@@ -43,9 +44,10 @@ from .robot import RobotConstants
 class PathConfig:
     """Path smoothing, speed-profile and size limits (SI units); ranges enforced here."""
 
-    corner_radius: float = setting(
-        0.15, 'path: largest arc radius that rounds a corner', unit='m', min=0.0, min_open=True
-    )
+    corner_deviation: float = setting(
+        0.05, 'path: largest distance of a rounded corner from the path vertex', unit='m',
+        min=0.0, min_open=True,
+    )  # fmt: skip
     spacing: float = setting(
         0.005, 'path: resampling step of the smoothed path', unit='m', min=0.001, max=0.05
     )
@@ -95,7 +97,7 @@ def clean_points(points: np.ndarray, min_spacing: float) -> tuple[np.ndarray, li
     return np.asarray(kept), where, len(pts) - len(kept)
 
 
-def _rounded(points: np.ndarray, radius: float, deviation: float) -> list[tuple]:
+def _rounded(points: np.ndarray, deviation: float) -> list[tuple]:
     """Pieces of the smoothed path: ('line', a, b) and ('arc', centre, r, a0, dtheta)."""
     pieces: list[tuple] = []
     n = len(points)
@@ -111,11 +113,10 @@ def _rounded(points: np.ndarray, radius: float, deviation: float) -> list[tuple]
             continue
         half = abs(theta) / 2.0
         t = math.tan(half)
-        r = min(radius, 0.5 * min(l1, l2) / t if t > 1e-9 else radius)
-        if math.isfinite(deviation):
-            sag = 1.0 / math.cos(half) - 1.0
-            if sag > 1e-12:
-                r = min(r, deviation / sag)
+        r = 0.5 * min(l1, l2) / t
+        sag = 1.0 / math.cos(half) - 1.0
+        if sag > 1e-12:
+            r = min(r, deviation / sag)
         if abs(theta) > math.pi - 1e-3 or r < 1e-4:  # a reversal: a sharp stop-and-turn
             pieces.append(('line', cur, b.copy()))
             cur = b.copy()
@@ -163,10 +164,11 @@ class Route:
     def index_at(self, s: float) -> int:
         return int(min(max(np.searchsorted(self.s, s), 0), len(self.s) - 1))
 
-    def project(self, p: np.ndarray, hint: int, window: float) -> tuple[int, float, float]:
+    def project(self, p: np.ndarray, hint: int, window: float) -> tuple[int, float, float, float]:
         """Nearest sample to p searched in [s(hint) - window / 4, s(hint) + window]; a
-        global search if that one is more than ``window`` away. (index, s, signed cross-track
-        m, left positive)."""
+        global search if that one is more than ``window`` away. Returns (index, s clamped to
+        the route, s unclamped (along the tangent beyond the ends), signed cross-track m,
+        left positive)."""
         s0 = self.s[hint]
         lo = int(np.searchsorted(self.s, s0 - 0.25 * window))
         hi = int(np.searchsorted(self.s, s0 + window)) + 1
@@ -181,9 +183,10 @@ class Route:
         t = self.tangent[i]
         rel = p - self.xy[i]
         along = float(t @ rel)
-        s = float(min(max(self.s[i] + along, 0.0), self.s[-1]))
+        s_free = float(self.s[i] + along)
+        s = min(max(s_free, 0.0), float(self.s[-1]))
         e = float(t[0] * rel[1] - t[1] * rel[0])
-        return i, s, e
+        return i, s, s_free, e
 
 
 def build_route(
@@ -192,27 +195,44 @@ def build_route(
     brake_decel: float,
     speed_limit: float,
     *,
-    corner_deviation: float = math.inf,
+    corner_deviation: float | None = None,
     stop_at: Sequence[int] = (),
+    allow_point: bool = False,
     robot: RobotConstants | None = None,
     step_rate: float = 100.0,
     friction: float = 0.8,
 ) -> Route:
     """Route through ``points`` (N, 2) m (see the module docstring).
 
-    speed_limit: m/s ceiling of the profile (the planner's cruise cap); stop_at: indices of
-    input points to stop at (the last is always a stop). PathError when the points do not
-    make a path.
+    speed_limit: m/s ceiling of the profile (the planner's cruise cap); corner_deviation: m,
+    None = the config's (paths), waypoints pass half their tolerance; stop_at: indices of
+    input points to stop at (the last is always a stop); allow_point: a single distinct
+    point gives a zero-length route (hold there; a ball already at its goal). PathError when
+    the points do not make a path.
     """
     raw = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(raw) < 2:
         raise PathError(f'{len(raw)} point(s): a path needs at least two')
     pts, where, merged = clean_points(raw, config.min_point_spacing)
+    if len(pts) < 2 and allow_point:
+        p0 = pts[-1]
+        return Route(
+            xy=p0[None, :].copy(),
+            s=np.zeros(1),
+            tangent=np.array([[1.0, 0.0]]),
+            kappa=np.zeros(1),
+            v_curve=np.full(1, float(speed_limit)),
+            waypoints=raw.copy(),
+            waypoint_s=np.zeros(len(raw)),
+            stops=np.zeros(1),
+            merged=merged,
+        )
     if len(pts) < 2:
         raise PathError(
             f'all {len(raw)} points lie within {config.min_point_spacing} m of each other'
         )
-    pieces = _rounded(pts, config.corner_radius, corner_deviation)
+    dev = config.corner_deviation if corner_deviation is None else corner_deviation
+    pieces = _rounded(pts, dev)
     xy_l, kap_l = [], []
     h = config.spacing
     for piece in pieces:
@@ -264,11 +284,14 @@ def build_route(
         wp_s[k] = s[i]
     wp_s[-1] = s[-1]
     stops = sorted({float(wp_s[i]) for i in stop_at if 0 <= i < len(raw)} | {float(s[-1])})
-    for st in stops:
-        v_curve[np.searchsorted(s, st - 1e-9) : np.searchsorted(s, st + 1e-9) + 1] = 0.0
-    # backward pass: able to brake at brake_decel to every later limit
-    for i in range(len(s) - 2, -1, -1):
-        v_curve[i] = min(v_curve[i], math.sqrt(v_curve[i + 1] ** 2 + 2.0 * brake_decel * ds[i]))
+    # the stops themselves are applied at run time (the brake law toward the next stop):
+    # a stop once made must let the ball go on
+    # backward pass: able to brake at brake_decel to every later limit (only curves limit)
+    if np.any(curved):
+        vc = v_curve.tolist()
+        for i in range(len(vc) - 2, -1, -1):
+            vc[i] = min(vc[i], math.sqrt(vc[i + 1] * vc[i + 1] + 2.0 * brake_decel * ds[i]))
+        v_curve = np.asarray(vc)
     return Route(
         xy=xy,
         s=s,
@@ -306,6 +329,19 @@ def curve_speed_limit(
         lo = np.where(ok, v, lo)
         hi = np.where(ok, hi, v)
     return lo
+
+
+def remaining_times(route: Route, speed: float, brake: float) -> np.ndarray:
+    """Time still to go (s) from every sample to the end at the profile's speed (capped at
+    ``speed``, braking at ``brake`` to the stops): the feedback's estimated time remaining."""
+    v = np.minimum(route.v_curve, speed)
+    for st in route.stops:
+        ahead = route.s <= st
+        v[ahead] = np.minimum(v[ahead], np.sqrt(2.0 * brake * (st - route.s[ahead])))
+    ds = np.diff(route.s)
+    vm = np.maximum(0.5 * (v[1:] + v[:-1]), 0.02)
+    dt = ds / vm
+    return np.concatenate([np.cumsum(dt[::-1])[::-1], [0.0]])
 
 
 def time_optimal(route: Route, speed: float, accel: float, brake: float) -> float:

@@ -2,142 +2,63 @@
 
 One `Planner` drives one robot. The node (planner_node.py) calls, on the node clock:
 
-    planner.set_goal(x, y, frame_id, now)        -> GoalResult (accepted or the reason)
+    planner.set_goal(x, y, frame_id, now)        -> GoalResult (/goal_pose; moving goals)
+    planner.start_goal(GoalRequest, now)         -> GoalResult (the navigation actions)
     planner.stop(now)                            decelerate and hold
     planner.on_pose(stamp, x, y, quat, conf, now) tracked centre (m), stripe orientation
     planner.on_weights(stamp, steps)             optional weight feedback
     planner.step(now)                            -> int8[4] motor status for this step
 
 and publishes `planner.status(now)`. Every status returned by `step` obeys the no-reversal
-rule and the travel limits (it is drawn from the allowed rows of motor_movement).
+rule and the travel limits (it is drawn from the allowed rows of motor_movement). The
+strategy (closed loop or the paper's) is behind `strategy.Strategy`; the goal becomes a
+`path.Route` (two points for a single goal) that `goals.Progress` follows.
 """
 
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import math
 
-from glory_common.params import ParamError, setting, validate_fields
-from glory_common.rotations import quat_wxyz_normalize, quat_wxyz_to_matrix
-from glory_sim.model import PRESETS, Model, RobotParams, make_params, preset_quaternion
+from glory_common.rotations import quat_wxyz_to_matrix
+from glory_sim.model import Model, RobotParams, make_params
 import numpy as np
 
-from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
-from .estimator import Estimator, EstimatorConfig
+from .arena import Arena, default_arena
+from .closed_loop import ClosedLoopStrategy
+from .config import STRATEGIES, PlannerConfig, PlannerConfigError
+from .estimator import Estimator
+from .goals import Accepted, GoalKind, GoalRequest, Progress, check_request
 from .motor import HOLD, MOTOR_MOVEMENT, allowed_mask, is_valid_command
-from .outcomes import Phase, ProfilePhase
+from .outcomes import GoalError, Phase, ProfilePhase
 from .pairing import OrientationPairing
-from .paper import PaperConfig, PaperStrategy
+from .paper import PaperStrategy
+from .path import PathError, Route, build_route, remaining_times
 from .robot import RobotConstants
+from .strategy import Decision, StepContext, Strategy
 
-STRATEGIES = ('closed_loop', 'paper')
-
-
-class PlannerConfigError(ParamError):
-    """A planner setting is invalid (names the setting, the value and what is allowed)."""
-
-
-@dataclass(frozen=True)
-class PlannerConfig:
-    """Planner options (SI units); ranges enforced here. config/planner.yaml: the node's."""
-
-    strategy: str = setting(
-        'closed_loop', "'closed_loop' (default) or 'paper' (Sec. 5, open loop)", choices=STRATEGIES
-    )
-    step_rate: float = setting(
-        100.0,
-        'stepper step rate: one MotorCommand per step period',
-        unit='steps/s',
-        min=1.0,
-        max=1000.0,
-    )
-    frame_id: str = setting('map', 'the only frame goals and poses may be given in')
-    accept_empty_frame: bool = setting(
-        True, "take a /goal_pose with an empty frame_id as being in 'map'"
-    )
-    arena: tuple[float, ...] = setting(
-        (-0.4, 2.0, -0.4, 2.8),
-        'goal area [x_min, x_max, y_min, y_max] (map)',
-        unit='m',
-        lengths=(4,),
-    )
-    pose_timeout: float = setting(
-        0.5,
-        'without /glory/pose for this long: holding (all motors 0)',
-        unit='s',
-        min=0.0,
-        min_open=True,
-    )
-    # steps kept free at each end of the travel: missed steps make the real weight lag the
-    # commanded count, so a command at the very limit could be beyond it in reality
-    travel_margin: int = setting(20, "steps kept free at each end of the weights' travel", min=0)
-    goal_tolerance: float = setting(
-        0.01, 'REACHED inside this distance of the goal', unit='m', min=0.0, min_open=True
-    )
-    reached_speed: float = setting(
-        0.01, 'REACHED only below this speed', unit='m/s', min=0.0, min_open=True
-    )
-    friction: float = setting(
-        -1.0,
-        'rolling resistance the planner assumes (< 0: the robot parameters)',
-        unit='N m s/rad',
-        min=-1.0,
-    )
-    initial_orientation: str = setting(
-        'paper_6_1',
-        'orientation preset at start (glory_sim presets)',
-        choices=tuple(sorted(PRESETS)),
-    )
-    initial_quat: tuple[float, ...] = setting(
-        (0.0,), 'initial orientation (w, x, y, z) body->map; [0] = use the preset', lengths=(1, 4)
-    )
-    initial_steps: tuple[int, ...] = setting(
-        (0,),
-        'initial weight steps (4 ints); [0] = middle of the travel',
-        lengths=(1, 4),
-        item='int',
-    )
-    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
-    closed_loop: ClosedLoopConfig = field(default_factory=ClosedLoopConfig)
-    paper: PaperConfig = field(default_factory=PaperConfig)
-
-    def __post_init__(self) -> None:
-        if self.initial_steps is None:  # older callers: None = middle of the travel
-            object.__setattr__(self, 'initial_steps', (0,))
-        validate_fields(self)
-        a = self.arena
-        if a[0] >= a[1] or a[2] >= a[3]:
-            raise ParamError(
-                f"parameter 'arena': {list(a)} has min >= max; give [x_min, x_max, y_min, "
-                'y_max] in m with min < max; set it with -p arena:=[...]'
-            )
-        if len(self.initial_quat) == 4 and math.hypot(*self.initial_quat) < 1e-9:
-            raise ParamError(
-                f"parameter 'initial_quat': {list(self.initial_quat)} is not a rotation; "
-                'give a unit (w, x, y, z) or [0] for the preset'
-            )
-
-    def validate(self) -> PlannerConfig:
-        """Kept for callers: the ranges are enforced at construction."""
-        return self
-
-    @property
-    def friction_or_nan(self) -> float:
-        """The configured friction, NaN when it is to come from the robot parameters."""
-        return self.friction if self.friction >= 0 else math.nan
-
-    def start_quat(self) -> tuple[float, float, float, float]:
-        """The start orientation (w, x, y, z): initial_quat, else the preset."""
-        if len(self.initial_quat) == 4:
-            return quat_wxyz_normalize(self.initial_quat)
-        return tuple(preset_quaternion(self.initial_orientation))
+__all__ = [
+    'STRATEGIES',
+    'GoalResult',
+    'Planner',
+    'PlannerConfig',
+    'PlannerConfigError',
+    'Status',
+]
 
 
 @dataclass(frozen=True)
 class GoalResult:
+    """Outcome of a goal request: accepted (goal_id of the new goal) or refused (error,
+    reason). note: something the user should know about an accepted goal (a clipped speed,
+    merged points)."""
+
     accepted: bool
     reason: str
+    error: GoalError = GoalError.NONE
+    note: str = ''
+    goal_id: int = 0
 
 
 @dataclass(frozen=True)
@@ -198,9 +119,26 @@ class Planner:
         self.paper = PaperStrategy(
             rb, self.cfg.paper, self.cfg.step_rate, self.friction, self.params
         )
+        self.strategy: Strategy = self.paper if self.cfg.strategy == 'paper' else self.closed
+        self.arena = (
+            Arena.from_values(self.cfg.arena)
+            if self.cfg.arena
+            else default_arena(rb.R, self.cfg.arena_margin, self.cfg.camera_calibration)
+        )
         self.dt = 1.0 / self.cfg.step_rate
-        self.goal: np.ndarray | None = None
-        self.start = np.zeros(2)
+        self.goal: np.ndarray | None = None  # end of the active route, m
+        self.start = np.zeros(2)  # start of the active route, m
+        self.route: Route | None = None
+        self.progress: Progress | None = None
+        self.request: GoalRequest | None = None
+        self.accepted: Accepted | None = None
+        self.goal_id = 0  # increments with every accepted goal (and stop)
+        self._pending: tuple | None = None  # a goal accepted before the first pose
+        self._eta: np.ndarray = np.zeros(1)
+        # moving goal (a /goal_pose stream): last goal, its time, the velocity estimate
+        self._topic_goal: tuple[float, np.ndarray] | None = None
+        self.target_velocity = np.zeros(2)
+        self._streaming = False
         self.phase = Phase.IDLE
         self.text = 'no goal yet'
         self.stopping = False
@@ -214,81 +152,171 @@ class Planner:
         self.reached_time: float | None = None
         self.goal_time: float | None = None
         self._paused = False
-        self._start_pending = False
         self.weights_used = 0
         self.weights_ignored = 0
         self.pairing = OrientationPairing()
 
-    # ------------------------------------------------------------------ inputs
+    # ------------------------------------------------------------------ goals
     def set_goal(self, x: float, y: float, frame_id: str, now: float) -> GoalResult:
-        """Accept or reject a goal; a valid goal preempts the current one."""
-        reason = self._check_goal(x, y, frame_id)
-        if reason:
+        """A /goal_pose: accept (preempting the current goal) or refuse with the reason.
+
+        Goals arriving within ``moving_goal_window`` of the previous one form a moving goal:
+        the planner follows the latest with the stream's estimated velocity."""
+        req = GoalRequest.pose(x, y, frame_id, from_topic=True)
+        prev = self._topic_goal
+        res = self.start_goal(req, now, _moving=True)
+        if not res.accepted:
+            return res
+        g = np.array([float(x), float(y)])
+        win = self.cfg.moving_goal_window
+        if prev is not None and win > 0 and 1e-6 < now - prev[0] <= win:
+            v_meas = (g - prev[1]) / (now - prev[0])
+            self.target_velocity = self.target_velocity + 0.5 * (v_meas - self.target_velocity)
+            self._streaming = True
+        else:
+            self.target_velocity = np.zeros(2)
+            self._streaming = False
+        self._topic_goal = (now, g)
+        return res
+
+    def start_goal(self, req: GoalRequest, now: float, _moving: bool = False) -> GoalResult:
+        """Accept a goal request (preempting the current goal) or refuse it with the error
+        code and the reason; a refusal while another goal runs changes nothing."""
+        check = check_request(
+            req,
+            frame_id=self.cfg.frame_id,
+            accept_empty_frame=self.cfg.accept_empty_frame,
+            arena=self.arena,
+            paths=self.cfg.paths,
+            default_tolerance=self.cfg.goal_tolerance,
+            sustainable_speed=self.closed.cruise_speed_cap(),
+            strategy=self.cfg.strategy,
+        )
+        if isinstance(check, Accepted):
+            try:
+                points = np.asarray(req.points, dtype=float)
+                if len(points) > 1:  # a path of one distinct point cannot be followed
+                    build_route(points, self.cfg.paths, 1.0, 1.0)
+            except PathError as exc:
+                check = None
+                error, reason = GoalError.DEGENERATE_PATH, f'{req.kind.value}: {exc}'
+        else:
+            error, reason = check.error, check.reason
+        if not isinstance(check, Accepted):
             self.n_rejected_goals += 1
-            if not self.running:
-                # nothing runs: the rejection is the planner's state
+            if not self.running:  # nothing runs: the rejection is the planner's state
                 self.phase = Phase.REJECTED
                 self.text = f'goal rejected: {reason}'
             # else the running goal keeps its phase and text; the caller reports it once
-            return GoalResult(False, reason)
-        self.goal = np.array([float(x), float(y)])
-        self.start = self.est.position.copy() if self.est.initialised else np.zeros(2)
+            return GoalResult(False, reason, error)
+        if not _moving:
+            self._topic_goal = None
+            self.target_velocity = np.zeros(2)
+            self._streaming = False
+        self.goal_id += 1
+        self.request = req
+        self.accepted = check
         self.stopping = False
         self.stopped = False
         self.reached_time = None
         self.goal_time = now
         self.phase = Phase.ACCELERATING
-        self.text = f'goal ({x:.3f}, {y:.3f}) m accepted'
-        # without a pose yet, the straight line (and the paper's profile) starts at the first
-        self._start_pending = not self.est.initialised
-        if self.cfg.strategy == 'paper' and not self._start_pending:
-            self.paper.start_mission(now, self.start, self.goal, self.est.R, self.steps)
-        return GoalResult(True, '')
+        pts = np.asarray(req.points, dtype=float)
+        self.goal = pts[-1].copy()
+        x, y = self.goal
+        what = {GoalKind.POSE: 'goal', GoalKind.WAYPOINTS: f'{len(pts)} waypoints to',
+                GoalKind.PATH: f'path of {len(pts)} poses to'}[req.kind]  # fmt: skip
+        self.text = f'{what} ({x:.3f}, {y:.3f}) m accepted' + (
+            f'; {check.note}' if check.note else ''
+        )
+        stops = range(len(pts)) if req.stop_at_waypoints else ()
+        deviation = 0.5 * check.tolerance if req.kind is GoalKind.WAYPOINTS else None
+        self._pending = (pts, stops, deviation)
+        if self.est.initialised:
+            # without a pose yet, the route (and the paper's profile) starts at the first
+            self._begin_route(now, *self._pending)
+        return GoalResult(True, '', GoalError.NONE, check.note, self.goal_id)
+
+    def _begin_route(self, now: float, points: np.ndarray, stops, deviation: float | None) -> None:
+        """Build the route from the ball's estimated position through ``points``."""
+        self._pending = None
+        here = self.est.position.copy()
+        route = build_route(
+            np.vstack([here[None, :], points]),
+            self.cfg.paths,
+            self.cfg.closed_loop.brake_decel,
+            self.cfg.closed_loop.cruise_speed_max,
+            corner_deviation=deviation,
+            stop_at=[i + 1 for i in stops],
+            robot=self.robot,
+            step_rate=self.cfg.step_rate,
+            friction=self.friction,
+            allow_point=True,
+        )
+        self._set_route(now, route, len(points))
+
+    def _set_route(self, now: float, route: Route, n_waypoints: int) -> None:
+        self.route = route
+        self.start = route.xy[0].copy()
+        self.goal = route.end.copy()
+        tol = self.accepted.tolerance if self.accepted else self.cfg.goal_tolerance
+        stop_wp = bool(self.request and self.request.stop_at_waypoints)
+        self.progress = Progress(route, tol, n_waypoints, stop_wp)
+        if self.est.initialised:
+            self.progress.update(self.est.position, self.cfg.paths.search_window)
+        speed = self.accepted.speed if self.accepted else self.closed.cruise_speed
+        self._eta = remaining_times(
+            route, min(speed, self.closed.cruise_speed), self.cfg.closed_loop.brake_decel
+        )
+        self.strategy.begin(now, route, self.est, self.steps)
+
+    @property
+    def moving(self) -> bool:
+        """Following a moving goal (a /goal_pose stream)."""
+        return self._streaming
 
     @property
     def running(self) -> bool:
-        """A goal is being driven to (or held after stop/reach is not yet reported)."""
+        """A goal is being driven to (not reached, stopped or refused)."""
         return (
             self.goal is not None
             and not self.stopped
             and self.phase not in (Phase.IDLE, Phase.REACHED, Phase.REJECTED)
         )
 
-    def _check_goal(self, x: float, y: float, frame_id: str) -> str:
-        if not (math.isfinite(x) and math.isfinite(y)):
-            return f'goal position ({x}, {y}) is not finite; send finite x, y in metres'
-        frame = frame_id or ''
-        if frame != self.cfg.frame_id and not (frame == '' and self.cfg.accept_empty_frame):
-            return f'goal frame {frame!r} is unknown; give the goal in frame {self.cfg.frame_id!r}'
-        x0, x1, y0, y1 = self.cfg.arena
-        if not (x0 <= x <= x1 and y0 <= y <= y1):
-            return (
-                f'goal ({x:.3f}, {y:.3f}) m is outside the arena x in [{x0}, {x1}], '
-                f'y in [{y0}, {y1}] m'
-            )
-        return ''
-
     def stop(self, now: float) -> None:
-        """Decelerate and hold (closed loop: brake to a stop point and hold it)."""
-        if self.goal is None or self.phase in (Phase.IDLE, Phase.REJECTED):
+        """Decelerate and hold (closed loop: brake to the stop point ahead and hold it)."""
+        self._streaming = False
+        self.target_velocity = np.zeros(2)
+        self._topic_goal = None
+        if self.goal is None or self.phase in (Phase.IDLE, Phase.REJECTED) or (self.route is None):
             self.phase = Phase.HOLDING
             self.text = 'stop requested: holding'
             self.stopped = True
+            self._pending = None
             return
         self.stopping = True
         self.phase = Phase.DECELERATING
         self.text = 'stop requested: decelerating'
         if self.cfg.strategy == 'paper':
-            self.paper.stop(now)
-        else:
-            v = self.est.velocity
-            sp = math.hypot(v[0], v[1])
-            d = sp * sp / (2.0 * self.cfg.closed_loop.brake_decel)
-            p = self.est.position
-            target = p + (v / sp * d if sp > 1e-6 else 0.0)
-            self.start = p.copy()
-            self.goal = np.asarray(target, dtype=float)
+            self.strategy.brake(now)
+            return
+        v = self.est.velocity
+        sp = math.hypot(v[0], v[1])
+        d = sp * sp / (2.0 * self.cfg.closed_loop.brake_decel)
+        p = self.est.position
+        target = p + (v / sp * max(d, 0.003) if sp > 1e-6 else np.array([0.003, 0.0]))
+        route = build_route(
+            np.array([p, target]),
+            self.cfg.paths,
+            self.cfg.closed_loop.brake_decel,
+            self.cfg.closed_loop.cruise_speed_max,
+            allow_point=True,
+        )
+        self.accepted = Accepted(self.closed.cruise_speed_cap(), self.cfg.goal_tolerance)
+        self._set_route(now, route, 1)
 
+    # ------------------------------------------------------------------ inputs
     def on_pose(
         self,
         stamp: float,
@@ -311,11 +339,8 @@ class Planner:
             # branch until the tracker has our prior; later fixes are gated against it
             self.est.reset(now, z, self.R0)
             self.pose_ever = True
-            if self.goal is not None and self._start_pending:
-                self._start_pending = False
-                self.start = z.copy()
-                if self.cfg.strategy == 'paper':
-                    self.paper.start_mission(now, self.start, self.goal, self.R0, self.steps)
+            if self._pending is not None:
+                self._begin_route(now, *self._pending)
             return True
         ok = self.est.update_position(min(stamp, self.est.t), z)
         if ok and R_meas is not None:
@@ -390,8 +415,7 @@ class Planner:
         self.steps = self.steps + direction
         self.previous = direction
         self.commands.append((now, direction.astype(np.int64)))
-        if self.cfg.strategy == 'paper' and self.paper.active:
-            self.paper.advance(direction)
+        self.strategy.after_step(direction)
         self.n_steps += 1
         return direction
 
@@ -417,30 +441,66 @@ class Planner:
                     else Phase.IDLE
                 )
                 self.text = 'poses back: resuming' if self.goal is not None else 'no goal yet'
-        if self.goal is None:
+        if self.route is None:
             return HOLD.copy()
         if self.stopped and cfg.strategy == 'paper':
             return HOLD.copy()
         allowed = allowed_mask(self.previous, self.steps, self.lim_lo, self.lim_hi)
-        if cfg.strategy == 'paper':
-            return self._decide_paper(now, allowed)
-        return self._decide_closed(now, allowed)
-
-    def _decide_closed(self, now: float, allowed: np.ndarray) -> np.ndarray:
-        cfg = self.cfg
-        est = self.est
-        if cfg.closed_loop.adaptive_cruise:
-            c = min(max(est.friction, 0.5 * self.friction), 2.0 * self.friction)
-            self.closed.set_cruise_for_friction(cfg.step_rate, c)
-        v_des, s, e_ct = self.closed.desired_velocity(
-            est.position, self.start, self.goal, self.stopping
+        pr = self.progress
+        pr.update(self.est.position, cfg.paths.search_window)
+        target = None
+        if self._streaming and self._topic_goal is not None and not self.stopping:
+            age = now - self._topic_goal[0]
+            if age <= cfg.moving_goal_window:
+                target = self._topic_goal[1] + self.target_velocity * age
+            else:  # the stream ended: the last goal is a fixed goal
+                self._streaming = False
+                self.target_velocity = np.zeros(2)
+        ctx = StepContext(
+            now=now,
+            est=self.est,
+            steps=self.steps,
+            previous=self.previous,
+            allowed=allowed,
+            progress=pr,
+            stopping=self.stopping,
+            arena=self.arena,
+            speed_limit=self.accepted.speed if self.accepted else math.inf,
+            target_velocity=self.target_velocity if target is not None else np.zeros(2),
+            target_point=target,
         )
-        idx = self.closed.decide(est, v_des, self.steps, allowed)
-        # phase bookkeeping
-        p = est.position
+        decision = self.strategy.decide_step(ctx)
+        self._bookkeep(now, decision, moving=target is not None)
+        return MOTOR_MOVEMENT[decision.index].copy()
+
+    def _bookkeep(self, now: float, d: Decision, moving: bool) -> None:
+        """Phase and stops from the decision and where the ball is."""
+        cfg = self.cfg
+        if d.motion is ProfilePhase.DONE or cfg.strategy == 'paper':
+            done = d.motion is ProfilePhase.DONE
+            if self.stopping:
+                self.phase = Phase.HOLDING if done else Phase.DECELERATING
+                if done:
+                    self.stopped = True
+                    self.text = 'stopped'
+            else:
+                self.phase = _PROFILE_PHASE[d.motion]
+                if done:
+                    self.text = 'profile complete (open loop): at the goal by the model'
+            return
+        pr = self.progress
+        p = self.est.position
+        speed = math.hypot(*self.est.velocity)
+        tol = pr.tolerance
+        stops = pr.route.stops
+        # an intermediate stop made: go on to the next
+        if pr.stop_index < len(stops) - 1:
+            stop_xy = pr.route.xy[pr.route.index_at(stops[pr.stop_index])]
+            if math.hypot(*(stop_xy - p)) <= tol and speed <= cfg.reached_speed:
+                pr.stop_index += 1
+        at_end = pr.stop_index >= len(stops) - 1 and pr.s >= pr.route.length - max(3.0 * tol, 0.05)
         dist = math.hypot(self.goal[0] - p[0], self.goal[1] - p[1])
-        speed = math.hypot(*est.velocity)
-        if dist <= cfg.goal_tolerance and speed <= cfg.reached_speed:
+        if not moving and at_end and dist <= tol and speed <= cfg.reached_speed:
             if self.stopping:
                 self.phase = Phase.HOLDING
                 self.text = 'stopped: holding position'
@@ -450,38 +510,10 @@ class Planner:
                     self.reached_time = now
                 self.phase = Phase.REACHED
                 self.text = 'goal reached: holding position'
-        elif self.phase == Phase.REACHED and dist <= 3.0 * cfg.goal_tolerance:
+        elif self.phase == Phase.REACHED and dist <= 3.0 * tol:
             pass
         elif not self.stopped:
-            vd = math.hypot(*v_des)
-            if self.stopping or vd < speed - 0.01 or vd < 0.95 * self.closed.cruise_speed:
-                self.phase = (
-                    Phase.DECELERATING if speed > vd or self.stopping else Phase.ACCELERATING
-                )
-            else:
-                self.phase = (
-                    Phase.CRUISING
-                    if speed >= 0.9 * self.closed.cruise_speed
-                    else Phase.ACCELERATING
-                )
-        return MOTOR_MOVEMENT[idx].copy()
-
-    def _decide_paper(self, now: float, allowed: np.ndarray) -> np.ndarray:
-        ph = self.paper.phase(now)
-        idx = self.paper.decide(now, self.steps, self.previous, allowed)
-        if not allowed[idx]:
-            idx = 0
-        done = ph is ProfilePhase.DONE
-        if self.stopping:
-            self.phase = Phase.HOLDING if done else Phase.DECELERATING
-            if done:
-                self.stopped = True
-                self.text = 'stopped'
-        else:
-            self.phase = _PROFILE_PHASE[ph]
-            if done:
-                self.text = 'profile complete (open loop): at the goal by the model'
-        return MOTOR_MOVEMENT[idx].copy()
+            self.phase = _PROFILE_PHASE[d.motion]
 
     # ------------------------------------------------------------------ outputs
     def status(self, now: float) -> Status:
@@ -499,14 +531,20 @@ class Planner:
             speed = 0.0
         if self.goal is not None and p is not None:
             dist = math.hypot(self.goal[0] - p[0], self.goal[1] - p[1])
-            line = self.goal - self.start
-            L = math.hypot(*line)
-            if L > 1e-9:
-                n = np.array([-line[1], line[0]]) / L
-                ct = float(n @ (p - self.start))
-            else:
-                ct = 0.0
+            if (
+                self.request is not None
+                and self.request.kind is not GoalKind.POSE
+                and (self.progress is not None and not self.stopping)
+            ):
+                dist = self.progress.distance_remaining
+            ct = self.progress.cross_track if self.progress is not None else 0.0
         else:
             dist = math.nan
             ct = 0.0
         return Status(self.phase, goal, dist, speed, ct, self.cfg.strategy, self.text)
+
+    def eta(self) -> float:
+        """Estimated time still to go on the active route, s (0 without one)."""
+        if self.progress is None:
+            return 0.0
+        return float(self._eta[min(self.progress.index, len(self._eta) - 1)])

@@ -1,12 +1,14 @@
-"""ROS 2 node of the Glory planner: wires topics, parameters and timers to `Planner`.
+"""ROS 2 node of the Glory planner: wires topics, parameters, timers and actions to `Planner`.
 
-Subscribes /goal_pose (PoseStamped, RELIABLE + VOLATILE), /glory/pose (PoseStamped, the
-tracker's ball centre), /glory/tracker/status (TrackerStatus: stripe orientation
-confidence), optional /glory/weights (WeightState). Publishes /glory/motor_cmd
-(MotorCommand, exactly one per timer tick at the step rate on the node clock, seq 0, 1, ...,
-header.stamp = now), /glory/planner/status (PlannerStatus) and /diagnostics. Service
-~/stop (std_srvs/Trigger): decelerate and hold. Honours use_sim_time (the timer runs on the
-node clock: with the lockstep simulator one tick = one simulated step = one command).
+Subscribes /goal_pose (PoseStamped, RELIABLE + VOLATILE; a stream of them is a moving goal),
+/glory/pose (PoseStamped, the tracker's ball centre), /glory/tracker/status (TrackerStatus:
+stripe orientation confidence), optional /glory/weights (WeightState). Publishes
+/glory/motor_cmd (MotorCommand, exactly one per timer tick at the step rate on the node clock,
+seq 0, 1, ..., header.stamp = now), /glory/planner/status (PlannerStatus), /glory/arena
+(PolygonStamped, latched) and /diagnostics. Actions (relative names) navigate_to_pose,
+follow_waypoints, follow_path (glory_msgs/action, shaped after Nav2's). Service ~/stop
+(std_srvs/Trigger): decelerate and hold. Honours use_sim_time (the timer runs on the node
+clock: with the lockstep simulator one tick = one simulated step = one command).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from __future__ import annotations
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, QuaternionStamped
+from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped, QuaternionStamped
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Param, config_kwargs, params_of
 from glory_common.rotations import matrix_to_quat_wxyz
@@ -22,15 +24,20 @@ from glory_msgs.msg import MotorCommand, PlannerStatus, TrackerStatus, WeightSta
 from glory_sim.model import ParamError as RobotParamError
 from glory_sim.model import default_robot_yaml, load_params, make_params
 import numpy as np
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 from rclpy.time import Time
 from std_srvs.srv import Trigger
 
 from .closed_loop import ClosedLoopConfig
 from .estimator import EstimatorConfig
-from .outcomes import Phase
+from .navigation import ACTIONS, RunningGoal, feedback_of, request_of, result_of
+from .outcomes import GoalError, Phase
 from .paper import PaperConfig
+from .path import PathConfig
 from .planner import Planner, PlannerConfig, PlannerConfigError
 
 DESCRIPTION = 'Glory planner: goal -> one motor command per stepper step (paper Sec. 5).'
@@ -48,6 +55,12 @@ COMMANDS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
     history=HistoryPolicy.KEEP_LAST,
 )
+LATCHED = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
 
 
 def _rows(cls, names: tuple[str, ...]) -> list[Param]:
@@ -61,6 +74,9 @@ PARAMS: list[Param] = [
     *_rows(EstimatorConfig, ('pos_noise', 'orientation_min_confidence')),
     *_rows(ClosedLoopConfig, ('cruise_fraction', 'adaptive_cruise', 'brake_decel')),
     *_rows(PaperConfig, ('moment_fraction', 'optimum_speed')),
+    *_rows(
+        PathConfig, ('corner_deviation', 'lateral_accel_max', 'max_waypoints', 'max_path_points')
+    ),
     Param('robot_params', '', "robot YAML (glory_sim format); '' = glory_sim's config/robot.yaml"),
     Param(
         'status_rate',
@@ -82,6 +98,7 @@ def build_config(values: dict) -> PlannerConfig:
         estimator=EstimatorConfig(**config_kwargs(EstimatorConfig, values)),
         closed_loop=ClosedLoopConfig(**config_kwargs(ClosedLoopConfig, values)),
         paper=PaperConfig(**config_kwargs(PaperConfig, values)),
+        paths=PathConfig(**config_kwargs(PathConfig, values)),
     )
 
 
@@ -111,13 +128,29 @@ class PlannerNode(Node):
             QuaternionStamped, 'glory/tracker/orientation_prior', RELIABLE
         )
         self.create_service(Trigger, '~/stop', self.on_stop)
+        self.pub_arena = self.create_publisher(PolygonStamped, 'glory/arena', LATCHED)
+        self.publish_arena()
+        self.runs: dict[int, RunningGoal] = {}
+        group = ReentrantCallbackGroup()  # an execute coroutine waits while ticks run
+        self.action_servers = [
+            ActionServer(
+                self,
+                action,
+                name,
+                execute_callback=lambda handle, a=action: self.execute(a, handle),
+                goal_callback=lambda _goal: GoalResponse.ACCEPT,
+                cancel_callback=self.on_cancel,
+                callback_group=group,
+            )
+            for action, name in ACTIONS
+        ]
         rate = cfg.step_rate
         self.create_timer(1.0 / rate, self.on_tick)
         self.status_every = max(1, int(round(rate / values['status_rate'])))
         self.create_timer(values['diagnostics_period'], self.on_diagnostics)
         self.get_logger().info(
             f'planner ready: strategy {cfg.strategy}, {rate:g} steps/s, cruise '
-            f'{self.planner.closed.cruise_speed:.3f} m/s, arena {list(cfg.arena)}'
+            f'{self.planner.closed.cruise_speed:.3f} m/s, arena {self.planner.arena.describe()}'
         )
 
     # ------------------------------------------------------------------ helpers
@@ -139,11 +172,13 @@ class PlannerNode(Node):
     def on_goal(self, msg: PoseStamped) -> None:
         p = msg.pose.position
         now = self.now()
+        moving = self.planner.moving
         res = self.planner.set_goal(float(p.x), float(p.y), msg.header.frame_id, now)
         if res.accepted:
             self.goals += 1
-            self.goal_stamp = self.get_clock().now().to_msg()
-            self.get_logger().info(f'goal accepted: ({p.x:.3f}, {p.y:.3f}) m')
+            if not (moving and self.planner.moving):  # a moving goal keeps its first stamp
+                self.goal_stamp = self.get_clock().now().to_msg()
+                self.get_logger().info(f'goal accepted: ({p.x:.3f}, {p.y:.3f}) m')
         else:
             self.get_logger().warning(f'goal rejected: {res.reason}')
         self.publish_status(now, rejected_text=None if res.accepted else res.reason)
@@ -185,6 +220,90 @@ class PlannerNode(Node):
         response.message = f'stopping ({self.planner.phase.name})'
         return response
 
+    # ------------------------------------------------------------------ actions
+    async def execute(self, action, handle):
+        """One action goal: start it on the planner, wait for its end, return the result."""
+        now = self.now()
+        res = self.planner.start_goal(request_of(action, handle.request), now)
+        if not res.accepted:
+            self.get_logger().warning(f'{action.__name__} goal rejected: {res.reason}')
+            self.publish_status(now, rejected_text=res.reason)
+            handle.abort()
+            return result_of(action, res.error, res.reason)
+        self.goals += 1
+        self.goal_stamp = self.get_clock().now().to_msg()
+        self.get_logger().info(f'{action.__name__}: {self.planner.text}')
+        run = RunningGoal(action, handle, res.goal_id, now, Future())
+        self.runs[res.goal_id] = run
+        self.publish_status(now)
+        error, text = await run.done
+        if error is GoalError.CANCELED:
+            handle.canceled()
+        elif error is GoalError.NONE:
+            handle.succeed()
+        else:
+            handle.abort()
+        return result_of(action, error, text, run)
+
+    def on_cancel(self, handle) -> CancelResponse:
+        """Cancel: brake along the current direction and hold; CANCELED once below the
+        reached speed (see check_runs)."""
+        for gid, run in self.runs.items():
+            if run.handle is handle:
+                if gid == self.planner.goal_id and not run.cancel_requested:
+                    run.cancel_requested = True
+                    self.planner.stop(self.now())
+                    self.get_logger().info('goal canceled: braking and holding')
+                elif gid != self.planner.goal_id:
+                    self._finish(gid, GoalError.CANCELED, 'canceled')
+                return CancelResponse.ACCEPT
+        return CancelResponse.REJECT
+
+    def _finish(self, gid: int, error: GoalError, text: str) -> None:
+        run = self.runs.pop(gid, None)
+        if run is not None and not run.done.done():
+            run.done.set_result((error, text))
+
+    def check_runs(self, now: float) -> None:
+        """End the action goals whose planner goal ended (reached, stopped, preempted)."""
+        pl = self.planner
+        for gid, run in list(self.runs.items()):
+            if gid != pl.goal_id:
+                self._finish(gid, GoalError.PREEMPTED, 'preempted by a new goal')
+                continue
+            finished = pl.phase == Phase.REACHED or pl.stopped
+            run.snapshot(pl, now, finished)
+            if pl.phase == Phase.REACHED:
+                missed = run.missed if run.action is not ACTIONS[0][0] else []
+                if missed:
+                    self._finish(
+                        gid, GoalError.NONE, f'reached the end; missed waypoints {missed}'
+                    )
+                else:
+                    self._finish(gid, GoalError.NONE, 'goal reached')
+            elif pl.stopped:
+                if run.cancel_requested:
+                    self._finish(gid, GoalError.CANCELED, 'canceled: stopped and holding')
+                else:
+                    self._finish(gid, GoalError.STOPPED, f'stopped: {pl.text}')
+
+    def publish_feedback(self, now: float) -> None:
+        run = self.runs.get(self.planner.goal_id)
+        if run is not None:
+            stamp = self.get_clock().now().to_msg()
+            run.handle.publish_feedback(
+                feedback_of(run, self.planner, now, stamp, self.planner.cfg.frame_id)
+            )
+
+    def publish_arena(self) -> None:
+        msg = PolygonStamped()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.planner.cfg.frame_id
+        msg.polygon.points = [
+            Point32(x=float(x), y=float(y), z=0.0) for x, y in self.planner.arena.vertices
+        ]
+        self.pub_arena.publish(msg)
+
     def on_tick(self) -> None:
         now_msg = self.get_clock().now()
         now = now_msg.nanoseconds * 1e-9
@@ -196,14 +315,18 @@ class PlannerNode(Node):
         cmd.direction = [int(d) for d in direction]
         self.pub_cmd.publish(cmd)
         self.seq += 1
+        if self.runs:
+            self.check_runs(now)
         if self.planner.phase != prev_phase:
             if self.planner.phase == Phase.HOLDING:
                 self.get_logger().warning(self.planner.text)
             else:
                 self.get_logger().info(f'phase {self.planner.phase.name}: {self.planner.text}')
             self.publish_status(now)
+            self.publish_feedback(now)
         elif self.seq % self.status_every == 0:
             self.publish_status(now)
+            self.publish_feedback(now)
 
     def publish_status(self, now: float, rejected_text: str | None = None) -> None:
         """The planner's status; ``rejected_text``: a goal just refused, reported once. While

@@ -1,0 +1,69 @@
+"""The strategy interface: what the planner asks of a strategy once per step (no ROS).
+
+`Planner` owns the goal, the estimate, the weights and the motor constraints; a strategy
+turns them into one of the 81 statuses. Both strategies implement it: the paper's open loop
+(`paper.PaperStrategy`, straight goals only) and the closed loop (`closed_loop`,
+straight lines, waypoints, paths, moving targets). A walk through one step:
+
+    Planner.step -> Estimator.predict -> strategy.decide_step(StepContext) -> Decision
+                 -> the no-reversal / travel check -> strategy.after_step(direction)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from .arena import Arena
+from .estimator import Estimator
+from .goals import Progress
+from .outcomes import ProfilePhase
+from .path import Route
+
+
+@dataclass
+class StepContext:
+    """What a strategy may use to decide one step (SI units, map frame)."""
+
+    now: float  # s, node clock
+    est: Estimator
+    steps: np.ndarray  # (4,) commanded step counts
+    previous: np.ndarray  # (4,) the status sent last step
+    allowed: np.ndarray  # (81,) statuses allowed now (no reversal, inside the travel)
+    progress: Progress  # where the ball is on the active route
+    stopping: bool  # braking to a stop point (stop or cancel)
+    arena: Arena
+    speed_limit: float  # m/s, the goal's max_speed after clipping
+    target_velocity: np.ndarray  # (2,) m/s of a moving goal (zero for a fixed goal)
+    target_point: np.ndarray | None  # predicted position of a moving goal, m
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The status to send (index into MOTOR_MOVEMENT) and the motion it belongs to
+    (ProfilePhase.DONE: the strategy considers the goal done, e.g. the paper's profile ended);
+    v_ref: the reference speed, m/s."""
+
+    index: int
+    motion: ProfilePhase
+    v_ref: float
+
+
+class Strategy(Protocol):
+    """One strategy of the planner (module docstring)."""
+
+    name: str
+
+    def begin(self, now: float, route: Route, est: Estimator, steps: np.ndarray) -> None:
+        """A new goal: plan for ``route`` from the current estimate and weights."""
+
+    def brake(self, now: float) -> None:
+        """Stop requested: decelerate from the current motion."""
+
+    def decide_step(self, ctx: StepContext) -> Decision:
+        """The status for this step."""
+
+    def after_step(self, direction: np.ndarray) -> None:
+        """The status actually sent (after the planner's final check)."""
