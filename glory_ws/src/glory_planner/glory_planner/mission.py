@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 import math
 
+from glory_common.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix, rotvec_to_matrix
 from glory_sim.model import (
     Disturbances,
     Model,
@@ -24,7 +25,7 @@ from glory_sim.model import (
 )
 import numpy as np
 
-from .estimator import quat_to_rot, rot_from_vec, rot_to_quat
+from .goals import GoalRequest
 from .motor import is_valid_command
 from .planner import Planner, PlannerConfig
 
@@ -54,6 +55,12 @@ class MissionSpec:
     strategy: str = 'closed_loop'
     seed: int = 0
     stop_when_settled: float = 3.0  # s after entering 1 cm and slow, stop early (0: never)
+    # the goal as a request (waypoints, a path) instead of ``goal``; sent at the first pose
+    request: GoalRequest | None = None
+    # a moving goal: ('circle', cx, cy, radius m, speed m/s) sent as /goal_pose at
+    # target_rate Hz from the first pose on
+    target: tuple | None = None
+    target_rate: float = 10.0
     # scripted events (t s, action, *args): ('goal', x, y) preempts, ('stop',) calls stop,
     # ('blackout', seconds) drops every camera fix for that long
     events: tuple = ()
@@ -152,6 +159,10 @@ def run_mission(
     ori_err_max = 0.0  # rad, largest angle between estimated and true orientation
     settled_since = None
     goal_sent = False
+    routes: list[np.ndarray] = []  # the planner's route when the goal was sent
+    targets: list[np.ndarray] = []  # a moving goal's true position per step
+    t_target0 = next_target = 0.0
+    t_goal = math.nan
     top_speed = 0.0
     vision = _Vision(model) if spec.tracker == 'render' else None
     events = sorted(spec.events, key=lambda e: e[0])
@@ -186,7 +197,7 @@ def run_mission(
             q = None
             if spec.orientation:
                 noise = rng.normal(0.0, spec.orientation_noise, 3)
-                q = rot_to_quat(rot_from_vec(noise) @ quat_to_rot(model.quat))
+                q = matrix_to_quat_wxyz(rotvec_to_matrix(noise) @ quat_wxyz_to_matrix(model.quat))
             queue.append((t + latency, t, zx, zy, q))
             next_frame += frame_dt
         while queue and queue[0][0] <= t + 1e-9:
@@ -199,9 +210,26 @@ def run_mission(
                 conf = 0.9 if q is not None else 0.0
             planner.on_pose(stamp, zx, zy, q, conf, t)
         if not goal_sent and planner.pose_ever:
-            res = planner.set_goal(goal[0], goal[1], 'map', t)
+            if spec.request is not None:
+                res = planner.start_goal(spec.request, t)
+                goal = np.asarray(spec.request.points[-1], dtype=float)
+            elif spec.target is not None:
+                goal = _target(spec.target, 0.0)
+                res = planner.set_goal(goal[0], goal[1], 'map', t)
+                t_target0, next_target = t, t + 1.0 / spec.target_rate
+            else:
+                res = planner.set_goal(goal[0], goal[1], 'map', t)
             assert res.accepted, res.reason
             goal_sent = True
+            routes.append(planner.route.xy.copy())
+        elif spec.target is not None and goal_sent and t >= next_target - 1e-9:
+            goal = _target(spec.target, t - t_target0)
+            planner.set_goal(goal[0], goal[1], 'map', t)
+            next_target += 1.0 / spec.target_rate
+        if spec.target is not None and goal_sent:
+            targets.append(_target(spec.target, t + dt - t_target0))
+        if goal_sent and math.isnan(t_goal):
+            t_goal = t
         prev = planner.previous.copy()
         steps_before = planner.steps.copy()
         cmd = planner.step(t)
@@ -217,7 +245,7 @@ def run_mission(
         est_xy.append(tuple(planner.est.position))
         phases.append(planner.phase)
         if k % 10 == 0 and planner.est.initialised:
-            E = planner.est.R @ quat_to_rot(model.quat).T
+            E = planner.est.R @ quat_wxyz_to_matrix(model.quat).T
             ang = math.acos(max(-1.0, min(1.0, 0.5 * (float(np.trace(E)) - 1.0))))
             ori_err_max = max(ori_err_max, ang)
         v = model.velocity
@@ -265,8 +293,36 @@ def run_mission(
             'orientation_rejected': planner.est.orientation_rejected,
             'frames_lost': vision.lost if vision is not None else 0,
             'first_refusal': refusals[0] if refusals else '',
+            'route': routes[0] if routes else None,
+            't_goal': t_goal,
+            'targets': np.asarray(targets),
+            'reached_time': planner.reached_time,
+            'planner': planner,
         },
     )
+
+
+def _target(spec: tuple, t: float) -> np.ndarray:
+    """Position (m) of a scripted moving goal at t s after its start."""
+    kind, cx, cy, r, v = spec
+    if kind != 'circle':
+        raise ValueError(f'unknown moving target {spec!r}')
+    a = v * t / r
+    return np.array([cx + r * math.cos(a), cy + r * math.sin(a)])
+
+
+def route_deviation(xy: np.ndarray, route: np.ndarray) -> np.ndarray:
+    """Distance (m) of each point of xy (N, 2) to the polyline ``route`` (M, 2)."""
+    a, b = route[:-1], route[1:]
+    ab = b - a
+    L2 = np.maximum(np.einsum('ij,ij->i', ab, ab), 1e-18)
+    out = np.empty(len(xy))
+    for k in range(0, len(xy), 256):
+        p = xy[k : k + 256, None, :]
+        f = np.clip(np.einsum('nmj,mj->nm', p - a[None], ab) / L2[None], 0.0, 1.0)
+        d = p - (a[None] + f[..., None] * ab[None])
+        out[k : k + 256] = np.sqrt(np.min(np.einsum('nmj,nmj->nm', d, d), axis=1))
+    return out
 
 
 class _Vision:
@@ -289,7 +345,7 @@ class _Vision:
 
     def frame(self, model: Model, t: float, planner: Planner):
         x, y = model.position
-        img = self.renderer.render((x, y, self.R), quat_to_rot(model.quat))
+        img = self.renderer.render((x, y, self.R), quat_wxyz_to_matrix(model.quat))
         if self.frames % 30 == 0 and planner.est.initialised:
             # the planner's orientation resolves the stripes' symmetry (tracker prior topic)
             self.tracker.set_orientation_prior(planner.est.R)
@@ -303,6 +359,6 @@ class _Vision:
         q = None
         conf = 0.0
         if res.orientation is not None and res.orientation_resolved:
-            q = rot_to_quat(res.orientation)
+            q = matrix_to_quat_wxyz(res.orientation)
             conf = float(res.orientation_confidence)
         return float(res.position[0]), float(res.position[1]), (q, conf)
