@@ -177,7 +177,7 @@ def end_to_end(duration: float = 4.0) -> None:
         'image_noise:=3.0',
     ]
     trk_args = [
-        'image_reliable:=true',
+        'image_reliability:=reliable',
         'use_sim_time:=true',
         # the simulator's paper_6_1 start orientation, as the planner's model would give it
         'initial_orientation_wxyz:=[0.7071067811865476,0.0,0.0,0.7071067811865476]',

@@ -41,7 +41,7 @@ profiles:
       - name: tracker
         package: glory_vision
         script: tracker_node.py
-        params: {use_sim_time: true, image_reliable: true}
+        params: {use_sim_time: true, image_reliability: reliable}
       - name: planner
         package: glory_planner
         script: planner_node.py

@@ -55,7 +55,7 @@ def _run_mission(start_node, ros_node, radio_link: Path | None) -> dict[str, flo
         nodes.append(mcu)
         nodes.append(start_node(BRIDGE, params={**SIM_TIME, 'port': str(radio_link)}))
     nodes.append(start_node(SIM, params=sim_params))
-    nodes.append(start_node(TRACKER, params={**SIM_TIME, 'image_reliable': True}))
+    nodes.append(start_node(TRACKER, params={**SIM_TIME, 'image_reliability': 'reliable'}))
     nodes.append(start_node(PLANNER, params=SIM_TIME))
     wait_for(lambda: goal_pub.get_subscription_count() > 0, 60)
     # The planner holds until it has a pose; wait until the tracker feeds it.

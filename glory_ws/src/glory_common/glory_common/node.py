@@ -138,19 +138,39 @@ def run_node(
     args: Sequence[str] | None = None,
     *,
     errors: tuple[type[BaseException], ...] = (),
+    orderly_sigint: bool = False,
 ) -> int:
     """The Jazzy main: --help, init, build, spin until SIGINT, clean shutdown; the exit code.
 
     A ParamError (or one of ``errors``: a bad config file, a missing device the node cannot
     start without) while building the node is one line on stderr and exit 2.
+
+    ``orderly_sigint``: for a node with threads of its own that publish. rclpy's SIGINT
+    handler shuts the context down at once, under such a thread's feet (``Failed to publish:
+    publisher's context is invalid``); with this flag SIGINT is Python's KeyboardInterrupt
+    in the main thread (the executor wakes every 0.1 s to let it in), so ``destroy_node`` stops
+    the threads while the context is still valid, and only then is the context shut down.
+    The node ends the spin itself by shutting its context down (``node.context.shutdown()``).
     """
     handle_help(description, table, args)
-    rclpy.init(args=args)
+    if orderly_sigint:
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.SIGTERM)
+    else:
+        rclpy.init(args=args)
     node = None
     code = 0
     try:
         node = make_node()
-        rclpy.spin(node)
+        if orderly_sigint:
+            executor = SingleThreadedExecutor(context=node.context)
+            executor.add_node(node)
+            while node.context.ok():
+                executor.spin_once(timeout_sec=0.1)
+        else:
+            rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParamError, *errors) as exc:

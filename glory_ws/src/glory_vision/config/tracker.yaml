@@ -1,30 +1,67 @@
-# Options of the Glory ball tracker (glory_vision.tracker.load_tracker_options). Every field
-# is optional (defaults: the dataclasses in glory_vision/tracker.py, detect.py, orientation.py);
-# unknown fields are an error. Units: m, m/s, m/s^2, s, px, deg; HSV in OpenCV units
-# (H 0..179, S and V 0..255).
-meas_sigma: 0.0015            # m, std of one position measurement
-accel_sigma: 3.0              # m/s^2, white-acceleration process noise of the Kalman filter
-init_vel_sigma: 1.0           # m/s, velocity uncertainty of a new track
-gate_chi2: 16.0               # innovation gate (squared Mahalanobis distance, 2 dof)
-gate_floor: 0.02              # m, always accept a measurement this close to the prediction
-max_coast_frames: 1           # frames without measurement before LOST
-roi_margin_px: 10.0           # px, region of interest around the predicted silhouette
-max_dt: 1.0                   # s, a longer gap between frames restarts the track
-detect:
-  blue_hue: [95, 135]         # shell
-  blue_sat_min: 60
-  blue_val_min: 12
-  red_hue_low_max: 12         # stripes: hue 0..12 and 165..179 (red wraps around 0)
-  red_hue_high_min: 165
-  red_sat_min: 60
-  red_val_min: 12
-  coarse_factor: 4            # full search on a 4x smaller image
-  min_size_ratio: 0.8         # accepted size against the camera model's prediction
-  max_size_ratio: 1.25
-  max_residual_px: 1.5        # roundness: RMS outline residual
-  min_coverage: 0.45          # fraction of the outline seen (rest cut by the border/occluded)
-stripes:
-  enabled: true
-  max_points: 150
-  max_incidence_deg: 72.0
-  min_confidence: 0.4         # below: orientation reported as yaw only / unknown
+# Parameters of the Glory ball tracker node (glory_vision/tracker_params.py: PARAMS), also
+# read without ROS by glory_vision.tracker_params.load_tracker_options. Every row is listed with
+# its default (test/test_config.py checks it); ranges: the node's --help. Units: m, m/s, m/s^2, s,
+# px, deg; HSV in OpenCV units (H 0..179, S and V 0..255).
+glory_tracker:
+  ros__parameters:
+    # the node: inputs and outputs
+    camera_file: ''               # camera calibration YAML
+    ball_file: ''                 # ball appearance YAML
+    source: ''                    # OpenCV source instead of the image topic: device index
+    source_rate: 30.0             # frames per second read from source [Hz]
+    exit_at_end: true             # exit when a video/image source ends
+    image_topic: 'camera/image_raw'  # input image topic
+    image_reliability: 'best_effort'  # QoS reliability of the images
+    publish_overlay: false        # publish the debug overlay image on glory/tracker/overlay
+    initial_orientation_wxyz: [0.0]  # orientation prior
+    diagnostics_period: 1.0       # period of /diagnostics [s]
+    # the Kalman filter and the search (TrackerOptions)
+    meas_sigma: 0.0015            # standard deviation of one position measurement [m]
+    accel_sigma: 3.0              # white-acceleration process noise of the Kalman filter [m/s^2]
+    init_vel_sigma: 1.0           # velocity uncertainty of a new track [m/s]
+    gate_chi2: 16.0               # innovation gate, squared Mahalanobis distance
+    gate_floor: 0.02  # a measurement this close to the prediction is always accepted [m]
+    max_coast_frames: 1           # frames without a measurement before the track is LOST
+    roi_margin_px: 10.0  # margin of the region of interest around the predicted silhouette [px]
+    max_dt: 1.0                   # a longer gap between frames [s]
+    # detection (DetectOptions)
+    detect.blue_hue: [95, 135]    # inclusive hue range of the shell
+    detect.blue_sat_min: 60       # minimum saturation of shell pixels
+    detect.blue_val_min: 12       # minimum value of shell pixels
+    detect.red_hue_low_max: 12    # red band 1 is hue 0..red_hue_low_max
+    detect.red_hue_high_min: 165  # red band 2 is hue red_hue_high_min..179
+    detect.red_sat_min: 60        # minimum saturation of stripe pixels
+    detect.red_val_min: 12        # minimum value of stripe pixels
+    detect.coarse_factor: 4       # shrink factor of the full search
+    detect.min_size_ratio: 0.8    # smallest accepted size against the camera model's
+    detect.max_size_ratio: 1.25   # largest accepted size ratio
+    detect.size_ratio_sigma: 0.1  # confidence: exp(-((size_ratio - 1) / sigma)^2)
+    detect.max_residual_px: 1.5   # roundness: RMS outline residual [px]
+    detect.outlier_px: 2.0        # outline points further than this from the fit are trimmed [px]
+    detect.min_inlier_fraction: 0.6  # smallest fraction of outline points kept after trimming
+    detect.min_coverage: 0.45     # smallest fraction of the outline
+    detect.roi_margin_px: 10  # margin around a candidate's box for the full-resolution fit [px]
+    detect.max_candidates: 4      # candidates fitted at most per full search
+    detect.max_fit_points: 120    # outline points used by the fit at most
+    detect.min_blob_area_px: 20.0 # a blob smaller than this is not fitted [px^2]
+    detect.min_outline_points: 12 # fewest outline points
+    detect.open_kernel: 3         # size of the morphological opening that removes speckle [px]
+    detect.subpixel: true         # refine the outline to the sub-pixel edge
+    detect.edge_window_px: 4      # half length of the sub-pixel edge search line [px]
+    detect.min_edge_contrast: 12.0  # an outline point shows a clear edge when the colour score
+    detect.min_edge_fraction: 0.5 # outline fraction that must show a clear edge
+    detect.bridge_hues: true      # count the purple hues between blue and red
+    detect.min_confidence: 0.3    # detections below this confidence are not reported
+    # stripe orientation (StripeOptions)
+    stripes.enabled: true         # estimate the orientation from the stripes at all
+    stripes.max_points: 150       # red pixels used at most per frame
+    stripes.min_points: 25        # fewer usable red points than this: no estimate
+    stripes.max_incidence_deg: 72.0  # drop points seen at a larger incidence [deg]
+    stripes.inlier_factor: 1.8    # on a stripe: within this many half widths
+    stripes.ransac_pairs: 96      # RANSAC hypotheses for the first circle
+    stripes.ransac_points: 48     # RANSAC hypotheses for the second circle
+    stripes.icp_iterations: 4     # refinement iterations
+    stripes.min_circle_points: 12 # support needed to call a stripe visible
+    stripes.max_reference_deg: 40.0  # refit from scratch beyond this from the reference [deg]
+    stripes.min_confidence: 0.4   # below this the orientation is reported as yaw only or not known
+    stripes.seed: 1               # seed of the RANSAC sampling

@@ -22,6 +22,10 @@ carried for ``sensor_msgs/CameraInfo`` and validated, but the geometry here uses
 and the pose.
 
 No ROS imports: nodes fill ``sensor_msgs/CameraInfo`` from :meth:`CameraModel.camera_info_fields`.
+
+This module is over 500 lines because it is one concern, the camera model and its file, and
+most of it is the validation of every calibration field with an error naming the field; the
+sphere-image geometry is in :mod:`glory_vision.sphere_image`.
 """
 
 from __future__ import annotations
@@ -33,10 +37,13 @@ from pathlib import Path
 from typing import Any
 
 import cv2
+from glory_common.rotations import matrix_to_quat_xyzw, quat_xyzw_to_matrix
 import numpy as np
 import yaml
 
+from glory_vision import sphere_image
 from glory_vision.config_files import default_config_path
+from glory_vision.sphere_image import SphereEllipse, _frozen, ellipse_conic
 
 __all__ = [
     'CAMERA_FRAME_ID',
@@ -47,8 +54,6 @@ __all__ = [
     'default_camera_path',
     'ellipse_conic',
     'load_camera',
-    'matrix_to_quat_xyzw',
-    'quat_xyzw_to_matrix',
     'save_camera',
 ]
 
@@ -76,11 +81,6 @@ class CameraConfigError(ValueError):
     """A camera calibration (file or values) is invalid; the message names field and value."""
 
 
-# ---------------------------------------------------------------------------------------------
-# Quaternions (x, y, z, w as in the YAML / ROS messages)
-# ---------------------------------------------------------------------------------------------
-
-
 def undistort_points(
     src: np.ndarray, K: np.ndarray, D: np.ndarray | None, model: str = 'plumb_bob'
 ) -> np.ndarray:
@@ -102,55 +102,6 @@ def undistort_points(
     if hasattr(cv2, 'undistortPointsIter'):
         return cv2.undistortPointsIter(src, K, D, None, None, _UNDISTORT_CRITERIA)
     return cv2.undistortPoints(src, K, D, criteria=_UNDISTORT_CRITERIA)
-
-
-def quat_xyzw_to_matrix(q: Any) -> np.ndarray:
-    """Rotation matrix of a unit quaternion given as (x, y, z, w)."""
-    x, y, z, w = (float(v) for v in q)
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if not math.isfinite(n) or n == 0.0:
-        raise CameraConfigError(f'quaternion {list(q)} has zero or non-finite norm')
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def matrix_to_quat_xyzw(R: Any) -> np.ndarray:
-    """Unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (Shepperd's method)."""
-    m = np.asarray(R, dtype=float)
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        w = 0.25 * s
-        x = (m[2, 1] - m[1, 2]) / s
-        y = (m[0, 2] - m[2, 0]) / s
-        z = (m[1, 0] - m[0, 1]) / s
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        w = (m[2, 1] - m[1, 2]) / s
-        x = 0.25 * s
-        y = (m[0, 1] + m[1, 0]) / s
-        z = (m[0, 2] + m[2, 0]) / s
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        w = (m[0, 2] - m[2, 0]) / s
-        x = (m[0, 1] + m[1, 0]) / s
-        y = 0.25 * s
-        z = (m[1, 2] + m[2, 1]) / s
-    else:
-        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        w = (m[1, 0] - m[0, 1]) / s
-        x = (m[0, 2] + m[2, 0]) / s
-        y = (m[1, 2] + m[2, 1]) / s
-        z = 0.25 * s
-    q = np.array([x, y, z, w])
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0 else q
 
 
 # ---------------------------------------------------------------------------------------------
@@ -185,46 +136,9 @@ def _check_rotation(name: str, R: np.ndarray) -> None:
         raise CameraConfigError(f'{name}: determinant {det:.6f} < 0 (a reflection): {R.tolist()}')
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
-
-
 # ---------------------------------------------------------------------------------------------
 # The model
 # ---------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class SphereEllipse:
-    """The exact image of a sphere under the undistorted pinhole: an ellipse (a conic).
-
-    ``center`` (px) is the centre of the ellipse, which is NOT the projection of the sphere's
-    centre (that is ``center_projection``); ``semi_axes`` (px) = (major, minor);
-    ``angle`` (rad) of the major axis from the image u axis (towards v);
-    ``conic`` the 3x3 symmetric matrix Q with h^T Q h = 0 on the outline, < 0 inside
-    (h = (u, v, 1)).
-    """
-
-    center: np.ndarray
-    semi_axes: tuple[float, float]
-    angle: float
-    conic: np.ndarray
-    center_projection: np.ndarray
-
-    @property
-    def area(self) -> float:
-        """Area in px^2."""
-        return math.pi * self.semi_axes[0] * self.semi_axes[1]
-
-    def points(self, n: int = 64) -> np.ndarray:
-        """n points (n, 2) on the ellipse, px."""
-        t = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
-        a, b = self.semi_axes
-        c, s = math.cos(self.angle), math.sin(self.angle)
-        x, y = a * np.cos(t), b * np.sin(t)
-        return np.stack([self.center[0] + c * x - s * y, self.center[1] + s * x + c * y], axis=1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -484,117 +398,25 @@ class CameraModel:
             )
 
     # ----------------------------------------------------------------------------- spheres
-
-    def _sphere_camera(self, center_map: Any, radius: float) -> tuple[np.ndarray, float]:
-        c = self.map_to_camera(np.asarray(center_map, dtype=float).reshape(1, 3))[0]
-        r = float(radius)
-        if not r > 0:
-            raise ValueError(f'sphere radius must be > 0 m, got {radius}')
-        if float(c @ c) <= r * r:
-            raise ValueError(f'the camera at {self.position.tolist()} is inside the sphere')
-        return c, r
+    # The geometry is in glory_vision.sphere_image; these are its functions as methods.
 
     def sphere_outline(self, center_map: Any, radius: float, n: int = 64) -> np.ndarray:
-        """Pixels (n, 2) of the sphere's silhouette (occluding contour), distortion included.
-
-        The contour is the circle of tangent points seen from the optical centre; each point
-        is projected with :meth:`project`. Points behind the camera give NaN.
-        """
-        c_map = np.asarray(center_map, dtype=float).reshape(3)
-        self._sphere_camera(c_map, radius)
-        r = float(radius)
-        v = self.position - c_map
-        L = float(np.linalg.norm(v))
-        u = v / L
-        # Tangent circle: centre C + u r^2/L, radius r sqrt(L^2 - r^2)/L, in the plane normal u.
-        cc = c_map + u * (r * r / L)
-        rho = r * math.sqrt(L * L - r * r) / L
-        a = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
-        a /= np.linalg.norm(a)
-        b = np.cross(u, a)
-        t = np.linspace(0.0, 2.0 * math.pi, int(n), endpoint=False)
-        pts = cc + rho * (np.cos(t)[:, None] * a + np.sin(t)[:, None] * b)
-        return self.project(pts)
+        """Pixels (n, 2) of a sphere's silhouette: :func:`sphere_image.sphere_outline`."""
+        return sphere_image.sphere_outline(self, center_map, radius, n)
 
     def sphere_conic(self, center_map: Any, radius: float) -> np.ndarray:
-        """3x3 conic Q of the sphere's image (undistorted pinhole, K): h^T Q h = 0 on it.
+        """3x3 conic of a sphere's image: :func:`sphere_image.sphere_conic`."""
+        return sphere_image.sphere_conic(self, center_map, radius)
 
-        Tangent cone at the optical centre: (d.c)^2 = |d|^2 (|c|^2 - r^2) with d = K^-1 h.
-        Sign: h^T Q h < 0 inside the silhouette.
-        """
-        c, r = self._sphere_camera(center_map, radius)
-        kinv = np.linalg.inv(self.K)
-        m = (float(c @ c) - r * r) * np.eye(3) - np.outer(c, c)
-        q = kinv.T @ m @ kinv
-        return q / np.max(np.abs(q))
-
-    def sphere_ellipse(self, center_map: Any, radius: float) -> SphereEllipse:
-        """The ellipse that the sphere projects to in the undistorted pinhole image (K only).
-
-        Requires the whole sphere in front of the camera (z_cam > radius); raises ValueError
-        otherwise (the silhouette is then a parabola or hyperbola). For a distorted camera use
-        :meth:`sphere_outline` for the raw image.
-        """
-        c, r = self._sphere_camera(center_map, radius)
-        if c[2] <= r:
-            raise ValueError(
-                f'sphere at z_cam = {c[2]:.3f} m with radius {r} m is not entirely in front of '
-                'the camera: its image is not an ellipse'
-            )
-        q = self.sphere_conic(center_map, radius)
-        m = q[:2, :2]
-        x0 = np.linalg.solve(m, -q[:2, 2])
-        f0 = float(q[2, 2] + q[:2, 2] @ x0)
-        w, vecs = np.linalg.eigh(m)  # ascending: smallest eigenvalue -> major axis
-        if not (w[0] > 0 and f0 < 0):
-            raise ValueError('sphere image is not a real ellipse (degenerate geometry)')
-        a, b = math.sqrt(-f0 / w[0]), math.sqrt(-f0 / w[1])
-        major = vecs[:, 0]
-        angle = math.atan2(major[1], major[0])
-        angle = (angle + math.pi / 2) % math.pi - math.pi / 2
-        cp = self.K @ (c / c[2])
-        return SphereEllipse(
-            center=_frozen(x0),
-            semi_axes=(a, b),
-            angle=angle,
-            conic=_frozen(q),
-            center_projection=_frozen(cp[:2]),
-        )
+    def sphere_ellipse(self, center_map: Any, radius: float) -> sphere_image.SphereEllipse:
+        """The ellipse a sphere projects to: :func:`sphere_image.sphere_ellipse`."""
+        return sphere_image.sphere_ellipse(self, center_map, radius)
 
     def sphere_from_conic(
         self, conic: Any, radius: float, plane_z: float | None = None
     ) -> np.ndarray:
-        """Centre (3,) in map of a sphere of known radius whose image is ``conic``.
-
-        ``conic`` is a 3x3 conic in undistorted pinhole pixels (from :meth:`sphere_conic`, or
-        :func:`ellipse_conic` of an ellipse fitted to :meth:`undistort_pixels` of the
-        silhouette; any scale and sign). The tangent cone K^T Q K has one eigenvalue of the
-        other sign: its eigenvector is the direction to the sphere centre. With ``plane_z``
-        the centre is where that ray meets the plane z = plane_z (the tracker: z = R, the most
-        robust); without, the distance follows from the cone's opening,
-        L = r sqrt(1 + 1/rho) with rho = -lambda_axis / lambda_perp. Raises ValueError if the
-        conic is not the image of a sphere in front of the camera.
-        """
-        q = _matrix('conic', conic, (3, 3))
-        m = self.K.T @ q @ self.K
-        m = 0.5 * (m + m.T)
-        w, v = np.linalg.eigh(m)
-        if np.sum(w > 0) == 1:  # normalise the sign: two positive, one negative
-            w, v = -w[::-1], v[:, ::-1]
-        if not (w[0] < 0 < w[1] and w[2] > 0):
-            raise ValueError(f'conic is not the image of a sphere (cone eigenvalues {w})')
-        axis = v[:, 0] if v[2, 0] > 0 else -v[:, 0]
-        d_map = self.rotation @ axis
-        if plane_z is not None:
-            if abs(d_map[2]) < 1e-12:
-                raise ValueError('the ray to the sphere centre is parallel to the plane')
-            t = (float(plane_z) - self.position[2]) / d_map[2]
-            if t <= 0:
-                raise ValueError(f'the plane z = {plane_z} is behind the ray to the sphere')
-            return self.position + t * d_map
-        rho = -w[0] / (0.5 * (w[1] + w[2]))
-        L = float(radius) * math.sqrt(1.0 + 1.0 / rho)
-        return self.position + L * d_map
+        """Centre of a sphere from its image: :func:`sphere_image.sphere_from_conic`."""
+        return sphere_image.sphere_from_conic(self, conic, radius, plane_z)
 
     # ----------------------------------------------------------------------------- ROS / YAML
 
@@ -684,6 +506,10 @@ class CameraModel:
                 f'pose_in_map.orientation_xyzw: {q.tolist()} is not a unit quaternion '
                 f'(norm {qn:.6f}); give (x, y, z, w) with norm 1'
             )
+        try:
+            rotation = quat_xyzw_to_matrix(q)
+        except ValueError as exc:
+            raise CameraConfigError(f'pose_in_map.orientation_xyzw: {exc}') from exc
         model = need(data, 'distortion_model')
         dvals = mat('distortion_coefficients', None)
         return cls(
@@ -695,29 +521,9 @@ class CameraModel:
             R=mat('rectification_matrix', (3, 3)),
             P=mat('projection_matrix', (3, 4)),
             position=position.reshape(3),
-            rotation=quat_xyzw_to_matrix(q),
+            rotation=rotation,
             camera_name=data.get('camera_name', 'overhead') or 'overhead',
         )
-
-
-def ellipse_conic(center: Any, semi_axes: Any, angle: float) -> np.ndarray:
-    """3x3 conic (< 0 inside) of an ellipse: centre (px), semi-axes (a, b) px, angle rad.
-
-    For ``cv2.fitEllipse`` output ((cx, cy), (w, h), deg) use
-    ``ellipse_conic((cx, cy), (w / 2, h / 2), math.radians(deg))``.
-    """
-    c = np.asarray(center, dtype=float).reshape(2)
-    a, b = (float(v) for v in semi_axes)
-    if not (a > 0 and b > 0):
-        raise ValueError(f'ellipse semi-axes must be > 0, got {semi_axes}')
-    cs, sn = math.cos(angle), math.sin(angle)
-    rot = np.array([[cs, -sn], [sn, cs]])
-    A = rot @ np.diag([1.0 / (a * a), 1.0 / (b * b)]) @ rot.T
-    q = np.empty((3, 3))
-    q[:2, :2] = A
-    q[:2, 2] = q[2, :2] = -A @ c
-    q[2, 2] = float(c @ A @ c) - 1.0
-    return q
 
 
 # ---------------------------------------------------------------------------------------------

@@ -27,22 +27,40 @@ Pipeline (no ROS imports; docs/vision.md has the reasons and the figures):
 
 All lengths in m (map frame), angles in rad, pixel coordinates in OpenCV convention (centre of
 the top-left pixel at (0, 0)).
+
+The masks and edges are in :mod:`glory_vision.segment`, the cone fit in
+:mod:`glory_vision.cone_fit`. This module is over 500 lines because the detector's checks and
+their options are one concern: :class:`DetectOptions` documents each threshold next to its
+range, and :class:`DetectStatus` names the check that refused a blob.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import enum
 import math
 from typing import Any
 
 import cv2
+from glory_common.params import setting, validate_fields
 import numpy as np
+
+from .cone_fit import fit_cone
+from .segment import (
+    ball_mask,
+    blue_mask,
+    red_mask,
+    refine_edges,
+    score_weights,
+    silhouette_mask,
+)
 
 __all__ = [
     'BallDetector',
     'DetectOptions',
+    'DetectStatus',
     'Detection',
-    'FrameError',
+    'ImageFrameError',
     'ball_mask',
     'blue_mask',
     'fit_cone',
@@ -50,96 +68,166 @@ __all__ = [
 ]
 
 
-class FrameError(ValueError):
+class ImageFrameError(ValueError):
     """A frame that cannot be processed (wrong type, shape or size); the message says why."""
+
+
+class DetectStatus(enum.Enum):
+    """Why a candidate blob was (not) reported as the ball; the first check that failed.
+
+    Each value names the :class:`DetectOptions` field that decides it.
+    """
+
+    OK = 'ok'
+    #: no silhouette pixels (blue | red) in the box
+    NO_BLOB = 'no blob'
+    #: the largest blob is smaller than ``min_blob_area_px``
+    BLOB_TOO_SMALL = 'blob too small'
+    #: fewer than ``min_outline_points`` outline points off the image/ROI border
+    TOO_FEW_OUTLINE_POINTS = 'too few outline points'
+    #: fewer than ``min_edge_fraction`` of the outline shows an edge of ``min_edge_contrast``
+    NO_CLEAR_EDGE = 'no clear edge'
+    #: no cone fits the outline rays, or its axis does not point down to the floor
+    NO_CONE = 'no cone fit'
+    #: the cone axis meets the plane z = R behind or inside the ball's radius from the camera
+    CENTRE_NOT_IN_FRONT = 'centre not in front of the camera'
+    #: tan(half angle) / tan(model half angle) outside [``min_size_ratio``, ``max_size_ratio``]
+    WRONG_SIZE = 'wrong size'
+    #: RMS outline residual above ``max_residual_px``
+    NOT_ROUND = 'not round'
+    #: fewer than ``min_inlier_fraction`` of the outline points on the cone
+    TOO_MANY_OUTLIERS = 'too many outliers'
+    #: less than ``min_coverage`` of the outline (10 deg sectors) seen
+    LOW_COVERAGE = 'low coverage'
+    #: the confidence is below ``min_confidence``
+    LOW_CONFIDENCE = 'low confidence'
 
 
 @dataclass(frozen=True)
 class DetectOptions:
     """Options of the detector (thresholds in OpenCV HSV units: H 0..179, S and V 0..255).
 
-    Attributes:
-        blue_hue: inclusive hue range of the shell.
-        blue_sat_min, blue_val_min: minimum saturation / value of shell pixels.
-        red_hue_low_max: red band 1 is hue 0..red_hue_low_max.
-        red_hue_high_min: red band 2 is hue red_hue_high_min..179.
-        red_sat_min, red_val_min: minimum saturation / value of stripe pixels.
-        coarse_factor: shrink factor of the full search (1 = search at full resolution).
-        min_size_ratio, max_size_ratio: accepted range of tan(fitted half angle) /
-            tan(half angle the camera model predicts at the fitted position).
-        max_residual_px: maximum RMS distance of the outline points from the fitted cone, px.
-        outlier_px: outline points further than this from the fit are trimmed, px.
-        min_inlier_fraction: minimum fraction of outline points kept after trimming.
-        min_coverage: minimum fraction of the outline (in 10 deg sectors around the axis)
-            that must be seen; the rest may be cut by the image border or occluded.
-        roi_margin_px: margin around a candidate's box for the full-resolution fit, px.
-        max_candidates: candidates fitted at most per full search.
-        max_fit_points: outline points used by the fit at most (evenly subsampled).
-        open_kernel: size of the morphological opening that removes speckle (0 = off), px.
-        subpixel: refine each outline point to the sub-pixel edge: the half-contrast crossing
-            of a colour score that is linear in the pixel's coverage for any grey background
-            (max(B - max(G, R), R - max(G, B))), searched along the radial line.
-        edge_window_px: half length of that search line, px (covers blur).
-        min_edge_fraction: at least this fraction of the outline points must show a clear
-            edge (contrast of the score > 12); a ball too dark or too noisy for that is not
-            reported (rather than reported wrong).
-        min_confidence: detections below this confidence are not reported.
-        bridge_hues: count the hues between blue and red (the purple of blurred stripe
-            edges) as ball in the silhouette mask.
+    Each field is a parameter of the tracker node (``detect.<name>``, docs/vision.md); the
+    ranges are enforced here. The checks each produce a :class:`DetectStatus` when they fail.
     """
 
-    blue_hue: tuple[int, int] = (95, 135)
-    blue_sat_min: int = 60
-    blue_val_min: int = 12
-    red_hue_low_max: int = 12
-    red_hue_high_min: int = 165
-    red_sat_min: int = 60
-    red_val_min: int = 12
-    coarse_factor: int = 4
-    min_size_ratio: float = 0.8
-    max_size_ratio: float = 1.25
-    max_residual_px: float = 1.5
-    outlier_px: float = 2.0
-    min_inlier_fraction: float = 0.6
-    min_coverage: float = 0.45
-    roi_margin_px: int = 10
-    max_candidates: int = 4
-    max_fit_points: int = 120
-    open_kernel: int = 3
-    subpixel: bool = True
-    edge_window_px: int = 4
-    min_edge_fraction: float = 0.5
-    bridge_hues: bool = True
-    min_confidence: float = 0.3
+    blue_hue: tuple[int, int] = setting(
+        (95, 135), 'inclusive hue range of the shell', min=0, max=179, lengths=(2,)
+    )
+    blue_sat_min: int = setting(60, 'minimum saturation of shell pixels', min=0, max=255)
+    blue_val_min: int = setting(12, 'minimum value of shell pixels', min=0, max=255)
+    red_hue_low_max: int = setting(12, 'red band 1 is hue 0..red_hue_low_max', min=0, max=179)
+    red_hue_high_min: int = setting(165, 'red band 2 is hue red_hue_high_min..179', min=0, max=179)
+    red_sat_min: int = setting(60, 'minimum saturation of stripe pixels', min=0, max=255)
+    red_val_min: int = setting(12, 'minimum value of stripe pixels', min=0, max=255)
+    coarse_factor: int = setting(
+        4, 'shrink factor of the full search (1 = search at full resolution)', min=1, max=16
+    )
+    min_size_ratio: float = setting(
+        0.8,
+        'smallest accepted tan(fitted half angle) / tan(half angle the camera model predicts '
+        'at the fitted position)',
+        min=0.0,
+        max=1.0,
+        min_open=True,
+        max_open=True,
+    )
+    max_size_ratio: float = setting(
+        1.25, 'largest accepted size ratio (see min_size_ratio)', min=1.0, min_open=True
+    )
+    size_ratio_sigma: float = setting(
+        0.1,
+        'the confidence falls as exp(-((size_ratio - 1) / size_ratio_sigma)^2)',
+        min=0.0,
+        min_open=True,
+    )
+    max_residual_px: float = setting(
+        1.5,
+        'roundness: largest RMS distance of the outline points from the fitted cone',
+        unit='px',
+        min=0.0,
+        min_open=True,
+    )
+    outlier_px: float = setting(
+        2.0,
+        'outline points further than this from the fit are trimmed',
+        unit='px',
+        min=0.0,
+        min_open=True,
+    )
+    min_inlier_fraction: float = setting(
+        0.6, 'smallest fraction of outline points kept after trimming', min=0.0, max=1.0
+    )
+    min_coverage: float = setting(
+        0.45,
+        'smallest fraction of the outline (10 deg sectors around the axis) seen; the rest '
+        'may be cut by the image border or occluded',
+        min=0.0,
+        max=1.0,
+    )
+    roi_margin_px: int = setting(
+        10, "margin around a candidate's box for the full-resolution fit", unit='px', min=0
+    )
+    max_candidates: int = setting(4, 'candidates fitted at most per full search', min=1)
+    max_fit_points: int = setting(
+        120, 'outline points used by the fit at most (evenly subsampled)', min=12
+    )
+    min_blob_area_px: float = setting(
+        20.0, 'a blob smaller than this is not fitted', unit='px^2', min=0.0
+    )
+    min_outline_points: int = setting(
+        12, 'fewest outline points (off the image and ROI borders) to fit', min=6
+    )
+    open_kernel: int = setting(
+        3,
+        'size of the morphological opening that removes speckle (0 = off)',
+        unit='px',
+        min=0,
+        max=15,
+    )
+    subpixel: bool = setting(
+        True,
+        'refine each outline point to the half-contrast crossing of a colour score that is '
+        'linear in the coverage of the pixel (max(B - max(G, R), R - max(G, B)))',
+    )
+    edge_window_px: int = setting(
+        4,
+        'half length of the sub-pixel edge search line (covers blur)',
+        unit='px',
+        min=1,
+        max=20,
+    )
+    min_edge_contrast: float = setting(
+        12.0,
+        'an outline point shows a clear edge when the colour score (0 on grey, 100 on the '
+        'ball) drops by at least this across it',
+        min=0.0,
+        min_open=True,
+    )
+    min_edge_fraction: float = setting(
+        0.5,
+        'at least this fraction of the outline points must show a clear edge; a ball too dark '
+        'or noisy for that is not reported (rather than reported wrong)',
+        min=0.0,
+        max=1.0,
+    )
+    bridge_hues: bool = setting(
+        True, 'count the purple hues between blue and red (blurred stripe edges) as ball'
+    )
+    min_confidence: float = setting(
+        0.3, 'detections below this confidence are not reported', min=0.0, max=1.0
+    )
 
     def __post_init__(self) -> None:
+        validate_fields(self)
         lo, hi = self.blue_hue
-        if not (0 <= lo <= hi <= 179):
-            raise ValueError(f'blue_hue: need 0 <= lo <= hi <= 179, got {self.blue_hue}')
-        if not (0 <= self.red_hue_low_max < self.red_hue_high_min <= 179):
+        if not (lo <= hi):
+            raise ValueError(f'blue_hue: need lo <= hi, got {self.blue_hue}')
+        if not (self.red_hue_low_max < self.red_hue_high_min):
             raise ValueError(
-                'red hue bands: need 0 <= red_hue_low_max < red_hue_high_min <= 179, got '
+                'red hue bands: need red_hue_low_max < red_hue_high_min, got '
                 f'{self.red_hue_low_max}, {self.red_hue_high_min}'
             )
-        for name in ('blue_sat_min', 'blue_val_min', 'red_sat_min', 'red_val_min'):
-            v = getattr(self, name)
-            if not (0 <= v <= 255):
-                raise ValueError(f'{name}: must be in 0..255, got {v}')
-        if int(self.coarse_factor) < 1:
-            raise ValueError(f'coarse_factor: must be >= 1, got {self.coarse_factor}')
-        if not (0 < self.min_size_ratio < 1 < self.max_size_ratio):
-            raise ValueError(
-                'size ratios: need 0 < min_size_ratio < 1 < max_size_ratio, got '
-                f'{self.min_size_ratio}, {self.max_size_ratio}'
-            )
-        for name in ('max_residual_px', 'outlier_px'):
-            if not getattr(self, name) > 0:
-                raise ValueError(f'{name}: must be > 0 px, got {getattr(self, name)}')
-        for name in ('min_inlier_fraction', 'min_coverage', 'min_edge_fraction', 'min_confidence'):
-            if not (0 <= getattr(self, name) <= 1):
-                raise ValueError(f'{name}: must be in 0..1, got {getattr(self, name)}')
-        if self.max_fit_points < 12 or self.max_candidates < 1:
-            raise ValueError('max_fit_points must be >= 12 and max_candidates >= 1')
 
 
 @dataclass
@@ -214,213 +302,6 @@ class Detection:
         }
 
 
-# ---------------------------------------------------------------------------------- masks
-
-
-def blue_mask(hsv: np.ndarray, opt: DetectOptions) -> np.ndarray:
-    """uint8 mask (255 = shell blue) of an HSV image."""
-    return cv2.inRange(
-        hsv,
-        (int(opt.blue_hue[0]), int(opt.blue_sat_min), int(opt.blue_val_min)),
-        (int(opt.blue_hue[1]), 255, 255),
-    )
-
-
-def red_mask(hsv: np.ndarray, opt: DetectOptions) -> np.ndarray:
-    """uint8 mask (255 = stripe red) of an HSV image: two hue bands (hue wraps at 180)."""
-    low = cv2.inRange(
-        hsv, (0, int(opt.red_sat_min), int(opt.red_val_min)), (int(opt.red_hue_low_max), 255, 255)
-    )
-    high = cv2.inRange(
-        hsv,
-        (int(opt.red_hue_high_min), int(opt.red_sat_min), int(opt.red_val_min)),
-        (179, 255, 255),
-    )
-    return cv2.bitwise_or(low, high)
-
-
-def silhouette_mask(hsv: np.ndarray, opt: DetectOptions) -> np.ndarray:
-    """uint8 mask of the ball's silhouette: blue | red (| the purple hues between them)."""
-    s_min = min(opt.blue_sat_min, opt.red_sat_min)
-    v_min = min(opt.blue_val_min, opt.red_val_min)
-    if opt.bridge_hues and opt.blue_hue[1] < opt.red_hue_high_min:
-        # hue blue_lo..179 and 0..red_low_max: two ranges cover blue, purple and red
-        hi = cv2.inRange(hsv, (int(opt.blue_hue[0]), s_min, v_min), (179, 255, 255))
-        lo = cv2.inRange(hsv, (0, s_min, v_min), (int(opt.red_hue_low_max), 255, 255))
-        if opt.blue_sat_min == opt.red_sat_min and opt.blue_val_min == opt.red_val_min:
-            return cv2.bitwise_or(hi, lo)
-        return cv2.bitwise_or(
-            cv2.bitwise_or(hi, lo), cv2.bitwise_or(blue_mask(hsv, opt), red_mask(hsv, opt))
-        )
-    return cv2.bitwise_or(blue_mask(hsv, opt), red_mask(hsv, opt))
-
-
-def ball_mask(hsv: np.ndarray, opt: DetectOptions) -> tuple[np.ndarray, np.ndarray]:
-    """(silhouette mask, red mask) of an HSV image (see :func:`silhouette_mask`)."""
-    return silhouette_mask(hsv, opt), red_mask(hsv, opt)
-
-
-def score_weights(shell_bgr: Any, stripe_bgr: Any) -> np.ndarray:
-    """Weights w (3,) of a linear colour score s = w . (B, G, R).
-
-    w . (1, 1, 1) = 0 (every grey scores 0) and w . shell = w . stripe = 100 (blue shell and
-    red stripes score the same, and so does any blend of them, e.g. a blurred stripe edge).
-    The score of a pixel mixing the ball with a grey background is linear in the coverage, so
-    its half-contrast line is the silhouette whatever the background's brightness.
-    """
-    A = np.array([[1.0, 1.0, 1.0], list(shell_bgr), list(stripe_bgr)], dtype=float)
-    try:
-        return np.linalg.solve(A, [0.0, 100.0, 100.0])
-    except np.linalg.LinAlgError:
-        # Degenerate colours: fall back to blueness B - G.
-        return np.array([1.0, -1.0, 0.0])
-
-
-def colour_score(bgr: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """float32 image of the linear colour score (see :func:`score_weights`)."""
-    m = np.asarray(weights, dtype=np.float32).reshape(1, 3)
-    return cv2.transform(bgr, m).astype(np.float32) if bgr.size else np.zeros(bgr.shape[:2])
-
-
-def refine_edges(
-    bgr: np.ndarray, weights: np.ndarray, pts: np.ndarray, center: np.ndarray, window: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """Sub-pixel edge points along the radial lines from ``center`` through ``pts`` (N, 2).
-
-    The profile of the colour score (:func:`score_weights`) from ``window`` px inside to
-    ``window`` px outside is sampled (bilinear, on the BGR image, then weighted); the edge is
-    where it crosses the mean of its inner and outer ends. Returns (points (N, 2), ok (N,));
-    points whose profile shows no clear edge are not ok.
-    """
-    d = (pts - center).astype(np.float32)
-    d /= np.maximum(np.sqrt((d * d).sum(axis=1)), 1e-9)[:, None]
-    offs = np.arange(-window, window + 1, dtype=np.float32)
-    p32 = pts.astype(np.float32)
-    sx = p32[:, 0:1] + offs * d[:, 0:1]
-    sy = p32[:, 1:2] + offs * d[:, 1:2]
-    samp = cv2.remap(bgr, sx, sy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    prof = samp.reshape(-1, 3).astype(np.float32) @ np.asarray(weights, dtype=np.float32)
-    prof = prof.reshape(sx.shape)
-    inner = 0.5 * (prof[:, 0] + prof[:, 1])
-    outer = 0.5 * (prof[:, -1] + prof[:, -2])
-    mid = 0.5 * (inner + outer)
-    above = prof >= mid[:, None]
-    # last sample above the mid level followed by one below it (from inside to outside)
-    cross = above[:, :-1] & ~above[:, 1:]
-    last = cross.shape[1] - 1 - np.argmax(cross[:, ::-1], axis=1)
-    ok = cross[np.arange(len(last)), last] & (inner - outer > 12.0)
-    rows = np.arange(len(pts))
-    p0, p1 = prof[rows, last], prof[rows, last + 1]
-    den = p0 - p1
-    frac = np.clip((p0 - mid) / np.where(den == 0, 1.0, den), 0.0, 1.0)
-    t = offs[last] + frac
-    return pts + t[:, None] * d, ok
-
-
-# ---------------------------------------------------------------------------------- cone fit
-
-
-@dataclass
-class ConeFit:
-    """A circular cone through the origin: unit axis, half angle, inliers and residuals."""
-
-    axis: np.ndarray
-    half_angle: float
-    inliers: np.ndarray  # bool (N,)
-    residual: np.ndarray  # (N,) angular residual, rad (positive = outside the cone)
-
-
-def _cone_ls(
-    dirs: np.ndarray, keep: np.ndarray, outlier_angle: float, iterations: int, shrink: bool
-) -> ConeFit | None:
-    """Least squares d_i . w = 1 on the kept rays, refitted without the outliers."""
-    n = dirs.shape[0]
-    w = None
-    res = np.zeros(n)
-    cos_a = 1.0
-    for _ in range(iterations + 1):
-        d = dirs[keep]
-        if d.shape[0] < 6:
-            return None
-        try:
-            w = np.linalg.solve(d.T @ d, d.sum(axis=0))
-        except np.linalg.LinAlgError:
-            return None
-        nw = float(np.linalg.norm(w))
-        if not math.isfinite(nw) or nw <= 1.0:
-            return None
-        cos_a = 1.0 / nw
-        sin_a = math.sqrt(max(1.0 - cos_a * cos_a, 1e-12))
-        # d.w - 1 = |w| (cos(theta) - cos(alpha)) ~ -|w| sin(alpha) (theta - alpha)
-        res = -(dirs @ w - 1.0) / (nw * sin_a)
-        if shrink:
-            sigma = 1.2533 * float(np.mean(np.abs(res[keep])))  # mean |r| of a Gaussian
-            new_keep = np.abs(res) < max(outlier_angle, 3.0 * sigma)
-        else:
-            new_keep = np.abs(res) < outlier_angle
-        if np.array_equal(new_keep, keep):
-            break
-        keep = new_keep
-    axis = w / np.linalg.norm(w)
-    return ConeFit(axis=axis, half_angle=math.acos(min(1.0, cos_a)), inliers=keep, residual=res)
-
-
-def fit_cone(
-    dirs: np.ndarray,
-    outlier_angle: float,
-    iterations: int = 3,
-    ransac: int = 40,
-    rng: np.random.Generator | None = None,
-) -> ConeFit | None:
-    """Fit a circular cone (apex at the camera) to unit ray directions (N, 3).
-
-    Linear least squares d_i . w = 1 (the cone's axis is w / |w|, cos(half angle) = 1 / |w|),
-    then up to ``iterations`` refits without the rays further than ``outlier_angle`` (rad,
-    floored at 3 robust sigmas) from the cone. If that leaves many outliers or a large
-    residual (part of the outline is not the sphere's: an occluder's edge), ``ransac`` cones
-    through three rays spread around the outline are tried, and the one with most rays within
-    ``outlier_angle`` is refitted on those. Returns None when degenerate.
-    """
-    n = dirs.shape[0]
-    if n < 6:
-        return None
-    fit = _cone_ls(dirs, np.ones(n, dtype=bool), outlier_angle, iterations, True)
-    if fit is not None:
-        rms = float(np.sqrt(np.mean(fit.residual[fit.inliers] ** 2)))
-        if np.count_nonzero(fit.inliers) >= 0.9 * n and rms < 0.75 * outlier_angle:
-            return fit
-    if ransac <= 0:
-        return fit
-    rng = rng if rng is not None else np.random.default_rng(0)
-    # Triples about a third of the outline apart (well conditioned), random phase.
-    i0 = rng.integers(0, n, ransac)
-    j = (i0 + n // 3 + rng.integers(-n // 12, n // 12 + 1, ransac)) % n
-    k = (i0 + 2 * n // 3 + rng.integers(-n // 12, n // 12 + 1, ransac)) % n
-    A = np.stack([dirs[i0], dirs[j], dirs[k]], axis=1)  # (ransac, 3, 3)
-    good = np.abs(np.linalg.det(A)) > 1e-12
-    if not np.any(good):
-        return fit
-    W = np.linalg.solve(A[good], np.ones((int(np.count_nonzero(good)), 3, 1)))[..., 0]
-    nw = np.linalg.norm(W, axis=1)
-    ok = nw > 1.0
-    if not np.any(ok):
-        return fit
-    W, nw = W[ok], nw[ok]
-    sin_a = np.sqrt(np.maximum(1.0 - 1.0 / nw**2, 1e-12))
-    R = np.abs(dirs @ W.T - 1.0) / (nw * sin_a)  # (n, hypotheses) angular residuals
-    counts = np.count_nonzero(R < outlier_angle, axis=0)
-    best = int(np.argmax(counts))
-    keep = R[:, best] < outlier_angle
-    refit = _cone_ls(dirs, keep, outlier_angle, iterations, False)
-    if refit is None:
-        return fit
-    if fit is None or np.count_nonzero(np.abs(refit.residual) < outlier_angle) > np.count_nonzero(
-        np.abs(fit.residual) < outlier_angle
-    ):
-        return refit
-    return fit
-
-
 # ---------------------------------------------------------------------------------- detector
 
 
@@ -450,17 +331,17 @@ class BallDetector:
     # ------------------------------------------------------------------ frame checks
 
     def check_frame(self, frame: Any) -> np.ndarray:
-        """Return the frame if it is a uint8 BGR image of the calibrated size; else FrameError."""
+        """The frame if it is a uint8 BGR image of the calibrated size; else ImageFrameError."""
         if not isinstance(frame, np.ndarray):
-            raise FrameError(f'frame must be a numpy array, got {type(frame).__name__}')
+            raise ImageFrameError(f'frame must be a numpy array, got {type(frame).__name__}')
         if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
-            raise FrameError(
+            raise ImageFrameError(
                 f'frame must be uint8 BGR (H, W, 3), got {frame.dtype} {frame.shape}; convert '
                 'mono/other encodings first'
             )
         h, w = frame.shape[:2]
         if (w, h) != (self.width, self.height):
-            raise FrameError(
+            raise ImageFrameError(
                 f'frame is {w}x{h} px but the camera calibration is {self.width}x'
                 f'{self.height}; use the calibration of this camera (camera_file)'
             )
@@ -562,17 +443,24 @@ class BallDetector:
     def fit_box(
         self, frame: np.ndarray, box: tuple[int, int, int, int], allow_cut: bool = False
     ) -> Detection | None:
+        """The ball fitted in the pixel box (x0, y0, x1, y1), or None (see :meth:`fit`)."""
+        return self.fit(frame, box, allow_cut)[0]
+
+    def fit(
+        self, frame: np.ndarray, box: tuple[int, int, int, int], allow_cut: bool = False
+    ) -> tuple[Detection | None, DetectStatus]:
         """Fit the ball in the pixel box (x0, y0, x1, y1) at full resolution.
 
-        Returns None when no blob in the box passes the camera-model checks. If the largest
-        blob touches a box side that is not an image border the box was too small; those
-        outline points are ignored (and the coverage check decides) unless the caller enlarges
-        the box (``allow_cut`` False: the detector retries once with a larger box itself).
+        Returns (detection, DetectStatus.OK), or (None, the reason) when no blob in the box
+        passes the camera-model checks. If the largest blob touches a box side that is not an
+        image border the box was too small; those outline points are ignored (and the
+        coverage check decides) unless the caller enlarges the box (``allow_cut`` False: the
+        detector retries once with a larger box itself).
         """
         opt = self.options
         x0, y0, x1, y1 = (int(v) for v in box)
         if x1 - x0 < 4 or y1 - y0 < 4:
-            return None
+            return None, DetectStatus.NO_BLOB
         roi = frame[y0:y1, x0:x1]
         hsv = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV)
         mask = silhouette_mask(hsv, opt)
@@ -580,13 +468,13 @@ class BallDetector:
             mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self._kernel)
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
         if not contours:
-            return None
+            return None, DetectStatus.NO_BLOB
         areas = [cv2.contourArea(c) for c in contours]
         k = int(np.argmax(areas))
         area = areas[k]
-        if area < 20:
-            return None
-        det = self._fit_outline(
+        if area < opt.min_blob_area_px:
+            return None, DetectStatus.BLOB_TOO_SMALL
+        det, why = self._fit_outline(
             frame, roi, hsv, mask, (x0, y0, x1, y1), contours[k].reshape(-1, 2), area, allow_cut
         )
         parts = [c for c, a in zip(contours, areas, strict=True) if a >= 0.1 * area]
@@ -595,8 +483,12 @@ class BallDetector:
             # occluder's own edges are not tangent to the sphere and get trimmed).
             pts = np.concatenate([c.reshape(-1, 2) for c in parts])
             total = float(sum(a for a in areas if a >= 0.1 * area))
-            det = self._fit_outline(frame, roi, hsv, mask, (x0, y0, x1, y1), pts, total, True)
-        return det
+            det2, why2 = self._fit_outline(
+                frame, roi, hsv, mask, (x0, y0, x1, y1), pts, total, True
+            )
+            if det2 is not None:
+                det, why = det2, why2
+        return det, why
 
     def _fit_outline(
         self,
@@ -608,7 +500,7 @@ class BallDetector:
         pts: np.ndarray,
         area: float,
         allow_cut: bool,
-    ) -> Detection | None:
+    ) -> tuple[Detection | None, DetectStatus]:
         """Fit the sphere to outline points ``pts`` (ROI pixels) of a blob of ``area`` px."""
         opt = self.options
         x0, y0, x1, y1 = box
@@ -638,32 +530,34 @@ class BallDetector:
                 min(self.height, y0 + by + 2 * bhh + 2 * m),
             )
             if grown != (x0, y0, x1, y1):
-                return self.fit_box(frame, grown, allow_cut=True)
+                return self.fit(frame, grown, allow_cut=True)
         offset = np.array([x0, y0], dtype=float)
         fit_pts = pts[~(on_img_border | on_roi_border)].astype(float)  # ROI pixels
         n_fit = fit_pts.shape[0]
-        if n_fit < 12:
-            return None
+        if n_fit < opt.min_outline_points:
+            return None, DetectStatus.TOO_FEW_OUTLINE_POINTS
         if n_fit > opt.max_fit_points:
             fit_pts = fit_pts[
                 (np.arange(opt.max_fit_points) * (n_fit / opt.max_fit_points)).astype(int)
             ]
         if opt.subpixel:
             c0 = fit_pts.sum(axis=0) / fit_pts.shape[0]
-            ref, ok = refine_edges(roi, self._score_w, fit_pts, c0, opt.edge_window_px)
+            ref, ok = refine_edges(
+                roi, self._score_w, fit_pts, c0, opt.edge_window_px, opt.min_edge_contrast
+            )
             n_ok = int(np.count_nonzero(ok))
-            if n_ok < max(12, opt.min_edge_fraction * len(ok)):
-                return None
+            if n_ok < max(opt.min_outline_points, opt.min_edge_fraction * len(ok)):
+                return None, DetectStatus.NO_CLEAR_EDGE
             fit_pts = ref[ok]
         fit_pts += offset
         origin, dirs = self.camera.pixel_rays(fit_pts)
         cone = fit_cone(dirs, opt.outlier_px / self._focal)
         if cone is None or cone.axis[2] >= -1e-6:
-            return None
+            return None, DetectStatus.NO_CONE
         # Eq.: centre on the plane z = R along the cone axis (the axis passes the centre).
         t = (self.radius - origin[2]) / cone.axis[2]
         if t <= self.radius:
-            return None
+            return None, DetectStatus.CENTRE_NOT_IN_FRONT
         center = origin + t * cone.axis
         L = float(np.linalg.norm(center - origin))
         model_half = math.asin(min(1.0, self.radius / L))
@@ -689,21 +583,23 @@ class BallDetector:
         seen[((ang + math.pi) * (36 / (2 * math.pi))).astype(int) % 36] = True
         coverage = float(np.count_nonzero(seen)) / 36.0
         if not (opt.min_size_ratio <= size_ratio <= opt.max_size_ratio):
-            return None
-        if residual_px > opt.max_residual_px or inlier_fraction < opt.min_inlier_fraction:
-            return None
+            return None, DetectStatus.WRONG_SIZE
+        if residual_px > opt.max_residual_px:
+            return None, DetectStatus.NOT_ROUND
+        if inlier_fraction < opt.min_inlier_fraction:
+            return None, DetectStatus.TOO_MANY_OUTLIERS
         if coverage < opt.min_coverage:
-            return None
+            return None, DetectStatus.LOW_COVERAGE
         confidence = (
             coverage
             * inlier_fraction
             * math.exp(-((residual_px / opt.max_residual_px) ** 2))
-            * math.exp(-(((size_ratio - 1.0) / 0.1) ** 2))
+            * math.exp(-(((size_ratio - 1.0) / opt.size_ratio_sigma) ** 2))
         )
         confidence = float(min(1.0, max(0.0, confidence / math.exp(-0.25))))
         if confidence < opt.min_confidence:
-            return None
-        return Detection(
+            return None, DetectStatus.LOW_CONFIDENCE
+        det = Detection(
             center=center,
             blob_center=pts.mean(axis=0) + offset,
             radius_px=math.sqrt(area / math.pi) + 0.5,
@@ -718,3 +614,4 @@ class BallDetector:
             roi=RoiData(x0=x0, y0=y0, hsv=hsv, ball=mask, contour=pts + (x0, y0), options=opt),
             camera=self.camera,
         )
+        return det, DetectStatus.OK

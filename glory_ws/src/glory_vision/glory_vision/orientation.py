@@ -32,19 +32,17 @@ from dataclasses import dataclass
 import math
 from typing import Any
 
+from glory_common.params import setting, validate_fields
+from glory_common.rotations import matrix_yaw, rotation_angle, rotvec_to_matrix
 import numpy as np
 
 __all__ = [
     'OrientationEstimate',
     'StripeOptions',
     'fit_stripes',
-    'rolling_rotation',
-    'rotation_angle',
-    'rotvec_to_matrix',
     'snap_to_reference',
     'stripe_points',
     'symmetry_group',
-    'yaw_of',
 ]
 
 
@@ -52,47 +50,55 @@ __all__ = [
 class StripeOptions:
     """Options of the stripe orientation fit.
 
-    Attributes:
-        enabled: estimate the orientation at all.
-        max_points: red pixels used at most per frame (evenly subsampled).
-        min_points: fewer usable red points than this: no estimate.
-        max_incidence_deg: points seen under a larger angle between the view ray and the
-            shell normal are dropped, deg.
-        inlier_factor: a point is on a stripe when its angle to the great circle is below
-            inlier_factor * (stripe half width angle).
-        ransac_pairs, ransac_points: hypotheses for the first and the second circle.
-        icp_iterations: refinement iterations.
-        min_circle_points: support needed to call a stripe visible.
-        max_reference_deg: a fit from the reference that ends further than this from it is
-            redone from scratch (RANSAC), deg.
-        min_confidence: below this the orientation is reported as not known.
-        seed: seed of the RANSAC sampling (deterministic results).
+    Each field is a parameter of the tracker node (``stripes.<name>``); ranges enforced here.
     """
 
-    enabled: bool = True
-    max_points: int = 150
-    min_points: int = 25
-    max_incidence_deg: float = 72.0
-    inlier_factor: float = 1.8
-    ransac_pairs: int = 96
-    ransac_points: int = 48
-    icp_iterations: int = 4
-    min_circle_points: int = 12
-    max_reference_deg: float = 40.0
-    min_confidence: float = 0.4
-    seed: int = 1
+    enabled: bool = setting(True, 'estimate the orientation from the stripes at all')
+    max_points: int = setting(150, 'red pixels used at most per frame (evenly subsampled)', min=6)
+    min_points: int = setting(25, 'fewer usable red points than this: no estimate', min=6)
+    max_incidence_deg: float = setting(
+        72.0,
+        'points seen under a larger angle between the view ray and the shell normal are dropped',
+        unit='deg',
+        min=0.0,
+        max=90.0,
+        min_open=True,
+        max_open=True,
+    )
+    inlier_factor: float = setting(
+        1.8,
+        'a point is on a stripe when its angle to the great circle is below inlier_factor * '
+        '(half width angle of the stripe)',
+        min=0.0,
+        min_open=True,
+    )
+    ransac_pairs: int = setting(96, 'RANSAC hypotheses for the first circle', min=1)
+    ransac_points: int = setting(48, 'RANSAC hypotheses for the second circle', min=1)
+    icp_iterations: int = setting(4, 'refinement iterations', min=0)
+    min_circle_points: int = setting(12, 'support needed to call a stripe visible', min=1)
+    max_reference_deg: float = setting(
+        40.0,
+        'a fit from the reference that ends further than this from it is redone from scratch '
+        '(RANSAC)',
+        unit='deg',
+        min=0.0,
+        max=180.0,
+        min_open=True,
+    )
+    min_confidence: float = setting(
+        0.4,
+        'below this the orientation is reported as yaw only or not known',
+        min=0.0,
+        max=1.0,
+    )
+    seed: int = setting(1, 'seed of the RANSAC sampling (deterministic results)', min=0)
 
     def __post_init__(self) -> None:
-        if self.max_points < self.min_points or self.min_points < 6:
+        validate_fields(self)
+        if self.max_points < self.min_points:
             raise ValueError(
-                f'need 6 <= min_points <= max_points, got {self.min_points}, {self.max_points}'
+                f'need min_points <= max_points, got {self.min_points}, {self.max_points}'
             )
-        if not (0 < self.max_incidence_deg < 90):
-            raise ValueError(
-                f'max_incidence_deg: must be in (0, 90), got {self.max_incidence_deg}'
-            )
-        if not self.inlier_factor > 0:
-            raise ValueError(f'inlier_factor: must be > 0, got {self.inlier_factor}')
 
 
 @dataclass
@@ -133,38 +139,6 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         ],
         axis=-1,
     )
-
-
-def rotvec_to_matrix(v: Any) -> np.ndarray:
-    """Rotation matrix of a rotation vector (axis * angle, rad), Rodrigues' formula."""
-    v = np.asarray(v, dtype=float).reshape(3)
-    th = float(np.linalg.norm(v))
-    if th < 1e-12:
-        return np.eye(3)
-    k = v / th
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(th) * K + (1.0 - math.cos(th)) * (K @ K)
-
-
-def rotation_angle(A: np.ndarray, B: np.ndarray) -> float:
-    """Angle of the rotation A^T B (the angle between two orientations), rad."""
-    c = (float(np.trace(A.T @ B)) - 1.0) / 2.0
-    return math.acos(max(-1.0, min(1.0, c)))
-
-
-def yaw_of(R: np.ndarray) -> float:
-    """Yaw of a rotation (ZYX convention): atan2(R[1, 0], R[0, 0]), rad."""
-    return math.atan2(float(R[1, 0]), float(R[0, 0]))
-
-
-def rolling_rotation(velocity_xy: Any, radius: float, dt: float) -> np.ndarray:
-    """Rotation (map frame, left-multiplied) of a ball rolling without slip for dt s.
-
-    No slip (paper Sec. 4.5): v = omega x (R e_z), so omega = (-v_y / R, v_x / R, 0); spin
-    about the vertical is not visible in the track and taken as zero.
-    """
-    vx, vy = float(velocity_xy[0]), float(velocity_xy[1])
-    return rotvec_to_matrix(np.array([-vy / radius, vx / radius, 0.0]) * dt)
 
 
 def _body_basis(normals: np.ndarray) -> np.ndarray:
@@ -395,7 +369,7 @@ def fit_stripes(
     return OrientationEstimate(
         rotation=R,
         confidence=float(max(0.0, min(1.0, confidence))),
-        yaw=yaw_of(R),
+        yaw=matrix_yaw(R),
         n_points=int(U.shape[0]),
         support=(n_a, n_b),
         resolved=reference is not None,

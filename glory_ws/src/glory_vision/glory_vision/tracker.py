@@ -17,7 +17,7 @@ Units: m, m/s, s; rotations body -> map.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 from enum import IntEnum
 import math
 import os
@@ -25,21 +25,17 @@ from pathlib import Path
 from typing import Any
 
 import cv2
+from glory_common.params import ParamError, setting, validate_fields
+from glory_common.rotations import matrix_yaw, rolling_rotation, rotation_angle
 import numpy as np
-import yaml
-
-from glory_vision.config_files import default_config_path
 
 from .detect import BallDetector, Detection, DetectOptions
 from .orientation import (
     OrientationEstimate,
     StripeOptions,
     fit_stripes,
-    rolling_rotation,
-    rotation_angle,
     stripe_points,
     symmetry_group,
-    yaw_of,
 )
 
 __all__ = [
@@ -68,91 +64,79 @@ class TrackerConfigError(ValueError):
 
 @dataclass(frozen=True)
 class TrackerOptions:
-    """Options of :class:`Tracker`.
-
-    Attributes:
-        detect: detection options.
-        stripes: stripe orientation options.
-        meas_sigma: standard deviation of a position measurement, m.
-        accel_sigma: white-acceleration process noise, m/s^2 (the ball's accelerations are
-            well below 1 m/s^2; larger values follow kicks faster).
-        init_vel_sigma: velocity uncertainty of a new track, m/s.
-        gate_chi2: innovation gate, squared Mahalanobis distance (2 dof; 13.8 = 99.9 %).
-        gate_floor: a measurement within this distance of the prediction is always accepted,
-            m (keeps the gate from collapsing on a slow, well-tracked ball).
-        max_coast_frames: frames without a measurement before the track is LOST.
-        roi_margin_px: margin of the region of interest around the predicted silhouette, px.
-        max_dt: a gap between frames longer than this (or a stamp going backwards) restarts
-            the track, s. A repeated stamp is processed with dt = 0.
-    """
+    """Options of :class:`Tracker`: the filter's and the search's, plus ``detect`` and
+    ``stripes`` (each field a parameter of the tracker node; ranges enforced here)."""
 
     detect: DetectOptions = field(default_factory=DetectOptions)
     stripes: StripeOptions = field(default_factory=StripeOptions)
-    meas_sigma: float = 0.0015
-    accel_sigma: float = 3.0
-    init_vel_sigma: float = 1.0
-    gate_chi2: float = 16.0
-    gate_floor: float = 0.02
-    max_coast_frames: int = 1
-    roi_margin_px: float = 10.0
-    max_dt: float = 1.0
+    meas_sigma: float = setting(
+        0.0015,
+        'standard deviation of one position measurement',
+        unit='m',
+        min=0.0,
+        min_open=True,
+    )
+    accel_sigma: float = setting(
+        3.0,
+        "white-acceleration process noise of the Kalman filter (the ball's accelerations are "
+        'well below 1 m/s^2; larger values follow kicks faster)',
+        unit='m/s^2',
+        min=0.0,
+        min_open=True,
+    )
+    init_vel_sigma: float = setting(
+        1.0, 'velocity uncertainty of a new track', unit='m/s', min=0.0, min_open=True
+    )
+    gate_chi2: float = setting(
+        16.0,
+        'innovation gate, squared Mahalanobis distance (2 dof; 13.8 = 99.9 %)',
+        min=0.0,
+        min_open=True,
+    )
+    gate_floor: float = setting(
+        0.02,
+        'a measurement this close to the prediction is always accepted (keeps the gate from '
+        'collapsing on a slow, well-tracked ball)',
+        unit='m',
+        min=0.0,
+    )
+    max_coast_frames: int = setting(
+        1, 'frames without a measurement before the track is LOST', min=0
+    )
+    roi_margin_px: float = setting(
+        10.0,
+        'margin of the region of interest around the predicted silhouette',
+        unit='px',
+        min=0.0,
+    )
+    max_dt: float = setting(
+        1.0,
+        'a longer gap between frames (or a stamp going backwards) restarts the track; a '
+        'repeated stamp is processed with dt = 0',
+        unit='s',
+        min=0.0,
+        min_open=True,
+    )
 
     def __post_init__(self) -> None:
-        for name in ('meas_sigma', 'accel_sigma', 'init_vel_sigma', 'gate_chi2', 'max_dt'):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise TrackerConfigError(f'{name}: must be a finite number > 0, got {v!r}')
-        if self.gate_floor < 0 or self.roi_margin_px < 0:
-            raise TrackerConfigError('gate_floor and roi_margin_px must be >= 0')
-        if int(self.max_coast_frames) != self.max_coast_frames or self.max_coast_frames < 0:
-            raise TrackerConfigError(
-                f'max_coast_frames: must be an integer >= 0, got {self.max_coast_frames!r}'
-            )
+        try:
+            validate_fields(self)
+        except ParamError as exc:
+            raise TrackerConfigError(str(exc)) from None
 
 
 def default_tracker_path() -> Path:
-    """Path of the package's config/tracker.yaml (source tree first, then the share dir)."""
-    return default_config_path('tracker.yaml', 'tracker options')
+    """Path of the package's config/tracker.yaml (see :mod:`glory_vision.tracker_params`)."""
+    from glory_vision.tracker_params import default_tracker_path as path
 
-
-def _build(cls: type, data: Any, where: str) -> Any:
-    if data is None:
-        return cls()
-    if not isinstance(data, dict):
-        raise TrackerConfigError(f'{where}: must be a mapping, got {data!r}')
-    names = {f.name for f in fields(cls) if not f.name.startswith('_')}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise TrackerConfigError(f'{where}: unknown field(s) {unknown}; known: {sorted(names)}')
-    kw = {}
-    for k, v in data.items():
-        kw[k] = tuple(v) if isinstance(v, list) else v
-    try:
-        return cls(**kw)
-    except (TypeError, ValueError) as exc:
-        raise TrackerConfigError(f'{where}: {exc}') from exc
+    return path()
 
 
 def load_tracker_options(path: str | os.PathLike | None = None) -> TrackerOptions:
-    """Load tracker options from YAML (default: config/tracker.yaml of this package).
+    """Tracker options from YAML (see :func:`glory_vision.tracker_params.load_tracker_options`)."""
+    from glory_vision.tracker_params import load_tracker_options as load
 
-    Layout: top-level TrackerOptions fields, with sub-mappings ``detect:`` and ``stripes:``.
-    Unknown fields are an error (a typo would otherwise be ignored silently).
-    """
-    p = Path(path) if path is not None else default_tracker_path()
-    if not p.is_file():
-        raise FileNotFoundError(f'tracker options file not found: {p}')
-    try:
-        data = yaml.safe_load(p.read_text()) or {}
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise TrackerConfigError(f'{p}: not valid YAML: {exc}') from exc
-    if not isinstance(data, dict):
-        raise TrackerConfigError(f'{p}: top level must be a mapping')
-    data = dict(data)
-    det = _build(DetectOptions, data.pop('detect', None), f'{p}: detect')
-    stripes = _build(StripeOptions, data.pop('stripes', None), f'{p}: stripes')
-    top = _build(TrackerOptions, data, str(p))
-    return replace(top, detect=det, stripes=stripes)
+    return load(path)
 
 
 class ConstantVelocityKalman:
@@ -283,7 +267,7 @@ class Tracker:
     # ------------------------------------------------------------------ per frame
 
     def process(self, frame: np.ndarray, stamp: float) -> TrackResult:
-        """Process one BGR frame taken at ``stamp`` (s). Raises FrameError on a bad frame."""
+        """Process one BGR frame taken at ``stamp`` (s). Raises ImageFrameError on a bad frame."""
         frame = self.detector.check_frame(frame)
         opt = self.options
         stamp = float(stamp)
@@ -342,7 +326,7 @@ class Tracker:
             orientation=orient,
             orientation_confidence=float(self._R_conf),
             orientation_resolved=bool(self._resolved and orient is not None),
-            yaw=yaw_of(orient) if orient is not None else None,
+            yaw=matrix_yaw(orient) if orient is not None else None,
             searched=searched,
             text=text,
         )
@@ -410,7 +394,7 @@ class Tracker:
         if self._R is None:
             return None
         if dt > 0:
-            return rolling_rotation(vel, self.ball.radius, dt) @ self._R
+            return rolling_rotation(vel * dt, self.ball.radius) @ self._R
         return self._R
 
     def _update_orientation(

@@ -24,7 +24,7 @@ def main(argv: list[str] | None = None) -> int:
     import cv2
     from glory_vision.ball import load_ball
     from glory_vision.camera import load_camera
-    from glory_vision.detect import FrameError
+    from glory_vision.detect import ImageFrameError
     from glory_vision.tracker import Tracker, load_tracker_options
 
     try:
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         tracker = Tracker(camera, ball, options)  # each image on its own: no track
         try:
             res = tracker.process(img, 0.0)
-        except FrameError as exc:
+        except ImageFrameError as exc:
             out.update(found=False, error=str(exc))
             failed = True
             print(json.dumps(out), flush=True)

@@ -1,21 +1,14 @@
 #!/usr/bin/env python3
-"""Glory overhead camera tracker node.
+"""Glory overhead camera tracker node (glory_vision.tracker_node; docs/vision.md).
 
 Subscribes /camera/image_raw (or reads an OpenCV source: -p source:=0 | video.mp4 | 'f/*.png'),
 publishes /glory/pose, /glory/tracker/status, /diagnostics (and /glory/tracker/overlay with
--p publish_overlay:=true). Parameters: camera_file, ball_file, tracker_file, source,
-source_rate, exit_at_end, image_topic, publish_overlay, initial_orientation_wxyz,
-diagnostics_period, use_sim_time. See docs/vision.md.
+-p publish_overlay:=true). ``--help`` prints every parameter with its default and range.
 
-Usage: tracker_node.py [--help] [--ros-args -p name:=value ...]
+Usage: tracker_node.py [--help] [--ros-args -p name:=value ... --params-file FILE.yaml]
 """
 
-import sys
+from glory_vision.tracker_node import main
 
 if __name__ == '__main__':
-    if '--help' in sys.argv[1:] or '-h' in sys.argv[1:]:
-        print(__doc__)
-        sys.exit(0)
-    from glory_vision.tracker_node import main
-
-    sys.exit(main())
+    raise SystemExit(main())

@@ -17,6 +17,7 @@ import sys
 
 import cv2
 from glory_vision import calibration as cal
+from glory_vision.ball import load_ball
 from glory_vision.camera import CameraModel, load_camera
 import numpy as np
 import pytest
@@ -27,41 +28,16 @@ W, H = 800, 600
 K_TRUE = np.array([[520.0, 0.0, 403.2], [0.0, 518.0, 297.1], [0.0, 0.0, 1.0]])
 D_TRUE = np.array([-0.18, 0.05, 0.0008, -0.0005, 0.0])
 BOARD = cal.BoardSpec(9, 6, 0.05)
-BALL_R = 0.29
+BALL_R = load_ball().radius
 
 
 def _true_camera(K=K_TRUE, D=D_TRUE) -> CameraModel:
     """The known mounted camera: 2.6 m up, turned 0.2 rad about z, tilted ~2 deg."""
-    down = CameraModel.overhead(width=W, height=H, position=(0.8, 1.2, 2.6), yaw=0.2)
-    tilt, _ = cv2.Rodrigues(np.array([0.03, -0.02, 0.0]))
-    return CameraModel(
-        width=W,
-        height=H,
-        K=K,
-        D=D,
-        distortion_model='plumb_bob',
-        R=np.eye(3),
-        P=np.hstack([K, np.zeros((3, 1))]),
-        position=np.array([0.8, 1.2, 2.6]),
-        rotation=tilt @ down.rotation,
-    )
+    return cal.mounted_camera(K, D, (W, H))
 
 
-def _floor_grid(n: int = 5) -> np.ndarray:
-    """n x n marked floor points (z = 0) over the arena and its margin, m."""
-    xs = np.linspace(-0.3, 1.9, n)
-    ys = np.linspace(-0.5, 2.9, n)
-    return np.array([[x, y, 0.0] for x in xs for y in ys])
-
-
-def _floor_points(camera: CameraModel, xyz: np.ndarray, noise_px: float, seed: int):
-    px = camera.project(xyz)
-    assert np.all(camera.in_image(px, margin=5)), 'test floor points must be in view'
-    px = px + np.random.default_rng(seed).normal(0.0, noise_px, px.shape)
-    return [
-        cal.FloorPoint(f'm{i}', tuple(p), tuple(q))
-        for i, (p, q) in enumerate(zip(xyz, px, strict=True))
-    ]
+_floor_grid = cal.floor_grid
+_floor_points = cal.seen_floor_points
 
 
 @pytest.fixture(scope='module')
@@ -166,7 +142,7 @@ def test_pose_exact_without_noise_and_with_non_floor_points():
     truth = _true_camera()
     intr = cal.intrinsics_from_camera(truth)
     xyz = _floor_grid(3)
-    xyz[4, 2] = 0.29  # one marker on a box, 0.29 m up: the points are no longer coplanar
+    xyz[4, 2] = 0.3  # one marker on a box, 0.3 m up: the points are no longer coplanar
     pose = cal.estimate_floor_pose(intr, _floor_points(truth, xyz, 0.0, 0))
     assert np.linalg.norm(pose.position - truth.position) < 1e-6
     assert np.abs(pose.rotation - truth.rotation).max() < 1e-7
@@ -257,29 +233,6 @@ def test_script_end_to_end(image_dir, tmp_path):
 def test_script_help():
     r = subprocess.run([sys.executable, str(SCRIPT), '--help'], capture_output=True, text=True)
     assert r.returncode == 0 and '--floor-points' in r.stdout and 'INNER corners' in r.stdout
-
-
-def test_calibrated_file_tracks_the_rendered_ball(intrinsics):
-    """End to end: the simulator renders the ball through the TRUE camera; the detector,
-    given only the CALIBRATED model, finds the ball's centre where it is."""
-    render = pytest.importorskip('glory_sim.render')
-    from glory_vision.ball import load_ball
-    from glory_vision.detect import BallDetector
-
-    truth = _true_camera()
-    pose = cal.estimate_floor_pose(intrinsics, _floor_points(truth, _floor_grid(5), 0.3, 3))
-    model = cal.make_camera_model(intrinsics, pose)
-    ball = load_ball()
-    renderer = render.OverheadRenderer(truth, ball)
-    detector = BallDetector(model, ball)
-    errors = []
-    for x, y in [(0.8, 1.2), (0.2, 0.3), (1.4, 2.1), (0.3, 2.2), (1.3, 0.2), (1.7, 1.0)]:
-        centre = np.array([x, y, BALL_R])
-        found = detector.detect(renderer.render(centre, np.eye(3)))
-        assert found is not None, f'ball at ({x}, {y}) not found'
-        errors.append(float(np.linalg.norm(found.center - centre)))
-    print(f'rendered ball located through the calibrated file: max {1000 * max(errors):.2f} mm')
-    assert max(errors) < 0.01
 
 
 def test_fisheye_lens():

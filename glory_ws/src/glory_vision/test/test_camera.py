@@ -3,6 +3,7 @@
 import math
 from pathlib import Path
 
+from glory_common.rotations import quat_xyzw_to_matrix
 from glory_vision.ball import BallAppearance, BallConfigError, load_ball
 from glory_vision.camera import (
     CameraConfigError,
@@ -10,15 +11,13 @@ from glory_vision.camera import (
     default_camera_path,
     ellipse_conic,
     load_camera,
-    matrix_to_quat_xyzw,
-    quat_xyzw_to_matrix,
     save_camera,
 )
 import numpy as np
 import pytest
 import yaml
 
-R_BALL = 0.29
+R_BALL = load_ball().radius  # the ball config's, not a literal
 
 DISTORTED = {
     'plumb_bob': [-0.25, 0.08, 0.001, -0.0015, -0.01],
@@ -78,7 +77,7 @@ def test_default_camera_values_and_axes():
     # Looking straight down: the point below the camera is at the principal point.
     np.testing.assert_allclose(cam.project([[0.8, 1.2, 0.0]]), [[399.5, 299.5]], atol=1e-9)
     # Map +y is image right, map +x is image down; pinhole scale f / depth.
-    uv = cam.project([[0.8, 1.2 + 0.5, 0.29], [0.8 + 0.5, 1.2, 0.29]])
+    uv = cam.project([[0.8, 1.2 + 0.5, R_BALL], [0.8 + 0.5, 1.2, R_BALL]])
     np.testing.assert_allclose(uv[0], [399.5 + 430.0 * 0.5 / 2.31, 299.5], atol=1e-9)
     np.testing.assert_allclose(uv[1], [399.5, 299.5 + 430.0 * 0.5 / 2.31], atol=1e-9)
 
@@ -155,22 +154,24 @@ def test_points_behind_camera_and_rays_away_from_plane_are_nan():
     assert cam.project(np.zeros((0, 3))).shape == (0, 2)
 
 
-def test_quaternion_helpers():
-    rng = np.random.default_rng(3)
-    for _ in range(50):
-        q = rng.normal(size=4)
-        q /= np.linalg.norm(q)
-        m = quat_xyzw_to_matrix(q)
-        np.testing.assert_allclose(m.T @ m, np.eye(3), atol=1e-12)
-        q2 = matrix_to_quat_xyzw(m)
-        np.testing.assert_allclose(q2, q if q[3] >= 0 else -q, atol=1e-12)
+def test_a_zero_calibration_quaternion_is_a_camera_config_error():
+    """glory_common.rotations' ValueError is wrapped: the message names the field."""
+    data = load_camera().to_yaml_dict()
+    data['pose_in_map']['orientation_xyzw'] = [0.0, 0.0, 0.0, 0.0]
+    with pytest.raises(CameraConfigError, match='orientation_xyzw'):
+        CameraModel.from_yaml_dict(data)
+    data['pose_in_map']['orientation_xyzw'] = [1.0, 0.0, 0.0, 0.0]
+    np.testing.assert_allclose(
+        CameraModel.from_yaml_dict(data).rotation, quat_xyzw_to_matrix((1, 0, 0, 0))
+    )
+    np.testing.assert_allclose(CameraModel.from_yaml_dict(data).quat_xyzw, [1, 0, 0, 0])
 
 
 # ------------------------------------------------------------------------------ sphere image
 
 
 @pytest.mark.parametrize(
-    'center', [(0.8, 1.2, R_BALL), (0.0, 0.0, R_BALL), (2.0, 2.8, R_BALL), (-0.3, 2.6, 0.29)]
+    'center', [(0.8, 1.2, R_BALL), (0.0, 0.0, R_BALL), (2.0, 2.8, R_BALL), (-0.3, 2.6, R_BALL)]
 )
 def test_sphere_ellipse_is_the_exact_silhouette(center):
     cam = CAMS['default']
@@ -236,11 +237,11 @@ def test_sphere_from_conic_inverts_the_projection(name):
 def test_sphere_errors():
     cam = CAMS['default']
     with pytest.raises(ValueError, match='inside the sphere'):
-        cam.sphere_outline((0.8, 1.2, 2.5), 0.29)
+        cam.sphere_outline((0.8, 1.2, 2.5), R_BALL)
     with pytest.raises(ValueError, match='not an ellipse|not entirely in front'):
-        cam.sphere_ellipse((5.0, 1.2, 2.6), 0.29)
+        cam.sphere_ellipse((5.0, 1.2, 2.6), R_BALL)
     with pytest.raises(ValueError, match='radius'):
-        cam.sphere_ellipse((0.8, 1.2, 0.29), 0.0)
+        cam.sphere_ellipse((0.8, 1.2, R_BALL), 0.0)
 
 
 # ------------------------------------------------------------------------------ files / ROS

@@ -3,18 +3,18 @@
 import math
 
 import cv2
+from glory_common.rotations import rotvec_to_matrix
 from glory_sim.render import Occluder, OverheadRenderer, RenderOptions
 from glory_vision.ball import load_ball
 from glory_vision.camera import load_camera
 from glory_vision.detect import (
     BallDetector,
     DetectOptions,
-    FrameError,
+    ImageFrameError,
     ball_mask,
     fit_cone,
     red_mask,
 )
-from glory_vision.orientation import rotvec_to_matrix
 import numpy as np
 import pytest
 
@@ -132,11 +132,11 @@ def test_saturated_ball_frame_does_not_crash():
 
 def test_wrong_frames_raise_frame_error():
     det = BallDetector(CAM, BALL)
-    with pytest.raises(FrameError, match='calibration'):
+    with pytest.raises(ImageFrameError, match='calibration'):
         det.detect(np.zeros((480, 640, 3), np.uint8))
-    with pytest.raises(FrameError, match='BGR'):
+    with pytest.raises(ImageFrameError, match='BGR'):
         det.detect(np.zeros((CAM.height, CAM.width), np.uint8))
-    with pytest.raises(FrameError, match='numpy'):
+    with pytest.raises(ImageFrameError, match='numpy'):
         det.detect(None)
 
 

@@ -6,13 +6,13 @@ import subprocess
 import sys
 
 import cv2
+from glory_common.rotations import rotvec_to_matrix
 from glory_sim.render import OverheadRenderer
 from glory_vision.ball import load_ball
 from glory_vision.camera import default_camera_path, load_camera
-from glory_vision.orientation import rotvec_to_matrix
 import numpy as np
 
-SCRIPT = Path(__file__).parents[1] / 'scripts' / 'detect.py'
+SCRIPT = Path(__file__).parents[2] / 'glory_vision' / 'scripts' / 'detect.py'
 
 
 def _run(*args):

@@ -19,7 +19,7 @@ import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 
-NODE = Path(__file__).parents[1] / 'scripts' / 'tracker_node.py'
+NODE = Path(__file__).parents[2] / 'glory_vision' / 'scripts' / 'tracker_node.py'
 CAM = load_camera()
 BALL = load_ball()
 R = BALL.radius
@@ -113,7 +113,12 @@ def test_node_tracks_rendered_images_with_their_stamps(start_node, ros_node):
     # RELIABLE: Fast DDS from PyPI loses most 1.4 MB BEST_EFFORT samples between processes
     # here (see docs/vision.md); the node's default stays the sensor-data QoS.
     proc = start_node(
-        NODE, params={'image_reliable': True, 'diagnostics_period': 0.2, 'publish_overlay': True}
+        NODE,
+        params={
+            'image_reliability': 'reliable',
+            'diagnostics_period': 0.2,
+            'publish_overlay': True,
+        },
     )
     proc.wait_log('tracker ready', 30)
     qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
@@ -282,7 +287,7 @@ def test_node_missing_or_unreadable_video_file_exits_with_an_error(start_node, t
 def test_node_drops_stale_frames_and_accounts_for_every_frame(start_node, ros_node):
     """Frames arriving faster than they are processed: the newest is processed, the older
     ones are counted as dropped; processed + dropped = received."""
-    proc = start_node(NODE, params={'image_reliable': True})
+    proc = start_node(NODE, params={'image_reliability': 'reliable'})
     proc.wait_log('tracker ready', 30)
     status = ros_node.collect(TrackerStatus, '/glory/tracker/status')
     qos = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
@@ -312,7 +317,7 @@ def test_node_honours_use_sim_time(start_node, ros_node):
     """With use_sim_time the latency is measured on /clock: sim time 0.5 s after the stamp."""
     from rosgraph_msgs.msg import Clock
 
-    proc = start_node(NODE, params={'image_reliable': True, 'use_sim_time': True})
+    proc = start_node(NODE, params={'image_reliability': 'reliable', 'use_sim_time': True})
     proc.wait_log('tracker ready', 30)
     status = ros_node.collect(TrackerStatus, '/glory/tracker/status')
     clock = ros_node.node.create_publisher(Clock, '/clock', 10)

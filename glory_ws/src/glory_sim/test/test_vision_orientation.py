@@ -2,18 +2,12 @@
 
 import math
 
+from glory_common.rotations import rolling_rotation, rotation_angle, rotvec_to_matrix
 from glory_sim.render import OverheadRenderer, RenderOptions, quat_wxyz_to_matrix
 from glory_vision.ball import load_ball
 from glory_vision.camera import load_camera
 from glory_vision.detect import BallDetector
-from glory_vision.orientation import (
-    fit_stripes,
-    rolling_rotation,
-    rotation_angle,
-    rotvec_to_matrix,
-    snap_to_reference,
-    symmetry_group,
-)
+from glory_vision.orientation import fit_stripes, snap_to_reference, symmetry_group
 from glory_vision.tracker import Tracker, TrackState
 import numpy as np
 import pytest
@@ -103,7 +97,7 @@ def test_too_few_points_gives_none():
 
 def test_rolling_rotation_is_no_slip():
     v = np.array([0.3, -0.1])
-    Rr = rolling_rotation(v, R, 0.01)
+    Rr = rolling_rotation(v * 0.01, R)
     # the contact point (-R e_z from the centre) moves with velocity -v relative to the centre
     contact = np.array([0.0, 0.0, -R])
     dp = (Rr @ contact - contact) / 0.01
@@ -131,7 +125,7 @@ def test_stripe_orientation_on_a_rolling_ball(opts):
     yaw_err, rot_err, all_err = [], [], []
     for k in range(90):
         p = p + v * dt
-        Rt = rolling_rotation(v, R, dt) @ Rt
+        Rt = rolling_rotation(v * dt, R) @ Rt
         res = tr.process(rend.render([p[0], p[1], R], Rt), k * dt)
         assert res.state == TrackState.TRACKING
         assert res.orientation is not None

@@ -5,7 +5,7 @@ import math
 from glory_sim.render import OverheadRenderer, RenderOptions
 from glory_vision.ball import load_ball
 from glory_vision.camera import load_camera
-from glory_vision.detect import FrameError
+from glory_vision.detect import ImageFrameError
 from glory_vision.tracker import (
     ConstantVelocityKalman,
     Tracker,
@@ -136,7 +136,7 @@ def test_bad_frames_raise_and_the_track_survives():
     tr = Tracker(CAM, BALL)
     c = np.array([0.8, 1.2, R])
     tr.process(rend.render(c, np.eye(3)), 0.0)
-    with pytest.raises(FrameError):
+    with pytest.raises(ImageFrameError):
         tr.process(np.zeros((10, 10, 3), np.uint8), DT)
     res = tr.process(rend.render(c, np.eye(3)), 2 * DT)
     assert res.state == TrackState.TRACKING

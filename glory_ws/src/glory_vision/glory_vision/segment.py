@@ -1,0 +1,133 @@
+"""Segmentation of the ball in HSV and its sub-pixel edge (detection steps 1 and 3).
+
+The shell is blue, the stripes red (two hue bands; hue wraps at 0/180 in OpenCV); the
+silhouette is blue | red | the purple hues between (blurred stripe edges). The outline is
+refined to the half-contrast crossing of a linear colour score that is 0 on any grey and equal
+on shell and stripes, so linear in the pixel's coverage. ``opt`` is a
+:class:`glory_vision.detect.DetectOptions`. No ROS imports.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import cv2
+import numpy as np
+
+if TYPE_CHECKING:
+    from .detect import DetectOptions
+
+__all__ = [
+    'ball_mask',
+    'blue_mask',
+    'colour_score',
+    'red_mask',
+    'refine_edges',
+    'score_weights',
+    'silhouette_mask',
+]
+
+
+def blue_mask(hsv: np.ndarray, opt: DetectOptions) -> np.ndarray:
+    """uint8 mask (255 = shell blue) of an HSV image."""
+    return cv2.inRange(
+        hsv,
+        (int(opt.blue_hue[0]), int(opt.blue_sat_min), int(opt.blue_val_min)),
+        (int(opt.blue_hue[1]), 255, 255),
+    )
+
+
+def red_mask(hsv: np.ndarray, opt: DetectOptions) -> np.ndarray:
+    """uint8 mask (255 = stripe red) of an HSV image: two hue bands (hue wraps at 180)."""
+    low = cv2.inRange(
+        hsv, (0, int(opt.red_sat_min), int(opt.red_val_min)), (int(opt.red_hue_low_max), 255, 255)
+    )
+    high = cv2.inRange(
+        hsv,
+        (int(opt.red_hue_high_min), int(opt.red_sat_min), int(opt.red_val_min)),
+        (179, 255, 255),
+    )
+    return cv2.bitwise_or(low, high)
+
+
+def silhouette_mask(hsv: np.ndarray, opt: DetectOptions) -> np.ndarray:
+    """uint8 mask of the ball's silhouette: blue | red (| the purple hues between them)."""
+    s_min = min(opt.blue_sat_min, opt.red_sat_min)
+    v_min = min(opt.blue_val_min, opt.red_val_min)
+    if opt.bridge_hues and opt.blue_hue[1] < opt.red_hue_high_min:
+        # hue blue_lo..179 and 0..red_low_max: two ranges cover blue, purple and red
+        hi = cv2.inRange(hsv, (int(opt.blue_hue[0]), s_min, v_min), (179, 255, 255))
+        lo = cv2.inRange(hsv, (0, s_min, v_min), (int(opt.red_hue_low_max), 255, 255))
+        if opt.blue_sat_min == opt.red_sat_min and opt.blue_val_min == opt.red_val_min:
+            return cv2.bitwise_or(hi, lo)
+        return cv2.bitwise_or(
+            cv2.bitwise_or(hi, lo), cv2.bitwise_or(blue_mask(hsv, opt), red_mask(hsv, opt))
+        )
+    return cv2.bitwise_or(blue_mask(hsv, opt), red_mask(hsv, opt))
+
+
+def ball_mask(hsv: np.ndarray, opt: DetectOptions) -> tuple[np.ndarray, np.ndarray]:
+    """(silhouette mask, red mask) of an HSV image (see :func:`silhouette_mask`)."""
+    return silhouette_mask(hsv, opt), red_mask(hsv, opt)
+
+
+def score_weights(shell_bgr: Any, stripe_bgr: Any) -> np.ndarray:
+    """Weights w (3,) of a linear colour score s = w . (B, G, R).
+
+    w . (1, 1, 1) = 0 (every grey scores 0) and w . shell = w . stripe = 100 (blue shell and
+    red stripes score the same, and so does any blend of them, e.g. a blurred stripe edge).
+    The score of a pixel mixing the ball with a grey background is linear in the coverage, so
+    its half-contrast line is the silhouette whatever the background's brightness.
+    """
+    A = np.array([[1.0, 1.0, 1.0], list(shell_bgr), list(stripe_bgr)], dtype=float)
+    try:
+        return np.linalg.solve(A, [0.0, 100.0, 100.0])
+    except np.linalg.LinAlgError:
+        # Degenerate colours: fall back to blueness B - G.
+        return np.array([1.0, -1.0, 0.0])
+
+
+def colour_score(bgr: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """float32 image of the linear colour score (see :func:`score_weights`)."""
+    m = np.asarray(weights, dtype=np.float32).reshape(1, 3)
+    return cv2.transform(bgr, m).astype(np.float32) if bgr.size else np.zeros(bgr.shape[:2])
+
+
+def refine_edges(
+    bgr: np.ndarray,
+    weights: np.ndarray,
+    pts: np.ndarray,
+    center: np.ndarray,
+    window: int,
+    min_contrast: float = 12.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sub-pixel edge points along the radial lines from ``center`` through ``pts`` (N, 2).
+
+    The profile of the colour score (:func:`score_weights`) from ``window`` px inside to
+    ``window`` px outside is sampled (bilinear, on the BGR image, then weighted); the edge is
+    where it crosses the mean of its inner and outer ends. Returns (points (N, 2), ok (N,));
+    points whose profile drops by less than ``min_contrast`` (no clear edge) are not ok.
+    """
+    d = (pts - center).astype(np.float32)
+    d /= np.maximum(np.sqrt((d * d).sum(axis=1)), 1e-9)[:, None]
+    offs = np.arange(-window, window + 1, dtype=np.float32)
+    p32 = pts.astype(np.float32)
+    sx = p32[:, 0:1] + offs * d[:, 0:1]
+    sy = p32[:, 1:2] + offs * d[:, 1:2]
+    samp = cv2.remap(bgr, sx, sy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    prof = samp.reshape(-1, 3).astype(np.float32) @ np.asarray(weights, dtype=np.float32)
+    prof = prof.reshape(sx.shape)
+    inner = 0.5 * (prof[:, 0] + prof[:, 1])
+    outer = 0.5 * (prof[:, -1] + prof[:, -2])
+    mid = 0.5 * (inner + outer)
+    above = prof >= mid[:, None]
+    # last sample above the mid level followed by one below it (from inside to outside)
+    cross = above[:, :-1] & ~above[:, 1:]
+    last = cross.shape[1] - 1 - np.argmax(cross[:, ::-1], axis=1)
+    ok = cross[np.arange(len(last)), last] & (inner - outer > min_contrast)
+    rows = np.arange(len(pts))
+    p0, p1 = prof[rows, last], prof[rows, last + 1]
+    den = p0 - p1
+    frac = np.clip((p0 - mid) / np.where(den == 0, 1.0, den), 0.0, 1.0)
+    t = offs[last] + frac
+    return pts + t[:, None] * d, ok
