@@ -38,12 +38,12 @@ def test_sigint_20_times_in_a_row_is_clean(start_node, ros_node):
     msg = _frame_msg()
     stop = threading.Event()
 
-    def feed() -> None:  # frames at about 100 Hz: the worker is busy when SIGINT comes
+    def feed() -> None:  # frames at about 200 Hz: the worker is always busy when SIGINT comes
         k = 0
-        while not stop.wait(0.01):
+        while not stop.wait(0.005):
             k += 1
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k, 100)
-            msg.header.stamp.nanosec *= 10_000_000
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k, 200)
+            msg.header.stamp.nanosec *= 5_000_000
             pub.publish(msg)
 
     feeder = threading.Thread(target=feed, daemon=True)
@@ -51,7 +51,8 @@ def test_sigint_20_times_in_a_row_is_clean(start_node, ros_node):
     try:
         for run in range(RUNS):
             status.clear()
-            proc = start_node(NODE, name=f'tracker{run}')
+            # the overlay too: each frame publishes a pose, a status and a 1.4 MB image
+            proc = start_node(NODE, name=f'tracker{run}', params={'publish_overlay': True})
             proc.wait_log('tracker ready', 60)
             wait_for(lambda: len(status) >= 5, 60)  # the worker is processing and publishing
             proc.signal(2)
