@@ -1,4 +1,6 @@
-# Default parameters of the simulator node (ROS 2 params-file format).
+# Default parameters of the simulator node (ROS 2 params-file format). The table, with each
+# parameter's range, is glory_sim/sim_node.py PARAMS (`sim_node.py --help` prints it);
+# test/test_config.py keeps this file and the table in agreement.
 glory_sim:
   ros__parameters:
     robot_file: ''            # '' = glory_sim/config/robot.yaml (Table 1)
@@ -7,7 +9,7 @@ glory_sim:
     ball_file: ''             # '' = glory_vision/config/ball.yaml
     model_level: static       # static (Eq. 2) or complete (Eq. 1)
     dt: 0.01                  # s, as in the paper (Sec. 6)
-    camera_rate: 30.0         # Hz
+    camera_rate: 30.0         # Hz; 0 = no images
     lockstep: false           # true: advance as fast as the consumers allow
     consumer_timeout: 2.0     # s
     real_time_factor: 1.0
@@ -23,6 +25,9 @@ glory_sim:
     image_blur: 0
     duration: 0.0
     weights_rate: 100.0
+    command_queue: 100        # commands held for later steps; beyond, the oldest is dropped
+    command_max_age: 0.05     # s; a command stamped this long before its step is dropped
+    startup_delay: 0.5        # s, lockstep: readers' moment to match before the first frame
     image_reliability: best_effort   # reliable: no frame lost in lockstep (tracker must subscribe reliable)
     expect_tracker: false     # lockstep: wait for a tracker (image reader + status writer) first
     expect_planner: false     # lockstep: wait for a motor command publisher first

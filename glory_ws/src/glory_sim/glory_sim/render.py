@@ -30,24 +30,14 @@ import numbers
 from typing import Any
 
 import cv2
+from glory_common.rotations import quat_wxyz_to_matrix  # re-exported: callers import it here
 from glory_vision.ball import BallAppearance
 from glory_vision.camera import CameraModel
 import numpy as np
 
-from glory_sim.model.geometry import quat_normalize, quat_to_matrix
-
 __all__ = ['Occluder', 'OverheadRenderer', 'RenderOptions', 'quat_wxyz_to_matrix']
 
 _CELL = 8  # px, side of the coarse grid cells used to find the ball's bounding box
-
-
-def quat_wxyz_to_matrix(q: Any) -> np.ndarray:
-    """Rotation matrix (body -> map) of a quaternion (w, x, y, z); normalised first.
-
-    The model's conversion (glory_sim.model) as a numpy array; ValueError for a zero or
-    non-finite quaternion.
-    """
-    return np.array(quat_to_matrix(quat_normalize(q)))
 
 
 @dataclass(frozen=True)

@@ -11,96 +11,140 @@ from dataclasses import dataclass
 import math
 from typing import Any
 
+from glory_common.params import ParamError, config_kwargs, setting, validate_fields
+from glory_common.rotations import (
+    quat_wxyz_normalize,
+    quat_wxyz_rotate_inverse,
+    quat_wxyz_to_matrix,
+)
 import numpy as np
 
 from glory_sim.model import (
+    LEVELS,
     CommandResult,
     Disturbances,
     Model,
-    ParamError,
     State,
     load_params,
     preset_quaternion,
-    quat_normalize,
-    quat_to_matrix,
-    rotate_inverse,
 )
 
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Options of the simulator (units: m, s, rad, Hz)."""
+    """Options of the simulator (units: m, s, rad, Hz); each field is a node parameter row.
 
-    robot_file: str = ''
-    scenario_file: str = ''
-    camera_file: str = ''
-    ball_file: str = ''
-    model_level: str = 'static'
-    dt: float = 0.01
-    camera_rate: float = 30.0
-    lockstep: bool = False
-    consumer_timeout: float = 2.0
-    real_time_factor: float = 1.0
-    initial_position: tuple[float, float] = (0.0, 0.0)
-    initial_orientation: str = 'paper_6_1'
-    initial_weights: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    seed: int = 0
-    com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    floor_max_slope: float = 0.0
-    missed_step_prob: float = 0.0
-    image_noise: float = 0.0
-    image_blur: int = 0
-    duration: float = 0.0
-    weights_rate: float = 100.0
-    command_queue: int = 100
-    startup_delay: float = 0.5
-    expect_tracker: bool = False
-    expect_planner: bool = False
-    startup_timeout: float = 60.0
+    The ranges are enforced here (``validate_fields``), so a bad value is refused by every
+    user of the core, not only by the node: a ``ParamError`` naming the field, the value and
+    the allowed range.
+    """
+
+    robot_file: str = setting('', 'robot parameters YAML ("" = glory_sim config/robot.yaml)')
+    scenario_file: str = setting('', 'scenario YAML for the initial state and disturbances')
+    camera_file: str = setting('', 'camera calibration YAML ("" = glory_vision default)')
+    ball_file: str = setting('', 'ball appearance YAML ("" = glory_vision default)')
+    model_level: str = setting(
+        'static', 'dynamic model: static (Eq. 2) or complete (Eq. 1)', choices=LEVELS
+    )
+    dt: float = setting(
+        0.01, 'integration and stepper step period', unit='s', min=0.0, min_open=True, max=0.1
+    )
+    camera_rate: float = setting(
+        30.0, 'camera frame rate; 0 disables images', unit='Hz', min=0.0, max=240.0
+    )
+    lockstep: bool = setting(False, 'advance as fast as the consumers allow (sim is the clock)')
+    consumer_timeout: float = setting(
+        2.0,
+        'lockstep: longest wait for a command or a tracker status',
+        unit='s',
+        min=0.0,
+        min_open=True,
+        max=3600.0,
+    )
+    real_time_factor: float = setting(
+        1.0, 'real-time mode speed-up', min=0.0, min_open=True, max=1000.0
+    )
+    initial_position: tuple[float, float] = setting(
+        (0.0, 0.0), 'initial centre x, y', unit='m', lengths=(2,), min=-1000.0, max=1000.0
+    )
+    initial_orientation: str = setting(
+        'paper_6_1', 'preset name (paper_6_1, identity, spoke1_down) or "w x y z" quaternion'
+    )
+    initial_weights: tuple[float, float, float, float] = setting(
+        (0.0, 0.0, 0.0, 0.0),
+        'initial weight positions from the centre; all 0 = every weight mid-travel',
+        unit='m',
+        lengths=(4,),
+        min=0.0,
+        max=1.0,
+    )
+    seed: int = setting(0, 'seed of disturbances and image noise', min=0)
+    com_offset: tuple[float, float, float] = setting(
+        (0.0, 0.0, 0.0),
+        'static centre-of-mass offset, body frame',
+        unit='m',
+        lengths=(3,),
+        min=-0.2,
+        max=0.2,
+    )
+    floor_max_slope: float = setting(
+        0.0, 'largest floor slope', unit='rad', min=0.0, max=0.3, max_open=True
+    )
+    missed_step_prob: float = setting(
+        0.0, 'probability that an accepted motor step is not executed', min=0.0, max=1.0
+    )
+    image_noise: float = setting(0.0, 'camera noise std', unit='grey levels', min=0.0, max=255.0)
+    image_blur: int = setting(0, 'camera blur kernel (odd), 0 = none', unit='px', min=0, max=99)
+    duration: float = setting(0.0, 'stop after this simulated time; 0 = never', unit='s', min=0.0)
+    weights_rate: float = setting(
+        100.0, 'odometry and weight publish rate', unit='Hz', min=0.0, min_open=True, max=1000.0
+    )
+    command_queue: int = setting(
+        100, 'commands held for later steps; the oldest is dropped (and counted) beyond', min=1
+    )
+    command_max_age: float = setting(
+        0.05,
+        'a queued command stamped this long before the step about to run is stale: dropped '
+        'and counted (0 stamps are never stale)',
+        unit='s',
+        min=0.0,
+        min_open=True,
+        max=10.0,
+    )
+    startup_delay: float = setting(
+        0.5, 'lockstep: pause for readers to match before the first frame', unit='s',
+        min=0.0, max=60.0
+    )  # fmt: skip
+    expect_tracker: bool = setting(
+        False, 'lockstep: wait for a tracker (image reader + status writer) before stepping'
+    )
+    expect_planner: bool = setting(
+        False, 'lockstep: wait for a motor command publisher before stepping'
+    )
+    startup_timeout: float = setting(
+        60.0,
+        'lockstep: longest wait for the expected consumers',
+        unit='s',
+        min=0.0,
+        min_open=True,
+        max=3600.0,
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+        self.quaternion()  # a bad initial_orientation is refused here too
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> SimConfig:
-        """Build from node parameters; raises ParamError naming a bad value."""
-        names = cls.__dataclass_fields__
-        kw = {k: v for k, v in values.items() if k in names}
-        for key in ('initial_position', 'initial_weights', 'com_offset'):
-            if key in kw:
-                kw[key] = tuple(float(v) for v in kw[key])
-        cfg = cls(**kw)
-        cfg.validate()
-        return cfg
-
-    def validate(self) -> None:
-        def positive(name: str) -> None:
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ParamError(f'parameter {name} = {value!r}: must be a number > 0')
-
-        for name in (
-            'dt',
-            'consumer_timeout',
-            'real_time_factor',
-            'weights_rate',
-            'startup_timeout',
-        ):
-            positive(name)
-        if not (math.isfinite(self.camera_rate) and self.camera_rate >= 0):
-            raise ParamError(f'parameter camera_rate = {self.camera_rate!r}: must be >= 0 Hz')
-        if len(self.initial_position) != 2:
-            raise ParamError(f'parameter initial_position = {self.initial_position!r}: need x, y')
-        if len(self.initial_weights) != 4:
-            raise ParamError(f'parameter initial_weights = {self.initial_weights!r}: need 4')
-        if len(self.com_offset) != 3:
-            raise ParamError(f'parameter com_offset = {self.com_offset!r}: need x, y, z')
-        if self.image_blur < 0 or self.image_noise < 0:
-            raise ParamError('parameters image_blur and image_noise must be >= 0')
+        """Build from node parameters (other keys ignored); raises ParamError naming a value."""
+        return cls(**config_kwargs(cls, values))
 
     def quaternion(self) -> tuple[float, float, float, float]:
         """Initial orientation (w, x, y, z) from a preset name or four numbers."""
         text = self.initial_orientation.strip()
         try:
             return preset_quaternion(text)
-        except (KeyError, ValueError, ParamError):
+        except (KeyError, ValueError):
             pass
         try:
             values = [float(v) for v in text.replace(',', ' ').split()]
@@ -111,7 +155,7 @@ class SimConfig:
                 f'parameter initial_orientation = {text!r}: give a preset name '
                 f'(paper_6_1, identity) or a quaternion "w x y z"'
             )
-        return quat_normalize(values)
+        return quat_wxyz_normalize(values)
 
 
 class SimCore:
@@ -176,7 +220,9 @@ class SimCore:
     def body_twist(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Linear velocity of the centre and angular velocity, in the body frame."""
         q = self.model.quat
-        return tuple(rotate_inverse(q, self.model.velocity)), tuple(self.model.omega_body)
+        return tuple(quat_wxyz_rotate_inverse(q, self.model.velocity)), tuple(
+            self.model.omega_body
+        )
 
     def frame_due(self) -> bool:
         return self._renderer is not None and self.t >= self._next_frame - 1e-9
@@ -195,7 +241,7 @@ class SimCore:
             self._next_frame += 1.0 / self.config.camera_rate
         x, y = self.model.position
         center = np.array([x, y, self.radius])
-        rotation = np.asarray(quat_to_matrix(self.model.quat), dtype=float).reshape(3, 3)
+        rotation = quat_wxyz_to_matrix(self.model.quat)
         return self._renderer.render(center, rotation), self.t
 
 

@@ -8,13 +8,13 @@ theta = -int I_P^-1 h_u dt, computed here independently by quadrature.
 
 import math
 
+from glory_common.rotations import quat_wxyz_to_matrix_tuple
 from glory_sim.model import (
     SPOKES,
     Model,
     make_params,
     mass_properties,
     preset_quaternion,
-    quat_to_matrix,
 )
 import numpy as np
 import pytest
@@ -36,7 +36,7 @@ def _run(p, level, n_total=300):
 def _predicted_reaction_shift(p):
     """Ball-centre displacement (m, world) from the reaction term alone (quadrature)."""
     q = preset_quaternion('paper_6_1')
-    rm = np.array(quat_to_matrix(q))
+    rm = np.array(quat_wxyz_to_matrix_tuple(q))
     R = p.shell_radius
     n_b = rm.T @ [0.0, 0.0, 1.0]
     d0 = np.array(Model(p, weight_positions=(0.13,) * 4).weight_positions)

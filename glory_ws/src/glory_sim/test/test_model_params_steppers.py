@@ -2,6 +2,7 @@
 
 import math
 
+from glory_common.rotations import quat_wxyz_rotate
 from glory_sim.model import (
     SPOKES,
     Disturbances,
@@ -220,13 +221,13 @@ def test_com_offset_and_floor_disturbances():
 
 
 def test_presets():
-    from glory_sim.model import preset_quaternion, rotate
+    from glory_sim.model import preset_quaternion
 
     q = preset_quaternion('paper_6_1')
-    assert np.allclose(rotate(q, SPOKES[0]), (0, 0, 1), atol=1e-15)
-    s2 = rotate(q, SPOKES[1])
+    assert np.allclose(quat_wxyz_rotate(q, SPOKES[0]), (0, 0, 1), atol=1e-15)
+    s2 = quat_wxyz_rotate(q, SPOKES[1])
     assert abs(s2[0]) < 1e-15 and s2[1] == pytest.approx(2 * math.sqrt(2) / 3)
-    assert np.allclose(rotate(preset_quaternion('spoke1_down'), SPOKES[0]), (0, 0, -1))
+    assert np.allclose(quat_wxyz_rotate(preset_quaternion('spoke1_down'), SPOKES[0]), (0, 0, -1))
     with pytest.raises(KeyError, match='paper_6_1'):
         preset_quaternion('nope')
 

@@ -2,32 +2,35 @@
 
 import math
 
+from glory_common.rotations import (
+    quat_wxyz_from_axis_angle,
+    quat_wxyz_multiply,
+    quat_wxyz_rotate,
+    quat_wxyz_to_matrix_tuple,
+)
 from glory_sim.model import (
     SPOKES,
     Model,
     make_params,
     mass_properties,
-    quat_from_axis_angle,
-    quat_multiply,
-    quat_to_matrix,
 )
 import numpy as np
 import pytest
 
 FREE = {'rolling_resistance': 0.0, 'spin_damping': 0.0}
 EXP61 = (0.16, 0.21, 0.14, 0.08)  # Sec. 6.1 distances shifted by -0.10 m (docs)
-DOWN1 = quat_from_axis_angle((1.0, 0.0, 0.0), math.pi)  # spoke 1 pointing straight down
+DOWN1 = quat_wxyz_from_axis_angle((1.0, 0.0, 0.0), math.pi)  # spoke 1 pointing straight down
 
 
 def _rot(q):
-    return np.array(quat_to_matrix(q))
+    return np.array(quat_wxyz_to_matrix_tuple(q))
 
 
 def test_energy_drift_frozen_no_friction_10s():
     p = make_params(FREE)
     for q0, w0 in (
         ((math.sqrt(0.5), 0.0, 0.0, math.sqrt(0.5)), (0.0, 0.0, 0.0)),  # paper_6_1 from rest
-        (quat_from_axis_angle((0.3, 1.0, 0.2), 2.5), (1.5, -2.0, 4.0)),  # fast tumbling
+        (quat_wxyz_from_axis_angle((0.3, 1.0, 0.2), 2.5), (1.5, -2.0, 4.0)),  # fast tumbling
     ):
         m = Model(p, quat=q0, omega=w0, weight_positions=EXP61)
         e0 = m.energy()
@@ -42,7 +45,7 @@ def test_energy_drift_frozen_no_friction_10s():
 
 def test_no_slip_residual_and_orthonormal_orientation():
     p = make_params(FREE)
-    m = Model(p, quat=quat_from_axis_angle((1, 2, 3), 1.0), omega=(2.0, -1.0, 3.0),
+    m = Model(p, quat=quat_wxyz_from_axis_angle((1, 2, 3), 1.0), omega=(2.0, -1.0, 3.0),
               weight_positions=EXP61)  # fmt: skip
     R = p.shell_radius
     prev = m.position
@@ -71,7 +74,7 @@ def test_equal_weights_keep_rolling_velocity():
     rng = np.random.default_rng(3)
     for _ in range(3):
         axis = rng.normal(size=3)
-        q0 = quat_from_axis_angle(axis, rng.uniform(0, math.pi))
+        q0 = quat_wxyz_from_axis_angle(axis, rng.uniform(0, math.pi))
         w0 = (rng.normal(), rng.normal(), 2.0 * rng.normal())
         m = Model(p, quat=q0, omega=w0, weight_positions=(0.17, 0.17, 0.17, 0.17))
         v0 = m.velocity
@@ -100,7 +103,7 @@ def test_routh_sphere_integrals_conserved():
     M I3 (a.e3)^2), a = centre of mass -> contact (Lynch & Bustamante 2009)."""
     p, d, mp, ig, e3, i1, i3 = _routh_setup()
     M, R, c = mp.mass, p.shell_radius, np.array(mp.com)
-    m = Model(p, quat=quat_from_axis_angle((1, 0.3, 0), 2.0), weight_positions=d,
+    m = Model(p, quat=quat_wxyz_from_axis_angle((1, 0.3, 0), 2.0), weight_positions=d,
               omega=(1.0, -0.5, 3.0))  # fmt: skip
 
     def integrals():
@@ -135,7 +138,7 @@ def test_small_oscillation_period_matches_formula():
     for axis in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)):
         ig_axis = (rd @ np.array(mp.inertia_com) @ rd.T)[axis.index(1.0), axis.index(1.0)]
         period = 2 * math.pi / math.sqrt(M * g * a / (ig_axis + M * (R - a) ** 2))
-        m = Model(p, quat=quat_multiply(quat_from_axis_angle(axis, 0.01), DOWN1),
+        m = Model(p, quat=quat_wxyz_multiply(quat_wxyz_from_axis_angle(axis, 0.01), DOWN1),
                   weight_positions=d)  # fmt: skip
         k = axis.index(1.0)
         prev, ups = m.omega[k], []
@@ -177,14 +180,14 @@ def _settled_exp61_quat():
     c /= np.linalg.norm(c)
     axis = np.cross(c, [0.0, 0.0, -1.0])
     ang = math.acos(float(np.clip(c @ [0.0, 0.0, -1.0], -1, 1)))
-    return quat_from_axis_angle(axis, ang)
+    return quat_wxyz_from_axis_angle(axis, ang)
 
 
 def test_integrator_is_fourth_order():
     p = make_params(FREE)
 
     def run(h):
-        m = Model(p, quat=quat_from_axis_angle((1, 2, 0), 1.7), omega=(1.0, 2.0, 3.0),
+        m = Model(p, quat=quat_wxyz_from_axis_angle((1, 2, 0), 1.7), omega=(1.0, 2.0, 3.0),
                   weight_positions=EXP61, dt=h)  # fmt: skip
         for _ in range(round(1.0 / h)):
             m.step()
@@ -197,14 +200,16 @@ def test_integrator_is_fourth_order():
 
 
 def test_gravity_moment_matches_eq4_and_sign():
-    from glory_sim.model import gravity_moment, rotate
+    from glory_sim.model import gravity_moment
 
     p = make_params()
-    q = quat_from_axis_angle((0.2, 1.0, 0.5), 0.8)
+    q = quat_wxyz_from_axis_angle((0.2, 1.0, 0.5), 0.8)
     d = (0.2, 0.1, 0.07, 0.15)
     mom = gravity_moment(p, q, d)
     # Eq. (4): m_w g (-sum y_i, sum x_i, 0) with weight positions in the world frame
-    pos = np.array([rotate(q, tuple(di * np.array(s))) for di, s in zip(d, SPOKES, strict=True)])
+    pos = np.array(
+        [quat_wxyz_rotate(q, tuple(di * np.array(s))) for di, s in zip(d, SPOKES, strict=True)]
+    )
     eq4 = p.weight_mass * p.gravity * np.array([-pos[:, 1].sum(), pos[:, 0].sum(), 0.0])
     assert np.allclose(mom, eq4, atol=1e-12)
     # the ball rolls toward the side the centre of mass shifts to: +x offset -> w_y > 0

@@ -2,7 +2,8 @@
 
 import math
 
-from glory_sim.model import Model, make_params, quat_from_axis_angle
+from glory_common.rotations import quat_wxyz_from_axis_angle
+from glory_sim.model import Model, make_params
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -42,7 +43,7 @@ vec = st.floats(-3.0, 3.0, allow_nan=False)
     st.floats(0.0, math.pi),
 )
 def test_energy_kept_for_any_frozen_state(weights, axis, omega, angle):
-    q = quat_from_axis_angle(axis, angle) if any(axis) else (1.0, 0.0, 0.0, 0.0)
+    q = quat_wxyz_from_axis_angle(axis, angle) if any(axis) else (1.0, 0.0, 0.0, 0.0)
     m = Model(FREE, quat=q, omega=omega, weight_positions=weights)
     e0 = m.energy()
     for _ in range(200):

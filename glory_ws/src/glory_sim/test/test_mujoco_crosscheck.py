@@ -11,13 +11,12 @@ on, are applied to both as the same couple (xfrc_applied in MuJoCo).
 
 import math
 
+from glory_common.rotations import quat_wxyz_from_axis_angle, quat_wxyz_multiply
 from glory_sim.model import (
     Model,
     make_params,
     mass_properties,
     preset_quaternion,
-    quat_from_axis_angle,
-    quat_multiply,
 )
 import numpy as np
 import pytest
@@ -91,7 +90,7 @@ def _mj_run(p, weight_positions, quat, seconds, friction, omega_k=None, omega=(0
 
 CASES = {
     'exp61': (EXP61, preset_quaternion('paper_6_1'), (0.0, 0.0, 0.0), 0.8),
-    'spun_off_balance': ((0.21, 0.05, 0.12, 0.18), quat_from_axis_angle((1, -2, 0.5), 2.2),
+    'spun_off_balance': ((0.21, 0.05, 0.12, 0.18), quat_wxyz_from_axis_angle((1, -2, 0.5), 2.2),
                          (0.8, -1.2, 2.5), 0.8),
 }  # fmt: skip
 
@@ -118,8 +117,8 @@ def test_final_rest_position_within_1cm_and_no_slip(case):
 def test_oscillation_period_within_2pct():
     p = make_params({'rolling_resistance': 0.0, 'spin_damping': 0.0})
     wp = Model(p, weight_positions=(0.21, 0.09, 0.09, 0.09)).weight_positions
-    down = quat_from_axis_angle((1.0, 0.0, 0.0), math.pi)
-    q = quat_multiply(quat_from_axis_angle((0.0, 1.0, 0.0), 0.05), down)
+    down = quat_wxyz_from_axis_angle((1.0, 0.0, 0.0), math.pi)
+    q = quat_wxyz_multiply(quat_wxyz_from_axis_angle((0.0, 1.0, 0.0), 0.05), down)
     ours = Model(p, quat=q, weight_positions=wp)
     prev, ups = ours.omega[1], []
     for _ in range(1500):

@@ -7,7 +7,8 @@ from pathlib import Path
 import subprocess
 import sys
 
-from glory_sim.model import mass_properties, rotate
+from glory_common.rotations import quat_wxyz_rotate
+from glory_sim.model import mass_properties
 from glory_sim.scenario import (
     CSV_COLUMNS,
     ScenarioError,
@@ -36,7 +37,7 @@ def test_exp61_settles_com_below_centre_after_rolling_r_times_tilt():
     traj = run_scenario(scn)
     m = traj.model
     mp = mass_properties(scn.params, m.weight_positions)
-    c0 = np.array(rotate(scn.quat, mp.com))
+    c0 = np.array(quat_wxyz_rotate(scn.quat, mp.com))
     a = np.linalg.norm(c0)
     tilt0 = math.acos(-c0[2] / a)  # angle between the offset and the downward vertical
     assert tilt0 > math.radians(95)  # starts with the centre of mass slightly above the centre

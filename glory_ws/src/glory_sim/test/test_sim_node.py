@@ -5,6 +5,7 @@ from glory_msgs.msg import MotorCommand, TrackerStatus, WeightState
 from glory_testing import script_path, wait_for
 from nav_msgs.msg import Odometry
 import numpy as np
+import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
@@ -31,8 +32,11 @@ def test_real_time_mode_runs_the_sec61_roll(start_node, ros_node):
         },
     )
     proc.wait_log('simulator ready')
-    wait_for(lambda: odom.messages and _t(odom.messages[-1].header.stamp) >= 3.0, 60)
-    msgs = [m for m in odom.messages if _t(m.header.stamp) <= 3.0 + 1e-6]
+    # Whenever this reader matched (discovery takes seconds on a loaded machine), 2 s of
+    # simulated time from its first message, and at least 3 s since the start.
+    first = _t(odom.wait(1, 60)[0].header.stamp)
+    wait_for(lambda: _t(odom.messages[-1].header.stamp) >= max(3.0, first + 2.0), 60)
+    msgs = odom.messages
     stamps = np.array([_t(m.header.stamp) for m in msgs])
     assert np.all(np.diff(stamps) > 0), 'odometry stamps must increase'
     # One message per step (KEEP_LAST 10 may drop some when this reader falls behind).
@@ -41,10 +45,10 @@ def test_real_time_mode_runs_the_sec61_roll(start_node, ros_node):
     assert len(stamps) > 20
     p = msgs[-1].pose.pose.position
     assert p.z == 0.29
-    # The free roll of Sec. 6.1 ends 0.50 m away (R times the initial tilt); by 3 s the ball
-    # is on its way but not there.
+    # The free roll of Sec. 6.1 ends 0.50 m away (R times the initial tilt); after 3 s the
+    # ball is well on its way and never beyond.
     travelled = float(np.hypot(p.x, p.y))
-    assert 0.05 < travelled < 0.7, travelled
+    assert 0.05 < travelled < 0.6, travelled
     q = msgs[-1].pose.pose.orientation
     assert abs(q.w**2 + q.x**2 + q.y**2 + q.z**2 - 1.0) < 1e-9
     assert clock.messages and _t(clock.messages[-1].clock) >= 2.9
@@ -131,8 +135,104 @@ def test_camera_frames_at_30_hz_paced_by_the_tracker_in_lockstep(start_node, ros
     assert info.k[0] > 0 and len(info.p) == 12
 
 
-def test_bad_parameter_exits_with_a_clear_error(start_node):
-    proc = start_node(SIM, params={'dt': -0.01})
-    wait_for(lambda: not proc.alive(), 20)
+@pytest.mark.parametrize(
+    ('params', 'name'),
+    [
+        ({'dt': -0.01}, 'dt'),
+        ({'camera_rate': 'fast'}, 'camera_rate'),
+        ({'image_reliability': 'sometimes'}, 'image_reliability'),
+        ({'command_queue': 0}, 'command_queue'),
+        ({'no_such_parameter': 1.0}, 'no_such_parameter'),
+    ],
+)
+def test_bad_parameter_exits_with_one_clear_line(start_node, params, name):
+    proc = start_node(SIM, params=params)
+    wait_for(lambda: not proc.alive(), 30)
     assert proc.popen.returncode == 2
-    assert 'dt' in proc.log() and 'must be' in proc.log()
+    lines = proc.log().strip().splitlines()
+    assert len(lines) == 1 and name in lines[0], lines
+    assert 'Traceback' not in proc.log()
+
+
+def test_an_integer_for_a_float_parameter_is_accepted(start_node):
+    proc = start_node(SIM, params={'camera_rate': 0, 'real_time_factor': 2, 'duration': 1})
+    proc.wait_log('simulator ready', 30)
+    assert proc.alive()
+
+
+def _sim_status(diags) -> dict | None:
+    for arr in reversed(diags.messages):
+        for st in arr.status:
+            if st.name == 'glory_sim: simulator':
+                return {'level': st.level, **{kv.key: kv.value for kv in st.values}}
+    return None
+
+
+def _flood(pub, n: int, direction, stamp_s: float) -> None:
+    for seq in range(n):
+        msg = MotorCommand(seq=seq)
+        msg.header.stamp.sec = int(stamp_s)
+        msg.header.stamp.nanosec = max(1, int((stamp_s % 1.0) * 1e9))  # 0 0 = unstamped
+        msg.direction = np.array(direction, dtype=np.int8)
+        pub.publish(msg)
+
+
+def test_queue_overflow_is_counted_and_warns(start_node, ros_node):
+    """Issue 13 Sec. 4: beyond the queue's depth the oldest are dropped; WARN on /diagnostics."""
+    diags = ros_node.collect(DiagnosticArray, '/diagnostics', 10)
+    pub = ros_node.node.create_publisher(MotorCommand, '/glory/motor_cmd', CMD_QOS)
+    # Lockstep for 0.2 s, then the simulator stops stepping: nothing takes from the queue.
+    params = {'lockstep': True, 'camera_rate': 0.0, 'duration': 0.2, 'command_queue': 20}
+    proc = start_node(SIM, params=params)
+    proc.wait_log('simulator ready', 30)
+    wait_for(lambda: pub.get_subscription_count() > 0, 30)
+    wait_for(lambda: (_sim_status(diags) or {}).get('sim_time') == '0.200', 60)
+    _flood(pub, 60, [0, 0, 1, 0], 0.0)
+
+    def received():
+        st = _sim_status(diags)
+        return st if st and int(st['commands_received']) >= 60 else None
+
+    st = wait_for(received, 30)
+    assert int(st['commands_overflowed']) == 40
+    assert st['level'] == DiagnosticStatus.WARN
+    wait_for(lambda: 'motor commands dropped' in proc.log(), 10)
+    assert proc.alive()
+
+
+def test_stale_commands_are_dropped_not_executed_late(start_node, ros_node):
+    """Issue 13 Sec. 4: a command stamped before its step is dropped and counted."""
+    weights = ros_node.collect(WeightState, '/glory/weights', 100)
+    clock = ros_node.collect(Clock, '/clock', 10)
+    diags = ros_node.collect(DiagnosticArray, '/diagnostics', 10)
+    pub = ros_node.node.create_publisher(MotorCommand, '/glory/motor_cmd', CMD_QOS)
+    proc = start_node(SIM, params={'camera_rate': 0.0})
+    proc.wait_log('simulator ready', 30)
+    wait_for(lambda: pub.get_subscription_count() > 0 and len(clock) and len(weights), 60)
+    wait_for(lambda: _t(clock.messages[-1].clock) > 1.0, 60)
+    start = np.array(weights.messages[-1].steps)
+    _flood(pub, 10, [0, 0, 1, 0], 0.0)  # stamped at t = 0: a second too old
+    wait_for(lambda: int((_sim_status(diags) or {}).get('commands_stale', 0)) == 10, 30)
+    st = _sim_status(diags)
+    assert st['level'] == DiagnosticStatus.WARN and int(st['commands_refused']) == 0
+    assert np.array_equal(np.array(weights.messages[-1].steps), start), 'no stale step taken'
+    # A current command (stamped with the simulator's clock, as the planner does) is applied.
+    _flood(pub, 1, [0, 0, 1, 0], _t(clock.messages[-1].clock) + 0.02)
+    wait_for(lambda: weights.messages[-1].steps[2] == start[2] + 1, 30)
+    assert proc.alive()
+
+
+def test_sigint_shutdown_is_clean_20_times_in_a_row(start_node, ros_node):
+    """Issue 13 Sec. 4: exit 0 and no traceback, stopped while stepping and rendering."""
+    clock = ros_node.collect(Clock, '/clock', 10)
+    for i in range(20):
+        lockstep = i % 2 == 1
+        params = {'lockstep': lockstep, 'startup_delay': 0.0, 'real_time_factor': 4.0}
+        clock.clear()
+        proc = start_node(SIM, params=params, name=f'sim{i}')
+        proc.wait_log('simulator ready', 60)
+        wait_for(lambda: clock.messages and _t(clock.messages[-1].clock) > 0.1, 60)
+        code = proc.stop(20.0)
+        log = proc.log()
+        assert code == 0, (i, code, log)
+        assert 'Traceback' not in log and 'rror' not in log, (i, log)

@@ -1,5 +1,8 @@
 """Geometry, rotations and mass properties of Glory (pure functions, plain floats).
 
+Quaternion and rotation functions live in `glory_common.rotations` (the one home); this module
+uses its plain-float ``quat_wxyz_*`` functions.
+
 Conventions (project brief): body frame `base_link` at the sphere centre; spoke unit vectors
 `SPOKES` (tetrahedron, pairwise dot -1/3); quaternions (w, x, y, z) map body -> map; world
 z up, floor z = 0. A weight_position is the distance (m) of a weight from the centre along
@@ -7,8 +10,7 @@ its spoke; +1 motor steps move it outward.
 
 Public:
     SPOKES, PRESETS ('identity', 'paper_6_1', 'spoke1_down'), preset_quaternion(name)
-    quat_normalize(q), quat_multiply(a, b), quat_to_matrix(q), quat_from_axis_angle(axis, a)
-    rotate(q, v), rotate_inverse(q, v)
+    (SPOKES is the one home of the spoke vectors; the shell radius is RobotParams.shell_radius)
     MassProperties, mass_properties(params, weight_positions, com_offset=(0, 0, 0))
     com_offset_world(params, quat, weight_positions, com_offset=(0, 0, 0))
     gravity_moment(params, quat, weight_positions, com_offset=(0, 0, 0), gravity=None)
@@ -20,11 +22,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 import math
 
+from glory_common.rotations import Mat3, QuatWxyz, Vec3, quat_wxyz_rotate
+
 from .params import RobotParams
 
-Vec3 = tuple[float, float, float]
-Quat = tuple[float, float, float, float]
-Mat3 = tuple[Vec3, Vec3, Vec3]
+Quat = QuatWxyz
 
 _S2 = math.sqrt(2.0)
 _S6 = math.sqrt(6.0)
@@ -54,70 +56,6 @@ def preset_quaternion(name: str) -> Quat:
         raise KeyError(
             f'unknown orientation preset {name!r}; known: {", ".join(sorted(PRESETS))}'
         ) from None
-
-
-def quat_normalize(q: Sequence[float]) -> Quat:
-    """Unit quaternion; ValueError for a zero or non-finite one."""
-    w, x, y, z = (float(c) for c in q)
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    if not math.isfinite(n) or n < 1e-12:
-        raise ValueError(f'quaternion {tuple(q)} has no direction (norm {n})')
-    return (w / n, x / n, y / n, z / n)
-
-
-def quat_multiply(a: Sequence[float], b: Sequence[float]) -> Quat:
-    """Hamilton product a * b (apply b first, then a)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
-
-
-def quat_from_axis_angle(axis: Sequence[float], angle: float) -> Quat:
-    """Rotation by `angle` rad about `axis` (normalised here)."""
-    ax, ay, az = (float(c) for c in axis)
-    n = math.sqrt(ax * ax + ay * ay + az * az)
-    if n < 1e-15:
-        return (1.0, 0.0, 0.0, 0.0)
-    s = math.sin(0.5 * angle) / n
-    return (math.cos(0.5 * angle), ax * s, ay * s, az * s)
-
-
-def quat_exp(theta: Sequence[float]) -> Quat:
-    """exp of the rotation vector theta (rad): quaternion of rotation |theta| about theta."""
-    tx, ty, tz = theta
-    a = math.sqrt(tx * tx + ty * ty + tz * tz)
-    if a < 1e-8:
-        s = 0.5 - a * a / 48.0
-        return (1.0 - a * a / 8.0, tx * s, ty * s, tz * s)
-    s = math.sin(0.5 * a) / a
-    return (math.cos(0.5 * a), tx * s, ty * s, tz * s)
-
-
-def quat_to_matrix(q: Sequence[float]) -> Mat3:
-    """Rotation matrix (rows) of a unit quaternion; maps body vectors to world vectors."""
-    w, x, y, z = q
-    return (
-        (1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)),
-        (2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)),
-        (2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)),
-    )
-
-
-def rotate(q: Sequence[float], v: Sequence[float]) -> Vec3:
-    """Body vector v expressed in the world frame."""
-    r = quat_to_matrix(q)
-    return tuple(r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2] for i in range(3))  # type: ignore[return-value]
-
-
-def rotate_inverse(q: Sequence[float], v: Sequence[float]) -> Vec3:
-    """World vector v expressed in the body frame."""
-    r = quat_to_matrix(q)
-    return tuple(r[0][i] * v[0] + r[1][i] * v[1] + r[2][i] * v[2] for i in range(3))  # type: ignore[return-value]
 
 
 def _cylinder_inertia(m: float, radius: float, length: float, centre: float, s: Vec3):
@@ -236,7 +174,7 @@ def com_offset_world(
     com_offset: Sequence[float] = (0.0, 0.0, 0.0),
 ) -> Vec3:
     """Centre of mass relative to the sphere centre in the world frame, m."""
-    return rotate(quat, mass_properties(params, weight_positions, com_offset).com)
+    return quat_wxyz_rotate(quat, mass_properties(params, weight_positions, com_offset).com)
 
 
 def gravity_moment(

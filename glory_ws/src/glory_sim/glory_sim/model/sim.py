@@ -23,16 +23,19 @@ import math
 import operator
 import random
 
+from glory_common.rotations import (
+    Vec3,
+    quat_wxyz_normalize,
+    quat_wxyz_rotate,
+    quat_wxyz_rotate_inverse,
+)
+
 from . import dynamics
 from .geometry import (
     SPOKES,
     MassProperties,
     Quat,
-    Vec3,
     mass_properties,
-    quat_normalize,
-    rotate,
-    rotate_inverse,
     static_inertia,
 )
 from .params import ParamError, RobotParams, make_params
@@ -206,8 +209,8 @@ class Model:
         for name, v, n in (('position', position, 2), ('omega', omega, 3), ('quat', quat, 4)):
             if len(v) != n or not all(math.isfinite(float(c)) for c in v):
                 raise ParamError(f'initial {name} = {tuple(v)!r}: need {n} finite numbers')
-        q = quat_normalize(quat)
-        wb = rotate_inverse(q, [float(c) for c in omega])
+        q = quat_wxyz_normalize(quat)
+        wb = quat_wxyz_rotate_inverse(q, [float(c) for c in omega])
         self._x = (float(position[0]), float(position[1]), *q, *wb)
         self._pending: tuple[int, int, int, int] | None = None
         self._pending_cmd = (0, 0, 0, 0)
@@ -423,7 +426,7 @@ class Model:
     @property
     def omega(self) -> Vec3:
         """Angular velocity in the map frame, rad/s."""
-        return rotate(self.quat, self.omega_body)
+        return quat_wxyz_rotate(self.quat, self.omega_body)
 
     @property
     def position(self) -> tuple[float, float]:
@@ -451,8 +454,8 @@ class Model:
 
     def set_state(self, state: State) -> None:
         """Overwrite the dynamic state (pose, angular velocity, steps, time) from `state`."""
-        q = quat_normalize(state.quat)
-        wb = rotate_inverse(q, state.omega)
+        q = quat_wxyz_normalize(state.quat)
+        wb = quat_wxyz_rotate_inverse(q, state.omega)
         self._steps = list(self._check_steps(state.steps))
         self._x = (float(state.position[0]), float(state.position[1]), *q, *wb)
         self.t = float(state.t)
@@ -461,7 +464,7 @@ class Model:
         """Centre of mass relative to the centre, map frame, m."""
         P = self._props(self.weight_positions)
         M = P[0]
-        return rotate(self.quat, (P[1] / M, P[2] / M, P[3] / M))
+        return quat_wxyz_rotate(self.quat, (P[1] / M, P[2] / M, P[3] / M))
 
     def energy(self) -> float:
         """Total energy, J: kinetic (rolling) + potential M g (R + c_z + h(x, y)).

@@ -1,0 +1,59 @@
+"""The simulator's parameter table agrees with config/sim.yaml and with SimConfig's fields,
+and SimConfig enforces the ranges itself (not only the node)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from glory_common.params import ParamError, dataclass_disagreements, table_disagreements
+from glory_sim.sim_core import SimConfig
+from glory_sim.sim_node import PARAMS
+import pytest
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+
+
+def test_table_agrees_with_the_params_file():
+    assert table_disagreements(PARAMS, CONFIG / 'sim.yaml', 'glory_sim') == []
+
+
+def test_table_agrees_with_the_config_dataclass():
+    assert dataclass_disagreements(PARAMS, SimConfig) == []
+
+
+@pytest.mark.parametrize(
+    ('name', 'value'),
+    [
+        ('dt', 0.0),
+        ('dt', -0.01),
+        ('camera_rate', -1.0),
+        ('consumer_timeout', 0.0),
+        ('real_time_factor', 0.0),
+        ('weights_rate', 0.0),
+        ('startup_timeout', -1.0),
+        ('command_queue', 0),
+        ('command_max_age', 0.0),
+        ('missed_step_prob', 1.5),
+        ('floor_max_slope', 0.3),
+        ('image_noise', -1.0),
+        ('image_blur', -1),
+        ('seed', -1),
+        ('duration', -1.0),
+        ('model_level', 'dynamic'),
+        ('initial_position', (0.0,)),
+        ('initial_weights', (0.1, 0.1, 0.1)),
+        ('com_offset', (0.0, 0.0)),
+        ('initial_orientation', 'upside'),
+        ('initial_orientation', '0 0 0 0'),
+        ('dt', 'fast'),
+    ],
+)
+def test_the_core_refuses_each_out_of_range_value(name, value):
+    with pytest.raises(ParamError, match=name):
+        SimConfig(**{name: value})
+
+
+def test_an_integer_where_a_float_is_declared_is_accepted():
+    cfg = SimConfig(real_time_factor=2, camera_rate=30, initial_position=[1, 2])
+    assert cfg.real_time_factor == 2.0 and isinstance(cfg.real_time_factor, float)
+    assert cfg.initial_position == (1.0, 2.0)
