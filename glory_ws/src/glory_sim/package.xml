@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>glory_msgs</exec_depend>
+  <exec_depend>glory_common</exec_depend>
   <exec_depend>glory_vision</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -3,7 +3,9 @@
 # Per node: name (log prefix, target of --param NAME.key:=value), package + script (the entry
 # script in <package>/scripts/), params_files ("auto" = every ROS params file in the package's
 # config/, or a list relative to it), params (extra -p overrides), args (plain arguments),
-# ros_args (false for a plain script), on_exit (fail | shutdown | ignore).
+# ros_args (false for a plain script), on_exit (fail | shutdown | ignore), respawn (true:
+# restart it when it dies) with respawn_delay [s], respawn_backoff, respawn_max_delay [s] and
+# respawn_limit (glory_bringup/profiles.py).
 # Placeholders: ${ns} (the --ns namespace), ${<pair>.<end>} (a linked pty pair's device paths),
 # and the profile's variables (set with --set NAME=VALUE).
 # Simulated profiles: every node but the simulator runs on the simulator's /clock
@@ -106,10 +108,15 @@ profiles:
       camera: '0'            # OpenCV device index or path (--set camera=/dev/video2)
       port: /dev/ttyUSB0     # serial port of the radio transmitter (--set port=/dev/ttyACM0)
     nodes:
+      # A base station left running restarts its camera and display nodes (a respawned
+      # node starts fresh: the tracker re-acquires the ball; the planner is not respawned).
       - name: tracker
         package: glory_vision
         script: tracker_node.py
         params: {source: '${camera}'}
+        respawn: true
+        respawn_delay: 0.5
+        respawn_limit: 20
       - name: planner
         package: glory_planner
         script: planner_node.py
@@ -120,6 +127,8 @@ profiles:
       - name: markers
         package: glory_bringup
         script: markers_node.py
+        respawn: true
+        respawn_limit: 20
 
   replay:
     description: >-
@@ -128,6 +137,7 @@ profiles:
     variables:
       bag: ''
       rate: '1.0'
+    required: [bag]
     nodes:
       - name: tracker
         package: glory_vision

@@ -9,7 +9,9 @@ import sys
 
 from .dds import apply_dds_profile
 from .profiles import (
+    Command,
     LaunchOptions,
+    Profile,
     ProfileError,
     build_commands,
     default_profiles,
@@ -21,6 +23,25 @@ from .profiles import (
 from .supervisor import PtyRelay, Supervisor, SupervisorOptions
 
 EXIT_USAGE = 2
+
+
+def resolve(
+    profile: Profile, options: LaunchOptions, dry: bool = False
+) -> tuple[list[Command], list[PtyRelay]]:
+    """A profile's commands, with its pty pairs made (none for a dry run); ProfileError."""
+    relays = [] if dry else [PtyRelay(n, e) for n, e in profile.pty_pairs.items()]
+    try:
+        pty_paths = {}
+        for relay in relays:
+            pty_paths.update(relay.paths)
+        for pair, ends in profile.pty_pairs.items():  # placeholders for a dry run
+            for end in ends:
+                pty_paths.setdefault(f'{pair}.{end}', f'<pty {pair}.{end}>')
+        return build_commands(profile, options, pty_paths, check_files=not dry), relays
+    except BaseException:
+        for relay in relays:
+            relay.close()
+        raise
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -49,6 +70,20 @@ def make_parser() -> argparse.ArgumentParser:
         default=[],
         metavar='NAME=VALUE',
         help='value of a ${NAME} placeholder of the profile (e.g. --set bag=out/mission)',
+    )
+    p.add_argument(
+        '--respawn',
+        action='append',
+        default=[],
+        metavar='NODE',
+        help='restart NODE when it dies (delay 1 s, backoff x2, limit 5; repeatable)',
+    )
+    p.add_argument(
+        '--no-respawn',
+        action='append',
+        default=[],
+        metavar='NODE',
+        help='never restart NODE, whatever the profile says (repeatable)',
     )
     p.add_argument('--list', action='store_true', help='list profiles (or the commands of one)')
     p.add_argument('--dry-run', action='store_true', help='print the commands, start nothing')
@@ -89,20 +124,16 @@ def main(argv: list[str] | None = None) -> int:
             )
             return EXIT_USAGE
         profile = profiles[args.profile]
+        respawn = {n: True for n in args.respawn}
+        respawn.update({n: False for n in args.no_respawn})
         options = LaunchOptions(
             namespace=args.ns,
             overrides=parse_overrides(args.param, profile),
-            variables=parse_variables(args.set),
+            variables=parse_variables(args.set, profile),
+            respawn=respawn,
         )
         dry = args.list or args.dry_run
-        relays = [] if dry else [PtyRelay(n, e) for n, e in profile.pty_pairs.items()]
-        pty_paths = {}
-        for relay in relays:
-            pty_paths.update(relay.paths)
-        for pair, ends in profile.pty_pairs.items():  # placeholders for a dry run
-            for end in ends:
-                pty_paths.setdefault(f'{pair}.{end}', f'<pty {pair}.{end}>')
-        commands = build_commands(profile, options, pty_paths, check_files=not dry)
+        commands, relays = resolve(profile, options, dry)
     except ProfileError as exc:
         print(f'bringup: {exc}', file=sys.stderr)
         return EXIT_USAGE

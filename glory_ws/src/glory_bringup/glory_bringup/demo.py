@@ -11,27 +11,35 @@ tolerance (2 cm).
 ``--mission exp61`` (Sec. 6.1): the ``sim-free`` graph (no planner) with the weights fixed
 at the scenario's positions; the ball rolls until its centre of mass is below its centre.
 Prints the distance travelled; exit 0 when it has settled.
+
+The processes (recorder, graph) run under ``supervisor.Supervisor``, as with bringup.py. The
+mission clock starts at the goal's acceptance, ``PlannerStatus.goal_stamp`` (a planner that does
+not fill it yet: the stamp of the first status naming the goal, said so in the output), and the
+goal is sent only once this script's own status subscription has matched and received a status.
+The mission time is the ground truth's (``/glory/sim/odom``) first entry within the tolerance
+of the goal; after the run it is checked against the same figure from the bag.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import math
 import os
 from pathlib import Path
 import random
 import signal
-import subprocess
 import sys
 import threading
 import time
 from typing import Any
 
+from .bringup_cli import resolve
 from .dds import apply_dds_profile
+from .mission import send_goal  # the goal verb (one line: mission.py is being split per verb)
+from .profiles import Command, LaunchOptions, ProfileError, load_profiles, parse_overrides
 from .resources import script_file
+from .supervisor import Outcome, Supervisor, SupervisorOptions
 
-BRINGUP = script_file('bringup.py')
 MISSION = script_file('mission.py')
 PHASES = ['IDLE', 'ACCELERATING', 'CRUISING', 'DECELERATING', 'REACHED', 'HOLDING', 'REJECTED']
 REACHED, REJECTED = 4, 6
@@ -93,61 +101,80 @@ def make_parser() -> argparse.ArgumentParser:
     return p
 
 
-class Proc:
-    """A child (runner or recorder) in its own process group, its output to a log file."""
+class LogSink:
+    """Where a supervisor's prefixed lines go: a log file, kept in memory, echoed if asked."""
 
-    def __init__(self, name: str, argv: list[str], log: Path, echo: bool) -> None:
-        self.name = name
-        self.log_path = log
+    def __init__(self, path: Path, echo: bool) -> None:
+        self.path = path
         self.lines: list[str] = []
-        self._log = open(log, 'w')  # noqa: SIM115 - closed in stop()
-        self.popen = subprocess.Popen(
-            argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            start_new_session=True, env=dict(os.environ, PYTHONUNBUFFERED='1'),
-        )  # fmt: skip
+        self._file = open(path, 'w')  # noqa: SIM115 - closed in close()
         self._echo = echo
-        self._thread = threading.Thread(target=self._pump, daemon=True)
-        self._thread.start()
 
-    def _pump(self) -> None:
-        assert self.popen.stdout is not None
-        for raw in iter(self.popen.stdout.readline, b''):
-            line = raw.decode(errors='replace').rstrip('\n')
+    def write(self, text: str) -> None:
+        self._file.write(text)
+        for line in text.splitlines():
             self.lines.append(line)
-            self._log.write(line + '\n')
-            self._log.flush()
             if self._echo:
                 print(f'  | {line}', flush=True)
+
+    def write_line(self, text: str) -> None:
+        self.write(text + '\n')
+        self.flush()
+
+    def flush(self) -> None:
+        self._file.flush()
 
     def saw(self, text: str) -> bool:
         return any(text in line for line in list(self.lines))
 
-    def alive(self) -> bool:
-        return self.popen.poll() is None
-
-    def stop(self, timeout: float = 12.0) -> int | None:
-        """SIGINT to the group, wait, then SIGKILL; returns the exit code."""
-        if self.alive():
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(self.popen.pid, signal.SIGINT)
-            try:
-                self.popen.wait(timeout)
-            except subprocess.TimeoutExpired:
-                pass
-        with contextlib.suppress(ProcessLookupError, PermissionError):
-            os.killpg(self.popen.pid, signal.SIGKILL)
-        with contextlib.suppress(subprocess.TimeoutExpired):
-            self.popen.wait(5)
-        self._thread.join(2)
-        self._log.close()
-        return self.popen.returncode
-
     def tail(self, n: int = 15) -> str:
         return '\n'.join(self.lines[-n:])
 
+    def close(self) -> None:
+        self._file.close()
+
+
+class Group:
+    """Processes run by a Supervisor (polled from the main thread), with their log."""
+
+    def __init__(self, name: str, commands: list, log: LogSink, relays: list = ()) -> None:
+        self.name = name
+        self.log = log
+        self.relays = list(relays)
+        self.outcome: Outcome | None = None
+        self.supervisor = Supervisor(
+            commands, SupervisorOptions(sigint_grace=10.0, sigterm_grace=2.0), out=log,
+            err=log.write_line,
+        )  # fmt: skip
+        self.supervisor.start()
+
+    def alive(self) -> bool:
+        if self.outcome is None:
+            self.outcome = self.supervisor.poll()
+        return self.outcome is None
+
+    def stop(self) -> Outcome:
+        results = self.supervisor.stop_all()
+        for relay in self.relays:
+            relay.close()
+        outcome = self.outcome or Outcome(0, 'stopped by the demo')
+        outcome.results = results
+        self.log.close()
+        return outcome
+
+    def saw(self, text: str) -> bool:
+        return self.log.saw(text)
+
+    def tail(self, n: int = 15) -> str:
+        return self.log.tail(n)
+
 
 class Watcher:
-    """Latest planner status, tracked pose and ground truth (subscriptions in a thread)."""
+    """Planner status, tracked pose and ground truth (subscriptions spun in a thread).
+
+    Keeps every ground-truth sample after ``record_truth()`` (for the mission time) and the
+    start of the mission clock (``goal_started``, from the planner's statuses).
+    """
 
     def __init__(self, rclpy: Any) -> None:
         from geometry_msgs.msg import PoseStamped
@@ -161,11 +188,18 @@ class Watcher:
         self.pose = None
         self.odom = None
         self.odom_first = None
-        self.reached_stamp = None
+        self.goal: tuple[float, float] | None = None
+        self.goal_start: float | None = None  # mission clock start [s, simulated]
+        self.goal_start_source = ''
+        self.truth: list[tuple[float, float, float]] = []  # (stamp, x, y) after the goal
         self.lock = threading.Lock()
-        self.node.create_subscription(PlannerStatus, '/glory/planner/status', self._on_status, 10)
+        self.sub_status = self.node.create_subscription(
+            PlannerStatus, '/glory/planner/status', self._on_status, 10
+        )
         self.node.create_subscription(PoseStamped, '/glory/pose', self._on_pose, 10)
-        self.node.create_subscription(Odometry, '/glory/sim/odom', self._on_odom, 10)
+        self.sub_odom = self.node.create_subscription(
+            Odometry, '/glory/sim/odom', self._on_odom, 100
+        )
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self._stop = threading.Event()
@@ -176,10 +210,40 @@ class Watcher:
         while not self._stop.is_set():
             self.executor.spin_once(timeout_sec=0.05)
 
+    def status_matched(self) -> bool:
+        """This watcher's status subscription matched the planner and heard from it."""
+        return self.sub_status.get_publisher_count() > 0 and self.status_count > 0
+
+    def expect_goal(self, goal: tuple[float, float]) -> None:
+        """Start watching for the planner's acceptance of ``goal`` (before sending it)."""
+        with self.lock:
+            self.goal = (float(goal[0]), float(goal[1]))
+            self.goal_start = None
+            self.truth.clear()
+
     def _on_status(self, msg: Any) -> None:
         with self.lock:
             self.status = msg
             self.status_count += 1
+            if self.goal is None or self.goal_start is not None:
+                return
+            names_goal = (
+                math.isfinite(msg.goal.x)
+                and abs(msg.goal.x - self.goal[0]) < 1e-6
+                and abs(msg.goal.y - self.goal[1]) < 1e-6
+            )
+            if not names_goal:
+                return
+            accepted = msg.goal_stamp.sec + msg.goal_stamp.nanosec * 1e-9
+            if accepted > 0.0:
+                self.goal_start = accepted
+                self.goal_start_source = "PlannerStatus.goal_stamp (the goal's acceptance)"
+            else:
+                self.goal_start = _stamp(msg)
+                self.goal_start_source = (
+                    'the first status naming the goal (this planner leaves '
+                    'PlannerStatus.goal_stamp zero; within one status period of the acceptance)'
+                )
 
     def _on_pose(self, msg: Any) -> None:
         self.pose = msg
@@ -188,6 +252,10 @@ class Watcher:
         if self.odom_first is None:
             self.odom_first = msg
         self.odom = msg
+        if self.goal is not None:
+            p = msg.pose.pose.position
+            with self.lock:
+                self.truth.append((_stamp(msg), p.x, p.y))
 
     def truth_xy(self) -> tuple[float, float] | None:
         o = self.odom
@@ -200,6 +268,18 @@ class Watcher:
         v = o.twist.twist.linear  # norm: frame-invariant (map or base_link twist)
         return math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
 
+    def truth_reached(self, tol: float) -> float | None:
+        """Simulated time the ground truth first came within ``tol`` of the goal (after the
+        clock start), or None."""
+        with self.lock:
+            if self.goal is None or self.goal_start is None:
+                return None
+            gx, gy = self.goal
+            for t, x, y in self.truth:
+                if t >= self.goal_start - 1e-9 and math.hypot(x - gx, y - gy) < tol:
+                    return t
+        return None
+
     def close(self) -> None:
         self._stop.set()
         self._thread.join(2)
@@ -209,6 +289,14 @@ class Watcher:
 
 def _stamp(msg: Any) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def graph_commands(profile_name: str, params: list[str]) -> tuple[list, list]:
+    """The commands (and pty relays) of a bringup profile, as bringup.py would start them."""
+    profiles = load_profiles()
+    profile = profiles[profile_name]
+    options = LaunchOptions(overrides=parse_overrides(params, profile))
+    return resolve(profile, options)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -221,6 +309,15 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out or f'out/{args.mission}-{time.strftime("%Y%m%d-%H%M%S")}')
     if out.exists() and any(out.iterdir()):
         print(f'demo: {out} exists and is not empty; choose another --out', file=sys.stderr)
+        return 2
+    params = list(args.param)
+    if args.mission == 'exp61':
+        params = [f'sim.initial_weights:={EXP61_WEIGHTS}',
+                  'sim.initial_orientation:=paper_6_1', *params]  # fmt: skip
+    try:
+        graph_cmds, relays = graph_commands(spec['profile'], params)
+    except ProfileError as exc:
+        print(f'demo: {exc}', file=sys.stderr)
         return 2
     out.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -238,8 +335,6 @@ def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from .mission import send_goal
-
     interrupted = threading.Event()
 
     def on_signal(_signum: int, _frame: Any) -> None:
@@ -250,7 +345,9 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     py = sys.executable
     bag = out / 'bag'
-    recorder = runner = watcher = None
+    recorder: Group | None = None
+    runner: Group | None = None
+    watcher = None
     ok = False
     result: dict[str, Any] = {}
     t_wall0 = time.monotonic()
@@ -260,21 +357,15 @@ def main(argv: list[str] | None = None) -> int:
             rec_argv = [py, str(MISSION), 'record', str(bag)]
             if args.images:
                 rec_argv += ['--images', args.images]
-            recorder = Proc('recorder', rec_argv, out / 'recorder.log', args.verbose)
+            rec = Command('recorder', tuple(rec_argv), {}, 'fail')
+            recorder = Group('recorder', [rec], LogSink(out / 'recorder.log', args.verbose))
             _wait(lambda: recorder.saw('mission record: ready') or not recorder.alive(), 60,
                   interrupted)  # fmt: skip
             if not recorder.alive():
                 print(f'demo: the recorder failed:\n{recorder.tail()}', file=sys.stderr)
                 return 1
-        params = list(args.param)
-        if args.mission == 'exp61':
-            params = [f'sim.initial_weights:={EXP61_WEIGHTS}',
-                      'sim.initial_orientation:=paper_6_1', *params]  # fmt: skip
-        run_argv = [py, str(BRINGUP), spec['profile']]
-        for p in params:
-            run_argv += ['--param', p]
-        runner = Proc('graph', run_argv, out / 'graph.log', args.verbose)
-        print(f'demo: graph starting (log: {runner.log_path})', flush=True)
+        runner = Group('graph', graph_cmds, LogSink(out / 'graph.log', args.verbose), relays)
+        print(f'demo: graph starting (log: {runner.log.path})', flush=True)
         up = _wait(lambda: watcher.pose is not None or not runner.alive(), args.startup_timeout,
                    interrupted)  # fmt: skip
         if not runner.alive():
@@ -290,9 +381,12 @@ def main(argv: list[str] | None = None) -> int:
         if goal is None:
             ok, result = _watch_free(watcher, runner, timeout, interrupted)
         else:
-            if not _wait(lambda: watcher.status_count > 0, 30, interrupted):
+            # The goal only once this script hears the planner: its clock starts on the
+            # planner's statuses, so the status subscription must have matched first.
+            if not _wait(watcher.status_matched, 30, interrupted):
                 print('demo: no /glory/planner/status within 30 s', file=sys.stderr)
                 return 1
+            watcher.expect_goal(goal)
             need = 2 + (recorder is not None)  # planner, markers, recorder
             sent, text = send_goal(watcher.node, goal[0], goal[1], subscribers=need,
                                    timeout=30.0, stop=interrupted)  # fmt: skip
@@ -305,12 +399,12 @@ def main(argv: list[str] | None = None) -> int:
             )
     finally:
         if runner is not None:
-            code = runner.stop()
-            if code not in (0, None) and not interrupted.is_set():
-                print(f'demo: the graph ended with code {code}:\n{runner.tail(8)}',
+            outcome = runner.stop()
+            if outcome.exit_code and not interrupted.is_set():
+                print(f'demo: the graph ended: {outcome.reason}:\n{runner.tail(8)}',
                       file=sys.stderr)  # fmt: skip
         if recorder is not None:
-            recorder.stop(20)
+            recorder.stop()
         if watcher is not None:
             watcher.close()
         rclpy.try_shutdown()
@@ -340,7 +434,7 @@ def _progress(text: str, final: bool = False) -> None:
 
 def _watch_goal(
     watcher: Watcher,
-    runner: Proc,
+    runner: Group,
     goal: tuple,
     timeout: float,
     tol: float,
@@ -349,22 +443,26 @@ def _watch_goal(
 ) -> tuple[bool, dict]:
     """Follow the planner until REACHED (+1.5 s simulated to settle), REJECTED or timeout.
 
-    ``timeout`` is simulated time since the planner started on the goal (its status stamps),
-    so a slow machine in lockstep only takes longer; ``wall_timeout`` caps the wall time.
+    The clock starts at the goal's acceptance (``Watcher.goal_start``); ``timeout`` is
+    simulated time since then, so a slow machine in lockstep only takes longer;
+    ``wall_timeout`` caps the wall time.
     """
     t0 = time.monotonic()
-    start_stamp = None
     reached_at = None
     reached_stamp = None
     last_print = 0.0
+    said_source = False
     period = 0.25 if sys.stdout.isatty() else 1.0
     result: dict[str, Any] = {'goal': goal}
     while not interrupted.is_set():
         now = time.monotonic()
         st = watcher.status
-        if st is not None and start_stamp is None and st.phase != 0:
-            start_stamp = _stamp(st)
-        sim_t = _stamp(st) - start_stamp if st is not None and start_stamp is not None else 0.0
+        start = watcher.goal_start
+        if start is not None and not said_source:
+            said_source = True
+            _progress(f'demo: mission clock starts at {start:.3f} s (simulated), from '
+                      f'{watcher.goal_start_source}', final=True)  # fmt: skip
+        sim_t = _stamp(st) - start if st is not None and start is not None else 0.0
         if not runner.alive():
             _progress('demo: the graph stopped', final=True)
             print(runner.tail(), file=sys.stderr)
@@ -378,11 +476,11 @@ def _watch_goal(
                 f'{st.distance_remaining:6.3f} m  speed {st.speed:5.3f} m/s  '
                 f'cross-track {st.cross_track:+.3f} m'
             )
-        if st is not None and st.phase == REJECTED:
+        if st is not None and st.phase == REJECTED and start is None:
             _progress(f'demo: goal rejected: {st.text}', final=True)
             result['failure'] = f'rejected: {st.text}'
             break
-        if st is not None and st.phase == REACHED and reached_at is None:
+        if st is not None and start is not None and st.phase == REACHED and reached_at is None:
             reached_at, reached_stamp = now, _stamp(st)
             _progress(f'[{sim_t:5.1f} s sim, {now - t0:5.1f} s wall] REACHED', final=True)
         if reached_at is not None and (
@@ -401,10 +499,16 @@ def _watch_goal(
         result['final_position_m'] = truth
     if watcher.status is not None:
         result['tracked_distance_remaining_m'] = watcher.status.distance_remaining
+    start = watcher.goal_start
+    if start is not None:
+        result['clock_start'] = watcher.goal_start_source
+        entered = watcher.truth_reached(tol)
+        if entered is not None:
+            result['mission_time_sim_s'] = entered - start
+        if reached_stamp is not None:
+            result['planner_reached_sim_s'] = reached_stamp - start
     if reached_at is not None:
         result['mission_time_wall_s'] = reached_at - t0
-        if start_stamp is not None and reached_stamp is not None and reached_stamp > start_stamp:
-            result['mission_time_sim_s'] = reached_stamp - start_stamp
     err = result.get('final_error_m', result.get('tracked_distance_remaining_m', math.inf))
     ok = reached_at is not None and err < tol
     result['reached'] = ok
@@ -413,7 +517,7 @@ def _watch_goal(
 
 
 def _watch_free(
-    watcher: Watcher, runner: Proc, duration: float, interrupted: threading.Event
+    watcher: Watcher, runner: Group, duration: float, interrupted: threading.Event
 ) -> tuple[bool, dict]:
     """Watch ``duration`` s of SIMULATED time (odometry stamps); wall cap 4x + 30 s."""
     t0 = time.monotonic()
@@ -476,6 +580,10 @@ def _report(bag: Path, out: Path, args: argparse.Namespace, goal: Any) -> dict:
                                tolerance=args.tolerance)  # fmt: skip
         res['report'] = str(out / 'report.png')
         res['report_metrics'] = metrics
+        if goal:
+            bag_time = bag_truth_mission_time(data, goal, args.tolerance)
+            if bag_time is not None:
+                res['bag_truth_mission_time_s'] = bag_time
         if args.video:
             n = write_video(bag, out / 'camera.mp4', data)
             res['video'] = f'{out / "camera.mp4"} ({n} frames)'
@@ -484,10 +592,25 @@ def _report(bag: Path, out: Path, args: argparse.Namespace, goal: Any) -> dict:
     return res
 
 
+def bag_truth_mission_time(data: Any, goal: Any, tol: float) -> float | None:
+    """From the bag alone: simulated seconds from the goal's arrival (the recorder's log time
+    of /goal_pose, mapped onto the simulated clock through the odometry) to the ground truth's
+    first sample within ``tol`` of the goal; None without one."""
+    import numpy as np
+
+    if not len(data.odom) or not len(data.goal):
+        return None
+    t = data.t(data.odom)
+    err = np.hypot(data.odom.values[:, 0] - goal[0], data.odom.values[:, 1] - goal[1])
+    inside = np.nonzero((err < tol) & (t >= 0.0))[0]
+    return float(t[inside[0]]) if len(inside) else None
+
+
 def _print_result(res: dict, out: Path) -> None:
     print('demo: result')
     for key in ('goal', 'final_position_m', 'final_error_m', 'tracked_distance_remaining_m',
-                'mission_time_sim_s', 'mission_time_wall_s', 'distance_from_start_m',
+                'mission_time_sim_s', 'planner_reached_sim_s', 'bag_truth_mission_time_s',
+                'clock_start', 'mission_time_wall_s', 'distance_from_start_m',
                 'simulated_s', 'final_speed_mps', 'settled', 'reached', 'tolerance_m',
                 'failure', 'bag', 'report', 'video', 'report_error'):  # fmt: skip
         if key in res:
@@ -504,3 +627,11 @@ def _print_result(res: dict, out: Path) -> None:
         elif 'mission_time_wall_s' in res:
             print(f', mission time {res["mission_time_wall_s"]:.2f} s (wall)', end='')
         print(flush=True)
+    if 'mission_time_sim_s' in res and 'bag_truth_mission_time_s' in res:
+        printed, bag = res['mission_time_sim_s'], res['bag_truth_mission_time_s']
+        print(
+            f"demo: the bag's ground truth entered {res['tolerance_m'] * 100:g} cm of the goal "
+            f'{bag:.2f} s after the goal; printed mission time {printed:.2f} s '
+            f'(difference {printed - bag:+.2f} s)',
+            flush=True,
+        )

@@ -26,7 +26,7 @@ from .markers import MarkerOptions, PathTrace, ball_geometry
 
 
 def _colour(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
-    return ColorRGBA(r=r, g=g, b=b, a=a)
+    return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
 
 
 def _pt(p) -> Point:

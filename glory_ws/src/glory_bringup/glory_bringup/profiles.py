@@ -11,6 +11,9 @@ Profile file layout (see ``config/profiles.yaml``)::
         description: ...
         pty_pairs: {radio: [bridge, mcu]}      # optional: linked pseudo-terminals
         variables: {bag: ''}                   # optional: defaults for ${name} placeholders
+        required: [bag]                        # optional: variables that must be set (paths
+                                               #   that must exist); --set of any other
+                                               #   name than a variable is an error
         nodes:
           - name: sim                          # log prefix and --param target
             package: glory_sim                 # or omit and give an absolute/relative script
@@ -20,6 +23,17 @@ Profile file layout (see ``config/profiles.yaml``)::
             args: []                           # plain arguments before --ros-args
             ros_args: true                     # false: a plain script without --ros-args
             on_exit: fail                      # fail | shutdown | ignore
+            respawn: false                     # true: restart it when it dies (see below)
+            respawn_delay: 1.0                 # s before the first restart
+            respawn_backoff: 2.0               # each further restart waits this much longer
+            respawn_max_delay: 30.0            # s, the longest wait between restarts
+            respawn_limit: 5                   # restarts allowed; then on_exit applies
+
+A node with ``respawn: true`` that ends (any exit code or signal) is started again after
+``respawn_delay`` s, the delay growing by ``respawn_backoff`` per restart up to
+``respawn_max_delay``; after ``respawn_limit`` restarts its ``on_exit`` policy applies (launch's
+``respawn``/``respawn_delay``, with a backoff and a limit). Respawned processes get
+``GLORY_RESPAWN=<n>`` in their environment.
 
 Placeholders ``${name}`` in params and args are replaced by variables: the profile's
 ``variables``, ``--set name=value`` on the command line, ``${<pair>.<end>}`` for the pty pair
@@ -60,6 +74,29 @@ class NodeSpec:
     ros_args: bool = True
     on_exit: str = 'fail'
     env: Mapping[str, str] = field(default_factory=dict)
+    respawn: Respawn | None = None
+
+
+@dataclass(frozen=True)
+class Respawn:
+    """When and how often a node that died is started again (delays in s)."""
+
+    delay: float = 1.0
+    backoff: float = 2.0
+    max_delay: float = 30.0
+    limit: int = 5
+
+    def delay_before(self, restart: int) -> float:
+        """Seconds to wait before restart number ``restart`` (1 = the first)."""
+        return min(self.max_delay, self.delay * self.backoff ** max(0, restart - 1))
+
+
+RESPAWN_KEYS = {
+    'respawn_delay': ('delay', float, 0.0, 3600.0),
+    'respawn_backoff': ('backoff', float, 1.0, 100.0),
+    'respawn_max_delay': ('max_delay', float, 0.0, 3600.0),
+    'respawn_limit': ('limit', int, 0, 1_000_000),
+}
 
 
 @dataclass(frozen=True)
@@ -71,6 +108,7 @@ class Profile:
     description: str = ''
     pty_pairs: Mapping[str, tuple[str, str]] = field(default_factory=dict)
     variables: Mapping[str, str] = field(default_factory=dict)
+    required: tuple[str, ...] = ()
     source: Path | None = None
 
 
@@ -83,6 +121,7 @@ class LaunchOptions:
     variables: Mapping[str, str] = field(default_factory=dict)
     python: str = sys.executable
     src_root: Path | None = None  # glory_ws/src; None = autodetect
+    respawn: Mapping[str, bool] = field(default_factory=dict)  # node -> respawn on/off
 
 
 @dataclass(frozen=True)
@@ -93,6 +132,7 @@ class Command:
     argv: tuple[str, ...]
     env: Mapping[str, str]
     on_exit: str
+    respawn: Respawn | None = None
 
 
 def load_profiles(path: str | Path | None = None) -> dict[str, Profile]:
@@ -116,7 +156,7 @@ def _parse_profile(name: str, body: Any, path: Path) -> Profile:
     where = f'{path}: profile {name!r}'
     if not isinstance(body, dict):
         raise ProfileError(f'{where}: expected a mapping')
-    unknown = set(body) - {'description', 'nodes', 'pty_pairs', 'variables'}
+    unknown = set(body) - {'description', 'nodes', 'pty_pairs', 'variables', 'required'}
     if unknown:
         raise ProfileError(f'{where}: unknown keys {sorted(unknown)}')
     nodes_raw = body.get('nodes')
@@ -137,12 +177,16 @@ def _parse_profile(name: str, body: Any, path: Path) -> Profile:
     variables = body.get('variables') or {}
     if not isinstance(variables, dict):
         raise ProfileError(f'{where}: "variables" must be a mapping')
+    required = body.get('required') or []
+    if not isinstance(required, list) or not all(r in variables for r in required):
+        raise ProfileError(f'{where}: "required" must list names of its "variables"')
     return Profile(
         name=name,
         nodes=nodes,
         description=str(body.get('description', '')).strip(),
         pty_pairs=pairs,
         variables={str(k): '' if v is None else str(v) for k, v in variables.items()},
+        required=tuple(str(r) for r in required),
         source=path,
     )
 
@@ -151,7 +195,7 @@ def _parse_node(raw: Any, where: str) -> NodeSpec:
     if not isinstance(raw, dict):
         raise ProfileError(f'{where}: expected a mapping')
     known = {'name', 'package', 'script', 'params_files', 'params', 'args', 'ros_args', 'on_exit'}
-    known.add('env')
+    known |= {'env', 'respawn', *RESPAWN_KEYS}
     unknown = set(raw) - known
     if unknown:
         raise ProfileError(f'{where}: unknown keys {sorted(unknown)}')
@@ -179,6 +223,7 @@ def _parse_node(raw: Any, where: str) -> NodeSpec:
     if on_exit not in ON_EXIT:
         raise ProfileError(f'{where}: "on_exit" must be one of {ON_EXIT}, got {on_exit!r}')
     env = raw.get('env') or {}
+    respawn = _parse_respawn(raw, where)
     return NodeSpec(
         name=name,
         script=script,
@@ -189,7 +234,31 @@ def _parse_node(raw: Any, where: str) -> NodeSpec:
         ros_args=bool(raw.get('ros_args', True)),
         on_exit=on_exit,
         env={str(k): str(v) for k, v in env.items()},
+        respawn=respawn,
     )
+
+
+def _parse_respawn(raw: Mapping[str, Any], where: str) -> Respawn | None:
+    on = raw.get('respawn', False)
+    if not isinstance(on, bool):
+        raise ProfileError(f'{where}: "respawn" must be true or false, got {on!r}')
+    values: dict[str, Any] = {}
+    for key, (attr, kind, lo, hi) in RESPAWN_KEYS.items():
+        if key not in raw:
+            continue
+        value = raw[key]
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if kind is int and ok and float(value) != int(value):
+            ok = False
+        if not ok or not lo <= value <= hi:
+            raise ProfileError(
+                f'{where}: "{key}" must be a{"n integer" if kind is int else " number"} in '
+                f'[{lo:g}, {hi:g}], got {value!r}'
+            )
+        values[attr] = kind(value)
+    if values and not on:
+        raise ProfileError(f'{where}: {sorted(values)} given but "respawn" is not true')
+    return Respawn(**values) if on else None
 
 
 def parse_overrides(items: Sequence[str], profile: Profile) -> dict[str, dict[str, str]]:
@@ -212,14 +281,36 @@ def parse_overrides(items: Sequence[str], profile: Profile) -> dict[str, dict[st
     return out
 
 
-def parse_variables(items: Sequence[str]) -> dict[str, str]:
-    """``name=value`` strings -> dict."""
+def parse_variables(items: Sequence[str], profile: Profile | None = None) -> dict[str, str]:
+    """``name=value`` strings -> dict; with ``profile``, checked against its variables.
+
+    A name the profile does not declare is an error (a typo would otherwise be ignored), and
+    so is a required variable left empty or, being a path, naming nothing.
+    """
     out = {}
     for item in items:
         name, sep, value = item.partition('=')
         if not sep or not name:
             raise ProfileError(f'--set {item!r}: expected NAME=VALUE')
+        if profile is not None and name not in profile.variables:
+            known = ', '.join(sorted(profile.variables)) or 'none'
+            raise ProfileError(
+                f'--set {item!r}: profile {profile.name!r} has no variable {name!r} '
+                f'(variables: {known})'
+            )
         out[name] = value
+    if profile is not None:
+        for name in profile.required:
+            value = out.get(name, profile.variables.get(name, ''))
+            if not value:
+                raise ProfileError(
+                    f'profile {profile.name!r} needs --set {name}=VALUE '
+                    f'(e.g. bringup.py {profile.name} --set {name}=out/mission)'
+                )
+            if not Path(value).exists():
+                raise ProfileError(
+                    f'--set {name}={value}: {value} does not exist; give an existing path'
+                )
     return out
 
 
@@ -360,6 +451,9 @@ def build_commands(
     for node in options.overrides:
         if node not in {n.name for n in profile.nodes}:
             raise ProfileError(f'--param: profile {profile.name!r} has no node {node!r}')
+    for node in options.respawn:
+        if node not in {n.name for n in profile.nodes}:
+            raise ProfileError(f'--respawn: profile {profile.name!r} has no node {node!r}')
     commands = []
     base = profile.source.parent if profile.source else Path.cwd()
     for spec in profile.nodes:
@@ -390,7 +484,10 @@ def build_commands(
         elif options.overrides.get(spec.name):
             raise ProfileError(f'{where}: is not a ROS node; --param does not apply')
         env = {k: substitute(v, variables, where) for k, v in spec.env.items()}
-        commands.append(Command(spec.name, tuple(argv), env, spec.on_exit))
+        respawn = spec.respawn
+        if spec.name in options.respawn:
+            respawn = (respawn or Respawn()) if options.respawn[spec.name] else None
+        commands.append(Command(spec.name, tuple(argv), env, spec.on_exit, respawn))
     return commands
 
 

@@ -1,19 +1,23 @@
-"""Process supervision for the graph runner: start, prefix logs, watch, stop. No rclpy.
+"""Process supervision for the graph runner: start, prefix logs, watch, respawn, stop. No rclpy.
 
 Each child runs in its own session/process group (so a terminal's Ctrl-C reaches only the
-runner, which forwards it) with PR_SET_PDEATHSIG, so a runner killed with SIGKILL still takes
-its children down. Stopping is: SIGINT to every group, wait ``sigint_grace`` s, SIGTERM to what
-is left, wait ``sigterm_grace`` s, SIGKILL. Every group is killed at the end, so grandchildren
-never survive either.
+runner, which forwards it), started through ``glory_bringup.named``: it is named after its node
+(``glory_tracker`` in ps/top) and gets PR_SET_PDEATHSIG, so a runner killed with SIGKILL still
+takes its children down. Children get ``ROS_PYTHON_CHECK_FIELDS=1`` unless the user set it
+(rclpy then refuses a message field of the wrong type or length instead of sending garbage).
+A child whose command has a respawn policy is started again when it dies (delay, backoff,
+limit; see profiles.Respawn). Stopping is: SIGINT to every group, wait ``sigint_grace`` s,
+SIGTERM to what is left, wait ``sigterm_grace`` s, SIGKILL. Every group is killed at the end,
+so grandchildren never survive either.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 import contextlib
-import ctypes
 from dataclasses import dataclass
 import os
+from pathlib import Path
 import select
 import signal
 import subprocess
@@ -23,9 +27,11 @@ import time
 import tty
 from typing import IO
 
+from .named import SUPERVISOR_PID_ENV
 from .profiles import Command
 
-_PR_SET_PDEATHSIG = 1
+CHECK_FIELDS_ENV = 'ROS_PYTHON_CHECK_FIELDS'
+RESPAWN_ENV = 'GLORY_RESPAWN'
 
 
 @dataclass(frozen=True)
@@ -50,16 +56,17 @@ def describe_returncode(code: int | None) -> str:
     return f'exit code {code}'
 
 
-try:  # resolved in the parent: the child between fork and exec only calls it
-    _PRCTL = ctypes.CDLL(None, use_errno=True).prctl
-except (OSError, AttributeError):  # not Linux
-    _PRCTL = None
+def process_name(node_name: str) -> str:
+    """The name a node's process shows in ps/top: ``glory_<node>`` (``glory_tracker``)."""
+    return node_name if node_name.startswith('glory_') else f'glory_{node_name}'
 
 
-def _child_setup() -> None:  # runs in the child between fork and exec: no locks, no imports
-    os.setsid()
-    if _PRCTL is not None:
-        _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGTERM))
+def launch_argv(command: Command) -> list[str]:
+    """The argv that runs ``command`` through the naming launcher (python commands only)."""
+    argv = list(command.argv)
+    if len(argv) >= 2 and argv[1].endswith('.py') and 'python' in Path(argv[0]).name:
+        return [argv[0], '-m', 'glory_bringup.named', process_name(command.name), *argv[1:]]
+    return argv
 
 
 class Child:
@@ -72,19 +79,25 @@ class Child:
         out: IO[str],
         lock: threading.Lock,
         width: int,
+        restarts: int = 0,
     ) -> None:
         self.command = command
         self.name = command.name
+        self.restarts = restarts
+        self.respawn_at: float | None = None  # monotonic time of a pending restart
         env = dict(base_env)
         env.update(command.env)
         env.setdefault('PYTHONUNBUFFERED', '1')
+        env[SUPERVISOR_PID_ENV] = str(os.getpid())
+        if restarts:
+            env[RESPAWN_ENV] = str(restarts)
         self.popen = subprocess.Popen(
-            list(command.argv),
+            launch_argv(command),
             env=env,
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
-            preexec_fn=_child_setup,  # noqa: PLW1509 - setsid + pdeathsig, nothing else
+            start_new_session=True,  # setsid; the launcher sets PR_SET_PDEATHSIG
         )
         self.pid = self.popen.pid
         self.stop_reason = ''
@@ -209,12 +222,15 @@ class Supervisor:
         self.commands = list(commands)
         self.options = options or SupervisorOptions()
         self.env = dict(os.environ if env is None else env)
+        self.env.setdefault(CHECK_FIELDS_ENV, '1')
         self.out = out or sys.stdout
         self.err = err or (lambda text: print(text, file=sys.stderr, flush=True))
         self.children: list[Child] = []
         self._lock = threading.Lock()
         self._stop_signal: int | None = None
         self._signals_seen = 0
+        self._finished: set[str] = set()
+        self._width = max((len(c.name) for c in self.commands), default=4)
 
     def request_stop(self, signum: int) -> None:
         """Signal-handler entry: the first call stops gracefully, a third one kills now."""
@@ -222,15 +238,15 @@ class Supervisor:
         self._signals_seen += 1
 
     def start(self) -> None:
-        width = max((len(c.name) for c in self.commands), default=4)
         for command in self.commands:
-            child = Child(command, self.env, self.out, self._lock, width)
+            child = Child(command, self.env, self.out, self._lock, self._width)
             self.children.append(child)
             self.err(f'bringup: started {child.name} (pid {child.pid}): {" ".join(command.argv)}')
-        # Fork everything before any log thread runs (preexec_fn and threads do not mix);
-        # the pipes buffer what the children print meanwhile.
-        for child in self.children:
             child.start_log()
+
+    def child(self, name: str) -> Child:
+        """The current process of node ``name`` (after a respawn: the new one)."""
+        return next(c for c in self.children if c.name == name)
 
     def run(self) -> Outcome:
         """Start everything, watch, and stop everything. Always returns after a full stop."""
@@ -245,33 +261,69 @@ class Supervisor:
         return outcome
 
     def _watch(self) -> Outcome:
-        finished: set[str] = set()
         while True:
-            if self._stop_signal is not None:
-                name = signal.Signals(self._stop_signal).name
-                return Outcome(0, f'stopped by {name}')
-            running = 0
-            for child in self.children:
-                if child.name in finished:
-                    continue
-                code = child.poll()
-                if code is None:
-                    running += 1
-                    continue
-                finished.add(child.name)
-                how = describe_returncode(code)
-                policy = child.command.on_exit
-                if policy == 'ignore':
-                    self.err(f'bringup: {child.name} (pid {child.pid}) ended: {how}; ignored')
-                    continue
-                if policy == 'shutdown' and code == 0:
-                    return Outcome(0, f'{child.name} finished (exit code 0); shutting down')
-                return Outcome(
-                    1, f'node {child.name!r} (pid {child.pid}) died: {how}', culprit=child.name
-                )
-            if running == 0:
-                return Outcome(0, 'every node ended')
+            outcome = self.poll()
+            if outcome is not None:
+                return outcome
             time.sleep(self.options.poll_period)
+
+    def poll(self) -> Outcome | None:
+        """One look at every child: respawn what is due; an Outcome when the graph must stop.
+
+        Call it from the thread that started the children (their PR_SET_PDEATHSIG follows
+        that thread).
+        """
+        if self._stop_signal is not None:
+            name = signal.Signals(self._stop_signal).name
+            return Outcome(0, f'stopped by {name}')
+        running = 0
+        now = time.monotonic()
+        for i, child in enumerate(self.children):
+            if child.name in self._finished:
+                continue
+            if child.respawn_at is not None:
+                running += 1
+                if now >= child.respawn_at:
+                    self.children[i] = self._respawn(child)
+                continue
+            code = child.poll()
+            if code is None:
+                running += 1
+                continue
+            how = describe_returncode(code)
+            policy = child.command.respawn
+            if policy is not None and child.restarts < policy.limit:
+                delay = policy.delay_before(child.restarts + 1)
+                child.respawn_at = now + delay
+                running += 1
+                self.err(
+                    f'bringup: {child.name} (pid {child.pid}) ended: {how}; respawn '
+                    f'{child.restarts + 1} of {policy.limit} in {delay:g} s'
+                )
+                continue
+            self._finished.add(child.name)
+            if policy is not None:
+                how += f' after {child.restarts} respawns (the limit)'
+            if child.command.on_exit == 'ignore':
+                self.err(f'bringup: {child.name} (pid {child.pid}) ended: {how}; ignored')
+                continue
+            if child.command.on_exit == 'shutdown' and code == 0:
+                return Outcome(0, f'{child.name} finished (exit code 0); shutting down')
+            return Outcome(
+                1, f'node {child.name!r} (pid {child.pid}) died: {how}', culprit=child.name
+            )
+        if running == 0:
+            return Outcome(0, 'every node ended')
+        return None
+
+    def _respawn(self, old: Child) -> Child:
+        old.join_log(1.0)
+        if old.group_alive():  # whatever it left behind in its group
+            old.signal_group(signal.SIGKILL)
+        child = Child(old.command, self.env, self.out, self._lock, self._width, old.restarts + 1)
+        child.start_log()
+        self.err(f'bringup: respawned {child.name} (pid {child.pid}, restart {child.restarts})')
+        return child
 
     def stop_all(self) -> dict[str, str]:
         """SIGINT, then SIGTERM, then SIGKILL to every process group; returns how each ended."""

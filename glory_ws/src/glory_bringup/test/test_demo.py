@@ -33,6 +33,11 @@ def test_demo_exp62_reaches_the_goal_and_writes_the_report(start_node, tmp_path)
     error = float(re.search(r'final error ([0-9.]+) cm', log).group(1))
     assert error < 2.0
     assert re.search(r'mission time [0-9.]+ s \(simulated\)', log)
+    # The printed mission time agrees with the ground truth in the demo's own bag (issue 11).
+    m = re.search(r"bag's ground truth entered .* ([0-9.]+) s after the goal; printed mission "
+                  r'time ([0-9.]+) s', log)  # fmt: skip
+    assert m, log[-2000:]
+    assert abs(float(m.group(1)) - float(m.group(2))) < 0.5
     assert 'REACHED' in log and 'CRUISING' in log  # live phases were printed
     assert (out / 'report.png').stat().st_size > 50_000
     size = sum(f.stat().st_size for f in (out / 'bag').iterdir())
