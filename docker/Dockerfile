@@ -5,7 +5,7 @@
 #   docker run --rm -it --network host --ipc host glory sim
 #
 # See docker/README.md for the base-station run line (camera, radio, calibration file).
-# glory_bringup/test/test_docker_deps.py checks that the package lists below cover every
+# docker/test_docker_deps.py checks that the package lists below cover every
 # dependency declared in glory_ws/src/*/package.xml, and that the pip pins match
 # requirements.txt.
 FROM ros:jazzy-ros-base

@@ -115,7 +115,6 @@ profiles:
         script: tracker_node.py
         params: {source: '${camera}'}
         respawn: true
-        respawn_delay: 0.5
         respawn_limit: 20
       - name: planner
         package: glory_planner

@@ -76,7 +76,7 @@ def make_parser() -> argparse.ArgumentParser:
         action='append',
         default=[],
         metavar='NODE',
-        help='restart NODE when it dies (delay 1 s, backoff x2, limit 5; repeatable)',
+        help='restart NODE when it dies (after 0.2 s, backoff x2 up to 30 s, limit 5; repeatable)',
     )
     p.add_argument(
         '--no-respawn',

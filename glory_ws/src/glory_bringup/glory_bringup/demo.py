@@ -43,6 +43,7 @@ from .supervisor import Outcome, Supervisor, SupervisorOptions
 MISSION = script_file('mission.py')
 PHASES = ['IDLE', 'ACCELERATING', 'CRUISING', 'DECELERATING', 'REACHED', 'HOLDING', 'REJECTED']
 REACHED, REJECTED = 4, 6
+QUEUE_DEPTH = 2000  # status (10 Hz) and ground truth (100 Hz) samples a starved watcher keeps
 # Sec. 6.1 weights shifted into the travel (docs/dynamic_model.md; glory_sim scenarios/exp61)
 EXP61_WEIGHTS = '[0.16,0.21,0.14,0.08]'
 EXP61_START = (0.0, 0.0)  # the simulator's initial_position [m]
@@ -193,12 +194,15 @@ class Watcher:
         self.goal_start_source = ''
         self.truth: list[tuple[float, float, float]] = []  # (stamp, x, y) after the goal
         self.lock = threading.Lock()
+        # Deep queues: this process may be starved for seconds on a loaded machine; DDS keeps
+        # receiving meanwhile, and the clock start (the first status naming the goal) and the
+        # ground truth's entry into the tolerance must not be among the samples dropped.
         self.sub_status = self.node.create_subscription(
-            PlannerStatus, '/glory/planner/status', self._on_status, 10
+            PlannerStatus, '/glory/planner/status', self._on_status, QUEUE_DEPTH
         )
         self.node.create_subscription(PoseStamped, '/glory/pose', self._on_pose, 10)
         self.sub_odom = self.node.create_subscription(
-            Odometry, '/glory/sim/odom', self._on_odom, 100
+            Odometry, '/glory/sim/odom', self._on_odom, QUEUE_DEPTH
         )
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)

@@ -24,7 +24,7 @@ Profile file layout (see ``config/profiles.yaml``)::
             ros_args: true                     # false: a plain script without --ros-args
             on_exit: fail                      # fail | shutdown | ignore
             respawn: false                     # true: restart it when it dies (see below)
-            respawn_delay: 1.0                 # s before the first restart
+            respawn_delay: 0.2                 # s before the first restart
             respawn_backoff: 2.0               # each further restart waits this much longer
             respawn_max_delay: 30.0            # s, the longest wait between restarts
             respawn_limit: 5                   # restarts allowed; then on_exit applies
@@ -81,7 +81,7 @@ class NodeSpec:
 class Respawn:
     """When and how often a node that died is started again (delays in s)."""
 
-    delay: float = 1.0
+    delay: float = 0.2
     backoff: float = 2.0
     max_delay: float = 30.0
     limit: int = 5

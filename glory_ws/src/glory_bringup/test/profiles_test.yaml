@@ -30,3 +30,15 @@ profiles:
     nodes:
       - {name: one, script: nodes/dummy_node.py}
       - {name: two, script: nodes/dummy_node.py}
+  respawns:
+    description: a node that keeps dying is respawned twice (its limit), then fails the graph
+    nodes:
+      - {name: flaky, script: nodes/dummy_node.py, args: [--die-after, '0.3', --exit-code, '3'],
+         respawn: true, respawn_delay: 0.2, respawn_backoff: 1.5, respawn_limit: 2}
+      - {name: steady, script: nodes/dummy_node.py}
+  needs:
+    description: a profile with a required path variable (like replay's bag)
+    variables: {bag: ''}
+    required: [bag]
+    nodes:
+      - {name: one, script: nodes/dummy_node.py, args: ['${bag}']}

@@ -165,3 +165,67 @@ def test_namespaces_and_param_formatting():
     real = build_commands(SHIPPED['real'], LaunchOptions(), check_files=False)
     tracker = next(c for c in real if c.name == 'tracker')
     assert "source:='0'" in tracker.argv
+
+
+def test_real_profile_respawns_the_tracker_and_markers_only():
+    real = {n.name: n for n in SHIPPED['real'].nodes}
+    assert real['tracker'].respawn is not None and real['markers'].respawn is not None
+    assert real['planner'].respawn is None and real['radio_bridge'].respawn is None
+    for name in ('sim', 'sim-radio', 'sim-lockstep', 'sim-free'):  # tests: stop on a death
+        assert all(n.respawn is None for n in SHIPPED[name].nodes), name
+
+
+def test_respawn_policy_parsing_and_backoff(tmp_path):
+    path = write_profiles(
+        tmp_path,
+        'profiles:\n  p:\n    nodes:\n'
+        '      - {name: a, script: a.py, respawn: true, respawn_delay: 0.5,\n'
+        '         respawn_backoff: 3, respawn_max_delay: 4, respawn_limit: 7}\n'
+        '      - {name: b, script: b.py}\n',
+    )
+    profile = load_profiles(path)['p']
+    a, b = profile.nodes
+    assert b.respawn is None
+    policy = a.respawn
+    assert (policy.delay, policy.backoff, policy.max_delay, policy.limit) == (0.5, 3.0, 4.0, 7)
+    assert [policy.delay_before(n) for n in (1, 2, 3)] == [0.5, 1.5, 4.0]
+    cmds = build_commands(
+        profile, LaunchOptions(respawn={'b': True, 'a': False}, python='py'), check_files=False
+    )
+    assert cmds[0].respawn is None and cmds[1].respawn is not None
+    with pytest.raises(ProfileError, match="no node 'c'"):
+        build_commands(profile, LaunchOptions(respawn={'c': True}), check_files=False)
+
+
+@pytest.mark.parametrize(
+    'node',
+    [
+        '{name: a, script: a.py, respawn: yes please}',
+        '{name: a, script: a.py, respawn: true, respawn_delay: -1}',
+        '{name: a, script: a.py, respawn: true, respawn_backoff: 0.5}',
+        '{name: a, script: a.py, respawn: true, respawn_limit: 1.5}',
+        '{name: a, script: a.py, respawn_delay: 1.0}',
+    ],
+)
+def test_bad_respawn_settings_are_named(tmp_path, node):
+    path = write_profiles(tmp_path, f'profiles:\n  p:\n    nodes:\n      - {node}\n')
+    with pytest.raises(ProfileError, match='respawn'):
+        load_profiles(path)
+
+
+def test_set_names_are_checked_against_the_profile(tmp_path):
+    from glory_bringup.profiles import parse_variables
+
+    replay = SHIPPED['replay']
+    with pytest.raises(ProfileError, match="has no variable 'bagg'"):
+        parse_variables(['bagg=x'], replay)
+    with pytest.raises(ProfileError, match='needs --set bag='):
+        parse_variables([], replay)
+    with pytest.raises(ProfileError, match='does not exist'):
+        parse_variables([f'bag={tmp_path / "none"}'], replay)
+    assert parse_variables([f'bag={tmp_path}', 'rate=2'], replay) == {
+        'bag': str(tmp_path),
+        'rate': '2',
+    }
+    with pytest.raises(ProfileError, match='variables: none'):
+        parse_variables(['camera=1'], SHIPPED['sim'])

@@ -127,3 +127,80 @@ def test_unknown_node_in_param_is_a_usage_error(start_node):
     runner = start(start_node, 'steady', '--param', 'nosuch.x:=1')
     assert runner.popen.wait(15) == 2
     assert "has no node 'nosuch'" in runner.log()
+
+
+def test_a_node_with_respawn_is_restarted_until_its_limit(start_node):
+    runner = start(start_node, 'respawns')
+    code = runner.popen.wait(60)
+    log = runner.log()
+    assert code == 1, log
+    assert 'flaky' in log and 'respawn 1 of 2 in 0.2 s' in log and 'respawn 2 of 2 in 0.3 s' in log
+    assert log.count('[flaky') and 'GLORY_RESPAWN=2' in log
+    assert "node 'flaky'" in log and 'after 2 respawns (the limit)' in log
+    assert '[steady' in log and 'interrupted, exiting cleanly' in log
+
+
+def test_a_respawned_node_killed_with_sigkill_comes_back(start_node):
+    runner = start(start_node, 'steady', '--respawn', 'polite')
+    wait_for(lambda: len(pids_of(runner.log())) == 5, 20)
+    first = pids_of(runner.log())['polite']
+    os.kill(first, signal.SIGKILL)
+
+    def new_pid():
+        found = re.findall(r'^\[polite\]\s+ready pid=(\d+)', runner.log(), re.M)
+        return int(found[-1]) if found and int(found[-1]) != first else None
+
+    second = wait_for(new_pid, 30)
+    assert runner.alive(), runner.log()
+    assert 'killed by signal SIGKILL (9); respawn 1 of 5 in 0.2 s' in runner.log()
+    assert pid_alive(second) and not pid_alive(first)
+    runner.signal(signal.SIGINT)
+    assert runner.popen.wait(20) == 0, runner.log()
+    assert not pid_alive(second)
+
+
+def test_children_are_named_and_check_message_fields(start_node):
+    runner = start(start_node, 'plain')
+    wait_for(lambda: len(pids_of(runner.log())) == 2, 20)
+    pid = pids_of(runner.log())['one']
+    assert Path(f'/proc/{pid}/comm').read_text().strip() == 'glory_one'  # ps -e, top, pgrep
+    assert b'glory_one' in Path(f'/proc/{pid}/cmdline').read_bytes()  # ps aux
+    assert 'env ROS_PYTHON_CHECK_FIELDS=1 ' in runner.log()
+    runner.signal(signal.SIGINT)
+    assert runner.popen.wait(20) == 0
+
+
+def test_the_users_check_fields_setting_is_kept(start_node):
+    runner = start_node(
+        BRINGUP, 'plain', '--profiles', str(PROFILES), env={'ROS_PYTHON_CHECK_FIELDS': '0'}
+    )
+    wait_for(lambda: len(pids_of(runner.log())) == 2, 20)
+    assert 'env ROS_PYTHON_CHECK_FIELDS=0 ' in runner.log()
+    runner.signal(signal.SIGINT)
+    assert runner.popen.wait(20) == 0
+
+
+def _usage_error(start_node, *args) -> str:
+    runner = start_node(BRINGUP, *args, name='bringup-usage')
+    assert runner.popen.wait(30) == 2, runner.log()
+    lines = runner.log().strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('bringup: '), lines  # nothing started
+    return lines[0]
+
+
+def test_an_unknown_set_name_is_a_usage_error(start_node):
+    line = _usage_error(start_node, 'plain', '--profiles', str(PROFILES), '--set', 'bagg=x')
+    assert "has no variable 'bagg'" in line
+
+
+def test_a_profile_without_its_required_path_is_a_usage_error(start_node, tmp_path):
+    line = _usage_error(start_node, 'needs', '--profiles', str(PROFILES))
+    assert 'needs --set bag=' in line
+    line = _usage_error(start_node, 'needs', '--profiles', str(PROFILES), '--set',
+                        f'bag={tmp_path / "nothing"}')  # fmt: skip
+    assert 'does not exist' in line
+
+
+def test_replay_without_a_bag_is_a_usage_error(start_node):
+    line = _usage_error(start_node, 'replay')
+    assert "profile 'replay' needs --set bag=" in line

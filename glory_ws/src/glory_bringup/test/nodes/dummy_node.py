@@ -6,7 +6,8 @@
 --ignore-sigterm  also ignore SIGTERM (the runner must SIGKILL)
 --grandchild      start a sleeping grandchild in the same process group and print its pid
 --pty PATH        open PATH (a pty end), write 'hello from NAME\\n', print what comes back
-Prints 'ready pid=<pid>' and its full argv; everything after --ros-args is ignored.
+Prints 'ready pid=<pid>', its full argv and the runner-set environment (env ...); everything
+after --ros-args is ignored.
 """
 
 import argparse
@@ -35,6 +36,10 @@ def main() -> int:
     if args.ignore_sigterm:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
     print(f'argv={sys.argv[1:]!r}', flush=True)
+    check = os.environ.get('ROS_PYTHON_CHECK_FIELDS', '<unset>')
+    print(
+        f'env ROS_PYTHON_CHECK_FIELDS={check} GLORY_RESPAWN={os.environ.get("GLORY_RESPAWN", "0")}'
+    )
     if args.grandchild:
         gc = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(600)'])
         print(f'grandchild pid={gc.pid}', flush=True)

@@ -27,7 +27,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[4]
+REPO = Path(__file__).resolve().parents[1]
 SRC = REPO / 'glory_ws' / 'src'
 DOCKER = REPO / 'docker'
 DOCKERFILE = DOCKER / 'Dockerfile'

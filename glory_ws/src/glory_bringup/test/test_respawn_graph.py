@@ -1,0 +1,118 @@
+"""Respawn in a real graph (issue 13 Sec. 2): ``bringup.py sim-radio --respawn tracker``.
+
+The Sec. 6.2 mission runs through the radio path in real time; mid-mission the tracker is
+killed with SIGKILL. The runner restarts it (the rest of the graph keeps running), its poses
+come back, and the mission still ends within 2 cm of the goal (ground truth). The time from
+the kill to the first pose of the new tracker, and how far the ball rolled meanwhile, are
+printed, not asserted (a loaded 2-core machine decides them). Braking on camera loss is the
+planner's (issue 13 Sec. 1) and is not asserted here.
+
+Also: a respawned planner starts idle and holding (it never resumes an old goal by itself).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+import re
+import signal
+import time
+
+from geometry_msgs.msg import PoseStamped
+from glory_bringup.mission import send_goal  # the goal verb (mission.py is split per verb)
+from glory_msgs.msg import MotorCommand, PlannerStatus
+from glory_testing import wait_for
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
+
+BRINGUP = Path(__file__).parents[1] / 'scripts' / 'bringup.py'
+GOAL = (1.6, 2.4)
+
+
+def _t(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _pid(log: str, node: str) -> int | None:
+    found = re.findall(rf'bringup: (?:started|respawned) {node} \(pid (\d+)', log)
+    return int(found[-1]) if found else None
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_killed_tracker_is_respawned_and_the_mission_completes(start_node, ros_node):
+    poses = ros_node.collect(PoseStamped, '/glory/pose', 50)
+    status = ros_node.collect(PlannerStatus, '/glory/planner/status', 10)
+    odom = ros_node.collect(Odometry, '/glory/sim/odom', 100)
+    runner = start_node(BRINGUP, 'sim-radio', '--respawn', 'tracker', name='bringup')
+    wait_for(lambda: len(poses) > 0 and len(status) > 0 and len(odom) > 0, 180)
+    ok, text = send_goal(ros_node.node, *GOAL, subscribers=2, timeout=60.0)
+    assert ok, text
+    wait_for(lambda: status.messages[-1].phase == PlannerStatus.CRUISING, 120, 0.05)
+    old = _pid(runner.log(), 'tracker')
+    truth_at_kill = odom.messages[-1]
+    t_kill = time.monotonic()
+    os.kill(old, signal.SIGKILL)
+    new = wait_for(lambda: (p := _pid(runner.log(), 'tracker')) != old and p, 60)
+    assert 'tracker (pid' in runner.log() and 'respawn 1 of 5' in runner.log()
+
+    def pose_after_kill():
+        with poses._lock:
+            return next((s for s in poses._stamps if s > t_kill + 0.05), None)
+
+    back = wait_for(pose_after_kill, 120) - t_kill
+    truth_back = odom.messages[-1]
+    p0, p1 = truth_at_kill.pose.pose.position, truth_back.pose.pose.position
+    rolled = math.hypot(p1.x - p0.x, p1.y - p0.y)
+    assert runner.alive(), runner.log()[-3000:]
+    wait_for(
+        lambda: (
+            status.messages[-1].phase == PlannerStatus.REACHED
+            and math.hypot(
+                odom.messages[-1].pose.pose.position.x - GOAL[0],
+                odom.messages[-1].pose.pose.position.y - GOAL[1],
+            )
+            < 0.02
+        ),
+        300,
+        0.1,
+    )
+    p = odom.messages[-1].pose.pose.position
+    error = math.hypot(p.x - GOAL[0], p.y - GOAL[1])
+    assert error < 0.02
+    assert runner.alive(), runner.log()[-3000:]
+    print(
+        f'tracker pid {old} killed with SIGKILL; respawned as pid {new}; first pose of the new '
+        f'tracker {back:.2f} s after the kill (wall); the ball rolled {rolled:.3f} m '
+        f'meanwhile; final error {error * 100:.2f} cm'
+    )
+    runner.signal(signal.SIGINT)
+    assert runner.popen.wait(60) == 0, runner.log()[-3000:]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_a_respawned_planner_starts_idle_and_holding(start_node, ros_node):
+    status = ros_node.collect(PlannerStatus, '/glory/planner/status', 10)
+    commands = ros_node.collect(MotorCommand, '/glory/motor_cmd', 100)
+    runner = start_node(BRINGUP, 'sim', '--respawn', 'planner', name='bringup')
+    wait_for(lambda: len(status) > 0, 180)
+    ok, text = send_goal(ros_node.node, *GOAL, subscribers=2, timeout=60.0)
+    assert ok, text
+    wait_for(lambda: status.messages[-1].phase == PlannerStatus.CRUISING, 120, 0.05)
+    old = _pid(runner.log(), 'planner')
+    os.kill(old, signal.SIGKILL)
+    wait_for(lambda: (p := _pid(runner.log(), 'planner')) != old and p, 60)
+    status.clear()
+    commands.clear()
+    wait_for(lambda: len(status) >= 5 and len(commands) >= 50, 120)
+    for msg in status.messages:
+        assert msg.phase in (PlannerStatus.IDLE, PlannerStatus.HOLDING), msg
+        assert math.isnan(msg.goal.x), 'a respawned planner must not resume the old goal'
+    moving = [m for m in commands.messages if np.any(np.asarray(m.direction) != 0)]
+    assert not moving, f'{len(moving)} moving commands from a respawned, goal-less planner'
+    assert runner.alive(), runner.log()[-3000:]
+    runner.signal(signal.SIGINT)
+    assert runner.popen.wait(60) == 0, runner.log()[-3000:]
