@@ -112,6 +112,8 @@ class LogSink:
         self._echo = echo
 
     def write(self, text: str) -> None:
+        if self._file.closed:  # a log thread still draining after stop()
+            return
         self._file.write(text)
         for line in text.splitlines():
             self.lines.append(line)
@@ -123,7 +125,8 @@ class LogSink:
         self.flush()
 
     def flush(self) -> None:
-        self._file.flush()
+        if not self._file.closed:
+            self._file.flush()
 
     def saw(self, text: str) -> bool:
         return any(text in line for line in list(self.lines))

@@ -3,7 +3,8 @@
 Real processes: recorder, runner with the sim-lockstep graph (simulator, rendered camera,
 tracker, planner, markers), goal, live progress, report from the bag. Lockstep wall time
 depends on the machine's load (17 s idle, 2-4 min on a busy 2-core machine), so this runs only
-with GLORY_TEST_DEMO=1 (`make demo` is the same check).
+with GLORY_TEST_DEMO=1 (`make demo` is the same check). The mission clock's start is tested
+on its own (in-process watcher fed PlannerStatus messages).
 """
 
 import os
@@ -17,13 +18,10 @@ DEMO = Path(__file__).parents[1] / 'scripts' / 'demo.py'
 NEEDED = [SRC / p / 'scripts' / s for p, s in (('glory_sim', 'sim_node.py'),
           ('glory_vision', 'tracker_node.py'), ('glory_planner', 'planner_node.py'))]  # fmt: skip
 
-pytestmark = [
-    pytest.mark.slow,
-    pytest.mark.skipif(not all(p.exists() for p in NEEDED), reason='graph nodes not there'),
-    pytest.mark.skipif(os.environ.get('GLORY_TEST_DEMO') != '1', reason='GLORY_TEST_DEMO=1'),
-]
 
-
+@pytest.mark.slow
+@pytest.mark.skipif(not all(p.exists() for p in NEEDED), reason='graph nodes not there')
+@pytest.mark.skipif(os.environ.get('GLORY_TEST_DEMO') != '1', reason='GLORY_TEST_DEMO=1')
 def test_demo_exp62_reaches_the_goal_and_writes_the_report(start_node, tmp_path):
     out = tmp_path / 'demo'
     demo = start_node(DEMO, '--mission', 'exp62', '--out', str(out), name='demo')
@@ -43,3 +41,52 @@ def test_demo_exp62_reaches_the_goal_and_writes_the_report(start_node, tmp_path)
     size = sum(f.stat().st_size for f in (out / 'bag').iterdir())
     assert size < 300e6
     print(f'demo: final error {error} cm, bag {size / 1e6:.1f} MB')
+
+
+def _status(goal, stamp_s, goal_stamp_s=0.0, phase=1):
+    from builtin_interfaces.msg import Time
+    from glory_msgs.msg import PlannerStatus
+
+    def t(s):
+        return Time(sec=int(s), nanosec=round((s % 1) * 1e9))
+
+    msg = PlannerStatus(phase=phase, goal_stamp=t(goal_stamp_s))
+    msg.header.stamp = t(stamp_s)
+    msg.goal.x, msg.goal.y = goal
+    return msg
+
+
+@pytest.fixture
+def watcher(ros_env):
+    from glory_bringup.demo import Watcher
+    import rclpy
+
+    rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    w = Watcher(rclpy)
+    try:
+        yield w
+    finally:
+        w.close()
+        rclpy.try_shutdown()
+
+
+def test_the_mission_clock_starts_at_the_goals_acceptance(watcher):
+    """Not at the first status the watcher happens to receive (issue 11, item 6)."""
+    watcher.expect_goal((1.6, 2.4))
+    watcher._on_status(_status((float('nan'), float('nan')), 1.0, phase=0))  # no goal yet
+    watcher._on_status(_status((0.5, 0.5), 1.5, 1.2))  # somebody else's goal
+    assert watcher.goal_start is None
+    watcher._on_status(_status((1.6, 2.4), 9.7, goal_stamp_s=3.25))  # matched late
+    watcher._on_status(_status((1.6, 2.4), 9.8, goal_stamp_s=3.25))
+    assert watcher.goal_start == pytest.approx(3.25)
+    assert 'goal_stamp' in watcher.goal_start_source
+    for t, x in ((3.0, 1.59), (3.5, 1.0), (17.8, 1.595), (17.9, 1.6)):
+        watcher.truth.append((t, x, 2.4))
+    assert watcher.truth_reached(0.02) == pytest.approx(17.8)  # not the sample before 3.25
+
+
+def test_without_goal_stamp_the_clock_falls_back_and_says_so(watcher):
+    watcher.expect_goal((1.6, 2.4))
+    watcher._on_status(_status((1.6, 2.4), 0.3))
+    assert watcher.goal_start == pytest.approx(0.3)
+    assert 'leaves PlannerStatus.goal_stamp zero' in watcher.goal_start_source
