@@ -56,6 +56,7 @@ def test_killed_tracker_is_respawned_and_the_mission_completes(start_node, ros_n
     t_kill = time.monotonic()
     os.kill(old, signal.SIGKILL)
     new = wait_for(lambda: (p := _pid(runner.log(), 'tracker')) != old and p, 60)
+    restarted = time.monotonic() - t_kill
     assert 'tracker (pid' in runner.log() and 'respawn 1 of 5' in runner.log()
 
     def pose_after_kill():
@@ -84,9 +85,9 @@ def test_killed_tracker_is_respawned_and_the_mission_completes(start_node, ros_n
     assert error < 0.02
     assert runner.alive(), runner.log()[-3000:]
     print(
-        f'tracker pid {old} killed with SIGKILL; respawned as pid {new}; first pose of the new '
-        f'tracker {back:.2f} s after the kill (wall); the ball rolled {rolled:.3f} m '
-        f'meanwhile; final error {error * 100:.2f} cm'
+        f'tracker pid {old} killed with SIGKILL; respawned as pid {new} {restarted:.2f} s '
+        f'after the kill; first pose of the new tracker {back:.2f} s after the kill (wall); '
+        f'the ball rolled {rolled:.3f} m meanwhile; final error {error * 100:.2f} cm'
     )
     runner.signal(signal.SIGINT)
     assert runner.popen.wait(60) == 0, runner.log()[-3000:]
