@@ -57,3 +57,39 @@ def test_an_integer_where_a_float_is_declared_is_accepted():
     cfg = SimConfig(real_time_factor=2, camera_rate=30, initial_position=[1, 2])
     assert cfg.real_time_factor == 2.0 and isinstance(cfg.real_time_factor, float)
     assert cfg.initial_position == (1.0, 2.0)
+
+
+def _wrong_type(p):
+    return {'bool': 'yes', 'int': 'three', 'float': 'fast', 'str': 3.5, 'list': 'x'}[p.kind]
+
+
+def _out_of_range(p):
+    if p.choices:
+        return 'no_such_choice'
+    if p.lengths:
+        return [0.0] * (max(p.lengths) + 1)
+    lo, hi = p.min, p.max
+    bad = (
+        (lo - 1 if not p.min_open else lo)
+        if lo is not None
+        else (hi + 1 if hi is not None else None)
+    )
+    if bad is None:
+        return None
+    if p.kind == 'list':
+        return [bad] * (p.lengths[0] if p.lengths else 1)
+    return int(bad) if p.kind == 'int' else float(bad)
+
+
+@pytest.mark.parametrize('row', [p for p in PARAMS if p.name in SimConfig.__dataclass_fields__],
+                         ids=lambda p: p.name)  # fmt: skip
+def test_every_core_parameter_refuses_a_wrong_type_and_an_out_of_range_value(row):
+    """Issue 13 Sec. 3: the range is enforced in the core, for every row of the table."""
+    with pytest.raises(ParamError, match=row.name):
+        SimConfig(**{row.name: _wrong_type(row)})
+    bad = _out_of_range(row)
+    if bad is None:
+        assert row.kind in ('bool', 'str'), f'{row.name}: a number without a range'
+        return
+    with pytest.raises(ParamError, match=row.name):
+        SimConfig(**{row.name: bad})
