@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/WeightState.msg"
   "msg/PlannerStatus.msg"
   "msg/TrackerStatus.msg"
+  "msg/StopSequence.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

@@ -24,39 +24,110 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+import enum
 import math
 
+from glory_common.params import setting, validate_fields
+
+from glory_radio.keys import LinkKey
+from glory_radio.nvstore import TxCounter
 from glory_radio.protocol import BITS_PER_BYTE_8N1, DELIMITER, FrameEncoder, LinkProfile
+from glory_radio.protocol_v2 import (
+    MAX_BATCH,
+    FrameEncoderV2,
+    FrameKind,
+    code_of,
+    pack_stop,
+    wire_len,
+)
 
 
 @dataclass(frozen=True)
 class TxOptions:
-    """link_bitrate [bit/s] of the radio; bits_per_byte on the air (8N1: 10);
-    queue_depth [steps]; max_age [s] of a queued step; heartbeat_period [s];
-    burst_bytes: bytes that may be written ahead of the air (radio buffer).
-    """
+    """The transmitter's settings (also the bridge node's parameters, with their ranges)."""
 
-    link_bitrate: float = 6200.0
-    bits_per_byte: int = BITS_PER_BYTE_8N1
-    queue_depth: int = 8
-    max_age: float = 0.1
-    heartbeat_period: float = 0.1
-    burst_bytes: int = 12
+    link_bitrate: float = setting(
+        6200.0,
+        'air bit rate of the radio link (paper Sec. 3.3)',
+        unit='bit/s',
+        min=0.0,
+        min_open=True,
+        max=1e7,
+    )
+    bits_per_byte: int = setting(
+        BITS_PER_BYTE_8N1,
+        'bits per byte on the link, start and stop bits included (8N1: 10)',
+        min=8,
+        max=12,
+    )
+    queue_depth: int = setting(
+        8,
+        'steps waiting for the link at most; a full queue drops the oldest',
+        unit='steps',
+        min=1,
+        max=1000,
+    )
+    max_age: float = setting(
+        0.1,
+        'a queued step older than this is dropped instead of sent',
+        unit='s',
+        min=0.0,
+        min_open=True,
+        max=60.0,
+    )
+    heartbeat_period: float = setting(
+        0.1,
+        'send a heartbeat frame when the link was idle this long',
+        unit='s',
+        min=0.01,
+        max=10.0,
+    )
+    burst_bytes: int = setting(
+        12,
+        'bytes that may be written ahead of the air (radio buffer)',
+        unit='B',
+        min=0,
+        max=4096,
+    )
+    batch_steps: int = setting(
+        3,
+        'v2: steps per frame when commands stream (fewer after batch_gap of silence)',
+        unit='steps',
+        min=1,
+        max=MAX_BATCH,
+    )
+    batch_gap: float = setting(
+        0.015,
+        'v2: send the pending steps when no new step came for this long',
+        unit='s',
+        min=0.0,
+        max=1.0,
+    )
+    sync_period: float = setting(
+        1.0,
+        'v2: send a long frame (full counter) at least this often',
+        unit='s',
+        min=0.05,
+        max=60.0,
+    )
+    stop_period: float = setting(
+        0.5,
+        'v2: send the current stop sequence at most (and at least) this often',
+        unit='s',
+        min=0.05,
+        max=60.0,
+    )
+    stop_timeout: float = setting(
+        1.0,
+        'v2: a stop sequence not renewed for this long is cleared on the robot',
+        unit='s',
+        min=0.05,
+        max=60.0,
+    )
     profile: LinkProfile = field(default_factory=LinkProfile)
 
     def __post_init__(self) -> None:
-        if not (self.link_bitrate > 0 and math.isfinite(self.link_bitrate)):
-            raise ValueError(f'link_bitrate must be > 0 bit/s, got {self.link_bitrate}')
-        if self.bits_per_byte < 8:
-            raise ValueError(f'bits_per_byte must be >= 8, got {self.bits_per_byte}')
-        if self.queue_depth < 1:
-            raise ValueError(f'queue_depth must be >= 1, got {self.queue_depth}')
-        if not self.max_age > 0:
-            raise ValueError(f'max_age must be > 0 s, got {self.max_age}')
-        if self.burst_bytes < 0:
-            raise ValueError(f'burst_bytes must be >= 0, got {self.burst_bytes}')
-        if not self.heartbeat_period > 0:
-            raise ValueError(f'heartbeat_period must be > 0 s, got {self.heartbeat_period}')
+        validate_fields(self)
 
     @property
     def bytes_per_s(self) -> float:
@@ -64,8 +135,16 @@ class TxOptions:
 
     @property
     def max_step_rate(self) -> float:
-        """Steps per second the link carries with this profile."""
+        """Steps per second the link carries with the v1 profile (one step per frame)."""
         return self.profile.max_rate(self.link_bitrate, self.bits_per_byte)
+
+
+class OfferOutcome(enum.IntEnum):
+    """What ``TxScheduler.offer`` / ``set_stop`` did with a step or a stop sequence."""
+
+    QUEUED = 0
+    DROPPED = 1  # port down
+    REFUSED = 2  # malformed (not four directions in {-1, 0, 1}, or too long)
 
 
 @dataclass
@@ -76,12 +155,16 @@ class TxStats:
     dropped_stale: int = 0
     dropped_port_down: int = 0
     steps_sent: int = 0
+    step_frames_sent: int = 0
     heartbeats_sent: int = 0
+    stop_frames_sent: int = 0
+    stop_refused: int = 0
+    long_frames_sent: int = 0
     bytes_sent: int = 0
 
     @property
     def frames_sent(self) -> int:
-        return self.steps_sent + self.heartbeats_sent
+        return self.step_frames_sent + self.heartbeats_sent + self.stop_frames_sent
 
     @property
     def dropped(self) -> int:
@@ -94,22 +177,116 @@ class TxStats:
         return d
 
 
-class TxScheduler:
-    """Queue, pacing and heartbeats of the transmitter. Not thread-safe: lock around it."""
+class V1Framer:
+    """Protocol v1 (unauthenticated): one step per frame, no stop sequence."""
 
-    def __init__(self, options: TxOptions | None = None, now: float = 0.0) -> None:
+    version = 1
+    max_batch = 1
+    supports_stop = False
+
+    def __init__(self, profile: LinkProfile) -> None:
+        self.encoder = FrameEncoder(profile)
+        self.long_frames = 0
+
+    def on_connect(self, now: float) -> None:
+        """Nothing to do: v1 frames carry their whole state."""
+
+    def steps(self, steps: Sequence[tuple[int, ...]], now: float) -> bytes:
+        return self.encoder.step(steps[0])
+
+    def heartbeat(self, now: float) -> bytes:
+        return self.encoder.heartbeat()
+
+    def stop(self, steps: Sequence[tuple[int, ...]], now: float) -> bytes:
+        raise NotImplementedError('protocol v1 has no stop sequence')
+
+
+class V2Framer:
+    """Protocol v2: authenticated batches; a long frame first after connecting and every
+    ``sync_period``; counters from ``counter`` (a ``nvstore.TxCounter``)."""
+
+    version = 2
+    max_batch = MAX_BATCH
+    supports_stop = True
+
+    def __init__(self, key: LinkKey, counter: TxCounter, sync_period: float = 1.0) -> None:
+        self.encoder = FrameEncoderV2(key, counter)
+        self.counter = counter
+        self.sync_period = sync_period
+        self._last_long = -math.inf
+        self.long_frames = 0
+
+    def on_connect(self, now: float) -> None:
+        self._last_long = -math.inf
+
+    def _long(self, now: float) -> bool:
+        if now - self._last_long >= self.sync_period:
+            self._last_long = now
+            self.long_frames += 1
+            return True
+        return False
+
+    def steps(self, steps: Sequence[tuple[int, ...]], now: float) -> bytes:
+        return self.encoder.steps(steps, self._long(now))
+
+    def heartbeat(self, now: float) -> bytes:
+        return self.encoder.steps((), self._long(now))
+
+    def stop(self, steps: Sequence[tuple[int, ...]], now: float) -> bytes:
+        return self.encoder.stop(steps, self._long(now))
+
+
+def _directions(directions: Sequence[int]) -> tuple[int, ...]:
+    """Four directions in {-1, 0, 1} as ints; ValueError/TypeError otherwise."""
+    dirs = tuple(int(d) for d in directions)
+    if len(dirs) != 4 or any(
+        d not in (-1, 0, 1) or d != x for d, x in zip(dirs, directions, strict=True)
+    ):
+        raise ValueError(f'{list(directions)} is not four values in {{-1, 0, 1}}')
+    return dirs
+
+
+class TxScheduler:
+    """Queue, batching, pacing, stop sequence and heartbeats of the transmitter.
+
+    Not thread-safe: lock around it. ``framer`` is a V1Framer (default, from the options'
+    profile) or a V2Framer.
+    """
+
+    def __init__(
+        self,
+        options: TxOptions | None = None,
+        now: float = 0.0,
+        framer: V1Framer | V2Framer | None = None,
+    ) -> None:
         self.options = options or TxOptions()
-        self.encoder = FrameEncoder(self.options.profile)
+        self.framer = framer or V1Framer(self.options.profile)
         self.stats = TxStats()
         self.connected = False
         self._queue: deque[tuple[float, tuple[int, ...]]] = deque()
         self._free_at = now
         self._last_tx = -math.inf
+        self._last_offer = -math.inf
         self._preamble = False
+        self._stop: tuple[tuple[int, ...], ...] | None = None  # None: none known
+        self._stop_rx = -math.inf
+        self._stop_sent = -math.inf
+
+    @property
+    def batch_steps(self) -> int:
+        return min(self.options.batch_steps, self.framer.max_batch)
 
     @property
     def queued(self) -> int:
         return len(self._queue)
+
+    @property
+    def max_step_rate(self) -> float:
+        """Steps per second the link carries at most (v2: full frames of 10 steps)."""
+        if self.framer.version == 1:
+            return self.options.max_step_rate
+        n = self.framer.max_batch
+        return self.options.bytes_per_s / wire_len(FrameKind.STEPS, n, long=False) * n
 
     def set_connected(self, connected: bool, now: float) -> None:
         """Port opened (send a leading delimiter first) or lost (drop what is queued)."""
@@ -117,35 +294,54 @@ class TxScheduler:
             self._preamble = True
             self._free_at = now
             self._last_tx = -math.inf
+            self._stop_sent = -math.inf
+            self.framer.on_connect(now)
         if not connected:
             self.stats.dropped_port_down += len(self._queue)
             self._queue.clear()
         self.connected = connected
 
-    def offer(self, directions: Sequence[int], now: float) -> str:
-        """Queue one step received at ``now``. Returns 'queued', 'dropped' or 'refused'.
+    def offer(self, directions: Sequence[int], now: float) -> OfferOutcome:
+        """Queue one step received at ``now``.
 
         Raises nothing: a malformed step (not four directions in {-1, 0, 1}) is refused
         and counted, and never reaches the link.
         """
         self.stats.offered += 1
         try:
-            dirs = tuple(int(d) for d in directions)
-            if len(dirs) != 4 or any(
-                d not in (-1, 0, 1) or d != x for d, x in zip(dirs, directions, strict=True)
-            ):
-                raise ValueError
+            dirs = _directions(directions)
         except (TypeError, ValueError):
             self.stats.refused_malformed += 1
-            return 'refused'
+            return OfferOutcome.REFUSED
         if not self.connected:
             self.stats.dropped_port_down += 1
-            return 'dropped'
+            return OfferOutcome.DROPPED
         if len(self._queue) >= self.options.queue_depth:
             self._queue.popleft()
             self.stats.dropped_overflow += 1
         self._queue.append((now, dirs))
-        return 'queued'
+        self._last_offer = now
+        return OfferOutcome.QUEUED
+
+    def set_stop(self, steps: Sequence[Sequence[int]], now: float) -> OfferOutcome:
+        """Make ``steps`` the stop sequence sent ahead (v2); an empty one clears it."""
+        try:
+            if not self.framer.supports_stop:
+                raise ValueError('protocol v1 has no stop sequence')
+            seq = tuple(_directions(s) for s in steps)
+            pack_stop([code_of(s) for s in seq])  # the same limits as on the air
+        except (TypeError, ValueError):
+            self.stats.stop_refused += 1
+            return OfferOutcome.REFUSED
+        self._stop = seq
+        self._stop_rx = now
+        return OfferOutcome.QUEUED
+
+    def _stop_due(self, now: float) -> float:
+        """Time the next stop frame is due (inf: none)."""
+        if self._stop is None:
+            return math.inf
+        return self._stop_sent + self.options.stop_period
 
     def poll(self, now: float) -> tuple[bytes | None, float]:
         """Bytes to write at ``now`` (or None) and the time [s] until the next poll is due.
@@ -161,18 +357,35 @@ class TxScheduler:
         while self._queue and now - self._queue[0][0] > opts.max_age:
             self._queue.popleft()
             self.stats.dropped_stale += 1
-        if self._queue:
-            _, dirs = self._queue.popleft()
-            data = self.encoder.step(dirs)
-            self.stats.steps_sent += 1
+        batch_due = (
+            self._last_offer + opts.batch_gap if len(self._queue) < self.batch_steps else -math.inf
+        )
+        if self._queue and now >= batch_due:
+            n = min(len(self._queue), self.framer.max_batch)
+            steps = [self._queue.popleft()[1] for _ in range(n)]
+            data = self.framer.steps(steps, now)
+            self.stats.steps_sent += n
+            self.stats.step_frames_sent += 1
+        elif self._stop is not None and now >= self._stop_due(now):
+            if now - self._stop_rx > opts.stop_timeout:
+                data = self.framer.stop((), now)  # the planner stopped renewing it: clear
+                self._stop = None
+            else:
+                data = self.framer.stop(self._stop, now)
+            self._stop_sent = now
+            self.stats.stop_frames_sent += 1
         elif now - self._last_tx >= opts.heartbeat_period:
-            data = self.encoder.heartbeat()
+            data = self.framer.heartbeat(now)
             self.stats.heartbeats_sent += 1
         else:
-            return None, self._last_tx + opts.heartbeat_period - now
+            due = [self._last_tx + opts.heartbeat_period, self._stop_due(now)]
+            if self._queue:
+                due.append(batch_due)
+            return None, max(0.0, min(due) - now)
         if self._preamble:
             data = DELIMITER + data
             self._preamble = False
+        self.stats.long_frames_sent = self.framer.long_frames
         self.stats.bytes_sent += len(data)
         self._free_at = max(self._free_at, now) + len(data) / opts.bytes_per_s
         self._last_tx = now

@@ -1,11 +1,11 @@
 """Microcontroller emulator node: serial bytes -> the steps the robot executes.
 
 Reads the radio's serial port (or creates a pseudo-terminal pair and exposes its slave end
-at ``pty_link``), decodes with ``glory_radio.protocol.StreamDecoder``, applies the
-microcontroller's rules (``glory_radio.mcu.Mcu``: duplicates, gaps, reversal rule,
-watchdog) and publishes every executed step on glory/mcu/applied (glory_msgs/MotorCommand,
-``seq`` = count of executed steps), holds included, plus /diagnostics.
-The watchdog runs on the monotonic wall clock (the link is real time).
+at ``pty_link``), hands the bytes to the receiver of the configured protocol
+(``glory_radio.receiver``: v2 authenticated by default, v1 only on request) and publishes every
+executed step on glory/mcu/applied (glory_msgs/MotorCommand, ``seq`` = count of executed
+steps), holds and stop-sequence steps included, plus /diagnostics with the alarms.
+The watchdog and the step clock run on the monotonic wall clock (the link is real time).
 """
 
 from __future__ import annotations
@@ -18,37 +18,67 @@ import time
 import tty
 
 from diagnostic_msgs.msg import DiagnosticArray
+from glory_common.node import DiagLevel, declare, diag_status, run_node
+from glory_common.params import Param, ParamError, params_of
 from glory_msgs.msg import MotorCommand
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 import serial
 
+from glory_radio.keys import KeyFileError, ensure_key_file, load_key_file, others_can_read
 from glory_radio.link import Backoff
-from glory_radio.mcu import Mcu, McuOptions
-from glory_radio.node_util import (
-    COMMANDS_QOS,
-    PROFILE_PARAMS,
-    declare,
-    diag_status,
-    handle_help,
-)
-from glory_radio.protocol import PROTOCOL_VERSION, LinkProfile, StreamDecoder
+from glory_radio.mcu import McuOptions
+from glory_radio.mcu_v2 import McuV2Options
+from glory_radio.node_util import COMMANDS_QOS, PROFILE_PARAMS, PROTOCOL_PARAMS, key_paths
+from glory_radio.nvstore import EepromCounterStore
+from glory_radio.protocol import LinkProfile
+from glory_radio.receiver import ReceiverV1, ReceiverV2
 
 PARAMS = [
-    ('port', '/dev/ttyUSB0', 'serial device or pyserial URL to read (ignored with create_pty)'),
-    ('create_pty', False, 'create a pseudo-terminal pair and read its master end'),
-    ('pty_link', '/tmp/glory_radio_pty', 'with create_pty: symlink to the slave end to write to'),
-    ('baud', 9600, 'UART baud rate of the port [bit/s]'),
+    Param('port', '/dev/ttyUSB0', 'serial device or pyserial URL to read (not with create_pty)'),
+    Param('create_pty', False, 'create a pseudo-terminal pair and read its master end'),
+    Param('pty_link', '/tmp/glory_radio_pty', 'with create_pty: symlink to the slave end'),
+    Param('baud', 9600, 'UART baud rate of the port', unit='bit/s', min=50, max=4_000_000),
+    *PROTOCOL_PARAMS,
+    Param(
+        'storage_file',
+        '',
+        "v2: the microcontroller's EEPROM (frame counter), modelled in this file "
+        "('': key_file + '.eeprom'); keep it across restarts, as the robot keeps its EEPROM",
+    ),
+    Param(
+        'eeprom_slots', 64, 'v2: EEPROM cells of the counter ring (wear levelling)', min=1, max=256
+    ),
+    Param('eeprom_endurance', 100_000, 'v2: rated writes per EEPROM cell', min=1, max=10**15),
+    Param(
+        'alarm_burst',
+        10,
+        'v2: rejected frames per diagnostics period that raise ERROR',
+        min=1,
+        max=1_000_000,
+    ),
     *PROFILE_PARAMS,
-    ('watchdog_timeout', 0.3, 'hold all motors after this long without a valid frame [s]'),
-    ('max_gap', 32, 'largest accepted jump in sequence numbers [frames]'),
-    ('reconnect_min', 0.5, 'first retry delay when the port is missing or lost [s]'),
-    ('reconnect_max', 5.0, 'retry delay cap [s]'),
-    ('diagnostics_period', 1.0, 'period of /diagnostics [s]'),
+    *params_of(McuV2Options),
+    Param(
+        'max_gap',
+        32,
+        'v1: largest accepted jump in sequence numbers',
+        unit='frames',
+        min=0,
+        max=126,
+    ),
+    Param(
+        'reconnect_min',
+        0.5,
+        'first retry delay when the port is missing or lost',
+        unit='s',
+        min=0.01,
+        max=60.0,
+    ),
+    Param('reconnect_max', 5.0, 'retry delay cap', unit='s', min=0.01, max=600.0),
+    Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.05, max=60.0),
 ]
 DESCRIPTION = 'Glory microcontroller emulator: decodes radio frames, publishes executed steps.'
-POLL = 0.01  # s: read timeout, and so the watchdog's resolution
+POLL = 0.01  # s: longest read wait (the watchdog and the step clock wake it sooner)
 
 
 class McuEmulator(Node):
@@ -58,12 +88,42 @@ class McuEmulator(Node):
         super().__init__('mcu_emulator')
         p = declare(self, PARAMS)
         self.p = p
-        self.profile = LinkProfile(crc=p['crc'], history=p['history'])
-        self.decoder = StreamDecoder(self.profile)
-        self.mcu = Mcu(
-            McuOptions(watchdog_timeout=p['watchdog_timeout'], max_gap=p['max_gap']),
-            time.monotonic(),
-        )
+        if p['reconnect_min'] > p['reconnect_max']:
+            raise ParamError(
+                f"parameter 'reconnect_min': {p['reconnect_min']} is above reconnect_max "
+                f'{p["reconnect_max"]}; set -p reconnect_min:=VALUE below it'
+            )
+        now = time.monotonic()
+        if p['protocol'] == 'v1':
+            self.profile = LinkProfile(crc=p['crc'], history=p['history'])
+            self.rx = ReceiverV1(
+                self.profile,
+                McuOptions(watchdog_timeout=p['watchdog_timeout'], max_gap=p['max_gap']),
+                now,
+            )
+            self.get_logger().warn(
+                'protocol v1: UNAUTHENTICATED link: any transmitter on the channel can move '
+                'the robot and recorded traffic replays; use only with firmware that cannot '
+                'be updated'
+            )
+            what = f'protocol v1 {self.profile.crc} history={self.profile.history}'
+        else:
+            key_file, storage = key_paths(p['key_file'], p['storage_file'], '.eeprom')
+            if p['create_key']:
+                ensure_key_file(key_file)
+            key = load_key_file(key_file)
+            if others_can_read(key_file):
+                self.get_logger().warn(
+                    f"key_file '{key_file}' is readable by other users: chmod 600 it"
+                )
+            store = EepromCounterStore(storage, p['eeprom_slots'], p['eeprom_endurance'])
+            opts = McuV2Options(**{k: p[k] for k in McuV2Options.__dataclass_fields__})
+            self.rx = ReceiverV2(key, opts, store, now, p['alarm_burst'])
+            what = (
+                f'protocol v2 (authenticated, key id {key.fingerprint}), step clock '
+                f'{opts.step_rate:g} steps/s, counter storage {storage} '
+                f'(resumes above {self.rx.mcu.last_counter})'
+            )
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self.applied_count = 0
@@ -79,10 +139,7 @@ class McuEmulator(Node):
             self._make_pty(p['pty_link'])
         self._thread = threading.Thread(target=self._rx_loop, name='mcu_rx', daemon=True)
         self._thread.start()
-        self.get_logger().info(
-            f'mcu emulator: protocol v{PROTOCOL_VERSION} {self.profile.crc} '
-            f'history={self.profile.history}, watchdog {p["watchdog_timeout"]} s'
-        )
+        self.get_logger().info(f'mcu emulator: {what}, watchdog {p["watchdog_timeout"]} s')
 
     def _make_pty(self, link: str) -> None:
         master, slave = os.openpty()
@@ -99,8 +156,10 @@ class McuEmulator(Node):
 
     # -- reader thread -----------------------------------------------------------------------
     def _read(self) -> bytes:
+        with self._lock:
+            wait = min(POLL, max(0.0, self.rx.next_event(time.monotonic()) - time.monotonic()))
         if self._master is not None:
-            ready, _, _ = select.select([self._master], [], [], POLL)
+            ready, _, _ = select.select([self._master], [], [], wait)
             return os.read(self._master, 4096) if ready else b''
         if self._serial is None:
             try:
@@ -116,6 +175,9 @@ class McuEmulator(Node):
                 raise
             self.port_state, self.port_error = 'open', ''
             self.get_logger().info(f"reading port '{self.p['port']}'")
+        fd = getattr(self._serial, 'fd', None)  # a POSIX serial port: wait with select
+        if fd is not None and not select.select([fd], [], [], wait)[0]:
+            return b''
         return self._serial.read(max(1, self._serial.in_waiting))
 
     def _rx_loop(self) -> None:
@@ -135,13 +197,11 @@ class McuEmulator(Node):
                 self._stop.wait(backoff.next_delay())
             now = time.monotonic()
             with self._lock:
-                applied = []
-                for frame in self.decoder.feed(data) if data else ():
-                    applied += self.mcu.on_frame(frame, now)
-                applied += self.mcu.tick(now)
+                applied = self.rx.feed(data, now) if data else []
+                applied += self.rx.tick(now)
             try:
-                for ap in applied:
-                    self._publish(ap.directions)
+                for directions in applied:
+                    self._publish(directions)
             except Exception:
                 if self.context.ok():
                     raise
@@ -158,28 +218,20 @@ class McuEmulator(Node):
     # -- diagnostics -------------------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
         with self._lock:
-            values = {**self.decoder.stats.as_dict(), **self.mcu.stats.as_dict()}
-            state = self.mcu.state
+            values = self.rx.values()
+            state = self.rx.state
+            health = self.rx.health()
         values.update(
             port=self.p['pty_link'] if self._master is not None else self.p['port'],
             port_state=self.port_state,
             mcu_state=state,
             applied=self.applied_count,
-            protocol_version=PROTOCOL_VERSION,
+            protocol_version=self.rx.version,
         )
         if self.port_state != 'open':
-            level, message = 'ERROR', f'port {self.port_state}: {self.port_error}'
-        elif values['frames_ok'] == 0 and values['bytes_in'] > 10 * self.profile.wire_len:
-            level = 'ERROR'
-            message = (
-                f'bytes arrive but no frame is valid ({values["rejected_length"]} wrong length, '
-                f'{values["rejected_crc"]} CRC): check that crc/history match the bridge and '
-                f'that it speaks protocol v{PROTOCOL_VERSION}'
-            )
-        elif state != 'RUNNING':
-            level, message = 'WARN', f'motors held ({state})'
+            level, message = DiagLevel.ERROR, f'port {self.port_state}: {self.port_error}'
         else:
-            level, message = 'OK', 'running'
+            level, message = health.level, health.message
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [
@@ -203,24 +255,5 @@ class McuEmulator(Node):
         super().destroy_node()
 
 
-def main(args=None) -> None:
-    handle_help(DESCRIPTION, PARAMS, args)
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = McuEmulator()
-        except ValueError as err:
-            rclpy.logging.get_logger('mcu_emulator').fatal(f'invalid parameter: {err}')
-            raise SystemExit(2) from None
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-
-
-if __name__ == '__main__':
-    main()
+def main(args=None) -> int:
+    return run_node(McuEmulator, DESCRIPTION, PARAMS, args, errors=(KeyFileError,))

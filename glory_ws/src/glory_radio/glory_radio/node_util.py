@@ -1,15 +1,13 @@
-"""Small rclpy helpers shared by the radio nodes (parameters, QoS, diagnostics, --help)."""
+"""What only the radio nodes share: the commands QoS and the protocol parameter rows.
+
+The rest of the house pattern (declare, diagnostics, --help, main) is ``glory_common.node``.
+"""
 
 from __future__ import annotations
 
-import argparse
-from collections.abc import Sequence
-import sys
-from typing import Any
+from pathlib import Path
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
+from glory_common.params import Param
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # docs/topics.md "commands": RELIABLE, VOLATILE, KEEP_LAST 100.
@@ -20,51 +18,50 @@ COMMANDS_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
-LEVELS = {
-    'OK': DiagnosticStatus.OK,
-    'WARN': DiagnosticStatus.WARN,
-    'ERROR': DiagnosticStatus.ERROR,
-}
+DEFAULT_KEY_FILE = '~/.config/glory/radio.key'
 
-# (name, default, description) of the parameters both ends must agree on.
-PROFILE_PARAMS: list[tuple[str, Any, str]] = [
-    ('crc', 'crc16', "frame CRC: 'crc16' (CRC-16/CCITT-FALSE) or 'crc32'; same on both ends"),
-    ('history', 0, 'frames repeat the previous status (0 or 1); same on both ends'),
+# Both ends must agree on these (docs/radio_protocol.md).
+PROTOCOL_PARAMS = [
+    Param(
+        'protocol',
+        'v2',
+        "link protocol: 'v2' (authenticated, the default) or 'v1' (UNAUTHENTICATED, only for "
+        'firmware that cannot be updated); same on both ends',
+        choices=('v2', 'v1'),
+    ),
+    Param(
+        'key_file',
+        DEFAULT_KEY_FILE,
+        'v2: file with the 128-bit link key, 32 hex digits on one line (mode 0600); the key '
+        'is never logged',
+    ),
+    Param(
+        'create_key',
+        False,
+        'v2: create key_file with a random key if it does not exist (simulation only; a real '
+        "robot's key is provisioned)",
+    ),
+]
+PROFILE_PARAMS = [
+    Param(
+        'crc',
+        'crc16',
+        "v1 frame CRC: 'crc16' (CRC-16/CCITT-FALSE) or 'crc32'; same on both ends",
+        choices=('crc16', 'crc32'),
+    ),
+    Param(
+        'history',
+        0,
+        'v1: frames repeat the previous status (0 or 1); same on both ends',
+        min=0,
+        max=1,
+    ),
 ]
 
 
-def declare(node: Node, specs: Sequence[tuple[str, Any, str]]) -> dict[str, Any]:
-    """Declare parameters with descriptions; return their values by name."""
-    values = {}
-    for name, default, description in specs:
-        param = node.declare_parameter(name, default, ParameterDescriptor(description=description))
-        values[name] = param.value
-    return values
-
-
-def diag_status(
-    name: str, hardware_id: str, level: str, message: str, values: dict[str, Any]
-) -> DiagnosticStatus:
-    """A DiagnosticStatus with string key/values."""
-    return DiagnosticStatus(
-        level=LEVELS[level],
-        name=name,
-        message=message,
-        hardware_id=hardware_id,
-        values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
-    )
-
-
-def handle_help(description: str, specs: Sequence[tuple[str, Any, str]], args=None) -> None:
-    """Print usage with the parameter list and exit when --help/-h is among the arguments."""
-    from rclpy.utilities import remove_ros_args
-
-    argv = list(sys.argv if args is None else args)
-    parser = argparse.ArgumentParser(
-        prog=argv[0] if argv else None,
-        description=description,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog='parameters (--ros-args -p name:=value, or --params-file FILE.yaml):\n'
-        + '\n'.join(f'  {n} (default {d!r}): {t}' for n, d, t in specs),
-    )
-    parser.parse_known_args(remove_ros_args(argv)[1:])
+def key_paths(key_file: str, state_file: str, suffix: str) -> tuple[Path, Path]:
+    """The key file and a state file next to it (``key_file + suffix`` when ``state_file`` is
+    empty), both with ``~`` expanded."""
+    key = Path(key_file).expanduser()
+    state = Path(state_file).expanduser() if state_file else key.with_name(key.name + suffix)
+    return key, state

@@ -1,7 +1,9 @@
 """Radio bridge node: /glory/motor_cmd -> framed bytes on the serial radio (paced, one-way).
 
-Wiring only: the frame format is ``glory_radio.protocol``, the queue/pacing/heartbeat
-policy ``glory_radio.link.TxScheduler`` (see docs/radio_protocol.md). A writer thread owns
+Wiring only: the frame formats are ``glory_radio.protocol_v2`` (authenticated, the default)
+and ``glory_radio.protocol`` (v1), the queue/batching/pacing/heartbeat/stop-sequence policy
+``glory_radio.link.TxScheduler`` (see docs/radio_protocol.md). The stop sequence comes from
+glory/stop_sequence (glory_msgs/StopSequence). A writer thread owns
 the serial port: it opens it (retrying with backoff while it is missing), writes what the
 scheduler releases at the link's byte rate, and on a write error closes the port, drops
 what is queued and reconnects. Pacing uses the monotonic wall clock (the radio is real
@@ -14,64 +16,135 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from glory_msgs.msg import MotorCommand
-import rclpy
-from rclpy.executors import ExternalShutdownException
+from glory_common.node import DiagLevel, declare, diag_status, run_node
+from glory_common.params import Param, ParamError, params_of
+from glory_msgs.msg import MotorCommand, StopSequence
 from rclpy.node import Node
 import serial
 
-from glory_radio.link import Backoff, TxOptions, TxScheduler
-from glory_radio.node_util import (
-    COMMANDS_QOS,
-    PROFILE_PARAMS,
-    declare,
-    diag_status,
-    handle_help,
-)
-from glory_radio.protocol import PROTOCOL_VERSION, LinkProfile
+from glory_radio.keys import KeyFileError, ensure_key_file, load_key_file, others_can_read
+from glory_radio.link import Backoff, OfferOutcome, TxOptions, TxScheduler, V1Framer, V2Framer
+from glory_radio.node_util import COMMANDS_QOS, PROFILE_PARAMS, PROTOCOL_PARAMS, key_paths
+from glory_radio.nvstore import TxCounter
+from glory_radio.protocol import LinkProfile
 
 PARAMS = [
-    ('port', '/dev/ttyUSB0', 'serial device of the radio, or a pyserial URL (socket://, loop://)'),
-    ('baud', 9600, 'UART baud rate between this computer and the radio module [bit/s]'),
-    ('link_bitrate', 6200.0, 'air bit rate of the radio link [bit/s] (paper Sec. 3.3)'),
-    ('bits_per_byte', 10, 'bits per byte on the link, start and stop bits included (8N1: 10)'),
+    Param('port', '/dev/ttyUSB0', 'serial device of the radio, or a pyserial URL (socket://)'),
+    Param(
+        'baud',
+        9600,
+        'UART baud rate between this computer and the radio module',
+        unit='bit/s',
+        min=50,
+        max=4_000_000,
+    ),
+    *PROTOCOL_PARAMS,
+    Param(
+        'counter_file',
+        '',
+        "v2: the frame counter's file ('': key_file + '.counter'); keep it with the key",
+    ),
+    Param(
+        'counter_reserve',
+        1024,
+        'v2: counters reserved per counter_file write',
+        unit='frames',
+        min=1,
+        max=1 << 20,
+    ),
     *PROFILE_PARAMS,
-    ('repeat', 1, 'send every frame this many times (1..3); the receiver drops the copies'),
-    ('queue_depth', 8, 'steps waiting for the link at most; a full queue drops the oldest'),
-    ('max_age', 0.1, 'a queued step older than this is dropped instead of sent [s]'),
-    ('burst_bytes', 12, 'bytes that may be written ahead of the air (radio buffer) [B]'),
-    ('heartbeat_period', 0.1, 'send a heartbeat frame when the link was idle this long [s]'),
-    ('reconnect_min', 0.5, 'first retry delay when the port is missing or lost [s]'),
-    ('reconnect_max', 5.0, 'retry delay cap; delays double up to it [s]'),
-    ('write_timeout', 0.5, 'serial write timeout [s]'),
-    ('diagnostics_period', 1.0, 'period of /diagnostics [s]'),
+    Param(
+        'repeat',
+        1,
+        'v1: send every frame this many times; the receiver drops the copies',
+        min=1,
+        max=3,
+    ),
+    *params_of(TxOptions),
+    Param(
+        'reconnect_min',
+        0.5,
+        'first retry delay when the port is missing or lost',
+        unit='s',
+        min=0.01,
+        max=60.0,
+    ),
+    Param(
+        'reconnect_max',
+        5.0,
+        'retry delay cap; delays double up to it',
+        unit='s',
+        min=0.01,
+        max=600.0,
+    ),
+    Param('write_timeout', 0.5, 'serial write timeout', unit='s', min=0.001, max=60.0),
+    Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.05, max=60.0),
 ]
 DESCRIPTION = 'Glory radio bridge: writes /glory/motor_cmd as protocol frames to a serial radio.'
 
 
 class RadioBridge(Node):
-    """Subscribes glory/motor_cmd, writes frames to the radio, publishes /diagnostics."""
+    """Subscribes glory/motor_cmd (and glory/stop_sequence), writes frames to the radio."""
 
     def __init__(self) -> None:
         super().__init__('radio_bridge')
         p = declare(self, PARAMS)
         self.p = p
+        if p['reconnect_min'] > p['reconnect_max']:
+            raise ParamError(
+                f"parameter 'reconnect_min': {p['reconnect_min']} is above reconnect_max "
+                f'{p["reconnect_max"]}; set -p reconnect_min:=VALUE below it'
+            )
         profile = LinkProfile(crc=p['crc'], history=p['history'], repeat=p['repeat'])
-        self.options = TxOptions(
-            link_bitrate=min(float(p['link_bitrate']), float(p['baud'])),
-            bits_per_byte=p['bits_per_byte'],
-            queue_depth=p['queue_depth'],
-            max_age=p['max_age'],
-            heartbeat_period=p['heartbeat_period'],
-            burst_bytes=p['burst_bytes'],
-            profile=profile,
-        )
+        tx = {k: p[k] for k in TxOptions.__dataclass_fields__ if k != 'profile'}
+        # The bridge paces to the lower of the air rate and the UART rate.
+        tx['link_bitrate'] = min(float(p['link_bitrate']), float(p['baud']))
+        self.options = TxOptions(**tx, profile=profile)
         if p['baud'] < p['link_bitrate']:
             self.get_logger().warn(
                 f'baud {p["baud"]} is below link_bitrate {p["link_bitrate"]}: pacing to the baud'
             )
+        now = time.monotonic()
+        self.key_id = ''
+        if p['protocol'] == 'v1':
+            framer = V1Framer(profile)
+            self.get_logger().warn(
+                'protocol v1: UNAUTHENTICATED link: the robot executes frames from any '
+                'transmitter and replays of recorded traffic; use only with firmware that '
+                'cannot be updated'
+            )
+            what = (
+                f'protocol v1 (UNAUTHENTICATED) {profile.crc} history={profile.history} '
+                f'repeat={profile.repeat}, {profile.bytes_per_step} B/step, at most '
+                f'{self.options.max_step_rate:.1f} steps/s'
+            )
+        else:
+            key_file, counter_file = key_paths(p['key_file'], p['counter_file'], '.counter')
+            if p['create_key']:
+                ensure_key_file(key_file)
+            key = load_key_file(key_file)
+            if others_can_read(key_file):
+                self.get_logger().warn(
+                    f"key_file '{key_file}' is readable by other users: chmod 600 it"
+                )
+            try:
+                counter = TxCounter(counter_file, p['counter_reserve'])
+            except ValueError as err:
+                raise ParamError(f"parameter 'counter_file': {err}") from None
+            if counter.created:
+                self.get_logger().warn(
+                    f"counter_file '{counter_file}' is new: counters start at 1. If this key "
+                    'was used before, the robot rejects these frames as replays (counted, '
+                    'motors held): restore the counter file or provision a new key'
+                )
+            framer = V2Framer(key, counter, self.options.sync_period)
+            self.key_id = key.fingerprint
+            what = (
+                f'protocol v2 (authenticated, key id {key.fingerprint}), up to '
+                f'{self.options.batch_steps} steps per frame, counter from {counter.value}'
+            )
         self._cond = threading.Condition()
-        self._sched = TxScheduler(self.options, time.monotonic())
+        self._sched = TxScheduler(self.options, now, framer)
         self._stop = threading.Event()
         self._serial: serial.SerialBase | None = None
         self.port_state = 'closed'
@@ -86,14 +159,12 @@ class RadioBridge(Node):
         self.cmd_seq_jumps = 0
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(MotorCommand, 'glory/motor_cmd', self._on_cmd, COMMANDS_QOS)
+        self.create_subscription(StopSequence, 'glory/stop_sequence', self._on_stop, 10)
         self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
         self._thread = threading.Thread(target=self._tx_loop, name='radio_tx', daemon=True)
         self._thread.start()
         self.get_logger().info(
-            f'radio bridge: port {p["port"]}, protocol v{PROTOCOL_VERSION} {profile.crc} '
-            f'history={profile.history} repeat={profile.repeat}, {profile.bytes_per_step} B/step, '
-            f'link {self.options.link_bitrate:g} bit/s = at most '
-            f'{self.options.max_step_rate:.1f} steps/s'
+            f'radio bridge: port {p["port"]}, {what}, link {self.options.link_bitrate:g} bit/s'
         )
 
     # -- commands ---------------------------------------------------------------------------
@@ -108,14 +179,33 @@ class RadioBridge(Node):
             result = self._sched.offer(directions, time.monotonic())
             self._cond.notify()
             refused = self._sched.stats.refused_malformed
-        if result == 'refused':
-            now = time.monotonic()
-            if now - self._refused_logged > 1.0:
-                self._refused_logged = now
-                self.get_logger().error(
-                    f'refused MotorCommand seq={msg.seq}: direction {directions} is not four '
-                    f'values in {{-1, 0, 1}}; not sent ({refused} refused so far)'
-                )
+        if result == OfferOutcome.REFUSED:
+            self._log_refused(
+                f'refused MotorCommand seq={msg.seq}: direction {directions} is not four '
+                f'values in {{-1, 0, 1}}; not sent ({refused} refused so far)'
+            )
+
+    def _on_stop(self, msg: StopSequence) -> None:
+        flat = [int(d) for d in msg.direction]
+        steps = [flat[i : i + 4] for i in range(0, len(flat), 4)]
+        if len(flat) % 4:
+            steps.append(flat[len(flat) - len(flat) % 4 :])  # refused below: not 4 per step
+        with self._cond:
+            result = self._sched.set_stop(steps, time.monotonic())
+            self._cond.notify()
+            refused = self._sched.stats.stop_refused
+        if result == OfferOutcome.REFUSED:
+            self._log_refused(
+                f'refused StopSequence of {len(flat)} values: not 4 directions in {{-1, 0, 1}} '
+                'per step, more than 500 steps or 8 runs, or protocol v1; the robot keeps its '
+                f'previous one ({refused} refused so far)'
+            )
+
+    def _log_refused(self, text: str) -> None:
+        now = time.monotonic()
+        if now - self._refused_logged > 1.0:
+            self._refused_logged = now
+            self.get_logger().error(text)
 
     # -- serial writer thread ----------------------------------------------------------------
     def _open(self) -> bool:
@@ -201,22 +291,30 @@ class RadioBridge(Node):
         t0, b0 = self._last_diag
         self._last_diag = (now, stats['bytes_sent'])
         rate = (stats['bytes_sent'] - b0) / max(now - t0, 1e-6)
+        v1 = self._sched.framer.version == 1
         if self.port_state != 'open':
-            level, message = 'ERROR', f'port {self.port_state}: {self.port_error}'
+            level, message = DiagLevel.ERROR, f'port {self.port_state}: {self.port_error}'
         elif stats['dropped'] + stats['refused_malformed'] > self._last_bad:
-            level, message = 'WARN', 'connected; steps dropped or refused since the last report'
+            level = DiagLevel.WARN
+            message = 'connected; steps dropped or refused since the last report'
+        elif v1:
+            level, message = DiagLevel.WARN, 'connected; UNAUTHENTICATED link (protocol v1)'
         else:
-            level, message = 'OK', 'connected'
+            level, message = DiagLevel.OK, 'connected (authenticated, protocol v2)'
         values = {
             'port': self.p['port'],
             'port_state': self.port_state,
-            'protocol_version': PROTOCOL_VERSION,
+            'protocol_version': self._sched.framer.version,
+            'authenticated': not v1,
+            'key_id': self.key_id,
             'crc': self.options.profile.crc,
             'history': self.options.profile.history,
             'repeat': self.options.profile.repeat,
+            'batch_steps': self._sched.batch_steps,
             'link_budget_bytes_per_s': f'{self.options.bytes_per_s:.1f}',
-            'max_step_rate': f'{self.options.max_step_rate:.2f}',
+            'max_step_rate': f'{self._sched.max_step_rate:.2f}',
             'bytes_per_s': f'{rate:.1f}',
+            'link_load': f'{rate / self.options.bytes_per_s:.3f}',
             **stats,
             'queued': queued,
             'cmd_seq_jumps': self.cmd_seq_jumps,
@@ -239,24 +337,5 @@ class RadioBridge(Node):
         super().destroy_node()
 
 
-def main(args=None) -> None:
-    handle_help(DESCRIPTION, PARAMS, args)
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = RadioBridge()
-        except ValueError as err:
-            rclpy.logging.get_logger('radio_bridge').fatal(f'invalid parameter: {err}')
-            raise SystemExit(2) from None
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-
-
-if __name__ == '__main__':
-    main()
+def main(args=None) -> int:
+    return run_node(RadioBridge, DESCRIPTION, PARAMS, args, errors=(KeyFileError,))

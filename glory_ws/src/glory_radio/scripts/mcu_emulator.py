@@ -8,4 +8,4 @@ Defaults: glory_ws/src/glory_radio/config/mcu_emulator.yaml; protocol: docs/radi
 from glory_radio.mcu_emulator_node import main
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

@@ -8,4 +8,4 @@ Defaults: glory_ws/src/glory_radio/config/radio_bridge.yaml; protocol: docs/radi
 from glory_radio.radio_bridge_node import main
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

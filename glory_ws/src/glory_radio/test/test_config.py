@@ -1,43 +1,48 @@
-"""The shipped params files agree with the nodes' declared parameters and defaults."""
+"""The shipped params files agree with the nodes' parameter tables and the cores' defaults."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from glory_common.params import dataclass_disagreements, table_disagreements
 from glory_radio import mcu_emulator_node, radio_bridge_node
 from glory_radio.link import TxOptions
-from glory_radio.mcu import McuOptions
+from glory_radio.mcu_v2 import McuV2Options
 import pytest
-import yaml
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 
 
 @pytest.mark.parametrize(
-    ('file', 'node', 'params'),
+    ('file', 'node', 'params', 'core'),
     [
-        ('radio_bridge.yaml', 'radio_bridge', radio_bridge_node.PARAMS),
-        ('mcu_emulator.yaml', 'mcu_emulator', mcu_emulator_node.PARAMS),
+        ('radio_bridge.yaml', 'radio_bridge', radio_bridge_node.PARAMS, TxOptions),
+        ('mcu_emulator.yaml', 'mcu_emulator', mcu_emulator_node.PARAMS, McuV2Options),
     ],
 )
-def test_params_file_matches_declared_defaults(file, node, params):
-    data = yaml.safe_load((CONFIG / file).read_text())
-    values = data[node]['ros__parameters']
-    declared = {name: default for name, default, _ in params}
-    assert values == declared
-    for name, default, description in params:
-        assert description, name
-        assert type(values[name]) is type(default), name
+def test_params_file_and_core_agree_with_the_table(file, node, params, core):
+    assert table_disagreements(params, CONFIG / file, node) == []
+    assert dataclass_disagreements(params, core) == []
 
 
-def test_node_defaults_equal_library_defaults():
-    b = {n: d for n, d, _ in radio_bridge_node.PARAMS}
-    tx = TxOptions()
-    assert (b['link_bitrate'], b['bits_per_byte']) == (tx.link_bitrate, tx.bits_per_byte)
-    assert (b['queue_depth'], b['max_age']) == (tx.queue_depth, tx.max_age)
-    assert (b['heartbeat_period'], b['burst_bytes']) == (tx.heartbeat_period, tx.burst_bytes)
-    e = {n: d for n, d, _ in mcu_emulator_node.PARAMS}
-    mo = McuOptions()
-    assert (e['watchdog_timeout'], e['max_gap']) == (mo.watchdog_timeout, mo.max_gap)
-    # The heartbeat must come well inside the watchdog.
-    assert 2 * b['heartbeat_period'] <= e['watchdog_timeout']
+def test_both_ends_share_the_protocol_rows_and_the_heartbeat_beats_the_watchdog():
+    b = {p.name: p for p in radio_bridge_node.PARAMS}
+    e = {p.name: p for p in mcu_emulator_node.PARAMS}
+    for name in ('protocol', 'key_file', 'create_key', 'crc', 'history'):
+        assert b[name] == e[name], name
+    assert 2 * b['heartbeat_period'].default <= e['watchdog_timeout'].default
+    # The stop sequence is renewed well within the age the receiver accepts.
+    assert 2 * b['stop_period'].default <= e['stop_max_age'].default
+
+
+@pytest.mark.parametrize('table', [radio_bridge_node.PARAMS, mcu_emulator_node.PARAMS])
+def test_every_number_has_a_range_and_periods_cannot_be_zero(table):
+    from glory_common.params import ParamError, validate
+
+    for p in table:
+        if p.kind in ('int', 'float'):
+            assert p.min is not None and p.max is not None, p.name
+    for p in table:
+        if p.name.endswith('period') or p.name in ('watchdog_timeout', 'step_rate'):
+            with pytest.raises(ParamError, match=p.name):
+                validate(p, 0)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from glory_radio.link import Backoff, TxOptions, TxScheduler
+from glory_radio.link import Backoff, OfferOutcome, TxOptions, TxScheduler
 from glory_radio.protocol import LinkProfile, StreamDecoder
 import pytest
 
@@ -115,7 +115,7 @@ def test_heartbeat_only_when_idle():
 )
 def test_malformed_steps_are_refused_counted_and_never_sent(bad):
     s = connected()
-    assert s.offer(bad, 0.0) == 'refused'
+    assert s.offer(bad, 0.0) == OfferOutcome.REFUSED
     assert s.queued == 0 and s.stats.refused_malformed == 1
     data, _ = s.poll(0.0)
     assert all(f.heartbeat for f in StreamDecoder().feed(data))
@@ -127,7 +127,7 @@ def test_port_down_drops_queue_and_new_steps():
     s.offer((1, 0, 0, 0), 0.0)
     s.set_connected(False, 0.01)
     assert s.queued == 0 and s.stats.dropped_port_down == 2
-    assert s.offer((1, 0, 0, 0), 0.02) == 'dropped'
+    assert s.offer((1, 0, 0, 0), 0.02) == OfferOutcome.DROPPED
     assert s.poll(0.03) == (None, math.inf)
     s.set_connected(True, 1.0)
     s.offer((0, 1, 0, 0), 1.0)

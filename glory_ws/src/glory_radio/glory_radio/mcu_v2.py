@@ -1,0 +1,350 @@
+"""The microcontroller's rules for protocol v2, as a pure class with injected time (no rclpy).
+
+What the robot executes for the well-formed frames of ``glory_radio.protocol_v2`` (the
+specification is docs/radio_protocol.md, part II; ``firmware/glory_rx2.c`` is the C port,
+tested equal):
+
+- **Freshness.** The receiver keeps the last accepted frame counter. A long frame carries the
+  full counter; a short one its low 6 bits, reconstructed as the smallest counter above the
+  last accepted one. A counter not above the last accepted one is never executed
+  (``stale_counter``). After power-up and after a watchdog trip the receiver is *unsynced*
+  and accepts only long frames (``unsynced`` counts the short ones it ignores), so a
+  reconstruction can never be ambiguous.
+- **Authentication.** The MAC is checked over the full (reconstructed) counter; a mismatch is
+  ``mac_fail``: a forged frame, a replayed short frame, a wrong key or a counter
+  reconstructed after more than 63 lost frames (then the next long frame resynchronises).
+- **Non-volatile counter.** Before executing a counter at or above the stored reservation the
+  receiver stores ``counter + counter_reserve`` (``nvstore.EepromCounterStore``); at power-up
+  the last accepted counter is the stored reservation minus one. A reboot therefore never
+  reopens a replay, at the cost of ignoring at most ``counter_reserve`` counters after it
+  (``boot_gap``).
+- **Playout.** A steps frame carries 1..10 steps; they are executed one per step period
+  (``step_rate``), the first at once if the motors are idle. The reversal rule of v1 applies
+  to every executed step (paper Sec. 5.4); a heartbeat with nothing queued means "motors at
+  rest".
+- **Stop sequence.** A stop frame replaces the stored stop sequence (an empty one clears it).
+  When the link is lost (no valid frame for ``watchdog_timeout``) or the steps stop while
+  the link is alive (no step for ``watchdog_timeout`` after steps, e.g. the planner died),
+  the receiver runs the stored stop sequence, if it was received at most ``stop_max_age``
+  before, one step per period, then holds; otherwise it holds at once as v1 did. The
+  sequence runs once (it is cleared).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+import enum
+
+from glory_common.params import setting, validate_fields
+
+from glory_radio.keys import LinkKey
+from glory_radio.nvstore import EepromCounterStore
+from glory_radio.protocol import _UNPACK, HOLD_CODE
+from glory_radio.protocol_v2 import LOW_MASK, MAX_BATCH, FrameKind, FrameV2, mac
+
+HOLD = (0, 0, 0, 0)
+
+
+class Reason(enum.IntEnum):
+    """Why a step was executed (the C port uses the same numbers)."""
+
+    STEP = 0  # as received
+    REVERSAL = 2  # refused 1 <-> -1, executed as a hold
+    WATCHDOG = 3  # the hold after a lost link / stopped steps (after the stop sequence)
+    STOP = 4  # a step of the stop sequence
+
+
+class McuState(enum.IntEnum):
+    WAITING = 0  # no valid frame since power-up
+    RUNNING = 1
+    HOLDING = 2  # watchdog fired: motors held until a valid long frame
+    STOPPING = 3  # running the stop sequence
+
+
+class FrameOutcome(enum.IntEnum):
+    """What the receiver did with one well-formed frame."""
+
+    ACCEPTED = 0
+    MAC_FAIL = 1
+    STALE = 2
+    BOOT_GAP = 3
+    UNSYNCED = 4
+
+
+@dataclass(frozen=True)
+class McuV2Options:
+    """The v2 receiver's settings (also the emulator node's parameters)."""
+
+    watchdog_timeout: float = setting(
+        0.3,
+        'hold (or run the stop sequence) after this long without a valid frame',
+        unit='s',
+        min=0.0,
+        min_open=True,
+        max=10.0,
+    )
+    step_rate: float = setting(
+        100.0,
+        'stepper step clock of the microcontroller: steps executed per second',
+        unit='steps/s',
+        min=1.0,
+        max=1000.0,
+    )
+    stop_max_age: float = setting(
+        1.0,
+        'run the stop sequence only if received at most this long before the trigger',
+        unit='s',
+        min=0.0,
+        min_open=True,
+        max=10.0,
+    )
+    counter_reserve: int = setting(
+        64,
+        'frames reserved per non-volatile counter write (EEPROM wear vs. reboot gap)',
+        unit='frames',
+        min=1,
+        max=65536,
+    )
+    playout_depth: int = setting(
+        20,
+        'steps waiting for the step clock at most; more drops the oldest',
+        unit='steps',
+        min=MAX_BATCH,
+        max=1000,
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+    @property
+    def period_us(self) -> int:
+        return round(1e6 / self.step_rate)
+
+
+@dataclass(frozen=True)
+class AppliedV2:
+    """One executed step: directions, the counter of the frame that carried it and its index
+    in that frame (-1, 0 for the watchdog hold), reason, execution time [us]."""
+
+    directions: tuple[int, int, int, int]
+    counter: int
+    index: int
+    reason: Reason
+    t_us: int
+
+
+@dataclass
+class McuV2Stats:
+    frames_ok: int = 0
+    mac_fail: int = 0
+    stale_counter: int = 0
+    boot_gap: int = 0
+    unsynced: int = 0
+    lost_frames: int = 0
+    counter_jumps: int = 0
+    steps: int = 0
+    heartbeats: int = 0
+    stop_frames: int = 0
+    stop_runs: int = 0
+    stop_steps: int = 0
+    refused_reversal: int = 0
+    watchdog_trips: int = 0
+    playout_overflow: int = 0
+    dropped_on_watchdog: int = 0
+    nv_writes: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return dict(self.__dict__)
+
+    @property
+    def rejected_authentic_looking(self) -> int:
+        """Well-formed frames refused by the v2 checks (the alarm counts)."""
+        return self.mac_fail + self.stale_counter
+
+
+class McuV2:
+    """The v2 receiver state machine; time is an integer microsecond count (as on the MCU)."""
+
+    def __init__(
+        self,
+        key: LinkKey,
+        options: McuV2Options | None = None,
+        store: EepromCounterStore | None = None,
+        now_us: int = 0,
+    ) -> None:
+        self.key = key
+        self.options = options or McuV2Options()
+        self.store = store if store is not None else EepromCounterStore()
+        self.stats = McuV2Stats()
+        self.state = McuState.WAITING
+        floor = self.store.load()
+        self._boot_floor = floor
+        self._reserved = floor
+        self._last = floor - 1  # -1: nothing ever accepted
+        self._accepted_since_boot = False
+        self._synced = False
+        self._link_alive = False
+        self._last_valid = now_us
+        self._last_step_rx: int | None = None  # last steps frame with steps (step watchdog)
+        self._queue: deque[tuple[int, int, int, Reason]] = deque()  # code, counter, index, why
+        self._next_due = now_us
+        self._last_exec: int | None = None
+        self._prev = HOLD
+        self._stop: tuple[int, ...] = ()
+        self._stop_counter = -1
+        self._stop_rx = 0
+
+    # ---------------------------------------------------------------- frames
+    @property
+    def last_counter(self) -> int:
+        return self._last
+
+    def on_frame(self, frame: FrameV2, now_us: int) -> FrameOutcome:
+        """Authenticate and accept one well-formed frame received at ``now_us``."""
+        if frame.counter is not None:
+            c = frame.counter
+            if c <= self._last:
+                if not self._accepted_since_boot and c >= self._boot_floor - (
+                    self.options.counter_reserve
+                ):
+                    self.stats.boot_gap += 1
+                    return FrameOutcome.BOOT_GAP
+                self.stats.stale_counter += 1
+                return FrameOutcome.STALE
+        else:
+            if not self._synced:
+                self.stats.unsynced += 1
+                return FrameOutcome.UNSYNCED
+            delta = (frame.low - self._last) & LOW_MASK
+            c = self._last + (delta or LOW_MASK + 1)
+        if mac(self.key, c, frame.head, frame.body) != frame.tag:
+            self.stats.mac_fail += 1
+            return FrameOutcome.MAC_FAIL
+        if c >= self._reserved:
+            # Durable before anything executes: a reboot resumes above every used counter.
+            self._reserved = c + self.options.counter_reserve
+            self.store.write(self._reserved)
+            self.stats.nv_writes += 1
+        jump = c - self._last - 1 if self._accepted_since_boot else 0
+        if 0 < jump <= LOW_MASK:
+            self.stats.lost_frames += jump
+        elif jump > LOW_MASK:
+            self.stats.counter_jumps += 1
+        self._last = c
+        self._accepted_since_boot = True
+        self._synced = True
+        self._link_alive = True
+        self._last_valid = now_us
+        self.stats.frames_ok += 1
+        if frame.kind == FrameKind.STOP:
+            self.stats.stop_frames += 1
+            self._stop = frame.codes
+            self._stop_counter = c
+            self._stop_rx = now_us
+            if self.state != McuState.STOPPING:
+                self.state = McuState.RUNNING
+            return FrameOutcome.ACCEPTED
+        if self.state == McuState.STOPPING and frame.codes:
+            # Commands are back: the queued stop steps give way to them.
+            self._queue.clear()
+        if frame.codes or self.state != McuState.STOPPING:
+            self.state = McuState.RUNNING
+        if not frame.codes:
+            self.stats.heartbeats += 1
+            if not self._queue and self.state == McuState.RUNNING:
+                self._prev = HOLD
+            return FrameOutcome.ACCEPTED
+        self._last_step_rx = now_us
+        for i, code in enumerate(frame.codes):
+            self._enqueue(code, c, i, Reason.STEP, now_us)
+        return FrameOutcome.ACCEPTED
+
+    def _enqueue(self, code: int, counter: int, index: int, reason: Reason, now_us: int) -> None:
+        if not self._queue:
+            earliest = now_us if self._last_exec is None else self._last_exec + self.period_us
+            self._next_due = max(now_us, earliest)
+        if len(self._queue) >= self.options.playout_depth:
+            self._queue.popleft()
+            self.stats.playout_overflow += 1
+        self._queue.append((code, counter, index, reason))
+
+    @property
+    def period_us(self) -> int:
+        return self.options.period_us
+
+    # ---------------------------------------------------------------- time
+    def next_event_us(self) -> int:
+        """When ``tick`` next has something to do (a due step or the watchdog) [us]."""
+        t = self._last_valid + round(self.options.watchdog_timeout * 1e6) + 1
+        if not self._link_alive:
+            t = 1 << 62
+        if self._last_step_rx is not None:
+            t = min(t, self._last_step_rx + round(self.options.watchdog_timeout * 1e6) + 1)
+        return min(self._next_due, t) if self._queue else t
+
+    def tick(self, now_us: int) -> list[AppliedV2]:
+        """Execute the steps due at ``now_us`` and check the watchdogs; the executed steps."""
+        out: list[AppliedV2] = []
+        self._play(now_us, out)
+        timeout = round(self.options.watchdog_timeout * 1e6)
+        if self._link_alive and now_us - self._last_valid > timeout:
+            # The link is lost: no valid frame for watchdog_timeout.
+            self.stats.watchdog_trips += 1
+            self._link_alive = False
+            self._synced = False
+            self._last_step_rx = None
+            if self.state != McuState.STOPPING:  # (a running stop sequence keeps running)
+                self.stats.dropped_on_watchdog += sum(
+                    1 for q in self._queue if q[3] == Reason.STEP
+                )
+                self._queue.clear()
+                self._trigger_stop(now_us)
+            self.state = McuState.STOPPING
+        elif (
+            self._last_step_rx is not None
+            and not self._queue
+            and now_us - self._last_step_rx > timeout
+        ):
+            # Link alive, but the steps stopped (planner gone): stop on board.
+            self._last_step_rx = None
+            if self._stop and self._stop_fresh(now_us):
+                self._trigger_stop(now_us)
+                self.state = McuState.STOPPING
+        self._play(now_us, out)
+        if self.state == McuState.STOPPING and not self._queue:
+            self.state = McuState.RUNNING if self._link_alive else McuState.HOLDING
+        return out
+
+    def _stop_fresh(self, now_us: int) -> bool:
+        return now_us - self._stop_rx <= round(self.options.stop_max_age * 1e6) + round(
+            self.options.watchdog_timeout * 1e6
+        )
+
+    def _trigger_stop(self, now_us: int) -> None:
+        """Queue the stop sequence (if fresh) and the final hold."""
+        if self._stop and self._stop_fresh(now_us):
+            self.stats.stop_runs += 1
+            for i, code in enumerate(self._stop):
+                self._enqueue(code, self._stop_counter, i, Reason.STOP, now_us)
+        self._stop = ()
+        self._enqueue(HOLD_CODE, -1, 0, Reason.WATCHDOG, now_us)
+
+    def _play(self, now_us: int, out: list[AppliedV2]) -> None:
+        while self._queue and self._next_due <= now_us:
+            code, counter, index, reason = self._queue.popleft()
+            t = self._next_due
+            dirs = _UNPACK[code]
+            if reason == Reason.WATCHDOG:
+                dirs = HOLD
+            elif any(p * d < 0 for p, d in zip(self._prev, dirs, strict=True)):
+                self.stats.refused_reversal += 1
+                dirs, reason = HOLD, Reason.REVERSAL
+            if reason == Reason.STOP:
+                self.stats.stop_steps += 1
+            if reason != Reason.WATCHDOG:
+                self.stats.steps += 1
+            self._prev = dirs
+            self._last_exec = t
+            self._next_due = t + self.period_us
+            out.append(AppliedV2(dirs, counter, index, reason, t))

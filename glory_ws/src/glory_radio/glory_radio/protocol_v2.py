@@ -1,0 +1,366 @@
+"""Glory radio protocol, version 2: authenticated, replay-proof frames of several steps.
+
+Pure Python (no rclpy), written so that the receiving side ports to C line by line
+(``firmware/glory_rx2.c``). The specification and the reasoning are in
+``docs/radio_protocol.md`` (part II); the summary:
+
+- A frame is ``COBS(payload) 0x00``, as in version 1. The payload is
+  ``head | [counter, 4 bytes, long frames only] | body | MAC (4 bytes)``.
+- ``head``: bit 7 = long (the full 32-bit frame counter follows), bit 6 = stop-sequence frame,
+  bits 5..0 = the counter's low 6 bits. A short frame's counter is reconstructed by the
+  receiver as the smallest value above the last accepted one with those low bits.
+- A steps body packs 1..10 status codes (0..80, paper Sec. 5.4) in base 82 (digit 81 pads the
+  last group), 5 steps per 4 bytes; an empty body is a heartbeat.
+- A stop body is up to 8 runs ``(status code, count 1..255)``; an empty one clears the stop
+  sequence.
+- MAC = keyed BLAKE2s with a 4-byte digest (RFC 7693; ``hashlib.blake2s``) under the
+  128-bit link key, over ``version (2) | counter (4 bytes, big-endian) | head | body``: the
+  full counter is authenticated even when only its low bits are sent.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+import enum
+import hashlib
+
+from cobs import cobs
+
+from glory_radio.keys import LinkKey
+from glory_radio.protocol import CODE_OF, DELIMITER, MAX_STATUS_CODE, LinkProfile, parse_payload
+
+PROTOCOL_VERSION_V2 = 2
+MAC_BYTES = 4
+COUNTER_BYTES = 4
+COUNTER_MAX = (1 << 32) - 1
+LOW_BITS = 6
+LOW_MASK = (1 << LOW_BITS) - 1
+HEAD_LONG = 0x80
+HEAD_STOP = 0x40
+PAD_DIGIT = 81  # base-82 digit for "no step" (padding of the last group only)
+BASE = 82
+GROUP_STEPS = 5  # 82^5 < 2^32
+GROUP_BYTES = 4
+MAX_BATCH = 10  # steps per frame: two groups, 8 bytes
+MAX_STOP_RUNS = 8
+MAX_STOP_STEPS = 500
+MIN_PAYLOAD = 1 + MAC_BYTES
+MAX_PAYLOAD = 1 + COUNTER_BYTES + 2 * MAX_STOP_RUNS + MAC_BYTES  # 25
+# Bytes of the last group for 1..5 steps, and steps a last group of 1..4 bytes can carry.
+_LAST_GROUP_BYTES = (0, 1, 2, 3, 4, 4)
+_LAST_GROUP_CAP = (0, 1, 2, 3, 5)
+_V1_DEFAULT = LinkProfile()
+
+
+class FrameKind(enum.IntEnum):
+    """What a v2 frame carries."""
+
+    STEPS = 0  # 1..10 steps, or none (heartbeat)
+    STOP = 1  # the stop sequence (runs), or none (clear it)
+
+
+class FrameV2Error(ValueError):
+    """A segment that is not a well-formed v2 frame; ``reason`` names the check."""
+
+    def __init__(self, reason: str, detail: str) -> None:
+        super().__init__(f'{reason}: {detail}')
+        self.reason = reason
+
+
+def mac(key: LinkKey, counter: int, head: int, body: bytes) -> bytes:
+    """The 4-byte MAC of a frame: keyed BLAKE2s-32 over version, full counter, head, body."""
+    msg = bytes((PROTOCOL_VERSION_V2,)) + counter.to_bytes(4, 'big') + bytes((head,)) + body
+    return hashlib.blake2s(msg, digest_size=MAC_BYTES, key=key.secret).digest()
+
+
+# --------------------------------------------------------------------------- step packing
+
+
+def steps_field_len(n: int) -> int:
+    """Bytes of the packed field of ``n`` steps (0..10)."""
+    if not 0 <= n <= MAX_BATCH:
+        raise ValueError(f'a frame carries 0..{MAX_BATCH} steps, got {n}')
+    full, rest = divmod(n, GROUP_STEPS)
+    if rest == 0 and full:
+        full, rest = full - 1, GROUP_STEPS
+    return GROUP_BYTES * full + _LAST_GROUP_BYTES[rest]
+
+
+def pack_steps(codes: Sequence[int]) -> bytes:
+    """Pack status codes (0..80) in base 82, 5 per 4 bytes, little-endian groups."""
+    n = len(codes)
+    steps_field_len(n)
+    out = bytearray()
+    for start in range(0, n, GROUP_STEPS):
+        group = list(codes[start : start + GROUP_STEPS])
+        for c in group:
+            if not 0 <= c <= MAX_STATUS_CODE:
+                raise ValueError(f'status code {c} outside 0..{MAX_STATUS_CODE}')
+        nbytes = _LAST_GROUP_BYTES[len(group)]
+        cap = _LAST_GROUP_CAP[nbytes]
+        group += [PAD_DIGIT] * (cap - len(group))
+        value = 0
+        for c in reversed(group):
+            value = value * BASE + c
+        out += value.to_bytes(nbytes, 'little')
+    return bytes(out)
+
+
+def unpack_steps(data: bytes) -> tuple[int, ...]:
+    """Status codes of a packed steps field; FrameV2Error('code') when not canonical."""
+    length = len(data)
+    if length == 0:
+        return ()
+    if length > 2 * GROUP_BYTES:
+        raise FrameV2Error('length', f'steps field of {length} bytes (at most 8)')
+    codes: list[int] = []
+    pos = 0
+    while pos < length:
+        nbytes = min(GROUP_BYTES, length - pos)
+        last = pos + nbytes == length
+        if not last and nbytes != GROUP_BYTES:
+            raise FrameV2Error('length', 'short group before the last')
+        value = int.from_bytes(data[pos : pos + nbytes], 'little')
+        cap = _LAST_GROUP_CAP[nbytes] if last else GROUP_STEPS
+        digits = []
+        for _ in range(cap):
+            value, d = divmod(value, BASE)
+            digits.append(d)
+        if value:
+            raise FrameV2Error('code', 'packed value out of range')
+        while digits and digits[-1] == PAD_DIGIT:
+            digits.pop()
+        # Only a last group of 4 bytes carries padding, and exactly one (4 steps).
+        if len(digits) != cap and not (last and nbytes == GROUP_BYTES and len(digits) == 4):
+            raise FrameV2Error('code', 'padding where a step belongs')
+        if PAD_DIGIT in digits:
+            raise FrameV2Error('code', 'padding inside a group')
+        codes += digits
+        pos += nbytes
+    return tuple(codes)
+
+
+def pack_stop(codes: Sequence[int]) -> bytes:
+    """Run-length body of a stop sequence: (code, count) pairs, at most 8 runs, 500 steps."""
+    if len(codes) > MAX_STOP_STEPS:
+        raise ValueError(f'a stop sequence has at most {MAX_STOP_STEPS} steps, got {len(codes)}')
+    runs: list[list[int]] = []
+    for c in codes:
+        if not 0 <= c <= MAX_STATUS_CODE:
+            raise ValueError(f'status code {c} outside 0..{MAX_STATUS_CODE}')
+        if runs and runs[-1][0] == c and runs[-1][1] < 255:
+            runs[-1][1] += 1
+        else:
+            runs.append([c, 1])
+    if len(runs) > MAX_STOP_RUNS:
+        raise ValueError(
+            f'a stop sequence has at most {MAX_STOP_RUNS} runs of equal statuses, got {len(runs)}'
+        )
+    return bytes(b for run in runs for b in run)
+
+
+def unpack_stop(body: bytes) -> tuple[int, ...]:
+    """The expanded status codes of a stop body; FrameV2Error when malformed."""
+    if len(body) % 2 or len(body) > 2 * MAX_STOP_RUNS:
+        raise FrameV2Error('length', f'stop body of {len(body)} bytes')
+    codes: list[int] = []
+    for i in range(0, len(body), 2):
+        code, count = body[i], body[i + 1]
+        if code > MAX_STATUS_CODE or count == 0:
+            raise FrameV2Error('code', f'stop run ({code}, {count}) invalid')
+        codes += [code] * count
+    if len(codes) > MAX_STOP_STEPS:
+        raise FrameV2Error('code', f'stop sequence of {len(codes)} steps')
+    return tuple(codes)
+
+
+# --------------------------------------------------------------------------- frames
+
+
+@dataclass(frozen=True)
+class FrameV2:
+    """A well-formed (not yet authenticated) v2 frame.
+
+    ``counter`` is the full counter of a long frame, None for a short one (the receiver
+    reconstructs it from ``head``'s low bits). ``codes``: the steps, or the expanded stop
+    sequence.
+    """
+
+    head: int
+    counter: int | None
+    body: bytes
+    tag: bytes
+    codes: tuple[int, ...]
+
+    @property
+    def long(self) -> bool:
+        return bool(self.head & HEAD_LONG)
+
+    @property
+    def kind(self) -> FrameKind:
+        return FrameKind.STOP if self.head & HEAD_STOP else FrameKind.STEPS
+
+    @property
+    def low(self) -> int:
+        return self.head & LOW_MASK
+
+
+def build_payload(key: LinkKey, counter: int, kind: FrameKind, long: bool, body: bytes) -> bytes:
+    """Decoded (pre-COBS) bytes of one frame."""
+    if not 0 <= counter <= COUNTER_MAX:
+        raise ValueError(f'counter {counter} outside 0..2^32-1')
+    head = (HEAD_LONG if long else 0) | (HEAD_STOP if kind == FrameKind.STOP else 0)
+    head |= counter & LOW_MASK
+    ctr = counter.to_bytes(COUNTER_BYTES, 'big') if long else b''
+    return bytes((head,)) + ctr + body + mac(key, counter, head, body)
+
+
+def parse_payload_v2(payload: bytes) -> FrameV2:
+    """Check the structure of a decoded payload (not its MAC); FrameV2Error names the check."""
+    n = len(payload)
+    if not MIN_PAYLOAD <= n <= MAX_PAYLOAD:
+        raise FrameV2Error('length', f'{n} bytes, expected {MIN_PAYLOAD}..{MAX_PAYLOAD}')
+    head = payload[0]
+    pos = 1
+    counter = None
+    if head & HEAD_LONG:
+        if n < MIN_PAYLOAD + COUNTER_BYTES:
+            raise FrameV2Error('length', f'long frame of {n} bytes')
+        counter = int.from_bytes(payload[1:5], 'big')
+        if counter & LOW_MASK != head & LOW_MASK:
+            raise FrameV2Error('format', 'counter low bits differ from the head')
+        pos = 5
+    body = payload[pos : n - MAC_BYTES]
+    codes = unpack_stop(body) if head & HEAD_STOP else unpack_steps(body)
+    return FrameV2(head, counter, bytes(body), payload[n - MAC_BYTES :], codes)
+
+
+@dataclass
+class DecoderStatsV2:
+    """Counters of a StreamDecoderV2 (bytes, well-formed frames, rejected segments by reason)."""
+
+    bytes_in: int = 0
+    frames_wellformed: int = 0
+    length: int = 0
+    cobs: int = 0
+    format: int = 0
+    code: int = 0
+    v1_frames: int = 0  # segments that are valid protocol v1 frames (a v1 transmitter)
+
+    @property
+    def rejected(self) -> int:
+        return self.length + self.cobs + self.format + self.code
+
+    def as_dict(self) -> dict[str, int]:
+        return {
+            'bytes_in': self.bytes_in,
+            'frames_wellformed': self.frames_wellformed,
+            'rejected_length': self.length,
+            'rejected_cobs': self.cobs,
+            'rejected_format': self.format,
+            'rejected_code': self.code,
+            'v1_frames_seen': self.v1_frames,
+        }
+
+
+@dataclass
+class StreamDecoderV2:
+    """Receiver framing: feed arbitrary byte chunks, get the well-formed v2 frames.
+
+    As the v1 decoder: a buffer of at most ``MAX_PAYLOAD + 1`` encoded bytes, checked at each
+    0x00 (length, COBS, structure). Authentication is the microcontroller's
+    (``glory_radio.mcu_v2``), because a short frame's counter depends on its state.
+    """
+
+    stats: DecoderStatsV2 = field(default_factory=DecoderStatsV2)
+
+    def __post_init__(self) -> None:
+        self._buf = bytearray()
+        self._seg_len = 0
+
+    def feed(self, data: bytes | bytearray | memoryview) -> list[FrameV2]:
+        data = bytes(data)
+        self.stats.bytes_in += len(data)
+        frames: list[FrameV2] = []
+        limit = MAX_PAYLOAD + 1
+        start = 0
+        while True:
+            end = data.find(0, start)
+            if end < 0:
+                chunk = data[start:]
+                self._seg_len += len(chunk)
+                if self._seg_len <= limit:
+                    self._buf += chunk
+                return frames
+            chunk = data[start:end]
+            seg_len = self._seg_len + len(chunk)
+            if seg_len:
+                if MIN_PAYLOAD + 1 <= seg_len <= limit:
+                    frame = self._check(bytes(self._buf) + chunk)
+                    if frame is not None:
+                        frames.append(frame)
+                else:
+                    self._count_short(bytes(self._buf) + chunk, seg_len)
+            self._buf.clear()
+            self._seg_len = 0
+            start = end + 1
+
+    def _count_short(self, segment: bytes, seg_len: int) -> None:
+        self.stats.length += 1
+        if seg_len == _V1_DEFAULT.encoded_len:
+            try:
+                parse_payload(cobs.decode(segment), _V1_DEFAULT)
+            except (cobs.DecodeError, ValueError):
+                return
+            self.stats.v1_frames += 1
+
+    def _check(self, segment: bytes) -> FrameV2 | None:
+        try:
+            payload = cobs.decode(segment)
+        except cobs.DecodeError:
+            self.stats.cobs += 1
+            return None
+        try:
+            frame = parse_payload_v2(payload)
+        except FrameV2Error as err:
+            setattr(self.stats, err.reason, getattr(self.stats, err.reason) + 1)
+            return None
+        self.stats.frames_wellformed += 1
+        return frame
+
+
+class FrameEncoderV2:
+    """Transmitter: numbers frames with ``counter`` (a callable returning the next counter)."""
+
+    def __init__(self, key: LinkKey, next_counter) -> None:
+        self.key = key
+        self._next = next_counter
+
+    def encode(self, kind: FrameKind, codes: Sequence[int], long: bool) -> bytes:
+        """Wire bytes of one frame of ``kind`` carrying ``codes`` (steps or stop sequence)."""
+        body = pack_stop(codes) if kind == FrameKind.STOP else pack_steps(codes)
+        counter = self._next()
+        return cobs.encode(build_payload(self.key, counter, kind, long, body)) + DELIMITER
+
+    def steps(self, steps: Sequence[Sequence[int]], long: bool = False) -> bytes:
+        """Wire bytes of a frame of 0..10 steps (each four directions; none = heartbeat)."""
+        return self.encode(FrameKind.STEPS, [code_of(s) for s in steps], long)
+
+    def stop(self, steps: Sequence[Sequence[int]], long: bool = False) -> bytes:
+        """Wire bytes of a stop-sequence frame (no steps: clear the stop sequence)."""
+        return self.encode(FrameKind.STOP, [code_of(s) for s in steps], long)
+
+
+def code_of(directions: Sequence[int]) -> int:
+    """Status code of four directions; ValueError naming the problem."""
+    key = tuple(int(d) for d in directions)
+    if len(key) != 4 or key not in CODE_OF:
+        raise ValueError(f'directions {list(directions)} are not four values in {{-1, 0, 1}}')
+    return CODE_OF[key]
+
+
+def wire_len(kind: FrameKind, n_codes: int, long: bool, stop_runs: int = 0) -> int:
+    """Bytes on the wire of a frame (COBS adds one byte below 254, plus the delimiter)."""
+    body = 2 * stop_runs if kind == FrameKind.STOP else steps_field_len(n_codes)
+    return 1 + (COUNTER_BYTES if long else 0) + body + MAC_BYTES + 2

@@ -1,0 +1,146 @@
+"""Protocol v2 codec: packing, the documented bytes, the MAC, framing, malformed payloads."""
+
+from __future__ import annotations
+
+import hashlib
+
+from cobs import cobs
+from glory_radio.keys import LinkKey
+from glory_radio.nvstore import TxCounter
+from glory_radio.protocol import CODE_OF, encode_steps
+from glory_radio.protocol_v2 import (
+    MAX_BATCH,
+    FrameEncoderV2,
+    FrameKind,
+    FrameV2Error,
+    StreamDecoderV2,
+    build_payload,
+    mac,
+    pack_steps,
+    pack_stop,
+    parse_payload_v2,
+    steps_field_len,
+    unpack_steps,
+    unpack_stop,
+    wire_len,
+)
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+
+KEY = LinkKey(bytes.fromhex('000102030405060708090a0b0c0d0e0f'))
+codes_st = st.lists(st.integers(0, 80), min_size=0, max_size=MAX_BATCH)
+
+
+@given(codes_st)
+def test_steps_pack_and_unpack_for_every_batch_size(codes):
+    data = pack_steps(codes)
+    assert len(data) == steps_field_len(len(codes))
+    assert unpack_steps(data) == tuple(codes)
+
+
+def test_field_lengths_five_steps_in_four_bytes():
+    assert [steps_field_len(n) for n in range(11)] == [0, 1, 2, 3, 4, 4, 5, 6, 7, 8, 8]
+
+
+@pytest.mark.parametrize(
+    'field',
+    [
+        bytes([81]),  # a single pad where a step belongs
+        bytes([82]),  # out of range for one digit
+        (82**2).to_bytes(2, 'little'),
+        (82**5).to_bytes(4, 'little'),
+        (81 * 82**3 + 81 * 82**4).to_bytes(4, 'little'),  # two pads: not canonical
+        (81 + 82).to_bytes(4, 'little'),  # pad inside the group
+        bytes(9),
+    ],
+)
+def test_non_canonical_step_fields_are_rejected(field):
+    with pytest.raises(FrameV2Error):
+        unpack_steps(field)
+
+
+def test_stop_runs_round_trip_and_limits():
+    seq = [40] * 300 + [41] * 3 + [13]
+    body = pack_stop(seq)
+    assert body == bytes([40, 255, 40, 45, 41, 3, 13, 1])
+    assert unpack_stop(body) == tuple(seq)
+    assert unpack_stop(b'') == ()
+    with pytest.raises(ValueError, match='500'):
+        pack_stop([40] * 501)
+    with pytest.raises(ValueError, match='runs'):
+        pack_stop([40, 41] * 5)
+    for bad in (bytes([40]), bytes([81, 1]), bytes([40, 0]), bytes([40, 255, 41, 255])):
+        with pytest.raises(FrameV2Error):
+            unpack_stop(bad)
+
+
+def test_known_frame_bytes_v2():
+    """The worked example of docs/radio_protocol.md section 12."""
+    steps = [(1, 0, -1, 0), (0, 0, 0, 0), (0, 1, 0, 0)]
+    codes = [CODE_OF[s] for s in steps]
+    assert codes == [32, 40, 43]
+    body = pack_steps(codes)
+    assert body == (32 + 40 * 82 + 43 * 82**2).to_bytes(3, 'little')
+    # MAC = BLAKE2s-32 keyed, over version 2, the full counter, head, body.
+    msg = bytes([2]) + (133).to_bytes(4, 'big') + bytes([133 & 63]) + body
+    tag = hashlib.blake2s(msg, digest_size=4, key=KEY.secret).digest()
+    assert mac(KEY, 133, 133 & 63, body) == tag
+    short = build_payload(KEY, 133, FrameKind.STEPS, False, body)
+    assert short == bytes([0x05]) + body + tag
+    long = build_payload(KEY, 133, FrameKind.STEPS, True, body)
+    assert long[:5] == bytes([0x85, 0, 0, 0, 133])
+    print('short payload', short.hex(' '), 'wire', (cobs.encode(short) + b'\0').hex(' '))
+    print('long payload', long.hex(' '))
+    assert short.hex(' ') == '05 5c 76 04 2f 9d 69 88'
+    assert wire_len(FrameKind.STEPS, 3, False) == len(cobs.encode(short)) + 1 == 10
+
+
+def test_encoder_frames_decode_in_any_chunking():
+    counter = TxCounter(None)
+    enc = FrameEncoderV2(KEY, counter)
+    rng = np.random.default_rng(0)
+    sent, wire = [], b''
+    for k in range(300):
+        kind = FrameKind.STOP if k % 7 == 3 else FrameKind.STEPS
+        n = int(rng.integers(0, 9 if kind == FrameKind.STOP else 11))
+        steps = [tuple(int(x) for x in rng.integers(-1, 2, 4)) for _ in range(n)]
+        wire += enc.encode(kind, [CODE_OF[s] for s in steps], long=k % 5 == 0)
+        sent.append((kind, tuple(CODE_OF[s] for s in steps), k % 5 == 0))
+    dec = StreamDecoderV2()
+    cuts = np.cumsum(rng.integers(1, 30, size=len(wire)))
+    frames, start = [], 0
+    for end in [*cuts[cuts < len(wire)].tolist(), len(wire)]:
+        frames += dec.feed(wire[start:end])
+        start = end
+    assert [(f.kind, f.codes, f.long) for f in frames] == sent
+    assert [f.counter for f in frames if f.long] == [1 + k for k in range(0, 300, 5)]
+    assert dec.stats.rejected == 0
+
+
+def test_malformed_payloads_are_rejected_by_name():
+    good = build_payload(KEY, 70, FrameKind.STEPS, True, pack_steps([1, 2]))
+    bad_low = bytes([good[0] ^ 1]) + good[1:]
+    with pytest.raises(FrameV2Error, match='format'):
+        parse_payload_v2(bad_low)
+    with pytest.raises(FrameV2Error, match='length'):
+        parse_payload_v2(good[:4])
+    with pytest.raises(FrameV2Error, match='length'):
+        parse_payload_v2(bytes([0x80]) + bytes(5))  # long frame too short for its counter
+    assert parse_payload_v2(good).counter == 70
+
+
+def test_v1_frames_are_recognised_and_never_decoded_as_v2():
+    dec = StreamDecoderV2()
+    frames = dec.feed(encode_steps([(1, 0, 0, 0)] * 20))
+    assert frames == []
+    assert dec.stats.v1_frames == 20 and dec.stats.length == 20
+
+
+@settings(max_examples=50)
+@given(st.binary(min_size=0, max_size=400))
+def test_garbage_never_raises_and_yields_only_wellformed_frames(data):
+    dec = StreamDecoderV2()
+    for f in dec.feed(data):
+        assert f.kind in (FrameKind.STEPS, FrameKind.STOP)

@@ -1,0 +1,159 @@
+"""Protocol v2 against the issue's attacker: noise, forgery, replay (smaller counts here).
+
+The full counts (10^6 frames each) run in ``bench/bench_radio.py --security``, about a minute
+per experiment in Python; here 10^5 (noise) and 5 x 10^4 (forgery, replay) keep the package's
+tests near 30 s.
+"""
+
+from __future__ import annotations
+
+from cobs import cobs
+from glory_radio.channel import ChannelOptions
+from glory_radio.injection_v2 import Receiver, judge, noisy_run, transmit
+from glory_radio.keys import LinkKey
+from glory_radio.mcu_v2 import Reason
+from glory_radio.nvstore import EepromCounterStore, TxCounter
+from glory_radio.protocol_v2 import MAX_PAYLOAD, MIN_PAYLOAD, pack_steps
+import numpy as np
+
+KEY = LinkKey(bytes.fromhex('8f3a2b1c0d9e8f7a6b5c4d3e2f1a0b9c'))
+WRONG = LinkKey(bytes.fromhex('8f3a2b1c0d9e8f7a6b5c4d3e2f1a0b9d'))
+HARSH = ChannelOptions(ber=1e-3, p_drop=1e-3, p_insert=1e-3, p_burst=1e-3, burst_max=32, seed=7)
+
+
+def test_harsh_channel_executes_no_wrong_step():
+    tx, rx, verdict, channel = noisy_run(KEY, 100_000, HARSH, seed=11)
+    assert channel['bit_flips'] > 4000 and channel['bursts'] > 500
+    assert rx.mcu.stats.mac_fail > 1000  # damage reached the MAC, and the MAC caught it
+    assert verdict.wrong == 0, verdict.first_wrong
+    assert verdict.exact > 0.85 * tx.steps
+    assert (
+        verdict.exact + verdict.reversal_holds + verdict.watchdog_holds + verdict.stop_steps
+        == verdict.executed
+    )
+
+
+def random_frames(n: int, seed: int) -> list[bytes]:
+    """``n`` frames of random content: half random payload bytes of every valid length (COBS
+    framed), half well-formed frames (random head, counter, steps or stop runs) with a random
+    tag, which reach the MAC check."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        if k % 2:
+            payload = rng.bytes(int(rng.integers(MIN_PAYLOAD, MAX_PAYLOAD + 1)))
+        else:
+            head = int(rng.integers(0, 256))
+            ctr = int(rng.integers(0, 1 << 26)) << 6 | (head & 63)
+            if head & 0x40:
+                runs = int(rng.integers(0, 9))
+                body = bytes(b for _ in range(runs) for b in (rng.integers(0, 81), 1))
+            else:
+                body = pack_steps(rng.integers(0, 81, size=int(rng.integers(0, 11))).tolist())
+            long = ctr.to_bytes(4, 'big') if head & 0x80 else b''
+            payload = bytes([head]) + long + body + rng.bytes(4)
+        out.append(cobs.encode(payload) + b'\0')
+    return out
+
+
+def test_random_content_frames_execute_nothing():
+    """Forged frames between live ones (the receiver synced, so they reach the MAC check)."""
+    live = transmit(KEY, 2_000, seed=9, batch=3, sync_every=1)
+    forged = random_frames(50_000, seed=1)
+    rx = Receiver(KEY)
+    live_frames = frames_of(live)
+    mixed = [f for k, lf in enumerate(live_frames) for f in [lf, *forged[25 * k : 25 * k + 25]]]
+    deliver(rx, mixed, 0, 1_000)
+    rx.idle(10**9)
+    verdict = judge(rx.applied, live.frames)
+    assert verdict.wrong == 0, verdict.first_wrong
+    s = rx.mcu.stats
+    assert s.frames_ok == len(live_frames)
+    assert s.mac_fail + s.stale_counter > 20_000  # the forged well-formed frames
+    garbage = np.random.default_rng(2).integers(0, 256, 10**6, dtype=np.uint8).tobytes()
+    n = len(rx.applied)
+    deliver(rx, [garbage[i : i + 1000] for i in range(0, len(garbage), 1000)], 2 * 10**9)
+    assert [a for a in rx.applied[n:] if a.reason != Reason.WATCHDOG] == []
+
+
+def test_valid_looking_frames_under_a_wrong_key_execute_nothing():
+    tx = transmit(WRONG, 50_000, seed=2)
+    rx = Receiver(KEY)
+    rx.run(
+        (int(tx.byte_us[min(i + 599, len(tx.wire) - 1)]), tx.wire[i : i + 600])
+        for i in range(0, len(tx.wire), 600)
+    )
+    rx.idle(int(tx.byte_us[-1]) + 10**6)
+    assert rx.applied == []
+    s = rx.mcu.stats
+    assert s.frames_ok == 0 and s.mac_fail > 1000 and s.mac_fail + s.unsynced == 50_000
+
+
+def frames_of(tx) -> list[bytes]:
+    return [tx.wire[a:b] for a, b in tx.frame_spans]
+
+
+def deliver(rx: Receiver, frames: list[bytes], t0_us: int, dt_us: int = 30_000) -> int:
+    rx.run((t0_us + k * dt_us, f) for k, f in enumerate(frames))
+    return t0_us + len(frames) * dt_us
+
+
+def live_ok(rx: Receiver, start: int, live) -> None:
+    """Everything executed from ``start`` on is the live transmission, none of it missing."""
+    new = rx.applied[start:]
+    verdict = judge(new, live.frames)
+    assert verdict.wrong == 0, verdict.first_wrong
+    assert verdict.exact + verdict.reversal_holds == live.steps
+
+
+def test_replay_in_order_shuffled_interleaved_after_bridge_restart_and_mcu_reboot(tmp_path):
+    counter_file = tmp_path / 'bridge.counter'
+    store = EepromCounterStore(tmp_path / 'mcu.eeprom')
+    counter = TxCounter(counter_file)
+    mission = transmit(KEY, 50_000, seed=3, counter=counter)  # "recorded on the wire"
+    rx = Receiver(KEY, store=store)
+    t = deliver(rx, frames_of(mission), 0, 10_000)
+    rx.idle(t + 10**6)
+    assert judge(rx.applied, mission.frames).wrong == 0
+    recorded = frames_of(mission)
+    rng = np.random.default_rng(4)
+
+    def replay_executes_nothing(frames, t0):
+        n = len(rx.applied)
+        t_end = deliver(rx, frames, t0, 10_000)
+        rx.idle(t_end + 10**6)
+        assert [a for a in rx.applied[n:] if a.reason != Reason.WATCHDOG] == []
+        return t_end + 10**6
+
+    # 1. In order, 2. shuffled.
+    t = replay_executes_nothing(recorded, t + 2 * 10**6)
+    t = replay_executes_nothing([recorded[i] for i in rng.permutation(len(recorded))], t)
+    # 3. Interleaved with live traffic: the live steps all execute, none of the replayed.
+    live = transmit(KEY, 2_000, seed=5, counter=counter, t0_us=t)
+    mixed = []
+    for f in frames_of(live):
+        mixed += [recorded[int(i)] for i in rng.integers(0, len(recorded), 2)] + [f]
+    n = len(rx.applied)
+    t = deliver(rx, mixed, t, 10_000)
+    rx.idle(t + 10**6)
+    live_ok(rx, n, live)
+    # 4. After a bridge restart (its counter file kept): replay, then the new bridge's traffic.
+    counter = TxCounter(counter_file)
+    t = replay_executes_nothing(recorded, t + 10**6)
+    live = transmit(KEY, 2_000, seed=6, counter=counter, t0_us=t)
+    n = len(rx.applied)
+    t = deliver(rx, frames_of(live), t)
+    rx.idle(t + 10**6)
+    live_ok(rx, n, live)
+    # 5. After a reboot of the microcontroller (its EEPROM kept): replay, then live traffic.
+    rx = Receiver(KEY, store=EepromCounterStore(tmp_path / 'mcu.eeprom'), now_us=t)
+    t = replay_executes_nothing(recorded, t + 10**6)
+    live = transmit(KEY, 2_000, seed=7, counter=counter, t0_us=t)
+    n = len(rx.applied)
+    t = deliver(rx, frames_of(live), t)
+    rx.idle(t + 10**6)
+    verdict = judge(rx.applied[n:], live.frames)
+    assert verdict.wrong == 0
+    # At most the boot gap (counter_reserve = 64 frames, ~0.6 s at 33 frames/s) is lost.
+    assert verdict.exact + verdict.reversal_holds >= live.steps - 3 * 64
+    assert rx.mcu.stats.boot_gap > 0 and rx.mcu.stats.frames_ok > 1900
