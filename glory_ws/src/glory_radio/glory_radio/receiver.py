@@ -64,8 +64,8 @@ class ReceiverV1:
                 DiagLevel.ERROR,
                 f'bytes arrive but no frame is valid ({v["rejected_length"]} wrong length, '
                 f'{v["rejected_crc"]} CRC): check that crc/history match the bridge and that '
-                'it speaks protocol v1 (the bridge may run v2, the default: set protocol:=v1 '
-                'on both ends only for firmware that cannot be updated); motors held',
+                'it speaks protocol v1 (it may speak protocol v2, the default: set '
+                'protocol:=v1 on both ends only for firmware that cannot be updated); motors held',
             )
         held = '' if self.mcu.state == 'RUNNING' else f'; motors held ({self.mcu.state})'
         return Health(DiagLevel.WARN, 'UNAUTHENTICATED link (protocol v1)' + held)
@@ -147,7 +147,7 @@ class ReceiverV2:
                 f'receiving protocol v1 frames ({d["v1"]} in the last period; unauthenticated): '
                 'this receiver speaks v2 and holds the motors; set protocol:=v2 on the bridge',
             )
-        elif d['mac'] > 0 and now['ok'] == 0:
+        elif now['mac'] > 0 and now['ok'] == 0:
             h = Health(
                 DiagLevel.ERROR,
                 f'{now["mac"]} frames failed authentication and none passed: wrong key_file '
@@ -170,8 +170,9 @@ class ReceiverV2:
         elif now['ok'] == 0 and now['bytes'] > 64:
             h = Health(
                 DiagLevel.ERROR,
-                f'bytes arrive but no frame is valid ({now["rejected"]} malformed segments): '
-                'check that the bridge speaks protocol v2; motors held',
+                f'bytes arrive but no frame is valid ({now["rejected"]} malformed segments, '
+                f'{self.mcu.stats.unsynced} short frames before any long one): check that the '
+                'bridge speaks protocol v2; motors held',
             )
         elif self.mcu.state == McuState.RUNNING:
             h = Health(DiagLevel.OK, 'running (authenticated, protocol v2)')

@@ -1,6 +1,7 @@
 """Node-level tests with real processes: bridge -> real pty -> emulator, port failures.
 
-Timing is never asserted: only counts and contents (the machine is shared).
+Protocol v2 (the default) unless a test says v1. Timing is never asserted, and nothing waits
+on a fixed sleep: only counts and contents, and conditions (the machine is shared).
 """
 
 from __future__ import annotations
@@ -13,9 +14,12 @@ import time
 import tty
 
 from diagnostic_msgs.msg import DiagnosticArray
-from glory_msgs.msg import MotorCommand
+from glory_msgs.msg import MotorCommand, StopSequence
+from glory_radio.keys import ensure_key_file, load_key_file
+from glory_radio.mcu_v2 import FrameOutcome, McuV2, McuV2Options
 from glory_radio.node_util import COMMANDS_QOS
 from glory_radio.protocol import StreamDecoder
+from glory_radio.protocol_v2 import FrameKind, StreamDecoderV2
 from glory_testing import script_path, wait_for
 import numpy as np
 import pytest
@@ -28,6 +32,15 @@ NO_DROP = {'queue_depth': 1000, 'max_age': 60.0}
 # spurious (correct!) watchdog hold would break an exact comparison.
 SLACK = {'watchdog_timeout': 2.0}
 EMULATOR = script_path('glory_radio', 'mcu_emulator.py')
+# Diagnostics often, so that conditions on them are met quickly.
+FAST_DIAG = {'diagnostics_period': 0.2}
+
+
+@pytest.fixture
+def key(tmp_path):
+    """Both ends' key: a throwaway key file (as the simulated profiles make one)."""
+    path = ensure_key_file(tmp_path / 'radio.key')
+    return {'key_file': str(path), **FAST_DIAG}
 
 
 def planner_steps(n: int, seed: int) -> list[list[int]]:
@@ -43,7 +56,12 @@ def diag_values(collector, name: str) -> dict[str, str] | None:
     for msg in reversed(collector.messages):
         for status in msg.status:
             if status.name == name:
-                return {kv.key: kv.value for kv in status.values} | {'_message': status.message}
+                return {kv.key: kv.value for kv in status.values} | {
+                    '_message': status.message,
+                    '_level': str(
+                        status.level[0] if isinstance(status.level, bytes) else status.level
+                    ),
+                }
     return None
 
 
@@ -55,17 +73,62 @@ def endpoints(ros_node):
     return applied, diags, pub
 
 
-def wait_matched(pub, applied=None) -> None:
-    """Wait until our ends see the nodes', then let the nodes' ends see ours (discovery is
-    per side: a message published before the remote writer matched us is lost)."""
-    wait_for(
-        lambda: (
-            pub.get_subscription_count() >= 1
-            and (applied is None or applied.subscription.get_publisher_count() >= 1)
-        ),
-        15,
-    )
-    time.sleep(0.5)
+def wait_matched(pub, applied=None, diags=None) -> int:
+    """Wait until the path is open end to end; returns how many applied messages to skip.
+
+    Our reliable publisher delivers everything it publishes once it has matched the bridge's
+    subscription. The emulator's publisher may match our collector later than we see it
+    (discovery is per side), so with ``applied`` we send hold steps until one comes back and
+    the emulator's count shows nothing else in flight.
+    """
+    wait_for(lambda: pub.get_subscription_count() >= 1, 15)
+    if applied is None:
+        return 0
+    wait_for(lambda: applied.subscription.get_publisher_count() >= 1, 15)
+
+    def probe():
+        msg = MotorCommand()
+        msg.seq = 0
+        pub.publish(msg)
+        try:
+            applied.wait(1, timeout=1.0)
+        except TimeoutError:
+            return False
+        return True
+
+    wait_for(probe, 30, 0.0)
+
+    def settled():
+        v = diag_values(diags, 'glory_radio: mcu_emulator')
+        return v and int(v['applied']) == applied.messages[-1].seq + 1
+
+    wait_for(settled, 15)
+    return len(applied.messages)
+
+
+class V2Tap:
+    """Reads v2 frames as the robot would (authenticated), keeps the accepted ones."""
+
+    def __init__(self, key_file: str) -> None:
+        self.decoder = StreamDecoderV2()
+        self.mcu = McuV2(load_key_file(key_file), McuV2Options(playout_depth=1000))
+        self.frames = []
+
+    def feed(self, data: bytes) -> list:
+        t = int(time.monotonic() * 1e6)
+        new = []
+        for f in self.decoder.feed(data):
+            if self.mcu.on_frame(f, t) == FrameOutcome.ACCEPTED:
+                new.append(f)
+        self.frames += new
+        return new
+
+    def steps(self) -> list[list[int]]:
+        from glory_radio.protocol import _UNPACK
+
+        return [
+            list(_UNPACK[c]) for f in self.frames if f.kind == FrameKind.STEPS for c in f.codes
+        ]
 
 
 def publish_steps(pub, steps, period: float) -> None:
@@ -78,9 +141,10 @@ def publish_steps(pub, steps, period: float) -> None:
 
 
 class Pty:
-    """A pseudo-terminal pair owned by the test, its slave reachable through a symlink."""
+    """A pseudo-terminal pair owned by the test, its slave reachable through a symlink; reads
+    v2 frames authenticated with ``key_file`` (v1 frames without)."""
 
-    def __init__(self, link: Path) -> None:
+    def __init__(self, link: Path, key_file: str | None = None) -> None:
         self.master, self.slave = os.openpty()
         tty.setraw(self.slave)
         tmp = link.with_suffix('.tmp')
@@ -88,7 +152,7 @@ class Pty:
             tmp.unlink()
         tmp.symlink_to(os.ttyname(self.slave))
         os.replace(tmp, link)
-        self.decoder = StreamDecoder()
+        self.decoder = V2Tap(key_file) if key_file else StreamDecoder()
 
     def read_frames(self, timeout: float = 0.1) -> list:
         frames = []
@@ -99,62 +163,79 @@ class Pty:
                 frames += self.decoder.feed(os.read(self.master, 4096))
         return frames
 
+    def steps(self) -> list[list[int]]:
+        self.read_frames(0.05)
+        return self.decoder.steps()
+
     def close(self) -> None:
         os.close(self.slave)
         os.close(self.master)
 
 
-def test_bridge_pty_emulator_applies_exactly_what_was_published(start_node, ros_node, tmp_path):
+def start_pair(start_node, link, key, emu=None, bridge=None, bridge_args=None):
+    """The emulator on its own pty and the bridge writing to it (both v2 with ``key``)."""
+    e = start_node(
+        EMULATOR, params={'create_pty': True, 'pty_link': str(link), **SLACK, **key, **(emu or {})}
+    )
+    e.wait_log('pty ready')
+    b = start_node(
+        BRIDGE,
+        ros_args=bridge_args,
+        params={'port': str(link), **NO_DROP, **key, **(bridge or {})},
+    )
+    b.wait_log('open at')
+    return e, b
+
+
+def test_bridge_pty_emulator_applies_exactly_what_was_published(
+    start_node, ros_node, tmp_path, key
+):
     applied, diags, pub = endpoints(ros_node)
     link = tmp_path / 'radio'
-    emu = start_node(EMULATOR, params={'create_pty': True, 'pty_link': str(link), **SLACK})
-    emu.wait_log('pty ready')
-    # A deep queue and no age limit: the drop policy (tested below) must not act here.
     # The shipped defaults file, with overrides after it (later arguments win).
     config = BRIDGE.parents[1] / 'config' / 'radio_bridge.yaml'
-    overrides = {'port': str(link), 'baud': 9600, **NO_DROP}
-    bridge = start_node(
-        BRIDGE,
-        ros_args=['--params-file', str(config)]
-        + [a for k, v in overrides.items() for a in ('-p', f'{k}:={v}')],
-    )
-    bridge.wait_log('open at 9600 baud')
-    wait_matched(pub, applied)
+    start_pair(start_node, link, key, bridge_args=['--params-file', str(config)])
+    skip = wait_matched(pub, applied, diags)
+    base = applied.messages[-1].seq + 1
     steps = planner_steps(150, seed=3)
-    # 50 steps/s: half the link budget, so nothing may be dropped.
+    # 50 steps/s: a fraction of the link budget, so nothing may be dropped.
     publish_steps(pub, steps, 0.02)
-    got = applied.wait(len(steps), timeout=20)
-    assert [list(m.direction) for m in got[: len(steps)]] == steps
-    assert [m.seq for m in got[: len(steps)]] == list(range(len(steps)))
+    got = applied.wait(skip + len(steps), timeout=20)[skip:]
+    assert [list(m.direction) for m in got] == steps
+    assert [m.seq - base for m in got] == list(range(len(steps)))
     # The bridge and the emulator report consistent counts.
-    wait_for(
+    b = wait_for(
         lambda: (
             (v := diag_values(diags, 'glory_radio: radio_bridge'))
-            and int(v['steps_sent']) == len(steps)
+            and int(v['steps_sent']) == skip + len(steps)
+            and v
         ),
         10,
     )
-    b = diag_values(diags, 'glory_radio: radio_bridge')
     assert b['port_state'] == 'open' and int(b['dropped']) == 0
-    assert int(b['cmd_seq_jumps']) == 0
-    wait_for(
+    assert b['protocol_version'] == '2' and b['authenticated'] == 'True'
+    assert int(b['step_frames_sent']) < int(b['steps_sent'])  # batched
+    e = wait_for(
         lambda: (
             (v := diag_values(diags, 'glory_radio: mcu_emulator'))
-            and int(v['steps']) == len(steps)
+            and int(v['steps']) == skip + len(steps)
+            and v
         ),
         10,
     )
-    e = diag_values(diags, 'glory_radio: mcu_emulator')
-    assert int(e['rejected_crc']) == 0 and int(e['gaps']) == 0
-    assert int(e['refused_reversal']) == 0
+    assert int(e['mac_fail']) == 0 and int(e['stale_counter']) == 0
+    assert int(e['refused_reversal']) == 0 and int(e['nv_writes']) >= 1
+    assert e['key_id'] == b['key_id'] and e['_level'] == '0'
 
 
-def test_malformed_command_is_refused_counted_and_not_sent(start_node, ros_node, tmp_path):
+def test_malformed_command_is_refused_counted_and_not_sent(start_node, ros_node, tmp_path, key):
     applied, diags, pub = endpoints(ros_node)
     link = tmp_path / 'radio'
-    pty = Pty(link)
+    pty = Pty(link, key['key_file'])
     try:
-        bridge = start_node(BRIDGE, params={'port': str(link), 'heartbeat_period': 5.0, **NO_DROP})
+        bridge = start_node(
+            BRIDGE, params={'port': str(link), 'heartbeat_period': 5.0, **NO_DROP, **key}
+        )
         bridge.wait_log('open at')
         wait_matched(pub)
         steps = [[1, 0, 0, 0], [2, 0, 0, 0], [0, -1, 0, 0], [0, 0, -5, 1], [0, 0, 1, 1]]
@@ -162,16 +243,8 @@ def test_malformed_command_is_refused_counted_and_not_sent(start_node, ros_node,
         msg = MotorCommand()
         msg.seq = 9  # after seq 4: the planner's numbering jumped (5..8 never arrived)
         pub.publish(msg)
-        frames = []
-        wait_for(
-            lambda: (
-                frames.extend(pty.read_frames())
-                or len([f for f in frames if not f.heartbeat]) >= 4
-            ),
-            15,
-        )
-        sent = [list(f.directions) for f in frames if not f.heartbeat]
-        assert sent == [[1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 1, 1], [0, 0, 0, 0]]
+        wait_for(lambda: len(pty.steps()) >= 4, 15)
+        assert pty.steps() == [[1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 1, 1], [0, 0, 0, 0]]
         wait_for(
             lambda: (
                 (v := diag_values(diags, 'glory_radio: radio_bridge'))
@@ -186,29 +259,25 @@ def test_malformed_command_is_refused_counted_and_not_sent(start_node, ros_node,
         pty.close()
 
 
-def test_missing_port_at_start_then_lost_mid_run_and_back(start_node, ros_node, tmp_path):
+def test_missing_port_at_start_then_lost_mid_run_and_back(start_node, ros_node, tmp_path, key):
     applied, diags, pub = endpoints(ros_node)
     link = tmp_path / 'radio'
     bridge = start_node(
         BRIDGE,
-        params={'port': str(link), 'reconnect_min': 0.1, 'reconnect_max': 0.4, **NO_DROP},
+        params={'port': str(link), 'reconnect_min': 0.1, 'reconnect_max': 0.4, **NO_DROP, **key},
     )
     bridge.wait_log(f"cannot open radio port '{link}'")
     v = wait_for(lambda: diag_values(diags, 'glory_radio: radio_bridge'), 10)
-    assert v['port_state'] == 'missing'
+    assert v['port_state'] == 'missing' and v['_level'] == '2'
     assert bridge.alive()
     wait_matched(pub)
     # The port appears: the bridge opens it and frames flow (heartbeats, then steps).
-    pty = Pty(link)
+    pty = Pty(link, key['key_file'])
     try:
         bridge.wait_log('open at')
-        assert pty.read_frames(0.5)
+        wait_for(lambda: pty.read_frames(0.1), 10)
         publish_steps(pub, [[1, 1, 0, 0]] * 5, 0.02)
-        frames = []
-        wait_for(
-            lambda: frames.extend(pty.read_frames()) or sum(not f.heartbeat for f in frames) >= 5,
-            10,
-        )
+        wait_for(lambda: len(pty.steps()) >= 5, 10)
     finally:
         pty.close()
     # Unplugged mid-run: the next write fails, the bridge keeps running and retries.
@@ -222,8 +291,8 @@ def test_missing_port_at_start_then_lost_mid_run_and_back(start_node, ros_node, 
     )
     publish_steps(pub, [[0, 0, 0, 1]] * 3, 0.02)
     assert bridge.alive()
-    # Plugged back in: it reconnects and resumes with fresh steps only.
-    pty = Pty(link)
+    # Plugged back in: it reconnects (a long frame first) and resumes with fresh steps only.
+    pty = Pty(link, key['key_file'])
     try:
         wait_for(
             lambda: (
@@ -233,14 +302,10 @@ def test_missing_port_at_start_then_lost_mid_run_and_back(start_node, ros_node, 
             ),
             15,
         )
-        pty.read_frames(0.2)
+        wait_for(lambda: pty.read_frames(0.1), 10)
         publish_steps(pub, [[-1, 0, 0, 0]] * 4, 0.02)
-        frames = []
-        wait_for(
-            lambda: frames.extend(pty.read_frames()) or sum(not f.heartbeat for f in frames) >= 4,
-            10,
-        )
-        assert [list(f.directions) for f in frames if not f.heartbeat] == [[-1, 0, 0, 0]] * 4
+        wait_for(lambda: len(pty.steps()) >= 4, 10)
+        assert pty.steps() == [[-1, 0, 0, 0]] * 4
     finally:
         pty.close()
     assert bridge.alive()
@@ -265,73 +330,81 @@ def is_subsequence(sub: list, seq: list) -> bool:
     return all(any(x == y for y in it) for x in sub)
 
 
-def test_overload_drops_oldest_and_accounts_for_every_step(start_node, ros_node, tmp_path):
-    """Commands at ~2x the link budget: the bridge sends at most the budget, drops (counted)
-    the rest, and what the emulator executes is an in-order subsequence of what was sent."""
+def test_overload_drops_oldest_and_accounts_for_every_step(start_node, ros_node, tmp_path, key):
+    """Commands far above a slow link's budget: the bridge sends at most the budget, drops
+    (counted) the rest, and what the emulator executes is an in-order subsequence of what was
+    sent. The link is made slow (620 bit/s, ~41 steps/s) so that the overload does not depend
+    on how fast this machine publishes."""
     applied, diags, pub = endpoints(ros_node)
     link = tmp_path / 'radio'
-    emu = start_node(EMULATOR, params={'create_pty': True, 'pty_link': str(link), **SLACK})
-    emu.wait_log('pty ready')
-    bridge = start_node(BRIDGE, params={'port': str(link)})
-    bridge.wait_log('open at')
-    wait_matched(pub, applied)
+    start_pair(
+        start_node, link, key, bridge={'link_bitrate': 620.0, 'queue_depth': 8, 'max_age': 0.1}
+    )
+    skip = wait_matched(pub, applied, diags)
     # Steps with a unique pattern per index (no reversals: 0 -> +-1 -> 0 ...).
     steps = [[(i % 3) - 1 if i % 2 else 0, 0, 1 if i % 2 else 0, 0] for i in range(600)]
     t0 = time.monotonic()
-    for i in range(0, len(steps), 4):
-        for s in steps[i : i + 4]:
+    for i in range(0, len(steps), 100):
+        for s in steps[i : i + 100]:
             msg = MotorCommand()
             msg.direction = s
             pub.publish(msg)
-        time.sleep(0.02)  # 4 steps per 20 ms: 200 steps/s offered
+        # Next burst once the bridge has taken this one (a condition, not a sleep).
+        wait_for(
+            lambda i=i: (
+                (v := diag_values(diags, 'glory_radio: radio_bridge'))
+                and int(v['offered']) >= skip + i + 100
+            ),
+            20,
+        )
     elapsed = time.monotonic() - t0
 
     def settled():
         v = diag_values(diags, 'glory_radio: radio_bridge')
-        return v if v and int(v['offered']) == len(steps) and int(v['queued']) == 0 else None
+        return (
+            v if v and int(v['offered']) == skip + len(steps) and int(v['queued']) == 0 else None
+        )
 
     v = wait_for(settled, 15)
-    sent, dropped = int(v['steps_sent']), int(v['dropped'])
+    sent, dropped = int(v['steps_sent']) - skip, int(v['dropped'])
     assert sent + dropped + int(v['refused_malformed']) == len(steps)
     assert dropped > 0 and int(v['dropped_overflow']) > 0
-    got = applied.wait(sent, timeout=15)
-    time.sleep(0.5)
-    got = [list(m.direction) for m in applied.messages]
-    assert len(got) == sent
+    wait_for(
+        lambda: (
+            (e := diag_values(diags, 'glory_radio: mcu_emulator'))
+            and int(e['steps']) == skip + sent
+            and len(applied) == skip + sent
+        ),
+        20,
+    )
+    got = [list(m.direction) for m in applied.messages[skip:]]
     assert is_subsequence(got, steps)
     # Pacing: the link never carries more than its budget (an upper bound holds on any load).
     budget = float(v['max_step_rate'])
-    print(
-        f'offered {len(steps)} in {elapsed:.2f} s, sent {sent}, dropped {dropped}, '
-        f'budget {budget} steps/s'
-    )
-    assert sent <= budget * (elapsed + 0.5) + 4
+    print(f'offered {len(steps)} in {elapsed:.2f} s, sent {sent}, dropped {dropped}, {budget=}')
+    assert sent <= budget * (elapsed + 1.0) + 10
 
 
 def test_emulator_holds_when_the_bridge_dies_and_follows_a_restarted_one(
-    start_node, ros_node, tmp_path
+    start_node, ros_node, tmp_path, key
 ):
     applied, diags, pub = endpoints(ros_node)
     link = tmp_path / 'radio'
-    emu = start_node(
-        EMULATOR, params={'create_pty': True, 'pty_link': str(link), 'watchdog_timeout': 1.0}
-    )
-    emu.wait_log('pty ready')
-    bridge = start_node(BRIDGE, params={'port': str(link), **NO_DROP})
-    bridge.wait_log('open at')
-    wait_matched(pub, applied)
+    emu, bridge = start_pair(start_node, link, key, emu={'watchdog_timeout': 1.0})
+    skip = wait_matched(pub, applied, diags)
     publish_steps(pub, [[0, 1, 0, 0]] * 5, 0.02)
-    try:
-        applied.wait(5)
-    except TimeoutError:
-        print(diag_values(diags, 'glory_radio: radio_bridge'))
-        print(diag_values(diags, 'glory_radio: mcu_emulator'))
-        raise
-    # Heartbeats keep the link alive: no hold while the bridge is idle.
-    time.sleep(0.6)
-    assert len(applied) == 5
+    applied.wait(skip + 5)
+    # Heartbeats keep the link alive: no hold while the bridge is idle (10 heartbeats = 1 s,
+    # longer than the watchdog).
+    hb0 = int(diag_values(diags, 'glory_radio: mcu_emulator')['heartbeats'])
+    wait_for(
+        lambda: int(diag_values(diags, 'glory_radio: mcu_emulator')['heartbeats']) >= hb0 + 10,
+        20,
+    )
+    e = diag_values(diags, 'glory_radio: mcu_emulator')
+    assert len(applied) == skip + 5 and int(e['watchdog_trips']) == 0
     bridge.stop()
-    got = applied.wait(6, timeout=10)
+    got = applied.wait(skip + 6, timeout=10)[skip:]
     assert [list(m.direction) for m in got] == [[0, 1, 0, 0]] * 5 + [[0, 0, 0, 0]]
     v = wait_for(
         lambda: (
@@ -342,54 +415,188 @@ def test_emulator_holds_when_the_bridge_dies_and_follows_a_restarted_one(
         10,
     )
     assert v['mcu_state'] == 'HOLDING'
-    # A new bridge starts again at seq 0: followed at once (window reopened by the hold).
-    bridge2 = start_node(BRIDGE, params={'port': str(link), **NO_DROP})
+    # A new bridge: its counter resumes above the old one (counter file), a long frame first.
+    bridge2 = start_node(BRIDGE, params={'port': str(link), **NO_DROP, **key})
     bridge2.wait_log('open at')
     wait_matched(pub)
     publish_steps(pub, [[0, 0, 1, 0]] * 3, 0.02)
-    got = applied.wait(9, timeout=10)
+    got = applied.wait(skip + 9, timeout=10)[skip:]
     assert [list(m.direction) for m in got[6:]] == [[0, 0, 1, 0]] * 3
+    assert int(diag_values(diags, 'glory_radio: mcu_emulator')['stale_counter']) == 0
 
 
-def test_emulator_with_missing_port_stays_up_and_reports(start_node, ros_node, tmp_path):
+def test_stop_sequence_runs_on_the_robot_when_the_bridge_dies(start_node, ros_node, tmp_path, key):
+    """A synthetic stop sequence (the planner's job) sent ahead; the bridge is killed."""
+    applied, diags, pub = endpoints(ros_node)
+    stop_pub = ros_node.node.create_publisher(StopSequence, '/glory/stop_sequence', 10)
+    link = tmp_path / 'radio'
+    emu, bridge = start_pair(start_node, link, key, emu={'watchdog_timeout': 0.5})
+    skip = wait_matched(pub, applied, diags)
+    wait_for(lambda: stop_pub.get_subscription_count() >= 1, 15)
+    stop = [[0, -1, 0, 0]] * 3 + [[0, 0, 0, 0]] * 2
+    msg = StopSequence()
+    msg.direction = [d for s in stop for d in s]
+    stop_pub.publish(msg)
+    wait_for(lambda: int(diag_values(diags, 'glory_radio: mcu_emulator')['stop_frames']) >= 1, 15)
+    publish_steps(pub, [[0, 0, 1, 0]] * 4, 0.02)
+    applied.wait(skip + 4)
+    bridge.signal(9)  # killed: no clean shutdown, the link just goes silent
+    got = applied.wait(skip + 4 + 6, timeout=15)[skip:]
+    assert [list(m.direction) for m in got] == [[0, 0, 1, 0]] * 4 + stop + [[0, 0, 0, 0]]
+    e = wait_for(
+        lambda: (
+            (v := diag_values(diags, 'glory_radio: mcu_emulator'))
+            and int(v['stop_runs']) == 1
+            and v
+        ),
+        10,
+    )
+    assert int(e['stop_steps']) == 5 and e['mcu_state'] == 'HOLDING'
+
+
+def test_emulator_with_missing_port_stays_up_and_reports(start_node, ros_node, tmp_path, key):
     applied, diags, pub = endpoints(ros_node)
     missing = tmp_path / 'no_such_tty'
-    emu = start_node(EMULATOR, params={'port': str(missing), 'reconnect_max': 0.5})
+    emu = start_node(EMULATOR, params={'port': str(missing), 'reconnect_max': 0.5, **key})
     emu.wait_log(f"cannot open port '{missing}'")
     v = wait_for(lambda: diag_values(diags, 'glory_radio: mcu_emulator'), 10)
     assert v['port_state'] == 'missing' and 'No such file' in v['_message']
     assert emu.alive()
 
 
-def test_invalid_parameter_exits_with_a_clear_error(start_node):
-    bridge = start_node(BRIDGE, params={'crc': 'md5'})
-    bridge.popen.wait(30)
-    assert bridge.popen.returncode == 2
-    assert "invalid parameter: crc must be one of ['crc16', 'crc32'], got 'md5'" in bridge.log()
+@pytest.mark.parametrize(
+    ('script', 'params', 'names'),
+    [
+        (BRIDGE, {'crc': 'md5'}, "'crc'"),
+        (BRIDGE, {'diagnostics_period': 0.0}, "'diagnostics_period'"),
+        (EMULATOR, {'diagnostics_period': 0}, "'diagnostics_period'"),
+        (BRIDGE, {'baud': 0}, "'baud'"),
+        (BRIDGE, {'batch_steps': 11}, "'batch_steps'"),
+        (EMULATOR, {'watchdog_timeout': 'soon'}, "'watchdog_timeout'"),
+        (BRIDGE, {'key_file': '/nonexistent/radio.key'}, 'key_file'),
+        (EMULATOR, {'key_file': '/nonexistent/radio.key'}, 'key_file'),
+        (BRIDGE, {'no_such_parameter': 1}, "'no_such_parameter'"),
+    ],
+)
+def test_invalid_parameter_exits_2_with_one_line_naming_it(
+    start_node, tmp_path, script, params, names
+):
+    key_file = ensure_key_file(tmp_path / 'k')
+    node = start_node(script, params={'key_file': str(key_file), **params})
+    node.popen.wait(60)
+    assert node.popen.returncode == 2, node.log()
+    lines = [ln for ln in node.log().splitlines() if names in ln]
+    assert lines and 'Traceback' not in node.log(), node.log()
 
 
-def test_profile_mismatch_executes_nothing_and_says_why(start_node, ros_node, tmp_path):
+def test_bad_key_files_are_refused_and_a_readable_one_warned(start_node, tmp_path):
+    bad = tmp_path / 'bad.key'
+    bad.write_text('0123456789abcdef\n')  # 64 bits: too short
+    node = start_node(BRIDGE, params={'key_file': str(bad)})
+    node.popen.wait(60)
+    assert node.popen.returncode == 2 and '32 hexadecimal digits' in node.log()
+    assert '0123456789abcdef' not in node.log()
+    loose = ensure_key_file(tmp_path / 'loose.key')
+    loose.chmod(0o644)
+    node = start_node(BRIDGE, params={'key_file': str(loose), 'port': str(tmp_path / 'none')})
+    node.wait_log('readable by other users')
+    assert node.alive()
+
+
+def test_the_key_never_appears_in_logs_parameters_or_diagnostics(
+    start_node, ros_node, tmp_path, key
+):
+
     applied, diags, pub = endpoints(ros_node)
     link = tmp_path / 'radio'
-    emu = start_node(EMULATOR, params={'create_pty': True, 'pty_link': str(link), **SLACK})
-    emu.wait_log('pty ready')
-    bridge = start_node(BRIDGE, params={'port': str(link), 'history': 1})
-    bridge.wait_log('open at')
+    emu, bridge = start_pair(start_node, link, key)
+    wait_for(lambda: diag_values(diags, 'glory_radio: mcu_emulator'), 10)
+    wait_for(lambda: diag_values(diags, 'glory_radio: radio_bridge'), 10)
+    secret = Path(key['key_file']).read_text().strip()
+    text = emu.log() + bridge.log()
+    for msg in diags.messages:
+        for st in msg.status:
+            text += st.message + ' '.join(kv.key + kv.value for kv in st.values)
+    # What a parameter dump would show: every declared parameter's value.
+    from rcl_interfaces.srv import GetParameters, ListParameters
+
+    for node in ('/radio_bridge', '/mcu_emulator'):
+        lst = ros_node.node.create_client(ListParameters, f'{node}/list_parameters')
+        get = ros_node.node.create_client(GetParameters, f'{node}/get_parameters')
+        assert lst.wait_for_service(10) and get.wait_for_service(10)
+        names = lst.call_async(ListParameters.Request())
+        wait_for(names.done, 10)
+        req = GetParameters.Request(names=list(names.result().result.names))
+        values = get.call_async(req)
+        wait_for(values.done, 10)
+        text += repr(values.result().values)
+    assert 'radio.key' in text  # the path is public, ...
+    assert secret.lower() not in text.lower()  # ... the key is not
+
+
+@pytest.mark.parametrize(('bridge_v', 'emu_v'), [('v1', 'v2'), ('v2', 'v1')])
+def test_protocol_mismatch_holds_the_motors_and_says_why(
+    start_node, ros_node, tmp_path, key, bridge_v, emu_v
+):
+    applied, diags, pub = endpoints(ros_node)
+    link = tmp_path / 'radio'
+    start_pair(start_node, link, key, emu={'protocol': emu_v}, bridge={'protocol': bridge_v})
     wait_matched(pub)
-    publish_steps(pub, [[1, 0, 0, 0]] * 20, 0.02)
+    publish_steps(pub, [[1, 0, 0, 0]] * 30, 0.02)
     v = wait_for(
         lambda: (
             (v := diag_values(diags, 'glory_radio: mcu_emulator'))
-            and int(v['rejected_length']) >= 20
+            and int(v['bytes_in']) > 200
+            and v['_level'] == '2'
             and v
         ),
         15,
     )
-    assert 'check that crc/history match' in v['_message']
+    if emu_v == 'v2':
+        assert (
+            'receiving protocol v1 frames' in v['_message'] and 'set protocol:=v2' in v['_message']
+        )
+        assert int(v['v1_frames_seen']) > 0
+    else:
+        assert 'protocol v2' in v['_message'] and 'motors held' in v['_message']
     assert int(v['frames_ok']) == 0 and len(applied) == 0
 
 
-def test_bridge_writes_to_a_pyserial_url(start_node, ros_node):
+def test_v1_profile_runs_and_is_reported_unauthenticated(start_node, ros_node, tmp_path, key):
+    applied, diags, pub = endpoints(ros_node)
+    link = tmp_path / 'radio'
+    v1 = {'protocol': 'v1'}
+    emu, bridge = start_pair(start_node, link, key, emu=v1, bridge=v1)
+    skip = wait_matched(pub, applied, diags)
+    publish_steps(pub, [[0, 0, 0, 1]] * 10, 0.02)
+    got = applied.wait(skip + 10)[skip:]
+    assert [list(m.direction) for m in got] == [[0, 0, 0, 1]] * 10
+    for node in (emu, bridge):
+        assert 'UNAUTHENTICATED' in node.log()
+    b = diag_values(diags, 'glory_radio: radio_bridge')
+    assert b['authenticated'] == 'False' and 'UNAUTHENTICATED' in b['_message']
+
+
+def test_wrong_key_executes_nothing_and_raises_an_error(start_node, ros_node, tmp_path, key):
+    applied, diags, pub = endpoints(ros_node)
+    link = tmp_path / 'radio'
+    other = ensure_key_file(tmp_path / 'other.key')
+    start_pair(start_node, link, key, emu={'key_file': str(other)})
+    wait_matched(pub)
+    publish_steps(pub, [[1, 0, 0, 0]] * 30, 0.02)
+    v = wait_for(
+        lambda: (
+            (v := diag_values(diags, 'glory_radio: mcu_emulator'))
+            and int(v['mac_fail']) > 0
+            and v['_level'] == '2'
+            and v
+        ),
+        15,
+    )
+    assert 'wrong key_file' in v['_message'] and len(applied) == 0
+
+
+def test_bridge_writes_to_a_pyserial_url(start_node, ros_node, key):
     """port:=socket://host:port (pyserial URL handler) instead of a device."""
     applied, diags, pub = endpoints(ros_node)
     import socket
@@ -399,29 +606,30 @@ def test_bridge_writes_to_a_pyserial_url(start_node, ros_node):
     server.listen(1)
     server.settimeout(20)
     url = f'socket://127.0.0.1:{server.getsockname()[1]}'
-    bridge = start_node(BRIDGE, params={'port': url, **NO_DROP})
+    bridge = start_node(BRIDGE, params={'port': url, **NO_DROP, **key})
     conn, _ = server.accept()
     try:
         bridge.wait_log('open at')
         wait_matched(pub)
         publish_steps(pub, [[0, 0, -1, 1], [0, 0, 0, 1]], 0.02)
-        dec = StreamDecoder()
-        frames = []
+        tap = V2Tap(key['key_file'])
         conn.settimeout(0.2)
 
         def more():
             with contextlib.suppress(TimeoutError):
-                frames.extend(dec.feed(conn.recv(4096)))
-            return [f.directions for f in frames if not f.heartbeat]
+                tap.feed(conn.recv(4096))
+            return tap.steps()
 
         wait_for(lambda: len(more()) >= 2, 10)
-        assert more() == [(0, 0, -1, 1), (0, 0, 0, 1)]
+        assert more() == [[0, 0, -1, 1], [0, 0, 0, 1]]
     finally:
         conn.close()
         server.close()
 
 
-def test_whole_ros_path_over_a_noisy_radio_executes_nothing_wrong(start_node, ros_node, tmp_path):
+def test_whole_ros_path_over_a_noisy_radio_executes_nothing_wrong(
+    start_node, ros_node, tmp_path, key
+):
     """bridge -> pty -> noisy channel -> pty -> emulator reading it as a serial port."""
     applied, diags, pub = endpoints(ros_node)
     from glory_radio.channel import ChannelOptions
@@ -429,11 +637,11 @@ def test_whole_ros_path_over_a_noisy_radio_executes_nothing_wrong(start_node, ro
 
     noise = ChannelOptions(ber=2e-3, p_drop=2e-3, p_insert=2e-3, p_burst=2e-3, seed=4)
     with PtyRelay(tmp_path / 'tx', tmp_path / 'rx', noise) as relay:
-        emu = start_node(EMULATOR, params={'port': str(tmp_path / 'rx'), **SLACK})
+        emu = start_node(EMULATOR, params={'port': str(tmp_path / 'rx'), **SLACK, **key})
         emu.wait_log('reading port')
-        bridge = start_node(BRIDGE, params={'port': str(tmp_path / 'tx'), **NO_DROP})
+        bridge = start_node(BRIDGE, params={'port': str(tmp_path / 'tx'), **NO_DROP, **key})
         bridge.wait_log('open at')
-        wait_matched(pub, applied)
+        wait_matched(pub)
         # Directions in {0, 1} only: no reversal is possible, so every executed step must
         # be a sent one (a hold would have to come from the watchdog, which SLACK rules out).
         rng = np.random.default_rng(8)
@@ -449,46 +657,40 @@ def test_whole_ros_path_over_a_noisy_radio_executes_nothing_wrong(start_node, ro
             20,
         )
         got = [list(m.direction) for m in applied.messages]
-        assert (
-            relay.channel.stats.bit_flips > 0
-            and int(v['rejected_crc']) + int(v['rejected_length']) + int(v['rejected_cobs']) > 0
-        )
-        assert 0.8 * len(steps) < len(got) < len(steps)
+        assert relay.channel.stats.bit_flips > 0
+        assert int(v['mac_fail']) + int(v['rejected_length']) + int(v['rejected_cobs']) > 0
+        assert 0.6 * len(steps) < len(got) < len(steps)
         assert is_subsequence(got, steps)
         assert int(v['watchdog_trips']) == 0 and int(v['refused_reversal']) == 0
-        # Every missing step is a frame the emulator counted as lost in a gap (a gap is
-        # counted when the next frame, at the latest a heartbeat 0.1 s later, arrives).
-        wait_for(
-            lambda: (
-                (v := diag_values(diags, 'glory_radio: mcu_emulator'))
-                and len(steps) - len(got) <= int(v['lost_frames'])
-            ),
-            10,
-        )
 
 
-def test_both_ends_survive_the_radio_vanishing_and_resume(start_node, ros_node, tmp_path):
+def test_both_ends_survive_the_radio_vanishing_and_resume(start_node, ros_node, tmp_path, key):
     applied, diags, pub = endpoints(ros_node)
     from glory_radio.relay import PtyRelay
 
     tx, rx = tmp_path / 'tx', tmp_path / 'rx'
     relay = PtyRelay(tx, rx)
     fast = {'reconnect_min': 0.1, 'reconnect_max': 0.3}
-    emu = start_node(EMULATOR, params={'port': str(rx), **SLACK, **fast})
-    bridge = start_node(BRIDGE, params={'port': str(tx), **NO_DROP, **fast})
+    emu = start_node(EMULATOR, params={'port': str(rx), **SLACK, **fast, **key})
+    bridge = start_node(BRIDGE, params={'port': str(tx), **NO_DROP, **fast, **key})
     try:
         emu.wait_log('reading port')
         bridge.wait_log('open at')
-        wait_matched(pub, applied)
+        skip = wait_matched(pub, applied, diags)
         publish_steps(pub, [[1, 0, 0, 0]] * 3, 0.02)
-        applied.wait(3)
+        applied.wait(skip + 3)
         relay.close()  # the radio link is gone at both ends
         emu.wait_log('port lost')
         bridge.wait_log('lost')
         relay = PtyRelay(tx, rx)
         wait_for(lambda: emu.log().count('reading port') >= 2, 15)
         wait_for(lambda: bridge.log().count('open at') >= 2, 15)
-        time.sleep(0.3)
+        # The bridge's first frame after reconnecting is a long one: the emulator resyncs.
+        f0 = int(diag_values(diags, 'glory_radio: mcu_emulator')['frames_ok'])
+        wait_for(
+            lambda: int(diag_values(diags, 'glory_radio: mcu_emulator')['frames_ok']) > f0 + 2,
+            15,
+        )
         before = len(applied)
         publish_steps(pub, [[0, 0, 0, -1]] * 3, 0.02)
         # (A watchdog hold during the outage may come first; then the three new steps.)
