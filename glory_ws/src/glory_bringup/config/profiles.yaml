@@ -87,14 +87,17 @@ profiles:
         package: glory_planner
         script: planner_node.py
         params: {use_sim_time: true}
+      # Protocol v2 with a throwaway simulation key, made on first use (create_key).
       - name: radio_bridge
         package: glory_radio
         script: radio_bridge_node.py
-        params: {use_sim_time: true, port: '${radio.bridge}'}
+        params: {use_sim_time: true, port: '${radio.bridge}',
+                 key_file: ~/.cache/glory/sim_radio.key, create_key: true}
       - name: mcu_emulator
         package: glory_radio
         script: mcu_emulator.py
-        params: {use_sim_time: true, port: '${radio.mcu}'}
+        params: {use_sim_time: true, port: '${radio.mcu}',
+                 key_file: ~/.cache/glory/sim_radio.key, create_key: true}
       - name: markers
         package: glory_bringup
         script: markers_node.py

@@ -50,10 +50,14 @@ def _run_mission(start_node, ros_node, radio_link: Path | None) -> dict[str, flo
     if radio_link is not None:
         # The emulator owns a real pseudo-terminal; the bridge writes to its slave end.
         sim_params['motor_topic'] = '/glory/mcu/applied'
-        mcu = start_node(MCU, params={**SIM_TIME, 'create_pty': True, 'pty_link': str(radio_link)})
+        # Protocol v2 (authenticated) with a throwaway key, as the sim-radio profile.
+        key = {'key_file': str(radio_link.with_name('radio.key')), 'create_key': True}
+        mcu = start_node(
+            MCU, params={**SIM_TIME, 'create_pty': True, 'pty_link': str(radio_link), **key}
+        )
         mcu.wait_log('pty ready')
         nodes.append(mcu)
-        nodes.append(start_node(BRIDGE, params={**SIM_TIME, 'port': str(radio_link)}))
+        nodes.append(start_node(BRIDGE, params={**SIM_TIME, 'port': str(radio_link), **key}))
     nodes.append(start_node(SIM, params=sim_params))
     nodes.append(start_node(TRACKER, params={**SIM_TIME, 'image_reliable': True}))
     nodes.append(start_node(PLANNER, params=SIM_TIME))

@@ -187,7 +187,11 @@ class McuV2:
         self._link_alive = False
         self._last_valid = now_us
         self._last_step_rx: int | None = None  # last steps frame with steps (step watchdog)
-        self._queue: deque[tuple[int, int, int, Reason]] = deque()  # code, counter, index, why
+        self._queue: deque[tuple[int, int, int]] = deque()  # received steps: code, counter, index
+        self._stop_play: tuple[int, ...] = ()  # the stop sequence being run ...
+        self._stop_play_counter = -1
+        self._stop_cursor = 0  # ... and the next of its steps
+        self._hold_pending = False  # the hold that ends a stop
         self._next_due = now_us
         self._last_exec: int | None = None
         self._prev = HOLD
@@ -246,28 +250,37 @@ class McuV2:
                 self.state = McuState.RUNNING
             return FrameOutcome.ACCEPTED
         if self.state == McuState.STOPPING and frame.codes:
-            # Commands are back: the queued stop steps give way to them.
-            self._queue.clear()
+            # Commands are back: the rest of the stop gives way to them.
+            self._stop_play, self._hold_pending = (), False
         if frame.codes or self.state != McuState.STOPPING:
             self.state = McuState.RUNNING
         if not frame.codes:
             self.stats.heartbeats += 1
-            if not self._queue and self.state == McuState.RUNNING:
+            if not self._pending() and self.state == McuState.RUNNING:
                 self._prev = HOLD
             return FrameOutcome.ACCEPTED
         self._last_step_rx = now_us
         for i, code in enumerate(frame.codes):
-            self._enqueue(code, c, i, Reason.STEP, now_us)
+            self._enqueue(code, c, i, now_us)
         return FrameOutcome.ACCEPTED
 
-    def _enqueue(self, code: int, counter: int, index: int, reason: Reason, now_us: int) -> None:
-        if not self._queue:
-            earliest = now_us if self._last_exec is None else self._last_exec + self.period_us
-            self._next_due = max(now_us, earliest)
+    def _pending(self) -> bool:
+        return (
+            bool(self._queue) or self._stop_cursor < len(self._stop_play) or (self._hold_pending)
+        )
+
+    def _wake(self, now_us: int) -> None:
+        """Something became due while nothing was: the step clock restarts (not too soon)."""
+        earliest = now_us if self._last_exec is None else self._last_exec + self.period_us
+        self._next_due = max(now_us, earliest)
+
+    def _enqueue(self, code: int, counter: int, index: int, now_us: int) -> None:
+        if not self._pending():
+            self._wake(now_us)
         if len(self._queue) >= self.options.playout_depth:
             self._queue.popleft()
             self.stats.playout_overflow += 1
-        self._queue.append((code, counter, index, reason))
+        self._queue.append((code, counter, index))
 
     @property
     def period_us(self) -> int:
@@ -281,7 +294,7 @@ class McuV2:
             t = 1 << 62
         if self._last_step_rx is not None:
             t = min(t, self._last_step_rx + round(self.options.watchdog_timeout * 1e6) + 1)
-        return min(self._next_due, t) if self._queue else t
+        return min(self._next_due, t) if self._pending() else t
 
     def tick(self, now_us: int) -> list[AppliedV2]:
         """Execute the steps due at ``now_us`` and check the watchdogs; the executed steps."""
@@ -295,15 +308,13 @@ class McuV2:
             self._synced = False
             self._last_step_rx = None
             if self.state != McuState.STOPPING:  # (a running stop sequence keeps running)
-                self.stats.dropped_on_watchdog += sum(
-                    1 for q in self._queue if q[3] == Reason.STEP
-                )
+                self.stats.dropped_on_watchdog += len(self._queue)
                 self._queue.clear()
                 self._trigger_stop(now_us)
             self.state = McuState.STOPPING
         elif (
             self._last_step_rx is not None
-            and not self._queue
+            and not self._pending()
             and now_us - self._last_step_rx > timeout
         ):
             # Link alive, but the steps stopped (planner gone): stop on board.
@@ -312,7 +323,7 @@ class McuV2:
                 self._trigger_stop(now_us)
                 self.state = McuState.STOPPING
         self._play(now_us, out)
-        if self.state == McuState.STOPPING and not self._queue:
+        if self.state == McuState.STOPPING and not self._pending():
             self.state = McuState.RUNNING if self._link_alive else McuState.HOLDING
         return out
 
@@ -322,26 +333,39 @@ class McuV2:
         )
 
     def _trigger_stop(self, now_us: int) -> None:
-        """Queue the stop sequence (if fresh) and the final hold."""
+        """Start the stop sequence (if fresh), then the final hold."""
+        if not self._pending():
+            self._wake(now_us)
         if self._stop and self._stop_fresh(now_us):
             self.stats.stop_runs += 1
-            for i, code in enumerate(self._stop):
-                self._enqueue(code, self._stop_counter, i, Reason.STOP, now_us)
+            self._stop_play, self._stop_play_counter = self._stop, self._stop_counter
+            self._stop_cursor = 0
         self._stop = ()
-        self._enqueue(HOLD_CODE, -1, 0, Reason.WATCHDOG, now_us)
+        self._hold_pending = True
+
+    def _next_step(self) -> tuple[int, int, int, Reason]:
+        """The next step to execute: received steps first, then the stop, then the hold."""
+        if self._queue:
+            return (*self._queue.popleft(), Reason.STEP)
+        if self._stop_cursor < len(self._stop_play):
+            i = self._stop_cursor
+            self._stop_cursor += 1
+            return self._stop_play[i], self._stop_play_counter, i, Reason.STOP
+        self._hold_pending = False
+        return HOLD_CODE, -1, 0, Reason.WATCHDOG
 
     def _play(self, now_us: int, out: list[AppliedV2]) -> None:
-        while self._queue and self._next_due <= now_us:
-            code, counter, index, reason = self._queue.popleft()
+        while self._pending() and self._next_due <= now_us:
+            code, counter, index, reason = self._next_step()
             t = self._next_due
             dirs = _UNPACK[code]
+            if reason == Reason.STOP:
+                self.stats.stop_steps += 1
             if reason == Reason.WATCHDOG:
                 dirs = HOLD
             elif any(p * d < 0 for p, d in zip(self._prev, dirs, strict=True)):
                 self.stats.refused_reversal += 1
                 dirs, reason = HOLD, Reason.REVERSAL
-            if reason == Reason.STOP:
-                self.stats.stop_steps += 1
             if reason != Reason.WATCHDOG:
                 self.stats.steps += 1
             self._prev = dirs

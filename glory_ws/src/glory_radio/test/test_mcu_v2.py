@@ -255,3 +255,14 @@ def test_options_ranges():
         McuV2Options(watchdog_timeout=0.0)
     with pytest.raises(ValueError, match='step_rate'):
         McuV2Options(step_rate=0.0)
+
+
+def test_a_long_stop_sequence_runs_whole_beyond_the_playout_depth():
+    link = Link()
+    seq = [(0, -1, 0, 0)] * 200 + [Z] * 100 + [(0, 1, 0, 0)] * 150
+    link.rx(link.frame(FrameKind.STOP, seq, long=True))
+    link.rx(link.frame(steps=[Z]))
+    link.run(5000)
+    stop = [a for a in link.out if a.reason == Reason.STOP]
+    assert dirs(stop) == seq and link.mcu.stats.stop_steps == 450
+    assert [a.t_us for a in stop[:2]] == [361 * MS, 371 * MS]  # watchdog at 60 + 300 ms
