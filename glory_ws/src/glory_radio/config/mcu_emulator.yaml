@@ -18,6 +18,7 @@ mcu_emulator:
     step_rate: 100.0            # stepper clock [steps/s]; the planner's step rate
     stop_max_age: 1.0           # run a stop sequence only if at most this old [s]
     counter_reserve: 64         # frames per EEPROM write (wear vs. reboot gap)
+    catchup: 0.25               # a backlog drains at a clock this fraction faster
     playout_depth: 20           # steps waiting for the step clock at most
     max_gap: 32                 # v1: largest accepted sequence jump [frames]
     reconnect_min: 0.5

@@ -228,7 +228,7 @@ static int pending(const grx2_t *s) { return s->q_len || s->play_run < s->play_n
 
 static void wake(grx2_t *s, uint32_t now_us)
 {
-    uint32_t earliest = s->have_last_exec ? s->last_exec_us + s->period_us : now_us;
+    uint32_t earliest = s->have_last_exec ? s->last_exec_us + s->catchup_period_us : now_us;
     s->next_due_us = (int32_t)(earliest - now_us) > 0 ? earliest : now_us;
 }
 
@@ -249,7 +249,7 @@ static void enqueue(grx2_t *s, uint8_t code, uint32_t counter, uint8_t index, ui
 }
 
 void grx2_init(grx2_t *s, const uint8_t key[16], uint32_t watchdog_us, uint32_t period_us,
-               uint32_t stop_max_age_us, uint32_t reserve, uint16_t playout_depth,
+               uint32_t catchup_period_us, uint32_t stop_max_age_us, uint32_t reserve, uint16_t playout_depth,
                uint64_t nv_floor, void (*nv_write)(void *, uint64_t), void *nv_ctx,
                uint32_t now_us)
 {
@@ -257,6 +257,7 @@ void grx2_init(grx2_t *s, const uint8_t key[16], uint32_t watchdog_us, uint32_t 
     memset(s, 0, sizeof *s);
     s->watchdog_us = watchdog_us;
     s->period_us = period_us;
+    s->catchup_period_us = catchup_period_us;
     s->stop_max_age_us = stop_max_age_us;
     s->reserve = reserve;
     s->playout_depth = playout_depth > GRX2_MAX_QUEUE ? GRX2_MAX_QUEUE : playout_depth;
@@ -352,6 +353,7 @@ static int on_frame(grx2_t *s, const uint8_t *payload, int len, uint32_t now_us)
     }
     s->last_step_rx_us = now_us;
     s->have_step_rx = 1;
+    s->last_batch = (uint8_t)n;
     for (int i = 0; i < n; i++)
         enqueue(s, codes[i], (uint32_t)c, (uint8_t)i, now_us);
     return GRX2_ACCEPTED;
@@ -493,7 +495,9 @@ static int play(grx2_t *s, uint32_t now_us, grx2_applied_t *out, int n, int max_
         a->t_us = s->next_due_us;
         s->last_exec_us = s->next_due_us;
         s->have_last_exec = 1;
-        s->next_due_us += s->period_us;
+        /* A backlog (a whole frame's worth still waiting) drains at the faster clock. */
+        s->next_due_us +=
+            (s->last_batch && s->q_len >= s->last_batch) ? s->catchup_period_us : s->period_us;
     }
     return n;
 }

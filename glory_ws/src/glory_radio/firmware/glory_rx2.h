@@ -62,7 +62,7 @@ int grx2_blake2s(void *out, size_t outlen, const void *key, size_t keylen, const
 
 typedef struct {
     /* options */
-    uint32_t watchdog_us, period_us, stop_max_age_us, reserve;
+    uint32_t watchdog_us, period_us, catchup_period_us, stop_max_age_us, reserve;
     uint16_t playout_depth;
     /* the key: BLAKE2s state after the key block (one compression per MAC) */
     uint32_t hk[8];
@@ -80,6 +80,7 @@ typedef struct {
     uint32_t q_counter[GRX2_MAX_QUEUE];
     uint8_t q_index[GRX2_MAX_QUEUE];
     uint16_t q_head, q_len;
+    uint8_t last_batch;
     /* stop sequence: stored runs and the one being played */
     uint8_t stop_runs[2 * GRX2_MAX_RUNS], stop_n;
     uint32_t stop_counter, stop_rx_us;
@@ -102,7 +103,7 @@ typedef struct {
 
 /* nv_floor: the reservation read from EEPROM at power-up (0 when blank). */
 void grx2_init(grx2_t *s, const uint8_t key[16], uint32_t watchdog_us, uint32_t period_us,
-               uint32_t stop_max_age_us, uint32_t reserve, uint16_t playout_depth,
+               uint32_t catchup_period_us, uint32_t stop_max_age_us, uint32_t reserve, uint16_t playout_depth,
                uint64_t nv_floor, void (*nv_write)(void *, uint64_t), void *nv_ctx,
                uint32_t now_us);
 /* One received byte; returns the outcome of the frame it completed (or GRX2_NO_FRAME). */

@@ -19,7 +19,9 @@ tested equal):
   reopens a replay, at the cost of ignoring at most ``counter_reserve`` counters after it
   (``boot_gap``).
 - **Playout.** A steps frame carries 1..10 steps; they are executed one per step period
-  (``step_rate``), the first at once if the motors are idle. The reversal rule of v1 applies
+  (``step_rate``), the first at once if the motors are idle; while at least as many steps wait as
+  the last frame carried (a backlog after a late frame), the clock runs ``catchup`` faster, so
+  the delay returns to one frame's worth instead of staying. The reversal rule of v1 applies
   to every executed step (paper Sec. 5.4); a heartbeat with nothing queued means "motors at
   rest".
 - **Stop sequence.** A stop frame replaces the stored stop sequence (an empty one clears it).
@@ -106,6 +108,13 @@ class McuV2Options:
         min=1,
         max=65536,
     )
+    catchup: float = setting(
+        0.25,
+        'while as many steps wait as the last frame carried, the step clock runs this '
+        'fraction faster (a backlog drains; 0: never)',
+        min=0.0,
+        max=0.5,
+    )
     playout_depth: int = setting(
         20,
         'steps waiting for the step clock at most; more drops the oldest',
@@ -120,6 +129,10 @@ class McuV2Options:
     @property
     def period_us(self) -> int:
         return round(1e6 / self.step_rate)
+
+    @property
+    def catchup_period_us(self) -> int:
+        return self.period_us - round(self.period_us * self.catchup)
 
 
 @dataclass(frozen=True)
@@ -193,6 +206,7 @@ class McuV2:
         self._stop_cursor = 0  # ... and the next of its steps
         self._hold_pending = False  # the hold that ends a stop
         self._next_due = now_us
+        self._last_batch = 0  # steps of the last steps frame
         self._last_exec: int | None = None
         self._prev = HOLD
         self._stop: tuple[int, ...] = ()
@@ -260,6 +274,7 @@ class McuV2:
                 self._prev = HOLD
             return FrameOutcome.ACCEPTED
         self._last_step_rx = now_us
+        self._last_batch = len(frame.codes)
         for i, code in enumerate(frame.codes):
             self._enqueue(code, c, i, now_us)
         return FrameOutcome.ACCEPTED
@@ -270,8 +285,11 @@ class McuV2:
         )
 
     def _wake(self, now_us: int) -> None:
-        """Something became due while nothing was: the step clock restarts (not too soon)."""
-        earliest = now_us if self._last_exec is None else self._last_exec + self.period_us
+        """Something became due while nothing was: the step clock restarts at once, but never
+        sooner than the fast (catch-up) period after the last step."""
+        earliest = (
+            now_us if self._last_exec is None else self._last_exec + self.options.catchup_period_us
+        )
         self._next_due = max(now_us, earliest)
 
     def _enqueue(self, code: int, counter: int, index: int, now_us: int) -> None:
@@ -370,5 +388,7 @@ class McuV2:
                 self.stats.steps += 1
             self._prev = dirs
             self._last_exec = t
-            self._next_due = t + self.period_us
+            # A backlog (a whole frame's worth still waiting) drains at the faster clock.
+            backlog = len(self._queue) >= self._last_batch > 0
+            self._next_due = t + (self.options.catchup_period_us if backlog else self.period_us)
             out.append(AppliedV2(dirs, counter, index, reason, t))

@@ -63,8 +63,8 @@ def test_random_content_frames_execute_nothing():
     rx = Receiver(KEY)
     live_frames = frames_of(live)
     mixed = [f for k, lf in enumerate(live_frames) for f in [lf, *forged[25 * k : 25 * k + 25]]]
-    deliver(rx, mixed, 0, 1_000)
-    rx.idle(10**9)
+    t = deliver(rx, mixed, 0, 1_000)
+    rx.idle(t + 2 * 10**6)
     verdict = judge(rx.applied, live.frames)
     assert verdict.wrong == 0, verdict.first_wrong
     s = rx.mcu.stats

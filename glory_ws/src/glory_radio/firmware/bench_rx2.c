@@ -1,0 +1,71 @@
+/* Host benchmark of the v2 receiver's costs (not part of the firmware): prints the time and
+ * the cycles of one frame MAC (grx2_mac: one BLAKE2s compression) and of receiving one frame
+ * (grx2_feed over its bytes: framing + checks + MAC), averaged over many frames. Times are
+ * process CPU time; the TSC cycles are wall time (inflated when the machine is loaded).
+ * Built and run by bench/bench_radio.py: cc -O2 bench_rx2.c glory_rx2.c -o bench_rx2 */
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+
+#include "glory_rx2.h"
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <x86intrin.h>
+static unsigned long long cycles(void) { return __rdtsc(); }
+#else
+static unsigned long long cycles(void) { return 0; }
+#endif
+
+/* CPU time of this process: the time it was descheduled on a loaded machine is not counted. */
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+int main(int argc, char **argv)
+{
+    /* argv[1]: a file of wire bytes (frames), to time grx2_feed on real frames. */
+    static uint8_t wire[1 << 22];
+    size_t wire_len = 0;
+    grx2_t s;
+    uint8_t key[16] = {0}, body[8] = {1, 2, 3, 4, 5, 6, 7, 8}, tag[4];
+    const int n = 200000;
+    grx2_init(&s, key, 300000, 10000, 8750, 1000000, 64, 20, 0, NULL, NULL, 0);
+    double t0 = now_s();
+    unsigned long long c0 = cycles();
+    for (int i = 0; i < n; i++) {
+        body[0] = (uint8_t)i;
+        grx2_mac(&s, (uint32_t)i, (uint8_t)(i & 63), body, 3, tag);
+        key[i & 15] ^= tag[0]; /* keep the result live */
+    }
+    unsigned long long c1 = cycles();
+    double t1 = now_s();
+    printf("mac_ns %.1f\nmac_tsc_cycles %.0f\n", (t1 - t0) / n * 1e9, (double)(c1 - c0) / n);
+    if (argc > 1) {
+        FILE *f = fopen(argv[1], "rb");
+        if (f) {
+            wire_len = fread(wire, 1, sizeof wire, f);
+            fclose(f);
+        }
+        uint32_t frames = 0;
+        for (size_t i = 0; i < wire_len; i++)
+            frames += wire[i] == 0;
+        grx2_init(&s, key, 300000, 10000, 8750, 1000000, 64, 20, 0, NULL, NULL, 0);
+        grx2_applied_t out[64];
+        t0 = now_s();
+        c0 = cycles();
+        for (size_t i = 0; i < wire_len; i++) {
+            grx2_feed(&s, wire[i], (uint32_t)(i * 1613u));
+            if (wire[i] == 0)
+                grx2_tick(&s, (uint32_t)(i * 1613u), out, 64);
+        }
+        c1 = cycles();
+        t1 = now_s();
+        printf("frame_ns %.1f\nframe_tsc_cycles %.0f\nframes %u\n", (t1 - t0) / frames * 1e9,
+               (double)(c1 - c0) / frames, frames);
+    }
+    return 0;
+}
