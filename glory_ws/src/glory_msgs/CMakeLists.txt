@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/WeightState.msg"
   "msg/PlannerStatus.msg"
   "msg/TrackerStatus.msg"
+  "msg/StopSequence.msg"
   "action/NavigateToPose.action"
   "action/FollowWaypoints.action"
   "action/FollowPath.action"
