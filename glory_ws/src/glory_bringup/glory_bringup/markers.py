@@ -1,8 +1,11 @@
-"""Geometry of the /glory/markers visualisation (pure numpy, no rclpy).
+"""Geometry of the drawn ball: stripes, spokes, weights, travelled path (pure numpy, no rclpy).
 
-Everything is in the map frame, metres. The body frame ``base_link`` has the spoke unit
-vectors of the shared convention (a tetrahedron, pairwise dot -1/3, paper Appendix Eq. (31):
-109.47 deg apart) and the stripes are the great circles with body normals n_a, n_b.
+Everything is in the map frame, metres. The body frame ``base_link`` and its spoke unit
+vectors are glory_sim's model (``glory_sim.model.geometry.SPOKES``: a tetrahedron, pairwise
+dot -1/3, paper Appendix Eq. (31): 109.47 deg apart); the shell radius and the weights' travel
+come from glory_sim's robot parameters (paper Table 1). The stripes are the great circles with
+body normals n_a, n_b. :mod:`glory_bringup.scene` turns this into the one scene description
+that both /glory/markers and the Foxglove viewer draw.
 """
 
 from __future__ import annotations
@@ -10,54 +13,51 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from glory_common.params import setting, validate_fields
+from glory_common.rotations import quat_xyzw_to_matrix
+from glory_sim.model.geometry import SPOKES as _SPOKES
+from glory_sim.model.params import RobotParams
 import numpy as np
 
-_S2 = 2.0 * np.sqrt(2.0) / 3.0
-SPOKES = np.array(
-    [
-        [0.0, 0.0, 1.0],
-        [_S2, 0.0, -1.0 / 3.0],
-        [-np.sqrt(2.0) / 3.0, np.sqrt(6.0) / 3.0, -1.0 / 3.0],
-        [-np.sqrt(2.0) / 3.0, -np.sqrt(6.0) / 3.0, -1.0 / 3.0],
-    ]
-)
+#: Spoke unit vectors (4, 3) in base_link, from glory_sim's model.
+SPOKES = np.array(_SPOKES, dtype=float)
+_ROBOT = RobotParams()
 
 
 @dataclass(frozen=True)
 class MarkerOptions:
-    """Sizes [m] and path sampling of the markers."""
+    """Sizes [m] and path sampling of the drawn ball (defaults: glory_sim's robot parameters)."""
 
-    shell_radius: float = 0.29
+    shell_radius: float = setting(
+        _ROBOT.shell_radius, 'shell radius R (paper Table 1)', unit='m', min=0.0, min_open=True
+    )
+    spoke_length: float = setting(
+        _ROBOT.travel_max,
+        'drawn spoke length from the centre (end of the weight travel)',
+        unit='m',
+        min=0.0,
+        min_open=True,
+    )
+    stripe_points: int = setting(72, 'points per drawn stripe circle', min=8, max=10000)
+    path_min_step: float = setting(0.005, 'travelled path point spacing', unit='m', min=0.0)
+    path_max_points: int = setting(
+        5000, 'travelled path points kept (then thinned by half)', min=2, max=1000000
+    )
     stripe_normals: tuple[tuple[float, float, float], ...] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
-    stripe_points: int = 72
-    spoke_length: float = 0.21  # from the centre to the end of the weight travel
-    path_min_step: float = 0.005
-    path_max_points: int = 5000
 
     def __post_init__(self) -> None:
-        if self.shell_radius <= 0 or self.spoke_length <= 0:
-            raise ValueError('shell_radius and spoke_length must be > 0 [m]')
-        if self.stripe_points < 8 or self.path_max_points < 2 or self.path_min_step < 0:
-            raise ValueError('stripe_points >= 8, path_max_points >= 2, path_min_step >= 0')
+        validate_fields(self)
         for n in self.stripe_normals:
             if len(n) != 3 or np.linalg.norm(n) < 1e-9:
                 raise ValueError(f'stripe normal {n} must be a non-zero 3-vector')
 
 
-def quat_xyzw_to_matrix(q: Sequence[float]) -> np.ndarray:
-    """Rotation matrix (body -> map) of a ROS quaternion (x, y, z, w); identity if zero."""
-    x, y, z, w = (float(v) for v in q)
-    n = x * x + y * y + z * z + w * w
-    if n < 1e-12 or not np.isfinite(n):
+def orientation_matrix(quat_xyzw: Sequence[float]) -> np.ndarray:
+    """Body -> map rotation of a ROS quaternion; identity for a zero/non-finite one (not known)."""
+    try:
+        return quat_xyzw_to_matrix(quat_xyzw)
+    except ValueError:
         return np.eye(3)
-    s = 2.0 / n
-    return np.array(
-        [
-            [1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
-            [s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w)],
-            [s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)],
-        ]
-    )
 
 
 def great_circle(centre: np.ndarray, normal_map: np.ndarray, radius: float, n: int) -> np.ndarray:
@@ -90,7 +90,7 @@ def ball_geometry(
     (glory_msgs/WeightState.position); None = not known (weights drawn at mid-spoke).
     """
     c = np.asarray(centre, dtype=float)
-    rot = quat_xyzw_to_matrix(quat_xyzw)
+    rot = orientation_matrix(quat_xyzw)
     spokes_map = SPOKES @ rot.T
     r = options.shell_radius
     stripes = tuple(

@@ -1,150 +1,106 @@
-"""``glory_markers`` node: /glory/markers (visualization_msgs/MarkerArray) for RViz/Foxglove.
+"""``glory_markers`` node: /glory/markers (visualization_msgs/MarkerArray) for RViz.
 
-Subscribes ``glory/pose`` (geometry_msgs/PoseStamped), ``glory/weights`` (WeightState) and
-``goal_pose`` (PoseStamped, RELIABLE+VOLATILE); publishes ``glory/markers`` at ``rate`` Hz:
-the ball (translucent sphere), its two stripes (oriented by the pose), the four spokes and
-weights, the goal, the straight line from where the ball was when the goal came to the goal,
-and the travelled path. Names are relative, so ``-r __ns:=/robot1`` moves them all.
+Subscribes ``glory/pose`` (geometry_msgs/PoseStamped), ``glory/weights`` (WeightState),
+``goal_pose`` (PoseStamped, RELIABLE+VOLATILE) and ``glory/sim/odom`` (ground truth, when a
+simulator publishes it); publishes ``glory/markers`` at ``rate`` Hz: the scene of
+:mod:`glory_bringup.scene` (ball, stripes, spokes, weights, goal, planned line, travelled
+path, ghost ball, arena, camera field of view), the same description the Foxglove viewer
+sends. Names are relative, so ``-r __ns:=/robot1`` moves them all.
 """
 
 from __future__ import annotations
 
-import math
+from collections.abc import Sequence
 
 from builtin_interfaces.msg import Duration as DurationMsg
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, PoseStamped
-from glory_msgs.msg import WeightState
-from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
-from rclpy.executors import ExternalShutdownException
+from builtin_interfaces.msg import Time as TimeMsg
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Point
+from glory_common.node import DiagLevel, declare, diag_status, run_node
+from glory_common.params import Param
 from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .markers import MarkerOptions, PathTrace, ball_geometry
+from .scene import Disc, LineKind, Lines, SceneItem, Sphere
+from .scene_ros import SCENE_PARAMS, make_scene, subscribe_scene
+
+DESCRIPTION = (
+    'glory_markers: /glory/markers (MarkerArray) from /glory/pose, /glory/weights, /goal_pose'
+)
+
+PARAMS: list[Param] = [
+    Param('frame_id', 'map', 'frame of every marker'),
+    Param('rate', 10.0, 'publish rate', unit='Hz', min=0.0, min_open=True, max=100.0),
+    *SCENE_PARAMS,
+]
+
+_LINE_TYPE = {
+    LineKind.STRIP: Marker.LINE_STRIP,
+    LineKind.LOOP: Marker.LINE_STRIP,  # closed by repeating the first point
+    LineKind.LIST: Marker.LINE_LIST,
+}
 
 
-def _colour(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
-    return ColorRGBA(r=r, g=g, b=b, a=a)
-
-
-def _pt(p) -> Point:
+def _pt(p: Sequence[float]) -> Point:
     return Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+
+
+def to_marker(item: SceneItem, frame_id: str, stamp: TimeMsg) -> Marker:
+    """One scene item as an RViz marker (namespace = item name, id = item index)."""
+    m = Marker()
+    m.header.frame_id = frame_id
+    m.header.stamp = stamp
+    m.ns, m.id, m.action = item.name, item.index, Marker.ADD
+    c = item.colour
+    m.color = ColorRGBA(r=c.r, g=c.g, b=c.b, a=c.a)
+    m.pose.orientation.w = 1.0
+    m.lifetime = DurationMsg()
+    s = item.shape
+    if isinstance(s, Sphere):
+        if len(s.centres) == 1:
+            m.type = Marker.SPHERE
+            m.pose.position = _pt(s.centres[0])
+            q = s.quat_xyzw
+            m.pose.orientation.x, m.pose.orientation.y = q[0], q[1]
+            m.pose.orientation.z, m.pose.orientation.w = q[2], q[3]
+        else:
+            m.type = Marker.SPHERE_LIST
+            m.points = [_pt(p) for p in s.centres]
+        m.scale.x = m.scale.y = m.scale.z = float(s.diameter)
+    elif isinstance(s, Lines):
+        m.type = _LINE_TYPE[s.kind]
+        pts = list(s.points)
+        if s.kind == LineKind.LOOP and pts:
+            pts.append(pts[0])
+        m.points = [_pt(p) for p in pts]
+        m.scale.x = float(s.width)
+    elif isinstance(s, Disc):
+        m.type = Marker.CYLINDER
+        m.pose.position = _pt(s.centre)
+        m.scale.x = m.scale.y = float(s.diameter)
+        m.scale.z = float(s.height)
+    return m
 
 
 class MarkersNode(Node):
     def __init__(self) -> None:
         super().__init__('glory_markers')
-
-        def d(name, default, text):
-            return self.declare_parameter(
-                name, default, ParameterDescriptor(description=text)
-            ).value
-
-        self.frame_id = d('frame_id', 'map', 'frame of every marker')
-        rate = d('rate', 10.0, 'publish rate [Hz]')
-        self.options = MarkerOptions(
-            shell_radius=d('shell_radius', 0.29, 'shell radius R [m] (Table 1)'),
-            spoke_length=d('spoke_length', 0.21, 'drawn spoke length from the centre [m]'),
-            path_min_step=d('path_min_step', 0.005, 'path point spacing [m]'),
-            path_max_points=d('path_max_points', 5000, 'path points kept (then thinned)'),
-        )
-        self.stripe_width = d('stripe_width', 0.03, 'stripe line width [m]')
-        self.pose: PoseStamped | None = None
-        self.weights: list[float] | None = None
-        self.goal: PoseStamped | None = None
-        self.line_start = None
-        self.path = PathTrace(self.options)
-        self.rejected = 0
+        values = declare(self, PARAMS)
+        self.frame_id = values['frame_id']
+        self.scene = make_scene(self, values)
         self.pub = self.create_publisher(MarkerArray, 'glory/markers', 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(PoseStamped, 'glory/pose', self.on_pose, 10)
-        self.create_subscription(WeightState, 'glory/weights', self.on_weights, 10)
-        self.create_subscription(PoseStamped, 'goal_pose', self.on_goal, 10)
-        self.create_timer(1.0 / max(0.1, rate), self.publish)
+        subscribe_scene(self, self.scene)
+        self.create_timer(1.0 / values['rate'], self.publish)
         self.create_timer(1.0, self.diagnostics)
         self.get_logger().info('markers ready')
 
-    def on_pose(self, msg: PoseStamped) -> None:
-        p = msg.pose.position
-        if not all(math.isfinite(v) for v in (p.x, p.y, p.z)):
-            self.rejected += 1
-            return
-        self.pose = msg
-        self.path.add((p.x, p.y, p.z))
-
-    def on_weights(self, msg: WeightState) -> None:
-        pos = [float(v) for v in msg.position]
-        if not all(math.isfinite(v) for v in pos):
-            self.rejected += 1
-            return
-        self.weights = pos
-
-    def on_goal(self, msg: PoseStamped) -> None:
-        p = msg.pose.position
-        if not (math.isfinite(p.x) and math.isfinite(p.y)):
-            self.rejected += 1
-            return
-        self.goal = msg
-        if self.pose is not None:
-            q = self.pose.pose.position
-            self.line_start = (q.x, q.y, self.options.shell_radius)
-        else:
-            self.line_start = None
-
-    def _marker(self, ns: str, mid: int, kind: int, colour: ColorRGBA) -> Marker:
-        m = Marker()
-        m.header.frame_id = self.frame_id
-        m.header.stamp = self.get_clock().now().to_msg()
-        m.ns, m.id, m.type, m.action = ns, mid, kind, Marker.ADD
-        m.color = colour
-        m.pose.orientation.w = 1.0
-        m.lifetime = DurationMsg()
-        return m
-
     def build(self) -> MarkerArray:
-        arr = MarkerArray()
-        R = self.options.shell_radius
-        if self.pose is not None:
-            p, o = self.pose.pose.position, self.pose.pose.orientation
-            centre = (p.x, p.y, p.z)
-            geo = ball_geometry(centre, (o.x, o.y, o.z, o.w), self.weights, self.options)
-            ball = self._marker('ball', 0, Marker.SPHERE, _colour(0.1, 0.3, 0.9, 0.35))
-            ball.pose.position = _pt(centre)
-            ball.scale.x = ball.scale.y = ball.scale.z = 2 * R
-            arr.markers.append(ball)
-            for i, circle in enumerate(geo.stripes):
-                s = self._marker('stripes', i, Marker.LINE_STRIP, _colour(0.9, 0.1, 0.1))
-                s.scale.x = self.stripe_width
-                s.points = [_pt(q) for q in circle]
-                arr.markers.append(s)
-            spokes = self._marker('spokes', 0, Marker.LINE_LIST, _colour(0.6, 0.6, 0.6))
-            spokes.scale.x = 0.01
-            spokes.points = [_pt(q) for seg in geo.spokes for q in seg]
-            arr.markers.append(spokes)
-            w = self._marker('weights', 0, Marker.SPHERE_LIST, _colour(0.95, 0.75, 0.1))
-            w.scale.x = w.scale.y = w.scale.z = 0.05
-            w.points = [_pt(q) for q in geo.weights]
-            arr.markers.append(w)
-        if self.goal is not None:
-            g = self.goal.pose.position
-            goal = self._marker('goal', 0, Marker.CYLINDER, _colour(0.1, 0.8, 0.2, 0.8))
-            goal.pose.position = Point(x=g.x, y=g.y, z=0.005)
-            goal.scale.x = goal.scale.y = 0.04
-            goal.scale.z = 0.01
-            arr.markers.append(goal)
-            if self.line_start is not None:
-                line = self._marker('planned_line', 0, Marker.LINE_STRIP, _colour(0, 0, 0, 0.7))
-                line.scale.x = 0.005
-                line.points = [_pt(self.line_start), Point(x=g.x, y=g.y, z=R)]
-                arr.markers.append(line)
-        if len(self.path.points) >= 2:
-            path = self._marker('path', 0, Marker.LINE_STRIP, _colour(0.1, 0.7, 0.1))
-            path.scale.x = 0.01
-            path.points = [_pt(q) for q in self.path.points]
-            arr.markers.append(path)
-        return arr
+        stamp = self.get_clock().now().to_msg()
+        return MarkerArray(
+            markers=[to_marker(i, self.frame_id, stamp) for i in self.scene.items()]
+        )
 
     def publish(self) -> None:
         arr = self.build()
@@ -152,26 +108,18 @@ class MarkersNode(Node):
             self.pub.publish(arr)
 
     def diagnostics(self) -> None:
-        st = DiagnosticStatus(
-            level=DiagnosticStatus.OK if not self.rejected else DiagnosticStatus.WARN,
-            name='glory_markers',
-            message='ok' if not self.rejected else f'{self.rejected} non-finite inputs ignored',
-            values=[KeyValue(key='path_points', value=str(len(self.path.points)))],
+        rejected = self.scene.rejected
+        st = diag_status(
+            'glory_markers',
+            'markers',
+            DiagLevel.OK if not rejected else DiagLevel.WARN,
+            'ok' if not rejected else f'{rejected} non-finite inputs ignored',
+            {'path_points': len(self.scene.path.points), 'rejected': rejected},
         )
         msg = DiagnosticArray(status=[st])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(msg)
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = MarkersNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node(MarkersNode, DESCRIPTION, PARAMS, args)

@@ -90,6 +90,32 @@ def test_node_publishes_ball_stripes_spokes_weights_goal_line_path(start_node, r
     assert by[('ball', 0)].pose.position.x == pytest.approx(0.4)
     assert by[('goal', 0)].pose.position.y == pytest.approx(2.4)
     assert len(by[('path', 0)].points) == 5
+    assert {'arena', 'floor_grid', 'camera_fov'} <= {m.ns for m in arr.markers}
     line = by[('planned_line', 0)].points
     assert (line[0].x, line[1].x, line[1].y) == pytest.approx((0.4, 1.6, 2.4))
     assert all(m.header.frame_id == 'map' for m in arr.markers)
+
+
+def test_spokes_and_radius_come_from_the_model():
+    from glory_sim.model.geometry import SPOKES as MODEL_SPOKES
+    from glory_sim.model.params import RobotParams
+
+    assert np.array_equal(SPOKES, np.array(MODEL_SPOKES))
+    assert MarkerOptions().shell_radius == RobotParams().shell_radius
+    assert MarkerOptions().spoke_length == RobotParams().travel_max
+
+
+def test_zero_quaternion_draws_the_identity_orientation():
+    geo = ball_geometry((0, 0, 0.29), (0, 0, 0, 0), None, MarkerOptions())
+    assert np.allclose(geo.spokes[0, 1], [0, 0, 0.29 + MarkerOptions().spoke_length])
+
+
+@pytest.mark.parametrize('bad', ['shell_radius:=-1', 'path_max_points:=-3', 'rate:=0'])
+def test_out_of_range_parameter_is_one_line_and_exit_2(start_node, bad):
+    proc = start_node(NODE, ros_args=['-p', bad])
+    wait_for(lambda: not proc.alive(), 30)
+    assert proc.popen.returncode == 2, proc.log()
+    name = bad.split(':=')[0]
+    lines = [ln for ln in proc.log().splitlines() if name in ln]
+    assert len(lines) == 1 and 'allowed' in lines[0], proc.log()
+    assert 'Traceback' not in proc.log()

@@ -1,0 +1,79 @@
+"""The rclpy side of the scene: the subscriptions that feed a SceneState, the shared rows.
+
+Both live views (``markers_node`` for RViz, ``viewer_node`` for Foxglove) take their inputs
+here, so they draw the same scene from the same topics: ``glory/pose`` (tracked pose),
+``glory/weights``, ``goal_pose`` (RELIABLE, VOLATILE, as ``ros2 topic pub``) and
+``glory/sim/odom`` (ground truth, only published by the simulator).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from geometry_msgs.msg import PoseStamped
+from glory_common.params import Param, params_of
+from glory_msgs.msg import WeightState
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+
+from .markers import MarkerOptions
+from .scene import SceneState, SceneStyle, arena_of, camera_footprint
+
+#: Rows shared by both live views: the drawn ball (MarkerOptions) and the scene's style.
+SCENE_PARAMS: list[Param] = [
+    *params_of(MarkerOptions),
+    Param('stripe_width', 0.03, 'drawn stripe line width', unit='m', min=0.0, min_open=True),
+    Param(
+        'camera_file',
+        '',
+        "calibration YAML for the camera's field of view on the floor "
+        "('' = glory_vision/config/camera.yaml)",
+    ),
+    Param('draw_arena', True, 'draw the floor outline, grid and camera field of view'),
+]
+
+
+def make_scene(node: Node, values: dict[str, Any]) -> SceneState:
+    """A SceneState from the validated SCENE_PARAMS values; the arena is the camera's view."""
+    opts = MarkerOptions(**{p.name: values[p.name] for p in params_of(MarkerOptions)})
+    footprint = None
+    arena = None
+    if values['draw_arena']:
+        from glory_vision.camera import load_camera
+
+        try:
+            camera = load_camera(values['camera_file'] or None)
+        except (OSError, ValueError) as exc:
+            node.get_logger().warning(f'no camera field of view drawn: {exc}')
+        else:
+            footprint = camera_footprint(camera)
+            arena = arena_of(footprint)
+    style = SceneStyle(stripe_width=values['stripe_width'], arena=arena)
+    return SceneState(options=opts, style=style, footprint=footprint)
+
+
+def subscribe_scene(
+    node: Node, scene: SceneState, on_pose: Callable[[PoseStamped], None] | None = None
+) -> None:
+    """Feed ``scene`` from the graph's topics (relative names; ``on_pose`` also gets the pose)."""
+
+    def pose(msg: PoseStamped) -> None:
+        p, o = msg.pose.position, msg.pose.orientation
+        if scene.on_pose((p.x, p.y, p.z), (o.x, o.y, o.z, o.w)) and on_pose is not None:
+            on_pose(msg)
+
+    def weights(msg: WeightState) -> None:
+        scene.on_weights(list(msg.position))
+
+    def goal(msg: PoseStamped) -> None:
+        scene.on_goal(msg.pose.position.x, msg.pose.position.y)
+
+    def odom(msg: Odometry) -> None:
+        p, o = msg.pose.pose.position, msg.pose.pose.orientation
+        scene.on_ground_truth((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
+
+    node.create_subscription(PoseStamped, 'glory/pose', pose, 10)
+    node.create_subscription(WeightState, 'glory/weights', weights, 10)
+    node.create_subscription(PoseStamped, 'goal_pose', goal, 10)
+    node.create_subscription(Odometry, 'glory/sim/odom', odom, 10)
