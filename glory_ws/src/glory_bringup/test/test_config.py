@@ -1,0 +1,22 @@
+"""Each glory_bringup node's parameter table agrees with its shipped params YAML and core."""
+
+from pathlib import Path
+
+from glory_bringup import markers_node, viewer_node
+from glory_bringup.markers import MarkerOptions
+from glory_common.params import dataclass_disagreements, table_disagreements
+import pytest
+
+CONFIG = Path(__file__).parents[1] / 'config'
+
+
+@pytest.mark.parametrize(
+    ('module', 'yaml_name', 'node_name'),
+    [
+        (markers_node, 'markers.yaml', 'glory_markers'),
+        (viewer_node, 'viewer.yaml', 'glory_viewer'),
+    ],
+)
+def test_table_agrees_with_yaml_and_core(module, yaml_name, node_name):
+    assert table_disagreements(module.PARAMS, CONFIG / yaml_name, node_name) == []
+    assert dataclass_disagreements(module.PARAMS, MarkerOptions) == []
