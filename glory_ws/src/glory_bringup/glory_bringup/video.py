@@ -89,7 +89,7 @@ def _frame_bgr(store, conn, raw: bytes) -> tuple[int, np.ndarray]:
     if img.encoding.startswith('rgb'):
         frame = frame[..., 2::-1] if ch == 3 else frame[..., [2, 1, 0]]
     frame = frame[..., :3] if ch >= 3 else np.repeat(frame, 3, 2)
-    return _stamp_ns(img), np.ascontiguousarray(frame)
+    return _stamp_ns(img), np.array(frame, order='C')  # a writable copy to draw on
 
 
 def camera_topic(reader: BagReader) -> str:

@@ -489,7 +489,7 @@ def image_to_bgr(msg: Image) -> np.ndarray:
         return np.ascontiguousarray(np.repeat(img, 3, axis=2))
     if enc.startswith('rgb'):
         img = img[..., 2::-1] if ch == 3 else img[..., [2, 1, 0]]
-    return np.ascontiguousarray(img[..., :3])
+    return np.array(img[..., :3], order='C')  # a writable copy to draw on
 
 
 def main(args: Sequence[str] | None = None) -> int:

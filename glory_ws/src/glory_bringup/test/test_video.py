@@ -74,8 +74,9 @@ def _write_bag(path: Path, frames: bool = True) -> list[tuple[int, np.ndarray]]:
                 width=img.shape[1], encoding='bgr8', is_bigendian=0, step=img.shape[1] * 3,
                 data=img.reshape(-1)))  # fmt: skip
         put('/glory/pose', ns + 1000, pose_msg(ns, c, q))
+        goal = T['geometry_msgs/msg/Point'](x=GOAL[0], y=GOAL[1], z=0.0)
         put('/glory/planner/status', ns + 2000, T['glory_msgs/msg/PlannerStatus'](
-            header=header(ns), phase=2, goal=T['geometry_msgs/msg/Point'](x=GOAL[0], y=GOAL[1], z=0.0),
+            header=header(ns), phase=2, goal=goal,
             distance_remaining=float(np.linalg.norm(GOAL - xy)), speed=0.2, cross_track=0.0,
             strategy='closed_loop', text='',
             goal_stamp=T['builtin_interfaces/msg/Time'](sec=100, nanosec=0)))  # fmt: skip
@@ -84,16 +85,31 @@ def _write_bag(path: Path, frames: bool = True) -> list[tuple[int, np.ndarray]]:
     return out
 
 
+def _recorded_frames(bag: Path, centres: dict) -> list[tuple[int, np.ndarray]]:
+    """(header stamp, centre) of every camera frame the bag holds (what the recorder kept)."""
+    from glory_bringup.bag import BagReader
+    from glory_bringup.video import camera_topic
+
+    out = []
+    with BagReader(bag) as reader:
+        for _t, _log, msg in reader.decoded([camera_topic(reader)]):
+            h = getattr(msg, 'header', None)
+            ns = h.stamp.sec * 10**9 + h.stamp.nanosec
+            out.append((ns, centres[ns]))
+    return out
+
+
 @pytest.mark.parametrize('suffix', ['.mp4', '.webm'])
 def test_video_is_browser_playable_with_the_overlay_on_the_ball(tmp_path, suffix):
     import av
 
-    frames = _write_bag(tmp_path / 'bag')
+    written = dict(_write_bag(tmp_path / 'bag'))
+    frames = _recorded_frames(tmp_path / 'bag', written)
     out = tmp_path / f'mission{suffix}'
     res = write_mission_video(tmp_path / 'bag', out)
     assert res['frames'] == len(frames)
     span = (frames[-1][0] - frames[0][0]) * 1e-9
-    assert res['fps'] == pytest.approx(FPS, rel=1e-3)
+    assert res['fps'] == pytest.approx((len(frames) - 1) / span, rel=1e-3)  # from the stamps
     # The container: H.264 (yuv420p) in MP4 / VP9 in WebM; frame count and duration.
     with av.open(str(out)) as f:
         s = f.streams.video[0]
