@@ -78,7 +78,7 @@ colcon-check: setup
 	@bash tools/colcon_check.sh
 
 demo: setup
-	$(VPY) glory_ws/src/glory_bringup/scripts/demo.py --mission exp62
+	$(VPY) glory_ws/src/glory_bringup/scripts/demo.py --mission exp62 --video
 
 demo-exp61: setup
 	$(VPY) glory_ws/src/glory_bringup/scripts/demo.py --mission exp61

@@ -4,6 +4,7 @@
 # script in <package>/scripts/), params_files ("auto" = every ROS params file in the package's
 # config/, or a list relative to it), params (extra -p overrides), args (plain arguments),
 # ros_args (false for a plain script), on_exit (fail | shutdown | ignore).
+# enabled: on | off, usually a variable (the viewer: enabled: '${viewer}', --set viewer=on).
 # Placeholders: ${ns} (the --ns namespace), ${<pair>.<end>} (a linked pty pair's device paths),
 # and the profile's variables (set with --set NAME=VALUE).
 # Simulated profiles: every node but the simulator runs on the simulator's /clock
@@ -11,6 +12,8 @@
 profiles:
   sim:
     description: simulator (physics + rendered camera) + tracker + planner + markers, closed loop
+    variables:
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
     nodes:
       - name: sim
         package: glory_sim
@@ -27,11 +30,19 @@ profiles:
         package: glory_bringup
         script: markers_node.py
         params: {use_sim_time: true}
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        params: {use_sim_time: true}
+        on_exit: ignore
+        enabled: '${viewer}'
 
   sim-lockstep:
     description: >-
       sim in lockstep: the simulator advances only when the tracker has processed each frame
       (reliable images) and the planner has sent each step's command; independent of CPU load
+    variables:
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
     nodes:
       - name: sim
         package: glory_sim
@@ -50,11 +61,19 @@ profiles:
         package: glory_bringup
         script: markers_node.py
         params: {use_sim_time: true}
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        params: {use_sim_time: true}
+        on_exit: ignore
+        enabled: '${viewer}'
 
   sim-free:
     description: >-
       paper Sec. 6.1 (fixed weights, motors steady): simulator + tracker + markers, no planner;
       set the weights with --param sim.initial_weights:=[0.16,0.21,0.14,0.08]
+    variables:
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
     nodes:
       - name: sim
         package: glory_sim
@@ -67,6 +86,12 @@ profiles:
         package: glory_bringup
         script: markers_node.py
         params: {use_sim_time: true}
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        params: {use_sim_time: true}
+        on_exit: ignore
+        enabled: '${viewer}'
 
   sim-radio:
     description: >-
@@ -74,6 +99,8 @@ profiles:
       microcontroller emulator -> simulator (/glory/mcu/applied)
     pty_pairs:
       radio: [bridge, mcu]
+    variables:
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
     nodes:
       - name: sim
         package: glory_sim
@@ -99,10 +126,17 @@ profiles:
         package: glory_bringup
         script: markers_node.py
         params: {use_sim_time: true}
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        params: {use_sim_time: true}
+        on_exit: ignore
+        enabled: '${viewer}'
 
   real:
     description: tracker on a camera device + planner + radio bridge on a serial port + markers
     variables:
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
       camera: '0'            # OpenCV device index or path (--set camera=/dev/video2)
       port: /dev/ttyUSB0     # serial port of the radio transmitter (--set port=/dev/ttyACM0)
     nodes:
@@ -120,12 +154,18 @@ profiles:
       - name: markers
         package: glory_bringup
         script: markers_node.py
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        on_exit: ignore
+        enabled: '${viewer}'
 
   replay:
     description: >-
       a recorded bag's camera frames played into a fresh tracker (+ markers);
       bringup.py replay --set bag=PATH; the graph stops when the bag has been played
     variables:
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
       bag: ''
       rate: '1.0'
     nodes:
@@ -142,3 +182,8 @@ profiles:
         on_exit: shutdown
         args: [play, '${bag}', --rate, '${rate}', --ns, '${ns}', --wait-subscribers, '10',
                --topics, /camera/image_raw, /camera/camera_info, /glory/weights, /goal_pose]
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        on_exit: ignore
+        enabled: '${viewer}'

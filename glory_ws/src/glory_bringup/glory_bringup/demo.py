@@ -83,7 +83,16 @@ def make_parser() -> argparse.ArgumentParser:
     )
     p.add_argument('--images', choices=['png', 'raw', 'skip'], help='passed to the recorder')
     p.add_argument('--no-record', action='store_true', help='no bag, no report')
-    p.add_argument('--video', action='store_true', help='also write an MP4 of the frames')
+    p.add_argument(
+        '--video',
+        action='store_true',
+        help='also write the mission video (H.264 MP4, overlay) beside the report',
+    )
+    p.add_argument(
+        '--no-viewer',
+        action='store_true',
+        help='no Foxglove live view (default: on, ws://127.0.0.1:8765)',
+    )
     p.add_argument('--verbose', action='store_true', help='show the graph log live')
     p.add_argument(
         '--isolated',
@@ -271,6 +280,8 @@ def main(argv: list[str] | None = None) -> int:
             params = [f'sim.initial_weights:={EXP61_WEIGHTS}',
                       'sim.initial_orientation:=paper_6_1', *params]  # fmt: skip
         run_argv = [py, str(BRINGUP), spec['profile']]
+        if not args.no_viewer:
+            run_argv += ['--set', 'viewer=on']
         for p in params:
             run_argv += ['--param', p]
         runner = Proc('graph', run_argv, out / 'graph.log', args.verbose)
@@ -287,6 +298,12 @@ def main(argv: list[str] | None = None) -> int:
             )
             return 1
         print(f'demo: graph up after {time.monotonic() - t_wall0:.1f} s', flush=True)
+        if not args.no_viewer:
+            if _wait(lambda: runner.saw('viewer ready'), 10, interrupted):
+                print('demo: live view ws://127.0.0.1:8765, open it in Foxglove', flush=True)
+            else:
+                print('demo: no live view (the viewer did not start; see the graph log)',
+                      flush=True)  # fmt: skip
         if goal is None:
             ok, result = _watch_free(watcher, runner, timeout, interrupted)
         else:
@@ -459,7 +476,8 @@ def _watch_free(
 
 def _report(bag: Path, out: Path, args: argparse.Namespace, goal: Any) -> dict:
     from .bag import BagError, summarize
-    from .report import load_mission, plot_mission, write_video
+    from .report import load_mission, plot_mission
+    from .video import VideoError, write_mission_video
 
     res: dict[str, Any] = {}
     try:
@@ -477,8 +495,12 @@ def _report(bag: Path, out: Path, args: argparse.Namespace, goal: Any) -> dict:
         res['report'] = str(out / 'report.png')
         res['report_metrics'] = metrics
         if args.video:
-            n = write_video(bag, out / 'camera.mp4', data)
-            res['video'] = f'{out / "camera.mp4"} ({n} frames)'
+            try:
+                v = write_mission_video(bag, out / 'mission.mp4')
+                res['video'] = (f'{out / "mission.mp4"} (H.264, {v["frames"]} frames, '
+                                f'{v["fps"]:.1f} fps)')  # fmt: skip
+            except VideoError as exc:
+                res['video'] = f'not written: {exc}'
     except BagError as exc:
         res['report_error'] = str(exc)
     return res

@@ -543,7 +543,8 @@ def cmd_info(args: argparse.Namespace, _ros: list[str]) -> int:
 
 
 def cmd_report(args: argparse.Namespace, _ros: list[str]) -> int:
-    from .report import load_mission, plot_mission, write_video
+    from .report import load_mission, plot_mission
+    from .video import VideoError, write_mission_video
 
     data = load_mission(args.bag)
     start = tuple(args.start) if args.start else None
@@ -553,8 +554,13 @@ def cmd_report(args: argparse.Namespace, _ros: list[str]) -> int:
     for key, value in metrics.items():
         print(f'  {key}: {value}')
     if args.video:
-        frames = write_video(args.bag, args.video, data)
-        print(f'mission report: wrote {args.video} ({frames} frames)')
+        try:
+            v = write_mission_video(args.bag, args.video)
+        except VideoError as exc:
+            print(f'mission report: --video: {exc}', file=sys.stderr)
+            return 1
+        print(f'mission report: wrote {args.video} ({v["codec"]}, {v["frames"]} frames, '
+              f'{v["duration_s"]} s, {v["fps"]} fps)')  # fmt: skip
     return 0
 
 
@@ -644,7 +650,12 @@ def make_parser() -> argparse.ArgumentParser:
     rp.add_argument('bag')
     rp.add_argument('--out', required=True, help='PNG file to write')
     rp.add_argument('--title', default='', help='figure title')
-    rp.add_argument('--video', default='', help='also write an MP4 of the camera frames')
+    rp.add_argument(
+        '--video',
+        default='',
+        metavar='OUT.mp4',
+        help='also write the mission video: H.264 .mp4 (or VP9 .webm) with overlay',
+    )
     rp.add_argument(
         '--start',
         type=float,

@@ -20,6 +20,7 @@ Profile file layout (see ``config/profiles.yaml``)::
             args: []                           # plain arguments before --ros-args
             ros_args: true                     # false: a plain script without --ros-args
             on_exit: fail                      # fail | shutdown | ignore
+            enabled: '${viewer}'               # optional: on | off (a variable), default on
 
 Placeholders ``${name}`` in params and args are replaced by variables: the profile's
 ``variables``, ``--set name=value`` on the command line, ``${<pair>.<end>}`` for the pty pair
@@ -60,6 +61,7 @@ class NodeSpec:
     ros_args: bool = True
     on_exit: str = 'fail'
     env: Mapping[str, str] = field(default_factory=dict)
+    enabled: str = 'on'  # 'on' | 'off' after substitution (e.g. '${viewer}')
 
 
 @dataclass(frozen=True)
@@ -151,7 +153,7 @@ def _parse_node(raw: Any, where: str) -> NodeSpec:
     if not isinstance(raw, dict):
         raise ProfileError(f'{where}: expected a mapping')
     known = {'name', 'package', 'script', 'params_files', 'params', 'args', 'ros_args', 'on_exit'}
-    known.add('env')
+    known.update(('env', 'enabled'))
     unknown = set(raw) - known
     if unknown:
         raise ProfileError(f'{where}: unknown keys {sorted(unknown)}')
@@ -189,6 +191,9 @@ def _parse_node(raw: Any, where: str) -> NodeSpec:
         ros_args=bool(raw.get('ros_args', True)),
         on_exit=on_exit,
         env={str(k): str(v) for k, v in env.items()},
+        enabled=str(raw.get('enabled', 'on')).lower()
+        if raw.get('enabled') is not False
+        else 'off',
     )
 
 
@@ -364,6 +369,11 @@ def build_commands(
     base = profile.source.parent if profile.source else Path.cwd()
     for spec in profile.nodes:
         where = f'profile {profile.name!r}, node {spec.name!r}'
+        enabled = substitute(spec.enabled, variables, where).strip().lower()
+        if enabled not in ('on', 'off', 'true', 'false'):
+            raise ProfileError(f'{where}: enabled is {enabled!r}; use on or off')
+        if enabled in ('off', 'false'):
+            continue
         if spec.package:
             scripts_dir, config_dir = package_dir(spec.package, src_root)
         else:

@@ -155,3 +155,28 @@ def test_bag_without_camera_frames_says_so(tmp_path):
 def test_unknown_video_suffix_is_refused(tmp_path):
     with pytest.raises(VideoError, match='.mp4'):
         write_mission_video(tmp_path / 'nothing', tmp_path / 'x.avi')
+
+
+MISSION = Path(__file__).parents[1] / 'scripts' / 'mission.py'
+
+
+def _report(bag: Path, out: Path, video: Path):
+    import subprocess
+    import sys
+
+    return subprocess.run(
+        [sys.executable, str(MISSION), 'report', str(bag), '--out', str(out), '--video',
+         str(video)], capture_output=True, text=True, timeout=600)  # fmt: skip
+
+
+def test_report_verb_writes_the_video_or_says_there_are_no_frames(tmp_path):
+    _write_bag(tmp_path / 'with', frames=True)
+    r = _report(tmp_path / 'with', tmp_path / 'r.png', tmp_path / 'm.mp4')
+    assert r.returncode == 0, r.stderr
+    assert 'libx264' in r.stdout and (tmp_path / 'm.mp4').stat().st_size > 10_000
+    _write_bag(tmp_path / 'without', frames=False)
+    r = _report(tmp_path / 'without', tmp_path / 'r2.png', tmp_path / 'n.mp4')
+    assert r.returncode == 1, (r.stdout, r.stderr)
+    lines = [ln for ln in r.stderr.splitlines() if 'no camera frames' in ln]
+    assert len(lines) == 1 and 'Traceback' not in r.stderr, r.stderr
+    assert not (tmp_path / 'n.mp4').exists()

@@ -261,3 +261,23 @@ def test_non_loopback_bind_is_logged_and_offers_no_control(start_node):
     wait_for(lambda: c.server_info is not None, 10)
     assert 'clientPublish' not in c.server_info['capabilities']
     c.close()
+
+
+@pytest.mark.parametrize('profile', ['sim', 'sim-lockstep', 'sim-radio', 'real', 'replay'])
+def test_profiles_start_the_viewer_only_with_viewer_on(profile):
+    from glory_bringup.profiles import LaunchOptions, build_commands, load_profiles
+
+    p = load_profiles()[profile]
+    variables = {'bag': '/nonexistent'} if profile == 'replay' else {}
+    names = [c.name for c in build_commands(p, LaunchOptions(variables=variables),
+                                            pty_paths={'radio.bridge': 'a', 'radio.mcu': 'b'},
+                                            check_files=False)]  # fmt: skip
+    assert 'viewer' not in names
+    on = build_commands(
+        p,
+        LaunchOptions(variables={**variables, 'viewer': 'on'}),
+        pty_paths={'radio.bridge': 'a', 'radio.mcu': 'b'},
+        check_files=False,
+    )
+    (viewer,) = [c for c in on if c.name == 'viewer']
+    assert viewer.argv[1].endswith('viewer_node.py') and viewer.on_exit == 'ignore'
