@@ -38,13 +38,14 @@ def build_layout() -> fl.Layout:
     stop = fl.ServiceCallPanel(title='stop', config=fl.ServiceCallConfig(
         service_name='/glory_planner/stop', request_payload='{}', button_text='Stop the ball',
         button_color='#d03030'))  # fmt: skip
-    left = fl.SplitContainer(direction='column', items=[
-        fl.SplitItem(proportion=3, content=camera), fl.SplitItem(proportion=2, content=scene)])  # fmt: skip
-    right = fl.SplitContainer(direction='column', items=[
-        fl.SplitItem(proportion=2, content=motion), fl.SplitItem(proportion=2, content=weights),
-        fl.SplitItem(proportion=1, content=phase), fl.SplitItem(proportion=1, content=stop)])  # fmt: skip
-    return fl.Layout(content=fl.SplitContainer(direction='row', items=[
-        fl.SplitItem(proportion=3, content=left), fl.SplitItem(proportion=2, content=right)]))  # fmt: skip
+
+    def split(direction: str, *parts: tuple[float, object]) -> fl.SplitContainer:
+        items = [fl.SplitItem(proportion=p, content=c) for p, c in parts]
+        return fl.SplitContainer(direction=direction, items=items)
+
+    left = split('column', (3, camera), (2, scene))
+    right = split('column', (2, motion), (2, weights), (1, phase), (1, stop))
+    return fl.Layout(content=split('row', (3, left), (2, right)))
 
 
 def layout_json() -> str:
