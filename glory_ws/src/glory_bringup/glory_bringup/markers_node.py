@@ -91,13 +91,14 @@ class MarkersNode(Node):
         self.scene = make_scene(self, values)
         self.pub = self.create_publisher(MarkerArray, 'glory/markers', 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        subscribe_scene(self, self.scene)
+        self.refresh = subscribe_scene(self, self.scene)
         self.create_timer(1.0 / values['rate'], self.publish)
         self.create_timer(1.0, self.diagnostics)
         self.get_logger().info('markers ready')
 
     def build(self) -> MarkerArray:
         stamp = self.get_clock().now().to_msg()
+        self.refresh()
         return MarkerArray(
             markers=[to_marker(i, self.frame_id, stamp) for i in self.scene.items()]
         )

@@ -137,6 +137,15 @@ def _finite(values: Sequence[float]) -> bool:
     return all(math.isfinite(float(v)) for v in values)
 
 
+def _checked_pose(centre: Sequence[float], quat_xyzw: Sequence[float]):
+    """(centre, quaternion) as float tuples; None for a non-finite centre; a non-finite
+    quaternion becomes the identity (orientation not known)."""
+    if len(centre) != 3 or not _finite(centre):
+        return None
+    q = tuple(float(v) for v in quat_xyzw)
+    return tuple(float(v) for v in centre), (q if _finite(q) else QUAT_IDENTITY_XYZW)
+
+
 @dataclass
 class SceneState:
     """What the graph has said so far; :meth:`items` is the scene. Inputs are checked here.
@@ -167,11 +176,10 @@ class SceneState:
 
     def on_pose(self, centre: Sequence[float], quat_xyzw: Sequence[float]) -> bool:
         """The tracked ball centre [m] and orientation (body -> map, x y z w)."""
-        if not _finite(centre):
+        pose = _checked_pose(centre, quat_xyzw)
+        if pose is None:
             return self._refuse()
-        self.centre = tuple(float(v) for v in centre)
-        q = tuple(float(v) for v in quat_xyzw)
-        self.quat_xyzw = q if _finite(q) else QUAT_IDENTITY_XYZW
+        self.centre, self.quat_xyzw = pose
         self.path.add(self.centre)
         return True
 
@@ -193,17 +201,22 @@ class SceneState:
 
     def on_ground_truth(self, centre: Sequence[float], quat_xyzw: Sequence[float]) -> bool:
         """The simulator's ground truth (drawn as a ghost ball)."""
-        if not _finite(centre):
+        pose = _checked_pose(centre, quat_xyzw)
+        if pose is None:
             return self._refuse()
-        self.truth_centre = tuple(float(v) for v in centre)
-        q = tuple(float(v) for v in quat_xyzw)
-        self.truth_quat_xyzw = q if _finite(q) else QUAT_IDENTITY_XYZW
+        self.truth_centre, self.truth_quat_xyzw = pose
         return True
 
     # ----------------------------------------------------------------------------- the scene
 
     def static_items(self) -> list[SceneItem]:
         """Arena outline, floor grid and camera field of view (change only with the config)."""
+        cached = self.__dict__.get('_static')
+        if cached is None:
+            cached = self.__dict__['_static'] = self._build_static()
+        return list(cached)
+
+    def _build_static(self) -> list[SceneItem]:
         items: list[SceneItem] = []
         st = self.style
         if st.arena is not None:

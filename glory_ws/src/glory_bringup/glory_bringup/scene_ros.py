@@ -16,6 +16,7 @@ from glory_common.params import Param, params_of
 from glory_msgs.msg import WeightState
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from .markers import MarkerOptions
 from .scene import SceneState, SceneStyle, arena_of, camera_footprint
@@ -53,27 +54,55 @@ def make_scene(node: Node, values: dict[str, Any]) -> SceneState:
     return SceneState(options=opts, style=style, footprint=footprint)
 
 
+#: Topics subscribed serialized (relative names); ``on_raw`` gets their bytes too.
+RAW_TOPICS = {'weights': 'glory/weights', 'odom': 'glory/sim/odom'}
+
+
 def subscribe_scene(
-    node: Node, scene: SceneState, on_pose: Callable[[PoseStamped], None] | None = None
-) -> None:
-    """Feed ``scene`` from the graph's topics (relative names; ``on_pose`` also gets the pose)."""
+    node: Node,
+    scene: SceneState,
+    on_pose: Callable[[PoseStamped], None] | None = None,
+    on_raw: Callable[[str, bytes], None] | None = None,
+) -> Callable[[], None]:
+    """Feed ``scene`` from the graph's topics (relative names; ``on_pose`` also gets the pose).
+
+    The pose and the goal are applied as they come (the travelled path needs every pose).
+    Weights and ground truth arrive at the simulator's step rate (100 Hz) but only their
+    latest value is drawn: they are kept serialized and decoded by the returned ``refresh()``,
+    which the node calls before it draws.
+    """
+    latest: dict[str, bytes] = {}
 
     def pose(msg: PoseStamped) -> None:
         p, o = msg.pose.position, msg.pose.orientation
         if scene.on_pose((p.x, p.y, p.z), (o.x, o.y, o.z, o.w)) and on_pose is not None:
             on_pose(msg)
 
-    def weights(msg: WeightState) -> None:
-        scene.on_weights(list(msg.position))
-
     def goal(msg: PoseStamped) -> None:
         scene.on_goal(msg.pose.position.x, msg.pose.position.y)
 
-    def odom(msg: Odometry) -> None:
-        p, o = msg.pose.pose.position, msg.pose.pose.orientation
-        scene.on_ground_truth((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
+    def keep(key: str) -> Callable[[bytes], None]:
+        topic = RAW_TOPICS[key]
+
+        def cb(raw: bytes) -> None:
+            latest[key] = raw
+            if on_raw is not None:
+                on_raw(topic, raw)
+
+        return cb
+
+    def refresh() -> None:
+        raw = latest.pop('weights', None)
+        if raw is not None:
+            scene.on_weights(list(deserialize_message(raw, WeightState).position))
+        raw = latest.pop('odom', None)
+        if raw is not None:
+            msg = deserialize_message(raw, Odometry)
+            p, o = msg.pose.pose.position, msg.pose.pose.orientation
+            scene.on_ground_truth((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
 
     node.create_subscription(PoseStamped, 'glory/pose', pose, 10)
-    node.create_subscription(WeightState, 'glory/weights', weights, 10)
+    node.create_subscription(WeightState, RAW_TOPICS['weights'], keep('weights'), 10, raw=True)
     node.create_subscription(PoseStamped, 'goal_pose', goal, 10)
-    node.create_subscription(Odometry, 'glory/sim/odom', odom, 10)
+    node.create_subscription(Odometry, RAW_TOPICS['odom'], keep('odom'), 10, raw=True)
+    return refresh

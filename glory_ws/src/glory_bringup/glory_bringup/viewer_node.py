@@ -57,7 +57,7 @@ from std_srvs.srv import Trigger
 
 from .foxglove_scene import frame_transform, ros2msg_schema, scene_update, timestamp
 from .overlay import draw_overlay
-from .scene_ros import SCENE_PARAMS, make_scene, subscribe_scene
+from .scene_ros import RAW_TOPICS, SCENE_PARAMS, make_scene, subscribe_scene
 
 DESCRIPTION = 'glory_viewer: the graph live in Foxglove (ws://127.0.0.1:8765 by default)'
 
@@ -102,6 +102,7 @@ PASSTHROUGH = (
 #: What the node counts (in /diagnostics).
 COUNTS = ('frames_received', 'frames_sent', 'skipped_rate', 'skipped_no_client', 'bad_frames',
           'goals_published', 'goals_refused', 'publish_refused', 'stop_calls')  # fmt: skip
+STATIC_PERIOD_S = 2.0  # how often the unchanging scene entities are resent [s]
 GOAL_MATCH_TIMEOUT_S = 3.0  # wait this long for a subscriber of goal_pose, as ros2 topic pub
 GOAL_SCHEMA = 'geometry_msgs/msg/PoseStamped'
 #: QoS of ``ros2 topic pub`` (RELIABLE, VOLATILE).
@@ -266,10 +267,14 @@ class ViewerNode(Node):
             schema = foxglove.Schema(name=typename, encoding='ros2msg',
                                      data=ros2msg_schema(typename))  # fmt: skip
             ch = foxglove.Channel(name, schema=schema, message_encoding='cdr', context=ctx)
-            self.passthrough[name] = ch
+            self.passthrough[topic] = forward = self._forward(ch)
+            if topic in RAW_TOPICS.values():
+                continue  # the scene's own subscription hands them over (on_raw)
             qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
-            self.create_subscription(cls, topic, self._forward(ch), qos, raw=True)
-        subscribe_scene(self, self.scene, on_pose=self._on_pose)
+            self.create_subscription(cls, topic, forward, qos, raw=True)
+        self.refresh = subscribe_scene(self, self.scene, on_pose=self._on_pose,
+                                       on_raw=lambda t, raw: self.passthrough[t](raw))  # fmt: skip
+        self._static_due = 0.0
         self.create_subscription(Image, 'camera/image_raw', self._on_image,
                                  qos_profile_sensor_data, raw=True)  # fmt: skip
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -312,7 +317,15 @@ class ViewerNode(Node):
         if not self.ch_scene.has_sinks() and not self.ch_tf.has_sinks():
             return
         now = self._now_ns()
-        self.ch_scene.log(scene_update(self.scene.items(), 'map', now), log_time=now)
+        self.refresh()
+        # The arena, grid and camera field of view do not change: resent every few seconds
+        # (for clients that subscribe later), the rest on every tick.
+        t = time.monotonic()
+        with_static = t >= self._static_due
+        if with_static:
+            self._static_due = t + STATIC_PERIOD_S
+        items = self.scene.items(with_static=with_static)
+        self.ch_scene.log(scene_update(items, 'map', now), log_time=now)
         if self.scene.centre is None:  # no pose yet: still place the camera
             self.ch_tf.log(FrameTransforms(transforms=self._camera_tfs(now)), log_time=now)
 
@@ -402,10 +415,11 @@ class ViewerNode(Node):
         if msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0:
             msg.header.stamp = self.get_clock().now().to_msg()
         # Like `ros2 topic pub --once`: wait for a matched subscriber (the planner), then send.
+        # The viewer's own scene subscription is matched too: another one is needed.
         deadline = time.monotonic() + GOAL_MATCH_TIMEOUT_S
-        while self.goal_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        while self.goal_pub.get_subscription_count() < 2 and time.monotonic() < deadline:
             time.sleep(0.02)
-        if self.goal_pub.get_subscription_count() == 0:
+        if self.goal_pub.get_subscription_count() < 2:
             with self._lock:
                 self.counts['goals_refused'] += 1
             text = (f'goal from client {client_id} refused: nothing subscribes {self.goal_topic} '

@@ -13,7 +13,6 @@ FileDescriptorSet the server advertised with the channel.
 from __future__ import annotations
 
 import base64
-from collections.abc import Callable
 import json
 import struct
 import threading
@@ -134,18 +133,6 @@ class FoxgloveClient:
         self.ws.close()
         if self._thread is not None:
             self._thread.join(5.0)
-
-
-def wait_until(predicate: Callable[[], Any], timeout: float, period: float = 0.05) -> Any:
-    """Poll ``predicate`` until truthy (returned) or raise TimeoutError."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise TimeoutError(f'not within {timeout} s: {predicate}')
-        time.sleep(period)
 
 
 def protobuf_class(channel: dict):

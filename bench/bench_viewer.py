@@ -1,0 +1,235 @@
+#!/usr/bin/env python3
+"""The Foxglove viewer: CPU, frame latency, the graph's rates with it on/off, video export.
+
+Runs the real-time simulated graph (simulator + rendered 800x600 camera at 30 Hz, tracker,
+planner, markers; the ``sim`` profile's nodes) as processes on a private ROS domain, first
+without the viewer, then with it and one protocol client (foxglove_ws_client.py, subscribed
+to the camera, scene, transforms and planner status), and prints:
+- the viewer's CPU [% of one core] over the window (/proc utime + stime; goal <= 10 %);
+- latency of a camera frame: stamp -> JPEG handed to the server (the viewer's own figure, on
+  its clock), and the frame's arrival at a ROS subscriber -> its JPEG's arrival at the
+  WebSocket client (both wall clock, this process): median and p95 [ms];
+- the rates of /camera/image_raw, /glory/tracker/status, /glory/planner/status [Hz] with the
+  viewer off and on, and what the client received;
+- mission video export speed [frames/s] on a bag of rendered 800x600 frames.
+Usage: .venv/bin/python bench/bench_viewer.py [--seconds 20] [--video-frames 90]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+import random
+import re
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / 'glory_ws' / 'src'
+sys.path.insert(0, str(SRC / 'glory_bringup' / 'test'))
+
+TICK = os.sysconf('SC_CLK_TCK')
+
+
+def _cpu_s(pid: int) -> float:
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICK
+
+
+def _start(script: Path, params: dict, env: dict, log: Path) -> subprocess.Popen:
+    args = [sys.executable, str(script), '--ros-args']
+    for k, v in params.items():
+        args += ['-p', f'{k}:={str(v).lower() if isinstance(v, bool) else v}']
+    return subprocess.Popen(args, env=env, stdout=open(log, 'wb'), stderr=subprocess.STDOUT,
+                            start_new_session=True)  # fmt: skip
+
+
+def _graph(env: dict, tmp: Path) -> list[subprocess.Popen]:
+    st = {'use_sim_time': True}
+    return [
+        _start(SRC / 'glory_sim/scripts/sim_node.py', {}, env, tmp / 'sim.log'),
+        _start(SRC / 'glory_vision/scripts/tracker_node.py', st, env, tmp / 'tracker.log'),
+        _start(SRC / 'glory_planner/scripts/planner_node.py', st, env, tmp / 'planner.log'),
+        _start(SRC / 'glory_bringup/scripts/markers_node.py', st, env, tmp / 'markers.log'),
+    ]
+
+
+class Rates:
+    """Counts messages on the graph's topics (raw) and records camera arrival times."""
+
+    def __init__(self, node) -> None:
+        from glory_msgs.msg import PlannerStatus, TrackerStatus
+        from rclpy.qos import qos_profile_sensor_data
+        from rclpy.serialization import deserialize_message
+        from sensor_msgs.msg import Image
+
+        self.counts = {'/camera/image_raw': 0, '/glory/tracker/status': 0,
+                       '/glory/planner/status': 0}  # fmt: skip
+        self.arrival: dict[int, float] = {}  # camera stamp ns -> wall arrival
+        self._lock = threading.Lock()
+
+        def image(raw):
+            msg = deserialize_message(raw, Image)
+            ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            with self._lock:
+                self.counts['/camera/image_raw'] += 1
+                self.arrival[ns] = time.monotonic()
+
+        def count(topic):
+            def cb(_raw):
+                with self._lock:
+                    self.counts[topic] += 1
+
+            return cb
+
+        node.create_subscription(Image, '/camera/image_raw', image, qos_profile_sensor_data,
+                                 raw=True)  # fmt: skip
+        node.create_subscription(TrackerStatus, '/glory/tracker/status',
+                                 count('/glory/tracker/status'), 10, raw=True)  # fmt: skip
+        node.create_subscription(PlannerStatus, '/glory/planner/status',
+                                 count('/glory/planner/status'), 10, raw=True)  # fmt: skip
+
+    def window(self, seconds: float) -> dict[str, float]:
+        with self._lock:
+            c0 = dict(self.counts)
+        time.sleep(seconds)
+        with self._lock:
+            return {k: (self.counts[k] - c0[k]) / seconds for k in c0}
+
+
+def _pct(values, q):
+    import numpy as np
+
+    return float(np.percentile(values, q)) if len(values) else float('nan')
+
+
+def bench_graph(seconds: float) -> None:
+    from diagnostic_msgs.msg import DiagnosticArray
+    from foxglove_ws_client import FoxgloveClient
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    domain = random.randint(150, 229)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1')  # fmt: skip
+    os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    tmp = Path(tempfile.mkdtemp(prefix='bench_viewer_'))
+    rclpy.init()
+    node = rclpy.create_node('bench_viewer')
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    spin = threading.Thread(target=lambda: ex.spin(), daemon=True)
+    spin.start()
+    rates = Rates(node)
+    diag: dict[str, str] = {}
+
+    def on_diag(msg):
+        for st in msg.status:
+            if st.name == 'glory_viewer':
+                diag.update({kv.key: kv.value for kv in st.values})
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 50)
+    procs = _graph(env, tmp)
+    viewer = None
+    try:
+        deadline = time.monotonic() + 180
+        while rates.counts['/glory/tracker/status'] < 30 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        from geometry_msgs.msg import PoseStamped
+
+        goal_pub = node.create_publisher(PoseStamped, '/goal_pose', 10)
+        while goal_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        goal = PoseStamped()
+        goal.header.frame_id = 'map'
+        goal.pose.position.x, goal.pose.position.y = 1.6, 2.4
+        goal_pub.publish(goal)
+        time.sleep(2.0)
+        off = rates.window(seconds)
+        viewer = _start(SRC / 'glory_bringup/scripts/viewer_node.py',
+                        {'use_sim_time': True, 'port': 0}, env, tmp / 'viewer.log')  # fmt: skip
+        url = None
+        while url is None and time.monotonic() < deadline + 60:
+            m = re.search(r'viewer ready: (ws://[0-9.]+:\d+)', (tmp / 'viewer.log').read_text())
+            url = m.group(1) if m else None
+            time.sleep(0.2)
+        c = FoxgloveClient(url)
+        topics = ['/camera/image_jpeg', '/scene', '/tf', '/glory/planner/status']
+        while not all(c.channel(t) for t in topics):
+            time.sleep(0.1)
+        subs = {t: c.subscribe(t) for t in topics}
+        time.sleep(3.0)  # settle: first frames, JIT-free steady state
+        n0 = {t: len(c.messages(s)) for t, s in subs.items()}
+        cpu0, t0 = _cpu_s(viewer.pid), time.monotonic()
+        on = rates.window(seconds)
+        cpu = (_cpu_s(viewer.pid) - cpu0) / (time.monotonic() - t0) * 100.0
+        got = {t: (len(c.messages(s)) - n0[t]) / seconds for t, s in subs.items()}
+        # Client-side latency: ROS arrival of a frame -> arrival of its JPEG at the client.
+        lat = []
+        with rates._lock:
+            arrival = dict(rates.arrival)
+        for ts, _payload, wall in c.messages(subs['/camera/image_jpeg']):
+            if ts in arrival:
+                lat.append((wall - arrival[ts]) * 1e3)
+        time.sleep(1.5)  # one more diagnostics period
+        print(f'machine load average: {os.getloadavg()[0]:.1f} (2 cores shared)')
+        print(f'viewer CPU with one client: {cpu:.1f} % of one core (goal <= 10 %)')
+        print(f'latency stamp -> JPEG out (viewer clock): median '
+              f'{float(diag.get("latency_median_s", "nan")) * 1e3:.1f} ms, p95 '
+              f'{float(diag.get("latency_p95_s", "nan")) * 1e3:.1f} ms')  # fmt: skip
+        print(f'latency ROS arrival -> client arrival (wall, {len(lat)} frames): median '
+              f'{_pct(lat, 50):.1f} ms, p95 {_pct(lat, 95):.1f} ms')  # fmt: skip
+        print('graph rates [Hz]        viewer off   viewer on')
+        for k in off:
+            print(f'  {k:<22} {off[k]:9.1f}   {on[k]:9.1f}')
+        print('client received [Hz]: ' + ', '.join(f'{t} {v:.1f}' for t, v in got.items()))
+        print(f'viewer counts: sent {diag.get("frames_sent")}, skipped (rate) '
+              f'{diag.get("skipped_rate")}, received {diag.get("frames_received")}')  # fmt: skip
+        c.close()
+    finally:
+        for p in ([viewer] if viewer else []) + procs:
+            try:
+                os.killpg(p.pid, 2)
+            except ProcessLookupError:
+                pass
+        for p in ([viewer] if viewer else []) + procs:
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, 9)
+        ex.shutdown()
+        rclpy.try_shutdown()
+
+
+def bench_video(frames: int) -> None:
+    from glory_bringup.video import write_mission_video
+    import test_video as tv
+
+    tmp = Path(tempfile.mkdtemp(prefix='bench_video_'))
+    tv.SECONDS = frames / tv.FPS
+    tv._write_bag(tmp / 'bag')
+    for suffix in ('.mp4', '.webm'):
+        res = write_mission_video(tmp / 'bag', tmp / f'mission{suffix}')
+        size = (tmp / f'mission{suffix}').stat().st_size / 1e6
+        print(f'video export {res["codec"]}: {res["frames"]} frames 800x600 in '
+              f'{res["frames"] / res["export_fps"]:.1f} s = {res["export_fps"]:.1f} frames/s '
+              f'({size:.1f} MB, PNG frames decoded from the bag included)')  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--seconds', type=float, default=20.0)
+    ap.add_argument('--video-frames', type=int, default=90)
+    ap.add_argument('--skip-graph', action='store_true')
+    args = ap.parse_args()
+    if not args.skip_graph:
+        bench_graph(args.seconds)
+    bench_video(args.video_frames)
+
+
+if __name__ == '__main__':
+    main()
