@@ -6,6 +6,8 @@
 # ros_args (false for a plain script), on_exit (fail | shutdown | ignore), respawn (true:
 # restart it when it dies) with respawn_delay [s], respawn_backoff, respawn_max_delay [s] and
 # respawn_limit (glory_bringup/profiles.py).
+# ros_args (false for a plain script), on_exit (fail | shutdown | ignore).
+# enabled: on | off, usually a variable (the viewer: enabled: '${viewer}', --set viewer=on).
 # Placeholders: ${ns} (the --ns namespace), ${<pair>.<end>} (a linked pty pair's device paths),
 # and the profile's variables (set with --set NAME=VALUE).
 # Simulated profiles: every node but the simulator runs on the simulator's /clock
@@ -13,6 +15,8 @@
 profiles:
   sim:
     description: simulator (physics + rendered camera) + tracker + planner + markers, closed loop
+    variables:
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
     nodes:
       - name: sim
         package: glory_sim
@@ -29,11 +33,19 @@ profiles:
         package: glory_bringup
         script: markers_node.py
         params: {use_sim_time: true}
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        params: {use_sim_time: true}
+        on_exit: ignore
+        enabled: '${viewer}'
 
   sim-lockstep:
     description: >-
       sim in lockstep: the simulator advances only when the tracker has processed each frame
       (reliable images) and the planner has sent each step's command; independent of CPU load
+    variables:
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
     nodes:
       - name: sim
         package: glory_sim
@@ -52,11 +64,19 @@ profiles:
         package: glory_bringup
         script: markers_node.py
         params: {use_sim_time: true}
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        params: {use_sim_time: true}
+        on_exit: ignore
+        enabled: '${viewer}'
 
   sim-free:
     description: >-
       paper Sec. 6.1 (fixed weights, motors steady): simulator + tracker + markers, no planner;
       set the weights with --param sim.initial_weights:=[0.16,0.21,0.14,0.08]
+    variables:
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
     nodes:
       - name: sim
         package: glory_sim
@@ -69,6 +89,12 @@ profiles:
         package: glory_bringup
         script: markers_node.py
         params: {use_sim_time: true}
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        params: {use_sim_time: true}
+        on_exit: ignore
+        enabled: '${viewer}'
 
   sim-radio:
     description: >-
@@ -76,6 +102,8 @@ profiles:
       microcontroller emulator -> simulator (/glory/mcu/applied)
     pty_pairs:
       radio: [bridge, mcu]
+    variables:
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
     nodes:
       - name: sim
         package: glory_sim
@@ -104,10 +132,17 @@ profiles:
         package: glory_bringup
         script: markers_node.py
         params: {use_sim_time: true}
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        params: {use_sim_time: true}
+        on_exit: ignore
+        enabled: '${viewer}'
 
   real:
     description: tracker on a camera device + planner + radio bridge on a serial port + markers
     variables:
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
       camera: '0'            # OpenCV device index or path (--set camera=/dev/video2)
       port: /dev/ttyUSB0     # serial port of the radio transmitter (--set port=/dev/ttyACM0)
     nodes:
@@ -131,12 +166,18 @@ profiles:
         script: markers_node.py
         respawn: true
         respawn_limit: 20
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        on_exit: ignore
+        enabled: '${viewer}'
 
   replay:
     description: >-
       a recorded bag's camera frames played into a fresh tracker (+ markers);
       bringup.py replay --set bag=PATH; the graph stops when the bag has been played
     variables:
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
       bag: ''
       rate: '1.0'
     required: [bag]
@@ -154,3 +195,8 @@ profiles:
         on_exit: shutdown
         args: [play, '${bag}', --rate, '${rate}', --ns, '${ns}', --wait-subscribers, '10',
                --topics, /camera/image_raw, /camera/camera_info, /glory/weights, /goal_pose]
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        on_exit: ignore
+        enabled: '${viewer}'

@@ -34,6 +34,7 @@ A node with ``respawn: true`` that ends (any exit code or signal) is started aga
 ``respawn_max_delay``; after ``respawn_limit`` restarts its ``on_exit`` policy applies (launch's
 ``respawn``/``respawn_delay``, with a backoff and a limit). Respawned processes get
 ``GLORY_RESPAWN=<n>`` in their environment.
+            enabled: '${viewer}'               # optional: on | off (a variable), default on
 
 Placeholders ``${name}`` in params and args are replaced by variables: the profile's
 ``variables``, ``--set name=value`` on the command line, ``${<pair>.<end>}`` for the pty pair
@@ -75,6 +76,7 @@ class NodeSpec:
     on_exit: str = 'fail'
     env: Mapping[str, str] = field(default_factory=dict)
     respawn: Respawn | None = None
+    enabled: str = 'on'  # 'on' | 'off' after substitution (e.g. '${viewer}')
 
 
 @dataclass(frozen=True)
@@ -196,6 +198,7 @@ def _parse_node(raw: Any, where: str) -> NodeSpec:
         raise ProfileError(f'{where}: expected a mapping')
     known = {'name', 'package', 'script', 'params_files', 'params', 'args', 'ros_args', 'on_exit'}
     known |= {'env', 'respawn', *RESPAWN_KEYS}
+    known.update(('env', 'enabled'))
     unknown = set(raw) - known
     if unknown:
         raise ProfileError(f'{where}: unknown keys {sorted(unknown)}')
@@ -235,6 +238,9 @@ def _parse_node(raw: Any, where: str) -> NodeSpec:
         on_exit=on_exit,
         env={str(k): str(v) for k, v in env.items()},
         respawn=respawn,
+        enabled=str(raw.get('enabled', 'on')).lower()
+        if raw.get('enabled') is not False
+        else 'off',
     )
 
 
@@ -458,6 +464,11 @@ def build_commands(
     base = profile.source.parent if profile.source else Path.cwd()
     for spec in profile.nodes:
         where = f'profile {profile.name!r}, node {spec.name!r}'
+        enabled = substitute(spec.enabled, variables, where).strip().lower()
+        if enabled not in ('on', 'off', 'true', 'false'):
+            raise ProfileError(f'{where}: enabled is {enabled!r}; use on or off')
+        if enabled in ('off', 'false'):
+            continue
         if spec.package:
             scripts_dir, config_dir = package_dir(spec.package, src_root)
         else:
