@@ -1,19 +1,18 @@
-"""Mission bags with the rosbags library: typestore, writer, reader, lossless image codec.
+"""Mission bags with the rosbags library: typestore, writer, reader, summary (no rclpy).
 
-No rclpy here: messages travel as serialized CDR bytes, exactly as rclpy's ``raw=True``
-subscriptions deliver them and as rclpy publishers accept them.
+Messages travel as serialized CDR bytes, exactly as rclpy's ``raw=True`` subscriptions deliver
+them and as rclpy publishers accept them.
 
-Images: a raw 800x600 bgr8 frame at 30 Hz is ~43 MB/s. Defaults (config/mission.yaml):
-``images='raw'`` keeps each ``sensor_msgs/msg/Image`` byte for byte (a standard bag that
-``ros2 bag play`` replays as is) and ``compression='zstd'`` compresses the MCAP chunks
-(lossless; ~0.37 MB and ~6 ms per rendered frame), with ``image_every=2`` (15 Hz of the 30 Hz
-camera): ~110 MB for a 20 s mission. ``images='png'`` stores each frame as a PNG
-``sensor_msgs/msg/CompressedImage`` on ``<topic>/compressed`` (format
-``'<encoding>; png compressed <encoding>'``, the image_transport convention; viewers show it
-directly) that the player decodes back to an ``Image`` with the same fields and pixels; it
-costs ~20-40 ms per frame. Frames PNG cannot carry exactly (padded rows, big-endian, exotic
-encodings) are stored raw. ``images='skip'`` drops frames. A recorder that falls behind drops
-frames (never other messages) once ``max_pending_images`` are waiting, and counts them.
+Camera frames (a raw 800x600 bgr8 frame is 1.44 MB, 43 MB/s at 30 Hz; codecs in
+:mod:`glory_bringup.bag_images`): ``images='jpeg'`` stores each kept frame as a JPEG
+``sensor_msgs/msg/CompressedImage`` on ``<topic>/compressed`` (``jpeg_quality``), which the
+player decodes back to an ``Image``; ``images='raw'`` keeps each ``sensor_msgs/msg/Image`` byte
+for byte (bit-exact replay; ``compression='zstd'`` compresses the MCAP chunks losslessly);
+``images='png'`` is lossless PNG on ``<topic>/compressed`` (20-40 ms of CPU per frame);
+``images='skip'`` drops frames. ``image_every`` keeps every Nth frame. The defaults and the
+figures they were chosen from are in config/mission.yaml and docs/missions.md. A recorder that
+falls behind drops frames (never other messages) once ``max_pending_images`` are waiting, and
+counts them. The compressed topics are listed in the metadata's ``custom_data``.
 """
 
 from __future__ import annotations
@@ -26,8 +25,6 @@ import queue
 import re
 import threading
 
-import cv2
-import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -35,18 +32,11 @@ from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 import yaml
 
-IMAGE = 'sensor_msgs/msg/Image'
-COMPRESSED = 'sensor_msgs/msg/CompressedImage'
-PNG_SUFFIX = '/compressed'
-# custom_data key listing '<stored topic>=<original topic>' pairs of PNG-stored images
-PNG_KEY = 'glory.png_images'
-# encoding -> (channels, numpy dtype); little-endian data only
-PNG_ENCODINGS = {
-    'mono8': (1, np.uint8), '8UC1': (1, np.uint8), 'bgr8': (3, np.uint8),
-    'rgb8': (3, np.uint8), '8UC3': (3, np.uint8), 'bgra8': (4, np.uint8),
-    'rgba8': (4, np.uint8), '8UC4': (4, np.uint8), 'mono16': (1, np.uint16),
-    '16UC1': (1, np.uint16),
-}  # fmt: skip
+from .bag_images import COMPRESSED, IMAGE, compressed_topic, encode
+
+# custom_data key listing '<stored topic>=<original topic>=<codec>' of compressed frames
+IMAGES_KEY = 'glory.compressed_images'
+PNG_KEY = 'glory.png_images'  # older bags: '<stored topic>=<original topic>' of PNG frames
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
 
@@ -132,78 +122,30 @@ def register_type(store: object, msgtype: str, depth: int = 0) -> bool:
     return False
 
 
-# --------------------------------------------------------------------------- images
-
-
-def image_to_png(data: bytes, store: object, level: int = 1) -> bytes | None:
-    """Serialized Image -> serialized PNG CompressedImage, or None when not bit-exact."""
-    img = store.deserialize_cdr(data, IMAGE)
-    spec = PNG_ENCODINGS.get(img.encoding)
-    if spec is None or img.is_bigendian or img.height == 0 or img.width == 0:
-        return None
-    channels, dtype = spec
-    itemsize = np.dtype(dtype).itemsize
-    if img.step != img.width * channels * itemsize:
-        return None
-    if len(img.data) != img.step * img.height:
-        return None
-    shape = (img.height, img.width) if channels == 1 else (img.height, img.width, channels)
-    pixels = np.frombuffer(img.data.tobytes(), dtype=dtype).reshape(shape)
-    ok, png = cv2.imencode('.png', pixels, [cv2.IMWRITE_PNG_COMPRESSION, int(level)])
-    if not ok:
-        return None
-    msg = store.types[COMPRESSED](
-        header=img.header,
-        format=f'{img.encoding}; png compressed {img.encoding}',
-        data=png.reshape(-1),
-    )
-    return bytes(store.serialize_cdr(msg, COMPRESSED))
-
-
-def png_to_image(data: bytes, store: object) -> bytes:
-    """Serialized PNG CompressedImage (from image_to_png) -> the original serialized Image."""
-    comp = store.deserialize_cdr(data, COMPRESSED)
-    encoding = comp.format.split(';', 1)[0].strip()
-    spec = PNG_ENCODINGS.get(encoding)
-    if spec is None or 'png' not in comp.format:
-        raise BagError(f'compressed image format {comp.format!r} is not a Glory PNG frame')
-    channels, dtype = spec
-    pixels = cv2.imdecode(np.asarray(comp.data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
-    if pixels is None or pixels.dtype != dtype:
-        raise BagError(f'PNG frame does not decode to {encoding}')
-    height, width = pixels.shape[:2]
-    itemsize = np.dtype(dtype).itemsize
-    msg = store.types[IMAGE](
-        header=comp.header,
-        height=height,
-        width=width,
-        encoding=encoding,
-        is_bigendian=0,
-        step=width * channels * itemsize,
-        data=np.ascontiguousarray(pixels).view(np.uint8).reshape(-1),
-    )
-    return bytes(store.serialize_cdr(msg, IMAGE))
-
-
 # --------------------------------------------------------------------------- writing
 
 
 @dataclass(frozen=True)
 class RecordOptions:
-    """How a bag is written. images: png | raw | skip; image_every: keep every Nth frame."""
+    """How a bag is written. images: jpeg | png | raw | skip; image_every: keep every Nth frame."""
 
     storage: str = 'mcap'
     images: str = 'raw'
     image_every: int = 1
-    png_level: int = 1
+    jpeg_quality: int = 90  # 1..100, images='jpeg'
+    png_level: int = 1  # zlib level 0..9, images='png'
     compression: str = 'zstd'  # zstd | none (MCAP: chunk compression; sqlite3: per message)
     max_pending_images: int = 32
 
     def __post_init__(self) -> None:
         if self.storage not in STORAGES:
             raise BagError(f'storage {self.storage!r}: use one of {sorted(STORAGES)}')
-        if self.images not in ('png', 'raw', 'skip'):
-            raise BagError(f'images {self.images!r}: use png, raw or skip')
+        if self.images not in ('jpeg', 'png', 'raw', 'skip'):
+            raise BagError(f'images {self.images!r}: use jpeg, png, raw or skip')
+        if not 1 <= self.jpeg_quality <= 100:
+            raise BagError(f'jpeg_quality {self.jpeg_quality}: use 1..100')
+        if not 0 <= self.png_level <= 9:
+            raise BagError(f'png_level {self.png_level}: use 0..9')
         if self.image_every < 1:
             raise BagError('image_every must be >= 1')
         if self.compression not in ('zstd', 'none'):
@@ -217,7 +159,7 @@ class _Topic:
     msgtype: str
     qos: list
     conn: object | None = None
-    png_conn: object | None = None
+    coded_conn: object | None = None
     received: int = 0
     written: int = 0
     dropped: int = 0  # frames dropped because the writer fell behind
@@ -226,7 +168,7 @@ class _Topic:
 class BagRecorder:
     """Writes serialized messages to a new rosbag2 (version 9) from any thread.
 
-    ``write`` only enqueues; one writer thread keeps arrival order, PNG-encodes images and
+    ``write`` only enqueues; one writer thread keeps arrival order, compresses images and
     writes. ``close`` drains the queue and closes the bag (metadata.yaml), so the bag is
     complete whatever stops the recording.
     """
@@ -238,7 +180,7 @@ class BagRecorder:
         self.options = options
         self.store = store
         self.topics: dict[str, _Topic] = {}
-        self._png_pairs: list[str] = []
+        self._coded_pairs: list[str] = []
         self._queue: queue.Queue = queue.Queue()
         self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[options.storage])
         if options.compression == 'zstd':
@@ -311,32 +253,36 @@ class BagRecorder:
                 if item[0] == 'msg' and self.topics[item[1]].msgtype == IMAGE:
                     with self._pending_lock:
                         self._pending_images -= 1
-        if self._png_pairs:
-            self._writer.set_custom_data(PNG_KEY, ';'.join(self._png_pairs))
+        if self._coded_pairs:
+            self._writer.set_custom_data(IMAGES_KEY, ';'.join(self._coded_pairs))
         self._writer.close()
+
+    def _coded(self, msgtype: str) -> bool:
+        return msgtype == IMAGE and self.options.images in ('jpeg', 'png')
 
     def _add(self, topic: str, msgtype: str, qos: list) -> None:
         info = self.topics[topic]
-        if msgtype != IMAGE or self.options.images != 'png':
+        if not self._coded(msgtype):
             info.conn = self._writer.add_connection(
                 topic, msgtype, typestore=self.store, offered_qos_profiles=qos
             )
 
     def _write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         info = self.topics[topic]
-        if info.msgtype == IMAGE and self.options.images == 'png':
-            png = image_to_png(data, self.store, self.options.png_level)
-            if png is not None:
-                if info.png_conn is None:
-                    info.png_conn = self._writer.add_connection(
-                        topic.rstrip('/') + PNG_SUFFIX, COMPRESSED, typestore=self.store,
-                        offered_qos_profiles=info.qos,
-                    )  # fmt: skip
-                    self._png_pairs.append(f'{topic.rstrip("/") + PNG_SUFFIX}={topic}')
-                self._writer.write(info.png_conn, timestamp_ns, png)
+        if self._coded(info.msgtype):
+            opts = self.options
+            coded = encode(data, self.store, opts.images, opts.png_level, opts.jpeg_quality)
+            if coded is not None:
+                if info.coded_conn is None:
+                    stored = compressed_topic(topic)
+                    info.coded_conn = self._writer.add_connection(
+                        stored, COMPRESSED, typestore=self.store, offered_qos_profiles=info.qos
+                    )
+                    self._coded_pairs.append(f'{stored}={topic}={opts.images}')
+                self._writer.write(info.coded_conn, timestamp_ns, coded)
                 info.written += 1
                 return
-            if info.conn is None:  # not representable as PNG: keep it raw
+            if info.conn is None:  # not representable by the codec: keep it raw
                 info.conn = self._writer.add_connection(
                     topic, msgtype=IMAGE, typestore=self.store, offered_qos_profiles=info.qos
                 )
@@ -371,6 +317,7 @@ class TopicSummary:
     msgtype: str
     count: int
     qos: tuple = ()
+    serialization_format: str = 'cdr'
 
 
 @dataclass(frozen=True)
@@ -383,8 +330,11 @@ class BagSummary:
     end_ns: int
     message_count: int
     topics: tuple[TopicSummary, ...]
-    png_images: dict = field(default_factory=dict)
+    compressed_images: dict = field(default_factory=dict)  # stored -> (original, codec)
     size_bytes: int = 0
+    files: tuple[str, ...] = ()
+    ros_distro: str = ''
+    verified: bool = False
 
     @property
     def duration(self) -> float:
@@ -403,26 +353,47 @@ def _what(exc: BaseException) -> str:
     return text if isinstance(exc, BagError) else f'{text} ({type(exc).__name__})'
 
 
-def _check_exists(path: Path) -> None:
+REINDEX_HINT = 'run `mission.py reindex {bag}` (or `ros2 bag reindex {bag}`) to recover it'
+
+
+def bag_dir(path: str | Path) -> Path:
+    """The bag directory of ``path`` (a storage file inside a bag names its directory).
+
+    BagError when it does not exist, is not a bag, or is an unclosed recording (no
+    metadata.yaml: the hint says to reindex it).
+    """
+    path = Path(path)
     if not path.exists():
         raise BagError(f'{path}: no such bag')
-    if path.is_dir() and not (path / 'metadata.yaml').exists():
-        files = ', '.join(p.name for p in _storage_files(path)) or 'no storage file'
+    if path.is_file():
+        if path.suffix in ('.mcap', '.db3') and (path.parent / 'metadata.yaml').is_file():
+            return path.parent
+        if path.suffix == '.mcap':
+            raise BagError(
+                f'{path}: an MCAP file without the metadata.yaml of a rosbag2 directory; '
+                + REINDEX_HINT.format(bag=path.parent)
+            )
+        raise BagError(f'{path}: not a bag (a rosbag2 bag is a directory with metadata.yaml)')
+    if not (path / 'metadata.yaml').exists():
+        files = _storage_files(path)
+        if not files:
+            raise BagError(f'{path}: not a bag (no metadata.yaml, no .mcap or .db3 file)')
+        names = ', '.join(p.name for p in files)
         raise BagError(
-            f'{path}: metadata.yaml is missing ({files}); the recording was not closed '
-            '(killed?) or this is not a rosbag2 directory'
+            f'{path}: metadata.yaml is missing ({names}); the recording was not closed '
+            '(killed?); ' + REINDEX_HINT.format(bag=path)
         )
+    return path
 
 
 class BagReader:
     """Opens a rosbag2 (dir) with rosbags' AnyReader; every failure becomes a BagError."""
 
     def __init__(self, path: str | Path, store: object | None = None) -> None:
-        self.path = Path(path)
+        self.path = bag_dir(path)
         self.store = store if store is not None else make_typestore()
-        _check_exists(self.path)
-        self._reader = AnyReader([self.path], default_typestore=self.store)
         try:
+            self._reader = AnyReader([self.path], default_typestore=self.store)
             self._reader.open()
         except Exception as exc:  # noqa: BLE001 - any parse failure is a bad bag
             raise BagError(
@@ -447,22 +418,33 @@ class BagReader:
         self.close()
 
     @property
-    def custom_data(self) -> dict:
-        """The metadata's custom_data mapping ({} when absent)."""
+    def metadata(self) -> dict:
+        """metadata.yaml's ``rosbag2_bagfile_information`` mapping ({} when unreadable)."""
         try:
             meta = yaml.safe_load((self.path / 'metadata.yaml').read_text()) or {}
-            data = meta.get('rosbag2_bagfile_information', {}).get('custom_data') or {}
+            info = meta.get('rosbag2_bagfile_information', {})
         except (OSError, yaml.YAMLError, AttributeError):
             return {}
+        return info if isinstance(info, dict) else {}
+
+    @property
+    def custom_data(self) -> dict:
+        """The metadata's custom_data mapping ({} when absent)."""
+        data = self.metadata.get('custom_data') or {}
         return {str(k): str(v) for k, v in data.items()} if isinstance(data, dict) else {}
 
-    def png_images(self) -> dict[str, str]:
-        """Stored PNG topic -> original Image topic."""
+    def compressed_images(self) -> dict[str, tuple[str, str]]:
+        """Stored compressed topic -> (original Image topic, codec 'jpeg' or 'png')."""
+        data = self.custom_data
         pairs = {}
-        for item in filter(None, self.custom_data.get(PNG_KEY, '').split(';')):
+        for item in filter(None, data.get(PNG_KEY, '').split(';')):
             stored, _, original = item.partition('=')
-            pairs[stored] = original
-        return pairs
+            pairs[stored] = (original, 'png')
+        for item in filter(None, data.get(IMAGES_KEY, '').split(';')):
+            stored, original, codec = (item.split('=') + ['', ''])[:3]
+            pairs[stored] = (original, codec or 'png')
+        present = {c.topic for c in self.connections if c.msgtype == COMPRESSED}
+        return {k: v for k, v in pairs.items() if k in present}
 
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[tuple[object, int, bytes]]:
         """(connection, log time ns, serialized bytes) in log-time order."""
@@ -520,8 +502,9 @@ def _verify_mcap(path: Path) -> None:
 def summarize(path: str | Path, store: object | None = None, verify: bool = True) -> BagSummary:
     """Topics, types, counts, duration; ``verify`` reads and decodes every message."""
     with BagReader(path, store) as reader:
+        files = _storage_files(reader.path)
         if verify:
-            for f in _storage_files(reader.path):
+            for f in files:
                 if f.suffix == '.mcap':
                     _verify_mcap(f)
         counts: dict[str, int] = {}
@@ -534,45 +517,77 @@ def summarize(path: str | Path, store: object | None = None, verify: bool = True
         topics = []
         for conn in reader.connections:
             n = counts.get(conn.topic, 0) if verify else conn.msgcount
-            qos = tuple(getattr(conn.ext, 'offered_qos_profiles', ()) or ())
-            topics.append(TopicSummary(conn.topic, conn.msgtype, n, qos))
+            ext = conn.ext
+            qos = tuple(getattr(ext, 'offered_qos_profiles', ()) or ())
+            fmt = getattr(ext, 'serialization_format', 'cdr') or 'cdr'
+            topics.append(TopicSummary(conn.topic, conn.msgtype, n, qos, fmt))
         if not verify or start is None:
             start = reader._reader.start_time
             end = reader._reader.end_time
-        storage = ','.join(sorted({p.suffix.lstrip('.') for p in _storage_files(reader.path)}))
-        size = sum(p.stat().st_size for p in _storage_files(reader.path))
+            if not any(t.count for t in topics):
+                start = end = 0
+        storage = ','.join(sorted({p.suffix.lstrip('.') for p in files}))
+        meta = reader.metadata
         return BagSummary(
             path=reader.path,
-            storage=storage,
+            storage=meta.get('storage_identifier') or storage,
             start_ns=int(start or 0),
             end_ns=int(end or 0),
             message_count=sum(t.count for t in topics),
             topics=tuple(sorted(topics, key=lambda t: t.topic)),
-            png_images=reader.png_images(),
-            size_bytes=size,
+            compressed_images=reader.compressed_images(),
+            size_bytes=sum(p.stat().st_size for p in files),
+            files=tuple(p.name for p in files),
+            ros_distro=str(meta.get('ros_distro') or ''),
+            verified=verify,
         )
 
 
-def format_summary(summary: BagSummary) -> str:
-    """Human-readable ``info`` text."""
+def _size(n: int) -> str:
+    """ros2bag's file size: B, KiB, MiB, GiB, TiB with one decimal."""
+    value = float(n)
+    for unit in ('B', 'KiB', 'MiB', 'GiB'):
+        if value < 1024 or unit == 'GiB':
+            break
+        value /= 1024
+    return f'{int(value)} B' if unit == 'B' else f'{value:.1f} {unit}'
+
+
+def _when(ns: int) -> str:
+    """ros2bag's time: 'Dec 15 2026 09:34:23.123456789 (1765791263.123456789)', local time."""
+    import time
+
+    sec, frac = divmod(int(ns), 1_000_000_000)
+    wall = time.strftime('%b %e %Y %H:%M:%S', time.localtime(sec))
+    return f'{wall}.{frac:09d} ({sec}.{frac:09d})'
+
+
+def format_info(summary: BagSummary) -> str:
+    """``ros2 bag info``'s layout; then the compressed camera topics and what was checked."""
+    label = 18  # ros2bag pads every label to 19 columns
     lines = [
-        f'bag:       {summary.path}',
-        f'storage:   {summary.storage} ({summary.size_bytes / 1e6:.1f} MB)',
-        f'duration:  {summary.duration:.3f} s',
-        f'messages:  {summary.message_count}',
-        'topics:',
+        f'{"Files:":<{label}} ' + f'\n{"":<{label}} '.join(summary.files or ('',)),
+        f'{"Bag size:":<{label}} {_size(summary.size_bytes)}',
+        f'{"Storage id:":<{label}} {summary.storage}',
+        f'{"ROS Distro:":<{label}} {summary.ros_distro}',
+        f'{"Duration:":<{label}} {summary.duration:.9f}s',
+        f'{"Start:":<{label}} {_when(summary.start_ns)}',
+        f'{"End:":<{label}} {_when(summary.end_ns)}',
+        f'{"Messages:":<{label}} {summary.message_count}',
     ]
-    width = max((len(t.topic) for t in summary.topics), default=10)
-    for t in summary.topics:
-        qos = ''
-        if t.qos:
-            q = t.qos[0]
-            qos = f'  [{q.reliability.name.lower()}, {q.durability.name.lower()}, depth {q.depth}]'
-        rate = t.count / summary.duration if summary.duration > 0 else 0.0
-        note = ''
-        if t.topic in summary.png_images:
-            note = f'  (lossless PNG of {summary.png_images[t.topic]})'
-        lines.append(
-            f'  {t.topic:<{width}}  {t.msgtype:<36} {t.count:>7} msgs {rate:7.1f} Hz{qos}{note}'
-        )
+    rows = [
+        f'Topic: {t.topic} | Type: {t.msgtype} | Count: {t.count} | '
+        f'Serialization Format: {t.serialization_format}'
+        for t in summary.topics
+    ]
+    first = 'Topic information: '
+    lines.append(first + f'\n{"":<{len(first)}}'.join(rows or ['']))
+    lines.append(f'{"Services:":<{label}} 0')
+    lines.append('Service information: ')
+    for stored, (original, codec) in sorted(summary.compressed_images.items()):
+        kind = 'lossless PNG' if codec == 'png' else 'JPEG'
+        lines.append(f'{"Images:":<{label}} {stored} = {kind} frames of {original} '
+                     '(play publishes them as sensor_msgs/msg/Image)')  # fmt: skip
+    if summary.verified:
+        lines.append(f'{"Checked:":<{label}} every message read and decoded')
     return '\n'.join(lines)

@@ -238,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from .mission import send_goal
+    from .mission_cli.goal import send_goal
 
     interrupted = threading.Event()
 

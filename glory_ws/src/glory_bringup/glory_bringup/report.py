@@ -18,15 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .bag import (
-    COMPRESSED,
-    IMAGE,
-    BagError,
-    BagReader,
-    make_typestore,
-    png_to_image,
-    verify_bag,
-)
+from .bag import BagError, BagReader, make_typestore, verify_bag
+from .bag_images import COMPRESSED, IMAGE, ImageCodecError, decode_to_image
 
 PHASES = ['IDLE', 'ACCELERATING', 'CRUISING', 'DECELERATING', 'REACHED', 'HOLDING', 'REJECTED']
 PHASE_COLOURS = {1: '#fde0c5', 2: '#d5f0d5', 3: '#d6e4f5', 4: '#e8d5f0', 5: '#eeeeee',
@@ -375,7 +368,10 @@ def write_video(path: str | Path, out: str | Path, data: MissionData, fps: float
         times = data.t(Series(log, np.full(len(log), np.nan), np.zeros((len(log), 0))))
         for (conn, _stamp, raw), t in zip(frames, times, strict=True):
             if conn.msgtype == COMPRESSED:
-                raw = png_to_image(bytes(raw), store)
+                try:
+                    raw = decode_to_image(bytes(raw), store)
+                except ImageCodecError as exc:
+                    raise BagError(f'{path}: {conn.topic}: {exc}') from None
             img = store.deserialize_cdr(bytes(raw), IMAGE)
             ch = len(img.data) // max(1, img.height * img.width)
             frame = np.asarray(img.data, dtype=np.uint8).reshape(img.height, img.width, ch)

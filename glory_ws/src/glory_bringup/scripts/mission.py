@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
-"""Glory missions: goal, record, play, info, report (see --help and docs/missions.md)."""
+"""Glory missions: goal, record, play, info, report, reindex (--help, docs/missions.md)."""
 
 import sys
 
-from glory_bringup.mission import main
+from glory_bringup.mission_cli import main
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -89,7 +89,7 @@ def write_mission_bag(
             put('/glory/planner/status', t, T['glory_msgs/msg/PlannerStatus'](
                 header=header(t), phase=phase, goal=point(*GOAL, 0.0),
                 distance_remaining=remaining, speed=float(v), cross_track=0.0,
-                strategy='closed_loop', text=''))  # fmt: skip
+                strategy='closed_loop', text='', goal_stamp=header(0.0).stamp))  # fmt: skip
         if images and k % max(1, int(duration * 100) // images) == 0:
             img = np.full((60, 80, 3), (90, 120, 60), np.uint8)
             img[20:40, 30:50] = (200, 40, 30)

@@ -16,12 +16,14 @@ import sys
 import time
 
 from geometry_msgs.msg import PoseStamped
-from glory_bringup.bag import BagReader, BagRecorder, RecordOptions, make_typestore, png_to_image
+from glory_bringup.bag import BagReader, BagRecorder, RecordOptions, make_typestore
+from glory_bringup.bag_images import png_to_image
 from glory_msgs.msg import MotorCommand, PlannerStatus, WeightState
 from glory_testing import wait_for
 from mcap.reader import make_reader
 import numpy as np
 import pytest
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image
@@ -78,7 +80,15 @@ def recorded_bag(start_node, ros_node, tmp_path):
     rec = start_node(MISSION, 'record', str(bag), '--topics', *TOPICS, '--image-every', '1')
     rec.wait_log('mission record: ready', 30)
     wait_for(lambda: all(p.get_subscription_count() >= 2 for p in pubs.values()), 20)
-    time.sleep(0.5)  # best-effort image subscription: let both sides finish matching
+    # the recorder's image subscription has adapted to the best-effort publisher
+    wait_for(
+        lambda: any(
+            i.node_name == 'glory_bag_recorder'
+            and i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+            for i in n.get_subscriptions_info_by_topic('/camera/image_raw')
+        ),
+        20,
+    )
     sent: dict[str, list] = {t: [] for t in TOPICS}
     sent['/latched'].append(latched)
     for i in range(40):
@@ -88,8 +98,8 @@ def recorded_bag(start_node, ros_node, tmp_path):
         time.sleep(0.02 + 0.01 * (i % 3))
     for topic in ('/glory/motor_cmd', '/glory/weights', '/glory/pose'):
         wire[topic].wait(40, 10)
-    time.sleep(1.0)
-    rec.signal(signal.SIGINT)
+        assert pubs[topic].wait_for_all_acked(Duration(seconds=10)), topic  # recorder has them
+    rec.signal(signal.SIGINT)  # it records what was acknowledged before it closes
     assert rec.popen.wait(20) == 0, rec.log()
     assert 'closed' in rec.log()
     for pub in pubs.values():  # the latched one would answer the play test's subscriber
@@ -266,7 +276,7 @@ def run(*args: str) -> subprocess.CompletedProcess:
 def test_bad_bags_exit_2_with_the_file_named_and_no_traceback(tmp_path):
     good = small_bag(tmp_path / 'good')
     ok = run('info', str(good))
-    assert ok.returncode == 0 and '2000 msgs' in ok.stdout, ok.stderr
+    assert ok.returncode == 0 and 'Count: 2000 |' in ok.stdout, ok.stderr
     (storage,) = good.glob('*.mcap')
     truncated = tmp_path / 'truncated'
     shutil.copytree(good, truncated)

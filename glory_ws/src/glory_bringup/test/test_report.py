@@ -8,13 +8,12 @@ from glory_bringup.bag import (
     BagReader,
     BagRecorder,
     RecordOptions,
-    format_summary,
-    image_to_png,
+    format_info,
     make_typestore,
-    png_to_image,
     register_type,
     summarize,
 )
+from glory_bringup.bag_images import image_to_png, png_to_image
 from glory_bringup.report import load_mission, mission_metrics, plot_mission
 import matplotlib.image
 import numpy as np
@@ -60,9 +59,11 @@ def test_info_counts_every_message(mission_bag):
     counts = {t.topic: t.count for t in s.topics}
     assert counts['/glory/sim/odom'] == 600 and counts['/goal_pose'] == 1
     assert counts['/camera/image_raw/compressed'] == 12
-    assert s.png_images == {'/camera/image_raw/compressed': '/camera/image_raw'}
+    assert s.compressed_images == {'/camera/image_raw/compressed': ('/camera/image_raw', 'png')}
     assert 5.9 < s.duration < 6.0
-    assert 'lossless PNG of /camera/image_raw' in format_summary(s)
+    text = format_info(s)
+    assert 'lossless PNG frames of /camera/image_raw' in text
+    assert 'Topic: /glory/sim/odom | Type: nav_msgs/msg/Odometry | Count: 600 | ' in text
 
 
 def _image(encoding, h, w, ch, dtype, step=None, big=0):
@@ -126,7 +127,7 @@ def test_options_are_validated():
     with pytest.raises(BagError):
         RecordOptions(storage='rosbag1')
     with pytest.raises(BagError):
-        RecordOptions(images='jpeg')
+        RecordOptions(images='gif')
     with pytest.raises(BagError):
         RecordOptions(image_every=0)
     with pytest.raises(BagError):

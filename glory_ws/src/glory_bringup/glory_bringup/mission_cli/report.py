@@ -1,0 +1,40 @@
+"""``mission.py report BAG --out PNG [--title T] [--start X Y] [--tolerance M] [--video MP4]``.
+
+The figure and the metrics are :mod:`glory_bringup.report` (no rclpy).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser('report', help="plot the paper's Fig. 6/7 layout from a bag")
+    p.add_argument('bag')
+    p.add_argument('--out', required=True, help='PNG file to write')
+    p.add_argument('--title', default='', help='figure title')
+    p.add_argument('--video', default='', help='also write an MP4 of the camera frames')
+    p.add_argument(
+        '--start',
+        type=float,
+        nargs=2,
+        metavar=('X', 'Y'),
+        help='known start point [m] (default: position when the goal came)',
+    )
+    p.add_argument('--tolerance', type=float, default=0.02, help='goal tolerance [m]')
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace, _ros_argv: list[str]) -> int:
+    from ..report import load_mission, plot_mission, write_video
+
+    data = load_mission(args.bag)
+    start = tuple(args.start) if args.start else None
+    metrics = plot_mission(data, args.out, title=args.title, start=start, tolerance=args.tolerance)
+    print(f'mission report: wrote {args.out}')
+    for key, value in metrics.items():
+        print(f'  {key}: {value}')
+    if args.video:
+        frames = write_video(args.bag, args.video, data)
+        print(f'mission report: wrote {args.video} ({frames} frames)')
+    return 0
