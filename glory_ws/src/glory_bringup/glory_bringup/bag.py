@@ -19,107 +19,25 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
-import os
 from pathlib import Path
 import queue
-import re
 import threading
 
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 import yaml
 
 from .bag_images import COMPRESSED, IMAGE, compressed_topic, encode
+from .bag_types import BagError, make_typestore, register_type
+
+__all__ = ['BagError', 'make_typestore', 'register_type']  # the bag API in one import
 
 # custom_data key listing '<stored topic>=<original topic>=<codec>' of compressed frames
 IMAGES_KEY = 'glory.compressed_images'
 PNG_KEY = 'glory.png_images'  # older bags: '<stored topic>=<original topic>' of PNG frames
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
-
-
-class BagError(Exception):
-    """A bag that cannot be read or written; the message names the file and what is wrong."""
-
-
-# --------------------------------------------------------------------------- types
-
-
-def msg_dirs() -> list[Path]:
-    """Where glory_msgs' .msg files are: the ament share dirs, then the source tree."""
-    dirs = []
-    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
-        if prefix:
-            dirs.append(Path(prefix) / 'share' / 'glory_msgs' / 'msg')
-    venv = os.environ.get('VIRTUAL_ENV')
-    if venv:
-        dirs.append(Path(venv) / 'share' / 'glory_msgs' / 'msg')
-    import sys
-
-    dirs.append(Path(sys.prefix) / 'share' / 'glory_msgs' / 'msg')
-    dirs.append(Path(__file__).resolve().parents[2] / 'glory_msgs' / 'msg')
-    return [d for d in dirs if d.is_dir()]
-
-
-def make_typestore(extra_dirs: Sequence[Path] = ()) -> object:
-    """Jazzy's standard types plus glory_msgs (registered from their .msg files)."""
-    store = get_typestore(Stores.ROS2_JAZZY)
-    found = list(extra_dirs) + msg_dirs()
-    if not found:
-        raise BagError(
-            'glory_msgs .msg files not found (looked in AMENT_PREFIX_PATH share dirs, the '
-            'venv and glory_ws/src/glory_msgs/msg); run `make setup`'
-        )
-    types: dict = {}
-    for d in found[:1] + list(extra_dirs):
-        for path in sorted(Path(d).glob('*.msg')):
-            types.update(get_types_from_msg(path.read_text(), f'glory_msgs/msg/{path.stem}'))
-    store.register(types)
-    return store
-
-
-def _share_prefixes() -> list[Path]:
-    import sys
-
-    prefixes = [Path(p) for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-    prefixes.append(Path(sys.prefix))
-    return prefixes
-
-
-def register_type(store: object, msgtype: str, depth: int = 0) -> bool:
-    """Register ``pkg/msg/Name`` (and what it uses) from its installed .msg file.
-
-    For topics of packages other than glory_msgs that the standard typestore lacks: the
-    definition comes from ``<prefix>/share/<pkg>/msg/<Name>.msg`` of the ament prefixes.
-    Returns False when the definition is nowhere to be found.
-    """
-    if msgtype in store.fielddefs:
-        return True
-    if depth > 20:
-        return False
-    try:
-        pkg, kind, name = msgtype.split('/')
-    except ValueError:
-        return False
-    for prefix in _share_prefixes():
-        path = prefix / 'share' / pkg / kind / f'{name}.{kind}'
-        if path.is_file():
-            break
-    else:
-        return False
-    store.register(get_types_from_msg(path.read_text(), msgtype))
-    for _ in range(50):  # register the types it refers to, until its definition is complete
-        try:
-            store.generate_msgdef(msgtype, ros_version=2)
-            return True
-        except Exception as exc:  # noqa: BLE001 - rosbags names the missing type
-            found = re.search(r"'([A-Za-z0-9_]+/[A-Za-z0-9_]+/[A-Za-z0-9_]+)'", str(exc))
-            missing = found.group(1) if found else None
-            if not missing or missing == msgtype or not register_type(store, missing, depth + 1):
-                return False
-    return False
 
 
 # --------------------------------------------------------------------------- writing
@@ -541,53 +459,3 @@ def summarize(path: str | Path, store: object | None = None, verify: bool = True
             ros_distro=str(meta.get('ros_distro') or ''),
             verified=verify,
         )
-
-
-def _size(n: int) -> str:
-    """ros2bag's file size: B, KiB, MiB, GiB, TiB with one decimal."""
-    value = float(n)
-    for unit in ('B', 'KiB', 'MiB', 'GiB'):
-        if value < 1024 or unit == 'GiB':
-            break
-        value /= 1024
-    return f'{int(value)} B' if unit == 'B' else f'{value:.1f} {unit}'
-
-
-def _when(ns: int) -> str:
-    """ros2bag's time: 'Dec 15 2026 09:34:23.123456789 (1765791263.123456789)', local time."""
-    import time
-
-    sec, frac = divmod(int(ns), 1_000_000_000)
-    wall = time.strftime('%b %e %Y %H:%M:%S', time.localtime(sec))
-    return f'{wall}.{frac:09d} ({sec}.{frac:09d})'
-
-
-def format_info(summary: BagSummary) -> str:
-    """``ros2 bag info``'s layout; then the compressed camera topics and what was checked."""
-    label = 18  # ros2bag pads every label to 19 columns
-    lines = [
-        f'{"Files:":<{label}} ' + f'\n{"":<{label}} '.join(summary.files or ('',)),
-        f'{"Bag size:":<{label}} {_size(summary.size_bytes)}',
-        f'{"Storage id:":<{label}} {summary.storage}',
-        f'{"ROS Distro:":<{label}} {summary.ros_distro}',
-        f'{"Duration:":<{label}} {summary.duration:.9f}s',
-        f'{"Start:":<{label}} {_when(summary.start_ns)}',
-        f'{"End:":<{label}} {_when(summary.end_ns)}',
-        f'{"Messages:":<{label}} {summary.message_count}',
-    ]
-    rows = [
-        f'Topic: {t.topic} | Type: {t.msgtype} | Count: {t.count} | '
-        f'Serialization Format: {t.serialization_format}'
-        for t in summary.topics
-    ]
-    first = 'Topic information: '
-    lines.append(first + f'\n{"":<{len(first)}}'.join(rows or ['']))
-    lines.append(f'{"Services:":<{label}} 0')
-    lines.append('Service information: ')
-    for stored, (original, codec) in sorted(summary.compressed_images.items()):
-        kind = 'lossless PNG' if codec == 'png' else 'JPEG'
-        lines.append(f'{"Images:":<{label}} {stored} = {kind} frames of {original} '
-                     '(play publishes them as sensor_msgs/msg/Image)')  # fmt: skip
-    if summary.verified:
-        lines.append(f'{"Checked:":<{label}} every message read and decoded')
-    return '\n'.join(lines)

@@ -35,12 +35,12 @@ from .bag import (
     BagReader,
     BagRecorder,
     RecordOptions,
-    format_info,
     make_typestore,
     summarize,
     verify_bag,
 )
-from .bag_images import IMAGE, decode_to_image
+from .bag_images import IMAGE, ImageCodecError, decode_to_image
+from .bag_info import format_info
 from .resources import config_file
 from .ros_session import Stop, duration, init_ros, msg_class, ns_topic
 
@@ -394,7 +394,10 @@ def _play_once(
             wake = due if clock_period is None else min(due, next_clock)
             time.sleep(max(0.0, min(wake - now, 0.05)))
         if plan[conn.topic][3]:
-            data = decode_to_image(data, store)
+            try:
+                data = decode_to_image(data, store)
+            except ImageCodecError as exc:
+                raise BagError(f'{reader.path}: {conn.topic} at {stamp} ns: {exc}') from None
         pubs[conn.topic].publish(bytes(data))
         n += 1
     return n
