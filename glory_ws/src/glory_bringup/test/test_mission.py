@@ -4,8 +4,8 @@ Proves: a bag recorded raw from a test publisher (glory_msgs + standard messages
 topic, camera frames) holds the exact bytes sent, opens with the independent ``mcap`` reader
 and with rosbags' AnyReader with every message decodable, records the offered QoS; played
 back it delivers the same bytes in the same order, never earlier than their recorded offsets;
-the recorder refuses an existing path; truncated/corrupt bags give exit 2 naming the file;
-``goal`` reaches a subscriber (and fails clearly without one).
+the recorder refuses an existing path; truncated/corrupt bags give exit 2 naming the file.
+(``goal``: test_goal.py.)
 """
 
 from pathlib import Path
@@ -298,22 +298,3 @@ def test_bad_bags_exit_2_with_the_file_named_and_no_traceback(tmp_path):
             assert res.returncode == 2, (cmd, res.stdout, res.stderr)
             assert str(bag) in res.stderr and named in res.stderr, res.stderr
             assert 'Traceback' not in res.stderr + res.stdout
-
-
-def test_goal_reaches_a_subscriber(start_node, ros_node):
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-    col = ros_node.collect(PoseStamped, '/goal_pose', qos)
-    goal = start_node(MISSION, 'goal', '1.6', '2.4', '--yaw', '0.5', '--timeout', '15')
-    assert goal.popen.wait(30) == 0, goal.log()
-    (msg,) = col.wait(1, 5)
-    assert msg.header.frame_id == 'map'
-    assert (msg.pose.position.x, msg.pose.position.y) == (1.6, 2.4)
-    assert msg.pose.orientation.z == pytest.approx(np.sin(0.25))
-    assert msg.pose.orientation.w == pytest.approx(np.cos(0.25))
-    assert 'acknowledged by 1 subscriber' in goal.log()
-
-
-def test_goal_without_subscriber_fails_clearly(start_node):
-    goal = start_node(MISSION, 'goal', '1', '2', '--timeout', '1')
-    assert goal.popen.wait(30) == 1
-    assert 'Goal NOT sent' in goal.log()
