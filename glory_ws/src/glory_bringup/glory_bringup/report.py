@@ -53,7 +53,7 @@ class MissionData:
     goal: Series  # x, y
     weights: Series  # 4 positions [m]
     motor: Series  # 4 directions
-    status: Series  # phase, distance_remaining, speed
+    status: Series  # phase, distance_remaining, speed, goal x, goal y
     t0: float = 0.0  # log time of t = 0 [s]
     time_map: tuple[np.ndarray, np.ndarray] | None = None  # (log, stamp) pairs
 
@@ -149,7 +149,8 @@ def _values(key: str, msg: object) -> list[float]:
     if key in ('motor', 'applied'):
         return [float(x) for x in msg.direction]
     if key == 'status':
-        return [float(msg.phase), float(msg.distance_remaining), float(msg.speed)]
+        return [float(msg.phase), float(msg.distance_remaining), float(msg.speed),
+                float(msg.goal.x), float(msg.goal.y)]  # fmt: skip
     return []
 
 
@@ -165,13 +166,20 @@ def _speed_from_positions(t: np.ndarray, xy: np.ndarray, window: float = 0.2) ->
         return np.where(dt > 0, d / dt, 0.0)
 
 
+REACHED = PHASES.index('REACHED')
+REJECTED = PHASES.index('REJECTED')
+
+
 def mission_metrics(
     data: MissionData, tolerance: float = 0.02, start: tuple[float, float] | None = None
 ) -> dict:
     """Start, goal, final error, mission time, cross-track, path length (m, s).
 
     ``start``: the known start point [m] (e.g. the simulator's initial_position); default:
-    where the ball was at t = 0 (the goal), from the ground truth, else the tracker.
+    where the ball was at t = 0 (the first goal), from the ground truth, else the tracker.
+    With several goals, ``goals`` lists every goal's own metrics (:func:`goal_metrics`: from
+    its arrival to the next goal's) and the top-level goal keys are those of the last goal
+    the planner accepted.
     """
     track = data.odom if len(data.odom) else data.pose
     t = data.t(track)
@@ -190,29 +198,87 @@ def mission_metrics(
         'path_length_m': round(float(np.sum(np.linalg.norm(np.diff(xy[i0:], axis=0), axis=1))), 4),
         'duration_s': round(float(t[-1] - max(t[0], 0.0)), 3),
     }
-    if len(data.goal):
-        goal = data.goal.values[-1]
-        out['goal_m'] = [round(float(v), 4) for v in goal]
-        err = np.linalg.norm(xy - goal, axis=1)
-        out['final_error_m'] = round(float(err[-1]), 4)
-        line = goal - start
-        length = float(np.linalg.norm(line))
-        if length > 0:
-            rel = xy[i0:] - start
-            cross = (line[0] * rel[:, 1] - line[1] * rel[:, 0]) / length
-            out['max_cross_track_m'] = round(float(np.max(np.abs(cross))), 4)
-        reached_t = None
-        if len(data.status):
-            st = data.t(data.status)
-            hit = np.nonzero((data.status.values[:, 0] == 4) & (st >= 0))[0]
-            if len(hit):
-                reached_t = float(st[hit[0]])
-        if reached_t is None:
-            inside = np.nonzero((err < tolerance) & (t >= 0))[0]
-            if len(inside):
-                reached_t = float(t[inside[0]])
-        out['reached'] = bool(reached_t is not None and err[-1] < tolerance)
-        out['mission_time_s'] = round(reached_t, 3) if reached_t is not None else None
+    if not len(data.goal):
+        return out
+    goal_t = data.t(data.goal)
+    goals = [
+        goal_metrics(data, k, tolerance, start if k == 0 else None) for k in range(len(goal_t))
+    ]
+    accepted = [g for g in goals if g['verdict'] != 'rejected'] or goals
+    last = accepted[-1]
+    for key in ('goal_m', 'final_error_m', 'max_cross_track_m', 'reached', 'mission_time_s'):
+        if key in last:
+            out[key] = last[key]
+    if len(goals) > 1:
+        out['goals'] = goals
+    return out
+
+
+def goal_metrics(
+    data: MissionData, k: int, tolerance: float = 0.02, start: np.ndarray | None = None
+) -> dict:
+    """Metrics of goal ``k`` of the bag, from its arrival to the next goal's (or the end).
+
+    verdict: ``accepted`` when a planner status carried this goal, ``rejected`` when the
+    planner answered REJECTED and never carried it, ``unknown`` without planner statuses.
+    mission_time_s: from the goal to the first REACHED status carrying it (else to the first
+    sample within ``tolerance``).
+    """
+    track = data.odom if len(data.odom) else data.pose
+    t = data.t(track)
+    xy = track.values[:, :2]
+    goal_t = data.t(data.goal)
+    t_begin = float(goal_t[k])
+    t_end = float(goal_t[k + 1]) if k + 1 < len(goal_t) else math.inf
+    goal = data.goal.values[k]
+    inside = (t >= t_begin) & (t <= t_end)
+    idx = np.nonzero(inside)[0]
+    i0 = int(np.clip(np.searchsorted(t, t_begin), 0, len(t) - 1))
+    if start is None:
+        start = xy[max(0, i0 - 1)] if t[i0] > t_begin and i0 > 0 else xy[i0]
+    seg = xy[idx] if len(idx) else xy[i0 : i0 + 1]
+    seg_t = t[idx] if len(idx) else t[i0 : i0 + 1]
+    out: dict = {
+        'goal_m': [round(float(v), 4) for v in goal],
+        'at_s': round(t_begin, 3),
+        'start_m': [round(float(v), 4) for v in start],
+        'verdict': 'unknown',
+    }
+    if len(data.status):
+        st = data.t(data.status)
+        sv = data.status.values
+        in_seg = (st >= t_begin) & (st <= t_end)
+        carried = (
+            in_seg
+            & np.isclose(sv[:, 3], goal[0], atol=1e-9)
+            & np.isclose(sv[:, 4], goal[1], atol=1e-9)
+        )
+        if carried.any():
+            out['verdict'] = 'accepted'
+        elif (in_seg & (sv[:, 0] == REJECTED)).any():
+            out['verdict'] = 'rejected'
+            return out
+    err = np.linalg.norm(seg - goal, axis=1)
+    out['final_m'] = [round(float(v), 4) for v in seg[-1]]
+    out['final_error_m'] = round(float(err[-1]), 4)
+    line = goal - start
+    length = float(np.linalg.norm(line))
+    if length > 0:
+        rel = seg - start
+        cross = (line[0] * rel[:, 1] - line[1] * rel[:, 0]) / length
+        out['max_cross_track_m'] = round(float(np.max(np.abs(cross))), 4)
+    out['path_length_m'] = round(float(np.sum(np.linalg.norm(np.diff(seg, axis=0), axis=1))), 4)
+    reached_t = None
+    if len(data.status):
+        hit = np.nonzero(carried & (sv[:, 0] == REACHED))[0]
+        if len(hit):
+            reached_t = float(st[hit[0]])
+    if reached_t is None:
+        within = np.nonzero(err < tolerance)[0]
+        if len(within):
+            reached_t = float(seg_t[within[0]])
+    out['reached'] = bool(reached_t is not None and err[-1] < tolerance)
+    out['mission_time_s'] = round(reached_t - t_begin, 3) if reached_t is not None else None
     return out
 
 
@@ -262,6 +328,9 @@ def plot_mission(
                      label='goal distance')  # fmt: skip
         ax_xy.plot([start[0], goal[0]], [start[1], goal[1]], 'k--', lw=1, label='straight line')
         ax_xy.plot(goal[0], goal[1], 'rx', ms=12, mew=2.5, label='goal')
+    for k, g in enumerate(metrics.get('goals', [])[:-1]):  # the earlier goals of the bag
+        mark = 'k+' if g['verdict'] == 'rejected' else 'mx'
+        ax_xy.plot(*g['goal_m'], mark, ms=10, mew=2, label=f'goal {k + 1} ({g["verdict"]})')
     ax_xy.plot(start[0], start[1], 'go', ms=9, label='start')
     ax_d.set_ylabel('distance from start [m]')
     ax_d.set_title('distance of the centre from the start point')

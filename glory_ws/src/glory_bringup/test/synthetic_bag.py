@@ -1,5 +1,6 @@
 """A synthetic Sec. 6.2 mission bag written with rosbags (for report and bad-bag tests)."""
 
+import math
 from pathlib import Path
 
 from glory_bringup.bag import BagRecorder, RecordOptions, make_typestore
@@ -96,5 +97,78 @@ def write_mission_bag(
             put('/camera/image_raw', t, T['sensor_msgs/msg/Image'](
                 header=header(t, 'camera_optical_frame'), height=60, width=80, encoding='bgr8',
                 is_bigendian=0, step=240, data=img.reshape(-1)))  # fmt: skip
+    rec.close()
+    return path
+
+
+# (arrival time [s], goal x, y [m], accepted); the ball rolls to each accepted goal in 3 s
+GOALS = [(0.0, 0.5, 0.5, True), (4.0, 5.0, 5.0, False), (4.5, 1.0, 0.2, True)]
+
+
+def write_multi_goal_bag(path: Path, goals=GOALS, duration: float = 9.0) -> Path:
+    """Three goals: reached, rejected (outside the arena) while holding, reached."""
+    st = make_typestore()
+    T = st.types
+    rec = BagRecorder(path, RecordOptions(), st)
+    kinds = {'/goal_pose': 'geometry_msgs/msg/PoseStamped',
+             '/glory/sim/odom': 'nav_msgs/msg/Odometry',
+             '/glory/planner/status': 'glory_msgs/msg/PlannerStatus'}  # fmt: skip
+    for topic, kind in kinds.items():
+        rec.add_topic(topic, kind)
+    t0 = 1_700_000_000 * 10**9
+
+    def header(t):
+        ns = int(round(t * 1e9))
+        stamp = T['builtin_interfaces/msg/Time'](sec=ns // 10**9, nanosec=ns % 10**9)
+        return T['std_msgs/msg/Header'](stamp=stamp, frame_id='map')
+
+    def pose(x, y):
+        return T['geometry_msgs/msg/Pose'](
+            position=T['geometry_msgs/msg/Point'](x=float(x), y=float(y), z=0.29),
+            orientation=T['geometry_msgs/msg/Quaternion'](x=0, y=0, z=0, w=1),
+        )
+
+    def put(topic, t, msg):
+        rec.write(topic, t0 + int(round(t * 1e9)), bytes(st.serialize_cdr(msg, kinds[topic])))
+
+    cov = np.zeros(36)
+    zero = T['geometry_msgs/msg/Vector3'](x=0.0, y=0.0, z=0.0)
+    pos = np.zeros(2)
+    leg = None  # (t_start, from, to, goal stamp)
+    current = None
+    pending = sorted(goals)
+    for k in range(int(duration * 100)):
+        t = k * 0.01
+        rejected = None
+        while pending and pending[0][0] <= t + 1e-9:
+            at, gx, gy, ok = pending.pop(0)
+            put(
+                '/goal_pose',
+                t,
+                T['geometry_msgs/msg/PoseStamped'](header=header(t), pose=pose(gx, gy)),
+            )
+            if ok:
+                leg, current = (t, pos.copy(), np.array([gx, gy])), (gx, gy, header(t).stamp)
+            else:
+                rejected = f'goal rejected: goal ({gx:.3f}, {gy:.3f}) m is outside the arena'
+        if leg is not None:
+            f = min(1.0, (t - leg[0]) / 3.0)
+            pos = leg[1] + (leg[2] - leg[1]) * 0.5 * (1 - np.cos(np.pi * f))
+        odom = T['nav_msgs/msg/Odometry'](
+            header=header(t), child_frame_id='base_link',
+            pose=T['geometry_msgs/msg/PoseWithCovariance'](pose=pose(*pos), covariance=cov),
+            twist=T['geometry_msgs/msg/TwistWithCovariance'](
+                twist=T['geometry_msgs/msg/Twist'](linear=zero, angular=zero), covariance=cov),
+        )  # fmt: skip
+        put('/glory/sim/odom', t, odom)
+        if k % 10 == 0 or rejected:
+            gx, gy, gstamp = current if current else (math.nan, math.nan, header(0).stamp)
+            left = float(np.hypot(gx - pos[0], gy - pos[1])) if current else math.nan
+            phase = 6 if rejected else (4 if left < 0.005 else 2) if current else 0
+            put('/glory/planner/status', t, T['glory_msgs/msg/PlannerStatus'](
+                header=header(t), phase=phase,
+                goal=T['geometry_msgs/msg/Point'](x=gx, y=gy, z=0.0),
+                distance_remaining=left, speed=0.0, cross_track=0.0, strategy='closed_loop',
+                text=rejected or '', goal_stamp=gstamp))  # fmt: skip
     rec.close()
     return path

@@ -221,3 +221,38 @@ def test_options_refuse_a_bad_jpeg_quality():
     for q in (0, 101):
         with pytest.raises(BagError, match='jpeg_quality'):
             RecordOptions(images='jpeg', jpeg_quality=q)
+
+
+def test_a_bag_with_several_goals_reports_each_goal(tmp_path):
+    from synthetic_bag import write_multi_goal_bag
+
+    m = mission_metrics(load_mission(write_multi_goal_bag(tmp_path / 'multi')))
+    first, rejected, second = m['goals']
+    assert first['verdict'] == 'accepted' and first['goal_m'] == [0.5, 0.5]
+    assert first['start_m'] == [0.0, 0.0] and first['reached'] is True
+    assert 2.0 < first['mission_time_s'] <= 3.1  # the cosine leg takes 3 s
+    assert rejected['verdict'] == 'rejected' and rejected['goal_m'] == [5.0, 5.0]
+    assert 'mission_time_s' not in rejected
+    assert second['verdict'] == 'accepted' and second['at_s'] == pytest.approx(4.5)
+    assert second['start_m'] == [0.5, 0.5] and second['reached'] is True
+    assert 2.0 < second['mission_time_s'] <= 3.1  # from its own arrival, not from the first
+    assert second['final_error_m'] < 1e-3
+    assert second['path_length_m'] == pytest.approx(float(np.hypot(0.5, 0.3)), abs=1e-3)
+    # the top level describes the last accepted goal
+    assert m['goal_m'] == [1.0, 0.2] and m['mission_time_s'] == second['mission_time_s']
+
+
+def test_report_cli_prints_each_goal(tmp_path):
+    import subprocess
+
+    from synthetic_bag import write_multi_goal_bag
+
+    bag = write_multi_goal_bag(tmp_path / 'multi')
+    script = Path(__file__).parents[1] / 'scripts' / 'mission.py'
+    cmd = [sys.executable, str(script), 'report', str(bag), '--out', str(tmp_path / 'r.png')]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    lines = [ln for ln in res.stdout.splitlines() if ln.strip().startswith('goal ')]
+    assert len(lines) == 3
+    assert 'verdict rejected' in lines[1] and 'goal_m [5.0, 5.0]' in lines[1]
+    assert (tmp_path / 'r.png').stat().st_size > 10_000

@@ -33,7 +33,10 @@ def run(args: argparse.Namespace, _ros_argv: list[str]) -> int:
     metrics = plot_mission(data, args.out, title=args.title, start=start, tolerance=args.tolerance)
     print(f'mission report: wrote {args.out}')
     for key, value in metrics.items():
-        print(f'  {key}: {value}')
+        if key != 'goals':
+            print(f'  {key}: {value}')
+    for k, goal in enumerate(metrics.get('goals', []), 1):
+        print(f'  goal {k}: ' + ', '.join(f'{key} {value}' for key, value in goal.items()))
     if args.video:
         frames = write_video(args.bag, args.video, data)
         print(f'mission report: wrote {args.video} ({frames} frames)')
