@@ -56,24 +56,31 @@ def main() -> int:
     args = p.parse_args()
     store = make_typestore()
     raw: list[bytes] = []
+    stamps: list[float] = []
     other_bytes = 0
     with BagReader(args.bag, store) as reader:
         t_first = t_last = None
         for conn, stamp, data in reader.messages():
             if conn.topic == args.topic:
                 raw.append(bytes(data))
+                stamps.append(frame_of(data, store)[1])
                 t_first = stamp if t_first is None else t_first
                 t_last = stamp
             elif conn.msgtype != IMAGE:
                 other_bytes += len(data)
     if args.max_frames:
         raw = raw[: args.max_frames]
-    # camera time covered by the frames (the bag's log time may be stretched by lockstep)
-    camera_s = len(raw) / args.camera_hz
+    # camera time covered by the bag, from the frames' header stamps (the log time is stretched
+    # by lockstep; a recorder that fell behind dropped frames); the frames of the bag are
+    # thinned further by --every, as the recorder's image_every does
+    camera_s = stamps[-1] - stamps[0] + 1.0 / args.camera_hz
     other_rate = other_bytes / camera_s
-    print(f'{args.bag}: {len(raw)} frames on {args.topic} ({camera_s:.1f} s of camera at '
-          f'{args.camera_hz:g} Hz; log time {(t_last - t_first) * 1e-9:.1f} s), other topics '
-          f'{other_rate / 1e6:.3f} MB/s, raw frame {len(raw[0]) / 1e6:.2f} MB')  # fmt: skip
+    kept_hz = len(raw) / camera_s
+    print(
+        f'{args.bag}: {len(raw)} frames on {args.topic} ({camera_s:.1f} s of camera, '
+        f'{kept_hz:.1f} frames/s kept; log time {(t_last - t_first) * 1e-9:.1f} s), other topics '
+        f'{other_rate / 1e6:.3f} MB/s, raw frame {len(raw[0]) / 1e6:.2f} MB'
+    )
     print('every  quality  frame_kB  bag_MB/s  max_diff_mm  median_diff_mm  only_one  encode_ms')
     for every in args.every:
         kept = raw[::every]
@@ -84,14 +91,20 @@ def main() -> int:
             coded = [encode(d, store, 'jpeg', jpeg_quality=q) for d in kept]
             enc_ms = (time.perf_counter() - t0) / len(kept) * 1e3
             size = float(np.mean([len(c) for c in coded]))
-            rate = size * args.camera_hz / every + other_rate
+            rate = size * args.camera_hz / every + other_rate  # the camera's rate, not the bag's
             got = track([frame_of(decode_to_image(c, store), store) for c in coded])
-            diffs = [float(np.linalg.norm(a - b)) for a, b in zip(reference, got, strict=True)
-                     if a is not None and b is not None]  # fmt: skip
+            diffs = [
+                float(np.linalg.norm(a - b))
+                for a, b in zip(reference, got, strict=True)
+                if a is not None and b is not None
+            ]
             only = sum((a is None) != (b is None) for a, b in zip(reference, got, strict=True))
-            print(f'{every:5d}  {q:7d}  {size / 1e3:8.1f}  {rate / 1e6:8.3f}  '
-                  f'{max(diffs) * 1e3:11.4f}  {np.median(diffs) * 1e3:14.4f}  {only:8d}  '
-                  f'{enc_ms:9.1f}', flush=True)  # fmt: skip
+            print(
+                f'{every:5d}  {q:7d}  {size / 1e3:8.1f}  {rate / 1e6:8.3f}  '
+                f'{max(diffs) * 1e3:11.4f}  {np.median(diffs) * 1e3:14.4f}  {only:8d}  '
+                f'{enc_ms:9.1f}',
+                flush=True,
+            )
     return 0
 
 

@@ -7,8 +7,8 @@ original header, so viewers show it directly; :func:`decode_to_image` turns it b
 
 - ``png``: lossless, the decoded Image is pixel for pixel the original (CDR padding bytes zero);
   mono8/bgr8/rgb8/bgra8/rgba8/mono16 (and the 8UC*/16UC1 aliases), little-endian, no row padding;
-- ``jpeg``: lossy, ``quality`` 1..100 (OpenCV's libjpeg); mono8, bgr8, rgb8 only (rgb8 is
-  converted so that the JPEG's colours are right in any viewer).
+- ``jpeg``: lossy, ``quality`` 1..100 (OpenCV's libjpeg, 4:4:4 chroma); mono8, bgr8, rgb8 only
+  (rgb8 is converted so that the JPEG's colours are right in any viewer).
 
 A frame a codec cannot carry (padded rows, big-endian, other encodings) is stored raw instead
 (``encode`` returns None).
@@ -31,6 +31,11 @@ PNG_ENCODINGS = {
     '16UC1': (1, np.uint16),
 }  # fmt: skip
 JPEG_ENCODINGS = {'mono8': (1, np.uint8), 'bgr8': (3, np.uint8), 'rgb8': (3, np.uint8)}
+JPEG_444 = (
+    [cv2.IMWRITE_JPEG_SAMPLING_FACTOR, cv2.IMWRITE_JPEG_SAMPLING_FACTOR_444]
+    if hasattr(cv2, 'IMWRITE_JPEG_SAMPLING_FACTOR')
+    else []
+)
 
 
 class ImageCodecError(ValueError):
@@ -67,7 +72,9 @@ def encode(
         pixels = _pixels(img, JPEG_ENCODINGS)
         if pixels is not None and img.encoding == 'rgb8':
             pixels = cv2.cvtColor(pixels, cv2.COLOR_RGB2BGR)
-        params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]
+        # full-resolution chroma (4:4:4): the stripes' red edges are colour detail; with
+        # OpenCV's default 4:2:0 the tracked centre moved twice as far (bench_bag_images.py)
+        params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] + JPEG_444
     else:
         raise ValueError(f'codec {codec!r}: use one of {CODECS}')
     if pixels is None:

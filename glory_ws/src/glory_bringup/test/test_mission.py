@@ -290,7 +290,12 @@ def test_bad_bags_exit_2_with_the_file_named_and_no_traceback(tmp_path):
     unclosed = tmp_path / 'unclosed'
     shutil.copytree(good, unclosed)
     (unclosed / 'metadata.yaml').unlink()
-    cases = {truncated: storage.name, corrupt: storage.name, unclosed: 'metadata.yaml'}
+    notabag = tmp_path / 'notes.txt'  # an existing file that is not a bag
+    notabag.write_text('mission notes\n')
+    emptydir = tmp_path / 'emptydir'
+    emptydir.mkdir()
+    cases = {truncated: storage.name, corrupt: storage.name, unclosed: 'reindex',
+             notabag: 'not a bag', emptydir: 'not a bag'}  # fmt: skip
     for bag, named in cases.items():
         for cmd in (['info', str(bag)], ['report', str(bag), '--out', str(tmp_path / 'r.png')],
                     ['play', str(bag)]):  # fmt: skip
@@ -298,3 +303,4 @@ def test_bad_bags_exit_2_with_the_file_named_and_no_traceback(tmp_path):
             assert res.returncode == 2, (cmd, res.stdout, res.stderr)
             assert str(bag) in res.stderr and named in res.stderr, res.stderr
             assert 'Traceback' not in res.stderr + res.stdout
+            assert len(res.stderr.strip().splitlines()) == 1, res.stderr

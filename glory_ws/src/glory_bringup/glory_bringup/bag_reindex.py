@@ -1,0 +1,309 @@
+"""Recover a rosbag2 MCAP recording that was never closed (recorder killed, power cut). No rclpy.
+
+A recorder killed with SIGKILL leaves ``<bag>/<name>.mcap`` without its summary and footer and
+no ``metadata.yaml``; the MCAP's last chunk is usually cut off. :func:`reindex_bag` reads the
+file record by record (its own small MCAP parser: the readers need the summary, and the
+``mcap`` stream reader gives up on the whole cut-off chunk), keeps every schema, channel and
+complete message, including the complete messages at the start of the cut-off chunk
+(zstd frames decompress as a stream), and writes them with rosbags into a complete MCAP with
+summary and ``metadata.yaml`` (offered QoS kept). The damaged original is kept next to it as
+``<name>.mcap.unindexed``. What was lost is reported: the damaged tail (offset, bytes), the
+cut-off chunk's time range and how many of its messages were recovered; messages the
+recorder still held in memory never reached the disk and cannot be counted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import io
+from pathlib import Path
+import shutil
+import struct
+
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+from rosbags.rosbag2.metadata import parse_qos
+from rosbags.typesys import get_types_from_msg
+
+from .bag_images import COMPRESSED, codec_of
+from .bag_types import BagError, make_typestore, register_type
+
+MAGIC = b'\x89MCAP0\r\n'
+OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END, OP_FOOTER = (
+    0x03,
+    0x04,
+    0x05,
+    0x06,
+    0x0F,
+    0x02,
+)
+UNINDEXED = '.unindexed'
+IMAGES_KEY = 'glory.compressed_images'
+
+
+@dataclass
+class Recovery:
+    """What :func:`reindex_bag` found, kept and lost."""
+
+    bag: Path
+    storage_file: Path
+    kept_as: Path | None = None
+    messages: dict[str, int] = field(default_factory=dict)  # topic -> messages recovered
+    start_ns: int = 0
+    end_ns: int = 0
+    file_bytes: int = 0
+    damaged_offset: int | None = None  # where the unreadable tail starts
+    cut_chunk: tuple[int, int] | None = None  # (start, end) log time of a cut-off chunk
+    cut_chunk_recovered: int = 0
+    complete: bool = False  # the file had its footer (only metadata.yaml was missing)
+
+    def report_lines(self) -> list[str]:
+        total = sum(self.messages.values())
+        lines = [
+            f'{self.bag}: recovered {total} messages on {len(self.messages)} topics, '
+            f'{(self.end_ns - self.start_ns) * 1e-9:.3f} s of recording; wrote '
+            f'{self.storage_file.name} with its summary and metadata.yaml'
+        ]
+        for topic, n in sorted(self.messages.items()):
+            lines.append(f'  {topic}: {n}')
+        if self.complete:
+            lines.append(
+                'nothing lost: the MCAP file was complete, only metadata.yaml was missing'
+            )
+        else:
+            lost = self.file_bytes - (self.damaged_offset or self.file_bytes)
+            lines.append(
+                f'lost: the last {lost} bytes of the file (from offset {self.damaged_offset}) '
+                'were an incomplete record; messages the recorder still held in memory when '
+                'it stopped never reached the disk'
+            )
+            if self.cut_chunk is not None:
+                a, b = self.cut_chunk
+                lines.append(
+                    f'  the cut-off chunk held messages logged {(a - self.start_ns) * 1e-9:.3f}'
+                    f' .. {(b - self.start_ns) * 1e-9:.3f} s into the recording; '
+                    f'{self.cut_chunk_recovered} of them were complete and are kept'
+                )
+        if self.kept_as is not None:
+            lines.append(f'the original file is kept as {self.kept_as} (delete it when done)')
+        return lines
+
+
+@dataclass
+class _Parsed:
+    schemas: dict[int, tuple[str, str, bytes]] = field(
+        default_factory=dict
+    )  # id -> name, enc, data
+    channels: dict[int, tuple[str, int, str, dict]] = field(default_factory=dict)
+    messages: list[tuple[int, int, bytes]] = field(default_factory=list)  # channel, log time, data
+    damaged_offset: int | None = None
+    cut_chunk: tuple[int, int] | None = None
+    cut_chunk_recovered: int = 0
+    complete: bool = False
+
+
+def _string(buf: memoryview, pos: int) -> tuple[str, int]:
+    (n,) = struct.unpack_from('<I', buf, pos)
+    return bytes(buf[pos + 4 : pos + 4 + n]).decode(), pos + 4 + n
+
+
+def _map(buf: memoryview, pos: int) -> tuple[dict, int]:
+    (n,) = struct.unpack_from('<I', buf, pos)
+    end, pos, out = pos + 4 + n, pos + 4, {}
+    while pos < end:
+        k, pos = _string(buf, pos)
+        v, pos = _string(buf, pos)
+        out[k] = v
+    return out, end
+
+
+def _records(buf: memoryview, parsed: _Parsed, base: int = 0) -> int:
+    """Parse the records in ``buf``; returns the offset of the first incomplete one."""
+    pos = 0
+    while pos + 9 <= len(buf):
+        op = buf[pos]
+        (length,) = struct.unpack_from('<Q', buf, pos + 1)
+        body = pos + 9
+        if body + length > len(buf):
+            return pos
+        rec = buf[body : body + length]
+        try:
+            _record(op, rec, parsed, base + body)
+        except (struct.error, UnicodeDecodeError, ValueError):
+            return pos  # garbage where a record should be: the damage starts here
+        if op in (OP_DATA_END, OP_FOOTER):
+            parsed.complete = True
+        pos = body + length
+    return pos
+
+
+def _record(op: int, rec: memoryview, parsed: _Parsed, offset: int) -> None:
+    if op == OP_SCHEMA:
+        (sid,) = struct.unpack_from('<H', rec, 0)
+        name, p = _string(rec, 2)
+        enc, p = _string(rec, p)
+        (n,) = struct.unpack_from('<I', rec, p)
+        parsed.schemas[sid] = (name, enc, bytes(rec[p + 4 : p + 4 + n]))
+    elif op == OP_CHANNEL:
+        cid, sid = struct.unpack_from('<HH', rec, 0)
+        topic, p = _string(rec, 4)
+        enc, p = _string(rec, p)
+        meta, p = _map(rec, p)
+        parsed.channels[cid] = (topic, sid, enc, meta)
+    elif op == OP_MESSAGE:
+        cid, _seq, log_time, _pub = struct.unpack_from('<HIQQ', rec, 0)
+        if cid not in parsed.channels:
+            raise ValueError(f'message on unknown channel {cid} at offset {offset}')
+        parsed.messages.append((cid, log_time, bytes(rec[22:])))
+    elif op == OP_CHUNK:
+        _chunk(rec, parsed, offset, complete=True)
+
+
+def _chunk(rec: memoryview, parsed: _Parsed, offset: int, complete: bool) -> None:
+    """A chunk record (or the readable start of a cut-off one)."""
+    start, end, size, _crc = struct.unpack_from('<QQQI', rec, 0)
+    comp, p = _string(rec, 28)
+    (n,) = struct.unpack_from('<Q', rec, p)
+    data = bytes(rec[p + 8 : p + 8 + n])
+    if comp == 'zstd':
+        import zstandard
+
+        out = io.BytesIO()
+        try:  # a stream decompressor yields what a cut-off frame holds so far
+            out.write(zstandard.ZstdDecompressor().decompressobj().decompress(data))
+        except zstandard.ZstdError:
+            if complete:
+                raise ValueError(f'chunk at offset {offset} does not decompress') from None
+        inner = out.getvalue()
+    elif comp == '':
+        inner = data
+    else:
+        raise ValueError(f'chunk compression {comp!r} at offset {offset} is not supported')
+    before = len(parsed.messages)
+    stop = _records(memoryview(inner), parsed, offset)
+    if complete and stop != len(inner):
+        raise ValueError(f'chunk at offset {offset} holds an incomplete record')
+    if not complete:
+        parsed.cut_chunk = (start, end)
+        parsed.cut_chunk_recovered = len(parsed.messages) - before
+    del size
+
+
+def parse_mcap(path: Path) -> _Parsed:
+    """Every schema, channel and complete message of a (possibly cut-off) MCAP file."""
+    data = path.read_bytes()
+    if not data.startswith(MAGIC):
+        raise BagError(f'{path}: not an MCAP file (no MCAP magic at the start)')
+    parsed = _Parsed()
+    buf = memoryview(data)[len(MAGIC) :]
+    stop = _records(buf, parsed, len(MAGIC))
+    if stop < len(buf) and not parsed.complete:
+        parsed.damaged_offset = len(MAGIC) + stop
+        rest = buf[stop:]
+        if len(rest) > 9 + 28 + 4 and rest[0] == OP_CHUNK:
+            try:
+                _chunk(rest[9:], parsed, len(MAGIC) + stop + 9, complete=False)
+            except (struct.error, UnicodeDecodeError, ValueError):
+                pass  # the chunk's header itself is cut off: nothing of it is readable
+    return parsed
+
+
+def _register(store: object, msgtype: str, schema: tuple[str, str, bytes]) -> None:
+    """Make ``msgtype`` known to the typestore: installed .msg files, else the bag's own text."""
+    if register_type(store, msgtype):
+        return
+    name, encoding, text = schema
+    if encoding != 'ros2msg':
+        raise BagError(f'type {msgtype}: schema encoding {encoding!r} is not supported')
+    sections = text.decode().split('=' * 80 + '\n')
+    types = dict(get_types_from_msg(sections[0], name))
+    for section in sections[1:]:
+        header, _, body = section.partition('\n')
+        sub = header.removeprefix('MSG: ').strip()
+        if '/msg/' not in sub:
+            sub = sub.replace('/', '/msg/', 1)
+        types.update(get_types_from_msg(body, sub))
+    store.register(types)
+
+
+def reindex_bag(path: str | Path) -> Recovery:
+    """Recover the bag directory ``path`` (see the module doc); BagError when it cannot."""
+    bag = Path(path)
+    if bag.is_file() and bag.suffix == '.mcap':
+        bag = bag.parent
+    if not bag.is_dir():
+        raise BagError(f'{bag}: no such bag directory')
+    if (bag / 'metadata.yaml').exists():
+        raise BagError(f'{bag}: has its metadata.yaml already; nothing to reindex')
+    files = sorted(bag.glob('*.mcap'))
+    if not files:
+        other = ', '.join(p.name for p in sorted(bag.iterdir())) or 'empty'
+        raise BagError(f'{bag}: no .mcap file to reindex ({other})')
+    if len(files) > 1:
+        raise BagError(f'{bag}: {len(files)} .mcap files; reindex handles one (split bags: no)')
+    source = files[0]
+    kept = source.with_name(source.name + UNINDEXED)
+    if kept.exists():
+        raise BagError(f'{bag}: {kept.name} exists from an earlier reindex; move it away first')
+    parsed = parse_mcap(source)
+    if not parsed.messages and not parsed.channels:
+        raise BagError(f'{source}: no complete record in the file: nothing to recover')
+    work = bag.parent / f'.{bag.name}.reindex'
+    if work.exists():
+        shutil.rmtree(work)
+    store = make_typestore()
+    out = work / bag.name
+    writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    result = Recovery(
+        bag=bag, storage_file=bag / f'{bag.name}.mcap', file_bytes=source.stat().st_size
+    )
+    try:
+        writer.open()
+        conns = {}
+        images = []
+        for cid, (topic, sid, enc, meta) in sorted(parsed.channels.items()):
+            schema = parsed.schemas.get(sid)
+            if schema is None:
+                raise BagError(f'{source}: channel {topic} refers to a missing schema {sid}')
+            msgtype = schema[0]
+            _register(store, msgtype, schema)
+            qos = (
+                parse_qos(meta['offered_qos_profiles']) if meta.get('offered_qos_profiles') else []
+            )
+            conns[cid] = writer.add_connection(topic, msgtype, typestore=store,
+                                               serialization_format=enc or 'cdr',
+                                               offered_qos_profiles=qos)  # fmt: skip
+            if msgtype == COMPRESSED and topic.endswith('/compressed'):
+                images.append(cid)
+        image_pairs = {}
+        for cid, log_time, data in sorted(parsed.messages, key=lambda m: m[1]):
+            writer.write(conns[cid], log_time, data)
+            topic = parsed.channels[cid][0]
+            result.messages[topic] = result.messages.get(topic, 0) + 1
+            if cid in images and topic not in image_pairs:
+                fmt = store.deserialize_cdr(data, COMPRESSED).format
+                found = codec_of(fmt)
+                if found is not None:
+                    image_pairs[topic] = f'{topic}={topic.removesuffix("/compressed")}={found[1]}'
+        if image_pairs:
+            writer.set_custom_data(IMAGES_KEY, ';'.join(image_pairs.values()))
+        writer.close()
+    except BagError:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+    except Exception as exc:  # noqa: BLE001 - a write failure leaves the original untouched
+        shutil.rmtree(work, ignore_errors=True)
+        raise BagError(f'{bag}: reindex failed, original untouched: {exc}') from None
+    times = [m[1] for m in parsed.messages]
+    result.start_ns, result.end_ns = (min(times), max(times)) if times else (0, 0)
+    result.damaged_offset = parsed.damaged_offset
+    result.cut_chunk = parsed.cut_chunk
+    result.cut_chunk_recovered = parsed.cut_chunk_recovered
+    result.complete = parsed.complete
+    source.rename(kept)
+    result.kept_as = kept
+    for f in out.iterdir():
+        f.rename(bag / f.name)
+    shutil.rmtree(work, ignore_errors=True)
+    return result

@@ -1,0 +1,135 @@
+"""``mission.py reindex``: a recorder killed with SIGKILL mid-recording, then recovered.
+
+Proves (issue 13 §5): a real ``mission.py record`` process killed with SIGKILL while a test
+publisher sends motor commands and camera frames leaves an MCAP without summary and no
+metadata.yaml; ``info`` and ``play`` on it exit 2 saying to run reindex; ``reindex`` recovers
+every complete message (a contiguous run of sequence numbers from the first, at least as many
+as the independent ``mcap`` stream reader gets from the damaged file), writes an MCAP with a
+summary that the ``mcap`` reader indexes and a metadata.yaml with the offered QoS, says what
+was lost, keeps the damaged original; the recovered bag then passes ``info`` and plays.
+"""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+
+from glory_bringup.bag import BagReader
+from glory_msgs.msg import MotorCommand
+from glory_testing import wait_for
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+import numpy as np
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import Image
+
+MISSION = Path(__file__).parents[1] / 'scripts' / 'mission.py'
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def run(env, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(MISSION), *args], env=env, capture_output=True,
+                          text=True, timeout=120)  # fmt: skip
+
+
+def stream_count(path: Path) -> int:
+    """Messages the mcap package's stream reader gets from a damaged file before it stops."""
+    n = 0
+    with open(path, 'rb') as f:
+        try:
+            for record in StreamReader(f, skip_magic=False).records:
+                n += type(record).__name__ == 'Message'
+        except Exception:  # noqa: BLE001, S110 - the cut-off end
+            pass
+    return n
+
+
+def test_a_recorder_killed_with_sigkill_is_recovered_by_reindex(start_node, ros_node, ros_env,
+                                                                 tmp_path):  # fmt: skip
+    node = ros_node.node
+    cmd_pub = node.create_publisher(MotorCommand, '/glory/motor_cmd', RELIABLE)
+    img_pub = node.create_publisher(Image, '/camera/image_raw', qos_profile_sensor_data)
+    bag = tmp_path / 'killed'
+    rec = start_node(MISSION, 'record', str(bag), '--topics', '/glory/motor_cmd',
+                     '/camera/image_raw', '--image-every', '1', '--images', 'raw')  # fmt: skip
+    rec.wait_log('mission record: ready', 60)
+    wait_for(lambda: cmd_pub.get_subscription_count() >= 1, 30)
+    storage = bag / f'{bag.name}.mcap'
+    rng = np.random.default_rng(5)
+    img = Image(height=150, width=200, encoding='bgr8', step=600)
+    seq = 0
+
+    def publish_some() -> bool:
+        nonlocal seq
+        for _ in range(10):
+            cmd_pub.publish(MotorCommand(seq=seq, direction=[1, 0, -1, seq % 2]))
+            seq += 1
+        img.header.stamp.sec = seq
+        img.data = rng.integers(0, 256, 150 * 200 * 3, dtype=np.uint8).tobytes()
+        img_pub.publish(img)
+        # several 1 MiB chunks on disk, the recorder in the middle of the next one
+        return storage.exists() and storage.stat().st_size > 3_000_000 and seq % 70 == 30
+
+    wait_for(publish_some, 120, period=0.01)
+    os.killpg(rec.popen.pid, signal.SIGKILL)
+    assert rec.popen.wait(10) == -signal.SIGKILL
+    assert not (bag / 'metadata.yaml').exists()
+    damaged = stream_count(storage)
+    assert damaged > 0
+
+    for verb in ('info', 'play'):
+        res = run(ros_env, verb, str(bag))
+        assert res.returncode == 2, (verb, res.stdout, res.stderr)
+        assert f'mission.py reindex {bag}' in res.stderr and 'Traceback' not in res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1
+
+    res = run(ros_env, 'reindex', str(bag))
+    assert res.returncode == 0, (res.stdout, res.stderr)
+    print(res.stdout)
+    assert 'recovered' in res.stdout and 'lost: the last' in res.stdout
+    assert (bag / 'metadata.yaml').exists()
+    assert (bag / f'{bag.name}.mcap.unindexed').exists()  # the original, untouched
+
+    with BagReader(bag) as reader:
+        seqs = [m.seq for _t, _s, m in reader.decoded(['/glory/motor_cmd'])]
+        frames = sum(1 for _ in reader.messages(['/camera/image_raw']))
+        qos = {c.topic: c.ext.offered_qos_profiles[0] for c in reader.connections}
+    assert seqs == list(range(len(seqs))), 'every complete message, none skipped'
+    assert len(seqs) + frames >= damaged  # at least what the stream reader gets
+    assert len(seqs) <= seq
+    assert qos['/glory/motor_cmd'].reliability.name == 'RELIABLE'
+    assert qos['/camera/image_raw'].reliability.name == 'BEST_EFFORT'
+    with open(storage, 'rb') as f:  # the independent reader: a summary, all messages
+        reader = make_reader(f)
+        assert reader.get_summary() is not None
+        assert sum(1 for _ in reader.iter_messages()) == len(seqs) + frames
+    info = run(ros_env, 'info', str(bag))
+    assert info.returncode == 0, info.stderr
+    assert f'Topic: /glory/motor_cmd | Type: glory_msgs/msg/MotorCommand | Count: {len(seqs)} |' \
+        in info.stdout  # fmt: skip
+
+    col = ros_node.collect(MotorCommand, '/glory/motor_cmd', RELIABLE)
+    player = start_node(MISSION, 'play', str(bag), '--topics', '/glory/motor_cmd', '--rate', '4',
+                        '--wait-subscribers', '15')  # fmt: skip
+    assert player.popen.wait(120) == 0, player.log()
+    got = col.wait(len(seqs), 30)
+    assert [m.seq for m in got[: len(seqs)]] == seqs
+
+    again = run(ros_env, 'reindex', str(bag))
+    assert again.returncode == 2 and 'nothing to reindex' in again.stderr
+
+
+def test_reindex_refuses_what_it_cannot_recover(ros_env, tmp_path):
+    empty = tmp_path / 'empty'
+    empty.mkdir()
+    (empty / 'notes.txt').write_text('x')
+    garbage = tmp_path / 'garbage'
+    garbage.mkdir()
+    (garbage / 'garbage.mcap').write_bytes(b'not an mcap file at all')
+    for bag, text in ((empty, 'no .mcap file'), (garbage, 'not an MCAP file'),
+                      (tmp_path / 'missing', 'no such bag')):  # fmt: skip
+        res = run(ros_env, 'reindex', str(bag))
+        assert res.returncode == 2 and text in res.stderr, (bag, res.stderr)
+        assert 'Traceback' not in res.stderr
+    assert (garbage / 'garbage.mcap').read_bytes() == b'not an mcap file at all'
