@@ -3,12 +3,17 @@ record:
   storage: mcap          # mcap | sqlite3
   compression: zstd      # zstd (lossless MCAP chunk compression, ~6 ms per frame) | none
   # Camera frames (sensor_msgs/Image, 1.44 MB each at 800x600 bgr8, 30 Hz = 43 MB/s):
-  #   raw  = the serialized Image byte for byte (with zstd chunks: ~0.37 MB per rendered frame)
-  #   png  = lossless PNG sensor_msgs/CompressedImage on <topic>/compressed, decoded back to
-  #          an identical Image by `mission.py play` (~0.4 MB, but 20-40 ms of CPU per frame)
+  #   jpeg = sensor_msgs/CompressedImage on <topic>/compressed (4:4:4 chroma, jpeg_quality),
+  #          decoded back to an Image by `mission.py play` (lossy; ~66 kB per frame at 90)
+  #   raw  = the serialized Image byte for byte (bit-exact replay; ~0.37 MB per frame with zstd)
+  #   png  = lossless CompressedImage (~0.4 MB, 20-40 ms of CPU per frame)
   #   skip = no frames.
-  images: raw
-  image_every: 2         # keep every Nth frame (2: 15 Hz of the 30 Hz camera, ~110 MB / 20 s)
+  # Default jpeg 90 every 2nd frame, chosen from bench/bench_bag_images.py on a Sec. 6.2
+  # mission (docs/missions.md): ~1.1 MB/s at the camera's 30 Hz, tracked centre on the
+  # replayed JPEG frames within 0.70 mm of the centre on the raw frames.
+  images: jpeg
+  jpeg_quality: 90       # 1..100 for images: jpeg
+  image_every: 2         # keep every Nth frame (2: 15 Hz of the 30 Hz camera)
   png_level: 1           # zlib level 0..9 for images: png
   max_pending_images: 32 # writer behind by this many frames: drop frames (counted), never others
   # Mission topics: type and the QoS to subscribe with before any publisher exists (so that

@@ -1,10 +1,11 @@
 """Proof: a recorded mission replayed into a fresh tracker reproduces the recorded poses.
 
 Real graph: the simulator (Sec. 6.1 fixed weights, the ball rolls ~0.5 m) and the tracker run
-under the runner (profile sim-free) while mission.py records every camera frame (lossless PNG);
-then the runner's replay profile plays the bag into a fresh tracker at half speed, and every
-pose it publishes for a recorded frame must match the recorded pose (same image stamp) within
-1 mm. Needs glory_sim and glory_vision's entry scripts.
+under the runner (profile sim-free) while mission.py records every camera frame (raw: byte for
+byte; jpeg: the default codec and quality of config/mission.yaml); then the runner's replay
+profile plays the bag into a fresh tracker at half speed, and every pose it publishes for a
+recorded frame must match the live pose on the raw frame (same image stamp) within 1 mm.
+Needs glory_sim and glory_vision's entry scripts.
 """
 
 from pathlib import Path
@@ -32,10 +33,14 @@ def stamp_ns(msg) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
-def test_replay_into_a_fresh_tracker_reproduces_recorded_poses(start_node, ros_node, tmp_path):
+@pytest.mark.parametrize('images', ['raw', 'jpeg'])
+def test_replay_into_a_fresh_tracker_reproduces_recorded_poses(
+    start_node, ros_node, tmp_path, images
+):
     bag = tmp_path / 'mission'
-    rec = start_node(MISSION, 'record', str(bag), '--image-every', '1', '--topics',
-                     '/camera/image_raw', '/camera/camera_info', '/glory/pose')  # fmt: skip
+    topics = ['/camera/image_raw', '/camera/camera_info', '/glory/pose']
+    rec = start_node(MISSION, 'record', str(bag), '--image-every', '1', '--images', images,
+                     '--topics', *topics)  # fmt: skip
     rec.wait_log('mission record: ready', 30)
     live = ros_node.collect(PoseStamped, '/glory/pose', 10)
     graph = start_node(BRINGUP, 'sim-free', '--param',
@@ -51,7 +56,8 @@ def test_replay_into_a_fresh_tracker_reproduces_recorded_poses(start_node, ros_n
     with BagReader(bag) as reader:
         for _topic, _t, msg in reader.decoded(['/glory/pose']):
             recorded[stamp_ns(msg)] = np.array([msg.pose.position.x, msg.pose.position.y])
-        frames = {stamp_ns(m) for _t, _s, m in reader.decoded(['/camera/image_raw'])}
+        stored = ['/camera/image_raw', '/camera/image_raw/compressed']
+        frames = {stamp_ns(m) for _t, _s, m in reader.decoded(stored)}
     # best effort: a frame the tracker saw may be missing from the bag; compare the others
     recorded = {s: p for s, p in recorded.items() if s in frames}
     assert len(recorded) >= 40, (len(recorded), len(frames))
@@ -67,5 +73,5 @@ def test_replay_into_a_fresh_tracker_reproduces_recorded_poses(start_node, ros_n
     common = sorted(set(got) & set(recorded))
     assert len(common) >= 0.9 * len(recorded), (len(common), len(recorded), len(got))
     err = max(float(np.linalg.norm(got[s] - recorded[s])) for s in common)
-    print(f'{len(common)} recorded poses reproduced, max difference {err * 1e3:.4f} mm')
+    print(f'{images}: {len(common)} recorded poses reproduced, max difference {err * 1e3:.4f} mm')
     assert err < 1e-3
