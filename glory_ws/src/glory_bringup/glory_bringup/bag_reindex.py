@@ -71,12 +71,15 @@ class Recovery:
                 'nothing lost: the MCAP file was complete, only metadata.yaml was missing'
             )
         else:
-            lost = self.file_bytes - (self.damaged_offset or self.file_bytes)
-            lines.append(
-                f'lost: the last {lost} bytes of the file (from offset {self.damaged_offset}) '
-                'were an incomplete record; messages the recorder still held in memory when '
-                'it stopped never reached the disk'
-            )
+            memory = 'messages the recorder still held in memory when it stopped never reached '
+            if self.damaged_offset is None:
+                lines.append(f'lost: no partial record on disk (the file ends after a complete '
+                             f'record); {memory}the disk')  # fmt: skip
+            else:
+                lost = self.file_bytes - self.damaged_offset
+                lines.append(f'lost: the last {lost} bytes of the file (from offset '
+                             f'{self.damaged_offset}) were an incomplete record; {memory}'
+                             'the disk')  # fmt: skip
             if self.cut_chunk is not None:
                 a, b = self.cut_chunk
                 lines.append(
@@ -236,6 +239,8 @@ def reindex_bag(path: str | Path) -> Recovery:
     if (bag / 'metadata.yaml').exists():
         raise BagError(f'{bag}: has its metadata.yaml already; nothing to reindex')
     files = sorted(bag.glob('*.mcap'))
+    if not files and any(bag.glob('*.db3')):
+        raise BagError(f'{bag}: a sqlite3 bag; reindex recovers MCAP recordings only')
     if not files:
         other = ', '.join(p.name for p in sorted(bag.iterdir())) or 'empty'
         raise BagError(f'{bag}: no .mcap file to reindex ({other})')

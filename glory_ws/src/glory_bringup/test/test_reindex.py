@@ -87,7 +87,7 @@ def test_a_recorder_killed_with_sigkill_is_recovered_by_reindex(start_node, ros_
     res = run(ros_env, 'reindex', str(bag))
     assert res.returncode == 0, (res.stdout, res.stderr)
     print(res.stdout)
-    assert 'recovered' in res.stdout and 'lost: the last' in res.stdout
+    assert 'recovered' in res.stdout and 'lost: ' in res.stdout
     assert (bag / 'metadata.yaml').exists()
     assert (bag / f'{bag.name}.mcap.unindexed').exists()  # the original, untouched
 
@@ -133,3 +133,38 @@ def test_reindex_refuses_what_it_cannot_recover(ros_env, tmp_path):
         assert res.returncode == 2 and text in res.stderr, (bag, res.stderr)
         assert 'Traceback' not in res.stderr
     assert (garbage / 'garbage.mcap').read_bytes() == b'not an mcap file at all'
+
+
+def test_a_file_cut_inside_a_chunk_keeps_the_complete_messages_of_that_chunk(ros_env, tmp_path):
+    """A power cut: the MCAP file ends in the middle of a chunk's compressed data."""
+    from glory_bringup.bag import BagRecorder, RecordOptions, make_typestore
+
+    store = make_typestore()
+    T = store.types
+    good = tmp_path / 'cut'
+    rec = BagRecorder(good, RecordOptions(images='raw'), store)
+    rec.add_topic('/glory/motor_cmd', 'glory_msgs/msg/MotorCommand')
+    rng = np.random.default_rng(2)
+    for i in range(3000):  # ~3 MB of incompressible payload: three 1 MiB chunks and a bit
+        msg = T['glory_msgs/msg/MotorCommand'](
+            header=T['std_msgs/msg/Header'](
+                stamp=T['builtin_interfaces/msg/Time'](sec=0, nanosec=i), frame_id=rng.bytes(
+                    500).hex()[:1000]),
+            seq=i, direction=np.array([1, 0, -1, 0], dtype=np.int8))  # fmt: skip
+        data = bytes(store.serialize_cdr(msg, 'glory_msgs/msg/MotorCommand'))
+        rec.write('/glory/motor_cmd', 10**9 + i * 10**6, data)
+    rec.close()
+    (good / 'metadata.yaml').unlink()
+    storage = good / 'cut.mcap'
+    data = storage.read_bytes()
+    storage.write_bytes(data[: int(len(data) * 0.55)])  # inside the second chunk
+    streamed = stream_count(storage)
+    res = run(ros_env, 'reindex', str(good))
+    assert res.returncode == 0, res.stderr
+    print(res.stdout)
+    assert 'the cut-off chunk held messages' in res.stdout
+    with BagReader(good) as reader:
+        seqs = [m.seq for _t, _s, m in reader.decoded()]
+    assert seqs == list(range(len(seqs)))
+    assert len(seqs) > streamed  # the complete messages of the cut-off chunk are kept too
+    assert len(seqs) < 3000
