@@ -35,7 +35,7 @@ from typing import Any
 
 from .bringup_cli import resolve
 from .dds import apply_dds_profile
-from .mission import send_goal  # the goal verb (one line: mission.py is being split per verb)
+from .mission_cli.goal import send_goal
 from .profiles import Command, LaunchOptions, ProfileError, load_profiles, parse_overrides
 from .resources import script_file
 from .supervisor import Outcome, Supervisor, SupervisorOptions

@@ -4,8 +4,8 @@ Proves: a bag recorded raw from a test publisher (glory_msgs + standard messages
 topic, camera frames) holds the exact bytes sent, opens with the independent ``mcap`` reader
 and with rosbags' AnyReader with every message decodable, records the offered QoS; played
 back it delivers the same bytes in the same order, never earlier than their recorded offsets;
-the recorder refuses an existing path; truncated/corrupt bags give exit 2 naming the file;
-``goal`` reaches a subscriber (and fails clearly without one).
+the recorder refuses an existing path; truncated/corrupt bags give exit 2 naming the file.
+(``goal``: test_goal.py.)
 """
 
 from pathlib import Path
@@ -16,12 +16,14 @@ import sys
 import time
 
 from geometry_msgs.msg import PoseStamped
-from glory_bringup.bag import BagReader, BagRecorder, RecordOptions, make_typestore, png_to_image
+from glory_bringup.bag import BagReader, BagRecorder, RecordOptions, make_typestore
+from glory_bringup.bag_images import png_to_image
 from glory_msgs.msg import MotorCommand, PlannerStatus, WeightState
 from glory_testing import wait_for
 from mcap.reader import make_reader
 import numpy as np
 import pytest
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image
@@ -78,7 +80,15 @@ def recorded_bag(start_node, ros_node, tmp_path):
     rec = start_node(MISSION, 'record', str(bag), '--topics', *TOPICS, '--image-every', '1')
     rec.wait_log('mission record: ready', 30)
     wait_for(lambda: all(p.get_subscription_count() >= 2 for p in pubs.values()), 20)
-    time.sleep(0.5)  # best-effort image subscription: let both sides finish matching
+    # the recorder's image subscription has adapted to the best-effort publisher
+    wait_for(
+        lambda: any(
+            i.node_name == 'glory_bag_recorder'
+            and i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+            for i in n.get_subscriptions_info_by_topic('/camera/image_raw')
+        ),
+        20,
+    )
     sent: dict[str, list] = {t: [] for t in TOPICS}
     sent['/latched'].append(latched)
     for i in range(40):
@@ -88,8 +98,8 @@ def recorded_bag(start_node, ros_node, tmp_path):
         time.sleep(0.02 + 0.01 * (i % 3))
     for topic in ('/glory/motor_cmd', '/glory/weights', '/glory/pose'):
         wire[topic].wait(40, 10)
-    time.sleep(1.0)
-    rec.signal(signal.SIGINT)
+        assert pubs[topic].wait_for_all_acked(Duration(seconds=10)), topic  # recorder has them
+    rec.signal(signal.SIGINT)  # it records what was acknowledged before it closes
     assert rec.popen.wait(20) == 0, rec.log()
     assert 'closed' in rec.log()
     for pub in pubs.values():  # the latched one would answer the play test's subscriber
@@ -266,7 +276,7 @@ def run(*args: str) -> subprocess.CompletedProcess:
 def test_bad_bags_exit_2_with_the_file_named_and_no_traceback(tmp_path):
     good = small_bag(tmp_path / 'good')
     ok = run('info', str(good))
-    assert ok.returncode == 0 and '2000 msgs' in ok.stdout, ok.stderr
+    assert ok.returncode == 0 and 'Count: 2000 |' in ok.stdout, ok.stderr
     (storage,) = good.glob('*.mcap')
     truncated = tmp_path / 'truncated'
     shutil.copytree(good, truncated)
@@ -280,7 +290,12 @@ def test_bad_bags_exit_2_with_the_file_named_and_no_traceback(tmp_path):
     unclosed = tmp_path / 'unclosed'
     shutil.copytree(good, unclosed)
     (unclosed / 'metadata.yaml').unlink()
-    cases = {truncated: storage.name, corrupt: storage.name, unclosed: 'metadata.yaml'}
+    notabag = tmp_path / 'notes.txt'  # an existing file that is not a bag
+    notabag.write_text('mission notes\n')
+    emptydir = tmp_path / 'emptydir'
+    emptydir.mkdir()
+    cases = {truncated: storage.name, corrupt: storage.name, unclosed: 'reindex',
+             notabag: 'not a bag', emptydir: 'not a bag'}  # fmt: skip
     for bag, named in cases.items():
         for cmd in (['info', str(bag)], ['report', str(bag), '--out', str(tmp_path / 'r.png')],
                     ['play', str(bag)]):  # fmt: skip
@@ -288,22 +303,4 @@ def test_bad_bags_exit_2_with_the_file_named_and_no_traceback(tmp_path):
             assert res.returncode == 2, (cmd, res.stdout, res.stderr)
             assert str(bag) in res.stderr and named in res.stderr, res.stderr
             assert 'Traceback' not in res.stderr + res.stdout
-
-
-def test_goal_reaches_a_subscriber(start_node, ros_node):
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-    col = ros_node.collect(PoseStamped, '/goal_pose', qos)
-    goal = start_node(MISSION, 'goal', '1.6', '2.4', '--yaw', '0.5', '--timeout', '15')
-    assert goal.popen.wait(30) == 0, goal.log()
-    (msg,) = col.wait(1, 5)
-    assert msg.header.frame_id == 'map'
-    assert (msg.pose.position.x, msg.pose.position.y) == (1.6, 2.4)
-    assert msg.pose.orientation.z == pytest.approx(np.sin(0.25))
-    assert msg.pose.orientation.w == pytest.approx(np.cos(0.25))
-    assert 'acknowledged by 1 subscriber' in goal.log()
-
-
-def test_goal_without_subscriber_fails_clearly(start_node):
-    goal = start_node(MISSION, 'goal', '1', '2', '--timeout', '1')
-    assert goal.popen.wait(30) == 1
-    assert 'Goal NOT sent' in goal.log()
+            assert len(res.stderr.strip().splitlines()) == 1, res.stderr
