@@ -17,9 +17,13 @@ if ! colcon --log-base "$work/log" build --base-paths "$root/glory_ws/src" \
   exit 1
 fi
 n=$(ls "$work/install" | grep -c '^glory_' || true)
-for p in glory_msgs glory_common glory_vision glory_sim glory_planner glory_radio glory_bringup; do
+for p in glory_msgs glory_common glory_vision glory_sim glory_planner glory_radio glory_bringup glory_cli; do
   test -f "$work/install/$p/share/$p/package.xml" || { echo "colcon-check: $p not installed" >&2; exit 1; }
 done
+# glory_cli must never install a `ros2` (ros2cli owns it on a real install).
+if find "$work/install" -name ros2 -type f | grep -q .; then
+  echo 'colcon-check: a ros2 executable was installed; ros2cli owns that name' >&2; exit 1
+fi
 echo "colcon-check: $n packages built and installed with colcon"
 # The docker image's entry point against this real install tree (docker/check_install.sh).
 bash "$root/docker/check_install.sh" "$work/install"

@@ -1,0 +1,1 @@
+"""A ros2cli-compatible ``ros2`` command line for Glory's pip-wheel install."""

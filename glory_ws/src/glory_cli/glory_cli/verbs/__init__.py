@@ -1,0 +1,1 @@
+"""The verbs of each ros2 command, one module per command."""

@@ -1,0 +1,176 @@
+"""``ros2 interface``: list, packages, package, show (from the installed definition files)."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Iterator
+from pathlib import Path
+import sys
+
+from ..cli import CliError, add_verbs
+from ..interfaces import (
+    InterfaceError,
+    all_interfaces,
+    interface_packages,
+    interface_path,
+    package_interfaces,
+)
+
+DESCRIPTION = 'Show information about ROS interfaces'
+SEPARATORS = ('---',)
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    verbs = add_verbs(parser, 'interface')
+    ls = verbs.add_parser('list', help='List all interface types available')
+    ls.add_argument('-m', '--only-msgs', action='store_true',
+                    help='Print out only the message types')  # fmt: skip
+    ls.add_argument('-s', '--only-srvs', action='store_true',
+                    help='Print out only the service types')  # fmt: skip
+    ls.add_argument('-a', '--only-actions', action='store_true',
+                    help='Print out only the action types')  # fmt: skip
+    ls.set_defaults(_main=list_main)
+
+    pk = verbs.add_parser('packages', help='Output a list of packages that provide interfaces')
+    pk.add_argument('-m', '--only-msgs', action='store_true',
+                    help='Only list packages that generate messages')  # fmt: skip
+    pk.add_argument('-s', '--only-srvs', action='store_true',
+                    help='Only list packages that generate services')  # fmt: skip
+    pk.add_argument('-a', '--only-actions', action='store_true',
+                    help='Only list packages that generate actions')  # fmt: skip
+    pk.set_defaults(_main=packages_main)
+
+    one = verbs.add_parser('package', help='Output a list of available interface types within '
+                           'one package')  # fmt: skip
+    one.add_argument('package_name', help="Name of the ROS package (e.g. 'example_interfaces')")
+    one.set_defaults(_main=package_main)
+
+    show = verbs.add_parser('show', help='Output the interface definition')
+    comments = show.add_mutually_exclusive_group()
+    comments.add_argument(
+        '--all-comments',
+        action='store_true',
+        help='Show all comments, including for nested interface definitions',
+    )
+    comments.add_argument('--no-comments', action='store_true',
+                          help='Show no comments or whitespace')  # fmt: skip
+    show.add_argument('type', help="Show an interface definition (e.g. "
+                      "'example_interfaces/msg/String'). Passing '-' reads the argument from "
+                      'stdin')  # fmt: skip
+    show.set_defaults(_main=show_main)
+
+
+def _print_kind(title: str, kind: str) -> None:
+    print(f'{title}:')
+    for package, names in all_interfaces(kind).items():
+        for name in names:
+            print(f'    {package}/{name}')
+
+
+def list_main(args: argparse.Namespace) -> None:
+    chosen = [
+        (flag, title, kind)
+        for flag, title, kind in (
+            (args.only_msgs, 'Messages', 'msg'),
+            (args.only_srvs, 'Services', 'srv'),
+            (args.only_actions, 'Actions', 'action'),
+        )
+    ]
+    wanted = [c for c in chosen if c[0]] or chosen
+    for _, title, kind in wanted:
+        _print_kind(title, kind)
+
+
+def packages_main(args: argparse.Namespace) -> None:
+    kinds = [k for f, k in ((args.only_msgs, 'msg'), (args.only_srvs, 'srv'),
+                            (args.only_actions, 'action')) if f]  # fmt: skip
+    for package in sorted(interface_packages()):
+        names = package_interfaces(package)
+        if not kinds or any(n.split('/')[0] in kinds for n in names):
+            print(package)
+
+
+def package_main(args: argparse.Namespace) -> str | None:
+    if args.package_name not in interface_packages():
+        return f"Unknown package '{args.package_name}'"
+    for name in package_interfaces(args.package_name):
+        print(f'{args.package_name}/{name}')
+    return None
+
+
+# --------------------------------------------------------------------------- show
+
+
+class Line:
+    """One line of a .msg/.srv/.action file, classified with rosidl_adapter's parser."""
+
+    def __init__(self, package: str, name: str, text: str) -> None:
+        from rosidl_adapter.parser import parse_message_string
+
+        self.text = text
+        self.field = None
+        self.constant = None
+        self.comment_only = False
+        if text.strip() in SEPARATORS:
+            return
+        try:
+            spec = parse_message_string(package, name, text)
+        except Exception as exc:  # rosidl_adapter raises InvalidSpecification and friends
+            raise CliError(f'{package}/{name}: cannot parse the line {text!r}: {exc}') from None
+        if spec.fields:
+            self.field = spec.fields[0]
+        elif spec.constants:
+            self.constant = spec.constants[0]
+        else:
+            self.comment_only = bool(spec.annotations.get('comment'))
+
+    @property
+    def trailing_comment(self) -> str | None:
+        item = self.field or self.constant
+        if item is not None and item.annotations.get('comment'):
+            return item.annotations['comment'][0]
+        return None
+
+    @property
+    def nested_type(self) -> str | None:
+        if self.field is None or self.field.type.is_primitive_type():
+            return None
+        base = f'{self.field.type.pkg_name}/{self.field.type.type}'
+        return base.replace('/', '/msg/')
+
+
+def _lines(identifier: str) -> Iterator[Line]:
+    path: Path = interface_path(identifier)
+    package, _, name = identifier.split('/')
+    if path.suffix == '.idl':
+        raise CliError(f'{identifier}: only an .idl definition is installed ({path})')
+    for text in path.read_text().splitlines():
+        yield Line(package, name, text.rstrip())
+
+
+def show_interface(identifier: str, comments: bool, nested_comments: bool, level: int = 0) -> None:
+    for line in _lines(identifier):
+        text = line.text
+        if not comments:
+            if not text or line.comment_only:
+                continue
+            trailing = line.trailing_comment
+            if trailing is not None:
+                text = text[: text.find(trailing) - 1].strip()
+        indent = '\t' * level
+        print(f'{indent}{text}' if text else '')
+        if line.nested_type:
+            show_interface(line.nested_type, nested_comments, nested_comments, level + 1)
+
+
+def show_main(args: argparse.Namespace) -> str | None:
+    identifier = args.type
+    if identifier == '-':
+        identifier = sys.stdin.readline().strip()
+    if not identifier:
+        return 'the passed value is empty'
+    try:
+        show_interface(identifier, not args.no_comments, args.all_comments)
+    except InterfaceError as exc:
+        return str(exc)
+    return None
