@@ -19,10 +19,14 @@ import yaml
 
 HEADER = 'std_msgs/msg/Header'
 TIME = 'builtin_interfaces/msg/Time'
-INT_TYPES = {
-    'int8', 'uint8', 'int16', 'uint16', 'int32', 'uint32', 'int64', 'uint64', 'char',
+INT_RANGES = {
+    'int8': (-(2**7), 2**7 - 1), 'uint8': (0, 2**8 - 1), 'char': (0, 2**8 - 1),
+    'int16': (-(2**15), 2**15 - 1), 'uint16': (0, 2**16 - 1),
+    'int32': (-(2**31), 2**31 - 1), 'uint32': (0, 2**32 - 1),
+    'int64': (-(2**63), 2**63 - 1), 'uint64': (0, 2**64 - 1),
 }  # fmt: skip
 FLOAT_TYPES = {'float', 'double', 'long double'}
+FLOAT32_MAX = 3.4028234663852886e38
 
 StampSetter = Callable[[Any], None]
 
@@ -166,11 +170,16 @@ def _convert(slot: Any, value: Any, name: str, setters: list, expand: bool) -> A
                 out.append(_convert(slot.value_type, item, item_name, setters, expand))
         return out
     if isinstance(slot, AbstractGenericString):
-        if isinstance(value, str):
-            return value
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return str(value)  # ros2cli converts a YAML number given for a string field
-        raise FieldError(f"field '{name}': expected a string, got {_describe(value)}")
+            value = str(value)  # ros2cli converts a YAML number given for a string field
+        if not isinstance(value, str):
+            raise FieldError(f"field '{name}': expected a string, got {_describe(value)}")
+        bound = getattr(slot, 'maximum_size', None)
+        if isinstance(bound, int) and len(value) > bound:
+            raise FieldError(
+                f"field '{name}': a string of at most {bound} characters, got {len(value)}"
+            )
+        return value
     if isinstance(slot, BasicType):
         return _basic(slot.typename, value, name)
     raise FieldError(f"field '{name}': type {slot!r} is not supported")
@@ -203,20 +212,37 @@ def _basic(typename: str, value: Any, name: str) -> Any:
         raise FieldError(
             f"field '{name}': expected a byte (an integer in [0, 255]), got {_describe(value)}"
         )
-    if typename in INT_TYPES:
-        return _integer(value, name)
+    if typename in INT_RANGES:
+        number = _integer(value, name)
+        lo, hi = INT_RANGES[typename]
+        if not lo <= number <= hi:
+            raise FieldError(
+                f"field '{name}': {number} is out of range for {typename} [{lo}, {hi}]"
+            )
+        return number
     if typename in FLOAT_TYPES:
-        if isinstance(value, bool):
-            raise FieldError(f"field '{name}': expected a number, got {_describe(value)}")
-        if isinstance(value, (int, float)):
-            return float(value)
-        if isinstance(value, str):
-            try:
-                return float(value)
-            except ValueError:
-                pass
-        raise FieldError(f"field '{name}': expected a number, got {_describe(value)}")
+        number = _float(value, name)
+        if typename == 'float' and math.isfinite(number) and abs(number) > FLOAT32_MAX:
+            raise FieldError(
+                f"field '{name}': {number!r} is out of range for float32 "
+                f'[-{FLOAT32_MAX!r}, {FLOAT32_MAX!r}]'
+            )
+        return number
     raise FieldError(f"field '{name}': basic type {typename} is not supported")
+
+
+def _float(value: Any, name: str) -> float:
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        try:
+            return float(value)
+        except OverflowError:
+            pass
+    elif isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            pass
+    raise FieldError(f"field '{name}': expected a number, got {_describe(value)}")
 
 
 def _integer(value: Any, name: str) -> int:

@@ -13,10 +13,17 @@ from collections import OrderedDict
 import sys
 from typing import Any
 
-import numpy as np
 import yaml
 
-SEQUENCE_TYPES = (list, tuple, array.array, np.ndarray)
+SEQUENCE_TYPES = (list, tuple, array.array)  # and numpy arrays (numpy is imported lazily)
+
+
+def _is_sequence(value: Any) -> bool:
+    return isinstance(value, SEQUENCE_TYPES) or type(value).__name__ == 'ndarray'
+
+
+def _is_numpy_scalar(value: Any) -> bool:
+    return type(value).__module__ == 'numpy' and hasattr(value, 'item')
 
 
 class _Dumper(yaml.SafeDumper):
@@ -99,7 +106,7 @@ def _value(
         if truncate_length is not None and len(value) > truncate_length:
             return value[:truncate_length] + '...'
         return value
-    if isinstance(value, SEQUENCE_TYPES):
+    if _is_sequence(value):
         kind = tuple if isinstance(value, tuple) else list
         if no_arr and field_type is not None:
             return _abbreviate(value, field_type)
@@ -108,7 +115,7 @@ def _value(
         return kind([_value(v, **opts) for v in value])
     if isinstance(value, dict):
         return {_value(k): _value(v, **opts) for k, v in value.items()}
-    if isinstance(value, np.generic):
+    if _is_numpy_scalar(value):
         return value.item()
     if isinstance(value, (bool, float, int)):
         return value
@@ -144,7 +151,7 @@ def to_csv(
     opts = dict(truncate_length=truncate_length, no_arr=no_arr, no_str=no_str)
 
     def text(value: Any, field_type: Any = None) -> str:
-        if isinstance(value, SEQUENCE_TYPES):
+        if _is_sequence(value):
             if no_arr and field_type is not None:
                 return _abbreviate(value, field_type)
             parts = []
@@ -154,7 +161,7 @@ def to_csv(
                     break
                 parts.append(text(v))
             return ','.join(parts)
-        if isinstance(value, (bool, bytes, float, int, str, np.number)):
+        if isinstance(value, (bool, bytes, float, int, str)) or _is_numpy_scalar(value):
             if no_str and isinstance(value, str):
                 value = f'<string length: <{len(value)}>>'
             elif isinstance(value, (bytes, str)):
