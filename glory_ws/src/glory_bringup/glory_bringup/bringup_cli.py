@@ -44,6 +44,14 @@ def resolve(
         raise
 
 
+def graph_commands(profile_name: str, params: list[str]) -> tuple[list[Command], list[PtyRelay]]:
+    """The commands (and pty relays) of a bringup profile, as bringup.py would start them."""
+    profiles = load_profiles()
+    profile = profiles[profile_name]
+    options = LaunchOptions(overrides=parse_overrides(params, profile))
+    return resolve(profile, options)
+
+
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='bringup.py',

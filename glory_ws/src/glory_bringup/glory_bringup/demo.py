@@ -33,17 +33,17 @@ import threading
 import time
 from typing import Any
 
-from .bringup_cli import resolve
+from .bringup_cli import graph_commands
 from .dds import apply_dds_profile
 from .mission import send_goal  # the goal verb (one line: mission.py is being split per verb)
-from .profiles import Command, LaunchOptions, ProfileError, load_profiles, parse_overrides
+from .mission_clock import Watcher, bag_truth_mission_time, stamp_s
+from .profiles import Command, ProfileError
 from .resources import script_file
 from .supervisor import Outcome, Supervisor, SupervisorOptions
 
 MISSION = script_file('mission.py')
 PHASES = ['IDLE', 'ACCELERATING', 'CRUISING', 'DECELERATING', 'REACHED', 'HOLDING', 'REJECTED']
 REACHED, REJECTED = 4, 6
-QUEUE_DEPTH = 2000  # status (10 Hz) and ground truth (100 Hz) samples a starved watcher keeps
 # Sec. 6.1 weights shifted into the travel (docs/dynamic_model.md; glory_sim scenarios/exp61)
 EXP61_WEIGHTS = '[0.16,0.21,0.14,0.08]'
 EXP61_START = (0.0, 0.0)  # the simulator's initial_position [m]
@@ -171,139 +171,6 @@ class Group:
 
     def tail(self, n: int = 15) -> str:
         return self.log.tail(n)
-
-
-class Watcher:
-    """Planner status, tracked pose and ground truth (subscriptions spun in a thread).
-
-    Keeps every ground-truth sample after ``record_truth()`` (for the mission time) and the
-    start of the mission clock (``goal_started``, from the planner's statuses).
-    """
-
-    def __init__(self, rclpy: Any) -> None:
-        from geometry_msgs.msg import PoseStamped
-        from glory_msgs.msg import PlannerStatus
-        from nav_msgs.msg import Odometry
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.node = rclpy.create_node('glory_demo')
-        self.status = None
-        self.status_count = 0
-        self.pose = None
-        self.odom = None
-        self.odom_first = None
-        self.goal: tuple[float, float] | None = None
-        self.goal_start: float | None = None  # mission clock start [s, simulated]
-        self.goal_start_source = ''
-        self.truth: list[tuple[float, float, float]] = []  # (stamp, x, y) after the goal
-        self.lock = threading.Lock()
-        # Deep queues: this process may be starved for seconds on a loaded machine; DDS keeps
-        # receiving meanwhile, and the clock start (the first status naming the goal) and the
-        # ground truth's entry into the tolerance must not be among the samples dropped.
-        self.sub_status = self.node.create_subscription(
-            PlannerStatus, '/glory/planner/status', self._on_status, QUEUE_DEPTH
-        )
-        self.node.create_subscription(PoseStamped, '/glory/pose', self._on_pose, 10)
-        self.sub_odom = self.node.create_subscription(
-            Odometry, '/glory/sim/odom', self._on_odom, QUEUE_DEPTH
-        )
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop.is_set():
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def status_matched(self) -> bool:
-        """This watcher's status subscription matched the planner and heard from it."""
-        return self.sub_status.get_publisher_count() > 0 and self.status_count > 0
-
-    def expect_goal(self, goal: tuple[float, float]) -> None:
-        """Start watching for the planner's acceptance of ``goal`` (before sending it)."""
-        with self.lock:
-            self.goal = (float(goal[0]), float(goal[1]))
-            self.goal_start = None
-            self.truth.clear()
-
-    def _on_status(self, msg: Any) -> None:
-        with self.lock:
-            self.status = msg
-            self.status_count += 1
-            if self.goal is None or self.goal_start is not None:
-                return
-            names_goal = (
-                math.isfinite(msg.goal.x)
-                and abs(msg.goal.x - self.goal[0]) < 1e-6
-                and abs(msg.goal.y - self.goal[1]) < 1e-6
-            )
-            if not names_goal:
-                return
-            accepted = msg.goal_stamp.sec + msg.goal_stamp.nanosec * 1e-9
-            if accepted > 0.0:
-                self.goal_start = accepted
-                self.goal_start_source = "PlannerStatus.goal_stamp (the goal's acceptance)"
-            else:
-                self.goal_start = _stamp(msg)
-                self.goal_start_source = (
-                    'the first status naming the goal (this planner leaves '
-                    'PlannerStatus.goal_stamp zero; within one status period of the acceptance)'
-                )
-
-    def _on_pose(self, msg: Any) -> None:
-        self.pose = msg
-
-    def _on_odom(self, msg: Any) -> None:
-        if self.odom_first is None:
-            self.odom_first = msg
-        self.odom = msg
-        if self.goal is not None:
-            p = msg.pose.pose.position
-            with self.lock:
-                self.truth.append((_stamp(msg), p.x, p.y))
-
-    def truth_xy(self) -> tuple[float, float] | None:
-        o = self.odom
-        return None if o is None else (o.pose.pose.position.x, o.pose.pose.position.y)
-
-    def truth_speed(self) -> float:
-        o = self.odom
-        if o is None:
-            return 0.0
-        v = o.twist.twist.linear  # norm: frame-invariant (map or base_link twist)
-        return math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
-
-    def truth_reached(self, tol: float) -> float | None:
-        """Simulated time the ground truth first came within ``tol`` of the goal (after the
-        clock start), or None."""
-        with self.lock:
-            if self.goal is None or self.goal_start is None:
-                return None
-            gx, gy = self.goal
-            for t, x, y in self.truth:
-                if t >= self.goal_start - 1e-9 and math.hypot(x - gx, y - gy) < tol:
-                    return t
-        return None
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(2)
-        self.executor.shutdown(timeout_sec=1)
-        self.node.destroy_node()
-
-
-def _stamp(msg: Any) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-
-
-def graph_commands(profile_name: str, params: list[str]) -> tuple[list, list]:
-    """The commands (and pty relays) of a bringup profile, as bringup.py would start them."""
-    profiles = load_profiles()
-    profile = profiles[profile_name]
-    options = LaunchOptions(overrides=parse_overrides(params, profile))
-    return resolve(profile, options)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -469,7 +336,7 @@ def _watch_goal(
             said_source = True
             _progress(f'demo: mission clock starts at {start:.3f} s (simulated), from '
                       f'{watcher.goal_start_source}', final=True)  # fmt: skip
-        sim_t = _stamp(st) - start if st is not None and start is not None else 0.0
+        sim_t = stamp_s(st) - start if st is not None and start is not None else 0.0
         if not runner.alive():
             _progress('demo: the graph stopped', final=True)
             print(runner.tail(), file=sys.stderr)
@@ -488,10 +355,10 @@ def _watch_goal(
             result['failure'] = f'rejected: {st.text}'
             break
         if st is not None and start is not None and st.phase == REACHED and reached_at is None:
-            reached_at, reached_stamp = now, _stamp(st)
+            reached_at, reached_stamp = now, stamp_s(st)
             _progress(f'[{sim_t:5.1f} s sim, {now - t0:5.1f} s wall] REACHED', final=True)
         if reached_at is not None and (
-            _stamp(st) - reached_stamp >= 1.5 or now - reached_at >= 10.0
+            stamp_s(st) - reached_stamp >= 1.5 or now - reached_at >= 10.0
         ):  # record the settled ball
             break
         if sim_t > timeout or now - t0 > wall_timeout:
@@ -539,7 +406,7 @@ def _watch_free(
         now = time.monotonic()
         odom = watcher.odom
         if odom is not None and watcher.odom_first is not None:
-            sim_t = _stamp(odom) - _stamp(watcher.odom_first)
+            sim_t = stamp_s(odom) - stamp_s(watcher.odom_first)
             speeds.append((sim_t, watcher.truth_speed()))
             if sim_t >= duration:
                 break
@@ -597,20 +464,6 @@ def _report(bag: Path, out: Path, args: argparse.Namespace, goal: Any) -> dict:
     except BagError as exc:
         res['report_error'] = str(exc)
     return res
-
-
-def bag_truth_mission_time(data: Any, goal: Any, tol: float) -> float | None:
-    """From the bag alone: simulated seconds from the goal's arrival (the recorder's log time
-    of /goal_pose, mapped onto the simulated clock through the odometry) to the ground truth's
-    first sample within ``tol`` of the goal; None without one."""
-    import numpy as np
-
-    if not len(data.odom) or not len(data.goal):
-        return None
-    t = data.t(data.odom)
-    err = np.hypot(data.odom.values[:, 0] - goal[0], data.odom.values[:, 1] - goal[1])
-    inside = np.nonzero((err < tol) & (t >= 0.0))[0]
-    return float(t[inside[0]]) if len(inside) else None
 
 
 def _print_result(res: dict, out: Path) -> None:

@@ -29,11 +29,9 @@ Profile file layout (see ``config/profiles.yaml``)::
             respawn_max_delay: 30.0            # s, the longest wait between restarts
             respawn_limit: 5                   # restarts allowed; then on_exit applies
 
-A node with ``respawn: true`` that ends (any exit code or signal) is started again after
-``respawn_delay`` s, the delay growing by ``respawn_backoff`` per restart up to
-``respawn_max_delay``; after ``respawn_limit`` restarts its ``on_exit`` policy applies (launch's
-``respawn``/``respawn_delay``, with a backoff and a limit). Respawned processes get
-``GLORY_RESPAWN=<n>`` in their environment.
+A ``respawn: true`` node that ends is started again (see `Respawn`; docs/missions.md).
+Over 500 lines: this is the profile file's whole schema (parse and check every key, substitute,
+build the command lines), one concern that reads top to bottom.
 
 Placeholders ``${name}`` in params and args are replaced by variables: the profile's
 ``variables``, ``--set name=value`` on the command line, ``${<pair>.<end>}`` for the pty pair

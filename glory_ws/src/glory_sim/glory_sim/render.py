@@ -19,7 +19,9 @@ How a frame is made (docs/camera.md has the details):
   edges. The 50 % coverage line is the exact silhouette.
 * Then optional soft shadow, occluder, gain/brightness, Gaussian blur and Gaussian noise.
 
-No ROS imports. Options come from the frozen :class:`RenderOptions`.
+No ROS imports. Options come from the frozen :class:`RenderOptions`. Over 500 lines because
+the options with their validation and the one per-frame pipeline above belong together: split,
+each half would need the other's internals (the cached rays, the coverage helpers).
 """
 
 from __future__ import annotations

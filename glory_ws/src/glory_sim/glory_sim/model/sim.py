@@ -31,13 +31,7 @@ from glory_common.rotations import (
 )
 
 from . import dynamics
-from .geometry import (
-    SPOKES,
-    MassProperties,
-    Quat,
-    mass_properties,
-    static_inertia,
-)
+from .geometry import SPOKES, MassProperties, Quat, mass_properties, static_inertia
 from .params import ParamError, RobotParams, make_params
 
 LEVELS = ('static', 'complete')
