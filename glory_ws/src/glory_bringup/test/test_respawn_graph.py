@@ -20,7 +20,7 @@ import signal
 import time
 
 from geometry_msgs.msg import PoseStamped
-from glory_bringup.mission import send_goal  # the goal verb (mission.py is split per verb)
+from glory_bringup.mission_cli.goal import send_goal
 from glory_msgs.msg import MotorCommand, PlannerStatus
 from glory_testing import wait_for
 from nav_msgs.msg import Odometry
