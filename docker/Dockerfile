@@ -59,7 +59,9 @@ RUN python3 -m pip install --no-cache-dir --break-system-packages \
         backports.zstd==1.8.1 \
         cobs==1.2.2 \
         crc==8.0.0 \
-        mcap==1.6.0
+        mcap==1.6.0 \
+        foxglove-sdk==0.30.3 \
+        av==18.1.1
 
 WORKDIR /ws
 COPY glory_ws/src /ws/src

@@ -23,6 +23,9 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>glory_common</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <!-- pip (requirements.txt): foxglove-sdk (viewer), av (mission video); no rosdep keys -->
   <exec_depend>glory_sim</exec_depend>
   <exec_depend>glory_vision</exec_depend>
   <exec_depend>glory_planner</exec_depend>

@@ -49,6 +49,9 @@ from glory_common.params import Param
 from glory_msgs.msg import MotorCommand, PlannerStatus, TrackerStatus, WeightState
 from nav_msgs.msg import Odometry
 import numpy as np
+import rclpy
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
@@ -102,6 +105,7 @@ PASSTHROUGH = (
 #: What the node counts (in /diagnostics).
 COUNTS = ('frames_received', 'frames_sent', 'skipped_rate', 'skipped_no_client', 'bad_frames',
           'goals_published', 'goals_refused', 'publish_refused', 'stop_calls')  # fmt: skip
+PASSTHROUGH_CHECK_S = 0.5  # how often passed-through subscriptions follow the clients [s]
 STATIC_PERIOD_S = 2.0  # how often the unchanging scene entities are resent [s]
 GOAL_MATCH_TIMEOUT_S = 3.0  # wait this long for a subscriber of goal_pose, as ros2 topic pub
 GOAL_SCHEMA = 'geometry_msgs/msg/PoseStamped'
@@ -207,6 +211,7 @@ class ViewerNode(Node):
         super().__init__('glory_viewer')
         v = declare(self, PARAMS)
         self.values = v
+        self._stopping = False
         self.scene = make_scene(self, v)
         self._lock = threading.Lock()
         self.counts = dict.fromkeys(COUNTS, 0)
@@ -262,24 +267,38 @@ class ViewerNode(Node):
         self.ch_scene = SceneUpdateChannel('/scene', context=ctx)
         self.ch_tf = FrameTransformsChannel('/tf', context=ctx)
         self.passthrough = {}
+        # Passed-through topics are subscribed only while a client subscribes their channel
+        # (every subscription costs the executor a wake-up per message, e.g. 100 Hz commands).
+        self._lazy: dict[str, tuple] = {}
+        self._lazy_subs: dict[str, Any] = {}
         for topic, cls, typename, depth in PASSTHROUGH:
             name = self.resolve_topic_name(topic)
             schema = foxglove.Schema(name=typename, encoding='ros2msg',
                                      data=ros2msg_schema(typename))  # fmt: skip
             ch = foxglove.Channel(name, schema=schema, message_encoding='cdr', context=ctx)
             self.passthrough[topic] = forward = self._forward(ch)
-            if topic in RAW_TOPICS.values():
-                continue  # the scene's own subscription hands them over (on_raw)
-            qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
-            self.create_subscription(cls, topic, forward, qos, raw=True)
-        self.refresh = subscribe_scene(self, self.scene, on_pose=self._on_pose,
+            if topic not in RAW_TOPICS.values():  # those come from the scene's subscription
+                self._lazy[topic] = (ch, cls, depth, forward)
+        # The scene's inputs (pose 30 Hz, weights and ground truth 100 Hz) on a bare node of
+        # their own, spun in a thread: a wake-up there walks 4 entities, not the ~30 of this
+        # node (parameter services, timers, QoS event handlers), which is most of the CPU.
+        self.inputs = rclpy.create_node(
+            'glory_viewer_inputs', namespace=self.get_namespace(), context=self.context,
+            start_parameter_services=False, use_global_arguments=False,
+            enable_rosout=False)  # fmt: skip
+        self.refresh = subscribe_scene(self.inputs, self.scene, on_pose=self._on_pose,
                                        on_raw=lambda t, raw: self.passthrough[t](raw))  # fmt: skip
+        self._inputs_exec = SingleThreadedExecutor(context=self.context)
+        self._inputs_exec.add_node(self.inputs)
+        self._inputs_thread = threading.Thread(target=self._spin_inputs, daemon=True)
+        self._inputs_thread.start()
         self._static_due = 0.0
         self.create_subscription(Image, 'camera/image_raw', self._on_image,
                                  qos_profile_sensor_data, raw=True)  # fmt: skip
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(1.0 / v['scene_rate'], self._send_scene)
         self.create_timer(v['diagnostics_period'], self._diagnostics)
+        self.create_timer(PASSTHROUGH_CHECK_S, self._sync_passthrough)
         self.get_logger().info(
             f'viewer ready: ws://{host}:{self.server.port} (open it in Foxglove: Open '
             f'connection -> Foxglove WebSocket)'
@@ -296,6 +315,16 @@ class ViewerNode(Node):
                 ch.log(bytes(raw), log_time=self._now_ns())
 
         return cb
+
+    def _sync_passthrough(self) -> None:
+        for topic, (ch, cls, depth, forward) in self._lazy.items():
+            sub = self._lazy_subs.get(topic)
+            if ch.has_sinks() and sub is None:
+                qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+                self._lazy_subs[topic] = self.create_subscription(cls, topic, forward, qos,
+                                                                  raw=True)  # fmt: skip
+            elif not ch.has_sinks() and sub is not None:
+                self.destroy_subscription(self._lazy_subs.pop(topic))
 
     def _on_pose(self, msg: PoseStamped) -> None:
         p = msg.pose.position
@@ -479,7 +508,20 @@ class ViewerNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(msg)
 
+    def _spin_inputs(self) -> None:
+        try:
+            while self.context.ok() and not self._stopping:
+                self._inputs_exec.spin_once(timeout_sec=0.1)
+        except (ExternalShutdownException, RCLError):
+            pass  # shutting down
+
     def destroy_node(self) -> None:
+        self._stopping = True
+        thread = getattr(self, '_inputs_thread', None)
+        if thread is not None:
+            thread.join(2.0)
+            self._inputs_exec.shutdown(timeout_sec=1.0)
+            self.inputs.destroy_node()
         server = getattr(self, 'server', None)
         if server is not None:
             server.stop()

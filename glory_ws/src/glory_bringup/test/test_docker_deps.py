@@ -68,6 +68,8 @@ MODULE_PROVIDERS = {
     'mcap': 'pip:mcap',
     'cobs': 'pip:cobs',
     'crc': 'pip:crc',
+    'foxglove': 'pip:foxglove-sdk',
+    'av': 'pip:av',
 }
 
 

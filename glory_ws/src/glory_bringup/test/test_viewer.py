@@ -52,8 +52,9 @@ class CameraFeed:
         self.period = 1.0 / rate_hz
         self.sent = 0
         self._stop = threading.Event()
-        img = np.zeros((600, 800, 3), np.uint8)
-        img[:, :, 0] = np.arange(800, dtype=np.uint8)[None, :]  # a gradient: JPEG has work
+        # Noise: a JPEG of some 0.5 MB, so that a client that does not read fills its socket
+        # and the server's per-client backlog within a few frames.
+        img = np.random.default_rng(0).integers(0, 256, (600, 800, 3), dtype=np.uint8)
         self.msg = Image(height=600, width=800, encoding='bgr8', step=2400, data=img.tobytes())
         self.msg.header.frame_id = 'camera_optical_frame'
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -146,11 +147,16 @@ def test_client_publish_goal_only_and_bad_input_refused(start_node, ros_node):
     wait_for(lambda: any(m.pose.position.x == 2.0 for m in goals.messages), 10)
     assert len(goals.messages) == 3, [m.pose.position for m in goals.messages]
     assert not motor.messages, 'nothing may reach /glory/motor_cmd from a client'
+    # The stop service without a planner: a failure the client is told about, not a hang.
+    c.call_service('/glory_planner/stop', b'{}', call_id=7)
+    wait_for(lambda: c.service_failures, 20)
+    assert c.service_failures[-1]['callId'] == 7
+    assert 'not available' in c.service_failures[-1]['message']
     assert proc.alive()
     c.close()
 
 
-@pytest.mark.timeout(240)
+@pytest.mark.timeout(480)
 def test_slow_consumer_is_dropped_and_counted_never_stalling(start_node, ros_node):
     proc, url = _start_viewer(start_node, message_backlog=8)
     diags = ros_node.collect(DiagnosticArray, '/diagnostics', 50)
@@ -173,7 +179,7 @@ def test_slow_consumer_is_dropped_and_counted_never_stalling(start_node, ros_nod
         wait_for(lambda: good.channel('/camera/image_jpeg'), 10)
         sid = good.subscribe('/camera/image_jpeg')
         try:
-            wait_for(lambda: int(_viewer_diag(diags).get('slow_client_drops', 0)) > 0, 90)
+            wait_for(lambda: int(_viewer_diag(diags).get('slow_client_drops', 0)) > 0, 240)
         except TimeoutError:
             raise AssertionError(
                 f'no drop reported: {_viewer_diag(diags)}, good client got '

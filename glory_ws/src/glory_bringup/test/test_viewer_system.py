@@ -140,5 +140,10 @@ def test_foxglove_client_sees_the_graph_and_drives_the_ball_to_a_goal(start_node
     for n in nodes:
         assert n.alive(), f'{n.name} died:\n{n.log()[-3000:]}'
     assert not slow.ws.protocol.close_rcvd, 'the slow client was disconnected'
+    # The planner's stop, called through the viewer as the layout's Stop button does.
+    c.call_service('/glory_planner/stop', b'{}', call_id=3)
+    wait_for(lambda: c.service_responses or c.service_failures, 30)
+    assert c.service_responses, c.service_failures
+    assert json.loads(c.service_responses[-1][1])['success'] is True
     c.close()
     sock.close()
