@@ -298,3 +298,15 @@ def test_shipped_layout_is_the_built_one_and_names_served_topics():
     served = {'/' + t for t, *_ in viewer_node.PASSTHROUGH} | {'/camera/image_jpeg', '/goal_pose'}
     topics = set(re.findall(r'"(/[a-z_/]+)[.\[]?', shipped)) - {'/glory_planner/stop'}
     assert topics <= served, topics - served
+
+
+def test_goal_without_a_subscriber_is_refused_not_lost_silently(start_node):
+    proc, url = _start_viewer(start_node)
+    c = FoxgloveClient(url)
+    wait_for(lambda: c.server_info is not None, 10)
+    c.advertise(1, '/goal_pose', 'json', 'geometry_msgs/msg/PoseStamped')
+    proc.wait_log('may publish goals on /goal_pose', 10)
+    c.publish(1, _goal_json(1.0, 1.0))
+    wait_for(lambda: any('nothing subscribes /goal_pose' in s['message'] for s in c.status), 20)
+    assert 'goal from client 1: (' not in proc.log()
+    c.close()
