@@ -304,3 +304,29 @@ def test_bad_bags_exit_2_with_the_file_named_and_no_traceback(tmp_path):
             assert str(bag) in res.stderr and named in res.stderr, res.stderr
             assert 'Traceback' not in res.stderr + res.stdout
             assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+
+
+def test_record_with_ros2bag_options_sqlite3_and_jpeg_frames(start_node, ros_node, tmp_path):
+    """``record -o OUT -s sqlite3 --images jpeg``: ros2bag's option names through mission.py."""
+    pub = ros_node.node.create_publisher(Image, '/camera/image_raw', RELIABLE)
+    bag = tmp_path / 'sq'
+    rec = start_node(MISSION, 'record', '-o', str(bag), '-s', 'sqlite3', '--images', 'jpeg',
+                     '--jpeg-quality', '80', '--image-every', '1', '--topics',
+                     '/camera/image_raw')  # fmt: skip
+    rec.wait_log('images jpeg quality 80 every 1', 30)
+    wait_for(lambda: pub.get_subscription_count() >= 1, 20)
+    frame = np.zeros((48, 64, 3), np.uint8)
+    frame[10:30, 20:40] = (200, 60, 30)
+    for i in range(5):
+        img = Image(height=48, width=64, encoding='bgr8', step=192, data=frame.tobytes())
+        img.header.stamp.sec = i
+        pub.publish(img)
+    assert pub.wait_for_all_acked(Duration(seconds=10))
+    rec.signal(signal.SIGINT)
+    assert rec.popen.wait(30) == 0, rec.log()
+    info = run('info', str(bag))
+    assert info.returncode == 0, info.stderr
+    assert 'Storage id:        sqlite3' in info.stdout
+    assert 'Topic: /camera/image_raw/compressed | Type: sensor_msgs/msg/CompressedImage | ' \
+        'Count: 5 |' in info.stdout  # fmt: skip
+    assert 'JPEG frames of /camera/image_raw' in info.stdout

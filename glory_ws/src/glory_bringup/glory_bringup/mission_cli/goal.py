@@ -193,7 +193,7 @@ def _is_rejection(status: Any) -> bool:
 class StatusWatch:
     """Statuses of the planner, queued by a subscription spun in its own thread."""
 
-    def __init__(self, rclpy: Any, node: Any, topic: str) -> None:
+    def __init__(self, node: Any, topic: str) -> None:
         from glory_msgs.msg import PlannerStatus
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -378,7 +378,7 @@ def run(args: argparse.Namespace, ros_argv: list[str]) -> int:
             )  # fmt: skip
             say(text, ok)
             return EXIT_OK if ok else EXIT_FAIL
-        watch = StatusWatch(rclpy, node, ns_topic(args.ns, args.status_topic))
+        watch = StatusWatch(node, ns_topic(args.ns, args.status_topic))
         t0 = time.monotonic()
         heard = _wait(lambda: watch.matched(planner, planner_ns), args.timeout, stop.event)
         if heard is None:
