@@ -66,6 +66,7 @@ MODULE_PROVIDERS = {
     'ament_index_python': 'ros-jazzy-ament-index-python',
     'rosbags': 'pip:rosbags',
     'mcap': 'pip:mcap',
+    'zstandard': 'python3-zstandard',
     'cobs': 'pip:cobs',
     'crc': 'pip:crc',
 }
