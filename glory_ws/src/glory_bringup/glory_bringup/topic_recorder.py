@@ -71,6 +71,7 @@ class Recorder:
         stamp = time.time_ns()
         self.received += 1
         if topic not in self.recorder.topics:
+            self.node.get_logger().info(f'first message on {topic}: recording it')
             offered = [
                 qos_mod.to_rosbags(info.qos_profile)
                 for info in self.node.get_publishers_info_by_topic(topic)

@@ -77,20 +77,20 @@ def recorded_bag(start_node, ros_node, tmp_path):
     latched = String(data='map loaded')
     pubs['/latched'].publish(latched)  # before the recorder exists: needs TRANSIENT_LOCAL
     bag = tmp_path / 'mission_bag'
-    rec = start_node(MISSION, 'record', str(bag), '--topics', *TOPICS, '--image-every', '1')
+    rec = start_node(MISSION, 'record', str(bag), '--topics', *TOPICS, '--image-every', '1',
+                     '--images', 'raw')  # fmt: skip
     rec.wait_log('mission record: ready', 30)
     wait_for(lambda: all(p.get_subscription_count() >= 2 for p in pubs.values()), 20)
-    # the recorder's image subscription has adapted to the best-effort publisher
-    wait_for(
-        lambda: any(
-            i.node_name == 'glory_bag_recorder'
-            and i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
-            for i in n.get_subscriptions_info_by_topic('/camera/image_raw')
-        ),
-        20,
-    )
     sent: dict[str, list] = {t: [] for t in TOPICS}
     sent['/latched'].append(latched)
+
+    def probe() -> bool:  # best-effort frames until the recorder's reader has matched
+        msg = make_image(1000 + len(sent['/camera/image_raw']))
+        pubs['/camera/image_raw'].publish(msg)
+        sent['/camera/image_raw'].append(msg)
+        return 'first message on /camera/image_raw' in rec.log()
+
+    wait_for(probe, 30, period=0.05)
     for i in range(40):
         for topic, msg in messages(i).items():
             pubs[topic].publish(msg)
@@ -158,7 +158,7 @@ def test_recorded_bag_is_exact_readable_by_mcap_and_rosbags(recorded_bag):
     for topic in TOPICS:
         decoded = [deserialize_message(b, TYPES[topic]) for b in got[topic]]
         if topic == '/camera/image_raw':  # best effort: may lose a frame, never alter one
-            assert len(decoded) >= 30
+            assert len(decoded) >= 30 + 1
             assert all(any(same(d, s) for s in sent[topic]) for d in decoded)
         else:
             assert len(decoded) == len(sent[topic]), topic
@@ -308,13 +308,16 @@ def test_bad_bags_exit_2_with_the_file_named_and_no_traceback(tmp_path):
 
 def test_record_with_ros2bag_options_sqlite3_and_jpeg_frames(start_node, ros_node, tmp_path):
     """``record -o OUT -s sqlite3 --images jpeg``: ros2bag's option names through mission.py."""
-    pub = ros_node.node.create_publisher(Image, '/camera/image_raw', RELIABLE)
+    # a topic that is not in config/mission.yaml: subscribed on discovery, reliable like its
+    # publisher, so the acknowledgements say the recorder has every frame
+    pub = ros_node.node.create_publisher(Image, '/test/image_raw', RELIABLE)
     bag = tmp_path / 'sq'
     rec = start_node(MISSION, 'record', '-o', str(bag), '-s', 'sqlite3', '--images', 'jpeg',
                      '--jpeg-quality', '80', '--image-every', '1', '--topics',
-                     '/camera/image_raw')  # fmt: skip
+                     '/test/image_raw')  # fmt: skip
     rec.wait_log('images jpeg quality 80 every 1', 30)
-    wait_for(lambda: pub.get_subscription_count() >= 1, 20)
+    rec.wait_log('subscribed to /test/image_raw [sensor_msgs/msg/Image, reliable', 30)
+    wait_for(lambda: pub.get_subscription_count() >= 1, 30)
     frame = np.zeros((48, 64, 3), np.uint8)
     frame[10:30, 20:40] = (200, 60, 30)
     for i in range(5):
@@ -327,6 +330,6 @@ def test_record_with_ros2bag_options_sqlite3_and_jpeg_frames(start_node, ros_nod
     info = run('info', str(bag))
     assert info.returncode == 0, info.stderr
     assert 'Storage id:        sqlite3' in info.stdout
-    assert 'Topic: /camera/image_raw/compressed | Type: sensor_msgs/msg/CompressedImage | ' \
+    assert 'Topic: /test/image_raw/compressed | Type: sensor_msgs/msg/CompressedImage | ' \
         'Count: 5 |' in info.stdout  # fmt: skip
-    assert 'JPEG frames of /camera/image_raw' in info.stdout
+    assert 'JPEG frames of /test/image_raw' in info.stdout

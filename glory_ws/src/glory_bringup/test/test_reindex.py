@@ -3,8 +3,8 @@
 Proves (issue 13 §5): a real ``mission.py record`` process killed with SIGKILL while a test
 publisher sends motor commands and camera frames leaves an MCAP without summary and no
 metadata.yaml; ``info`` and ``play`` on it exit 2 saying to run reindex; ``reindex`` recovers
-every complete message (a contiguous run of sequence numbers from the first, at least as many
-as the independent ``mcap`` stream reader gets from the damaged file), writes an MCAP with a
+every complete message (every message the independent ``mcap`` stream reader gets from the
+damaged file, byte for byte, and the complete ones of a cut-off chunk), writes an MCAP with a
 summary that the ``mcap`` reader indexes and a metadata.yaml with the offered QoS, says what
 was lost, keeps the damaged original; the recovered bag then passes ``info`` and plays.
 """
@@ -33,16 +33,17 @@ def run(env, *args: str) -> subprocess.CompletedProcess:
                           text=True, timeout=120)  # fmt: skip
 
 
-def stream_count(path: Path) -> int:
-    """Messages the mcap package's stream reader gets from a damaged file before it stops."""
-    n = 0
+def streamed(path: Path) -> list[bytes]:
+    """Message payloads the mcap package's stream reader gets from a damaged file, in order."""
+    out = []
     with open(path, 'rb') as f:
         try:
             for record in StreamReader(f, skip_magic=False).records:
-                n += type(record).__name__ == 'Message'
+                if type(record).__name__ == 'Message':
+                    out.append(bytes(record.data))
         except Exception:  # noqa: BLE001, S110 - the cut-off end
             pass
-    return n
+    return out
 
 
 def test_a_recorder_killed_with_sigkill_is_recovered_by_reindex(start_node, ros_node, ros_env,
@@ -75,8 +76,8 @@ def test_a_recorder_killed_with_sigkill_is_recovered_by_reindex(start_node, ros_
     os.killpg(rec.popen.pid, signal.SIGKILL)
     assert rec.popen.wait(10) == -signal.SIGKILL
     assert not (bag / 'metadata.yaml').exists()
-    damaged = stream_count(storage)
-    assert damaged > 0
+    damaged = streamed(storage)
+    assert damaged
 
     for verb in ('info', 'play'):
         res = run(ros_env, verb, str(bag))
@@ -94,10 +95,13 @@ def test_a_recorder_killed_with_sigkill_is_recovered_by_reindex(start_node, ros_
     with BagReader(bag) as reader:
         seqs = [m.seq for _t, _s, m in reader.decoded(['/glory/motor_cmd'])]
         frames = sum(1 for _ in reader.messages(['/camera/image_raw']))
+        recovered = [bytes(d) for _c, _t, d in reader.messages()]
         qos = {c.topic: c.ext.offered_qos_profiles[0] for c in reader.connections}
-    assert seqs == list(range(len(seqs))), 'every complete message, none skipped'
-    assert len(seqs) + frames >= damaged  # at least what the stream reader gets
-    assert len(seqs) <= seq
+    # every message the independent stream reader gets, byte for byte and in order (then the
+    # complete ones of a cut-off chunk, if any); under load DDS itself may skip commands
+    # (KEEP_LAST), so the sequence numbers only have to be increasing
+    assert recovered[: len(damaged)] == damaged
+    assert seqs == sorted(set(seqs)) and max(seqs) < seq
     assert qos['/glory/motor_cmd'].reliability.name == 'RELIABLE'
     assert qos['/camera/image_raw'].reliability.name == 'BEST_EFFORT'
     with open(storage, 'rb') as f:  # the independent reader: a summary, all messages
@@ -158,7 +162,7 @@ def test_a_file_cut_inside_a_chunk_keeps_the_complete_messages_of_that_chunk(ros
     storage = good / 'cut.mcap'
     data = storage.read_bytes()
     storage.write_bytes(data[: int(len(data) * 0.55)])  # inside the second chunk
-    streamed = stream_count(storage)
+    by_stream = len(streamed(storage))
     res = run(ros_env, 'reindex', str(good))
     assert res.returncode == 0, res.stderr
     print(res.stdout)
@@ -166,5 +170,5 @@ def test_a_file_cut_inside_a_chunk_keeps_the_complete_messages_of_that_chunk(ros
     with BagReader(good) as reader:
         seqs = [m.seq for _t, _s, m in reader.decoded()]
     assert seqs == list(range(len(seqs)))
-    assert len(seqs) > streamed  # the complete messages of the cut-off chunk are kept too
+    assert len(seqs) > by_stream  # the complete messages of the cut-off chunk are kept too
     assert len(seqs) < 3000
