@@ -77,20 +77,20 @@ def recorded_bag(start_node, ros_node, tmp_path):
     latched = String(data='map loaded')
     pubs['/latched'].publish(latched)  # before the recorder exists: needs TRANSIENT_LOCAL
     bag = tmp_path / 'mission_bag'
-    rec = start_node(MISSION, 'record', str(bag), '--topics', *TOPICS, '--image-every', '1')
+    rec = start_node(MISSION, 'record', str(bag), '--topics', *TOPICS, '--image-every', '1',
+                     '--images', 'raw')  # fmt: skip
     rec.wait_log('mission record: ready', 30)
     wait_for(lambda: all(p.get_subscription_count() >= 2 for p in pubs.values()), 20)
-    # the recorder's image subscription has adapted to the best-effort publisher
-    wait_for(
-        lambda: any(
-            i.node_name == 'glory_bag_recorder'
-            and i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
-            for i in n.get_subscriptions_info_by_topic('/camera/image_raw')
-        ),
-        20,
-    )
     sent: dict[str, list] = {t: [] for t in TOPICS}
     sent['/latched'].append(latched)
+
+    def probe() -> bool:  # best-effort frames until the recorder's reader has matched
+        msg = make_image(1000 + len(sent['/camera/image_raw']))
+        pubs['/camera/image_raw'].publish(msg)
+        sent['/camera/image_raw'].append(msg)
+        return 'first message on /camera/image_raw' in rec.log()
+
+    wait_for(probe, 30, period=0.05)
     for i in range(40):
         for topic, msg in messages(i).items():
             pubs[topic].publish(msg)
@@ -158,7 +158,7 @@ def test_recorded_bag_is_exact_readable_by_mcap_and_rosbags(recorded_bag):
     for topic in TOPICS:
         decoded = [deserialize_message(b, TYPES[topic]) for b in got[topic]]
         if topic == '/camera/image_raw':  # best effort: may lose a frame, never alter one
-            assert len(decoded) >= 30
+            assert len(decoded) >= 30 + 1
             assert all(any(same(d, s) for s in sent[topic]) for d in decoded)
         else:
             assert len(decoded) == len(sent[topic]), topic
@@ -304,3 +304,32 @@ def test_bad_bags_exit_2_with_the_file_named_and_no_traceback(tmp_path):
             assert str(bag) in res.stderr and named in res.stderr, res.stderr
             assert 'Traceback' not in res.stderr + res.stdout
             assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+
+
+def test_record_with_ros2bag_options_sqlite3_and_jpeg_frames(start_node, ros_node, tmp_path):
+    """``record -o OUT -s sqlite3 --images jpeg``: ros2bag's option names through mission.py."""
+    # a topic that is not in config/mission.yaml: subscribed on discovery, reliable like its
+    # publisher, so the acknowledgements say the recorder has every frame
+    pub = ros_node.node.create_publisher(Image, '/test/image_raw', RELIABLE)
+    bag = tmp_path / 'sq'
+    rec = start_node(MISSION, 'record', '-o', str(bag), '-s', 'sqlite3', '--images', 'jpeg',
+                     '--jpeg-quality', '80', '--image-every', '1', '--topics',
+                     '/test/image_raw')  # fmt: skip
+    rec.wait_log('images jpeg quality 80 every 1', 30)
+    rec.wait_log('subscribed to /test/image_raw [sensor_msgs/msg/Image, reliable', 30)
+    wait_for(lambda: pub.get_subscription_count() >= 1, 30)
+    frame = np.zeros((48, 64, 3), np.uint8)
+    frame[10:30, 20:40] = (200, 60, 30)
+    for i in range(5):
+        img = Image(height=48, width=64, encoding='bgr8', step=192, data=frame.tobytes())
+        img.header.stamp.sec = i
+        pub.publish(img)
+    assert pub.wait_for_all_acked(Duration(seconds=10))
+    rec.signal(signal.SIGINT)
+    assert rec.popen.wait(30) == 0, rec.log()
+    info = run('info', str(bag))
+    assert info.returncode == 0, info.stderr
+    assert 'Storage id:        sqlite3' in info.stdout
+    assert 'Topic: /test/image_raw/compressed | Type: sensor_msgs/msg/CompressedImage | ' \
+        'Count: 5 |' in info.stdout  # fmt: skip
+    assert 'JPEG frames of /test/image_raw' in info.stdout
