@@ -90,7 +90,9 @@ def make_parser() -> argparse.ArgumentParser:
         metavar='NODE.KEY:=VALUE',
         help='passed to bringup.py',
     )
-    p.add_argument('--images', choices=['png', 'raw', 'skip'], help='passed to the recorder')
+    p.add_argument(
+        '--images', choices=['jpeg', 'png', 'raw', 'skip'], help='passed to the recorder'
+    )
     p.add_argument('--no-record', action='store_true', help='no bag, no report')
     p.add_argument(
         '--video',

@@ -19,7 +19,6 @@ from pathlib import Path
 import numpy as np
 
 from .bag import BagError, BagReader, make_typestore, verify_bag
-from .bag_images import COMPRESSED, IMAGE, ImageCodecError, decode_to_image
 
 PHASES = ['IDLE', 'ACCELERATING', 'CRUISING', 'DECELERATING', 'REACHED', 'HOLDING', 'REJECTED']
 PHASE_COLOURS = {1: '#fde0c5', 2: '#d5f0d5', 3: '#d6e4f5', 4: '#e8d5f0', 5: '#eeeeee',
@@ -411,60 +410,3 @@ def _phase_background(data: MissionData, axes: list) -> None:
                 label=name.lower() if name not in seen and ax is axes[0] else None,
             )
         seen.add(name)
-
-
-def write_video(path: str | Path, out: str | Path, data: MissionData, fps: float = 0.0) -> int:
-    """MP4 of the recorded camera frames with time, phase and tracked position written on."""
-    import cv2
-
-    store = make_typestore()
-    n = 0
-    writer = None
-    status_t = data.t(data.status) if len(data.status) else np.zeros(0)
-    pose_t = data.t(data.pose) if len(data.pose) else np.zeros(0)
-    with BagReader(path, store) as reader:
-        topics = [c.topic for c in reader.connections if c.msgtype in (IMAGE, COMPRESSED)]
-        # the tracker's own overlay when it was recorded, else the camera
-        topics.sort(key=lambda t: (not t.startswith('/glory/tracker/overlay'), t))
-        if not topics:
-            raise BagError(f'{path}: no camera frames in the bag')
-        frames = list(reader.messages(topics[:1]))
-        if not frames:
-            raise BagError(f'{path}: no camera frames in the bag')
-        log = np.array([s * 1e-9 for _, s, _ in frames])
-        if fps <= 0:
-            fps = float(len(log) - 1) / max(1e-6, log[-1] - log[0]) if len(log) > 1 else 10.0
-        times = data.t(Series(log, np.full(len(log), np.nan), np.zeros((len(log), 0))))
-        for (conn, _stamp, raw), t in zip(frames, times, strict=True):
-            if conn.msgtype == COMPRESSED:
-                try:
-                    raw = decode_to_image(bytes(raw), store)
-                except ImageCodecError as exc:
-                    raise BagError(f'{path}: {conn.topic}: {exc}') from None
-            img = store.deserialize_cdr(bytes(raw), IMAGE)
-            ch = len(img.data) // max(1, img.height * img.width)
-            frame = np.asarray(img.data, dtype=np.uint8).reshape(img.height, img.width, ch)
-            if img.encoding == 'rgb8':
-                frame = frame[..., ::-1]
-            frame = np.array(frame[..., :3] if ch >= 3 else np.repeat(frame, 3, 2), order='C')
-            text = [f't = {t:6.2f} s']
-            if len(status_t):
-                k = int(np.clip(np.searchsorted(status_t, t) - 1, 0, len(status_t) - 1))
-                ph = int(data.status.values[k, 0])
-                name = PHASES[ph] if 0 <= ph < len(PHASES) else str(ph)
-                text.append(f'{name.lower()}  {data.status.values[k, 1]:.3f} m to go')
-            if len(pose_t):
-                k = int(np.clip(np.searchsorted(pose_t, t) - 1, 0, len(pose_t) - 1))
-                x, y = data.pose.values[k, :2]
-                text.append(f'tracked ({x:.3f}, {y:.3f}) m')
-            for j, line in enumerate(text):
-                cv2.putText(frame, line, (12, 28 + 26 * j), cv2.FONT_HERSHEY_SIMPLEX, 0.7,
-                            (255, 255, 255), 2, cv2.LINE_AA)  # fmt: skip
-            if writer is None:
-                fourcc = cv2.VideoWriter_fourcc(*'mp4v')
-                writer = cv2.VideoWriter(str(out), fourcc, fps, (frame.shape[1], frame.shape[0]))
-            writer.write(frame)
-            n += 1
-    if writer is not None:
-        writer.release()
-    return n
