@@ -35,10 +35,10 @@ def main() -> None:
     args = ap.parse_args()
     cv2.setNumThreads(1)
 
+    from glory_common.rotations import rolling_rotation, rotation_angle
     from glory_sim.render import OverheadRenderer, RenderOptions, quat_wxyz_to_matrix
     from glory_vision.ball import load_ball
     from glory_vision.camera import load_camera
-    from glory_vision.orientation import rolling_rotation, rotation_angle
     from glory_vision.tracker import Tracker, TrackerOptions, TrackState
 
     cam = load_camera()
@@ -55,7 +55,7 @@ def main() -> None:
     frames, truth = [], []
     for _ in range(args.frames):
         p = p + v * dt
-        Rt = rolling_rotation(v, R, dt) @ Rt
+        Rt = rolling_rotation(v * dt, R) @ Rt
         c = np.array([p[0], p[1], R])
         frames.append(rend.render(c, Rt))
         truth.append((c, Rt.copy()))

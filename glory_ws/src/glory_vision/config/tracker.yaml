@@ -42,6 +42,8 @@ glory_tracker:
     detect.min_coverage: 0.45     # smallest fraction of the outline
     detect.roi_margin_px: 10  # margin around a candidate's box for the full-resolution fit [px]
     detect.max_candidates: 4      # candidates fitted at most per full search
+    detect.max_blob_area_ratio: 12.0  # candidate blobs up to this many ball areas (merged)
+    detect.min_arc_coverage: 0.6  # a ball found as an arc of a merged outline: coverage
     detect.max_fit_points: 120    # outline points used by the fit at most
     detect.min_blob_area_px: 20.0 # a blob smaller than this is not fitted [px^2]
     detect.min_outline_points: 12 # fewest outline points
@@ -51,7 +53,9 @@ glory_tracker:
     detect.min_edge_contrast: 12.0  # an outline point shows a clear edge when the colour score
     detect.min_edge_fraction: 0.5 # outline fraction that must show a clear edge
     detect.bridge_hues: true      # count the purple hues between blue and red
-    detect.min_confidence: 0.3    # detections below this confidence are not reported
+    detect.min_confidence: 0.3    # detections with a lower shape confidence are not reported
+    detect.min_stripe_fraction: 0.01  # a blob with fewer stripe pixels shows no stripes
+    detect.stripeless_confidence: 0.2  # the highest confidence of a blob without stripes
     # stripe orientation (StripeOptions)
     stripes.enabled: true         # estimate the orientation from the stripes at all
     stripes.max_points: 150       # red pixels used at most per frame

@@ -103,6 +103,19 @@ class DetectStatus(enum.Enum):
     LOW_CONFIDENCE = 'low confidence'
 
 
+#: Failures of a whole outline after which the ball's arc is looked for within it.
+_ARC_RETRY = frozenset(
+    {
+        DetectStatus.NO_CONE,
+        DetectStatus.WRONG_SIZE,
+        DetectStatus.NOT_ROUND,
+        DetectStatus.TOO_MANY_OUTLIERS,
+        DetectStatus.LOW_COVERAGE,
+        DetectStatus.LOW_CONFIDENCE,
+    }
+)
+
+
 @dataclass(frozen=True)
 class DetectOptions:
     """Options of the detector (thresholds in OpenCV HSV units: H 0..179, S and V 0..255).
@@ -169,6 +182,18 @@ class DetectOptions:
         10, "margin around a candidate's box for the full-resolution fit", unit='px', min=0
     )
     max_candidates: int = setting(4, 'candidates fitted at most per full search', min=1)
+    max_blob_area_ratio: float = setting(
+        12.0,
+        'blobs up to this many times the area of the ball are candidates (a ball merged with '
+        'another blue object; its arc is found in the merged outline)',
+        min=1.0,
+    )
+    min_arc_coverage: float = setting(
+        0.6,
+        'a ball found as an arc of a merged outline must cover this fraction of its outline',
+        min=0.0,
+        max=1.0,
+    )
     max_fit_points: int = setting(
         120, 'outline points used by the fit at most (evenly subsampled)', min=12
     )
@@ -215,7 +240,24 @@ class DetectOptions:
         True, 'count the purple hues between blue and red (blurred stripe edges) as ball'
     )
     min_confidence: float = setting(
-        0.3, 'detections below this confidence are not reported', min=0.0, max=1.0
+        0.3,
+        'detections whose shape confidence is below this are not reported',
+        min=0.0,
+        max=1.0,
+    )
+    min_stripe_fraction: float = setting(
+        0.01,
+        'from above the stripes are always partly visible: a blob with less than this fraction '
+        'of stripe (red or purple) pixels inside its silhouette is at best stripeless_confidence',
+        min=0.0,
+        max=1.0,
+    )
+    stripeless_confidence: float = setting(
+        0.2,
+        'the highest confidence of a blob without stripes (a flat blue decoy); reported, so that '
+        'a consumer can refuse it',
+        min=0.0,
+        max=1.0,
     )
 
     def __post_init__(self) -> None:
@@ -264,7 +306,12 @@ class Detection:
         residual_px: RMS outline residual of the inliers, px.
         coverage: fraction of the outline seen (10 deg sectors), 0..1.
         inlier_fraction: fraction of outline points kept.
-        confidence: 0..1 summary of the above.
+        confidence: 0..1: the shape's confidence, at most ``stripeless_confidence`` when the
+            blob shows no stripes (``stripe_fraction`` < ``min_stripe_fraction``).
+        shape_confidence: 0..1 summary of size, residual, coverage and inliers.
+        stripe_fraction: fraction of the silhouette's inner pixels (within the model's radius
+            of the centre's projection) with a stripe hue (red or the purple of a blurred
+            stripe edge).
         touches_border: the silhouette is cut by the image border.
         box: (x0, y0, x1, y1) bounding box of the silhouette's outline, px (end exclusive).
     """
@@ -280,6 +327,8 @@ class Detection:
     confidence: float
     touches_border: bool
     box: tuple[int, int, int, int] = (0, 0, 0, 0)
+    shape_confidence: float = 1.0
+    stripe_fraction: float = 1.0
     roi: RoiData | None = field(default=None, repr=False)
     camera: Any = field(default=None, repr=False)
     _pixel: np.ndarray | None = field(default=None, repr=False)
@@ -327,6 +376,11 @@ class BallDetector:
         self._focal = float(math.sqrt(camera.K[0, 0] * camera.K[1, 1]))
         k = int(self.options.open_kernel)
         self._kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)) if k > 1 else None
+        self._kernel5 = np.ones((5, 5), np.uint8)
+        # silhouette radius of the ball below the camera, px (the scale of the blob searches)
+        self._r_nominal = (
+            self._focal * self.radius / max(float(self._origin[2]) - self.radius, 1e-3)
+        )
 
     # ------------------------------------------------------------------ frame checks
 
@@ -392,7 +446,8 @@ class BallDetector:
             return []
         r_nominal = self._focal * self.radius / max(float(self._origin[2]) - self.radius, 1e-3)
         min_area = 0.08 * math.pi * r_nominal**2 / (f * f)  # partly visible at the border
-        max_area = 3.0 * math.pi * r_nominal**2 / (f * f)
+        # a ball merged with another blue object makes a larger blob (its arc is found in it)
+        max_area = opt.max_blob_area_ratio * math.pi * r_nominal**2 / (f * f)
         found = []
         for i in range(1, n):
             x, y, w, h, area = (int(v) for v in stats[i])
@@ -488,7 +543,109 @@ class BallDetector:
             )
             if det2 is not None:
                 det, why = det2, why2
+        if det is None and why in _ARC_RETRY and area >= 0.5 * math.pi * self._r_nominal**2:
+            # A ball touching another blue object: one merged outline. Find the ball's arc.
+            det2, why2 = self._fit_arcs(frame, roi, hsv, mask, (x0, y0, x1, y1), contours[k])
+            if det2 is not None:
+                det, why = det2, why2
         return det, why
+
+    def _fit_arcs(
+        self,
+        frame: np.ndarray,
+        roi: np.ndarray,
+        hsv: np.ndarray,
+        mask: np.ndarray,
+        box: tuple[int, int, int, int],
+        contour: np.ndarray,
+    ) -> tuple[Detection | None, DetectStatus]:
+        """The ball's arc within a merged outline (the ball touching another blue object).
+
+        Ball-sized inscribed circles of the blob (peaks of its distance transform whose value
+        is near the radius the camera model predicts there) are candidate centres. For each,
+        the outline points near the silhouette predicted at that centre are fitted
+        (:meth:`_fit_outline`), then reselected near the silhouette of the fitted centre and
+        fitted again; an arc fit must cover ``min_arc_coverage`` of the outline. The most
+        confident ball is returned.
+        """
+        opt = self.options
+        x0, y0 = box[0], box[1]
+        offset = np.array([x0, y0], dtype=float)
+        blob = np.zeros(mask.shape, np.uint8)
+        cv2.drawContours(blob, [contour], -1, 255, -1)
+        dist = cv2.distanceTransform(blob, cv2.DIST_L2, 5)
+        k = max(3, int(self._r_nominal) | 1)
+        peaks = (dist >= cv2.dilate(dist, np.ones((k, k), np.uint8))) & (
+            dist > 0.6 * self._r_nominal
+        )
+        ys, xs = np.nonzero(peaks)
+        order = np.argsort(-dist[ys, xs])
+        chosen: list[np.ndarray] = []
+        for i in order:  # non-maximum suppression: peaks a radius apart, four at most
+            p = np.array([xs[i], ys[i]], dtype=float)
+            if all(np.linalg.norm(p - q) > self._r_nominal for q in chosen):
+                chosen.append(p)
+            if len(chosen) == 4:
+                break
+        pts = contour.reshape(-1, 2).astype(float)
+        best: Detection | None = None
+        why = DetectStatus.TOO_MANY_OUTLIERS
+        for p in chosen:
+            centre = self.camera.pixels_to_plane((p + offset).reshape(1, 2), self.radius)[0]
+            r_exp = self.expected_radius_px(centre)
+            if not (np.all(np.isfinite(centre)) and math.isfinite(r_exp)):
+                continue
+            if not (0.7 * r_exp <= dist[int(p[1]), int(p[0])] <= 1.3 * r_exp):
+                continue  # not a ball-sized part of the blob
+            det = None
+            tol = 0.15 * r_exp
+            for _ in range(2):
+                outline = self.camera.sphere_outline(centre, self.radius, n=360) - offset
+                if not np.all(np.isfinite(outline)):
+                    break
+                d2 = ((pts[:, None, :] - outline[None, :, :]) ** 2).sum(axis=2).min(axis=1)
+                near = pts[d2 < tol * tol].astype(np.int32)
+                if near.shape[0] < opt.min_outline_points:
+                    break
+                det, why = self._fit_outline(
+                    frame, roi, hsv, mask, box, near, math.pi * r_exp**2, True
+                )
+                if det is None:
+                    break
+                centre, tol = det.center, max(3.0, 2.0 * opt.outlier_px)
+            if det is None:
+                continue
+            if det.coverage < opt.min_arc_coverage:
+                why = DetectStatus.LOW_COVERAGE
+                continue
+            if best is None or det.confidence > best.confidence:
+                best = det
+        return (best, DetectStatus.OK) if best is not None else (None, why)
+
+    def _stripe_fraction(
+        self, hsv: np.ndarray, mask: np.ndarray, center: np.ndarray, offset: np.ndarray
+    ) -> float:
+        """Fraction of the silhouette's inner pixels with a stripe hue (red or purple).
+
+        Inner: the silhouette ``mask`` (ROI) eroded by 2 px (edge pixels mix with the floor),
+        within the model's silhouette radius of the projection of ``center`` (m), so that a
+        blue object touching the ball does not dilute it.
+        """
+        opt = self.options
+        u, v = self.camera.project(center.reshape(1, 3))[0] - offset
+        r = self.expected_radius_px(center)
+        disc = np.zeros(mask.shape, np.uint8)
+        if not (math.isfinite(u) and math.isfinite(v) and math.isfinite(r)):
+            return 0.0
+        cv2.circle(disc, (int(round(u)), int(round(v))), int(round(r)), 255, -1)
+        inner = cv2.bitwise_and(disc, cv2.erode(mask, self._kernel5))
+        n = cv2.countNonZero(inner)
+        if n == 0:
+            return 0.0
+        hue = cv2.extractChannel(hsv, 0)
+        blue_or_between = cv2.inRange(hue, opt.red_hue_low_max + 1, opt.blue_hue[1])
+        stripe = cv2.bitwise_and(inner, cv2.bitwise_not(blue_or_between))
+        return cv2.countNonZero(stripe) / n
 
     def _fit_outline(
         self,
@@ -599,6 +756,7 @@ class BallDetector:
         confidence = float(min(1.0, max(0.0, confidence / math.exp(-0.25))))
         if confidence < opt.min_confidence:
             return None, DetectStatus.LOW_CONFIDENCE
+        stripes = self._stripe_fraction(hsv, mask, center, offset)
         det = Detection(
             center=center,
             blob_center=pts.mean(axis=0) + offset,
@@ -608,7 +766,13 @@ class BallDetector:
             residual_px=residual_px,
             coverage=coverage,
             inlier_fraction=inlier_fraction,
-            confidence=confidence,
+            confidence=(
+                confidence
+                if stripes >= opt.min_stripe_fraction
+                else min(confidence, opt.stripeless_confidence)
+            ),
+            shape_confidence=confidence,
+            stripe_fraction=stripes,
             touches_border=bool(np.any(on_img_border)),
             box=(x0 + bx, y0 + by, x0 + bx + bww, y0 + by + bhh),
             roi=RoiData(x0=x0, y0=y0, hsv=hsv, ball=mask, contour=pts + (x0, y0), options=opt),

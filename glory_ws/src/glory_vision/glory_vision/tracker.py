@@ -284,6 +284,15 @@ class Tracker:
             dt = stamp - self._stamp
             self.kf.predict(dt)
             det, searched = self._search_tracked(frame)
+            if det is not None and not self._striped(det):
+                # Tracking a blob without stripes: a ball that shows them elsewhere wins.
+                better = [d for d in self.detector.detect_all(frame) if self._striped(d)]
+                if better:
+                    det = self._pick_new(better)
+                    self.kf.init(det.center, opt.init_vel_sigma)
+                    self._R, self._R_conf, self._resolved = None, 0.0, False
+                    text = text or 'ball found (the tracked blob shows no stripes)'
+                    searched += '+full'
             if det is not None:
                 self.kf.update(det.center)
                 self._misses = 0
@@ -313,6 +322,9 @@ class Tracker:
             return TrackResult(
                 TrackState.LOST, None, None, 0.0, None, None, 0.0, False, None, searched, text
             )
+        if det is not None and not self._striped(det):
+            note = 'no stripes seen: low confidence (a flat blue object?)'
+            text = f'{text}; {note}' if text else note
         pos = np.array([self.kf.x[0], self.kf.x[1], self.ball.radius])
         vel = self.kf.velocity
         self._update_orientation(det, pos, vel, dt)
@@ -376,17 +388,12 @@ class Tracker:
         return best, 'roi+full'
 
     def _pick_new(self, dets: list[Detection]) -> Detection:
-        """A new track: prefer blobs that show stripes (a plain blue object is a decoy)."""
+        """A new track: the most confident blob (one without stripes is a decoy: its
+        confidence is capped at ``detect.stripeless_confidence``)."""
+        return max(dets, key=lambda d: d.confidence)
 
-        def score(d: Detection) -> float:
-            red_frac = 0.0
-            if d.roi is not None:
-                n_ball = max(1, int(np.count_nonzero(d.roi.ball)))
-                red_in = cv2.bitwise_and(d.roi.red, d.roi.ball)  # red on this blob only
-                red_frac = float(np.count_nonzero(red_in)) / n_ball
-            return d.confidence * (1.0 if red_frac > 0.01 else 0.3)
-
-        return max(dets, key=score)
+    def _striped(self, det: Detection | None) -> bool:
+        return det is not None and det.stripe_fraction >= self.options.detect.min_stripe_fraction
 
     def _reference(self, vel: np.ndarray, dt: float) -> np.ndarray | None:
         if self._prior is not None:
