@@ -60,12 +60,8 @@ def _solve_pose(
     """(rvec, tvec, residuals px) of the map->camera pose with the camera above the points."""
     # Work in undistorted normalized coordinates so that every distortion model fits.
     src = np.ascontiguousarray(uv.reshape(-1, 1, 2), dtype=np.float64)
-    if model == 'equidistant':
-        norm = cv2.fisheye.undistortPoints(src, K, D)
-    elif D.size and np.any(D != 0):
-        norm = undistort_points(src, K, D)
-    else:
-        norm = cv2.undistortPoints(src, K, None)
+    lens = D if model == 'equidistant' or (D.size and np.any(D != 0)) else None
+    norm = undistort_points(src, K, lens, model)
     norm = norm.reshape(-1, 2)
     # Pixel-scaled undistorted points with K (pinhole): solve and refine in px units.
     und_px = norm * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]

@@ -28,12 +28,8 @@ def _normalized_rays(
     v = (np.arange(height * ss) + 0.5) / ss - 0.5
     uu, vv = np.meshgrid(u, v)
     px = np.stack([uu.ravel(), vv.ravel()], axis=1).reshape(-1, 1, 2)
-    if model == 'equidistant':
-        n = cv2.fisheye.undistortPoints(px, K, D)
-    elif D.size and np.any(D != 0):
-        n = undistort_points(px, K, D)
-    else:
-        n = cv2.undistortPoints(px, K, None)
+    lens = D if model == 'equidistant' or (D.size and np.any(D != 0)) else None
+    n = undistort_points(px, K, lens, model)
     n = n.reshape(height * ss, width * ss, 2).astype(np.float64)
     n.setflags(write=False)
     return n
