@@ -3,7 +3,8 @@
 
 Frames come from the simulator's renderer (glory_sim.render) with known ground truth. Prints:
 full search (no track), tracked frame (ROI only), with and without the stripe orientation,
-and the position / orientation errors over the field of view. Timing is the median (and
+the position / orientation errors over the field of view, and the decoys of issue 13 §6
+(a flat stripeless disc alone; a ball touching a blue box or disc). Timing is the median (and
 10th percentile, the figure least disturbed by other load) of repeated runs on one core.
 
 With --e2e it also runs the simulator node (glory_sim, lockstep, reliable images) and the
@@ -148,8 +149,57 @@ def main() -> None:
         f'{np.sqrt(np.mean(errs**2)):.2f} mm, max {errs.max():.2f} mm'
     )
 
+    decoys(cam, ball, args.frames // 6)
     if args.e2e:
         end_to_end()
+
+
+def decoys(cam, ball, n: int) -> None:
+    """Issue 13 §6: a flat stripeless disc alone, and a ball touching another blue object."""
+    from glory_common.rotations import rotvec_to_matrix
+    from glory_sim.render import Occluder, OverheadRenderer, RenderOptions
+    from glory_vision.tracker import Tracker
+
+    R = ball.radius
+    opts = RenderOptions(noise_std=3.0, blur_ksize=3, seed=1)
+    rng = np.random.default_rng(7)
+    confs = []
+    for _ in range(n):
+        c = np.array([rng.uniform(0.0, 1.6), rng.uniform(0.0, 2.4), R])
+        e = cam.sphere_ellipse(c, R)
+        disc = Occluder(
+            'ellipse', tuple(e.center), (2 * e.semi_axes[0], 2 * e.semi_axes[1]),
+            math.degrees(e.angle), ball.shell_bgr,
+        )  # fmt: skip
+        frame = OverheadRenderer(cam, ball, replace(opts, occluder=disc)).render(
+            np.array([20.0, 20.0, R]), np.eye(3)
+        )
+        confs.append(Tracker(cam, ball).process(frame, 0.0).confidence)
+    errs, found = [], 0
+    for k in range(3 * n):
+        c = np.array([rng.uniform(0.2, 1.4), rng.uniform(0.3, 2.1), R])
+        e = cam.sphere_ellipse(c, R)
+        r_px = math.sqrt(e.semi_axes[0] * e.semi_axes[1])
+        a = rng.uniform(0.0, 2.0 * math.pi)
+        d = np.array([math.cos(a), math.sin(a)])
+        if k % 2:
+            occ = Occluder('rect', tuple(e.center + d * (r_px + 28)), (60.0, 160.0),
+                           math.degrees(a), ball.shell_bgr)  # fmt: skip
+        else:
+            occ = Occluder('ellipse', tuple(e.center + d * (2 * r_px - 2)),
+                           (2 * r_px, 2 * r_px), 0.0, ball.shell_bgr)  # fmt: skip
+        frame = OverheadRenderer(cam, ball, replace(opts, occluder=occ)).render(
+            c, rotvec_to_matrix(rng.normal(size=3))
+        )
+        res = Tracker(cam, ball).process(frame, 0.0)
+        if res.position is not None and res.confidence > 0.5:
+            found += 1
+            errs.append(1e3 * float(np.linalg.norm(res.position[:2] - c[:2])))
+    print(
+        f'decoys: a flat stripeless disc alone ({n}): confidence max {max(confs):.2f}; '
+        f'a ball touching a blue box or disc: found {found} of {3 * n}, position error max '
+        f'{max(errs) if errs else float("nan"):.2f} mm'
+    )
 
 
 def end_to_end(duration: float = 4.0) -> None:
