@@ -58,7 +58,7 @@ def test_foxglove_client_sees_the_graph_and_drives_the_ball_to_a_goal(start_node
     nodes = [
         start_node(script_path('glory_sim', 'sim_node.py'), params=SIM_PARAMS),
         start_node(script_path('glory_vision', 'tracker_node.py'),
-                   params={**SIM_TIME, 'image_reliable': True}),
+                   params={**SIM_TIME, 'image_reliability': 'reliable'}),
         start_node(script_path('glory_planner', 'planner_node.py'), params=SIM_TIME),
     ]  # fmt: skip
     viewer = start_node(VIEWER, params={**SIM_TIME, 'port': 0, 'overlay': True})
