@@ -21,7 +21,8 @@ import time
 
 import numpy as np
 
-from .bag import COMPRESSED, IMAGE, BagError, BagReader, make_typestore, png_to_image
+from .bag import BagError, BagReader, make_typestore
+from .bag_images import COMPRESSED, IMAGE, decode_to_image
 from .overlay import draw_overlay
 
 PHASE_NAMES = ('idle', 'accelerating', 'cruising', 'decelerating', 'reached', 'holding',
@@ -81,7 +82,7 @@ def read_track(reader: BagReader) -> Track:
 
 def _frame_bgr(store, conn, raw: bytes) -> tuple[int, np.ndarray]:
     if conn.msgtype == COMPRESSED:
-        raw = png_to_image(bytes(raw), store)
+        raw = decode_to_image(bytes(raw), store)
     img = store.deserialize_cdr(bytes(raw), IMAGE)
     h, w = int(img.height), int(img.width)
     ch = len(img.data) // max(1, h * w)

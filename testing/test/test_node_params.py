@@ -1,0 +1,170 @@
+"""Every parameter of every node refuses a wrong type and an out-of-range value (issue 13 §3).
+
+Generated from the nodes' own tables: for each row of each node's ``PARAMS``, the node is
+built with a value of the wrong type and (where the row has a range, choices or lengths) one
+outside it, and must refuse with a ParamError naming the parameter before anything starts.
+That part runs in-process (hundreds of cases). A sample of the same cases then starts the real
+entry scripts: exit 2, and the parameter's name on one stderr line, no traceback.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from pathlib import Path
+import subprocess
+import sys
+
+from glory_common.params import Param, ParamError
+import pytest
+import rclpy
+from rclpy.node import Node
+
+SRC = Path(__file__).resolve().parents[2] / 'glory_ws' / 'src'
+# (package, node module, entry script) of every node in the tree.
+NODES = [
+    ('glory_sim', 'glory_sim.sim_node', 'sim_node.py'),
+    ('glory_vision', 'glory_vision.tracker_node', 'tracker_node.py'),
+    ('glory_planner', 'glory_planner.planner_node', 'planner_node.py'),
+    ('glory_radio', 'glory_radio.radio_bridge_node', 'radio_bridge_node.py'),
+    ('glory_radio', 'glory_radio.mcu_emulator_node', 'mcu_emulator.py'),
+    ('glory_bringup', 'glory_bringup.markers_node', 'markers_node.py'),
+    ('glory_bringup', 'glory_bringup.viewer_node', 'viewer_node.py'),
+]
+
+
+def _node_class(module) -> type[Node]:
+    classes = [
+        c
+        for _, c in inspect.getmembers(module, inspect.isclass)
+        if issubclass(c, Node) and c is not Node and c.__module__ == module.__name__
+    ]
+    assert len(classes) == 1, f'{module.__name__}: node classes {classes}'
+    return classes[0]
+
+
+def _ros_literal(value) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, str):
+        return value
+    if isinstance(value, list):
+        return '[' + ', '.join(_ros_literal(v) for v in value) + ']'
+    return repr(value)
+
+
+def wrong_type(p: Param) -> str:
+    """A -p value that parses to another type than the row's."""
+    kind = p.kind if p.kind != 'list' else 'list'
+    return {'bool': '7', 'int': 'text', 'float': 'text', 'str': '[1, 2]', 'list': 'true'}[kind]
+
+
+def out_of_range(p: Param) -> str | None:
+    """A -p value of the right type outside the row's range (None: the row has none)."""
+    item = p.item_kind if p.kind == 'list' else p.kind
+    if p.kind == 'list' and p.lengths:
+        n = max(p.lengths) + 1
+        filler = {'float': 0.0, 'int': 0, 'str': 'x', 'bool': False}[item]
+        return _ros_literal([filler] * n)
+    bad = None
+    if p.min is not None:
+        bad = p.min if p.min_open else p.min - 1
+    elif p.max is not None:
+        bad = p.max if p.max_open else p.max + 1
+    elif p.choices:
+        bad = 'no_such_choice'
+    if bad is None:
+        return None
+    if item == 'int':
+        bad = int(bad) if float(bad).is_integer() else int(bad) - 1
+    elif item == 'float':
+        bad = float(bad)
+    return _ros_literal([bad] if p.kind == 'list' else bad)
+
+
+def _cases():
+    for package, module_name, script in NODES:
+        module = importlib.import_module(module_name)
+        for p in module.PARAMS:
+            yield module_name, script, package, p, 'type', wrong_type(p)
+            bad = out_of_range(p)
+            if bad is not None:
+                yield module_name, script, package, p, 'range', bad
+
+
+CASES = list(_cases())
+
+
+def test_the_generated_cases_cover_every_node_and_parameter():
+    names = {(m, p.name) for m, _, _, p, _, _ in CASES}
+    for _, module_name, _ in NODES:
+        module = importlib.import_module(module_name)
+        assert len(module.PARAMS) >= 3, module_name
+        for p in module.PARAMS:
+            assert (module_name, p.name) in names
+    # Every scalar number has a range: a rate, period or count without one could busy-loop
+    # (lists are coordinates: the cores check their shape).
+    unbounded = [
+        f'{m}:{p.name}'
+        for m, _, _, p, _, _ in CASES
+        if (p.kind in ('int', 'float') or p.item_kind in ('int', 'float'))
+        and p.min is None
+        and p.max is None
+        and not p.lengths
+    ]
+    assert not unbounded, unbounded
+
+
+@pytest.mark.parametrize(
+    ('module_name', 'param', 'what', 'value'),
+    [(m, p, w, v) for m, _, _, p, w, v in CASES],
+    ids=[f'{m.split(".")[-1]}-{p.name}-{w}' for m, _, _, p, w, _ in CASES],
+)
+def test_node_refuses_bad_value_before_anything_starts(
+    module_name, param, what, value, ros_env, monkeypatch
+):
+    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
+        if key in ros_env:
+            monkeypatch.setenv(key, ros_env[key])
+    cls = _node_class(importlib.import_module(module_name))
+    rclpy.init(args=['node', '--ros-args', '-p', f'{param.name}:={value}'])
+    node = None
+    try:
+        with pytest.raises(ParamError) as exc:
+            node = cls()
+        text = str(exc.value)
+        assert f"'{param.name}'" in text, text
+        assert '\n' not in text
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+# One wrong type and one out-of-range value per node, through the real entry script.
+SAMPLE = []
+for _, module_name, _ in NODES:
+    rows = [c for c in CASES if c[0] == module_name]
+    SAMPLE += [c for c in rows if c[4] == 'type'][:1] + [c for c in rows if c[4] == 'range'][:1]
+
+
+@pytest.mark.parametrize(
+    ('module_name', 'script', 'package', 'param', 'what', 'value'),
+    SAMPLE,
+    ids=[f'{s[0].split(".")[-1]}-{s[3].name}-{s[4]}' for s in SAMPLE],
+)
+def test_entry_script_exits_2_with_one_line(
+    module_name, script, package, param, what, value, ros_env
+):
+    path = SRC / package / 'scripts' / script
+    proc = subprocess.run(
+        [sys.executable, str(path), '--ros-args', '-p', f'{param.name}:={value}'],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
+    assert 'Traceback' not in proc.stderr, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if f"'{param.name}'" in ln]
+    assert len(lines) == 1, proc.stderr
