@@ -205,7 +205,10 @@ def mac_cost(n: int) -> None:
         )
         (Path(tmp) / 'wire').write_bytes(tx.wire)
         out = subprocess.run(
-            [str(exe), str(Path(tmp) / 'wire')], capture_output=True, text=True, check=True
+            [str(exe), str(Path(tmp) / 'wire'), KEY.secret.hex()],
+            capture_output=True,
+            text=True,
+            check=True,
         ).stdout
     vals = dict(line.split() for line in out.splitlines())
     mhz = cpu_mhz()

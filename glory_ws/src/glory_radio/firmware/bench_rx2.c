@@ -1,6 +1,6 @@
 /* Host benchmark of the v2 receiver's costs (not part of the firmware): prints the time and
  * the cycles of one frame MAC (grx2_mac: one BLAKE2s compression) and of receiving one frame
- * (grx2_feed over its bytes: framing + checks + MAC), averaged over many frames. Times are
+ * (grx2_feed over its bytes: framing + checks + MAC, playout), averaged over many frames. Times are
  * process CPU time; the TSC cycles are wall time (inflated when the machine is loaded).
  * Built and run by bench/bench_radio.py: cc -O2 bench_rx2.c glory_rx2.c -o bench_rx2 */
 #define _POSIX_C_SOURCE 199309L
@@ -27,7 +27,7 @@ static double now_s(void)
 
 int main(int argc, char **argv)
 {
-    /* argv[1]: a file of wire bytes (frames), to time grx2_feed on real frames. */
+    /* argv[1]: a file of wire bytes (frames), to time grx2_feed on real frames (argv[2]). */
     static uint8_t wire[1 << 22];
     size_t wire_len = 0;
     grx2_t s;
@@ -44,7 +44,13 @@ int main(int argc, char **argv)
     unsigned long long c1 = cycles();
     double t1 = now_s();
     printf("mac_ns %.1f\nmac_tsc_cycles %.0f\n", (t1 - t0) / n * 1e9, (double)(c1 - c0) / n);
-    if (argc > 1) {
+    if (argc > 2) {
+        /* argv[2]: the key of the frames in argv[1], 32 hex digits. */
+        for (int i = 0; i < 16; i++) {
+            unsigned v = 0;
+            sscanf(argv[2] + 2 * i, "%2x", &v);
+            key[i] = (uint8_t)v;
+        }
         FILE *f = fopen(argv[1], "rb");
         if (f) {
             wire_len = fread(wire, 1, sizeof wire, f);

@@ -17,6 +17,12 @@ queued at all (``dropped_port_down``): after a reconnect only fresh steps are se
 
 Heartbeat: when nothing was sent for ``heartbeat_period``, a heartbeat frame is sent so
 the microcontroller's watchdog knows the link is alive while the planner is idle.
+
+Batching (protocol v2, ``V2Framer``): a frame is sent when ``batch_steps`` steps wait, when no
+new step came for ``batch_gap``, or with everything that accumulated (up to 10) while the link
+was busy; v1 (``V1Framer``) sends one step per frame. The stop sequence (v2) is sent every
+``stop_period`` between batches, and cleared when not renewed for ``stop_timeout``.
+docs/radio_protocol.md section 5 gives the latency / load trade-off.
 """
 
 from __future__ import annotations

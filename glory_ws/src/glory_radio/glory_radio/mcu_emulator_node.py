@@ -19,16 +19,23 @@ import tty
 
 from diagnostic_msgs.msg import DiagnosticArray
 from glory_common.node import DiagLevel, declare, diag_status, run_node
-from glory_common.params import Param, ParamError, params_of
+from glory_common.params import Param, params_of
 from glory_msgs.msg import MotorCommand
 from rclpy.node import Node
 import serial
 
-from glory_radio.keys import KeyFileError, ensure_key_file, load_key_file, others_can_read
+from glory_radio.keys import KeyFileError
 from glory_radio.link import Backoff
 from glory_radio.mcu import McuOptions
 from glory_radio.mcu_v2 import McuV2Options
-from glory_radio.node_util import COMMANDS_QOS, PROFILE_PARAMS, PROTOCOL_PARAMS, key_paths
+from glory_radio.node_util import (
+    COMMANDS_QOS,
+    PORT_PARAMS,
+    PROFILE_PARAMS,
+    PROTOCOL_PARAMS,
+    check_port_params,
+    load_link_key,
+)
 from glory_radio.nvstore import EepromCounterStore
 from glory_radio.protocol import LinkProfile
 from glory_radio.receiver import ReceiverV1, ReceiverV2
@@ -66,16 +73,7 @@ PARAMS = [
         min=0,
         max=126,
     ),
-    Param(
-        'reconnect_min',
-        0.5,
-        'first retry delay when the port is missing or lost',
-        unit='s',
-        min=0.01,
-        max=60.0,
-    ),
-    Param('reconnect_max', 5.0, 'retry delay cap', unit='s', min=0.01, max=600.0),
-    Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.05, max=60.0),
+    *PORT_PARAMS,
 ]
 DESCRIPTION = 'Glory microcontroller emulator: decodes radio frames, publishes executed steps.'
 POLL = 0.01  # s: longest read wait (the watchdog and the step clock wake it sooner)
@@ -88,11 +86,7 @@ class McuEmulator(Node):
         super().__init__('mcu_emulator')
         p = declare(self, PARAMS)
         self.p = p
-        if p['reconnect_min'] > p['reconnect_max']:
-            raise ParamError(
-                f"parameter 'reconnect_min': {p['reconnect_min']} is above reconnect_max "
-                f'{p["reconnect_max"]}; set -p reconnect_min:=VALUE below it'
-            )
+        check_port_params(p)
         now = time.monotonic()
         if p['protocol'] == 'v1':
             self.profile = LinkProfile(crc=p['crc'], history=p['history'])
@@ -108,14 +102,7 @@ class McuEmulator(Node):
             )
             what = f'protocol v1 {self.profile.crc} history={self.profile.history}'
         else:
-            key_file, storage = key_paths(p['key_file'], p['storage_file'], '.eeprom')
-            if p['create_key']:
-                ensure_key_file(key_file)
-            key = load_key_file(key_file)
-            if others_can_read(key_file):
-                self.get_logger().warn(
-                    f"key_file '{key_file}' is readable by other users: chmod 600 it"
-                )
+            key, storage = load_link_key(self, p, '.eeprom', 'storage_file')
             store = EepromCounterStore(storage, p['eeprom_slots'], p['eeprom_endurance'])
             opts = McuV2Options(**{k: p[k] for k in McuV2Options.__dataclass_fields__})
             self.rx = ReceiverV2(key, opts, store, now, p['alarm_burst'])

@@ -6,8 +6,10 @@ The rest of the house pattern (declare, diagnostics, --help, main) is ``glory_co
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
-from glory_common.params import Param
+from glory_common.params import Param, ParamError
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # docs/topics.md "commands": RELIABLE, VOLATILE, KEEP_LAST 100.
@@ -64,4 +66,52 @@ def key_paths(key_file: str, state_file: str, suffix: str) -> tuple[Path, Path]:
     empty), both with ``~`` expanded."""
     key = Path(key_file).expanduser()
     state = Path(state_file).expanduser() if state_file else key.with_name(key.name + suffix)
+    return key, state
+
+
+# Port retry and diagnostics rows, the same on both nodes.
+PORT_PARAMS = [
+    Param(
+        'reconnect_min',
+        0.5,
+        'first retry delay when the port is missing or lost',
+        unit='s',
+        min=0.01,
+        max=60.0,
+    ),
+    Param(
+        'reconnect_max',
+        5.0,
+        'retry delay cap; delays double up to it',
+        unit='s',
+        min=0.01,
+        max=600.0,
+    ),
+    Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.05, max=60.0),
+]
+
+
+def check_port_params(p: dict[str, Any]) -> None:
+    """ParamError when the retry delays are not ordered."""
+    if p['reconnect_min'] > p['reconnect_max']:
+        raise ParamError(
+            f"parameter 'reconnect_min': {p['reconnect_min']} is above reconnect_max "
+            f'{p["reconnect_max"]}; set -p reconnect_min:=VALUE below it'
+        )
+
+
+def load_link_key(node: Node, p: dict[str, Any], state_suffix: str, state_param: str):
+    """The node's link key (created first with ``create_key``) and its state file's path.
+
+    Raises KeyFileError (one line, never the key) for a missing or malformed key file; warns
+    when others may read it.
+    """
+    from glory_radio.keys import ensure_key_file, load_key_file, others_can_read
+
+    key_file, state = key_paths(p['key_file'], p[state_param], state_suffix)
+    if p['create_key']:
+        ensure_key_file(key_file)
+    key = load_key_file(key_file)
+    if others_can_read(key_file):
+        node.get_logger().warn(f"key_file '{key_file}' is readable by other users: chmod 600 it")
     return key, state

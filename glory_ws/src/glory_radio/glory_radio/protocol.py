@@ -202,6 +202,38 @@ class DecoderStats:
         }
 
 
+class Segmenter:
+    """Splits a byte stream at 0x00 delimiters (both protocol versions).
+
+    ``feed`` yields ``(length, segment)`` for every non-empty segment completed by a delimiter
+    in the data; a segment longer than ``limit`` is counted but not stored (its bytes are
+    truncated), so the buffer never exceeds ``limit`` bytes, as on the microcontroller.
+    """
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self._buf = bytearray()
+        self._seg_len = 0
+
+    def feed(self, data: bytes):
+        start = 0
+        while True:
+            end = data.find(0, start)
+            if end < 0:
+                chunk = data[start:]
+                self._seg_len += len(chunk)
+                if self._seg_len <= self.limit:
+                    self._buf += chunk
+                return
+            chunk = data[start:end]
+            seg_len = self._seg_len + len(chunk)
+            if seg_len:
+                yield seg_len, (bytes(self._buf) + chunk if self._buf else chunk)
+            self._buf.clear()
+            self._seg_len = 0
+            start = end + 1
+
+
 @dataclass
 class StreamDecoder:
     """Receiver: feed it arbitrary byte chunks, get back the valid frames.
@@ -217,8 +249,7 @@ class StreamDecoder:
     stats: DecoderStats = field(default_factory=DecoderStats)
 
     def __post_init__(self) -> None:
-        self._buf = bytearray()
-        self._seg_len = 0
+        self._segments = Segmenter(self.profile.encoded_len)
 
     def feed(self, data: bytes | bytearray | memoryview) -> list[Frame]:
         """Consume ``data``; return the frames completed by delimiters in it, in order."""
@@ -226,28 +257,12 @@ class StreamDecoder:
         self.stats.bytes_in += len(data)
         frames: list[Frame] = []
         limit = self.profile.encoded_len
-        start = 0
-        while True:
-            end = data.find(0, start)
-            if end < 0:
-                chunk = data[start:]
-                self._seg_len += len(chunk)
-                if self._seg_len <= limit:
-                    self._buf += chunk
-                return frames
-            chunk = data[start:end]
-            seg_len = self._seg_len + len(chunk)
-            if seg_len:
-                if seg_len == limit:
-                    segment = bytes(self._buf) + chunk if self._buf else chunk
-                    frame = self._check(segment)
-                    if frame is not None:
-                        frames.append(frame)
-                else:
-                    self.stats.length += 1
-            self._buf.clear()
-            self._seg_len = 0
-            start = end + 1
+        for seg_len, segment in self._segments.feed(data):
+            if seg_len != limit:
+                self.stats.length += 1
+            elif (frame := self._check(segment)) is not None:
+                frames.append(frame)
+        return frames
 
     def _check(self, segment: bytes) -> Frame | None:
         try:

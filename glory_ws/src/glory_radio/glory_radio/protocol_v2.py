@@ -28,7 +28,14 @@ import hashlib
 from cobs import cobs
 
 from glory_radio.keys import LinkKey
-from glory_radio.protocol import CODE_OF, DELIMITER, MAX_STATUS_CODE, LinkProfile, parse_payload
+from glory_radio.protocol import (
+    CODE_OF,
+    DELIMITER,
+    MAX_STATUS_CODE,
+    LinkProfile,
+    Segmenter,
+    parse_payload,
+)
 
 PROTOCOL_VERSION_V2 = 2
 MAC_BYTES = 4
@@ -276,35 +283,19 @@ class StreamDecoderV2:
     stats: DecoderStatsV2 = field(default_factory=DecoderStatsV2)
 
     def __post_init__(self) -> None:
-        self._buf = bytearray()
-        self._seg_len = 0
+        self._segments = Segmenter(MAX_PAYLOAD + 1)
 
     def feed(self, data: bytes | bytearray | memoryview) -> list[FrameV2]:
         data = bytes(data)
         self.stats.bytes_in += len(data)
         frames: list[FrameV2] = []
-        limit = MAX_PAYLOAD + 1
-        start = 0
-        while True:
-            end = data.find(0, start)
-            if end < 0:
-                chunk = data[start:]
-                self._seg_len += len(chunk)
-                if self._seg_len <= limit:
-                    self._buf += chunk
-                return frames
-            chunk = data[start:end]
-            seg_len = self._seg_len + len(chunk)
-            if seg_len:
-                if MIN_PAYLOAD + 1 <= seg_len <= limit:
-                    frame = self._check(bytes(self._buf) + chunk)
-                    if frame is not None:
-                        frames.append(frame)
-                else:
-                    self._count_short(bytes(self._buf) + chunk, seg_len)
-            self._buf.clear()
-            self._seg_len = 0
-            start = end + 1
+        for seg_len, segment in self._segments.feed(data):
+            if MIN_PAYLOAD + 1 <= seg_len <= MAX_PAYLOAD + 1:
+                if (frame := self._check(segment)) is not None:
+                    frames.append(frame)
+            else:
+                self._count_short(segment, seg_len)
+        return frames
 
     def _count_short(self, segment: bytes, seg_len: int) -> None:
         self.stats.length += 1

@@ -22,9 +22,16 @@ from glory_msgs.msg import MotorCommand, StopSequence
 from rclpy.node import Node
 import serial
 
-from glory_radio.keys import KeyFileError, ensure_key_file, load_key_file, others_can_read
+from glory_radio.keys import KeyFileError
 from glory_radio.link import Backoff, OfferOutcome, TxOptions, TxScheduler, V1Framer, V2Framer
-from glory_radio.node_util import COMMANDS_QOS, PROFILE_PARAMS, PROTOCOL_PARAMS, key_paths
+from glory_radio.node_util import (
+    COMMANDS_QOS,
+    PORT_PARAMS,
+    PROFILE_PARAMS,
+    PROTOCOL_PARAMS,
+    check_port_params,
+    load_link_key,
+)
 from glory_radio.nvstore import TxCounter
 from glory_radio.protocol import LinkProfile
 
@@ -61,24 +68,8 @@ PARAMS = [
         max=3,
     ),
     *params_of(TxOptions),
-    Param(
-        'reconnect_min',
-        0.5,
-        'first retry delay when the port is missing or lost',
-        unit='s',
-        min=0.01,
-        max=60.0,
-    ),
-    Param(
-        'reconnect_max',
-        5.0,
-        'retry delay cap; delays double up to it',
-        unit='s',
-        min=0.01,
-        max=600.0,
-    ),
     Param('write_timeout', 0.5, 'serial write timeout', unit='s', min=0.001, max=60.0),
-    Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.05, max=60.0),
+    *PORT_PARAMS,
 ]
 DESCRIPTION = 'Glory radio bridge: writes /glory/motor_cmd as protocol frames to a serial radio.'
 
@@ -90,11 +81,7 @@ class RadioBridge(Node):
         super().__init__('radio_bridge')
         p = declare(self, PARAMS)
         self.p = p
-        if p['reconnect_min'] > p['reconnect_max']:
-            raise ParamError(
-                f"parameter 'reconnect_min': {p['reconnect_min']} is above reconnect_max "
-                f'{p["reconnect_max"]}; set -p reconnect_min:=VALUE below it'
-            )
+        check_port_params(p)
         profile = LinkProfile(crc=p['crc'], history=p['history'], repeat=p['repeat'])
         tx = {k: p[k] for k in TxOptions.__dataclass_fields__ if k != 'profile'}
         # The bridge paces to the lower of the air rate and the UART rate.
@@ -119,14 +106,7 @@ class RadioBridge(Node):
                 f'{self.options.max_step_rate:.1f} steps/s'
             )
         else:
-            key_file, counter_file = key_paths(p['key_file'], p['counter_file'], '.counter')
-            if p['create_key']:
-                ensure_key_file(key_file)
-            key = load_key_file(key_file)
-            if others_can_read(key_file):
-                self.get_logger().warn(
-                    f"key_file '{key_file}' is readable by other users: chmod 600 it"
-                )
+            key, counter_file = load_link_key(self, p, '.counter', 'counter_file')
             try:
                 counter = TxCounter(counter_file, p['counter_reserve'])
             except ValueError as err:

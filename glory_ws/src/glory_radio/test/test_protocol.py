@@ -196,7 +196,7 @@ def test_every_1_and_2_bit_error_in_a_stream_is_caught():
 def test_oversized_segments_are_rejected_without_buffering_them():
     dec = StreamDecoder()
     frames = dec.feed(b'\x01' * 10_000)
-    assert frames == [] and len(dec._buf) <= LinkProfile().encoded_len
+    assert frames == [] and len(dec._segments._buf) <= LinkProfile().encoded_len
     frames = dec.feed(b'\x00' + FrameEncoder().step((0, 0, 0, 1)))
     assert [f.directions for f in frames] == [(0, 0, 0, 1)]
     assert dec.stats.length == 1
