@@ -17,6 +17,7 @@ Prints, for protocol v2 (the default) unless noted:
     this process publishes MotorCommand at 100 and 200 steps/s -> radio_bridge -> pty ->
     mcu_emulator -> /glory/mcu/applied back to this process.
 Timings use process CPU time where they measure computation, wall time for the link.
+Over 500 lines because it is the one place that measures every figure the radio issue asks for.
 """
 
 from __future__ import annotations

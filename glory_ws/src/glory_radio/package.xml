@@ -9,13 +9,15 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>glory_msgs</exec_depend>
+  <exec_depend>glory_common</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <!-- Also needs the PyPI package cobs (COBS byte stuffing; no rosdep key, installed with
-       pip: requirements.txt, docker/Dockerfile). The CRCs come from binascii (stdlib);
+       pip: requirements.txt, docker/Dockerfile). The CRCs come from binascii, the v2 MAC
+       (keyed BLAKE2s) from hashlib (stdlib);
        the tests cross-check them with the PyPI package crc and use hypothesis. -->
 
   <test_depend>python3-pytest</test_depend>

@@ -1,5 +1,5 @@
 /* Glory radio protocol v2 receiver: see glory_rx2.h and docs/radio_protocol.md (part II).
- * This file is over 300 lines because it holds the whole receiver in one unit for the
+ * Over 500 lines because it holds the whole receiver in one compilation unit for the
  * microcontroller: BLAKE2s, framing, and the rules (each section mirrors one Python module). */
 #include "glory_rx2.h"
 

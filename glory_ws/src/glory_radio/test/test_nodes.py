@@ -2,6 +2,8 @@
 
 Protocol v2 (the default) unless a test says v1. Timing is never asserted, and nothing waits
 on a fixed sleep: only counts and contents, and conditions (the machine is shared).
+Over 500 lines because every failure of the two nodes named in the radio issues has its
+process-level test here, sharing one set of helpers (probe, taps, ptys).
 """
 
 from __future__ import annotations
@@ -447,11 +449,13 @@ def test_stop_sequence_runs_on_the_robot_when_the_bridge_dies(start_node, ros_no
         lambda: (
             (v := diag_values(diags, 'glory_radio: mcu_emulator'))
             and int(v['stop_runs']) == 1
+            and int(v['stop_steps']) == 5
+            and v['mcu_state'] == 'HOLDING'
             and v
         ),
         10,
     )
-    assert int(e['stop_steps']) == 5 and e['mcu_state'] == 'HOLDING'
+    assert int(e['watchdog_trips']) == 1
 
 
 def test_emulator_with_missing_port_stays_up_and_reports(start_node, ros_node, tmp_path, key):
