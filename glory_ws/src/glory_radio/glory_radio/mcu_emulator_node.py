@@ -109,7 +109,7 @@ class McuEmulator(Node):
             what = (
                 f'protocol v2 (authenticated, key id {key.fingerprint}), step clock '
                 f'{opts.step_rate:g} steps/s, counter storage {storage} '
-                f'(resumes above {self.rx.mcu.last_counter})'
+                f'(accepts counters from {self.rx.mcu.last_counter + 1} on)'
             )
         self._lock = threading.Lock()
         self._stop = threading.Event()
