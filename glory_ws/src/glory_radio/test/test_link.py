@@ -163,3 +163,62 @@ def test_backoff_doubles_and_caps_and_resets():
     assert [b.next_delay() for _ in range(5)] == [0.5, 1.0, 2.0, 3.0, 3.0]
     b.reset()
     assert b.next_delay() == 0.5
+
+
+def v2_scheduler(**options):
+    from glory_radio.keys import LinkKey
+    from glory_radio.link import V2Framer
+    from glory_radio.nvstore import TxCounter
+
+    opts = TxOptions(**options)
+    s = TxScheduler(opts, 0.0, V2Framer(LinkKey(bytes(16)), TxCounter(None), opts.sync_period))
+    s.set_connected(True, 0.0)
+    return s
+
+
+def run_v2(s, rate: float, seconds: float, dt: float = 0.0005):
+    """Offer steps at ``rate``; poll every ``dt``; the written chunks with their times."""
+    out, k = [], 0
+    for i in range(int((seconds + 0.1) / dt)):  # and 0.1 s more: the last batch goes out
+        t = i * dt
+        while k * (1.0 / rate) <= t and k < rate * seconds:
+            s.offer((0, 1, 0, 0), t)
+            k += 1
+        while (data := s.poll(t)[0]) is not None:
+            out.append((t, data))
+    return out
+
+
+def test_v2_batches_steps_at_100_and_200_steps_per_s_within_the_load_target():
+    s = v2_scheduler()
+    run_v2(s, 100.0, 10.0)
+    st = s.stats
+    assert st.dropped == 0 and st.steps_sent == 1000
+    assert st.steps_sent / st.step_frames_sent == pytest.approx(3.0, abs=0.05)
+    assert st.bytes_sent / 10.0 / 620.0 < 0.60  # at most 60 % of the link
+    s = v2_scheduler(batch_steps=5)
+    run_v2(s, 200.0, 10.0)
+    st = s.stats
+    assert st.dropped == 0 and st.steps_sent == 2000
+    assert st.bytes_sent / 10.0 / 620.0 < 0.75
+    assert st.long_frames_sent >= 10  # one per sync_period
+
+
+def test_v2_a_lone_step_goes_out_after_batch_gap_and_stop_frames_go_between_batches():
+    s = v2_scheduler()
+    s.offer((1, 0, 0, 0), 0.0)
+    assert s.poll(0.001)[0] is not None  # the first frame after connecting: a long heartbeat
+    assert s.poll(0.010)[0] is None  # one step waits for two more ...
+    assert s.poll(0.016)[0] is not None  # ... or for batch_gap (15 ms) of silence
+    assert s.stats.steps_sent == 1
+    assert s.set_stop([(0, -1, 0, 0)] * 30, 0.02) == OfferOutcome.QUEUED
+    assert s.set_stop([(0, 2, 0, 0)], 0.02) == OfferOutcome.REFUSED
+    assert s.set_stop([(0, 0, 0, 0), (1, 0, 0, 0)] * 5, 0.02) == OfferOutcome.REFUSED  # 10 runs
+    for k in range(3):
+        s.offer((0, 0, 0, 1), 0.03 + 0.001 * k)
+    assert s.poll(0.05)[0] is not None and s.stats.step_frames_sent == 2  # the batch first
+    assert s.poll(0.09)[0] is not None and s.stats.stop_frames_sent == 1  # then the stop
+    # Not renewed for stop_timeout: the next stop frame clears it, then none.
+    s.poll(0.6)
+    s.poll(1.2)
+    assert s.stats.stop_frames_sent == 3 and s._stop is None

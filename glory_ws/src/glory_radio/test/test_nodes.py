@@ -200,7 +200,8 @@ def test_bridge_pty_emulator_applies_exactly_what_was_published(
     skip = wait_matched(pub, applied, diags)
     base = applied.messages[-1].seq + 1
     steps = planner_steps(150, seed=3)
-    # 50 steps/s: a fraction of the link budget, so nothing may be dropped.
+    # 50 steps/s: a fraction of the link budget, so nothing may be dropped (and steps 20 ms
+    # apart are mostly sent one per frame: batch_gap is 15 ms; batching: test_link.py).
     publish_steps(pub, steps, 0.02)
     got = applied.wait(skip + len(steps), timeout=20)[skip:]
     assert [list(m.direction) for m in got] == steps
@@ -216,7 +217,6 @@ def test_bridge_pty_emulator_applies_exactly_what_was_published(
     )
     assert b['port_state'] == 'open' and int(b['dropped']) == 0
     assert b['protocol_version'] == '2' and b['authenticated'] == 'True'
-    assert int(b['step_frames_sent']) < int(b['steps_sent'])  # batched
     e = wait_for(
         lambda: (
             (v := diag_values(diags, 'glory_radio: mcu_emulator'))
