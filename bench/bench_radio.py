@@ -17,6 +17,7 @@ Prints, for protocol v2 (the default) unless noted:
     this process publishes MotorCommand at 100 and 200 steps/s -> radio_bridge -> pty ->
     mcu_emulator -> /glory/mcu/applied back to this process.
 Timings use process CPU time where they measure computation, wall time for the link.
+Over 500 lines because it is the one place that measures every figure the radio issue asks for.
 """
 
 from __future__ import annotations
@@ -205,7 +206,10 @@ def mac_cost(n: int) -> None:
         )
         (Path(tmp) / 'wire').write_bytes(tx.wire)
         out = subprocess.run(
-            [str(exe), str(Path(tmp) / 'wire')], capture_output=True, text=True, check=True
+            [str(exe), str(Path(tmp) / 'wire'), KEY.secret.hex()],
+            capture_output=True,
+            text=True,
+            check=True,
         ).stdout
     vals = dict(line.split() for line in out.splitlines())
     mhz = cpu_mhz()

@@ -2,6 +2,8 @@
 
 Protocol v2 (the default) unless a test says v1. Timing is never asserted, and nothing waits
 on a fixed sleep: only counts and contents, and conditions (the machine is shared).
+Over 500 lines because every failure of the two nodes named in the radio issues has its
+process-level test here, sharing one set of helpers (probe, taps, ptys).
 """
 
 from __future__ import annotations
@@ -198,7 +200,8 @@ def test_bridge_pty_emulator_applies_exactly_what_was_published(
     skip = wait_matched(pub, applied, diags)
     base = applied.messages[-1].seq + 1
     steps = planner_steps(150, seed=3)
-    # 50 steps/s: a fraction of the link budget, so nothing may be dropped.
+    # 50 steps/s: a fraction of the link budget, so nothing may be dropped (and steps 20 ms
+    # apart are mostly sent one per frame: batch_gap is 15 ms; batching: test_link.py).
     publish_steps(pub, steps, 0.02)
     got = applied.wait(skip + len(steps), timeout=20)[skip:]
     assert [list(m.direction) for m in got] == steps
@@ -214,7 +217,6 @@ def test_bridge_pty_emulator_applies_exactly_what_was_published(
     )
     assert b['port_state'] == 'open' and int(b['dropped']) == 0
     assert b['protocol_version'] == '2' and b['authenticated'] == 'True'
-    assert int(b['step_frames_sent']) < int(b['steps_sent'])  # batched
     e = wait_for(
         lambda: (
             (v := diag_values(diags, 'glory_radio: mcu_emulator'))
@@ -447,11 +449,13 @@ def test_stop_sequence_runs_on_the_robot_when_the_bridge_dies(start_node, ros_no
         lambda: (
             (v := diag_values(diags, 'glory_radio: mcu_emulator'))
             and int(v['stop_runs']) == 1
+            and int(v['stop_steps']) == 5
+            and v['mcu_state'] == 'HOLDING'
             and v
         ),
         10,
     )
-    assert int(e['stop_steps']) == 5 and e['mcu_state'] == 'HOLDING'
+    assert int(e['watchdog_trips']) == 1
 
 
 def test_emulator_with_missing_port_stays_up_and_reports(start_node, ros_node, tmp_path, key):
