@@ -401,3 +401,34 @@ def test_pub_waits_for_the_subscription_and_publishes_reliable_volatile(ros_node
     assert proc.returncode == 0, err
     assert 'Waiting for at least 1 matching subscription(s)...' in out
     assert [m.data for m in col.wait(1)] == ['late']
+
+
+def test_header_stamp_is_zero_unless_auto_or_now(ros_node, spawn_ros2):
+    cases = {
+        '/stamp_plain': '{header: {frame_id: map}}',
+        '/stamp_auto': '{header: auto}',
+        '/stamp_now': '{header: {stamp: now, frame_id: map}}',
+    }
+    cols = {t: ros_node.collect(PoseStamped, t, _reliable()) for t in cases}
+    before = time.time()
+    procs = [spawn_ros2('topic', 'pub', '--once', t, 'geometry_msgs/msg/PoseStamped', v)
+             for t, v in cases.items()]  # fmt: skip
+    for p in procs:
+        out, err = p.communicate(timeout=120)
+        assert p.returncode == 0, err
+    after = time.time()
+    plain, auto, now = (cols[t].wait(1)[0].header for t in cases)
+    assert (plain.stamp.sec, plain.stamp.nanosec, plain.frame_id) == (0, 0, 'map')
+    assert auto.frame_id == ''
+    for header in (auto, now):
+        assert before - 1 <= header.stamp.sec + header.stamp.nanosec * 1e-9 <= after + 1
+    assert now.frame_id == 'map'
+
+
+def test_times_and_rate_publish_that_many(ros_node, ros2):
+    col = ros_node.collect(String, '/times', _reliable())
+    res = ros2('topic', 'pub', '-t', '3', '-r', '20', '/times', 'std_msgs/msg/String',
+               '{data: again}')  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.count('publishing #') == 3
+    assert [m.data for m in col.wait(3)] == ['again'] * 3
