@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterator
+from contextlib import contextmanager
 import re
 import sys
 from typing import Any
@@ -86,8 +88,18 @@ def absolute(name: str) -> str:
     return name if name.startswith('/') else '/' + name
 
 
-def _wait_node(cli: CliNode, name: str, hidden: bool, timeout: float) -> bool:
-    return cli.spin_until(lambda: name in node_names(cli.node, hidden), timeout)
+@contextmanager
+def node_session(args: argparse.Namespace) -> Iterator[tuple[CliNode, str]]:
+    """The CLI node once ``args.node_name`` is in the graph (``--timeout`` s), and its name."""
+    name = absolute(args.node_name)
+    with CliNode(args) as cli:
+
+        def found() -> bool:
+            return name in node_names(cli.node, args.include_hidden_nodes)
+
+        if not cli.spin_until(found, args.timeout):
+            raise CliError('Node not found')
+        yield cli, name
 
 
 def _call(cli: CliNode, node_name: str, service: str, srv_type: type, request: Any) -> Any:
@@ -167,10 +179,7 @@ def list_main(args: argparse.Namespace) -> str | None:
 
 
 def get_main(args: argparse.Namespace) -> str | None:
-    node_name = absolute(args.node_name)
-    with CliNode(args) as cli:
-        if not _wait_node(cli, node_name, args.include_hidden_nodes, args.timeout):
-            return 'Node not found'
+    with node_session(args) as (cli, node_name):
         values = get_values(cli, node_name, [args.parameter_name])
     if not values:
         return 'Parameter not set'
@@ -193,10 +202,7 @@ def set_main(args: argparse.Namespace) -> str | None:
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import get_parameter_value
 
-    node_name = absolute(args.node_name)
-    with CliNode(args) as cli:
-        if not _wait_node(cli, node_name, args.include_hidden_nodes, args.timeout):
-            return 'Node not found'
+    with node_session(args) as (cli, node_name):
         param = Parameter(name=args.parameter_name, value=get_parameter_value(args.value))
         req = SetParameters.Request(parameters=[param])
         result = _call(cli, node_name, 'set_parameters', SetParameters, req).results[0]
@@ -219,10 +225,7 @@ def _insert(tree: dict, key: str, value: Any) -> None:
 def dump_main(args: argparse.Namespace) -> str | None:
     import yaml
 
-    node_name = absolute(args.node_name)
-    with CliNode(args) as cli:
-        if not _wait_node(cli, node_name, args.include_hidden_nodes, args.timeout):
-            return 'Node not found'
+    with node_session(args) as (cli, node_name):
         names = list_names(cli, node_name)
         values = get_values(cli, node_name, names)
     params: dict = {}
@@ -235,10 +238,7 @@ def dump_main(args: argparse.Namespace) -> str | None:
 def describe_main(args: argparse.Namespace) -> str | None:
     from rcl_interfaces.srv import DescribeParameters
 
-    node_name = absolute(args.node_name)
-    with CliNode(args) as cli:
-        if not _wait_node(cli, node_name, args.include_hidden_nodes, args.timeout):
-            return 'Node not found'
+    with node_session(args) as (cli, node_name):
         req = DescribeParameters.Request(names=args.parameter_names)
         resp = _call(cli, node_name, 'describe_parameters', DescribeParameters, req)
     for d in resp.descriptors:
