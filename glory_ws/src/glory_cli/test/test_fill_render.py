@@ -1,0 +1,71 @@
+"""ROS-free cores of glory_cli: VALUES -> message (fill), message -> YAML/CSV (render), type
+lookup by name. No DDS, no processes."""
+
+from glory_cli.fill import FieldError, fill_message, parse_values
+from glory_cli.interfaces import InterfaceError, all_interfaces, get_message, split_name
+from glory_cli.render import to_csv, to_yaml
+import pytest
+import yaml
+
+
+def test_types_come_from_the_ament_index_not_a_list():
+    msgs = all_interfaces('msg')
+    assert 'msg/PlannerStatus' in msgs['glory_msgs']
+    assert 'msg/PoseStamped' in msgs['geometry_msgs']
+    assert 'srv/Trigger' in all_interfaces('srv')['std_srvs']
+    assert get_message('geometry_msgs/PoseStamped') is get_message('geometry_msgs/msg/PoseStamped')
+    with pytest.raises(InterfaceError, match="Unknown package 'nope'"):
+        get_message('nope/msg/X')
+    with pytest.raises(InterfaceError, match='Invalid name'):
+        split_name('a/b/c/d', 'msg')
+
+
+def test_omitted_fields_keep_their_defaults_and_stamps_are_setters():
+    pose = get_message('geometry_msgs/msg/PoseStamped')()
+    assert fill_message(pose, parse_values('{pose: {position: {x: 1}}}'), expand_stamps=True) == []
+    assert pose.pose.position.x == 1.0 and pose.pose.orientation.w == 1.0
+    setters = fill_message(pose, {'header': 'auto'}, expand_stamps=True)
+    assert len(setters) == 1
+    stamp = get_message('builtin_interfaces/msg/Time')(sec=7, nanosec=8)
+    setters[0](stamp)
+    assert (pose.header.stamp.sec, pose.header.stamp.nanosec) == (7, 8)
+    with pytest.raises(FieldError, match="field 'header'"):
+        fill_message(pose, {'header': 'auto'})  # without expansion 'auto' is just a bad value
+
+
+@pytest.mark.parametrize(
+    ('type_name', 'values', 'match'),
+    [
+        ('std_msgs/msg/Int8', {'data': 300}, r"field 'data': 300 is out of range for int8"),
+        ('std_msgs/msg/UInt64', {'data': 2**64}, 'out of range for uint64'),
+        ('std_msgs/msg/Float32', {'data': 1e39}, 'out of range for float32'),
+        ('std_msgs/msg/Int32', {'data': 1.5}, 'expected an integer'),
+        ('std_msgs/msg/Int32', {'data': True}, 'expected an integer'),
+        ('std_msgs/msg/String', {'data': [1]}, 'expected a string'),
+        ('std_msgs/msg/Float64MultiArray', {'data': 3}, 'expected a list'),
+        ('geometry_msgs/msg/Pose', {'position': {'w': 1}}, r"no field 'w' \(in 'position.w'\)"),
+        ('nav_msgs/msg/Path', {'poses': [{}, {'pose': {'x': 1}}]}, r"'poses\[1\].pose.x'"),
+    ],
+)
+def test_bad_values_name_the_field(type_name, values, match):
+    with pytest.raises(FieldError, match=match):
+        fill_message(get_message(type_name)(), values)
+
+
+def test_yaml_errors_say_where():
+    with pytest.raises(FieldError, match='line 1, column'):
+        parse_values('{a: [1, 2}')
+    assert parse_values('') == {}
+
+
+def test_render_is_ros2cli_yaml_and_csv():
+    cls = get_message('sensor_msgs/msg/JointState')
+    msg = cls(name=['a' * 5], position=[float(i) for i in range(4)])
+    assert to_yaml(msg, truncate_length=2) == (
+        "header:\n  stamp:\n    sec: 0\n    nanosec: 0\n  frame_id: ''\nname:\n- aa...\n"
+        "position:\n- 0.0\n- 1.0\n- '...'\nvelocity: []\neffort: []\n"
+    )
+    assert to_yaml(msg, no_str=True).count('<string length: <') == 2
+    assert to_csv(msg, truncate_length=2) == '0,0,,aa...,0.0,1.0,...,,'
+    byte_msg = get_message('std_msgs/msg/ByteMultiArray')(data=[b'\x00', b'\xff'])
+    assert yaml.safe_load(to_yaml(byte_msg))['data'] == ['\x00', 'ÿ']
