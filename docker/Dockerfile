@@ -25,6 +25,7 @@ RUN apt-get update \
         ros-jazzy-rclpy \
         ros-jazzy-std-msgs \
         ros-jazzy-std-srvs \
+        ros-jazzy-test-msgs \
         ros-jazzy-geometry-msgs \
         ros-jazzy-nav-msgs \
         ros-jazzy-sensor-msgs \

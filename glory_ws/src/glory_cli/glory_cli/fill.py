@@ -4,7 +4,7 @@ Same semantics as ros2cli's ``set_message_fields`` (nested mappings, lists for a
 sequences, omitted fields keep their defaults, ``auto`` for a ``std_msgs/Header`` and ``now`` for
 a ``builtin_interfaces/Time`` give setters that stamp the current time at each publish), with
 errors that name the field path, what it expects and what it got, checked before anything is
-sent. Walks the message's ``SLOT_TYPES`` (rosidl_parser definitions); no rclpy.
+sent. Walks the message's ``SLOT_TYPES`` (:mod:`glory_cli.slots`); no rclpy.
 """
 
 from __future__ import annotations
@@ -16,6 +16,8 @@ import math
 from typing import Any
 
 import yaml
+
+from .slots import is_a, namespaced_name
 
 HEADER = 'std_msgs/msg/Header'
 TIME = 'builtin_interfaces/msg/Time'
@@ -61,10 +63,6 @@ def message_type_name(msg: Any) -> str:
     return f'{module[0]}/{module[1]}/{type(msg).__name__}'
 
 
-def _namespaced_name(slot: Any) -> str:
-    return '/'.join(slot.namespaced_name())
-
-
 def _nested_class(slot: Any) -> type:
     *namespaces, name = slot.namespaced_name()
     return getattr(importlib.import_module('.'.join(namespaces)), name)
@@ -100,7 +98,7 @@ def _fill(msg: Any, values: Any, path: str, setters: list, expand: bool) -> None
             )
         slot = slots[key]
         if _is_namespaced(slot):
-            full = _namespaced_name(slot)
+            full = namespaced_name(slot)
             if expand and full == HEADER and value == 'auto':
                 setters.append(partial(setattr, getattr(msg, key), 'stamp'))
                 continue
@@ -117,9 +115,7 @@ def _fill(msg: Any, values: Any, path: str, setters: list, expand: bool) -> None
 
 
 def _is_namespaced(slot: Any) -> bool:
-    from rosidl_parser.definition import NamespacedType
-
-    return isinstance(slot, NamespacedType)
+    return is_a(slot, 'NamespacedType')
 
 
 def _describe(value: Any) -> str:
@@ -130,26 +126,18 @@ def _describe(value: Any) -> str:
 
 
 def _convert(slot: Any, value: Any, name: str, setters: list, expand: bool) -> Any:
-    from rosidl_parser.definition import (
-        AbstractGenericString,
-        AbstractNestedType,
-        Array,
-        BasicType,
-        BoundedSequence,
-    )
-
-    if isinstance(slot, AbstractNestedType):
+    if is_a(slot, 'AbstractNestedType'):
         if isinstance(value, (str, bytes)) and _is_byte_like(slot.value_type):
             value = list(value.encode('latin-1') if isinstance(value, str) else value)
         if not isinstance(value, (list, tuple)):
             raise FieldError(
                 f"field '{name}': expected a list (YAML '[a, b, ...]'), got {_describe(value)}"
             )
-        if isinstance(slot, Array) and len(value) != slot.size:
+        if is_a(slot, 'Array') and len(value) != slot.size:
             raise FieldError(
                 f"field '{name}': expected exactly {slot.size} values, got {len(value)}"
             )
-        if isinstance(slot, BoundedSequence) and len(value) > slot.maximum_size:
+        if is_a(slot, 'BoundedSequence') and len(value) > slot.maximum_size:
             raise FieldError(
                 f"field '{name}': expected at most {slot.maximum_size} values, got {len(value)}"
             )
@@ -158,7 +146,7 @@ def _convert(slot: Any, value: Any, name: str, setters: list, expand: bool) -> A
             item_name = f'{name}[{i}]'
             if _is_namespaced(slot.value_type):
                 sub = _nested_class(slot.value_type)()
-                full = _namespaced_name(slot.value_type)
+                full = namespaced_name(slot.value_type)
                 if expand and full == HEADER and item == 'auto':
                     setters.append(partial(setattr, sub, 'stamp'))
                 elif expand and full == TIME and item == 'now':
@@ -169,7 +157,7 @@ def _convert(slot: Any, value: Any, name: str, setters: list, expand: bool) -> A
             else:
                 out.append(_convert(slot.value_type, item, item_name, setters, expand))
         return out
-    if isinstance(slot, AbstractGenericString):
+    if is_a(slot, 'AbstractGenericString'):
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             value = str(value)  # ros2cli converts a YAML number given for a string field
         if not isinstance(value, str):
@@ -180,7 +168,7 @@ def _convert(slot: Any, value: Any, name: str, setters: list, expand: bool) -> A
                 f"field '{name}': a string of at most {bound} characters, got {len(value)}"
             )
         return value
-    if isinstance(slot, BasicType):
+    if is_a(slot, 'BasicType'):
         return _basic(slot.typename, value, name)
     raise FieldError(f"field '{name}': type {slot!r} is not supported")
 
@@ -190,9 +178,7 @@ def _set_item(items: list, index: int, stamp: Any) -> None:
 
 
 def _is_byte_like(slot: Any) -> bool:
-    from rosidl_parser.definition import BasicType
-
-    return isinstance(slot, BasicType) and slot.typename in ('octet', 'byte', 'uint8', 'char')
+    return is_a(slot, 'BasicType') and slot.typename in ('octet', 'byte', 'uint8', 'char')
 
 
 def _basic(typename: str, value: Any, name: str) -> Any:

@@ -15,6 +15,8 @@ from typing import Any
 
 import yaml
 
+from .slots import is_a, type_name
+
 SEQUENCE_TYPES = (list, tuple, array.array)  # and numpy arrays (numpy is imported lazily)
 
 
@@ -38,31 +40,13 @@ def _represent_ordered(dumper: yaml.SafeDumper, data: OrderedDict) -> yaml.Mappi
 _Dumper.add_representer(OrderedDict, _represent_ordered)
 
 
-def _type_name(value_type: Any) -> str:
-    from rosidl_parser import definition as d
-
-    if isinstance(value_type, d.BasicType):
-        return value_type.typename
-    if isinstance(value_type, d.AbstractString):
-        return 'string'
-    if isinstance(value_type, d.AbstractWString):
-        return 'wstring'
-    if isinstance(value_type, d.NamedType):
-        return value_type.name
-    if isinstance(value_type, d.NamespacedType):
-        return '/'.join(value_type.namespaced_name())
-    return 'unknown'
-
-
 def _abbreviate(value: Any, field_type: Any) -> str:
-    from rosidl_parser import definition as d
-
-    name = _type_name(field_type.value_type)
-    if isinstance(field_type, d.Array):
+    name = type_name(field_type.value_type)
+    if is_a(field_type, 'Array'):
         return f'<array type: {name}[{field_type.size}]>'
-    if isinstance(field_type, d.BoundedSequence):
+    if is_a(field_type, 'BoundedSequence'):
         return f'<sequence type: {name}[{field_type.maximum_size}], length: {len(value)}>'
-    if isinstance(field_type, d.UnboundedSequence):
+    if is_a(field_type, 'UnboundedSequence'):
         return f'<sequence type: {name}, length: {len(value)}>'
     return 'unknown'
 

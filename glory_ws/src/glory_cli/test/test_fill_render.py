@@ -69,3 +69,27 @@ def test_render_is_ros2cli_yaml_and_csv():
     assert to_csv(msg, truncate_length=2) == '0,0,,aa...,0.0,1.0,...,,'
     byte_msg = get_message('std_msgs/msg/ByteMultiArray')(data=[b'\x00', b'\xff'])
     assert yaml.safe_load(to_yaml(byte_msg))['data'] == ['\x00', 'ÿ']
+
+
+@pytest.mark.parametrize(
+    ('text', 'shown', 'nested'),
+    [  # ros2cli's (rosidl_adapter's) reading of .msg lines, quirks included
+        ('# a comment', None, None),
+        ('##', '##', None),  # nothing left of the comment: printed
+        ('#     [fx  0 cx]', '#     [fx  0 cx]', None),  # a lone [unit] is no comment
+        ('    # indented', '    # indented', None),
+        ('std_msgs/Header header # the header', 'std_msgs/Header header #', 'std_msgs/msg/Header'),
+        ('Point goal #position', 'Point goal', 'geometry_msgs/msg/Point'),
+        ('uint8 IDLE=0 # nothing', 'uint8 IDLE=0 #', None),
+        ('string<=22 name', 'string<=22 name', None),
+        ('Header header', 'Header header', 'std_msgs/msg/Header'),
+        ('geometry_msgs/Pose[] poses', 'geometry_msgs/Pose[] poses', 'geometry_msgs/msg/Pose'),
+        ('---', '---', None),
+    ],
+)
+def test_interface_lines_read_as_ros2cli_reads_them(text, shown, nested):
+    from glory_cli.verbs.interface import Line
+
+    line = Line('geometry_msgs', text)
+    assert (None if line.comment_only else line.plain) == shown
+    assert line.nested_type == nested

@@ -1,11 +1,16 @@
-"""``ros2 interface``: list, packages, package, show (from the installed definition files)."""
+"""``ros2 interface``: list, packages, package, show (from the installed definition files).
+
+ROS-free: the definition files are read as text (fields, constants, comments, nested types).
+"""
 
 from __future__ import annotations
 
 import argparse
 from collections.abc import Iterator
 from pathlib import Path
+import re
 import sys
+import textwrap
 
 from ..cli import CliError, add_verbs
 from ..interfaces import (
@@ -101,42 +106,72 @@ def package_main(args: argparse.Namespace) -> str | None:
 # --------------------------------------------------------------------------- show
 
 
+PRIMITIVES = {
+    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32',
+    'uint32', 'int64', 'uint64', 'string', 'wstring',
+}  # fmt: skip
+ALIASES = {  # the ROS 1 names rosidl still accepts
+    'Header': 'std_msgs/msg/Header',
+    'time': 'builtin_interfaces/msg/Time',
+    'duration': 'builtin_interfaces/msg/Duration',
+}
+
+
+UNIT = re.compile(r'(\s*\[([^,\]]+)\])')
+
+
+def _comment_text(raw: str) -> str | None:
+    """A comment as rosidl_adapter keeps it (one '[unit]' taken out, dedented); None when
+    nothing is left of it."""
+    units = UNIT.findall(raw)
+    if len(units) == 1:
+        raw = raw.replace(units[0][0], '')
+    return textwrap.dedent(raw) if raw else None
+
+
 class Line:
-    """One line of a .msg/.srv/.action file, classified with rosidl_adapter's parser."""
+    """One line of a .msg/.srv/.action file, classified the way ros2cli (rosidl_adapter) does.
 
-    def __init__(self, package: str, name: str, text: str) -> None:
-        from rosidl_adapter.parser import parse_message_string
+    ``plain`` is the line as ``show`` prints it without comments (ros2cli's cut, quirks
+    included, so that the output is the same byte for byte); ``comment_only`` lines are left
+    out then; ``nested_type`` is the 'pkg/msg/Name' a field line expands into.
+    """
 
-        self.text = text
-        self.field = None
-        self.constant = None
+    def __init__(self, package: str, text: str) -> None:
+        self.text = self.plain = text
         self.comment_only = False
-        if text.strip() in SEPARATORS:
+        self.nested_type: str | None = None
+        if text.startswith('#'):  # a comment line, unless nothing is left of its comment
+            self.comment_only = _comment_text(text.lstrip('#')) is not None
             return
-        try:
-            spec = parse_message_string(package, name, text)
-        except Exception as exc:  # rosidl_adapter raises InvalidSpecification and friends
-            raise CliError(f'{package}/{name}: cannot parse the line {text!r}: {exc}') from None
-        if spec.fields:
-            self.field = spec.fields[0]
-        elif spec.constants:
-            self.constant = spec.constants[0]
-        else:
-            self.comment_only = bool(spec.annotations.get('comment'))
+        work = text.replace('\t', ' ')
+        hash_at = work.find('#')
+        comment = None
+        if hash_at >= 0:
+            comment, work = work[hash_at:].lstrip('#'), work[:hash_at]
+            if not work.strip():
+                return  # an indented comment line: printed as it is
+        work = work.strip()
+        if not work or work in SEPARATORS:
+            return
+        type_string, _, rest = work.partition(' ')
+        if '=' not in rest:
+            self.nested_type = _nested(package, type_string)
+        trailing = _comment_text(comment) if comment is not None else None
+        if trailing is not None:
+            self.plain = text[: text.find(trailing) - 1].strip()
 
-    @property
-    def trailing_comment(self) -> str | None:
-        item = self.field or self.constant
-        if item is not None and item.annotations.get('comment'):
-            return item.annotations['comment'][0]
+
+def _nested(package: str, type_string: str) -> str | None:
+    base = type_string.split('[', 1)[0].split('<=', 1)[0]
+    if base in PRIMITIVES:
         return None
-
-    @property
-    def nested_type(self) -> str | None:
-        if self.field is None or self.field.type.is_primitive_type():
-            return None
-        base = f'{self.field.type.pkg_name}/{self.field.type.type}'
-        return base.replace('/', '/msg/')
+    if base in ALIASES:
+        return ALIASES[base]
+    if '/' in base:
+        pkg, _, name = base.partition('/')
+        return f'{pkg}/msg/{name.rpartition("/")[2]}'
+    return f'{package}/msg/{base}'
 
 
 def _lines(identifier: str) -> Iterator[Line]:
@@ -145,7 +180,7 @@ def _lines(identifier: str) -> Iterator[Line]:
     if path.suffix == '.idl':
         raise CliError(f'{identifier}: only an .idl definition is installed ({path})')
     for text in path.read_text().splitlines():
-        yield Line(package, name, text.rstrip())
+        yield Line(package, text.rstrip())
 
 
 def show_interface(identifier: str, comments: bool, nested_comments: bool, level: int = 0) -> None:
@@ -154,9 +189,7 @@ def show_interface(identifier: str, comments: bool, nested_comments: bool, level
         if not comments:
             if not text or line.comment_only:
                 continue
-            trailing = line.trailing_comment
-            if trailing is not None:
-                text = text[: text.find(trailing) - 1].strip()
+            text = line.plain
         indent = '\t' * level
         print(f'{indent}{text}' if text else '')
         if line.nested_type:
