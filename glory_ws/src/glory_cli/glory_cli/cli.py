@@ -78,7 +78,7 @@ def _run(argv: list[str] | None) -> int:
     ensure_ament_prefix()
     parser = make_parser()
     args = parser.parse_args(argv)
-    if not args.use_python_default_buffering:
+    if not args.use_python_default_buffering and hasattr(sys.stdout, 'reconfigure'):
         sys.stdout.reconfigure(line_buffering=True)
     func = getattr(args, '_main', None)
     if func is None:
