@@ -2,8 +2,9 @@
 
 ``CliNode`` is ros2cli's ``DirectNode`` (there is no daemon here): a hidden node
 ``_ros2cli_<pid>`` that spins ``--spin-time`` seconds (default 0.5) for discovery before a graph
-query. rclpy's signal handlers are off; every loop spins with a short timeout, so Ctrl-C arrives
-as KeyboardInterrupt within 0.1 s and the command exits with ros2cli's code for it.
+query, and on while the graph is still changing (up to three times as long in all). rclpy's
+signal handlers are off; every loop spins with a short timeout, so Ctrl-C arrives as
+KeyboardInterrupt within 0.1 s and the command exits with ros2cli's code for it.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Any
 DEFAULT_SPIN_TIME = 0.5
 NODE_NAME_PREFIX = '_ros2cli'
 SPIN_PERIOD = 0.1
+GRAPH_SETTLE_S = 0.2  # discovery is over when the graph did not change for this long
 
 
 def add_spin_time(parser: argparse.ArgumentParser) -> None:
@@ -68,7 +70,25 @@ class CliNode:
             automatically_declare_parameters_from_overrides=True,
         )
         if discover:
-            self.spin_for(float(getattr(args, 'spin_time', DEFAULT_SPIN_TIME)))
+            self.discover(float(getattr(args, 'spin_time', DEFAULT_SPIN_TIME)))
+
+    def _graph(self) -> tuple:
+        names = self.node.get_node_names_and_namespaces()
+        topics = self.node.get_topic_names_and_types()
+        return tuple(sorted(names)), tuple(sorted(n for n, _ in topics))
+
+    def discover(self, seconds: float) -> None:
+        """Spin ``seconds`` for discovery, then on while the graph still changes (at most
+        twice as long again): without a daemon a busy machine needs longer than 0.5 s."""
+        self.spin_for(seconds)
+        end = time.monotonic() + 2 * seconds
+        last = self._graph()
+        while time.monotonic() < end:
+            self.spin_for(GRAPH_SETTLE_S)
+            now = self._graph()
+            if now == last:
+                return
+            last = now
 
     def spin_for(self, seconds: float) -> None:
         import rclpy
