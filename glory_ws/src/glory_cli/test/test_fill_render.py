@@ -1,6 +1,8 @@
 """ROS-free cores of glory_cli: VALUES -> message (fill), message -> YAML/CSV (render), type
 lookup by name. No DDS, no processes."""
 
+import os
+
 from glory_cli.fill import FieldError, fill_message, parse_values
 from glory_cli.interfaces import InterfaceError, all_interfaces, get_message, split_name
 from glory_cli.render import to_csv, to_yaml
@@ -93,3 +95,24 @@ def test_interface_lines_read_as_ros2cli_reads_them(text, shown, nested):
     line = Line('geometry_msgs', text)
     assert (None if line.comment_only else line.plain) == shown
     assert line.nested_type == nested
+
+
+def test_the_cli_dds_profile_is_applied_only_when_nobody_chose_one(monkeypatch):
+    import xml.etree.ElementTree as ET
+
+    from glory_cli import rosnode
+
+    ns = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
+    root = ET.parse(rosnode.DDS_PROFILE).getroot()
+    period = root.find(f'{ns}data_writer/{ns}times/{ns}heartbeatPeriod')
+    assert (period.findtext(f'{ns}sec'), period.findtext(f'{ns}nanosec')) == ('0', '100000000')
+    monkeypatch.delenv(rosnode.DDS_PROFILE_ENV, raising=False)
+    monkeypatch.setenv('GLORY_DDS_PROFILE', '0')
+    rosnode.apply_dds_profile()
+    assert rosnode.DDS_PROFILE_ENV not in os.environ
+    monkeypatch.delenv('GLORY_DDS_PROFILE')
+    rosnode.apply_dds_profile()
+    assert os.environ[rosnode.DDS_PROFILE_ENV] == str(rosnode.DDS_PROFILE)
+    monkeypatch.setenv(rosnode.DDS_PROFILE_ENV, '/users/own.xml')
+    rosnode.apply_dds_profile()
+    assert os.environ[rosnode.DDS_PROFILE_ENV] == '/users/own.xml'
