@@ -62,7 +62,10 @@ def test_echo_once_of_a_published_topic_and_of_a_latched_one(fixture_node, ros2)
     assert res.stdout.endswith('\n---\n')
     res = until(ros2, 'topic', 'echo', '--once', '/latched',
                 ok=lambda r: 'latched hello' in r.stdout)  # fmt: skip
-    assert res.stdout == 'data: latched hello\n---\n'  # echo adapted to TRANSIENT_LOCAL
+    # (a 'WARNING: topic [...] does not appear to be published yet' may come first when
+    # discovery was slow: ros2cli's wait, then the message)
+    out = res.stdout.split('published yet\n')[-1]
+    assert out == 'data: latched hello\n---\n'  # echo adapted to TRANSIENT_LOCAL
 
 
 def test_pub_reaches_the_nodes_best_effort_subscription(fixture_node, ros2):
