@@ -2,8 +2,9 @@
 
 ``CliNode`` is ros2cli's ``DirectNode`` (there is no daemon here): a hidden node
 ``_ros2cli_<pid>`` that spins ``--spin-time`` seconds (default 0.5) for discovery before a graph
-query. rclpy's signal handlers are off; every loop spins with a short timeout, so Ctrl-C arrives
-as KeyboardInterrupt within 0.1 s and the command exits with ros2cli's code for it.
+query, and on while the graph is still changing (up to three times as long in all). rclpy's
+signal handlers are off; every loop spins with a short timeout, so Ctrl-C arrives as
+KeyboardInterrupt within 0.1 s and the command exits with ros2cli's code for it.
 """
 
 from __future__ import annotations
@@ -11,12 +12,14 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 import os
+from pathlib import Path
 import time
 from typing import Any
 
 DEFAULT_SPIN_TIME = 0.5
 NODE_NAME_PREFIX = '_ros2cli'
 SPIN_PERIOD = 0.1
+GRAPH_SETTLE_S = 0.2  # discovery is over when the graph did not change for this long
 
 
 def add_spin_time(parser: argparse.ArgumentParser) -> None:
@@ -38,7 +41,22 @@ def add_spin_time(parser: argparse.ArgumentParser) -> None:
     )
 
 
+DDS_PROFILE = Path(__file__).with_name('fastdds_cli.xml')
+DDS_PROFILE_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+
+
+def apply_dds_profile() -> None:
+    """Fast DDS writer defaults for the CLI's participant (fastdds_cli.xml: 0.1 s heartbeats,
+    so a first sample a late-matching reader dropped is repaired at once, not after 3 s).
+    Leaves a profile the user chose alone; GLORY_DDS_PROFILE=0 turns it off."""
+    if os.environ.get('GLORY_DDS_PROFILE', '1') == '0' or DDS_PROFILE_ENV in os.environ:
+        return
+    if DDS_PROFILE.is_file():
+        os.environ[DDS_PROFILE_ENV] = str(DDS_PROFILE)
+
+
 def init(argv: list[str] | None = None) -> Any:
+    apply_dds_profile()  # before the first participant
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -68,7 +86,25 @@ class CliNode:
             automatically_declare_parameters_from_overrides=True,
         )
         if discover:
-            self.spin_for(float(getattr(args, 'spin_time', DEFAULT_SPIN_TIME)))
+            self.discover(float(getattr(args, 'spin_time', DEFAULT_SPIN_TIME)))
+
+    def _graph(self) -> tuple:
+        names = self.node.get_node_names_and_namespaces()
+        topics = self.node.get_topic_names_and_types()
+        return tuple(sorted(names)), tuple(sorted(n for n, _ in topics))
+
+    def discover(self, seconds: float) -> None:
+        """Spin ``seconds`` for discovery, then on while the graph still changes (at most
+        twice as long again): without a daemon a busy machine needs longer than 0.5 s."""
+        self.spin_for(seconds)
+        end = time.monotonic() + 2 * seconds
+        last = self._graph()
+        while time.monotonic() < end:
+            self.spin_for(GRAPH_SETTLE_S)
+            now = self._graph()
+            if now == last:
+                return
+            last = now
 
     def spin_for(self, seconds: float) -> None:
         import rclpy
