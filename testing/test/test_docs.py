@@ -15,7 +15,6 @@ from pathlib import Path
 import re
 import subprocess
 
-import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -77,7 +76,6 @@ def test_every_link_and_named_doc_exists():
     assert not missing, '\n'.join(missing)
 
 
-@pytest.mark.xfail(reason='node params files move to the house pattern', strict=False)
 def test_every_parameter_set_in_the_docs_is_declared_by_a_node():
     declared = _declared_parameters() | PLACEHOLDERS
     unknown = []

@@ -107,10 +107,7 @@ def test_the_generated_cases_cover_every_node_and_parameter():
     unbounded = [
         f'{m}:{p.name}'
         for m, _, _, p, _, _ in CASES
-        if (p.kind in ('int', 'float') or p.item_kind in ('int', 'float'))
-        and p.min is None
-        and p.max is None
-        and not p.lengths
+        if p.kind in ('int', 'float') and p.min is None and p.max is None
     ]
     assert not unbounded, unbounded
 

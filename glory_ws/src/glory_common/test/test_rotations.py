@@ -77,7 +77,6 @@ def test_yaw_and_rolling_follow_rep103_and_no_slip():
     assert rot.rotation_angle(np.eye(3), Rr) == pytest.approx(math.pi / 2)
 
 
-@pytest.mark.xfail(reason='packages migrate to glory_common.rotations one by one', strict=False)
 def test_each_rotation_function_is_defined_once_in_the_tree():
     """No second definition of these names anywhere in glory_ws (grep, as the issue asks)."""
     from pathlib import Path
