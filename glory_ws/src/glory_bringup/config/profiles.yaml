@@ -172,6 +172,26 @@ profiles:
         on_exit: ignore
         enabled: '${viewer}'
 
+  tracker:
+    description: >-
+      a fresh tracker (+ markers) on whatever publishes /camera/image_raw: play a recorded
+      mission into it with `ros2 bag play BAG --topics /camera/image_raw /camera/camera_info`
+      (or `mission.py play`), or feed it from any camera driver; Ctrl-C stops it
+    variables:
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
+    nodes:
+      - name: tracker
+        package: glory_vision
+        script: tracker_node.py
+      - name: markers
+        package: glory_bringup
+        script: markers_node.py
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        on_exit: ignore
+        enabled: '${viewer}'
+
   replay:
     description: >-
       a recorded bag's camera frames played into a fresh tracker (+ markers);
