@@ -1,0 +1,203 @@
+#!/usr/bin/env python3
+"""Fit benchmark (issue 17): hidden robots, their missions, the fit against the truth.
+
+For each of N seeded hidden robots (glory_sim.fit.synth.hidden_robot: COM offset up to 4 mm in
+any direction, rolling resistance x0.6..1.6, spin damping x0.5..2, missed steps 0..2 %, a
+constant floor slope up to 0.5 deg, camera latency 0..2 frames at 30 Hz):
+
+1. synthesize two bags in-process (glory_sim's model as the robot, 2 mm track noise):
+   a Sec. 6.2-like mission (goal (1.6, 2.4), glory_planner's closed loop driving, the
+   planner assuming the nominal robot), and the 60 s excitation mission (glory_sim.fit.excite);
+2. fit each bag (glory_sim.fit, the code behind `mission.py fit`) and print per parameter the
+   error against the truth, the stated standard deviation and error / sigma;
+3. open-loop prediction of the UNSEEN Sec. 6.2 mission with the robot fitted on the
+   excitation mission: drift after 10 s, beside the nominal model's;
+4. with --planner N: N disturbed missions (glory_planner.mission.disturbed_spec seeds, on the
+   hidden robot's rolling resistance), the planner assuming the nominal friction vs the
+   fitted one: missions within 2 cm, final error median / p95.
+
+Also the fit time of the 60 s bag (goal <= 30 s on the 2-core machine).
+
+Usage: bench/bench_fit.py [--robots 5] [--planner 50] [--out out/bench_fit]
+"""
+
+import argparse
+from dataclasses import replace
+import math
+from pathlib import Path
+import shutil
+import time
+
+from glory_planner.mission import disturbed_spec, run_mission
+from glory_planner.planner import Planner, PlannerConfig
+from glory_sim.fit.api import load_plan
+from glory_sim.fit.excite import excitation_commands
+from glory_sim.fit.predict import predict
+from glory_sim.fit.replay import FitParams
+from glory_sim.fit.solver import fit_plan
+from glory_sim.fit.synth import OpenLoop, hidden_robot, record_mission
+from glory_sim.model import load_params, preset_quaternion
+import numpy as np
+
+GOAL = (1.6, 2.4)
+QUAT0 = preset_quaternion('paper_6_1')
+
+
+class PlannerController:
+    """glory_planner's closed loop (nominal assumptions) as a synth controller."""
+
+    def __init__(self, robot, goal, friction=math.nan):
+        cfg = PlannerConfig(strategy='closed_loop', friction=friction, initial_quat=QUAT0)
+        self.planner = Planner(cfg, robot)
+        self.goal = goal
+        self.sent = False
+
+    def on_pose(self, stamp, x, y, t):
+        self.planner.on_pose(stamp, x, y, None, 0.0, t)
+
+    def command(self, t):
+        if not self.sent and self.planner.pose_ever:
+            self.planner.set_goal(self.goal[0], self.goal[1], 'map', t)
+            self.sent = True
+        return tuple(int(c) for c in self.planner.step(t))
+
+
+def errors(truth: FitParams, res) -> list[tuple[str, float, float, str, bool, str]]:
+    """(name, error, sigma, unit, identifiable, target) per parameter, display units."""
+    fp, sd, ok = res.params, res.std, res.identifiable
+    out = []
+    for i, axis in enumerate('xyz'):
+        e = (fp.com_offset[i] - truth.com_offset[i]) * 1e3
+        out.append((f'com_{axis}', e, sd[f'com_{axis}'] * 1e3, 'mm', ok[f'com_{axis}'], '0.5'))
+    rel = fp.rolling_resistance / truth.rolling_resistance - 1.0
+    out.append(('rolling_resistance', rel * 100,
+                sd['rolling_resistance'] / truth.rolling_resistance * 100, '%',
+                ok['rolling_resistance'], '5'))  # fmt: skip
+    rel = fp.spin_damping / truth.spin_damping - 1.0
+    out.append(('spin_damping', rel * 100, sd['spin_damping'] / truth.spin_damping * 100, '%',
+                ok['spin_damping'], '-'))  # fmt: skip
+    out.append(('camera_latency', (fp.camera_latency - truth.camera_latency) * 1e3,
+                sd['camera_latency'] * 1e3, 'ms', ok['camera_latency'], '5'))  # fmt: skip
+    for i, axis in enumerate('xy'):
+        e = math.degrees(fp.floor_slope[i] - truth.floor_slope[i])
+        out.append((f'slope_{axis}', e, math.degrees(sd[f'slope_{axis}']), 'deg',
+                    ok[f'slope_{axis}'], '0.1'))  # fmt: skip
+    out.append(('missed_step_prob', (fp.missed_step_prob - truth.missed_step_prob) * 100,
+                res.missed.std * 100, '%', ok['missed_step_prob'], '-'))  # fmt: skip
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--robots', type=int, default=5)
+    ap.add_argument('--planner', type=int, default=0, help='disturbed missions per variant')
+    ap.add_argument('--out', default='out/bench_fit')
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    robot = load_params()
+    cmds, _ = excitation_commands(robot, duration=60.0)
+    summary = []
+    fit_times = []
+    table = []
+    for seed in range(args.robots):
+        truth = hidden_robot(seed, robot)
+        hidden = truth.robot(robot)
+        print(f'\n=== hidden robot {seed}: COM {np.round(np.array(truth.com_offset) * 1e3, 2)} '
+              f'mm, rr {truth.rolling_resistance:.3f} (x{truth.rolling_resistance / 0.77:.2f}), '
+              f'spin {truth.spin_damping:.3f}, missed {truth.missed_step_prob * 100:.2f} %, '
+              f'latency {truth.camera_latency * 1e3:.1f} ms, slope '
+              f'{math.degrees(math.hypot(*truth.floor_slope)):.3f} deg', flush=True)  # fmt: skip
+        bags = {}
+        for kind in ('sec62', 'excite'):
+            path = out / f'robot{seed}_{kind}'
+            shutil.rmtree(path, ignore_errors=True)
+            if kind == 'excite':
+                ctrl, dur, goal, strat = OpenLoop(cmds), 60.0, None, ''
+            else:
+                ctrl, dur, goal, strat = PlannerController(robot, GOAL), 25.0, GOAL, 'closed_loop'
+            syn = record_mission(path, hidden, truth, ctrl, dur, quat0=QUAT0, seed=seed,
+                                 goal=goal, strategy=strat)  # fmt: skip
+            bags[kind] = path
+            d = np.hypot(*(syn.xy[-1] - syn.xy[0]))
+            print(f'{kind}: {dur:.0f} s, {syn.missed} missed steps, {syn.refused} refused, '
+                  f'end {d:.2f} m from the start', flush=True)  # fmt: skip
+        fitted = {}
+        for kind, path in bags.items():
+            plan, _, _ = load_plan(str(path), robot)
+            t0 = time.perf_counter()
+            res = fit_plan(plan, robot)
+            dt = time.perf_counter() - t0
+            if kind == 'excite':
+                fit_times.append(dt)
+            fitted[kind] = res
+            print(f'{kind}: fit {dt:.1f} s, {res.iterations} iterations, {res.rollouts} '
+                  f'rollouts, rms {res.rms_mm:.2f} mm '
+                  f'(nominal {res.rms_nominal_mm:.1f} mm)')  # fmt: skip
+            for name, e, s, unit, ok, target in errors(truth, res):
+                ratio = abs(e) / s if s > 0 else math.inf
+                tag = '' if ok else '  (not identifiable: ' + res.reasons.get(name, '') + ')'
+                print(f'  {name:19s} error {e:+9.4f} {unit:3s} sigma {s:8.4f} '
+                      f'|e|/sigma {ratio:5.2f}  target {target}{tag}')  # fmt: skip
+                table.append((seed, kind, name, e, s, ok, target))
+        # unseen mission: fitted on the excitation, predict the Sec. 6.2 mission
+        plan, _, _ = load_plan(str(bags['sec62']), robot)
+        fx = fitted['excite'].params
+        pf = predict(plan, fx.robot(robot), fx)
+        pn = predict(plan, robot, FitParams.nominal(robot))
+        pt = predict(plan, hidden, truth)
+        print(f'unseen Sec. 6.2 mission, open loop: drift after 10 s: fitted '
+              f'{pf.drift_at(10.0) * 100:.2f} cm, nominal {pn.drift_at(10.0) * 100:.2f} cm, '
+              f'true robot {pt.drift_at(10.0) * 100:.2f} cm; after 20 s: fitted '
+              f'{pf.drift_at(20.0) * 100:.2f} cm, nominal {pn.drift_at(20.0) * 100:.2f} cm',
+              flush=True)  # fmt: skip
+        summary.append((seed, pf.drift_at(10.0), pn.drift_at(10.0), truth, fitted['excite']))
+    print('\n=== summary')
+    print(f'fit time of the 60 s excitation bag: median {np.median(fit_times):.1f} s, max '
+          f'{max(fit_times):.1f} s (goal <= 30 s)')  # fmt: skip
+    for kind in ('excite', 'sec62'):
+        print(f'{kind}:')
+        for name in dict.fromkeys(r[2] for r in table):
+            rows = [r for r in table if r[1] == kind and r[2] == name]
+            errs = np.array([abs(r[3]) for r in rows])
+            ratios = np.array([abs(r[3]) / r[4] if r[4] > 0 else np.inf for r in rows])
+            idn = sum(r[5] for r in rows)
+            print(f'  {name:19s} max |error| {errs.max():8.4f} (target {rows[0][6]}), max '
+                  f'|e|/sigma {ratios.max():5.2f}, '
+                  f'identifiable in {idn} of {len(rows)}')  # fmt: skip
+    d10 = np.array([s[1] for s in summary]) * 100
+    n10 = np.array([s[2] for s in summary]) * 100
+    print(f'unseen mission drift after 10 s: fitted max {d10.max():.2f} cm (median '
+          f'{np.median(d10):.2f}), nominal max {n10.max():.2f} cm '
+          f'(median {np.median(n10):.2f})')  # fmt: skip
+    if args.planner:
+        planner_eval(summary, robot, args.planner)
+
+
+def planner_eval(summary, robot, n):
+    """Disturbed missions on each hidden robot's rolling resistance, planner friction nominal
+    vs fitted (the planner reads `friction` from the override's glory_planner block)."""
+    print('\n=== planner: disturbed missions (disturbed_spec seeds) on the hidden robots')
+    rows = {'nominal': [], 'fitted': []}
+    for i in range(n):
+        seed, _, _, truth, res = summary[i % len(summary)]
+        hidden = replace(robot, rolling_resistance=truth.rolling_resistance)
+        for variant, fr in (('nominal', robot.rolling_resistance),
+                            ('fitted', res.params.rolling_resistance)):  # fmt: skip
+            spec = disturbed_spec(i, 'closed_loop', friction_factor=fr / truth.rolling_resistance)
+            r = run_mission(spec, params=hidden)
+            rows[variant].append(r)
+        print(f'mission {i:2d} robot {seed}: final error nominal '
+              f'{rows["nominal"][-1].final_error * 100:.2f} cm, fitted '
+              f'{rows["fitted"][-1].final_error * 100:.2f} cm', flush=True)  # fmt: skip
+    for variant, rs in rows.items():
+        fe = np.array([r.final_error for r in rs]) * 100
+        t2 = np.array([r.time_to_2cm for r in rs])
+        fin = t2[np.isfinite(t2)]
+        print(f'{variant:8s} friction: within 2 cm {int((fe <= 2).sum())} of {len(rs)}, final '
+              f'error median {np.median(fe):.2f} cm p95 {np.percentile(fe, 95):.2f} cm, time to '
+              f'2 cm median {np.median(fin) if len(fin) else math.inf:.2f} s')  # fmt: skip
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,141 @@
+"""``mission.py fit BAG --out FILE``: fit the robot's parameters to a recorded mission.
+
+Verb module of the mission CLI (``add_parser(subparsers)``, ``run(args, ros_argv) -> int``);
+the work is glory_sim.fit (no rclpy). Exit codes: 0 ok, 1 failure, 2 unusable bag or
+arguments. Until the verb registry is merged: ``python -m glory_bringup.mission_cli.fit``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+import sys
+
+EXIT_FAIL = 1
+EXIT_BAD = 2
+
+
+def add_input_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments shared by fit and predict: how the bag is read."""
+    p.add_argument('bag', help='mission bag (rosbag2 directory or .mcap)')
+    p.add_argument('--until', type=float, help='use only the first S s of the track')
+    p.add_argument(
+        '--initial-orientation', default='paper_6_1',
+        help='orientation preset at the start when the track has none (default paper_6_1)',
+    )  # fmt: skip
+    p.add_argument(
+        '--allow-goal-change', action='store_true',
+        help='accept a goal change mid-way (the replay does not depend on goals)',
+    )  # fmt: skip
+    p.add_argument('--allow-paper', action='store_true', help='accept a bag of the paper strategy')
+    p.add_argument('--level', choices=['static', 'complete'], default='static',
+                   help='model level (default static, as the simulator)')  # fmt: skip
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        'fit',
+        help='fit COM offset, rolling resistance, spin damping, missed steps, camera latency '
+        'and floor slope to a recorded mission',
+    )
+    add_input_arguments(p)
+    p.add_argument('--out', required=True, help='YAML override to write (robot.yaml format)')
+    p.add_argument('--report', help='report PNG (default: --out with .png)')
+    p.add_argument('--robot', help="robot YAML the fit starts from (default glory_sim's)")
+    p.add_argument('--segment', type=float, default=2.5, help='shooting segment, s (2.5)')
+    p.add_argument('--pos-noise', type=float, default=0.002, help='track noise, m (0.002)')
+    p.set_defaults(func=run, command='fit')
+    return p
+
+
+def options(args: argparse.Namespace):
+    from glory_sim.fit.api import LoadOptions
+
+    return LoadOptions(
+        initial_orientation=args.initial_orientation,
+        until=args.until,
+        allow_goal_change=args.allow_goal_change,
+        allow_paper=args.allow_paper,
+    )
+
+
+def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
+    from glory_sim.fit.api import load_plan
+    from glory_sim.fit.bagio import FitInputError
+    from glory_sim.fit.override import write_override
+    from glory_sim.fit.predict import predict
+    from glory_sim.fit.report import plot_fit
+    from glory_sim.fit.solver import fit_plan
+    from glory_sim.model import ParamError, load_params
+
+    try:
+        if args.segment <= 0 or args.pos_noise <= 0:
+            raise ParamError('--segment and --pos-noise must be > 0')
+        robot = load_params(args.robot)
+        plan, warnings, _rec = load_plan(args.bag, robot, options(args))
+    except (FitInputError, ParamError) as exc:
+        print(f'mission fit: {exc}', file=sys.stderr)
+        return EXIT_BAD
+    for w in warnings:
+        print(f'mission fit: note: {w}')
+    span = plan.pose_t[-1] - plan.pose_t[0]
+    moves = int(abs(plan.moves).sum())
+    print(f'mission fit: {args.bag}: {span:.1f} s, {len(plan.pose_t)} poses, {moves} motor moves')
+    try:
+        res = fit_plan(
+            plan, robot, segment_s=args.segment, pos_noise_mm=args.pos_noise * 1e3,
+            level=args.level, log=lambda s: print(f'mission {s}', flush=True),
+        )  # fmt: skip
+    except FitInputError as exc:
+        print(f'mission fit: {exc}', file=sys.stderr)
+        return EXIT_BAD
+    out = Path(args.out)
+    write_override(out, res, args.bag)
+    print_result(res)
+    report = Path(args.report) if args.report else out.with_suffix('.png')
+    nominal = predict(plan, robot, res.nominal, level=args.level)
+    fitted = predict(plan, res.params.robot(robot), res.params, level=args.level)
+    plot_fit(report, plan.pose_t - plan.t0, plan.pose_xy, nominal, fitted,
+             title=f'{args.bag}: experiment vs model (open loop)')  # fmt: skip
+    print(f'mission fit: wrote {out} and {report} ({res.seconds:.1f} s, '
+          f'{res.iterations} iterations, {res.rollouts} rollouts)')  # fmt: skip
+    print(
+        f'mission fit: load it with: bringup.py sim --param sim.robot_file:={out} '
+        f'--param planner.robot_params:={out} --param sim.com_offset:='
+        f'[{",".join(f"{c:.6f}" for c in res.params.com_offset)}]'
+    )
+    return 0
+
+
+def print_result(res) -> None:
+    """Per parameter: estimate, std, identifiable (and why not)."""
+    fp, sd, ok = res.params, res.std, res.identifiable
+    rows = [
+        ('com_x', fp.com_offset[0] * 1e3, sd['com_x'] * 1e3, 'mm'),
+        ('com_y', fp.com_offset[1] * 1e3, sd['com_y'] * 1e3, 'mm'),
+        ('com_z', fp.com_offset[2] * 1e3, sd['com_z'] * 1e3, 'mm'),
+        ('rolling_resistance', fp.rolling_resistance, sd['rolling_resistance'], 'N m s/rad'),
+        ('spin_damping', fp.spin_damping, sd['spin_damping'], 'N m s/rad'),
+        ('camera_latency', fp.camera_latency * 1e3, sd['camera_latency'] * 1e3, 'ms'),
+        ('slope_x', math.degrees(fp.floor_slope[0]), math.degrees(sd['slope_x']), 'deg'),
+        ('slope_y', math.degrees(fp.floor_slope[1]), math.degrees(sd['slope_y']), 'deg'),
+        ('missed_step_prob', fp.missed_step_prob * 100, res.missed.std * 100, '%'),
+    ]
+    print(f'mission fit: residual rms {res.rms_mm:.2f} mm (nominal model '
+          f'{res.rms_nominal_mm:.2f} mm), inflation {res.inflation:.2f}')  # fmt: skip
+    for name, v, s, unit in rows:
+        flag = '' if ok.get(name, True) else f'  NOT IDENTIFIABLE: {res.reasons.get(name, "")}'
+        print(f'  {name:19s} {v:+10.4f} +- {s:8.4f} {unit}{flag}')
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Temporary stand-alone entry (until the mission CLI registry is merged)."""
+    parser = argparse.ArgumentParser(prog='mission.py')
+    add_parser(parser.add_subparsers(dest='command', required=True))
+    args = parser.parse_args(['fit', *(sys.argv[1:] if argv is None else argv)])
+    return args.func(args, [])
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

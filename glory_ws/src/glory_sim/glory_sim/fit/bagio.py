@@ -1,0 +1,262 @@
+"""Mission bags for the fit, with rosbags (no rclpy): read a recorded one, write a synthetic one.
+
+`read_mission(path) -> MissionRecord` reads the topics the fit needs (docs/topics.md):
+``/glory/motor_cmd`` (as sent), ``/glory/mcu/applied`` (what the microcontroller executed,
+radio profiles), ``/glory/pose`` (PoseStamped, header stamp = image capture), optionally
+``/glory/weights`` (WeightState: step counts after each simulator step), ``/goal_pose`` and
+``/glory/planner/status`` (goal changes, strategy). A robot namespace is accepted: every
+topic is matched by its suffix. Problems raise `FitInputError` (exit code 2 in the CLI).
+
+`BagWriter` writes the same topics with the same types (the synthetic missions of the tests
+and the benchmark; `mission.py info/report` read them like recorded ones).
+
+glory_msgs types are registered from their .msg files (the venv's share/ or the source
+tree), as glory_bringup.bag does; glory_sim may not depend on glory_bringup.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+import os
+from pathlib import Path
+import sys
+
+import numpy as np
+
+POSE = '/glory/pose'
+MOTOR = '/glory/motor_cmd'
+APPLIED = '/glory/mcu/applied'
+WEIGHTS = '/glory/weights'
+GOAL = '/goal_pose'
+STATUS = '/glory/planner/status'
+TYPES = {
+    POSE: 'geometry_msgs/msg/PoseStamped',
+    MOTOR: 'glory_msgs/msg/MotorCommand',
+    APPLIED: 'glory_msgs/msg/MotorCommand',
+    WEIGHTS: 'glory_msgs/msg/WeightState',
+    GOAL: 'geometry_msgs/msg/PoseStamped',
+    STATUS: 'glory_msgs/msg/PlannerStatus',
+}
+
+
+class FitInputError(ValueError):
+    """A bag the fit cannot use: the message says which bag, what is missing and what to do."""
+
+
+def _msg_dirs() -> list[Path]:
+    dirs = [
+        Path(p) / 'share' / 'glory_msgs' / 'msg'
+        for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)
+        if p
+    ]
+    dirs.append(Path(sys.prefix) / 'share' / 'glory_msgs' / 'msg')
+    dirs.append(Path(__file__).resolve().parents[3] / 'glory_msgs' / 'msg')
+    return [d for d in dirs if d.is_dir()]
+
+
+def make_typestore():
+    """Jazzy's standard types plus glory_msgs (from their .msg files)."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    dirs = _msg_dirs()
+    if not dirs:
+        raise FitInputError('glory_msgs .msg files not found; run `make setup`')
+    types: dict = {}
+    for path in sorted(dirs[0].glob('*.msg')):
+        types.update(get_types_from_msg(path.read_text(), f'glory_msgs/msg/{path.stem}'))
+    store.register(types)
+    return store
+
+
+@dataclass
+class MissionRecord:
+    """A recorded mission in SI units; times in s on the track's clock (header stamps).
+
+    pose_t, pose_xy: tracked centre (M, M x 2); pose_quat: (M x 4, w x y z) or None when the
+    tracker gave no full orientation. cmd_t, cmd: commands in order (N, N x 4 int8);
+    cmd_source: the topic they came from. weights_t, weights_steps: step counts after each
+    simulator step (K, K x 4) or empty. goals: (t, x, y) of every goal message.
+    strategies: planner strategy names seen on the status topic.
+    """
+
+    path: str
+    pose_t: np.ndarray
+    pose_xy: np.ndarray
+    pose_quat: np.ndarray | None
+    cmd_t: np.ndarray
+    cmd: np.ndarray
+    cmd_source: str
+    weights_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    weights_steps: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), int))
+    goals: list[tuple[float, float, float]] = field(default_factory=list)
+    strategies: set[str] = field(default_factory=set)
+    sent_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sent: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), int))
+
+    @property
+    def has_weights(self) -> bool:
+        return len(self.weights_t) > 1
+
+    @property
+    def duration(self) -> float:
+        """Length of the track, s."""
+        return float(self.pose_t[-1] - self.pose_t[0]) if len(self.pose_t) > 1 else 0.0
+
+
+def _stamp(msg) -> float:
+    s = msg.header.stamp
+    return s.sec + s.nanosec * 1e-9
+
+
+def _match(topics: set[str], name: str) -> str | None:
+    """The bag topic that is `name` or ends with it (a robot namespace)."""
+    if name in topics:
+        return name
+    hits = sorted(t for t in topics if t.endswith(name))
+    return hits[0] if hits else None
+
+
+def read_mission(path: str | Path) -> MissionRecord:
+    """Read a mission bag (rosbag2, MCAP or sqlite3); FitInputError when unusable."""
+    from rosbags.highlevel import AnyReader
+
+    path = Path(path)
+    if not path.exists():
+        raise FitInputError(f'{path}: no such bag (give the bag directory or its .mcap file)')
+    store = make_typestore()
+    rows: dict[str, list] = {k: [] for k in TYPES}
+    try:
+        with AnyReader([path], default_typestore=store) as reader:
+            present = {c.topic for c in reader.connections}
+            names = {k: _match(present, k) for k in TYPES}
+            conns = [c for c in reader.connections if c.topic in set(names.values())]
+            back = {v: k for k, v in names.items() if v is not None}
+            for conn, _log, raw in reader.messages(connections=conns):
+                key = back[conn.topic]
+                msg = reader.deserialize(raw, conn.msgtype)
+                rows[key].append(msg)
+    except FitInputError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - rosbags raises many kinds; name the bag
+        raise FitInputError(f'{path}: cannot read the bag ({type(exc).__name__}: {exc})') from None
+    poses = rows[POSE]
+    if len(poses) == 0:
+        raise FitInputError(
+            f'{path}: no /glory/pose messages: the fit needs the tracked track '
+            f'(topics in the bag: {", ".join(sorted(present)) or "none"}); record /glory/pose'
+        )
+    cmd_key = APPLIED if rows[APPLIED] else MOTOR
+    cmds = rows[cmd_key]
+    if not cmds:
+        raise FitInputError(
+            f'{path}: no /glory/motor_cmd or /glory/mcu/applied messages: the fit replays the '
+            'commands, record /glory/motor_cmd'
+        )
+    pose_t = np.array([_stamp(m) for m in poses])
+    pose_xy = np.array([[m.pose.position.x, m.pose.position.y] for m in poses])
+    quats = [m.pose.orientation for m in poses]
+    q = np.array([[o.w, o.x, o.y, o.z] for o in quats])
+    order = np.argsort(pose_t, kind='stable')
+    pose_t, pose_xy, q = pose_t[order], pose_xy[order], q[order]
+    # a full orientation only when the stripes gave more than a yaw
+    full = np.abs(q[:, 1]) + np.abs(q[:, 2]) > 1e-6
+    pose_quat = q if full.mean() > 0.5 else None
+    cmd_t = np.array([_stamp(m) for m in cmds])
+    cmd = np.array([list(m.direction) for m in cmds], dtype=np.int8).reshape(-1, 4)
+    sent = rows[MOTOR]
+    rec = MissionRecord(
+        path=str(path),
+        pose_t=pose_t,
+        pose_xy=pose_xy,
+        pose_quat=pose_quat,
+        cmd_t=cmd_t,
+        cmd=cmd,
+        cmd_source=cmd_key,
+        sent_t=np.array([_stamp(m) for m in sent]),
+        sent=np.array([list(m.direction) for m in sent], dtype=np.int8).reshape(-1, 4),
+    )
+    if rows[WEIGHTS]:
+        w = rows[WEIGHTS]
+        wt = np.array([_stamp(m) for m in w])
+        ws = np.array([list(m.steps) for m in w], dtype=int).reshape(-1, 4)
+        o = np.argsort(wt, kind='stable')
+        rec.weights_t, rec.weights_steps = wt[o], ws[o]
+    rec.goals = [(_stamp(m), m.pose.position.x, m.pose.position.y) for m in rows[GOAL]]
+    rec.strategies = {str(m.strategy) for m in rows[STATUS] if m.strategy}
+    return rec
+
+
+class BagWriter:
+    """Write mission topics (serialized with rosbags) into a new rosbag2 directory (MCAP)."""
+
+    def __init__(self, path: str | Path) -> None:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        self.store = make_typestore()
+        self.T = self.store.types
+        self.writer = Writer(Path(path), version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.conns: dict[str, object] = {}
+
+    def _header(self, t: float, frame: str):
+        ns = int(round(t * 1e9))
+        return self.T['std_msgs/msg/Header'](
+            stamp=self.T['builtin_interfaces/msg/Time'](sec=ns // 10**9, nanosec=ns % 10**9),
+            frame_id=frame,
+        )
+
+    def _put(self, topic: str, msgtype: str, log_t: float, msg) -> None:
+        if topic not in self.conns:
+            self.conns[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
+        data = self.store.serialize_cdr(msg, msgtype)
+        self.writer.write(self.conns[topic], int(round(log_t * 1e9)), bytes(data))
+
+    def pose(self, topic: str, t: float, x: float, y: float, z: float, quat_wxyz, log_t=None):
+        T = self.T
+        w, qx, qy, qz = quat_wxyz
+        msg = T['geometry_msgs/msg/PoseStamped'](
+            header=self._header(t, 'map'),
+            pose=T['geometry_msgs/msg/Pose'](
+                position=T['geometry_msgs/msg/Point'](x=float(x), y=float(y), z=float(z)),
+                orientation=T['geometry_msgs/msg/Quaternion'](
+                    x=float(qx), y=float(qy), z=float(qz), w=float(w)
+                ),
+            ),
+        )
+        self._put(topic, TYPES[POSE], t if log_t is None else log_t, msg)
+
+    def motor(self, topic: str, t: float, seq: int, direction) -> None:
+        msg = self.T['glory_msgs/msg/MotorCommand'](
+            header=self._header(t, ''),
+            seq=int(seq),
+            direction=np.asarray(direction, dtype=np.int8),
+        )
+        self._put(topic, TYPES[MOTOR], t, msg)
+
+    def weights(self, t: float, positions, steps) -> None:
+        msg = self.T['glory_msgs/msg/WeightState'](
+            header=self._header(t, 'base_link'),
+            position=np.asarray(positions, dtype=np.float64),
+            steps=np.asarray(steps, dtype=np.int32),
+        )
+        self._put(WEIGHTS, TYPES[WEIGHTS], t, msg)
+
+    def status(self, t: float, phase: int, goal, strategy: str, text: str = '') -> None:
+        T = self.T
+        msg = T['glory_msgs/msg/PlannerStatus'](
+            header=self._header(t, 'map'),
+            phase=int(phase),
+            goal=T['geometry_msgs/msg/Point'](x=float(goal[0]), y=float(goal[1]), z=0.0),
+            distance_remaining=math.nan,
+            speed=0.0,
+            cross_track=0.0,
+            strategy=strategy,
+            text=text,
+            goal_stamp=T['builtin_interfaces/msg/Time'](sec=0, nanosec=0),
+        )
+        self._put(STATUS, TYPES[STATUS], t, msg)
+
+    def close(self) -> None:
+        self.writer.close()

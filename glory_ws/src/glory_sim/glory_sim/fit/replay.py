@@ -1,0 +1,304 @@
+"""Re-simulate a recorded mission with glory_sim's model: the replay plan and the rollouts.
+
+`ReplayPlan.from_record(record, robot)` puts the recorded mission on the simulator's step grid
+(dt = 1 / step rate): the moves each step executed (from ``/glory/weights`` when recorded:
+exact, missed steps included; else the commands), the initial step counts and orientation,
+and the tracked poses. `rollout(plan, params, start, ...)` integrates the model over a span
+of steps from a given start state and returns the centre path on the step grid.
+
+`FitParams` are the quantities the fit estimates. Two of them are not in glory_sim's model as
+such and are applied here:
+
+* camera latency L (s): a pose stamped s shows the robot at s - L (a camera stamped on
+  arrival; the simulated tracker stamps the capture, L = 0);
+* a constant floor slope (gradient dh/dx, dh/dy): `TiltedModel` tilts gravity as the model's
+  floor field does, with a constant gradient (the model's `floor_max_slope` is a seeded
+  sinusoidal field, which no fit can reproduce point by point).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import math
+
+import numpy as np
+
+from glory_sim.model import Disturbances, Model, RobotParams, State, preset_quaternion
+
+from .bagio import FitInputError, MissionRecord
+
+
+@dataclass(frozen=True)
+class FitParams:
+    """Robot and set-up parameters the fit estimates (SI units).
+
+    com_offset: static COM offset, body frame, m (Disturbances.com_offset). rolling_resistance,
+    spin_damping: N m s/rad (robot.yaml). missed_step_prob: fraction of accepted steps not
+    executed. camera_latency: s (pose stamp - capture instant). floor_slope: constant floor
+    gradient (dh/dx, dh/dy), dimensionless (= the slope angle in rad for small slopes).
+    """
+
+    com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rolling_resistance: float = 0.77
+    spin_damping: float = 0.1
+    missed_step_prob: float = 0.0
+    camera_latency: float = 0.0
+    floor_slope: tuple[float, float] = (0.0, 0.0)
+
+    @classmethod
+    def nominal(cls, robot: RobotParams) -> FitParams:
+        """The robot file's values, no disturbance."""
+        return cls(rolling_resistance=robot.rolling_resistance, spin_damping=robot.spin_damping)
+
+    def robot(self, base: RobotParams) -> RobotParams:
+        """`base` with this rolling resistance and spin damping."""
+        return replace(
+            base,
+            rolling_resistance=max(self.rolling_resistance, 0.0),
+            spin_damping=max(self.spin_damping, 0.0),
+        )
+
+
+class TiltedModel(Model):
+    """glory_sim's Model on a floor of constant gradient (dh/dx, dh/dy) (set `tilt`)."""
+
+    tilt: tuple[float, float] = (0.0, 0.0)
+
+    def gravity_at(self, x: float, y: float):
+        hx, hy = self.tilt
+        if hx == 0.0 and hy == 0.0:
+            return super().gravity_at(x, y)
+        g = self.params.gravity
+        n = g / math.sqrt(1.0 + hx * hx + hy * hy)
+        return (-hx * n, -hy * n, -n)
+
+
+def make_model(
+    robot: RobotParams,
+    fp: FitParams,
+    *,
+    position,
+    quat,
+    omega=(0.0, 0.0, 0.0),
+    steps,
+    level: str = 'static',
+    dt: float = 0.01,
+    seed: int | None = None,
+    missed: bool = False,
+) -> TiltedModel:
+    """A TiltedModel with `fp` applied (missed steps drawn only when `missed`)."""
+    dist = Disturbances(
+        com_offset=tuple(float(c) for c in fp.com_offset),
+        missed_step_prob=float(fp.missed_step_prob) if missed else 0.0,
+    )
+    m = TiltedModel(
+        fp.robot(robot),
+        level=level,
+        position=tuple(position),
+        quat=tuple(quat),
+        omega=tuple(omega),
+        steps=tuple(int(s) for s in steps),
+        disturbances=dist,
+        seed=seed,
+        dt=dt,
+    )
+    m.tilt = (float(fp.floor_slope[0]), float(fp.floor_slope[1]))
+    return m
+
+
+@dataclass
+class ReplayPlan:
+    """A mission on the step grid: step k covers [t0 + k dt, t0 + (k+1) dt].
+
+    moves: (N x 4) executed moves per step; commanded: (N x 4) the commands on the same grid;
+    steps0: step counts at t0; quat0: orientation at t0 (w, x, y, z); pose_t, pose_xy: the
+    track (s, m); exact_moves: True when the moves come from /glory/weights.
+    """
+
+    t0: float
+    dt: float
+    moves: np.ndarray
+    commanded: np.ndarray
+    steps0: tuple[int, int, int, int]
+    quat0: tuple[float, float, float, float]
+    pose_t: np.ndarray
+    pose_xy: np.ndarray
+    exact_moves: bool
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def n_steps(self) -> int:
+        return len(self.moves)
+
+    def steps_at(self, k: int) -> tuple[int, int, int, int]:
+        """Step counts at the start of step k."""
+        if k <= 0:
+            return self.steps0
+        return tuple(int(v) for v in np.asarray(self.steps0) + self._cum[k - 1])  # type: ignore[return-value]
+
+    def __post_init__(self) -> None:
+        self._cum = np.cumsum(self.moves, axis=0)
+
+    @classmethod
+    def from_record(
+        cls,
+        rec: MissionRecord,
+        robot: RobotParams,
+        *,
+        dt: float = 0.01,
+        initial_orientation: str | tuple = 'paper_6_1',
+        initial_steps: tuple[int, int, int, int] | None = None,
+        until: float | None = None,
+    ) -> ReplayPlan:
+        """Put `rec` on the step grid from its first tracked pose (see the class docstring)."""
+        notes: list[str] = []
+        t_first = float(rec.pose_t[0])
+        t_last = float(rec.pose_t[-1]) if until is None else min(float(rec.pose_t[-1]), until)
+        # grid phase: the simulator steps on multiples of dt of its clock; commands carry them
+        phase = float(np.median(np.mod(rec.cmd_t, dt))) if len(rec.cmd_t) else 0.0
+        t0 = math.floor((t_first - phase) / dt + 1e-6) * dt + phase
+        n = int(math.ceil((t_last - t0) / dt - 1e-6)) + 1
+        if n < 2:
+            raise FitInputError(f'{rec.path}: the track is shorter than one step')
+        commanded = np.zeros((n, 4), dtype=int)
+        k_cmd = np.round((rec.cmd_t - t0) / dt).astype(int)
+        before = np.zeros(4, dtype=int)
+        for k, c in zip(k_cmd, rec.cmd, strict=True):
+            if k < 0:
+                before += c
+            elif k < n:
+                commanded[k] = c
+        if rec.has_weights:
+            moves = np.zeros((n, 4), dtype=int)
+            wt, ws = rec.weights_t, rec.weights_steps
+            i0 = int(np.searchsorted(wt, t0 + 1e-6, side='right')) - 1
+            if i0 < 0:
+                i0 = 0
+                notes.append('no weight state before the first pose: started from the first one')
+            steps0 = tuple(int(v) for v in ws[i0])
+            for i in range(i0 + 1, len(wt)):
+                diff = ws[i] - ws[i - 1]
+                if not diff.any():
+                    continue
+                k_end = int(round((wt[i] - t0) / dt)) - 1  # the step that ended at wt[i]
+                for m in range(4):
+                    d = int(diff[m])
+                    for j in range(abs(d)):
+                        k = k_end - j
+                        if 0 <= k < n:
+                            moves[k, m] += int(math.copysign(1, d))
+            exact = True
+        else:
+            moves = commanded.copy()
+            if initial_steps is None:
+                mid = 0.5 * (robot.travel_min + robot.travel_max)
+                s_mid = round(mid / robot.step_length)
+                initial_steps = (s_mid,) * 4
+                notes.append(
+                    'no /glory/weights: weights assumed at mid travel at the start, '
+                    'missed steps not observable'
+                )
+            steps0 = tuple(int(a + b) for a, b in zip(initial_steps, before, strict=True))
+            exact = False
+        if rec.pose_quat is not None:
+            quat0 = tuple(float(v) for v in rec.pose_quat[0])
+        elif isinstance(initial_orientation, str):
+            quat0 = preset_quaternion(initial_orientation)
+        else:
+            quat0 = tuple(float(v) for v in initial_orientation)
+        keep = (rec.pose_t >= t0) & (rec.pose_t <= t_last + 1e-9)
+        return cls(
+            t0=t0,
+            dt=dt,
+            moves=moves,
+            commanded=commanded,
+            steps0=steps0,  # type: ignore[arg-type]
+            quat0=quat0,  # type: ignore[arg-type]
+            pose_t=rec.pose_t[keep],
+            pose_xy=rec.pose_xy[keep],
+            exact_moves=exact,
+            notes=notes,
+        )
+
+
+@dataclass
+class Rollout:
+    """Model path on the step grid: t (n+1) s, xy (n+1 x 2) m, spin (n+1) rad/s (world z),
+    and the state at the end (for chaining)."""
+
+    t: np.ndarray
+    xy: np.ndarray
+    spin: np.ndarray
+    end: State
+    mark: State | None = None
+
+
+def rollout(
+    plan: ReplayPlan,
+    robot: RobotParams,
+    fp: FitParams,
+    k0: int,
+    k1: int,
+    position,
+    velocity,
+    quat,
+    spin: float = 0.0,
+    level: str = 'static',
+    missed_seed: int | None = None,
+    mark: int | None = None,
+) -> Rollout:
+    """Integrate steps k0..k1-1 from the state at step k0 (centre `position` m, `velocity`
+    m/s, orientation `quat`, spin rad/s about world z) with the plan's executed moves (or the
+    commands thinned by fp.missed_step_prob when `missed_seed` is given). `mark`: also keep
+    the state after that many steps (Rollout.mark)."""
+    R = robot.shell_radius
+    omega = (-velocity[1] / R, velocity[0] / R, spin)
+    m = make_model(
+        robot, fp, position=position, quat=quat, omega=omega, steps=plan.steps_at(k0),
+        level=level, dt=plan.dt, seed=missed_seed, missed=missed_seed is not None,
+    )  # fmt: skip
+    n = k1 - k0
+    xy = np.empty((n + 1, 2))
+    wz = np.empty(n + 1)
+    xy[0] = m.position
+    wz[0] = spin
+    src = plan.moves if missed_seed is None else plan.commanded
+    rows = src[k0:k1].tolist()
+    marked = m.state if mark == 0 else None
+    for i, c in enumerate(rows):
+        if c[0] or c[1] or c[2] or c[3]:
+            m.apply_command(c)
+        m.step()
+        x, y = m.position
+        xy[i + 1, 0] = x
+        xy[i + 1, 1] = y
+        if i % 10 == 9:
+            wz[i - 9 : i + 1] = m.omega[2]
+        if mark is not None and i + 1 == mark:
+            marked = m.state
+    wz[n - n % 10 :] = m.omega[2]
+    t = plan.t0 + plan.dt * np.arange(k0, k1 + 1)
+    return Rollout(t, xy, wz, m.state, marked)
+
+
+def sample(ro: Rollout, stamps: np.ndarray, latency: float) -> tuple[np.ndarray, np.ndarray]:
+    """Model centre (x, y) at each pose stamp (the instant stamp - latency) and its velocity."""
+    tau = stamps - latency
+    x = np.interp(tau, ro.t, ro.xy[:, 0])
+    y = np.interp(tau, ro.t, ro.xy[:, 1])
+    vx = np.gradient(ro.xy[:, 0], ro.t)
+    vy = np.gradient(ro.xy[:, 1], ro.t)
+    v = np.column_stack([np.interp(tau, ro.t, vx), np.interp(tau, ro.t, vy)])
+    return np.column_stack([x, y]), v
+
+
+def track_velocity(t: np.ndarray, xy: np.ndarray, t_at: float, window: float = 0.3):
+    """Position and velocity of the track at t_at from a local line fit over `window` s."""
+    sel = (t >= t_at - 1e-9) & (t <= t_at + window)
+    if sel.sum() < 3:
+        i = int(np.argmin(np.abs(t - t_at)))
+        return xy[i].copy(), np.zeros(2)
+    tt = t[sel] - t_at
+    A = np.column_stack([np.ones_like(tt), tt])
+    coef, *_ = np.linalg.lstsq(A, xy[sel], rcond=None)
+    return coef[0], coef[1]

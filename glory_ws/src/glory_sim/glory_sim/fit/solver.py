@@ -1,0 +1,553 @@
+"""The fit: multiple-shooting least squares of the model's path against the track.
+
+The mission is cut into segments of `segment_s` seconds. Each segment starts from its own
+centre position and velocity (nuisance parameters, initialised from the track) and from the
+orientation and spin the model reached at the end of the previous segment, so that an error
+of the open loop cannot grow for longer than one segment and the fit stays near-linear; the
+global parameters (COM offset, rolling resistance, spin damping, camera latency, floor slope)
+are shared by all segments. Residuals: tracked minus model centre at each pose stamp, in mm.
+A weak prior around the robot file's values keeps unidentified directions at the nominal
+value (their posterior standard deviation then stays near the prior's: that is how the fit
+says a parameter is not identifiable from this mission).
+
+Solver: Levenberg-Marquardt with a forward-difference Jacobian (one rollout per dynamic
+global parameter, two per segment for its velocity; the position and latency columns are
+analytic), recomputed only when the linear model stopped predicting the cost (a chord
+method), and always once at the solution for the covariance. Covariance: (J^T J / s^2 +
+P^-1)^-1 with s the residual RMS, inflated by the residuals' lag-1 autocorrelation.
+Missed steps are counted, not fitted: executed moves (``/glory/weights``) against commands.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import math
+import time
+
+import numpy as np
+
+from glory_sim.model import RobotParams, quat_from_axis_angle, quat_multiply
+from glory_sim.model.geometry import quat_exp
+
+from .replay import FitParams, ReplayPlan, Rollout, rollout, sample, track_velocity
+
+# global parameter vector (scaled units): com x y z [mm], rolling resistance and spin damping
+# [x nominal], camera latency [10 ms], floor gradient x y [mrad]
+GLOBAL_NAMES = ('com_x', 'com_y', 'com_z', 'rolling_resistance', 'spin_damping',
+                'camera_latency', 'slope_x', 'slope_y')  # fmt: skip
+N_G = len(GLOBAL_NAMES)
+FD_STEP = np.array([0.3, 0.3, 0.3, 0.03, 0.1, 0.0, 0.3, 0.3])
+PRIOR_STD = np.array([10.0, 10.0, 10.0, 1.0, 2.0, 10.0, 17.0, 17.0])
+# the precision below which an estimate is useful (scaled units): COM 0.5 mm, rolling
+# resistance 10 %, spin damping 25 %, latency 10 ms, slope 0.1 deg
+USEFUL_STD = np.array([0.5, 0.5, 0.5, 0.1, 0.25, 1.0, 1.745, 1.745])
+LAT = 5  # index of the latency (analytic column)
+POSE_OFFSET = 0.15  # s: a segment's poses start this long after its start (latency room)
+LAT_BOUNDS = (-0.1, 0.15)  # s
+
+
+def to_vector(fp: FitParams, nominal: FitParams) -> np.ndarray:
+    """FitParams -> scaled global vector (see GLOBAL_NAMES)."""
+    return np.array([
+        fp.com_offset[0] * 1e3, fp.com_offset[1] * 1e3, fp.com_offset[2] * 1e3,
+        fp.rolling_resistance / nominal.rolling_resistance,
+        fp.spin_damping / nominal.spin_damping,
+        fp.camera_latency * 100.0, fp.floor_slope[0] * 1e3, fp.floor_slope[1] * 1e3,
+    ])  # fmt: skip
+
+
+def from_vector(g: np.ndarray, nominal: FitParams, missed: float = 0.0) -> FitParams:
+    """Scaled global vector -> FitParams."""
+    return FitParams(
+        com_offset=(g[0] * 1e-3, g[1] * 1e-3, g[2] * 1e-3),
+        rolling_resistance=max(g[3], 1e-3) * nominal.rolling_resistance,
+        spin_damping=max(g[4], 1e-3) * nominal.spin_damping,
+        missed_step_prob=missed,
+        camera_latency=g[5] * 0.01,
+        floor_slope=(g[6] * 1e-3, g[7] * 1e-3),
+    )
+
+
+@dataclass
+class Segment:
+    k0: int
+    k1: int  # rollout end (includes the latency room)
+    poses: np.ndarray  # indices into the plan's poses
+
+
+@dataclass
+class MissedSteps:
+    """Counted missed steps: per motor (commanded moves, executed moves), probability and std."""
+
+    commanded: np.ndarray
+    executed: np.ndarray
+    prob: float
+    std: float
+    per_motor: np.ndarray
+    observable: bool
+
+
+@dataclass
+class FitResult:
+    """Outcome of `fit_plan` (parameters in SI units, see FitParams)."""
+
+    params: FitParams
+    nominal: FitParams
+    std: dict[str, float]  # SI std of each global parameter (com_x ... slope_y)
+    correlation: np.ndarray
+    identifiable: dict[str, bool]
+    reasons: dict[str, str]
+    missed: MissedSteps
+    rms_mm: float
+    rms_nominal_mm: float
+    iterations: int
+    rollouts: int
+    seconds: float
+    segment_s: float
+    inflation: float
+    stats: dict[str, float] = field(default_factory=dict)
+
+
+N_S = 7  # per segment: x, y [mm], vx, vy [mm/s], orientation correction [mrad] (3)
+S_PRIOR = np.array([20.0, 20.0, 100.0, 100.0])  # weak prior of x, y, vx, vy around the track
+Q0_PRIOR = 20.0  # mrad: the initial orientation (a preset or the stripes) is known to this
+Q_JOIN = 3.0  # mrad: orientation continuity between segments (rolling by the join's gap)
+FD_S = np.array([0.0, 0.0, 2.0, 2.0, 2.0, 2.0, 2.0])
+
+
+def _small_angle(q) -> np.ndarray:
+    """Rotation vector (mrad) of a quaternion close to identity (2 x its vector part)."""
+    sgn = 1.0 if q[0] >= 0.0 else -1.0
+    return np.array([q[1], q[2], q[3]]) * (2000.0 * sgn)
+
+
+class _Problem:
+    """Segments, parameters x = [globals (N_G), segments (n_seg x N_S)] and residuals.
+
+    Every segment is rolled out independently from its own start state (its centre position
+    and velocity, its start orientation = exp(theta) * q_ref, the spin its predecessor ended
+    with), so the Jacobian is block-exact; the orientation is tied across the joins by the
+    continuity residuals (the predecessor's end orientation, rolled by the positional gap
+    of the join, against the start orientation), weighted by Q_JOIN.
+    """
+
+    def __init__(self, plan: ReplayPlan, robot: RobotParams, nominal: FitParams,
+                 segment_s: float, pos_noise_mm: float, level: str) -> None:  # fmt: skip
+        self.plan, self.robot, self.nominal, self.level = plan, robot, nominal, level
+        self.sigma = pos_noise_mm
+        n = plan.n_steps
+        seg_n = max(int(round(segment_s / plan.dt)), 50)
+        room = int(math.ceil(POSE_OFFSET / plan.dt)) + 2
+        starts = list(range(0, n, seg_n))
+        if len(starts) > 1 and n - starts[-1] < seg_n // 2:
+            starts.pop()  # a short tail joins the previous segment
+        self.segments: list[Segment] = []
+        t = plan.pose_t
+        for i, k0 in enumerate(starts):
+            k_next = starts[i + 1] if i + 1 < len(starts) else n
+            a = plan.t0 + k0 * plan.dt + POSE_OFFSET
+            b = plan.t0 + k_next * plan.dt + POSE_OFFSET
+            idx = np.nonzero((t >= a) & (t < b))[0]
+            self.segments.append(Segment(k0, min(k_next + room, n), idx))
+        self.n_seg = len(self.segments)
+        self.marks = [
+            (self.segments[i + 1].k0 - s.k0) if i + 1 < self.n_seg else None
+            for i, s in enumerate(self.segments)
+        ]
+        self.rollouts = 0.0
+        s0 = []
+        for seg in self.segments:
+            p, v = track_velocity(t, plan.pose_xy, plan.t0 + seg.k0 * plan.dt)
+            s0.append([p[0] * 1e3, p[1] * 1e3, v[0] * 1e3, v[1] * 1e3, 0.0, 0.0, 0.0])
+        self.s_init = np.array(s0)
+        self.m = sum(len(s.poses) for s in self.segments)
+        self.q_ref = [tuple(plan.quat0)] * self.n_seg
+        self.spin0 = [0.0] * self.n_seg
+        self.g_prior = np.zeros(N_G)
+
+    def chain_references(self, g: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Set each segment's reference orientation by rolling out the chain (predecessor's
+        end orientation) with x = (g, s); returns s with the orientation corrections zeroed."""
+        fp = from_vector(g, self.nominal)
+        s = s.copy()
+        q = tuple(self.plan.quat0)
+        spin = 0.0
+        for i in range(self.n_seg):
+            if i == 0:
+                self.q_ref[0] = tuple(self.plan.quat0)
+                q = self.start_quat(0, s[0])
+            else:
+                self.q_ref[i] = q
+                s[i, 4:] = 0.0
+            self.spin0[i] = spin
+            ro = self._roll(fp, i, s[i], q)
+            if ro.mark is not None:
+                gap = s[i + 1, :2] * 1e-3 - np.asarray(ro.mark.position) if i + 1 < self.n_seg \
+                    else np.zeros(2)  # fmt: skip
+                q = roll_onto(ro.mark.quat, gap, self.robot.shell_radius)
+                spin = ro.mark.omega[2]
+        return s
+
+    def start_quat(self, i: int, si) -> tuple:
+        return quat_multiply(quat_exp(tuple(float(c) * 1e-3 for c in si[4:7])), self.q_ref[i])
+
+    def _roll(self, fp: FitParams, i: int, si, quat=None) -> Rollout:
+        seg = self.segments[i]
+        q = self.start_quat(i, si) if quat is None else quat
+        self.rollouts += (seg.k1 - seg.k0) / max(self.plan.n_steps, 1)
+        return rollout(
+            self.plan, self.robot, fp, seg.k0, seg.k1, (si[0] * 1e-3, si[1] * 1e-3),
+            (si[2] * 1e-3, si[3] * 1e-3), q, self.spin0[i], self.level, mark=self.marks[i],
+        )  # fmt: skip
+
+    def run(self, g: np.ndarray, s: np.ndarray, only: int | None = None) -> list:
+        """Roll out every segment (or only segment `only`; the others are None)."""
+        fp = from_vector(g, self.nominal)
+        return [
+            self._roll(fp, i, s[i]) if only is None or i == only else None
+            for i in range(self.n_seg)
+        ]
+
+    def seg_residual(self, g: np.ndarray, i: int, ro: Rollout) -> tuple[np.ndarray, np.ndarray]:
+        """Data residuals (mm / sigma, pose-major x, y) of segment i and model velocities."""
+        seg = self.segments[i]
+        if not len(seg.poses):
+            return np.zeros(0), np.zeros((0, 2))
+        xy, v = sample(ro, self.plan.pose_t[seg.poses], g[LAT] * 0.01)
+        return ((self.plan.pose_xy[seg.poses] - xy) * 1e3 / self.sigma).reshape(-1), v
+
+    def join_residual(self, i: int, mark, s: np.ndarray) -> np.ndarray:
+        """Orientation continuity at the join of segments i and i+1 (mrad / Q_JOIN)."""
+        gap = s[i + 1, :2] * 1e-3 - np.asarray(mark.position)
+        expect = roll_onto(mark.quat, gap, self.robot.shell_radius)
+        q = self.start_quat(i + 1, s[i + 1])
+        w, x, y, z = expect
+        rel = quat_multiply(q, (w, -x, -y, -z))
+        return _small_angle(rel) / Q_JOIN
+
+    def residuals(self, g: np.ndarray, s: np.ndarray, ros: list):
+        """(data residuals per segment, velocities per segment, join residuals per join)."""
+        res, vel = [], []
+        for i, ro in enumerate(ros):
+            r, v = self.seg_residual(g, i, ro)
+            res.append(r)
+            vel.append(v)
+        joins = [self.join_residual(i, ros[i].mark, s) for i in range(self.n_seg - 1)]
+        return res, vel, joins
+
+    def full(self, g: np.ndarray, s: np.ndarray, res: list, joins: list) -> np.ndarray:
+        data = np.concatenate(res) if res else np.zeros(0)
+        prior = (g - self.g_prior) / PRIOR_STD
+        sp = ((s[:, :4] - self.s_init[:, :4]) / S_PRIOR).reshape(-1)
+        q0 = s[0, 4:] / Q0_PRIOR
+        jn = np.concatenate(joins) if joins else np.zeros(0)
+        return np.concatenate([data, jn, prior, sp, q0])
+
+    def n_params(self) -> int:
+        return N_G + N_S * self.n_seg
+
+    def jacobian(self, g, s, ros, res, vel, joins) -> np.ndarray:
+        """Forward differences (analytic for positions and latency), block-exact."""
+        n_x = self.n_params()
+        offs = np.cumsum([0] + [len(r) for r in res])
+        m_d = int(offs[-1])
+        n_j = 3 * (self.n_seg - 1)
+        J = np.zeros((m_d + n_j, n_x))
+        base_j = np.concatenate(joins) if joins else np.zeros(0)
+
+        def put_joins(col: int, ros_k: list, s_k: np.ndarray, seg_only: int | None) -> None:
+            for i in range(self.n_seg - 1):
+                if seg_only is not None and i not in (seg_only - 1, seg_only):
+                    continue
+                ro = ros_k[i] if ros_k[i] is not None else ros[i]
+                J[m_d + 3 * i : m_d + 3 * i + 3, col] = self.join_residual(i, ro.mark, s_k)
+                J[m_d + 3 * i : m_d + 3 * i + 3, col] -= base_j[3 * i : 3 * i + 3]
+
+        for k in range(N_G):
+            if k == LAT:
+                # r = obs - x(s - L): dr/dL = v(s - L); L = 0.01 g
+                J[:m_d, k] = np.concatenate([v.reshape(-1) for v in vel]) * 10.0 / self.sigma
+                continue
+            gk = g.copy()
+            gk[k] += FD_STEP[k]
+            ros_k = self.run(gk, s)
+            rk = np.concatenate([self.seg_residual(gk, i, ro)[0] for i, ro in enumerate(ros_k)])
+            J[:m_d, k] = (rk - np.concatenate(res)) / FD_STEP[k]
+            put_joins(k, ros_k, s, None)
+            J[m_d:, k] /= FD_STEP[k]
+        for i in range(self.n_seg):
+            a, b = offs[i], offs[i + 1]
+            base_col = N_G + N_S * i
+            # position: the model is translation invariant (constant slope): dr/dp = -1
+            J[a:b:2, base_col] = -1.0 / self.sigma
+            J[a + 1 : b : 2, base_col + 1] = -1.0 / self.sigma
+            for c in (0, 1):  # the joins move with the start position (mark and gap)
+                sc = s.copy()
+                sc[i, c] += 1.0
+                moved = [None] * self.n_seg
+                if ros[i].mark is not None:
+                    mk = ros[i].mark
+                    pos = list(mk.position)
+                    pos[c] += 1e-3
+                    moved[i] = Rollout(ros[i].t, ros[i].xy, ros[i].spin, ros[i].end,
+                                       replace(mk, position=tuple(pos)))  # fmt: skip
+                put_joins(base_col + c, moved, sc, i)
+            for c in range(2, N_S):
+                sc = s.copy()
+                sc[i, c] += FD_S[c]
+                ros_c = self.run(g, sc, only=i)
+                rc, _ = self.seg_residual(g, i, ros_c[i])
+                J[a:b, base_col + c] = (rc - res[i]) / FD_S[c]
+                put_joins(base_col + c, ros_c, sc, i)
+                J[m_d:, base_col + c] /= FD_S[c]
+        P = np.zeros((N_G + 4 * self.n_seg + 3, n_x))
+        P[:N_G, :N_G] = np.diag(1.0 / PRIOR_STD)
+        for i in range(self.n_seg):
+            for c in range(4):
+                P[N_G + 4 * i + c, N_G + N_S * i + c] = 1.0 / S_PRIOR[c]
+        for c in range(3):
+            P[N_G + 4 * self.n_seg + c, N_G + 4 + c] = 1.0 / Q0_PRIOR
+        return np.vstack([J, P])
+
+
+def roll_onto(quat, displacement, radius: float):
+    """Orientation after rolling (no slip) by `displacement` (x, y) m on the floor."""
+    dx, dy = float(displacement[0]), float(displacement[1])
+    dist = math.hypot(dx, dy)
+    if dist < 1e-12:
+        return tuple(quat)
+    axis = (-dy / dist, dx / dist, 0.0)
+    return quat_multiply(quat_from_axis_angle(axis, dist / radius), quat)
+
+
+def count_missed(plan: ReplayPlan) -> MissedSteps:
+    """Missed steps from the executed moves against the commands (needs /glory/weights)."""
+    cmd = np.abs(plan.commanded).sum(axis=0)
+    exe = np.abs(plan.moves).sum(axis=0)
+    if not plan.exact_moves:
+        return MissedSteps(cmd, exe, 0.0, math.nan, np.zeros(4), False)
+    n = max(int(cmd.sum()), 1)
+    k = max(int(cmd.sum() - exe.sum()), 0)
+    p = k / n
+    std = math.sqrt(max(p * (1 - p), 1.0 / n) / n)
+    per = np.where(cmd > 0, np.maximum(cmd - exe, 0) / np.maximum(cmd, 1), 0.0)
+    return MissedSteps(cmd, exe, p, std, per, True)
+
+
+def fit_plan(
+    plan: ReplayPlan,
+    robot: RobotParams,
+    *,
+    segment_s: float = 2.5,
+    pos_noise_mm: float = 2.0,
+    level: str = 'static',
+    max_iter: int = 25,
+    log=None,
+) -> FitResult:
+    """Fit the global parameters to `plan` (see the module docstring)."""
+    t_start = time.perf_counter()
+    nominal = FitParams.nominal(robot)
+    pb = _Problem(plan, robot, nominal, segment_s, pos_noise_mm, level)
+    if pb.m < 20:
+        from .bagio import FitInputError
+
+        raise FitInputError(f'only {pb.m} usable poses: too few to fit anything')
+    g = to_vector(nominal, nominal)
+    pb.g_prior = g.copy()
+    s = pb.chain_references(g, pb.s_init.copy())
+    ros = pb.run(g, s)
+    res, vel, joins = pb.residuals(g, s, ros)
+    r = pb.full(g, s, res, joins)
+    cost = float(r @ r)
+    rms_nominal = _rms(res) * pos_noise_mm
+    m_dj = len(np.concatenate(res)) + 3 * (pb.n_seg - 1)
+    lam = 1e-3
+    J = None
+    fresh = False
+    it = 0
+    for it in range(1, max_iter + 1):
+        if J is None:
+            J = np.vstack([pb.jacobian(g, s, ros, res, vel, joins)])
+            fresh = True
+        A = J.T @ J
+        b = -J.T @ r
+        d = np.diag(A).copy()
+        d[d <= 0] = 1.0
+        accepted = False
+        gain = math.inf
+        for _ in range(6 if fresh else 3):
+            try:
+                step = np.linalg.solve(A + lam * np.diag(d), b)
+            except np.linalg.LinAlgError:
+                lam *= 10.0
+                continue
+            g_new = g + step[:N_G]
+            g_new[3] = max(g_new[3], 0.05)
+            g_new[4] = max(g_new[4], 0.02)
+            g_new[LAT] = min(max(g_new[LAT], LAT_BOUNDS[0] * 100), LAT_BOUNDS[1] * 100)
+            s_new = s + step[N_G:].reshape(-1, N_S)
+            ros_n = pb.run(g_new, s_new)
+            res_n, vel_n, joins_n = pb.residuals(g_new, s_new, ros_n)
+            r_n = pb.full(g_new, s_new, res_n, joins_n)
+            cost_n = float(r_n @ r_n)
+            pred = float(r @ r - np.sum((r + J @ step) ** 2))
+            if cost_n < cost:
+                ratio = (cost - cost_n) / max(pred, 1e-12)
+                gain = cost - cost_n
+                # Broyden rank-1 update of the data and join rows (the prior rows are linear)
+                y = (r_n - r)[:m_dj] - J[:m_dj] @ step
+                J[:m_dj] += np.outer(y, step) / float(step @ step)
+                g, s, ros, res, vel, joins, r = g_new, s_new, ros_n, res_n, vel_n, joins_n, r_n
+                cost = cost_n
+                lam = max(lam / 3.0, 1e-7)
+                accepted = True
+                if log:
+                    rms = _rms(res) * pos_noise_mm
+                    log(f'fit: iteration {it}: rms {rms:.2f} mm, cost {cost:.1f}, '
+                        f'ratio {ratio:.2f}, rollouts {pb.rollouts:.0f}')  # fmt: skip
+                fresh = False
+                break
+            lam *= 4.0
+        if not accepted:
+            if fresh:
+                break  # no step reduces the cost from a fresh Jacobian: converged
+            J = None
+            continue
+        if gain < max(4.0, 2e-4 * cost):
+            break  # the cost (a chi-square) moved by less than ~1 sigma of any parameter
+    # covariance at the solution (a fresh Jacobian)
+    J = pb.jacobian(g, s, ros, res, vel, joins)
+    data = np.concatenate(res)
+    m = len(data)
+    Jd = J[:m]
+    n_par = J.shape[1]
+    s2 = float(data @ data) / max(m - n_par, 1)
+    infl = _inflation(res)
+    scale = s2 * infl * infl
+    rest = J[m:]
+    H = Jd.T @ Jd / scale + rest.T @ rest
+    C = np.linalg.pinv(H)
+    # cluster-robust (sandwich) covariance with the segments as clusters: a misfit that is
+    # systematic within segments (model error, not noise) widens the stated uncertainty
+    B = np.zeros_like(H)
+    a = 0
+    for q in res:
+        b = a + q.size
+        if b > a:
+            sc = Jd[a:b].T @ data[a:b] / scale
+            B += np.outer(sc, sc)
+        a = b
+    k = pb.n_seg / max(pb.n_seg - 1, 1)
+    C_rob = k * C @ B @ C
+    Cg = C[:N_G, :N_G].copy()
+    robust = np.diag(C_rob)[:N_G]
+    sd0 = np.sqrt(np.maximum(np.diag(Cg), 1e-300))
+    widen = np.sqrt(np.maximum(robust, np.diag(Cg))) / sd0
+    Cg = Cg * np.outer(widen, widen)
+    sd = np.sqrt(np.maximum(np.diag(Cg), 0.0))
+    corr = Cg / np.outer(sd, sd).clip(1e-30)
+    missed = count_missed(plan)
+    fp = from_vector(g, nominal, missed.prob if missed.observable else 0.0)
+    si = _si_std(sd, nominal)
+    stats = _mission_stats(plan, ros, robot)
+    ident, reasons = _identifiability(sd, corr, stats, missed)
+    return FitResult(
+        params=fp, nominal=nominal, std=si, correlation=corr, identifiable=ident,
+        reasons=reasons, missed=missed, rms_mm=_rms(res) * pos_noise_mm,
+        rms_nominal_mm=rms_nominal, iterations=it, rollouts=int(round(pb.rollouts)),
+        seconds=time.perf_counter() - t_start, segment_s=segment_s, inflation=infl,
+        stats=stats,
+    )  # fmt: skip
+
+
+def _rms(res: list) -> float:
+    data = np.concatenate([np.asarray(q).reshape(-1) for q in res])
+    return float(np.sqrt(np.mean(data**2))) if len(data) else math.nan
+
+
+def _inflation(res: list) -> float:
+    """sqrt((1 + rho) / (1 - rho)) for the residuals' lag-1 autocorrelation rho (>= 1)."""
+    num = den = 0.0
+    for q in res:
+        q = np.asarray(q).reshape(-1, 2)
+        if len(q) < 3:
+            continue
+        num += float(np.sum(q[1:] * q[:-1]))
+        den += float(np.sum(q * q))
+    rho = num / den if den > 0 else 0.0
+    rho = min(max(rho, 0.0), 0.98)
+    return math.sqrt((1 + rho) / (1 - rho))
+
+
+def _si_std(sd: np.ndarray, nominal: FitParams) -> dict[str, float]:
+    return {
+        'com_x': sd[0] * 1e-3, 'com_y': sd[1] * 1e-3, 'com_z': sd[2] * 1e-3,
+        'rolling_resistance': sd[3] * nominal.rolling_resistance,
+        'spin_damping': sd[4] * nominal.spin_damping, 'camera_latency': sd[5] * 0.01,
+        'slope_x': sd[6] * 1e-3, 'slope_y': sd[7] * 1e-3,
+    }  # fmt: skip
+
+
+def _mission_stats(plan: ReplayPlan, ros: list, robot: RobotParams) -> dict[str, float]:
+    xy = plan.pose_xy
+    t = plan.pose_t
+    step = np.hypot(*np.diff(xy, axis=0).T) if len(xy) > 1 else np.zeros(1)
+    speed = step / np.maximum(np.diff(t), 1e-6) if len(t) > 1 else np.zeros(1)
+    spin = max((float(np.max(np.abs(r.spin))) for r in ros if r is not None), default=0.0)
+    path = float(step.sum())
+    # directions of travel: spread of the heading of the displacement (0 = one line)
+    dxy = np.diff(xy[:: max(1, len(xy) // 200)], axis=0)
+    big = dxy[np.hypot(*dxy.T) > 1e-3] if len(dxy) else dxy
+    if len(big) > 2:
+        u = big / np.hypot(*big.T)[:, None]
+        doubled = np.column_stack([u[:, 0] ** 2 - u[:, 1] ** 2, 2 * u[:, 0] * u[:, 1]])
+        spread = 1.0 - float(np.hypot(*doubled.mean(axis=0)))
+    else:
+        spread = 0.0
+    return {
+        'duration_s': float(t[-1] - t[0]) if len(t) > 1 else 0.0,
+        'path_m': path,
+        'rolled_rad': path / robot.shell_radius,
+        'max_speed_mps': float(np.percentile(speed, 98)) if len(speed) else 0.0,
+        'max_spin_radps': spin,
+        'direction_spread': spread,
+        'moves': float(np.abs(plan.moves).sum()),
+    }
+
+
+def _identifiability(sd, corr, stats, missed) -> tuple[dict[str, bool], dict[str, str]]:
+    ident: dict[str, bool] = {}
+    reasons: dict[str, str] = {}
+    for i, name in enumerate(GLOBAL_NAMES):
+        ratio = sd[i] / PRIOR_STD[i]
+        ident[name] = bool(ratio < 0.5 and sd[i] < USEFUL_STD[i])
+        if ident[name]:
+            continue
+        partner = int(np.argmax(np.where(np.arange(N_G) == i, 0.0, np.abs(corr[i]))))
+        why = (f'posterior std is {ratio:.0%} of the prior std and {sd[i] / USEFUL_STD[i]:.1f} x '
+               'the precision that would make it useful (the data say little)')  # fmt: skip
+        if name == 'spin_damping' and stats['max_spin_radps'] < 0.2:
+            why = (f'the ball hardly spins (max |yaw rate| {stats["max_spin_radps"]:.3f} '
+                   'rad/s): spin damping acts on the vertical angular velocity only')  # fmt: skip
+        elif name == 'camera_latency' and stats['max_speed_mps'] < 0.03:
+            why = 'the ball hardly moves: a time shift of a still track shows nothing'
+        elif name.startswith(('com', 'slope')) and stats['rolled_rad'] < 2 * math.pi:
+            why = (
+                f'the ball rolled only {stats["rolled_rad"]:.1f} rad: a body-fixed COM '
+                'offset and a world-fixed slope look alike until the body has turned'
+            )
+        elif name.startswith(('com', 'slope')) and stats['direction_spread'] < 0.2:
+            why = (
+                'the ball rolled along one line: the shell turned about one axis only, so '
+                'the COM offset along that axis and the slope across the line are confounded'
+            )
+        elif abs(corr[i, partner]) > 0.9:
+            why += f'; correlated {corr[i, partner]:+.2f} with {GLOBAL_NAMES[partner]}'
+        reasons[name] = why
+    ident['missed_step_prob'] = missed.observable
+    if not missed.observable:
+        reasons['missed_step_prob'] = (
+            'no /glory/weights in the bag: a missed step only shows as a random walk of the '
+            'weights, which the track cannot tell from COM offset and slope'
+        )
+    return ident, reasons

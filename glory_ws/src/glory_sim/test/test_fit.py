@@ -1,0 +1,128 @@
+"""glory_sim.fit: a hidden robot's parameters back from its mission bag; prediction; outputs.
+
+The missions are synthetic bags (glory_sim.fit.synth: the model as the robot, missed steps
+drawn, camera noise, written with rosbags like a recording); a short excitation keeps the
+fits to a few seconds. The full 5-robot evaluation is bench/bench_fit.py.
+"""
+
+from __future__ import annotations
+
+import math
+
+from glory_sim.fit.api import load_plan
+from glory_sim.fit.excite import ExcitationConfig, excitation_commands
+from glory_sim.fit.override import load_override, write_override
+from glory_sim.fit.predict import predict
+from glory_sim.fit.replay import FitParams
+from glory_sim.fit.solver import fit_plan
+from glory_sim.fit.synth import OpenLoop, record_mission
+from glory_sim.model import Model, load_params, preset_quaternion
+import numpy as np
+import pytest
+
+QUAT0 = preset_quaternion('paper_6_1')
+SHORT = ExcitationConfig(directions_deg=(0.0, 180.0, 90.0, 270.0), push_s=2.5, coast_s=2.5)
+TRUTH = FitParams(
+    com_offset=(0.0021, -0.0012, 0.0015),
+    rolling_resistance=0.77 * 1.3,
+    spin_damping=0.1,
+    missed_step_prob=0.01,
+    camera_latency=1.0 / 30.0,
+    floor_slope=(math.tan(math.radians(0.3)), -math.tan(math.radians(0.2))),
+)
+
+
+@pytest.fixture(scope='module')
+def robot():
+    return load_params()
+
+
+@pytest.fixture(scope='module')
+def short_commands(robot):
+    cmds, _ = excitation_commands(robot, SHORT, duration=24.0)
+    return cmds
+
+
+@pytest.fixture(scope='module')
+def mission(tmp_path_factory, robot, short_commands):
+    path = tmp_path_factory.mktemp('fit') / 'excite'
+    syn = record_mission(
+        path, TRUTH.robot(robot), TRUTH, OpenLoop(short_commands), 24.0, quat0=QUAT0, seed=3
+    )
+    assert syn.missed > 0 and syn.refused == 0
+    return path
+
+
+@pytest.fixture(scope='module')
+def fitted(mission, robot):
+    plan, warnings, _ = load_plan(str(mission), robot)
+    assert plan.exact_moves and not warnings
+    return plan, fit_plan(plan, robot)
+
+
+def test_excitation_commands_are_valid_for_the_robot(robot, short_commands):
+    """No reversal from one step to the next, inside the travel: the model refuses none."""
+    cmds, path = excitation_commands(robot, duration=60.0)
+    assert cmds.shape == (6000, 4) and set(np.unique(cmds)) <= {-1, 0, 1}
+    assert not np.any(cmds[1:] * cmds[:-1] == -1), 'a motor reverses in one step'
+    m = Model(robot, quat=QUAT0)
+    for c in cmds:
+        m.apply_command(tuple(int(v) for v in c))
+        m.step()
+    assert m.refused == 0
+    # the nominal robot rolls in every direction and stays on a 1.5 m floor
+    assert np.ptp(path[:, 0]) > 0.5 and np.ptp(path[:, 1]) > 0.4
+    assert np.abs(path).max() < 1.0
+
+
+def test_fit_recovers_the_hidden_robot(fitted):
+    plan, res = fitted
+    fp, sd = res.params, res.std
+    com_err = np.abs(np.subtract(fp.com_offset, TRUTH.com_offset))
+    assert com_err.max() < 0.5e-3, (fp.com_offset, TRUTH.com_offset)
+    rr_err = abs(fp.rolling_resistance / TRUTH.rolling_resistance - 1.0)
+    assert rr_err < 0.05, fp.rolling_resistance
+    slope_err = np.degrees(np.abs(np.subtract(fp.floor_slope, TRUTH.floor_slope)))
+    assert slope_err.max() < 0.1, fp.floor_slope
+    assert abs(fp.camera_latency - TRUTH.camera_latency) < 0.015, fp.camera_latency
+    # each error inside 4 stated standard deviations (3 in the benchmark's 5-robot table)
+    for i, axis in enumerate('xyz'):
+        assert com_err[i] < 4 * sd[f'com_{axis}'] + 1e-5, (axis, com_err[i], sd[f'com_{axis}'])
+    assert abs(fp.rolling_resistance - TRUTH.rolling_resistance) < 4 * sd['rolling_resistance']
+    # missed steps are counted from /glory/weights
+    assert res.missed.observable
+    assert abs(fp.missed_step_prob - TRUTH.missed_step_prob) < 4 * res.missed.std + 0.002
+    # the residuals come down to the track noise (2 mm)
+    assert res.rms_mm < 2.6 < res.rms_nominal_mm
+    # no spin is commanded: spin damping is reported as not identifiable, with the reason
+    assert not res.identifiable['spin_damping']
+    assert 'spin' in res.reasons['spin_damping']
+
+
+def test_override_is_a_robot_file_and_round_trips(fitted, tmp_path, robot):
+    plan, res = fitted
+    out = tmp_path / 'fitted.yaml'
+    data = write_override(out, res, 'bag')
+    loaded = load_params(out)  # what the simulator and the planner do with robot_file
+    assert loaded.rolling_resistance == pytest.approx(res.params.rolling_resistance, rel=1e-5)
+    assert loaded.spin_damping == pytest.approx(robot.spin_damping)  # not identifiable: nominal
+    assert data['glory_planner']['friction'] == pytest.approx(loaded.rolling_resistance)
+    assert data['fit']['identifiable']['spin_damping'] is False
+    r2, fp2 = load_override(out)
+    ok = res.identifiable
+    assert ok['com_x'] and ok['com_y'] and ok['com_z'] and ok['slope_x'] and ok['slope_y']
+    assert fp2.com_offset == pytest.approx(res.params.com_offset, abs=1e-6)
+    assert fp2.floor_slope == pytest.approx(res.params.floor_slope, abs=1e-6)
+    # what the mission cannot identify is written at its nominal value
+    lat = res.params.camera_latency if ok['camera_latency'] else 0.0
+    assert fp2.camera_latency == pytest.approx(lat, abs=1e-5)
+
+
+def test_open_loop_prediction_fitted_beats_nominal(fitted, robot):
+    plan, res = fitted
+    fp = res.params
+    mine = predict(plan, fp.robot(robot), fp)
+    nom = predict(plan, robot, FitParams.nominal(robot))
+    assert mine.drift_at(10.0) < 0.02, mine.drift_at(10.0)
+    assert nom.drift_at(10.0) > 2 * mine.drift_at(10.0)
+    assert math.isnan(mine.drift_at(1e4))
