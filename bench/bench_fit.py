@@ -125,14 +125,14 @@ def main() -> None:
         fitted = {}
         for kind, path in bags.items():
             plan, _, _ = load_plan(str(path), robot)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = fit_plan(plan, robot)
-            dt = time.perf_counter() - t0
+            dt, cpu = time.perf_counter() - t0, time.process_time() - c0
             if kind == 'excite':
-                fit_times.append(dt)
+                fit_times.append((dt, cpu))
             fitted[kind] = res
-            print(f'{kind}: fit {dt:.1f} s, {res.iterations} iterations, {res.rollouts} '
-                  f'rollouts, rms {res.rms_mm:.2f} mm '
+            print(f'{kind}: fit {dt:.1f} s wall ({cpu:.1f} s CPU), {res.iterations} '
+                  f'iterations, {res.rollouts} rollouts, rms {res.rms_mm:.2f} mm '
                   f'(nominal {res.rms_nominal_mm:.1f} mm)')  # fmt: skip
             for name, e, s, unit, ok, target in errors(truth, res):
                 ratio = abs(e) / s if s > 0 else math.inf
@@ -153,8 +153,11 @@ def main() -> None:
               flush=True)  # fmt: skip
         summary.append((seed, pf.drift_at(10.0), pn.drift_at(10.0), truth, fitted['excite']))
     print('\n=== summary')
-    print(f'fit time of the 60 s excitation bag: median {np.median(fit_times):.1f} s, max '
-          f'{max(fit_times):.1f} s (goal <= 30 s)')  # fmt: skip
+    wall = [w for w, _ in fit_times]
+    cpu = [c for _, c in fit_times]
+    print(f'fit time of the 60 s excitation bag: CPU median {np.median(cpu):.1f} s, max '
+          f'{max(cpu):.1f} s; wall median {np.median(wall):.1f} s, max {max(wall):.1f} s on '
+          f'the shared machine (goal <= 30 s)')  # fmt: skip
     for kind in ('excite', 'sec62'):
         print(f'{kind}:')
         for name in dict.fromkeys(r[2] for r in table):

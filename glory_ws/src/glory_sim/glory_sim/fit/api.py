@@ -68,17 +68,18 @@ def check_record(rec: MissionRecord, opt: LoadOptions) -> list[str]:
             "state the fit's initial state assumes; record `mission.py excite` or a closed_loop "
             'mission, or pass --allow-paper to fit it anyway'
         )
-    goals = [(t, x, y) for t, x, y in rec.goals if t <= end]
+    goals = [(t, x, y) for t, x, y in rec.goals if t < end - 1e-6]
     changes = [
         g for a, g in zip(goals, goals[1:], strict=False)
         if math.hypot(g[1] - a[1], g[2] - a[2]) > 1e-3 and g[0] > t_first
     ]  # fmt: skip
     if changes and not opt.allow_goal_change:
         t, x, y = changes[0]
+        cut = math.floor(max(t - t_first, 0.0) * 10) / 10
         raise FitInputError(
             f'{rec.path}: the goal changed mid-way, at t = {t - t_first:.1f} s to ({x:g}, {y:g}) '
             'm: the planner was pre-empted, the mission is two missions; fit the first with '
-            f'--until {max(t - t_first, 0.0):.1f}, or pass --allow-goal-change to fit the whole '
+            f'--until {cut:.1f}, or pass --allow-goal-change to fit the whole '
             'track (the replay does not depend on goals)'
         )
     if changes:

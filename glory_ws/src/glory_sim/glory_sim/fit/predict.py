@@ -1,8 +1,9 @@
 """Open-loop prediction: the recorded commands through the model alone, drift against the track.
 
 As the paper compares its model with the experiment (Sec. 6, Figs. 6-7): one rollout from the
-first tracked state (position and velocity of the track's first 0.3 s, the initial
-orientation and weights of the plan), no correction afterwards.
+first tracked state (the position and velocity that make the model follow the track's first
+second, `replay.initial_state`; the initial orientation and weights of the plan), no
+correction afterwards.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 
 from glory_sim.model import RobotParams
 
-from .replay import FitParams, ReplayPlan, Rollout, rollout, sample, track_velocity
+from .replay import FitParams, ReplayPlan, Rollout, initial_state, rollout, sample
 
 DRIFT_TIMES_S = (1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 60.0)
 
@@ -47,7 +48,7 @@ def predict(
     """Open-loop rollout of the whole plan with `fp`. from_commands: replay the commands as
     sent, with missed steps drawn at fp.missed_step_prob (seeded), instead of the moves the
     weights recorded."""
-    p0, v0 = track_velocity(plan.pose_t, plan.pose_xy, plan.t0)
+    p0, v0 = initial_state(plan, robot, fp, level=level)
     ro = rollout(
         plan, robot, fp, 0, plan.n_steps, p0, v0, plan.quat0, 0.0, level,
         missed_seed=seed if (from_commands or not plan.exact_moves) else None,

@@ -302,3 +302,49 @@ def track_velocity(t: np.ndarray, xy: np.ndarray, t_at: float, window: float = 0
     A = np.column_stack([np.ones_like(tt), tt])
     coef, *_ = np.linalg.lstsq(A, xy[sel], rcond=None)
     return coef[0], coef[1]
+
+
+def initial_state(
+    plan: ReplayPlan,
+    robot: RobotParams,
+    fp: FitParams,
+    window: float = 1.0,
+    level: str = 'static',
+) -> tuple[np.ndarray, np.ndarray]:
+    """Centre position and velocity at the plan's start that make the model (with `fp`) follow
+    the track's first `window` s best: a 4-parameter least squares (two Gauss-Newton steps,
+    the velocity columns by forward differences), at rest unless the track insists on a
+    velocity. A velocity guessed from the noisy track would drift a whole open-loop
+    prediction (a mm/s becomes centimetres in 10 s)."""
+    sel = plan.pose_t <= plan.t0 + window
+    if sel.sum() < 4:
+        return track_velocity(plan.pose_t, plan.pose_xy, plan.t0)
+    k1 = min(int(math.ceil((window + 0.2) / plan.dt)), plan.n_steps)
+    t, obs = plan.pose_t[sel], plan.pose_xy[sel]
+    x = np.array([*obs[:3].mean(axis=0), 0.0, 0.0])
+
+    def resid(x: np.ndarray) -> np.ndarray:
+        ro = rollout(plan, robot, fp, 0, k1, x[:2], x[2:], plan.quat0, 0.0, level)
+        return (obs - sample(ro, t, fp.camera_latency)[0]).reshape(-1)
+
+    for _ in range(2):
+        r = resid(x)
+        J = np.zeros((len(r), 4))
+        J[0::2, 0] = -1.0
+        J[1::2, 1] = -1.0
+        for c in (2, 3):
+            xc = x.copy()
+            xc[c] += 1e-3
+            J[:, c] = (resid(xc) - r) / 1e-3
+        x = x + np.linalg.lstsq(J, -r, rcond=None)[0]
+    # at rest unless the data insist: the velocity must lower the cost by more than the 99 %
+    # point of chi-square with 2 degrees of freedom (a guessed velocity drifts a prediction)
+    r1 = resid(x)
+    s2 = float(r1 @ r1) / max(len(r1) - 4, 1)
+    rest = np.array([*x[:2], 0.0, 0.0])
+    r0 = resid(rest)
+    rest[:2] += r0.reshape(-1, 2).mean(axis=0)
+    r0 = resid(rest)
+    if (float(r0 @ r0) - float(r1 @ r1)) / max(s2, 1e-12) < 9.21:
+        return rest[:2], rest[2:]
+    return x[:2], x[2:]

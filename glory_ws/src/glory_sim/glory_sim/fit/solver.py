@@ -541,6 +541,11 @@ def _identifiability(sd, corr, stats, missed) -> tuple[dict[str, bool], dict[str
                 'the ball rolled along one line: the shell turned about one axis only, so '
                 'the COM offset along that axis and the slope across the line are confounded'
             )
+        elif name.startswith(('com', 'slope')) and abs(corr[i, partner]) > 0.95:
+            why = (f'correlated {corr[i, partner]:+.2f} with {GLOBAL_NAMES[partner]}: a '
+                   'body-fixed COM offset along the axis the shell turned about and a '
+                   'world-fixed slope across the path look alike; roll in more directions '
+                   '(mission.py excite)')  # fmt: skip
         elif abs(corr[i, partner]) > 0.9:
             why += f'; correlated {corr[i, partner]:+.2f} with {GLOBAL_NAMES[partner]}'
         reasons[name] = why
