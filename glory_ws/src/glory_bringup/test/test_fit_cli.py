@@ -1,0 +1,98 @@
+"""mission.py fit / predict / excite as processes: exit codes and messages (issue 17).
+
+The verbs run through their modules' temporary stand-alone entry
+(``python -m glory_bringup.mission_cli.<verb>``) until the mission CLI registry lands. Bags
+are synthetic missions written with rosbags (glory_sim.fit.synth). Exit codes as the other
+mission verbs: 0 ok, 2 unusable input.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from glory_sim.fit.bagio import MOTOR, BagWriter
+from glory_sim.fit.replay import FitParams
+from glory_sim.fit.synth import OpenLoop, record_mission
+from glory_sim.model import load_params, preset_quaternion
+from glory_sim.scenario import load_scenario, run_scenario
+import numpy as np
+import pytest
+import yaml
+
+QUAT0 = preset_quaternion('paper_6_1')
+
+
+def verb(name: str, *args: str, timeout: float = 300.0) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, '-m', f'glory_bringup.mission_cli.{name}', *args],
+        capture_output=True, text=True, timeout=timeout,
+    )  # fmt: skip
+
+
+@pytest.fixture(scope='module')
+def mission(tmp_path_factory):
+    robot = load_params()
+    n = 1200
+    c = np.zeros((n, 4), dtype=int)
+    c[100:400, 1] = 1
+    c[401:700, 1] = -1
+    path = tmp_path_factory.mktemp('cli') / 'mission'
+    record_mission(path, robot, FitParams.nominal(robot), OpenLoop(c), n / 100, quat0=QUAT0)
+    return path
+
+
+def test_fit_refuses_a_bag_without_commands(tmp_path):
+    bag = tmp_path / 'poses_only'
+    w = BagWriter(bag)
+    for k in range(300):
+        w.pose('/glory/pose', 100 + k / 30, 0.001 * k, 0.0, 0.29, (1.0, 0.0, 0.0, 0.0))
+    w.close()
+    r = verb('fit', str(bag), '--out', str(tmp_path / 'f.yaml'))
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert 'no /glory/motor_cmd' in r.stderr and 'poses_only' in r.stderr
+    assert not (tmp_path / 'f.yaml').exists()
+
+
+def test_fit_refuses_a_bag_without_poses_and_a_missing_bag(tmp_path):
+    bag = tmp_path / 'commands_only'
+    w = BagWriter(bag)
+    for k in range(300):
+        w.motor(MOTOR, 100 + k / 100, k, (0, 1, 0, 0))
+    w.close()
+    r = verb('fit', str(bag), '--out', str(tmp_path / 'f.yaml'))
+    assert r.returncode == 2 and 'no /glory/pose messages' in r.stderr
+    r = verb('predict', str(tmp_path / 'nope'))
+    assert r.returncode == 2 and 'no such bag' in r.stderr
+
+
+def test_predict_reports_drift_against_the_track(mission, tmp_path):
+    png = tmp_path / 'predict.png'
+    r = verb('predict', str(mission), '--plot', str(png))
+    assert r.returncode == 0, r.stderr
+    rows = [line.split() for line in r.stdout.splitlines() if line.strip()[:1].isdigit()]
+    assert rows and float(rows[0][0]) == 1.0
+    assert all(float(row[1]) < 2.0 for row in rows), r.stdout  # nominal robot, cm
+    assert png.stat().st_size > 10_000
+
+
+def test_predict_refuses_a_bad_robot_file(mission, tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('robot: {rolling_resistance: -1.0}\n')
+    r = verb('predict', str(mission), '--robot', str(bad))
+    assert r.returncode == 2 and 'rolling_resistance' in r.stderr
+
+
+def test_excite_writes_a_scenario_the_simulator_runs_without_refusals(tmp_path):
+    out = tmp_path / 'excite.yaml'
+    r = verb('excite', '--scenario', str(out), '--duration', '20')
+    assert r.returncode == 0, r.stderr
+    scn = load_scenario(out)
+    assert scn.duration == pytest.approx(20.0)
+    traj = run_scenario(scn)
+    assert traj.refused == 0
+    xy = np.array([row[1:3] for row in traj.rows])
+    assert np.ptp(xy[:, 0]) > 0.2  # it rolls
+    assert yaml.safe_load(out.read_text())['name'] == 'excite'
+    r = verb('excite', '--duration', '-1')
+    assert r.returncode == 2
