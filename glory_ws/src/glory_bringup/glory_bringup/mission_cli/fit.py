@@ -22,7 +22,8 @@ def add_input_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--until', type=float, help='use only the first S s of the track')
     p.add_argument(
         '--initial-orientation', default='paper_6_1',
-        help='orientation preset at the start when the track has none (default paper_6_1)',
+        help="initial orientation: a glory_sim preset (default paper_6_1, the simulator's and "
+        "the planner's) or 'track' (the first pose's, when the stripes were resolved)",
     )  # fmt: skip
     p.add_argument(
         '--allow-goal-change', action='store_true',

@@ -200,7 +200,12 @@ class ReplayPlan:
                 )
             steps0 = tuple(int(a + b) for a, b in zip(initial_steps, before, strict=True))
             exact = False
-        if rec.pose_quat is not None:
+        if initial_orientation == 'track':
+            if rec.pose_quat is None:
+                raise FitInputError(
+                    f'{rec.path}: --initial-orientation track, but the poses carry no full '
+                    'orientation (the tracker gave yaw only or none); give a preset'
+                )
             quat0 = tuple(float(v) for v in rec.pose_quat[0])
         elif isinstance(initial_orientation, str):
             quat0 = preset_quaternion(initial_orientation)
