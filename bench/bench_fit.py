@@ -32,6 +32,7 @@ from glory_planner.mission import disturbed_spec, run_mission
 from glory_planner.planner import Planner, PlannerConfig
 from glory_sim.fit.api import load_plan
 from glory_sim.fit.excite import excitation_commands
+from glory_sim.fit.override import adopted_params
 from glory_sim.fit.predict import predict
 from glory_sim.fit.replay import FitParams
 from glory_sim.fit.solver import fit_plan
@@ -142,7 +143,7 @@ def main() -> None:
                 table.append((seed, kind, name, e, s, ok, target))
         # unseen mission: fitted on the excitation, predict the Sec. 6.2 mission
         plan, _, _ = load_plan(str(bags['sec62']), robot)
-        fx = fitted['excite'].params
+        fx = adopted_params(fitted['excite'])  # what the written override holds
         pf = predict(plan, fx.robot(robot), fx)
         pn = predict(plan, robot, FitParams.nominal(robot))
         pt = predict(plan, hidden, truth)
@@ -186,7 +187,7 @@ def planner_eval(summary, robot, n):
         seed, _, _, truth, res = summary[i % len(summary)]
         hidden = replace(robot, rolling_resistance=truth.rolling_resistance)
         for variant, fr in (('nominal', robot.rolling_resistance),
-                            ('fitted', res.params.rolling_resistance)):  # fmt: skip
+                            ('fitted', adopted_params(res).rolling_resistance)):  # fmt: skip
             spec = disturbed_spec(i, 'closed_loop', friction_factor=fr / truth.rolling_resistance)
             r = run_mission(spec, params=hidden)
             rows[variant].append(r)

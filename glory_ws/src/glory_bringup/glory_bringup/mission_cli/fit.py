@@ -64,7 +64,7 @@ def options(args: argparse.Namespace):
 def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
     from glory_sim.fit.api import load_plan
     from glory_sim.fit.bagio import FitInputError
-    from glory_sim.fit.override import write_override
+    from glory_sim.fit.override import adopted_params, write_override
     from glory_sim.fit.predict import predict
     from glory_sim.fit.report import plot_fit
     from glory_sim.fit.solver import fit_plan
@@ -96,7 +96,8 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
     print_result(res)
     report = Path(args.report) if args.report else out.with_suffix('.png')
     nominal = predict(plan, robot, res.nominal, level=args.level)
-    fitted = predict(plan, res.params.robot(robot), res.params, level=args.level)
+    use = adopted_params(res)  # what the override holds: identifiable estimates, else nominal
+    fitted = predict(plan, use.robot(robot), use, level=args.level)
     plot_fit(report, plan.pose_t - plan.t0, plan.pose_xy, nominal, fitted,
              title=f'{args.bag}: experiment vs model (open loop)')  # fmt: skip
     print(f'mission fit: wrote {out} and {report} ({res.seconds:.1f} s, '
@@ -104,7 +105,7 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
     print(
         f'mission fit: load it with: bringup.py sim --param sim.robot_file:={out} '
         f'--param planner.robot_params:={out} --param sim.com_offset:='
-        f'[{",".join(f"{c:.6f}" for c in res.params.com_offset)}]'
+        f'[{",".join(f"{c:.6f}" for c in use.com_offset)}]'
     )
     return 0
 

@@ -34,23 +34,36 @@ def _f(v: float, nd: int = 6) -> float:
     return float(round(float(v), nd))
 
 
-def override_dict(res: FitResult, bag: str) -> dict:
-    """The override mapping for `res` (see the module docstring)."""
+def adopted_params(res: FitResult) -> FitParams:
+    """The parameters the override adopts: each identifiable estimate, else the nominal value
+    (the robot file's; no COM offset, latency or slope)."""
     fp, nom, ok = res.params, res.nominal, res.identifiable
     com_ok = all(ok[k] for k in ('com_x', 'com_y', 'com_z'))
-    com = fp.com_offset if com_ok else nom.com_offset
-    rr = fp.rolling_resistance if ok['rolling_resistance'] else nom.rolling_resistance
-    sd = fp.spin_damping if ok['spin_damping'] else nom.spin_damping
-    slope_ok = ok['slope_x'] and ok['slope_y']
-    slope = fp.floor_slope if slope_ok else (0.0, 0.0)
-    lat = fp.camera_latency if ok['camera_latency'] else 0.0
+    return FitParams(
+        com_offset=fp.com_offset if com_ok else nom.com_offset,
+        rolling_resistance=(
+            fp.rolling_resistance if ok['rolling_resistance'] else nom.rolling_resistance
+        ),
+        spin_damping=fp.spin_damping if ok['spin_damping'] else nom.spin_damping,
+        missed_step_prob=fp.missed_step_prob if ok['missed_step_prob'] else 0.0,
+        camera_latency=fp.camera_latency if ok['camera_latency'] else 0.0,
+        floor_slope=fp.floor_slope if ok['slope_x'] and ok['slope_y'] else (0.0, 0.0),
+    )
+
+
+def override_dict(res: FitResult, bag: str) -> dict:
+    """The override mapping for `res` (see the module docstring)."""
+    fp, ok = res.params, res.identifiable
+    use = adopted_params(res)
+    com, rr, sd = use.com_offset, use.rolling_resistance, use.spin_damping
+    slope, lat = use.floor_slope, use.camera_latency
     std = res.std
     com_std = max(std['com_x'], std['com_y'], std['com_z'])
     return {
         'robot': {'rolling_resistance': _f(rr), 'spin_damping': _f(sd)},
         'glory_sim': {
             'com_offset': [_f(c, 7) for c in com],
-            'missed_step_prob': _f(fp.missed_step_prob if ok['missed_step_prob'] else 0.0),
+            'missed_step_prob': _f(use.missed_step_prob),
             'floor_max_slope': _f(math.atan(math.hypot(*slope)), 7),
         },
         'glory_planner': {
