@@ -191,16 +191,21 @@ def planner_eval(summary, robot, n):
             spec = disturbed_spec(i, 'closed_loop', friction_factor=fr / truth.rolling_resistance)
             r = run_mission(spec, params=hidden)
             rows[variant].append(r)
-        print(f'mission {i:2d} robot {seed}: final error nominal '
-              f'{rows["nominal"][-1].final_error * 100:.2f} cm, fitted '
-              f'{rows["fitted"][-1].final_error * 100:.2f} cm', flush=True)  # fmt: skip
+        a, b = rows['nominal'][-1], rows['fitted'][-1]
+        print(f'mission {i:2d} robot {seed}: final error nominal {a.final_error * 100:.2f} cm, '
+              f'fitted {b.final_error * 100:.2f} cm; cross-track nominal '
+              f'{a.max_cross_track * 100:.2f} cm, fitted {b.max_cross_track * 100:.2f} cm',
+              flush=True)  # fmt: skip
     for variant, rs in rows.items():
         fe = np.array([r.final_error for r in rs]) * 100
+        ct = np.array([r.max_cross_track for r in rs]) * 100
         t2 = np.array([r.time_to_2cm for r in rs])
         fin = t2[np.isfinite(t2)]
         print(f'{variant:8s} friction: within 2 cm {int((fe <= 2).sum())} of {len(rs)}, final '
-              f'error median {np.median(fe):.2f} cm p95 {np.percentile(fe, 95):.2f} cm, time to '
-              f'2 cm median {np.median(fin) if len(fin) else math.inf:.2f} s')  # fmt: skip
+              f'error median {np.median(fe):.2f} cm p95 {np.percentile(fe, 95):.2f} cm, max '
+              f'cross-track median {np.median(ct):.2f} cm worst {ct.max():.2f} cm, time to 2 cm '
+              f'median {np.median(fin) if len(fin) else math.inf:.2f} s worst '
+              f'{fin.max() if len(fin) else math.inf:.2f} s')  # fmt: skip
 
 
 if __name__ == '__main__':
