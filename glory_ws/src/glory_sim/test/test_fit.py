@@ -126,3 +126,20 @@ def test_open_loop_prediction_fitted_beats_nominal(fitted, robot):
     assert mine.drift_at(10.0) < 0.02, mine.drift_at(10.0)
     assert nom.drift_at(10.0) > 2 * mine.drift_at(10.0)
     assert math.isnan(mine.drift_at(1e4))
+
+
+def test_fit_without_weights_replays_the_commands(tmp_path, robot, short_commands):
+    """A real-robot bag (no /glory/weights): the commands from mid travel; missed steps are
+    reported as not identifiable, the rest is still found."""
+    truth = FitParams(com_offset=(-0.0015, 0.001, 0.002), rolling_resistance=0.77 * 0.8)
+    path = tmp_path / 'no_weights'
+    record_mission(path, truth.robot(robot), truth, OpenLoop(short_commands[:1600]), 16.0,
+                   quat0=QUAT0, seed=5, with_weights=False)  # fmt: skip
+    plan, warnings, _ = load_plan(str(path), robot)
+    assert not plan.exact_moves and any('no /glory/weights' in w for w in warnings)
+    res = fit_plan(plan, robot)
+    assert not res.identifiable['missed_step_prob']
+    assert 'no /glory/weights' in res.reasons['missed_step_prob']
+    err = np.abs(np.subtract(res.params.com_offset, truth.com_offset))
+    assert err.max() < 0.5e-3, res.params.com_offset
+    assert abs(res.params.rolling_resistance / truth.rolling_resistance - 1.0) < 0.05
