@@ -1,20 +1,21 @@
 """The fit: multiple-shooting least squares of the model's path against the track.
 
 The mission is cut into segments of `segment_s` seconds. Each segment starts from its own
-centre position and velocity (nuisance parameters, initialised from the track) and from the
-orientation and spin the model reached at the end of the previous segment, so that an error
-of the open loop cannot grow for longer than one segment and the fit stays near-linear; the
-global parameters (COM offset, rolling resistance, spin damping, camera latency, floor slope)
-are shared by all segments. Residuals: tracked minus model centre at each pose stamp, in mm.
-A weak prior around the robot file's values keeps unidentified directions at the nominal
-value (their posterior standard deviation then stays near the prior's: that is how the fit
-says a parameter is not identifiable from this mission).
+centre position and velocity (nuisance parameters, initialised from the track) and its own
+start orientation (a correction of the chained reference), tied to the previous segment's end
+orientation by continuity residuals, so that an error of the open loop cannot grow for longer
+than one segment and the fit stays near-linear; the global parameters (COM offset, rolling
+resistance, spin damping, camera latency, floor slope) are shared by all segments.
+Residuals: tracked minus model centre at each pose stamp, in mm. A weak prior around the
+robot file's values keeps unidentified directions at the nominal value (their posterior
+standard deviation then stays near the prior's: that is how the fit says a parameter is not
+identifiable from this mission; see identify.py).
 
 Solver: Levenberg-Marquardt with a forward-difference Jacobian (one rollout per dynamic
-global parameter, two per segment for its velocity; the position and latency columns are
-analytic), recomputed only when the linear model stopped predicting the cost (a chord
-method), and always once at the solution for the covariance. Covariance: (J^T J / s^2 +
-P^-1)^-1 with s the residual RMS, inflated by the residuals' lag-1 autocorrelation.
+global parameter, five per segment for its velocity and orientation; the position and
+latency columns are analytic), Broyden-updated between recomputations, and recomputed once
+at the solution for the covariance: (J^T J / s^2 + P^-1)^-1 with s the residual RMS, inflated
+by the residuals' lag-1 autocorrelation and widened to the cluster-robust (sandwich) one.
 Missed steps are counted, not fitted: executed moves (``/glory/weights``) against commands.
 """
 
@@ -29,18 +30,17 @@ import numpy as np
 from glory_sim.model import RobotParams, quat_from_axis_angle, quat_multiply
 from glory_sim.model.geometry import quat_exp
 
+from .identify import (
+    N_G,
+    PRIOR_STD,
+    MissedSteps,
+    count_missed,
+    identifiability,
+    mission_stats,
+)
 from .replay import FitParams, ReplayPlan, Rollout, rollout, sample, track_velocity
 
-# global parameter vector (scaled units): com x y z [mm], rolling resistance and spin damping
-# [x nominal], camera latency [10 ms], floor gradient x y [mrad]
-GLOBAL_NAMES = ('com_x', 'com_y', 'com_z', 'rolling_resistance', 'spin_damping',
-                'camera_latency', 'slope_x', 'slope_y')  # fmt: skip
-N_G = len(GLOBAL_NAMES)
 FD_STEP = np.array([0.3, 0.3, 0.3, 0.03, 0.1, 0.0, 0.3, 0.3])
-PRIOR_STD = np.array([10.0, 10.0, 10.0, 1.0, 2.0, 10.0, 17.0, 17.0])
-# the precision below which an estimate is useful (scaled units): COM 0.5 mm, rolling
-# resistance 10 %, spin damping 25 %, latency 10 ms, slope 0.1 deg
-USEFUL_STD = np.array([0.5, 0.5, 0.5, 0.1, 0.25, 1.0, 1.745, 1.745])
 LAT = 5  # index of the latency (analytic column)
 POSE_OFFSET = 0.15  # s: a segment's poses start this long after its start (latency room)
 LAT_BOUNDS = (-0.1, 0.15)  # s
@@ -73,18 +73,6 @@ class Segment:
     k0: int
     k1: int  # rollout end (includes the latency room)
     poses: np.ndarray  # indices into the plan's poses
-
-
-@dataclass
-class MissedSteps:
-    """Counted missed steps: per motor (commanded moves, executed moves), probability and std."""
-
-    commanded: np.ndarray
-    executed: np.ndarray
-    prob: float
-    std: float
-    per_motor: np.ndarray
-    observable: bool
 
 
 @dataclass
@@ -320,20 +308,6 @@ def roll_onto(quat, displacement, radius: float):
     return quat_multiply(quat_from_axis_angle(axis, dist / radius), quat)
 
 
-def count_missed(plan: ReplayPlan) -> MissedSteps:
-    """Missed steps from the executed moves against the commands (needs /glory/weights)."""
-    cmd = np.abs(plan.commanded).sum(axis=0)
-    exe = np.abs(plan.moves).sum(axis=0)
-    if not plan.exact_moves:
-        return MissedSteps(cmd, exe, 0.0, math.nan, np.zeros(4), False)
-    n = max(int(cmd.sum()), 1)
-    k = max(int(cmd.sum() - exe.sum()), 0)
-    p = k / n
-    std = math.sqrt(max(p * (1 - p), 1.0 / n) / n)
-    per = np.where(cmd > 0, np.maximum(cmd - exe, 0) / np.maximum(cmd, 1), 0.0)
-    return MissedSteps(cmd, exe, p, std, per, True)
-
-
 def fit_plan(
     plan: ReplayPlan,
     robot: RobotParams,
@@ -449,8 +423,8 @@ def fit_plan(
     missed = count_missed(plan)
     fp = from_vector(g, nominal, missed.prob if missed.observable else 0.0)
     si = _si_std(sd, nominal)
-    stats = _mission_stats(plan, ros, robot)
-    ident, reasons = _identifiability(sd, corr, stats, missed)
+    stats = mission_stats(plan, ros, robot)
+    ident, reasons = identifiability(sd, corr, stats, missed)
     return FitResult(
         params=fp, nominal=nominal, std=si, correlation=corr, identifiable=ident,
         reasons=reasons, missed=missed, rms_mm=_rms(res) * pos_noise_mm,
@@ -486,73 +460,3 @@ def _si_std(sd: np.ndarray, nominal: FitParams) -> dict[str, float]:
         'spin_damping': sd[4] * nominal.spin_damping, 'camera_latency': sd[5] * 0.01,
         'slope_x': sd[6] * 1e-3, 'slope_y': sd[7] * 1e-3,
     }  # fmt: skip
-
-
-def _mission_stats(plan: ReplayPlan, ros: list, robot: RobotParams) -> dict[str, float]:
-    xy = plan.pose_xy
-    t = plan.pose_t
-    step = np.hypot(*np.diff(xy, axis=0).T) if len(xy) > 1 else np.zeros(1)
-    speed = step / np.maximum(np.diff(t), 1e-6) if len(t) > 1 else np.zeros(1)
-    spin = max((float(np.max(np.abs(r.spin))) for r in ros if r is not None), default=0.0)
-    path = float(step.sum())
-    # directions of travel: spread of the heading of the displacement (0 = one line)
-    dxy = np.diff(xy[:: max(1, len(xy) // 200)], axis=0)
-    big = dxy[np.hypot(*dxy.T) > 1e-3] if len(dxy) else dxy
-    if len(big) > 2:
-        u = big / np.hypot(*big.T)[:, None]
-        doubled = np.column_stack([u[:, 0] ** 2 - u[:, 1] ** 2, 2 * u[:, 0] * u[:, 1]])
-        spread = 1.0 - float(np.hypot(*doubled.mean(axis=0)))
-    else:
-        spread = 0.0
-    return {
-        'duration_s': float(t[-1] - t[0]) if len(t) > 1 else 0.0,
-        'path_m': path,
-        'rolled_rad': path / robot.shell_radius,
-        'max_speed_mps': float(np.percentile(speed, 98)) if len(speed) else 0.0,
-        'max_spin_radps': spin,
-        'direction_spread': spread,
-        'moves': float(np.abs(plan.moves).sum()),
-    }
-
-
-def _identifiability(sd, corr, stats, missed) -> tuple[dict[str, bool], dict[str, str]]:
-    ident: dict[str, bool] = {}
-    reasons: dict[str, str] = {}
-    for i, name in enumerate(GLOBAL_NAMES):
-        ratio = sd[i] / PRIOR_STD[i]
-        ident[name] = bool(ratio < 0.5 and sd[i] < USEFUL_STD[i])
-        if ident[name]:
-            continue
-        partner = int(np.argmax(np.where(np.arange(N_G) == i, 0.0, np.abs(corr[i]))))
-        why = (f'posterior std is {ratio:.0%} of the prior std and {sd[i] / USEFUL_STD[i]:.1f} x '
-               'the precision that would make it useful (the data say little)')  # fmt: skip
-        if name == 'spin_damping' and stats['max_spin_radps'] < 0.2:
-            why = (f'the ball hardly spins (max |yaw rate| {stats["max_spin_radps"]:.3f} '
-                   'rad/s): spin damping acts on the vertical angular velocity only')  # fmt: skip
-        elif name == 'camera_latency' and stats['max_speed_mps'] < 0.03:
-            why = 'the ball hardly moves: a time shift of a still track shows nothing'
-        elif name.startswith(('com', 'slope')) and stats['rolled_rad'] < 2 * math.pi:
-            why = (
-                f'the ball rolled only {stats["rolled_rad"]:.1f} rad: a body-fixed COM '
-                'offset and a world-fixed slope look alike until the body has turned'
-            )
-        elif name.startswith(('com', 'slope')) and stats['direction_spread'] < 0.2:
-            why = (
-                'the ball rolled along one line: the shell turned about one axis only, so '
-                'the COM offset along that axis and the slope across the line are confounded'
-            )
-        elif name.startswith(('com', 'slope')) and abs(corr[i, partner]) > 0.95:
-            why = (f'correlated {corr[i, partner]:+.2f} with {GLOBAL_NAMES[partner]}: a '
-                   'body-fixed COM offset along the axis the shell turned about and a '
-                   'world-fixed slope across the path look alike; roll in more directions '
-                   '(mission.py excite)')  # fmt: skip
-        elif abs(corr[i, partner]) > 0.9:
-            why += f'; correlated {corr[i, partner]:+.2f} with {GLOBAL_NAMES[partner]}'
-        reasons[name] = why
-    ident['missed_step_prob'] = missed.observable
-    if not missed.observable:
-        reasons['missed_step_prob'] = (
-            'no /glory/weights in the bag: a missed step only shows as a random walk of the '
-            'weights, which the track cannot tell from COM offset and slope'
-        )
-    return ident, reasons
