@@ -17,10 +17,12 @@ profiles:
     description: simulator (physics + rendered camera) + tracker + planner + markers, closed loop
     variables:
       viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
+      robot_file: ''         # robot YAML for simulator and planner (mission.py fit --out)
     nodes:
       - name: sim
         package: glory_sim
         script: sim_node.py
+        params: {robot_file: '${robot_file}'}
       - name: tracker
         package: glory_vision
         script: tracker_node.py
@@ -28,7 +30,7 @@ profiles:
       - name: planner
         package: glory_planner
         script: planner_node.py
-        params: {use_sim_time: true}
+        params: {robot_params: '${robot_file}', use_sim_time: true}
       - name: markers
         package: glory_bringup
         script: markers_node.py
@@ -46,11 +48,12 @@ profiles:
       (reliable images) and the planner has sent each step's command; independent of CPU load
     variables:
       viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
+      robot_file: ''         # robot YAML for simulator and planner (mission.py fit --out)
     nodes:
       - name: sim
         package: glory_sim
         script: sim_node.py
-        params: {lockstep: true, expect_tracker: true, expect_planner: true,
+        params: {robot_file: '${robot_file}', lockstep: true, expect_tracker: true, expect_planner: true,
                  image_reliability: reliable, consumer_timeout: 5.0}
       - name: tracker
         package: glory_vision
@@ -59,7 +62,7 @@ profiles:
       - name: planner
         package: glory_planner
         script: planner_node.py
-        params: {use_sim_time: true}
+        params: {robot_params: '${robot_file}', use_sim_time: true}
       - name: markers
         package: glory_bringup
         script: markers_node.py
@@ -77,10 +80,12 @@ profiles:
       set the weights with --param sim.initial_weights:=[0.16,0.21,0.14,0.08]
     variables:
       viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
+      robot_file: ''         # robot YAML for simulator and planner (mission.py fit --out)
     nodes:
       - name: sim
         package: glory_sim
         script: sim_node.py
+        params: {robot_file: '${robot_file}'}
       - name: tracker
         package: glory_vision
         script: tracker_node.py
@@ -104,11 +109,12 @@ profiles:
       radio: [bridge, mcu]
     variables:
       viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
+      robot_file: ''         # robot YAML for simulator and planner (mission.py fit --out)
     nodes:
       - name: sim
         package: glory_sim
         script: sim_node.py
-        params: {motor_topic: glory/mcu/applied}
+        params: {robot_file: '${robot_file}', motor_topic: glory/mcu/applied}
       - name: tracker
         package: glory_vision
         script: tracker_node.py
@@ -116,7 +122,7 @@ profiles:
       - name: planner
         package: glory_planner
         script: planner_node.py
-        params: {use_sim_time: true}
+        params: {robot_params: '${robot_file}', use_sim_time: true}
       # Protocol v2 with a throwaway simulation key, made on first use (create_key).
       - name: radio_bridge
         package: glory_radio
@@ -143,6 +149,7 @@ profiles:
     description: tracker on a camera device + planner + radio bridge on a serial port + markers
     variables:
       viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
+      robot_file: ''         # robot YAML for simulator and planner (mission.py fit --out)
       camera: '0'            # OpenCV device index or path (--set camera=/dev/video2)
       port: /dev/ttyUSB0     # serial port of the radio transmitter (--set port=/dev/ttyACM0)
     nodes:
@@ -157,6 +164,7 @@ profiles:
       - name: planner
         package: glory_planner
         script: planner_node.py
+        params: {robot_params: '${robot_file}'}
       - name: radio_bridge
         package: glory_radio
         script: radio_bridge_node.py
@@ -171,6 +179,8 @@ profiles:
         script: viewer_node.py
         on_exit: ignore
         enabled: '${viewer}'
+        respawn: true
+        respawn_limit: 20
 
   tracker:
     description: >-

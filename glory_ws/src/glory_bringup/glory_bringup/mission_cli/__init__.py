@@ -18,7 +18,7 @@ from types import ModuleType
 from ..bag import BagError
 
 EXIT_BAD = 2
-VERB_NAMES = ('goal', 'record', 'play', 'info', 'report', 'reindex')
+VERB_NAMES = ('goal', 'record', 'play', 'info', 'report', 'reindex', 'fit', 'predict', 'excite')
 VERBS: list[ModuleType] = [import_module(f'{__name__}.{name}') for name in VERB_NAMES]
 # '-1e3', '-.5', '-2', '-inf': a negative number, not an option (argparse takes '-1e3' for one)
 _NEGATIVE_NUMBER = re.compile(r'^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$', re.I)
@@ -28,7 +28,7 @@ def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='mission.py',
         description='Glory missions: send a goal, record/play/inspect/reindex bags, plot a '
-        'report.',
+        'report, fit the robot to a bag, predict a mission open loop, excite a new robot.',
     )
     sub = p.add_subparsers(dest='command', required=True, metavar='VERB')
     for verb in VERBS:
