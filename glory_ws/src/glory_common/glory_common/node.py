@@ -60,15 +60,15 @@ def declare(node: Node, table: Sequence[Param]) -> dict[str, Any]:
     by_name = {p.name: p for p in table}
     values: dict[str, Any] = {}
     for p in table:
-        default = p.default
-        if isinstance(default, list) and not default:
-            # rclpy cannot infer a type from an empty list; an empty list of the item kind.
-            default = {'float': [0.0], 'int': [0], 'str': [''], 'bool': [False]}[p.item_kind][:0]
         try:
-            param = node.declare_parameter(p.name, default, descriptor(p))
+            param = node.declare_parameter(p.name, p.default, descriptor(p))
         except Exception as exc:  # rclpy's own refusals (e.g. a value it cannot represent)
             raise ParamError(f'parameter {p.name!r}: {exc}') from None
-        values[p.name] = validate(p, param.value)
+        value = param.value
+        if value is None and p.kind == 'list':
+            # rclpy has no type for an empty list (default [] or `-p name:=[]`): NOT_SET.
+            value = []
+        values[p.name] = validate(p, value)
     overrides = getattr(node, '_parameter_overrides', {}) or {}
     unknown = sorted(
         n
@@ -88,7 +88,7 @@ def declare(node: Node, table: Sequence[Param]) -> dict[str, Any]:
             if p is None:
                 continue
             try:
-                validate(p, change.value)
+                validate(p, [] if change.value is None and p.kind == 'list' else change.value)
             except ParamError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)

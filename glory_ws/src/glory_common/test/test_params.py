@@ -124,3 +124,20 @@ def test_declare_on_a_real_node_validates_and_refuses_unknown_names():
                 rclpy.shutdown(context=ctx2)
     finally:
         rclpy.shutdown(context=ctx)
+
+
+def test_an_empty_list_default_and_override_declare_as_empty_lists():
+    from glory_common.node import declare
+    import rclpy
+    from rclpy.node import Node
+
+    rows = [Param('arena', [], 'polygon', item='float', unit='m')]
+    for args, want in [([], []), (['-p', 'arena:=[1.0, 2.0]'], [1.0, 2.0])]:
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, args=['x', '--ros-args', *args] if args else ['x'])
+        try:
+            node = Node('glory_common_empty_list', context=ctx)
+            assert declare(node, rows) == {'arena': want}
+            node.destroy_node()
+        finally:
+            rclpy.shutdown(context=ctx)
