@@ -21,9 +21,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
+from glory_common.rotations import quat_wxyz_rotate_inverse
 import numpy as np
 
-from glory_sim.model import SPOKES, Model, RobotParams, preset_quaternion, rotate_inverse
+from glory_sim.model import SPOKES, Model, RobotParams, preset_quaternion
 
 DIRECTIONS_DEG = (0.0, 180.0, 90.0, 270.0, 45.0, 225.0, 135.0, 315.0)
 
@@ -80,7 +81,7 @@ def excitation_commands(
     last = [0, 0, 0, 0]
     for k in range(n):
         sx, sy = target_shift(cfg, k * cfg.dt)
-        cb = rotate_inverse(model.quat, (sx, sy, 0.0))
+        cb = quat_wxyz_rotate_inverse(model.quat, (sx, sy, 0.0))
         cur = model.steps
         c = [0, 0, 0, 0]
         for i, s in enumerate(SPOKES):

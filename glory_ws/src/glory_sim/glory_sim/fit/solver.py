@@ -25,10 +25,14 @@ from dataclasses import dataclass, field, replace
 import math
 import time
 
+from glory_common.rotations import (
+    quat_wxyz_from_axis_angle,
+    quat_wxyz_from_rotvec,
+    quat_wxyz_multiply,
+)
 import numpy as np
 
-from glory_sim.model import RobotParams, quat_from_axis_angle, quat_multiply
-from glory_sim.model.geometry import quat_exp
+from glory_sim.model import RobotParams
 
 from .identify import (
     N_G,
@@ -177,7 +181,9 @@ class _Problem:
         return s
 
     def start_quat(self, i: int, si) -> tuple:
-        return quat_multiply(quat_exp(tuple(float(c) * 1e-3 for c in si[4:7])), self.q_ref[i])
+        return quat_wxyz_multiply(
+            quat_wxyz_from_rotvec(tuple(float(c) * 1e-3 for c in si[4:7])), self.q_ref[i]
+        )
 
     def _roll(self, fp: FitParams, i: int, si, quat=None) -> Rollout:
         seg = self.segments[i]
@@ -210,7 +216,7 @@ class _Problem:
         expect = roll_onto(mark.quat, gap, self.robot.shell_radius)
         q = self.start_quat(i + 1, s[i + 1])
         w, x, y, z = expect
-        rel = quat_multiply(q, (w, -x, -y, -z))
+        rel = quat_wxyz_multiply(q, (w, -x, -y, -z))
         return _small_angle(rel) / Q_JOIN
 
     def residuals(self, g: np.ndarray, s: np.ndarray, ros: list):
@@ -305,7 +311,7 @@ def roll_onto(quat, displacement, radius: float):
     if dist < 1e-12:
         return tuple(quat)
     axis = (-dy / dist, dx / dist, 0.0)
-    return quat_multiply(quat_from_axis_angle(axis, dist / radius), quat)
+    return quat_wxyz_multiply(quat_wxyz_from_axis_angle(axis, dist / radius), quat)
 
 
 def fit_plan(
