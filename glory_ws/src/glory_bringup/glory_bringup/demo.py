@@ -18,6 +18,10 @@ not fill it yet: the stamp of the first status naming the goal, said so in the o
 goal is sent only once this script's own status subscription has matched and received a status.
 The mission time is the ground truth's (``/glory/sim/odom``) first entry within the tolerance
 of the goal; after the run it is checked against the same figure from the bag.
+
+Over 500 lines: both missions' whole script (options, the graph, the live progress, the
+clock, the report) reads top to bottom in one place; the parts with logic of their own are
+already out (``mission_clock``, ``supervisor``, ``report``, ``video``).
 """
 
 from __future__ import annotations

@@ -22,6 +22,9 @@ Built on the Foxglove SDK (``foxglove-sdk``), it serves on ``ws://host:port`` (d
 
 A slow client never stalls the graph: the SDK queues at most ``message_backlog`` messages
 per client and drops the oldest (the node counts each time the SDK reports a full outbox).
+
+Over 500 lines: it is wiring only (server, channels, client-publish policy, diagnostics); the
+scene, the overlay and the Foxglove conversion are their own modules.
 """
 
 from __future__ import annotations

@@ -1,4 +1,8 @@
-"""``ros2 topic``: pub, echo, list, info, hz, type (Jazzy ros2topic's options and output)."""
+"""``ros2 topic``: pub, echo, list, info, hz, type (Jazzy ros2topic's options and output).
+
+Over 500 lines: six sub-commands of one verb, as ros2topic keeps them together; filling and
+rendering messages are their own modules (``fill``, ``render``).
+"""
 
 from __future__ import annotations
 
