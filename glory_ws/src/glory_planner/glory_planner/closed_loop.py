@@ -191,12 +191,22 @@ class ClosedLoopStrategy:
             return v, np.zeros(2)
         pr = ctx.progress
         route = pr.route
-        i = pr.index
-        t = route.tangent[i]
-        n = np.array([-t[1], t[0]])
+        if pr.stop_index < len(route.stops) - 1:
+            # near an intermediate stop (a sharp corner, a waypoint to stop at): straight at
+            # it, as at a single goal (past a sharp tip the route's tangent points away)
+            stop_xy = route.xy[route.index_at(pr.next_stop())]
+            d = stop_xy - p
+            dist = math.hypot(d[0], d[1])
+            if (
+                dist < ctx.off_path_distance
+                and pr.next_stop() - pr.s < 2.0 * ctx.off_path_distance
+            ):
+                mag = min(cruise, math.sqrt(2.0 * cfg.brake_decel * dist), self.k_stop * dist)
+                return (mag / dist * d if dist > 1e-9 else np.zeros(2)), np.zeros(2)
         s_rem = pr.next_stop() - pr.s_free
         speed = math.hypot(*est.velocity)
-        j = route.index_at(pr.s + speed * cfg.lookahead_time)
+        # at least two samples ahead: at a stop made, the direction after it
+        j = route.index_at(pr.s + max(speed * cfg.lookahead_time, 2.0 * ctx.spacing))
         t_la = route.tangent[j]
         mag = min(
             cruise,
@@ -205,8 +215,19 @@ class ClosedLoopStrategy:
             self.k_stop * abs(s_rem),
         )
         e_ct = pr.cross_track
-        v_ct = -max(-cfg.cross_speed_max, min(cfg.cross_speed_max, self.k_cross * e_ct))
-        v_des = math.copysign(mag, s_rem) * t_la + v_ct * n
+        if ctx.off_path_distance > 0 and abs(e_ct) > 0.25 * ctx.off_path_distance:
+            # far off the route (pushed, or overshot a corner): return to it first
+            f = (abs(e_ct) - 0.25 * ctx.off_path_distance) / (0.75 * ctx.off_path_distance)
+            mag *= max(0.0, 1.0 - f)
+        # back toward the nearest route point, across the route (along it, the speed law
+        # above already acts): on a straight part -k_ct e_ct along the normal
+        t = route.tangent[pr.index]
+        back = self.k_cross * (pr.foot - p)
+        back -= float(back @ t) * t
+        nb = math.hypot(back[0], back[1])
+        if nb > cfg.cross_speed_max:
+            back *= cfg.cross_speed_max / nb
+        v_des = math.copysign(mag, s_rem) * t_la + back
         k = float(route.kappa[j])
         a_ff = (mag * mag * k) * np.array([-t_la[1], t_la[0]]) if k != 0.0 else np.zeros(2)
         return v_des, a_ff

@@ -156,7 +156,9 @@ class Progress:
     s: float = 0.0  # arc length of the nearest point, m
     s_free: float = 0.0  # the same, continued along the tangent beyond the ends, m
     cross_track: float = 0.0  # m, left positive
+    foot: np.ndarray = field(default_factory=lambda: np.zeros(2))  # nearest route point, m
     stop_index: int = 0  # next stop (into route.stops) not yet made
+    s_min: float = -math.inf  # arc length of the last stop made, m
     min_dist: np.ndarray = field(default_factory=lambda: np.zeros(0))
     t_profile: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
@@ -171,12 +173,19 @@ class Progress:
     def waypoint_s(self) -> np.ndarray:
         return self.route.waypoint_s[-self.n_waypoints :]
 
-    def update(self, p: np.ndarray, window: float) -> None:
-        self.index, self.s, self.s_free, self.cross_track = self.route.project(
-            p, self.index, window
+    def update(self, p: np.ndarray, window: float, lost: float = 0.15) -> None:
+        self.index, self.s, self.s_free, self.cross_track, self.foot = self.route.project(
+            p, self.index, window, lost, self.next_stop(), self.s_min
         )
         d = np.hypot(self.waypoints[:, 0] - p[0], self.waypoints[:, 1] - p[1])
         np.minimum(self.min_dist, d, out=self.min_dist)
+
+    def stop_made(self) -> None:
+        """The ball came to rest at the next stop: go on from there (never back before it)."""
+        st = self.next_stop()
+        self.stop_index += 1
+        self.s_min = st
+        self.index = self.route.index_at(st)
 
     @property
     def reached(self) -> list[int]:

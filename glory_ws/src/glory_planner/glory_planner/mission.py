@@ -61,6 +61,9 @@ class MissionSpec:
     # target_rate Hz from the first pose on
     target: tuple | None = None
     target_rate: float = 10.0
+    # a uniform floor tilt (slope rad, downhill direction rad in map) instead of glory_sim's
+    # floor field: the arena-edge test's "1 deg toward the edge"
+    floor_tilt: tuple[float, float] | None = None
     # scripted events (t s, action, *args): ('goal', x, y) preempts, ('stop',) calls stop,
     # ('blackout', seconds) drops every camera fix for that long
     events: tuple = ()
@@ -131,6 +134,8 @@ def run_mission(
         seed=spec.seed,
         dt=1.0 / spec.step_rate,
     )
+    if spec.floor_tilt is not None:
+        model.floor = _Tilt(*spec.floor_tilt)
     q_plan = quat_multiply(quat_from_axis_angle((0.0, 0.0, 1.0), spec.heading_error), spec.quat0)
     cfg = planner_config if planner_config is not None else PlannerConfig()
     cfg = replace(
@@ -300,6 +305,22 @@ def run_mission(
             'planner': planner,
         },
     )
+
+
+class _Tilt:
+    """A plane floor for the model (duck type of glory_sim's FloorField): slope ``slope_rad``
+    falling toward the map direction ``downhill_rad``."""
+
+    def __init__(self, slope_rad: float, downhill_rad: float) -> None:
+        g = -math.tan(slope_rad)
+        self.gx, self.gy = g * math.cos(downhill_rad), g * math.sin(downhill_rad)
+        self.waves = [None]  # "not flat" for callers that test it
+
+    def height(self, x: float, y: float) -> float:
+        return self.gx * x + self.gy * y
+
+    def slope(self, x: float, y: float) -> tuple[float, float]:
+        return self.gx, self.gy
 
 
 def _target(spec: tuple, t: float) -> np.ndarray:

@@ -10,7 +10,9 @@ ball to the goal, waypoints and nav_msgs/Path give more):
    tangent to both segments, the largest the geometry allows (half of the shorter adjacent
    segment / tan(theta / 2): on a densely sampled curve this recovers its own radius) within
    the allowed deviation: the arc passes the vertex at r (1 / cos(theta / 2) - 1) <=
-   `corner_deviation` (paths), or half the tolerance (waypoints the ball must pass).
+   `corner_deviation` (paths), or a quarter of the tolerance (waypoints the ball must
+   pass). A corner turning more than `sharp_turn` (120 deg) is not rounded: the ball has to
+   reverse there, so it is a stop.
 3. **Resampling** every `spacing` m; tangent and signed curvature per sample (the arcs' exact
    1/r, 0 on straight parts).
 4. **Speed profile.** The curvature limit: on a curve of curvature k at speed v the world COM
@@ -60,11 +62,23 @@ class PathConfig:
     slew_fraction: float = setting(
         0.9, 'path: share of the COM slew rate a curve may use', min=0.0, min_open=True, max=1.0
     )
+    sharp_turn: float = setting(
+        1.6, 'path: a corner turning more than this is a stop (the ball reverses there)',
+        unit='rad', min=0.5, max=math.pi,
+    )  # fmt: skip
+    corner_speed_min: float = setting(
+        0.02, 'path: the curvature limit never goes below this (a sharp corner is crept '
+        'round, not stopped at)', unit='m/s', min=0.001,
+    )  # fmt: skip
+    off_path_distance: float = setting(
+        0.15, 'path: farther from the path the ball only returns to it (the speed along it '
+        'falls linearly to 0 at this cross-track)', unit='m', min=0.01,
+    )  # fmt: skip
     max_waypoints: int = setting(1000, 'waypoints accepted in one goal', min=1)
     max_path_points: int = setting(20000, 'poses accepted in one path', min=2)
     search_window: float = setting(
-        0.4, 'path: how far ahead of the last nearest point the next is searched', unit='m',
-        min=0.01,
+        0.05, 'path: how far ahead of the last nearest point the next is searched (short: '
+        'a corner is not cut where its legs run close)', unit='m', min=0.005,
     )  # fmt: skip
     lookahead_time: float = setting(
         0.25, 'path: the direction and curvature are taken this far ahead', unit='s', min=0.0
@@ -97,9 +111,11 @@ def clean_points(points: np.ndarray, min_spacing: float) -> tuple[np.ndarray, li
     return np.asarray(kept), where, len(pts) - len(kept)
 
 
-def _rounded(points: np.ndarray, deviation: float) -> list[tuple]:
-    """Pieces of the smoothed path: ('line', a, b) and ('arc', centre, r, a0, dtheta)."""
+def _rounded(points: np.ndarray, deviation: float, sharp: float) -> tuple[list[tuple], list]:
+    """Pieces of the smoothed path: ('line', a, b) and ('arc', centre, r, a0, dtheta), and
+    the indices of the vertices turning more than ``sharp`` rad (kept sharp: stops)."""
     pieces: list[tuple] = []
+    sharp_corners: list[int] = []
     n = len(points)
     cur = points[0]
     for i in range(1, n - 1):
@@ -117,9 +133,11 @@ def _rounded(points: np.ndarray, deviation: float) -> list[tuple]:
         sag = 1.0 / math.cos(half) - 1.0
         if sag > 1e-12:
             r = min(r, deviation / sag)
-        if abs(theta) > math.pi - 1e-3 or r < 1e-4:  # a reversal: a sharp stop-and-turn
+        if abs(theta) > sharp or r < 1e-4:  # a reversal: a sharp stop-and-turn
             pieces.append(('line', cur, b.copy()))
+            pieces.append(('tip',))
             cur = b.copy()
+            sharp_corners.append(i)
             continue
         d = r * t
         p_in, p_out = b - u1 * d, b + u2 * d
@@ -130,7 +148,7 @@ def _rounded(points: np.ndarray, deviation: float) -> list[tuple]:
         pieces.append(('arc', centre, r, a0, theta))
         cur = p_out
     pieces.append(('line', cur, points[-1].copy()))
-    return pieces
+    return pieces, sharp_corners
 
 
 @dataclass
@@ -164,29 +182,44 @@ class Route:
     def index_at(self, s: float) -> int:
         return int(min(max(np.searchsorted(self.s, s), 0), len(self.s) - 1))
 
-    def project(self, p: np.ndarray, hint: int, window: float) -> tuple[int, float, float, float]:
-        """Nearest sample to p searched in [s(hint) - window / 4, s(hint) + window]; a
-        global search if that one is more than ``window`` away. Returns (index, s clamped to
+    def project(
+        self,
+        p: np.ndarray,
+        hint: int,
+        window: float,
+        lost: float = 0.15,
+        s_max: float = math.inf,
+        s_min: float = -math.inf,
+    ) -> tuple[int, float, float, float, np.ndarray]:
+        """Nearest sample to p searched in [s(hint) - window / 4, s(hint) + window]; if that
+        one is more than ``lost`` m away, in [s(hint) - lost, s(hint) + 3 lost]; never beyond
+        ``s_max`` (the next stop: a pushed ball may not skip a part of the route) nor before
+        ``s_min`` (the last stop made). Returns (index, s clamped to
         the route, s unclamped (along the tangent beyond the ends), signed cross-track m,
-        left positive)."""
+        left positive, the nearest point of the route (2,) m)."""
         s0 = self.s[hint]
-        lo = int(np.searchsorted(self.s, s0 - 0.25 * window))
-        hi = int(np.searchsorted(self.s, s0 + window)) + 1
-        seg = self.xy[lo:hi]
-        d2 = (seg[:, 0] - p[0]) ** 2 + (seg[:, 1] - p[1]) ** 2
-        j = int(np.argmin(d2))
-        if d2[j] > window * window:
-            d2 = (self.xy[:, 0] - p[0]) ** 2 + (self.xy[:, 1] - p[1]) ** 2
-            i = int(np.argmin(d2))
-        else:
+        top = min(s_max + 1e-9, float(self.s[-1]))
+        for back, ahead in ((0.25 * window, window), (lost, 3.0 * lost)):
+            lo = int(np.searchsorted(self.s, max(s0 - back, s_min - 1e-9)))
+            hi = max(int(np.searchsorted(self.s, min(s0 + ahead, top), side='right')), lo + 1)
+            seg = self.xy[lo:hi]
+            d2 = (seg[:, 0] - p[0]) ** 2 + (seg[:, 1] - p[1]) ** 2
+            j = int(np.argmin(d2))
             i = lo + j
+            if d2[j] <= lost * lost:
+                break
         t = self.tangent[i]
         rel = p - self.xy[i]
         along = float(t @ rel)
         s_free = float(self.s[i] + along)
-        s = min(max(s_free, 0.0), float(self.s[-1]))
+        s = min(max(s_free, 0.0, s_min), float(self.s[-1]))
         e = float(t[0] * rel[1] - t[1] * rel[0])
-        return i, s, s_free, e
+        # the foot point stays on the sample's own segments (at a sharp corner the tangent
+        # line runs far from the route)
+        lo_s = self.s[i - 1] - self.s[i] if i > 0 else 0.0
+        hi_s = self.s[i + 1] - self.s[i] if i + 1 < len(self.s) else 0.0
+        foot = self.xy[i] + t * min(max(along, lo_s), hi_s)
+        return i, s, s_free, e, foot
 
 
 def build_route(
@@ -232,10 +265,15 @@ def build_route(
             f'all {len(raw)} points lie within {config.min_point_spacing} m of each other'
         )
     dev = config.corner_deviation if corner_deviation is None else corner_deviation
-    pieces = _rounded(pts, dev)
+    pieces, _ = _rounded(pts, dev, config.sharp_turn)
     xy_l, kap_l = [], []
+    tips: list[int] = []  # sample index of each sharp corner (the next piece starts there)
+    count = 0
     h = config.spacing
     for piece in pieces:
+        if piece[0] == 'tip':
+            tips.append(count)
+            continue
         if piece[0] == 'line':
             a, b = piece[1], piece[2]
             L = math.hypot(*(b - a))
@@ -243,18 +281,21 @@ def build_route(
             f = np.arange(n) / n
             xy_l.append(a[None, :] + f[:, None] * (b - a)[None, :])
             kap_l.append(np.zeros(n))
+            count += n
         else:
             _, c, r, a0, dth = piece
             n = max(2, int(math.ceil(r * abs(dth) / h)))
             ang = a0 + dth * np.arange(n) / n
             xy_l.append(np.stack([c[0] + r * np.cos(ang), c[1] + r * np.sin(ang)], axis=1))
             kap_l.append(np.full(n, math.copysign(1.0 / r, dth)))
+            count += n
     xy = np.concatenate(xy_l + [pts[-1][None, :]])
     kappa = np.concatenate(kap_l + [np.zeros(1)])
     # drop resampling duplicates (a zero-length line between two arcs)
     keep = np.ones(len(xy), bool)
     keep[1:] = np.hypot(*(np.diff(xy, axis=0).T)) > 1e-9
     xy, kappa = xy[keep], kappa[keep]
+    new_index = np.cumsum(keep) - 1
     ds = np.hypot(*(np.diff(xy, axis=0).T))
     s = np.concatenate([[0.0], np.cumsum(ds)])
     tangent = np.empty_like(xy)
@@ -272,6 +313,7 @@ def build_route(
             v_curve[curved],
             curve_speed_limit(robot, k_abs[curved], step_rate, friction, config.slew_fraction),
         )
+    v_curve = np.maximum(v_curve, min(config.corner_speed_min, float(speed_limit)))
     # waypoints: nearest sample of each input point (in order along the route)
     wp_s = np.zeros(len(raw))
     j = 0
@@ -283,7 +325,10 @@ def build_route(
             j = i
         wp_s[k] = s[i]
     wp_s[-1] = s[-1]
-    stops = sorted({float(wp_s[i]) for i in stop_at if 0 <= i < len(raw)} | {float(s[-1])})
+    stops = {float(wp_s[i]) for i in stop_at if 0 <= i < len(raw)} | {float(s[-1])}
+    for k in tips:  # a sharp corner: a stop at its sample
+        stops.add(float(s[new_index[min(k, len(new_index) - 1)]]))
+    stops = sorted(stops)
     # the stops themselves are applied at run time (the brake law toward the next stop):
     # a stop once made must let the ball go on
     # backward pass: able to brake at brake_decel to every later limit (only curves limit)

@@ -230,7 +230,7 @@ class Planner:
             f'; {check.note}' if check.note else ''
         )
         stops = range(len(pts)) if req.stop_at_waypoints else ()
-        deviation = 0.5 * check.tolerance if req.kind is GoalKind.WAYPOINTS else None
+        deviation = 0.25 * check.tolerance if req.kind is GoalKind.WAYPOINTS else None
         self._pending = (pts, stops, deviation)
         if self.est.initialised:
             # without a pose yet, the route (and the paper's profile) starts at the first
@@ -447,7 +447,7 @@ class Planner:
             return HOLD.copy()
         allowed = allowed_mask(self.previous, self.steps, self.lim_lo, self.lim_hi)
         pr = self.progress
-        pr.update(self.est.position, cfg.paths.search_window)
+        pr.update(self.est.position, cfg.paths.search_window, cfg.paths.off_path_distance)
         target = None
         if self._streaming and self._topic_goal is not None and not self.stopping:
             age = now - self._topic_goal[0]
@@ -468,6 +468,8 @@ class Planner:
             speed_limit=self.accepted.speed if self.accepted else math.inf,
             target_velocity=self.target_velocity if target is not None else np.zeros(2),
             target_point=target,
+            off_path_distance=cfg.paths.off_path_distance,
+            spacing=cfg.paths.spacing,
         )
         decision = self.strategy.decide_step(ctx)
         self._bookkeep(now, decision, moving=target is not None)
@@ -497,7 +499,7 @@ class Planner:
         if pr.stop_index < len(stops) - 1:
             stop_xy = pr.route.xy[pr.route.index_at(stops[pr.stop_index])]
             if math.hypot(*(stop_xy - p)) <= tol and speed <= cfg.reached_speed:
-                pr.stop_index += 1
+                pr.stop_made()
         at_end = pr.stop_index >= len(stops) - 1 and pr.s >= pr.route.length - max(3.0 * tol, 0.05)
         dist = math.hypot(self.goal[0] - p[0], self.goal[1] - p[1])
         if not moving and at_end and dist <= tol and speed <= cfg.reached_speed:

@@ -38,6 +38,8 @@ class StepContext:
     speed_limit: float  # m/s, the goal's max_speed after clipping
     target_velocity: np.ndarray  # (2,) m/s of a moving goal (zero for a fixed goal)
     target_point: np.ndarray | None  # predicted position of a moving goal, m
+    off_path_distance: float = 0.0  # m: the speed along the route falls to 0 this far off
+    spacing: float = 0.005  # m, the route's sample spacing
 
 
 @dataclass(frozen=True)
