@@ -82,7 +82,7 @@ def check_request(
         req.kind
     ]
     if n == 0:
-        return Refusal(GoalError.EMPTY, f'the {req.kind.value} has no points; send at least one')
+        return Refusal(GoalError.EMPTY, f'no {what}s given; send at least one')
     limit = paths.max_waypoints if req.kind is GoalKind.WAYPOINTS else paths.max_path_points
     if req.kind is not GoalKind.POSE and n > limit:
         return Refusal(

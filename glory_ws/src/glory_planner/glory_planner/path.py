@@ -277,6 +277,8 @@ def build_route(
         if piece[0] == 'line':
             a, b = piece[1], piece[2]
             L = math.hypot(*(b - a))
+            if L < 1e-9:  # two arcs meeting (a densely sampled curve)
+                continue
             n = max(1, int(math.ceil(L / h)))
             f = np.arange(n) / n
             xy_l.append(a[None, :] + f[:, None] * (b - a)[None, :])

@@ -137,7 +137,7 @@ class PlannerNode(Node):
                 self,
                 action,
                 name,
-                execute_callback=lambda handle, a=action: self.execute(a, handle),
+                execute_callback=self._executor_for(action),
                 goal_callback=lambda _goal: GoalResponse.ACCEPT,
                 cancel_callback=self.on_cancel,
                 callback_group=group,
@@ -221,6 +221,14 @@ class PlannerNode(Node):
         return response
 
     # ------------------------------------------------------------------ actions
+    def _executor_for(self, action):
+        """The execute callback of one action (a coroutine function, as rclpy awaits it)."""
+
+        async def execute(handle):
+            return await self.execute(action, handle)
+
+        return execute
+
     async def execute(self, action, handle):
         """One action goal: start it on the planner, wait for its end, return the result."""
         now = self.now()

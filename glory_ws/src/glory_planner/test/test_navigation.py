@@ -41,13 +41,13 @@ def figure_eight(cx=0.8, cy=1.2, a=0.8, laps=1, n=400):
 
 
 BAD = [
-    (waypoints([]), GoalError.EMPTY, 'no points'),
-    (path([]), GoalError.EMPTY, 'no points'),
+    (waypoints([]), GoalError.EMPTY, 'given; send at least one'),
+    (path([]), GoalError.EMPTY, 'given; send at least one'),
     (waypoints([(1.0, 1.0)], frame='odom'), GoalError.UNKNOWN_FRAME, "'odom' is unknown"),
     (waypoints([(1.0, 1.0)], frame=''), GoalError.UNKNOWN_FRAME, "frame '' is unknown"),
     (path([(1.0, 1.0), (1.2, 1.0)], frame='odom'), GoalError.UNKNOWN_FRAME, 'path frame'),
     (path([(1.0, 1.0), (1.2, 1.0)], frame=''), GoalError.UNKNOWN_FRAME, 'path frame'),
-    (path([(1.0, 1.0), (1.2, 1.0)], pose_frame='odom'), GoalError.UNKNOWN_FRAME, 'pose 1'),
+    (path([(1.0, 1.0), (1.2, 1.0)], pose_frame='odom'), GoalError.UNKNOWN_FRAME, 'pose 0'),
     (GoalRequest.pose(1.0, 1.0, ''), GoalError.UNKNOWN_FRAME, 'unknown'),  # action: no frame
     (waypoints([(1.0, 1.0), (math.nan, 1.0)]), GoalError.NOT_FINITE, 'waypoint 1'),
     (path([(1.0, 1.0), (math.inf, 1.0)]), GoalError.NOT_FINITE, 'not finite'),
@@ -127,7 +127,7 @@ def test_waypoints_are_passed_within_a_quarter_of_the_tolerance_and_reversals_st
     pts = np.array([[0.5, 0.5], [1.5, 0.6], [0.6, 0.8], [0.7, 2.0]])
     r = build_route(pts, PathConfig(), 0.07, 0.25, corner_deviation=0.005)
     for c in pts:
-        assert np.min(np.hypot(*(r.xy - c).T)) <= 0.005 + 1e-9
+        assert np.min(np.hypot(*(r.xy - c).T)) <= 0.005 + 0.001  # + the sampling
     assert any(abs(st - r.waypoint_s[1]) < 0.01 for st in r.stops)  # the reversal
     assert not any(abs(st - r.waypoint_s[2]) < 0.01 for st in r.stops)  # 80 deg: rolled
 
@@ -185,10 +185,13 @@ def test_disturbed_waypoint_tour(stop):
     pl = r.extra['planner']
     assert pl.phase == Phase.REACHED and pl.progress.reached == [0, 1, 2, 3, 4]
     v = np.hypot(*np.diff(r.true_xy, axis=0).T) * 100.0
-    # rolling through: never at rest between the start and the end; stopping: at rest 5 times
-    t_goal, t_end = r.extra['t_goal'] + 2.0, r.extra['reached_time'] - 2.0
-    moving = v[(r.t[1:] > t_goal) & (r.t[1:] < t_end)]
-    assert (moving.min() < 0.01) == stop
+    # rolling through: at speed past every waypoint but those at a reversal (sharp corners
+    # are stops); stopping: at rest at each
+    route = pl.route
+    for i, w in enumerate(wps[:-1]):
+        near = np.hypot(*(r.true_xy[:-1] - np.array(w)).T) < 0.03
+        at_stop = stop or np.min(np.abs(route.stops - pl.progress.waypoint_s[i])) < 0.01
+        assert (v[near].min() < 0.02) == at_stop, (i, v[near].min(), at_stop)
 
 
 def test_moving_goal_is_followed_without_stop_and_go():

@@ -1,0 +1,132 @@
+"""The navigation actions of the planner node as a real process (lockstep /clock driven by
+the test): bad goals end ABORTED with the error code and the reason (and the planner keeps
+running), cancel ends CANCELED once the ball is at rest, cancel of a finished goal is refused,
+and the arena is latched on glory/arena."""
+
+import math
+
+from action_msgs.msg import GoalStatus
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PolygonStamped, PoseStamped
+from glory_msgs.action import FollowPath, FollowWaypoints, NavigateToPose
+from glory_msgs.msg import MotorCommand, PlannerStatus
+from glory_testing import script_path, wait_for
+from rclpy.action import ActionClient
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+NODE = script_path('glory_planner', 'planner_node.py')
+COMMANDS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+
+
+def stamp(t):
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)))
+
+
+def pose(x, y, frame='map'):
+    p = PoseStamped()
+    p.header.frame_id = frame
+    p.pose.position.x, p.pose.position.y = float(x), float(y)
+    return p
+
+
+def test_action_goals_bad_input_cancel_and_arena(start_node, ros_node):
+    proc = start_node(NODE, params={'use_sim_time': True})
+    proc.wait_log('planner ready')
+    n = ros_node.node
+    cmds = ros_node.collect(MotorCommand, '/glory/motor_cmd', COMMANDS)
+    status = ros_node.collect(PlannerStatus, '/glory/planner/status')
+    arena = ros_node.collect(PolygonStamped, '/glory/arena', LATCHED)
+    clock = n.create_publisher(Clock, '/clock', 10)
+    poses = n.create_publisher(PoseStamped, '/glory/pose', 10)
+    clients = {a: ActionClient(n, a, name) for a, name in [
+        (NavigateToPose, '/navigate_to_pose'), (FollowWaypoints, '/follow_waypoints'),
+        (FollowPath, '/follow_path')]}  # fmt: skip
+    for c in clients.values():
+        assert c.wait_for_server(timeout_sec=30.0)
+    wait_for(lambda: clock.get_subscription_count() > 0 and poses.get_subscription_count(), 20)
+    wait_for(lambda: arena.messages, 20)
+    assert len(arena.messages[0].polygon.points) >= 3
+    k = [0]
+
+    def tick(steps=1):
+        for _ in range(steps):
+            k[0] += 1
+            t = k[0] * 0.01
+            if k[0] % 3 == 0:
+                p = pose(0.5, 0.5)
+                p.header.stamp = stamp(t - 0.01)
+                p.pose.orientation.w = 1.0
+                poses.publish(p)
+            clock.publish(Clock(clock=stamp(t)))
+            try:
+                cmds.wait(len(cmds) + 1, timeout=0.5)
+            except TimeoutError:
+                pass
+
+    tick(60)
+
+    def run(action, goal, steps=30):
+        fut = clients[action].send_goal_async(goal)
+        wait_for(fut.done, 20)
+        handle = fut.result()
+        assert handle.accepted
+        res = handle.get_result_async()
+        for _ in range(200):
+            if res.done():
+                break
+            tick(steps)
+        assert res.done()
+        return handle, res.result()
+
+    path = FollowPath.Goal()
+    path.path.header.frame_id = 'odom'
+    path.path.poses = [pose(1.0, 1.0), pose(1.2, 1.0)]
+    far = FollowWaypoints.Goal(poses=[pose(1.0, 1.0), pose(9.0, 1.0)])
+    many = FollowWaypoints.Goal(poses=[pose(1.0, 1.0)] * 10**4)
+    bad = [
+        (FollowWaypoints, FollowWaypoints.Goal(), NavigateToPose.Result.EMPTY, 'given'),
+        (FollowPath, path, FollowPath.Result.UNKNOWN_FRAME, "path frame 'odom'"),
+        (NavigateToPose, NavigateToPose.Goal(pose=pose(math.nan, 1.0)),
+         NavigateToPose.Result.NOT_FINITE, 'not finite'),
+        (NavigateToPose, NavigateToPose.Goal(pose=pose(1.0, 1.0, '')),
+         NavigateToPose.Result.UNKNOWN_FRAME, 'unknown'),
+        (FollowWaypoints, far, FollowWaypoints.Result.OUTSIDE_ARENA, 'waypoint 1'),
+        (FollowWaypoints, many, FollowWaypoints.Result.TOO_MANY_POINTS, '10000'),
+        (NavigateToPose, NavigateToPose.Goal(pose=pose(1.0, 1.0), max_speed=-1.0),
+         NavigateToPose.Result.INVALID_SPEED, 'max_speed'),
+    ]  # fmt: skip
+    for action, goal, code, words in bad:
+        status.clear()
+        _, res = run(action, goal, steps=5)
+        assert res.status == GoalStatus.STATUS_ABORTED
+        assert res.result.error_code == code and words in res.result.error_msg, res.result
+        wait_for(lambda w=words: any(w in s.text for s in status.messages), 10)
+    assert proc.alive()
+
+    # a goal, canceled: CANCELED once the (here still) ball is at rest, then HOLDING
+    fut = clients[NavigateToPose].send_goal_async(NavigateToPose.Goal(pose=pose(1.5, 1.5)))
+    wait_for(fut.done, 20)
+    handle = fut.result()
+    tick(50)
+    cancel = handle.cancel_goal_async()
+    wait_for(cancel.done, 20)
+    res = handle.get_result_async()
+    for _ in range(100):
+        if res.done():
+            break
+        tick(10)
+    assert res.result().status == GoalStatus.STATUS_CANCELED
+    assert res.result().result.error_code == NavigateToPose.Result.CANCELED
+    tick(20)
+    assert status.messages[-1].phase == PlannerStatus.HOLDING
+    # cancel of the finished goal: refused, nothing breaks
+    cancel = handle.cancel_goal_async()
+    wait_for(cancel.done, 20)
+    assert len(cancel.result().goals_canceling) == 0
+    tick(20)
+    assert proc.alive()
