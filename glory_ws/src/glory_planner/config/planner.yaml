@@ -6,7 +6,7 @@ glory_planner:
     step_rate: 100.0                     # stepper step rate: one MotorCommand per step period [ste
     frame_id: map                        # the only frame goals and poses may be given in
     accept_empty_frame: true             # take a /goal_pose with an empty frame_id as being in 'ma
-    arena: []                            # ball-centre area: [x_min, x_max, y_min, y_max] or a conv
+    arena: [0.0]                         # ball-centre area: [x_min, x_max, y_min, y_max] or a conv
     arena_margin: 0.05                   # margin inside the camera-derived arena [m]
     camera_calibration: ''               # camera YAML for the default arena; '' = glory_vision's c
     moving_goal_window: 0.5              # /goal_pose messages closer than this in time form a movi

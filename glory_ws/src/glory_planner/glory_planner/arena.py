@@ -88,7 +88,7 @@ class Arena:
             return Arena(np.asarray(a).reshape(-1, 2))
         raise ArenaError(
             f'arena {a}: give 4 values [x_min, x_max, y_min, y_max] or a polygon '
-            '[x0, y0, x1, y1, ...] of >= 3 points (m), or [] for the camera-derived default'
+            '[x0, y0, x1, y1, ...] of >= 3 points (m), or [0] for the camera-derived default'
         )
 
     @property

@@ -41,9 +41,9 @@ class PlannerConfig:
         True, "take a /goal_pose with an empty frame_id as being in 'map'"
     )
     arena: tuple[float, ...] = setting(
-        (),
+        (0.0,),
         'ball-centre area: [x_min, x_max, y_min, y_max] or a convex polygon [x0, y0, x1, y1, '
-        '...] (map); [] = the floor the camera sees minus the ball radius and arena_margin',
+        '...] (map); [0] = the floor the camera sees minus the ball radius and arena_margin',
         unit='m',
         item='float',
     )
@@ -106,7 +106,7 @@ class PlannerConfig:
         if self.initial_steps is None:  # older callers: None = middle of the travel
             object.__setattr__(self, 'initial_steps', (0,))
         validate_fields(self)
-        if self.arena:
+        if len(self.arena) != 1:
             try:
                 Arena.from_values(self.arena)
             except ArenaError as exc:

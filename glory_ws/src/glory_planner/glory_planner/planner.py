@@ -122,7 +122,7 @@ class Planner:
         self.strategy: Strategy = self.paper if self.cfg.strategy == 'paper' else self.closed
         self.arena = (
             Arena.from_values(self.cfg.arena)
-            if self.cfg.arena
+            if len(self.cfg.arena) != 1
             else default_arena(rb.R, self.cfg.arena_margin, self.cfg.camera_calibration)
         )
         self.dt = 1.0 / self.cfg.step_rate
