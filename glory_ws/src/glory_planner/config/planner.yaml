@@ -11,6 +11,7 @@ glory_planner:
     camera_calibration: ''               # camera YAML for the default arena; '' = glory_vision's c
     moving_goal_window: 0.5              # /goal_pose messages closer than this in time form a movi
     pose_timeout: 0.5                    # without /glory/pose for this long: holding (all motors 0
+    dead_reckoning_time: 5.0             # after the pose stream falls silent the closed loop brake
     travel_margin: 20                    # steps kept free at each end of the weights' travel
     goal_tolerance: 0.01                 # REACHED inside this distance of the goal [m]
     reached_speed: 0.01                  # REACHED only below this speed [m/s]
@@ -32,3 +33,6 @@ glory_planner:
     robot_params: ''                     # robot YAML (glory_sim format); '' = glory_sim's config/r
     status_rate: 10.0                    # rate of /glory/planner/status [Hz]
     diagnostics_period: 1.0              # period of /diagnostics [s]
+    sink_timeout: 1.0                    # no subscriber on glory/motor_cmd for this long: HOLDING,
+    bridge_diagnostics_name: 'glory_radio: radio_bridge' # the radio bridge's /diagnostics status (
+    bridge_diagnostics_timeout: 3.0      # the bridge status older than this (once seen) is stale [

@@ -68,6 +68,14 @@ class PlannerConfig:
         min=0.0,
         min_open=True,
     )
+    dead_reckoning_time: float = setting(
+        5.0,
+        'after the pose stream falls silent the closed loop brakes the ball to rest and '
+        'rebalances the weights on its own prediction for this long, then freezes them',
+        unit='s',
+        min=0.0,
+        max=30.0,
+    )
     # steps kept free at each end of the travel: missed steps make the real weight lag the
     # commanded count, so a command at the very limit could be beyond it in reality
     travel_margin: int = setting(20, "steps kept free at each end of the weights' travel", min=0)

@@ -155,6 +155,9 @@ class Planner:
         self.weights_used = 0
         self.weights_ignored = 0
         self.pairing = OrientationPairing()
+        # set by the node when the motor commands go nowhere (the reason); '' = delivered
+        self.output_lost = ''
+        self._held_phase: Phase | None = None
 
     # ------------------------------------------------------------------ goals
     def set_goal(self, x: float, y: float, frame_id: str, now: float) -> GoalResult:
@@ -422,6 +425,15 @@ class Planner:
     def _decide(self, now: float) -> np.ndarray:
         cfg = self.cfg
         pose_silent = now - self.last_pose_time > cfg.pose_timeout
+        if self.output_lost:
+            if self.phase != Phase.HOLDING or self.text != self.output_lost:
+                self._held_phase = self.phase
+            self.phase = Phase.HOLDING
+            self.text = self.output_lost
+            return HOLD.copy()
+        if self._held_phase is not None:  # the commands reach the robot again
+            self.phase, self._held_phase = self._held_phase, None
+            self.text = 'motor commands delivered again: resuming'
         if not self.pose_ever or pose_silent:
             if self.pose_ever or self.phase not in (Phase.IDLE, Phase.REJECTED):
                 self.phase = Phase.HOLDING
@@ -431,6 +443,27 @@ class Planner:
                     else 'no pose received yet: holding'
                 )
             self._paused = True
+            silent_for = now - self.last_pose_time - cfg.pose_timeout
+            if (
+                self.pose_ever
+                and cfg.strategy == 'closed_loop'
+                and self.est.initialised
+                and silent_for <= cfg.dead_reckoning_time
+            ):
+                # camera loss (issue 13): brake to rest on the estimator's prediction from
+                # the commands sent, which also brings the COM back over the contact point
+                moving = math.hypot(*self.est.velocity) > cfg.reached_speed
+                self.text = (
+                    f'pose stream silent for more than {cfg.pose_timeout} s: '
+                    + (
+                        'braking on dead reckoning'
+                        if moving
+                        else 'at rest by dead reckoning, weights rebalanced: holding'
+                    )  # fmt: skip
+                )
+                allowed = allowed_mask(self.previous, self.steps, self.lim_lo, self.lim_hi)
+                idx = self.closed.decide(self.est, np.zeros(2), self.steps, allowed)
+                return MOTOR_MOVEMENT[idx].copy()
             return HOLD.copy()
         if self._paused:
             self._paused = False

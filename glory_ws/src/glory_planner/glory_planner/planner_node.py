@@ -88,7 +88,13 @@ PARAMS: list[Param] = [
         max=1000.0,
     ),  # fmt: skip
     Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.01),
-]
+    Param('sink_timeout', 1.0, 'no subscriber on glory/motor_cmd for this long: HOLDING, '
+          'ERROR on /diagnostics (the commands go nowhere)', unit='s', min=0.05),
+    Param('bridge_diagnostics_name', 'glory_radio: radio_bridge', "the radio bridge's "
+          "/diagnostics status (its ERROR, or silence once seen: HOLDING); '' = not watched"),
+    Param('bridge_diagnostics_timeout', 3.0, 'the bridge status older than this (once seen) '
+          'is stale', unit='s', min=0.1),
+]  # fmt: skip
 
 
 def build_config(values: dict) -> PlannerConfig:
@@ -124,6 +130,15 @@ class PlannerNode(Node):
         self.create_subscription(PoseStamped, 'glory/pose', self.on_pose, RELIABLE)
         self.create_subscription(TrackerStatus, 'glory/tracker/status', self.on_tracker, RELIABLE)
         self.create_subscription(WeightState, 'glory/weights', self.on_weights, RELIABLE)
+        self.sink_timeout = values['sink_timeout']
+        self.bridge_name = values['bridge_diagnostics_name']
+        self.bridge_timeout = values['bridge_diagnostics_timeout']
+        self.bridge_seen: tuple[float, int, str] | None = None  # (time, level, message)
+        self._unmatched_since: float | None = None
+        if self.bridge_name:
+            self.create_subscription(
+                DiagnosticArray, '/diagnostics', self.on_other_diagnostics, RELIABLE
+            )
         self.pub_prior = self.create_publisher(
             QuaternionStamped, 'glory/tracker/orientation_prior', RELIABLE
         )
@@ -212,6 +227,36 @@ class PlannerNode(Node):
                 'the commands sent (same clock? use_sim_time)',
                 throttle_duration_sec=5.0,
             )
+
+    def on_other_diagnostics(self, msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            if st.name == self.bridge_name:
+                level = st.level[0] if isinstance(st.level, bytes) else int(st.level)
+                self.bridge_seen = (self.now(), int(level), st.message)
+
+    def check_output(self, now: float) -> None:
+        """Issue 13: notice when the commands go nowhere (no subscriber on glory/motor_cmd,
+        or the radio bridge reporting ERROR or gone silent) -> HOLDING, ERROR diagnostics."""
+        reason = ''
+        if self.pub_cmd.get_subscription_count() == 0:
+            if self._unmatched_since is None:
+                self._unmatched_since = now
+            elif now - self._unmatched_since > self.sink_timeout:
+                reason = 'no subscriber on glory/motor_cmd: the commands go nowhere; holding'
+        else:
+            self._unmatched_since = None
+        if not reason and self.bridge_seen is not None:
+            t, level, message = self.bridge_seen
+            if level >= int(DiagLevel.ERROR):
+                reason = f'radio bridge reports ERROR ({message}): holding'
+            elif now - t > self.bridge_timeout:
+                reason = f'radio bridge diagnostics silent for {now - t:.1f} s: holding'
+        if reason != self.planner.output_lost:
+            if reason:
+                self.get_logger().error(reason)
+            else:
+                self.get_logger().info('motor commands delivered again')
+            self.planner.output_lost = reason
 
     def on_stop(self, request, response):
         self.planner.stop(self.now())
@@ -315,6 +360,7 @@ class PlannerNode(Node):
     def on_tick(self) -> None:
         now_msg = self.get_clock().now()
         now = now_msg.nanoseconds * 1e-9
+        self.check_output(now)
         prev_phase = self.planner.phase
         direction = self.planner.step(now)
         cmd = MotorCommand()
@@ -377,6 +423,8 @@ class PlannerNode(Node):
         self.publish_prior()
         pl = self.planner
         level = DiagLevel.WARN if pl.phase in (Phase.HOLDING, Phase.REJECTED) else DiagLevel.OK
+        if pl.output_lost:
+            level = DiagLevel.ERROR
         est = pl.est
         values = {
             'strategy': pl.cfg.strategy,

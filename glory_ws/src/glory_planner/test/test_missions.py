@@ -117,6 +117,21 @@ def test_stop_mid_mission_brakes_and_holds():
     assert r.phase[-1] == Phase.HOLDING
 
 
+def test_camera_loss_at_cruise_brakes_on_dead_reckoning():
+    """Issue 13: the tracker lost at cruise -> the planner brakes on its own prediction to
+    rest and holds (frozen weights let the ball roll on for 0.5 m and more)."""
+    r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((7.0, 'blackout', 12.0),),
+                                duration=19.0, stop_when_settled=0))  # fmt: skip
+    v = np.hypot(*np.diff(r.true_xy, axis=0).T) * 100.0
+    t = r.t[1:]
+    k = int(np.searchsorted(t, 7.0))
+    assert v[k] > 0.18
+    rest = np.nonzero((t > 7.0) & (v < 0.01))[0]
+    assert len(rest) and t[rest[0]] - 7.0 <= 5.0
+    assert np.hypot(*(r.true_xy[rest[0]] - r.true_xy[k])) <= 0.5
+    assert Phase.HOLDING in set(r.phase[k:].tolist())
+
+
 def test_camera_blackout_holds_then_resumes():
     r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((5.0, 'blackout', 1.5),),
                                 duration=35.0))  # fmt: skip

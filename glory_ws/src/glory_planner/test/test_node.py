@@ -144,13 +144,12 @@ def test_lockstep_commands_goal_rejection_hold_and_stop(start_node, ros_node):
         assert not np.any(prev * np.asarray(m.direction) < 0)  # never a reversal
         prev = np.asarray(m.direction)
 
-    # the pose stream goes silent: HOLDING with all motors 0, then resumes
+    # the pose stream goes silent: HOLDING (braking on dead reckoning), then resumes
     d.tick(80, poses=False)
-    late = d.cmds.messages[-20:]
-    assert not any(np.any(m.direction) for m in late)
     wait_for(
         lambda: d.status.messages and d.status.messages[-1].phase == PlannerStatus.HOLDING, 10
     )
+    assert 'silent' in d.status.messages[-1].text
     d.tick(40)
     assert d.status.messages[-1].phase != PlannerStatus.HOLDING
 

@@ -130,3 +130,55 @@ def test_action_goals_bad_input_cancel_and_arena(start_node, ros_node):
     assert len(cancel.result().goals_canceling) == 0
     tick(20)
     assert proc.alive()
+
+
+def test_commands_going_nowhere_hold_with_an_error(start_node, ros_node):
+    """Issue 13: no subscriber on glory/motor_cmd -> HOLDING and ERROR on /diagnostics; a
+    subscriber again -> the goal resumes."""
+    import time
+
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    proc = start_node(NODE, params={'use_sim_time': True, 'sink_timeout': 0.3})
+    proc.wait_log('planner ready')
+    n = ros_node.node
+    status = ros_node.collect(PlannerStatus, '/glory/planner/status')
+    diag = ros_node.collect(DiagnosticArray, '/diagnostics')
+    clock = n.create_publisher(Clock, '/clock', 10)
+    poses = n.create_publisher(PoseStamped, '/glory/pose', 10)
+    goals = n.create_publisher(PoseStamped, '/goal_pose', 10)
+    wait_for(lambda: clock.get_subscription_count() and goals.get_subscription_count(), 20)
+    k = [0]
+
+    def run(steps):
+        for _ in range(steps):
+            k[0] += 1
+            t = k[0] * 0.01
+            if k[0] % 3 == 0:
+                p = pose(0.5, 0.5)
+                p.header.stamp = stamp(t - 0.01)
+                p.pose.orientation.w = 1.0
+                poses.publish(p)
+            clock.publish(Clock(clock=stamp(t)))
+            time.sleep(0.002)
+
+    run(50)
+    goals.publish(pose(1.5, 1.5))
+    wait_for(lambda: any('accepted' in s.text for s in status.messages), 10)
+    for _ in range(20):
+        run(50)
+        if status.messages and 'go nowhere' in status.messages[-1].text:
+            break
+    assert status.messages[-1].phase == PlannerStatus.HOLDING
+    assert 'no subscriber on glory/motor_cmd' in status.messages[-1].text
+    run(150)
+    wait_for(lambda: any(m.status[0].level == b'\x02' for m in diag.messages), 10)
+    assert 'no subscriber' in proc.log()
+    cmds = ros_node.collect(MotorCommand, '/glory/motor_cmd', COMMANDS)
+    wait_for(lambda: cmds.subscription.get_publisher_count() > 0, 10)
+    for _ in range(20):
+        run(50)
+        if status.messages[-1].phase != PlannerStatus.HOLDING:
+            break
+    assert status.messages[-1].phase != PlannerStatus.HOLDING, status.messages[-1].text
+    assert proc.alive()

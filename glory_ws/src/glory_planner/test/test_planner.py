@@ -69,18 +69,22 @@ def test_empty_frame_is_map_by_default_and_can_be_refused():
     assert not pl.set_goal(1.0, 1.0, '', 0.0).accepted
 
 
-def test_silent_pose_stream_holds_and_resumes():
+def test_silent_pose_stream_brakes_holds_and_resumes():
     pl = ready()
     assert pl.set_goal(1.6, 2.4, 'map', 0.0).accepted
     cmds = run(pl, 0.0, 100)
     assert cmds.any()
-    # poses stop: after pose_timeout (0.5 s) every command is all-zero, phase Phase.HOLDING
-    cmds = run(pl, 1.0, 120, pose=False)
-    late = cmds[60:]
-    assert not late.any()
+    # poses stop: after pose_timeout (0.5 s) HOLDING, braking on dead reckoning (issue 13),
+    # and after dead_reckoning_time every command is all-zero
+    run(pl, 1.0, 120, pose=False)
     assert pl.phase == Phase.HOLDING and 'silent' in pl.status(2.2).text
+    t_end = 1.0 + pl.cfg.pose_timeout + pl.cfg.dead_reckoning_time
+    cmds = run(pl, 2.2, int((t_end - 2.2) / 0.01) + 50, pose=False)
+    assert not cmds[-40:].any()
+    assert pl.phase == Phase.HOLDING
     # poses return: moving again
-    cmds = run(pl, 2.2, 100)
+    t = 2.2 + 0.01 * len(cmds)
+    cmds = run(pl, t, 100)
     assert pl.phase != Phase.HOLDING
     assert cmds.any()
 
