@@ -12,6 +12,7 @@ import math
 
 from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PoseStamped
+from glory_bringup.profiles import load_profiles
 from glory_msgs.action import FollowPath, FollowWaypoints, NavigateToPose
 from glory_msgs.msg import PlannerStatus
 from glory_testing import script_path, wait_for
@@ -20,17 +21,10 @@ import numpy as np
 import pytest
 from rclpy.action import ActionClient
 
-SIM = script_path('glory_sim', 'sim_node.py')
-TRACKER = script_path('glory_vision', 'tracker_node.py')
-PLANNER = script_path('glory_planner', 'planner_node.py')
-SIM_PARAMS = {
-    'lockstep': True,
-    'expect_tracker': True,
-    'expect_planner': True,
-    'image_reliability': 'reliable',
-    'consumer_timeout': 5.0,
-}
-SIM_TIME = {'use_sim_time': True}
+#: the nodes of the sim-lockstep profile the test needs (not the markers), with its params
+GRAPH = [
+    n for n in load_profiles()['sim-lockstep'].nodes if n.name in ('sim', 'tracker', 'planner')
+]
 
 
 def _t(stamp) -> float:
@@ -50,9 +44,7 @@ class Graph:
         self.odom = ros_node.collect(Odometry, '/glory/sim/odom', 100)
         self.status = ros_node.collect(PlannerStatus, '/glory/planner/status', 10)
         self.procs = [
-            start_node(SIM, params=SIM_PARAMS),
-            start_node(TRACKER, params={**SIM_TIME, 'image_reliable': True}),
-            start_node(PLANNER, params=SIM_TIME),
+            start_node(script_path(n.package, n.script), params=dict(n.params)) for n in GRAPH
         ]
         n = ros_node.node
         self.clients = {

@@ -13,6 +13,10 @@ and publishes `planner.status(now)`. Every status returned by `step` obeys the n
 rule and the travel limits (it is drawn from the allowed rows of motor_movement). The
 strategy (closed loop or the paper's) is behind `strategy.Strategy`; the goal becomes a
 `path.Route` (two points for a single goal) that `goals.Progress` follows.
+
+Over 500 lines because goal handling (start, preemption, stop, moving goals), the inputs and
+the per-step dispatch with its phase bookkeeping and the camera-loss brake all read and write
+the one planner state; split, each part would take that state apart again.
 """
 
 from __future__ import annotations

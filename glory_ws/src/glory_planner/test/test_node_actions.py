@@ -34,6 +34,21 @@ def pose(x, y, frame='map'):
     return p
 
 
+def step_clock(clock, poses, k, wait=None):
+    """One simulated step: /clock advanced by 0.01 s, a pose of the still ball every third
+    step; ``wait()`` after publishing (e.g. for the step's command)."""
+    k[0] += 1
+    t = k[0] * 0.01
+    if k[0] % 3 == 0:
+        p = pose(0.5, 0.5)
+        p.header.stamp = stamp(t - 0.01)
+        p.pose.orientation.w = 1.0
+        poses.publish(p)
+    clock.publish(Clock(clock=stamp(t)))
+    if wait is not None:
+        wait()
+
+
 def test_action_goals_bad_input_cancel_and_arena(start_node, ros_node):
     proc = start_node(NODE, params={'use_sim_time': True})
     proc.wait_log('planner ready')
@@ -53,20 +68,15 @@ def test_action_goals_bad_input_cancel_and_arena(start_node, ros_node):
     assert len(arena.messages[0].polygon.points) >= 3
     k = [0]
 
+    def next_command():
+        try:
+            cmds.wait(len(cmds) + 1, timeout=0.5)
+        except TimeoutError:
+            pass
+
     def tick(steps=1):
         for _ in range(steps):
-            k[0] += 1
-            t = k[0] * 0.01
-            if k[0] % 3 == 0:
-                p = pose(0.5, 0.5)
-                p.header.stamp = stamp(t - 0.01)
-                p.pose.orientation.w = 1.0
-                poses.publish(p)
-            clock.publish(Clock(clock=stamp(t)))
-            try:
-                cmds.wait(len(cmds) + 1, timeout=0.5)
-            except TimeoutError:
-                pass
+            step_clock(clock, poses, k, next_command)
 
     tick(60)
 
@@ -152,15 +162,7 @@ def test_commands_going_nowhere_hold_with_an_error(start_node, ros_node):
 
     def run(steps):
         for _ in range(steps):
-            k[0] += 1
-            t = k[0] * 0.01
-            if k[0] % 3 == 0:
-                p = pose(0.5, 0.5)
-                p.header.stamp = stamp(t - 0.01)
-                p.pose.orientation.w = 1.0
-                poses.publish(p)
-            clock.publish(Clock(clock=stamp(t)))
-            time.sleep(0.002)
+            step_clock(clock, poses, k, lambda: time.sleep(0.002))
 
     run(50)
     goals.publish(pose(1.5, 1.5))
