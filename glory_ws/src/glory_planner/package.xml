@@ -9,6 +9,9 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>glory_msgs</exec_depend>
+  <exec_depend>glory_common</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
   <exec_depend>glory_sim</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
@@ -22,7 +25,7 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>rosgraph_msgs</test_depend>
-  <test_depend>builtin_interfaces</test_depend>
+  <test_depend>nav_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

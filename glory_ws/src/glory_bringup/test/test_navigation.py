@@ -106,7 +106,7 @@ def test_actions_through_the_real_graph(start_node, ros_node):
     assert fb[-1].feedback.distance_remaining < fb[0].feedback.distance_remaining
 
     # FollowWaypoints through 4 waypoints without stopping
-    wps = [(1.4, 1.0), (1.4, 1.6), (0.8, 1.8), (0.5, 1.2)]
+    wps = [(1.4, 1.0), (1.5, 1.6), (1.0, 1.9), (0.5, 1.5)]  # turns < sharp_turn: no stop
     t0 = g.sim_time()
     res = g.result(g.send(FollowWaypoints, FollowWaypoints.Goal(
         poses=[_pose(*w) for w in wps], stop_at_waypoints=False, tolerance=0.02)))  # fmt: skip
@@ -122,7 +122,7 @@ def test_actions_through_the_real_graph(start_node, ros_node):
         f'slowest between the first and the last {v[i0:i3].min():.3f} m/s'
     )
     assert max(dmin) <= 0.03
-    assert v[i0:i3].min() > 0.01  # rolled through
+    assert v[i0:i3].min() > 0.01  # rolled through: never at rest (slow at the corners)
 
     # FollowPath: one figure-eight lap (1.6 m x 0.8 m), cross-track RMS <= 2 cm on odom
     a, c = 0.8, np.array([0.8, 1.2])
