@@ -41,9 +41,9 @@ class PlannerConfig:
         True, "take a /goal_pose with an empty frame_id as being in 'map'"
     )
     arena: tuple[float, ...] = setting(
-        (),
+        (0.0,),
         'ball-centre area: [x_min, x_max, y_min, y_max] or a convex polygon [x0, y0, x1, y1, '
-        '...] (map); [] = the floor the camera sees minus the ball radius and arena_margin',
+        '...] (map); [0] = the floor the camera sees minus the ball radius and arena_margin',
         unit='m',
         item='float',
     )
@@ -67,6 +67,14 @@ class PlannerConfig:
         unit='s',
         min=0.0,
         min_open=True,
+    )
+    dead_reckoning_time: float = setting(
+        5.0,
+        'after the pose stream falls silent the closed loop brakes the ball to rest and '
+        'rebalances the weights on its own prediction for this long, then freezes them',
+        unit='s',
+        min=0.0,
+        max=30.0,
     )
     # steps kept free at each end of the travel: missed steps make the real weight lag the
     # commanded count, so a command at the very limit could be beyond it in reality
@@ -106,7 +114,7 @@ class PlannerConfig:
         if self.initial_steps is None:  # older callers: None = middle of the travel
             object.__setattr__(self, 'initial_steps', (0,))
         validate_fields(self)
-        if self.arena:
+        if len(self.arena) != 1:
             try:
                 Arena.from_values(self.arena)
             except ArenaError as exc:

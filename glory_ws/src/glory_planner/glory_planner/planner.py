@@ -13,6 +13,10 @@ and publishes `planner.status(now)`. Every status returned by `step` obeys the n
 rule and the travel limits (it is drawn from the allowed rows of motor_movement). The
 strategy (closed loop or the paper's) is behind `strategy.Strategy`; the goal becomes a
 `path.Route` (two points for a single goal) that `goals.Progress` follows.
+
+Over 500 lines because goal handling (start, preemption, stop, moving goals), the inputs and
+the per-step dispatch with its phase bookkeeping and the camera-loss brake all read and write
+the one planner state; split, each part would take that state apart again.
 """
 
 from __future__ import annotations
@@ -122,7 +126,7 @@ class Planner:
         self.strategy: Strategy = self.paper if self.cfg.strategy == 'paper' else self.closed
         self.arena = (
             Arena.from_values(self.cfg.arena)
-            if self.cfg.arena
+            if len(self.cfg.arena) != 1
             else default_arena(rb.R, self.cfg.arena_margin, self.cfg.camera_calibration)
         )
         self.dt = 1.0 / self.cfg.step_rate
@@ -155,6 +159,9 @@ class Planner:
         self.weights_used = 0
         self.weights_ignored = 0
         self.pairing = OrientationPairing()
+        # set by the node when the motor commands go nowhere (the reason); '' = delivered
+        self.output_lost = ''
+        self._held_phase: Phase | None = None
 
     # ------------------------------------------------------------------ goals
     def set_goal(self, x: float, y: float, frame_id: str, now: float) -> GoalResult:
@@ -230,7 +237,7 @@ class Planner:
             f'; {check.note}' if check.note else ''
         )
         stops = range(len(pts)) if req.stop_at_waypoints else ()
-        deviation = 0.5 * check.tolerance if req.kind is GoalKind.WAYPOINTS else None
+        deviation = 0.25 * check.tolerance if req.kind is GoalKind.WAYPOINTS else None
         self._pending = (pts, stops, deviation)
         if self.est.initialised:
             # without a pose yet, the route (and the paper's profile) starts at the first
@@ -422,6 +429,15 @@ class Planner:
     def _decide(self, now: float) -> np.ndarray:
         cfg = self.cfg
         pose_silent = now - self.last_pose_time > cfg.pose_timeout
+        if self.output_lost:
+            if self.phase != Phase.HOLDING or self.text != self.output_lost:
+                self._held_phase = self.phase
+            self.phase = Phase.HOLDING
+            self.text = self.output_lost
+            return HOLD.copy()
+        if self._held_phase is not None:  # the commands reach the robot again
+            self.phase, self._held_phase = self._held_phase, None
+            self.text = 'motor commands delivered again: resuming'
         if not self.pose_ever or pose_silent:
             if self.pose_ever or self.phase not in (Phase.IDLE, Phase.REJECTED):
                 self.phase = Phase.HOLDING
@@ -431,6 +447,27 @@ class Planner:
                     else 'no pose received yet: holding'
                 )
             self._paused = True
+            silent_for = now - self.last_pose_time - cfg.pose_timeout
+            if (
+                self.pose_ever
+                and cfg.strategy == 'closed_loop'
+                and self.est.initialised
+                and silent_for <= cfg.dead_reckoning_time
+            ):
+                # camera loss (issue 13): brake to rest on the estimator's prediction from
+                # the commands sent, which also brings the COM back over the contact point
+                moving = math.hypot(*self.est.velocity) > cfg.reached_speed
+                self.text = (
+                    f'pose stream silent for more than {cfg.pose_timeout} s: '
+                    + (
+                        'braking on dead reckoning'
+                        if moving
+                        else 'at rest by dead reckoning, weights rebalanced: holding'
+                    )  # fmt: skip
+                )
+                allowed = allowed_mask(self.previous, self.steps, self.lim_lo, self.lim_hi)
+                idx = self.closed.decide(self.est, np.zeros(2), self.steps, allowed)
+                return MOTOR_MOVEMENT[idx].copy()
             return HOLD.copy()
         if self._paused:
             self._paused = False
@@ -447,7 +484,7 @@ class Planner:
             return HOLD.copy()
         allowed = allowed_mask(self.previous, self.steps, self.lim_lo, self.lim_hi)
         pr = self.progress
-        pr.update(self.est.position, cfg.paths.search_window)
+        pr.update(self.est.position, cfg.paths.search_window, cfg.paths.off_path_distance)
         target = None
         if self._streaming and self._topic_goal is not None and not self.stopping:
             age = now - self._topic_goal[0]
@@ -468,6 +505,8 @@ class Planner:
             speed_limit=self.accepted.speed if self.accepted else math.inf,
             target_velocity=self.target_velocity if target is not None else np.zeros(2),
             target_point=target,
+            off_path_distance=cfg.paths.off_path_distance,
+            spacing=cfg.paths.spacing,
         )
         decision = self.strategy.decide_step(ctx)
         self._bookkeep(now, decision, moving=target is not None)
@@ -497,7 +536,7 @@ class Planner:
         if pr.stop_index < len(stops) - 1:
             stop_xy = pr.route.xy[pr.route.index_at(stops[pr.stop_index])]
             if math.hypot(*(stop_xy - p)) <= tol and speed <= cfg.reached_speed:
-                pr.stop_index += 1
+                pr.stop_made()
         at_end = pr.stop_index >= len(stops) - 1 and pr.s >= pr.route.length - max(3.0 * tol, 0.05)
         dist = math.hypot(self.goal[0] - p[0], self.goal[1] - p[1])
         if not moving and at_end and dist <= tol and speed <= cfg.reached_speed:
