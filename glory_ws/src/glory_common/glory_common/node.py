@@ -68,7 +68,12 @@ def declare(node: Node, table: Sequence[Param]) -> dict[str, Any]:
             param = node.declare_parameter(p.name, default, descriptor(p))
         except Exception as exc:  # rclpy's own refusals (e.g. a value it cannot represent)
             raise ParamError(f'parameter {p.name!r}: {exc}') from None
-        values[p.name] = validate(p, param.value)
+        value = param.value
+        if value is None and isinstance(p.default, list):
+            # `name: []` in a params file reaches rclpy untyped (PARAMETER_NOT_SET): the
+            # YAML said an empty list, so it is one.
+            value = []
+        values[p.name] = validate(p, value)
     overrides = getattr(node, '_parameter_overrides', {}) or {}
     unknown = sorted(
         n

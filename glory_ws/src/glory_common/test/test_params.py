@@ -124,3 +124,23 @@ def test_declare_on_a_real_node_validates_and_refuses_unknown_names():
                 rclpy.shutdown(context=ctx2)
     finally:
         rclpy.shutdown(context=ctx)
+
+
+def test_an_empty_list_in_a_params_file_is_an_empty_list(tmp_path):
+    # rcl hands `arena: []` to rclpy untyped (PARAMETER_NOT_SET); the planner's own
+    # planner.yaml says exactly that, so the row must read it as [] (not None, not refused).
+    from glory_common.node import declare
+    import rclpy
+    from rclpy.node import Node
+
+    rows = [Param('arena', [], 'area', item='float'), Param('rate', 10.0, 'rate')]
+    params = tmp_path / 'p.yaml'
+    params.write_text('glory_common_test:\n  ros__parameters:\n    arena: []\n    rate: 2.0\n')
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, args=['x', '--ros-args', '--params-file', str(params)])
+    try:
+        node = Node('glory_common_test', context=ctx)
+        assert declare(node, rows) == {'arena': [], 'rate': 2.0}
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
