@@ -52,8 +52,9 @@ def record(args: argparse.Namespace) -> int:
         print(f'[ERROR] [ros2bag]: --images {args.images} needs {BACKEND} (not installed)')
         return 1
     ns = argparse.Namespace(
-        out=args.output, topics=list(args.topics) or None, all=args.all, storage=args.storage,
-        images=args.images, compression=None, image_every=None, duration=0.0, ns='',
+        out=args.output, topics=list(args.topics) or None, all=args.all_topics,
+        storage=args.storage, images=args.images, compression=None, image_every=None,
+        duration=0.0, ns='',
     )  # fmt: skip
     return _mission_call('cmd_record', ns)
 

@@ -30,7 +30,7 @@ def test_record_options(bagtool, tmp_path):
                  '--images', 'jpeg']) == 0  # fmt: skip
     ((verb, args),) = bagtool
     assert verb == 'record'
-    assert (args.output, args.topics, args.all, args.storage, args.images) == (
+    assert (args.output, args.topics, args.all_topics, args.storage, args.images) == (
         str(out), ['/a', '/b'], False, 'sqlite3', 'jpeg')  # fmt: skip
 
 
@@ -38,7 +38,7 @@ def test_record_all_with_a_default_name(bagtool, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(['bag', 'record', '-a']) == 0
     ((_, args),) = bagtool
-    assert args.all and args.topics == [] and args.storage is None and args.images is None
+    assert args.all_topics and args.topics == [] and args.storage is None and args.images is None
     assert args.output.startswith('rosbag2_')
 
 

@@ -25,6 +25,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     rec.add_argument(
         '-a',
         '--all',
+        dest='all_topics',  # glory_bringup.bagtool's name for it
         action='store_true',
         help='Record all topics. Required if no explicit topic list is given.',
     )
@@ -39,7 +40,7 @@ def register(parser: argparse.ArgumentParser) -> None:
         help='Glory: how camera frames are stored (raw = bit-exact; jpeg = '
         "sensor_msgs/CompressedImage). Default: the recorder's configuration.",
     )
-    rec.set_defaults(_main=record_main)
+    rec.set_defaults(_main=record_main, tool='ros2 bag')
 
     play = verbs.add_parser('play', help='Play back ROS data from a bag')
     play.add_argument('bag_path', help='Bag to open')
@@ -60,23 +61,23 @@ def register(parser: argparse.ArgumentParser) -> None:
                       default=0.0, help='Publish to /clock at a specific frequency in Hz, to act '
                       'as a ROS Time Source. Value must be positive. Defaults to not '
                       'publishing.')  # fmt: skip
-    play.set_defaults(_main=play_main)
+    play.set_defaults(_main=play_main, tool='ros2 bag')
 
     info = verbs.add_parser('info', help='Print information about a bag to the screen')
     info.add_argument('bag_path', help='Bag to open')
-    info.set_defaults(_main=info_main)
+    info.set_defaults(_main=info_main, tool='ros2 bag')
 
     rx = verbs.add_parser('reindex', help='Reconstruct metadata file for a bag')
     rx.add_argument('bag_path', help='Bag to reindex')
     rx.add_argument('-s', '--storage', choices=STORAGES, default=None,
                     help='Storage identifier to be used, defaults to mcap.')  # fmt: skip
-    rx.set_defaults(_main=reindex_main)
+    rx.set_defaults(_main=reindex_main, tool='ros2 bag')
 
 
 def record_main(args: argparse.Namespace) -> int | str:
-    if not args.all and not args.topics:
+    if not args.all_topics and not args.topics:
         return 'Invalid choice: Must specify topic(s), --all, --regex or --services'
-    if args.all and args.topics:
+    if args.all_topics and args.topics:
         return 'Invalid choice: Can not specify topics and --all at the same time.'
     if args.output is None:
         args.output = datetime.now().strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
