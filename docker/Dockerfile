@@ -28,6 +28,7 @@ RUN apt-get update \
         ros-jazzy-test-msgs \
         ros-jazzy-geometry-msgs \
         ros-jazzy-nav-msgs \
+        ros-jazzy-action-msgs \
         ros-jazzy-sensor-msgs \
         ros-jazzy-visualization-msgs \
         ros-jazzy-rosgraph-msgs \

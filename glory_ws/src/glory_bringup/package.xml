@@ -32,6 +32,7 @@
   <exec_depend>glory_radio</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>action_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

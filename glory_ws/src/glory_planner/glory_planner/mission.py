@@ -13,15 +13,19 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 import math
 
-from glory_common.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix, rotvec_to_matrix
+from glory_common.rotations import (
+    matrix_to_quat_wxyz,
+    quat_wxyz_from_axis_angle,
+    quat_wxyz_multiply,
+    quat_wxyz_to_matrix,
+    rotvec_to_matrix,
+)
 from glory_sim.model import (
     Disturbances,
     Model,
     RobotParams,
     make_params,
     preset_quaternion,
-    quat_from_axis_angle,
-    quat_multiply,
 )
 import numpy as np
 
@@ -136,7 +140,9 @@ def run_mission(
     )
     if spec.floor_tilt is not None:
         model.floor = _Tilt(*spec.floor_tilt)
-    q_plan = quat_multiply(quat_from_axis_angle((0.0, 0.0, 1.0), spec.heading_error), spec.quat0)
+    q_plan = quat_wxyz_multiply(
+        quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), spec.heading_error), spec.quat0
+    )
     cfg = planner_config if planner_config is not None else PlannerConfig()
     cfg = replace(
         cfg,

@@ -16,9 +16,7 @@ Pure functions (planner)
     com_offset_world(params, quat, weight_positions, com_offset=(0,0,0)) -> (x, y, z) m
     gravity_moment(params, quat, weight_positions, com_offset=(0,0,0), gravity=None)
         -> (Mx, My, Mz) N m about the centre, world frame (Eq. (4) in 3-D)
-    Rotations: glory_common.rotations (quat_wxyz_* plain floats). The old names below
-    (quat_normalize, quat_multiply, quat_from_axis_angle, quat_to_matrix, rotate,
-    rotate_inverse) are re-exports of those for callers not yet migrated; no new code.
+    Rotations: glory_common.rotations (quat_wxyz_* plain floats), their one home.
 
 Simulator (node, scenario runner, planner prediction)
     Model(params=None, *, level='static'|'complete', position=(0,0), quat=(1,0,0,0),
@@ -33,13 +31,6 @@ Simulator (node, scenario runner, planner prediction)
     Disturbances(com_offset, floor_max_slope, floor_wavelength, floor_components,
                  missed_step_prob)
 """
-
-from glory_common.rotations import quat_wxyz_from_axis_angle as quat_from_axis_angle
-from glory_common.rotations import quat_wxyz_multiply as quat_multiply
-from glory_common.rotations import quat_wxyz_normalize as quat_normalize
-from glory_common.rotations import quat_wxyz_rotate as rotate
-from glory_common.rotations import quat_wxyz_rotate_inverse as rotate_inverse
-from glory_common.rotations import quat_wxyz_to_matrix_tuple as quat_to_matrix
 
 from .geometry import (
     PRESETS,
@@ -80,10 +71,4 @@ __all__ = [
     'make_params',
     'mass_properties',
     'preset_quaternion',
-    'quat_from_axis_angle',
-    'quat_multiply',
-    'quat_normalize',
-    'quat_to_matrix',
-    'rotate',
-    'rotate_inverse',
 ]
