@@ -23,10 +23,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 MISSION = Path(__file__).parents[1] / 'scripts' / 'mission.py'
 PLANNER = script_path('glory_planner', 'planner_node.py')
 MARKERS = Path(__file__).parents[1] / 'scripts' / 'markers_node.py'
-# inside the arena [-0.4, 2.0] x [-0.4, 2.8] m, outside it, not finite; exponent and negative
+# inside the arena (the floor the camera sees minus the ball and a margin: about
+# [-0.67, 2.27] x [-0.88, 3.28] m), outside it, not finite; exponent and negative
 GOALS = [('1.6', '2.4', 0), ('5', '5', 1), ('-0.3', '-2.5e-1', 0), ('1e3', '-1e3', 1),
          ('0.5', '0.5', 0), ('nan', '1', 1), ('1.5e0', '2', 0), ('-0.4', '2.8', 0),
-         ('2.01', '0', 1), ('0.1', '0.2', 0)] * 2  # fmt: skip
+         ('2.35', '0', 1), ('0.1', '0.2', 0)] * 2  # fmt: skip
 
 
 def goal(env, *args: str) -> subprocess.CompletedProcess:

@@ -34,6 +34,8 @@ from ..ros_session import Stop, init_ros, ns_topic
 EXIT_OK = 0
 EXIT_FAIL = 1
 EXIT_INTERRUPTED = 130
+# How long the subscriptions on the goal topic must stay unchanged before the goal goes out [s].
+GRAPH_SETTLE_S = 0.3
 PHASES = ('IDLE', 'ACCELERATING', 'CRUISING', 'DECELERATING', 'REACHED', 'HOLDING', 'REJECTED')
 
 
@@ -125,7 +127,7 @@ def send_goal(
         depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
     )
     pub = node.create_publisher(PoseStamped, topic, qos)
-    state = {'named': False}
+    state: dict[str, Any] = {'named': False, 'seen': None, 'since': 0.0}
 
     def ready() -> bool:
         infos = node.get_subscriptions_info_by_topic(topic)
@@ -133,7 +135,17 @@ def send_goal(
             infos, pub.get_subscription_count(), subscribers, planner, planner_ns
         )
         state['named'] = named
-        return named and matched
+        if not (named and matched):
+            state['seen'] = None
+            return False
+        # A fresh process discovers the graph's participants one by one: publish only once
+        # the set of subscriptions has stayed the same for GRAPH_SETTLE_S, so that a recorder
+        # discovered a moment after the planner gets the goal too.
+        seen = (len(infos), pub.get_subscription_count())
+        now = time.monotonic()
+        if seen != state['seen']:
+            state['seen'], state['since'] = seen, now
+        return now - state['since'] >= GRAPH_SETTLE_S
 
     try:
         deadline = time.monotonic() + timeout
@@ -214,8 +226,18 @@ class StatusWatch:
         self._thread.start()
 
     def _spin(self) -> None:
+        from rclpy._rclpy_pybind11 import InvalidHandle
+        from rclpy.executors import ExternalShutdownException
+
         while not self._stop.is_set() and self.node.context.ok():
-            self.executor.spin_once(timeout_sec=0.05)
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except InvalidHandle:
+                # send_goal destroys its publisher while this thread waits on the node's
+                # entities; the executor rebuilds its wait set on the next turn.
+                continue
+            except ExternalShutdownException:
+                return
 
     def matched(self, planner: str, planner_ns: str) -> bool:
         """The planner's status publisher is in the graph and every publisher has matched."""
