@@ -13,6 +13,7 @@ clock: with the lockstep simulator one tick = one simulated step = one command).
 
 from __future__ import annotations
 
+import functools
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -137,7 +138,10 @@ class PlannerNode(Node):
                 self,
                 action,
                 name,
-                execute_callback=lambda handle, a=action: self.execute(a, handle),
+                # a partial, not a lambda: rclpy awaits the callback only when
+                # inspect.iscoroutinefunction says so (a lambda returned an unawaited coroutine
+                # as the result and the planner died on the first action goal)
+                execute_callback=functools.partial(self.execute, action),
                 goal_callback=lambda _goal: GoalResponse.ACCEPT,
                 cancel_callback=self.on_cancel,
                 callback_group=group,
