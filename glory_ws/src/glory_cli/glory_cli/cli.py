@@ -88,6 +88,11 @@ def _run(argv: list[str] | None) -> int:
         rc = func(args)
     except KeyboardInterrupt:
         return int(signal.SIGINT)
+    except BrokenPipeError:
+        # the reader went away (`ros2 topic echo ... | head`): stop quietly, as a Unix tool
+        # killed by SIGPIPE would; stdout to /dev/null so the exit flush does not fail again
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + int(signal.SIGPIPE)
     except (CliError, FieldError, InterfaceError) as exc:
         rc = str(exc)
     except Exception as exc:  # never a traceback for the user; the lead can ask for one
