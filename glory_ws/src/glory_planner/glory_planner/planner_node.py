@@ -13,7 +13,6 @@ clock: with the lockstep simulator one tick = one simulated step = one command).
 
 from __future__ import annotations
 
-import functools
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -138,10 +137,7 @@ class PlannerNode(Node):
                 self,
                 action,
                 name,
-                # a partial, not a lambda: rclpy awaits the callback only when
-                # inspect.iscoroutinefunction says so (a lambda returned an unawaited coroutine
-                # as the result and the planner died on the first action goal)
-                execute_callback=functools.partial(self.execute, action),
+                execute_callback=lambda handle, a=action: self.execute(a, handle),
                 goal_callback=lambda _goal: GoalResponse.ACCEPT,
                 cancel_callback=self.on_cancel,
                 callback_group=group,
