@@ -227,5 +227,7 @@ def test_set_names_are_checked_against_the_profile(tmp_path):
         'bag': str(tmp_path),
         'rate': '2',
     }
-    with pytest.raises(ProfileError, match='variables: none'):
+    with pytest.raises(
+        ProfileError, match=r"no variable 'camera' \(variables: robot_file, viewer\)"
+    ):
         parse_variables(['camera=1'], SHIPPED['sim'])

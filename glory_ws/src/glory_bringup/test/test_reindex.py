@@ -113,8 +113,11 @@ def test_a_recorder_killed_with_sigkill_is_recovered_by_reindex(start_node, ros_
     assert f'Topic: /glory/motor_cmd | Type: glory_msgs/msg/MotorCommand | Count: {len(seqs)} |' \
         in info.stdout  # fmt: skip
 
-    col = ros_node.collect(MotorCommand, '/glory/motor_cmd', RELIABLE)
-    player = start_node(MISSION, 'play', str(bag), '--topics', '/glory/motor_cmd', '--rate', '4',
+    # The whole recording fits the reader's history: a test process starved by a loaded
+    # machine must not lose a command to its own queue.
+    deep = QoSProfile(depth=max(1000, 2 * len(seqs)), reliability=ReliabilityPolicy.RELIABLE)
+    col = ros_node.collect(MotorCommand, '/glory/motor_cmd', deep)
+    player = start_node(MISSION, 'play', str(bag), '--topics', '/glory/motor_cmd', '--rate', '1',
                         '--wait-subscribers', '15')  # fmt: skip
     assert player.popen.wait(120) == 0, player.log()
     got = col.wait(len(seqs), 30)
