@@ -12,7 +12,7 @@ import math
 
 from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PoseStamped
-from glory_bringup.profiles import load_profiles
+from glory_bringup.profiles import load_profiles, substitute
 from glory_msgs.action import FollowPath, FollowWaypoints, NavigateToPose
 from glory_msgs.msg import PlannerStatus
 from glory_testing import script_path, wait_for
@@ -22,9 +22,16 @@ import pytest
 from rclpy.action import ActionClient
 
 #: the nodes of the sim-lockstep profile the test needs (not the markers), with its params
-GRAPH = [
-    n for n in load_profiles()['sim-lockstep'].nodes if n.name in ('sim', 'tracker', 'planner')
-]
+PROFILE = load_profiles()['sim-lockstep']
+GRAPH = [n for n in PROFILE.nodes if n.name in ('sim', 'tracker', 'planner')]
+
+
+def _params(node) -> dict:
+    """The node's params with the profile's variables at their defaults, as bringup.py does."""
+    return {
+        k: substitute(v, PROFILE.variables, node.name) if isinstance(v, str) else v
+        for k, v in node.params.items()
+    }
 
 
 def _t(stamp) -> float:
@@ -44,7 +51,7 @@ class Graph:
         self.odom = ros_node.collect(Odometry, '/glory/sim/odom', 100)
         self.status = ros_node.collect(PlannerStatus, '/glory/planner/status', 10)
         self.procs = [
-            start_node(script_path(n.package, n.script), params=dict(n.params)) for n in GRAPH
+            start_node(script_path(n.package, n.script), params=_params(n)) for n in GRAPH
         ]
         n = ros_node.node
         self.clients = {
