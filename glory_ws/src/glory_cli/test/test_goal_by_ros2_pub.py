@@ -43,7 +43,7 @@ def test_ros2_topic_pub_goal_drives_the_ball_there(start_node, ros_node, ros_env
         'lockstep': True, 'expect_tracker': True, 'expect_planner': True,
         'image_reliability': 'reliable', 'consumer_timeout': 5.0})  # fmt: skip
     tracker = start_node(script_path('glory_vision', 'tracker_node.py'),
-                         params={**SIM_TIME, 'image_reliable': True})  # fmt: skip
+                         params={**SIM_TIME, 'image_reliability': 'reliable'})  # fmt: skip
     planner = start_node(script_path('glory_planner', 'planner_node.py'), params=SIM_TIME)
     wait_for(lambda: len(odom) > 0 and status.messages, 180)
     res = _ros2(STATUS_LINE, ros_env)
@@ -53,7 +53,16 @@ def test_ros2_topic_pub_goal_drives_the_ball_there(start_node, ros_node, ros_env
     res = _ros2(GOAL_LINE, ros_env)
     assert res.returncode == 0, res.stderr
     assert 'publisher: beginning loop' in res.stdout
-    wait_for(lambda: any(m.phase == PlannerStatus.REACHED for m in status.messages), 600, 0.2)
+    graph = (sim, tracker, planner)
+    wait_for(
+        lambda: (
+            any(m.phase == PlannerStatus.REACHED for m in status.messages)
+            or not all(p.alive() for p in graph)
+        ),
+        600,
+        0.2,
+    )
+    assert all(p.alive() for p in graph), [p.log()[-2000:] for p in graph if not p.alive()]
     wait_for(lambda: np.hypot(odom.messages[-1].pose.pose.position.x - GOAL[0],
                               odom.messages[-1].pose.pose.position.y - GOAL[1]) <= 0.02,
              120, 0.2)  # fmt: skip
