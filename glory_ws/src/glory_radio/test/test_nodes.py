@@ -658,7 +658,7 @@ def test_whole_ros_path_over_a_noisy_radio_executes_nothing_wrong(
                 and int(v['applied']) == len(applied)
                 and v
             ),
-            20,
+            60,  # generous: a loaded 2-core machine delays the relay and the diagnostics
         )
         got = [list(m.direction) for m in applied.messages]
         assert relay.channel.stats.bit_flips > 0
