@@ -16,7 +16,9 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Mapping, Sequence
 import enum
+import signal
 import sys
+import threading
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -147,9 +149,11 @@ def run_node(
 
     ``orderly_sigint``: for a node with threads of its own that publish. rclpy's SIGINT
     handler shuts the context down at once, under such a thread's feet (``Failed to publish:
-    publisher's context is invalid``); with this flag SIGINT is Python's KeyboardInterrupt
-    in the main thread (the executor wakes every 0.1 s to let it in), so ``destroy_node`` stops
-    the threads while the context is still valid, and only then is the context shut down.
+    publisher's context is invalid``); with this flag SIGINT only sets an event that the spin
+    loop checks (the executor wakes every 0.1 s), so ``destroy_node`` stops the threads while
+    the context is still valid, and only then is the context shut down. An event, not
+    Python's KeyboardInterrupt: that would be raised wherever the main thread is, also inside
+    rclpy's conversion of a message it is taking ("Unable to convert call argument").
     The node ends the spin itself by shutting its context down (``node.context.shutdown()``).
     """
     handle_help(description, table, args)
@@ -165,9 +169,11 @@ def run_node(
     try:
         node = make_node()
         if orderly_sigint:
+            stop = threading.Event()
+            signal.signal(signal.SIGINT, lambda _signum, _frame: stop.set())
             executor = SingleThreadedExecutor(context=node.context)
             executor.add_node(node)
-            while node.context.ok():
+            while node.context.ok() and not stop.is_set():
                 executor.spin_once(timeout_sec=0.1)
         else:
             rclpy.spin(node)
