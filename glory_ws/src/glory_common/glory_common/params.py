@@ -13,7 +13,7 @@ allowed and how to set it.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 import dataclasses
 import math
 from pathlib import Path
@@ -156,11 +156,6 @@ def validate(p: Param, value: Any) -> Any:
         raise _fail(p, value, f'has length {len(value)}')
     kind = p.item_kind
     return [_scalar(p, kind, v, value) for v in value] if kind else list(value)
-
-
-def validate_all(table: Iterable[Param], values: Mapping[str, Any]) -> dict[str, Any]:
-    """Every row of ``table`` validated from ``values`` (a missing one takes its default)."""
-    return {p.name: validate(p, values.get(p.name, p.default)) for p in table}
 
 
 # ------------------------------------------------------------------ config dataclass fields
