@@ -13,6 +13,8 @@ MSG_SRCS := $(wildcard $(MSGS)/msg/*.msg $(MSGS)/srv/*.srv $(MSGS)/action/*.acti
 	$(MSGS)/package.xml $(wildcard $(MSGS)/cmake/*.cmake)
 ROS_ENV := CMAKE_PREFIX_PATH=$(abspath $(VENV)) AMENT_PREFIX_PATH=$(abspath $(VENV))
 PYTEST_ARGS ?=
+# pytest-xdist workers for `make test` (the graph tests mostly wait on real time; 1 = serial)
+TEST_JOBS ?= 2
 
 .PHONY: help setup test test-fast lint format colcon-check demo demo-exp61 bench clean
 
@@ -61,7 +63,7 @@ test: setup
 	$(VPY) -m ruff check .
 	$(VPY) -m ruff format --check .
 	bash tools/hadolint_check.sh
-	$(VPY) -m pytest $(PYTEST_ARGS)
+	$(VPY) -m pytest -n $(TEST_JOBS) --dist loadfile $(PYTEST_ARGS)
 	$(MAKE) --no-print-directory colcon-check
 
 test-fast: setup

@@ -152,16 +152,26 @@ def _scalar(value: Any) -> str:
 
 
 @pytest.fixture
-def ros_env() -> Iterator[dict[str, str]]:
-    """Environment for child processes, on an exclusive DDS domain, localhost only."""
+def ros_env(tmp_path: Path) -> Iterator[dict[str, str]]:
+    """Environment for child processes, on an exclusive DDS domain, localhost only, with a
+    HOME of their own: files the nodes keep under ``~`` (the simulated radio key, the
+    bridge's counter file, the emulator's EEPROM, ROS logs) are per test, so that tests
+    running at the same time (``make test`` runs them on several workers) share nothing."""
     lease = DomainLease()
     env = dict(os.environ)
+    home = tmp_path / 'home'
+    home.mkdir(exist_ok=True)
     env.update(
         ROS_DOMAIN_ID=str(lease.domain_id),
         ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
         PYTHONUNBUFFERED='1',
         RCUTILS_COLORIZED_OUTPUT='0',
+        HOME=str(home),
     )
+    # matplotlib's font cache takes seconds to build: keep the user's
+    env.setdefault('MPLCONFIGDIR', str(Path(os.path.expanduser('~')) / '.config' / 'matplotlib'))
+    for var in ('XDG_CACHE_HOME', 'XDG_CONFIG_HOME', 'XDG_DATA_HOME', 'ROS_HOME', 'ROS_LOG_DIR'):
+        env.pop(var, None)
     try:
         yield env
     finally:
