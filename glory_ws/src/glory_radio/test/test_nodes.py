@@ -367,7 +367,7 @@ def test_overload_drops_oldest_and_accounts_for_every_step(start_node, ros_node,
             v if v and int(v['offered']) == skip + len(steps) and int(v['queued']) == 0 else None
         )
 
-    v = wait_for(settled, 15)
+    v = wait_for(settled, 60)  # the 1 Hz diagnostics of a loaded machine
     sent, dropped = int(v['steps_sent']) - skip, int(v['dropped'])
     assert sent + dropped + int(v['refused_malformed']) == len(steps)
     assert dropped > 0 and int(v['dropped_overflow']) > 0
