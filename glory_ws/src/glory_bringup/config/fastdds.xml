@@ -10,6 +10,12 @@
   sometimes matched only ~2 s later, so its first messages were lost (a recorder missed the
   start of a mission). Announcing every 0.25 s (and 20 initial announcements 0.1 s apart)
   matched within ~50 ms in every run (bench/bench_bringup_dds.py). Inert for other RMWs.
+  Shared-memory health check 250 ms (default 1000): a node killed with SIGKILL leaves its
+  shared-memory ports behind with its listeners still registered; its respawned successor
+  reuses the same port numbers, and opening such a port waits the whole health-check timeout
+  before declaring it dead and making it anew. A respawned tracker got its first camera frame
+  1.3-2.3 s after the kill with 1000 ms, 0.85-1.3 s with 250 ms (bench/bench_respawn.py,
+  load average 7 on 2 cores). A live listener answers the check every 83 ms.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
@@ -17,6 +23,7 @@
       <transport_id>glory_shm</transport_id>
       <type>SHM</type>
       <segment_size>8388608</segment_size>
+      <healthy_check_timeout_ms>250</healthy_check_timeout_ms>
     </transport_descriptor>
     <transport_descriptor>
       <transport_id>glory_udp</transport_id>

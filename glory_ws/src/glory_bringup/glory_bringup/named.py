@@ -8,11 +8,18 @@ kernel to send SIGTERM to the node when the runner dies (``PR_SET_PDEATHSIG``; s
 exec, so the runner may start nodes from any thread), and exits at once if the runner is
 already gone. Then SCRIPT runs as ``__main__`` with ``sys.argv = [SCRIPT, ARG...]``, exactly as
 ``python SCRIPT ARG...`` would run it. No rclpy.
+
+Standby (``GLORY_STANDBY=1``, the runner's spare for a respawn): SCRIPT is first run under
+another name, so that its imports happen (our entry scripts import their node's module at the
+top and call ``main`` only under ``if __name__ == '__main__'``) but nothing starts; the process
+then waits for a line on stdin. ``go`` runs SCRIPT as ``__main__`` (the modules are already
+loaded: the node starts in a fraction of a cold start's time); end of file exits quietly.
 """
 
 from __future__ import annotations
 
 import ctypes
+import inspect
 import os
 from pathlib import Path
 import runpy
@@ -22,6 +29,8 @@ import sys
 PR_SET_PDEATHSIG = 1
 PR_SET_NAME = 15
 SUPERVISOR_PID_ENV = 'GLORY_SUPERVISOR_PID'
+STANDBY_ENV = 'GLORY_STANDBY'
+GO = 'go'
 
 
 def _prctl(option: int, arg: int | bytes) -> bool:
@@ -44,16 +53,57 @@ def die_with_parent(expected_parent: int | None) -> None:
         raise SystemExit(f'glory_bringup.named: the runner (pid {expected_parent}) is gone')
 
 
+def warm_message_types() -> int:
+    """Load the C type support of every ROS message/service class imported so far.
+
+    rclpy does it at the first publisher/subscription of a type (``__import_type_support__``
+    of the generated class, which also imports rosidl_generator_py); done here, a standby's
+    node is built in about half the time. Nothing is initialized: no DDS participant. Returns
+    the number of classes.
+    """
+    count = 0
+    for name, module in list(sys.modules.items()):
+        if not ('.msg._' in name or '.srv._' in name or '.action._' in name):
+            continue
+        for obj in list(vars(module).values()):
+            load = getattr(type(obj), '__import_type_support__', None)
+            if isinstance(obj, type) and load is not None and obj.__module__ == name:
+                try:
+                    load()
+                    count += 1
+                except Exception:  # noqa: BLE001 - rclpy will report it when it needs the type
+                    pass
+    return count
+
+
+def stand_by(script: str) -> bool:
+    """Import what ``script`` imports, then wait for ``go`` on stdin; False at end of file."""
+    runpy.run_path(script, run_name='__glory_standby__')
+    warm_message_types()
+    inspect.getmodule(sys._getframe())  # fills inspect's module cache (rclpy's logger uses it)
+    try:
+        line = sys.stdin.readline()
+    except KeyboardInterrupt:  # a Ctrl-C meant for the graph: a spare just leaves
+        return False
+    devnull = os.open(os.devnull, os.O_RDONLY)  # the node gets what a cold start gets
+    os.dup2(devnull, 0)
+    os.close(devnull)
+    return line.strip() == GO
+
+
 def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
     if len(args) < 2:
         raise SystemExit('usage: python -m glory_bringup.named NAME SCRIPT [ARG...]')
     name, script, *rest = args
     parent = os.environ.pop(SUPERVISOR_PID_ENV, None)
+    standby = os.environ.pop(STANDBY_ENV, '') == '1'
     die_with_parent(int(parent) if parent and parent.isdigit() else None)
     set_process_name(name)
     sys.argv = [script, *rest]
     sys.path[0] = str(Path(script).resolve().parent)  # as `python SCRIPT` sets it
+    if standby and not stand_by(script):
+        return
     runpy.run_path(script, run_name='__main__')
 
 

@@ -27,7 +27,9 @@ Profile file layout (see ``config/profiles.yaml``)::
             respawn_delay: 0.2                 # s before the first restart
             respawn_backoff: 2.0               # each further restart waits this much longer
             respawn_max_delay: 30.0            # s, the longest wait between restarts
-            respawn_limit: 5                   # restarts allowed; then on_exit applies
+            respawn_limit: 5                   # restarts in a row; then on_exit applies
+            respawn_reset: 10.0                # s: a run this long resets delay and count
+            respawn_standby: true              # keep a spare process, imports done
             enabled: '${viewer}'               # optional: on | off (a variable), default on
 
 A ``respawn: true`` node that ends is started again (see `Respawn`; docs/missions.md).
@@ -79,12 +81,23 @@ class NodeSpec:
 
 @dataclass(frozen=True)
 class Respawn:
-    """When and how often a node that died is started again (delays in s)."""
+    """When and how often a node that died is started again (delays in s).
+
+    ``delay`` before the first restart, each further one ``backoff`` times longer up to
+    ``max_delay``; after ``limit`` restarts in a row the node's on_exit applies. A run of at
+    least ``reset_after`` s was healthy: the next death counts as the first again (a node
+    killed once a day is not stopped for good after ``limit`` days). ``standby``: the runner
+    keeps a spare process of the node with its modules already imported, waiting, and a
+    restart only tells it to go (a Python node's imports are most of its start; see
+    glory_bringup.named).
+    """
 
     delay: float = 0.2
     backoff: float = 2.0
     max_delay: float = 30.0
     limit: int = 5
+    reset_after: float = 10.0
+    standby: bool = True
 
     def delay_before(self, restart: int) -> float:
         """Seconds to wait before restart number ``restart`` (1 = the first)."""
@@ -96,6 +109,7 @@ RESPAWN_KEYS = {
     'respawn_backoff': ('backoff', float, 1.0, 100.0),
     'respawn_max_delay': ('max_delay', float, 0.0, 3600.0),
     'respawn_limit': ('limit', int, 0, 1_000_000),
+    'respawn_reset': ('reset_after', float, 0.0, 1e9),
 }
 
 
@@ -195,7 +209,7 @@ def _parse_node(raw: Any, where: str) -> NodeSpec:
     if not isinstance(raw, dict):
         raise ProfileError(f'{where}: expected a mapping')
     known = {'name', 'package', 'script', 'params_files', 'params', 'args', 'ros_args', 'on_exit'}
-    known |= {'env', 'respawn', *RESPAWN_KEYS}
+    known |= {'env', 'respawn', 'respawn_standby', *RESPAWN_KEYS}
     known.update(('env', 'enabled'))
     unknown = set(raw) - known
     if unknown:
@@ -260,6 +274,13 @@ def _parse_respawn(raw: Mapping[str, Any], where: str) -> Respawn | None:
                 f'[{lo:g}, {hi:g}], got {value!r}'
             )
         values[attr] = kind(value)
+    if 'respawn_standby' in raw:
+        standby = raw['respawn_standby']
+        if not isinstance(standby, bool):
+            raise ProfileError(
+                f'{where}: "respawn_standby" must be true or false, got {standby!r}'
+            )
+        values['standby'] = standby
     if values and not on:
         raise ProfileError(f'{where}: {sorted(values)} given but "respawn" is not true')
     return Respawn(**values) if on else None

@@ -6,9 +6,11 @@ runner, which forwards it), started through ``glory_bringup.named``: it is named
 takes its children down. Children get ``ROS_PYTHON_CHECK_FIELDS=1`` unless the user set it
 (rclpy then refuses a message field of the wrong type or length instead of sending garbage).
 A child whose command has a respawn policy is started again when it dies (delay, backoff,
-limit; see profiles.Respawn). Stopping is: SIGINT to every group, wait ``sigint_grace`` s,
-SIGTERM to what is left, wait ``sigterm_grace`` s, SIGKILL. Every group is killed at the end,
-so grandchildren never survive either.
+limit; see profiles.Respawn); with ``standby`` (the default) the runner keeps a spare process
+of it that has done its imports and waits (glory_bringup.named), so a restart is a line on the
+spare's stdin, and a new spare is started after it. Stopping is: SIGINT to every group, wait
+``sigint_grace`` s, SIGTERM to what is left, wait ``sigterm_grace`` s, SIGKILL. Every group is
+killed at the end, so grandchildren never survive either; spares get end of file, then SIGKILL.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import time
 import tty
 from typing import IO
 
-from .named import SUPERVISOR_PID_ENV
+from .named import GO, STANDBY_ENV, SUPERVISOR_PID_ENV
 from .profiles import Command
 
 CHECK_FIELDS_ENV = 'ROS_PYTHON_CHECK_FIELDS'
@@ -61,16 +63,27 @@ def process_name(node_name: str) -> str:
     return node_name if node_name.startswith('glory_') else f'glory_{node_name}'
 
 
+def launchable(command: Command) -> bool:
+    """A Python entry script, started through the naming launcher (glory_bringup.named)."""
+    argv = command.argv
+    return len(argv) >= 2 and argv[1].endswith('.py') and 'python' in Path(argv[0]).name
+
+
 def launch_argv(command: Command) -> list[str]:
     """The argv that runs ``command`` through the naming launcher (python commands only)."""
     argv = list(command.argv)
-    if len(argv) >= 2 and argv[1].endswith('.py') and 'python' in Path(argv[0]).name:
+    if launchable(command):
         return [argv[0], '-m', 'glory_bringup.named', process_name(command.name), *argv[1:]]
     return argv
 
 
 class Child:
-    """A started node process; its output is read line by line and prefixed with its name."""
+    """A started node process; its output is read line by line and prefixed with its name.
+
+    ``restarts``: how many times this node was started before (GLORY_RESPAWN in its
+    environment); ``streak``: of those, how many in a row without a healthy run (the respawn
+    delay and limit count these). ``standby``: a spare that waits for :meth:`activate`.
+    """
 
     def __init__(
         self,
@@ -80,10 +93,14 @@ class Child:
         lock: threading.Lock,
         width: int,
         restarts: int = 0,
+        streak: int = 0,
+        standby: bool = False,
     ) -> None:
         self.command = command
         self.name = command.name
         self.restarts = restarts
+        self.streak = streak
+        self.standby = standby
         self.respawn_at: float | None = None  # monotonic time of a pending restart
         env = dict(base_env)
         env.update(command.env)
@@ -91,10 +108,13 @@ class Child:
         env[SUPERVISOR_PID_ENV] = str(os.getpid())
         if restarts:
             env[RESPAWN_ENV] = str(restarts)
+        if standby:
+            env[STANDBY_ENV] = '1'
+        self.started_at = time.monotonic()
         self.popen = subprocess.Popen(
             launch_argv(command),
             env=env,
-            stdin=subprocess.DEVNULL,
+            stdin=subprocess.PIPE if standby else subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             start_new_session=True,  # setsid; the launcher sets PR_SET_PDEATHSIG
@@ -105,6 +125,25 @@ class Child:
         self._lock = lock
         self._prefix = f'[{self.name}]'.ljust(width + 2) + ' '
         self._reader = threading.Thread(target=self._pump, name=f'log-{self.name}', daemon=True)
+
+    def activate(self, streak: int) -> bool:
+        """Tell a standby to start its node now; False if it has ended (or will not listen)."""
+        assert self.popen.stdin is not None
+        self.streak = streak
+        self.standby = False
+        self.started_at = time.monotonic()
+        try:
+            self.popen.stdin.write(GO.encode() + b'\n')
+            self.popen.stdin.close()
+        except (BrokenPipeError, ValueError):
+            return False
+        return self.poll() is None
+
+    def dismiss(self) -> None:
+        """End a standby (end of file on its stdin; SIGKILL of its group in stop_all)."""
+        if self.popen.stdin is not None:
+            with contextlib.suppress(OSError, ValueError):
+                self.popen.stdin.close()
 
     def start_log(self) -> None:
         """Start copying the child's output (after every child is forked)."""
@@ -226,10 +265,12 @@ class Supervisor:
         self.out = out or sys.stdout
         self.err = err or (lambda text: print(text, file=sys.stderr, flush=True))
         self.children: list[Child] = []
+        self.standbys: dict[str, Child] = {}  # node name -> its spare for the next respawn
         self._lock = threading.Lock()
         self._stop_signal: int | None = None
         self._signals_seen = 0
         self._finished: set[str] = set()
+        self._dismissed: list[Child] = []  # spares no longer needed, ended in stop_all
         self._width = max((len(c.name) for c in self.commands), default=4)
 
     def request_stop(self, signum: int) -> None:
@@ -243,6 +284,30 @@ class Supervisor:
             self.children.append(child)
             self.err(f'bringup: started {child.name} (pid {child.pid}): {" ".join(command.argv)}')
             child.start_log()
+        for child in list(self.children):
+            self._start_standby(child)
+
+    def _start_standby(self, current: Child) -> None:
+        """A spare for the next restart of ``current``'s node, if its policy wants one."""
+        policy = current.command.respawn
+        if policy is None or not policy.standby or policy.limit < 1:
+            return
+        if not launchable(current.command):
+            return
+        spare = Child(
+            current.command,
+            self.env,
+            self.out,
+            self._lock,
+            self._width,
+            restarts=current.restarts + 1,
+            standby=True,
+        )
+        spare.start_log()
+        self.standbys[current.name] = spare
+        self.err(
+            f'bringup: spare of {current.name} started (pid {spare.pid}), for its next respawn'
+        )
 
     def child(self, name: str) -> Child:
         """The current process of node ``name`` (after a respawn: the new one)."""
@@ -292,18 +357,24 @@ class Supervisor:
                 continue
             how = describe_returncode(code)
             policy = child.command.respawn
-            if policy is not None and child.restarts < policy.limit:
-                delay = policy.delay_before(child.restarts + 1)
+            if policy is not None and now - child.started_at >= policy.reset_after:
+                child.streak = 0  # it ran long enough: this death is a first one again
+            if policy is not None and child.streak < policy.limit:
+                delay = policy.delay_before(child.streak + 1)
                 child.respawn_at = now + delay
                 running += 1
                 self.err(
                     f'bringup: {child.name} (pid {child.pid}) ended: {how}; respawn '
-                    f'{child.restarts + 1} of {policy.limit} in {delay:g} s'
+                    f'{child.streak + 1} of {policy.limit} in {delay:g} s'
                 )
                 continue
             self._finished.add(child.name)
+            if child.name in self.standbys:
+                spare = self.standbys.pop(child.name)
+                spare.dismiss()
+                self._dismissed.append(spare)
             if policy is not None:
-                how += f' after {child.restarts} respawns (the limit)'
+                how += f' after {child.streak} respawns (the limit)'
             if child.command.on_exit == 'ignore':
                 self.err(f'bringup: {child.name} (pid {child.pid}) ended: {how}; ignored')
                 continue
@@ -317,17 +388,44 @@ class Supervisor:
         return None
 
     def _respawn(self, old: Child) -> Child:
-        old.join_log(1.0)
         if old.group_alive():  # whatever it left behind in its group
             old.signal_group(signal.SIGKILL)
-        child = Child(old.command, self.env, self.out, self._lock, self._width, old.restarts + 1)
-        child.start_log()
-        self.err(f'bringup: respawned {child.name} (pid {child.pid}, restart {child.restarts})')
+        streak = old.streak + 1
+        spare = self.standbys.pop(old.name, None)
+        if spare is not None and spare.activate(streak):
+            child, how = spare, 'standby'
+        else:
+            if spare is not None:
+                self.err(
+                    f'bringup: the standby of {old.name} (pid {spare.pid}) ended: '
+                    f'{describe_returncode(spare.poll())}; starting it cold'
+                )
+                self._dismissed.append(spare)
+            child = Child(
+                old.command,
+                self.env,
+                self.out,
+                self._lock,
+                self._width,
+                restarts=old.restarts + 1,
+                streak=streak,
+            )
+            child.start_log()
+            how = 'cold'
+        self.err(
+            f'bringup: respawned {child.name} (pid {child.pid}, restart {child.restarts}, {how})'
+        )
+        old.join_log(0.2)
+        self._start_standby(child)
         return child
 
     def stop_all(self) -> dict[str, str]:
         """SIGINT, then SIGTERM, then SIGKILL to every process group; returns how each ended."""
         opts = self.options
+        self._dismissed.extend(self.standbys.values())
+        self.standbys.clear()
+        for spare in self._dismissed:
+            spare.dismiss()  # end of file: a waiting spare exits; SIGKILL below if it does not
         live = [c for c in self.children if c.poll() is None]
         for child in live:
             child.signal_group(signal.SIGINT)
@@ -345,6 +443,12 @@ class Supervisor:
             # Leaders and whatever they left behind in their groups.
             if child.group_alive():
                 child.signal_group(signal.SIGKILL)
+        for spare in self._dismissed:
+            if spare.group_alive():
+                spare.signal_group(signal.SIGKILL)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                spare.popen.wait(2.0)
+            spare.join_log(1.0)
         results = {}
         for child in self.children:
             with contextlib.suppress(subprocess.TimeoutExpired):

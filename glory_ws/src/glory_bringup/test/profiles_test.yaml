@@ -36,6 +36,12 @@ profiles:
       - {name: flaky, script: nodes/dummy_node.py, args: [--die-after, '0.3', --exit-code, '3'],
          respawn: true, respawn_delay: 0.2, respawn_backoff: 1.5, respawn_limit: 2}
       - {name: steady, script: nodes/dummy_node.py}
+  resets:
+    description: a node that runs longer than its respawn_reset each time is always restarted
+    nodes:
+      - {name: flaky, script: nodes/dummy_node.py, args: [--die-after, '0.8', --exit-code, '3'],
+         respawn: true, respawn_delay: 0.2, respawn_backoff: 3.0, respawn_limit: 2,
+         respawn_reset: 0.5}
   needs:
     description: a profile with a required path variable (like replay's bag)
     variables: {bag: ''}

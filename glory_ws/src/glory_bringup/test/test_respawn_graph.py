@@ -1,11 +1,13 @@
 """Respawn in a real graph (issue 13 Sec. 2): ``bringup.py sim-radio --respawn tracker``.
 
 The Sec. 6.2 mission runs through the radio path in real time; mid-mission the tracker is
-killed with SIGKILL. The runner restarts it (the rest of the graph keeps running), its poses
-come back, and the mission still ends within 2 cm of the goal (ground truth). The time from
-the kill to the first pose of the new tracker, and how far the ball rolled meanwhile, are
-printed, not asserted (a loaded 2-core machine decides them). Braking on camera loss is the
-planner's (issue 13 Sec. 1) and is not asserted here.
+killed with SIGKILL. The runner restarts it (from its spare process; the rest of the graph
+keeps running), its poses come back, the planner holds while the poses are missing (when they
+are missing longer than its ``pose_timeout``) and then resumes, and the mission ends within
+2 cm of the goal (ground truth). The time from the kill to the first pose of the new tracker
+(told apart by its DDS source timestamp, timed by its DDS reception timestamp) and how far the
+ball rolled meanwhile are printed, not asserted (a loaded 2-core machine decides them;
+bench/bench_respawn.py measures them). How well the planner brakes is issue 13 Sec. 1's.
 
 Also: a respawned planner starts idle and holding (it never resumes an old goal by itself).
 """
@@ -17,6 +19,7 @@ import os
 from pathlib import Path
 import re
 import signal
+import threading
 import time
 
 from geometry_msgs.msg import PoseStamped
@@ -29,6 +32,7 @@ import pytest
 
 BRINGUP = Path(__file__).parents[1] / 'scripts' / 'bringup.py'
 GOAL = (1.6, 2.4)
+POSE_TIMEOUT_S = 0.5  # the planner's pose_timeout (glory_planner/config/planner.yaml)
 
 
 def _t(stamp) -> float:
@@ -43,31 +47,43 @@ def _pid(log: str, node: str) -> int | None:
 @pytest.mark.slow
 @pytest.mark.timeout(900)
 def test_killed_tracker_is_respawned_and_the_mission_completes(start_node, ros_node):
-    poses = ros_node.collect(PoseStamped, '/glory/pose', 50)
+    pose_times: list[tuple[int, int]] = []  # DDS (source, reception) timestamps [ns]
+    lock = threading.Lock()
+
+    def on_pose(_msg, info) -> None:
+        with lock:
+            pose_times.append((info['source_timestamp'], info['received_timestamp']))
+
+    ros_node.node.create_subscription(PoseStamped, '/glory/pose', on_pose, 50)
     status = ros_node.collect(PlannerStatus, '/glory/planner/status', 10)
     odom = ros_node.collect(Odometry, '/glory/sim/odom', 100)
     runner = start_node(BRINGUP, 'sim-radio', '--respawn', 'tracker', name='bringup')
-    wait_for(lambda: len(poses) > 0 and len(status) > 0 and len(odom) > 0, 180)
+    wait_for(lambda: len(pose_times) > 0 and len(status) > 0 and len(odom) > 0, 180)
     ok, text = send_goal(ros_node.node, *GOAL, subscribers=2, timeout=60.0)
     assert ok, text
     wait_for(lambda: status.messages[-1].phase == PlannerStatus.CRUISING, 120, 0.05)
     old = _pid(runner.log(), 'tracker')
     truth_at_kill = odom.messages[-1]
-    t_kill = time.monotonic()
+    statuses_before = len(status)
+    t_kill = time.time_ns()
     os.kill(old, signal.SIGKILL)
     new = wait_for(lambda: (p := _pid(runner.log(), 'tracker')) != old and p, 60)
-    restarted = time.monotonic() - t_kill
-    assert 'tracker (pid' in runner.log() and 'respawn 1 of 5' in runner.log()
+    restarted = (time.time_ns() - t_kill) * 1e-9
+    log = runner.log()
+    assert 'respawn 1 of 5' in log and f'respawned tracker (pid {new}, restart 1, standby)' in log
 
-    def pose_after_kill():
-        with poses._lock:
-            return next((s for s in poses._stamps if s > t_kill + 0.05), None)
+    def first_new_pose():  # published after the kill: by the new tracker
+        with lock:
+            return next((rx for src, rx in pose_times if src > t_kill), None)
 
-    back = wait_for(pose_after_kill, 120) - t_kill
+    back = (wait_for(first_new_pose, 120) - t_kill) * 1e-9
     truth_back = odom.messages[-1]
     p0, p1 = truth_at_kill.pose.pose.position, truth_back.pose.pose.position
     rolled = math.hypot(p1.x - p0.x, p1.y - p0.y)
     assert runner.alive(), runner.log()[-3000:]
+    held = [m for m in status.messages[statuses_before:] if m.phase == PlannerStatus.HOLDING]
+    if back > POSE_TIMEOUT_S + 0.1:
+        assert held, f'no HOLDING status while the poses were missing for {back:.2f} s'
     wait_for(
         lambda: (
             status.messages[-1].phase == PlannerStatus.REACHED
@@ -87,6 +103,7 @@ def test_killed_tracker_is_respawned_and_the_mission_completes(start_node, ros_n
     print(
         f'tracker pid {old} killed with SIGKILL; respawned as pid {new} {restarted:.2f} s '
         f'after the kill; first pose of the new tracker {back:.2f} s after the kill (wall); '
+        f'planner {"held (" + held[0].text + ")" if held else "did not hold"}; '
         f'the ball rolled {rolled:.3f} m meanwhile; final error {error * 100:.2f} cm'
     )
     runner.signal(signal.SIGINT)

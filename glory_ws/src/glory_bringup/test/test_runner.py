@@ -152,11 +152,35 @@ def test_a_respawned_node_killed_with_sigkill_comes_back(start_node):
 
     second = wait_for(new_pid, 30)
     assert runner.alive(), runner.log()
-    assert 'killed by signal SIGKILL (9); respawn 1 of 5 in 0.2 s' in runner.log()
-    assert pid_alive(second) and not pid_alive(first)
+    log = runner.log()
+    assert 'killed by signal SIGKILL (9); respawn 1 of 5 in 0.2 s' in log
+    # The spare started with the graph (imports done, waiting) became the new node.
+    spares = [int(p) for p in re.findall(r'spare of polite started \(pid (\d+)\)', log)]
+    assert spares[0] == second, log
+    assert f'respawned polite (pid {second}, restart 1, standby)' in log
+    third = wait_for(
+        lambda: (
+            len(s := re.findall(r'spare of polite started \(pid (\d+)', runner.log())) > 1
+            and int(s[1])
+        ),
+        30,
+    )
+    assert pid_alive(second) and not pid_alive(first) and pid_alive(third)
     runner.signal(signal.SIGINT)
     assert runner.popen.wait(20) == 0, runner.log()
     assert not pid_alive(second)
+    assert not pid_alive(third), 'the unused spare must end with the graph'
+
+
+def test_a_node_that_ran_long_enough_is_respawned_as_if_for_the_first_time(start_node):
+    runner = start(start_node, 'resets')
+    wait_for(lambda: runner.log().count('respawned flaky') >= 4, 60)
+    log = runner.log()
+    assert runner.alive(), log
+    # Each run (0.8 s) outlasted respawn_reset (0.5 s): no backoff, no limit reached.
+    assert log.count('respawn 1 of 2 in 0.2 s') >= 4 and 'respawn 2 of 2' not in log, log
+    runner.signal(signal.SIGINT)
+    assert runner.popen.wait(20) == 0, runner.log()
 
 
 def test_children_are_named_and_check_message_fields(start_node):

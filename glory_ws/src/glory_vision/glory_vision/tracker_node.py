@@ -51,6 +51,13 @@ class TrackerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         p = declare(self, PARAMS)
+        image_qos = qos_profile_sensor_data
+        if p['image_reliability'] == 'reliable':
+            image_qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+        if not p['source']:
+            # First, so that DDS matches it with the camera while the rest is built (a
+            # respawned tracker's first frame comes sooner); frames are taken once spinning.
+            self.create_subscription(Image, p['image_topic'], self._on_image, image_qos)
         # Configuration errors are fatal at start (run_node: one line, exit 2).
         self.camera = load_camera(p['camera_file'] or None)
         self.ball = load_ball(p['ball_file'] or None)
@@ -65,9 +72,6 @@ class TrackerNode(Node):
         self.pose_pub = self.create_publisher(PoseStamped, 'glory/pose', 10)
         self.status_pub = self.create_publisher(TrackerStatus, 'glory/tracker/status', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        image_qos = qos_profile_sensor_data
-        if p['image_reliability'] == 'reliable':
-            image_qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
         self.overlay_pub = (
             self.create_publisher(Image, 'glory/tracker/overlay', image_qos)
             if p['publish_overlay']
@@ -99,7 +103,6 @@ class TrackerNode(Node):
                 f'tracker ready: reading {self.source.kind} {self.source_spec!r} at {rate:g} Hz'
             )
         else:
-            self.create_subscription(Image, p['image_topic'], self._on_image, image_qos)
             self._worker = threading.Thread(target=self._work, name='tracker', daemon=True)
             self._worker.start()
             self.get_logger().info(f'tracker ready: subscribed to {p["image_topic"]}')
