@@ -47,12 +47,15 @@ def _pid(log: str, node: str) -> int | None:
 @pytest.mark.slow
 @pytest.mark.timeout(900)
 def test_killed_tracker_is_respawned_and_the_mission_completes(start_node, ros_node):
-    pose_times: list[tuple[int, int]] = []  # DDS (source, reception) timestamps [ns]
+    # DDS (source, reception) timestamps [ns, wall] and the header stamp [s, sim] of each pose
+    pose_times: list[tuple[int, int, float]] = []
     lock = threading.Lock()
 
-    def on_pose(_msg, info) -> None:
+    def on_pose(msg, info) -> None:
         with lock:
-            pose_times.append((info['source_timestamp'], info['received_timestamp']))
+            pose_times.append(
+                (info['source_timestamp'], info['received_timestamp'], _t(msg.header.stamp))
+            )
 
     ros_node.node.create_subscription(PoseStamped, '/glory/pose', on_pose, 50)
     status = ros_node.collect(PlannerStatus, '/glory/planner/status', 10)
@@ -74,16 +77,18 @@ def test_killed_tracker_is_respawned_and_the_mission_completes(start_node, ros_n
 
     def first_new_pose():  # published after the kill: by the new tracker
         with lock:
-            return next((rx for src, rx in pose_times if src > t_kill), None)
+            return next((i for i, (src, _, _) in enumerate(pose_times) if src > t_kill), None)
 
-    back = (wait_for(first_new_pose, 120) - t_kill) * 1e-9
+    i = wait_for(first_new_pose, 120)
+    back = (pose_times[i][1] - t_kill) * 1e-9
+    gap_sim = pose_times[i][2] - pose_times[i - 1][2]  # simulated time without a pose
     truth_back = odom.messages[-1]
     p0, p1 = truth_at_kill.pose.pose.position, truth_back.pose.pose.position
     rolled = math.hypot(p1.x - p0.x, p1.y - p0.y)
     assert runner.alive(), runner.log()[-3000:]
     held = [m for m in status.messages[statuses_before:] if m.phase == PlannerStatus.HOLDING]
-    if back > POSE_TIMEOUT_S + 0.1:
-        assert held, f'no HOLDING status while the poses were missing for {back:.2f} s'
+    if gap_sim > POSE_TIMEOUT_S + 0.2:
+        assert held, f'no HOLDING status while the poses were missing for {gap_sim:.2f} s'
     wait_for(
         lambda: (
             status.messages[-1].phase == PlannerStatus.REACHED
@@ -102,7 +107,8 @@ def test_killed_tracker_is_respawned_and_the_mission_completes(start_node, ros_n
     assert runner.alive(), runner.log()[-3000:]
     print(
         f'tracker pid {old} killed with SIGKILL; respawned as pid {new} {restarted:.2f} s '
-        f'after the kill; first pose of the new tracker {back:.2f} s after the kill (wall); '
+        f'after the kill; first pose of the new tracker {back:.2f} s after the kill (wall), '
+        f'{gap_sim:.2f} s of simulated time without a pose; '
         f'planner {"held (" + held[0].text + ")" if held else "did not hold"}; '
         f'the ball rolled {rolled:.3f} m meanwhile; final error {error * 100:.2f} cm'
     )

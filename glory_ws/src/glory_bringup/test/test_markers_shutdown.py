@@ -1,0 +1,54 @@
+"""SIGINT stops the markers node cleanly, every time, while messages pour in (issue 13 Sec. 4).
+
+With rclpy's own SIGINT handling, the KeyboardInterrupt could land inside rclpy's conversion of
+a message being taken, which rclpy turns into ``RuntimeError: Unable to convert call argument
+'0' to Python object`` in ``take_message``: a traceback and exit code 1 (seen in graph logs of
+the markers node and the planner). ``run_node(orderly_sigint=True)`` only sets an event there.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+import threading
+
+from geometry_msgs.msg import PoseStamped
+from glory_testing import wait_for
+from nav_msgs.msg import Odometry
+
+NODE = Path(__file__).resolve().parents[1] / 'scripts' / 'markers_node.py'
+RUNS = 20
+BAD = ('Traceback', 'Unable to convert', 'context is invalid', '[ERROR]', 'Exception')
+
+
+def test_sigint_20_times_in_a_row_is_clean(start_node, ros_node):
+    pose_pub = ros_node.node.create_publisher(PoseStamped, 'glory/pose', 10)
+    odom_pub = ros_node.node.create_publisher(Odometry, 'glory/sim/odom', 10)
+    pose, odom = PoseStamped(), Odometry()
+    pose.header.frame_id = odom.header.frame_id = 'map'
+    pose.pose.orientation.w = odom.pose.pose.orientation.w = 1.0
+    stop = threading.Event()
+
+    def feed() -> None:  # ~1 kHz of each: the executor is taking a message most of the time
+        k = 0
+        while not stop.wait(0.001):
+            k += 1
+            pose.pose.position.x = odom.pose.pose.position.x = 0.001 * (k % 1000)
+            pose_pub.publish(pose)
+            odom_pub.publish(odom)
+
+    feeder = threading.Thread(target=feed, daemon=True)
+    feeder.start()
+    try:
+        for run in range(RUNS):
+            proc = start_node(NODE, name=f'markers{run}')
+            proc.wait_log('markers ready', 60)
+            wait_for(lambda: pose_pub.get_subscription_count() > 0, 30)
+            wait_for(lambda: odom_pub.get_subscription_count() > 0, 30)
+            proc.signal(2)
+            wait_for(lambda p=proc: not p.alive(), 30)
+            log = proc.log()
+            assert proc.popen.returncode == 0, f'run {run}: exit {proc.popen.returncode}\n{log}'
+            assert not [b for b in BAD if b in log], f'run {run}:\n{log}'
+    finally:
+        stop.set()
+        feeder.join(2.0)
