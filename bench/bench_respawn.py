@@ -38,6 +38,9 @@ import threading
 import time
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'testing'))
+from glory_testing import wait_for  # noqa: E402 - the tests' polling helper
+
 BRINGUP = ROOT / 'glory_ws/src/glory_bringup/scripts/bringup.py'
 STAGES = ('restart', 'ready', 'frame', 'pose')
 TIMEOUT_S = 120.0
@@ -105,26 +108,15 @@ class Arrivals:
             return sum(1 for src, _ in self.items if src > t_ns)
 
 
-def wait(predicate, what: str, timeout: float = TIMEOUT_S, period: float = 0.005):
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise TimeoutError(f'{what} not within {timeout} s')
-        time.sleep(period)
-
-
 def kill_once(log: RunnerLog, poses: Arrivals, frames: Arrivals) -> tuple[dict, str]:
     """SIGKILL the current tracker; the stages of its comeback [s] and the respawn line."""
     pid = int(log.last(r'bringup: (?:started|respawned) tracker \(pid (\d+)').group(1))
     t_kill = time.time_ns()
     os.kill(pid, signal.SIGKILL)
-    restart = wait(lambda: log.first(r'bringup: respawned tracker \(.*\)', t_kill), 'respawn')
-    ready = wait(lambda: log.first(r'\[tracker\].*tracker ready', t_kill), 'tracker ready')
-    frame = wait(lambda: frames.first_published_after(t_kill), 'the first frame')
-    pose = wait(lambda: poses.first_published_after(t_kill), 'the first pose')
+    restart = wait_for(lambda: log.first(r'bringup: respawned tracker \(.*\)', t_kill), TIMEOUT_S)
+    ready = wait_for(lambda: log.first(r'\[tracker\].*tracker ready', t_kill), TIMEOUT_S)
+    frame = wait_for(lambda: frames.first_published_after(t_kill), TIMEOUT_S)
+    pose = wait_for(lambda: poses.first_published_after(t_kill), TIMEOUT_S)
     stages = {'restart': restart[0], 'ready': ready[0], 'frame': frame, 'pose': pose}
     return {k: (v - t_kill) * 1e-9 for k, v in stages.items()}, f'pid {pid}: {restart[1][0]}'
 
@@ -173,7 +165,7 @@ def main() -> int:
     threading.Thread(target=spin, daemon=True).start()
     rows: list[dict[str, float]] = []
     try:
-        wait(lambda: poses.count_after(0) > 0, 'the first pose', 240)
+        wait_for(lambda: poses.count_after(0) > 0, 240)
         print(f'graph up: {args.profile}, ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}', flush=True)
         if args.goal:
             from glory_bringup.mission_cli.goal import send_goal
@@ -182,7 +174,7 @@ def main() -> int:
             print(f'goal {args.goal}: {text}', flush=True)
         for k in range(args.kills):
             since = time.time_ns()
-            wait(lambda s=since: poses.count_after(s) >= 10, 'poses before a kill')
+            wait_for(lambda s=since: poses.count_after(s) >= 10, TIMEOUT_S)
             time.sleep(max(0.0, args.interval - (time.time_ns() - since) * 1e-9))
             row, what = kill_once(log, poses, frames)
             rows.append(row)

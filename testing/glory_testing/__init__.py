@@ -117,6 +117,14 @@ class NodeProcess:
         if self.alive():
             self.popen.send_signal(sig)
 
+    def assert_clean_sigint(self, bad: tuple[str, ...], timeout: float = 30.0) -> None:
+        """SIGINT, wait for the exit; assert exit code 0 and none of ``bad`` in the log."""
+        self.signal(signal.SIGINT)
+        wait_for(lambda: not self.alive(), timeout)
+        log = self.log()
+        assert self.popen.returncode == 0, f'{self.name}: exit {self.popen.returncode}\n{log}'
+        assert not [b for b in bad if b in log], f'{self.name}:\n{log}'
+
     def stop(self, timeout: float = 5.0) -> int | None:
         """SIGINT, wait, then SIGKILL the process group. Returns the exit code."""
         if self.alive():

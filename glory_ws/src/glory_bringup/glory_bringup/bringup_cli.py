@@ -88,7 +88,8 @@ def make_parser() -> argparse.ArgumentParser:
         action='append',
         default=[],
         metavar='NODE',
-        help='restart NODE when it dies (after 0.2 s, backoff x2 up to 30 s, limit 5; repeatable)',
+        help='restart NODE when it dies (after 0.2 s, backoff x2 up to 30 s, limit 5 in a row; '
+        'from a spare process kept ready; repeatable)',
     )
     p.add_argument(
         '--no-respawn',

@@ -278,12 +278,17 @@ class Supervisor:
         self._stop_signal = signum
         self._signals_seen += 1
 
+    def _child(self, command: Command, **kwargs: int | bool) -> Child:
+        """Start a process of ``command`` (Child's keyword arguments) and copy its output."""
+        child = Child(command, self.env, self.out, self._lock, self._width, **kwargs)
+        child.start_log()
+        return child
+
     def start(self) -> None:
         for command in self.commands:
-            child = Child(command, self.env, self.out, self._lock, self._width)
+            child = self._child(command)
             self.children.append(child)
             self.err(f'bringup: started {child.name} (pid {child.pid}): {" ".join(command.argv)}')
-            child.start_log()
         for child in list(self.children):
             self._start_standby(child)
 
@@ -294,16 +299,7 @@ class Supervisor:
             return
         if not launchable(current.command):
             return
-        spare = Child(
-            current.command,
-            self.env,
-            self.out,
-            self._lock,
-            self._width,
-            restarts=current.restarts + 1,
-            standby=True,
-        )
-        spare.start_log()
+        spare = self._child(current.command, restarts=current.restarts + 1, standby=True)
         self.standbys[current.name] = spare
         self.err(
             f'bringup: spare of {current.name} started (pid {spare.pid}), for its next respawn'
@@ -401,16 +397,7 @@ class Supervisor:
                     f'{describe_returncode(spare.poll())}; starting it cold'
                 )
                 self._dismissed.append(spare)
-            child = Child(
-                old.command,
-                self.env,
-                self.out,
-                self._lock,
-                self._width,
-                restarts=old.restarts + 1,
-                streak=streak,
-            )
-            child.start_log()
+            child = self._child(old.command, restarts=old.restarts + 1, streak=streak)
             how = 'cold'
         self.err(
             f'bringup: respawned {child.name} (pid {child.pid}, restart {child.restarts}, {how})'

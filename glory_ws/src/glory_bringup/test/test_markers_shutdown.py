@@ -44,11 +44,7 @@ def test_sigint_20_times_in_a_row_is_clean(start_node, ros_node):
             proc.wait_log('markers ready', 60)
             wait_for(lambda: pose_pub.get_subscription_count() > 0, 30)
             wait_for(lambda: odom_pub.get_subscription_count() > 0, 30)
-            proc.signal(2)
-            wait_for(lambda p=proc: not p.alive(), 30)
-            log = proc.log()
-            assert proc.popen.returncode == 0, f'run {run}: exit {proc.popen.returncode}\n{log}'
-            assert not [b for b in BAD if b in log], f'run {run}:\n{log}'
+            proc.assert_clean_sigint(BAD)
     finally:
         stop.set()
         feeder.join(2.0)
