@@ -5,7 +5,8 @@
 # config/, or a list relative to it), params (extra -p overrides), args (plain arguments),
 # ros_args (false for a plain script), on_exit (fail | shutdown | ignore), respawn (true:
 # restart it when it dies) with respawn_delay [s], respawn_backoff, respawn_max_delay [s] and
-# respawn_limit (glory_bringup/profiles.py).
+# respawn_limit (restarts in a row), respawn_reset [s] (a run this long counts as healthy) and
+# respawn_standby (keep a spare process with its imports done; default true) (profiles.py).
 # ros_args (false for a plain script), on_exit (fail | shutdown | ignore).
 # enabled: on | off, usually a variable (the viewer: enabled: '${viewer}', --set viewer=on).
 # Placeholders: ${ns} (the --ns namespace), ${<pair>.<end>} (a linked pty pair's device paths),

@@ -180,7 +180,8 @@ def test_respawn_policy_parsing_and_backoff(tmp_path):
         tmp_path,
         'profiles:\n  p:\n    nodes:\n'
         '      - {name: a, script: a.py, respawn: true, respawn_delay: 0.5,\n'
-        '         respawn_backoff: 3, respawn_max_delay: 4, respawn_limit: 7}\n'
+        '         respawn_backoff: 3, respawn_max_delay: 4, respawn_limit: 7,\n'
+        '         respawn_reset: 60, respawn_standby: false}\n'
         '      - {name: b, script: b.py}\n',
     )
     profile = load_profiles(path)['p']
@@ -188,11 +189,13 @@ def test_respawn_policy_parsing_and_backoff(tmp_path):
     assert b.respawn is None
     policy = a.respawn
     assert (policy.delay, policy.backoff, policy.max_delay, policy.limit) == (0.5, 3.0, 4.0, 7)
+    assert (policy.reset_after, policy.standby) == (60.0, False)
     assert [policy.delay_before(n) for n in (1, 2, 3)] == [0.5, 1.5, 4.0]
     cmds = build_commands(
         profile, LaunchOptions(respawn={'b': True, 'a': False}, python='py'), check_files=False
     )
     assert cmds[0].respawn is None and cmds[1].respawn is not None
+    assert cmds[1].respawn.standby and cmds[1].respawn.reset_after == 10.0  # the defaults
     with pytest.raises(ProfileError, match="no node 'c'"):
         build_commands(profile, LaunchOptions(respawn={'c': True}), check_files=False)
 
@@ -204,6 +207,9 @@ def test_respawn_policy_parsing_and_backoff(tmp_path):
         '{name: a, script: a.py, respawn: true, respawn_delay: -1}',
         '{name: a, script: a.py, respawn: true, respawn_backoff: 0.5}',
         '{name: a, script: a.py, respawn: true, respawn_limit: 1.5}',
+        '{name: a, script: a.py, respawn: true, respawn_reset: -1}',
+        '{name: a, script: a.py, respawn: true, respawn_standby: maybe}',
+        '{name: a, script: a.py, respawn_standby: true}',
         '{name: a, script: a.py, respawn_delay: 1.0}',
     ],
 )
