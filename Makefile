@@ -53,6 +53,9 @@ $(STAMPS)/msgs: $(MSG_SRCS) $(STAMPS)/requirements
 $(STAMPS)/packages: $(PKG_SETUPS) $(STAMPS)/msgs
 	$(VPY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
 		$(foreach p,$(PKGS),-e glory_ws/src/$(p))
+	@# byte-compile the editable sources once: with PYTHONDONTWRITEBYTECODE set, every node
+	@# start would otherwise compile every Glory module again (~0.1 s of CPU per process)
+	@$(VPY) -m compileall -q -j 2 glory_ws/src testing > /dev/null
 	@touch $@
 
 # Glory's `ros2` (glory_cli); the launcher hands over to a real ros2cli when one is present.
