@@ -10,8 +10,12 @@ glory_planner:
     arena_margin: 0.05                   # margin inside the camera-derived arena [m]
     camera_calibration: ''               # camera YAML for the default arena; '' = glory_vision's c
     moving_goal_window: 0.5              # /goal_pose messages closer than this in time form a movi
-    pose_timeout: 0.5                    # without /glory/pose for this long: holding (all motors 0
-    dead_reckoning_time: 5.0             # after the pose stream falls silent the closed loop brake
+    pose_timeout: 0.15                   # camera loss: no usable /glory/pose for this long (silent
+    min_pose_confidence: 0.35            # a /glory/pose whose TrackerStatus confidence is below th
+    dead_reckoning_time: 5.0             # after the camera loss the closed loop brakes the ball to
+    loss_brake_decel: 0.5                # camera-loss brake: bound of the braking acceleration (ha
+    loss_brake_com_max: 0.012            # camera-loss brake: bound of the horizontal COM offset [m
+    loss_brake_com_z: -0.009             # camera-loss brake: vertical COM target (below the centre
     travel_margin: 20                    # steps kept free at each end of the weights' travel
     goal_tolerance: 0.01                 # REACHED inside this distance of the goal [m]
     reached_speed: 0.01                  # REACHED only below this speed [m/s]

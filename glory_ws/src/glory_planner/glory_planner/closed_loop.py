@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 from glory_common.params import setting, validate_fields
 from glory_common.rotations import rolling_rotation
@@ -42,6 +43,16 @@ from .strategy import Decision, StepContext
 _MM = movement_float()
 _MM_MEAN = _MM.mean(axis=1)
 _MM_ACTIVE = np.abs(_MM).sum(axis=1)
+
+
+class ComBounds(NamedTuple):
+    """Bounds of one decision: desired acceleration (m/s^2), horizontal COM offset (m), the
+    vertical COM target (m, world; below the centre < 0) and the cost weight of its error."""
+
+    accel_max: float
+    com_max: float
+    com_z_target: float
+    weight_vertical: float
 
 
 @dataclass(frozen=True)
@@ -255,25 +266,31 @@ class ClosedLoopStrategy:
         steps: np.ndarray,
         allowed: np.ndarray,
         a_ff: np.ndarray | None = None,
+        bounds: ComBounds | None = None,
+        a_des: np.ndarray | None = None,
     ) -> int:
         """Index into MOTOR_MOVEMENT of the status to command now (desired velocity v_des
-        m/s, acceleration feed-forward a_ff m/s^2)."""
+        m/s, acceleration feed-forward a_ff m/s^2; ``bounds``: other acceleration and COM
+        bounds than the configured ones, e.g. the camera-loss brake's; ``a_des``: a desired
+        acceleration m/s^2 given directly instead of the velocity loop's)."""
         cfg = self.cfg
         rb = self.robot
+        if bounds is None:
+            bounds = ComBounds(cfg.accel_max, cfg.com_max, cfg.com_z_target, cfg.weight_vertical)
         v = est.velocity
-        a_cmd = self.k_velocity * (v_des - v)
+        a_cmd = self.k_velocity * (v_des - v) if a_des is None else np.array(a_des, dtype=float)
         if a_ff is not None:
             a_cmd = a_cmd + a_ff
         na = math.hypot(a_cmd[0], a_cmd[1])
-        if na > cfg.accel_max:
-            a_cmd *= cfg.accel_max / na
+        if na > bounds.accel_max:
+            a_cmd *= bounds.accel_max / na
         c = est.friction
         h = (rb.inertia_contact * (a_cmd - est.disturbance) + c * v) / (
             rb.mass * rb.gravity * rb.R
         )
         nh = math.hypot(h[0], h[1])
-        if nh > cfg.com_max:
-            h *= cfg.com_max / nh
+        if nh > bounds.com_max:
+            h *= bounds.com_max / nh
         self.h_target = h
         self.v_target = v_des
         # orientation at the end of this step (rolling on with the estimated velocity)
@@ -283,12 +300,12 @@ class ClosedLoopStrategy:
         W = R_next @ self._D  # (3, 81)
         ex = w0[0] + W[0] - h[0]
         ey = w0[1] + W[1] - h[1]
-        ez = w0[2] + W[2] - cfg.com_z_target
+        ez = w0[2] + W[2] - bounds.com_z_target
         mean_off = (float(np.mean(steps)) - rb.step_mid + _MM_MEAN) * rb.step
         cost = (
             ex * ex
             + ey * ey
-            + cfg.weight_vertical * ez * ez
+            + bounds.weight_vertical * ez * ez
             + cfg.weight_null * mean_off * mean_off
             + cfg.weight_motion * _MM_ACTIVE
         )

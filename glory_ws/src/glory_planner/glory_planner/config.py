@@ -62,19 +62,52 @@ class PlannerConfig:
         max=5.0,
     )
     pose_timeout: float = setting(
-        0.5,
-        'without /glory/pose for this long: holding (all motors 0)',
+        0.15,
+        'camera loss: no usable /glory/pose for this long (silent, or only fixes below '
+        'min_pose_confidence), or a LOST tracker status: HOLDING, braking on dead reckoning',
         unit='s',
         min=0.0,
         min_open=True,
+        max=5.0,
+    )
+    min_pose_confidence: float = setting(
+        0.35,
+        'a /glory/pose whose TrackerStatus confidence is below this is not used (a decoy: '
+        'a stripeless blob is at most 0.2); only such fixes count as camera loss',
+        min=0.0,
+        max=1.0,
     )
     dead_reckoning_time: float = setting(
         5.0,
-        'after the pose stream falls silent the closed loop brakes the ball to rest and '
-        'rebalances the weights on its own prediction for this long, then freezes them',
+        'after the camera loss the closed loop brakes the ball to rest and rebalances the '
+        'weights on its own prediction for this long, then freezes them',
         unit='s',
         min=0.0,
         max=30.0,
+    )
+    loss_brake_decel: float = setting(
+        0.5,
+        'camera-loss brake: bound of the braking acceleration (harder than brake_decel)',
+        unit='m/s^2',
+        min=0.0,
+        min_open=True,
+        max=2.0,
+    )
+    loss_brake_com_max: float = setting(
+        0.012,
+        'camera-loss brake: bound of the horizontal COM offset',
+        unit='m',
+        min=0.0,
+        min_open=True,
+        max=0.02,
+    )
+    loss_brake_com_z: float = setting(
+        -0.009,
+        'camera-loss brake: vertical COM target (below the centre: frozen weights then '
+        'hold the ball like a pendulum)',
+        unit='m',
+        min=-0.013,
+        max=0.0,
     )
     # steps kept free at each end of the travel: missed steps make the real weight lag the
     # commanded count, so a command at the very limit could be beyond it in reality

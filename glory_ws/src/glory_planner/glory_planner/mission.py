@@ -69,7 +69,9 @@ class MissionSpec:
     # floor field: the arena-edge test's "1 deg toward the edge"
     floor_tilt: tuple[float, float] | None = None
     # scripted events (t s, action, *args): ('goal', x, y) preempts, ('stop',) calls stop,
-    # ('blackout', seconds) drops every camera fix for that long
+    # ('blackout', seconds) drops every camera fix for that long, ('decoy', seconds, x, y,
+    # confidence) replaces every fix for that long by one at (x, y) m of that confidence
+    # (the tracker's stripeless disc), the orientation unknown
     events: tuple = ()
 
 
@@ -178,6 +180,7 @@ def run_mission(
     vision = _Vision(model) if spec.tracker == 'render' else None
     events = sorted(spec.events, key=lambda e: e[0])
     blackout_until = -1.0
+    decoy: tuple[float, float, float, float] | None = None  # (until, x, y, confidence)
     for k in range(n):
         t = k * dt
         while events and events[0][0] <= t + 1e-9:
@@ -193,6 +196,8 @@ def run_mission(
                 planner.stop(t)
             elif ev[1] == 'blackout':
                 blackout_until = t + float(ev[2])
+            elif ev[1] == 'decoy':
+                decoy = (t + float(ev[2]), float(ev[3]), float(ev[4]), float(ev[5]))
             else:
                 raise ValueError(f'unknown mission event {ev!r}')
         # camera frame captured now, delivered `latency` later
@@ -219,7 +224,10 @@ def run_mission(
                 q, conf = q
             else:
                 conf = 0.9 if q is not None else 0.0
-            planner.on_pose(stamp, zx, zy, q, conf, t)
+            fix_conf = 1.0
+            if decoy is not None and stamp < decoy[0]:
+                zx, zy, q, conf, fix_conf = decoy[1], decoy[2], None, 0.0, decoy[3]
+            planner.on_pose(stamp, zx, zy, q, conf, t, confidence=fix_conf)
         if not goal_sent and planner.pose_ever:
             if spec.request is not None:
                 res = planner.start_goal(spec.request, t)
@@ -310,6 +318,37 @@ def run_mission(
             'reached_time': planner.reached_time,
             'planner': planner,
         },
+    )
+
+
+@dataclass(frozen=True)
+class StopFigures:
+    """How the ball came to rest after an event (ground truth; SI units)."""
+
+    speed_at_event: float  # m/s
+    time_to_rest: float  # s from the event to the first speed below rest_speed (inf: never)
+    distance_to_rest: float  # m from the position at the event to the rest point
+    drift_after_rest: float  # m, largest displacement from the rest point afterwards
+    rest_speed: float = 0.01  # m/s
+
+
+def stop_figures(r: MissionResult, t_event: float, rest_speed: float = 0.01) -> StopFigures:
+    """Speed at ``t_event`` (s), time and distance to rest (speed < ``rest_speed`` m/s) and
+    the drift after rest, from the mission's true track (issue 13's targets)."""
+    v = np.hypot(*np.diff(r.true_xy, axis=0).T) / np.diff(r.t)
+    t = r.t[1:]
+    k = min(int(np.searchsorted(t, t_event)), len(t) - 1)
+    rest = np.nonzero((t > t_event) & (v < rest_speed))[0]
+    if not len(rest):
+        return StopFigures(float(v[k]), math.inf, math.inf, math.inf, rest_speed)
+    j = rest[0] + 1
+    after = r.true_xy[j:] - r.true_xy[j]
+    return StopFigures(
+        speed_at_event=float(v[k]),
+        time_to_rest=float(t[rest[0]] - t_event),
+        distance_to_rest=float(np.hypot(*(r.true_xy[j] - r.true_xy[k + 1]))),
+        drift_after_rest=float(np.max(np.hypot(after[:, 0], after[:, 1]))),
+        rest_speed=rest_speed,
     )
 
 

@@ -1,25 +1,26 @@
-"""Pairing of a pose's stripe orientation with the TrackerStatus of the same image (no ROS).
+"""Pairing of a tracker pose with the TrackerStatus of the same image (no ROS).
 
 The tracker publishes, per image, a PoseStamped (centre and stripe orientation) and a
-TrackerStatus (the orientation's confidence) with the same header stamp; they arrive in either
-order. Whichever comes first waits here (a few stamps deep) for the other.
+TrackerStatus (the position's and the orientation's confidence) with the same header stamp;
+they arrive in either order. Whichever comes first waits here (a few stamps deep) for the
+other; a pose pushed out unpaired is counted (`unpaired_poses`) and never used.
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
+from typing import Any
 
-Quat = tuple[float, float, float, float]
 
-
-class OrientationPairing:
-    """Match orientations and confidences by image stamp (s); ``depth`` unmatched kept."""
+class StampPairing:
+    """Match poses and statuses by image stamp (s); ``depth`` unmatched of each kept."""
 
     def __init__(self, depth: int = 10, tolerance_s: float = 1e-6) -> None:
         self.depth = depth
         self.tolerance_s = tolerance_s
-        self._quats: OrderedDict[float, Quat] = OrderedDict()
-        self._confs: OrderedDict[float, float] = OrderedDict()
+        self._poses: OrderedDict[float, Any] = OrderedDict()
+        self._statuses: OrderedDict[float, Any] = OrderedDict()
+        self.unpaired_poses = 0
 
     @staticmethod
     def _take(store: OrderedDict, stamp: float, tol: float):
@@ -28,23 +29,27 @@ class OrientationPairing:
                 return store.pop(t)
         return None
 
-    def _keep(self, store: OrderedDict, stamp: float, value) -> None:
+    def _keep(self, store: OrderedDict, stamp: float, value) -> int:
         store[stamp] = value
+        dropped = 0
         while len(store) > self.depth:
             store.popitem(last=False)
+            dropped += 1
+        return dropped
 
-    def add_orientation(self, stamp: float, quat: Quat) -> tuple[float, Quat, float] | None:
-        """A pose's orientation; (stamp, quat, confidence) when its confidence is here."""
-        conf = self._take(self._confs, stamp, self.tolerance_s)
-        if conf is None:
-            self._keep(self._quats, stamp, quat)
+    def add_pose(self, stamp: float, pose: Any) -> tuple[float, Any, Any] | None:
+        """A pose; (stamp, pose, status) when its status is here, else it waits."""
+        status = self._take(self._statuses, stamp, self.tolerance_s)
+        if status is None:
+            self.unpaired_poses += self._keep(self._poses, stamp, pose)
             return None
-        return stamp, quat, conf
+        return stamp, pose, status
 
-    def add_confidence(self, stamp: float, confidence: float) -> tuple[float, Quat, float] | None:
-        """A TrackerStatus's confidence; (stamp, quat, confidence) when its pose is here."""
-        quat = self._take(self._quats, stamp, self.tolerance_s)
-        if quat is None:
-            self._keep(self._confs, stamp, confidence)
+    def add_status(self, stamp: float, status: Any) -> tuple[float, Any, Any] | None:
+        """A status; (stamp, pose, status) when its pose is here, else it waits (a LOST or
+        refused frame has no pose: it is pushed out unused)."""
+        pose = self._take(self._poses, stamp, self.tolerance_s)
+        if pose is None:
+            self._keep(self._statuses, stamp, status)
             return None
-        return stamp, quat, confidence
+        return stamp, pose, status

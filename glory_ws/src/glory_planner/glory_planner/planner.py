@@ -6,6 +6,8 @@ One `Planner` drives one robot. The node (planner_node.py) calls, on the node cl
     planner.start_goal(GoalRequest, now)         -> GoalResult (the navigation actions)
     planner.stop(now)                            decelerate and hold
     planner.on_pose(stamp, x, y, quat, conf, now) tracked centre (m), stripe orientation
+    planner.on_pose_message(stamp, x, y, quat, now)   the same, paired with its TrackerStatus:
+    planner.on_tracker_status(stamp, lost, conf, orientation_conf, now)
     planner.on_weights(stamp, steps)             optional weight feedback
     planner.step(now)                            -> int8[4] motor status for this step
 
@@ -30,13 +32,14 @@ from glory_sim.model import Model, RobotParams, make_params
 import numpy as np
 
 from .arena import Arena, default_arena
+from .brake import BrakePolicy, brake_to_rest
 from .closed_loop import ClosedLoopStrategy
 from .config import STRATEGIES, PlannerConfig, PlannerConfigError
 from .estimator import Estimator
 from .goals import Accepted, GoalKind, GoalRequest, Progress, check_request
 from .motor import HOLD, MOTOR_MOVEMENT, allowed_mask, is_valid_command
 from .outcomes import GoalError, Phase, ProfilePhase
-from .pairing import OrientationPairing
+from .pairing import StampPairing
 from .paper import PaperStrategy
 from .path import PathError, Route, build_route, remaining_times
 from .robot import RobotConstants
@@ -158,7 +161,18 @@ class Planner:
         self._paused = False
         self.weights_used = 0
         self.weights_ignored = 0
-        self.pairing = OrientationPairing()
+        # poses wait for the TrackerStatus of their image (its confidence) once statuses are
+        # expected: set by the node when glory/tracker/status has a publisher, or any came
+        self.pairing = StampPairing()
+        self.tracker_status_expected = False
+        self.tracker_status_seen = False
+        self.tracker_lost = False  # a LOST status since the last usable fix
+        self.poses_low_confidence = 0
+        self.low_confidence: float | None = None  # since the last usable fix
+        self.loss_brake = BrakePolicy(
+            self.cfg.loss_brake_decel, self.cfg.loss_brake_com_max, self.cfg.loss_brake_com_z
+        )
+        self._camera_hold = False  # HOLDING because of the camera (resumes when fixes return)
         # set by the node when the motor commands go nowhere (the reason); '' = delivered
         self.output_lost = ''
         self._held_phase: Phase | None = None
@@ -332,11 +346,20 @@ class Planner:
         quat: tuple[float, float, float, float] | None,
         orientation_confidence: float,
         now: float,
+        confidence: float = 1.0,
     ) -> bool:
-        """A tracked centre position (m) stamped with the image time. False if unusable."""
+        """A tracked centre position (m) stamped with the image time and its confidence
+        (0..1, the TrackerStatus's). False if unusable: not finite, or a low-confidence fix
+        (below min_pose_confidence: counted, not used; only such fixes are a camera loss)."""
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(stamp)):
             return False
+        if not confidence >= self.cfg.min_pose_confidence:  # NaN too
+            self.poses_low_confidence += 1
+            self.low_confidence = confidence if math.isfinite(confidence) else 0.0
+            return False
         self.last_pose_time = now
+        self.tracker_lost = False
+        self.low_confidence = None
         z = np.array([x, y], dtype=float)
         R_meas = None
         if quat is not None and all(math.isfinite(c) for c in quat) and math.hypot(*quat) > 0.5:
@@ -354,19 +377,40 @@ class Planner:
             self.on_orientation(stamp, quat, orientation_confidence)
         return ok
 
-    def on_pose_orientation(self, stamp: float, quat: tuple[float, float, float, float]) -> None:
-        """A pose's stripe orientation; used once the TrackerStatus of the same image stamp
-        (its confidence) is here too (whichever arrives first waits, `OrientationPairing`)."""
-        pair = self.pairing.add_orientation(stamp, quat)
-        if pair is not None:
-            self.on_orientation(*pair)
+    def on_pose_message(
+        self, stamp: float, x: float, y: float, quat: tuple[float, float, float, float], now: float
+    ) -> bool:
+        """A /glory/pose (centre m, stripe orientation w, x, y, z). While TrackerStatus
+        messages are expected it waits for the one of the same image stamp (its confidence
+        gates the position, `on_pose`); without any, it is used at once (orientation unused:
+        its confidence is unknown). True when used now."""
+        if not (self.tracker_status_expected or self.tracker_status_seen):
+            return self.on_pose(stamp, x, y, quat, 0.0, now)
+        pair = self.pairing.add_pose(stamp, (x, y, quat))
+        return pair is not None and self._use_pair(pair, now)
 
-    def on_tracker_confidence(self, stamp: float, confidence: float) -> None:
-        """A TrackerStatus's orientation confidence (0..1; non-finite taken as 0)."""
+    def on_tracker_status(
+        self,
+        stamp: float,
+        lost: bool,
+        confidence: float,
+        orientation_confidence: float,
+        now: float,
+    ) -> bool:
+        """A TrackerStatus: LOST starts the camera-loss brake at once; the confidences
+        (0..1, non-finite taken as 0) go with the pose of the same stamp. True when that pose
+        was waiting and is now used."""
+        self.tracker_status_seen = True
+        if lost:
+            self.tracker_lost = True
         c = confidence if math.isfinite(confidence) else 0.0
-        pair = self.pairing.add_confidence(stamp, c)
-        if pair is not None:
-            self.on_orientation(*pair)
+        oc = orientation_confidence if math.isfinite(orientation_confidence) else 0.0
+        pair = self.pairing.add_status(stamp, (c, oc))
+        return pair is not None and self._use_pair(pair, now)
+
+    def _use_pair(self, pair: tuple, now: float) -> bool:
+        stamp, (x, y, quat), (conf, orientation_conf) = pair
+        return self.on_pose(stamp, x, y, quat, orientation_conf, now, confidence=conf)
 
     def on_orientation(
         self, stamp: float, quat: tuple[float, float, float, float], confidence: float
@@ -428,7 +472,7 @@ class Planner:
 
     def _decide(self, now: float) -> np.ndarray:
         cfg = self.cfg
-        pose_silent = now - self.last_pose_time > cfg.pose_timeout
+        pose_silent = self.tracker_lost or now - self.last_pose_time > cfg.pose_timeout
         if self.output_lost:
             if self.phase != Phase.HOLDING or self.text != self.output_lost:
                 self._held_phase = self.phase
@@ -441,11 +485,8 @@ class Planner:
         if not self.pose_ever or pose_silent:
             if self.pose_ever or self.phase not in (Phase.IDLE, Phase.REJECTED):
                 self.phase = Phase.HOLDING
-                self.text = (
-                    f'pose stream silent for more than {cfg.pose_timeout} s: holding'
-                    if self.pose_ever
-                    else 'no pose received yet: holding'
-                )
+                self.text = f'{self._loss_reason()}: holding'
+                self._camera_hold = True
             self._paused = True
             silent_for = now - self.last_pose_time - cfg.pose_timeout
             if (
@@ -455,29 +496,27 @@ class Planner:
                 and silent_for <= cfg.dead_reckoning_time
             ):
                 # camera loss (issue 13): brake to rest on the estimator's prediction from
-                # the commands sent, which also brings the COM back over the contact point
+                # the commands sent, then keep the COM over the contact point, lowered
                 moving = math.hypot(*self.est.velocity) > cfg.reached_speed
-                self.text = (
-                    f'pose stream silent for more than {cfg.pose_timeout} s: '
-                    + (
-                        'braking on dead reckoning'
-                        if moving
-                        else 'at rest by dead reckoning, weights rebalanced: holding'
-                    )  # fmt: skip
+                self.text = f'{self._loss_reason()}: ' + (
+                    'braking on dead reckoning'
+                    if moving
+                    else 'at rest by dead reckoning, weights rebalanced: holding'
                 )
                 allowed = allowed_mask(self.previous, self.steps, self.lim_lo, self.lim_hi)
-                idx = self.closed.decide(self.est, np.zeros(2), self.steps, allowed)
+                idx = brake_to_rest(self.closed, self.est, self.steps, allowed, self.loss_brake)
                 return MOTOR_MOVEMENT[idx].copy()
             return HOLD.copy()
         if self._paused:
             self._paused = False
-            if self.phase == Phase.HOLDING and self.text.startswith(('pose', 'no pose')):
+            if self.phase == Phase.HOLDING and self._camera_hold:
                 self.phase = (
                     Phase.ACCELERATING
                     if self.goal is not None and not self.stopped
                     else Phase.IDLE
                 )
                 self.text = 'poses back: resuming' if self.goal is not None else 'no goal yet'
+            self._camera_hold = False
         if self.route is None:
             return HOLD.copy()
         if self.stopped and cfg.strategy == 'paper':
@@ -553,6 +592,20 @@ class Planner:
             pass
         elif not self.stopped:
             self.phase = _PROFILE_PHASE[d.motion]
+
+    def _loss_reason(self) -> str:
+        """Why the camera counts as lost (the HOLDING text's start)."""
+        if self.tracker_lost:
+            return 'tracker reports LOST'
+        if self.low_confidence is not None:
+            return (
+                f'only low-confidence fixes ({self.low_confidence:.2f} < min_pose_confidence '
+                f'{self.cfg.min_pose_confidence:g})'
+                + (f' for more than {self.cfg.pose_timeout:g} s' if self.pose_ever else '')
+            )
+        if not self.pose_ever:
+            return 'no pose received yet'
+        return f'pose stream silent for more than {self.cfg.pose_timeout:g} s'
 
     # ------------------------------------------------------------------ outputs
     def status(self, now: float) -> Status:

@@ -2,7 +2,8 @@
 
 Subscribes /goal_pose (PoseStamped, RELIABLE + VOLATILE; a stream of them is a moving goal),
 /glory/pose (PoseStamped, the tracker's ball centre), /glory/tracker/status (TrackerStatus:
-stripe orientation confidence), optional /glory/weights (WeightState). Publishes
+the confidences of the same image's pose, which waits for it while the topic has a publisher;
+LOST), optional /glory/weights (WeightState). Publishes
 /glory/motor_cmd (MotorCommand, exactly one per timer tick at the step rate on the node clock,
 seq 0, 1, ..., header.stamp = now), /glory/planner/status (PlannerStatus), /glory/arena
 (PolygonStamped, latched) and /diagnostics. Actions (relative names) navigate_to_pose,
@@ -207,16 +208,31 @@ class PlannerNode(Node):
             )
             return
         o = msg.pose.orientation
-        t = stamp_seconds(msg)
         pos = msg.pose.position
-        if self.planner.on_pose(t, float(pos.x), float(pos.y), None, 0.0, self.now()):
+        # a pose waits for its TrackerStatus (the position's confidence) when one will come
+        self.planner.tracker_status_expected = self.count_publishers('glory/tracker/status') > 0
+        quat = (float(o.w), float(o.x), float(o.y), float(o.z))
+        self._pose_used(
+            self.planner.on_pose_message(
+                stamp_seconds(msg), float(pos.x), float(pos.y), quat, self.now()
+            )
+        )
+
+    def on_tracker(self, msg: TrackerStatus) -> None:
+        used = self.planner.on_tracker_status(
+            stamp_seconds(msg),
+            msg.state == TrackerStatus.LOST,
+            float(msg.confidence),
+            float(msg.orientation_confidence),
+            self.now(),
+        )
+        self._pose_used(used)
+
+    def _pose_used(self, used: bool) -> None:
+        if used:
             self.poses += 1
             if self.poses <= 10:  # early: the tracker needs the prior to resolve the stripes
                 self.publish_prior()
-            self.planner.on_pose_orientation(t, (float(o.w), float(o.x), float(o.y), float(o.z)))
-
-    def on_tracker(self, msg: TrackerStatus) -> None:
-        self.planner.on_tracker_confidence(stamp_seconds(msg), float(msg.orientation_confidence))
 
     def on_weights(self, msg: WeightState) -> None:
         steps = np.asarray(msg.steps, dtype=np.int64)
@@ -433,6 +449,8 @@ class PlannerNode(Node):
             'goals_rejected': pl.n_rejected_goals,
             'poses_used': est.accepted,
             'poses_rejected': est.rejected,
+            'poses_low_confidence': pl.poses_low_confidence,
+            'poses_unpaired': pl.pairing.unpaired_poses,
             'orientation_fixes_used': est.orientation_used,
             'orientation_fixes_gated': est.orientation_rejected,
             'weights_steps': pl.steps.tolist(),

@@ -55,8 +55,20 @@ class Driver:
         msg.pose.position.y = y
         self.goal.publish(msg)
 
-    def tick(self, n=1, poses=True):
-        """Advance n steps; wait for each step's command (lockstep)."""
+    def start(self):
+        """The node's timers start on the first /clock message: step until a command."""
+        for _ in range(50):
+            self.k += 1
+            self.clock.publish(Clock(clock=stamp(self.k * 0.01)))
+            try:
+                self.cmds.wait(1, timeout=0.5)
+                return
+            except TimeoutError:
+                pass
+
+    def tick(self, n=1, poses=True, confidence=1.0):
+        """Advance n steps; wait for each step's command (lockstep). A pose every third step
+        at ``self.pos`` with a TrackerStatus of that position ``confidence``."""
         for _ in range(n):
             self.k += 1
             t = self.k * 0.01
@@ -71,7 +83,9 @@ class Driver:
                 self.pose.publish(p)
                 # the tracker's status of the same image: a confident stripe orientation
                 self.tracker.publish(
-                    TrackerStatus(header=p.header, orientation_confidence=0.9, confidence=1.0)
+                    TrackerStatus(
+                        header=p.header, orientation_confidence=0.9, confidence=confidence
+                    )
                 )
             want = len(self.cmds) + 1
             self.clock.publish(Clock(clock=stamp(t)))
@@ -83,15 +97,7 @@ def test_lockstep_commands_goal_rejection_hold_and_stop(start_node, ros_node):
     proc.wait_log('planner ready')
     d = Driver(ros_node)
     wait_for(d.matched, 20)
-    # the node's timers start on the first /clock message: step until the first command
-    for _ in range(50):
-        d.k += 1
-        d.clock.publish(Clock(clock=stamp(d.k * 0.01)))
-        try:
-            d.cmds.wait(1, timeout=0.5)
-            break
-        except TimeoutError:
-            pass
+    d.start()
     d.tick(30)
     cmds = d.cmds.messages
     seqs = [m.seq for m in cmds]
@@ -165,10 +171,57 @@ def test_lockstep_commands_goal_rejection_hold_and_stop(start_node, ros_node):
     assert seqs == list(range(len(seqs)))
 
     # the stripe orientations, paired with their TrackerStatus by stamp, were used
-    d.tick(120)  # >= 1 s of sim time: one /diagnostics message
-    wait_for(lambda: d.diag.messages, 10)
-    vals = {kv.key: kv.value for kv in d.diag.messages[-1].status[0].values}
-    assert int(vals['orientation_fixes_used']) > 0
+    vals = _diag(d)
+    assert int(vals['orientation_fixes_used']) > 0 and int(vals['poses_unpaired']) == 0
+
+
+def _diag(d, **tick):
+    n = len(d.diag)
+    d.tick(120, **tick)  # >= 1 s of sim time: one /diagnostics message
+    wait_for(lambda: len(d.diag) > n, 10)
+    return {kv.key: kv.value for kv in d.diag.messages[-1].status[0].values}
+
+
+def test_low_confidence_fixes_are_not_acted_on(start_node, ros_node):
+    """Issue 13 Sec. 6: PoseStamped + TrackerStatus pairs of a stripeless decoy (confidence
+    0.2 < min_pose_confidence 0.35) are not used as the ball: no motion toward it, HOLDING
+    with the reason, counted on /diagnostics; a confident fix is used."""
+    proc = start_node(NODE, params={'use_sim_time': True})
+    proc.wait_log('planner ready')
+    d = Driver(ros_node)
+    wait_for(lambda: d.matched() and d.tracker.get_subscription_count() > 0, 20)
+    d.start()
+    goal = (1.6, 2.4)
+    d.send_goal(*goal)
+    wait_for(lambda: any('accepted' in s.text for s in d.status.messages), 10)
+    # only decoy fixes, next to the goal: nothing moves, the reason is reported
+    d.pos = (1.4, 2.2)
+    n0 = len(d.cmds)
+    d.tick(60, confidence=0.2)
+    assert not any(np.any(m.direction) for m in d.cmds.messages[n0:])
+    last = d.status.messages[-1]
+    assert last.phase == PlannerStatus.HOLDING, last
+    assert 'low-confidence' in last.text and '0.20 < min_pose_confidence 0.35' in last.text
+    vals = _diag(d, confidence=0.2)
+    assert not any(np.any(m.direction) for m in d.cmds.messages[n0:])
+    assert int(vals['poses_used']) == 0 and int(vals['poses_low_confidence']) >= 20, vals
+    # the ball's confident fixes: the mission starts
+    d.pos = (0.0, 0.0)
+    n0 = len(d.cmds)
+    d.tick(60)
+    assert any(np.any(m.direction) for m in d.cmds.messages[n0:])
+    assert d.status.messages[-1].phase != PlannerStatus.HOLDING
+    # the decoy again: braking and holding on the estimate, which never jumps to the decoy
+    d.pos = (1.4, 2.2)
+    d.tick(60, confidence=0.2)
+    wait_for(lambda: d.status.messages[-1].phase == PlannerStatus.HOLDING, 10)
+    assert 'low-confidence' in d.status.messages[-1].text
+    far = math.hypot(*goal) - 0.2
+    known = [
+        s.distance_remaining for s in d.status.messages if math.isfinite(s.distance_remaining)
+    ]
+    assert known and min(known) > far, min(known)
+    assert 'low-confidence' in proc.log()
 
 
 def test_help_and_bad_parameters(start_node):
