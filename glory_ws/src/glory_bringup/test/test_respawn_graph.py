@@ -4,8 +4,9 @@ The Sec. 6.2 mission runs through the radio path in real time; mid-mission the t
 killed with SIGKILL. The runner restarts it (the rest of the graph keeps running), its poses
 come back, and the mission still ends within 2 cm of the goal (ground truth). The time from
 the kill to the first pose of the new tracker, and how far the ball rolled meanwhile, are
-printed, not asserted (a loaded 2-core machine decides them). Braking on camera loss is the
-planner's (issue 13 Sec. 1) and is not asserted here.
+printed, not asserted (a loaded 2-core machine decides them), and so is the planner's
+camera-loss brake on ground truth (issue 13 Sec. 1: speed at the kill, time and distance to
+rest, drift after rest until the poses return; asserted in-process, docs/planner.md).
 
 Also: a respawned planner starts idle and holding (it never resumes an old goal by itself).
 """
@@ -33,6 +34,32 @@ GOAL = (1.6, 2.4)
 
 def _t(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _brake_figures(odom, t_kill: float, t_back: float) -> str:
+    """Ground truth between the kill and the first new pose (monotonic receipt times):
+    speed at the kill, time (sim) and distance to rest (< 1 cm/s), drift after rest."""
+    with odom._lock:
+        pairs = list(zip(odom._stamps, odom._messages, strict=True))
+    win = [m for t, m in pairs if t_kill <= t <= t_back]
+    if not win:
+        return 'no ground truth between the kill and the new poses'
+    xy = np.array([(m.pose.pose.position.x, m.pose.pose.position.y) for m in win])
+    ts = np.array([_t(m.header.stamp) for m in win])
+    lin = [m.twist.twist.linear for m in win]  # in base_link: the norm is the speed
+    sp = np.array([math.hypot(v.x, v.y, v.z) for v in lin])
+    rest = np.nonzero(sp < 0.01)[0]
+    text = f'speed at the kill {sp[0]:.3f} m/s'
+    if not len(rest):
+        moved = float(np.hypot(*(xy[-1] - xy[0])))
+        return text + f'; not at rest when the poses returned ({sp[-1]:.3f} m/s, {moved:.3f} m)'
+    j = rest[0]
+    dist = float(np.max(np.hypot(*(xy[: j + 1] - xy[0]).T)))
+    drift = float(np.max(np.hypot(*(xy[j:] - xy[j]).T)))
+    return (
+        text + f'; at rest {ts[j] - ts[0]:.2f} s (sim) and {dist:.3f} m after it; '
+        f'{drift * 100:.1f} cm of drift after rest until the poses returned'
+    )
 
 
 def _pid(log: str, node: str) -> int | None:
@@ -63,8 +90,10 @@ def test_killed_tracker_is_respawned_and_the_mission_completes(start_node, ros_n
         with poses._lock:
             return next((s for s in poses._stamps if s > t_kill + 0.05), None)
 
-    back = wait_for(pose_after_kill, 120) - t_kill
+    t_back = wait_for(pose_after_kill, 120)
+    back = t_back - t_kill
     truth_back = odom.messages[-1]
+    brake = _brake_figures(odom, t_kill, t_back)
     p0, p1 = truth_at_kill.pose.pose.position, truth_back.pose.pose.position
     rolled = math.hypot(p1.x - p0.x, p1.y - p0.y)
     assert runner.alive(), runner.log()[-3000:]
@@ -87,7 +116,8 @@ def test_killed_tracker_is_respawned_and_the_mission_completes(start_node, ros_n
     print(
         f'tracker pid {old} killed with SIGKILL; respawned as pid {new} {restarted:.2f} s '
         f'after the kill; first pose of the new tracker {back:.2f} s after the kill (wall); '
-        f'the ball rolled {rolled:.3f} m meanwhile; final error {error * 100:.2f} cm'
+        f'the ball rolled {rolled:.3f} m meanwhile; final error {error * 100:.2f} cm; '
+        f'camera-loss brake (ground truth): {brake}'
     )
     runner.signal(signal.SIGINT)
     assert runner.popen.wait(60) == 0, runner.log()[-3000:]

@@ -34,7 +34,13 @@ class BrakePolicy:
     com_max: float  # m, bound of the desired horizontal COM offset
     com_z: float  # m, vertical COM target in the world (< 0: below the centre)
     weight_vertical: float = 1.0  # cost weight of the vertical COM error
-    jerk_fraction: float = 1.0  # share of the steppers' COM slew the unwinding plans with
+    # the unwinding plans with this multiple of `brake_jerk` (the inradius slew: the worst
+    # direction); with the COM lowered the rolling itself moves it back, and 2 x is what the
+    # brake reaches in the in-process cases (bench/bench_faults.py; docs/planner.md)
+    jerk_factor: float = 2.0
+    # s of the estimated track the brake takes its start velocity from (Estimator.
+    # track_velocity; the velocity state's fix-to-fix noise would end the brake still rolling)
+    track_window: float = 0.5
 
     def bounds(self) -> ComBounds:
         return ComBounds(self.decel, self.com_max, self.com_z, self.weight_vertical)
@@ -68,6 +74,6 @@ def brake_to_rest(
     """Index into MOTOR_MOVEMENT of this step's status braking the estimated ball to rest
     within the policy's bounds (`braking_acceleration`); at rest it keeps the estimated COM
     over the contact point (horizontal offset balancing the learnt bias and floor)."""
-    jerk = policy.jerk_fraction * brake_jerk(strategy.robot, strategy.step_rate)
+    jerk = policy.jerk_factor * brake_jerk(strategy.robot, strategy.step_rate)
     a = braking_acceleration(est.velocity, policy.decel, jerk)
     return strategy.decide(est, np.zeros(2), steps, allowed, bounds=policy.bounds(), a_des=a)

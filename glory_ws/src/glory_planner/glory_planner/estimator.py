@@ -165,7 +165,9 @@ class Estimator:
         self._cp = np.zeros(2)
         self._cR = np.eye(3)
         self._hist.clear()
-        self._hist.append((self.t, self.x[IP : IP + 2].copy(), self.R.copy(), *self._corr()))
+        self._hist.append(
+            (self.t, self.x[IP : IP + 2].copy(), self.R.copy(), *self._corr(), np.zeros(2))
+        )
         self.initialised = True
         self.consecutive_rejected = 0
 
@@ -219,7 +221,7 @@ class Estimator:
         self.P[np.diag_indices(N_X)] += self._q * dt
         self._roll(dp)
         self.t += dt
-        self._hist.append((self.t, x[IP : IP + 2].copy(), self.R.copy(), *self._corr()))
+        self._hist.append((self.t, x[IP : IP + 2].copy(), self.R.copy(), *self._corr(), a))
         while self._hist and self._hist[0][0] < self.t - self.cfg.history:
             self._hist.popleft()
 
@@ -246,11 +248,34 @@ class Estimator:
                     i = mid
                 else:
                     j = mid
-        t0, p0, R0, cp0, cR0 = h[i]
+        t0, p0, R0, cp0, cR0, _ = h[i]
         t1, p1 = h[j][0], h[j][1]
         f = (t - t0) / (t1 - t0) if t1 > t0 else 0.0
         p = p0 + f * (p1 - p0) + (self._cp - cp0)
         return p, (self._cR @ cR0.T) @ R0
+
+    def track_velocity(self, t_end: float, window: float) -> np.ndarray | None:
+        """The velocity now (m/s) from the estimated track instead of the velocity state:
+        the mean velocity of the positions over [t_end - window, t_end] (as believed now: the
+        fixes' corrections included, their noise averaged), carried from the window's middle
+        to now with the model's accelerations. The velocity state jumps by about 1 cm/s at
+        every fix; a dead-reckoned brake from it ends with the ball still rolling at that
+        error. None when the stored history does not cover the window."""
+        h = self._hist
+        t_end = min(t_end, self.t)
+        t0 = t_end - window
+        if window <= 0.0 or not h or h[0][0] > t0 + 1e-9:
+            return None
+        v = (self._at(t_end)[0] - self._at(t0)[0]) / window
+        t_mid = t_end - 0.5 * window
+        for (t_prev, *_), (t, *_, a) in zip(h, list(h)[1:], strict=False):
+            if t_prev >= t_mid:
+                v = v + a * (t - t_prev)
+        return v
+
+    def set_velocity(self, velocity: np.ndarray) -> None:
+        """Replace the velocity state (m/s), e.g. by `track_velocity`."""
+        self.x[IV : IV + 2] = velocity
 
     # ------------------------------------------------------------------ measurements
     def update_position(self, t_stamp: float, z: np.ndarray) -> bool:
@@ -273,7 +298,7 @@ class Estimator:
                 self.P[2, 2] = self.P[3, 3] = 0.1**2
                 self._hist.clear()
                 self._hist.append(
-                    (self.t, self.x[IP : IP + 2].copy(), self.R.copy(), *self._corr())
+                    (self.t, self.x[IP : IP + 2].copy(), self.R.copy(), *self._corr(), np.zeros(2))
                 )
                 self.consecutive_rejected = 0
             return False

@@ -327,7 +327,7 @@ class StopFigures:
 
     speed_at_event: float  # m/s
     time_to_rest: float  # s from the event to the first speed below rest_speed (inf: never)
-    distance_to_rest: float  # m from the position at the event to the rest point
+    distance_to_rest: float  # m, largest displacement from the position at the event until rest
     drift_after_rest: float  # m, largest displacement from the rest point afterwards
     rest_speed: float = 0.01  # m/s
 
@@ -343,10 +343,11 @@ def stop_figures(r: MissionResult, t_event: float, rest_speed: float = 0.01) -> 
         return StopFigures(float(v[k]), math.inf, math.inf, math.inf, rest_speed)
     j = rest[0] + 1
     after = r.true_xy[j:] - r.true_xy[j]
+    before = r.true_xy[k + 1 : j + 1] - r.true_xy[k + 1]
     return StopFigures(
         speed_at_event=float(v[k]),
         time_to_rest=float(t[rest[0]] - t_event),
-        distance_to_rest=float(np.hypot(*(r.true_xy[j] - r.true_xy[k + 1]))),
+        distance_to_rest=float(np.max(np.hypot(before[:, 0], before[:, 1]))),
         drift_after_rest=float(np.max(np.hypot(after[:, 0], after[:, 1]))),
         rest_speed=rest_speed,
     )

@@ -483,6 +483,7 @@ class Planner:
             self.phase, self._held_phase = self._held_phase, None
             self.text = 'motor commands delivered again: resuming'
         if not self.pose_ever or pose_silent:
+            entering = not self._camera_hold
             if self.pose_ever or self.phase not in (Phase.IDLE, Phase.REJECTED):
                 self.phase = Phase.HOLDING
                 self.text = f'{self._loss_reason()}: holding'
@@ -497,6 +498,11 @@ class Planner:
             ):
                 # camera loss (issue 13): brake to rest on the estimator's prediction from
                 # the commands sent, then keep the COM over the contact point, lowered
+                if entering:
+                    # brake from the track's velocity, not the noisy velocity state
+                    v = self.est.track_velocity(self.last_pose_time, self.loss_brake.track_window)
+                    if v is not None:
+                        self.est.set_velocity(v)
                 moving = math.hypot(*self.est.velocity) > cfg.reached_speed
                 self.text = f'{self._loss_reason()}: ' + (
                     'braking on dead reckoning'

@@ -121,15 +121,15 @@ def test_camera_loss_at_cruise_brakes_on_dead_reckoning():
     """Issue 13: the tracker lost at cruise -> the planner brakes on its own prediction
     (the loss brake: harder than a requested stop, the COM lowered) to rest and holds, also
     after dead_reckoning_time when the weights freeze (frozen weights at cruise let the ball
-    roll on for 0.5 m and more). Figures measured: 0.31 m, 2.3 s, 4.5 cm after rest; issue
+    roll on for 0.5 m and more). Figures measured: 0.295 m, 2.1 s, 4.1 cm after rest; issue
     13 asks 0.25 m, 4 s, 2 cm (the gap and its causes: docs/planner.md, Faults)."""
     r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((7.0, 'blackout', 12.0),),
                                 duration=19.0, stop_when_settled=0))  # fmt: skip
     f = stop_figures(r, 7.0)
     assert f.speed_at_event > 0.2
     assert f.time_to_rest <= 3.0
-    assert f.distance_to_rest <= 0.34
-    assert f.drift_after_rest <= 0.06
+    assert f.distance_to_rest <= 0.32
+    assert f.drift_after_rest <= 0.055
     k = int(np.searchsorted(r.t, 7.0))
     assert Phase.HOLDING in set(r.phase[k:].tolist())
     assert 'silent' in r.extra['planner'].text
@@ -161,7 +161,7 @@ def test_camera_blackout_holds_then_resumes():
     r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((5.0, 'blackout', 1.5),),
                                 duration=35.0))  # fmt: skip
     assert Phase.HOLDING in set(r.phase.tolist())
-    # 3.1 cm: the ball, braked with its COM lowered, deviates while it accelerates again
+    # 2.9 cm: the ball, braked with its COM lowered, deviates while it accelerates again
     assert r.final_error <= 0.01 and r.max_cross_track <= 0.035
 
 

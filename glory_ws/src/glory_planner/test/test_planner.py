@@ -89,6 +89,65 @@ def test_silent_pose_stream_brakes_holds_and_resumes():
     assert cmds.any()
 
 
+def test_a_lost_tracker_status_brakes_at_once_and_poses_wait_for_their_status():
+    pl = ready()
+    assert pl.set_goal(1.6, 2.4, 'map', 0.0).accepted
+    run(pl, 0.0, 100)
+    assert pl.phase != Phase.HOLDING
+    # a LOST status: camera loss at once (no pose timeout to wait for)
+    pl.on_tracker_status(1.0, True, 0.0, 0.0, 1.0)
+    pl.step(1.0)
+    assert pl.phase == Phase.HOLDING and 'tracker reports LOST' in pl.text
+    # a pose, then its status (the tracker's order): used when the status is here
+    q = (1.0, 0.0, 0.0, 0.0)
+    p = pl.est.position.copy()
+    assert not pl.on_pose_message(1.01, float(p[0]), float(p[1]), q, 1.01)
+    assert pl.on_tracker_status(1.01, False, 1.0, 0.0, 1.01)
+    pl.step(1.02)
+    assert pl.phase != Phase.HOLDING and 'resuming' in pl.text
+    # the status first, then the pose; a low-confidence pair is counted, not used
+    assert not pl.on_tracker_status(1.04, False, 0.1, 0.0, 1.04)
+    assert not pl.on_pose_message(1.04, 5.0, 5.0, q, 1.04)
+    assert pl.poses_low_confidence == 1
+    # poses whose status never comes are dropped (counted), never used
+    for k in range(15):
+        assert not pl.on_pose_message(1.1 + 0.03 * k, 5.0, 5.0, q, 1.1 + 0.03 * k)
+    assert pl.pairing.unpaired_poses == 5
+    assert math.hypot(*(pl.est.position - p)) < 0.05
+
+
+def test_without_a_status_publisher_poses_are_used_at_once():
+    pl = Planner(PlannerConfig())
+    assert pl.on_pose_message(0.0, 0.3, 0.2, (1.0, 0.0, 0.0, 0.0), 0.0)
+    assert pl.est.position.tolist() == [0.3, 0.2]
+    pl2 = Planner(PlannerConfig())
+    pl2.tracker_status_expected = True  # the node saw a publisher on glory/tracker/status
+    assert not pl2.on_pose_message(0.0, 0.3, 0.2, (1.0, 0.0, 0.0, 0.0), 0.0)
+    assert not pl2.est.initialised
+
+
+def test_the_loss_brake_starts_from_the_track_velocity():
+    """The velocity state is noisy from fix to fix; the track over 0.5 s is not."""
+    rng = np.random.default_rng(3)
+    pl = Planner(PlannerConfig())
+    v_true = np.zeros(2)  # at rest with the weights in the middle: the model is exact
+    pl.on_pose(0.0, 0.0, 0.0, None, 0.0, 0.0)
+    errs_state, errs_track = [], []
+    for k in range(1, 300):
+        t = 0.01 * k
+        pl.est.predict(0.01, pl.robot.com_body(pl.steps))
+        if k % 3 == 0:
+            # the tracker's fixes (2 mm noise)
+            z = v_true * t + rng.normal(0.0, 0.002, 2)
+            pl.est.update_position(t, z)
+            if k > 150:
+                errs_state.append(math.hypot(*(pl.est.velocity - v_true)))
+                tv = pl.est.track_velocity(t, 0.5)
+                errs_track.append(math.hypot(*(tv - v_true)))
+    assert np.median(errs_track) < 0.5 * np.median(errs_state), (errs_track, errs_state)
+    assert pl.est.track_velocity(0.1, 5.0) is None  # the history does not reach back
+
+
 def test_no_pose_yet_holds():
     pl = Planner(PlannerConfig())
     assert pl.set_goal(1.0, 1.0, 'map', 0.0).accepted
