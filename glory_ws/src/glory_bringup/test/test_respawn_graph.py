@@ -52,7 +52,10 @@ def _brake_figures(odom, t_kill: float, t_back: float) -> str:
     text = f'speed at the kill {sp[0]:.3f} m/s'
     if not len(rest):
         moved = float(np.hypot(*(xy[-1] - xy[0])))
-        return text + f'; not at rest when the poses returned ({sp[-1]:.3f} m/s, {moved:.3f} m)'
+        return text + (
+            f'; not at rest when the poses returned {ts[-1] - ts[0]:.2f} s (sim) later '
+            f'({sp[-1]:.3f} m/s, {moved:.3f} m)'
+        )
     j = rest[0]
     dist = float(np.max(np.hypot(*(xy[: j + 1] - xy[0]).T)))
     drift = float(np.max(np.hypot(*(xy[j:] - xy[j]).T)))
