@@ -212,11 +212,18 @@ class PlannerNode(Node):
         # a pose waits for its TrackerStatus (the position's confidence) when one will come
         self.planner.tracker_status_expected = self.count_publishers('glory/tracker/status') > 0
         quat = (float(o.w), float(o.x), float(o.y), float(o.z))
+        unpaired = self.planner.pairing.unpaired_poses
         self._pose_used(
             self.planner.on_pose_message(
                 stamp_seconds(msg), float(pos.x), float(pos.y), quat, self.now()
             )
         )
+        if self.planner.pairing.unpaired_poses > unpaired:
+            self.get_logger().warning(
+                'glory/pose without a glory/tracker/status of the same stamp: not used (its '
+                'confidence is unknown); is the status published?',
+                throttle_duration_sec=5.0,
+            )
 
     def on_tracker(self, msg: TrackerStatus) -> None:
         used = self.planner.on_tracker_status(
