@@ -7,7 +7,9 @@ are missing longer than its ``pose_timeout``) and then resumes, and the mission 
 2 cm of the goal (ground truth). The time from the kill to the first pose of the new tracker
 (told apart by its DDS source timestamp, timed by its DDS reception timestamp) and how far the
 ball rolled meanwhile are printed, not asserted (a loaded 2-core machine decides them;
-bench/bench_respawn.py measures them). How well the planner brakes is issue 13 Sec. 1's.
+bench/bench_respawn.py measures them). So is the planner's
+camera-loss brake on ground truth (issue 13 Sec. 1: speed at the kill, time and distance to
+rest, drift after rest until the poses return; asserted in-process, docs/planner.md).
 
 Also: a respawned planner starts idle and holding (it never resumes an old goal by itself).
 """
@@ -37,6 +39,35 @@ POSE_TIMEOUT_S = 0.5  # the planner's pose_timeout (glory_planner/config/planner
 
 def _t(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _brake_figures(odom, t_kill: float, t_back: float) -> str:
+    """Ground truth between the kill and the first new pose (monotonic receipt times):
+    speed at the kill, time (sim) and distance to rest (< 1 cm/s), drift after rest."""
+    with odom._lock:
+        pairs = list(zip(odom._stamps, odom._messages, strict=True))
+    win = [m for t, m in pairs if t_kill <= t <= t_back]
+    if not win:
+        return 'no ground truth between the kill and the new poses'
+    xy = np.array([(m.pose.pose.position.x, m.pose.pose.position.y) for m in win])
+    ts = np.array([_t(m.header.stamp) for m in win])
+    lin = [m.twist.twist.linear for m in win]  # in base_link: the norm is the speed
+    sp = np.array([math.hypot(v.x, v.y, v.z) for v in lin])
+    rest = np.nonzero(sp < 0.01)[0]
+    text = f'speed at the kill {sp[0]:.3f} m/s'
+    if not len(rest):
+        moved = float(np.hypot(*(xy[-1] - xy[0])))
+        return text + (
+            f'; not at rest when the poses returned {ts[-1] - ts[0]:.2f} s (sim) later '
+            f'({sp[-1]:.3f} m/s, {moved:.3f} m)'
+        )
+    j = rest[0]
+    dist = float(np.max(np.hypot(*(xy[: j + 1] - xy[0]).T)))
+    drift = float(np.max(np.hypot(*(xy[j:] - xy[j]).T)))
+    return (
+        text + f'; at rest {ts[j] - ts[0]:.2f} s (sim) and {dist:.3f} m after it; '
+        f'{drift * 100:.1f} cm of drift after rest until the poses returned'
+    )
 
 
 def _pid(log: str, node: str) -> int | None:
@@ -69,6 +100,7 @@ def test_killed_tracker_is_respawned_and_the_mission_completes(start_node, ros_n
     truth_at_kill = odom.messages[-1]
     statuses_before = len(status)
     t_kill = time.time_ns()
+    t_kill_mono = time.monotonic()
     os.kill(old, signal.SIGKILL)
     new = wait_for(lambda: (p := _pid(runner.log(), 'tracker')) != old and p, 60)
     restarted = (time.time_ns() - t_kill) * 1e-9
@@ -82,6 +114,7 @@ def test_killed_tracker_is_respawned_and_the_mission_completes(start_node, ros_n
     i = wait_for(first_new_pose, 120)
     back = (pose_times[i][1] - t_kill) * 1e-9
     gap_sim = pose_times[i][2] - pose_times[i - 1][2]  # simulated time without a pose
+    brake = _brake_figures(odom, t_kill_mono, t_kill_mono + back)
     truth_back = odom.messages[-1]
     p0, p1 = truth_at_kill.pose.pose.position, truth_back.pose.pose.position
     rolled = math.hypot(p1.x - p0.x, p1.y - p0.y)
@@ -110,7 +143,8 @@ def test_killed_tracker_is_respawned_and_the_mission_completes(start_node, ros_n
         f'after the kill; first pose of the new tracker {back:.2f} s after the kill (wall), '
         f'{gap_sim:.2f} s of simulated time without a pose; '
         f'planner {"held (" + held[0].text + ")" if held else "did not hold"}; '
-        f'the ball rolled {rolled:.3f} m meanwhile; final error {error * 100:.2f} cm'
+        f'the ball rolled {rolled:.3f} m meanwhile; final error {error * 100:.2f} cm; '
+        f'camera-loss brake (ground truth): {brake}'
     )
     runner.signal(signal.SIGINT)
     assert runner.popen.wait(60) == 0, runner.log()[-3000:]
