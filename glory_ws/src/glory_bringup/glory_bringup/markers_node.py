@@ -124,4 +124,4 @@ class MarkersNode(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     # orderly_sigint: a KeyboardInterrupt inside take_message was a traceback and exit 1.
-    return run_node(MarkersNode, DESCRIPTION, PARAMS, args, orderly_sigint=True)
+    return run_node(MarkersNode, DESCRIPTION, PARAMS, args)

@@ -1,9 +1,11 @@
-"""SIGINT stops the markers node cleanly, every time, while messages pour in (issue 13 Sec. 4).
+"""SIGINT stops the markers node and the planner cleanly, every time, while messages pour in
+(issue 13 Sec. 4).
 
 With rclpy's own SIGINT handling, the KeyboardInterrupt could land inside rclpy's conversion of
 a message being taken, which rclpy turns into ``RuntimeError: Unable to convert call argument
 '0' to Python object`` in ``take_message``: a traceback and exit code 1 (seen in graph logs of
-the markers node and the planner). ``run_node(orderly_sigint=True)`` only sets an event there.
+the markers node and the planner). ``run_node`` (orderly_sigint, the default) only sets an event
+there.
 """
 
 from __future__ import annotations
@@ -14,13 +16,20 @@ import threading
 from geometry_msgs.msg import PoseStamped
 from glory_testing import wait_for
 from nav_msgs.msg import Odometry
+import pytest
 
-NODE = Path(__file__).resolve().parents[1] / 'scripts' / 'markers_node.py'
+SRC = Path(__file__).resolve().parents[2]
+NODES = {
+    'markers': (SRC / 'glory_bringup' / 'scripts' / 'markers_node.py', 'markers ready'),
+    'planner': (SRC / 'glory_planner' / 'scripts' / 'planner_node.py', 'planner ready'),
+}
 RUNS = 20
 BAD = ('Traceback', 'Unable to convert', 'context is invalid', '[ERROR]', 'Exception')
 
 
-def test_sigint_20_times_in_a_row_is_clean(start_node, ros_node):
+@pytest.mark.parametrize('which', sorted(NODES))
+def test_sigint_20_times_in_a_row_is_clean(start_node, ros_node, which):
+    script, ready = NODES[which]
     pose_pub = ros_node.node.create_publisher(PoseStamped, 'glory/pose', 10)
     odom_pub = ros_node.node.create_publisher(Odometry, 'glory/sim/odom', 10)
     pose, odom = PoseStamped(), Odometry()
@@ -40,10 +49,11 @@ def test_sigint_20_times_in_a_row_is_clean(start_node, ros_node):
     feeder.start()
     try:
         for run in range(RUNS):
-            proc = start_node(NODE, name=f'markers{run}')
-            proc.wait_log('markers ready', 60)
+            proc = start_node(script, name=f'{which}{run}')
+            proc.wait_log(ready, 60)
             wait_for(lambda: pose_pub.get_subscription_count() > 0, 30)
-            wait_for(lambda: odom_pub.get_subscription_count() > 0, 30)
+            if which == 'markers':
+                wait_for(lambda: odom_pub.get_subscription_count() > 0, 30)
             proc.assert_clean_sigint(BAD)
     finally:
         stop.set()

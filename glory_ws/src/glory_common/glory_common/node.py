@@ -140,18 +140,18 @@ def run_node(
     args: Sequence[str] | None = None,
     *,
     errors: tuple[type[BaseException], ...] = (),
-    orderly_sigint: bool = False,
+    orderly_sigint: bool = True,
 ) -> int:
     """The Jazzy main: --help, init, build, spin until SIGINT, clean shutdown; the exit code.
 
     A ParamError (or one of ``errors``: a bad config file, a missing device the node cannot
     start without) while building the node is one line on stderr and exit 2.
 
-    ``orderly_sigint``: for a node with threads of its own that publish. rclpy's SIGINT
-    handler shuts the context down at once, under such a thread's feet (``Failed to publish:
-    publisher's context is invalid``); with this flag SIGINT only sets an event that the spin
-    loop checks (the executor wakes every 0.1 s), so ``destroy_node`` stops the threads while
-    the context is still valid, and only then is the context shut down. An event, not
+    ``orderly_sigint`` (the default for every node; False gives rclpy's own SIGINT handler):
+    rclpy's handler shuts the context down at once, under the feet of a thread that publishes
+    (``Failed to publish: publisher's context is invalid``); here SIGINT only sets an event
+    that the spin loop checks (the executor wakes every 0.1 s), so ``destroy_node`` stops them
+    while the context is still valid, and only then is the context shut down. An event, not
     Python's KeyboardInterrupt: that would be raised wherever the main thread is, also inside
     rclpy's conversion of a message it is taking ("Unable to convert call argument").
     The node ends the spin itself by shutting its context down (``node.context.shutdown()``).
