@@ -30,6 +30,11 @@ glory_planner:
     lateral_accel_max: 0.05              # path: bound of the centripetal acceleration [m/s^2]
     max_waypoints: 1000                  # waypoints accepted in one goal
     max_path_points: 20000               # poses accepted in one path
+    stop_sequence_period: 0.5            # refresh period of the stop sequence on glory/stop_seq
+    stop_lead_time: 0.3                  # the robot starts the stop sequence this long after th
+    stop_candidates: 4                   # candidate run structures simulated per refresh (the c
+    stop_com_depth: 0.006                # at the end the COM is this far straight below the cen
+    stop_settle_time: 1.0                # each candidate is simulated this long after its last
     robot_params: ''                     # robot YAML (glory_sim format); '' = glory_sim's config/r
     status_rate: 10.0                    # rate of /glory/planner/status [Hz]
     diagnostics_period: 1.0              # period of /diagnostics [s]

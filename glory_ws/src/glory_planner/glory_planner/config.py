@@ -14,6 +14,7 @@ from .closed_loop import ClosedLoopConfig
 from .estimator import EstimatorConfig
 from .paper import PaperConfig
 from .path import PathConfig
+from .stop_sequence import StopSequenceConfig
 
 STRATEGIES = ('closed_loop', 'paper')
 
@@ -109,6 +110,7 @@ class PlannerConfig:
     closed_loop: ClosedLoopConfig = field(default_factory=ClosedLoopConfig)
     paper: PaperConfig = field(default_factory=PaperConfig)
     paths: PathConfig = field(default_factory=PathConfig)
+    stop_sequence: StopSequenceConfig = field(default_factory=StopSequenceConfig)
 
     def __post_init__(self) -> None:
         if self.initial_steps is None:  # older callers: None = middle of the travel

@@ -27,6 +27,7 @@ from glory_sim.model import (
     make_params,
     preset_quaternion,
 )
+from glory_sim.onboard_stop import OnboardStop
 import numpy as np
 
 from .goals import GoalRequest
@@ -69,8 +70,13 @@ class MissionSpec:
     # floor field: the arena-edge test's "1 deg toward the edge"
     floor_tilt: tuple[float, float] | None = None
     # scripted events (t s, action, *args): ('goal', x, y) preempts, ('stop',) calls stop,
-    # ('blackout', seconds) drops every camera fix for that long
+    # ('blackout', seconds) drops every camera fix for that long, ('planner_dies',) stops the
+    # planner for good: the robot then does what the microcontroller does (glory_sim's
+    # OnboardStop: the last stop sequence, refreshed every stop_sequence_period while the
+    # planner lived, runs after watchdog_timeout without commands, then a hold)
     events: tuple = ()
+    watchdog_timeout: float = 0.3  # s, the microcontroller's (planner_dies)
+    stop_max_age: float = 1.0  # s, the microcontroller's (planner_dies)
 
 
 @dataclass
@@ -178,6 +184,12 @@ def run_mission(
     vision = _Vision(model) if spec.tracker == 'render' else None
     events = sorted(spec.events, key=lambda e: e[0])
     blackout_until = -1.0
+    dies = any(e[1] == 'planner_dies' for e in events)
+    onboard = OnboardStop(spec.watchdog_timeout, spec.stop_max_age) if dies else None
+    next_stop = 0.0
+    dead_at: float | None = None
+    speeds: list[float] = []
+    stop_plans: list = []  # (t, StopPlan | None) published while the planner lived
     for k in range(n):
         t = k * dt
         while events and events[0][0] <= t + 1e-9:
@@ -193,6 +205,8 @@ def run_mission(
                 planner.stop(t)
             elif ev[1] == 'blackout':
                 blackout_until = t + float(ev[2])
+            elif ev[1] == 'planner_dies':
+                dead_at = t
             else:
                 raise ValueError(f'unknown mission event {ev!r}')
         # camera frame captured now, delivered `latency` later
@@ -241,14 +255,26 @@ def run_mission(
             targets.append(_target(spec.target, t + dt - t_target0))
         if goal_sent and math.isnan(t_goal):
             t_goal = t
-        prev = planner.previous.copy()
-        steps_before = planner.steps.copy()
-        cmd = planner.step(t)
-        if not is_valid_command(prev, cmd, steps_before, p.step_min, p.step_max):
-            invalid += 1
-        res_cmd = model.apply_command(tuple(int(c) for c in cmd))
-        if not res_cmd.applied and not refusals:
-            refusals.append(f't={t:.2f}: {res_cmd.reason}')
+        if dead_at is not None:  # the robot on its own (the microcontroller's rule)
+            status = onboard.next_status(t)
+            if status is not None:
+                model.apply_command(status)
+        else:
+            prev = planner.previous.copy()
+            steps_before = planner.steps.copy()
+            cmd = planner.step(t)
+            if not is_valid_command(prev, cmd, steps_before, p.step_min, p.step_max):
+                invalid += 1
+            res_cmd = model.apply_command(tuple(int(c) for c in cmd))
+            if not res_cmd.applied and not refusals:
+                refusals.append(f't={t:.2f}: {res_cmd.reason}')
+            if onboard is not None:
+                onboard.on_command(t)
+                if t >= next_stop - 1e-9:  # what the node publishes (and the robot stores)
+                    plan = planner.stop_sequence()
+                    onboard.store(plan.direction if plan is not None else (), t)
+                    stop_plans.append((t, plan))
+                    next_stop = t + cfg.stop_sequence.stop_sequence_period
         model.step()
         pos = model.position
         ts.append(t + dt)
@@ -260,9 +286,10 @@ def run_mission(
             ang = math.acos(max(-1.0, min(1.0, 0.5 * (float(np.trace(E)) - 1.0))))
             ori_err_max = max(ori_err_max, ang)
         v = model.velocity
+        speeds.append(math.hypot(v[0], v[1]))
         top_speed = max(top_speed, math.hypot(v[0], v[1]))
         d = math.hypot(pos[0] - goal[0], pos[1] - goal[1])
-        if spec.stop_when_settled > 0:
+        if spec.stop_when_settled > 0 and dead_at is None:
             if d < 0.01 and math.hypot(v[0], v[1]) < 0.005:
                 settled_since = t if settled_since is None else settled_since
                 if t - settled_since >= spec.stop_when_settled:
@@ -309,8 +336,39 @@ def run_mission(
             'targets': np.asarray(targets),
             'reached_time': planner.reached_time,
             'planner': planner,
+            'model': model,
+            'stop': _stop_figures(dead_at, t_arr, xy, np.asarray(speeds), onboard, stop_plans),
         },
     )
+
+
+def _stop_figures(dead_at, t, xy, speed, onboard, plans) -> dict | None:
+    """After 'planner_dies' (ground truth): the speed at death, the time (s after death) and
+    distance (m from the death point) of the first rest (speed < 1 cm/s), the largest
+    displacement after it (m), the onboard rule's counters and the stop plans' compute
+    times (s)."""
+    if dead_at is None:
+        return None
+    k0 = int(np.searchsorted(t, dead_at + 1e-9))
+    p0 = xy[max(k0 - 1, 0)]
+    rest = np.nonzero(speed[k0:] < 0.01)[0]
+    out = {
+        't_dead': dead_at,
+        'speed_dead': float(speed[max(k0 - 1, 0)]),
+        'counters': onboard.counters.as_dict(),
+        'compute_s': [pl.compute_s for _, pl in plans if pl is not None],
+        'last_plan': plans[-1][1] if plans else None,
+        'rest_time': math.inf,
+        'rest_distance': math.inf,
+        'after_rest': math.inf,
+        'max_distance': float(np.max(np.hypot(*(xy[k0:] - p0).T))) if k0 < len(xy) else 0.0,
+    }
+    if len(rest):
+        kr = k0 + int(rest[0])
+        out['rest_time'] = float(t[kr] - dead_at)
+        out['rest_distance'] = float(np.hypot(*(xy[kr] - p0)))
+        out['after_rest'] = float(np.max(np.hypot(*(xy[kr:] - xy[kr]).T)))
+    return out
 
 
 class _Tilt:

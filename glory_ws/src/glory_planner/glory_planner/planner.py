@@ -40,6 +40,7 @@ from .pairing import OrientationPairing
 from .paper import PaperStrategy
 from .path import PathError, Route, build_route, remaining_times
 from .robot import RobotConstants
+from .stop_sequence import StopPlan, StopSequencer, StopState
 from .strategy import Decision, StepContext, Strategy
 
 __all__ = [
@@ -162,6 +163,10 @@ class Planner:
         # set by the node when the motor commands go nowhere (the reason); '' = delivered
         self.output_lost = ''
         self._held_phase: Phase | None = None
+        self.stop_sequencer = StopSequencer(
+            self.cfg.stop_sequence, self.params, rb, self.cfg.step_rate, self.lim_lo,
+            self.lim_hi, self.friction, self.cfg.closed_loop,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ goals
     def set_goal(self, x: float, y: float, frame_id: str, now: float) -> GoalResult:
@@ -581,6 +586,29 @@ class Planner:
             dist = math.nan
             ct = 0.0
         return Status(self.phase, goal, dist, speed, ct, self.cfg.strategy, self.text)
+
+    def stop_state(self) -> StopState | None:
+        """A copy of what the stop sequence is computed from (stop_sequence.py), or None when
+        there is nothing to stop: no estimate yet, or at rest and not driving a goal (the
+        robot's plain hold is then right). A non-finite state is returned as is: the
+        sequencer refuses it (``StopState.finite``)."""
+        if not self.est.initialised or not self.pose_ever:
+            return None
+        v = self.est.velocity
+        if not self.running and math.hypot(v[0], v[1]) <= self.cfg.reached_speed:
+            return None
+        e = self.est
+        return StopState(
+            position=e.position.copy(), velocity=v.copy(), R=e.R.copy(), bias=e.bias.copy(),
+            friction=e.friction, disturbance=e.disturbance.copy(), steps=self.steps.copy(),
+            previous=self.previous.copy(),
+        )  # fmt: skip
+
+    def stop_sequence(self) -> StopPlan | None:
+        """The stop sequence the robot should hold now (None: clear it, the robot holds):
+        computed synchronously (the node computes ``stop_state()`` in a worker thread)."""
+        st = self.stop_state()
+        return None if st is None else self.stop_sequencer.compute(st)
 
     def eta(self) -> float:
         """Estimated time still to go on the active route, s (0 without one)."""

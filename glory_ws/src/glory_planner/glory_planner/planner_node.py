@@ -14,13 +14,15 @@ clock: with the lockstep simulator one tick = one simulated step = one command).
 from __future__ import annotations
 
 import math
+import threading
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped, QuaternionStamped
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Param, config_kwargs, params_of
 from glory_common.rotations import matrix_to_quat_wxyz
-from glory_msgs.msg import MotorCommand, PlannerStatus, TrackerStatus, WeightState
+from glory_msgs.msg import MotorCommand, PlannerStatus, StopSequence, TrackerStatus, WeightState
 from glory_sim.model import ParamError as RobotParamError
 from glory_sim.model import default_robot_yaml, load_params, make_params
 import numpy as np
@@ -39,6 +41,7 @@ from .outcomes import GoalError, Phase
 from .paper import PaperConfig
 from .path import PathConfig
 from .planner import Planner, PlannerConfig, PlannerConfigError
+from .stop_sequence import StopSequenceConfig, StopState
 
 DESCRIPTION = 'Glory planner: goal -> one motor command per stepper step (paper Sec. 5).'
 NODE_NAME = 'glory_planner'
@@ -77,6 +80,7 @@ PARAMS: list[Param] = [
     *_rows(
         PathConfig, ('corner_deviation', 'lateral_accel_max', 'max_waypoints', 'max_path_points')
     ),
+    *params_of(StopSequenceConfig),
     Param('robot_params', '', "robot YAML (glory_sim format); '' = glory_sim's config/robot.yaml"),
     Param(
         'status_rate',
@@ -105,6 +109,7 @@ def build_config(values: dict) -> PlannerConfig:
         closed_loop=ClosedLoopConfig(**config_kwargs(ClosedLoopConfig, values)),
         paper=PaperConfig(**config_kwargs(PaperConfig, values)),
         paths=PathConfig(**config_kwargs(PathConfig, values)),
+        stop_sequence=StopSequenceConfig(**config_kwargs(StopSequenceConfig, values)),
     )
 
 
@@ -159,6 +164,18 @@ class PlannerNode(Node):
             )
             for action, name in ACTIONS
         ]
+        # the stop sequence (issue 13): a snapshot every stop_sequence_period, computed in a
+        # worker thread (a few model rollouts: longer than a step), published when done
+        self.pub_stop = self.create_publisher(StopSequence, 'glory/stop_sequence', RELIABLE)
+        self.stop_stats = {'published': 0, 'cleared': 0, 'refused': 0, 'skipped_busy': 0,
+                           'steps': 0, 'compute_ms': 0.0}  # fmt: skip
+        self._stop_wake = threading.Condition()
+        self._stop_job: tuple[StopState | None] | None = None  # (state,) waiting
+        self._stop_busy = False
+        self._stop_quit = False
+        self._stop_thread = threading.Thread(target=self._stop_worker, daemon=True)
+        self._stop_thread.start()
+        self.create_timer(cfg.stop_sequence.stop_sequence_period, self.on_stop_sequence_timer)
         rate = cfg.step_rate
         self.create_timer(1.0 / rate, self.on_tick)
         self.status_every = max(1, int(round(rate / values['status_rate'])))
@@ -382,6 +399,67 @@ class PlannerNode(Node):
             self.publish_status(now)
             self.publish_feedback(now)
 
+    # ------------------------------------------------------------------ stop sequence
+    def on_stop_sequence_timer(self) -> None:
+        """Hand the planner's state to the worker (dropped if it is still busy)."""
+        job = (self.planner.stop_state(),)
+        with self._stop_wake:
+            if self._stop_busy:
+                self.stop_stats['skipped_busy'] += 1
+                return
+            self._stop_job = job
+            self._stop_wake.notify()
+
+    def _stop_worker(self) -> None:
+        while True:
+            with self._stop_wake:
+                while self._stop_job is None and not self._stop_quit:
+                    self._stop_wake.wait()
+                if self._stop_quit:
+                    return
+                (st,), self._stop_job = self._stop_job, None
+                self._stop_busy = True
+            try:
+                self._compute_and_publish(st)
+            except Exception as exc:  # never publish from a failed computation
+                self.stop_stats['refused'] += 1
+                self.get_logger().error(f'stop sequence not computed: {exc!r}')
+            finally:
+                with self._stop_wake:
+                    self._stop_busy = False
+
+    def _compute_and_publish(self, st: StopState | None) -> None:
+        """Compute and publish the stop sequence; an empty one (clear: the robot holds) when
+        at rest or idle, and when the state is not usable (never a sequence from it)."""
+        t0 = time.perf_counter()
+        plan = None
+        if st is not None:
+            plan = self.planner.stop_sequencer.compute(st)
+            if plan is None:
+                self.stop_stats['refused'] += 1
+                self.get_logger().warning(
+                    'stop sequence refused: the estimate is not finite (NaN) or no candidate '
+                    'fits the limits; the robot is told to hold instead',
+                    throttle_duration_sec=5.0,
+                )
+        msg = StopSequence()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.planner.cfg.frame_id
+        msg.direction = list(plan.direction) if plan is not None else []
+        if self._stop_quit:
+            return
+        self.pub_stop.publish(msg)
+        self.stop_stats['published' if plan is not None else 'cleared'] += 1
+        self.stop_stats['steps'] = plan.n_steps if plan is not None else 0
+        self.stop_stats['compute_ms'] = round((time.perf_counter() - t0) * 1e3, 1)
+
+    def destroy_node(self) -> None:
+        with self._stop_wake:
+            self._stop_quit = True
+            self._stop_wake.notify()
+        self._stop_thread.join(2.0)
+        super().destroy_node()
+
     def publish_status(self, now: float, rejected_text: str | None = None) -> None:
         """The planner's status; ``rejected_text``: a goal just refused, reported once. While
         another goal runs the status keeps that goal's phase (only the text tells)."""
@@ -442,6 +520,7 @@ class PlannerNode(Node):
             'friction_estimate': f'{est.friction:.3f}',
             'floor_disturbance_estimate': np.round(est.disturbance, 4).tolist(),
             'cruise_speed': f'{pl.closed.cruise_speed:.3f}',
+            **{f'stop_sequence_{k}': v for k, v in self.stop_stats.items()},
         }
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()

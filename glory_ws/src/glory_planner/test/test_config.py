@@ -12,6 +12,7 @@ from glory_planner.outcomes import GoalError, Phase
 from glory_planner.paper import PaperConfig
 from glory_planner.planner import PlannerConfig
 from glory_planner.planner_node import NODE_NAME, PARAMS
+from glory_planner.stop_sequence import StopSequenceConfig
 import pytest
 
 YAML = Path(__file__).resolve().parents[1] / 'config' / 'planner.yaml'
@@ -21,7 +22,9 @@ def test_table_agrees_with_the_params_file():
     assert table_disagreements(PARAMS, YAML, NODE_NAME) == []
 
 
-@pytest.mark.parametrize('cls', [PlannerConfig, EstimatorConfig, ClosedLoopConfig, PaperConfig])
+@pytest.mark.parametrize(
+    'cls', [PlannerConfig, EstimatorConfig, ClosedLoopConfig, PaperConfig, StopSequenceConfig]
+)
 def test_table_agrees_with_the_core_configs(cls):
     assert dataclass_disagreements(PARAMS, cls) == []
 
@@ -57,6 +60,8 @@ def test_goal_error_enum_equals_the_action_result_constants(action):
         (EstimatorConfig, 'orientation_min_confidence', 2.0),
         (PaperConfig, 'moment_fraction', 0.0),
         (PaperConfig, 'optimum_speed', float('nan')),
+        (StopSequenceConfig, 'stop_sequence_period', 0.0),  # a busy loop
+        (StopSequenceConfig, 'stop_candidates', 0),
     ],
 )
 def test_core_configs_refuse_out_of_range_values(cls, name, value):

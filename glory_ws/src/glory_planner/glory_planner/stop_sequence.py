@@ -1,0 +1,543 @@
+"""The stop sequence the robot runs on its own when the planner or the link dies (issue 13).
+
+The microcontroller (glory_radio's McuV2, docs/radio_protocol.md section 7) stores the last
+stop sequence it received and runs it when no step came for ``watchdog_timeout``: one status
+per step period, once, then all motors hold. This module computes that sequence from what the
+planner knows now, with glory_sim's `Model` (the one dynamic model) as the predictor:
+
+1. **Start state.** The planner's estimate (position, velocity, orientation, COM bias,
+   rolling resistance, floor disturbance) and its weight steps. The sequence would start
+   ``lead_time`` later (the watchdog: the planner dies right after this sequence reached the
+   robot, the steps already sent are played, then nothing moves for ``watchdog_timeout``), so
+   the model first rolls that long with the weights frozen. If the planner dies later in the
+   refresh period the sequence starts from a state up to ``period`` older than assumed
+   (bench/bench_stop_sequence.py measures death at random phases of the period).
+2. **Candidates.** Parametrised run structures, each at most 8 runs of equal statuses and at
+   most 500 steps: a leading hold step (the status before the trigger is unknown to the
+   planner: the hold makes the first run legal after any status), a *brake* move (every
+   weight straight to the steps that put the COM ``depth_a`` below the centre in the
+   orientation the ball will have after rolling ``roll_a`` more: the COM then lies behind and
+   below the centre and brakes like a pendulum), cut after ``switch_s``, then a *rebalance*
+   move to the steps that put the COM ``depth_b`` straight below the centre in the
+   orientation predicted at rest (so the ball does not roll after the final hold). Every
+   weight moves monotonically in each move (at most 4 runs each), inside the travel limits,
+   and a motor never reverses from one run to the next (a hold run in between).
+3. **Choice.** Each candidate is simulated (weights as commanded, the model's own no-reversal
+   and travel checks) for its length plus ``settle_time``; the cost is the largest distance
+   from the start, the coast still to come at the end (speed / deceleration by rolling
+   resistance) and the roll the final COM offset would still cause. The search is local
+   around the previous best parameters (the state changes little between refreshes), with
+   ``candidates`` rollouts per refresh: the compute budget (measured in
+   bench/bench_stop_sequence.py).
+
+Pure numpy + glory_sim, no ROS. A state that is not finite or not initialised gives no
+sequence (``None``): the planner then publishes nothing (the robot holds as before).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+import math
+import time
+
+from glory_common.params import setting, validate_fields
+from glory_common.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
+from glory_sim.model import Disturbances, Model, RobotParams, make_params
+import numpy as np
+
+from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
+from .motor import MOTOR_MOVEMENT, allowed_mask
+from .robot import RobotConstants
+
+MAX_STEPS = 500  # protocol v2: a stop sequence has at most 500 steps ...
+MAX_RUNS = 8  # ... in at most 8 runs of equal statuses ...
+MAX_RUN_LENGTH = 255  # ... of at most 255 steps each
+
+Status = tuple[int, int, int, int]
+Run = tuple[Status, int]
+HOLD: Status = (0, 0, 0, 0)
+
+
+@dataclass(frozen=True)
+class StopSequenceConfig:
+    """Settings of the stop sequence (SI units); ranges enforced here."""
+
+    stop_sequence_period: float = setting(
+        0.5,
+        'refresh period of the stop sequence on glory/stop_sequence (the radio bridge sends '
+        'the newest every stop_period)',
+        unit='s',
+        min=0.05,
+        max=5.0,
+    )
+    stop_lead_time: float = setting(
+        0.3,
+        'the robot starts the stop sequence this long after the last step (its '
+        'watchdog_timeout); the prediction rolls that long with frozen weights first',
+        unit='s',
+        min=0.0,
+        max=2.0,
+    )
+    stop_candidates: int = setting(
+        4,
+        'candidate run structures simulated per refresh (the compute budget: one model '
+        'rollout each, plus one for the ideal brake)',
+        min=1,
+        max=200,
+    )
+    stop_com_depth: float = setting(
+        0.006,
+        'at the end the COM is this far straight below the centre (a stable rest that a COM '
+        'bias error tilts by about R error / depth)',
+        unit='m',
+        min=0.0,
+        max=0.012,
+    )
+    stop_settle_time: float = setting(
+        1.0,
+        'each candidate is simulated this long after its last step',
+        unit='s',
+        min=0.05,
+        max=5.0,
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+@dataclass(frozen=True)
+class StopState:
+    """What the planner knows now (map frame, SI): the estimate, the weight steps and the last
+    status it commanded."""
+
+    position: np.ndarray  # (2,) m
+    velocity: np.ndarray  # (2,) m/s
+    R: np.ndarray  # (3, 3) body -> map
+    bias: np.ndarray  # (3,) body-frame COM bias, m
+    friction: float  # rolling resistance, N m s/rad
+    disturbance: np.ndarray  # (2,) floor acceleration, m/s^2
+    steps: np.ndarray  # (4,) weight steps
+    previous: np.ndarray  # (4,) last commanded status
+
+    def finite(self) -> bool:
+        """Every number finite (a NaN anywhere: no sequence is computed from it)."""
+        return bool(
+            all(
+                np.all(np.isfinite(np.asarray(a, dtype=float)))
+                for a in (
+                    self.position,
+                    self.velocity,
+                    self.R,
+                    self.bias,
+                    self.disturbance,
+                    self.steps,
+                    self.previous,
+                )  # fmt: skip
+            )
+            and math.isfinite(self.friction)
+            and self.friction > 0.0
+        )
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """Parameters of one run structure (module docstring, 2.): the first waypoint's time as
+    a fraction of the ideal brake's duration (0: each weight's turning point), the second's
+    (1: the end)."""
+
+    first: float
+    second: float
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """Predicted result of a sequence (from its start): cost m, largest distance from the
+    start m, speed at the end m/s, the horizontal COM offset at the end m, steps simulated."""
+
+    cost: float
+    distance: float
+    speed_end: float
+    com_end: float
+    steps: int
+
+
+@dataclass(frozen=True)
+class StopPlan:
+    """A stop sequence: its runs, the flattened directions (4 per step), the predicted
+    outcome, the candidate it came from, the rollouts made and the compute time, s."""
+
+    runs: tuple[Run, ...]
+    direction: tuple[int, ...]
+    outcome: Outcome
+    candidate: Candidate
+    rollouts: int
+    compute_s: float
+
+    @property
+    def n_steps(self) -> int:
+        return len(self.direction) // 4
+
+
+def expand(runs: tuple[Run, ...] | list[Run]) -> tuple[int, ...]:
+    """The flattened per-step directions (4 per step) of a run list."""
+    out: list[int] = []
+    for status, count in runs:
+        out.extend(list(status) * count)
+    return tuple(out)
+
+
+def check_runs(
+    runs: tuple[Run, ...] | list[Run],
+    previous: np.ndarray | tuple[int, ...],
+    steps: np.ndarray | tuple[int, ...],
+    step_min: int,
+    step_max: int,
+) -> str:
+    """'' if ``runs`` is a valid stop sequence after ``previous`` with the weights at ``steps``
+    (at most 8 runs of 1..255 equal statuses, 500 steps, no reversal, inside the travel);
+    else what is wrong."""
+    if len(runs) > MAX_RUNS:
+        return f'{len(runs)} runs: at most {MAX_RUNS}'
+    total = sum(c for _, c in runs)
+    if total > MAX_STEPS:
+        return f'{total} steps: at most {MAX_STEPS}'
+    prev = [int(p) for p in previous]
+    pos = [int(s) for s in steps]
+    for k, (status, count) in enumerate(runs):
+        if not 1 <= count <= MAX_RUN_LENGTH:
+            return f'run {k}: count {count} outside 1..{MAX_RUN_LENGTH}'
+        if len(status) != 4 or any(d not in (-1, 0, 1) for d in status):
+            return f'run {k}: status {status} is not four of -1, 0, 1'
+        for i, d in enumerate(status):
+            if d * prev[i] < 0:
+                return f'run {k}: motor {i + 1} reverses {prev[i]} -> {d}'
+            pos[i] += d * count
+            if not step_min <= pos[i] <= step_max:
+                return f'run {k}: weight {i + 1} leaves the travel ({pos[i]} steps)'
+        prev = list(status)
+    return ''
+
+
+def move_runs(start: np.ndarray, target: np.ndarray, previous: Status) -> list[Run]:
+    """Runs that move every weight monotonically from ``start`` to ``target`` steps, all at
+    once (each motor stops when it arrives: at most 4 runs); a motor that would reverse
+    after ``previous`` waits one step first (a run whose other motors already move)."""
+    delta = [int(t) - int(s) for s, t in zip(start, target, strict=True)]
+    sign = tuple(int(np.sign(d)) for d in delta)
+    left = [abs(d) for d in delta]
+    runs: list[Run] = []
+    if any(sign[i] * previous[i] < 0 for i in range(4)):
+        first = tuple(0 if sign[i] * previous[i] < 0 else sign[i] for i in range(4))
+        runs.append((first, 1))  # type: ignore[arg-type]
+        left = [n - abs(f) for n, f in zip(left, first, strict=True)]
+    while any(left):
+        n = min(x for x in left if x > 0)
+        status = tuple(sign[i] if left[i] > 0 else 0 for i in range(4))
+        runs.append((status, n))  # type: ignore[arg-type]
+        left = [x - n if x > 0 else 0 for x in left]
+    return runs
+
+
+def _split_long(runs: list[Run]) -> list[Run]:
+    out: list[Run] = []
+    for s, c in runs:
+        while c > MAX_RUN_LENGTH:
+            out.append((s, MAX_RUN_LENGTH))
+            c -= MAX_RUN_LENGTH
+        out.append((s, c))
+    return out
+
+
+class _PlaneFloor:
+    """A plane floor for the model (duck type of glory_sim's FloorField) with the slope that
+    gives the estimated floor disturbance d (m/s^2): a = g_h M R^2 / I_P for the tilted
+    gravity's horizontal part g_h."""
+
+    def __init__(self, slope_x: float, slope_y: float) -> None:
+        self.sx, self.sy = slope_x, slope_y
+        self.waves = [None]  # "not flat" for callers that test it
+
+    def height(self, x: float, y: float) -> float:
+        return self.sx * x + self.sy * y
+
+    def slope(self, x: float, y: float) -> tuple[float, float]:
+        return self.sx, self.sy
+
+
+class StopSequencer:
+    """Computes the stop sequence for the planner's current state (module docstring)."""
+
+    def __init__(
+        self,
+        config: StopSequenceConfig,
+        params: RobotParams,
+        robot: RobotConstants,
+        step_rate: float,
+        step_lo: int,
+        step_hi: int,
+        friction_nominal: float,
+        closed_loop: ClosedLoopConfig | None = None,
+    ) -> None:
+        self.cfg = config
+        self.params = params
+        self.robot = robot
+        self.step_rate = float(step_rate)
+        self.dt = 1.0 / self.step_rate
+        self.lo, self.hi = int(step_lo), int(step_hi)
+        self.friction_nominal = float(friction_nominal)
+        cl = replace(closed_loop or ClosedLoopConfig(), com_z_target=-config.stop_com_depth)
+        self.strategy = ClosedLoopStrategy(robot, cl, step_rate, friction_nominal)
+        # body COM change per step of each motor (3, 4); (1, 1, 1, 1) moves it not at all
+        self._D = robot.com_per_step
+        self._Dpinv = np.linalg.pinv(self._D)
+
+    # ------------------------------------------------------------------ model
+    def model_at(self, st: StopState) -> Model:
+        """glory_sim's Model in the estimated state (no-slip spin about z taken as 0)."""
+        rb = self.robot
+        c = min(max(st.friction, 0.5 * self.friction_nominal), 2.0 * self.friction_nominal)
+        p = make_params({'rolling_resistance': c}, base=self.params)
+        R = rb.R
+        v = st.velocity
+        m = Model(
+            p,
+            position=(float(st.position[0]), float(st.position[1])),
+            quat=matrix_to_quat_wxyz(st.R),
+            omega=(-float(v[1]) / R, float(v[0]) / R, 0.0),
+            steps=tuple(int(s) for s in st.steps),
+            disturbances=Disturbances(com_offset=tuple(float(b) for b in st.bias)),
+            dt=self.dt,
+        )
+        d = np.asarray(st.disturbance, dtype=float)
+        if np.any(d != 0.0):
+            k = rb.inertia_contact / (rb.mass * R * R * rb.gravity)
+            m.floor = _PlaneFloor(-k * float(d[0]), -k * float(d[1]))
+        return m
+
+    def steps_for_com(self, com_body: np.ndarray, bias: np.ndarray) -> np.ndarray:
+        """Weight steps (inside the limits) whose COM plus ``bias`` is ``com_body`` (body, m);
+        the null direction keeps them nearest the middle of the travel."""
+        rb = self.robot
+        mid = rb.step_mid
+        want = np.asarray(com_body, dtype=float) - bias - rb.com_static - self._D @ np.full(4, mid)
+        n = mid + self._Dpinv @ want
+        return np.clip(np.rint(n), self.lo, self.hi).astype(np.int64)
+
+    # ------------------------------------------------------------------ candidates
+    def ideal(self, st: StopState, start: Model, strategy: ClosedLoopStrategy) -> np.ndarray:
+        """The weight steps (n + 1, 4) of the planner's own closed-loop brake (desired
+        velocity 0, the final COM ``depth`` below the centre) simulated on the model from the
+        trigger state, one row per step, until at rest with the weights settled."""
+        twin = start.clone()
+        prev = np.zeros(4, dtype=np.int8)
+        steps = np.array(twin.steps, dtype=np.int64)
+        rows = [steps.copy()]
+        view = _ModelView(st)
+        still = 0
+        for _ in range(MAX_STEPS):
+            view.look(twin)
+            allowed = allowed_mask(prev, steps, self.lo, self.hi)
+            s = MOTOR_MOVEMENT[strategy.decide(view, np.zeros(2), steps, allowed)]
+            if s.any():
+                twin.apply_command(tuple(int(d) for d in s))
+            twin.step()
+            steps = steps + s
+            prev = s
+            rows.append(steps.copy())
+            vx, vy, _ = twin.velocity
+            still = still + 1 if (not s.any() and math.hypot(vx, vy) < 0.002) else 0
+            if still >= 10:
+                break
+        return np.array(rows)
+
+    def from_waypoints(self, start_steps: np.ndarray, points: list[np.ndarray]) -> list[Run]:
+        """Monotone moves through the waypoint steps (module docstring, 2.); while that takes
+        more than 8 runs, the two closest move lengths of a move are made equal (the last
+        move first), which saves a run."""
+        targets = [np.asarray(w, dtype=np.int64).copy() for w in points]
+        for _ in range(12):
+            runs: list[Run] = []
+            sizes: list[int] = []
+            pos = np.asarray(start_steps, dtype=np.int64)
+            prev: Status = HOLD
+            for w in targets:
+                mv = move_runs(pos, w, prev)
+                sizes.append(len(mv))
+                if mv:
+                    runs += mv
+                    prev = mv[-1][0]
+                    pos = pos + np.sum([np.array(s) * c for s, c in mv], axis=0)
+            runs = _split_long(runs)
+            if len(runs) <= MAX_RUNS:
+                return runs
+            k = max(i for i, n in enumerate(sizes) if n == max(sizes))
+            base = np.asarray(start_steps, dtype=np.int64) if k == 0 else targets[k - 1]
+            targets[k] = _merge_closest(base, targets[k])
+        return runs
+
+    def evaluate(self, start: Model, runs: list[Run], friction: float) -> Outcome:
+        """Simulate ``runs`` from ``start`` plus the settle time; the cost (module docstring):
+        the largest distance from the start, twice the roll after the last step, the coast
+        and the roll to equilibrium still to come at the end, 2 cm per second of length."""
+        twin = start.clone()
+        x0, y0 = start.position
+        dmax = 0.0
+        n = 0
+        for s, c in runs:
+            for _ in range(c):
+                if any(s):
+                    twin.apply_command(s)
+                twin.step()
+                n += 1
+                x, y = twin.position
+                dmax = max(dmax, math.hypot(x - x0, y - y0))
+        x1, y1 = twin.position
+        post = 0.0
+        for _ in range(int(round(self.cfg.stop_settle_time * self.step_rate))):
+            twin.step()
+            x, y = twin.position
+            dmax = max(dmax, math.hypot(x - x0, y - y0))
+            post = max(post, math.hypot(x - x1, y - y1))
+        vx, vy, _ = twin.velocity
+        sp = math.hypot(vx, vy)
+        cw = twin.com_world()
+        h = math.hypot(cw[0], cw[1])
+        rb = self.robot
+        coast = sp * rb.inertia_contact / max(friction, 1e-3)
+        roll = rb.R * math.atan2(h, max(-cw[2], 1e-4))  # roll still to come to equilibrium
+        cost = dmax + 2.0 * post + coast + roll + 0.02 * n * self.dt
+        return Outcome(cost, dmax, sp, h, n)
+
+    def tune(
+        self,
+        start: Model,
+        runs: list[Run],
+        out: Outcome,
+        friction: float,
+        budget: int,
+        s0: np.ndarray,
+    ) -> tuple[list[Run], Outcome, int]:
+        """Local search on the run lengths (statuses kept): lengthen or shorten one run at a
+        time while the predicted cost falls; at most ``budget`` rollouts."""
+        best_runs, best = list(runs), out
+        used = 0
+        deltas = (16, -16, 6, -6, 2, -2)
+        j = 0
+        tried_since = 0
+        while used < budget and tried_since < len(deltas) * len(best_runs):
+            k = (j // len(deltas)) % len(best_runs)
+            d = deltas[j % len(deltas)]
+            j += 1
+            tried_since += 1
+            s, c = best_runs[k]
+            if not 1 <= c + d <= MAX_RUN_LENGTH:
+                continue
+            trial = [*best_runs[:k], (s, c + d), *best_runs[k + 1 :]]
+            if check_runs(trial, HOLD, s0, self.lo, self.hi):
+                continue
+            o = self.evaluate(start, trial, friction)
+            used += 1
+            if o.cost < best.cost - 1e-4:
+                best_runs, best = trial, o
+                tried_since = 0
+        return best_runs, best, used
+
+    # ------------------------------------------------------------------ public
+    def trigger_state(self, st: StopState) -> Model:
+        """The model at the predicted trigger: ``lead_time`` rolled with frozen weights."""
+        m = self.model_at(st)
+        for _ in range(int(round(self.cfg.stop_lead_time * self.step_rate))):
+            m.step()
+        return m
+
+    def compute(self, st: StopState) -> StopPlan | None:
+        """The best stop sequence found within the budget, or None (state not finite)."""
+        if not st.finite():
+            return None
+        t0 = time.perf_counter()
+        start = self.trigger_state(st)
+        ideal = self.ideal(st, start, self.strategy)
+        n = len(ideal) - 1
+        s0 = ideal[0]
+        end = ideal[-1]
+        k = self.cfg.stop_candidates
+        plans: list[tuple[Candidate, list[np.ndarray]]] = [
+            (Candidate(0.0, 1.0), [_extremes(ideal), end])
+        ]
+        for j in range(1, k):
+            f = j / k
+            plans.append((Candidate(f, 1.0), [ideal[int(f * n)], end]))
+        best: tuple[Outcome, Candidate, list[Run]] | None = None
+        m = 0
+        for cand, pts in plans:
+            runs = self.from_waypoints(s0, pts)
+            runs = _truncate(runs, MAX_STEPS)
+            if len(runs) > MAX_RUNS or check_runs(runs, HOLD, s0, self.lo, self.hi):
+                continue
+            out = self.evaluate(start, runs, st.friction)
+            m += 1
+            if best is None or out.cost < best[0].cost:
+                best = (out, cand, runs)
+        if best is None:
+            return None
+        out, cand, runs = best
+        return StopPlan(
+            runs=tuple(runs),
+            direction=expand(runs),
+            outcome=out,
+            candidate=cand,
+            rollouts=m,
+            compute_s=time.perf_counter() - t0,
+        )
+
+
+def _extremes(ideal: np.ndarray) -> np.ndarray:
+    """Each weight's farthest excursion from its start along the ideal brake (where it
+    turns back)."""
+    d = ideal - ideal[0]
+    k = np.argmax(np.abs(d), axis=0)
+    return ideal[0] + d[k, range(4)]
+
+
+def _merge_closest(base: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """``target`` with the two closest nonzero move lengths from ``base`` made equal (their
+    mean), so the move takes one run fewer."""
+    d = target - base
+    idx = [i for i in range(4) if d[i] != 0]
+    if len(idx) < 2:
+        return target
+    pairs = [(abs(abs(d[i]) - abs(d[j])), i, j) for n, i in enumerate(idx) for j in idx[n + 1 :]]
+    _, i, j = min(pairs)
+    mean = (abs(int(d[i])) + abs(int(d[j])) + 1) // 2
+    out = target.copy()
+    out[i] = base[i] + int(np.sign(d[i])) * mean
+    out[j] = base[j] + int(np.sign(d[j])) * mean
+    return out
+
+
+def _truncate(runs: list[Run], max_steps: int) -> list[Run]:
+    out: list[Run] = []
+    left = max_steps
+    for s, c in runs:
+        if left <= 0:
+            break
+        out.append((s, min(c, left)))
+        left -= c
+    return out
+
+
+class _ModelView:
+    """The model's state in the estimator's attribute names (what ClosedLoopStrategy.decide
+    reads), with the estimated bias, friction and floor disturbance."""
+
+    def __init__(self, st: StopState) -> None:
+        self.bias = np.asarray(st.bias, dtype=float)
+        self.friction = float(st.friction)
+        self.disturbance = np.asarray(st.disturbance, dtype=float)
+        self.velocity = np.zeros(2)
+        self.R = np.eye(3)
+
+    def look(self, model: Model) -> None:
+        vx, vy, _ = model.velocity
+        self.velocity = np.array([vx, vy])
+        self.R = quat_wxyz_to_matrix(model.quat)
