@@ -114,7 +114,8 @@ profiles:
       - name: sim
         package: glory_sim
         script: sim_node.py
-        params: {robot_file: '${robot_file}', motor_topic: glory/mcu/applied}
+        params: {robot_file: '${robot_file}', motor_topic: glory/mcu/applied,
+                 stop_sequence_topic: ''}  # the emulator runs the stop sequence
       - name: tracker
         package: glory_vision
         script: tracker_node.py

@@ -77,6 +77,7 @@ class MissionSpec:
     events: tuple = ()
     watchdog_timeout: float = 0.3  # s, the microcontroller's (planner_dies)
     stop_max_age: float = 1.0  # s, the microcontroller's (planner_dies)
+    stop_sequences: bool = True  # False: none is kept (planner_dies then only holds, as v1)
 
 
 @dataclass
@@ -271,7 +272,7 @@ def run_mission(
             if onboard is not None:
                 onboard.on_command(t)
                 if t >= next_stop - 1e-9:  # what the node publishes (and the robot stores)
-                    plan = planner.stop_sequence()
+                    plan = planner.stop_sequence() if spec.stop_sequences else None
                     onboard.store(plan.direction if plan is not None else (), t)
                     stop_plans.append((t, plan))
                     next_stop = t + cfg.stop_sequence.stop_sequence_period

@@ -12,26 +12,32 @@ planner knows now, with glory_sim's `Model` (the one dynamic model) as the predi
    the model first rolls that long with the weights frozen. If the planner dies later in the
    refresh period the sequence starts from a state up to ``period`` older than assumed
    (bench/bench_stop_sequence.py measures death at random phases of the period).
-2. **Candidates.** Parametrised run structures, each at most 8 runs of equal statuses and at
-   most 500 steps: a leading hold step (the status before the trigger is unknown to the
-   planner: the hold makes the first run legal after any status), a *brake* move (every
-   weight straight to the steps that put the COM ``depth_a`` below the centre in the
-   orientation the ball will have after rolling ``roll_a`` more: the COM then lies behind and
-   below the centre and brakes like a pendulum), cut after ``switch_s``, then a *rebalance*
-   move to the steps that put the COM ``depth_b`` straight below the centre in the
-   orientation predicted at rest (so the ball does not roll after the final hold). Every
-   weight moves monotonically in each move (at most 4 runs each), inside the travel limits,
-   and a motor never reverses from one run to the next (a hold run in between).
-3. **Choice.** Each candidate is simulated (weights as commanded, the model's own no-reversal
-   and travel checks) for its length plus ``settle_time``; the cost is the largest distance
-   from the start, the coast still to come at the end (speed / deceleration by rolling
-   resistance) and the roll the final COM offset would still cause. The search is local
-   around the previous best parameters (the state changes little between refreshes), with
-   ``candidates`` rollouts per refresh: the compute budget (measured in
-   bench/bench_stop_sequence.py).
+2. **The ideal brake.** The planner's own closed-loop brake (``ClosedLoopStrategy.decide``
+   with desired velocity 0 and the vertical COM target ``-depth``: the ball stops with the
+   COM ``stop_com_depth`` straight below the centre, a stable rest) is simulated on the model
+   from the trigger state, one status per step, until at rest with the weights settled. It
+   dithers between statuses (about 150 runs): too many for the link.
+3. **Candidates** (at most 8 runs of equal statuses, 255 steps each, 500 steps): every weight
+   moves monotonically at the full step rate from waypoint to waypoint of the ideal brake: to
+   its steps at a fraction f of the brake's duration (``stop_candidates - 1`` fractions), or
+   to each weight's farthest excursion (where it turns back), then to the ideal's final
+   steps. A move of four different lengths takes 4 runs; when the total exceeds 8 the two
+   closest lengths of a move are made equal. The first run never reverses the last status the
+   planner commanded, a motor that turns back waits one step (no reversal between runs),
+   and every weight stays inside the travel limits (``check_runs``). The status before the
+   trigger may still differ from the planner's last one (commands sent after this
+   snapshot); the microcontroller then executes a reversing step as a hold (its reversal
+   rule), one step short.
+4. **Choice.** Each candidate is simulated on the model (its own no-reversal and travel
+   checks) for its length plus ``stop_settle_time``; the cost is the largest distance from
+   the start, twice the roll after the last step, the coast still to come at the end
+   (speed / deceleration by rolling resistance), the roll the final COM offset would still
+   cause, and 2 cm per second of length. The cheapest wins. The compute per refresh is one
+   closed-loop simulation and ``stop_candidates`` rollouts (bench/bench_stop_sequence.py
+   measures it; the node runs it in a worker thread, not in the step timer).
 
 Pure numpy + glory_sim, no ROS. A state that is not finite or not initialised gives no
-sequence (``None``): the planner then publishes nothing (the robot holds as before).
+sequence (``None``): the node then publishes an empty one (clear: the robot holds on a loss).
 """
 
 from __future__ import annotations
@@ -287,9 +293,6 @@ class StopSequencer:
         self.friction_nominal = float(friction_nominal)
         cl = replace(closed_loop or ClosedLoopConfig(), com_z_target=-config.stop_com_depth)
         self.strategy = ClosedLoopStrategy(robot, cl, step_rate, friction_nominal)
-        # body COM change per step of each motor (3, 4); (1, 1, 1, 1) moves it not at all
-        self._D = robot.com_per_step
-        self._Dpinv = np.linalg.pinv(self._D)
 
     # ------------------------------------------------------------------ model
     def model_at(self, st: StopState) -> Model:
@@ -313,15 +316,6 @@ class StopSequencer:
             k = rb.inertia_contact / (rb.mass * R * R * rb.gravity)
             m.floor = _PlaneFloor(-k * float(d[0]), -k * float(d[1]))
         return m
-
-    def steps_for_com(self, com_body: np.ndarray, bias: np.ndarray) -> np.ndarray:
-        """Weight steps (inside the limits) whose COM plus ``bias`` is ``com_body`` (body, m);
-        the null direction keeps them nearest the middle of the travel."""
-        rb = self.robot
-        mid = rb.step_mid
-        want = np.asarray(com_body, dtype=float) - bias - rb.com_static - self._D @ np.full(4, mid)
-        n = mid + self._Dpinv @ want
-        return np.clip(np.rint(n), self.lo, self.hi).astype(np.int64)
 
     # ------------------------------------------------------------------ candidates
     def ideal(self, st: StopState, start: Model, strategy: ClosedLoopStrategy) -> np.ndarray:
@@ -350,7 +344,9 @@ class StopSequencer:
                 break
         return np.array(rows)
 
-    def from_waypoints(self, start_steps: np.ndarray, points: list[np.ndarray]) -> list[Run]:
+    def from_waypoints(
+        self, start_steps: np.ndarray, points: list[np.ndarray], previous: Status = HOLD
+    ) -> list[Run]:
         """Monotone moves through the waypoint steps (module docstring, 2.); while that takes
         more than 8 runs, the two closest move lengths of a move are made equal (the last
         move first), which saves a run."""
@@ -359,7 +355,7 @@ class StopSequencer:
             runs: list[Run] = []
             sizes: list[int] = []
             pos = np.asarray(start_steps, dtype=np.int64)
-            prev: Status = HOLD
+            prev: Status = previous
             for w in targets:
                 mv = move_runs(pos, w, prev)
                 sizes.append(len(mv))
@@ -408,40 +404,6 @@ class StopSequencer:
         cost = dmax + 2.0 * post + coast + roll + 0.02 * n * self.dt
         return Outcome(cost, dmax, sp, h, n)
 
-    def tune(
-        self,
-        start: Model,
-        runs: list[Run],
-        out: Outcome,
-        friction: float,
-        budget: int,
-        s0: np.ndarray,
-    ) -> tuple[list[Run], Outcome, int]:
-        """Local search on the run lengths (statuses kept): lengthen or shorten one run at a
-        time while the predicted cost falls; at most ``budget`` rollouts."""
-        best_runs, best = list(runs), out
-        used = 0
-        deltas = (16, -16, 6, -6, 2, -2)
-        j = 0
-        tried_since = 0
-        while used < budget and tried_since < len(deltas) * len(best_runs):
-            k = (j // len(deltas)) % len(best_runs)
-            d = deltas[j % len(deltas)]
-            j += 1
-            tried_since += 1
-            s, c = best_runs[k]
-            if not 1 <= c + d <= MAX_RUN_LENGTH:
-                continue
-            trial = [*best_runs[:k], (s, c + d), *best_runs[k + 1 :]]
-            if check_runs(trial, HOLD, s0, self.lo, self.hi):
-                continue
-            o = self.evaluate(start, trial, friction)
-            used += 1
-            if o.cost < best.cost - 1e-4:
-                best_runs, best = trial, o
-                tried_since = 0
-        return best_runs, best, used
-
     # ------------------------------------------------------------------ public
     def trigger_state(self, st: StopState) -> Model:
         """The model at the predicted trigger: ``lead_time`` rolled with frozen weights."""
@@ -469,10 +431,11 @@ class StopSequencer:
             plans.append((Candidate(f, 1.0), [ideal[int(f * n)], end]))
         best: tuple[Outcome, Candidate, list[Run]] | None = None
         m = 0
+        prev: Status = tuple(int(d) for d in st.previous)  # type: ignore[assignment]
         for cand, pts in plans:
-            runs = self.from_waypoints(s0, pts)
+            runs = self.from_waypoints(s0, pts, prev)
             runs = _truncate(runs, MAX_STEPS)
-            if len(runs) > MAX_RUNS or check_runs(runs, HOLD, s0, self.lo, self.hi):
+            if len(runs) > MAX_RUNS or check_runs(runs, prev, s0, self.lo, self.hi):
                 continue
             out = self.evaluate(start, runs, st.friction)
             m += 1

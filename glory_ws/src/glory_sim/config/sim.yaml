@@ -32,3 +32,6 @@ glory_sim:
     expect_tracker: false     # lockstep: wait for a tracker (image reader + status writer) first
     expect_planner: false     # lockstep: wait for a motor command publisher first
     startup_timeout: 60.0     # s
+    watchdog_timeout: 0.3     # s without commands (after some): run the stop sequence, then hold
+    stop_max_age: 1.0         # s; an older stop sequence does not run (the robot holds)
+    stop_sequence_topic: glory/stop_sequence   # '' = none (radio path: the MCU runs it)

@@ -129,6 +129,23 @@ class SimConfig:
         min_open=True,
         max=3600.0,
     )
+    watchdog_timeout: float = setting(
+        0.3,
+        'no command for this long after commands: run the stored stop sequence, then hold '
+        "(the microcontroller's watchdog; only with a stop_sequence_topic)",
+        unit='s',
+        min=0.0,
+        min_open=True,
+        max=10.0,
+    )
+    stop_max_age: float = setting(
+        1.0,
+        'run the stop sequence only if received at most this long (+ watchdog_timeout) before',
+        unit='s',
+        min=0.0,
+        min_open=True,
+        max=10.0,
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self)

@@ -27,7 +27,7 @@ from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Param, params_of
-from glory_msgs.msg import MotorCommand, TrackerStatus, WeightState
+from glory_msgs.msg import MotorCommand, StopSequence, TrackerStatus, WeightState
 from glory_vision.imageconv import bgr_to_fields
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -38,6 +38,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 
 from glory_sim.lockstep import CommandQueue, Lockstep, LockstepIO
+from glory_sim.onboard_stop import OnboardStop
 from glory_sim.sim_core import SimConfig, SimCore
 
 DESCRIPTION = 'Glory simulator: dynamic model + rendered overhead camera (docs/topics.md).'
@@ -47,6 +48,12 @@ IMAGE_RELIABILITY = ('best_effort', 'reliable')
 PARAMS: list[Param] = [
     *params_of(SimConfig),
     Param('motor_topic', 'glory/motor_cmd', 'topic of the executed motor commands'),
+    Param(
+        'stop_sequence_topic',
+        'glory/stop_sequence',
+        "stop sequences to run on the command timeout, as the microcontroller does; '' = "
+        'none (the radio path: the microcontroller emulator runs them)',
+    ),
     Param(
         'image_reliability',
         'best_effort',
@@ -104,6 +111,13 @@ class SimNode(Node):
         self.sub_cmd = self.create_subscription(
             MotorCommand, p['motor_topic'], self.on_command, COMMAND_QOS
         )
+        # the robot without a microcontroller: the MCU's stop-sequence rule (issue 13)
+        self.onboard: OnboardStop | None = None
+        if p['stop_sequence_topic']:
+            self.onboard = OnboardStop(self.config.watchdog_timeout, self.config.stop_max_age)
+            self.create_subscription(
+                StopSequence, p['stop_sequence_topic'], self.on_stop_sequence, 10
+            )
         self.sub_tracker = self.create_subscription(
             TrackerStatus, 'glory/tracker/status', self.on_tracker_status, 10
         )
@@ -145,6 +159,12 @@ class SimNode(Node):
         if not self.queue.push(msg, _to_sec(msg.header.stamp)):
             self._log_drops()
 
+    def on_stop_sequence(self, msg: StopSequence) -> None:
+        # the lockstep thread reads it too: the GIL makes store() atomic enough (one tuple)
+        why = self.onboard.store(msg.direction, self.core.t)
+        if why:
+            self.get_logger().error(f'{why}; the previous one is kept')
+
     def on_tracker_status(self, msg: TrackerStatus) -> None:
         self.lockstep.tracker.seen(_to_sec(msg.header.stamp))
 
@@ -175,9 +195,21 @@ class SimNode(Node):
         if not self.config.lockstep and self.core.frame_due():
             self._publish_frame()
         if cmd is not None:
+            if self.onboard is not None:
+                self.onboard.on_command(self.core.t)
             result = self.core.apply(cmd.direction)
             if not result.applied:
                 self._refused(cmd, result.reason)
+        elif self.onboard is not None:
+            runs = self.onboard.counters.runs
+            status = self.onboard.next_status(self.core.t)
+            if self.onboard.counters.runs > runs:
+                self.get_logger().warning(
+                    f'no motor command for {self.config.watchdog_timeout} s: running the stop '
+                    f'sequence ({self.onboard.counters.runs} run so far), then holding'
+                )
+            if status is not None:
+                self.core.apply(status)
         self.core.step()
         if not clock_published:
             self._publish_clock()
@@ -269,6 +301,11 @@ class SimNode(Node):
             'command_timeouts': ls.command_timeouts,
             'tracker_timeouts': ls.tracker_timeouts,
             'last_refusal': self.counters['last_refusal'],
+            **(
+                {f'stop_sequence_{k}': v for k, v in self.onboard.counters.as_dict().items()}
+                if self.onboard is not None
+                else {}
+            ),
         }
 
     def publish_diagnostics(self) -> None:

@@ -1,0 +1,123 @@
+#!/usr/bin/env python3
+"""The stop sequence on planner or link loss, in-process (issue 13 §1): figures, not pass/fail.
+
+Target (ground truth, from cruise at the top speed): at rest (speed < 1 cm/s) within 0.35 m
+and 5 s of the loss, displacement after rest < 2 cm.
+
+The mission runner (glory_planner.mission) plays ``('planner_dies',)``: from then on no
+command reaches the robot, which does what the microcontroller does (glory_sim's
+OnboardStop, the rule of docs/radio_protocol.md section 7): the last stop sequence the planner
+published (every ``stop_sequence_period``) runs after ``watchdog_timeout``, then a hold. The
+loss times are spread over the refresh period (the sequence is up to one period old). For
+each case the same mission with no stop sequence (a plain hold, protocol v1) is the baseline.
+
+Sections: 1. the Sec. 6.2 mission, loss at several times in the cruise; 2. disturbed robots
+(``disturbed_spec``: COM offset, floor slopes, missed steps, heading and friction errors);
+3. compute time of one refresh (the node runs it in a worker thread).
+
+Usage: bench/bench_stop_sequence.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+import math
+import time
+
+from glory_planner.mission import MissionSpec, disturbed_spec, run_mission
+from glory_planner.planner import PlannerConfig
+from glory_planner.stop_sequence import StopSequenceConfig
+import numpy as np
+
+
+CONFIG: PlannerConfig | None = None
+
+
+def one(spec: MissionSpec, t_loss: float, stop: bool) -> dict:
+    s = replace(
+        spec,
+        duration=t_loss + 8.0,
+        stop_when_settled=0.0,
+        events=((t_loss, 'planner_dies'),),
+        stop_sequences=stop,
+    )
+    return run_mission(s, CONFIG).extra['stop']
+
+
+def row(name: str, f: dict, base: dict) -> str:
+    ok = f['rest_distance'] <= 0.35 and f['rest_time'] <= 5.0 and f['after_rest'] < 0.02
+    return (
+        f'| {name} | {f["speed_dead"]:.3f} | {f["rest_time"]:.2f} | {f["rest_distance"]:.3f} '
+        f'| {f["after_rest"]:.3f} | {f["max_distance"]:.3f} | {f["counters"]["steps"]} '
+        f'| {"yes" if ok else "**no**"} | {base["rest_time"]:.2f} | {base["rest_distance"]:.3f} '
+        f'| {base["after_rest"]:.3f} |'
+    )
+
+
+HEAD = (
+    '| case | speed at loss m/s | rest after s | rest at m | moved after rest m | max m '
+    '| stop steps | target met | hold: rest after s | hold: rest at m | hold: after m |\n'
+    '|---|---|---|---|---|---|---|---|---|---|---|'
+)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--quick', action='store_true', help='fewer cases')
+    ap.add_argument('--set', nargs='*', default=[], metavar='NAME=VALUE',
+                    help='StopSequenceConfig fields, e.g. stop_settle_time=2.0')  # fmt: skip
+    args = ap.parse_args()
+    global CONFIG
+    over = {k: float(v) if '.' in v else int(v) for k, v in (a.split('=') for a in args.set)}
+    CONFIG = PlannerConfig(stop_sequence=StopSequenceConfig(**over))
+    print(f'stop sequence settings: {CONFIG.stop_sequence}\n')
+    t0 = time.time()
+    results = []
+    print('## 1. Sec. 6.2 mission, loss in the cruise\n')
+    print(HEAD)
+    times = (5.0, 6.2, 7.4) if args.quick else (4.6, 5.0, 5.35, 6.2, 6.45, 7.4, 8.1, 9.25)
+    computes: list[float] = []
+    for tl in times:
+        f = one(MissionSpec(), tl, True)
+        b = one(MissionSpec(), tl, False)
+        computes += f['compute_s']
+        results.append(f)
+        print(row(f'Sec. 6.2, loss at {tl:.2f} s', f, b), flush=True)
+    print('\n## 2. Disturbed robots (disturbed_spec), loss at 6 s\n')
+    print(HEAD)
+    seeds = (1, 3) if args.quick else (1, 2, 3, 4, 5, 7)
+    for seed in seeds:
+        spec = disturbed_spec(seed)
+        f = one(spec, 6.0, True)
+        b = one(spec, 6.0, False)
+        computes += f['compute_s']
+        results.append(f)
+        print(row(f'disturbed seed {seed}', f, b), flush=True)
+    c = np.asarray(computes) * 1e3
+    met = sum(
+        r['rest_distance'] <= 0.35 and r['rest_time'] <= 5.0 and r['after_rest'] < 0.02
+        for r in results
+    )
+    print(
+        f'\ntarget met in {met} of {len(results)}; worst rest distance '
+        f'{max(r["rest_distance"] for r in results):.3f} m, worst rest time '
+        f'{max(r["rest_time"] for r in results):.2f} s, worst displacement after rest '
+        f'{max(r["after_rest"] for r in results):.3f} m'
+    )
+    print(
+        f'\n## 3. Compute per refresh ({len(c)} refreshes): median {np.median(c):.0f} ms, '
+        f'p95 {np.percentile(c, 95):.0f} ms, max {np.max(c):.0f} ms '
+        f'(machine load average {_load():.1f}); wall {time.time() - t0:.0f} s'
+    )
+
+
+def _load() -> float:
+    try:
+        return float(open('/proc/loadavg').read().split()[0])
+    except OSError:
+        return math.nan
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,112 @@
+"""The stop sequence (issue 13 §1, planner or link loss): the limits of protocol v2 and the
+no-reversal rule, never from an uninitialised or non-finite estimate, and in the closed loop
+(mission runner, 'planner_dies'): the robot runs it and stops nearer than with a plain hold.
+Figures: bench/bench_stop_sequence.py."""
+
+from dataclasses import replace
+import math
+
+from glory_planner.mission import MissionSpec, run_mission
+from glory_planner.planner import Planner, PlannerConfig
+from glory_planner.stop_sequence import (
+    MAX_RUNS,
+    MAX_STEPS,
+    StopSequenceConfig,
+    check_runs,
+    expand,
+    move_runs,
+)
+from glory_sim.model import make_params
+import numpy as np
+import pytest
+
+
+def test_move_runs_is_monotone_and_waits_instead_of_reversing():
+    start = np.array([400, 400, 400, 400])
+    target = np.array([430, 390, 400, 500])
+    runs = move_runs(start, target, (0, 1, 0, 0))  # motor 2 ran +1: must not go -1 at once
+    assert runs[0][0][1] == 0
+    assert check_runs(runs, (0, 1, 0, 0), start, 167, 700) == ''
+    end = start + sum(np.array(s) * c for s, c in runs)
+    assert end.tolist() == target.tolist()
+    assert len(runs) <= 4 + 1
+
+
+@pytest.mark.parametrize(
+    'runs, why',
+    [
+        ([((1, 0, 0, 0), 1)] * 9, 'at most 8'),
+        ([((1, 0, 0, 0), 255), ((0, 1, 0, 0), 255)], 'at most 500'),
+        ([((-1, 0, 0, 0), 3)], 'reverses'),
+        ([((0, 0, 0, 1), 200)], 'leaves the travel'),
+        ([((0, 0, 0, 0), 0)], 'count 0'),
+        ([((2, 0, 0, 0), 1)], 'four of -1, 0, 1'),
+    ],
+)
+def test_check_runs_refuses_what_the_link_or_the_robot_refuses(runs, why):
+    assert why in check_runs(runs, (1, 0, 0, 0), (400, 400, 400, 600), 167, 700)
+
+
+def _cruising(t: float = 6.0):
+    r = run_mission(MissionSpec(duration=t, stop_when_settled=0.0))
+    return r.extra['planner'], r.extra['model']
+
+
+def test_a_sequence_at_cruise_obeys_the_protocol_and_the_rules():
+    pl, _model = _cruising()
+    plan = pl.stop_sequence()
+    assert plan is not None
+    assert len(plan.runs) <= MAX_RUNS and plan.n_steps <= MAX_STEPS
+    assert len(plan.direction) == 4 * plan.n_steps == len(expand(plan.runs))
+    assert check_runs(plan.runs, pl.previous, pl.steps, pl.lim_lo, pl.lim_hi) == ''
+    assert plan.outcome.distance < 0.5
+
+
+def test_no_sequence_before_a_pose_or_at_rest_without_a_goal():
+    p = make_params()
+    pl = Planner(PlannerConfig(), p)
+    assert pl.stop_state() is None and pl.stop_sequence() is None  # never initialised
+    pl.on_pose(0.0, 0.0, 0.0, None, 0.0, 0.0)
+    for k in range(10):
+        pl.step(0.01 * k)
+    assert pl.stop_sequence() is None  # at rest, no goal: the robot's hold is right
+
+
+@pytest.mark.parametrize('field', ['velocity', 'bias', 'position'])
+def test_no_sequence_from_a_non_finite_estimate(field):
+    pl, _ = _cruising(3.0)
+    st = pl.stop_state()
+    assert st is not None and pl.stop_sequencer.compute(st) is not None
+    bad = replace(st, **{field: np.full_like(getattr(st, field), math.nan)})
+    assert not bad.finite()
+    assert pl.stop_sequencer.compute(bad) is None
+    # and through the planner: a NaN in its estimate gives no sequence
+    pl.est.x[2] = math.nan
+    assert pl.stop_sequence() is None
+
+
+def test_friction_or_steps_not_finite_is_refused():
+    pl, _ = _cruising(3.0)
+    st = pl.stop_state()
+    assert pl.stop_sequencer.compute(replace(st, friction=math.nan)) is None
+    assert pl.stop_sequencer.compute(replace(st, friction=-1.0)) is None
+
+
+def test_config_ranges_are_enforced():
+    with pytest.raises(ValueError, match='stop_sequence_period'):
+        StopSequenceConfig(stop_sequence_period=0.0)
+
+
+def test_planner_dies_at_cruise_the_robot_runs_the_sequence_and_stops():
+    spec = MissionSpec(duration=14.0, stop_when_settled=0.0, events=((6.0, 'planner_dies'),))
+    f = run_mission(spec).extra['stop']
+    hold = run_mission(replace(spec, stop_sequences=False)).extra['stop']
+    print('stop sequence', {k: f[k] for k in ('rest_time', 'rest_distance', 'after_rest')})
+    print('plain hold', {k: hold[k] for k in ('rest_time', 'rest_distance', 'after_rest')})
+    assert f['speed_dead'] > 0.18  # cruising
+    assert f['counters']['runs'] == 1 and f['counters']['steps'] > 0
+    assert hold['counters']['runs'] == 0
+    # bounds measured (bench/bench_stop_sequence.py) with margin; the plain hold as baseline
+    assert f['rest_time'] < 5.0
+    assert f['rest_distance'] < 0.4
+    assert f['max_distance'] < hold['max_distance']
