@@ -30,7 +30,6 @@ from glory_planner.planner import PlannerConfig
 from glory_planner.stop_sequence import StopSequenceConfig
 import numpy as np
 
-
 CONFIG: PlannerConfig | None = None
 
 
@@ -84,10 +83,10 @@ def main() -> None:
         computes += f['compute_s']
         results.append(f)
         print(row(f'Sec. 6.2, loss at {tl:.2f} s', f, b), flush=True)
-    print('\n## 2. Disturbed robots (disturbed_spec), loss at 6 s\n')
+    print('\n## 2. Disturbed robots (disturbed_spec, goals at least 1.5 m away), loss at 6 s\n')
     print(HEAD)
-    seeds = (1, 3) if args.quick else (1, 2, 3, 4, 5, 7)
-    for seed in seeds:
+    seeds = [s for s in range(40) if math.hypot(*disturbed_spec(s).goal) > 1.5]
+    for seed in seeds[: 2 if args.quick else 6]:
         spec = disturbed_spec(seed)
         f = one(spec, 6.0, True)
         b = one(spec, 6.0, False)

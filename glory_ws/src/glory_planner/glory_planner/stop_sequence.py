@@ -99,6 +99,13 @@ class StopSequenceConfig:
         min=0.0,
         max=0.012,
     )
+    stop_friction_margin: float = setting(
+        0.35,
+        'candidates are also simulated with this fraction less rolling resistance than '
+        'estimated and judged by the worse outcome (0: the estimate only)',
+        min=0.0,
+        max=0.8,
+    )
     stop_settle_time: float = setting(
         1.0,
         'each candidate is simulated this long after its last step',
@@ -298,7 +305,7 @@ class StopSequencer:
     def model_at(self, st: StopState) -> Model:
         """glory_sim's Model in the estimated state (no-slip spin about z taken as 0)."""
         rb = self.robot
-        c = min(max(st.friction, 0.5 * self.friction_nominal), 2.0 * self.friction_nominal)
+        c = min(max(st.friction, 0.3 * self.friction_nominal), 2.0 * self.friction_nominal)
         p = make_params({'rolling_resistance': c}, base=self.params)
         R = rb.R
         v = st.velocity
@@ -418,13 +425,19 @@ class StopSequencer:
             return None
         t0 = time.perf_counter()
         start = self.trigger_state(st)
+        low = 1.0 - self.cfg.stop_friction_margin
+        worlds = [(start, st.friction)]
+        if low < 1.0:  # the same candidates on a ball that rolls further (less friction)
+            worlds.append((self.trigger_state(replace(st, friction=low * st.friction)),
+                           low * st.friction))  # fmt: skip
         ideal = self.ideal(st, start, self.strategy)
         n = len(ideal) - 1
         s0 = ideal[0]
         end = ideal[-1]
         k = self.cfg.stop_candidates
         plans: list[tuple[Candidate, list[np.ndarray]]] = [
-            (Candidate(0.0, 1.0), [_extremes(ideal), end])
+            (Candidate(-1.0, -1.0), [s0]),  # a plain hold, if nothing predicts better
+            (Candidate(0.0, 1.0), [_extremes(ideal), end]),
         ]
         for j in range(1, k):
             f = j / k
@@ -433,12 +446,13 @@ class StopSequencer:
         m = 0
         prev: Status = tuple(int(d) for d in st.previous)  # type: ignore[assignment]
         for cand, pts in plans:
-            runs = self.from_waypoints(s0, pts, prev)
+            runs = self.from_waypoints(s0, pts, prev) or [(HOLD, 1)]
             runs = _truncate(runs, MAX_STEPS)
             if len(runs) > MAX_RUNS or check_runs(runs, prev, s0, self.lo, self.hi):
                 continue
-            out = self.evaluate(start, runs, st.friction)
-            m += 1
+            outs = [self.evaluate(w, runs, c) for w, c in worlds]
+            out = max(outs, key=lambda o: o.cost)  # the worse world decides
+            m += len(outs)
             if best is None or out.cost < best[0].cost:
                 best = (out, cand, runs)
         if best is None:

@@ -1,0 +1,136 @@
+"""Planner or link loss in a real graph (issue 13 §1): the robot stops on its own stop sequence.
+
+One test per loss kind, each the Sec. 6.2 mission in real time, killed with SIGKILL while
+cruising:
+
+- ``sim`` profile, the planner killed: the simulator is the robot (no radio) and runs the
+  last stop sequence on its command timeout (glory_sim.onboard_stop);
+- ``sim-radio``, the planner killed: the bridge keeps the link alive with heartbeats, the
+  microcontroller emulator runs the stop sequence when the steps stop;
+- ``sim-radio``, the radio bridge killed: the emulator's watchdog (no frame) runs it.
+
+The killed node's ``on_exit`` is set to ``ignore`` in a copy of the shipped profiles (the
+runner would otherwise stop the graph). Asserted: the robot ran the stop sequence (its
+/diagnostics counters) and the ball came to rest (ground truth, /glory/sim/odom) within a
+bound measured with margin; the figures are printed (bench/bench_stop_sequence.py has the
+in-process ones).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+import re
+import signal
+
+from diagnostic_msgs.msg import DiagnosticArray
+from glory_bringup.mission_cli.goal import send_goal
+from glory_bringup.profiles import default_profiles
+from glory_msgs.msg import PlannerStatus, StopSequence
+from glory_testing import wait_for
+from nav_msgs.msg import Odometry
+import pytest
+import yaml
+
+BRINGUP = Path(__file__).parents[1] / 'scripts' / 'bringup.py'
+GOAL = (1.6, 2.4)
+CASES = [
+    # profile, killed node, status name on /diagnostics, counter of stop-sequence runs
+    ('sim', 'planner', 'glory_sim: simulator', 'stop_sequence_runs'),
+    ('sim-radio', 'planner', 'glory_radio: mcu_emulator', 'stop_runs'),
+    ('sim-radio', 'radio_bridge', 'glory_radio: mcu_emulator', 'stop_runs'),
+]
+
+
+def _t(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _pid(log: str, node: str) -> int | None:
+    found = re.findall(rf'bringup: (?:started|respawned) {node} \(pid (\d+)', log)
+    return int(found[-1]) if found else None
+
+
+def _profiles_ignoring(tmp_path: Path, profile: str, node: str) -> Path:
+    data = yaml.safe_load(default_profiles().read_text())
+    for n in data['profiles'][profile]['nodes']:
+        if n['name'] == node:
+            n['on_exit'] = 'ignore'
+        if n['name'] == 'viewer':
+            n['enabled'] = 'off'
+    out = tmp_path / 'profiles.yaml'
+    out.write_text(yaml.safe_dump(data))
+    return out
+
+
+def _counter(diags, name: str, key: str) -> int:
+    for arr in reversed(diags.messages):
+        for st in arr.status:
+            if st.name == name:
+                for kv in st.values:
+                    if kv.key == key:
+                        return int(kv.value)
+    return 0
+
+
+def _speed(msg: Odometry) -> float:
+    v = msg.twist.twist.linear
+    return math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+@pytest.mark.parametrize('profile, victim, diag_name, key', CASES, ids=[
+    'sim-planner', 'sim_radio-planner', 'sim_radio-bridge'])  # fmt: skip
+def test_loss_at_cruise_stops_the_ball(
+    start_node, ros_node, tmp_path, profile, victim, diag_name, key
+):
+    status = ros_node.collect(PlannerStatus, '/glory/planner/status', 10)
+    odom = ros_node.collect(Odometry, '/glory/sim/odom', 100)
+    diags = ros_node.collect(DiagnosticArray, '/diagnostics', 50)
+    seqs = ros_node.collect(StopSequence, '/glory/stop_sequence', 10)
+    profiles = _profiles_ignoring(tmp_path, profile, victim)
+    runner = start_node(BRINGUP, profile, '--profiles', str(profiles), name='bringup')
+    wait_for(lambda: len(status) > 0 and len(odom) > 0, 180)
+    ok, text = send_goal(ros_node.node, *GOAL, subscribers=2, timeout=60.0)
+    assert ok, text
+    wait_for(lambda: status.messages[-1].phase == PlannerStatus.CRUISING, 120, 0.05)
+    wait_for(lambda: any(len(m.direction) > 0 for m in seqs.messages), 30)
+    seqs.clear()
+    wait_for(lambda: any(len(m.direction) > 0 for m in seqs.messages), 30)  # a fresh one
+    last = [m for m in seqs.messages if len(m.direction) > 0][-1]
+    at_kill = odom.messages[-1]
+    os.kill(_pid(runner.log(), victim), signal.SIGKILL)
+    wait_for(lambda: _counter(diags, diag_name, key) >= 1, 60)
+    # at rest: the first ground-truth message below 1 cm/s after the kill (sim time)
+    t_kill = _t(at_kill.header.stamp)
+
+    def rest():
+        return next(
+            (m for m in odom.messages if _t(m.header.stamp) > t_kill + 0.5 and _speed(m) < 0.01),
+            None,
+        )
+
+    r = wait_for(rest, 60)
+    t_rest = _t(r.header.stamp)
+    wait_for(lambda: _t(odom.messages[-1].header.stamp) > t_rest + 4.0, 60)
+    p0, pr = at_kill.pose.pose.position, r.pose.pose.position
+    rest_at = math.hypot(pr.x - p0.x, pr.y - p0.y)
+    after = max(
+        math.hypot(m.pose.pose.position.x - pr.x, m.pose.pose.position.y - pr.y)
+        for m in odom.messages
+        if _t(m.header.stamp) >= t_rest
+    )
+    print(
+        f'{profile}, {victim} killed at {_speed(at_kill):.3f} m/s; the last stop sequence had '
+        f'{len(last.direction) // 4} steps; the robot ran it ({key} = '
+        f'{_counter(diags, diag_name, key)}); at rest {t_rest - t_kill:.2f} s and '
+        f'{rest_at:.3f} m after the kill; {after:.3f} m moved in the 4 s after rest'
+    )
+    assert _speed(at_kill) > 0.15
+    # measured 0.3-0.4 m in-process (bench_stop_sequence.py); the plain hold rolls ~0.48 m
+    assert rest_at < 0.6
+    assert t_rest - t_kill < 8.0
+    runner.signal(signal.SIGINT)
+    runner.popen.wait(60)
