@@ -33,6 +33,7 @@ import numpy as np
 from .goals import GoalRequest
 from .motor import is_valid_command
 from .planner import Planner, PlannerConfig
+from .stop_sequence import PlaneFloor
 
 
 @dataclass(frozen=True)
@@ -146,7 +147,9 @@ def run_mission(
         dt=1.0 / spec.step_rate,
     )
     if spec.floor_tilt is not None:
-        model.floor = _Tilt(*spec.floor_tilt)
+        slope, downhill = spec.floor_tilt  # a plane falling toward the map direction downhill
+        g = -math.tan(slope)
+        model.floor = PlaneFloor(g * math.cos(downhill), g * math.sin(downhill))
     q_plan = quat_wxyz_multiply(
         quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), spec.heading_error), spec.quat0
     )
@@ -370,22 +373,6 @@ def _stop_figures(dead_at, t, xy, speed, onboard, plans) -> dict | None:
         out['rest_distance'] = float(np.hypot(*(xy[kr] - p0)))
         out['after_rest'] = float(np.max(np.hypot(*(xy[kr:] - xy[kr]).T)))
     return out
-
-
-class _Tilt:
-    """A plane floor for the model (duck type of glory_sim's FloorField): slope ``slope_rad``
-    falling toward the map direction ``downhill_rad``."""
-
-    def __init__(self, slope_rad: float, downhill_rad: float) -> None:
-        g = -math.tan(slope_rad)
-        self.gx, self.gy = g * math.cos(downhill_rad), g * math.sin(downhill_rad)
-        self.waves = [None]  # "not flat" for callers that test it
-
-    def height(self, x: float, y: float) -> float:
-        return self.gx * x + self.gy * y
-
-    def slope(self, x: float, y: float) -> tuple[float, float]:
-        return self.gx, self.gy
 
 
 def _target(spec: tuple, t: float) -> np.ndarray:

@@ -55,9 +55,7 @@ from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
 from .motor import MOTOR_MOVEMENT, allowed_mask
 from .robot import RobotConstants
 
-MAX_STEPS = 500  # protocol v2: a stop sequence has at most 500 steps ...
-MAX_RUNS = 8  # ... in at most 8 runs of equal statuses ...
-MAX_RUN_LENGTH = 255  # ... of at most 255 steps each
+MAX_STEPS, MAX_RUNS, MAX_RUN_LENGTH = 500, 8, 255  # protocol v2: steps, runs, steps per run
 
 Status = tuple[int, int, int, int]
 Run = tuple[Status, int]
@@ -85,14 +83,14 @@ class StopSequenceConfig:
         max=2.0,
     )
     stop_candidates: int = setting(
-        4,
+        3,
         'candidate run structures simulated per refresh (the compute budget: one model '
         'rollout each, plus one for the ideal brake)',
         min=1,
         max=200,
     )
     stop_com_depth: float = setting(
-        0.006,
+        0.004,
         'at the end the COM is this far straight below the centre (a stable rest that a COM '
         'bias error tilts by about R error / depth)',
         unit='m',
@@ -134,32 +132,18 @@ class StopState:
 
     def finite(self) -> bool:
         """Every number finite (a NaN anywhere: no sequence is computed from it)."""
-        return bool(
-            all(
-                np.all(np.isfinite(np.asarray(a, dtype=float)))
-                for a in (
-                    self.position,
-                    self.velocity,
-                    self.R,
-                    self.bias,
-                    self.disturbance,
-                    self.steps,
-                    self.previous,
-                )  # fmt: skip
-            )
-            and math.isfinite(self.friction)
-            and self.friction > 0.0
-        )
+        arrays = (self.position, self.velocity, self.R, self.bias, self.disturbance,
+                  self.steps, self.previous)  # fmt: skip
+        ok = all(np.all(np.isfinite(np.asarray(a, dtype=float))) for a in arrays)
+        return bool(ok and math.isfinite(self.friction) and self.friction > 0.0)
 
 
 @dataclass(frozen=True)
 class Candidate:
-    """Parameters of one run structure (module docstring, 2.): the first waypoint's time as
-    a fraction of the ideal brake's duration (0: each weight's turning point), the second's
-    (1: the end)."""
+    """One run structure (module docstring, 3.): the first waypoint's time as a fraction of
+    the ideal brake's duration (0: each weight's turning point; -1: a plain hold)."""
 
     first: float
-    second: float
 
 
 @dataclass(frozen=True)
@@ -254,17 +238,15 @@ def move_runs(start: np.ndarray, target: np.ndarray, previous: Status) -> list[R
 def _split_long(runs: list[Run]) -> list[Run]:
     out: list[Run] = []
     for s, c in runs:
-        while c > MAX_RUN_LENGTH:
-            out.append((s, MAX_RUN_LENGTH))
-            c -= MAX_RUN_LENGTH
-        out.append((s, c))
+        out += [(s, MAX_RUN_LENGTH)] * ((c - 1) // MAX_RUN_LENGTH)
+        out.append((s, c - MAX_RUN_LENGTH * ((c - 1) // MAX_RUN_LENGTH)))
     return out
 
 
-class _PlaneFloor:
-    """A plane floor for the model (duck type of glory_sim's FloorField) with the slope that
-    gives the estimated floor disturbance d (m/s^2): a = g_h M R^2 / I_P for the tilted
-    gravity's horizontal part g_h."""
+class PlaneFloor:
+    """A plane floor for the model (duck type of glory_sim's FloorField): height slope_x x +
+    slope_y y. Here the slope that gives the estimated floor disturbance d (m/s^2):
+    a = g_h M R^2 / I_P for the tilted gravity's horizontal part g_h."""
 
     def __init__(self, slope_x: float, slope_y: float) -> None:
         self.sx, self.sy = slope_x, slope_y
@@ -291,9 +273,7 @@ class StopSequencer:
         friction_nominal: float,
         closed_loop: ClosedLoopConfig | None = None,
     ) -> None:
-        self.cfg = config
-        self.params = params
-        self.robot = robot
+        self.cfg, self.params, self.robot = config, params, robot
         self.step_rate = float(step_rate)
         self.dt = 1.0 / self.step_rate
         self.lo, self.hi = int(step_lo), int(step_hi)
@@ -321,7 +301,7 @@ class StopSequencer:
         d = np.asarray(st.disturbance, dtype=float)
         if np.any(d != 0.0):
             k = rb.inertia_contact / (rb.mass * R * R * rb.gravity)
-            m.floor = _PlaneFloor(-k * float(d[0]), -k * float(d[1]))
+            m.floor = PlaneFloor(-k * float(d[0]), -k * float(d[1]))
         return m
 
     # ------------------------------------------------------------------ candidates
@@ -413,7 +393,7 @@ class StopSequencer:
 
     # ------------------------------------------------------------------ public
     def trigger_state(self, st: StopState) -> Model:
-        """The model at the predicted trigger: ``lead_time`` rolled with frozen weights."""
+        """The model at the trigger: ``lead_time`` rolled with frozen weights."""
         m = self.model_at(st)
         for _ in range(int(round(self.cfg.stop_lead_time * self.step_rate))):
             m.step()
@@ -436,12 +416,12 @@ class StopSequencer:
         end = ideal[-1]
         k = self.cfg.stop_candidates
         plans: list[tuple[Candidate, list[np.ndarray]]] = [
-            (Candidate(-1.0, -1.0), [s0]),  # a plain hold, if nothing predicts better
-            (Candidate(0.0, 1.0), [_extremes(ideal), end]),
+            (Candidate(-1.0), [s0]),  # a plain hold, if nothing predicts better
+            (Candidate(0.0), [_extremes(ideal), end]),
         ]
         for j in range(1, k):
             f = j / k
-            plans.append((Candidate(f, 1.0), [ideal[int(f * n)], end]))
+            plans.append((Candidate(f), [ideal[int(f * n)], end]))
         best: tuple[Outcome, Candidate, list[Run]] | None = None
         m = 0
         prev: Status = tuple(int(d) for d in st.previous)  # type: ignore[assignment]

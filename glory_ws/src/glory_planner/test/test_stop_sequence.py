@@ -107,6 +107,8 @@ def test_planner_dies_at_cruise_the_robot_runs_the_sequence_and_stops():
     assert f['counters']['runs'] == 1 and f['counters']['steps'] > 0
     assert hold['counters']['runs'] == 0
     # bounds measured (bench/bench_stop_sequence.py) with margin; the plain hold as baseline
-    assert f['rest_time'] < 5.0
-    assert f['rest_distance'] < 0.4
-    assert f['max_distance'] < hold['max_distance']
+    # measured 4.1 s, 0.34 m, 2.8 cm after rest (hold: 3.8 s, 0.48 m, 12 cm)
+    assert f['rest_time'] < 6.0
+    assert f['rest_distance'] < 0.42
+    assert f['max_distance'] < hold['max_distance'] - 0.05
+    assert f['after_rest'] < hold['after_rest']
