@@ -54,12 +54,21 @@ import numpy as np
 from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
 from .motor import MOTOR_MOVEMENT, allowed_mask
 from .robot import RobotConstants
-
-MAX_STEPS, MAX_RUNS, MAX_RUN_LENGTH = 500, 8, 255  # protocol v2: steps, runs, steps per run
-
-Status = tuple[int, int, int, int]
-Run = tuple[Status, int]
-HOLD: Status = (0, 0, 0, 0)
+from .stop_runs import (
+    FRACTIONS,
+    HOLD,
+    MAX_STEPS,
+    Run,
+    Status,
+    check_runs,
+    expand,
+    extremes,
+    fit_runs,
+    move_runs,
+    split_long,
+    timed_runs,
+    truncate,
+)
 
 
 @dataclass(frozen=True)
@@ -82,12 +91,20 @@ class StopSequenceConfig:
         min=0.0,
         max=2.0,
     )
+    stop_cruise_time: float = setting(
+        0.0,
+        'the prediction assumes the planner lives on this long after the snapshot, keeping '
+        'the velocity (half the period splits the age of the sequence at the loss)',
+        unit='s',
+        min=0.0,
+        max=5.0,
+    )
     stop_candidates: int = setting(
         3,
-        'candidate run structures simulated per refresh (the compute budget: one model '
-        'rollout each, plus one for the ideal brake)',
+        'candidate run structures simulated per refresh, best first (the compute budget: '
+        'two model rollouts each, plus the ideal brake)',
         min=1,
-        max=200,
+        max=12,
     )
     stop_com_depth: float = setting(
         0.004,
@@ -106,7 +123,7 @@ class StopSequenceConfig:
     )
     stop_settle_time: float = setting(
         1.0,
-        'each candidate is simulated this long after its last step',
+        'each candidate is simulated this long after its last step (and 3 s at least)',
         unit='s',
         min=0.05,
         max=5.0,
@@ -140,8 +157,9 @@ class StopState:
 
 @dataclass(frozen=True)
 class Candidate:
-    """One run structure (module docstring, 3.): the first waypoint's time as a fraction of
-    the ideal brake's duration (0: each weight's turning point; -1: a plain hold)."""
+    """One run structure (module docstring, 3.): 0 < f < 1: through the ideal brake's steps
+    at the fraction f of its duration; 0: through each weight's turning point; 1 + s: each
+    weight on the ideal's timing, back at s times its end (``timed_runs``); -1: a hold."""
 
     first: float
 
@@ -173,74 +191,6 @@ class StopPlan:
     @property
     def n_steps(self) -> int:
         return len(self.direction) // 4
-
-
-def expand(runs: tuple[Run, ...] | list[Run]) -> tuple[int, ...]:
-    """The flattened per-step directions (4 per step) of a run list."""
-    out: list[int] = []
-    for status, count in runs:
-        out.extend(list(status) * count)
-    return tuple(out)
-
-
-def check_runs(
-    runs: tuple[Run, ...] | list[Run],
-    previous: np.ndarray | tuple[int, ...],
-    steps: np.ndarray | tuple[int, ...],
-    step_min: int,
-    step_max: int,
-) -> str:
-    """'' if ``runs`` is a valid stop sequence after ``previous`` with the weights at ``steps``
-    (at most 8 runs of 1..255 equal statuses, 500 steps, no reversal, inside the travel);
-    else what is wrong."""
-    if len(runs) > MAX_RUNS:
-        return f'{len(runs)} runs: at most {MAX_RUNS}'
-    total = sum(c for _, c in runs)
-    if total > MAX_STEPS:
-        return f'{total} steps: at most {MAX_STEPS}'
-    prev = [int(p) for p in previous]
-    pos = [int(s) for s in steps]
-    for k, (status, count) in enumerate(runs):
-        if not 1 <= count <= MAX_RUN_LENGTH:
-            return f'run {k}: count {count} outside 1..{MAX_RUN_LENGTH}'
-        if len(status) != 4 or any(d not in (-1, 0, 1) for d in status):
-            return f'run {k}: status {status} is not four of -1, 0, 1'
-        for i, d in enumerate(status):
-            if d * prev[i] < 0:
-                return f'run {k}: motor {i + 1} reverses {prev[i]} -> {d}'
-            pos[i] += d * count
-            if not step_min <= pos[i] <= step_max:
-                return f'run {k}: weight {i + 1} leaves the travel ({pos[i]} steps)'
-        prev = list(status)
-    return ''
-
-
-def move_runs(start: np.ndarray, target: np.ndarray, previous: Status) -> list[Run]:
-    """Runs that move every weight monotonically from ``start`` to ``target`` steps, all at
-    once (each motor stops when it arrives: at most 4 runs); a motor that would reverse
-    after ``previous`` waits one step first (a run whose other motors already move)."""
-    delta = [int(t) - int(s) for s, t in zip(start, target, strict=True)]
-    sign = tuple(int(np.sign(d)) for d in delta)
-    left = [abs(d) for d in delta]
-    runs: list[Run] = []
-    if any(sign[i] * previous[i] < 0 for i in range(4)):
-        first = tuple(0 if sign[i] * previous[i] < 0 else sign[i] for i in range(4))
-        runs.append((first, 1))  # type: ignore[arg-type]
-        left = [n - abs(f) for n, f in zip(left, first, strict=True)]
-    while any(left):
-        n = min(x for x in left if x > 0)
-        status = tuple(sign[i] if left[i] > 0 else 0 for i in range(4))
-        runs.append((status, n))  # type: ignore[arg-type]
-        left = [x - n if x > 0 else 0 for x in left]
-    return runs
-
-
-def _split_long(runs: list[Run]) -> list[Run]:
-    out: list[Run] = []
-    for s, c in runs:
-        out += [(s, MAX_RUN_LENGTH)] * ((c - 1) // MAX_RUN_LENGTH)
-        out.append((s, c - MAX_RUN_LENGTH * ((c - 1) // MAX_RUN_LENGTH)))
-    return out
 
 
 class PlaneFloor:
@@ -280,6 +230,7 @@ class StopSequencer:
         self.friction_nominal = float(friction_nominal)
         cl = replace(closed_loop or ClosedLoopConfig(), com_z_target=-config.stop_com_depth)
         self.strategy = ClosedLoopStrategy(robot, cl, step_rate, friction_nominal)
+        self.cruise = ClosedLoopStrategy(robot, closed_loop or cl, step_rate, friction_nominal)
 
     # ------------------------------------------------------------------ model
     def model_at(self, st: StopState) -> Model:
@@ -334,29 +285,17 @@ class StopSequencer:
     def from_waypoints(
         self, start_steps: np.ndarray, points: list[np.ndarray], previous: Status = HOLD
     ) -> list[Run]:
-        """Monotone moves through the waypoint steps (module docstring, 2.); while that takes
-        more than 8 runs, the two closest move lengths of a move are made equal (the last
-        move first), which saves a run."""
-        targets = [np.asarray(w, dtype=np.int64).copy() for w in points]
-        for _ in range(12):
-            runs: list[Run] = []
-            sizes: list[int] = []
-            pos = np.asarray(start_steps, dtype=np.int64)
-            prev: Status = previous
-            for w in targets:
-                mv = move_runs(pos, w, prev)
-                sizes.append(len(mv))
-                if mv:
-                    runs += mv
-                    prev = mv[-1][0]
-                    pos = pos + np.sum([np.array(s) * c for s, c in mv], axis=0)
-            runs = _split_long(runs)
-            if len(runs) <= MAX_RUNS:
-                return runs
-            k = max(i for i, n in enumerate(sizes) if n == max(sizes))
-            base = np.asarray(start_steps, dtype=np.int64) if k == 0 else targets[k - 1]
-            targets[k] = _merge_closest(base, targets[k])
-        return runs
+        """Monotone moves through the waypoint steps (module docstring, 3.)."""
+        runs: list[Run] = []
+        pos = np.asarray(start_steps, dtype=np.int64)
+        prev: Status = previous
+        for w in points:
+            mv = move_runs(pos, np.asarray(w, dtype=np.int64), prev)
+            if mv:
+                runs += mv
+                prev = mv[-1][0]
+                pos = pos + np.sum([np.array(s) * c for s, c in mv], axis=0)
+        return split_long(runs)
 
     def evaluate(self, start: Model, runs: list[Run], friction: float) -> Outcome:
         """Simulate ``runs`` from ``start`` plus the settle time; the cost (module docstring):
@@ -376,7 +315,8 @@ class StopSequencer:
                 dmax = max(dmax, math.hypot(x - x0, y - y0))
         x1, y1 = twin.position
         post = 0.0
-        for _ in range(int(round(self.cfg.stop_settle_time * self.step_rate))):
+        settle = int(round(self.cfg.stop_settle_time * self.step_rate))
+        for _ in range(max(settle, 3 * int(self.step_rate) - n)):  # at least 3 s in all
             twin.step()
             x, y = twin.position
             dmax = max(dmax, math.hypot(x - x0, y - y0))
@@ -395,6 +335,21 @@ class StopSequencer:
     def trigger_state(self, st: StopState) -> Model:
         """The model at the trigger: ``lead_time`` rolled with frozen weights."""
         m = self.model_at(st)
+        extra = self.cfg.stop_cruise_time
+        if extra > 0:  # the planner lives on for a while: it keeps the velocity
+            view = _ModelView(st)
+            prev = np.asarray(st.previous, dtype=np.int8)
+            steps = np.array(m.steps, dtype=np.int64)
+            v_keep = np.asarray(st.velocity, dtype=float)
+            for _ in range(int(round(extra * self.step_rate))):
+                view.look(m)
+                allowed = allowed_mask(prev, steps, self.lo, self.hi)
+                s = MOTOR_MOVEMENT[self.cruise.decide(view, v_keep, steps, allowed)]
+                if s.any():
+                    m.apply_command(tuple(int(d) for d in s))
+                m.step()
+                steps = steps + s
+                prev = s
         for _ in range(int(round(self.cfg.stop_lead_time * self.step_rate))):
             m.step()
         return m
@@ -414,21 +369,25 @@ class StopSequencer:
         n = len(ideal) - 1
         s0 = ideal[0]
         end = ideal[-1]
-        k = self.cfg.stop_candidates
-        plans: list[tuple[Candidate, list[np.ndarray]]] = [
-            (Candidate(-1.0), [s0]),  # a plain hold, if nothing predicts better
-            (Candidate(0.0), [_extremes(ideal), end]),
+        prev: Status = tuple(int(d) for d in st.previous)  # type: ignore[assignment]
+        way = lambda pts: self.from_waypoints(s0, pts, prev)  # noqa: E731
+        # in order of merit (measured, bench_stop_sequence.py); the first stop_candidates
+        order = [
+            (Candidate(0.0), lambda: way([extremes(ideal), end])),
+            (Candidate(2.0), lambda: timed_runs(ideal, 1.0, prev)),
+            (Candidate(1.8), lambda: timed_runs(ideal, 0.8, prev)),
+            (Candidate(0.5), lambda: way([ideal[n // 2], end])),
+            (Candidate(2.25), lambda: timed_runs(ideal, 1.25, prev)),
+            (Candidate(-1.0), lambda: [(HOLD, 1)]),  # a plain hold
         ]
-        for j in range(1, k):
-            f = j / k
-            plans.append((Candidate(f), [ideal[int(f * n)], end]))
+        order += [(Candidate(f), lambda f=f: way([ideal[int(f * n)], end])) for f in FRACTIONS]
         best: tuple[Outcome, Candidate, list[Run]] | None = None
         m = 0
-        prev: Status = tuple(int(d) for d in st.previous)  # type: ignore[assignment]
-        for cand, pts in plans:
-            runs = self.from_waypoints(s0, pts, prev) or [(HOLD, 1)]
-            runs = _truncate(runs, MAX_STEPS)
-            if len(runs) > MAX_RUNS or check_runs(runs, prev, s0, self.lo, self.hi):
+        for cand, make in order[: self.cfg.stop_candidates]:
+            runs = fit_runs(truncate(make() or [(HOLD, 1)], MAX_STEPS), prev)
+            if runs is None:
+                continue
+            if check_runs(runs, prev, s0, self.lo, self.hi):
                 continue
             outs = [self.evaluate(w, runs, c) for w, c in worlds]
             out = max(outs, key=lambda o: o.cost)  # the worse world decides
@@ -446,41 +405,6 @@ class StopSequencer:
             rollouts=m,
             compute_s=time.perf_counter() - t0,
         )
-
-
-def _extremes(ideal: np.ndarray) -> np.ndarray:
-    """Each weight's farthest excursion from its start along the ideal brake (where it
-    turns back)."""
-    d = ideal - ideal[0]
-    k = np.argmax(np.abs(d), axis=0)
-    return ideal[0] + d[k, range(4)]
-
-
-def _merge_closest(base: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """``target`` with the two closest nonzero move lengths from ``base`` made equal (their
-    mean), so the move takes one run fewer."""
-    d = target - base
-    idx = [i for i in range(4) if d[i] != 0]
-    if len(idx) < 2:
-        return target
-    pairs = [(abs(abs(d[i]) - abs(d[j])), i, j) for n, i in enumerate(idx) for j in idx[n + 1 :]]
-    _, i, j = min(pairs)
-    mean = (abs(int(d[i])) + abs(int(d[j])) + 1) // 2
-    out = target.copy()
-    out[i] = base[i] + int(np.sign(d[i])) * mean
-    out[j] = base[j] + int(np.sign(d[j])) * mean
-    return out
-
-
-def _truncate(runs: list[Run], max_steps: int) -> list[Run]:
-    out: list[Run] = []
-    left = max_steps
-    for s, c in runs:
-        if left <= 0:
-            break
-        out.append((s, min(c, left)))
-        left -= c
-    return out
 
 
 class _ModelView:

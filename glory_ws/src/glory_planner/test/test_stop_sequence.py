@@ -8,14 +8,8 @@ import math
 
 from glory_planner.mission import MissionSpec, run_mission
 from glory_planner.planner import Planner, PlannerConfig
-from glory_planner.stop_sequence import (
-    MAX_RUNS,
-    MAX_STEPS,
-    StopSequenceConfig,
-    check_runs,
-    expand,
-    move_runs,
-)
+from glory_planner.stop_runs import MAX_RUNS, MAX_STEPS, check_runs, expand, fit_runs, move_runs
+from glory_planner.stop_sequence import StopSequenceConfig
 from glory_sim.model import make_params
 import numpy as np
 import pytest
@@ -45,6 +39,16 @@ def test_move_runs_is_monotone_and_waits_instead_of_reversing():
 )
 def test_check_runs_refuses_what_the_link_or_the_robot_refuses(runs, why):
     assert why in check_runs(runs, (1, 0, 0, 0), (400, 400, 400, 600), 167, 700)
+
+
+def test_fit_runs_merges_the_shortest_run_without_a_reversal():
+    runs = [((1, 0, 0, 0), 3), ((1, 1, 0, 0), 1), ((0, 1, 0, 0), 4), ((0, 1, -1, 0), 2),
+            ((0, 0, -1, 0), 5), ((0, 0, -1, 1), 1), ((0, 0, 0, 1), 6), ((-1, 0, 0, 1), 2),
+            ((-1, 0, 0, 0), 3)]  # fmt: skip
+    out = fit_runs(runs, (0, 0, 0, 0))
+    assert out is not None and len(out) <= MAX_RUNS
+    assert sum(c for _, c in out) == sum(c for _, c in runs)
+    assert check_runs(out, (0, 0, 0, 0), (400, 400, 400, 400), 167, 700) == ''
 
 
 def _cruising(t: float = 6.0):

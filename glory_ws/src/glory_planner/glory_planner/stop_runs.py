@@ -1,0 +1,191 @@
+"""Run structures of a stop sequence (pure): the link's limits and the builders.
+
+A stop sequence is sent as at most 8 runs of equal statuses (1..255 steps each, 500 steps in
+all: protocol v2, docs/radio_protocol.md section 3); the robot executes one status per step
+under the no-reversal rule and inside the travel. ``check_runs`` says whether runs obey all
+of that; ``move_runs``, ``timed_runs`` and ``fit_runs`` build them from an ideal weight
+trajectory (stop_sequence.py, which chooses among them by simulation).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+MAX_STEPS, MAX_RUNS, MAX_RUN_LENGTH = 500, 8, 255  # protocol v2: steps, runs, steps per run
+
+Status = tuple[int, int, int, int]
+Run = tuple[Status, int]
+HOLD: Status = (0, 0, 0, 0)
+
+
+def expand(runs: tuple[Run, ...] | list[Run]) -> tuple[int, ...]:
+    """The flattened per-step directions (4 per step) of a run list."""
+    out: list[int] = []
+    for status, count in runs:
+        out.extend(list(status) * count)
+    return tuple(out)
+
+
+def check_runs(
+    runs: tuple[Run, ...] | list[Run],
+    previous: np.ndarray | tuple[int, ...],
+    steps: np.ndarray | tuple[int, ...],
+    step_min: int,
+    step_max: int,
+) -> str:
+    """'' if ``runs`` is a valid stop sequence after ``previous`` with the weights at ``steps``
+    (at most 8 runs of 1..255 equal statuses, 500 steps, no reversal, inside the travel);
+    else what is wrong."""
+    if len(runs) > MAX_RUNS:
+        return f'{len(runs)} runs: at most {MAX_RUNS}'
+    total = sum(c for _, c in runs)
+    if total > MAX_STEPS:
+        return f'{total} steps: at most {MAX_STEPS}'
+    prev = [int(p) for p in previous]
+    pos = [int(s) for s in steps]
+    for k, (status, count) in enumerate(runs):
+        if not 1 <= count <= MAX_RUN_LENGTH:
+            return f'run {k}: count {count} outside 1..{MAX_RUN_LENGTH}'
+        if len(status) != 4 or any(d not in (-1, 0, 1) for d in status):
+            return f'run {k}: status {status} is not four of -1, 0, 1'
+        for i, d in enumerate(status):
+            if d * prev[i] < 0:
+                return f'run {k}: motor {i + 1} reverses {prev[i]} -> {d}'
+            pos[i] += d * count
+            if not step_min <= pos[i] <= step_max:
+                return f'run {k}: weight {i + 1} leaves the travel ({pos[i]} steps)'
+        prev = list(status)
+    return ''
+
+
+def move_runs(start: np.ndarray, target: np.ndarray, previous: Status) -> list[Run]:
+    """Runs that move every weight monotonically from ``start`` to ``target`` steps, all at
+    once (each motor stops when it arrives: at most 4 runs); a motor that would reverse
+    after ``previous`` waits one step first (a run whose other motors already move)."""
+    delta = [int(t) - int(s) for s, t in zip(start, target, strict=True)]
+    sign = tuple(int(np.sign(d)) for d in delta)
+    left = [abs(d) for d in delta]
+    runs: list[Run] = []
+    if any(sign[i] * previous[i] < 0 for i in range(4)):
+        first = tuple(0 if sign[i] * previous[i] < 0 else sign[i] for i in range(4))
+        runs.append((first, 1))  # type: ignore[arg-type]
+        left = [n - abs(f) for n, f in zip(left, first, strict=True)]
+    while any(left):
+        n = min(x for x in left if x > 0)
+        status = tuple(sign[i] if left[i] > 0 else 0 for i in range(4))
+        runs.append((status, n))  # type: ignore[arg-type]
+        left = [x - n if x > 0 else 0 for x in left]
+    return runs
+
+
+def split_long(runs: list[Run]) -> list[Run]:
+    out: list[Run] = []
+    for s, c in runs:
+        out += [(s, MAX_RUN_LENGTH)] * ((c - 1) // MAX_RUN_LENGTH)
+        out.append((s, c - MAX_RUN_LENGTH * ((c - 1) // MAX_RUN_LENGTH)))
+    return out
+
+
+FRACTIONS = (0.25, 0.75, 0.33, 0.67, 0.15, 0.85)
+
+
+def timed_runs(ideal: np.ndarray, scale: float, previous: Status) -> list[Run]:
+    """Runs in which every weight follows the ideal brake's timing: it leaves at once for its
+    farthest excursion at the full step rate, and starts back so as to reach its final steps
+    when the ideal's last weight does (times ``scale``); a leg that would start too early
+    (before the first one ended, plus a step to reverse) starts later. Legs keep their
+    lengths (``fit_runs`` then makes it 8 runs at most)."""
+    s0, ext, fin = ideal[0], extremes(ideal), ideal[-1]
+    moving = np.nonzero(np.any(np.diff(ideal, axis=0) != 0, axis=1))[0]
+    end = int(round((int(moving[-1]) + 1 if len(moving) else 0) * scale))
+    legs: list[list[int]] = []  # [motor, start, length, sign]
+    for i in range(4):
+        l1, l2 = abs(int(ext[i] - s0[i])), abs(int(fin[i] - ext[i]))
+        d1, d2 = int(np.sign(ext[i] - s0[i])), int(np.sign(fin[i] - ext[i]))
+        wait = 1 if d1 * int(previous[i]) < 0 else 0
+        if l1:
+            legs.append([i, wait, l1, d1])
+        if l2:
+            after = (wait + l1 + (1 if d1 * d2 < 0 else 0)) if l1 else 0
+            legs.append([i, max(end - l2, after), l2, d2])
+    total = max((a + n for _, a, n, _ in legs), default=0)
+    status = np.zeros((total, 4), dtype=np.int64)
+    for i, a, n, d in legs:
+        status[a : a + n, i] = d
+    runs: list[Run] = []
+    for row in status:
+        st = tuple(int(v) for v in row)
+        if runs and runs[-1][0] == st:
+            runs[-1] = (st, runs[-1][1] + 1)
+        else:
+            runs.append((st, 1))  # type: ignore[arg-type]
+    return split_long(runs)
+
+
+def fit_runs(runs: list[Run], previous: Status) -> list[Run] | None:
+    """``runs`` in at most 8 runs: while too many, the shortest run is given the status of a
+    neighbour (the one differing in fewer motors) whose new neighbours do not then reverse a
+    motor; its motors that differ move a few steps more or less. None if no merge is legal."""
+    runs = [r for r in runs if r[1] > 0]
+    while len(runs) > MAX_RUNS:
+        done = False
+        for k in sorted(range(len(runs)), key=lambda j: runs[j][1]):
+            for nb in sorted((k - 1, k + 1), key=lambda j: _differ(runs, k, j)):
+                if not 0 <= nb < len(runs):
+                    continue
+                trial = [*runs[:k], *runs[k + 1 :]]
+                j = nb if nb < k else nb - 1
+                trial[j] = (trial[j][0], trial[j][1] + runs[k][1])
+                trial = _join(trial)
+                if _no_reversal(trial, previous):
+                    runs, done = trial, True
+                    break
+            if done:
+                break
+        if not done:
+            return None
+    return runs
+
+
+def _differ(runs: list[Run], k: int, j: int) -> int:
+    if not 0 <= j < len(runs):
+        return 99
+    return sum(a != b for a, b in zip(runs[k][0], runs[j][0], strict=True))
+
+
+def _join(runs: list[Run]) -> list[Run]:
+    out: list[Run] = []
+    for st, c in runs:
+        if out and out[-1][0] == st and out[-1][1] + c <= MAX_RUN_LENGTH:
+            out[-1] = (st, out[-1][1] + c)
+        else:
+            out.append((st, c))
+    return out
+
+
+def _no_reversal(runs: list[Run], previous: Status) -> bool:
+    prev = previous
+    for st, _ in runs:
+        if any(a * b < 0 for a, b in zip(st, prev, strict=True)):
+            return False
+        prev = st
+    return True
+
+
+def extremes(ideal: np.ndarray) -> np.ndarray:
+    """Each weight's farthest excursion from its start along the ideal brake (where it
+    turns back)."""
+    d = ideal - ideal[0]
+    k = np.argmax(np.abs(d), axis=0)
+    return ideal[0] + d[k, range(4)]
+
+
+def truncate(runs: list[Run], max_steps: int) -> list[Run]:
+    out: list[Run] = []
+    left = max_steps
+    for s, c in runs:
+        if left <= 0:
+            break
+        out.append((s, min(c, left)))
+        left -= c
+    return out
