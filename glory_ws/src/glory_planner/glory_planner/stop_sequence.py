@@ -92,7 +92,7 @@ class StopSequenceConfig:
         max=2.0,
     )
     stop_cruise_time: float = setting(
-        0.0,
+        0.25,
         'the prediction assumes the planner lives on this long after the snapshot, keeping '
         'the velocity (half the period splits the age of the sequence at the loss)',
         unit='s',
