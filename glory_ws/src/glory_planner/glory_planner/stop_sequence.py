@@ -387,7 +387,9 @@ class StopSequencer:
             runs = fit_runs(truncate(make() or [(HOLD, 1)], MAX_STEPS), prev)
             if runs is None:
                 continue
-            if check_runs(runs, prev, s0, self.lo, self.hi):
+            if check_runs(runs, prev, s0, self.lo, self.hi) or check_runs(
+                runs, prev, st.steps, self.robot.step_min, self.robot.step_max
+            ):  # inside the travel from the predicted steps, and from today's (hard limits)
                 continue
             outs = [self.evaluate(w, runs, c) for w, c in worlds]
             out = max(outs, key=lambda o: o.cost)  # the worse world decides
