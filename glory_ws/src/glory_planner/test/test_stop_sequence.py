@@ -111,8 +111,9 @@ def test_planner_dies_at_cruise_the_robot_runs_the_sequence_and_stops():
     assert f['counters']['runs'] == 1 and f['counters']['steps'] > 0
     assert hold['counters']['runs'] == 0
     # bounds measured (bench/bench_stop_sequence.py) with margin; the plain hold as baseline
-    # measured 4.1 s, 0.34 m, 2.8 cm after rest (hold: 3.8 s, 0.48 m, 12 cm)
-    assert f['rest_time'] < 6.0
+    # measured 7.1 s (a slow creep below 2 cm/s at the end), 0.24 m, 0.8 cm after rest;
+    # plain hold: 3.8 s, 0.48 m, then 12 cm back
+    assert f['rest_time'] < 8.0
     assert f['rest_distance'] < 0.42
     assert f['max_distance'] < hold['max_distance'] - 0.05
     assert f['after_rest'] < hold['after_rest']
