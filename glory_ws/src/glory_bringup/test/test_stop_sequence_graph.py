@@ -98,39 +98,41 @@ def test_loss_at_cruise_stops_the_ball(
     wait_for(lambda: status.messages[-1].phase == PlannerStatus.CRUISING, 120, 0.05)
     wait_for(lambda: any(len(m.direction) > 0 for m in seqs.messages), 30)
     seqs.clear()
-    wait_for(lambda: any(len(m.direction) > 0 for m in seqs.messages), 30)  # a fresh one
+    # a fresh sequence, and the ball at cruise speed (a loaded machine can make it lag)
+    wait_for(lambda: any(len(m.direction) > 0 for m in seqs.messages), 30)
+    wait_for(lambda: _speed(odom.messages[-1]) > 0.18, 60, 0.01)
     last = [m for m in seqs.messages if len(m.direction) > 0][-1]
     at_kill = odom.messages[-1]
     os.kill(_pid(runner.log(), victim), signal.SIGKILL)
     wait_for(lambda: _counter(diags, diag_name, key) >= 1, 60)
-    # at rest: the first ground-truth message below 1 cm/s after the kill (sim time)
     t_kill = _t(at_kill.header.stamp)
+    wait_for(lambda: _t(odom.messages[-1].header.stamp) > t_kill + 9.0, 120)
+    after_kill = [m for m in odom.messages if _t(m.header.stamp) >= t_kill]
+    p0 = at_kill.pose.pose.position
 
-    def rest():
-        return next(
-            (m for m in odom.messages if _t(m.header.stamp) > t_kill + 0.5 and _speed(m) < 0.01),
-            None,
-        )
+    def dist(m, p=p0):
+        q = m.pose.pose.position
+        return math.hypot(q.x - p.x, q.y - p.y)
 
-    r = wait_for(rest, 60)
+    # at rest: the first ground-truth speed below 1 cm/s after the kill (sim time); then how
+    # far it still moved (a pendulum's turning point counts as rest: the swing back shows)
+    slow = [m for m in after_kill if _t(m.header.stamp) > t_kill + 0.5 and _speed(m) < 0.01]
+    assert slow, f'never below 1 cm/s in 9 s after the {victim} was killed'
+    r = slow[0]
     t_rest = _t(r.header.stamp)
-    wait_for(lambda: _t(odom.messages[-1].header.stamp) > t_rest + 4.0, 60)
-    p0, pr = at_kill.pose.pose.position, r.pose.pose.position
-    rest_at = math.hypot(pr.x - p0.x, pr.y - p0.y)
-    after = max(
-        math.hypot(m.pose.pose.position.x - pr.x, m.pose.pose.position.y - pr.y)
-        for m in odom.messages
-        if _t(m.header.stamp) >= t_rest
-    )
+    moved = max(dist(m, r.pose.pose.position) for m in after_kill if _t(m.header.stamp) >= t_rest)
+    final = after_kill[-1]
     print(
         f'{profile}, {victim} killed at {_speed(at_kill):.3f} m/s; the last stop sequence had '
         f'{len(last.direction) // 4} steps; the robot ran it ({key} = '
         f'{_counter(diags, diag_name, key)}); at rest {t_rest - t_kill:.2f} s and '
-        f'{rest_at:.3f} m after the kill; {after:.3f} m moved in the 4 s after rest'
+        f'{dist(r):.3f} m after the kill, then moved {moved:.3f} m; largest distance '
+        f'{max(dist(m) for m in after_kill):.3f} m; 9 s after the kill {dist(final):.3f} m '
+        f'away at {_speed(final):.3f} m/s'
     )
-    assert _speed(at_kill) > 0.15
-    # measured 0.3-0.4 m in-process (bench_stop_sequence.py); the plain hold rolls ~0.48 m
-    assert rest_at < 0.6
-    assert t_rest - t_kill < 8.0
+    # in-process (bench_stop_sequence.py) 0.27-0.36 m largest distance; the plain hold rolls
+    # 0.43-0.51 m and swings back 11-14 cm
+    assert max(dist(m) for m in after_kill) < 0.45
+    assert _speed(final) < 0.02
     runner.signal(signal.SIGINT)
     runner.popen.wait(60)
