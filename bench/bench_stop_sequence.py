@@ -77,10 +77,12 @@ def main() -> None:
     print(HEAD)
     times = (5.0, 6.2, 7.4) if args.quick else (4.6, 5.0, 5.35, 6.2, 6.45, 7.4, 8.1, 9.25)
     computes: list[float] = []
+    cpus: list[float] = []
     for tl in times:
         f = one(MissionSpec(), tl, True)
         b = one(MissionSpec(), tl, False)
         computes += f['compute_s']
+        cpus += f['cpu_s']
         results.append(f)
         print(row(f'Sec. 6.2, loss at {tl:.2f} s', f, b), flush=True)
     print('\n## 2. Disturbed robots (disturbed_spec, goals at least 1.5 m away), loss at 6 s\n')
@@ -91,9 +93,11 @@ def main() -> None:
         f = one(spec, 6.0, True)
         b = one(spec, 6.0, False)
         computes += f['compute_s']
+        cpus += f['cpu_s']
         results.append(f)
         print(row(f'disturbed seed {seed}', f, b), flush=True)
     c = np.asarray(computes) * 1e3
+    cpu = np.asarray(cpus) * 1e3
     met = sum(
         r['rest_distance'] <= 0.35 and r['rest_time'] <= 5.0 and r['after_rest'] < 0.02
         for r in results
@@ -105,9 +109,10 @@ def main() -> None:
         f'{max(r["after_rest"] for r in results):.3f} m'
     )
     print(
-        f'\n## 3. Compute per refresh ({len(c)} refreshes): median {np.median(c):.0f} ms, '
-        f'p95 {np.percentile(c, 95):.0f} ms, max {np.max(c):.0f} ms '
-        f'(machine load average {_load():.1f}); wall {time.time() - t0:.0f} s'
+        f'\n## 3. Compute per refresh ({len(c)} refreshes): CPU time median '
+        f'{np.median(cpu):.0f} ms, p95 {np.percentile(cpu, 95):.0f} ms, max {np.max(cpu):.0f} '
+        f'ms; wall time median {np.median(c):.0f} ms, max {np.max(c):.0f} ms (machine load '
+        f'average {_load():.1f}); bench wall {time.time() - t0:.0f} s'
     )
 
 

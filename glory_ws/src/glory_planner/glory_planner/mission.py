@@ -361,6 +361,7 @@ def _stop_figures(dead_at, t, xy, speed, onboard, plans) -> dict | None:
         'speed_dead': float(speed[max(k0 - 1, 0)]),
         'counters': onboard.counters.as_dict(),
         'compute_s': [pl.compute_s for _, pl in plans if pl is not None],
+        'cpu_s': [pl.cpu_s for _, pl in plans if pl is not None],
         'last_plan': plans[-1][1] if plans else None,
         'rest_time': math.inf,
         'rest_distance': math.inf,

@@ -186,7 +186,8 @@ class StopPlan:
     outcome: Outcome
     candidate: Candidate
     rollouts: int
-    compute_s: float
+    compute_s: float  # wall time
+    cpu_s: float = 0.0  # CPU time of the computing thread (the cost without other load)
 
     @property
     def n_steps(self) -> int:
@@ -358,7 +359,7 @@ class StopSequencer:
         """The best stop sequence found within the budget, or None (state not finite)."""
         if not st.finite():
             return None
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         start = self.trigger_state(st)
         low = 1.0 - self.cfg.stop_friction_margin
         worlds = [(start, st.friction)]
@@ -406,6 +407,7 @@ class StopSequencer:
             candidate=cand,
             rollouts=m,
             compute_s=time.perf_counter() - t0,
+            cpu_s=time.thread_time() - c0,
         )
 
 
