@@ -96,11 +96,14 @@ def test_loss_at_cruise_stops_the_ball(
     ok, text = send_goal(ros_node.node, *GOAL, subscribers=2, timeout=60.0)
     assert ok, text
     wait_for(lambda: status.messages[-1].phase == PlannerStatus.CRUISING, 120, 0.05)
-    wait_for(lambda: any(len(m.direction) > 0 for m in seqs.messages), 30)
-    seqs.clear()
-    # a fresh sequence, and the ball at cruise speed (a loaded machine can make it lag)
-    wait_for(lambda: any(len(m.direction) > 0 for m in seqs.messages), 30)
-    wait_for(lambda: _speed(odom.messages[-1]) > 0.18, 60, 0.01)
+    # a stop sequence received, and the ball at cruise speed (a loaded machine can make it lag)
+    wait_for(
+        lambda: (
+            any(len(m.direction) > 0 for m in seqs.messages) and _speed(odom.messages[-1]) > 0.18
+        ),
+        60,
+        0.01,
+    )
     last = [m for m in seqs.messages if len(m.direction) > 0][-1]
     at_kill = odom.messages[-1]
     os.kill(_pid(runner.log(), victim), signal.SIGKILL)

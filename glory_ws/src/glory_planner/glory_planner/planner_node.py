@@ -172,6 +172,7 @@ class PlannerNode(Node):
         self._stop_wake = threading.Condition()
         self._stop_job: tuple[StopState | None] | None = None  # (state,) waiting
         self._stop_busy = False
+        self._stop_wall = 0.0  # smoothed wall time of one computation, s
         self._stop_quit = False
         self._stop_thread = threading.Thread(target=self._stop_worker, daemon=True)
         self._stop_thread.start()
@@ -434,7 +435,11 @@ class PlannerNode(Node):
         t0 = time.perf_counter()
         plan = None
         if st is not None:
-            plan = self.planner.stop_sequencer.compute(st)
+            # the sequence is published this long after the snapshot: the planner lives on
+            cruise = self.planner.cfg.stop_sequence.stop_cruise_time + min(self._stop_wall, 2.0)
+            plan = self.planner.stop_sequencer.compute(st, cruise)
+            if plan is not None:
+                self._stop_wall = 0.7 * self._stop_wall + 0.3 * plan.compute_s
             if plan is None:
                 self.stop_stats['refused'] += 1
                 self.get_logger().warning(

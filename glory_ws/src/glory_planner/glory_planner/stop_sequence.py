@@ -333,10 +333,11 @@ class StopSequencer:
         return Outcome(cost, dmax, sp, h, n)
 
     # ------------------------------------------------------------------ public
-    def trigger_state(self, st: StopState) -> Model:
-        """The model at the trigger: ``lead_time`` rolled with frozen weights."""
+    def trigger_state(self, st: StopState, cruise_s: float | None = None) -> Model:
+        """The model at the trigger: ``cruise_s`` (default ``stop_cruise_time``) of the planner
+        living on, then ``lead_time`` rolled with frozen weights."""
         m = self.model_at(st)
-        extra = self.cfg.stop_cruise_time
+        extra = self.cfg.stop_cruise_time if cruise_s is None else cruise_s
         if extra > 0:  # the planner lives on for a while: it keeps the velocity
             view = _ModelView(st)
             prev = np.asarray(st.previous, dtype=np.int8)
@@ -355,16 +356,18 @@ class StopSequencer:
             m.step()
         return m
 
-    def compute(self, st: StopState) -> StopPlan | None:
-        """The best stop sequence found within the budget, or None (state not finite)."""
+    def compute(self, st: StopState, cruise_s: float | None = None) -> StopPlan | None:
+        """The best stop sequence found within the budget, or None (state not finite).
+        ``cruise_s``: how long the planner is assumed to live on after ``st`` (default
+        ``stop_cruise_time``; the node adds the time the computation itself takes)."""
         if not st.finite():
             return None
         t0, c0 = time.perf_counter(), time.thread_time()
-        start = self.trigger_state(st)
+        start = self.trigger_state(st, cruise_s)
         low = 1.0 - self.cfg.stop_friction_margin
         worlds = [(start, st.friction)]
         if low < 1.0:  # the same candidates on a ball that rolls further (less friction)
-            worlds.append((self.trigger_state(replace(st, friction=low * st.friction)),
+            worlds.append((self.trigger_state(replace(st, friction=low * st.friction), cruise_s),
                            low * st.friction))  # fmt: skip
         ideal = self.ideal(st, start, self.strategy)
         n = len(ideal) - 1
