@@ -173,6 +173,7 @@ class PlannerNode(Node):
         self._stop_job: tuple[StopState | None] | None = None  # (state,) waiting
         self._stop_busy = False
         self._stop_wall = 0.0  # smoothed wall time of one computation, s
+        self._stop_last: StopSequence | None = None  # the last one published
         self._stop_quit = False
         self._stop_thread = threading.Thread(target=self._stop_worker, daemon=True)
         self._stop_thread.start()
@@ -402,11 +403,15 @@ class PlannerNode(Node):
 
     # ------------------------------------------------------------------ stop sequence
     def on_stop_sequence_timer(self) -> None:
-        """Hand the planner's state to the worker (dropped if it is still busy)."""
+        """Hand the planner's state to the worker (if it is still busy: renew the last one)."""
         job = (self.planner.stop_state(),)
         with self._stop_wake:
             if self._stop_busy:
+                # still computing (a loaded machine): renew the last one, so that the bridge
+                # (stop_timeout) does not clear the robot's copy meanwhile
                 self.stop_stats['skipped_busy'] += 1
+                if self._stop_last is not None:
+                    self.pub_stop.publish(self._stop_last)
                 return
             self._stop_job = job
             self._stop_wake.notify()
@@ -454,6 +459,7 @@ class PlannerNode(Node):
         if self._stop_quit:
             return
         self.pub_stop.publish(msg)
+        self._stop_last = msg
         self.stop_stats['published' if plan is not None else 'cleared'] += 1
         self.stop_stats['steps'] = plan.n_steps if plan is not None else 0
         self.stop_stats['compute_ms'] = round((time.perf_counter() - t0) * 1e3, 1)
