@@ -13,8 +13,10 @@ clock: with the lockstep simulator one tick = one simulated step = one command).
 
 from __future__ import annotations
 
+from concurrent.futures import Future, ProcessPoolExecutor
 import math
-import threading
+import multiprocessing
+import os
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -30,7 +32,7 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.task import Future
+from rclpy.task import Future as RclpyFuture
 from rclpy.time import Time
 from std_srvs.srv import Trigger
 
@@ -41,7 +43,7 @@ from .outcomes import GoalError, Phase
 from .paper import PaperConfig
 from .path import PathConfig
 from .planner import Planner, PlannerConfig, PlannerConfigError
-from .stop_sequence import StopSequenceConfig, StopState
+from .stop_sequence import StopSequenceConfig
 
 DESCRIPTION = 'Glory planner: goal -> one motor command per stepper step (paper Sec. 5).'
 NODE_NAME = 'glory_planner'
@@ -113,6 +115,11 @@ def build_config(values: dict) -> PlannerConfig:
     )
 
 
+def _low_priority() -> None:
+    """The stop-sequence worker process yields the CPU to the nodes (nice 10)."""
+    os.nice(10)
+
+
 def stamp_seconds(msg) -> float:
     """Header stamp of a message, s."""
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -165,18 +172,20 @@ class PlannerNode(Node):
             for action, name in ACTIONS
         ]
         # the stop sequence (issue 13): a snapshot every stop_sequence_period, computed in a
-        # worker thread (a few model rollouts: longer than a step), published when done
+        # low-priority worker process (a few model rollouts: longer than a step, and pure
+        # Python: in a thread it would hold the GIL against the step timer), published when done
         self.pub_stop = self.create_publisher(StopSequence, 'glory/stop_sequence', RELIABLE)
         self.stop_stats = {'published': 0, 'cleared': 0, 'refused': 0, 'skipped_busy': 0,
                            'steps': 0, 'compute_ms': 0.0}  # fmt: skip
-        self._stop_wake = threading.Condition()
-        self._stop_job: tuple[StopState | None] | None = None  # (state,) waiting
-        self._stop_busy = False
+        self._stop_pool = ProcessPoolExecutor(
+            max_workers=1,
+            mp_context=multiprocessing.get_context('spawn'),
+            initializer=_low_priority,
+        )
+        self._stop_future: Future | None = None
         self._stop_wall = 0.0  # smoothed wall time of one computation, s
         self._stop_last: StopSequence | None = None  # the last one published
         self._stop_quit = False
-        self._stop_thread = threading.Thread(target=self._stop_worker, daemon=True)
-        self._stop_thread.start()
         self.create_timer(cfg.stop_sequence.stop_sequence_period, self.on_stop_sequence_timer)
         rate = cfg.step_rate
         self.create_timer(1.0 / rate, self.on_tick)
@@ -305,7 +314,7 @@ class PlannerNode(Node):
         self.goals += 1
         self.goal_stamp = self.get_clock().now().to_msg()
         self.get_logger().info(f'{action.__name__}: {self.planner.text}')
-        run = RunningGoal(action, handle, res.goal_id, now, Future())
+        run = RunningGoal(action, handle, res.goal_id, now, RclpyFuture())
         self.runs[res.goal_id] = run
         self.publish_status(now)
         error, text = await run.done
@@ -403,55 +412,50 @@ class PlannerNode(Node):
 
     # ------------------------------------------------------------------ stop sequence
     def on_stop_sequence_timer(self) -> None:
-        """Hand the planner's state to the worker (if it is still busy: renew the last one)."""
-        job = (self.planner.stop_state(),)
-        with self._stop_wake:
-            if self._stop_busy:
-                # still computing (a loaded machine): renew the last one, so that the bridge
-                # (stop_timeout) does not clear the robot's copy meanwhile
-                self.stop_stats['skipped_busy'] += 1
-                if self._stop_last is not None:
-                    self.pub_stop.publish(self._stop_last)
-                return
-            self._stop_job = job
-            self._stop_wake.notify()
-
-    def _stop_worker(self) -> None:
-        while True:
-            with self._stop_wake:
-                while self._stop_job is None and not self._stop_quit:
-                    self._stop_wake.wait()
-                if self._stop_quit:
-                    return
-                (st,), self._stop_job = self._stop_job, None
-                self._stop_busy = True
-            try:
-                self._compute_and_publish(st)
-            except Exception as exc:  # never publish from a failed computation
-                self.stop_stats['refused'] += 1
-                self.get_logger().error(f'stop sequence not computed: {exc!r}')
-            finally:
-                with self._stop_wake:
-                    self._stop_busy = False
-
-    def _compute_and_publish(self, st: StopState | None) -> None:
-        """Compute and publish the stop sequence; an empty one (clear: the robot holds) when
-        at rest or idle, and when the state is not usable (never a sequence from it)."""
+        """Hand the planner's state to the worker process (if it is still busy: renew the last
+        sequence, so that the bridge's stop_timeout does not clear the robot's copy)."""
+        if self._stop_future is not None and not self._stop_future.done():
+            self.stop_stats['skipped_busy'] += 1
+            if self._stop_last is not None:
+                self.pub_stop.publish(self._stop_last)
+            return
+        st = self.planner.stop_state()
+        if st is None:  # nothing to stop (no estimate yet, at rest without a goal)
+            self._publish_stop(None, 0.0)
+            return
+        # the sequence is published this long after the snapshot: the planner lives on
+        cruise = self.planner.cfg.stop_sequence.stop_cruise_time + min(self._stop_wall, 2.0)
         t0 = time.perf_counter()
-        plan = None
-        if st is not None:
-            # the sequence is published this long after the snapshot: the planner lives on
-            cruise = self.planner.cfg.stop_sequence.stop_cruise_time + min(self._stop_wall, 2.0)
-            plan = self.planner.stop_sequencer.compute(st, cruise)
-            if plan is not None:
-                self._stop_wall = 0.7 * self._stop_wall + 0.3 * plan.compute_s
-            if plan is None:
-                self.stop_stats['refused'] += 1
-                self.get_logger().warning(
-                    'stop sequence refused: the estimate is not finite (NaN) or no candidate '
-                    'fits the limits; the robot is told to hold instead',
-                    throttle_duration_sec=5.0,
-                )
+        try:
+            fut = self._stop_pool.submit(self.planner.stop_sequencer.compute, st, cruise)
+        except RuntimeError:  # shutting down
+            return
+        fut.add_done_callback(lambda f, t0=t0: self._on_stop_done(f, t0))
+        self._stop_future = fut
+
+    def _on_stop_done(self, fut: Future, t0: float) -> None:
+        if fut.cancelled() or self._stop_quit:
+            return
+        try:
+            plan = fut.result()
+        except Exception as exc:  # never publish from a failed computation
+            self.stop_stats['refused'] += 1
+            self.get_logger().error(f'stop sequence not computed: {exc!r}')
+            return
+        wall = time.perf_counter() - t0
+        if plan is None:
+            self.stop_stats['refused'] += 1
+            self.get_logger().warning(
+                'stop sequence refused: the estimate is not finite (NaN) or no candidate fits '
+                'the limits; the robot is told to hold instead',
+                throttle_duration_sec=5.0,
+            )
+        else:
+            self._stop_wall = 0.7 * self._stop_wall + 0.3 * wall
+        self._publish_stop(plan, wall)
+
+    def _publish_stop(self, plan, wall: float) -> None:
+        """Publish a stop sequence, or an empty one (clear: the robot holds on a loss)."""
         msg = StopSequence()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.planner.cfg.frame_id
@@ -462,13 +466,11 @@ class PlannerNode(Node):
         self._stop_last = msg
         self.stop_stats['published' if plan is not None else 'cleared'] += 1
         self.stop_stats['steps'] = plan.n_steps if plan is not None else 0
-        self.stop_stats['compute_ms'] = round((time.perf_counter() - t0) * 1e3, 1)
+        self.stop_stats['compute_ms'] = round(wall * 1e3, 1)
 
     def destroy_node(self) -> None:
-        with self._stop_wake:
-            self._stop_quit = True
-            self._stop_wake.notify()
-        self._stop_thread.join(2.0)
+        self._stop_quit = True
+        self._stop_pool.shutdown(wait=False, cancel_futures=True)
         super().destroy_node()
 
     def publish_status(self, now: float, rejected_text: str | None = None) -> None:
