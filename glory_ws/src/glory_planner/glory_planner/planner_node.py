@@ -424,7 +424,7 @@ class PlannerNode(Node):
             self._publish_stop(None, 0.0)
             return
         # the sequence is published this long after the snapshot: the planner lives on
-        cruise = self.planner.cfg.stop_sequence.stop_cruise_time + min(self._stop_wall, 2.0)
+        cruise = self.planner.cfg.stop_sequence.stop_cruise_time + min(self._stop_wall, 0.5)
         t0 = time.perf_counter()
         try:
             fut = self._stop_pool.submit(self.planner.stop_sequencer.compute, st, cruise)

@@ -385,24 +385,25 @@ class StopSequencer:
             (Candidate(-1.0), lambda: [(HOLD, 1)]),  # a plain hold
         ]
         order += [(Candidate(f), lambda f=f: way([ideal[int(f * n)], end])) for f in FRACTIONS]
-        best: tuple[Outcome, Candidate, list[Run]] | None = None
+        best: tuple[Outcome, Candidate, list[Run], bool] | None = None
         m = 0
         for cand, make in order[: self.cfg.stop_candidates]:
             runs = fit_runs(truncate(make() or [(HOLD, 1)], MAX_STEPS), prev)
             if runs is None:
                 continue
-            if check_runs(runs, prev, s0, self.lo, self.hi) or check_runs(
-                runs, prev, st.steps, self.robot.step_min, self.robot.step_max
-            ):  # inside the travel from the predicted steps, and from today's (hard limits)
+            if check_runs(runs, prev, s0, self.lo, self.hi):  # from the predicted steps
                 continue
+            # preferred: inside the hard limits from today's steps too (the planner moves the
+            # weights until the loss; the robot refuses a step beyond the travel anyway)
+            hard = not check_runs(runs, prev, st.steps, self.robot.step_min, self.robot.step_max)
             outs = [self.evaluate(w, runs, c) for w, c in worlds]
             out = max(outs, key=lambda o: o.cost)  # the worse world decides
             m += len(outs)
-            if best is None or out.cost < best[0].cost:
-                best = (out, cand, runs)
+            if best is None or (not hard, out.cost) < (not best[3], best[0].cost):
+                best = (out, cand, runs, hard)
         if best is None:
             return None
-        out, cand, runs = best
+        out, cand, runs, _ = best
         return StopPlan(
             runs=tuple(runs),
             direction=expand(runs),
