@@ -17,6 +17,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 import math
 import multiprocessing
 import os
+import signal
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -116,8 +117,15 @@ def build_config(values: dict) -> PlannerConfig:
 
 
 def _low_priority() -> None:
-    """The stop-sequence worker process yields the CPU to the nodes (nice 10)."""
+    """The stop-sequence worker process yields the CPU to the nodes (nice 10) and leaves
+    SIGINT to the node (which shuts it down; it also ends when the node's pipe closes)."""
     os.nice(10)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _ready() -> bool:
+    """Nothing: started at once so that the worker's imports are done before the first goal."""
+    return True
 
 
 def stamp_seconds(msg) -> float:
@@ -182,7 +190,7 @@ class PlannerNode(Node):
             mp_context=multiprocessing.get_context('spawn'),
             initializer=_low_priority,
         )
-        self._stop_future: Future | None = None
+        self._stop_future: Future | None = self._stop_pool.submit(_ready)
         self._stop_wall = 0.0  # smoothed wall time of one computation, s
         self._stop_last: StopSequence | None = None  # the last one published
         self._stop_quit = False
