@@ -14,6 +14,7 @@ from pathlib import Path
 import threading
 
 from geometry_msgs.msg import PoseStamped
+from glory_msgs.msg import MotorCommand
 from glory_testing import wait_for
 from nav_msgs.msg import Odometry
 import pytest
@@ -30,6 +31,8 @@ BAD = ('Traceback', 'Unable to convert', 'context is invalid', '[ERROR]', 'Excep
 @pytest.mark.parametrize('which', sorted(NODES))
 def test_sigint_20_times_in_a_row_is_clean(start_node, ros_node, which):
     script, ready = NODES[which]
+    # a sink for the planner's commands: without one it reports (rightly) an ERROR after 1 s
+    ros_node.collect(MotorCommand, 'glory/motor_cmd')
     pose_pub = ros_node.node.create_publisher(PoseStamped, 'glory/pose', 10)
     odom_pub = ros_node.node.create_publisher(Odometry, 'glory/sim/odom', 10)
     pose, odom = PoseStamped(), Odometry()

@@ -14,14 +14,19 @@ clock: with the lockstep simulator one tick = one simulated step = one command).
 
 from __future__ import annotations
 
+from concurrent.futures import Future, ProcessPoolExecutor
 import math
+import multiprocessing
+import os
+import signal
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped, QuaternionStamped
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Param, config_kwargs, params_of
 from glory_common.rotations import matrix_to_quat_wxyz
-from glory_msgs.msg import MotorCommand, PlannerStatus, TrackerStatus, WeightState
+from glory_msgs.msg import MotorCommand, PlannerStatus, StopSequence, TrackerStatus, WeightState
 from glory_sim.model import ParamError as RobotParamError
 from glory_sim.model import default_robot_yaml, load_params, make_params
 import numpy as np
@@ -29,7 +34,7 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.task import Future
+from rclpy.task import Future as RclpyFuture
 from rclpy.time import Time
 from std_srvs.srv import Trigger
 
@@ -40,6 +45,7 @@ from .outcomes import GoalError, Phase
 from .paper import PaperConfig
 from .path import PathConfig
 from .planner import Planner, PlannerConfig, PlannerConfigError
+from .stop_sequence import StopSequenceConfig
 
 DESCRIPTION = 'Glory planner: goal -> one motor command per stepper step (paper Sec. 5).'
 NODE_NAME = 'glory_planner'
@@ -78,6 +84,7 @@ PARAMS: list[Param] = [
     *_rows(
         PathConfig, ('corner_deviation', 'lateral_accel_max', 'max_waypoints', 'max_path_points')
     ),
+    *params_of(StopSequenceConfig),
     Param('robot_params', '', "robot YAML (glory_sim format); '' = glory_sim's config/robot.yaml"),
     Param(
         'status_rate',
@@ -106,7 +113,20 @@ def build_config(values: dict) -> PlannerConfig:
         closed_loop=ClosedLoopConfig(**config_kwargs(ClosedLoopConfig, values)),
         paper=PaperConfig(**config_kwargs(PaperConfig, values)),
         paths=PathConfig(**config_kwargs(PathConfig, values)),
+        stop_sequence=StopSequenceConfig(**config_kwargs(StopSequenceConfig, values)),
     )
+
+
+def _low_priority() -> None:
+    """The stop-sequence worker process yields the CPU to the nodes (nice 10) and leaves
+    SIGINT to the node (which shuts it down; it also ends when the node's pipe closes)."""
+    os.nice(10)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _ready() -> bool:
+    """Nothing: started at once so that the worker's imports are done before the first goal."""
+    return True
 
 
 def stamp_seconds(msg) -> float:
@@ -160,6 +180,22 @@ class PlannerNode(Node):
             )
             for action, name in ACTIONS
         ]
+        # the stop sequence (issue 13): a snapshot every stop_sequence_period, computed in a
+        # low-priority worker process (a few model rollouts: longer than a step, and pure
+        # Python: in a thread it would hold the GIL against the step timer), published when done
+        self.pub_stop = self.create_publisher(StopSequence, 'glory/stop_sequence', RELIABLE)
+        self.stop_stats = {'published': 0, 'cleared': 0, 'refused': 0, 'skipped_busy': 0,
+                           'steps': 0, 'compute_ms': 0.0}  # fmt: skip
+        self._stop_pool = ProcessPoolExecutor(
+            max_workers=1,
+            mp_context=multiprocessing.get_context('spawn'),
+            initializer=_low_priority,
+        )
+        self._stop_future: Future | None = self._stop_pool.submit(_ready)
+        self._stop_wall = 0.0  # smoothed wall time of one computation, s
+        self._stop_last: StopSequence | None = None  # the last one published
+        self._stop_quit = False
+        self.create_timer(cfg.stop_sequence.stop_sequence_period, self.on_stop_sequence_timer)
         rate = cfg.step_rate
         self.create_timer(1.0 / rate, self.on_tick)
         self.status_every = max(1, int(round(rate / values['status_rate'])))
@@ -309,7 +345,7 @@ class PlannerNode(Node):
         self.goals += 1
         self.goal_stamp = self.get_clock().now().to_msg()
         self.get_logger().info(f'{action.__name__}: {self.planner.text}')
-        run = RunningGoal(action, handle, res.goal_id, now, Future())
+        run = RunningGoal(action, handle, res.goal_id, now, RclpyFuture())
         self.runs[res.goal_id] = run
         self.publish_status(now)
         error, text = await run.done
@@ -405,6 +441,69 @@ class PlannerNode(Node):
             self.publish_status(now)
             self.publish_feedback(now)
 
+    # ------------------------------------------------------------------ stop sequence
+    def on_stop_sequence_timer(self) -> None:
+        """Hand the planner's state to the worker process (if it is still busy: renew the last
+        sequence, so that the bridge's stop_timeout does not clear the robot's copy)."""
+        if self._stop_future is not None and not self._stop_future.done():
+            self.stop_stats['skipped_busy'] += 1
+            if self._stop_last is not None:
+                self.pub_stop.publish(self._stop_last)
+            return
+        st = self.planner.stop_state()
+        if st is None:  # nothing to stop (no estimate yet, at rest without a goal)
+            self._publish_stop(None, 0.0)
+            return
+        # the sequence is published this long after the snapshot: the planner lives on
+        cruise = self.planner.cfg.stop_sequence.stop_cruise_time + min(self._stop_wall, 0.5)
+        t0 = time.perf_counter()
+        try:
+            fut = self._stop_pool.submit(self.planner.stop_sequencer.compute, st, cruise)
+        except RuntimeError:  # shutting down
+            return
+        fut.add_done_callback(lambda f, t0=t0: self._on_stop_done(f, t0))
+        self._stop_future = fut
+
+    def _on_stop_done(self, fut: Future, t0: float) -> None:
+        if fut.cancelled() or self._stop_quit:
+            return
+        try:
+            plan = fut.result()
+        except Exception as exc:  # never publish from a failed computation
+            self.stop_stats['refused'] += 1
+            self.get_logger().error(f'stop sequence not computed: {exc!r}')
+            return
+        wall = time.perf_counter() - t0
+        if plan is None:
+            self.stop_stats['refused'] += 1
+            self.get_logger().warning(
+                'stop sequence refused: the estimate is not finite (NaN) or no candidate fits '
+                'the limits; the robot is told to hold instead',
+                throttle_duration_sec=5.0,
+            )
+        else:
+            self._stop_wall = 0.7 * self._stop_wall + 0.3 * wall
+        self._publish_stop(plan, wall)
+
+    def _publish_stop(self, plan, wall: float) -> None:
+        """Publish a stop sequence, or an empty one (clear: the robot holds on a loss)."""
+        msg = StopSequence()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.planner.cfg.frame_id
+        msg.direction = list(plan.direction) if plan is not None else []
+        if self._stop_quit:
+            return
+        self.pub_stop.publish(msg)
+        self._stop_last = msg
+        self.stop_stats['published' if plan is not None else 'cleared'] += 1
+        self.stop_stats['steps'] = plan.n_steps if plan is not None else 0
+        self.stop_stats['compute_ms'] = round(wall * 1e3, 1)
+
+    def destroy_node(self) -> None:
+        self._stop_quit = True
+        self._stop_pool.shutdown(wait=False, cancel_futures=True)
+        super().destroy_node()
+
     def publish_status(self, now: float, rejected_text: str | None = None) -> None:
         """The planner's status; ``rejected_text``: a goal just refused, reported once. While
         another goal runs the status keeps that goal's phase (only the text tells)."""
@@ -467,6 +566,7 @@ class PlannerNode(Node):
             'friction_estimate': f'{est.friction:.3f}',
             'floor_disturbance_estimate': np.round(est.disturbance, 4).tolist(),
             'cruise_speed': f'{pl.closed.cruise_speed:.3f}',
+            **{f'stop_sequence_{k}': v for k, v in self.stop_stats.items()},
         }
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()

@@ -1,0 +1,432 @@
+"""The stop sequence the robot runs on its own when the planner or the link dies (issue 13).
+
+The microcontroller (glory_radio's McuV2, docs/radio_protocol.md section 7) stores the last
+stop sequence it received and runs it when no step came for ``watchdog_timeout``: one status
+per step period, once, then all motors hold. This module computes that sequence from what the
+planner knows now, with glory_sim's `Model` (the one dynamic model) as the predictor:
+
+1. **Start state.** The planner's estimate (position, velocity, orientation, COM bias,
+   rolling resistance, floor disturbance) and its weight steps. The sequence would start
+   ``lead_time`` later (the watchdog: the planner dies right after this sequence reached the
+   robot, the steps already sent are played, then nothing moves for ``watchdog_timeout``), so
+   the model first rolls that long with the weights frozen. If the planner dies later in the
+   refresh period the sequence starts from a state up to ``period`` older than assumed
+   (bench/bench_stop_sequence.py measures death at random phases of the period).
+2. **The ideal brake.** The planner's own closed-loop brake (``ClosedLoopStrategy.decide``
+   with desired velocity 0 and the vertical COM target ``-depth``: the ball stops with the
+   COM ``stop_com_depth`` straight below the centre, a stable rest) is simulated on the model
+   from the trigger state, one status per step, until at rest with the weights settled. It
+   dithers between statuses (about 150 runs): too many for the link.
+3. **Candidates** (at most 8 runs of equal statuses, 255 steps each, 500 steps): every weight
+   moves monotonically at the full step rate from waypoint to waypoint of the ideal brake: to
+   its steps at a fraction f of the brake's duration (``stop_candidates - 1`` fractions), or
+   to each weight's farthest excursion (where it turns back), then to the ideal's final
+   steps. A move of four different lengths takes 4 runs; when the total exceeds 8 the two
+   closest lengths of a move are made equal. The first run never reverses the last status the
+   planner commanded, a motor that turns back waits one step (no reversal between runs),
+   and every weight stays inside the travel limits (``check_runs``). The status before the
+   trigger may still differ from the planner's last one (commands sent after this
+   snapshot); the microcontroller then executes a reversing step as a hold (its reversal
+   rule), one step short.
+4. **Choice.** Each candidate is simulated on the model (its own no-reversal and travel
+   checks) for its length plus ``stop_settle_time``; the cost is the largest distance from
+   the start, twice the roll after the last step, the coast still to come at the end
+   (speed / deceleration by rolling resistance), the roll the final COM offset would still
+   cause, and 2 cm per second of length. The cheapest wins. The compute per refresh is one
+   closed-loop simulation and ``stop_candidates`` rollouts (bench/bench_stop_sequence.py
+   measures it; the node runs it in a worker thread, not in the step timer).
+
+Pure numpy + glory_sim, no ROS. A state that is not finite or not initialised gives no
+sequence (``None``): the node then publishes an empty one (clear: the robot holds on a loss).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+import math
+import time
+
+from glory_common.params import setting, validate_fields
+from glory_common.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
+from glory_sim.model import Disturbances, Model, RobotParams, make_params
+import numpy as np
+
+from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
+from .motor import MOTOR_MOVEMENT, allowed_mask
+from .robot import RobotConstants
+from .stop_runs import (
+    FRACTIONS,
+    HOLD,
+    MAX_STEPS,
+    Run,
+    Status,
+    check_runs,
+    expand,
+    extremes,
+    fit_runs,
+    move_runs,
+    split_long,
+    timed_runs,
+    truncate,
+)
+
+
+@dataclass(frozen=True)
+class StopSequenceConfig:
+    """Settings of the stop sequence (SI units); ranges enforced here."""
+
+    stop_sequence_period: float = setting(
+        0.5,
+        'refresh period of the stop sequence on glory/stop_sequence (the radio bridge sends '
+        'the newest every stop_period)',
+        unit='s',
+        min=0.05,
+        max=5.0,
+    )
+    stop_lead_time: float = setting(
+        0.3,
+        'the robot starts the stop sequence this long after the last step (its '
+        'watchdog_timeout); the prediction rolls that long with frozen weights first',
+        unit='s',
+        min=0.0,
+        max=2.0,
+    )
+    stop_cruise_time: float = setting(
+        0.25,
+        'the prediction assumes the planner lives on this long after the snapshot, keeping '
+        'the velocity (half the period splits the age of the sequence at the loss)',
+        unit='s',
+        min=0.0,
+        max=5.0,
+    )
+    stop_candidates: int = setting(
+        3,
+        'candidate run structures simulated per refresh, best first (the compute budget: '
+        'two model rollouts each, plus the ideal brake)',
+        min=1,
+        max=12,
+    )
+    stop_com_depth: float = setting(
+        0.004,
+        'at the end the COM is this far straight below the centre (a stable rest that a COM '
+        'bias error tilts by about R error / depth)',
+        unit='m',
+        min=0.0,
+        max=0.012,
+    )
+    stop_friction_margin: float = setting(
+        0.35,
+        'candidates are also simulated with this fraction less rolling resistance than '
+        'estimated and judged by the worse outcome (0: the estimate only)',
+        min=0.0,
+        max=0.8,
+    )
+    stop_settle_time: float = setting(
+        1.0,
+        'each candidate is simulated this long after its last step (and 3 s at least)',
+        unit='s',
+        min=0.05,
+        max=5.0,
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+@dataclass(frozen=True)
+class StopState:
+    """What the planner knows now (map frame, SI): the estimate, the weight steps and the last
+    status it commanded."""
+
+    position: np.ndarray  # (2,) m
+    velocity: np.ndarray  # (2,) m/s
+    R: np.ndarray  # (3, 3) body -> map
+    bias: np.ndarray  # (3,) body-frame COM bias, m
+    friction: float  # rolling resistance, N m s/rad
+    disturbance: np.ndarray  # (2,) floor acceleration, m/s^2
+    steps: np.ndarray  # (4,) weight steps
+    previous: np.ndarray  # (4,) last commanded status
+
+    def finite(self) -> bool:
+        """Every number finite (a NaN anywhere: no sequence is computed from it)."""
+        arrays = (self.position, self.velocity, self.R, self.bias, self.disturbance,
+                  self.steps, self.previous)  # fmt: skip
+        ok = all(np.all(np.isfinite(np.asarray(a, dtype=float))) for a in arrays)
+        return bool(ok and math.isfinite(self.friction) and self.friction > 0.0)
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One run structure (module docstring, 3.): 0 < f < 1: through the ideal brake's steps
+    at the fraction f of its duration; 0: through each weight's turning point; 1 + s: each
+    weight on the ideal's timing, back at s times its end (``timed_runs``); -1: a hold."""
+
+    first: float
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """Predicted result of a sequence (from its start): cost m, largest distance from the
+    start m, speed at the end m/s, the horizontal COM offset at the end m, steps simulated."""
+
+    cost: float
+    distance: float
+    speed_end: float
+    com_end: float
+    steps: int
+
+
+@dataclass(frozen=True)
+class StopPlan:
+    """A stop sequence: its runs, the flattened directions (4 per step), the predicted
+    outcome, the candidate it came from, the rollouts made and the compute time, s."""
+
+    runs: tuple[Run, ...]
+    direction: tuple[int, ...]
+    outcome: Outcome
+    candidate: Candidate
+    rollouts: int
+    compute_s: float  # wall time
+    cpu_s: float = 0.0  # CPU time of the computing thread (the cost without other load)
+
+    @property
+    def n_steps(self) -> int:
+        return len(self.direction) // 4
+
+
+class PlaneFloor:
+    """A plane floor for the model (duck type of glory_sim's FloorField): height slope_x x +
+    slope_y y. Here the slope that gives the estimated floor disturbance d (m/s^2):
+    a = g_h M R^2 / I_P for the tilted gravity's horizontal part g_h."""
+
+    def __init__(self, slope_x: float, slope_y: float) -> None:
+        self.sx, self.sy = slope_x, slope_y
+        self.waves = [None]  # "not flat" for callers that test it
+
+    def height(self, x: float, y: float) -> float:
+        return self.sx * x + self.sy * y
+
+    def slope(self, x: float, y: float) -> tuple[float, float]:
+        return self.sx, self.sy
+
+
+class StopSequencer:
+    """Computes the stop sequence for the planner's current state (module docstring)."""
+
+    def __init__(
+        self,
+        config: StopSequenceConfig,
+        params: RobotParams,
+        robot: RobotConstants,
+        step_rate: float,
+        step_lo: int,
+        step_hi: int,
+        friction_nominal: float,
+        closed_loop: ClosedLoopConfig | None = None,
+    ) -> None:
+        self.cfg, self.params, self.robot = config, params, robot
+        self.step_rate = float(step_rate)
+        self.dt = 1.0 / self.step_rate
+        self.lo, self.hi = int(step_lo), int(step_hi)
+        self.friction_nominal = float(friction_nominal)
+        cl = replace(closed_loop or ClosedLoopConfig(), com_z_target=-config.stop_com_depth)
+        self.strategy = ClosedLoopStrategy(robot, cl, step_rate, friction_nominal)
+        self.cruise = ClosedLoopStrategy(robot, closed_loop or cl, step_rate, friction_nominal)
+
+    # ------------------------------------------------------------------ model
+    def model_at(self, st: StopState) -> Model:
+        """glory_sim's Model in the estimated state (no-slip spin about z taken as 0)."""
+        rb = self.robot
+        c = min(max(st.friction, 0.3 * self.friction_nominal), 2.0 * self.friction_nominal)
+        p = make_params({'rolling_resistance': c}, base=self.params)
+        R = rb.R
+        v = st.velocity
+        m = Model(
+            p,
+            position=(float(st.position[0]), float(st.position[1])),
+            quat=matrix_to_quat_wxyz(st.R),
+            omega=(-float(v[1]) / R, float(v[0]) / R, 0.0),
+            steps=tuple(int(s) for s in st.steps),
+            disturbances=Disturbances(com_offset=tuple(float(b) for b in st.bias)),
+            dt=self.dt,
+        )
+        d = np.asarray(st.disturbance, dtype=float)
+        if np.any(d != 0.0):
+            k = rb.inertia_contact / (rb.mass * R * R * rb.gravity)
+            m.floor = PlaneFloor(-k * float(d[0]), -k * float(d[1]))
+        return m
+
+    # ------------------------------------------------------------------ candidates
+    def ideal(self, st: StopState, start: Model, strategy: ClosedLoopStrategy) -> np.ndarray:
+        """The weight steps (n + 1, 4) of the planner's own closed-loop brake (desired
+        velocity 0, the final COM ``depth`` below the centre) simulated on the model from the
+        trigger state, one row per step, until at rest with the weights settled."""
+        twin = start.clone()
+        prev = np.zeros(4, dtype=np.int8)
+        steps = np.array(twin.steps, dtype=np.int64)
+        rows = [steps.copy()]
+        view = _ModelView(st)
+        still = 0
+        for _ in range(MAX_STEPS):
+            view.look(twin)
+            allowed = allowed_mask(prev, steps, self.lo, self.hi)
+            s = MOTOR_MOVEMENT[strategy.decide(view, np.zeros(2), steps, allowed)]
+            if s.any():
+                twin.apply_command(tuple(int(d) for d in s))
+            twin.step()
+            steps = steps + s
+            prev = s
+            rows.append(steps.copy())
+            vx, vy, _ = twin.velocity
+            still = still + 1 if (not s.any() and math.hypot(vx, vy) < 0.002) else 0
+            if still >= 10:
+                break
+        return np.array(rows)
+
+    def from_waypoints(
+        self, start_steps: np.ndarray, points: list[np.ndarray], previous: Status = HOLD
+    ) -> list[Run]:
+        """Monotone moves through the waypoint steps (module docstring, 3.)."""
+        runs: list[Run] = []
+        pos = np.asarray(start_steps, dtype=np.int64)
+        prev: Status = previous
+        for w in points:
+            mv = move_runs(pos, np.asarray(w, dtype=np.int64), prev)
+            if mv:
+                runs += mv
+                prev = mv[-1][0]
+                pos = pos + np.sum([np.array(s) * c for s, c in mv], axis=0)
+        return split_long(runs)
+
+    def evaluate(self, start: Model, runs: list[Run], friction: float) -> Outcome:
+        """Simulate ``runs`` from ``start`` plus the settle time; the cost (module docstring):
+        the largest distance from the start, twice the roll after the last step, the coast
+        and the roll to equilibrium still to come at the end, 2 cm per second of length."""
+        twin = start.clone()
+        x0, y0 = start.position
+        dmax = 0.0
+        n = 0
+        for s, c in runs:
+            for _ in range(c):
+                if any(s):
+                    twin.apply_command(s)
+                twin.step()
+                n += 1
+                x, y = twin.position
+                dmax = max(dmax, math.hypot(x - x0, y - y0))
+        x1, y1 = twin.position
+        post = 0.0
+        settle = int(round(self.cfg.stop_settle_time * self.step_rate))
+        for _ in range(max(settle, 3 * int(self.step_rate) - n)):  # at least 3 s in all
+            twin.step()
+            x, y = twin.position
+            dmax = max(dmax, math.hypot(x - x0, y - y0))
+            post = max(post, math.hypot(x - x1, y - y1))
+        vx, vy, _ = twin.velocity
+        sp = math.hypot(vx, vy)
+        cw = twin.com_world()
+        h = math.hypot(cw[0], cw[1])
+        rb = self.robot
+        coast = sp * rb.inertia_contact / max(friction, 1e-3)
+        roll = rb.R * math.atan2(h, max(-cw[2], 1e-4))  # roll still to come to equilibrium
+        cost = dmax + 2.0 * post + coast + roll + 0.02 * n * self.dt
+        return Outcome(cost, dmax, sp, h, n)
+
+    # ------------------------------------------------------------------ public
+    def trigger_state(self, st: StopState, cruise_s: float | None = None) -> Model:
+        """The model at the trigger: ``cruise_s`` (default ``stop_cruise_time``) of the planner
+        living on, then ``lead_time`` rolled with frozen weights."""
+        m = self.model_at(st)
+        extra = self.cfg.stop_cruise_time if cruise_s is None else cruise_s
+        if extra > 0:  # the planner lives on for a while: it keeps the velocity
+            view = _ModelView(st)
+            prev = np.asarray(st.previous, dtype=np.int8)
+            steps = np.array(m.steps, dtype=np.int64)
+            v_keep = np.asarray(st.velocity, dtype=float)
+            for _ in range(int(round(extra * self.step_rate))):
+                view.look(m)
+                allowed = allowed_mask(prev, steps, self.lo, self.hi)
+                s = MOTOR_MOVEMENT[self.cruise.decide(view, v_keep, steps, allowed)]
+                if s.any():
+                    m.apply_command(tuple(int(d) for d in s))
+                m.step()
+                steps = steps + s
+                prev = s
+        for _ in range(int(round(self.cfg.stop_lead_time * self.step_rate))):
+            m.step()
+        return m
+
+    def compute(self, st: StopState, cruise_s: float | None = None) -> StopPlan | None:
+        """The best stop sequence found within the budget, or None (state not finite).
+        ``cruise_s``: how long the planner is assumed to live on after ``st`` (default
+        ``stop_cruise_time``; the node adds the time the computation itself takes)."""
+        if not st.finite():
+            return None
+        t0, c0 = time.perf_counter(), time.thread_time()
+        start = self.trigger_state(st, cruise_s)
+        low = 1.0 - self.cfg.stop_friction_margin
+        worlds = [(start, st.friction)]
+        if low < 1.0:  # the same candidates on a ball that rolls further (less friction)
+            worlds.append((self.trigger_state(replace(st, friction=low * st.friction), cruise_s),
+                           low * st.friction))  # fmt: skip
+        ideal = self.ideal(st, start, self.strategy)
+        n = len(ideal) - 1
+        s0 = ideal[0]
+        end = ideal[-1]
+        prev: Status = tuple(int(d) for d in st.previous)  # type: ignore[assignment]
+        way = lambda pts: self.from_waypoints(s0, pts, prev)  # noqa: E731
+        # in order of merit (measured, bench_stop_sequence.py); the first stop_candidates
+        order = [
+            (Candidate(0.0), lambda: way([extremes(ideal), end])),
+            (Candidate(2.0), lambda: timed_runs(ideal, 1.0, prev)),
+            (Candidate(1.8), lambda: timed_runs(ideal, 0.8, prev)),
+            (Candidate(0.5), lambda: way([ideal[n // 2], end])),
+            (Candidate(2.25), lambda: timed_runs(ideal, 1.25, prev)),
+            (Candidate(-1.0), lambda: [(HOLD, 1)]),  # a plain hold
+        ]
+        order += [(Candidate(f), lambda f=f: way([ideal[int(f * n)], end])) for f in FRACTIONS]
+        best: tuple[Outcome, Candidate, list[Run], bool] | None = None
+        m = 0
+        for cand, make in order[: self.cfg.stop_candidates]:
+            runs = fit_runs(truncate(make() or [(HOLD, 1)], MAX_STEPS), prev)
+            if runs is None:
+                continue
+            if check_runs(runs, prev, s0, self.lo, self.hi):  # from the predicted steps
+                continue
+            # preferred: inside the hard limits from today's steps too (the planner moves the
+            # weights until the loss; the robot refuses a step beyond the travel anyway)
+            hard = not check_runs(runs, prev, st.steps, self.robot.step_min, self.robot.step_max)
+            outs = [self.evaluate(w, runs, c) for w, c in worlds]
+            out = max(outs, key=lambda o: o.cost)  # the worse world decides
+            m += len(outs)
+            if best is None or (not hard, out.cost) < (not best[3], best[0].cost):
+                best = (out, cand, runs, hard)
+        if best is None:
+            return None
+        out, cand, runs, _ = best
+        return StopPlan(
+            runs=tuple(runs),
+            direction=expand(runs),
+            outcome=out,
+            candidate=cand,
+            rollouts=m,
+            compute_s=time.perf_counter() - t0,
+            cpu_s=time.thread_time() - c0,
+        )
+
+
+class _ModelView:
+    """The model's state in the estimator's attribute names (what ClosedLoopStrategy.decide
+    reads), with the estimated bias, friction and floor disturbance."""
+
+    def __init__(self, st: StopState) -> None:
+        self.bias = np.asarray(st.bias, dtype=float)
+        self.friction = float(st.friction)
+        self.disturbance = np.asarray(st.disturbance, dtype=float)
+        self.velocity = np.zeros(2)
+        self.R = np.eye(3)
+
+    def look(self, model: Model) -> None:
+        vx, vy, _ = model.velocity
+        self.velocity = np.array([vx, vy])
+        self.R = quat_wxyz_to_matrix(model.quat)
