@@ -20,9 +20,15 @@ from nav_msgs.msg import Odometry
 import pytest
 
 SRC = Path(__file__).resolve().parents[2]
-NODES = {
-    'markers': (SRC / 'glory_bringup' / 'scripts' / 'markers_node.py', 'markers ready'),
-    'planner': (SRC / 'glory_planner' / 'scripts' / 'planner_node.py', 'planner ready'),
+NODES = {  # script, its ready line, parameters
+    'markers': (SRC / 'glory_bringup' / 'scripts' / 'markers_node.py', 'markers ready', {}),
+    # the test's sink for the commands may be discovered more than the default 1 s after the
+    # planner starts on a loaded machine (the planner would then rightly log an ERROR)
+    'planner': (
+        SRC / 'glory_planner' / 'scripts' / 'planner_node.py',
+        'planner ready',
+        {'sink_timeout': 60.0},
+    ),
 }
 RUNS = 20
 BAD = ('Traceback', 'Unable to convert', 'context is invalid', '[ERROR]', 'Exception')
@@ -30,7 +36,7 @@ BAD = ('Traceback', 'Unable to convert', 'context is invalid', '[ERROR]', 'Excep
 
 @pytest.mark.parametrize('which', sorted(NODES))
 def test_sigint_20_times_in_a_row_is_clean(start_node, ros_node, which):
-    script, ready = NODES[which]
+    script, ready, params = NODES[which]
     # a sink for the planner's commands: without one it reports (rightly) an ERROR after 1 s
     ros_node.collect(MotorCommand, 'glory/motor_cmd')
     pose_pub = ros_node.node.create_publisher(PoseStamped, 'glory/pose', 10)
@@ -52,7 +58,7 @@ def test_sigint_20_times_in_a_row_is_clean(start_node, ros_node, which):
     feeder.start()
     try:
         for run in range(RUNS):
-            proc = start_node(script, name=f'{which}{run}')
+            proc = start_node(script, name=f'{which}{run}', params=params)
             proc.wait_log(ready, 60)
             wait_for(lambda: pose_pub.get_subscription_count() > 0, 30)
             if which == 'markers':
