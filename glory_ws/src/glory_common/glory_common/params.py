@@ -199,6 +199,31 @@ def config_kwargs(cls: Any, values: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in values.items() if k in names}
 
 
+def fill_defaults(
+    table: Sequence[Param], values: dict[str, Any], block: Mapping[str, Any], source: str
+) -> list[str]:
+    """Take the entries of ``block`` (e.g. a robot file's block for this node, written by
+    ``mission.py fit``) for the parameters still at their table default in ``values``; a
+    value set to anything else wins. Returns the names taken; a name that is no row or a
+    value out of range is a ParamError naming ``source``."""
+    rows = {p.name: p for p in table}
+    taken = []
+    for name, value in block.items():
+        p = rows.get(name)
+        if p is None:
+            raise ParamError(f'{source}: {name!r} is no parameter of this node; known: '
+                             f'{", ".join(sorted(rows))}')  # fmt: skip
+        try:
+            checked = validate(p, value)
+        except ParamError as exc:
+            raise ParamError(f'{source}: {exc}') from None
+        default = validate(p, p.default)
+        if values.get(name, default) == default:
+            values[name] = checked
+            taken.append(name)
+    return taken
+
+
 # ------------------------------------------------------------------------ agreement checks
 
 

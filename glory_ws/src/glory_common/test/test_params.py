@@ -8,6 +8,7 @@ from glory_common.params import (
     Param,
     ParamError,
     dataclass_disagreements,
+    fill_defaults,
     params_of,
     setting,
     table_disagreements,
@@ -141,3 +142,19 @@ def test_an_empty_list_default_and_override_declare_as_empty_lists():
             node.destroy_node()
         finally:
             rclpy.shutdown(context=ctx)
+
+
+def test_fill_defaults_takes_a_block_only_where_the_value_is_still_the_default():
+    table = [
+        Param('com_offset', [0.0, 0.0, 0.0], 'COM', unit='m', lengths=(3,), min=-0.2, max=0.2),
+        Param('latency', 0.0, 'camera latency', unit='s', min=0.0, max=0.5),
+        Param('seed', 0, 'seed', min=0),
+    ]
+    values = {'com_offset': [0.0, 0.0, 0.0], 'latency': 0.0, 'seed': 7}
+    block = {'com_offset': [0.001, 0, -0.002], 'latency': 0.03, 'seed': 1}
+    assert fill_defaults(table, values, block, 'fitted.yaml: node') == ['com_offset', 'latency']
+    assert values == {'com_offset': [0.001, 0.0, -0.002], 'latency': 0.03, 'seed': 7}
+    with pytest.raises(ParamError, match=r"fitted.yaml: node: 'friction' is no parameter"):
+        fill_defaults(table, dict(values), {'friction': 1.0}, 'fitted.yaml: node')
+    with pytest.raises(ParamError, match=r'fitted.yaml: node: .*latency'):
+        fill_defaults(table, {'latency': 0.0}, {'latency': 2.0}, 'fitted.yaml: node')

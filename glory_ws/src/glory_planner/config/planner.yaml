@@ -21,6 +21,8 @@ glory_planner:
     initial_steps: [0]                   # initial weight steps (4 ints); [0] = middle of the trave
     pos_noise: 0.002                     # std of a tracked position [m]
     orientation_min_confidence: 0.5      # use the stripe orientation above this confidence
+    bias_prior: 0.004                    # prior std of each body COM-bias component [m]
+    bias_prior_mean: [0.0, 0.0, 0.0]     # prior mean of the body COM bias: where the estimate starts [m]
     cruise_fraction: 0.95                # closed loop: cruise speed / sustainable top speed
     adaptive_cruise: true                # closed loop: cruise from the estimated rolling resistanc
     brake_decel: 0.07                    # closed loop: planned deceleration [m/s^2]

@@ -55,6 +55,14 @@ class EstimatorConfig:
     bias_prior: float = setting(
         0.004, 'prior std of each body COM-bias component', unit='m', min=0.0, min_open=True
     )
+    bias_prior_mean: tuple[float, float, float] = setting(
+        (0.0, 0.0, 0.0),
+        'prior mean of the body COM bias: where the estimate starts (mission.py fit)',
+        unit='m',
+        lengths=(3,),
+        min=-0.05,
+        max=0.05,
+    )
     bias_walk: float = setting(2e-5, 'random walk of the COM bias', unit='m/sqrt(s)', min=0.0)
     friction_prior_rel: float = setting(
         0.5, 'prior std of the rolling resistance relative to the nominal', min=0.0
@@ -144,6 +152,7 @@ class Estimator:
         c = self.cfg
         self.x = np.zeros(N_X)
         self.x[IP : IP + 2] = position
+        self.x[IB : IB + 3] = c.bias_prior_mean
         self.x[IC] = self.friction_nominal
         sig = np.zeros(N_X)
         sig[IP : IP + 2] = c.pos_noise

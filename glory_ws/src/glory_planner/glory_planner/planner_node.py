@@ -18,11 +18,11 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped, QuaternionStamped
 from glory_common.node import DiagLevel, declare, diag_status, run_node
-from glory_common.params import Param, config_kwargs, params_of
+from glory_common.params import Param, config_kwargs, fill_defaults, params_of
 from glory_common.rotations import matrix_to_quat_wxyz
 from glory_msgs.msg import MotorCommand, PlannerStatus, TrackerStatus, WeightState
 from glory_sim.model import ParamError as RobotParamError
-from glory_sim.model import default_robot_yaml, load_params, make_params
+from glory_sim.model import default_robot_yaml, load_params, make_params, robot_file_block
 import numpy as np
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -71,7 +71,8 @@ def _rows(cls, names: tuple[str, ...]) -> list[Param]:
 #: The node's parameter table: the core configs' rows (ranges enforced there) + node rows.
 PARAMS: list[Param] = [
     *params_of(PlannerConfig),
-    *_rows(EstimatorConfig, ('pos_noise', 'orientation_min_confidence')),
+    *_rows(EstimatorConfig, ('pos_noise', 'orientation_min_confidence', 'bias_prior',
+                             'bias_prior_mean')),
     *_rows(ClosedLoopConfig, ('cruise_fraction', 'adaptive_cruise', 'brake_decel')),
     *_rows(PaperConfig, ('moment_fraction', 'optimum_speed')),
     *_rows(
@@ -117,6 +118,14 @@ class PlannerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         values = declare(self, PARAMS)
+        # a robot file written by `mission.py fit` carries the fitted assumptions too
+        taken = fill_defaults(
+            PARAMS, values, robot_file_block(values['robot_params'], NODE_NAME),
+            f'robot_params {values["robot_params"]}: {NODE_NAME}',
+        )  # fmt: skip
+        if taken:
+            self.get_logger().info(f'from robot_params {values["robot_params"]}: ' + ', '.join(
+                f'{n} = {values[n]}' for n in taken))  # fmt: skip
         cfg = build_config(values)
         self.planner = Planner(cfg, self._robot_params(values['robot_params']))
         self.seq = 0

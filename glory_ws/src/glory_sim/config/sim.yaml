@@ -19,8 +19,10 @@ glory_sim:
     initial_weights: [0.0, 0.0, 0.0, 0.0]   # m; all 0 = every weight mid-travel
     seed: 0
     com_offset: [0.0, 0.0, 0.0]
-    floor_max_slope: 0.0
+    floor_max_slope: 0.0      # rad, bound of the seeded floor field
+    floor_slope: [0.0, 0.0]   # constant floor gradient dh/dx, dh/dy (mission.py fit)
     missed_step_prob: 0.0
+    camera_latency: 0.0       # s: frames published and stamped this long after capture
     image_noise: 0.0
     image_blur: 0
     duration: 0.0

@@ -134,7 +134,7 @@ class LockstepIO:
     image_subscribers: Callable[[], int]
     tracker_publishers: Callable[[], int]
     command_publishers: Callable[[], int]
-    publish_frame: Callable[[], None]
+    publish_frame: Callable[[], float | None]  # publish the due frame; its stamp [s]
     publish_clock: Callable[[], None]
     advance: Callable[[Any], None]  # apply the command (or None: hold) and step
     warn: Callable[[str], None]
@@ -183,9 +183,9 @@ class Lockstep:
                 break
             t = self.core.t
             if self.core.frame_due():
-                self.io.publish_frame()
+                stamp = self.io.publish_frame()  # capture + camera_latency (<= t)
                 if self.io.image_subscribers() > 0:
-                    self.wait_tracker(t)
+                    self.wait_tracker(t if stamp is None else stamp)
             self.io.publish_clock()
             self.io.advance(self.wait_command())
 

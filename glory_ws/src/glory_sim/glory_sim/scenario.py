@@ -23,6 +23,7 @@ Scenario YAML (all keys optional except `duration`; units SI)::
       floor_max_slope: 0.0          # rad
       floor_wavelength: 1.0         # m
       floor_components: 4
+      floor_slope: [0.0, 0.0]       # constant floor gradient dh/dx, dh/dy (a tilted floor)
       missed_step_prob: 0.0
     robot_file: null            # robot YAML (default config/robot.yaml)
     robot: {rolling_resistance: 0.77}   # parameter overrides
@@ -62,7 +63,7 @@ _TOP_KEYS = {
 _INITIAL_KEYS = {'orientation', 'position', 'omega', 'weights', 'weights_steps'}
 _DIST_KEYS = {
     'com_offset', 'com_offset_std', 'floor_max_slope', 'floor_wavelength', 'floor_components',
-    'missed_step_prob',
+    'missed_step_prob', 'floor_slope',
 }  # fmt: skip
 
 
@@ -256,6 +257,9 @@ def parse_scenario(data: Any, source: str = '<scenario>', base_dir: Path | None 
             floor_components=comps,
             missed_step_prob=_num(
                 f'{source}: disturbances.missed_step_prob', dd.get('missed_step_prob', 0.0)
+            ),
+            floor_slope=tuple(
+                _vec(f'{source}: disturbances.floor_slope', dd.get('floor_slope', [0, 0]), 2)
             ),
         )
     except ParamError as exc:

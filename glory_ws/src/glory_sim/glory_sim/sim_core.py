@@ -6,6 +6,7 @@ decides when a camera frame or a state message is due, and renders frames.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 import math
@@ -90,8 +91,23 @@ class SimConfig:
     floor_max_slope: float = setting(
         0.0, 'largest floor slope', unit='rad', min=0.0, max=0.3, max_open=True
     )
+    floor_slope: tuple[float, float] = setting(
+        (0.0, 0.0),
+        'constant floor gradient (dh/dx, dh/dy) added to the floor field (mission.py fit)',
+        lengths=(2,),
+        min=-0.2,
+        max=0.2,
+    )
     missed_step_prob: float = setting(
         0.0, 'probability that an accepted motor step is not executed', min=0.0, max=1.0
+    )
+    camera_latency: float = setting(
+        0.0,
+        'a frame captured at t is published at t + this, stamped t + this (a camera stamped '
+        'on arrival; 0 = stamped at capture)',
+        unit='s',
+        min=0.0,
+        max=0.5,
     )
     image_noise: float = setting(0.0, 'camera noise std', unit='grey levels', min=0.0, max=255.0)
     image_blur: int = setting(0, 'camera blur kernel (odd), 0 = none', unit='px', min=0, max=99)
@@ -169,6 +185,9 @@ class SimCore:
         self._next_frame = 0.0
         self._next_state = 0.0
         self._renderer = None
+        # frames rendered at capture, waiting camera_latency s to be published (at most
+        # camera_latency * camera_rate + 1 of them)
+        self._captured: deque[tuple[np.ndarray, float]] = deque()
         self.camera_info: dict[str, Any] = {}
         if config.camera_rate > 0:
             self._renderer, self.camera_info = _make_renderer(config)
@@ -187,6 +206,7 @@ class SimCore:
             com_offset=config.com_offset,
             floor_max_slope=config.floor_max_slope,
             missed_step_prob=config.missed_step_prob,
+            floor_slope=config.floor_slope,
         )
         return Model(
             params,
@@ -225,7 +245,19 @@ class SimCore:
         )
 
     def frame_due(self) -> bool:
-        return self._renderer is not None and self.t >= self._next_frame - 1e-9
+        """A frame is to be published now (`render_frame`): the one captured camera_latency s
+        ago. Renders the capture when its time has come (call once per step, before it)."""
+        if self._renderer is None:
+            return False
+        if self.t >= self._next_frame - 1e-9:
+            while self._next_frame <= self.t + 1e-9:
+                self._next_frame += 1.0 / self.config.camera_rate
+            x, y = self.model.position
+            center = np.array([x, y, self.radius])
+            rotation = quat_wxyz_to_matrix(self.model.quat)
+            self._captured.append((self._renderer.render(center, rotation), self.t))
+        latency = self.config.camera_latency
+        return bool(self._captured) and self._captured[0][1] + latency <= self.t + 1e-9
 
     def state_due(self) -> bool:
         if self.t >= self._next_state - 1e-9:
@@ -234,15 +266,12 @@ class SimCore:
         return False
 
     def render_frame(self) -> tuple[np.ndarray | None, float]:
-        """Render the camera image of the current state; returns (BGR frame, time)."""
-        if self._renderer is None:
+        """The oldest captured frame and its stamp: capture time + camera_latency, s (a camera
+        stamped on arrival); (None, t) when no frame is waiting."""
+        if not self._captured:
             return None, self.t
-        while self._next_frame <= self.t + 1e-9:
-            self._next_frame += 1.0 / self.config.camera_rate
-        x, y = self.model.position
-        center = np.array([x, y, self.radius])
-        rotation = quat_wxyz_to_matrix(self.model.quat)
-        return self._renderer.render(center, rotation), self.t
+        frame, t_capture = self._captured.popleft()
+        return frame, t_capture + self.config.camera_latency
 
 
 def _make_renderer(config: SimConfig):

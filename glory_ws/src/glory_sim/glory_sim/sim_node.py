@@ -26,7 +26,7 @@ import time
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
 from glory_common.node import DiagLevel, declare, diag_status, run_node
-from glory_common.params import Param, params_of
+from glory_common.params import Param, fill_defaults, params_of
 from glory_msgs.msg import MotorCommand, TrackerStatus, WeightState
 from glory_vision.imageconv import bgr_to_fields
 from nav_msgs.msg import Odometry
@@ -38,11 +38,15 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 
 from glory_sim.lockstep import CommandQueue, Lockstep, LockstepIO
+from glory_sim.model import robot_file_block
 from glory_sim.sim_core import SimConfig, SimCore
 
 DESCRIPTION = 'Glory simulator: dynamic model + rendered overhead camera (docs/topics.md).'
 COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 IMAGE_RELIABILITY = ('best_effort', 'reliable')
+#: the block of a robot file (mission.py fit --out) whose keys fill this node's parameters
+#: left at their defaults (com_offset, floor_slope, missed_step_prob, camera_latency)
+NODE_BLOCK = 'glory_sim'
 
 PARAMS: list[Param] = [
     *params_of(SimConfig),
@@ -84,6 +88,11 @@ class SimNode(Node):
     def __init__(self) -> None:
         super().__init__('glory_sim')
         p = declare(self, PARAMS)
+        # a robot file written by `mission.py fit` carries the fitted disturbances too
+        taken = fill_defaults(
+            PARAMS, p, robot_file_block(p['robot_file'], NODE_BLOCK),
+            f'robot_file {p["robot_file"]}: {NODE_BLOCK}',
+        )  # fmt: skip
         self.config = SimConfig.from_mapping(p)
         self.core = SimCore(self.config)
         self.queue: CommandQueue[MotorCommand] = CommandQueue(
@@ -134,6 +143,9 @@ class SimNode(Node):
                 self._realtime_tick,
                 clock=rclpy.clock.Clock(),
             )
+        if taken:
+            log.info(f'from robot_file {p["robot_file"]}: ' + ', '.join(
+                f'{n} = {p[n]}' for n in taken))  # fmt: skip
         log.info(
             f'simulator ready: {"lockstep" if self.config.lockstep else "real time"}, '
             f'dt {self.config.dt} s, camera {self.config.camera_rate} Hz, '
@@ -237,10 +249,11 @@ class SimNode(Node):
         ws.steps = np.asarray(s.steps, dtype=np.int32)
         self.pub_weights.publish(ws)
 
-    def _publish_frame(self) -> None:
+    def _publish_frame(self) -> float | None:
+        """Publish the due camera frame and its camera_info; returns its stamp, s."""
         frame, t = self.core.render_frame()
         if frame is None:
-            return
+            return None
         img = Image(**bgr_to_fields(frame))
         img.header.stamp = _stamp(t)
         img.header.frame_id = 'camera_optical_frame'
@@ -257,6 +270,7 @@ class SimNode(Node):
             p=[float(v) for v in f['p']],
         )
         self.pub_info.publish(info)
+        return t
 
     def diagnostics_values(self) -> dict[str, object]:
         q, ls = self.queue.counters, self.lockstep.counters

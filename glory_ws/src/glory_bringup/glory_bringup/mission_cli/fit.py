@@ -103,9 +103,8 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
     print(f'mission fit: wrote {out} and {report} ({res.seconds:.1f} s, '
           f'{res.iterations} iterations, {res.rollouts} rollouts)')  # fmt: skip
     print(
-        f'mission fit: load it with: bringup.py sim --param sim.robot_file:={out} '
-        f'--param planner.robot_params:={out} --param sim.com_offset:='
-        f'[{",".join(f"{c:.6f}" for c in use.com_offset)}]'
+        f'mission fit: load it with: bringup.py sim --set robot_file={out} (the simulator '
+        'takes robot: and glory_sim:, the planner robot: and glory_planner:)'
     )
     return 0
 

@@ -5,13 +5,18 @@ Top-level blocks (all keys SI):
 * ``robot:`` robot.yaml keys (``rolling_resistance``, ``spin_damping``): the file is a valid
   ``robot_file`` for the simulator and ``robot_params`` for the planner (glory_sim's
   load_params reads this block only, the other blocks are ignored there).
-* ``glory_sim:`` the simulator's disturbance parameters of sim.yaml (``com_offset``,
-  ``missed_step_prob``, ``floor_max_slope``) to give with ``--param sim.<key>:=<value>``.
-* ``glory_planner:`` the planner's assumptions: ``friction`` (its planner.yaml key), and the
-  COM-bias prior (``bias_prior`` mean in the body frame, ``bias_prior_std``), which the
-  planner's estimator does not read yet (its prior mean is 0).
-* ``fit:`` what the fit found beyond those: camera latency, the constant floor gradient,
-  standard deviations, identifiability and why, residuals.
+* ``glory_sim:`` the simulator node's parameters (sim.yaml names): ``com_offset``,
+  ``missed_step_prob``, ``floor_slope`` (the constant gradient), ``camera_latency``. The
+  node, given the file as ``robot_file``, takes them for its parameters left at their
+  defaults (glory_common.params.fill_defaults).
+* ``glory_planner:`` the planner node's assumptions (planner.yaml names): ``friction``, the
+  COM-bias prior ``bias_prior_mean`` (body frame, where the estimator's bias starts) and
+  ``bias_prior`` (its std); taken the same way from ``robot_params``.
+* ``fit:`` the record of the fit: every estimate (adopted or not), standard deviations,
+  identifiability and why, residuals, the mission's statistics.
+
+So ``bringup.py sim --set robot_file=FILE`` runs the fitted robot and the planner's fitted
+assumptions (both nodes receive the file).
 
 A parameter the mission cannot identify is written with its nominal value (and flagged).
 """
@@ -28,6 +33,10 @@ from glory_sim.model import ParamError, RobotParams, load_params
 
 from .replay import FitParams
 from .solver import FitResult
+
+#: the planner's COM-bias prior std is at least this: its planar estimator's bias also takes
+#: up what its model leaves out, beyond the fitted COM offset
+BIAS_PRIOR_MIN_M = 0.001
 
 
 def _f(v: float, nd: int = 6) -> float:
@@ -64,18 +73,17 @@ def override_dict(res: FitResult, bag: str) -> dict:
         'glory_sim': {
             'com_offset': [_f(c, 7) for c in com],
             'missed_step_prob': _f(use.missed_step_prob),
-            'floor_max_slope': _f(math.atan(math.hypot(*slope)), 7),
+            'floor_slope': [_f(s, 7) for s in slope],
+            'camera_latency': _f(lat),
         },
         'glory_planner': {
             'friction': _f(rr),
-            'bias_prior': [_f(c, 7) for c in com],
-            'bias_prior_std': _f(max(com_std, 2e-4), 7),
+            'bias_prior_mean': [_f(c, 7) for c in com],
+            'bias_prior': _f(max(3.0 * com_std, BIAS_PRIOR_MIN_M), 7),
         },
         'fit': {
             'bag': str(bag),
             'date': datetime.now(UTC).isoformat(timespec='seconds'),
-            'camera_latency': _f(lat),
-            'floor_slope': [_f(s, 7) for s in slope],
             'floor_slope_deg': _f(math.degrees(math.atan(math.hypot(*slope))), 4),
             'estimate': {
                 'com_offset': [_f(c, 7) for c in fp.com_offset],
@@ -106,7 +114,8 @@ def write_override(path: str | Path, res: FitResult, bag: str) -> dict:
     head = (
         f'# Glory parameters fitted to {bag} by `mission.py fit` (glory_sim.fit, docs/fit.md).\n'
         '# robot: is a robot_file for the simulator and robot_params for the planner;\n'
-        '# glory_sim: / glory_planner: are node parameters to pass with --param.\n'
+        "# glory_sim: / glory_planner: are those nodes' parameters, taken by each node\n"
+        '# given this file (robot_file / robot_params) for its parameters left at default.\n'
     )
     Path(path).write_text(head + yaml.safe_dump(data, sort_keys=False, width=99))
     return data
@@ -127,10 +136,9 @@ def load_override(path: str | Path | None, base: RobotParams | None = None):
     except (OSError, yaml.YAMLError) as exc:
         raise ParamError(f'cannot read {path}: {exc}') from None
     sim = data.get('glory_sim') or {}
-    fit = data.get('fit') or {}
     try:
         com = tuple(float(c) for c in sim.get('com_offset', (0.0, 0.0, 0.0)))
-        slope = tuple(float(c) for c in fit.get('floor_slope', (0.0, 0.0)))
+        slope = tuple(float(c) for c in sim.get('floor_slope', (0.0, 0.0)))
         if len(com) != 3 or len(slope) != 2:
             raise ValueError('com_offset needs 3 values and floor_slope 2')
         fp = FitParams(
@@ -138,7 +146,7 @@ def load_override(path: str | Path | None, base: RobotParams | None = None):
             rolling_resistance=robot.rolling_resistance,
             spin_damping=robot.spin_damping,
             missed_step_prob=float(sim.get('missed_step_prob', 0.0)),
-            camera_latency=float(fit.get('camera_latency', 0.0)),
+            camera_latency=float(sim.get('camera_latency', 0.0)),
             floor_slope=slope,  # type: ignore[arg-type]
         )
     except (TypeError, ValueError) as exc:

@@ -6,14 +6,13 @@ exact, missed steps included; else the commands), the initial step counts and or
 and the tracked poses. `rollout(plan, params, start, ...)` integrates the model over a span
 of steps from a given start state and returns the centre path on the step grid.
 
-`FitParams` are the quantities the fit estimates. Two of them are not in glory_sim's model as
-such and are applied here:
+`FitParams` are the quantities the fit estimates. Two of them are not robot.yaml keys:
 
 * camera latency L (s): a pose stamped s shows the robot at s - L (a camera stamped on
   arrival; the simulated tracker stamps the capture, L = 0);
-* a constant floor slope (gradient dh/dx, dh/dy): `TiltedModel` tilts gravity as the model's
-  floor field does, with a constant gradient (the model's `floor_max_slope` is a seeded
-  sinusoidal field, which no fit can reproduce point by point).
+* a constant floor slope (gradient dh/dx, dh/dy): the model's `Disturbances.floor_slope`
+  (sim.yaml `floor_slope`; the model's `floor_max_slope` is a seeded sinusoidal field, which
+  no fit can reproduce point by point).
 """
 
 from __future__ import annotations
@@ -59,20 +58,6 @@ class FitParams:
         )
 
 
-class TiltedModel(Model):
-    """glory_sim's Model on a floor of constant gradient (dh/dx, dh/dy) (set `tilt`)."""
-
-    tilt: tuple[float, float] = (0.0, 0.0)
-
-    def gravity_at(self, x: float, y: float):
-        hx, hy = self.tilt
-        if hx == 0.0 and hy == 0.0:
-            return super().gravity_at(x, y)
-        g = self.params.gravity
-        n = g / math.sqrt(1.0 + hx * hx + hy * hy)
-        return (-hx * n, -hy * n, -n)
-
-
 def make_model(
     robot: RobotParams,
     fp: FitParams,
@@ -85,13 +70,14 @@ def make_model(
     dt: float = 0.01,
     seed: int | None = None,
     missed: bool = False,
-) -> TiltedModel:
-    """A TiltedModel with `fp` applied (missed steps drawn only when `missed`)."""
+) -> Model:
+    """glory_sim's Model with `fp` applied (missed steps drawn only when `missed`)."""
     dist = Disturbances(
         com_offset=tuple(float(c) for c in fp.com_offset),
         missed_step_prob=float(fp.missed_step_prob) if missed else 0.0,
+        floor_slope=(float(fp.floor_slope[0]), float(fp.floor_slope[1])),
     )
-    m = TiltedModel(
+    return Model(
         fp.robot(robot),
         level=level,
         position=tuple(position),
@@ -102,8 +88,6 @@ def make_model(
         seed=seed,
         dt=dt,
     )
-    m.tilt = (float(fp.floor_slope[0]), float(fp.floor_slope[1]))
-    return m
 
 
 @dataclass

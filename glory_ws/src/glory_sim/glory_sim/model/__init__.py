@@ -6,6 +6,7 @@ Parameters
     RobotParams                      frozen dataclass, Table 1 defaults (params.py)
     load_params(path=None, overrides=None) -> RobotParams   YAML `robot:` block, validated
     make_params(overrides=None) -> RobotParams                defaults + overrides, validated
+    robot_file_block(path, block) -> dict    a node's block of a robot file (mission.py fit)
     ParamError                       ValueError naming the bad parameter and value
 
 Pure functions (planner)
@@ -48,6 +49,7 @@ from .params import (
     default_robot_yaml,
     load_params,
     make_params,
+    robot_file_block,
 )
 from .sim import LEVELS, CommandResult, Disturbances, FloorField, Model, State
 
@@ -71,4 +73,5 @@ __all__ = [
     'make_params',
     'mass_properties',
     'preset_quaternion',
+    'robot_file_block',
 ]

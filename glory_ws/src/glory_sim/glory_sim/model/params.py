@@ -181,6 +181,24 @@ def make_params(overrides: Mapping[str, Any] | None = None, base: RobotParams | 
     return validate(replace(base, **clean))
 
 
+def robot_file_block(path: str | Path | None, block: str) -> dict[str, Any]:
+    """The mapping under the top-level key `block` of a robot file (a node's parameters in
+    a `mission.py fit` override: ``glory_sim:``, ``glory_planner:``); {} when the file has
+    none or path is empty. Raises ParamError (file unreadable, block not a mapping)."""
+    if not path:
+        return {}
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ParamError(f'cannot read robot file {path}: {exc}') from None
+    value = data.get(block) if isinstance(data, dict) else None
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise ParamError(f'{path}: "{block}" must be a mapping, got {type(value).__name__}')
+    return dict(value)
+
+
 def load_params(
     path: str | Path | None = None, overrides: Mapping[str, Any] | None = None
 ) -> RobotParams:

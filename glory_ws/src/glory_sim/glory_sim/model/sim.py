@@ -46,6 +46,9 @@ class Disturbances:
         smooth height field h(x, y), a sum of `floor_components` sinusoids of wavelengths in
         [0.5, 1.5] * floor_wavelength m with seeded directions and phases; it tilts the local
         gravity direction to (-h_x, -h_y, -1) / norm (the contact stays on z = 0).
+    floor_slope: a constant floor gradient (dh/dx, dh/dy), dimensionless (= the slope angle in
+        rad for small slopes), added to the field: a tilted floor (what `mission.py fit`
+        fits); its magnitude must stay below 0.3.
     missed_step_prob: probability that an accepted motor step is not executed (0..1).
     """
 
@@ -54,6 +57,7 @@ class Disturbances:
     floor_wavelength: float = 1.0
     floor_components: int = 4
     missed_step_prob: float = 0.0
+    floor_slope: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         if len(self.com_offset) != 3 or not all(math.isfinite(c) for c in self.com_offset):
@@ -70,17 +74,32 @@ class Disturbances:
             raise ParamError(
                 f'disturbance floor_components = {self.floor_components!r}: need an int >= 1'
             )
+        fs = self.floor_slope
+        if not (len(fs) == 2 and all(math.isfinite(c) for c in fs) and math.hypot(*fs) < 0.3):
+            raise ParamError(
+                f'disturbance floor_slope = {fs!r}: need 2 finite gradients (dh/dx, dh/dy) '
+                'of magnitude < 0.3'
+            )
         p = self.missed_step_prob
         if not (isinstance(p, (int, float)) and math.isfinite(p) and 0.0 <= p <= 1.0):
             raise ParamError(f'disturbance missed_step_prob = {p!r}: need 0 <= p <= 1')
 
 
 class FloorField:
-    """Smooth floor height field h(x, y) (m) with slopes bounded by `max_slope` (rad)."""
+    """Floor height field h(x, y) (m): a constant gradient (dh/dx, dh/dy) plus smooth
+    sinusoids with slopes bounded by `max_slope` (rad)."""
 
-    def __init__(self, max_slope: float, wavelength: float, components: int, seed: int | None):
+    def __init__(
+        self,
+        max_slope: float,
+        wavelength: float,
+        components: int,
+        seed: int | None,
+        gradient: Sequence[float] = (0.0, 0.0),
+    ):
         rng = random.Random(None if seed is None else (int(seed) * 7919 + 17))
         self.waves = []
+        self.gradient = (float(gradient[0]), float(gradient[1]))
         if max_slope <= 0.0:
             return
         for _ in range(components):
@@ -92,11 +111,12 @@ class FloorField:
 
     def height(self, x: float, y: float) -> float:
         """Floor height h(x, y), m."""
-        return sum(a * math.sin(kx * x + ky * y + p) for a, kx, ky, p in self.waves)
+        plane = self.gradient[0] * x + self.gradient[1] * y
+        return plane + sum(a * math.sin(kx * x + ky * y + p) for a, kx, ky, p in self.waves)
 
     def slope(self, x: float, y: float) -> tuple[float, float]:
         """Gradient (dh/dx, dh/dy), dimensionless."""
-        hx = hy = 0.0
+        hx, hy = self.gradient
         for a, kx, ky, p in self.waves:
             c = a * math.cos(kx * x + ky * y + p)
             hx += c * kx
@@ -179,8 +199,9 @@ class Model:
         self._rng = random.Random(seed)
         dist = self.disturbances
         self.floor = FloorField(
-            dist.floor_max_slope, dist.floor_wavelength, dist.floor_components, seed
-        )
+            dist.floor_max_slope, dist.floor_wavelength, dist.floor_components, seed,
+            dist.floor_slope,
+        )  # fmt: skip
         p = self.params
         self._dstep = p.step_length
         self._M = p.total_mass
@@ -361,8 +382,8 @@ class Model:
     def gravity_at(self, x: float, y: float) -> Vec3:
         """World gravity vector at floor point (x, y), m/s^2 (tilted by the floor field)."""
         g = self.params.gravity
-        if not self.floor.waves:
-            return (0.0, 0.0, -g)
+        if not self.floor.waves and self.floor.gradient == (0.0, 0.0):
+            return (0.0, 0.0, -g)  # a level floor
         hx, hy = self.floor.slope(x, y)
         n = g / math.sqrt(1.0 + hx * hx + hy * hy)
         return (-hx * n, -hy * n, -n)
@@ -470,7 +491,7 @@ class Model:
         R = self.params.shell_radius
         T = dynamics.kinetic_energy(self.quat, self.omega_body, P, R)
         cz = self.com_world()[2]
-        hfl = self.floor.height(self._x[0], self._x[1]) if self.floor.waves else 0.0
+        hfl = self.floor.height(self._x[0], self._x[1])
         return T + self._M * self.params.gravity * (R + cz + hfl)
 
     def rollout(self, commands: Sequence[Sequence[int]], dt: float | None = None) -> list[State]:
