@@ -12,9 +12,10 @@ constant floor slope up to 0.5 deg, camera latency 0..2 frames at 30 Hz):
    error against the truth, the stated standard deviation and error / sigma;
 3. open-loop prediction of the UNSEEN Sec. 6.2 mission with the robot fitted on the
    excitation mission: drift after 10 s, beside the nominal model's;
-4. with --planner N: N disturbed missions (glory_planner.mission.disturbed_spec seeds, on the
-   hidden robot's rolling resistance), the planner assuming the nominal friction vs the
-   fitted one: missions within 2 cm, final error median / p95.
+4. with --planner N: N disturbed missions (glory_planner.mission.disturbed_spec seeds) on the
+   hidden robots (COM offset, slope, rolling resistance, missed steps), the planner with the
+   nominal assumptions vs the fitted override (friction and COM-bias prior): missions within
+   2 cm, final error median / p95, max cross-track median / worst.
 
 Also the fit time of the 60 s bag (goal <= 30 s on the 2-core machine).
 
@@ -28,11 +29,12 @@ from pathlib import Path
 import shutil
 import time
 
+from glory_planner.estimator import EstimatorConfig
 from glory_planner.mission import disturbed_spec, run_mission
 from glory_planner.planner import Planner, PlannerConfig
 from glory_sim.fit.api import load_plan
 from glory_sim.fit.excite import excitation_commands
-from glory_sim.fit.override import adopted_params
+from glory_sim.fit.override import adopted_params, override_dict
 from glory_sim.fit.predict import predict
 from glory_sim.fit.replay import FitParams
 from glory_sim.fit.solver import fit_plan
@@ -179,17 +181,29 @@ def main() -> None:
 
 
 def planner_eval(summary, robot, n):
-    """Disturbed missions on each hidden robot's rolling resistance, planner friction nominal
-    vs fitted (the planner reads `friction` from the override's glory_planner block)."""
+    """Disturbed missions (disturbed_spec seeds: goal, heading error) on the hidden robots
+    (each one's COM offset, constant slope, rolling resistance, spin damping, missed steps):
+    the planner with the nominal assumptions vs the fitted override's glory_planner block
+    (friction, COM-bias prior mean and std), as the planner node takes it from robot_params."""
     print('\n=== planner: disturbed missions (disturbed_spec seeds) on the hidden robots')
     rows = {'nominal': [], 'fitted': []}
     for i in range(n):
         seed, _, _, truth, res = summary[i % len(summary)]
-        hidden = replace(robot, rolling_resistance=truth.rolling_resistance)
-        for variant, fr in (('nominal', robot.rolling_resistance),
-                            ('fitted', adopted_params(res).rolling_resistance)):  # fmt: skip
-            spec = disturbed_spec(i, 'closed_loop', friction_factor=fr / truth.rolling_resistance)
-            r = run_mission(spec, params=hidden)
+        hidden = truth.robot(robot)
+        hx, hy = truth.floor_slope
+        spec = disturbed_spec(
+            i, 'closed_loop', com_offset=truth.com_offset, missed_step_prob=truth.missed_step_prob,
+            floor_max_slope=0.0, floor_tilt=(math.atan(math.hypot(hx, hy)), math.atan2(-hy, -hx)),
+        )  # fmt: skip
+        over = override_dict(res, 'bench')['glory_planner']
+        prior = EstimatorConfig(
+            bias_prior_mean=tuple(over['bias_prior_mean']), bias_prior=over['bias_prior']
+        )
+        fitted_cfg = PlannerConfig(estimator=prior)
+        for variant, fr, cfg in (('nominal', robot.rolling_resistance, None),
+                                 ('fitted', over['friction'], fitted_cfg)):  # fmt: skip
+            r = run_mission(replace(spec, friction_factor=fr / truth.rolling_resistance),
+                            planner_config=cfg, params=hidden)  # fmt: skip
             rows[variant].append(r)
         a, b = rows['nominal'][-1], rows['fitted'][-1]
         print(f'mission {i:2d} robot {seed}: final error nominal {a.final_error * 100:.2f} cm, '
@@ -201,7 +215,7 @@ def planner_eval(summary, robot, n):
         ct = np.array([r.max_cross_track for r in rs]) * 100
         t2 = np.array([r.time_to_2cm for r in rs])
         fin = t2[np.isfinite(t2)]
-        print(f'{variant:8s} friction: within 2 cm {int((fe <= 2).sum())} of {len(rs)}, final '
+        print(f'{variant:8s} assumptions: within 2 cm {int((fe <= 2).sum())} of {len(rs)}, final '
               f'error median {np.median(fe):.2f} cm p95 {np.percentile(fe, 95):.2f} cm, max '
               f'cross-track median {np.median(ct):.2f} cm worst {ct.max():.2f} cm, time to 2 cm '
               f'median {np.median(fin) if len(fin) else math.inf:.2f} s worst '

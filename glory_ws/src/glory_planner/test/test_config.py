@@ -7,11 +7,13 @@ from glory_common.params import ParamError, dataclass_disagreements, table_disag
 from glory_msgs.action import FollowPath, FollowWaypoints, NavigateToPose
 from glory_msgs.msg import PlannerStatus
 from glory_planner.closed_loop import ClosedLoopConfig
-from glory_planner.estimator import EstimatorConfig
+from glory_planner.estimator import Estimator, EstimatorConfig
 from glory_planner.outcomes import GoalError, Phase
 from glory_planner.paper import PaperConfig
 from glory_planner.planner import PlannerConfig
 from glory_planner.planner_node import NODE_NAME, PARAMS
+from glory_planner.robot import RobotConstants
+import numpy as np
 import pytest
 
 YAML = Path(__file__).resolve().parents[1] / 'config' / 'planner.yaml'
@@ -66,3 +68,20 @@ def test_core_configs_refuse_out_of_range_values(cls, name, value):
 
 def test_an_integer_for_a_float_is_accepted():
     assert ClosedLoopConfig(brake_decel=1).brake_decel == 1.0
+
+
+def test_the_estimator_starts_its_com_bias_at_the_prior_mean():
+    """A fitted COM offset (mission.py fit: glory_planner.bias_prior_mean) is where the
+    estimator's bias starts, with its std; the default starts at 0."""
+
+    rc = RobotConstants.from_params()
+    cfg = EstimatorConfig(bias_prior_mean=(0.002, -0.001, 0.0005), bias_prior=0.001)
+    est = Estimator(rc, cfg, friction=0.77)
+    est.reset(0.0, np.zeros(2), np.eye(3))
+    assert est.bias == pytest.approx([0.002, -0.001, 0.0005])
+    assert np.sqrt(np.diag(est.P)[4:7]) == pytest.approx([0.001] * 3)
+    plain = Estimator(rc, EstimatorConfig(), friction=0.77)
+    plain.reset(0.0, np.zeros(2), np.eye(3))
+    assert not plain.bias.any()
+    with pytest.raises(ParamError, match='bias_prior_mean'):
+        EstimatorConfig(bias_prior_mean=(0.1, 0.0, 0.0))

@@ -46,6 +46,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument('--robot', help="robot YAML the fit starts from (default glory_sim's)")
     p.add_argument('--segment', type=float, default=2.5, help='shooting segment, s (2.5)')
     p.add_argument('--pos-noise', type=float, default=0.002, help='track noise, m (0.002)')
+    p.add_argument(
+        '--process-noise', type=float, default=1e-4,
+        help='unmodelled acceleration the model may leave between segments, m/s^2/sqrt(Hz) '
+        '(1e-4: a floor level to ~0.01 deg besides the fitted slope; larger on a rough floor)',
+    )  # fmt: skip
     p.set_defaults(func=run, command='fit')
     return p
 
@@ -71,8 +76,8 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
     from glory_sim.model import ParamError, load_params
 
     try:
-        if args.segment <= 0 or args.pos_noise <= 0:
-            raise ParamError('--segment and --pos-noise must be > 0')
+        if not (args.segment > 0 and args.pos_noise > 0 and args.process_noise > 0):
+            raise ParamError('--segment, --pos-noise and --process-noise must be > 0')
         robot = load_params(args.robot)
         plan, warnings, _rec = load_plan(args.bag, robot, options(args))
     except (FitInputError, ParamError) as exc:
@@ -86,7 +91,8 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
     try:
         res = fit_plan(
             plan, robot, segment_s=args.segment, pos_noise_mm=args.pos_noise * 1e3,
-            level=args.level, log=lambda s: print(f'mission {s}', flush=True),
+            level=args.level, process_noise=args.process_noise,
+            log=lambda s: print(f'mission {s}', flush=True),
         )  # fmt: skip
     except FitInputError as exc:
         print(f'mission fit: {exc}', file=sys.stderr)

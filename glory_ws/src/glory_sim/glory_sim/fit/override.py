@@ -102,6 +102,7 @@ def override_dict(res: FitResult, bag: str) -> dict:
             'rms_nominal_mm': _f(res.rms_nominal_mm, 3),
             'residual_inflation': _f(res.inflation, 3),
             'segment_s': res.segment_s,
+            'process_noise': res.process_noise,
             'fit_seconds': _f(res.seconds, 2),
             'mission': {k: _f(v, 4) for k, v in res.stats.items()},
         },

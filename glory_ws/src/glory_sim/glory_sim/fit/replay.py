@@ -257,7 +257,7 @@ def rollout(
     for i, c in enumerate(rows):
         if c[0] or c[1] or c[2] or c[3]:
             m.apply_command(c)
-        m.step()
+        m.advance()
         x, y = m.position
         xy[i + 1, 0] = x
         xy[i + 1, 1] = y

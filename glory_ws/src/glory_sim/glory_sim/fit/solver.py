@@ -48,6 +48,20 @@ FD_STEP = np.array([0.3, 0.3, 0.3, 0.03, 0.1, 0.0, 0.3, 0.3])
 LAT = 5  # index of the latency (analytic column)
 POSE_OFFSET = 0.15  # s: a segment's poses start this long after its start (latency room)
 LAT_BOUNDS = (-0.1, 0.15)  # s
+STOP_GAIN = 4.0  # stop when an iteration lowers the cost (a chi-square) by less than this
+
+
+# unmodelled acceleration (white, m/s^2/sqrt(Hz)) the continuity of position and velocity
+# between segments allows: 0.1 mm/s^2/sqrt(Hz) is a floor level to ~0.01 deg between the
+# fitted constant slope and the track (over a 2.5 s segment: 0.16 mm/s, 0.23 mm)
+PROCESS_NOISE = 1e-4
+
+
+def join_tolerances(process_noise: float, segment_s: float) -> tuple[float, float]:
+    """Position (mm) and velocity (mm/s) std of a join: a velocity random walk of
+    `process_noise` m/s^2/sqrt(Hz) integrated over one segment."""
+    q = process_noise * 1e3
+    return q * segment_s**1.5 / math.sqrt(3.0), q * math.sqrt(segment_s)
 
 
 def to_vector(fp: FitParams, nominal: FitParams) -> np.ndarray:
@@ -98,12 +112,16 @@ class FitResult:
     segment_s: float
     inflation: float
     stats: dict[str, float] = field(default_factory=dict)
+    process_noise: float = PROCESS_NOISE  # m/s^2/sqrt(Hz), the joins' tolerance
 
 
 N_S = 7  # per segment: x, y [mm], vx, vy [mm/s], orientation correction [mrad] (3)
 S_PRIOR = np.array([20.0, 20.0, 100.0, 100.0])  # weak prior of x, y, vx, vy around the track
 Q0_PRIOR = 20.0  # mrad: the initial orientation (a preset or the stripes) is known to this
 Q_JOIN = 3.0  # mrad: orientation continuity between segments (rolling by the join's gap)
+N_J = 7  # continuity residuals per join: orientation (3), position (2), velocity (2)
+
+
 FD_S = np.array([0.0, 0.0, 2.0, 2.0, 2.0, 2.0, 2.0])
 
 
@@ -124,11 +142,13 @@ class _Problem:
     """
 
     def __init__(self, plan: ReplayPlan, robot: RobotParams, nominal: FitParams,
-                 segment_s: float, pos_noise_mm: float, level: str) -> None:  # fmt: skip
+                 segment_s: float, pos_noise_mm: float, level: str,
+                 process_noise: float = PROCESS_NOISE) -> None:  # fmt: skip
         self.plan, self.robot, self.nominal, self.level = plan, robot, nominal, level
         self.sigma = pos_noise_mm
         n = plan.n_steps
         seg_n = max(int(round(segment_s / plan.dt)), 50)
+        self.join_mm, self.join_mmps = join_tolerances(process_noise, seg_n * plan.dt)
         room = int(math.ceil(POSE_OFFSET / plan.dt)) + 2
         starts = list(range(0, n, seg_n))
         if len(starts) > 1 and n - starts[-1] < seg_n // 2:
@@ -180,6 +200,16 @@ class _Problem:
                 spin = ro.mark.omega[2]
         return s
 
+    def chain_spin(self, ros: list, tol: float = 1e-4) -> bool:
+        """Start each segment with the spin its predecessor ends with in `ros` (the spin is
+        carried, not fitted); True when any start spin moved by more than `tol` rad/s."""
+        moved = False
+        for i in range(1, self.n_seg):
+            w = float(ros[i - 1].mark.omega[2])
+            moved |= abs(w - self.spin0[i]) > tol
+            self.spin0[i] = w
+        return moved
+
     def start_quat(self, i: int, si) -> tuple:
         return quat_wxyz_multiply(
             quat_wxyz_from_rotvec(tuple(float(c) * 1e-3 for c in si[4:7])), self.q_ref[i]
@@ -211,13 +241,20 @@ class _Problem:
         return ((self.plan.pose_xy[seg.poses] - xy) * 1e3 / self.sigma).reshape(-1), v
 
     def join_residual(self, i: int, mark, s: np.ndarray) -> np.ndarray:
-        """Orientation continuity at the join of segments i and i+1 (mrad / Q_JOIN)."""
+        """Continuity at the join of segments i and i+1: orientation (mrad / Q_JOIN), start
+        position and velocity of i+1 against i's end state (mm / join_mm, mm/s / join_mmps)."""
         gap = s[i + 1, :2] * 1e-3 - np.asarray(mark.position)
         expect = roll_onto(mark.quat, gap, self.robot.shell_radius)
         q = self.start_quat(i + 1, s[i + 1])
         w, x, y, z = expect
         rel = quat_wxyz_multiply(q, (w, -x, -y, -z))
-        return _small_angle(rel) / Q_JOIN
+        R = self.robot.shell_radius
+        v_end = np.array([mark.omega[1] * R, -mark.omega[0] * R]) * 1e3  # rolling, mm/s
+        return np.concatenate([
+            _small_angle(rel) / Q_JOIN,
+            gap * 1e3 / self.join_mm,
+            (s[i + 1, 2:4] - v_end) / self.join_mmps,
+        ])  # fmt: skip
 
     def residuals(self, g: np.ndarray, s: np.ndarray, ros: list):
         """(data residuals per segment, velocities per segment, join residuals per join)."""
@@ -245,7 +282,7 @@ class _Problem:
         n_x = self.n_params()
         offs = np.cumsum([0] + [len(r) for r in res])
         m_d = int(offs[-1])
-        n_j = 3 * (self.n_seg - 1)
+        n_j = N_J * (self.n_seg - 1)
         J = np.zeros((m_d + n_j, n_x))
         base_j = np.concatenate(joins) if joins else np.zeros(0)
 
@@ -254,8 +291,8 @@ class _Problem:
                 if seg_only is not None and i not in (seg_only - 1, seg_only):
                     continue
                 ro = ros_k[i] if ros_k[i] is not None else ros[i]
-                J[m_d + 3 * i : m_d + 3 * i + 3, col] = self.join_residual(i, ro.mark, s_k)
-                J[m_d + 3 * i : m_d + 3 * i + 3, col] -= base_j[3 * i : 3 * i + 3]
+                a, b = m_d + N_J * i, m_d + N_J * (i + 1)
+                J[a:b, col] = self.join_residual(i, ro.mark, s_k) - base_j[N_J * i : N_J * (i + 1)]
 
         for k in range(N_G):
             if k == LAT:
@@ -322,12 +359,13 @@ def fit_plan(
     pos_noise_mm: float = 2.0,
     level: str = 'static',
     max_iter: int = 25,
+    process_noise: float = PROCESS_NOISE,
     log=None,
 ) -> FitResult:
     """Fit the global parameters to `plan` (see the module docstring)."""
     t_start = time.perf_counter()
     nominal = FitParams.nominal(robot)
-    pb = _Problem(plan, robot, nominal, segment_s, pos_noise_mm, level)
+    pb = _Problem(plan, robot, nominal, segment_s, pos_noise_mm, level, process_noise)
     if pb.m < 20:
         from .bagio import FitInputError
 
@@ -340,13 +378,18 @@ def fit_plan(
     r = pb.full(g, s, res, joins)
     cost = float(r @ r)
     rms_nominal = _rms(res) * pos_noise_mm
-    m_dj = len(np.concatenate(res)) + 3 * (pb.n_seg - 1)
+    m_dj = len(np.concatenate(res)) + N_J * (pb.n_seg - 1)
     lam = 1e-3
     J = None
     fresh = False
     it = 0
     for it in range(1, max_iter + 1):
         if J is None:
+            if it > 1 and pb.chain_spin(ros):
+                ros = pb.run(g, s)
+                res, vel, joins = pb.residuals(g, s, ros)
+                r = pb.full(g, s, res, joins)
+                cost = float(r @ r)
             J = np.vstack([pb.jacobian(g, s, ros, res, vel, joins)])
             fresh = True
         A = J.T @ J
@@ -393,10 +436,32 @@ def fit_plan(
                 break  # no step reduces the cost from a fresh Jacobian: converged
             J = None
             continue
-        if gain < max(4.0, 2e-4 * cost):
+        if gain < max(STOP_GAIN, 2e-4 * cost):
             break  # the cost (a chi-square) moved by less than ~1 sigma of any parameter
-    # covariance at the solution (a fresh Jacobian)
+    # covariance at the solution (a fresh Jacobian); with it one Gauss-Newton step finishes
+    # what the Broyden-updated iterations left (the problem is near-linear there)
+    if pb.chain_spin(ros):
+        ros = pb.run(g, s)
+        res, vel, joins = pb.residuals(g, s, ros)
+        r = pb.full(g, s, res, joins)
+        cost = float(r @ r)
     J = pb.jacobian(g, s, ros, res, vel, joins)
+    try:
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+    except np.linalg.LinAlgError:
+        step = np.zeros(J.shape[1])
+    g_new, s_new = g + step[:N_G], s + step[N_G:].reshape(-1, N_S)
+    g_new[LAT] = min(max(g_new[LAT], LAT_BOUNDS[0] * 100), LAT_BOUNDS[1] * 100)
+    if g_new[3] > 0.05 and g_new[4] > 0.02:
+        ros_n = pb.run(g_new, s_new)
+        res_n, vel_n, joins_n = pb.residuals(g_new, s_new, ros_n)
+        r_n = pb.full(g_new, s_new, res_n, joins_n)
+        if float(r_n @ r_n) < cost:
+            g, s, ros, res, vel, joins, r = g_new, s_new, ros_n, res_n, vel_n, joins_n, r_n
+            cost = float(r @ r)
+            if log:
+                log(f'fit: final Gauss-Newton step: rms {_rms(res) * pos_noise_mm:.2f} mm, '
+                    f'cost {cost:.1f}')  # fmt: skip
     data = np.concatenate(res)
     m = len(data)
     Jd = J[:m]
@@ -436,7 +501,7 @@ def fit_plan(
         reasons=reasons, missed=missed, rms_mm=_rms(res) * pos_noise_mm,
         rms_nominal_mm=rms_nominal, iterations=it, rollouts=int(round(pb.rollouts)),
         seconds=time.perf_counter() - t_start, segment_s=segment_s, inflation=infl,
-        stats=stats,
+        stats=stats, process_noise=process_noise,
     )  # fmt: skip
 
 

@@ -391,6 +391,11 @@ class Model:
     # ----- integration ------------------------------------------------------------------
     def step(self, dt: float | None = None) -> State:
         """Advance by dt (default self.dt) s, executing the queued command; return the state."""
+        self.advance(dt)
+        return self.state
+
+    def advance(self, dt: float | None = None) -> None:
+        """`step` without building the returned State (the fit's rollouts: ~15 % faster)."""
         h = self.dt if dt is None else float(dt)
         if not (math.isfinite(h) and h > 0.0):
             raise ValueError(f'step dt = {h!r}: must be > 0 s')
@@ -425,7 +430,6 @@ class Model:
                 x = dynamics.rkmk4(x, hs, P0, Pm, P1, D0, Dm, D1, g, R, cr, cs)
         self._x = x
         self.t += h
-        return self.state
 
     # ----- state access -----------------------------------------------------------------
     @property
