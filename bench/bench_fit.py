@@ -49,7 +49,7 @@ QUAT0 = preset_quaternion('paper_6_1')
 class PlannerController:
     """glory_planner's closed loop (nominal assumptions) as a synth controller."""
 
-    def __init__(self, robot, goal, friction=math.nan):
+    def __init__(self, robot, goal, friction=-1.0):
         cfg = PlannerConfig(strategy='closed_loop', friction=friction, initial_quat=QUAT0)
         self.planner = Planner(cfg, robot)
         self.goal = goal

@@ -200,6 +200,16 @@ class _Problem:
                 spin = ro.mark.omega[2]
         return s
 
+    def chain_spin(self, ros: list, tol: float = 1e-4) -> bool:
+        """Start each segment with the spin its predecessor ends with in `ros` (the spin is
+        carried, not fitted); True when any start spin moved by more than `tol` rad/s."""
+        moved = False
+        for i in range(1, self.n_seg):
+            w = float(ros[i - 1].mark.omega[2])
+            moved |= abs(w - self.spin0[i]) > tol
+            self.spin0[i] = w
+        return moved
+
     def start_quat(self, i: int, si) -> tuple:
         return quat_wxyz_multiply(
             quat_wxyz_from_rotvec(tuple(float(c) * 1e-3 for c in si[4:7])), self.q_ref[i]
@@ -375,6 +385,11 @@ def fit_plan(
     it = 0
     for it in range(1, max_iter + 1):
         if J is None:
+            if it > 1 and pb.chain_spin(ros):
+                ros = pb.run(g, s)
+                res, vel, joins = pb.residuals(g, s, ros)
+                r = pb.full(g, s, res, joins)
+                cost = float(r @ r)
             J = np.vstack([pb.jacobian(g, s, ros, res, vel, joins)])
             fresh = True
         A = J.T @ J
@@ -425,6 +440,11 @@ def fit_plan(
             break  # the cost (a chi-square) moved by less than ~1 sigma of any parameter
     # covariance at the solution (a fresh Jacobian); with it one Gauss-Newton step finishes
     # what the Broyden-updated iterations left (the problem is near-linear there)
+    if pb.chain_spin(ros):
+        ros = pb.run(g, s)
+        res, vel, joins = pb.residuals(g, s, ros)
+        r = pb.full(g, s, res, joins)
+        cost = float(r @ r)
     J = pb.jacobian(g, s, ros, res, vel, joins)
     try:
         step = np.linalg.lstsq(J, -r, rcond=None)[0]
