@@ -47,7 +47,9 @@ def test_twenty_goals_from_fresh_processes_each_received_each_exit_code_the_verd
     rec.wait_log('mission record: ready', 60)
     planner.wait_log('planner ready', 60)
     for i, (x, y, expected) in enumerate(GOALS):
-        res = goal(ros_env, x, y)
+        # the planner, the markers node and the recorder: a fresh process may discover the
+        # third later than the other two on a loaded machine
+        res = goal(ros_env, x, y, '--subscribers', '3')
         assert res.returncode == expected, (i, x, y, res.stdout, res.stderr)
         assert 'Traceback' not in res.stdout + res.stderr
         if expected == 0:

@@ -475,6 +475,12 @@ class Planner:
         self.n_steps += 1
         return direction
 
+    def _driving(self) -> bool:
+        """A route is being driven or braked (not before the first goal, after it was
+        reached or after a stop that ended): only then may a camera loss move the weights (a
+        planner without a goal, e.g. a respawned one, holds)."""
+        return self.route is not None and not self.stopped and self.reached_time is None
+
     def _decide(self, now: float) -> np.ndarray:
         cfg = self.cfg
         pose_silent = self.tracker_lost or now - self.last_pose_time > cfg.pose_timeout
@@ -499,6 +505,7 @@ class Planner:
                 self.pose_ever
                 and cfg.strategy == 'closed_loop'
                 and self.est.initialised
+                and self._driving()
                 and silent_for <= cfg.dead_reckoning_time
             ):
                 # camera loss (issue 13): brake to rest on the estimator's prediction from

@@ -510,7 +510,10 @@ class PlannerNode(Node):
 
     def destroy_node(self) -> None:
         self._stop_quit = True
-        self._stop_pool.shutdown(wait=False, cancel_futures=True)
+        # wait for the worker (at most one computation): with wait=False the pool's manager
+        # thread closes its wake-up pipe while the interpreter's exit hook writes to it
+        # ("OSError: Bad file descriptor" at exit)
+        self._stop_pool.shutdown(wait=True, cancel_futures=True)
         super().destroy_node()
 
     def publish_status(self, now: float, rejected_text: str | None = None) -> None:

@@ -343,6 +343,19 @@ def test_overload_drops_oldest_and_accounts_for_every_step(start_node, ros_node,
         start_node, link, key, bridge={'link_bitrate': 620.0, 'queue_depth': 8, 'max_age': 0.1}
     )
     skip = wait_matched(pub, applied, diags)
+    # The bridge's counts before the bursts, once its queue is empty: a probe of wait_matched
+    # that the slow link dropped as too old is offered and dropped, but never applied
+    base = wait_for(
+        lambda: (
+            (v := diag_values(diags, 'glory_radio: radio_bridge'))
+            and int(v['queued']) == 0
+            and int(v['offered']) >= skip
+            and v
+        ),
+        60,
+    )
+    b_offered, b_sent, b_dropped = (int(base[k]) for k in ('offered', 'steps_sent', 'dropped'))
+    b_overflow, b_refused = int(base['dropped_overflow']), int(base['refused_malformed'])
     # Steps with a unique pattern per index (no reversals: 0 -> +-1 -> 0 ...).
     steps = [[(i % 3) - 1 if i % 2 else 0, 0, 1 if i % 2 else 0, 0] for i in range(600)]
     t0 = time.monotonic()
@@ -355,7 +368,7 @@ def test_overload_drops_oldest_and_accounts_for_every_step(start_node, ros_node,
         wait_for(
             lambda i=i: (
                 (v := diag_values(diags, 'glory_radio: radio_bridge'))
-                and int(v['offered']) >= skip + i + 100
+                and int(v['offered']) >= b_offered + i + 100
             ),
             20,
         )
@@ -364,13 +377,15 @@ def test_overload_drops_oldest_and_accounts_for_every_step(start_node, ros_node,
     def settled():
         v = diag_values(diags, 'glory_radio: radio_bridge')
         return (
-            v if v and int(v['offered']) == skip + len(steps) and int(v['queued']) == 0 else None
+            v
+            if v and int(v['offered']) == b_offered + len(steps) and int(v['queued']) == 0
+            else None
         )
 
     v = wait_for(settled, 60)  # the 1 Hz diagnostics of a loaded machine
-    sent, dropped = int(v['steps_sent']) - skip, int(v['dropped'])
-    assert sent + dropped + int(v['refused_malformed']) == len(steps)
-    assert dropped > 0 and int(v['dropped_overflow']) > 0
+    sent, dropped = int(v['steps_sent']) - b_sent, int(v['dropped']) - b_dropped
+    assert sent + dropped + int(v['refused_malformed']) - b_refused == len(steps)
+    assert dropped > 0 and int(v['dropped_overflow']) > b_overflow
     wait_for(
         lambda: (
             (e := diag_values(diags, 'glory_radio: mcu_emulator'))

@@ -217,7 +217,9 @@ def test_stale_commands_are_dropped_not_executed_late(start_node, ros_node):
     assert st['level'] == DiagnosticStatus.WARN and int(st['commands_refused']) == 0
     assert np.array_equal(np.array(weights.messages[-1].steps), start), 'no stale step taken'
     # A current command (stamped with the simulator's clock, as the planner does) is applied.
-    _flood(pub, 1, [0, 0, 1, 0], _t(clock.messages[-1].clock) + 0.02)
+    # stamped ahead: the /clock the test saw may be 0.05 s old when the command arrives on a
+    # loaded machine (a future stamp is applied at the next step)
+    _flood(pub, 1, [0, 0, 1, 0], _t(clock.messages[-1].clock) + 0.5)
     wait_for(lambda: weights.messages[-1].steps[2] == start[2] + 1, 30)
     assert proc.alive()
 
