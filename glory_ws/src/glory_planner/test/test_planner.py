@@ -89,6 +89,16 @@ def test_silent_pose_stream_brakes_holds_and_resumes():
     assert cmds.any()
 
 
+def test_a_camera_loss_without_a_goal_never_moves_the_weights():
+    """A planner without a goal (e.g. a respawned one) holds on a camera loss: the loss brake
+    (which also lowers the COM) is for a route being driven."""
+    pl = ready()
+    run(pl, 0.0, 100)
+    cmds = run(pl, 1.0, 300, pose=False)
+    assert pl.phase == Phase.HOLDING
+    assert not cmds.any()
+
+
 def test_a_lost_tracker_status_brakes_at_once_and_poses_wait_for_their_status():
     pl = ready()
     assert pl.set_goal(1.6, 2.4, 'map', 0.0).accepted
