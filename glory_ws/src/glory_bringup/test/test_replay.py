@@ -45,7 +45,9 @@ def test_replay_into_a_fresh_tracker_reproduces_recorded_poses(
     live = ros_node.collect(PoseStamped, '/glory/pose', 10)
     graph = start_node(BRINGUP, 'sim-free', '--param',
                        'sim.initial_weights:=[0.16,0.21,0.14,0.08]', name='graph')  # fmt: skip
-    wait_for(lambda: len(live) >= 60 or not graph.alive(), 90)
+    # 150 poses (5 s of camera): a loaded recorder drops frames (best effort), and only the
+    # poses whose frame is in the bag are compared
+    wait_for(lambda: len(live) >= 150 or not graph.alive(), 120)
     assert graph.alive(), graph.log()
     graph.signal(signal.SIGINT)
     assert graph.popen.wait(20) == 0, graph.log()

@@ -30,6 +30,11 @@ DESCRIPTION = 'Various topic related sub-commands'
 DEFAULT_TRUNCATE_LENGTH = 128
 WAIT_POLL_S = 0.01  # how often pub checks for matching subscriptions (ros2cli: 0.1 s)
 ACK_TIMEOUT_S = 5.0  # longest wait for every matched subscriber's acknowledgement
+# Once the wanted subscriptions matched, pub waits until their number stayed the same this
+# long [s]: a fresh process discovers the graph's participants one by one, and a VOLATILE
+# message published when the recorder had matched but not yet the planner is lost for the
+# planner (ros2cli publishes at once; this only adds the settle time, never waits for more)
+GRAPH_SETTLE_S = 0.3
 
 
 def positive_float(text: str) -> float:
@@ -212,6 +217,13 @@ def pub_main(args: argparse.Namespace) -> int | str | None:
                     f'got {pub.get_subscription_count()} subscribers'
                 )
             time.sleep(WAIT_POLL_S)
+        if wait > 0:
+            seen, since = pub.get_subscription_count(), time.monotonic()
+            settle_end = since + 10 * GRAPH_SETTLE_S  # a graph that never settles: go on
+            while time.monotonic() - since < GRAPH_SETTLE_S and time.monotonic() < settle_end:
+                time.sleep(WAIT_POLL_S)
+                if pub.get_subscription_count() != seen:
+                    seen, since = pub.get_subscription_count(), time.monotonic()
         print('publisher: beginning loop')
         count = 0
 
