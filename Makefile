@@ -13,8 +13,9 @@ MSG_SRCS := $(wildcard $(MSGS)/msg/*.msg $(MSGS)/srv/*.srv $(MSGS)/action/*.acti
 	$(MSGS)/package.xml $(wildcard $(MSGS)/cmake/*.cmake)
 ROS_ENV := CMAKE_PREFIX_PATH=$(abspath $(VENV)) AMENT_PREFIX_PATH=$(abspath $(VENV))
 PYTEST_ARGS ?=
-# pytest-xdist workers for `make test` (the graph tests mostly wait on real time; 1 = serial)
-TEST_JOBS ?= 2
+# pytest-xdist workers for `make test`: 1 (serial) by default, as CI runs it; 2 halves the
+# time on 2 cores, but the real-time camera graphs then sometimes drop frames (README)
+TEST_JOBS ?= 1
 
 .PHONY: help setup test test-fast lint format colcon-check demo demo-exp61 bench clean
 
@@ -66,7 +67,7 @@ test: setup
 	$(VPY) -m ruff check .
 	$(VPY) -m ruff format --check .
 	bash tools/hadolint_check.sh
-	$(VPY) -m pytest -n $(TEST_JOBS) --dist loadfile $(PYTEST_ARGS)
+	$(VPY) -m pytest $(if $(filter 1,$(TEST_JOBS)),,-n $(TEST_JOBS) --dist loadfile) $(PYTEST_ARGS)
 	$(MAKE) --no-print-directory colcon-check
 
 test-fast: setup
