@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Fast DDS transport for the Glory graph: stock settings vs glory_bringup/config/fastdds.xml.
+"""Fast DDS transport for the Glory graph: stock settings vs glory_common/glory_common/fastdds.xml.
 
 Prints, for two separate processes on localhost:
 - camera frames (800x600 bgr8, 1.44 MB, sensor QoS, 30 Hz) delivered out of those published;
@@ -16,7 +16,9 @@ import subprocess
 import sys
 import time
 
-PROFILE = Path(__file__).resolve().parents[1] / 'glory_ws/src/glory_bringup/config/fastdds.xml'
+PROFILE = (
+    Path(__file__).resolve().parents[1] / 'glory_ws/src/glory_common/glory_common/fastdds.xml'
+)
 
 IMG_PUB = """
 import rclpy, time, numpy as np
@@ -86,7 +88,7 @@ def main() -> None:
     args = p.parse_args()
     img_pub = f'N = {args.frames}\n' + IMG_PUB
     img_sub = f'T = {args.frames / 30 + 6:.1f}\n' + IMG_SUB
-    for name, use in (('stock Fast DDS', False), ('config/fastdds.xml', True)):
+    for name, use in (('stock Fast DDS', False), ('glory_common/fastdds.xml', True)):
         frames = [pair(img_sub, img_pub, env_for(use), 1.0) for _ in range(args.runs)]
         first = [pair(SEQ_SUB, SEQ_PUB, env_for(use), 1.5) for _ in range(args.runs)]
         print(f'{name:20s} frames delivered: {", ".join(f"{f}/{args.frames}" for f in frames)}'

@@ -135,9 +135,9 @@ def main() -> int:
     env.setdefault('ROS_DOMAIN_ID', str(random.randint(150, 229)))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.update(env)
-    from glory_bringup.dds import apply_dds_profile
+    from glory_common.dds import apply_dds_profile
 
-    apply_dds_profile()  # this process's participant as the graph's (config/fastdds.xml)
+    apply_dds_profile()  # this process's participant as the graph's (glory_common/fastdds.xml)
     from geometry_msgs.msg import PoseStamped
     from glory_msgs.msg import TrackerStatus
     import rclpy

@@ -25,6 +25,7 @@ import threading
 import time
 from typing import Any
 
+from glory_common.dds import apply_dds_profile
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -35,6 +36,9 @@ DOMAIN_RANGE = range(20, 230)
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+# the test process's own participant as the nodes' (it is often there first: fast announcements
+# on the older participant is what makes a newly started node match within ~0.1 s)
+apply_dds_profile()
 
 
 def script_path(package: str, name: str) -> Path:

@@ -7,7 +7,8 @@ import os
 import signal
 import sys
 
-from .dds import apply_dds_profile
+from glory_common.dds import apply_dds_profile
+
 from .profiles import (
     Command,
     LaunchOptions,
@@ -159,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'bringup: pty pair {relay.name}: {relay.paths}', file=sys.stderr, flush=True)
 
     env = dict(os.environ)
-    apply_dds_profile(env)  # large camera frames through shared memory (config/fastdds.xml)
+    apply_dds_profile(env)  # large camera frames through shared memory (glory_common/fastdds.xml)
     sup = Supervisor(commands, SupervisorOptions(args.grace, args.term_grace), env=env)
 
     def on_signal(signum: int, _frame: object) -> None:

@@ -37,8 +37,9 @@ import threading
 import time
 from typing import Any
 
+from glory_common.dds import apply_dds_profile
+
 from .bringup_cli import graph_commands
-from .dds import apply_dds_profile
 from .mission_cli.goal import send_goal
 from .mission_clock import Watcher, bag_truth_mission_time, stamp_s
 from .profiles import Command, ProfileError

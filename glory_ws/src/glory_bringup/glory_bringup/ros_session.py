@@ -13,7 +13,7 @@ import signal
 import threading
 from typing import Any
 
-from .dds import apply_dds_profile
+from glory_common.dds import apply_dds_profile
 
 
 class Stop:

@@ -12,9 +12,11 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 import os
-from pathlib import Path
 import time
 from typing import Any
+
+from glory_common.dds import ENV as DDS_ENV
+from glory_common.dds import apply_dds_profile
 
 DEFAULT_SPIN_TIME = 0.5
 NODE_NAME_PREFIX = '_ros2cli'
@@ -41,18 +43,9 @@ def add_spin_time(parser: argparse.ArgumentParser) -> None:
     )
 
 
-DDS_PROFILE = Path(__file__).with_name('fastdds_cli.xml')
-DDS_PROFILE_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
-
-
-def apply_dds_profile() -> None:
-    """Fast DDS writer defaults for the CLI's participant (fastdds_cli.xml: 0.1 s heartbeats,
-    so a first sample a late-matching reader dropped is repaired at once, not after 3 s).
-    Leaves a profile the user chose alone; GLORY_DDS_PROFILE=0 turns it off."""
-    if os.environ.get('GLORY_DDS_PROFILE', '1') == '0' or DDS_PROFILE_ENV in os.environ:
-        return
-    if DDS_PROFILE.is_file():
-        os.environ[DDS_PROFILE_ENV] = str(DDS_PROFILE)
+# the Glory profile (fastdds.xml in glory_common): among others 0.1 s writer heartbeats, so a
+# first sample a late-matching reader dropped is repaired at once, not after 3 s
+DDS_PROFILE_ENV = DDS_ENV
 
 
 def init(argv: list[str] | None = None) -> Any:

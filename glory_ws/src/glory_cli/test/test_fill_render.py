@@ -101,9 +101,10 @@ def test_the_cli_dds_profile_is_applied_only_when_nobody_chose_one(monkeypatch):
     import xml.etree.ElementTree as ET
 
     from glory_cli import rosnode
+    from glory_common.dds import DDS_PROFILE
 
     ns = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
-    root = ET.parse(rosnode.DDS_PROFILE).getroot()
+    root = ET.parse(DDS_PROFILE).getroot()
     period = root.find(f'{ns}data_writer/{ns}times/{ns}heartbeatPeriod')
     assert (period.findtext(f'{ns}sec'), period.findtext(f'{ns}nanosec')) == ('0', '100000000')
     monkeypatch.delenv(rosnode.DDS_PROFILE_ENV, raising=False)
@@ -112,7 +113,7 @@ def test_the_cli_dds_profile_is_applied_only_when_nobody_chose_one(monkeypatch):
     assert rosnode.DDS_PROFILE_ENV not in os.environ
     monkeypatch.delenv('GLORY_DDS_PROFILE')
     rosnode.apply_dds_profile()
-    assert os.environ[rosnode.DDS_PROFILE_ENV] == str(rosnode.DDS_PROFILE)
+    assert os.environ[rosnode.DDS_PROFILE_ENV] == str(DDS_PROFILE)
     monkeypatch.setenv(rosnode.DDS_PROFILE_ENV, '/users/own.xml')
     rosnode.apply_dds_profile()
     assert os.environ[rosnode.DDS_PROFILE_ENV] == '/users/own.xml'

@@ -27,6 +27,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from glory_common.dds import apply_dds_profile
 from glory_common.params import Param, ParamError, validate
 
 # Parameters rclpy or the ROS tools may set on any node.
@@ -155,8 +156,12 @@ def run_node(
     Python's KeyboardInterrupt: that would be raised wherever the main thread is, also inside
     rclpy's conversion of a message it is taking ("Unable to convert call argument").
     The node ends the spin itself by shutting its context down (``node.context.shutdown()``).
+
+    Before ``rclpy.init`` the Glory Fast DDS profile is applied (`glory_common.dds`) unless
+    the user chose one, so a node started alone gets the same transports as under bringup.py.
     """
     handle_help(description, table, args)
+    apply_dds_profile()  # before the first participant: the graph's transports and discovery
     if orderly_sigint:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions

@@ -97,7 +97,7 @@ def run(args: argparse.Namespace, ros_argv: list[str] | None = None) -> int:
 
 
 def publish(args: argparse.Namespace, cmds, ros_argv: list[str]) -> int:
-    from glory_bringup.dds import apply_dds_profile
+    from glory_common.dds import apply_dds_profile
 
     apply_dds_profile()
     from glory_msgs.msg import MotorCommand

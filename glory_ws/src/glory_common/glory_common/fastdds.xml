@@ -1,7 +1,10 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  Fast DDS transports for the Glory graph (set by bringup.py, mission.py and demo.py through
-  FASTRTPS_DEFAULT_PROFILES_FILE unless that is already set; GLORY_DDS_PROFILE=0 disables).
+  Fast DDS profile of every Glory process (glory_common.dds.apply_dds_profile points
+  FASTRTPS_DEFAULT_PROFILES_FILE here before the process's first participant, in every node's
+  main, bringup.py, mission.py, demo.py and our `ros2` front end, unless that variable is
+  already set; GLORY_DDS_PROFILE=0 disables). A node started alone (`ros2 run`, a launch file,
+  a test) so gets the same transports and discovery as under bringup.py.
   Why: an 800x600 bgr8 frame is 1.44 MB. With the default 512 KB shared-memory segment such a
   sample falls back to fragmented UDP, and with the default 208 KB socket buffers most frames
   are lost at 30 Hz (measured here: 34 of 150 frames delivered between two processes). An
@@ -16,6 +19,14 @@
   before declaring it dead and making it anew. A respawned tracker got its first camera frame
   1.3-2.3 s after the kill with 1000 ms, 0.85-1.3 s with 250 ms (bench/bench_respawn.py,
   load average 7 on 2 cores). A live listener answers the check every 83 ms.
+  The fast announcements matter on the participant that was there first: a process started
+  next to a planner without this profile matched it 0-2.7 s later (the planner's 3 s
+  announcement), next to one with it within 0.3 s.
+  Writers' heartbeat 0.1 s (default 3 s): a reliable writer (`ros2 topic pub` once, a goal
+  tool) may publish as soon as it matched a subscription whose reader matches it a moment later
+  and drops that first sample; it is repaired at the writer's next heartbeat. Measured (8 runs
+  against a running subscriber): 5 of 8 goals acknowledged only ~3.0 s after publishing with
+  the default period, every one within 0.11 s with 0.1 s (bench/bench_ros2_cli.py).
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
@@ -51,4 +62,9 @@
       </builtin>
     </rtps>
   </participant>
+  <data_writer profile_name="glory_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>
