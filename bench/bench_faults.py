@@ -10,8 +10,14 @@ per case, on ground truth: speed at the loss, time and distance to rest (speed <
 drift after rest (largest displacement from the rest point until the end, which includes the
 weights freezing after dead_reckoning_time). Issue 13's targets: 0.25 m, 4 s, 2 cm.
 
+--oracle v,c,d,b is a diagnostic of what limits the stop: at the loss the planner's estimate
+of the velocity (v), rolling resistance (c), floor disturbance (d, the floor's pull
+M R^2 g_h / I_P under the ball) and COM bias (b) is replaced by the simulator's truth, so the
+brake dead-reckons with them (never a figure of the planner: it cannot know them).
+
 Usage: bench/bench_faults.py [--n 8] [--pose-timeout 0.15] [--decoy] [--orientation]
-[--doc docs/planner.md] (about 3 s per case; --doc writes the table between its markers).
+[--oracle v,c,d,b] [--doc docs/planner.md] (about 3 s per case; --doc writes the table
+between its markers).
 """
 
 import argparse
@@ -19,6 +25,8 @@ from dataclasses import replace
 import math
 from pathlib import Path
 
+from glory_planner import mission
+from glory_planner.estimator import Estimator
 from glory_planner.mission import MissionSpec, disturbed_spec, run_mission, stop_figures
 from glory_planner.outcomes import Phase
 from glory_planner.planner import PlannerConfig
@@ -43,6 +51,36 @@ def loss_time(spec: MissionSpec, cfg: PlannerConfig) -> float | None:
     return round(float(r.t[k[0]]) + 0.5, 2)
 
 
+def install_oracle(parts: set[str], com_offsets: list) -> None:
+    """--oracle: the truth replaces the named parts of the estimate when the loss brake
+    starts (the planner calls Estimator.set_velocity exactly then)."""
+    models = []
+
+    class _Model(mission.Model):
+        def __init__(self, *a, **k) -> None:
+            super().__init__(*a, **k)
+            models.append(self)
+
+    set_velocity = Estimator.set_velocity
+
+    def _set_velocity(est: Estimator, velocity: np.ndarray) -> None:
+        m = models[-1]
+        rb = est.robot
+        if 'v' in parts:
+            velocity = np.asarray(m.velocity[:2])
+        if 'c' in parts:
+            est.x[7] = m.params.rolling_resistance
+        if 'd' in parts:
+            g = np.asarray(m.gravity_at(*m.position)[:2])
+            est.x[8:10] = g * rb.mass * rb.R**2 / rb.inertia_contact
+        if 'b' in parts:
+            est.x[4:7] = com_offsets[-1]
+        set_velocity(est, velocity)
+
+    mission.Model = _Model
+    Estimator.set_velocity = _set_velocity
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--n', type=int, default=8, help='seeded disturbed robots')
@@ -50,6 +88,9 @@ def main() -> None:
     ap.add_argument('--decoy', action='store_true', help='low-confidence decoy, not a loss')
     ap.add_argument(
         '--orientation', action='store_true', help="the tracker's stripe orientation too"
+    )
+    ap.add_argument(
+        '--oracle', default='', help='diagnostic: truth for any of v,c,d,b at the loss'
     )
     ap.add_argument('--doc', default='', help='write the table into this markdown file')
     args = ap.parse_args()
@@ -59,8 +100,12 @@ def main() -> None:
     cases = [('Sec. 6.2', MissionSpec(goal=(1.6, 2.4)))]
     cases += [(f'disturbed {s}', disturbed_spec(s)) for s in range(1, args.n + 1)]
     cases = [(n, replace(s, orientation=args.orientation)) for n, s in cases]
+    com_offsets: list = []
+    if args.oracle:
+        install_oracle(set(args.oracle.split(',')), com_offsets)
     print(
-        f'camera {"decoy (confidence 0.2)" if args.decoy else "lost"} at cruise; planner '
+        (f'ORACLE (truth for {args.oracle} at the loss): ' if args.oracle else '')
+        + f'camera {"decoy (confidence 0.2)" if args.decoy else "lost"} at cruise; planner '
         f'pose_timeout {cfg.pose_timeout} s, loss brake {cfg.loss_brake_decel} m/s^2, COM '
         f'<= {cfg.loss_brake_com_max * 1000:g} mm, lowered to {cfg.loss_brake_com_z * 1000:g} mm'
     )
@@ -74,6 +119,7 @@ def main() -> None:
             print(f'{name:14s} (goal too close to cruise: skipped)')
             continue
         p = spec.start
+        com_offsets.append(np.asarray(spec.com_offset, dtype=float))
         ev = (
             (t_loss, 'decoy', AFTER, p[0] + 0.8, p[1] + 0.6, 0.2)
             if args.decoy

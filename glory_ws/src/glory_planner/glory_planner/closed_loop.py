@@ -103,6 +103,16 @@ class ClosedLoopConfig:
     com_z_target: float = setting(
         0.0, 'desired vertical COM offset (world)', unit='m', min=-0.05, max=0.05
     )
+    # the camera-loss brake starts sooner from a lower COM (rolling forward turns a lowered
+    # COM backward, docs/planner.md Faults); holding it lowered costs slew, so only as far as
+    # the steppers leave room at the current speed: none at the sustainable top speed
+    cruise_com_depth: float = setting(
+        0.003,
+        'COM lowered this far below com_z_target while driving, as far as the slew allows',
+        unit='m',
+        min=0.0,
+        max=0.01,
+    )
     weight_vertical: float = setting(0.3, 'cost weight of the vertical COM error', min=0.0)
     weight_null: float = setting(
         2e-3, 'cost weight of the mean weight position off the middle', min=0.0
@@ -139,6 +149,8 @@ class ClosedLoopStrategy:
         self.k_velocity = config.k_velocity * g
         self.k_cross = config.k_cross * g
         self._D = robot.com_per_step @ _MM.T  # (3, 81) body COM change per status
+        # m/s, the body-frame COM slew the steppers give in every direction (sustainable_speed)
+        self.slew = robot.rho * robot.weight_mass * robot.step * step_rate / robot.mass
         self.h_target = np.zeros(2)
         self.v_target = np.zeros(2)
 
@@ -275,6 +287,7 @@ class ClosedLoopStrategy:
         acceleration m/s^2 given directly instead of the velocity loop's)."""
         cfg = self.cfg
         rb = self.robot
+        lower = bounds is None and cfg.cruise_com_depth > 0.0
         if bounds is None:
             bounds = ComBounds(cfg.accel_max, cfg.com_max, cfg.com_z_target, cfg.weight_vertical)
         v = est.velocity
@@ -293,6 +306,14 @@ class ClosedLoopStrategy:
             h *= bounds.com_max / nh
         self.h_target = h
         self.v_target = v_des
+        z_target = bounds.com_z_target
+        if lower:
+            # holding a COM offset c fixed in the world while rolling at v needs the slew
+            # (v / R) |c|: the depth may use what the horizontal offset leaves of it
+            speed = math.hypot(v[0], v[1])
+            nh = math.hypot(h[0], h[1])
+            room = (self.slew * rb.R / speed) ** 2 - nh * nh if speed > 1e-6 else math.inf
+            z_target -= min(cfg.cruise_com_depth, math.sqrt(max(room, 0.0)))
         # orientation at the end of this step (rolling on with the estimated velocity)
         R_next = rolling_rotation(v * self.dt, rb.R) @ est.R
         cb = rb.com_body(steps) + est.bias
@@ -300,7 +321,7 @@ class ClosedLoopStrategy:
         W = R_next @ self._D  # (3, 81)
         ex = w0[0] + W[0] - h[0]
         ey = w0[1] + W[1] - h[1]
-        ez = w0[2] + W[2] - bounds.com_z_target
+        ez = w0[2] + W[2] - z_target
         mean_off = (float(np.mean(steps)) - rb.step_mid + _MM_MEAN) * rb.step
         cost = (
             ex * ex

@@ -229,7 +229,11 @@ class StopSequencer:
         self.dt = 1.0 / self.step_rate
         self.lo, self.hi = int(step_lo), int(step_hi)
         self.friction_nominal = float(friction_nominal)
-        cl = replace(closed_loop or ClosedLoopConfig(), com_z_target=-config.stop_com_depth)
+        cl = replace(
+            closed_loop or ClosedLoopConfig(),
+            com_z_target=-config.stop_com_depth,
+            cruise_com_depth=0.0,
+        )
         self.strategy = ClosedLoopStrategy(robot, cl, step_rate, friction_nominal)
         self.cruise = ClosedLoopStrategy(robot, closed_loop or cl, step_rate, friction_nominal)
 

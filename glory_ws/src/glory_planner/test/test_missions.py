@@ -25,7 +25,9 @@ def test_paper_mission_6_2_closed_loop(level):
     assert r.invalid_commands == 0 and r.refused == 0
     assert r.final_error <= 0.01, r.final_error
     assert r.max_cross_track <= 0.03, r.max_cross_track
-    assert r.time_to_2cm <= 16.0, r.time_to_2cm
+    # 15.6 s with the COM at the centre while driving, 16.0 s with it lowered 3 mm
+    # (cruise_com_depth: the camera-loss brake's head start costs 2 % of the cruise speed)
+    assert r.time_to_2cm <= 16.5, r.time_to_2cm
     assert r.phase[-1] == Phase.REACHED
 
 
@@ -121,15 +123,17 @@ def test_camera_loss_at_cruise_brakes_on_dead_reckoning():
     """Issue 13: the tracker lost at cruise -> the planner brakes on its own prediction
     (the loss brake: harder than a requested stop, the COM lowered) to rest and holds, also
     after dead_reckoning_time when the weights freeze (frozen weights at cruise let the ball
-    roll on for 0.5 m and more). Figures measured: 0.295 m, 2.1 s, 4.1 cm after rest; issue
-    13 asks 0.25 m, 4 s, 2 cm (the gap and its causes: docs/planner.md, Faults)."""
+    roll on for 0.5 m and more). Figures measured: 0.209 m/s at the loss, at rest 1.83 s and
+    0.245 m after it, 3.0 cm after rest (the cruise's COM lowered 3 mm, cruise_com_depth;
+    before: 0.295 m, 2.1 s, 4.1 cm); issue 13 asks 0.25 m, 4 s, 2 cm (the physical bound and
+    what limits the drift: docs/planner.md, Faults)."""
     r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((7.0, 'blackout', 12.0),),
                                 duration=19.0, stop_when_settled=0))  # fmt: skip
     f = stop_figures(r, 7.0)
     assert f.speed_at_event > 0.2
-    assert f.time_to_rest <= 3.0
-    assert f.distance_to_rest <= 0.32
-    assert f.drift_after_rest <= 0.055
+    assert f.time_to_rest <= 2.5
+    assert f.distance_to_rest <= 0.27
+    assert f.drift_after_rest <= 0.045
     k = int(np.searchsorted(r.t, 7.0))
     assert Phase.HOLDING in set(r.phase[k:].tolist())
     assert 'silent' in r.extra['planner'].text
