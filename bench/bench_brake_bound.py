@@ -41,8 +41,8 @@ REST = 0.01  # m/s
 
 
 def brake(phis, v0, h0, z0, sigma, r_max, G, k, R):
-    """(distance m, time s, h m at the stop) of the brake with slew angles ``phis`` at KNOTS
-    (rad from the forward horizontal; -pi = straight back, -pi/2 = straight down)."""
+    """(distance m, time s, h m at the stop, stopped) of the brake with slew angles ``phis``
+    at KNOTS (rad from the forward horizontal; -pi = straight back, -pi/2 = straight down)."""
     v, h, z, x, t = v0, h0, z0, 0.0, 0.0
     cos_t, sin_t = np.cos(phis), np.sin(phis)
     dk = KNOTS[1] - KNOTS[0]
@@ -61,22 +61,28 @@ def brake(phis, v0, h0, z0, sigma, r_max, G, k, R):
         x += v * DT
         t += DT
         if v <= REST:
-            return x, t, h
-    return math.inf, math.inf, h
+            return x, t, h, True
+    return x, t, h, False
 
 
 def optimise(v0, h0, z0, sigma, r_max, G, k, R, settle: bool):
-    """Coordinate descent on the knot angles; returns (distance, time, phis)."""
+    """Coordinate descent on the knot angles from the best of a family of one-switch brakes
+    (straight back and slightly down, then forward); returns (distance m, time s)."""
 
     def cost(p):
-        x, t, h = brake(p, v0, h0, z0, sigma, r_max, G, k, R)
-        return x + (10.0 * max(0.0, abs(h) - 5e-4) if settle else 0.0), x, t
+        x, t, h, stopped = brake(p, v0, h0, z0, sigma, r_max, G, k, R)
+        c = x + (0.0 if stopped else 10.0)
+        if settle:
+            c += 100.0 * max(0.0, abs(h) - 5e-4)
+        return c, x, t
 
+    starts = [np.full(len(KNOTS), math.radians(a)) for a in (-170.0, -150.0)]
+    for ts in np.arange(0.5, 3.01, 0.25):
+        p = np.where(KNOTS < ts, math.radians(-165.0), 0.0)
+        starts.append(p)
+    starts.sort(key=lambda p: cost(p)[0])
     best = None
-    for start in (-170.0, -150.0, -120.0):
-        p = np.full(len(KNOTS), math.radians(start))
-        if settle:  # back, then forward to unwind
-            p[len(p) // 3 :] = 0.0
+    for p in starts[:2]:
         c = cost(p)
         for step in (40.0, 15.0, 5.0, 1.5):
             improved = True
@@ -89,10 +95,10 @@ def optimise(v0, h0, z0, sigma, r_max, G, k, R, settle: bool):
                         cq = cost(q)
                         if cq[0] < c[0] - 1e-6:
                             p, c, improved = q, cq, True
-        if best is None or c[0] < best[0][0]:
-            best = (c, p)
-    (_, x, t), p = best
-    return x, t, p
+        if best is None or c[0] < best[0]:
+            best = c
+    c, x, t = best
+    return (x, t) if c < 10.0 else (math.inf, math.inf)
 
 
 def main() -> None:
@@ -127,9 +133,9 @@ def main() -> None:
     print('|---|---|---|---|---|---|')
     for sig in (rb.rho * per * f, cube * per * f):
         r_max = cube * half
-        for z0 in (0.0, -0.0015, -0.004):
-            x1, t1, _ = optimise(v0, h0, z0, sig, r_max, G, k, R, settle=False)
-            x2, t2, _ = optimise(v0, h0, z0, sig, r_max, G, k, R, settle=True)
+        for z0 in (0.0, -0.0015, -0.0045):
+            x1, t1 = optimise(v0, h0, z0, sig, r_max, G, k, R, settle=False)
+            x2, t2 = optimise(v0, h0, z0, sig, r_max, G, k, R, settle=True)
             for tau in (0.0, 0.1, 0.15, 0.18):
                 xr = v0 * tau
                 print(
