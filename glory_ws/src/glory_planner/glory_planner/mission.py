@@ -33,7 +33,6 @@ import numpy as np
 from .goals import GoalRequest
 from .motor import is_valid_command
 from .planner import Planner, PlannerConfig
-from .stop_sequence import PlaneFloor
 
 
 @dataclass(frozen=True)
@@ -67,8 +66,8 @@ class MissionSpec:
     # target_rate Hz from the first pose on
     target: tuple | None = None
     target_rate: float = 10.0
-    # a uniform floor tilt (slope rad, downhill direction rad in map) instead of glory_sim's
-    # floor field: the arena-edge test's "1 deg toward the edge"
+    # a uniform floor tilt (slope rad, downhill direction rad in map), glory_sim's constant
+    # floor gradient (Disturbances.floor_slope): the arena-edge test's "1 deg toward the edge"
     floor_tilt: tuple[float, float] | None = None
     # scripted events (t s, action, *args): ('goal', x, y) preempts, ('stop',) calls stop,
     # ('blackout', seconds) drops every camera fix for that long, ('decoy', seconds, x, y,
@@ -133,10 +132,16 @@ def run_mission(
     """Run one mission closed loop through the tracker model; return the metrics."""
     p = params if params is not None else make_params()
     rng = np.random.default_rng(spec.seed + 1000)
+    gradient = (0.0, 0.0)
+    if spec.floor_tilt is not None:
+        slope, downhill = spec.floor_tilt  # a plane falling toward the map direction downhill
+        g = -math.tan(slope)
+        gradient = (g * math.cos(downhill), g * math.sin(downhill))
     dist = Disturbances(
         com_offset=spec.com_offset,
         floor_max_slope=spec.floor_max_slope,
         missed_step_prob=spec.missed_step_prob,
+        floor_slope=gradient,
     )
     model = Model(
         p,
@@ -148,10 +153,6 @@ def run_mission(
         seed=spec.seed,
         dt=1.0 / spec.step_rate,
     )
-    if spec.floor_tilt is not None:
-        slope, downhill = spec.floor_tilt  # a plane falling toward the map direction downhill
-        g = -math.tan(slope)
-        model.floor = PlaneFloor(g * math.cos(downhill), g * math.sin(downhill))
     q_plan = quat_wxyz_multiply(
         quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), spec.heading_error), spec.quat0
     )

@@ -194,22 +194,6 @@ class StopPlan:
         return len(self.direction) // 4
 
 
-class PlaneFloor:
-    """A plane floor for the model (duck type of glory_sim's FloorField): height slope_x x +
-    slope_y y. Here the slope that gives the estimated floor disturbance d (m/s^2):
-    a = g_h M R^2 / I_P for the tilted gravity's horizontal part g_h."""
-
-    def __init__(self, slope_x: float, slope_y: float) -> None:
-        self.sx, self.sy = slope_x, slope_y
-        self.waves = [None]  # "not flat" for callers that test it
-
-    def height(self, x: float, y: float) -> float:
-        return self.sx * x + self.sy * y
-
-    def slope(self, x: float, y: float) -> tuple[float, float]:
-        return self.sx, self.sy
-
-
 class StopSequencer:
     """Computes the stop sequence for the planner's current state (module docstring)."""
 
@@ -245,20 +229,27 @@ class StopSequencer:
         p = make_params({'rolling_resistance': c}, base=self.params)
         R = rb.R
         v = st.velocity
-        m = Model(
+        return Model(
             p,
             position=(float(st.position[0]), float(st.position[1])),
             quat=matrix_to_quat_wxyz(st.R),
             omega=(-float(v[1]) / R, float(v[0]) / R, 0.0),
             steps=tuple(int(s) for s in st.steps),
-            disturbances=Disturbances(com_offset=tuple(float(b) for b in st.bias)),
+            disturbances=Disturbances(
+                com_offset=tuple(float(b) for b in st.bias), floor_slope=self._gradient(st)
+            ),
             dt=self.dt,
         )
-        d = np.asarray(st.disturbance, dtype=float)
-        if np.any(d != 0.0):
-            k = rb.inertia_contact / (rb.mass * R * R * rb.gravity)
-            m.floor = PlaneFloor(-k * float(d[0]), -k * float(d[1]))
-        return m
+
+    def _gradient(self, st: StopState) -> tuple[float, float]:
+        """The constant floor gradient (dh/dx, dh/dy) that gives the estimated floor
+        disturbance d (m/s^2): a = g_h M R^2 / I_P for the tilted gravity's horizontal part
+        g_h (capped below the model's 0.3 limit: an estimate, not a wall)."""
+        rb = self.robot
+        k = rb.inertia_contact / (rb.mass * rb.R * rb.R * rb.gravity)
+        gx, gy = (-k * float(c) for c in np.asarray(st.disturbance, dtype=float))
+        scale = min(1.0, 0.25 / max(math.hypot(gx, gy), 1e-12))
+        return gx * scale, gy * scale
 
     # ------------------------------------------------------------------ candidates
     def ideal(self, st: StopState, start: Model, strategy: ClosedLoopStrategy) -> np.ndarray:
