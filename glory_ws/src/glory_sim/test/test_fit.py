@@ -13,7 +13,7 @@ from glory_sim.fit.api import load_plan
 from glory_sim.fit.excite import ExcitationConfig, excitation_commands
 from glory_sim.fit.override import load_override, write_override
 from glory_sim.fit.predict import predict
-from glory_sim.fit.replay import FitParams
+from glory_sim.fit.replay import FitParams, RolloutStart, rollout, rollout_batch
 from glory_sim.fit.solver import fit_plan
 from glory_sim.fit.synth import OpenLoop, record_mission
 from glory_sim.model import Model, load_params, preset_quaternion
@@ -73,6 +73,33 @@ def test_excitation_commands_are_valid_for_the_robot(robot, short_commands):
     # the nominal robot rolls in every direction and stays on a 1.5 m floor
     assert np.ptp(path[:, 0]) > 0.5 and np.ptp(path[:, 1]) > 0.4
     assert np.abs(path).max() < 1.0
+
+
+def test_batched_rollouts_equal_the_model_stepped_one_by_one(mission, robot):
+    """The fit's batch (dynamics.rkmk4_array over numpy arrays) is the model's own step, to
+    round-off, for different spans, start states, COM offsets, slopes and friction."""
+    plan, _, _ = load_plan(str(mission), robot)
+    other = FitParams(com_offset=(0.003, -0.002, 0.001), rolling_resistance=0.5,
+                      spin_damping=0.3, floor_slope=(0.005, -0.003))  # fmt: skip
+    starts, ref, steps = [], [], {}
+    for k0, k1, fp in (
+        (0, 260, FitParams.nominal(robot)),
+        (700, 1100, TRUTH),
+        (1500, 1750, other),
+    ):
+        st = RolloutStart(k0, k1, (0.1, -0.2), (0.02, 0.01), QUAT0, 0.05, fp, mark=200)
+        ro = rollout(plan, robot, fp, k0, k1, st.position, st.velocity, st.quat, st.spin, mark=200)
+        starts.append(st)
+        ref.append(ro)
+        steps[(k0, k1)] = ro.steps
+    assert np.abs(np.diff(ref[1].steps, axis=0)).sum() > 0  # the weights move in the span
+    for a, b in zip(ref, rollout_batch(plan, robot, starts, steps), strict=True):
+        assert a.xy.shape == b.xy.shape
+        assert np.abs(a.xy - b.xy).max() < 1e-12
+        for sa, sb in ((a.mark, b.mark), (a.end, b.end)):
+            assert sa.steps == sb.steps
+            for u, v in ((sa.position, sb.position), (sa.quat, sb.quat), (sa.omega, sb.omega)):
+                assert np.abs(np.subtract(u, v)).max() < 1e-12
 
 
 def test_fit_recovers_the_hidden_robot(fitted):

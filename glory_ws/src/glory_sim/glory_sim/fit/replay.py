@@ -20,9 +20,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 import math
 
+from glory_common.rotations import (
+    quat_wxyz_normalize,
+    quat_wxyz_rotate,
+    quat_wxyz_rotate_inverse,
+)
 import numpy as np
 
-from glory_sim.model import Disturbances, Model, RobotParams, State, preset_quaternion
+from glory_sim.model import Disturbances, Model, RobotParams, State, dynamics, preset_quaternion
 
 from .bagio import FitInputError, MissionRecord
 
@@ -213,13 +218,14 @@ class ReplayPlan:
 @dataclass
 class Rollout:
     """Model path on the step grid: t (n+1) s, xy (n+1 x 2) m, spin (n+1) rad/s (world z),
-    and the state at the end (for chaining)."""
+    and the state at the end (for chaining); steps: (n x 4) step counts after each step."""
 
     t: np.ndarray
     xy: np.ndarray
     spin: np.ndarray
     end: State
     mark: State | None = None
+    steps: np.ndarray | None = None
 
 
 def rollout(
@@ -254,10 +260,12 @@ def rollout(
     src = plan.moves if missed_seed is None else plan.commanded
     rows = src[k0:k1].tolist()
     marked = m.state if mark == 0 else None
+    steps = np.empty((n, 4), dtype=int)
     for i, c in enumerate(rows):
         if c[0] or c[1] or c[2] or c[3]:
             m.apply_command(c)
         m.advance()
+        steps[i] = m.steps
         x, y = m.position
         xy[i + 1, 0] = x
         xy[i + 1, 1] = y
@@ -267,7 +275,105 @@ def rollout(
             marked = m.state
     wz[n - n % 10 :] = m.omega[2]
     t = plan.t0 + plan.dt * np.arange(k0, k1 + 1)
-    return Rollout(t, xy, wz, m.state, marked)
+    return Rollout(t, xy, wz, m.state, marked, steps)
+
+
+@dataclass(frozen=True)
+class RolloutStart:
+    """One rollout of a batch: steps k0..k1-1 from centre `position` (m), `velocity` (m/s),
+    orientation `quat`, `spin` (rad/s, world z), with the parameters `fp`; `mark`: also keep
+    the state after that many steps (see `rollout`)."""
+
+    k0: int
+    k1: int
+    position: tuple[float, float]
+    velocity: tuple[float, float]
+    quat: tuple[float, float, float, float]
+    spin: float
+    fp: FitParams
+    mark: int | None = None
+
+
+def rollout_batch(
+    plan: ReplayPlan,
+    robot: RobotParams,
+    starts: list[RolloutStart],
+    steps: dict[tuple[int, int], np.ndarray],
+    props: dict[tuple[int, int], np.ndarray] | None = None,
+) -> list[Rollout]:
+    """`rollout` (static level, the plan's executed moves) of every start at once: the model's
+    `dynamics.rkmk4_array` steps all of them together, elementwise over numpy arrays (the
+    same equations and tableau; equal to `rollout` to round-off).
+
+    steps[(k0, k1)]: the step counts after each step of that span (`Rollout.steps` of a
+    `rollout` over it: the weights follow the moves the stepper accepted, whatever the
+    dynamic parameters), so the weights need no re-simulation here. props: a cache of each
+    span's mass properties (filled here; pass the same dict again with the same `steps`)."""
+    if not starts:
+        return []
+    R = robot.shell_radius
+    dt = plan.dt
+    ref = Model(robot, level='static', dt=dt)  # no disturbance: the weights' props only
+    props = {} if props is None else props
+    for st in starts:
+        key = (st.k0, st.k1)
+        if key not in props:
+            ds = steps[key] * robot.step_length
+            props[key] = np.array([ref.props(d) for d in ds.tolist()])
+    n = np.array([st.k1 - st.k0 for st in starts])
+    L, B = int(n.max()), len(starts)
+    P = np.empty((L, 10, B))
+    gravity: dict[tuple[float, float], tuple[float, float, float]] = {}
+    g = np.empty((3, B))
+    x0 = np.empty((9, B))
+    cr, cs = np.empty(B), np.empty(B)
+    for b, st in enumerate(starts):
+        pr = props[(st.k0, st.k1)]
+        P[: n[b], :, b] = pr
+        P[n[b] :, :, b] = pr[-1]
+        P[:, 1:4, b] += np.asarray(st.fp.com_offset) * ref.params.total_mass
+        slope = (float(st.fp.floor_slope[0]), float(st.fp.floor_slope[1]))
+        if slope not in gravity:
+            gravity[slope] = make_model(
+                robot, replace(st.fp, com_offset=(0.0, 0.0, 0.0)), position=st.position,
+                quat=st.quat, steps=plan.steps_at(st.k0), dt=dt,
+            ).gravity_at(*st.position)  # fmt: skip
+        g[:, b] = gravity[slope]
+        rb = st.fp.robot(robot)
+        cr[b], cs[b] = rb.rolling_resistance, rb.spin_damping
+        q = quat_wxyz_normalize(st.quat)
+        omega = (-st.velocity[1] / R, st.velocity[0] / R, st.spin)
+        x0[:, b] = (st.position[0], st.position[1], *q, *quat_wxyz_rotate_inverse(q, omega))
+    X = np.empty((L + 1, 9, B))
+    X[0] = x0
+    x = tuple(x0)
+    gt = tuple(g)
+    for j in range(L):
+        x = dynamics.rkmk4_array(x, dt, tuple(P[j]), gt, R, cr, cs)
+        X[j + 1] = x
+    qw, qx, qy, qz = X[:, 2], X[:, 3], X[:, 4], X[:, 5]
+    wz = (2.0 * (qx * qz - qw * qy) * X[:, 6] + 2.0 * (qy * qz + qw * qx) * X[:, 7]
+          + (1.0 - 2.0 * (qx * qx + qy * qy)) * X[:, 8])  # fmt: skip
+
+    def state(b: int, j: int) -> State:
+        st = steps[(starts[b].k0, starts[b].k1)]
+        counts = plan.steps_at(starts[b].k0) if j == 0 else tuple(int(c) for c in st[j - 1])
+        xs = X[j, :, b].tolist()
+        q = tuple(xs[2:6])
+        return State(
+            t=j * dt, position=(xs[0], xs[1]), quat=q,
+            omega=quat_wxyz_rotate(q, xs[6:9]), steps=counts,
+            weight_positions=tuple(c * robot.step_length for c in counts),
+        )  # fmt: skip
+
+    out = []
+    for b, st in enumerate(starts):
+        nb = int(n[b])
+        t = plan.t0 + dt * np.arange(st.k0, st.k1 + 1)
+        mark = state(b, st.mark) if st.mark is not None and st.mark <= nb else None
+        out.append(Rollout(t, X[: nb + 1, :2, b].copy(), wz[: nb + 1, b].copy(),
+                           state(b, nb), mark, steps[(st.k0, st.k1)]))  # fmt: skip
+    return out
 
 
 def sample(ro: Rollout, stamps: np.ndarray, latency: float) -> tuple[np.ndarray, np.ndarray]:

@@ -42,7 +42,16 @@ from .identify import (
     identifiability,
     mission_stats,
 )
-from .replay import FitParams, ReplayPlan, Rollout, rollout, sample, track_velocity
+from .replay import (
+    FitParams,
+    ReplayPlan,
+    Rollout,
+    RolloutStart,
+    rollout,
+    rollout_batch,
+    sample,
+    track_velocity,
+)
 
 FD_STEP = np.array([0.3, 0.3, 0.3, 0.03, 0.1, 0.0, 0.3, 0.3])
 LAT = 5  # index of the latency (analytic column)
@@ -175,6 +184,8 @@ class _Problem:
         self.m = sum(len(s.poses) for s in self.segments)
         self.q_ref = [tuple(plan.quat0)] * self.n_seg
         self.spin0 = [0.0] * self.n_seg
+        self.steps: dict[tuple[int, int], np.ndarray] = {}  # weights per span, for batches
+        self.props: dict[tuple[int, int], np.ndarray] = {}  # and their mass properties
         self.g_prior = np.zeros(N_G)
 
     def chain_references(self, g: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -215,22 +226,45 @@ class _Problem:
             quat_wxyz_from_rotvec(tuple(float(c) * 1e-3 for c in si[4:7])), self.q_ref[i]
         )
 
-    def _roll(self, fp: FitParams, i: int, si, quat=None) -> Rollout:
+    def _start(self, fp: FitParams, i: int, si, quat=None) -> RolloutStart:
         seg = self.segments[i]
-        q = self.start_quat(i, si) if quat is None else quat
-        self.rollouts += (seg.k1 - seg.k0) / max(self.plan.n_steps, 1)
-        return rollout(
-            self.plan, self.robot, fp, seg.k0, seg.k1, (si[0] * 1e-3, si[1] * 1e-3),
-            (si[2] * 1e-3, si[3] * 1e-3), q, self.spin0[i], self.level, mark=self.marks[i],
+        return RolloutStart(
+            seg.k0, seg.k1, (float(si[0]) * 1e-3, float(si[1]) * 1e-3),
+            (float(si[2]) * 1e-3, float(si[3]) * 1e-3),
+            self.start_quat(i, si) if quat is None else tuple(quat), self.spin0[i], fp,
+            self.marks[i],
         )  # fmt: skip
+
+    def _roll(self, fp: FitParams, i: int, si, quat=None) -> Rollout:
+        return self._roll_start(self._start(fp, i, si, quat))
+
+    def _roll_start(self, st: RolloutStart) -> Rollout:
+        """One rollout with the model itself (`Model.step`); keeps its weights' step counts
+        for the batches."""
+        self.rollouts += (st.k1 - st.k0) / max(self.plan.n_steps, 1)
+        ro = rollout(
+            self.plan, self.robot, st.fp, st.k0, st.k1, st.position, st.velocity, st.quat,
+            st.spin, self.level, mark=st.mark,
+        )  # fmt: skip
+        self.steps[(st.k0, st.k1)] = ro.steps
+        return ro
+
+    def batch(self, starts: list[RolloutStart]) -> list[Rollout]:
+        """Roll out `starts` together (`rollout_batch`, static level; the complete level one
+        by one with the model)."""
+        if self.level != 'static' or any((st.k0, st.k1) not in self.steps for st in starts):
+            return [self._roll_start(st) for st in starts]
+        self.rollouts += sum(st.k1 - st.k0 for st in starts) / max(self.plan.n_steps, 1)
+        return rollout_batch(self.plan, self.robot, starts, self.steps, self.props)
 
     def run(self, g: np.ndarray, s: np.ndarray, only: int | None = None) -> list:
         """Roll out every segment (or only segment `only`; the others are None)."""
         fp = from_vector(g, self.nominal)
-        return [
-            self._roll(fp, i, s[i]) if only is None or i == only else None
-            for i in range(self.n_seg)
-        ]
+        idx = list(range(self.n_seg)) if only is None else [only]
+        out: list = [None] * self.n_seg
+        for i, ro in zip(idx, self.batch([self._start(fp, i, s[i]) for i in idx]), strict=True):
+            out[i] = ro
+        return out
 
     def seg_residual(self, g: np.ndarray, i: int, ro: Rollout) -> tuple[np.ndarray, np.ndarray]:
         """Data residuals (mm / sigma, pose-major x, y) of segment i and model velocities."""
@@ -294,6 +328,26 @@ class _Problem:
                 a, b = m_d + N_J * i, m_d + N_J * (i + 1)
                 J[a:b, col] = self.join_residual(i, ro.mark, s_k) - base_j[N_J * i : N_J * (i + 1)]
 
+        # every perturbed rollout in one batch: each dynamic global over all segments, each
+        # segment's velocity and orientation over that segment
+        starts, keys = [], []
+        for k in range(N_G):
+            if k == LAT:
+                continue
+            gk = g.copy()
+            gk[k] += FD_STEP[k]
+            fpk = from_vector(gk, self.nominal)
+            for i in range(self.n_seg):
+                starts.append(self._start(fpk, i, s[i]))
+                keys.append((k, i))
+        fp = from_vector(g, self.nominal)
+        for i in range(self.n_seg):
+            for c in range(2, N_S):
+                si = s[i].copy()
+                si[c] += FD_S[c]
+                starts.append(self._start(fp, i, si))
+                keys.append((N_G + c, i))
+        done = dict(zip(keys, self.batch(starts), strict=True))
         for k in range(N_G):
             if k == LAT:
                 # r = obs - x(s - L): dr/dL = v(s - L); L = 0.01 g
@@ -301,7 +355,7 @@ class _Problem:
                 continue
             gk = g.copy()
             gk[k] += FD_STEP[k]
-            ros_k = self.run(gk, s)
+            ros_k = [done[(k, i)] for i in range(self.n_seg)]
             rk = np.concatenate([self.seg_residual(gk, i, ro)[0] for i, ro in enumerate(ros_k)])
             J[:m_d, k] = (rk - np.concatenate(res)) / FD_STEP[k]
             put_joins(k, ros_k, s, None)
@@ -326,7 +380,8 @@ class _Problem:
             for c in range(2, N_S):
                 sc = s.copy()
                 sc[i, c] += FD_S[c]
-                ros_c = self.run(g, sc, only=i)
+                ros_c = [None] * self.n_seg
+                ros_c[i] = done[(N_G + c, i)]
                 rc, _ = self.seg_residual(g, i, ros_c[i])
                 J[a:b, base_col + c] = (rc - res[i]) / FD_S[c]
                 put_joins(base_col + c, ros_c, sc, i)

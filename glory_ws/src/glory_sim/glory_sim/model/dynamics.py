@@ -1,4 +1,8 @@
-"""Equations of motion and the integrator (the hot path: plain floats, no numpy).
+"""Equations of motion and the integrator (the hot path: plain floats).
+
+`accel`, `_dexpinv` and `rkmk4` are plain arithmetic, so they also run elementwise on numpy
+arrays: `rkmk4_array` integrates a batch of independent rollouts at once (the fit's
+segments and their finite-difference perturbations), with the same equations and tableau.
 
 The ball is a rigid body (shell, motors, screws) plus four point-mass weights on body-fixed
 spokes, rolling without slip on the floor z = 0 (Sec. 4.5). Everything here is expressed in
@@ -27,6 +31,8 @@ Ixz', Iyz') or None. A state tuple is (x, y, qw, qx, qy, qz, wbx, wby, wbz).
 from __future__ import annotations
 
 import math
+
+import numpy as np
 
 
 def accel(q, w, P, D, g, R, cr, cs):
@@ -139,16 +145,7 @@ def _qmul_exp(q, t0, t1, t2):
     else:
         c = math.cos(0.5 * a)
         s = math.sin(0.5 * a) / a
-    bx = t0 * s
-    by = t1 * s
-    bz = t2 * s
-    aw, ax, ay, az = q
-    return (
-        aw * c - ax * bx - ay * by - az * bz,
-        aw * bx + ax * c + ay * bz - az * by,
-        aw * by - ax * bz + ay * c + az * bx,
-        aw * bz + ax * by - ay * bx + az * c,
-    )
+    return _qmul_axis(q, c, t0 * s, t1 * s, t2 * s)
 
 
 def _dexpinv(t0, t1, t2, w0, w1, w2):
@@ -163,9 +160,35 @@ def _dexpinv(t0, t1, t2, w0, w1, w2):
     )
 
 
-def rkmk4(state, h, P0, Pm, P1, D0, Dm, D1, g, R, cr, cs):
+def _qmul_axis(q, c, bx, by, bz):
+    """q * (c, bx, by, bz): the product with a (half-angle) exponential's quaternion."""
+    aw, ax, ay, az = q
+    return (
+        aw * c - ax * bx - ay * by - az * bz,
+        aw * bx + ax * c + ay * bz - az * by,
+        aw * by - ax * bz + ay * c + az * bx,
+        aw * bz + ax * by - ay * bx + az * c,
+    )
+
+
+def _qmul_exp_array(q, t0, t1, t2):
+    """`_qmul_exp` over numpy arrays (sin(a/2)/a = sinc(a/(2 pi))/2, exact at a = 0)."""
+    a = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+    c = np.cos(0.5 * a)
+    s = 0.5 * np.sinc(a * (0.5 / math.pi))
+    return _qmul_axis(q, c, t0 * s, t1 * s, t2 * s)
+
+
+def rkmk4_array(state, h, P, g, R, cr, cs):
+    """`rkmk4` (static level: props P over the whole step) for a batch of rollouts: every
+    entry of `state`, `P`, `g` and `cr`, `cs` may be a numpy array over the batch."""
+    return rkmk4(state, h, P, P, P, None, None, None, g, R, cr, cs, _qmul_exp_array, np.sqrt)
+
+
+def rkmk4(state, h, P0, Pm, P1, D0, Dm, D1, g, R, cr, cs, qexp=_qmul_exp, sqrt=math.sqrt):
     """One RKMK4 step of length h (s). P0/Pm/P1 and D0/Dm/D1: props and rates at the start,
-    middle and end of the step. Returns the new state tuple (quaternion renormalised)."""
+    middle and end of the step. Returns the new state tuple (quaternion renormalised).
+    qexp, sqrt: the quaternion exponential and square root (floats; see `rkmk4_array`)."""
     x, y, qw, qx, qy, qz, w0, w1, w2 = state
     q = (qw, qx, qy, qz)
     hh = 0.5 * h
@@ -175,26 +198,26 @@ def rkmk4(state, h, P0, Pm, P1, D0, Dm, D1, g, R, cr, cs):
     # stage 2
     th = (hh * f1[0], hh * f1[1], hh * f1[2])
     wa = (w0 + hh * k1[0], w1 + hh * k1[1], w2 + hh * k1[2])
-    k2 = accel(_qmul_exp(q, *th), wa, Pm, Dm, g, R, cr, cs)
+    k2 = accel(qexp(q, *th), wa, Pm, Dm, g, R, cr, cs)
     f2 = _dexpinv(*th, *wa)
     # stage 3
     th = (hh * f2[0], hh * f2[1], hh * f2[2])
     wa = (w0 + hh * k2[0], w1 + hh * k2[1], w2 + hh * k2[2])
-    k3 = accel(_qmul_exp(q, *th), wa, Pm, Dm, g, R, cr, cs)
+    k3 = accel(qexp(q, *th), wa, Pm, Dm, g, R, cr, cs)
     f3 = _dexpinv(*th, *wa)
     # stage 4
     th = (h * f3[0], h * f3[1], h * f3[2])
     wa = (w0 + h * k3[0], w1 + h * k3[1], w2 + h * k3[2])
-    k4 = accel(_qmul_exp(q, *th), wa, P1, D1, g, R, cr, cs)
+    k4 = accel(qexp(q, *th), wa, P1, D1, g, R, cr, cs)
     f4 = _dexpinv(*th, *wa)
     h6 = h / 6.0
-    qn = _qmul_exp(
+    qn = qexp(
         q,
         h6 * (f1[0] + 2.0 * (f2[0] + f3[0]) + f4[0]),
         h6 * (f1[1] + 2.0 * (f2[1] + f3[1]) + f4[1]),
         h6 * (f1[2] + 2.0 * (f2[2] + f3[2]) + f4[2]),
     )
-    n = 1.0 / math.sqrt(qn[0] * qn[0] + qn[1] * qn[1] + qn[2] * qn[2] + qn[3] * qn[3])
+    n = 1.0 / sqrt(qn[0] * qn[0] + qn[1] * qn[1] + qn[2] * qn[2] + qn[3] * qn[3])
     return (
         x + h6 * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3]),
         y + h6 * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4]),

@@ -325,6 +325,11 @@ class Model:
         return CommandResult(False, reason)
 
     # ----- mass properties --------------------------------------------------------------
+    def props(self, weight_positions: Sequence[float]) -> tuple[float, ...]:
+        """Mass properties in the dynamics' `props` layout (M, m1 (3), I_O (6); body frame,
+        COM offset included) for the weights at `weight_positions` (m): what a step uses."""
+        return self._props(weight_positions)
+
     def _props(self, ds: Sequence[float]):
         """props tuple (see dynamics) for weight positions ds (m)."""
         m = self.params.weight_mass
