@@ -134,3 +134,5 @@ def print_result(res) -> None:
     for name, v, s, unit in rows:
         flag = '' if ok.get(name, True) else f'  NOT IDENTIFIABLE: {res.reasons.get(name, "")}'
         print(f'  {name:19s} {v:+10.4f} +- {s:8.4f} {unit}{flag}')
+    for c in res.combinations:
+        print(f'  identifiable combination: {c.text()}')

@@ -1,9 +1,13 @@
 """What a mission can tell: missed steps counted, mission statistics, identifiability.
 
 A parameter is identifiable when its posterior standard deviation is below half the prior's
-and below the precision that makes it useful (USEFUL_STD); otherwise the reason is named from
-the mission (no spin, no motion, one rolling axis, a correlation). Scaled units of the global
-parameter vector: see GLOBAL_NAMES.
+and below the precision that makes it useful (USEFUL_STD), and it is not confounded with
+another one (|correlation| > CONFOUNDED); otherwise the reason is named from the mission (no
+spin, no motion, one rolling axis, a correlation). A confounded group's well-determined
+linear combinations (`Combination`: the posterior covariance's small eigen-directions) are
+reported instead: on a straight mission the shell turns about one axis, so a body-fixed COM
+offset and a world-fixed floor slope lean the ball alike and only their sum is seen. Scaled
+units of the global parameter vector: see GLOBAL_NAMES.
 """
 
 from __future__ import annotations
@@ -26,6 +30,81 @@ PRIOR_STD = np.array([10.0, 10.0, 10.0, 1.0, 2.0, 10.0, 17.0, 17.0])
 # the precision below which an estimate is useful (scaled units): COM 0.5 mm, rolling
 # resistance 10 %, spin damping 25 %, latency 10 ms, slope 0.1 deg
 USEFUL_STD = np.array([0.5, 0.5, 0.5, 0.1, 0.25, 1.0, 1.745, 1.745])
+SCALED_UNITS = ('mm', 'mm', 'mm', 'x nominal', 'x nominal', '10 ms', 'mrad', 'mrad')
+# |correlation| above which two parameters are confounded: the mission determines a
+# combination, not each (bench_fit: COM x/y and slope on the straight Sec. 6.2 missions
+# 0.997..0.9999; at most 0.963 on the excitation missions)
+CONFOUNDED = 0.99
+
+
+@dataclass
+class Combination:
+    """A well-determined linear combination of confounded parameters (scaled units, see
+    SCALED_UNITS): sum(coefficients[k] * names[k]) = value +- std; the first coefficient is
+    1, so value and std are in the first parameter's unit."""
+
+    names: tuple[str, ...]
+    coefficients: tuple[float, ...]
+    value: float
+    std: float
+
+    def text(self) -> str:
+        unit = SCALED_UNITS[GLOBAL_NAMES.index(self.names[0])]
+        terms = []
+        for i, (n, c) in enumerate(zip(self.names, self.coefficients, strict=True)):
+            u = SCALED_UNITS[GLOBAL_NAMES.index(n)]
+            term = f'{n}[{u}]' if i == 0 else f'{abs(c):.4g} {n}[{u}]'
+            terms.append(term if i == 0 else ('- ' if c < 0 else '+ ') + term)
+        return f'{" ".join(terms)} = {self.value:+.4g} +- {self.std:.2g} {unit}'
+
+
+def confounded_groups(corr: np.ndarray, limit: float = CONFOUNDED) -> list[list[int]]:
+    """Groups of parameters linked by |correlation| > limit (connected components)."""
+    n = len(corr)
+    seen, groups = set(), []
+    for i in range(n):
+        if i in seen:
+            continue
+        group, todo = [], [i]
+        while todo:
+            k = todo.pop()
+            if k in seen:
+                continue
+            seen.add(k)
+            group.append(k)
+            todo += [j for j in range(n) if j != k and abs(corr[k, j]) > limit]
+        if len(group) > 1:
+            groups.append(sorted(group))
+    return groups
+
+
+def combinations(
+    g: np.ndarray, cov: np.ndarray, group: list[int], cov_robust: np.ndarray | None = None
+) -> list[Combination]:
+    """The combinations of `group` the data determine: eigen-directions of the group's
+    covariance (in units of USEFUL_STD) whose std is below the useful precision; each std
+    the larger of `cov`'s and the cluster-robust `cov_robust`'s (as the solver's marginals)."""
+    u = USEFUL_STD[group]
+    C = cov[np.ix_(group, group)] / np.outer(u, u)
+    lam, vec = np.linalg.eigh(C)
+    out = []
+    for k in range(len(group)):
+        if lam[k] >= 1.0:
+            continue
+        a = vec[:, k] / u  # on the scaled parameters
+        lead = int(np.argmax(np.abs(a) * u))  # the parameter that carries it most
+        order = [lead] + [j for j in range(len(group)) if j != lead]
+        a = a / a[lead]
+        idx = [group[j] for j in order]
+        coef = a[order]
+        var = float(coef @ cov[np.ix_(idx, idx)] @ coef)
+        if cov_robust is not None:
+            var = max(var, float(coef @ cov_robust[np.ix_(idx, idx)] @ coef))
+        out.append(Combination(
+            tuple(GLOBAL_NAMES[i] for i in idx), tuple(round(float(c), 4) for c in coef),
+            float(coef @ g[idx]), math.sqrt(max(var, 0.0)),
+        ))  # fmt: skip
+    return out
 
 
 @dataclass
@@ -81,13 +160,45 @@ def mission_stats(plan: ReplayPlan, ros: list, robot: RobotParams) -> dict[str, 
     }
 
 
-def identifiability(sd, corr, stats, missed) -> tuple[dict[str, bool], dict[str, str]]:
+def identifiability(
+    sd, corr, stats, missed, g=None, cov_robust=None
+) -> tuple[dict[str, bool], dict[str, str], list[Combination]]:
+    """Per parameter: identifiable, and why not (see the module docstring); the confounded
+    groups' determined combinations (with `g`, the scaled estimate; `cov_robust`: the
+    cluster-robust covariance of the scaled globals)."""
     ident: dict[str, bool] = {}
     reasons: dict[str, str] = {}
+    combos: list[Combination] = []
+    confounded: dict[int, str] = {}
+    for group in confounded_groups(corr):
+        cov = corr * np.outer(sd, sd)
+        found = combinations(g, cov, group, cov_robust) if g is not None else []
+        combos += found
+        said = (f'{len(found)} of {len(group)} combinations of them to the useful precision, '
+                'in fit.combinations; the best: ' + min(found, key=lambda c: c.std).text()
+                if found else 'no combination of them to the useful precision')  # fmt: skip
+        for i in group:
+            others = [j for j in group if j != i]
+            worst = max(others, key=lambda j: abs(corr[i, j]))
+            confounded[i] = (
+                f'confounded with {", ".join(GLOBAL_NAMES[j] for j in others)} (correlation '
+                f'{corr[i, worst]:+.4f} with {GLOBAL_NAMES[worst]}): the mission determines '
+                f'{said}'
+            )
     for i, name in enumerate(GLOBAL_NAMES):
         ratio = sd[i] / PRIOR_STD[i]
-        ident[name] = bool(ratio < 0.5 and sd[i] < USEFUL_STD[i])
+        ident[name] = bool(ratio < 0.5 and sd[i] < USEFUL_STD[i] and i not in confounded)
         if ident[name]:
+            continue
+        if i in confounded:
+            why = confounded[i]
+            if name.startswith(('com', 'slope')):
+                why += (
+                    ': the shell turned about (nearly) one axis, so a body-fixed COM offset '
+                    'and a world-fixed floor slope lean the ball alike; roll in more '
+                    'directions (mission.py excite)'
+                )
+            reasons[name] = why
             continue
         partner = int(np.argmax(np.where(np.arange(N_G) == i, 0.0, np.abs(corr[i]))))
         why = (f'posterior std is {ratio:.0%} of the prior std and {sd[i] / USEFUL_STD[i]:.1f} x '
@@ -121,4 +232,4 @@ def identifiability(sd, corr, stats, missed) -> tuple[dict[str, bool], dict[str,
             'no /glory/weights in the bag: a missed step only shows as a random walk of the '
             'weights, which the track cannot tell from COM offset and slope'
         )
-    return ident, reasons
+    return ident, reasons, combos

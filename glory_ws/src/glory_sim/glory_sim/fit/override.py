@@ -97,6 +97,17 @@ def override_dict(res: FitResult, bag: str) -> dict:
             | {'missed_step_prob': _f(res.missed.std if res.missed.observable else math.nan)},
             'identifiable': dict(ok),
             'not_identifiable_because': dict(res.reasons),
+            'combinations': [
+                {
+                    'text': c.text(),
+                    'names': list(c.names),
+                    'coefficients': list(c.coefficients),
+                    'value': _f(c.value, 6),
+                    'std': _f(c.std, 6),
+                    'units': 'scaled (see text)',
+                }
+                for c in res.combinations
+            ],  # fmt: skip
             'missed_steps_per_motor': [_f(p) for p in res.missed.per_motor],
             'rms_mm': _f(res.rms_mm, 3),
             'rms_nominal_mm': _f(res.rms_nominal_mm, 3),

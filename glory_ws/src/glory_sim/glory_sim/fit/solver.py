@@ -37,6 +37,7 @@ from glory_sim.model import RobotParams
 from .identify import (
     N_G,
     PRIOR_STD,
+    Combination,
     MissedSteps,
     count_missed,
     identifiability,
@@ -122,6 +123,8 @@ class FitResult:
     inflation: float
     stats: dict[str, float] = field(default_factory=dict)
     process_noise: float = PROCESS_NOISE  # m/s^2/sqrt(Hz), the joins' tolerance
+    # well-determined combinations of confounded parameters (identify.Combination)
+    combinations: list[Combination] = field(default_factory=list)
 
 
 N_S = 7  # per segment: x, y [mm], vx, vy [mm/s], orientation correction [mrad] (3)
@@ -550,13 +553,13 @@ def fit_plan(
     fp = from_vector(g, nominal, missed.prob if missed.observable else 0.0)
     si = _si_std(sd, nominal)
     stats = mission_stats(plan, ros, robot)
-    ident, reasons = identifiability(sd, corr, stats, missed)
+    ident, reasons, combos = identifiability(sd, corr, stats, missed, g, C_rob[:N_G, :N_G])
     return FitResult(
         params=fp, nominal=nominal, std=si, correlation=corr, identifiable=ident,
         reasons=reasons, missed=missed, rms_mm=_rms(res) * pos_noise_mm,
         rms_nominal_mm=rms_nominal, iterations=it, rollouts=int(round(pb.rollouts)),
         seconds=time.perf_counter() - t_start, segment_s=segment_s, inflation=infl,
-        stats=stats, process_noise=process_noise,
+        stats=stats, process_noise=process_noise, combinations=combos,
     )  # fmt: skip
 
 
