@@ -7,6 +7,7 @@ fits to a few seconds. The full 5-robot evaluation is bench/bench_fit.py.
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 
 from glory_sim.fit.api import load_plan
@@ -170,3 +171,35 @@ def test_fit_without_weights_replays_the_commands(tmp_path, robot, short_command
     err = np.abs(np.subtract(res.params.com_offset, truth.com_offset))
     assert err.max() < 0.5e-3, res.params.com_offset
     assert abs(res.params.rolling_resistance / truth.rolling_resistance - 1.0) < 0.05
+
+
+def test_straight_mission_reports_com_and_slope_confounded_with_their_combination(tmp_path, robot):
+    """Pushes back and forth along one line turn the shell about one axis: a body-fixed COM
+    offset and a world-fixed slope lean the ball alike. The fit must not claim them each;
+    it names the confounding and states the combinations the mission does determine, whose
+    stated std covers the truth."""
+    from glory_sim.fit.identify import GLOBAL_NAMES
+    from glory_sim.fit.solver import to_vector
+
+    # a small lean, so that the open-loop pushes stay on their line (the x axis)
+    truth = replace(TRUTH, com_offset=(0.0005, 0.0, 0.0005), floor_slope=(0.0, 0.001))
+    line = ExcitationConfig(directions_deg=(0.0, 180.0, 0.0, 180.0), push_s=2.5, coast_s=2.5)
+    cmds, _ = excitation_commands(robot, line, duration=21.0)
+    path = tmp_path / 'straight'
+    record_mission(path, truth.robot(robot), truth, OpenLoop(cmds), 21.0, quat0=QUAT0, seed=5)
+    plan, _, _ = load_plan(str(path), robot)
+    res = fit_plan(plan, robot)
+    lean = ('com_x', 'com_y', 'com_z', 'slope_x', 'slope_y')
+    confounded = [n for n in lean if 'confounded' in res.reasons.get(n, '')]
+    assert len(confounded) >= 2, res.reasons
+    assert not any(res.identifiable[n] for n in confounded)
+    assert any(n.startswith('com') for n in confounded)
+    assert any(n.startswith('slope') for n in confounded)
+    assert res.combinations
+    extent = np.ptp(plan.pose_xy, axis=0)
+    assert extent[1] < 0.3 * extent[0], extent  # along one line
+    ref = to_vector(truth, res.nominal)
+    for c in res.combinations:
+        idx = [GLOBAL_NAMES.index(n) for n in c.names]
+        err = c.value - float(np.dot(c.coefficients, ref[idx]))
+        assert abs(err) < 4.0 * c.std + 2e-3, (c.text(), err)
