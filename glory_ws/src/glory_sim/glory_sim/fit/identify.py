@@ -28,8 +28,10 @@ GLOBAL_NAMES = ('com_x', 'com_y', 'com_z', 'rolling_resistance', 'spin_damping',
 N_G = len(GLOBAL_NAMES)
 PRIOR_STD = np.array([10.0, 10.0, 10.0, 1.0, 2.0, 10.0, 17.0, 17.0])
 # the precision below which an estimate is useful (scaled units): COM 0.5 mm, rolling
-# resistance 10 %, spin damping 25 %, latency 10 ms, slope 0.1 deg
-USEFUL_STD = np.array([0.5, 0.5, 0.5, 0.1, 0.25, 1.0, 1.745, 1.745])
+# resistance 10 %, spin damping 50 % (a robot's spin damping may be x0.5..x2 the file's: an
+# estimate to 50 % beats the nominal value; it turns the predicted heading, bench_fit's
+# unseen-mission drift 2.0 -> 0.1 cm on robot 1), latency 10 ms, slope 0.1 deg
+USEFUL_STD = np.array([0.5, 0.5, 0.5, 0.1, 0.5, 1.0, 1.745, 1.745])
 SCALED_UNITS = ('mm', 'mm', 'mm', 'x nominal', 'x nominal', '10 ms', 'mrad', 'mrad')
 # |correlation| above which two parameters are confounded: the mission determines a
 # combination, not each (bench_fit: COM x/y and slope on the straight Sec. 6.2 missions
