@@ -34,10 +34,11 @@ from glory_planner.mission import disturbed_spec, run_mission
 from glory_planner.planner import Planner, PlannerConfig
 from glory_sim.fit.api import load_plan
 from glory_sim.fit.excite import excitation_commands
+from glory_sim.fit.identify import GLOBAL_NAMES
 from glory_sim.fit.override import adopted_params, override_dict
 from glory_sim.fit.predict import predict
 from glory_sim.fit.replay import FitParams
-from glory_sim.fit.solver import fit_plan
+from glory_sim.fit.solver import fit_plan, to_vector
 from glory_sim.fit.synth import OpenLoop, hidden_robot, record_mission
 from glory_sim.model import load_params, preset_quaternion
 import numpy as np
@@ -103,6 +104,7 @@ def main() -> None:
     summary = []
     fit_times = []
     table = []
+    combos = []
     for seed in range(args.robots):
         truth = hidden_robot(seed, robot)
         hidden = truth.robot(robot)
@@ -143,6 +145,12 @@ def main() -> None:
                 print(f'  {name:19s} error {e:+9.4f} {unit:3s} sigma {s:8.4f} '
                       f'|e|/sigma {ratio:5.2f}  target {target}{tag}')  # fmt: skip
                 table.append((seed, kind, name, e, s, ok, target))
+            ref = to_vector(truth, res.nominal)
+            for c in res.combinations:  # of confounded parameters (a straight mission)
+                idx = [GLOBAL_NAMES.index(n) for n in c.names]
+                e = c.value - float(np.dot(c.coefficients, ref[idx]))
+                print(f'  combination {c.text()}: error {e:+.4g}, |e|/sigma {abs(e) / c.std:.2f}')
+                combos.append((kind, abs(e) / c.std))
         # unseen mission: fitted on the excitation, predict the Sec. 6.2 mission
         plan, _, _ = load_plan(str(bags['sec62']), robot)
         fx = adopted_params(fitted['excite'])  # what the written override holds
@@ -171,6 +179,12 @@ def main() -> None:
             print(f'  {name:19s} max |error| {errs.max():8.4f} (target {rows[0][6]}), max '
                   f'|e|/sigma {ratios.max():5.2f}, '
                   f'identifiable in {idn} of {len(rows)}')  # fmt: skip
+    for kind in ('excite', 'sec62'):
+        rs = [r for k, r in combos if k == kind]
+        if rs:
+            n3 = sum(r <= 3 for r in rs)
+            print(f'{kind}: {len(rs)} combinations of confounded parameters, max |e|/sigma '
+                  f'{max(rs):.2f}, {n3} of {len(rs)} within 3 sigma')  # fmt: skip
     d10 = np.array([s[1] for s in summary]) * 100
     n10 = np.array([s[2] for s in summary]) * 100
     print(f'unseen mission drift after 10 s: fitted max {d10.max():.2f} cm (median '

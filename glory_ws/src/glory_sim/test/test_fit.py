@@ -122,9 +122,14 @@ def test_fit_recovers_the_hidden_robot(fitted):
     assert abs(fp.missed_step_prob - TRUTH.missed_step_prob) < 4 * res.missed.std + 0.002
     # the residuals come down to the track noise (2 mm)
     assert res.rms_mm < 2.6 < res.rms_nominal_mm
-    # no spin is commanded: spin damping is reported as not identifiable, with the reason
-    assert not res.identifiable['spin_damping']
-    assert 'spin' in res.reasons['spin_damping']
+    # no spin is commanded, only the small yaw the rolling makes: spin damping is known only
+    # roughly (claimed at most to 50 %), within its stated std; if not claimed, the reason
+    assert abs(fp.spin_damping - TRUTH.spin_damping) < 3 * sd['spin_damping']
+    assert sd['spin_damping'] > 0.1 * TRUTH.spin_damping
+    if res.identifiable['spin_damping']:
+        assert sd['spin_damping'] < 0.5 * res.nominal.spin_damping
+    else:
+        assert 'spin' in res.reasons['spin_damping']
 
 
 def test_override_is_a_robot_file_and_round_trips(fitted, tmp_path, robot):
@@ -133,9 +138,11 @@ def test_override_is_a_robot_file_and_round_trips(fitted, tmp_path, robot):
     data = write_override(out, res, 'bag')
     loaded = load_params(out)  # what the simulator and the planner do with robot_file
     assert loaded.rolling_resistance == pytest.approx(res.params.rolling_resistance, rel=1e-5)
-    assert loaded.spin_damping == pytest.approx(robot.spin_damping)  # not identifiable: nominal
+    # an identifiable estimate is written, else the nominal value
+    spin = res.params.spin_damping if res.identifiable['spin_damping'] else robot.spin_damping
+    assert loaded.spin_damping == pytest.approx(spin, rel=1e-5)
     assert data['glory_planner']['friction'] == pytest.approx(loaded.rolling_resistance)
-    assert data['fit']['identifiable']['spin_damping'] is False
+    assert data['fit']['identifiable']['spin_damping'] is res.identifiable['spin_damping']
     r2, fp2 = load_override(out)
     ok = res.identifiable
     assert ok['com_x'] and ok['com_y'] and ok['com_z'] and ok['slope_x'] and ok['slope_y']

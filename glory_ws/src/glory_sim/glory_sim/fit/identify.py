@@ -135,11 +135,26 @@ def count_missed(plan: ReplayPlan) -> MissedSteps:
     return MissedSteps(cmd, exe, p, std, per, True)
 
 
+def model_path(ros: list) -> tuple[np.ndarray, np.ndarray]:
+    """The fitted model's centre path (t s, xy m) joined from the segments' rollouts, each up
+    to its successor's start: the track without its noise."""
+    parts = [r for r in ros if r is not None]
+    ts, xs = [], []
+    for i, r in enumerate(parts):
+        keep = r.t < parts[i + 1].t[0] - 1e-9 if i + 1 < len(parts) else np.ones(len(r.t), bool)
+        ts.append(r.t[keep])
+        xs.append(r.xy[keep])
+    return np.concatenate(ts), np.concatenate(xs)
+
+
 def mission_stats(plan: ReplayPlan, ros: list, robot: RobotParams) -> dict[str, float]:
-    xy = plan.pose_xy
+    """What the mission did, from the fitted model's path (not the noisy track: 2 mm of noise
+    at 30 Hz would add ~8 cm/s of speed and metres of path): duration, path length, rolled
+    angle, speed, spin, spread of the travel directions (0 = one line), moves."""
     t = plan.pose_t
+    mt, xy = model_path(ros) if any(r is not None for r in ros) else (t, plan.pose_xy)
     step = np.hypot(*np.diff(xy, axis=0).T) if len(xy) > 1 else np.zeros(1)
-    speed = step / np.maximum(np.diff(t), 1e-6) if len(t) > 1 else np.zeros(1)
+    speed = step / np.maximum(np.diff(mt), 1e-6) if len(mt) > 1 else np.zeros(1)
     spin = max((float(np.max(np.abs(r.spin))) for r in ros if r is not None), default=0.0)
     path = float(step.sum())
     # directions of travel: spread of the heading of the displacement (0 = one line)
