@@ -28,6 +28,7 @@ Simulator (node, scenario runner, planner prediction)
     Model.state, .steps, .weight_positions, .quat, .omega (map), .omega_body, .position,
     .velocity, .energy(), .com_world(), .mass_properties(), .gravity_at(x, y), .refused,
     .set_state(state), .clone()  (cheap independent copy for predicting forward),
+    .props(weight_positions) -> the mass properties a step uses (dynamics' props layout),
     .rollout(commands, dt=None) -> list[State]  (predict on a clone; self unchanged)
     Disturbances(com_offset, floor_max_slope, floor_wavelength, floor_components,
                  missed_step_prob)
