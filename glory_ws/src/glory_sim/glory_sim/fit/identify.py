@@ -84,8 +84,9 @@ def combinations(
     g: np.ndarray, cov: np.ndarray, group: list[int], cov_robust: np.ndarray | None = None
 ) -> list[Combination]:
     """The combinations of `group` the data determine: eigen-directions of the group's
-    covariance (in units of USEFUL_STD) whose std is below the useful precision; each std
-    the larger of `cov`'s and the cluster-robust `cov_robust`'s (as the solver's marginals)."""
+    covariance (in units of USEFUL_STD), each scaled to coefficient 1 on the parameter that
+    carries it most, whose std (the larger of `cov`'s and the cluster-robust `cov_robust`'s,
+    as the solver's marginals) is below that parameter's useful precision."""
     u = USEFUL_STD[group]
     C = cov[np.ix_(group, group)] / np.outer(u, u)
     lam, vec = np.linalg.eigh(C)
@@ -102,6 +103,8 @@ def combinations(
         var = float(coef @ cov[np.ix_(idx, idx)] @ coef)
         if cov_robust is not None:
             var = max(var, float(coef @ cov_robust[np.ix_(idx, idx)] @ coef))
+        if math.sqrt(max(var, 0.0)) >= USEFUL_STD[idx[0]]:
+            continue  # not to the useful precision of the parameter that carries it
         out.append(Combination(
             tuple(GLOBAL_NAMES[i] for i in idx), tuple(round(float(c), 4) for c in coef),
             float(coef @ g[idx]), math.sqrt(max(var, 0.0)),
@@ -191,9 +194,11 @@ def identifiability(
         cov = corr * np.outer(sd, sd)
         found = combinations(g, cov, group, cov_robust) if g is not None else []
         combos += found
-        said = (f'{len(found)} of {len(group)} combinations of them to the useful precision, '
-                'in fit.combinations; the best: ' + min(found, key=lambda c: c.std).text()
-                if found else 'no combination of them to the useful precision')  # fmt: skip
+        said = 'no combination of them to the useful precision'
+        if found:
+            best = min(found, key=lambda c: c.std / USEFUL_STD[GLOBAL_NAMES.index(c.names[0])])
+            said = (f'{len(found)} independent combinations of these {len(group)} to the '
+                    f'useful precision (fit.combinations), the best: {best.text()}')  # fmt: skip
         for i in group:
             others = [j for j in group if j != i]
             worst = max(others, key=lambda j: abs(corr[i, j]))
