@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 
+from glory_common.rotations import quat_wxyz_multiply
 import numpy as np
 
 
@@ -145,7 +146,7 @@ def _qmul_exp(q, t0, t1, t2):
     else:
         c = math.cos(0.5 * a)
         s = math.sin(0.5 * a) / a
-    return _qmul_axis(q, c, t0 * s, t1 * s, t2 * s)
+    return quat_wxyz_multiply(q, (c, t0 * s, t1 * s, t2 * s))
 
 
 def _dexpinv(t0, t1, t2, w0, w1, w2):
@@ -160,23 +161,12 @@ def _dexpinv(t0, t1, t2, w0, w1, w2):
     )
 
 
-def _qmul_axis(q, c, bx, by, bz):
-    """q * (c, bx, by, bz): the product with a (half-angle) exponential's quaternion."""
-    aw, ax, ay, az = q
-    return (
-        aw * c - ax * bx - ay * by - az * bz,
-        aw * bx + ax * c + ay * bz - az * by,
-        aw * by - ax * bz + ay * c + az * bx,
-        aw * bz + ax * by - ay * bx + az * c,
-    )
-
-
 def _qmul_exp_array(q, t0, t1, t2):
     """`_qmul_exp` over numpy arrays (sin(a/2)/a = sinc(a/(2 pi))/2, exact at a = 0)."""
     a = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
     c = np.cos(0.5 * a)
     s = 0.5 * np.sinc(a * (0.5 / math.pi))
-    return _qmul_axis(q, c, t0 * s, t1 * s, t2 * s)
+    return quat_wxyz_multiply(q, (c, t0 * s, t1 * s, t2 * s))
 
 
 def rkmk4_array(state, h, P, g, R, cr, cs):
