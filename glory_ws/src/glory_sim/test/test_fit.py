@@ -7,13 +7,14 @@ fits to a few seconds. The full 5-robot evaluation is bench/bench_fit.py.
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 
 from glory_sim.fit.api import load_plan
 from glory_sim.fit.excite import ExcitationConfig, excitation_commands
 from glory_sim.fit.override import load_override, write_override
 from glory_sim.fit.predict import predict
-from glory_sim.fit.replay import FitParams
+from glory_sim.fit.replay import FitParams, RolloutStart, rollout, rollout_batch
 from glory_sim.fit.solver import fit_plan
 from glory_sim.fit.synth import OpenLoop, record_mission
 from glory_sim.model import Model, load_params, preset_quaternion
@@ -75,6 +76,33 @@ def test_excitation_commands_are_valid_for_the_robot(robot, short_commands):
     assert np.abs(path).max() < 1.0
 
 
+def test_batched_rollouts_equal_the_model_stepped_one_by_one(mission, robot):
+    """The fit's batch (dynamics.rkmk4_array over numpy arrays) is the model's own step, to
+    round-off, for different spans, start states, COM offsets, slopes and friction."""
+    plan, _, _ = load_plan(str(mission), robot)
+    other = FitParams(com_offset=(0.003, -0.002, 0.001), rolling_resistance=0.5,
+                      spin_damping=0.3, floor_slope=(0.005, -0.003))  # fmt: skip
+    starts, ref, steps = [], [], {}
+    for k0, k1, fp in (
+        (0, 260, FitParams.nominal(robot)),
+        (700, 1100, TRUTH),
+        (1500, 1750, other),
+    ):
+        st = RolloutStart(k0, k1, (0.1, -0.2), (0.02, 0.01), QUAT0, 0.05, fp, mark=200)
+        ro = rollout(plan, robot, fp, k0, k1, st.position, st.velocity, st.quat, st.spin, mark=200)
+        starts.append(st)
+        ref.append(ro)
+        steps[(k0, k1)] = ro.steps
+    assert np.abs(np.diff(ref[1].steps, axis=0)).sum() > 0  # the weights move in the span
+    for a, b in zip(ref, rollout_batch(plan, robot, starts, steps), strict=True):
+        assert a.xy.shape == b.xy.shape
+        assert np.abs(a.xy - b.xy).max() < 1e-12
+        for sa, sb in ((a.mark, b.mark), (a.end, b.end)):
+            assert sa.steps == sb.steps
+            for u, v in ((sa.position, sb.position), (sa.quat, sb.quat), (sa.omega, sb.omega)):
+                assert np.abs(np.subtract(u, v)).max() < 1e-12
+
+
 def test_fit_recovers_the_hidden_robot(fitted):
     plan, res = fitted
     fp, sd = res.params, res.std
@@ -94,9 +122,14 @@ def test_fit_recovers_the_hidden_robot(fitted):
     assert abs(fp.missed_step_prob - TRUTH.missed_step_prob) < 4 * res.missed.std + 0.002
     # the residuals come down to the track noise (2 mm)
     assert res.rms_mm < 2.6 < res.rms_nominal_mm
-    # no spin is commanded: spin damping is reported as not identifiable, with the reason
-    assert not res.identifiable['spin_damping']
-    assert 'spin' in res.reasons['spin_damping']
+    # no spin is commanded, only the small yaw the rolling makes: spin damping is known only
+    # roughly (claimed at most to 50 %), within its stated std; if not claimed, the reason
+    assert abs(fp.spin_damping - TRUTH.spin_damping) < 3 * sd['spin_damping']
+    assert sd['spin_damping'] > 0.1 * TRUTH.spin_damping
+    if res.identifiable['spin_damping']:
+        assert sd['spin_damping'] < 0.5 * res.nominal.spin_damping
+    else:
+        assert 'spin' in res.reasons['spin_damping']
 
 
 def test_override_is_a_robot_file_and_round_trips(fitted, tmp_path, robot):
@@ -105,9 +138,11 @@ def test_override_is_a_robot_file_and_round_trips(fitted, tmp_path, robot):
     data = write_override(out, res, 'bag')
     loaded = load_params(out)  # what the simulator and the planner do with robot_file
     assert loaded.rolling_resistance == pytest.approx(res.params.rolling_resistance, rel=1e-5)
-    assert loaded.spin_damping == pytest.approx(robot.spin_damping)  # not identifiable: nominal
+    # an identifiable estimate is written, else the nominal value
+    spin = res.params.spin_damping if res.identifiable['spin_damping'] else robot.spin_damping
+    assert loaded.spin_damping == pytest.approx(spin, rel=1e-5)
     assert data['glory_planner']['friction'] == pytest.approx(loaded.rolling_resistance)
-    assert data['fit']['identifiable']['spin_damping'] is False
+    assert data['fit']['identifiable']['spin_damping'] is res.identifiable['spin_damping']
     r2, fp2 = load_override(out)
     ok = res.identifiable
     assert ok['com_x'] and ok['com_y'] and ok['com_z'] and ok['slope_x'] and ok['slope_y']
@@ -143,3 +178,35 @@ def test_fit_without_weights_replays_the_commands(tmp_path, robot, short_command
     err = np.abs(np.subtract(res.params.com_offset, truth.com_offset))
     assert err.max() < 0.5e-3, res.params.com_offset
     assert abs(res.params.rolling_resistance / truth.rolling_resistance - 1.0) < 0.05
+
+
+def test_straight_mission_reports_com_and_slope_confounded_with_their_combination(tmp_path, robot):
+    """Pushes back and forth along one line turn the shell about one axis: a body-fixed COM
+    offset and a world-fixed slope lean the ball alike. The fit must not claim them each;
+    it names the confounding and states the combinations the mission does determine, whose
+    stated std covers the truth."""
+    from glory_sim.fit.identify import GLOBAL_NAMES
+    from glory_sim.fit.solver import to_vector
+
+    # a small lean, so that the open-loop pushes stay on their line (the x axis)
+    truth = replace(TRUTH, com_offset=(0.0005, 0.0, 0.0005), floor_slope=(0.0, 0.001))
+    line = ExcitationConfig(directions_deg=(0.0, 180.0, 0.0, 180.0), push_s=2.5, coast_s=2.5)
+    cmds, _ = excitation_commands(robot, line, duration=21.0)
+    path = tmp_path / 'straight'
+    record_mission(path, truth.robot(robot), truth, OpenLoop(cmds), 21.0, quat0=QUAT0, seed=5)
+    plan, _, _ = load_plan(str(path), robot)
+    res = fit_plan(plan, robot)
+    lean = ('com_x', 'com_y', 'com_z', 'slope_x', 'slope_y')
+    confounded = [n for n in lean if 'confounded' in res.reasons.get(n, '')]
+    assert len(confounded) >= 2, res.reasons
+    assert not any(res.identifiable[n] for n in confounded)
+    assert any(n.startswith('com') for n in confounded)
+    assert any(n.startswith('slope') for n in confounded)
+    assert res.combinations
+    extent = np.ptp(plan.pose_xy, axis=0)
+    assert extent[1] < 0.3 * extent[0], extent  # along one line
+    ref = to_vector(truth, res.nominal)
+    for c in res.combinations:
+        idx = [GLOBAL_NAMES.index(n) for n in c.names]
+        err = c.value - float(np.dot(c.coefficients, ref[idx]))
+        assert abs(err) < 4.0 * c.std + 2e-3, (c.text(), err)
