@@ -16,12 +16,13 @@ radio_bridge:
     queue_depth: 8              # steps waiting at most; full queue drops the oldest
     max_age: 0.1                # a queued step older than this is dropped [s]
     heartbeat_period: 0.1       # heartbeat when idle this long [s]; < mcu watchdog_timeout
+    command_timeout: 0.2        # no command this long: planner silent, nothing sent [s]
     burst_bytes: 12             # bytes written ahead of the air at most (radio buffer)
     batch_steps: 3              # v2: steps per frame (5 for 200 steps/s)
     batch_gap: 0.015            # v2: send a partial batch after this long without a step [s]
     sync_period: 1.0            # v2: a long frame (full counter) at least this often [s]
-    stop_period: 0.5            # v2: the stop sequence is sent this often [s]
-    stop_timeout: 1.0           # v2: a stop sequence not renewed this long is cleared [s]
+    stop_period: 0.5            # v2: the same stop sequence is sent again this often [s]
+    stop_timeout: 1.0           # v2: not renewed this long (planner commanding): cleared [s]
     reconnect_min: 0.5          # first retry delay for a missing/lost port [s]
     reconnect_max: 5.0          # retry delay cap [s]
     write_timeout: 0.5          # serial write timeout [s]

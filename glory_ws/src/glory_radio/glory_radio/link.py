@@ -15,13 +15,23 @@ is dropped (``dropped_stale``). So at most ``queue_depth`` steps wait, none olde
 ``max_age``; ``queue_depth = 1`` is "latest wins". While the port is down, steps are not
 queued at all (``dropped_port_down``): after a reconnect only fresh steps are sent.
 
-Heartbeat: when nothing was sent for ``heartbeat_period``, a heartbeat frame is sent so
-the microcontroller's watchdog knows the link is alive while the planner is idle.
+Heartbeat: when nothing was sent for ``heartbeat_period`` while the planner's commands
+still arrive (a pause shorter than ``command_timeout``), a heartbeat frame is sent so the
+microcontroller's watchdog knows the link is alive.
+
+Planner silence (issue 13): the planner publishes one command per step, holds included, for as
+long as it lives. When no command came for ``command_timeout`` the transmitter sends nothing at
+all (no heartbeat, no stop frame, no clear), so the microcontroller's own watchdog fires and
+runs the stop sequence it holds (if fresh) or holds. It never clears or refreshes the robot's
+copy once the planner is gone. When commands come back the first frame is a long one (the
+robot is unsynced after its watchdog).
 
 Batching (protocol v2, ``V2Framer``): a frame is sent when ``batch_steps`` steps wait, when no
 new step came for ``batch_gap``, or with everything that accumulated (up to 10) while the link
-was busy; v1 (``V1Framer``) sends one step per frame. The stop sequence (v2) is sent every
-``stop_period`` between batches, and cleared when not renewed for ``stop_timeout``.
+was busy; v1 (``V1Framer``) sends one step per frame. The stop sequence (v2) is sent between
+batches: a new one at the next gap (at most one stop frame per ``stop_period / 4``), the same
+one again every ``stop_period`` while it is younger than ``stop_timeout``; when the planner
+still commands but has not renewed it for ``stop_timeout``, one empty stop frame clears it.
 docs/radio_protocol.md section 5 gives the latency / load trade-off.
 """
 
@@ -125,10 +135,19 @@ class TxOptions:
     )
     stop_timeout: float = setting(
         1.0,
-        'v2: a stop sequence not renewed for this long is cleared on the robot',
+        'v2: a stop sequence not renewed for this long (the planner still commanding) is '
+        'cleared on the robot',
         unit='s',
         min=0.05,
         max=60.0,
+    )
+    command_timeout: float = setting(
+        0.2,
+        'no command for this long: the planner is silent and nothing is sent (no heartbeat, '
+        'no stop frame), so the robot watchdog runs its stop sequence or holds',
+        unit='s',
+        min=0.02,
+        max=10.0,
     )
     profile: LinkProfile = field(default_factory=LinkProfile)
 
@@ -164,7 +183,9 @@ class TxStats:
     step_frames_sent: int = 0
     heartbeats_sent: int = 0
     stop_frames_sent: int = 0
+    stop_clears_sent: int = 0
     stop_refused: int = 0
+    planner_silences: int = 0  # commands stopped for command_timeout (then nothing is sent)
     long_frames_sent: int = 0
     bytes_sent: int = 0
 
@@ -207,9 +228,15 @@ class V1Framer:
         raise NotImplementedError('protocol v1 has no stop sequence')
 
 
+#: long frames in a row after connecting or after a planner silence (the robot is unsynced
+#: then and ignores short frames): a noisy link (BER 2e-3) loses about one 14-byte frame in 4
+RESYNC_LONG_FRAMES = 3
+
+
 class V2Framer:
-    """Protocol v2: authenticated batches; a long frame first after connecting and every
-    ``sync_period``; counters from ``counter`` (a ``nvstore.TxCounter``)."""
+    """Protocol v2: authenticated batches; ``RESYNC_LONG_FRAMES`` long frames first after
+    connecting (or a planner silence), then one every ``sync_period``; counters from
+    ``counter`` (a ``nvstore.TxCounter``)."""
 
     version = 2
     max_batch = MAX_BATCH
@@ -220,13 +247,16 @@ class V2Framer:
         self.counter = counter
         self.sync_period = sync_period
         self._last_long = -math.inf
+        self._resync_left = RESYNC_LONG_FRAMES
         self.long_frames = 0
 
     def on_connect(self, now: float) -> None:
         self._last_long = -math.inf
+        self._resync_left = RESYNC_LONG_FRAMES
 
     def _long(self, now: float) -> bool:
-        if now - self._last_long >= self.sync_period:
+        if self._resync_left > 0 or now - self._last_long >= self.sync_period:
+            self._resync_left = max(0, self._resync_left - 1)
             self._last_long = now
             self.long_frames += 1
             return True
@@ -277,6 +307,8 @@ class TxScheduler:
         self._stop: tuple[tuple[int, ...], ...] | None = None  # None: none known
         self._stop_rx = -math.inf
         self._stop_sent = -math.inf
+        self._stop_new = False  # received since the last stop frame
+        self._silent = True  # no command for command_timeout (or none yet): send nothing
 
     @property
     def batch_steps(self) -> int:
@@ -285,6 +317,14 @@ class TxScheduler:
     @property
     def queued(self) -> int:
         return len(self._queue)
+
+    def planner_silent(self, now: float) -> bool:
+        """No command for ``command_timeout`` (or none yet): the transmitter sends nothing."""
+        return now - self._last_offer > self.options.command_timeout
+
+    def silent_for(self, now: float) -> float:
+        """Seconds since the last command (inf: none yet)."""
+        return now - self._last_offer
 
     @property
     def max_step_rate(self) -> float:
@@ -325,8 +365,13 @@ class TxScheduler:
         if len(self._queue) >= self.options.queue_depth:
             self._queue.popleft()
             self.stats.dropped_overflow += 1
+        if self.planner_silent(now):
+            # The planner is back (or here for the first time): the robot's watchdog may have
+            # fired (it is then unsynced), so the next frame states the full counter.
+            self.framer.on_connect(now)
         self._queue.append((now, dirs))
         self._last_offer = now
+        self._silent = False
         return OfferOutcome.QUEUED
 
     def set_stop(self, steps: Sequence[Sequence[int]], now: float) -> OfferOutcome:
@@ -341,13 +386,23 @@ class TxScheduler:
             return OfferOutcome.REFUSED
         self._stop = seq
         self._stop_rx = now
+        self._stop_new = True
         return OfferOutcome.QUEUED
 
     def _stop_due(self, now: float) -> float:
-        """Time the next stop frame is due (inf: none)."""
+        """Time the next stop frame is due (inf: none): a new sequence at once (but not
+        sooner than ``stop_period / 4`` after the last stop frame), a repeat after
+        ``stop_period``."""
         if self._stop is None:
             return math.inf
-        return self._stop_sent + self.options.stop_period
+        period = self.options.stop_period
+        return self._stop_sent + (period / 4 if self._stop_new else period)
+
+    def _go_silent(self) -> tuple[None, float]:
+        if not self._silent:
+            self._silent = True
+            self.stats.planner_silences += 1
+        return None, math.inf
 
     def poll(self, now: float) -> tuple[bytes | None, float]:
         """Bytes to write at ``now`` (or None) and the time [s] until the next poll is due.
@@ -357,12 +412,20 @@ class TxScheduler:
         if not self.connected:
             return None, math.inf
         opts = self.options
+        # Issue 13: when the planner is gone (or not there yet) its last steps still go out,
+        # then nothing at all: nothing feeds the robot's watchdog, nothing clears or
+        # refreshes its stop sequence. offer() wakes the caller.
+        silent = self.planner_silent(now)
+        if silent and not self._queue:
+            return self._go_silent()
         start = self._free_at - opts.burst_bytes / opts.bytes_per_s
         if now < start:
             return None, start - now
         while self._queue and now - self._queue[0][0] > opts.max_age:
             self._queue.popleft()
             self.stats.dropped_stale += 1
+        if silent and not self._queue:
+            return self._go_silent()
         batch_due = (
             self._last_offer + opts.batch_gap if len(self._queue) < self.batch_steps else -math.inf
         )
@@ -374,17 +437,24 @@ class TxScheduler:
             self.stats.step_frames_sent += 1
         elif self._stop is not None and now >= self._stop_due(now):
             if now - self._stop_rx > opts.stop_timeout:
-                data = self.framer.stop((), now)  # the planner stopped renewing it: clear
+                # The planner still commands but stopped renewing it: stale, clear it.
+                data = self.framer.stop((), now)
                 self._stop = None
+                self.stats.stop_clears_sent += 1
             else:
                 data = self.framer.stop(self._stop, now)
             self._stop_sent = now
+            self._stop_new = False
             self.stats.stop_frames_sent += 1
         elif now - self._last_tx >= opts.heartbeat_period:
             data = self.framer.heartbeat(now)
             self.stats.heartbeats_sent += 1
         else:
-            due = [self._last_tx + opts.heartbeat_period, self._stop_due(now)]
+            due = [
+                self._last_tx + opts.heartbeat_period,
+                self._stop_due(now),
+                self._last_offer + opts.command_timeout,  # silence begins
+            ]
             if self._queue:
                 due.append(batch_due)
             return None, max(0.0, min(due) - now)

@@ -8,10 +8,15 @@ the serial port: it opens it (retrying with backoff while it is missing), writes
 scheduler releases at the link's byte rate, and on a write error closes the port, drops
 what is queued and reconnects. Pacing uses the monotonic wall clock (the radio is real
 time); message stamps use the node clock, so ``use_sim_time`` is honoured.
+
+Planner silence (issue 13): when no command came for ``command_timeout`` the scheduler sends
+nothing at all, so the robot's watchdog runs its stop sequence or holds; the bridge logs it
+once per silence and reports it on /diagnostics (WARN) until commands come back.
 """
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -137,6 +142,7 @@ class RadioBridge(Node):
         self._refused_logged = 0.0
         self._last_cmd_seq: int | None = None
         self.cmd_seq_jumps = 0
+        self._silences_logged = 0
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(MotorCommand, 'glory/motor_cmd', self._on_cmd, COMMANDS_QOS)
         self.create_subscription(StopSequence, 'glory/stop_sequence', self._on_stop, 10)
@@ -240,9 +246,18 @@ class RadioBridge(Node):
                 continue
             with self._cond:
                 data, wait = self._sched.poll(time.monotonic())
+                silences = self._sched.stats.planner_silences
                 if data is None:
                     self._cond.wait(min(wait, 0.05))
-                    continue
+            if silences != self._silences_logged:
+                self._silences_logged = silences
+                self.get_logger().warn(
+                    f'no command from the planner for {self.options.command_timeout:g} s: '
+                    'nothing is sent any more (no heartbeat, no stop frame), so the robot '
+                    'stops on its own watchdog (its stop sequence if fresh, else a hold)'
+                )
+            if data is None:
+                continue
             try:
                 self._serial.write(data)
                 timeouts = 0
@@ -268,12 +283,23 @@ class RadioBridge(Node):
         with self._cond:
             stats = self._sched.stats.as_dict()
             queued = self._sched.queued
+        with self._cond:
+            silent = self._sched.planner_silent(now)
+            silent_for = self._sched.silent_for(now)
         t0, b0 = self._last_diag
         self._last_diag = (now, stats['bytes_sent'])
         rate = (stats['bytes_sent'] - b0) / max(now - t0, 1e-6)
         v1 = self._sched.framer.version == 1
         if self.port_state != 'open':
             level, message = DiagLevel.ERROR, f'port {self.port_state}: {self.port_error}'
+        elif silent and silent_for < math.inf:
+            level = DiagLevel.WARN
+            message = (
+                f'planner silent: no command for {silent_for:.1f} s; nothing sent, the robot '
+                'stops on its watchdog'
+            )
+        elif silent:
+            level, message = DiagLevel.OK, 'connected; no command yet (nothing sent)'
         elif stats['dropped'] + stats['refused_malformed'] > self._last_bad:
             level = DiagLevel.WARN
             message = 'connected; steps dropped or refused since the last report'
@@ -297,6 +323,8 @@ class RadioBridge(Node):
             'link_load': f'{rate / self.options.bytes_per_s:.3f}',
             **stats,
             'queued': queued,
+            'planner_silent': silent,
+            'command_age_s': f'{silent_for:.2f}' if silent_for < math.inf else 'none',
             'cmd_seq_jumps': self.cmd_seq_jumps,
             'reconnects': self.reconnects,
             'write_errors': self.write_errors,

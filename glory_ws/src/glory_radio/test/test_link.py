@@ -6,6 +6,7 @@ import math
 
 from glory_radio.link import Backoff, OfferOutcome, TxOptions, TxScheduler
 from glory_radio.protocol import LinkProfile, StreamDecoder
+from glory_radio.protocol_v2 import FrameKind, StreamDecoderV2
 import pytest
 
 
@@ -95,19 +96,25 @@ def test_stale_steps_are_dropped_not_sent():
     assert StreamDecoder().feed(data)[0].heartbeat
 
 
-def test_heartbeat_only_when_idle():
-    s = connected(heartbeat_period=0.1)
+def test_heartbeats_fill_short_pauses_of_the_planner_and_a_silent_planner_gets_nothing():
+    s = connected(heartbeat_period=0.1, command_timeout=0.35)
+    assert s.poll(0.0) == (None, math.inf)  # no command yet: nothing on the air
+    s.offer((0, 0, 0, 0), 0.0)
     d0, _ = s.poll(0.0)
-    assert d0[0] == 0  # leading delimiter after connecting
+    assert d0[0] == 0 and s.stats.steps_sent == 1  # leading delimiter after connecting
     assert s.poll(0.05)[0] is None
-    d1, _ = s.poll(0.1)
-    assert StreamDecoder().feed(d1)[0].heartbeat
-    assert s.stats.heartbeats_sent == 2
+    for t in (0.1, 0.21, 0.32):  # the planner pauses (shorter than command_timeout)
+        assert StreamDecoder().feed(s.poll(t)[0])[0].heartbeat
+    assert s.stats.heartbeats_sent == 3 and s.stats.planner_silences == 0
+    # command_timeout without a command: the planner is gone, nothing is sent any more
+    assert s.poll(0.36) == (None, math.inf)
+    assert s.poll(5.0) == (None, math.inf)
+    assert s.stats.heartbeats_sent == 3 and s.stats.planner_silences == 1
     # While steps flow, no heartbeats.
     for k in range(50):
-        s.offer((0, 0, 0, 0), 0.2 + 0.01 * k)
-        s.poll(0.2 + 0.01 * k)
-    assert s.stats.heartbeats_sent == 2
+        s.offer((0, 0, 0, 0), 6.0 + 0.01 * k)
+        s.poll(6.0 + 0.01 * k)
+    assert s.stats.heartbeats_sent == 3 and s.stats.steps_sent == 51
 
 
 @pytest.mark.parametrize(
@@ -117,8 +124,7 @@ def test_malformed_steps_are_refused_counted_and_never_sent(bad):
     s = connected()
     assert s.offer(bad, 0.0) == OfferOutcome.REFUSED
     assert s.queued == 0 and s.stats.refused_malformed == 1
-    data, _ = s.poll(0.0)
-    assert all(f.heartbeat for f in StreamDecoder().feed(data))
+    assert s.poll(0.0) == (None, math.inf)  # nothing sent: a refused command is no command
 
 
 def test_port_down_drops_queue_and_new_steps():
@@ -218,7 +224,18 @@ def test_v2_a_lone_step_goes_out_after_batch_gap_and_stop_frames_go_between_batc
         s.offer((0, 0, 0, 1), 0.03 + 0.001 * k)
     assert s.poll(0.05)[0] is not None and s.stats.step_frames_sent == 2  # the batch first
     assert s.poll(0.09)[0] is not None and s.stats.stop_frames_sent == 1  # then the stop
-    # Not renewed for stop_timeout: the next stop frame clears it, then none.
-    s.poll(0.6)
-    s.poll(1.2)
-    assert s.stats.stop_frames_sent == 3 and s._stop is None
+    # The planner keeps commanding but does not renew it: repeated every stop_period, and
+    # cleared once older than stop_timeout, then none.
+    sent = []
+    for k in range(150):
+        t = 0.1 + 0.01 * k
+        s.offer((0, 0, 0, 0), t)
+        while (data := s.poll(t)[0]) is not None:
+            sent += [(t, f) for f in StreamDecoderV2().feed(data) if f.kind == FrameKind.STOP]
+    assert [(round(t, 2), len(f.codes)) for t, f in sent] == [(0.59, 30), (1.09, 0)]
+    assert s._stop is None and s.stats.stop_clears_sent == 1
+    # A new one goes at the next gap, not a stop_period after the last stop frame.
+    s.set_stop([(0, -1, 0, 0)] * 20, 1.6)
+    s.offer((0, 0, 0, 0), 1.6)
+    (first,) = StreamDecoderV2().feed(s.poll(1.6)[0])
+    assert first.kind == FrameKind.STOP and len(first.codes) == 20

@@ -12,6 +12,7 @@ import contextlib
 import os
 from pathlib import Path
 import select
+import threading
 import time
 import tty
 
@@ -140,6 +141,43 @@ def publish_steps(pub, steps, period: float) -> None:
         msg.direction = s
         pub.publish(msg)
         time.sleep(period)
+
+
+HOLD = [0, 0, 0, 0]
+
+
+class Planner:
+    """A live planner as the bridge sees it (a thread): one hold command every ``period``
+    and, if given, the stop sequence ``stop`` again every 0.3 s (the planner renews it every
+    0.5 s), until the ``with`` block ends: then it is silent, as a killed planner."""
+
+    def __init__(self, pub, period: float = 0.01, stop_pub=None, stop=None) -> None:
+        self.pub, self.period, self.stop_pub, self.stop = pub, period, stop_pub, stop
+        self._quit = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        seq, last_stop = 0, -1.0
+        while not self._quit.is_set():
+            if self.stop is not None and time.monotonic() - last_stop >= 0.3:
+                msg = StopSequence()
+                msg.direction = [d for s in self.stop for d in s]
+                self.stop_pub.publish(msg)
+                last_stop = time.monotonic()
+            cmd = MotorCommand()
+            cmd.seq = seq
+            cmd.direction = HOLD
+            self.pub.publish(cmd)
+            seq += 1
+            self._quit.wait(self.period)
+
+    def __enter__(self) -> Planner:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._quit.set()
+        self._thread.join(5.0)
 
 
 class Pty:
@@ -273,17 +311,19 @@ def test_missing_port_at_start_then_lost_mid_run_and_back(start_node, ros_node, 
     assert v['port_state'] == 'missing' and v['_level'] == '2'
     assert bridge.alive()
     wait_matched(pub)
-    # The port appears: the bridge opens it and frames flow (heartbeats, then steps).
+    # The port appears: the bridge opens it and the steps flow (nothing while no command
+    # comes: a silent planner gets nothing sent).
     pty = Pty(link, key['key_file'])
     try:
         bridge.wait_log('open at')
-        wait_for(lambda: pty.read_frames(0.1), 10)
+        assert pty.read_frames(0.3) == []
         publish_steps(pub, [[1, 1, 0, 0]] * 5, 0.02)
         wait_for(lambda: len(pty.steps()) >= 5, 10)
     finally:
         pty.close()
     # Unplugged mid-run: the next write fails, the bridge keeps running and retries.
     os.unlink(link)
+    publish_steps(pub, [[0, 0, 0, 1]] * 3, 0.02)
     bridge.wait_log('lost')
     wait_for(
         lambda: (
@@ -304,7 +344,6 @@ def test_missing_port_at_start_then_lost_mid_run_and_back(start_node, ros_node, 
             ),
             15,
         )
-        wait_for(lambda: pty.read_frames(0.1), 10)
         publish_steps(pub, [[-1, 0, 0, 0]] * 4, 0.02)
         wait_for(lambda: len(pty.steps()) >= 4, 10)
         assert pty.steps() == [[-1, 0, 0, 0]] * 4
@@ -411,18 +450,10 @@ def test_emulator_holds_when_the_bridge_dies_and_follows_a_restarted_one(
     skip = wait_matched(pub, applied, diags)
     publish_steps(pub, [[0, 1, 0, 0]] * 5, 0.02)
     applied.wait(skip + 5)
-    # Heartbeats keep the link alive: no hold while the bridge is idle (10 heartbeats = 1 s,
-    # longer than the watchdog).
-    hb0 = int(diag_values(diags, 'glory_radio: mcu_emulator')['heartbeats'])
-    wait_for(
-        lambda: int(diag_values(diags, 'glory_radio: mcu_emulator')['heartbeats']) >= hb0 + 10,
-        20,
-    )
-    e = diag_values(diags, 'glory_radio: mcu_emulator')
-    assert len(applied) == skip + 5 and int(e['watchdog_trips']) == 0
-    bridge.stop()
+    # The commands stopped (the planner is silent): the bridge sends nothing, so the
+    # emulator's watchdog holds (once) although the bridge lives; it says so on /diagnostics.
     got = applied.wait(skip + 6, timeout=10)[skip:]
-    assert [list(m.direction) for m in got] == [[0, 1, 0, 0]] * 5 + [[0, 0, 0, 0]]
+    assert [list(m.direction) for m in got] == [[0, 1, 0, 0]] * 5 + [HOLD]
     v = wait_for(
         lambda: (
             (v := diag_values(diags, 'glory_radio: mcu_emulator'))
@@ -432,6 +463,18 @@ def test_emulator_holds_when_the_bridge_dies_and_follows_a_restarted_one(
         10,
     )
     assert v['mcu_state'] == 'HOLDING'
+    b = wait_for(
+        lambda: (
+            (b := diag_values(diags, 'glory_radio: radio_bridge'))
+            and b['planner_silent'] == 'True'
+            and b
+        ),
+        10,
+    )
+    assert b['_level'] == '1' and 'planner silent' in b['_message']
+    bridge.wait_log('no command from the planner')
+    bridge.stop()  # the bridge dies too: nothing more (the robot holds already)
+    assert len(applied) == skip + 6
     # A new bridge: its counter resumes above the old one (counter file), a long frame first.
     bridge2 = start_node(BRIDGE, params={'port': str(link), **NO_DROP, **key})
     bridge2.wait_log('open at')
@@ -447,30 +490,72 @@ def test_stop_sequence_runs_on_the_robot_when_the_bridge_dies(start_node, ros_no
     applied, diags, pub = endpoints(ros_node)
     stop_pub = ros_node.node.create_publisher(StopSequence, '/glory/stop_sequence', 10)
     link = tmp_path / 'radio'
-    emu, bridge = start_pair(start_node, link, key, emu={'watchdog_timeout': 0.5})
-    skip = wait_matched(pub, applied, diags)
+    emu, bridge = start_pair(start_node, link, key, emu={'watchdog_timeout': 1.0})
+    wait_matched(pub, applied, diags)
     wait_for(lambda: stop_pub.get_subscription_count() >= 1, 15)
-    stop = [[0, -1, 0, 0]] * 3 + [[0, 0, 0, 0]] * 2
-    msg = StopSequence()
-    msg.direction = [d for s in stop for d in s]
-    stop_pub.publish(msg)
-    wait_for(lambda: int(diag_values(diags, 'glory_radio: mcu_emulator')['stop_frames']) >= 1, 15)
-    publish_steps(pub, [[0, 0, 1, 0]] * 4, 0.02)
-    applied.wait(skip + 4)
-    bridge.signal(9)  # killed: no clean shutdown, the link just goes silent
-    got = applied.wait(skip + 4 + 6, timeout=15)[skip:]
-    assert [list(m.direction) for m in got] == [[0, 0, 1, 0]] * 4 + stop + [[0, 0, 0, 0]]
+    stop = [[0, -1, 0, 0]] * 3 + [HOLD] * 2
+    with Planner(pub, 0.01, stop_pub, stop):  # alive: holds, the stop sequence renewed
+        wait_for(
+            lambda: int(diag_values(diags, 'glory_radio: mcu_emulator')['stop_frames']) >= 1, 15
+        )
+        applied.wait(len(applied) + 10)  # its holds reach the robot
+        bridge.signal(9)  # killed: no clean shutdown, the link just goes silent
+        ran_stop(diags)
+    assert [list(m.direction) for m in applied.messages][-6:] == stop + [HOLD]
+
+
+def ran_stop(diags) -> dict[str, str]:
+    """Wait until the emulator ran the 5-step stop sequence once and holds (one watchdog trip:
+    the link went silent); its diagnostics."""
     e = wait_for(
         lambda: (
             (v := diag_values(diags, 'glory_radio: mcu_emulator'))
-            and int(v['stop_runs']) == 1
-            and int(v['stop_steps']) == 5
+            and int(v['stop_runs']) >= 1
+            and int(v['stop_steps']) >= 5
             and v['mcu_state'] == 'HOLDING'
             and v
         ),
+        15,
+    )
+    assert int(e['stop_runs']) == 1 and int(e['stop_steps']) == 5
+    assert int(e['watchdog_trips']) == 1
+    return e
+
+
+def test_stop_sequence_runs_on_the_robot_when_the_planner_dies_and_the_bridge_lives(
+    start_node, ros_node, tmp_path, key
+):
+    """Issue 13: the planner killed mid-run, the bridge alive. The bridge notices the silence,
+    sends nothing more (no heartbeat, no clear): the robot runs its sequence, then holds."""
+    applied, diags, pub = endpoints(ros_node)
+    stop_pub = ros_node.node.create_publisher(StopSequence, '/glory/stop_sequence', 10)
+    link = tmp_path / 'radio'
+    emu, bridge = start_pair(start_node, link, key, emu={'watchdog_timeout': 1.0})
+    wait_matched(pub, applied, diags)
+    wait_for(lambda: stop_pub.get_subscription_count() >= 1, 15)
+    stop = [[0, -1, 0, 0]] * 3 + [HOLD] * 2
+    with Planner(pub, 0.01, stop_pub, stop):
+        wait_for(
+            lambda: int(diag_values(diags, 'glory_radio: mcu_emulator')['stop_frames']) >= 1, 15
+        )
+        applied.wait(len(applied) + 10)
+    # the planner is gone, the bridge lives
+    ran_stop(diags)
+    got = [list(m.direction) for m in applied.messages]
+    i = max(k for k, d in enumerate(got) if d == stop[0]) - 2
+    # the sequence, its hold, and (a 1 s watchdog outlasts this short sequence) the link
+    # watchdog's hold once the bridge fell silent
+    assert got[i : i + 6] == stop + [HOLD] and set(map(tuple, got[i + 6 :])) <= {tuple(HOLD)}
+    bridge.wait_log('no command from the planner')
+    b = wait_for(
+        lambda: (
+            (b := diag_values(diags, 'glory_radio: radio_bridge'))
+            and b['planner_silent'] == 'True'
+            and b
+        ),
         10,
     )
-    assert int(e['watchdog_trips']) == 1
+    assert b['_level'] == '1' and int(b['stop_clears_sent']) == 0 and bridge.alive()
 
 
 def test_emulator_with_missing_port_stays_up_and_reports(start_node, ros_node, tmp_path, key):
@@ -561,7 +646,7 @@ def test_protocol_mismatch_holds_the_motors_and_says_why(
     link = tmp_path / 'radio'
     start_pair(start_node, link, key, emu={'protocol': emu_v}, bridge={'protocol': bridge_v})
     wait_matched(pub)
-    publish_steps(pub, [[1, 0, 0, 0]] * 30, 0.02)
+    publish_steps(pub, [[1, 0, 0, 0]] * 60, 0.02)
     v = wait_for(
         lambda: (
             (v := diag_values(diags, 'glory_radio: mcu_emulator'))
@@ -704,12 +789,8 @@ def test_both_ends_survive_the_radio_vanishing_and_resume(start_node, ros_node, 
         relay = PtyRelay(tx, rx)
         wait_for(lambda: emu.log().count('reading port') >= 2, 15)
         wait_for(lambda: bridge.log().count('open at') >= 2, 15)
-        # The bridge's first frame after reconnecting is a long one: the emulator resyncs.
-        f0 = int(diag_values(diags, 'glory_radio: mcu_emulator')['frames_ok'])
-        wait_for(
-            lambda: int(diag_values(diags, 'glory_radio: mcu_emulator')['frames_ok']) > f0 + 2,
-            15,
-        )
+        # The bridge's first frames after reconnecting are long: the emulator resyncs on
+        # the first step frame (nothing is sent before: no command came meanwhile).
         before = len(applied)
         publish_steps(pub, [[0, 0, 0, -1]] * 3, 0.02)
         # (A watchdog hold during the outage may come first; then the three new steps.)
