@@ -5,8 +5,9 @@ cruising:
 
 - ``sim`` profile, the planner killed: the simulator is the robot (no radio) and runs the
   last stop sequence on its command timeout (glory_sim.onboard_stop);
-- ``sim-radio``, the planner killed: the bridge keeps the link alive with heartbeats, the
-  microcontroller emulator runs the stop sequence when the steps stop;
+- ``sim-radio``, the planner killed: the bridge lives on but sends nothing once the commands
+  stop (``command_timeout``: no heartbeat, no clear), the microcontroller emulator runs the
+  stop sequence on its watchdog (docs/radio_protocol.md section 7);
 - ``sim-radio``, the radio bridge killed: the emulator's watchdog (no frame) runs it.
 
 The killed node's ``on_exit`` is set to ``ignore`` in a copy of the shipped profiles (the
@@ -40,14 +41,7 @@ GOAL = (1.6, 2.4)
 CASES = [
     # profile, killed node, status name on /diagnostics, counter of stop-sequence runs
     ('sim', 'planner', 'glory_sim: simulator', 'stop_sequence_runs'),
-    pytest.param(
-        'sim-radio', 'planner', 'glory_radio: mcu_emulator', 'stop_runs',
-        marks=pytest.mark.skip(
-            reason='open defect (issue 13): with the bridge alive, the emulator did not run '
-            'the stop sequence within 60 s of the planner kill in the last two runs (it did '
-            'at load average 7); not diagnosed'
-        ),
-    ),
+    ('sim-radio', 'planner', 'glory_radio: mcu_emulator', 'stop_runs'),
     ('sim-radio', 'radio_bridge', 'glory_radio: mcu_emulator', 'stop_runs'),
 ]  # fmt: skip
 
@@ -117,6 +111,8 @@ def test_loss_at_cruise_stops_the_ball(
     at_kill = odom.messages[-1]
     os.kill(_pid(runner.log(), victim), signal.SIGKILL)
     wait_for(lambda: _counter(diags, diag_name, key) >= 1, 60)
+    if profile == 'sim-radio' and victim == 'planner':  # the bridge noticed the silence
+        wait_for(lambda: _counter(diags, 'glory_radio: radio_bridge', 'planner_silences') >= 1, 30)
     t_kill = _t(at_kill.header.stamp)
     wait_for(lambda: _t(odom.messages[-1].header.stamp) > t_kill + 9.0, 120)
     after_kill = [m for m in odom.messages if _t(m.header.stamp) >= t_kill]
