@@ -441,6 +441,21 @@ def test_overload_drops_oldest_and_accounts_for_every_step(start_node, ros_node,
     assert sent <= budget * (elapsed + 1.0) + 10
 
 
+def bridge_noticed_silence(bridge, diags) -> dict[str, str]:
+    """The bridge logged the planner's silence and reports it (WARN); its diagnostics."""
+    bridge.wait_log('no command from the planner')
+    b = wait_for(
+        lambda: (
+            (b := diag_values(diags, 'glory_radio: radio_bridge'))
+            and b['planner_silent'] == 'True'
+            and b
+        ),
+        10,
+    )
+    assert b['_level'] == '1' and 'planner silent' in b['_message']
+    return b
+
+
 def test_emulator_holds_when_the_bridge_dies_and_follows_a_restarted_one(
     start_node, ros_node, tmp_path, key
 ):
@@ -463,16 +478,7 @@ def test_emulator_holds_when_the_bridge_dies_and_follows_a_restarted_one(
         10,
     )
     assert v['mcu_state'] == 'HOLDING'
-    b = wait_for(
-        lambda: (
-            (b := diag_values(diags, 'glory_radio: radio_bridge'))
-            and b['planner_silent'] == 'True'
-            and b
-        ),
-        10,
-    )
-    assert b['_level'] == '1' and 'planner silent' in b['_message']
-    bridge.wait_log('no command from the planner')
+    bridge_noticed_silence(bridge, diags)
     bridge.stop()  # the bridge dies too: nothing more (the robot holds already)
     assert len(applied) == skip + 6
     # A new bridge: its counter resumes above the old one (counter file), a long frame first.
@@ -483,25 +489,6 @@ def test_emulator_holds_when_the_bridge_dies_and_follows_a_restarted_one(
     got = applied.wait(skip + 9, timeout=10)[skip:]
     assert [list(m.direction) for m in got[6:]] == [[0, 0, 1, 0]] * 3
     assert int(diag_values(diags, 'glory_radio: mcu_emulator')['stale_counter']) == 0
-
-
-def test_stop_sequence_runs_on_the_robot_when_the_bridge_dies(start_node, ros_node, tmp_path, key):
-    """A synthetic stop sequence (the planner's job) sent ahead; the bridge is killed."""
-    applied, diags, pub = endpoints(ros_node)
-    stop_pub = ros_node.node.create_publisher(StopSequence, '/glory/stop_sequence', 10)
-    link = tmp_path / 'radio'
-    emu, bridge = start_pair(start_node, link, key, emu={'watchdog_timeout': 1.0})
-    wait_matched(pub, applied, diags)
-    wait_for(lambda: stop_pub.get_subscription_count() >= 1, 15)
-    stop = [[0, -1, 0, 0]] * 3 + [HOLD] * 2
-    with Planner(pub, 0.01, stop_pub, stop):  # alive: holds, the stop sequence renewed
-        wait_for(
-            lambda: int(diag_values(diags, 'glory_radio: mcu_emulator')['stop_frames']) >= 1, 15
-        )
-        applied.wait(len(applied) + 10)  # its holds reach the robot
-        bridge.signal(9)  # killed: no clean shutdown, the link just goes silent
-        ran_stop(diags)
-    assert [list(m.direction) for m in applied.messages][-6:] == stop + [HOLD]
 
 
 def ran_stop(diags) -> dict[str, str]:
@@ -522,11 +509,14 @@ def ran_stop(diags) -> dict[str, str]:
     return e
 
 
-def test_stop_sequence_runs_on_the_robot_when_the_planner_dies_and_the_bridge_lives(
-    start_node, ros_node, tmp_path, key
+@pytest.mark.parametrize('victim', ['bridge', 'planner'])
+def test_stop_sequence_runs_on_the_robot_when_the_bridge_or_the_planner_dies(
+    start_node, ros_node, tmp_path, key, victim
 ):
-    """Issue 13: the planner killed mid-run, the bridge alive. The bridge notices the silence,
-    sends nothing more (no heartbeat, no clear): the robot runs its sequence, then holds."""
+    """A synthetic stop sequence sent ahead by a live planner (holds at the step rate, the
+    sequence renewed); then the bridge is killed, or the planner falls silent with the bridge
+    alive (issue 13: the bridge notices, sends nothing more, no heartbeat, no clear). Either
+    way the robot runs the sequence, then holds."""
     applied, diags, pub = endpoints(ros_node)
     stop_pub = ros_node.node.create_publisher(StopSequence, '/glory/stop_sequence', 10)
     link = tmp_path / 'radio'
@@ -538,24 +528,19 @@ def test_stop_sequence_runs_on_the_robot_when_the_planner_dies_and_the_bridge_li
         wait_for(
             lambda: int(diag_values(diags, 'glory_radio: mcu_emulator')['stop_frames']) >= 1, 15
         )
-        applied.wait(len(applied) + 10)
-    # the planner is gone, the bridge lives
-    ran_stop(diags)
+        applied.wait(len(applied) + 10)  # its holds reach the robot
+        if victim == 'bridge':
+            bridge.signal(9)  # killed: no clean shutdown, the link just goes silent
+            ran_stop(diags)
+    ran_stop(diags)  # (planner: it is silent from here on, the bridge lives)
     got = [list(m.direction) for m in applied.messages]
     i = max(k for k, d in enumerate(got) if d == stop[0]) - 2
-    # the sequence, its hold, and (a 1 s watchdog outlasts this short sequence) the link
-    # watchdog's hold once the bridge fell silent
+    # the sequence, its hold, and (a 1 s watchdog outlasts this short sequence) maybe the
+    # link watchdog's hold once the bridge fell silent
     assert got[i : i + 6] == stop + [HOLD] and set(map(tuple, got[i + 6 :])) <= {tuple(HOLD)}
-    bridge.wait_log('no command from the planner')
-    b = wait_for(
-        lambda: (
-            (b := diag_values(diags, 'glory_radio: radio_bridge'))
-            and b['planner_silent'] == 'True'
-            and b
-        ),
-        10,
-    )
-    assert b['_level'] == '1' and int(b['stop_clears_sent']) == 0 and bridge.alive()
+    if victim == 'planner':
+        b = bridge_noticed_silence(bridge, diags)
+        assert int(b['stop_clears_sent']) == 0 and bridge.alive()
 
 
 def test_emulator_with_missing_port_stays_up_and_reports(start_node, ros_node, tmp_path, key):
