@@ -15,7 +15,7 @@ radio_bridge:
     bits_per_byte: 10           # 8N1: start + 8 data + stop
     queue_depth: 8              # steps waiting at most; full queue drops the oldest
     max_age: 0.1                # a queued step older than this is dropped [s]
-    heartbeat_period: 0.1       # heartbeat when idle this long [s]; < mcu watchdog_timeout
+    heartbeat_period: 0.1       # heartbeat in a planner pause this long [s]; < mcu watchdog
     command_timeout: 0.2        # no command this long: planner silent, nothing sent [s]
     burst_bytes: 12             # bytes written ahead of the air at most (radio buffer)
     batch_steps: 3              # v2: steps per frame (5 for 200 steps/s)

@@ -23,8 +23,8 @@ Planner silence (issue 13): the planner publishes one command per step, holds in
 long as it lives. When no command came for ``command_timeout`` the transmitter sends nothing at
 all (no heartbeat, no stop frame, no clear), so the microcontroller's own watchdog fires and
 runs the stop sequence it holds (if fresh) or holds. It never clears or refreshes the robot's
-copy once the planner is gone. When commands come back the first frame is a long one (the
-robot is unsynced after its watchdog).
+copy once the planner is gone. When commands come back the first ``RESYNC_LONG_FRAMES``
+frames are long ones (the robot is unsynced after its watchdog).
 
 Batching (protocol v2, ``V2Framer``): a frame is sent when ``batch_steps`` steps wait, when no
 new step came for ``batch_gap``, or with everything that accumulated (up to 10) while the link
@@ -144,9 +144,10 @@ class TxOptions:
     command_timeout: float = setting(
         0.2,
         'no command for this long: the planner is silent and nothing is sent (no heartbeat, '
-        'no stop frame), so the robot watchdog runs its stop sequence or holds',
+        'no stop frame), so the robot watchdog runs its stop sequence or holds; longer than '
+        "the planner's step period",
         unit='s',
-        min=0.02,
+        min=0.05,
         max=10.0,
     )
     profile: LinkProfile = field(default_factory=LinkProfile)

@@ -283,7 +283,6 @@ class RadioBridge(Node):
         with self._cond:
             stats = self._sched.stats.as_dict()
             queued = self._sched.queued
-        with self._cond:
             silent = self._sched.planner_silent(now)
             silent_for = self._sched.silent_for(now)
         t0, b0 = self._last_diag
@@ -298,8 +297,6 @@ class RadioBridge(Node):
                 f'planner silent: no command for {silent_for:.1f} s; nothing sent, the robot '
                 'stops on its watchdog'
             )
-        elif silent:
-            level, message = DiagLevel.OK, 'connected; no command yet (nothing sent)'
         elif stats['dropped'] + stats['refused_malformed'] > self._last_bad:
             level = DiagLevel.WARN
             message = 'connected; steps dropped or refused since the last report'
@@ -307,6 +304,8 @@ class RadioBridge(Node):
             level, message = DiagLevel.WARN, 'connected; UNAUTHENTICATED link (protocol v1)'
         else:
             level, message = DiagLevel.OK, 'connected (authenticated, protocol v2)'
+        if silent and silent_for == math.inf and self.port_state == 'open':
+            message += '; no command yet (nothing sent)'
         values = {
             'port': self.p['port'],
             'port_state': self.port_state,
