@@ -30,8 +30,9 @@ Batching (protocol v2, ``V2Framer``): a frame is sent when ``batch_steps`` steps
 new step came for ``batch_gap``, or with everything that accumulated (up to 10) while the link
 was busy; v1 (``V1Framer``) sends one step per frame. The stop sequence (v2) is sent between
 batches: a new one at the next gap (at most one stop frame per ``stop_period / 4``), the same
-one again every ``stop_period`` while it is younger than ``stop_timeout``; when the planner
-still commands but has not renewed it for ``stop_timeout``, one empty stop frame clears it.
+one again every ``stop_period`` while it is younger than ``stop_timeout``; when a command
+comes more than ``stop_timeout`` after it (the planner lives on without renewing it), one
+empty stop frame clears it.
 docs/radio_protocol.md section 5 gives the latency / load trade-off.
 """
 
@@ -393,9 +394,14 @@ class TxScheduler:
     def _stop_due(self, now: float) -> float:
         """Time the next stop frame is due (inf: none): a new sequence at once (but not
         sooner than ``stop_period / 4`` after the last stop frame), a repeat after
-        ``stop_period``."""
+        ``stop_period``; once older than ``stop_timeout``, the clear, but only when a command
+        came after that (the planner lives on without renewing it: stale). A planner that
+        died before never gets its sequence cleared (nothing races the robot's watchdog)."""
         if self._stop is None:
             return math.inf
+        expiry = self._stop_rx + self.options.stop_timeout
+        if now > expiry:
+            return now if self._last_offer > expiry else math.inf
         period = self.options.stop_period
         return self._stop_sent + (period / 4 if self._stop_new else period)
 

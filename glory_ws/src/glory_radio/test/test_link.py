@@ -232,7 +232,7 @@ def test_v2_a_lone_step_goes_out_after_batch_gap_and_stop_frames_go_between_batc
         s.offer((0, 0, 0, 0), t)
         while (data := s.poll(t)[0]) is not None:
             sent += [(t, f) for f in StreamDecoderV2().feed(data) if f.kind == FrameKind.STOP]
-    assert [(round(t, 2), len(f.codes)) for t, f in sent] == [(0.59, 30), (1.09, 0)]
+    assert [(round(t, 2), len(f.codes)) for t, f in sent] == [(0.59, 30), (1.03, 0)]
     assert s._stop is None and s.stats.stop_clears_sent == 1
     # A new one goes at the next gap, not a stop_period after the last stop frame.
     s.set_stop([(0, -1, 0, 0)] * 20, 1.6)

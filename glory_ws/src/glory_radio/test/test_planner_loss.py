@@ -91,12 +91,19 @@ class Graph:
 KILL = 1.75  # s: the planner dies (SIGKILL): no command, no renewal after it
 
 
-@pytest.mark.parametrize('last_renewal', [1.7, 1.45, 0.9])
-def test_the_robot_runs_the_last_stop_sequence_when_the_planner_dies(last_renewal):
-    """0.05 s, 0.3 s and 0.85 s (a late renewal, the defect) between renewal and death."""
+@pytest.mark.parametrize(
+    ('previous', 'last_renewal'), [(0.5, 1.7), (0.5, 1.45), (0.5, 0.9), (0.75, 0.8)]
+)
+def test_the_robot_runs_the_last_stop_sequence_when_the_planner_dies(previous, last_renewal):
+    """The planner dies 0.05 s, 0.3 s, 0.85 s (a late renewal: the defect as seen) and 0.95 s
+    after its last renewal; in the last case the renewal before it came 50 ms earlier, so
+    the stop frames run 75 ms behind the renewal (at most one per stop_period / 4) and one is
+    due just after stop_timeout, before the bridge's own silence: it must not clear."""
     g = Graph()
     last = stop_sequence(40)
-    g.run(4.0, (0.0, KILL), {0.0: stop_sequence(20), 0.5: stop_sequence(30), last_renewal: last})
+    g.run(
+        4.0, (0.0, KILL), {0.0: stop_sequence(20), previous: stop_sequence(30), last_renewal: last}
+    )
     stop = g.after(KILL, Reason.STOP)
     assert g.mcu.stats.stop_runs == 1, 'the watchdog found no sequence: a plain hold'
     assert [a.directions for a in stop] == last  # the last one, whole, once
