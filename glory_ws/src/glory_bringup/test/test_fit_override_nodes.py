@@ -28,7 +28,12 @@ import yaml
 MISSION = Path(__file__).resolve().parents[1] / 'scripts' / 'mission.py'
 SIM = script_path('glory_sim', 'sim_node.py')
 PLANNER = script_path('glory_planner', 'planner_node.py')
-SHORT = ExcitationConfig(directions_deg=(0.0, 180.0, 90.0, 270.0), push_s=2.5, coast_s=2.5)
+# eight directions of 5 s: the latency to ~3 ms (four of them, 24 s: ~6 ms, above the 5 ms
+# that make it identifiable)
+SHORT = ExcitationConfig(
+    directions_deg=(0.0, 180.0, 90.0, 270.0, 45.0, 225.0, 135.0, 315.0), push_s=2.5, coast_s=2.5
+)
+SHORT_S = 41.0
 TRUTH = FitParams(
     com_offset=(0.0021, -0.0012, 0.0015), rolling_resistance=0.77 * 1.3, spin_damping=0.1,
     missed_step_prob=0.01, camera_latency=1.0 / 30.0,
@@ -39,9 +44,9 @@ TRUTH = FitParams(
 @pytest.fixture(scope='module')
 def override(tmp_path_factory) -> Path:
     robot = load_params()
-    cmds, _ = excitation_commands(robot, SHORT, duration=24.0)
+    cmds, _ = excitation_commands(robot, SHORT, duration=SHORT_S)
     tmp = tmp_path_factory.mktemp('override')
-    record_mission(tmp / 'bag', TRUTH.robot(robot), TRUTH, OpenLoop(cmds), 24.0,
+    record_mission(tmp / 'bag', TRUTH.robot(robot), TRUTH, OpenLoop(cmds), SHORT_S,
                    quat0=preset_quaternion('paper_6_1'), seed=3)  # fmt: skip
     out = tmp / 'fitted.yaml'
     r = subprocess.run(

@@ -210,3 +210,29 @@ def test_straight_mission_reports_com_and_slope_confounded_with_their_combinatio
         idx = [GLOBAL_NAMES.index(n) for n in c.names]
         err = c.value - float(np.dot(c.coefficients, ref[idx]))
         assert abs(err) < 4.0 * c.std + 2e-3, (c.text(), err)
+    # at a near-constant speed along one line a time shift looks like a shift along the path:
+    # a latency stated to more than 5 ms is not claimed, and the reason says so
+    lat_std = res.std['camera_latency']
+    assert res.identifiable['camera_latency'] == (lat_std < 0.005), lat_std
+    if lat_std >= 0.005:
+        assert 'weakly identified' in res.reasons['camera_latency']
+        assert 'along one' in res.reasons['camera_latency']
+
+
+def test_a_latency_stated_to_more_than_5_ms_on_a_straight_mission_is_not_claimed():
+    """The identifiability rule itself: the same posterior, latency std 4 ms (claimed) and
+    8 ms (not claimed, the reason names the straight path and the excitation mission)."""
+    from glory_sim.fit.identify import N_G, MissedSteps, identifiability
+
+    stats = {'duration_s': 25.0, 'path_m': 2.9, 'rolled_rad': 29.0, 'max_speed_mps': 0.15,
+             'max_spin_radps': 0.5, 'direction_spread': 0.02, 'moves': 900.0}  # fmt: skip
+    missed = MissedSteps(np.ones(4), np.ones(4), 0.0, 0.01, np.zeros(4), True)
+    sd = np.array([0.1, 0.1, 0.1, 0.01, 0.2, 0.4, 0.5, 0.5])
+    ident, reasons, _ = identifiability(sd, np.eye(N_G), stats, missed)
+    assert ident['camera_latency'] and 'camera_latency' not in reasons
+    sd[5] = 0.8  # 8 ms
+    ident, reasons, _ = identifiability(sd, np.eye(N_G), stats, missed)
+    assert not ident['camera_latency']
+    why = reasons['camera_latency']
+    assert 'weakly identified' in why and '8.0 ms' in why and 'along one line' in why, why
+    assert 'mission.py excite' in why

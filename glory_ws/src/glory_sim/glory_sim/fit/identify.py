@@ -30,8 +30,10 @@ PRIOR_STD = np.array([10.0, 10.0, 10.0, 1.0, 2.0, 10.0, 17.0, 17.0])
 # the precision below which an estimate is useful (scaled units): COM 0.5 mm, rolling
 # resistance 10 %, spin damping 50 % (a robot's spin damping may be x0.5..x2 the file's: an
 # estimate to 50 % beats the nominal value; it turns the predicted heading, bench_fit's
-# unseen-mission drift 2.0 -> 0.1 cm on robot 1), latency 10 ms, slope 0.1 deg
-USEFUL_STD = np.array([0.5, 0.5, 0.5, 0.1, 0.5, 1.0, 1.745, 1.745])
+# unseen-mission drift 2.0 -> 0.1 cm on robot 1), latency 5 ms (issue 17's target: a std
+# above it is a weakly identified latency, e.g. a straight mission at a near-constant speed),
+# slope 0.1 deg
+USEFUL_STD = np.array([0.5, 0.5, 0.5, 0.1, 0.5, 0.5, 1.745, 1.745])
 SCALED_UNITS = ('mm', 'mm', 'mm', 'x nominal', 'x nominal', '10 ms', 'mrad', 'mrad')
 # |correlation| above which two parameters are confounded: the mission determines a
 # combination, not each (bench_fit: COM x/y and slope on the straight Sec. 6.2 missions
@@ -230,6 +232,13 @@ def identifiability(
                    'rad/s): spin damping acts on the vertical angular velocity only')  # fmt: skip
         elif name == 'camera_latency' and stats['max_speed_mps'] < 0.03:
             why = 'the ball hardly moves: a time shift of a still track shows nothing'
+        elif name == 'camera_latency' and stats['direction_spread'] < 0.2:
+            why = (
+                f'weakly identified on this mission (std {sd[i] * 10:.1f} ms, above the '
+                f'{USEFUL_STD[i] * 10:.0f} ms that makes it useful): the ball rolled along one '
+                'line, where a time shift of the track looks like a shift of position along '
+                'the path and only the changes of speed tell it; fit it on mission.py excite'
+            )
         elif name.startswith(('com', 'slope')) and stats['rolled_rad'] < 2 * math.pi:
             why = (
                 f'the ball rolled only {stats["rolled_rad"]:.1f} rad: a body-fixed COM '
