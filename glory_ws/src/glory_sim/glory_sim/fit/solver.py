@@ -1,10 +1,11 @@
 """The fit: multiple-shooting least squares of the model's path against the track.
 
 The mission is cut into segments of `segment_s` seconds. Each segment starts from its own
-centre position and velocity (nuisance parameters, initialised from the track) and its own
-start orientation (a correction of the chained reference), tied to the previous segment's end
-orientation by continuity residuals, so that an error of the open loop cannot grow for longer
-than one segment and the fit stays near-linear; the global parameters (COM offset, rolling
+centre position and velocity (nuisance parameters, initialised from the track), its own
+start orientation (a correction of the chained reference) and start spin (a correction of
+the chained spin), tied to the previous segment's end state by continuity residuals, so
+that an error of the open loop cannot grow for longer than one segment and the fit stays
+near-linear; the global parameters (COM offset, rolling
 resistance, spin damping, camera latency, floor slope) are shared by all segments.
 Residuals: tracked minus model centre at each pose stamp, in mm. A weak prior around the
 robot file's values keeps unidentified directions at the nominal value (their posterior
@@ -12,7 +13,7 @@ standard deviation then stays near the prior's: that is how the fit says a param
 identifiable from this mission; see identify.py).
 
 Solver: Levenberg-Marquardt with a forward-difference Jacobian (one rollout per dynamic
-global parameter, five per segment for its velocity and orientation; the position and
+global parameter, six per segment for its velocity, orientation and spin; the position and
 latency columns are analytic), Broyden-updated between recomputations, and recomputed once
 at the solution for the covariance: (J^T J / s^2 + P^-1)^-1 with s the residual RMS, inflated
 by the residuals' lag-1 autocorrelation and widened to the cluster-robust (sandwich) one.
@@ -127,14 +128,22 @@ class FitResult:
     combinations: list[Combination] = field(default_factory=list)
 
 
-N_S = 7  # per segment: x, y [mm], vx, vy [mm/s], orientation correction [mrad] (3)
+# per segment: x, y [mm], vx, vy [mm/s], orientation correction [mrad] (3), spin correction
+# [mrad/s] (to the chained start spin)
+N_S = 8
 S_PRIOR = np.array([20.0, 20.0, 100.0, 100.0])  # weak prior of x, y, vx, vy around the track
 Q0_PRIOR = 20.0  # mrad: the initial orientation (a preset or the stripes) is known to this
 Q_JOIN = 3.0  # mrad: orientation continuity between segments (rolling by the join's gap)
-N_J = 7  # continuity residuals per join: orientation (3), position (2), velocity (2)
+# spin (yaw rate) continuity between segments, and the first segment's start spin (from
+# rest), mrad/s: the spin is a shooting variable like the orientation (carried unfitted, its
+# dependence on the globals through the chain was missing from the Jacobian: a biased
+# fixed point in the directions a lean turns the ball, bench_fit's Sec. 6.2 combinations)
+W_JOIN = 0.3
+W0_PRIOR = 5.0
+N_J = 8  # continuity residuals per join: orientation (3), position (2), velocity (2), spin
 
 
-FD_S = np.array([0.0, 0.0, 2.0, 2.0, 2.0, 2.0, 2.0])
+FD_S = np.array([0.0, 0.0, 2.0, 2.0, 2.0, 2.0, 2.0, 1.0])
 
 
 def _small_angle(q) -> np.ndarray:
@@ -147,10 +156,11 @@ class _Problem:
     """Segments, parameters x = [globals (N_G), segments (n_seg x N_S)] and residuals.
 
     Every segment is rolled out independently from its own start state (its centre position
-    and velocity, its start orientation = exp(theta) * q_ref, the spin its predecessor ended
-    with), so the Jacobian is block-exact; the orientation is tied across the joins by the
-    continuity residuals (the predecessor's end orientation, rolled by the positional gap
-    of the join, against the start orientation), weighted by Q_JOIN.
+    and velocity, its start orientation = exp(theta) * q_ref, its start spin = the chained
+    spin + a correction), so the Jacobian is block-exact; orientation and spin are tied across
+    the joins by the continuity residuals (the predecessor's end orientation, rolled by the
+    positional gap of the join, against the start orientation, weighted by Q_JOIN; the end
+    spin against the start spin, by W_JOIN).
     """
 
     def __init__(self, plan: ReplayPlan, robot: RobotParams, nominal: FitParams,
@@ -182,7 +192,7 @@ class _Problem:
         s0 = []
         for seg in self.segments:
             p, v = track_velocity(t, plan.pose_xy, plan.t0 + seg.k0 * plan.dt)
-            s0.append([p[0] * 1e3, p[1] * 1e3, v[0] * 1e3, v[1] * 1e3, 0.0, 0.0, 0.0])
+            s0.append([p[0] * 1e3, p[1] * 1e3, v[0] * 1e3, v[1] * 1e3, 0.0, 0.0, 0.0, 0.0])
         self.s_init = np.array(s0)
         self.m = sum(len(s.poses) for s in self.segments)
         self.q_ref = [tuple(plan.quat0)] * self.n_seg
@@ -214,16 +224,6 @@ class _Problem:
                 spin = ro.mark.omega[2]
         return s
 
-    def chain_spin(self, ros: list, tol: float = 1e-4) -> bool:
-        """Start each segment with the spin its predecessor ends with in `ros` (the spin is
-        carried, not fitted); True when any start spin moved by more than `tol` rad/s."""
-        moved = False
-        for i in range(1, self.n_seg):
-            w = float(ros[i - 1].mark.omega[2])
-            moved |= abs(w - self.spin0[i]) > tol
-            self.spin0[i] = w
-        return moved
-
     def start_quat(self, i: int, si) -> tuple:
         return quat_wxyz_multiply(
             quat_wxyz_from_rotvec(tuple(float(c) * 1e-3 for c in si[4:7])), self.q_ref[i]
@@ -234,7 +234,8 @@ class _Problem:
         return RolloutStart(
             seg.k0, seg.k1, (float(si[0]) * 1e-3, float(si[1]) * 1e-3),
             (float(si[2]) * 1e-3, float(si[3]) * 1e-3),
-            self.start_quat(i, si) if quat is None else tuple(quat), self.spin0[i], fp,
+            self.start_quat(i, si) if quat is None else tuple(quat),
+            self.spin0[i] + float(si[7]) * 1e-3, fp,
             self.marks[i],
         )  # fmt: skip
 
@@ -291,6 +292,7 @@ class _Problem:
             _small_angle(rel) / Q_JOIN,
             gap * 1e3 / self.join_mm,
             (s[i + 1, 2:4] - v_end) / self.join_mmps,
+            [(self.spin0[i + 1] + s[i + 1, 7] * 1e-3 - mark.omega[2]) * 1e3 / W_JOIN],
         ])  # fmt: skip
 
     def residuals(self, g: np.ndarray, s: np.ndarray, ros: list):
@@ -307,7 +309,7 @@ class _Problem:
         data = np.concatenate(res) if res else np.zeros(0)
         prior = (g - self.g_prior) / PRIOR_STD
         sp = ((s[:, :4] - self.s_init[:, :4]) / S_PRIOR).reshape(-1)
-        q0 = s[0, 4:] / Q0_PRIOR
+        q0 = np.append(s[0, 4:7] / Q0_PRIOR, s[0, 7] / W0_PRIOR)
         jn = np.concatenate(joins) if joins else np.zeros(0)
         return np.concatenate([data, jn, prior, sp, q0])
 
@@ -389,13 +391,14 @@ class _Problem:
                 J[a:b, base_col + c] = (rc - res[i]) / FD_S[c]
                 put_joins(base_col + c, ros_c, sc, i)
                 J[m_d:, base_col + c] /= FD_S[c]
-        P = np.zeros((N_G + 4 * self.n_seg + 3, n_x))
+        P = np.zeros((N_G + 4 * self.n_seg + 4, n_x))
         P[:N_G, :N_G] = np.diag(1.0 / PRIOR_STD)
         for i in range(self.n_seg):
             for c in range(4):
                 P[N_G + 4 * i + c, N_G + N_S * i + c] = 1.0 / S_PRIOR[c]
         for c in range(3):
             P[N_G + 4 * self.n_seg + c, N_G + 4 + c] = 1.0 / Q0_PRIOR
+        P[N_G + 4 * self.n_seg + 3, N_G + 7] = 1.0 / W0_PRIOR
         return np.vstack([J, P])
 
 
@@ -443,11 +446,6 @@ def fit_plan(
     it = 0
     for it in range(1, max_iter + 1):
         if J is None:
-            if it > 1 and pb.chain_spin(ros):
-                ros = pb.run(g, s)
-                res, vel, joins = pb.residuals(g, s, ros)
-                r = pb.full(g, s, res, joins)
-                cost = float(r @ r)
             J = np.vstack([pb.jacobian(g, s, ros, res, vel, joins)])
             fresh = True
         A = J.T @ J
@@ -495,14 +493,21 @@ def fit_plan(
             J = None
             continue
         if gain < max(STOP_GAIN, 2e-4 * cost):
-            break  # the cost (a chi-square) moved by less than ~1 sigma of any parameter
+            # the cost (a chi-square) moved by less than ~1 sigma of any parameter; stop
+            # unless the undamped (Gauss-Newton) step from here promises more: in a flat
+            # valley the damping holds the steps short while the minimum is still far
+            bb = -J.T @ r
+            dd = np.diag(J.T @ J).copy()
+            dd[dd <= 0] = 1.0
+            try:
+                promise = float(bb @ np.linalg.solve(J.T @ J + 1e-9 * np.diag(dd), bb))
+            except np.linalg.LinAlgError:
+                promise = 0.0
+            if promise < max(STOP_GAIN, 2e-4 * cost):
+                break
+            lam = max(lam / 10.0, 1e-7)
     # covariance at the solution (a fresh Jacobian); with it one Gauss-Newton step finishes
     # what the Broyden-updated iterations left (the problem is near-linear there)
-    if pb.chain_spin(ros):
-        ros = pb.run(g, s)
-        res, vel, joins = pb.residuals(g, s, ros)
-        r = pb.full(g, s, res, joins)
-        cost = float(r @ r)
     J = pb.jacobian(g, s, ros, res, vel, joins)
     try:
         step = np.linalg.lstsq(J, -r, rcond=None)[0]
