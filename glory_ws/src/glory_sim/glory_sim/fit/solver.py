@@ -18,6 +18,10 @@ latency columns are analytic), Broyden-updated between recomputations, and recom
 at the solution for the covariance: (J^T J / s^2 + P^-1)^-1 with s the residual RMS, inflated
 by the residuals' lag-1 autocorrelation and widened to the cluster-robust (sandwich) one.
 Missed steps are counted, not fitted: executed moves (``/glory/weights``) against commands.
+
+Over 500 lines because the problem (segments, residuals, the block-exact Jacobian) and the
+solver that iterates on its private state are one concern; split, each half would reach
+into the other's internals.
 """
 
 from __future__ import annotations
