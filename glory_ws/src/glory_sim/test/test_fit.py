@@ -180,6 +180,26 @@ def test_fit_without_weights_replays_the_commands(tmp_path, robot, short_command
     assert abs(res.params.rolling_resistance / truth.rolling_resistance - 1.0) < 0.05
 
 
+def test_a_sim_radio_bag_in_a_robot_namespace_replays_what_the_robot_executed(
+    tmp_path, robot, short_commands
+):
+    """A `sim-radio` recording under a robot namespace: the fit replays /robot1/glory/mcu/applied
+    (what the microcontroller executed), not the planner's /robot1/glory/motor_cmd, of which
+    every fifth command here never arrived; without /glory/weights (recorded without them) the
+    commands are all the fit has, and the hidden robot is still found."""
+    truth = FitParams(com_offset=(0.002, -0.001, 0.0015), rolling_resistance=0.77 * 1.2)
+    path = tmp_path / 'radio_ns'
+    record_mission(path, truth.robot(robot), truth, OpenLoop(short_commands[:1600]), 16.0,
+                   quat0=QUAT0, seed=9, namespace='/robot1', radio=True,
+                   with_weights=False)  # fmt: skip
+    plan, warnings, _ = load_plan(str(path), robot)
+    assert any('/glory/mcu/applied' in w for w in warnings), warnings
+    res = fit_plan(plan, robot)
+    err = np.abs(np.subtract(res.params.com_offset, truth.com_offset))
+    assert err.max() < 0.5e-3, res.params.com_offset
+    assert abs(res.params.rolling_resistance / truth.rolling_resistance - 1.0) < 0.05
+
+
 def test_straight_mission_reports_com_and_slope_confounded_with_their_combination(tmp_path, robot):
     """Pushes back and forth along one line turn the shell about one axis: a body-fixed COM
     offset and a world-fixed slope lean the ball alike. The fit must not claim them each;

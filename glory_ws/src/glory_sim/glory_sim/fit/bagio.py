@@ -235,13 +235,13 @@ class BagWriter:
         )
         self._put(topic, TYPES[MOTOR], t, msg)
 
-    def weights(self, t: float, positions, steps) -> None:
+    def weights(self, t: float, positions, steps, topic: str = WEIGHTS) -> None:
         msg = self.T['glory_msgs/msg/WeightState'](
             header=self._header(t, 'base_link'),
             position=np.asarray(positions, dtype=np.float64),
             steps=np.asarray(steps, dtype=np.int32),
         )
-        self._put(WEIGHTS, TYPES[WEIGHTS], t, msg)
+        self._put(topic, TYPES[WEIGHTS], t, msg)
 
     def status(self, t: float, phase: int, goal, strategy: str, text: str = '') -> None:
         T = self.T

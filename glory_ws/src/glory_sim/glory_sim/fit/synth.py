@@ -21,7 +21,7 @@ import numpy as np
 
 from glory_sim.model import RobotParams
 
-from .bagio import MOTOR, POSE, BagWriter
+from .bagio import APPLIED, MOTOR, POSE, WEIGHTS, BagWriter
 from .replay import FitParams, make_model
 
 
@@ -73,11 +73,16 @@ def record_mission(
     strategy: str = '',
     with_weights: bool = True,
     events: tuple = (),
+    namespace: str = '',
+    radio: bool = False,
 ) -> SynthResult:
     """Simulate the hidden robot `truth` under `controller` and write the bag `out`.
 
     t_start: clock time of step 0 (stamps are on this simulated clock). events: (t, 'goal',
-    x, y) entries that publish a new goal (to make a goal change mid-way).
+    x, y) entries that publish a new goal (to make a goal change mid-way). namespace: a robot
+    namespace prefixed to every Glory topic ('/robot1'). radio: a sim-radio recording: what the
+    robot executed on /glory/mcu/applied, and on /glory/motor_cmd a planner whose commands did
+    not all arrive (every fifth dropped: the fit must replay the applied ones).
     """
     rng = np.random.default_rng(seed + 7)
     model = make_model(
@@ -85,6 +90,7 @@ def record_mission(
         steps=steps0 if steps0 is not None else _mid(robot), missed=True,
     )  # fmt: skip
     w = BagWriter(out)
+    pose_topic, weights_topic = namespace + POSE, namespace + WEIGHTS
     n = int(round(duration / dt))
     frame_dt = 1.0 / camera_rate
     next_frame = 0.0
@@ -107,21 +113,25 @@ def record_mission(
                 stamp = t + truth.camera_latency
                 zx, zy = x + rng.normal(0.0, pos_noise), y + rng.normal(0.0, pos_noise)
                 queue.append((stamp, zx, zy))
-                w.pose(POSE, t_start + stamp, zx, zy, R, (1.0, 0.0, 0.0, 0.0))
+                w.pose(pose_topic, t_start + stamp, zx, zy, R, (1.0, 0.0, 0.0, 0.0))
                 next_frame += frame_dt
             while queue and queue[0][0] <= t + 1e-9:
                 stamp, zx, zy = queue.pop(0)
                 controller.on_pose(stamp, zx, zy, t)
             c = controller.command(t)
-            w.motor(MOTOR, t_start + t, k, c)
+            if radio:
+                w.motor(namespace + APPLIED, t_start + t, k, c)
+                w.motor(namespace + MOTOR, t_start + t, k, (0, 0, 0, 0) if k % 5 == 4 else c)
+            else:
+                w.motor(namespace + MOTOR, t_start + t, k, c)
             if with_weights and k == 0:  # the state before the first step, then after each
-                w.weights(t_start, model.weight_positions, model.steps)
+                w.weights(t_start, model.weight_positions, model.steps, weights_topic)
             if any(c):
                 res = model.apply_command(c)
                 missed += sum(res.missed)
             model.step()
             if with_weights:
-                w.weights(t_start + t + dt, model.weight_positions, model.steps)
+                w.weights(t_start + t + dt, model.weight_positions, model.steps, weights_topic)
             if strategy and k % 10 == 0:
                 w.status(t_start + t, 2, goal or (0.0, 0.0), strategy)
             ts.append(t + dt)
