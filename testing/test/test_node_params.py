@@ -120,9 +120,11 @@ def test_the_generated_cases_cover_every_node_and_parameter():
 def test_node_refuses_bad_value_before_anything_starts(
     module_name, param, what, value, ros_env, monkeypatch
 ):
-    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
-        if key in ros_env:
-            monkeypatch.setenv(key, ros_env[key])
+    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
+    # in-process and talking to nobody: no discovery traffic. A half-built node's participant
+    # left to the garbage collector was destroyed later, under the feet of discovery callbacks
+    # from other such participants, and Fast DDS's destroy_participant hung (seen once in 400)
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')
     cls = _node_class(importlib.import_module(module_name))
     rclpy.init(args=['node', '--ros-args', '-p', f'{param.name}:={value}'])
     node = None
@@ -132,10 +134,21 @@ def test_node_refuses_bad_value_before_anything_starts(
         text = str(exc.value)
         assert f"'{param.name}'" in text, text
         assert '\n' not in text
+        node = _half_built(exc.tb, cls)
     finally:
-        if node is not None:
-            node.destroy_node()
+        if node is not None:  # now, while its context lives, not at some later collection;
+            Node.destroy_node(node)  # the base's: a subclass's expects a node built whole
         rclpy.try_shutdown()
+
+
+def _half_built(tb, cls: type[Node]) -> Node | None:
+    """The node instance whose constructor raised (its frame's ``self``), if it got that far."""
+    while tb is not None:
+        obj = tb.tb_frame.f_locals.get('self')
+        if isinstance(obj, cls) and getattr(obj, '_Node__node', None) is not None:
+            return obj
+        tb = tb.tb_next
+    return None
 
 
 # One wrong type and one out-of-range value per node, through the real entry script.
