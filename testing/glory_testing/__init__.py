@@ -257,19 +257,8 @@ class RosNode:
         self._thread.start()
 
     def _spin(self) -> None:
-        from rclpy._rclpy_pybind11 import InvalidHandle
-        from rclpy.executors import ExternalShutdownException
-
         while not self._stop.is_set() and self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except InvalidHandle:
-                # the test destroyed one of the node's entities (send_goal's publisher) while
-                # this thread built its wait set; the next turn rebuilds it. Uncaught, this
-                # ended the thread and every collector went deaf (a 120 s wait timed out)
-                continue
-            except ExternalShutdownException:
-                return
+            self.executor.spin_once(timeout_sec=0.05)
 
     def collect(self, msg_type: type, topic: str, qos: Any = 10, raw: bool = False) -> Collector:
         """Subscribe to ``topic`` and keep every message."""
