@@ -18,6 +18,7 @@ import contextlib
 import fcntl
 import os
 from pathlib import Path
+import queue
 import signal
 import subprocess
 import sys
@@ -253,12 +254,55 @@ class RosNode:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._stop = threading.Event()
+        self._calls: queue.SimpleQueue = queue.SimpleQueue()
+        self._wake = self.node.create_guard_condition(lambda: None)
+        self.spin_errors: list[BaseException] = []
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
+        from rclpy.exceptions import InvalidHandle
+
         while not self._stop.is_set() and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.05)
+            self._run_calls()
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except InvalidHandle as exc:
+                # An entity of this node destroyed by another thread while the executor puts
+                # it in its wait set (rclpy issue 1284, e.g. send_goal's publisher): the
+                # node's lists no longer hold it, so the next turn waits without it.
+                self.spin_errors.append(exc)
+
+    def _run_calls(self) -> None:
+        while True:
+            try:
+                fn, done, out = self._calls.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                out['value'] = fn()
+            except BaseException as exc:  # re-raised in the calling thread
+                out['error'] = exc
+            done.set()
+
+    def call(self, fn: Callable[[], Any], timeout: float = 10.0) -> Any:
+        """Run ``fn`` in the spin thread, between two turns of the executor; return its result.
+
+        For rclpy calls that are not safe against a concurrent executor: Jazzy's
+        ``ActionClient.send_goal_async`` (and ``get_result_async``, ``cancel_goal_async``)
+        register the request only after sending it, so a response taken by the spin thread in
+        between is dropped as 'unexpected' and the future never completes.
+        """
+        if threading.current_thread() is self._thread:
+            return fn()
+        done, out = threading.Event(), {}
+        self._calls.put((fn, done, out))
+        self._wake.trigger()
+        if not done.wait(timeout):
+            raise TimeoutError(f'the spin thread did not run {fn} within {timeout} s')
+        if 'error' in out:
+            raise out['error']
+        return out['value']
 
     def collect(self, msg_type: type, topic: str, qos: Any = 10, raw: bool = False) -> Collector:
         """Subscribe to ``topic`` and keep every message."""

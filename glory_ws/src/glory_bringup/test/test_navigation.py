@@ -54,6 +54,7 @@ class Graph:
             start_node(script_path(n.package, n.script), params=_params(n)) for n in GRAPH
         ]
         n = ros_node.node
+        self.call = ros_node.call  # action requests from the spin thread (see RosNode.call)
         self.clients = {
             a: ActionClient(n, a, name)
             for a, name in (
@@ -76,8 +77,10 @@ class Graph:
         return np.array([p.x, p.y])
 
     def send(self, action, goal, feedback: list | None = None):
-        fut = self.clients[action].send_goal_async(
-            goal, feedback_callback=(feedback.append if feedback is not None else None)
+        fut = self.call(
+            lambda: self.clients[action].send_goal_async(
+                goal, feedback_callback=(feedback.append if feedback is not None else None)
+            )
         )
         wait_for(fut.done, 60)
         handle = fut.result()
@@ -85,7 +88,7 @@ class Graph:
         return handle
 
     def result(self, handle, timeout: float = 400.0):
-        fut = handle.get_result_async()
+        fut = self.call(handle.get_result_async)
         wait_for(fut.done, timeout, 0.2)
         return fut.result()
 
@@ -163,7 +166,7 @@ def test_actions_through_the_real_graph(start_node, ros_node):
     # cancel mid-way: brakes, holds, CANCELED once below the reached speed
     handle = g.send(NavigateToPose, NavigateToPose.Goal(pose=_pose(1.8, 2.6)))
     wait_for(lambda: g.status.messages[-1].speed > 0.15, 120, 0.1)
-    cfut = handle.cancel_goal_async()
+    cfut = g.call(handle.cancel_goal_async)
     wait_for(cfut.done, 60)
     res = g.result(handle)
     assert res.status == GoalStatus.STATUS_CANCELED, res.result.error_msg
@@ -171,7 +174,7 @@ def test_actions_through_the_real_graph(start_node, ros_node):
     assert math.hypot(v.x, v.y) < 0.02
     assert g.status.messages[-1].phase == PlannerStatus.HOLDING
     # cancel of a finished goal: refused by the server, nothing breaks
-    cfut = handle.cancel_goal_async()
+    cfut = g.call(handle.cancel_goal_async)
     wait_for(cfut.done, 60)
     assert len(cfut.result().goals_canceling) == 0
     g.alive()

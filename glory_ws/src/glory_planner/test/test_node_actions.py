@@ -81,11 +81,11 @@ def test_action_goals_bad_input_cancel_and_arena(start_node, ros_node):
     tick(60)
 
     def run(action, goal, steps=30):
-        fut = clients[action].send_goal_async(goal)
+        fut = ros_node.call(lambda: clients[action].send_goal_async(goal))
         wait_for(fut.done, 20)
         handle = fut.result()
         assert handle.accepted
-        res = handle.get_result_async()
+        res = ros_node.call(handle.get_result_async)
         for _ in range(200):
             if res.done():
                 break
@@ -119,13 +119,14 @@ def test_action_goals_bad_input_cancel_and_arena(start_node, ros_node):
     assert proc.alive()
 
     # a goal, canceled: CANCELED once the (here still) ball is at rest, then HOLDING
-    fut = clients[NavigateToPose].send_goal_async(NavigateToPose.Goal(pose=pose(1.5, 1.5)))
+    goal = NavigateToPose.Goal(pose=pose(1.5, 1.5))
+    fut = ros_node.call(lambda: clients[NavigateToPose].send_goal_async(goal))
     wait_for(fut.done, 20)
     handle = fut.result()
     tick(50)
-    cancel = handle.cancel_goal_async()
+    cancel = ros_node.call(handle.cancel_goal_async)
     wait_for(cancel.done, 20)
-    res = handle.get_result_async()
+    res = ros_node.call(handle.get_result_async)
     for _ in range(100):
         if res.done():
             break
@@ -135,7 +136,7 @@ def test_action_goals_bad_input_cancel_and_arena(start_node, ros_node):
     tick(20)
     assert status.messages[-1].phase == PlannerStatus.HOLDING
     # cancel of the finished goal: refused, nothing breaks
-    cancel = handle.cancel_goal_async()
+    cancel = ros_node.call(handle.cancel_goal_async)
     wait_for(cancel.done, 20)
     assert len(cancel.result().goals_canceling) == 0
     tick(20)
