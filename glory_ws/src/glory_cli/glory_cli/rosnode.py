@@ -15,7 +15,6 @@ import os
 import time
 from typing import Any
 
-from glory_common.dds import ENV as DDS_ENV
 from glory_common.dds import apply_dds_profile
 
 DEFAULT_SPIN_TIME = 0.5
@@ -41,11 +40,6 @@ def add_spin_time(parser: argparse.ArgumentParser) -> None:
         help='Do not spawn nor use an already running daemon (there is none here; accepted '
         'for compatibility)',
     )
-
-
-# the Glory profile (fastdds.xml in glory_common): among others 0.1 s writer heartbeats, so a
-# first sample a late-matching reader dropped is repaired at once, not after 3 s
-DDS_PROFILE_ENV = DDS_ENV
 
 
 def init(argv: list[str] | None = None) -> Any:

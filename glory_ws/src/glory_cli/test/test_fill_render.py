@@ -101,19 +101,19 @@ def test_the_cli_dds_profile_is_applied_only_when_nobody_chose_one(monkeypatch):
     import xml.etree.ElementTree as ET
 
     from glory_cli import rosnode
-    from glory_common.dds import DDS_PROFILE
+    from glory_common.dds import DDS_PROFILE, ENV
 
     ns = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
     root = ET.parse(DDS_PROFILE).getroot()
     period = root.find(f'{ns}data_writer/{ns}times/{ns}heartbeatPeriod')
     assert (period.findtext(f'{ns}sec'), period.findtext(f'{ns}nanosec')) == ('0', '100000000')
-    monkeypatch.delenv(rosnode.DDS_PROFILE_ENV, raising=False)
+    monkeypatch.delenv(ENV, raising=False)
     monkeypatch.setenv('GLORY_DDS_PROFILE', '0')
     rosnode.apply_dds_profile()
-    assert rosnode.DDS_PROFILE_ENV not in os.environ
+    assert ENV not in os.environ
     monkeypatch.delenv('GLORY_DDS_PROFILE')
     rosnode.apply_dds_profile()
-    assert os.environ[rosnode.DDS_PROFILE_ENV] == str(DDS_PROFILE)
-    monkeypatch.setenv(rosnode.DDS_PROFILE_ENV, '/users/own.xml')
+    assert os.environ[ENV] == str(DDS_PROFILE)
+    monkeypatch.setenv(ENV, '/users/own.xml')
     rosnode.apply_dds_profile()
-    assert os.environ[rosnode.DDS_PROFILE_ENV] == '/users/own.xml'
+    assert os.environ[ENV] == '/users/own.xml'
