@@ -15,9 +15,17 @@ of the velocity (v), rolling resistance (c), floor disturbance (d, the floor's p
 M R^2 g_h / I_P under the ball) and COM bias (b) is replaced by the simulator's truth, so the
 brake dead-reckons with them (never a figure of the planner: it cannot know them).
 
+--set NAME=VALUE (repeatable) runs with another PlannerConfig field, a nested one as
+estimator.NAME or closed_loop.NAME (e.g. closed_loop.cruise_speed_max=0.18: the top speed
+at which the distance target is met); --after-cruise S moves the loss later into the cruise
+(the estimate has learnt longer); --friction-factor 1 gives every disturbed robot a planner
+whose friction is the true one (as after mission.py fit) instead of +-50 % off; --cases 0,4
+runs only those (0 = Sec. 6.2).
+
 Usage: bench/bench_faults.py [--n 8] [--pose-timeout 0.15] [--decoy] [--orientation]
-[--oracle v,c,d,b] [--doc docs/planner.md] (about 3 s per case; --doc writes the table
-between its markers).
+[--oracle v,c,d,b] [--set NAME=VALUE] [--after-cruise 0.5] [--friction-factor F]
+[--cases I,J]
+[--doc docs/planner.md] (about 3 s per case; --doc writes the table between its markers).
 """
 
 import argparse
@@ -41,14 +49,17 @@ HEADER = (
 )
 
 
-def loss_time(spec: MissionSpec, cfg: PlannerConfig) -> float | None:
-    """0.5 s after the ball first cruises (planner CRUISING) in a loss-free run; None when
-    the mission is too short to cruise."""
+def loss_time(spec: MissionSpec, cfg: PlannerConfig, after: float = 0.5) -> float | None:
+    """``after`` s (0.5) after the ball first cruises (planner CRUISING) in a loss-free run;
+    None when the mission is too short to cruise or no longer drives then."""
     r = run_mission(replace(spec, duration=15.0, stop_when_settled=0), cfg)
     k = np.nonzero(r.phase == int(Phase.CRUISING))[0]
     if not len(k):
         return None
-    return round(float(r.t[k[0]]) + 0.5, 2)
+    t = round(float(r.t[k[0]]) + after, 2)
+    i = min(int(np.searchsorted(r.t, t)), len(r.t) - 1)
+    driving = (Phase.ACCELERATING, Phase.CRUISING, Phase.DECELERATING)
+    return t if r.phase[i] in driving else None
 
 
 def install_oracle(parts: set[str], com_offsets: list) -> None:
@@ -81,6 +92,28 @@ def install_oracle(parts: set[str], com_offsets: list) -> None:
     Estimator.set_velocity = _set_velocity
 
 
+def with_setting(cfg: PlannerConfig, item: str) -> PlannerConfig:
+    """cfg with one field set from 'name=value' (a nested one as 'estimator.name')."""
+    name, _, value = item.partition('=')
+    *outer, field = name.strip().split('.')
+    if len(outer) > 1 or not value:
+        raise SystemExit(f'--set {item!r}: expected NAME=VALUE or SECTION.NAME=VALUE')
+    section = getattr(cfg, outer[0]) if outer else cfg
+    if not hasattr(section, field):
+        raise SystemExit(f'--set {item!r}: {type(section).__name__} has no field {field!r}')
+    old = getattr(section, field)
+    if isinstance(old, bool):
+        new = value.strip().lower() in ('1', 'true', 'yes')
+    elif isinstance(old, (int, float)):
+        new = type(old)(float(value))
+    elif isinstance(old, str):
+        new = value
+    else:
+        raise SystemExit(f'--set {item!r}: only numbers, booleans and text can be set here')
+    section = replace(section, **{field: new})
+    return replace(cfg, **{outer[0]: section}) if outer else section
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--n', type=int, default=8, help='seeded disturbed robots')
@@ -92,14 +125,37 @@ def main() -> None:
     ap.add_argument(
         '--oracle', default='', help='diagnostic: truth for any of v,c,d,b at the loss'
     )
+    ap.add_argument(
+        '--set',
+        action='append',
+        default=[],
+        metavar='NAME=VALUE',
+        help='a PlannerConfig field (estimator.x, closed_loop.x for the nested ones)',
+    )
+    ap.add_argument(
+        '--after-cruise', type=float, default=0.5, help='loss this long after the first cruise, s'
+    )
+    ap.add_argument(
+        '--friction-factor',
+        type=float,
+        default=None,
+        help="the planner's friction / the true one on every disturbed robot (1: calibrated)",
+    )
+    ap.add_argument('--cases', default='', help='case indices (0: Sec. 6.2), e.g. 0,4')
     ap.add_argument('--doc', default='', help='write the table into this markdown file')
     args = ap.parse_args()
     cfg = PlannerConfig() if args.pose_timeout is None else PlannerConfig(
         pose_timeout=args.pose_timeout
     )  # fmt: skip
+    for item in args.set:
+        cfg = with_setting(cfg, item)
     cases = [('Sec. 6.2', MissionSpec(goal=(1.6, 2.4)))]
-    cases += [(f'disturbed {s}', disturbed_spec(s)) for s in range(1, args.n + 1)]
+    over = {} if args.friction_factor is None else {'friction_factor': args.friction_factor}
+    cases += [(f'disturbed {s}', disturbed_spec(s, **over)) for s in range(1, args.n + 1)]
     cases = [(n, replace(s, orientation=args.orientation)) for n, s in cases]
+    if args.cases:
+        keep = {int(c) for c in args.cases.split(',')}
+        cases = [c for i, c in enumerate(cases) if i in keep]
     com_offsets: list = []
     if args.oracle:
         install_oracle(set(args.oracle.split(',')), com_offsets)
@@ -114,9 +170,9 @@ def main() -> None:
     rows = []
     table = [HEADER]
     for name, spec in cases:
-        t_loss = loss_time(spec, cfg)
+        t_loss = loss_time(spec, cfg, args.after_cruise)
         if t_loss is None:
-            print(f'{name:14s} (goal too close to cruise: skipped)')
+            print(f'{name:14s} (no cruise, or not driving {args.after_cruise:g} s in: skipped)')
             continue
         p = spec.start
         com_offsets.append(np.asarray(spec.com_offset, dtype=float))
