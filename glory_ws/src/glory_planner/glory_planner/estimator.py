@@ -111,6 +111,21 @@ class EstimatorConfig:
     history: float = setting(
         1.0, 'stored estimates for delayed measurements', unit='s', min=0.0, min_open=True
     )
+    # the friction's Jacobian column -(dt / I_P) v is taken at the mean velocity of the
+    # estimated track over this window ending friction_regressor_lag ago, not at the velocity
+    # state: the state's error is what the next fix's innovation answers, so a column from it
+    # correlates the friction's gain with the innovation and biases the friction up with the
+    # fixes' noise (Estimator.predict)
+    friction_regressor_window: float = setting(
+        0.3,
+        'window of the track velocity in the friction Jacobian',
+        unit='s',
+        min=0.0,
+        min_open=True,
+    )
+    friction_regressor_lag: float = setting(
+        0.1, 'the window ends this long before now', unit='s', min=0.0
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -223,7 +238,7 @@ class Estimator:
         k = 1.0 - (c / self.I) * dt
         F[2, 2] = F[3, 3] = k
         F[2:4, IB : IB + 3] = (self.G * dt) * Rh
-        F[2:4, IC] = -(dt / self.I) * v
+        F[2:4, IC] = -(dt / self.I) * self._regressor_velocity(v)
         F[2, ID] = F[3, ID + 1] = dt
         F[2:4, IPSI] = (self.G * dt) * Jh
         self.P = F @ self.P @ F.T
@@ -233,6 +248,25 @@ class Estimator:
         self._hist.append((self.t, x[IP : IP + 2].copy(), self.R.copy(), *self._corr(), a))
         while self._hist and self._hist[0][0] < self.t - self.cfg.history:
             self._hist.popleft()
+
+    def _regressor_velocity(self, v: np.ndarray) -> np.ndarray:
+        """The velocity (m/s) the friction's Jacobian column is evaluated at: the estimated
+        track's mean velocity over the configured window, ``v`` (the velocity state) while the
+        history does not cover it.
+
+        Why not the velocity state: its error e is what the next innovation answers
+        (y ~ -e dt_fix), and the friction's gain is proportional to the column, so the
+        update K_c y carries a term ~ -(v + e) e whose mean, var(e) > 0, pushes the friction
+        up at every fix; at a steady cruise the friction / floor / bias split is nearly
+        unobservable and nothing pulls it back (Sec. 6.2, 2 mm fixes: 0.89 for the true
+        0.77; docs/planner.md). The track's mean velocity a little in the past hardly
+        correlates with the newest error."""
+        cfg = self.cfg
+        t1 = self.t - cfg.friction_regressor_lag
+        t0 = t1 - cfg.friction_regressor_window
+        if not self._hist or self._hist[0][0] > t0 + 1e-9:
+            return v
+        return (self._at(t1)[0] - self._at(t0)[0]) / cfg.friction_regressor_window
 
     def _corr(self) -> tuple[np.ndarray, np.ndarray]:
         return self._cp.copy(), self._cR.copy()

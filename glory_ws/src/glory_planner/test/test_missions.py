@@ -4,6 +4,7 @@ Tracker model: 2 mm Gaussian position noise, 30 Hz, one frame of latency (stampe
 capture time). The 50-mission table is bench/eval_missions.py; CI runs these.
 """
 
+from dataclasses import replace
 import math
 
 from glory_planner.closed_loop import ClosedLoopConfig
@@ -42,6 +43,22 @@ def test_disturbed_random_goals(seed):
     assert r.invalid_commands == 0 and r.refused == 0
     assert r.final_error <= 0.02, r.final_error
     assert r.max_cross_track <= 0.10, r.max_cross_track
+
+
+def test_friction_estimate_is_not_biased_by_the_fix_noise():
+    """At a steady cruise with 2 mm fixes the rolling resistance stays near the truth (the
+    planner's friction the true one: Sec. 6.2 and 8 disturbed robots, 6 s). With its Jacobian
+    column taken at the noisy velocity state it drifted up on all of them, median 18 % within
+    6 s (Sec. 6.2: 0.98 for the true 0.77; 0.78 with 0.5 mm fixes), the COM bias and the floor
+    disturbance compensating it (Estimator._regressor_velocity)."""
+    specs = [MissionSpec(goal=(1.6, 2.4))]
+    specs += [disturbed_spec(s, friction_factor=1.0) for s in range(1, 9)]
+    ratios = []
+    for spec in specs:
+        r = run_mission(replace(spec, duration=6.0, stop_when_settled=0))
+        ratios.append(r.extra['friction_est'] / r.extra['model'].params.rolling_resistance)
+    assert abs(ratios[0] - 1.0) <= 0.1, ratios
+    assert abs(float(np.median(ratios)) - 1.0) <= 0.05, ratios
 
 
 @pytest.mark.parametrize('heading_error_deg', [0.0, 5.0])
@@ -123,9 +140,10 @@ def test_camera_loss_at_cruise_brakes_on_dead_reckoning():
     """Issue 13: the tracker lost at cruise -> the planner brakes on its own prediction
     (the loss brake: harder than a requested stop, the COM lowered) to rest and holds, also
     after dead_reckoning_time when the weights freeze (frozen weights at cruise let the ball
-    roll on for 0.5 m and more). Figures measured: 0.209 m/s at the loss, at rest 1.83 s and
-    0.245 m after it, 3.0 cm after rest (the cruise's COM lowered 3 mm, cruise_com_depth;
-    before: 0.295 m, 2.1 s, 4.1 cm); issue 13 asks 0.25 m, 4 s, 2 cm (the physical bound and
+    roll on for 0.5 m and more). Figures measured: 0.213 m/s at the loss, at rest 1.79 s and
+    0.241 m after it, 1.2 cm after rest (0.209 m/s, 1.83 s, 0.245 m, 3.0 cm before the
+    friction estimate lost its noise bias; the cruise's COM lowered 3 mm, cruise_com_depth;
+    before that: 0.295 m, 2.1 s, 4.1 cm); issue 13 asks 0.25 m, 4 s, 2 cm (the physical bound and
     what limits the drift: docs/planner.md, Faults)."""
     r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((7.0, 'blackout', 12.0),),
                                 duration=19.0, stop_when_settled=0))  # fmt: skip
