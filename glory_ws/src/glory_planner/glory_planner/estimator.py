@@ -20,6 +20,10 @@ e_z x dp); the increments telescope, so the total rolling rotation follows the p
 track and a velocity bias cannot accumulate into it (field notes, prototype). When the
 tracker's stripe orientation is confident it pulls R toward the measurement.
 
+The rolling resistance's Jacobian column is evaluated at the estimated track's velocity a
+little in the past, not at the velocity state (whose error the next innovation answers: a
+column from it biases the friction up with the fixes' noise; Estimator._regressor_velocity).
+
 Measurements are stamped with the image time (one frame of latency or more): the innovation
 is taken against the estimate stored for that time and the correction applied now.
 Pure numpy, no ROS.
@@ -31,7 +35,7 @@ from collections import deque
 from dataclasses import dataclass
 import math
 
-from glory_common.params import setting, validate_fields
+from glory_common.params import ParamError, setting, validate_fields
 from glory_common.rotations import matrix_to_rotvec, rolling_rotation, rotvec_to_matrix
 import numpy as np
 
@@ -129,6 +133,13 @@ class EstimatorConfig:
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        span = self.friction_regressor_window + self.friction_regressor_lag
+        if span > self.history:
+            raise ParamError(
+                f'friction_regressor_window + friction_regressor_lag = {span:g} s is longer '
+                f'than history {self.history:g} s (the stored estimates it is taken from): '
+                'shorten them or lengthen history'
+            )
 
 
 class Estimator:

@@ -60,6 +60,9 @@ def test_goal_error_enum_equals_the_action_result_constants(action):
         (PlannerConfig, 'initial_steps', (1, 2)),
         (EstimatorConfig, 'pos_noise', 0.0),
         (EstimatorConfig, 'orientation_min_confidence', 2.0),
+        (EstimatorConfig, 'friction_regressor_window', 0.0),  # a division by zero
+        (EstimatorConfig, 'friction_regressor_window', 2.0),  # longer than the history
+        (EstimatorConfig, 'friction_regressor_lag', -0.1),
         (PaperConfig, 'moment_fraction', 0.0),
         (PaperConfig, 'optimum_speed', float('nan')),
         (StopSequenceConfig, 'stop_sequence_period', 0.0),  # a busy loop
