@@ -39,8 +39,8 @@ glory_planner:
     stop_sequence_period: 0.5            # refresh period of the stop sequence on glory/stop_seq
     stop_lead_time: 0.3                  # the robot starts the stop sequence this long after th
     stop_cruise_time: 0.25               # the prediction assumes the planner lives on this long
-    stop_candidates: 3                   # candidate run structures simulated per refresh (the c
-    stop_com_depth: 0.004                # at the end the COM is this far straight below the cen
+    stop_candidates: 6                   # candidate run structures simulated per refresh (the c
+    stop_com_depth: 0.006                # at the end the COM is this far straight below the cen
     stop_friction_margin: 0.35           # candidates are also simulated with this fraction less
     stop_settle_time: 1.0                # each candidate is simulated this long after its last
     robot_params: ''                     # robot YAML (glory_sim format); '' = glory_sim's config/r

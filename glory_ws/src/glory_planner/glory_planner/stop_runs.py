@@ -108,6 +108,53 @@ def timed_runs(ideal: np.ndarray, scale: float, previous: Status) -> list[Run]:
         if l2:
             after = (wait + l1 + (1 if d1 * d2 < 0 else 0)) if l1 else 0
             legs.append([i, max(end - l2, after), l2, d2])
+    return _legs_to_runs(legs)
+
+
+def matched_runs(ideal: np.ndarray, previous: Status, shift: int = 0) -> list[Run]:
+    """Runs in which every weight makes the ideal brake's two moves (out to its farthest
+    excursion, back to its final steps) at the full step rate, each placed so that its mean
+    step time equals the ideal's (the same time integral of the weight's position: to first
+    order the same momentum from gravity, as the brake is the COM offset integrated over
+    time); the return legs ``shift`` steps later (earlier when negative). A leg never starts
+    before the previous one ended (plus a step to reverse)."""
+    s0, ext, fin = ideal[0], extremes(ideal), ideal[-1]
+    d = np.diff(ideal, axis=0)
+    k_ext = np.argmax(np.abs(ideal - s0), axis=0)  # the row where each weight turns back
+    legs: list[list[int]] = []  # [motor, start, length, sign]
+    for i in range(4):
+        l1, l2 = abs(int(ext[i] - s0[i])), abs(int(fin[i] - ext[i]))
+        d1, d2 = int(np.sign(ext[i] - s0[i])), int(np.sign(fin[i] - ext[i]))
+        wait = 1 if d1 * int(previous[i]) < 0 else 0
+        a1 = wait
+        if l1:
+            a1 = max(wait, _leg_start(d[: k_ext[i], i], d1, l1))
+            legs.append([i, a1, l1, d1])
+        if l2:
+            after = (
+                (a1 + l1 + (1 if d1 * d2 < 0 else 0))
+                if l1
+                else (1 if d2 * int(previous[i]) < 0 else 0)
+            )
+            a2 = _leg_start(d[k_ext[i] :, i], d2, l2) + int(k_ext[i]) + shift
+            legs.append([i, max(a2, after), l2, d2])
+    return _legs_to_runs(legs)
+
+
+def _leg_start(delta: np.ndarray, sign: int, length: int) -> int:
+    """The start of a full-rate leg of ``length`` steps whose mean step time (a leg started at
+    a steps at a, ..., a + length - 1) is the ideal's (``delta``: its per-step moves; moves
+    against ``sign`` count negative)."""
+    w = sign * delta.astype(float)
+    total = float(np.sum(w))
+    if total <= 0:
+        return 0
+    mean = float(np.sum(w * np.arange(len(w)))) / total
+    return max(0, int(round(mean - 0.5 * (length - 1))))
+
+
+def _legs_to_runs(legs: list[list[int]]) -> list[Run]:
+    """Per-step statuses of the legs ([motor, start, length, sign]) as runs."""
     total = max((a + n for _, a, n, _ in legs), default=0)
     status = np.zeros((total, 4), dtype=np.int64)
     for i, a, n, d in legs:

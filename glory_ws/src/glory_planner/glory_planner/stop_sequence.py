@@ -54,6 +54,7 @@ import numpy as np
 from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
 from .motor import MOTOR_MOVEMENT, allowed_mask
 from .robot import RobotConstants
+from .stop_batch import costs, rollouts
 from .stop_runs import (
     FRACTIONS,
     HOLD,
@@ -64,11 +65,19 @@ from .stop_runs import (
     expand,
     extremes,
     fit_runs,
+    matched_runs,
     move_runs,
     split_long,
     timed_runs,
     truncate,
 )
+
+# the rolling resistances the candidates are judged on, as 1 + margin x u (with the estimate)
+FRICTION_FACTORS = (-1.0, -0.5)
+HORIZON_S = 6.0  # s simulated from the trigger (the swing back of a pendulum of 6-10 s period)
+STRIDE = 5  # statuses per integrator step of the batched rollouts (stop_batch.rollouts)
+FALLBACK_DEPTH = 2.0 / 3.0  # of stop_com_depth, when no candidate fits the travel
+REST_BY_S = 4.0  # s after the loss: a later first rest is penalised (the target: 5 s)
 
 
 @dataclass(frozen=True)
@@ -100,14 +109,14 @@ class StopSequenceConfig:
         max=5.0,
     )
     stop_candidates: int = setting(
-        3,
+        6,
         'candidate run structures simulated per refresh, best first (the compute budget: '
-        'two model rollouts each, plus the ideal brake)',
+        'one batched rollout per candidate and friction, plus the ideal brake)',
         min=1,
-        max=12,
+        max=40,
     )
     stop_com_depth: float = setting(
-        0.004,
+        0.006,
         'at the end the COM is this far straight below the centre (a stable rest that a COM '
         'bias error tilts by about R error / depth)',
         unit='m',
@@ -116,8 +125,8 @@ class StopSequenceConfig:
     )
     stop_friction_margin: float = setting(
         0.35,
-        'candidates are also simulated with this fraction less rolling resistance than '
-        'estimated and judged by the worse outcome (0: the estimate only)',
+        'candidates are also simulated with this fraction and half of it less rolling '
+        'resistance than estimated and judged by the worst outcome (0: the estimate only)',
         min=0.0,
         max=0.8,
     )
@@ -213,13 +222,20 @@ class StopSequencer:
         self.dt = 1.0 / self.step_rate
         self.lo, self.hi = int(step_lo), int(step_hi)
         self.friction_nominal = float(friction_nominal)
-        cl = replace(
-            closed_loop or ClosedLoopConfig(),
-            com_z_target=-config.stop_com_depth,
-            cruise_com_depth=0.0,
-        )
-        self.strategy = ClosedLoopStrategy(robot, cl, step_rate, friction_nominal)
-        self.cruise = ClosedLoopStrategy(robot, closed_loop or cl, step_rate, friction_nominal)
+        base = closed_loop or ClosedLoopConfig()
+        # the ideal brakes: the COM stop_com_depth below the centre at the end, or, when no
+        # candidate of that one fits the travel, FALLBACK_DEPTH of it
+        self.strategies = [
+            ClosedLoopStrategy(
+                robot,
+                replace(base, com_z_target=-f * config.stop_com_depth, cruise_com_depth=0.0),
+                step_rate,
+                friction_nominal,
+            )  # fmt: skip
+            for f in (1.0, FALLBACK_DEPTH)
+        ]
+        self.strategy = self.strategies[0]
+        self.cruise = ClosedLoopStrategy(robot, base, step_rate, friction_nominal)
 
     # ------------------------------------------------------------------ model
     def model_at(self, st: StopState) -> Model:
@@ -351,37 +367,33 @@ class StopSequencer:
             m.step()
         return m
 
-    def compute(self, st: StopState, cruise_s: float | None = None) -> StopPlan | None:
-        """The best stop sequence found within the budget, or None (state not finite).
-        ``cruise_s``: how long the planner is assumed to live on after ``st`` (default
-        ``stop_cruise_time``; the node adds the time the computation itself takes)."""
-        if not st.finite():
-            return None
-        t0, c0 = time.perf_counter(), time.thread_time()
-        start = self.trigger_state(st, cruise_s)
-        low = 1.0 - self.cfg.stop_friction_margin
-        worlds = [(start, st.friction)]
-        if low < 1.0:  # the same candidates on a ball that rolls further (less friction)
-            worlds.append((self.trigger_state(replace(st, friction=low * st.friction), cruise_s),
-                           low * st.friction))  # fmt: skip
-        ideal = self.ideal(st, start, self.strategy)
+    def candidates(
+        self, st: StopState, ideal: np.ndarray, prev: Status
+    ) -> list[tuple[Candidate, list[Run], bool]]:
+        """The first ``stop_candidates`` run structures from the ideal brake that obey the
+        link's limits and the travel from the predicted steps, each with whether it stays
+        inside the hard limits from today's steps too (module docstring, 3.)."""
         n = len(ideal) - 1
         s0 = ideal[0]
         end = ideal[-1]
-        prev: Status = tuple(int(d) for d in st.previous)  # type: ignore[assignment]
         way = lambda pts: self.from_waypoints(s0, pts, prev)  # noqa: E731
+        k = int(round(0.1 * self.step_rate))  # steps per 0.1 s of shift
         # in order of merit (measured, bench_stop_sequence.py); the first stop_candidates
         order = [
             (Candidate(0.0), lambda: way([extremes(ideal), end])),
+            (Candidate(3.0), lambda: matched_runs(ideal, prev, 0)),
+            (Candidate(2.9), lambda: matched_runs(ideal, prev, -k)),
+            (Candidate(3.1), lambda: matched_runs(ideal, prev, k)),
             (Candidate(2.0), lambda: timed_runs(ideal, 1.0, prev)),
             (Candidate(1.8), lambda: timed_runs(ideal, 0.8, prev)),
+            (Candidate(2.8), lambda: matched_runs(ideal, prev, -2 * k)),
+            (Candidate(3.2), lambda: matched_runs(ideal, prev, 2 * k)),
             (Candidate(0.5), lambda: way([ideal[n // 2], end])),
             (Candidate(2.25), lambda: timed_runs(ideal, 1.25, prev)),
             (Candidate(-1.0), lambda: [(HOLD, 1)]),  # a plain hold
         ]
         order += [(Candidate(f), lambda f=f: way([ideal[int(f * n)], end])) for f in FRACTIONS]
-        best: tuple[Outcome, Candidate, list[Run], bool] | None = None
-        m = 0
+        cands: list[tuple[Candidate, list[Run], bool]] = []
         for cand, make in order[: self.cfg.stop_candidates]:
             runs = fit_runs(truncate(make() or [(HOLD, 1)], MAX_STEPS), prev)
             if runs is None:
@@ -391,20 +403,62 @@ class StopSequencer:
             # preferred: inside the hard limits from today's steps too (the planner moves the
             # weights until the loss; the robot refuses a step beyond the travel anyway)
             hard = not check_runs(runs, prev, st.steps, self.robot.step_min, self.robot.step_max)
-            outs = [self.evaluate(w, runs, c) for w, c in worlds]
-            out = max(outs, key=lambda o: o.cost)  # the worse world decides
-            m += len(outs)
-            if best is None or (not hard, out.cost) < (not best[3], best[0].cost):
-                best = (out, cand, runs, hard)
-        if best is None:
+            cands.append((cand, runs, hard))
+        return cands
+
+    def worlds(self, st: StopState, cruise_s: float | None = None) -> list[tuple[Model, float]]:
+        """The trigger state on the estimated model and on the models with the rolling
+        resistance scaled by each of ``FRICTION_FACTORS`` (``stop_friction_margin`` wide),
+        with their (clamped) rolling resistance, N m s/rad: the estimate's first."""
+        out = []
+        m = self.cfg.stop_friction_margin
+        for f in (1.0, *(1.0 + m * u for u in FRICTION_FACTORS)) if m > 0 else (1.0,):
+            model = self.trigger_state(replace(st, friction=f * st.friction), cruise_s)
+            out.append((model, model.params.rolling_resistance))
+        return out
+
+    def compute(self, st: StopState, cruise_s: float | None = None) -> StopPlan | None:
+        """The best stop sequence found within the budget, or None (state not finite).
+        ``cruise_s``: how long the planner is assumed to live on after ``st`` (default
+        ``stop_cruise_time``; the node adds the time the computation itself takes)."""
+        if not st.finite():
             return None
-        out, cand, runs, _ = best
+        t0, c0 = time.perf_counter(), time.thread_time()
+        worlds = self.worlds(st, cruise_s)
+        start = worlds[0][0]  # the estimate's world
+        prev: Status = tuple(int(d) for d in st.previous)  # type: ignore[assignment]
+        cands: list[tuple[Candidate, list[Run], bool]] = []
+        for strategy in self.strategies:
+            cands = self.candidates(st, self.ideal(st, start, strategy), prev)
+            if cands:
+                break
+        if not cands:
+            return None
+        longest = max(sum(c for _, c in runs) for _, runs, _ in cands) * self.dt
+        r = rollouts(
+            worlds,
+            [c[1] for c in cands],
+            max(longest + self.cfg.stop_settle_time, HORIZON_S),
+            stride=STRIDE,
+        )
+        fr = np.array([c for _, c in worlds])
+        rest_by = REST_BY_S - self.cfg.stop_lead_time
+        cost = costs(r, self.robot.inertia_contact, fr[None, :], self.robot.R, rest_by)
+        worst = np.argmax(cost, axis=1)  # the worse world decides
+        key = [(not h, float(cost[j, worst[j]])) for j, (_, _, h) in enumerate(cands)]
+        j = min(range(len(cands)), key=lambda i: key[i])
+        w = int(worst[j])
+        out = Outcome(
+            float(cost[j, w]), float(r.distance[j, w]), float(r.speed_end[j, w]),
+            float(r.com_h[j, w]), int(round(r.horizon_s * self.step_rate)),
+        )  # fmt: skip
+        cand, runs = cands[j][0], cands[j][1]
         return StopPlan(
             runs=tuple(runs),
             direction=expand(runs),
             outcome=out,
             candidate=cand,
-            rollouts=m,
+            rollouts=int(cost.size),
             compute_s=time.perf_counter() - t0,
             cpu_s=time.thread_time() - c0,
         )

@@ -8,9 +8,18 @@ import math
 
 from glory_planner.mission import MissionSpec, run_mission
 from glory_planner.planner import Planner, PlannerConfig
-from glory_planner.stop_runs import MAX_RUNS, MAX_STEPS, check_runs, expand, fit_runs, move_runs
+from glory_planner.stop_batch import rollouts
+from glory_planner.stop_runs import (
+    MAX_RUNS,
+    MAX_STEPS,
+    check_runs,
+    expand,
+    fit_runs,
+    matched_runs,
+    move_runs,
+)
 from glory_planner.stop_sequence import StopSequenceConfig
-from glory_sim.model import make_params
+from glory_sim.model import Disturbances, Model, make_params
 import numpy as np
 import pytest
 
@@ -49,6 +58,62 @@ def test_fit_runs_merges_the_shortest_run_without_a_reversal():
     assert out is not None and len(out) <= MAX_RUNS
     assert sum(c for _, c in out) == sum(c for _, c in runs)
     assert check_runs(out, (0, 0, 0, 0), (400, 400, 400, 400), 167, 700) == ''
+
+
+def test_matched_runs_keep_each_moves_length_and_mean_time():
+    # an ideal brake: weight 1 out 40 steps at half rate from step 10, back 30 from step 150
+    rows = [np.array([400, 420, 380, 400])]
+    for k in range(300):
+        d = np.zeros(4, dtype=int)
+        if 10 <= k < 90 and k % 2 == 0:
+            d[0] = 1
+        if 150 <= k < 210 and k % 2 == 0:
+            d[0] = -1
+        if k < 20:
+            d[1] = -1
+        rows.append(rows[-1] + d)
+    ideal = np.array(rows)
+    runs = matched_runs(ideal, (0, 0, 0, 0))
+    status = np.array(expand(runs)).reshape(-1, 4)
+    assert (ideal[0] + status.sum(axis=0)).tolist() == ideal[-1].tolist()
+    out = np.nonzero(status[:, 0] == 1)[0]
+    back = np.nonzero(status[:, 0] == -1)[0]
+    assert len(out) == 40 and len(back) == 30  # full rate, the same lengths
+    assert abs(out.mean() - 49.0) <= 1.0 and abs(back.mean() - 179.0) <= 1.0  # mean times
+    later = np.array(expand(matched_runs(ideal, (0, 0, 0, 0), 10))).reshape(-1, 4)
+    assert np.nonzero(later[:, 0] == -1)[0].mean() == pytest.approx(back.mean() + 10, abs=1)
+    # motor 2 moved -1 last: its first move (-1) is allowed, a +1 would have to wait
+    assert check_runs(fit_runs(runs, (0, -1, 0, 0)), (0, -1, 0, 0), ideal[0], 167, 700) == ''
+
+
+def test_batched_rollouts_equal_the_model_stepped_one_by_one():
+    dist = Disturbances(com_offset=(0.001, -0.002, 0.003), floor_slope=(0.01, -0.02))
+    m = Model(omega=(0.5, 0.3, 0.0), disturbances=dist)
+    runs = [((1, 1, -1, -1), 29), ((1, 1, -1, 0), 83), ((0, 0, 0, 0), 20), ((-1, -1, 1, 1), 46)]
+    r = rollouts([(m, 0.77)], [runs, [((0, 0, 0, 0), 1)]], 178 * 0.01, settle_dt=0.01)
+    a = m.clone()
+    p0 = np.array(a.position)
+    far = 0.0
+    for s, c in runs:
+        for _ in range(c):
+            a.apply_command(s)
+            a.step()
+            far = max(far, float(np.hypot(*(np.array(a.position) - p0))))
+    a.step()  # the batch settles at least one step
+    far = max(far, float(np.hypot(*(np.array(a.position) - p0))))
+    assert a.refused == 0
+    assert r.distance[0, 0] == pytest.approx(far, abs=1e-9)
+    assert r.speed_end[0, 0] == pytest.approx(math.hypot(*a.velocity[:2]), abs=1e-3)
+    c = a.com_world()
+    assert r.com_h[0, 0] == pytest.approx(math.hypot(c[0], c[1]), abs=1e-9)
+    assert r.com_depth[0, 0] == pytest.approx(-c[2], abs=1e-9)
+    # five statuses per integrator step (what the sequencer uses): within a millimetre
+    runs = [*runs[:-1], ((-1, -1, 1, 1), 48)]  # 180 statuses: the same horizon for both
+    coarse = rollouts([(m, 0.77)], [runs], 6.0, stride=5)
+    fine = rollouts([(m, 0.77)], [runs], 6.0)
+    assert coarse.horizon_s == pytest.approx(fine.horizon_s)
+    assert abs(coarse.distance - fine.distance).max() < 1e-3
+    assert abs(coarse.after_rest - fine.after_rest).max() < 2e-3
 
 
 def _cruising(t: float = 6.0):
