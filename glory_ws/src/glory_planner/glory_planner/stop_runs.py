@@ -111,14 +111,18 @@ def timed_runs(ideal: np.ndarray, scale: float, previous: Status) -> list[Run]:
     return _legs_to_runs(legs)
 
 
-def matched_runs(ideal: np.ndarray, previous: Status, shift: int = 0) -> list[Run]:
+def matched_runs(
+    ideal: np.ndarray, previous: Status, shift: int = 0, final: np.ndarray | None = None
+) -> list[Run]:
     """Runs in which every weight makes the ideal brake's two moves (out to its farthest
     excursion, back to its final steps) at the full step rate, each placed so that its mean
     step time equals the ideal's (the same time integral of the weight's position: to first
     order the same momentum from gravity, as the brake is the COM offset integrated over
     time); the return legs ``shift`` steps later (earlier when negative). A leg never starts
-    before the previous one ended (plus a step to reverse)."""
-    s0, ext, fin = ideal[0], extremes(ideal), ideal[-1]
+    before the previous one ended (plus a step to reverse). ``final``: other final steps
+    (the return legs keep the ideal's mean times, with the lengths to reach them)."""
+    s0, ext = ideal[0], extremes(ideal)
+    fin = ideal[-1] if final is None else np.asarray(final, dtype=np.int64)
     d = np.diff(ideal, axis=0)
     k_ext = np.argmax(np.abs(ideal - s0), axis=0)  # the row where each weight turns back
     legs: list[list[int]] = []  # [motor, start, length, sign]

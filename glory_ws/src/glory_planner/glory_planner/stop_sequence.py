@@ -54,10 +54,11 @@ import numpy as np
 from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
 from .motor import MOTOR_MOVEMENT, allowed_mask
 from .robot import RobotConstants
-from .stop_batch import costs, rollouts
+from .stop_batch import Rollouts, costs, rollouts
 from .stop_runs import (
     FRACTIONS,
     HOLD,
+    MAX_RUN_LENGTH,
     MAX_STEPS,
     Run,
     Status,
@@ -76,6 +77,9 @@ from .stop_runs import (
 FRICTION_FACTORS = (-1.0, -0.5)
 HORIZON_S = 6.0  # s simulated from the trigger (the swing back of a pendulum of 6-10 s period)
 STRIDE = 5  # statuses per integrator step of the batched rollouts (stop_batch.rollouts)
+EQUILIBRIUM_STEP = 0.01  # m: rest positions moved by multiples of this (candidates)
+EQUILIBRIUM_SHIFTS = (-3, -2, -1, 1, 2)
+REFINE_STEPS = (-8, -3, 3, 8)  # a run made this many steps longer (local search)
 FALLBACK_DEPTH = 2.0 / 3.0  # of stop_com_depth, when no candidate fits the travel
 REST_BY_S = 4.0  # s after the loss: a later first rest is penalised (the target: 5 s)
 
@@ -129,6 +133,13 @@ class StopSequenceConfig:
         'resistance than estimated and judged by the worst outcome (0: the estimate only)',
         min=0.0,
         max=0.8,
+    )
+    stop_refine_rounds: int = setting(
+        2,
+        'rounds of local search on the chosen sequence (each: every run 3 and 8 steps longer '
+        'and shorter, one batch of rollouts; 0: none)',
+        min=0,
+        max=10,
     )
     stop_settle_time: float = setting(
         1.0,
@@ -268,10 +279,13 @@ class StopSequencer:
         return gx * scale, gy * scale
 
     # ------------------------------------------------------------------ candidates
-    def ideal(self, st: StopState, start: Model, strategy: ClosedLoopStrategy) -> np.ndarray:
+    def ideal(
+        self, st: StopState, start: Model, strategy: ClosedLoopStrategy
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The weight steps (n + 1, 4) of the planner's own closed-loop brake (desired
         velocity 0, the final COM ``depth`` below the centre) simulated on the model from the
-        trigger state, one row per step, until at rest with the weights settled."""
+        trigger state, one row per step, until at rest with the weights settled; and the
+        orientation at its end (3, 3), body -> map."""
         twin = start.clone()
         prev = np.zeros(4, dtype=np.int8)
         steps = np.array(twin.steps, dtype=np.int64)
@@ -292,7 +306,7 @@ class StopSequencer:
             still = still + 1 if (not s.any() and math.hypot(vx, vy) < 0.002) else 0
             if still >= 10:
                 break
-        return np.array(rows)
+        return np.array(rows), quat_wxyz_to_matrix(twin.quat)
 
     def from_waypoints(
         self, start_steps: np.ndarray, points: list[np.ndarray], previous: Status = HOLD
@@ -367,12 +381,25 @@ class StopSequencer:
             m.step()
         return m
 
+    def shift_steps(self, st: StopState, R_end: np.ndarray, com_z: float) -> np.ndarray:
+        """Weight steps (4,) that move the rest position ``EQUILIBRIUM_STEP`` (m) further along
+        the motion: the final COM shifted forward by that times depth / R in the map frame at
+        the ideal's final orientation (the ball rests where its COM hangs straight below the
+        centre: a COM h ahead rolls on by R h / depth). Least-norm, rounded."""
+        v = np.asarray(st.velocity, dtype=float)
+        u = np.array([v[0], v[1], 0.0]) / max(float(np.hypot(v[0], v[1])), 1e-9)
+        h = EQUILIBRIUM_STEP * max(-com_z, 1e-3) / self.robot.R
+        return np.linalg.pinv(self.robot.com_per_step) @ (R_end.T @ (h * u))
+
     def candidates(
-        self, st: StopState, ideal: np.ndarray, prev: Status
+        self, st: StopState, ideal: np.ndarray, prev: Status, shift: np.ndarray | None = None
     ) -> list[tuple[Candidate, list[Run], bool]]:
         """The first ``stop_candidates`` run structures from the ideal brake that obey the
         link's limits and the travel from the predicted steps, each with whether it stays
-        inside the hard limits from today's steps too (module docstring, 3.)."""
+        inside the hard limits from today's steps too (module docstring, 3.); then the best
+        two with the rest position moved by each of ``EQUILIBRIUM_SHIFTS`` steps of
+        ``shift`` (the final steps moved: the ball is predicted to stop beyond or short of
+        the ideal's rest in some of the worlds)."""
         n = len(ideal) - 1
         s0 = ideal[0]
         end = ideal[-1]
@@ -393,8 +420,16 @@ class StopSequencer:
             (Candidate(-1.0), lambda: [(HOLD, 1)]),  # a plain hold
         ]
         order += [(Candidate(f), lambda f=f: way([ideal[int(f * n)], end])) for f in FRACTIONS]
+        order = order[: self.cfg.stop_candidates]
+        if shift is not None:
+            for j in EQUILIBRIUM_SHIFTS:
+                fin = end + np.round(j * shift).astype(np.int64)
+                order += [
+                    (Candidate(3.0 + 0.01 * j), lambda f=fin: matched_runs(ideal, prev, 0, f)),
+                    (Candidate(0.0 + 0.01 * j), lambda f=fin: way([extremes(ideal), f])),
+                ]
         cands: list[tuple[Candidate, list[Run], bool]] = []
-        for cand, make in order[: self.cfg.stop_candidates]:
+        for cand, make in order:
             runs = fit_runs(truncate(make() or [(HOLD, 1)], MAX_STEPS), prev)
             if runs is None:
                 continue
@@ -429,39 +464,77 @@ class StopSequencer:
         prev: Status = tuple(int(d) for d in st.previous)  # type: ignore[assignment]
         cands: list[tuple[Candidate, list[Run], bool]] = []
         for strategy in self.strategies:
-            cands = self.candidates(st, self.ideal(st, start, strategy), prev)
+            rows, R_end = self.ideal(st, start, strategy)
+            shift = self.shift_steps(st, R_end, strategy.cfg.com_z_target)
+            cands = self.candidates(st, rows, prev, shift)
             if cands:
                 break
         if not cands:
             return None
-        longest = max(sum(c for _, c in runs) for _, runs, _ in cands) * self.dt
-        r = rollouts(
-            worlds,
-            [c[1] for c in cands],
-            max(longest + self.cfg.stop_settle_time, HORIZON_S),
-            stride=STRIDE,
-        )
-        fr = np.array([c for _, c in worlds])
-        rest_by = REST_BY_S - self.cfg.stop_lead_time
-        cost = costs(r, self.robot.inertia_contact, fr[None, :], self.robot.R, rest_by)
-        worst = np.argmax(cost, axis=1)  # the worse world decides
-        key = [(not h, float(cost[j, worst[j]])) for j, (_, _, h) in enumerate(cands)]
-        j = min(range(len(cands)), key=lambda i: key[i])
-        w = int(worst[j])
+        r, cost = self.judge(worlds, [c[1] for c in cands])
+        worst = cost.max(axis=1)  # the worst world decides
+        j = min(range(len(cands)), key=lambda i: (not cands[i][2], float(worst[i])))
+        cand, runs, hard = cands[j]
+        n_roll = cost.size
+        s0 = np.array(start.steps, dtype=np.int64)
+        for _ in range(self.cfg.stop_refine_rounds):
+            variants = self.variants(runs, prev, s0, st.steps if hard else None)
+            if not variants:
+                break
+            rv, cv = self.judge(worlds, variants)
+            n_roll += cv.size
+            k = int(np.argmin(cv.max(axis=1)))
+            if cv[k].max() >= worst[j] - 1e-4:
+                break  # no variant is better: a local minimum
+            runs, r, cost, worst, j = variants[k], rv, cv, cv.max(axis=1), k
+        w = int(np.argmax(cost[j]))
         out = Outcome(
             float(cost[j, w]), float(r.distance[j, w]), float(r.speed_end[j, w]),
             float(r.com_h[j, w]), int(round(r.horizon_s * self.step_rate)),
         )  # fmt: skip
-        cand, runs = cands[j][0], cands[j][1]
         return StopPlan(
             runs=tuple(runs),
             direction=expand(runs),
             outcome=out,
             candidate=cand,
-            rollouts=int(cost.size),
+            rollouts=int(n_roll),
             compute_s=time.perf_counter() - t0,
             cpu_s=time.thread_time() - c0,
         )
+
+    def judge(
+        self, worlds: list[tuple[Model, float]], candidates: list[list[Run]]
+    ) -> tuple[Rollouts, np.ndarray]:
+        """Every candidate simulated from every world in one batch (stop_batch.py): the
+        figures and the cost per (candidate, world), m."""
+        longest = max(sum(c for _, c in runs) for runs in candidates) * self.dt
+        horizon = max(longest + self.cfg.stop_settle_time, HORIZON_S)
+        r = rollouts(worlds, candidates, horizon, stride=STRIDE)
+        fr = np.array([c for _, c in worlds])[None, :]
+        rest_by = REST_BY_S - self.cfg.stop_lead_time
+        return r, costs(r, self.robot.inertia_contact, fr, self.robot.R, rest_by)
+
+    def variants(
+        self, runs: list[Run], prev: Status, s0: np.ndarray, hard_from: np.ndarray | None
+    ) -> list[list[Run]]:
+        """``runs`` with one run made ``REFINE_STEPS`` longer or shorter, each that obeys the
+        link's limits and the travel from the predicted steps (and the hard limits from
+        ``hard_from``, today's steps, if given)."""
+        out = []
+        for k, (status, count) in enumerate(runs):
+            for d in REFINE_STEPS:
+                c = count + d
+                if not 1 <= c <= MAX_RUN_LENGTH:
+                    continue
+                v = [*runs[:k], (status, c), *runs[k + 1 :]]
+                if check_runs(v, prev, s0, self.lo, self.hi):
+                    continue
+                rb = self.robot
+                if hard_from is not None and check_runs(v, prev, hard_from, rb.step_min,
+                                                        rb.step_max):  # fmt: skip
+                    continue
+                out.append(v)
+        return out
 
 
 class _ModelView:
