@@ -11,7 +11,9 @@ published (every ``stop_sequence_period``) runs after ``watchdog_timeout``, then
 loss times are spread over the refresh period (the sequence is up to one period old). For
 each case the same mission with no stop sequence (a plain hold, protocol v1) is the baseline.
 
-Sections: 1. the Sec. 6.2 mission, loss at several times in the cruise; 2. disturbed robots
+Sections: 1. the Sec. 6.2 mission, loss at several times in the cruise (and two at the end of
+the acceleration); 1b. the same with each sequence reaching the robot 0.6 s after its
+snapshot (the graph's computation time), predicted for it; 2. disturbed robots
 (``disturbed_spec``: COM offset, floor slopes, missed steps, heading and friction errors);
 3. compute time of one refresh (the node runs it in a worker thread).
 
@@ -31,11 +33,13 @@ from glory_planner.stop_sequence import StopSequenceConfig
 import numpy as np
 
 CONFIG: PlannerConfig | None = None
+DELAY = 0.6  # s, section 1b
 
 
-def one(spec: MissionSpec, t_loss: float, stop: bool) -> dict:
+def one(spec: MissionSpec, t_loss: float, stop: bool, delay: float = 0.0) -> dict:
     s = replace(
         spec,
+        stop_compute_delay=delay,
         duration=t_loss + 8.0,
         stop_when_settled=0.0,
         events=((t_loss, 'planner_dies'),),
@@ -75,7 +79,9 @@ def main() -> None:
     results = []
     print('## 1. Sec. 6.2 mission, loss in the cruise\n')
     print(HEAD)
-    times = (5.0, 6.2, 7.4) if args.quick else (4.6, 5.0, 5.35, 6.2, 6.45, 7.4, 8.1, 9.25)
+    # 2.5 and 3.0 s: the end of the acceleration (the COM still ahead), not yet the cruise
+    times = (3.0, 5.0, 6.2, 7.4) if args.quick else (2.5, 3.0, 4.6, 5.0, 5.35, 6.2, 6.45, 7.4,
+                                                     8.1, 9.25)  # fmt: skip
     computes: list[float] = []
     cpus: list[float] = []
     for tl in times:
@@ -85,6 +91,16 @@ def main() -> None:
         cpus += f['cpu_s']
         results.append(f)
         print(row(f'Sec. 6.2, loss at {tl:.2f} s', f, b), flush=True)
+    print(
+        f'\n## 1b. The same, each sequence on the robot {DELAY} s after its snapshot (the '
+        'computation time in the graph, a worker process at nice 10 on 2 loaded cores)\n'
+    )
+    print(HEAD)
+    for tl in times[1::2] if args.quick else times[2:]:
+        f = one(MissionSpec(), tl, True, DELAY)
+        b = one(MissionSpec(), tl, False)
+        results.append(f)
+        print(row(f'Sec. 6.2, loss at {tl:.2f} s, delay {DELAY} s', f, b), flush=True)
     print('\n## 2. Disturbed robots (disturbed_spec, goals at least 1.5 m away), loss at 6 s\n')
     print(HEAD)
     seeds = [s for s in range(40) if math.hypot(*disturbed_spec(s).goal) > 1.5]

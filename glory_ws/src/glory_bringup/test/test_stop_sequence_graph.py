@@ -38,6 +38,7 @@ import yaml
 
 BRINGUP = Path(__file__).parents[1] / 'scripts' / 'bringup.py'
 GOAL = (1.6, 2.4)
+CRUISE_AFTER = 1.5  # s of simulated time after the planner reports CRUISING
 CASES = [
     # profile, killed node, status name on /diagnostics, counter of stop-sequence runs
     ('sim', 'planner', 'glory_sim: simulator', 'stop_sequence_runs'),
@@ -99,10 +100,16 @@ def test_loss_at_cruise_stops_the_ball(
     ok, text = send_goal(ros_node.node, *GOAL, subscribers=2, timeout=60.0)
     assert ok, text
     wait_for(lambda: status.messages[-1].phase == PlannerStatus.CRUISING, 120, 0.05)
-    # a stop sequence received, and the ball at cruise speed (a loaded machine can make it lag)
+    # in the cruise: CRUISING starts at 90 % of the cruise speed, while the ball still
+    # accelerates with the COM far ahead (killed then, the best sequence from the true state
+    # rolls 0.40 m: docs/planner.md, "Stop sequence"); CRUISE_AFTER later it cruises. A stop
+    # sequence received, and the ball at cruise speed (a loaded machine can make it lag)
+    t_cruise = _t(odom.messages[-1].header.stamp)
     wait_for(
         lambda: (
-            any(len(m.direction) > 0 for m in seqs.messages) and _speed(odom.messages[-1]) > 0.18
+            any(len(m.direction) > 0 for m in seqs.messages)
+            and _t(odom.messages[-1].header.stamp) > t_cruise + CRUISE_AFTER
+            and _speed(odom.messages[-1]) > 0.18
         ),
         60,
         0.01,

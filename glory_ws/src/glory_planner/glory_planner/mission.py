@@ -80,6 +80,9 @@ class MissionSpec:
     watchdog_timeout: float = 0.3  # s, the microcontroller's (planner_dies)
     stop_max_age: float = 1.0  # s, the microcontroller's (planner_dies)
     stop_sequences: bool = True  # False: none is kept (planner_dies then only holds, as v1)
+    # s: each stop sequence reaches the robot this long after its snapshot, predicted for it
+    # (the node's computation time in a worker process; 0: at once)
+    stop_compute_delay: float = 0.0
 
 
 @dataclass
@@ -198,6 +201,7 @@ def run_mission(
     dead_at: float | None = None
     speeds: list[float] = []
     stop_plans: list = []  # (t, StopPlan | None) published while the planner lived
+    pending: list = []  # (t, StopPlan | None) computed, not yet on the robot
     for k in range(n):
         t = k * dt
         while events and events[0][0] <= t + 1e-9:
@@ -284,10 +288,14 @@ def run_mission(
             if onboard is not None:
                 onboard.on_command(t)
                 if t >= next_stop - 1e-9:  # what the node publishes (and the robot stores)
-                    plan = planner.stop_sequence() if spec.stop_sequences else None
-                    onboard.store(plan.direction if plan is not None else (), t)
+                    delay = spec.stop_compute_delay
+                    plan = planner.stop_sequence(delay) if spec.stop_sequences else None
+                    pending.append((t + delay, plan))
                     stop_plans.append((t, plan))
-                    next_stop = t + cfg.stop_sequence.stop_sequence_period
+                    next_stop = t + max(cfg.stop_sequence.stop_sequence_period, delay)
+                while pending and pending[0][0] <= t + 1e-9:
+                    _, plan = pending.pop(0)
+                    onboard.store(plan.direction if plan is not None else (), t)
         model.step()
         pos = model.position
         ts.append(t + dt)

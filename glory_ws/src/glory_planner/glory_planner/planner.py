@@ -119,6 +119,7 @@ class Planner:
             )
         self.lim_lo, self.lim_hi = rb.step_min + m, rb.step_max - m
         self.previous = HOLD.copy()
+        self.v_ref = math.nan  # the strategy's reference speed at the last step, m/s
         self.R0 = quat_wxyz_to_matrix(self.cfg.start_quat())
         self.est = Estimator(rb, self.cfg.estimator, self.friction)
         self.closed = ClosedLoopStrategy(
@@ -566,6 +567,7 @@ class Planner:
             spacing=cfg.paths.spacing,
         )
         decision = self.strategy.decide_step(ctx)
+        self.v_ref = decision.v_ref
         self._bookkeep(now, decision, moving=target is not None)
         return MOTOR_MOVEMENT[decision.index].copy()
 
@@ -664,17 +666,26 @@ class Planner:
         if not self.running and math.hypot(v[0], v[1]) <= self.cfg.reached_speed:
             return None
         e = self.est
+        # the planner would go on toward its reference speed (accelerating to the cruise, or
+        # braking for the goal), along the motion
+        speed = math.hypot(v[0], v[1])
+        desired = v.copy()
+        if self.running and speed > 0.05 and math.isfinite(self.v_ref):
+            desired = v * (self.v_ref / speed)
         return StopState(
             position=e.position.copy(), velocity=v.copy(), R=e.R.copy(), bias=e.bias.copy(),
             friction=e.friction, disturbance=e.disturbance.copy(), steps=self.steps.copy(),
-            previous=self.previous.copy(),
+            previous=self.previous.copy(), desired=desired,
         )  # fmt: skip
 
-    def stop_sequence(self) -> StopPlan | None:
+    def stop_sequence(self, delay: float = 0.0) -> StopPlan | None:
         """The stop sequence the robot should hold now (None: clear it, the robot holds):
-        computed synchronously (the node computes ``stop_state()`` in a worker thread)."""
+        computed synchronously (the node computes ``stop_state()`` in a worker process);
+        ``delay``: it reaches the robot this long (s) after now (the prediction adds it)."""
         st = self.stop_state()
-        return None if st is None else self.stop_sequencer.compute(st)
+        if st is None:
+            return None
+        return self.stop_sequencer.compute(st, self.cfg.stop_sequence.stop_cruise_time + delay)
 
     def eta(self) -> float:
         """Estimated time still to go on the active route, s (0 without one)."""

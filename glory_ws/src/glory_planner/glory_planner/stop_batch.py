@@ -25,6 +25,7 @@ import numpy as np
 from .stop_runs import Run
 
 REST_SPEED = 0.01  # m/s: the bench's and issue 13's "at rest"
+AFTER_WEIGHT = 3.0  # cost per metre of roll after the first rest (6 measured worse)
 
 
 @dataclass(frozen=True)
@@ -169,4 +170,4 @@ def costs(r: Rollouts, inertia_contact: float, friction: np.ndarray, radius: flo
     coast = r.speed_end * inertia_contact / np.maximum(friction, 1e-3)
     roll = radius * np.arctan2(r.com_h, np.maximum(r.com_depth, 1e-4))
     late = np.maximum(r.rest_s - rest_by_s, 0.0)
-    return r.distance + 3.0 * np.maximum(r.post, r.after_rest) + coast + roll + 0.1 * late
+    return r.distance + AFTER_WEIGHT * np.maximum(r.post, r.after_rest) + coast + roll + 0.1 * late

@@ -77,6 +77,7 @@ from .stop_runs import (
 FRICTION_FACTORS = (-1.0, -0.5)
 HORIZON_S = 6.0  # s simulated from the trigger (the swing back of a pendulum of 6-10 s period)
 STRIDE = 5  # statuses per integrator step of the batched rollouts (stop_batch.rollouts)
+SETTLE_DT = 0.1  # s, the integrator step once the weights are frozen (stop_batch.rollouts)
 EQUILIBRIUM_STEP = 0.01  # m: rest positions moved by multiples of this (candidates)
 EQUILIBRIUM_SHIFTS = (-3, -2, -1, 1, 2)
 REFINE_STEPS = (-8, -3, 3, 8)  # a run made this many steps longer (local search)
@@ -106,8 +107,8 @@ class StopSequenceConfig:
     )
     stop_cruise_time: float = setting(
         0.25,
-        'the prediction assumes the planner lives on this long after the snapshot, keeping '
-        'the velocity (half the period splits the age of the sequence at the loss)',
+        'the prediction assumes the planner lives on this long after the snapshot, steering '
+        'to its reference speed (half the period splits the age of the sequence at the loss)',
         unit='s',
         min=0.0,
         max=5.0,
@@ -166,11 +167,15 @@ class StopState:
     disturbance: np.ndarray  # (2,) floor acceleration, m/s^2
     steps: np.ndarray  # (4,) weight steps
     previous: np.ndarray  # (4,) last commanded status
+    # (2,) m/s: the velocity the planner steers toward (its reference speed along the
+    # motion: while it accelerates, the cruise); None: keep the velocity
+    desired: np.ndarray | None = None
 
     def finite(self) -> bool:
         """Every number finite (a NaN anywhere: no sequence is computed from it)."""
         arrays = (self.position, self.velocity, self.R, self.bias, self.disturbance,
-                  self.steps, self.previous)  # fmt: skip
+                  self.steps, self.previous,
+                  np.zeros(2) if self.desired is None else self.desired)  # fmt: skip
         ok = all(np.all(np.isfinite(np.asarray(a, dtype=float))) for a in arrays)
         return bool(ok and math.isfinite(self.friction) and self.friction > 0.0)
 
@@ -367,7 +372,7 @@ class StopSequencer:
             view = _ModelView(st)
             prev = np.asarray(st.previous, dtype=np.int8)
             steps = np.array(m.steps, dtype=np.int64)
-            v_keep = np.asarray(st.velocity, dtype=float)
+            v_keep = np.asarray(st.velocity if st.desired is None else st.desired, dtype=float)
             for _ in range(int(round(extra * self.step_rate))):
                 view.look(m)
                 allowed = allowed_mask(prev, steps, self.lo, self.hi)
@@ -472,7 +477,7 @@ class StopSequencer:
         if not cands:
             return None
         r, cost = self.judge(worlds, [c[1] for c in cands])
-        worst = cost.max(axis=1)  # the worst world decides
+        worst = self.aggregate(cost)
         j = min(range(len(cands)), key=lambda i: (not cands[i][2], float(worst[i])))
         cand, runs, hard = cands[j]
         n_roll = cost.size
@@ -483,10 +488,11 @@ class StopSequencer:
                 break
             rv, cv = self.judge(worlds, variants)
             n_roll += cv.size
-            k = int(np.argmin(cv.max(axis=1)))
-            if cv[k].max() >= worst[j] - 1e-4:
+            agg = self.aggregate(cv)
+            k = int(np.argmin(agg))
+            if agg[k] >= worst[j] - 1e-4:
                 break  # no variant is better: a local minimum
-            runs, r, cost, worst, j = variants[k], rv, cv, cv.max(axis=1), k
+            runs, r, cost, worst, j = variants[k], rv, cv, agg, k
         w = int(np.argmax(cost[j]))
         out = Outcome(
             float(cost[j, w]), float(r.distance[j, w]), float(r.speed_end[j, w]),
@@ -502,6 +508,12 @@ class StopSequencer:
             cpu_s=time.thread_time() - c0,
         )
 
+    @staticmethod
+    def aggregate(cost: np.ndarray) -> np.ndarray:
+        """A candidate's cost over the worlds, (N, W) -> (N,): the mean (judged by the worst
+        world, the likely ones swung back more: 7 against 8 of 24 in the bench)."""
+        return cost.mean(axis=1)
+
     def judge(
         self, worlds: list[tuple[Model, float]], candidates: list[list[Run]]
     ) -> tuple[Rollouts, np.ndarray]:
@@ -509,7 +521,7 @@ class StopSequencer:
         figures and the cost per (candidate, world), m."""
         longest = max(sum(c for _, c in runs) for runs in candidates) * self.dt
         horizon = max(longest + self.cfg.stop_settle_time, HORIZON_S)
-        r = rollouts(worlds, candidates, horizon, stride=STRIDE)
+        r = rollouts(worlds, candidates, horizon, settle_dt=SETTLE_DT, stride=STRIDE)
         fr = np.array([c for _, c in worlds])[None, :]
         rest_by = REST_BY_S - self.cfg.stop_lead_time
         return r, costs(r, self.robot.inertia_contact, fr, self.robot.R, rest_by)
