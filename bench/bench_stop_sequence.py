@@ -66,12 +66,15 @@ HEAD = (
 
 
 def main() -> None:
+    global CONFIG, DELAY
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--quick', action='store_true', help='fewer cases')
+    ap.add_argument('--delay', type=float, default=DELAY,
+                    help=f'section 1b: computation delay, s (default {DELAY})')  # fmt: skip
     ap.add_argument('--set', nargs='*', default=[], metavar='NAME=VALUE',
                     help='StopSequenceConfig fields, e.g. stop_settle_time=2.0')  # fmt: skip
     args = ap.parse_args()
-    global CONFIG
+    DELAY = args.delay
     over = {k: float(v) if '.' in v else int(v) for k, v in (a.split('=') for a in args.set)}
     CONFIG = PlannerConfig(stop_sequence=StopSequenceConfig(**over))
     print(f'stop sequence settings: {CONFIG.stop_sequence}\n')

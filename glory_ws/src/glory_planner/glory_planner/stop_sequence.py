@@ -3,41 +3,37 @@
 The microcontroller (glory_radio's McuV2, docs/radio_protocol.md section 7) stores the last
 stop sequence it received and runs it when no step came for ``watchdog_timeout``: one status
 per step period, once, then all motors hold. This module computes that sequence from what the
-planner knows now, with glory_sim's `Model` (the one dynamic model) as the predictor:
+planner knows now, with glory_sim's `Model` (the one dynamic model) as the predictor
+(docs/planner.md, "Stop sequence", has the figures):
 
-1. **Start state.** The planner's estimate (position, velocity, orientation, COM bias,
-   rolling resistance, floor disturbance) and its weight steps. The sequence would start
-   ``lead_time`` later (the watchdog: the planner dies right after this sequence reached the
-   robot, the steps already sent are played, then nothing moves for ``watchdog_timeout``), so
-   the model first rolls that long with the weights frozen. If the planner dies later in the
-   refresh period the sequence starts from a state up to ``period`` older than assumed
-   (bench/bench_stop_sequence.py measures death at random phases of the period).
-2. **The ideal brake.** The planner's own closed-loop brake (``ClosedLoopStrategy.decide``
-   with desired velocity 0 and the vertical COM target ``-depth``: the ball stops with the
-   COM ``stop_com_depth`` straight below the centre, a stable rest) is simulated on the model
-   from the trigger state, one status per step, until at rest with the weights settled. It
-   dithers between statuses (about 150 runs): too many for the link.
-3. **Candidates** (at most 8 runs of equal statuses, 255 steps each, 500 steps): every weight
-   moves monotonically at the full step rate from waypoint to waypoint of the ideal brake: to
-   its steps at a fraction f of the brake's duration (``stop_candidates - 1`` fractions), or
-   to each weight's farthest excursion (where it turns back), then to the ideal's final
-   steps. A move of four different lengths takes 4 runs; when the total exceeds 8 the two
-   closest lengths of a move are made equal. The first run never reverses the last status the
-   planner commanded, a motor that turns back waits one step (no reversal between runs),
-   and every weight stays inside the travel limits (``check_runs``). The status before the
-   trigger may still differ from the planner's last one (commands sent after this
-   snapshot); the microcontroller then executes a reversing step as a hold (its reversal
-   rule), one step short.
-4. **Choice.** Each candidate is simulated on the model (its own no-reversal and travel
-   checks) for its length plus ``stop_settle_time``; the cost is the largest distance from
-   the start, twice the roll after the last step, the coast still to come at the end
-   (speed / deceleration by rolling resistance), the roll the final COM offset would still
-   cause, and 2 cm per second of length. The cheapest wins. The compute per refresh is one
-   closed-loop simulation and ``stop_candidates`` rollouts (bench/bench_stop_sequence.py
-   measures it; the node runs it in a worker thread, not in the step timer).
+1. **Trigger state.** The planner's estimate (position, velocity, orientation, COM bias,
+   rolling resistance, floor disturbance) and its weight steps; the planner is assumed to
+   live on ``cruise_s`` (its closed loop steering to its reference velocity: while it
+   accelerates, the cruise), then the model rolls ``lead_time`` with the weights frozen (the
+   robot's watchdog). The same for "worlds" with the rolling resistance 1 - margin and
+   1 - margin / 2 times the estimate (it is often 25 % high in a cruise).
+2. **The ideal brake.** The planner's own closed-loop brake (``ClosedLoopStrategy.decide``,
+   desired velocity 0, the COM ``stop_com_depth`` straight below the centre at the end) is
+   simulated from the trigger state until at rest; it dithers (about 150 runs): too many for
+   the link. When no candidate of it fits the travel, the same with 2/3 of the depth.
+3. **Candidates** (at most 8 runs of equal statuses, 255 steps each, 500 steps;
+   ``stop_runs.py``): each weight's two moves of the ideal (out to its farthest excursion,
+   back to its final steps) at the full step rate with the ideal's mean step times
+   (``matched_runs``), the return 0.1 s earlier or later; the waypoint and timed structures;
+   then the best ones with the rest position moved 1-3 cm along the motion (other final
+   steps). No reversal, inside the travel (``check_runs``).
+4. **Choice** (``stop_batch.py``: every candidate from every world in one numpy batch of
+   glory_sim's integrator): the cost is the largest distance, three times the roll after the
+   first rest (a pendulum's turning point counts as rest, its swing back counts) or after the
+   last step, the coast and the roll to equilibrium still to come, and lateness of the first
+   rest; the mean over the worlds decides.
+5. **Refinement.** ``stop_refine_rounds`` rounds of local search: every run 3 and 8 steps
+   longer and shorter, one batch each; the best variant is kept while it lowers the cost.
 
 Pure numpy + glory_sim, no ROS. A state that is not finite or not initialised gives no
 sequence (``None``): the node then publishes an empty one (clear: the robot holds on a loss).
+Over 500 lines: the predictor, the candidates and the search are one computation on one state
+(the run builders and the batched rollouts are separate modules).
 """
 
 from __future__ import annotations
@@ -144,7 +140,7 @@ class StopSequenceConfig:
     )
     stop_settle_time: float = setting(
         1.0,
-        'each candidate is simulated this long after its last step (and 3 s at least)',
+        'each candidate is simulated this long after its last step (and 6 s in all at least)',
         unit='s',
         min=0.05,
         max=5.0,
@@ -327,40 +323,6 @@ class StopSequencer:
                 prev = mv[-1][0]
                 pos = pos + np.sum([np.array(s) * c for s, c in mv], axis=0)
         return split_long(runs)
-
-    def evaluate(self, start: Model, runs: list[Run], friction: float) -> Outcome:
-        """Simulate ``runs`` from ``start`` plus the settle time; the cost (module docstring):
-        the largest distance from the start, twice the roll after the last step, the coast
-        and the roll to equilibrium still to come at the end, 2 cm per second of length."""
-        twin = start.clone()
-        x0, y0 = start.position
-        dmax = 0.0
-        n = 0
-        for s, c in runs:
-            for _ in range(c):
-                if any(s):
-                    twin.apply_command(s)
-                twin.step()
-                n += 1
-                x, y = twin.position
-                dmax = max(dmax, math.hypot(x - x0, y - y0))
-        x1, y1 = twin.position
-        post = 0.0
-        settle = int(round(self.cfg.stop_settle_time * self.step_rate))
-        for _ in range(max(settle, 3 * int(self.step_rate) - n)):  # at least 3 s in all
-            twin.step()
-            x, y = twin.position
-            dmax = max(dmax, math.hypot(x - x0, y - y0))
-            post = max(post, math.hypot(x - x1, y - y1))
-        vx, vy, _ = twin.velocity
-        sp = math.hypot(vx, vy)
-        cw = twin.com_world()
-        h = math.hypot(cw[0], cw[1])
-        rb = self.robot
-        coast = sp * rb.inertia_contact / max(friction, 1e-3)
-        roll = rb.R * math.atan2(h, max(-cw[2], 1e-4))  # roll still to come to equilibrium
-        cost = dmax + 2.0 * post + coast + roll + 0.02 * n * self.dt
-        return Outcome(cost, dmax, sp, h, n)
 
     # ------------------------------------------------------------------ public
     def trigger_state(self, st: StopState, cruise_s: float | None = None) -> Model:
