@@ -71,7 +71,7 @@ from .stop_runs import (
 
 # the rolling resistances the candidates are judged on, as 1 + margin x u (with the estimate)
 FRICTION_FACTORS = (-1.0, -0.5)
-HORIZON_S = 6.0  # s simulated from the trigger (the swing back of a pendulum of 6-10 s period)
+HORIZON_S = 8.0  # s simulated from the trigger (a 6-10 s pendulum swings back in it)
 STRIDE = 5  # statuses per integrator step of the batched rollouts (stop_batch.rollouts)
 SETTLE_DT = 0.1  # s, the integrator step once the weights are frozen (stop_batch.rollouts)
 EQUILIBRIUM_STEP = 0.01  # m: rest positions moved by multiples of this (candidates)
