@@ -41,7 +41,7 @@ glory_planner:
     stop_cruise_time: 0.25               # the prediction assumes the planner lives on this long
     stop_candidates: 6                   # candidate run structures simulated per refresh (the c
     stop_com_depth: 0.006                # at the end the COM is this far straight below the cen
-    stop_friction_margin: 0.35           # candidates are also simulated with this fraction less
+    stop_friction_margin: 0.2            # candidates are also simulated with this fraction less, more
     stop_refine_rounds: 2                # rounds of local search on the chosen sequence (each: on
     stop_settle_time: 1.0                # each candidate is simulated this long after its last
     robot_params: ''                     # robot YAML (glory_sim format); '' = glory_sim's config/r

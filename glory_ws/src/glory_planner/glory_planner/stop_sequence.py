@@ -11,7 +11,7 @@ planner knows now, with glory_sim's `Model` (the one dynamic model) as the predi
    live on ``cruise_s`` (its closed loop steering to its reference velocity: while it
    accelerates, the cruise), then the model rolls ``lead_time`` with the weights frozen (the
    robot's watchdog). The same for "worlds" with the rolling resistance 1 - margin and
-   1 - margin / 2 times the estimate (it is often 25 % high in a cruise).
+   1 + margin times the estimate.
 2. **The ideal brake.** The planner's own closed-loop brake (``ClosedLoopStrategy.decide``,
    desired velocity 0, the COM ``stop_com_depth`` straight below the centre at the end) is
    simulated from the trigger state until at rest; it dithers (about 150 runs): too many for
@@ -69,8 +69,9 @@ from .stop_runs import (
     truncate,
 )
 
-# the rolling resistances the candidates are judged on, as 1 + margin x u (with the estimate)
-FRICTION_FACTORS = (-1.0, -0.5)
+# the rolling resistances the candidates are judged on, as 1 + margin x u (with the estimate):
+# symmetric (the graph's estimate is right early in the mission, the in-process one 25 % high)
+FRICTION_FACTORS = (-1.0, 1.0)
 HORIZON_S = 8.0  # s simulated from the trigger (a 6-10 s pendulum swings back in it)
 STRIDE = 5  # statuses per integrator step of the batched rollouts (stop_batch.rollouts)
 SETTLE_DT = 0.1  # s, the integrator step once the weights are frozen (stop_batch.rollouts)
@@ -125,9 +126,9 @@ class StopSequenceConfig:
         max=0.012,
     )
     stop_friction_margin: float = setting(
-        0.35,
-        'candidates are also simulated with this fraction and half of it less rolling '
-        'resistance than estimated and judged by the worst outcome (0: the estimate only)',
+        0.2,
+        'candidates are also simulated with this fraction less and more rolling resistance '
+        'than estimated and judged by the mean outcome (0: the estimate only)',
         min=0.0,
         max=0.8,
     )
