@@ -1,7 +1,8 @@
 """Planner or link loss in a real graph (issue 13 §1): the robot stops on its own stop sequence.
 
 One test per loss kind, each the Sec. 6.2 mission in real time, killed with SIGKILL while
-cruising:
+cruising (``CRUISE_AFTER`` after the planner reports CRUISING: at first the ball still
+accelerates with the COM far ahead):
 
 - ``sim`` profile, the planner killed: the simulator is the robot (no radio) and runs the
   last stop sequence on its command timeout (glory_sim.onboard_stop);
@@ -145,11 +146,11 @@ def test_loss_at_cruise_stops_the_ball(
         f'{max(dist(m) for m in after_kill):.3f} m; 9 s after the kill {dist(final):.3f} m '
         f'away at {_speed(final):.3f} m/s'
     )
-    # in-process (bench_stop_sequence.py) 0.27-0.36 m largest distance (the plain hold rolls
-    # 0.43-0.51 m and swings back 11-14 cm); in this graph 0.30-0.45 m at load average 20
+    # in-process (bench_stop_sequence.py) 0.24-0.29 m largest distance in the cruise (the plain
+    # hold rolls 0.35-0.42 m and swings back 14-15 cm); in this graph 0.21-0.38 m at load 2-4
     assert max(dist(m) for m in after_kill) < 0.55
-    # issue 13 wants no roll after rest; measured 9 s after the kill: 0.027 m/s in the sim
-    # profile (a pendulum swing left by the sequence), so this is a bound, not the target
+    # issue 13 wants < 2 cm of roll after rest: measured 0.5-7.7 cm here (docs/planner.md), so
+    # this is a bound on the speed 9 s after the kill, not the target
     assert _speed(final) < 0.05
     runner.signal(signal.SIGINT)
     runner.popen.wait(60)

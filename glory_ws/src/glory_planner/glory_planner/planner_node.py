@@ -463,8 +463,12 @@ class PlannerNode(Node):
         if st is None:  # nothing to stop (no estimate yet, at rest without a goal)
             self._publish_stop(None, 0.0)
             return
-        # the sequence is published this long after the snapshot: the planner lives on
-        cruise = self.planner.cfg.stop_sequence.stop_cruise_time + min(self._stop_wall, 0.5)
+        # the sequence is on the robot `wall` after the snapshot and renewed every period, or
+        # every few periods when the computation outlasts one (the timer skips while busy):
+        # the loss is expected half a renewal after it
+        sc = self.planner.cfg.stop_sequence
+        wall = min(self._stop_wall, 1.0)
+        cruise = wall + sc.stop_cruise_time * max(1, math.ceil(wall / sc.stop_sequence_period))
         t0 = time.perf_counter()
         try:
             fut = self._stop_pool.submit(self.planner.stop_sequencer.compute, st, cruise)

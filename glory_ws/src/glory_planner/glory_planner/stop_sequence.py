@@ -74,7 +74,7 @@ from .stop_runs import (
 FRICTION_FACTORS = (-1.0, 1.0)
 HORIZON_S = 8.0  # s simulated from the trigger (a 6-10 s pendulum swings back in it)
 STRIDE = 5  # statuses per integrator step of the batched rollouts (stop_batch.rollouts)
-SETTLE_DT = 0.1  # s, the integrator step once the weights are frozen (stop_batch.rollouts)
+SETTLE_DT = 0.2  # s, the integrator step once the weights are frozen (stop_batch.rollouts)
 EQUILIBRIUM_STEP = 0.01  # m: rest positions moved by multiples of this (candidates)
 EQUILIBRIUM_SHIFTS = (-3, -2, -1, 1, 2)
 REFINE_STEPS = (-8, -3, 3, 8)  # a run made this many steps longer (local search)
@@ -326,12 +326,22 @@ class StopSequencer:
         return split_long(runs)
 
     # ------------------------------------------------------------------ public
-    def trigger_state(self, st: StopState, cruise_s: float | None = None) -> Model:
+    def trigger_state(
+        self, st: StopState, cruise_s: float | None = None, replay: list | None = None
+    ) -> tuple[Model, list]:
         """The model at the trigger: ``cruise_s`` (default ``stop_cruise_time``) of the planner
-        living on, then ``lead_time`` rolled with frozen weights."""
+        living on (its closed loop on the model, or the statuses ``replay``), then
+        ``lead_time`` rolled with frozen weights; and the statuses of the cruise part."""
         m = self.model_at(st)
         extra = self.cfg.stop_cruise_time if cruise_s is None else cruise_s
-        if extra > 0:  # the planner lives on for a while: it keeps the velocity
+        sent: list = []
+        if replay is not None:  # the same commands on another world
+            for s in replay:
+                if any(s):
+                    m.apply_command(s)
+                m.step()
+            sent = replay
+        elif extra > 0:  # the planner lives on for a while, steering to its reference
             view = _ModelView(st)
             prev = np.asarray(st.previous, dtype=np.int8)
             steps = np.array(m.steps, dtype=np.int64)
@@ -340,14 +350,16 @@ class StopSequencer:
                 view.look(m)
                 allowed = allowed_mask(prev, steps, self.lo, self.hi)
                 s = MOTOR_MOVEMENT[self.cruise.decide(view, v_keep, steps, allowed)]
+                cmd = tuple(int(d) for d in s)
                 if s.any():
-                    m.apply_command(tuple(int(d) for d in s))
+                    m.apply_command(cmd)
                 m.step()
+                sent.append(cmd)
                 steps = steps + s
                 prev = s
         for _ in range(int(round(self.cfg.stop_lead_time * self.step_rate))):
             m.step()
-        return m
+        return m, sent
 
     def shift_steps(self, st: StopState, R_end: np.ndarray, com_z: float) -> np.ndarray:
         """Weight steps (4,) that move the rest position ``EQUILIBRIUM_STEP`` (m) further along
@@ -413,10 +425,13 @@ class StopSequencer:
         """The trigger state on the estimated model and on the models with the rolling
         resistance scaled by each of ``FRICTION_FACTORS`` (``stop_friction_margin`` wide),
         with their (clamped) rolling resistance, N m s/rad: the estimate's first."""
-        out = []
+        model, sent = self.trigger_state(st, cruise_s)
+        out = [(model, model.params.rolling_resistance)]
         m = self.cfg.stop_friction_margin
-        for f in (1.0, *(1.0 + m * u for u in FRICTION_FACTORS)) if m > 0 else (1.0,):
-            model = self.trigger_state(replace(st, friction=f * st.friction), cruise_s)
+        for f in (1.0 + m * u for u in FRICTION_FACTORS) if m > 0 else ():
+            # the planner's commands of the estimate's world, replayed (cheaper than its
+            # closed loop per world; its own would differ a few steps)
+            model, _ = self.trigger_state(replace(st, friction=f * st.friction), cruise_s, sent)
             out.append((model, model.params.rolling_resistance))
         return out
 
