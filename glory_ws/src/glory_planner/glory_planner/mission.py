@@ -33,6 +33,7 @@ import numpy as np
 from .goals import GoalRequest
 from .motor import is_valid_command
 from .planner import Planner, PlannerConfig
+from .stop_sequence import renewal_periods
 
 
 @dataclass(frozen=True)
@@ -292,7 +293,8 @@ def run_mission(
                     plan = planner.stop_sequence(delay) if spec.stop_sequences else None
                     pending.append((t + delay, plan))
                     stop_plans.append((t, plan))
-                    next_stop = t + max(cfg.stop_sequence.stop_sequence_period, delay)
+                    sc = cfg.stop_sequence  # the node's timer skips while busy
+                    next_stop = t + sc.stop_sequence_period * renewal_periods(sc, delay)
                 while pending and pending[0][0] <= t + 1e-9:
                     _, plan = pending.pop(0)
                     onboard.store(plan.direction if plan is not None else (), t)

@@ -43,7 +43,7 @@ from .pairing import StampPairing
 from .paper import PaperStrategy
 from .path import PathError, Route, build_route, remaining_times
 from .robot import RobotConstants
-from .stop_sequence import StopPlan, StopSequencer, StopState
+from .stop_sequence import StopPlan, StopSequencer, StopState, cruise_for
 from .strategy import Decision, StepContext, Strategy
 
 __all__ = [
@@ -681,11 +681,12 @@ class Planner:
     def stop_sequence(self, delay: float = 0.0) -> StopPlan | None:
         """The stop sequence the robot should hold now (None: clear it, the robot holds):
         computed synchronously (the node computes ``stop_state()`` in a worker process);
-        ``delay``: it reaches the robot this long (s) after now (the prediction adds it)."""
+        ``delay``: it reaches the robot this long (s) after now, predicted as the node does
+        (``cruise_for``)."""
         st = self.stop_state()
         if st is None:
             return None
-        return self.stop_sequencer.compute(st, self.cfg.stop_sequence.stop_cruise_time + delay)
+        return self.stop_sequencer.compute(st, cruise_for(self.cfg.stop_sequence, delay))
 
     def eta(self) -> float:
         """Estimated time still to go on the active route, s (0 without one)."""

@@ -45,7 +45,7 @@ from .outcomes import GoalError, Phase
 from .paper import PaperConfig
 from .path import PathConfig
 from .planner import Planner, PlannerConfig, PlannerConfigError
-from .stop_sequence import StopSequenceConfig
+from .stop_sequence import StopSequenceConfig, cruise_for
 
 DESCRIPTION = 'Glory planner: goal -> one motor command per stepper step (paper Sec. 5).'
 NODE_NAME = 'glory_planner'
@@ -466,9 +466,7 @@ class PlannerNode(Node):
         # the sequence is on the robot `wall` after the snapshot and renewed every period, or
         # every few periods when the computation outlasts one (the timer skips while busy):
         # the loss is expected half a renewal after it
-        sc = self.planner.cfg.stop_sequence
-        wall = min(self._stop_wall, 1.0)
-        cruise = wall + sc.stop_cruise_time * max(1, math.ceil(wall / sc.stop_sequence_period))
+        cruise = cruise_for(self.planner.cfg.stop_sequence, self._stop_wall)
         t0 = time.perf_counter()
         try:
             fut = self._stop_pool.submit(self.planner.stop_sequencer.compute, st, cruise)

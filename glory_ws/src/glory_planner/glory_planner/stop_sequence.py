@@ -151,6 +151,19 @@ class StopSequenceConfig:
         validate_fields(self)
 
 
+def renewal_periods(config: StopSequenceConfig, compute_s: float) -> int:
+    """Periods between two renewals when a computation takes ``compute_s`` (s): the node's
+    timer skips its ticks while the worker is busy."""
+    return max(1, math.ceil(compute_s / config.stop_sequence_period - 1e-9))
+
+
+def cruise_for(config: StopSequenceConfig, compute_s: float) -> float:
+    """How long (s) after its snapshot the loss is expected, for a sequence on the robot
+    ``compute_s`` after it (the computation, at most 1 s counted): half a renewal later."""
+    wall = min(max(compute_s, 0.0), 1.0)
+    return wall + config.stop_cruise_time * renewal_periods(config, wall)
+
+
 @dataclass(frozen=True)
 class StopState:
     """What the planner knows now (map frame, SI): the estimate, the weight steps and the last

@@ -18,7 +18,7 @@ from glory_planner.stop_runs import (
     matched_runs,
     move_runs,
 )
-from glory_planner.stop_sequence import StopSequenceConfig
+from glory_planner.stop_sequence import StopSequenceConfig, cruise_for, renewal_periods
 from glory_sim.model import Disturbances, Model, make_params
 import numpy as np
 import pytest
@@ -114,6 +114,16 @@ def test_batched_rollouts_equal_the_model_stepped_one_by_one():
     assert coarse.horizon_s == pytest.approx(fine.horizon_s)
     assert abs(coarse.distance - fine.distance).max() < 1e-3
     assert abs(coarse.after_rest - fine.after_rest).max() < 2e-3
+
+
+def test_the_loss_is_predicted_half_a_renewal_after_the_sequence_is_on_the_robot():
+    cfg = StopSequenceConfig(stop_sequence_period=0.5, stop_cruise_time=0.25)
+    assert renewal_periods(cfg, 0.2) == 1 and renewal_periods(cfg, 0.5) == 1
+    assert renewal_periods(cfg, 0.7) == 2  # the timer skipped the tick while busy
+    assert cruise_for(cfg, 0.0) == pytest.approx(0.25)
+    assert cruise_for(cfg, 0.2) == pytest.approx(0.45)
+    assert cruise_for(cfg, 0.7) == pytest.approx(0.7 + 0.5)
+    assert cruise_for(cfg, 9.0) == pytest.approx(1.0 + 0.5)  # at most 1 s of computation
 
 
 def _cruising(t: float = 6.0):
