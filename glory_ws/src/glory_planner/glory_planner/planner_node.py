@@ -45,7 +45,7 @@ from .outcomes import GoalError, Phase
 from .paper import PaperConfig
 from .path import PathConfig
 from .planner import Planner, PlannerConfig, PlannerConfigError
-from .stop_sequence import StopSequenceConfig
+from .stop_sequence import StopSequenceConfig, cruise_for
 
 DESCRIPTION = 'Glory planner: goal -> one motor command per stepper step (paper Sec. 5).'
 NODE_NAME = 'glory_planner'
@@ -463,8 +463,10 @@ class PlannerNode(Node):
         if st is None:  # nothing to stop (no estimate yet, at rest without a goal)
             self._publish_stop(None, 0.0)
             return
-        # the sequence is published this long after the snapshot: the planner lives on
-        cruise = self.planner.cfg.stop_sequence.stop_cruise_time + min(self._stop_wall, 0.5)
+        # the sequence is on the robot `wall` after the snapshot and renewed every period, or
+        # every few periods when the computation outlasts one (the timer skips while busy):
+        # the loss is expected half a renewal after it
+        cruise = cruise_for(self.planner.cfg.stop_sequence, self._stop_wall)
         t0 = time.perf_counter()
         try:
             fut = self._stop_pool.submit(self.planner.stop_sequencer.compute, st, cruise)
