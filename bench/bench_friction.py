@@ -20,6 +20,7 @@ Usage: bench/bench_friction.py [--n 16] [--friction-factor 1] [--pos-noise 0.002
 import argparse
 from dataclasses import replace
 
+from bench_faults import with_setting  # the one --set parser of the planner benches
 from glory_planner.estimator import Estimator
 from glory_planner.mission import MissionSpec, disturbed_spec, run_mission
 from glory_planner.planner import PlannerConfig
@@ -50,11 +51,7 @@ def main() -> None:
     times = [float(t) for t in args.times.split(',')]
     cfg = PlannerConfig()
     for item in args.set:
-        name, _, value = item.partition('=')
-        est_cfg = cfg.estimator
-        if not hasattr(est_cfg, name) or not value:
-            raise SystemExit(f'--set {item!r}: expected NAME=VALUE of an EstimatorConfig field')
-        cfg = replace(cfg, estimator=replace(est_cfg, **{name: float(value)}))
+        cfg = with_setting(cfg, f'estimator.{item}')
     if args.state_jacobian:
         Estimator._regressor_velocity = lambda self, v: v
     log: list[tuple[float, float]] = []
