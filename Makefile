@@ -8,7 +8,7 @@ VPY := $(VENV)/bin/python
 STAMPS := $(VENV)/.glory
 MSGS := glory_ws/src/glory_msgs
 PKGS := glory_common glory_vision glory_sim glory_planner glory_radio glory_bringup glory_cli
-PKG_SETUPS := $(foreach p,$(PKGS),glory_ws/src/$(p)/setup.py glory_ws/src/$(p)/package.xml)
+PKG_SETUPS := $(foreach p,$(PKGS),glory_ws/src/$(p)/setup.py glory_ws/src/$(p)/package.xml) testing/setup.py
 MSG_SRCS := $(wildcard $(MSGS)/msg/*.msg $(MSGS)/srv/*.srv $(MSGS)/action/*.action) $(MSGS)/CMakeLists.txt \
 	$(MSGS)/package.xml $(wildcard $(MSGS)/cmake/*.cmake)
 ROS_ENV := CMAKE_PREFIX_PATH=$(abspath $(VENV)) AMENT_PREFIX_PATH=$(abspath $(VENV))
@@ -53,7 +53,7 @@ $(STAMPS)/msgs: $(MSG_SRCS) $(STAMPS)/requirements
 
 $(STAMPS)/packages: $(PKG_SETUPS) $(STAMPS)/msgs
 	$(VPY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
-		$(foreach p,$(PKGS),-e glory_ws/src/$(p))
+		$(foreach p,$(PKGS),-e glory_ws/src/$(p)) -e testing
 	@# byte-compile the editable sources once: with PYTHONDONTWRITEBYTECODE set, every node
 	@# start would otherwise compile every Glory module again (~0.1 s of CPU per process)
 	@$(VPY) -m compileall -q -j 2 glory_ws/src testing > /dev/null

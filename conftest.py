@@ -1,8 +1,4 @@
-"""Registers the Glory test harness (testing/glory_testing) for every test in the repo."""
-
-from pathlib import Path
-import sys
-
-sys.path.insert(0, str(Path(__file__).parent / 'testing'))
+"""Registers the Glory test harness (testing/glory_testing, installed by `make setup`) for
+every test in the repo."""
 
 pytest_plugins = ['glory_testing']

@@ -128,8 +128,10 @@ def main() -> None:
         zc = math.sqrt(max(0.0, (sig * R / v0) ** 2 - h0 * h0))
         print(f'deepest COM a cruise at {v0} m/s can hold ({sig_name} slew): {zc * 1e3:.1f} mm')
     print()
-    print('| slew mm/s | reach mm | cruise COM z mm | reaction s | stop: distance m, time s '
-          '| stop, COM back: distance m, time s |')  # fmt: skip
+    print(
+        '| slew mm/s | reach mm | cruise COM z mm | reaction s | stop: distance m, time s '
+        '| stop, COM back: distance m, time s |'
+    )
     print('|---|---|---|---|---|---|')
     for sig in (rb.rho * per * f, cube * per * f):
         r_max = cube * half

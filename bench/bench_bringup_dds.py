@@ -73,8 +73,9 @@ def env_for(use_profile: bool) -> dict:
 
 
 def pair(sub_code: str, pub_code: str, env: dict, delay: float) -> str:
-    sub = subprocess.Popen([sys.executable, '-c', sub_code], env=env, stdout=subprocess.PIPE,
-                           text=True)  # fmt: skip
+    sub = subprocess.Popen(
+        [sys.executable, '-c', sub_code], env=env, stdout=subprocess.PIPE, text=True
+    )
     time.sleep(delay)
     subprocess.run([sys.executable, '-c', pub_code], env=env, check=True)
     out, _ = sub.communicate(timeout=60)
@@ -91,8 +92,10 @@ def main() -> None:
     for name, use in (('stock Fast DDS', False), ('glory_common/fastdds.xml', True)):
         frames = [pair(img_sub, img_pub, env_for(use), 1.0) for _ in range(args.runs)]
         first = [pair(SEQ_SUB, SEQ_PUB, env_for(use), 1.5) for _ in range(args.runs)]
-        print(f'{name:20s} frames delivered: {", ".join(f"{f}/{args.frames}" for f in frames)}'
-              f'   first seq after discovery: {", ".join(first)} (10 ms each)')  # fmt: skip
+        print(
+            f'{name:20s} frames delivered: {", ".join(f"{f}/{args.frames}" for f in frames)}'
+            f'   first seq after discovery: {", ".join(first)} (10 ms each)'
+        )
 
 
 if __name__ == '__main__':

@@ -25,7 +25,6 @@ import cv2
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'testing'))
 
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from glory_msgs.msg import TrackerStatus  # noqa: E402

@@ -144,9 +144,11 @@ def main() -> None:
     ap.add_argument('--cases', default='', help='case indices (0: Sec. 6.2), e.g. 0,4')
     ap.add_argument('--doc', default='', help='write the table into this markdown file')
     args = ap.parse_args()
-    cfg = PlannerConfig() if args.pose_timeout is None else PlannerConfig(
-        pose_timeout=args.pose_timeout
-    )  # fmt: skip
+    cfg = (
+        PlannerConfig()
+        if args.pose_timeout is None
+        else PlannerConfig(pose_timeout=args.pose_timeout)
+    )
     for item in args.set:
         cfg = with_setting(cfg, item)
     cases = [('Sec. 6.2', MissionSpec(goal=(1.6, 2.4)))]
@@ -165,8 +167,10 @@ def main() -> None:
         f'pose_timeout {cfg.pose_timeout} s, loss brake {cfg.loss_brake_decel} m/s^2, COM '
         f'<= {cfg.loss_brake_com_max * 1000:g} mm, lowered to {cfg.loss_brake_com_z * 1000:g} mm'
     )
-    print(f'{"case":14s} {"t_loss s":>8s} {"v m/s":>6s} {"rest s":>7s} {"dist m":>7s} '
-          f'{"drift cm":>8s}  robot')  # fmt: skip
+    print(
+        f'{"case":14s} {"t_loss s":>8s} {"v m/s":>6s} {"rest s":>7s} {"dist m":>7s} '
+        f'{"drift cm":>8s}  robot'
+    )
     rows = []
     table = [HEADER]
     for name, spec in cases:

@@ -36,8 +36,12 @@ def sweep_commands(n: int) -> list[tuple[int, int, int, int]]:
 
 def bench_model(level: str, seconds: float, moving: bool) -> float:
     """Seconds per step; for ``moving`` asserts that every command was applied."""
-    m = Model(make_params(), level=level, quat=preset_quaternion('paper_6_1'),
-              weight_positions=(0.16, 0.21, 0.14, 0.08))  # fmt: skip
+    m = Model(
+        make_params(),
+        level=level,
+        quat=preset_quaternion('paper_6_1'),
+        weight_positions=(0.16, 0.21, 0.14, 0.08),
+    )
     n = round(seconds / m.dt)
     cmds = sweep_commands(n)
     start = tuple(m.steps)
@@ -96,12 +100,16 @@ def main() -> None:
     for level, moving in rows:
         per = min(bench_model(level, a.seconds, moving) for _ in range(max(1, a.repeat)))
         what = 'weights stepping' if moving else 'weights frozen'
-        print(f'  {level:8s} {what:17s}: {per * 1e6:7.1f} us/step, {1.0 / per:9.0f} steps/s, '
-              f'real-time factor {0.01 / per:7.1f}x')  # fmt: skip
+        print(
+            f'  {level:8s} {what:17s}: {per * 1e6:7.1f} us/step, {1.0 / per:9.0f} steps/s, '
+            f'real-time factor {0.01 / per:7.1f}x'
+        )
     try:
         per, frac = bench_mujoco(a.seconds)
-        print(f'  mujoco   dt = 1 ms        : {per * 1e6:7.1f} us/step, {1.0 / per:9.0f} steps/s, '
-              f'real-time factor {1.0 / frac:7.1f}x')  # fmt: skip
+        print(
+            f'  mujoco   dt = 1 ms        : {per * 1e6:7.1f} us/step, {1.0 / per:9.0f} steps/s, '
+            f'real-time factor {1.0 / frac:7.1f}x'
+        )
     except ImportError:
         print('  mujoco not installed: skipped')
 

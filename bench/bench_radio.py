@@ -33,8 +33,6 @@ import tempfile
 import time
 
 from glory_radio.channel import ChannelOptions
-from glory_radio.injection import planner_like_codes, run_injection
-from glory_radio.injection_v2 import Receiver, judge, noisy_run, transmit
 from glory_radio.keys import LinkKey
 from glory_radio.link import TxOptions, TxScheduler, V2Framer
 from glory_radio.mcu import Mcu
@@ -42,6 +40,8 @@ from glory_radio.mcu_v2 import McuV2, Reason
 from glory_radio.nvstore import EepromCounterStore, TxCounter
 from glory_radio.protocol import FrameEncoder, LinkProfile, StreamDecoder
 from glory_radio.protocol_v2 import FrameKind, StreamDecoderV2, mac, wire_len
+from glory_testing.radio_injection import planner_like_codes, run_injection
+from glory_testing.radio_injection_v2 import Receiver, judge, noisy_run, transmit
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
@@ -102,7 +102,7 @@ def simulate_link(
 
     mcu = McuV2(KEY, McuV2Options(step_rate=rate), EepromCounterStore(), 0)
     codes = planner_like_codes(int(rate * seconds) + 10, seed=seed, p_heartbeat=0.0)
-    from glory_radio.protocol import _UNPACK
+    from glory_radio.protocol import DIRECTIONS_OF_CODE
 
     period = 1.0 / rate
     t_offer = [k * period + rng.uniform(0, 0.002) for k in range(int(rate * seconds))]
@@ -115,7 +115,7 @@ def simulate_link(
     for i in range(int((seconds + 1.0) / dt)):
         t = i * dt
         while k < len(t_offer) and t_offer[k] <= t:
-            tx.offer(_UNPACK[int(codes[k])], t)
+            tx.offer(DIRECTIONS_OF_CODE[int(codes[k])], t)
             offered.append(t_offer[k])
             k += 1
         if t >= next_stop and k < len(t_offer):
@@ -262,8 +262,7 @@ def security(n: int, n_replay: int) -> None:
     )
     # Random frames: half random payload bytes, half well-formed with random tags, between
     # live frames (the receiver stays synced, so the forged frames reach the MAC check).
-    sys.path.insert(0, str(REPO / 'glory_ws' / 'src' / 'glory_radio' / 'test'))
-    from test_security_v2 import deliver, frames_of, random_frames
+    from glory_testing.radio_injection_v2 import deliver, frames_of, random_frames
 
     t0 = time.perf_counter()
     live = transmit(KEY, n // 25, seed=9, sync_every=1)

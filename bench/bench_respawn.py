@@ -38,7 +38,6 @@ import threading
 import time
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'testing'))
 from glory_testing import wait_for  # noqa: E402 - the tests' polling helper
 
 BRINGUP = ROOT / 'glory_ws/src/glory_bringup/scripts/bringup.py'

@@ -43,24 +43,38 @@ def main() -> int:
     if not ROS2.is_file():
         print(f'{ROS2} is missing: run `make setup`', file=sys.stderr)
         return 1
-    sys.path.insert(0, str(ROOT / 'testing'))
     from glory_testing import DomainLease
 
     lease = DomainLease()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id),
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')  # fmt: skip
-    sub = subprocess.Popen([sys.executable, '-c', SUBSCRIBER], env=env, stdout=subprocess.PIPE,
-                           text=True)  # fmt: skip
+    env = dict(
+        os.environ, ROS_DOMAIN_ID=str(lease.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'
+    )
+    sub = subprocess.Popen(
+        [sys.executable, '-c', SUBSCRIBER], env=env, stdout=subprocess.PIPE, text=True
+    )
     try:
         assert sub.stdout.readline().strip() == 'ready'
-        results = {'received': [], 'acked (exit, keep-alive 0.001 s)': [],
-                   'exit at defaults (keep-alive 0.1 s)': []}  # fmt: skip
+        results = {
+            'received': [],
+            'acked (exit, keep-alive 0.001 s)': [],
+            'exit at defaults (keep-alive 0.1 s)': [],
+        }
         for i in range(args.runs):
-            for keep_alive, key in (('0.001', 'acked (exit, keep-alive 0.001 s)'),
-                                    (None, 'exit at defaults (keep-alive 0.1 s)')):  # fmt: skip
+            for keep_alive, key in (
+                ('0.001', 'acked (exit, keep-alive 0.001 s)'),
+                (None, 'exit at defaults (keep-alive 0.1 s)'),
+            ):
                 extra = ['--keep-alive', keep_alive] if keep_alive else []
-                cmd = [str(ROS2), 'topic', 'pub', '--once', *extra, '/goal_pose',
-                       'geometry_msgs/msg/PoseStamped', GOAL]  # fmt: skip
+                cmd = [
+                    str(ROS2),
+                    'topic',
+                    'pub',
+                    '--once',
+                    *extra,
+                    '/goal_pose',
+                    'geometry_msgs/msg/PoseStamped',
+                    GOAL,
+                ]
                 start = time.time()
                 res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
                 end = time.time()
@@ -74,8 +88,10 @@ def main() -> int:
         print(f'ros2 topic pub --once /goal_pose geometry_msgs/msg/PoseStamped "{GOAL}"')
         print(f'({args.runs} runs, fresh process each, subscriber already running)')
         for key, values in results.items():
-            print(f'  start -> {key}: median {statistics.median(values):.3f} s '
-                  f'(min {min(values):.3f}, max {max(values):.3f})')  # fmt: skip
+            print(
+                f'  start -> {key}: median {statistics.median(values):.3f} s '
+                f'(min {min(values):.3f}, max {max(values):.3f})'
+            )
         return 0
     finally:
         sub.kill()

@@ -69,10 +69,19 @@ def main() -> None:
     global CONFIG, DELAY
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--quick', action='store_true', help='fewer cases')
-    ap.add_argument('--delay', type=float, default=DELAY,
-                    help=f'section 1b: computation delay, s (default {DELAY})')  # fmt: skip
-    ap.add_argument('--set', nargs='*', default=[], metavar='NAME=VALUE',
-                    help='StopSequenceConfig fields, e.g. stop_settle_time=2.0')  # fmt: skip
+    ap.add_argument(
+        '--delay',
+        type=float,
+        default=DELAY,
+        help=f'section 1b: computation delay, s (default {DELAY})',
+    )
+    ap.add_argument(
+        '--set',
+        nargs='*',
+        default=[],
+        metavar='NAME=VALUE',
+        help='StopSequenceConfig fields, e.g. stop_settle_time=2.0',
+    )
     args = ap.parse_args()
     DELAY = args.delay
     over = {k: float(v) if '.' in v else int(v) for k, v in (a.split('=') for a in args.set)}
@@ -83,8 +92,11 @@ def main() -> None:
     print('## 1. Sec. 6.2 mission, loss in the cruise\n')
     print(HEAD)
     # 2.5 and 3.0 s: the end of the acceleration (the COM still ahead), not yet the cruise
-    times = (3.0, 5.0, 6.2, 7.4) if args.quick else (2.5, 3.0, 4.6, 5.0, 5.35, 6.2, 6.45, 7.4,
-                                                     8.1, 9.25)  # fmt: skip
+    times = (
+        (3.0, 5.0, 6.2, 7.4)
+        if args.quick
+        else (2.5, 3.0, 4.6, 5.0, 5.35, 6.2, 6.45, 7.4, 8.1, 9.25)
+    )
     computes: list[float] = []
     cpus: list[float] = []
     for tl in times:

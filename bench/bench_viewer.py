@@ -3,7 +3,7 @@
 
 Runs the real-time simulated graph (simulator + rendered 800x600 camera at 30 Hz, tracker,
 planner, markers; the ``sim`` profile's nodes) as processes on a private ROS domain, first
-without the viewer, then with it and one protocol client (foxglove_ws_client.py, subscribed
+without the viewer, then with it and one protocol client (glory_testing.foxglove_client, subscribed
 to the camera, scene, transforms and planner status), and prints:
 - the viewer's CPU [% of one core] over the window (/proc utime + stime; goal <= 10 %);
 - latency of a camera frame: stamp -> JPEG handed to the server (the viewer's own figure, on
@@ -30,7 +30,6 @@ import time
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / 'glory_ws' / 'src'
-sys.path.insert(0, str(SRC / 'glory_bringup' / 'test'))
 
 TICK = os.sysconf('SC_CLK_TCK')
 
@@ -44,8 +43,9 @@ def _start(script: Path, params: dict, env: dict, log: Path) -> subprocess.Popen
     args = [sys.executable, str(script), '--ros-args']
     for k, v in params.items():
         args += ['-p', f'{k}:={str(v).lower() if isinstance(v, bool) else v}']
-    return subprocess.Popen(args, env=env, stdout=open(log, 'wb'), stderr=subprocess.STDOUT,
-                            start_new_session=True)  # fmt: skip
+    return subprocess.Popen(
+        args, env=env, stdout=open(log, 'wb'), stderr=subprocess.STDOUT, start_new_session=True
+    )
 
 
 def _graph(env: dict, tmp: Path) -> list[subprocess.Popen]:
@@ -67,8 +67,11 @@ class Rates:
         from rclpy.serialization import deserialize_message
         from sensor_msgs.msg import Image
 
-        self.counts = {'/camera/image_raw': 0, '/glory/tracker/status': 0,
-                       '/glory/planner/status': 0}  # fmt: skip
+        self.counts = {
+            '/camera/image_raw': 0,
+            '/glory/tracker/status': 0,
+            '/glory/planner/status': 0,
+        }
         self.arrival: dict[int, float] = {}  # camera stamp ns -> wall arrival
         self._lock = threading.Lock()
 
@@ -86,12 +89,15 @@ class Rates:
 
             return cb
 
-        node.create_subscription(Image, '/camera/image_raw', image, qos_profile_sensor_data,
-                                 raw=True)  # fmt: skip
-        node.create_subscription(TrackerStatus, '/glory/tracker/status',
-                                 count('/glory/tracker/status'), 10, raw=True)  # fmt: skip
-        node.create_subscription(PlannerStatus, '/glory/planner/status',
-                                 count('/glory/planner/status'), 10, raw=True)  # fmt: skip
+        node.create_subscription(
+            Image, '/camera/image_raw', image, qos_profile_sensor_data, raw=True
+        )
+        node.create_subscription(
+            TrackerStatus, '/glory/tracker/status', count('/glory/tracker/status'), 10, raw=True
+        )
+        node.create_subscription(
+            PlannerStatus, '/glory/planner/status', count('/glory/planner/status'), 10, raw=True
+        )
 
     def window(self, seconds: float) -> dict[str, float]:
         with self._lock:
@@ -109,13 +115,17 @@ def _pct(values, q):
 
 def bench_graph(seconds: float) -> None:
     from diagnostic_msgs.msg import DiagnosticArray
-    from foxglove_ws_client import FoxgloveClient
+    from glory_testing.foxglove_client import FoxgloveClient
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
     domain = random.randint(150, 229)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               PYTHONUNBUFFERED='1')  # fmt: skip
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(domain),
+        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+        PYTHONUNBUFFERED='1',
+    )
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     tmp = Path(tempfile.mkdtemp(prefix='bench_viewer_'))
     rclpy.init()
@@ -150,8 +160,12 @@ def bench_graph(seconds: float) -> None:
         goal_pub.publish(goal)
         time.sleep(2.0)
         off = rates.window(seconds)
-        viewer = _start(SRC / 'glory_bringup/scripts/viewer_node.py',
-                        {'use_sim_time': True, 'port': 0}, env, tmp / 'viewer.log')  # fmt: skip
+        viewer = _start(
+            SRC / 'glory_bringup/scripts/viewer_node.py',
+            {'use_sim_time': True, 'port': 0},
+            env,
+            tmp / 'viewer.log',
+        )
         url = None
         while url is None and time.monotonic() < deadline + 60:
             m = re.search(r'viewer ready: (ws://[0-9.]+:\d+)', (tmp / 'viewer.log').read_text())
@@ -178,17 +192,23 @@ def bench_graph(seconds: float) -> None:
         time.sleep(1.5)  # one more diagnostics period
         print(f'machine load average: {os.getloadavg()[0]:.1f} (2 cores shared)')
         print(f'viewer CPU with one client: {cpu:.1f} % of one core (goal <= 10 %)')
-        print(f'latency stamp -> JPEG out (viewer clock): median '
-              f'{float(diag.get("latency_median_s", "nan")) * 1e3:.1f} ms, p95 '
-              f'{float(diag.get("latency_p95_s", "nan")) * 1e3:.1f} ms')  # fmt: skip
-        print(f'latency ROS arrival -> client arrival (wall, {len(lat)} frames): median '
-              f'{_pct(lat, 50):.1f} ms, p95 {_pct(lat, 95):.1f} ms')  # fmt: skip
+        print(
+            f'latency stamp -> JPEG out (viewer clock): median '
+            f'{float(diag.get("latency_median_s", "nan")) * 1e3:.1f} ms, p95 '
+            f'{float(diag.get("latency_p95_s", "nan")) * 1e3:.1f} ms'
+        )
+        print(
+            f'latency ROS arrival -> client arrival (wall, {len(lat)} frames): median '
+            f'{_pct(lat, 50):.1f} ms, p95 {_pct(lat, 95):.1f} ms'
+        )
         print('graph rates [Hz]        viewer off   viewer on')
         for k in off:
             print(f'  {k:<22} {off[k]:9.1f}   {on[k]:9.1f}')
         print('client received [Hz]: ' + ', '.join(f'{t} {v:.1f}' for t, v in got.items()))
-        print(f'viewer counts: sent {diag.get("frames_sent")}, skipped (rate) '
-              f'{diag.get("skipped_rate")}, received {diag.get("frames_received")}')  # fmt: skip
+        print(
+            f'viewer counts: sent {diag.get("frames_sent")}, skipped (rate) '
+            f'{diag.get("skipped_rate")}, received {diag.get("frames_received")}'
+        )
         c.close()
     finally:
         for p in ([viewer] if viewer else []) + procs:
@@ -215,9 +235,11 @@ def bench_video(frames: int) -> None:
     for suffix in ('.mp4', '.webm'):
         res = write_mission_video(tmp / 'bag', tmp / f'mission{suffix}')
         size = (tmp / f'mission{suffix}').stat().st_size / 1e6
-        print(f'video export {res["codec"]}: {res["frames"]} frames 800x600 in '
-              f'{res["frames"] / res["export_fps"]:.1f} s = {res["export_fps"]:.1f} frames/s '
-              f'({size:.1f} MB, PNG frames decoded from the bag included)')  # fmt: skip
+        print(
+            f'video export {res["codec"]}: {res["frames"]} frames 800x600 in '
+            f'{res["frames"] / res["export_fps"]:.1f} s = {res["export_fps"]:.1f} frames/s '
+            f'({size:.1f} MB, PNG frames decoded from the bag included)'
+        )
 
 
 def main() -> None:

@@ -168,9 +168,12 @@ def decoys(cam, ball, n: int) -> None:
         c = np.array([rng.uniform(0.0, 1.6), rng.uniform(0.0, 2.4), R])
         e = cam.sphere_ellipse(c, R)
         disc = Occluder(
-            'ellipse', tuple(e.center), (2 * e.semi_axes[0], 2 * e.semi_axes[1]),
-            math.degrees(e.angle), ball.shell_bgr,
-        )  # fmt: skip
+            'ellipse',
+            tuple(e.center),
+            (2 * e.semi_axes[0], 2 * e.semi_axes[1]),
+            math.degrees(e.angle),
+            ball.shell_bgr,
+        )
         frame = OverheadRenderer(cam, ball, replace(opts, occluder=disc)).render(
             np.array([20.0, 20.0, R]), np.eye(3)
         )
@@ -183,11 +186,21 @@ def decoys(cam, ball, n: int) -> None:
         a = rng.uniform(0.0, 2.0 * math.pi)
         d = np.array([math.cos(a), math.sin(a)])
         if k % 2:
-            occ = Occluder('rect', tuple(e.center + d * (r_px + 28)), (60.0, 160.0),
-                           math.degrees(a), ball.shell_bgr)  # fmt: skip
+            occ = Occluder(
+                'rect',
+                tuple(e.center + d * (r_px + 28)),
+                (60.0, 160.0),
+                math.degrees(a),
+                ball.shell_bgr,
+            )
         else:
-            occ = Occluder('ellipse', tuple(e.center + d * (2 * r_px - 2)),
-                           (2 * r_px, 2 * r_px), 0.0, ball.shell_bgr)  # fmt: skip
+            occ = Occluder(
+                'ellipse',
+                tuple(e.center + d * (2 * r_px - 2)),
+                (2 * r_px, 2 * r_px),
+                0.0,
+                ball.shell_bgr,
+            )
         frame = OverheadRenderer(cam, ball, replace(opts, occluder=occ)).render(
             c, rotvec_to_matrix(rng.normal(size=3))
         )
@@ -209,7 +222,6 @@ def end_to_end(duration: float = 4.0) -> None:
     import sys
 
     root = Path(__file__).resolve().parents[1]
-    sys.path.insert(0, str(root / 'testing'))
     from glory_testing import DomainLease
 
     lease = DomainLease()

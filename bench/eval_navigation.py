@@ -37,8 +37,13 @@ import numpy as np
 
 
 def path_request(pts: np.ndarray, max_speed: float = 0.0) -> GoalRequest:
-    return GoalRequest(GoalKind.PATH, tuple(map(tuple, pts)), ('',) * len(pts),
-                       max_speed=max_speed, path_frame='map')  # fmt: skip
+    return GoalRequest(
+        GoalKind.PATH,
+        tuple(map(tuple, pts)),
+        ('',) * len(pts),
+        max_speed=max_speed,
+        path_frame='map',
+    )
 
 
 def figure_eight(laps: int = 2, n: int = 400) -> np.ndarray:
@@ -63,31 +68,55 @@ def main() -> None:
 
     # figure-eight, 2 laps at 0.15 m/s
     lem = figure_eight()
-    r = run_mission(MissionSpec(start=(0.8, 1.2), request=path_request(lem, 0.15), tracker=tr,
-                                duration=120.0, stop_when_settled=1.0))  # fmt: skip
+    r = run_mission(
+        MissionSpec(
+            start=(0.8, 1.2),
+            request=path_request(lem, 0.15),
+            tracker=tr,
+            duration=120.0,
+            stop_when_settled=1.0,
+        )
+    )
     d = route_deviation(r.true_xy[r.t > 1.0], densify(lem))
     rms, dmax = float(np.sqrt(np.mean(d**2))), float(d.max())
     v = np.hypot(*np.diff(r.true_xy, axis=0).T) * 100.0
-    rows.append(('figure-eight 1.6 m x 0.8 m, 2 laps, max_speed 0.15 m/s',
-                 'cross-track RMS <= 1 cm, max <= 3 cm',
-                 f'RMS {rms * 100:.2f} cm, max {dmax * 100:.2f} cm (median speed '
-                 f'{np.median(v):.3f} m/s, {r.extra["reached_time"] - r.extra["t_goal"]:.1f} s)',
-                 rms <= 0.01 and dmax <= 0.03))  # fmt: skip
+    rows.append(
+        (
+            'figure-eight 1.6 m x 0.8 m, 2 laps, max_speed 0.15 m/s',
+            'cross-track RMS <= 1 cm, max <= 3 cm',
+            f'RMS {rms * 100:.2f} cm, max {dmax * 100:.2f} cm (median speed '
+            f'{np.median(v):.3f} m/s, {r.extra["reached_time"] - r.extra["t_goal"]:.1f} s)',
+            rms <= 0.01 and dmax <= 0.03,
+        )
+    )
 
     # 1 m square through the corners
     sq = np.array([[0.3, 0.7], [1.3, 0.7], [1.3, 1.7], [0.3, 1.7], [0.3, 0.7]])
-    r = run_mission(MissionSpec(start=(0.3, 0.7), request=path_request(sq), tracker=tr,
-                                duration=60.0, stop_when_settled=1.0))  # fmt: skip
+    r = run_mission(
+        MissionSpec(
+            start=(0.3, 0.7),
+            request=path_request(sq),
+            tracker=tr,
+            duration=60.0,
+            stop_when_settled=1.0,
+        )
+    )
     pl = r.extra['planner']
     dev = float(route_deviation(r.true_xy, pl.route.xy).max())
     cl = pl.cfg.closed_loop
-    t_opt = time_optimal(pl.route, min(pl.closed.cruise_speed, pl.accepted.speed), cl.accel_max,
-                         cl.brake_decel)  # fmt: skip
+    t_opt = time_optimal(
+        pl.route, min(pl.closed.cruise_speed, pl.accepted.speed), cl.accel_max, cl.brake_decel
+    )
     t_run = r.extra['reached_time'] - r.extra['t_goal']
-    rows.append(('1 m square, rolling through the corners',
-                 'max deviation from the smoothed path <= 3 cm; time <= 1.3 x time-optimal',
-                 f'max deviation {dev * 100:.2f} cm; {t_run:.2f} s = {t_run / t_opt:.2f} x '
-                 f'{t_opt:.2f} s', dev <= 0.03 and t_run <= 1.3 * t_opt))  # fmt: skip
+    rows.append(
+        (
+            '1 m square, rolling through the corners',
+            'max deviation from the smoothed path <= 3 cm; time <= 1.3 x time-optimal',
+            f'max deviation {dev * 100:.2f} cm; {t_run:.2f} s = {t_run / t_opt:.2f} x '
+            f'{t_opt:.2f} s',
+            dev <= 0.03 and t_run <= 1.3 * t_opt,
+        )
+    )
 
     # random waypoint tours with all disturbances
     good, worst = 0, []
@@ -95,23 +124,35 @@ def main() -> None:
         rng = np.random.default_rng(100 + seed)
         wps = [(float(rng.uniform(-0.3, 1.9)), float(rng.uniform(-0.3, 2.7))) for _ in range(5)]
         req = GoalRequest(GoalKind.WAYPOINTS, tuple(wps), ('map',) * 5, tolerance=0.02)
-        spec = replace(disturbed_spec(seed), request=req, duration=150.0,
-                       stop_when_settled=1.0, tracker=tr)  # fmt: skip
+        spec = replace(
+            disturbed_spec(seed), request=req, duration=150.0, stop_when_settled=1.0, tracker=tr
+        )
         r = run_mission(spec)
         dmin = max(float(np.min(np.hypot(*(r.true_xy - np.array(w)).T))) for w in wps)
         worst.append(dmin)
         good += dmin <= 0.02
-    rows.append((f'{args.tours} random 5-waypoint tours, all disturbances, rolling through',
-                 '>= 95 % of tours reach every waypoint within 2 cm',
-                 f'{good} of {args.tours} ({100.0 * good / args.tours:.0f} %); worst waypoint '
-                 f'pass {max(worst) * 100:.2f} cm, median tour worst '
-                 f'{np.median(worst) * 100:.2f} cm', good >= 0.95 * args.tours))  # fmt: skip
+    rows.append(
+        (
+            f'{args.tours} random 5-waypoint tours, all disturbances, rolling through',
+            '>= 95 % of tours reach every waypoint within 2 cm',
+            f'{good} of {args.tours} ({100.0 * good / args.tours:.0f} %); worst waypoint '
+            f'pass {max(worst) * 100:.2f} cm, median tour worst '
+            f'{np.median(worst) * 100:.2f} cm',
+            good >= 0.95 * args.tours,
+        )
+    )
 
     # moving goal on a circle
     lap = 2.0 * math.pi * 0.5 / 0.1
-    r = run_mission(MissionSpec(start=(1.3, 1.2), target=('circle', 0.8, 1.2, 0.5, 0.1),
-                                duration=2.0 * lap + 3.0, stop_when_settled=0,
-                                tracker=tr))  # fmt: skip
+    r = run_mission(
+        MissionSpec(
+            start=(1.3, 1.2),
+            target=('circle', 0.8, 1.2, 0.5, 0.1),
+            duration=2.0 * lap + 3.0,
+            stop_when_settled=0,
+            tracker=tr,
+        )
+    )
     tg = r.extra['targets']
     n = len(tg)
     xy = r.true_xy[-n:]
@@ -122,38 +163,66 @@ def main() -> None:
     ang_b = np.arctan2(xy[:, 1] - 1.2, xy[:, 0] - 0.8)
     ang_t = np.arctan2(tg[:, 1] - 1.2, tg[:, 0] - 0.8)
     lag = np.angle(np.exp(1j * (ang_t - ang_b))) * 0.5
-    rows.append(('moving goal on a 0.5 m circle at 0.1 m/s (/goal_pose at 10 Hz)',
-                 'tracking error <= 5 cm after the first lap',
-                 f'max {err[after].max() * 100:.2f} cm, mean {err[after].mean() * 100:.2f} cm; '
-                 f'lag {np.mean(lag[after]) * 100:.2f} cm = {np.mean(lag[after]) / 0.1:.2f} s',
-                 err[after].max() <= 0.05))  # fmt: skip
+    rows.append(
+        (
+            'moving goal on a 0.5 m circle at 0.1 m/s (/goal_pose at 10 Hz)',
+            'tracking error <= 5 cm after the first lap',
+            f'max {err[after].max() * 100:.2f} cm, mean {err[after].mean() * 100:.2f} cm; '
+            f'lag {np.mean(lag[after]) * 100:.2f} cm = {np.mean(lag[after]) / 0.1:.2f} s',
+            err[after].max() <= 0.05,
+        )
+    )
 
     # cancel at full speed
-    r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((7.0, 'stop'),), duration=18.0,
-                                stop_when_settled=0, tracker=tr))  # fmt: skip
+    r = run_mission(
+        MissionSpec(
+            goal=(1.6, 2.4),
+            events=((7.0, 'stop'),),
+            duration=18.0,
+            stop_when_settled=0,
+            tracker=tr,
+        )
+    )
     k = int(np.searchsorted(r.t, 7.0))
     v0 = float(np.hypot(*(r.true_xy[k] - r.true_xy[k - 1]))) * 100.0
     dist = float(np.hypot(*(r.true_xy[-1] - r.true_xy[k])))
     bound = v0**2 / (2 * 0.07) + 0.05
-    rows.append(('cancel at full speed (Sec. 6.2 mission, at 7 s)',
-                 'stopped within v^2/2a_b + 5 cm',
-                 f'{v0:.3f} m/s -> at rest after {dist * 100:.1f} cm (bound {bound * 100:.1f} cm)',
-                 dist <= bound))  # fmt: skip
+    rows.append(
+        (
+            'cancel at full speed (Sec. 6.2 mission, at 7 s)',
+            'stopped within v^2/2a_b + 5 cm',
+            f'{v0:.3f} m/s -> at rest after {dist * 100:.1f} cm (bound {bound * 100:.1f} cm)',
+            dist <= bound,
+        )
+    )
 
     # goal at the edge on a slope toward it
     a = default_arena(0.29, 0.05)
     x_edge = float(a.vertices[:, 0].max())
-    r = run_mission(MissionSpec(start=(1.0, 1.2), goal=(x_edge - 0.02, 1.2), duration=25.0,
-                                stop_when_settled=2.0, floor_tilt=(math.radians(1.0), 0.0),
-                                tracker=tr))  # fmt: skip
+    r = run_mission(
+        MissionSpec(
+            start=(1.0, 1.2),
+            goal=(x_edge - 0.02, 1.2),
+            duration=25.0,
+            stop_when_settled=2.0,
+            floor_tilt=(math.radians(1.0), 0.0),
+            tracker=tr,
+        )
+    )
     c = min(a.clearance(p) for p in r.true_xy)
-    rows.append(('goal 2 cm inside the arena edge, 1 deg floor slope toward it',
-                 'never leaves the arena',
-                 f'closest {c * 100:.2f} cm inside; final error {r.final_error * 100:.2f} cm',
-                 c >= 0.0))  # fmt: skip
+    rows.append(
+        (
+            'goal 2 cm inside the arena edge, 1 deg floor slope toward it',
+            'never leaves the arena',
+            f'closest {c * 100:.2f} cm inside; final error {r.final_error * 100:.2f} cm',
+            c >= 0.0,
+        )
+    )
 
-    print(f'Generated by `bench/eval_navigation.py --tours {args.tours} --tracker {tr}` '
-          f'({time.time() - t_all:.0f} s).\n')  # fmt: skip
+    print(
+        f'Generated by `bench/eval_navigation.py --tours {args.tours} --tracker {tr}` '
+        f'({time.time() - t_all:.0f} s).\n'
+    )
     print('| mission | target | measured | met |')
     print('|---|---|---|---|')
     for m, tgt, got, ok in rows:

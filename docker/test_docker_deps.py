@@ -306,12 +306,22 @@ def test_package_xml_parsing_sees_every_tag(tmp_path):
         '</package>\n'
     )
     deps = declared_dependencies(tmp_path)
-    assert set(deps) == {'ament_cmake', 'std_msgs', 'geometry_msgs', 'python3-serial',
-                         'python3-pytest', 'demo_pkg'}  # fmt: skip
+    assert set(deps) == {
+        'ament_cmake',
+        'std_msgs',
+        'geometry_msgs',
+        'python3-serial',
+        'python3-pytest',
+        'demo_pkg',
+    }
     dockerfile = 'FROM x\nRUN apt-get update && apt-get install -y \\\n  ros-jazzy-std-msgs\n'
     got = {m[1] for m in missing_packages(dockerfile, tmp_path)}
-    assert got == {'ros-jazzy-ament-cmake', 'ros-jazzy-geometry-msgs', 'python3-serial',
-                   'python3-pytest'}  # fmt: skip
+    assert got == {
+        'ros-jazzy-ament-cmake',
+        'ros-jazzy-geometry-msgs',
+        'python3-serial',
+        'python3-pytest',
+    }
 
 
 def test_every_imported_module_has_a_provider():
@@ -475,11 +485,15 @@ def _dockerignore_excludes(path: str, patterns: list[str]) -> bool:
 def test_copied_files_exist_and_reach_the_build_context():
     ignore = DOCKER / 'Dockerfile.dockerignore'
     patterns = [
-        ln.strip() for ln in ignore.read_text().splitlines()
+        ln.strip()
+        for ln in ignore.read_text().splitlines()
         if ln.strip() and not ln.strip().startswith('#')
-    ]  # fmt: skip
-    copies = [ln.split()[1:-1] for ln in _logical_lines(DOCKERFILE.read_text())
-              if ln.upper().startswith('COPY ')]  # fmt: skip
+    ]
+    copies = [
+        ln.split()[1:-1]
+        for ln in _logical_lines(DOCKERFILE.read_text())
+        if ln.upper().startswith('COPY ')
+    ]
     assert copies
     for sources in copies:
         for src in sources:
@@ -488,8 +502,12 @@ def test_copied_files_exist_and_reach_the_build_context():
     for xml in workspace_packages().values():
         rel = str(xml.relative_to(REPO))
         assert not _dockerignore_excludes(rel, patterns), f'{rel} would not reach the image'
-    for junk in ('.venv/bin/python', 'build/glory_msgs', 'glory_ws/src/glory_vision/x.egg-info',
-                 'glory_ws/src/glory_sim/glory_sim/__pycache__/a.pyc'):  # fmt: skip
+    for junk in (
+        '.venv/bin/python',
+        'build/glory_msgs',
+        'glory_ws/src/glory_vision/x.egg-info',
+        'glory_ws/src/glory_sim/glory_sim/__pycache__/a.pyc',
+    ):
         assert _dockerignore_excludes(junk, patterns), f'{junk} would be sent to the build'
 
 

@@ -27,9 +27,24 @@ FOREIGN = {
 # Placeholders in usage lines (`-p name:=value`).
 PLACEHOLDERS = {'key', 'name'}
 CODE_SUFFIXES = (
-    '.py', '.yaml', '.yml', '.msg', '.srv', '.action', '.c', '.h', '.sh', '.xml', '.json',
-    '.cfg', '.txt', '.toml', '.ini', 'Makefile', 'Dockerfile',
-)  # fmt: skip
+    '.py',
+    '.yaml',
+    '.yml',
+    '.msg',
+    '.srv',
+    '.action',
+    '.c',
+    '.h',
+    '.sh',
+    '.xml',
+    '.json',
+    '.cfg',
+    '.txt',
+    '.toml',
+    '.ini',
+    'Makefile',
+    'Dockerfile',
+)
 
 
 def _tracked() -> list[Path]:

@@ -25,11 +25,17 @@ COMPRESSED_SUFFIX = '/compressed'
 CODECS = ('png', 'jpeg')
 # encoding -> (channels, numpy dtype); little-endian data only
 PNG_ENCODINGS = {
-    'mono8': (1, np.uint8), '8UC1': (1, np.uint8), 'bgr8': (3, np.uint8),
-    'rgb8': (3, np.uint8), '8UC3': (3, np.uint8), 'bgra8': (4, np.uint8),
-    'rgba8': (4, np.uint8), '8UC4': (4, np.uint8), 'mono16': (1, np.uint16),
+    'mono8': (1, np.uint8),
+    '8UC1': (1, np.uint8),
+    'bgr8': (3, np.uint8),
+    'rgb8': (3, np.uint8),
+    '8UC3': (3, np.uint8),
+    'bgra8': (4, np.uint8),
+    'rgba8': (4, np.uint8),
+    '8UC4': (4, np.uint8),
+    'mono16': (1, np.uint16),
     '16UC1': (1, np.uint16),
-}  # fmt: skip
+}
 JPEG_ENCODINGS = {'mono8': (1, np.uint8), 'bgr8': (3, np.uint8), 'rgb8': (3, np.uint8)}
 JPEG_444 = (
     [cv2.IMWRITE_JPEG_SAMPLING_FACTOR, cv2.IMWRITE_JPEG_SAMPLING_FACTOR_444]
@@ -83,9 +89,10 @@ def encode(
     if not ok:
         return None
     msg = store.types[COMPRESSED](
-        header=img.header, format=f'{img.encoding}; {codec} compressed {img.encoding}',
+        header=img.header,
+        format=f'{img.encoding}; {codec} compressed {img.encoding}',
         data=buf.reshape(-1),
-    )  # fmt: skip
+    )
     return bytes(store.serialize_cdr(msg, COMPRESSED))
 
 
@@ -109,8 +116,11 @@ def decode_to_image(data: bytes, store: object) -> bytes:
     if spec is None:
         raise ImageCodecError(f'{codec} frame of encoding {encoding!r} is not supported')
     channels, dtype = spec
-    flag = cv2.IMREAD_UNCHANGED if codec == 'png' else (
-        cv2.IMREAD_GRAYSCALE if channels == 1 else cv2.IMREAD_COLOR)  # fmt: skip
+    flag = (
+        cv2.IMREAD_UNCHANGED
+        if codec == 'png'
+        else (cv2.IMREAD_GRAYSCALE if channels == 1 else cv2.IMREAD_COLOR)
+    )
     pixels = cv2.imdecode(np.asarray(comp.data, dtype=np.uint8), flag)
     if pixels is None or pixels.dtype != dtype:
         raise ImageCodecError(f'{codec} frame does not decode to {encoding}')
@@ -118,10 +128,14 @@ def decode_to_image(data: bytes, store: object) -> bytes:
         pixels = cv2.cvtColor(pixels, cv2.COLOR_BGR2RGB)
     height, width = pixels.shape[:2]
     msg = store.types[IMAGE](
-        header=comp.header, height=height, width=width, encoding=encoding, is_bigendian=0,
+        header=comp.header,
+        height=height,
+        width=width,
+        encoding=encoding,
+        is_bigendian=0,
         step=width * channels * np.dtype(dtype).itemsize,
         data=np.ascontiguousarray(pixels).view(np.uint8).reshape(-1),
-    )  # fmt: skip
+    )
     return bytes(store.serialize_cdr(msg, IMAGE))
 
 

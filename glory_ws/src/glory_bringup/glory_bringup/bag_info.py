@@ -48,8 +48,10 @@ def format_info(summary: BagSummary) -> str:
     lines.append('Service information: ')
     for stored, (original, codec) in sorted(summary.compressed_images.items()):
         kind = 'lossless PNG' if codec == 'png' else 'JPEG'
-        lines.append(f'{"Images:":<{label}} {stored} = {kind} frames of {original} '
-                     '(play publishes them as sensor_msgs/msg/Image)')  # fmt: skip
+        lines.append(
+            f'{"Images:":<{label}} {stored} = {kind} frames of {original} '
+            '(play publishes them as sensor_msgs/msg/Image)'
+        )
     if summary.verified:
         lines.append(f'{"Checked:":<{label}} every message read and decoded')
     return '\n'.join(lines)

@@ -73,13 +73,17 @@ class Recovery:
         else:
             memory = 'messages the recorder still held in memory when it stopped never reached '
             if self.damaged_offset is None:
-                lines.append(f'lost: no partial record on disk (the file ends after a complete '
-                             f'record); {memory}the disk')  # fmt: skip
+                lines.append(
+                    f'lost: no partial record on disk (the file ends after a complete '
+                    f'record); {memory}the disk'
+                )
             else:
                 lost = self.file_bytes - self.damaged_offset
-                lines.append(f'lost: the last {lost} bytes of the file (from offset '
-                             f'{self.damaged_offset}) were an incomplete record; {memory}'
-                             'the disk')  # fmt: skip
+                lines.append(
+                    f'lost: the last {lost} bytes of the file (from offset '
+                    f'{self.damaged_offset}) were an incomplete record; {memory}'
+                    'the disk'
+                )
             if self.cut_chunk is not None:
                 a, b = self.cut_chunk
                 lines.append(
@@ -276,9 +280,13 @@ def reindex_bag(path: str | Path) -> Recovery:
             qos = (
                 parse_qos(meta['offered_qos_profiles']) if meta.get('offered_qos_profiles') else []
             )
-            conns[cid] = writer.add_connection(topic, msgtype, typestore=store,
-                                               serialization_format=enc or 'cdr',
-                                               offered_qos_profiles=qos)  # fmt: skip
+            conns[cid] = writer.add_connection(
+                topic,
+                msgtype,
+                typestore=store,
+                serialization_format=enc or 'cdr',
+                offered_qos_profiles=qos,
+            )
             if msgtype == COMPRESSED and topic.endswith('/compressed'):
                 images.append(cid)
         image_pairs = {}

@@ -163,9 +163,11 @@ class Group:
         self.relays = list(relays)
         self.outcome: Outcome | None = None
         self.supervisor = Supervisor(
-            commands, SupervisorOptions(sigint_grace=10.0, sigterm_grace=2.0), out=log,
+            commands,
+            SupervisorOptions(sigint_grace=10.0, sigterm_grace=2.0),
+            out=log,
             err=log.write_line,
-        )  # fmt: skip
+        )
         self.supervisor.start()
 
     def alive(self) -> bool:
@@ -202,8 +204,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     params = list(args.param)
     if args.mission == 'exp61':
-        params = [f'sim.initial_weights:={EXP61_WEIGHTS}',
-                  'sim.initial_orientation:=paper_6_1', *params]  # fmt: skip
+        params = [
+            f'sim.initial_weights:={EXP61_WEIGHTS}',
+            'sim.initial_orientation:=paper_6_1',
+            *params,
+        ]
     try:
         graph_cmds, relays = graph_commands(
             spec['profile'], params, {} if args.no_viewer else {'viewer': 'on'}
@@ -251,15 +256,21 @@ def main(argv: list[str] | None = None) -> int:
                 rec_argv += ['--images', args.images]
             rec = Command('recorder', tuple(rec_argv), {}, 'fail')
             recorder = Group('recorder', [rec], LogSink(out / 'recorder.log', args.verbose))
-            _wait(lambda: recorder.saw('mission record: ready') or not recorder.alive(), 60,
-                  interrupted)  # fmt: skip
+            _wait(
+                lambda: recorder.saw('mission record: ready') or not recorder.alive(),
+                60,
+                interrupted,
+            )
             if not recorder.alive():
                 print(f'demo: the recorder failed:\n{recorder.tail()}', file=sys.stderr)
                 return 1
         runner = Group('graph', graph_cmds, LogSink(out / 'graph.log', args.verbose), relays)
         print(f'demo: graph starting (log: {runner.log.path})', flush=True)
-        up = _wait(lambda: watcher.pose is not None or not runner.alive(), args.startup_timeout,
-                   interrupted)  # fmt: skip
+        up = _wait(
+            lambda: watcher.pose is not None or not runner.alive(),
+            args.startup_timeout,
+            interrupted,
+        )
         if not runner.alive():
             print(f'demo: the graph stopped during start-up:\n{runner.tail()}', file=sys.stderr)
             return 1
@@ -274,8 +285,9 @@ def main(argv: list[str] | None = None) -> int:
             if _wait(lambda: runner.saw('viewer ready'), 10, interrupted):
                 print('demo: live view ws://127.0.0.1:8765, open it in Foxglove', flush=True)
             else:
-                print('demo: no live view (the viewer did not start; see the graph log)',
-                      flush=True)  # fmt: skip
+                print(
+                    'demo: no live view (the viewer did not start; see the graph log)', flush=True
+                )
         if goal is None:
             ok, result = _watch_free(watcher, runner, timeout, interrupted)
         else:
@@ -286,8 +298,9 @@ def main(argv: list[str] | None = None) -> int:
                 return 1
             watcher.expect_goal(goal)
             need = 2 + (recorder is not None)  # planner, markers, recorder
-            sent, text = send_goal(watcher.node, goal[0], goal[1], subscribers=need,
-                                   timeout=30.0, stop=interrupted)  # fmt: skip
+            sent, text = send_goal(
+                watcher.node, goal[0], goal[1], subscribers=need, timeout=30.0, stop=interrupted
+            )
             if not sent:
                 print(f'demo: goal: {text}', file=sys.stderr)
                 return 1
@@ -299,8 +312,9 @@ def main(argv: list[str] | None = None) -> int:
         if runner is not None:
             outcome = runner.stop()
             if outcome.exit_code and not interrupted.is_set():
-                print(f'demo: the graph ended: {outcome.reason}:\n{runner.tail(8)}',
-                      file=sys.stderr)  # fmt: skip
+                print(
+                    f'demo: the graph ended: {outcome.reason}:\n{runner.tail(8)}', file=sys.stderr
+                )
         if recorder is not None:
             recorder.stop()
         if watcher is not None:
@@ -358,8 +372,11 @@ def _watch_goal(
         start = watcher.goal_start
         if start is not None and not said_source:
             said_source = True
-            _progress(f'demo: mission clock starts at {start:.3f} s (simulated), from '
-                      f'{watcher.goal_start_source}', final=True)  # fmt: skip
+            _progress(
+                f'demo: mission clock starts at {start:.3f} s (simulated), from '
+                f'{watcher.goal_start_source}',
+                final=True,
+            )
         sim_t = stamp_s(st) - start if st is not None and start is not None else 0.0
         if not runner.alive():
             _progress('demo: the graph stopped', final=True)
@@ -451,9 +468,12 @@ def _watch_free(
     recent = [v for t, v in speeds if t > sim_t - 1.0]
     settled = bool(recent) and max(recent) < 0.005
     result = {
-        'distance_from_start_m': travelled, 'final_position_m': (b.x, b.y),
-        'settled': settled, 'final_speed_mps': watcher.truth_speed(), 'simulated_s': sim_t,
-    }  # fmt: skip
+        'distance_from_start_m': travelled,
+        'final_position_m': (b.x, b.y),
+        'settled': settled,
+        'final_speed_mps': watcher.truth_speed(),
+        'simulated_s': sim_t,
+    }
     if sim_t < duration:
         result['failure'] = f'only {sim_t:.1f} s simulated within {wall_cap:g} s'
     return settled and travelled > 0.05, result
@@ -475,8 +495,9 @@ def _report(bag: Path, out: Path, args: argparse.Namespace, goal: Any) -> dict:
             else 'Sec. 6.1: fixed weights, motors steady'
         )
         start = None if goal else EXP61_START
-        metrics = plot_mission(data, out / 'report.png', title=title, start=start,
-                               tolerance=args.tolerance)  # fmt: skip
+        metrics = plot_mission(
+            data, out / 'report.png', title=title, start=start, tolerance=args.tolerance
+        )
         res['report'] = str(out / 'report.png')
         res['report_metrics'] = metrics
         if goal:
@@ -486,8 +507,9 @@ def _report(bag: Path, out: Path, args: argparse.Namespace, goal: Any) -> dict:
         if args.video:
             try:
                 v = write_mission_video(bag, out / 'mission.mp4')
-                res['video'] = (f'{out / "mission.mp4"} (H.264, {v["frames"]} frames, '
-                                f'{v["fps"]:.1f} fps)')  # fmt: skip
+                res['video'] = (
+                    f'{out / "mission.mp4"} (H.264, {v["frames"]} frames, {v["fps"]:.1f} fps)'
+                )
             except VideoError as exc:
                 res['video'] = f'not written: {exc}'
     except BagError as exc:
@@ -497,11 +519,28 @@ def _report(bag: Path, out: Path, args: argparse.Namespace, goal: Any) -> dict:
 
 def _print_result(res: dict, out: Path) -> None:
     print('demo: result')
-    for key in ('goal', 'final_position_m', 'final_error_m', 'tracked_distance_remaining_m',
-                'mission_time_sim_s', 'planner_reached_sim_s', 'bag_truth_mission_time_s',
-                'clock_start', 'mission_time_wall_s', 'distance_from_start_m',
-                'simulated_s', 'final_speed_mps', 'settled', 'reached', 'tolerance_m',
-                'failure', 'bag', 'report', 'video', 'report_error'):  # fmt: skip
+    for key in (
+        'goal',
+        'final_position_m',
+        'final_error_m',
+        'tracked_distance_remaining_m',
+        'mission_time_sim_s',
+        'planner_reached_sim_s',
+        'bag_truth_mission_time_s',
+        'clock_start',
+        'mission_time_wall_s',
+        'distance_from_start_m',
+        'simulated_s',
+        'final_speed_mps',
+        'settled',
+        'reached',
+        'tolerance_m',
+        'failure',
+        'bag',
+        'report',
+        'video',
+        'report_error',
+    ):
         if key in res:
             v = res[key]
             if isinstance(v, float):

@@ -30,8 +30,11 @@ from foxglove.messages import (
 
 from .scene import Disc, Lines, SceneItem, Sphere
 
-_LINE_TYPE = {0: LinePrimitiveLineType.LineStrip, 1: LinePrimitiveLineType.LineLoop,
-              2: LinePrimitiveLineType.LineList}  # fmt: skip
+_LINE_TYPE = {
+    0: LinePrimitiveLineType.LineStrip,
+    1: LinePrimitiveLineType.LineLoop,
+    2: LinePrimitiveLineType.LineList,
+}
 _IDENTITY = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
 
 

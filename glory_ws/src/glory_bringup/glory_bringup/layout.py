@@ -20,24 +20,55 @@ WEIGHTS = '/glory/weights'
 
 def build_layout() -> fl.Layout:
     """The live-view layout (topic names of the root namespace)."""
-    camera = fl.ImagePanel(title='camera', config=fl.ImageConfig(
-        image_mode=fl.ImageModeConfig(image_topic='/camera/image_jpeg')))  # fmt: skip
-    scene = fl.ThreeDeePanel(title='3D (Publish pose = goal)', config=fl.ThreeDeeConfig(
-        follow_tf='map', fixed_frame='map', follow_mode='follow-none',
-        publish=fl.ThreeDeePublishSettings(type='pose', pose_topic='/goal_pose')))  # fmt: skip
-    motion = fl.PlotPanel(title='speed, distance remaining, cross-track', config=fl.PlotConfig(
-        paths=[fl.PlotSeries(value=f'{STATUS}.speed', label='speed [m/s]'),
-               fl.PlotSeries(value=f'{STATUS}.distance_remaining', label='to go [m]'),
-               fl.PlotSeries(value=f'{STATUS}.cross_track', label='cross-track [m]')],
-        show_legend=True))  # fmt: skip
-    weights = fl.PlotPanel(title='weight positions [m]', config=fl.PlotConfig(
-        paths=[fl.PlotSeries(value=f'{WEIGHTS}.position[{i}]', label=f'spoke {i + 1}')
-               for i in range(4)], show_legend=True))  # fmt: skip
-    phase = fl.StateTransitionsPanel(title='planner phase', config=fl.StateTransitionsConfig(
-        paths=[fl.StateTransitionsSeries(value=f'{STATUS}.phase', label='phase')]))  # fmt: skip
-    stop = fl.ServiceCallPanel(title='stop', config=fl.ServiceCallConfig(
-        service_name='/glory_planner/stop', request_payload='{}', button_text='Stop the ball',
-        button_color='#d03030'))  # fmt: skip
+    camera = fl.ImagePanel(
+        title='camera',
+        config=fl.ImageConfig(image_mode=fl.ImageModeConfig(image_topic='/camera/image_jpeg')),
+    )
+    scene = fl.ThreeDeePanel(
+        title='3D (Publish pose = goal)',
+        config=fl.ThreeDeeConfig(
+            follow_tf='map',
+            fixed_frame='map',
+            follow_mode='follow-none',
+            publish=fl.ThreeDeePublishSettings(type='pose', pose_topic='/goal_pose'),
+        ),
+    )
+    motion = fl.PlotPanel(
+        title='speed, distance remaining, cross-track',
+        config=fl.PlotConfig(
+            paths=[
+                fl.PlotSeries(value=f'{STATUS}.speed', label='speed [m/s]'),
+                fl.PlotSeries(value=f'{STATUS}.distance_remaining', label='to go [m]'),
+                fl.PlotSeries(value=f'{STATUS}.cross_track', label='cross-track [m]'),
+            ],
+            show_legend=True,
+        ),
+    )
+    weights = fl.PlotPanel(
+        title='weight positions [m]',
+        config=fl.PlotConfig(
+            paths=[
+                fl.PlotSeries(value=f'{WEIGHTS}.position[{i}]', label=f'spoke {i + 1}')
+                for i in range(4)
+            ],
+            show_legend=True,
+        ),
+    )
+    phase = fl.StateTransitionsPanel(
+        title='planner phase',
+        config=fl.StateTransitionsConfig(
+            paths=[fl.StateTransitionsSeries(value=f'{STATUS}.phase', label='phase')]
+        ),
+    )
+    stop = fl.ServiceCallPanel(
+        title='stop',
+        config=fl.ServiceCallConfig(
+            service_name='/glory_planner/stop',
+            request_payload='{}',
+            button_text='Stop the ball',
+            button_color='#d03030',
+        ),
+    )
 
     def split(direction: str, *parts: tuple[float, object]) -> fl.SplitContainer:
         items = [fl.SplitItem(proportion=p, content=c) for p, c in parts]

@@ -54,16 +54,29 @@ def draw_overlay(
         px = _px(camera, np.asarray(trail, float))
         keep = _ok(px)
         if np.count_nonzero(keep) >= 2:
-            cv2.polylines(img, [px[keep].round().astype(np.int32).reshape(-1, 1, 2)], False,
-                          TRAIL, 2, cv2.LINE_AA)  # fmt: skip
+            cv2.polylines(
+                img,
+                [px[keep].round().astype(np.int32).reshape(-1, 1, 2)],
+                False,
+                TRAIL,
+                2,
+                cv2.LINE_AA,
+            )
     if goal_xy is not None and np.all(np.isfinite(goal_xy)):
         ring = np.linspace(0, 2 * np.pi, 33)
-        pts = np.stack([goal_xy[0] + 0.04 * np.cos(ring), goal_xy[1] + 0.04 * np.sin(ring),
-                        np.zeros_like(ring)], 1)  # fmt: skip
+        pts = np.stack(
+            [
+                goal_xy[0] + 0.04 * np.cos(ring),
+                goal_xy[1] + 0.04 * np.sin(ring),
+                np.zeros_like(ring),
+            ],
+            1,
+        )
         px = _px(camera, pts)
         if np.all(_ok(px)):
-            cv2.polylines(img, [px.round().astype(np.int32).reshape(-1, 1, 2)], True, GOAL, 2,
-                          cv2.LINE_AA)  # fmt: skip
+            cv2.polylines(
+                img, [px.round().astype(np.int32).reshape(-1, 1, 2)], True, GOAL, 2, cv2.LINE_AA
+            )
     if centre is not None and np.all(np.isfinite(centre)):
         c = np.asarray(centre, float)
         try:
@@ -72,16 +85,28 @@ def draw_overlay(
             outline = np.zeros((0, 2))
         outline = np.asarray(outline, float).reshape(-1, 2)
         if len(outline) >= 3 and np.all(_ok(outline)):
-            cv2.polylines(img, [outline.round().astype(np.int32).reshape(-1, 1, 2)], True,
-                          OUTLINE, 2, cv2.LINE_AA)  # fmt: skip
+            cv2.polylines(
+                img,
+                [outline.round().astype(np.int32).reshape(-1, 1, 2)],
+                True,
+                OUTLINE,
+                2,
+                cv2.LINE_AA,
+            )
         if quat_xyzw is not None:
             rot = orientation_matrix(quat_xyzw)
             for k, colour in enumerate(AXES):
                 px = _px(camera, np.vstack([c, c + AXIS_LENGTH * rot[:, k]]))
                 if np.all(_ok(px)):
                     a, b = px.round().astype(int)
-                    cv2.line(img, tuple(int(v) for v in a), tuple(int(v) for v in b), colour, 2,
-                             cv2.LINE_AA)  # fmt: skip
+                    cv2.line(
+                        img,
+                        tuple(int(v) for v in a),
+                        tuple(int(v) for v in b),
+                        colour,
+                        2,
+                        cv2.LINE_AA,
+                    )
         px = _px(camera, c[None])
         if np.all(_ok(px)):
             u, v = (int(round(x)) for x in px[0])
@@ -90,6 +115,14 @@ def draw_overlay(
         band = HEADER_H * len(header) + 8
         img[:band] = (img[:band] * 0.35).astype(img.dtype)
         for j, line in enumerate(header):
-            cv2.putText(img, line, (10, 26 + HEADER_H * j), cv2.FONT_HERSHEY_SIMPLEX, 0.75,
-                        (255, 255, 255), 2, cv2.LINE_AA)  # fmt: skip
+            cv2.putText(
+                img,
+                line,
+                (10, 26 + HEADER_H * j),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.75,
+                (255, 255, 255),
+                2,
+                cv2.LINE_AA,
+            )
     return img

@@ -21,13 +21,24 @@ import numpy as np
 from .bag import BagError, BagReader, make_typestore, verify_bag
 
 PHASES = ['IDLE', 'ACCELERATING', 'CRUISING', 'DECELERATING', 'REACHED', 'HOLDING', 'REJECTED']
-PHASE_COLOURS = {1: '#fde0c5', 2: '#d5f0d5', 3: '#d6e4f5', 4: '#e8d5f0', 5: '#eeeeee',
-                 6: '#f5c6c6'}  # fmt: skip
+PHASE_COLOURS = {
+    1: '#fde0c5',
+    2: '#d5f0d5',
+    3: '#d6e4f5',
+    4: '#e8d5f0',
+    5: '#eeeeee',
+    6: '#f5c6c6',
+}
 TOPICS = {
-    'odom': '/glory/sim/odom', 'pose': '/glory/pose', 'goal': '/goal_pose',
-    'weights': '/glory/weights', 'motor': '/glory/motor_cmd', 'applied': '/glory/mcu/applied',
-    'status': '/glory/planner/status', 'tracker': '/glory/tracker/status',
-}  # fmt: skip
+    'odom': '/glory/sim/odom',
+    'pose': '/glory/pose',
+    'goal': '/goal_pose',
+    'weights': '/glory/weights',
+    'motor': '/glory/motor_cmd',
+    'applied': '/glory/mcu/applied',
+    'status': '/glory/planner/status',
+    'tracker': '/glory/tracker/status',
+}
 
 
 @dataclass
@@ -118,9 +129,14 @@ def load_mission(path: str | Path) -> MissionData:
     if not len(series['odom']) and not len(series['pose']):
         raise BagError(f'{path}: no /glory/sim/odom and no /glory/pose messages: nothing to plot')
     data = MissionData(
-        Path(path), series['odom'], series['pose'], series['goal'], series['weights'],
-        series['motor'], series['status'],
-    )  # fmt: skip
+        Path(path),
+        series['odom'],
+        series['pose'],
+        series['goal'],
+        series['weights'],
+        series['motor'],
+        series['status'],
+    )
     log = np.concatenate([data.odom.log, data.pose.log])
     stamp = np.concatenate([data.odom.stamp, data.pose.stamp])
     ok = np.isfinite(stamp) & (stamp > 0)
@@ -148,8 +164,13 @@ def _values(key: str, msg: object) -> list[float]:
     if key in ('motor', 'applied'):
         return [float(x) for x in msg.direction]
     if key == 'status':
-        return [float(msg.phase), float(msg.distance_remaining), float(msg.speed),
-                float(msg.goal.x), float(msg.goal.y)]  # fmt: skip
+        return [
+            float(msg.phase),
+            float(msg.distance_remaining),
+            float(msg.speed),
+            float(msg.goal.x),
+            float(msg.goal.y),
+        ]
     return []
 
 
@@ -319,12 +340,19 @@ def plot_mission(
         t = data.t(data.pose)
         xy = data.pose.values[:, :2]
         ax_d.plot(t, np.linalg.norm(xy - start, axis=1), 'r.', ms=2, label='tracker')
-        ax_v.plot(t, _speed_from_positions(t, xy), 'r-', lw=0.8, alpha=0.8,
-                  label='tracker (0.2 s differences)')  # fmt: skip
+        ax_v.plot(
+            t,
+            _speed_from_positions(t, xy),
+            'r-',
+            lw=0.8,
+            alpha=0.8,
+            label='tracker (0.2 s differences)',
+        )
         ax_xy.plot(xy[:, 0], xy[:, 1], 'r.', ms=2, label='tracker')
     if goal is not None:
-        ax_d.axhline(float(np.linalg.norm(goal - start)), color='k', ls=':', lw=1,
-                     label='goal distance')  # fmt: skip
+        ax_d.axhline(
+            float(np.linalg.norm(goal - start)), color='k', ls=':', lw=1, label='goal distance'
+        )
         ax_xy.plot([start[0], goal[0]], [start[1], goal[1]], 'k--', lw=1, label='straight line')
         ax_xy.plot(goal[0], goal[1], 'rx', ms=12, mew=2.5, label='goal')
     for k, g in enumerate(metrics.get('goals', [])[:-1]):  # the earlier goals of the bag
@@ -357,13 +385,20 @@ def plot_mission(
         t = data.t(data.motor)
         img = data.motor.values.T
         ax_m.imshow(
-            img, aspect='auto', cmap='coolwarm', vmin=-1, vmax=1, interpolation='nearest',
+            img,
+            aspect='auto',
+            cmap='coolwarm',
+            vmin=-1,
+            vmax=1,
+            interpolation='nearest',
             extent=(float(t[0]), float(t[-1]), img.shape[0] + 0.5, 0.5),
-        )  # fmt: skip
+        )
         ax_m.set_yticks(range(1, img.shape[0] + 1))
         moving = np.mean(np.abs(data.motor.values) > 0, axis=0)
-        ax_m.set_title('motor status (red +1 outward, blue -1); active ' +
-                       ', '.join(f'{100 * m:.0f}%' for m in moving))  # fmt: skip
+        ax_m.set_title(
+            'motor status (red +1 outward, blue -1); active '
+            + ', '.join(f'{100 * m:.0f}%' for m in moving)
+        )
     else:
         ax_m.set_title('motor status: no /glory/motor_cmd in the bag')
     ax_m.set_ylabel('spoke')

@@ -25,8 +25,15 @@ from .bag import BagError, BagReader, make_typestore
 from .bag_images import COMPRESSED, IMAGE, decode_to_image
 from .overlay import draw_overlay
 
-PHASE_NAMES = ('idle', 'accelerating', 'cruising', 'decelerating', 'reached', 'holding',
-               'rejected')  # fmt: skip
+PHASE_NAMES = (
+    'idle',
+    'accelerating',
+    'cruising',
+    'decelerating',
+    'reached',
+    'holding',
+    'rejected',
+)
 #: Codec and pixel format per container suffix.
 CODECS = {'.mp4': ('libx264', 'yuv420p'), '.webm': ('libvpx-vp9', 'yuv420p')}
 TIME_BASE = Fraction(1, 90000)  # the MPEG clock
@@ -74,10 +81,13 @@ def read_track(reader: BagReader) -> Track:
     po = np.argsort(ps, kind='stable')
     so = np.argsort(ss, kind='stable')
     return Track(
-        np.asarray(ps, np.int64)[po], np.asarray(pv, float).reshape(-1, 7)[po],
-        np.asarray(ss, np.int64)[so], np.asarray(sv, float).reshape(-1, 3)[so],
-        goals, accepted,
-    )  # fmt: skip
+        np.asarray(ps, np.int64)[po],
+        np.asarray(pv, float).reshape(-1, 7)[po],
+        np.asarray(ss, np.int64)[so],
+        np.asarray(sv, float).reshape(-1, 3)[so],
+        goals,
+        accepted,
+    )
 
 
 def _frame_bgr(store, conn, raw: bytes) -> tuple[int, np.ndarray]:
@@ -96,18 +106,22 @@ def _frame_bgr(store, conn, raw: bytes) -> tuple[int, np.ndarray]:
 def camera_topic(reader: BagReader) -> str:
     """The recorded camera topic (raw Image preferred), or VideoError naming the bag."""
     topics = sorted(
-        c.topic for c in reader.connections
+        c.topic
+        for c in reader.connections
         if c.msgtype in (IMAGE, COMPRESSED) and 'overlay' not in c.topic
-    )  # fmt: skip
+    )
     if not topics:
-        raise VideoError(f'{reader.path}: no camera frames in the bag (no sensor_msgs Image '
-                         f'topic was recorded), so there is no video to write')  # fmt: skip
+        raise VideoError(
+            f'{reader.path}: no camera frames in the bag (no sensor_msgs Image '
+            f'topic was recorded), so there is no video to write'
+        )
     raw = [t for t in topics if t == '/camera/image_raw']
     return (raw or topics)[0]
 
 
-def write_mission_video(bag: str | Path, out: str | Path, camera_file: str | None = None,
-                        crf: int = 23) -> dict:  # fmt: skip
+def write_mission_video(
+    bag: str | Path, out: str | Path, camera_file: str | None = None, crf: int = 23
+) -> dict:
     """Write the mission video of ``bag`` to ``out`` (.mp4: H.264, .webm: VP9).
 
     Returns {'frames', 'duration_s', 'fps', 'codec', 'export_fps'}. Raises VideoError for a
@@ -134,8 +148,9 @@ def write_mission_video(bag: str | Path, out: str | Path, camera_file: str | Non
             raise VideoError(f'{bag}: {topic} has no messages, so there is no video to write')
         n = 0
         first = last = None
-        container = av.open(str(out), 'w', options={'movflags': '+faststart'}
-                            if codec == 'libx264' else {})  # fmt: skip
+        container = av.open(
+            str(out), 'w', options={'movflags': '+faststart'} if codec == 'libx264' else {}
+        )
         stream = None
         prev_pts = -1
         try:
@@ -163,8 +178,13 @@ def write_mission_video(bag: str | Path, out: str | Path, camera_file: str | Non
     span = (last - first) * 1e-9 if n > 1 else 0.0
     fps = (n - 1) / span if span > 0 else float(stream.average_rate or 10)
     elapsed = time.perf_counter() - t_start
-    return {'frames': n, 'duration_s': round(span + (1.0 / fps if fps else 0.0), 3),
-            'fps': round(fps, 3), 'codec': codec, 'export_fps': round(n / elapsed, 1)}  # fmt: skip
+    return {
+        'frames': n,
+        'duration_s': round(span + (1.0 / fps if fps else 0.0), 3),
+        'fps': round(fps, 3),
+        'codec': codec,
+        'export_fps': round(n / elapsed, 1),
+    }
 
 
 def _open_stream(container, codec: str, pix_fmt: str, frame: np.ndarray, stamps, crf: int):
@@ -184,8 +204,9 @@ def _open_stream(container, codec: str, pix_fmt: str, frame: np.ndarray, stamps,
     return stream
 
 
-def _overlay(frame: np.ndarray, camera, radius: float, track: Track, stamp: int, t0: int,
-             log_ns: int) -> None:  # fmt: skip
+def _overlay(
+    frame: np.ndarray, camera, radius: float, track: Track, stamp: int, t0: int, log_ns: int
+) -> None:
     centre = quat = None
     trail = None
     if len(track.pose_stamp):
@@ -203,8 +224,16 @@ def _overlay(frame: np.ndarray, camera, radius: float, track: Track, stamp: int,
             name = PHASE_NAMES[int(phase)] if 0 <= int(phase) < len(PHASE_NAMES) else str(phase)
             header[0] += f'   {name}'
             header.append(f'speed {speed:.3f} m/s   {remaining:.3f} m to go')
-    draw_overlay(frame, camera, radius_m=radius, centre=centre, quat_xyzw=quat, goal_xy=goal,
-                 trail=trail, header=header)  # fmt: skip
+    draw_overlay(
+        frame,
+        camera,
+        radius_m=radius,
+        centre=centre,
+        quat_xyzw=quat,
+        goal_xy=goal,
+        trail=trail,
+        header=header,
+    )
 
 
 __all__ = ['BagError', 'VideoError', 'write_mission_video']

@@ -79,10 +79,10 @@ PARAMS: list[Param] = [
         min=0.0,
         min_open=True,
         max=60.0,
-    ),  # fmt: skip
+    ),
     Param(
         'scene_rate', 10.0, 'scene updates per second', unit='Hz', min=0.0, min_open=True, max=60.0
-    ),  # fmt: skip
+    ),
     Param('overlay', False, 'draw the tracked outline, stripe axes, goal and trail on the image'),
     Param(
         'message_backlog',
@@ -90,7 +90,7 @@ PARAMS: list[Param] = [
         'messages queued per client before the oldest is dropped',
         min=2,
         max=100000,
-    ),  # fmt: skip
+    ),
     Param('remote_control', False, 'offer goal publishing and stop on a non-loopback host'),
     Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.1, max=60.0),
     *SCENE_PARAMS,
@@ -106,15 +106,25 @@ PASSTHROUGH = (
     ('glory/sim/odom', Odometry, 'nav_msgs/msg/Odometry', 10),
 )
 #: What the node counts (in /diagnostics).
-COUNTS = ('frames_received', 'frames_sent', 'skipped_rate', 'skipped_no_client', 'bad_frames',
-          'goals_published', 'goals_refused', 'publish_refused', 'stop_calls')  # fmt: skip
+COUNTS = (
+    'frames_received',
+    'frames_sent',
+    'skipped_rate',
+    'skipped_no_client',
+    'bad_frames',
+    'goals_published',
+    'goals_refused',
+    'publish_refused',
+    'stop_calls',
+)
 PASSTHROUGH_CHECK_S = 0.5  # how often passed-through subscriptions follow the clients [s]
 STATIC_PERIOD_S = 2.0  # how often the unchanging scene entities are resent [s]
 GOAL_MATCH_TIMEOUT_S = 3.0  # wait this long for a subscriber of goal_pose, as ros2 topic pub
 GOAL_SCHEMA = 'geometry_msgs/msg/PoseStamped'
 #: QoS of ``ros2 topic pub`` (RELIABLE, VOLATILE).
-GOAL_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)  # fmt: skip
+GOAL_QOS = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+)
 
 
 class ViewerError(RuntimeError):
@@ -276,8 +286,9 @@ class ViewerNode(Node):
         self._lazy_subs: dict[str, Any] = {}
         for topic, cls, typename, depth in PASSTHROUGH:
             name = self.resolve_topic_name(topic)
-            schema = foxglove.Schema(name=typename, encoding='ros2msg',
-                                     data=ros2msg_schema(typename))  # fmt: skip
+            schema = foxglove.Schema(
+                name=typename, encoding='ros2msg', data=ros2msg_schema(typename)
+            )
             ch = foxglove.Channel(name, schema=schema, message_encoding='cdr', context=ctx)
             self.passthrough[topic] = forward = self._forward(ch)
             if topic not in RAW_TOPICS.values():  # those come from the scene's subscription
@@ -286,18 +297,27 @@ class ViewerNode(Node):
         # their own, spun in a thread: a wake-up there walks 4 entities, not the ~30 of this
         # node (parameter services, timers, QoS event handlers), which is most of the CPU.
         self.inputs = rclpy.create_node(
-            'glory_viewer_inputs', namespace=self.get_namespace(), context=self.context,
-            start_parameter_services=False, use_global_arguments=False,
-            enable_rosout=False)  # fmt: skip
-        self.refresh = subscribe_scene(self.inputs, self.scene, on_pose=self._on_pose,
-                                       on_raw=lambda t, raw: self.passthrough[t](raw))  # fmt: skip
+            'glory_viewer_inputs',
+            namespace=self.get_namespace(),
+            context=self.context,
+            start_parameter_services=False,
+            use_global_arguments=False,
+            enable_rosout=False,
+        )
+        self.refresh = subscribe_scene(
+            self.inputs,
+            self.scene,
+            on_pose=self._on_pose,
+            on_raw=lambda t, raw: self.passthrough[t](raw),
+        )
         self._inputs_exec = SingleThreadedExecutor(context=self.context)
         self._inputs_exec.add_node(self.inputs)
         self._inputs_thread = threading.Thread(target=self._spin_inputs, daemon=True)
         self._inputs_thread.start()
         self._static_due = 0.0
-        self.create_subscription(Image, 'camera/image_raw', self._on_image,
-                                 qos_profile_sensor_data, raw=True)  # fmt: skip
+        self.create_subscription(
+            Image, 'camera/image_raw', self._on_image, qos_profile_sensor_data, raw=True
+        )
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(1.0 / v['scene_rate'], self._send_scene)
         self.create_timer(v['diagnostics_period'], self._diagnostics)
@@ -324,8 +344,9 @@ class ViewerNode(Node):
             sub = self._lazy_subs.get(topic)
             if ch.has_sinks() and sub is None:
                 qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
-                self._lazy_subs[topic] = self.create_subscription(cls, topic, forward, qos,
-                                                                  raw=True)  # fmt: skip
+                self._lazy_subs[topic] = self.create_subscription(
+                    cls, topic, forward, qos, raw=True
+                )
             elif not ch.has_sinks() and sub is not None:
                 self.destroy_subscription(self._lazy_subs.pop(topic))
 
@@ -380,9 +401,15 @@ class ViewerNode(Node):
         self._last_sent = t
         if self.values['overlay'] and self.camera is not None:
             s = self.scene
-            draw_overlay(frame, self.camera, radius_m=s.options.shell_radius, centre=s.centre,
-                         quat_xyzw=s.quat_xyzw, goal_xy=s.goal,
-                         trail=s.path.points[-400:])  # fmt: skip
+            draw_overlay(
+                frame,
+                self.camera,
+                radius_m=s.options.shell_radius,
+                centre=s.centre,
+                quat_xyzw=s.quat_xyzw,
+                goal_xy=s.goal,
+                trail=s.path.points[-400:],
+            )
         ok, jpeg = cv2.imencode(
             '.jpg', frame, [cv2.IMWRITE_JPEG_QUALITY, self.values['jpeg_quality']]
         )
@@ -391,10 +418,14 @@ class ViewerNode(Node):
             return
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         self.ch_image.log(
-            CompressedImage(timestamp=timestamp(stamp), frame_id=msg.header.frame_id or
-                            'camera_optical_frame', data=jpeg.tobytes(), format='jpeg'),
+            CompressedImage(
+                timestamp=timestamp(stamp),
+                frame_id=msg.header.frame_id or 'camera_optical_frame',
+                data=jpeg.tobytes(),
+                format='jpeg',
+            ),
             log_time=stamp,
-        )  # fmt: skip
+        )
         self.counts['frames_sent'] += 1
         self.latency_s.append((self._now_ns() - stamp) * 1e-9)
 
@@ -402,8 +433,11 @@ class ViewerNode(Node):
 
     def client_advertised(self, client_id: int, channel) -> None:
         key = (client_id, channel.id)
-        if channel.topic != self.goal_topic or channel.schema_name != GOAL_SCHEMA or \
-                channel.encoding not in ('json', 'cdr'):  # fmt: skip
+        if (
+            channel.topic != self.goal_topic
+            or channel.schema_name != GOAL_SCHEMA
+            or channel.encoding not in ('json', 'cdr')
+        ):
             with self._lock:
                 self.counts['publish_refused'] += 1
             text = (
@@ -424,7 +458,9 @@ class ViewerNode(Node):
                 self.counts['publish_refused'] += 1
             self.get_logger().warning(
                 f'refused a message from client {client_id} on channel {channel_id}: not an '
-                f'allowed goal channel', throttle_duration_sec=2.0)  # fmt: skip
+                f'allowed goal channel',
+                throttle_duration_sec=2.0,
+            )
             return
         try:
             if entry[1] == 'json':
@@ -454,8 +490,10 @@ class ViewerNode(Node):
         if self.goal_pub.get_subscription_count() < 2:
             with self._lock:
                 self.counts['goals_refused'] += 1
-            text = (f'goal from client {client_id} refused: nothing subscribes {self.goal_topic} '
-                    f'(is the planner running?)')  # fmt: skip
+            text = (
+                f'goal from client {client_id} refused: nothing subscribes {self.goal_topic} '
+                f'(is the planner running?)'
+            )
             self.get_logger().warning(text)
             self.server.publish_status(text, foxglove.StatusLevel.Warning, id='goal')
             return
@@ -469,8 +507,11 @@ class ViewerNode(Node):
 
     def _stop_service(self) -> foxglove.Service:
         empty = foxglove.Schema(name='std_srvs/srv/Trigger_Request', encoding='ros2msg', data=b'')
-        resp = foxglove.Schema(name='std_srvs/srv/Trigger_Response', encoding='ros2msg',
-                               data=b'bool success\nstring message\n')  # fmt: skip
+        resp = foxglove.Schema(
+            name='std_srvs/srv/Trigger_Response',
+            encoding='ros2msg',
+            data=b'bool success\nstring message\n',
+        )
         schema = foxglove.ServiceSchema(
             'std_srvs/srv/Trigger',
             request=foxglove.MessageSchema(encoding='json', schema=empty),
@@ -539,8 +580,11 @@ def image_to_bgr(msg: Image) -> np.ndarray:
     ch = {'bgr8': 3, 'rgb8': 3, 'mono8': 1, 'bgra8': 4, 'rgba8': 4}.get(enc)
     if ch is None:
         raise ValueError(f'encoding {enc!r} not supported (bgr8, rgb8, mono8, bgra8, rgba8)')
-    data = np.frombuffer(msg.data, dtype=np.uint8) if not isinstance(msg.data, np.ndarray) \
-        else msg.data  # fmt: skip
+    data = (
+        np.frombuffer(msg.data, dtype=np.uint8)
+        if not isinstance(msg.data, np.ndarray)
+        else msg.data
+    )
     if h <= 0 or w <= 0 or step < w * ch or data.size < step * h:
         raise ValueError(f'{w}x{h} {enc} with step {step} does not fit {data.size} bytes')
     img = data[: step * h].reshape(h, step)[:, : w * ch].reshape(h, w, ch)

@@ -15,8 +15,14 @@ from glory_testing import SRC
 import pytest
 
 DEMO = Path(__file__).parents[1] / 'scripts' / 'demo.py'
-NEEDED = [SRC / p / 'scripts' / s for p, s in (('glory_sim', 'sim_node.py'),
-          ('glory_vision', 'tracker_node.py'), ('glory_planner', 'planner_node.py'))]  # fmt: skip
+NEEDED = [
+    SRC / p / 'scripts' / s
+    for p, s in (
+        ('glory_sim', 'sim_node.py'),
+        ('glory_vision', 'tracker_node.py'),
+        ('glory_planner', 'planner_node.py'),
+    )
+]
 
 
 @pytest.mark.slow
@@ -32,8 +38,11 @@ def test_demo_exp62_reaches_the_goal_and_writes_the_report(start_node, tmp_path)
     assert error < 2.0
     assert re.search(r'mission time [0-9.]+ s \(simulated\)', log)
     # The printed mission time agrees with the ground truth in the demo's own bag (issue 11).
-    m = re.search(r"bag's ground truth entered .* ([0-9.]+) s after the goal; printed mission "
-                  r'time ([0-9.]+) s', log)  # fmt: skip
+    m = re.search(
+        r"bag's ground truth entered .* ([0-9.]+) s after the goal; printed mission "
+        r'time ([0-9.]+) s',
+        log,
+    )
     assert m, log[-2000:]
     assert abs(float(m.group(1)) - float(m.group(2))) < 0.5
     assert 'REACHED' in log and 'CRUISING' in log  # live phases were printed

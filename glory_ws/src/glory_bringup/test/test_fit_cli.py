@@ -27,8 +27,10 @@ MISSION = Path(__file__).resolve().parents[1] / 'scripts' / 'mission.py'
 def verb(name: str, *args: str, timeout: float = 300.0) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, str(MISSION), name, *args],
-        capture_output=True, text=True, timeout=timeout,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 @pytest.fixture(scope='module')

@@ -32,14 +32,23 @@ def test_fit_finds_the_simulated_com_offset_from_a_recorded_bag(start_node, tmp_
     topics = ['/glory/pose', '/glory/motor_cmd', '/glory/weights', '/glory/sim/odom']
     rec = start_node(MISSION, 'record', str(bag), '--images', 'skip', '--topics', *topics)
     rec.wait_log('mission record: ready', 60)
-    sim = start_node(SIM, params={
-        'lockstep': True, 'expect_tracker': True, 'expect_planner': True,
-        'image_reliability': 'reliable', 'consumer_timeout': 10.0,
-        'com_offset': list(COM), 'missed_step_prob': 0.01, 'seed': 4,
-    })  # fmt: skip
+    sim = start_node(
+        SIM,
+        params={
+            'lockstep': True,
+            'expect_tracker': True,
+            'expect_planner': True,
+            'image_reliability': 'reliable',
+            'consumer_timeout': 10.0,
+            'com_offset': list(COM),
+            'missed_step_prob': 0.01,
+            'seed': 4,
+        },
+    )
     tracker = start_node(TRACKER, params={'use_sim_time': True, 'image_reliability': 'reliable'})
-    excite = start_node(MISSION, 'excite', '--duration', '20', '--timeout', '120',
-                        params={'use_sim_time': True})  # fmt: skip
+    excite = start_node(
+        MISSION, 'excite', '--duration', '20', '--timeout', '120', params={'use_sim_time': True}
+    )
     wait_for(lambda: not excite.alive(), 1200, 0.5)
     assert excite.popen.returncode == 0, excite.log()[-3000:]
     for n in (sim, tracker):
@@ -51,11 +60,13 @@ def test_fit_finds_the_simulated_com_offset_from_a_recorded_bag(start_node, tmp_
     plan, _, record = load_plan(str(bag), robot)
     assert record.has_weights and len(plan.pose_t) > 400
     res = fit_plan(plan, robot)
-    print(f'fit of a recorded bag: COM {np.round(np.array(res.params.com_offset) * 1e3, 3)} mm '
-          f'(sim {np.array(COM) * 1e3} mm), rr {res.params.rolling_resistance:.3f} (sim '
-          f'{robot.rolling_resistance}), missed {res.params.missed_step_prob:.4f} (sim 0.01), '
-          f'rms {res.rms_mm:.2f} mm (nominal {res.rms_nominal_mm:.2f} mm), '
-          f'{res.seconds:.1f} s')  # fmt: skip
+    print(
+        f'fit of a recorded bag: COM {np.round(np.array(res.params.com_offset) * 1e3, 3)} mm '
+        f'(sim {np.array(COM) * 1e3} mm), rr {res.params.rolling_resistance:.3f} (sim '
+        f'{robot.rolling_resistance}), missed {res.params.missed_step_prob:.4f} (sim 0.01), '
+        f'rms {res.rms_mm:.2f} mm (nominal {res.rms_nominal_mm:.2f} mm), '
+        f'{res.seconds:.1f} s'
+    )
     err = np.abs(np.subtract(res.params.com_offset, COM))
     assert err.max() < 0.5e-3, (res.params.com_offset, COM)
     assert abs(res.params.rolling_resistance / robot.rolling_resistance - 1) < 0.05

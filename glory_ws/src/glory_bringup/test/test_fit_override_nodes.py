@@ -35,10 +35,13 @@ SHORT = ExcitationConfig(
 )
 SHORT_S = 41.0
 TRUTH = FitParams(
-    com_offset=(0.0021, -0.0012, 0.0015), rolling_resistance=0.77 * 1.3, spin_damping=0.1,
-    missed_step_prob=0.01, camera_latency=1.0 / 30.0,
+    com_offset=(0.0021, -0.0012, 0.0015),
+    rolling_resistance=0.77 * 1.3,
+    spin_damping=0.1,
+    missed_step_prob=0.01,
+    camera_latency=1.0 / 30.0,
     floor_slope=(math.tan(math.radians(0.3)), -math.tan(math.radians(0.2))),
-)  # fmt: skip
+)
 
 
 @pytest.fixture(scope='module')
@@ -46,13 +49,22 @@ def override(tmp_path_factory) -> Path:
     robot = load_params()
     cmds, _ = excitation_commands(robot, SHORT, duration=SHORT_S)
     tmp = tmp_path_factory.mktemp('override')
-    record_mission(tmp / 'bag', TRUTH.robot(robot), TRUTH, OpenLoop(cmds), SHORT_S,
-                   quat0=preset_quaternion('paper_6_1'), seed=3)  # fmt: skip
+    record_mission(
+        tmp / 'bag',
+        TRUTH.robot(robot),
+        TRUTH,
+        OpenLoop(cmds),
+        SHORT_S,
+        quat0=preset_quaternion('paper_6_1'),
+        seed=3,
+    )
     out = tmp / 'fitted.yaml'
     r = subprocess.run(
         [sys.executable, str(MISSION), 'fit', str(tmp / 'bag'), '--out', str(out)],
-        capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert f'bringup.py sim --set robot_file={out}' in r.stdout
     return out
@@ -61,11 +73,14 @@ def override(tmp_path_factory) -> Path:
 @pytest.mark.parametrize(
     ('table', 'block', 'expected'),
     [
-        (SIM_PARAMS, 'glory_sim', {'com_offset', 'floor_slope', 'camera_latency',
-                                   'missed_step_prob'}),
+        (
+            SIM_PARAMS,
+            'glory_sim',
+            {'com_offset', 'floor_slope', 'camera_latency', 'missed_step_prob'},
+        ),
         (PLANNER_PARAMS, 'glory_planner', {'friction', 'bias_prior_mean', 'bias_prior'}),
     ],
-)  # fmt: skip
+)
 def test_each_block_names_that_nodes_parameters(override, table, block, expected):
     values = {p.name: p.default for p in table}
     data = robot_file_block(override, block)
@@ -92,8 +107,10 @@ def test_the_nodes_take_the_fitted_values_from_the_file(override, start_node):
     for name in ('friction', 'bias_prior_mean', 'bias_prior'):
         assert f'{name} = ' in plan_line, plan_line
     # a parameter given explicitly wins over the file
-    sim2 = start_node(SIM, params={'robot_file': str(override), 'camera_rate': 0.0,
-                                   'com_offset': [0.001, 0.0, 0.0]})  # fmt: skip
+    sim2 = start_node(
+        SIM,
+        params={'robot_file': str(override), 'camera_rate': 0.0, 'com_offset': [0.001, 0.0, 0.0]},
+    )
     sim2.wait_log('simulator ready', 60)
     line = next(ln for ln in sim2.log().splitlines() if 'from robot_file' in ln)
     assert 'com_offset' not in line and 'floor_slope = ' in line

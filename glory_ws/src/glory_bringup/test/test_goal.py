@@ -25,16 +25,28 @@ PLANNER = script_path('glory_planner', 'planner_node.py')
 MARKERS = Path(__file__).parents[1] / 'scripts' / 'markers_node.py'
 # inside the arena (the floor the camera sees minus the ball and a margin: about
 # [-0.67, 2.27] x [-0.88, 3.28] m), outside it, not finite; exponent and negative
-GOALS = [('1.6', '2.4', 0), ('5', '5', 1), ('-0.3', '-2.5e-1', 0), ('1e3', '-1e3', 1),
-         ('0.5', '0.5', 0), ('nan', '1', 1), ('1.5e0', '2', 0), ('-0.4', '2.8', 0),
-         ('2.35', '0', 1), ('0.1', '0.2', 0)] * 2  # fmt: skip
+GOALS = [
+    ('1.6', '2.4', 0),
+    ('5', '5', 1),
+    ('-0.3', '-2.5e-1', 0),
+    ('1e3', '-1e3', 1),
+    ('0.5', '0.5', 0),
+    ('nan', '1', 1),
+    ('1.5e0', '2', 0),
+    ('-0.4', '2.8', 0),
+    ('2.35', '0', 1),
+    ('0.1', '0.2', 0),
+] * 2
 
 
 def goal(env, *args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, str(MISSION), 'goal', *args, '--timeout', '30'],
-        env=env, capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def test_twenty_goals_from_fresh_processes_each_received_each_exit_code_the_verdict(
@@ -72,13 +84,17 @@ def test_twenty_goals_from_fresh_processes_each_received_each_exit_code_the_verd
 
 def test_goal_without_planner_is_not_sent(start_node, ros_node, ros_env):
     # a subscriber that is not the planner (e.g. the markers node) must not count
-    col = ros_node.collect(PoseStamped, '/goal_pose', QoSProfile(depth=10,
-                           reliability=ReliabilityPolicy.RELIABLE))  # fmt: skip
+    col = ros_node.collect(
+        PoseStamped, '/goal_pose', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    )
     wait_for(lambda: ros_node.node.get_subscriptions_info_by_topic('/goal_pose'), 10)
     res = subprocess.run(
         [sys.executable, str(MISSION), 'goal', '1', '2', '--timeout', '2'],
-        env=ros_env, capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 1, (res.stdout, res.stderr)
     assert "no planner: node 'glory_planner'" in res.stderr and 'Goal NOT sent' in res.stderr
     assert len(col) == 0
@@ -87,8 +103,9 @@ def test_goal_without_planner_is_not_sent(start_node, ros_node, ros_env):
 def test_goal_to_any_subscriber_like_topic_pub(start_node, ros_node):
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     col = ros_node.collect(PoseStamped, '/goal_pose', qos)
-    g = start_node(MISSION, 'goal', '1.6', '-2.4e0', '--yaw', '-0.5', '--planner', '',
-                   '--timeout', '15')  # fmt: skip
+    g = start_node(
+        MISSION, 'goal', '1.6', '-2.4e0', '--yaw', '-0.5', '--planner', '', '--timeout', '15'
+    )
     assert g.popen.wait(30) == 0, g.log()
     (msg,) = col.wait(1, 5)
     assert (msg.pose.position.x, msg.pose.position.y) == (1.6, -2.4)
@@ -146,10 +163,23 @@ class StandInPlanner:
 def test_wait_until_reached_and_superseded(start_node, ros_node, ros_env):
     planner = StandInPlanner(ros_node, reach_after=20)
     res = subprocess.run(
-        [sys.executable, str(MISSION), 'goal', '0.5', '-0.25', '--wait', '--timeout', '30',
-         '--wait-timeout', '60'],
-        env=ros_env, capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+        [
+            sys.executable,
+            str(MISSION),
+            'goal',
+            '0.5',
+            '-0.25',
+            '--wait',
+            '--timeout',
+            '30',
+            '--wait-timeout',
+            '60',
+        ],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 0, (res.stdout, res.stderr)
     assert 'waiting until REACHED' in res.stdout and 'reached' in res.stdout.splitlines()[-1]
     # a second goal while the first waits: the first's --wait ends with exit 1
@@ -158,8 +188,11 @@ def test_wait_until_reached_and_superseded(start_node, ros_node, ros_env):
     waiting.wait_log('waiting until REACHED', 60)
     other = subprocess.run(
         [sys.executable, str(MISSION), 'goal', '1.5', '1.5', '--timeout', '30'],
-        env=ros_env, capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert other.returncode == 0, (other.stdout, other.stderr)
     assert waiting.popen.wait(60) == 1, waiting.log()
     assert 'superseded by goal (1.5, 1.5) m' in waiting.log()

@@ -66,8 +66,11 @@ def test_node_publishes_ball_stripes_spokes_weights_goal_line_path(start_node, r
         time.sleep(0.05)
 
     def at(x):
-        return any(m.ns == 'ball' and abs(m.pose.position.x - x) < 1e-9
-                   for arr in out.messages for m in arr.markers)  # fmt: skip
+        return any(
+            m.ns == 'ball' and abs(m.pose.position.x - x) < 1e-9
+            for arr in out.messages
+            for m in arr.markers
+        )
 
     wait_for(lambda: at(0.4), 15)
     w_pub.publish(WeightState(position=[0.1, 0.12, 0.14, 0.16]))

@@ -54,12 +54,21 @@ def messages(i: int) -> dict:
     pose.header.frame_id = 'map'
     pose.pose.position.x = 0.01 * i
     pose.pose.position.z = 0.29
-    return {'/glory/motor_cmd': cmd, '/glory/weights': w, '/glory/pose': pose,
-            '/camera/image_raw': make_image(i)}  # fmt: skip
+    return {
+        '/glory/motor_cmd': cmd,
+        '/glory/weights': w,
+        '/glory/pose': pose,
+        '/camera/image_raw': make_image(i),
+    }
 
 
-TYPES = {'/glory/motor_cmd': MotorCommand, '/glory/weights': WeightState,
-         '/glory/pose': PoseStamped, '/camera/image_raw': Image, '/latched': String}  # fmt: skip
+TYPES = {
+    '/glory/motor_cmd': MotorCommand,
+    '/glory/weights': WeightState,
+    '/glory/pose': PoseStamped,
+    '/camera/image_raw': Image,
+    '/latched': String,
+}
 QOS = {'/camera/image_raw': qos_profile_sensor_data, '/latched': LATCHED}
 
 
@@ -77,8 +86,9 @@ def recorded_bag(start_node, ros_node, tmp_path):
     latched = String(data='map loaded')
     pubs['/latched'].publish(latched)  # before the recorder exists: needs TRANSIENT_LOCAL
     bag = tmp_path / 'mission_bag'
-    rec = start_node(MISSION, 'record', str(bag), '--topics', *TOPICS, '--image-every', '1',
-                     '--images', 'raw')  # fmt: skip
+    rec = start_node(
+        MISSION, 'record', str(bag), '--topics', *TOPICS, '--image-every', '1', '--images', 'raw'
+    )
     rec.wait_log('mission record: ready', 30)
     wait_for(lambda: all(p.get_subscription_count() >= 2 for p in pubs.values()), 20)
     sent: dict[str, list] = {t: [] for t in TOPICS}
@@ -179,8 +189,7 @@ def test_play_delivers_the_same_bytes_with_qos_and_timing(recorded_bag, start_no
     cols = {t: ros_node.collect(TYPES[t], t, QOS.get(t, RELIABLE), raw=True) for t in topics}
     # A RELIABLE subscriber does not match the recorded BEST_EFFORT image offer: QoS kept.
     strict = ros_node.collect(Image, '/camera/image_raw', RELIABLE)
-    player = start_node(MISSION, 'play', str(bag), '--wait-subscribers', '15', '--topics',
-                        *topics)  # fmt: skip
+    player = start_node(MISSION, 'play', str(bag), '--wait-subscribers', '15', '--topics', *topics)
     assert player.popen.wait(60) == 0, player.log()
     cols['/glory/motor_cmd'].wait(40, 10)
     for topic in ('/glory/motor_cmd', '/glory/weights', '/latched'):
@@ -196,8 +205,7 @@ def test_play_delivers_the_same_bytes_with_qos_and_timing(recorded_bag, start_no
 
 
 def test_png_frames_play_back_as_the_original_images(start_node, ros_node, tmp_path):
-    sys.path.insert(0, str(Path(__file__).parent))
-    from synthetic_bag import write_mission_bag
+    from glory_testing.synthetic_bag import write_mission_bag
 
     bag = write_mission_bag(tmp_path / 'png', duration=2.0, images=10, images_mode='png')
     store = make_typestore()
@@ -206,8 +214,17 @@ def test_png_frames_play_back_as_the_original_images(start_node, ros_node, tmp_p
         stored = reader.messages(['/camera/image_raw/compressed'])
         originals = [png_to_image(bytes(d), store) for _c, _t, d in stored]
     col = ros_node.collect(Image, '/camera/image_raw', qos_profile_sensor_data, raw=True)
-    player = start_node(MISSION, 'play', str(bag), '--wait-subscribers', '15', '--rate', '2',
-                        '--topics', '/camera/image_raw')  # fmt: skip
+    player = start_node(
+        MISSION,
+        'play',
+        str(bag),
+        '--wait-subscribers',
+        '15',
+        '--rate',
+        '2',
+        '--topics',
+        '/camera/image_raw',
+    )
     assert player.popen.wait(60) == 0, player.log()
     got = col.wait(8, 10)
     originals = [deserialize_message(b, Image) for b in originals]
@@ -216,9 +233,8 @@ def test_png_frames_play_back_as_the_original_images(start_node, ros_node, tmp_p
 
 
 def test_play_loop_and_clock(start_node, ros_node, tmp_path):
-    sys.path.insert(0, str(Path(__file__).parent))
+    from glory_testing.synthetic_bag import write_mission_bag
     from rosgraph_msgs.msg import Clock
-    from synthetic_bag import write_mission_bag
 
     bag = write_mission_bag(tmp_path / 'short', duration=1.5)
     with BagReader(bag) as reader:
@@ -269,8 +285,9 @@ def small_bag(path: Path) -> Path:
 
 
 def run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(MISSION), *args], capture_output=True, text=True,
-                          timeout=60)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, str(MISSION), *args], capture_output=True, text=True, timeout=60
+    )
 
 
 def test_bad_bags_exit_2_with_the_file_named_and_no_traceback(tmp_path):
@@ -294,11 +311,19 @@ def test_bad_bags_exit_2_with_the_file_named_and_no_traceback(tmp_path):
     notabag.write_text('mission notes\n')
     emptydir = tmp_path / 'emptydir'
     emptydir.mkdir()
-    cases = {truncated: storage.name, corrupt: storage.name, unclosed: 'reindex',
-             notabag: 'not a bag', emptydir: 'not a bag'}  # fmt: skip
+    cases = {
+        truncated: storage.name,
+        corrupt: storage.name,
+        unclosed: 'reindex',
+        notabag: 'not a bag',
+        emptydir: 'not a bag',
+    }
     for bag, named in cases.items():
-        for cmd in (['info', str(bag)], ['report', str(bag), '--out', str(tmp_path / 'r.png')],
-                    ['play', str(bag)]):  # fmt: skip
+        for cmd in (
+            ['info', str(bag)],
+            ['report', str(bag), '--out', str(tmp_path / 'r.png')],
+            ['play', str(bag)],
+        ):
             res = run(*cmd)
             assert res.returncode == 2, (cmd, res.stdout, res.stderr)
             assert str(bag) in res.stderr and named in res.stderr, res.stderr
@@ -312,9 +337,22 @@ def test_record_with_ros2bag_options_sqlite3_and_jpeg_frames(start_node, ros_nod
     # publisher, so the acknowledgements say the recorder has every frame
     pub = ros_node.node.create_publisher(Image, '/test/image_raw', RELIABLE)
     bag = tmp_path / 'sq'
-    rec = start_node(MISSION, 'record', '-o', str(bag), '-s', 'sqlite3', '--images', 'jpeg',
-                     '--jpeg-quality', '80', '--image-every', '1', '--topics',
-                     '/test/image_raw')  # fmt: skip
+    rec = start_node(
+        MISSION,
+        'record',
+        '-o',
+        str(bag),
+        '-s',
+        'sqlite3',
+        '--images',
+        'jpeg',
+        '--jpeg-quality',
+        '80',
+        '--image-every',
+        '1',
+        '--topics',
+        '/test/image_raw',
+    )
     rec.wait_log('images jpeg quality 80 every 1', 30)
     rec.wait_log('subscribed to /test/image_raw [sensor_msgs/msg/Image, reliable', 30)
     wait_for(lambda: pub.get_subscription_count() >= 1, 30)
@@ -330,6 +368,8 @@ def test_record_with_ros2bag_options_sqlite3_and_jpeg_frames(start_node, ros_nod
     info = run('info', str(bag))
     assert info.returncode == 0, info.stderr
     assert 'Storage id:        sqlite3' in info.stdout
-    assert 'Topic: /test/image_raw/compressed | Type: sensor_msgs/msg/CompressedImage | ' \
-        'Count: 5 |' in info.stdout  # fmt: skip
+    assert (
+        'Topic: /test/image_raw/compressed | Type: sensor_msgs/msg/CompressedImage | '
+        'Count: 5 |' in info.stdout
+    )
     assert 'JPEG frames of /test/image_raw' in info.stdout

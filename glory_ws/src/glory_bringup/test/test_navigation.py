@@ -66,8 +66,7 @@ class Graph:
         for c in self.clients.values():
             assert c.wait_for_server(timeout_sec=60.0)
         # the planner holds until the tracker feeds it
-        wait_for(lambda: self.odom.messages and _t(self.odom.messages[-1].header.stamp) > 1.0,
-                 120)  # fmt: skip
+        wait_for(lambda: self.odom.messages and _t(self.odom.messages[-1].header.stamp) > 1.0, 120)
 
     def sim_time(self) -> float:
         return _t(self.odom.messages[-1].header.stamp)
@@ -110,16 +109,24 @@ def test_actions_through_the_real_graph(start_node, ros_node):
     assert res.result.error_code == NavigateToPose.Result.NONE
     wait_for(lambda: g.sim_time() > _t(g.odom.messages[-1].header.stamp) - 1, 10)
     err = float(np.hypot(*(g.xy() - (0.9, 1.0))))
-    print(f'NavigateToPose: final error {err * 100:.2f} cm (ground truth), '
-          f'{res.result.final_error * 100:.2f} cm (planner), feedback {len(fb)}')  # fmt: skip
+    print(
+        f'NavigateToPose: final error {err * 100:.2f} cm (ground truth), '
+        f'{res.result.final_error * 100:.2f} cm (planner), feedback {len(fb)}'
+    )
     assert err <= 0.02 and len(fb) > 5
     assert fb[-1].feedback.distance_remaining < fb[0].feedback.distance_remaining
 
     # FollowWaypoints through 4 waypoints without stopping
     wps = [(1.4, 1.0), (1.5, 1.6), (1.0, 1.9), (0.5, 1.5)]  # turns < sharp_turn: no stop
     t0 = g.sim_time()
-    res = g.result(g.send(FollowWaypoints, FollowWaypoints.Goal(
-        poses=[_pose(*w) for w in wps], stop_at_waypoints=False, tolerance=0.02)))  # fmt: skip
+    res = g.result(
+        g.send(
+            FollowWaypoints,
+            FollowWaypoints.Goal(
+                poses=[_pose(*w) for w in wps], stop_at_waypoints=False, tolerance=0.02
+            ),
+        )
+    )
     assert res.status == GoalStatus.STATUS_SUCCEEDED, res.result.error_msg
     assert list(res.result.reached_waypoints) == [0, 1, 2, 3], res.result
     msgs = [m for m in g.odom.messages if _t(m.header.stamp) >= t0]
@@ -155,8 +162,10 @@ def test_actions_through_the_real_graph(start_node, ros_node):
         else 0
     )  # noqa: E501
     dense = np.concatenate([lap[:-1] + f * np.diff(lap, axis=0) for f in np.linspace(0, 1, 10)])
-    d = np.min(np.hypot(xy[start:, None, 0] - dense[None, :, 0],
-                        xy[start:, None, 1] - dense[None, :, 1]), axis=1)  # fmt: skip
+    d = np.min(
+        np.hypot(xy[start:, None, 0] - dense[None, :, 0], xy[start:, None, 1] - dense[None, :, 1]),
+        axis=1,
+    )
     rms = float(np.sqrt(np.mean(d**2)))
     print(
         f'FollowPath figure-eight: cross-track RMS {rms * 100:.2f} cm, max {d.max() * 100:.2f} cm'

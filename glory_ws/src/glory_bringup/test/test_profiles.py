@@ -87,10 +87,22 @@ def test_command_line_order_files_then_profile_params_then_overrides_then_ns(tmp
     (cmd,) = build_commands(profile, opts)
     cfg = src / 'pkg_a' / 'config'
     assert cmd.argv == (
-        'py', str(src / 'pkg_a' / 'scripts' / 'node_a.py'), '--ros-args',
-        '--params-file', str(cfg / 'a_params.yaml'), '--params-file', str(cfg / 'b_all.yaml'),
-        '-p', 'rate:=7', '-p', 'tag:=x', '-p', 'rate:=9', '-r', '__ns:=/robot1',
-    )  # fmt: skip
+        'py',
+        str(src / 'pkg_a' / 'scripts' / 'node_a.py'),
+        '--ros-args',
+        '--params-file',
+        str(cfg / 'a_params.yaml'),
+        '--params-file',
+        str(cfg / 'b_all.yaml'),
+        '-p',
+        'rate:=7',
+        '-p',
+        'tag:=x',
+        '-p',
+        'rate:=9',
+        '-r',
+        '__ns:=/robot1',
+    )
 
 
 def test_explicit_params_files_must_exist(tmp_path):

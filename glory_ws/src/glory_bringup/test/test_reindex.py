@@ -29,8 +29,9 @@ RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def run(env, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(MISSION), *args], env=env, capture_output=True,
-                          text=True, timeout=120)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, str(MISSION), *args], env=env, capture_output=True, text=True, timeout=120
+    )
 
 
 def streamed(path: Path) -> list[bytes]:
@@ -46,14 +47,25 @@ def streamed(path: Path) -> list[bytes]:
     return out
 
 
-def test_a_recorder_killed_with_sigkill_is_recovered_by_reindex(start_node, ros_node, ros_env,
-                                                                 tmp_path):  # fmt: skip
+def test_a_recorder_killed_with_sigkill_is_recovered_by_reindex(
+    start_node, ros_node, ros_env, tmp_path
+):
     node = ros_node.node
     cmd_pub = node.create_publisher(MotorCommand, '/glory/motor_cmd', RELIABLE)
     img_pub = node.create_publisher(Image, '/camera/image_raw', qos_profile_sensor_data)
     bag = tmp_path / 'killed'
-    rec = start_node(MISSION, 'record', str(bag), '--topics', '/glory/motor_cmd',
-                     '/camera/image_raw', '--image-every', '1', '--images', 'raw')  # fmt: skip
+    rec = start_node(
+        MISSION,
+        'record',
+        str(bag),
+        '--topics',
+        '/glory/motor_cmd',
+        '/camera/image_raw',
+        '--image-every',
+        '1',
+        '--images',
+        'raw',
+    )
     rec.wait_log('mission record: ready', 60)
     wait_for(lambda: cmd_pub.get_subscription_count() >= 1, 30)
     storage = bag / f'{bag.name}.mcap'
@@ -110,15 +122,26 @@ def test_a_recorder_killed_with_sigkill_is_recovered_by_reindex(start_node, ros_
         assert sum(1 for _ in reader.iter_messages()) == len(seqs) + frames
     info = run(ros_env, 'info', str(bag))
     assert info.returncode == 0, info.stderr
-    assert f'Topic: /glory/motor_cmd | Type: glory_msgs/msg/MotorCommand | Count: {len(seqs)} |' \
-        in info.stdout  # fmt: skip
+    assert (
+        f'Topic: /glory/motor_cmd | Type: glory_msgs/msg/MotorCommand | Count: {len(seqs)} |'
+        in info.stdout
+    )
 
     # The whole recording fits the reader's history: a test process starved by a loaded
     # machine must not lose a command to its own queue.
     deep = QoSProfile(depth=max(1000, 2 * len(seqs)), reliability=ReliabilityPolicy.RELIABLE)
     col = ros_node.collect(MotorCommand, '/glory/motor_cmd', deep)
-    player = start_node(MISSION, 'play', str(bag), '--topics', '/glory/motor_cmd', '--rate', '1',
-                        '--wait-subscribers', '15')  # fmt: skip
+    player = start_node(
+        MISSION,
+        'play',
+        str(bag),
+        '--topics',
+        '/glory/motor_cmd',
+        '--rate',
+        '1',
+        '--wait-subscribers',
+        '15',
+    )
     assert player.popen.wait(120) == 0, player.log()
     got = col.wait(len(seqs), 30)
     assert [m.seq for m in got[: len(seqs)]] == seqs
@@ -134,8 +157,11 @@ def test_reindex_refuses_what_it_cannot_recover(ros_env, tmp_path):
     garbage = tmp_path / 'garbage'
     garbage.mkdir()
     (garbage / 'garbage.mcap').write_bytes(b'not an mcap file at all')
-    for bag, text in ((empty, 'no .mcap file'), (garbage, 'not an MCAP file'),
-                      (tmp_path / 'missing', 'no such bag')):  # fmt: skip
+    for bag, text in (
+        (empty, 'no .mcap file'),
+        (garbage, 'not an MCAP file'),
+        (tmp_path / 'missing', 'no such bag'),
+    ):
         res = run(ros_env, 'reindex', str(bag))
         assert res.returncode == 2 and text in res.stderr, (bag, res.stderr)
         assert 'Traceback' not in res.stderr
@@ -155,9 +181,12 @@ def test_a_file_cut_inside_a_chunk_keeps_the_complete_messages_of_that_chunk(ros
     for i in range(3000):  # ~3 MB of incompressible payload: three 1 MiB chunks and a bit
         msg = T['glory_msgs/msg/MotorCommand'](
             header=T['std_msgs/msg/Header'](
-                stamp=T['builtin_interfaces/msg/Time'](sec=0, nanosec=i), frame_id=rng.bytes(
-                    500).hex()[:1000]),
-            seq=i, direction=np.array([1, 0, -1, 0], dtype=np.int8))  # fmt: skip
+                stamp=T['builtin_interfaces/msg/Time'](sec=0, nanosec=i),
+                frame_id=rng.bytes(500).hex()[:1000],
+            ),
+            seq=i,
+            direction=np.array([1, 0, -1, 0], dtype=np.int8),
+        )
         data = bytes(store.serialize_cdr(msg, 'glory_msgs/msg/MotorCommand'))
         rec.write('/glory/motor_cmd', 10**9 + i * 10**6, data)
     rec.close()

@@ -20,8 +20,10 @@ import pytest
 HERE = Path(__file__).parent
 BRINGUP = HERE.parent / 'scripts' / 'bringup.py'
 MISSION = HERE.parent / 'scripts' / 'mission.py'
-NEEDED = [SRC / 'glory_sim' / 'scripts' / 'sim_node.py',
-          SRC / 'glory_vision' / 'scripts' / 'tracker_node.py']  # fmt: skip
+NEEDED = [
+    SRC / 'glory_sim' / 'scripts' / 'sim_node.py',
+    SRC / 'glory_vision' / 'scripts' / 'tracker_node.py',
+]
 
 pytestmark = [
     pytest.mark.slow,
@@ -39,12 +41,14 @@ def test_replay_into_a_fresh_tracker_reproduces_recorded_poses(
 ):
     bag = tmp_path / 'mission'
     topics = ['/camera/image_raw', '/camera/camera_info', '/glory/pose']
-    rec = start_node(MISSION, 'record', str(bag), '--image-every', '1', '--images', images,
-                     '--topics', *topics)  # fmt: skip
+    rec = start_node(
+        MISSION, 'record', str(bag), '--image-every', '1', '--images', images, '--topics', *topics
+    )
     rec.wait_log('mission record: ready', 30)
     live = ros_node.collect(PoseStamped, '/glory/pose', 10)
-    graph = start_node(BRINGUP, 'sim-free', '--param',
-                       'sim.initial_weights:=[0.16,0.21,0.14,0.08]', name='graph')  # fmt: skip
+    graph = start_node(
+        BRINGUP, 'sim-free', '--param', 'sim.initial_weights:=[0.16,0.21,0.14,0.08]', name='graph'
+    )
     # 150 poses (5 s of camera): a loaded recorder drops frames (best effort), and only the
     # poses whose frame is in the bag are compared
     wait_for(lambda: len(live) >= 150 or not graph.alive(), 120)
@@ -67,11 +71,13 @@ def test_replay_into_a_fresh_tracker_reproduces_recorded_poses(
     assert travelled > 0.1  # the ball really rolled
 
     replayed = ros_node.collect(PoseStamped, '/glory/pose', 100)
-    replay = start_node(BRINGUP, 'replay', '--set', f'bag={bag}', '--set', 'rate=0.5',
-                        name='replay')  # fmt: skip
+    replay = start_node(
+        BRINGUP, 'replay', '--set', f'bag={bag}', '--set', 'rate=0.5', name='replay'
+    )
     assert replay.popen.wait(120) == 0, replay.log()
-    got = {stamp_ns(m): np.array([m.pose.position.x, m.pose.position.y])
-           for m in replayed.messages}  # fmt: skip
+    got = {
+        stamp_ns(m): np.array([m.pose.position.x, m.pose.position.y]) for m in replayed.messages
+    }
     common = sorted(set(got) & set(recorded))
     assert len(common) >= 0.9 * len(recorded), (len(common), len(recorded), len(got))
     err = max(float(np.linalg.norm(got[s] - recorded[s])) for s in common)

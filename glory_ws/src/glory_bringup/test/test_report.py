@@ -15,12 +15,10 @@ from glory_bringup.bag import (
 from glory_bringup.bag_images import image_to_png, png_to_image
 from glory_bringup.bag_info import format_info
 from glory_bringup.report import load_mission, mission_metrics, plot_mission
+from glory_testing.synthetic_bag import GOAL, write_mission_bag  # noqa: E402
 import matplotlib.image
 import numpy as np
 import pytest
-
-sys.path.insert(0, str(Path(__file__).parent))
-from synthetic_bag import GOAL, write_mission_bag  # noqa: E402
 
 STORE = make_typestore()
 
@@ -76,17 +74,29 @@ def _image(encoding, h, w, ch, dtype, step=None, big=0):
     T = STORE.types
     msg = T['sensor_msgs/msg/Image'](
         header=T['std_msgs/msg/Header'](
-            stamp=T['builtin_interfaces/msg/Time'](sec=3, nanosec=4), frame_id='cam'),
-        height=h, width=w, encoding=encoding, is_bigendian=big, step=step, data=data,
-    )  # fmt: skip
+            stamp=T['builtin_interfaces/msg/Time'](sec=3, nanosec=4), frame_id='cam'
+        ),
+        height=h,
+        width=w,
+        encoding=encoding,
+        is_bigendian=big,
+        step=step,
+        data=data,
+    )
     return bytes(STORE.serialize_cdr(msg, 'sensor_msgs/msg/Image'))
 
 
 @pytest.mark.parametrize(
     'encoding,ch,dtype',
-    [('bgr8', 3, np.uint8), ('rgb8', 3, np.uint8), ('mono8', 1, np.uint8),
-     ('bgra8', 4, np.uint8), ('mono16', 1, np.uint16), ('16UC1', 1, np.uint16)],
-)  # fmt: skip
+    [
+        ('bgr8', 3, np.uint8),
+        ('rgb8', 3, np.uint8),
+        ('mono8', 1, np.uint8),
+        ('bgra8', 4, np.uint8),
+        ('mono16', 1, np.uint16),
+        ('16UC1', 1, np.uint16),
+    ],
+)
 def test_png_round_trip_is_bit_exact(encoding, ch, dtype):
     raw = _image(encoding, 37, 53, ch, dtype)
     png = image_to_png(raw, STORE)
@@ -143,7 +153,12 @@ def test_bagtool_parsers_use_ros2bag_option_names():
     bagtool.add_record_arguments(rec)
     a = rec.parse_args(['-o', 'out', '/a', '/b', '-s', 'sqlite3', '--images', 'jpeg'])
     assert (a.output, a.topics, a.storage, a.images, a.all_topics) == (
-        'out', ['/a', '/b'], 'sqlite3', 'jpeg', False)  # fmt: skip
+        'out',
+        ['/a', '/b'],
+        'sqlite3',
+        'jpeg',
+        False,
+    )
     assert rec.parse_args(['-a']).all_topics is True
     play = argparse.ArgumentParser()
     bagtool.add_play_arguments(play)
@@ -178,10 +193,15 @@ def test_jpeg_round_trip_keeps_header_size_and_pixels_close(encoding):
     T = STORE.types
     msg = T['sensor_msgs/msg/Image'](
         header=T['std_msgs/msg/Header'](
-            stamp=T['builtin_interfaces/msg/Time'](sec=3, nanosec=4), frame_id='cam'),
-        height=600, width=800, encoding=encoding, is_bigendian=0, step=800 * ch,
+            stamp=T['builtin_interfaces/msg/Time'](sec=3, nanosec=4), frame_id='cam'
+        ),
+        height=600,
+        width=800,
+        encoding=encoding,
+        is_bigendian=0,
+        step=800 * ch,
         data=px.reshape(-1),
-    )  # fmt: skip
+    )
     raw = bytes(STORE.serialize_cdr(msg, 'sensor_msgs/msg/Image'))
     jpeg = encode(raw, STORE, 'jpeg', jpeg_quality=90)
     assert jpeg is not None and len(jpeg) < len(raw) / 10
@@ -224,7 +244,7 @@ def test_options_refuse_a_bad_jpeg_quality():
 
 
 def test_a_bag_with_several_goals_reports_each_goal(tmp_path):
-    from synthetic_bag import write_multi_goal_bag
+    from glory_testing.synthetic_bag import write_multi_goal_bag
 
     m = mission_metrics(load_mission(write_multi_goal_bag(tmp_path / 'multi')))
     first, rejected, second = m['goals']
@@ -245,7 +265,7 @@ def test_a_bag_with_several_goals_reports_each_goal(tmp_path):
 def test_report_cli_prints_each_goal(tmp_path):
     import subprocess
 
-    from synthetic_bag import write_multi_goal_bag
+    from glory_testing.synthetic_bag import write_multi_goal_bag
 
     bag = write_multi_goal_bag(tmp_path / 'multi')
     script = Path(__file__).parents[1] / 'scripts' / 'mission.py'

@@ -220,8 +220,9 @@ def test_an_unknown_set_name_is_a_usage_error(start_node):
 def test_a_profile_without_its_required_path_is_a_usage_error(start_node, tmp_path):
     line = _usage_error(start_node, 'needs', '--profiles', str(PROFILES))
     assert 'needs --set bag=' in line
-    line = _usage_error(start_node, 'needs', '--profiles', str(PROFILES), '--set',
-                        f'bag={tmp_path / "nothing"}')  # fmt: skip
+    line = _usage_error(
+        start_node, 'needs', '--profiles', str(PROFILES), '--set', f'bag={tmp_path / "nothing"}'
+    )
     assert 'does not exist' in line
 
 

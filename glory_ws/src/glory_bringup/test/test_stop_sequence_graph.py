@@ -45,7 +45,7 @@ CASES = [
     ('sim', 'planner', 'glory_sim: simulator', 'stop_sequence_runs'),
     ('sim-radio', 'planner', 'glory_radio: mcu_emulator', 'stop_runs'),
     ('sim-radio', 'radio_bridge', 'glory_radio: mcu_emulator', 'stop_runs'),
-]  # fmt: skip
+]
 
 
 def _t(stamp) -> float:
@@ -86,8 +86,11 @@ def _speed(msg: Odometry) -> float:
 
 @pytest.mark.slow
 @pytest.mark.timeout(600)
-@pytest.mark.parametrize('profile, victim, diag_name, key', CASES, ids=[
-    'sim-planner', 'sim_radio-planner', 'sim_radio-bridge'])  # fmt: skip
+@pytest.mark.parametrize(
+    'profile, victim, diag_name, key',
+    CASES,
+    ids=['sim-planner', 'sim_radio-planner', 'sim_radio-bridge'],
+)
 def test_loss_at_cruise_stops_the_ball(
     start_node, ros_node, tmp_path, profile, victim, diag_name, key
 ):

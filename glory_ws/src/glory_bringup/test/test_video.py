@@ -32,9 +32,11 @@ def _write_bag(path: Path, frames: bool = True) -> list[tuple[int, np.ndarray]]:
     st = make_typestore()
     T = st.types
     rec = BagRecorder(path, RecordOptions(images='png'), st)
-    kinds = {'/glory/pose': 'geometry_msgs/msg/PoseStamped',
-             '/goal_pose': 'geometry_msgs/msg/PoseStamped',
-             '/glory/planner/status': 'glory_msgs/msg/PlannerStatus'}  # fmt: skip
+    kinds = {
+        '/glory/pose': 'geometry_msgs/msg/PoseStamped',
+        '/goal_pose': 'geometry_msgs/msg/PoseStamped',
+        '/glory/planner/status': 'glory_msgs/msg/PlannerStatus',
+    }
     if frames:
         kinds['/camera/image_raw'] = 'sensor_msgs/msg/Image'
     for topic, kind in kinds.items():
@@ -46,7 +48,8 @@ def _write_bag(path: Path, frames: bool = True) -> list[tuple[int, np.ndarray]]:
     def header(ns, frame='map'):
         return T['std_msgs/msg/Header'](
             stamp=T['builtin_interfaces/msg/Time'](sec=ns // 10**9, nanosec=ns % 10**9),
-            frame_id=frame)  # fmt: skip
+            frame_id=frame,
+        )
 
     def pose_msg(ns, c, q):
         p = T['geometry_msgs/msg/Point'](x=c[0], y=c[1], z=c[2])
@@ -69,17 +72,36 @@ def _write_bag(path: Path, frames: bool = True) -> list[tuple[int, np.ndarray]]:
         q = matrix_to_quat_xyzw(rot)
         if frames:
             img = renderer.render(c, rot)
-            put('/camera/image_raw', ns, T['sensor_msgs/msg/Image'](
-                header=header(ns, 'camera_optical_frame'), height=img.shape[0],
-                width=img.shape[1], encoding='bgr8', is_bigendian=0, step=img.shape[1] * 3,
-                data=img.reshape(-1)))  # fmt: skip
+            put(
+                '/camera/image_raw',
+                ns,
+                T['sensor_msgs/msg/Image'](
+                    header=header(ns, 'camera_optical_frame'),
+                    height=img.shape[0],
+                    width=img.shape[1],
+                    encoding='bgr8',
+                    is_bigendian=0,
+                    step=img.shape[1] * 3,
+                    data=img.reshape(-1),
+                ),
+            )
         put('/glory/pose', ns + 1000, pose_msg(ns, c, q))
         goal = T['geometry_msgs/msg/Point'](x=GOAL[0], y=GOAL[1], z=0.0)
-        put('/glory/planner/status', ns + 2000, T['glory_msgs/msg/PlannerStatus'](
-            header=header(ns), phase=2, goal=goal,
-            distance_remaining=float(np.linalg.norm(GOAL - xy)), speed=0.2, cross_track=0.0,
-            strategy='closed_loop', text='',
-            goal_stamp=T['builtin_interfaces/msg/Time'](sec=100, nanosec=0)))  # fmt: skip
+        put(
+            '/glory/planner/status',
+            ns + 2000,
+            T['glory_msgs/msg/PlannerStatus'](
+                header=header(ns),
+                phase=2,
+                goal=goal,
+                distance_remaining=float(np.linalg.norm(GOAL - xy)),
+                speed=0.2,
+                cross_track=0.0,
+                strategy='closed_loop',
+                text='',
+                goal_stamp=T['builtin_interfaces/msg/Time'](sec=100, nanosec=0),
+            ),
+        )
         out.append((ns, c))
     rec.close()
     return out
@@ -165,8 +187,20 @@ def _report(bag: Path, out: Path, video: Path):
     import sys
 
     return subprocess.run(
-        [sys.executable, str(MISSION), 'report', str(bag), '--out', str(out), '--video',
-         str(video)], capture_output=True, text=True, timeout=600)  # fmt: skip
+        [
+            sys.executable,
+            str(MISSION),
+            'report',
+            str(bag),
+            '--out',
+            str(out),
+            '--video',
+            str(video),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 def test_report_verb_writes_the_video_or_says_there_are_no_frames(tmp_path):

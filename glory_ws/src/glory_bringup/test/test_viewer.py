@@ -2,7 +2,7 @@
 
 The viewer runs alone with a test publisher of real-size camera frames (800x600 bgr8 at about
 30 Hz) and pose; clients are written against the Foxglove WebSocket protocol with the
-``websockets`` package (foxglove_ws_client.py). The closed-loop proof with the whole
+``websockets`` package (glory_testing.foxglove_client). The closed-loop proof with the whole
 simulated graph is test_viewer_system.py.
 """
 
@@ -13,7 +13,6 @@ from pathlib import Path
 import re
 import socket
 import struct
-import sys
 import threading
 import time
 
@@ -21,22 +20,19 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from glory_msgs.msg import MotorCommand
 from glory_testing import wait_for
+from glory_testing.foxglove_client import FoxgloveClient, protobuf_class  # noqa: E402
 import numpy as np
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Image
 
-sys.path.insert(0, str(Path(__file__).parent))
-from foxglove_ws_client import FoxgloveClient, protobuf_class  # noqa: E402
-
 NODE = Path(__file__).parents[1] / 'scripts' / 'viewer_node.py'
 CONFIG = Path(__file__).parents[1] / 'config' / 'viewer.yaml'
 
 
 def _start_viewer(start_node, **params):
-    proc = start_node(NODE, ros_args=['--params-file', str(CONFIG)],
-                      params={'port': 0, **params})  # fmt: skip
+    proc = start_node(NODE, ros_args=['--params-file', str(CONFIG)], params={'port': 0, **params})
     proc.wait_log('viewer ready', 30)
     url = re.search(r'viewer ready: (ws://[0-9.]+:\d+)', proc.log()).group(1)
     return proc, url
@@ -108,8 +104,12 @@ def test_client_publish_goal_only_and_bad_input_refused(start_node, ros_node):
     wait_for(lambda: '/glory_planner/stop' in c.services, 10)
     # Refused: a client channel on /glory/motor_cmd, and anything sent on it.
     c.advertise(5, '/glory/motor_cmd', 'json', 'glory_msgs/msg/MotorCommand')
-    wait_for(lambda: any('refused' in s['message'] and '/glory/motor_cmd' in s['message']
-                         for s in c.status), 10)  # fmt: skip
+    wait_for(
+        lambda: any(
+            'refused' in s['message'] and '/glory/motor_cmd' in s['message'] for s in c.status
+        ),
+        10,
+    )
     c.publish(5, json.dumps({'seq': 1, 'direction': [1, 1, 1, 1]}).encode())
     # Allowed: /goal_pose as json ...
     c.advertise(1, '/goal_pose', 'json', 'geometry_msgs/msg/PoseStamped')
@@ -132,8 +132,14 @@ def test_client_publish_goal_only_and_bad_input_refused(start_node, ros_node):
     wait_for(lambda: len(goals.messages) >= 2, 10)
     assert goals.messages[-1].pose.position.x == 0.5
     # Bad goals: NaN (as Python's json writes it, and JSON null), malformed JSON, no pose.
-    for payload in (_goal_json(float('nan'), 1.0), _goal_json(None, 1.0), b'{"pose": ',
-                    b'[1, 2]', b'\xff\xfe', _goal_json(float('inf'), 0.0)):  # fmt: skip
+    for payload in (
+        _goal_json(float('nan'), 1.0),
+        _goal_json(None, 1.0),
+        b'{"pose": ',
+        b'[1, 2]',
+        b'\xff\xfe',
+        _goal_json(float('inf'), 0.0),
+    ):
         c.publish(1, payload)
     c.publish(2, b'\x00\x01\x00\x00garbage')
     wait_for(lambda: proc.log().count('refused:') + proc.log().count('goal from client') >= 8, 15)
@@ -141,8 +147,9 @@ def test_client_publish_goal_only_and_bad_input_refused(start_node, ros_node):
     # A malformed protocol message: the server says so and carries on.
     c.ws.send('this is not json')
     c.ws.send('{"op": "subscribe", "subscriptions": [{"id": "x"}]}')
-    wait_for(lambda: any('Invalid' in s['message'] or 'invalid' in s['message']
-                         for s in c.status), 10)  # fmt: skip
+    wait_for(
+        lambda: any('Invalid' in s['message'] or 'invalid' in s['message'] for s in c.status), 10
+    )
     c.publish(1, _goal_json(2.0, 2.0))
     wait_for(lambda: any(m.pose.position.x == 2.0 for m in goals.messages), 10)
     assert len(goals.messages) == 3, [m.pose.position for m in goals.messages]
@@ -171,8 +178,7 @@ def test_slow_consumer_is_dropped_and_counted_never_stalling(start_node, ros_nod
         while ch is None:  # read only the handshake messages
             msg = json.loads(slow.ws.recv(timeout=10))
             if msg['op'] == 'advertise':
-                ch = next((c for c in msg['channels'] if c['topic'] == '/camera/image_jpeg'),
-                          None)  # fmt: skip
+                ch = next((c for c in msg['channels'] if c['topic'] == '/camera/image_jpeg'), None)
         sub = {'op': 'subscribe', 'subscriptions': [{'id': 1, 'channelId': ch['id']}]}
         slow.ws.send(json.dumps(sub))
         good = FoxgloveClient(url)
@@ -191,8 +197,9 @@ def test_slow_consumer_is_dropped_and_counted_never_stalling(start_node, ros_nod
         wait_for(lambda: int(_viewer_diag(diags)['frames_received']) >= r0 + 40, 30)
         d = _viewer_diag(diags)
         # Never decoding more than it sends: skipped frames are counted, sent <= rate.
-        assert int(d['frames_sent']) + int(d['skipped_rate']) + int(d['skipped_no_client']) + \
-            int(d['bad_frames']) == int(d['frames_received'])  # fmt: skip
+        assert int(d['frames_sent']) + int(d['skipped_rate']) + int(d['skipped_no_client']) + int(
+            d['bad_frames']
+        ) == int(d['frames_received'])
         assert int(d['skipped_rate']) > 0
         assert proc.alive()
         good.close()
@@ -215,8 +222,9 @@ def test_twenty_connects_and_disconnects_mid_frame(start_node, ros_node):
                 wait_for(lambda c=c, sid=sid: c.messages(sid), 10)
                 c.close()
             else:  # gone without a close frame, in the middle of a frame
-                c.ws.socket.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER,
-                                       struct.pack('ii', 1, 0))  # fmt: skip
+                c.ws.socket.setsockopt(
+                    socket.SOL_SOCKET, socket.SO_LINGER, struct.pack('ii', 1, 0)
+                )
                 c.ws.socket.close()
         # A raw TCP client that starts a handshake and leaves mid-request.
         s = socket.create_connection(('127.0.0.1', port))
@@ -228,8 +236,12 @@ def test_twenty_connects_and_disconnects_mid_frame(start_node, ros_node):
         wait_for(lambda: len(c.messages(sid)) >= 3, 20)
         import cv2
 
-        jpeg = np.frombuffer(protobuf_class(c.channel('/camera/image_jpeg')).FromString(
-            c.messages(sid)[-1][1]).data, np.uint8)  # fmt: skip
+        jpeg = np.frombuffer(
+            protobuf_class(c.channel('/camera/image_jpeg'))
+            .FromString(c.messages(sid)[-1][1])
+            .data,
+            np.uint8,
+        )
         assert cv2.imdecode(jpeg, cv2.IMREAD_COLOR).shape == (600, 800, 3)
         assert proc.alive()
         c.close()
@@ -275,9 +287,15 @@ def test_profiles_start_the_viewer_only_with_viewer_on(profile):
 
     p = load_profiles()[profile]
     variables = {'bag': '/nonexistent'} if profile == 'replay' else {}
-    names = [c.name for c in build_commands(p, LaunchOptions(variables=variables),
-                                            pty_paths={'radio.bridge': 'a', 'radio.mcu': 'b'},
-                                            check_files=False)]  # fmt: skip
+    names = [
+        c.name
+        for c in build_commands(
+            p,
+            LaunchOptions(variables=variables),
+            pty_paths={'radio.bridge': 'a', 'radio.mcu': 'b'},
+            check_files=False,
+        )
+    ]
     assert 'viewer' not in names
     on = build_commands(
         p,

@@ -2,7 +2,7 @@
 
 The sim-lockstep graph (simulator with the rendered 800x600 camera, tracker, planner) runs as
 real processes with the viewer; a client written against the Foxglove WebSocket protocol
-(foxglove_ws_client.py, ``websockets``) connects, reads the advertisements, subscribes and
+(glory_testing.foxglove_client, ``websockets``) connects, reads the advertisements, subscribes and
 checks a JPEG of the camera's size, the ball's SceneUpdate entity and the map -> base_link
 FrameTransform against the ground truth (/glory/sim/odom), and a ros2msg PlannerStatus decoded
 with the schema it was advertised with (rosbags). Then it publishes a goal as the 3D panel's
@@ -17,22 +17,24 @@ import json
 from pathlib import Path
 import re
 import socket
-import sys
 
 import cv2
 from glory_testing import script_path, wait_for
+from glory_testing.foxglove_client import FoxgloveClient, protobuf_class  # noqa: E402
 from glory_vision.camera import load_camera
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from foxglove_ws_client import FoxgloveClient, protobuf_class  # noqa: E402
-
 GOAL = (1.6, 2.4)
 VIEWER = Path(__file__).parents[1] / 'scripts' / 'viewer_node.py'
-SIM_PARAMS = {'lockstep': True, 'expect_tracker': True, 'expect_planner': True,
-              'image_reliability': 'reliable', 'consumer_timeout': 5.0}  # fmt: skip
+SIM_PARAMS = {
+    'lockstep': True,
+    'expect_tracker': True,
+    'expect_planner': True,
+    'image_reliability': 'reliable',
+    'consumer_timeout': 5.0,
+}
 SIM_TIME = {'use_sim_time': True}
 
 
@@ -57,10 +59,12 @@ def test_foxglove_client_sees_the_graph_and_drives_the_ball_to_a_goal(start_node
     odom = ros_node.collect(Odometry, '/glory/sim/odom', 100)
     nodes = [
         start_node(script_path('glory_sim', 'sim_node.py'), params=SIM_PARAMS),
-        start_node(script_path('glory_vision', 'tracker_node.py'),
-                   params={**SIM_TIME, 'image_reliability': 'reliable'}),
+        start_node(
+            script_path('glory_vision', 'tracker_node.py'),
+            params={**SIM_TIME, 'image_reliability': 'reliable'},
+        ),
         start_node(script_path('glory_planner', 'planner_node.py'), params=SIM_TIME),
-    ]  # fmt: skip
+    ]
     viewer = start_node(VIEWER, params={**SIM_TIME, 'port': 0, 'overlay': True})
     nodes.append(viewer)
     viewer.wait_log('viewer ready', 60)
@@ -125,9 +129,13 @@ def test_foxglove_client_sees_the_graph_and_drives_the_ball_to_a_goal(start_node
     # Click-to-goal: the 3D panel's "Publish pose" sends geometry_msgs/msg/PoseStamped json.
     c.advertise(1, '/goal_pose', 'json', 'geometry_msgs/msg/PoseStamped')
     viewer.wait_log('may publish goals on /goal_pose', 20)
-    goal = {'header': {'stamp': {'sec': 0, 'nanosec': 0}, 'frame_id': 'map'},
-            'pose': {'position': {'x': GOAL[0], 'y': GOAL[1], 'z': 0.0},
-                     'orientation': {'x': 0.0, 'y': 0.0, 'z': 0.0, 'w': 1.0}}}  # fmt: skip
+    goal = {
+        'header': {'stamp': {'sec': 0, 'nanosec': 0}, 'frame_id': 'map'},
+        'pose': {
+            'position': {'x': GOAL[0], 'y': GOAL[1], 'z': 0.0},
+            'orientation': {'x': 0.0, 'y': 0.0, 'z': 0.0, 'w': 1.0},
+        },
+    }
     c.publish(1, json.dumps(goal).encode())
 
     def dist() -> float:

@@ -52,10 +52,16 @@ def record(args: argparse.Namespace) -> int:
         print(f'[ERROR] [ros2bag]: --images {args.images} needs {BACKEND} (not installed)')
         return 1
     ns = argparse.Namespace(
-        out=args.output, topics=list(args.topics) or None, all=args.all_topics,
-        storage=args.storage, images=args.images, compression=None, image_every=None,
-        duration=0.0, ns='',
-    )  # fmt: skip
+        out=args.output,
+        topics=list(args.topics) or None,
+        all=args.all_topics,
+        storage=args.storage,
+        images=args.images,
+        compression=None,
+        image_every=None,
+        duration=0.0,
+        ns='',
+    )
     return _mission_call('cmd_record', ns)
 
 
@@ -64,10 +70,17 @@ def play(args: argparse.Namespace) -> int:
     if tool is not None:
         return tool.play(args)
     ns = argparse.Namespace(
-        bag=args.bag_path, rate=args.rate, topics=args.topics, loop=args.loop,
-        clock=args.clock > 0, clock_hz=args.clock or 100.0, keep_compressed=False,
-        wait_subscribers=0.0, ns='', no_verify=False,
-    )  # fmt: skip
+        bag=args.bag_path,
+        rate=args.rate,
+        topics=args.topics,
+        loop=args.loop,
+        clock=args.clock > 0,
+        clock_hz=args.clock or 100.0,
+        keep_compressed=False,
+        wait_subscribers=0.0,
+        ns='',
+        no_verify=False,
+    )
     return _mission_call('cmd_play', ns)
 
 

@@ -22,11 +22,16 @@ from .slots import is_a, namespaced_name
 HEADER = 'std_msgs/msg/Header'
 TIME = 'builtin_interfaces/msg/Time'
 INT_RANGES = {
-    'int8': (-(2**7), 2**7 - 1), 'uint8': (0, 2**8 - 1), 'char': (0, 2**8 - 1),
-    'int16': (-(2**15), 2**15 - 1), 'uint16': (0, 2**16 - 1),
-    'int32': (-(2**31), 2**31 - 1), 'uint32': (0, 2**32 - 1),
-    'int64': (-(2**63), 2**63 - 1), 'uint64': (0, 2**64 - 1),
-}  # fmt: skip
+    'int8': (-(2**7), 2**7 - 1),
+    'uint8': (0, 2**8 - 1),
+    'char': (0, 2**8 - 1),
+    'int16': (-(2**15), 2**15 - 1),
+    'uint16': (0, 2**16 - 1),
+    'int32': (-(2**31), 2**31 - 1),
+    'uint32': (0, 2**32 - 1),
+    'int64': (-(2**63), 2**63 - 1),
+    'uint64': (0, 2**64 - 1),
+}
 FLOAT_TYPES = {'float', 'double', 'long double'}
 FLOAT32_MAX = 3.4028234663852886e38
 

@@ -21,12 +21,21 @@ TIMEOUT_S = 60.0
 def ros2(ros_env: dict[str, str]) -> Callable[..., subprocess.CompletedProcess]:
     """``ros2('topic', 'list', timeout=..., stdin=...)`` -> CompletedProcess (text, captured)."""
 
-    def _run(*args: str, timeout: float = TIMEOUT_S, stdin: str | None = None,
-             env: dict[str, str] | None = None) -> subprocess.CompletedProcess:  # fmt: skip
+    def _run(
+        *args: str,
+        timeout: float = TIMEOUT_S,
+        stdin: str | None = None,
+        env: dict[str, str] | None = None,
+    ) -> subprocess.CompletedProcess:
         return subprocess.run(
-            [*ROS2, *args], env=env or ros_env, capture_output=True, text=True,
-            timeout=timeout, input=stdin, stdin=None if stdin is not None else subprocess.DEVNULL,
-        )  # fmt: skip
+            [*ROS2, *args],
+            env=env or ros_env,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            input=stdin,
+            stdin=None if stdin is not None else subprocess.DEVNULL,
+        )
 
     return _run
 
@@ -38,9 +47,14 @@ def spawn_ros2(ros_env: dict[str, str]) -> Iterator[Callable[..., subprocess.Pop
 
     def _spawn(*args: str) -> subprocess.Popen:
         proc = subprocess.Popen(
-            [*ROS2, *args], env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-            stdin=subprocess.DEVNULL, text=True, start_new_session=True,
-        )  # fmt: skip
+            [*ROS2, *args],
+            env=ros_env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            stdin=subprocess.DEVNULL,
+            text=True,
+            start_new_session=True,
+        )
         procs.append(proc)
         return proc
 

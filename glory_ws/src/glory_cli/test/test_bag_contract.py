@@ -26,12 +26,19 @@ def bagtool(monkeypatch):
 
 def test_record_options(bagtool, tmp_path):
     out = tmp_path / 'new_bag'
-    assert main(['bag', 'record', '-o', str(out), '/a', '/b', '-s', 'sqlite3',
-                 '--images', 'jpeg']) == 0  # fmt: skip
+    assert (
+        main(['bag', 'record', '-o', str(out), '/a', '/b', '-s', 'sqlite3', '--images', 'jpeg'])
+        == 0
+    )
     ((verb, args),) = bagtool
     assert verb == 'record'
     assert (args.output, args.topics, args.all_topics, args.storage, args.images) == (
-        str(out), ['/a', '/b'], False, 'sqlite3', 'jpeg')  # fmt: skip
+        str(out),
+        ['/a', '/b'],
+        False,
+        'sqlite3',
+        'jpeg',
+    )
 
 
 def test_record_all_with_a_default_name(bagtool, tmp_path, monkeypatch):
@@ -43,13 +50,20 @@ def test_record_all_with_a_default_name(bagtool, tmp_path, monkeypatch):
 
 
 def test_play_options(bagtool, tmp_path):
-    assert main(['bag', 'play', str(tmp_path), '-r', '2.5', '--clock', '-l',
-                 '--topics', '/x', '/y']) == 0  # fmt: skip
+    assert (
+        main(['bag', 'play', str(tmp_path), '-r', '2.5', '--clock', '-l', '--topics', '/x', '/y'])
+        == 0
+    )
     assert main(['bag', 'play', str(tmp_path), '--clock', '100']) == 0
     assert main(['bag', 'play', str(tmp_path)]) == 0
     (_, a), (_, b), (_, c) = bagtool
     assert (a.bag_path, a.rate, a.clock, a.loop, a.topics) == (
-        str(tmp_path), 2.5, 40.0, True, ['/x', '/y'])  # fmt: skip
+        str(tmp_path),
+        2.5,
+        40.0,
+        True,
+        ['/x', '/y'],
+    )
     assert b.clock == 100.0 and c.clock == 0.0 and c.rate == 1.0 and c.topics is None
 
 

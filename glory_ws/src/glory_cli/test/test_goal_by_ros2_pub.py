@@ -30,8 +30,9 @@ def _ros2(line: str, env: dict[str, str]) -> subprocess.CompletedProcess:
     argv = shlex.split(line)
     assert argv[0] == 'ros2'
     launcher = Path(sys.executable).parent / 'ros2'
-    return subprocess.run([str(launcher), *argv[1:]], env=env, capture_output=True, text=True,
-                          timeout=300)  # fmt: skip
+    return subprocess.run(
+        [str(launcher), *argv[1:]], env=env, capture_output=True, text=True, timeout=300
+    )
 
 
 @pytest.mark.slow
@@ -39,11 +40,20 @@ def _ros2(line: str, env: dict[str, str]) -> subprocess.CompletedProcess:
 def test_ros2_topic_pub_goal_drives_the_ball_there(start_node, ros_node, ros_env):
     odom = ros_node.collect(Odometry, '/glory/sim/odom', 100)
     status = ros_node.collect(PlannerStatus, '/glory/planner/status', 10)
-    sim = start_node(script_path('glory_sim', 'sim_node.py'), params={
-        'lockstep': True, 'expect_tracker': True, 'expect_planner': True,
-        'image_reliability': 'reliable', 'consumer_timeout': 5.0})  # fmt: skip
-    tracker = start_node(script_path('glory_vision', 'tracker_node.py'),
-                         params={**SIM_TIME, 'image_reliability': 'reliable'})  # fmt: skip
+    sim = start_node(
+        script_path('glory_sim', 'sim_node.py'),
+        params={
+            'lockstep': True,
+            'expect_tracker': True,
+            'expect_planner': True,
+            'image_reliability': 'reliable',
+            'consumer_timeout': 5.0,
+        },
+    )
+    tracker = start_node(
+        script_path('glory_vision', 'tracker_node.py'),
+        params={**SIM_TIME, 'image_reliability': 'reliable'},
+    )
     planner = start_node(script_path('glory_planner', 'planner_node.py'), params=SIM_TIME)
     wait_for(lambda: len(odom) > 0 and status.messages, 180)
     res = _ros2(STATUS_LINE, ros_env)
@@ -63,8 +73,16 @@ def test_ros2_topic_pub_goal_drives_the_ball_there(start_node, ros_node, ros_env
         0.2,
     )
     assert all(p.alive() for p in graph), [p.log()[-2000:] for p in graph if not p.alive()]
-    wait_for(lambda: np.hypot(odom.messages[-1].pose.pose.position.x - GOAL[0],
-                              odom.messages[-1].pose.pose.position.y - GOAL[1]) <= 0.02,
-             120, 0.2)  # fmt: skip
+    wait_for(
+        lambda: (
+            np.hypot(
+                odom.messages[-1].pose.pose.position.x - GOAL[0],
+                odom.messages[-1].pose.pose.position.y - GOAL[1],
+            )
+            <= 0.02
+        ),
+        120,
+        0.2,
+    )
     for node in (sim, tracker, planner):
         assert node.alive(), node.log()[-3000:]

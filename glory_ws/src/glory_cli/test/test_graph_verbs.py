@@ -38,16 +38,23 @@ def test_topic_list_type_and_info(fixture_node, ros2):
     assert res.stdout == 'std_msgs/msg/String\n'
     res = until(ros2, 'topic', 'info', '/chatter', ok=lambda r: 'Publisher count: 1' in r.stdout)
     assert res.stdout.startswith('Type: std_msgs/msg/String\nPublisher count: 1\n')
-    res = until(ros2, 'topic', 'info', '-v', '/latched',
-                ok=lambda r: 'Node name: cli_fixture' in r.stdout)  # fmt: skip
+    res = until(
+        ros2, 'topic', 'info', '-v', '/latched', ok=lambda r: 'Node name: cli_fixture' in r.stdout
+    )
     out = res.stdout
     assert out.startswith('Type: std_msgs/msg/String\n\nPublisher count: 1\n\n')
     assert 'Endpoint type: PUBLISHER' in out
     assert '  Durability: TRANSIENT_LOCAL' in out
     assert '  Reliability: RELIABLE' in out
     assert 'Topic type hash: RIHS01_' in out
-    res = until(ros2, 'topic', 'info', '-v', '/cli_in',
-                ok=lambda r: 'Endpoint type: SUBSCRIPTION' in r.stdout)  # fmt: skip
+    res = until(
+        ros2,
+        'topic',
+        'info',
+        '-v',
+        '/cli_in',
+        ok=lambda r: 'Endpoint type: SUBSCRIPTION' in r.stdout,
+    )
     assert '  Reliability: BEST_EFFORT' in res.stdout
     res = ros2('topic', 'info', '/nope', '--spin-time', '0.2')
     assert res.returncode == 1 and "Unknown topic '/nope'" in res.stderr
@@ -56,12 +63,19 @@ def test_topic_list_type_and_info(fixture_node, ros2):
 
 
 def test_echo_once_of_a_published_topic_and_of_a_latched_one(fixture_node, ros2):
-    res = until(ros2, 'topic', 'echo', '--once', '/chatter',
-                ok=lambda r: r.stdout.startswith('data: hello'))  # fmt: skip
+    res = until(
+        ros2,
+        'topic',
+        'echo',
+        '--once',
+        '/chatter',
+        ok=lambda r: r.stdout.startswith('data: hello'),
+    )
     assert res.returncode == 0
     assert res.stdout.endswith('\n---\n')
-    res = until(ros2, 'topic', 'echo', '--once', '/latched',
-                ok=lambda r: 'latched hello' in r.stdout)  # fmt: skip
+    res = until(
+        ros2, 'topic', 'echo', '--once', '/latched', ok=lambda r: 'latched hello' in r.stdout
+    )
     # (a 'WARNING: topic [...] does not appear to be published yet' may come first when
     # discovery was slow: ros2cli's wait, then the message)
     out = res.stdout.split('published yet\n')[-1]
@@ -96,8 +110,13 @@ def test_hz_prints_the_rate_and_ctrl_c_exits_like_ros2cli(fixture_node, spawn_ro
 def test_node_list_and_info(fixture_node, ros2):
     res = until(ros2, 'node', 'list', ok=lambda r: '/cli_fixture' in r.stdout.split())
     assert not any(n.startswith('/_') for n in res.stdout.split())
-    res = until(ros2, 'node', 'info', '/cli_fixture',
-                ok=lambda r: '/fibonacci: test_msgs/action/Fibonacci' in r.stdout)  # fmt: skip
+    res = until(
+        ros2,
+        'node',
+        'info',
+        '/cli_fixture',
+        ok=lambda r: '/fibonacci: test_msgs/action/Fibonacci' in r.stdout,
+    )
     out = res.stdout
     assert out.startswith('/cli_fixture\n  Subscribers:\n')
     assert '    /cli_in: std_msgs/msg/String' in out
@@ -109,8 +128,13 @@ def test_node_list_and_info(fixture_node, ros2):
 
 
 def test_service_list_and_call_trigger(fixture_node, ros2):
-    res = until(ros2, 'service', 'list', '-t',
-                ok=lambda r: '/cli_fixture/stop [std_srvs/srv/Trigger]' in r.stdout)  # fmt: skip
+    res = until(
+        ros2,
+        'service',
+        'list',
+        '-t',
+        ok=lambda r: '/cli_fixture/stop [std_srvs/srv/Trigger]' in r.stdout,
+    )
     assert '/cli_fixture/get_parameters [rcl_interfaces/srv/GetParameters]' in res.stdout
     res = ros2('service', 'call', '/cli_fixture/stop', 'std_srvs/srv/Trigger')
     assert res.returncode == 0, res.stderr
@@ -127,8 +151,14 @@ def test_param_list_get_set_dump(fixture_node, ros2):
     assert {'gain', 'label', 'count', 'enabled', 'limits', 'nested.depth', 'use_sim_time'} <= set(
         names
     )
-    res = until(ros2, 'param', 'list', '/cli_fixture', '--param-type',
-                ok=lambda r: '  gain (type: double)' in r.stdout)  # fmt: skip
+    res = until(
+        ros2,
+        'param',
+        'list',
+        '/cli_fixture',
+        '--param-type',
+        ok=lambda r: '  gain (type: double)' in r.stdout,
+    )
     assert '  gain (type: double)' in res.stdout
     assert ros2('param', 'get', '/cli_fixture', 'gain', '--timeout', '30').stdout == (
         'Double value is: 0.5\n'
@@ -158,10 +188,21 @@ def test_param_list_get_set_dump(fixture_node, ros2):
 
 
 def test_action_list_and_send_goal_with_feedback(fixture_node, ros2):
-    res = until(ros2, 'action', 'list', '-t',
-                ok=lambda r: '/fibonacci [test_msgs/action/Fibonacci]' in r.stdout)  # fmt: skip
-    res = ros2('action', 'send_goal', '/fibonacci', 'test_msgs/action/Fibonacci', '{order: 5}',
-               '--feedback')  # fmt: skip
+    res = until(
+        ros2,
+        'action',
+        'list',
+        '-t',
+        ok=lambda r: '/fibonacci [test_msgs/action/Fibonacci]' in r.stdout,
+    )
+    res = ros2(
+        'action',
+        'send_goal',
+        '/fibonacci',
+        'test_msgs/action/Fibonacci',
+        '{order: 5}',
+        '--feedback',
+    )
     assert res.returncode == 0, res.stderr
     out = res.stdout
     assert out.startswith('Waiting for an action server to become available...\nSending goal:\n')
@@ -216,14 +257,20 @@ def _read_until(proc: subprocess.Popen, text: str, timeout: float = 90.0) -> str
 
 def test_ctrl_c_while_waiting_exits_2_without_a_traceback(spawn_ros2):
     waiting = [
-        (['topic', 'pub', '--once', '/nobody', 'std_msgs/msg/String', '{data: x}'],
-         'Waiting for at least 1 matching subscription(s)...'),
+        (
+            ['topic', 'pub', '--once', '/nobody', 'std_msgs/msg/String', '{data: x}'],
+            'Waiting for at least 1 matching subscription(s)...',
+        ),
         (['topic', 'echo', '/not_published_yet'], 'does not appear to be published yet'),
-        (['service', 'call', '/no_service', 'std_srvs/srv/Trigger'],
-         'waiting for service to become available...'),
-        (['action', 'send_goal', '/no_action', 'test_msgs/action/Fibonacci', '{order: 1}'],
-         'Waiting for an action server to become available...'),
-    ]  # fmt: skip
+        (
+            ['service', 'call', '/no_service', 'std_srvs/srv/Trigger'],
+            'waiting for service to become available...',
+        ),
+        (
+            ['action', 'send_goal', '/no_action', 'test_msgs/action/Fibonacci', '{order: 1}'],
+            'Waiting for an action server to become available...',
+        ),
+    ]
     procs = [(spawn_ros2(*argv), text) for argv, text in waiting]
     for proc, text in procs:
         _read_until(proc, text)
@@ -241,9 +288,13 @@ def test_ctrl_c_at_any_moment_of_startup_gives_no_traceback(ros_env):
     assert launcher.is_file(), 'run `make setup` (it writes .venv/bin/ros2)'
     for delay in (0.05, 0.3, 1.0, 2.0):
         proc = subprocess.Popen(
-            [str(launcher), 'topic', 'echo', '/nothing_here'], env=ros_env, text=True,
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL,
-        )  # fmt: skip
+            [str(launcher), 'topic', 'echo', '/nothing_here'],
+            env=ros_env,
+            text=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            stdin=subprocess.DEVNULL,
+        )
         time.sleep(delay)  # the moment of the Ctrl-C is the variable under test, not a wait
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)

@@ -37,8 +37,9 @@ def _fake(dirpath: Path, name: str, body: str) -> Path:
 
 def _run(launcher: Path, path: list[Path], *args: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, PATH=os.pathsep.join(str(p) for p in path))
-    return subprocess.run([str(launcher), *args], env=env, capture_output=True, text=True,
-                          timeout=120)  # fmt: skip
+    return subprocess.run(
+        [str(launcher), *args], env=env, capture_output=True, text=True, timeout=120
+    )
 
 
 def test_make_setup_installed_the_launcher_from_the_template():
@@ -48,8 +49,13 @@ def test_make_setup_installed_the_launcher_from_the_template():
 
 
 def test_without_a_real_ros2cli_it_runs_ours(launcher: Path):
-    res = _run(launcher, [launcher.parent, Path('/usr/bin'), Path('/bin')],
-               'interface', 'show', 'std_msgs/msg/String')  # fmt: skip
+    res = _run(
+        launcher,
+        [launcher.parent, Path('/usr/bin'), Path('/bin')],
+        'interface',
+        'show',
+        'std_msgs/msg/String',
+    )
     assert res.returncode == 0, res.stderr
     assert 'string data' in res.stdout
 
@@ -57,8 +63,9 @@ def test_without_a_real_ros2cli_it_runs_ours(launcher: Path):
 def test_a_real_ros2_on_path_gets_the_command(launcher: Path, tmp_path: Path):
     real = tmp_path / 'opt_ros_bin'
     _fake(real, 'ros2', 'echo "real ros2: $*"')
-    res = _run(launcher, [launcher.parent, real, Path('/usr/bin'), Path('/bin')],
-               'topic', 'list', '-t')  # fmt: skip
+    res = _run(
+        launcher, [launcher.parent, real, Path('/usr/bin'), Path('/bin')], 'topic', 'list', '-t'
+    )
     assert res.returncode == 0, res.stderr
     assert res.stdout == 'real ros2: topic list -t\n'
 
@@ -66,18 +73,27 @@ def test_a_real_ros2_on_path_gets_the_command(launcher: Path, tmp_path: Path):
 def test_another_glory_launcher_on_path_is_not_taken_for_ros2cli(launcher: Path, tmp_path: Path):
     other = tmp_path / 'other_venv_bin'
     _fake(other, 'ros2', '# glory-ros2-launcher\necho "wrong: another glory launcher"')
-    res = _run(launcher, [launcher.parent, other, Path('/usr/bin'), Path('/bin')],
-               'interface', 'show', 'std_msgs/msg/Bool')  # fmt: skip
+    res = _run(
+        launcher,
+        [launcher.parent, other, Path('/usr/bin'), Path('/bin')],
+        'interface',
+        'show',
+        'std_msgs/msg/Bool',
+    )
     assert res.returncode == 0, res.stderr
     assert res.stdout.endswith('\nbool data\n')
 
 
 def test_a_python_with_ros2cli_outside_the_venv_gets_the_command(launcher: Path, tmp_path: Path):
     system = tmp_path / 'system_bin'
-    _fake(system, 'python3', 'case "$2" in\n'
-          '  "import ros2cli.cli") exit 0 ;;\n'
-          '  *) shift 2; echo "ros2cli main: $*" ;;\n'
-          'esac')  # fmt: skip
+    _fake(
+        system,
+        'python3',
+        'case "$2" in\n'
+        '  "import ros2cli.cli") exit 0 ;;\n'
+        '  *) shift 2; echo "ros2cli main: $*" ;;\n'
+        'esac',
+    )
     env_dir = Path('/usr/bin')
     res = _run(launcher, [launcher.parent, system, env_dir, Path('/bin')], 'node', 'list')
     assert res.returncode == 0, res.stderr

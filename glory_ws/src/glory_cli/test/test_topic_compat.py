@@ -49,11 +49,20 @@ H = Header(stamp=Time(sec=17, nanosec=250), frame_id='map')
 
 def _basic() -> tm.BasicTypes:
     return tm.BasicTypes(
-        bool_value=True, byte_value=b'\x07', char_value=65, float32_value=1.5,
-        float64_value=-2.25e-7, int8_value=-128, uint8_value=255, int16_value=-32768,
-        uint16_value=65535, int32_value=-2147483648, uint32_value=4294967295,
-        int64_value=-9223372036854775808, uint64_value=18446744073709551615,
-    )  # fmt: skip
+        bool_value=True,
+        byte_value=b'\x07',
+        char_value=65,
+        float32_value=1.5,
+        float64_value=-2.25e-7,
+        int8_value=-128,
+        uint8_value=255,
+        int16_value=-32768,
+        uint16_value=65535,
+        int32_value=-2147483648,
+        uint32_value=4294967295,
+        int64_value=-9223372036854775808,
+        uint64_value=18446744073709551615,
+    )
 
 
 BASIC_YAML = (
@@ -178,9 +187,14 @@ CASES = [
 
 
 def _camera_info() -> CameraInfo:
-    msg = CameraInfo(header=Header(frame_id='camera'), height=480, width=640,
-                     distortion_model='plumb_bob', d=[0.1, -0.2, 0.0, 0.0, 0.0],
-                     k=[500.0, 0, 320.0, 0, 500.0, 240.0, 0, 0, 1.0])  # fmt: skip
+    msg = CameraInfo(
+        header=Header(frame_id='camera'),
+        height=480,
+        width=640,
+        distortion_model='plumb_bob',
+        d=[0.1, -0.2, 0.0, 0.0, 0.0],
+        k=[500.0, 0, 320.0, 0, 500.0, 240.0, 0, 0, 1.0],
+    )
     msg.roi.x_offset = 2
     msg.roi.do_rectify = True
     return msg
@@ -199,9 +213,21 @@ def _odometry() -> Odometry:
 # message (XCDR1, little endian, after the 4-byte encapsulation header) and zeroes exactly the
 # padding bytes and cuts the tail; every byte that carries a value is compared.
 CDR_SIZES = {
-    'boolean': 1, 'octet': 1, 'byte': 1, 'char': 1, 'int8': 1, 'uint8': 1, 'int16': 2,
-    'uint16': 2, 'int32': 4, 'uint32': 4, 'int64': 8, 'uint64': 8, 'float': 4, 'double': 8,
-}  # fmt: skip
+    'boolean': 1,
+    'octet': 1,
+    'byte': 1,
+    'char': 1,
+    'int8': 1,
+    'uint8': 1,
+    'int16': 2,
+    'uint16': 2,
+    'int32': 4,
+    'uint32': 4,
+    'int64': 8,
+    'uint64': 8,
+    'float': 4,
+    'double': 8,
+}
 
 
 class _CdrWalker:
@@ -290,8 +316,9 @@ def _reliable() -> QoSProfile:
 def test_pub_from_yaml_sends_the_bytes_of_the_python_built_message(ros_node, spawn_ros2):
     collectors = []
     for i, (name, _, _) in enumerate(CASES):
-        collectors.append(ros_node.collect(get_message(name), f'/compat_{i}', _reliable(),
-                                           raw=True))  # fmt: skip
+        collectors.append(
+            ros_node.collect(get_message(name), f'/compat_{i}', _reliable(), raw=True)
+        )
     procs = [
         spawn_ros2('topic', 'pub', '--once', f'/compat_{i}', name, values)
         for i, (name, values, _) in enumerate(CASES)
@@ -313,8 +340,18 @@ def test_echo_output_parses_back_to_the_published_values(ros_node, spawn_ros2):
     pubs, procs = [], []
     for i, (name, _, _) in enumerate(CASES):
         pubs.append(ros_node.node.create_publisher(get_message(name), f'/echo_{i}', _reliable()))
-        procs.append(spawn_ros2('topic', 'echo', '--once', '--full-length', f'/echo_{i}', name,
-                                '--qos-reliability', 'reliable'))  # fmt: skip
+        procs.append(
+            spawn_ros2(
+                'topic',
+                'echo',
+                '--once',
+                '--full-length',
+                f'/echo_{i}',
+                name,
+                '--qos-reliability',
+                'reliable',
+            )
+        )
     messages = [build() for _, _, build in CASES]
     deadline = time.monotonic() + 180
     while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
@@ -349,19 +386,35 @@ def test_echo_options_csv_field_no_arr_flow_style(ros_node, ros2):
         (pub_pose, pose, [*pose_t, '--field', 'pose.position'], 'x: 1.6\ny: 2.4\nz: 0.0\n---\n'),
         (pub_pose, pose, [*pose_t, '--field', 'pose.position.y'], '2.4\n---\n'),
         # ros2cli's --flow-style: sequences in flow style, mappings stay in block style
-        (pub_joints, joints, [*joints_t, '--flow-style'],
-         header + 'name: [a, b]\nposition: [0.5, 0.25]\nvelocity: []\neffort: []\n---\n'),
-        (pub_joints, joints, joints_t,
-         header + 'name:\n- a\n- b\nposition:\n- 0.5\n- 0.25\nvelocity: []\neffort: []\n---\n'),
-        (pub_joints, joints, [*joints_t, '--no-arr'],
-         header + "name: '<sequence type: string, length: 2>'\n"
-         "position: '<sequence type: double, length: 2>'\n"
-         "velocity: '<sequence type: double, length: 0>'\n"
-         "effort: '<sequence type: double, length: 0>'\n---\n"),
-        (pub_joints, joints, [*joints_t, '--csv', '--no-arr'],
-         '0,0,,<sequence type: string, length: 2>,<sequence type: double, length: 2>,'
-         '<sequence type: double, length: 0>,<sequence type: double, length: 0>\n'),
-    ]  # fmt: skip
+        (
+            pub_joints,
+            joints,
+            [*joints_t, '--flow-style'],
+            header + 'name: [a, b]\nposition: [0.5, 0.25]\nvelocity: []\neffort: []\n---\n',
+        ),
+        (
+            pub_joints,
+            joints,
+            joints_t,
+            header + 'name:\n- a\n- b\nposition:\n- 0.5\n- 0.25\nvelocity: []\neffort: []\n---\n',
+        ),
+        (
+            pub_joints,
+            joints,
+            [*joints_t, '--no-arr'],
+            header + "name: '<sequence type: string, length: 2>'\n"
+            "position: '<sequence type: double, length: 2>'\n"
+            "velocity: '<sequence type: double, length: 0>'\n"
+            "effort: '<sequence type: double, length: 0>'\n---\n",
+        ),
+        (
+            pub_joints,
+            joints,
+            [*joints_t, '--csv', '--no-arr'],
+            '0,0,,<sequence type: string, length: 2>,<sequence type: double, length: 2>,'
+            '<sequence type: double, length: 0>,<sequence type: double, length: 0>\n',
+        ),
+    ]
     for pub, msg, args, expected in cases:
         out = _echo(ros2, pub, msg, args)
         assert out == expected, (args, out)
@@ -411,8 +464,10 @@ def test_header_stamp_is_zero_unless_auto_or_now(ros_node, spawn_ros2):
     }
     cols = {t: ros_node.collect(PoseStamped, t, _reliable()) for t in cases}
     before = time.time()
-    procs = [spawn_ros2('topic', 'pub', '--once', t, 'geometry_msgs/msg/PoseStamped', v)
-             for t, v in cases.items()]  # fmt: skip
+    procs = [
+        spawn_ros2('topic', 'pub', '--once', t, 'geometry_msgs/msg/PoseStamped', v)
+        for t, v in cases.items()
+    ]
     for p in procs:
         out, err = p.communicate(timeout=120)
         assert p.returncode == 0, err
@@ -427,8 +482,9 @@ def test_header_stamp_is_zero_unless_auto_or_now(ros_node, spawn_ros2):
 
 def test_times_and_rate_publish_that_many(ros_node, ros2):
     col = ros_node.collect(String, '/times', _reliable())
-    res = ros2('topic', 'pub', '-t', '3', '-r', '20', '/times', 'std_msgs/msg/String',
-               '{data: again}')  # fmt: skip
+    res = ros2(
+        'topic', 'pub', '-t', '3', '-r', '20', '/times', 'std_msgs/msg/String', '{data: again}'
+    )
     assert res.returncode == 0, res.stderr
     assert res.stdout.count('publishing #') == 3
     assert [m.data for m in col.wait(3)] == ['again'] * 3

@@ -211,8 +211,10 @@ def fill_defaults(
     for name, value in block.items():
         p = rows.get(name)
         if p is None:
-            raise ParamError(f'{source}: {name!r} is no parameter of this node; known: '
-                             f'{", ".join(sorted(rows))}')  # fmt: skip
+            raise ParamError(
+                f'{source}: {name!r} is no parameter of this node; known: '
+                f'{", ".join(sorted(rows))}'
+            )
         try:
             checked = validate(p, value)
         except ParamError as exc:

@@ -43,7 +43,8 @@ def test_a_node_started_alone_runs_with_it(tmp_path: Path):
     )
     env = {k: v for k, v in os.environ.items() if k not in (ENV, DISABLE_ENV)}
     env['HOME'] = str(tmp_path)
-    res = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
-                         timeout=60)  # fmt: skip
+    res = subprocess.run(
+        [sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60
+    )
     assert res.returncode == 2, res.stderr
     assert res.stdout.strip() == str(DDS_PROFILE)

@@ -201,8 +201,9 @@ class Progress:
     @property
     def current_waypoint(self) -> int:
         """Index of the first waypoint not yet passed."""
-        todo = np.nonzero((self.min_dist > self.tolerance) & (self.waypoint_s >= self.s - 2.0
-                                                              * self.tolerance))[0]  # fmt: skip
+        todo = np.nonzero(
+            (self.min_dist > self.tolerance) & (self.waypoint_s >= self.s - 2.0 * self.tolerance)
+        )[0]
         return int(todo[0]) if len(todo) else self.n_waypoints - 1
 
     def next_stop(self) -> float:

@@ -112,8 +112,9 @@ def disturbed_spec(seed: int, strategy: str = 'closed_loop', **over) -> MissionS
             break
     az = rng.uniform(0.0, 2.0 * math.pi)
     el = rng.uniform(-1.0, 1.0)
-    off = 0.003 * np.array([math.cos(az) * math.sqrt(1 - el * el),
-                            math.sin(az) * math.sqrt(1 - el * el), el])  # fmt: skip
+    off = 0.003 * np.array(
+        [math.cos(az) * math.sqrt(1 - el * el), math.sin(az) * math.sqrt(1 - el * el), el]
+    )
     spec = MissionSpec(
         goal=goal,
         com_offset=tuple(float(v) for v in off),

@@ -39,9 +39,12 @@ def request_of(action, goal) -> GoalRequest:
     if action is NavigateToPose:
         p = goal.pose.pose.position
         return GoalRequest.pose(
-            float(p.x), float(p.y), goal.pose.header.frame_id,
-            tolerance=float(goal.tolerance), max_speed=float(goal.max_speed),
-        )  # fmt: skip
+            float(p.x),
+            float(p.y),
+            goal.pose.header.frame_id,
+            tolerance=float(goal.tolerance),
+            max_speed=float(goal.max_speed),
+        )
     if action is FollowWaypoints:
         poses = list(goal.poses)
         return GoalRequest(

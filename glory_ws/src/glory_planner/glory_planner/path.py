@@ -47,9 +47,12 @@ class PathConfig:
     """Path smoothing, speed-profile and size limits (SI units); ranges enforced here."""
 
     corner_deviation: float = setting(
-        0.05, 'path: largest distance of a rounded corner from the path vertex', unit='m',
-        min=0.0, min_open=True,
-    )  # fmt: skip
+        0.05,
+        'path: largest distance of a rounded corner from the path vertex',
+        unit='m',
+        min=0.0,
+        min_open=True,
+    )
     spacing: float = setting(
         0.005, 'path: resampling step of the smoothed path', unit='m', min=0.001, max=0.05
     )
@@ -63,23 +66,35 @@ class PathConfig:
         0.9, 'path: share of the COM slew rate a curve may use', min=0.0, min_open=True, max=1.0
     )
     sharp_turn: float = setting(
-        1.6, 'path: a corner turning more than this is a stop (the ball reverses there)',
-        unit='rad', min=0.5, max=math.pi,
-    )  # fmt: skip
+        1.6,
+        'path: a corner turning more than this is a stop (the ball reverses there)',
+        unit='rad',
+        min=0.5,
+        max=math.pi,
+    )
     corner_speed_min: float = setting(
-        0.02, 'path: the curvature limit never goes below this (a sharp corner is crept '
-        'round, not stopped at)', unit='m/s', min=0.001,
-    )  # fmt: skip
+        0.02,
+        'path: the curvature limit never goes below this (a sharp corner is crept '
+        'round, not stopped at)',
+        unit='m/s',
+        min=0.001,
+    )
     off_path_distance: float = setting(
-        0.15, 'path: farther from the path the ball only returns to it (the speed along it '
-        'falls linearly to 0 at this cross-track)', unit='m', min=0.01,
-    )  # fmt: skip
+        0.15,
+        'path: farther from the path the ball only returns to it (the speed along it '
+        'falls linearly to 0 at this cross-track)',
+        unit='m',
+        min=0.01,
+    )
     max_waypoints: int = setting(1000, 'waypoints accepted in one goal', min=1)
     max_path_points: int = setting(20000, 'poses accepted in one path', min=2)
     search_window: float = setting(
-        0.05, 'path: how far ahead of the last nearest point the next is searched (short: '
-        'a corner is not cut where its legs run close)', unit='m', min=0.005,
-    )  # fmt: skip
+        0.05,
+        'path: how far ahead of the last nearest point the next is searched (short: '
+        'a corner is not cut where its legs run close)',
+        unit='m',
+        min=0.005,
+    )
     lookahead_time: float = setting(
         0.25, 'path: the direction and curvature are taken this far ahead', unit='s', min=0.0
     )

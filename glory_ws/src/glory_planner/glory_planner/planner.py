@@ -179,9 +179,15 @@ class Planner:
         self.output_lost = ''
         self._held_phase: Phase | None = None
         self.stop_sequencer = StopSequencer(
-            self.cfg.stop_sequence, self.params, rb, self.cfg.step_rate, self.lim_lo,
-            self.lim_hi, self.friction, self.cfg.closed_loop,
-        )  # fmt: skip
+            self.cfg.stop_sequence,
+            self.params,
+            rb,
+            self.cfg.step_rate,
+            self.lim_lo,
+            self.lim_hi,
+            self.friction,
+            self.cfg.closed_loop,
+        )
 
     # ------------------------------------------------------------------ goals
     def set_goal(self, x: float, y: float, frame_id: str, now: float) -> GoalResult:
@@ -251,8 +257,11 @@ class Planner:
         pts = np.asarray(req.points, dtype=float)
         self.goal = pts[-1].copy()
         x, y = self.goal
-        what = {GoalKind.POSE: 'goal', GoalKind.WAYPOINTS: f'{len(pts)} waypoints to',
-                GoalKind.PATH: f'path of {len(pts)} poses to'}[req.kind]  # fmt: skip
+        what = {
+            GoalKind.POSE: 'goal',
+            GoalKind.WAYPOINTS: f'{len(pts)} waypoints to',
+            GoalKind.PATH: f'path of {len(pts)} poses to',
+        }[req.kind]
         self.text = f'{what} ({x:.3f}, {y:.3f}) m accepted' + (
             f'; {check.note}' if check.note else ''
         )
@@ -673,10 +682,16 @@ class Planner:
         if self.running and speed > 0.05 and math.isfinite(self.v_ref):
             desired = v * (self.v_ref / speed)
         return StopState(
-            position=e.position.copy(), velocity=v.copy(), R=e.R.copy(), bias=e.bias.copy(),
-            friction=e.friction, disturbance=e.disturbance.copy(), steps=self.steps.copy(),
-            previous=self.previous.copy(), desired=desired,
-        )  # fmt: skip
+            position=e.position.copy(),
+            velocity=v.copy(),
+            R=e.R.copy(),
+            bias=e.bias.copy(),
+            friction=e.friction,
+            disturbance=e.disturbance.copy(),
+            steps=self.steps.copy(),
+            previous=self.previous.copy(),
+            desired=desired,
+        )
 
     def stop_sequence(self, delay: float = 0.0) -> StopPlan | None:
         """The stop sequence the robot should hold now (None: clear it, the robot holds):

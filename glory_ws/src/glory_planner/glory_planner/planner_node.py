@@ -78,8 +78,10 @@ def _rows(cls, names: tuple[str, ...]) -> list[Param]:
 #: The node's parameter table: the core configs' rows (ranges enforced there) + node rows.
 PARAMS: list[Param] = [
     *params_of(PlannerConfig),
-    *_rows(EstimatorConfig, ('pos_noise', 'orientation_min_confidence', 'bias_prior',
-                             'bias_prior_mean')),
+    *_rows(
+        EstimatorConfig,
+        ('pos_noise', 'orientation_min_confidence', 'bias_prior', 'bias_prior_mean'),
+    ),
     *_rows(ClosedLoopConfig, ('cruise_fraction', 'adaptive_cruise', 'brake_decel')),
     *_rows(PaperConfig, ('moment_fraction', 'optimum_speed')),
     *_rows(
@@ -95,15 +97,30 @@ PARAMS: list[Param] = [
         min=0.0,
         min_open=True,
         max=1000.0,
-    ),  # fmt: skip
+    ),
     Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.01),
-    Param('sink_timeout', 1.0, 'no subscriber on glory/motor_cmd for this long: HOLDING, '
-          'ERROR on /diagnostics (the commands go nowhere)', unit='s', min=0.05),
-    Param('bridge_diagnostics_name', 'glory_radio: radio_bridge', "the radio bridge's "
-          "/diagnostics status (its ERROR, or silence once seen: HOLDING); '' = not watched"),
-    Param('bridge_diagnostics_timeout', 3.0, 'the bridge status older than this (once seen) '
-          'is stale', unit='s', min=0.1),
-]  # fmt: skip
+    Param(
+        'sink_timeout',
+        1.0,
+        'no subscriber on glory/motor_cmd for this long: HOLDING, '
+        'ERROR on /diagnostics (the commands go nowhere)',
+        unit='s',
+        min=0.05,
+    ),
+    Param(
+        'bridge_diagnostics_name',
+        'glory_radio: radio_bridge',
+        "the radio bridge's "
+        "/diagnostics status (its ERROR, or silence once seen: HOLDING); '' = not watched",
+    ),
+    Param(
+        'bridge_diagnostics_timeout',
+        3.0,
+        'the bridge status older than this (once seen) is stale',
+        unit='s',
+        min=0.1,
+    ),
+]
 
 
 def build_config(values: dict) -> PlannerConfig:
@@ -141,12 +158,16 @@ class PlannerNode(Node):
         values = declare(self, PARAMS)
         # a robot file written by `mission.py fit` carries the fitted assumptions too
         taken = fill_defaults(
-            PARAMS, values, robot_file_block(values['robot_params'], NODE_NAME),
+            PARAMS,
+            values,
+            robot_file_block(values['robot_params'], NODE_NAME),
             f'robot_params {values["robot_params"]}: {NODE_NAME}',
-        )  # fmt: skip
+        )
         if taken:
-            self.get_logger().info(f'from robot_params {values["robot_params"]}: ' + ', '.join(
-                f'{n} = {values[n]}' for n in taken))  # fmt: skip
+            self.get_logger().info(
+                f'from robot_params {values["robot_params"]}: '
+                + ', '.join(f'{n} = {values[n]}' for n in taken)
+            )
         cfg = build_config(values)
         self.planner = Planner(cfg, self._robot_params(values['robot_params']))
         self.seq = 0
@@ -193,8 +214,14 @@ class PlannerNode(Node):
         # low-priority worker process (a few model rollouts: longer than a step, and pure
         # Python: in a thread it would hold the GIL against the step timer), published when done
         self.pub_stop = self.create_publisher(StopSequence, 'glory/stop_sequence', RELIABLE)
-        self.stop_stats = {'published': 0, 'cleared': 0, 'refused': 0, 'skipped_busy': 0,
-                           'steps': 0, 'compute_ms': 0.0}  # fmt: skip
+        self.stop_stats = {
+            'published': 0,
+            'cleared': 0,
+            'refused': 0,
+            'skipped_busy': 0,
+            'steps': 0,
+            'compute_ms': 0.0,
+        }
         self._stop_pool = ProcessPoolExecutor(
             max_workers=1,
             mp_context=multiprocessing.get_context('spawn'),

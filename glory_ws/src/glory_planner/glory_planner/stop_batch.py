@@ -62,9 +62,12 @@ def _props_basis(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def rollouts(
-    worlds: list[tuple[Model, float]], candidates: list[list[Run]], horizon_s: float,
-    settle_dt: float = 0.05, stride: int = 1,
-) -> Rollouts:  # fmt: skip
+    worlds: list[tuple[Model, float]],
+    candidates: list[list[Run]],
+    horizon_s: float,
+    settle_dt: float = 0.05,
+    stride: int = 1,
+) -> Rollouts:
     """Simulate every candidate from every world ((model at the trigger, rolling resistance
     N m s/rad)) for ``horizon_s`` (s; at least the longest candidate) and return the figures
     (`Rollouts`). While statuses play, one integrator step spans ``stride`` statuses with
@@ -106,8 +109,10 @@ def rollouts(
     t = np.zeros(horizon + 1)
     xy[0, :, 0], xy[0, :, 1] = x[0], x[1]
     # weight positions after each status (m), (N W, n_status + 1, 4)
-    d_all = step_len * (steps[:, None, :] + np.concatenate(
-        [np.zeros((n_c * n_w, 1, 4)), np.cumsum(status[cand], axis=1)], axis=1))  # fmt: skip
+    d_all = step_len * (
+        steps[:, None, :]
+        + np.concatenate([np.zeros((n_c * n_w, 1, 4)), np.cumsum(status[cand], axis=1)], axis=1)
+    )
 
     def props(d: np.ndarray, d2: np.ndarray) -> tuple:
         Pm = P0 + np.einsum('bi,bij->bj', d, A) + np.einsum('bi,bij->bj', d2, Bq)
@@ -141,11 +146,13 @@ def rollouts(
     M = P[0]
     c_body = np.stack([P[1] / M, P[2] / M, P[3] / M])
     qw, qx, qy, qz = x[2], x[3], x[4], x[5]
-    rot = np.array([
-        [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)],
-        [2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)],
-        [2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)],
-    ])  # fmt: skip
+    rot = np.array(
+        [
+            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)],
+            [2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)],
+            [2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)],
+        ]
+    )
     c_world = np.einsum('ijb,jb->ib', rot, c_body)
     shape = (n_c, n_w)
     return Rollouts(
@@ -160,8 +167,9 @@ def rollouts(
     )
 
 
-def costs(r: Rollouts, inertia_contact: float, friction: np.ndarray, radius: float,
-          rest_by_s: float) -> np.ndarray:  # fmt: skip
+def costs(
+    r: Rollouts, inertia_contact: float, friction: np.ndarray, radius: float, rest_by_s: float
+) -> np.ndarray:
     """Cost per (candidate, world), m, after issue 13's target: the largest distance, three
     times the larger of the roll after the last step and the displacement after the first
     rest (a pendulum's turning point is a rest, its swing back counts), the coast still to

@@ -183,9 +183,16 @@ class StopState:
 
     def finite(self) -> bool:
         """Every number finite (a NaN anywhere: no sequence is computed from it)."""
-        arrays = (self.position, self.velocity, self.R, self.bias, self.disturbance,
-                  self.steps, self.previous,
-                  np.zeros(2) if self.desired is None else self.desired)  # fmt: skip
+        arrays = (
+            self.position,
+            self.velocity,
+            self.R,
+            self.bias,
+            self.disturbance,
+            self.steps,
+            self.previous,
+            np.zeros(2) if self.desired is None else self.desired,
+        )
         ok = all(np.all(np.isfinite(np.asarray(a, dtype=float))) for a in arrays)
         return bool(ok and math.isfinite(self.friction) and self.friction > 0.0)
 
@@ -257,7 +264,7 @@ class StopSequencer:
                 replace(base, com_z_target=-f * config.stop_com_depth, cruise_com_depth=0.0),
                 step_rate,
                 friction_nominal,
-            )  # fmt: skip
+            )
             for f in (1.0, FALLBACK_DEPTH)
         ]
         self.strategy = self.strategies[0]
@@ -486,9 +493,12 @@ class StopSequencer:
             runs, r, cost, worst, j = variants[k], rv, cv, agg, k
         w = int(np.argmax(cost[j]))
         out = Outcome(
-            float(cost[j, w]), float(r.distance[j, w]), float(r.speed_end[j, w]),
-            float(r.com_h[j, w]), int(round(r.horizon_s * self.step_rate)),
-        )  # fmt: skip
+            float(cost[j, w]),
+            float(r.distance[j, w]),
+            float(r.speed_end[j, w]),
+            float(r.com_h[j, w]),
+            int(round(r.horizon_s * self.step_rate)),
+        )
         return StopPlan(
             runs=tuple(runs),
             direction=expand(runs),
@@ -533,8 +543,9 @@ class StopSequencer:
                 if check_runs(v, prev, s0, self.lo, self.hi):
                     continue
                 rb = self.robot
-                if hard_from is not None and check_runs(v, prev, hard_from, rb.step_min,
-                                                        rb.step_max):  # fmt: skip
+                if hard_from is not None and check_runs(
+                    v, prev, hard_from, rb.step_min, rb.step_max
+                ):
                     continue
                 out.append(v)
         return out

@@ -65,9 +65,13 @@ def test_friction_estimate_is_not_biased_by_the_fix_noise():
 def test_orientation_from_position_increments_survives_a_com_bias(heading_error_deg):
     """Field notes: integrating filtered velocity let the orientation error grow to ~90 deg
     with a 3 mm COM offset; integrating position increments keeps it small (no stripes)."""
-    spec = MissionSpec(goal=(1.6, 2.4), com_offset=(0.003, 0.0, 0.0), duration=20.0,
-                       heading_error=math.radians(heading_error_deg),
-                       stop_when_settled=0)  # fmt: skip
+    spec = MissionSpec(
+        goal=(1.6, 2.4),
+        com_offset=(0.003, 0.0, 0.0),
+        duration=20.0,
+        heading_error=math.radians(heading_error_deg),
+        stop_when_settled=0,
+    )
     r = run_mission(spec)
     assert r.final_error < 0.02
     assert r.extra['orientation_error_max'] < math.radians(heading_error_deg + 6.0)
@@ -87,9 +91,16 @@ def test_sustainable_top_speed_matches_the_simulator():
             ),
             estimator=EstimatorConfig(pos_noise=1e-4),
         )
-        spec = MissionSpec(start=(-0.3, -0.3), goal=(1.9, 2.7), duration=13.0,
-                           stop_when_settled=0, pos_noise=1e-4, latency_frames=0,
-                           camera_rate=100.0, friction_factor=frac**-2)  # fmt: skip
+        spec = MissionSpec(
+            start=(-0.3, -0.3),
+            goal=(1.9, 2.7),
+            duration=13.0,
+            stop_when_settled=0,
+            pos_noise=1e-4,
+            latency_frames=0,
+            camera_rate=100.0,
+            friction_factor=frac**-2,
+        )
         r = run_mission(spec, cfg)
         v = np.hypot(*np.diff(r.true_xy, axis=0).T) * 100.0
         t = r.t[1:]
@@ -118,8 +129,9 @@ def test_disturbed_goal_through_the_rendered_camera():
 
 
 def test_new_goal_mid_mission_preempts():
-    r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((6.0, 'goal', -0.2, 0.3),),
-                                duration=40.0))  # fmt: skip
+    r = run_mission(
+        MissionSpec(goal=(1.6, 2.4), events=((6.0, 'goal', -0.2, 0.3),), duration=40.0)
+    )
     assert math.hypot(r.true_xy[-1, 0] + 0.2, r.true_xy[-1, 1] - 0.3) <= 0.01
     assert r.phase[-1] == Phase.REACHED and r.refused == 0
 
@@ -145,8 +157,11 @@ def test_camera_loss_at_cruise_brakes_on_dead_reckoning():
     friction estimate lost its noise bias; the cruise's COM lowered 3 mm, cruise_com_depth;
     before that: 0.295 m, 2.1 s, 4.1 cm); issue 13 asks 0.25 m, 4 s, 2 cm (the physical bound and
     what limits the drift: docs/planner.md, Faults)."""
-    r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((7.0, 'blackout', 12.0),),
-                                duration=19.0, stop_when_settled=0))  # fmt: skip
+    r = run_mission(
+        MissionSpec(
+            goal=(1.6, 2.4), events=((7.0, 'blackout', 12.0),), duration=19.0, stop_when_settled=0
+        )
+    )
     f = stop_figures(r, 7.0)
     assert f.speed_at_event > 0.2
     assert f.time_to_rest <= 2.5
@@ -162,8 +177,9 @@ def test_low_confidence_fixes_are_not_used_and_count_as_camera_loss():
     away (confidence 0.2 < min_pose_confidence 0.35): the planner does not take it for the
     ball (its estimate never jumps toward it), brakes as on a camera loss, reports it, and
     completes the mission when the ball's fixes return."""
-    r = run_mission(MissionSpec(goal=(1.6, 2.4), duration=40.0,
-                                events=((7.0, 'decoy', 6.0, 1.4, 0.4, 0.2),)))  # fmt: skip
+    r = run_mission(
+        MissionSpec(goal=(1.6, 2.4), duration=40.0, events=((7.0, 'decoy', 6.0, 1.4, 0.4, 0.2),))
+    )
     pl = r.extra['planner']
     assert pl.poses_low_confidence >= 170  # 6 s of fixes at 30 Hz
     assert np.max(np.hypot(*(r.est_xy - r.true_xy).T)) < 0.06
@@ -173,15 +189,20 @@ def test_low_confidence_fixes_are_not_used_and_count_as_camera_loss():
     assert set(r.phase[k0:k1].tolist()) == {Phase.HOLDING}
     assert r.reached and r.final_error <= 0.01
     # the reason as the planner reported it during the decoy
-    pl2 = run_mission(MissionSpec(goal=(1.6, 2.4), duration=10.0, stop_when_settled=0,
-                                  events=((7.0, 'decoy', 6.0, 1.4, 0.4, 0.2),)))  # fmt: skip
+    pl2 = run_mission(
+        MissionSpec(
+            goal=(1.6, 2.4),
+            duration=10.0,
+            stop_when_settled=0,
+            events=((7.0, 'decoy', 6.0, 1.4, 0.4, 0.2),),
+        )
+    )
     text = pl2.extra['planner'].text
     assert 'low-confidence' in text and '0.20 < min_pose_confidence 0.35' in text, text
 
 
 def test_camera_blackout_holds_then_resumes():
-    r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((5.0, 'blackout', 1.5),),
-                                duration=35.0))  # fmt: skip
+    r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((5.0, 'blackout', 1.5),), duration=35.0))
     assert Phase.HOLDING in set(r.phase.tolist())
     # 2.9 cm: the ball, braked with its COM lowered, deviates while it accelerates again
     assert r.final_error <= 0.01 and r.max_cross_track <= 0.035

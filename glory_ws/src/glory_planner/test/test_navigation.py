@@ -164,7 +164,7 @@ def test_figure_eight_path_one_lap():
             request=path(figure_eight(), max_speed=0.15),
             duration=60.0,
             stop_when_settled=1.0,
-        )  # fmt: skip
+        )
     )
     assert r.invalid_commands == 0 and r.refused == 0
     d = route_deviation(r.true_xy[r.t > 1.0], r.extra['route'])
@@ -176,8 +176,12 @@ def test_figure_eight_path_one_lap():
 def test_disturbed_waypoint_tour(stop):
     rng = np.random.default_rng(101)
     wps = [(float(rng.uniform(-0.3, 1.9)), float(rng.uniform(-0.3, 2.7))) for _ in range(5)]
-    spec = replace(disturbed_spec(1), request=waypoints(wps, tolerance=0.02,
-                   stop_at_waypoints=stop), duration=150.0, stop_when_settled=1.0)  # fmt: skip
+    spec = replace(
+        disturbed_spec(1),
+        request=waypoints(wps, tolerance=0.02, stop_at_waypoints=stop),
+        duration=150.0,
+        stop_when_settled=1.0,
+    )
     r = run_mission(spec)
     assert r.invalid_commands == 0 and r.refused == 0
     for w in wps:
@@ -196,8 +200,12 @@ def test_disturbed_waypoint_tour(stop):
 
 def test_moving_goal_is_followed_without_stop_and_go():
     lap = 2 * math.pi * 0.5 / 0.1
-    spec = MissionSpec(start=(1.3, 1.2), target=('circle', 0.8, 1.2, 0.5, 0.1),
-                       duration=lap + 8.0, stop_when_settled=0)  # fmt: skip
+    spec = MissionSpec(
+        start=(1.3, 1.2),
+        target=('circle', 0.8, 1.2, 0.5, 0.1),
+        duration=lap + 8.0,
+        stop_when_settled=0,
+    )
     r = run_mission(spec)
     tg = r.extra['targets']
     n = len(tg)
@@ -209,8 +217,9 @@ def test_moving_goal_is_followed_without_stop_and_go():
 
 
 def test_cancel_at_full_speed_brakes_within_the_braking_distance():
-    r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((7.0, 'stop'),), duration=18.0,
-                                stop_when_settled=0))  # fmt: skip
+    r = run_mission(
+        MissionSpec(goal=(1.6, 2.4), events=((7.0, 'stop'),), duration=18.0, stop_when_settled=0)
+    )
     k = int(np.searchsorted(r.t, 7.0))
     v0 = float(np.hypot(*(r.true_xy[k] - r.true_xy[k - 1]))) * 100.0
     d = float(np.hypot(*(r.true_xy[-1] - r.true_xy[k])))
@@ -221,8 +230,13 @@ def test_cancel_at_full_speed_brakes_within_the_braking_distance():
 def test_goal_at_the_arena_edge_on_a_slope_toward_it_never_leaves():
     a = default_arena(0.29, 0.05)
     x_edge = a.vertices[:, 0].max()
-    spec = MissionSpec(start=(1.0, 1.2), goal=(x_edge - 0.02, 1.2), duration=25.0,
-                       stop_when_settled=2.0, floor_tilt=(math.radians(1.0), 0.0))  # fmt: skip
+    spec = MissionSpec(
+        start=(1.0, 1.2),
+        goal=(x_edge - 0.02, 1.2),
+        duration=25.0,
+        stop_when_settled=2.0,
+        floor_tilt=(math.radians(1.0), 0.0),
+    )
     r = run_mission(spec)
     assert min(a.clearance(p) for p in r.true_xy) >= 0.0
     assert r.final_error <= 0.01

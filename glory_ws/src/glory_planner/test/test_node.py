@@ -230,8 +230,13 @@ def test_help_and_bad_parameters(start_node):
 
     out = subprocess.run([sys.executable, str(NODE), '--help'], capture_output=True, text=True)
     assert out.returncode == 0 and 'strategy' in out.stdout
-    for name, value in [('strategy', 'warp'), ('brake_decel', -1.0), ('cruise_fraction', -3.0),
-                        ('status_rate', -1.0), ('diagnostics_period', 0.0)]:  # fmt: skip
+    for name, value in [
+        ('strategy', 'warp'),
+        ('brake_decel', -1.0),
+        ('cruise_fraction', -3.0),
+        ('status_rate', -1.0),
+        ('diagnostics_period', 0.0),
+    ]:
         proc = start_node(NODE, params={name: value})
         wait_for(lambda p=proc: not p.alive(), 30)
         assert proc.popen.returncode == 2, proc.log()

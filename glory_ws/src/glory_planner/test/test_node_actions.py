@@ -58,9 +58,14 @@ def test_action_goals_bad_input_cancel_and_arena(start_node, ros_node):
     arena = ros_node.collect(PolygonStamped, '/glory/arena', LATCHED)
     clock = n.create_publisher(Clock, '/clock', 10)
     poses = n.create_publisher(PoseStamped, '/glory/pose', 10)
-    clients = {a: ActionClient(n, a, name) for a, name in [
-        (NavigateToPose, '/navigate_to_pose'), (FollowWaypoints, '/follow_waypoints'),
-        (FollowPath, '/follow_path')]}  # fmt: skip
+    clients = {
+        a: ActionClient(n, a, name)
+        for a, name in [
+            (NavigateToPose, '/navigate_to_pose'),
+            (FollowWaypoints, '/follow_waypoints'),
+            (FollowPath, '/follow_path'),
+        ]
+    }
     for c in clients.values():
         assert c.wait_for_server(timeout_sec=30.0)
     wait_for(lambda: clock.get_subscription_count() > 0 and poses.get_subscription_count(), 20)
@@ -101,15 +106,27 @@ def test_action_goals_bad_input_cancel_and_arena(start_node, ros_node):
     bad = [
         (FollowWaypoints, FollowWaypoints.Goal(), NavigateToPose.Result.EMPTY, 'given'),
         (FollowPath, path, FollowPath.Result.UNKNOWN_FRAME, "path frame 'odom'"),
-        (NavigateToPose, NavigateToPose.Goal(pose=pose(math.nan, 1.0)),
-         NavigateToPose.Result.NOT_FINITE, 'not finite'),
-        (NavigateToPose, NavigateToPose.Goal(pose=pose(1.0, 1.0, '')),
-         NavigateToPose.Result.UNKNOWN_FRAME, 'unknown'),
+        (
+            NavigateToPose,
+            NavigateToPose.Goal(pose=pose(math.nan, 1.0)),
+            NavigateToPose.Result.NOT_FINITE,
+            'not finite',
+        ),
+        (
+            NavigateToPose,
+            NavigateToPose.Goal(pose=pose(1.0, 1.0, '')),
+            NavigateToPose.Result.UNKNOWN_FRAME,
+            'unknown',
+        ),
         (FollowWaypoints, far, FollowWaypoints.Result.OUTSIDE_ARENA, 'waypoint 1'),
         (FollowWaypoints, many, FollowWaypoints.Result.TOO_MANY_POINTS, '10000'),
-        (NavigateToPose, NavigateToPose.Goal(pose=pose(1.0, 1.0), max_speed=-1.0),
-         NavigateToPose.Result.INVALID_SPEED, 'max_speed'),
-    ]  # fmt: skip
+        (
+            NavigateToPose,
+            NavigateToPose.Goal(pose=pose(1.0, 1.0), max_speed=-1.0),
+            NavigateToPose.Result.INVALID_SPEED,
+            'max_speed',
+        ),
+    ]
     for action, goal, code, words in bad:
         status.clear()
         _, res = run(action, goal, steps=5)

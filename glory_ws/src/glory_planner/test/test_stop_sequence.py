@@ -51,9 +51,17 @@ def test_check_runs_refuses_what_the_link_or_the_robot_refuses(runs, why):
 
 
 def test_fit_runs_merges_the_shortest_run_without_a_reversal():
-    runs = [((1, 0, 0, 0), 3), ((1, 1, 0, 0), 1), ((0, 1, 0, 0), 4), ((0, 1, -1, 0), 2),
-            ((0, 0, -1, 0), 5), ((0, 0, -1, 1), 1), ((0, 0, 0, 1), 6), ((-1, 0, 0, 1), 2),
-            ((-1, 0, 0, 0), 3)]  # fmt: skip
+    runs = [
+        ((1, 0, 0, 0), 3),
+        ((1, 1, 0, 0), 1),
+        ((0, 1, 0, 0), 4),
+        ((0, 1, -1, 0), 2),
+        ((0, 0, -1, 0), 5),
+        ((0, 0, -1, 1), 1),
+        ((0, 0, 0, 1), 6),
+        ((-1, 0, 0, 1), 2),
+        ((-1, 0, 0, 0), 3),
+    ]
     out = fit_runs(runs, (0, 0, 0, 0))
     assert out is not None and len(out) <= MAX_RUNS
     assert sum(c for _, c in out) == sum(c for _, c in runs)

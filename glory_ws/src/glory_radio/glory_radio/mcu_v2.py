@@ -42,7 +42,7 @@ from glory_common.params import setting, validate_fields
 
 from glory_radio.keys import LinkKey
 from glory_radio.nvstore import EepromCounterStore
-from glory_radio.protocol import _UNPACK, HOLD_CODE
+from glory_radio.protocol import DIRECTIONS_OF_CODE, HOLD_CODE
 from glory_radio.protocol_v2 import LOW_MASK, MAX_BATCH, FrameKind, FrameV2, mac
 
 HOLD = (0, 0, 0, 0)
@@ -376,7 +376,7 @@ class McuV2:
         while self._pending() and self._next_due <= now_us:
             code, counter, index, reason = self._next_step()
             t = self._next_due
-            dirs = _UNPACK[code]
+            dirs = DIRECTIONS_OF_CODE[code]
             if reason == Reason.STOP:
                 self.stats.stop_steps += 1
             if reason == Reason.WATCHDOG:

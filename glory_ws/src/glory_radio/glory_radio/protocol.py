@@ -38,8 +38,10 @@ BITS_PER_BYTE_8N1 = 10
 _CRC16_INIT = binascii.crc_hqx(bytes([PROTOCOL_VERSION]), 0xFFFF)
 _CRC32_INIT = binascii.crc32(bytes([PROTOCOL_VERSION]))
 _POW3 = (1, 3, 9, 27)
-_UNPACK = tuple(tuple((code // p) % 3 - 1 for p in _POW3) for code in range(MAX_STATUS_CODE + 1))
-CODE_OF = {dirs: code for code, dirs in enumerate(_UNPACK)}  # directions tuple -> code
+DIRECTIONS_OF_CODE = tuple(
+    tuple((code // p) % 3 - 1 for p in _POW3) for code in range(MAX_STATUS_CODE + 1)
+)
+CODE_OF = {dirs: code for code, dirs in enumerate(DIRECTIONS_OF_CODE)}  # directions tuple -> code
 _VALID_CODE = tuple(c <= MAX_STATUS_CODE or c == HEARTBEAT_CODE for c in range(256))
 
 
@@ -70,7 +72,7 @@ def unpack_status(code: int) -> tuple[int, int, int, int]:
     """Directions (spoke 1..4) of a status code 0..80; ValueError for any other value."""
     if not 0 <= code <= MAX_STATUS_CODE:
         raise ValueError(f'status code {code} outside 0..{MAX_STATUS_CODE}')
-    return _UNPACK[code]
+    return DIRECTIONS_OF_CODE[code]
 
 
 @dataclass(frozen=True)
@@ -135,7 +137,7 @@ class Frame:
     @property
     def directions(self) -> tuple[int, int, int, int] | None:
         """Directions of this frame's step, or None for a heartbeat."""
-        return None if self.heartbeat else _UNPACK[self.codes[0]]
+        return None if self.heartbeat else DIRECTIONS_OF_CODE[self.codes[0]]
 
 
 def crc_bytes(profile: LinkProfile, data: bytes) -> bytes:

@@ -13,9 +13,9 @@ import shutil
 import subprocess
 
 from glory_radio.channel import ChannelOptions, NoisyChannel
-from glory_radio.injection import planner_like_codes
 from glory_radio.mcu import Mcu, McuOptions
 from glory_radio.protocol import FrameEncoder, LinkProfile, StreamDecoder
+from glory_testing.radio_injection import planner_like_codes
 import numpy as np
 import pytest
 

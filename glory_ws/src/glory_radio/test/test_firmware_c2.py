@@ -13,11 +13,11 @@ import shutil
 import subprocess
 
 from glory_radio.channel import ChannelOptions, NoisyChannel
-from glory_radio.injection_v2 import through_channel, transmit
 from glory_radio.keys import LinkKey
 from glory_radio.mcu_v2 import McuV2, McuV2Options
 from glory_radio.nvstore import EepromCounterStore, TxCounter
 from glory_radio.protocol_v2 import StreamDecoderV2, mac
+from glory_testing.radio_injection_v2 import through_channel, transmit
 import numpy as np
 import pytest
 

@@ -7,9 +7,9 @@ the watchdog case run on fewer frames. bench/bench_radio.py prints the same expe
 from __future__ import annotations
 
 from glory_radio.channel import ChannelOptions
-from glory_radio.injection import run_injection
 from glory_radio.mcu import McuOptions
 from glory_radio.protocol import LinkProfile
+from glory_testing.radio_injection import run_injection
 import numpy as np
 import pytest
 

@@ -127,10 +127,13 @@ class V2Tap:
         return new
 
     def steps(self) -> list[list[int]]:
-        from glory_radio.protocol import _UNPACK
+        from glory_radio.protocol import DIRECTIONS_OF_CODE
 
         return [
-            list(_UNPACK[c]) for f in self.frames if f.kind == FrameKind.STEPS for c in f.codes
+            list(DIRECTIONS_OF_CODE[c])
+            for f in self.frames
+            if f.kind == FrameKind.STEPS
+            for c in f.codes
         ]
 
 

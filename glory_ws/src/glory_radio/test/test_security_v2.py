@@ -7,13 +7,19 @@ tests near 30 s.
 
 from __future__ import annotations
 
-from cobs import cobs
 from glory_radio.channel import ChannelOptions
-from glory_radio.injection_v2 import Receiver, judge, noisy_run, transmit
 from glory_radio.keys import LinkKey
 from glory_radio.mcu_v2 import Reason
 from glory_radio.nvstore import EepromCounterStore, TxCounter
-from glory_radio.protocol_v2 import MAX_PAYLOAD, MIN_PAYLOAD, pack_steps
+from glory_testing.radio_injection_v2 import (
+    Receiver,
+    deliver,
+    frames_of,
+    judge,
+    noisy_run,
+    random_frames,
+    transmit,
+)
 import numpy as np
 
 KEY = LinkKey(bytes.fromhex('8f3a2b1c0d9e8f7a6b5c4d3e2f1a0b9c'))
@@ -31,29 +37,6 @@ def test_harsh_channel_executes_no_wrong_step():
         verdict.exact + verdict.reversal_holds + verdict.watchdog_holds + verdict.stop_steps
         == verdict.executed
     )
-
-
-def random_frames(n: int, seed: int) -> list[bytes]:
-    """``n`` frames of random content: half random payload bytes of every valid length (COBS
-    framed), half well-formed frames (random head, counter, steps or stop runs) with a random
-    tag, which reach the MAC check."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for k in range(n):
-        if k % 2:
-            payload = rng.bytes(int(rng.integers(MIN_PAYLOAD, MAX_PAYLOAD + 1)))
-        else:
-            head = int(rng.integers(0, 256))
-            ctr = int(rng.integers(0, 1 << 26)) << 6 | (head & 63)
-            if head & 0x40:
-                runs = int(rng.integers(0, 9))
-                body = bytes(b for _ in range(runs) for b in (rng.integers(0, 81), 1))
-            else:
-                body = pack_steps(rng.integers(0, 81, size=int(rng.integers(0, 11))).tolist())
-            long = ctr.to_bytes(4, 'big') if head & 0x80 else b''
-            payload = bytes([head]) + long + body + rng.bytes(4)
-        out.append(cobs.encode(payload) + b'\0')
-    return out
 
 
 def test_random_content_frames_execute_nothing():
@@ -87,15 +70,6 @@ def test_valid_looking_frames_under_a_wrong_key_execute_nothing():
     assert rx.applied == []
     s = rx.mcu.stats
     assert s.frames_ok == 0 and s.mac_fail > 1000 and s.mac_fail + s.unsynced == 50_000
-
-
-def frames_of(tx) -> list[bytes]:
-    return [tx.wire[a:b] for a, b in tx.frame_spans]
-
-
-def deliver(rx: Receiver, frames: list[bytes], t0_us: int, dt_us: int = 30_000) -> int:
-    rx.run((t0_us + k * dt_us, f) for k, f in enumerate(frames))
-    return t0_us + len(frames) * dt_us
 
 
 def live_ok(rx: Receiver, start: int, live) -> None:

@@ -53,18 +53,47 @@ from .model import (
 )
 
 CSV_COLUMNS = (
-    't', 'x', 'y', 'qw', 'qx', 'qy', 'qz', 'wx', 'wy', 'wz', 'w1', 'w2', 'w3', 'w4', 'energy',
-)  # fmt: skip
+    't',
+    'x',
+    'y',
+    'qw',
+    'qx',
+    'qy',
+    'qz',
+    'wx',
+    'wy',
+    'wz',
+    'w1',
+    'w2',
+    'w3',
+    'w4',
+    'energy',
+)
 
 _TOP_KEYS = {
-    'name', 'description', 'duration', 'dt', 'substeps', 'level', 'seed', 'initial', 'motors',
-    'disturbances', 'robot_file', 'robot',
-}  # fmt: skip
+    'name',
+    'description',
+    'duration',
+    'dt',
+    'substeps',
+    'level',
+    'seed',
+    'initial',
+    'motors',
+    'disturbances',
+    'robot_file',
+    'robot',
+}
 _INITIAL_KEYS = {'orientation', 'position', 'omega', 'weights', 'weights_steps'}
 _DIST_KEYS = {
-    'com_offset', 'com_offset_std', 'floor_max_slope', 'floor_wavelength', 'floor_components',
-    'missed_step_prob', 'floor_slope',
-}  # fmt: skip
+    'com_offset',
+    'com_offset_std',
+    'floor_max_slope',
+    'floor_wavelength',
+    'floor_components',
+    'missed_step_prob',
+    'floor_slope',
+}
 
 
 class ScenarioError(ParamError):

@@ -128,9 +128,12 @@ class SimConfig:
         max=10.0,
     )
     startup_delay: float = setting(
-        0.5, 'lockstep: pause for readers to match before the first frame', unit='s',
-        min=0.0, max=60.0
-    )  # fmt: skip
+        0.5,
+        'lockstep: pause for readers to match before the first frame',
+        unit='s',
+        min=0.0,
+        max=60.0,
+    )
     expect_tracker: bool = setting(
         False, 'lockstep: wait for a tracker (image reader + status writer) before stepping'
     )

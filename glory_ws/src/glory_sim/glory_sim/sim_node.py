@@ -97,9 +97,11 @@ class SimNode(Node):
         p = declare(self, PARAMS)
         # a robot file written by `mission.py fit` carries the fitted disturbances too
         taken = fill_defaults(
-            PARAMS, p, robot_file_block(p['robot_file'], NODE_BLOCK),
+            PARAMS,
+            p,
+            robot_file_block(p['robot_file'], NODE_BLOCK),
             f'robot_file {p["robot_file"]}: {NODE_BLOCK}',
-        )  # fmt: skip
+        )
         self.config = SimConfig.from_mapping(p)
         self.core = SimCore(self.config)
         self.queue: CommandQueue[MotorCommand] = CommandQueue(
@@ -158,8 +160,9 @@ class SimNode(Node):
                 clock=rclpy.clock.Clock(),
             )
         if taken:
-            log.info(f'from robot_file {p["robot_file"]}: ' + ', '.join(
-                f'{n} = {p[n]}' for n in taken))  # fmt: skip
+            log.info(
+                f'from robot_file {p["robot_file"]}: ' + ', '.join(f'{n} = {p[n]}' for n in taken)
+            )
         log.info(
             f'simulator ready: {"lockstep" if self.config.lockstep else "real time"}, '
             f'dt {self.config.dt} s, camera {self.config.camera_rate} Hz, '

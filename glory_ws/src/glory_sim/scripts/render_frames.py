@@ -132,15 +132,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--gain', type=float, default=1.0, help='image gain')
     ap.add_argument('--brightness', type=float, default=0.0, help='added grey levels')
     ap.add_argument(
-        '--light', type=float, nargs=3, default=(0.0, 0.0, 1.0), metavar=('X', 'Y', 'Z'),
+        '--light',
+        type=float,
+        nargs=3,
+        default=(0.0, 0.0, 1.0),
+        metavar=('X', 'Y', 'Z'),
         help='direction towards the light, map frame',
-    )  # fmt: skip
+    )
     ap.add_argument('--shadow', type=float, default=0.5, help='shadow strength 0..1')
     ap.add_argument('--seed', type=int, default=0, help='noise seed')
     ap.add_argument(
-        '--marker', type=float, nargs=2, action='append', default=[], metavar=('X', 'Y'),
+        '--marker',
+        type=float,
+        nargs=2,
+        action='append',
+        default=[],
+        metavar=('X', 'Y'),
         help='paint a quadrant target on the floor at map (X, Y) m (repeatable)',
-    )  # fmt: skip
+    )
     ap.add_argument('--max-frames', type=int, default=0, help='stop after N frames (0 = all)')
     a = ap.parse_args(argv)
     prog = 'render_frames'

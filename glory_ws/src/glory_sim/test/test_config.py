@@ -81,8 +81,9 @@ def _out_of_range(p):
     return int(bad) if p.kind == 'int' else float(bad)
 
 
-@pytest.mark.parametrize('row', [p for p in PARAMS if p.name in SimConfig.__dataclass_fields__],
-                         ids=lambda p: p.name)  # fmt: skip
+@pytest.mark.parametrize(
+    'row', [p for p in PARAMS if p.name in SimConfig.__dataclass_fields__], ids=lambda p: p.name
+)
 def test_every_core_parameter_refuses_a_wrong_type_and_an_out_of_range_value(row):
     """Issue 13 Sec. 3: the range is enforced in the core, for every row of the table."""
     with pytest.raises(ParamError, match=row.name):

@@ -80,8 +80,12 @@ def test_batched_rollouts_equal_the_model_stepped_one_by_one(mission, robot):
     """The fit's batch (dynamics.rkmk4_array over numpy arrays) is the model's own step, to
     round-off, for different spans, start states, COM offsets, slopes and friction."""
     plan, _, _ = load_plan(str(mission), robot)
-    other = FitParams(com_offset=(0.003, -0.002, 0.001), rolling_resistance=0.5,
-                      spin_damping=0.3, floor_slope=(0.005, -0.003))  # fmt: skip
+    other = FitParams(
+        com_offset=(0.003, -0.002, 0.001),
+        rolling_resistance=0.5,
+        spin_damping=0.3,
+        floor_slope=(0.005, -0.003),
+    )
     starts, ref, steps = [], [], {}
     for k0, k1, fp in (
         (0, 260, FitParams.nominal(robot)),
@@ -168,8 +172,16 @@ def test_fit_without_weights_replays_the_commands(tmp_path, robot, short_command
     reported as not identifiable, the rest is still found."""
     truth = FitParams(com_offset=(-0.0015, 0.001, 0.002), rolling_resistance=0.77 * 0.8)
     path = tmp_path / 'no_weights'
-    record_mission(path, truth.robot(robot), truth, OpenLoop(short_commands[:1600]), 16.0,
-                   quat0=QUAT0, seed=5, with_weights=False)  # fmt: skip
+    record_mission(
+        path,
+        truth.robot(robot),
+        truth,
+        OpenLoop(short_commands[:1600]),
+        16.0,
+        quat0=QUAT0,
+        seed=5,
+        with_weights=False,
+    )
     plan, warnings, _ = load_plan(str(path), robot)
     assert not plan.exact_moves and any('no /glory/weights' in w for w in warnings)
     res = fit_plan(plan, robot)
@@ -189,9 +201,18 @@ def test_a_sim_radio_bag_in_a_robot_namespace_replays_what_the_robot_executed(
     commands are all the fit has, and the hidden robot is still found."""
     truth = FitParams(com_offset=(0.002, -0.001, 0.0015), rolling_resistance=0.77 * 1.2)
     path = tmp_path / 'radio_ns'
-    record_mission(path, truth.robot(robot), truth, OpenLoop(short_commands[:1600]), 16.0,
-                   quat0=QUAT0, seed=9, namespace='/robot1', radio=True,
-                   with_weights=False)  # fmt: skip
+    record_mission(
+        path,
+        truth.robot(robot),
+        truth,
+        OpenLoop(short_commands[:1600]),
+        16.0,
+        quat0=QUAT0,
+        seed=9,
+        namespace='/robot1',
+        radio=True,
+        with_weights=False,
+    )
     plan, warnings, _ = load_plan(str(path), robot)
     assert any('/glory/mcu/applied' in w for w in warnings), warnings
     res = fit_plan(plan, robot)
@@ -244,8 +265,15 @@ def test_a_latency_stated_to_more_than_5_ms_on_a_straight_mission_is_not_claimed
     8 ms (not claimed, the reason names the straight path and the excitation mission)."""
     from glory_sim.fit.identify import N_G, MissedSteps, identifiability
 
-    stats = {'duration_s': 25.0, 'path_m': 2.9, 'rolled_rad': 29.0, 'max_speed_mps': 0.15,
-             'max_spin_radps': 0.5, 'direction_spread': 0.02, 'moves': 900.0}  # fmt: skip
+    stats = {
+        'duration_s': 25.0,
+        'path_m': 2.9,
+        'rolled_rad': 29.0,
+        'max_speed_mps': 0.15,
+        'max_spin_radps': 0.5,
+        'direction_spread': 0.02,
+        'moves': 900.0,
+    }
     missed = MissedSteps(np.ones(4), np.ones(4), 0.0, 0.01, np.zeros(4), True)
     sd = np.array([0.1, 0.1, 0.1, 0.01, 0.2, 0.4, 0.5, 0.5])
     ident, reasons, _ = identifiability(sd, np.eye(N_G), stats, missed)

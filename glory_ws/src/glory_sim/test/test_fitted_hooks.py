@@ -97,11 +97,24 @@ def test_a_fit_override_as_robot_file_fills_the_parameters_left_at_default(tmp_p
     from glory_sim.fit.solver import FitResult
 
     fitted = FitParams(
-        com_offset=(0.002, -0.001, 0.0005), rolling_resistance=0.9, spin_damping=0.1,
-        missed_step_prob=0.01, camera_latency=1 / 30, floor_slope=(0.004, -0.002),
-    )  # fmt: skip
-    names = ('com_x', 'com_y', 'com_z', 'rolling_resistance', 'spin_damping', 'camera_latency',
-             'slope_x', 'slope_y', 'missed_step_prob')  # fmt: skip
+        com_offset=(0.002, -0.001, 0.0005),
+        rolling_resistance=0.9,
+        spin_damping=0.1,
+        missed_step_prob=0.01,
+        camera_latency=1 / 30,
+        floor_slope=(0.004, -0.002),
+    )
+    names = (
+        'com_x',
+        'com_y',
+        'com_z',
+        'rolling_resistance',
+        'spin_damping',
+        'camera_latency',
+        'slope_x',
+        'slope_y',
+        'missed_step_prob',
+    )
     res = _result(FitResult, fitted, names)
     path = tmp_path / 'fitted.yaml'
     write_override(path, res, 'bag')
@@ -134,8 +147,18 @@ def _result(cls, fp: FitParams, names):
     nominal = FitParams(rolling_resistance=0.77, spin_damping=0.1)
     missed = MissedSteps(np.ones(4), np.ones(4), fp.missed_step_prob, 0.001, np.zeros(4), True)
     return cls(
-        params=fp, nominal=nominal, std={n: 1e-5 for n in names[:-1]},
-        correlation=np.eye(8), identifiable={n: True for n in names}, reasons={},
-        missed=missed, rms_mm=2.0, rms_nominal_mm=30.0, iterations=3, rollouts=20, seconds=1.0,
-        segment_s=2.5, inflation=1.0,
-    )  # fmt: skip
+        params=fp,
+        nominal=nominal,
+        std={n: 1e-5 for n in names[:-1]},
+        correlation=np.eye(8),
+        identifiable={n: True for n in names},
+        reasons={},
+        missed=missed,
+        rms_mm=2.0,
+        rms_nominal_mm=30.0,
+        iterations=3,
+        rollouts=20,
+        seconds=1.0,
+        segment_s=2.5,
+        inflation=1.0,
+    )

@@ -52,8 +52,10 @@ def _predicted_reaction_shift(p):
         mp = mass_properties(p, d)
         M, c, io = mp.mass, np.array(mp.com), np.array(mp.inertia_centre)
         dv = R * n_b
-        ip = io + M * ((dv @ dv + 2 * dv @ c) * np.eye(3)
-                       - (np.outer(dv, dv) + np.outer(dv, c) + np.outer(c, dv)))  # fmt: skip
+        ip = io + M * (
+            (dv @ dv + 2 * dv @ c) * np.eye(3)
+            - (np.outer(dv, dv) + np.outer(dv, c) + np.outer(c, dv))
+        )
         hu = p.weight_mass * np.cross(dv + d[1] * s2, ddot * s2)
         theta -= np.linalg.solve(ip, hu) * dt / sub
     tw = rm @ theta
@@ -92,8 +94,9 @@ def test_complete_level_energy_budget_with_moving_weights():
     """Frozen phases conserve energy in both levels; the motors' work changes it in between."""
     p = make_params({'rolling_resistance': 0.0, 'spin_damping': 0.0})
     for level in ('static', 'complete'):
-        m = Model(p, level=level, quat=preset_quaternion('paper_6_1'),
-                  weight_positions=(0.13,) * 4)  # fmt: skip
+        m = Model(
+            p, level=level, quat=preset_quaternion('paper_6_1'), weight_positions=(0.13,) * 4
+        )
         for _ in range(50):
             m.apply_command((0, 1, 0, 0))
             m.step()

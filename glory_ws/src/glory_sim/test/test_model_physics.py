@@ -45,8 +45,12 @@ def test_energy_drift_frozen_no_friction_10s():
 
 def test_no_slip_residual_and_orthonormal_orientation():
     p = make_params(FREE)
-    m = Model(p, quat=quat_wxyz_from_axis_angle((1, 2, 3), 1.0), omega=(2.0, -1.0, 3.0),
-              weight_positions=EXP61)  # fmt: skip
+    m = Model(
+        p,
+        quat=quat_wxyz_from_axis_angle((1, 2, 3), 1.0),
+        omega=(2.0, -1.0, 3.0),
+        weight_positions=EXP61,
+    )
     R = p.shell_radius
     prev = m.position
     for _ in range(500):
@@ -103,16 +107,21 @@ def test_routh_sphere_integrals_conserved():
     M I3 (a.e3)^2), a = centre of mass -> contact (Lynch & Bustamante 2009)."""
     p, d, mp, ig, e3, i1, i3 = _routh_setup()
     M, R, c = mp.mass, p.shell_radius, np.array(mp.com)
-    m = Model(p, quat=quat_wxyz_from_axis_angle((1, 0.3, 0), 2.0), weight_positions=d,
-              omega=(1.0, -0.5, 3.0))  # fmt: skip
+    m = Model(
+        p,
+        quat=quat_wxyz_from_axis_angle((1, 0.3, 0), 2.0),
+        weight_positions=d,
+        omega=(1.0, -0.5, 3.0),
+    )
 
     def integrals():
         wb = np.array(m.omega_body)
         n = _rot(m.quat).T @ np.array([0.0, 0.0, 1.0])
         a = -(R * n + c)
         jel = (ig @ wb) @ a
-        rou = (wb @ e3) * math.sqrt(i1 * i3 + M * i1 * np.sum(np.cross(a, e3) ** 2)
-                                    + M * i3 * (a @ e3) ** 2)  # fmt: skip
+        rou = (wb @ e3) * math.sqrt(
+            i1 * i3 + M * i1 * np.sum(np.cross(a, e3) ** 2) + M * i3 * (a @ e3) ** 2
+        )
         return np.array([m.energy(), jel, rou])
 
     i0 = integrals()
@@ -138,8 +147,11 @@ def test_small_oscillation_period_matches_formula():
     for axis in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)):
         ig_axis = (rd @ np.array(mp.inertia_com) @ rd.T)[axis.index(1.0), axis.index(1.0)]
         period = 2 * math.pi / math.sqrt(M * g * a / (ig_axis + M * (R - a) ** 2))
-        m = Model(p, quat=quat_wxyz_multiply(quat_wxyz_from_axis_angle(axis, 0.01), DOWN1),
-                  weight_positions=d)  # fmt: skip
+        m = Model(
+            p,
+            quat=quat_wxyz_multiply(quat_wxyz_from_axis_angle(axis, 0.01), DOWN1),
+            weight_positions=d,
+        )
         k = axis.index(1.0)
         prev, ups = m.omega[k], []
         for _ in range(int(4.2 * period / 0.01)):
@@ -187,8 +199,13 @@ def test_integrator_is_fourth_order():
     p = make_params(FREE)
 
     def run(h):
-        m = Model(p, quat=quat_wxyz_from_axis_angle((1, 2, 0), 1.7), omega=(1.0, 2.0, 3.0),
-                  weight_positions=EXP61, dt=h)  # fmt: skip
+        m = Model(
+            p,
+            quat=quat_wxyz_from_axis_angle((1, 2, 0), 1.7),
+            omega=(1.0, 2.0, 3.0),
+            weight_positions=EXP61,
+            dt=h,
+        )
         for _ in range(round(1.0 / h)):
             m.step()
         return np.array([*m.position, *m.omega])
@@ -235,8 +252,9 @@ def test_friction_decay_rates_match_analytic():
     m = Model(p, weight_positions=d, omega=(0.0, 1.0, 0.0))
     for _ in range(1000):
         m.step()
-    assert m.omega[1] == pytest.approx(math.exp(-p.rolling_resistance * 10.0 / (io + M * R * R)),
-                                       rel=1e-6)  # fmt: skip
+    assert m.omega[1] == pytest.approx(
+        math.exp(-p.rolling_resistance * 10.0 / (io + M * R * R)), rel=1e-6
+    )
     # distance rolled = R * integral of omega
     expect = R * (io + M * R * R) / p.rolling_resistance * (1.0 - m.omega[1])
     assert m.position[0] == pytest.approx(expect, rel=1e-6)

@@ -90,9 +90,13 @@ def _mj_run(p, weight_positions, quat, seconds, friction, omega_k=None, omega=(0
 
 CASES = {
     'exp61': (EXP61, preset_quaternion('paper_6_1'), (0.0, 0.0, 0.0), 0.8),
-    'spun_off_balance': ((0.21, 0.05, 0.12, 0.18), quat_wxyz_from_axis_angle((1, -2, 0.5), 2.2),
-                         (0.8, -1.2, 2.5), 0.8),
-}  # fmt: skip
+    'spun_off_balance': (
+        (0.21, 0.05, 0.12, 0.18),
+        quat_wxyz_from_axis_angle((1, -2, 0.5), 2.2),
+        (0.8, -1.2, 2.5),
+        0.8,
+    ),
+}
 
 
 @pytest.mark.parametrize('case', sorted(CASES))
@@ -177,8 +181,9 @@ def _mj_moving(p, d0, profile, seconds):
         g_along = spokes @ (rot.reshape(3, 3).T @ gvec)
         e = np.array(r) - np.array(d0) - d.qpos[7:11]
         err = max(err, float(np.abs(e).max()))
-        d.ctrl[:] = (kp * e + kv * (np.array(rd) - d.qvel[6:10])
-                     + p.weight_mass * (np.array(rdd) - g_along))  # fmt: skip
+        d.ctrl[:] = (
+            kp * e + kv * (np.array(rd) - d.qvel[6:10]) + p.weight_mass * (np.array(rdd) - g_along)
+        )
         mujoco.mj_step(m, d)
     return d.qpos[:2].copy(), err
 
@@ -210,8 +215,11 @@ def test_moving_weights_match_complete_level(cmd):
             )
         x = t / T - k
         sg, sg1, sg2 = x * x * (3 - 2 * x), 6 * x * (1 - x) / T, (6 - 12 * x) / T**2
-        return ([a + c * h * (k + sg) for a, c in zip(d0, cmd, strict=True)],
-                [c * h * sg1 for c in cmd], [c * h * sg2 for c in cmd])  # fmt: skip
+        return (
+            [a + c * h * (k + sg) for a, c in zip(d0, cmd, strict=True)],
+            [c * h * sg1 for c in cmd],
+            [c * h * sg2 for c in cmd],
+        )
 
     xy, err = _mj_moving(p, d0, profile, 3.0)
     assert err < 5e-5  # MuJoCo follows the same weight motion to 0.05 mm

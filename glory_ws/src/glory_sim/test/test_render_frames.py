@@ -44,10 +44,25 @@ def test_renders_frames_with_ground_truth(tmp_path):
     write_traj(traj)
     out = tmp_path / 'frames'
     res = subprocess.run(
-        [sys.executable, str(SCRIPT), '--trajectory', str(traj), '--out', str(out),
-         '--fps', '20', '--noise', '2', '--marker', '1.0', '1.5'],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+        [
+            sys.executable,
+            str(SCRIPT),
+            '--trajectory',
+            str(traj),
+            '--out',
+            str(out),
+            '--fps',
+            '20',
+            '--noise',
+            '2',
+            '--marker',
+            '1.0',
+            '1.5',
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 0, res.stderr
     rows = list(csv.DictReader(open(out / 'frames.csv')))
     assert len(rows) == 11  # 0.5 s at 20 Hz: t = 0, 0.05, ..., 0.5

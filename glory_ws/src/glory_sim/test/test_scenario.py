@@ -56,8 +56,12 @@ def test_exp61_settles_com_below_centre_after_rolling_r_times_tilt():
 def test_csv_contract_and_plot(tmp_path):
     main = _simulate_main()
     out, png = tmp_path / 'traj.csv', tmp_path / 'p.png'
-    assert main(['--scenario', str(SCEN / 'moving_weight.yaml'), '--out', str(out),
-                 '--plot', str(png)]) == 0  # fmt: skip
+    assert (
+        main(
+            ['--scenario', str(SCEN / 'moving_weight.yaml'), '--out', str(out), '--plot', str(png)]
+        )
+        == 0
+    )
     with open(out) as fh:
         rows = list(csv.reader(fh))
     assert tuple(rows[0]) == CSV_COLUMNS
@@ -74,12 +78,18 @@ def test_csv_contract_and_plot(tmp_path):
 
 
 def test_schedule_reversal_is_refused_and_counted():
-    scn = parse_scenario({
-        'duration': 0.05,
-        'initial': {'weights': [0.13] * 4},
-        'motors': {'schedule': [{'t': 0.0, 'status': [1, 0, 0, 0]},
-                                {'t': 0.02, 'status': [-1, 0, 0, 0]}]},
-    })  # fmt: skip
+    scn = parse_scenario(
+        {
+            'duration': 0.05,
+            'initial': {'weights': [0.13] * 4},
+            'motors': {
+                'schedule': [
+                    {'t': 0.0, 'status': [1, 0, 0, 0]},
+                    {'t': 0.02, 'status': [-1, 0, 0, 0]},
+                ]
+            },
+        }
+    )
     traj = run_scenario(scn)
     # t=0, 0.01: +1 twice; t=0.02 refused (reversal) -> hold; t=0.03, 0.04: -1 twice
     w1 = [r[10] for r in traj.rows]
@@ -97,14 +107,19 @@ BAD = [
     ({'duration': 1, 'initial': {'orientation': 'upside'}}, 'unknown orientation preset'),
     ({'duration': 1, 'initial': {'orientation': [0, 0, 0, 0]}}, 'zero quaternion'),
     ({'duration': 1, 'motors': {'constant': [2, 0, 0, 0]}}, 'motor status must be'),
-    ({'duration': 1, 'motors': {'schedule': [{'t': 1, 'status': [0] * 4},
-                                             {'t': 0.5, 'status': [0] * 4}]}}, 'must increase'),
+    (
+        {
+            'duration': 1,
+            'motors': {'schedule': [{'t': 1, 'status': [0] * 4}, {'t': 0.5, 'status': [0] * 4}]},
+        },
+        'must increase',
+    ),
     ({'duration': 1, 'robot': {'weight_mass': -1.125}}, "'weight_mass' = -1.125"),
     ({'duration': 1, 'robot': {'pitch': 0}}, "'pitch' = 0"),
     ({'duration': 1, 'disturbances': {'missed_step_prob': 2}}, 'missed_step_prob'),
     ({'duration': 1, 'seed': 'abc'}, 'seed'),
     ([1, 2, 3], 'expected a mapping'),
-]  # fmt: skip
+]
 
 
 @pytest.mark.parametrize(('data', 'needle'), BAD)
@@ -132,8 +147,12 @@ def test_script_bad_files_exit_2_without_traceback(tmp_path, capsys):
         assert 'error:' in err and 'Traceback' not in err and name in err
     assert not (tmp_path / 'o.csv').exists()
     # a real process: exit code 2, one clear line, no traceback
-    r = subprocess.run([sys.executable, str(SCRIPT), '--scenario', str(tmp_path / 'b2.yaml'),
-                        '--out', out], capture_output=True, text=True, timeout=60)  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, str(SCRIPT), '--scenario', str(tmp_path / 'b2.yaml'), '--out', out],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 2 and 'Traceback' not in r.stderr and 'duration' in r.stderr
 
 
@@ -141,10 +160,13 @@ def test_disturbed_scenario_is_seeded(tmp_path):
     base = {
         'duration': 3.0,
         'initial': {'weights': [0.13] * 4, 'orientation': [1, 0, 0, 0]},
-        'disturbances': {'com_offset_std': 0.003, 'floor_max_slope': 0.01,
-                         'missed_step_prob': 0.2},
+        'disturbances': {
+            'com_offset_std': 0.003,
+            'floor_max_slope': 0.01,
+            'missed_step_prob': 0.2,
+        },
         'motors': {'constant': [0, 1, 0, 0]},
-    }  # fmt: skip
+    }
     a = run_scenario(parse_scenario({**base, 'seed': 7}))
     b = run_scenario(parse_scenario({**base, 'seed': 7}))
     c = run_scenario(parse_scenario({**base, 'seed': 8}))
@@ -158,6 +180,7 @@ def test_disturbed_scenario_is_seeded(tmp_path):
 
 
 def test_help_works():
-    r = subprocess.run([sys.executable, str(SCRIPT), '--help'], capture_output=True,
-                       text=True, timeout=60)  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, str(SCRIPT), '--help'], capture_output=True, text=True, timeout=60
+    )
     assert r.returncode == 0 and '--scenario' in r.stdout

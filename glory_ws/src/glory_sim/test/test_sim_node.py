@@ -183,8 +183,13 @@ def test_queue_overflow_is_counted_and_warns(start_node, ros_node):
     pub = ros_node.node.create_publisher(MotorCommand, '/glory/motor_cmd', CMD_QOS)
     # Lockstep for 0.2 s, then the simulator stops stepping: nothing takes from the queue.
     # Each of those steps waits for a command from our (silent) publisher: 50 ms, not 2 s.
-    params = {'lockstep': True, 'camera_rate': 0.0, 'duration': 0.2, 'command_queue': 20,
-              'consumer_timeout': 0.05}  # fmt: skip
+    params = {
+        'lockstep': True,
+        'camera_rate': 0.0,
+        'duration': 0.2,
+        'command_queue': 20,
+        'consumer_timeout': 0.05,
+    }
     proc = start_node(SIM, params=params)
     proc.wait_log('simulator ready', 30)
     wait_for(lambda: pub.get_subscription_count() > 0, 30)

@@ -191,11 +191,24 @@ def test_script_end_to_end(image_dir, tmp_path):
     )
     out = tmp_path / 'cfg' / 'camera.yaml'
     cmd = [
-        sys.executable, str(SCRIPT), '--board', '9x6', '--square', '0.05',
-        '--images', str(image_dir / '*.png'), '--floor-points', str(floor),
-        '--out', str(out), '--size', '800x600', '--json',
-        '--corners-dir', str(tmp_path / 'corners'),
-    ]  # fmt: skip
+        sys.executable,
+        str(SCRIPT),
+        '--board',
+        '9x6',
+        '--square',
+        '0.05',
+        '--images',
+        str(image_dir / '*.png'),
+        '--floor-points',
+        str(floor),
+        '--out',
+        str(out),
+        '--size',
+        '800x600',
+        '--json',
+        '--corners-dir',
+        str(tmp_path / 'corners'),
+    ]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stdout)
@@ -217,11 +230,22 @@ def test_script_end_to_end(image_dir, tmp_path):
         )
     )
     r2 = subprocess.run(
-        [sys.executable, str(SCRIPT), '--intrinsics-from', str(out), '--floor-points',
-         str(csv_path), '--floor-point', f'extra=1.9,2.9:{fps[-1].pixel[0]},{fps[-1].pixel[1]}',
-         '--out', str(out)],
-        capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
+        [
+            sys.executable,
+            str(SCRIPT),
+            '--intrinsics-from',
+            str(out),
+            '--floor-points',
+            str(csv_path),
+            '--floor-point',
+            f'extra=1.9,2.9:{fps[-1].pixel[0]},{fps[-1].pixel[1]}',
+            '--out',
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r2.returncode == 0, r2.stderr
     assert 'pose: 10 floor points' in r2.stdout
     assert (tmp_path / 'cfg' / 'camera.yaml.bak').is_file()
@@ -255,9 +279,16 @@ def test_fisheye_lens():
     f_err = intr.K[0, 0] / K[0, 0] - 1.0
     base = _true_camera()
     truth = CameraModel(
-        width=W, height=H, K=K, D=D, distortion_model=model, R=np.eye(3),
-        P=np.hstack([K, np.zeros((3, 1))]), position=base.position, rotation=base.rotation,
-    )  # fmt: skip
+        width=W,
+        height=H,
+        K=K,
+        D=D,
+        distortion_model=model,
+        R=np.eye(3),
+        P=np.hstack([K, np.zeros((3, 1))]),
+        position=base.position,
+        rotation=base.rotation,
+    )
     pose = cal.estimate_floor_pose(intr, _floor_points(truth, _floor_grid(5), 0.3, 5))
     err = float(np.linalg.norm(pose.position - truth.position))
     print(f'fisheye: focal error {100 * f_err:+.3f} %, position error {1000 * err:.2f} mm')

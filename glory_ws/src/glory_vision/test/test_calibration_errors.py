@@ -69,8 +69,10 @@ def floor_yaml(tmp_path):
     path = tmp_path / 'floor.yaml'
     lines = ['points:']
     for p in pts:
-        lines.append(f'  - {{name: {p.name}, map: [{p.map_xyz[0]}, {p.map_xyz[1]}], '
-                     f'pixel: [{p.pixel[0]}, {p.pixel[1]}]}}')  # fmt: skip
+        lines.append(
+            f'  - {{name: {p.name}, map: [{p.map_xyz[0]}, {p.map_xyz[1]}], '
+            f'pixel: [{p.pixel[0]}, {p.pixel[1]}]}}'
+        )
     path.write_text('\n'.join(lines) + '\n')
     return path
 
@@ -92,8 +94,18 @@ def test_bad_images_are_named_and_skipped(board_dir):
 
 def test_script_names_skipped_images_and_still_writes(board_dir, floor_yaml, tmp_path):
     out = tmp_path / 'cam.yaml'
-    r = _run('--board', '9x6', '--square', '0.05', '--images', board_dir / '*.png',
-             '--floor-points', floor_yaml, '--out', out)  # fmt: skip
+    r = _run(
+        '--board',
+        '9x6',
+        '--square',
+        '0.05',
+        '--images',
+        board_dir / '*.png',
+        '--floor-points',
+        floor_yaml,
+        '--out',
+        out,
+    )
     assert r.returncode == 0, r.stderr
     for name in ('blank.png', 'noise.png', 'notes.png', 'small.png', 'stretched.png'):
         assert name in r.stderr
@@ -102,9 +114,22 @@ def test_script_names_skipped_images_and_still_writes(board_dir, floor_yaml, tmp
 
 def test_too_few_usable_images(board_dir, floor_yaml, tmp_path):
     out = tmp_path / 'cam.yaml'
-    r = _run('--board', '9x6', '--square', '0.05', '--images', board_dir / 'good[0-2].png',
-             '--images', board_dir / 'blank.png', '--images', board_dir / 'notes.png',
-             '--floor-points', floor_yaml, '--out', out)  # fmt: skip
+    r = _run(
+        '--board',
+        '9x6',
+        '--square',
+        '0.05',
+        '--images',
+        board_dir / 'good[0-2].png',
+        '--images',
+        board_dir / 'blank.png',
+        '--images',
+        board_dir / 'notes.png',
+        '--floor-points',
+        floor_yaml,
+        '--out',
+        out,
+    )
     assert r.returncode == 2
     assert 'only 3 of 5 images are usable (need at least 5)' in r.stderr
     assert 'blank.png: no 9x6 board found' in r.stderr
@@ -133,8 +158,18 @@ def test_face_on_views_do_not_determine_the_focal_length():
 
 
 def test_no_images_match(tmp_path, floor_yaml):
-    r = _run('--board', '9x6', '--square', '0.05', '--images', tmp_path / 'none' / '*.png',
-             '--floor-points', floor_yaml, '--out', tmp_path / 'c.yaml')  # fmt: skip
+    r = _run(
+        '--board',
+        '9x6',
+        '--square',
+        '0.05',
+        '--images',
+        tmp_path / 'none' / '*.png',
+        '--floor-points',
+        floor_yaml,
+        '--out',
+        tmp_path / 'c.yaml',
+    )
     assert r.returncode == 2 and 'no image files match' in r.stderr
 
 
@@ -216,17 +251,42 @@ def test_script_floor_point_errors_exit_2(tmp_path):
     from glory_vision.camera import save_camera
 
     save_camera(_camera(), cam)
-    r = _run('--intrinsics-from', cam, '--out', tmp_path / 'o.yaml',
-             '--floor-point', '0,0:10,10', '--floor-point', '1,1:20,20',
-             '--floor-point', '2,2:30,30', '--floor-point', '3,3:40,40')  # fmt: skip
+    r = _run(
+        '--intrinsics-from',
+        cam,
+        '--out',
+        tmp_path / 'o.yaml',
+        '--floor-point',
+        '0,0:10,10',
+        '--floor-point',
+        '1,1:20,20',
+        '--floor-point',
+        '2,2:30,30',
+        '--floor-point',
+        '3,3:40,40',
+    )
     assert r.returncode == 2 and 'collinear' in r.stderr
     r = _run('--intrinsics-from', cam, '--out', tmp_path / 'o.yaml')
     assert r.returncode == 2 and 'no floor points' in r.stderr
-    r = _run('--intrinsics-from', tmp_path / 'nope.yaml', '--out', tmp_path / 'o.yaml',
-             '--floor-point', '0,0:10,10')  # fmt: skip
+    r = _run(
+        '--intrinsics-from',
+        tmp_path / 'nope.yaml',
+        '--out',
+        tmp_path / 'o.yaml',
+        '--floor-point',
+        '0,0:10,10',
+    )
     assert r.returncode == 2 and 'nope.yaml' in r.stderr
-    r = _run('--intrinsics-from', cam, '--size', '640x480', '--out', tmp_path / 'o.yaml',
-             '--floor-point', '0,0:10,10')  # fmt: skip
+    r = _run(
+        '--intrinsics-from',
+        cam,
+        '--size',
+        '640x480',
+        '--out',
+        tmp_path / 'o.yaml',
+        '--floor-point',
+        '0,0:10,10',
+    )
     assert r.returncode == 2 and 'not --size 640x480' in r.stderr
     r = _run('--images', 'x.png', '--out', tmp_path / 'o.yaml', '--floor-point', '0,0:1,1')
     assert r.returncode == 2 and '--board' in r.stderr

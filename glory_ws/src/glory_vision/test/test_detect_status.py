@@ -54,10 +54,16 @@ def _looking_up() -> CameraModel:
     """The package camera turned upside down (its optical axis up): no cone points down."""
     flip = np.diag([1.0, -1.0, -1.0])
     return CameraModel(
-        width=CAM.width, height=CAM.height, K=CAM.K, D=CAM.D,
-        distortion_model=CAM.distortion_model, R=CAM.R, P=CAM.P,
-        position=CAM.position, rotation=CAM.rotation @ flip,
-    )  # fmt: skip
+        width=CAM.width,
+        height=CAM.height,
+        K=CAM.K,
+        D=CAM.D,
+        distortion_model=CAM.distortion_model,
+        R=CAM.R,
+        P=CAM.P,
+        position=CAM.position,
+        rotation=CAM.rotation @ flip,
+    )
 
 
 CASES = {

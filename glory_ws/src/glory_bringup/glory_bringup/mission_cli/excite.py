@@ -86,9 +86,12 @@ def run(args: argparse.Namespace, ros_argv: list[str] | None = None) -> int:
         print(f'mission excite: {exc}', file=sys.stderr)
         return EXIT_BAD
     lo, hi = path.min(axis=0), path.max(axis=0)
-    print(f'mission excite: {len(cmds)} commands over {args.duration:g} s; the nominal robot '
-          f'stays within x [{lo[0]:+.2f}, {hi[0]:+.2f}] m, y [{lo[1]:+.2f}, {hi[1]:+.2f}] m '
-          'of its start', flush=True)  # fmt: skip
+    print(
+        f'mission excite: {len(cmds)} commands over {args.duration:g} s; the nominal robot '
+        f'stays within x [{lo[0]:+.2f}, {hi[0]:+.2f}] m, y [{lo[1]:+.2f}, {hi[1]:+.2f}] m '
+        'of its start',
+        flush=True,
+    )
     if args.scenario:
         write_scenario(args.scenario, cmds, 1.0 / args.rate, args.initial_orientation)
         print(f'mission excite: wrote {args.scenario}')
@@ -108,29 +111,38 @@ def publish(args: argparse.Namespace, cmds, ros_argv: list[str]) -> int:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    rclpy.init(args=['mission.py', *ros_argv[1:]] if ros_argv else None,
-               signal_handler_options=SignalHandlerOptions.NO)  # fmt: skip
+    rclpy.init(
+        args=['mission.py', *ros_argv[1:]] if ros_argv else None,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
     node = rclpy.create_node('glory_mission_excite', namespace=args.ns or '')
     qos = QoSProfile(
-        depth=100, reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST,
-    )  # fmt: skip
+        depth=100,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+        history=HistoryPolicy.KEEP_LAST,
+    )
     pub = node.create_publisher(MotorCommand, args.topic, qos)
     dt = 1.0 / args.rate
     try:
         deadline = time.monotonic() + args.timeout
         while pub.get_subscription_count() < 1:
             if stop.is_set() or time.monotonic() > deadline:
-                print(f'mission excite: no subscriber on {pub.topic_name} within '
-                      f'{args.timeout:g} s; is the simulator or the radio bridge running? '
-                      'Nothing sent.', file=sys.stderr)  # fmt: skip
+                print(
+                    f'mission excite: no subscriber on {pub.topic_name} within '
+                    f'{args.timeout:g} s; is the simulator or the radio bridge running? '
+                    'Nothing sent.',
+                    file=sys.stderr,
+                )
                 return EXIT_FAIL
             time.sleep(0.05)
         others = node.count_publishers(pub.topic_name) - 1
         if others > 0:
-            print(f'mission excite: {others} other publisher(s) on {pub.topic_name} (the '
-                  'planner?): stop it first (bringup.py sim-free). Nothing sent.',
-                  file=sys.stderr)  # fmt: skip
+            print(
+                f'mission excite: {others} other publisher(s) on {pub.topic_name} (the '
+                'planner?): stop it first (bringup.py sim-free). Nothing sent.',
+                file=sys.stderr,
+            )
             return EXIT_FAIL
         clock = node.get_clock()
         seq = 0
@@ -159,8 +171,10 @@ def publish(args: argparse.Namespace, cmds, ros_argv: list[str]) -> int:
             send((0, 0, 0, 0))
         pub.wait_for_all_acked(rclpy.duration.Duration(seconds=2.0))
         if stop.is_set():
-            print(f'mission excite: interrupted after {k} of {len(cmds)} commands; motors '
-                  'hold', file=sys.stderr)  # fmt: skip
+            print(
+                f'mission excite: interrupted after {k} of {len(cmds)} commands; motors hold',
+                file=sys.stderr,
+            )
             return EXIT_FAIL
         print(f'mission excite: sent {k} commands', flush=True)
         return 0

@@ -21,17 +21,23 @@ def add_input_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('bag', help='mission bag (rosbag2 directory or .mcap)')
     p.add_argument('--until', type=float, help='use only the first S s of the track')
     p.add_argument(
-        '--initial-orientation', default='paper_6_1',
+        '--initial-orientation',
+        default='paper_6_1',
         help="initial orientation: a glory_sim preset (default paper_6_1, the simulator's and "
         "the planner's) or 'track' (the first pose's, when the stripes were resolved)",
-    )  # fmt: skip
+    )
     p.add_argument(
-        '--allow-goal-change', action='store_true',
+        '--allow-goal-change',
+        action='store_true',
         help='accept a goal change mid-way (the replay does not depend on goals)',
-    )  # fmt: skip
+    )
     p.add_argument('--allow-paper', action='store_true', help='accept a bag of the paper strategy')
-    p.add_argument('--level', choices=['static', 'complete'], default='static',
-                   help='model level (default static, as the simulator)')  # fmt: skip
+    p.add_argument(
+        '--level',
+        choices=['static', 'complete'],
+        default='static',
+        help='model level (default static, as the simulator)',
+    )
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -47,10 +53,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument('--segment', type=float, default=2.5, help='shooting segment, s (2.5)')
     p.add_argument('--pos-noise', type=float, default=0.002, help='track noise, m (0.002)')
     p.add_argument(
-        '--process-noise', type=float, default=1e-4,
+        '--process-noise',
+        type=float,
+        default=1e-4,
         help='unmodelled acceleration the model may leave between segments, m/s^2/sqrt(Hz) '
         '(1e-4: a floor level to ~0.01 deg besides the fitted slope; larger on a rough floor)',
-    )  # fmt: skip
+    )
     p.set_defaults(func=run, command='fit')
     return p
 
@@ -90,10 +98,14 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
     print(f'mission fit: {args.bag}: {span:.1f} s, {len(plan.pose_t)} poses, {moves} motor moves')
     try:
         res = fit_plan(
-            plan, robot, segment_s=args.segment, pos_noise_mm=args.pos_noise * 1e3,
-            level=args.level, process_noise=args.process_noise,
+            plan,
+            robot,
+            segment_s=args.segment,
+            pos_noise_mm=args.pos_noise * 1e3,
+            level=args.level,
+            process_noise=args.process_noise,
             log=lambda s: print(f'mission {s}', flush=True),
-        )  # fmt: skip
+        )
     except FitInputError as exc:
         print(f'mission fit: {exc}', file=sys.stderr)
         return EXIT_BAD
@@ -104,10 +116,18 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
     nominal = predict(plan, robot, res.nominal, level=args.level)
     use = adopted_params(res)  # what the override holds: identifiable estimates, else nominal
     fitted = predict(plan, use.robot(robot), use, level=args.level)
-    plot_fit(report, plan.pose_t - plan.t0, plan.pose_xy, nominal, fitted,
-             title=f'{args.bag}: experiment vs model (open loop)')  # fmt: skip
-    print(f'mission fit: wrote {out} and {report} ({res.seconds:.1f} s, '
-          f'{res.iterations} iterations, {res.rollouts} rollouts)')  # fmt: skip
+    plot_fit(
+        report,
+        plan.pose_t - plan.t0,
+        plan.pose_xy,
+        nominal,
+        fitted,
+        title=f'{args.bag}: experiment vs model (open loop)',
+    )
+    print(
+        f'mission fit: wrote {out} and {report} ({res.seconds:.1f} s, '
+        f'{res.iterations} iterations, {res.rollouts} rollouts)'
+    )
     print(
         f'mission fit: load it with: bringup.py sim --set robot_file={out} (the simulator '
         'takes robot: and glory_sim:, the planner robot: and glory_planner:)'
@@ -129,8 +149,10 @@ def print_result(res) -> None:
         ('slope_y', math.degrees(fp.floor_slope[1]), math.degrees(sd['slope_y']), 'deg'),
         ('missed_step_prob', fp.missed_step_prob * 100, res.missed.std * 100, '%'),
     ]
-    print(f'mission fit: residual rms {res.rms_mm:.2f} mm (nominal model '
-          f'{res.rms_nominal_mm:.2f} mm), inflation {res.inflation:.2f}')  # fmt: skip
+    print(
+        f'mission fit: residual rms {res.rms_mm:.2f} mm (nominal model '
+        f'{res.rms_nominal_mm:.2f} mm), inflation {res.inflation:.2f}'
+    )
     for name, v, s, unit in rows:
         flag = '' if ok.get(name, True) else f'  NOT IDENTIFIABLE: {res.reasons.get(name, "")}'
         print(f'  {name:19s} {v:+10.4f} +- {s:8.4f} {unit}{flag}')

@@ -395,9 +395,17 @@ def run(args: argparse.Namespace, ros_argv: list[str]) -> int:
     try:
         if planner is None:  # plain delivery, like `ros2 topic pub --once`
             ok, text = send_goal(
-                node, args.x, args.y, args.yaw, args.frame, ns_topic(args.ns, args.topic),
-                args.subscribers, args.timeout, args.z, stop.event,
-            )  # fmt: skip
+                node,
+                args.x,
+                args.y,
+                args.yaw,
+                args.frame,
+                ns_topic(args.ns, args.topic),
+                args.subscribers,
+                args.timeout,
+                args.z,
+                stop.event,
+            )
             say(text, ok)
             return EXIT_OK if ok else EXIT_FAIL
         watch = StatusWatch(node, ns_topic(args.ns, args.status_topic))
@@ -420,10 +428,20 @@ def run(args: argparse.Namespace, ros_argv: list[str]) -> int:
         left = max(1.0, args.timeout - (time.monotonic() - t0))
         before: list = []
         ok, text = send_goal(
-            node, args.x, args.y, args.yaw, args.frame, ns_topic(args.ns, args.topic),
-            args.subscribers, left, args.z, stop.event, planner, planner_ns,
+            node,
+            args.x,
+            args.y,
+            args.yaw,
+            args.frame,
+            ns_topic(args.ns, args.topic),
+            args.subscribers,
+            left,
+            args.z,
+            stop.event,
+            planner,
+            planner_ns,
             lambda: before.extend(watch.drain()),
-        )  # fmt: skip
+        )
         if not ok:
             say(text, False)
             return EXIT_INTERRUPTED if stop.event.is_set() else EXIT_FAIL
@@ -432,9 +450,14 @@ def run(args: argparse.Namespace, ros_argv: list[str]) -> int:
         if outcome.verdict is Verdict.ACCEPTED and args.wait:
             say(f'accepted by {planner}: {outcome.text}; waiting until REACHED')
             outcome = wait_reached(
-                watch, args.x, args.y, stamp, args.wait_timeout, stop.event,
+                watch,
+                args.x,
+                args.y,
+                stamp,
+                args.wait_timeout,
+                stop.event,
                 lambda line: say(line),
-            )  # fmt: skip
+            )
         if outcome.verdict is Verdict.REJECTED:
             say(f'rejected by {planner}: {outcome.text}', False)
         elif outcome.verdict is Verdict.ACCEPTED:

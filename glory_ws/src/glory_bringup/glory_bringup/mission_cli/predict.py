@@ -22,9 +22,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument('--robot', help='fitted override (or robot YAML); default: nominal robot')
     p.add_argument('--plot', help='also write the Fig. 6/7 figure (track, nominal, this robot)')
     p.add_argument(
-        '--commands', action='store_true',
+        '--commands',
+        action='store_true',
         help='replay the commands as sent (missed steps drawn) even with /glory/weights recorded',
-    )  # fmt: skip
+    )
     p.set_defaults(func=run, command='predict')
     return p
 
@@ -48,11 +49,18 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
     for w in warnings:
         print(f'mission predict: note: {w}')
     mine = predict(plan, robot, fp, level=args.level, from_commands=args.commands)
-    nom = predict(plan, nominal_robot, FitParams.nominal(nominal_robot), level=args.level,
-                  from_commands=args.commands)  # fmt: skip
+    nom = predict(
+        plan,
+        nominal_robot,
+        FitParams.nominal(nominal_robot),
+        level=args.level,
+        from_commands=args.commands,
+    )
     src = 'commands as sent' if mine.from_commands else 'moves recorded on /glory/weights'
-    print(f'mission predict: {args.bag}: open loop from the first tracked state ({src}), '
-          f'robot {args.robot or "nominal"}')  # fmt: skip
+    print(
+        f'mission predict: {args.bag}: open loop from the first tracked state ({src}), '
+        f'robot {args.robot or "nominal"}'
+    )
     print('  t (s)   drift (cm)   nominal model (cm)')
     times = [t for t in DRIFT_TIMES_S if t <= mine.t[-1] + 1e-9] + [float(mine.t[-1])]
     for t in times:

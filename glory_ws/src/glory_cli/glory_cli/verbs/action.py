@@ -13,24 +13,36 @@ from ..render import to_yaml
 from ..rosnode import NODE_NAME_PREFIX, CliNode, add_spin_time, is_hidden_name
 
 DESCRIPTION = 'Various action related sub-commands'
-STATUS_NAMES = {1: 'ACCEPTED', 2: 'EXECUTING', 3: 'CANCELING', 4: 'SUCCEEDED', 5: 'CANCELED',
-                6: 'ABORTED'}  # fmt: skip
+STATUS_NAMES = {
+    1: 'ACCEPTED',
+    2: 'EXECUTING',
+    3: 'CANCELING',
+    4: 'SUCCEEDED',
+    5: 'CANCELED',
+    6: 'ABORTED',
+}
 
 
 def register(parser: argparse.ArgumentParser) -> None:
     verbs = add_verbs(parser, 'action')
     ls = verbs.add_parser('list', help='Output a list of action names')
-    ls.add_argument('-t', '--show-types', action='store_true',
-                    help='Additionally show the action type')  # fmt: skip
-    ls.add_argument('-c', '--count-actions', action='store_true',
-                    help='Only display the number of actions discovered')  # fmt: skip
+    ls.add_argument(
+        '-t', '--show-types', action='store_true', help='Additionally show the action type'
+    )
+    ls.add_argument(
+        '-c',
+        '--count-actions',
+        action='store_true',
+        help='Only display the number of actions discovered',
+    )
     add_spin_time(ls)
     ls.set_defaults(_main=list_main)
 
     sg = verbs.add_parser('send_goal', help='Send an action goal')
     sg.add_argument('action_name', help="Name of the ROS action (e.g. '/fibonacci')")
-    sg.add_argument('action_type', help="Type of the ROS action (e.g. "
-                    "'example_interfaces/action/Fibonacci')")  # fmt: skip
+    sg.add_argument(
+        'action_type', help="Type of the ROS action (e.g. 'example_interfaces/action/Fibonacci')"
+    )
     group = sg.add_mutually_exclusive_group()
     group.add_argument(
         'goal',
@@ -39,8 +51,9 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="Goal request values in YAML format (e.g. '{order: 10}')",
     )
     group.add_argument('--stdin', action='store_true', help='Read goal from standard input')
-    sg.add_argument('-f', '--feedback', action='store_true',
-                    help='Echo feedback messages for the goal')  # fmt: skip
+    sg.add_argument(
+        '-f', '--feedback', action='store_true', help='Echo feedback messages for the goal'
+    )
     sg.set_defaults(_main=send_goal_main)
 
 
@@ -48,8 +61,9 @@ def list_main(args: argparse.Namespace) -> None:
     from rclpy.action import get_action_names_and_types
 
     with CliNode(args) as cli:
-        actions = [(n, t) for n, t in get_action_names_and_types(cli.node)
-                   if not is_hidden_name(n)]  # fmt: skip
+        actions = [
+            (n, t) for n, t in get_action_names_and_types(cli.node) if not is_hidden_name(n)
+        ]
     if args.count_actions:
         print(len(actions))
         return

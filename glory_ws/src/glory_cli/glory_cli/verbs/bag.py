@@ -29,10 +29,19 @@ def register(parser: argparse.ArgumentParser) -> None:
         action='store_true',
         help='Record all topics. Required if no explicit topic list is given.',
     )
-    rec.add_argument('-o', '--output', help='Destination of the bagfile to create, defaults to '
-                     'a timestamped folder in the current directory.')  # fmt: skip
-    rec.add_argument('-s', '--storage', choices=STORAGES, default=None,
-                     help='Storage identifier to be used, defaults to mcap.')  # fmt: skip
+    rec.add_argument(
+        '-o',
+        '--output',
+        help='Destination of the bagfile to create, defaults to '
+        'a timestamped folder in the current directory.',
+    )
+    rec.add_argument(
+        '-s',
+        '--storage',
+        choices=STORAGES,
+        default=None,
+        help='Storage identifier to be used, defaults to mcap.',
+    )
     rec.add_argument(
         '--images',
         choices=('raw', 'jpeg'),
@@ -51,16 +60,30 @@ def register(parser: argparse.ArgumentParser) -> None:
         default=1.0,
         help='rate at which to play back messages. Valid range > 0.0.',
     )
-    play.add_argument('--topics', nargs='+', default=None,
-                      help='topics to replay, separated by space. If none specified, all topics '
-                      'will be replayed.')  # fmt: skip
-    play.add_argument('-l', '--loop', action='store_true',
-                      help='enables loop playback when playing a bagfile: it starts back at the '
-                      'beginning on reaching the end and plays indefinitely.')  # fmt: skip
-    play.add_argument('--clock', type=positive_float, nargs='?', const=DEFAULT_CLOCK_HZ,
-                      default=0.0, help='Publish to /clock at a specific frequency in Hz, to act '
-                      'as a ROS Time Source. Value must be positive. Defaults to not '
-                      'publishing.')  # fmt: skip
+    play.add_argument(
+        '--topics',
+        nargs='+',
+        default=None,
+        help='topics to replay, separated by space. If none specified, all topics '
+        'will be replayed.',
+    )
+    play.add_argument(
+        '-l',
+        '--loop',
+        action='store_true',
+        help='enables loop playback when playing a bagfile: it starts back at the '
+        'beginning on reaching the end and plays indefinitely.',
+    )
+    play.add_argument(
+        '--clock',
+        type=positive_float,
+        nargs='?',
+        const=DEFAULT_CLOCK_HZ,
+        default=0.0,
+        help='Publish to /clock at a specific frequency in Hz, to act '
+        'as a ROS Time Source. Value must be positive. Defaults to not '
+        'publishing.',
+    )
     play.set_defaults(_main=play_main, tool='ros2 bag')
 
     info = verbs.add_parser('info', help='Print information about a bag to the screen')
@@ -69,8 +92,13 @@ def register(parser: argparse.ArgumentParser) -> None:
 
     rx = verbs.add_parser('reindex', help='Reconstruct metadata file for a bag')
     rx.add_argument('bag_path', help='Bag to reindex')
-    rx.add_argument('-s', '--storage', choices=STORAGES, default=None,
-                    help='Storage identifier to be used, defaults to mcap.')  # fmt: skip
+    rx.add_argument(
+        '-s',
+        '--storage',
+        choices=STORAGES,
+        default=None,
+        help='Storage identifier to be used, defaults to mcap.',
+    )
     rx.set_defaults(_main=reindex_main, tool='ros2 bag')
 
 

@@ -28,25 +28,35 @@ SEPARATORS = ('---',)
 def register(parser: argparse.ArgumentParser) -> None:
     verbs = add_verbs(parser, 'interface')
     ls = verbs.add_parser('list', help='List all interface types available')
-    ls.add_argument('-m', '--only-msgs', action='store_true',
-                    help='Print out only the message types')  # fmt: skip
-    ls.add_argument('-s', '--only-srvs', action='store_true',
-                    help='Print out only the service types')  # fmt: skip
-    ls.add_argument('-a', '--only-actions', action='store_true',
-                    help='Print out only the action types')  # fmt: skip
+    ls.add_argument(
+        '-m', '--only-msgs', action='store_true', help='Print out only the message types'
+    )
+    ls.add_argument(
+        '-s', '--only-srvs', action='store_true', help='Print out only the service types'
+    )
+    ls.add_argument(
+        '-a', '--only-actions', action='store_true', help='Print out only the action types'
+    )
     ls.set_defaults(_main=list_main)
 
     pk = verbs.add_parser('packages', help='Output a list of packages that provide interfaces')
-    pk.add_argument('-m', '--only-msgs', action='store_true',
-                    help='Only list packages that generate messages')  # fmt: skip
-    pk.add_argument('-s', '--only-srvs', action='store_true',
-                    help='Only list packages that generate services')  # fmt: skip
-    pk.add_argument('-a', '--only-actions', action='store_true',
-                    help='Only list packages that generate actions')  # fmt: skip
+    pk.add_argument(
+        '-m', '--only-msgs', action='store_true', help='Only list packages that generate messages'
+    )
+    pk.add_argument(
+        '-s', '--only-srvs', action='store_true', help='Only list packages that generate services'
+    )
+    pk.add_argument(
+        '-a',
+        '--only-actions',
+        action='store_true',
+        help='Only list packages that generate actions',
+    )
     pk.set_defaults(_main=packages_main)
 
-    one = verbs.add_parser('package', help='Output a list of available interface types within '
-                           'one package')  # fmt: skip
+    one = verbs.add_parser(
+        'package', help='Output a list of available interface types within one package'
+    )
     one.add_argument('package_name', help="Name of the ROS package (e.g. 'example_interfaces')")
     one.set_defaults(_main=package_main)
 
@@ -57,11 +67,15 @@ def register(parser: argparse.ArgumentParser) -> None:
         action='store_true',
         help='Show all comments, including for nested interface definitions',
     )
-    comments.add_argument('--no-comments', action='store_true',
-                          help='Show no comments or whitespace')  # fmt: skip
-    show.add_argument('type', help="Show an interface definition (e.g. "
-                      "'example_interfaces/msg/String'). Passing '-' reads the argument from "
-                      'stdin')  # fmt: skip
+    comments.add_argument(
+        '--no-comments', action='store_true', help='Show no comments or whitespace'
+    )
+    show.add_argument(
+        'type',
+        help='Show an interface definition (e.g. '
+        "'example_interfaces/msg/String'). Passing '-' reads the argument from "
+        'stdin',
+    )
     show.set_defaults(_main=show_main)
 
 
@@ -87,8 +101,15 @@ def list_main(args: argparse.Namespace) -> None:
 
 
 def packages_main(args: argparse.Namespace) -> None:
-    kinds = [k for f, k in ((args.only_msgs, 'msg'), (args.only_srvs, 'srv'),
-                            (args.only_actions, 'action')) if f]  # fmt: skip
+    kinds = [
+        k
+        for f, k in (
+            (args.only_msgs, 'msg'),
+            (args.only_srvs, 'srv'),
+            (args.only_actions, 'action'),
+        )
+        if f
+    ]
     for package in sorted(interface_packages()):
         names = package_interfaces(package)
         if not kinds or any(n.split('/')[0] in kinds for n in names):
@@ -107,9 +128,22 @@ def package_main(args: argparse.Namespace) -> str | None:
 
 
 PRIMITIVES = {
-    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32',
-    'uint32', 'int64', 'uint64', 'string', 'wstring',
-}  # fmt: skip
+    'bool',
+    'byte',
+    'char',
+    'float32',
+    'float64',
+    'int8',
+    'uint8',
+    'int16',
+    'uint16',
+    'int32',
+    'uint32',
+    'int64',
+    'uint64',
+    'string',
+    'wstring',
+}
 ALIASES = {  # the ROS 1 names rosidl still accepts
     'Header': 'std_msgs/msg/Header',
     'time': 'builtin_interfaces/msg/Time',

@@ -16,14 +16,21 @@ def register(parser: argparse.ArgumentParser) -> None:
     verbs = add_verbs(parser, 'node')
     ls = verbs.add_parser('list', help='Output a list of available nodes')
     ls.add_argument('-a', '--all', action='store_true', help='Display all nodes even hidden ones')
-    ls.add_argument('-c', '--count-nodes', action='store_true',
-                    help='Only display the number of nodes discovered')  # fmt: skip
+    ls.add_argument(
+        '-c',
+        '--count-nodes',
+        action='store_true',
+        help='Only display the number of nodes discovered',
+    )
     add_spin_time(ls)
     ls.set_defaults(_main=list_main)
     info = verbs.add_parser('info', help='Output information about a node')
     info.add_argument('node_name', help='Node name to request information')
-    info.add_argument('--include-hidden', action='store_true',
-                      help='Display hidden topics, services, and actions as well')  # fmt: skip
+    info.add_argument(
+        '--include-hidden',
+        action='store_true',
+        help='Display hidden topics, services, and actions as well',
+    )
     add_spin_time(info)
     info.set_defaults(_main=info_main)
 

@@ -27,33 +27,54 @@ TYPE_LABELS = {  # ParameterType -> (label of `param get`, ParameterValue field)
     8: ('Double values are:', 'double_array_value'),
     9: ('String values are:', 'string_array_value'),
 }
-TYPE_NAMES = {0: 'not set', 1: 'boolean', 2: 'integer', 3: 'double', 4: 'string',
-              5: 'byte array', 6: 'boolean array', 7: 'integer array', 8: 'double array',
-              9: 'string array'}  # fmt: skip
+TYPE_NAMES = {
+    0: 'not set',
+    1: 'boolean',
+    2: 'integer',
+    3: 'double',
+    4: 'string',
+    5: 'byte array',
+    6: 'boolean array',
+    7: 'integer array',
+    8: 'double array',
+    9: 'string array',
+}
 
 
 def _node_args(p: argparse.ArgumentParser, optional: bool = False) -> None:
     p.add_argument('node_name', nargs='?' if optional else None, help='Name of the ROS node')
-    p.add_argument('--include-hidden-nodes', action='store_true',
-                   help='Consider hidden nodes as well')  # fmt: skip
+    p.add_argument(
+        '--include-hidden-nodes', action='store_true', help='Consider hidden nodes as well'
+    )
     add_spin_time(p)
 
 
 def _timeout(p: argparse.ArgumentParser) -> None:
-    p.add_argument('--timeout', metavar='N', type=int, default=1, help='Wait for N seconds '
-                   'until node becomes available (default %(default)s sec)')  # fmt: skip
+    p.add_argument(
+        '--timeout',
+        metavar='N',
+        type=int,
+        default=1,
+        help='Wait for N seconds until node becomes available (default %(default)s sec)',
+    )
 
 
 def register(parser: argparse.ArgumentParser) -> None:
     verbs = add_verbs(parser, 'param')
     ls = verbs.add_parser('list', help='Output a list of available parameters')
     _node_args(ls, optional=True)
-    ls.add_argument('--filter', nargs=1, help='Only parameters matching the regex expression '
-                    'will be showed')  # fmt: skip
-    ls.add_argument('--param-prefixes', nargs='+', default=[],
-                    help='Only list parameters with the provided prefixes')  # fmt: skip
-    ls.add_argument('--param-type', action='store_true',
-                    help='Print parameter types with parameter names')  # fmt: skip
+    ls.add_argument(
+        '--filter', nargs=1, help='Only parameters matching the regex expression will be showed'
+    )
+    ls.add_argument(
+        '--param-prefixes',
+        nargs='+',
+        default=[],
+        help='Only list parameters with the provided prefixes',
+    )
+    ls.add_argument(
+        '--param-type', action='store_true', help='Print parameter types with parameter names'
+    )
     ls.set_defaults(_main=list_main)
 
     get = verbs.add_parser('get', help='Get parameter')
@@ -70,14 +91,16 @@ def register(parser: argparse.ArgumentParser) -> None:
     _timeout(st)
     st.set_defaults(_main=set_main)
 
-    dump = verbs.add_parser('dump', help='Show all of the parameters of a node in a YAML file '
-                            'format')  # fmt: skip
+    dump = verbs.add_parser(
+        'dump', help='Show all of the parameters of a node in a YAML file format'
+    )
     _node_args(dump)
     _timeout(dump)
     dump.set_defaults(_main=dump_main)
 
-    desc = verbs.add_parser('describe', help='Show descriptive information about declared '
-                            'parameters')  # fmt: skip
+    desc = verbs.add_parser(
+        'describe', help='Show descriptive information about declared parameters'
+    )
     _node_args(desc)
     desc.add_argument('parameter_names', nargs='+', help='Names of the parameters')
     _timeout(desc)
@@ -209,8 +232,10 @@ def set_main(args: argparse.Namespace) -> str | None:
     if result.successful:
         print('Set parameter successful' + (f': {result.reason}' if result.reason else ''))
         return None
-    print('Setting parameter failed' + (f': {result.reason}' if result.reason else ''),
-          file=sys.stderr)  # fmt: skip
+    print(
+        'Setting parameter failed' + (f': {result.reason}' if result.reason else ''),
+        file=sys.stderr,
+    )
     return 1
 
 

@@ -22,13 +22,17 @@ SRC = Path(__file__).resolve().parents[3]  # glory_ws/src of this checkout
 
 
 def register(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('--prefix', help='Prefix command, which should go before the '
-                        "executable. Command must be wrapped in quotes if it contains spaces "
-                        "(e.g. --prefix 'gdb -ex run --args').")  # fmt: skip
+    parser.add_argument(
+        '--prefix',
+        help='Prefix command, which should go before the '
+        'executable. Command must be wrapped in quotes if it contains spaces '
+        "(e.g. --prefix 'gdb -ex run --args').",
+    )
     parser.add_argument('package_name', help='Name of the ROS package')
     parser.add_argument('executable_name', help='Name of the executable')
-    parser.add_argument('argv', nargs=argparse.REMAINDER,
-                        help='Pass arbitrary arguments to the executable')  # fmt: skip
+    parser.add_argument(
+        'argv', nargs=argparse.REMAINDER, help='Pass arbitrary arguments to the executable'
+    )
     parser.set_defaults(_main=run_main)
 
 

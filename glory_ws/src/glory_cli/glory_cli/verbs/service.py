@@ -16,36 +16,51 @@ DESCRIPTION = 'Various service related sub-commands'
 
 
 def register(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('--include-hidden-services', action='store_true',
-                        help='Consider hidden services as well')  # fmt: skip
+    parser.add_argument(
+        '--include-hidden-services', action='store_true', help='Consider hidden services as well'
+    )
     verbs = add_verbs(parser, 'service')
     ls = verbs.add_parser('list', help='Output a list of available services')
-    ls.add_argument('-t', '--show-types', action='store_true',
-                    help='Additionally show the service type')  # fmt: skip
-    ls.add_argument('-c', '--count-services', action='store_true',
-                    help='Only display the number of services discovered')  # fmt: skip
-    ls.add_argument('--include-hidden-services', action='store_true',
-                    help='Consider hidden services as well')  # fmt: skip
+    ls.add_argument(
+        '-t', '--show-types', action='store_true', help='Additionally show the service type'
+    )
+    ls.add_argument(
+        '-c',
+        '--count-services',
+        action='store_true',
+        help='Only display the number of services discovered',
+    )
+    ls.add_argument(
+        '--include-hidden-services', action='store_true', help='Consider hidden services as well'
+    )
     add_spin_time(ls)
     ls.set_defaults(_main=list_main)
 
     ty = verbs.add_parser('type', help="Output a service's type")
-    ty.add_argument('service_name', help="Name of the ROS service to get type (e.g. '/talker/"
-                    "list_parameters')")  # fmt: skip
+    ty.add_argument(
+        'service_name', help="Name of the ROS service to get type (e.g. '/talker/list_parameters')"
+    )
     add_spin_time(ty)
     ty.set_defaults(_main=type_main)
 
     call = verbs.add_parser('call', help='Call a service')
-    call.add_argument('service_name', help="Name of the ROS service to call to (e.g. "
-                      "'/add_two_ints')")  # fmt: skip
+    call.add_argument(
+        'service_name', help="Name of the ROS service to call to (e.g. '/add_two_ints')"
+    )
     call.add_argument('service_type', help="Type of the ROS service (e.g. 'std_srvs/srv/Empty')")
     group = call.add_mutually_exclusive_group()
-    group.add_argument('values', nargs='?', default='{}', help='Values to fill the service '
-                       "request with in YAML format (e.g. '{a: 1, b: 2}'), otherwise the "
-                       'service request will be published with default values')  # fmt: skip
+    group.add_argument(
+        'values',
+        nargs='?',
+        default='{}',
+        help='Values to fill the service '
+        "request with in YAML format (e.g. '{a: 1, b: 2}'), otherwise the "
+        'service request will be published with default values',
+    )
     group.add_argument('--stdin', action='store_true', help='Read values from standard input')
-    call.add_argument('-r', '--rate', metavar='N', type=float,
-                      help='Repeat the call at a specific rate in Hz')  # fmt: skip
+    call.add_argument(
+        '-r', '--rate', metavar='N', type=float, help='Repeat the call at a specific rate in Hz'
+    )
     call.set_defaults(_main=call_main)
 
 
@@ -89,8 +104,9 @@ def call_main(args: argparse.Namespace) -> str | None:
     request = srv.Request()
     fill_message(request, values)
     package, _, name = args.service_type.split('/')[0], None, args.service_type.split('/')[-1]
-    with CliNode(node_name=f'{NODE_NAME_PREFIX}_requester_{package}_{name}',
-                 discover=False) as cli:  # fmt: skip
+    with CliNode(
+        node_name=f'{NODE_NAME_PREFIX}_requester_{package}_{name}', discover=False
+    ) as cli:
         client = cli.node.create_client(srv, args.service_name)
         if not client.service_is_ready():
             print('waiting for service to become available...')

@@ -83,33 +83,52 @@ def register(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument('--stdin', action='store_true', help='Read values from standard input')
     p.add_argument(
-        '-r', '--rate', metavar='N', type=positive_float, default=1.0,
+        '-r',
+        '--rate',
+        metavar='N',
+        type=positive_float,
+        default=1.0,
         help='Publishing rate in Hz (default: 1)',
-    )  # fmt: skip
+    )
     p.add_argument(
-        '-p', '--print', metavar='N', type=int, default=1,
+        '-p',
+        '--print',
+        metavar='N',
+        type=int,
+        default=1,
         help='Only print every N-th published message (default: 1)',
-    )  # fmt: skip
+    )
     once = p.add_mutually_exclusive_group()
     once.add_argument('-1', '--once', action='store_true', help='Publish one message and exit')
     once.add_argument(
-        '-t', '--times', type=nonnegative_int, default=0,
+        '-t',
+        '--times',
+        type=nonnegative_int,
+        default=0,
         help='Publish this number of times and then exit',
-    )  # fmt: skip
+    )
     p.add_argument(
-        '-w', '--wait-matching-subscriptions', type=nonnegative_int, default=None,
+        '-w',
+        '--wait-matching-subscriptions',
+        type=nonnegative_int,
+        default=None,
         help='Wait until finding the specified number of matching subscriptions. Defaults to 1 '
         'when using "-1"/"--once"/"--times", otherwise defaults to 0.',
-    )  # fmt: skip
+    )
     p.add_argument(
-        '--max-wait-time-secs', type=positive_float, default=None,
+        '--max-wait-time-secs',
+        type=positive_float,
+        default=None,
         help='The maximum wait time in seconds if --wait-matching-subscriptions is set '
         '(default: wait endlessly)',
-    )  # fmt: skip
+    )
     p.add_argument(
-        '--keep-alive', metavar='N', type=positive_float, default=0.1,
+        '--keep-alive',
+        metavar='N',
+        type=positive_float,
+        default=0.1,
         help='Keep publishing node alive for N seconds after the last msg (default: 0.1)',
-    )  # fmt: skip
+    )
     p.add_argument('-n', '--node-name', help='Name of the created publishing node')
     add_qos_arguments(p, 'publish', 'default')
     add_spin_time(p)
@@ -121,58 +140,106 @@ def register(parser: argparse.ArgumentParser) -> None:
         'message_type', nargs='?', help="Type of the ROS message (e.g. 'std_msgs/msg/String')"
     )
     add_qos_arguments(e, 'subscribe', 'sensor_data')
-    e.add_argument('--csv', action='store_true', help='Output all recursive fields separated by '
-                   'commas (e.g. for plotting)')  # fmt: skip
-    e.add_argument('--field', type=str, default=None, help="Echo a selected field of a message. "
-                   "Use '.' to select sub-fields (e.g. 'pose.position')")  # fmt: skip
-    e.add_argument('--full-length', '-f', action='store_true', help='Output all elements for '
-                   "arrays, bytes, and string with a length > '--truncate-length'")  # fmt: skip
     e.add_argument(
-        '--truncate-length', '-l', type=nonnegative_int, default=DEFAULT_TRUNCATE_LENGTH,
+        '--csv',
+        action='store_true',
+        help='Output all recursive fields separated by commas (e.g. for plotting)',
+    )
+    e.add_argument(
+        '--field',
+        type=str,
+        default=None,
+        help='Echo a selected field of a message. '
+        "Use '.' to select sub-fields (e.g. 'pose.position')",
+    )
+    e.add_argument(
+        '--full-length',
+        '-f',
+        action='store_true',
+        help='Output all elements for '
+        "arrays, bytes, and string with a length > '--truncate-length'",
+    )
+    e.add_argument(
+        '--truncate-length',
+        '-l',
+        type=nonnegative_int,
+        default=DEFAULT_TRUNCATE_LENGTH,
         help=f'The length to truncate arrays, bytes, and string to '
         f'(default: {DEFAULT_TRUNCATE_LENGTH})',
-    )  # fmt: skip
+    )
     e.add_argument('--no-arr', action='store_true', help="Don't print array fields of messages")
     e.add_argument('--no-str', action='store_true', help="Don't print string fields of messages")
-    e.add_argument('--flow-style', action='store_true', help='Print collections in the flow '
-                   'style (not available with csv format)')  # fmt: skip
-    e.add_argument('--no-lost-messages', action='store_true', help="Don't report when a message "
-                   'is lost')  # fmt: skip
+    e.add_argument(
+        '--flow-style',
+        action='store_true',
+        help='Print collections in the flow style (not available with csv format)',
+    )
+    e.add_argument(
+        '--no-lost-messages', action='store_true', help="Don't report when a message is lost"
+    )
     e.add_argument('--raw', action='store_true', help='Echo the raw binary representation')
-    e.add_argument('--once', action='store_true', help='Print the first message received and '
-                   'then exit.')  # fmt: skip
-    e.add_argument('--timeout', metavar='N', type=positive_float, default=None,
-                   help='Set a timeout in seconds for waiting')  # fmt: skip
+    e.add_argument(
+        '--once', action='store_true', help='Print the first message received and then exit.'
+    )
+    e.add_argument(
+        '--timeout',
+        metavar='N',
+        type=positive_float,
+        default=None,
+        help='Set a timeout in seconds for waiting',
+    )
     add_spin_time(e)
     e.set_defaults(_main=echo_main)
 
     ls = verbs.add_parser('list', help='Output a list of available topics')
-    ls.add_argument('-t', '--show-types', action='store_true',
-                    help='Additionally show the topic type')  # fmt: skip
-    ls.add_argument('-c', '--count-topics', action='store_true',
-                    help='Only display the number of topics discovered')  # fmt: skip
-    ls.add_argument('-v', '--verbose', action='store_true',
-                    help='List full details about each topic')  # fmt: skip
-    ls.add_argument('--include-hidden-topics', action='store_true',
-                    help='Consider hidden topics as well')  # fmt: skip
+    ls.add_argument(
+        '-t', '--show-types', action='store_true', help='Additionally show the topic type'
+    )
+    ls.add_argument(
+        '-c',
+        '--count-topics',
+        action='store_true',
+        help='Only display the number of topics discovered',
+    )
+    ls.add_argument(
+        '-v', '--verbose', action='store_true', help='List full details about each topic'
+    )
+    ls.add_argument(
+        '--include-hidden-topics', action='store_true', help='Consider hidden topics as well'
+    )
     add_spin_time(ls)
     ls.set_defaults(_main=list_main)
 
     i = verbs.add_parser('info', help='Print information about a topic')
     i.add_argument('topic_name', help="Name of the ROS topic to get info (e.g. '/chatter')")
-    i.add_argument('--verbose', '-v', action='store_true', help='Prints detailed information '
-                   'like the node name, node namespace, topic type, topic type hash, GUID, and '
-                   'QoS Profile of the publishers and subscribers to this topic')  # fmt: skip
+    i.add_argument(
+        '--verbose',
+        '-v',
+        action='store_true',
+        help='Prints detailed information '
+        'like the node name, node namespace, topic type, topic type hash, GUID, and '
+        'QoS Profile of the publishers and subscribers to this topic',
+    )
     add_spin_time(i)
     i.set_defaults(_main=info_main)
 
     h = verbs.add_parser('hz', help='Print the average publishing rate to screen')
     h.add_argument('topic_name', help="Name of the ROS topic to listen to (e.g. '/chatter')")
-    h.add_argument('--window', '-w', dest='window_size', type=positive_int, default=10000,
-                   metavar='WINDOW', help='window size, in # of messages, for calculating rate '
-                   '(default: 10000)')  # fmt: skip
-    h.add_argument('--wall-time', dest='use_wtime', action='store_true',
-                   help='calculates rate using wall time')  # fmt: skip
+    h.add_argument(
+        '--window',
+        '-w',
+        dest='window_size',
+        type=positive_int,
+        default=10000,
+        metavar='WINDOW',
+        help='window size, in # of messages, for calculating rate (default: 10000)',
+    )
+    h.add_argument(
+        '--wall-time',
+        dest='use_wtime',
+        action='store_true',
+        help='calculates rate using wall time',
+    )
     add_spin_time(h)
     h.set_defaults(_main=hz_main)
 

@@ -70,9 +70,10 @@ def check_record(rec: MissionRecord, opt: LoadOptions) -> list[str]:
         )
     goals = [(t, x, y) for t, x, y in rec.goals if t < end - 1e-6]
     changes = [
-        g for a, g in zip(goals, goals[1:], strict=False)
+        g
+        for a, g in zip(goals, goals[1:], strict=False)
         if math.hypot(g[1] - a[1], g[2] - a[2]) > 1e-3 and g[0] > t_first
-    ]  # fmt: skip
+    ]
     if changes and not opt.allow_goal_change:
         t, x, y = changes[0]
         cut = math.floor(max(t - t_first, 0.0) * 10) / 10

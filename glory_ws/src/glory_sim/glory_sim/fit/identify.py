@@ -23,8 +23,16 @@ from .replay import ReplayPlan
 
 # global parameter vector (scaled units): com x y z [mm], rolling resistance and spin damping
 # [x nominal], camera latency [10 ms], floor gradient x y [mrad]
-GLOBAL_NAMES = ('com_x', 'com_y', 'com_z', 'rolling_resistance', 'spin_damping',
-                'camera_latency', 'slope_x', 'slope_y')  # fmt: skip
+GLOBAL_NAMES = (
+    'com_x',
+    'com_y',
+    'com_z',
+    'rolling_resistance',
+    'spin_damping',
+    'camera_latency',
+    'slope_x',
+    'slope_y',
+)
 N_G = len(GLOBAL_NAMES)
 PRIOR_STD = np.array([10.0, 10.0, 10.0, 1.0, 2.0, 10.0, 17.0, 17.0])
 # the precision below which an estimate is useful (scaled units): COM 0.5 mm, rolling
@@ -107,10 +115,14 @@ def combinations(
             var = max(var, float(coef @ cov_robust[np.ix_(idx, idx)] @ coef))
         if math.sqrt(max(var, 0.0)) >= USEFUL_STD[idx[0]]:
             continue  # not to the useful precision of the parameter that carries it
-        out.append(Combination(
-            tuple(GLOBAL_NAMES[i] for i in idx), tuple(round(float(c), 4) for c in coef),
-            float(coef @ g[idx]), math.sqrt(max(var, 0.0)),
-        ))  # fmt: skip
+        out.append(
+            Combination(
+                tuple(GLOBAL_NAMES[i] for i in idx),
+                tuple(round(float(c), 4) for c in coef),
+                float(coef @ g[idx]),
+                math.sqrt(max(var, 0.0)),
+            )
+        )
     return out
 
 
@@ -199,8 +211,10 @@ def identifiability(
         said = 'no combination of them to the useful precision'
         if found:
             best = min(found, key=lambda c: c.std / USEFUL_STD[GLOBAL_NAMES.index(c.names[0])])
-            said = (f'{len(found)} independent combinations of these {len(group)} to the '
-                    f'useful precision (fit.combinations), the best: {best.text()}')  # fmt: skip
+            said = (
+                f'{len(found)} independent combinations of these {len(group)} to the '
+                f'useful precision (fit.combinations), the best: {best.text()}'
+            )
         for i in group:
             others = [j for j in group if j != i]
             worst = max(others, key=lambda j: abs(corr[i, j]))
@@ -225,11 +239,15 @@ def identifiability(
             reasons[name] = why
             continue
         partner = int(np.argmax(np.where(np.arange(N_G) == i, 0.0, np.abs(corr[i]))))
-        why = (f'posterior std is {ratio:.0%} of the prior std and {sd[i] / USEFUL_STD[i]:.1f} x '
-               'the precision that would make it useful (the data say little)')  # fmt: skip
+        why = (
+            f'posterior std is {ratio:.0%} of the prior std and {sd[i] / USEFUL_STD[i]:.1f} x '
+            'the precision that would make it useful (the data say little)'
+        )
         if name == 'spin_damping' and stats['max_spin_radps'] < 0.2:
-            why = (f'the ball hardly spins (max |yaw rate| {stats["max_spin_radps"]:.3f} '
-                   'rad/s): spin damping acts on the vertical angular velocity only')  # fmt: skip
+            why = (
+                f'the ball hardly spins (max |yaw rate| {stats["max_spin_radps"]:.3f} '
+                'rad/s): spin damping acts on the vertical angular velocity only'
+            )
         elif name == 'camera_latency' and stats['max_speed_mps'] < 0.03:
             why = 'the ball hardly moves: a time shift of a still track shows nothing'
         elif name == 'camera_latency' and stats['direction_spread'] < 0.2:
@@ -250,10 +268,12 @@ def identifiability(
                 'the COM offset along that axis and the slope across the line are confounded'
             )
         elif name.startswith(('com', 'slope')) and abs(corr[i, partner]) > 0.95:
-            why = (f'correlated {corr[i, partner]:+.2f} with {GLOBAL_NAMES[partner]}: a '
-                   'body-fixed COM offset along the axis the shell turned about and a '
-                   'world-fixed slope across the path look alike; roll in more directions '
-                   '(mission.py excite)')  # fmt: skip
+            why = (
+                f'correlated {corr[i, partner]:+.2f} with {GLOBAL_NAMES[partner]}: a '
+                'body-fixed COM offset along the axis the shell turned about and a '
+                'world-fixed slope across the path look alike; roll in more directions '
+                '(mission.py excite)'
+            )
         elif abs(corr[i, partner]) > 0.9:
             why += f'; correlated {corr[i, partner]:+.2f} with {GLOBAL_NAMES[partner]}'
         reasons[name] = why

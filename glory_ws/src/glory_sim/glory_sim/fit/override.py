@@ -107,7 +107,7 @@ def override_dict(res: FitResult, bag: str) -> dict:
                     'units': 'scaled (see text)',
                 }
                 for c in res.combinations
-            ],  # fmt: skip
+            ],
             'missed_steps_per_motor': [_f(p) for p in res.missed.per_motor],
             'rms_mm': _f(res.rms_mm, 3),
             'rms_nominal_mm': _f(res.rms_nominal_mm, 3),

@@ -50,9 +50,18 @@ def predict(
     weights recorded."""
     p0, v0 = initial_state(plan, robot, fp, level=level)
     ro = rollout(
-        plan, robot, fp, 0, plan.n_steps, p0, v0, plan.quat0, 0.0, level,
+        plan,
+        robot,
+        fp,
+        0,
+        plan.n_steps,
+        p0,
+        v0,
+        plan.quat0,
+        0.0,
+        level,
         missed_seed=seed if (from_commands or not plan.exact_moves) else None,
-    )  # fmt: skip
+    )
     xy, _ = sample(ro, plan.pose_t, fp.camera_latency)
     drift = np.hypot(*(plan.pose_xy - xy).T)
     used_commands = from_commands or not plan.exact_moves

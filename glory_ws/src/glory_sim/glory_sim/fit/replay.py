@@ -249,9 +249,17 @@ def rollout(
     R = robot.shell_radius
     omega = (-velocity[1] / R, velocity[0] / R, spin)
     m = make_model(
-        robot, fp, position=position, quat=quat, omega=omega, steps=plan.steps_at(k0),
-        level=level, dt=plan.dt, seed=missed_seed, missed=missed_seed is not None,
-    )  # fmt: skip
+        robot,
+        fp,
+        position=position,
+        quat=quat,
+        omega=omega,
+        steps=plan.steps_at(k0),
+        level=level,
+        dt=plan.dt,
+        seed=missed_seed,
+        missed=missed_seed is not None,
+    )
     n = k1 - k0
     xy = np.empty((n + 1, 2))
     wz = np.empty(n + 1)
@@ -335,9 +343,13 @@ def rollout_batch(
         slope = (float(st.fp.floor_slope[0]), float(st.fp.floor_slope[1]))
         if slope not in gravity:
             gravity[slope] = make_model(
-                robot, replace(st.fp, com_offset=(0.0, 0.0, 0.0)), position=st.position,
-                quat=st.quat, steps=plan.steps_at(st.k0), dt=dt,
-            ).gravity_at(*st.position)  # fmt: skip
+                robot,
+                replace(st.fp, com_offset=(0.0, 0.0, 0.0)),
+                position=st.position,
+                quat=st.quat,
+                steps=plan.steps_at(st.k0),
+                dt=dt,
+            ).gravity_at(*st.position)
         g[:, b] = gravity[slope]
         rb = st.fp.robot(robot)
         cr[b], cs[b] = rb.rolling_resistance, rb.spin_damping
@@ -352,8 +364,11 @@ def rollout_batch(
         x = dynamics.rkmk4_array(x, dt, tuple(P[j]), gt, R, cr, cs)
         X[j + 1] = x
     qw, qx, qy, qz = X[:, 2], X[:, 3], X[:, 4], X[:, 5]
-    wz = (2.0 * (qx * qz - qw * qy) * X[:, 6] + 2.0 * (qy * qz + qw * qx) * X[:, 7]
-          + (1.0 - 2.0 * (qx * qx + qy * qy)) * X[:, 8])  # fmt: skip
+    wz = (
+        2.0 * (qx * qz - qw * qy) * X[:, 6]
+        + 2.0 * (qy * qz + qw * qx) * X[:, 7]
+        + (1.0 - 2.0 * (qx * qx + qy * qy)) * X[:, 8]
+    )
 
     def state(b: int, j: int) -> State:
         st = steps[(starts[b].k0, starts[b].k1)]
@@ -361,18 +376,29 @@ def rollout_batch(
         xs = X[j, :, b].tolist()
         q = tuple(xs[2:6])
         return State(
-            t=j * dt, position=(xs[0], xs[1]), quat=q,
-            omega=quat_wxyz_rotate(q, xs[6:9]), steps=counts,
+            t=j * dt,
+            position=(xs[0], xs[1]),
+            quat=q,
+            omega=quat_wxyz_rotate(q, xs[6:9]),
+            steps=counts,
             weight_positions=tuple(c * robot.step_length for c in counts),
-        )  # fmt: skip
+        )
 
     out = []
     for b, st in enumerate(starts):
         nb = int(n[b])
         t = plan.t0 + dt * np.arange(st.k0, st.k1 + 1)
         mark = state(b, st.mark) if st.mark is not None and st.mark <= nb else None
-        out.append(Rollout(t, X[: nb + 1, :2, b].copy(), wz[: nb + 1, b].copy(),
-                           state(b, nb), mark, steps[(st.k0, st.k1)]))  # fmt: skip
+        out.append(
+            Rollout(
+                t,
+                X[: nb + 1, :2, b].copy(),
+                wz[: nb + 1, b].copy(),
+                state(b, nb),
+                mark,
+                steps[(st.k0, st.k1)],
+            )
+        )
     return out
 
 

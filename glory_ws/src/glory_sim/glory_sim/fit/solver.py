@@ -81,12 +81,18 @@ def join_tolerances(process_noise: float, segment_s: float) -> tuple[float, floa
 
 def to_vector(fp: FitParams, nominal: FitParams) -> np.ndarray:
     """FitParams -> scaled global vector (see GLOBAL_NAMES)."""
-    return np.array([
-        fp.com_offset[0] * 1e3, fp.com_offset[1] * 1e3, fp.com_offset[2] * 1e3,
-        fp.rolling_resistance / nominal.rolling_resistance,
-        fp.spin_damping / nominal.spin_damping,
-        fp.camera_latency * 100.0, fp.floor_slope[0] * 1e3, fp.floor_slope[1] * 1e3,
-    ])  # fmt: skip
+    return np.array(
+        [
+            fp.com_offset[0] * 1e3,
+            fp.com_offset[1] * 1e3,
+            fp.com_offset[2] * 1e3,
+            fp.rolling_resistance / nominal.rolling_resistance,
+            fp.spin_damping / nominal.spin_damping,
+            fp.camera_latency * 100.0,
+            fp.floor_slope[0] * 1e3,
+            fp.floor_slope[1] * 1e3,
+        ]
+    )
 
 
 def from_vector(g: np.ndarray, nominal: FitParams, missed: float = 0.0) -> FitParams:
@@ -167,9 +173,16 @@ class _Problem:
     spin against the start spin, by W_JOIN).
     """
 
-    def __init__(self, plan: ReplayPlan, robot: RobotParams, nominal: FitParams,
-                 segment_s: float, pos_noise_mm: float, level: str,
-                 process_noise: float = PROCESS_NOISE) -> None:  # fmt: skip
+    def __init__(
+        self,
+        plan: ReplayPlan,
+        robot: RobotParams,
+        nominal: FitParams,
+        segment_s: float,
+        pos_noise_mm: float,
+        level: str,
+        process_noise: float = PROCESS_NOISE,
+    ) -> None:
         self.plan, self.robot, self.nominal, self.level = plan, robot, nominal, level
         self.sigma = pos_noise_mm
         n = plan.n_steps
@@ -222,8 +235,11 @@ class _Problem:
             self.spin0[i] = spin
             ro = self._roll(fp, i, s[i], q)
             if ro.mark is not None:
-                gap = s[i + 1, :2] * 1e-3 - np.asarray(ro.mark.position) if i + 1 < self.n_seg \
-                    else np.zeros(2)  # fmt: skip
+                gap = (
+                    s[i + 1, :2] * 1e-3 - np.asarray(ro.mark.position)
+                    if i + 1 < self.n_seg
+                    else np.zeros(2)
+                )
                 q = roll_onto(ro.mark.quat, gap, self.robot.shell_radius)
                 spin = ro.mark.omega[2]
         return s
@@ -236,12 +252,15 @@ class _Problem:
     def _start(self, fp: FitParams, i: int, si, quat=None) -> RolloutStart:
         seg = self.segments[i]
         return RolloutStart(
-            seg.k0, seg.k1, (float(si[0]) * 1e-3, float(si[1]) * 1e-3),
+            seg.k0,
+            seg.k1,
+            (float(si[0]) * 1e-3, float(si[1]) * 1e-3),
             (float(si[2]) * 1e-3, float(si[3]) * 1e-3),
             self.start_quat(i, si) if quat is None else tuple(quat),
-            self.spin0[i] + float(si[7]) * 1e-3, fp,
+            self.spin0[i] + float(si[7]) * 1e-3,
+            fp,
             self.marks[i],
-        )  # fmt: skip
+        )
 
     def _roll(self, fp: FitParams, i: int, si, quat=None) -> Rollout:
         return self._roll_start(self._start(fp, i, si, quat))
@@ -251,9 +270,18 @@ class _Problem:
         for the batches."""
         self.rollouts += (st.k1 - st.k0) / max(self.plan.n_steps, 1)
         ro = rollout(
-            self.plan, self.robot, st.fp, st.k0, st.k1, st.position, st.velocity, st.quat,
-            st.spin, self.level, mark=st.mark,
-        )  # fmt: skip
+            self.plan,
+            self.robot,
+            st.fp,
+            st.k0,
+            st.k1,
+            st.position,
+            st.velocity,
+            st.quat,
+            st.spin,
+            self.level,
+            mark=st.mark,
+        )
         self.steps[(st.k0, st.k1)] = ro.steps
         return ro
 
@@ -292,12 +320,14 @@ class _Problem:
         rel = quat_wxyz_multiply(q, (w, -x, -y, -z))
         R = self.robot.shell_radius
         v_end = np.array([mark.omega[1] * R, -mark.omega[0] * R]) * 1e3  # rolling, mm/s
-        return np.concatenate([
-            _small_angle(rel) / Q_JOIN,
-            gap * 1e3 / self.join_mm,
-            (s[i + 1, 2:4] - v_end) / self.join_mmps,
-            [(self.spin0[i + 1] + s[i + 1, 7] * 1e-3 - mark.omega[2]) * 1e3 / W_JOIN],
-        ])  # fmt: skip
+        return np.concatenate(
+            [
+                _small_angle(rel) / Q_JOIN,
+                gap * 1e3 / self.join_mm,
+                (s[i + 1, 2:4] - v_end) / self.join_mmps,
+                [(self.spin0[i + 1] + s[i + 1, 7] * 1e-3 - mark.omega[2]) * 1e3 / W_JOIN],
+            ]
+        )
 
     def residuals(self, g: np.ndarray, s: np.ndarray, ros: list):
         """(data residuals per segment, velocities per segment, join residuals per join)."""
@@ -383,8 +413,13 @@ class _Problem:
                     mk = ros[i].mark
                     pos = list(mk.position)
                     pos[c] += 1e-3
-                    moved[i] = Rollout(ros[i].t, ros[i].xy, ros[i].spin, ros[i].end,
-                                       replace(mk, position=tuple(pos)))  # fmt: skip
+                    moved[i] = Rollout(
+                        ros[i].t,
+                        ros[i].xy,
+                        ros[i].spin,
+                        ros[i].end,
+                        replace(mk, position=tuple(pos)),
+                    )
                 put_joins(base_col + c, moved, sc, i)
             for c in range(2, N_S):
                 sc = s.copy()
@@ -486,8 +521,10 @@ def fit_plan(
                 accepted = True
                 if log:
                     rms = _rms(res) * pos_noise_mm
-                    log(f'fit: iteration {it}: rms {rms:.2f} mm, cost {cost:.1f}, '
-                        f'ratio {ratio:.2f}, rollouts {pb.rollouts:.0f}')  # fmt: skip
+                    log(
+                        f'fit: iteration {it}: rms {rms:.2f} mm, cost {cost:.1f}, '
+                        f'ratio {ratio:.2f}, rollouts {pb.rollouts:.0f}'
+                    )
                 fresh = False
                 break
             lam *= 4.0
@@ -527,8 +564,10 @@ def fit_plan(
             g, s, ros, res, vel, joins, r = g_new, s_new, ros_n, res_n, vel_n, joins_n, r_n
             cost = float(r @ r)
             if log:
-                log(f'fit: final Gauss-Newton step: rms {_rms(res) * pos_noise_mm:.2f} mm, '
-                    f'cost {cost:.1f}')  # fmt: skip
+                log(
+                    f'fit: final Gauss-Newton step: rms {_rms(res) * pos_noise_mm:.2f} mm, '
+                    f'cost {cost:.1f}'
+                )
     data = np.concatenate(res)
     m = len(data)
     Jd = J[:m]
@@ -564,12 +603,24 @@ def fit_plan(
     stats = mission_stats(plan, ros, robot)
     ident, reasons, combos = identifiability(sd, corr, stats, missed, g, C_rob[:N_G, :N_G])
     return FitResult(
-        params=fp, nominal=nominal, std=si, correlation=corr, identifiable=ident,
-        reasons=reasons, missed=missed, rms_mm=_rms(res) * pos_noise_mm,
-        rms_nominal_mm=rms_nominal, iterations=it, rollouts=int(round(pb.rollouts)),
-        seconds=time.perf_counter() - t_start, segment_s=segment_s, inflation=infl,
-        stats=stats, process_noise=process_noise, combinations=combos,
-    )  # fmt: skip
+        params=fp,
+        nominal=nominal,
+        std=si,
+        correlation=corr,
+        identifiable=ident,
+        reasons=reasons,
+        missed=missed,
+        rms_mm=_rms(res) * pos_noise_mm,
+        rms_nominal_mm=rms_nominal,
+        iterations=it,
+        rollouts=int(round(pb.rollouts)),
+        seconds=time.perf_counter() - t_start,
+        segment_s=segment_s,
+        inflation=infl,
+        stats=stats,
+        process_noise=process_noise,
+        combinations=combos,
+    )
 
 
 def _rms(res: list) -> float:
@@ -593,8 +644,12 @@ def _inflation(res: list) -> float:
 
 def _si_std(sd: np.ndarray, nominal: FitParams) -> dict[str, float]:
     return {
-        'com_x': sd[0] * 1e-3, 'com_y': sd[1] * 1e-3, 'com_z': sd[2] * 1e-3,
+        'com_x': sd[0] * 1e-3,
+        'com_y': sd[1] * 1e-3,
+        'com_z': sd[2] * 1e-3,
         'rolling_resistance': sd[3] * nominal.rolling_resistance,
-        'spin_damping': sd[4] * nominal.spin_damping, 'camera_latency': sd[5] * 0.01,
-        'slope_x': sd[6] * 1e-3, 'slope_y': sd[7] * 1e-3,
-    }  # fmt: skip
+        'spin_damping': sd[4] * nominal.spin_damping,
+        'camera_latency': sd[5] * 0.01,
+        'slope_x': sd[6] * 1e-3,
+        'slope_y': sd[7] * 1e-3,
+    }

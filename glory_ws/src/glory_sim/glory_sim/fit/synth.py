@@ -86,9 +86,16 @@ def record_mission(
     """
     rng = np.random.default_rng(seed + 7)
     model = make_model(
-        robot, truth, position=position, quat=quat0, level=level, dt=dt, seed=seed,
-        steps=steps0 if steps0 is not None else _mid(robot), missed=True,
-    )  # fmt: skip
+        robot,
+        truth,
+        position=position,
+        quat=quat0,
+        level=level,
+        dt=dt,
+        seed=seed,
+        steps=steps0 if steps0 is not None else _mid(robot),
+        missed=True,
+    )
     w = BagWriter(out)
     pose_topic, weights_topic = namespace + POSE, namespace + WEIGHTS
     n = int(round(duration / dt))

@@ -199,19 +199,28 @@ class Model:
         self._rng = random.Random(seed)
         dist = self.disturbances
         self.floor = FloorField(
-            dist.floor_max_slope, dist.floor_wavelength, dist.floor_components, seed,
+            dist.floor_max_slope,
+            dist.floor_wavelength,
+            dist.floor_components,
+            seed,
             dist.floor_slope,
-        )  # fmt: skip
+        )
         p = self.params
         self._dstep = p.step_length
         self._M = p.total_mass
         self._ist = static_inertia(p)
         self._off = tuple(self._M * c for c in dist.com_offset)
         self._ss = [
-            (1.0 - s[0] * s[0], 1.0 - s[1] * s[1], 1.0 - s[2] * s[2],
-             -s[0] * s[1], -s[0] * s[2], -s[1] * s[2])
+            (
+                1.0 - s[0] * s[0],
+                1.0 - s[1] * s[1],
+                1.0 - s[2] * s[2],
+                -s[0] * s[1],
+                -s[0] * s[2],
+                -s[1] * s[2],
+            )
             for s in SPOKES
-        ]  # fmt: skip
+        ]
         if steps is not None and weight_positions is not None:
             raise ParamError('give either steps or weight_positions, not both')
         if steps is None:

@@ -18,15 +18,23 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
-import numpy as np
-
+from cobs import cobs
 from glory_radio.channel import ChannelOptions, NoisyChannel
-from glory_radio.injection import planner_like_codes
 from glory_radio.keys import LinkKey
 from glory_radio.mcu_v2 import AppliedV2, McuV2, McuV2Options, Reason
 from glory_radio.nvstore import EepromCounterStore, TxCounter
-from glory_radio.protocol import _UNPACK, HEARTBEAT_CODE
-from glory_radio.protocol_v2 import FrameEncoderV2, FrameKind, StreamDecoderV2
+from glory_radio.protocol import DIRECTIONS_OF_CODE, HEARTBEAT_CODE
+from glory_radio.protocol_v2 import (
+    MAX_PAYLOAD,
+    MIN_PAYLOAD,
+    FrameEncoderV2,
+    FrameKind,
+    StreamDecoderV2,
+    pack_steps,
+)
+import numpy as np
+
+from glory_testing.radio_injection import planner_like_codes
 
 BYTES_PER_S = 620.0
 
@@ -193,7 +201,7 @@ def judge(
             else:
                 v.stop_steps += ok
         elif ok:
-            ok = a.directions == _UNPACK[codes[a.index]]
+            ok = a.directions == DIRECTIONS_OF_CODE[codes[a.index]]
             v.exact += ok and a.reason == Reason.STEP
             v.stop_steps += ok and a.reason == Reason.STOP
         if not ok:
@@ -212,3 +220,35 @@ def noisy_run(
     rx.run(through_channel(tx, noisy, seed + 1))
     rx.idle(int(tx.byte_us[-1]) + 2_000_000)
     return tx, rx, judge(rx.applied, tx.frames), dict(noisy.stats.__dict__)
+
+
+def random_frames(n: int, seed: int) -> list[bytes]:
+    """``n`` frames of random content: half random payload bytes of every valid length (COBS
+    framed), half well-formed frames (random head, counter, steps or stop runs) with a random
+    tag, which reach the MAC check."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        if k % 2:
+            payload = rng.bytes(int(rng.integers(MIN_PAYLOAD, MAX_PAYLOAD + 1)))
+        else:
+            head = int(rng.integers(0, 256))
+            ctr = int(rng.integers(0, 1 << 26)) << 6 | (head & 63)
+            if head & 0x40:
+                runs = int(rng.integers(0, 9))
+                body = bytes(b for _ in range(runs) for b in (rng.integers(0, 81), 1))
+            else:
+                body = pack_steps(rng.integers(0, 81, size=int(rng.integers(0, 11))).tolist())
+            long = ctr.to_bytes(4, 'big') if head & 0x80 else b''
+            payload = bytes([head]) + long + body + rng.bytes(4)
+        out.append(cobs.encode(payload) + b'\0')
+    return out
+
+
+def frames_of(tx) -> list[bytes]:
+    return [tx.wire[a:b] for a, b in tx.frame_spans]
+
+
+def deliver(rx: Receiver, frames: list[bytes], t0_us: int, dt_us: int = 30_000) -> int:
+    rx.run((t0_us + k * dt_us, f) for k, f in enumerate(frames))
+    return t0_us + len(frames) * dt_us

@@ -24,7 +24,7 @@ def write_mission_bag(
         '/glory/motor_cmd': 'glory_msgs/msg/MotorCommand',
         '/glory/planner/status': 'glory_msgs/msg/PlannerStatus',
         '/camera/image_raw': 'sensor_msgs/msg/Image',
-    }  # fmt: skip
+    }
     for topic, kind in kinds.items():
         rec.add_topic(topic, kind)
     rng = np.random.default_rng(1)
@@ -61,22 +61,33 @@ def write_mission_bag(
         v = length * 0.5 * np.pi / (duration - 1.0) * np.sin(np.pi * min(t / (duration - 1), 1))
         xy, vxy = unit * s, unit * v
         odom = T['nav_msgs/msg/Odometry'](
-            header=header(t), child_frame_id='base_link',
+            header=header(t),
+            child_frame_id='base_link',
             pose=T['geometry_msgs/msg/PoseWithCovariance'](pose=pose(*xy), covariance=cov),
             twist=T['geometry_msgs/msg/TwistWithCovariance'](
                 twist=T['geometry_msgs/msg/Twist'](
                     linear=T['geometry_msgs/msg/Vector3'](x=vxy[0], y=vxy[1], z=0.0),
-                    angular=twist0),
-                covariance=cov),
-        )  # fmt: skip
+                    angular=twist0,
+                ),
+                covariance=cov,
+            ),
+        )
         put('/glory/sim/odom', t, odom)
-        put('/glory/weights', t, T['glory_msgs/msg/WeightState'](
-            header=header(t, 'base_link'),
-            position=np.full(4, 0.13) + 0.02 * np.sin(t + np.arange(4)),
-            steps=np.zeros(4, dtype=np.int32)))  # fmt: skip
+        put(
+            '/glory/weights',
+            t,
+            T['glory_msgs/msg/WeightState'](
+                header=header(t, 'base_link'),
+                position=np.full(4, 0.13) + 0.02 * np.sin(t + np.arange(4)),
+                steps=np.zeros(4, dtype=np.int32),
+            ),
+        )
         d = np.array([int(rng.integers(-1, 2)) for _ in range(4)], dtype=np.int8)
-        put('/glory/motor_cmd', t, T['glory_msgs/msg/MotorCommand'](
-            header=header(t), seq=k, direction=d))  # fmt: skip
+        put(
+            '/glory/motor_cmd',
+            t,
+            T['glory_msgs/msg/MotorCommand'](header=header(t), seq=k, direction=d),
+        )
         if k % 3 == 0:
             noisy = xy + rng.normal(0, 0.002, 2)
             put(
@@ -87,16 +98,37 @@ def write_mission_bag(
         if k % 10 == 0:
             remaining = float(np.linalg.norm(GOAL - xy))
             phase = 1 if t < 1.5 else 2 if t < 3.0 else 3 if remaining > 0.01 else 4
-            put('/glory/planner/status', t, T['glory_msgs/msg/PlannerStatus'](
-                header=header(t), phase=phase, goal=point(*GOAL, 0.0),
-                distance_remaining=remaining, speed=float(v), cross_track=0.0,
-                strategy='closed_loop', text='', goal_stamp=header(0.0).stamp))  # fmt: skip
+            put(
+                '/glory/planner/status',
+                t,
+                T['glory_msgs/msg/PlannerStatus'](
+                    header=header(t),
+                    phase=phase,
+                    goal=point(*GOAL, 0.0),
+                    distance_remaining=remaining,
+                    speed=float(v),
+                    cross_track=0.0,
+                    strategy='closed_loop',
+                    text='',
+                    goal_stamp=header(0.0).stamp,
+                ),
+            )
         if images and k % max(1, int(duration * 100) // images) == 0:
             img = np.full((60, 80, 3), (90, 120, 60), np.uint8)
             img[20:40, 30:50] = (200, 40, 30)
-            put('/camera/image_raw', t, T['sensor_msgs/msg/Image'](
-                header=header(t, 'camera_optical_frame'), height=60, width=80, encoding='bgr8',
-                is_bigendian=0, step=240, data=img.reshape(-1)))  # fmt: skip
+            put(
+                '/camera/image_raw',
+                t,
+                T['sensor_msgs/msg/Image'](
+                    header=header(t, 'camera_optical_frame'),
+                    height=60,
+                    width=80,
+                    encoding='bgr8',
+                    is_bigendian=0,
+                    step=240,
+                    data=img.reshape(-1),
+                ),
+            )
     rec.close()
     return path
 
@@ -110,9 +142,11 @@ def write_multi_goal_bag(path: Path, goals=GOALS, duration: float = 9.0) -> Path
     st = make_typestore()
     T = st.types
     rec = BagRecorder(path, RecordOptions(), st)
-    kinds = {'/goal_pose': 'geometry_msgs/msg/PoseStamped',
-             '/glory/sim/odom': 'nav_msgs/msg/Odometry',
-             '/glory/planner/status': 'glory_msgs/msg/PlannerStatus'}  # fmt: skip
+    kinds = {
+        '/goal_pose': 'geometry_msgs/msg/PoseStamped',
+        '/glory/sim/odom': 'nav_msgs/msg/Odometry',
+        '/glory/planner/status': 'glory_msgs/msg/PlannerStatus',
+    }
     for topic, kind in kinds.items():
         rec.add_topic(topic, kind)
     t0 = 1_700_000_000 * 10**9
@@ -155,20 +189,32 @@ def write_multi_goal_bag(path: Path, goals=GOALS, duration: float = 9.0) -> Path
             f = min(1.0, (t - leg[0]) / 3.0)
             pos = leg[1] + (leg[2] - leg[1]) * 0.5 * (1 - np.cos(np.pi * f))
         odom = T['nav_msgs/msg/Odometry'](
-            header=header(t), child_frame_id='base_link',
+            header=header(t),
+            child_frame_id='base_link',
             pose=T['geometry_msgs/msg/PoseWithCovariance'](pose=pose(*pos), covariance=cov),
             twist=T['geometry_msgs/msg/TwistWithCovariance'](
-                twist=T['geometry_msgs/msg/Twist'](linear=zero, angular=zero), covariance=cov),
-        )  # fmt: skip
+                twist=T['geometry_msgs/msg/Twist'](linear=zero, angular=zero), covariance=cov
+            ),
+        )
         put('/glory/sim/odom', t, odom)
         if k % 10 == 0 or rejected:
             gx, gy, gstamp = current if current else (math.nan, math.nan, header(0).stamp)
             left = float(np.hypot(gx - pos[0], gy - pos[1])) if current else math.nan
             phase = 6 if rejected else (4 if left < 0.005 else 2) if current else 0
-            put('/glory/planner/status', t, T['glory_msgs/msg/PlannerStatus'](
-                header=header(t), phase=phase,
-                goal=T['geometry_msgs/msg/Point'](x=gx, y=gy, z=0.0),
-                distance_remaining=left, speed=0.0, cross_track=0.0, strategy='closed_loop',
-                text=rejected or '', goal_stamp=gstamp))  # fmt: skip
+            put(
+                '/glory/planner/status',
+                t,
+                T['glory_msgs/msg/PlannerStatus'](
+                    header=header(t),
+                    phase=phase,
+                    goal=T['geometry_msgs/msg/Point'](x=gx, y=gy, z=0.0),
+                    distance_remaining=left,
+                    speed=0.0,
+                    cross_track=0.0,
+                    strategy='closed_loop',
+                    text=rejected or '',
+                    goal_stamp=gstamp,
+                ),
+            )
     rec.close()
     return path

@@ -13,8 +13,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from glory_radio.channel import ChannelOptions, NoisyChannel
 from glory_radio.mcu import Mcu, McuOptions
 from glory_radio.protocol import (
@@ -25,6 +23,7 @@ from glory_radio.protocol import (
     LinkProfile,
     StreamDecoder,
 )
+import numpy as np
 
 
 def planner_like_codes(n: int, seed: int = 0, p_heartbeat: float = 0.01) -> np.ndarray:

@@ -117,9 +117,21 @@ class FoxgloveClient:
             return [(ts, p, wall) for s, ts, p, wall in self.data if s == sid]
 
     def advertise(self, channel_id: int, topic: str, encoding: str, schema_name: str) -> None:
-        self.ws.send(json.dumps({'op': 'advertise', 'channels': [
-            {'id': channel_id, 'topic': topic, 'encoding': encoding, 'schemaName': schema_name}
-        ]}))  # fmt: skip
+        self.ws.send(
+            json.dumps(
+                {
+                    'op': 'advertise',
+                    'channels': [
+                        {
+                            'id': channel_id,
+                            'topic': topic,
+                            'encoding': encoding,
+                            'schemaName': schema_name,
+                        }
+                    ],
+                }
+            )
+        )
 
     def publish(self, channel_id: int, payload: bytes) -> None:
         self.ws.send(b'\x01' + struct.pack('<I', channel_id) + payload)
