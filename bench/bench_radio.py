@@ -358,9 +358,9 @@ def feed(rx: Receiver, frames: list[bytes], t0: int, dt: int = 10_000) -> int:
 
 def process_latency(rate: float, batch: int, seconds: float) -> str:
     """Latency publish -> /glory/mcu/applied with the real nodes over a real pty."""
+    from glory_common.qos import COMMANDS as COMMANDS_QOS
     from glory_msgs.msg import MotorCommand
     from glory_radio.keys import ensure_key_file
-    from glory_radio.node_util import COMMANDS_QOS
     import rclpy
 
     tmp = Path(tempfile.mkdtemp())

@@ -1,17 +1,22 @@
 """Run structures of a stop sequence (pure): the link's limits and the builders.
 
-A stop sequence is sent as at most 8 runs of equal statuses (1..255 steps each, 500 steps in
-all: protocol v2, docs/radio_protocol.md section 3); the robot executes one status per step
-under the no-reversal rule and inside the travel. ``check_runs`` says whether runs obey all
+A stop sequence is sent as at most MAX_RUNS (8) runs of equal statuses (1..MAX_RUN_LENGTH
+(255) steps each, MAX_STEPS (500) steps in all: glory_msgs/StopSequence's constants; protocol
+v2, docs/radio_protocol.md section 3); the robot executes one status per step under the
+no-reversal rule and inside the travel. ``check_runs`` says whether runs obey all
 of that; ``move_runs``, ``timed_runs`` and ``fit_runs`` build them from an ideal weight
 trajectory (stop_sequence.py, which chooses among them by simulation).
 """
 
 from __future__ import annotations
 
+from glory_msgs.msg import StopSequence
 import numpy as np
 
-MAX_STEPS, MAX_RUNS, MAX_RUN_LENGTH = 500, 8, 255  # protocol v2: steps, runs, steps per run
+# the shared contract (glory_msgs/StopSequence): steps, runs, steps per run
+MAX_STEPS = StopSequence.MAX_STEPS
+MAX_RUNS = StopSequence.MAX_RUNS
+MAX_RUN_LENGTH = StopSequence.MAX_RUN_LENGTH
 
 Status = tuple[int, int, int, int]
 Run = tuple[Status, int]

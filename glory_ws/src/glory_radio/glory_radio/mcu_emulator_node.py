@@ -20,6 +20,7 @@ import tty
 from diagnostic_msgs.msg import DiagnosticArray
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Param, params_of
+from glory_common.qos import COMMANDS
 from glory_msgs.msg import MotorCommand
 from rclpy.node import Node
 import serial
@@ -29,7 +30,6 @@ from glory_radio.link import Backoff
 from glory_radio.mcu import McuOptions
 from glory_radio.mcu_v2 import McuV2Options
 from glory_radio.node_util import (
-    COMMANDS_QOS,
     PORT_PARAMS,
     PROFILE_PARAMS,
     PROTOCOL_PARAMS,
@@ -119,7 +119,7 @@ class McuEmulator(Node):
         self._master: int | None = None
         self._slave: int | None = None
         self._serial: serial.SerialBase | None = None
-        self.pub = self.create_publisher(MotorCommand, 'glory/mcu/applied', COMMANDS_QOS)
+        self.pub = self.create_publisher(MotorCommand, 'glory/mcu/applied', COMMANDS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
         if p['create_pty']:

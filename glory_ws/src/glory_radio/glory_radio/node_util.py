@@ -1,4 +1,4 @@
-"""What only the radio nodes share: the commands QoS and the protocol parameter rows.
+"""What only the radio nodes share: the protocol parameter rows.
 
 The rest of the house pattern (declare, diagnostics, --help, main) is ``glory_common.node``.
 """
@@ -10,15 +10,6 @@ from typing import Any
 
 from glory_common.params import Param, ParamError
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-# docs/topics.md "commands": RELIABLE, VOLATILE, KEEP_LAST 100.
-COMMANDS_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=100,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
 
 DEFAULT_KEY_FILE = '~/.config/glory/radio.key'
 

@@ -26,6 +26,7 @@ import enum
 import hashlib
 
 from cobs import cobs
+from glory_msgs.msg import StopSequence
 
 from glory_radio.keys import LinkKey
 from glory_radio.protocol import (
@@ -50,8 +51,10 @@ BASE = 82
 GROUP_STEPS = 5  # 82^5 < 2^32
 GROUP_BYTES = 4
 MAX_BATCH = 10  # steps per frame: two groups, 8 bytes
-MAX_STOP_RUNS = 8
-MAX_STOP_STEPS = 500
+# the shared contract (glory_msgs/StopSequence, also the firmware's GRX2_ defines)
+MAX_STOP_RUNS = StopSequence.MAX_RUNS
+MAX_STOP_STEPS = StopSequence.MAX_STEPS
+MAX_STOP_RUN_LENGTH = StopSequence.MAX_RUN_LENGTH
 MIN_PAYLOAD = 1 + MAC_BYTES
 MAX_PAYLOAD = 1 + COUNTER_BYTES + 2 * MAX_STOP_RUNS + MAC_BYTES  # 25
 # Bytes of the last group for 1..5 steps, and steps a last group of 1..4 bytes can carry.
@@ -156,7 +159,7 @@ def pack_stop(codes: Sequence[int]) -> bytes:
     for c in codes:
         if not 0 <= c <= MAX_STATUS_CODE:
             raise ValueError(f'status code {c} outside 0..{MAX_STATUS_CODE}')
-        if runs and runs[-1][0] == c and runs[-1][1] < 255:
+        if runs and runs[-1][0] == c and runs[-1][1] < MAX_STOP_RUN_LENGTH:
             runs[-1][1] += 1
         else:
             runs.append([c, 1])

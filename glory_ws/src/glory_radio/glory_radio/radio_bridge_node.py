@@ -23,6 +23,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Param, ParamError, params_of
+from glory_common.qos import COMMANDS
 from glory_msgs.msg import MotorCommand, StopSequence
 from rclpy.node import Node
 import serial
@@ -30,7 +31,6 @@ import serial
 from glory_radio.keys import KeyFileError
 from glory_radio.link import Backoff, OfferOutcome, TxOptions, TxScheduler, V1Framer, V2Framer
 from glory_radio.node_util import (
-    COMMANDS_QOS,
     PORT_PARAMS,
     PROFILE_PARAMS,
     PROTOCOL_PARAMS,
@@ -144,7 +144,7 @@ class RadioBridge(Node):
         self.cmd_seq_jumps = 0
         self._silences_logged = 0
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(MotorCommand, 'glory/motor_cmd', self._on_cmd, COMMANDS_QOS)
+        self.create_subscription(MotorCommand, 'glory/motor_cmd', self._on_cmd, COMMANDS)
         self.create_subscription(StopSequence, 'glory/stop_sequence', self._on_stop, 10)
         self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
         self._thread = threading.Thread(target=self._tx_loop, name='radio_tx', daemon=True)

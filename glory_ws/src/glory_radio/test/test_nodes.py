@@ -17,10 +17,10 @@ import time
 import tty
 
 from diagnostic_msgs.msg import DiagnosticArray
+from glory_common.qos import COMMANDS as COMMANDS_QOS
 from glory_msgs.msg import MotorCommand, StopSequence
 from glory_radio.keys import ensure_key_file, load_key_file
 from glory_radio.mcu_v2 import FrameOutcome, McuV2, McuV2Options
-from glory_radio.node_util import COMMANDS_QOS
 from glory_radio.protocol import StreamDecoder
 from glory_radio.protocol_v2 import FrameKind, StreamDecoderV2
 from glory_testing import script_path, wait_for

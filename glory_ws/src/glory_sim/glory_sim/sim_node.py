@@ -27,6 +27,7 @@ from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Param, fill_defaults, params_of
+from glory_common.qos import COMMANDS
 from glory_msgs.msg import MotorCommand, StopSequence, TrackerStatus, WeightState
 from glory_vision.imageconv import bgr_to_fields
 from nav_msgs.msg import Odometry
@@ -43,7 +44,6 @@ from glory_sim.onboard_stop import OnboardStop
 from glory_sim.sim_core import SimConfig, SimCore
 
 DESCRIPTION = 'Glory simulator: dynamic model + rendered overhead camera (docs/topics.md).'
-COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 IMAGE_RELIABILITY = ('best_effort', 'reliable')
 #: the block of a robot file (mission.py fit --out) whose keys fill this node's parameters
 #: left at their defaults (com_offset, floor_slope, missed_step_prob, camera_latency)
@@ -120,7 +120,7 @@ class SimNode(Node):
         self.pub_info = self.create_publisher(CameraInfo, 'camera/camera_info', qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.sub_cmd = self.create_subscription(
-            MotorCommand, p['motor_topic'], self.on_command, COMMAND_QOS
+            MotorCommand, p['motor_topic'], self.on_command, COMMANDS
         )
         # the robot without a microcontroller: the MCU's stop-sequence rule (issue 13)
         self.onboard: OnboardStop | None = None

@@ -94,3 +94,11 @@ def test_every_core_parameter_refuses_a_wrong_type_and_an_out_of_range_value(row
         return
     with pytest.raises(ParamError, match=row.name):
         SimConfig(**{row.name: bad})
+
+
+def test_the_vision_ball_and_the_robot_have_one_shell_radius():
+    """ball.yaml (the tracker's) and robot.yaml (the dynamics') describe the same shell."""
+    from glory_sim.model.params import load_params
+    from glory_vision.ball import load_ball
+
+    assert load_ball().radius == load_params().shell_radius

@@ -103,9 +103,9 @@ def publish(args: argparse.Namespace, cmds, ros_argv: list[str]) -> int:
     from glory_common.dds import apply_dds_profile
 
     apply_dds_profile()
+    from glory_common.qos import COMMANDS
     from glory_msgs.msg import MotorCommand
     import rclpy
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
 
     stop = threading.Event()
@@ -116,13 +116,7 @@ def publish(args: argparse.Namespace, cmds, ros_argv: list[str]) -> int:
         signal_handler_options=SignalHandlerOptions.NO,
     )
     node = rclpy.create_node('glory_mission_excite', namespace=args.ns or '')
-    qos = QoSProfile(
-        depth=100,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.VOLATILE,
-        history=HistoryPolicy.KEEP_LAST,
-    )
-    pub = node.create_publisher(MotorCommand, args.topic, qos)
+    pub = node.create_publisher(MotorCommand, args.topic, COMMANDS)
     dt = 1.0 / args.rate
     try:
         deadline = time.monotonic() + args.timeout
