@@ -35,7 +35,14 @@ from pathlib import Path
 
 from glory_planner import mission
 from glory_planner.estimator import Estimator
-from glory_planner.mission import MissionSpec, disturbed_spec, run_mission, stop_figures
+from glory_planner.mission import (
+    Blackout,
+    Decoy,
+    MissionSpec,
+    disturbed_spec,
+    run_mission,
+)
+from glory_planner.mission_figures import stop_figures
 from glory_planner.outcomes import Phase
 from glory_planner.planner import PlannerConfig
 import numpy as np
@@ -154,7 +161,9 @@ def main() -> None:
     cases = [('Sec. 6.2', MissionSpec(goal=(1.6, 2.4)))]
     over = {} if args.friction_factor is None else {'friction_factor': args.friction_factor}
     cases += [(f'disturbed {s}', disturbed_spec(s, **over)) for s in range(1, args.n + 1)]
-    cases = [(n, replace(s, orientation=args.orientation)) for n, s in cases]
+    cases = [
+        (n, replace(s, camera=replace(s.camera, orientation=args.orientation))) for n, s in cases
+    ]
     if args.cases:
         keep = {int(c) for c in args.cases.split(',')}
         cases = [c for i, c in enumerate(cases) if i in keep]
@@ -179,21 +188,22 @@ def main() -> None:
             print(f'{name:14s} (no cruise, or not driving {args.after_cruise:g} s in: skipped)')
             continue
         p = spec.start
-        com_offsets.append(np.asarray(spec.com_offset, dtype=float))
+        com_offsets.append(np.asarray(spec.world.com_offset, dtype=float))
         ev = (
-            (t_loss, 'decoy', AFTER, p[0] + 0.8, p[1] + 0.6, 0.2)
+            Decoy(t_loss, AFTER, p[0] + 0.8, p[1] + 0.6, 0.2)
             if args.decoy
-            else (t_loss, 'blackout', AFTER + 1.0)
+            else Blackout(t_loss, AFTER + 1.0)
         )
         r = run_mission(
             replace(spec, events=(ev,), duration=t_loss + AFTER, stop_when_settled=0), cfg
         )
         f = stop_figures(r, t_loss)
         rows.append(f)
+        w = spec.world
         robot = (
-            f'COM offset {np.round(np.asarray(spec.com_offset) * 1000, 1).tolist()} mm, '
-            f'friction x{spec.friction_factor:g}, slope {math.degrees(spec.floor_max_slope):g}'
-            f' deg, missed steps {spec.missed_step_prob:g}'
+            f'COM offset {np.round(np.asarray(w.com_offset) * 1000, 1).tolist()} mm, '
+            f'friction x{spec.friction_factor:g}, slope {math.degrees(w.floor_max_slope):g}'
+            f' deg, missed steps {w.missed_step_prob:g}'
         )
         print(
             f'{name:14s} {t_loss:8.2f} {f.speed_at_event:6.3f} {f.time_to_rest:7.2f} '

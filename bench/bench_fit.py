@@ -60,7 +60,7 @@ class PlannerController:
         self.planner.on_pose(stamp, x, y, None, 0.0, t)
 
     def command(self, t):
-        if not self.sent and self.planner.pose_ever:
+        if not self.sent and self.planner.inputs.pose_ever:
             self.planner.set_goal(self.goal[0], self.goal[1], 'map', t)
             self.sent = True
         return tuple(int(c) for c in self.planner.step(t))

@@ -4,7 +4,7 @@
 Target (ground truth, from cruise at the top speed): at rest (speed < 1 cm/s) within 0.35 m
 and 5 s of the loss, displacement after rest < 2 cm.
 
-The mission runner (glory_planner.mission) plays ``('planner_dies',)``: from then on no
+The mission runner (glory_planner.mission) plays ``PlannerDies(t)``: from then on no
 command reaches the robot, which does what the microcontroller does (glory_sim's
 OnboardStop, the rule of docs/radio_protocol.md section 7): the last stop sequence the planner
 published (every ``stop_sequence_period``) runs after ``watchdog_timeout``, then a hold. The
@@ -27,7 +27,8 @@ from dataclasses import replace
 import math
 import time
 
-from glory_planner.mission import MissionSpec, disturbed_spec, run_mission
+from glory_planner.mission import MissionSpec, PlannerDies, disturbed_spec, run_mission
+from glory_planner.mission_figures import DeathFigures
 from glory_planner.planner import PlannerConfig
 from glory_planner.stop_sequence import StopSequenceConfig
 import numpy as np
@@ -36,25 +37,24 @@ CONFIG: PlannerConfig | None = None
 DELAY = 0.6  # s, section 1b
 
 
-def one(spec: MissionSpec, t_loss: float, stop: bool, delay: float = 0.0) -> dict:
+def one(spec: MissionSpec, t_loss: float, stop: bool, delay: float = 0.0) -> DeathFigures:
     s = replace(
         spec,
-        stop_compute_delay=delay,
+        onboard=replace(spec.onboard, stop_compute_delay=delay, stop_sequences=stop),
         duration=t_loss + 8.0,
         stop_when_settled=0.0,
-        events=((t_loss, 'planner_dies'),),
-        stop_sequences=stop,
+        events=(PlannerDies(t_loss),),
     )
-    return run_mission(s, CONFIG).extra['stop']
+    return run_mission(s, CONFIG).death
 
 
-def row(name: str, f: dict, base: dict) -> str:
-    ok = f['rest_distance'] <= 0.35 and f['rest_time'] <= 5.0 and f['after_rest'] < 0.02
+def row(name: str, f: DeathFigures, base: DeathFigures) -> str:
+    ok = f.rest_distance <= 0.35 and f.rest_time <= 5.0 and f.after_rest < 0.02
     return (
-        f'| {name} | {f["speed_dead"]:.3f} | {f["rest_time"]:.2f} | {f["rest_distance"]:.3f} '
-        f'| {f["after_rest"]:.3f} | {f["max_distance"]:.3f} | {f["counters"]["steps"]} '
-        f'| {"yes" if ok else "**no**"} | {base["rest_time"]:.2f} | {base["rest_distance"]:.3f} '
-        f'| {base["after_rest"]:.3f} |'
+        f'| {name} | {f.speed_dead:.3f} | {f.rest_time:.2f} | {f.rest_distance:.3f} '
+        f'| {f.after_rest:.3f} | {f.max_distance:.3f} | {f.counters["steps"]} '
+        f'| {"yes" if ok else "**no**"} | {base.rest_time:.2f} | {base.rest_distance:.3f} '
+        f'| {base.after_rest:.3f} |'
     )
 
 
@@ -102,8 +102,8 @@ def main() -> None:
     for tl in times:
         f = one(MissionSpec(), tl, True)
         b = one(MissionSpec(), tl, False)
-        computes += f['compute_s']
-        cpus += f['cpu_s']
+        computes += f.compute_s
+        cpus += f.cpu_s
         results.append(f)
         print(row(f'Sec. 6.2, loss at {tl:.2f} s', f, b), flush=True)
     print(
@@ -123,21 +123,20 @@ def main() -> None:
         spec = disturbed_spec(seed)
         f = one(spec, 6.0, True)
         b = one(spec, 6.0, False)
-        computes += f['compute_s']
-        cpus += f['cpu_s']
+        computes += f.compute_s
+        cpus += f.cpu_s
         results.append(f)
         print(row(f'disturbed seed {seed}', f, b), flush=True)
     c = np.asarray(computes) * 1e3
     cpu = np.asarray(cpus) * 1e3
     met = sum(
-        r['rest_distance'] <= 0.35 and r['rest_time'] <= 5.0 and r['after_rest'] < 0.02
-        for r in results
+        r.rest_distance <= 0.35 and r.rest_time <= 5.0 and r.after_rest < 0.02 for r in results
     )
     print(
         f'\ntarget met in {met} of {len(results)}; worst rest distance '
-        f'{max(r["rest_distance"] for r in results):.3f} m, worst rest time '
-        f'{max(r["rest_time"] for r in results):.2f} s, worst displacement after rest '
-        f'{max(r["after_rest"] for r in results):.3f} m'
+        f'{max(r.rest_distance for r in results):.3f} m, worst rest time '
+        f'{max(r.rest_time for r in results):.2f} s, worst displacement after rest '
+        f'{max(r.after_rest for r in results):.3f} m'
     )
     print(
         f'\n## 3. Compute per refresh ({len(c)} refreshes): CPU time median '

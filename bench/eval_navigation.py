@@ -31,7 +31,17 @@ import time
 
 from glory_planner.arena import default_arena
 from glory_planner.goals import GoalKind, GoalRequest
-from glory_planner.mission import MissionSpec, disturbed_spec, route_deviation, run_mission
+from glory_planner.mission import (
+    CameraSpec,
+    CircleTarget,
+    Mission,
+    MissionSpec,
+    Stop,
+    WorldSpec,
+    disturbed_spec,
+    run_mission,
+)
+from glory_planner.mission_figures import route_deviation
 from glory_planner.path import time_optimal
 import numpy as np
 
@@ -63,6 +73,7 @@ def main() -> None:
     ap.add_argument('--tracker', choices=('model', 'render'), default='model')
     args = ap.parse_args()
     tr = args.tracker
+    cam = CameraSpec(tracker=tr)
     rows = []
     t_all = time.time()
 
@@ -72,7 +83,7 @@ def main() -> None:
         MissionSpec(
             start=(0.8, 1.2),
             request=path_request(lem, 0.15),
-            tracker=tr,
+            camera=cam,
             duration=120.0,
             stop_when_settled=1.0,
         )
@@ -85,29 +96,29 @@ def main() -> None:
             'figure-eight 1.6 m x 0.8 m, 2 laps, max_speed 0.15 m/s',
             'cross-track RMS <= 1 cm, max <= 3 cm',
             f'RMS {rms * 100:.2f} cm, max {dmax * 100:.2f} cm (median speed '
-            f'{np.median(v):.3f} m/s, {r.extra["reached_time"] - r.extra["t_goal"]:.1f} s)',
+            f'{np.median(v):.3f} m/s, {r.reached_time - r.t_goal:.1f} s)',
             rms <= 0.01 and dmax <= 0.03,
         )
     )
 
     # 1 m square through the corners
     sq = np.array([[0.3, 0.7], [1.3, 0.7], [1.3, 1.7], [0.3, 1.7], [0.3, 0.7]])
-    r = run_mission(
+    square = Mission(
         MissionSpec(
             start=(0.3, 0.7),
             request=path_request(sq),
-            tracker=tr,
+            camera=cam,
             duration=60.0,
             stop_when_settled=1.0,
         )
     )
-    pl = r.extra['planner']
-    dev = float(route_deviation(r.true_xy, pl.route.xy).max())
-    cl = pl.cfg.closed_loop
-    t_opt = time_optimal(
-        pl.route, min(pl.closed.cruise_speed, pl.accepted.speed), cl.accel_max, cl.brake_decel
-    )
-    t_run = r.extra['reached_time'] - r.extra['t_goal']
+    r = square.run()
+    goals = square.planner.goals
+    dev = float(route_deviation(r.true_xy, goals.route.xy).max())
+    cl = square.planner.cfg.closed_loop
+    speed = min(square.planner.strategy.cruise_speed_cap(), goals.accepted.speed)
+    t_opt = time_optimal(goals.route, speed, cl.accel_max, cl.brake_decel)
+    t_run = r.reached_time - r.t_goal
     rows.append(
         (
             '1 m square, rolling through the corners',
@@ -125,7 +136,7 @@ def main() -> None:
         wps = [(float(rng.uniform(-0.3, 1.9)), float(rng.uniform(-0.3, 2.7))) for _ in range(5)]
         req = GoalRequest(GoalKind.WAYPOINTS, tuple(wps), ('map',) * 5, tolerance=0.02)
         spec = replace(
-            disturbed_spec(seed), request=req, duration=150.0, stop_when_settled=1.0, tracker=tr
+            disturbed_spec(seed), request=req, duration=150.0, stop_when_settled=1.0, camera=cam
         )
         r = run_mission(spec)
         dmin = max(float(np.min(np.hypot(*(r.true_xy - np.array(w)).T))) for w in wps)
@@ -147,13 +158,13 @@ def main() -> None:
     r = run_mission(
         MissionSpec(
             start=(1.3, 1.2),
-            target=('circle', 0.8, 1.2, 0.5, 0.1),
+            target=CircleTarget(0.8, 1.2, 0.5, 0.1),
             duration=2.0 * lap + 3.0,
             stop_when_settled=0,
-            tracker=tr,
+            camera=cam,
         )
     )
-    tg = r.extra['targets']
+    tg = r.targets
     n = len(tg)
     xy = r.true_xy[-n:]
     tt = r.t[-n:] - r.t[-n]
@@ -177,10 +188,10 @@ def main() -> None:
     r = run_mission(
         MissionSpec(
             goal=(1.6, 2.4),
-            events=((7.0, 'stop'),),
+            events=(Stop(7.0),),
             duration=18.0,
             stop_when_settled=0,
-            tracker=tr,
+            camera=cam,
         )
     )
     k = int(np.searchsorted(r.t, 7.0))
@@ -205,8 +216,8 @@ def main() -> None:
             goal=(x_edge - 0.02, 1.2),
             duration=25.0,
             stop_when_settled=2.0,
-            floor_tilt=(math.radians(1.0), 0.0),
-            tracker=tr,
+            world=WorldSpec(floor_tilt=(math.radians(1.0), 0.0)),
+            camera=cam,
         )
     )
     c = min(a.clearance(p) for p in r.true_xy)

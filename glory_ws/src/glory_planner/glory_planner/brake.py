@@ -10,20 +10,42 @@ weights frozen is a pendulum that returns to its rest point instead of rolling o
 it cannot see (with the COM at the centre a residual offset rolls the ball until the ball
 has turned it under the centre, up to R pi / 2).
 
-Reusable for simulating the brake elsewhere: it needs only the strategy, an `Estimator`,
-the commanded steps and the allowed statuses.
+Reusable for simulating the brake elsewhere: it needs only a `BrakeController` (the closed
+loop's inner loop), an `Estimator`, the commanded steps and the allowed statuses. What the
+planner does with it when the fixes stop is `camera_loss.CameraLossPolicy`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import Protocol
 
 import numpy as np
 
-from .closed_loop import ClosedLoopStrategy, ComBounds
+from .closed_loop import ComBounds
 from .estimator import Estimator
 from .robot import RobotConstants
+
+
+class BrakeController(Protocol):
+    """What the brake to rest needs of a controller: the robot, the step rate and one
+    decision of the closed loop's inner loop (`ClosedLoopStrategy.decide`)."""
+
+    robot: RobotConstants
+    step_rate: float
+
+    def decide(
+        self,
+        est: Estimator,
+        v_des: np.ndarray,
+        steps: np.ndarray,
+        allowed: np.ndarray,
+        a_ff: np.ndarray | None = None,
+        bounds: ComBounds | None = None,
+        a_des: np.ndarray | None = None,
+    ) -> int:
+        """Index into MOTOR_MOVEMENT of the status to command now."""
 
 
 @dataclass(frozen=True)
@@ -65,7 +87,7 @@ def braking_acceleration(velocity: np.ndarray, decel: float, jerk: float) -> np.
 
 
 def brake_to_rest(
-    strategy: ClosedLoopStrategy,
+    strategy: BrakeController,
     est: Estimator,
     steps: np.ndarray,
     allowed: np.ndarray,

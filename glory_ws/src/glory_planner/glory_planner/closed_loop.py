@@ -26,19 +26,23 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from glory_common.params import setting, validate_fields
 from glory_common.rotations import rolling_rotation
+from glory_sim.model import RobotParams
 import numpy as np
 
 from .arena import Arena
 from .estimator import Estimator
-from .motor import MOTOR_MOVEMENT, movement_float
+from .motor import movement_float
 from .outcomes import ProfilePhase
-from .path import Route
+from .path import PathConfig, Route, build_route
 from .robot import RobotConstants
 from .strategy import Decision, StepContext
+
+if TYPE_CHECKING:  # config.py imports this module's settings
+    from .config import PlannerConfig
 
 _MM = movement_float()
 _MM_MEAN = _MM.mean(axis=1)
@@ -140,8 +144,7 @@ class ClosedLoopStrategy:
         self.robot = robot
         self.cfg = config
         self.dt = 1.0 / step_rate
-        v_sus = robot.sustainable_speed(step_rate, friction)
-        self.cruise_speed = min(config.cruise_fraction * v_sus, config.cruise_speed_max)
+        self.cruise_speed = nominal_cruise(robot, config, step_rate, friction)
         self.step_rate = step_rate
         self.friction_nominal = friction
         g = math.sqrt(step_rate / config.gain_reference_rate)
@@ -154,24 +157,49 @@ class ClosedLoopStrategy:
         self.h_target = np.zeros(2)
         self.v_target = np.zeros(2)
 
+    @classmethod
+    def from_planner(
+        cls, cfg: PlannerConfig, robot: RobotConstants, params: RobotParams, friction: float
+    ) -> ClosedLoopStrategy:
+        """The strategy of a planner configuration (registry.py)."""
+        return cls(robot, cfg.closed_loop, cfg.step_rate, friction)
+
     def set_cruise_for_friction(self, step_rate: float, friction: float) -> None:
         """Re-derive the cruise speed for an estimated rolling resistance."""
-        v_sus = self.robot.sustainable_speed(step_rate, friction)
-        self.cruise_speed = min(self.cfg.cruise_fraction * v_sus, self.cfg.cruise_speed_max)
+        self.cruise_speed = nominal_cruise(self.robot, self.cfg, step_rate, friction)
+
+    # ------------------------------------------------------------------ strategy interface
+    name = 'closed_loop'
+    follows_routes = True
+    open_loop = False
 
     def cruise_speed_cap(self) -> float:
         """The fastest a goal may ask for, m/s: the cruise (a fraction of the sustainable
         top speed for the estimated friction, capped)."""
         return self.cruise_speed
 
-    # ------------------------------------------------------------------ strategy interface
-    name = 'closed_loop'
+    def loss_brake(self) -> ClosedLoopStrategy:
+        """A camera loss brakes to rest on dead reckoning with this loop (brake.py)."""
+        return self
 
     def begin(self, now: float, route: Route, est: Estimator, steps: np.ndarray) -> None:
         """Nothing to plan ahead: the loop re-plans from the estimate at every step."""
 
-    def brake(self, now: float) -> None:
-        """The planner replaces the route by the braking point ahead (Planner.stop)."""
+    def brake(self, now: float, est: Estimator, paths: PathConfig) -> Route:
+        """The route to the braking point ahead, v^2 / (2 brake_decel) along the estimated
+        velocity (3 mm at rest): the loop brakes and holds there."""
+        v = est.velocity
+        sp = math.hypot(v[0], v[1])
+        d = sp * sp / (2.0 * self.cfg.brake_decel)
+        p = est.position
+        target = p + (v / sp * max(d, 0.003) if sp > 1e-6 else np.array([0.003, 0.0]))
+        return build_route(
+            np.array([p, target]),
+            paths,
+            self.cfg.brake_decel,
+            self.cfg.cruise_speed_max,
+            allow_point=True,
+        )
 
     def after_step(self, direction: np.ndarray) -> None:
         pass
@@ -333,6 +361,11 @@ class ClosedLoopStrategy:
         cost = np.where(allowed, cost, np.inf)
         return int(np.argmin(cost))
 
-    @staticmethod
-    def status(index: int) -> np.ndarray:
-        return MOTOR_MOVEMENT[index]
+
+def nominal_cruise(
+    robot: RobotConstants, config: ClosedLoopConfig, step_rate: float, friction: float
+) -> float:
+    """The cruise speed, m/s: ``cruise_fraction`` of the sustainable top speed for the rolling
+    resistance ``friction`` (N m s/rad), at most ``cruise_speed_max``."""
+    v_sus = robot.sustainable_speed(step_rate, friction)
+    return min(config.cruise_fraction * v_sus, config.cruise_speed_max)

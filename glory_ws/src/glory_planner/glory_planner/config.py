@@ -14,9 +14,8 @@ from .closed_loop import ClosedLoopConfig
 from .estimator import EstimatorConfig
 from .paper import PaperConfig
 from .path import PathConfig
+from .registry import STRATEGIES
 from .stop_sequence import StopSequenceConfig
-
-STRATEGIES = ('closed_loop', 'paper')
 
 
 class PlannerConfigError(ParamError):
@@ -165,11 +164,6 @@ class PlannerConfig:
     def validate(self) -> PlannerConfig:
         """Kept for callers: the ranges are enforced at construction."""
         return self
-
-    @property
-    def friction_or_nan(self) -> float:
-        """The configured friction, NaN when it is to come from the robot parameters."""
-        return self.friction if self.friction >= 0 else math.nan
 
     def start_quat(self) -> tuple[float, float, float, float]:
         """The start orientation (w, x, y, z): initial_quat, else the preset."""

@@ -74,9 +74,11 @@ def check_request(
     paths: PathConfig,
     default_tolerance: float,
     sustainable_speed: float,
+    follows_routes: bool,
     strategy: str,
 ) -> Refusal | Accepted:
-    """Refuse a bad goal with its error code and reason, or return the speed and tolerance."""
+    """Refuse a bad goal with its error code and reason, or return the speed and tolerance
+    (``follows_routes``: the strategy, named ``strategy``, drives waypoints and paths)."""
     n = len(req.points)
     what = {GoalKind.POSE: 'goal', GoalKind.WAYPOINTS: 'waypoint', GoalKind.PATH: 'path pose'}[
         req.kind
@@ -89,7 +91,7 @@ def check_request(
             GoalError.TOO_MANY_POINTS,
             f'{n} {what}s is more than the {limit} accepted; split the {req.kind.value}',
         )
-    if req.kind is not GoalKind.POSE and strategy != 'closed_loop':
+    if req.kind is not GoalKind.POSE and not follows_routes:
         return Refusal(
             GoalError.UNSUPPORTED,
             f'strategy {strategy!r} drives single straight goals only; use strategy '
@@ -151,7 +153,6 @@ class Progress:
     route: Route
     tolerance: float
     n_waypoints: int  # the request's waypoints are the last n of route.waypoints
-    stop_waypoints: bool
     index: int = 0  # nearest sample
     s: float = 0.0  # arc length of the nearest point, m
     s_free: float = 0.0  # the same, continued along the tangent beyond the ends, m
@@ -160,7 +161,6 @@ class Progress:
     stop_index: int = 0  # next stop (into route.stops) not yet made
     s_min: float = -math.inf  # arc length of the last stop made, m
     min_dist: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    t_profile: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         self.min_dist = np.full(self.n_waypoints, math.inf)

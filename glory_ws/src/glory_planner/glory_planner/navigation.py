@@ -83,12 +83,13 @@ class RunningGoal:
 
     def snapshot(self, planner: Planner, now: float, finished: bool) -> None:
         """Keep the goal's figures while it is the planner's goal."""
-        pr = planner.progress
-        if pr is not None and not planner.stopping:
+        goals = planner.goals
+        pr = goals.progress
+        if pr is not None and not planner.phases.stopping:
             self.reached = pr.reached
             self.missed = pr.missed(finished)
-        if planner.goal is not None and planner.est.initialised:
-            g = planner.request.points[-1] if planner.request else planner.goal
+        if goals.goal is not None and planner.est.initialised:
+            g = goals.request.points[-1] if goals.request else goals.goal
             p = planner.est.position
             self.final_error = math.hypot(g[0] - p[0], g[1] - p[1])
         self.t_end = now
@@ -108,7 +109,7 @@ def feedback_of(run: RunningGoal, planner: Planner, now: float, stamp, frame_id:
         o = fb.current_pose.pose.orientation
         o.w, o.x, o.y, o.z = w, x, y, z
     st = planner.status(now)
-    pr = planner.progress
+    pr = planner.goals.progress
     fb.distance_remaining = float(
         pr.distance_remaining if pr is not None else st.distance_remaining
     )

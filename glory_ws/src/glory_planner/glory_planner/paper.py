@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import TYPE_CHECKING
 
 from glory_common.params import setting, validate_fields
 from glory_common.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
@@ -39,12 +40,16 @@ from glory_sim.model import Model, RobotParams, make_params
 from glory_sim.model.sim import LEVELS
 import numpy as np
 
+from .closed_loop import nominal_cruise
 from .estimator import Estimator
 from .motor import MOTOR_MOVEMENT, motor_movement_for, status_index
 from .outcomes import ProfilePhase
-from .path import Route
+from .path import PathConfig, Route
 from .robot import RobotConstants
 from .strategy import Decision, StepContext
+
+if TYPE_CHECKING:  # config.py imports this module's settings
+    from .config import PlannerConfig
 
 
 @dataclass(frozen=True)
@@ -191,10 +196,12 @@ class PaperStrategy:
         step_rate: float,
         friction: float,
         params: RobotParams | None = None,
+        speed_cap: float = math.inf,
     ) -> None:
         self.robot = robot
         self.cfg = config
         self.dt = 1.0 / step_rate
+        self.speed_cap = float(speed_cap)
         self.friction = float(friction)
         base = params if params is not None else robot.params
         self.model_params = make_params({'rolling_resistance': self.friction}, base=base)
@@ -206,6 +213,15 @@ class PaperStrategy:
         self.k_desired = 0.0
         self.last_A = np.zeros(len(MOTOR_MOVEMENT))
         self.last_B = np.zeros(len(MOTOR_MOVEMENT))
+
+    @classmethod
+    def from_planner(
+        cls, cfg: PlannerConfig, robot: RobotConstants, params: RobotParams, friction: float
+    ) -> PaperStrategy:
+        """The strategy of a planner configuration (registry.py); goals are checked against
+        the closed loop's nominal cruise (the paper's profile plans at ``optimum_speed``)."""
+        cap = nominal_cruise(robot, cfg.closed_loop, cfg.step_rate, friction)
+        return cls(robot, cfg.paper, cfg.step_rate, friction, params, speed_cap=cap)
 
     # ------------------------------------------------------------------ mission set-up
     def start_mission(
@@ -239,12 +255,22 @@ class PaperStrategy:
 
     # ------------------------------------------------------------------ strategy interface
     name = 'paper'
+    follows_routes = False  # one straight line per goal
+    open_loop = True  # the profile's end is the goal's end ("at the goal by the model")
+
+    def cruise_speed_cap(self) -> float:
+        return self.speed_cap
+
+    def loss_brake(self) -> None:
+        """Open loop: a camera loss holds the weights (the model knows no camera anyway)."""
+        return None
 
     def begin(self, now: float, route: Route, est: Estimator, steps: np.ndarray) -> None:
         """Plan the straight line from the route's start to its end (straight goals only)."""
         self.start_mission(now, route.xy[0], route.end, est.R, steps)
 
-    def brake(self, now: float) -> None:
+    def brake(self, now: float, est: Estimator, paths: PathConfig) -> None:
+        """Decelerate along the profile from its current angular velocity (no route)."""
         self.stop(now)
 
     def decide_step(self, ctx: StepContext) -> Decision:
@@ -269,10 +295,6 @@ class PaperStrategy:
 
     def phase(self, t: float) -> ProfilePhase:
         return self.profile.phase(t - self.t_start) if self.profile else ProfilePhase.DONE
-
-    def believed_position(self) -> np.ndarray:
-        """Where the internal (open-loop) model thinks the robot is, m."""
-        return np.array(self.model.position) if self.model else self.start
 
     def believed_speed(self) -> float:
         if self.model is None:

@@ -45,7 +45,8 @@ from .outcomes import GoalError, Phase
 from .paper import PaperConfig
 from .path import PathConfig
 from .planner import Planner, PlannerConfig, PlannerConfigError
-from .stop_sequence import StopSequenceConfig, cruise_for
+from .stop_schedule import cruise_for
+from .stop_sequence import StopSequenceConfig
 
 DESCRIPTION = 'Glory planner: goal -> one motor command per stepper step (paper Sec. 5).'
 NODE_NAME = 'glory_planner'
@@ -217,9 +218,10 @@ class PlannerNode(Node):
         self.create_timer(1.0 / rate, self.on_tick)
         self.status_every = max(1, int(round(rate / values['status_rate'])))
         self.create_timer(values['diagnostics_period'], self.on_diagnostics)
+        cruise = self.planner.strategy.cruise_speed_cap()
         self.get_logger().info(
             f'planner ready: strategy {cfg.strategy}, {rate:g} steps/s, cruise '
-            f'{self.planner.closed.cruise_speed:.3f} m/s, arena {self.planner.arena.describe()}'
+            f'{cruise:.3f} m/s, arena {self.planner.arena.describe()}'
         )
 
     # ------------------------------------------------------------------ helpers
@@ -241,11 +243,13 @@ class PlannerNode(Node):
     def on_goal(self, msg: PoseStamped) -> None:
         p = msg.pose.position
         now = self.now()
-        moving = self.planner.moving
+        moving = self.planner.goals.moving.streaming
         res = self.planner.set_goal(float(p.x), float(p.y), msg.header.frame_id, now)
         if res.accepted:
             self.goals += 1
-            if not (moving and self.planner.moving):  # a moving goal keeps its first stamp
+            if not (
+                moving and self.planner.goals.moving.streaming
+            ):  # a moving goal keeps its first stamp
                 self.goal_stamp = self.get_clock().now().to_msg()
                 self.get_logger().info(f'goal accepted: ({p.x:.3f}, {p.y:.3f}) m')
         else:
@@ -263,15 +267,17 @@ class PlannerNode(Node):
         o = msg.pose.orientation
         pos = msg.pose.position
         # a pose waits for its TrackerStatus (the position's confidence) when one will come
-        self.planner.tracker_status_expected = self.count_publishers('glory/tracker/status') > 0
+        self.planner.inputs.tracker_status_expected = (
+            self.count_publishers('glory/tracker/status') > 0
+        )
         quat = (float(o.w), float(o.x), float(o.y), float(o.z))
-        unpaired = self.planner.pairing.unpaired_poses
+        unpaired = self.planner.inputs.pairing.unpaired_poses
         self._pose_used(
             self.planner.on_pose_message(
                 stamp_seconds(msg), float(pos.x), float(pos.y), quat, self.now()
             )
         )
-        if self.planner.pairing.unpaired_poses > unpaired:
+        if self.planner.inputs.pairing.unpaired_poses > unpaired:
             self.get_logger().warning(
                 'glory/pose without a glory/tracker/status of the same stamp: not used (its '
                 'confidence is unknown); is the status published?',
@@ -379,11 +385,11 @@ class PlannerNode(Node):
         reached speed (see check_runs)."""
         for gid, run in self.runs.items():
             if run.handle is handle:
-                if gid == self.planner.goal_id and not run.cancel_requested:
+                if gid == self.planner.goals.goal_id and not run.cancel_requested:
                     run.cancel_requested = True
                     self.planner.stop(self.now())
                     self.get_logger().info('goal canceled: braking and holding')
-                elif gid != self.planner.goal_id:
+                elif gid != self.planner.goals.goal_id:
                     self._finish(gid, GoalError.CANCELED, 'canceled')
                 return CancelResponse.ACCEPT
         return CancelResponse.REJECT
@@ -397,10 +403,10 @@ class PlannerNode(Node):
         """End the action goals whose planner goal ended (reached, stopped, preempted)."""
         pl = self.planner
         for gid, run in list(self.runs.items()):
-            if gid != pl.goal_id:
+            if gid != pl.goals.goal_id:
                 self._finish(gid, GoalError.PREEMPTED, 'preempted by a new goal')
                 continue
-            finished = pl.phase == Phase.REACHED or pl.stopped
+            finished = pl.phase == Phase.REACHED or pl.phases.stopped
             run.snapshot(pl, now, finished)
             if pl.phase == Phase.REACHED:
                 missed = run.missed if run.action is not ACTIONS[0][0] else []
@@ -410,14 +416,14 @@ class PlannerNode(Node):
                     )
                 else:
                     self._finish(gid, GoalError.NONE, 'goal reached')
-            elif pl.stopped:
+            elif pl.phases.stopped:
                 if run.cancel_requested:
                     self._finish(gid, GoalError.CANCELED, 'canceled: stopped and holding')
                 else:
                     self._finish(gid, GoalError.STOPPED, f'stopped: {pl.text}')
 
     def publish_feedback(self, now: float) -> None:
-        run = self.runs.get(self.planner.goal_id)
+        run = self.runs.get(self.planner.goals.goal_id)
         if run is not None:
             stamp = self.get_clock().now().to_msg()
             run.handle.publish_feedback(
@@ -548,7 +554,7 @@ class PlannerNode(Node):
             else:
                 msg.phase = int(Phase.REJECTED)
                 msg.text = f'goal rejected: {rejected_text}'
-        if pl.goal is not None:
+        if pl.goals.goal is not None:
             msg.goal_stamp = self.goal_stamp
         self.pub_status.publish(msg)
 
@@ -571,23 +577,23 @@ class PlannerNode(Node):
             level = DiagLevel.ERROR
         est = pl.est
         values = {
-            'strategy': pl.cfg.strategy,
+            'strategy': pl.strategy.name,
             'commands_sent': self.seq,
             'goals_accepted': self.goals,
-            'goals_rejected': pl.n_rejected_goals,
+            'goals_rejected': pl.goals.n_rejected,
             'poses_used': est.accepted,
             'poses_rejected': est.rejected,
-            'poses_low_confidence': pl.poses_low_confidence,
-            'poses_unpaired': pl.pairing.unpaired_poses,
+            'poses_low_confidence': pl.inputs.poses_low_confidence,
+            'poses_unpaired': pl.inputs.pairing.unpaired_poses,
             'orientation_fixes_used': est.orientation_used,
             'orientation_fixes_gated': est.orientation_rejected,
             'weights_steps': pl.steps.tolist(),
-            'weights_messages_used': pl.weights_used,
-            'weights_messages_ignored': pl.weights_ignored,
+            'weights_messages_used': pl.weights.used,
+            'weights_messages_ignored': pl.weights.ignored,
             'com_bias_estimate_m': np.round(est.bias, 5).tolist(),
             'friction_estimate': f'{est.friction:.3f}',
             'floor_disturbance_estimate': np.round(est.disturbance, 4).tolist(),
-            'cruise_speed': f'{pl.closed.cruise_speed:.3f}',
+            'cruise_speed': f'{pl.strategy.cruise_speed_cap():.3f}',
             **{f'stop_sequence_{k}': v for k, v in self.stop_stats.items()},
         }
         arr = DiagnosticArray()

@@ -68,6 +68,7 @@ from .stop_runs import (
     timed_runs,
     truncate,
 )
+from .stop_state import StopState
 
 # the rolling resistances the candidates are judged on, as 1 + margin x u (with the estimate):
 # symmetric (the graph's estimate is right early in the mission, the in-process one 25 % high)
@@ -151,52 +152,6 @@ class StopSequenceConfig:
         validate_fields(self)
 
 
-def renewal_periods(config: StopSequenceConfig, compute_s: float) -> int:
-    """Periods between two renewals when a computation takes ``compute_s`` (s): the node's
-    timer skips its ticks while the worker is busy."""
-    return max(1, math.ceil(compute_s / config.stop_sequence_period - 1e-9))
-
-
-def cruise_for(config: StopSequenceConfig, compute_s: float) -> float:
-    """How long (s) after its snapshot the loss is expected, for a sequence on the robot
-    ``compute_s`` after it (the computation, at most 1 s counted): half a renewal later."""
-    wall = min(max(compute_s, 0.0), 1.0)
-    return wall + config.stop_cruise_time * renewal_periods(config, wall)
-
-
-@dataclass(frozen=True)
-class StopState:
-    """What the planner knows now (map frame, SI): the estimate, the weight steps and the last
-    status it commanded."""
-
-    position: np.ndarray  # (2,) m
-    velocity: np.ndarray  # (2,) m/s
-    R: np.ndarray  # (3, 3) body -> map
-    bias: np.ndarray  # (3,) body-frame COM bias, m
-    friction: float  # rolling resistance, N m s/rad
-    disturbance: np.ndarray  # (2,) floor acceleration, m/s^2
-    steps: np.ndarray  # (4,) weight steps
-    previous: np.ndarray  # (4,) last commanded status
-    # (2,) m/s: the velocity the planner steers toward (its reference speed along the
-    # motion: while it accelerates, the cruise); None: keep the velocity
-    desired: np.ndarray | None = None
-
-    def finite(self) -> bool:
-        """Every number finite (a NaN anywhere: no sequence is computed from it)."""
-        arrays = (
-            self.position,
-            self.velocity,
-            self.R,
-            self.bias,
-            self.disturbance,
-            self.steps,
-            self.previous,
-            np.zeros(2) if self.desired is None else self.desired,
-        )
-        ok = all(np.all(np.isfinite(np.asarray(a, dtype=float))) for a in arrays)
-        return bool(ok and math.isfinite(self.friction) and self.friction > 0.0)
-
-
 @dataclass(frozen=True)
 class Candidate:
     """One run structure (module docstring, 3.): 0 < f < 1: through the ideal brake's steps
@@ -207,7 +162,7 @@ class Candidate:
 
 
 @dataclass(frozen=True)
-class Outcome:
+class PredictedStop:
     """Predicted result of a sequence (from its start): cost m, largest distance from the
     start m, speed at the end m/s, the horizontal COM offset at the end m, steps simulated."""
 
@@ -225,7 +180,7 @@ class StopPlan:
 
     runs: tuple[Run, ...]
     direction: tuple[int, ...]
-    outcome: Outcome
+    outcome: PredictedStop
     candidate: Candidate
     rollouts: int
     compute_s: float  # wall time
@@ -492,7 +447,7 @@ class StopSequencer:
                 break  # no variant is better: a local minimum
             runs, r, cost, worst, j = variants[k], rv, cv, agg, k
         w = int(np.argmax(cost[j]))
-        out = Outcome(
+        out = PredictedStop(
             float(cost[j, w]),
             float(r.distance[j, w]),
             float(r.speed_end[j, w]),

@@ -1,9 +1,14 @@
-"""The strategy interface: what the planner asks of a strategy once per step (no ROS).
+"""The strategy interface: what the planner asks of a strategy (no ROS).
 
 `Planner` owns the goal, the estimate, the weights and the motor constraints; a strategy
-turns them into one of the 81 statuses. Both strategies implement it: the paper's open loop
-(`paper.PaperStrategy`, straight goals only) and the closed loop (`closed_loop`,
-straight lines, waypoints, paths, moving targets). A walk through one step:
+turns them into one of the 81 statuses, and answers for itself every question whose answer
+depends on the strategy (so that `Planner` never names one): which goals it drives
+(`follows_routes`), the fastest a goal may ask for (`cruise_speed_cap`), how it brakes on a
+stop (`brake`: a braking route to follow, or its own profile), whether its decision ends the
+goal (`open_loop`), and what a camera loss does (`loss_brake`: brake on dead reckoning, or
+hold). Both strategies implement it: the paper's open loop (`paper.PaperStrategy`, straight
+goals only) and the closed loop (`closed_loop`, straight lines, waypoints, paths, moving
+targets); `registry.py` maps the configured name to the class. A walk through one step:
 
     Planner.step -> Estimator.predict -> strategy.decide_step(StepContext) -> Decision
                  -> the no-reversal / travel check -> strategy.after_step(direction)
@@ -12,7 +17,7 @@ straight lines, waypoints, paths, moving targets). A walk through one step:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -20,7 +25,10 @@ from .arena import Arena
 from .estimator import Estimator
 from .goals import Progress
 from .outcomes import ProfilePhase
-from .path import Route
+from .path import PathConfig, Route
+
+if TYPE_CHECKING:  # brake.py uses the closed loop's bounds, which use this module
+    from .brake import BrakeController
 
 
 @dataclass
@@ -57,12 +65,25 @@ class Strategy(Protocol):
     """One strategy of the planner (module docstring)."""
 
     name: str
+    #: drives waypoints, paths and moving goals (else single straight goals only)
+    follows_routes: bool
+    #: open loop: the decision's motion is the phase and ends the goal (nothing is judged on
+    #: the estimate), and after a stop the strategy holds
+    open_loop: bool
+
+    def cruise_speed_cap(self) -> float:
+        """The fastest a goal may ask for, m/s (its max_speed is clipped to it)."""
+
+    def loss_brake(self) -> BrakeController | None:
+        """What a camera loss does: the controller that brakes the ball to rest on dead
+        reckoning (`brake.brake_to_rest`), or None: hold the weights."""
 
     def begin(self, now: float, route: Route, est: Estimator, steps: np.ndarray) -> None:
         """A new goal: plan for ``route`` from the current estimate and weights."""
 
-    def brake(self, now: float) -> None:
-        """Stop requested: decelerate from the current motion."""
+    def brake(self, now: float, est: Estimator, paths: PathConfig) -> Route | None:
+        """Stop requested: the route to follow instead (the braking point ahead), or None
+        when the strategy decelerates by itself from its current motion."""
 
     def decide_step(self, ctx: StepContext) -> Decision:
         """The status for this step."""

@@ -9,7 +9,18 @@ import math
 
 from glory_planner.closed_loop import ClosedLoopConfig
 from glory_planner.estimator import EstimatorConfig
-from glory_planner.mission import MissionSpec, disturbed_spec, run_mission, stop_figures
+from glory_planner.mission import (
+    Blackout,
+    CameraSpec,
+    Decoy,
+    Goal,
+    MissionSpec,
+    Stop,
+    WorldSpec,
+    disturbed_spec,
+    run_mission,
+)
+from glory_planner.mission_figures import stop_figures
 from glory_planner.outcomes import Phase
 from glory_planner.planner import PlannerConfig
 from glory_planner.robot import RobotConstants
@@ -38,7 +49,7 @@ def test_disturbed_random_goals(seed):
     error, planner friction off by 50%."""
     spec = disturbed_spec(seed)
     assert spec.friction_factor in (0.5, 1.5) and abs(spec.heading_error) > math.radians(4.9)
-    assert math.isclose(np.linalg.norm(spec.com_offset), 0.003)
+    assert math.isclose(np.linalg.norm(spec.world.com_offset), 0.003)
     r = run_mission(spec)
     assert r.invalid_commands == 0 and r.refused == 0
     assert r.final_error <= 0.02, r.final_error
@@ -56,7 +67,7 @@ def test_friction_estimate_is_not_biased_by_the_fix_noise():
     ratios = []
     for spec in specs:
         r = run_mission(replace(spec, duration=6.0, stop_when_settled=0))
-        ratios.append(r.extra['friction_est'] / r.extra['model'].params.rolling_resistance)
+        ratios.append(r.friction_est / r.true_friction)
     assert abs(ratios[0] - 1.0) <= 0.1, ratios
     assert abs(float(np.median(ratios)) - 1.0) <= 0.05, ratios
 
@@ -67,14 +78,14 @@ def test_orientation_from_position_increments_survives_a_com_bias(heading_error_
     with a 3 mm COM offset; integrating position increments keeps it small (no stripes)."""
     spec = MissionSpec(
         goal=(1.6, 2.4),
-        com_offset=(0.003, 0.0, 0.0),
+        world=WorldSpec(com_offset=(0.003, 0.0, 0.0)),
         duration=20.0,
         heading_error=math.radians(heading_error_deg),
         stop_when_settled=0,
     )
     r = run_mission(spec)
     assert r.final_error < 0.02
-    assert r.extra['orientation_error_max'] < math.radians(heading_error_deg + 6.0)
+    assert r.orientation_error_max < math.radians(heading_error_deg + 6.0)
 
 
 def test_sustainable_top_speed_matches_the_simulator():
@@ -96,9 +107,7 @@ def test_sustainable_top_speed_matches_the_simulator():
             goal=(1.9, 2.7),
             duration=13.0,
             stop_when_settled=0,
-            pos_noise=1e-4,
-            latency_frames=0,
-            camera_rate=100.0,
+            camera=CameraSpec(pos_noise=1e-4, latency_frames=0, rate=100.0),
             friction_factor=frac**-2,
         )
         r = run_mission(spec, cfg)
@@ -113,32 +122,35 @@ def test_paper_mission_6_2_through_the_rendered_camera_and_the_tracker():
     """The same mission with glory_sim's renderer drawing each 30 Hz frame and glory_vision's
     tracker finding the ball and its stripes (one frame of latency)."""
     r = run_mission(
-        MissionSpec(goal=(1.6, 2.4), duration=24.0, tracker='render', stop_when_settled=2.0)
+        MissionSpec(
+            goal=(1.6, 2.4),
+            duration=24.0,
+            camera=CameraSpec(tracker='render'),
+            stop_when_settled=2.0,
+        )
     )
     assert r.invalid_commands == 0 and r.refused == 0
-    assert r.extra['frames_lost'] == 0
+    assert r.frames_lost == 0
     assert r.final_error <= 0.01, r.final_error
     assert r.max_cross_track <= 0.03, r.max_cross_track
     assert r.time_to_2cm <= 16.0, r.time_to_2cm
 
 
 def test_disturbed_goal_through_the_rendered_camera():
-    r = run_mission(disturbed_spec(2, tracker='render', duration=30.0))
+    r = run_mission(disturbed_spec(2, camera=CameraSpec(tracker='render'), duration=30.0))
     assert r.final_error <= 0.02, r.final_error
     assert r.max_cross_track <= 0.10, r.max_cross_track
 
 
 def test_new_goal_mid_mission_preempts():
-    r = run_mission(
-        MissionSpec(goal=(1.6, 2.4), events=((6.0, 'goal', -0.2, 0.3),), duration=40.0)
-    )
+    r = run_mission(MissionSpec(goal=(1.6, 2.4), events=(Goal(6.0, -0.2, 0.3),), duration=40.0))
     assert math.hypot(r.true_xy[-1, 0] + 0.2, r.true_xy[-1, 1] - 0.3) <= 0.01
     assert r.phase[-1] == Phase.REACHED and r.refused == 0
 
 
 def test_stop_mid_mission_brakes_and_holds():
     r = run_mission(
-        MissionSpec(goal=(1.6, 2.4), events=((7.0, 'stop'),), duration=20.0, stop_when_settled=0)
+        MissionSpec(goal=(1.6, 2.4), events=(Stop(7.0),), duration=20.0, stop_when_settled=0)
     )
     i = int(round(7.0 / 0.01))
     v = np.hypot(*np.diff(r.true_xy, axis=0).T) * 100.0
@@ -159,7 +171,7 @@ def test_camera_loss_at_cruise_brakes_on_dead_reckoning():
     what limits the drift: docs/planner.md, Faults)."""
     r = run_mission(
         MissionSpec(
-            goal=(1.6, 2.4), events=((7.0, 'blackout', 12.0),), duration=19.0, stop_when_settled=0
+            goal=(1.6, 2.4), events=(Blackout(7.0, 12.0),), duration=19.0, stop_when_settled=0
         )
     )
     f = stop_figures(r, 7.0)
@@ -169,7 +181,7 @@ def test_camera_loss_at_cruise_brakes_on_dead_reckoning():
     assert f.drift_after_rest <= 0.045
     k = int(np.searchsorted(r.t, 7.0))
     assert Phase.HOLDING in set(r.phase[k:].tolist())
-    assert 'silent' in r.extra['planner'].text
+    assert 'silent' in r.final_text
 
 
 def test_low_confidence_fixes_are_not_used_and_count_as_camera_loss():
@@ -178,10 +190,9 @@ def test_low_confidence_fixes_are_not_used_and_count_as_camera_loss():
     ball (its estimate never jumps toward it), brakes as on a camera loss, reports it, and
     completes the mission when the ball's fixes return."""
     r = run_mission(
-        MissionSpec(goal=(1.6, 2.4), duration=40.0, events=((7.0, 'decoy', 6.0, 1.4, 0.4, 0.2),))
+        MissionSpec(goal=(1.6, 2.4), duration=40.0, events=(Decoy(7.0, 6.0, 1.4, 0.4, 0.2),))
     )
-    pl = r.extra['planner']
-    assert pl.poses_low_confidence >= 170  # 6 s of fixes at 30 Hz
+    assert r.poses_low_confidence >= 170  # 6 s of fixes at 30 Hz
     assert np.max(np.hypot(*(r.est_xy - r.true_xy).T)) < 0.06
     f = stop_figures(r, 7.0)
     assert f.time_to_rest <= 3.0 and f.distance_to_rest <= 0.34
@@ -194,15 +205,15 @@ def test_low_confidence_fixes_are_not_used_and_count_as_camera_loss():
             goal=(1.6, 2.4),
             duration=10.0,
             stop_when_settled=0,
-            events=((7.0, 'decoy', 6.0, 1.4, 0.4, 0.2),),
+            events=(Decoy(7.0, 6.0, 1.4, 0.4, 0.2),),
         )
     )
-    text = pl2.extra['planner'].text
+    text = pl2.final_text
     assert 'low-confidence' in text and '0.20 < min_pose_confidence 0.35' in text, text
 
 
 def test_camera_blackout_holds_then_resumes():
-    r = run_mission(MissionSpec(goal=(1.6, 2.4), events=((5.0, 'blackout', 1.5),), duration=35.0))
+    r = run_mission(MissionSpec(goal=(1.6, 2.4), events=(Blackout(5.0, 1.5),), duration=35.0))
     assert Phase.HOLDING in set(r.phase.tolist())
     # 2.9 cm: the ball, braked with its COM lowered, deviates while it accelerates again
     assert r.final_error <= 0.01 and r.max_cross_track <= 0.035

@@ -10,7 +10,16 @@ import math
 
 from glory_planner.arena import Arena, ArenaError, default_arena
 from glory_planner.goals import GoalKind, GoalRequest
-from glory_planner.mission import MissionSpec, disturbed_spec, route_deviation, run_mission
+from glory_planner.mission import (
+    CircleTarget,
+    Mission,
+    MissionSpec,
+    Stop,
+    WorldSpec,
+    disturbed_spec,
+    run_mission,
+)
+from glory_planner.mission_figures import route_deviation
 from glory_planner.outcomes import GoalError, Phase
 from glory_planner.path import PathConfig, build_route
 from glory_planner.planner import Planner, PlannerConfig
@@ -68,7 +77,7 @@ def test_bad_goals_are_refused_with_a_code_and_a_reason(req, error, words):
     res = pl.start_goal(req, 0.0)
     assert not res.accepted and res.error is error and words in res.reason, res
     assert pl.phase == Phase.REJECTED and words in pl.status(0.0).text
-    assert pl.goal is None and pl.route is None
+    assert pl.goals.goal is None and pl.goals.route is None
     assert not np.array([pl.step(0.01 * k) for k in range(10)]).any()
 
 
@@ -77,19 +86,19 @@ def test_a_bad_goal_while_a_path_runs_changes_nothing():
     assert pl.start_goal(path([(0.6, 0.5), (1.2, 0.9), (1.5, 1.5)]), 0.0).accepted
     for k in range(50):
         pl.step(0.01 * k)
-    phase, text, gid = pl.phase, pl.text, pl.goal_id
+    phase, text, gid = pl.phase, pl.text, pl.goals.goal_id
     res = pl.start_goal(waypoints([(1.0, 1.0), (9.0, 1.0)]), 0.5)
     assert not res.accepted and res.error is GoalError.OUTSIDE_ARENA
-    assert (pl.phase, pl.text, pl.goal_id) == (phase, text, gid)
+    assert (pl.phase, pl.text, pl.goals.goal_id) == (phase, text, gid)
 
 
 def test_max_speed_above_the_sustainable_is_clipped_and_reported():
     pl = ready()
     res = pl.start_goal(GoalRequest.pose(1.5, 1.5, 'map', max_speed=5.0), 0.0)
     assert res.accepted and 'clipped' in res.note and 'clipped' in pl.text
-    assert pl.accepted.speed <= pl.closed.cruise_speed + 1e-12
+    assert pl.goals.accepted.speed <= pl.strategy.cruise_speed + 1e-12
     res = pl.start_goal(GoalRequest.pose(1.5, 1.5, 'map', max_speed=0.05), 0.0)
-    assert res.accepted and res.note == '' and pl.accepted.speed == 0.05
+    assert res.accepted and res.note == '' and pl.goals.accepted.speed == 0.05
 
 
 def test_the_paper_strategy_refuses_paths_and_waypoints():
@@ -151,9 +160,9 @@ def test_the_arena_guard_brakes_before_the_edge_and_pushes_back_in():
     pl = ready()
     a = pl.arena
     x_edge = a.vertices[:, 0].max()
-    v = pl.closed.arena_guard(a, np.array([x_edge - 0.01, 1.2]), np.array([0.2, 0.0]))
+    v = pl.strategy.arena_guard(a, np.array([x_edge - 0.01, 1.2]), np.array([0.2, 0.0]))
     assert v[0] <= math.sqrt(2 * pl.cfg.closed_loop.edge_brake_decel * 0.01) + 1e-9
-    v = pl.closed.arena_guard(a, np.array([x_edge + 0.05, 1.2]), np.array([0.0, 0.0]))
+    v = pl.strategy.arena_guard(a, np.array([x_edge + 0.05, 1.2]), np.array([0.0, 0.0]))
     assert v[0] < -0.04  # outside: back in
 
 
@@ -167,9 +176,9 @@ def test_figure_eight_path_one_lap():
         )
     )
     assert r.invalid_commands == 0 and r.refused == 0
-    d = route_deviation(r.true_xy[r.t > 1.0], r.extra['route'])
+    d = route_deviation(r.true_xy[r.t > 1.0], r.route)
     assert np.sqrt(np.mean(d**2)) <= 0.01 and d.max() <= 0.03, (np.sqrt(np.mean(d**2)), d.max())
-    assert r.extra['reached_time'] is not None and r.final_error <= 0.01
+    assert r.reached_time is not None and r.final_error <= 0.01
 
 
 @pytest.mark.parametrize('stop', [False, True])
@@ -182,19 +191,20 @@ def test_disturbed_waypoint_tour(stop):
         duration=150.0,
         stop_when_settled=1.0,
     )
-    r = run_mission(spec)
+    tour = Mission(spec)
+    r = tour.run()
     assert r.invalid_commands == 0 and r.refused == 0
     for w in wps:
         assert np.min(np.hypot(*(r.true_xy - np.array(w)).T)) <= 0.02, w
-    pl = r.extra['planner']
-    assert pl.phase == Phase.REACHED and pl.progress.reached == [0, 1, 2, 3, 4]
+    pl = tour.planner
+    assert pl.phase == Phase.REACHED and pl.goals.progress.reached == [0, 1, 2, 3, 4]
     v = np.hypot(*np.diff(r.true_xy, axis=0).T) * 100.0
     # rolling through: at speed past every waypoint but those at a reversal (sharp corners
     # are stops); stopping: at rest at each
-    route = pl.route
+    route = pl.goals.route
     for i, w in enumerate(wps[:-1]):
         near = np.hypot(*(r.true_xy[:-1] - np.array(w)).T) < 0.03
-        at_stop = stop or np.min(np.abs(route.stops - pl.progress.waypoint_s[i])) < 0.01
+        at_stop = stop or np.min(np.abs(route.stops - pl.goals.progress.waypoint_s[i])) < 0.01
         assert (v[near].min() < 0.02) == at_stop, (i, v[near].min(), at_stop)
 
 
@@ -202,12 +212,12 @@ def test_moving_goal_is_followed_without_stop_and_go():
     lap = 2 * math.pi * 0.5 / 0.1
     spec = MissionSpec(
         start=(1.3, 1.2),
-        target=('circle', 0.8, 1.2, 0.5, 0.1),
+        target=CircleTarget(0.8, 1.2, 0.5, 0.1),
         duration=lap + 8.0,
         stop_when_settled=0,
     )
     r = run_mission(spec)
-    tg = r.extra['targets']
+    tg = r.targets
     n = len(tg)
     err = np.hypot(*(r.true_xy[-n:] - tg).T)
     after = (r.t[-n:] - r.t[-n]) > lap * 0.6
@@ -218,7 +228,7 @@ def test_moving_goal_is_followed_without_stop_and_go():
 
 def test_cancel_at_full_speed_brakes_within_the_braking_distance():
     r = run_mission(
-        MissionSpec(goal=(1.6, 2.4), events=((7.0, 'stop'),), duration=18.0, stop_when_settled=0)
+        MissionSpec(goal=(1.6, 2.4), events=(Stop(7.0),), duration=18.0, stop_when_settled=0)
     )
     k = int(np.searchsorted(r.t, 7.0))
     v0 = float(np.hypot(*(r.true_xy[k] - r.true_xy[k - 1]))) * 100.0
@@ -235,7 +245,7 @@ def test_goal_at_the_arena_edge_on_a_slope_toward_it_never_leaves():
         goal=(x_edge - 0.02, 1.2),
         duration=25.0,
         stop_when_settled=2.0,
-        floor_tilt=(math.radians(1.0), 0.0),
+        world=WorldSpec(floor_tilt=(math.radians(1.0), 0.0)),
     )
     r = run_mission(spec)
     assert min(a.clearance(p) for p in r.true_xy) >= 0.0

@@ -51,7 +51,7 @@ def test_bad_goals_are_rejected_and_the_robot_keeps_holding(x, y, frame, words):
         assert words in pl.status(0.0).text
         cmds = run(pl, 0.0, 50)
         assert not cmds.any()
-        assert pl.goal is None
+        assert pl.goals.goal is None
 
 
 def test_bad_goal_during_a_mission_does_not_disturb_it():
@@ -59,7 +59,7 @@ def test_bad_goal_during_a_mission_does_not_disturb_it():
     assert pl.set_goal(1.0, 1.0, 'map', 0.0).accepted
     run(pl, 0.0, 100)
     assert not pl.set_goal(math.nan, 0.0, 'map', 1.0).accepted
-    assert pl.goal.tolist() == [1.0, 1.0]
+    assert pl.goals.goal.tolist() == [1.0, 1.0]
     assert pl.phase != Phase.REJECTED
 
 
@@ -118,11 +118,11 @@ def test_a_lost_tracker_status_brakes_at_once_and_poses_wait_for_their_status():
     # the status first, then the pose; a low-confidence pair is counted, not used
     assert not pl.on_tracker_status(1.04, False, 0.1, 0.0, 1.04)
     assert not pl.on_pose_message(1.04, 5.0, 5.0, q, 1.04)
-    assert pl.poses_low_confidence == 1
+    assert pl.inputs.poses_low_confidence == 1
     # poses whose status never comes are dropped (counted), never used
     for k in range(15):
         assert not pl.on_pose_message(1.1 + 0.03 * k, 5.0, 5.0, q, 1.1 + 0.03 * k)
-    assert pl.pairing.unpaired_poses == 5
+    assert pl.inputs.pairing.unpaired_poses == 5
     assert math.hypot(*(pl.est.position - p)) < 0.05
 
 
@@ -131,7 +131,7 @@ def test_without_a_status_publisher_poses_are_used_at_once():
     assert pl.on_pose_message(0.0, 0.3, 0.2, (1.0, 0.0, 0.0, 0.0), 0.0)
     assert pl.est.position.tolist() == [0.3, 0.2]
     pl2 = Planner(PlannerConfig())
-    pl2.tracker_status_expected = True  # the node saw a publisher on glory/tracker/status
+    pl2.inputs.tracker_status_expected = True  # the node saw a publisher on glory/tracker/status
     assert not pl2.on_pose_message(0.0, 0.3, 0.2, (1.0, 0.0, 0.0, 0.0), 0.0)
     assert not pl2.est.initialised
 
@@ -170,7 +170,7 @@ def test_goal_before_the_first_pose_starts_the_line_there():
         pl = Planner(PlannerConfig(strategy=strategy))
         assert pl.set_goal(1.0, 1.0, 'map', 0.0).accepted
         pl.on_pose(0.0, 0.5, -0.2, None, 0.0, 0.1)
-        assert pl.start.tolist() == [0.5, -0.2]
+        assert pl.goals.start.tolist() == [0.5, -0.2]
         cmds = run(pl, 0.1, 100)
         assert cmds.any()
 
@@ -179,7 +179,7 @@ def test_weight_feedback_adds_the_commands_not_yet_applied():
     pl = ready()
     pl.set_goal(1.6, 2.4, 'map', 0.0)
     run(pl, 0.0, 50)
-    sent = np.array([d for _, d in pl.commands])
+    sent = np.array([d for _, d in pl.weights.commands])
     # feedback stamped at step 40 (commands stamped >= 0.40 s not applied yet), one missed step
     truth = np.array(pl.steps) - sent[40:].sum(axis=0) - np.array([1, 0, 0, 0])
     assert pl.on_weights(0.40, truth)
@@ -196,9 +196,9 @@ def test_new_goal_preempts():
     pl.set_goal(1.6, 2.4, 'map', 0.0)
     run(pl, 0.0, 200)
     pl.set_goal(-0.2, 0.5, 'map', 2.0)
-    assert pl.goal.tolist() == [-0.2, 0.5]
+    assert pl.goals.goal.tolist() == [-0.2, 0.5]
     assert pl.phase == Phase.ACCELERATING
-    assert np.allclose(pl.start, pl.est.position)
+    assert np.allclose(pl.goals.start, pl.est.position)
 
 
 def test_stop_when_idle_holds():

@@ -6,7 +6,7 @@ Figures: bench/bench_stop_sequence.py."""
 from dataclasses import replace
 import math
 
-from glory_planner.mission import MissionSpec, run_mission
+from glory_planner.mission import Mission, MissionSpec, PlannerDies, run_mission
 from glory_planner.planner import Planner, PlannerConfig
 from glory_planner.stop_batch import rollouts
 from glory_planner.stop_runs import (
@@ -18,7 +18,8 @@ from glory_planner.stop_runs import (
     matched_runs,
     move_runs,
 )
-from glory_planner.stop_sequence import StopSequenceConfig, cruise_for, renewal_periods
+from glory_planner.stop_schedule import cruise_for, renewal_periods
+from glory_planner.stop_sequence import StopSequenceConfig
 from glory_sim.model import Disturbances, Model, make_params
 import numpy as np
 import pytest
@@ -135,8 +136,9 @@ def test_the_loss_is_predicted_half_a_renewal_after_the_sequence_is_on_the_robot
 
 
 def _cruising(t: float = 6.0):
-    r = run_mission(MissionSpec(duration=t, stop_when_settled=0.0))
-    return r.extra['planner'], r.extra['model']
+    m = Mission(MissionSpec(duration=t, stop_when_settled=0.0))
+    m.run()
+    return m.planner, m.model
 
 
 def test_a_sequence_at_cruise_obeys_the_protocol_and_the_rules():
@@ -185,18 +187,19 @@ def test_config_ranges_are_enforced():
 
 
 def test_planner_dies_at_cruise_the_robot_runs_the_sequence_and_stops():
-    spec = MissionSpec(duration=14.0, stop_when_settled=0.0, events=((6.0, 'planner_dies'),))
-    f = run_mission(spec).extra['stop']
-    hold = run_mission(replace(spec, stop_sequences=False)).extra['stop']
-    print('stop sequence', {k: f[k] for k in ('rest_time', 'rest_distance', 'after_rest')})
-    print('plain hold', {k: hold[k] for k in ('rest_time', 'rest_distance', 'after_rest')})
-    assert f['speed_dead'] > 0.18  # cruising
-    assert f['counters']['runs'] == 1 and f['counters']['steps'] > 0
-    assert hold['counters']['runs'] == 0
+    spec = MissionSpec(duration=14.0, stop_when_settled=0.0, events=(PlannerDies(6.0),))
+    f = run_mission(spec).death
+    hold_spec = replace(spec, onboard=replace(spec.onboard, stop_sequences=False))
+    hold = run_mission(hold_spec).death
+    print('stop sequence', f.rest_time, f.rest_distance, f.after_rest)
+    print('plain hold', hold.rest_time, hold.rest_distance, hold.after_rest)
+    assert f.speed_dead > 0.18  # cruising
+    assert f.counters['runs'] == 1 and f.counters['steps'] > 0
+    assert hold.counters['runs'] == 0
     # bounds measured (bench/bench_stop_sequence.py) with margin; the plain hold as baseline
     # measured 7.1 s (a slow creep below 2 cm/s at the end), 0.24 m, 0.8 cm after rest;
     # plain hold: 3.8 s, 0.48 m, then 12 cm back
-    assert f['rest_time'] < 8.0
-    assert f['rest_distance'] < 0.42
-    assert f['max_distance'] < hold['max_distance'] - 0.05
-    assert f['after_rest'] < hold['after_rest']
+    assert f.rest_time < 8.0
+    assert f.rest_distance < 0.42
+    assert f.max_distance < hold.max_distance - 0.05
+    assert f.after_rest < hold.after_rest
