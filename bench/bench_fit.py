@@ -30,7 +30,7 @@ import shutil
 import time
 
 from glory_planner.estimator import EstimatorConfig
-from glory_planner.mission import disturbed_spec, run_mission
+from glory_planner.mission import WorldSpec, disturbed_spec, run_mission
 from glory_planner.planner import Planner, PlannerConfig
 from glory_sim.fit.api import load_plan
 from glory_sim.fit.excite import excitation_commands
@@ -268,10 +268,12 @@ def planner_eval(summary, robot, n):
         spec = disturbed_spec(
             i,
             'closed_loop',
-            com_offset=truth.com_offset,
-            missed_step_prob=truth.missed_step_prob,
-            floor_max_slope=0.0,
-            floor_tilt=(math.atan(math.hypot(hx, hy)), math.atan2(-hy, -hx)),
+            world=WorldSpec(
+                com_offset=truth.com_offset,
+                missed_step_prob=truth.missed_step_prob,
+                floor_max_slope=0.0,
+                floor_tilt=(math.atan(math.hypot(hx, hy)), math.atan2(-hy, -hx)),
+            ),
         )
         over = override_dict(res, 'bench')['glory_planner']
         prior = EstimatorConfig(

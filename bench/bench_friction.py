@@ -78,11 +78,12 @@ def main() -> None:
             spec,
             duration=max(times) + 0.5,
             stop_when_settled=0,
-            pos_noise=args.pos_noise,
-            latency_frames=args.latency_frames,
+            camera=replace(
+                spec.camera, pos_noise=args.pos_noise, latency_frames=args.latency_frames
+            ),
         )
         r = run_mission(spec, cfg)
-        true_c = r.extra['model'].params.rolling_resistance
+        true_c = r.true_friction
         L = np.array(log)
         k = np.minimum(np.searchsorted(L[:, 0], times), len(L) - 1)
         ratio = L[k, 1] / true_c

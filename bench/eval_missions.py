@@ -17,7 +17,7 @@ import math
 from pathlib import Path
 import time
 
-from glory_planner.mission import MissionSpec, disturbed_spec, run_mission
+from glory_planner.mission import CameraSpec, MissionSpec, disturbed_spec, run_mission
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -59,7 +59,8 @@ def main() -> None:
     results = {}
     base = {}
     for strategy in ('closed_loop', 'paper'):
-        r = run_mission(MissionSpec(strategy=strategy, duration=40.0, tracker=args.tracker))
+        cam = CameraSpec(tracker=args.tracker)
+        r = run_mission(MissionSpec(strategy=strategy, duration=40.0, camera=cam))
         base[strategy] = r
         print(
             f'{strategy:11s} Sec. 6.2: final {r.final_error * 100:.2f} cm, cross-track '
@@ -68,7 +69,7 @@ def main() -> None:
         )
         rows = []
         for seed in range(args.n):
-            spec = disturbed_spec(seed, strategy, tracker=args.tracker)
+            spec = disturbed_spec(seed, strategy, camera=cam)
             res = run_mission(spec)
             rows.append(res)
             print(

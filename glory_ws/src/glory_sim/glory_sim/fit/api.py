@@ -20,6 +20,10 @@ from .replay import ReplayPlan
 MIN_DURATION_S = 8.0
 MIN_POSES = 60
 MIN_TRAVEL_M = 0.05
+#: planner strategies that drive open loop (the names on PlannerStatus.strategy); glory_sim
+#: sits below the planner, so this is a copy of glory_planner's registry.OPEN_LOOP, tested
+#: equal there (glory_planner/test/test_registry.py)
+OPEN_LOOP_STRATEGIES = frozenset({'paper'})
 
 
 @dataclass(frozen=True)
@@ -60,7 +64,7 @@ def check_record(rec: MissionRecord, opt: LoadOptions) -> list[str]:
             f'{rec.path}: {int(in_cmd.sum())} motor commands during the track, none moves a '
             'motor: the fit replays the commands (record /glory/motor_cmd while the robot moves)'
         )
-    if 'paper' in rec.strategies and not opt.allow_paper:
+    if rec.strategies & OPEN_LOOP_STRATEGIES and not opt.allow_paper:
         raise FitInputError(
             f'{rec.path}: recorded with the paper strategy (open loop, Sec. 5): one push along '
             'one line with the weights held, so the COM offset along the line, the slope across '
