@@ -281,10 +281,47 @@ def build_route(
         )
     dev = config.corner_deviation if corner_deviation is None else corner_deviation
     pieces, _ = _rounded(pts, dev, config.sharp_turn)
+    xy, kappa, tips = _sample(pieces, pts[-1], config.spacing)
+    # drop resampling duplicates (a zero-length line between two arcs)
+    keep = np.ones(len(xy), bool)
+    keep[1:] = np.hypot(*(np.diff(xy, axis=0).T)) > 1e-9
+    xy, kappa = xy[keep], kappa[keep]
+    new_index = np.cumsum(keep) - 1
+    ds = np.hypot(*(np.diff(xy, axis=0).T))
+    s = np.concatenate([[0.0], np.cumsum(ds)])
+    tangent = np.empty_like(xy)
+    d = np.diff(xy, axis=0) / ds[:, None]
+    tangent[:-1] = d
+    tangent[-1] = d[-1]
+    curve = (robot, step_rate, friction) if robot is not None else None
+    v_curve = _curve_limits(kappa, ds, config, speed_limit, brake_decel, curve)
+    wp_s = _waypoint_arc(raw, xy, s)
+    stops = {float(wp_s[i]) for i in stop_at if 0 <= i < len(raw)} | {float(s[-1])}
+    for k in tips:  # a sharp corner: a stop at its sample
+        stops.add(float(s[new_index[min(k, len(new_index) - 1)]]))
+    stops = sorted(stops)
+    # the stops themselves are applied at run time (the brake law toward the next stop):
+    # a stop once made must let the ball go on
+    return Route(
+        xy=xy,
+        s=s,
+        tangent=tangent,
+        kappa=kappa,
+        v_curve=v_curve,
+        waypoints=raw.copy(),
+        waypoint_s=wp_s,
+        stops=np.asarray(stops),
+        merged=merged,
+    )
+
+
+def _sample(pieces: list, end: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """The pieces of a rounded polyline (`_rounded`) sampled every ``h`` m: positions (M, 2)
+    m ending at ``end``, signed curvature (M,) 1/m, and the sample index of each sharp corner
+    (the next piece starts there)."""
     xy_l, kap_l = [], []
-    tips: list[int] = []  # sample index of each sharp corner (the next piece starts there)
+    tips: list[int] = []
     count = 0
-    h = config.spacing
     for piece in pieces:
         if piece[0] == 'tip':
             tips.append(count)
@@ -306,32 +343,47 @@ def build_route(
             xy_l.append(np.stack([c[0] + r * np.cos(ang), c[1] + r * np.sin(ang)], axis=1))
             kap_l.append(np.full(n, math.copysign(1.0 / r, dth)))
             count += n
-    xy = np.concatenate(xy_l + [pts[-1][None, :]])
+    xy = np.concatenate(xy_l + [end[None, :]])
     kappa = np.concatenate(kap_l + [np.zeros(1)])
-    # drop resampling duplicates (a zero-length line between two arcs)
-    keep = np.ones(len(xy), bool)
-    keep[1:] = np.hypot(*(np.diff(xy, axis=0).T)) > 1e-9
-    xy, kappa = xy[keep], kappa[keep]
-    new_index = np.cumsum(keep) - 1
-    ds = np.hypot(*(np.diff(xy, axis=0).T))
-    s = np.concatenate([[0.0], np.cumsum(ds)])
-    tangent = np.empty_like(xy)
-    d = np.diff(xy, axis=0) / ds[:, None]
-    tangent[:-1] = d
-    tangent[-1] = d[-1]
-    v_curve = np.full(len(xy), float(speed_limit))
+    return xy, kappa, tips
+
+
+def _curve_limits(
+    kappa: np.ndarray,
+    ds: np.ndarray,
+    config: PathConfig,
+    speed_limit: float,
+    brake_decel: float,
+    curve: tuple[RobotConstants, float, float] | None,
+) -> np.ndarray:
+    """The speed limit (m/s) at each sample: ``speed_limit``, on curves the lateral
+    acceleration cap and (``curve``: robot, step rate, friction) what the weights sustain,
+    never below ``corner_speed_min``; then a backward pass makes every limit reachable at
+    ``brake_decel`` (only curves limit)."""
+    v_curve = np.full(len(kappa), float(speed_limit))
     k_abs = np.abs(kappa)
     curved = k_abs > 1e-9
     v_curve[curved] = np.minimum(
         v_curve[curved], np.sqrt(config.lateral_accel_max / k_abs[curved])
     )
-    if robot is not None:
+    if curve is not None:
+        robot, step_rate, friction = curve
         v_curve[curved] = np.minimum(
             v_curve[curved],
             curve_speed_limit(robot, k_abs[curved], step_rate, friction, config.slew_fraction),
         )
     v_curve = np.maximum(v_curve, min(config.corner_speed_min, float(speed_limit)))
-    # waypoints: nearest sample of each input point (in order along the route)
+    if np.any(curved):
+        vc = v_curve.tolist()
+        for i in range(len(vc) - 2, -1, -1):
+            vc[i] = min(vc[i], math.sqrt(vc[i + 1] * vc[i + 1] + 2.0 * brake_decel * ds[i]))
+        v_curve = np.asarray(vc)
+    return v_curve
+
+
+def _waypoint_arc(raw: np.ndarray, xy: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Arc length (m) of the nearest sample of each input point, in order along the route
+    (the last at the end)."""
     wp_s = np.zeros(len(raw))
     j = 0
     for k, p in enumerate(raw):
@@ -342,29 +394,7 @@ def build_route(
             j = i
         wp_s[k] = s[i]
     wp_s[-1] = s[-1]
-    stops = {float(wp_s[i]) for i in stop_at if 0 <= i < len(raw)} | {float(s[-1])}
-    for k in tips:  # a sharp corner: a stop at its sample
-        stops.add(float(s[new_index[min(k, len(new_index) - 1)]]))
-    stops = sorted(stops)
-    # the stops themselves are applied at run time (the brake law toward the next stop):
-    # a stop once made must let the ball go on
-    # backward pass: able to brake at brake_decel to every later limit (only curves limit)
-    if np.any(curved):
-        vc = v_curve.tolist()
-        for i in range(len(vc) - 2, -1, -1):
-            vc[i] = min(vc[i], math.sqrt(vc[i + 1] * vc[i + 1] + 2.0 * brake_decel * ds[i]))
-        v_curve = np.asarray(vc)
-    return Route(
-        xy=xy,
-        s=s,
-        tangent=tangent,
-        kappa=kappa,
-        v_curve=v_curve,
-        waypoints=raw.copy(),
-        waypoint_s=wp_s,
-        stops=np.asarray(stops),
-        merged=merged,
-    )
+    return wp_s
 
 
 def curve_speed_limit(

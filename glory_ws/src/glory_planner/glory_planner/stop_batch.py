@@ -130,16 +130,26 @@ def rollouts(
         x = dynamics.rkmk4_array(x, settle_dt, P, g, R, cr, cs)
         xy[k + 1, :, 0], xy[k + 1, :, 1] = x[0], x[1]
         t[k + 1] = t[k] + settle_dt
+    end = -(-lengths[cand] // stride)  # the sample at (or just after) the last status
+    return _figures(xy, t, end, P, x, (n_c, n_w))
+
+
+def _figures(
+    xy: np.ndarray, t: np.ndarray, end: np.ndarray, P: tuple, x: tuple, shape: tuple[int, int]
+) -> Rollouts:
+    """The `Rollouts` of a batch's tracks ``xy`` (horizon + 1, B, 2) m at times ``t`` s;
+    ``end``: each element's sample of its last status; ``P``, ``x``: the final mass
+    properties and state (for the COM at the end); ``shape``: (candidates, worlds)."""
+    horizon = len(t) - 1
     disp = np.hypot(xy[:, :, 0] - xy[0, :, 0], xy[:, :, 1] - xy[0, :, 1])
     speed = np.hypot(*np.diff(xy, axis=0).transpose(2, 0, 1)) / np.diff(t)[:, None]
     slow = speed < REST_SPEED
     rest = np.where(slow.any(axis=0), np.argmax(slow, axis=0), horizon)
     rest_s = t[rest]
     idx = np.arange(horizon + 1)[:, None]
-    b_all = np.arange(n_c * n_w)
+    b_all = np.arange(xy.shape[1])
     xr = xy[np.minimum(rest + 1, horizon), b_all]  # the position at rest
     after = np.where(idx >= rest + 1, np.hypot(*(xy - xr).transpose(2, 0, 1)), 0.0).max(axis=0)
-    end = -(-lengths[cand] // stride)  # the sample at (or just after) the last status
     xe = xy[end, b_all]
     post = np.where(idx >= end, np.hypot(*(xy - xe).transpose(2, 0, 1)), 0.0).max(axis=0)
     # the COM at the end in the map frame (body COM rotated by the final quaternion)
@@ -154,7 +164,6 @@ def rollouts(
         ]
     )
     c_world = np.einsum('ijb,jb->ib', rot, c_body)
-    shape = (n_c, n_w)
     return Rollouts(
         distance=disp.max(axis=0).reshape(shape),
         rest_s=rest_s.reshape(shape),

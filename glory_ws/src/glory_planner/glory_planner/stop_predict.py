@@ -1,0 +1,207 @@
+"""The prediction of a stop sequence on glory_sim's model (no ROS): the trigger state and the
+planner's ideal brake (stop_sequence.py, steps 1 and 2).
+
+`StopPredictor` puts glory_sim's `Model` in the planner's estimated state (`model_at`: the
+estimated rolling resistance, COM bias and floor disturbance as a constant gradient), lets
+the planner live on for ``cruise_s`` steering to its reference velocity and then the
+robot's watchdog roll ``lead_time`` with the weights frozen (`trigger_state`), in the
+estimate's world and in the worlds of 1 -+ ``stop_friction_margin`` times its rolling
+resistance (`worlds`); and simulates the planner's own closed-loop brake from there until at
+rest (`ideal`: the weight steps the candidates are built from). `StopSequencer` (the
+candidates and the search) derives from it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+import math
+from typing import TYPE_CHECKING
+
+from glory_common.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
+from glory_sim.model import Disturbances, Model, RobotParams, make_params
+import numpy as np
+
+from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
+from .motor import MOTOR_MOVEMENT, allowed_mask
+from .robot import RobotConstants
+from .stop_runs import MAX_STEPS
+from .stop_state import StopState
+
+if TYPE_CHECKING:  # stop_sequence.py holds the settings and derives from this module
+    from .stop_sequence import StopSequenceConfig
+
+# the rolling resistances the candidates are judged on, as 1 + margin x u (with the estimate):
+# symmetric (the graph's estimate is right early in the mission, the in-process one 25 % high)
+FRICTION_FACTORS = (-1.0, 1.0)
+EQUILIBRIUM_STEP = 0.01  # m: rest positions moved by multiples of this (candidates)
+FALLBACK_DEPTH = 2.0 / 3.0  # of stop_com_depth, when no candidate fits the travel
+
+
+class StopPredictor:
+    """The prediction of a stop on glory_sim's model (module docstring)."""
+
+    def __init__(
+        self,
+        config: StopSequenceConfig,
+        params: RobotParams,
+        robot: RobotConstants,
+        step_rate: float,
+        step_lo: int,
+        step_hi: int,
+        friction_nominal: float,
+        closed_loop: ClosedLoopConfig | None = None,
+    ) -> None:
+        self.cfg, self.params, self.robot = config, params, robot
+        self.step_rate = float(step_rate)
+        self.dt = 1.0 / self.step_rate
+        self.lo, self.hi = int(step_lo), int(step_hi)
+        self.friction_nominal = float(friction_nominal)
+        base = closed_loop or ClosedLoopConfig()
+        # the ideal brakes: the COM stop_com_depth below the centre at the end, or, when no
+        # candidate of that one fits the travel, FALLBACK_DEPTH of it
+        self.strategies = [
+            ClosedLoopStrategy(
+                robot,
+                replace(base, com_z_target=-f * config.stop_com_depth, cruise_com_depth=0.0),
+                step_rate,
+                friction_nominal,
+            )
+            for f in (1.0, FALLBACK_DEPTH)
+        ]
+        self.strategy = self.strategies[0]
+        self.cruise = ClosedLoopStrategy(robot, base, step_rate, friction_nominal)
+
+    # ------------------------------------------------------------------ model
+    def model_at(self, st: StopState) -> Model:
+        """glory_sim's Model in the estimated state (no-slip spin about z taken as 0)."""
+        rb = self.robot
+        c = min(max(st.friction, 0.3 * self.friction_nominal), 2.0 * self.friction_nominal)
+        p = make_params({'rolling_resistance': c}, base=self.params)
+        R = rb.R
+        v = st.velocity
+        return Model(
+            p,
+            position=(float(st.position[0]), float(st.position[1])),
+            quat=matrix_to_quat_wxyz(st.R),
+            omega=(-float(v[1]) / R, float(v[0]) / R, 0.0),
+            steps=tuple(int(s) for s in st.steps),
+            disturbances=Disturbances(
+                com_offset=tuple(float(b) for b in st.bias), floor_slope=self._gradient(st)
+            ),
+            dt=self.dt,
+        )
+
+    def _gradient(self, st: StopState) -> tuple[float, float]:
+        """The constant floor gradient (dh/dx, dh/dy) that gives the estimated floor
+        disturbance d (m/s^2): a = g_h M R^2 / I_P for the tilted gravity's horizontal part
+        g_h (capped below the model's 0.3 limit: an estimate, not a wall)."""
+        rb = self.robot
+        k = rb.inertia_contact / (rb.mass * rb.R * rb.R * rb.gravity)
+        gx, gy = (-k * float(c) for c in np.asarray(st.disturbance, dtype=float))
+        scale = min(1.0, 0.25 / max(math.hypot(gx, gy), 1e-12))
+        return gx * scale, gy * scale
+
+    def ideal(
+        self, st: StopState, start: Model, strategy: ClosedLoopStrategy
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The weight steps (n + 1, 4) of the planner's own closed-loop brake (desired
+        velocity 0, the final COM ``depth`` below the centre) simulated on the model from the
+        trigger state, one row per step, until at rest with the weights settled; and the
+        orientation at its end (3, 3), body -> map."""
+        twin = start.clone()
+        prev = np.zeros(4, dtype=np.int8)
+        steps = np.array(twin.steps, dtype=np.int64)
+        rows = [steps.copy()]
+        view = ModelView(st)
+        still = 0
+        for _ in range(MAX_STEPS):
+            view.look(twin)
+            allowed = allowed_mask(prev, steps, self.lo, self.hi)
+            s = MOTOR_MOVEMENT[strategy.decide(view, np.zeros(2), steps, allowed)]
+            if s.any():
+                twin.apply_command(tuple(int(d) for d in s))
+            twin.step()
+            steps = steps + s
+            prev = s
+            rows.append(steps.copy())
+            vx, vy, _ = twin.velocity
+            still = still + 1 if (not s.any() and math.hypot(vx, vy) < 0.002) else 0
+            if still >= 10:
+                break
+        return np.array(rows), quat_wxyz_to_matrix(twin.quat)
+
+    def trigger_state(
+        self, st: StopState, cruise_s: float | None = None, replay: list | None = None
+    ) -> tuple[Model, list]:
+        """The model at the trigger: ``cruise_s`` (default ``stop_cruise_time``) of the planner
+        living on (its closed loop on the model, or the statuses ``replay``), then
+        ``lead_time`` rolled with frozen weights; and the statuses of the cruise part."""
+        m = self.model_at(st)
+        extra = self.cfg.stop_cruise_time if cruise_s is None else cruise_s
+        sent: list = []
+        if replay is not None:  # the same commands on another world
+            for s in replay:
+                if any(s):
+                    m.apply_command(s)
+                m.step()
+            sent = replay
+        elif extra > 0:  # the planner lives on for a while, steering to its reference
+            view = ModelView(st)
+            prev = np.asarray(st.previous, dtype=np.int8)
+            steps = np.array(m.steps, dtype=np.int64)
+            v_keep = np.asarray(st.velocity if st.desired is None else st.desired, dtype=float)
+            for _ in range(int(round(extra * self.step_rate))):
+                view.look(m)
+                allowed = allowed_mask(prev, steps, self.lo, self.hi)
+                s = MOTOR_MOVEMENT[self.cruise.decide(view, v_keep, steps, allowed)]
+                cmd = tuple(int(d) for d in s)
+                if s.any():
+                    m.apply_command(cmd)
+                m.step()
+                sent.append(cmd)
+                steps = steps + s
+                prev = s
+        for _ in range(int(round(self.cfg.stop_lead_time * self.step_rate))):
+            m.step()
+        return m, sent
+
+    def shift_steps(self, st: StopState, R_end: np.ndarray, com_z: float) -> np.ndarray:
+        """Weight steps (4,) that move the rest position ``EQUILIBRIUM_STEP`` (m) further along
+        the motion: the final COM shifted forward by that times depth / R in the map frame at
+        the ideal's final orientation (the ball rests where its COM hangs straight below the
+        centre: a COM h ahead rolls on by R h / depth). Least-norm, rounded."""
+        v = np.asarray(st.velocity, dtype=float)
+        u = np.array([v[0], v[1], 0.0]) / max(float(np.hypot(v[0], v[1])), 1e-9)
+        h = EQUILIBRIUM_STEP * max(-com_z, 1e-3) / self.robot.R
+        return np.linalg.pinv(self.robot.com_per_step) @ (R_end.T @ (h * u))
+
+    def worlds(self, st: StopState, cruise_s: float | None = None) -> list[tuple[Model, float]]:
+        """The trigger state on the estimated model and on the models with the rolling
+        resistance scaled by each of ``FRICTION_FACTORS`` (``stop_friction_margin`` wide),
+        with their (clamped) rolling resistance, N m s/rad: the estimate's first."""
+        model, sent = self.trigger_state(st, cruise_s)
+        out = [(model, model.params.rolling_resistance)]
+        m = self.cfg.stop_friction_margin
+        for f in (1.0 + m * u for u in FRICTION_FACTORS) if m > 0 else ():
+            # the planner's commands of the estimate's world, replayed (cheaper than its
+            # closed loop per world; its own would differ a few steps)
+            model, _ = self.trigger_state(replace(st, friction=f * st.friction), cruise_s, sent)
+            out.append((model, model.params.rolling_resistance))
+        return out
+
+
+class ModelView:
+    """The model's state in the estimator's attribute names (what ClosedLoopStrategy.decide
+    reads), with the estimated bias, friction and floor disturbance."""
+
+    def __init__(self, st: StopState) -> None:
+        self.bias = np.asarray(st.bias, dtype=float)
+        self.friction = float(st.friction)
+        self.disturbance = np.asarray(st.disturbance, dtype=float)
+        self.velocity = np.zeros(2)
+        self.R = np.eye(3)
+
+    def look(self, model: Model) -> None:
+        vx, vy, _ = model.velocity
+        self.velocity = np.array([vx, vy])
+        self.R = quat_wxyz_to_matrix(model.quat)

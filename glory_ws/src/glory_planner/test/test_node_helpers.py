@@ -1,0 +1,118 @@
+"""The planner node's pure helpers, without ROS: the stop-sequence schedule and its worker,
+the output-loss monitor."""
+
+from concurrent.futures import Future
+
+from glory_planner.output_monitor import OutputMonitor
+from glory_planner.planner import Planner, PlannerConfig
+from glory_planner.stop_schedule import DelayedStopWorker, StopSchedule, cruise_for
+from glory_planner.stop_sequence import StopSequenceConfig
+from glory_planner.stop_worker import StopSequenceWorker
+import pytest
+
+CFG = StopSequenceConfig()  # period 0.5 s, cruise 0.25 s
+
+
+def test_the_schedule_skips_while_busy_and_predicts_the_smoothed_delay():
+    jobs, renewed = [], []
+    sched = StopSchedule(CFG, lambda: None, jobs.append, renew=lambda: renewed.append(1))
+    sched.tick(0.0)
+    assert len(jobs) == 1 and jobs[0].cruise_s == pytest.approx(0.25) and sched.busy
+    sched.tick(0.5)  # still computing: skipped, the last one renewed
+    assert len(jobs) == 1 and sched.skipped_busy == 1 and renewed == [1]
+    sched.done(object(), 0.6)  # a sequence computed in 0.6 s
+    assert sched.wall == pytest.approx(0.18) and not sched.busy
+    sched.tick(1.0)
+    assert jobs[1].cruise_s == pytest.approx(cruise_for(CFG, 0.18)) and jobs[1].t == 1.0
+    sched.done(None, 5.0)  # refused: the smoothed delay stays
+    assert sched.wall == pytest.approx(0.18)
+
+
+@pytest.mark.parametrize(
+    ('delay', 'ticks', 'arrivals'),
+    [
+        (0.0, [0.0, 0.5, 1.0, 1.5], [0.0, 0.5, 1.0, 1.5]),
+        (0.6, [0.0, 1.0], [0.6, 1.6]),  # the tick at 0.5 s is skipped: 2 periods per renewal
+        (1.2, [0.0, 1.5], [1.2]),
+    ],
+)
+def test_the_in_process_worker_renews_as_the_node_timer_does(delay, ticks, arrivals):
+    got = []
+    worker = DelayedStopWorker(
+        CFG, lambda: 'state', lambda st, c: ('plan', c), lambda p, t: got.append(t), delay
+    )
+    for k in range(200):  # 2 s at 100 steps/s
+        worker.tick(k * 0.01)
+    assert [round(t, 2) for t, _ in worker.computed] == ticks
+    assert [round(t, 2) for t in got] == arrivals
+    assert all(c == pytest.approx(cruise_for(CFG, delay)) for _, (_, c) in worker.computed)
+
+
+class _Out:
+    def __init__(self) -> None:
+        self.sent, self.renewed = [], 0
+
+    def publish(self, plan, wall) -> None:
+        self.sent.append(plan)
+
+    def renew(self) -> None:
+        self.renewed += 1
+
+
+def _worker(result, planner=None):
+    """A StopSequenceWorker whose 'process' finishes when the test says (futures by hand)."""
+    futures = []
+
+    def submit(fn, *args):
+        fut = Future()
+        futures.append((fut, result))
+        return fut
+
+    out, logs = _Out(), []
+    pl = planner or Planner(PlannerConfig())
+    clock = iter(x * 0.1 for x in range(1000))
+    w = StopSequenceWorker(pl, submit, out, lambda: next(clock), logs.append, logs.append)
+    return w, futures, out, logs
+
+
+def test_the_worker_clears_at_once_when_there_is_nothing_to_stop():
+    w, futures, out, _ = _worker('plan')
+    w.tick(0.0)  # no estimate yet: a clear, no computation
+    assert out.sent == [None] and not futures and w.stats.cleared == 1 and not w.schedule.busy
+
+
+class _Plan:
+    n_steps = 7
+
+
+def test_the_worker_publishes_a_computed_sequence_and_renews_while_busy():
+    pl = Planner(PlannerConfig())
+    pl.on_pose(0.0, 0.0, 0.0, None, 0.0, 0.0)
+    pl.set_goal(1.0, 1.0, 'map', 0.0)
+    w, futures, out, logs = _worker(_Plan(), pl)
+    w.tick(0.0)
+    assert len(futures) == 1 and w.schedule.busy and out.sent == []
+    w.tick(0.5)
+    assert out.renewed == 1 and w.stats.skipped_busy == 1 and len(futures) == 1
+    fut, plan = futures[0]
+    fut.set_result(plan)
+    assert out.sent == [plan] and w.stats.published == 1 and w.stats.steps == 7
+    assert not w.schedule.busy and w.schedule.wall > 0 and not logs
+    w.tick(1.0)
+    futures[1][0].set_exception(RuntimeError('worker died'))
+    assert out.sent == [plan] and w.stats.refused == 1 and 'worker died' in logs[-1]
+    assert not w.schedule.busy  # the next tick computes again
+
+
+def test_the_output_monitor_names_why_the_commands_go_nowhere():
+    mon = OutputMonitor(sink_timeout=1.0, bridge_name='bridge', bridge_timeout=3.0)
+    assert mon.check(0.0, subscribers=0) == ''  # not yet for long
+    assert 'no subscriber' in mon.check(1.5, subscribers=0)
+    assert mon.check(2.0, subscribers=1) == ''
+    mon.on_status('someone else', 2, 'broken', 2.0)
+    assert mon.check(2.1, subscribers=1) == ''
+    mon.on_status('bridge', 2, 'serial port gone', 2.2)
+    assert 'ERROR (serial port gone)' in mon.check(2.3, subscribers=1)
+    mon.on_status('bridge', 0, 'ok', 2.4)
+    assert mon.check(5.0, subscribers=1) == ''
+    assert 'silent for 3.6 s' in mon.check(6.0, subscribers=1)
