@@ -36,7 +36,7 @@ from glory_planner.mission import (
     CircleTarget,
     Mission,
     MissionSpec,
-    Stop,
+    StopRequest,
     WorldSpec,
     disturbed_spec,
     run_mission,
@@ -188,7 +188,7 @@ def main() -> None:
     r = run_mission(
         MissionSpec(
             goal=(1.6, 2.4),
-            events=(Stop(7.0),),
+            events=(StopRequest(7.0),),
             duration=18.0,
             stop_when_settled=0,
             camera=cam,

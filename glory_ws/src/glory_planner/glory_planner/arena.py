@@ -130,10 +130,6 @@ class Arena:
                 f'arena {self.vertices.tolist()} shrunk by {distance} m leaves no area'
             ) from None
 
-    def as_list(self) -> list[float]:
-        """[x0, y0, x1, y1, ...] (m)."""
-        return [float(v) for v in self.vertices.reshape(-1)]
-
     def describe(self) -> str:
         """Short text for messages: the bounding box of the polygon."""
         lo, hi = self.vertices.min(axis=0), self.vertices.max(axis=0)

@@ -227,10 +227,6 @@ class Estimator:
     def disturbance(self) -> np.ndarray:
         return self.x[ID : ID + 2]
 
-    def horizontal_com(self, com_body_weights: np.ndarray) -> np.ndarray:
-        """Estimated world horizontal COM offset (m) for body COM of the weights."""
-        return self.R[:2, :] @ (com_body_weights + self.bias)
-
     # ------------------------------------------------------------------ propagation
     def predict(self, dt: float, com_body_weights: np.ndarray) -> None:
         """Advance dt seconds with the weights' body-frame COM held at ``com_body_weights``."""

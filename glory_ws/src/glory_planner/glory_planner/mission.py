@@ -7,7 +7,7 @@ frame. Optionally the stripe orientation is delivered too, with noise and a conf
 planner never sees the model's state otherwise.
 
 `Mission` builds the parts of mission_parts.py from a `MissionSpec` and `Mission.run` ticks
-them once per step: the event script (frozen events: `Goal`, `Stop`, `Blackout`, `Decoy`,
+them once per step: the event script (frozen events: `Goal`, `StopRequest`, `Blackout`, `Decoy`,
 `PlannerDies`), the camera, the goal sender, the onboard robot (with the stop schedule,
 stop_schedule.py, while the planner lives) and the track recorder; the result is a frozen
 `MissionResult`. `run_mission(spec)` is the one call. Used by the tests (Sec. 6.2 mission,
@@ -27,11 +27,11 @@ import numpy as np
 from .goals import GoalRequest
 from .mission_figures import DeathFigures, death_figures
 from .mission_parts import (
-    CameraModel,
     CameraSpec,
     CircleTarget,
     GoalSender,
     OnboardRobot,
+    SimulatedCamera,
     TrackRecorder,
 )
 from .outcomes import Phase
@@ -49,7 +49,7 @@ __all__ = [
     'MissionSpec',
     'OnboardSpec',
     'PlannerDies',
-    'Stop',
+    'StopRequest',
     'WorldSpec',
     'disturbed_spec',
     'run_mission',
@@ -67,7 +67,7 @@ class Goal:
 
 
 @dataclass(frozen=True)
-class Stop:
+class StopRequest:
     """At t s the planner's ~/stop."""
 
     t: float
@@ -102,7 +102,7 @@ class PlannerDies:
     t: float
 
 
-MissionEvent = Goal | Stop | Blackout | Decoy | PlannerDies
+MissionEvent = Goal | StopRequest | Blackout | Decoy | PlannerDies
 
 
 # ---------------------------------------------------------------------- spec
@@ -238,7 +238,7 @@ class Mission:
         )
         self.planner = Planner(cfg, p)
         rng = np.random.default_rng(spec.seed + 1000)
-        self.camera = CameraModel(spec.camera, self.model, rng)
+        self.camera = SimulatedCamera(spec.camera, self.model, rng)
         self.sender = GoalSender(spec.goal, spec.start, spec.request, spec.target)
         self.events = sorted(spec.events, key=lambda e: e.t)
         self.robot = self._robot(spec, cfg)
@@ -263,7 +263,7 @@ class Mission:
             match self.events.pop(0):
                 case Goal(x=x, y=y):
                     self.sender.new_goal(t, x, y, self.planner)
-                case Stop():
+                case StopRequest():
                     self.planner.stop(t)
                 case Blackout(seconds=s):
                     self.camera.blackout(t, float(s))

@@ -24,14 +24,14 @@ class StopFigures:
     rest_speed: float = 0.01  # m/s
 
 
-class Track(Protocol):
+class TrueTrack(Protocol):
     """A true track: times ``t`` (N,) s and positions ``true_xy`` (N, 2) m (a MissionResult)."""
 
     t: np.ndarray
     true_xy: np.ndarray
 
 
-def stop_figures(r: Track, t_event: float, rest_speed: float = 0.01) -> StopFigures:
+def stop_figures(r: TrueTrack, t_event: float, rest_speed: float = 0.01) -> StopFigures:
     """Speed at ``t_event`` (s), time and distance to rest (speed < ``rest_speed`` m/s) and
     the drift after rest, from the mission's true track (issue 13's targets)."""
     true_xy = r.true_xy

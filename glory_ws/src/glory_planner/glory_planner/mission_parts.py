@@ -1,6 +1,6 @@
 """The parts of the in-process mission (mission.py), each ticked once per step (no ROS).
 
-- `CameraModel`: captures a fix at the camera rate (the tracker model: Gaussian noise, the
+- `SimulatedCamera`: captures a fix at the camera rate (the tracker model: Gaussian noise, the
   stripe orientation with noise; or `RenderTracker`: glory_sim's renderer and glory_vision's
   tracker), delivers it ``latency_frames`` frames later stamped with its capture time, and
   plays the scripted blackouts and decoys;
@@ -116,7 +116,7 @@ class Fix:
     orientation_confidence: float
 
 
-class CameraModel:
+class SimulatedCamera:
     """Fixes of the true centre into the planner (module docstring)."""
 
     def __init__(self, spec: CameraSpec, model: Model, rng: np.random.Generator) -> None:

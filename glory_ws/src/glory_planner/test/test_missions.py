@@ -15,7 +15,7 @@ from glory_planner.mission import (
     Decoy,
     Goal,
     MissionSpec,
-    Stop,
+    StopRequest,
     WorldSpec,
     disturbed_spec,
     run_mission,
@@ -150,7 +150,9 @@ def test_new_goal_mid_mission_preempts():
 
 def test_stop_mid_mission_brakes_and_holds():
     r = run_mission(
-        MissionSpec(goal=(1.6, 2.4), events=(Stop(7.0),), duration=20.0, stop_when_settled=0)
+        MissionSpec(
+            goal=(1.6, 2.4), events=(StopRequest(7.0),), duration=20.0, stop_when_settled=0
+        )
     )
     i = int(round(7.0 / 0.01))
     v = np.hypot(*np.diff(r.true_xy, axis=0).T) * 100.0

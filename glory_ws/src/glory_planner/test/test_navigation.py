@@ -14,7 +14,7 @@ from glory_planner.mission import (
     CircleTarget,
     Mission,
     MissionSpec,
-    Stop,
+    StopRequest,
     WorldSpec,
     disturbed_spec,
     run_mission,
@@ -228,7 +228,9 @@ def test_moving_goal_is_followed_without_stop_and_go():
 
 def test_cancel_at_full_speed_brakes_within_the_braking_distance():
     r = run_mission(
-        MissionSpec(goal=(1.6, 2.4), events=(Stop(7.0),), duration=18.0, stop_when_settled=0)
+        MissionSpec(
+            goal=(1.6, 2.4), events=(StopRequest(7.0),), duration=18.0, stop_when_settled=0
+        )
     )
     k = int(np.searchsorted(r.t, 7.0))
     v0 = float(np.hypot(*(r.true_xy[k] - r.true_xy[k - 1]))) * 100.0

@@ -8,7 +8,7 @@ behaviour that is meant must update them and say why.
 
 from dataclasses import replace
 
-from glory_planner.mission import Mission, MissionSpec, Stop, run_mission
+from glory_planner.mission import Mission, MissionSpec, StopRequest, run_mission
 from glory_planner.outcomes import Phase
 import numpy as np
 import pytest
@@ -53,7 +53,7 @@ def test_sec_6_2_paper_strategy_and_its_stop_are_the_old_code_s():
     xy = [[0.060626721194654835, 0.09033306741619768], [0.7156430978818141, 1.0752809710021338]]
     assert np.allclose(r.true_xy[[199, 999]], xy, rtol=0, atol=1e-9)
     assert [r.phase[199], r.phase[999]] == [Phase.CRUISING, Phase.CRUISING]
-    r = run_mission(replace(spec, events=(Stop(6.0),)))
+    r = run_mission(replace(spec, events=(StopRequest(6.0),)))
     xy = [[0.387280484395936, 0.5811783377917265], [0.3857828151934007, 0.5771904734554951]]
     assert np.allclose(r.true_xy[[599, 999]], xy, rtol=0, atol=1e-9)
     assert [r.phase[599], r.phase[999]] == [Phase.CRUISING, Phase.HOLDING]

@@ -1,6 +1,6 @@
 """The stop sequence (issue 13 §1, planner or link loss): the limits of protocol v2 and the
 no-reversal rule, never from an uninitialised or non-finite estimate, and in the closed loop
-(mission runner, 'planner_dies'): the robot runs it and stops nearer than with a plain hold.
+(mission runner, PlannerDies): the robot runs it and stops nearer than with a plain hold.
 Figures: bench/bench_stop_sequence.py."""
 
 from dataclasses import replace
