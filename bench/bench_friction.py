@@ -53,7 +53,7 @@ def main() -> None:
     for item in args.set:
         cfg = with_setting(cfg, f'estimator.{item}')
     if args.state_jacobian:
-        Estimator._regressor_velocity = lambda self, v: v
+        Estimator.regressor_velocity = lambda self, v: v
     log: list[tuple[float, float]] = []
     predict = Estimator.predict
 

@@ -4,7 +4,7 @@
 Runs the Sec. 6.2 mission in-process (glory_sim model + 2 mm / 30 Hz tracker model) and
 times every call of Planner.step (the whole step: estimator prediction, the 81-status
 decision, bookkeeping and, for the paper strategy, stepping its internal glory_sim model),
-the decision alone (Planner._decide), and Planner.on_pose, for both strategies. Prints
+the decision alone (Planner.decide), and Planner.on_pose, for both strategies. Prints
 figures; not a pass/fail test.
 
 Usage: bench/bench_planner.py [--steps N]
@@ -25,7 +25,7 @@ def bench(strategy: str, n: int) -> dict[str, np.ndarray]:
     pl = Planner(PlannerConfig(strategy=strategy, initial_steps=model.steps, initial_quat=q0), p)
     rng = np.random.default_rng(0)
     step_t, pose_t, decide_t = [], [], []
-    inner = pl._decide
+    inner = pl.decide
 
     def timed_decide(now):
         a = time.perf_counter()
@@ -33,7 +33,7 @@ def bench(strategy: str, n: int) -> dict[str, np.ndarray]:
         decide_t.append(time.perf_counter() - a)
         return out
 
-    pl._decide = timed_decide
+    pl.decide = timed_decide
     pl.on_pose(0.0, 0.0, 0.0, None, 0.0, 0.0)
     pl.set_goal(1.6, 2.4, 'map', 0.0)
     for k in range(n):

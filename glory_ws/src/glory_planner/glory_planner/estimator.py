@@ -22,7 +22,7 @@ tracker's stripe orientation is confident it pulls R toward the measurement.
 
 The rolling resistance's Jacobian column is evaluated at the estimated track's velocity a
 little in the past, not at the velocity state (whose error the next innovation answers: a
-column from it biases the friction up with the fixes' noise; Estimator._regressor_velocity).
+column from it biases the friction up with the fixes' noise; Estimator.regressor_velocity).
 
 Measurements are stamped with the image time (one frame of latency or more): the innovation
 is taken against the estimate stored for that time and the correction applied now.
@@ -245,7 +245,7 @@ class Estimator:
         k = 1.0 - (c / self.I) * dt
         F[2, 2] = F[3, 3] = k
         F[2:4, IB : IB + 3] = (self.G * dt) * Rh
-        F[2:4, IC] = -(dt / self.I) * self._regressor_velocity(v)
+        F[2:4, IC] = -(dt / self.I) * self.regressor_velocity(v)
         F[2, ID] = F[3, ID + 1] = dt
         F[2:4, IPSI] = (self.G * dt) * Jh
         self.P = F @ self.P @ F.T
@@ -256,7 +256,7 @@ class Estimator:
         while self._hist and self._hist[0][0] < self.t - self.cfg.history:
             self._hist.popleft()
 
-    def _regressor_velocity(self, v: np.ndarray) -> np.ndarray:
+    def regressor_velocity(self, v: np.ndarray) -> np.ndarray:
         """The velocity (m/s) the friction's Jacobian column is evaluated at: the estimated
         track's mean velocity over the configured window, ``v`` (the velocity state) while the
         history does not cover it.

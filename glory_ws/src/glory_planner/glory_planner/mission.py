@@ -105,6 +105,25 @@ class PlannerDies:
 MissionEvent = Goal | StopRequest | Blackout | Decoy | PlannerDies
 
 
+class EventScript:
+    """The scripted events in time order; `due` hands out those whose time has come."""
+
+    def __init__(self, events: tuple[MissionEvent, ...]) -> None:
+        self.events = sorted(events, key=lambda e: e.t)
+
+    @property
+    def planner_dies(self) -> bool:
+        """A `PlannerDies` is scripted."""
+        return any(isinstance(e, PlannerDies) for e in self.events)
+
+    def due(self, t: float) -> list[MissionEvent]:
+        """The events due at ``t`` (s), removed from the script."""
+        out = []
+        while self.events and self.events[0].t <= t + 1e-9:
+            out.append(self.events.pop(0))
+        return out
+
+
 # ---------------------------------------------------------------------- spec
 @dataclass(frozen=True)
 class WorldSpec:
@@ -240,13 +259,13 @@ class Mission:
         rng = np.random.default_rng(spec.seed + 1000)
         self.camera = SimulatedCamera(spec.camera, self.model, rng)
         self.sender = GoalSender(spec.goal, spec.start, spec.request, spec.target)
-        self.events = sorted(spec.events, key=lambda e: e.t)
+        self.script = EventScript(spec.events)
         self.robot = self._robot(spec, cfg)
         self.track = TrackRecorder()
 
     def _robot(self, spec: MissionSpec, cfg: PlannerConfig) -> OnboardRobot:
         """The robot; with the onboard rule and the stop schedule when the planner dies."""
-        if not any(isinstance(e, PlannerDies) for e in self.events):
+        if not self.script.planner_dies:
             return OnboardRobot(self.model, None, None)
         ob = spec.onboard
         pl = self.planner
@@ -259,8 +278,8 @@ class Mission:
 
     def play(self, t: float) -> None:
         """The scripted events due at ``t`` (s)."""
-        while self.events and self.events[0].t <= t + 1e-9:
-            match self.events.pop(0):
+        for event in self.script.due(t):
+            match event:
                 case Goal(x=x, y=y):
                     self.sender.new_goal(t, x, y, self.planner)
                 case StopRequest():

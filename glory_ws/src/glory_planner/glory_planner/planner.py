@@ -207,7 +207,7 @@ class Planner:
         if self.est.initialised:
             cb = self.robot.com_body(self.steps)
             self.est.predict(dt, cb)
-        direction = self._decide(now)
+        direction = self.decide(now)
         if not is_valid_command(
             self.previous, direction, self.steps, self.robot.step_min, self.robot.step_max
         ):  # cannot happen (drawn from the allowed rows); never send an illegal command
@@ -219,7 +219,7 @@ class Planner:
         self.n_steps += 1
         return direction
 
-    def _decide(self, now: float) -> np.ndarray:
+    def decide(self, now: float) -> np.ndarray:
         """This step's status: held while the output is lost, the camera-loss policy without
         a fix, else the strategy's decision with the phase bookkeeping."""
         if self.output_lost:

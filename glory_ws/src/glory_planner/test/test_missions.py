@@ -61,7 +61,7 @@ def test_friction_estimate_is_not_biased_by_the_fix_noise():
     planner's friction the true one: Sec. 6.2 and 8 disturbed robots, 6 s). With its Jacobian
     column taken at the noisy velocity state it drifted up on all of them, median 18 % within
     6 s (Sec. 6.2: 0.98 for the true 0.77; 0.78 with 0.5 mm fixes), the COM bias and the floor
-    disturbance compensating it (Estimator._regressor_velocity)."""
+    disturbance compensating it (Estimator.regressor_velocity)."""
     specs = [MissionSpec(goal=(1.6, 2.4))]
     specs += [disturbed_spec(s, friction_factor=1.0) for s in range(1, 9)]
     ratios = []
