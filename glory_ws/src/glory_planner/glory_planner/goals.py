@@ -1,11 +1,11 @@
 """Goals: what a user asks for (a pose, waypoints, a path), its validation, and its progress.
 
 A `GoalRequest` comes from /goal_pose or one of the navigation actions. `check_request`
-refuses it with a `GoalError` and a reason (frame, non-finite, arena, size, speed, tolerance),
-or returns the speed it will use (a max_speed above the sustainable speed is clipped and the
-clipping reported). `Progress` follows an accepted goal along its `Route`: nearest point,
-cross-track, the waypoints passed within the tolerance and those missed, the time still to go.
-Pure numpy, no ROS.
+refuses it with a `GoalError` and a reason (frame, non-finite, arena, size, the strategy,
+speed, tolerance), or returns the speed it will use (a max_speed above the strategy's cap is
+clipped and the clipping reported). `Progress` follows an accepted goal along its `Route`:
+nearest point, cross-track, the waypoints passed within the tolerance and those missed, the
+distance still to go (the time: goal_intake.RouteEta). Pure numpy, no ROS.
 """
 
 from __future__ import annotations
