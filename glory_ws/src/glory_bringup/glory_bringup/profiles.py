@@ -51,6 +51,7 @@ import re
 import sys
 from typing import Any
 
+from glory_common.resources import installed_prefix, source_dir
 import yaml
 
 ON_EXIT = ('fail', 'shutdown', 'ignore')
@@ -368,20 +369,16 @@ def find_src_root() -> Path:
 
 def package_dir(package: str, src_root: Path) -> tuple[Path, Path]:
     """(scripts dir, config dir) of a package: source tree first, then the ament index."""
-    src = src_root / package
-    if (src / 'package.xml').exists():
+    src = source_dir(package, src_root)
+    if src is not None:
         return src / 'scripts', src / 'config'
-    try:
-        from ament_index_python.packages import get_package_prefix, get_package_share_directory
-
-        prefix = Path(get_package_prefix(package))
-        share = Path(get_package_share_directory(package))
-    except Exception:  # noqa: BLE001 - PackageNotFoundError or a missing ament_index
+    prefix = installed_prefix(package)
+    if prefix is None:
         raise ProfileError(
             f'package {package!r} not found in {src_root} nor in the ament index '
             '(is the workspace sourced?)'
-        ) from None
-    return prefix / 'lib' / package, share / 'config'
+        )
+    return prefix / 'lib' / package, prefix / 'share' / package / 'config'
 
 
 def is_ros_params_file(path: Path) -> bool:

@@ -10,18 +10,18 @@ topic is matched by its suffix. Problems raise `FitInputError` (exit code 2 in t
 `BagWriter` writes the same topics with the same types (the synthetic missions of the tests
 and the benchmark; `mission.py info/report` read them like recorded ones).
 
-glory_msgs types are registered from their .msg files (the venv's share/ or the source
-tree), as glory_bringup.bag does; glory_sim may not depend on glory_bringup.
+glory_msgs types are registered from their .msg files (the installed share/ or the source
+tree: glory_common.resources.interface_dir, as glory_bag does; glory_sim may not depend on
+glory_bag).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-import os
 from pathlib import Path
-import sys
 
+from glory_common.resources import MissingResourceError, interface_dir
 import numpy as np
 
 POSE = '/glory/pose'
@@ -44,27 +44,17 @@ class FitInputError(ValueError):
     """A bag the fit cannot use: the message says which bag, what is missing and what to do."""
 
 
-def _msg_dirs() -> list[Path]:
-    dirs = [
-        Path(p) / 'share' / 'glory_msgs' / 'msg'
-        for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)
-        if p
-    ]
-    dirs.append(Path(sys.prefix) / 'share' / 'glory_msgs' / 'msg')
-    dirs.append(Path(__file__).resolve().parents[3] / 'glory_msgs' / 'msg')
-    return [d for d in dirs if d.is_dir()]
-
-
 def make_typestore():
     """Jazzy's standard types plus glory_msgs (from their .msg files)."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)
-    dirs = _msg_dirs()
-    if not dirs:
-        raise FitInputError('glory_msgs .msg files not found; run `make setup`')
+    try:
+        msg_dir = interface_dir('glory_msgs', 'msg')
+    except MissingResourceError as exc:
+        raise FitInputError(str(exc)) from None
     types: dict = {}
-    for path in sorted(dirs[0].glob('*.msg')):
+    for path in sorted(msg_dir.glob('*.msg')):
         types.update(get_types_from_msg(path.read_text(), f'glory_msgs/msg/{path.stem}'))
     store.register(types)
     return store

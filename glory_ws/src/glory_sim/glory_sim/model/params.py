@@ -14,6 +14,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from glory_common.resources import MissingResourceError, package_file
 import yaml
 
 # Source-tree location; an installed package has it in share/glory_sim/config instead.
@@ -22,20 +23,10 @@ DEFAULT_ROBOT_YAML = Path(__file__).resolve().parents[2] / 'config' / 'robot.yam
 
 def default_robot_yaml() -> Path:
     """The package's config/robot.yaml: the source tree, else share/glory_sim/config."""
-    if DEFAULT_ROBOT_YAML.is_file():
-        return DEFAULT_ROBOT_YAML
     try:
-        from ament_index_python.packages import get_package_share_directory
-
-        share = Path(get_package_share_directory('glory_sim')) / 'config' / 'robot.yaml'
-        if share.is_file():
-            return share
-    except (ImportError, LookupError, ValueError):
-        pass
-    raise ParamError(
-        f'default robot parameters not found: {DEFAULT_ROBOT_YAML} does not exist and the '
-        'glory_sim share directory has no config/robot.yaml; pass a path'
-    )
+        return package_file('glory_sim', 'config/robot.yaml', what='default robot parameters')
+    except MissingResourceError as exc:
+        raise ParamError(str(exc)) from None
 
 
 class ParamError(ValueError):
