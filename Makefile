@@ -7,7 +7,7 @@ VENV := .venv
 VPY := $(VENV)/bin/python
 STAMPS := $(VENV)/.glory
 MSGS := glory_ws/src/glory_msgs
-PKGS := glory_common glory_vision glory_sim glory_planner glory_radio glory_bringup glory_cli
+PKGS := glory_common glory_vision glory_sim glory_planner glory_radio glory_bag glory_bringup glory_cli
 PKG_SETUPS := $(foreach p,$(PKGS),glory_ws/src/$(p)/setup.py glory_ws/src/$(p)/package.xml) testing/setup.py
 MSG_SRCS := $(wildcard $(MSGS)/msg/*.msg $(MSGS)/srv/*.srv $(MSGS)/action/*.action) $(MSGS)/CMakeLists.txt \
 	$(MSGS)/package.xml $(wildcard $(MSGS)/cmake/*.cmake)

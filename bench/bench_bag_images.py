@@ -3,7 +3,7 @@
 
 Input: a bag recorded with every camera frame raw (``mission.py record OUT --images raw
 --image-every 1`` during a mission). For each JPEG quality and each ``image_every`` it
-- encodes the kept frames exactly as the recorder does (glory_bringup.bag_images.encode) and
+- encodes the kept frames exactly as the recorder does (glory_bag.images.encode) and
   prints the mean frame size and the bag rate at the camera's rate (``--camera-hz``, 30):
   frames/s x mean size + the rate of every other topic of the bag;
 - runs two fresh trackers (glory_vision.tracker.Tracker, the node's library, default config)
@@ -21,8 +21,8 @@ os.environ.setdefault('OMP_NUM_THREADS', '1')
 import argparse  # noqa: E402
 import time  # noqa: E402
 
-from glory_bringup.bag import BagReader, make_typestore  # noqa: E402
-from glory_bringup.bag_images import IMAGE, decode_to_image, encode  # noqa: E402
+from glory_bag import BagReader, make_typestore  # noqa: E402
+from glory_bag.images import IMAGE, decode_to_image, encode  # noqa: E402
 from glory_vision.ball import load_ball  # noqa: E402
 from glory_vision.camera import load_camera  # noqa: E402
 from glory_vision.imageconv import fields_to_bgr  # noqa: E402

@@ -17,7 +17,7 @@ if ! colcon --log-base "$work/log" build --base-paths "$root/glory_ws/src" \
   exit 1
 fi
 n=$(ls "$work/install" | grep -c '^glory_' || true)
-for p in glory_msgs glory_common glory_vision glory_sim glory_planner glory_radio glory_bringup glory_cli; do
+for p in glory_msgs glory_common glory_vision glory_sim glory_planner glory_radio glory_bag glory_bringup glory_cli; do
   test -f "$work/install/$p/share/$p/package.xml" || { echo "colcon-check: $p not installed" >&2; exit 1; }
 done
 # glory_cli must never install a `ros2` (ros2cli owns it on a real install).

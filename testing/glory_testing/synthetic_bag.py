@@ -3,7 +3,7 @@
 import math
 from pathlib import Path
 
-from glory_bringup.bag import BagRecorder, RecordOptions, make_typestore
+from glory_bag import BagRecorder, RecordOptions, make_typestore
 import numpy as np
 
 GOAL = np.array([1.6, 2.4])

@@ -24,6 +24,7 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>glory_common</exec_depend>
+  <exec_depend>glory_bag</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <!-- pip (requirements.txt): foxglove-sdk (viewer), av (mission video); no rosdep keys -->
   <exec_depend>glory_sim</exec_depend>

@@ -480,7 +480,8 @@ def _watch_free(
 
 
 def _report(bag: Path, out: Path, args: argparse.Namespace, goal: Any) -> dict:
-    from .bag import BagError, summarize
+    from glory_bag import BagError, summarize
+
     from .report import load_mission, plot_mission
     from .video import VideoError, write_mission_video
 

@@ -121,6 +121,6 @@ def ros2msg_schema(typename: str) -> bytes:
 
 @lru_cache(maxsize=1)
 def _store():
-    from .bag import make_typestore
+    from glory_bag import make_typestore
 
     return make_typestore()

@@ -16,9 +16,8 @@ from dataclasses import dataclass, field
 import math
 from pathlib import Path
 
+from glory_bag import BagError, BagReader, make_typestore, verify_bag
 import numpy as np
-
-from .bag import BagError, BagReader, make_typestore, verify_bag
 
 PHASES = ['IDLE', 'ACCELERATING', 'CRUISING', 'DECELERATING', 'REACHED', 'HOLDING', 'REJECTED']
 PHASE_COLOURS = {

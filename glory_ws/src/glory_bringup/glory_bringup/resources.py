@@ -1,13 +1,8 @@
-"""Files of glory_bringup itself, in the source tree or in an installed (colcon) layout."""
+"""Entry scripts of glory_bringup itself, in the source tree or in an installed (colcon) layout."""
 
 from pathlib import Path
 
 from glory_bringup.profiles import find_src_root, package_dir
-
-
-def config_file(name: str) -> Path:
-    """``config/<name>`` of glory_bringup: source tree first, then share/glory_bringup."""
-    return package_dir('glory_bringup', find_src_root())[1] / name
 
 
 def script_file(name: str) -> Path:

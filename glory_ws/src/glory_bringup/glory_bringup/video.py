@@ -19,10 +19,10 @@ from fractions import Fraction
 from pathlib import Path
 import time
 
+from glory_bag import BagError, BagReader, make_typestore
+from glory_bag.images import COMPRESSED, IMAGE, decode_to_image
 import numpy as np
 
-from .bag import BagError, BagReader, make_typestore
-from .bag_images import COMPRESSED, IMAGE, decode_to_image
 from .overlay import draw_overlay
 
 PHASE_NAMES = (

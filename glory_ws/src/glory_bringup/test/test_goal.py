@@ -15,7 +15,7 @@ import subprocess
 import sys
 
 from geometry_msgs.msg import PoseStamped
-from glory_bringup.bag import BagReader
+from glory_bag import BagReader
 from glory_testing import script_path, wait_for
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy

@@ -16,8 +16,8 @@ import sys
 import time
 
 from geometry_msgs.msg import PoseStamped
-from glory_bringup.bag import BagReader, BagRecorder, RecordOptions, make_typestore
-from glory_bringup.bag_images import png_to_image
+from glory_bag import BagReader, BagRecorder, RecordOptions, make_typestore
+from glory_bag.images import png_to_image
 from glory_msgs.msg import MotorCommand, PlannerStatus, WeightState
 from glory_testing import wait_for
 from mcap.reader import make_reader
@@ -135,7 +135,7 @@ def read_bag(bag):
     got: dict[str, list[bytes]] = {}
     with BagReader(bag, store) as reader:
         for conn, _stamp, data in reader.messages():
-            reader._reader.deserialize(data, conn.msgtype)  # every message decodable
+            reader.deserialize(data, conn.msgtype)  # every message decodable
             if conn.topic == '/camera/image_raw/compressed':
                 data = png_to_image(data, store)
                 topic = '/camera/image_raw'
@@ -333,8 +333,8 @@ def test_bad_bags_exit_2_with_the_file_named_and_no_traceback(tmp_path):
 
 def test_record_with_ros2bag_options_sqlite3_and_jpeg_frames(start_node, ros_node, tmp_path):
     """``record -o OUT -s sqlite3 --images jpeg``: ros2bag's option names through mission.py."""
-    # a topic that is not in config/mission.yaml: subscribed on discovery, reliable like its
-    # publisher, so the acknowledgements say the recorder has every frame
+    # a topic that is not in glory_bag's config/record.yaml: subscribed on discovery, reliable
+    # like its publisher, so the acknowledgements say the recorder has every frame
     pub = ros_node.node.create_publisher(Image, '/test/image_raw', RELIABLE)
     bag = tmp_path / 'sq'
     rec = start_node(

@@ -31,7 +31,7 @@ import sys
 import time
 
 from geometry_msgs.msg import PoseStamped
-from glory_bringup.bag import BagReader
+from glory_bag import BagReader
 from glory_testing import REPO_ROOT, wait_for
 from nav_msgs.msg import Odometry
 import pytest

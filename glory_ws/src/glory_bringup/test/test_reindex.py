@@ -15,7 +15,7 @@ import signal
 import subprocess
 import sys
 
-from glory_bringup.bag import BagReader
+from glory_bag import BagReader
 from glory_msgs.msg import MotorCommand
 from glory_testing import wait_for
 from mcap.reader import make_reader
@@ -170,7 +170,7 @@ def test_reindex_refuses_what_it_cannot_recover(ros_env, tmp_path):
 
 def test_a_file_cut_inside_a_chunk_keeps_the_complete_messages_of_that_chunk(ros_env, tmp_path):
     """A power cut: the MCAP file ends in the middle of a chunk's compressed data."""
-    from glory_bringup.bag import BagRecorder, RecordOptions, make_typestore
+    from glory_bag import BagRecorder, RecordOptions, make_typestore
 
     store = make_typestore()
     T = store.types

@@ -2,8 +2,8 @@
 
 Real graph: the simulator (Sec. 6.1 fixed weights, the ball rolls ~0.5 m) and the tracker run
 under the runner (profile sim-free) while mission.py records every camera frame (raw: byte for
-byte; jpeg: the default codec and quality of config/mission.yaml); then the runner's replay
-profile plays the bag into a fresh tracker at half speed, and every pose it publishes for a
+byte; jpeg: the default codec and quality of glory_bag's config/record.yaml); then the runner's
+replay profile plays the bag into a fresh tracker at half speed, and every pose it publishes for a
 recorded frame must match the live pose on the raw frame (same image stamp) within 1 mm.
 Needs glory_sim and glory_vision's entry scripts.
 """
@@ -12,7 +12,7 @@ from pathlib import Path
 import signal
 
 from geometry_msgs.msg import PoseStamped
-from glory_bringup.bag import BagReader
+from glory_bag import BagReader
 from glory_testing import SRC, wait_for
 import numpy as np
 import pytest

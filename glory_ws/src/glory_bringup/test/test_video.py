@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import cv2
-from glory_bringup.bag import BagRecorder, RecordOptions, make_typestore
+from glory_bag import BagRecorder, RecordOptions, make_typestore
 from glory_bringup.overlay import CENTRE
 from glory_bringup.video import VideoError, write_mission_video
 from glory_common.rotations import matrix_to_quat_xyzw, rolling_rotation
@@ -109,7 +109,7 @@ def _write_bag(path: Path, frames: bool = True) -> list[tuple[int, np.ndarray]]:
 
 def _recorded_frames(bag: Path, centres: dict) -> list[tuple[int, np.ndarray]]:
     """(header stamp, centre) of every camera frame the bag holds (what the recorder kept)."""
-    from glory_bringup.bag import BagReader
+    from glory_bag import BagReader
     from glory_bringup.video import camera_topic
 
     out = []

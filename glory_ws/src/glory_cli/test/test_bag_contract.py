@@ -1,9 +1,8 @@
-"""`ros2 bag ...` -> glory_bringup.bagtool: the Namespace each verb hands over (the contract).
+"""`ros2 bag ...` -> glory_bag's verbs: the Namespace each verb hands over (the contract).
 
-glory_bringup.bagtool is the bags engineer's module; until it exists the verbs go to
-glory_bringup.mission (tested end to end in test_graph_verbs). This test puts a recording
-module under that name in sys.modules, runs the real parser and dispatch in-process, and checks
-what each verb receives.
+The verbs are ``glory_bag.<verb>.<verb>`` (tested end to end in test_graph_verbs). This test
+puts a recording module under each of those names in sys.modules, runs the real parser and
+dispatch in-process, and checks what each verb receives.
 """
 
 import sys
@@ -17,10 +16,10 @@ import pytest
 @pytest.fixture
 def bagtool(monkeypatch):
     calls = []
-    tool = types.ModuleType(bag_backend.BACKEND)
     for verb in ('record', 'play', 'info', 'reindex'):
+        tool = types.ModuleType(f'{bag_backend.BACKEND}.{verb}')
         setattr(tool, verb, lambda args, verb=verb: calls.append((verb, args)) or 0)
-    monkeypatch.setitem(sys.modules, bag_backend.BACKEND, tool)
+        monkeypatch.setitem(sys.modules, f'{bag_backend.BACKEND}.{verb}', tool)
     return calls
 
 
@@ -76,7 +75,7 @@ def test_info_and_reindex(bagtool, tmp_path):
 
 
 def test_the_exit_code_is_the_implementations(monkeypatch, tmp_path):
-    tool = types.ModuleType(bag_backend.BACKEND)
+    tool = types.ModuleType(f'{bag_backend.BACKEND}.info')
     tool.info = lambda args: 3
-    monkeypatch.setitem(sys.modules, bag_backend.BACKEND, tool)
+    monkeypatch.setitem(sys.modules, f'{bag_backend.BACKEND}.info', tool)
     assert main(['bag', 'info', str(tmp_path)]) == 3

@@ -3,8 +3,8 @@
 Each verb module exposes ``add_parser(subparsers)`` (adds its sub-parser and sets
 ``func=run`` on it) and ``run(args, ros_argv) -> int`` (the exit code: 0 ok, 1 failure such as
 a rejected goal or no planner, 2 bad bag or bad arguments). Adding a verb is one line: its
-module name in :data:`VERB_NAMES`. The bag verbs are thin front ends of
-:mod:`glory_bringup.bagtool`, which ``ros2 bag`` uses too.
+module name in :data:`VERB_NAMES`. The bag verbs are thin front ends of glory_bag's verbs
+(:mod:`glory_bag.record`, ``play``, ``info``, ``reindex``), which ``ros2 bag`` uses too.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import re
 import sys
 from types import ModuleType
 
-from ..bag import BagError
+from glory_bag.errors import BagError
 
 EXIT_BAD = 2
 VERB_NAMES = ('goal', 'record', 'play', 'info', 'report', 'reindex', 'fit', 'predict', 'excite')

@@ -28,8 +28,7 @@ import time
 from typing import Any
 
 from glory_common.rotations import yaw_to_quat_xyzw
-
-from ..ros_session import Stop, init_ros, ns_topic
+from glory_common.session import StopFlag, init_ros, ns_topic
 
 EXIT_OK = 0
 EXIT_FAIL = 1
@@ -387,7 +386,7 @@ def run(args: argparse.Namespace, ros_argv: list[str]) -> int:
         print(f'mission goal: {text}', file=sys.stdout if ok else sys.stderr, flush=True)
 
     rclpy = init_ros(ros_argv)
-    stop = Stop()
+    stop = StopFlag()
     node = rclpy.create_node('glory_mission_goal')
     planner = args.planner or None
     planner_ns = _full_ns(args.ns)

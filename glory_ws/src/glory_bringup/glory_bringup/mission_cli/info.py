@@ -1,20 +1,20 @@
 """``mission.py info BAG [--fast]``: ros2bag's summary, every message read and decoded.
 
-:func:`glory_bringup.bagtool.info` (the same as ``ros2 bag info``).
+:func:`glory_bag.info.info` (the same as ``ros2 bag info``).
 """
 
 from __future__ import annotations
 
 import argparse
 
-from .. import bagtool
+from glory_bag.info import add_info_arguments, info
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser('info', help='files, duration, start, end, topics with counts')
-    bagtool.add_info_arguments(p)
+    add_info_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace, ros_argv: list[str]) -> int:
-    return bagtool.info(args, ros_argv)
+    return info(args, ros_argv)

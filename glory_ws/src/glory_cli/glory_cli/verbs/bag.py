@@ -1,6 +1,6 @@
 """``ros2 bag``: record, play, info, reindex: ros2bag's options, Glory's implementation.
 
-Parsing only; each verb calls :mod:`glory_cli.bag_backend` (glory_bringup does the work).
+Parsing only; each verb calls :mod:`glory_cli.bag_backend` (glory_bag does the work).
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from datetime import datetime
 import os
 
 from .. import bag_backend
+from ..argtypes import positive_float
 from ..cli import add_verbs
-from .topic import positive_float
 
 DESCRIPTION = 'Various rosbag related sub-commands'
 STORAGES = ('mcap', 'sqlite3')
@@ -19,13 +19,32 @@ DEFAULT_CLOCK_HZ = 40.0  # ros2bag's --clock without a value
 
 
 def register(parser: argparse.ArgumentParser) -> None:
+    """The verbs of ``ros2 bag`` on its parser."""
     verbs = add_verbs(parser, 'bag')
+    _add_record(verbs)
+    _add_play(verbs)
+    info = verbs.add_parser('info', help='Print information about a bag to the screen')
+    info.add_argument('bag_path', help='Bag to open')
+    info.set_defaults(_main=info_main, tool='ros2 bag')
+    rx = verbs.add_parser('reindex', help='Reconstruct metadata file for a bag')
+    rx.add_argument('bag_path', help='Bag to reindex')
+    rx.add_argument(
+        '-s',
+        '--storage',
+        choices=STORAGES,
+        default=None,
+        help='Storage identifier to be used, defaults to mcap.',
+    )
+    rx.set_defaults(_main=reindex_main, tool='ros2 bag')
+
+
+def _add_record(verbs: argparse._SubParsersAction) -> None:
     rec = verbs.add_parser('record', help='Record ROS data to a bag')
     rec.add_argument('topics', nargs='*', default=[], help='List of topics to record.')
     rec.add_argument(
         '-a',
         '--all',
-        dest='all_topics',  # glory_bringup.bagtool's name for it
+        dest='all_topics',  # glory_bag.record's name for it
         action='store_true',
         help='Record all topics. Required if no explicit topic list is given.',
     )
@@ -51,6 +70,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     )
     rec.set_defaults(_main=record_main, tool='ros2 bag')
 
+
+def _add_play(verbs: argparse._SubParsersAction) -> None:
     play = verbs.add_parser('play', help='Play back ROS data from a bag')
     play.add_argument('bag_path', help='Bag to open')
     play.add_argument(
@@ -85,21 +106,6 @@ def register(parser: argparse.ArgumentParser) -> None:
         'publishing.',
     )
     play.set_defaults(_main=play_main, tool='ros2 bag')
-
-    info = verbs.add_parser('info', help='Print information about a bag to the screen')
-    info.add_argument('bag_path', help='Bag to open')
-    info.set_defaults(_main=info_main, tool='ros2 bag')
-
-    rx = verbs.add_parser('reindex', help='Reconstruct metadata file for a bag')
-    rx.add_argument('bag_path', help='Bag to reindex')
-    rx.add_argument(
-        '-s',
-        '--storage',
-        choices=STORAGES,
-        default=None,
-        help='Storage identifier to be used, defaults to mcap.',
-    )
-    rx.set_defaults(_main=reindex_main, tool='ros2 bag')
 
 
 def record_main(args: argparse.Namespace) -> int | str:

@@ -11,7 +11,8 @@ original header, so viewers show it directly; :func:`decode_to_image` turns it b
   (rgb8 is converted so that the JPEG's colours are right in any viewer).
 
 A frame a codec cannot carry (padded rows, big-endian, other encodings) is stored raw instead
-(``encode`` returns None).
+(``encode`` returns None). A bag lists its compressed topics in its metadata's ``custom_data``
+under :data:`IMAGES_KEY` (older bags: :data:`PNG_KEY`).
 """
 
 from __future__ import annotations
@@ -22,6 +23,9 @@ import numpy as np
 IMAGE = 'sensor_msgs/msg/Image'
 COMPRESSED = 'sensor_msgs/msg/CompressedImage'
 COMPRESSED_SUFFIX = '/compressed'
+# custom_data key listing '<stored topic>=<original topic>=<codec>' of compressed frames
+IMAGES_KEY = 'glory.compressed_images'
+PNG_KEY = 'glory.png_images'  # older bags: '<stored topic>=<original topic>' of PNG frames
 CODECS = ('png', 'jpeg')
 # encoding -> (channels, numpy dtype); little-endian data only
 PNG_ENCODINGS = {

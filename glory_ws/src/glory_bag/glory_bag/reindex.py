@@ -1,5 +1,8 @@
 """Recover a rosbag2 MCAP recording that was never closed (recorder killed, power cut). No rclpy.
 
+The ``reindex`` verb (:func:`reindex`, ``ros2 bag reindex BAG``, ``mission.py reindex BAG``) and
+the recovery itself (:func:`reindex_bag`).
+
 A recorder killed with SIGKILL leaves ``<bag>/<name>.mcap`` without its summary and footer and
 no ``metadata.yaml``; the MCAP's last chunk is usually cut off. :func:`reindex_bag` reads the
 file record by record (its own small MCAP parser: the readers need the summary, and the
@@ -14,6 +17,7 @@ recorder still held in memory never reached the disk and cannot be counted.
 
 from __future__ import annotations
 
+import argparse
 from dataclasses import dataclass, field
 import io
 from pathlib import Path
@@ -25,8 +29,10 @@ from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import get_types_from_msg
 
-from .bag_images import COMPRESSED, codec_of
-from .bag_types import BagError, make_typestore, register_type
+from .cli import fail, prefix
+from .errors import BagError
+from .images import COMPRESSED, IMAGES_KEY, codec_of
+from .typestore import make_typestore, register_type
 
 MAGIC = b'\x89MCAP0\r\n'
 OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END, OP_FOOTER = (
@@ -38,7 +44,6 @@ OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END, OP_FOOTER = (
     0x02,
 )
 UNINDEXED = '.unindexed'
-IMAGES_KEY = 'glory.compressed_images'
 
 
 @dataclass
@@ -233,11 +238,8 @@ def _register(store: object, msgtype: str, schema: tuple[str, str, bytes]) -> No
     store.register(types)
 
 
-def reindex_bag(path: str | Path) -> Recovery:
-    """Recover the bag directory ``path`` (see the module doc); BagError when it cannot."""
-    bag = Path(path)
-    if bag.is_file() and bag.suffix == '.mcap':
-        bag = bag.parent
+def _source_file(bag: Path) -> Path:
+    """The one MCAP file of an unclosed recording; BagError saying why reindex cannot help."""
     if not bag.is_dir():
         raise BagError(f'{bag}: no such bag directory')
     if (bag / 'metadata.yaml').exists():
@@ -250,7 +252,54 @@ def reindex_bag(path: str | Path) -> Recovery:
         raise BagError(f'{bag}: no .mcap file to reindex ({other})')
     if len(files) > 1:
         raise BagError(f'{bag}: {len(files)} .mcap files; reindex handles one (split bags: no)')
-    source = files[0]
+    return files[0]
+
+
+def _write_recovered(parsed: _Parsed, source: Path, out: Path, result: Recovery) -> None:
+    """Every channel and message of ``parsed`` into a new bag ``out``; counts into ``result``."""
+    store = make_typestore()
+    writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    writer.open()
+    conns = {}
+    images = []
+    for cid, (topic, sid, enc, meta) in sorted(parsed.channels.items()):
+        schema = parsed.schemas.get(sid)
+        if schema is None:
+            raise BagError(f'{source}: channel {topic} refers to a missing schema {sid}')
+        msgtype = schema[0]
+        _register(store, msgtype, schema)
+        qos = parse_qos(meta['offered_qos_profiles']) if meta.get('offered_qos_profiles') else []
+        conns[cid] = writer.add_connection(
+            topic,
+            msgtype,
+            typestore=store,
+            serialization_format=enc or 'cdr',
+            offered_qos_profiles=qos,
+        )
+        if msgtype == COMPRESSED and topic.endswith('/compressed'):
+            images.append(cid)
+    image_pairs = {}
+    for cid, log_time, data in sorted(parsed.messages, key=lambda m: m[1]):
+        writer.write(conns[cid], log_time, data)
+        topic = parsed.channels[cid][0]
+        result.messages[topic] = result.messages.get(topic, 0) + 1
+        if cid in images and topic not in image_pairs:
+            fmt = store.deserialize_cdr(data, COMPRESSED).format
+            found = codec_of(fmt)
+            if found is not None:
+                image_pairs[topic] = f'{topic}={topic.removesuffix("/compressed")}={found[1]}'
+    if image_pairs:
+        writer.set_custom_data(IMAGES_KEY, ';'.join(image_pairs.values()))
+    writer.close()
+
+
+def reindex_bag(path: str | Path) -> Recovery:
+    """Recover the bag directory ``path`` (see the module doc); BagError when it cannot."""
+    bag = Path(path)
+    if bag.is_file() and bag.suffix == '.mcap':
+        bag = bag.parent
+    source = _source_file(bag)
     kept = source.with_name(source.name + UNINDEXED)
     if kept.exists():
         raise BagError(f'{bag}: {kept.name} exists from an earlier reindex; move it away first')
@@ -260,48 +309,12 @@ def reindex_bag(path: str | Path) -> Recovery:
     work = bag.parent / f'.{bag.name}.reindex'
     if work.exists():
         shutil.rmtree(work)
-    store = make_typestore()
     out = work / bag.name
-    writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
-    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
     result = Recovery(
         bag=bag, storage_file=bag / f'{bag.name}.mcap', file_bytes=source.stat().st_size
     )
     try:
-        writer.open()
-        conns = {}
-        images = []
-        for cid, (topic, sid, enc, meta) in sorted(parsed.channels.items()):
-            schema = parsed.schemas.get(sid)
-            if schema is None:
-                raise BagError(f'{source}: channel {topic} refers to a missing schema {sid}')
-            msgtype = schema[0]
-            _register(store, msgtype, schema)
-            qos = (
-                parse_qos(meta['offered_qos_profiles']) if meta.get('offered_qos_profiles') else []
-            )
-            conns[cid] = writer.add_connection(
-                topic,
-                msgtype,
-                typestore=store,
-                serialization_format=enc or 'cdr',
-                offered_qos_profiles=qos,
-            )
-            if msgtype == COMPRESSED and topic.endswith('/compressed'):
-                images.append(cid)
-        image_pairs = {}
-        for cid, log_time, data in sorted(parsed.messages, key=lambda m: m[1]):
-            writer.write(conns[cid], log_time, data)
-            topic = parsed.channels[cid][0]
-            result.messages[topic] = result.messages.get(topic, 0) + 1
-            if cid in images and topic not in image_pairs:
-                fmt = store.deserialize_cdr(data, COMPRESSED).format
-                found = codec_of(fmt)
-                if found is not None:
-                    image_pairs[topic] = f'{topic}={topic.removesuffix("/compressed")}={found[1]}'
-        if image_pairs:
-            writer.set_custom_data(IMAGES_KEY, ';'.join(image_pairs.values()))
-        writer.close()
+        _write_recovered(parsed, source, out, result)
     except BagError:
         shutil.rmtree(work, ignore_errors=True)
         raise
@@ -320,3 +333,19 @@ def reindex_bag(path: str | Path) -> Recovery:
         f.rename(bag / f.name)
     shutil.rmtree(work, ignore_errors=True)
     return result
+
+
+def add_reindex_arguments(p: argparse.ArgumentParser) -> None:
+    """``ros2 bag reindex BAG``."""
+    p.add_argument('bag_path', metavar='BAG', help='bag directory of an unclosed recording')
+
+
+def reindex(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
+    """The verb: recover an unclosed MCAP recording, print what was kept and lost."""
+    try:
+        result = reindex_bag(args.bag_path)
+    except BagError as exc:
+        return fail(args, 'reindex', str(exc))
+    for line in result.report_lines():
+        print(f'{prefix(args, "reindex")}: {line}', flush=True)
+    return 0

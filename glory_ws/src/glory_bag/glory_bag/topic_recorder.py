@@ -1,8 +1,8 @@
-"""The ROS side of recording: raw subscriptions that feed a :class:`glory_bringup.bag.BagRecorder`.
+"""The ROS side of recording: raw subscriptions that feed a :class:`glory_bag.writer.BagRecorder`.
 
 Configured topics are subscribed at once with the contract's QoS (so a goal sent right after
 the recorder starts is kept); every 0.5 s the graph is looked at and each subscription adapts
-to what its publishers offer (:func:`glory_bringup.qos.adapted`), like ``ros2 bag record``.
+to what its publishers offer (:func:`glory_bag.qos.adapted`), like ``ros2 bag record``.
 Messages arrive serialized (``raw=True``) and are stored as received, with the receive time.
 """
 
@@ -11,13 +11,17 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from glory_common.session import MessageTypeError, message_class
+
 from . import qos as qos_mod
-from .bag import BagRecorder, register_type
-from .ros_session import msg_class
+from .typestore import register_type
+from .writer import BagRecorder
+
+DISCOVERY_PERIOD_S = 0.5
 
 
-class Recorder:
-    """Raw subscriptions to the mission topics feeding a BagRecorder."""
+class TopicRecorder:
+    """Raw subscriptions to the mission topics (or all, ``record_all``) feeding a BagRecorder."""
 
     def __init__(
         self,
@@ -37,7 +41,7 @@ class Recorder:
             if msgtype:
                 self._subscribe(topic, msgtype, qos_mod.named(qos_name or 'reliable'))
         self.discover()
-        node.create_timer(0.5, self.discover)
+        node.create_timer(DISCOVERY_PERIOD_S, self.discover)
 
     def _skip(self, topic: str, why: str) -> None:
         if topic not in self.skipped:
@@ -46,8 +50,8 @@ class Recorder:
 
     def _subscribe(self, topic: str, msgtype: str, qos: Any) -> None:
         try:
-            cls = msg_class(msgtype)
-        except (ImportError, AttributeError, ValueError):
+            cls = message_class(msgtype)
+        except MessageTypeError:
             self._skip(topic, f'type {msgtype} not installed')
             return
         if not register_type(self.recorder.store, msgtype):
