@@ -121,13 +121,6 @@ def to_yaml(
     )
 
 
-def value_to_yaml(value: Any, **kwargs: Any) -> str:
-    """Any plain value or message as YAML (for a ``--field`` that selects a sub-message)."""
-    if is_message(value):
-        return to_yaml(value, **kwargs)
-    return yaml.dump(_value(value), Dumper=_Dumper, allow_unicode=True, width=sys.maxsize)
-
-
 def to_csv(
     msg: Any, *, truncate_length: int | None = None, no_arr: bool = False, no_str: bool = False
 ) -> str:

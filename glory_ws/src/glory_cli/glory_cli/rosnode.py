@@ -1,10 +1,11 @@
-"""The rclpy side shared by the verbs: the CLI's own hidden node, QoS options, spinning.
+"""The rclpy side shared by the verbs: the CLI's own hidden node, QoS options, graph names.
 
 ``CliNode`` is ros2cli's ``DirectNode`` (there is no daemon here): a hidden node
 ``_ros2cli_<pid>`` that spins ``--spin-time`` seconds (default 0.5) for discovery before a graph
 query, and on while the graph is still changing (up to three times as long in all). rclpy's
 signal handlers are off; every loop spins with a short timeout, so Ctrl-C arrives as
-KeyboardInterrupt within 0.1 s and the command exits with ros2cli's code for it.
+KeyboardInterrupt within 0.1 s and the command exits with ros2cli's code for it. rclpy starts
+through :func:`glory_common.session.init_ros`, as every Glory command-line tool does.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import os
 import time
 from typing import Any
 
-from glory_common.dds import apply_dds_profile
+from glory_common.session import init_ros
 
 DEFAULT_SPIN_TIME = 0.5
 NODE_NAME_PREFIX = '_ros2cli'
@@ -42,16 +43,6 @@ def add_spin_time(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def init(argv: list[str] | None = None) -> Any:
-    apply_dds_profile()  # before the first participant
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    if not rclpy.ok():
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    return rclpy
-
-
 class CliNode:
     """Context manager: rclpy up, one hidden node, discovery spin; down again on exit."""
 
@@ -62,7 +53,7 @@ class CliNode:
         node_name: str | None = None,
         discover: bool = True,
     ) -> None:
-        rclpy = init()
+        rclpy = init_ros()  # the Glory DDS profile, signal handlers off
         from rclpy.parameter import Parameter
 
         use_sim_time = bool(getattr(args, 'use_sim_time', False))
@@ -219,3 +210,24 @@ def qos_from_args(args: argparse.Namespace) -> Any:
 
 def is_hidden_name(name: str) -> bool:
     return any(part.startswith('_') for part in name.split('/'))
+
+
+def full_name(name: str, namespace: str) -> str:
+    """'/ns/name' of a node name and its namespace."""
+    return namespace + ('' if namespace.endswith('/') else '/') + name
+
+
+def node_names(node: Any, hidden: bool = False) -> list[str]:
+    """Full names of the nodes in the graph (hidden ones, ``_name``, only with ``hidden``)."""
+    return [
+        full_name(n, ns)
+        for n, ns in node.get_node_names_and_namespaces()
+        if hidden or (n and not n.startswith('_'))
+    ]
+
+
+def split_node_name(name: str) -> tuple[str, str]:
+    """'/ns/name' or 'name' -> (name, namespace)."""
+    full = name if name.startswith('/') else '/' + name
+    namespace, base = full.rsplit('/', 1)
+    return base, namespace or '/'

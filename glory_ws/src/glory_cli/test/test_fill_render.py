@@ -100,7 +100,7 @@ def test_interface_lines_read_as_ros2cli_reads_them(text, shown, nested):
 def test_the_cli_dds_profile_is_applied_only_when_nobody_chose_one(monkeypatch):
     import xml.etree.ElementTree as ET
 
-    from glory_cli import rosnode
+    from glory_common import session
     from glory_common.dds import DDS_PROFILE, ENV
 
     ns = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
@@ -109,11 +109,11 @@ def test_the_cli_dds_profile_is_applied_only_when_nobody_chose_one(monkeypatch):
     assert (period.findtext(f'{ns}sec'), period.findtext(f'{ns}nanosec')) == ('0', '100000000')
     monkeypatch.delenv(ENV, raising=False)
     monkeypatch.setenv('GLORY_DDS_PROFILE', '0')
-    rosnode.apply_dds_profile()
+    session.apply_dds_profile()
     assert ENV not in os.environ
     monkeypatch.delenv('GLORY_DDS_PROFILE')
-    rosnode.apply_dds_profile()
+    session.apply_dds_profile()
     assert os.environ[ENV] == str(DDS_PROFILE)
     monkeypatch.setenv(ENV, '/users/own.xml')
-    rosnode.apply_dds_profile()
+    session.apply_dds_profile()
     assert os.environ[ENV] == '/users/own.xml'

@@ -7,7 +7,7 @@ import sys
 from typing import Any
 
 from ..cli import add_verbs
-from ..rosnode import CliNode, add_spin_time, is_hidden_name
+from ..rosnode import CliNode, add_spin_time, is_hidden_name, node_names, split_node_name
 
 DESCRIPTION = 'Various node related sub-commands'
 
@@ -33,25 +33,6 @@ def register(parser: argparse.ArgumentParser) -> None:
     )
     add_spin_time(info)
     info.set_defaults(_main=info_main)
-
-
-def full_name(name: str, namespace: str) -> str:
-    return namespace + ('' if namespace.endswith('/') else '/') + name
-
-
-def node_names(node: Any, hidden: bool = False) -> list[str]:
-    return [
-        full_name(n, ns)
-        for n, ns in node.get_node_names_and_namespaces()
-        if hidden or (n and not n.startswith('_'))
-    ]
-
-
-def split_node_name(name: str) -> tuple[str, str]:
-    """'/ns/name' or 'name' -> (name, namespace)."""
-    full = name if name.startswith('/') else '/' + name
-    namespace, base = full.rsplit('/', 1)
-    return base, namespace or '/'
 
 
 def list_main(args: argparse.Namespace) -> None:

@@ -10,8 +10,7 @@ import sys
 from typing import Any
 
 from ..cli import CliError, add_verbs
-from ..rosnode import CliNode, add_spin_time
-from .node import node_names
+from ..rosnode import CliNode, add_spin_time, node_names
 
 DESCRIPTION = 'Various param related sub-commands'
 SERVICE_TIMEOUT_S = 5.0
