@@ -31,13 +31,12 @@ import math
 import os
 from pathlib import Path
 import random
-import signal
 import sys
 import threading
 import time
 from typing import Any
 
-from glory_common.dds import apply_dds_profile
+from glory_common.session import StopFlag, init_ros
 
 from .bringup_cli import graph_commands
 from .mission_cli.goal import send_goal
@@ -228,18 +227,9 @@ def main(argv: list[str] | None = None) -> int:
         flush=True,
     )
 
-    apply_dds_profile()  # children inherit it (large camera frames through shared memory)
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    interrupted = threading.Event()
-
-    def on_signal(_signum: int, _frame: Any) -> None:
-        interrupted.set()
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    interrupted = StopFlag().event
+    # with the Glory DDS profile, which the children inherit (large frames via shared memory)
+    rclpy = init_ros()
     py = sys.executable
     bag = out / 'bag'
     recorder: Group | None = None

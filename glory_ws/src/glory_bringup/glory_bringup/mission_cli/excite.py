@@ -17,9 +17,7 @@ Stand-alone until the verb registry is merged: ``python -m glory_bringup.mission
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
-import threading
 import time
 
 EXIT_FAIL = 1
@@ -100,21 +98,12 @@ def run(args: argparse.Namespace, ros_argv: list[str] | None = None) -> int:
 
 
 def publish(args: argparse.Namespace, cmds, ros_argv: list[str]) -> int:
-    from glory_common.dds import apply_dds_profile
-
-    apply_dds_profile()
     from glory_common.qos import COMMANDS
+    from glory_common.session import StopFlag, init_ros
     from glory_msgs.msg import MotorCommand
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
 
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    rclpy.init(
-        args=['mission.py', *ros_argv[1:]] if ros_argv else None,
-        signal_handler_options=SignalHandlerOptions.NO,
-    )
+    stop = StopFlag().event
+    rclpy = init_ros(['mission.py', *ros_argv[1:]] if ros_argv else None)
     node = rclpy.create_node('glory_mission_excite', namespace=args.ns or '')
     pub = node.create_publisher(MotorCommand, args.topic, COMMANDS)
     dt = 1.0 / args.rate
