@@ -4,7 +4,9 @@ Shared by the tests and ``bench/bench_radio.py``. A *transmission* is a planner-
 stream (``injection.planner_like_codes``) cut into frames as the bridge cuts it (batches of
 ``batch`` steps, a heartbeat where the planner was idle, a long frame every ``sync_every``
 frames, a stop-sequence frame every ``stop_every`` frames), with the time each byte leaves
-the transmitter (the step clock sets the frame times, the link rate the byte times).
+the transmitter (the step clock sets the frame times, the link rate the byte times). Counters
+are that send time in 10 ms ticks (a :class:`SendClock` the counter reads), and the receiver's
+clock is its step clock, so a frame received ``d`` us after it was sent lags by ``d``.
 
 :func:`receive` feeds byte chunks with receive times to ``StreamDecoderV2`` + ``McuV2`` and
 returns what executed; :func:`judge` matches every executed step to the transmitted frames by
@@ -39,6 +41,22 @@ from glory_testing.radio_injection import planner_like_codes
 BYTES_PER_S = 620.0
 
 
+class SendClock:
+    """The transmitter's time [us] in an experiment, read by its ``TxCounter``."""
+
+    def __init__(self, t_us: int = 0) -> None:
+        self.t_us = t_us
+
+    def __call__(self) -> int:
+        return self.t_us
+
+
+def time_counter(path=None, clock: SendClock | None = None) -> tuple[TxCounter, SendClock]:
+    """A bridge counter (file ``path`` or in memory) on an experiment's send clock."""
+    clock = clock or SendClock()
+    return TxCounter(path, wall_us=clock), clock
+
+
 @dataclass
 class Transmission:
     """Wire bytes, their send times [us], and what each counter carried."""
@@ -60,11 +78,18 @@ def transmit(
     counter: TxCounter | None = None,
     step_rate: float = 100.0,
     t0_us: int = 0,
+    clock: SendClock | None = None,
+    pauses: dict[int, int] | None = None,
 ) -> Transmission:
-    """About ``n_frames`` frames of a planner-like stream under ``key``."""
+    """About ``n_frames`` frames of a planner-like stream under ``key``, sent from ``t0_us``
+    (``pauses``: frame index -> extra silence [us] before it). A given ``counter`` must read
+    ``clock`` (:func:`time_counter`), which this moves on to the send times."""
     rng = np.random.default_rng(seed)
     codes = planner_like_codes(n_frames * batch, seed=seed).tolist()
-    counter = counter or TxCounter(None)
+    if counter is None:
+        counter, clock = time_counter(None, clock)
+    elif clock is None:
+        raise ValueError('transmit: pass the clock the counter reads (time_counter)')
     enc = FrameEncoderV2(key, counter)
     parts: list[bytes] = []
     frames: dict[int, tuple[FrameKind, tuple[int, ...]]] = {}
@@ -73,6 +98,8 @@ def transmit(
     t_us, pos, steps, i, k = float(t0_us), 0, 0, 0, 0
     period_us = 1e6 / step_rate
     while k < n_frames and i < len(codes):
+        t_us += (pauses or {}).get(k, 0)
+        clock.t_us = max(clock.t_us, int(t_us))
         long = k % sync_every == 0
         if stop_every and k % stop_every == stop_every - 1:
             n_runs = int(rng.integers(0, 4))
@@ -87,9 +114,8 @@ def transmit(
                 chunk.append(int(codes[i]))
                 i += 1
             kind, carried, slot = FrameKind.STEPS, tuple(chunk), period_us * len(chunk)
-        c = counter.value
         data = enc.encode(kind, carried, long)
-        frames[c] = (kind, carried)
+        frames[enc.last_counter] = (kind, carried)
         spans.append((pos, pos + len(data)))
         times.append(t_us + np.arange(len(data)) * (1e6 / BYTES_PER_S))
         parts.append(data)
@@ -224,8 +250,8 @@ def noisy_run(
 
 def random_frames(n: int, seed: int) -> list[bytes]:
     """``n`` frames of random content: half random payload bytes of every valid length (COBS
-    framed), half well-formed frames (random head, counter, steps or stop runs) with a random
-    tag, which reach the MAC check."""
+    framed), half well-formed frames (random head, counter, fseq, steps or stop runs) with a
+    random tag, which reach the freshness and MAC checks."""
     rng = np.random.default_rng(seed)
     out = []
     for k in range(n):
@@ -239,7 +265,7 @@ def random_frames(n: int, seed: int) -> list[bytes]:
                 body = bytes(b for _ in range(runs) for b in (rng.integers(0, 81), 1))
             else:
                 body = pack_steps(rng.integers(0, 81, size=int(rng.integers(0, 11))).tolist())
-            long = ctr.to_bytes(4, 'big') if head & 0x80 else b''
+            long = ctr.to_bytes(5, 'big') + rng.bytes(2) if head & 0x80 else b''
             payload = bytes([head]) + long + body + rng.bytes(4)
         out.append(cobs.encode(payload) + b'\0')
     return out
@@ -247,6 +273,16 @@ def random_frames(n: int, seed: int) -> list[bytes]:
 
 def frames_of(tx) -> list[bytes]:
     return [tx.wire[a:b] for a, b in tx.frame_spans]
+
+
+def on_time(tx: Transmission, delay_us: int = 2000) -> list[tuple[int, bytes]]:
+    """Each frame of ``tx`` received ``delay_us`` after its last byte left the transmitter."""
+    return [(int(tx.byte_us[b - 1]) + delay_us, tx.wire[a:b]) for a, b in tx.frame_spans]
+
+
+def end_us(tx: Transmission) -> int:
+    """When the last byte of ``tx`` left the transmitter [us]."""
+    return int(tx.byte_us[-1])
 
 
 def deliver(rx: Receiver, frames: list[bytes], t0_us: int, dt_us: int = 30_000) -> int:

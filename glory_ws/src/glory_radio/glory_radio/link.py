@@ -34,6 +34,11 @@ one again every ``stop_period`` while it is younger than ``stop_timeout``; when 
 comes more than ``stop_timeout`` after it (the planner lives on without renewing it), one
 empty stop frame clears it.
 docs/radio_protocol.md section 5 gives the latency / load trade-off.
+
+Counters (v2) are the base station's time and must be durably reserved before use
+(``nvstore.TxCounter``): when the counter file cannot be written, or the counter reached its
+top, nothing is sent (``counter_error`` says why, ``counter_failures`` counts the polls) and
+the robot stops on its watchdog; a later poll retries.
 """
 
 from __future__ import annotations
@@ -46,17 +51,10 @@ import math
 
 from glory_common.params import setting, validate_fields
 
-from glory_radio.keys import LinkKey
-from glory_radio.nvstore import TxCounter
-from glory_radio.protocol import BITS_PER_BYTE_8N1, DELIMITER, FrameEncoder, LinkProfile
-from glory_radio.protocol_v2 import (
-    MAX_BATCH,
-    FrameEncoderV2,
-    FrameKind,
-    code_of,
-    pack_stop,
-    wire_len,
-)
+from glory_radio.framers import V1Framer, V2Framer
+from glory_radio.nvstore import CounterExhaustedError, CounterWriteError
+from glory_radio.protocol import BITS_PER_BYTE_8N1, DELIMITER, LinkProfile
+from glory_radio.protocol_v2 import MAX_BATCH, FrameKind, code_of, pack_stop, wire_len
 
 
 @dataclass(frozen=True)
@@ -166,6 +164,10 @@ class TxOptions:
         return self.profile.max_rate(self.link_bitrate, self.bits_per_byte)
 
 
+#: after a counter error the next attempt comes this much later [s]
+COUNTER_RETRY = 0.5
+
+
 class OfferOutcome(enum.IntEnum):
     """What ``TxScheduler.offer`` / ``set_stop`` did with a step or a stop sequence."""
 
@@ -190,6 +192,7 @@ class TxStats:
     planner_silences: int = 0  # commands stopped for command_timeout (then nothing is sent)
     long_frames_sent: int = 0
     bytes_sent: int = 0
+    counter_failures: int = 0  # polls that sent nothing: the counter could not be reserved
 
     @property
     def frames_sent(self) -> int:
@@ -204,74 +207,6 @@ class TxStats:
         d['frames_sent'] = self.frames_sent
         d['dropped'] = self.dropped
         return d
-
-
-class V1Framer:
-    """Protocol v1 (unauthenticated): one step per frame, no stop sequence."""
-
-    version = 1
-    max_batch = 1
-    supports_stop = False
-
-    def __init__(self, profile: LinkProfile) -> None:
-        self.encoder = FrameEncoder(profile)
-        self.long_frames = 0
-
-    def on_connect(self, now: float) -> None:
-        """Nothing to do: v1 frames carry their whole state."""
-
-    def steps(self, steps: Sequence[tuple[int, ...]], now: float) -> bytes:
-        return self.encoder.step(steps[0])
-
-    def heartbeat(self, now: float) -> bytes:
-        return self.encoder.heartbeat()
-
-    def stop(self, steps: Sequence[tuple[int, ...]], now: float) -> bytes:
-        raise NotImplementedError('protocol v1 has no stop sequence')
-
-
-#: long frames in a row after connecting or after a planner silence (the robot is unsynced
-#: then and ignores short frames): a noisy link (BER 2e-3) loses about one 14-byte frame in 4
-RESYNC_LONG_FRAMES = 3
-
-
-class V2Framer:
-    """Protocol v2: authenticated batches; ``RESYNC_LONG_FRAMES`` long frames first after
-    connecting (or a planner silence), then one every ``sync_period``; counters from
-    ``counter`` (a ``nvstore.TxCounter``)."""
-
-    version = 2
-    max_batch = MAX_BATCH
-    supports_stop = True
-
-    def __init__(self, key: LinkKey, counter: TxCounter, sync_period: float = 1.0) -> None:
-        self.encoder = FrameEncoderV2(key, counter)
-        self.counter = counter
-        self.sync_period = sync_period
-        self._last_long = -math.inf
-        self._resync_left = RESYNC_LONG_FRAMES
-        self.long_frames = 0
-
-    def on_connect(self, now: float) -> None:
-        self._last_long = -math.inf
-        self._resync_left = RESYNC_LONG_FRAMES
-
-    def _long(self, now: float) -> bool:
-        if self._resync_left > 0 or now - self._last_long >= self.sync_period:
-            self._resync_left = max(0, self._resync_left - 1)
-            self._last_long = now
-            self.long_frames += 1
-            return True
-        return False
-
-    def steps(self, steps: Sequence[tuple[int, ...]], now: float) -> bytes:
-        return self.encoder.steps(steps, self._long(now))
-
-    def heartbeat(self, now: float) -> bytes:
-        return self.encoder.steps((), self._long(now))
-
-    def stop(self, steps: Sequence[tuple[int, ...]], now: float) -> bytes:
-        return self.encoder.stop(steps, self._long(now))
 
 
 def _directions(directions: Sequence[int]) -> tuple[int, ...]:
@@ -311,6 +246,7 @@ class TxScheduler:
         self._stop_sent = -math.inf
         self._stop_new = False  # received since the last stop frame
         self._silent = True  # no command for command_timeout (or none yet): send nothing
+        self.counter_error = ''  # why nothing can be sent (the counter file), or ''
 
     @property
     def batch_steps(self) -> int:
@@ -411,6 +347,35 @@ class TxScheduler:
             self.stats.planner_silences += 1
         return None, math.inf
 
+    def _frame(self, now: float, batch_due: float) -> bytes | None:
+        """The frame due at ``now``: a batch, a stop frame, a heartbeat, or None. The state
+        changes only once the frame is built (building it may raise a counter error)."""
+        opts = self.options
+        if self._queue and now >= batch_due:
+            n = min(len(self._queue), self.framer.max_batch)
+            data = self.framer.steps([self._queue[i][1] for i in range(n)], now)
+            for _ in range(n):
+                self._queue.popleft()
+            self.stats.steps_sent += n
+            self.stats.step_frames_sent += 1
+            return data
+        if self._stop is not None and now >= self._stop_due(now):
+            if now - self._stop_rx > opts.stop_timeout:
+                # The planner still commands but stopped renewing it: stale, clear it.
+                data = self.framer.stop((), now)
+                self._stop = None
+                self.stats.stop_clears_sent += 1
+            else:
+                data = self.framer.stop(self._stop, now)
+            self._stop_sent = now
+            self._stop_new = False
+            self.stats.stop_frames_sent += 1
+            return data
+        if now - self._last_tx >= opts.heartbeat_period:
+            self.stats.heartbeats_sent += 1
+            return self.framer.heartbeat(now)
+        return None
+
     def poll(self, now: float) -> tuple[bytes | None, float]:
         """Bytes to write at ``now`` (or None) and the time [s] until the next poll is due.
 
@@ -436,27 +401,16 @@ class TxScheduler:
         batch_due = (
             self._last_offer + opts.batch_gap if len(self._queue) < self.batch_steps else -math.inf
         )
-        if self._queue and now >= batch_due:
-            n = min(len(self._queue), self.framer.max_batch)
-            steps = [self._queue.popleft()[1] for _ in range(n)]
-            data = self.framer.steps(steps, now)
-            self.stats.steps_sent += n
-            self.stats.step_frames_sent += 1
-        elif self._stop is not None and now >= self._stop_due(now):
-            if now - self._stop_rx > opts.stop_timeout:
-                # The planner still commands but stopped renewing it: stale, clear it.
-                data = self.framer.stop((), now)
-                self._stop = None
-                self.stats.stop_clears_sent += 1
-            else:
-                data = self.framer.stop(self._stop, now)
-            self._stop_sent = now
-            self._stop_new = False
-            self.stats.stop_frames_sent += 1
-        elif now - self._last_tx >= opts.heartbeat_period:
-            data = self.framer.heartbeat(now)
-            self.stats.heartbeats_sent += 1
-        else:
+        try:
+            data = self._frame(now, batch_due)
+        except (CounterWriteError, CounterExhaustedError) as err:
+            # Never send a counter that is not durably reserved: nothing goes out, the robot
+            # stops on its watchdog, and the next poll retries.
+            self.counter_error = str(err)
+            self.stats.counter_failures += 1
+            return None, COUNTER_RETRY
+        self.counter_error = ''
+        if data is None:
             due = [
                 self._last_tx + opts.heartbeat_period,
                 self._stop_due(now),
@@ -473,24 +427,3 @@ class TxScheduler:
         self._free_at = max(self._free_at, now) + len(data) / opts.bytes_per_s
         self._last_tx = now
         return data, max(0.0, self._free_at - opts.burst_bytes / opts.bytes_per_s - now)
-
-
-@dataclass
-class Backoff:
-    """Retry delays [s] for reopening a port: initial, doubling, capped at ``maximum``."""
-
-    initial: float = 0.5
-    maximum: float = 5.0
-
-    def __post_init__(self) -> None:
-        if not 0 < self.initial <= self.maximum:
-            raise ValueError(f'need 0 < initial <= maximum, got {self.initial}, {self.maximum}')
-        self._next = self.initial
-
-    def next_delay(self) -> float:
-        delay = self._next
-        self._next = min(self._next * 2.0, self.maximum)
-        return delay
-
-    def reset(self) -> None:
-        self._next = self.initial

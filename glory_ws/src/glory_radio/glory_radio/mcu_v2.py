@@ -4,20 +4,29 @@ What the robot executes for the well-formed frames of ``glory_radio.protocol_v2`
 specification is docs/radio_protocol.md, part II; ``firmware/glory_rx2.c`` is the C port,
 tested equal):
 
-- **Freshness.** The receiver keeps the last accepted frame counter. A long frame carries the
+- **Counters.** The receiver keeps the last accepted frame counter. A long frame carries the
   full counter; a short one its low 6 bits, reconstructed as the smallest counter above the
   last accepted one. A counter not above the last accepted one is never executed
-  (``stale_counter``). After power-up and after a watchdog trip the receiver is *unsynced*
-  and accepts only long frames (``unsynced`` counts the short ones it ignores), so a
-  reconstruction can never be ambiguous.
+  (``stale_counter``). After power-up, after a watchdog trip and ``sync_timeout`` after the
+  last long frame the receiver is *unsynced* and accepts only long frames (``unsynced`` counts
+  the short ones it ignores), so a reconstruction can never be ambiguous. A reconstruction
+  past the 40-bit top is refused before the MAC; an authentic counter within
+  ``COUNTER_TOP_WINDOW`` of the top exhausts the receiver (everything refused: rekey).
+- **Freshness.** The counter is the base station's time: a frame whose time lags the robot's
+  clock by more than ``max_frame_age`` (or leads it by more than ``max_clock_lead``) is refused
+  before the MAC (``glory_radio.robot_clock``); an accepted one keeps the clock in step.
 - **Authentication.** The MAC is checked over the full (reconstructed) counter; a mismatch is
   ``mac_fail``: a forged frame, a replayed short frame, a wrong key or a counter
   reconstructed after more than 63 lost frames (then the next long frame resynchronises).
 - **Non-volatile counter.** Before executing a counter at or above the stored reservation the
-  receiver stores ``counter + counter_reserve`` (``nvstore.EepromCounterStore``); at power-up
-  the last accepted counter is the stored reservation minus one. A reboot therefore never
-  reopens a replay, at the cost of ignoring at most ``counter_reserve`` counters after it
-  (``boot_gap``).
+  receiver stores ``counter + counter_reserve`` (``nvstore.EepromCounterStore``) and accepts
+  the frame only if the store says it is durable (``nv_fail`` otherwise); at power-up the
+  last accepted counter is the stored reservation minus one. A reboot therefore never reopens
+  a replay, at the cost of ignoring the counters of at most ``counter_reserve`` ticks after
+  it (``boot_gap``).
+- **Loss rate.** Long frames state how many frames were sent; more than ``max_loss`` of them
+  lost over ``loss_window`` (selective jamming) stops the robot as a lost link does, and no
+  steps run until a window with less loss (``glory_radio.loss``).
 - **Playout.** A steps frame carries 1..10 steps; they are executed one per step period
   (``step_rate``), the first at once if the motors are idle; while at least as many steps wait as
   the last frame carried (a backlog after a late frame), the clock runs ``catchup`` faster, so
@@ -27,9 +36,9 @@ tested equal):
 - **Stop sequence.** A stop frame replaces the stored stop sequence (an empty one clears it).
   When the link is lost (no valid frame for ``watchdog_timeout``) or the steps stop while
   the link is alive (no step for ``watchdog_timeout`` after steps, e.g. the planner died),
-  the receiver runs the stored stop sequence, if it was received at most ``stop_max_age``
-  before, one step per period, then holds; otherwise it holds at once as v1 did. The
-  sequence runs once (it is cleared).
+  the receiver runs the stored stop sequence, if its frame's time is at most
+  ``stop_max_age`` + ``watchdog_timeout`` before the robot's clock, one step per period, then
+  holds; otherwise it holds at once as v1 did (and forgets it). The sequence runs once.
 """
 
 from __future__ import annotations
@@ -38,12 +47,21 @@ from collections import deque
 from dataclasses import dataclass
 import enum
 
-from glory_common.params import setting, validate_fields
-
 from glory_radio.keys import LinkKey
+from glory_radio.loss import LossMonitor, LossVerdict
+from glory_radio.mcu_v2_options import McuV2Options
 from glory_radio.nvstore import EepromCounterStore
 from glory_radio.protocol import DIRECTIONS_OF_CODE, HOLD_CODE
-from glory_radio.protocol_v2 import LOW_MASK, MAX_BATCH, FrameKind, FrameV2, mac
+from glory_radio.protocol_v2 import (
+    COUNTER_MAX,
+    COUNTER_TOP_WINDOW,
+    LOW_MASK,
+    FrameKind,
+    FrameV2,
+    counter_time_us,
+    tag_ok,
+)
+from glory_radio.robot_clock import Freshness, FreshnessJudge, ModelRtc, Rtc
 
 HOLD = (0, 0, 0, 0)
 
@@ -69,70 +87,21 @@ class FrameOutcome(enum.IntEnum):
 
     ACCEPTED = 0
     MAC_FAIL = 1
-    STALE = 2
+    STALE = 2  # counter not above the last accepted one
     BOOT_GAP = 3
     UNSYNCED = 4
+    STALE_TIME = 5  # its time lags the robot's clock too much (held, recorded, replayed)
+    AHEAD_TIME = 6  # its time is too far ahead of the robot's clock
+    NO_CLOCK = 7  # the robot's clock lost time
+    NV_FAIL = 8  # the counter reservation could not be stored
+    EXHAUSTED = 9  # the counter is at its top: rekey
 
 
-@dataclass(frozen=True)
-class McuV2Options:
-    """The v2 receiver's settings (also the emulator node's parameters)."""
-
-    watchdog_timeout: float = setting(
-        0.3,
-        'hold (or run the stop sequence) after this long without a valid frame',
-        unit='s',
-        min=0.0,
-        min_open=True,
-        max=10.0,
-    )
-    step_rate: float = setting(
-        100.0,
-        'stepper step clock of the microcontroller: steps executed per second',
-        unit='steps/s',
-        min=1.0,
-        max=1000.0,
-    )
-    stop_max_age: float = setting(
-        1.0,
-        'run the stop sequence only if received at most this long before the trigger',
-        unit='s',
-        min=0.0,
-        min_open=True,
-        max=10.0,
-    )
-    counter_reserve: int = setting(
-        64,
-        'frames reserved per non-volatile counter write (EEPROM wear vs. reboot gap)',
-        unit='frames',
-        min=1,
-        max=65536,
-    )
-    catchup: float = setting(
-        0.25,
-        'while as many steps wait as the last frame carried, the step clock runs this '
-        'fraction faster (a backlog drains; 0: never)',
-        min=0.0,
-        max=0.5,
-    )
-    playout_depth: int = setting(
-        20,
-        'steps waiting for the step clock at most; more drops the oldest',
-        unit='steps',
-        min=MAX_BATCH,
-        max=1000,
-    )
-
-    def __post_init__(self) -> None:
-        validate_fields(self)
-
-    @property
-    def period_us(self) -> int:
-        return round(1e6 / self.step_rate)
-
-    @property
-    def catchup_period_us(self) -> int:
-        return self.period_us - round(self.period_us * self.catchup)
+_REFUSAL = {
+    Freshness.STALE: FrameOutcome.STALE_TIME,
+    Freshness.AHEAD: FrameOutcome.AHEAD_TIME,
+    Freshness.NO_CLOCK: FrameOutcome.NO_CLOCK,
+}
 
 
 @dataclass(frozen=True)
@@ -154,8 +123,9 @@ class McuV2Stats:
     stale_counter: int = 0
     boot_gap: int = 0
     unsynced: int = 0
-    lost_frames: int = 0
-    counter_jumps: int = 0
+    beyond_top: int = 0
+    exhausted: int = 0
+    nv_fail: int = 0
     steps: int = 0
     heartbeats: int = 0
     stop_frames: int = 0
@@ -165,19 +135,21 @@ class McuV2Stats:
     watchdog_trips: int = 0
     playout_overflow: int = 0
     dropped_on_watchdog: int = 0
+    dropped_on_probation: int = 0
     nv_writes: int = 0
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
 
-    @property
-    def rejected_authentic_looking(self) -> int:
-        """Well-formed frames refused by the v2 checks (the alarm counts)."""
-        return self.mac_fail + self.stale_counter
-
 
 class McuV2:
-    """The v2 receiver state machine; time is an integer microsecond count (as on the MCU)."""
+    """The v2 receiver state machine; time is an integer microsecond count (as on the MCU).
+
+    ``now_us``: the step clock (playout, watchdogs). ``rtc``: the robot's real-time clock, for
+    the freshness of frames and the age of the stop sequence (``robot_clock``); by default a
+    perfect one that reads the step clock (a world whose time is the step clock, for tests and
+    experiments with injected time: counters then count 10 ms ticks of that clock).
+    """
 
     def __init__(
         self,
@@ -185,9 +157,10 @@ class McuV2:
         options: McuV2Options | None = None,
         store: EepromCounterStore | None = None,
         now_us: int = 0,
+        rtc: Rtc | None = None,
     ) -> None:
         self.key = key
-        self.options = options or McuV2Options()
+        o = self.options = options or McuV2Options()
         self.store = store if store is not None else EepromCounterStore()
         self.stats = McuV2Stats()
         self.state = McuState.WAITING
@@ -195,8 +168,21 @@ class McuV2:
         self._boot_floor = floor
         self._reserved = floor
         self._last = floor - 1  # -1: nothing ever accepted
+        self._world = ModelRtc(now_us) if rtc is None else None
+        self.clock = FreshnessJudge(
+            rtc if rtc is not None else self._world,
+            o.us('max_frame_age'),
+            o.us('max_clock_lead'),
+            o.clock_drift_ppm,
+            o.us('max_clock_pullback'),
+            counter_time_us(max(floor - o.counter_reserve, 0)) if floor else 0,
+        )
+        self.loss = LossMonitor(o.max_loss, o.us('loss_window'))
+        self._exhausted = floor > COUNTER_MAX - COUNTER_TOP_WINDOW
+        self._probation = False  # after a loss trip: no steps until a window with less loss
         self._accepted_since_boot = False
         self._synced = False
+        self._last_long_rx = now_us
         self._link_alive = False
         self._last_valid = now_us
         self._last_step_rx: int | None = None  # last steps frame with steps (step watchdog)
@@ -211,58 +197,101 @@ class McuV2:
         self._prev = HOLD
         self._stop: tuple[int, ...] = ()
         self._stop_counter = -1
-        self._stop_rx = 0
 
     # ---------------------------------------------------------------- frames
     @property
     def last_counter(self) -> int:
         return self._last
 
-    def on_frame(self, frame: FrameV2, now_us: int) -> FrameOutcome:
-        """Authenticate and accept one well-formed frame received at ``now_us``."""
+    @property
+    def exhausted(self) -> bool:
+        """The counter reached its top: nothing is accepted until a new key (rekey)."""
+        return self._exhausted
+
+    def _counter_of(self, frame: FrameV2, now_us: int) -> int | FrameOutcome:
+        """The frame's full counter, or why it is refused (before any MAC)."""
+        s = self.stats
+        if self._exhausted:
+            s.exhausted += 1
+            return FrameOutcome.EXHAUSTED
         if frame.counter is not None:
             c = frame.counter
             if c <= self._last:
-                if not self._accepted_since_boot and c >= self._boot_floor - (
-                    self.options.counter_reserve
-                ):
-                    self.stats.boot_gap += 1
+                reserve = self.options.counter_reserve
+                if not self._accepted_since_boot and c >= self._boot_floor - reserve:
+                    s.boot_gap += 1
                     return FrameOutcome.BOOT_GAP
-                self.stats.stale_counter += 1
+                s.stale_counter += 1
                 return FrameOutcome.STALE
-        else:
-            if not self._synced:
-                self.stats.unsynced += 1
-                return FrameOutcome.UNSYNCED
-            delta = (frame.low - self._last) & LOW_MASK
-            c = self._last + (delta or LOW_MASK + 1)
-        if mac(self.key, c, frame.head, frame.body) != frame.tag:
+            return c
+        if self._synced and now_us - self._last_long_rx > self.options.us('sync_timeout'):
+            self._unsync()  # long frames are due every sync_period: one is needed now
+        if not self._synced:
+            s.unsynced += 1
+            return FrameOutcome.UNSYNCED
+        delta = (frame.low - self._last) & LOW_MASK
+        c = self._last + (delta or LOW_MASK + 1)
+        if c > COUNTER_MAX:
+            s.beyond_top += 1
+            return FrameOutcome.STALE
+        return c
+
+    def on_frame(self, frame: FrameV2, now_us: int) -> FrameOutcome:
+        """Authenticate and accept one well-formed frame received at ``now_us``."""
+        if self._world is not None:
+            self._world.world_us = now_us
+        c = self._counter_of(frame, now_us)
+        if isinstance(c, FrameOutcome):
+            return c
+        fresh = self.clock.judge(c)
+        if fresh != Freshness.FRESH:
+            return _REFUSAL[fresh]
+        if not tag_ok(self.key, frame, c):
             self.stats.mac_fail += 1
             return FrameOutcome.MAC_FAIL
+        if c > COUNTER_MAX - COUNTER_TOP_WINDOW:
+            self._exhausted = True
+            self.stats.exhausted += 1
+            return FrameOutcome.EXHAUSTED
         if c >= self._reserved:
             # Durable before anything executes: a reboot resumes above every used counter.
+            if not self.store.write(c + self.options.counter_reserve):
+                self.stats.nv_fail += 1
+                return FrameOutcome.NV_FAIL
             self._reserved = c + self.options.counter_reserve
-            self.store.write(self._reserved)
             self.stats.nv_writes += 1
-        jump = c - self._last - 1 if self._accepted_since_boot else 0
-        if 0 < jump <= LOW_MASK:
-            self.stats.lost_frames += jump
-        elif jump > LOW_MASK:
-            self.stats.counter_jumps += 1
+        self.clock.accept(c)
         self._last = c
         self._accepted_since_boot = True
+        if frame.long:
+            self._last_long_rx = now_us
         self._synced = True
         self._link_alive = True
         self._last_valid = now_us
         self.stats.frames_ok += 1
+        verdict = self.loss.on_frame(frame.fseq, now_us)
+        if verdict == LossVerdict.TRIP:
+            self._lose_link(now_us)
+            self._probation = True
+            self.stats.dropped_on_probation += len(frame.codes)
+            return FrameOutcome.ACCEPTED
+        if verdict == LossVerdict.OK:
+            self._probation = False
+        self._take(frame, c, now_us)
+        return FrameOutcome.ACCEPTED
+
+    def _take(self, frame: FrameV2, c: int, now_us: int) -> None:
+        """Store a stop sequence or queue the steps of an accepted frame."""
         if frame.kind == FrameKind.STOP:
             self.stats.stop_frames += 1
             self._stop = frame.codes
             self._stop_counter = c
-            self._stop_rx = now_us
             if self.state != McuState.STOPPING:
                 self.state = McuState.RUNNING
-            return FrameOutcome.ACCEPTED
+            return
+        if self._probation:  # motors held until a window with less loss
+            self.stats.dropped_on_probation += len(frame.codes)
+            return
         if self.state == McuState.STOPPING and frame.codes:
             # Commands are back: the rest of the stop gives way to them.
             self._stop_play, self._hold_pending = (), False
@@ -272,12 +301,11 @@ class McuV2:
             self.stats.heartbeats += 1
             if not self._pending() and self.state == McuState.RUNNING:
                 self._prev = HOLD
-            return FrameOutcome.ACCEPTED
+            return
         self._last_step_rx = now_us
         self._last_batch = len(frame.codes)
         for i, code in enumerate(frame.codes):
             self._enqueue(code, c, i, now_us)
-        return FrameOutcome.ACCEPTED
 
     def _pending(self) -> bool:
         return (
@@ -307,29 +335,23 @@ class McuV2:
     # ---------------------------------------------------------------- time
     def next_event_us(self) -> int:
         """When ``tick`` next has something to do (a due step or the watchdog) [us]."""
-        t = self._last_valid + round(self.options.watchdog_timeout * 1e6) + 1
-        if not self._link_alive:
-            t = 1 << 62
+        timeout = self.options.us('watchdog_timeout')
+        t = self._last_valid + timeout + 1 if self._link_alive else 1 << 62
         if self._last_step_rx is not None:
-            t = min(t, self._last_step_rx + round(self.options.watchdog_timeout * 1e6) + 1)
+            t = min(t, self._last_step_rx + timeout + 1)
         return min(self._next_due, t) if self._pending() else t
 
     def tick(self, now_us: int) -> list[AppliedV2]:
         """Execute the steps due at ``now_us`` and check the watchdogs; the executed steps."""
+        if self._world is not None:
+            self._world.world_us = now_us
         out: list[AppliedV2] = []
         self._play(now_us, out)
-        timeout = round(self.options.watchdog_timeout * 1e6)
+        timeout = self.options.us('watchdog_timeout')
         if self._link_alive and now_us - self._last_valid > timeout:
             # The link is lost: no valid frame for watchdog_timeout.
             self.stats.watchdog_trips += 1
-            self._link_alive = False
-            self._synced = False
-            self._last_step_rx = None
-            if self.state != McuState.STOPPING:  # (a running stop sequence keeps running)
-                self.stats.dropped_on_watchdog += len(self._queue)
-                self._queue.clear()
-                self._trigger_stop(now_us)
-            self.state = McuState.STOPPING
+            self._lose_link(now_us)
         elif (
             self._last_step_rx is not None
             and not self._pending()
@@ -337,24 +359,42 @@ class McuV2:
         ):
             # Link alive, but the steps stopped (planner gone): stop on board.
             self._last_step_rx = None
-            if self._stop and self._stop_fresh(now_us):
+            if self._stop and self._stop_fresh():
                 self._trigger_stop(now_us)
                 self.state = McuState.STOPPING
+            else:
+                self._stop = ()  # stale: forgotten, so it can never look fresh again
         self._play(now_us, out)
         if self.state == McuState.STOPPING and not self._pending():
             self.state = McuState.RUNNING if self._link_alive else McuState.HOLDING
         return out
 
-    def _stop_fresh(self, now_us: int) -> bool:
-        return now_us - self._stop_rx <= round(self.options.stop_max_age * 1e6) + round(
-            self.options.watchdog_timeout * 1e6
-        )
+    def _unsync(self) -> None:
+        self._synced = False
+        self.loss.reset()
+
+    def _lose_link(self, now_us: int) -> None:
+        """As on a lost link: drop the queued steps, run the stop sequence (if fresh), hold."""
+        self._link_alive = False
+        self._unsync()
+        self._last_step_rx = None
+        if self.state != McuState.STOPPING:  # (a running stop sequence keeps running)
+            self.stats.dropped_on_watchdog += len(self._queue)
+            self._queue.clear()
+            self._trigger_stop(now_us)
+        self.state = McuState.STOPPING
+
+    def _stop_fresh(self) -> bool:
+        """The stored stop sequence's frame time is recent on the robot's clock."""
+        now = self.clock.now_us()
+        limit = self.options.us('stop_max_age') + self.options.us('watchdog_timeout')
+        return now is not None and now - counter_time_us(self._stop_counter) <= limit
 
     def _trigger_stop(self, now_us: int) -> None:
         """Start the stop sequence (if fresh), then the final hold."""
         if not self._pending():
             self._wake(now_us)
-        if self._stop and self._stop_fresh(now_us):
+        if self._stop and self._stop_fresh():
             self.stats.stop_runs += 1
             self._stop_play, self._stop_play_counter = self._stop, self._stop_counter
             self._stop_cursor = 0

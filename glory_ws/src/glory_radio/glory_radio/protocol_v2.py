@@ -1,29 +1,36 @@
-"""Glory radio protocol, version 2: authenticated, replay-proof frames of several steps.
+"""Glory radio protocol, version 2: authenticated, fresh, replay-proof frames of several steps.
 
 Pure Python (no rclpy), written so that the receiving side ports to C line by line
 (``firmware/glory_rx2.c``). The specification and the reasoning are in
-``docs/radio_protocol.md`` (part II); the summary:
+``docs/radio_protocol.md`` (part I); the summary:
 
 - A frame is ``COBS(payload) 0x00``, as in version 1. The payload is
-  ``head | [counter, 4 bytes, long frames only] | body | MAC (4 bytes)``.
-- ``head``: bit 7 = long (the full 32-bit frame counter follows), bit 6 = stop-sequence frame,
-  bits 5..0 = the counter's low 6 bits. A short frame's counter is reconstructed by the
-  receiver as the smallest value above the last accepted one with those low bits.
+  ``head | [counter, 5 bytes | fseq, 2 bytes: long frames only] | body | MAC (4 bytes)``.
+- The **counter is the base station's time**: 40 bits of ``COUNTER_TICK_US`` (10 ms) since
+  1970-01-01 UTC, and above the previous frame's (``max(last + 1, now)``), so every frame is
+  bound to the time it was sent (as AUTOSAR SecOC's freshness values) and the receiver refuses
+  one that lags its own clock (``glory_radio.robot_clock``).
+- ``head``: bit 7 = long (the full counter follows), bit 6 = stop-sequence frame, bits 5..0 =
+  the counter's low 6 bits. A short frame's counter is reconstructed by the receiver as the
+  smallest value above the last accepted one with those low bits. ``fseq`` (long frames) is
+  the number of frames sent, mod 2^16: the receiver counts the frames it lost between two
+  long frames (the loss-rate watchdog, ``glory_radio.loss``).
 - A steps body packs 1..10 status codes (0..80, paper Sec. 5.4) in base 82 (digit 81 pads the
   last group), 5 steps per 4 bytes; an empty body is a heartbeat.
 - A stop body is up to 8 runs ``(status code, count 1..255)``; an empty one clears the stop
   sequence.
 - MAC = keyed BLAKE2s with a 4-byte digest (RFC 7693; ``hashlib.blake2s``) under the
-  128-bit link key, over ``version (2) | counter (4 bytes, big-endian) | head | body``: the
-  full counter is authenticated even when only its low bits are sent.
+  128-bit link key, over ``version (2) | counter (5 bytes, big-endian) | head | [fseq] | body``:
+  the full counter is authenticated even when only its low bits are sent.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 import enum
 import hashlib
+import hmac
 
 from cobs import cobs
 from glory_msgs.msg import StopSequence
@@ -40,8 +47,14 @@ from glory_radio.protocol import (
 
 PROTOCOL_VERSION_V2 = 2
 MAC_BYTES = 4
-COUNTER_BYTES = 4
-COUNTER_MAX = (1 << 32) - 1
+COUNTER_BYTES = 5
+COUNTER_MAX = (1 << 40) - 1
+COUNTER_TICK_US = 10_000  # one counter step: 10 ms of the base station's clock
+# A counter this close to the top is exhausted: the receiver refuses everything ("rekey"),
+# the bridge stops before it (2^16 ticks = 11 minutes; the 40-bit clock ends in 2318).
+COUNTER_TOP_WINDOW = 1 << 16
+FSEQ_BYTES = 2
+FSEQ_MOD = 1 << 16
 LOW_BITS = 6
 LOW_MASK = (1 << LOW_BITS) - 1
 HEAD_LONG = 0x80
@@ -55,12 +68,18 @@ MAX_BATCH = 10  # steps per frame: two groups, 8 bytes
 MAX_STOP_RUNS = StopSequence.MAX_RUNS
 MAX_STOP_STEPS = StopSequence.MAX_STEPS
 MAX_STOP_RUN_LENGTH = StopSequence.MAX_RUN_LENGTH
+LONG_FIELDS = COUNTER_BYTES + FSEQ_BYTES  # what a long frame adds: 7 bytes
 MIN_PAYLOAD = 1 + MAC_BYTES
-MAX_PAYLOAD = 1 + COUNTER_BYTES + 2 * MAX_STOP_RUNS + MAC_BYTES  # 25
+MAX_PAYLOAD = 1 + LONG_FIELDS + 2 * MAX_STOP_RUNS + MAC_BYTES  # 28
 # Bytes of the last group for 1..5 steps, and steps a last group of 1..4 bytes can carry.
 _LAST_GROUP_BYTES = (0, 1, 2, 3, 4, 4)
 _LAST_GROUP_CAP = (0, 1, 2, 3, 5)
-_V1_DEFAULT = LinkProfile()
+# Every v1 profile (crc16/crc32, history 0/1) has its own segment length (5..8 bytes): a
+# segment of one of those lengths that is a valid v1 frame of that profile is counted as v1.
+V1_PROFILE_OF_LENGTH = {
+    p.encoded_len: p
+    for p in (LinkProfile(crc=c, history=h) for c in ('crc16', 'crc32') for h in (0, 1))
+}
 
 
 class FrameKind(enum.IntEnum):
@@ -78,10 +97,23 @@ class FrameV2Error(ValueError):
         self.reason = reason
 
 
-def mac(key: LinkKey, counter: int, head: int, body: bytes) -> bytes:
-    """The 4-byte MAC of a frame: keyed BLAKE2s-32 over version, full counter, head, body."""
-    msg = bytes((PROTOCOL_VERSION_V2,)) + counter.to_bytes(4, 'big') + bytes((head,)) + body
+def mac(key: LinkKey, counter: int, head: int, body: bytes, fseq: int | None = None) -> bytes:
+    """The 4-byte MAC of a frame: keyed BLAKE2s-32 over version, full counter (0..2^40-1),
+    head, the frame sequence (long frames) and the body."""
+    ctr = counter.to_bytes(COUNTER_BYTES, 'big')
+    seq = b'' if fseq is None else fseq.to_bytes(FSEQ_BYTES, 'big')
+    msg = bytes((PROTOCOL_VERSION_V2,)) + ctr + bytes((head,)) + seq + body
     return hashlib.blake2s(msg, digest_size=MAC_BYTES, key=key.secret).digest()
+
+
+def tag_ok(key: LinkKey, frame: FrameV2, counter: int) -> bool:
+    """True when ``frame``'s tag is the MAC for ``counter`` (compared in constant time)."""
+    return hmac.compare_digest(mac(key, counter, frame.head, frame.body, frame.fseq), frame.tag)
+
+
+def counter_time_us(counter: int) -> int:
+    """The base station's time a counter stands for [us since 1970-01-01 UTC]."""
+    return counter * COUNTER_TICK_US
 
 
 # --------------------------------------------------------------------------- step packing
@@ -193,12 +225,13 @@ class FrameV2:
     """A well-formed (not yet authenticated) v2 frame.
 
     ``counter`` is the full counter of a long frame, None for a short one (the receiver
-    reconstructs it from ``head``'s low bits). ``codes``: the steps, or the expanded stop
-    sequence.
+    reconstructs it from ``head``'s low bits); ``fseq`` the frame sequence of a long frame.
+    ``codes``: the steps, or the expanded stop sequence.
     """
 
     head: int
     counter: int | None
+    fseq: int | None
     body: bytes
     tag: bytes
     codes: tuple[int, ...]
@@ -216,14 +249,19 @@ class FrameV2:
         return self.head & LOW_MASK
 
 
-def build_payload(key: LinkKey, counter: int, kind: FrameKind, long: bool, body: bytes) -> bytes:
-    """Decoded (pre-COBS) bytes of one frame."""
+def build_payload(
+    key: LinkKey, counter: int, kind: FrameKind, long: bool, body: bytes, fseq: int = 0
+) -> bytes:
+    """Decoded (pre-COBS) bytes of one frame (``fseq``: sent in long frames only)."""
     if not 0 <= counter <= COUNTER_MAX:
-        raise ValueError(f'counter {counter} outside 0..2^32-1')
+        raise ValueError(f'counter {counter} outside 0..2^40-1')
     head = (HEAD_LONG if long else 0) | (HEAD_STOP if kind == FrameKind.STOP else 0)
     head |= counter & LOW_MASK
-    ctr = counter.to_bytes(COUNTER_BYTES, 'big') if long else b''
-    return bytes((head,)) + ctr + body + mac(key, counter, head, body)
+    seq = fseq % FSEQ_MOD if long else None
+    fields = (
+        counter.to_bytes(COUNTER_BYTES, 'big') + seq.to_bytes(FSEQ_BYTES, 'big') if long else b''
+    )
+    return bytes((head,)) + fields + body + mac(key, counter, head, body, seq)
 
 
 def parse_payload_v2(payload: bytes) -> FrameV2:
@@ -233,17 +271,18 @@ def parse_payload_v2(payload: bytes) -> FrameV2:
         raise FrameV2Error('length', f'{n} bytes, expected {MIN_PAYLOAD}..{MAX_PAYLOAD}')
     head = payload[0]
     pos = 1
-    counter = None
+    counter = fseq = None
     if head & HEAD_LONG:
-        if n < MIN_PAYLOAD + COUNTER_BYTES:
+        if n < MIN_PAYLOAD + LONG_FIELDS:
             raise FrameV2Error('length', f'long frame of {n} bytes')
-        counter = int.from_bytes(payload[1:5], 'big')
+        counter = int.from_bytes(payload[1 : 1 + COUNTER_BYTES], 'big')
         if counter & LOW_MASK != head & LOW_MASK:
             raise FrameV2Error('format', 'counter low bits differ from the head')
-        pos = 5
+        pos = 1 + LONG_FIELDS
+        fseq = int.from_bytes(payload[1 + COUNTER_BYTES : pos], 'big')
     body = payload[pos : n - MAC_BYTES]
     codes = unpack_stop(body) if head & HEAD_STOP else unpack_steps(body)
-    return FrameV2(head, counter, bytes(body), payload[n - MAC_BYTES :], codes)
+    return FrameV2(head, counter, fseq, bytes(body), payload[n - MAC_BYTES :], codes)
 
 
 @dataclass
@@ -293,21 +332,22 @@ class StreamDecoderV2:
         self.stats.bytes_in += len(data)
         frames: list[FrameV2] = []
         for seg_len, segment in self._segments.feed(data):
+            if seg_len in V1_PROFILE_OF_LENGTH:
+                self._count_v1(segment, V1_PROFILE_OF_LENGTH[seg_len])
             if MIN_PAYLOAD + 1 <= seg_len <= MAX_PAYLOAD + 1:
                 if (frame := self._check(segment)) is not None:
                     frames.append(frame)
             else:
-                self._count_short(segment, seg_len)
+                self.stats.length += 1
         return frames
 
-    def _count_short(self, segment: bytes, seg_len: int) -> None:
-        self.stats.length += 1
-        if seg_len == _V1_DEFAULT.encoded_len:
-            try:
-                parse_payload(cobs.decode(segment), _V1_DEFAULT)
-            except (cobs.DecodeError, ValueError):
-                return
-            self.stats.v1_frames += 1
+    def _count_v1(self, segment: bytes, profile: LinkProfile) -> None:
+        """Count a segment that is a valid v1 frame (any profile): a v1 transmitter."""
+        try:
+            parse_payload(cobs.decode(segment), profile)
+        except (cobs.DecodeError, ValueError):
+            return
+        self.stats.v1_frames += 1
 
     def _check(self, segment: bytes) -> FrameV2 | None:
         try:
@@ -325,17 +365,34 @@ class StreamDecoderV2:
 
 
 class FrameEncoderV2:
-    """Transmitter: numbers frames with ``counter`` (a callable returning the next counter)."""
+    """Transmitter: numbers frames with ``next_counter`` (a callable returning the next counter,
+    the base station's time: ``nvstore.TxCounter``) and counts them (``fseq``, mod 2^16).
 
-    def __init__(self, key: LinkKey, next_counter) -> None:
+    ``last_counter`` is the counter of the last frame; ``long_needed(c)`` tells whether a short
+    frame with counter ``c`` could be reconstructed by the receiver (at most 63 ticks after the
+    previous frame), so the framer sends a long one otherwise.
+    """
+
+    def __init__(self, key: LinkKey, next_counter: Callable[[], int]) -> None:
         self.key = key
         self._next = next_counter
+        self.fseq = 0
+        self.last_counter: int | None = None
+        self.last_long = False
 
     def encode(self, kind: FrameKind, codes: Sequence[int], long: bool) -> bytes:
         """Wire bytes of one frame of ``kind`` carrying ``codes`` (steps or stop sequence)."""
         body = pack_stop(codes) if kind == FrameKind.STOP else pack_steps(codes)
         counter = self._next()
-        return cobs.encode(build_payload(self.key, counter, kind, long, body)) + DELIMITER
+        long = long or self.long_needed(counter)
+        self.fseq = (self.fseq + 1) % FSEQ_MOD
+        self.last_counter, self.last_long = counter, long
+        payload = build_payload(self.key, counter, kind, long, body, self.fseq)
+        return cobs.encode(payload) + DELIMITER
+
+    def long_needed(self, counter: int) -> bool:
+        """A short frame would be ambiguous: more than 63 ticks since the previous frame."""
+        return self.last_counter is None or counter - self.last_counter > LOW_MASK
 
     def steps(self, steps: Sequence[Sequence[int]], long: bool = False) -> bytes:
         """Wire bytes of a frame of 0..10 steps (each four directions; none = heartbeat)."""
@@ -357,4 +414,4 @@ def code_of(directions: Sequence[int]) -> int:
 def wire_len(kind: FrameKind, n_codes: int, long: bool, stop_runs: int = 0) -> int:
     """Bytes on the wire of a frame (COBS adds one byte below 254, plus the delimiter)."""
     body = 2 * stop_runs if kind == FrameKind.STOP else steps_field_len(n_codes)
-    return 1 + (COUNTER_BYTES if long else 0) + body + MAC_BYTES + 2
+    return 1 + (LONG_FIELDS if long else 0) + body + MAC_BYTES + 2

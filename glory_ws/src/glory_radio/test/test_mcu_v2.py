@@ -15,15 +15,16 @@ MS = 1000
 
 
 class Link:
-    """A transmitter (encoder + counter) and a receiver (decoder + McuV2) with a clock."""
+    """A transmitter (encoder + counter) and a receiver (decoder + McuV2) with a clock: the
+    counter is the transmitter's time ``t + t0`` in 10 ms ticks, the receiver's clock ``t``."""
 
-    def __init__(self, key=KEY, rx_key=KEY, store=None, counter=None, options=None):
-        self.counter = counter or TxCounter(None)
+    def __init__(self, key=KEY, rx_key=KEY, store=None, counter=None, options=None, t0=0):
+        self.t = 0
+        self.counter = counter or TxCounter(None, wall_us=lambda: self.t + t0)
         self.enc = FrameEncoderV2(key, self.counter)
         self.store = store if store is not None else EepromCounterStore()
         self.mcu = McuV2(rx_key, options or McuV2Options(), self.store, 0)
         self.dec = StreamDecoderV2()
-        self.t = 0
         self.out = []
         self.outcomes = []
 
@@ -60,7 +61,8 @@ def dirs(applied):
 
 def test_long_frame_syncs_then_short_frames_play_out_one_per_step_period():
     link = Link()
-    assert link.rx(link.frame(steps=[F, Z, F])) == []  # unsynced: short frames are ignored
+    link.frame(steps=[F])  # an encoder's first frame is long (lost here) ...
+    assert link.rx(link.frame(steps=[F, Z, F])) == []  # ... unsynced: short frames are ignored
     assert link.mcu.stats.unsynced == 1
     link.rx(link.frame(steps=[F, F], long=True))
     link.run(20)
@@ -70,7 +72,8 @@ def test_long_frame_syncs_then_short_frames_play_out_one_per_step_period():
     steps = [a for a in link.out if a.reason == Reason.STEP]
     assert [a.t_us for a in steps[:2]] == [60 * MS, 70 * MS]  # the step clock, 10 ms
     assert steps[2].t_us == 90 * MS  # the next frame arrived at 90 ms: at once
-    assert [(a.counter, a.index) for a in steps] == [(2, 0), (2, 1), (3, 0), (3, 1), (3, 2)]
+    # counters: the send times in 10 ms ticks (30 ms, 80 ms)
+    assert [(a.counter, a.index) for a in steps] == [(3, 0), (3, 1), (8, 0), (8, 1), (8, 2)]
     assert got and link.mcu.state == McuState.RUNNING
 
 
@@ -180,9 +183,7 @@ def test_an_empty_stop_frame_clears_the_sequence():
 
 def test_forged_and_replayed_stop_frames_are_never_run():
     link = Link()
-    forged = Link(key=OTHER, counter=TxCounter(None, start=1000)).frame(
-        FrameKind.STOP, [F, F, F], long=True
-    )
+    forged = Link(key=OTHER, t0=50 * MS).frame(FrameKind.STOP, [F, F, F], long=True)
     old = link.frame(FrameKind.STOP, [F, F, F], long=True)  # recorded, never delivered now
     link.rx(link.frame(FrameKind.STOP, [], long=True))
     link.rx(link.frame(steps=[Z]))
@@ -198,56 +199,66 @@ def test_reboot_resumes_above_every_used_counter_and_never_reopens_a_replay():
     link = Link(store=store)
     recorded = [link.frame(steps=[F], long=k % 10 == 0) for k in range(30)]
     for w in recorded:
-        link.rx(w)
+        link.rx(w, dt_ms=10)
     link.run(400)
-    assert link.mcu.stats.nv_writes == 1 and store.load() == 1 + 64
-    # Power cycle: a new receiver on the same EEPROM cells; the transmitter goes on.
+    assert link.mcu.stats.nv_writes == 1 and store.load() == 0 + 256  # counters 0..29
+    # Power cycle (a short one: 0.1 s): a new receiver on the same EEPROM cells.
+    link.t += 100 * MS
     mcu = McuV2(KEY, McuV2Options(), EepromCounterStore(cells=store.cells), link.t)
     link.mcu = mcu
     for w in recorded:
-        link.rx(w)
+        link.rx(w, dt_ms=1)
     assert mcu.stats.frames_ok == 0
-    # Live traffic: ignored until it passes the reservation (the boot gap), then executed.
+    # Live traffic: ignored until it passes the reservation (the boot gap: 2.56 s of counters
+    # after the last write), then executed.
     n = len(link.out)
     outcomes = []
-    for k in range(60):
+    for k in range(120):
         link.rx(link.frame(steps=[Z], long=k % 10 == 0))
         outcomes.append(link.outcomes[-1])
     link.run(50)
-    assert outcomes.count(FrameOutcome.BOOT_GAP) == 4  # long frames at counters 31..61
-    assert FrameOutcome.ACCEPTED in outcomes and mcu.last_counter == 90
-    assert all(a.counter >= 65 for a in link.out[n:] if a.reason == Reason.STEP)
+    assert FrameOutcome.BOOT_GAP in outcomes and FrameOutcome.ACCEPTED in outcomes
+    assert set(outcomes[: outcomes.index(FrameOutcome.ACCEPTED)]) <= {
+        FrameOutcome.BOOT_GAP,
+        FrameOutcome.UNSYNCED,
+    }
+    assert all(a.counter >= 256 for a in link.out[n:] if a.reason == Reason.STEP)
 
 
 def test_eeprom_writes_are_one_per_reserve_and_levelled_over_the_ring():
     store = EepromCounterStore(slots=4)
     link = Link(store=store, options=McuV2Options(counter_reserve=10))
-    link.rx(link.frame(steps=[Z], long=True))
+    link.rx(link.frame(steps=[Z], long=True), dt_ms=10)
     for _ in range(99):
-        link.rx(link.frame(steps=[Z]), dt_ms=5)
+        link.rx(link.frame(steps=[Z]), dt_ms=10)  # one tick per frame: counters 0..99
     assert store.writes == 10 and link.mcu.stats.nv_writes == 10
     assert [c[2] for c in store.cells] == [3, 3, 2, 2]
-    assert store.load() == 101
+    assert store.load() == 100
     # A torn cell (power cut mid-write) is ignored; the previous one still bounds the counters.
     newest = max(range(4), key=lambda i: store.cells[i][0])
     store.cells[newest][1] ^= 1
-    assert store.load() == 91
+    assert store.load() == 90
 
 
 def test_bridge_restart_with_its_counter_file_is_followed(tmp_path):
     path = tmp_path / 'ctr'
-    link = Link(counter=TxCounter(path, reserve=100))
+    clock = {'t': 0}
+    link = Link(counter=TxCounter(path, reserve=100, wall_us=lambda: clock['t']))
     for k in range(20):
+        clock['t'] = link.t
         link.rx(link.frame(steps=[F], long=k == 0))
-    # The bridge restarts: the counter resumes above its last reservation.
-    link.counter = TxCounter(path, reserve=100)
-    assert link.counter.value == 101
+    last = link.mcu.last_counter
+    # The bridge restarts at once: its counters resume at its reservation, up to 1 s (100
+    # ticks) ahead of the robot's clock; the robot follows them forward.
+    link.counter = TxCounter(path, reserve=100, wall_us=lambda: clock['t'])
+    assert link.counter.value == 100 > last
     link.enc = FrameEncoderV2(KEY, link.counter)
     link.rx(link.frame(steps=[Z], long=True))
     link.rx(link.frame(steps=[F]))
     link.run(30)
-    assert [a.counter for a in link.out[-2:]] == [101, 102]
-    assert link.mcu.stats.counter_jumps == 1
+    assert [a.counter for a in link.out[-2:]] == [100, 101]
+    clock = link.mcu.clock.stats
+    assert clock.clock_jumps == 1 and clock.stale_time == clock.ahead_time == 0
 
 
 def test_options_ranges():

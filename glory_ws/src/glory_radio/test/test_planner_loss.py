@@ -17,7 +17,8 @@ plain hold.
 from __future__ import annotations
 
 from glory_radio.keys import LinkKey
-from glory_radio.link import TxOptions, TxScheduler, V2Framer
+from glory_radio.framers import V2Framer
+from glory_radio.link import TxOptions, TxScheduler
 from glory_radio.mcu_v2 import McuState, McuV2, McuV2Options, Reason
 from glory_radio.nvstore import TxCounter
 from glory_radio.protocol_v2 import FrameKind, StreamDecoderV2
@@ -39,13 +40,15 @@ class Graph:
 
     def __init__(self, **tx) -> None:
         self.opts = TxOptions(**tx)
+        self.ms = 0  # the clock, in 1 ms ticks (the counters: its 10 ms ticks)
         self.tx = TxScheduler(
-            self.opts, 0.0, V2Framer(KEY, TxCounter(None), self.opts.sync_period)
+            self.opts,
+            0.0,
+            V2Framer(KEY, TxCounter(None, wall_us=lambda: self.ms * 1000), self.opts.sync_period),
         )
         self.tx.set_connected(True, 0.0)
         self.mcu = McuV2(KEY, McuV2Options(), None, 0)
         self.dec = StreamDecoderV2()
-        self.ms = 0  # the clock, in 1 ms ticks
         self.air: list[tuple[float, bytes]] = []  # (time its last byte arrives, bytes)
         self.air_free = 0.0
         self.written: list[tuple[float, bytes]] = []

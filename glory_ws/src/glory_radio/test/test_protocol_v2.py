@@ -6,8 +6,9 @@ import hashlib
 
 from cobs import cobs
 from glory_radio.keys import LinkKey
+from glory_radio.mcu_v2 import FrameOutcome, McuV2
 from glory_radio.nvstore import TxCounter
-from glory_radio.protocol import CODE_OF, encode_steps
+from glory_radio.protocol import CODE_OF, LinkProfile, encode_steps
 from glory_radio.protocol_v2 import (
     MAX_BATCH,
     FrameEncoderV2,
@@ -15,6 +16,7 @@ from glory_radio.protocol_v2 import (
     FrameV2Error,
     StreamDecoderV2,
     build_payload,
+    counter_time_us,
     mac,
     pack_steps,
     pack_stop,
@@ -77,28 +79,35 @@ def test_stop_runs_round_trip_and_limits():
 
 
 def test_known_frame_bytes_v2():
-    """The worked example of docs/radio_protocol.md section 12."""
+    """The worked example of docs/radio_protocol.md section 3: counter = the base station's
+    time, 2026-01-01 00:00:00.05 UTC in 10 ms ticks."""
     steps = [(1, 0, -1, 0), (0, 0, 0, 0), (0, 1, 0, 0)]
     codes = [CODE_OF[s] for s in steps]
     assert codes == [32, 40, 43]
     body = pack_steps(codes)
     assert body == (32 + 40 * 82 + 43 * 82**2).to_bytes(3, 'little')
-    # MAC = BLAKE2s-32 keyed, over version 2, the full counter, head, body.
-    msg = bytes([2]) + (133).to_bytes(4, 'big') + bytes([133 & 63]) + body
+    c = 176_722_560_005
+    assert counter_time_us(c) == 1_767_225_600_050_000
+    # MAC = BLAKE2s-32 keyed, over version 2, the full 40-bit counter, head, body.
+    msg = bytes([2]) + c.to_bytes(5, 'big') + bytes([c & 63]) + body
     tag = hashlib.blake2s(msg, digest_size=4, key=KEY.secret).digest()
-    assert mac(KEY, 133, 133 & 63, body) == tag
-    short = build_payload(KEY, 133, FrameKind.STEPS, False, body)
+    assert mac(KEY, c, c & 63, body) == tag
+    short = build_payload(KEY, c, FrameKind.STEPS, False, body)
     assert short == bytes([0x05]) + body + tag
-    long = build_payload(KEY, 133, FrameKind.STEPS, True, body)
-    assert long[:5] == bytes([0x85, 0, 0, 0, 133])
-    print('short payload', short.hex(' '), 'wire', (cobs.encode(short) + b'\0').hex(' '))
-    print('long payload', long.hex(' '))
-    assert short.hex(' ') == '05 5c 76 04 2f 9d 69 88'
+    assert short.hex(' ') == '05 5c 76 04 26 69 c1 7c'
     assert wire_len(FrameKind.STEPS, 3, False) == len(cobs.encode(short)) + 1 == 10
+    # A long frame: the counter and the frame sequence (7) follow the head, both in the MAC.
+    long = build_payload(KEY, c, FrameKind.STEPS, True, body, fseq=7)
+    msg = bytes([2]) + c.to_bytes(5, 'big') + bytes([0x85, 0, 7]) + body
+    tag = hashlib.blake2s(msg, digest_size=4, key=KEY.secret).digest()
+    assert long == bytes([0x85, 0x29, 0x25, 0x7C, 0x44, 0x05, 0, 7]) + body + tag
+    assert long.hex(' ') == '85 29 25 7c 44 05 00 07 5c 76 04 5d bc 53 06'
+    assert wire_len(FrameKind.STEPS, 3, True) == len(cobs.encode(long)) + 1 == 17
 
 
 def test_encoder_frames_decode_in_any_chunking():
-    counter = TxCounter(None)
+    t = {'us': 0}
+    counter = TxCounter(None, wall_us=lambda: t['us'])
     enc = FrameEncoderV2(KEY, counter)
     rng = np.random.default_rng(0)
     sent, wire = [], b''
@@ -106,6 +115,7 @@ def test_encoder_frames_decode_in_any_chunking():
         kind = FrameKind.STOP if k % 7 == 3 else FrameKind.STEPS
         n = int(rng.integers(0, 9 if kind == FrameKind.STOP else 11))
         steps = [tuple(int(x) for x in rng.integers(-1, 2, 4)) for _ in range(n)]
+        t['us'] = 30_000 * k  # a frame every 30 ms: 3 ticks apart, short frames reconstruct
         wire += enc.encode(kind, [CODE_OF[s] for s in steps], long=k % 5 == 0)
         sent.append((kind, tuple(CODE_OF[s] for s in steps), k % 5 == 0))
     dec = StreamDecoderV2()
@@ -115,7 +125,9 @@ def test_encoder_frames_decode_in_any_chunking():
         frames += dec.feed(wire[start:end])
         start = end
     assert [(f.kind, f.codes, f.long) for f in frames] == sent
-    assert [f.counter for f in frames if f.long] == [1 + k for k in range(0, 300, 5)]
+    # counters are the send time in 10 ms ticks; fseq counts the frames sent
+    assert [f.counter for f in frames if f.long] == [3 * k for k in range(0, 300, 5)]
+    assert [f.fseq for f in frames if f.long] == [1 + k for k in range(0, 300, 5)]
     assert dec.stats.rejected == 0
 
 
@@ -127,15 +139,23 @@ def test_malformed_payloads_are_rejected_by_name():
     with pytest.raises(FrameV2Error, match='length'):
         parse_payload_v2(good[:4])
     with pytest.raises(FrameV2Error, match='length'):
-        parse_payload_v2(bytes([0x80]) + bytes(5))  # long frame too short for its counter
+        parse_payload_v2(bytes([0x80]) + bytes(10))  # too short for its counter and fseq
     assert parse_payload_v2(good).counter == 70
 
 
-def test_v1_frames_are_recognised_and_never_decoded_as_v2():
+@pytest.mark.parametrize(
+    ('crc', 'history'), [('crc16', 0), ('crc16', 1), ('crc32', 0), ('crc32', 1)]
+)
+def test_v1_frames_of_every_profile_are_recognised_and_never_executed(crc, history):
+    """v1's segments are 5..8 bytes, three of those lengths inside v2's range: recognised as
+    v1 whatever the profile, and never a v2 frame that passes authentication."""
+    profile = LinkProfile(crc=crc, history=history)
+    wire = encode_steps([(1, 0, 0, 0)] * 20, profile)
     dec = StreamDecoderV2()
-    frames = dec.feed(encode_steps([(1, 0, 0, 0)] * 20))
-    assert frames == []
-    assert dec.stats.v1_frames == 20 and dec.stats.length == 20
+    mcu = McuV2(KEY)
+    outcomes = [mcu.on_frame(f, 0) for f in dec.feed(wire)]
+    assert dec.stats.v1_frames == 20
+    assert FrameOutcome.ACCEPTED not in outcomes and mcu.tick(10**6) == []
 
 
 @settings(max_examples=50)
