@@ -8,7 +8,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
-
 @dataclass
 class Backoff:
     """Retry delays [s] for reopening a port: initial, doubling, capped at ``maximum``."""

@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 
 from glory_radio.link import OfferOutcome, TxOptions, TxScheduler
-from glory_radio.serial_io import Backoff
 from glory_radio.protocol import LinkProfile, StreamDecoder
 from glory_radio.protocol_v2 import FrameKind, StreamDecoderV2
+from glory_radio.serial_io import Backoff
 import pytest
 
 
@@ -173,8 +173,8 @@ def test_backoff_doubles_and_caps_and_resets():
 
 
 def v2_scheduler(**options):
-    from glory_radio.keys import LinkKey
     from glory_radio.framers import V2Framer
+    from glory_radio.keys import LinkKey
     from glory_radio.nvstore import TxCounter
 
     opts = TxOptions(**options)

@@ -16,8 +16,8 @@ plain hold.
 
 from __future__ import annotations
 
-from glory_radio.keys import LinkKey
 from glory_radio.framers import V2Framer
+from glory_radio.keys import LinkKey
 from glory_radio.link import TxOptions, TxScheduler
 from glory_radio.mcu_v2 import McuState, McuV2, McuV2Options, Reason
 from glory_radio.nvstore import TxCounter
