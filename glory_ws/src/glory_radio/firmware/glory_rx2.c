@@ -1,150 +1,46 @@
-/* Glory radio protocol v2 receiver: see glory_rx2.h and docs/radio_protocol.md (part II).
- * Over 500 lines because it holds the whole receiver in one compilation unit for the
- * microcontroller: BLAKE2s, framing, and the rules (each section mirrors one Python module). */
+/* Glory radio protocol v2 receiver: see glory_rx2.h and docs/radio_protocol.md (part I).
+ * The framing, the robot's clock (freshness), the loss monitor and the rules, each section
+ * mirroring one Python module (protocol_v2, robot_clock, loss, mcu_v2); BLAKE2s is in
+ * grx2_blake2s.c. */
 #include "glory_rx2.h"
 
 #include <string.h>
 
-/* ------------------------------------------------------------------ BLAKE2s, RFC 7693 */
+#define C(name) (s->c[GRX2_C_##name])
 
-static const uint32_t B2S_IV[8] = {0x6A09E667u, 0xBB67AE85u, 0x3C6EF372u, 0xA54FF53Au,
-                                   0x510E527Fu, 0x9B05688Cu, 0x1F83D9ABu, 0x5BE0CD19u};
-static const uint8_t B2S_SIGMA[10][16] = {
-    {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15},
-    {14, 10, 4, 8, 9, 15, 13, 6, 1, 12, 0, 2, 11, 7, 5, 3},
-    {11, 8, 12, 0, 5, 2, 15, 13, 10, 14, 3, 6, 7, 1, 9, 4},
-    {7, 9, 3, 1, 13, 12, 11, 14, 2, 6, 5, 10, 4, 0, 15, 8},
-    {9, 0, 5, 7, 2, 4, 10, 15, 14, 1, 11, 12, 6, 8, 3, 13},
-    {2, 12, 6, 10, 0, 11, 8, 3, 4, 13, 7, 5, 15, 14, 1, 9},
-    {12, 5, 1, 15, 14, 13, 4, 10, 0, 7, 6, 3, 9, 2, 8, 11},
-    {13, 11, 7, 14, 12, 1, 3, 9, 5, 0, 15, 4, 8, 6, 2, 10},
-    {6, 15, 14, 9, 11, 3, 0, 8, 12, 2, 13, 7, 1, 4, 10, 5},
-    {10, 2, 8, 4, 7, 6, 1, 5, 15, 11, 9, 14, 3, 12, 13, 0}};
-
-static uint32_t rotr32(uint32_t x, unsigned n) { return (x >> n) | (x << (32 - n)); }
-
-static uint32_t load32(const uint8_t *p)
-{
-    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
-}
-
-#define B2S_G(a, b, c, d, x, y)                                                                   \
-    do {                                                                                      \
-        v[a] = v[a] + v[b] + (x);                                                             \
-        v[d] = rotr32(v[d] ^ v[a], 16);                                                       \
-        v[c] = v[c] + v[d];                                                                   \
-        v[b] = rotr32(v[b] ^ v[c], 12);                                                       \
-        v[a] = v[a] + v[b] + (y);                                                             \
-        v[d] = rotr32(v[d] ^ v[a], 8);                                                        \
-        v[c] = v[c] + v[d];                                                                   \
-        v[b] = rotr32(v[b] ^ v[c], 7);                                                        \
-    } while (0)
-
-/* One compression of the 64-byte block `b` into h, with byte count t and the last flag. */
-static void b2s_compress(uint32_t h[8], const uint8_t b[64], uint32_t t0, uint32_t t1, int last)
-{
-    uint32_t v[16], m[16];
-    for (int i = 0; i < 8; i++) {
-        v[i] = h[i];
-        v[i + 8] = B2S_IV[i];
-    }
-    v[12] ^= t0;
-    v[13] ^= t1;
-    if (last)
-        v[14] = ~v[14];
-    for (int i = 0; i < 16; i++)
-        m[i] = load32(b + 4 * i);
-    for (int r = 0; r < 10; r++) {
-        const uint8_t *s = B2S_SIGMA[r];
-        B2S_G(0, 4, 8, 12, m[s[0]], m[s[1]]);
-        B2S_G(1, 5, 9, 13, m[s[2]], m[s[3]]);
-        B2S_G(2, 6, 10, 14, m[s[4]], m[s[5]]);
-        B2S_G(3, 7, 11, 15, m[s[6]], m[s[7]]);
-        B2S_G(0, 5, 10, 15, m[s[8]], m[s[9]]);
-        B2S_G(1, 6, 11, 12, m[s[10]], m[s[11]]);
-        B2S_G(2, 7, 8, 13, m[s[12]], m[s[13]]);
-        B2S_G(3, 4, 9, 14, m[s[14]], m[s[15]]);
-    }
-    for (int i = 0; i < 8; i++)
-        h[i] ^= v[i] ^ v[i + 8];
-}
-
-int grx2_blake2s_init(grx2_blake2s_t *ctx, size_t outlen, const void *key, size_t keylen)
-{
-    if (outlen == 0 || outlen > 32 || keylen > 32)
-        return -1;
-    for (int i = 0; i < 8; i++)
-        ctx->h[i] = B2S_IV[i];
-    ctx->h[0] ^= 0x01010000u ^ ((uint32_t)keylen << 8) ^ (uint32_t)outlen;
-    ctx->t[0] = ctx->t[1] = 0;
-    ctx->c = 0;
-    ctx->outlen = outlen;
-    memset(ctx->b, 0, sizeof ctx->b);
-    if (keylen > 0) {
-        grx2_blake2s_update(ctx, key, keylen);
-        ctx->c = 64; /* the key block is a full block */
-    }
-    return 0;
-}
-
-void grx2_blake2s_update(grx2_blake2s_t *ctx, const void *in, size_t inlen)
-{
-    const uint8_t *p = (const uint8_t *)in;
-    for (size_t i = 0; i < inlen; i++) {
-        if (ctx->c == 64) {
-            ctx->t[0] += 64;
-            if (ctx->t[0] < 64)
-                ctx->t[1]++;
-            b2s_compress(ctx->h, ctx->b, ctx->t[0], ctx->t[1], 0);
-            ctx->c = 0;
-            memset(ctx->b, 0, sizeof ctx->b);
-        }
-        ctx->b[ctx->c++] = p[i];
-    }
-}
-
-void grx2_blake2s_final(grx2_blake2s_t *ctx, void *out)
-{
-    ctx->t[0] += (uint32_t)ctx->c;
-    if (ctx->t[0] < ctx->c)
-        ctx->t[1]++;
-    while (ctx->c < 64)
-        ctx->b[ctx->c++] = 0;
-    b2s_compress(ctx->h, ctx->b, ctx->t[0], ctx->t[1], 1);
-    for (size_t i = 0; i < ctx->outlen; i++)
-        ((uint8_t *)out)[i] = (uint8_t)(ctx->h[i >> 2] >> (8 * (i & 3)));
-}
-
-int grx2_blake2s(void *out, size_t outlen, const void *key, size_t keylen, const void *in,
-                 size_t inlen)
-{
-    grx2_blake2s_t ctx;
-    if (grx2_blake2s_init(&ctx, outlen, key, keylen))
-        return -1;
-    grx2_blake2s_update(&ctx, in, inlen);
-    grx2_blake2s_final(&ctx, out);
-    return 0;
-}
-
-/* The MAC: BLAKE2s-32 keyed with the 16-byte key, over version | counter (big-endian) | head |
- * body. The key block is compressed once in grx2_init (s->hk): one compression per frame. */
-void grx2_mac(const grx2_t *s, uint32_t counter, uint8_t head, const uint8_t *body,
-              uint8_t body_len, uint8_t tag[GRX2_MAC_BYTES])
+/* The MAC: BLAKE2s-32 keyed with the 16-byte key, over version | counter (5 bytes, big-endian)
+ * | head | fseq (long frames) | body. The key block is compressed once in grx2_init (s->hk):
+ * one compression per frame. */
+void grx2_mac(const grx2_t *s, uint64_t counter, uint8_t head, const uint8_t *fseq,
+              const uint8_t *body, uint8_t body_len, uint8_t tag[GRX2_MAC_BYTES])
 {
     uint8_t block[64];
     uint32_t h[8];
+    uint8_t n = 7;
     memset(block, 0, sizeof block);
     block[0] = GRX2_VERSION;
-    block[1] = (uint8_t)(counter >> 24);
-    block[2] = (uint8_t)(counter >> 16);
-    block[3] = (uint8_t)(counter >> 8);
-    block[4] = (uint8_t)counter;
-    block[5] = head;
-    memcpy(block + 6, body, body_len);
+    for (int i = 0; i < 5; i++)
+        block[1 + i] = (uint8_t)(counter >> (8 * (4 - i)));
+    block[6] = head;
+    if (fseq) {
+        block[7] = fseq[0];
+        block[8] = fseq[1];
+        n = 9;
+    }
+    memcpy(block + n, body, body_len);
     memcpy(h, s->hk, sizeof h);
-    b2s_compress(h, block, 64u + 6u + body_len, 0, 1);
+    grx2_b2s_compress(h, block, 64u + n + body_len, 0, 1);
     for (int i = 0; i < (int)GRX2_MAC_BYTES; i++)
         tag[i] = (uint8_t)(h[0] >> (8 * i));
+}
+
+/* Constant time: the time taken does not depend on where the tags differ. */
+static int tag_equal(const uint8_t *a, const uint8_t *b)
+{
+    uint8_t d = 0;
+    for (unsigned i = 0; i < GRX2_MAC_BYTES; i++)
+        d |= (uint8_t)(a[i] ^ b[i]);
+    return d == 0;
 }
 
 /* ------------------------------------------------------------------ framing */
@@ -212,6 +108,131 @@ static int check_stop(const uint8_t *p, uint8_t len)
     return total > GRX2_MAX_STOP_STEPS ? -2 : 0;
 }
 
+/* ------------------------------------------------------------------ the robot's clock */
+
+/* The robot's clock [us since 1970] in *t; 0, or -1 when the RTC lost time. */
+static int clock_now(grx2_t *s, int64_t *t)
+{
+    uint64_t raw;
+    if (s->hw.clock_read(s->hw.ctx, &raw))
+        return -1;
+    *t = (int64_t)raw + s->ram_us;
+    return 0;
+}
+
+/* Make the clock read t: written to the RTC, or kept in RAM if that fails. */
+static void clock_set(grx2_t *s, int64_t t)
+{
+    uint64_t raw = 0;
+    if (s->hw.clock_write(s->hw.ctx, (uint64_t)t) == 0) {
+        s->ram_us = 0;
+        return;
+    }
+    C(RTC_WRITE_FAIL)++;
+    if (s->hw.clock_read(s->hw.ctx, &raw))
+        raw = 0;
+    s->ram_us = t - (int64_t)raw;
+}
+
+/* How far the clock may still move back: the rated drift since it last agreed, capped. */
+static int64_t allowance(grx2_t *s, int64_t now)
+{
+    if (s->cfg.drift_ppm == 0)
+        return 0;
+    int64_t span = s->cfg.max_pullback_us * 1000000 / (int64_t)s->cfg.drift_ppm;
+    if (s->ref_us < now - span)
+        s->ref_us = now - span;
+    int64_t d = now - s->ref_us;
+    return (d > 0 ? d : 0) * (int64_t)s->cfg.drift_ppm / 1000000;
+}
+
+static int judge(grx2_t *s, uint64_t counter)
+{
+    int64_t now;
+    if (clock_now(s, &now)) {
+        C(NO_CLOCK)++;
+        return GRX2_NO_CLOCK;
+    }
+    int64_t lag = now - (int64_t)(counter * GRX2_TICK_US);
+    if (lag > s->cfg.max_age_us + allowance(s, now)) {
+        C(STALE_TIME)++;
+        return GRX2_STALE_TIME;
+    }
+    if (-lag > s->cfg.max_lead_us) {
+        C(AHEAD_TIME)++;
+        return GRX2_AHEAD_TIME;
+    }
+    return GRX2_ACCEPTED;
+}
+
+/* An authentic, fresh frame: forward to it, or back within the drift allowance. */
+static void clock_accept(grx2_t *s, uint64_t counter)
+{
+    int64_t now, move;
+    if (clock_now(s, &now))
+        return;
+    int64_t lag = now - (int64_t)(counter * GRX2_TICK_US);
+    if (lag < 0) {
+        move = -lag;
+        s->ref_us += move;
+        C(CLOCK_FORWARD_US) += (uint64_t)move;
+        if (move > GRX2_JUMP_US)
+            C(CLOCK_JUMPS)++;
+    } else {
+        int64_t a = allowance(s, now);
+        move = -(lag < a ? lag : a);
+        if (move) {
+            s->ref_us += -move * 1000000 / (int64_t)s->cfg.drift_ppm;
+            C(CLOCK_BACK_US) += (uint64_t)-move;
+        }
+    }
+    if (move) {
+        s->ram_us += move;
+        if (s->ram_us >= (int64_t)GRX2_TICK_US || s->ram_us <= -(int64_t)GRX2_TICK_US)
+            clock_set(s, now + move);
+    }
+}
+
+/* ------------------------------------------------------------------ the loss monitor */
+
+/* One accepted frame (fseq: a long one's, or NULL): 0 no verdict, 1 ok, 2 trip. */
+static int loss_on_frame(grx2_t *s, const uint8_t *fseq, uint32_t now_us)
+{
+    if (!s->loss_anchor) {
+        if (fseq) {
+            s->loss_anchor = 1;
+            s->anchor_fseq = (uint16_t)(fseq[0] << 8 | fseq[1]);
+            s->anchor_us = now_us;
+            s->loss_received = 0;
+        }
+        return 0;
+    }
+    s->loss_received++;
+    if (!fseq)
+        return 0;
+    uint32_t elapsed = now_us - s->anchor_us;
+    if (elapsed < s->cfg.loss_window_us)
+        return 0;
+    uint16_t f = (uint16_t)(fseq[0] << 8 | fseq[1]);
+    uint32_t sent = (uint16_t)(f - s->anchor_fseq), received = s->loss_received;
+    s->anchor_fseq = f;
+    s->anchor_us = now_us;
+    s->loss_received = 0;
+    if (received > sent ||
+        (uint64_t)sent > (uint64_t)GRX2_MAX_FRAME_RATE * (elapsed / 1000u + 1000u) / 1000u) {
+        C(LOSS_RESETS)++;
+        return 0;
+    }
+    uint32_t lost = sent - received, permille = sent ? lost * 1000u / sent : 0;
+    C(LOST_FRAMES) += lost;
+    C(LOSS_WINDOWS)++;
+    if (sent >= 8 && permille > s->cfg.max_loss_permille) {
+        C(LOSS_TRIPS)++;
+        return 2;
+    }
+    return 1;
+}
+
 /* ------------------------------------------------------------------ the rules */
 
 static void hold(int8_t d[4]) { memset(d, 0, 4); }
@@ -228,18 +249,18 @@ static int pending(const grx2_t *s) { return s->q_len || s->play_run < s->play_n
 
 static void wake(grx2_t *s, uint32_t now_us)
 {
-    uint32_t earliest = s->have_last_exec ? s->last_exec_us + s->catchup_period_us : now_us;
+    uint32_t earliest = s->have_last_exec ? s->last_exec_us + s->cfg.catchup_period_us : now_us;
     s->next_due_us = (int32_t)(earliest - now_us) > 0 ? earliest : now_us;
 }
 
-static void enqueue(grx2_t *s, uint8_t code, uint32_t counter, uint8_t index, uint32_t now_us)
+static void enqueue(grx2_t *s, uint8_t code, uint64_t counter, uint8_t index, uint32_t now_us)
 {
     if (!pending(s))
         wake(s, now_us);
-    if (s->q_len >= s->playout_depth) {
+    if (s->q_len >= s->cfg.playout_depth) {
         s->q_head = (uint16_t)((s->q_head + 1) % GRX2_MAX_QUEUE);
         s->q_len--;
-        s->playout_overflow++;
+        C(PLAYOUT_OVERFLOW)++;
     }
     uint16_t k = (uint16_t)((s->q_head + s->q_len) % GRX2_MAX_QUEUE);
     s->q_code[k] = code;
@@ -248,96 +269,149 @@ static void enqueue(grx2_t *s, uint8_t code, uint32_t counter, uint8_t index, ui
     s->q_len++;
 }
 
-void grx2_init(grx2_t *s, const uint8_t key[16], uint32_t watchdog_us, uint32_t period_us,
-               uint32_t catchup_period_us, uint32_t stop_max_age_us, uint32_t reserve, uint16_t playout_depth,
-               uint64_t nv_floor, void (*nv_write)(void *, uint64_t), void *nv_ctx,
-               uint32_t now_us)
+int grx2_init(grx2_t *s, const uint8_t key[16], const grx2_config_t *cfg, uint64_t nv_floor,
+              const grx2_hw_t *hw, uint32_t now_us)
 {
     uint8_t block[64];
     memset(s, 0, sizeof *s);
-    s->watchdog_us = watchdog_us;
-    s->period_us = period_us;
-    s->catchup_period_us = catchup_period_us;
-    s->stop_max_age_us = stop_max_age_us;
-    s->reserve = reserve;
-    s->playout_depth = playout_depth > GRX2_MAX_QUEUE ? GRX2_MAX_QUEUE : playout_depth;
+    s->cfg = *cfg;
+    if (s->cfg.playout_depth > GRX2_MAX_QUEUE)
+        s->cfg.playout_depth = GRX2_MAX_QUEUE;
+    s->state = GRX2_WAITING;
+    s->last_valid_us = s->next_due_us = s->last_long_rx_us = now_us;
+    if (!hw || !hw->nv_write || !hw->clock_read || !hw->clock_write) {
+        s->exhausted = 1; /* no reboot protection, no clock: refuse everything */
+        return -1;
+    }
+    s->hw = *hw;
     for (int i = 0; i < 8; i++)
-        s->hk[i] = B2S_IV[i];
+        s->hk[i] = GRX2_B2S_IV[i];
     s->hk[0] ^= 0x01010000u ^ (16u << 8) ^ GRX2_MAC_BYTES;
     memset(block, 0, sizeof block);
     memcpy(block, key, 16);
-    b2s_compress(s->hk, block, 64, 0, 0);
-    s->next_ctr = nv_floor;
-    s->reserved = nv_floor;
-    s->boot_floor = nv_floor;
-    s->last_valid_us = now_us;
-    s->next_due_us = now_us;
-    s->nv_write = nv_write;
-    s->nv_ctx = nv_ctx;
-    s->state = GRX2_WAITING;
+    grx2_b2s_compress(s->hk, block, 64, 0, 0);
+    s->next_ctr = s->reserved = s->boot_floor = nv_floor;
+    s->exhausted = nv_floor > GRX2_COUNTER_MAX - GRX2_COUNTER_TOP_WINDOW;
+    /* The clock: never behind the time of the last accepted frame (the reservation's start). */
+    int64_t floor_us =
+        nv_floor ? (int64_t)((nv_floor > s->cfg.reserve ? nv_floor - s->cfg.reserve : 0) *
+                             GRX2_TICK_US)
+                 : 0;
+    int64_t t;
+    if (clock_now(s, &t) == 0) {
+        if (t < floor_us) {
+            clock_set(s, floor_us);
+            t = floor_us;
+        }
+        s->ref_us = floor_us ? floor_us : t;
+    }
+    return 0;
 }
 
-static int on_frame(grx2_t *s, const uint8_t *payload, int len, uint32_t now_us)
+static void unsync(grx2_t *s)
 {
-    uint8_t head = payload[0], pos = 1, codes[GRX2_MAX_BATCH], tag[GRX2_MAC_BYTES];
-    uint64_t c;
+    s->synced = 0;
+    s->loss_anchor = 0;
+    s->loss_received = 0;
+}
+
+/* The stored stop sequence's frame time is recent on the robot's clock. */
+static int stop_fresh(grx2_t *s)
+{
+    int64_t now;
+    if (clock_now(s, &now))
+        return 0;
+    int64_t limit = (int64_t)s->cfg.stop_max_age_us + (int64_t)s->cfg.watchdog_us;
+    return now - (int64_t)(s->stop_counter * GRX2_TICK_US) <= limit;
+}
+
+static void trigger_stop(grx2_t *s, uint32_t now_us)
+{
+    if (!pending(s))
+        wake(s, now_us);
+    if (s->stop_n && stop_fresh(s)) {
+        C(STOP_RUNS)++;
+        memcpy(s->play_runs, s->stop_runs, sizeof s->play_runs);
+        s->play_n = s->stop_n;
+        s->play_run = s->play_k = 0;
+        s->play_index = 0;
+        s->play_counter = s->stop_counter;
+    }
+    s->stop_n = 0;
+    s->hold_pending = 1;
+}
+
+/* As on a lost link: drop the queued steps, run the stop sequence (if fresh), then hold. */
+static void lose_link(grx2_t *s, uint32_t now_us)
+{
+    s->link_alive = 0;
+    unsync(s);
+    s->have_step_rx = 0;
+    if (s->state != GRX2_STOPPING) {
+        C(DROPPED_ON_WATCHDOG) += s->q_len;
+        s->q_len = 0;
+        trigger_stop(s, now_us);
+    }
+    s->state = GRX2_STOPPING;
+}
+
+/* The full counter of a frame (*c), or why it is refused (before any MAC). */
+static int counter_of(grx2_t *s, const uint8_t *payload, uint32_t now_us, uint64_t *c)
+{
+    uint8_t head = payload[0];
+    if (s->exhausted) {
+        C(EXHAUSTED)++;
+        return GRX2_EXHAUSTED;
+    }
     if (head & 0x80) {
-        c = ((uint64_t)payload[1] << 24) | ((uint32_t)payload[2] << 16) |
-            ((uint32_t)payload[3] << 8) | payload[4];
-        pos = 5;
-        if (c < s->next_ctr) {
-            if (!s->accepted_since_boot && c + s->reserve >= s->boot_floor) {
-                s->boot_gap++;
+        *c = 0;
+        for (int i = 1; i <= 5; i++)
+            *c = *c << 8 | payload[i];
+        if (*c < s->next_ctr) {
+            if (!s->accepted_since_boot && *c + s->cfg.reserve >= s->boot_floor) {
+                C(BOOT_GAP)++;
                 return GRX2_BOOT_GAP;
             }
-            s->stale_counter++;
+            C(STALE_COUNTER)++;
             return GRX2_STALE;
         }
-    } else {
-        if (!s->synced) {
-            s->unsynced++;
-            return GRX2_UNSYNCED;
-        }
-        uint64_t last = s->next_ctr - 1;
-        uint8_t delta = (uint8_t)(((head & 63u) - (uint8_t)last) & 63u);
-        c = last + (delta ? delta : 64u);
-    }
-    const uint8_t *body = payload + pos;
-    uint8_t body_len = (uint8_t)(len - pos - (int)GRX2_MAC_BYTES);
-    grx2_mac(s, (uint32_t)c, head, body, body_len, tag);
-    if (memcmp(tag, payload + len - GRX2_MAC_BYTES, GRX2_MAC_BYTES) != 0) {
-        s->mac_fail++;
-        return GRX2_MAC_FAIL;
-    }
-    if (c >= s->reserved) {
-        /* Durable before anything executes. */
-        s->reserved = c + s->reserve;
-        if (s->nv_write)
-            s->nv_write(s->nv_ctx, s->reserved);
-        s->nv_writes++;
-    }
-    if (s->accepted_since_boot) {
-        uint64_t jump = c - s->next_ctr;
-        if (jump > 0 && jump <= 63)
-            s->lost_frames += (uint32_t)jump;
-        else if (jump > 63)
-            s->counter_jumps++;
-    }
-    s->next_ctr = c + 1;
-    s->accepted_since_boot = s->synced = s->link_alive = 1;
-    s->last_valid_us = now_us;
-    s->frames_ok++;
-    if (head & 0x40) {
-        s->stop_frames++;
-        memcpy(s->stop_runs, body, body_len);
-        s->stop_n = (uint8_t)(body_len / 2);
-        s->stop_counter = (uint32_t)c;
-        s->stop_rx_us = now_us;
-        if (s->state != GRX2_STOPPING)
-            s->state = GRX2_RUNNING;
         return GRX2_ACCEPTED;
     }
+    if (s->synced && now_us - s->last_long_rx_us > s->cfg.sync_timeout_us)
+        unsync(s);
+    if (!s->synced) {
+        C(UNSYNCED)++;
+        return GRX2_UNSYNCED;
+    }
+    uint64_t last = s->next_ctr - 1;
+    uint8_t delta = (uint8_t)(((head & 63u) - (uint8_t)last) & 63u);
+    *c = last + (delta ? delta : 64u);
+    if (*c > GRX2_COUNTER_MAX) {
+        C(BEYOND_TOP)++;
+        return GRX2_STALE;
+    }
+    return GRX2_ACCEPTED;
+}
+
+/* Store a stop sequence or queue the steps of an accepted frame. */
+static void take(grx2_t *s, uint8_t head, const uint8_t *body, uint8_t body_len, uint64_t c,
+                 uint32_t now_us)
+{
+    uint8_t codes[GRX2_MAX_BATCH];
+    if (head & 0x40) {
+        C(STOP_FRAMES)++;
+        memcpy(s->stop_runs, body, body_len);
+        s->stop_n = (uint8_t)(body_len / 2);
+        s->stop_counter = c;
+        if (s->state != GRX2_STOPPING)
+            s->state = GRX2_RUNNING;
+        return;
+    }
     int n = unpack_steps(body, body_len, codes);
+    if (s->probation) {
+        C(DROPPED_ON_PROBATION) += (uint64_t)n;
+        return;
+    }
     if (s->state == GRX2_STOPPING && n) {
         s->play_n = 0;
         s->play_run = 0;
@@ -346,22 +420,100 @@ static int on_frame(grx2_t *s, const uint8_t *payload, int len, uint32_t now_us)
     if (n || s->state != GRX2_STOPPING)
         s->state = GRX2_RUNNING;
     if (!n) {
-        s->heartbeats++;
+        C(HEARTBEATS)++;
         if (!pending(s) && s->state == GRX2_RUNNING)
             hold(s->prev);
-        return GRX2_ACCEPTED;
+        return;
     }
     s->last_step_rx_us = now_us;
     s->have_step_rx = 1;
     s->last_batch = (uint8_t)n;
     for (int i = 0; i < n; i++)
-        enqueue(s, codes[i], (uint32_t)c, (uint8_t)i, now_us);
+        enqueue(s, codes[i], c, (uint8_t)i, now_us);
+}
+
+static int on_frame(grx2_t *s, const uint8_t *payload, int len, uint32_t now_us)
+{
+    uint8_t head = payload[0], tag[GRX2_MAC_BYTES];
+    uint8_t pos = (head & 0x80) ? 1 + GRX2_LONG_FIELDS : 1;
+    const uint8_t *fseq = (head & 0x80) ? payload + 1 + GRX2_COUNTER_BYTES : NULL;
+    uint64_t c = 0;
+    int r = counter_of(s, payload, now_us, &c);
+    if (r != GRX2_ACCEPTED)
+        return r;
+    if ((r = judge(s, c)) != GRX2_ACCEPTED)
+        return r;
+    const uint8_t *body = payload + pos;
+    uint8_t body_len = (uint8_t)(len - pos - (int)GRX2_MAC_BYTES);
+    grx2_mac(s, c, head, fseq, body, body_len, tag);
+    if (!tag_equal(tag, payload + len - GRX2_MAC_BYTES)) {
+        C(MAC_FAIL)++;
+        return GRX2_MAC_FAIL;
+    }
+    if (c > GRX2_COUNTER_MAX - GRX2_COUNTER_TOP_WINDOW) {
+        s->exhausted = 1;
+        C(EXHAUSTED)++;
+        return GRX2_EXHAUSTED;
+    }
+    if (c >= s->reserved) {
+        /* Durable before anything executes; no accept without it. */
+        if (s->hw.nv_write(s->hw.ctx, c + s->cfg.reserve)) {
+            C(NV_FAIL)++;
+            return GRX2_NV_FAIL;
+        }
+        s->reserved = c + s->cfg.reserve;
+        C(NV_WRITES)++;
+    }
+    clock_accept(s, c);
+    s->next_ctr = c + 1;
+    s->accepted_since_boot = 1;
+    if (head & 0x80)
+        s->last_long_rx_us = now_us;
+    s->synced = s->link_alive = 1;
+    s->last_valid_us = now_us;
+    C(FRAMES_OK)++;
+    int verdict = loss_on_frame(s, fseq, now_us);
+    if (verdict == 2) {
+        uint8_t codes[GRX2_MAX_BATCH];
+        lose_link(s, now_us);
+        s->probation = 1;
+        if (!(head & 0x40))
+            C(DROPPED_ON_PROBATION) += (uint64_t)unpack_steps(body, body_len, codes);
+        return GRX2_ACCEPTED;
+    }
+    if (verdict == 1)
+        s->probation = 0;
+    take(s, head, body, body_len, c, now_us);
     return GRX2_ACCEPTED;
+}
+
+/* The structure of a decoded payload (not its MAC): 0, or the counter to raise. */
+static int check_payload(const uint8_t *payload, int len)
+{
+    uint8_t codes[GRX2_MAX_BATCH];
+    if (len < (int)GRX2_MIN_PAYLOAD || len > (int)GRX2_MAX_PAYLOAD)
+        return GRX2_C_REJ_LENGTH;
+    uint8_t head = payload[0], pos = 1;
+    if (head & 0x80) {
+        if (len < (int)(GRX2_MIN_PAYLOAD + GRX2_LONG_FIELDS))
+            return GRX2_C_REJ_LENGTH;
+        if ((payload[GRX2_COUNTER_BYTES] & 63u) != (head & 63u))
+            return GRX2_C_REJ_FORMAT;
+        pos = 1 + GRX2_LONG_FIELDS;
+    }
+    uint8_t body_len = (uint8_t)(len - pos - (int)GRX2_MAC_BYTES);
+    if (head & 0x40) {
+        int r = check_stop(payload + pos, body_len);
+        return r == -1 ? GRX2_C_REJ_LENGTH : r == -2 ? GRX2_C_REJ_CODE : 0;
+    }
+    if (body_len > 8)
+        return GRX2_C_REJ_LENGTH;
+    return unpack_steps(payload + pos, body_len, codes) < 0 ? GRX2_C_REJ_CODE : 0;
 }
 
 int grx2_feed(grx2_t *s, uint8_t byte, uint32_t now_us)
 {
-    uint8_t payload[GRX2_MAX_PAYLOAD + 1], codes[GRX2_MAX_BATCH];
+    uint8_t payload[GRX2_MAX_PAYLOAD + 1];
     if (byte != 0) {
         if (s->n < sizeof s->buf)
             s->buf[s->n] = byte;
@@ -374,110 +526,69 @@ int grx2_feed(grx2_t *s, uint8_t byte, uint32_t now_us)
     if (n == 0)
         return GRX2_NO_FRAME;
     if (n < GRX2_MIN_PAYLOAD + 1 || n > GRX2_MAX_PAYLOAD + 1) {
-        s->rejected_length++;
+        C(REJ_LENGTH)++;
         return GRX2_NO_FRAME;
     }
     int len = cobs_decode(s->buf, n, payload);
     if (len < 0) {
-        s->rejected_cobs++;
+        C(REJ_COBS)++;
         return GRX2_NO_FRAME;
     }
-    if (len < (int)GRX2_MIN_PAYLOAD || len > (int)GRX2_MAX_PAYLOAD) {
-        s->rejected_length++;
+    int bad = check_payload(payload, len);
+    if (bad) {
+        s->c[bad]++;
         return GRX2_NO_FRAME;
     }
-    uint8_t head = payload[0], pos = 1;
-    if (head & 0x80) {
-        if (len < (int)GRX2_MIN_PAYLOAD + 4) {
-            s->rejected_length++;
-            return GRX2_NO_FRAME;
-        }
-        if ((payload[4] & 63u) != (head & 63u)) {
-            s->rejected_format++;
-            return GRX2_NO_FRAME;
-        }
-        pos = 5;
-    }
-    uint8_t body_len = (uint8_t)(len - pos - (int)GRX2_MAC_BYTES);
-    if (head & 0x40) {
-        int r = check_stop(payload + pos, body_len);
-        if (r == -1) {
-            s->rejected_length++;
-            return GRX2_NO_FRAME;
-        }
-        if (r == -2) {
-            s->rejected_code++;
-            return GRX2_NO_FRAME;
-        }
-    } else {
-        if (body_len > 8) {
-            s->rejected_length++;
-            return GRX2_NO_FRAME;
-        }
-        if (unpack_steps(payload + pos, body_len, codes) < 0) {
-            s->rejected_code++;
-            return GRX2_NO_FRAME;
-        }
-    }
-    s->frames_wellformed++;
+    C(WELLFORMED)++;
     return on_frame(s, payload, len, now_us);
 }
 
-static void trigger_stop(grx2_t *s, uint32_t now_us)
+/* The next step due: received steps first, then the stop sequence, then the final hold. */
+static uint8_t next_step(grx2_t *s, int64_t *counter, int16_t *index, uint8_t *reason)
 {
-    if (!pending(s))
-        wake(s, now_us);
-    if (s->stop_n && (uint32_t)(now_us - s->stop_rx_us) <= s->stop_max_age_us + s->watchdog_us) {
-        s->stop_run_count++;
-        memcpy(s->play_runs, s->stop_runs, sizeof s->play_runs);
-        s->play_n = s->stop_n;
-        s->play_run = s->play_k = 0;
-        s->play_index = 0;
-        s->play_counter = s->stop_counter;
+    uint8_t code;
+    if (s->q_len) {
+        code = s->q_code[s->q_head];
+        *counter = (int64_t)s->q_counter[s->q_head];
+        *index = s->q_index[s->q_head];
+        *reason = GRX2_STEP;
+        s->q_head = (uint16_t)((s->q_head + 1) % GRX2_MAX_QUEUE);
+        s->q_len--;
+    } else if (s->play_run < s->play_n) {
+        code = s->play_runs[2 * s->play_run];
+        *counter = (int64_t)s->play_counter;
+        *index = (int16_t)s->play_index++;
+        *reason = GRX2_STOP;
+        if (++s->play_k == s->play_runs[2 * s->play_run + 1]) {
+            s->play_run++;
+            s->play_k = 0;
+        }
+    } else {
+        s->hold_pending = 0;
+        code = GRX2_HOLD_CODE;
+        *counter = -1;
+        *index = 0;
+        *reason = GRX2_WATCHDOG;
     }
-    s->stop_n = 0;
-    s->hold_pending = 1;
+    return code;
 }
 
 static int play(grx2_t *s, uint32_t now_us, grx2_applied_t *out, int n, int max_out)
 {
     while (n < max_out && pending(s) && (int32_t)(now_us - s->next_due_us) >= 0) {
-        uint8_t code, reason;
         int64_t counter;
         int16_t index;
-        if (s->q_len) {
-            code = s->q_code[s->q_head];
-            counter = s->q_counter[s->q_head];
-            index = s->q_index[s->q_head];
-            reason = GRX2_STEP;
-            s->q_head = (uint16_t)((s->q_head + 1) % GRX2_MAX_QUEUE);
-            s->q_len--;
-        } else if (s->play_run < s->play_n) {
-            code = s->play_runs[2 * s->play_run];
-            counter = s->play_counter;
-            index = (int16_t)s->play_index++;
-            reason = GRX2_STOP;
-            if (++s->play_k == s->play_runs[2 * s->play_run + 1]) {
-                s->play_run++;
-                s->play_k = 0;
-            }
-        } else {
-            s->hold_pending = 0;
-            code = GRX2_HOLD_CODE;
-            counter = -1;
-            index = 0;
-            reason = GRX2_WATCHDOG;
-        }
+        uint8_t reason, code = next_step(s, &counter, &index, &reason);
         int8_t d[4];
         unpack(code, d);
         if (reason == GRX2_STOP)
-            s->stop_steps++;
+            C(STOP_STEPS)++;
         if (reason == GRX2_WATCHDOG) {
             hold(d);
         } else {
             for (int i = 0; i < 4; i++) {
                 if (s->prev[i] * d[i] < 0) {
-                    s->refused_reversal++;
+                    C(REFUSED_REVERSAL)++;
                     hold(d);
                     reason = GRX2_REVERSAL;
                     break;
@@ -485,7 +596,7 @@ static int play(grx2_t *s, uint32_t now_us, grx2_applied_t *out, int n, int max_
             }
         }
         if (reason != GRX2_WATCHDOG)
-            s->steps++;
+            C(STEPS)++;
         memcpy(s->prev, d, 4);
         grx2_applied_t *a = &out[n++];
         memcpy(a->directions, d, 4);
@@ -496,8 +607,8 @@ static int play(grx2_t *s, uint32_t now_us, grx2_applied_t *out, int n, int max_
         s->last_exec_us = s->next_due_us;
         s->have_last_exec = 1;
         /* A backlog (a whole frame's worth still waiting) drains at the faster clock. */
-        s->next_due_us +=
-            (s->last_batch && s->q_len >= s->last_batch) ? s->catchup_period_us : s->period_us;
+        s->next_due_us += (s->last_batch && s->q_len >= s->last_batch) ? s->cfg.catchup_period_us
+                                                                        : s->cfg.period_us;
     }
     return n;
 }
@@ -505,23 +616,17 @@ static int play(grx2_t *s, uint32_t now_us, grx2_applied_t *out, int n, int max_
 int grx2_tick(grx2_t *s, uint32_t now_us, grx2_applied_t *out, int max_out)
 {
     int n = play(s, now_us, out, 0, max_out);
-    if (s->link_alive && (uint32_t)(now_us - s->last_valid_us) > s->watchdog_us) {
-        s->watchdog_trips++;
-        s->link_alive = s->synced = 0;
-        s->have_step_rx = 0;
-        if (s->state != GRX2_STOPPING) {
-            s->dropped_on_watchdog += s->q_len;
-            s->q_len = 0;
-            trigger_stop(s, now_us);
-        }
-        s->state = GRX2_STOPPING;
+    if (s->link_alive && (uint32_t)(now_us - s->last_valid_us) > s->cfg.watchdog_us) {
+        C(WATCHDOG_TRIPS)++;
+        lose_link(s, now_us);
     } else if (s->have_step_rx && !pending(s) &&
-               (uint32_t)(now_us - s->last_step_rx_us) > s->watchdog_us) {
+               (uint32_t)(now_us - s->last_step_rx_us) > s->cfg.watchdog_us) {
         s->have_step_rx = 0;
-        if (s->stop_n &&
-            (uint32_t)(now_us - s->stop_rx_us) <= s->stop_max_age_us + s->watchdog_us) {
+        if (s->stop_n && stop_fresh(s)) {
             trigger_stop(s, now_us);
             s->state = GRX2_STOPPING;
+        } else {
+            s->stop_n = 0; /* stale: forgotten, so it can never look fresh again */
         }
     }
     n = play(s, now_us, out, n, max_out);
@@ -530,14 +635,7 @@ int grx2_tick(grx2_t *s, uint32_t now_us, grx2_applied_t *out, int max_out)
     return n;
 }
 
-void grx2_counters(const grx2_t *s, uint32_t out[GRX2_N_COUNTERS])
+void grx2_counters(const grx2_t *s, uint64_t out[GRX2_N_COUNTERS])
 {
-    const uint32_t c[GRX2_N_COUNTERS] = {
-        s->frames_wellformed, s->rejected_length, s->rejected_cobs,  s->rejected_format,
-        s->rejected_code,     s->frames_ok,       s->mac_fail,       s->stale_counter,
-        s->boot_gap,          s->unsynced,        s->lost_frames,    s->counter_jumps,
-        s->steps,             s->heartbeats,      s->stop_frames,    s->stop_run_count,
-        s->stop_steps,        s->refused_reversal, s->watchdog_trips, s->playout_overflow,
-        s->dropped_on_watchdog, s->nv_writes};
-    memcpy(out, c, sizeof c);
+    memcpy(out, s->c, sizeof s->c);
 }

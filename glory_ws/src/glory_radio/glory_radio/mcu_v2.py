@@ -273,7 +273,8 @@ class McuV2:
         if verdict == LossVerdict.TRIP:
             self._lose_link(now_us)
             self._probation = True
-            self.stats.dropped_on_probation += len(frame.codes)
+            if frame.kind == FrameKind.STEPS:
+                self.stats.dropped_on_probation += len(frame.codes)
             return FrameOutcome.ACCEPTED
         if verdict == LossVerdict.OK:
             self._probation = False
