@@ -125,6 +125,7 @@ def held_back(key: LinkKey, late_us: int, stop: tuple | None = None) -> Scenario
     # the bridge goes on meanwhile (unheard): its counters move on with its clock
     b.frames(T0 + 4 * S, T0 + 4 * S + late_us, stop)
     sc.marks['delivered'] = held[0][0] + late_us
+    idle(sc, held[0][0] + late_us - 5000, 100_000)  # the receiver ticks on meanwhile
     deliver(sc, held, late_us, live=False)
     t = sc.end_us + S
     sc.marks['live'] = t
@@ -145,7 +146,7 @@ def held_stop_frame(key: LinkKey, late_us: int) -> Scenario:
     first_long = next(x for x in jammed if x[2][1] & 0xC0 == 0xC0)  # long stop frame
     sc.marks['delivered'] = first_long[0] + late_us
     sc.held = {first_long[1]}
-    idle(sc, first_long[0] + late_us - 5000)
+    idle(sc, first_long[0] + late_us - 5000, 10_000)
     deliver(sc, [first_long], late_us, live=False)
     idle(sc, sc.end_us + 3 * S)
     return sc

@@ -615,6 +615,11 @@ static int play(grx2_t *s, uint32_t now_us, grx2_applied_t *out, int n, int max_
 
 int grx2_tick(grx2_t *s, uint32_t now_us, grx2_applied_t *out, int max_out)
 {
+    /* The last step's time only bounds the next one (never sooner than the fast period after
+     * it): forgotten after a second, so that an idle hour cannot make it look recent through
+     * the 32-bit wrap (differences are taken modulo 2^32; ticks come every millisecond). */
+    if (s->have_last_exec && (uint32_t)(now_us - s->last_exec_us) > 1000000u)
+        s->have_last_exec = 0;
     int n = play(s, now_us, out, 0, max_out);
     if (s->link_alive && (uint32_t)(now_us - s->last_valid_us) > s->cfg.watchdog_us) {
         C(WATCHDOG_TRIPS)++;

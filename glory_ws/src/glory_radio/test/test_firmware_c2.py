@@ -16,19 +16,34 @@ from glory_radio.channel import ChannelOptions, NoisyChannel
 from glory_radio.keys import LinkKey
 from glory_radio.mcu_v2 import McuV2, McuV2Options
 from glory_radio.nvstore import EepromCounterStore, TxCounter
-from glory_radio.protocol_v2 import StreamDecoderV2, mac
-from glory_testing.radio_injection_v2 import through_channel, transmit
+from glory_radio.protocol_v2 import FrameEncoderV2, StreamDecoderV2, mac
+from glory_radio.robot_clock import ModelRtc
+from glory_testing import radio_freshness as fr
+from glory_testing.radio_injection_v2 import (
+    end_us,
+    frames_of,
+    on_time,
+    through_channel,
+    time_counter,
+    transmit,
+)
 import numpy as np
 import pytest
 
 FIRMWARE = Path(__file__).resolve().parents[1] / 'firmware'
+SOURCES = ('glory_rx2.c', 'grx2_blake2s.c')
 KEY = LinkKey(bytes.fromhex('c0ffee00112233445566778899aabbcc'))
-COUNTERS = (
-    'frames_wellformed rejected_length rejected_cobs rejected_format rejected_code frames_ok '
-    'mac_fail stale_counter boot_gap unsynced lost_frames counter_jumps steps heartbeats '
-    'stop_frames stop_runs stop_steps refused_reversal watchdog_trips playout_overflow '
-    'dropped_on_watchdog nv_writes'
+DECODER = 'frames_wellformed rejected_length rejected_cobs rejected_format rejected_code'.split()
+MCU = (
+    'frames_ok mac_fail stale_counter boot_gap unsynced beyond_top exhausted nv_fail steps '
+    'heartbeats stop_frames stop_runs stop_steps refused_reversal watchdog_trips '
+    'playout_overflow dropped_on_watchdog dropped_on_probation nv_writes'
 ).split()
+CLOCK = 'stale_time ahead_time no_clock clock_jumps clock_forward_us clock_back_us'.split()
+CLOCK += ['rtc_write_fail']
+LOSS = 'lost_frames loss_windows loss_trips loss_resets'.split()
+COUNTERS = DECODER + MCU + CLOCK + LOSS  # the order of grx2_counters()
+U32 = (1 << 32) - 1
 
 
 class Applied(ctypes.Structure):
@@ -41,14 +56,43 @@ class Applied(ctypes.Structure):
     ]
 
 
-def compile_lib(tmp_path_factory, name: str) -> ctypes.CDLL:
+class Config(ctypes.Structure):
+    _fields_ = [
+        *[(n, ctypes.c_uint32) for n in ('watchdog_us', 'period_us', 'catchup_us', 'stop_us')],
+        ('reserve', ctypes.c_uint32),
+        ('playout_depth', ctypes.c_uint16),
+        ('max_age_us', ctypes.c_int64),
+        ('max_lead_us', ctypes.c_int64),
+        ('max_pullback_us', ctypes.c_int64),
+        ('drift_ppm', ctypes.c_uint32),
+        ('sync_timeout_us', ctypes.c_uint32),
+        ('max_loss_permille', ctypes.c_uint32),
+        ('loss_window_us', ctypes.c_uint32),
+    ]
+
+
+NV_WRITE = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_uint64)
+CLOCK_READ = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint64))
+CLOCK_WRITE = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_uint64)
+
+
+class Hw(ctypes.Structure):
+    _fields_ = [
+        ('nv_write', NV_WRITE),
+        ('clock_read', CLOCK_READ),
+        ('clock_write', CLOCK_WRITE),
+        ('ctx', ctypes.c_void_p),
+    ]
+
+
+def compile_lib(tmp_path_factory, name: str, sources=SOURCES, flags=()) -> ctypes.CDLL:
     cc = shutil.which('gcc') or shutil.which('cc')
     if cc is None:
         pytest.skip('no C compiler')
     out = tmp_path_factory.mktemp('grx2') / f'lib{name}.so'
-    flags = ['-std=c99', '-O2', '-Wall', '-Wextra', '-Werror', '-pedantic', '-shared', '-fPIC']
+    base = ['-std=c99', '-O2', '-Wall', '-Wextra', '-Werror', '-pedantic', '-shared', '-fPIC']
     subprocess.run(
-        [cc, *flags, str(FIRMWARE / f'{name}.c'), '-o', str(out)],
+        [cc, *base, *flags, *(str(FIRMWARE / s) for s in sources), '-o', str(out)],
         check=True,
         capture_output=True,
         text=True,
@@ -64,15 +108,9 @@ def lib(tmp_path_factory):
     so.grx2_init.argtypes = [
         ctypes.c_void_p,
         ctypes.c_char_p,
-        ctypes.c_uint32,
-        ctypes.c_uint32,
-        ctypes.c_uint32,
-        ctypes.c_uint32,
-        ctypes.c_uint32,
-        ctypes.c_uint16,
+        ctypes.POINTER(Config),
         ctypes.c_uint64,
-        ctypes.c_void_p,
-        ctypes.c_void_p,
+        ctypes.POINTER(Hw),
         ctypes.c_uint32,
     ]
     so.grx2_feed.argtypes = [ctypes.c_void_p, ctypes.c_uint8, ctypes.c_uint32]
@@ -84,13 +122,14 @@ def lib(tmp_path_factory):
     ]
     so.grx2_mac.argtypes = [
         ctypes.c_void_p,
-        ctypes.c_uint32,
+        ctypes.c_uint64,
         ctypes.c_uint8,
+        ctypes.c_char_p,
         ctypes.c_char_p,
         ctypes.c_uint8,
         ctypes.c_char_p,
     ]
-    so.grx2_counters.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint32)]
+    so.grx2_counters.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint64)]
     return so
 
 
@@ -147,73 +186,95 @@ def test_blake2s_equals_hashlib_on_random_inputs(lib):
         )
 
 
-def new_state(lib, key=KEY, opts=None, nv_floor=0, now_us=0):
-    opts = opts or McuV2Options()
-    state = ctypes.create_string_buffer(8192)
-    lib.grx2_init(
-        state,
-        key.secret,
-        round(opts.watchdog_timeout * 1e6),
+def config(opts: McuV2Options) -> Config:
+    return Config(
+        opts.us('watchdog_timeout'),
         opts.period_us,
         opts.catchup_period_us,
-        round(opts.stop_max_age * 1e6),
+        opts.us('stop_max_age'),
         opts.counter_reserve,
         opts.playout_depth,
-        nv_floor,
-        None,
-        None,
-        now_us,
+        opts.us('max_frame_age'),
+        opts.us('max_clock_lead'),
+        opts.us('max_clock_pullback'),
+        opts.clock_drift_ppm,
+        opts.us('sync_timeout'),
+        round(opts.max_loss * 1000),
+        opts.us('loss_window'),
     )
-    return state
 
 
-def test_the_frame_mac_fast_path_equals_the_python_codec(lib):
-    state = new_state(lib)
-    rng = np.random.default_rng(1)
-    tag = ctypes.create_string_buffer(4)
-    for _ in range(500):
-        counter = int(rng.integers(0, 1 << 32))
-        head = int(rng.integers(0, 256))
-        body = rng.bytes(int(rng.integers(0, 17)))
-        lib.grx2_mac(state, counter, head, body, len(body), tag)
-        assert tag.raw == mac(KEY, counter, head, body)
+class CReceiver:
+    """The C receiver with its hardware interface on Python models: the EEPROM
+    (``EepromCounterStore``: the same as the Python receiver's) and an RTC whose world is the
+    receive time (``ModelRtc``), its step clock the receive time mod 2^32 (it wraps)."""
+
+    def __init__(self, lib, key=KEY, opts=None, store=None, now_us=0, rtc=None, hw=True):
+        self.lib = lib
+        self.store = store if store is not None else EepromCounterStore()
+        self.rtc = rtc if rtc is not None else ModelRtc(now_us)
+        self._own_world = rtc is None
+        self.state = ctypes.create_string_buffer(16384)
+        self.out = (Applied * 4096)()
+        self._hw = Hw(
+            NV_WRITE(lambda ctx, v: 0 if self.store.write(v) else 1),
+            CLOCK_READ(self._read),
+            CLOCK_WRITE(lambda ctx, v: 0 if self.rtc.write_us(v) else 1),
+            None,
+        )
+        self.init_status = lib.grx2_init(
+            self.state,
+            key.secret,
+            ctypes.byref(config(opts or McuV2Options())),
+            self.store.load(),
+            ctypes.byref(self._hw) if hw else None,
+            now_us & U32,
+        )
+
+    def _read(self, ctx, out) -> int:
+        t = self.rtc.read_us()
+        if t is None:
+            return 1
+        out[0] = t
+        return 0
+
+    def run(self, chunks) -> list:
+        result = []
+        for t, data in chunks:
+            if self._own_world:
+                self.rtc.world_us = t
+            for b in data:
+                self.lib.grx2_feed(self.state, b, t & U32)
+            n = self.lib.grx2_tick(self.state, t & U32, self.out, 4096)
+            result += [
+                (tuple(a.directions), a.counter, a.index, a.reason, a.t_us) for a in self.out[:n]
+            ]
+        return result
+
+    def counters(self) -> dict[str, int]:
+        c = (ctypes.c_uint64 * len(COUNTERS))()
+        self.lib.grx2_counters(self.state, c)
+        return dict(zip(COUNTERS, c, strict=True))
 
 
-def run_c(lib, chunks, key=KEY, nv_floor=0, now_us=0):
-    state = new_state(lib, key, nv_floor=nv_floor, now_us=now_us)
-    out = (Applied * 4096)()
-    result = []
-    for t, data in chunks:
-        for b in data:
-            lib.grx2_feed(state, b, t)
-        n = lib.grx2_tick(state, t, out, 4096)
-        result += [
-            (tuple(out[i].directions), out[i].counter, out[i].index, out[i].reason, out[i].t_us)
-            for i in range(n)
-        ]
-    counters = (ctypes.c_uint32 * len(COUNTERS))()
-    lib.grx2_counters(state, counters)
-    return result, dict(zip(COUNTERS, counters, strict=True))
+def run_c(lib, chunks, key=KEY, store=None, now_us=0, opts=None):
+    rx = CReceiver(lib, key, opts, store, now_us)
+    return rx.run(chunks), rx.counters()
 
 
-def run_py(chunks, key=KEY, store=None, now_us=0):
+def run_py(chunks, key=KEY, store=None, now_us=0, opts=None):
     dec = StreamDecoderV2()
-    mcu = McuV2(key, McuV2Options(), store or EepromCounterStore(), now_us)
+    mcu = McuV2(key, opts or McuV2Options(), store or EepromCounterStore(), now_us)
     result = []
     for t, data in chunks:
         for f in dec.feed(data):
             mcu.on_frame(f, t)
-        result += [(a.directions, a.counter, a.index, int(a.reason), a.t_us) for a in mcu.tick(t)]
+        result += [
+            (a.directions, a.counter, a.index, int(a.reason), a.t_us & U32) for a in mcu.tick(t)
+        ]
     d = dec.stats.as_dict()
-    counters = {
-        'frames_wellformed': d['frames_wellformed'],
-        'rejected_length': d['rejected_length'],
-        'rejected_cobs': d['rejected_cobs'],
-        'rejected_format': d['rejected_format'],
-        'rejected_code': d['rejected_code'],
-        **mcu.stats.as_dict(),
-    }
-    return result, counters
+    values = {**d, **mcu.stats.as_dict(), **mcu.clock.stats.__dict__, **mcu.loss.stats.__dict__}
+    return result, {k: values[k] for k in COUNTERS}
 
 
 def with_idle(chunks, until_us: int, step_us: int = 1000):
@@ -221,24 +282,47 @@ def with_idle(chunks, until_us: int, step_us: int = 1000):
     return chunks + [(t + k * step_us, b'') for k in range(1, (until_us - t) // step_us + 1)]
 
 
+def test_the_frame_mac_fast_path_equals_the_python_codec(lib):
+    rx = CReceiver(lib)
+    rng = np.random.default_rng(1)
+    tag = ctypes.create_string_buffer(4)
+    for k in range(500):
+        counter = int(rng.integers(0, 1 << 40))
+        head = int(rng.integers(0, 256))
+        body = rng.bytes(int(rng.integers(0, 17)))
+        fseq = int(rng.integers(0, 1 << 16)) if k % 2 else None
+        raw = None if fseq is None else fseq.to_bytes(2, 'big')
+        lib.grx2_mac(rx.state, counter, head, raw, body, len(body), tag)
+        assert tag.raw == mac(KEY, counter, head, body, fseq)
+
+
+def assert_same(lib, chunks, cells=None, **kw):
+    """C and Python execute exactly the same steps with the same counters (each on its own
+    copy of the EEPROM ``cells``); the Python results."""
+
+    def store():
+        return EepromCounterStore(cells=[list(c) for c in cells]) if cells else None
+
+    c_out, c_counters = run_c(lib, chunks, store=store(), **kw)
+    py_out, py_counters = run_py(chunks, store=store(), **kw)
+    assert c_counters == py_counters
+    assert c_out == py_out
+    return py_out, py_counters
+
+
 def test_c_receiver_matches_python_on_a_noisy_stream(lib):
-    tx = transmit(KEY, 30_000, seed=5, stop_every=20)
+    # Now and then a pause longer than the watchdog (the bridge paused), the step clock
+    # crossing its 32-bit wrap in C (the stream starts 5 s before it).
+    rng = np.random.default_rng(2)
+    pauses = {int(k): int(rng.integers(300_000, 900_000)) for k in rng.integers(0, 30_000, 60)}
+    t0 = (1 << 32) - 5_000_000 + (1 << 44)
+    tx = transmit(KEY, 30_000, seed=5, stop_every=20, t0_us=t0, pauses=pauses)
     channel = NoisyChannel(
         ChannelOptions(ber=2e-3, p_drop=2e-3, p_insert=2e-3, p_burst=2e-3, seed=3)
     )
     chunks = through_channel(tx, channel, seed=6)
-    # Now and then a pause longer than the watchdog (the link lost), then idle to the end.
-    rng = np.random.default_rng(2)
-    shift, paused = 0, []
-    for t, data in chunks:
-        if rng.random() < 0.002:
-            shift += int(rng.integers(300_000, 900_000))
-        paused.append((t + shift, data))
-    chunks = with_idle(paused, paused[-1][0] + 2_000_000, 5000)
-    c_out, c_counters = run_c(lib, chunks)
-    py_out, py_counters = run_py(chunks)
-    assert c_counters == py_counters
-    assert c_out == py_out
+    chunks = with_idle(chunks, chunks[-1][0] + 2_000_000, 5000)
+    _, counters = assert_same(lib, chunks, now_us=t0)
     for key in (
         'rejected_length',
         'rejected_cobs',
@@ -247,41 +331,117 @@ def test_c_receiver_matches_python_on_a_noisy_stream(lib):
         'stop_runs',
         'refused_reversal',
         'lost_frames',
+        'loss_windows',
         'unsynced',
         'nv_writes',
         'stop_steps',
+        'clock_back_us',
     ):
-        assert py_counters[key] > 0, key
+        assert counters[key] > 0, key
 
 
 def test_c_receiver_matches_python_on_forgery_and_replay(lib, tmp_path):
     wrong = LinkKey(bytes(16))
-    counter = TxCounter(None)
-    mission = transmit(KEY, 5_000, seed=7, counter=counter)
-    forged = transmit(wrong, 5_000, seed=8, counter=TxCounter(None, start=10_000))
+    counter, clock = time_counter(None)
+    mission = transmit(KEY, 5_000, seed=7, counter=counter, clock=clock)
+    forged = transmit(wrong, 5_000, seed=8, t0_us=end_us(mission))
     rng = np.random.default_rng(3)
     garbage = rng.integers(0, 256, 50_000, dtype=np.uint8).tobytes()
-    frames = [mission.wire[a:b] for a, b in mission.frame_spans]
-    live = transmit(KEY, 2_000, seed=9, counter=counter)
-    live_frames = [live.wire[a:b] for a, b in live.frame_spans]
-    stream = frames + [forged.wire[a:b] for a, b in forged.frame_spans]
-    stream += [garbage[i : i + 100] for i in range(0, len(garbage), 100)]
-    stream += [frames[int(i)] for i in rng.permutation(len(frames))]
-    for f in live_frames:
-        stream += [f, frames[int(rng.integers(0, len(frames)))]]
-    chunks = with_idle(
-        [(20_000 * k, f) for k, f in enumerate(stream)], 20_000 * len(stream) + 10**6
-    )
-    c_out, c_counters = run_c(lib, chunks)
-    py_out, py_counters = run_py(chunks)
-    assert c_out == py_out and c_counters == py_counters
-    assert py_counters['stale_counter'] > 100 and py_counters['mac_fail'] > 1000
+    frames = frames_of(mission)
+    t = end_us(forged) + 10**6
+    live = transmit(KEY, 2_000, seed=9, counter=counter, clock=clock, t0_us=t)
+    chunks = on_time(mission) + on_time(forged)
+    chunks += [(t + 10 * i, garbage[i : i + 100]) for i in range(0, len(garbage), 100)]
+    chunks += [(t + 10 * k, frames[int(i)]) for k, i in enumerate(rng.permutation(len(frames)))]
+    chunks.sort(key=lambda c: c[0])
+    for tl, f in on_time(live):
+        chunks += [(tl, f), (tl, frames[int(rng.integers(0, len(frames)))])]
+    chunks = with_idle(chunks, chunks[-1][0] + 10**6)
+    _, counters = assert_same(lib, chunks)
+    assert counters['stale_counter'] > 100 and counters['mac_fail'] > 1000
     # After a reboot with the EEPROM kept: the same streams, the same outcome in C and Python.
     store = EepromCounterStore()
-    run_py(chunks[: len(frames)], store=store)
-    floor = store.load()
-    later = [(t + 10**8, d) for t, d in chunks]
-    c_out, c_counters = run_c(lib, later, nv_floor=floor, now_us=10**8)
+    run_py(on_time(mission), store=store)
+    later = [(tc + 10**8, d) for tc, d in chunks]
+    c_out, c_counters = run_c(
+        lib, later, store=EepromCounterStore(cells=[list(c) for c in store.cells]), now_us=10**8
+    )
     py_out, py_counters = run_py(later, store=EepromCounterStore(cells=store.cells), now_us=10**8)
     assert c_out == py_out and c_counters == py_counters
-    assert py_counters['boot_gap'] > 0
+    assert py_counters['stale_time'] > 0  # 10^8 us later: the replayed long frames are old
+
+
+SCENARIOS = {
+    'recorded at power-up': lambda tmp: fr.recorded_while_off(KEY),
+    'held 1 s': lambda tmp: fr.held_back(KEY, fr.S),
+    'held 4 s': lambda tmp: fr.held_back(KEY, 4 * fr.S),
+    'held 1 h': lambda tmp: fr.held_back(KEY, 3600 * fr.S),
+    'held stop frame 2 s': lambda tmp: fr.held_stop_frame(KEY, 2 * fr.S),
+    'held stop frame 0.4 s': lambda tmp: fr.held_stop_frame(KEY, 400_000),
+    'restart, +5 s': lambda tmp: fr.restart_and_clock_step(KEY, tmp / 'ctr', 5 * fr.S),
+    'restart, -5 s': lambda tmp: fr.restart_and_clock_step(KEY, tmp / 'ctr', -5 * fr.S),
+    'jammed 1 in 2': lambda tmp: fr.selectively_jammed(KEY, 2),
+}
+
+
+@pytest.mark.parametrize('name', SCENARIOS)
+def test_c_receiver_on_the_freshness_scenarios(lib, tmp_path, name):
+    """The cases of test_freshness.py on the C receiver: the same verdicts, and exactly the
+    Python reference's steps (the C step clock wraps in every one: they start in 2026)."""
+    sc = SCENARIOS[name](tmp_path)
+    out, counters = assert_same(lib, sc.chunks, now_us=sc.power_up_us)
+    moving = [a for a in out if a[3] == 0]
+    assert [a for a in moving if a[1] in sc.held] == []
+    if ('held' in name or 'recorded' in name) and '0.4' not in name:
+        assert counters['stale_time'] >= 1  # refused for its time
+    if '0.4' in name:  # within max_frame_age: accepted, and run on the watchdog once
+        assert counters['stale_time'] == 0 and counters['stop_runs'] == 2
+    if name.startswith('restart'):
+        assert counters['stale_time'] == counters['ahead_time'] == 0
+        assert counters['clock_jumps'] == (2 if '+' in name else 1)
+    if name.startswith('jammed'):
+        assert counters['loss_trips'] >= 1
+    assert len([a for a in moving if a[1] in sc.live]) > 50
+
+
+def test_a_stale_stop_sequence_never_becomes_fresh_across_the_step_clock_wrap(lib):
+    """The review's case: a stale, never-cleared stop sequence made fresh again by the 32-bit
+    clock's wrap (71.6 min). Heartbeats keep the link up for 72 minutes; then steps and a
+    silence: no sequence runs, in C as in Python."""
+    t = {'us': 10**15}
+    enc = FrameEncoderV2(KEY, TxCounter(None, wall_us=lambda: t['us']))
+    chunks = [(t['us'], enc.stop([(1, 0, 0, 0)] * 2, long=True))]
+    for k in range(200):  # 2 s of steps: the sequence goes stale
+        t['us'] += 10_000
+        chunks.append((t['us'], enc.steps([(0, 0, 0, 0)], long=k % 90 == 0)))
+    for k in range(72 * 600):  # 72 minutes of heartbeats, a long one every second
+        t['us'] += 100_000
+        chunks.append((t['us'], enc.steps([], long=k % 10 == 0)))
+    for _ in range(30):
+        t['us'] += 10_000
+        chunks.append((t['us'], enc.steps([(0, 0, 0, 0)], long=True)))
+    chunks = with_idle(chunks, t['us'] + 10**6)
+    out, counters = assert_same(lib, chunks, now_us=10**15)
+    assert counters['stop_runs'] == 0 and counters['watchdog_trips'] == 1
+    assert not [a for a in out if a[3] == 4]
+
+
+def test_c_receiver_at_the_counter_top_and_the_eeprom_edges(lib):
+    # A floor in the top window: exhausted, everything refused, in C as in Python.
+    top = (1 << 40) - 1000
+    store = EepromCounterStore()
+    assert store.write(top)
+    t = {'us': 10**15}
+    enc = FrameEncoderV2(KEY, TxCounter(None, wall_us=lambda: t['us']))
+    chunks = [(t['us'] + 1000, enc.steps([(1, 0, 0, 0)], long=True))]
+    chunks = with_idle(chunks, t['us'] + 10**6)
+    out, counters = assert_same(lib, chunks, cells=store.cells, now_us=10**15)
+    assert out == [] and counters['exhausted'] == 1
+    # A store that fails its write: the frame is refused (no accept without the reservation).
+    failing = EepromCounterStore()
+    failing.write = lambda value: False
+    rx = CReceiver(lib, store=failing, now_us=10**15)
+    assert rx.run(chunks) == [] and rx.counters()['nv_fail'] == 1
+    # Without a hardware interface the receiver refuses to start and accepts nothing.
+    rx = CReceiver(lib, now_us=10**15, hw=False)
+    assert rx.init_status == -1 and rx.run(chunks) == []
