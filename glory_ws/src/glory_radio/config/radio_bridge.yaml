@@ -6,8 +6,9 @@ radio_bridge:
     protocol: v2                # v2: authenticated (default); v1: UNAUTHENTICATED, old firmware
     key_file: ~/.config/glory/radio.key   # 32 hex digits on one line, mode 0600
     create_key: false           # true only in simulation: generate key_file if missing
+    allow_insecure_key_file: false  # true: accept a key file others may read (logged)
     counter_file: ''            # '' = key_file + '.counter'
-    counter_reserve: 1024       # counters reserved per counter_file write [frames]
+    counter_reserve: 200        # counter ticks (10 ms) reserved per counter_file write
     crc: crc16                  # v1: crc16 (6 B/frame, <= 103 steps/s) or crc32 (8 B, <= 77)
     history: 0                  # v1: 1 = each frame repeats the previous status
     repeat: 1                   # v1: copies of each frame on the wire

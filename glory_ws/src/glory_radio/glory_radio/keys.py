@@ -65,16 +65,40 @@ def parse_key_text(text: str, where: str = 'key') -> LinkKey:
     return LinkKey(bytes.fromhex(digits))
 
 
-def others_can_read(path: str | Path) -> bool:
-    """True when the group or others may read the file (its key is then not secret)."""
-    return bool(os.stat(path).st_mode & (stat.S_IRGRP | stat.S_IROTH))
+def key_file_problem(path: str | Path) -> str | None:
+    """Why ``path`` may not be trusted as a key file, or None: a symlink (it is not followed),
+    not a regular file, not owned by this user (or root), readable or writable by group or
+    others, or in a directory that group or others may write (not sticky)."""
+    path = Path(path).expanduser()
+    st = os.lstat(path)
+    if stat.S_ISLNK(st.st_mode):
+        return 'is a symbolic link (not followed: point key_file at the file itself)'
+    if not stat.S_ISREG(st.st_mode):
+        return 'is not a regular file'
+    if st.st_uid not in (os.geteuid(), 0):
+        return f'is owned by uid {st.st_uid}, not by this user'
+    if st.st_mode & 0o066:
+        mode = st.st_mode & 0o777
+        return f'is readable or writable by group or others (mode {mode:04o}): chmod 600 it'
+    d = os.stat(path.parent)
+    if d.st_mode & 0o022 and not d.st_mode & stat.S_ISVTX:
+        return f"is in '{path.parent}', which group or others may write: chmod go-w it"
+    return None
 
 
-def load_key_file(path: str | Path) -> LinkKey:
-    """Read a key file; KeyFileError (one line, without the key) if missing or malformed."""
+def load_key_file(path: str | Path, insecure_ok: bool = False) -> LinkKey:
+    """Read a key file; KeyFileError (one line, without the key) if missing, malformed or not
+    safe (:func:`key_file_problem`; ``insecure_ok`` skips that check, the caller logs it)."""
     path = Path(path).expanduser()
     try:
-        text = path.read_text(encoding='ascii')
+        problem = None if insecure_ok else key_file_problem(path)
+        if problem:
+            raise KeyFileError(
+                f"key_file '{path}' {problem}; or set -p allow_insecure_key_file:=true (logged)"
+            )
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
+        with os.fdopen(fd, encoding='ascii') as f:
+            text = f.read()
     except FileNotFoundError:
         raise KeyFileError(
             f"key_file '{path}' does not exist: provision the robot's key there "

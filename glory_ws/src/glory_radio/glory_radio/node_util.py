@@ -34,6 +34,12 @@ PROTOCOL_PARAMS = [
         'v2: create key_file with a random key if it does not exist (simulation only; a real '
         "robot's key is provisioned)",
     ),
+    Param(
+        'allow_insecure_key_file',
+        False,
+        'v2: accept a key_file that others may read or write, a symlink, or one in a directory '
+        'others may write (refused otherwise; logged as a warning when used)',
+    ),
 ]
 PROFILE_PARAMS = [
     Param(
@@ -94,15 +100,18 @@ def check_port_params(p: dict[str, Any]) -> None:
 def load_link_key(node: Node, p: dict[str, Any], state_suffix: str, state_param: str):
     """The node's link key (created first with ``create_key``) and its state file's path.
 
-    Raises KeyFileError (one line, never the key) for a missing or malformed key file; warns
-    when others may read it.
+    Raises KeyFileError (one line, never the key) for a missing, malformed or unsafe key file
+    (``allow_insecure_key_file`` accepts an unsafe one, with a warning).
     """
-    from glory_radio.keys import ensure_key_file, load_key_file, others_can_read
+    from glory_radio.keys import ensure_key_file, key_file_problem, load_key_file
 
     key_file, state = key_paths(p['key_file'], p[state_param], state_suffix)
     if p['create_key']:
         ensure_key_file(key_file)
-    key = load_key_file(key_file)
-    if others_can_read(key_file):
-        node.get_logger().warn(f"key_file '{key_file}' is readable by other users: chmod 600 it")
+    insecure = p['allow_insecure_key_file']
+    key = load_key_file(key_file, insecure_ok=insecure)
+    if insecure and (problem := key_file_problem(key_file)):
+        node.get_logger().warning(
+            f"key_file '{key_file}' {problem}; accepted because allow_insecure_key_file is set"
+        )
     return key, state

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import enum
+import time
 from typing import Protocol
 
 from glory_radio.protocol_v2 import COUNTER_TICK_US, counter_time_us
@@ -79,6 +80,17 @@ class ModelRtc:
         self.valid = True
         self.writes += 1
         return True
+
+
+class SystemRtc:
+    """This computer's clock as an RTC (a receiver on the base station, reading a live bridge:
+    taps, tools); it cannot be set."""
+
+    def read_us(self) -> int | None:
+        return time.time_ns() // 1000
+
+    def write_us(self, t_us: int) -> bool:
+        return False
 
 
 @dataclass

@@ -23,6 +23,7 @@ from glory_radio.keys import ensure_key_file, load_key_file
 from glory_radio.mcu_v2 import FrameOutcome, McuV2, McuV2Options
 from glory_radio.protocol import StreamDecoder
 from glory_radio.protocol_v2 import FrameKind, StreamDecoderV2
+from glory_radio.robot_clock import SystemRtc
 from glory_testing import script_path, wait_for
 import numpy as np
 import pytest
@@ -114,7 +115,8 @@ class V2Tap:
 
     def __init__(self, key_file: str) -> None:
         self.decoder = StreamDecoderV2()
-        self.mcu = McuV2(load_key_file(key_file), McuV2Options(playout_depth=1000))
+        key = load_key_file(key_file)
+        self.mcu = McuV2(key, McuV2Options(playout_depth=1000), None, 0, SystemRtc())
         self.frames = []
 
     def feed(self, data: bytes) -> list:
@@ -581,17 +583,43 @@ def test_invalid_parameter_exits_2_with_one_line_naming_it(
     assert lines and 'Traceback' not in node.log(), node.log()
 
 
-def test_bad_key_files_are_refused_and_a_readable_one_warned(start_node, tmp_path):
-    bad = tmp_path / 'bad.key'
-    bad.write_text('0123456789abcdef\n')  # 64 bits: too short
-    node = start_node(BRIDGE, params={'key_file': str(bad)})
+@pytest.mark.parametrize(
+    ('setup', 'reason'),
+    [
+        ('short', '32 hexadecimal digits'),
+        ('0644', 'readable or writable by group or others (mode 0644)'),
+        ('0622', 'readable or writable by group or others (mode 0622)'),
+        ('symlink', 'symbolic link'),
+        ('open dir', 'which group or others may write'),
+    ],
+)
+def test_unsafe_or_bad_key_files_are_refused_with_the_reason(start_node, tmp_path, setup, reason):
+    d = tmp_path / 'keys'
+    d.mkdir(mode=0o700)
+    key = ensure_key_file(d / 'radio.key')
+    if setup == 'short':
+        key.write_text('0123456789abcdef\n')  # 64 bits: too short
+    elif setup in ('0644', '0622'):
+        key.chmod(int(setup, 8))
+    elif setup == 'symlink':
+        (d / 'link.key').symlink_to(key)
+        key = d / 'link.key'
+    else:
+        d.chmod(0o777)
+    node = start_node(BRIDGE, params={'key_file': str(key)})
     node.popen.wait(60)
-    assert node.popen.returncode == 2 and '32 hexadecimal digits' in node.log()
-    assert '0123456789abcdef' not in node.log()
+    assert node.popen.returncode == 2 and reason in node.log(), node.log()
+    assert len(node.log().strip().splitlines()) == 1 and '0123456789abcdef' not in node.log()
+
+
+def test_an_unsafe_key_file_is_accepted_only_by_the_explicit_parameter_and_logged(
+    start_node, tmp_path
+):
     loose = ensure_key_file(tmp_path / 'loose.key')
     loose.chmod(0o644)
-    node = start_node(BRIDGE, params={'key_file': str(loose), 'port': str(tmp_path / 'none')})
-    node.wait_log('readable by other users')
+    params = {'key_file': str(loose), 'port': str(tmp_path / 'none')}
+    node = start_node(BRIDGE, params={**params, 'allow_insecure_key_file': True})
+    node.wait_log('accepted because allow_insecure_key_file is set')
     assert node.alive()
 
 
