@@ -110,16 +110,6 @@ static int check_stop(const uint8_t *p, uint8_t len)
 
 /* ------------------------------------------------------------------ the robot's clock */
 
-/* The robot's clock [us since 1970] in *t; 0, or -1 when the RTC lost time. */
-static int clock_now(grx2_t *s, int64_t *t)
-{
-    uint64_t raw;
-    if (s->hw.clock_read(s->hw.ctx, &raw))
-        return -1;
-    *t = (int64_t)raw + s->ram_us;
-    return 0;
-}
-
 /* Make the clock read t: written to the RTC, or kept in RAM if that fails. */
 static void clock_set(grx2_t *s, int64_t t)
 {
@@ -132,6 +122,26 @@ static void clock_set(grx2_t *s, int64_t t)
     if (s->hw.clock_read(s->hw.ctx, &raw))
         raw = 0;
     s->ram_us = t - (int64_t)raw;
+}
+
+/* The robot's clock [us since 1970] in *t; 0, or -1 when the RTC lost time. Its first reading
+ * is raised to the floor (the last accepted frame's time) if behind it, and starts the drift
+ * allowance there. */
+static int clock_now(grx2_t *s, int64_t *t)
+{
+    uint64_t raw;
+    if (s->hw.clock_read(s->hw.ctx, &raw))
+        return -1;
+    *t = (int64_t)raw + s->ram_us;
+    if (!s->ref_valid) {
+        if (*t < s->floor_us) {
+            clock_set(s, s->floor_us);
+            *t = s->floor_us;
+        }
+        s->ref_us = s->floor_us ? s->floor_us : *t;
+        s->ref_valid = 1;
+    }
+    return 0;
 }
 
 /* How far the clock may still move back: the rated drift since it last agreed, capped. */
@@ -293,18 +303,12 @@ int grx2_init(grx2_t *s, const uint8_t key[16], const grx2_config_t *cfg, uint64
     s->next_ctr = s->reserved = s->boot_floor = nv_floor;
     s->exhausted = nv_floor > GRX2_COUNTER_MAX - GRX2_COUNTER_TOP_WINDOW;
     /* The clock: never behind the time of the last accepted frame (the reservation's start). */
-    int64_t floor_us =
+    s->floor_us =
         nv_floor ? (int64_t)((nv_floor > s->cfg.reserve ? nv_floor - s->cfg.reserve : 0) *
                              GRX2_TICK_US)
                  : 0;
     int64_t t;
-    if (clock_now(s, &t) == 0) {
-        if (t < floor_us) {
-            clock_set(s, floor_us);
-            t = floor_us;
-        }
-        s->ref_us = floor_us ? floor_us : t;
-    }
+    clock_now(s, &t);
     return 0;
 }
 

@@ -136,7 +136,8 @@ typedef struct {
     uint8_t exhausted, probation;
     uint32_t last_valid_us, last_step_rx_us, next_due_us, last_exec_us, last_long_rx_us;
     /* the robot's clock: corrections not yet written, and where the drift allowance starts */
-    int64_t ram_us, ref_us;
+    int64_t ram_us, ref_us, floor_us;
+    uint8_t ref_valid; /* the clock has been read once (a simulated world may have no time yet) */
     /* loss monitor: the window's first long frame and the frames accepted since */
     uint8_t loss_anchor;
     uint16_t anchor_fseq;

@@ -133,7 +133,7 @@ class McuEmulator(Node):
                 f'the RTC was {rx.mcu.clock.boot_raise_us / 1e6:.3f} s behind the last accepted '
                 "frame's time (reset, or a simulation restarted its clock): moved up to it"
             )
-        rtc_state = 'LOST ITS TIME' if rtc.read_us() is None else 'ok'
+        rtc_state = 'ok' if rtc.read_us() is not None else 'no time yet, or LOST'
         return rx, (
             f'protocol v2 (authenticated, key id {key.fingerprint}), step clock '
             f'{opts.step_rate:g} steps/s, storage {storage} (counters from '

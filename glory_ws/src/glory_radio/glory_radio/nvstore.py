@@ -75,13 +75,21 @@ class BaseClock:
 
     def __init__(self, wall_us: Callable[[], int] = system_time_us, floor_us: int = 0) -> None:
         self._wall = wall_us
-        self.offset_us = max(0, floor_us - wall_us())
+        self._floor = floor_us
+        self.offset_us = 0
+        self._started = False
         self._last = 0
         self.steps_back = 0
         self.last_step_back_us = 0
 
     def now_us(self) -> int:
-        t = self._wall() + self.offset_us
+        w = self._wall()
+        if w <= 0:  # a simulated clock before its first message: no time yet
+            return max(self._last, self._floor)
+        if not self._started:
+            self._started = True
+            self.offset_us = max(0, self._floor - w)
+        t = w + self.offset_us
         if t < self._last:
             self.steps_back += 1
             self.last_step_back_us = self._last - t
@@ -279,13 +287,26 @@ class FileRtc:
     ) -> None:
         self.store = store
         self._world = world_us
-        if store.rtc_state is None:
-            store.rtc_state = {'offset_us': 0, 'set_world_us': world_us(), 'valid': True}
-            store.save()
-        self.drift_ppm = float(store.rtc_state.get('drift_ppm', drift_ppm))
-        store.rtc_state['drift_ppm'] = self.drift_ppm
+        self._drift = self.drift_ppm = drift_ppm
+        self._provision()
+
+    def _provision(self) -> bool:
+        """Set a new RTC to the world's time (once the world has one: a simulated clock reads
+        0 before its first message); False while it cannot be."""
+        st = self.store.rtc_state
+        if st is None:
+            world = self._world()
+            if world <= 0:
+                return False
+            st = self.store.rtc_state = {'offset_us': 0, 'set_world_us': world, 'valid': True}
+            st['drift_ppm'] = self._drift
+            self.store.save()
+        self.drift_ppm = float(st.setdefault('drift_ppm', self._drift))
+        return True
 
     def read_us(self) -> int | None:
+        if not self._provision():
+            return None
         st = self.store.rtc_state
         if not st.get('valid', True):
             return None
@@ -294,6 +315,8 @@ class FileRtc:
         return world + int(st['offset_us']) + drift
 
     def write_us(self, t_us: int) -> bool:
+        if not self._provision():
+            return False
         world = self._world()
         old = dict(self.store.rtc_state)
         self.store.rtc_state.update(offset_us=t_us - world, set_world_us=world, valid=True)

@@ -133,19 +133,30 @@ class FreshnessJudge:
         self.stats = ClockStats()
         self._ram_us = 0  # corrections not yet written to the RTC (below one tick)
         self.boot_raise_us = 0
-        t = rtc.read_us()
-        if t is not None and t < floor_us:
-            self.boot_raise_us = floor_us - t
-            self._set(floor_us)
-            t = floor_us
-        # The drift allowance accrues from the last time the clock agreed with the base
-        # station's (the last accepted frame, at or after floor_us); nothing accepted yet: now.
-        self._ref_us = (floor_us if floor_us else t) if t is not None else 0
+        self._floor_us = floor_us
+        self._ref_us: int | None = None  # set when the clock first reads
+        self.now_us()
+
+    def _start(self, t: int) -> int:
+        """The first reading of the clock: raised to the floor if behind it; the drift
+        allowance accrues from the last time the clock agreed with the base station's (the
+        last accepted frame, at or after the floor; nothing accepted yet: now)."""
+        if t < self._floor_us:
+            self.boot_raise_us = self._floor_us - t
+            self._set(self._floor_us)
+            t = self._floor_us
+        self._ref_us = self._floor_us or t
+        return t
 
     def now_us(self) -> int | None:
-        """The robot's clock [us since 1970], or None when it lost time."""
+        """The robot's clock [us since 1970], or None when it lost time (or has none yet: a
+        simulated world before its first clock message)."""
         t = self.rtc.read_us()
-        return None if t is None else t + self._ram_us
+        if t is None:
+            return None
+        if self._ref_us is None:
+            return self._start(t + self._ram_us)
+        return t + self._ram_us
 
     def allowance_us(self, now_us: int) -> int:
         """How far the clock may still move back: the rated drift since it last agreed with
@@ -153,7 +164,7 @@ class FreshnessJudge:
         if self.drift_ppm <= 0:
             return 0
         span = self.max_pullback_us * 1_000_000 // self.drift_ppm
-        self._ref_us = max(self._ref_us, now_us - span)
+        self._ref_us = max(self._ref_us or 0, now_us - span)
         return max(0, now_us - self._ref_us) * self.drift_ppm // 1_000_000
 
     def judge(self, counter: int) -> Freshness:
@@ -184,7 +195,7 @@ class FreshnessJudge:
         s = self.stats
         if lag < 0:
             move = -lag
-            self._ref_us += move  # a step forward earns no drift allowance
+            self._ref_us = (self._ref_us or 0) + move  # a step forward earns no allowance
             s.clock_forward_us += move
             if move > JUMP_US:
                 s.clock_jumps += 1
@@ -193,7 +204,7 @@ class FreshnessJudge:
         else:
             move = -min(lag, self.allowance_us(now))
             if move:
-                self._ref_us += -move * 1_000_000 // self.drift_ppm
+                self._ref_us = (self._ref_us or 0) - move * 1_000_000 // self.drift_ppm
                 s.clock_back_us -= move
         if move:
             self._ram_us += move
