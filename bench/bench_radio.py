@@ -13,6 +13,8 @@ Prints, for protocol v2 (the default) unless noted:
     and an estimate for an 8-bit microcontroller at 16 MHz with its method;
  4. 10^6 frames through the harsh channel, 10^6 random frames, 10^6 frames under a wrong key,
     the replay scenarios on 10^5 recorded frames: executed wrong / forged / replayed steps;
+    the freshness scenarios (issue 25: recorded at power-up, held 1 s / 4 s / 1 h, a held stop
+    frame, restart and base-station clock steps, selective jamming) on the Python receiver;
  5. (unless --no-processes) the same latency measured end to end with real processes:
     this process publishes MotorCommand at 100 and 200 steps/s -> radio_bridge -> pty ->
     mcu_emulator -> /glory/mcu/applied back to this process.
@@ -33,15 +35,25 @@ import tempfile
 import time
 
 from glory_radio.channel import ChannelOptions
+from glory_radio.framers import V2Framer
 from glory_radio.keys import LinkKey
-from glory_radio.link import TxOptions, TxScheduler, V2Framer
+from glory_radio.link import TxOptions, TxScheduler
 from glory_radio.mcu import Mcu
 from glory_radio.mcu_v2 import McuV2, Reason
 from glory_radio.nvstore import EepromCounterStore, TxCounter
 from glory_radio.protocol import FrameEncoder, LinkProfile, StreamDecoder
 from glory_radio.protocol_v2 import FrameKind, StreamDecoderV2, mac, wire_len
+from glory_testing import radio_freshness as fr
 from glory_testing.radio_injection import planner_like_codes, run_injection
-from glory_testing.radio_injection_v2 import Receiver, judge, noisy_run, transmit
+from glory_testing.radio_injection_v2 import (
+    Receiver,
+    end_us,
+    judge,
+    noisy_run,
+    on_time,
+    time_counter,
+    transmit,
+)
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
@@ -70,12 +82,22 @@ def cpu_best(fn, repeats: int = 3) -> float:
 
 def budget_table() -> None:
     print('== 1. byte budget at 6200 bit/s, 8N1 (620 B/s) ==')
+    long_extra = wire_len(FrameKind.STEPS, 3, True) - wire_len(FrameKind.STEPS, 3, False)
     print('v2: short frame = head + steps (5 per 4 bytes, base 82) + MAC 4, COBS +1, 0x00 +1;')
-    print('    plus a long frame (+4 B) every sync_period = 1 s; stop frame: 1+4+2*runs+4+2 B')
+    print(
+        f'    plus a long frame (+{long_extra} B: 40-bit time counter, frame sequence) every '
+        'sync_period = 1 s; stop frame: 1+2*runs+4+2 B (+7 when long)'
+    )
+    print(
+        f'    freshness costs the long frames {long_extra - 4} B more than the 32-bit counter '
+        'did: '
+        f'{long_extra - 4} B/s at one long frame per second ({(long_extra - 4) / 6.2:.2f} % of '
+        'the link); a short frame carries the time in its 6 counter bits (0 B)'
+    )
     print(f'{"steps/frame":>11s} {"wire B":>6s} {"B/step":>6s} {"load@100":>8s} {"load@200":>8s}')
     for n in range(1, 11):
         b = wire_len(FrameKind.STEPS, n, long=False)
-        loads = [(r / n * b + 4.0) / BYTES_PER_S for r in (100, 200)]
+        loads = [(r / n * b + long_extra) / BYTES_PER_S for r in (100, 200)]
         print(f'{n:11d} {b:6d} {b / n:6.2f} {loads[0]:8.1%} {loads[1]:8.1%}')
     stop = wire_len(FrameKind.STOP, 0, long=True, stop_runs=3)
     print(f'stop sequence of 3 runs: {stop} B, at 2 Hz {2 * stop / BYTES_PER_S:.1%} of the link')
@@ -95,7 +117,9 @@ def simulate_link(
     """TxScheduler -> bytes at 620 B/s -> StreamDecoderV2 + McuV2, time in 0.25 ms steps."""
     rng = np.random.default_rng(seed)
     opts = TxOptions(batch_steps=batch)
-    tx = TxScheduler(opts, 0.0, V2Framer(KEY, TxCounter(None), opts.sync_period))
+    clock = {'t': 0.0}  # the counters: this simulation's time (the receiver's clock too)
+    counter = TxCounter(None, wall_us=lambda: int(clock['t'] * 1e6))
+    tx = TxScheduler(opts, 0.0, V2Framer(KEY, counter, opts.sync_period))
     tx.set_connected(True, 0.0)
     dec = StreamDecoderV2()
     from glory_radio.mcu_v2 import McuV2Options
@@ -113,7 +137,7 @@ def simulate_link(
     k = 0
     next_stop = 0.25 if stop_hz else math.inf
     for i in range(int((seconds + 1.0) / dt)):
-        t = i * dt
+        t = clock['t'] = i * dt
         while k < len(t_offer) and t_offer[k] <= t:
             tx.offer(DIRECTIONS_OF_CODE[int(codes[k])], t)
             offered.append(t_offer[k])
@@ -178,7 +202,7 @@ def mac_cost(n: int) -> None:
     body = bytes(3)
     t = cpu_best(lambda: [mac(KEY, i, i & 63, body) for i in range(n)])
     print(f'Python hashlib.blake2s (keyed, 4-byte digest): {t / n * 1e6:.2f} us/frame (CPU)')
-    tx = transmit(KEY, n // 4, seed=1)
+    tx = bench_rx2_traffic(n // 4)
     t = cpu_best(
         lambda: Receiver(KEY).run(
             [(10**6 * i, tx.wire[i * 600 : (i + 1) * 600]) for i in range(len(tx.wire) // 600 + 1)]
@@ -199,6 +223,7 @@ def mac_cost(n: int) -> None:
                 '-O2',
                 str(FIRMWARE / 'bench_rx2.c'),
                 str(FIRMWARE / 'glory_rx2.c'),
+                str(FIRMWARE / 'grx2_blake2s.c'),
                 '-o',
                 str(exe),
             ],
@@ -237,6 +262,17 @@ def mac_cost(n: int) -> None:
     )
 
 
+def bench_rx2_traffic(n: int):
+    """Frames sent back to back at 620 B/s from time 0 (byte k at k * 1613 us), so that the
+    time counters agree with bench_rx2.c's clock."""
+    from glory_testing.radio_fuzz import seed_traffic
+
+    class Traffic:
+        wire = seed_traffic(KEY, n)
+
+    return Traffic
+
+
 def cpu_mhz() -> float:
     try:
         for line in Path('/proc/cpuinfo').read_text().splitlines():
@@ -262,31 +298,35 @@ def security(n: int, n_replay: int) -> None:
     )
     # Random frames: half random payload bytes, half well-formed with random tags, between
     # live frames (the receiver stays synced, so the forged frames reach the MAC check).
-    from glory_testing.radio_injection_v2 import deliver, frames_of, random_frames
+    from glory_testing.radio_injection_v2 import frames_of, random_frames
 
     t0 = time.perf_counter()
     live = transmit(KEY, n // 25, seed=9, sync_every=1)
     forged = random_frames(n, seed=1)
     rx = Receiver(KEY)
     lf = frames_of(live)
-    t_end = deliver(
-        rx, [f for k, x in enumerate(lf) for f in [x, *forged[25 * k : 25 * k + 25]]], 0, 1000
+    rx.run(
+        (t, f)
+        for k, (t, x) in enumerate(on_time(live))
+        for f in [x, *forged[25 * k : 25 * k + 25]]
     )
-    rx.idle(t_end + 2 * 10**6)
+    rx.idle(end_us(live) + 2 * 10**6)
     v = judge(rx.applied, live.frames)
     s = rx.mcu.stats
     print(
         f'random frames ({time.perf_counter() - t0:.0f} s): {n} forged + {len(lf)} live; '
-        f'forged reaching the MAC {s.mac_fail + s.stale_counter}; accepted {s.frames_ok} '
-        f'(= the live ones); steps not sent by the live transmitter: {v.wrong}'
+        f'refused for their time {rx.mcu.clock.stats.stale_time + rx.mcu.clock.stats.ahead_time}'
+        f' (before any MAC), by the MAC {s.mac_fail}, as from the past {s.stale_counter}; '
+        f'accepted {s.frames_ok} (= the live ones); steps not sent by the live transmitter: '
+        f'{v.wrong}'
     )
     t0 = time.perf_counter()
     wrong = LinkKey(bytes.fromhex('8f3a2b1c0d9e8f7a6b5c4d3e2f1a0b9d'))
     tx = transmit(wrong, n, seed=2, sync_every=8)
     rx = Receiver(KEY)
     rx.run(
-        (int(tx.byte_us[min(i + 599, len(tx.wire) - 1)]), tx.wire[i : i + 600])
-        for i in range(0, len(tx.wire), 600)
+        (int(tx.byte_us[min(i + 59, len(tx.wire) - 1)]), tx.wire[i : i + 60])
+        for i in range(0, len(tx.wire), 60)
     )
     rx.idle(int(tx.byte_us[-1]) + 10**6)
     s = rx.mcu.stats
@@ -297,17 +337,63 @@ def security(n: int, n_replay: int) -> None:
     t0 = time.perf_counter()
     replayed = replay_scenarios(n_replay)
     print(f'replay ({time.perf_counter() - t0:.0f} s), {n_replay} recorded frames: {replayed}')
+    freshness()
+
+
+def freshness() -> None:
+    """The issue-25 scenarios on the Python receiver: steps executed from frames the robot
+    never heard in time (must be 0), and how soon live traffic runs again."""
+    print('freshness (issue 25), the Python receiver:')
+    with tempfile.TemporaryDirectory() as tmp:
+        cases = [
+            ('recording played at power-up, 2 s old', fr.recorded_while_off(KEY, 2 * fr.S)),
+            ('held back, delivered 1 s late', fr.held_back(KEY, fr.S)),
+            ('held back, delivered 4 s late', fr.held_back(KEY, 4 * fr.S)),
+            ('held back, delivered 1 h late', fr.held_back(KEY, 3600 * fr.S)),
+            ('held stop frame, 2 s late', fr.held_stop_frame(KEY, 2 * fr.S)),
+            (
+                'bridge restart, then base clock +5 s',
+                fr.restart_and_clock_step(KEY, Path(tmp) / 'c', 5 * fr.S),
+            ),
+            (
+                'bridge restart, then base clock -5 s',
+                fr.restart_and_clock_step(KEY, Path(tmp) / 'd', -5 * fr.S),
+            ),
+            ('every 2nd short frame jammed for 4 s', fr.selectively_jammed(KEY, 2)),
+        ]
+        for name, sc in cases:
+            mcu = McuV2(KEY, None, None, sc.power_up_us)
+            dec = StreamDecoderV2()
+            out = []
+            for t, data in sc.chunks:
+                for f in dec.feed(data):
+                    mcu.on_frame(f, t)
+                out += mcu.tick(t)
+            held = sum(1 for a in out if a.counter in sc.held and a.reason != Reason.WATCHDOG)
+            gaps = []
+            for mark, t_mark in sc.marks.items():
+                after = [a.t_us for a in out if a.reason == Reason.STEP and a.t_us >= t_mark]
+                if after and mark in ('live', 'restart', 'step', 'clean'):
+                    gaps.append(f'{mark} -> first step {(after[0] - t_mark) / 1e3:.0f} ms')
+            c, loss = mcu.clock.stats, mcu.loss.stats
+            print(
+                f'  {name}: steps from held frames {held}; refused for time {c.stale_time} '
+                f'(worst {c.worst_lag_us / 1e6:.1f} s), ahead {c.ahead_time}, clock jumps '
+                f'{c.clock_jumps}, loss trips {loss.loss_trips}; {", ".join(gaps)}'
+            )
 
 
 def replay_scenarios(n: int) -> dict[str, str]:
     with tempfile.TemporaryDirectory() as tmp:
         counter_file = Path(tmp) / 'counter'
-        counter = TxCounter(counter_file)
-        mission = transmit(KEY, n, seed=3, counter=counter)
+        counter, clock = time_counter(counter_file)
+        mission = transmit(KEY, n, seed=3, counter=counter, clock=clock)
         rec = [mission.wire[a:b] for a, b in mission.frame_spans]
         store_path = Path(tmp) / 'eeprom'
         rx = Receiver(KEY, store=EepromCounterStore(store_path))
-        t = feed(rx, rec, 0)
+        rx.run(on_time(mission))
+        t = end_us(mission) + 10**6
+        rx.idle(t)
         rng = np.random.default_rng(4)
         out = {}
 
@@ -317,32 +403,38 @@ def replay_scenarios(n: int) -> dict[str, str]:
             out[name] = f'{sum(a.reason != Reason.WATCHDOG for a in rx.applied[n0:])} steps'
             return t
 
+        def live_ok(name, seed, counter, rx, t, mixed=False):
+            live = transmit(KEY, 2000, seed=seed, counter=counter, clock=clock, t0_us=t)
+            timed = on_time(live)
+            if mixed:
+                timed = [
+                    (tf, f)
+                    for tf, lf in timed
+                    for f in [
+                        rec[int(rng.integers(len(rec)))],
+                        rec[int(rng.integers(len(rec)))],
+                        lf,
+                    ]
+                ]
+            n0 = len(rx.applied)
+            rx.run(timed)
+            t = end_us(live) + 10**6
+            rx.idle(t)
+            v = judge(rx.applied[n0:], live.frames)
+            out[name] = (
+                f'{v.wrong} not live, live {v.exact + v.reversal_holds}/{live.steps} executed'
+            )
+            return t
+
         t = replay('in order', rec, rx, t)
         t = replay('shuffled', [rec[i] for i in rng.permutation(len(rec))], rx, t)
-        live = transmit(KEY, 2000, seed=5, counter=counter)
-        mixed = [
-            f
-            for x in [live.wire[a:b] for a, b in live.frame_spans]
-            for f in [rec[int(rng.integers(len(rec)))], rec[int(rng.integers(len(rec)))], x]
-        ]
-        n0 = len(rx.applied)
-        t = feed(rx, mixed, t)
-        v = judge(rx.applied[n0:], live.frames)
-        out['interleaved'] = (
-            f'{v.wrong} not live, live {v.exact + v.reversal_holds}/{live.steps} executed'
-        )
-        counter = TxCounter(counter_file)
+        t = live_ok('interleaved', 5, counter, rx, t, mixed=True)
+        counter, _ = time_counter(counter_file, clock)
         t = replay('after bridge restart', rec, rx, t)
         rx = Receiver(KEY, store=EepromCounterStore(store_path), now_us=t)
         t = replay('after mcu reboot', rec, rx, t)
-        live = transmit(KEY, 2000, seed=7, counter=counter)
-        n0 = len(rx.applied)
-        t = feed(rx, [live.wire[a:b] for a, b in live.frame_spans], t, 30_000)
-        v = judge(rx.applied[n0:], live.frames)
-        out['live after reboot'] = (
-            f'{v.wrong} wrong, {v.exact + v.reversal_holds}/{live.steps}'
-            f' executed (boot gap {rx.mcu.stats.boot_gap} frames)'
-        )
+        t = live_ok('live after reboot', 7, counter, rx, t)
+        out['live after reboot'] += f' (boot gap {rx.mcu.stats.boot_gap} frames)'
         return out
 
 

@@ -10,6 +10,7 @@ mcu_emulator:
     create_key: false           # true only in simulation: generate key_file if missing
     allow_insecure_key_file: false  # true: accept a key file others may read (logged)
     storage_file: ''            # modelled EEPROM and RTC; '' = key_file + '.eeprom'
+    rtc_world: system           # the RTC's world: the system clock ('ros': the node clock)
     rtc_drift_ppm: 2.0          # the modelled RTC's drift (DS3231: within +-2 ppm)
     eeprom_slots: 64            # counter ring cells (wear levelling)
     eeprom_endurance: 100000    # rated writes per cell

@@ -8,6 +8,7 @@ radio_bridge:
     create_key: false           # true only in simulation: generate key_file if missing
     allow_insecure_key_file: false  # true: accept a key file others may read (logged)
     counter_file: ''            # '' = key_file + '.counter'
+    frame_clock: system         # v2: frame times from the system clock ('ros': the node clock)
     counter_reserve: 200        # counter ticks (10 ms) reserved per counter_file write
     crc: crc16                  # v1: crc16 (6 B/frame, <= 103 steps/s) or crc32 (8 B, <= 77)
     history: 0                  # v1: 1 = each frame repeats the previous status

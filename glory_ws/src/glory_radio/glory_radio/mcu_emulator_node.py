@@ -6,8 +6,8 @@ protocol (``glory_radio.receiver``: v2 authenticated by default, v1 only on requ
 publishes every executed step on glory/mcu/applied (glory_msgs/MotorCommand, ``seq`` = count of
 executed steps), holds and stop-sequence steps included, plus /diagnostics with the alarms.
 The watchdog and the step clock run on the monotonic clock (the link is real time); the
-robot's battery-backed RTC (``nvstore.FileRtc``, kept in ``storage_file`` with the EEPROM) runs
-on the node clock (the system clock, or /clock with ``use_sim_time``).
+robot's battery-backed RTC (``nvstore.FileRtc``, kept in ``storage_file`` with the EEPROM) on
+the system clock (or the node clock with ``rtc_world: ros``).
 """
 
 from __future__ import annotations
@@ -50,6 +50,14 @@ PARAMS = [
         '',
         "v2: the microcontroller's EEPROM (frame counter) and its RTC, modelled in this file "
         "('': key_file + '.eeprom'); keep it across restarts, as the robot keeps both",
+    ),
+    Param(
+        'rtc_world',
+        'system',
+        "v2: the world's time the modelled RTC keeps: 'system' (this computer's clock: the "
+        "robot's RTC is real time, in simulation too) or 'ros' (the node clock: /clock with "
+        'use_sim_time; for tests of clock steps)',
+        choices=('system', 'ros'),
     ),
     Param(
         'rtc_drift_ppm',
@@ -142,6 +150,8 @@ class McuEmulator(Node):
 
     def _clock_us(self) -> int:
         """The world's time for the modelled RTC [us since 1970]."""
+        if self.p['rtc_world'] == 'system':
+            return time.time_ns() // 1000
         return self.get_clock().now().nanoseconds // 1000
 
     # -- reader thread -----------------------------------------------------------------------

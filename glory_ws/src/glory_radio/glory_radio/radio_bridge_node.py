@@ -5,9 +5,9 @@ and ``glory_radio.protocol`` (v1), the queue/batching/pacing/heartbeat/stop-sequ
 ``glory_radio.link.TxScheduler`` (see docs/radio_protocol.md), the serial writer thread
 ``glory_radio.bridge_io.RadioWriter``, the /diagnostics judgement ``glory_radio.bridge_status``.
 The stop sequence comes from glory/stop_sequence (glory_msgs/StopSequence). Pacing uses the
-monotonic clock (the radio is real time); the frame counters are the node clock's time (the
-system clock, or /clock with ``use_sim_time``: the base station's time, docs/radio_protocol.md
-"Freshness"), as are the message stamps.
+monotonic clock (the radio is real time); the frame counters are the base station's time
+(docs/radio_protocol.md, "Freshness"): the system clock, or the node clock (``frame_clock:
+ros``, /clock with ``use_sim_time``); message stamps use the node clock.
 
 Planner silence (issue 13): when no command came for ``command_timeout`` the scheduler sends
 nothing at all, so the robot's watchdog runs its stop sequence or holds; the bridge logs it
@@ -67,6 +67,14 @@ PARAMS = [
         unit='ticks',
         min=1,
         max=1 << 16,
+    ),
+    Param(
+        'frame_clock',
+        'system',
+        "v2: the time the frame counters carry: 'system' (this computer's clock: the radio and "
+        "the robot's RTC are real time, in simulation too) or 'ros' (the node clock: /clock "
+        'with use_sim_time; for tests of clock steps)',
+        choices=('system', 'ros'),
     ),
     *PROFILE_PARAMS,
     Param(
@@ -157,11 +165,13 @@ class RadioBridge(Node):
         return V2Framer(key, self.counter, self.options.sync_period), (
             f'protocol v2 (authenticated, key id {key.fingerprint}), up to '
             f'{self.options.batch_steps} steps per frame, frame times from the '
-            f'{"simulated" if self.get_parameter("use_sim_time").value else "system"} clock'
+            f'{self.p["frame_clock"]} clock'
         )
 
     def _clock_us(self) -> int:
         """The base station's time for the frame counters [us since 1970]."""
+        if self.p['frame_clock'] == 'system':
+            return time.time_ns() // 1000
         return self.get_clock().now().nanoseconds // 1000
 
     # -- commands ---------------------------------------------------------------------------

@@ -11,6 +11,7 @@ import hashlib
 from pathlib import Path
 import shutil
 import subprocess
+import time
 
 from glory_radio.channel import ChannelOptions, NoisyChannel
 from glory_radio.keys import LinkKey
@@ -445,3 +446,17 @@ def test_c_receiver_at_the_counter_top_and_the_eeprom_edges(lib):
     # Without a hardware interface the receiver refuses to start and accepts nothing.
     rx = CReceiver(lib, now_us=10**15, hw=False)
     assert rx.init_status == -1 and rx.run(chunks) == []
+
+
+@pytest.mark.slow
+def test_fuzz_under_asan_and_ubsan_for_20_s():
+    """bench/fuzz_radio.py's loop for 20 s: no sanitizer report, no invariant violated."""
+    from glory_testing import radio_fuzz
+
+    try:
+        r = radio_fuzz.run(20.0, seed=int(time.time()) % 1000)
+    except (FileNotFoundError, subprocess.CalledProcessError) as err:
+        pytest.skip(f'no C compiler with AddressSanitizer/UBSan here: {err}')
+    assert r.returncode == 0 and r.violations == 0, r.stderr
+    assert 'runtime error' not in r.stderr and 'AddressSanitizer' not in r.stderr, r.stderr
+    assert r.iterations > 100 and r.frames_ok > 100 and r.steps > 100

@@ -73,6 +73,7 @@ class Rig:
         args = ['-r', '/clock:=/base_clock'] if sim else None
         # long frames more often than the default 1 s, so that some stop frames are long
         params = {'port': str(self.tmp / 'tx'), 'use_sim_time': sim, 'sync_period': 0.2}
+        params['frame_clock'] = 'ros' if sim else 'system'
         b = self.start_node(BRIDGE, ros_args=args, params={**params, **NO_DROP, **self.params})
         b.wait_log('open at')
         wait_for(lambda: self.pub.get_subscription_count() >= 1, 15)
@@ -85,6 +86,7 @@ class Rig:
                 'create_pty': True,
                 'pty_link': str(self.tmp / 'rx'),
                 'use_sim_time': sim,
+                'rtc_world': 'ros' if sim else 'system',
                 **self.params,
             },
         )
