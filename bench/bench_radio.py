@@ -149,7 +149,7 @@ def simulate_link(
             data, _ = tx.poll(t)
             if data is None:
                 break
-            inflight.append((tx._free_at, data))  # the last byte leaves the air at free_at
+            inflight.append((tx.free_at, data))  # the last byte leaves the air at free_at
         while inflight and inflight[0][0] <= t:
             _, data = inflight.pop(0)
             for f in dec.feed(data):
@@ -458,7 +458,8 @@ def process_latency(rate: float, batch: int, seconds: float) -> str:
     tmp = Path(tempfile.mkdtemp())
     env = dict(
         os.environ,
-        ROS_DOMAIN_ID=str(100 + os.getpid() % 100),
+        # the caller's domain if it has one (a bench run by hand), else one of its own
+        ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID') or str(100 + os.getpid() % 100),
         ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
     )
     key = ensure_key_file(tmp / 'k')

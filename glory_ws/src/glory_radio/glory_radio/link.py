@@ -256,6 +256,11 @@ class TxScheduler:
     def queued(self) -> int:
         return len(self._queue)
 
+    @property
+    def free_at(self) -> float:
+        """When the link has carried everything written so far [s, the caller's clock]."""
+        return self._free_at
+
     def planner_silent(self, now: float) -> bool:
         """No command for ``command_timeout`` (or none yet): the transmitter sends nothing."""
         return now - self._last_offer > self.options.command_timeout

@@ -90,10 +90,6 @@ class Mcu:
         self._last_valid = now
         self._prev = HOLD  # directions executed in the last step
 
-    @property
-    def last_directions(self) -> tuple[int, int, int, int]:
-        return self._prev
-
     def tick(self, now: float) -> list[Applied]:
         """Check the watchdog at time ``now`` [s]; returns the hold step when it fires."""
         if self.state == 'RUNNING' and now - self._last_valid > self.options.watchdog_timeout:

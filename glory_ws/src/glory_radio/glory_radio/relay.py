@@ -32,7 +32,7 @@ def _pty_at(link: str | Path) -> tuple[int, int, str]:
     return master, slave, name
 
 
-class PtyRelay:
+class NoisyPtyRelay:
     """Relays ``in_link`` -> channel -> ``out_link`` in a background thread."""
 
     def __init__(
@@ -75,7 +75,7 @@ class PtyRelay:
             with contextlib.suppress(OSError):
                 os.close(fd)
 
-    def __enter__(self) -> PtyRelay:
+    def __enter__(self) -> NoisyPtyRelay:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -11,7 +11,7 @@ import signal
 import threading
 
 from glory_radio.channel import ChannelOptions
-from glory_radio.relay import PtyRelay
+from glory_radio.relay import NoisyPtyRelay
 
 
 def main() -> None:
@@ -42,7 +42,7 @@ def main() -> None:
     done = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: done.set())
     signal.signal(signal.SIGTERM, lambda *_: done.set())
-    with PtyRelay(a.in_link, a.out_link, options) as relay:
+    with NoisyPtyRelay(a.in_link, a.out_link, options) as relay:
         print(f'radio channel ready: {a.in_link} -> {a.out_link} ({options})', flush=True)
         done.wait()
         print(

@@ -199,15 +199,20 @@ def test_the_counter_top():
     assert mcu.on_frame(f, 10**6) == FrameOutcome.EXHAUSTED
 
 
-def test_a_short_frame_reconstructed_past_the_top_is_refused_before_the_mac():
-    """Nothing raises (the review: OverflowError killed the reader thread)."""
-    mcu = McuV2(KEY)
-    mcu._last = COUNTER_MAX - 2  # as after a (lucky) forged long frame at the top
-    mcu._synced = True
+def test_nothing_raises_at_the_top_and_everything_after_it_is_refused():
+    """The review: past 2^32 Python raised OverflowError and any short frame, even forged,
+    killed the emulator's reader thread. Now an authentic counter in the top window exhausts
+    the receiver, and every frame after it, short or long, forged or not, is refused."""
+    top = COUNTER_MAX - 100
+    enc = FrameEncoderV2(KEY, lambda: top)  # a counter at the top (the bridge stops before)
+    mcu = McuV2(KEY, McuV2Options(), None, 0, ModelRtc(top * 10_000))
+    dec = StreamDecoderV2()
+    assert mcu.on_frame(dec.feed(enc.steps([(0, 0, 0, 0)], True))[0], 0) == (
+        FrameOutcome.EXHAUSTED
+    )
     short = cobs.encode(bytes([0x01, 2, 3, 4, 5])) + b'\0'  # a short heartbeat, any tag
-    frame = StreamDecoderV2().feed(short)
-    assert frame and mcu.on_frame(frame[0], 0) == FrameOutcome.STALE
-    assert mcu.stats.beyond_top == 1
+    assert mcu.on_frame(dec.feed(short)[0], 1000) == FrameOutcome.EXHAUSTED
+    assert mcu.exhausted and mcu.stats.exhausted == 2 and mcu.tick(10**6) == []
 
 
 def test_eeprom_edges():
@@ -253,7 +258,10 @@ def test_a_stale_stop_sequence_found_by_the_step_watchdog_is_forgotten():
     for k in range(10):  # heartbeats: the link lives, the steps stopped
         t['us'] += 100_000
         send(codes=(), long=k == 5)
-    assert mcu._stop == () and mcu.stats.stop_runs == 0
+    assert mcu.stats.stop_runs == 0  # stale when the step watchdog looked: forgotten
+    t['us'] += 10**6
+    mcu.tick(t['us'])  # and the link watchdog finds none either
+    assert mcu.stats.watchdog_trips == 1 and mcu.stats.stop_runs == 0
 
 
 def test_the_bridge_clock_never_goes_back():

@@ -753,10 +753,10 @@ def test_whole_ros_path_over_a_noisy_radio_executes_nothing_wrong(
     """bridge -> pty -> noisy channel -> pty -> emulator reading it as a serial port."""
     applied, diags, pub = endpoints(ros_node)
     from glory_radio.channel import ChannelOptions
-    from glory_radio.relay import PtyRelay
+    from glory_radio.relay import NoisyPtyRelay
 
     noise = ChannelOptions(ber=2e-3, p_drop=2e-3, p_insert=2e-3, p_burst=2e-3, seed=4)
-    with PtyRelay(tmp_path / 'tx', tmp_path / 'rx', noise) as relay:
+    with NoisyPtyRelay(tmp_path / 'tx', tmp_path / 'rx', noise) as relay:
         emu = start_node(EMULATOR, params={'port': str(tmp_path / 'rx'), **SLACK, **key})
         emu.wait_log('reading port')
         bridge = start_node(BRIDGE, params={'port': str(tmp_path / 'tx'), **NO_DROP, **key})
@@ -786,10 +786,10 @@ def test_whole_ros_path_over_a_noisy_radio_executes_nothing_wrong(
 
 def test_both_ends_survive_the_radio_vanishing_and_resume(start_node, ros_node, tmp_path, key):
     applied, diags, pub = endpoints(ros_node)
-    from glory_radio.relay import PtyRelay
+    from glory_radio.relay import NoisyPtyRelay
 
     tx, rx = tmp_path / 'tx', tmp_path / 'rx'
-    relay = PtyRelay(tx, rx)
+    relay = NoisyPtyRelay(tx, rx)
     fast = {'reconnect_min': 0.1, 'reconnect_max': 0.3}
     emu = start_node(EMULATOR, params={'port': str(rx), **SLACK, **fast, **key})
     bridge = start_node(BRIDGE, params={'port': str(tx), **NO_DROP, **fast, **key})
@@ -802,7 +802,7 @@ def test_both_ends_survive_the_radio_vanishing_and_resume(start_node, ros_node, 
         relay.close()  # the radio link is gone at both ends
         emu.wait_log('port lost')
         bridge.wait_log('lost')
-        relay = PtyRelay(tx, rx)
+        relay = NoisyPtyRelay(tx, rx)
         wait_for(lambda: emu.log().count('reading port') >= 2, 15)
         wait_for(lambda: bridge.log().count('open at') >= 2, 15)
         # The bridge's first frames after reconnecting are long: the emulator resyncs on
