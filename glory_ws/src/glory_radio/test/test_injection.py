@@ -13,6 +13,9 @@ from glory_testing.radio_injection import run_injection
 import numpy as np
 import pytest
 
+# real processes, or more than a few seconds each: `make test-fast` leaves them out
+pytestmark = pytest.mark.slow
+
 # Per byte: 1e-3 bit error rate (8e-3 of bytes hit), 1e-3 dropped, 1e-3 inserted, 1e-3
 # garbage bursts of 1..32 bytes: about 8% of frames damaged, far worse than a usable radio.
 HARSH = ChannelOptions(ber=1e-3, p_drop=1e-3, p_insert=1e-3, p_burst=1e-3, burst_max=32, seed=7)

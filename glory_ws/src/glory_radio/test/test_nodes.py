@@ -28,6 +28,9 @@ from glory_testing import script_path, wait_for
 import numpy as np
 import pytest
 
+# real processes, or more than a few seconds each: `make test-fast` leaves them out
+pytestmark = pytest.mark.slow
+
 BRIDGE = script_path('glory_radio', 'radio_bridge_node.py')
 # Where a test asserts exact contents, the drop policy (tested in the overload test and in
 # test_link.py) must not act when the shared machine stalls the bridge for > max_age.

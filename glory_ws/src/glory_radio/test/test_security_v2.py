@@ -24,6 +24,10 @@ from glory_testing.radio_injection_v2 import (
     transmit,
 )
 import numpy as np
+import pytest
+
+# real processes, or more than a few seconds each: `make test-fast` leaves them out
+pytestmark = pytest.mark.slow
 
 KEY = LinkKey(bytes.fromhex('8f3a2b1c0d9e8f7a6b5c4d3e2f1a0b9c'))
 WRONG = LinkKey(bytes.fromhex('8f3a2b1c0d9e8f7a6b5c4d3e2f1a0b9d'))
