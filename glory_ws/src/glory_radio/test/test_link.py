@@ -240,3 +240,36 @@ def test_v2_a_lone_step_goes_out_after_batch_gap_and_stop_frames_go_between_batc
     s.offer((0, 0, 0, 0), 1.6)
     (first,) = StreamDecoderV2().feed(s.poll(1.6)[0])
     assert first.kind == FrameKind.STOP and len(first.codes) == 20
+
+
+def test_a_counter_file_that_cannot_be_written_stops_sending_and_reports_error(tmp_path):
+    """The review: a failed counter write killed the writer thread while /diagnostics said
+    connected. Now nothing is sent (a counter is never used unreserved), counter_error says why
+    and the bridge's status is ERROR; once the file can be written again, frames go out."""
+    import os
+
+    from glory_common.node import DiagLevel
+    from glory_radio import bridge_status
+    from glory_radio.framers import V2Framer
+    from glory_radio.keys import LinkKey
+    from glory_radio.nvstore import TxCounter
+
+    path = tmp_path / 'radio.key.counter'
+    blocker = tmp_path / f'.{path.name}.{os.getpid()}.tmp'
+    blocker.mkdir()  # the temporary file cannot be created (even as root): the write fails
+    t = {'us': 10**15}
+    opts = TxOptions()
+    framer = V2Framer(LinkKey(bytes(16)), TxCounter(path, wall_us=lambda: t['us']))
+    s = TxScheduler(opts, 0.0, framer)
+    s.set_connected(True, 0.0)
+    s.offer((1, 0, 0, 0), 0.0)
+    data, wait = s.poll(0.05)  # the batch is due (batch_gap passed)
+    assert data is None and wait > 0 and 'cannot be written' in s.counter_error
+    assert s.stats.counter_failures == 1 and not path.exists()
+    snap = bridge_status.snapshot(s, 1.0, port_state='open', port_error='', bytes_per_s=0.0)
+    level, message = bridge_status.judge(snap, v1=False, bad_before=0)
+    assert level == DiagLevel.ERROR and 'nothing is sent' in message
+    blocker.rmdir()
+    s.offer((1, 0, 0, 0), 0.06)
+    data, _ = s.poll(0.1)
+    assert data and s.counter_error == '' and int(path.read_text()) > 0
