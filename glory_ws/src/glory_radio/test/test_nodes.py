@@ -23,9 +23,13 @@ from glory_radio.keys import ensure_key_file, load_key_file
 from glory_radio.mcu_v2 import FrameOutcome, McuV2, McuV2Options
 from glory_radio.protocol import StreamDecoder
 from glory_radio.protocol_v2 import FrameKind, StreamDecoderV2
+from glory_radio.robot_clock import SystemRtc
 from glory_testing import script_path, wait_for
 import numpy as np
 import pytest
+
+# real processes, or more than a few seconds each: `make test-fast` leaves them out
+pytestmark = pytest.mark.slow
 
 BRIDGE = script_path('glory_radio', 'radio_bridge_node.py')
 # Where a test asserts exact contents, the drop policy (tested in the overload test and in
@@ -114,7 +118,8 @@ class V2Tap:
 
     def __init__(self, key_file: str) -> None:
         self.decoder = StreamDecoderV2()
-        self.mcu = McuV2(load_key_file(key_file), McuV2Options(playout_depth=1000))
+        key = load_key_file(key_file)
+        self.mcu = McuV2(key, McuV2Options(playout_depth=1000), None, 0, SystemRtc())
         self.frames = []
 
     def feed(self, data: bytes) -> list:
@@ -581,17 +586,43 @@ def test_invalid_parameter_exits_2_with_one_line_naming_it(
     assert lines and 'Traceback' not in node.log(), node.log()
 
 
-def test_bad_key_files_are_refused_and_a_readable_one_warned(start_node, tmp_path):
-    bad = tmp_path / 'bad.key'
-    bad.write_text('0123456789abcdef\n')  # 64 bits: too short
-    node = start_node(BRIDGE, params={'key_file': str(bad)})
+@pytest.mark.parametrize(
+    ('setup', 'reason'),
+    [
+        ('short', '32 hexadecimal digits'),
+        ('0644', 'readable or writable by group or others (mode 0644)'),
+        ('0622', 'readable or writable by group or others (mode 0622)'),
+        ('symlink', 'symbolic link'),
+        ('open dir', 'which group or others may write'),
+    ],
+)
+def test_unsafe_or_bad_key_files_are_refused_with_the_reason(start_node, tmp_path, setup, reason):
+    d = tmp_path / 'keys'
+    d.mkdir(mode=0o700)
+    key = ensure_key_file(d / 'radio.key')
+    if setup == 'short':
+        key.write_text('0123456789abcdef\n')  # 64 bits: too short
+    elif setup in ('0644', '0622'):
+        key.chmod(int(setup, 8))
+    elif setup == 'symlink':
+        (d / 'link.key').symlink_to(key)
+        key = d / 'link.key'
+    else:
+        d.chmod(0o777)
+    node = start_node(BRIDGE, params={'key_file': str(key)})
     node.popen.wait(60)
-    assert node.popen.returncode == 2 and '32 hexadecimal digits' in node.log()
-    assert '0123456789abcdef' not in node.log()
+    assert node.popen.returncode == 2 and reason in node.log(), node.log()
+    assert len(node.log().strip().splitlines()) == 1 and '0123456789abcdef' not in node.log()
+
+
+def test_an_unsafe_key_file_is_accepted_only_by_the_explicit_parameter_and_logged(
+    start_node, tmp_path
+):
     loose = ensure_key_file(tmp_path / 'loose.key')
     loose.chmod(0o644)
-    node = start_node(BRIDGE, params={'key_file': str(loose), 'port': str(tmp_path / 'none')})
-    node.wait_log('readable by other users')
+    params = {'key_file': str(loose), 'port': str(tmp_path / 'none')}
+    node = start_node(BRIDGE, params={**params, 'allow_insecure_key_file': True})
+    node.wait_log('accepted because allow_insecure_key_file is set')
     assert node.alive()
 
 
@@ -725,10 +756,10 @@ def test_whole_ros_path_over_a_noisy_radio_executes_nothing_wrong(
     """bridge -> pty -> noisy channel -> pty -> emulator reading it as a serial port."""
     applied, diags, pub = endpoints(ros_node)
     from glory_radio.channel import ChannelOptions
-    from glory_radio.relay import PtyRelay
+    from glory_radio.relay import NoisyPtyRelay
 
     noise = ChannelOptions(ber=2e-3, p_drop=2e-3, p_insert=2e-3, p_burst=2e-3, seed=4)
-    with PtyRelay(tmp_path / 'tx', tmp_path / 'rx', noise) as relay:
+    with NoisyPtyRelay(tmp_path / 'tx', tmp_path / 'rx', noise) as relay:
         emu = start_node(EMULATOR, params={'port': str(tmp_path / 'rx'), **SLACK, **key})
         emu.wait_log('reading port')
         bridge = start_node(BRIDGE, params={'port': str(tmp_path / 'tx'), **NO_DROP, **key})
@@ -758,10 +789,10 @@ def test_whole_ros_path_over_a_noisy_radio_executes_nothing_wrong(
 
 def test_both_ends_survive_the_radio_vanishing_and_resume(start_node, ros_node, tmp_path, key):
     applied, diags, pub = endpoints(ros_node)
-    from glory_radio.relay import PtyRelay
+    from glory_radio.relay import NoisyPtyRelay
 
     tx, rx = tmp_path / 'tx', tmp_path / 'rx'
-    relay = PtyRelay(tx, rx)
+    relay = NoisyPtyRelay(tx, rx)
     fast = {'reconnect_min': 0.1, 'reconnect_max': 0.3}
     emu = start_node(EMULATOR, params={'port': str(rx), **SLACK, **fast, **key})
     bridge = start_node(BRIDGE, params={'port': str(tx), **NO_DROP, **fast, **key})
@@ -774,7 +805,7 @@ def test_both_ends_survive_the_radio_vanishing_and_resume(start_node, ros_node, 
         relay.close()  # the radio link is gone at both ends
         emu.wait_log('port lost')
         bridge.wait_log('lost')
-        relay = PtyRelay(tx, rx)
+        relay = NoisyPtyRelay(tx, rx)
         wait_for(lambda: emu.log().count('reading port') >= 2, 15)
         wait_for(lambda: bridge.log().count('open at') >= 2, 15)
         # The bridge's first frames after reconnecting are long: the emulator resyncs on
