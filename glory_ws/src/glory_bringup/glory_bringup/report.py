@@ -19,15 +19,16 @@ from pathlib import Path
 import numpy as np
 
 from .bag import BagError, BagReader, make_typestore, verify_bag
+from .planner_phase import PlannerPhase, phase_name
 
-PHASES = ['IDLE', 'ACCELERATING', 'CRUISING', 'DECELERATING', 'REACHED', 'HOLDING', 'REJECTED']
+#: The shading of each planner phase on the time plots (IDLE is not shaded).
 PHASE_COLOURS = {
-    1: '#fde0c5',
-    2: '#d5f0d5',
-    3: '#d6e4f5',
-    4: '#e8d5f0',
-    5: '#eeeeee',
-    6: '#f5c6c6',
+    PlannerPhase.ACCELERATING: '#fde0c5',
+    PlannerPhase.CRUISING: '#d5f0d5',
+    PlannerPhase.DECELERATING: '#d6e4f5',
+    PlannerPhase.REACHED: '#e8d5f0',
+    PlannerPhase.HOLDING: '#eeeeee',
+    PlannerPhase.REJECTED: '#f5c6c6',
 }
 TOPICS = {
     'odom': '/glory/sim/odom',
@@ -186,10 +187,6 @@ def _speed_from_positions(t: np.ndarray, xy: np.ndarray, window: float = 0.2) ->
         return np.where(dt > 0, d / dt, 0.0)
 
 
-REACHED = PHASES.index('REACHED')
-REJECTED = PHASES.index('REJECTED')
-
-
 def mission_metrics(
     data: MissionData, tolerance: float = 0.02, start: tuple[float, float] | None = None
 ) -> dict:
@@ -275,7 +272,7 @@ def goal_metrics(
         )
         if carried.any():
             out['verdict'] = 'accepted'
-        elif (in_seg & (sv[:, 0] == REJECTED)).any():
+        elif (in_seg & (sv[:, 0] == PlannerPhase.REJECTED)).any():
             out['verdict'] = 'rejected'
             return out
     err = np.linalg.norm(seg - goal, axis=1)
@@ -290,7 +287,7 @@ def goal_metrics(
     out['path_length_m'] = round(float(np.sum(np.linalg.norm(np.diff(seg, axis=0), axis=1))), 4)
     reached_t = None
     if len(data.status):
-        hit = np.nonzero(carried & (sv[:, 0] == REACHED))[0]
+        hit = np.nonzero(carried & (sv[:, 0] == PlannerPhase.REACHED))[0]
         if len(hit):
             reached_t = float(st[hit[0]])
     if reached_t is None:
@@ -323,10 +320,21 @@ def plot_mission(
     ax_w = fig.add_subplot(gs[2, 0], sharex=ax_d)
     ax_xy = fig.add_subplot(gs[0:2, 1])
     ax_m = fig.add_subplot(gs[2, 1])
+    _phase_background(data, [ax_d, ax_v])
+    _plot_track(data, metrics, ax_d, ax_v, ax_xy)
+    _plot_weights(data, ax_w)
+    _plot_motors(data, ax_m)
+    fig.suptitle(_figure_title(metrics, title or f'Glory mission {data.bag.name}'), fontsize=12)
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    plt.close(fig)
+    return metrics
 
+
+def _plot_track(data: MissionData, metrics: dict, ax_d, ax_v, ax_xy) -> None:
+    """Distance from the start and speed vs time, the xy path: ground truth and tracker."""
     start = np.array(metrics['start_m'])
     goal = np.array(metrics['goal_m']) if 'goal_m' in metrics else None
-    _phase_background(data, [ax_d, ax_v])
     if len(data.odom):
         t = data.t(data.odom)
         xy = data.odom.values[:, :2]
@@ -371,20 +379,26 @@ def plot_mission(
         ax.grid(True, alpha=0.3)
         ax.legend(loc='best', fontsize=8)
 
+
+def _plot_weights(data: MissionData, ax) -> None:
+    """The weight positions along the spokes [cm] vs time."""
     if len(data.weights):
         t = data.t(data.weights)
         for i in range(data.weights.values.shape[1]):
-            ax_w.plot(t, data.weights.values[:, i] * 100, lw=1.2, label=f'spoke {i + 1}')
-        ax_w.legend(loc='best', fontsize=8, ncol=4)
-    ax_w.set_ylabel('weight position [cm]')
-    ax_w.set_xlabel('time [s]')
-    ax_w.set_title('weight positions along the spokes')
-    ax_w.grid(True, alpha=0.3)
+            ax.plot(t, data.weights.values[:, i] * 100, lw=1.2, label=f'spoke {i + 1}')
+        ax.legend(loc='best', fontsize=8, ncol=4)
+    ax.set_ylabel('weight position [cm]')
+    ax.set_xlabel('time [s]')
+    ax.set_title('weight positions along the spokes')
+    ax.grid(True, alpha=0.3)
 
+
+def _plot_motors(data: MissionData, ax) -> None:
+    """The motor status (-1/0/+1 per spoke) vs time, with the share of steps each moved."""
     if len(data.motor):
         t = data.t(data.motor)
         img = data.motor.values.T
-        ax_m.imshow(
+        ax.imshow(
             img,
             aspect='auto',
             cmap='coolwarm',
@@ -393,18 +407,20 @@ def plot_mission(
             interpolation='nearest',
             extent=(float(t[0]), float(t[-1]), img.shape[0] + 0.5, 0.5),
         )
-        ax_m.set_yticks(range(1, img.shape[0] + 1))
+        ax.set_yticks(range(1, img.shape[0] + 1))
         moving = np.mean(np.abs(data.motor.values) > 0, axis=0)
-        ax_m.set_title(
+        ax.set_title(
             'motor status (red +1 outward, blue -1); active '
             + ', '.join(f'{100 * m:.0f}%' for m in moving)
         )
     else:
-        ax_m.set_title('motor status: no /glory/motor_cmd in the bag')
-    ax_m.set_ylabel('spoke')
-    ax_m.set_xlabel('time [s]')
+        ax.set_title('motor status: no /glory/motor_cmd in the bag')
+    ax.set_ylabel('spoke')
+    ax.set_xlabel('time [s]')
 
-    lines = [title or f'Glory mission {data.bag.name}']
+
+def _figure_title(metrics: dict, title: str) -> str:
+    """The report's title: ``title``, then its figures (final error, time, cross-track, path)."""
     facts = [f'source: {metrics["source"]}']
     if 'final_error_m' in metrics:
         facts.append(f'final error {metrics["final_error_m"] * 100:.2f} cm')
@@ -413,12 +429,7 @@ def plot_mission(
     if 'max_cross_track_m' in metrics:
         facts.append(f'max cross-track {metrics["max_cross_track_m"] * 100:.1f} cm')
     facts.append(f'path {metrics["path_length_m"]:.3f} m')
-    lines.append(', '.join(facts))
-    fig.suptitle('\n'.join(lines), fontsize=12)
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
-    plt.close(fig)
-    return metrics
+    return '\n'.join([title, ', '.join(facts)])
 
 
 def _phase_background(data: MissionData, axes: list) -> None:
@@ -434,7 +445,7 @@ def _phase_background(data: MissionData, axes: list) -> None:
         colour = PHASE_COLOURS.get(int(phase[a]))
         if colour is None:
             continue
-        name = PHASES[phase[a]] if 0 <= phase[a] < len(PHASES) else str(phase[a])
+        name = phase_name(phase[a])
         for ax in axes:
             ax.axvspan(
                 t[a],
