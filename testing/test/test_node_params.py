@@ -28,8 +28,8 @@ NODES = [
     ('glory_planner', 'glory_planner.planner_node', 'planner_node.py'),
     ('glory_radio', 'glory_radio.radio_bridge_node', 'radio_bridge_node.py'),
     ('glory_radio', 'glory_radio.mcu_emulator_node', 'mcu_emulator.py'),
-    ('glory_bringup', 'glory_bringup.markers_node', 'markers_node.py'),
-    ('glory_bringup', 'glory_bringup.viewer_node', 'viewer_node.py'),
+    ('glory_bringup', 'glory_bringup.view.markers_node', 'markers_node.py'),
+    ('glory_bringup', 'glory_bringup.view.viewer_node', 'viewer_node.py'),
 ]
 
 

@@ -1,5 +1,5 @@
 # Default parameters of the markers node (ROS 2 params-file format); the table is
-# glory_bringup/markers_node.py PARAMS (test_config.py checks that they agree).
+# glory_bringup/view/markers_node.py PARAMS (test_config.py checks that they agree).
 glory_markers:
   ros__parameters:
     frame_id: map

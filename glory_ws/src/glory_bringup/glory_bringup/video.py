@@ -1,10 +1,11 @@
 """Mission video from a bag: a browser-playable H.264 MP4 (or VP9 WebM) with the overlay.
 
 ``write_mission_video(bag, out)`` reads the recorded camera frames (``sensor_msgs/Image``, or
-the PNG ``CompressedImage`` the recorder stores) and draws on each, through glory_vision's
-camera model (:mod:`glory_bringup.overlay`): the tracked ball's outline and stripe axes at the
-pose the tracker stamped with that frame, the goal and the travelled trail, and a header with
-the mission time, the planner's phase, speed and distance remaining. Frames are placed by
+the PNG ``CompressedImage`` the recorder stores; to BGR by :mod:`glory_vision.imageconv`) and
+draws on each, through glory_vision's camera model (the one overlay,
+:func:`glory_vision.overlay.draw_pose_overlay`): the tracked ball's outline and stripe axes at
+the pose the tracker stamped with that frame, the goal and the travelled trail, and a header
+with the mission time, the planner's phase, speed and distance remaining. Frames are placed by
 their header stamps (the real frame rate of the bag, variable if the camera was).
 
 Encoder: PyAV (``av`` on PyPI), whose manylinux wheel carries FFmpeg with libx264 and libvpx:
@@ -19,21 +20,15 @@ from fractions import Fraction
 from pathlib import Path
 import time
 
+from glory_vision.imageconv import EncodingError, image_to_bgr
+from glory_vision.overlay import draw_pose_overlay
 import numpy as np
 
 from .bag import BagError, BagReader, make_typestore
 from .bag_images import COMPRESSED, IMAGE, decode_to_image
-from .overlay import draw_overlay
+from .planner_phase import phase_name
+from .view.markers import orientation_matrix
 
-PHASE_NAMES = (
-    'idle',
-    'accelerating',
-    'cruising',
-    'decelerating',
-    'reached',
-    'holding',
-    'rejected',
-)
 #: Codec and pixel format per container suffix.
 CODECS = {'.mp4': ('libx264', 'yuv420p'), '.webm': ('libvpx-vp9', 'yuv420p')}
 TIME_BASE = Fraction(1, 90000)  # the MPEG clock
@@ -91,16 +86,14 @@ def read_track(reader: BagReader) -> Track:
 
 
 def _frame_bgr(store, conn, raw: bytes) -> tuple[int, np.ndarray]:
+    """(header stamp [ns], a writable BGR copy to draw on) of a recorded frame."""
     if conn.msgtype == COMPRESSED:
         raw = decode_to_image(bytes(raw), store)
     img = store.deserialize_cdr(bytes(raw), IMAGE)
-    h, w = int(img.height), int(img.width)
-    ch = len(img.data) // max(1, h * w)
-    frame = np.asarray(img.data, dtype=np.uint8)[: h * w * ch].reshape(h, w, ch)
-    if img.encoding.startswith('rgb'):
-        frame = frame[..., 2::-1] if ch == 3 else frame[..., [2, 1, 0]]
-    frame = frame[..., :3] if ch >= 3 else np.repeat(frame, 3, 2)
-    return _stamp_ns(img), np.array(frame, order='C')  # a writable copy to draw on
+    try:
+        return _stamp_ns(img), image_to_bgr(img, allow_mono=True, writable=True)
+    except EncodingError as exc:
+        raise VideoError(f'{conn.topic}: a frame that cannot be shown: {exc}') from None
 
 
 def camera_topic(reader: BagReader) -> str:
@@ -221,15 +214,14 @@ def _overlay(
         k = int(np.searchsorted(track.status_stamp, stamp, side='right')) - 1
         if k >= 0:
             phase, remaining, speed = track.status[k]
-            name = PHASE_NAMES[int(phase)] if 0 <= int(phase) < len(PHASE_NAMES) else str(phase)
-            header[0] += f'   {name}'
+            header[0] += f'   {phase_name(phase).lower()}'
             header.append(f'speed {speed:.3f} m/s   {remaining:.3f} m to go')
-    draw_overlay(
+    draw_pose_overlay(
         frame,
         camera,
         radius_m=radius,
         centre=centre,
-        quat_xyzw=quat,
+        rotation=None if quat is None else orientation_matrix(quat),
         goal_xy=goal,
         trail=trail,
         header=header,

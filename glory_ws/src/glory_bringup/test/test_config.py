@@ -2,8 +2,10 @@
 
 from pathlib import Path
 
-from glory_bringup import markers_node, viewer_node
-from glory_bringup.markers import MarkerOptions
+from glory_bringup.view import markers_node, viewer_node
+from glory_bringup.view.camera_feed import CameraFeedSettings
+from glory_bringup.view.foxglove_server import ViewerServerOptions
+from glory_bringup.view.markers import MarkerOptions
 from glory_common.params import dataclass_disagreements, table_disagreements
 import pytest
 
@@ -19,4 +21,5 @@ CONFIG = Path(__file__).parents[1] / 'config'
 )
 def test_table_agrees_with_yaml_and_core(module, yaml_name, node_name):
     assert table_disagreements(module.PARAMS, CONFIG / yaml_name, node_name) == []
-    assert dataclass_disagreements(module.PARAMS, MarkerOptions) == []
+    for core in (MarkerOptions, CameraFeedSettings, ViewerServerOptions):
+        assert dataclass_disagreements(module.PARAMS, core) == []

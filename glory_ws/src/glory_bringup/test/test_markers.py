@@ -4,7 +4,7 @@ from pathlib import Path
 import time
 
 from geometry_msgs.msg import PoseStamped
-from glory_bringup.markers import SPOKES, MarkerOptions, PathTrace, ball_geometry
+from glory_bringup.view.markers import SPOKES, MarkerOptions, PathTrace, ball_geometry
 from glory_msgs.msg import WeightState
 from glory_testing import wait_for
 import numpy as np

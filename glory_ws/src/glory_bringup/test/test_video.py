@@ -12,10 +12,10 @@ from pathlib import Path
 
 import cv2
 from glory_bringup.bag import BagRecorder, RecordOptions, make_typestore
-from glory_bringup.overlay import CENTRE
 from glory_bringup.video import VideoError, write_mission_video
 from glory_common.rotations import matrix_to_quat_xyzw, rolling_rotation
 from glory_vision.camera import load_camera
+from glory_vision.overlay import CENTRE
 import numpy as np
 import pytest
 

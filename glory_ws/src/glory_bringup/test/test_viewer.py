@@ -308,12 +308,12 @@ def test_profiles_start_the_viewer_only_with_viewer_on(profile):
 
 
 def test_shipped_layout_is_the_built_one_and_names_served_topics():
-    from glory_bringup import viewer_node
-    from glory_bringup.layout import layout_json
+    from glory_bringup.view.layout import layout_json
+    from glory_bringup.view.passthrough import PASSTHROUGH
 
     shipped = (Path(__file__).parents[1] / 'config' / 'foxglove_layout.json').read_text()
-    assert shipped == layout_json(), 'regenerate: python -m glory_bringup.layout > config/...'
-    served = {'/' + t for t, *_ in viewer_node.PASSTHROUGH} | {'/camera/image_jpeg', '/goal_pose'}
+    assert shipped == layout_json(), 'regenerate: python -m glory_bringup.view.layout > config/...'
+    served = {'/' + t for t, *_ in PASSTHROUGH} | {'/camera/image_jpeg', '/goal_pose'}
     topics = set(re.findall(r'"(/[a-z_/]+)[.\[]?', shipped)) - {'/glory_planner/stop'}
     assert topics <= served, topics - served
 

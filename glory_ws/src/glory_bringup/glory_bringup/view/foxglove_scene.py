@@ -1,16 +1,18 @@
-"""The scene description (:mod:`glory_bringup.scene`) as Foxglove messages; ros2msg schemas.
+"""The scene description (:mod:`.scene`) as Foxglove messages; ros2msg schemas.
 
 No rclpy here: ``scene_update`` turns SceneItems into a ``foxglove.SceneUpdate`` (one entity
-per item name, all in one frame), ``frame_transform`` builds a ``foxglove.FrameTransform``,
-and ``ros2msg_schema`` gives the ROS 2 message definition text (``ros2msg``: the type, then
-every nested type after a ``====`` line, as rosbag2 writes it into MCAP) that lets Foxglove's
-Plot and Raw Message panels decode the passed-through CDR messages by field name.
+per item name, all in one frame), ``frame_transform`` builds a ``foxglove.FrameTransform``
+(``camera_transforms``: the camera's two), and ``ros2msg_schema`` gives the ROS 2 message
+definition text (``ros2msg``: the type, then every nested type after a ``====`` line, as
+rosbag2 writes it into MCAP) that lets Foxglove's Plot and Raw Message panels decode the
+passed-through CDR messages by field name.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from functools import cache, lru_cache
+from typing import Any
 
 from foxglove.messages import (
     Color,
@@ -112,6 +114,18 @@ def frame_transform(
     )
 
 
+def camera_transforms(camera: Any, stamp_ns: int) -> list[FrameTransform]:
+    """map -> camera (``camera``'s optical frame, a glory_vision CameraModel) and camera ->
+    camera_optical_frame (identity); none without a camera model."""
+    if camera is None:
+        return []
+    q = tuple(float(c) for c in camera.quat_xyzw)
+    return [
+        frame_transform('map', 'camera', camera.position, q, stamp_ns),
+        frame_transform('camera', 'camera_optical_frame', (0, 0, 0), (0, 0, 0, 1), stamp_ns),
+    ]
+
+
 @cache
 def ros2msg_schema(typename: str) -> bytes:
     """The ``ros2msg`` definition text of ``pkg/msg/Type`` with its nested types (UTF-8)."""
@@ -121,6 +135,6 @@ def ros2msg_schema(typename: str) -> bytes:
 
 @lru_cache(maxsize=1)
 def _store():
-    from .bag import make_typestore
+    from ..bag import make_typestore
 
     return make_typestore()

@@ -35,21 +35,31 @@ SCENE_PARAMS: list[Param] = [
 ]
 
 
-def make_scene(node: Node, values: dict[str, Any]) -> SceneState:
-    """A SceneState from the validated SCENE_PARAMS values; the arena is the camera's view."""
+def load_scene_camera(node: Node, values: dict[str, Any], needed: bool) -> Any:
+    """The camera model of ``camera_file`` (a glory_vision CameraModel) when ``needed``.
+
+    None when not needed, or when it cannot be loaded (said once in the node's log: nothing
+    that needs it is drawn).
+    """
+    if not needed:
+        return None
+    from glory_vision.camera import load_camera
+
+    try:
+        return load_camera(values['camera_file'] or None)
+    except (OSError, ValueError) as exc:
+        node.get_logger().warning(f'no camera model ({exc}): nothing drawn that needs it')
+        return None
+
+
+def make_scene(values: dict[str, Any], camera: Any) -> SceneState:
+    """A SceneState from the validated SCENE_PARAMS values; the arena is ``camera``'s view."""
     opts = MarkerOptions(**{p.name: values[p.name] for p in params_of(MarkerOptions)})
     footprint = None
     arena = None
-    if values['draw_arena']:
-        from glory_vision.camera import load_camera
-
-        try:
-            camera = load_camera(values['camera_file'] or None)
-        except (OSError, ValueError) as exc:
-            node.get_logger().warning(f'no camera field of view drawn: {exc}')
-        else:
-            footprint = camera_footprint(camera)
-            arena = arena_of(footprint)
+    if values['draw_arena'] and camera is not None:
+        footprint = camera_footprint(camera)
+        arena = arena_of(footprint)
     style = SceneStyle(stripe_width=values['stripe_width'], arena=arena)
     return SceneState(options=opts, style=style, footprint=footprint)
 

@@ -3,7 +3,7 @@
 Subscribes ``glory/pose`` (geometry_msgs/PoseStamped), ``glory/weights`` (WeightState),
 ``goal_pose`` (PoseStamped, RELIABLE+VOLATILE) and ``glory/sim/odom`` (ground truth, when a
 simulator publishes it); publishes ``glory/markers`` at ``rate`` Hz: the scene of
-:mod:`glory_bringup.scene` (ball, stripes, spokes, weights, goal, planned line, travelled
+:mod:`glory_bringup.view.scene` (ball, stripes, spokes, weights, goal, planned line, travelled
 path, ghost ball, arena, camera field of view), the same description the Foxglove viewer
 sends. Names are relative, so ``-r __ns:=/robot1`` moves them all.
 """
@@ -23,7 +23,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .scene import Disc, LineKind, Lines, SceneItem, Sphere
-from .scene_ros import SCENE_PARAMS, make_scene, subscribe_scene
+from .scene_ros import SCENE_PARAMS, load_scene_camera, make_scene, subscribe_scene
 
 DESCRIPTION = (
     'glory_markers: /glory/markers (MarkerArray) from /glory/pose, /glory/weights, /goal_pose'
@@ -88,7 +88,8 @@ class MarkersNode(Node):
         super().__init__('glory_markers')
         values = declare(self, PARAMS)
         self.frame_id = values['frame_id']
-        self.scene = make_scene(self, values)
+        camera = load_scene_camera(self, values, needed=values['draw_arena'])
+        self.scene = make_scene(values, camera)
         self.pub = self.create_publisher(MarkerArray, 'glory/markers', 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.refresh = subscribe_scene(self, self.scene)

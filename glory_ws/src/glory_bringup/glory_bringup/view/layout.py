@@ -1,6 +1,6 @@
 """The Foxglove layout of the live view (config/foxglove_layout.json), built with the SDK.
 
-``python -m glory_bringup.layout > config/foxglove_layout.json`` writes it; test_viewer.py
+``python -m glory_bringup.view.layout > config/foxglove_layout.json`` writes it; test_viewer.py
 checks that the shipped file is what this module builds. Panels: the camera (JPEG channel of
 the viewer), the 3D scene following the ball (click "Publish pose" to send a goal on
 /goal_pose), plots of speed, distance remaining and cross-track (PlannerStatus), of the four

@@ -4,7 +4,7 @@ Everything is in the map frame, metres. The body frame ``base_link`` and its spo
 vectors are glory_sim's model (``glory_sim.model.geometry.SPOKES``: a tetrahedron, pairwise
 dot -1/3, paper Appendix Eq. (31): 109.47 deg apart); the shell radius and the weights' travel
 come from glory_sim's robot parameters (paper Table 1). The stripes are the great circles with
-body normals n_a, n_b. :mod:`glory_bringup.scene` turns this into the one scene description
+body normals n_a, n_b. :mod:`glory_bringup.view.scene` turns this into the one scene description
 that both /glory/markers and the Foxglove viewer draw.
 """
 

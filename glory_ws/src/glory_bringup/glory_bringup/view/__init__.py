@@ -1,0 +1,15 @@
+"""The live views of the graph: one scene, drawn for RViz and for Foxglove.
+
+- :mod:`.markers` (the drawn ball's geometry) and :mod:`.scene` (the one scene description,
+  no rclpy), fed by :mod:`.scene_ros` (the shared subscriptions and parameter rows);
+- ``markers_node``: the scene as /glory/markers (visualization_msgs/MarkerArray) for RViz;
+- ``viewer_node``: the scene, the camera and the plotted topics over the Foxglove WebSocket
+  protocol, wired to pure parts: :mod:`.foxglove_scene` (the scene as Foxglove messages),
+  :mod:`.camera_feed` (which frames are sent, as what JPEG), :mod:`.client_goal` (the goals a
+  client may publish), :mod:`.passthrough` (topics passed through as CDR) and
+  :mod:`.foxglove_server` (the server, its callbacks, the stop service);
+- :mod:`.layout`: the Foxglove layout of config/foxglove_layout.json.
+
+The camera overlay is glory_vision's (:mod:`glory_vision.overlay`), shared with the tracker's
+debug image and the mission video.
+"""

@@ -1,0 +1,289 @@
+"""``glory_viewer`` node: the graph live in Foxglove, over the Foxglove WebSocket protocol.
+
+It serves on ``ws://host:port`` (default 127.0.0.1:8765; a non-loopback ``host`` is an
+explicit choice, logged as such):
+
+- ``/camera/image_jpeg`` foxglove.CompressedImage: the camera (``camera/image_raw``) as JPEG
+  at ``image_rate`` Hz at most, with the overlay of :func:`glory_vision.overlay.draw_pose_overlay`
+  when ``overlay:=true`` (:mod:`.camera_feed`: a frame is decoded only when it is sent);
+- ``/scene`` foxglove.SceneUpdate (frame ``map``) at ``scene_rate`` Hz: the scene of
+  :mod:`.scene`, the same description as /glory/markers;
+- ``/tf`` foxglove.FrameTransforms: map -> base_link (tracked pose), map -> camera (the
+  calibrated camera's optical frame) and camera -> camera_optical_frame (identity);
+- the ROS topics users plot, passed through as CDR (:mod:`.passthrough`);
+- client publish: only ``/goal_pose`` (:mod:`.client_goal`), republished on ``goal_pose``
+  RELIABLE + VOLATILE like ``ros2 topic pub --once``; the planner's ``/glory_planner/stop``
+  (std_srvs/srv/Trigger) as a service. With a non-loopback ``host`` both are offered only
+  with ``remote_control:=true``.
+
+A slow client never stalls the graph: the SDK queues at most ``message_backlog`` messages
+per client and drops the oldest (counted from the SDK's log, :mod:`.foxglove_server`). This
+module only wires parameters, topics and timers to those parts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+import threading
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+import foxglove
+from foxglove.channels import CompressedImageChannel, FrameTransformsChannel, SceneUpdateChannel
+from foxglove.messages import CompressedImage, FrameTransforms
+from geometry_msgs.msg import PoseStamped
+from glory_common.node import DiagLevel, declare, diag_status, run_node
+from glory_common.params import Param, config_kwargs, params_of
+from glory_common.qos import RELIABLE, SENSOR, reliable
+import rclpy
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import Image
+from std_srvs.srv import Trigger
+
+from .camera_feed import CameraFeed, CameraFeedSettings, scene_overlay
+from .client_goal import ClientGoalGate, GoalGateIO, goal_from_pose, to_pose_stamped
+from .foxglove_scene import camera_transforms, frame_transform, scene_update, timestamp
+from .foxglove_server import (
+    STOP_SERVICE,
+    OutboxFullCounter,
+    ServerCallbacks,
+    ViewerError,
+    ViewerServerOptions,
+    relay_trigger,
+    start_viewer_server,
+    stop_service,
+)
+from .passthrough import Passthrough
+from .scene_ros import (
+    RAW_TOPICS,
+    SCENE_PARAMS,
+    load_scene_camera,
+    make_scene,
+    subscribe_scene,
+)
+
+DESCRIPTION = 'glory_viewer: the graph live in Foxglove (ws://127.0.0.1:8765 by default)'
+
+PARAMS: list[Param] = [
+    *params_of(ViewerServerOptions),
+    *params_of(CameraFeedSettings),
+    Param(
+        'scene_rate', 10.0, 'scene updates per second', unit='Hz', min=0.0, min_open=True, max=60.0
+    ),
+    Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.1, max=60.0),
+    *SCENE_PARAMS,
+]
+PASSTHROUGH_CHECK_S = 0.5  # how often passed-through subscriptions follow the clients [s]
+STATIC_PERIOD_S = 2.0  # how often the unchanging scene entities are resent [s]
+
+
+class ViewerNode(Node):
+    def __init__(self) -> None:
+        super().__init__('glory_viewer')
+        v = self.values = declare(self, PARAMS)
+        self._stopping = False
+        self._lock = threading.Lock()
+        self.stop_calls = 0
+        self.camera = load_scene_camera(self, v, needed=v['overlay'] or v['draw_arena'])
+        self.scene = make_scene(v, self.camera)
+        server = ViewerServerOptions(**config_kwargs(ViewerServerOptions, v))
+        if not server.loopback:
+            self.get_logger().warning(
+                f'binding {server.host}:{server.port}: the live view is reachable from other '
+                f'machines (explicit choice, host:={server.host}); remote goal publishing and '
+                f'stop are {"ON" if server.control else "off"} '
+                f'(remote_control:={str(server.remote_control).lower()})'
+            )
+        self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', RELIABLE)
+        self.stop_client = self.create_client(Trigger, STOP_SERVICE)
+        self.gate = ClientGoalGate(self.resolve_topic_name('goal_pose'), self._gate_io())
+        self.feed = CameraFeed(
+            CameraFeedSettings(**config_kwargs(CameraFeedSettings, v)),
+            decode=lambda raw: deserialize_message(raw, Image),
+            draw=None if self.camera is None else scene_overlay(self.camera, self.scene),
+            warn=lambda text: self.get_logger().warning(text, throttle_duration_sec=5.0),
+        )
+        self._serve(server)
+        self._static_due = 0.0
+        self._start_inputs()
+        self.create_subscription(Image, 'camera/image_raw', self._on_image, SENSOR, raw=True)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(1.0 / v['scene_rate'], self._send_scene)
+        self.create_timer(v['diagnostics_period'], self._diagnostics)
+        self.create_timer(PASSTHROUGH_CHECK_S, self.passthrough.sync)
+        self.get_logger().info(
+            f'viewer ready: ws://{server.host}:{self.server.port} (open it in Foxglove: Open '
+            f'connection -> Foxglove WebSocket)'
+        )
+
+    # ------------------------------------------------------------------------- wiring
+
+    def _gate_io(self) -> GoalGateIO:
+        log = self.get_logger()
+        return GoalGateIO(
+            decode_cdr=lambda data: goal_from_pose(deserialize_message(bytes(data), PoseStamped)),
+            # the viewer's own scene subscription is matched too: another one is needed
+            subscribers=lambda: self.goal_pub.get_subscription_count() - 1,
+            publish=lambda goal: self.goal_pub.publish(to_pose_stamped(goal)),
+            now_ns=self._now_ns,
+            tell_clients=lambda text, key: self.server.publish_status(
+                text, foxglove.StatusLevel.Warning, id=key
+            ),
+            info=log.info,
+            warn=log.warning,
+            warn_throttled=lambda text: log.warning(text, throttle_duration_sec=2.0),
+        )
+
+    def _serve(self, options: ViewerServerOptions) -> None:
+        """The WebSocket server, its channels and the passed-through topics."""
+        self.outbox = OutboxFullCounter().attach()
+        self.fox_context = ctx = foxglove.Context()
+        gate = self.gate
+        callbacks = ServerCallbacks(
+            advertise=gate.advertise,
+            unadvertise=gate.unadvertise,
+            message=gate.message,
+            subscribed=lambda client, topic: self.get_logger().info(
+                f'client {client} subscribed to {topic}'
+            ),
+        )
+        stop = stop_service(self._call_stop)
+        self.server = start_viewer_server(options, callbacks, [stop], ctx)
+        self.ch_image = CompressedImageChannel('/camera/image_jpeg', context=ctx)
+        self.ch_scene = SceneUpdateChannel('/scene', context=ctx)
+        self.ch_tf = FrameTransformsChannel('/tf', context=ctx)
+        self.passthrough = Passthrough(
+            ctx,
+            self.resolve_topic_name,
+            self._now_ns,
+            eager=RAW_TOPICS.values(),
+            subscribe=lambda topic, cls, depth, cb: self.create_subscription(
+                cls, topic, cb, reliable(depth), raw=True
+            ),
+            unsubscribe=self.destroy_subscription,
+        )
+
+    def _start_inputs(self) -> None:
+        # The scene's inputs (pose 30 Hz, weights and ground truth 100 Hz) on a bare node of
+        # their own, spun in a thread: a wake-up there walks 4 entities, not the ~30 of this
+        # node (parameter services, timers, QoS event handlers), which is most of the CPU.
+        self.inputs = rclpy.create_node(
+            'glory_viewer_inputs',
+            namespace=self.get_namespace(),
+            context=self.context,
+            start_parameter_services=False,
+            use_global_arguments=False,
+            enable_rosout=False,
+        )
+        self.refresh = subscribe_scene(
+            self.inputs, self.scene, on_pose=self._on_pose, on_raw=self.passthrough.forward
+        )
+        self._inputs_exec = SingleThreadedExecutor(context=self.context)
+        self._inputs_exec.add_node(self.inputs)
+        self._inputs_thread = threading.Thread(target=self._spin_inputs, daemon=True)
+        self._inputs_thread.start()
+
+    # ------------------------------------------------------------------------- outgoing
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        p = msg.pose.position
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        tfs = [frame_transform('map', 'base_link', (p.x, p.y, p.z), self.scene.quat_xyzw, stamp)]
+        tfs += camera_transforms(self.camera, stamp)
+        self.ch_tf.log(FrameTransforms(transforms=tfs), log_time=stamp)
+
+    def _send_scene(self) -> None:
+        if not self.ch_scene.has_sinks() and not self.ch_tf.has_sinks():
+            return
+        now = self._now_ns()
+        self.refresh()
+        # The arena, grid and camera field of view do not change: resent every few seconds
+        # (for clients that subscribe later), the rest on every tick.
+        t = time.monotonic()
+        with_static = t >= self._static_due
+        if with_static:
+            self._static_due = t + STATIC_PERIOD_S
+        items = self.scene.items(with_static=with_static)
+        self.ch_scene.log(scene_update(items, 'map', now), log_time=now)
+        if self.scene.centre is None:  # no pose yet: still place the camera
+            tfs = camera_transforms(self.camera, now)
+            self.ch_tf.log(FrameTransforms(transforms=tfs), log_time=now)
+
+    def _on_image(self, raw: bytes) -> None:
+        frame = self.feed.offer(raw, self.ch_image.has_sinks())
+        if frame is None:
+            return
+        image = CompressedImage(
+            timestamp=timestamp(frame.stamp_ns),
+            frame_id=frame.frame_id,
+            data=frame.jpeg,
+            format='jpeg',
+        )
+        self.ch_image.log(image, log_time=frame.stamp_ns)
+        self.feed.note_latency(self._now_ns(), frame)
+
+    # ------------------------------------------------------------------------- incoming
+
+    def _call_stop(self, request: Any) -> bytes:
+        with self._lock:
+            self.stop_calls += 1
+        self.get_logger().info(f'client {request.client_id}: stop the planner')
+        client = self.stop_client
+        return relay_trigger(
+            lambda timeout: client.wait_for_service(timeout_sec=timeout),
+            lambda: client.call_async(Trigger.Request()),
+            STOP_SERVICE,
+        )
+
+    # ------------------------------------------------------------------------- health
+
+    def _diagnostics(self) -> None:
+        values: dict[str, Any] = {**self.feed.counts, **self.gate.snapshot()}
+        with self._lock:
+            values['stop_calls'] = self.stop_calls
+        median, p95 = self.feed.latency_percentiles()
+        values['latency_median_s'] = f'{median:.4f}'
+        values['latency_p95_s'] = f'{p95:.4f}'
+        values['slow_client_drops'] = self.outbox.outbox_full
+        values['url'] = f'ws://{self.values["host"]}:{self.server.port}'
+        level, message = DiagLevel.OK, 'serving'
+        if values['slow_client_drops']:
+            level, message = DiagLevel.WARN, 'a slow client is dropping data'
+        msg = DiagnosticArray(
+            status=[diag_status('glory_viewer', 'foxglove_ws', level, message, values)]
+        )
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(msg)
+
+    def _spin_inputs(self) -> None:
+        try:
+            while self.context.ok() and not self._stopping:
+                self._inputs_exec.spin_once(timeout_sec=0.1)
+        except (ExternalShutdownException, RCLError):
+            pass  # shutting down
+
+    def destroy_node(self) -> None:
+        self._stopping = True
+        thread = getattr(self, '_inputs_thread', None)
+        if thread is not None:
+            thread.join(2.0)
+            self._inputs_exec.shutdown(timeout_sec=1.0)
+            self.inputs.destroy_node()
+        server = getattr(self, 'server', None)
+        if server is not None:
+            server.stop()
+        outbox = getattr(self, 'outbox', None)
+        if outbox is not None:
+            outbox.detach()
+        super().destroy_node()
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node(ViewerNode, DESCRIPTION, PARAMS, args, errors=(ViewerError,))
