@@ -5,10 +5,12 @@
    the topic has matched the publisher, publishes once RELIABLE + VOLATILE (depth 10, what
    ``ros2 topic pub --once`` does) and waits until every matched subscriber acknowledged it.
 2. :func:`wait_verdict` reads ``/glory/planner/status`` (subscribed, and matched to the
-   planner's publisher, before the goal is sent): the first status that carries this goal
+   planner's publisher, before the goal is sent) and asks
+   :class:`~glory_bringup.goal_verdict.VerdictJudge`: the first status that carries this goal
    with a new ``goal_stamp`` (the planner's acceptance time) means accepted; a REJECTED
    status (or one whose text says ``goal rejected``) means rejected, with the planner's text.
-3. ``--wait`` then follows the statuses until REACHED for this goal.
+3. ``--wait`` then follows the statuses until REACHED for this goal
+   (:class:`~glory_bringup.goal_verdict.ReachedJudge`).
 
 Exit codes: 0 accepted (``--wait``: reached); 1 rejected (the planner's reason on stderr), no
 planner, no verdict, superseded by another goal, or the wait timed out; 130 interrupted.
@@ -18,8 +20,6 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
-from dataclasses import dataclass
-import enum
 import math
 import queue
 import sys
@@ -29,37 +29,18 @@ from typing import Any
 
 from glory_common.rotations import yaw_to_quat_xyzw
 
+from ..goal_verdict import (
+    EXIT_FAIL,
+    EXIT_OK,
+    GoalOutcome,
+    GoalVerdict,
+    ReachedJudge,
+    VerdictJudge,
+)
 from ..ros_session import Stop, init_ros, ns_topic
 
-EXIT_OK = 0
-EXIT_FAIL = 1
-EXIT_INTERRUPTED = 130
 # How long the subscriptions on the goal topic must stay unchanged before the goal goes out [s].
 GRAPH_SETTLE_S = 0.3
-PHASES = ('IDLE', 'ACCELERATING', 'CRUISING', 'DECELERATING', 'REACHED', 'HOLDING', 'REJECTED')
-
-
-class Verdict(enum.Enum):
-    """What the planner did with the goal (or why nothing is known)."""
-
-    ACCEPTED = 'accepted'
-    REJECTED = 'rejected'
-    REACHED = 'reached'
-    SUPERSEDED = 'superseded'
-    NO_VERDICT = 'no verdict'
-    INTERRUPTED = 'interrupted'
-
-
-@dataclass(frozen=True)
-class Outcome:
-    verdict: Verdict
-    text: str
-
-    @property
-    def exit_code(self) -> int:
-        if self.verdict in (Verdict.ACCEPTED, Verdict.REACHED):
-            return EXIT_OK
-        return EXIT_INTERRUPTED if self.verdict is Verdict.INTERRUPTED else EXIT_FAIL
 
 
 def _full_ns(ns: str) -> str:
@@ -97,6 +78,68 @@ def _wait(
     return True
 
 
+class GoalTopicReadiness:
+    """Whether a goal published now reaches the planner (a predicate, polled until true).
+
+    True once the subscription of node ``planner`` (None: any) is in the graph, at least
+    ``wanted`` and every compatible subscription matched ``pub``, and the set of
+    subscriptions has stayed the same for GRAPH_SETTLE_S: a fresh process discovers the
+    graph's participants one by one, and a recorder discovered a moment after the planner
+    must get the goal too.
+    """
+
+    def __init__(
+        self, node: Any, pub: Any, topic: str, wanted: int, planner: str | None, planner_ns: str
+    ) -> None:
+        self.node, self.pub, self.topic = node, pub, topic
+        self.wanted, self.planner, self.planner_ns = wanted, planner, planner_ns
+        self.named = False  # the planner's subscription was seen
+        self._seen: tuple[int, int] | None = None
+        self._since = 0.0
+
+    def __call__(self) -> bool:
+        infos = self.node.get_subscriptions_info_by_topic(self.topic)
+        matched = self.pub.get_subscription_count()
+        self.named, all_matched = _endpoints_ready(
+            infos, matched, self.wanted, self.planner, self.planner_ns
+        )
+        if not (self.named and all_matched):
+            self._seen = None
+            return False
+        seen = (len(infos), matched)
+        now = time.monotonic()
+        if seen != self._seen:
+            self._seen, self._since = seen, now
+        return now - self._since >= GRAPH_SETTLE_S
+
+    def failure(self, timeout: float) -> str:
+        """Why the goal was not sent after ``timeout`` s."""
+        if self.planner is not None and not self.named:
+            return (
+                f'no planner: node {self.planner!r} has no subscription on {self.topic} after '
+                f'{timeout:g} s; is the planner running (and on the same ROS_DOMAIN_ID)? '
+                'Goal NOT sent.'
+            )
+        return (
+            f'{self.pub.get_subscription_count()} of {self.wanted} matching subscriber(s) on '
+            f'{self.topic} within {timeout:g} s; is the planner running (and on the same '
+            'ROS_DOMAIN_ID)? Goal NOT sent.'
+        )
+
+
+def goal_pose(stamp: Any, x: float, y: float, z: float, yaw: float, frame: str) -> Any:
+    """The geometry_msgs/PoseStamped of a goal at (x, y, z) [m] with ``yaw`` [rad] about z."""
+    from geometry_msgs.msg import PoseStamped
+
+    msg = PoseStamped()
+    msg.header.frame_id = frame
+    msg.header.stamp = stamp
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = float(x), float(y), z
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = yaw_to_quat_xyzw(yaw)
+    return msg
+
+
 def send_goal(
     node: Any,
     x: float,
@@ -115,62 +158,25 @@ def send_goal(
     """Publish one PoseStamped once it can reach the planner, and make sure it arrived.
 
     Waits (up to ``timeout`` s) until the subscription of node ``planner`` (None: any) is in
-    the graph and at least ``subscribers`` and every compatible subscription matched;
-    calls ``before_publish`` (if given), publishes once, and waits until every matched
-    subscriber acknowledged it. Returns (ok, text). Needs no spinning.
+    the graph and at least ``subscribers`` and every compatible subscription matched
+    (:class:`GoalTopicReadiness`); calls ``before_publish`` (if given), publishes once, and
+    waits until every matched subscriber acknowledged it. Returns (ok, text). Needs no
+    spinning.
     """
     from geometry_msgs.msg import PoseStamped
+    from glory_common.qos import RELIABLE
     from rclpy.duration import Duration
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    qos = QoSProfile(
-        depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
-    )
-    pub = node.create_publisher(PoseStamped, topic, qos)
-    state: dict[str, Any] = {'named': False, 'seen': None, 'since': 0.0}
-
-    def ready() -> bool:
-        infos = node.get_subscriptions_info_by_topic(topic)
-        named, matched = _endpoints_ready(
-            infos, pub.get_subscription_count(), subscribers, planner, planner_ns
-        )
-        state['named'] = named
-        if not (named and matched):
-            state['seen'] = None
-            return False
-        # A fresh process discovers the graph's participants one by one: publish only once
-        # the set of subscriptions has stayed the same for GRAPH_SETTLE_S, so that a recorder
-        # discovered a moment after the planner gets the goal too.
-        seen = (len(infos), pub.get_subscription_count())
-        now = time.monotonic()
-        if seen != state['seen']:
-            state['seen'], state['since'] = seen, now
-        return now - state['since'] >= GRAPH_SETTLE_S
-
+    pub = node.create_publisher(PoseStamped, topic, RELIABLE)
     try:
         deadline = time.monotonic() + timeout
+        ready = GoalTopicReadiness(node, pub, topic, subscribers, planner, planner_ns)
         ok = _wait(ready, timeout, stop)
         if ok is None:
             return False, 'interrupted; goal NOT sent'
         if not ok:
-            if planner is not None and not state['named']:
-                return False, (
-                    f'no planner: node {planner!r} has no subscription on {topic} after '
-                    f'{timeout:g} s; is the planner running (and on the same ROS_DOMAIN_ID)? '
-                    'Goal NOT sent.'
-                )
-            return False, (
-                f'{pub.get_subscription_count()} of {subscribers} matching subscriber(s) on '
-                f'{topic} within {timeout:g} s; is the planner running (and on the same '
-                'ROS_DOMAIN_ID)? Goal NOT sent.'
-            )
-        msg = PoseStamped()
-        msg.header.frame_id = frame
-        msg.header.stamp = node.get_clock().now().to_msg()
-        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = float(x), float(y), z
-        qx, qy, qz, qw = yaw_to_quat_xyzw(yaw)
-        msg.pose.orientation.x, msg.pose.orientation.y = qx, qy
-        msg.pose.orientation.z, msg.pose.orientation.w = qz, qw
+            return False, ready.failure(timeout)
+        msg = goal_pose(node.get_clock().now().to_msg(), x, y, z, yaw, frame)
         if before_publish is not None:
             before_publish()
         pub.publish(msg)
@@ -190,31 +196,15 @@ def send_goal(
         node.destroy_publisher(pub)
 
 
-def _stamp_ns(t: Any) -> int:
-    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
-
-
-def _same(a: float, b: float) -> bool:
-    return (math.isnan(a) and math.isnan(b)) or a == b or abs(a - b) <= 1e-9 * max(1.0, abs(b))
-
-
-def _is_rejection(status: Any) -> bool:
-    return status.phase == PHASES.index('REJECTED') or status.text.startswith('goal rejected')
-
-
 class StatusWatch:
     """Statuses of the planner, queued by a subscription spun in its own thread."""
 
     def __init__(self, node: Any, topic: str) -> None:
+        from glory_common.qos import reliable
         from glory_msgs.msg import PlannerStatus
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-        qos = QoSProfile(
-            depth=100,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.VOLATILE,
-        )
+        qos = reliable(100)
         self.topic = topic
         self.node = node
         self.queue: queue.Queue = queue.Queue()
@@ -268,39 +258,25 @@ def wait_verdict(
     before: list,
     timeout: float,
     stop: threading.Event | None,
-) -> tuple[Outcome, int]:
-    """The planner's verdict on goal (x, y): (outcome, the accepted goal's goal_stamp in ns).
-
-    ``before``: the statuses received before the goal was sent (their goal stamps and texts
-    are not this goal's verdict).
-    """
-    old_stamps = {_stamp_ns(s.goal_stamp) for s in before}
-    old_texts = {s.text for s in before if _is_rejection(s)}
-    was_mine = any(_same(s.goal.x, x) and _same(s.goal.y, y) for s in before)
+) -> GoalOutcome:
+    """The planner's verdict on goal (x, y) (:class:`VerdictJudge`; ``goal_stamp_ns`` of an
+    accepted goal). ``before``: the statuses received before the goal was sent."""
+    judge = VerdictJudge(x, y, before)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if stop is not None and stop.is_set():
-            return Outcome(Verdict.INTERRUPTED, 'interrupted'), 0
+            return GoalOutcome(GoalVerdict.INTERRUPTED, 'interrupted')
         try:
-            s = watch.queue.get(timeout=0.05)
+            outcome = judge.judge(watch.queue.get(timeout=0.05))
         except queue.Empty:
             continue
-        stamp = _stamp_ns(s.goal_stamp)
-        mine = _same(s.goal.x, x) and _same(s.goal.y, y)
-        if mine and s.phase != PHASES.index('REJECTED'):
-            # a new acceptance stamp; a planner that leaves goal_stamp at zero: its text, or
-            # the first status with this goal when none before had it
-            if stamp and stamp not in old_stamps:
-                return Outcome(Verdict.ACCEPTED, s.text or 'accepted'), stamp
-            if not stamp and (s.text.endswith('accepted') or not was_mine):
-                return Outcome(Verdict.ACCEPTED, s.text or 'accepted'), 0
-        if _is_rejection(s) and s.text not in old_texts:
-            return Outcome(Verdict.REJECTED, s.text or 'rejected (no reason given)'), 0
-    return Outcome(
-        Verdict.NO_VERDICT,
+        if outcome is not None:
+            return outcome
+    return GoalOutcome(
+        GoalVerdict.NO_VERDICT,
         f'the planner acknowledged the goal but published no verdict on {watch.topic} '
         f'within {timeout:g} s',
-    ), 0
+    )
 
 
 def wait_reached(
@@ -311,32 +287,22 @@ def wait_reached(
     timeout: float,
     stop: threading.Event | None,
     report: Callable[[str], None] = print,
-) -> Outcome:
+) -> GoalOutcome:
     """Follow the statuses until this goal is REACHED (``timeout`` <= 0: no limit)."""
+    judge = ReachedJudge(x, y, goal_stamp)
     deadline = time.monotonic() + timeout if timeout > 0 else math.inf
-    phase = None
     while time.monotonic() < deadline:
         if stop is not None and stop.is_set():
-            return Outcome(Verdict.INTERRUPTED, 'interrupted')
+            return GoalOutcome(GoalVerdict.INTERRUPTED, 'interrupted')
         try:
-            s = watch.queue.get(timeout=0.05)
+            outcome, line = judge.follow(watch.queue.get(timeout=0.05))
         except queue.Empty:
             continue
-        stamp = _stamp_ns(s.goal_stamp)
-        mine = _same(s.goal.x, x) and _same(s.goal.y, y) and (stamp == goal_stamp or not stamp)
-        if not mine and not _is_rejection(s):
-            return Outcome(
-                Verdict.SUPERSEDED, f'superseded by goal ({s.goal.x:g}, {s.goal.y:g}) m'
-            )
-        if not mine:
-            continue  # another goal's rejection; ours runs on
-        if s.phase != phase:
-            phase = s.phase
-            name = PHASES[phase] if 0 <= phase < len(PHASES) else str(phase)
-            report(f'{name.lower()}: {s.distance_remaining:.3f} m to go {s.text}'.rstrip())
-        if s.phase == PHASES.index('REACHED'):
-            return Outcome(Verdict.REACHED, f'reached, {s.distance_remaining:.3f} m from the goal')
-    return Outcome(Verdict.NO_VERDICT, f'not reached within {timeout:g} s')
+        if line is not None:
+            report(line)
+        if outcome is not None:
+            return outcome
+    return GoalOutcome(GoalVerdict.NO_VERDICT, f'not reached within {timeout:g} s')
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -382,88 +348,78 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     g.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace, ros_argv: list[str]) -> int:
-    def say(text: str, ok: bool = True) -> None:
-        print(f'mission goal: {text}', file=sys.stdout if ok else sys.stderr, flush=True)
+def _say(text: str, ok: bool = True) -> None:
+    print(f'mission goal: {text}', file=sys.stdout if ok else sys.stderr, flush=True)
 
+
+def _send(args: argparse.Namespace, node: Any, stop: threading.Event, **kwargs: Any):
+    """send_goal with the verb's arguments (``kwargs``: timeout, planner, ... overrides)."""
+    options = dict(subscribers=args.subscribers, timeout=args.timeout, z=args.z, stop=stop)
+    options.update(kwargs)
+    topic = ns_topic(args.ns, args.topic)
+    return send_goal(node, args.x, args.y, args.yaw, args.frame, topic, **options)
+
+
+def _goal_and_verdict(
+    args: argparse.Namespace, node: Any, watch: StatusWatch, stop: threading.Event, planner: str
+) -> GoalOutcome:
+    """Wait for the planner, send the goal, read its verdict (``--wait``: until REACHED)."""
+    planner_ns = _full_ns(args.ns)
+    t0 = time.monotonic()
+    heard = _wait(lambda: watch.matched(planner, planner_ns), args.timeout, stop)
+    if heard is None:
+        return GoalOutcome(GoalVerdict.INTERRUPTED, 'interrupted; goal NOT sent')
+    if not heard:
+        return GoalOutcome(
+            GoalVerdict.NO_VERDICT,
+            f'no planner: node {planner!r} publishes no {watch.topic} after {args.timeout:g} s; '
+            'is it running (and on the same ROS_DOMAIN_ID)? Goal NOT sent.',
+        )
+    # A ticking planner publishes a status every 0.1 s: take one (up to 1 s), so that the
+    # statuses from before the goal are known and not read as its verdict.
+    _wait(lambda: not watch.queue.empty(), min(1.0, args.timeout), stop)
+    left = max(1.0, args.timeout - (time.monotonic() - t0))
+    before: list = []
+    ok, text = _send(
+        args,
+        node,
+        stop,
+        timeout=left,
+        planner=planner,
+        planner_ns=planner_ns,
+        before_publish=lambda: before.extend(watch.drain()),
+    )
+    if not ok:
+        verdict = GoalVerdict.INTERRUPTED if stop.is_set() else GoalVerdict.NO_VERDICT
+        return GoalOutcome(verdict, text)
+    _say(f'sent {text}')
+    outcome = wait_verdict(watch, args.x, args.y, before, args.timeout, stop)
+    if outcome.verdict is GoalVerdict.ACCEPTED and args.wait:
+        _say(f'accepted by {planner}: {outcome.text}; waiting until REACHED')
+        stamp = outcome.goal_stamp_ns
+        outcome = wait_reached(watch, args.x, args.y, stamp, args.wait_timeout, stop, _say)
+    return outcome
+
+
+def run(args: argparse.Namespace, ros_argv: list[str]) -> int:
     rclpy = init_ros(ros_argv)
     stop = Stop()
     node = rclpy.create_node('glory_mission_goal')
     planner = args.planner or None
-    planner_ns = _full_ns(args.ns)
     watch = None
     try:
         if planner is None:  # plain delivery, like `ros2 topic pub --once`
-            ok, text = send_goal(
-                node,
-                args.x,
-                args.y,
-                args.yaw,
-                args.frame,
-                ns_topic(args.ns, args.topic),
-                args.subscribers,
-                args.timeout,
-                args.z,
-                stop.event,
-            )
-            say(text, ok)
+            ok, text = _send(args, node, stop.event)
+            _say(text, ok)
             return EXIT_OK if ok else EXIT_FAIL
         watch = StatusWatch(node, ns_topic(args.ns, args.status_topic))
-        t0 = time.monotonic()
-        heard = _wait(lambda: watch.matched(planner, planner_ns), args.timeout, stop.event)
-        if heard is None:
-            say('interrupted; goal NOT sent', False)
-            return EXIT_INTERRUPTED
-        if not heard:
-            say(
-                f'no planner: node {planner!r} publishes no {watch.topic} after '
-                f'{args.timeout:g} s; is it running (and on the same ROS_DOMAIN_ID)? '
-                'Goal NOT sent.',
-                False,
-            )
-            return EXIT_FAIL
-        # A ticking planner publishes a status every 0.1 s: take one (up to 1 s), so that the
-        # statuses from before the goal are known and not read as its verdict.
-        _wait(lambda: not watch.queue.empty(), min(1.0, args.timeout), stop.event)
-        left = max(1.0, args.timeout - (time.monotonic() - t0))
-        before: list = []
-        ok, text = send_goal(
-            node,
-            args.x,
-            args.y,
-            args.yaw,
-            args.frame,
-            ns_topic(args.ns, args.topic),
-            args.subscribers,
-            left,
-            args.z,
-            stop.event,
-            planner,
-            planner_ns,
-            lambda: before.extend(watch.drain()),
-        )
-        if not ok:
-            say(text, False)
-            return EXIT_INTERRUPTED if stop.event.is_set() else EXIT_FAIL
-        say(f'sent {text}')
-        outcome, stamp = wait_verdict(watch, args.x, args.y, before, args.timeout, stop.event)
-        if outcome.verdict is Verdict.ACCEPTED and args.wait:
-            say(f'accepted by {planner}: {outcome.text}; waiting until REACHED')
-            outcome = wait_reached(
-                watch,
-                args.x,
-                args.y,
-                stamp,
-                args.wait_timeout,
-                stop.event,
-                lambda line: say(line),
-            )
-        if outcome.verdict is Verdict.REJECTED:
-            say(f'rejected by {planner}: {outcome.text}', False)
-        elif outcome.verdict is Verdict.ACCEPTED:
-            say(f'accepted by {planner}: {outcome.text}')
+        outcome = _goal_and_verdict(args, node, watch, stop.event, planner)
+        if outcome.verdict is GoalVerdict.REJECTED:
+            _say(f'rejected by {planner}: {outcome.text}', False)
+        elif outcome.verdict is GoalVerdict.ACCEPTED:
+            _say(f'accepted by {planner}: {outcome.text}')
         else:
-            say(outcome.text, outcome.exit_code == EXIT_OK)
+            _say(outcome.text, outcome.exit_code == EXIT_OK)
         return outcome.exit_code
     finally:
         if watch is not None:
