@@ -21,16 +21,17 @@ from .profiles import (
     parse_overrides,
     parse_variables,
 )
-from .supervisor import PtyRelay, Supervisor, SupervisorOptions
+from .pty_pair import LinkedPtyPair
+from .supervisor import Supervisor, SupervisorOptions
 
 EXIT_USAGE = 2
 
 
 def resolve(
     profile: Profile, options: LaunchOptions, dry: bool = False
-) -> tuple[list[Command], list[PtyRelay]]:
+) -> tuple[list[Command], list[LinkedPtyPair]]:
     """A profile's commands, with its pty pairs made (none for a dry run); ProfileError."""
-    relays = [] if dry else [PtyRelay(n, e) for n, e in profile.pty_pairs.items()]
+    relays = [] if dry else [LinkedPtyPair(n, e) for n, e in profile.pty_pairs.items()]
     try:
         pty_paths = {}
         for relay in relays:
@@ -47,7 +48,7 @@ def resolve(
 
 def graph_commands(
     profile_name: str, params: list[str], variables: dict[str, str] | None = None
-) -> tuple[list[Command], list[PtyRelay]]:
+) -> tuple[list[Command], list[LinkedPtyPair]]:
     """The commands (and pty relays) of a bringup profile, as bringup.py would start them."""
     profiles = load_profiles()
     profile = profiles[profile_name]

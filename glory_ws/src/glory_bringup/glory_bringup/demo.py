@@ -19,15 +19,15 @@ goal is sent only once this script's own status subscription has matched and rec
 The mission time is the ground truth's (``/glory/sim/odom``) first entry within the tolerance
 of the goal; after the run it is checked against the same figure from the bag.
 
-Over 500 lines: both missions' whole script (options, the graph, the live progress, the
-clock, the report) reads top to bottom in one place; the parts with logic of their own are
-already out (``mission_clock``, ``supervisor``, ``report``, ``video``).
+The parts: ``demo_watch`` (the missions followed live), ``mission_clock`` (the clock and the
+ground truth), ``process_group`` (the recorder and the graph under a Supervisor), ``report``
+and ``video``.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
+from dataclasses import dataclass
 import os
 from pathlib import Path
 import random
@@ -40,22 +40,25 @@ from typing import Any
 from glory_common.dds import apply_dds_profile
 
 from .bringup_cli import graph_commands
+from .demo_watch import EXP61_START, watch_free, watch_goal
 from .mission_cli.goal import send_goal
-from .mission_clock import Watcher, bag_truth_mission_time, stamp_s
+from .mission_clock import Watcher, bag_truth_mission_time
+from .process_group import LogSink, ProcessGroup
 from .profiles import Command, ProfileError
+from .pty_pair import LinkedPtyPair
 from .resources import script_file
-from .supervisor import Outcome, Supervisor, SupervisorOptions
 
 MISSION = script_file('mission.py')
-PHASES = ['IDLE', 'ACCELERATING', 'CRUISING', 'DECELERATING', 'REACHED', 'HOLDING', 'REJECTED']
-REACHED, REJECTED = 4, 6
 # Sec. 6.1 weights shifted into the travel (docs/dynamic_model.md; glory_sim scenarios/exp61)
 EXP61_WEIGHTS = '[0.16,0.21,0.14,0.08]'
-EXP61_START = (0.0, 0.0)  # the simulator's initial_position [m]
 MISSIONS = {
     'exp62': dict(profile='sim-lockstep', goal=(1.6, 2.4), timeout=60.0),
     'exp61': dict(profile='sim-free', goal=None, timeout=20.0),
 }
+
+
+class DemoUsageError(ValueError):
+    """Options the demo cannot run with (one line, exit 2)."""
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -118,90 +121,27 @@ def make_parser() -> argparse.ArgumentParser:
     return p
 
 
-class LogSink:
-    """Where a supervisor's prefixed lines go: a log file, kept in memory, echoed if asked."""
+@dataclass(frozen=True)
+class DemoPlan:
+    """What the options make of a mission: the profile's spec, goal [m] (None: exp61),
+    simulated seconds to watch, the output directory, the graph's commands and ptys."""
 
-    def __init__(self, path: Path, echo: bool) -> None:
-        self.path = path
-        self.lines: list[str] = []
-        self._file = open(path, 'w')  # noqa: SIM115 - closed in close()
-        self._echo = echo
-
-    def write(self, text: str) -> None:
-        if self._file.closed:  # a log thread still draining after stop()
-            return
-        self._file.write(text)
-        for line in text.splitlines():
-            self.lines.append(line)
-            if self._echo:
-                print(f'  | {line}', flush=True)
-
-    def write_line(self, text: str) -> None:
-        self.write(text + '\n')
-        self.flush()
-
-    def flush(self) -> None:
-        if not self._file.closed:
-            self._file.flush()
-
-    def saw(self, text: str) -> bool:
-        return any(text in line for line in list(self.lines))
-
-    def tail(self, n: int = 15) -> str:
-        return '\n'.join(self.lines[-n:])
-
-    def close(self) -> None:
-        self._file.close()
+    spec: dict
+    goal: tuple[float, float] | None
+    timeout: float
+    out: Path
+    graph_cmds: list[Command]
+    ptys: list[LinkedPtyPair]
 
 
-class Group:
-    """Processes run by a Supervisor (polled from the main thread), with their log."""
-
-    def __init__(self, name: str, commands: list, log: LogSink, relays: list = ()) -> None:
-        self.name = name
-        self.log = log
-        self.relays = list(relays)
-        self.outcome: Outcome | None = None
-        self.supervisor = Supervisor(
-            commands,
-            SupervisorOptions(sigint_grace=10.0, sigterm_grace=2.0),
-            out=log,
-            err=log.write_line,
-        )
-        self.supervisor.start()
-
-    def alive(self) -> bool:
-        if self.outcome is None:
-            self.outcome = self.supervisor.poll()
-        return self.outcome is None
-
-    def stop(self) -> Outcome:
-        results = self.supervisor.stop_all()
-        for relay in self.relays:
-            relay.close()
-        outcome = self.outcome or Outcome(0, 'stopped by the demo')
-        outcome.results = results
-        self.log.close()
-        return outcome
-
-    def saw(self, text: str) -> bool:
-        return self.log.saw(text)
-
-    def tail(self, n: int = 15) -> str:
-        return self.log.tail(n)
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = make_parser().parse_args(argv)
+def _plan(args: argparse.Namespace) -> DemoPlan:
+    """The mission's plan from the options; DemoUsageError when it cannot run."""
     spec = dict(MISSIONS[args.mission])
     if args.real_time and args.mission == 'exp62':
         spec['profile'] = 'sim'
-    goal = tuple(args.goal) if args.goal else spec['goal']
-    timeout = args.timeout or spec['timeout']
     out = Path(args.out or f'out/{args.mission}-{time.strftime("%Y%m%d-%H%M%S")}')
     if out.exists() and any(out.iterdir()):
-        print(f'demo: {out} exists and is not empty; choose another --out', file=sys.stderr)
-        return 2
+        raise DemoUsageError(f'{out} exists and is not empty; choose another --out')
     params = list(args.param)
     if args.mission == 'exp61':
         params = [
@@ -209,13 +149,23 @@ def main(argv: list[str] | None = None) -> int:
             'sim.initial_orientation:=paper_6_1',
             *params,
         ]
+    variables = {} if args.no_viewer else {'viewer': 'on'}
     try:
-        graph_cmds, relays = graph_commands(
-            spec['profile'], params, {} if args.no_viewer else {'viewer': 'on'}
-        )
+        graph_cmds, ptys = graph_commands(spec['profile'], params, variables)
     except ProfileError as exc:
+        raise DemoUsageError(str(exc)) from None
+    goal = tuple(args.goal) if args.goal else spec['goal']
+    return DemoPlan(spec, goal, args.timeout or spec['timeout'], out, graph_cmds, ptys)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    try:
+        plan = _plan(args)
+    except DemoUsageError as exc:
         print(f'demo: {exc}', file=sys.stderr)
         return 2
+    spec, goal, out = plan.spec, plan.goal, plan.out
     out.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
@@ -242,87 +192,23 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     py = sys.executable
     bag = out / 'bag'
-    recorder: Group | None = None
-    runner: Group | None = None
+    groups: dict[str, ProcessGroup] = {}
     watcher = None
-    ok = False
-    result: dict[str, Any] = {}
-    t_wall0 = time.monotonic()
+    run = None
     try:
         watcher = Watcher(rclpy)
-        if not args.no_record:
-            rec_argv = [py, str(MISSION), 'record', str(bag)]
-            if args.images:
-                rec_argv += ['--images', args.images]
-            rec = Command('recorder', tuple(rec_argv), {}, 'fail')
-            recorder = Group('recorder', [rec], LogSink(out / 'recorder.log', args.verbose))
-            _wait(
-                lambda: recorder.saw('mission record: ready') or not recorder.alive(),
-                60,
-                interrupted,
-            )
-            if not recorder.alive():
-                print(f'demo: the recorder failed:\n{recorder.tail()}', file=sys.stderr)
-                return 1
-        runner = Group('graph', graph_cmds, LogSink(out / 'graph.log', args.verbose), relays)
-        print(f'demo: graph starting (log: {runner.log.path})', flush=True)
-        up = _wait(
-            lambda: watcher.pose is not None or not runner.alive(),
-            args.startup_timeout,
-            interrupted,
+        run = _run(
+            args, plan, watcher, groups, interrupted, [py, str(MISSION), 'record', str(bag)]
         )
-        if not runner.alive():
-            print(f'demo: the graph stopped during start-up:\n{runner.tail()}', file=sys.stderr)
-            return 1
-        if not up:
-            print(
-                f'demo: no tracked pose on /glory/pose within {args.startup_timeout:g} s',
-                file=sys.stderr,
-            )
-            return 1
-        print(f'demo: graph up after {time.monotonic() - t_wall0:.1f} s', flush=True)
-        if not args.no_viewer:
-            if _wait(lambda: runner.saw('viewer ready'), 10, interrupted):
-                print('demo: live view ws://127.0.0.1:8765, open it in Foxglove', flush=True)
-            else:
-                print(
-                    'demo: no live view (the viewer did not start; see the graph log)', flush=True
-                )
-        if goal is None:
-            ok, result = _watch_free(watcher, runner, timeout, interrupted)
-        else:
-            # The goal only once this script hears the planner: its clock starts on the
-            # planner's statuses, so the status subscription must have matched first.
-            if not _wait(watcher.status_matched, 30, interrupted):
-                print('demo: no /glory/planner/status within 30 s', file=sys.stderr)
-                return 1
-            watcher.expect_goal(goal)
-            need = 2 + (recorder is not None)  # planner, markers, recorder
-            sent, text = send_goal(
-                watcher.node, goal[0], goal[1], subscribers=need, timeout=30.0, stop=interrupted
-            )
-            if not sent:
-                print(f'demo: goal: {text}', file=sys.stderr)
-                return 1
-            print(f'demo: goal {text}', flush=True)
-            ok, result = _watch_goal(
-                watcher, runner, goal, timeout, args.tolerance, interrupted, args.wall_timeout
-            )
     finally:
-        if runner is not None:
-            outcome = runner.stop()
-            if outcome.exit_code and not interrupted.is_set():
-                print(
-                    f'demo: the graph ended: {outcome.reason}:\n{runner.tail(8)}', file=sys.stderr
-                )
-        if recorder is not None:
-            recorder.stop()
-        if watcher is not None:
-            watcher.close()
+        _stop(groups, watcher, interrupted)
         rclpy.try_shutdown()
+    if run is None:
+        return 1
+    ok, result = run
     if interrupted.is_set():
         print('demo: interrupted', file=sys.stderr)
-    if recorder is not None and (bag / 'metadata.yaml').exists():
+    if 'recorder' in groups and (bag / 'metadata.yaml').exists():
         result.update(_report(bag, out, args, goal))
     _print_result(result, out)
     return 0 if ok and not interrupted.is_set() else 1
@@ -337,146 +223,99 @@ def _wait(pred: Any, timeout: float, interrupted: threading.Event) -> bool:
     return bool(pred())
 
 
-def _progress(text: str, final: bool = False) -> None:
-    if sys.stdout.isatty():
-        print('\r' + text.ljust(100), end='\n' if final else '', flush=True)
-    else:
-        print(text, flush=True)
-
-
-def _watch_goal(
+def _run(
+    args: argparse.Namespace,
+    plan: DemoPlan,
     watcher: Watcher,
-    runner: Group,
-    goal: tuple,
-    timeout: float,
-    tol: float,
+    groups: dict[str, ProcessGroup],
     interrupted: threading.Event,
-    wall_timeout: float = 600.0,
-) -> tuple[bool, dict]:
-    """Follow the planner until REACHED (+1.5 s simulated to settle), REJECTED or timeout.
-
-    The clock starts at the goal's acceptance (``Watcher.goal_start``); ``timeout`` is
-    simulated time since then, so a slow machine in lockstep only takes longer;
-    ``wall_timeout`` caps the wall time.
-    """
-    t0 = time.monotonic()
-    reached_at = None
-    reached_stamp = None
-    last_print = 0.0
-    said_source = False
-    period = 0.25 if sys.stdout.isatty() else 1.0
-    result: dict[str, Any] = {'goal': goal}
-    while not interrupted.is_set():
-        now = time.monotonic()
-        st = watcher.status
-        start = watcher.goal_start
-        if start is not None and not said_source:
-            said_source = True
-            _progress(
-                f'demo: mission clock starts at {start:.3f} s (simulated), from '
-                f'{watcher.goal_start_source}',
-                final=True,
-            )
-        sim_t = stamp_s(st) - start if st is not None and start is not None else 0.0
-        if not runner.alive():
-            _progress('demo: the graph stopped', final=True)
-            print(runner.tail(), file=sys.stderr)
-            result['failure'] = 'graph stopped'
-            break
-        if st is not None and now - last_print >= period:
-            last_print = now
-            name = PHASES[st.phase] if st.phase < len(PHASES) else str(st.phase)
-            _progress(
-                f'[{sim_t:5.1f} s sim, {now - t0:5.1f} s wall] {name:<13} distance remaining '
-                f'{st.distance_remaining:6.3f} m  speed {st.speed:5.3f} m/s  '
-                f'cross-track {st.cross_track:+.3f} m'
-            )
-        if st is not None and st.phase == REJECTED and start is None:
-            _progress(f'demo: goal rejected: {st.text}', final=True)
-            result['failure'] = f'rejected: {st.text}'
-            break
-        if st is not None and start is not None and st.phase == REACHED and reached_at is None:
-            reached_at, reached_stamp = now, stamp_s(st)
-            _progress(f'[{sim_t:5.1f} s sim, {now - t0:5.1f} s wall] REACHED', final=True)
-        if reached_at is not None and (
-            stamp_s(st) - reached_stamp >= 1.5 or now - reached_at >= 10.0
-        ):  # record the settled ball
-            break
-        if sim_t > timeout or now - t0 > wall_timeout:
-            what = f'{timeout:g} s simulated' if sim_t > timeout else f'{wall_timeout:g} s wall'
-            _progress(f'demo: goal not reached within {what}', final=True)
-            result['failure'] = f'timeout {what}'
-            break
-        time.sleep(0.05)
-    truth = watcher.truth_xy()
-    if truth is not None:
-        result['final_error_m'] = math.hypot(truth[0] - goal[0], truth[1] - goal[1])
-        result['final_position_m'] = truth
-    if watcher.status is not None:
-        result['tracked_distance_remaining_m'] = watcher.status.distance_remaining
-    start = watcher.goal_start
-    if start is not None:
-        result['clock_start'] = watcher.goal_start_source
-        entered = watcher.truth_reached(tol)
-        if entered is not None:
-            result['mission_time_sim_s'] = entered - start
-        if reached_stamp is not None:
-            result['planner_reached_sim_s'] = reached_stamp - start
-    if reached_at is not None:
-        result['mission_time_wall_s'] = reached_at - t0
-    err = result.get('final_error_m', result.get('tracked_distance_remaining_m', math.inf))
-    ok = reached_at is not None and err < tol
-    result['reached'] = ok
-    result['tolerance_m'] = tol
-    return ok, result
+    record_argv: list[str],
+) -> tuple[bool, dict] | None:
+    """Recorder, graph, mission; (ok, figures), or None when it could not run (said why)."""
+    t_wall0 = time.monotonic()
+    if not args.no_record:
+        if args.images:
+            record_argv = [*record_argv, '--images', args.images]
+        recorder = groups['recorder'] = _start_recorder(record_argv, plan.out, args.verbose)
+        _wait(
+            lambda: recorder.saw('mission record: ready') or not recorder.alive(), 60, interrupted
+        )
+        if not recorder.alive():
+            print(f'demo: the recorder failed:\n{recorder.tail()}', file=sys.stderr)
+            return None
+    log = LogSink(plan.out / 'graph.log', args.verbose)
+    runner = groups['graph'] = ProcessGroup('graph', plan.graph_cmds, log, plan.ptys)
+    print(f'demo: graph starting (log: {runner.log.path})', flush=True)
+    if not _graph_up(args, runner, watcher, interrupted, t_wall0):
+        return None
+    if plan.goal is None:
+        return watch_free(watcher, runner, plan.timeout, interrupted)
+    # The goal only once this script hears the planner: its clock starts on the planner's
+    # statuses, so the status subscription must have matched first.
+    if not _wait(watcher.status_matched, 30, interrupted):
+        print('demo: no /glory/planner/status within 30 s', file=sys.stderr)
+        return None
+    watcher.expect_goal(plan.goal)
+    need = 2 + ('recorder' in groups)  # planner, markers, recorder
+    x, y = plan.goal
+    sent, text = send_goal(watcher.node, x, y, subscribers=need, timeout=30.0, stop=interrupted)
+    if not sent:
+        print(f'demo: goal: {text}', file=sys.stderr)
+        return None
+    print(f'demo: goal {text}', flush=True)
+    return watch_goal(
+        watcher, runner, plan.goal, plan.timeout, args.tolerance, interrupted, args.wall_timeout
+    )
 
 
-def _watch_free(
-    watcher: Watcher, runner: Group, duration: float, interrupted: threading.Event
-) -> tuple[bool, dict]:
-    """Watch ``duration`` s of SIMULATED time (odometry stamps); wall cap 4x + 30 s."""
-    t0 = time.monotonic()
-    wall_cap = 4 * duration + 30.0
-    speeds: list[tuple[float, float]] = []  # (sim time, speed)
-    last_print = 0.0
-    sim_t = 0.0
-    while not interrupted.is_set() and time.monotonic() - t0 < wall_cap:
-        if not runner.alive():
-            print(runner.tail(), file=sys.stderr)
-            return False, {'failure': 'graph stopped'}
-        now = time.monotonic()
-        odom = watcher.odom
-        if odom is not None and watcher.odom_first is not None:
-            sim_t = stamp_s(odom) - stamp_s(watcher.odom_first)
-            speeds.append((sim_t, watcher.truth_speed()))
-            if sim_t >= duration:
-                break
-            if now - last_print >= (0.25 if sys.stdout.isatty() else 1.0):
-                last_print = now
-                b = odom.pose.pose.position
-                dist = math.hypot(b.x - EXP61_START[0], b.y - EXP61_START[1])
-                _progress(
-                    f'[{sim_t:6.1f} s simulated] distance from start {dist:.3f} m  '
-                    f'speed {watcher.truth_speed():.3f} m/s'
-                )
-        time.sleep(0.05)
-    _progress('', final=True)
-    if watcher.odom_first is None or watcher.odom is None:
-        return False, {'failure': 'no ground truth odometry'}
-    b = watcher.odom.pose.pose.position
-    travelled = math.hypot(b.x - EXP61_START[0], b.y - EXP61_START[1])
-    recent = [v for t, v in speeds if t > sim_t - 1.0]
-    settled = bool(recent) and max(recent) < 0.005
-    result = {
-        'distance_from_start_m': travelled,
-        'final_position_m': (b.x, b.y),
-        'settled': settled,
-        'final_speed_mps': watcher.truth_speed(),
-        'simulated_s': sim_t,
-    }
-    if sim_t < duration:
-        result['failure'] = f'only {sim_t:.1f} s simulated within {wall_cap:g} s'
-    return settled and travelled > 0.05, result
+def _start_recorder(argv: list[str], out: Path, verbose: bool) -> ProcessGroup:
+    """``mission.py record`` under a Supervisor, logging to ``out/recorder.log``."""
+    rec = Command('recorder', tuple(argv), {}, 'fail')
+    return ProcessGroup('recorder', [rec], LogSink(out / 'recorder.log', verbose))
+
+
+def _graph_up(
+    args: argparse.Namespace,
+    runner: ProcessGroup,
+    watcher: Watcher,
+    interrupted: threading.Event,
+    t_wall0: float,
+) -> bool:
+    """Wait for the first tracked pose (and say whether the live view came up)."""
+    up = _wait(
+        lambda: watcher.pose is not None or not runner.alive(), args.startup_timeout, interrupted
+    )
+    if not runner.alive():
+        print(f'demo: the graph stopped during start-up:\n{runner.tail()}', file=sys.stderr)
+        return False
+    if not up:
+        print(
+            f'demo: no tracked pose on /glory/pose within {args.startup_timeout:g} s',
+            file=sys.stderr,
+        )
+        return False
+    print(f'demo: graph up after {time.monotonic() - t_wall0:.1f} s', flush=True)
+    if not args.no_viewer:
+        if _wait(lambda: runner.saw('viewer ready'), 10, interrupted):
+            print('demo: live view ws://127.0.0.1:8765, open it in Foxglove', flush=True)
+        else:
+            print('demo: no live view (the viewer did not start; see the graph log)', flush=True)
+    return True
+
+
+def _stop(
+    groups: dict[str, ProcessGroup], watcher: Watcher | None, interrupted: threading.Event
+) -> None:
+    """Stop the graph, then the recorder (closing the bag), then the watcher."""
+    runner = groups.get('graph')
+    if runner is not None:
+        outcome = runner.stop()
+        if outcome.exit_code and not interrupted.is_set():
+            print(f'demo: the graph ended: {outcome.reason}:\n{runner.tail(8)}', file=sys.stderr)
+    if 'recorder' in groups:
+        groups['recorder'].stop()
+    if watcher is not None:
+        watcher.close()
 
 
 def _report(bag: Path, out: Path, args: argparse.Namespace, goal: Any) -> dict:

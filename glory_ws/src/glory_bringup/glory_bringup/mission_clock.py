@@ -49,11 +49,8 @@ class Watcher:
         self.goal_start_source = ''
         self.truth: list[tuple[float, float, float]] = []  # (stamp, x, y) after the goal
         self.lock = threading.Lock()
-        # Deep queues: this process may be starved for seconds on a loaded machine; DDS keeps
-        # receiving meanwhile, and the clock start (the first status naming the goal) and the
-        # ground truth's entry into the tolerance must not be among the samples dropped.
         self.sub_status = self.node.create_subscription(
-            PlannerStatus, '/glory/planner/status', self._on_status, QUEUE_DEPTH
+            PlannerStatus, '/glory/planner/status', self.on_status, QUEUE_DEPTH
         )
         self.node.create_subscription(PoseStamped, '/glory/pose', self._on_pose, 10)
         self.sub_odom = self.node.create_subscription(
@@ -80,7 +77,8 @@ class Watcher:
             self.goal_start = None
             self.truth.clear()
 
-    def _on_status(self, msg: Any) -> None:
+    def on_status(self, msg: Any) -> None:
+        """A planner status: kept, and the mission clock's start when it names the goal."""
         with self.lock:
             self.status = msg
             self.status_count += 1

@@ -20,13 +20,11 @@ import contextlib
 from dataclasses import dataclass
 import os
 from pathlib import Path
-import select
 import signal
 import subprocess
 import sys
 import threading
 import time
-import tty
 from typing import IO
 
 from .named import GO, STANDBY_ENV, SUPERVISOR_PID_ENV
@@ -177,68 +175,8 @@ class Child:
             self._reader.join(timeout)
 
 
-class PtyRelay:
-    """Two linked pseudo-terminals (what ``socat pty pty`` makes) without socat.
-
-    Each end is an ``os.openpty()`` pair in raw mode; a thread copies bytes between the two
-    masters. ``paths`` are the slave device paths handed to the two processes.
-    """
-
-    def __init__(self, name: str, ends: tuple[str, str]) -> None:
-        self.name = name
-        self._fds = []
-        self.paths: dict[str, str] = {}
-        for end in ends:
-            master, slave = os.openpty()
-            tty.setraw(slave)
-            os.set_blocking(master, False)
-            self._fds.append((master, slave))
-            self.paths[f'{name}.{end}'] = os.ttyname(slave)
-        self.bytes_relayed = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name=f'pty-{name}', daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        (ma, _), (mb, _) = self._fds
-        peer = {ma: mb, mb: ma}
-        pending = {ma: b'', mb: b''}  # bytes waiting to be written INTO that master
-        while not self._stop.is_set():
-            want_write = [fd for fd, data in pending.items() if data]
-            try:
-                readable, writable, _ = select.select([ma, mb], want_write, [], 0.1)
-            except (OSError, ValueError):
-                return
-            for fd in readable:
-                try:
-                    data = os.read(fd, 65536)
-                except (BlockingIOError, InterruptedError):
-                    continue
-                except OSError:  # EIO: no slave open at the moment
-                    continue
-                if data:
-                    pending[peer[fd]] += data
-                    self.bytes_relayed += len(data)
-            for fd in writable:
-                try:
-                    n = os.write(fd, pending[fd])
-                    pending[fd] = pending[fd][n:]
-                except (BlockingIOError, InterruptedError):
-                    pass
-                except OSError:
-                    pending[fd] = b''
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(1.0)
-        for master, slave in self._fds:
-            for fd in (master, slave):
-                with contextlib.suppress(OSError):
-                    os.close(fd)
-
-
 @dataclass
-class Outcome:
+class RunOutcome:
     """How a supervised run ended."""
 
     exit_code: int
@@ -309,7 +247,7 @@ class Supervisor:
         """The current process of node ``name`` (after a respawn: the new one)."""
         return next(c for c in self.children if c.name == name)
 
-    def run(self) -> Outcome:
+    def run(self) -> RunOutcome:
         """Start everything, watch, and stop everything. Always returns after a full stop."""
         try:
             self.start()
@@ -321,22 +259,22 @@ class Supervisor:
         outcome.results = results
         return outcome
 
-    def _watch(self) -> Outcome:
+    def _watch(self) -> RunOutcome:
         while True:
             outcome = self.poll()
             if outcome is not None:
                 return outcome
             time.sleep(self.options.poll_period)
 
-    def poll(self) -> Outcome | None:
-        """One look at every child: respawn what is due; an Outcome when the graph must stop.
+    def poll(self) -> RunOutcome | None:
+        """One look at every child: respawn what is due; a RunOutcome when the graph must stop.
 
         Call it from the thread that started the children (their PR_SET_PDEATHSIG follows
         that thread).
         """
         if self._stop_signal is not None:
             name = signal.Signals(self._stop_signal).name
-            return Outcome(0, f'stopped by {name}')
+            return RunOutcome(0, f'stopped by {name}')
         running = 0
         now = time.monotonic()
         for i, child in enumerate(self.children):
@@ -375,12 +313,12 @@ class Supervisor:
                 self.err(f'bringup: {child.name} (pid {child.pid}) ended: {how}; ignored')
                 continue
             if child.command.on_exit == 'shutdown' and code == 0:
-                return Outcome(0, f'{child.name} finished (exit code 0); shutting down')
-            return Outcome(
+                return RunOutcome(0, f'{child.name} finished (exit code 0); shutting down')
+            return RunOutcome(
                 1, f'node {child.name!r} (pid {child.pid}) died: {how}', culprit=child.name
             )
         if running == 0:
-            return Outcome(0, 'every node ended')
+            return RunOutcome(0, 'every node ended')
         return None
 
     def _respawn(self, old: Child) -> Child:

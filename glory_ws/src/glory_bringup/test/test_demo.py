@@ -67,7 +67,7 @@ def _status(goal, stamp_s, goal_stamp_s=0.0, phase=1):
 
 @pytest.fixture
 def watcher(ros_env):
-    from glory_bringup.demo import Watcher
+    from glory_bringup.mission_clock import Watcher
     import rclpy
 
     rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
@@ -82,11 +82,11 @@ def watcher(ros_env):
 def test_the_mission_clock_starts_at_the_goals_acceptance(watcher):
     """Not at the first status the watcher happens to receive (issue 11, item 6)."""
     watcher.expect_goal((1.6, 2.4))
-    watcher._on_status(_status((float('nan'), float('nan')), 1.0, phase=0))  # no goal yet
-    watcher._on_status(_status((0.5, 0.5), 1.5, 1.2))  # somebody else's goal
+    watcher.on_status(_status((float('nan'), float('nan')), 1.0, phase=0))  # no goal yet
+    watcher.on_status(_status((0.5, 0.5), 1.5, 1.2))  # somebody else's goal
     assert watcher.goal_start is None
-    watcher._on_status(_status((1.6, 2.4), 9.7, goal_stamp_s=3.25))  # matched late
-    watcher._on_status(_status((1.6, 2.4), 9.8, goal_stamp_s=3.25))
+    watcher.on_status(_status((1.6, 2.4), 9.7, goal_stamp_s=3.25))  # matched late
+    watcher.on_status(_status((1.6, 2.4), 9.8, goal_stamp_s=3.25))
     assert watcher.goal_start == pytest.approx(3.25)
     assert 'goal_stamp' in watcher.goal_start_source
     for t, x in ((3.0, 1.59), (3.5, 1.0), (17.8, 1.595), (17.9, 1.6)):
@@ -96,6 +96,34 @@ def test_the_mission_clock_starts_at_the_goals_acceptance(watcher):
 
 def test_without_goal_stamp_the_clock_falls_back_and_says_so(watcher):
     watcher.expect_goal((1.6, 2.4))
-    watcher._on_status(_status((1.6, 2.4), 0.3))
+    watcher.on_status(_status((1.6, 2.4), 0.3))
     assert watcher.goal_start == pytest.approx(0.3)
     assert 'leaves PlannerStatus.goal_stamp zero' in watcher.goal_start_source
+
+
+def test_goal_follower_ends_on_rejection_settle_or_timeout():
+    from glory_bringup.demo_watch import GoalFollower
+    from glory_msgs.msg import PlannerStatus
+
+    rejected = _status((5.0, 5.0), 1.0, phase=PlannerStatus.REJECTED)
+    rejected.text = 'goal rejected: outside the arena'
+    step = GoalFollower(60.0, 600.0, t0_wall=0.0).step(rejected, None, 1.0)
+    assert step.done and step.failure == 'rejected: goal rejected: outside the arena'
+
+    f = GoalFollower(60.0, 600.0, t0_wall=0.0)
+    goal = (1.6, 2.4)
+    assert f.step(_status(goal, 5.0, 0.5, PlannerStatus.CRUISING), 0.5, 4.0) == f.step(
+        None, 0.5, 4.1
+    )  # nothing happens
+    step = f.step(_status(goal, 15.9, 0.5, PlannerStatus.REACHED), 0.5, 16.0)
+    assert step.reached and not step.done and f.reached_stamp == pytest.approx(15.9)
+    assert not f.step(_status(goal, 17.3, 0.5, PlannerStatus.REACHED), 0.5, 17.0).done
+    step = f.step(_status(goal, 17.5, 0.5, PlannerStatus.REACHED), 0.5, 17.1)
+    assert step.done and step.failure is None and not step.reached  # 1.5 s simulated settled
+
+    late = GoalFollower(10.0, 600.0, t0_wall=0.0)
+    step = late.step(_status(goal, 10.6, 0.5, PlannerStatus.CRUISING), 0.5, 30.0)
+    assert step.done and step.failure == 'timeout 10 s simulated'
+    wall = GoalFollower(60.0, 20.0, t0_wall=0.0)
+    step = wall.step(_status(goal, 3.0, 0.5, PlannerStatus.CRUISING), 0.5, 20.5)
+    assert step.failure == 'timeout 20 s wall' and 'not reached within 20 s wall' in step.say
