@@ -9,12 +9,10 @@ import sys
 
 from glory_common.dds import apply_dds_profile
 
+from .command_lines import Command, LaunchOptions, build_commands
 from .profiles import (
-    Command,
-    LaunchOptions,
     Profile,
     ProfileError,
-    build_commands,
     default_profiles,
     describe,
     load_profiles,

@@ -40,11 +40,12 @@ from typing import Any
 from glory_common.dds import apply_dds_profile
 
 from .bringup_cli import graph_commands
+from .command_lines import Command
 from .demo_watch import EXP61_START, watch_free, watch_goal
 from .mission_cli.goal import send_goal
 from .mission_clock import Watcher, bag_truth_mission_time
 from .process_group import LogSink, ProcessGroup
-from .profiles import Command, ProfileError
+from .profiles import ProfileError
 from .pty_pair import LinkedPtyPair
 from .resources import script_file
 

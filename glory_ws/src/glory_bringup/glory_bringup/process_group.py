@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from .profiles import Command
+from .command_lines import Command
 from .pty_pair import LinkedPtyPair
 from .supervisor import RunOutcome, Supervisor, SupervisorOptions
 

@@ -27,8 +27,8 @@ import threading
 import time
 from typing import IO
 
+from .command_lines import Command
 from .named import GO, STANDBY_ENV, SUPERVISOR_PID_ENV
-from .profiles import Command
 
 CHECK_FIELDS_ENV = 'ROS_PYTHON_CHECK_FIELDS'
 RESPAWN_ENV = 'GLORY_RESPAWN'

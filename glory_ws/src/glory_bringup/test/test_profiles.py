@@ -3,11 +3,9 @@
 from dataclasses import replace
 from pathlib import Path
 
+from glory_bringup.command_lines import LaunchOptions, build_commands, format_param
 from glory_bringup.profiles import (
-    LaunchOptions,
     ProfileError,
-    build_commands,
-    format_param,
     load_profiles,
     normalize_namespace,
     parse_overrides,

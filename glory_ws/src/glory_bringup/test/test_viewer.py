@@ -283,7 +283,8 @@ def test_non_loopback_bind_is_logged_and_offers_no_control(start_node):
 
 @pytest.mark.parametrize('profile', ['sim', 'sim-lockstep', 'sim-radio', 'real', 'replay'])
 def test_profiles_start_the_viewer_only_with_viewer_on(profile):
-    from glory_bringup.profiles import LaunchOptions, build_commands, load_profiles
+    from glory_bringup.command_lines import LaunchOptions, build_commands
+    from glory_bringup.profiles import load_profiles
 
     p = load_profiles()[profile]
     variables = {'bag': '/nonexistent'} if profile == 'replay' else {}
