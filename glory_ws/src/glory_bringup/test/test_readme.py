@@ -32,6 +32,7 @@ import time
 
 from geometry_msgs.msg import PoseStamped
 from glory_bringup.bag import BagReader
+from glory_msgs.msg import PlannerStatus
 from glory_testing import REPO_ROOT, wait_for
 from nav_msgs.msg import Odometry
 import pytest
@@ -47,7 +48,6 @@ PREFIXES = {
     'info': 'ros2 bag info',
     'play': 'ros2 bag play',
 }
-REACHED = 4  # glory_msgs/msg/PlannerStatus.REACHED
 
 
 def _using_it_lines() -> list[str]:
@@ -223,7 +223,7 @@ def _mission(start_node, ros_node, cmds, lines, goal, work) -> None:
     assert result.returncode == 0, _text(result)
     status = yaml.safe_load(result.stdout.split('\n---')[0])
     assert isinstance(status, dict) and 'phase' in status, _text(result)
-    assert status['phase'] == REACHED, _text(result)
+    assert status['phase'] == PlannerStatus.REACHED, _text(result)
 
     # Ctrl-C in terminal 2: the bag closes cleanly; then the graph stops
     recorder.send_signal(signal.SIGINT)

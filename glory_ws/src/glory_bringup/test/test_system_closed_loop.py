@@ -71,7 +71,9 @@ def _run_mission(start_node, ros_node, radio_link: Path | None) -> dict[str, flo
     goal.pose.orientation.w = 1.0
     goal_pub.publish(goal)
     wait_for(lambda: any(m.phase == PlannerStatus.REACHED for m in status.messages), 300, 0.2)
-    t_reached = min(_t(m.header.stamp) for m in status.messages if m.phase == 4)
+    t_reached = min(
+        _t(m.header.stamp) for m in status.messages if m.phase == PlannerStatus.REACHED
+    )
     # Settle: keep holding for 3 s of simulated time.
     wait_for(lambda: _t(odom.messages[-1].header.stamp) > t_reached + 3.0, 120, 0.2)
     for n in nodes:

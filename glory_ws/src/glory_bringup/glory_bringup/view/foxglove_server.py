@@ -113,9 +113,6 @@ class ServerCallbacks(ServerListener):
     def on_subscribe(self, client, channel) -> None:
         self._subscribed(client.id, channel.topic)
 
-    def on_unsubscribe(self, client, channel) -> None:
-        pass
-
     def on_client_advertise(self, client, channel) -> None:
         self._advertise(
             client.id, channel.id, channel.topic, channel.schema_name, channel.encoding
