@@ -38,7 +38,7 @@ def _start_viewer(start_node, **params):
     return proc, url
 
 
-class CameraFeed:
+class FramePublisher:
     """Publishes 800x600 bgr8 frames and a pose from the test's node until stopped."""
 
     def __init__(self, node, rate_hz: float = 30.0) -> None:
@@ -167,7 +167,7 @@ def test_client_publish_goal_only_and_bad_input_refused(start_node, ros_node):
 def test_slow_consumer_is_dropped_and_counted_never_stalling(start_node, ros_node):
     proc, url = _start_viewer(start_node, message_backlog=8)
     diags = ros_node.collect(DiagnosticArray, '/diagnostics', 50)
-    feed = CameraFeed(ros_node.node)
+    feed = FramePublisher(ros_node.node)
     try:
         # A client that subscribes to the camera and never reads, with a tiny socket buffer.
         sock = socket.socket()
@@ -211,7 +211,7 @@ def test_slow_consumer_is_dropped_and_counted_never_stalling(start_node, ros_nod
 @pytest.mark.timeout(240)
 def test_twenty_connects_and_disconnects_mid_frame(start_node, ros_node):
     proc, url = _start_viewer(start_node)
-    feed = CameraFeed(ros_node.node)
+    feed = FramePublisher(ros_node.node)
     try:
         port = int(url.rsplit(':', 1)[1])
         for i in range(20):
