@@ -11,7 +11,6 @@ planner. ``--scenario FILE`` writes the same commands as a glory_sim scenario (n
 Safety: the verb refuses to start while another node publishes motor commands; on SIGINT,
 SIGTERM or the end it sends HOLD (all 0) commands, and the microcontroller holds when the
 commands stop. Exit codes: 0 done, 1 interrupted or no subscriber, 2 bad arguments.
-Stand-alone until the verb registry is merged: ``python -m glory_bringup.mission_cli.excite``.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 Verb module of the mission CLI (``add_parser(subparsers)``, ``run(args, ros_argv) -> int``);
 the work is glory_sim.fit (no rclpy). Exit codes: 0 ok, 1 failure, 2 unusable bag or
-arguments. Until the verb registry is merged: ``python -m glory_bringup.mission_cli.fit``.
+arguments.
 """
 
 from __future__ import annotations

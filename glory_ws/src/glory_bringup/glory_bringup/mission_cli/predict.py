@@ -2,8 +2,7 @@
 
 The recorded commands through the model alone (glory_sim.fit.predict), from the first
 tracked state; prints the drift against the track over time, with the nominal model's beside
-it. Exit codes: 0 ok, 2 unusable bag or robot file. Stand-alone until the verb registry is
-merged: ``python -m glory_bringup.mission_cli.predict``.
+it. Exit codes: 0 ok, 2 unusable bag or robot file.
 """
 
 from __future__ import annotations
