@@ -38,7 +38,7 @@ def _start_viewer(start_node, **params):
     return proc, url
 
 
-class CameraFeed:
+class FramePublisher:
     """Publishes 800x600 bgr8 frames and a pose from the test's node until stopped."""
 
     def __init__(self, node, rate_hz: float = 30.0) -> None:
@@ -167,7 +167,7 @@ def test_client_publish_goal_only_and_bad_input_refused(start_node, ros_node):
 def test_slow_consumer_is_dropped_and_counted_never_stalling(start_node, ros_node):
     proc, url = _start_viewer(start_node, message_backlog=8)
     diags = ros_node.collect(DiagnosticArray, '/diagnostics', 50)
-    feed = CameraFeed(ros_node.node)
+    feed = FramePublisher(ros_node.node)
     try:
         # A client that subscribes to the camera and never reads, with a tiny socket buffer.
         sock = socket.socket()
@@ -211,7 +211,7 @@ def test_slow_consumer_is_dropped_and_counted_never_stalling(start_node, ros_nod
 @pytest.mark.timeout(240)
 def test_twenty_connects_and_disconnects_mid_frame(start_node, ros_node):
     proc, url = _start_viewer(start_node)
-    feed = CameraFeed(ros_node.node)
+    feed = FramePublisher(ros_node.node)
     try:
         port = int(url.rsplit(':', 1)[1])
         for i in range(20):
@@ -283,7 +283,8 @@ def test_non_loopback_bind_is_logged_and_offers_no_control(start_node):
 
 @pytest.mark.parametrize('profile', ['sim', 'sim-lockstep', 'sim-radio', 'real', 'replay'])
 def test_profiles_start_the_viewer_only_with_viewer_on(profile):
-    from glory_bringup.profiles import LaunchOptions, build_commands, load_profiles
+    from glory_bringup.command_lines import LaunchOptions, build_commands
+    from glory_bringup.profiles import load_profiles
 
     p = load_profiles()[profile]
     variables = {'bag': '/nonexistent'} if profile == 'replay' else {}
@@ -308,12 +309,12 @@ def test_profiles_start_the_viewer_only_with_viewer_on(profile):
 
 
 def test_shipped_layout_is_the_built_one_and_names_served_topics():
-    from glory_bringup import viewer_node
-    from glory_bringup.layout import layout_json
+    from glory_bringup.view.layout import layout_json
+    from glory_bringup.view.passthrough import PASSTHROUGH
 
     shipped = (Path(__file__).parents[1] / 'config' / 'foxglove_layout.json').read_text()
-    assert shipped == layout_json(), 'regenerate: python -m glory_bringup.layout > config/...'
-    served = {'/' + t for t, *_ in viewer_node.PASSTHROUGH} | {'/camera/image_jpeg', '/goal_pose'}
+    assert shipped == layout_json(), 'regenerate: python -m glory_bringup.view.layout > config/...'
+    served = {'/' + t for t, *_ in PASSTHROUGH} | {'/camera/image_jpeg', '/goal_pose'}
     topics = set(re.findall(r'"(/[a-z_/]+)[.\[]?', shipped)) - {'/glory_planner/stop'}
     assert topics <= served, topics - served
 
