@@ -27,6 +27,17 @@
   and drops that first sample; it is repaired at the writer's next heartbeat. Measured (8 runs
   against a running subscriber): 5 of 8 goals acknowledged only ~3.0 s after publishing with
   the default period, every one within 0.11 s with 0.1 s (bench/bench_ros2_cli.py).
+  Where it listens (issue 29): on loopback only. The UDP transport binds 127.0.0.1 alone (its
+  interface allowlist), discovery is unicast to 127.0.0.1 (no multicast listener: the unicast
+  metatraffic locator below), and the initial peers cover 32 participants per host (the same
+  range as rmw_fastrtps's LOCALHOST mode; a base station runs about 10). Measured with the
+  stock settings: every participant bound 0.0.0.0 and a DDS participant on another host that
+  knew the base station's address joined the graph, read poses and moved the ball.
+  apply_dds_profile sets ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT next to this file: with
+  LOCALHOST, rmw_fastrtps appends a UDP transport of its own that binds 0.0.0.0 (output sockets
+  on every interface), which would undo the allowlist. Two hosts (GLORY_DDS_INTERFACES,
+  ROS_STATIC_PEERS) get a copy of this file with the link's interface in the allowlist and the
+  peers in the initial peers (glory_common.dds.render_profile); nothing else differs.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
@@ -41,6 +52,12 @@
       <type>UDPv4</type>
       <sendBufferSize>4194304</sendBufferSize>
       <receiveBufferSize>4194304</receiveBufferSize>
+      <maxInitialPeersRange>32</maxInitialPeersRange>
+      <interfaces>
+        <allowlist>
+          <interface name="127.0.0.1"/>
+        </allowlist>
+      </interfaces>
     </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="glory_default" is_default_profile="true">
@@ -59,6 +76,12 @@
             <period><sec>0</sec><nanosec>100000000</nanosec></period>
           </initialAnnouncements>
         </discovery_config>
+        <metatrafficUnicastLocatorList>
+          <locator><udpv4><address>0.0.0.0</address></udpv4></locator>
+        </metatrafficUnicastLocatorList>
+        <initialPeersList>
+          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+        </initialPeersList>
       </builtin>
     </rtps>
   </participant>

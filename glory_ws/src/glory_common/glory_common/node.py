@@ -27,7 +27,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from glory_common.dds import apply_dds_profile
+from glory_common.dds import DdsScopeError, apply_dds_profile
 from glory_common.params import Param, ParamError, validate
 
 # Parameters rclpy or the ROS tools may set on any node.
@@ -161,7 +161,12 @@ def run_node(
     the user chose one, so a node started alone gets the same transports as under bringup.py.
     """
     handle_help(description, table, args)
-    apply_dds_profile()  # before the first participant: the graph's transports and discovery
+    prog = (list(sys.argv if args is None else args) or ['node'])[0]
+    try:
+        apply_dds_profile()  # before the first participant: the graph's transports, discovery
+    except DdsScopeError as exc:
+        print(f'{prog}: {exc}', file=sys.stderr, flush=True)
+        return 2
     if orderly_sigint:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
@@ -185,7 +190,6 @@ def run_node(
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParamError, *errors) as exc:
-        prog = (list(sys.argv if args is None else args) or ['node'])[0]
         print(f'{prog}: {exc}', file=sys.stderr, flush=True)
         code = 2
     finally:
