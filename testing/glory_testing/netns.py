@@ -1,0 +1,245 @@
+"""Hosts on one machine: network namespaces on one link, each with its own /dev/shm (root only).
+
+A :class:`NetLab` makes one network namespace per host (``glory-<N>-<host>``), joins them by a
+veth pair (two hosts) or through a bridge in a switch namespace (three or more), gives each
+host ``10.231.<N>.<i>/24`` on its interface ``g<N>-<host>`` and brings loopback up. No route
+leaves a namespace, so traffic only ever goes between the lab's own addresses. Each host also
+has a mount namespace of its own with a fresh tmpfs on ``/dev/shm`` (held by a sleeping
+process), so that no shared-memory transport crosses the "network": two namespaces of one
+machine would otherwise share ``/dev/shm`` and Fast DDS would carry traffic across a cut link.
+Processes run in a host with ``lab.popen(host, argv)`` (``nsenter`` into both namespaces).
+``N`` is an exclusive lease (a file lock, as the test domains), so labs of tests running at the
+same time never collide; :meth:`NetLab.close` ends every process it started and removes the
+namespaces (their veths go with them). Needs root, ``ip`` (iproute2) and ``unshare``/``nsenter``
+(util-linux); :func:`unavailable` says what is missing, for a skip.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+import contextlib
+from dataclasses import dataclass
+import fcntl
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+from typing import Any
+
+LEASE_DIR = Path(os.environ.get('GLORY_NETLAB_LOCK_DIR', '/tmp/glory_netlab_leases'))
+LAB_RANGE = range(1, 255)  # the third octet of 10.231.N.0/24
+SHM_SIZE = '512m'
+
+
+def unavailable() -> str | None:
+    """Why a NetLab cannot be made on this machine (a skip reason), or None."""
+    if os.geteuid() != 0:
+        return 'needs root (network namespaces): run the tests as root, as CI does'
+    for tool, package in (('ip', 'iproute2'), ('unshare', 'util-linux'), ('nsenter', 'util-linux')):
+        if shutil.which(tool) is None:
+            return f'needs `{tool}`: apt-get install {package}'
+    res = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True)
+    if res.returncode != 0:
+        return f'`ip netns` does not work here: {res.stderr.strip()}'
+    return None
+
+
+def _ip(*args: str) -> None:
+    res = subprocess.run(['ip', *args], capture_output=True, text=True)
+    if res.returncode != 0:
+        raise RuntimeError(f'ip {" ".join(args)}: {res.stderr.strip()}')
+
+
+@dataclass(frozen=True)
+class LabHost:
+    """One host of a lab: its namespace, interface on the link and address."""
+
+    name: str
+    netns: str
+    iface: str
+    address: str
+
+
+class _Lease:
+    """An exclusive lab number on this machine, held by a file lock until released."""
+
+    def __init__(self) -> None:
+        LEASE_DIR.mkdir(parents=True, exist_ok=True)
+        start = (os.getpid() * 7919) % len(LAB_RANGE)
+        for i in range(len(LAB_RANGE)):
+            number = LAB_RANGE[(start + i) % len(LAB_RANGE)]
+            fd = os.open(LEASE_DIR / f'{number}.lock', os.O_CREAT | os.O_RDWR, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                continue
+            self.number, self._fd = number, fd
+            return
+        raise RuntimeError(f'every lab number in {LAB_RANGE} is taken')
+
+    def release(self) -> None:
+        if self._fd >= 0:
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
+            os.close(self._fd)
+            self._fd = -1
+
+
+class NetLab:
+    """Hosts ``names`` on one link (see the module doc); a context manager."""
+
+    def __init__(self, names: Sequence[str]) -> None:
+        if len(names) < 2 or len(set(names)) != len(names):
+            raise ValueError(f'a lab needs two or more distinct host names, got {names}')
+        self._lease = _Lease()
+        n = self._lease.number
+        self.subnet = f'10.231.{n}.0/24'
+        self.hosts = {
+            name: LabHost(name, f'glory-{n}-{name}', f'g{n}-{name}'[:15], f'10.231.{n}.{i + 1}')
+            for i, name in enumerate(names)
+        }
+        self.switch = f'glory-{n}-sw' if len(names) > 2 else None
+        self._holders: dict[str, subprocess.Popen] = {}
+        self._procs: list[subprocess.Popen] = []
+        try:
+            self._remove_namespaces()  # leftovers of a run that died holding this number
+            self._build()
+        except BaseException:
+            self.close()
+            raise
+
+    def _build(self) -> None:
+        n = self._lease.number
+        for host in self.hosts.values():
+            _ip('netns', 'add', host.netns)
+            _ip('-n', host.netns, 'link', 'set', 'lo', 'up')
+        hosts = list(self.hosts.values())
+        if self.switch is None:
+            a, b = hosts
+            veth = ['type', 'veth', 'peer', 'name', b.iface, 'netns', b.netns]
+            _ip('link', 'add', a.iface, 'netns', a.netns, *veth)
+        else:
+            _ip('netns', 'add', self.switch)
+            bridge = f'gbr{n}'
+            _ip('-n', self.switch, 'link', 'add', bridge, 'type', 'bridge')
+            _ip('-n', self.switch, 'link', 'set', bridge, 'up')
+            for host in hosts:
+                port = f's{n}-{host.name}'[:15]
+                veth = ['type', 'veth', 'peer', 'name', port, 'netns', self.switch]
+                _ip('link', 'add', host.iface, 'netns', host.netns, *veth)
+                _ip('-n', self.switch, 'link', 'set', port, 'master', bridge, 'up')
+        for host in hosts:
+            _ip('-n', host.netns, 'addr', 'add', f'{host.address}/24', 'dev', host.iface)
+            _ip('-n', host.netns, 'link', 'set', host.iface, 'up')
+            self._holders[host.name] = self._start_holder(host)
+
+    def _start_holder(self, host: LabHost) -> subprocess.Popen:
+        """A process that holds the host's mount namespace, with a fresh tmpfs on /dev/shm."""
+        script = (
+            f'mount -t tmpfs -o size={SHM_SIZE},mode=1777 glory-shm /dev/shm '
+            '&& echo ready && exec sleep infinity'
+        )
+        enter = ['ip', 'netns', 'exec', host.netns, 'unshare', '--mount']
+        holder = subprocess.Popen(
+            [*enter, '--propagation', 'private', '--', 'sh', '-c', script],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+        )
+        line = holder.stdout.readline().strip()
+        if line != 'ready':
+            holder.kill()
+            raise RuntimeError(f'host {host.name}: no mount namespace: {holder.stderr.read()}')
+        return holder
+
+    def __enter__(self) -> NetLab:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def host(self, name: str) -> LabHost:
+        return self.hosts[name]
+
+    def enter_argv(self, host: str, argv: Sequence[str]) -> list[str]:
+        """``argv`` run inside ``host``'s network and mount namespaces."""
+        holder = self._holders[host]
+        return ['nsenter', '-t', str(holder.pid), '-n', '-m', '--', *argv]
+
+    def popen(self, host: str, argv: Sequence[str], **kwargs: Any) -> subprocess.Popen:
+        """Start ``argv`` in ``host`` (its own session; ended at :meth:`close`)."""
+        kwargs.setdefault('stdin', subprocess.DEVNULL)
+        kwargs.setdefault('start_new_session', True)
+        proc = subprocess.Popen(self.enter_argv(host, argv), **kwargs)
+        self._procs.append(proc)
+        return proc
+
+    def run(
+        self, host: str, argv: Sequence[str], env: Mapping[str, str] | None = None, **kw: Any
+    ) -> subprocess.CompletedProcess:
+        """Run ``argv`` in ``host`` to its end (text output captured)."""
+        kw.setdefault('timeout', 60)
+        return subprocess.run(
+            self.enter_argv(host, argv), capture_output=True, text=True, env=env, **kw
+        )
+
+    def listening_udp(self, host: str) -> list[tuple[str, str]]:
+        """``ss -Hlunp`` in ``host``: (local address:port, process) of every UDP socket."""
+        out = self.run(host, ['ss', '-H', '-l', '-u', '-n', '-p']).stdout
+        rows = []
+        for line in out.splitlines():
+            fields = line.split()
+            if len(fields) >= 5:
+                rows.append((fields[3], ' '.join(fields[5:])))
+        return rows
+
+    def cut(self, host: str) -> None:
+        """Take ``host``'s interface on the link down (``ip link set ... down``)."""
+        h = self.hosts[host]
+        _ip('-n', h.netns, 'link', 'set', h.iface, 'down')
+
+    def restore(self, host: str) -> None:
+        """Bring ``host``'s interface on the link up again."""
+        h = self.hosts[host]
+        _ip('-n', h.netns, 'link', 'set', h.iface, 'up')
+
+    def stop(self, proc: subprocess.Popen, timeout: float = 10.0) -> int | None:
+        """SIGINT, wait ``timeout`` s, then SIGKILL the process's group; its exit code."""
+        if proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGINT)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                proc.wait(timeout)
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.wait(5.0)
+        return proc.returncode
+
+    def _remove_namespaces(self) -> None:
+        names = [h.netns for h in self.hosts.values()]
+        if self.switch:
+            names.append(self.switch)
+        existing = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True).stdout
+        present = {line.split()[0] for line in existing.splitlines() if line.strip()}
+        for name in names:
+            if name in present:
+                subprocess.run(['ip', 'netns', 'del', name], capture_output=True)
+
+    def close(self) -> None:
+        """End every process started here, remove the namespaces, release the lab number."""
+        for proc in reversed(self._procs):
+            self.stop(proc, 3.0)
+        self._procs.clear()
+        for holder in self._holders.values():
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(holder.pid, signal.SIGKILL)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                holder.wait(5.0)
+        self._holders.clear()
+        with contextlib.suppress(Exception):
+            self._remove_namespaces()
+        self._lease.release()
