@@ -11,6 +11,7 @@ PYTHON=${PYTHON:-python3}
 GLORY_CAMERA_YAML=${GLORY_CAMERA_YAML:-/config/camera.yaml}
 GLORY_CAMERA=${GLORY_CAMERA:-/dev/video0}
 GLORY_RADIO_PORT=${GLORY_RADIO_PORT:-/dev/ttyUSB0}
+ROS_SECURITY_KEYSTORE=${ROS_SECURITY_KEYSTORE:-/keystore}
 
 usage() {
   cat <<USAGE
@@ -31,6 +32,9 @@ anything else is executed as a command (bash, ros2 topic echo /glory/pose, ...).
 
 The calibration file \$GLORY_CAMERA_YAML ($GLORY_CAMERA_YAML), if present, replaces the
 default camera.yaml of glory_vision for every node (mount it with -v HOST.yaml:$GLORY_CAMERA_YAML:ro).
+DDS security (SROS2) is on by default: ROS_SECURITY_ENABLE=true, ROS_SECURITY_STRATEGY=Enforce,
+the keystore \$ROS_SECURITY_KEYSTORE ($ROS_SECURITY_KEYSTORE) made on first use (mount a volume
+there to keep it); every node runs in its enclave /glory/<node>, other commands in /glory/tools.
 USAGE
 }
 
@@ -71,6 +75,36 @@ install_calibration() {
   fi
 }
 
+ensure_keystore() {  # SROS2: the keystore and an enclave for every node (glory_bringup.enclaves)
+  if [ "${ROS_SECURITY_ENABLE:-false}" != true ]; then
+    echo "entrypoint: warning: DDS security is off (ROS_SECURITY_ENABLE=${ROS_SECURITY_ENABLE:-unset}); anyone who reaches the graph's DDS ports can join it" >&2
+    return 0
+  fi
+  export ROS_SECURITY_KEYSTORE ROS_SECURITY_STRATEGY=${ROS_SECURITY_STRATEGY:-Enforce}
+  export ROS_SECURITY_ENCLAVE_OVERRIDE=${ROS_SECURITY_ENCLAVE_OVERRIDE:-/glory/tools}
+  local profiles missing enclave
+  profiles="$(share_of glory_bringup)/config/profiles.yaml"
+  missing=$("$PYTHON" -m glory_bringup.enclaves "$profiles" --missing "$ROS_SECURITY_KEYSTORE")
+  if [ -n "$missing" ]; then
+    if ! ros2 security --help > /dev/null 2>&1; then
+      echo "entrypoint: ROS_SECURITY_ENABLE=true but the keystore $ROS_SECURITY_KEYSTORE lacks enclaves ($(echo "$missing" | tr '\n' ' ')) and \`ros2 security\` (ros-jazzy-sros2) is not installed; give a keystore or -e ROS_SECURITY_ENABLE=false" >&2
+      exit 2
+    fi
+    if [ ! -d "$ROS_SECURITY_KEYSTORE/enclaves" ]; then
+      ros2 security create_keystore "$ROS_SECURITY_KEYSTORE" > /dev/null
+    fi
+    for enclave in $missing; do
+      ros2 security create_enclave "$ROS_SECURITY_KEYSTORE" "$enclave" > /dev/null
+    done
+    missing=$("$PYTHON" -m glory_bringup.enclaves "$profiles" --missing "$ROS_SECURITY_KEYSTORE")
+    if [ -n "$missing" ]; then
+      echo "entrypoint: could not make the enclaves $(echo "$missing" | tr '\n' ' ') in $ROS_SECURITY_KEYSTORE" >&2
+      exit 2
+    fi
+  fi
+  echo "entrypoint: DDS security $ROS_SECURITY_STRATEGY with the keystore $ROS_SECURITY_KEYSTORE" >&2
+}
+
 bringup() {
   exec "$PYTHON" "$(script_of glory_bringup bringup.py)" \
     --profiles "$(share_of glory_bringup)/config/profiles.yaml" "$@"
@@ -81,6 +115,10 @@ cmd=${1:-help}
 case "$cmd" in
   help | -h | --help | calibrate) ;;  # calibrate may be about to write a new file
   *) install_calibration ;;
+esac
+case "$cmd" in
+  help | -h | --help | calibrate | detect) ;;  # no DDS
+  *) ensure_keystore ;;
 esac
 case "$cmd" in
   base-station)

@@ -16,27 +16,64 @@ namespaces (their veths go with them). Needs root, ``ip`` (iproute2) and ``unsha
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 import contextlib
 from dataclasses import dataclass
 import fcntl
+import json
 import os
 from pathlib import Path
 import shutil
 import signal
 import subprocess
-from typing import Any
+import sys
+import threading
+import time
+from typing import IO, Any
 
 LEASE_DIR = Path(os.environ.get('GLORY_NETLAB_LOCK_DIR', '/tmp/glory_netlab_leases'))
 LAB_RANGE = range(1, 255)  # the third octet of 10.231.N.0/24
 SHM_SIZE = '512m'
+NODES = Path(__file__).resolve().parents[1] / 'nodes'
+PROBE = NODES / 'graph_probe.py'  # the test's eyes in a host (JSON lines)
+INTRUDER = NODES / 'dds_intruder.py'  # a stranger's participant (stock rclpy)
+# What a process of a host inherits from the test process only by accident: the test process
+# applied the Glory profile to itself (glory_testing), a host's processes apply their own.
+_OWN_DDS = (
+    'FASTRTPS_DEFAULT_PROFILES_FILE',
+    'GLORY_DDS_PROFILE',
+    'GLORY_DDS_INTERFACES',
+    'GLORY_DDS_SHM',
+    'ROS_STATIC_PEERS',
+    'ROS_LOCALHOST_ONLY',
+)
+
+
+def host_env(domain_id: int, home: Path, **extra: str) -> dict[str, str]:
+    """The environment a user's shell on a host would give a Glory command: the test's
+    environment without its DDS profile, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (as the
+    README and the tests run the graph), the lab's domain, its own HOME; ``extra`` on top."""
+    env = {k: v for k, v in os.environ.items() if k not in _OWN_DDS}
+    env.update(
+        ROS_DOMAIN_ID=str(domain_id),
+        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+        PYTHONUNBUFFERED='1',
+        RCUTILS_COLORIZED_OUTPUT='0',
+        HOME=str(home),
+    )
+    env.update(extra)
+    return env
 
 
 def unavailable() -> str | None:
     """Why a NetLab cannot be made on this machine (a skip reason), or None."""
     if os.geteuid() != 0:
         return 'needs root (network namespaces): run the tests as root, as CI does'
-    for tool, package in (('ip', 'iproute2'), ('unshare', 'util-linux'), ('nsenter', 'util-linux')):
+    for tool, package in (
+        ('ip', 'iproute2'),
+        ('unshare', 'util-linux'),
+        ('nsenter', 'util-linux'),
+    ):
         if shutil.which(tool) is None:
             return f'needs `{tool}`: apt-get install {package}'
     res = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True)
@@ -243,3 +280,56 @@ class NetLab:
         with contextlib.suppress(Exception):
             self._remove_namespaces()
         self._lease.release()
+
+
+class JsonLines:
+    """A process's stdout read as JSON lines in a thread (e.g. :data:`PROBE`'s records)."""
+
+    def __init__(self, stream: IO[bytes] | IO[str]) -> None:
+        self._lock = threading.Lock()
+        self._records: list[dict[str, Any]] = []
+        self.other: list[str] = []  # lines that are not JSON (warnings, tracebacks)
+        self._thread = threading.Thread(target=self._read, args=(stream,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream: IO[bytes] | IO[str]) -> None:
+        for raw in iter(stream.readline, b'' if 'b' in getattr(stream, 'mode', 'rb') else ''):
+            line = raw.decode(errors='replace') if isinstance(raw, bytes) else raw
+            try:
+                record = json.loads(line)
+            except ValueError:
+                self.other.append(line.rstrip())
+                continue
+            record['wall'] = time.monotonic()
+            with self._lock:
+                self._records.append(record)
+
+    def records(self, kind: str | None = None, since: float = 0.0) -> list[dict[str, Any]]:
+        """The records so far (of ``kind``; received at monotonic time ``since`` or later)."""
+        with self._lock:
+            return [
+                r
+                for r in self._records
+                if (kind is None or r.get('k') == kind) and r['wall'] >= since
+            ]
+
+    def last(self, kind: str) -> dict[str, Any] | None:
+        found = self.records(kind)
+        return found[-1] if found else None
+
+    def wait(self, predicate: Callable[[], Any], timeout: float, what: str) -> Any:
+        """Poll ``predicate`` until it is truthy; TimeoutError naming ``what`` otherwise."""
+        deadline = time.monotonic() + timeout
+        while True:
+            value = predicate()
+            if value:
+                return value
+            if time.monotonic() > deadline:
+                tail = '\n'.join(self.other[-20:])
+                raise TimeoutError(f'{what}: not within {timeout} s\n{tail}')
+            time.sleep(0.05)
+
+
+def python_argv(script: Path | str, *args: str) -> list[str]:
+    """``script`` run by this interpreter (the venv's: its ROS wheels and Glory packages)."""
+    return [sys.executable, str(script), *args]

@@ -6,9 +6,13 @@ import argparse
 import os
 import signal
 import sys
+import threading
 
-from glory_common.dds import apply_dds_profile
+from glory_common.dds import DdsScopeError, apply_dds_profile
 
+from .dds_watch import ListenWatch, graph_scope_line, node_scope
+from .enclaves import with_enclaves
+from .host_split import link_env
 from .profiles import (
     Command,
     LaunchOptions,
@@ -147,6 +151,7 @@ def main(argv: list[str] | None = None) -> int:
             respawn=respawn,
         )
         dry = args.list or args.dry_run
+        link = link_env(profile.link, {**profile.variables, **options.variables}, profile.name)
         commands, relays = resolve(profile, options, dry)
     except ProfileError as exc:
         print(f'bringup: {exc}', file=sys.stderr)
@@ -160,8 +165,30 @@ def main(argv: list[str] | None = None) -> int:
         print(f'bringup: pty pair {relay.name}: {relay.paths}', file=sys.stderr, flush=True)
 
     env = dict(os.environ)
-    apply_dds_profile(env)  # large camera frames through shared memory (glory_common/fastdds.xml)
+    env.update(link)  # a host of two: the dedicated link and its peer (host_split)
+    commands = with_enclaves(commands, env)  # SROS2: each node in its own enclave
+    try:
+        # loopback only unless on a link; large frames through shared memory (fastdds.xml)
+        apply_dds_profile(env)
+        scopes = {c.name: node_scope({**env, **c.env}) for c in commands}
+    except DdsScopeError as exc:
+        for relay in relays:
+            relay.close()
+        print(f'bringup: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+    print(f'bringup: {graph_scope_line(scopes)}', file=sys.stderr, flush=True)
     sup = Supervisor(commands, SupervisorOptions(args.grace, args.term_grace), env=env)
+    watch_stop = threading.Event()
+    watch = ListenWatch(
+        scopes, lambda text: print(f'bringup: {text}', file=sys.stderr, flush=True)
+    )
+    threading.Thread(
+        target=watch.run,
+        args=(lambda: [(c.name, c.pid) for c in sup.children if c.popen.returncode is None],),
+        kwargs={'stop': watch_stop, 'period': 2.0},
+        name='dds-watch',
+        daemon=True,
+    ).start()
 
     def on_signal(signum: int, _frame: object) -> None:
         sup.request_stop(signum)
@@ -172,6 +199,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         outcome = sup.run()
     finally:
+        watch_stop.set()
         for relay in relays:
             relay.close()
     for name, how in (outcome.results or {}).items():

@@ -124,6 +124,7 @@ class Profile:
     variables: Mapping[str, str] = field(default_factory=dict)
     required: tuple[str, ...] = ()
     source: Path | None = None
+    link: Any = None  # host_split.HostLink: a profile that runs one host of two
 
 
 @dataclass(frozen=True)
@@ -170,7 +171,7 @@ def _parse_profile(name: str, body: Any, path: Path) -> Profile:
     where = f'{path}: profile {name!r}'
     if not isinstance(body, dict):
         raise ProfileError(f'{where}: expected a mapping')
-    unknown = set(body) - {'description', 'nodes', 'pty_pairs', 'variables', 'required'}
+    unknown = set(body) - {'description', 'nodes', 'pty_pairs', 'variables', 'required', 'link'}
     if unknown:
         raise ProfileError(f'{where}: unknown keys {sorted(unknown)}')
     nodes_raw = body.get('nodes')
@@ -202,7 +203,14 @@ def _parse_profile(name: str, body: Any, path: Path) -> Profile:
         variables={str(k): '' if v is None else str(v) for k, v in variables.items()},
         required=tuple(str(r) for r in required),
         source=path,
+        link=_parse_link(body.get('link'), where),
     )
+
+
+def _parse_link(raw: Any, where: str) -> Any:
+    from .host_split import parse_link  # it builds on this module
+
+    return parse_link(raw, where)
 
 
 def _parse_node(raw: Any, where: str) -> NodeSpec:
