@@ -16,6 +16,8 @@ import subprocess
 import sys
 import time
 
+from glory_common.dds import apply_dds_profile
+
 PROFILE = (
     Path(__file__).resolve().parents[1] / 'glory_ws/src/glory_common/glory_common/fastdds.xml'
 )
@@ -68,7 +70,7 @@ def env_for(use_profile: bool) -> dict:
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)
     if use_profile:
-        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(PROFILE)
+        apply_dds_profile(env)  # the profile and the discovery range it runs with
     return env
 
 

@@ -36,6 +36,7 @@ RUN apt-get update \
         ros-jazzy-rcl-interfaces \
         ros-jazzy-builtin-interfaces \
         ros-jazzy-ament-index-python \
+        ros-jazzy-sros2 \
         python3-numpy \
         python3-opencv \
         python3-serial \
@@ -77,15 +78,18 @@ RUN rosdep update --rosdistro jazzy \
     && rm -rf /tmp/build /ws/log
 
 COPY docker/entrypoint.sh /entrypoint.sh
-# UDP-only Fast DDS profile for talking to nodes on the same host (docker/README.md).
-COPY docker/fastdds_udp.xml /etc/glory/fastdds_udp.xml
 RUN chmod 0755 /entrypoint.sh
 
 # The calibration file is mounted here (docker/README.md); the entrypoint puts it in place.
-VOLUME ["/config"]
+# The SROS2 keystore lives in /keystore (a volume: made on first use, kept across runs); DDS
+# security is enforced unless the run says ROS_SECURITY_ENABLE=false (docker/README.md).
+VOLUME ["/config", "/keystore"]
 ENV GLORY_CAMERA_YAML=/config/camera.yaml \
     GLORY_CAMERA=/dev/video0 \
-    GLORY_RADIO_PORT=/dev/ttyUSB0
+    GLORY_RADIO_PORT=/dev/ttyUSB0 \
+    ROS_SECURITY_KEYSTORE=/keystore \
+    ROS_SECURITY_ENABLE=true \
+    ROS_SECURITY_STRATEGY=Enforce
 
 ENTRYPOINT ["/entrypoint.sh"]
 CMD ["--help"]

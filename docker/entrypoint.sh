@@ -87,7 +87,7 @@ ensure_keystore() {  # SROS2: the keystore and an enclave for every node (glory_
   missing=$("$PYTHON" -m glory_bringup.enclaves "$profiles" --missing "$ROS_SECURITY_KEYSTORE")
   if [ -n "$missing" ]; then
     if ! ros2 security --help > /dev/null 2>&1; then
-      echo "entrypoint: ROS_SECURITY_ENABLE=true but the keystore $ROS_SECURITY_KEYSTORE lacks enclaves ($(echo "$missing" | tr '\n' ' ')) and \`ros2 security\` (ros-jazzy-sros2) is not installed; give a keystore or -e ROS_SECURITY_ENABLE=false" >&2
+      echo "entrypoint: ROS_SECURITY_ENABLE=true but the keystore $ROS_SECURITY_KEYSTORE lacks enclaves ($(echo $missing)) and \`ros2 security\` (ros-jazzy-sros2) is not installed; give a keystore or -e ROS_SECURITY_ENABLE=false" >&2
       exit 2
     fi
     if [ ! -d "$ROS_SECURITY_KEYSTORE/enclaves" ]; then
@@ -98,7 +98,7 @@ ensure_keystore() {  # SROS2: the keystore and an enclave for every node (glory_
     done
     missing=$("$PYTHON" -m glory_bringup.enclaves "$profiles" --missing "$ROS_SECURITY_KEYSTORE")
     if [ -n "$missing" ]; then
-      echo "entrypoint: could not make the enclaves $(echo "$missing" | tr '\n' ' ') in $ROS_SECURITY_KEYSTORE" >&2
+      echo "entrypoint: could not make the enclaves $(echo $missing) in $ROS_SECURITY_KEYSTORE" >&2
       exit 2
     fi
   fi

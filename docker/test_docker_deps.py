@@ -520,3 +520,69 @@ def test_optional_imports_are_not_required(tmp_path):
         'def f():\n    import scipy.linalg\n'
     )
     assert set(imported_modules(tmp_path)) == {'numpy', 'scipy'}
+
+
+# DDS security (issue 29): SROS2 on the docker path. The image's Fast DDS has security (the
+# pip wheels' has not), so what is checked here is what the image is given: the package, the
+# environment, the keystore the entrypoint makes or refuses.
+
+
+def _dockerfile_env() -> dict[str, str]:
+    env = {}
+    for line in _logical_lines(DOCKERFILE.read_text()):
+        if line.upper().startswith('ENV '):
+            env.update(dict(re.findall(r'(\w+)=(\S+)', line)))
+    return env
+
+
+def test_the_image_enforces_dds_security():
+    apt, _pip = dockerfile_packages(DOCKERFILE.read_text())
+    assert 'ros-jazzy-sros2' in apt  # `ros2 security`, which the entrypoint runs
+    assert 'ros2 security create_enclave' in ENTRYPOINT.read_text()
+    env = _dockerfile_env()
+    assert env['ROS_SECURITY_ENABLE'] == 'true'
+    assert env['ROS_SECURITY_STRATEGY'] == 'Enforce'
+    assert env['ROS_SECURITY_KEYSTORE'] == '/keystore'
+    volumes = [ln for ln in _logical_lines(DOCKERFILE.read_text()) if ln.startswith('VOLUME')]
+    assert volumes and '"/keystore"' in volumes[0]
+
+
+def _keystore(root: Path, enclaves: list[str]) -> None:
+    """A keystore laid out as `ros2 security create_enclave` leaves it (empty files)."""
+    from glory_bringup.enclaves import ENCLAVE_FILES
+
+    for enclave in enclaves:
+        folder = root / 'enclaves' / enclave.strip('/')
+        folder.mkdir(parents=True, exist_ok=True)
+        for name in ENCLAVE_FILES:
+            (folder / name).write_text('')
+
+
+def test_entrypoint_environment_with_security(fake_install, tmp_path):
+    from glory_bringup.enclaves import enclave_names
+    from glory_bringup.profiles import load_profiles
+
+    _inst, env = fake_install
+    names = enclave_names(load_profiles(SRC / 'glory_bringup/config/profiles.yaml').values())
+    assert '/glory/planner' in names and '/glory/tracker' in names and '/glory/tools' in names
+    keystore = tmp_path / 'keystore'
+    env = dict(env, ROS_SECURITY_ENABLE='true', ROS_SECURITY_KEYSTORE=str(keystore))
+    env['PATH'] = os.pathsep.join(  # no `ros2` here: a keystore must be given
+        p for p in env['PATH'].split(os.pathsep) if not (Path(p) / 'ros2').exists()
+    )
+    r = _entry(env, 'bash', '-c', 'echo ok')
+    assert r.returncode == 2 and 'ROS_SECURITY_ENABLE=true' in r.stderr
+    assert '/glory/planner' in r.stderr and 'ros-jazzy-sros2' in r.stderr
+    assert len([ln for ln in r.stderr.splitlines() if 'ROS_SECURITY' in ln]) == 1, r.stderr
+    _keystore(keystore, names)
+    shown = 'echo $ROS_SECURITY_ENABLE $ROS_SECURITY_STRATEGY $ROS_SECURITY_ENCLAVE_OVERRIDE'
+    r = _entry(env, 'bash', '-c', shown)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ['true', 'Enforce', '/glory/tools']
+    assert f'DDS security Enforce with the keystore {keystore}' in r.stderr
+    (keystore / 'enclaves/glory/planner/key.pem').unlink()  # one file short: refused
+    r = _entry(env, 'bash', '-c', 'echo ok')
+    assert r.returncode == 2 and '/glory/planner' in r.stderr and '/glory/tracker' not in r.stderr
+    # security off: said, not silent
+    r = _entry(dict(env, ROS_SECURITY_ENABLE='false'), 'bash', '-c', 'echo ok')
+    assert r.returncode == 0 and 'DDS security is off' in r.stderr

@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 import threading
 
-from glory_common.dds import ENV, DdsScope, DdsScopeError, dds_scope
+from glory_common.dds import ENV, DdsScope, DdsScopeError, dds_scope, is_glory_profile
 from glory_common.listening import BoundSocket, beyond, udp_sockets
 
 
@@ -38,7 +38,9 @@ class NodeScope:
 
 def node_scope(env: Mapping[str, str]) -> NodeScope:
     """The scope a node started with ``env`` listens in; DdsScopeError for a bad one."""
-    return NodeScope(dds_scope(env), env.get(ENV, ''))
+    scope = dds_scope(env)
+    own = env.get(ENV, '') if scope is None and not is_glory_profile(env.get(ENV)) else ''
+    return NodeScope(scope, own)
 
 
 def graph_scope_line(scopes: Mapping[str, NodeScope]) -> str:

@@ -220,6 +220,8 @@ def apply_dds_profile(env: MutableMapping[str, str] | None = None) -> str | None
     """
     env = os.environ if env is None else env
     if env.get(DISABLE_ENV, '1') == '0':
+        if is_glory_profile(env.get(ENV)):
+            del env[ENV]  # inherited from a Glory parent: this one runs Fast DDS's defaults
         return env.get(ENV)
     if env.get(ENV) and not is_glory_profile(env[ENV]):
         return env[ENV]  # the user's own profile

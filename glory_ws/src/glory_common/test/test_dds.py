@@ -67,6 +67,8 @@ def test_applied_only_when_nobody_chose_one():
     assert env[RANGE_ENV] == 'LOCALHOST'  # the user's profile, the user's discovery
     env = {DISABLE_ENV: '0'}
     assert apply_dds_profile(env) is None and ENV not in env
+    env = {DISABLE_ENV: '0', ENV: str(DDS_PROFILE)}  # a child of a Glory process
+    assert apply_dds_profile(env) is None and ENV not in env
 
 
 def test_the_range_is_handed_to_the_profile():
