@@ -4,7 +4,8 @@
 A Glory process (the graph's DDS profile, ``glory_common.dds``), so it joins the graph the way
 any tool on that host does. One line per message: ``odom`` (/glory/sim/odom: stamp t [s],
 x, y [m], speed [m/s]), ``status`` (/glory/planner/status: t, phase, text), ``pose``
-(/glory/pose: t), and every second ``nodes`` (the node names on the graph). Runs until SIGINT.
+(/glory/pose: t), ``diag`` (/diagnostics: name, level, message, values), and every second
+``nodes`` (the node names on the graph). Runs until SIGINT.
 """
 
 import json
@@ -20,6 +21,7 @@ def _t(stamp) -> float:
 
 def main() -> None:
     apply_dds_profile()
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
     from glory_msgs.msg import PlannerStatus
     from nav_msgs.msg import Odometry
@@ -44,6 +46,20 @@ def main() -> None:
     def on_pose(m: PoseStamped) -> None:
         emit({'k': 'pose', 't': _t(m.header.stamp)})
 
+    def on_diag(m: DiagnosticArray) -> None:
+        for st in m.status:
+            values = {kv.key: kv.value for kv in st.values}
+            emit(
+                {
+                    'k': 'diag',
+                    'name': st.name,
+                    'level': st.level[0],
+                    'message': st.message,
+                    'values': values,
+                }
+            )
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 50)
     node.create_subscription(Odometry, '/glory/sim/odom', on_odom, 100)
     node.create_subscription(PlannerStatus, '/glory/planner/status', on_status, 10)
     node.create_subscription(PoseStamped, '/glory/pose', on_pose, qos_profile_sensor_data)

@@ -30,6 +30,8 @@ NODES = [
     ('glory_radio', 'glory_radio.mcu_emulator_node', 'mcu_emulator.py'),
     ('glory_bringup', 'glory_bringup.markers_node', 'markers_node.py'),
     ('glory_bringup', 'glory_bringup.viewer_node', 'viewer_node.py'),
+    ('glory_bringup', 'glory_bringup.host_clock_node', 'host_clock_node.py'),
+    ('glory_bringup', 'glory_bringup.peer_watch_node', 'peer_watch_node.py'),
 ]
 
 

@@ -232,3 +232,158 @@ profiles:
         script: viewer_node.py
         on_exit: ignore
         enabled: '${viewer}'
+
+  # A base station of two hosts (issue 24 Sec. 3; docs/real_robot.md, "Two hosts"): each
+  # profile runs the nodes of one host, listens on loopback and the dedicated link only
+  # (link: GLORY_DDS_INTERFACES and ROS_STATIC_PEERS for every node), and its peer_watch node
+  # names the other host's nodes that are not on the graph. Only poses, statuses and commands
+  # cross the link; the camera frames stay with the tracker unless a node of the other host
+  # subscribes them (the viewer's camera panel).
+  real-camera-host:
+    description: >-
+      the camera host of two: the tracker on the camera device; run real-base-host on the
+      other; --set link=IFACE --set peer=BASE_ADDRESS
+    link: {host: camera, interface: '${link}', peers: ['${peer}']}
+    variables:
+      link: ''               # this host's interface on the dedicated link (--set link=enp3s0)
+      peer: ''               # the base host's address on the link (--set peer=10.42.0.2)
+      camera: '0'            # OpenCV device index or path (--set camera=/dev/video2)
+    nodes:
+      - name: tracker
+        package: glory_vision
+        script: tracker_node.py
+        params: {source: '${camera}'}
+        respawn: true
+        respawn_limit: 20
+      - name: peer_watch
+        package: glory_bringup
+        script: peer_watch_node.py
+        params_files: []
+        params: {peer_host: base, expected: [glory_planner, radio_bridge]}
+        on_exit: ignore
+
+  real-base-host:
+    description: >-
+      the base host of two: planner + radio bridge on a serial port + markers (+ viewer); the
+      tracker runs on real-camera-host; --set link=IFACE --set peer=CAMERA_ADDRESS
+    link: {host: base, interface: '${link}', peers: ['${peer}']}
+    variables:
+      link: ''               # this host's interface on the dedicated link
+      peer: ''               # the camera host's address on the link
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
+      robot_file: ''         # robot YAML for the planner (mission.py fit --out)
+      port: /dev/ttyUSB0     # serial port of the radio transmitter
+    nodes:
+      - name: planner
+        package: glory_planner
+        script: planner_node.py
+        params: {robot_params: '${robot_file}'}
+      - name: radio_bridge
+        package: glory_radio
+        script: radio_bridge_node.py
+        params: {port: '${port}'}
+      - name: markers
+        package: glory_bringup
+        script: markers_node.py
+        respawn: true
+        respawn_limit: 20
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        on_exit: ignore
+        enabled: '${viewer}'
+        respawn: true
+        respawn_limit: 20
+      - name: peer_watch
+        package: glory_bringup
+        script: peer_watch_node.py
+        params_files: []
+        params: {peer_host: camera, expected: [glory_tracker]}
+        on_exit: ignore
+
+  # The same split in simulation, with the radio path (sim-radio): the camera host holds the
+  # world (the simulator: ball and rendered camera), the tracker and the robot's
+  # microcontroller (the emulator, on the radio pseudo-terminal the base host made: start
+  # sim-base-host first, then sim-camera-host --set radio=<the pty pair's mcu end it prints>).
+  # The base host keeps its own clock (host_clock, in step with the simulator's /clock over
+  # the link, running on by itself while the link is cut), which its nodes take as /clock.
+  sim-base-host:
+    description: >-
+      the base host of a simulated two-host base station: planner, radio bridge (a pty pair:
+      the radio), markers (+ viewer), its own clock; the world runs on sim-camera-host
+    link: {host: base, interface: '${link}', peers: ['${peer}']}
+    pty_pairs:
+      radio: [bridge, mcu]
+    variables:
+      link: ''               # this host's interface on the dedicated link
+      peer: ''               # the camera host's address on the link
+      viewer: 'off'          # Foxglove live view (ws://127.0.0.1:8765): --set viewer=on
+      robot_file: ''         # robot YAML for the planner (mission.py fit --out)
+    nodes:
+      - name: host_clock
+        package: glory_bringup
+        script: host_clock_node.py
+        params_files: []
+      - name: planner
+        package: glory_planner
+        script: planner_node.py
+        args: [--ros-args, -r, '/clock:=/glory/host_clock']
+        params: {robot_params: '${robot_file}', use_sim_time: true}
+      - name: radio_bridge
+        package: glory_radio
+        script: radio_bridge_node.py
+        args: [--ros-args, -r, '/clock:=/glory/host_clock']
+        params: {use_sim_time: true, port: '${radio.bridge}',
+                 key_file: ~/.cache/glory/sim_radio.key, create_key: true}
+      - name: markers
+        package: glory_bringup
+        script: markers_node.py
+        args: [--ros-args, -r, '/clock:=/glory/host_clock']
+        params: {use_sim_time: true}
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        args: [--ros-args, -r, '/clock:=/glory/host_clock']
+        params: {use_sim_time: true}
+        on_exit: ignore
+        enabled: '${viewer}'
+      - name: peer_watch
+        package: glory_bringup
+        script: peer_watch_node.py
+        params_files: []
+        params: {peer_host: camera, expected: [glory_sim, glory_tracker, mcu_emulator]}
+        on_exit: ignore
+
+  sim-camera-host:
+    description: >-
+      the camera host of a simulated two-host base station: the simulator (world and camera),
+      the tracker, the robot's microcontroller emulator on the radio pty of sim-base-host
+      (--set radio=/dev/pts/N, the key the base host made)
+    link: {host: camera, interface: '${link}', peers: ['${peer}']}
+    variables:
+      link: ''               # this host's interface on the dedicated link
+      peer: ''               # the base host's address on the link
+      radio: ''              # the radio pty's mcu end, printed by sim-base-host
+      robot_file: ''         # robot YAML for the simulator (mission.py fit --out)
+    required: [radio]
+    nodes:
+      - name: sim
+        package: glory_sim
+        script: sim_node.py
+        params: {robot_file: '${robot_file}', motor_topic: glory/mcu/applied,
+                 stop_sequence_topic: ''}  # the emulator runs the stop sequence
+      - name: tracker
+        package: glory_vision
+        script: tracker_node.py
+        params: {use_sim_time: true}
+      - name: mcu_emulator
+        package: glory_radio
+        script: mcu_emulator.py
+        params: {use_sim_time: true, port: '${radio}',
+                 key_file: ~/.cache/glory/sim_radio.key, create_key: false}
+      - name: peer_watch
+        package: glory_bringup
+        script: peer_watch_node.py
+        params_files: []
+        params: {peer_host: base, expected: [glory_planner, radio_bridge, glory_host_clock]}
+        on_exit: ignore

@@ -151,7 +151,8 @@ def main(argv: list[str] | None = None) -> int:
             respawn=respawn,
         )
         dry = args.list or args.dry_run
-        link = link_env(profile.link, {**profile.variables, **options.variables}, profile.name)
+        variables = {**profile.variables, **options.variables}
+        link = {} if args.list else link_env(profile.link, variables, profile.name)
         commands, relays = resolve(profile, options, dry)
     except ProfileError as exc:
         print(f'bringup: {exc}', file=sys.stderr)

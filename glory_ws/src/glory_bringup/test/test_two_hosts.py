@@ -1,0 +1,310 @@
+"""A base station of two hosts (issue 24 Sec. 3, issue 29's two-host profile), in simulation.
+
+Three network namespaces on one link (glory_testing.netns: a bridge; each its own /dev/shm,
+so no shared memory crosses; traffic only between the lab's addresses, removed at the end):
+
+- ``base`` runs ``bringup.py sim-base-host`` (planner, radio bridge on a pty pair: the radio,
+  markers, its own clock, peer_watch), ``camera`` runs ``bringup.py sim-camera-host``
+  (simulator: ball and rendered camera, tracker, the robot's microcontroller emulator on the
+  radio pty, peer_watch); both with the link's interface and the other's address, and the
+  firewall of ``dds_firewall.py apply`` (nftables: the DDS ports of the link open to the peer);
+- ``stranger`` is a third host on the same link: a stock participant that scans both hosts.
+
+Asserted: the Sec. 6.2 mission across the link (the planner on one host, the world on the
+other) within its figures while the stranger discovers nothing (and reaches the base host on
+another port: it is on the link); only poses, statuses and commands cross (bytes on the
+link); the link cut for 2 s at cruise (``ip link set ... down``) ends in the planner's
+camera-loss stop, then the mission resumes and ends within 2 cm; a cut on the commands side
+(the radio bridge stopped for 3 s) ends in the robot's own stop (the emulator's stop
+sequence). The stop distances are printed beside the bound that issue 24 decided: the
+planner's achievement today is asserted (docs/planner.md), not the bound.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+import json
+import math
+import os
+from pathlib import Path
+import re
+import shutil
+import signal
+import subprocess
+import time
+
+from glory_testing import DomainLease, wait_for
+from glory_testing.netns import (
+    INTRUDER,
+    PROBE,
+    JsonLines,
+    NetLab,
+    host_env,
+    python_argv,
+    unavailable,
+)
+import pytest
+
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(unavailable() is not None, reason=str(unavailable())),
+]
+
+SCRIPTS = Path(__file__).resolve().parents[1] / 'scripts'
+BRINGUP = SCRIPTS / 'bringup.py'
+MISSION = SCRIPTS / 'mission.py'
+FIREWALL = SCRIPTS / 'dds_firewall.py'
+GOAL = (1.6, 2.4)  # paper Sec. 6.2
+BACK = (0.2, 0.3)
+CRUISE_AFTER = 1.0  # s after the planner reports CRUISING
+CRUISE_SPEED = 0.18  # m/s: the cut comes at cruise (0.225-0.240 m/s, issue 24)
+REST = 0.01  # m/s: the ball at rest
+HAVE_NFT = shutil.which('nft') is not None
+SCAN_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors><transport_descriptor><transport_id>scan</transport_id>
+    <type>UDPv4</type><maxInitialPeersRange>32</maxInitialPeersRange>
+  </transport_descriptor></transport_descriptors>
+  <participant profile_name="scan" is_default_profile="true"><rtps>
+    <userTransports><transport_id>scan</transport_id></userTransports>
+    <useBuiltinTransports>false</useBuiltinTransports>
+  </rtps></participant>
+</profiles>
+"""
+ECHO = (
+    'import socket, sys\n'
+    's = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)\n'
+    's.bind((sys.argv[1], 47999)); print("bound", flush=True)\n'
+    'data, peer = s.recvfrom(100); s.sendto(data.upper(), peer)\n'
+)
+ASK = (
+    'import socket, sys\n'
+    's = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.settimeout(3)\n'
+    's.sendto(b"ping", (sys.argv[1], 47999)); print(s.recvfrom(100)[0].decode())\n'
+)
+
+
+@dataclass
+class BaseStation:
+    lab: NetLab
+    env: dict[str, str]
+    base_log: Path
+    camera_log: Path
+    base: JsonLines  # the probe on the base host: planner status
+    camera: JsonLines  # the probe on the camera host: ground truth, the emulator's diagnostics
+    home: Path
+
+
+def _bringup(lab: NetLab, host: str, env: dict, log: Path, *args: str) -> subprocess.Popen:
+    with open(log, 'wb') as out:
+        argv = python_argv(BRINGUP, *args)
+        return lab.popen(host, argv, env=env, stdout=out, stderr=subprocess.STDOUT)
+
+
+def _firewall(lab: NetLab, host: str, peer: str, domain: int) -> None:
+    h = lab.host(host)
+    argv = python_argv(FIREWALL, 'apply', '--link', h.iface, '--peer', peer)
+    res = lab.run(host, [*argv, '--domain', str(domain)])
+    assert res.returncode == 0, res.stderr
+    listed = lab.run(host, ['nft', 'list', 'table', 'inet', 'glory_dds']).stdout
+    assert f'ip saddr != {peer}' in listed, listed
+
+
+@pytest.fixture(scope='module')
+def station(tmp_path_factory: pytest.TempPathFactory) -> Iterator[BaseStation]:
+    tmp = tmp_path_factory.mktemp('two_hosts')
+    lease = DomainLease()
+    lab = NetLab(['base', 'camera', 'stranger'])
+    try:
+        env = host_env(lease.domain_id, tmp)
+        base, camera = lab.host('base'), lab.host('camera')
+        if HAVE_NFT:
+            _firewall(lab, 'base', camera.address, lease.domain_id)
+            _firewall(lab, 'camera', base.address, lease.domain_id)
+        base_log, camera_log = tmp / 'base.log', tmp / 'camera.log'
+        link = ['--set', f'link={base.iface}', '--set', f'peer={camera.address}']
+        _bringup(lab, 'base', env, base_log, 'sim-base-host', *link)
+        found = wait_for(lambda: re.search(r"'radio\.mcu': '([^']+)'", base_log.read_text()), 60)
+        key = tmp / '.cache' / 'glory' / 'sim_radio.key'
+        wait_for(lambda: key.is_file() or 'died' in base_log.read_text(), 90)
+        link = ['--set', f'link={camera.iface}', '--set', f'peer={base.address}']
+        radio = ['--set', f'radio={found.group(1)}']
+        _bringup(lab, 'camera', env, camera_log, 'sim-camera-host', *link, *radio)
+        probes = {}
+        for host in ('base', 'camera'):
+            proc = lab.popen(host, python_argv(PROBE), env=env, stdout=subprocess.PIPE)
+            probes[host] = JsonLines(proc.stdout)
+        station = BaseStation(
+            lab, env, base_log, camera_log, probes['base'], probes['camera'], tmp
+        )
+        probes['camera'].wait(lambda: probes['camera'].last('odom'), 120, 'the world up')
+        probes['base'].wait(
+            lambda: any('pose' not in r['text'] for r in probes['base'].records('status')),
+            120,
+            'the planner fed with poses across the link',
+        )
+        yield station
+    finally:
+        for name in ('base', 'camera'):
+            log = tmp / f'{name}.log'
+            if log.is_file():
+                print(f'----- {name} host (tail) -----\n{log.read_text()[-4000:]}')
+        lab.close()
+        lease.release()
+
+
+def _rx_bytes(lab: NetLab, host: str) -> int:
+    out = lab.run(host, ['cat', f'/sys/class/net/{lab.host(host).iface}/statistics/rx_bytes'])
+    return int(out.stdout)
+
+
+def _goal(station: BaseStation, goal: tuple[float, float], *extra: str) -> subprocess.Popen:
+    argv = python_argv(MISSION, 'goal', *map(str, goal), *extra)
+    return station.lab.popen('base', argv, env=station.env, stdout=subprocess.PIPE, text=True)
+
+
+def _at_rest_after(camera: JsonLines, since: float, timeout: float) -> dict:
+    """The first ground truth slower than REST after wall time ``since``."""
+    return camera.wait(
+        lambda: next((r for r in camera.records('odom', since) if r['speed'] < REST), None),
+        timeout,
+        'the ball at rest',
+    )
+
+
+def _cruise(station: BaseStation, goal: tuple[float, float]) -> tuple[subprocess.Popen, float]:
+    """Send ``goal``; return once the planner has cruised CRUISE_AFTER s (its wall time)."""
+    t0 = time.monotonic()
+    proc = _goal(station, goal, '--wait', '--wait-timeout', '120')
+    base = station.base
+    first = base.wait(
+        lambda: next((r for r in base.records('status', t0) if r['phase'] == 2), None),
+        60,
+        'CRUISING',
+    )
+    wait_for(lambda: time.monotonic() > first['wall'] + CRUISE_AFTER, CRUISE_AFTER + 5)
+    station.camera.wait(  # at cruise speed (a loaded machine runs the world slower)
+        lambda: station.camera.last('odom')['speed'] >= CRUISE_SPEED, 10, 'the cruise speed'
+    )
+    return proc, time.monotonic()
+
+
+def test_the_mission_runs_across_the_link_and_a_stranger_gets_nothing(station: BaseStation):
+    lab = station.lab
+    text = station.base_log.read_text()
+    base, camera = lab.host('base'), lab.host('camera')
+    assert f'{base.iface} ({base.address}) only; static peers: {camera.address}' in text, text
+    wait_for(lambda: 'camera host: glory_sim' in station.base_log.read_text(), 30)
+    # the stranger: a stock participant of a third host on the link, scanning both hosts
+    profile = station.home / 'scan.xml'
+    profile.write_text(SCAN_PROFILE)
+    stranger_env = {
+        k: v for k, v in station.env.items() if not k.startswith(('GLORY_', 'FASTRTPS_'))
+    }
+    stranger_env.update(
+        ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET',
+        ROS_STATIC_PEERS=f'{base.address};{camera.address}',
+        FASTRTPS_DEFAULT_PROFILES_FILE=str(profile),
+    )
+    stranger = lab.popen(
+        'stranger',
+        python_argv(INTRUDER, '--seconds', '15', '--goal', '0.3', '0.3'),
+        env=stranger_env,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    rx0, t0 = _rx_bytes(lab, 'base'), time.monotonic()
+    argv = python_argv(MISSION, 'goal', *map(str, GOAL), '--wait', '--wait-timeout', '120')
+    res = lab.run('base', argv, env=station.env, timeout=180)
+    assert res.returncode == 0, res.stdout + res.stderr
+    rx, seconds = _rx_bytes(lab, 'base') - rx0, time.monotonic() - t0
+    settle = time.monotonic()
+    wait_for(lambda: time.monotonic() > settle + 3.0, 5)
+    end = station.camera.last('odom')
+    error = math.hypot(end['x'] - GOAL[0], end['y'] - GOAL[1])
+    out, _ = stranger.communicate(timeout=60)
+    seen = json.loads(out.strip().splitlines()[-1])
+    print(
+        f'two hosts: goal {GOAL} reached in {seconds:.1f} s (wall), final error '
+        f'{error * 100:.2f} cm; base host received {rx / 1e3:.0f} kB over the link '
+        f'({rx / seconds / 1e3:.0f} kB/s; one 800x600 frame is 1440 kB); stranger: {seen}'
+    )
+    assert error < 0.01
+    assert rx / seconds < 1440e3, 'camera frames cross the link'
+    if not HAVE_NFT:
+        pytest.skip('the stranger is refused by nftables: apt-get install nftables')
+    assert seen['nodes'] == [] and seen['poses'] == 0 and seen['statuses'] == 0, seen
+    assert seen['goal_subscribers'] == 0 and seen['motor_subscribers'] == 0, seen
+    # the control: the stranger is on the link (another port of the base host answers it)
+    echo = lab.popen('base', python_argv('-c', ECHO, base.address), stdout=subprocess.PIPE)
+    assert echo.stdout.readline().strip() == b'bound'
+    assert lab.run('stranger', python_argv('-c', ASK, base.address)).stdout.strip() == 'PING'
+
+
+def test_a_link_cut_at_cruise_ends_in_the_camera_loss_stop_then_the_mission_resumes(
+    station: BaseStation,
+):
+    lab, base, camera = station.lab, station.base, station.camera
+    goal_proc, t_cut = _cruise(station, BACK)
+    before = camera.last('odom')
+    lab.cut('camera')
+    try:
+        loss = base.wait(
+            lambda: next(
+                (r for r in base.records('status', t_cut) if 'dead reckoning' in r['text']), None
+            ),
+            5,
+            'the camera-loss stop',
+        )
+        rest = _at_rest_after(camera, t_cut, 6)
+        wait_for(lambda: time.monotonic() > t_cut + 2.0, 5)
+    finally:
+        lab.restore('camera')
+    t_back = time.monotonic()
+    stop = math.hypot(rest['x'] - before['x'], rest['y'] - before['y'])
+    out, _ = goal_proc.communicate(timeout=150)
+    assert goal_proc.returncode == 0, out
+    settle = time.monotonic()
+    wait_for(lambda: time.monotonic() > settle + 3.0, 5)
+    end = camera.last('odom')
+    error = math.hypot(end['x'] - BACK[0], end['y'] - BACK[1])
+    print(
+        f'link cut at {before["speed"]:.3f} m/s: "{loss["text"]}" after '
+        f'{loss["wall"] - t_cut:.2f} s; at rest {stop:.3f} m from the cut, '
+        f'{rest["wall"] - t_cut:.2f} s after it; link back after {t_back - t_cut:.1f} s; '
+        f'final error {error * 100:.2f} cm (bound: bench/bench_brake_bound.py --speed '
+        f'{before["speed"]:.3f})'
+    )
+    assert rest['wall'] - t_cut < 4.0 + 1.0  # issue 24: within 4 s (+1 s: a loaded graph)
+    assert stop < 0.40  # what the planner achieves today (issue 24: max 0.32 m)
+    assert error < 0.02
+
+
+def test_a_cut_on_the_commands_side_ends_in_the_robot_s_own_stop(station: BaseStation):
+    camera = station.camera
+    found = re.findall(r'started radio_bridge \(pid (\d+)', station.base_log.read_text())
+    bridge = int(found[-1])
+
+    def stop_runs() -> int:
+        diags = [r for r in camera.records('diag') if r['name'] == 'glory_radio: mcu_emulator']
+        return int(diags[-1]['values'].get('stop_runs', 0)) if diags else -1
+
+    runs_before = camera.wait(lambda: stop_runs() >= 0 and stop_runs() + 1, 10, 'mcu diag') - 1
+    goal_proc, t_cut = _cruise(station, GOAL)
+    before = camera.last('odom')
+    os.kill(bridge, signal.SIGSTOP)  # the radio falls silent: nothing reaches the robot
+    try:
+        rest = _at_rest_after(camera, t_cut, 8)
+        camera.wait(lambda: stop_runs() > runs_before, 5, "the robot's own stop sequence")
+    finally:
+        os.kill(bridge, signal.SIGCONT)
+    stop = math.hypot(rest['x'] - before['x'], rest['y'] - before['y'])
+    print(
+        f'commands cut at {before["speed"]:.3f} m/s: the robot ran its stop sequence '
+        f'({stop_runs() - runs_before} run), at rest {stop:.3f} m from the cut, '
+        f'{rest["wall"] - t_cut:.2f} s after it'
+    )
+    assert stop < 0.55  # the planner/bridge loss today (test_stop_sequence_graph)
+    goal_proc.send_signal(signal.SIGINT)
+    goal_proc.communicate(timeout=30)
