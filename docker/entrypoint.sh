@@ -105,6 +105,17 @@ ensure_keystore() {  # SROS2: the keystore and an enclave for every node (glory_
   echo "entrypoint: DDS security $ROS_SECURITY_STRATEGY with the keystore $ROS_SECURITY_KEYSTORE" >&2
 }
 
+dds_profile() {  # the graph's DDS profile for a command that does not apply it itself (ros2 ...)
+  local exports
+  exports=$("$PYTHON" -c 'import os, shlex
+from glory_common.dds import ENV, RANGE_ENV, apply_dds_profile
+env = dict(os.environ)
+apply_dds_profile(env)
+print(" ".join(f"export {k}={shlex.quote(env[k])}" for k in (ENV, RANGE_ENV) if k in env))')
+  eval "$exports"
+  unset ROS_LOCALHOST_ONLY
+}
+
 bringup() {
   exec "$PYTHON" "$(script_of glory_bringup bringup.py)" \
     --profiles "$(share_of glory_bringup)/config/profiles.yaml" "$@"
@@ -148,6 +159,7 @@ case "$cmd" in
     usage
     ;;
   *)
+    dds_profile  # loopback only, as the graph (docs/real_robot.md section 7)
     exec "$cmd" "$@"
     ;;
 esac

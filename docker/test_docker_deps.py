@@ -427,6 +427,14 @@ def test_entrypoint_syntax_and_help(fake_install):
         assert cmd in r.stdout
     r = _entry(env, 'bash', '-c', 'echo $GLORY_FAKE_INSTALL $ROS_DISTRO')
     assert r.stdout.split() == ['1', 'jazzy']
+    # any other command (the image's ros2) runs with the graph's DDS profile: loopback only
+    clean = {k: v for k, v in env.items() if k != 'FASTRTPS_DEFAULT_PROFILES_FILE'}
+    clean['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    shown = 'echo $FASTRTPS_DEFAULT_PROFILES_FILE $ROS_AUTOMATIC_DISCOVERY_RANGE'
+    r = _entry(clean, 'bash', '-c', shown)
+    assert r.returncode == 0, r.stderr
+    profile, discovery = r.stdout.split()
+    assert profile.endswith('glory_common/fastdds.xml') and discovery == 'SYSTEM_DEFAULT'
 
 
 def test_entrypoint_base_station_runs_the_real_profile(fake_install):
