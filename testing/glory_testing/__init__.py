@@ -9,6 +9,8 @@ Fixtures (registered by the repository's root ``conftest.py``):
 - ``ros_node``: an rclpy node in the test process on the same domain, spun in a thread.
 
 Helpers: ``wait_for(predicate, timeout)``, ``Collector`` (subscribe and keep messages).
+Hosts on one machine (network namespaces with their own /dev/shm, for the DDS isolation and
+two-host tests): ``glory_testing.netns``.
 """
 
 from __future__ import annotations

@@ -5,6 +5,7 @@ The output's seq is the input's seq + ``offset`` (a parameter), so a test can te
 message really went through this process and its parameters.
 """
 
+from glory_common.dds import apply_dds_profile
 from glory_msgs.msg import MotorCommand
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -25,6 +26,7 @@ class Echo(Node):
 
 
 def main(args=None) -> None:
+    apply_dds_profile()  # a Glory process of the tests: the graph's transports
     rclpy.init(args=args)
     node = None
     try:

@@ -25,6 +25,7 @@ import json
 import math
 from pathlib import Path
 import subprocess
+import sys
 
 from glory_testing import DomainLease, wait_for
 from glory_testing.netns import (
@@ -195,14 +196,32 @@ def test_a_participant_on_the_lab_network_sees_nothing_and_moves_nothing(station
 
 
 def test_the_graph_s_own_goal_still_works(station: Station):
+    """mission.py and our ``ros2`` on the base station reach the graph, on loopback too."""
     lab, probe = station.lab, station.probe
-    res = lab.run(
+    ros2 = Path(sys.executable).with_name('ros2')
+    echo = lab.popen(
+        'base',
+        [str(ros2), 'topic', 'echo', '/glory/planner/status'],
+        env=station.env,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert echo.stdout.readline().startswith('header:')  # it reads the graph
+    goal = lab.popen(
         'base',
         python_argv(MISSION, 'goal', *map(str, GOAL), '--wait', '--wait-timeout', '90'),
         env=station.env,
-        timeout=150,
+        stdout=subprocess.PIPE,
+        text=True,
     )
-    assert res.returncode == 0, res.stdout + res.stderr
+    tools = (f'pid={echo.pid},', f'pid={goal.pid},')
+    rows = wait_for(
+        lambda: (r := lab.listening_udp('base')) and all(t in str(r) for t in tools) and r, 60
+    )
+    assert not _not_loopback(rows), _not_loopback(rows)
+    out, _ = goal.communicate(timeout=150)
+    lab.stop(echo, 3)
+    assert goal.returncode == 0, out
     end = probe.last('odom')
     error = math.hypot(end['x'] - GOAL[0], end['y'] - GOAL[1])
     print(f'own goal {GOAL}: reached, final error {error * 100:.2f} cm')

@@ -128,6 +128,13 @@ def station(tmp_path_factory: pytest.TempPathFactory) -> Iterator[BaseStation]:
         found = wait_for(lambda: re.search(r"'radio\.mcu': '([^']+)'", base_log.read_text()), 60)
         key = tmp / '.cache' / 'glory' / 'sim_radio.key'
         wait_for(lambda: key.is_file() or 'died' in base_log.read_text(), 90)
+        # the camera host's nodes are expected, and their absence is said by name
+        missing = 'expected on the camera host and not on the graph for'
+        line = wait_for(
+            lambda: next((ln for ln in base_log.read_text().splitlines() if missing in ln), None),
+            60,
+        )
+        assert line.endswith('glory_sim, glory_tracker, mcu_emulator'), line
         link = ['--set', f'link={camera.iface}', '--set', f'peer={base.address}']
         radio = ['--set', f'radio={found.group(1)}']
         _bringup(lab, 'camera', env, camera_log, 'sim-camera-host', *link, *radio)
