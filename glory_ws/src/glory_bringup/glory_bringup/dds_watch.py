@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import threading
 
 from glory_common.dds import ENV, DdsScope, DdsScopeError, dds_scope, is_glory_profile
-from glory_common.listening import BoundSocket, beyond, udp_sockets
+from glory_common.listening import BoundSocket, beyond, udp_sockets_of
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ class ListenWatch:
         self,
         scopes: Mapping[str, NodeScope],
         warn: Callable[[str], None],
-        sockets: Callable[[int], list[BoundSocket]] = udp_sockets,
+        sockets: Callable[[list[int]], Mapping[int, list[BoundSocket]]] = udp_sockets_of,
     ) -> None:
         self.scopes = dict(scopes)
         self.warn = warn
@@ -72,9 +72,11 @@ class ListenWatch:
     def check(self, nodes: Iterable[tuple[str, int]]) -> list[str]:
         """One look at the (node name, pid) pairs; returns (and emits) the new warnings."""
         new = []
+        nodes = list(nodes)
+        bound = self._sockets([pid for _, pid in nodes])
         for name, pid in nodes:
             ns = self.scopes.get(name, NodeScope(DdsScope()))
-            extra = beyond(self._sockets(pid), ns.allowed.allows)
+            extra = beyond(bound.get(pid, []), ns.allowed.allows)
             fresh = [s for s in extra if (name, s.address) not in self._told]
             if not fresh:
                 continue
@@ -91,10 +93,19 @@ class ListenWatch:
         return new
 
     def run(
-        self, nodes: Callable[[], Iterable[tuple[str, int]]], stop: threading.Event, period: float
+        self,
+        nodes: Callable[[], Iterable[tuple[str, int]]],
+        stop: threading.Event,
+        period: float,
+        settle: float = 30.0,
+        later: float = 10.0,
     ) -> None:
-        """Check every ``period`` s until ``stop`` is set (the runner's watch thread)."""
-        while not stop.wait(period):
+        """Check every ``period`` s for the first ``settle`` s (nodes start, participants
+        open their sockets), then every ``later`` s, until ``stop`` is set (a look at ten
+        nodes costs about 10 ms of CPU)."""
+        looks = 0
+        while not stop.wait(period if looks * period < settle else later):
+            looks += 1
             try:
                 self.check(list(nodes()))
             except (OSError, DdsScopeError):  # a process that just ended; checked next time

@@ -30,7 +30,7 @@ def test_a_socket_beyond_the_scope_is_warned_about_once():
     told = []
     scopes = {'tracker': NodeScope(DdsScope()), 'planner': NodeScope(LINK)}
     scopes['rogue'] = NodeScope(None, '/home/me/own.xml')
-    watch = ListenWatch(scopes, told.append, sockets=lambda pid: table[pid])
+    watch = ListenWatch(scopes, told.append, sockets=lambda pids: {p: table[p] for p in pids})
     new = watch.check([('tracker', 1), ('planner', 2), ('rogue', 3)])
     assert len(new) == 2 and told == new
     assert new[0].startswith('warning: tracker (pid 1) listens on 0.0.0.0:40001/udp')

@@ -89,20 +89,40 @@ def descendants(pid: int, proc: Path = PROC) -> list[int]:
     return out
 
 
-def udp_sockets(pid: int, proc: Path = PROC) -> list[BoundSocket]:
-    """Every UDP socket that process ``pid`` or one of its children has bound."""
-    found: set[BoundSocket] = set()
-    for member in descendants(pid, proc):
-        inodes = socket_inodes(member, proc)
-        if not inodes:
-            continue
+def _tables(pid: int, proc: Path, cache: dict[int, list[BoundSocket]]) -> list[BoundSocket]:
+    """The UDP sockets of ``pid``'s network namespace (read once per namespace)."""
+    try:
+        netns = os.stat(proc / str(pid) / 'ns' / 'net').st_ino
+    except OSError:
+        netns = -pid
+    if netns not in cache:
+        rows: list[BoundSocket] = []
         for table in ('udp', 'udp6'):
             try:
-                text = (proc / str(member) / 'net' / table).read_text()
+                rows += parse_proc_net_udp((proc / str(pid) / 'net' / table).read_text())
             except OSError:
                 continue
-            found.update(s for s in parse_proc_net_udp(text) if s.inode in inodes)
-    return sorted(found)
+        cache[netns] = rows
+    return cache[netns]
+
+
+def udp_sockets_of(pids: Iterable[int], proc: Path = PROC) -> dict[int, list[BoundSocket]]:
+    """For each of ``pids``: every UDP socket it or one of its children has bound."""
+    cache: dict[int, list[BoundSocket]] = {}
+    out = {}
+    for pid in pids:
+        found: set[BoundSocket] = set()
+        for member in descendants(pid, proc):
+            inodes = socket_inodes(member, proc)
+            if inodes:
+                found.update(s for s in _tables(member, proc, cache) if s.inode in inodes)
+        out[pid] = sorted(found)
+    return out
+
+
+def udp_sockets(pid: int, proc: Path = PROC) -> list[BoundSocket]:
+    """Every UDP socket that process ``pid`` or one of its children has bound."""
+    return udp_sockets_of([pid], proc)[pid]
 
 
 def beyond(sockets: Iterable[BoundSocket], allowed: Callable[[str], bool]) -> list[BoundSocket]:
