@@ -47,8 +47,11 @@ class PeerWatchNode(Node):
     def look(self) -> None:
         names = [name for name, _ns in self.get_node_names_and_namespaces()]
         for event in self.watch.update(names, time.monotonic()):
-            log = self.get_logger()
-            (log.info if event.change is PeerChange.JOINED else log.warning)(event.text())
+            # one call site per severity (rclpy refuses a site that changes it)
+            if event.change is PeerChange.JOINED:
+                self.get_logger().info(event.text())
+            else:
+                self.get_logger().warning(event.text())
         missing = self.watch.missing
         st = diag_status(
             'glory_bringup: peer_watch',

@@ -57,7 +57,6 @@ MISSION = SCRIPTS / 'mission.py'
 FIREWALL = SCRIPTS / 'dds_firewall.py'
 GOAL = (1.6, 2.4)  # paper Sec. 6.2
 BACK = (0.2, 0.3)
-CRUISE_AFTER = 1.0  # s after the planner reports CRUISING
 CRUISE_SPEED = 0.18  # m/s: the cut comes at cruise (0.225-0.240 m/s, issue 24)
 REST = 0.01  # m/s: the ball at rest
 HAVE_NFT = shutil.which('nft') is not None
@@ -181,18 +180,15 @@ def _at_rest_after(camera: JsonLines, since: float, timeout: float) -> dict:
 
 
 def _cruise(station: BaseStation, goal: tuple[float, float]) -> tuple[subprocess.Popen, float]:
-    """Send ``goal``; return once the planner has cruised CRUISE_AFTER s (its wall time)."""
+    """Send ``goal``; return once the ball rolls at cruise speed (ground truth; the planner
+    does not always report CRUISING between ACCELERATING and DECELERATING)."""
     t0 = time.monotonic()
     proc = _goal(station, goal, '--wait', '--wait-timeout', '120')
-    base = station.base
-    first = base.wait(
-        lambda: next((r for r in base.records('status', t0) if r['phase'] == 2), None),
+    camera = station.camera
+    camera.wait(
+        lambda: any(r['speed'] >= CRUISE_SPEED for r in camera.records('odom', t0)),
         60,
-        'CRUISING',
-    )
-    wait_for(lambda: time.monotonic() > first['wall'] + CRUISE_AFTER, CRUISE_AFTER + 5)
-    station.camera.wait(  # at cruise speed (a loaded machine runs the world slower)
-        lambda: station.camera.last('odom')['speed'] >= CRUISE_SPEED, 10, 'the cruise speed'
+        'the cruise speed',
     )
     return proc, time.monotonic()
 
