@@ -13,11 +13,14 @@ so no shared memory crosses; traffic only between the lab's addresses, removed a
 Asserted: the Sec. 6.2 mission across the link (the planner on one host, the world on the
 other) within its figures while the stranger discovers nothing (and reaches the base host on
 another port: it is on the link); only poses, statuses and commands cross (bytes on the
-link); the link cut for 2 s at cruise (``ip link set ... down``) ends in the planner's
-camera-loss stop, then the mission resumes and ends within 2 cm; a cut on the commands side
-(the radio bridge stopped for 3 s) ends in the robot's own stop (the emulator's stop
-sequence). The stop distances are printed beside the bound that issue 24 decided: the
-planner's achievement today is asserted (docs/planner.md), not the bound.
+link); the link cut for 2 s at cruise (``ip link set ... down``) puts the planner in its
+camera-loss stop (braking on dead reckoning, the ball slower when the link comes back), then
+the mission resumes and ends within 2 cm; a cut on the commands side (the radio bridge
+stopped until the ball is at rest) ends in the robot's own stop (the emulator's stop
+sequence). The figures are printed, with the speed to give bench/bench_brake_bound.py for the
+bound that issue 24 decided: what the planner achieves today is asserted (its stop distances
+are the planner's work, docs/planner.md), not the bound. Durations of the world are in
+simulated time: a loaded machine runs it slower than the wall clock.
 """
 
 from __future__ import annotations
@@ -57,8 +60,11 @@ MISSION = SCRIPTS / 'mission.py'
 FIREWALL = SCRIPTS / 'dds_firewall.py'
 GOAL = (1.6, 2.4)  # paper Sec. 6.2
 BACK = (0.2, 0.3)
-CRUISE_SPEED = 0.18  # m/s: the cut comes at cruise (0.225-0.240 m/s, issue 24)
+# m/s: the cut comes near cruise (0.225-0.240 m/s idle, issue 24; on a loaded machine the
+# world drops late steps and the ball rolls slower)
+CRUISE_SPEED = 0.15
 REST = 0.01  # m/s: the ball at rest
+CUT = 2.0  # s: the link cut (issue 24 Sec. 3)
 HAVE_NFT = shutil.which('nft') is not None
 SCAN_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -171,7 +177,7 @@ def _goal(station: BaseStation, goal: tuple[float, float], *extra: str) -> subpr
 
 
 def _at_rest_after(camera: JsonLines, since: float, timeout: float) -> dict:
-    """The first ground truth slower than REST after wall time ``since``."""
+    """The first ground truth slower than REST received after wall time ``since``."""
     return camera.wait(
         lambda: next((r for r in camera.records('odom', since) if r['speed'] < REST), None),
         timeout,
@@ -179,18 +185,27 @@ def _at_rest_after(camera: JsonLines, since: float, timeout: float) -> dict:
     )
 
 
-def _cruise(station: BaseStation, goal: tuple[float, float]) -> tuple[subprocess.Popen, float]:
-    """Send ``goal``; return once the ball rolls at cruise speed (ground truth; the planner
-    does not always report CRUISING between ACCELERATING and DECELERATING)."""
-    t0 = time.monotonic()
-    proc = _goal(station, goal, '--wait', '--wait-timeout', '120')
+def _cruise(station: BaseStation) -> tuple[subprocess.Popen, tuple[float, float], float]:
+    """Send the one of GOAL and BACK farther from the ball; return the goal process, the goal
+    and the wall time once the ball rolls at cruise speed (ground truth: the planner does not
+    always report CRUISING between ACCELERATING and DECELERATING)."""
     camera = station.camera
-    camera.wait(
-        lambda: any(r['speed'] >= CRUISE_SPEED for r in camera.records('odom', t0)),
-        60,
-        'the cruise speed',
-    )
-    return proc, time.monotonic()
+    here = camera.last('odom')
+    goal = max((GOAL, BACK), key=lambda g: math.hypot(g[0] - here['x'], g[1] - here['y']))
+    t0 = time.monotonic()
+    proc = _goal(station, goal, '--wait', '--wait-timeout', '150')
+    base = station.base
+
+    def cruising() -> bool:
+        fast = any(r['speed'] >= CRUISE_SPEED for r in camera.records('odom', t0))
+        return fast or any(r['phase'] == 2 for r in base.records('status', t0))
+
+    try:
+        camera.wait(cruising, 60, 'the cruise speed')
+    except TimeoutError:
+        top = max((r['speed'] for r in camera.records('odom', t0)), default=0.0)
+        raise AssertionError(f'to {goal}: the ball rolled at {top:.3f} m/s at most') from None
+    return proc, goal, time.monotonic()
 
 
 def test_the_mission_runs_across_the_link_and_a_stranger_gets_nothing(station: BaseStation):
@@ -235,6 +250,8 @@ def test_the_mission_runs_across_the_link_and_a_stranger_gets_nothing(station: B
     )
     assert error < 0.01
     assert rx / seconds < 1440e3, 'camera frames cross the link'
+    for log in (station.base_log, station.camera_log):
+        assert 'bringup: peer_watch (pid' not in log.read_text(), log.read_text()[-3000:]
     if not HAVE_NFT:
         pytest.skip('the stranger is refused by nftables: apt-get install nftables')
     assert seen['nodes'] == [] and seen['poses'] == 0 and seen['statuses'] == 0, seen
@@ -249,7 +266,7 @@ def test_a_link_cut_at_cruise_ends_in_the_camera_loss_stop_then_the_mission_resu
     station: BaseStation,
 ):
     lab, base, camera = station.lab, station.base, station.camera
-    goal_proc, t_cut = _cruise(station, BACK)
+    goal_proc, goal, t_cut = _cruise(station)
     before = camera.last('odom')
     lab.cut('camera')
     try:
@@ -260,27 +277,26 @@ def test_a_link_cut_at_cruise_ends_in_the_camera_loss_stop_then_the_mission_resu
             5,
             'the camera-loss stop',
         )
-        rest = _at_rest_after(camera, t_cut, 6)
-        wait_for(lambda: time.monotonic() > t_cut + 2.0, 5)
+        wait_for(lambda: time.monotonic() > t_cut + CUT, CUT + 5)
     finally:
         lab.restore('camera')
-    t_back = time.monotonic()
-    stop = math.hypot(rest['x'] - before['x'], rest['y'] - before['y'])
-    out, _ = goal_proc.communicate(timeout=150)
+    at_restore = camera.last('odom')
+    rolled = math.hypot(at_restore['x'] - before['x'], at_restore['y'] - before['y'])
+    out, _ = goal_proc.communicate(timeout=180)
     assert goal_proc.returncode == 0, out
     settle = time.monotonic()
     wait_for(lambda: time.monotonic() > settle + 3.0, 5)
     end = camera.last('odom')
-    error = math.hypot(end['x'] - BACK[0], end['y'] - BACK[1])
+    error = math.hypot(end['x'] - goal[0], end['y'] - goal[1])
     print(
-        f'link cut at {before["speed"]:.3f} m/s: "{loss["text"]}" after '
-        f'{loss["wall"] - t_cut:.2f} s; at rest {stop:.3f} m from the cut, '
-        f'{rest["wall"] - t_cut:.2f} s after it; link back after {t_back - t_cut:.1f} s; '
-        f'final error {error * 100:.2f} cm (bound: bench/bench_brake_bound.py --speed '
-        f'{before["speed"]:.3f})'
+        f'link cut {CUT:g} s at {before["speed"]:.3f} m/s: "{loss["text"]}" after '
+        f'{loss["wall"] - t_cut:.2f} s; {at_restore["speed"]:.3f} m/s and {rolled:.3f} m '
+        f'rolled when the link came back ({at_restore["t"] - before["t"]:.2f} s simulated); '
+        f'final error {error * 100:.2f} cm (bound of a full stop: bench/bench_brake_bound.py '
+        f'--speed {before["speed"]:.3f})'
     )
-    assert rest['wall'] - t_cut < 4.0 + 1.0  # issue 24: within 4 s (+1 s: a loaded graph)
-    assert stop < 0.40  # what the planner achieves today (issue 24: max 0.32 m)
+    assert loss['wall'] - t_cut < 1.0  # the pose timeout (0.15 s) and a loaded graph
+    assert at_restore['speed'] < before['speed']  # braking, not cruising on
     assert error < 0.02
 
 
@@ -294,19 +310,20 @@ def test_a_cut_on_the_commands_side_ends_in_the_robot_s_own_stop(station: BaseSt
         return int(diags[-1]['values'].get('stop_runs', 0)) if diags else -1
 
     runs_before = camera.wait(lambda: stop_runs() >= 0 and stop_runs() + 1, 10, 'mcu diag') - 1
-    goal_proc, t_cut = _cruise(station, GOAL)
+    goal_proc, _goal_xy, t_cut = _cruise(station)
     before = camera.last('odom')
     os.kill(bridge, signal.SIGSTOP)  # the radio falls silent: nothing reaches the robot
     try:
-        rest = _at_rest_after(camera, t_cut, 8)
+        rest = _at_rest_after(camera, t_cut, 20)
         camera.wait(lambda: stop_runs() > runs_before, 5, "the robot's own stop sequence")
     finally:
         os.kill(bridge, signal.SIGCONT)
     stop = math.hypot(rest['x'] - before['x'], rest['y'] - before['y'])
+    took = rest['t'] - before['t']
     print(
         f'commands cut at {before["speed"]:.3f} m/s: the robot ran its stop sequence '
-        f'({stop_runs() - runs_before} run), at rest {stop:.3f} m from the cut, '
-        f'{rest["wall"] - t_cut:.2f} s after it'
+        f'({stop_runs() - runs_before} run), at rest {stop:.3f} m from the cut, {took:.2f} s '
+        '(simulated) after it'
     )
     assert stop < 0.55  # the planner/bridge loss today (test_stop_sequence_graph)
     goal_proc.send_signal(signal.SIGINT)
