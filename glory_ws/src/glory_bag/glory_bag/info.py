@@ -1,9 +1,9 @@
 """A bag's summary and its check, ``ros2 bag info``'s text, and the ``info`` verb (no rclpy).
 
 - :func:`summarize`: topics, types, counts, duration, storage, compressed camera topics;
-  :func:`verify_bag`: the same after reading and decoding every message (the check ``play``
-  and ``info`` make before anything else), MCAP files also through the independent ``mcap``
-  reader;
+  :func:`verify_bag`: the same after checking every MCAP chunk (structure and CRC, with the
+  independent ``mcap`` library: :mod:`glory_bag.integrity`) and decoding every message (the
+  check ``play``, ``info`` and ``report`` make before anything else);
 - :func:`format_info`: ros2bag's layout of a :class:`BagSummary`;
 - :func:`info`: the verb (``ros2 bag info BAG``, ``mission.py info BAG [--fast]``).
 """
@@ -17,7 +17,8 @@ import time
 
 from .cli import fail
 from .errors import BagError
-from .reader import BagReader, error_text, storage_files
+from .integrity import DamagedChunk, McapCheck, check_mcap
+from .reader import BagReader, storage_files
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,8 @@ class BagSummary:
     files: tuple[str, ...] = ()
     ros_distro: str = ''
     verified: bool = False
+    chunks: int = 0  # MCAP chunks checked (verified only)
+    chunks_with_crc: int = 0  # of them, those carrying a CRC
 
     @property
     def duration(self) -> float:
@@ -53,36 +56,39 @@ class BagSummary:
         return max(0, self.end_ns - self.start_ns) * 1e-9
 
 
+class DamagedBagError(BagError):
+    """A bag with damaged chunks; ``checks`` says which, when and what was lost."""
+
+    def __init__(self, text: str, checks: tuple[McapCheck, ...]) -> None:
+        super().__init__(text)
+        self.checks = checks
+
+
 def verify_bag(path: str | Path, store: object | None = None) -> BagSummary:
     """Check a whole bag before using it; BagError naming the file and what is wrong.
 
-    MCAP files are read with the independent mcap reader (record structure, and chunk CRCs
-    where the writer stored them; rosbags 0.11 writes none), then every message is decoded
-    with rosbags.
+    MCAP files are checked chunk by chunk with the independent ``mcap`` library (structure,
+    and each chunk's CRC: :func:`glory_bag.integrity.check_mcap`; damaged chunks raise
+    :class:`DamagedBagError` naming their time range and the messages lost), then every
+    message is decoded with rosbags.
     """
     return summarize(path, store, verify=True)
 
 
-def _verify_mcap(path: Path) -> None:
-    """Read every record of an MCAP file with the independent mcap reader, checking CRCs."""
-    from mcap.reader import make_reader
-
-    try:
-        with open(path, 'rb') as f:
-            for _ in make_reader(f, validate_crcs=True).iter_messages():
-                pass
-    except Exception as exc:  # noqa: BLE001 - any failure is a bad file
-        raise BagError(f'{path}: corrupt or truncated (mcap check): {error_text(exc)}') from None
+def _check_files(bag: Path, files: list[Path]) -> tuple[McapCheck, ...]:
+    """The chunk check of every MCAP file; DamagedBagError when a chunk is damaged."""
+    checks = tuple(check_mcap(f) for f in files if f.suffix == '.mcap')
+    damaged = [c for c in checks if c.damaged]
+    if damaged:
+        raise DamagedBagError(' | '.join(c.describe(bag) for c in damaged), checks)
+    return checks
 
 
 def summarize(path: str | Path, store: object | None = None, verify: bool = True) -> BagSummary:
     """Topics, types, counts, duration; ``verify`` reads and decodes every message."""
     with BagReader(path, store) as reader:
         files = storage_files(reader.path)
-        if verify:
-            for f in files:
-                if f.suffix == '.mcap':
-                    _verify_mcap(f)
+        checks = _check_files(reader.path, files) if verify else ()
         counts: dict[str, int] = {}
         start, end = None, None
         if verify:
@@ -116,6 +122,8 @@ def summarize(path: str | Path, store: object | None = None, verify: bool = True
             files=tuple(p.name for p in files),
             ros_distro=str(meta.get('ros_distro') or ''),
             verified=verify,
+            chunks=sum(c.chunks for c in checks),
+            chunks_with_crc=sum(c.with_crc for c in checks),
         )
 
 
@@ -165,7 +173,12 @@ def format_info(summary: BagSummary) -> str:
             '(play publishes them as sensor_msgs/msg/Image)'
         )
     if summary.verified:
-        lines.append(f'{"Checked:":<{label}} every message read and decoded')
+        crc = ''
+        if summary.chunks:
+            crc = f'; {summary.chunks_with_crc} of {summary.chunks} chunks CRC-checked'
+            if summary.chunks_with_crc < summary.chunks:
+                crc += ' (chunks without a CRC: damage that still decodes cannot be seen)'
+        lines.append(f'{"Checked:":<{label}} every message read and decoded{crc}')
     return '\n'.join(lines)
 
 
@@ -176,10 +189,33 @@ def add_info_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def info(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
-    """Print the bag's summary in ros2bag's layout (every message read unless ``fast``)."""
+    """Print the bag's summary in ros2bag's layout (every message read unless ``fast``).
+
+    A bag with damaged chunks: its summary from the index, a ``Damaged:`` line per damaged
+    chunk, the one-line error (how to recover) on stderr, exit 2.
+    """
     try:
         summary = summarize(args.bag_path, verify=not getattr(args, 'fast', False))
+    except DamagedBagError as exc:
+        try:
+            print(format_info(summarize(args.bag_path, verify=False)), flush=True)
+        except BagError:
+            pass
+        for check in exc.checks:
+            for d in check.damaged:
+                print(f'{"Damaged:":<18} {_damage_line(check, d)}', flush=True)
+        return fail(args, 'info', str(exc))
     except BagError as exc:
         return fail(args, 'info', str(exc))
     print(format_info(summary), flush=True)
     return 0
+
+
+def _damage_line(check: McapCheck, d: DamagedChunk) -> str:
+    """'chunk at byte N: CRC mismatch; 1.200 .. 2.400 s into the bag; 412 messages lost'."""
+    lost = f'{d.lost} messages lost' if d.messages else 'message count unknown'
+    return (
+        f'{check.path.name} chunk at byte {d.offset}: {d.reason}; '
+        f'{(d.start_ns - check.start_ns) * 1e-9:.3f} .. {(d.end_ns - check.start_ns) * 1e-9:.3f}'
+        f' s into the bag; {lost}'
+    )

@@ -74,8 +74,18 @@ class BagReader:
             self._reader = AnyReader([self.path], default_typestore=self.store)
             self._reader.open()
         except Exception as exc:  # noqa: BLE001 - any parse failure is a bad bag
+            hint = ''
+            mcaps = [f for f in storage_files(self.path) if f.suffix == '.mcap']
+            if mcaps:
+                hint = (
+                    '; the file was cut off or damaged after its metadata.yaml was written (a '
+                    'partial copy, a full disk?); '
+                    + REINDEX_HINT.format(bag=self.path)
+                    + f' (the file as it is is kept as {mcaps[0].name}.unindexed)'
+                )
             raise BagError(
-                f'{self._where()}: truncated or corrupt bag, cannot open it: {error_text(exc)}'
+                f'{self._where()}: truncated or corrupt bag, cannot open it: '
+                f'{error_text(exc)}{hint}'
             ) from None
         self.connections = list(self._reader.connections)
 

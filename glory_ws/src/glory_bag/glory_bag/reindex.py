@@ -1,18 +1,24 @@
-"""Recover a rosbag2 MCAP recording that was never closed (recorder killed, power cut). No rclpy.
+"""Rebuild a rosbag2 MCAP bag from its file: a recording never closed (recorder killed, power
+cut), a file cut off after its metadata.yaml was written (a partial copy, a full disk), a file
+with damaged chunks. No rclpy.
 
 The ``reindex`` verb (:func:`reindex`, ``ros2 bag reindex BAG``, ``mission.py reindex BAG``) and
 the recovery itself (:func:`reindex_bag`).
 
 A recorder killed with SIGKILL leaves ``<bag>/<name>.mcap`` without its summary and footer and
-no ``metadata.yaml``; the MCAP's last chunk is usually cut off. :func:`reindex_bag` reads the
-file record by record (its own small MCAP parser: the readers need the summary, and the
-``mcap`` stream reader gives up on the whole cut-off chunk), keeps every schema, channel and
-complete message, including the complete messages at the start of the cut-off chunk
-(zstd frames decompress as a stream), and writes them with rosbags into a complete MCAP with
-summary and ``metadata.yaml`` (offered QoS kept). The damaged original is kept next to it as
-``<name>.mcap.unindexed``. What was lost is reported: the damaged tail (offset, bytes), the
-cut-off chunk's time range and how many of its messages were recovered; messages the
-recorder still held in memory never reached the disk and cannot be counted.
+no ``metadata.yaml``; the MCAP's last chunk is usually cut off. A copy cut short leaves the
+same file next to the metadata.yaml of the whole bag. :func:`reindex_bag` reads the file
+record by record (its own small MCAP parser: the readers need the summary, and the ``mcap``
+stream reader gives up on the whole cut-off chunk), keeps every schema, channel and complete
+message, including the complete messages at the start of the cut-off chunk (zstd frames
+decompress as a stream), drops every chunk whose CRC does not match (or that does not
+decompress, or holds a broken record) whole, and writes the rest with rosbags into a complete
+MCAP with summary, chunk CRCs and ``metadata.yaml`` (offered QoS kept), whatever metadata the
+bag had. The originals are kept next to it as ``<name>.mcap.unindexed`` and
+``metadata.yaml.unindexed``. What was lost is reported: the damaged tail (offset, bytes), the
+cut-off chunk's time range and how many of its messages were recovered, each damaged chunk's
+time range and messages (counted from its message index records); messages the recorder still
+held in memory never reached the disk and cannot be counted.
 """
 
 from __future__ import annotations
@@ -23,8 +29,9 @@ import io
 from pathlib import Path
 import shutil
 import struct
+import zlib
 
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import get_types_from_msg
@@ -32,18 +39,26 @@ from rosbags.typesys import get_types_from_msg
 from .cli import fail, prefix
 from .errors import BagError
 from .images import COMPRESSED, IMAGES_KEY, codec_of
+from .integrity import DamagedChunk
+from .storage import Rosbag2Writer
 from .typestore import make_typestore, register_type
 
 MAGIC = b'\x89MCAP0\r\n'
-OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END, OP_FOOTER = (
+OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_MESSAGE_INDEX, OP_DATA_END, OP_FOOTER = (
     0x03,
     0x04,
     0x05,
     0x06,
+    0x07,
     0x0F,
     0x02,
 )
 UNINDEXED = '.unindexed'
+METADATA = 'metadata.yaml'
+
+
+class _ChunkDamageError(Exception):
+    """A complete chunk record whose content cannot be trusted (CRC, compression, records)."""
 
 
 @dataclass
@@ -61,6 +76,8 @@ class Recovery:
     cut_chunk: tuple[int, int] | None = None  # (start, end) log time of a cut-off chunk
     cut_chunk_recovered: int = 0
     complete: bool = False  # the file had its footer (only metadata.yaml was missing)
+    damaged: list[DamagedChunk] = field(default_factory=list)  # chunks dropped, whole
+    metadata_kept_as: Path | None = None  # the metadata.yaml the bag had before
 
     def report_lines(self) -> list[str]:
         total = sum(self.messages.values())
@@ -71,11 +88,22 @@ class Recovery:
         ]
         for topic, n in sorted(self.messages.items()):
             lines.append(f'  {topic}: {n}')
-        if self.complete:
+        for d in self.damaged:
+            what = ', '.join(f'{t} {n}' for t, n in sorted(d.messages.items())) or 'none indexed'
             lines.append(
-                'nothing lost: the MCAP file was complete, only metadata.yaml was missing'
+                f'lost: the chunk at byte {d.offset} is damaged ({d.reason}): its {d.lost} '
+                f'messages, logged {(d.start_ns - self.start_ns) * 1e-9:.3f} .. '
+                f'{(d.end_ns - self.start_ns) * 1e-9:.3f} s into the recording, are dropped '
+                f'({what})'
             )
-        else:
+        if self.complete and not self.damaged:
+            had = (
+                'its metadata.yaml was rewritten'
+                if self.metadata_kept_as
+                else ('only metadata.yaml was missing')
+            )
+            lines.append(f'nothing lost: the MCAP file was complete, {had}')
+        elif not self.complete:
             memory = 'messages the recorder still held in memory when it stopped never reached '
             if self.damaged_offset is None:
                 lines.append(
@@ -98,6 +126,8 @@ class Recovery:
                 )
         if self.kept_as is not None:
             lines.append(f'the original file is kept as {self.kept_as} (delete it when done)')
+        if self.metadata_kept_as is not None:
+            lines.append(f'the former metadata.yaml is kept as {self.metadata_kept_as}')
         return lines
 
 
@@ -112,6 +142,8 @@ class _Parsed:
     cut_chunk: tuple[int, int] | None = None
     cut_chunk_recovered: int = 0
     complete: bool = False
+    damaged: list[tuple[int, int, int, str, dict[int, int]]] = field(default_factory=list)
+    last_chunk_damaged: bool = False  # the message index records that follow count its loss
 
 
 def _string(buf: memoryview, pos: int) -> tuple[str, int]:
@@ -141,6 +173,10 @@ def _records(buf: memoryview, parsed: _Parsed, base: int = 0) -> int:
         rec = buf[body : body + length]
         try:
             _record(op, rec, parsed, base + body)
+        except _ChunkDamageError as exc:  # a whole chunk record, damaged inside: skip it
+            start, end = struct.unpack_from('<QQ', rec, 0)
+            parsed.damaged.append((base + pos, start, end, str(exc), {}))
+            parsed.last_chunk_damaged = True
         except (struct.error, UnicodeDecodeError, ValueError):
             return pos  # garbage where a record should be: the damage starts here
         if op in (OP_DATA_END, OP_FOOTER):
@@ -169,11 +205,16 @@ def _record(op: int, rec: memoryview, parsed: _Parsed, offset: int) -> None:
         parsed.messages.append((cid, log_time, bytes(rec[22:])))
     elif op == OP_CHUNK:
         _chunk(rec, parsed, offset, complete=True)
+        parsed.last_chunk_damaged = False
+    elif op == OP_MESSAGE_INDEX and parsed.last_chunk_damaged:
+        cid, n = struct.unpack_from('<HI', rec, 0)
+        counts = parsed.damaged[-1][4]
+        counts[cid] = counts.get(cid, 0) + n // 16
 
 
 def _chunk(rec: memoryview, parsed: _Parsed, offset: int, complete: bool) -> None:
     """A chunk record (or the readable start of a cut-off one)."""
-    start, end, size, _crc = struct.unpack_from('<QQQI', rec, 0)
+    start, end, size, crc = struct.unpack_from('<QQQI', rec, 0)
     comp, p = _string(rec, 28)
     (n,) = struct.unpack_from('<Q', rec, p)
     data = bytes(rec[p + 8 : p + 8 + n])
@@ -183,22 +224,49 @@ def _chunk(rec: memoryview, parsed: _Parsed, offset: int, complete: bool) -> Non
         out = io.BytesIO()
         try:  # a stream decompressor yields what a cut-off frame holds so far
             out.write(zstandard.ZstdDecompressor().decompressobj().decompress(data))
-        except zstandard.ZstdError:
+        except zstandard.ZstdError as exc:
             if complete:
-                raise ValueError(f'chunk at offset {offset} does not decompress') from None
+                raise _ChunkDamageError(f'does not decompress: {exc}') from None
         inner = out.getvalue()
     elif comp == '':
         inner = data
     else:
         raise ValueError(f'chunk compression {comp!r} at offset {offset} is not supported')
+    if complete and crc and zlib.crc32(inner) != crc:
+        raise _ChunkDamageError('CRC mismatch')
     before = len(parsed.messages)
+    if complete:  # parse into a copy: a chunk damaged inside keeps nothing of it
+        trial = _Parsed(dict(parsed.schemas), dict(parsed.channels))
+        stop = _records(memoryview(inner), trial, offset)
+        if stop != len(inner):
+            raise _ChunkDamageError('holds an incomplete record')
+        parsed.schemas, parsed.channels = trial.schemas, trial.channels
+        parsed.messages.extend(trial.messages)
+        del size
+        return
     stop = _records(memoryview(inner), parsed, offset)
-    if complete and stop != len(inner):
-        raise ValueError(f'chunk at offset {offset} holds an incomplete record')
     if not complete:
         parsed.cut_chunk = (start, end)
         parsed.cut_chunk_recovered = len(parsed.messages) - before
     del size
+
+
+def _seed_from_summary(path: Path, parsed: _Parsed) -> None:
+    """The schemas and channels of a complete file's summary (where a writer repeats them),
+    so that the chunks after a damaged one, which defined them, stay readable."""
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, 'rb') as stream:
+            summary = make_reader(stream).get_summary()
+    except Exception:  # noqa: BLE001, S110 - cut off: the chunks alone define them
+        return
+    if summary is None:
+        return
+    for sid, sch in summary.schemas.items():
+        parsed.schemas[sid] = (sch.name, sch.encoding, bytes(sch.data))
+    for cid, ch in summary.channels.items():
+        parsed.channels[cid] = (ch.topic, ch.schema_id, ch.message_encoding, dict(ch.metadata))
 
 
 def parse_mcap(path: Path) -> _Parsed:
@@ -207,6 +275,7 @@ def parse_mcap(path: Path) -> _Parsed:
     if not data.startswith(MAGIC):
         raise BagError(f'{path}: not an MCAP file (no MCAP magic at the start)')
     parsed = _Parsed()
+    _seed_from_summary(path, parsed)
     buf = memoryview(data)[len(MAGIC) :]
     stop = _records(buf, parsed, len(MAGIC))
     if stop < len(buf) and not parsed.complete:
@@ -232,18 +301,17 @@ def _register(store: object, msgtype: str, schema: tuple[str, str, bytes]) -> No
     for section in sections[1:]:
         header, _, body = section.partition('\n')
         sub = header.removeprefix('MSG: ').strip()
-        if '/msg/' not in sub:
+        if sub.count('/') == 1:
             sub = sub.replace('/', '/msg/', 1)
         types.update(get_types_from_msg(body, sub))
     store.register(types)
 
 
 def _source_file(bag: Path) -> Path:
-    """The one MCAP file of an unclosed recording; BagError saying why reindex cannot help."""
+    """The one MCAP file of a bag (whatever metadata it has); BagError saying why reindex
+    cannot help."""
     if not bag.is_dir():
         raise BagError(f'{bag}: no such bag directory')
-    if (bag / 'metadata.yaml').exists():
-        raise BagError(f'{bag}: has its metadata.yaml already; nothing to reindex')
     files = sorted(bag.glob('*.mcap'))
     if not files and any(bag.glob('*.db3')):
         raise BagError(f'{bag}: a sqlite3 bag; reindex recovers MCAP recordings only')
@@ -258,7 +326,7 @@ def _source_file(bag: Path) -> Path:
 def _write_recovered(parsed: _Parsed, source: Path, out: Path, result: Recovery) -> None:
     """Every channel and message of ``parsed`` into a new bag ``out``; counts into ``result``."""
     store = make_typestore()
-    writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer = Rosbag2Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
     writer.open()
     conns = {}
@@ -270,10 +338,10 @@ def _write_recovered(parsed: _Parsed, source: Path, out: Path, result: Recovery)
         msgtype = schema[0]
         _register(store, msgtype, schema)
         qos = parse_qos(meta['offered_qos_profiles']) if meta.get('offered_qos_profiles') else []
-        conns[cid] = writer.add_connection(
+        conns[cid] = writer.add_typed_connection(
             topic,
             msgtype,
-            typestore=store,
+            store,
             serialization_format=enc or 'cdr',
             offered_qos_profiles=qos,
         )
@@ -301,8 +369,10 @@ def reindex_bag(path: str | Path) -> Recovery:
         bag = bag.parent
     source = _source_file(bag)
     kept = source.with_name(source.name + UNINDEXED)
-    if kept.exists():
-        raise BagError(f'{bag}: {kept.name} exists from an earlier reindex; move it away first')
+    meta, meta_kept = bag / METADATA, bag / (METADATA + UNINDEXED)
+    for old in (kept, meta_kept):
+        if old.exists():
+            raise BagError(f'{bag}: {old.name} exists from an earlier reindex; move it away first')
     parsed = parse_mcap(source)
     if not parsed.messages and not parsed.channels:
         raise BagError(f'{source}: no complete record in the file: nothing to recover')
@@ -321,14 +391,22 @@ def reindex_bag(path: str | Path) -> Recovery:
     except Exception as exc:  # noqa: BLE001 - a write failure leaves the original untouched
         shutil.rmtree(work, ignore_errors=True)
         raise BagError(f'{bag}: reindex failed, original untouched: {exc}') from None
-    times = [m[1] for m in parsed.messages]
+    times = [m[1] for m in parsed.messages] + [t for d in parsed.damaged for t in d[1:3]]
     result.start_ns, result.end_ns = (min(times), max(times)) if times else (0, 0)
+    topics = {cid: ch[0] for cid, ch in parsed.channels.items()}
+    result.damaged = [
+        DamagedChunk(off, a, b, {topics.get(c, f'channel {c}'): n for c, n in counts.items()}, why)
+        for off, a, b, why, counts in parsed.damaged
+    ]
     result.damaged_offset = parsed.damaged_offset
     result.cut_chunk = parsed.cut_chunk
     result.cut_chunk_recovered = parsed.cut_chunk_recovered
     result.complete = parsed.complete
     source.rename(kept)
     result.kept_as = kept
+    if meta.exists():
+        meta.rename(meta_kept)
+        result.metadata_kept_as = meta_kept
     for f in out.iterdir():
         f.rename(bag / f.name)
     shutil.rmtree(work, ignore_errors=True)
@@ -337,11 +415,13 @@ def reindex_bag(path: str | Path) -> Recovery:
 
 def add_reindex_arguments(p: argparse.ArgumentParser) -> None:
     """``ros2 bag reindex BAG``."""
-    p.add_argument('bag_path', metavar='BAG', help='bag directory of an unclosed recording')
+    p.add_argument(
+        'bag_path', metavar='BAG', help='bag directory (unclosed, cut off or with damaged chunks)'
+    )
 
 
 def reindex(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
-    """The verb: recover an unclosed MCAP recording, print what was kept and lost."""
+    """The verb: rebuild a bag from its MCAP file, print what was kept and lost."""
     try:
         result = reindex_bag(args.bag_path)
     except BagError as exc:

@@ -12,7 +12,8 @@ for byte (bit-exact replay; ``compression='zstd'`` compresses the MCAP chunks lo
 ``images='skip'`` drops frames. ``image_every`` keeps every Nth frame. The defaults and the
 figures they were chosen from are in config/record.yaml and docs/missions.md. A recorder that
 falls behind drops frames (never other messages) once ``max_pending_images`` are waiting, and
-counts them. The compressed topics are listed in the metadata's ``custom_data``.
+counts them. The compressed topics are listed in the metadata's ``custom_data``. The files
+are written as rosbag2 writes them, with chunk CRCs (:class:`glory_bag.storage.Rosbag2Writer`).
 """
 
 from __future__ import annotations
@@ -24,11 +25,12 @@ import queue
 import threading
 
 from rosbags.interfaces import Qos
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
 from .errors import BagError
 from .images import COMPRESSED, IMAGE, IMAGES_KEY, compressed_topic, encode
+from .storage import Rosbag2Writer
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
@@ -92,7 +94,9 @@ class BagRecorder:
         self.topics: dict[str, RecordedTopic] = {}
         self._coded_pairs: list[str] = []
         self._queue: queue.Queue = queue.Queue()
-        self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[options.storage])
+        self._writer = Rosbag2Writer(
+            self.path, version=9, storage_plugin=STORAGES[options.storage]
+        )
         if options.compression == 'zstd':
             mode = (
                 CompressionMode.STORAGE if options.storage == 'mcap' else CompressionMode.MESSAGE
@@ -173,8 +177,8 @@ class BagRecorder:
     def _add(self, topic: str, msgtype: str, qos: list) -> None:
         info = self.topics[topic]
         if not self._coded(msgtype):
-            info.conn = self._writer.add_connection(
-                topic, msgtype, typestore=self.store, offered_qos_profiles=qos
+            info.conn = self._writer.add_typed_connection(
+                topic, msgtype, self.store, offered_qos_profiles=qos
             )
 
     def _write(self, topic: str, timestamp_ns: int, data: bytes) -> None:

@@ -6,7 +6,8 @@ metadata.yaml; ``info`` and ``play`` on it exit 2 saying to run reindex; ``reind
 every complete message (every message the independent ``mcap`` stream reader gets from the
 damaged file, byte for byte, and the complete ones of a cut-off chunk), writes an MCAP with a
 summary that the ``mcap`` reader indexes and a metadata.yaml with the offered QoS, says what
-was lost, keeps the damaged original; the recovered bag then passes ``info`` and plays.
+was lost, keeps the damaged original; the recovered bag then passes ``info`` and plays, and a
+second reindex, which would overwrite the kept original, is refused.
 """
 
 import os
@@ -146,8 +147,11 @@ def test_a_recorder_killed_with_sigkill_is_recovered_by_reindex(
     got = col.wait(len(seqs), 30)
     assert [m.seq for m in got[: len(seqs)]] == seqs
 
+    # a second reindex would overwrite the kept original: refused, nothing touched
+    before = sorted(p.name for p in bag.iterdir())
     again = run(ros_env, 'reindex', str(bag))
-    assert again.returncode == 2 and 'nothing to reindex' in again.stderr
+    assert again.returncode == 2 and 'exists from an earlier reindex' in again.stderr
+    assert sorted(p.name for p in bag.iterdir()) == before
 
 
 def test_reindex_refuses_what_it_cannot_recover(ros_env, tmp_path):

@@ -63,15 +63,40 @@ def init_ros(argv: Sequence[str] | None = None) -> ModuleType:
 
 
 def message_class(msgtype: str) -> type:
-    """``'pkg/msg/Name'`` -> the generated Python class; MessageTypeError when it is not there."""
+    """``'pkg/msg/Name'`` -> the generated Python class; MessageTypeError when it is not there.
+
+    The types rosidl derives from an action or a service are found too, as ros2cli finds
+    them: ``pkg/action/Name_FeedbackMessage`` (an action topic's type), ``..._Goal``,
+    ``..._SendGoal_Request``, ``..._GetResult_Event``, ``pkg/srv/Name_Event`` (a service
+    event) are classes of the module that defines ``Name``.
+    """
     parts = msgtype.split('/')
     if len(parts) != 3 or not all(p.isidentifier() for p in parts):
         raise MessageTypeError(f"message type {msgtype!r}: expected 'package/msg/Name'")
     pkg, kind, name = parts
     try:
-        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
-    except (ImportError, AttributeError) as exc:
+        module = importlib.import_module(f'{pkg}.{kind}')
+    except ImportError as exc:
         raise MessageTypeError(f'message type {msgtype} is not installed ({exc})') from None
+    found = getattr(module, name, None)
+    if found is None and kind in ('action', 'srv'):
+        found = _derived_class(module, name)
+    if found is None:
+        raise MessageTypeError(
+            f'message type {msgtype} is not installed (module {pkg}.{kind} has no {name})'
+        )
+    return found
+
+
+def _derived_class(module: ModuleType, name: str) -> type | None:
+    """``Name_Suffix`` from the module of the interface ``Name`` of an action/srv package."""
+    for attr in dir(module):
+        if name.startswith(attr + '_'):
+            owner = importlib.import_module(getattr(module, attr).__module__)
+            found = getattr(owner, name, None)
+            if isinstance(found, type):
+                return found
+    return None
 
 
 def ns_topic(ns: str, topic: str) -> str:
