@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 import math
 from pathlib import Path
 
-from glory_bag import BagError, BagReader, make_typestore, verify_bag
+from glory_bag import BagError, BagReader, make_typestore, register_type, verify_bag
+from glory_common.mission_goals import GoalLog, MissionGoal
 import numpy as np
 
 PHASES = ['IDLE', 'ACCELERATING', 'CRUISING', 'DECELERATING', 'REACHED', 'HOLDING', 'REJECTED']
@@ -59,12 +60,13 @@ class MissionData:
     bag: Path
     odom: Series  # x, y, vx, vy, vz
     pose: Series  # x, y
-    goal: Series  # x, y
+    goal: Series  # x, y of every goal (glory_common.mission_goals: any source)
     weights: Series  # 4 positions [m]
     motor: Series  # 4 directions
     status: Series  # phase, distance_remaining, speed, goal x, goal y
     t0: float = 0.0  # log time of t = 0 [s]
     time_map: tuple[np.ndarray, np.ndarray] | None = None  # (log, stamp) pairs
+    goals: tuple[MissionGoal, ...] = ()  # the goals of ``goal``, one for one
 
     def t(self, s: Series) -> np.ndarray:
         """Mission time [s] of a series' samples.
@@ -108,11 +110,19 @@ def load_mission(path: str | Path) -> MissionData:
     verify_bag(path, store)
     rows: dict[str, list] = {k: [] for k in TOPICS}
     by_topic = {v: k for k, v in TOPICS.items()}
+    goal_log = GoalLog()
     with BagReader(path, store) as reader:
+        for conn in reader.connections:
+            register_type(store, conn.msgtype)
         present = {c.topic for c in reader.connections}
-        for topic, stamp, msg in reader.decoded([t for t in by_topic if t in present]):
-            key = by_topic[topic]
-            rows[key].append((stamp * 1e-9, _stamp(msg), _values(key, msg)))
+        wanted = [t for t in present if t in by_topic or GoalLog.wanted(t)]
+        for topic, stamp, msg in reader.decoded(wanted):
+            goal_log.add(topic, stamp, msg)
+            key = by_topic.get(topic)
+            if key is not None and key != 'goal':
+                rows[key].append((stamp * 1e-9, _stamp(msg), _values(key, msg)))
+    goals = goal_log.goals()
+    rows['goal'] = [(g.log_ns * 1e-9, g.stamp_s, [g.x, g.y]) for g in goals]
     if not rows['motor'] and rows['applied']:
         rows['motor'] = rows['applied']
     series = {}
@@ -135,6 +145,7 @@ def load_mission(path: str | Path) -> MissionData:
         series['weights'],
         series['motor'],
         series['status'],
+        goals=goals,
     )
     log = np.concatenate([data.odom.log, data.pose.log])
     stamp = np.concatenate([data.odom.stamp, data.pose.stamp])
@@ -186,7 +197,6 @@ def _speed_from_positions(t: np.ndarray, xy: np.ndarray, window: float = 0.2) ->
 
 
 REACHED = PHASES.index('REACHED')
-REJECTED = PHASES.index('REJECTED')
 
 
 def mission_metrics(
@@ -223,8 +233,8 @@ def mission_metrics(
     goals = [
         goal_metrics(data, k, tolerance, start if k == 0 else None) for k in range(len(goal_t))
     ]
-    accepted = [g for g in goals if g['verdict'] != 'rejected'] or goals
-    last = accepted[-1]
+    accepted = [g for g in goals if g['verdict'] != 'rejected' and 'final_error_m' in g]
+    last = (accepted or goals)[-1]
     for key in ('goal_m', 'final_error_m', 'max_cross_track_m', 'reached', 'mission_time_s'):
         if key in last:
             out[key] = last[key]
@@ -238,10 +248,13 @@ def goal_metrics(
 ) -> dict:
     """Metrics of goal ``k`` of the bag, from its arrival to the next goal's (or the end).
 
-    verdict: ``accepted`` when a planner status carried this goal, ``rejected`` when the
-    planner answered REJECTED and never carried it, ``unknown`` without planner statuses.
-    mission_time_s: from the goal to the first REACHED status carrying it (else to the first
-    sample within ``tolerance``).
+    source, verdict, outcome, reason: the goal as :mod:`glory_common.mission_goals` found it
+    (``accepted`` when the planner drove to it, ``rejected`` with the planner's reason,
+    ``unknown`` without planner statuses). mission_time_s: from the goal to the first REACHED
+    status carrying it (else to the first sample within ``tolerance``). A FollowPath or
+    FollowWaypoints goal's max_cross_track_m is the planner's cross-track to its route; an
+    intermediate waypoint
+    (position not published) has when the planner passed it and where the ball was then.
     """
     track = data.odom if len(data.odom) else data.pose
     t = data.t(track)
@@ -257,12 +270,28 @@ def goal_metrics(
         start = xy[max(0, i0 - 1)] if t[i0] > t_begin and i0 > 0 else xy[i0]
     seg = xy[idx] if len(idx) else xy[i0 : i0 + 1]
     seg_t = t[idx] if len(idx) else t[i0 : i0 + 1]
+    g = data.goals[k] if k < len(data.goals) else None
     out: dict = {
+        'source': g.label if g is not None else 'topic /goal_pose',
         'goal_m': [round(float(v), 4) for v in goal],
         'at_s': round(t_begin, 3),
         'start_m': [round(float(v), 4) for v in start],
-        'verdict': 'unknown',
+        'verdict': g.verdict if g is not None else 'unknown',
     }
+    if g is not None and g.outcome:
+        out['outcome'] = g.outcome
+    if g is not None and g.reason:
+        out['reason'] = g.reason
+    if out['verdict'] == 'rejected':
+        return out
+    if g is not None and not g.has_position:  # an intermediate waypoint
+        if g.end_ns is not None:
+            tp = float(data.t(Series(np.array([g.end_ns * 1e-9]), np.array([math.nan])))[0])
+            j = int(np.clip(np.searchsorted(t, tp), 0, len(t) - 1))
+            out['passed_s'] = round(tp, 3)
+            out['passed_at_m'] = [round(float(v), 4) for v in xy[j]]
+        return out
+    carried = np.zeros(0, bool)
     if len(data.status):
         st = data.t(data.status)
         sv = data.status.values
@@ -272,11 +301,6 @@ def goal_metrics(
             & np.isclose(sv[:, 3], goal[0], atol=1e-9)
             & np.isclose(sv[:, 4], goal[1], atol=1e-9)
         )
-        if carried.any():
-            out['verdict'] = 'accepted'
-        elif (in_seg & (sv[:, 0] == REJECTED)).any():
-            out['verdict'] = 'rejected'
-            return out
     err = np.linalg.norm(seg - goal, axis=1)
     out['final_m'] = [round(float(v), 4) for v in seg[-1]]
     out['final_error_m'] = round(float(err[-1]), 4)
@@ -286,6 +310,8 @@ def goal_metrics(
         rel = seg - start
         cross = (line[0] * rel[:, 1] - line[1] * rel[:, 0]) / length
         out['max_cross_track_m'] = round(float(np.max(np.abs(cross))), 4)
+    if g is not None and math.isfinite(g.route_cross_track_m):  # to the route, not a line
+        out['max_cross_track_m'] = round(g.route_cross_track_m, 4)
     out['path_length_m'] = round(float(np.sum(np.linalg.norm(np.diff(seg, axis=0), axis=1))), 4)
     reached_t = None
     if len(data.status):

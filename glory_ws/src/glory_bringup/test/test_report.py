@@ -1,4 +1,5 @@
-"""The report from a synthetic Sec. 6.2 bag: metrics, PNG, goal by goal (pure, no ROS).
+"""The report from a synthetic Sec. 6.2 bag: metrics, PNG, goal by goal, a damaged bag refused
+with its damaged range and reported once reindexed (pure, no ROS).
 
 The bag library itself (info, codecs, options, types): glory_bag/test.
 """
@@ -47,7 +48,10 @@ def test_a_bag_with_several_goals_reports_each_goal(tmp_path):
 
     m = mission_metrics(load_mission(write_multi_goal_bag(tmp_path / 'multi')))
     first, rejected, second = m['goals']
+    assert [g['source'] for g in m['goals']] == ['topic /goal_pose'] * 3
     assert first['verdict'] == 'accepted' and first['goal_m'] == [0.5, 0.5]
+    assert first['outcome'] == 'reached' and second['outcome'] == 'reached'
+    assert 'outside the arena' in rejected['reason']
     assert first['start_m'] == [0.0, 0.0] and first['reached'] is True
     assert 2.0 < first['mission_time_s'] <= 3.1  # the cosine leg takes 3 s
     assert rejected['verdict'] == 'rejected' and rejected['goal_m'] == [5.0, 5.0]
@@ -75,3 +79,29 @@ def test_report_cli_prints_each_goal(tmp_path):
     assert len(lines) == 3
     assert 'verdict rejected' in lines[1] and 'goal_m [5.0, 5.0]' in lines[1]
     assert (tmp_path / 'r.png').stat().st_size > 10_000
+
+
+def test_a_damaged_bag_is_refused_with_its_range_then_reported_once_reindexed(tmp_path, capsys):
+    from glory_bag import reindex_bag
+    from glory_bringup.mission_cli import main
+    from mcap.reader import make_reader
+
+    bag = write_mission_bag(tmp_path / 'bag', duration=20.0)  # two chunks
+    mcap = bag / 'bag.mcap'
+    with open(mcap, 'rb') as f:
+        hit = make_reader(f).get_summary().chunk_indexes[1]
+    data = bytearray(mcap.read_bytes())
+    at = hit.chunk_start_offset + hit.chunk_length // 2
+    data[at : at + 4096] = bytes(4096)
+    mcap.write_bytes(bytes(data))
+    out = tmp_path / 'r.png'
+    assert main(['report', str(bag), '--out', str(out)]) == 2
+    err = capsys.readouterr().err
+    lo, hi = (hit.message_start_time * 1e-9 - 1.7e9), (hit.message_end_time * 1e-9 - 1.7e9)
+    assert f'messages logged {lo:.3f} .. {hi:.3f} s into the bag' in err, err
+    assert 'messages lost (/glory/motor_cmd ' in err and 'ros2 bag reindex' in err
+    assert not out.exists()
+    kept = sum(reindex_bag(bag).messages.values())
+    assert main(['report', str(bag), '--out', str(out)]) == 0
+    assert out.stat().st_size > 10_000 and kept > 0
+    assert 'final_error_m' in capsys.readouterr().out

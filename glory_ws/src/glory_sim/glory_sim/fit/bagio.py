@@ -3,9 +3,11 @@
 `read_mission(path) -> MissionRecord` reads the topics the fit needs (docs/topics.md):
 ``/glory/motor_cmd`` (as sent), ``/glory/mcu/applied`` (what the microcontroller executed,
 radio profiles), ``/glory/pose`` (PoseStamped, header stamp = image capture), optionally
-``/glory/weights`` (WeightState: step counts after each simulator step), ``/goal_pose`` and
-``/glory/planner/status`` (goal changes, strategy). A robot namespace is accepted: every
-topic is matched by its suffix. Problems raise `FitInputError` (exit code 2 in the CLI).
+``/glory/weights`` (WeightState: step counts after each simulator step), ``/goal_pose``,
+``/glory/planner/status`` and the navigation actions' status and feedback topics (the goals,
+whatever their source, as the mission report sees them: glory_common.mission_goals; the
+strategy). A robot namespace is accepted: every topic is matched by its suffix. Problems raise
+`FitInputError` (exit code 2 in the CLI).
 
 `BagWriter` writes the same topics with the same types (the synthetic missions of the tests
 and the benchmark; `mission.py info/report` read them like recorded ones).
@@ -21,6 +23,7 @@ from dataclasses import dataclass, field
 import math
 from pathlib import Path
 
+from glory_common.mission_goals import GoalLog
 from glory_common.resources import MissingResourceError, interface_dir
 import numpy as np
 
@@ -67,7 +70,9 @@ class MissionRecord:
     pose_t, pose_xy: tracked centre (M, M x 2); pose_quat: (M x 4, w x y z) or None when the
     tracker gave no full orientation. cmd_t, cmd: commands in order (N, N x 4 int8);
     cmd_source: the topic they came from. weights_t, weights_steps: step counts after each
-    simulator step (K, K x 4) or empty. goals: (t, x, y) of every goal message.
+    simulator step (K, K x 4) or empty. goals: (t, x, y) of every goal the planner accepted, by
+    topic or action (t: its acceptance stamp; a goal without planner statuses: its message's
+    header stamp), rejected ones left out.
     strategies: planner strategy names seen on the status topic.
     """
 
@@ -117,16 +122,18 @@ def read_mission(path: str | Path) -> MissionRecord:
         raise FitInputError(f'{path}: no such bag (give the bag directory or its .mcap file)')
     store = make_typestore()
     rows: dict[str, list] = {k: [] for k in TYPES}
+    goal_log = GoalLog()
     try:
         with AnyReader([path], default_typestore=store) as reader:
             present = {c.topic for c in reader.connections}
             names = {k: _match(present, k) for k in TYPES}
-            conns = [c for c in reader.connections if c.topic in set(names.values())]
             back = {v: k for k, v in names.items() if v is not None}
-            for conn, _log, raw in reader.messages(connections=conns):
-                key = back[conn.topic]
+            conns = [c for c in reader.connections if c.topic in back or GoalLog.wanted(c.topic)]
+            for conn, log_ns, raw in reader.messages(connections=conns):
                 msg = reader.deserialize(raw, conn.msgtype)
-                rows[key].append(msg)
+                goal_log.add(conn.topic, log_ns, msg)
+                if conn.topic in back:
+                    rows[back[conn.topic]].append(msg)
     except FitInputError:
         raise
     except Exception as exc:  # noqa: BLE001 - rosbags raises many kinds; name the bag
@@ -173,7 +180,11 @@ def read_mission(path: str | Path) -> MissionRecord:
         ws = np.array([list(m.steps) for m in w], dtype=int).reshape(-1, 4)
         o = np.argsort(wt, kind='stable')
         rec.weights_t, rec.weights_steps = wt[o], ws[o]
-    rec.goals = [(_stamp(m), m.pose.position.x, m.pose.position.y) for m in rows[GOAL]]
+    rec.goals = [
+        (g.stamp_s if math.isfinite(g.stamp_s) else g.sent_stamp_s, g.x, g.y)
+        for g in goal_log.goals()
+        if g.verdict != 'rejected' and g.has_position
+    ]
     rec.strategies = {str(m.strategy) for m in rows[STATUS] if m.strategy}
     return rec
 
