@@ -122,7 +122,8 @@ def load_mission(path: str | Path) -> MissionData:
             if key is not None and key != 'goal':
                 rows[key].append((stamp * 1e-9, _stamp(msg), _values(key, msg)))
     goals = goal_log.goals()
-    rows['goal'] = [(g.log_ns * 1e-9, g.stamp_s, [g.x, g.y]) for g in goals]
+    # placed by when they came (log time), whatever clock their stamps are on
+    rows['goal'] = [(g.log_ns * 1e-9, math.nan, [g.x, g.y]) for g in goals]
     if not rows['motor'] and rows['applied']:
         rows['motor'] = rows['applied']
     series = {}

@@ -4,9 +4,10 @@ The simulated graph (simulator, tracker, planner, lockstep) and a real ``ros2 ba
 process; goals by every interface: a topic goal (reached), a topic goal outside the arena
 (rejected), the README's ``ros2 action send_goal /navigate_to_pose ...`` line, FollowWaypoints
 (three waypoints) and FollowPath. Then: the bag holds the action topics with their types and
-the graph's own type hashes, ``ros2 bag info`` lists them, ``mission.py report`` reports each
-goal with its source and verdict (the action goal reached by ground truth, not judged against
-the earlier topic goal), and the fit's bag reader sees the same goals.
+the graph's own type hashes, ``ros2 bag info`` lists them, ``ros2 bag play`` publishes them
+with their types, ``mission.py report`` reports each goal with its source and verdict (the
+action goal reached by ground truth, not judged against the earlier topic goal), and the fit's
+bag reader sees the same goals.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import sys
 from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PoseStamped
 from glory_bringup.profiles import load_profiles, substitute
-from glory_msgs.action import FollowPath, FollowWaypoints
+from glory_msgs.action import FollowPath, FollowWaypoints, NavigateToPose
 from glory_msgs.msg import PlannerStatus
 from glory_testing import script_path, wait_for
 from nav_msgs.msg import Odometry
@@ -150,7 +151,9 @@ def recorded(start_node, ros_node, ros_env, tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.timeout(900)
-def test_a_bag_recorded_with_all_holds_and_reports_every_goal(recorded, ros_env, tmp_path):
+def test_a_bag_recorded_with_all_holds_and_reports_every_goal(
+    recorded, ros_env, ros_node, tmp_path
+):
     bag, hashes = recorded
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     topics = {t['topic_metadata']['name']: t for t in meta['topics_with_message_count']}
@@ -203,6 +206,25 @@ def test_a_bag_recorded_with_all_holds_and_reports_every_goal(recorded, ros_env,
     for k in (5, 6):  # the planner's cross-track to the route, not to a straight line
         cross = float(re.search(r'max_cross_track_m ([0-9.e-]+)', lines[k]).group(1))
         assert 0.0 < cross < 0.05, lines[k]
+
+    # the player publishes the action topics with their types (the planner is idle now)
+    played = ros_node.collect(
+        NavigateToPose.Impl.FeedbackMessage,
+        '/navigate_to_pose/_action/feedback',
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+    )
+    topic = '/navigate_to_pose/_action/feedback'
+    play = subprocess.run(
+        [*ROS2, 'bag', 'play', str(bag), '--topics', topic, '-r', '4'],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert play.returncode == 0 and 'skipped' not in play.stderr, play.stderr
+    count = topics[topic]['message_count']
+    wait_for(lambda: len(played) >= count, 30)
+    assert all(len(m.goal_id.uuid) == 16 for m in played.messages)
 
     from glory_bringup.report import load_mission
     from glory_sim.fit.bagio import read_mission
