@@ -244,6 +244,15 @@ def mission_metrics(
     return out
 
 
+def _waypoint_passed(data: MissionData, g: MissionGoal, t: np.ndarray, xy: np.ndarray) -> dict:
+    """When the planner moved on from a waypoint [s] and where the ball was then [m]."""
+    if g.end_ns is None:
+        return {}
+    tp = float(data.t(Series(np.array([g.end_ns * 1e-9]), np.array([math.nan])))[0])
+    j = int(np.clip(np.searchsorted(t, tp), 0, len(t) - 1))
+    return {'passed_s': round(tp, 3), 'passed_at_m': [round(float(v), 4) for v in xy[j]]}
+
+
 def goal_metrics(
     data: MissionData, k: int, tolerance: float = 0.02, start: np.ndarray | None = None
 ) -> dict:
@@ -286,12 +295,7 @@ def goal_metrics(
     if out['verdict'] == 'rejected':
         return out
     if g is not None and not g.has_position:  # an intermediate waypoint
-        if g.end_ns is not None:
-            tp = float(data.t(Series(np.array([g.end_ns * 1e-9]), np.array([math.nan])))[0])
-            j = int(np.clip(np.searchsorted(t, tp), 0, len(t) - 1))
-            out['passed_s'] = round(tp, 3)
-            out['passed_at_m'] = [round(float(v), 4) for v in xy[j]]
-        return out
+        return {**out, **_waypoint_passed(data, g, t, xy)}
     carried = np.zeros(0, bool)
     if len(data.status):
         st = data.t(data.status)
