@@ -1,8 +1,12 @@
-"""Reading a mission bag with rosbags' AnyReader: :class:`BagReader`, :func:`bag_dir` (no rclpy).
+"""Reading a mission bag with rosbags: :class:`BagReader`, :func:`bag_dir` (no rclpy).
 
-Every failure is a :class:`~glory_bag.errors.BagError` naming the file: a path that is not a
-bag, an unclosed recording (the hint says to reindex it), a truncated or corrupt file. Camera
-frames stored compressed are listed by :meth:`BagReader.compressed_images`.
+rosbags' rosbag2 ``Reader`` reads the files; the messages decode with Glory's typestore, each
+bag type registered from its installed definition, else from the definition the bag carries
+(:func:`glory_bag.typestore.register_definition`; rosbags' ``AnyReader`` cannot read a bag with
+a service event topic, ``pkg/srv/Name_Event``, whatever else it holds). Every failure is a
+:class:`~glory_bag.errors.BagError` naming the file: a path that is not a bag, an unclosed
+recording (the hint says to reindex it), a truncated or corrupt file (a cut-off MCAP file: the
+same hint). Camera frames stored compressed are listed by :meth:`BagReader.compressed_images`.
 """
 
 from __future__ import annotations
@@ -10,12 +14,18 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
-from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import Reader
 import yaml
 
 from .errors import BagError
 from .images import COMPRESSED, IMAGES_KEY, PNG_KEY
-from .typestore import make_typestore
+from .typestore import make_typestore, register_definition
+
+
+def _encoding(conn: object) -> str:
+    """'ros2msg' or 'ros2idl': the format of the definition a connection carries."""
+    fmt = getattr(getattr(conn, 'msgdef', None), 'format', None)
+    return 'ros2idl' if getattr(fmt, 'name', '') == 'IDL' else 'ros2msg'
 
 
 def storage_files(path: Path) -> list[Path]:
@@ -65,13 +75,13 @@ def bag_dir(path: str | Path) -> Path:
 
 
 class BagReader:
-    """Opens a rosbag2 (dir) with rosbags' AnyReader; every failure becomes a BagError."""
+    """Opens a rosbag2 (dir) with rosbags' rosbag2 Reader; every failure becomes a BagError."""
 
     def __init__(self, path: str | Path, store: object | None = None) -> None:
         self.path = bag_dir(path)
         self.store = store if store is not None else make_typestore()
         try:
-            self._reader = AnyReader([self.path], default_typestore=self.store)
+            self._reader = Reader(self.path)
             self._reader.open()
         except Exception as exc:  # noqa: BLE001 - any parse failure is a bad bag
             hint = ''
@@ -88,6 +98,18 @@ class BagReader:
                 f'{error_text(exc)}{hint}'
             ) from None
         self.connections = list(self._reader.connections)
+        for conn in self.connections:
+            if conn.msgtype not in self.store.fielddefs:
+                try:
+                    register_definition(
+                        self.store, conn.msgtype, _encoding(conn), conn.msgdef.data or ''
+                    )
+                except Exception as exc:  # noqa: BLE001 - a definition rosbags cannot parse
+                    self.close()
+                    raise BagError(
+                        f'{self._where()}: topic {conn.topic}: type {conn.msgtype} cannot be '
+                        f'read: {error_text(exc)}'
+                    ) from None
 
     def _where(self) -> str:
         files = storage_files(self.path)
@@ -105,7 +127,7 @@ class BagReader:
 
     def deserialize(self, data: bytes, msgtype: str) -> object:
         """One serialized message as a rosbags message object (rosbags' errors as they are)."""
-        return self._reader.deserialize(data, msgtype)
+        return self.store.deserialize_cdr(data, msgtype)
 
     def close(self) -> None:
         try:

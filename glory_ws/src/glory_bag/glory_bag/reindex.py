@@ -34,14 +34,13 @@ import zlib
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.rosbag2.metadata import parse_qos
-from rosbags.typesys import get_types_from_msg
 
 from .cli import fail, prefix
 from .errors import BagError
 from .images import COMPRESSED, IMAGES_KEY, codec_of
 from .integrity import DamagedChunk
 from .storage import Rosbag2Writer
-from .typestore import make_typestore, register_type
+from .typestore import make_typestore, register_definition
 
 MAGIC = b'\x89MCAP0\r\n'
 OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_MESSAGE_INDEX, OP_DATA_END, OP_FOOTER = (
@@ -289,24 +288,6 @@ def parse_mcap(path: Path) -> _Parsed:
     return parsed
 
 
-def _register(store: object, msgtype: str, schema: tuple[str, str, bytes]) -> None:
-    """Make ``msgtype`` known to the typestore: installed .msg files, else the bag's own text."""
-    if register_type(store, msgtype):
-        return
-    name, encoding, text = schema
-    if encoding != 'ros2msg':
-        raise BagError(f'type {msgtype}: schema encoding {encoding!r} is not supported')
-    sections = text.decode().split('=' * 80 + '\n')
-    types = dict(get_types_from_msg(sections[0], name))
-    for section in sections[1:]:
-        header, _, body = section.partition('\n')
-        sub = header.removeprefix('MSG: ').strip()
-        if sub.count('/') == 1:
-            sub = sub.replace('/', '/msg/', 1)
-        types.update(get_types_from_msg(body, sub))
-    store.register(types)
-
-
 def _source_file(bag: Path) -> Path:
     """The one MCAP file of a bag (whatever metadata it has); BagError saying why reindex
     cannot help."""
@@ -336,7 +317,7 @@ def _write_recovered(parsed: _Parsed, source: Path, out: Path, result: Recovery)
         if schema is None:
             raise BagError(f'{source}: channel {topic} refers to a missing schema {sid}')
         msgtype = schema[0]
-        _register(store, msgtype, schema)
+        register_definition(store, msgtype, schema[1], schema[2].decode())
         qos = parse_qos(meta['offered_qos_profiles']) if meta.get('offered_qos_profiles') else []
         conns[cid] = writer.add_typed_connection(
             topic,

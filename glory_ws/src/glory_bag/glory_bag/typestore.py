@@ -182,3 +182,23 @@ def message_definition(store: object, msgtype: str) -> str:
         parts.append(f'{SEPARATOR}\nMSG: {_header_name(name)}\n{own_text(name)}')
         todo.extend(_referenced(store, name))
     return ''.join(p if p.endswith('\n') else p + '\n' for p in parts)
+
+
+def register_definition(store: object, msgtype: str, encoding: str, text: str) -> None:
+    """Make ``msgtype`` known to ``store``: its installed definition, else the definition a bag
+    carries for it (``ros2msg``: the type's text, then ``MSG: name`` sections), with rosidl's
+    names kept (rosbags' own parse turns ``pkg/srv/Name_Event`` into ``pkg/srv/msg/...``, so
+    it cannot read a service event topic). BagError when neither describes it."""
+    if register_type(store, msgtype):
+        return
+    if encoding != 'ros2msg' or not text:
+        raise BagError(f'type {msgtype}: not installed and no ros2msg definition in the bag')
+    sections = text.split(SEPARATOR + '\n')
+    types = dict(_parse(sections[0], msgtype))
+    for section in sections[1:]:
+        header, _, body = section.partition('\n')
+        sub = header.removeprefix('MSG: ').strip()
+        if sub.count('/') == 1:
+            sub = sub.replace('/', '/msg/', 1)
+        types.update(_parse(body, sub))
+    store.register(types)

@@ -235,3 +235,66 @@ def test_a_bag_recorded_with_all_holds_and_reports_every_goal(
         (round(g.x, 6), round(g.y, 6)) for g in goals
     ]
     assert all(math.isfinite(t) for t, _x, _y in fit_goals)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_all_records_a_services_events_where_a_server_publishes_them(ros_node, ros_env, tmp_path):
+    """A service with introspection on: `-a` records its `_service_event` topic as
+    std_srvs/srv/Trigger_Event, the request and the response decodable (rosbags' AnyReader
+    cannot read such a bag at all), and the fit's reader reads past it."""
+    from glory_bag import BagReader
+    from rclpy.qos import qos_profile_services_default
+    from rclpy.service_introspection import ServiceIntrospectionState
+    from std_srvs.srv import Trigger
+
+    node = ros_node.node
+
+    def answer(_req, res):
+        res.success, res.message = True, 'probed'
+        return res
+
+    srv = ros_node.call(lambda: node.create_service(Trigger, '/probe', answer))
+    srv.configure_introspection(
+        node.get_clock(), qos_profile_services_default, ServiceIntrospectionState.CONTENTS
+    )
+    bag = tmp_path / 'events'
+    log = open(tmp_path / 'recorder.log', 'w')  # noqa: SIM115 - closed below
+    rec = subprocess.Popen(
+        [*ROS2, 'bag', 'record', '-o', str(bag), '-a'],
+        env=ros_env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        text = (tmp_path / 'recorder.log').read_text
+        wait_for(lambda: 'subscribed to /probe/_service_event ' in text(), 60)
+        called = subprocess.run(
+            [*ROS2, 'service', 'call', '/probe', 'std_srvs/srv/Trigger'],
+            env=ros_env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert called.returncode == 0 and 'probed' in called.stdout, called.stderr
+        wait_for(lambda: 'first message on /probe/_service_event' in text(), 30)
+    finally:
+        rec.send_signal(signal.SIGINT)
+        code = rec.wait(60)
+        log.close()
+    assert code == 0, (tmp_path / 'recorder.log').read_text()[-2000:]
+    with BagReader(bag) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        events = [m for _t, _s, m in reader.decoded(['/probe/_service_event'])]
+    assert types['/probe/_service_event'] == 'std_srvs/srv/Trigger_Event'
+    kinds = {e.info.event_type for e in events}
+    assert {1, 2} <= kinds  # REQUEST_RECEIVED, RESPONSE_SENT
+    sent = [e for e in events if e.info.event_type == 2]
+    assert sent[0].response[0].message == 'probed' and sent[0].response[0].success
+    # the fit's reader is not thrown by the service event topic: it says what it lacks
+    from glory_sim.fit.bagio import FitInputError, read_mission
+
+    with pytest.raises(FitInputError, match='no /glory/pose messages'):
+        read_mission(bag)

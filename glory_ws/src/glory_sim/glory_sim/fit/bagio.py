@@ -113,9 +113,31 @@ def _match(topics: set[str], name: str) -> str | None:
     return hits[0] if hits else None
 
 
+def _register_from_bag(store, conn) -> None:
+    """The type of a connection the fit reads, from the definition the bag carries when the
+    store lacks it (an action's FeedbackMessage). Only the topics read are registered: rosbags'
+    AnyReader parses every one and cannot read a service event's (glory_bag.typestore reads
+    those; glory_sim may not depend on glory_bag)."""
+    from rosbags.typesys import get_types_from_msg
+
+    if conn.msgtype in store.fielddefs:
+        return
+    sections = (conn.msgdef.data or '').split('=' * 80 + '\n')
+    types = dict(get_types_from_msg(sections[0], conn.msgtype))
+    for section in sections[1:]:
+        header, _, body = section.partition('\n')
+        name = header.removeprefix('MSG: ').strip()
+        types.update(
+            get_types_from_msg(
+                body, name.replace('/', '/msg/', 1) if name.count('/') == 1 else name
+            )
+        )
+    store.register(types)
+
+
 def read_mission(path: str | Path) -> MissionRecord:
     """Read a mission bag (rosbag2, MCAP or sqlite3); FitInputError when unusable."""
-    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import Reader
 
     path = Path(path)
     if not path.exists():
@@ -124,13 +146,18 @@ def read_mission(path: str | Path) -> MissionRecord:
     rows: dict[str, list] = {k: [] for k in TYPES}
     goal_log = GoalLog()
     try:
-        with AnyReader([path], default_typestore=store) as reader:
+        by_file = path.suffix == '.mcap' and (path.parent / 'metadata.yaml').is_file()
+        bag = path.parent if by_file else path
+        with Reader(bag) as reader:
             present = {c.topic for c in reader.connections}
             names = {k: _match(present, k) for k in TYPES}
             back = {v: k for k, v in names.items() if v is not None}
             conns = [c for c in reader.connections if c.topic in back or GoalLog.wanted(c.topic)]
-            for conn, log_ns, raw in reader.messages(connections=conns):
-                msg = reader.deserialize(raw, conn.msgtype)
+            for conn in conns:
+                _register_from_bag(store, conn)
+            # (no connection given would mean every one to rosbags)
+            for conn, log_ns, raw in reader.messages(connections=conns) if conns else ():
+                msg = store.deserialize_cdr(raw, conn.msgtype)
                 goal_log.add(conn.topic, log_ns, msg)
                 if conn.topic in back:
                     rows[back[conn.topic]].append(msg)
