@@ -16,7 +16,7 @@ import re
 
 from glory_common.resources import MissingResourceError, interface_dir
 from rosbags.interfaces import Nodetype
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 
 from .derived_types import derived_texts, parse_derived
 from .errors import BagError
@@ -186,13 +186,21 @@ def message_definition(store: object, msgtype: str) -> str:
 
 def register_definition(store: object, msgtype: str, encoding: str, text: str) -> None:
     """Make ``msgtype`` known to ``store``: its installed definition, else the definition a bag
-    carries for it (``ros2msg``: the type's text, then ``MSG: name`` sections), with rosidl's
-    names kept (rosbags' own parse turns ``pkg/srv/Name_Event`` into ``pkg/srv/msg/...``, so
-    it cannot read a service event topic). BagError when neither describes it."""
+    carries for it (``ros2idl``; ``ros2msg``: the type's text, then ``MSG: name`` sections), with
+    rosidl's names kept (rosbags' own parse turns ``pkg/srv/Name_Event`` into
+    ``pkg/srv/msg/...``, so it cannot read a service event topic). BagError when neither
+    describes it."""
     if register_type(store, msgtype):
         return
+    if encoding == 'ros2idl' and text:  # as rosbags' AnyReader reads it
+        parts = text.split(SEPARATOR + '\n')[1:] if text.startswith(SEPARATOR) else [text]
+        for part in parts:
+            store.register(
+                get_types_from_idl(part.split('\n', 1)[1] if part.startswith('IDL: ') else part)
+            )
+        return
     if encoding != 'ros2msg' or not text:
-        raise BagError(f'type {msgtype}: not installed and no ros2msg definition in the bag')
+        raise BagError(f'type {msgtype}: not installed and no definition in the bag')
     sections = text.split(SEPARATOR + '\n')
     types = dict(_parse(sections[0], msgtype))
     for section in sections[1:]:

@@ -8,7 +8,14 @@ finds the generated classes.
 """
 
 from action_msgs.msg import GoalStatus, GoalStatusArray
-from glory_bag import BagReader, BagRecorder, RecordOptions, make_typestore, register_type
+from glory_bag import (
+    BagError,
+    BagReader,
+    BagRecorder,
+    RecordOptions,
+    make_typestore,
+    register_type,
+)
 from glory_bag.derived_types import parse_derived
 from glory_bag.typestore import message_definition
 from glory_common.session import MessageTypeError, message_class
@@ -167,3 +174,23 @@ def test_a_bag_of_action_topics_reads_back_with_its_schemas_and_type_hashes(tmp_
     assert text.startswith('unique_identifier_msgs/UUID goal_id\n')
     assert 'MSG: glory_msgs/action/FollowPath_Feedback\n' in text
     assert 'MSG: unique_identifier_msgs/UUID\nuint8[16] uuid\n' in text
+
+
+def test_a_type_not_installed_is_read_from_the_definition_the_bag_carries(tmp_path):
+    """A foreign bag: its types come from its own schemas, ros2msg or ros2idl."""
+    from glory_bag.typestore import register_definition
+    from rosbags.typesys import Stores, get_typestore
+
+    text = 'int32 count\nforeign_msgs/Inner inner\n' + '=' * 80 + '\nMSG: foreign_msgs/Inner\n'
+    text += 'float64 value\n'
+    store = get_typestore(Stores.ROS2_JAZZY)
+    register_definition(store, 'foreign_msgs/msg/Outer', 'ros2msg', text)
+    assert [f for f, _ in store.fielddefs['foreign_msgs/msg/Inner'][1]] == ['value']
+    idl = (
+        '=' * 80 + '\nIDL: foreign_msgs/msg/Point2\n'
+        'module foreign_msgs { module msg { struct Point2 { double x; double y; }; }; };\n'
+    )
+    register_definition(store, 'foreign_msgs/msg/Point2', 'ros2idl', idl)
+    assert [f for f, _ in store.fielddefs['foreign_msgs/msg/Point2'][1]] == ['x', 'y']
+    with pytest.raises(BagError, match='no definition in the bag'):
+        register_definition(store, 'foreign_msgs/msg/Nothing', 'ros2msg', '')
