@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import math
 from pathlib import Path
 
-from glory_bag import BagError, BagReader, make_typestore, register_type, verify_bag
+from glory_bag import BagError, BagReader, make_typestore, verify_bag
 from glory_common.mission_goals import GoalLog, MissionGoal
 import numpy as np
 
@@ -112,8 +112,6 @@ def load_mission(path: str | Path) -> MissionData:
     by_topic = {v: k for k, v in TOPICS.items()}
     goal_log = GoalLog()
     with BagReader(path, store) as reader:
-        for conn in reader.connections:
-            register_type(store, conn.msgtype)
         present = {c.topic for c in reader.connections}
         wanted = [t for t in present if t in by_topic or GoalLog.wanted(t)]
         for topic, stamp, msg in reader.decoded(wanted):
@@ -263,8 +261,8 @@ def goal_metrics(
     ``unknown`` without planner statuses). mission_time_s: from the goal to the first REACHED
     status carrying it (else to the first sample within ``tolerance``). A FollowPath or
     FollowWaypoints goal's max_cross_track_m is the planner's cross-track to its route; an
-    intermediate waypoint
-    (position not published) has when the planner passed it and where the ball was then.
+    intermediate waypoint (position not published) has when the planner passed it and where
+    the ball was then.
     """
     track = data.odom if len(data.odom) else data.pose
     t = data.t(track)
