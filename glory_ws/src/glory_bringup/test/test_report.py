@@ -105,3 +105,15 @@ def test_a_damaged_bag_is_refused_with_its_range_then_reported_once_reindexed(tm
     assert main(['report', str(bag), '--out', str(out)]) == 0
     assert out.stat().st_size > 10_000 and kept > 0
     assert 'final_error_m' in capsys.readouterr().out
+
+
+def test_a_bag_cut_after_its_metadata_is_refused_with_how_to_recover(tmp_path, capsys):
+    from glory_bringup.mission_cli import main
+
+    bag = write_mission_bag(tmp_path / 'cut', duration=6.0)
+    mcap = bag / 'cut.mcap'
+    mcap.write_bytes(mcap.read_bytes()[:-2000])  # a partial copy: the summary is gone
+    assert main(['report', str(bag), '--out', str(tmp_path / 'r.png')]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('mission report: ') and err.count('\n') == 1
+    assert f'run `mission.py reindex {bag}`' in err and 'cut.mcap.unindexed' in err
