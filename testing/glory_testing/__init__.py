@@ -321,18 +321,28 @@ class RosNode:
 
 
 class Collector:
-    """Keeps every message received on a topic, thread-safe."""
+    """Keeps every message received on a topic, thread-safe, with when it arrived (monotonic s,
+    ``_stamps``) and when its publisher wrote it (``source_stamps``: the DDS sample's source
+    timestamp, system clock s; a publisher's own schedule, whatever delays the delivery)."""
 
     def __init__(self, node: Any, msg_type: type, topic: str, qos: Any, raw: bool) -> None:
         self._lock = threading.Lock()
         self._messages: list[Any] = []
         self._stamps: list[float] = []
+        self._source: list[float] = []
         self.subscription = node.create_subscription(msg_type, topic, self._cb, qos, raw=raw)
 
-    def _cb(self, msg: Any) -> None:
+    def _cb(self, msg: Any, info: Any) -> None:
         with self._lock:
             self._messages.append(msg)
             self._stamps.append(time.monotonic())
+            self._source.append(info['source_timestamp'] * 1e-9)
+
+    @property
+    def source_stamps(self) -> list[float]:
+        """When each message was written by its publisher (s, system clock)."""
+        with self._lock:
+            return list(self._source)
 
     @property
     def messages(self) -> list[Any]:
@@ -358,6 +368,7 @@ class Collector:
         with self._lock:
             self._messages.clear()
             self._stamps.clear()
+            self._source.clear()
 
 
 @pytest.fixture

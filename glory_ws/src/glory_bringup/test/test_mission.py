@@ -198,7 +198,9 @@ def test_play_delivers_the_same_bytes_with_qos_and_timing(recorded_bag, start_no
     assert len(images) >= 20  # best effort
     assert all(any(same(i, s) for s in sent['/camera/image_raw']) for i in images)
     assert len(strict) == 0
-    stamps = cols['/glory/motor_cmd']._stamps
+    # the player's own schedule: when it wrote each message (the sample's source timestamp),
+    # not when this loaded test process got to read it
+    stamps = cols['/glory/motor_cmd'].source_stamps
     played = stamps[-1] - stamps[0]
     assert played >= span - 0.005, (played, span)  # never published ahead of its offset
     assert played < span + 5.0
