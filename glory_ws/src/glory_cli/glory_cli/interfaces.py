@@ -113,7 +113,21 @@ def _import(identifier: str, kind: str) -> type:
 
 
 def get_message(identifier: str) -> type:
-    """The generated message class of 'pkg/msg/Name' (InterfaceError when not installed)."""
+    """The generated message class of 'pkg/msg/Name' (InterfaceError when not installed), or of
+    a type rosidl derives from an action or a service, as ros2cli takes them on action topics:
+    'pkg/action/Name_FeedbackMessage', 'pkg/action/Name_GetResult_Response', 'pkg/srv/Name_Event'.
+    """
+    parts = identifier.split('/')
+    if len(parts) == 3 and parts[1] in ('action', 'srv') and '_' in parts[2]:
+        from glory_common.session import MessageTypeError, message_class
+
+        try:
+            cls = message_class(identifier)
+        except MessageTypeError as exc:
+            raise InterfaceError(str(exc)) from None
+        if not hasattr(cls, 'SLOT_TYPES'):
+            raise InterfaceError(f"Expected the full name of a message, got '{identifier}'")
+        return cls
     cls = _import(identifier, 'msg')
     if not hasattr(cls, 'SLOT_TYPES'):
         raise InterfaceError(f"Expected the full name of a message, got '{identifier}'")

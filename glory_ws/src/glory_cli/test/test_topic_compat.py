@@ -25,6 +25,8 @@ from geometry_msgs.msg import (
 )
 from glory_cli.fill import fill_message
 from glory_cli.interfaces import get_message
+from glory_msgs.action import NavigateToPose
+from glory_msgs.action._navigate_to_pose import NavigateToPose_FeedbackMessage
 from glory_msgs.msg import MotorCommand, PlannerStatus
 from glory_testing import wait_for
 from nav_msgs.msg import Odometry, Path
@@ -183,6 +185,11 @@ CASES = [
      lambda: PlannerStatus(header=Header(frame_id='map'), phase=2, goal=Point(x=0.6, y=-0.4),
                            distance_remaining=0.5, strategy='closed_loop', text='cruising',
                            goal_stamp=Time(sec=5))),
+    # a type rosidl derives from an action: what an action's feedback topic carries
+    ('glory_msgs/action/NavigateToPose_FeedbackMessage',
+     '{feedback: {distance_remaining: 0.25, speed: 0.2, phase: 2}}',
+     lambda: NavigateToPose_FeedbackMessage(feedback=NavigateToPose.Feedback(
+         distance_remaining=0.25, speed=0.2, phase=2))),
 ]  # fmt: skip
 
 
