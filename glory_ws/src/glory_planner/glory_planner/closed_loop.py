@@ -278,7 +278,12 @@ class ClosedLoopStrategy:
         nb = math.hypot(back[0], back[1])
         if nb > cfg.cross_speed_max:
             back *= cfg.cross_speed_max / nb
-        v_des = math.copysign(mag, s_rem) * t_la + back
+        along = math.copysign(mag, s_rem)
+        if ctx.schedule is not None and not ctx.stopping and s_rem >= 0.0:
+            # a space-time reservation: no farther along than its time law allows (it may
+            # hold the ball, or back it up to where the reservation is)
+            along = min(along, ctx.schedule.along_speed(ctx.now, pr.s))
+        v_des = along * t_la + back
         k = float(route.kappa[j])
         a_ff = (mag * mag * k) * np.array([-t_la[1], t_la[0]]) if k != 0.0 else np.zeros(2)
         return v_des, a_ff

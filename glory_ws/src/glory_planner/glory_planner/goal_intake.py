@@ -11,18 +11,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import Protocol
 
 import numpy as np
 
 from .arena import Arena
 from .config import PlannerConfig
 from .estimator import Estimator
-from .goals import Accepted, GoalKind, GoalRequest, Progress, check_request
+from .goals import Accepted, GoalKind, GoalRequest, Progress, Refusal, check_request
 from .outcomes import GoalError, Phase
 from .path import PathError, Route, build_route, remaining_times
 from .phases import PhaseMachine
 from .robot import RobotConstants
-from .strategy import StepContext, Strategy
+from .strategy import SpeedSchedule, StepContext, Strategy
+
+
+class ScheduledRoute(SpeedSchedule, Protocol):
+    """A route with its time law (arena_plan.schedule.Schedule): a space-time reservation."""
+
+    route: Route
 
 
 @dataclass(frozen=True)
@@ -118,6 +125,7 @@ class GoalIntake:
         self.pending: tuple | None = None  # (points, stops, deviation) waiting for a fix
         self.eta = RouteEta(np.zeros(1))
         self.moving = MovingGoal()
+        self.schedule: ScheduledRoute | None = None  # several robots: the reservation followed
 
     @property
     def running(self) -> bool:
@@ -145,11 +153,10 @@ class GoalIntake:
             self.moving.add(now, g, self.cfg.moving_goal_window)
         return res
 
-    def start_goal(
-        self, req: GoalRequest, now: float, steps: np.ndarray, moving: bool = False
-    ) -> GoalResult:
-        """Accept a goal request (preempting the current goal) or refuse it with the error
-        code and the reason; a refusal while another goal runs changes nothing."""
+    def check(self, req: GoalRequest) -> Accepted | Refusal:
+        """The request's verdict without acting on it: the speed and tolerance it will use,
+        or the error code and the reason (goals.check_request, the strategy's limits, a path
+        that cannot be followed)."""
         cfg = self.cfg
         check = check_request(
             req,
@@ -168,14 +175,27 @@ class GoalIntake:
                 if len(points) > 1:  # a path of one distinct point cannot be followed
                     build_route(points, cfg.paths, 1.0, 1.0)
             except PathError as exc:
-                check = None
-                error, reason = GoalError.DEGENERATE_PATH, f'{req.kind.value}: {exc}'
-        else:
-            error, reason = check.error, check.reason
+                return Refusal(GoalError.DEGENERATE_PATH, f'{req.kind.value}: {exc}')
+        return check
+
+    def start_goal(
+        self,
+        req: GoalRequest,
+        now: float,
+        steps: np.ndarray,
+        moving: bool = False,
+        schedule: ScheduledRoute | None = None,
+    ) -> GoalResult:
+        """Accept a goal request (preempting the current goal) or refuse it with the error
+        code and the reason; a refusal while another goal runs changes nothing.
+        ``schedule``: several robots (arena_plan): follow this route on its time law (a
+        space-time reservation) instead of a route built from the request."""
+        check = self.check(req)
         if not isinstance(check, Accepted):
             self.n_rejected += 1
-            self.phases.refuse(reason, self.running)
-            return GoalResult(False, reason, error)
+            self.phases.refuse(check.reason, self.running)
+            return GoalResult(False, check.reason, check.error)
+        self.schedule = schedule
         if not moving:
             self.moving.clear()
         self.goal_id += 1
@@ -205,6 +225,9 @@ class GoalIntake:
             return
         points, stops, deviation = self.pending
         self.pending = None
+        if self.schedule is not None:  # the reservation's route, planned from here
+            self._set_route(now, self.schedule.route, len(points), steps)
+            return
         cfg = self.cfg
         here = self.est.position.copy()
         route = build_route(
@@ -239,6 +262,7 @@ class GoalIntake:
         """Decelerate and hold: the strategy's brake (closed loop: to the braking point
         ahead, then hold it)."""
         self.moving.clear()
+        self.schedule = None
         ph = self.phases
         if self.goal is None or ph.phase in (Phase.IDLE, Phase.REJECTED) or self.route is None:
             ph.stop_at_rest()
@@ -274,4 +298,5 @@ class GoalIntake:
             target_point=target,
             off_path_distance=cfg.paths.off_path_distance,
             spacing=cfg.paths.spacing,
+            schedule=self.schedule,
         )

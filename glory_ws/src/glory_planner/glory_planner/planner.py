@@ -39,7 +39,7 @@ from .brake import BrakePolicy
 from .camera_loss import CameraLossPolicy
 from .config import STRATEGIES, PlannerConfig, PlannerConfigError
 from .estimator import Estimator
-from .goal_intake import GoalIntake, GoalResult
+from .goal_intake import GoalIntake, GoalResult, ScheduledRoute
 from .goals import GoalKind, GoalRequest
 from .inputs import PoseIntake, Quat, WeightFeedback
 from .motor import HOLD, MOTOR_MOVEMENT, allowed_mask, is_valid_command
@@ -150,10 +150,13 @@ class Planner:
         the planner follows the latest with the stream's estimated velocity."""
         return self.goals.set_goal(x, y, frame_id, now, self.steps)
 
-    def start_goal(self, req: GoalRequest, now: float) -> GoalResult:
+    def start_goal(
+        self, req: GoalRequest, now: float, schedule: ScheduledRoute | None = None
+    ) -> GoalResult:
         """Accept a goal request (preempting the current goal) or refuse it with the error
-        code and the reason; a refusal while another goal runs changes nothing."""
-        return self.goals.start_goal(req, now, self.steps)
+        code and the reason; a refusal while another goal runs changes nothing.
+        ``schedule``: several robots (arena_plan): the route and its time law to follow."""
+        return self.goals.start_goal(req, now, self.steps, schedule=schedule)
 
     def stop(self, now: float) -> None:
         """Decelerate and hold (the strategy's brake; closed loop: to the stop point ahead)."""

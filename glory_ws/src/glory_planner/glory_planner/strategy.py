@@ -31,6 +31,15 @@ if TYPE_CHECKING:  # brake.py uses the closed loop's bounds, which use this modu
     from .brake import BrakeController
 
 
+class SpeedSchedule(Protocol):
+    """A time law along the active route (a space-time reservation, arena_plan.schedule):
+    the speed along the route to drive now, given where the ball is on it."""
+
+    def along_speed(self, now: float, s: float) -> float:
+        """m/s along the route at ``now`` (s, node clock) for the ball at arc length ``s``
+        (m): the reservation's speed plus the correction toward its arc length, bounded."""
+
+
 @dataclass
 class StepContext:
     """What a strategy may use to decide one step (SI units, map frame)."""
@@ -48,6 +57,8 @@ class StepContext:
     target_point: np.ndarray | None  # predicted position of a moving goal, m
     off_path_distance: float = 0.0  # m: the speed along the route falls to 0 this far off
     spacing: float = 0.005  # m, the route's sample spacing
+    # several robots (arena_plan): the reservation's time law caps the speed along the route
+    schedule: SpeedSchedule | None = None
 
 
 @dataclass(frozen=True)
