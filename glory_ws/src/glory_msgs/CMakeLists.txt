@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PlannerStatus.msg"
   "msg/TrackerStatus.msg"
   "msg/StopSequence.msg"
+  "msg/Reservation.msg"
   "action/NavigateToPose.action"
   "action/FollowWaypoints.action"
   "action/FollowPath.action"

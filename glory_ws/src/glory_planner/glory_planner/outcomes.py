@@ -47,3 +47,7 @@ class GoalError(enum.IntEnum):
     PREEMPTED = 10
     CANCELED = 11
     STOPPED = 12
+    # several robots (arena_plan): the goal is another robot's reserved goal; no route
+    # without contact was found within the delay allowed
+    GOAL_TAKEN = 13
+    NO_CONTACT_FREE_ROUTE = 14
