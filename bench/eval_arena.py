@@ -18,10 +18,12 @@ Per set: contacts and the closest approach of two centres (truth), goals reached
 2 cm, the time until every goal is held within 2 cm against the same goals driven one robot
 at a time (each alone in the arena, at the full single-robot cruise; their times summed),
 the largest distance of a true centre from its reservation (the tracking margin e of the
-proof) and the brakes and re-plans. Faults (--faults, on by default): in three of the sets
-robot 2's planner is lost 6 s after the goals (its stop sequence runs, the others must treat
-it as an obstacle and finish), and the camera is lost 6 s after the goals for 1.5 s (every
-robot must stop); each stop distance beside the stop capsule L of its speed.
+proof) and the brakes and re-plans. Faults (on unless --no-faults): robot 2's planner lost
+6 s after the goals in three of the sets (its stop sequence runs; the others treat it as an
+obstacle and finish, or, where it rests in the way of their goals, end with the reason), and
+in a set where it fails in nobody's goal (robot 2 along the top row, robot 1 crossing it);
+the camera lost 6 s after the goals for 1.5 s in three sets (every robot must stop); each
+stop distance beside the stop capsule L of its speed.
 
 Identity swaps: the poses are given to the robots by the truth in-process (the hook
 `ArenaSpec.identify` for the multi-ball tracker of the graph phase); unidentified fixes
@@ -33,7 +35,7 @@ Usage: bench/eval_arena.py [--sets N] [--no-faults] [--no-alone]
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 import statistics
 import time
@@ -46,6 +48,7 @@ from glory_planner.mission_arena import (
     ArenaSpec,
     CameraLost,
     PlannerLost,
+    RobotGoal,
     run_arena,
 )
 from glory_planner.mission_figures import stop_figures
@@ -257,23 +260,63 @@ def _goal_sets(args, bounds: SeparationBounds) -> tuple[list[str], list[str]]:
     return rows, summary
 
 
+def row_set() -> tuple[ArenaSpec, str]:
+    """A fault set where the robot that fails is in nobody's goal: robot2 rolls along the
+    top row (planned first), robot1 crosses that row, robot3 crosses robot1's line lower down
+    (the arena test's scene, here with every robot disturbed)."""
+    robots = []
+    for i, (name, start) in enumerate(
+        zip(NAMES, ((0.8, 3.1), (-0.4, 2.0), (1.9, 0.3)), strict=True)
+    ):
+        d = disturbed(99, i)
+        robots.append(
+            ArenaRobotSpec(
+                name,
+                start,
+                (2.0, 2.0) if name == 'robot2' else None,
+                world=d.world,
+                rolling_resistance_factor=d.rr,
+                heading_error=d.heading,
+                seed=d.seed,
+            )
+        )
+    events = (RobotGoal(2.0, 'robot1', 0.8, -0.4), RobotGoal(2.0, 'robot3', -0.3, 0.3))
+    spec = ArenaSpec(tuple(robots), duration=150.0, goal_time=GOAL_TIME, events=events)
+    return spec, 'row'
+
+
+def _others(r, dead: str) -> str:
+    """The other robots' outcome: reached, or the reason they were not."""
+    out = []
+    for rr in r.robots:
+        if rr.name == dead:
+            continue
+        if rr.reached:
+            out.append(f'{rr.name} reached')
+            continue
+        last = rr.events[-1].text if rr.events else ''
+        out.append(f'{rr.name}: {last[:110]}')
+    return '; '.join(out)
+
+
 def _faults(bounds: SeparationBounds) -> None:
     t_fault = GOAL_TIME + 6.0
     print(
         '| fault | set | robot | speed at the fault m/s | at rest after s | stop distance m | '
-        'capsule L m | others reached | contacts | closest m |'
+        'capsule L m | contacts | closest m | the others |'
     )
     print('|---|---|---|---|---|---|---|---|---|---|')
-    for seed in range(3):
-        gs = goal_set(seed)
-        r = run_arena(arena_spec(gs, (PlannerLost(t_fault, 'robot2'),)))
+    cases = [(arena_spec(goal_set(s)), f'{s} ({goal_set(s).kind})', t_fault) for s in range(3)]
+    row, name = row_set()
+    cases.append((row, name, 10.0))
+    for spec, label, t in cases:
+        r = run_arena(replace(spec, events=(*spec.events, PlannerLost(t, 'robot2'))))
         d = r.robot('robot2').death
-        others = sum(r.robot(n).reached for n in ('robot1', 'robot3'))
         L = _capsule(bounds, d.speed_dead)
         print(
-            f'| planner lost | {seed} ({gs.kind}) | robot2 | {d.speed_dead:.3f} | '
+            f'| planner lost at {t:g} s | {label} | robot2 | {d.speed_dead:.3f} | '
             f'{_fmt(d.rest_time)} | {d.rest_distance:.3f} (after rest {d.after_rest:.3f}) | '
-            f'{L:.3f} | {others} of 2 | {len(r.contacts)} | {r.closest.distance:.3f} |'
+            f'{L:.3f} | {len(r.contacts)} | {r.closest.distance:.3f} | {_others(r, "robot2")} |'
         )
     for seed in range(3):
         gs = goal_set(seed)
@@ -281,11 +324,12 @@ def _faults(bounds: SeparationBounds) -> None:
         for rr in r.robots:
             f = stop_figures(rr, t_fault)
             L = _capsule(bounds, f.speed_at_event)
+            reached = sum(x.reached for x in r.robots)
             print(
-                f'| camera lost 1.5 s | {seed} ({gs.kind}) | {rr.name} | '
+                f'| camera lost 1.5 s at {t_fault:g} s | {seed} ({gs.kind}) | {rr.name} | '
                 f'{f.speed_at_event:.3f} | {_fmt(f.time_to_rest)} | {f.distance_to_rest:.3f} | '
-                f'{L:.3f} | {sum(x.reached for x in r.robots)} of 3 | {len(r.contacts)} | '
-                f'{r.closest.distance:.3f} |'
+                f'{L:.3f} | {len(r.contacts)} | {r.closest.distance:.3f} | '
+                f'{reached} of 3 reached |'
             )
 
 

@@ -26,7 +26,8 @@ from glory_sim.onboard_stop import OnboardStop
 import numpy as np
 
 from .arena_plan.bounds import ArenaPlanConfig
-from .arena_plan.member import ArenaEvent, ArenaMember, ArenaVerdict, resolve_robot
+from .arena_plan.member import ArenaMember
+from .arena_plan.verdicts import ArenaEvent, ArenaVerdict, resolve_robot
 from .mission import EventScript, OnboardSpec, WorldSpec
 from .mission_arena_parts import (
     ArenaRobot,

@@ -2,7 +2,7 @@
 planners and their members exchanging reservations with latency; contact from the truth."""
 
 from glory_planner.arena_plan.bounds import ArenaPlanConfig, SeparationBounds
-from glory_planner.arena_plan.member import ArenaVerdict, UnknownRobotError
+from glory_planner.arena_plan.verdicts import ArenaVerdict, UnknownRobotError
 from glory_planner.mission import WorldSpec
 from glory_planner.mission_arena import (
     ArenaMission,

@@ -1,18 +1,15 @@
 """Several robots, the pure scheme (arena_plan): the geometry, invariant (I) of the plans,
 the verdicts on goals with their reasons, the protocol between planners, bad input."""
 
+from dataclasses import replace
 import math
+import re
 
+from glory_common.params import ParamError
 from glory_msgs.msg import Reservation as ReservationMsg
 from glory_planner.arena_plan.batch import plan_batch, planned_reservation
 from glory_planner.arena_plan.bounds import ArenaPlanConfig, SeparationBounds
-from glory_planner.arena_plan.member import (
-    ArenaMember,
-    ArenaVerdict,
-    MemberMode,
-    UnknownRobotError,
-    resolve_robot,
-)
+from glory_planner.arena_plan.member import ArenaMember, MemberMode
 from glory_planner.arena_plan.peers import PeerBook, PeerHealth
 from glory_planner.arena_plan.reservation import Reservation, ReservationState
 from glory_planner.arena_plan.schedule import time_law
@@ -24,6 +21,7 @@ from glory_planner.arena_plan.space_time import (
     PlanRequest,
     plan_robot,
 )
+from glory_planner.arena_plan.verdicts import ArenaVerdict, UnknownRobotError, resolve_robot
 from glory_planner.outcomes import GoalError
 from glory_planner.planner import Planner, PlannerConfig
 from glory_sim.model import load_params
@@ -350,3 +348,32 @@ def test_messages_from_unknown_robots_and_old_messages_are_ignored(bounds):
     assert not book.on_pose('robot2', 0.0, math.nan, 0.0)
     assert book.ignored == 3
     assert tuple(book.peers['robot2'].res.end) == (0.0, 0.0)
+
+
+def test_a_peer_off_its_reservation_stays_failed_until_it_publishes_a_new_one(bounds):
+    book = PeerBook('robot1', ROSTER, bounds)
+    hold = Reservation.hold('robot3', (1.0, 1.0), 0.0, plan_id=4)
+    book.on_reservation(hold, 0.0)
+    book.on_pose('robot3', 0.0, 1.2, 1.0)  # 0.2 m off
+    assert book.update(0.05) == ['robot3']
+    book.on_reservation(replace(hold, stamp=0.1), 0.1)  # the same reservation again
+    assert book.update(0.1) == [] and book.peers['robot3'].health is PeerHealth.FAILED
+    book.on_reservation(Reservation.hold('robot3', (1.2, 1.0), 0.2, plan_id=5), 0.2)
+    assert book.peers['robot3'].health is PeerHealth.OK
+    assert book.update(0.25) == [] and book.peers['robot3'].health is PeerHealth.OK
+
+
+@pytest.mark.parametrize(
+    'name, value, what',
+    [
+        ('stop_decel', 0.0, "parameter 'stop_decel': 0.0 is out of range"),
+        ('tracking_margin', -0.01, "parameter 'tracking_margin'"),
+        ('self_deviation', 0.08, 'must be below tracking_margin 0.07'),
+        ('schedule_speed_max', 0.5, "parameter 'schedule_speed_max'"),
+        ('detour_offsets', (0.5, 0.0), "parameter 'detour_offsets'"),
+    ],
+)
+def test_bad_arena_settings_are_refused_in_one_line(name, value, what):
+    with pytest.raises(ParamError, match=re.escape(what)) as info:
+        ArenaPlanConfig(**{name: value})
+    assert '\n' not in str(info.value)

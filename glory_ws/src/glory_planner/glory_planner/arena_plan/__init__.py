@@ -10,4 +10,5 @@
     batch.py        plan_batch: the goals waiting together, in priority order
     peers.py        PeerBook: what one planner knows of the others; failures, stop sets
     member.py       ArenaMember: one robot's protocol around its Planner
+    verdicts.py     ArenaVerdict, ArenaEvent: a goal's verdicts with their reasons; resolve_robot
 """

@@ -23,7 +23,7 @@ Events (`ArenaEvent`) record every verdict with its reason for the status text a
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 import enum
 import math
 import time
@@ -41,6 +41,7 @@ from .reservation import Reservation, ReservationState
 from .schedule import Schedule
 from .separation import capsules, pair_margin, segment_distance
 from .space_time import Blocked, BlockReason, Planned, PlanRequest
+from .verdicts import ArenaEvent, ArenaVerdict, resolve_robot
 
 SAMPLE_PERIOD = 0.1  # s between the samples of a published reservation
 
@@ -52,45 +53,6 @@ class MemberMode(enum.Enum):
     PENDING = 'pending'  # a goal waits for its plan
     FOLLOWING = 'following'  # the planner follows the reserved route
     BRAKING = 'braking'  # stopping off its reservation; plans again at rest
-
-
-class ArenaVerdict(enum.Enum):
-    """What became of a goal (events)."""
-
-    PENDING = 'pending'
-    PLANNED = 'planned'
-    DELAYED = 'delayed'
-    REJECTED = 'rejected'
-    REACHED = 'reached'
-    BRAKED = 'braked'
-    REPLANNED = 'replanned'
-    PEER_FAILED = 'peer failed'  # a peer is an obstacle: braking, then at rest
-
-
-@dataclass(frozen=True)
-class ArenaEvent:
-    """A goal's verdict at ``t`` (s) with its reason; ``error``: the action error code of
-    a rejection."""
-
-    t: float
-    robot: str
-    verdict: ArenaVerdict
-    text: str
-    error: GoalError = GoalError.NONE
-
-
-class UnknownRobotError(ValueError):
-    """A goal for a robot that is not in the arena (the text says which exist)."""
-
-
-def resolve_robot(name: str, roster: tuple[str, ...]) -> str:
-    """``name`` if it is in ``roster``, else UnknownRobotError with the robots there are."""
-    if name not in roster:
-        raise UnknownRobotError(
-            f'no robot {name!r} in this arena (robots: {", ".join(roster)}); send the goal '
-            'to one of them'
-        )
-    return name
 
 
 class ArenaMember:

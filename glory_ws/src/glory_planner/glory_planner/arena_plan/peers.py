@@ -12,7 +12,8 @@ each peer (`PeerHealth`):
   failed anywhere in between and stops inside the capsule of that time). Once its tracked
   centre has stayed below ``rest_speed`` for ``rest_time`` it is an obstacle at rest at that
   centre (`rest_point`), until it publishes again;
-- a peer that publishes again after a failure is judged by its new reservation.
+- a peer that publishes again after a silence, or publishes a new reservation after it was
+  off its old one, is judged by the new one.
 
 `committed` lists what a new plan must avoid: every peer's reservation, a failed peer at
 rest as a hold at its tracked rest point; `pending` the peers whose goals wait (a batch).
@@ -57,6 +58,7 @@ class PeerView:
     good_until: float = -math.inf  # s, last time the peer was known on its reservation
     stop_set: tuple[np.ndarray, np.ndarray] | None = None  # capsules (n, 2) start, end
     rest_point: np.ndarray | None = None  # tracked centre at rest after a failure
+    failed_on: tuple = ()  # (plan_id, state) of the reservation it failed on
 
 
 class PeerBook:
@@ -78,8 +80,10 @@ class PeerBook:
         view.res = res
         view.arrived = now
         if view.health is PeerHealth.FAILED and res.state is not ReservationState.BRAKING:
-            view.health, view.failure = PeerHealth.OK, ''
-            view.stop_set = view.rest_point = None
+            # back: after a silence any message; off its reservation, only a new one
+            if view.failure.startswith('silent') or (res.plan_id, res.state) != view.failed_on:
+                view.health, view.failure = PeerHealth.OK, ''
+                view.stop_set = view.rest_point = None
         return True
 
     def on_pose(self, robot: str, stamp: float, x: float, y: float) -> bool:
@@ -139,6 +143,7 @@ class PeerBook:
         p, q, _ = capsules(res, times, self.bounds)
         view.stop_set = (p, q)
         view.health, view.failure = PeerHealth.FAILED, reason
+        view.failed_on = (res.plan_id, res.state)
         view.rest_point = None
 
     # ------------------------------------------------------------------ for planning
