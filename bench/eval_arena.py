@@ -211,7 +211,7 @@ def main() -> None:
 def _goal_sets(args, bounds: SeparationBounds) -> tuple[list[str], list[str]]:
     rows = []
     contacts, closest, all_reached, ratios, times, track = 0, math.inf, 0, [], [], 0.0
-    unidentified = 0
+    unidentified, est = 0, 0.0
     for seed in range(args.sets):
         gs = goal_set(seed)
         r = run_arena(arena_spec(gs))
@@ -224,6 +224,7 @@ def _goal_sets(args, bounds: SeparationBounds) -> tuple[list[str], list[str]]:
         brakes = sum(rr.counters['brakes'] for rr in r.robots)
         replans = sum(rr.counters['replans'] for rr in r.robots)
         tmax = max(rr.tracking_error_max for rr in r.robots)
+        est = max(est, max(rr.estimate_error_max for rr in r.robots))
         cpu = sum(rr.counters.get('plan_cpu_ms', 0) for rr in r.robots) / 1000.0
         rows.append(
             f'| {seed} | {gs.kind} | {len(r.contacts)} | {r.closest.distance:.3f} | '
@@ -244,7 +245,9 @@ def _goal_sets(args, bounds: SeparationBounds) -> tuple[list[str], list[str]]:
         f'{n} sets: contacts {contacts} (target 0); closest approach {closest:.3f} m '
         f'(kept >= {bounds.keep:.2f} m, contact < {bounds.contact:.2f} m); every goal within '
         f'2 cm in {all_reached} of {n}; tracking error max {track:.3f} m (margin '
-        f'{bounds.config.tracking_margin} m); unidentified fixes {unidentified}',
+        f'{bounds.config.tracking_margin} m), estimate from the truth max {est:.3f} m '
+        f'(self_deviation {bounds.config.self_deviation} m + this <= the margin); '
+        f'unidentified fixes {unidentified}',
     ]
     if times:
         summary.append(

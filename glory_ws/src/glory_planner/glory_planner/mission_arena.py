@@ -118,6 +118,7 @@ class ArenaRobotResult:
     reached: bool  # within 2 cm of its goal at the end
     time_to_2cm: float  # s, within 2 cm from then on (inf: not at the end; NaN: no goal)
     tracking_error_max: float  # m, true centre from its reservation while following it
+    estimate_error_max: float  # m, the planner's estimate from the true centre (from 1 s on)
     events: tuple[ArenaEvent, ...]
     counters: dict[str, int]
     invalid_commands: int
@@ -330,6 +331,7 @@ class ArenaMission:
             reached=reached,
             time_to_2cm=t2,
             tracking_error_max=a.reserved.max,
+            estimate_error_max=_estimate_error(t, xy, np.asarray(tr.est_xy), a.alive),
             events=tuple(a.member.events),
             counters=dict(a.member.counters),
             invalid_commands=rb.invalid,
@@ -337,6 +339,16 @@ class ArenaMission:
             t=t,
             true_xy=xy,
         )
+
+
+def _estimate_error(t: np.ndarray, true_xy: np.ndarray, est_xy: np.ndarray, alive: bool) -> float:
+    """Largest distance of the planner's estimate from the true centre after the first second
+    (the estimator's start); 0 for a robot whose planner died (its estimate stops)."""
+    k = t > 1.0
+    if not alive or not np.any(k):
+        return 0.0
+    d = np.hypot(*(est_xy[k] - true_xy[k]).T)
+    return float(np.nanmax(d))
 
 
 def run_arena(spec: ArenaSpec, planner_config: PlannerConfig | None = None) -> ArenaResult:
