@@ -5,6 +5,11 @@ Every Glory node:
 - calls :func:`declare` once: every row declared with its description and range, every value
   validated (an integer where a float is declared is accepted), an unknown ``-p`` name refused;
   a bad value raises ``ParamError`` (one line: name, value, allowed range),
+- gives ``declare`` an ``on_change`` for its dynamic rows: ``ros2 param set`` on one is
+  validated by the same row, then ``on_change`` checks the whole new configuration (building
+  it raises ParamError for a bad combination) and applies it at the node's point (the next
+  goal, the next frame); a refusal is the same one-line reason and leaves the running value as
+  it was; a read-only row's refusal says how to restart with another value,
 - builds its ``/diagnostics`` with :func:`diag_status`,
 - has ``main(args=None)`` = :func:`run_node`, which prints ``--help`` from the table, turns a
   ``ParamError`` into one line on stderr and exit 2 before anything moves, and shuts down
@@ -28,7 +33,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from glory_common.dds import apply_dds_profile
-from glory_common.params import Param, ParamError, validate
+from glory_common.params import Changes, Param, ParamError, read_only_reason, validate
 
 # Parameters rclpy or the ROS tools may set on any node.
 _ALWAYS_ALLOWED = ('use_sim_time', 'start_type_description_service')
@@ -44,23 +49,33 @@ class DiagLevel(enum.IntEnum):
 
 
 def descriptor(p: Param) -> ParameterDescriptor:
-    """The ParameterDescriptor of a row: description with unit, range as a constraint."""
+    """The ParameterDescriptor of a row: description with unit and when a change takes effect
+    (or how to restart with another value), range as a constraint, read-only unless dynamic."""
     unit = f' [{p.unit}]' if p.unit else ''
     return ParameterDescriptor(
-        description=p.description + unit,
+        description=f'{p.description}{unit}; {p.change_note()}',
         additional_constraints=p.allowed(),
         read_only=not p.dynamic,
         dynamic_typing=True,  # our validation decides, so an int for a float is accepted
     )
 
 
-def declare(node: Node, table: Sequence[Param]) -> dict[str, Any]:
+def declare(
+    node: Node,
+    table: Sequence[Param],
+    on_change: Callable[[Changes], None] | None = None,
+) -> dict[str, Any]:
     """Declare every row on ``node``; return the validated values by name.
 
     Raises ParamError for a value outside its row's range or of the wrong type, and for a
-    ``-p`` override that names no row.
+    ``-p`` override that names no row. ``on_change`` (required when a row is dynamic): called
+    with the validated values of a ``ros2 param set`` on dynamic rows; it applies them (at the
+    node's point) or raises ParamError to refuse them (its text is the refusal). The returned
+    dict is kept up to date with every change that was taken.
     """
     by_name = {p.name: p for p in table}
+    if on_change is None and any(p.dynamic for p in table):
+        raise TypeError(f'{node.get_name()}: dynamic parameters but no on_change to apply them')
     values: dict[str, Any] = {}
     for p in table:
         try:
@@ -86,18 +101,59 @@ def declare(node: Node, table: Sequence[Param]) -> dict[str, Any]:
         )
 
     def on_set(changes: list[Any]) -> SetParametersResult:
-        for change in changes:
-            p = by_name.get(change.name)
-            if p is None:
-                continue
-            try:
-                validate(p, [] if change.value is None and p.kind == 'list' else change.value)
-            except ParamError as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
+        taken: dict[str, Any] = {}
+        try:
+            for change in changes:
+                p = by_name.get(change.name)
+                if p is None:
+                    continue
+                if not p.dynamic:
+                    raise ParamError(read_only_reason(p))
+                value = [] if change.value is None and p.kind == 'list' else change.value
+                taken[p.name] = validate(p, value)
+            if taken and on_change is not None:
+                on_change(taken)
+        except ParamError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        except Exception as exc:  # never die on a value; say what went wrong instead
+            node.get_logger().error(f'parameters {sorted(taken)} not applied: {exc!r}')
+            return SetParametersResult(
+                successful=False, reason=f'{", ".join(sorted(taken))}: not applied: {exc!r}'
+            )
+        values.update(taken)
+        if taken:
+            node.get_logger().info(
+                'parameters set: '
+                + ', '.join(f'{n} = {v!r} ({by_name[n].applies})' for n, v in taken.items())
+            )
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(on_set)
+    _explain_read_only(node, by_name)
     return values
+
+
+def _explain_read_only(node: Node, by_name: Mapping[str, Param]) -> None:
+    """rclpy refuses a read-only parameter before any callback, with 'Trying to set a read-only
+    parameter: NAME.'; give the row's reason instead, which says how to restart with another
+    value. (rclpy Jazzy checks it in ``Node._apply_descriptor``; test_params pins that.)"""
+    check = getattr(node, '_apply_descriptor', None)
+    if check is None:
+        return
+
+    def apply_descriptor(parameter: Any, *args: Any, **kwargs: Any) -> SetParametersResult:
+        result = check(parameter, *args, **kwargs)
+        p = by_name.get(parameter.name)
+        if not result.successful and p is not None and 'read-only' in result.reason:
+            result.reason = read_only_reason(p)
+        return result
+
+    node._apply_descriptor = apply_descriptor
+
+
+def retime(timer: Any, period: float) -> None:
+    """Give a running rclpy timer a new period [s]; it takes effect from its next period."""
+    timer.timer_period_ns = int(round(period * 1e9))
 
 
 def diag_status(

@@ -8,14 +8,24 @@ those fields into ``Param`` rows; the node adds its own (topics, periods) and ha
 table to ``glory_common.node.declare``.
 
 A bad value is a :class:`ParamError` whose text is one line: the parameter, the value, what is
-allowed and how to set it.
+allowed and how to set it, in the syntax the user started the node with (:func:`set_hint`:
+``-p name:=VALUE`` for a node started alone, ``--param NODE.name:=VALUE`` under the graph
+runner, which names the node in :data:`RUNNER_NODE_ENV`).
+
+Dynamic parameters: a row with ``dynamic=True`` may be changed while the node runs
+(``ros2 param set``), validated by the same row; ``applies`` says when the node takes the new
+value (``'at the next goal'``, ``'at the next frame'``). The node table marks its dynamic rows
+with :func:`make_dynamic`, each with why it is safe to change; every other row is read-only and
+its refusal says how to restart with another value (:func:`read_only_reason`).
 """
 
 from __future__ import annotations
 
+import array
 from collections.abc import Mapping, Sequence
 import dataclasses
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +33,21 @@ import yaml
 
 #: Scalar kinds a parameter can have; a list parameter has ``kind`` 'list' and an item kind.
 KINDS = ('bool', 'int', 'float', 'str')
+
+#: What a node's ``on_change`` gets (glory_common.node.declare): the changed dynamic rows'
+#: validated values by name.
+Changes = Mapping[str, Any]
+
+#: Set by the graph runner (bringup.py) for each node it starts: the node's name in the
+#: profile, the NODE of ``--param NODE.KEY:=VALUE``. Unset: the node was started alone.
+RUNNER_NODE_ENV = 'GLORY_RUNNER_NODE'
+
+
+def set_hint(name: str, value: str = 'VALUE') -> str:
+    """How the user sets parameter ``name`` at start, in the syntax they started the node
+    with: ``--param NODE.name:=VALUE`` under bringup.py, else ``-p name:=VALUE``."""
+    node = os.environ.get(RUNNER_NODE_ENV, '').strip()
+    return f'--param {node}.{name}:={value}' if node else f'-p {name}:={value}'
 
 
 class ParamError(ValueError):
@@ -36,7 +61,8 @@ class Param:
     ``min``/``max`` bound a number or every item of a number list (``min_open``/``max_open``
     make the bound exclusive); ``choices`` lists the allowed strings; ``lengths`` the allowed
     lengths of a list; ``item`` the item kind of a list whose default is empty. ``dynamic``
-    parameters may be changed at run time (validated the same way); the others are read-only.
+    parameters may be changed at run time (validated the same way) and take effect
+    ``applies`` (e.g. 'at the next goal'); the others are read-only.
     """
 
     name: str
@@ -51,8 +77,11 @@ class Param:
     lengths: tuple[int, ...] | None = None
     item: str | None = None
     dynamic: bool = False
+    applies: str = ''
 
     def __post_init__(self) -> None:
+        if self.dynamic and not self.applies:
+            raise TypeError(f'parameter {self.name!r}: dynamic without the point it applies at')
         if isinstance(self.default, tuple):
             object.__setattr__(self, 'default', list(self.default))
         if self.kind == 'list' and self.item_kind not in KINDS:
@@ -103,15 +132,50 @@ class Param:
 
     def help_line(self) -> str:
         unit = f' [{self.unit}]' if self.unit else ''
+        live = f'; dynamic, {self.applies}' if self.dynamic else ''
         return (
-            f'{self.name} (default {self.default!r}; {self.allowed()}): {self.description}{unit}'
+            f'{self.name} (default {self.default!r}; {self.allowed()}{live}): '
+            f'{self.description}{unit}'
         )
+
+    def change_note(self) -> str:
+        """What ``ros2 param describe`` adds to the description: when a change takes effect,
+        or that the value is fixed at start and how to restart with another."""
+        if self.dynamic:
+            return f'dynamic: ros2 param set takes effect {self.applies}'
+        return f'read-only while the node runs: restart it with {set_hint(self.name)}'
+
+
+def read_only_reason(p: Param) -> str:
+    """The one-line refusal of ``ros2 param set`` on a read-only row (with the restart hint)."""
+    return (
+        f'parameter {p.name!r} is read-only while the node runs (fixed at start); '
+        f'restart it with {set_hint(p.name)}'
+    )
+
+
+def make_dynamic(table: Sequence[Param], applies: str, why: Mapping[str, str]) -> list[Param]:
+    """``table`` with the rows named in ``why`` made dynamic: they take effect ``applies``,
+    and their description gains the reason a change while running is safe (``why[name]``).
+    A name that is no row of the table is a TypeError (a typo is not a read-only row)."""
+    names = {p.name for p in table}
+    unknown = sorted(set(why) - names)
+    if unknown:
+        raise TypeError(f'make_dynamic: no rows {unknown} in the table')
+    return [
+        dataclasses.replace(
+            p, dynamic=True, applies=applies, description=f'{p.description} ({why[p.name]})'
+        )
+        if p.name in why
+        else p
+        for p in table
+    ]
 
 
 def _fail(p: Param, value: Any, why: str) -> ParamError:
     return ParamError(
         f'parameter {p.name!r}: {value!r} {why}; allowed: {p.allowed()} '
-        f'({p.description}); set it with -p {p.name}:=VALUE'
+        f'({p.description}); set it with {set_hint(p.name)}'
     )
 
 
@@ -150,6 +214,8 @@ def validate(p: Param, value: Any) -> Any:
     """``value`` checked against the row and converted (int -> float, tuple -> list)."""
     if p.kind != 'list':
         return _scalar(p, p.kind, value, value)
+    if isinstance(value, array.array):  # rclpy's value of a number array set at run time
+        value = list(value)
     if not isinstance(value, (list, tuple)):
         raise _fail(p, value, 'is not a list')
     if p.lengths is not None and len(value) not in p.lengths:

@@ -158,3 +158,115 @@ def test_fill_defaults_takes_a_block_only_where_the_value_is_still_the_default()
         fill_defaults(table, dict(values), {'friction': 1.0}, 'fitted.yaml: node')
     with pytest.raises(ParamError, match=r'fitted.yaml: node: .*latency'):
         fill_defaults(table, {'latency': 0.0}, {'latency': 2.0}, 'fitted.yaml: node')
+
+
+def test_the_hint_names_the_way_the_node_was_started(monkeypatch):
+    from glory_common.params import RUNNER_NODE_ENV, set_hint
+
+    rate = Param('rate', 10.0, 'publish rate', unit='Hz', min=0.0, min_open=True)
+    monkeypatch.delenv(RUNNER_NODE_ENV, raising=False)
+    assert set_hint('port', 'N') == '-p port:=N'
+    with pytest.raises(ParamError, match=r'set it with -p rate:=VALUE$'):
+        validate(rate, -1.0)
+    monkeypatch.setenv(RUNNER_NODE_ENV, 'viewer')  # what bringup.py gives each node it starts
+    assert set_hint('port', 'N') == '--param viewer.port:=N'
+    with pytest.raises(ParamError, match=r'set it with --param viewer.rate:=VALUE$'):
+        validate(rate, -1.0)
+
+
+def test_make_dynamic_marks_named_rows_and_refuses_a_typo():
+    from glory_common.params import make_dynamic
+
+    rows = [Param('rate', 10.0, 'rate', min=0.0, min_open=True), Param('topic', 'a', 'topic')]
+    marked = make_dynamic(rows, 'from the next period', {'rate': 'only how often'})
+    assert [(p.name, p.dynamic) for p in marked] == [('rate', True), ('topic', False)]
+    assert marked[0].description == 'rate (only how often)'
+    assert 'dynamic, from the next period' in marked[0].help_line()
+    with pytest.raises(TypeError, match='rat'):
+        make_dynamic(rows, 'x', {'rat': 'typo'})
+    with pytest.raises(TypeError, match='applies'):
+        Param('rate', 1.0, 'rate', min=0.0, dynamic=True)
+
+
+def _node_with(rows, on_change):
+    from glory_common.node import declare
+    import rclpy
+    from rclpy.node import Node
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, args=['x'])
+    node = Node('glory_common_dynamic', context=ctx)
+    return ctx, node, declare(node, rows, on_change)
+
+
+def test_ros2_param_set_on_a_dynamic_row_is_validated_by_the_same_row_and_applied(monkeypatch):
+    from glory_common.params import RUNNER_NODE_ENV, make_dynamic
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    monkeypatch.setenv(RUNNER_NODE_ENV, 'planner')
+    rows = make_dynamic(
+        [
+            Param('speed', 0.2, 'cruise speed', unit='m/s', min=0.0, min_open=True, max=1.0),
+            Param('limit', 0.5, 'speed limit', unit='m/s', min=0.0, max=1.0),
+            Param('step_rate', 100.0, 'steps per second', min=1.0, max=1000.0),
+        ],
+        'at the next goal',
+        {'speed': 'planned per goal', 'limit': 'planned per goal'},
+    )
+    applied = []
+
+    def on_change(changes):
+        merged = {**values, **changes}
+        if merged['speed'] > merged['limit']:  # a check across rows, as a config makes
+            raise ParamError(f"parameter 'speed': {merged['speed']} is above limit")
+        applied.append(dict(changes))
+
+    ctx, node, values = _node_with(rows, on_change)
+    try:
+        desc = node.describe_parameter('speed')
+        assert not desc.read_only and 'takes effect at the next goal' in desc.description
+        fixed = node.describe_parameter('step_rate')
+        assert fixed.read_only
+        assert 'restart it with --param planner.step_rate:=VALUE' in fixed.description
+
+        (ok,) = node.set_parameters([Parameter('speed', value=0.1)])
+        assert ok.successful and applied == [{'speed': 0.1}] and values['speed'] == 0.1
+
+        (bad,) = node.set_parameters([Parameter('speed', value=2.0)])
+        with pytest.raises(ParamError) as exc:
+            validate(rows[0], 2.0)
+        assert not bad.successful and bad.reason == str(exc.value)  # the same one line
+        assert node.get_parameter('speed').value == 0.1 and values['speed'] == 0.1
+
+        (combo,) = node.set_parameters([Parameter('speed', value=0.8)])  # above the limit
+        assert not combo.successful and combo.reason == "parameter 'speed': 0.8 is above limit"
+        assert node.get_parameter('speed').value == 0.1 and len(applied) == 1
+
+        (ro,) = node.set_parameters([Parameter('step_rate', value=50.0)])
+        assert not ro.successful
+        assert ro.reason == (
+            "parameter 'step_rate' is read-only while the node runs (fixed at start); "
+            'restart it with --param planner.step_rate:=VALUE'
+        )
+        assert node.get_parameter('step_rate').value == 100.0
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_a_dynamic_row_needs_a_point_to_apply_it():
+    from glory_common.node import declare
+    import rclpy
+    from rclpy.node import Node
+
+    rows = [Param('rate', 1.0, 'rate', min=0.1, dynamic=True, applies='at once')]
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, args=['x'])
+    try:
+        node = Node('glory_common_no_apply', context=ctx)
+        with pytest.raises(TypeError, match='on_change'):
+            declare(node, rows)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
