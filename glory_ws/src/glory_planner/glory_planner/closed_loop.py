@@ -164,6 +164,12 @@ class ClosedLoopStrategy:
         """The strategy of a planner configuration (registry.py)."""
         return cls(robot, cfg.closed_loop, cfg.step_rate, friction)
 
+    def reconfigure(self, cfg: PlannerConfig) -> None:
+        """A changed configuration for the next goal: its gains and limits, the cruise re-derived
+        for the nominal rolling resistance (``adaptive_cruise`` adjusts it each step)."""
+        self.cfg = cfg.closed_loop
+        self.set_cruise_for_friction(self.step_rate, self.friction_nominal)
+
     def set_cruise_for_friction(self, step_rate: float, friction: float) -> None:
         """Re-derive the cruise speed for an estimated rolling resistance."""
         self.cruise_speed = nominal_cruise(self.robot, self.cfg, step_rate, friction)

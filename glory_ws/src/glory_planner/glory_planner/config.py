@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 
-from glory_common.params import ParamError, setting, validate_fields
+from glory_common.params import ParamError, set_hint, setting, validate_fields
 from glory_common.rotations import quat_wxyz_normalize
 from glory_sim.model import PRESETS, preset_quaternion
 
@@ -153,7 +153,7 @@ class PlannerConfig:
                 Arena.from_values(self.arena)
             except ArenaError as exc:
                 raise ParamError(
-                    f"parameter 'arena': {exc}; set it with -p arena:=[...]"
+                    f"parameter 'arena': {exc}; set it with {set_hint('arena', '[...]')}"
                 ) from None
         if len(self.initial_quat) == 4 and math.hypot(*self.initial_quat) < 1e-9:
             raise ParamError(

@@ -1,12 +1,17 @@
 """The planner node's parameter table (no ROS): the core configs' rows, each range enforced
 in its config dataclass, plus the node's own rows; `build_config` makes the core config and
-`robot_params` loads the robot."""
+`robot_params` loads the robot.
+
+Dynamic rows (``ros2 param set``): the core's `planner.NEXT_GOAL` settings, taken at the next
+goal (the goal running keeps what it began with), and the node's reporting rates, at once.
+Every other row is read-only: it shapes state built at start (the strategy, the step timer and
+the gains scaled to it, the estimator, the arena, the stop sequences, the initial pose)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from glory_common.params import Param, config_kwargs, params_of
+from glory_common.params import Param, config_kwargs, make_dynamic, params_of
 from glory_sim.model import ParamError as RobotParamError
 from glory_sim.model import RobotParams, default_robot_yaml, load_params, make_params
 
@@ -15,6 +20,7 @@ from .config import PlannerConfig
 from .estimator import EstimatorConfig
 from .paper import PaperConfig
 from .path import PathConfig
+from .planner import NEXT_GOAL
 from .stop_sequence import StopSequenceConfig
 
 DESCRIPTION = 'Glory planner: goal -> one motor command per stepper step (paper Sec. 5).'
@@ -26,8 +32,16 @@ def _rows(cls, names: tuple[str, ...]) -> list[Param]:
     return [rows[n] for n in names]
 
 
-#: The node's parameter table: the core configs' rows (ranges enforced there) + node rows.
-PARAMS: list[Param] = [
+#: When a changed row takes effect (the planner's own rows; the reporting rates).
+AT_NEXT_GOAL = 'at the next goal'
+AT_ONCE = 'from the next period'
+#: The node's rows that change at once, and why that is safe.
+REPORTING: dict[str, str] = {
+    'status_rate': 'only how often the status is published',
+    'diagnostics_period': 'only how often /diagnostics is published',
+}
+
+_TABLE: list[Param] = [
     *params_of(PlannerConfig),
     *_rows(
         EstimatorConfig,
@@ -72,6 +86,11 @@ PARAMS: list[Param] = [
         min=0.1,
     ),
 ]
+
+#: The node's parameter table: the core configs' rows (ranges enforced there) + node rows.
+PARAMS: list[Param] = make_dynamic(
+    make_dynamic(_TABLE, AT_NEXT_GOAL, NEXT_GOAL), AT_ONCE, REPORTING
+)
 
 
 def build_config(values: dict) -> PlannerConfig:

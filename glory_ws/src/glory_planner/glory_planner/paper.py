@@ -223,6 +223,12 @@ class PaperStrategy:
         cap = nominal_cruise(robot, cfg.closed_loop, cfg.step_rate, friction)
         return cls(robot, cfg.paper, cfg.step_rate, friction, params, speed_cap=cap)
 
+    def reconfigure(self, cfg: PlannerConfig) -> None:
+        """A changed configuration for the next goal: the profile's settings, and the cap
+        goals are checked against (the closed loop's nominal cruise)."""
+        self.cfg = cfg.paper
+        self.speed_cap = nominal_cruise(self.robot, cfg.closed_loop, cfg.step_rate, self.friction)
+
     # ------------------------------------------------------------------ mission set-up
     def start_mission(
         self,

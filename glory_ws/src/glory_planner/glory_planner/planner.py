@@ -21,13 +21,14 @@ strategy (the strategy answers for itself, strategy.py; registry.py builds it):
     inputs  inputs.PoseIntake          poses, TrackerStatus pairing, orientation, camera silence
     weights inputs.WeightFeedback      commands sent, /glory/weights
     phases  phases.PhaseMachine        phase, text, REACHED / stopped bookkeeping
+    configure(config)                  changed NEXT_GOAL settings, taken at the next goal
     loss    camera_loss.CameraLossPolicy  HOLDING, the dead-reckoning brake, resume
     stop_state() / stop_sequence()     the stop-state snapshot (stop_state.py) and sequence
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, is_dataclass
 import math
 
 from glory_common.rotations import quat_wxyz_to_matrix
@@ -52,6 +53,7 @@ from .stop_sequence import StopPlan, StopSequencer
 from .stop_state import StopState, snapshot
 
 __all__ = [
+    'NEXT_GOAL',
     'STRATEGIES',
     'GoalResult',
     'Planner',
@@ -59,6 +61,36 @@ __all__ = [
     'PlannerConfigError',
     'Status',
 ]
+
+
+#: The settings a running planner takes at the next goal (`Planner.configure`), with why that
+#: is safe: each is read when a goal is checked, planned or driven, none is state carried from
+#: one goal to the next. Names of PlannerConfig's fields or of its sub-configs' (unique).
+NEXT_GOAL: dict[str, str] = {
+    'goal_tolerance': 'a goal keeps the tolerance it was accepted with',
+    'moving_goal_window': 'read as each /goal_pose arrives',
+    'cruise_fraction': "a goal's cruise is derived when it is accepted",
+    'adaptive_cruise': "a goal's cruise is derived when it is accepted",
+    'brake_decel': "a goal's route and braking are planned when it begins",
+    'moment_fraction': "the paper's profile is planned when a goal begins",
+    'optimum_speed': "the paper's profile is planned when a goal begins",
+    'corner_deviation': "a goal's route is built when it begins",
+    'lateral_accel_max': "a goal's route is built when it begins",
+    'max_waypoints': 'a limit checked when a goal arrives',
+    'max_path_points': 'a limit checked when a goal arrives',
+}
+
+
+def fixed_changes(old: PlannerConfig, new: PlannerConfig) -> list[str]:
+    """The settings that differ between ``old`` and ``new`` and are not in `NEXT_GOAL`."""
+    changed = []
+    for f in fields(PlannerConfig):
+        a, b = getattr(old, f.name), getattr(new, f.name)
+        if is_dataclass(a):
+            changed += [g.name for g in fields(a) if getattr(a, g.name) != getattr(b, g.name)]
+        elif a != b:
+            changed.append(f.name)
+    return [name for name in changed if name not in NEXT_GOAL]
 
 
 @dataclass(frozen=True)
@@ -117,10 +149,16 @@ class Planner:
         )
         # set by the node when the motor commands go nowhere (the reason); '' = delivered
         self.output_lost = ''
-        self.stop_sequencer = StopSequencer(
+        self.stop_sequencer = self._stop_sequencer()
+        self._next_cfg: PlannerConfig | None = None  # changed settings for the next goal
+
+    def _stop_sequencer(self) -> StopSequencer:
+        """The stop sequencer of the current configuration (it models the closed loop)."""
+        cfg = self.cfg
+        return StopSequencer(
             cfg.stop_sequence,
             self.params,
-            rb,
+            self.robot,
             cfg.step_rate,
             self.lim_lo,
             self.lim_hi,
@@ -142,17 +180,44 @@ class Planner:
         """A goal is being driven to (not reached, stopped or refused)."""
         return self.goals.running
 
+    # ------------------------------------------------------------------ configuration
+    def configure(self, config: PlannerConfig) -> None:
+        """Take ``config`` at the next goal (`set_goal`, `start_goal`): the goal running now
+        keeps the settings it began with. Only `NEXT_GOAL` settings may differ from the
+        running configuration (PlannerConfigError naming the others)."""
+        fixed = fixed_changes(self.cfg, config)
+        if fixed:
+            raise PlannerConfigError(
+                f'planner: {", ".join(fixed)} cannot change while the planner runs'
+            )
+        self._next_cfg = config
+
+    @property
+    def next_config(self) -> PlannerConfig | None:
+        """The configuration waiting for the next goal (None: nothing changed)."""
+        return self._next_cfg
+
+    def _take_next_config(self) -> None:
+        cfg, self._next_cfg = self._next_cfg, None
+        if cfg is None:
+            return
+        self.cfg = self.goals.cfg = cfg
+        self.strategy.reconfigure(cfg)
+        self.stop_sequencer = self._stop_sequencer()
+
     # ------------------------------------------------------------------ goals
     def set_goal(self, x: float, y: float, frame_id: str, now: float) -> GoalResult:
         """A /goal_pose: accept (preempting the current goal) or refuse with the reason.
 
         Goals arriving within ``moving_goal_window`` of the previous one form a moving goal:
         the planner follows the latest with the stream's estimated velocity."""
+        self._take_next_config()
         return self.goals.set_goal(x, y, frame_id, now, self.steps)
 
     def start_goal(self, req: GoalRequest, now: float) -> GoalResult:
         """Accept a goal request (preempting the current goal) or refuse it with the error
         code and the reason; a refusal while another goal runs changes nothing."""
+        self._take_next_config()
         return self.goals.start_goal(req, now, self.steps)
 
     def stop(self, now: float) -> None:

@@ -62,7 +62,7 @@ class StopSequenceWorker:
         warn: Callable[[str], None],
         error: Callable[[str], None],
     ) -> None:
-        self.compute = planner.stop_sequencer.compute
+        self.planner = planner  # its sequencer is rebuilt when a goal takes new settings
         self.submit, self.out = submit, out
         self.clock, self.warn, self.error = clock, warn, error
         self.stats = StopStats()
@@ -89,7 +89,7 @@ class StopSequenceWorker:
             return
         t0 = self.clock()
         try:
-            fut = self.submit(self.compute, job.state, job.cruise_s)
+            fut = self.submit(self.planner.stop_sequencer.compute, job.state, job.cruise_s)
         except RuntimeError:  # shutting down
             self.schedule.done(None, 0.0)
             return

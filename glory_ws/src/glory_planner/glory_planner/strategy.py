@@ -29,6 +29,7 @@ from .path import PathConfig, Route
 
 if TYPE_CHECKING:  # brake.py uses the closed loop's bounds, which use this module
     from .brake import BrakeController
+    from .config import PlannerConfig
 
 
 @dataclass
@@ -90,3 +91,7 @@ class Strategy(Protocol):
 
     def after_step(self, direction: np.ndarray) -> None:
         """The status actually sent (after the planner's final check)."""
+
+    def reconfigure(self, cfg: PlannerConfig) -> None:
+        """Take a changed configuration (only `Planner.NEXT_GOAL` settings differ) before the
+        next goal begins; ``cfg`` is the planner's."""

@@ -93,3 +93,71 @@ def test_the_estimator_starts_its_com_bias_at_the_prior_mean():
     assert not plain.bias.any()
     with pytest.raises(ParamError, match='bias_prior_mean'):
         EstimatorConfig(bias_prior_mean=(0.1, 0.0, 0.0))
+
+
+def test_the_dynamic_rows_are_the_settings_the_planner_takes_at_the_next_goal():
+    from glory_planner.node_params import REPORTING
+    from glory_planner.planner import NEXT_GOAL
+
+    dynamic = {p.name for p in PARAMS if p.dynamic}
+    assert dynamic == set(NEXT_GOAL) | set(REPORTING)
+    for p in PARAMS:
+        assert p.dynamic == (p.name in dynamic)
+        if p.name in NEXT_GOAL:
+            assert p.applies == 'at the next goal' and NEXT_GOAL[p.name] in p.description
+
+
+def _driving(cfg):
+    from glory_planner.planner import Planner
+
+    pl = Planner(cfg)
+    pl.on_pose(0.0, 0.0, 0.0, None, 0.0, 0.0)
+    return pl
+
+
+def test_a_changed_cruise_is_taken_at_the_next_goal_not_by_the_running_one():
+    from dataclasses import replace
+
+    from glory_planner.node_params import build_config
+
+    values = {p.name: p.default for p in PARAMS}
+    pl = _driving(build_config(values))
+    assert pl.set_goal(1.0, 0.0, 'map', 0.0).accepted
+    cruise = pl.strategy.cruise_speed_cap()
+    slow = build_config({**values, 'cruise_fraction': 0.5, 'brake_decel': 0.05})
+    pl.configure(slow)
+    for k in range(50):  # the running goal keeps what it began with
+        pl.step(0.01 * (k + 1))
+    assert pl.strategy.cruise_speed_cap() == cruise and pl.cfg.closed_loop.brake_decel == 0.07
+    assert pl.next_config is slow
+    assert pl.set_goal(0.0, 1.0, 'map', 0.6).accepted  # the next goal takes it
+    assert pl.next_config is None and pl.cfg is slow
+    assert pl.strategy.cruise_speed_cap() == pytest.approx(cruise * 0.5 / 0.95)
+    assert pl.goals.route is not None
+    assert pl.stop_sequencer.cruise.cfg.cruise_fraction == 0.5  # the stop model follows
+    # a rejected goal takes it too (the new limits decide), an action goal the same
+    pl.configure(replace(slow, goal_tolerance=0.02))
+    assert not pl.set_goal(9.0, 9.0, 'map', 1.0).accepted and pl.cfg.goal_tolerance == 0.02
+
+
+def test_a_read_only_setting_cannot_be_changed_on_a_running_planner():
+    from dataclasses import replace
+
+    from glory_planner.planner import Planner, PlannerConfigError
+
+    pl = Planner(PlannerConfig())
+    with pytest.raises(PlannerConfigError, match='step_rate, pos_noise cannot change'):
+        pl.configure(
+            replace(PlannerConfig(), step_rate=50.0, estimator=EstimatorConfig(pos_noise=0.003))
+        )
+    assert pl.next_config is None
+
+
+def test_the_paper_strategy_takes_its_profile_settings_at_the_next_goal():
+    from dataclasses import replace
+
+    pl = _driving(PlannerConfig(strategy='paper'))
+    pl.configure(replace(pl.cfg, paper=PaperConfig(optimum_speed=0.05)))
+    assert pl.strategy.cfg.optimum_speed == 0.15
+    assert pl.set_goal(1.0, 0.0, 'map', 0.0).accepted
+    assert pl.strategy.cfg.optimum_speed == 0.05
