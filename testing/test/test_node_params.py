@@ -178,3 +178,85 @@ def test_entry_script_exits_2_with_one_line(
     assert 'Traceback' not in proc.stderr, proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if f"'{param.name}'" in ln]
     assert len(lines) == 1, proc.stderr
+
+
+# ---------------------------------------------------------------- ros2 param set (issue 27 §2)
+# nodes built whole in-process with their defaults (the radio nodes need a serial port: their
+# one dynamic row, diagnostics_period, is the same helper as every node's and is covered by
+# the table checks); the viewer on a free port, the simulator without its camera
+LIVE = {
+    'glory_sim.sim_node': ['camera_rate:=0.0'],
+    'glory_vision.tracker_node': [],
+    'glory_planner.planner_node': [],
+    'glory_bringup.view.markers_node': [],
+    'glory_bringup.view.viewer_node': ['port:=0'],
+}
+
+
+def test_every_dynamic_row_says_when_it_applies_and_why():
+    for _, module_name, _ in NODES:
+        for p in importlib.import_module(module_name).PARAMS:
+            if p.dynamic:
+                assert p.applies and p.description.endswith(')'), (module_name, p.name)
+
+
+def _other_valid(p: Param):
+    """A valid value of the row other than its default (None: none simple to give)."""
+    if p.kind == 'bool':
+        return not p.default
+    if p.kind == 'int':
+        up = p.default + 2  # odd stays odd (a blur kernel)
+        return up if p.max is None or up <= p.max else p.default - 2
+    if p.kind == 'float':
+        hi = p.max if p.max is not None else 2.0 * p.default + 1.0
+        value = p.default + 0.25 * (hi - p.default)
+        return value if value != p.default else None
+    return None
+
+
+@pytest.mark.parametrize('module_name', sorted(LIVE))
+def test_ros2_param_set_takes_a_dynamic_value_refuses_a_bad_one_and_names_the_restart(
+    module_name, ros_env, monkeypatch
+):
+    from glory_common.params import RUNNER_NODE_ENV, validate
+    from rclpy.parameter import Parameter
+
+    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')
+    monkeypatch.delenv(RUNNER_NODE_ENV, raising=False)
+    module = importlib.import_module(module_name)
+    cls = _node_class(module)
+    rclpy.init(args=['node', '--ros-args', *[a for v in LIVE[module_name] for a in ('-p', v)]])
+    node = None
+    try:
+        node = cls()
+        for p in module.PARAMS:
+            before = node.get_parameter(p.name).value
+            if not p.dynamic:
+                (res,) = node.set_parameters([Parameter(p.name, value=before)])
+                assert not res.successful, p.name
+                assert res.reason.endswith(f'restart it with -p {p.name}:=VALUE'), res.reason
+                continue
+            bad = out_of_range(p)
+            if bad is not None:
+                value = yaml_value(bad)
+                (res,) = node.set_parameters([Parameter(p.name, value=value)])
+                with pytest.raises(ParamError) as exc:
+                    validate(p, value)
+                assert not res.successful and res.reason == str(exc.value), p.name
+                assert node.get_parameter(p.name).value == before, p.name
+            good = _other_valid(p)
+            if good is not None:
+                (res,) = node.set_parameters([Parameter(p.name, value=good)])
+                assert res.successful, (p.name, good, res.reason)
+                assert node.get_parameter(p.name).value == good
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def yaml_value(text: str):
+    import yaml
+
+    return yaml.safe_load(text)

@@ -16,7 +16,7 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from glory_common.node import DiagLevel, declare, diag_status, run_node
+from glory_common.node import DiagLevel, declare, diag_status, retime, run_node
 from glory_common.params import Param, params_of
 from glory_common.qos import COMMANDS
 from glory_msgs.msg import MotorCommand
@@ -100,7 +100,7 @@ class McuEmulator(Node):
 
     def __init__(self) -> None:
         super().__init__('mcu_emulator')
-        p = self.p = declare(self, PARAMS)
+        p = self.p = declare(self, PARAMS, self._on_params)
         check_port_params(p)
         now = time.monotonic()
         self.rx, what = self._v1(now) if p['protocol'] == 'v1' else self._v2(now)
@@ -109,7 +109,7 @@ class McuEmulator(Node):
         self.applied_count = 0
         self.pub = self.create_publisher(MotorCommand, 'glory/mcu/applied', COMMANDS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
+        self.diag_timer = self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
         if p['create_pty']:
             self.source: PtyEndpoint | SerialSource = PtyEndpoint(p['pty_link'])
             self.get_logger().info(f'pty ready: write to {p["pty_link"]} -> {self.source.name}')
@@ -188,6 +188,10 @@ class McuEmulator(Node):
         self.pub.publish(msg)
 
     # -- diagnostics -------------------------------------------------------------------------
+    def _on_params(self, changes: dict) -> None:
+        """``ros2 param set diagnostics_period`` (the only dynamic row): the timer's period."""
+        retime(self.diag_timer, changes['diagnostics_period'])
+
     def _publish_diagnostics(self) -> None:
         with self._lock:
             values = self.rx.values()

@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from glory_common.params import Param, ParamError
+from glory_common.params import Param, ParamError, make_dynamic, set_hint
 from rclpy.node import Node
 
 DEFAULT_KEY_FILE = '~/.config/glory/radio.key'
@@ -66,26 +66,31 @@ def key_paths(key_file: str, state_file: str, suffix: str) -> tuple[Path, Path]:
     return key, state
 
 
-# Port retry and diagnostics rows, the same on both nodes.
-PORT_PARAMS = [
-    Param(
-        'reconnect_min',
-        0.5,
-        'first retry delay when the port is missing or lost',
-        unit='s',
-        min=0.01,
-        max=60.0,
-    ),
-    Param(
-        'reconnect_max',
-        5.0,
-        'retry delay cap; delays double up to it',
-        unit='s',
-        min=0.01,
-        max=600.0,
-    ),
-    Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.05, max=60.0),
-]
+# Port retry and diagnostics rows, the same on both nodes; the diagnostics period changes with
+# ``ros2 param set`` (the link's rows stay read-only: both ends must agree on them).
+PORT_PARAMS = make_dynamic(
+    [
+        Param(
+            'reconnect_min',
+            0.5,
+            'first retry delay when the port is missing or lost',
+            unit='s',
+            min=0.01,
+            max=60.0,
+        ),
+        Param(
+            'reconnect_max',
+            5.0,
+            'retry delay cap; delays double up to it',
+            unit='s',
+            min=0.01,
+            max=600.0,
+        ),
+        Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.05, max=60.0),
+    ],
+    'from the next period',
+    {'diagnostics_period': 'only how often /diagnostics is published'},
+)
 
 
 def check_port_params(p: dict[str, Any]) -> None:
@@ -93,7 +98,7 @@ def check_port_params(p: dict[str, Any]) -> None:
     if p['reconnect_min'] > p['reconnect_max']:
         raise ParamError(
             f"parameter 'reconnect_min': {p['reconnect_min']} is above reconnect_max "
-            f'{p["reconnect_max"]}; set -p reconnect_min:=VALUE below it'
+            f'{p["reconnect_max"]}; set {set_hint("reconnect_min")} below it'
         )
 
 

@@ -20,7 +20,7 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from glory_common.node import declare, diag_status, run_node
+from glory_common.node import declare, diag_status, retime, run_node
 from glory_common.params import Param, ParamError, params_of
 from glory_common.qos import COMMANDS
 from glory_msgs.msg import MotorCommand, StopSequence
@@ -96,7 +96,7 @@ class RadioBridge(Node):
 
     def __init__(self) -> None:
         super().__init__('radio_bridge')
-        p = self.p = declare(self, PARAMS)
+        p = self.p = declare(self, PARAMS, self._on_params)
         check_port_params(p)
         profile = LinkProfile(crc=p['crc'], history=p['history'], repeat=p['repeat'])
         tx = {k: p[k] for k in TxOptions.__dataclass_fields__ if k != 'profile'}
@@ -131,7 +131,7 @@ class RadioBridge(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(MotorCommand, 'glory/motor_cmd', self._on_cmd, COMMANDS)
         self.create_subscription(StopSequence, 'glory/stop_sequence', self._on_stop, 10)
-        self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
+        self.diag_timer = self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
         self.writer.start()
         self.get_logger().info(
             f'radio bridge: port {p["port"]}, {what}, link {self.options.link_bitrate:g} bit/s'
@@ -213,6 +213,10 @@ class RadioBridge(Node):
             self.get_logger().error(text)
 
     # -- diagnostics -------------------------------------------------------------------------
+    def _on_params(self, changes: dict) -> None:
+        """``ros2 param set diagnostics_period`` (the only dynamic row): the timer's period."""
+        retime(self.diag_timer, changes['diagnostics_period'])
+
     def _publish_diagnostics(self) -> None:
         now = time.monotonic()
         clock = self.counter.clock if self.counter else None

@@ -1,14 +1,15 @@
 """ROS-free core of the simulator node: the model, the camera renderer and their timing.
 
 `SimConfig` (frozen) carries every option; `SimCore` advances the model one step at a time,
-decides when a camera frame or a state message is due, and renders frames.
+decides when a camera frame or a state message is due, and renders frames. `NEXT_FRAME`: the
+options a running simulator takes from its next frame on (`SimCore.reconfigure`).
 """
 
 from __future__ import annotations
 
 from collections import deque
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 import math
 from typing import Any
 
@@ -29,6 +30,14 @@ from glory_sim.model import (
     load_params,
     preset_quaternion,
 )
+
+#: The options a running simulator takes at its next frame (the node's dynamic rows), and why
+#: that is safe: the camera's noise and blur are applied to each rendered frame, no state
+#: depends on them. Everything else builds the model, the camera or the timing at start.
+NEXT_FRAME: dict[str, str] = {
+    'image_noise': 'applied to each rendered frame',
+    'image_blur': 'applied to each rendered frame',
+}
 
 
 @dataclass(frozen=True)
@@ -238,6 +247,28 @@ class SimCore:
             seed=config.seed,
             dt=config.dt,
         )
+
+    def reconfigure(self, config: SimConfig) -> None:
+        """Take ``config`` from the next frame on; only `NEXT_FRAME` options may differ
+        (ParamError naming the others, or a blur the renderer refuses; nothing changes)."""
+        fixed = [
+            f.name
+            for f in fields(SimConfig)
+            if getattr(self.config, f.name) != getattr(config, f.name) and f.name not in NEXT_FRAME
+        ]
+        if fixed:
+            raise ParamError(f'simulator: {", ".join(fixed)} cannot change while it runs')
+        if self._renderer is not None:
+            try:
+                options = replace(
+                    self._renderer.options,
+                    noise_std=config.image_noise,
+                    blur_ksize=config.image_blur,
+                )
+            except ValueError as exc:
+                raise ParamError(f"parameter 'image_blur': {exc}") from None
+            self._renderer.options = options
+        self.config = config
 
     @property
     def t(self) -> float:

@@ -15,7 +15,9 @@ Commands that are malformed, reverse a motor in one step, leave the travel or ou
 step rate are refused (never applied), counted, logged and reported on /diagnostics.
 Commands beyond the queue's depth (overflow) or stamped before their step (stale) are dropped,
 counted, and raise the diagnostics to WARN. The parameters are `SimConfig`'s fields plus the
-node's two rows (``PARAMS``; ``--help`` prints them).
+node's two rows (``PARAMS``; ``--help`` prints them). The camera's noise and blur
+(``sim_core.NEXT_FRAME``) change with ``ros2 param set`` from the next frame; the rest is
+read-only.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import time
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
 from glory_common.node import DiagLevel, declare, diag_status, run_node
-from glory_common.params import Param, fill_defaults, params_of
+from glory_common.params import Changes, Param, fill_defaults, make_dynamic, params_of
 from glory_common.qos import COMMANDS
 from glory_msgs.msg import MotorCommand, StopSequence, TrackerStatus, WeightState
 from glory_vision.imageconv import bgr_to_fields
@@ -41,7 +43,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from glory_sim.lockstep import CommandQueue, Lockstep, LockstepIO
 from glory_sim.model import robot_file_block
 from glory_sim.onboard_stop import OnboardStop
-from glory_sim.sim_core import SimConfig, SimCore
+from glory_sim.sim_core import NEXT_FRAME, SimConfig, SimCore
 
 DESCRIPTION = 'Glory simulator: dynamic model + rendered overhead camera (docs/topics.md).'
 IMAGE_RELIABILITY = ('best_effort', 'reliable')
@@ -49,7 +51,7 @@ IMAGE_RELIABILITY = ('best_effort', 'reliable')
 #: left at their defaults (com_offset, floor_slope, missed_step_prob, camera_latency)
 NODE_BLOCK = 'glory_sim'
 
-PARAMS: list[Param] = [
+_TABLE: list[Param] = [
     *params_of(SimConfig),
     Param('motor_topic', 'glory/motor_cmd', 'topic of the executed motor commands'),
     Param(
@@ -65,6 +67,7 @@ PARAMS: list[Param] = [
         choices=IMAGE_RELIABILITY,
     ),
 ]
+PARAMS: list[Param] = make_dynamic(_TABLE, 'at the next frame', NEXT_FRAME)
 
 
 def image_qos(reliability: str) -> QoSProfile:
@@ -94,7 +97,7 @@ class SimNode(Node):
 
     def __init__(self) -> None:
         super().__init__('glory_sim')
-        p = declare(self, PARAMS)
+        p = self.values = declare(self, PARAMS, self.on_params)
         # a robot file written by `mission.py fit` carries the fitted disturbances too
         taken = fill_defaults(
             PARAMS,
@@ -168,6 +171,13 @@ class SimNode(Node):
             f'dt {self.config.dt} s, camera {self.config.camera_rate} Hz, '
             f'motor topic {p["motor_topic"]}'
         )
+
+    def on_params(self, changes: Changes) -> None:
+        """``ros2 param set`` on the camera's noise or blur: the config built again from the
+        same table (refused as at start), taken by the renderer from the next frame."""
+        config = SimConfig.from_mapping({**self.values, **changes})
+        self.core.reconfigure(config)
+        self.config = config
 
     # ----- inputs -------------------------------------------------------------------
     def on_command(self, msg: MotorCommand) -> None:

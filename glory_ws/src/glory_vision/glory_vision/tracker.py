@@ -238,6 +238,13 @@ class Tracker:
         self._misses = 0
         self._confidence = 0.0
         self._R: np.ndarray | None = None  # current orientation estimate (body -> map)
+
+    def use_options(self, options: TrackerOptions) -> None:
+        """Take changed options from the next frame on (the node's dynamic rows: gates and
+        acceptance thresholds, read at each frame); the filter's noises and the detector's
+        opening kernel, built at start, keep their values (those rows are read-only)."""
+        self.options = options
+        self.detector.options = options.detect
         self._R_conf = 0.0
         self._resolved = False
         self._prior: np.ndarray | None = None

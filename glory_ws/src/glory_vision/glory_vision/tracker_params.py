@@ -8,7 +8,8 @@ of the core's config dataclasses, flattened with the sub-config as a prefix:
 library enforces them for every user, not only the node.
 
 ``config/tracker.yaml`` is the node's ROS params file (``glory_tracker: ros__parameters:``)
-listing every row; :func:`load_tracker_options` reads the options out of it (or out of any
+listing every row (:data:`DYNAMIC`: the rows ``ros2 param set`` changes while the node runs,
+from the next frame on); :func:`load_tracker_options` reads the options out of it (or out of any
 file of that layout, or of the plain layout: top-level fields with ``detect:`` and
 ``stripes:`` mappings) for users without ROS (the planner's in-process missions, the
 ``detect.py`` script, the benchmarks).
@@ -22,7 +23,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from glory_common.params import Param, ParamError, params_of
+from glory_common.params import Param, ParamError, make_dynamic, params_of
 import yaml
 
 from glory_vision.config_files import default_config_path
@@ -31,6 +32,7 @@ from glory_vision.orientation import StripeOptions
 from glory_vision.tracker import TrackerConfigError, TrackerOptions
 
 __all__ = [
+    'DYNAMIC',
     'IMAGE_RELIABILITY',
     'NODE_NAME',
     'NODE_PARAMS',
@@ -105,7 +107,33 @@ OPTION_PARAMS: list[Param] = params_of(TrackerOptions) + [
     row for prefix, cls in SUB_CONFIGS.items() for row in _prefixed(prefix, params_of(cls))
 ]
 
-PARAMS: list[Param] = NODE_PARAMS + OPTION_PARAMS
+#: When a changed dynamic row takes effect.
+AT_NEXT_FRAME = 'at the next frame'
+
+_THRESHOLD = 'a threshold read at each frame: tune it on the live image'
+#: The rows ``ros2 param set`` may change while the node runs, and why that is safe. The rest
+#: are read-only: files, topics, QoS and the source are opened at start, the filter's noises
+#: and the opening kernel are built into the tracker, the stripe fit's sampling is seeded.
+DYNAMIC: dict[str, str] = {
+    'diagnostics_period': 'only how often /diagnostics is published',
+    'gate_chi2': _THRESHOLD,
+    'gate_floor': _THRESHOLD,
+    'max_coast_frames': _THRESHOLD,
+    'detect.blue_sat_min': _THRESHOLD,
+    'detect.blue_val_min': _THRESHOLD,
+    'detect.red_sat_min': _THRESHOLD,
+    'detect.red_val_min': _THRESHOLD,
+    'detect.min_size_ratio': _THRESHOLD,
+    'detect.max_size_ratio': _THRESHOLD,
+    'detect.max_residual_px': _THRESHOLD,
+    'detect.min_coverage': _THRESHOLD,
+    'detect.min_edge_contrast': _THRESHOLD,
+    'detect.min_edge_fraction': _THRESHOLD,
+    'detect.min_confidence': _THRESHOLD,
+    'stripes.min_confidence': _THRESHOLD,
+}
+
+PARAMS: list[Param] = make_dynamic(NODE_PARAMS + OPTION_PARAMS, AT_NEXT_FRAME, DYNAMIC)
 
 _OPTION_NAMES = frozenset(p.name for p in OPTION_PARAMS)
 _NODE_NAMES = frozenset(p.name for p in NODE_PARAMS)

@@ -16,8 +16,8 @@ from builtin_interfaces.msg import Duration as DurationMsg
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point
-from glory_common.node import DiagLevel, declare, diag_status, run_node
-from glory_common.params import Param
+from glory_common.node import DiagLevel, declare, diag_status, retime, run_node
+from glory_common.params import Changes, Param, make_dynamic
 from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
@@ -29,11 +29,15 @@ DESCRIPTION = (
     'glory_markers: /glory/markers (MarkerArray) from /glory/pose, /glory/weights, /goal_pose'
 )
 
-PARAMS: list[Param] = [
-    Param('frame_id', 'map', 'frame of every marker'),
-    Param('rate', 10.0, 'publish rate', unit='Hz', min=0.0, min_open=True, max=100.0),
-    *SCENE_PARAMS,
-]
+PARAMS: list[Param] = make_dynamic(
+    [
+        Param('frame_id', 'map', 'frame of every marker'),
+        Param('rate', 10.0, 'publish rate', unit='Hz', min=0.0, min_open=True, max=100.0),
+        *SCENE_PARAMS,
+    ],
+    'from the next period',
+    {'rate': 'only how often the markers are published'},
+)
 
 _LINE_TYPE = {
     LineKind.STRIP: Marker.LINE_STRIP,
@@ -86,16 +90,20 @@ def to_marker(item: SceneItem, frame_id: str, stamp: TimeMsg) -> Marker:
 class MarkersNode(Node):
     def __init__(self) -> None:
         super().__init__('glory_markers')
-        values = declare(self, PARAMS)
+        values = declare(self, PARAMS, self.on_params)
         self.frame_id = values['frame_id']
         camera = load_scene_camera(self, values, needed=values['draw_arena'])
         self.scene = make_scene(values, camera)
         self.pub = self.create_publisher(MarkerArray, 'glory/markers', 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.refresh = subscribe_scene(self, self.scene)
-        self.create_timer(1.0 / values['rate'], self.publish)
+        self.timer = self.create_timer(1.0 / values['rate'], self.publish)
         self.create_timer(1.0, self.diagnostics)
         self.get_logger().info('markers ready')
+
+    def on_params(self, changes: Changes) -> None:
+        """``ros2 param set rate``: the publish timer's new period."""
+        retime(self.timer, 1.0 / changes['rate'])
 
     def build(self) -> MarkerArray:
         stamp = self.get_clock().now().to_msg()

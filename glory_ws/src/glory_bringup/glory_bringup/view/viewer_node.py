@@ -18,7 +18,9 @@ explicit choice, logged as such):
 
 A slow client never stalls the graph: the SDK queues at most ``message_backlog`` messages
 per client and drops the oldest (counted from the SDK's log, :mod:`.foxglove_server`). This
-module only wires parameters, topics and timers to those parts.
+module only wires parameters, topics and timers to those parts. ``ros2 param set`` changes the
+camera channel's quality, rate and overlay from the next frame and the scene and diagnostics
+rates from the next period (``DYNAMIC``); the server's rows are read-only.
 """
 
 from __future__ import annotations
@@ -33,8 +35,8 @@ import foxglove
 from foxglove.channels import CompressedImageChannel, FrameTransformsChannel, SceneUpdateChannel
 from foxglove.messages import CompressedImage, FrameTransforms
 from geometry_msgs.msg import PoseStamped
-from glory_common.node import DiagLevel, declare, diag_status, run_node
-from glory_common.params import Param, config_kwargs, params_of
+from glory_common.node import DiagLevel, declare, diag_status, retime, run_node
+from glory_common.params import Changes, Param, ParamError, config_kwargs, make_dynamic, params_of
 from glory_common.qos import RELIABLE, SENSOR, reliable
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
@@ -68,7 +70,7 @@ from .scene_ros import (
 
 DESCRIPTION = 'glory_viewer: the graph live in Foxglove (ws://127.0.0.1:8765 by default)'
 
-PARAMS: list[Param] = [
+_TABLE: list[Param] = [
     *params_of(ViewerServerOptions),
     *params_of(CameraFeedSettings),
     Param(
@@ -77,6 +79,13 @@ PARAMS: list[Param] = [
     Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.1, max=60.0),
     *SCENE_PARAMS,
 ]
+_ONLY_SENT = 'only what is sent to the clients'
+#: The camera channel's rows, taken at the next frame, and the rates, from the next period.
+NEXT_FRAME = {'jpeg_quality': _ONLY_SENT, 'image_rate': _ONLY_SENT, 'overlay': _ONLY_SENT}
+RATES = {'scene_rate': _ONLY_SENT, 'diagnostics_period': 'only how often it is published'}
+PARAMS: list[Param] = make_dynamic(
+    make_dynamic(_TABLE, 'at the next frame', NEXT_FRAME), 'from the next period', RATES
+)
 PASSTHROUGH_CHECK_S = 0.5  # how often passed-through subscriptions follow the clients [s]
 STATIC_PERIOD_S = 2.0  # how often the unchanging scene entities are resent [s]
 
@@ -84,7 +93,7 @@ STATIC_PERIOD_S = 2.0  # how often the unchanging scene entities are resent [s]
 class ViewerNode(Node):
     def __init__(self) -> None:
         super().__init__('glory_viewer')
-        v = self.values = declare(self, PARAMS)
+        v = self.values = declare(self, PARAMS, self._on_params)
         self._stopping = False
         self._lock = threading.Lock()
         self.stop_calls = 0
@@ -112,13 +121,29 @@ class ViewerNode(Node):
         self._start_inputs()
         self.create_subscription(Image, 'camera/image_raw', self._on_image, SENSOR, raw=True)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_timer(1.0 / v['scene_rate'], self._send_scene)
-        self.create_timer(v['diagnostics_period'], self._diagnostics)
+        self.scene_timer = self.create_timer(1.0 / v['scene_rate'], self._send_scene)
+        self.diag_timer = self.create_timer(v['diagnostics_period'], self._diagnostics)
         self.create_timer(PASSTHROUGH_CHECK_S, self.passthrough.sync)
         self.get_logger().info(
             f'viewer ready: ws://{server.host}:{self.server.port} (open it in Foxglove: Open '
             f'connection -> Foxglove WebSocket)'
         )
+
+    def _on_params(self, changes: Changes) -> None:
+        """``ros2 param set``: the camera channel's settings built again (the same rows) for
+        the next frame; the scene and diagnostics timers get their new periods."""
+        values = {**self.values, **changes}
+        settings = CameraFeedSettings(**config_kwargs(CameraFeedSettings, values))
+        if settings.overlay and self.camera is None:
+            raise ParamError(
+                "parameter 'overlay': true needs the camera calibration, not loaded at start "
+                '(draw_arena and overlay were false); restart with overlay on'
+            )
+        self.feed.settings = settings
+        if 'scene_rate' in changes:
+            retime(self.scene_timer, 1.0 / changes['scene_rate'])
+        if 'diagnostics_period' in changes:
+            retime(self.diag_timer, changes['diagnostics_period'])
 
     # ------------------------------------------------------------------------- wiring
 
