@@ -17,6 +17,7 @@ import re
 import sys
 from typing import Any
 
+from glory_common.params import RUNNER_NODE_ENV
 import yaml
 
 from .profiles import (
@@ -184,7 +185,10 @@ def build_commands(
                 argv += ['--ros-args', *ros]
         elif options.overrides.get(spec.name):
             raise ProfileError(f'{where}: is not a ROS node; --param does not apply')
-        env = {k: substitute(v, variables, where) for k, v in spec.env.items()}
+        env = {
+            RUNNER_NODE_ENV: spec.name,
+            **{k: substitute(v, variables, where) for k, v in spec.env.items()},
+        }
         respawn = spec.respawn
         if spec.name in options.respawn:
             respawn = (respawn or Respawn()) if options.respawn[spec.name] else None

@@ -15,6 +15,8 @@ from pathlib import Path
 import secrets
 import stat
 
+from glory_common.params import set_hint
+
 KEY_BYTES = 16
 KEY_HEX_DIGITS = 2 * KEY_BYTES
 
@@ -94,7 +96,8 @@ def load_key_file(path: str | Path, insecure_ok: bool = False) -> LinkKey:
         problem = None if insecure_ok else key_file_problem(path)
         if problem:
             raise KeyFileError(
-                f"key_file '{path}' {problem}; or set -p allow_insecure_key_file:=true (logged)"
+                f"key_file '{path}' {problem}; or set "
+                f'{set_hint("allow_insecure_key_file", "true")} (logged)'
             )
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
         with os.fdopen(fd, encoding='ascii') as f:
@@ -102,7 +105,7 @@ def load_key_file(path: str | Path, insecure_ok: bool = False) -> LinkKey:
     except FileNotFoundError:
         raise KeyFileError(
             f"key_file '{path}' does not exist: provision the robot's key there "
-            '(docs/radio_protocol.md, "Keys"), or set -p key_file:=PATH'
+            f'(docs/radio_protocol.md, "Keys"), or set {set_hint("key_file", "PATH")}'
         ) from None
     except (OSError, UnicodeDecodeError) as err:
         raise KeyFileError(f"key_file '{path}' cannot be read: {err.__class__.__name__}") from None

@@ -21,7 +21,7 @@ from typing import Any
 import foxglove
 from foxglove import Capability
 from foxglove.websocket import ServerListener
-from glory_common.params import setting, validate_fields
+from glory_common.params import set_hint, setting, validate_fields
 
 STOP_SERVICE = '/glory_planner/stop'
 
@@ -167,7 +167,8 @@ def start_viewer_server(
         )
     except RuntimeError as exc:
         raise ViewerError(
-            f'cannot serve on {options.host}:{options.port}: {exc}; choose another with -p port:=N'
+            f'cannot serve on {options.host}:{options.port}: {exc}; choose another with '
+            f'{set_hint("port", "N")}'
         ) from None
 
 
