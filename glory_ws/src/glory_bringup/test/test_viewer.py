@@ -308,14 +308,51 @@ def test_profiles_start_the_viewer_only_with_viewer_on(profile):
     assert viewer.argv[1].endswith('viewer_node.py') and viewer.on_exit == 'ignore'
 
 
-def test_shipped_layout_is_the_built_one_and_names_served_topics():
-    from glory_bringup.view.layout import layout_json
+def test_shipped_layout_is_the_apps_export_format_and_names_served_topics():
+    """config/foxglove_layout.json in the form the app's Layouts -> Import from file reads
+    (the app's own export; Lichtblick's too), every topic one the viewer serves."""
+    from glory_bringup.view.layout import APP_PANEL_TYPES, layout_json, layout_topics, mosaic_ids
     from glory_bringup.view.passthrough import PASSTHROUGH
 
-    shipped = (Path(__file__).parents[1] / 'config' / 'foxglove_layout.json').read_text()
-    assert shipped == layout_json(), 'regenerate: python -m glory_bringup.view.layout > config/...'
-    served = {'/' + t for t, *_ in PASSTHROUGH} | {'/camera/image_jpeg', '/goal_pose'}
-    topics = set(re.findall(r'"(/[a-z_/]+)[.\[]?', shipped)) - {'/glory_planner/stop'}
+    text = (Path(__file__).parents[1] / 'config' / 'foxglove_layout.json').read_text()
+    assert text == layout_json(), 'regenerate: python -m glory_bringup.view.layout > config/...'
+    app = json.loads(text)
+    assert set(app) == {'configById', 'layout', 'globalVariables', 'userNodes', 'playbackConfig'}
+    assert app['globalVariables'] == {} and app['userNodes'] == {}
+    assert app['playbackConfig']['speed'] == 1.0
+    ids = list(mosaic_ids(app['layout']))
+    assert sorted(ids) == sorted(app['configById']) and len(ids) == len(set(ids)) == 6
+
+    def splits(tree):  # every split of the mosaic: two children, a direction, a percentage
+        if isinstance(tree, str):
+            return
+        assert set(tree) == {'first', 'second', 'direction', 'splitPercentage'}, tree
+        assert tree['direction'] in ('row', 'column') and 0 < tree['splitPercentage'] < 100
+        splits(tree['first'])
+        splits(tree['second'])
+
+    splits(app['layout'])
+    assert app['layout']['splitPercentage'] == 60.0  # camera and 3D: 3 of 5
+    kinds = {i.split('!', 1)[0] for i in ids}
+    assert kinds == set(APP_PANEL_TYPES.values())
+    for panel_id, config in app['configById'].items():
+        assert config['foxglovePanelTitle'], panel_id
+        for path in config.get('paths', []):
+            assert path['timestampMethod'] == 'receiveTime', panel_id
+    (scene,) = [c for i, c in app['configById'].items() if i.startswith('3D!')]
+    assert scene['publish'] == {'type': 'pose', 'poseTopic': '/goal_pose'}
+    assert scene['topics'] == {'/scene': {'visible': True}}
+    (stop,) = [c for i, c in app['configById'].items() if i.startswith('CallService!')]
+    assert stop['serviceName'] == '/glory_planner/stop' and stop['requestPayload'] == '{}'
+    served = {'/' + t for t, *_ in PASSTHROUGH} | {'/camera/image_jpeg', '/scene', '/goal_pose'}
+    topics = layout_topics(app)
+    assert topics == {
+        '/camera/image_jpeg',
+        '/scene',
+        '/goal_pose',
+        '/glory/planner/status',
+        '/glory/weights',
+    }
     assert topics <= served, topics - served
 
 

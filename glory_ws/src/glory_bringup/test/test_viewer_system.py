@@ -5,7 +5,8 @@ real processes with the viewer; a client written against the Foxglove WebSocket 
 (glory_testing.foxglove_client, ``websockets``) connects, reads the advertisements, subscribes and
 checks a JPEG of the camera's size, the ball's SceneUpdate entity and the map -> base_link
 FrameTransform against the ground truth (/glory/sim/odom), and a ros2msg PlannerStatus decoded
-with the schema it was advertised with (rosbags). Then it publishes a goal as the 3D panel's
+with the schema it was advertised with (rosbags); every topic of the shipped Foxglove layout
+is advertised. Then it publishes a goal as the 3D panel's
 "Publish pose" tool does, and the ball reaches it (ground truth). A second client that
 subscribes to the camera and never reads stays connected all along: the mission completes
 regardless.
@@ -19,6 +20,7 @@ import re
 import socket
 
 import cv2
+from glory_bringup.view.layout import layout_topics
 from glory_testing import script_path, wait_for
 from glory_testing.foxglove_client import FoxgloveClient, protobuf_class  # noqa: E402
 from glory_vision.camera import load_camera
@@ -78,6 +80,12 @@ def test_foxglove_client_sees_the_graph_and_drives_the_ball_to_a_goal(start_node
     c = FoxgloveClient(url)
     topics = ['/camera/image_jpeg', '/scene', '/tf', '/glory/planner/status']
     wait_for(lambda: all(c.channel(t) for t in topics), 60)
+    # every topic the shipped layout's panels read is a channel of the live graph
+    shipped = json.loads(
+        (Path(__file__).parents[1] / 'config' / 'foxglove_layout.json').read_text()
+    )
+    read = layout_topics(shipped) - {'/goal_pose'}  # the 3D panel publishes that one
+    wait_for(lambda: all(c.channel(t) for t in read), 60)
     ch_img = c.channel('/camera/image_jpeg')
     slow_sub = {'op': 'subscribe', 'subscriptions': [{'id': 1, 'channelId': ch_img['id']}]}
     slow.ws.send(json.dumps(slow_sub))

@@ -1,21 +1,47 @@
-"""The Foxglove layout of the live view (config/foxglove_layout.json), built with the SDK.
+"""The Foxglove layout of the live view (config/foxglove_layout.json).
 
-``python -m glory_bringup.view.layout > config/foxglove_layout.json`` writes it; test_viewer.py
-checks that the shipped file is what this module builds. Panels: the camera (JPEG channel of
-the viewer), the 3D scene following the ball (click "Publish pose" to send a goal on
-/goal_pose), plots of speed, distance remaining and cross-track (PlannerStatus), of the four
-weight positions (WeightState), the planner phase over time, and a Stop button (the planner's
-/glory_planner/stop service).
+One definition, :func:`build_layout`, with the SDK's ``foxglove.layouts`` (that object is what
+the SDK's notebook integration takes); :func:`app_layout` turns it into the JSON the Foxglove
+app itself exports and reads back with **Layouts -> Import from file** (Lichtblick reads the
+same): ``configById`` (each panel's config under an id ``Type!name``, its title as
+``foxglovePanelTitle``), ``layout`` (the react-mosaic tree: a panel id, or ``first``,
+``second``, ``direction`` and ``splitPercentage``), ``globalVariables``, ``userNodes``,
+``playbackConfig``. ``python -m glory_bringup.view.layout > config/foxglove_layout.json`` writes
+the file; test_viewer.py checks that the shipped file is what this module builds, and its
+structure against that format.
+
+Panels: the camera (JPEG channel of the viewer), the 3D scene (click "Publish pose" to send a
+goal on /goal_pose), plots of speed, distance remaining and cross-track (PlannerStatus), of the
+four weight positions (WeightState), the planner phase over time, and a Stop button (the
+planner's /glory_planner/stop service).
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 import json
+import re
+from typing import Any
 
 import foxglove.layouts as fl
 
 STATUS = '/glory/planner/status'
 WEIGHTS = '/glory/weights'
+SCENE = '/scene'
+#: The SDK's panel types and the app's names for them (the ``Type`` of a panel id).
+APP_PANEL_TYPES = {
+    'Image': 'Image',
+    'ThreeDee': '3D',
+    'Plot': 'Plot',
+    'StateTransitions': 'StateTransitions',
+    'ServiceCall': 'CallService',
+}
+#: What the app writes for a layout without variables, scripts or playback settings.
+APP_DEFAULTS = {
+    'globalVariables': {},
+    'userNodes': {},
+    'playbackConfig': {'speed': 1.0},
+}
 
 
 def build_layout() -> fl.Layout:
@@ -79,9 +105,84 @@ def build_layout() -> fl.Layout:
     return fl.Layout(content=split('row', (3, left), (2, right)))
 
 
+def _slug(text: str) -> str:
+    return re.sub(r'[^a-z0-9]+', '-', text.lower()).strip('-')
+
+
+def _app_config(panel: dict[str, Any]) -> dict[str, Any]:
+    """A panel's config as the app stores it: its title inside, every plotted path enabled and
+    timed by receive time (the app's defaults), the 3D panel showing the scene topic."""
+    config = json.loads(json.dumps(panel.get('config', {})))
+    if panel.get('title'):
+        config['foxglovePanelTitle'] = panel['title']
+    for path in config.get('paths', []):
+        path.setdefault('timestampMethod', 'receiveTime')
+        if panel['panelType'] == 'Plot':
+            path.setdefault('enabled', True)
+    if panel['panelType'] == 'ThreeDee':
+        config.setdefault('topics', {SCENE: {'visible': True}})
+    return config
+
+
+def app_layout(layout: fl.Layout) -> dict[str, Any]:
+    """The SDK layout as the app's layout export (module docstring)."""
+    config_by_id: dict[str, dict[str, Any]] = {}
+
+    def node(content: dict[str, Any]) -> Any:
+        if content['type'] == 'panel':
+            kind = APP_PANEL_TYPES[content['panelType']]
+            name = _slug(content.get('title') or kind) or 'panel'
+            panel_id = f'{kind}!{name}'
+            n = 2
+            while panel_id in config_by_id:
+                panel_id, n = f'{kind}!{name}-{n}', n + 1
+            config_by_id[panel_id] = _app_config(content)
+            return panel_id
+        if content['type'] != 'split':
+            raise ValueError(f'layout: a {content["type"]!r} container has no app form here')
+        return split(content['direction'], content['items'])
+
+    def split(direction: str, items: list[dict[str, Any]]) -> Any:
+        if len(items) == 1:
+            return node(items[0]['content'])
+        total = sum(float(i['proportion']) for i in items)
+        return {
+            'first': node(items[0]['content']),
+            'second': split(direction, items[1:]),
+            'direction': direction,
+            'splitPercentage': round(100.0 * float(items[0]['proportion']) / total, 3),
+        }
+
+    tree = node(json.loads(layout.to_json())['content'])
+    return {'configById': config_by_id, 'layout': tree, **json.loads(json.dumps(APP_DEFAULTS))}
+
+
+def mosaic_ids(tree: Any) -> Iterator[str]:
+    """The panel ids of a react-mosaic tree, left to right."""
+    if isinstance(tree, str):
+        yield tree
+        return
+    yield from mosaic_ids(tree['first'])
+    yield from mosaic_ids(tree['second'])
+
+
+def layout_topics(app: dict[str, Any]) -> set[str]:
+    """Every topic the app layout's panels read or publish (message paths cut at the field)."""
+    topics: set[str] = set()
+    for config in app['configById'].values():
+        for path in config.get('paths', []):
+            topics.add(re.match(r'(/[^.\[]+)', path['value']).group(1))
+        if 'imageMode' in config:
+            topics.add(config['imageMode']['imageTopic'])
+        topics.update(config.get('topics', {}))
+        if 'publish' in config:
+            topics.add(config['publish']['poseTopic'])
+    return topics
+
+
 def layout_json() -> str:
-    """The layout as the indented JSON of config/foxglove_layout.json."""
-    return json.dumps(json.loads(build_layout().to_json()), indent=2) + '\n'
+    """The app layout as the indented JSON of config/foxglove_layout.json."""
+    return json.dumps(app_layout(build_layout()), indent=2) + '\n'
 
 
 if __name__ == '__main__':
