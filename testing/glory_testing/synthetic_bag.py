@@ -111,6 +111,7 @@ def write_mission_bag(
                     strategy='closed_loop',
                     text='',
                     goal_stamp=header(0.0).stamp,
+                    request_stamp=header(0.0).stamp,
                 ),
             )
         if images and k % max(1, int(duration * 100) // images) == 0:
@@ -214,6 +215,7 @@ def write_multi_goal_bag(path: Path, goals=GOALS, duration: float = 9.0) -> Path
                     strategy='closed_loop',
                     text=rejected or '',
                     goal_stamp=gstamp,
+                    request_stamp=gstamp,
                 ),
             )
     rec.close()

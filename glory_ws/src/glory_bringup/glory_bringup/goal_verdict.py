@@ -64,18 +64,25 @@ def is_rejection(status: Any) -> bool:
 
 
 class VerdictJudge:
-    """The planner's verdict on goal (x, y) [m], one status at a time.
+    """The planner's verdict on goal (x, y) [m] sent with header stamp ``request_ns`` [ns],
+    one status at a time.
 
-    ``before``: the statuses received before the goal was sent (their goal stamps and texts
-    are not this goal's verdict). Accepted: the first status carrying this goal with a new
-    ``goal_stamp`` (a planner that leaves it zero: its text says accepted, or it is the first
-    status with this goal when none before had it). Rejected: a rejection whose text was not
-    there before.
+    A planner that fills ``request_stamp`` names the goal each status answers: the first
+    status whose ``request_stamp`` is this goal's is the verdict (a rejection: rejected, else
+    accepted when it carries this goal); statuses answering an earlier goal are not, so a goal
+    rejected again right after the same rejection is reported rejected.
+
+    A planner that leaves ``request_stamp`` zero (an older one, a stand-in): ``before``, the
+    statuses received before the goal was sent, are not the verdict. Accepted: the first
+    status carrying this goal with a new ``goal_stamp`` (a planner that leaves it zero: its
+    text says accepted, or it is the first status with this goal when none before had it).
+    Rejected: a rejection whose text was not there before.
     """
 
-    def __init__(self, x: float, y: float, before: Iterable[Any]) -> None:
+    def __init__(self, x: float, y: float, before: Iterable[Any], request_ns: int = 0) -> None:
         before = list(before)
         self.x, self.y = x, y
+        self.request_ns = request_ns
         self._old_stamps = {stamp_ns(s.goal_stamp) for s in before}
         self._old_texts = {s.text for s in before if is_rejection(s)}
         self._was_mine = any(self._mine(s) for s in before)
@@ -85,6 +92,23 @@ class VerdictJudge:
 
     def judge(self, status: Any) -> GoalOutcome | None:
         """The verdict this status gives, or None (not about this goal, or nothing new)."""
+        answered = stamp_ns(status.request_stamp) if hasattr(status, 'request_stamp') else 0
+        if self.request_ns and answered:
+            return self._answer(status) if answered == self.request_ns else None
+        return self._guess(status)
+
+    def _answer(self, status: Any) -> GoalOutcome | None:
+        """A status answering this very goal (its ``request_stamp``)."""
+        if is_rejection(status):
+            return GoalOutcome(GoalVerdict.REJECTED, status.text or 'rejected (no reason given)')
+        if self._mine(status):
+            return GoalOutcome(
+                GoalVerdict.ACCEPTED, status.text or 'accepted', stamp_ns(status.goal_stamp)
+            )
+        return None
+
+    def _guess(self, status: Any) -> GoalOutcome | None:
+        """The verdict of a planner that does not name the goal it answers (class docstring)."""
         stamp = stamp_ns(status.goal_stamp)
         if self._mine(status) and status.phase != PlannerPhase.REJECTED:
             text = status.text or 'accepted'

@@ -4,8 +4,11 @@ Proves (issue 12, "A goal sent is a goal received"): 20 goals in a row, each fro
 ``mission.py goal`` process, while a recorder and the markers node also subscribe to
 ``/goal_pose``: the planner received every one (its log names each), the recorder recorded
 each, and each exit code says what the planner did (0 accepted, 1 rejected with the
-planner's reason on stderr). Negative and exponent coordinates parse. Without a planner (only
-another subscriber on ``/goal_pose``) the goal is not sent and the exit code is 1.
+planner's reason on stderr). Negative and exponent coordinates parse. A goal sent again right
+after the same goal was rejected (a natural retry) is reported rejected, both while nothing
+runs (every status since says REJECTED with that text) and while another goal runs (issue 27).
+Without a planner (only another subscriber on ``/goal_pose``) the goal is not sent and the exit
+code is 1.
 """
 
 from pathlib import Path
@@ -24,10 +27,12 @@ MISSION = Path(__file__).parents[1] / 'scripts' / 'mission.py'
 PLANNER = script_path('glory_planner', 'planner_node.py')
 MARKERS = Path(__file__).parents[1] / 'scripts' / 'markers_node.py'
 # inside the arena (the floor the camera sees minus the ball and a margin: about
-# [-0.67, 2.27] x [-0.88, 3.28] m), outside it, not finite; exponent and negative
+# [-0.67, 2.27] x [-0.88, 3.28] m), outside it, not finite; exponent and negative; (5, 5)
+# twice in a row: first while nothing runs, in the second half while a goal runs
 GOALS = [
-    ('1.6', '2.4', 0),
     ('5', '5', 1),
+    ('5', '5', 1),
+    ('1.6', '2.4', 0),
     ('-0.3', '-2.5e-1', 0),
     ('1e3', '-1e3', 1),
     ('0.5', '0.5', 0),
@@ -35,7 +40,6 @@ GOALS = [
     ('1.5e0', '2', 0),
     ('-0.4', '2.8', 0),
     ('2.35', '0', 1),
-    ('0.1', '0.2', 0),
 ] * 2
 
 

@@ -14,11 +14,48 @@ import pytest
 NAN = float('nan')
 
 
-def status(phase: int, x: float, y: float, stamp_s: int = 0, text: str = '', left: float = 1.0):
+def status(
+    phase: int,
+    x: float,
+    y: float,
+    stamp_s: int = 0,
+    text: str = '',
+    left: float = 1.0,
+    request_s: int = 0,
+):
     s = PlannerStatus(phase=phase, text=text, distance_remaining=left)
     s.goal.x, s.goal.y = x, y
     s.goal_stamp.sec = stamp_s
+    s.request_stamp.sec = request_s
     return s
+
+
+def test_a_goal_rejected_again_right_after_the_same_rejection_is_rejected():
+    # the planner rejected (5, 5) sent at t = 40 s; nothing runs, so every status since says so
+    reason = 'goal rejected: goal (5.000, 5.000) m is outside the arena'
+    old = status(PlannerStatus.REJECTED, NAN, NAN, text=reason, request_s=40)
+    judge = VerdictJudge(5.0, 5.0, [old, old], request_ns=50_000_000_000)
+    assert judge.judge(old) is None  # a status of before the planner took this goal
+    outcome = judge.judge(status(PlannerStatus.REJECTED, NAN, NAN, text=reason, request_s=50))
+    assert outcome == GoalOutcome(GoalVerdict.REJECTED, reason)
+    # the same text, judged by the rules for planners that do not name the goal: no verdict
+    assert (
+        VerdictJudge(5.0, 5.0, [old]).judge(status(PlannerStatus.REJECTED, NAN, NAN, text=reason))
+        is None
+    )
+
+
+def test_the_status_naming_this_goal_is_the_verdict_whatever_came_before():
+    running = status(PlannerStatus.CRUISING, 1.0, 2.0, stamp_s=5, request_s=4)
+    judge = VerdictJudge(1.0, 2.0, [running], request_ns=9_000_000_000)
+    assert judge.judge(running) is None  # the same goal, sent before: not this one's verdict
+    ok = judge.judge(status(PlannerStatus.ACCELERATING, 1.0, 2.0, 10, 'go', request_s=9))
+    assert ok == GoalOutcome(GoalVerdict.ACCEPTED, 'go', 10_000_000_000)
+    # rejected while another goal runs: the running goal's phase, the one-off text
+    busy = VerdictJudge(5.0, 5.0, [running], request_ns=9_000_000_000)
+    text = 'goal rejected: goal (5.000, 5.000) m is outside the arena (the running goal continues)'
+    got = busy.judge(status(PlannerStatus.CRUISING, 1.0, 2.0, 5, text, request_s=9))
+    assert got is not None and got.verdict is GoalVerdict.REJECTED and got.text == text
 
 
 def test_acceptance_needs_a_new_goal_stamp():

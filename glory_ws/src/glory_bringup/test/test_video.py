@@ -100,6 +100,7 @@ def _write_bag(path: Path, frames: bool = True) -> list[tuple[int, np.ndarray]]:
                 strategy='closed_loop',
                 text='',
                 goal_stamp=T['builtin_interfaces/msg/Time'](sec=100, nanosec=0),
+                request_stamp=T['builtin_interfaces/msg/Time'](sec=0, nanosec=0),
             ),
         )
         out.append((ns, c))

@@ -24,3 +24,7 @@ string text
 # When the current goal was accepted (node clock; zero when there is no goal). Mission clocks
 # start here, not at the first status a watcher happens to receive.
 builtin_interfaces/Time goal_stamp
+# header.stamp of the last /goal_pose the planner answered, accepted or rejected (zero before
+# the first): a tool that stamps its goal knows which status is the verdict on it, also when
+# the same goal is rejected twice in a row.
+builtin_interfaces/Time request_stamp

@@ -18,10 +18,16 @@ from .stop_sequence import StopPlan
 
 
 def status_message(
-    pl: Planner, now: float, stamp, goal_stamp, rejected_text: str | None = None
+    pl: Planner,
+    now: float,
+    stamp,
+    goal_stamp,
+    rejected_text: str | None = None,
+    request_stamp=None,
 ) -> PlannerStatus:
     """The planner's status; ``rejected_text``: a goal just refused, reported once. While
-    another goal runs the status keeps that goal's phase (only the text tells)."""
+    another goal runs the status keeps that goal's phase (only the text tells).
+    ``request_stamp``: the header stamp of the last /goal_pose answered (None: zero)."""
     s = pl.status(now)
     msg = PlannerStatus()
     msg.header.stamp = stamp
@@ -42,6 +48,8 @@ def status_message(
             msg.text = f'goal rejected: {rejected_text}'
     if pl.goals.goal is not None:
         msg.goal_stamp = goal_stamp
+    if request_stamp is not None:
+        msg.request_stamp = request_stamp
     return msg
 
 

@@ -12,6 +12,8 @@ now), /glory/planner/status (PlannerStatus), /glory/arena (PolygonStamped, latch
 follow_waypoints, follow_path (glory_msgs/action, shaped after Nav2's). Service ~/stop
 (std_srvs/Trigger): decelerate and hold. Honours use_sim_time (the timer runs on the node
 clock: with the lockstep simulator one tick = one simulated step = one command).
+``ros2 param set`` on a dynamic row (node_params.py): the planner's settings at the next goal,
+the reporting rates at once.
 """
 
 from __future__ import annotations
@@ -21,8 +23,8 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PolygonStamped, PoseStamped, QuaternionStamped
-from glory_common.node import declare, diag_status, run_node
-from glory_common.params import fill_defaults
+from glory_common.node import declare, diag_status, retime, run_node
+from glory_common.params import Changes, fill_defaults
 from glory_common.qos import COMMANDS, LATCHED, RELIABLE
 from glory_msgs.msg import MotorCommand, PlannerStatus, StopSequence, TrackerStatus, WeightState
 from glory_sim.model import ParamError as RobotParamError
@@ -46,7 +48,7 @@ from .messages import (
     status_message,
 )
 from .navigation import ACTIONS
-from .node_params import DESCRIPTION, NODE_NAME, PARAMS, build_config, robot_params
+from .node_params import DESCRIPTION, NODE_NAME, PARAMS, REPORTING, build_config, robot_params
 from .outcomes import Phase
 from .output_monitor import OutputMonitor
 from .planner import Planner, PlannerConfigError
@@ -56,7 +58,7 @@ from .stop_worker import StopSequenceWorker, worker_pool
 class PlannerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        values = declare(self, PARAMS)
+        values = self.values = declare(self, PARAMS, self.on_params)
         # a robot file written by `mission.py fit` carries the fitted assumptions too
         where = f'robot_params {values["robot_params"]}'
         block = robot_file_block(values['robot_params'], NODE_NAME)
@@ -68,6 +70,7 @@ class PlannerNode(Node):
         pl = self.planner = Planner(cfg, params)
         self.seq = self.poses = self.goals = 0  # commands sent, fixes used, goals accepted
         self.goal_stamp = Time(clock_type=self.get_clock().clock_type).to_msg()
+        self.request_stamp = self.goal_stamp  # of the last /goal_pose answered (zero: none)
         self.pub_cmd = self.create_publisher(MotorCommand, 'glory/motor_cmd', COMMANDS)
         self.pub_status = self.create_publisher(PlannerStatus, 'glory/planner/status', RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
@@ -122,7 +125,7 @@ class PlannerNode(Node):
         rate = cfg.step_rate
         self.create_timer(1.0 / rate, self.on_tick)
         self.status_every = max(1, int(round(rate / values['status_rate'])))
-        self.create_timer(values['diagnostics_period'], self.on_diagnostics)
+        self.diag_timer = self.create_timer(values['diagnostics_period'], self.on_diagnostics)
         self.log.info(
             f'planner ready: strategy {cfg.strategy}, {rate:g} steps/s, cruise '
             f'{pl.strategy.cruise_speed_cap():.3f} m/s, arena {pl.arena.describe()}'
@@ -143,6 +146,20 @@ class PlannerNode(Node):
         self.goals += 1
         self.goal_stamp = self.stamp()
 
+    def on_params(self, changes: Changes) -> None:
+        """``ros2 param set`` on dynamic rows: the whole configuration is built again (a bad
+        combination is a ParamError: refused, nothing changes); the planner's settings wait
+        for the next goal, the reporting rates change at once."""
+        values = {**self.values, **changes}
+        if set(changes) - set(REPORTING):
+            self.planner.configure(build_config(values))
+        if 'status_rate' in changes:
+            self.status_every = max(
+                1, int(round(self.planner.cfg.step_rate / changes['status_rate']))
+            )
+        if 'diagnostics_period' in changes:
+            retime(self.diag_timer, changes['diagnostics_period'])
+
     # ------------------------------------------------------------------ callbacks
     def on_goal(self, msg: PoseStamped) -> None:
         p = msg.pose.position
@@ -150,6 +167,7 @@ class PlannerNode(Node):
         moving = self.planner.goals.moving
         was_moving = moving.streaming
         res = self.planner.set_goal(float(p.x), float(p.y), msg.header.frame_id, now)
+        self.request_stamp = msg.header.stamp
         if res.accepted:
             if was_moving and moving.streaming:  # a moving goal keeps its first stamp
                 self.goals += 1
@@ -270,7 +288,9 @@ class PlannerNode(Node):
 
     def publish_status(self, now: float, rejected_text: str | None = None) -> None:
         """The planner's status (``rejected_text``: a goal just refused, reported once)."""
-        msg = status_message(self.planner, now, self.stamp(), self.goal_stamp, rejected_text)
+        msg = status_message(
+            self.planner, now, self.stamp(), self.goal_stamp, rejected_text, self.request_stamp
+        )
         self.pub_status.publish(msg)
 
     def publish_prior(self) -> None:

@@ -6,9 +6,10 @@
    ``ros2 topic pub --once`` does) and waits until every matched subscriber acknowledged it.
 2. :func:`wait_verdict` reads ``/glory/planner/status`` (subscribed, and matched to the
    planner's publisher, before the goal is sent) and asks
-   :class:`~glory_bringup.goal_verdict.VerdictJudge`: the first status that carries this goal
-   with a new ``goal_stamp`` (the planner's acceptance time) means accepted; a REJECTED
-   status (or one whose text says ``goal rejected``) means rejected, with the planner's text.
+   :class:`~glory_bringup.goal_verdict.VerdictJudge`: the first status whose
+   ``request_stamp`` is this goal's header stamp is the verdict: rejected when it says so
+   (REJECTED, or a text starting ``goal rejected``), with the planner's text, else accepted.
+   (A planner that leaves ``request_stamp`` zero: a new ``goal_stamp`` with this goal.)
 3. ``--wait`` then follows the statuses until REACHED for this goal
    (:class:`~glory_bringup.goal_verdict.ReachedJudge`).
 
@@ -37,6 +38,7 @@ from ..goal_verdict import (
     GoalVerdict,
     ReachedJudge,
     VerdictJudge,
+    stamp_ns,
 )
 
 # How long the subscriptions on the goal topic must stay unchanged before the goal goes out [s].
@@ -154,6 +156,7 @@ def send_goal(
     planner: str | None = None,
     planner_ns: str = '/',
     before_publish: Callable[[], None] | None = None,
+    stamp: Any = None,
 ) -> tuple[bool, str]:
     """Publish one PoseStamped once it can reach the planner, and make sure it arrived.
 
@@ -161,7 +164,7 @@ def send_goal(
     the graph and at least ``subscribers`` and every compatible subscription matched
     (:class:`GoalTopicReadiness`); calls ``before_publish`` (if given), publishes once, and
     waits until every matched subscriber acknowledged it. Returns (ok, text). Needs no
-    spinning.
+    spinning. ``stamp``: the goal's header stamp (None: the node clock's now).
     """
     from geometry_msgs.msg import PoseStamped
     from glory_common.qos import RELIABLE
@@ -176,7 +179,8 @@ def send_goal(
             return False, 'interrupted; goal NOT sent'
         if not ok:
             return False, ready.failure(timeout)
-        msg = goal_pose(node.get_clock().now().to_msg(), x, y, z, yaw, frame)
+        stamp = node.get_clock().now().to_msg() if stamp is None else stamp
+        msg = goal_pose(stamp, x, y, z, yaw, frame)
         if before_publish is not None:
             before_publish()
         pub.publish(msg)
@@ -258,10 +262,12 @@ def wait_verdict(
     before: list,
     timeout: float,
     stop: threading.Event | None,
+    request_ns: int = 0,
 ) -> GoalOutcome:
-    """The planner's verdict on goal (x, y) (:class:`VerdictJudge`; ``goal_stamp_ns`` of an
-    accepted goal). ``before``: the statuses received before the goal was sent."""
-    judge = VerdictJudge(x, y, before)
+    """The planner's verdict on goal (x, y) sent with header stamp ``request_ns`` [ns]
+    (:class:`VerdictJudge`; ``goal_stamp_ns`` of an accepted goal). ``before``: the statuses
+    received before the goal was sent."""
+    judge = VerdictJudge(x, y, before, request_ns)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if stop is not None and stop.is_set():
@@ -380,6 +386,7 @@ def _goal_and_verdict(
     _wait(lambda: not watch.queue.empty(), min(1.0, args.timeout), stop)
     left = max(1.0, args.timeout - (time.monotonic() - t0))
     before: list = []
+    stamp = node.get_clock().now().to_msg()  # the goal's header stamp: what names its verdict
     ok, text = _send(
         args,
         node,
@@ -388,12 +395,14 @@ def _goal_and_verdict(
         planner=planner,
         planner_ns=planner_ns,
         before_publish=lambda: before.extend(watch.drain()),
+        stamp=stamp,
     )
     if not ok:
         verdict = GoalVerdict.INTERRUPTED if stop.is_set() else GoalVerdict.NO_VERDICT
         return GoalOutcome(verdict, text)
     _say(f'sent {text}')
-    outcome = wait_verdict(watch, args.x, args.y, before, args.timeout, stop)
+    request_ns = stamp_ns(stamp)
+    outcome = wait_verdict(watch, args.x, args.y, before, args.timeout, stop, request_ns)
     if outcome.verdict is GoalVerdict.ACCEPTED and args.wait:
         _say(f'accepted by {planner}: {outcome.text}; waiting until REACHED')
         stamp = outcome.goal_stamp_ns

@@ -245,6 +245,7 @@ class BagWriter:
             strategy=strategy,
             text=text,
             goal_stamp=T['builtin_interfaces/msg/Time'](sec=0, nanosec=0),
+            request_stamp=T['builtin_interfaces/msg/Time'](sec=0, nanosec=0),
         )
         self._put(STATUS, TYPES[STATUS], t, msg)
 
