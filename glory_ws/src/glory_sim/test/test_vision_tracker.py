@@ -166,3 +166,18 @@ def test_lighting_change_while_tracking():
         res = tr.process(looks[(k // 4) % 3].render(c, np.eye(3)), k * DT)
         assert res.state == TrackState.TRACKING
         assert np.linalg.norm(res.position[:2] - c[:2]) < 0.004
+
+
+def test_changed_thresholds_take_effect_at_the_next_frame():
+    """The tracker node's dynamic rows (ros2 param set): `Tracker.use_options` between frames."""
+    from dataclasses import replace
+
+    rend = OverheadRenderer(CAM, BALL, RenderOptions())
+    frame = rend.render(np.array([0.3, 0.2, R]), np.eye(3))
+    tr = Tracker(CAM, BALL, TrackerOptions())
+    assert tr.process(frame, 0.0).state != TrackState.LOST
+    blind = replace(tr.options.detect, blue_sat_min=255, red_sat_min=255)  # no pixel that vivid
+    tr.use_options(TrackerOptions(detect=blind, max_coast_frames=0))
+    assert tr.process(frame, DT).state == TrackState.LOST
+    tr.use_options(TrackerOptions())
+    assert tr.process(frame, 2 * DT).state != TrackState.LOST

@@ -238,6 +238,12 @@ class Tracker:
         self._misses = 0
         self._confidence = 0.0
         self._R: np.ndarray | None = None  # current orientation estimate (body -> map)
+        self._R_conf = 0.0
+        self._resolved = False
+        self._prior: np.ndarray | None = None
+        self._last_det: Detection | None = None
+        self._kernel3 = np.ones((3, 3), np.uint8)
+        self._kernel5 = np.ones((5, 5), np.uint8)
 
     def use_options(self, options: TrackerOptions) -> None:
         """Take changed options from the next frame on (the node's dynamic rows: gates and
@@ -245,12 +251,6 @@ class Tracker:
         opening kernel, built at start, keep their values (those rows are read-only)."""
         self.options = options
         self.detector.options = options.detect
-        self._R_conf = 0.0
-        self._resolved = False
-        self._prior: np.ndarray | None = None
-        self._last_det: Detection | None = None
-        self._kernel3 = np.ones((3, 3), np.uint8)
-        self._kernel5 = np.ones((5, 5), np.uint8)
 
     # ------------------------------------------------------------------ external prior
 
