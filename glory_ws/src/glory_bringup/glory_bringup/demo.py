@@ -17,7 +17,10 @@ mission clock starts at the goal's acceptance, ``PlannerStatus.goal_stamp`` (a p
 not fill it yet: the stamp of the first status naming the goal, said so in the output), and the
 goal is sent only once this script's own status subscription has matched and received a status.
 The mission time is the ground truth's (``/glory/sim/odom``) first entry within the tolerance
-of the goal; after the run it is checked against the same figure from the bag.
+of the goal; after the run it is checked against the same figure from the bag. The closing
+line gives the report's figures (``report.py``, from the bag: the same numbers, under the same
+names, as the PNG's title): the final error (the last ground-truth sample), the mission time
+(goal to within the tolerance) and when the planner said REACHED.
 
 The parts: ``demo_watch`` (the missions followed live), ``mission_clock`` (the clock and the
 ground truth), ``process_group`` (the recorder and the graph under a Supervisor), ``report``
@@ -379,10 +382,16 @@ def _print_result(res: dict, out: Path) -> None:
             elif isinstance(v, tuple):
                 v = '(' + ', '.join(f'{x:.4f}' for x in v) + ')'
             print(f'  {key}: {v}')
-    if 'final_error_m' in res:
-        print(f'demo: final error {res["final_error_m"] * 100:.2f} cm', end='')
+    report = res.get('report_metrics') or {}
+    if report.get('final_error_m') is not None:
+        from .report import headline
+
+        line = headline(report, res.get('tolerance_m', 0.02))
+        print(f'demo: {line} (from the bag, as in report.png)', flush=True)
+    elif 'final_error_m' in res:  # no bag: the live figures
+        print(f'demo: final error {res["final_error_m"] * 100:.2f} cm (live)', end='')
         if 'mission_time_sim_s' in res:
-            print(f', mission time {res["mission_time_sim_s"]:.2f} s (simulated)', end='')
+            print(f', mission time {res["mission_time_sim_s"]:.2f} s (simulated, live)', end='')
         elif 'mission_time_wall_s' in res:
             print(f', mission time {res["mission_time_wall_s"]:.2f} s (wall)', end='')
         print(flush=True)

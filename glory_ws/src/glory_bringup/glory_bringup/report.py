@@ -7,7 +7,14 @@ add the weight positions along the spokes and the motor activity (status -1/0/1 
 Time axis: every series is placed by its bag (log) time, mapped to the simulator's clock
 through the odometry/pose header stamps when those exist (so a lockstep run that is faster or
 slower than real time is plotted in simulated seconds), with t = 0 at the goal (or the first
-sample when there is no goal).
+sample when there is no goal). Every time panel shares one axis, from `LEAD_IN_S` before the
+goal (or the first sample, if later) to the last sample: a tracker fix seconds before the goal
+does not stretch the axes.
+
+Figures (the same names in the title, in ``mission.py report`` and in the demo's console):
+``final_error_m`` is the last sample of the track (ground truth, else the tracker) from the
+goal; ``mission_time_s`` runs from the goal to the track's first sample within the tolerance;
+``planner_reached_s`` from the goal to the planner's first REACHED status for it.
 """
 
 from __future__ import annotations
@@ -20,6 +27,9 @@ from glory_bag import BagError, BagReader, make_typestore, verify_bag
 import numpy as np
 
 from .planner_phase import PlannerPhase, phase_name
+
+#: How much of the time before the goal the time panels show [s].
+LEAD_IN_S = 1.0
 
 #: The shading of each planner phase on the time plots (IDLE is not shaded).
 PHASE_COLOURS = {
@@ -223,7 +233,8 @@ def mission_metrics(
     ]
     accepted = [g for g in goals if g['verdict'] != 'rejected'] or goals
     last = accepted[-1]
-    for key in ('goal_m', 'final_error_m', 'max_cross_track_m', 'reached', 'mission_time_s'):
+    keys = ('goal_m', 'final_error_m', 'max_cross_track_m', 'reached', 'mission_time_s')
+    for key in (*keys, 'planner_reached_s'):
         if key in last:
             out[key] = last[key]
     if len(goals) > 1:
@@ -238,8 +249,8 @@ def goal_metrics(
 
     verdict: ``accepted`` when a planner status carried this goal, ``rejected`` when the
     planner answered REJECTED and never carried it, ``unknown`` without planner statuses.
-    mission_time_s: from the goal to the first REACHED status carrying it (else to the first
-    sample within ``tolerance``).
+    mission_time_s: from the goal to the track's first sample within ``tolerance``;
+    planner_reached_s: from the goal to the first REACHED status carrying it (None without).
     """
     track = data.odom if len(data.odom) else data.pose
     t = data.t(track)
@@ -285,17 +296,16 @@ def goal_metrics(
         cross = (line[0] * rel[:, 1] - line[1] * rel[:, 0]) / length
         out['max_cross_track_m'] = round(float(np.max(np.abs(cross))), 4)
     out['path_length_m'] = round(float(np.sum(np.linalg.norm(np.diff(seg, axis=0), axis=1))), 4)
-    reached_t = None
+    planner_t = None
     if len(data.status):
         hit = np.nonzero(carried & (sv[:, 0] == PlannerPhase.REACHED))[0]
         if len(hit):
-            reached_t = float(st[hit[0]])
-    if reached_t is None:
-        within = np.nonzero(err < tolerance)[0]
-        if len(within):
-            reached_t = float(seg_t[within[0]])
-    out['reached'] = bool(reached_t is not None and err[-1] < tolerance)
-    out['mission_time_s'] = round(reached_t - t_begin, 3) if reached_t is not None else None
+            planner_t = float(st[hit[0]])
+    within = np.nonzero(err < tolerance)[0]
+    entered_t = float(seg_t[within[0]]) if len(within) else None
+    out['reached'] = bool(err[-1] < tolerance)
+    out['mission_time_s'] = round(entered_t - t_begin, 3) if entered_t is not None else None
+    out['planner_reached_s'] = round(planner_t - t_begin, 3) if planner_t is not None else None
     return out
 
 
@@ -307,6 +317,22 @@ def plot_mission(
     tolerance: float = 0.02,
 ) -> dict:
     """Write the report PNG; returns the metrics printed under it (see mission_metrics)."""
+    import matplotlib.pyplot as plt
+
+    fig, metrics = mission_figure(data, title, start, tolerance)
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    plt.close(fig)
+    return metrics
+
+
+def mission_figure(
+    data: MissionData,
+    title: str = '',
+    start: tuple[float, float] | None = None,
+    tolerance: float = 0.02,
+):
+    """The report's matplotlib figure (Agg) and its metrics (the caller closes the figure)."""
     import matplotlib
 
     matplotlib.use('Agg')
@@ -319,16 +345,25 @@ def plot_mission(
     ax_v = fig.add_subplot(gs[1, 0], sharex=ax_d)
     ax_w = fig.add_subplot(gs[2, 0], sharex=ax_d)
     ax_xy = fig.add_subplot(gs[0:2, 1])
-    ax_m = fig.add_subplot(gs[2, 1])
+    ax_m = fig.add_subplot(gs[2, 1], sharex=ax_d)
     _phase_background(data, [ax_d, ax_v])
     _plot_track(data, metrics, ax_d, ax_v, ax_xy)
     _plot_weights(data, ax_w)
     _plot_motors(data, ax_m)
-    fig.suptitle(_figure_title(metrics, title or f'Glory mission {data.bag.name}'), fontsize=12)
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
-    plt.close(fig)
-    return metrics
+    ax_d.set_xlim(*time_span(data))  # one time axis for the four time panels
+    title = title or f'Glory mission report: {data.bag}'
+    fig.suptitle(_figure_title(metrics, title, tolerance), fontsize=12)
+    return fig, metrics
+
+
+def time_span(data: MissionData) -> tuple[float, float]:
+    """The time panels' common span [s]: from `LEAD_IN_S` before t = 0 (or the track's first
+    sample, if later) to the track's last sample."""
+    track = data.odom if len(data.odom) else data.pose
+    t = data.t(track)
+    lo = max(float(t[0]), -LEAD_IN_S)
+    hi = float(t[-1])
+    return (lo, hi) if hi > lo else (lo, lo + 1.0)
 
 
 def _plot_track(data: MissionData, metrics: dict, ax_d, ax_v, ax_xy) -> None:
@@ -388,7 +423,7 @@ def _plot_weights(data: MissionData, ax) -> None:
             ax.plot(t, data.weights.values[:, i] * 100, lw=1.2, label=f'spoke {i + 1}')
         ax.legend(loc='best', fontsize=8, ncol=4)
     ax.set_ylabel('weight position [cm]')
-    ax.set_xlabel('time [s]')
+    ax.set_xlabel('time from the goal [s]' if len(data.goal) else 'time [s]')
     ax.set_title('weight positions along the spokes')
     ax.grid(True, alpha=0.3)
 
@@ -416,20 +451,33 @@ def _plot_motors(data: MissionData, ax) -> None:
     else:
         ax.set_title('motor status: no /glory/motor_cmd in the bag')
     ax.set_ylabel('spoke')
-    ax.set_xlabel('time [s]')
+    ax.set_xlabel('time from the goal [s]' if len(data.goal) else 'time [s]')
 
 
-def _figure_title(metrics: dict, title: str) -> str:
-    """The report's title: ``title``, then its figures (final error, time, cross-track, path)."""
-    facts = [f'source: {metrics["source"]}']
-    if 'final_error_m' in metrics:
-        facts.append(f'final error {metrics["final_error_m"] * 100:.2f} cm')
+def headline(metrics: dict, tolerance: float = 0.02) -> str:
+    """The mission's figures under their names (module docstring): final error, mission time,
+    planner REACHED; the PNG's title and the demo's closing line ('' without a goal)."""
+    facts = []
+    if metrics.get('final_error_m') is not None:
+        facts.append(f'final error {metrics["final_error_m"] * 100:.2f} cm (last sample)')
     if metrics.get('mission_time_s') is not None:
-        facts.append(f'reached after {metrics["mission_time_s"]:.2f} s')
+        facts.append(
+            f'mission time {metrics["mission_time_s"]:.2f} s (goal to within '
+            f'{tolerance * 100:g} cm)'
+        )
+    if metrics.get('planner_reached_s') is not None:
+        facts.append(f'planner REACHED after {metrics["planner_reached_s"]:.2f} s')
+    return ', '.join(facts)
+
+
+def _figure_title(metrics: dict, title: str, tolerance: float = 0.02) -> str:
+    """The report's title: ``title``, the `headline`, then the source, cross-track, path."""
+    facts = headline(metrics, tolerance)
+    second = [f'source: {metrics["source"]}']
     if 'max_cross_track_m' in metrics:
-        facts.append(f'max cross-track {metrics["max_cross_track_m"] * 100:.1f} cm')
-    facts.append(f'path {metrics["path_length_m"]:.3f} m')
-    return '\n'.join([title, ', '.join(facts)])
+        second.append(f'max cross-track {metrics["max_cross_track_m"] * 100:.1f} cm')
+    second.append(f'path {metrics["path_length_m"]:.3f} m')
+    return '\n'.join([title, *([facts] if facts else []), ', '.join(second)])
 
 
 def _phase_background(data: MissionData, axes: list) -> None:

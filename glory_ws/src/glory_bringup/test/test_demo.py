@@ -34,9 +34,21 @@ def test_demo_exp62_reaches_the_goal_and_writes_the_report(start_node, tmp_path)
     code = demo.popen.wait(600)
     log = demo.log()
     assert code == 0, log[-4000:]
-    error = float(re.search(r'final error ([0-9.]+) cm', log).group(1))
+    closing = re.search(
+        r'demo: final error ([0-9.]+) cm \(last sample\), mission time ([0-9.]+) s \(goal to '
+        r'within 2 cm\), planner REACHED after ([0-9.]+) s \(from the bag, as in report.png\)',
+        log,
+    )
+    assert closing, log[-2000:]
+    error = float(closing.group(1))
     assert error < 2.0
-    assert re.search(r'mission time [0-9.]+ s \(simulated\)', log)
+    # the console's figures are the report's (the PNG's title), under the same names (issue 27)
+    from glory_bringup.report import load_mission, mission_metrics
+
+    m = mission_metrics(load_mission(out / 'bag'))
+    assert closing.group(1) == f'{m["final_error_m"] * 100:.2f}'
+    assert closing.group(2) == f'{m["mission_time_s"]:.2f}'
+    assert closing.group(3) == f'{m["planner_reached_s"]:.2f}'
     # The printed mission time agrees with the ground truth in the demo's own bag (issue 11).
     m = re.search(
         r"bag's ground truth entered .* ([0-9.]+) s after the goal; printed mission "

@@ -27,9 +27,9 @@ def test_metrics_of_a_known_track(mission_bag):
     assert m['start_m'] == [0.0, 0.0]
     assert m['final_error_m'] < 1e-6
     assert m['reached'] is True
-    # cosine profile reaches the goal at t = duration - 1 = 5 s; planner says REACHED at the
-    # first 0.1 s status with < 1 cm left
-    assert 4.5 < m['mission_time_s'] <= 5.0
+    # cosine profile reaches the goal at t = duration - 1 = 5 s: within 2 cm shortly before;
+    # the planner says REACHED at the first 0.1 s status with < 1 cm left, later
+    assert 4.5 < m['mission_time_s'] < m['planner_reached_s'] <= 5.0
     assert m['path_length_m'] == pytest.approx(float(np.linalg.norm(GOAL)), abs=1e-3)
     assert m['max_cross_track_m'] < 1e-6
 
@@ -75,3 +75,52 @@ def test_report_cli_prints_each_goal(tmp_path):
     assert len(lines) == 3
     assert 'verdict rejected' in lines[1] and 'goal_m [5.0, 5.0]' in lines[1]
     assert (tmp_path / 'r.png').stat().st_size > 10_000
+
+
+def _series(t, values):
+    from glory_bringup.report import Series
+
+    t = np.asarray(t, dtype=float)
+    return Series(t + 100.0, t + 100.0, np.asarray(values, dtype=float))
+
+
+def test_the_time_panels_share_one_axis_a_lone_early_fix_does_not_stretch_it():
+    from glory_bringup.report import LEAD_IN_S, MissionData, Series, mission_figure, time_span
+    import matplotlib.pyplot as plt
+
+    t = np.arange(0.0, 4.0, 0.01)
+    odom = _series(t, np.column_stack([0.1 * t, 0 * t, 0.1 + 0 * t, 0 * t, 0 * t]))
+    pose_t = np.concatenate([[-5.3], t[::3]])  # a tracker fix 5.3 s before the goal
+    pose = _series(pose_t, np.column_stack([0.1 * np.maximum(pose_t, 0), 0 * pose_t]))
+    motor = _series(t, np.ones((len(t), 4)))
+    weights = _series(t, np.full((len(t), 4), 0.1))
+    goal = _series([0.0], [[0.4, 0.0]])
+    data = MissionData(Path('b'), odom, pose, goal, weights, motor, Series(), t0=100.0)
+    assert time_span(data) == (pytest.approx(0.0), pytest.approx(3.99))
+    data.odom = _series(t - 2.0, odom.values)  # ground truth from 2 s before the goal
+    assert time_span(data)[0] == pytest.approx(-LEAD_IN_S)
+    fig, m = mission_figure(data, title='axes')
+    try:
+        d, v, xy, w, motors = (fig.axes[i] for i in (0, 1, 3, 2, 4))
+        for ax in (v, w, motors):
+            assert ax.get_xlim() == pytest.approx(d.get_xlim()), ax.get_title()
+        assert d.get_xlim() == pytest.approx(time_span(data))
+        assert xy.get_title().startswith('path')
+        title = fig._suptitle.get_text()
+        assert f'final error {m["final_error_m"] * 100:.2f} cm (last sample)' in title
+        assert f'mission time {m["mission_time_s"]:.2f} s (goal to within 2 cm)' in title
+    finally:
+        plt.close(fig)
+
+
+def test_the_default_title_names_the_bag_once(mission_bag):
+    from glory_bringup.report import mission_figure
+    import matplotlib.pyplot as plt
+
+    data = load_mission(mission_bag)
+    fig, _ = mission_figure(data)
+    try:
+        first = fig._suptitle.get_text().splitlines()[0]
+        assert first == f'Glory mission report: {mission_bag}'
+    finally:
+        plt.close(fig)
