@@ -70,7 +70,8 @@ def declare(
     Raises ParamError for a value outside its row's range or of the wrong type, and for a
     ``-p`` override that names no row. ``on_change`` (required when a row is dynamic): called
     with the validated values of a ``ros2 param set`` on dynamic rows; it applies them (at the
-    node's point) or raises ParamError to refuse them (its text is the refusal). The returned
+    node's point) or raises ParamError (or a config's ValueError) to refuse them (its text is
+    the refusal). The returned
     dict is kept up to date with every change that was taken.
     """
     by_name = {p.name: p for p in table}
@@ -113,7 +114,7 @@ def declare(
                 taken[p.name] = validate(p, value)
             if taken and on_change is not None:
                 on_change(taken)
-        except ParamError as exc:
+        except (ParamError, ValueError) as exc:  # a config's own refusal (its one line)
             return SetParametersResult(successful=False, reason=str(exc))
         except Exception as exc:  # never die on a value; say what went wrong instead
             node.get_logger().error(f'parameters {sorted(taken)} not applied: {exc!r}')

@@ -139,3 +139,26 @@ def result_of(action, error: GoalError, text: str, run: RunningGoal | None = Non
     else:
         res.final_error = math.nan
     return res
+
+
+def serve_actions(node, execute_for, cancel) -> list:
+    """One rclpy ActionServer per entry of `ACTIONS` on ``node``: ``execute_for(action)`` is
+    its execute coroutine function, ``cancel(handle)`` its cancel callback; every goal is
+    taken (the planner judges it), in a reentrant group (an execute coroutine waits while the
+    step timer runs)."""
+    from rclpy.action import ActionServer, GoalResponse
+    from rclpy.callback_groups import ReentrantCallbackGroup
+
+    group = ReentrantCallbackGroup()
+    return [
+        ActionServer(
+            node,
+            action,
+            name,
+            execute_callback=execute_for(action),
+            goal_callback=lambda _goal: GoalResponse.ACCEPT,
+            cancel_callback=cancel,
+            callback_group=group,
+        )
+        for action, name in ACTIONS
+    ]

@@ -12,8 +12,7 @@ now), /glory/planner/status (PlannerStatus), /glory/arena (PolygonStamped, latch
 follow_waypoints, follow_path (glory_msgs/action, shaped after Nav2's). Service ~/stop
 (std_srvs/Trigger): decelerate and hold. Honours use_sim_time (the timer runs on the node
 clock: with the lockstep simulator one tick = one simulated step = one command).
-``ros2 param set`` on a dynamic row (node_params.py): the planner's settings at the next goal,
-the reporting rates at once.
+Dynamic rows (``ros2 param set``, node_params.py): at the next goal, the reporting rates at once.
 """
 
 from __future__ import annotations
@@ -30,8 +29,7 @@ from glory_msgs.msg import MotorCommand, PlannerStatus, StopSequence, TrackerSta
 from glory_sim.model import ParamError as RobotParamError
 from glory_sim.model import robot_file_block
 import numpy as np
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.action import CancelResponse
 from rclpy.node import Node
 from rclpy.task import Future as RclpyFuture
 from rclpy.time import Time
@@ -47,7 +45,7 @@ from .messages import (
     stamp_seconds,
     status_message,
 )
-from .navigation import ACTIONS
+from .navigation import serve_actions
 from .node_params import DESCRIPTION, NODE_NAME, PARAMS, REPORTING, build_config, robot_params
 from .outcomes import Phase
 from .output_monitor import OutputMonitor
@@ -70,7 +68,7 @@ class PlannerNode(Node):
         pl = self.planner = Planner(cfg, params)
         self.seq = self.poses = self.goals = 0  # commands sent, fixes used, goals accepted
         self.goal_stamp = Time(clock_type=self.get_clock().clock_type).to_msg()
-        self.request_stamp = self.goal_stamp  # of the last /goal_pose answered (zero: none)
+        self.request_stamp = self.goal_stamp  # of the last /goal_pose answered
         self.pub_cmd = self.create_publisher(MotorCommand, 'glory/motor_cmd', COMMANDS)
         self.pub_status = self.create_publisher(PlannerStatus, 'glory/planner/status', RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
@@ -96,19 +94,7 @@ class PlannerNode(Node):
         self.actions = ActionGoals(
             pl, self.now, self.stamp, RclpyFuture, status, self._accepted, log
         )
-        group = ReentrantCallbackGroup()  # an execute coroutine waits while ticks run
-        self.action_servers = [
-            ActionServer(
-                self,
-                action,
-                name,
-                execute_callback=self._executor_for(action),
-                goal_callback=lambda _goal: GoalResponse.ACCEPT,
-                cancel_callback=self.on_cancel,
-                callback_group=group,
-            )
-            for action, name in ACTIONS
-        ]
+        self.action_servers = serve_actions(self, self._executor_for, self.on_cancel)
         # the stop sequence (issue 13): a snapshot every stop_sequence_period, computed in a
         # low-priority worker process (a few model rollouts: longer than a step, and pure
         # Python: in a thread it would hold the GIL against the step timer), published when done
@@ -147,16 +133,12 @@ class PlannerNode(Node):
         self.goal_stamp = self.stamp()
 
     def on_params(self, changes: Changes) -> None:
-        """``ros2 param set`` on dynamic rows: the whole configuration is built again (a bad
-        combination is a ParamError: refused, nothing changes); the planner's settings wait
-        for the next goal, the reporting rates change at once."""
-        values = {**self.values, **changes}
+        """``ros2 param set``: the config built again (a bad combination is refused) for the
+        next goal; the reporting rates at once."""
         if set(changes) - set(REPORTING):
-            self.planner.configure(build_config(values))
+            self.planner.configure(build_config({**self.values, **changes}))
         if 'status_rate' in changes:
-            self.status_every = max(
-                1, int(round(self.planner.cfg.step_rate / changes['status_rate']))
-            )
+            self.status_every = max(1, round(self.planner.cfg.step_rate / changes['status_rate']))
         if 'diagnostics_period' in changes:
             retime(self.diag_timer, changes['diagnostics_period'])
 
@@ -288,10 +270,8 @@ class PlannerNode(Node):
 
     def publish_status(self, now: float, rejected_text: str | None = None) -> None:
         """The planner's status (``rejected_text``: a goal just refused, reported once)."""
-        msg = status_message(
-            self.planner, now, self.stamp(), self.goal_stamp, rejected_text, self.request_stamp
-        )
-        self.pub_status.publish(msg)
+        args = (self.stamp(), self.goal_stamp, rejected_text, self.request_stamp)
+        self.pub_status.publish(status_message(self.planner, now, *args))
 
     def publish_prior(self) -> None:
         msg = prior_message(self.planner, self.stamp())

@@ -244,13 +244,14 @@ class Tracker:
         self._last_det: Detection | None = None
         self._kernel3 = np.ones((3, 3), np.uint8)
         self._kernel5 = np.ones((5, 5), np.uint8)
+        self._next_options: TrackerOptions | None = None
 
     def use_options(self, options: TrackerOptions) -> None:
-        """Take changed options from the next frame on (the node's dynamic rows: gates and
-        acceptance thresholds, read at each frame); the filter's noises and the detector's
-        opening kernel, built at start, keep their values (those rows are read-only)."""
-        self.options = options
-        self.detector.options = options.detect
+        """Take changed options from the next frame on (`process`; the node's dynamic rows:
+        gates and acceptance thresholds, read at each frame; another thread may call it). The
+        filter's noises and the detector's opening kernel, built at start, keep their values
+        (those rows are read-only)."""
+        self._next_options = options
 
     # ------------------------------------------------------------------ external prior
 
@@ -276,6 +277,9 @@ class Tracker:
     def process(self, frame: np.ndarray, stamp: float) -> TrackResult:
         """Process one BGR frame taken at ``stamp`` (s). Raises ImageFrameError on a bad frame."""
         frame = self.detector.check_frame(frame)
+        options, self._next_options = self._next_options, None
+        if options is not None:  # changed by use_options: from this frame on
+            self.options, self.detector.options = options, options.detect
         opt = self.options
         stamp = float(stamp)
         text = ''

@@ -27,7 +27,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, QuaternionStamped
 from glory_common.node import DiagLevel, declare, diag_status, retime, run_node
-from glory_common.params import Changes, ParamError
+from glory_common.params import Changes
 from glory_common.rotations import matrix_to_quat_xyzw, quat_xyzw_to_matrix, yaw_to_quat_xyzw
 from glory_msgs.msg import TrackerStatus
 import numpy as np
@@ -41,7 +41,7 @@ from .detect import ImageFrameError
 from .imageconv import EncodingError, bgr_to_fields, fields_to_bgr
 from .overlay import draw_overlay
 from .sources import SourceError, open_source
-from .tracker import Tracker, TrackerConfigError, TrackerOptions, TrackResult, TrackState
+from .tracker import Tracker, TrackerConfigError, TrackResult, TrackState
 from .tracker_params import NODE_NAME, PARAMS, options_from_values
 
 DESCRIPTION = 'Glory overhead camera tracker: ball position and stripe orientation.'
@@ -53,7 +53,6 @@ class TrackerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         p = self.values = declare(self, PARAMS, self._on_params)
-        self._next_options: TrackerOptions | None = None  # changed rows, for the next frame
         image_qos = qos_profile_sensor_data
         if p['image_reliability'] == 'reliable':
             image_qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
@@ -112,14 +111,8 @@ class TrackerNode(Node):
         self.diag_timer = self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
 
     def _on_params(self, changes: Changes) -> None:
-        """``ros2 param set`` on dynamic rows: the options built again from the same table
-        (a bad combination is refused, nothing changes), taken at the next frame."""
-        try:
-            options = options_from_values({**self.values, **changes}, 'parameters')
-        except TrackerConfigError as exc:
-            raise ParamError(str(exc)) from None
-        with self._lock:
-            self._next_options = options
+        """``ros2 param set``: options rebuilt by the same table, taken at the next frame."""
+        self.tracker.use_options(options_from_values({**self.values, **changes}, 'parameters'))
         if 'diagnostics_period' in changes:
             retime(self.diag_timer, changes['diagnostics_period'])
 
@@ -207,10 +200,6 @@ class TrackerNode(Node):
         self.status_pub.publish(status)
 
     def _process(self, frame: np.ndarray, header) -> None:
-        with self._lock:
-            options, self._next_options = self._next_options, None
-        if options is not None:
-            self.tracker.use_options(options)
         stamp = header.stamp.sec + 1e-9 * header.stamp.nanosec
         t0 = time.perf_counter()
         try:

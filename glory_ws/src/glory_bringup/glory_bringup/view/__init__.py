@@ -7,7 +7,8 @@
   protocol, wired to pure parts: :mod:`.foxglove_scene` (the scene as Foxglove messages),
   :mod:`.camera_feed` (which frames are sent, as what JPEG), :mod:`.client_goal` (the goals a
   client may publish), :mod:`.passthrough` (topics passed through as CDR) and
-  :mod:`.foxglove_server` (the server, its callbacks, the stop service);
+  :mod:`.foxglove_server` (the server, its callbacks, the stop service); its parameter
+  table, the dynamic rows and when each applies: :mod:`.viewer_params`;
 - :mod:`.layout`: the Foxglove layout of config/foxglove_layout.json.
 
 The camera overlay is glory_vision's (:mod:`glory_vision.overlay`), shared with the tracker's

@@ -18,9 +18,9 @@ explicit choice, logged as such):
 
 A slow client never stalls the graph: the SDK queues at most ``message_backlog`` messages
 per client and drops the oldest (counted from the SDK's log, :mod:`.foxglove_server`). This
-module only wires parameters, topics and timers to those parts. ``ros2 param set`` changes the
-camera channel's quality, rate and overlay from the next frame and the scene and diagnostics
-rates from the next period (``DYNAMIC``); the server's rows are read-only.
+module only wires parameters (:mod:`.viewer_params`; ``ros2 param set`` changes the camera
+channel from the next frame, the scene and diagnostics rates from the next period), topics and
+timers to those parts.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from foxglove.channels import CompressedImageChannel, FrameTransformsChannel, Sc
 from foxglove.messages import CompressedImage, FrameTransforms
 from geometry_msgs.msg import PoseStamped
 from glory_common.node import DiagLevel, declare, diag_status, retime, run_node
-from glory_common.params import Changes, Param, ParamError, config_kwargs, make_dynamic, params_of
+from glory_common.params import Changes, config_kwargs
 from glory_common.qos import RELIABLE, SENSOR, reliable
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
@@ -46,7 +46,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
 
-from .camera_feed import CameraFeed, CameraFeedSettings, scene_overlay
+from .camera_feed import CameraFeed, scene_overlay
 from .client_goal import ClientGoalGate, GoalGateIO, goal_from_pose, to_pose_stamped
 from .foxglove_scene import camera_transforms, frame_transform, scene_update, timestamp
 from .foxglove_server import (
@@ -62,30 +62,14 @@ from .foxglove_server import (
 from .passthrough import Passthrough
 from .scene_ros import (
     RAW_TOPICS,
-    SCENE_PARAMS,
     load_scene_camera,
     make_scene,
     subscribe_scene,
 )
+from .viewer_params import PARAMS, feed_settings
 
 DESCRIPTION = 'glory_viewer: the graph live in Foxglove (ws://127.0.0.1:8765 by default)'
 
-_TABLE: list[Param] = [
-    *params_of(ViewerServerOptions),
-    *params_of(CameraFeedSettings),
-    Param(
-        'scene_rate', 10.0, 'scene updates per second', unit='Hz', min=0.0, min_open=True, max=60.0
-    ),
-    Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.1, max=60.0),
-    *SCENE_PARAMS,
-]
-_ONLY_SENT = 'only what is sent to the clients'
-#: The camera channel's rows, taken at the next frame, and the rates, from the next period.
-NEXT_FRAME = {'jpeg_quality': _ONLY_SENT, 'image_rate': _ONLY_SENT, 'overlay': _ONLY_SENT}
-RATES = {'scene_rate': _ONLY_SENT, 'diagnostics_period': 'only how often it is published'}
-PARAMS: list[Param] = make_dynamic(
-    make_dynamic(_TABLE, 'at the next frame', NEXT_FRAME), 'from the next period', RATES
-)
 PASSTHROUGH_CHECK_S = 0.5  # how often passed-through subscriptions follow the clients [s]
 STATIC_PERIOD_S = 2.0  # how often the unchanging scene entities are resent [s]
 
@@ -111,7 +95,7 @@ class ViewerNode(Node):
         self.stop_client = self.create_client(Trigger, STOP_SERVICE)
         self.gate = ClientGoalGate(self.resolve_topic_name('goal_pose'), self._gate_io())
         self.feed = CameraFeed(
-            CameraFeedSettings(**config_kwargs(CameraFeedSettings, v)),
+            feed_settings(v, self.camera is not None),
             decode=lambda raw: deserialize_message(raw, Image),
             draw=None if self.camera is None else scene_overlay(self.camera, self.scene),
             warn=lambda text: self.get_logger().warning(text, throttle_duration_sec=5.0),
@@ -130,16 +114,10 @@ class ViewerNode(Node):
         )
 
     def _on_params(self, changes: Changes) -> None:
-        """``ros2 param set``: the camera channel's settings built again (the same rows) for
-        the next frame; the scene and diagnostics timers get their new periods."""
+        """``ros2 param set``: the camera channel's settings for the next frame (built by the
+        same rows), the scene and diagnostics timers' new periods."""
         values = {**self.values, **changes}
-        settings = CameraFeedSettings(**config_kwargs(CameraFeedSettings, values))
-        if settings.overlay and self.camera is None:
-            raise ParamError(
-                "parameter 'overlay': true needs the camera calibration, not loaded at start "
-                '(draw_arena and overlay were false); restart with overlay on'
-            )
-        self.feed.settings = settings
+        self.feed.settings = feed_settings(values, self.camera is not None)
         if 'scene_rate' in changes:
             retime(self.scene_timer, 1.0 / changes['scene_rate'])
         if 'diagnostics_period' in changes:
