@@ -7,9 +7,7 @@ add the weight positions along the spokes and the motor activity (status -1/0/1 
 Time axis: every series is placed by its bag (log) time, mapped to the simulator's clock
 through the odometry/pose header stamps when those exist (so a lockstep run that is faster or
 slower than real time is plotted in simulated seconds), with t = 0 at the goal (or the first
-sample when there is no goal). Every time panel shares one axis, from `LEAD_IN_S` before the
-goal (or the first sample, if later) to the last sample: a tracker fix seconds before the goal
-does not stretch the axes.
+sample when there is no goal). The time panels share one axis (`time_span`).
 
 Figures (the same names in the title, in ``mission.py report`` and in the demo's console):
 ``final_error_m`` is the last sample of the track (ground truth, else the tracker) from the
@@ -351,14 +349,14 @@ def mission_figure(
     _plot_weights(data, ax_w)
     _plot_motors(data, ax_m)
     ax_d.set_xlim(*time_span(data))  # one time axis for the four time panels
-    title = title or f'Glory mission report: {data.bag}'
-    fig.suptitle(_figure_title(metrics, title, tolerance), fontsize=12)
+    title = _figure_title(metrics, title or f'Glory mission report: {data.bag}', tolerance)
+    fig.suptitle(title, fontsize=12)
     return fig, metrics
 
 
 def time_span(data: MissionData) -> tuple[float, float]:
     """The time panels' common span [s]: from `LEAD_IN_S` before t = 0 (or the track's first
-    sample, if later) to the track's last sample."""
+    sample, if later) to its last; a tracker fix long before the goal does not stretch it."""
     track = data.odom if len(data.odom) else data.pose
     t = data.t(track)
     lo = max(float(t[0]), -LEAD_IN_S)
@@ -457,27 +455,22 @@ def _plot_motors(data: MissionData, ax) -> None:
 def headline(metrics: dict, tolerance: float = 0.02) -> str:
     """The mission's figures under their names (module docstring): final error, mission time,
     planner REACHED; the PNG's title and the demo's closing line ('' without a goal)."""
-    facts = []
-    if metrics.get('final_error_m') is not None:
-        facts.append(f'final error {metrics["final_error_m"] * 100:.2f} cm (last sample)')
-    if metrics.get('mission_time_s') is not None:
-        facts.append(
-            f'mission time {metrics["mission_time_s"]:.2f} s (goal to within '
-            f'{tolerance * 100:g} cm)'
-        )
-    if metrics.get('planner_reached_s') is not None:
-        facts.append(f'planner REACHED after {metrics["planner_reached_s"]:.2f} s')
-    return ', '.join(facts)
+    m, within = metrics, f'goal to within {tolerance * 100:g} cm'
+    facts = [
+        (m.get('final_error_m'), lambda v: f'final error {v * 100:.2f} cm (last sample)'),
+        (m.get('mission_time_s'), lambda v: f'mission time {v:.2f} s ({within})'),
+        (m.get('planner_reached_s'), lambda v: f'planner REACHED after {v:.2f} s'),
+    ]
+    return ', '.join(text(v) for v, text in facts if v is not None)
 
 
 def _figure_title(metrics: dict, title: str, tolerance: float = 0.02) -> str:
     """The report's title: ``title``, the `headline`, then the source, cross-track, path."""
-    facts = headline(metrics, tolerance)
     second = [f'source: {metrics["source"]}']
     if 'max_cross_track_m' in metrics:
         second.append(f'max cross-track {metrics["max_cross_track_m"] * 100:.1f} cm')
     second.append(f'path {metrics["path_length_m"]:.3f} m')
-    return '\n'.join([title, *([facts] if facts else []), ', '.join(second)])
+    return '\n'.join(filter(None, [title, headline(metrics, tolerance), ', '.join(second)]))
 
 
 def _phase_background(data: MissionData, axes: list) -> None:
