@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass
 import multiprocessing
 import os
 import signal
+import threading
 from typing import Any, Protocol
 
 from .planner import Planner
@@ -74,9 +75,19 @@ class StopSequenceWorker:
         self.schedule.tick(now)
 
     def wait_for(self, pool: Any) -> None:
-        """Busy until ``pool`` has started its worker (its imports done before the first goal)."""
+        """Busy until ``pool`` has started its worker (its imports done before the first goal).
+
+        The worker process is started with SIGINT ignored (kept through exec), so a Ctrl-C to
+        the graph while it still imports ends it without a KeyboardInterrupt traceback."""
         self.schedule.busy = True
-        pool.submit(_ready).add_done_callback(lambda _f: self.schedule.done(None, 0.0))
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            future = pool.submit(_ready)  # starts the process
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, previous)
+        future.add_done_callback(lambda _f: self.schedule.done(None, 0.0))
 
     def _skipped(self) -> None:
         self.stats.skipped_busy += 1

@@ -8,6 +8,7 @@ Exit code 2 (with a one-line error, no traceback) for a bad scenario or robot fi
 
 import argparse
 import math
+from pathlib import Path
 import sys
 
 from glory_sim.scenario import ScenarioError, load_scenario, plot, run_scenario, write_csv
@@ -26,6 +27,9 @@ def main(argv=None) -> int:
         return 2
     traj = run_scenario(scn)
     try:
+        for out in (a.out, a.plot):  # out/ of a fresh clone does not exist yet
+            if out:
+                Path(out).parent.mkdir(parents=True, exist_ok=True)
         write_csv(a.out, traj.rows)
         if a.plot:
             plot(a.plot, traj.rows, title=f'{scn.name} ({scn.level})')
