@@ -53,6 +53,7 @@ def goal(env, *args: str) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow
 def test_twenty_goals_from_fresh_processes_each_received_each_exit_code_the_verdict(
     start_node, ros_env, tmp_path
 ):
@@ -86,6 +87,7 @@ def test_twenty_goals_from_fresh_processes_each_received_each_exit_code_the_verd
         assert (str(gx), str(gy)) == (str(float(x)), str(float(y)))
 
 
+@pytest.mark.slow
 def test_goal_without_planner_is_not_sent(start_node, ros_node, ros_env):
     # a subscriber that is not the planner (e.g. the markers node) must not count
     col = ros_node.collect(
@@ -104,6 +106,7 @@ def test_goal_without_planner_is_not_sent(start_node, ros_node, ros_env):
     assert len(col) == 0
 
 
+@pytest.mark.slow
 def test_goal_to_any_subscriber_like_topic_pub(start_node, ros_node):
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     col = ros_node.collect(PoseStamped, '/goal_pose', qos)
@@ -164,6 +167,7 @@ class StandInPlanner:
         self.pub.publish(s)
 
 
+@pytest.mark.slow
 def test_wait_until_reached_and_superseded(start_node, ros_node, ros_env):
     planner = StandInPlanner(ros_node, reach_after=20)
     res = subprocess.run(
