@@ -17,6 +17,7 @@ Units: m, m/s, s; rotations body -> map.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 from enum import IntEnum
 import math
@@ -244,14 +245,14 @@ class Tracker:
         self._last_det: Detection | None = None
         self._kernel3 = np.ones((3, 3), np.uint8)
         self._kernel5 = np.ones((5, 5), np.uint8)
-        self._next_options: TrackerOptions | None = None
+        self._next_options: deque[TrackerOptions] = deque(maxlen=1)  # atomic append / pop
 
     def use_options(self, options: TrackerOptions) -> None:
         """Take changed options from the next frame on (`process`; the node's dynamic rows:
         gates and acceptance thresholds, read at each frame; another thread may call it). The
         filter's noises and the detector's opening kernel, built at start, keep their values
         (those rows are read-only)."""
-        self._next_options = options
+        self._next_options.append(options)
 
     # ------------------------------------------------------------------ external prior
 
@@ -277,8 +278,8 @@ class Tracker:
     def process(self, frame: np.ndarray, stamp: float) -> TrackResult:
         """Process one BGR frame taken at ``stamp`` (s). Raises ImageFrameError on a bad frame."""
         frame = self.detector.check_frame(frame)
-        options, self._next_options = self._next_options, None
-        if options is not None:  # changed by use_options: from this frame on
+        if self._next_options:  # changed by use_options: from this frame on
+            options = self._next_options.pop()
             self.options, self.detector.options = options, options.detect
         opt = self.options
         stamp = float(stamp)
