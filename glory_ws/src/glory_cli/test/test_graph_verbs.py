@@ -225,7 +225,12 @@ def test_interface_show_and_list(ros2):
         '\t\tuint32 nanosec',
         '\tstring frame_id',
     ]
-    assert lines[-3:] == ['builtin_interfaces/Time goal_stamp', '\tint32 sec', '\tuint32 nanosec']
+    assert lines[-3:] == [
+        'builtin_interfaces/Time request_stamp',
+        '\tint32 sec',
+        '\tuint32 nanosec',
+    ]
+    assert 'builtin_interfaces/Time goal_stamp' in lines
     res = ros2('interface', 'show', 'std_srvs/srv/Trigger')
     assert res.stdout.splitlines()[:1] == ['---'] or '---' in res.stdout.splitlines()
     res = ros2('interface', 'list')
