@@ -4,8 +4,11 @@ Proves (issue 12, "A goal sent is a goal received"): 20 goals in a row, each fro
 ``mission.py goal`` process, while a recorder and the markers node also subscribe to
 ``/goal_pose``: the planner received every one (its log names each), the recorder recorded
 each, and each exit code says what the planner did (0 accepted, 1 rejected with the
-planner's reason on stderr). Negative and exponent coordinates parse. Without a planner (only
-another subscriber on ``/goal_pose``) the goal is not sent and the exit code is 1.
+planner's reason on stderr). Negative and exponent coordinates parse. A goal sent again right
+after the same goal was rejected (a natural retry) is reported rejected, both while nothing
+runs (every status since says REJECTED with that text) and while another goal runs (issue 27).
+Without a planner (only another subscriber on ``/goal_pose``) the goal is not sent and the exit
+code is 1.
 """
 
 from pathlib import Path
@@ -24,10 +27,12 @@ MISSION = Path(__file__).parents[1] / 'scripts' / 'mission.py'
 PLANNER = script_path('glory_planner', 'planner_node.py')
 MARKERS = Path(__file__).parents[1] / 'scripts' / 'markers_node.py'
 # inside the arena (the floor the camera sees minus the ball and a margin: about
-# [-0.67, 2.27] x [-0.88, 3.28] m), outside it, not finite; exponent and negative
+# [-0.67, 2.27] x [-0.88, 3.28] m), outside it, not finite; exponent and negative; (5, 5)
+# twice in a row: first while nothing runs, in the second half while a goal runs
 GOALS = [
-    ('1.6', '2.4', 0),
     ('5', '5', 1),
+    ('5', '5', 1),
+    ('1.6', '2.4', 0),
     ('-0.3', '-2.5e-1', 0),
     ('1e3', '-1e3', 1),
     ('0.5', '0.5', 0),
@@ -35,7 +40,6 @@ GOALS = [
     ('1.5e0', '2', 0),
     ('-0.4', '2.8', 0),
     ('2.35', '0', 1),
-    ('0.1', '0.2', 0),
 ] * 2
 
 
@@ -49,6 +53,7 @@ def goal(env, *args: str) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow
 def test_twenty_goals_from_fresh_processes_each_received_each_exit_code_the_verdict(
     start_node, ros_env, tmp_path
 ):
@@ -82,6 +87,7 @@ def test_twenty_goals_from_fresh_processes_each_received_each_exit_code_the_verd
         assert (str(gx), str(gy)) == (str(float(x)), str(float(y)))
 
 
+@pytest.mark.slow
 def test_goal_without_planner_is_not_sent(start_node, ros_node, ros_env):
     # a subscriber that is not the planner (e.g. the markers node) must not count
     col = ros_node.collect(
@@ -100,6 +106,7 @@ def test_goal_without_planner_is_not_sent(start_node, ros_node, ros_env):
     assert len(col) == 0
 
 
+@pytest.mark.slow
 def test_goal_to_any_subscriber_like_topic_pub(start_node, ros_node):
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     col = ros_node.collect(PoseStamped, '/goal_pose', qos)
@@ -160,6 +167,7 @@ class StandInPlanner:
         self.pub.publish(s)
 
 
+@pytest.mark.slow
 def test_wait_until_reached_and_superseded(start_node, ros_node, ros_env):
     planner = StandInPlanner(ros_node, reach_after=20)
     res = subprocess.run(

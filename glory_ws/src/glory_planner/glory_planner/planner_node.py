@@ -12,6 +12,7 @@ now), /glory/planner/status (PlannerStatus), /glory/arena (PolygonStamped, latch
 follow_waypoints, follow_path (glory_msgs/action, shaped after Nav2's). Service ~/stop
 (std_srvs/Trigger): decelerate and hold. Honours use_sim_time (the timer runs on the node
 clock: with the lockstep simulator one tick = one simulated step = one command).
+Dynamic rows (``ros2 param set``, node_params.py): at the next goal, the reporting rates at once.
 """
 
 from __future__ import annotations
@@ -21,15 +22,14 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PolygonStamped, PoseStamped, QuaternionStamped
-from glory_common.node import declare, diag_status, run_node
-from glory_common.params import fill_defaults
+from glory_common.node import declare, diag_status, retime, run_node
+from glory_common.params import Changes, fill_defaults
 from glory_common.qos import COMMANDS, LATCHED, RELIABLE
 from glory_msgs.msg import MotorCommand, PlannerStatus, StopSequence, TrackerStatus, WeightState
 from glory_sim.model import ParamError as RobotParamError
 from glory_sim.model import robot_file_block
 import numpy as np
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.action import CancelResponse
 from rclpy.node import Node
 from rclpy.task import Future as RclpyFuture
 from rclpy.time import Time
@@ -45,8 +45,8 @@ from .messages import (
     stamp_seconds,
     status_message,
 )
-from .navigation import ACTIONS
-from .node_params import DESCRIPTION, NODE_NAME, PARAMS, build_config, robot_params
+from .navigation import serve_actions
+from .node_params import DESCRIPTION, NODE_NAME, PARAMS, REPORTING, build_config, robot_params
 from .outcomes import Phase
 from .output_monitor import OutputMonitor
 from .planner import Planner, PlannerConfigError
@@ -56,7 +56,7 @@ from .stop_worker import StopSequenceWorker, worker_pool
 class PlannerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        values = declare(self, PARAMS)
+        values = self.values = declare(self, PARAMS, self.on_params)
         # a robot file written by `mission.py fit` carries the fitted assumptions too
         where = f'robot_params {values["robot_params"]}'
         block = robot_file_block(values['robot_params'], NODE_NAME)
@@ -68,6 +68,7 @@ class PlannerNode(Node):
         pl = self.planner = Planner(cfg, params)
         self.seq = self.poses = self.goals = 0  # commands sent, fixes used, goals accepted
         self.goal_stamp = Time(clock_type=self.get_clock().clock_type).to_msg()
+        self.request_stamp = self.goal_stamp  # of the last /goal_pose answered
         self.pub_cmd = self.create_publisher(MotorCommand, 'glory/motor_cmd', COMMANDS)
         self.pub_status = self.create_publisher(PlannerStatus, 'glory/planner/status', RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
@@ -93,19 +94,7 @@ class PlannerNode(Node):
         self.actions = ActionGoals(
             pl, self.now, self.stamp, RclpyFuture, status, self._accepted, log
         )
-        group = ReentrantCallbackGroup()  # an execute coroutine waits while ticks run
-        self.action_servers = [
-            ActionServer(
-                self,
-                action,
-                name,
-                execute_callback=self._executor_for(action),
-                goal_callback=lambda _goal: GoalResponse.ACCEPT,
-                cancel_callback=self.on_cancel,
-                callback_group=group,
-            )
-            for action, name in ACTIONS
-        ]
+        self.action_servers = serve_actions(self, self._executor_for, self.on_cancel)
         # the stop sequence (issue 13): a snapshot every stop_sequence_period, computed in a
         # low-priority worker process (a few model rollouts: longer than a step, and pure
         # Python: in a thread it would hold the GIL against the step timer), published when done
@@ -122,7 +111,7 @@ class PlannerNode(Node):
         rate = cfg.step_rate
         self.create_timer(1.0 / rate, self.on_tick)
         self.status_every = max(1, int(round(rate / values['status_rate'])))
-        self.create_timer(values['diagnostics_period'], self.on_diagnostics)
+        self.diag_timer = self.create_timer(values['diagnostics_period'], self.on_diagnostics)
         self.log.info(
             f'planner ready: strategy {cfg.strategy}, {rate:g} steps/s, cruise '
             f'{pl.strategy.cruise_speed_cap():.3f} m/s, arena {pl.arena.describe()}'
@@ -143,6 +132,16 @@ class PlannerNode(Node):
         self.goals += 1
         self.goal_stamp = self.stamp()
 
+    def on_params(self, changes: Changes) -> None:
+        """``ros2 param set``: the config built again (a bad combination is refused) for the
+        next goal; the reporting rates at once."""
+        if set(changes) - set(REPORTING):
+            self.planner.configure(build_config({**self.values, **changes}))
+        if 'status_rate' in changes:
+            self.status_every = max(1, round(self.planner.cfg.step_rate / changes['status_rate']))
+        if 'diagnostics_period' in changes:
+            retime(self.diag_timer, changes['diagnostics_period'])
+
     # ------------------------------------------------------------------ callbacks
     def on_goal(self, msg: PoseStamped) -> None:
         p = msg.pose.position
@@ -150,6 +149,7 @@ class PlannerNode(Node):
         moving = self.planner.goals.moving
         was_moving = moving.streaming
         res = self.planner.set_goal(float(p.x), float(p.y), msg.header.frame_id, now)
+        self.request_stamp = msg.header.stamp
         if res.accepted:
             if was_moving and moving.streaming:  # a moving goal keeps its first stamp
                 self.goals += 1
@@ -270,8 +270,8 @@ class PlannerNode(Node):
 
     def publish_status(self, now: float, rejected_text: str | None = None) -> None:
         """The planner's status (``rejected_text``: a goal just refused, reported once)."""
-        msg = status_message(self.planner, now, self.stamp(), self.goal_stamp, rejected_text)
-        self.pub_status.publish(msg)
+        args = (self.stamp(), self.goal_stamp, rejected_text, self.request_stamp)
+        self.pub_status.publish(status_message(self.planner, now, *args))
 
     def publish_prior(self) -> None:
         msg = prior_message(self.planner, self.stamp())
