@@ -21,7 +21,8 @@ import sys
 
 from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PoseStamped
-from glory_bringup.profiles import load_profiles, substitute
+from glory_bringup.command_lines import substitute
+from glory_bringup.profiles import load_profiles
 from glory_msgs.action import FollowPath, FollowWaypoints, NavigateToPose
 from glory_msgs.msg import PlannerStatus
 from glory_testing import script_path, wait_for
