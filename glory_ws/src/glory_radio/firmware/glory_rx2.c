@@ -8,6 +8,13 @@
 
 #define C(name) (s->c[GRX2_C_##name])
 
+/* Profiling hooks around the MAC (the AVR firmware raises a pin, which the simulator times);
+ * nothing in other builds. */
+#ifndef GRX2_MAC_ENTER
+#define GRX2_MAC_ENTER()
+#define GRX2_MAC_EXIT()
+#endif
+
 /* The MAC: BLAKE2s-32 keyed with the 16-byte key, over version | counter (5 bytes, big-endian)
  * | head | fseq (long frames) | body. The key block is compressed once in grx2_init (s->hk):
  * one compression per frame. */
@@ -28,8 +35,10 @@ void grx2_mac(const grx2_t *s, uint64_t counter, uint8_t head, const uint8_t *fs
         n = 9;
     }
     memcpy(block + n, body, body_len);
+    GRX2_MAC_ENTER();
     memcpy(h, s->hk, sizeof h);
     grx2_b2s_compress(h, block, 64u + n + body_len, 0, 1);
+    GRX2_MAC_EXIT();
     for (int i = 0; i < (int)GRX2_MAC_BYTES; i++)
         tag[i] = (uint8_t)(h[0] >> (8 * i));
 }
@@ -274,7 +283,7 @@ static void enqueue(grx2_t *s, uint8_t code, uint64_t counter, uint8_t index, ui
     }
     uint16_t k = (uint16_t)((s->q_head + s->q_len) % GRX2_MAX_QUEUE);
     s->q_code[k] = code;
-    s->q_counter[k] = counter;
+    s->q_counter[k] = (uint32_t)counter;
     s->q_index[k] = index;
     s->q_len++;
 }
@@ -303,10 +312,8 @@ int grx2_init(grx2_t *s, const uint8_t key[16], const grx2_config_t *cfg, uint64
     s->next_ctr = s->reserved = s->boot_floor = nv_floor;
     s->exhausted = nv_floor > GRX2_COUNTER_MAX - GRX2_COUNTER_TOP_WINDOW;
     /* The clock: never behind the time of the last accepted frame (the reservation's start). */
-    s->floor_us =
-        nv_floor ? (int64_t)((nv_floor > s->cfg.reserve ? nv_floor - s->cfg.reserve : 0) *
-                             GRX2_TICK_US)
-                 : 0;
+    uint64_t lead = s->cfg.nv_lead ? s->cfg.nv_lead : s->cfg.reserve;
+    s->floor_us = nv_floor ? (int64_t)((nv_floor > lead ? nv_floor - lead : 0) * GRX2_TICK_US) : 0;
     int64_t t;
     clock_now(s, &t);
     return 0;
@@ -553,7 +560,8 @@ static uint8_t next_step(grx2_t *s, int64_t *counter, int16_t *index, uint8_t *r
     uint8_t code;
     if (s->q_len) {
         code = s->q_code[s->q_head];
-        *counter = (int64_t)s->q_counter[s->q_head];
+        uint64_t last = s->next_ctr - 1; /* the newest accepted counter: at or after this one */
+        *counter = (int64_t)(last - (uint32_t)((uint32_t)last - s->q_counter[s->q_head]));
         *index = s->q_index[s->q_head];
         *reason = GRX2_STEP;
         s->q_head = (uint16_t)((s->q_head + 1) % GRX2_MAX_QUEUE);
@@ -646,5 +654,6 @@ int grx2_tick(grx2_t *s, uint32_t now_us, grx2_applied_t *out, int max_out)
 
 void grx2_counters(const grx2_t *s, uint64_t out[GRX2_N_COUNTERS])
 {
-    memcpy(out, s->c, sizeof s->c);
+    for (int i = 0; i < GRX2_N_COUNTERS; i++)
+        out[i] = s->c[i];
 }

@@ -27,6 +27,18 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* Constant tables in flash on the AVR (its RAM is 2 KB; GNU C's __flash address space). */
+#ifdef __AVR__
+#define GRX2_FLASH __flash
+#else
+#define GRX2_FLASH
+#endif
+/* The counters' type: 64 bits; a build may narrow it (the AVR firmware: 32 bits, 140 bytes of
+ * RAM; grx2_counters() widens them). */
+#ifndef GRX2_COUNT_T
+#define GRX2_COUNT_T uint64_t
+#endif
+
 #define GRX2_VERSION 2u
 #define GRX2_MAC_BYTES 4u
 #define GRX2_COUNTER_BYTES 5u
@@ -37,7 +49,11 @@
 #define GRX2_MAX_BATCH 10u
 #define GRX2_MAX_RUNS 8u
 #define GRX2_MAX_STOP_STEPS 500u
+/* The playout queue's capacity (playout_depth is capped to it): a build may lower it (the AVR
+ * firmware: 32, for its 2 KB of RAM); a power of two keeps the ring's modulo cheap. */
+#ifndef GRX2_MAX_QUEUE
 #define GRX2_MAX_QUEUE 64u
+#endif
 #define GRX2_HOLD_CODE 40u
 #define GRX2_COUNTER_MAX 0xFFFFFFFFFFull /* 40 bits of 10 ms: until the year 2318 */
 #define GRX2_COUNTER_TOP_WINDOW 65536u   /* this close to the top: exhausted (rekey) */
@@ -89,6 +105,11 @@ typedef struct {
     uint32_t sync_timeout_us;
     uint32_t max_loss_permille;
     uint32_t loss_window_us;
+    /* The most a stored reservation may lead the last counter the base station certainly
+     * reached [ticks]; 0: `reserve` (a store that writes exactly counter + reserve, as
+     * nvstore.EepromCounterStore). The robot's clock is never behind the stored value minus
+     * this at power-up. The AVR firmware writes its reservations ahead (firmware/avr/nvring.h). */
+    uint32_t nv_lead;
 } grx2_config_t;
 
 /* BLAKE2s (RFC 7693), general, for the self-tests; the receiver uses grx2_mac(). */
@@ -104,7 +125,7 @@ void grx2_blake2s_update(grx2_blake2s_t *ctx, const void *in, size_t inlen);
 void grx2_blake2s_final(grx2_blake2s_t *ctx, void *out);
 int grx2_blake2s(void *out, size_t outlen, const void *key, size_t keylen, const void *in,
                  size_t inlen);
-extern const uint32_t GRX2_B2S_IV[8];
+extern const GRX2_FLASH uint32_t GRX2_B2S_IV[8];
 void grx2_b2s_compress(uint32_t h[8], const uint8_t b[64], uint32_t t0, uint32_t t1, int last);
 
 /* The counters, in the order of grx2_counters() (names: test_firmware_c2.COUNTERS). */
@@ -142,9 +163,10 @@ typedef struct {
     uint8_t loss_anchor;
     uint16_t anchor_fseq;
     uint32_t anchor_us, loss_received;
-    /* playout queue: code, counter, index */
+    /* playout queue: code, counter (its low 32 bits: queued steps are from frames accepted
+     * less than 2^32 ticks before the last one), index */
     uint8_t q_code[GRX2_MAX_QUEUE];
-    uint64_t q_counter[GRX2_MAX_QUEUE];
+    uint32_t q_counter[GRX2_MAX_QUEUE];
     uint8_t q_index[GRX2_MAX_QUEUE];
     uint16_t q_head, q_len;
     uint8_t last_batch;
@@ -155,7 +177,7 @@ typedef struct {
     uint16_t play_index;
     uint8_t hold_pending;
     int8_t prev[4];
-    uint64_t c[GRX2_N_COUNTERS];
+    GRX2_COUNT_T c[GRX2_N_COUNTERS];
 } grx2_t;
 
 /* nv_floor: the reservation read from EEPROM at power-up (0 when blank). Returns 0, or -1 when

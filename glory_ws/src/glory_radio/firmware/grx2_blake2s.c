@@ -7,9 +7,9 @@
 
 /* ------------------------------------------------------------------ BLAKE2s, RFC 7693 */
 
-const uint32_t GRX2_B2S_IV[8] = {0x6A09E667u, 0xBB67AE85u, 0x3C6EF372u, 0xA54FF53Au,
+const GRX2_FLASH uint32_t GRX2_B2S_IV[8] = {0x6A09E667u, 0xBB67AE85u, 0x3C6EF372u, 0xA54FF53Au,
                                    0x510E527Fu, 0x9B05688Cu, 0x1F83D9ABu, 0x5BE0CD19u};
-static const uint8_t B2S_SIGMA[10][16] = {
+static const GRX2_FLASH uint8_t B2S_SIGMA[10][16] = {
     {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15},
     {14, 10, 4, 8, 9, 15, 13, 6, 1, 12, 0, 2, 11, 7, 5, 3},
     {11, 8, 12, 0, 5, 2, 15, 13, 10, 14, 3, 6, 7, 1, 9, 4},
@@ -21,29 +21,58 @@ static const uint8_t B2S_SIGMA[10][16] = {
     {6, 15, 14, 9, 11, 3, 0, 8, 12, 2, 13, 7, 1, 4, 10, 5},
     {10, 2, 8, 4, 7, 6, 1, 5, 15, 11, 9, 14, 3, 12, 13, 0}};
 
-static uint32_t rotr32(uint32_t x, unsigned n) { return (x >> n) | (x << (32 - n)); }
+/* The rotations of G by constants, written so that an 8-bit compiler sees byte moves: 16 and 8
+ * are pure byte rotations, 12 = 8 + 4, 7 = 8 - 1 (a rotation by a variable count would be a
+ * loop of single-bit shifts on an AVR: 4x slower in all). */
+#define ROTR8(x) (((x) >> 8) | ((x) << 24))
+#define ROTR16(x) (((x) >> 16) | ((x) << 16))
+#define ROTR4(x) (((x) >> 4) | ((x) << 28))
+#define ROTL1(x) (((x) << 1) | ((x) >> 31))
 
 static uint32_t load32(const uint8_t *p)
 {
     return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
 }
 
+/* G on local copies of its four words (an 8-bit compiler keeps them in registers). */
 #define B2S_G(a, b, c, d, x, y)                                                                   \
     do {                                                                                      \
-        v[a] = v[a] + v[b] + (x);                                                             \
-        v[d] = rotr32(v[d] ^ v[a], 16);                                                       \
-        v[c] = v[c] + v[d];                                                                   \
-        v[b] = rotr32(v[b] ^ v[c], 12);                                                       \
-        v[a] = v[a] + v[b] + (y);                                                             \
-        v[d] = rotr32(v[d] ^ v[a], 8);                                                        \
-        v[c] = v[c] + v[d];                                                                   \
-        v[b] = rotr32(v[b] ^ v[c], 7);                                                        \
+        uint32_t A = v[a], B = v[b], C = v[c], D = v[d];                                      \
+        A = A + B + (x);                                                                      \
+        D ^= A;                                                                               \
+        D = ROTR16(D);                                                                        \
+        C = C + D;                                                                            \
+        B ^= C;                                                                               \
+        B = ROTR8(B);                                                                         \
+        B = ROTR4(B);                                                                         \
+        A = A + B + (y);                                                                      \
+        D ^= A;                                                                               \
+        D = ROTR8(D);                                                                         \
+        C = C + D;                                                                            \
+        B ^= C;                                                                               \
+        B = ROTL1(B);                                                                         \
+        B = ROTR8(B);                                                                         \
+        v[a] = A;                                                                             \
+        v[b] = B;                                                                             \
+        v[c] = C;                                                                             \
+        v[d] = D;                                                                             \
     } while (0)
 
 /* One compression of the 64-byte block `b` into h, with byte count t and the last flag. */
+/* The message words are read from the block as they are used (no 64-byte copy). On the AVR
+ * the working state is static (absolute addresses: an 8-bit core reaches a
+ * 128-byte stack frame only through pointer arithmetic; 2x faster, 128 bytes off the stack);
+ * not reentrant there, which the firmware (one caller, the main loop) never needs. */
+#define M(i) load32(b + 4 * (i))
+#ifdef __AVR__
+#define B2S_STATE static
+#else
+#define B2S_STATE
+#endif
+
 void grx2_b2s_compress(uint32_t h[8], const uint8_t b[64], uint32_t t0, uint32_t t1, int last)
 {
-    uint32_t v[16], m[16];
+    B2S_STATE uint32_t v[16];
     for (int i = 0; i < 8; i++) {
         v[i] = h[i];
         v[i + 8] = GRX2_B2S_IV[i];
@@ -52,18 +81,16 @@ void grx2_b2s_compress(uint32_t h[8], const uint8_t b[64], uint32_t t0, uint32_t
     v[13] ^= t1;
     if (last)
         v[14] = ~v[14];
-    for (int i = 0; i < 16; i++)
-        m[i] = load32(b + 4 * i);
     for (int r = 0; r < 10; r++) {
-        const uint8_t *s = B2S_SIGMA[r];
-        B2S_G(0, 4, 8, 12, m[s[0]], m[s[1]]);
-        B2S_G(1, 5, 9, 13, m[s[2]], m[s[3]]);
-        B2S_G(2, 6, 10, 14, m[s[4]], m[s[5]]);
-        B2S_G(3, 7, 11, 15, m[s[6]], m[s[7]]);
-        B2S_G(0, 5, 10, 15, m[s[8]], m[s[9]]);
-        B2S_G(1, 6, 11, 12, m[s[10]], m[s[11]]);
-        B2S_G(2, 7, 8, 13, m[s[12]], m[s[13]]);
-        B2S_G(3, 4, 9, 14, m[s[14]], m[s[15]]);
+        const GRX2_FLASH uint8_t *s = B2S_SIGMA[r];
+        B2S_G(0, 4, 8, 12, M(s[0]), M(s[1]));
+        B2S_G(1, 5, 9, 13, M(s[2]), M(s[3]));
+        B2S_G(2, 6, 10, 14, M(s[4]), M(s[5]));
+        B2S_G(3, 7, 11, 15, M(s[6]), M(s[7]));
+        B2S_G(0, 5, 10, 15, M(s[8]), M(s[9]));
+        B2S_G(1, 6, 11, 12, M(s[10]), M(s[11]));
+        B2S_G(2, 7, 8, 13, M(s[12]), M(s[13]));
+        B2S_G(3, 4, 9, 14, M(s[14]), M(s[15]));
     }
     for (int i = 0; i < 8; i++)
         h[i] ^= v[i] ^ v[i + 8];

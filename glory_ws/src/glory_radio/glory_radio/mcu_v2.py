@@ -158,7 +158,11 @@ class McuV2:
         store: EepromCounterStore | None = None,
         now_us: int = 0,
         rtc: Rtc | None = None,
+        nv_lead: int | None = None,
     ) -> None:
+        """``nv_lead``: the most a stored reservation may lead the last counter the base
+        station certainly reached [ticks] (None: ``counter_reserve``, as this store writes
+        exactly counter + reserve; the AVR firmware writes ahead: glory_rx2.h's nv_lead)."""
         self.key = key
         o = self.options = options or McuV2Options()
         self.store = store if store is not None else EepromCounterStore()
@@ -175,7 +179,7 @@ class McuV2:
             o.us('max_clock_lead'),
             o.clock_drift_ppm,
             o.us('max_clock_pullback'),
-            counter_time_us(max(floor - o.counter_reserve, 0)) if floor else 0,
+            counter_time_us(max(floor - (nv_lead or o.counter_reserve), 0)) if floor else 0,
         )
         self.loss = LossMonitor(o.max_loss, o.us('loss_window'))
         self._exhausted = floor > COUNTER_MAX - COUNTER_TOP_WINDOW

@@ -69,6 +69,7 @@ class Config(ctypes.Structure):
         ('sync_timeout_us', ctypes.c_uint32),
         ('max_loss_permille', ctypes.c_uint32),
         ('loss_window_us', ctypes.c_uint32),
+        ('nv_lead', ctypes.c_uint32),  # 0: the reserve (the Python store writes no more)
     ]
 
 
@@ -202,6 +203,7 @@ def config(opts: McuV2Options) -> Config:
         opts.us('sync_timeout'),
         round(opts.max_loss * 1000),
         opts.us('loss_window'),
+        0,
     )
 
 
