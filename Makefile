@@ -17,13 +17,21 @@ PYTEST_ARGS ?=
 # time on 2 cores, but the real-time camera graphs then sometimes drop frames (README)
 TEST_JOBS ?= 1
 
-.PHONY: help setup test test-fast lint format colcon-check demo demo-exp61 bench clean
+.PHONY: help setup test test-fast lint format colcon-check demo demo-exp61 bench clean firmware
+
+# The robot's firmware (ATmega328P) and its simulator tests: Debian's gcc-avr, avr-libc, simavr
+FIRMWARE_DIR := glory_ws/src/glory_radio/firmware/avr
+AVR_APT := apt-get install -y --no-install-recommends gcc-avr avr-libc simavr libsimavr-dev
+STEP_RATE ?= 100
+AVR_FOUND = command -v avr-gcc > /dev/null 2>&1 && test -f /usr/lib/avr/include/avr/io.h
+SIMAVR_FOUND = test -f /usr/include/simavr/sim_avr.h
 
 help:
 	@echo 'make demo        run the paper Sec. 6.2 mission in the simulated graph, with a report'
 	@echo 'make test        setup, then the whole test suite, ruff and the colcon build check'
 	@echo 'make setup       create .venv with pinned ROS 2 Jazzy wheels and build glory_msgs'
 	@echo 'make bench       run the benchmarks in bench/ (prints figures)'
+	@echo 'make firmware    build the robot firmware (ELF, HEX) and print its flash, RAM, EEPROM use'
 
 setup: $(STAMPS)/packages $(VENV)/bin/ros2
 
@@ -68,6 +76,11 @@ test: setup
 	$(VPY) -m ruff format --check .
 	bash tools/hadolint_check.sh
 	$(VPY) -m pytest $(if $(filter 1,$(TEST_JOBS)),,-n $(TEST_JOBS) --dist loadfile) $(PYTEST_ARGS)
+	@if $(AVR_FOUND) && $(SIMAVR_FOUND); then \
+		echo 'make test: the AVR firmware ran in simavr (test_firmware_avr.py)'; \
+	else \
+		echo "make test: the AVR firmware tests were SKIPPED (no gcc-avr, avr-libc or simavr): install them with \`$(AVR_APT)\` (as root)"; \
+	fi
 	$(MAKE) --no-print-directory colcon-check
 
 test-fast: setup
@@ -92,6 +105,11 @@ demo: setup
 
 demo-exp61: setup
 	$(VPY) glory_ws/src/glory_bringup/scripts/demo.py --mission exp61
+
+firmware:
+	@$(AVR_FOUND) || { echo "make firmware: gcc-avr or avr-libc is missing: install them with \`$(AVR_APT)\` (as root)"; exit 1; }
+	@$(MAKE) --no-print-directory -C $(FIRMWARE_DIR) OUT=$(abspath build/firmware) STEP_RATE=$(STEP_RATE) all
+	@bash $(FIRMWARE_DIR)/size.sh build/firmware/glory_avr$(if $(filter 100,$(STEP_RATE)),,_$(STEP_RATE)).elf
 
 bench: setup
 	@for b in bench/bench_*.py; do echo "== $$b"; $(VPY) $$b || exit 1; done

@@ -1,0 +1,234 @@
+"""The robot's firmware (firmware/avr, ATmega328P at 16 MHz) in the simulator, hardware in the
+loop: the UART fed at 6200 bit/s with the Python encoder's byte streams (noisy, forged,
+replayed, held back, recorded, rebooted), the STEP and DIR pins traced with their cycle times
+and compared with the Python reference on exactly the bytes the firmware received
+(``glory_testing.radio_avr``). Skipped, saying what to install, without gcc-avr, avr-libc and
+simavr. The longer runs and every figure are in ``bench/bench_firmware.py``.
+"""
+
+from __future__ import annotations
+
+import re
+
+from glory_radio.channel import ChannelOptions, NoisyChannel
+from glory_radio.keys import LinkKey
+from glory_radio.mcu_v2 import McuV2Options
+from glory_testing import radio_avr as ra
+from glory_testing import radio_freshness as fr
+from glory_testing.radio_injection_v2 import (
+    end_us,
+    frames_of,
+    on_time,
+    through_channel,
+    time_counter,
+    transmit,
+)
+import numpy as np
+import pytest
+
+KEY = LinkKey(bytes.fromhex('c0ffee00112233445566778899aabbcc'))
+WRONG = LinkKey(bytes(range(1, 17)))
+T0 = fr.T0
+BOOT_US = 1_100_000  # the firmware is ready within this of power-up (the RTC's next second)
+FLASH_MAX, RAM_MAX = 24 * 1024, 1536  # the issue's targets
+# counters in microseconds differ by the RTC read's phase at power-up (the firmware's clock
+# starts a few hundred us behind the world's): compared apart
+US_COUNTERS = ('clock_forward_us', 'clock_back_us')
+
+
+def test_the_firmware_settings_equal_the_python_defaults():
+    text = (ra.FIRMWARE / 'config.h').read_text()
+    d = {
+        m[1]: int(m[2]) for m in re.finditer(r'^#define\s+(CFG_\w+|GLORY_\w+)\s+(\d+)', text, re.M)
+    }
+    o = McuV2Options()
+    assert d['GLORY_STEP_RATE'] == o.step_rate
+    assert d['CFG_WATCHDOG_US'] == o.us('watchdog_timeout')
+    assert d['CFG_STOP_MAX_AGE_US'] == o.us('stop_max_age')
+    assert d['CFG_COUNTER_RESERVE'] == o.counter_reserve
+    assert d['CFG_PLAYOUT_DEPTH'] == o.playout_depth
+    assert d['CFG_MAX_FRAME_AGE_US'] == o.us('max_frame_age')
+    assert d['CFG_MAX_CLOCK_LEAD_US'] == o.us('max_clock_lead')
+    assert d['CFG_MAX_PULLBACK_US'] == o.us('max_clock_pullback')
+    assert d['CFG_DRIFT_PPM'] == o.clock_drift_ppm
+    assert d['CFG_SYNC_TIMEOUT_US'] == o.us('sync_timeout')
+    assert d['CFG_MAX_LOSS_PERMILLE'] == round(o.max_loss * 1000)
+    assert d['CFG_LOSS_WINDOW_US'] == o.us('loss_window')
+    assert d['CFG_CATCHUP_PERMILLE'] == round(o.catchup * 1000)
+    assert ra.STEP_DELAY_US == int(re.search(r'STEP_DELAY_US (\d+)', text)[1])
+    assert ra.KEY_ADDR == int(re.search(r'EE_KEY_ADDR (\d+)', text)[1])
+    margin = int(re.search(r'NV_MARGIN (\d+)', text)[1])
+    assert ra.NV_LEAD == 2 * o.counter_reserve + margin + o.us('max_frame_age') // 10_000
+
+
+@pytest.fixture(scope='module')
+def fw() -> ra.Build:
+    missing = ra.missing_tools()
+    if missing:
+        pytest.skip(f'AVR firmware tests: {missing}')
+    return ra.build()
+
+
+def at_link_rate(t0_us: int, frames) -> list[tuple[int, bytes]]:
+    """``frames`` delivered back to back from ``t0_us`` as fast as the 6200 bit/s link
+    carries them (an attacker's replay is bound by the link's rate too)."""
+    out, t = [], t0_us
+    for f in frames:
+        t += len(f) * ra.BYTE_US
+        out.append((t, f))
+    return out
+
+
+def recorded_at_link_rate(key: LinkKey) -> fr.Scenario:
+    """radio_freshness.recorded_while_off with the recording played at the link's rate (that
+    scenario plays it at 1 ms per frame, faster than a UART receives it)."""
+    b = fr.Bridge(key)
+    recording = b.frames(T0, T0 + 3 * fr.S)
+    on = T0 + 5 * fr.S
+    sc = fr.Scenario(power_up_us=on, end_us=on)
+    sc.chunks = at_link_rate(on, [d for _, _, d in recording])
+    sc.held = {c for _, c, _ in recording}
+    sc.end_us = sc.chunks[-1][0]
+    t = sc.end_us + 100_000
+    fr.deliver(sc, b.frames(t, t + fr.S))
+    fr.idle(sc, sc.end_us + fr.S)
+    return sc
+
+
+def run(fw, chunks, world0_us, end_us, image=None, **kw) -> ra.Trace:
+    return ra.run(fw, chunks, world0_us, image or ra.eeprom_image(KEY), end_us - world0_us, **kw)
+
+
+def assert_pins_equal_model(tr: ra.Trace, opts: McuV2Options | None = None):
+    """Every step on the pins is the model's, same directions, same order, on time; the
+    firmware's counters are the model's. The model's steps."""
+    applied, boots = ra.model_steps(tr, KEY, opts)
+    m = ra.compare(tr, applied)
+    assert m.equal_directions, m.first_mismatch
+    period = (opts or McuV2Options()).period_us
+    assert m.max_dev_us < 100 < period  # the edges: the receiver's times + the delay, +-100 us
+    py, c = boots[-1].counters(), tr.counters
+    assert {k: c[k] for k in py if k not in US_COUNTERS} == {
+        k: v for k, v in py.items() if k not in US_COUNTERS
+    }
+    return applied
+
+
+@pytest.mark.slow
+def test_the_pin_trace_equals_the_model_on_a_noisy_stream_and_the_firmware_fits(fw):
+    t0 = T0 + BOOT_US
+    pauses = {200: 400_000, 330: 700_000}  # the bridge paused: the watchdog trips twice
+    tx = transmit(KEY, 420, seed=5, stop_every=20, t0_us=t0, pauses=pauses)
+    ch = NoisyChannel(ChannelOptions(ber=2e-3, p_drop=2e-3, p_insert=2e-3, p_burst=2e-3, seed=3))
+    chunks = through_channel(tx, ch, seed=6)
+    tr = run(fw, chunks, T0, chunks[-1][0] + 1_000_000)
+    applied = assert_pins_equal_model(tr)
+    c = tr.counters
+    assert len(tr.steps()) > 300 and c['watchdog_trips'] >= 2 and c['stop_runs'] >= 1
+    assert c['mac_fail'] + c['rejected_length'] + c['rejected_cobs'] > 0  # the noise reached it
+    assert sum(a.reason == 4 and any(a.directions) for a in applied) > 0  # stop steps on pins
+    # flash and RAM within the targets, the RAM with the stack measured (painted, high water)
+    assert fw.flash <= FLASH_MAX
+    assert 100 < tr.stack_bytes and fw.ram + tr.stack_bytes <= RAM_MAX
+    assert tr.summary['baud'][0].startswith('62')  # 6211 bit/s: UBRR 160, -0.2 % of 6200
+    assert int(tr.summary['bytes'][2]) == 0  # every byte received: no lost delimiter
+
+
+@pytest.mark.slow
+def test_forged_and_replayed_frames_toggle_no_step_pin(fw, tmp_path):
+    counter, clock = time_counter(None)
+    t0 = T0 + BOOT_US
+    mission = transmit(KEY, 120, seed=7, counter=counter, clock=clock, t0_us=t0)
+    t_attack = end_us(mission) + 500_000
+    forged = transmit(WRONG, 120, seed=8, t0_us=t_attack)
+    rng = np.random.default_rng(3)
+    frames = frames_of(mission)
+    attack = on_time(forged) + [
+        (t_attack + 20_000 * k, frames[int(i)]) for k, i in enumerate(rng.permutation(len(frames)))
+    ]
+    attack.sort(key=lambda c: c[0])
+    t_live = attack[-1][0] + 1_000_000
+    live = transmit(KEY, 60, seed=9, counter=counter, clock=clock, t0_us=t_live)
+    chunks = on_time(mission) + attack + on_time(live)
+    tr = run(fw, chunks, T0, end_us(live) + 1_000_000)
+    assert_pins_equal_model(tr)
+    attack_from = (t_attack - T0) * ra.CYC_PER_US
+    attack_to = (t_live - T0) * ra.CYC_PER_US
+    step_pins = ('B0', 'B1', 'B2', 'B3')
+    during = [c for c, pin, _ in tr.pins if pin in step_pins and attack_from < c < attack_to]
+    assert during == []  # not one STEP edge while the attacker transmits
+    c = tr.counters
+    # refused: forged long frames by their MAC, replayed ones by counter or time, and the short
+    # ones (the receiver unsynced after the watchdog) before any MAC
+    assert c['mac_fail'] > 0 and c['stale_counter'] + c['stale_time'] > 0 and c['unsynced'] > 100
+    assert any(attack_to < cyc for cyc, _ in tr.steps())  # the live bridge moves it again
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('name', ['recorded at power-up', 'held stop frame 2 s'])
+def test_the_freshness_scenarios_on_the_firmware(fw, name):
+    """Issue 25's cases on the firmware: the recording played at power-up and the held stop
+    frame execute nothing (the same steps as the model, none from a held counter)."""
+    sc = (
+        recorded_at_link_rate(KEY)
+        if name.startswith('recorded')
+        else fr.held_stop_frame(KEY, 2 * fr.S)
+    )
+    world0 = sc.power_up_us - BOOT_US
+    tr = run(fw, sc.chunks, world0, sc.end_us)
+    applied = assert_pins_equal_model(tr)
+    moving = [a for a in applied if any(a.directions) and a.reason == 0]
+    assert [a for a in moving if a.counter in sc.held] == []
+    assert tr.counters['stale_time'] >= 1
+    if name.startswith('recorded'):
+        assert len([a for a in moving if a.counter in sc.live]) > 50
+    else:  # the held sequence never runs
+        assert [a for a in applied if a.reason == 4 and a.counter in sc.held] == []
+
+
+def reboot_run(fw, reset_after_ee: int):
+    """A mission heard live; a power cycle right after EEPROM byte write ``reset_after_ee``;
+    the whole mission replayed at the second boot, then live traffic."""
+    counter, clock = time_counter(None)
+    t0 = T0 + BOOT_US
+    mission = transmit(KEY, 120, seed=11, counter=counter, clock=clock, t0_us=t0)
+    t_replay = end_us(mission) + 1_300_000  # after the reboot (the second boot's second)
+    replay = at_link_rate(t_replay, frames_of(mission))
+    t_live = replay[-1][0] + 300_000
+    live = transmit(KEY, 100, seed=12, counter=counter, clock=clock, t0_us=t_live)
+    chunks = on_time(mission) + replay + on_time(live)
+    extra = [f'reset_after_ee {reset_after_ee}'] if reset_after_ee else []
+    resets = [] if reset_after_ee else [end_us(mission) + 100_000 - T0]
+    return run(fw, chunks, T0, end_us(live) + 500_000, extra=extra, resets=resets), t_replay
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('k', [0, 3, 10, 16])
+def test_a_reboot_anywhere_in_the_eeprom_window_replays_nothing(fw, k):
+    """Power cycles: between writes (0), in the boot's reservation write (byte 3: a torn cell;
+    10: complete) and in a background reservation write while frames run (16: torn). After
+    each, the recorded mission replayed whole: no counter executes twice, none from before."""
+    tr, t_replay = reboot_run(fw, k)
+    assert len(tr.resets) == 1 and len(tr.ready) >= 1
+    applied, _ = ra.model_steps(tr, KEY)
+    m = ra.compare(tr, applied)
+    assert m.equal_directions and m.max_dev_us < 100, m.first_mismatch
+    reset = tr.world_us(tr.resets[0])
+    before = {a.counter for a in applied if a.t_us < reset and a.reason == 0}
+    after = [a for a in applied if a.t_us >= reset and a.reason == 0]
+    assert not [a for a in after if a.counter in before]  # nothing replayed
+    steps = [(a.counter, a.index) for a in applied if a.reason == 0]
+    assert len(steps) == len(set(steps))  # no step twice
+    assert after and min(a.counter for a in after) > max(before, default=-1)
+
+
+@pytest.mark.slow
+def test_an_rtc_that_lost_time_refuses_everything_and_the_led_says_so(fw):
+    tx = transmit(KEY, 40, seed=13, t0_us=T0 + BOOT_US)
+    chunks = on_time(tx)
+    tr = run(fw, chunks, T0, end_us(tx) + 200_000, extra=['rtc_lost'])
+    assert tr.steps() == [] and tr.counters['no_clock'] > 0 and tr.counters['frames_ok'] == 0
+    led = tr.led()
+    edges = [c for c, _ in led if c > tr.ready[0]]
+    periods = np.diff(edges) / ra.CYC_PER_US
+    assert len(edges) > 10 and abs(np.median(periods) - 64_000) < 2000  # 8 Hz: 64 ms on/off
