@@ -56,7 +56,7 @@ int main(int argc, char **argv)
     uint8_t key[16] = {0}, body[8] = {1, 2, 3, 4, 5, 6, 7, 8}, tag[4];
     const int n = 200000;
     const grx2_config_t cfg = {300000, 10000, 7500, 1000000, 256, 20, 500000, 10000000, 2000000,
-                               5, 2500000, 250, 1000000};
+                               5, 2500000, 250, 1000000, 0};
     const grx2_hw_t hw = {nv_write, clock_read, clock_write, NULL};
     grx2_init(&s, key, &cfg, 0, &hw, 0);
     double t0 = now_s();

@@ -133,7 +133,7 @@ int main(int argc, char **argv)
     while (now_s() < t_end) {
         board_t b = {0};
         grx2_config_t cfg = {300000, 10000, 7500, 1000000, 1 + rnd() % 512, (uint16_t)(10 + rnd() % 60),
-                             500000, 10000000, 2000000, rnd() % 20, 2500000, rnd() % 1001, 1000000};
+                             500000, 10000000, 2000000, rnd() % 20, 2500000, rnd() % 1001, 1000000, 0};
         grx2_hw_t hw = {nv_write, clock_read, clock_write, &b};
         int use_wrong = rnd() % 4 == 0;
         b.nv_fail = rnd() % 8 == 0;
