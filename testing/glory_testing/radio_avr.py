@@ -27,12 +27,16 @@ from glory_radio.mcu_v2 import AppliedV2, McuV2, McuV2Options
 from glory_radio.nvstore import EepromCounterStore
 from glory_radio.protocol_v2 import StreamDecoderV2
 
+from glory_testing import radio_freshness
+from glory_testing.radio_injection_v2 import end_us, frames_of, on_time, time_counter, transmit
+
 FIRMWARE = Path(glory_radio.__file__).resolve().parents[1] / 'firmware' / 'avr'
 REPO = Path(__file__).resolve().parents[2]
 BUILD = REPO / 'build' / 'firmware'
 APT = 'apt-get install -y --no-install-recommends gcc-avr avr-libc simavr libsimavr-dev'
 F_CPU = 16_000_000
 CYC_PER_US = 16
+BOOT_US = 1_100_000  # the firmware is ready within this of power-up (the RTC's next second)
 BYTE_US = 1613  # one byte at 6200 bit/s, 8N1 (10 bits), rounded up: the link's pace
 STEP_DELAY_US = 4000  # config.h: the step output's delay after the receiver's schedule
 KEY_ADDR = 1008  # config.h: EE_KEY_ADDR
@@ -324,3 +328,50 @@ def compare(tr: Trace, applied: list[AppliedV2], delay_us: int = STEP_DELAY_US) 
             first = f'model {len(want)} steps, pins {len(got)}'
     devs = [abs(g / CYC_PER_US - delay_us - w) for (w, _), (g, _) in zip(want, got, strict=False)]
     return Match(len(want), len(got), same, max(devs, default=0.0), first)
+
+
+# ------------------------------------------------------------------ streams for the firmware
+
+
+def at_link_rate(t0_us: int, frames) -> list[tuple[int, bytes]]:
+    """``frames`` delivered back to back from ``t0_us`` as fast as the 6200 bit/s link
+    carries them (an attacker's replay is bound by the link's rate too)."""
+    out, t = [], t0_us
+    for f in frames:
+        t += len(f) * BYTE_US
+        out.append((t, f))
+    return out
+
+
+def recorded_at_link_rate(key: LinkKey) -> radio_freshness.Scenario:
+    """radio_freshness.recorded_while_off with the recording played at the link's rate (that
+    scenario plays it at 1 ms per frame, faster than a UART receives it)."""
+    b = radio_freshness.Bridge(key)
+    recording = b.frames(radio_freshness.T0, radio_freshness.T0 + 3 * radio_freshness.S)
+    on = radio_freshness.T0 + 5 * radio_freshness.S
+    sc = radio_freshness.Scenario(power_up_us=on, end_us=on)
+    sc.chunks = at_link_rate(on, [d for _, _, d in recording])
+    sc.held = {c for _, c, _ in recording}
+    sc.end_us = sc.chunks[-1][0]
+    t = sc.end_us + 100_000
+    radio_freshness.deliver(sc, b.frames(t, t + radio_freshness.S))
+    radio_freshness.idle(sc, sc.end_us + radio_freshness.S)
+    return sc
+
+
+def reboot_run(fw: Build, key: LinkKey, reset_after_ee: int) -> tuple[Trace, int]:
+    """A mission heard live; a power cycle right after EEPROM byte write ``reset_after_ee``;
+    the whole mission replayed at the second boot, then live traffic."""
+    counter, clock = time_counter(None)
+    t0 = radio_freshness.T0 + BOOT_US
+    mission = transmit(key, 120, seed=11, counter=counter, clock=clock, t0_us=t0)
+    t_replay = end_us(mission) + 1_300_000  # after the reboot (the second boot's second)
+    replay = at_link_rate(t_replay, frames_of(mission))
+    t_live = replay[-1][0] + 300_000
+    live = transmit(key, 100, seed=12, counter=counter, clock=clock, t0_us=t_live)
+    chunks = on_time(mission) + replay + on_time(live)
+    extra = [f'reset_after_ee {reset_after_ee}'] if reset_after_ee else []
+    resets = [] if reset_after_ee else [end_us(mission) + 100_000 - radio_freshness.T0]
+    t_end = end_us(live) + 500_000 - radio_freshness.T0
+    image = eeprom_image(key)
+    return run(fw, chunks, radio_freshness.T0, image, t_end, resets, extra), t_replay

@@ -29,7 +29,7 @@ import pytest
 KEY = LinkKey(bytes.fromhex('c0ffee00112233445566778899aabbcc'))
 WRONG = LinkKey(bytes(range(1, 17)))
 T0 = fr.T0
-BOOT_US = 1_100_000  # the firmware is ready within this of power-up (the RTC's next second)
+BOOT_US = ra.BOOT_US
 FLASH_MAX, RAM_MAX = 24 * 1024, 1536  # the issue's targets
 # counters in microseconds differ by the RTC read's phase at power-up (the firmware's clock
 # starts a few hundred us behind the world's): compared apart
@@ -67,32 +67,6 @@ def fw() -> ra.Build:
     if missing:
         pytest.skip(f'AVR firmware tests: {missing}')
     return ra.build()
-
-
-def at_link_rate(t0_us: int, frames) -> list[tuple[int, bytes]]:
-    """``frames`` delivered back to back from ``t0_us`` as fast as the 6200 bit/s link
-    carries them (an attacker's replay is bound by the link's rate too)."""
-    out, t = [], t0_us
-    for f in frames:
-        t += len(f) * ra.BYTE_US
-        out.append((t, f))
-    return out
-
-
-def recorded_at_link_rate(key: LinkKey) -> fr.Scenario:
-    """radio_freshness.recorded_while_off with the recording played at the link's rate (that
-    scenario plays it at 1 ms per frame, faster than a UART receives it)."""
-    b = fr.Bridge(key)
-    recording = b.frames(T0, T0 + 3 * fr.S)
-    on = T0 + 5 * fr.S
-    sc = fr.Scenario(power_up_us=on, end_us=on)
-    sc.chunks = at_link_rate(on, [d for _, _, d in recording])
-    sc.held = {c for _, c, _ in recording}
-    sc.end_us = sc.chunks[-1][0]
-    t = sc.end_us + 100_000
-    fr.deliver(sc, b.frames(t, t + fr.S))
-    fr.idle(sc, sc.end_us + fr.S)
-    return sc
 
 
 def run(fw, chunks, world0_us, end_us, image=None, **kw) -> ra.Trace:
@@ -170,7 +144,7 @@ def test_the_freshness_scenarios_on_the_firmware(fw, name):
     """Issue 25's cases on the firmware: the recording played at power-up and the held stop
     frame execute nothing (the same steps as the model, none from a held counter)."""
     sc = (
-        recorded_at_link_rate(KEY)
+        ra.recorded_at_link_rate(KEY)
         if name.startswith('recorded')
         else fr.held_stop_frame(KEY, 2 * fr.S)
     )
@@ -186,29 +160,13 @@ def test_the_freshness_scenarios_on_the_firmware(fw, name):
         assert [a for a in applied if a.reason == 4 and a.counter in sc.held] == []
 
 
-def reboot_run(fw, reset_after_ee: int):
-    """A mission heard live; a power cycle right after EEPROM byte write ``reset_after_ee``;
-    the whole mission replayed at the second boot, then live traffic."""
-    counter, clock = time_counter(None)
-    t0 = T0 + BOOT_US
-    mission = transmit(KEY, 120, seed=11, counter=counter, clock=clock, t0_us=t0)
-    t_replay = end_us(mission) + 1_300_000  # after the reboot (the second boot's second)
-    replay = at_link_rate(t_replay, frames_of(mission))
-    t_live = replay[-1][0] + 300_000
-    live = transmit(KEY, 100, seed=12, counter=counter, clock=clock, t0_us=t_live)
-    chunks = on_time(mission) + replay + on_time(live)
-    extra = [f'reset_after_ee {reset_after_ee}'] if reset_after_ee else []
-    resets = [] if reset_after_ee else [end_us(mission) + 100_000 - T0]
-    return run(fw, chunks, T0, end_us(live) + 500_000, extra=extra, resets=resets), t_replay
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize('k', [0, 3, 10, 16])
 def test_a_reboot_anywhere_in_the_eeprom_window_replays_nothing(fw, k):
     """Power cycles: between writes (0), in the boot's reservation write (byte 3: a torn cell;
     10: complete) and in a background reservation write while frames run (16: torn). After
     each, the recorded mission replayed whole: no counter executes twice, none from before."""
-    tr, t_replay = reboot_run(fw, k)
+    tr, _ = ra.reboot_run(fw, KEY, k)
     assert len(tr.resets) == 1 and len(tr.ready) >= 1
     applied, _ = ra.model_steps(tr, KEY)
     m = ra.compare(tr, applied)
