@@ -205,10 +205,13 @@ def main() -> int:
         m, applied = check(tr)
         held = [a for a in applied if any(a.directions) and a.counter in sc.held]
         c = tr.counters
+        note = ' (accepted by design: within max_frame_age)' if '0.4' in name else ''
+        cold = tr.var16(fw.elf, 'nv_cold_writes') - 1  # the boot's reservation write is one
         print(
             f'| {name} | {m.executed} / {m.expected}, {m.equal_directions} | '
-            f'{m.max_dev_us:.0f} us | {len(held)} steps from held frames; stale_time '
-            f'{c["stale_time"]}, clock_jumps {c["clock_jumps"]}, loss_trips {c["loss_trips"]} |'
+            f'{m.max_dev_us:.0f} us | {len(held)} steps from held frames{note}; stale_time '
+            f'{c["stale_time"]}, clock_jumps {c["clock_jumps"]}, loss_trips {c["loss_trips"]}, '
+            f'frames that waited for an EEPROM write {cold} |'
         )
     for p in (Path('/tmp/bench_fw_ctr_a'), Path('/tmp/bench_fw_ctr_b')):
         p.unlink(missing_ok=True)

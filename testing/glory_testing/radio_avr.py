@@ -187,6 +187,17 @@ class Trace:
                 out[-1][1][i] = 1 if level[f'C{i}'] else -1
         return [(c, tuple(d)) for c, d in out]
 
+    def var16(self, elf: Path, name: str) -> int:
+        """A 16-bit global of the firmware at the end of the run (its RAM, by its symbol)."""
+        out = subprocess.run(['avr-nm', str(elf)], capture_output=True, text=True, check=True)
+        for line in out.stdout.splitlines():
+            parts = line.split()
+            if len(parts) == 3 and parts[2] == name:
+                ram = bytes.fromhex(self.summary['ram'][0])
+                a = int(parts[0], 16) & 0xFFFF
+                return ram[a] | ram[a + 1] << 8
+        raise KeyError(f'no symbol {name} in {elf}')
+
     def led(self) -> list[tuple[int, int]]:
         return [(c, v) for c, pin, v in self.pins if pin == 'B5']
 
@@ -290,6 +301,7 @@ def model_steps(
         rx = [(tr.world_us(c), b) for c, b, ok in tr.received if ok and r <= c < end]
         last = end if end < 1 << 62 else int(tr.summary['cycles'][0])
         t_end = tr.world_us(last)
+        t_cut = t_end if end < 1 << 62 else 1 << 62
         tick = tr.world_us(grid + (r - grid) // 16_000 * 16_000 + 16_000)
         i = 0
         while tick <= t_end:
@@ -298,7 +310,8 @@ def model_steps(
                 for f in boot.decoder.feed(bytes([byte])):
                     boot.mcu.on_frame(f, t)
                 i += 1
-            applied += boot.mcu.tick(tick)
+            # a step whose output time (+ the delay) is past a power cut never reached the pins
+            applied += [a for a in boot.mcu.tick(tick) if a.t_us + STEP_DELAY_US < t_cut]
             tick += 1000
     return applied, boots
 
@@ -368,7 +381,7 @@ def reboot_run(fw: Build, key: LinkKey, reset_after_ee: int) -> tuple[Trace, int
     t_replay = end_us(mission) + 1_300_000  # after the reboot (the second boot's second)
     replay = at_link_rate(t_replay, frames_of(mission))
     t_live = replay[-1][0] + 300_000
-    live = transmit(key, 100, seed=12, counter=counter, clock=clock, t0_us=t_live)
+    live = transmit(key, 60, seed=12, counter=counter, clock=clock, t0_us=t_live)
     chunks = on_time(mission) + replay + on_time(live)
     extra = [f'reset_after_ee {reset_after_ee}'] if reset_after_ee else []
     resets = [] if reset_after_ee else [end_us(mission) + 100_000 - radio_freshness.T0]

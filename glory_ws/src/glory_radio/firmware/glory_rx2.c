@@ -158,11 +158,12 @@ static int64_t allowance(grx2_t *s, int64_t now)
 {
     if (s->cfg.drift_ppm == 0)
         return 0;
-    int64_t span = s->cfg.max_pullback_us * 1000000 / (int64_t)s->cfg.drift_ppm;
-    if (s->ref_us < now - span)
-        s->ref_us = now - span;
+    if (s->ref_us < now - s->pull_span_us)
+        s->ref_us = now - s->pull_span_us;
     int64_t d = now - s->ref_us;
-    return (d > 0 ? d : 0) * (int64_t)s->cfg.drift_ppm / 1000000;
+    if (d < (int64_t)s->allow_zero_us) /* d * drift < 10^6: 0, as the division below */
+        return 0;
+    return d * (int64_t)s->cfg.drift_ppm / 1000000;
 }
 
 static int judge(grx2_t *s, uint64_t counter)
@@ -303,6 +304,10 @@ int grx2_init(grx2_t *s, const uint8_t key[16], const grx2_config_t *cfg, uint64
         return -1;
     }
     s->hw = *hw;
+    if (s->cfg.drift_ppm) {
+        s->pull_span_us = s->cfg.max_pullback_us * 1000000 / (int64_t)s->cfg.drift_ppm;
+        s->allow_zero_us = (1000000u + s->cfg.drift_ppm - 1) / s->cfg.drift_ppm;
+    }
     for (int i = 0; i < 8; i++)
         s->hk[i] = GRX2_B2S_IV[i];
     s->hk[0] ^= 0x01010000u ^ (16u << 8) ^ GRX2_MAC_BYTES;
@@ -650,6 +655,29 @@ int grx2_tick(grx2_t *s, uint32_t now_us, grx2_applied_t *out, int max_out)
     if (s->state == GRX2_STOPPING && !pending(s))
         s->state = s->link_alive ? GRX2_RUNNING : GRX2_HOLDING;
     return n;
+}
+
+/* The time left until `deadline` (0 when reached); `*best` keeps the smallest. */
+static void until(uint32_t now_us, uint32_t deadline, uint32_t *best)
+{
+    int32_t d = (int32_t)(deadline - now_us);
+    uint32_t left = d > 0 ? (uint32_t)d : 0;
+    if (left < *best)
+        *best = left;
+}
+
+uint32_t grx2_idle_us(const grx2_t *s, uint32_t now_us)
+{
+    uint32_t best = 0x7FFFFFFFu;
+    if (s->link_alive)
+        until(now_us, s->last_valid_us + s->cfg.watchdog_us + 1, &best);
+    if (s->have_step_rx)
+        until(now_us, s->last_step_rx_us + s->cfg.watchdog_us + 1, &best);
+    if (pending(s))
+        until(now_us, s->next_due_us, &best);
+    if (s->have_last_exec)
+        until(now_us, s->last_exec_us + 1000001u, &best);
+    return best;
 }
 
 void grx2_counters(const grx2_t *s, uint64_t out[GRX2_N_COUNTERS])

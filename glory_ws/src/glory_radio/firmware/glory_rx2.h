@@ -158,6 +158,10 @@ typedef struct {
     uint32_t last_valid_us, last_step_rx_us, next_due_us, last_exec_us, last_long_rx_us;
     /* the robot's clock: corrections not yet written, and where the drift allowance starts */
     int64_t ram_us, ref_us, floor_us;
+    /* the drift allowance's constants: its span (max_pullback / drift) and the age below
+     * which it is 0 (10^6 / drift, rounded up): no 64-bit division per frame */
+    int64_t pull_span_us;
+    uint32_t allow_zero_us;
     uint8_t ref_valid; /* the clock has been read once (a simulated world may have no time yet) */
     /* loss monitor: the window's first long frame and the frames accepted since */
     uint8_t loss_anchor;
@@ -188,6 +192,10 @@ int grx2_init(grx2_t *s, const uint8_t key[16], const grx2_config_t *cfg, uint64
 int grx2_feed(grx2_t *s, uint8_t byte, uint32_t now_us);
 /* Steps due at now_us (at most max_out; call again while it returns max_out). */
 int grx2_tick(grx2_t *s, uint32_t now_us, grx2_applied_t *out, int max_out);
+/* How long grx2_tick has nothing to do from now_us [us] (0: call it now): until the next due
+ * step, a watchdog's deadline or the step clock's memory of the last step expires (McuV2's
+ * next_event_us). A caller may skip its ticks until then and execute exactly the same. */
+uint32_t grx2_idle_us(const grx2_t *s, uint32_t now_us);
 void grx2_mac(const grx2_t *s, uint64_t counter, uint8_t head, const uint8_t *fseq,
               const uint8_t *body, uint8_t body_len, uint8_t tag[GRX2_MAC_BYTES]);
 void grx2_counters(const grx2_t *s, uint64_t out[GRX2_N_COUNTERS]);

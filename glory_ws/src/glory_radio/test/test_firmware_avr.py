@@ -9,6 +9,8 @@ simavr. The longer runs and every figure are in ``bench/bench_firmware.py``.
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 
 from glory_radio.channel import ChannelOptions, NoisyChannel
 from glory_radio.keys import LinkKey
@@ -161,11 +163,12 @@ def test_the_freshness_scenarios_on_the_firmware(fw, name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('k', [0, 3, 10, 16])
+@pytest.mark.parametrize('k', [0, 3, 16])
 def test_a_reboot_anywhere_in_the_eeprom_window_replays_nothing(fw, k):
-    """Power cycles: between writes (0), in the boot's reservation write (byte 3: a torn cell;
-    10: complete) and in a background reservation write while frames run (16: torn). After
-    each, the recorded mission replayed whole: no counter executes twice, none from before."""
+    """Power cycles: between writes (0), in the boot's reservation write (byte 3: a torn cell)
+    and in a background reservation write while frames run (16: torn); every byte of both
+    writes in bench_firmware.py. After each, the recorded mission replayed whole: no counter
+    executes twice, none from before the power cycle."""
     tr, _ = ra.reboot_run(fw, KEY, k)
     assert len(tr.resets) == 1 and len(tr.ready) >= 1
     applied, _ = ra.model_steps(tr, KEY)
@@ -190,3 +193,28 @@ def test_an_rtc_that_lost_time_refuses_everything_and_the_led_says_so(fw):
     edges = [c for c, _ in led if c > tr.ready[0]]
     periods = np.diff(edges) / ra.CYC_PER_US
     assert len(edges) > 10 and abs(np.median(periods) - 64_000) < 2000  # 8 Hz: 64 ms on/off
+
+
+def test_the_provisioning_image_puts_the_key_where_the_firmware_reads_it(tmp_path):
+    """provision.py's Intel HEX, decoded (checksums checked), is the EEPROM the simulated
+    robots above boot from: the key at 1008..1023, the counter ring blank."""
+    key_file = tmp_path / 'radio.key'
+    key_file.write_text(KEY.secret.hex() + '\n')
+    out = tmp_path / 'ee.hex'
+    script = ra.FIRMWARE / 'provision.py'
+    r = subprocess.run([sys.executable, str(script), str(key_file), str(out), '--erase-ring'])
+    assert r.returncode == 0 and out.stat().st_mode & 0o077 == 0
+    img = bytearray(b'\xff' * 1024)
+    for line in out.read_text().split():
+        rec = bytes.fromhex(line[1:])
+        assert sum(rec) & 0xFF == 0  # the record's checksum
+        n, addr, kind = rec[0], rec[1] << 8 | rec[2], rec[3]
+        if kind == 0:
+            img[addr : addr + n] = rec[4 : 4 + n]
+    assert bytes(img) == ra.eeprom_image(KEY)
+    # an all-ones key (an erased EEPROM) is refused with the reason
+    key_file.write_text('ff' * 16 + '\n')
+    r = subprocess.run(
+        [sys.executable, str(script), str(key_file), str(out)], capture_output=True, text=True
+    )
+    assert r.returncode == 2 and 'no key' in r.stderr

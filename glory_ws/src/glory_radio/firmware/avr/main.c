@@ -103,6 +103,12 @@ static void arm(uint32_t t_us)
     }
 }
 
+static uint32_t last_rise;
+static uint8_t have_rise;
+
+/* The next step's rising edge: at its time, but never sooner than the catch-up period after the
+ * previous one (steps that come late, after a frame waited for an EEPROM write, go out at the
+ * fastest rate the receiver ever schedules, never in a burst a motor cannot follow). */
 static void arm_next(void)
 {
     if (!sq_len) {
@@ -111,6 +117,8 @@ static void arm_next(void)
     }
     out_high = 0;
     out_t = sq[sq_head].t_us;
+    if (have_rise && (int32_t)(out_t - (last_rise + CFG_CATCHUP_US)) < 0)
+        out_t = last_rise + CFG_CATCHUP_US;
     arm(out_t - DIR_SETUP_US);
 }
 
@@ -123,11 +131,14 @@ ISR(TIMER1_COMPA_vect)
         const volatile step_ev_t *e = &sq[sq_head];
         uint8_t moving = e->step;
         DIR_PORT = (uint8_t)((DIR_PORT & ~moving) | (e->dir & moving));
-        while ((int32_t)(now_us() - t) < 0) {
+        uint32_t now;
+        while ((int32_t)((now = now_us()) - t) < 0) {
         }
         STEP_PORT |= moving;
+        last_rise = now;
+        have_rise = 1;
         out_high = 1;
-        out_t = t + STEP_HIGH_US;
+        out_t = now + STEP_HIGH_US;
         arm(out_t);
         return;
     }
@@ -414,6 +425,8 @@ static void __attribute__((noinline)) start(void)
 int main(void)
 {
     static grx2_applied_t out[4];
+    uint32_t tick_at = 0; /* grx2_tick has nothing to do before this (grx2_idle_us) */
+    uint8_t fed = 1;      /* a frame came since the last grx2_tick */
     board_init();
     sei();
     start();
@@ -437,16 +450,23 @@ int main(void)
             PORTD |= _BV(PROF_FRAME);
             grx2_feed(&rx, 0, t);
             PORTD &= (uint8_t)~_BV(PROF_FRAME);
+            fed = 1;
             break;
         }
         if (tick_flag) {
             tick_flag = 0;
-            int n;
-            do {
-                n = grx2_tick(&rx, now_us(), out, 4);
-                for (int i = 0; i < n; i++)
-                    push_step(&out[i]);
-            } while (n == 4);
+            uint32_t now = now_us();
+            /* grx2_tick only when it has something to do (a frame may have changed that) */
+            if (fed || (int32_t)(now - tick_at) >= 0) {
+                int n;
+                do {
+                    n = grx2_tick(&rx, now, out, 4);
+                    for (int i = 0; i < n; i++)
+                        push_step(&out[i]);
+                } while (n == 4);
+                tick_at = now + grx2_idle_us(&rx, now);
+                fed = 0;
+            }
             led_update();
             if (!glory_state && (uint8_t)led_ms % 128 == 0) { /* every 128 ms */
                 nv_base_fast = nv_base();
