@@ -462,3 +462,37 @@ def test_fuzz_under_asan_and_ubsan_for_20_s():
     assert r.returncode == 0 and r.violations == 0, r.stderr
     assert 'runtime error' not in r.stderr and 'AddressSanitizer' not in r.stderr, r.stderr
     assert r.iterations > 100 and r.frames_ok > 100 and r.steps > 100
+
+
+def test_ticking_only_when_grx2_idle_us_says_so_executes_the_same(lib):
+    """grx2_idle_us (McuV2.next_event_us in C): a caller that skips its 1 ms ticks while the
+    receiver has nothing to do (the AVR firmware) executes exactly what one ticking every
+    millisecond executes, on a noisy stream with pauses and stop sequences."""
+    lib.grx2_idle_us.argtypes = [ctypes.c_void_p, ctypes.c_uint32]
+    lib.grx2_idle_us.restype = ctypes.c_uint32
+    t0 = 10**15
+    rng = np.random.default_rng(4)
+    pauses = {int(k): int(rng.integers(300_000, 900_000)) for k in rng.integers(0, 600, 6)}
+    tx = transmit(KEY, 600, seed=3, stop_every=20, t0_us=t0, pauses=pauses)
+    channel = NoisyChannel(ChannelOptions(ber=1e-3, p_drop=1e-3, seed=8))
+    chunks = through_channel(tx, channel, seed=9)
+    outs = []
+    for skip in (False, True):
+        rx = CReceiver(lib, now_us=t0)
+        out, i, fed, due = [], 0, True, t0
+        for t in range(t0 + 1000, chunks[-1][0] + 2_000_000, 1000):
+            while i < len(chunks) and chunks[i][0] < t:
+                rx.rtc.world_us = chunks[i][0]
+                for b in chunks[i][1]:
+                    lib.grx2_feed(rx.state, b, chunks[i][0] & U32)
+                fed = True
+                i += 1
+            rx.rtc.world_us = t
+            if skip and not fed and t < due:
+                continue
+            n = lib.grx2_tick(rx.state, t & U32, rx.out, 4096)
+            out += [(tuple(a.directions), a.counter, a.index, a.t_us) for a in rx.out[:n]]
+            due, fed = t + lib.grx2_idle_us(rx.state, t & U32), False
+        outs.append((out, rx.counters()))
+    assert outs[0] == outs[1] and len(outs[0][0]) > 1000
+    assert outs[0][1]['watchdog_trips'] >= 3 and outs[0][1]['stop_runs'] >= 1
