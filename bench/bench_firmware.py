@@ -140,12 +140,15 @@ def main() -> int:
         want = [a.t_us for a in applied if any(a.directions)]
         got = [tr.world0_us + c / 16 for c, _ in tr.steps()]
         dev = np.array(got[: len(want)]) - np.array(want) - ra.STEP_DELAY_US
+        jit = dev - dev.mean()  # the edge against its schedule, the constant latency removed
+        late = tr.var16(fw.elf if rate == 100 else fw200.elf, 'steps_late')
         figure(
             f'step edges at {rate} steps/s: pins vs the model (+{ra.STEP_DELAY_US / 1000:g} ms '
             'output delay)',
             f'{m.executed} steps, directions {"equal" if m.equal_directions else "DIFFER"}; '
-            f'deviation {dev.mean():.1f} us mean, jitter (max - min) {np.ptp(dev):.1f} us, '
-            f'worst |dev| {np.abs(dev).max():.1f} us (target <= 50 us)',
+            f'constant latency {dev.mean():.1f} us; jitter {jit.std():.1f} us rms, '
+            f'{2 * jit.std():.1f} us at 2 sigma, worst {np.abs(jit).max():.1f} us (target '
+            f'<= 50 us); worst |dev| {np.abs(dev).max():.1f} us; {late} steps output late',
         )
 
     # -- differential streams ------------------------------------------------------------------

@@ -33,7 +33,7 @@
 /* The step output runs this long after the receiver's schedule (grx2_tick's t_us), so that
  * every edge is set by the timer's compare unit on time whatever the main loop is doing (a
  * frame's MAC, a tick): the receiver's times plus a constant, not plus the loop's latency. */
-#define STEP_DELAY_US 4000UL
+#define STEP_DELAY_US 5000UL
 /* A step is one period of a square wave: STEP high for half of the shortest step interval
  * (the catch-up period), then low until the next step. */
 #define STEP_HIGH_US (CFG_CATCHUP_US / 2)
