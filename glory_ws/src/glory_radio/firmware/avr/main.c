@@ -4,7 +4,8 @@
  * - UART receive interrupt -> a 64-byte ring (with the time of every frame delimiter) ->
  *   grx2_feed in the main loop.
  * - Timer1 (16 MHz / 8) is the step clock: a 32-bit microsecond counter (grx2's now_us), the
- *   1 ms tick (compare B: grx2_tick, the LED, the background work) and the step edges
+ *   1 ms ticks (compare B: grx2_tick at each whole millisecond, the LED, the background work,
+ *   in time order with the frames) and the step edges
  *   (compare A): every step the receiver schedules at t_us is output at t_us + STEP_DELAY_US,
  *   DIR set DIR_SETUP_US before the rising STEP edge, STEP high for STEP_HIGH_US.
  * - Timer0 counts the DS3231's 32.768 kHz output on T0: the robot's clock (grx2's
@@ -40,14 +41,15 @@ void paint_stack(void)
 /* ------------------------------------------------------------------ step clock (Timer1) */
 
 static volatile uint32_t t1_ovf;
-static volatile uint8_t tick_flag;
+static volatile uint8_t ticks_due; /* 1 ms ticks not yet run (at TICK_US multiples) */
 
 ISR(TIMER1_OVF_vect) { t1_ovf++; }
 
 ISR(TIMER1_COMPB_vect)
 {
     OCR1B += (uint16_t)(2 * TICK_US);
-    tick_flag = 1;
+    if (ticks_due < 255)
+        ticks_due++;
 }
 
 /* The step clock [us], wrapping at 2^32 (71.6 min). */
@@ -135,7 +137,7 @@ ISR(TIMER1_COMPA_vect)
         while ((int32_t)((now = now_us()) - t) < 0) {
         }
         STEP_PORT |= moving;
-        last_rise = now;
+        last_rise = (int32_t)(now - t) > 100 ? now : t; /* late: space from the real edge */
         have_rise = 1;
         out_high = 1;
         out_t = now + STEP_HIGH_US;
@@ -436,10 +438,22 @@ int main(void)
     UCSR0A = 0;
     UCSR0C = _BV(UCSZ01) | _BV(UCSZ00); /* 8N1 */
     UCSR0B = _BV(RXEN0) | _BV(RXCIE0);
+    /* The ticks run at the step clock's whole milliseconds, each with its own time, and in
+     * order with the frames by their delimiters' times: the receiver sees the times the
+     * Python model sees, however late the loop gets to them. */
+    uint32_t tick_us;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+    {
+        ticks_due = 0;
+        tick_us = (now_us() / TICK_US + 1) * TICK_US;
+    }
     for (;;) {
-        /* The received bytes, up to the end of one frame (then a tick may be due). */
+        /* The received bytes, up to the end of one frame; a frame whose delimiter came at or
+         * after the oldest due tick waits for that tick. */
         while (rx_tail != rx_head) {
             uint8_t b = rx_buf[rx_tail];
+            if (b == 0 && ticks_due && (int32_t)(rx_time[rxt_tail] - tick_us) >= 0)
+                break;
             rx_tail = (uint8_t)((rx_tail + 1) % RX_LEN);
             if (b) {
                 grx2_feed(&rx, b, 0);
@@ -453,9 +467,10 @@ int main(void)
             fed = 1;
             break;
         }
-        if (tick_flag) {
-            tick_flag = 0;
-            uint32_t now = now_us();
+        if (ticks_due) {
+            ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { ticks_due--; }
+            uint32_t now = tick_us;
+            tick_us += TICK_US;
             /* grx2_tick only when it has something to do (a frame may have changed that) */
             if (fed || (int32_t)(now - tick_at) >= 0) {
                 int n;
@@ -475,7 +490,7 @@ int main(void)
             rtc_background();
         }
         cli();
-        if (rx_tail == rx_head && !tick_flag) {
+        if (rx_tail == rx_head && !ticks_due) {
             sleep_enable();
             sei();
             sleep_cpu();
