@@ -218,3 +218,9 @@ def test_the_provisioning_image_puts_the_key_where_the_firmware_reads_it(tmp_pat
         [sys.executable, str(script), str(key_file), str(out)], capture_output=True, text=True
     )
     assert r.returncode == 2 and 'no key' in r.stderr
+
+
+def test_a_machine_without_the_toolchain_is_told_how_to_install_it(monkeypatch):
+    monkeypatch.setattr(ra.shutil, 'which', lambda name: None)
+    msg = ra.missing_tools()
+    assert 'avr-gcc (gcc-avr)' in msg and ra.APT in msg
