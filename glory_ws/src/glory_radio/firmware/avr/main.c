@@ -18,9 +18,7 @@
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <avr/sleep.h>
-#include <string.h>
 #include <util/atomic.h>
-#include <util/delay_basic.h>
 
 #include "board.h"
 #include "config.h"
@@ -30,7 +28,7 @@
 
 /* ------------------------------------------------------------------ stack paint */
 
-extern uint8_t _end, __stack;
+extern uint8_t _end;
 void paint_stack(void) __attribute__((naked, used, section(".init3")));
 void paint_stack(void)
 {
@@ -220,8 +218,9 @@ volatile uint16_t rtc_write_fail;
 
 ISR(TIMER0_OVF_vect) { t0_ovf++; }
 
-/* 32.768 kHz ticks since the clock was synchronised (never backwards, as now_us). */
-static uint32_t t0_last;
+/* 32.768 kHz ticks since the clock was synchronised, 64 bits (32 would wrap after 36 hours),
+ * never backwards (as now_us). */
+static uint64_t t0_last;
 static uint64_t t0_ticks(void)
 {
     uint8_t sreg = SREG;
@@ -230,8 +229,8 @@ static uint64_t t0_ticks(void)
     uint32_t o = t0_ovf;
     if ((TIFR0 & _BV(TOV0)) && c < 0x80)
         o++;
-    uint32_t r = (o << 8) | c;
-    if ((int32_t)(r - t0_last) < 0)
+    uint64_t r = (uint64_t)o << 8 | c;
+    if (r < t0_last)
         r = t0_last;
     else
         t0_last = r;
