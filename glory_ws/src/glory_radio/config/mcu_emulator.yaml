@@ -12,6 +12,7 @@ mcu_emulator:
     storage_file: ''            # modelled EEPROM and RTC; '' = key_file + '.eeprom'
     rtc_world: system           # the RTC's world: the system clock ('ros': the node clock)
     rtc_drift_ppm: 2.0          # the modelled RTC's drift (DS3231: within +-2 ppm)
+    backend: python             # v2 receiver: python, or avr (the firmware in simavr)
     eeprom_slots: 64            # counter ring cells (wear levelling)
     eeprom_endurance: 100000    # rated writes per cell
     alarm_burst: 10             # rejected frames per diagnostics period -> ERROR

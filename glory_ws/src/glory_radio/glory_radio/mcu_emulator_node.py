@@ -7,11 +7,13 @@ publishes every executed step on glory/mcu/applied (glory_msgs/MotorCommand, ``s
 executed steps), holds and stop-sequence steps included, plus /diagnostics with the alarms.
 The watchdog and the step clock run on the monotonic clock (the link is real time); the
 robot's battery-backed RTC (``nvstore.FileRtc``, kept in ``storage_file`` with the EEPROM) on
-the system clock (or the node clock with ``rtc_world: ros``).
+the system clock (or the node clock with ``rtc_world: ros``). With ``backend: avr`` the
+receiver is the robot's firmware in simavr, in real time (``glory_radio.avr_backend``).
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 import threading
 import time
 
@@ -23,6 +25,7 @@ from glory_msgs.msg import MotorCommand
 from rclpy.node import Node
 import serial
 
+from glory_radio.avr_backend import AvrBackend, AvrBackendError
 from glory_radio.emulator_io import PtyEndpoint, SerialSource
 from glory_radio.keys import KeyFileError
 from glory_radio.mcu import McuOptions
@@ -67,6 +70,14 @@ PARAMS = [
         unit='ppm',
         min=-100.0,
         max=100.0,
+    ),
+    Param(
+        'backend',
+        'python',
+        "v2: the receiver: 'python' (glory_radio.mcu_v2) or 'avr' (the robot's firmware on a "
+        'simulated ATmega328P, in real time, glory_radio.avr_backend: `make firmware` first; '
+        'it publishes the steps its STEP pins make, holds aside)',
+        choices=('python', 'avr'),
     ),
     Param(
         'eeprom_slots', 64, 'v2: EEPROM cells of the counter ring (wear levelling)', min=1, max=256
@@ -142,6 +153,12 @@ class McuEmulator(Node):
                 "frame's time (reset, or a simulation restarted its clock): moved up to it"
             )
         rtc_state = 'ok' if rtc.read_us() is not None else 'no time yet, or LOST'
+        if p['backend'] == 'avr':
+            rx = AvrBackend(rx, key, Path(storage), opts.step_rate)
+            self.get_logger().info(
+                f"backend 'avr': the robot's firmware in simavr, EEPROM {rx.eeprom} (the Python "
+                'receiver beside it for the diagnostics)'
+            )
         return rx, (
             f'protocol v2 (authenticated, key id {key.fingerprint}), step clock '
             f'{opts.step_rate:g} steps/s, storage {storage} (counters from '
@@ -216,8 +233,10 @@ class McuEmulator(Node):
         self._quit.set()
         self._thread.join(2.0)
         self.source.close()
+        if isinstance(self.rx, AvrBackend):
+            self.rx.close()
         super().destroy_node()
 
 
 def main(args=None) -> int:
-    return run_node(McuEmulator, DESCRIPTION, PARAMS, args, errors=(KeyFileError,))
+    return run_node(McuEmulator, DESCRIPTION, PARAMS, args, errors=(KeyFileError, AvrBackendError))

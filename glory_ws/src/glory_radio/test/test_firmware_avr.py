@@ -224,3 +224,54 @@ def test_a_machine_without_the_toolchain_is_told_how_to_install_it(monkeypatch):
     monkeypatch.setattr(ra.shutil, 'which', lambda name: None)
     msg = ra.missing_tools()
     assert 'avr-gcc (gcc-avr)' in msg and ra.APT in msg
+
+
+@pytest.mark.slow
+def test_the_emulator_node_runs_the_real_firmware_with_backend_avr(
+    fw, start_node, ros_node, tmp_path
+):
+    """bridge -> pty -> mcu_emulator with ``backend: avr``: the steps on /glory/mcu/applied
+    are the simulated firmware's STEP pins (the planner's (0, 1, 0, 0)); its counters are on
+    /diagnostics beside the Python receiver's; the bridge killed, the firmware holds."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from glory_common.qos import COMMANDS
+    from glory_msgs.msg import MotorCommand
+    from glory_radio.keys import ensure_key_file
+    from glory_testing import script_path, wait_for
+    from glory_testing.radio_nodes import PlannerThread, diag_values
+
+    key = ensure_key_file(tmp_path / 'radio.key')
+    common = {'key_file': str(key), 'diagnostics_period': 0.3}
+    applied = ros_node.collect(MotorCommand, '/glory/mcu/applied', COMMANDS)
+    diags = ros_node.collect(DiagnosticArray, '/diagnostics')
+    pub = ros_node.node.create_publisher(MotorCommand, '/glory/motor_cmd', COMMANDS)
+    emu = start_node(
+        script_path('glory_radio', 'mcu_emulator.py'),
+        params={'create_pty': True, 'pty_link': str(tmp_path / 'rx'), 'backend': 'avr', **common},
+    )
+    emu.wait_log('pty ready')
+    bridge = start_node(
+        script_path('glory_radio', 'radio_bridge_node.py'),
+        params={'port': str(tmp_path / 'rx'), **common},
+    )
+    bridge.wait_log('open at')
+    wait_for(lambda: pub.get_subscription_count() >= 1, 15)
+    planner = PlannerThread(pub)
+    planner.running.set()
+    try:
+        wait_for(lambda: len(applied.messages) >= 100, 40)
+        assert {tuple(m.direction) for m in applied.messages} == {(0, 1, 0, 0)}
+        name = 'glory_radio: mcu_emulator'
+        # the firmware's counters come once per simulated second
+        v = wait_for(
+            lambda: (d := diag_values(diags, name)) and int(d.get('avr_frames_ok', 0)) > 10 and d,
+            10,
+        )
+        assert v['backend'] == 'avr' and int(v['avr_steps']) > 10
+        assert int(v['avr_mac_fail']) == 0
+    finally:
+        planner.close()
+    bridge.stop()
+    n = len(applied.messages)
+    wait_for(lambda: int(diag_values(diags, name).get('avr_watchdog_trips', 0)) >= 1, 10)
+    assert len(applied.messages) - n <= 25  # what was on its way, then nothing: it holds

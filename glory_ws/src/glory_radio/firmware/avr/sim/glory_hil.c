@@ -25,6 +25,19 @@
  *   I SECOND BUSY       CPU cycles not asleep in that simulated second
  *   X NAME VALUE...     the summary at the end (uart latency, stack, counters, eeprom, baud)
  * Exit status 0; 2 on a bad script or firmware, with a one-line reason.
+ *
+ *   glory_hil --live FIRMWARE.elf EEPROM_FILE
+ *
+ * Live: the firmware in real time (paced to this computer's clock, which is also the DS3231's
+ * world), its UART fed with the bytes read from stdin (at most one per byte time), the EEPROM
+ * loaded from EEPROM_FILE (1024 bytes) and saved back every simulated second and at the end of
+ * stdin. stdout, one line per event: `S WORLD_US D1 D2 D3 D4` for every step the motors make
+ * (the rising STEP edges, each moving motor's direction from its DIR pin), `C N0 .. N34` the
+ * receiver's counters every second. The emulator node's `backend: avr` (glory_radio.avr_backend).
+ *
+ * Debugging (environment): GLORY_HIL_LOG=N simavr's log level, GLORY_HIL_TWI=1 the I2C
+ * messages, GLORY_HIL_PROFILE=S a histogram of the PCs after second S, GLORY_HIL_IRQTRACE=A,B
+ * the interrupt vectors entered between A and B us.
  */
 #define _GNU_SOURCE
 #include <inttypes.h>
@@ -32,6 +45,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/select.h>
+#include <sys/time.h>
+#include <unistd.h>
 
 #include "avr_eeprom.h"
 #include "avr_ioport.h"
@@ -80,6 +96,11 @@ static uint8_t eeprom_init[1024];
 static size_t eeprom_init_len;
 static long reset_after_ee = -1;
 static int want_reset, done;
+static int live;                   /* --live: real time, bytes from stdin, steps to stdout */
+static uint8_t dir_level[4];       /* the DIR pins */
+static uint64_t group_cycle;       /* the rising STEP edges of the step being reported */
+static int8_t group_dir[4];
+static int group_open;
 static avr_uart_t *uart;
 static avr_irq_t *uart_in;
 
@@ -173,6 +194,16 @@ static void pin_changed(struct avr_irq_t *irq, uint32_t value, void *param)
         return;
     }
     fprintf(trace, "P %" PRIu64 " %s %u\n", c, name, value & 1);
+    if (name[0] == 'C' && name[1] < '4')
+        dir_level[name[1] - '0'] = value & 1;
+    if (live && name[0] == 'B' && name[1] < '4' && (value & 1)) {
+        if (!group_open || group_cycle != c) {
+            memset(group_dir, 0, sizeof group_dir);
+            group_open = 1;
+            group_cycle = c;
+        }
+        group_dir[name[1] - '0'] = dir_level[name[1] - '0'] ? 1 : -1;
+    }
 }
 
 static uint64_t irq_lo, irq_hi;
@@ -464,18 +495,113 @@ static void boot(void)
     schedule_next();
 }
 
+static void save_eeprom(const char *path)
+{
+    uint8_t ee[1024];
+    avr_eeprom_desc_t g = {ee, 0, sizeof ee};
+    avr_ioctl(avr, AVR_IOCTL_EEPROM_GET, &g);
+    char tmp[4200];
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    FILE *f = fopen(tmp, "wb");
+    if (!f || fwrite(ee, 1, sizeof ee, f) != sizeof ee || fclose(f) || rename(tmp, path))
+        fprintf(stderr, "glory_hil: cannot save the EEPROM to '%s'\n", path);
+}
+
+static void print_counters(void)
+{
+    if (!counters_ptr_addr)
+        return;
+    unsigned p = avr->data[counters_ptr_addr & 0xFFFF] |
+                 avr->data[(counters_ptr_addr & 0xFFFF) + 1] << 8;
+    printf("C");
+    for (unsigned i = 0; i < 35; i++) {
+        uint32_t v = 0;
+        for (int k = 3; k >= 0; k--)
+            v = v << 8 | avr->data[p + 4 * i + k];
+        printf(" %" PRIu32, v);
+    }
+    printf("\n");
+}
+
+/* Live: report the finished step, keep the simulation at the wall clock, take stdin's bytes.
+ * 1 when the simulation must wait (it is ahead of the wall clock). */
+static int live_step(int64_t wall0, uint64_t *last_byte_us, uint64_t *next_report,
+                     const char *ee_file)
+{
+    if (group_open && avr->cycle > group_cycle) {
+        group_open = 0;
+        printf("S %" PRId64 " %d %d %d %d\n", world0_us + (int64_t)(group_cycle / CYC_PER_US),
+               group_dir[0], group_dir[1], group_dir[2], group_dir[3]);
+    }
+    if (avr->cycle >= *next_report) {
+        *next_report += F_CPU;
+        print_counters();
+        save_eeprom(ee_file);
+    }
+    struct timeval tv;
+    gettimeofday(&tv, NULL);
+    int64_t wall = (int64_t)tv.tv_sec * 1000000 + tv.tv_usec - wall0;
+    uint64_t sim_us = avr->cycle / CYC_PER_US;
+    int ahead = (int64_t)sim_us >= wall;
+    fd_set fds;
+    FD_ZERO(&fds);
+    FD_SET(0, &fds);
+    struct timeval wait = {0, ahead ? 1000 : 0};
+    if (!ahead && (sim_us & 1023)) /* behind: look at stdin every ~1 ms of simulated time */
+        return 0;
+    if (select(1, &fds, NULL, NULL, &wait) > 0) {
+        uint8_t buf[256];
+        ssize_t n = read(0, buf, sizeof buf);
+        if (n <= 0) {
+            save_eeprom(ee_file);
+            done = 1;
+            return 1;
+        }
+        int idle = next_cmd >= n_cmds;
+        for (ssize_t i = 0; i < n && n_cmds < MAX_CMDS; i++) {
+            uint64_t t = sim_us + 100 > *last_byte_us + 1613 ? sim_us + 100 : *last_byte_us + 1613;
+            cmds[n_cmds++] = (cmd_t){t, 'b', buf[i]};
+            *last_byte_us = t;
+        }
+        if (idle)
+            schedule_next();
+    }
+    return ahead;
+}
+
 int main(int argc, char **argv)
 {
-    if (argc != 4)
-        die("usage: glory_hil FIRMWARE.elf SCRIPT TRACE");
+    if (argc == 4 && !strcmp(argv[1], "--live")) {
+        live = 1;
+        argv++; /* FIRMWARE.elf EEPROM_FILE */
+    } else if (argc != 4) {
+        die("usage: glory_hil FIRMWARE.elf SCRIPT TRACE, or glory_hil --live FIRMWARE.elf "
+            "EEPROM_FILE");
+    }
     static union {
         elf_firmware_t f;
         char pad[1 << 16];
     } fw;
     if (elf_read_firmware(argv[1], &fw.f))
         die("cannot read firmware '%s' (build it: make firmware)", argv[1]);
-    load_script(argv[2]);
-    trace = fopen(argv[3], "w");
+    const char *ee_file = NULL;
+    if (live) {
+        ee_file = argv[2];
+        FILE *f = fopen(ee_file, "rb");
+        if (!f || fread(eeprom_init, 1, sizeof eeprom_init, f) != sizeof eeprom_init)
+            die("cannot read 1024 bytes of EEPROM from '%s'", ee_file);
+        fclose(f);
+        eeprom_init_len = sizeof eeprom_init;
+        struct timeval tv;
+        gettimeofday(&tv, NULL);
+        world0_us = (int64_t)tv.tv_sec * 1000000 + tv.tv_usec;
+        cmds = calloc(MAX_CMDS, sizeof *cmds);
+        trace = fopen("/dev/null", "w");
+        setvbuf(stdout, NULL, _IOLBF, 0);
+    } else {
+        load_script(argv[2]);
+        trace = fopen(argv[3], "w");
+    }
     if (!trace)
         die("cannot write trace '%s'", argv[3]);
     avr = avr_make_mcu_by_name("atmega328p");
@@ -536,7 +662,11 @@ int main(int argc, char **argv)
     uint32_t sp_min_pc = 0;
     static uint32_t pc_hist[0x4000];
     int prof = getenv("GLORY_HIL_PROFILE") ? atoi(getenv("GLORY_HIL_PROFILE")) : 0;
+    int64_t wall0 = world0_us;
+    uint64_t last_byte_us = 0, next_report = F_CPU;
     while (!done) {
+        if (live && live_step(wall0, &last_byte_us, &next_report, ee_file))
+            continue;
         uint64_t c0 = avr->cycle;
         int sleeping = avr->state == cpu_Sleeping;
         int st = avr_run(avr);
