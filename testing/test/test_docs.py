@@ -15,7 +15,10 @@ from pathlib import Path
 import re
 import subprocess
 
+import pytest
 import yaml
+
+pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[2]
 # Names of other projects that the docs mention on purpose.

@@ -7,10 +7,12 @@ import time
 from glory_msgs.msg import MotorCommand
 from glory_testing import DomainLease, wait_for
 import numpy as np
+import pytest
 
 ECHO = Path(__file__).parents[1] / 'nodes' / 'echo_motor_cmd.py'
 
 
+@pytest.mark.slow
 def test_motor_command_round_trip_through_a_node_process(start_node, ros_node):
     proc = start_node(ECHO, params={'offset': 1000})
     proc.wait_log('echo ready')
@@ -29,6 +31,7 @@ def test_motor_command_round_trip_through_a_node_process(start_node, ros_node):
         assert b.direction.dtype == np.int8
 
 
+@pytest.mark.slow
 def test_sigint_stops_the_node_cleanly(start_node):
     proc = start_node(ECHO)
     proc.wait_log('echo ready')
@@ -47,6 +50,7 @@ def test_domain_leases_are_exclusive():
         b.release()
 
 
+@pytest.mark.slow
 def test_domain_is_isolated(start_node, ros_node):
     """A node started on another domain is never matched from the test's domain."""
     other = DomainLease()

@@ -158,6 +158,7 @@ for _, module_name, _ in NODES:
     SAMPLE += [c for c in rows if c[4] == 'type'][:1] + [c for c in rows if c[4] == 'range'][:1]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ('module_name', 'script', 'package', 'param', 'what', 'value'),
     SAMPLE,

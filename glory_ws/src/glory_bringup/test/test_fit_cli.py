@@ -20,6 +20,8 @@ import numpy as np
 import pytest
 import yaml
 
+pytestmark = pytest.mark.slow
+
 QUAT0 = preset_quaternion('paper_6_1')
 MISSION = Path(__file__).resolve().parents[1] / 'scripts' / 'mission.py'
 

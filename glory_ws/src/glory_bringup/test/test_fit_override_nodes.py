@@ -25,6 +25,8 @@ from glory_testing import script_path
 import pytest
 import yaml
 
+pytestmark = pytest.mark.slow
+
 MISSION = Path(__file__).resolve().parents[1] / 'scripts' / 'mission.py'
 SIM = script_path('glory_sim', 'sim_node.py')
 PLANNER = script_path('glory_planner', 'planner_node.py')

@@ -20,6 +20,8 @@ from glory_testing import script_path, wait_for
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+pytestmark = pytest.mark.slow
+
 MISSION = Path(__file__).parents[1] / 'scripts' / 'mission.py'
 PLANNER = script_path('glory_planner', 'planner_node.py')
 MARKERS = Path(__file__).parents[1] / 'scripts' / 'markers_node.py'

@@ -48,6 +48,7 @@ def test_path_keeps_spaced_points_and_rejects_nan():
         MarkerOptions(shell_radius=0)
 
 
+@pytest.mark.slow
 def test_node_publishes_ball_stripes_spokes_weights_goal_line_path(start_node, ros_node):
     proc = start_node(NODE, ros_args=['--params-file', str(CONFIG)])
     proc.wait_log('markers ready', 20)
@@ -113,6 +114,7 @@ def test_zero_quaternion_draws_the_identity_orientation():
     assert np.allclose(geo.spokes[0, 1], [0, 0, 0.29 + MarkerOptions().spoke_length])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('bad', ['shell_radius:=-1', 'path_max_points:=-3', 'rate:=0'])
 def test_out_of_range_parameter_is_one_line_and_exit_2(start_node, bad):
     proc = start_node(NODE, ros_args=['-p', bad])

@@ -19,6 +19,8 @@ from glory_testing import wait_for
 from nav_msgs.msg import Odometry
 import pytest
 
+pytestmark = pytest.mark.slow
+
 SRC = Path(__file__).resolve().parents[2]
 NODES = {  # script, its ready line, parameters
     'markers': (SRC / 'glory_bringup' / 'scripts' / 'markers_node.py', 'markers ready', {}),

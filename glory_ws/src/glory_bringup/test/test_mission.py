@@ -29,6 +29,8 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
+pytestmark = pytest.mark.slow
+
 MISSION = Path(__file__).parents[1] / 'scripts' / 'mission.py'
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(

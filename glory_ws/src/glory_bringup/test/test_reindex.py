@@ -21,8 +21,11 @@ from glory_testing import wait_for
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 import numpy as np
+import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Image
+
+pytestmark = pytest.mark.slow
 
 MISSION = Path(__file__).parents[1] / 'scripts' / 'mission.py'
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)

@@ -262,6 +262,7 @@ def test_a_bag_with_several_goals_reports_each_goal(tmp_path):
     assert m['goal_m'] == [1.0, 0.2] and m['mission_time_s'] == second['mission_time_s']
 
 
+@pytest.mark.slow
 def test_report_cli_prints_each_goal(tmp_path):
     import subprocess
 

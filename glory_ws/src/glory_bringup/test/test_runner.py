@@ -13,6 +13,9 @@ import signal
 import time
 
 from glory_testing import wait_for
+import pytest
+
+pytestmark = pytest.mark.slow
 
 HERE = Path(__file__).parent
 BRINGUP = HERE.parent / 'scripts' / 'bringup.py'

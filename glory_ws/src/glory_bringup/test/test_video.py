@@ -203,6 +203,7 @@ def _report(bag: Path, out: Path, video: Path):
     )
 
 
+@pytest.mark.slow
 def test_report_verb_writes_the_video_or_says_there_are_no_frames(tmp_path):
     _write_bag(tmp_path / 'with', frames=True)
     r = _report(tmp_path / 'with', tmp_path / 'r.png', tmp_path / 'm.mp4')

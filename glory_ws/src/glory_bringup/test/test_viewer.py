@@ -91,6 +91,7 @@ def _goal_json(x, y) -> bytes:
     return json.dumps({'header': header, 'pose': pose}).encode()
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(240)
 def test_client_publish_goal_only_and_bad_input_refused(start_node, ros_node):
     proc, url = _start_viewer(start_node)
@@ -163,6 +164,7 @@ def test_client_publish_goal_only_and_bad_input_refused(start_node, ros_node):
     c.close()
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(480)
 def test_slow_consumer_is_dropped_and_counted_never_stalling(start_node, ros_node):
     proc, url = _start_viewer(start_node, message_backlog=8)
@@ -208,6 +210,7 @@ def test_slow_consumer_is_dropped_and_counted_never_stalling(start_node, ros_nod
         feed.stop()
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(240)
 def test_twenty_connects_and_disconnects_mid_frame(start_node, ros_node):
     proc, url = _start_viewer(start_node)
@@ -249,6 +252,7 @@ def test_twenty_connects_and_disconnects_mid_frame(start_node, ros_node):
         feed.stop()
 
 
+@pytest.mark.slow
 def test_port_in_use_is_one_line_and_exit_2(start_node):
     with socket.socket() as s:
         s.bind(('127.0.0.1', 0))
@@ -262,6 +266,7 @@ def test_port_in_use_is_one_line_and_exit_2(start_node):
     assert 'Traceback' not in proc.log()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('bad', ['port:=70000', 'image_rate:=0', 'jpeg_quality:=0'])
 def test_out_of_range_parameter_exit_2(start_node, bad):
     proc = start_node(NODE, ros_args=['-p', bad])
@@ -270,6 +275,7 @@ def test_out_of_range_parameter_exit_2(start_node, bad):
     assert 'Traceback' not in proc.log()
 
 
+@pytest.mark.slow
 def test_non_loopback_bind_is_logged_and_offers_no_control(start_node):
     proc = start_node(NODE, params={'port': 0, 'host': '0.0.0.0'})
     proc.wait_log('viewer ready', 30)
@@ -318,6 +324,7 @@ def test_shipped_layout_is_the_built_one_and_names_served_topics():
     assert topics <= served, topics - served
 
 
+@pytest.mark.slow
 def test_goal_without_a_subscriber_is_refused_not_lost_silently(start_node):
     proc, url = _start_viewer(start_node)
     c = FoxgloveClient(url)

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow
+
 POSE = 'geometry_msgs/msg/PoseStamped'
 
 # (argv, exit code, text that must be in stderr)

@@ -10,7 +10,10 @@ import subprocess
 import sys
 import time
 
+import pytest
 import yaml
+
+pytestmark = pytest.mark.slow
 
 DISCOVERY_S = 60.0
 

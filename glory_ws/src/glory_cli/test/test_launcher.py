@@ -48,6 +48,7 @@ def test_make_setup_installed_the_launcher_from_the_template():
     assert os.access(LAUNCHER, os.X_OK)
 
 
+@pytest.mark.slow
 def test_without_a_real_ros2cli_it_runs_ours(launcher: Path):
     res = _run(
         launcher,
@@ -60,6 +61,7 @@ def test_without_a_real_ros2cli_it_runs_ours(launcher: Path):
     assert 'string data' in res.stdout
 
 
+@pytest.mark.slow
 def test_a_real_ros2_on_path_gets_the_command(launcher: Path, tmp_path: Path):
     real = tmp_path / 'opt_ros_bin'
     _fake(real, 'ros2', 'echo "real ros2: $*"')
@@ -70,6 +72,7 @@ def test_a_real_ros2_on_path_gets_the_command(launcher: Path, tmp_path: Path):
     assert res.stdout == 'real ros2: topic list -t\n'
 
 
+@pytest.mark.slow
 def test_another_glory_launcher_on_path_is_not_taken_for_ros2cli(launcher: Path, tmp_path: Path):
     other = tmp_path / 'other_venv_bin'
     _fake(other, 'ros2', '# glory-ros2-launcher\necho "wrong: another glory launcher"')
@@ -84,6 +87,7 @@ def test_another_glory_launcher_on_path_is_not_taken_for_ros2cli(launcher: Path,
     assert res.stdout.endswith('\nbool data\n')
 
 
+@pytest.mark.slow
 def test_a_python_with_ros2cli_outside_the_venv_gets_the_command(launcher: Path, tmp_path: Path):
     system = tmp_path / 'system_bin'
     _fake(

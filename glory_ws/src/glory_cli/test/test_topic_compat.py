@@ -29,6 +29,7 @@ from glory_msgs.msg import MotorCommand, PlannerStatus
 from glory_testing import wait_for
 from nav_msgs.msg import Odometry, Path
 import numpy as np
+import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import CameraInfo, Imu, JointState
@@ -313,6 +314,7 @@ def _reliable() -> QoSProfile:
     return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
+@pytest.mark.slow
 def test_pub_from_yaml_sends_the_bytes_of_the_python_built_message(ros_node, spawn_ros2):
     collectors = []
     for i, (name, _, _) in enumerate(CASES):
@@ -336,6 +338,7 @@ def test_pub_from_yaml_sends_the_bytes_of_the_python_built_message(ros_node, spa
     assert wrong == []
 
 
+@pytest.mark.slow
 def test_echo_output_parses_back_to_the_published_values(ros_node, spawn_ros2):
     pubs, procs = [], []
     for i, (name, _, _) in enumerate(CASES):
@@ -372,6 +375,7 @@ def test_echo_output_parses_back_to_the_published_values(ros_node, spawn_ros2):
     assert wrong == []
 
 
+@pytest.mark.slow
 def test_echo_options_csv_field_no_arr_flow_style(ros_node, ros2):
     pose = PoseStamped(header=Header(frame_id='map'), pose=Pose(position=Point(x=1.6, y=2.4)))
     joints = JointState(name=['a', 'b'], position=[0.5, 0.25])
@@ -441,6 +445,7 @@ def _echo(ros2, pub, msg, args) -> str:
     return res.stdout
 
 
+@pytest.mark.slow
 def test_pub_waits_for_the_subscription_and_publishes_reliable_volatile(ros_node, spawn_ros2):
     proc = spawn_ros2('topic', 'pub', '--once', '/late', 'std_msgs/msg/String', '{data: late}')
     # no subscriber yet: pub must wait (ros2cli's -w 1 default with --once)
@@ -456,6 +461,7 @@ def test_pub_waits_for_the_subscription_and_publishes_reliable_volatile(ros_node
     assert [m.data for m in col.wait(1)] == ['late']
 
 
+@pytest.mark.slow
 def test_header_stamp_is_zero_unless_auto_or_now(ros_node, spawn_ros2):
     cases = {
         '/stamp_plain': '{header: {frame_id: map}}',
@@ -480,6 +486,7 @@ def test_header_stamp_is_zero_unless_auto_or_now(ros_node, spawn_ros2):
     assert now.frame_id == 'map'
 
 
+@pytest.mark.slow
 def test_times_and_rate_publish_that_many(ros_node, ros2):
     col = ros_node.collect(String, '/times', _reliable())
     res = ros2(

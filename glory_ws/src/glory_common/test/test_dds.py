@@ -7,6 +7,7 @@ import sys
 import xml.etree.ElementTree as ET
 
 from glory_common.dds import DDS_PROFILE, DISABLE_ENV, ENV, apply_dds_profile
+import pytest
 
 NS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
 
@@ -30,6 +31,7 @@ def test_applied_only_when_nobody_chose_one():
     assert apply_dds_profile(env) is None and ENV not in env
 
 
+@pytest.mark.slow
 def test_a_node_started_alone_runs_with_it(tmp_path: Path):
     # run_node applies it before rclpy.init: the environment a node's participant is built in
     code = (

@@ -9,9 +9,12 @@ from glory_msgs.msg import MotorCommand, PlannerStatus, TrackerStatus
 from glory_sim.model import preset_quaternion
 from glory_testing import script_path, wait_for
 import numpy as np
+import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
+
+pytestmark = pytest.mark.slow
 
 NODE = script_path('glory_planner', 'planner_node.py')
 COMMANDS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)

@@ -11,9 +11,12 @@ from geometry_msgs.msg import PolygonStamped, PoseStamped
 from glory_msgs.action import FollowPath, FollowWaypoints, NavigateToPose
 from glory_msgs.msg import MotorCommand, PlannerStatus
 from glory_testing import script_path, wait_for
+import pytest
 from rclpy.action import ActionClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+
+pytestmark = pytest.mark.slow
 
 NODE = script_path('glory_planner', 'planner_node.py')
 COMMANDS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)

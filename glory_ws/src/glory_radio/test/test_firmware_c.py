@@ -19,6 +19,8 @@ from glory_testing.radio_injection import planner_like_codes
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow
+
 FIRMWARE = Path(__file__).resolve().parents[1] / 'firmware'
 REASONS = ('step', 'recovered', 'reversal', 'watchdog')
 COUNTERS = (

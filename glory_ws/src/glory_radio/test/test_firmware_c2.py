@@ -21,6 +21,8 @@ from glory_testing.radio_injection_v2 import through_channel, transmit
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow
+
 FIRMWARE = Path(__file__).resolve().parents[1] / 'firmware'
 KEY = LinkKey(bytes.fromhex('c0ffee00112233445566778899aabbcc'))
 COUNTERS = (

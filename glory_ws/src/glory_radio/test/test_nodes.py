@@ -27,6 +27,8 @@ from glory_testing import script_path, wait_for
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow
+
 BRIDGE = script_path('glory_radio', 'radio_bridge_node.py')
 # Where a test asserts exact contents, the drop policy (tested in the overload test and in
 # test_link.py) must not act when the shared machine stalls the bridge for > max_age.

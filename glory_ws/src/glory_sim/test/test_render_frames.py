@@ -39,6 +39,7 @@ def write_traj(path, duration=0.5, dt=0.01, v=(0.4, 0.3)):
             w.writerow([f'{x:.10g}' for x in row])
 
 
+@pytest.mark.slow
 def test_renders_frames_with_ground_truth(tmp_path):
     traj = tmp_path / 'traj.csv'
     write_traj(traj)
@@ -85,6 +86,7 @@ def test_renders_frames_with_ground_truth(tmp_path):
         assert math.hypot(cu - float(r['eu']), cv_ - float(r['ev'])) < 3.0
 
 
+@pytest.mark.slow
 def test_help():
     res = subprocess.run(
         [sys.executable, str(SCRIPT), '--help'], capture_output=True, text=True, timeout=60

@@ -130,6 +130,7 @@ def test_bad_scenarios_clear_error(data, needle):
     assert str(exc.value).startswith('bad.yaml')
 
 
+@pytest.mark.slow
 def test_script_bad_files_exit_2_without_traceback(tmp_path, capsys):
     import yaml
 
@@ -179,6 +180,7 @@ def test_disturbed_scenario_is_seeded(tmp_path):
     assert math.hypot(*a.model.position) > 0.01
 
 
+@pytest.mark.slow
 def test_help_works():
     r = subprocess.run(
         [sys.executable, str(SCRIPT), '--help'], capture_output=True, text=True, timeout=60

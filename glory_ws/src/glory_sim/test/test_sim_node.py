@@ -10,6 +10,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 
+pytestmark = pytest.mark.slow
+
 SIM = script_path('glory_sim', 'sim_node.py')
 CMD_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 STEP = 0.06 / 200

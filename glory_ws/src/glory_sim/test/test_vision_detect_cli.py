@@ -11,6 +11,9 @@ from glory_sim.render import OverheadRenderer
 from glory_vision.ball import load_ball
 from glory_vision.camera import default_camera_path, load_camera
 import numpy as np
+import pytest
+
+pytestmark = pytest.mark.slow
 
 SCRIPT = Path(__file__).parents[2] / 'glory_vision' / 'scripts' / 'detect.py'
 

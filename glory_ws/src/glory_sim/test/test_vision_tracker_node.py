@@ -109,6 +109,7 @@ def _sender(pub, status):
     return send
 
 
+@pytest.mark.slow
 def test_node_tracks_rendered_images_with_their_stamps(start_node, ros_node):
     # RELIABLE: Fast DDS from PyPI loses most 1.4 MB BEST_EFFORT samples between processes
     # here (see docs/vision.md); the node's default stays the sensor-data QoS.
@@ -235,6 +236,7 @@ rclpy.shutdown()
 """
 
 
+@pytest.mark.slow
 def test_node_default_sensor_data_qos_with_a_large_data_profile(start_node, ros_node, tmp_path):
     """The node's default BEST_EFFORT image subscription between two processes that load the
     Fast DDS profile of docs/vision.md: every 1.4 MB frame arrives and gets its status."""
@@ -252,6 +254,7 @@ def test_node_default_sensor_data_qos_with_a_large_data_profile(start_node, ros_
     assert [m.header.stamp.sec for m in status.messages] == list(range(300, 306))
 
 
+@pytest.mark.slow
 def test_node_reads_a_video_file(start_node, ros_node, tmp_path):
     path = tmp_path / 'clip.avi'
     writer = cv2.VideoWriter(
@@ -270,6 +273,7 @@ def test_node_reads_a_video_file(start_node, ros_node, tmp_path):
     assert proc.popen.returncode == 0
 
 
+@pytest.mark.slow
 def test_node_missing_or_unreadable_video_file_exits_with_an_error(start_node, tmp_path):
     proc = start_node(NODE, params={'source': str(tmp_path / 'nope.mp4')})
     junk = tmp_path / 'junk.avi'
@@ -284,6 +288,7 @@ def test_node_missing_or_unreadable_video_file_exits_with_an_error(start_node, t
     assert 'could not be opened' in log2 or 'no readable frame' in log2
 
 
+@pytest.mark.slow
 def test_node_drops_stale_frames_and_accounts_for_every_frame(start_node, ros_node):
     """Frames arriving faster than they are processed: the newest is processed, the older
     ones are counted as dropped; processed + dropped = received."""
@@ -313,6 +318,7 @@ def test_node_drops_stale_frames_and_accounts_for_every_frame(start_node, ros_no
     assert proc.popen.returncode == 0
 
 
+@pytest.mark.slow
 def test_node_honours_use_sim_time(start_node, ros_node):
     """With use_sim_time the latency is measured on /clock: sim time 0.5 s after the stamp."""
     from rosgraph_msgs.msg import Clock

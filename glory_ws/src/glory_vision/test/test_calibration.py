@@ -175,6 +175,7 @@ def test_calibrated_model_locates_the_ball_centre_within_1_cm(intrinsics):
     assert err < 0.01
 
 
+@pytest.mark.slow
 def test_script_end_to_end(image_dir, tmp_path):
     truth = _true_camera()
     fps = _floor_points(truth, _floor_grid(5), 0.3, 11)
@@ -254,6 +255,7 @@ def test_script_end_to_end(image_dir, tmp_path):
     assert np.linalg.norm(again.position - truth.position) < 0.015
 
 
+@pytest.mark.slow
 def test_script_help():
     r = subprocess.run([sys.executable, str(SCRIPT), '--help'], capture_output=True, text=True)
     assert r.returncode == 0 and '--floor-points' in r.stdout and 'INNER corners' in r.stdout

@@ -92,6 +92,7 @@ def test_bad_images_are_named_and_skipped(board_dir):
     assert abs(intr.K[0, 0] / K[0, 0] - 1) < 0.01
 
 
+@pytest.mark.slow
 def test_script_names_skipped_images_and_still_writes(board_dir, floor_yaml, tmp_path):
     out = tmp_path / 'cam.yaml'
     r = _run(
@@ -112,6 +113,7 @@ def test_script_names_skipped_images_and_still_writes(board_dir, floor_yaml, tmp
     assert out.is_file()
 
 
+@pytest.mark.slow
 def test_too_few_usable_images(board_dir, floor_yaml, tmp_path):
     out = tmp_path / 'cam.yaml'
     r = _run(
@@ -157,6 +159,7 @@ def test_face_on_views_do_not_determine_the_focal_length():
         cal.calibrate_intrinsics(images, BOARD, opts)
 
 
+@pytest.mark.slow
 def test_no_images_match(tmp_path, floor_yaml):
     r = _run(
         '--board',
@@ -246,6 +249,7 @@ def test_floor_point_files_and_arguments(tmp_path):
         cal.load_floor_points(tmp_path / 'missing.yaml')
 
 
+@pytest.mark.slow
 def test_script_floor_point_errors_exit_2(tmp_path):
     cam = tmp_path / 'cam.yaml'
     from glory_vision.camera import save_camera

@@ -8,6 +8,8 @@ from pathlib import Path
 from glory_testing import wait_for
 import pytest
 
+pytestmark = pytest.mark.slow
+
 PKG = Path(__file__).resolve().parents[1]
 NODE = PKG / 'scripts' / 'tracker_node.py'
 PARAMS_FILE = PKG / 'config' / 'tracker.yaml'

@@ -13,8 +13,11 @@ from glory_vision.ball import load_ball
 from glory_vision.camera import load_camera
 from glory_vision.imageconv import bgr_to_fields
 import numpy as np
+import pytest
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
+
+pytestmark = pytest.mark.slow
 
 NODE = Path(__file__).resolve().parents[1] / 'scripts' / 'tracker_node.py'
 RUNS = 20
