@@ -38,7 +38,8 @@ from glory_sim.fit.identify import GLOBAL_NAMES
 from glory_sim.fit.override import adopted_params, override_dict
 from glory_sim.fit.predict import predict
 from glory_sim.fit.replay import FitParams
-from glory_sim.fit.solver import fit_plan, to_vector
+from glory_sim.fit.shooting import to_vector
+from glory_sim.fit.solver import fit_plan
 from glory_sim.fit.synth import OpenLoop, hidden_robot, record_mission
 from glory_sim.model import load_params, preset_quaternion
 import numpy as np

@@ -227,7 +227,7 @@ def test_straight_mission_reports_com_and_slope_confounded_with_their_combinatio
     it names the confounding and states the combinations the mission does determine, whose
     stated std covers the truth."""
     from glory_sim.fit.identify import GLOBAL_NAMES
-    from glory_sim.fit.solver import to_vector
+    from glory_sim.fit.shooting import to_vector
 
     # a small lean, so that the open-loop pushes stay on their line (the x axis)
     truth = replace(TRUTH, com_offset=(0.0005, 0.0, 0.0005), floor_slope=(0.0, 0.001))
