@@ -28,8 +28,13 @@ from glory_common.params import Param, config_kwargs, fill_defaults, params_of
 from glory_common.qos import COMMANDS, LATCHED, RELIABLE
 from glory_common.rotations import matrix_to_quat_wxyz
 from glory_msgs.msg import MotorCommand, PlannerStatus, StopSequence, TrackerStatus, WeightState
-from glory_sim.model import ParamError as RobotParamError
-from glory_sim.model import default_robot_yaml, load_params, make_params, robot_file_block
+from glory_sim.model import (
+    RobotParamError,
+    default_robot_yaml,
+    load_params,
+    make_params,
+    robot_file_block,
+)
 import numpy as np
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup

@@ -41,12 +41,13 @@ from pathlib import Path
 import random
 from typing import Any
 
+from glory_common.params import ParamError
 import yaml
 
 from .model import (
     Disturbances,
     Model,
-    ParamError,
+    RobotParamError,
     RobotParams,
     load_params,
     preset_quaternion,
@@ -167,8 +168,34 @@ def _mapping(where: str, v: Any, keys: set[str]) -> dict:
 
 
 def parse_scenario(data: Any, source: str = '<scenario>', base_dir: Path | None = None):
-    """Validate a scenario mapping (as loaded from YAML) into a `Scenario`."""
+    """Validate a scenario mapping (as loaded from YAML) into a `Scenario`; a relative
+    `robot_file` is taken from `base_dir`."""
     top = _mapping(source, data, _TOP_KEYS)
+    duration, dt, substeps, level, seed = _timing(top, source)
+    params = _robot(top, source, base_dir)
+    quat, position, omega, weights, weights_steps = _initial(top, source, params)
+    name = top.get('name', Path(source).stem)
+    return Scenario(
+        name=str(name),
+        duration=duration,
+        dt=dt,
+        substeps=substeps,
+        level=level,
+        seed=seed,
+        params=params,
+        quat=quat,  # type: ignore[arg-type]
+        position=position,  # type: ignore[arg-type]
+        omega=omega,  # type: ignore[arg-type]
+        weights=weights,
+        weights_steps=weights_steps,
+        schedule=_schedule(top, source),
+        disturbances=_disturbances(top, source, seed),
+        source=source,
+    )
+
+
+def _timing(top: dict, source: str) -> tuple[float, float, int, str, int | None]:
+    """duration [s], dt [s], substeps, model level and seed of a scenario mapping."""
     if 'duration' not in top:
         raise _err(source, 'missing required key "duration" (s)')
     duration = _num(f'{source}: duration', top['duration'], positive=True)
@@ -184,7 +211,11 @@ def parse_scenario(data: Any, source: str = '<scenario>', base_dir: Path | None 
     seed = top.get('seed')
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
         raise _err(f'{source}: seed', f'expected an integer, got {seed!r}')
-    # robot parameters
+    return duration, dt, substeps, level, seed
+
+
+def _robot(top: dict, source: str, base_dir: Path | None) -> RobotParams:
+    """The robot parameters: `robot_file` (relative to `base_dir`) with the `robot` overrides."""
     robot_file = top.get('robot_file')
     if robot_file is not None:
         if not isinstance(robot_file, str):
@@ -197,10 +228,14 @@ def parse_scenario(data: Any, source: str = '<scenario>', base_dir: Path | None 
     if not isinstance(overrides, dict):
         raise _err(f'{source}: robot', 'expected a mapping of parameter overrides')
     try:
-        params = load_params(robot_file, overrides)
-    except ParamError as exc:
+        return load_params(robot_file, overrides)
+    except RobotParamError as exc:
         raise _err(f'{source}: robot', str(exc)) from None
-    # initial state
+
+
+def _initial(top: dict, source: str, params: RobotParams) -> tuple:
+    """The initial state: quaternion (w, x, y, z), position [m], omega [rad/s], weights [m] or
+    weights_steps (one of them None)."""
     ini = _mapping(f'{source}: initial', top.get('initial'), _INITIAL_KEYS)
     orient = ini.get('orientation', 'identity')
     if isinstance(orient, str):
@@ -216,55 +251,71 @@ def parse_scenario(data: Any, source: str = '<scenario>', base_dir: Path | None 
         quat = tuple(c / n for c in quat)
     position = _vec(f'{source}: initial.position', ini.get('position', [0.0, 0.0]), 2)
     omega = _vec(f'{source}: initial.omega', ini.get('omega', [0.0, 0.0, 0.0]), 3)
-    weights = weights_steps = None
     if 'weights' in ini and 'weights_steps' in ini:
         raise _err(f'{source}: initial', 'give either "weights" (m) or "weights_steps"')
-    if 'weights' in ini:
-        weights = _vec(f'{source}: initial.weights', ini['weights'], 4)
-        for i, d in enumerate(weights):
-            if not params.travel_min - 1e-9 <= d <= params.travel_max + 1e-9:
-                raise _err(
-                    f'{source}: initial.weights[{i}]',
-                    f'{d} m outside the travel [{params.travel_min}, {params.travel_max}] m',
-                )
-    if 'weights_steps' in ini:
-        ws = ini['weights_steps']
-        if (
-            not isinstance(ws, list)
-            or len(ws) != 4
-            or not all(isinstance(n, int) and not isinstance(n, bool) for n in ws)
-        ):
-            raise _err(f'{source}: initial.weights_steps', f'expected 4 integers, got {ws!r}')
-        for i, n in enumerate(ws):
-            if not params.step_min <= n <= params.step_max:
-                raise _err(
-                    f'{source}: initial.weights_steps[{i}]',
-                    f'{n} outside [{params.step_min}, {params.step_max}]',
-                )
-        weights_steps = tuple(ws)
-    # motors
+    weights = _weights(ini, source, params)
+    return quat, position, omega, weights, _weights_steps(ini, source, params)
+
+
+def _weights(ini: dict, source: str, params: RobotParams) -> tuple[float, ...] | None:
+    if 'weights' not in ini:
+        return None
+    weights = _vec(f'{source}: initial.weights', ini['weights'], 4)
+    for i, d in enumerate(weights):
+        if not params.travel_min - 1e-9 <= d <= params.travel_max + 1e-9:
+            raise _err(
+                f'{source}: initial.weights[{i}]',
+                f'{d} m outside the travel [{params.travel_min}, {params.travel_max}] m',
+            )
+    return weights
+
+
+def _weights_steps(ini: dict, source: str, params: RobotParams) -> tuple[int, ...] | None:
+    if 'weights_steps' not in ini:
+        return None
+    ws = ini['weights_steps']
+    if (
+        not isinstance(ws, list)
+        or len(ws) != 4
+        or not all(isinstance(n, int) and not isinstance(n, bool) for n in ws)
+    ):
+        raise _err(f'{source}: initial.weights_steps', f'expected 4 integers, got {ws!r}')
+    for i, n in enumerate(ws):
+        if not params.step_min <= n <= params.step_max:
+            raise _err(
+                f'{source}: initial.weights_steps[{i}]',
+                f'{n} outside [{params.step_min}, {params.step_max}]',
+            )
+    return tuple(ws)
+
+
+def _schedule(top: dict, source: str) -> tuple[tuple[float, tuple[int, int, int, int]], ...]:
+    """The motor schedule: (t [s], status) entries, a constant status as one entry at 0."""
     mot = _mapping(f'{source}: motors', top.get('motors'), {'constant', 'schedule'})
     if 'constant' in mot and 'schedule' in mot:
         raise _err(f'{source}: motors', 'give either "constant" or "schedule"')
-    if 'schedule' in mot:
-        sch = mot['schedule']
-        if not isinstance(sch, list) or not sch:
-            raise _err(f'{source}: motors.schedule', 'expected a non-empty list of {t, status}')
-        schedule = []
-        last = -math.inf
-        for i, e in enumerate(sch):
-            w = f'{source}: motors.schedule[{i}]'
-            e = _mapping(w, e, {'t', 'status'})
-            if 't' not in e or 'status' not in e:
-                raise _err(w, 'each entry needs "t" (s) and "status" (4 of -1, 0, 1)')
-            t = _num(f'{w}.t', e['t'], minimum=0.0)
-            if t <= last:
-                raise _err(f'{w}.t', f'times must increase, {t} after {last}')
-            last = t
-            schedule.append((t, _status(f'{w}.status', e['status'])))
-    else:
-        schedule = [(0.0, _status(f'{source}: motors.constant', mot.get('constant', [0] * 4)))]
-    # disturbances
+    if 'schedule' not in mot:
+        return ((0.0, _status(f'{source}: motors.constant', mot.get('constant', [0] * 4))),)
+    sch = mot['schedule']
+    if not isinstance(sch, list) or not sch:
+        raise _err(f'{source}: motors.schedule', 'expected a non-empty list of {t, status}')
+    schedule = []
+    last = -math.inf
+    for i, e in enumerate(sch):
+        w = f'{source}: motors.schedule[{i}]'
+        e = _mapping(w, e, {'t', 'status'})
+        if 't' not in e or 'status' not in e:
+            raise _err(w, 'each entry needs "t" (s) and "status" (4 of -1, 0, 1)')
+        t = _num(f'{w}.t', e['t'], minimum=0.0)
+        if t <= last:
+            raise _err(f'{w}.t', f'times must increase, {t} after {last}')
+        last = t
+        schedule.append((t, _status(f'{w}.status', e['status'])))
+    return tuple(schedule)
+
+
+def _disturbances(top: dict, source: str, seed: int | None) -> Disturbances:
+    """The disturbances (a random COM offset drawn from `seed` when `com_offset_std` > 0)."""
     dd = _mapping(f'{source}: disturbances', top.get('disturbances'), _DIST_KEYS)
     off = list(_vec(f'{source}: disturbances.com_offset', dd.get('com_offset', [0, 0, 0]), 3))
     std = _num(f'{source}: disturbances.com_offset_std', dd.get('com_offset_std', 0.0), minimum=0)
@@ -274,43 +325,18 @@ def parse_scenario(data: Any, source: str = '<scenario>', base_dir: Path | None 
     comps = dd.get('floor_components', 4)
     if isinstance(comps, bool) or not isinstance(comps, int):
         raise _err(f'{source}: disturbances.floor_components', f'expected an int, got {comps!r}')
+    where = f'{source}: disturbances'
     try:
-        dist = Disturbances(
+        return Disturbances(
             com_offset=tuple(off),
-            floor_max_slope=_num(
-                f'{source}: disturbances.floor_max_slope', dd.get('floor_max_slope', 0.0)
-            ),
-            floor_wavelength=_num(
-                f'{source}: disturbances.floor_wavelength', dd.get('floor_wavelength', 1.0)
-            ),
+            floor_max_slope=_num(f'{where}.floor_max_slope', dd.get('floor_max_slope', 0.0)),
+            floor_wavelength=_num(f'{where}.floor_wavelength', dd.get('floor_wavelength', 1.0)),
             floor_components=comps,
-            missed_step_prob=_num(
-                f'{source}: disturbances.missed_step_prob', dd.get('missed_step_prob', 0.0)
-            ),
-            floor_slope=tuple(
-                _vec(f'{source}: disturbances.floor_slope', dd.get('floor_slope', [0, 0]), 2)
-            ),
+            missed_step_prob=_num(f'{where}.missed_step_prob', dd.get('missed_step_prob', 0.0)),
+            floor_slope=tuple(_vec(f'{where}.floor_slope', dd.get('floor_slope', [0, 0]), 2)),
         )
-    except ParamError as exc:
-        raise _err(f'{source}: disturbances', str(exc)) from None
-    name = top.get('name', Path(source).stem)
-    return Scenario(
-        name=str(name),
-        duration=duration,
-        dt=dt,
-        substeps=substeps,
-        level=level,
-        seed=seed,
-        params=params,
-        quat=quat,  # type: ignore[arg-type]
-        position=position,  # type: ignore[arg-type]
-        omega=omega,  # type: ignore[arg-type]
-        weights=weights,
-        weights_steps=weights_steps,
-        schedule=tuple(schedule),
-        disturbances=dist,
-        source=source,
-    )
+    except RobotParamError as exc:
+        raise _err(where, str(exc)) from None
 
 
 def load_scenario(path: str | Path) -> Scenario:

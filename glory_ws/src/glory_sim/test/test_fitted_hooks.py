@@ -9,9 +9,8 @@ import math
 from glory_common.params import ParamError, fill_defaults
 from glory_sim.fit.override import write_override
 from glory_sim.fit.replay import FitParams
-from glory_sim.model import Disturbances, Model, make_params, robot_file_block
-from glory_sim.model import ParamError as ModelParamError
-from glory_sim.scenario import load_scenario
+from glory_sim.model import Disturbances, Model, RobotParamError, make_params, robot_file_block
+from glory_sim.scenario import ScenarioError, load_scenario
 from glory_sim.sim_core import SimConfig, SimCore
 from glory_sim.sim_node import NODE_BLOCK, PARAMS
 import numpy as np
@@ -52,7 +51,7 @@ def test_the_slope_adds_to_the_floor_field_and_is_range_checked():
     assert gb[0] / gb[2] == pytest.approx((hx + 0.01) / 1.0, rel=1e-12)  # -hx n / -n
     assert ga[0] / ga[2] == pytest.approx(hx, rel=1e-12)
     for bad in ((0.25, 0.25), (math.nan, 0.0), (0.1,)):
-        with pytest.raises(ModelParamError, match='floor_slope'):
+        with pytest.raises(RobotParamError, match='floor_slope'):
             Disturbances(floor_slope=bad)
     with pytest.raises(ParamError, match='floor_slope'):
         SimConfig(floor_slope=(0.3, 0.0))
@@ -63,7 +62,7 @@ def test_a_scenario_takes_the_floor_slope(tmp_path):
     path.write_text('name: tilted\nduration: 1.0\ndisturbances: {floor_slope: [0.004, 0.001]}\n')
     assert load_scenario(path).make_model().floor.gradient == (0.004, 0.001)
     path.write_text('name: tilted\nduration: 1.0\ndisturbances: {floor_slope: [0.004]}\n')
-    with pytest.raises(ModelParamError, match='floor_slope'):
+    with pytest.raises(ScenarioError, match='floor_slope'):
         load_scenario(path)
 
 

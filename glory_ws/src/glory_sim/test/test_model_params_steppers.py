@@ -7,7 +7,7 @@ from glory_sim.model import (
     SPOKES,
     Disturbances,
     Model,
-    ParamError,
+    RobotParamError,
     load_params,
     make_params,
     mass_properties,
@@ -43,7 +43,7 @@ def test_defaults_are_table1():
     ],
 )
 def test_bad_parameters_are_named(name, value, needle):
-    with pytest.raises(ParamError) as exc:
+    with pytest.raises(RobotParamError) as exc:
         make_params({name: value})
     assert needle in str(exc.value)
 
@@ -51,12 +51,12 @@ def test_bad_parameters_are_named(name, value, needle):
 def test_bad_yaml_file(tmp_path):
     f = tmp_path / 'r.yaml'
     f.write_text('robot: [1, 2]\n')
-    with pytest.raises(ParamError, match='mapping'):
+    with pytest.raises(RobotParamError, match='mapping'):
         load_params(f)
     f.write_text('robot:\n  weight_mass: -2\n')
-    with pytest.raises(ParamError, match="'weight_mass' = -2"):
+    with pytest.raises(RobotParamError, match="'weight_mass' = -2"):
         load_params(f)
-    with pytest.raises(ParamError, match='cannot read'):
+    with pytest.raises(RobotParamError, match='cannot read'):
         load_params(tmp_path / 'missing.yaml')
 
 
@@ -150,7 +150,7 @@ def test_travel_limits_refused():
     r = m.apply_command((0, -1, 0, 0))
     assert not r.applied and 'beyond the travel' in r.reason
     assert m.apply_command((-1, 1, 0, 0)).applied
-    with pytest.raises(ParamError, match='outside the travel'):
+    with pytest.raises(RobotParamError, match='outside the travel'):
         Model(p, weight_positions=(0.26, 0.31, 0.24, 0.18))  # the paper's raw Sec. 6.1 numbers
 
 
@@ -186,13 +186,13 @@ def test_missed_steps_seeded():
 
 
 def test_disturbance_validation():
-    with pytest.raises(ParamError, match='missed_step_prob'):
+    with pytest.raises(RobotParamError, match='missed_step_prob'):
         Disturbances(missed_step_prob=1.5)
-    with pytest.raises(ParamError, match='floor_max_slope'):
+    with pytest.raises(RobotParamError, match='floor_max_slope'):
         Disturbances(floor_max_slope=-0.1)
-    with pytest.raises(ParamError, match='com_offset'):
+    with pytest.raises(RobotParamError, match='com_offset'):
         Disturbances(com_offset=(0.0, float('nan'), 0.0))
-    with pytest.raises(ParamError, match='level'):
+    with pytest.raises(RobotParamError, match='level'):
         Model(level='fancy')
 
 

@@ -75,7 +75,7 @@ def write_scenario(path: str, cmds, dt: float, orientation: str) -> None:
 
 
 def run(args: argparse.Namespace, ros_argv: list[str] | None = None) -> int:
-    from glory_sim.model import ParamError
+    from glory_common.params import ParamError
 
     if not (args.duration > 0 and args.rate > 0):
         print('mission excite: --duration and --rate must be > 0', file=sys.stderr)

@@ -75,13 +75,14 @@ def options(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
+    from glory_common.params import ParamError
     from glory_sim.fit.api import load_plan
     from glory_sim.fit.bagio import FitInputError
     from glory_sim.fit.override import adopted_params, write_override
     from glory_sim.fit.predict import predict
     from glory_sim.fit.report import plot_fit
     from glory_sim.fit.solver import fit_plan
-    from glory_sim.model import ParamError, load_params
+    from glory_sim.model import load_params
 
     try:
         if not (args.segment > 0 and args.pos_noise > 0 and args.process_noise > 0):

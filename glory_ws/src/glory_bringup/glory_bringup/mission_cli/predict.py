@@ -31,12 +31,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
+    from glory_common.params import ParamError
     from glory_sim.fit.api import load_plan
     from glory_sim.fit.bagio import FitInputError
     from glory_sim.fit.override import load_override
     from glory_sim.fit.predict import DRIFT_TIMES_S, predict
     from glory_sim.fit.replay import FitParams
-    from glory_sim.model import ParamError, load_params
+    from glory_sim.model import load_params
 
     try:
         nominal_robot = load_params()

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import yaml
 
-from glory_sim.model import ParamError, RobotParams, load_params
+from glory_sim.model import RobotParamError, RobotParams, load_params
 
 from .replay import FitParams
 from .solver import FitResult
@@ -137,7 +137,7 @@ def load_override(path: str | Path | None, base: RobotParams | None = None):
     """(RobotParams, FitParams) from an override file (None: the nominal robot).
 
     Also accepts a plain robot.yaml (then nothing but its robot block is used).
-    Raises ParamError naming the file and the bad key.
+    Raises RobotParamError naming the file and the bad key.
     """
     if path is None:
         robot = base or load_params()
@@ -146,7 +146,7 @@ def load_override(path: str | Path | None, base: RobotParams | None = None):
     try:
         data = yaml.safe_load(Path(path).read_text()) or {}
     except (OSError, yaml.YAMLError) as exc:
-        raise ParamError(f'cannot read {path}: {exc}') from None
+        raise RobotParamError(f'cannot read {path}: {exc}') from None
     sim = data.get('glory_sim') or {}
     try:
         com = tuple(float(c) for c in sim.get('com_offset', (0.0, 0.0, 0.0)))
@@ -162,5 +162,5 @@ def load_override(path: str | Path | None, base: RobotParams | None = None):
             floor_slope=slope,  # type: ignore[arg-type]
         )
     except (TypeError, ValueError) as exc:
-        raise ParamError(f'{path}: bad fitted value: {exc}') from None
+        raise RobotParamError(f'{path}: bad fitted value: {exc}') from None
     return robot, fp

@@ -7,7 +7,7 @@ Parameters
     load_params(path=None, overrides=None) -> RobotParams   YAML `robot:` block, validated
     make_params(overrides=None) -> RobotParams                defaults + overrides, validated
     robot_file_block(path, block) -> dict    a node's block of a robot file (mission.py fit)
-    ParamError                       ValueError naming the bad parameter and value
+    RobotParamError                  glory_common ParamError naming the bad parameter and value
 
 Pure functions (planner)
     SPOKES                           4 body-frame spoke unit vectors
@@ -45,7 +45,7 @@ from .geometry import (
 )
 from .params import (
     DEFAULT_ROBOT_YAML,
-    ParamError,
+    RobotParamError,
     RobotParams,
     default_robot_yaml,
     load_params,
@@ -64,7 +64,7 @@ __all__ = [
     'FloorField',
     'MassProperties',
     'Model',
-    'ParamError',
+    'RobotParamError',
     'RobotParams',
     'State',
     'default_robot_yaml',

@@ -3,7 +3,8 @@
 `RobotParams` is a frozen dataclass; every field is a number in SI units (m, kg, s, rad).
 `load_params(path=None, overrides=None)` reads `config/robot.yaml` (or `path`), applies
 `overrides` (a mapping of field name -> value) and validates; a bad value raises
-`ParamError` naming the parameter, the value and what is allowed.
+`RobotParamError` (a glory_common `ParamError`) naming the parameter, the value and what is
+allowed.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from glory_common.params import ParamError
 import yaml
 
 # Source-tree location; an installed package has it in share/glory_sim/config instead.
@@ -38,8 +40,9 @@ def default_robot_yaml() -> Path:
     )
 
 
-class ParamError(ValueError):
-    """A robot parameter or scenario value is missing, malformed or out of range."""
+class RobotParamError(ParamError):
+    """A robot parameter, a disturbance or a model setting is missing, malformed or out of
+    range (a robot file's; scenario files raise `glory_sim.scenario.ScenarioError`)."""
 
 
 @dataclass(frozen=True)
@@ -120,11 +123,11 @@ _NON_NEGATIVE = (
 
 
 def _fail(name: str, value: Any, why: str) -> None:
-    raise ParamError(f'robot parameter {name!r} = {value!r}: {why}')
+    raise RobotParamError(f'robot parameter {name!r} = {value!r}: {why}')
 
 
 def validate(p: RobotParams) -> RobotParams:
-    """Check every field; return `p` or raise `ParamError` naming parameter and value."""
+    """Check every field; return `p` or raise `RobotParamError` naming parameter and value."""
     for f in fields(p):
         v = getattr(p, f.name)
         if f.name == 'steps_per_rev':
@@ -172,7 +175,7 @@ def make_params(overrides: Mapping[str, Any] | None = None, base: RobotParams | 
     clean: dict[str, Any] = {}
     for k, v in dict(overrides).items():
         if k not in known:
-            raise ParamError(
+            raise RobotParamError(
                 f'unknown robot parameter {k!r}; known parameters: {", ".join(sorted(known))}'
             )
         if k != 'steps_per_rev' and isinstance(v, int) and not isinstance(v, bool):
@@ -184,18 +187,18 @@ def make_params(overrides: Mapping[str, Any] | None = None, base: RobotParams | 
 def robot_file_block(path: str | Path | None, block: str) -> dict[str, Any]:
     """The mapping under the top-level key `block` of a robot file (a node's parameters in
     a `mission.py fit` override: ``glory_sim:``, ``glory_planner:``); {} when the file has
-    none or path is empty. Raises ParamError (file unreadable, block not a mapping)."""
+    none or path is empty. Raises RobotParamError (file unreadable, block not a mapping)."""
     if not path:
         return {}
     try:
         data = yaml.safe_load(Path(path).read_text())
     except (OSError, yaml.YAMLError) as exc:
-        raise ParamError(f'cannot read robot file {path}: {exc}') from None
+        raise RobotParamError(f'cannot read robot file {path}: {exc}') from None
     value = data.get(block) if isinstance(data, dict) else None
     if value is None:
         return {}
     if not isinstance(value, dict):
-        raise ParamError(f'{path}: "{block}" must be a mapping, got {type(value).__name__}')
+        raise RobotParamError(f'{path}: "{block}" must be a mapping, got {type(value).__name__}')
     return dict(value)
 
 
@@ -205,20 +208,22 @@ def load_params(
     """Load `RobotParams` from YAML (top-level key `robot:`), apply overrides, validate.
 
     path: YAML file; None -> the package's `config/robot.yaml`.
-    Raises ParamError (file unreadable, not a mapping, unknown key, bad value).
+    Raises RobotParamError (file unreadable, not a mapping, unknown key, bad value).
     """
     path = Path(path) if path is not None else default_robot_yaml()
     try:
         data = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
-        raise ParamError(f'cannot read robot parameters from {path}: {exc}') from None
+        raise RobotParamError(f'cannot read robot parameters from {path}: {exc}') from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ParamError(f'{path}: expected a mapping with key "robot", got {type(data).__name__}')
+        raise RobotParamError(
+            f'{path}: expected a mapping with key "robot", got {type(data).__name__}'
+        )
     robot = data.get('robot', {})
     if not isinstance(robot, dict):
-        raise ParamError(f'{path}: "robot" must be a mapping, got {type(robot).__name__}')
+        raise RobotParamError(f'{path}: "robot" must be a mapping, got {type(robot).__name__}')
     merged = dict(robot)
     merged.update(dict(overrides or {}))
     return make_params(merged)

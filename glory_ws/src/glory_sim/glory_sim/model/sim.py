@@ -32,7 +32,7 @@ from glory_common.rotations import (
 
 from . import dynamics
 from .geometry import SPOKES, MassProperties, Quat, mass_properties, static_inertia
-from .params import ParamError, RobotParams, make_params
+from .params import RobotParamError, RobotParams, make_params
 
 LEVELS = ('static', 'complete')
 
@@ -61,28 +61,28 @@ class Disturbances:
 
     def __post_init__(self) -> None:
         if len(self.com_offset) != 3 or not all(math.isfinite(c) for c in self.com_offset):
-            raise ParamError(f'disturbance com_offset = {self.com_offset!r}: need 3 finite m')
+            raise RobotParamError(f'disturbance com_offset = {self.com_offset!r}: need 3 finite m')
         if not (math.isfinite(self.floor_max_slope) and 0.0 <= self.floor_max_slope < 0.3):
-            raise ParamError(
+            raise RobotParamError(
                 f'disturbance floor_max_slope = {self.floor_max_slope!r}: need 0 <= slope < 0.3'
             )
         if not (math.isfinite(self.floor_wavelength) and self.floor_wavelength > 0.0):
-            raise ParamError(
+            raise RobotParamError(
                 f'disturbance floor_wavelength = {self.floor_wavelength!r}: need > 0 m'
             )
         if not (isinstance(self.floor_components, int) and self.floor_components >= 1):
-            raise ParamError(
+            raise RobotParamError(
                 f'disturbance floor_components = {self.floor_components!r}: need an int >= 1'
             )
         fs = self.floor_slope
         if not (len(fs) == 2 and all(math.isfinite(c) for c in fs) and math.hypot(*fs) < 0.3):
-            raise ParamError(
+            raise RobotParamError(
                 f'disturbance floor_slope = {fs!r}: need 2 finite gradients (dh/dx, dh/dy) '
                 'of magnitude < 0.3'
             )
         p = self.missed_step_prob
         if not (isinstance(p, (int, float)) and math.isfinite(p) and 0.0 <= p <= 1.0):
-            raise ParamError(f'disturbance missed_step_prob = {p!r}: need 0 <= p <= 1')
+            raise RobotParamError(f'disturbance missed_step_prob = {p!r}: need 0 <= p <= 1')
 
 
 class FloorField:
@@ -186,11 +186,11 @@ class Model:
     ) -> None:
         self.params = params if params is not None else make_params()
         if level not in LEVELS:
-            raise ParamError(f'model level {level!r}: must be one of {LEVELS}')
+            raise RobotParamError(f'model level {level!r}: must be one of {LEVELS}')
         if not (math.isfinite(dt) and dt > 0.0):
-            raise ParamError(f'time step dt = {dt!r}: must be > 0 s')
+            raise RobotParamError(f'time step dt = {dt!r}: must be > 0 s')
         if not (isinstance(substeps, int) and substeps >= 1):
-            raise ParamError(f'substeps = {substeps!r}: must be an integer >= 1')
+            raise RobotParamError(f'substeps = {substeps!r}: must be an integer >= 1')
         self.level = level
         self.dt = float(dt)
         self.substeps = substeps
@@ -222,7 +222,7 @@ class Model:
             for s in SPOKES
         ]
         if steps is not None and weight_positions is not None:
-            raise ParamError('give either steps or weight_positions, not both')
+            raise RobotParamError('give either steps or weight_positions, not both')
         if steps is None:
             if weight_positions is None:
                 mid = 0.5 * (p.travel_min + p.travel_max)
@@ -232,7 +232,7 @@ class Model:
         self.t = 0.0
         for name, v, n in (('position', position, 2), ('omega', omega, 3), ('quat', quat, 4)):
             if len(v) != n or not all(math.isfinite(float(c)) for c in v):
-                raise ParamError(f'initial {name} = {tuple(v)!r}: need {n} finite numbers')
+                raise RobotParamError(f'initial {name} = {tuple(v)!r}: need {n} finite numbers')
         q = quat_wxyz_normalize(quat)
         wb = quat_wxyz_rotate_inverse(q, [float(c) for c in omega])
         self._x = (float(position[0]), float(position[1]), *q, *wb)
@@ -244,15 +244,17 @@ class Model:
 
     # ----- steppers -------------------------------------------------------------------
     def steps_for_positions(self, weight_positions: Sequence[float]) -> tuple[int, ...]:
-        """Step counts nearest to weight_positions (m); ParamError if outside the travel."""
+        """Step counts nearest to weight_positions (m); RobotParamError outside the travel."""
         if len(weight_positions) != 4:
-            raise ParamError(f'weight positions {tuple(weight_positions)!r}: need 4 values in m')
+            raise RobotParamError(
+                f'weight positions {tuple(weight_positions)!r}: need 4 values in m'
+            )
         p = self.params
         out = []
         for i, d in enumerate(weight_positions):
             d = float(d)
             if not math.isfinite(d) or d < p.travel_min - 1e-9 or d > p.travel_max + 1e-9:
-                raise ParamError(
+                raise RobotParamError(
                     f'weight {i + 1} position {d!r} m outside the travel '
                     f'[{p.travel_min}, {p.travel_max}] m'
                 )
@@ -262,15 +264,15 @@ class Model:
     def _check_steps(self, steps: Sequence[int]) -> tuple[int, ...]:
         p = self.params
         if len(steps) != 4:
-            raise ParamError(f'steps {tuple(steps)!r}: need 4 integers')
+            raise RobotParamError(f'steps {tuple(steps)!r}: need 4 integers')
         out = []
         for i, n in enumerate(steps):
             try:
                 n = operator.index(n)
             except TypeError:
-                raise ParamError(f'weight {i + 1} steps {n!r}: must be an integer') from None
+                raise RobotParamError(f'weight {i + 1} steps {n!r}: must be an integer') from None
             if not p.step_min <= n <= p.step_max:
-                raise ParamError(
+                raise RobotParamError(
                     f'weight {i + 1} steps {n} outside the travel [{p.step_min}, {p.step_max}]'
                 )
             out.append(n)
