@@ -23,9 +23,9 @@ and the pose.
 
 No ROS imports: nodes fill ``sensor_msgs/CameraInfo`` from :meth:`CameraModel.camera_info_fields`.
 
-This module is over 500 lines because it is one concern, the camera model and its file, and
-most of it is the validation of every calibration field with an error naming the field; the
-sphere-image geometry is in :mod:`glory_vision.sphere_image`.
+The validation of every calibration field (an error naming the field) and the reading of the
+file's layout are in :mod:`glory_vision.camera_yaml`; the sphere-image geometry is in
+:mod:`glory_vision.sphere_image`.
 """
 
 from __future__ import annotations
@@ -37,13 +37,21 @@ from pathlib import Path
 from typing import Any
 
 import cv2
-from glory_common.rotations import matrix_to_quat_xyzw, quat_xyzw_to_matrix
+from glory_common.rotations import matrix_to_quat_xyzw
 import numpy as np
 import yaml
 
 from glory_vision import sphere_image
+from glory_vision.camera_yaml import (
+    DISTORTION_MODELS,
+    CameraConfigError,
+    check_distortion,
+    check_matrix,
+    check_rotation,
+    model_fields,
+)
 from glory_vision.config_files import default_config_path
-from glory_vision.sphere_image import SphereEllipse, _frozen, ellipse_conic
+from glory_vision.sphere_image import SphereEllipse, ellipse_conic, frozen_array
 
 __all__ = [
     'CAMERA_FRAME_ID',
@@ -60,25 +68,8 @@ __all__ = [
 #: frame_id of the camera images and of CameraInfo.
 CAMERA_FRAME_ID = 'camera_optical_frame'
 
-#: Supported distortion models and their number of coefficients (ROS names).
-#: 'none' (or an empty string) means an ideal pinhole without coefficients.
-DISTORTION_MODELS: dict[str, tuple[int, ...]] = {
-    'plumb_bob': (5,),  # k1, k2, p1, p2, k3
-    'rational_polynomial': (8,),  # k1, k2, p1, p2, k3, k4, k5, k6
-    'equidistant': (4,),  # fisheye k1..k4 (cv2.fisheye)
-    'none': (0,),
-}
-
-# Tolerances of the validation.
-_ORTHO_TOL = 1e-6  # |R^T R - I| max element, for rotation matrices
-_QUAT_TOL = 1e-3  # | |q| - 1 |, a quaternion further off is an error (else normalised)
-
 # Iterations for undistortion: converge to far below a pixel even for strong distortion.
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-10)
-
-
-class CameraConfigError(ValueError):
-    """A camera calibration (file or values) is invalid; the message names field and value."""
 
 
 def undistort_points(
@@ -102,38 +93,6 @@ def undistort_points(
     if hasattr(cv2, 'undistortPointsIter'):
         return cv2.undistortPointsIter(src, K, D, None, None, _UNDISTORT_CRITERIA)
     return cv2.undistortPoints(src, K, D, criteria=_UNDISTORT_CRITERIA)
-
-
-# ---------------------------------------------------------------------------------------------
-# Validation helpers
-# ---------------------------------------------------------------------------------------------
-
-
-def _matrix(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
-    try:
-        a = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise CameraConfigError(f'{name}: not a numeric matrix: {value!r}') from exc
-    if a.size != shape[0] * shape[1]:
-        raise CameraConfigError(
-            f'{name}: expected {shape[0]}x{shape[1]} = {shape[0] * shape[1]} numbers, '
-            f'got {a.size} ({value!r})'
-        )
-    a = a.reshape(shape)
-    if not np.all(np.isfinite(a)):
-        raise CameraConfigError(f'{name}: non-finite entries in {a.tolist()}')
-    return a
-
-
-def _check_rotation(name: str, R: np.ndarray) -> None:
-    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
-    if err > _ORTHO_TOL:
-        raise CameraConfigError(
-            f'{name}: not orthonormal (max |R^T R - I| = {err:.3g} > {_ORTHO_TOL}): {R.tolist()}'
-        )
-    det = float(np.linalg.det(R))
-    if det < 0:
-        raise CameraConfigError(f'{name}: determinant {det:.6f} < 0 (a reflection): {R.tolist()}')
 
 
 # ---------------------------------------------------------------------------------------------
@@ -181,7 +140,7 @@ class CameraModel:
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or int(v) <= 0:
                 raise CameraConfigError(f'image_{name}: must be a positive integer, got {v!r}')
             setf(name, int(v))
-        K = _matrix('camera_matrix', self.K, (3, 3))
+        K = check_matrix('camera_matrix', self.K, (3, 3))
         if K[0, 0] <= 0 or K[1, 1] <= 0:
             raise CameraConfigError(
                 f'camera_matrix: focal length must be > 0 px, got fx = {K[0, 0]}, fy = {K[1, 1]}'
@@ -190,54 +149,30 @@ class CameraModel:
             raise CameraConfigError(
                 f'camera_matrix: must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]], got {K.tolist()}'
             )
-        model = str(self.distortion_model).strip()
-        if model == '':
-            model = 'none'
-        if model not in DISTORTION_MODELS:
-            raise CameraConfigError(
-                f'distortion_model: {self.distortion_model!r} is not supported; '
-                f'use one of {sorted(DISTORTION_MODELS)}'
-            )
-        try:
-            D = np.array(self.D if self.D is not None else [], dtype=float).reshape(-1)
-        except (TypeError, ValueError) as exc:
-            raise CameraConfigError(f'distortion_coefficients: not numeric: {self.D!r}') from exc
-        if model == 'none' and D.size and np.any(D != 0):
-            raise CameraConfigError(
-                f'distortion_coefficients: model "none" takes no coefficients, got {D.tolist()}'
-            )
-        if model == 'none':
-            D = np.zeros(0)
-        elif D.size not in DISTORTION_MODELS[model]:
-            raise CameraConfigError(
-                f'distortion_coefficients: model {model!r} needs '
-                f'{DISTORTION_MODELS[model][0]} coefficients, got {D.size} ({D.tolist()})'
-            )
-        if not np.all(np.isfinite(D)):
-            raise CameraConfigError(f'distortion_coefficients: non-finite: {D.tolist()}')
-        R = _matrix('rectification_matrix', self.R, (3, 3))
-        _check_rotation('rectification_matrix', R)
-        P = _matrix('projection_matrix', self.P, (3, 4))
+        model, D = check_distortion(self.distortion_model, self.D)
+        R = check_matrix('rectification_matrix', self.R, (3, 3))
+        check_rotation('rectification_matrix', R)
+        P = check_matrix('projection_matrix', self.P, (3, 4))
         if P[0, 0] <= 0 or P[1, 1] <= 0:
             raise CameraConfigError(
                 f"projection_matrix: focal length must be > 0 px, got fx' = {P[0, 0]}, "
                 f"fy' = {P[1, 1]}"
             )
-        pos = _matrix('pose_in_map.position', self.position, (1, 3)).reshape(3)
-        rot = _matrix('pose_in_map rotation', self.rotation, (3, 3))
-        _check_rotation('pose_in_map rotation (camera -> map)', rot)
-        setf('K', _frozen(K))
-        setf('D', _frozen(D))
+        pos = check_matrix('pose_in_map.position', self.position, (1, 3)).reshape(3)
+        rot = check_matrix('pose_in_map rotation', self.rotation, (3, 3))
+        check_rotation('pose_in_map rotation (camera -> map)', rot)
+        setf('K', frozen_array(K))
+        setf('D', frozen_array(D))
         setf('distortion_model', model)
-        setf('R', _frozen(R))
-        setf('P', _frozen(P))
-        setf('position', _frozen(pos))
-        setf('rotation', _frozen(rot))
+        setf('R', frozen_array(R))
+        setf('P', frozen_array(P))
+        setf('position', frozen_array(pos))
+        setf('rotation', frozen_array(rot))
         setf('camera_name', str(self.camera_name))
         r_wc = rot.T  # map -> camera
         rvec, _ = cv2.Rodrigues(r_wc)
-        setf('_rvec', _frozen(rvec.reshape(3)))
-        setf('_tvec', _frozen(-r_wc @ pos))
+        setf('_rvec', frozen_array(rvec.reshape(3)))
+        setf('_tvec', frozen_array(-r_wc @ pos))
 
     # ----------------------------------------------------------------------------- builders
 
@@ -464,66 +399,7 @@ class CameraModel:
     @classmethod
     def from_yaml_dict(cls, data: Any) -> CameraModel:
         """Build and validate a model from the YAML dict (see the module docstring)."""
-        if not isinstance(data, dict):
-            raise CameraConfigError(f'top level must be a mapping, got {type(data).__name__}')
-
-        def need(d: dict, key: str, where: str = '') -> Any:
-            if key not in d or d[key] is None:
-                raise CameraConfigError(f'missing field {where}{key}')
-            return d[key]
-
-        def mat(key: str, shape: tuple[int, int] | None) -> np.ndarray:
-            m = need(data, key)
-            if isinstance(m, dict):
-                vals = need(m, 'data', f'{key}.')
-                rows, cols = m.get('rows'), m.get('cols')
-                if rows is not None and cols is not None:
-                    if shape is not None and (int(rows), int(cols)) != shape:
-                        raise CameraConfigError(
-                            f'{key}: rows x cols = {rows}x{cols}, expected {shape[0]}x{shape[1]}'
-                        )
-                    if not isinstance(vals, list) or len(vals) != int(rows) * int(cols):
-                        n = len(vals) if isinstance(vals, list) else vals
-                        raise CameraConfigError(
-                            f'{key}: rows x cols = {rows}x{cols} but data has {n} numbers'
-                        )
-            else:
-                vals = m
-            if shape is None:
-                return vals
-            return _matrix(key, vals, shape)
-
-        pose = need(data, 'pose_in_map')
-        if not isinstance(pose, dict):
-            raise CameraConfigError(f'pose_in_map: must be a mapping, got {pose!r}')
-        position = _matrix('pose_in_map.position', need(pose, 'position', 'pose_in_map.'), (1, 3))
-        q = _matrix(
-            'pose_in_map.orientation_xyzw', need(pose, 'orientation_xyzw', 'pose_in_map.'), (1, 4)
-        ).reshape(4)
-        qn = float(np.linalg.norm(q))
-        if abs(qn - 1.0) > _QUAT_TOL:
-            raise CameraConfigError(
-                f'pose_in_map.orientation_xyzw: {q.tolist()} is not a unit quaternion '
-                f'(norm {qn:.6f}); give (x, y, z, w) with norm 1'
-            )
-        try:
-            rotation = quat_xyzw_to_matrix(q)
-        except ValueError as exc:
-            raise CameraConfigError(f'pose_in_map.orientation_xyzw: {exc}') from exc
-        model = need(data, 'distortion_model')
-        dvals = mat('distortion_coefficients', None)
-        return cls(
-            width=need(data, 'image_width'),
-            height=need(data, 'image_height'),
-            K=mat('camera_matrix', (3, 3)),
-            D=dvals,
-            distortion_model=model,
-            R=mat('rectification_matrix', (3, 3)),
-            P=mat('projection_matrix', (3, 4)),
-            position=position.reshape(3),
-            rotation=rotation,
-            camera_name=data.get('camera_name', 'overhead') or 'overhead',
-        )
+        return cls(**model_fields(data))
 
 
 # ---------------------------------------------------------------------------------------------

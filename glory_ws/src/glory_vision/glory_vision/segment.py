@@ -4,7 +4,7 @@ The shell is blue, the stripes red (two hue bands; hue wraps at 0/180 in OpenCV)
 silhouette is blue | red | the purple hues between (blurred stripe edges). The outline is
 refined to the half-contrast crossing of a linear colour score that is 0 on any grey and equal
 on shell and stripes, so linear in the pixel's coverage. ``opt`` is a
-:class:`glory_vision.detect.DetectOptions`. No ROS imports.
+:class:`glory_vision.detection.DetectOptions`. No ROS imports.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 if TYPE_CHECKING:
-    from .detect import DetectOptions
+    from .detection import DetectOptions
 
 __all__ = [
     'ball_mask',

@@ -29,7 +29,8 @@ __all__ = [
 ]
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
+def frozen_array(a: Any) -> np.ndarray:
+    """``a`` as a read-only float array (the frozen results' arrays)."""
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a
@@ -138,11 +139,11 @@ def sphere_ellipse(camera: Any, center_map: Any, radius: float) -> SphereEllipse
     angle = (angle + math.pi / 2) % math.pi - math.pi / 2
     cp = camera.K @ (c / c[2])
     return SphereEllipse(
-        center=_frozen(x0),
+        center=frozen_array(x0),
         semi_axes=(a, b),
         angle=angle,
-        conic=_frozen(q),
-        center_projection=_frozen(cp[:2]),
+        conic=frozen_array(q),
+        center_projection=frozen_array(cp[:2]),
     )
 
 
