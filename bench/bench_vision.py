@@ -36,8 +36,8 @@ def main() -> None:
     args = ap.parse_args()
     cv2.setNumThreads(1)
 
-    from glory_common.rotations import rolling_rotation, rotation_angle
-    from glory_sim.render import OverheadRenderer, RenderOptions, quat_wxyz_to_matrix
+    from glory_common.rotations import quat_wxyz_to_matrix, rolling_rotation, rotation_angle
+    from glory_sim.render import OverheadRenderer, RenderOptions
     from glory_vision.ball import load_ball
     from glory_vision.camera import load_camera
     from glory_vision.tracker import Tracker, TrackerOptions, TrackState

@@ -23,7 +23,8 @@ from pathlib import Path
 import sys
 
 import cv2
-from glory_sim.render import OverheadRenderer, RenderOptions, quat_wxyz_to_matrix
+from glory_common.rotations import quat_wxyz_to_matrix
+from glory_sim.render import OverheadRenderer, RenderOptions
 from glory_vision.ball import BallConfigError, load_ball
 from glory_vision.camera import CameraConfigError, load_camera
 import numpy as np

@@ -4,7 +4,8 @@ from dataclasses import replace
 import math
 
 import cv2
-from glory_sim.render import Occluder, OverheadRenderer, RenderOptions, quat_wxyz_to_matrix
+from glory_common.rotations import quat_wxyz_to_matrix
+from glory_sim.render import Occluder, OverheadRenderer, RenderOptions
 from glory_vision.ball import load_ball
 from glory_vision.camera import CameraModel, ellipse_conic, load_camera
 import numpy as np

@@ -2,8 +2,13 @@
 
 import math
 
-from glory_common.rotations import rolling_rotation, rotation_angle, rotvec_to_matrix
-from glory_sim.render import OverheadRenderer, RenderOptions, quat_wxyz_to_matrix
+from glory_common.rotations import (
+    quat_wxyz_to_matrix,
+    rolling_rotation,
+    rotation_angle,
+    rotvec_to_matrix,
+)
+from glory_sim.render import OverheadRenderer, RenderOptions
 from glory_vision.ball import load_ball
 from glory_vision.camera import load_camera
 from glory_vision.detect import BallDetector

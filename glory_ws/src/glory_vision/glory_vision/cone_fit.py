@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-__all__ = ['ConeFit', 'fit_cone']
+__all__ = ['ConeFit', 'cone_coverage', 'fit_cone']
 
 
 @dataclass
@@ -115,3 +115,24 @@ def fit_cone(
     ):
         return refit
     return fit
+
+
+def cone_coverage(axis: np.ndarray, dirs: np.ndarray) -> float:
+    """Fraction of 36 sectors of 10 deg around the cone ``axis`` (unit) that the rays ``dirs``
+    (N, 3) fall in: how much of a silhouette the outline shows (0..1)."""
+    ax = axis
+    e1 = np.array([0.0, ax[2], -ax[1]])  # axis x (1, 0, 0)
+    if float(e1 @ e1) < 0.01:
+        e1 = np.array([-ax[2], 0.0, ax[0]])  # axis x (0, 1, 0)
+    e1 /= math.sqrt(float(e1 @ e1))
+    e2 = np.array(
+        [
+            ax[1] * e1[2] - ax[2] * e1[1],
+            ax[2] * e1[0] - ax[0] * e1[2],
+            ax[0] * e1[1] - ax[1] * e1[0],
+        ]
+    )
+    ang = np.arctan2(dirs @ e2, dirs @ e1)
+    seen = np.zeros(36, dtype=bool)
+    seen[((ang + math.pi) * (36 / (2 * math.pi))).astype(int) % 36] = True
+    return float(np.count_nonzero(seen)) / 36.0

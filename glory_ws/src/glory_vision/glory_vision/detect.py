@@ -42,15 +42,17 @@ from typing import Any
 import cv2
 import numpy as np
 
-from .cone_fit import fit_cone
+from .cone_fit import cone_coverage, fit_cone
 from .detection import Detection, DetectOptions, DetectStatus, ImageFrameError, RoiData
 from .segment import (
     ball_mask,
     blue_mask,
+    cut_outline_points,
     red_mask,
     refine_edges,
     score_weights,
     silhouette_mask,
+    stripe_fraction,
 )
 
 __all__ = [
@@ -104,7 +106,6 @@ class BallDetector:
         self._focal = float(math.sqrt(camera.K[0, 0] * camera.K[1, 1]))
         k = int(self.options.open_kernel)
         self._kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)) if k > 1 else None
-        self._kernel5 = np.ones((5, 5), np.uint8)
         # silhouette radius of the ball below the camera, px (the scale of the blob searches)
         self._r_nominal = (
             self._focal * self.radius / max(float(self._origin[2]) - self.radius, 1e-3)
@@ -172,7 +173,7 @@ class BallDetector:
         n, _, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
         if n <= 1:
             return []
-        r_nominal = self._focal * self.radius / max(float(self._origin[2]) - self.radius, 1e-3)
+        r_nominal = self._r_nominal
         min_area = 0.08 * math.pi * r_nominal**2 / (f * f)  # partly visible at the border
         # a ball merged with another blue object makes a larger blob (its arc is found in it)
         max_area = opt.max_blob_area_ratio * math.pi * r_nominal**2 / (f * f)
@@ -353,27 +354,11 @@ class BallDetector:
     def _stripe_fraction(
         self, hsv: np.ndarray, mask: np.ndarray, center: np.ndarray, offset: np.ndarray
     ) -> float:
-        """Fraction of the silhouette's inner pixels with a stripe hue (red or purple).
-
-        Inner: the silhouette ``mask`` (ROI) eroded by 2 px (edge pixels mix with the floor),
-        within the model's silhouette radius of the projection of ``center`` (m), so that a
-        blue object touching the ball does not dilute it.
-        """
-        opt = self.options
+        """:func:`stripe_fraction` of the silhouette ``mask`` (ROI) within the model's
+        silhouette radius of the projection of ``center`` (m), so that a blue object touching
+        the ball does not dilute it."""
         u, v = self.camera.project(center.reshape(1, 3))[0] - offset
-        r = self.expected_radius_px(center)
-        disc = np.zeros(mask.shape, np.uint8)
-        if not (math.isfinite(u) and math.isfinite(v) and math.isfinite(r)):
-            return 0.0
-        cv2.circle(disc, (int(round(u)), int(round(v))), int(round(r)), 255, -1)
-        inner = cv2.bitwise_and(disc, cv2.erode(mask, self._kernel5))
-        n = cv2.countNonZero(inner)
-        if n == 0:
-            return 0.0
-        hue = cv2.extractChannel(hsv, 0)
-        blue_or_between = cv2.inRange(hue, opt.red_hue_low_max + 1, opt.blue_hue[1])
-        stripe = cv2.bitwise_and(inner, cv2.bitwise_not(blue_or_between))
-        return cv2.countNonZero(stripe) / n
+        return stripe_fraction(hsv, mask, (u, v), self.expected_radius_px(center), self.options)
 
     def _fit_outline(
         self,
@@ -389,7 +374,7 @@ class BallDetector:
         """Fit the sphere to outline points ``pts`` (ROI pixels) of a blob of ``area`` px."""
         opt = self.options
         x0, y0, x1, y1 = box
-        on_img_border, on_roi_border, (bx, by, bww, bhh) = _cut_points(
+        on_img_border, on_roi_border, (bx, by, bww, bhh) = cut_outline_points(
             pts, box, self.width, self.height
         )
         if not allow_cut and np.any(on_roi_border):
@@ -423,7 +408,7 @@ class BallDetector:
         inl = cone.inliers
         inlier_fraction = float(np.count_nonzero(inl)) / len(inl)
         residual_px = float(np.sqrt(np.mean(cone.residual[inl] ** 2))) * self._focal
-        coverage = _outline_coverage(cone.axis, dirs[inl])
+        coverage = cone_coverage(cone.axis, dirs[inl])
         if not (opt.min_size_ratio <= size_ratio <= opt.max_size_ratio):
             return None, DetectStatus.WRONG_SIZE
         if residual_px > opt.max_residual_px:
@@ -484,52 +469,6 @@ class BallDetector:
                 return None, DetectStatus.NO_CLEAR_EDGE
             fit_pts = ref[ok]
         return fit_pts, DetectStatus.OK
-
-
-def _cut_points(
-    pts: np.ndarray, box: tuple[int, int, int, int], width: int, height: int
-) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]]:
-    """Which outline points ``pts`` (ROI pixels of ``box`` in a ``width`` x ``height`` image)
-    lie on the image border and which on the ROI's other sides (where the silhouette is cut),
-    and the points' bounding rectangle (x, y, w, h) in the ROI."""
-    x0, y0, x1, y1 = box
-    bw, bh = x1 - x0, y1 - y0
-    bx, by, bww, bhh = cv2.boundingRect(pts.reshape(-1, 1, 2).astype(np.int32))
-    if bx > 0 and by > 0 and bx + bww < bw and by + bhh < bh:
-        # the common case: the blob is inside the box, nothing is cut
-        none = np.zeros(pts.shape[0], dtype=bool)
-        return none, none, (bx, by, bww, bhh)
-    on_img_border = (
-        ((pts[:, 0] == 0) & (x0 == 0))
-        | ((pts[:, 1] == 0) & (y0 == 0))
-        | ((pts[:, 0] == bw - 1) & (x1 == width))
-        | ((pts[:, 1] == bh - 1) & (y1 == height))
-    )
-    on_roi_border = (
-        (pts[:, 0] == 0) | (pts[:, 1] == 0) | (pts[:, 0] == bw - 1) | (pts[:, 1] == bh - 1)
-    ) & ~on_img_border
-    return on_img_border, on_roi_border, (bx, by, bww, bhh)
-
-
-def _outline_coverage(axis: np.ndarray, dirs: np.ndarray) -> float:
-    """Fraction of 36 sectors of 10 deg around the cone ``axis`` that the rays ``dirs`` (the
-    inliers of the whole outline, not just the fitted points) fall in."""
-    ax = axis
-    e1 = np.array([0.0, ax[2], -ax[1]])  # axis x (1, 0, 0)
-    if float(e1 @ e1) < 0.01:
-        e1 = np.array([-ax[2], 0.0, ax[0]])  # axis x (0, 1, 0)
-    e1 /= math.sqrt(float(e1 @ e1))
-    e2 = np.array(
-        [
-            ax[1] * e1[2] - ax[2] * e1[1],
-            ax[2] * e1[0] - ax[0] * e1[2],
-            ax[0] * e1[1] - ax[1] * e1[0],
-        ]
-    )
-    ang = np.arctan2(dirs @ e2, dirs @ e1)
-    seen = np.zeros(36, dtype=bool)
-    seen[((ang + math.pi) * (36 / (2 * math.pi))).astype(int) % 36] = True
-    return float(np.count_nonzero(seen)) / 36.0
 
 
 def _shape_confidence(

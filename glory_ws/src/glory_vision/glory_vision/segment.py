@@ -9,6 +9,7 @@ on shell and stripes, so linear in the pixel's coverage. ``opt`` is a
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 import cv2
@@ -19,13 +20,17 @@ if TYPE_CHECKING:
 
 __all__ = [
     'ball_mask',
+    'cut_outline_points',
     'blue_mask',
     'colour_score',
     'red_mask',
     'refine_edges',
     'score_weights',
     'silhouette_mask',
+    'stripe_fraction',
 ]
+
+_KERNEL5 = np.ones((5, 5), np.uint8)  # the 2 px erosion of stripe_fraction
 
 
 def blue_mask(hsv: np.ndarray, opt: DetectOptions) -> np.ndarray:
@@ -131,3 +136,55 @@ def refine_edges(
     frac = np.clip((p0 - mid) / np.where(den == 0, 1.0, den), 0.0, 1.0)
     t = offs[last] + frac
     return pts + t[:, None] * d, ok
+
+
+def cut_outline_points(
+    pts: np.ndarray, box: tuple[int, int, int, int], width: int, height: int
+) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]]:
+    """Which outline points ``pts`` (ROI pixels of ``box`` in a ``width`` x ``height`` image)
+    lie on the image border and which on the ROI's other sides (where the silhouette is cut),
+    and the points' bounding rectangle (x, y, w, h) in the ROI."""
+    x0, y0, x1, y1 = box
+    bw, bh = x1 - x0, y1 - y0
+    bx, by, bww, bhh = cv2.boundingRect(pts.reshape(-1, 1, 2).astype(np.int32))
+    if bx > 0 and by > 0 and bx + bww < bw and by + bhh < bh:
+        # the common case: the blob is inside the box, nothing is cut
+        none = np.zeros(pts.shape[0], dtype=bool)
+        return none, none, (bx, by, bww, bhh)
+    on_img_border = (
+        ((pts[:, 0] == 0) & (x0 == 0))
+        | ((pts[:, 1] == 0) & (y0 == 0))
+        | ((pts[:, 0] == bw - 1) & (x1 == width))
+        | ((pts[:, 1] == bh - 1) & (y1 == height))
+    )
+    on_roi_border = (
+        (pts[:, 0] == 0) | (pts[:, 1] == 0) | (pts[:, 0] == bw - 1) | (pts[:, 1] == bh - 1)
+    ) & ~on_img_border
+    return on_img_border, on_roi_border, (bx, by, bww, bhh)
+
+
+def stripe_fraction(
+    hsv: np.ndarray,
+    mask: np.ndarray,
+    centre_px: tuple[float, float],
+    radius_px: float,
+    opt: DetectOptions,
+) -> float:
+    """Fraction of a silhouette's inner pixels with a stripe hue (red or purple, not blue).
+
+    Inner: the silhouette ``mask`` (of the ``hsv`` image) eroded by 2 px (edge pixels mix with
+    the floor), within ``radius_px`` of ``centre_px`` (u, v); 0 when none is left.
+    """
+    u, v = centre_px
+    disc = np.zeros(mask.shape, np.uint8)
+    if not (math.isfinite(u) and math.isfinite(v) and math.isfinite(radius_px)):
+        return 0.0
+    cv2.circle(disc, (int(round(u)), int(round(v))), int(round(radius_px)), 255, -1)
+    inner = cv2.bitwise_and(disc, cv2.erode(mask, _KERNEL5))
+    n = cv2.countNonZero(inner)
+    if n == 0:
+        return 0.0
+    hue = cv2.extractChannel(hsv, 0)
+    blue_or_between = cv2.inRange(hue, opt.red_hue_low_max + 1, opt.blue_hue[1])
+    stripe = cv2.bitwise_and(inner, cv2.bitwise_not(blue_or_between))
+    return cv2.countNonZero(stripe) / n

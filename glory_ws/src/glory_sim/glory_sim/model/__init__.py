@@ -34,6 +34,7 @@ Simulator (node, scenario runner, planner prediction)
                  missed_step_prob)
 """
 
+from .disturbances import Disturbances, FloorField
 from .geometry import (
     PRESETS,
     SPOKES,
@@ -52,7 +53,7 @@ from .params import (
     make_params,
     robot_file_block,
 )
-from .sim import LEVELS, CommandResult, Disturbances, FloorField, Model, State
+from .sim import LEVELS, CommandResult, Model, State
 
 __all__ = [
     'DEFAULT_ROBOT_YAML',
