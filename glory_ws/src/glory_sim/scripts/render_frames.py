@@ -119,7 +119,7 @@ def sample(
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         description='Render overhead-camera PNG frames of a simulate.py trajectory CSV.'
     )
@@ -152,7 +152,11 @@ def main(argv: list[str] | None = None) -> int:
         help='paint a quadrant target on the floor at map (X, Y) m (repeatable)',
     )
     ap.add_argument('--max-frames', type=int, default=0, help='stop after N frames (0 = all)')
-    a = ap.parse_args(argv)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = _parser().parse_args(argv)
     prog = 'render_frames'
     if not (a.fps > 0 and math.isfinite(a.fps)):
         print(f'{prog}: error: --fps must be > 0, got {a.fps}', file=sys.stderr)
@@ -185,9 +189,18 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f'{prog}: error: cannot create {a.out}: {exc}', file=sys.stderr)
         return 2
-    renderer = OverheadRenderer(cam, ball, opts)
-    r = ball.radius
-    with open(a.out / 'frames.csv', 'w', newline='') as fh:
+    if not _write_frames(a.out, OverheadRenderer(cam, ball, opts), cam, ball.radius, poses):
+        return 2
+    print(f'{prog}: wrote {len(poses)} frames at {a.fps:g} Hz to {a.out}')
+    return 0
+
+
+def _write_frames(out: Path, renderer: OverheadRenderer, cam, r: float, poses: list) -> bool:
+    """Each pose (t [s], centre [m], quaternion) rendered to ``out``/frame_NNNNNN.png, and
+    frames.csv with the ground truth (centre, quaternion, its pixel, the ellipse centre);
+    False (said on stderr) when a file cannot be written."""
+    prog = 'render_frames'
+    with open(out / 'frames.csv', 'w', newline='') as fh:
         w = csv.writer(fh)
         w.writerow(
             ['frame', 't', 'file', 'x', 'y', 'z', 'qw', 'qx', 'qy', 'qz', 'u', 'v', 'eu', 'ev']
@@ -195,9 +208,9 @@ def main(argv: list[str] | None = None) -> int:
         for k, (tk, c, qk) in enumerate(poses):
             img = renderer.render(c, quat_wxyz_to_matrix(qk))
             name = f'frame_{k:06d}.png'
-            if not cv2.imwrite(str(a.out / name), img):
-                print(f'{prog}: error: cannot write {a.out / name}', file=sys.stderr)
-                return 2
+            if not cv2.imwrite(str(out / name), img):
+                print(f'{prog}: error: cannot write {out / name}', file=sys.stderr)
+                return False
             u, v = cam.project([c])[0]
             try:
                 eu, ev = cam.sphere_ellipse(c, r).center
@@ -208,8 +221,7 @@ def main(argv: list[str] | None = None) -> int:
                 + [f'{x:.6f}' for x in (*c, *qk)]
                 + [f'{x:.3f}' for x in (u, v, eu, ev)]
             )
-    print(f'{prog}: wrote {len(poses)} frames at {a.fps:g} Hz to {a.out}')
-    return 0
+    return True
 
 
 if __name__ == '__main__':

@@ -111,8 +111,6 @@ class BallDetector:
             self._focal * self.radius / max(float(self._origin[2]) - self.radius, 1e-3)
         )
 
-    # ------------------------------------------------------------------ frame checks
-
     def check_frame(self, frame: Any) -> np.ndarray:
         """The frame if it is a uint8 BGR image of the calibrated size; else ImageFrameError."""
         if not isinstance(frame, np.ndarray):
@@ -129,8 +127,6 @@ class BallDetector:
                 f'{self.height}; use the calibration of this camera (camera_file)'
             )
         return frame
-
-    # ------------------------------------------------------------------ geometry helpers
 
     def expected_radius_px(self, center: np.ndarray) -> float:
         """Approximate silhouette radius (px) of the ball with its centre at ``center`` (m)."""
@@ -150,8 +146,6 @@ class BallDetector:
         y0 = int(math.floor(out[:, 1].min() - margin_px))
         y1 = int(math.ceil(out[:, 1].max() + margin_px)) + 1
         return (max(0, x0), max(0, y0), min(self.width, x1), min(self.height, y1))
-
-    # ------------------------------------------------------------------ search
 
     def candidates(self, frame: np.ndarray) -> list[tuple[int, int, int, int]]:
         """Full search on the shrunk frame: boxes (x0, y0, x1, y1) of plausible blobs, px."""
@@ -221,8 +215,6 @@ class BallDetector:
         """Full search: the best accepted ball, or None."""
         dets = self.detect_all(frame)
         return dets[0] if dets else None
-
-    # ------------------------------------------------------------------ fit
 
     def fit_box(
         self, frame: np.ndarray, box: tuple[int, int, int, int], allow_cut: bool = False
@@ -409,14 +401,9 @@ class BallDetector:
         inlier_fraction = float(np.count_nonzero(inl)) / len(inl)
         residual_px = float(np.sqrt(np.mean(cone.residual[inl] ** 2))) * self._focal
         coverage = cone_coverage(cone.axis, dirs[inl])
-        if not (opt.min_size_ratio <= size_ratio <= opt.max_size_ratio):
-            return None, DetectStatus.WRONG_SIZE
-        if residual_px > opt.max_residual_px:
-            return None, DetectStatus.NOT_ROUND
-        if inlier_fraction < opt.min_inlier_fraction:
-            return None, DetectStatus.TOO_MANY_OUTLIERS
-        if coverage < opt.min_coverage:
-            return None, DetectStatus.LOW_COVERAGE
+        failed = _shape_check(size_ratio, residual_px, inlier_fraction, coverage, opt)
+        if failed is not None:
+            return None, failed
         confidence = _shape_confidence(coverage, inlier_fraction, residual_px, size_ratio, opt)
         if confidence < opt.min_confidence:
             return None, DetectStatus.LOW_CONFIDENCE
@@ -469,6 +456,25 @@ class BallDetector:
                 return None, DetectStatus.NO_CLEAR_EDGE
             fit_pts = ref[ok]
         return fit_pts, DetectStatus.OK
+
+
+def _shape_check(
+    size_ratio: float,
+    residual_px: float,
+    inlier_fraction: float,
+    coverage: float,
+    opt: DetectOptions,
+) -> DetectStatus | None:
+    """The first shape check that fails (size, roundness in px, inliers, coverage), or None."""
+    if not (opt.min_size_ratio <= size_ratio <= opt.max_size_ratio):
+        return DetectStatus.WRONG_SIZE
+    if residual_px > opt.max_residual_px:
+        return DetectStatus.NOT_ROUND
+    if inlier_fraction < opt.min_inlier_fraction:
+        return DetectStatus.TOO_MANY_OUTLIERS
+    if coverage < opt.min_coverage:
+        return DetectStatus.LOW_COVERAGE
+    return None
 
 
 def _shape_confidence(

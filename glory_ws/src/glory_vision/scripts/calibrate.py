@@ -88,7 +88,18 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument('--out', required=True, metavar='YAML', help='calibration file to write')
     p.add_argument('--camera-name', default='overhead', help='camera_name in the YAML')
-    q = p.add_argument_group('model and quality')
+    _add_model_options(p.add_argument_group('model and quality'))
+    p.add_argument(
+        '--corners-dir',
+        metavar='DIR',
+        help='write each used image with its detected corners drawn, for checking',
+    )
+    p.add_argument('--json', action='store_true', help='print the summary as one JSON object')
+    return p
+
+
+def _add_model_options(q: argparse._ArgumentGroup) -> None:
+    """The lens model's and the quality bounds' options."""
     q.add_argument(
         '--k-coefficients',
         type=int,
@@ -124,13 +135,6 @@ def _parser() -> argparse.ArgumentParser:
         default=cal.CalibrationOptions.max_floor_rms_px,
         help='largest RMS floor-point reprojection error accepted, px (default %(default)s)',
     )
-    p.add_argument(
-        '--corners-dir',
-        metavar='DIR',
-        help='write each used image with its detected corners drawn, for checking',
-    )
-    p.add_argument('--json', action='store_true', help='print the summary as one JSON object')
-    return p
 
 
 def _fail(msg: str) -> int:

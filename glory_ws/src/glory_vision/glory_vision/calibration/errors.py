@@ -16,7 +16,8 @@ class CalibrationError(ValueError):
         self.problems = tuple(problems)
 
 
-def _format_problems(problems: Sequence[tuple[str, str]], limit: int = 12) -> str:
+def format_problems(problems: Sequence[tuple[str, str]], limit: int = 12) -> str:
+    """The (name, reason) pairs as indented lines, at most ``limit`` of them and a count."""
     lines = [f'  {name}: {reason}' for name, reason in problems[:limit]]
     if len(problems) > limit:
         lines.append(f'  ... and {len(problems) - limit} more')

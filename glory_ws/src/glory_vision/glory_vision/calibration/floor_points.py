@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .errors import CalibrationError, _format_problems
+from .errors import CalibrationError, format_problems
 from .options import CalibrationOptions
 
 
@@ -187,7 +187,7 @@ def check_floor_points(
     ]
     if off:
         raise CalibrationError(
-            f'floor points outside the image:\n{_format_problems(off)}\n'
+            f'floor points outside the image:\n{format_problems(off)}\n'
             'pixels are (u right, v down) in the raw image, (0, 0) the top-left pixel',
             off,
         )
@@ -199,7 +199,7 @@ def check_floor_points(
             elif np.linalg.norm(uv[i] - uv[j]) < 0.5:
                 dup.append((f'{points[i].name} and {points[j].name}', 'same pixel'))
     if dup:
-        raise CalibrationError(f'duplicate floor points:\n{_format_problems(dup)}', dup)
+        raise CalibrationError(f'duplicate floor points:\n{format_problems(dup)}', dup)
     names = ', '.join(pt.name for pt in points)
     for what, pts in (('map', xyz), ('image', uv)):
         ratio = _spread_ratio(pts)

@@ -15,7 +15,7 @@ import numpy as np
 
 from glory_vision.camera import CameraModel, undistort_points
 
-from .errors import CalibrationError, _format_problems
+from .errors import CalibrationError, format_problems
 from .floor_points import FloorPoint, check_floor_points
 from .intrinsics import Intrinsics
 from .options import CalibrationOptions
@@ -43,9 +43,11 @@ class FloorPose:
     position_std: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
 
 
-def _project(
+def project_points(
     obj: np.ndarray, rvec: np.ndarray, tvec: np.ndarray, K: np.ndarray, D: np.ndarray, model: str
 ) -> np.ndarray:
+    """Pixels (N, 2) of the points ``obj`` (N, 3; m) under the map->camera pose (rvec, tvec)
+    and the lens (K, D, distortion ``model``; 'equidistant' is OpenCV's fisheye)."""
     o = np.ascontiguousarray(obj.reshape(-1, 1, 3), dtype=np.float64)
     if model == 'equidistant':
         img, _ = cv2.fisheye.projectPoints(o, rvec.reshape(3, 1), tvec.reshape(3, 1), K, D)
@@ -94,7 +96,7 @@ def _solve_pose(
         depth = (obj @ r_wc.T + tv.reshape(1, 3))[:, 2]
         if cam[2] <= top or np.any(depth <= 0):
             continue  # camera below the floor or points behind it: the mirror solution
-        res = np.linalg.norm(_project(obj, rv, tv, K, D, model) - uv, axis=1)
+        res = np.linalg.norm(project_points(obj, rv, tv, K, D, model) - uv, axis=1)
         rms = float(np.sqrt(np.mean(res**2)))
         if best is None or rms < best[0]:
             best = (rms, rv, tv, res)
@@ -149,7 +151,7 @@ def estimate_floor_pose(
         table = [(n, f'{e:.2f} px') for n, e in zip(names, res, strict=True)]
         raise CalibrationError(
             f'the floor points do not fit one camera pose: {rms:.2f} px RMS (limit '
-            f'{opts.max_floor_rms_px} px){culprit}\nresiduals:\n{_format_problems(table, 50)}',
+            f'{opts.max_floor_rms_px} px){culprit}\nresiduals:\n{format_problems(table, 50)}',
             table,
         )
     r_wc, _ = cv2.Rodrigues(rvec)
@@ -183,7 +185,7 @@ def _position_std(
         rv = theta[:3].reshape(3, 1)
         r, _ = cv2.Rodrigues(rv)
         tv = (-r @ theta[3:]).reshape(3, 1)
-        return _project(xyz, rv, tv, K, D, model).reshape(-1)
+        return project_points(xyz, rv, tv, K, D, model).reshape(-1)
 
     theta0 = np.concatenate([np.asarray(rvec, float).reshape(3), np.asarray(position, float)])
     J = np.empty((2 * len(xyz), 6))

@@ -16,7 +16,7 @@ import numpy as np
 from glory_vision.camera import CameraModel
 
 from .board import find_board
-from .errors import CalibrationError, _format_problems
+from .errors import CalibrationError, format_problems
 from .options import BoardSpec, CalibrationOptions
 
 
@@ -77,26 +77,7 @@ def calibrate_intrinsics(
         shapes = [tuple(int(v) for v in img.shape[1::-1]) for _, img in images]
         if shapes:
             size = max(set(shapes), key=lambda s: (shapes.count(s), s))
-    obj = board.object_points()
-    obj_list: list[np.ndarray] = []
-    img_list: list[np.ndarray] = []
-    used: list[str] = []
-    for name, img in images:
-        h, w = img.shape[:2]
-        if size is not None and (w, h) != tuple(size):
-            bad.append((name, f'size {w}x{h} px, expected {size[0]}x{size[1]}'))
-            continue
-        try:
-            corners = find_board(img, board)
-        except CalibrationError as exc:
-            bad.append((name, str(exc)))
-            continue
-        if corners is None:
-            bad.append((name, f'no {board.cols}x{board.rows} board found'))
-            continue
-        obj_list.append(obj)
-        img_list.append(corners.reshape(-1, 1, 2))
-        used.append(name)
+    obj_list, img_list, used = _board_views(images, board, size, bad)
     if len(used) < int(opts.min_images):
         total = len(used) + len(bad)
         hint = (
@@ -106,7 +87,7 @@ def calibrate_intrinsics(
         )
         raise CalibrationError(
             f'only {len(used)} of {total} images are usable (need at least '
-            f'{opts.min_images}):\n{_format_problems(bad)}\n{hint}',
+            f'{opts.min_images}):\n{format_problems(bad)}\n{hint}',
             bad,
         )
     assert size is not None
@@ -128,34 +109,7 @@ def calibrate_intrinsics(
             obj_list, img_list, (width, height), opts
         )
     per_image = {n: float(e) for n, e in zip(used, per_view, strict=True)}
-    if not np.all(np.isfinite(K)) or not np.all(np.isfinite(D)) or K[0, 0] <= 0 or K[1, 1] <= 0:
-        raise CalibrationError(
-            f'calibrateCamera did not converge (K = {K.tolist()}); use more images with the '
-            'board tilted and in different parts of the view'
-        )
-    spread = _normal_spread_deg(rvecs)
-    if spread < float(opts.min_tilt_spread_deg):
-        raise CalibrationError(
-            f'the board faces the same way in all {len(used)} usable images (its normals '
-            f'differ by at most {spread:.1f} deg, need {opts.min_tilt_spread_deg} deg): the '
-            'focal length cannot be told from the distance; add images with the board tilted '
-            'by 20-45 degrees towards and away from the camera in different directions'
-        )
-    if float(rms) > float(opts.max_reprojection_px):
-        worst = sorted(per_image.items(), key=lambda kv: -kv[1])[:5]
-        raise CalibrationError(
-            f'board corners reproject with {rms:.3f} px RMS (limit {opts.max_reprojection_px} '
-            'px): check the square size and board dimensions, and remove blurred images; '
-            f'worst images:\n{_format_problems([(n, f"{e:.3f} px") for n, e in worst])}',
-            [(n, f'{e:.3f} px RMS') for n, e in worst],
-        )
-    if not opts.fisheye and not (focal_rel_std <= float(opts.max_focal_rel_std)):
-        raise CalibrationError(
-            f'the {len(used)} usable images do not determine the focal length (relative '
-            f'standard deviation {focal_rel_std:.3g}, limit {opts.max_focal_rel_std}): add '
-            'images with the board tilted by 20-45 degrees in different directions and '
-            'covering the corners of the view'
-        )
+    _check_result(K, D, float(rms), rvecs, focal_rel_std, per_image, opts)
     return Intrinsics(
         width=width,
         height=height,
@@ -168,6 +122,80 @@ def calibrate_intrinsics(
         used=tuple(used),
         rejected=tuple(bad),
     )
+
+
+def _board_views(
+    images: list[tuple[str, np.ndarray]],
+    board: BoardSpec,
+    size: tuple[int, int] | None,
+    bad: list[tuple[str, str]],
+) -> tuple[list[np.ndarray], list[np.ndarray], list[str]]:
+    """The board's object points, image corners and name of every image of ``size`` (w, h)
+    px that shows the board; the others appended to ``bad`` with the reason."""
+    obj = board.object_points()
+    obj_list: list[np.ndarray] = []
+    img_list: list[np.ndarray] = []
+    used: list[str] = []
+    for name, img in images:
+        h, w = img.shape[:2]
+        if size is not None and (w, h) != tuple(size):
+            bad.append((name, f'size {w}x{h} px, expected {size[0]}x{size[1]}'))
+            continue
+        try:
+            corners = find_board(img, board)
+        except CalibrationError as exc:
+            bad.append((name, str(exc)))
+            continue
+        if corners is None:
+            bad.append((name, f'no {board.cols}x{board.rows} board found'))
+            continue
+        obj_list.append(obj)
+        img_list.append(corners.reshape(-1, 1, 2))
+        used.append(name)
+    return obj_list, img_list, used
+
+
+def _check_result(
+    K: np.ndarray,
+    D: np.ndarray,
+    rms: float,
+    rvecs: Sequence[np.ndarray],
+    focal_rel_std: float,
+    per_image: dict[str, float],
+    opts: CalibrationOptions,
+) -> None:
+    """CalibrationError (what to do in its text) unless the result converged, the board was
+    tilted enough, the corners reproject within the limit and the focal length is determined
+    (reprojection and focal std in px / relative)."""
+    used = len(per_image)
+    if not np.all(np.isfinite(K)) or not np.all(np.isfinite(D)) or K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise CalibrationError(
+            f'calibrateCamera did not converge (K = {K.tolist()}); use more images with the '
+            'board tilted and in different parts of the view'
+        )
+    spread = _normal_spread_deg(rvecs)
+    if spread < float(opts.min_tilt_spread_deg):
+        raise CalibrationError(
+            f'the board faces the same way in all {used} usable images (its normals '
+            f'differ by at most {spread:.1f} deg, need {opts.min_tilt_spread_deg} deg): the '
+            'focal length cannot be told from the distance; add images with the board tilted '
+            'by 20-45 degrees towards and away from the camera in different directions'
+        )
+    if rms > float(opts.max_reprojection_px):
+        worst = sorted(per_image.items(), key=lambda kv: -kv[1])[:5]
+        raise CalibrationError(
+            f'board corners reproject with {rms:.3f} px RMS (limit {opts.max_reprojection_px} '
+            'px): check the square size and board dimensions, and remove blurred images; '
+            f'worst images:\n{format_problems([(n, f"{e:.3f} px") for n, e in worst])}',
+            [(n, f'{e:.3f} px RMS') for n, e in worst],
+        )
+    if not opts.fisheye and not (focal_rel_std <= float(opts.max_focal_rel_std)):
+        raise CalibrationError(
+            f'the {used} usable images do not determine the focal length (relative '
+            f'standard deviation {focal_rel_std:.3g}, limit {opts.max_focal_rel_std}): add '
+            'images with the board tilted by 20-45 degrees in different directions and '
+            'covering the corners of the view'
+        )
 
 
 def _initial_k(width: int, height: int, focal: float) -> np.ndarray:

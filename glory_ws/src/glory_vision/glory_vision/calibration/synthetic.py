@@ -13,7 +13,7 @@ from glory_vision.camera import CameraModel, undistort_points
 
 from .errors import CalibrationError
 from .floor_points import FloorPoint
-from .floor_pose import _project
+from .floor_pose import project_points
 from .options import BoardSpec
 
 
@@ -152,7 +152,7 @@ def board_view_poses(
             ray = np.linalg.solve(K, [fu * width, fv * height, 1.0])
             t = ray * z - r @ centre
             rvec, _ = cv2.Rodrigues(r)
-            px = _project(outline, rvec, t.reshape(3, 1), K, D, str(distortion_model))
+            px = project_points(outline, rvec, t.reshape(3, 1), K, D, str(distortion_model))
             inside = (px[:, 0] > 5) & (px[:, 0] < width - 5) & (px[:, 1] > 5)
             inside &= px[:, 1] < height - 5
             if np.all(inside) and float(r[:, 2] @ t) > 0:
