@@ -202,6 +202,35 @@ def identifiability(
     cluster-robust covariance of the scaled globals)."""
     ident: dict[str, bool] = {}
     reasons: dict[str, str] = {}
+    confounded, combos = _confounded(sd, corr, g, cov_robust)
+    for i, name in enumerate(GLOBAL_NAMES):
+        ratio = sd[i] / PRIOR_STD[i]
+        ident[name] = bool(ratio < 0.5 and sd[i] < USEFUL_STD[i] and i not in confounded)
+        if ident[name]:
+            continue
+        if i in confounded:
+            why = confounded[i]
+            if name.startswith(('com', 'slope')):
+                why += (
+                    ': the shell turned about (nearly) one axis, so a body-fixed COM offset '
+                    'and a world-fixed floor slope lean the ball alike; roll in more '
+                    'directions (mission.py excite)'
+                )
+            reasons[name] = why
+            continue
+        reasons[name] = _why_not(i, sd, corr, stats)
+    ident['missed_step_prob'] = missed.observable
+    if not missed.observable:
+        reasons['missed_step_prob'] = (
+            'no /glory/weights in the bag: a missed step only shows as a random walk of the '
+            'weights, which the track cannot tell from COM offset and slope'
+        )
+    return ident, reasons, combos
+
+
+def _confounded(sd, corr, g, cov_robust) -> tuple[dict[int, str], list[Combination]]:
+    """Parameter index -> why it is confounded (with whom, and what the mission determines
+    of the group), and the groups' determined combinations."""
     combos: list[Combination] = []
     confounded: dict[int, str] = {}
     for group in confounded_groups(corr):
@@ -223,64 +252,49 @@ def identifiability(
                 f'{corr[i, worst]:+.4f} with {GLOBAL_NAMES[worst]}): the mission determines '
                 f'{said}'
             )
-    for i, name in enumerate(GLOBAL_NAMES):
-        ratio = sd[i] / PRIOR_STD[i]
-        ident[name] = bool(ratio < 0.5 and sd[i] < USEFUL_STD[i] and i not in confounded)
-        if ident[name]:
-            continue
-        if i in confounded:
-            why = confounded[i]
-            if name.startswith(('com', 'slope')):
-                why += (
-                    ': the shell turned about (nearly) one axis, so a body-fixed COM offset '
-                    'and a world-fixed floor slope lean the ball alike; roll in more '
-                    'directions (mission.py excite)'
-                )
-            reasons[name] = why
-            continue
-        partner = int(np.argmax(np.where(np.arange(N_G) == i, 0.0, np.abs(corr[i]))))
+    return confounded, combos
+
+
+def _why_not(i: int, sd, corr, stats) -> str:
+    """Why parameter i (not confounded) is not identifiable from this mission."""
+    name = GLOBAL_NAMES[i]
+    ratio = sd[i] / PRIOR_STD[i]
+    partner = int(np.argmax(np.where(np.arange(N_G) == i, 0.0, np.abs(corr[i]))))
+    why = (
+        f'posterior std is {ratio:.0%} of the prior std and {sd[i] / USEFUL_STD[i]:.1f} x '
+        'the precision that would make it useful (the data say little)'
+    )
+    if name == 'spin_damping' and stats['max_spin_radps'] < 0.2:
         why = (
-            f'posterior std is {ratio:.0%} of the prior std and {sd[i] / USEFUL_STD[i]:.1f} x '
-            'the precision that would make it useful (the data say little)'
+            f'the ball hardly spins (max |yaw rate| {stats["max_spin_radps"]:.3f} '
+            'rad/s): spin damping acts on the vertical angular velocity only'
         )
-        if name == 'spin_damping' and stats['max_spin_radps'] < 0.2:
-            why = (
-                f'the ball hardly spins (max |yaw rate| {stats["max_spin_radps"]:.3f} '
-                'rad/s): spin damping acts on the vertical angular velocity only'
-            )
-        elif name == 'camera_latency' and stats['max_speed_mps'] < 0.03:
-            why = 'the ball hardly moves: a time shift of a still track shows nothing'
-        elif name == 'camera_latency' and stats['direction_spread'] < 0.2:
-            why = (
-                f'weakly identified on this mission (std {sd[i] * 10:.1f} ms, above the '
-                f'{USEFUL_STD[i] * 10:.0f} ms that makes it useful): the ball rolled along one '
-                'line, where a time shift of the track looks like a shift of position along '
-                'the path and only the changes of speed tell it; fit it on mission.py excite'
-            )
-        elif name.startswith(('com', 'slope')) and stats['rolled_rad'] < 2 * math.pi:
-            why = (
-                f'the ball rolled only {stats["rolled_rad"]:.1f} rad: a body-fixed COM '
-                'offset and a world-fixed slope look alike until the body has turned'
-            )
-        elif name.startswith(('com', 'slope')) and stats['direction_spread'] < 0.2:
-            why = (
-                'the ball rolled along one line: the shell turned about one axis only, so '
-                'the COM offset along that axis and the slope across the line are confounded'
-            )
-        elif name.startswith(('com', 'slope')) and abs(corr[i, partner]) > 0.95:
-            why = (
-                f'correlated {corr[i, partner]:+.2f} with {GLOBAL_NAMES[partner]}: a '
-                'body-fixed COM offset along the axis the shell turned about and a '
-                'world-fixed slope across the path look alike; roll in more directions '
-                '(mission.py excite)'
-            )
-        elif abs(corr[i, partner]) > 0.9:
-            why += f'; correlated {corr[i, partner]:+.2f} with {GLOBAL_NAMES[partner]}'
-        reasons[name] = why
-    ident['missed_step_prob'] = missed.observable
-    if not missed.observable:
-        reasons['missed_step_prob'] = (
-            'no /glory/weights in the bag: a missed step only shows as a random walk of the '
-            'weights, which the track cannot tell from COM offset and slope'
+    elif name == 'camera_latency' and stats['max_speed_mps'] < 0.03:
+        why = 'the ball hardly moves: a time shift of a still track shows nothing'
+    elif name == 'camera_latency' and stats['direction_spread'] < 0.2:
+        why = (
+            f'weakly identified on this mission (std {sd[i] * 10:.1f} ms, above the '
+            f'{USEFUL_STD[i] * 10:.0f} ms that makes it useful): the ball rolled along one '
+            'line, where a time shift of the track looks like a shift of position along '
+            'the path and only the changes of speed tell it; fit it on mission.py excite'
         )
-    return ident, reasons, combos
+    elif name.startswith(('com', 'slope')) and stats['rolled_rad'] < 2 * math.pi:
+        why = (
+            f'the ball rolled only {stats["rolled_rad"]:.1f} rad: a body-fixed COM '
+            'offset and a world-fixed slope look alike until the body has turned'
+        )
+    elif name.startswith(('com', 'slope')) and stats['direction_spread'] < 0.2:
+        why = (
+            'the ball rolled along one line: the shell turned about one axis only, so '
+            'the COM offset along that axis and the slope across the line are confounded'
+        )
+    elif name.startswith(('com', 'slope')) and abs(corr[i, partner]) > 0.95:
+        why = (
+            f'correlated {corr[i, partner]:+.2f} with {GLOBAL_NAMES[partner]}: a '
+            'body-fixed COM offset along the axis the shell turned about and a '
+            'world-fixed slope across the path look alike; roll in more directions '
+            '(mission.py excite)'
+        )
+    elif abs(corr[i, partner]) > 0.9:
+        why += f'; correlated {corr[i, partner]:+.2f} with {GLOBAL_NAMES[partner]}'
+    return why

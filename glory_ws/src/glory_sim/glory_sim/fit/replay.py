@@ -158,24 +158,7 @@ class ReplayPlan:
             elif k < n:
                 commanded[k] = c
         if rec.has_weights:
-            moves = np.zeros((n, 4), dtype=int)
-            wt, ws = rec.weights_t, rec.weights_steps
-            i0 = int(np.searchsorted(wt, t0 + 1e-6, side='right')) - 1
-            if i0 < 0:
-                i0 = 0
-                notes.append('no weight state before the first pose: started from the first one')
-            steps0 = tuple(int(v) for v in ws[i0])
-            for i in range(i0 + 1, len(wt)):
-                diff = ws[i] - ws[i - 1]
-                if not diff.any():
-                    continue
-                k_end = int(round((wt[i] - t0) / dt)) - 1  # the step that ended at wt[i]
-                for m in range(4):
-                    d = int(diff[m])
-                    for j in range(abs(d)):
-                        k = k_end - j
-                        if 0 <= k < n:
-                            moves[k, m] += int(math.copysign(1, d))
+            moves, steps0 = _executed_moves(rec, t0, dt, n, notes)
             exact = True
         else:
             moves = commanded.copy()
@@ -189,17 +172,7 @@ class ReplayPlan:
                 )
             steps0 = tuple(int(a + b) for a, b in zip(initial_steps, before, strict=True))
             exact = False
-        if initial_orientation == 'track':
-            if rec.pose_quat is None:
-                raise FitInputError(
-                    f'{rec.path}: --initial-orientation track, but the poses carry no full '
-                    'orientation (the tracker gave yaw only or none); give a preset'
-                )
-            quat0 = tuple(float(v) for v in rec.pose_quat[0])
-        elif isinstance(initial_orientation, str):
-            quat0 = preset_quaternion(initial_orientation)
-        else:
-            quat0 = tuple(float(v) for v in initial_orientation)
+        quat0 = _start_orientation(rec, initial_orientation)
         keep = (rec.pose_t >= t0) & (rec.pose_t <= t_last + 1e-9)
         return cls(
             t0=t0,
@@ -213,6 +186,48 @@ class ReplayPlan:
             exact_moves=exact,
             notes=notes,
         )
+
+
+def _executed_moves(
+    rec: MissionRecord, t0: float, dt: float, n: int, notes: list[str]
+) -> tuple[np.ndarray, tuple[int, ...]]:
+    """The moves (n, 4) the steppers executed, from the weight states of `rec` on the step
+    grid from `t0` (s, step `dt`), and the step counts at t0 (a note when there is no state
+    before it)."""
+    moves = np.zeros((n, 4), dtype=int)
+    wt, ws = rec.weights_t, rec.weights_steps
+    i0 = int(np.searchsorted(wt, t0 + 1e-6, side='right')) - 1
+    if i0 < 0:
+        i0 = 0
+        notes.append('no weight state before the first pose: started from the first one')
+    steps0 = tuple(int(v) for v in ws[i0])
+    for i in range(i0 + 1, len(wt)):
+        diff = ws[i] - ws[i - 1]
+        if not diff.any():
+            continue
+        k_end = int(round((wt[i] - t0) / dt)) - 1  # the step that ended at wt[i]
+        for m in range(4):
+            d = int(diff[m])
+            for j in range(abs(d)):
+                k = k_end - j
+                if 0 <= k < n:
+                    moves[k, m] += int(math.copysign(1, d))
+    return moves, steps0
+
+
+def _start_orientation(rec: MissionRecord, initial_orientation: str | tuple) -> tuple:
+    """The start quaternion (w, x, y, z): a preset name, the first tracked pose's ('track')
+    or the quaternion given."""
+    if initial_orientation == 'track':
+        if rec.pose_quat is None:
+            raise FitInputError(
+                f'{rec.path}: --initial-orientation track, but the poses carry no full '
+                'orientation (the tracker gave yaw only or none); give a preset'
+            )
+        return tuple(float(v) for v in rec.pose_quat[0])
+    if isinstance(initial_orientation, str):
+        return preset_quaternion(initial_orientation)
+    return tuple(float(v) for v in initial_orientation)
 
 
 @dataclass
@@ -321,8 +336,30 @@ def rollout_batch(
         return []
     R = robot.shell_radius
     dt = plan.dt
-    ref = Model(robot, level='static', dt=dt)  # no disturbance: the weights' props only
-    props = {} if props is None else props
+    P, g, x0, cr, cs, n = _batch_inputs(plan, robot, starts, steps, {} if props is None else props)
+    L = int(n.max())
+    X = np.empty((L + 1, 9, len(starts)))
+    X[0] = x0
+    x = tuple(x0)
+    gt = tuple(g)
+    for j in range(L):
+        x = dynamics.rkmk4_array(x, dt, tuple(P[j]), gt, R, cr, cs)
+        X[j + 1] = x
+    return _batch_rollouts(plan, robot, starts, steps, X, n)
+
+
+def _batch_inputs(
+    plan: ReplayPlan,
+    robot: RobotParams,
+    starts: list[RolloutStart],
+    steps: dict[tuple[int, int], np.ndarray],
+    props: dict[tuple[int, int], np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The batch's arrays: mass properties per step P (L, 10, B) (the span's, with the
+    start's COM offset; held after its end), gravity g (3, B), start states x0 (9, B),
+    rolling resistance and spin damping (B,) each, and the span lengths n (B,)."""
+    R = robot.shell_radius
+    ref = Model(robot, level='static', dt=plan.dt)  # no disturbance: the weights' props only
     for st in starts:
         key = (st.k0, st.k1)
         if key not in props:
@@ -348,7 +385,7 @@ def rollout_batch(
                 position=st.position,
                 quat=st.quat,
                 steps=plan.steps_at(st.k0),
-                dt=dt,
+                dt=plan.dt,
             ).gravity_at(*st.position)
         g[:, b] = gravity[slope]
         rb = st.fp.robot(robot)
@@ -356,13 +393,19 @@ def rollout_batch(
         q = quat_wxyz_normalize(st.quat)
         omega = (-st.velocity[1] / R, st.velocity[0] / R, st.spin)
         x0[:, b] = (st.position[0], st.position[1], *q, *quat_wxyz_rotate_inverse(q, omega))
-    X = np.empty((L + 1, 9, B))
-    X[0] = x0
-    x = tuple(x0)
-    gt = tuple(g)
-    for j in range(L):
-        x = dynamics.rkmk4_array(x, dt, tuple(P[j]), gt, R, cr, cs)
-        X[j + 1] = x
+    return P, g, x0, cr, cs, n
+
+
+def _batch_rollouts(
+    plan: ReplayPlan,
+    robot: RobotParams,
+    starts: list[RolloutStart],
+    steps: dict[tuple[int, int], np.ndarray],
+    X: np.ndarray,
+    n: np.ndarray,
+) -> list[Rollout]:
+    """The `Rollout` of each start from the batch's states X (L + 1, 9, B)."""
+    dt = plan.dt
     qw, qx, qy, qz = X[:, 2], X[:, 3], X[:, 4], X[:, 5]
     wz = (
         2.0 * (qx * qz - qw * qy) * X[:, 6]

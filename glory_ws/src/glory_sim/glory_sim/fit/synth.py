@@ -84,7 +84,6 @@ def record_mission(
     robot executed on /glory/mcu/applied, and on /glory/motor_cmd a planner whose commands did
     not all arrive (every fifth dropped: the fit must replay the applied ones).
     """
-    rng = np.random.default_rng(seed + 7)
     model = make_model(
         robot,
         truth,
@@ -97,40 +96,27 @@ def record_mission(
         missed=True,
     )
     w = BagWriter(out)
-    pose_topic, weights_topic = namespace + POSE, namespace + WEIGHTS
+    weights_topic = namespace + WEIGHTS
+    camera = _TrackedCamera(
+        w, namespace + POSE, t_start, truth.camera_latency, pos_noise, 1.0 / camera_rate, seed
+    )
     n = int(round(duration / dt))
-    frame_dt = 1.0 / camera_rate
-    next_frame = 0.0
-    queue: list[tuple[float, float, float]] = []
     ts = [0.0]
     xy = [model.position]
     missed = 0
     pending_events = sorted(events)
     if goal is not None:
         w.pose('/goal_pose', t_start, goal[0], goal[1], 0.0, (1.0, 0.0, 0.0, 0.0))
-    R = robot.shell_radius
     try:
         for k in range(n):
             t = k * dt
             while pending_events and pending_events[0][0] <= t + 1e-9:
                 ev = pending_events.pop(0)
                 w.pose('/goal_pose', t_start + t, ev[2], ev[3], 0.0, (1.0, 0.0, 0.0, 0.0))
-            if t >= next_frame - 1e-9:
-                x, y = model.position
-                stamp = t + truth.camera_latency
-                zx, zy = x + rng.normal(0.0, pos_noise), y + rng.normal(0.0, pos_noise)
-                queue.append((stamp, zx, zy))
-                w.pose(pose_topic, t_start + stamp, zx, zy, R, (1.0, 0.0, 0.0, 0.0))
-                next_frame += frame_dt
-            while queue and queue[0][0] <= t + 1e-9:
-                stamp, zx, zy = queue.pop(0)
-                controller.on_pose(stamp, zx, zy, t)
+            camera.capture(t, model.position, robot.shell_radius)
+            camera.deliver(t, controller)
             c = controller.command(t)
-            if radio:
-                w.motor(namespace + APPLIED, t_start + t, k, c)
-                w.motor(namespace + MOTOR, t_start + t, k, (0, 0, 0, 0) if k % 5 == 4 else c)
-            else:
-                w.motor(namespace + MOTOR, t_start + t, k, c)
+            _write_command(w, namespace, t_start + t, k, c, radio)
             if with_weights and k == 0:  # the state before the first step, then after each
                 w.weights(t_start, model.weight_positions, model.steps, weights_topic)
             if any(c):
@@ -146,6 +132,57 @@ def record_mission(
     finally:
         w.close()
     return SynthResult(Path(out), np.array(ts) + t_start, np.array(xy), missed, model.refused)
+
+
+def _write_command(
+    w: BagWriter, namespace: str, stamp: float, k: int, c: tuple, radio: bool
+) -> None:
+    """Step k's command at `stamp` (s): on /glory/motor_cmd, or for a sim-radio recording
+    on /glory/mcu/applied (what the robot executed) with every fifth lost on the way."""
+    if radio:
+        w.motor(namespace + APPLIED, stamp, k, c)
+        w.motor(namespace + MOTOR, stamp, k, (0, 0, 0, 0) if k % 5 == 4 else c)
+    else:
+        w.motor(namespace + MOTOR, stamp, k, c)
+
+
+class _TrackedCamera:
+    """The tracker of a synthetic mission: a noisy fix of the centre every `frame_dt` s,
+    written to `topic` stamped capture + `latency` (s) and handed to the controller once its
+    stamp has passed (`pos_noise` m per axis; seeded)."""
+
+    def __init__(
+        self,
+        w: BagWriter,
+        topic: str,
+        t_start: float,
+        latency: float,
+        pos_noise: float,
+        frame_dt: float,
+        seed: int,
+    ) -> None:
+        self.w, self.topic, self.t_start = w, topic, t_start
+        self.latency, self.pos_noise, self.frame_dt = latency, pos_noise, frame_dt
+        self.rng = np.random.default_rng(seed + 7)
+        self.next_frame = 0.0
+        self.queue: list[tuple[float, float, float]] = []
+
+    def capture(self, t: float, position: tuple[float, float], radius: float) -> None:
+        """A frame at step time `t` (s) when one is due: the fix written and queued."""
+        if t < self.next_frame - 1e-9:
+            return
+        x, y = position
+        stamp = t + self.latency
+        zx, zy = x + self.rng.normal(0.0, self.pos_noise), y + self.rng.normal(0.0, self.pos_noise)
+        self.queue.append((stamp, zx, zy))
+        self.w.pose(self.topic, self.t_start + stamp, zx, zy, radius, (1.0, 0.0, 0.0, 0.0))
+        self.next_frame += self.frame_dt
+
+    def deliver(self, t: float, controller) -> None:
+        """The fixes whose stamp has passed by `t` (s), to `controller.on_pose`."""
+        while self.queue and self.queue[0][0] <= t + 1e-9:
+            stamp, zx, zy = self.queue.pop(0)
+            controller.on_pose(stamp, zx, zy, t)
 
 
 def _mid(robot: RobotParams) -> tuple[int, int, int, int]:

@@ -42,6 +42,11 @@ def accel(q, w, P, D, g, R, cr, cs):
     q: quaternion (w, x, y, z); w: body angular velocity, rad/s; P: props; D: rates or None;
     g: world gravity vector, m/s^2; R: shell radius, m; cr, cs: rolling resistance and spin
     damping, N m s/rad. Returns (aw_x, aw_y, aw_z, v_x, v_y).
+
+    One function of ~100 lines on purpose: it is the moment balance (*) read top to bottom,
+    one term per block, sharing the rotation rows, d and M rho; split into functions, those
+    intermediates would be passed around or recomputed, and each call costs in the hot path
+    (4 evaluations per step, and elementwise over arrays in `rkmk4_array`).
     """
     qw, qx, qy, qz = q
     w0, w1, w2 = w
