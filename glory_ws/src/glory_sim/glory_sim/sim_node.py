@@ -12,7 +12,8 @@ Two timing modes:
   advances as fast as the consumers allow (in its own thread).
 
 Commands that are malformed, reverse a motor in one step, leave the travel or outrun the
-step rate are refused (never applied), counted, logged and reported on /diagnostics.
+step rate are refused (never applied), counted, logged and reported on /diagnostics (the step
+and the report: `glory_sim.stepping.SimStepper`).
 Commands beyond the queue's depth (overflow) or stamped before their step (stale) are dropped,
 counted, and raise the diagnostics to WARN. The parameters are `SimConfig`'s fields plus the
 node's two rows (``PARAMS``; ``--help`` prints them).
@@ -21,7 +22,6 @@ node's two rows (``PARAMS``; ``--help`` prints them).
 from __future__ import annotations
 
 import threading
-import time
 
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
@@ -42,6 +42,7 @@ from glory_sim.lockstep import CommandQueue, Lockstep, LockstepIO
 from glory_sim.model import robot_file_block
 from glory_sim.onboard_stop import OnboardStop
 from glory_sim.sim_core import SimConfig, SimCore
+from glory_sim.stepping import SimStepper, StepIO
 
 DESCRIPTION = 'Glory simulator: dynamic model + rendered overhead camera (docs/topics.md).'
 IMAGE_RELIABILITY = ('best_effort', 'reliable')
@@ -107,11 +108,6 @@ class SimNode(Node):
         self.queue: CommandQueue[MotorCommand] = CommandQueue(
             self.config.command_queue, self.config.command_max_age
         )
-        self.counters = {'commands_refused': 0, 'last_refusal': ''}
-        self._last_refusal_log = 0.0
-        self._last_drop_log = 0.0
-        self._dropped_logged = 0
-
         self.pub_clock = self.create_publisher(Clock, '/clock', 10)
         self.pub_odom = self.create_publisher(Odometry, 'glory/sim/odom', 10)
         self.pub_weights = self.create_publisher(WeightState, 'glory/weights', 10)
@@ -144,10 +140,18 @@ class SimNode(Node):
                 command_publishers=lambda: self.count_publishers(self.sub_cmd.topic_name),
                 publish_frame=self._publish_frame,
                 publish_clock=self._publish_clock,
-                advance=lambda cmd: self._advance(cmd, clock_published=True),
+                advance=lambda cmd: self.stepper.advance(cmd, clock_published=True),
                 warn=log.warning,
                 info=log.info,
             ),
+        )
+        self.stepper = SimStepper(
+            self.config,
+            self.core,
+            self.queue,
+            self.onboard,
+            StepIO(self._publish_frame, self._publish_clock, self._publish_state, log.warning),
+            finished=self.lockstep.finished,
         )
         self._thread: threading.Thread | None = None
         if self.config.lockstep:
@@ -172,7 +176,7 @@ class SimNode(Node):
     # ----- inputs -------------------------------------------------------------------
     def on_command(self, msg: MotorCommand) -> None:
         if not self.queue.push(msg, _to_sec(msg.header.stamp)):
-            self._log_drops()
+            self.stepper.log_drops()
 
     def on_stop_sequence(self, msg: StopSequence) -> None:
         # the lockstep thread reads it too: the GIL makes store() atomic enough (one tuple)
@@ -186,7 +190,7 @@ class SimNode(Node):
     # ----- stepping -------------------------------------------------------------------
     def _realtime_tick(self) -> None:
         try:
-            self._advance(self.queue.pop(self.core.t))
+            self.stepper.advance(self.queue.pop(self.core.t))
         except Exception:
             if self._shutting_down():
                 return  # SIGINT invalidated the publishers mid-step
@@ -203,59 +207,6 @@ class SimNode(Node):
             if self._shutting_down():
                 return
             raise
-
-    def _advance(self, cmd: MotorCommand | None, clock_published: bool = False) -> None:
-        if self.lockstep.finished():
-            return
-        if not self.config.lockstep and self.core.frame_due():
-            self._publish_frame()
-        if cmd is not None:
-            if self.onboard is not None:
-                self.onboard.on_command(self.core.t)
-            result = self.core.apply(cmd.direction)
-            if not result.applied:
-                self._refused(cmd, result.reason)
-        elif self.onboard is not None:
-            runs = self.onboard.counters.runs
-            status = self.onboard.next_status(self.core.t)
-            if self.onboard.counters.runs > runs:
-                self.get_logger().warning(
-                    f'no motor command for {self.config.watchdog_timeout} s: running the stop '
-                    f'sequence ({self.onboard.counters.runs} run so far), then holding'
-                )
-            if status is not None:
-                self.core.apply(status)
-        self.core.step()
-        if not clock_published:
-            self._publish_clock()
-        if self.core.state_due():
-            self._publish_state()
-        if self.queue.counters.stale > self._dropped_logged:
-            self._log_drops()
-
-    def _refused(self, cmd: MotorCommand, reason: str) -> None:
-        self.counters['commands_refused'] += 1
-        self.counters['last_refusal'] = f'seq {cmd.seq}: {reason}'
-        now = time.monotonic()
-        if now - self._last_refusal_log > 1.0:
-            self._last_refusal_log = now
-            self.get_logger().warning(
-                f'refused motor command seq {cmd.seq} {list(cmd.direction)}: {reason} '
-                f'({self.counters["commands_refused"]} refused so far); motors hold'
-            )
-
-    def _log_drops(self) -> None:
-        c = self.queue.counters
-        now = time.monotonic()
-        if now - self._last_drop_log < 1.0:
-            return
-        self._last_drop_log = now
-        self._dropped_logged = c.stale
-        self.get_logger().warning(
-            f'motor commands dropped: {c.overflowed} overflowed the {self.queue.depth}-deep '
-            f'queue, {c.stale} stale (stamped over {self.queue.max_age_s} s before their '
-            'step); the publisher outruns the step rate'
-        )
 
     # ----- outputs ------------------------------------------------------------------
     def _publish_clock(self) -> None:
@@ -307,44 +258,13 @@ class SimNode(Node):
         self.pub_info.publish(info)
         return t
 
-    def diagnostics_values(self) -> dict[str, object]:
-        q, ls = self.queue.counters, self.lockstep.counters
-        return {
-            'sim_time': f'{self.core.t:.3f}',
-            'commands_received': q.received,
-            'commands_refused': self.counters['commands_refused'],
-            'commands_overflowed': q.overflowed,
-            'commands_stale': q.stale,
-            'command_timeouts': ls.command_timeouts,
-            'tracker_timeouts': ls.tracker_timeouts,
-            'last_refusal': self.counters['last_refusal'],
-            **(
-                {f'stop_sequence_{k}': v for k, v in self.onboard.counters.as_dict().items()}
-                if self.onboard is not None
-                else {}
-            ),
-        }
-
     def publish_diagnostics(self) -> None:
         if self._shutting_down():
             return
-        q = self.queue.counters
-        refused = self.counters['commands_refused']
-        problems = []
-        if refused:
-            problems.append(f'{refused} commands refused')
-        if q.overflowed:
-            problems.append(f'{q.overflowed} commands overflowed the queue')
-        if q.stale:
-            problems.append(f'{q.stale} stale commands dropped')
-        level = DiagLevel.WARN if problems else DiagLevel.OK
-        status = diag_status(
-            'glory_sim: simulator',
-            'simulation',
-            level,
-            ', '.join(problems) or 'running',
-            self.diagnostics_values(),
-        )
+        ls = self.lockstep.counters
+        d = self.stepper.diagnostics(ls.command_timeouts, ls.tracker_timeouts)
+        level = DiagLevel.WARN if d.problems else DiagLevel.OK
+        status = diag_status('glory_sim: simulator', 'simulation', level, d.summary, d.values)
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()
         try:
