@@ -6,9 +6,10 @@ ball's true orientation and perspective through the calibrated camera of
 
 How a frame is made (docs/camera.md has the details):
 
-* Once per renderer: the unit ray of every pixel in ``map`` (through ``cv2.undistortPoints``,
-  so any distortion model is handled exactly), a coarse grid of those rays (8x8-pixel cells)
-  to find the ball's pixels quickly, and the lit floor image.
+* Once per camera model (:func:`camera_geometry`, shared by its renderers): the unit ray of
+  every pixel in ``map`` (through ``cv2.undistortPoints``, so any distortion model is handled
+  exactly) and a coarse grid of those rays (8x8-pixel cells) to find the ball's pixels
+  quickly; once per renderer: the lit floor image.
 * Per frame: copy the floor; find the cells whose rays can hit the (slightly grown) sphere;
   in their bounding box intersect each pixel's ray with the sphere, take the surface point,
   rotate it into the body frame, test the stripes (|n . p| < sin(w / 2R)), shade (Lambert with
@@ -25,8 +26,11 @@ validated at construction, in :mod:`glory_sim.render_options`).
 
 from __future__ import annotations
 
+from collections import OrderedDict
+from dataclasses import dataclass
 import math
 from typing import Any
+import weakref
 
 import cv2
 from glory_vision.ball import BallAppearance
@@ -35,7 +39,15 @@ import numpy as np
 
 from .render_options import Occluder, RenderOptions
 
-__all__ = ['Occluder', 'OverheadRenderer', 'RenderOptions']
+__all__ = [
+    'CameraGeometry',
+    'FloorLook',
+    'Occluder',
+    'OverheadRenderer',
+    'RenderOptions',
+    'camera_geometry',
+    'floor_images',
+]
 
 _CELL = 8  # px, side of the coarse grid cells used to find the ball's bounding box
 
@@ -53,6 +65,195 @@ def _grad_mag(a: np.ndarray) -> np.ndarray:
 def _ramp(signed_px: np.ndarray) -> np.ndarray:
     """Coverage of a pixel whose centre is signed_px pixels inside an edge (box filter)."""
     return np.clip(signed_px + 0.5, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class CameraGeometry:
+    """What a renderer precomputes of its camera (read-only arrays; the same for every
+    renderer of one camera, so it is computed once per camera model):
+
+    rays (H, W, 3) float32: unit ray of every pixel centre, map frame (distortion removed
+    exactly); cell_rays (h, w, 3): the unit centre ray of each 8x8-pixel cell; cell_radius:
+    the angle (rad) within which a cell's pixels lie around it, with two pixels' margin;
+    pixel_angle: the largest angle between neighbouring pixels' rays (rad); cell_floor (h,
+    w, 2): floor point (m) of each cell's centre ray (NaN above the horizon);
+    cell_floor_radius: the largest floor distance (m) between that point and its pixels'.
+    """
+
+    rays: np.ndarray
+    pixel_angle: float
+    cell_rays: np.ndarray
+    cell_radius: float
+    cell_floor: np.ndarray
+    cell_floor_radius: float
+
+
+_GEOMETRY: weakref.WeakKeyDictionary[CameraModel, CameraGeometry] = weakref.WeakKeyDictionary()
+
+
+def camera_geometry(camera: CameraModel) -> CameraGeometry:
+    """The `CameraGeometry` of ``camera``, computed on first use (~1 s for 800x600)."""
+    geo = _GEOMETRY.get(camera)
+    if geo is None:
+        geo = _compute_geometry(camera)
+        _GEOMETRY[camera] = geo
+    return geo
+
+
+def _compute_geometry(camera: CameraModel) -> CameraGeometry:
+    H, W = camera.height, camera.width
+    uu, vv = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
+    px = np.stack([uu.ravel(), vv.ravel()], axis=1)
+    _, d = camera.pixel_rays(px)
+    rays = np.ascontiguousarray(d.reshape(H, W, 3).astype(np.float32))
+    S = _CELL
+    hc, wc = -(-H // S), -(-W // S)
+    pad = np.pad(rays.astype(np.float64), ((0, hc * S - H), (0, wc * S - W), (0, 0)), 'edge')
+    blocks = pad.reshape(hc, S, wc, S, 3)
+    centre = blocks.mean(axis=(1, 3))
+    centre /= np.linalg.norm(centre, axis=2, keepdims=True)
+    cosang = np.einsum('iajbk,ijk->iajb', blocks, centre)
+    cell_radius = float(np.arccos(np.clip(cosang.min(), -1.0, 1.0)))
+    # Angular size of one pixel (largest over the image), for pixel extents and AA.
+    du = np.einsum('ijk,ijk->ij', rays[:, 1:], rays[:, :-1]) if W > 1 else None
+    dv = np.einsum('ijk,ijk->ij', rays[1:], rays[:-1]) if H > 1 else None
+    cmin = min(float(x.min()) for x in (du, dv) if x is not None) if W * H > 1 else 1.0
+    pixel_angle = float(np.arccos(np.clip(cmin, -1.0, 1.0))) or 1e-3
+    # Floor point of each cell centre ray (for the shadow's bounding box).
+    o = camera.position.astype(np.float64)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        t = -o[2] / centre[..., 2]
+    t = np.where(centre[..., 2] < -1e-9, t, np.nan)
+    cell_floor = o[:2] + t[..., None] * centre[..., :2]
+    # Largest floor distance between a cell centre's floor point and its pixels'.
+    with np.errstate(divide='ignore', invalid='ignore'):
+        tp = -o[2] / blocks[..., 2]
+    fp = o[:2] + tp[..., None] * blocks[..., :2]
+    dist = np.linalg.norm(fp - cell_floor[:, None, :, None, :], axis=-1)
+    dist = dist[np.isfinite(dist)]
+    for a in (rays, centre, cell_floor):
+        a.setflags(write=False)
+    return CameraGeometry(
+        rays=rays,
+        pixel_angle=pixel_angle,
+        cell_rays=centre,
+        cell_radius=cell_radius + 2.0 * pixel_angle,
+        cell_floor=cell_floor,
+        cell_floor_radius=float(dist.max()) if dist.size else 0.0,
+    )
+
+
+@dataclass(frozen=True)
+class FloorLook:
+    """What the floor image depends on (of `RenderOptions`; the key of its cache): grey,
+    tile contrast, seed and size (m), the markers and their radius (m), the vignette, and the
+    floor's light factor (ambient + diffuse from the light's height)."""
+
+    floor_grey: float
+    floor_contrast: float
+    floor_seed: int
+    floor_tile: float
+    floor_markers: tuple
+    marker_radius: float
+    vignette: float
+    light: float
+
+    @classmethod
+    def of(cls, opt: RenderOptions) -> FloorLook:
+        return cls(
+            floor_grey=opt.floor_grey,
+            floor_contrast=opt.floor_contrast,
+            floor_seed=opt.floor_seed,
+            floor_tile=opt.floor_tile,
+            floor_markers=tuple(tuple(m) for m in opt.floor_markers),
+            marker_radius=opt.marker_radius,
+            vignette=opt.vignette,
+            light=opt.ambient + opt.diffuse * max(float(opt.light[2]), 0.0),
+        )
+
+
+FLOORS_PER_CAMERA = 8  # the floors kept per camera model (~5 MB each at 800x600)
+_FLOORS: weakref.WeakKeyDictionary[CameraModel, OrderedDict] = weakref.WeakKeyDictionary()
+
+
+def floor_images(
+    camera: CameraModel, look: FloorLook
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """(albedo (H, W) float32, vignette (H, W) float32 or None, lit floor (H, W, 3) BGR uint8)
+    of ``camera`` with ``look``, read-only, computed once and kept for the last
+    FLOORS_PER_CAMERA looks of that camera."""
+    floors = _FLOORS.setdefault(camera, OrderedDict())
+    images = floors.get(look)
+    if images is None:
+        images = _compute_floor(camera, camera_geometry(camera), look)
+        floors[look] = images
+        while len(floors) > FLOORS_PER_CAMERA:
+            floors.popitem(last=False)
+    else:
+        floors.move_to_end(look)
+    return images
+
+
+def _compute_floor(
+    camera: CameraModel, geo: CameraGeometry, opt: FloorLook
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """Albedo of the floor (grey tiles with grout and a faint texture), the vignette, and the
+    floor lit once (see `floor_images`)."""
+    H, W = camera.height, camera.width
+    o = camera.position.astype(np.float64)
+    d = geo.rays.astype(np.float64)
+    hit = d[..., 2] < -1e-9
+    with np.errstate(divide='ignore', invalid='ignore'):
+        t = np.where(hit, -o[2] / d[..., 2], 0.0)
+    x = o[0] + t * d[..., 0]
+    y = o[1] + t * d[..., 1]
+    albedo = np.full((H, W), float(opt.floor_grey), dtype=np.float64)
+    if opt.floor_contrast > 0:
+        rng = np.random.default_rng(opt.floor_seed)
+        table = rng.normal(0.0, opt.floor_contrast, (64, 64))
+        T = opt.floor_tile
+        ix = np.floor(x / T).astype(np.int64) % 64
+        iy = np.floor(y / T).astype(np.int64) % 64
+        albedo += table[ix, iy]
+        # Grout lines, 6 mm wide, darker, anti-aliased with the pixel's floor footprint.
+        foot = np.maximum(t * geo.pixel_angle / np.maximum(-d[..., 2], 1e-3), 1e-4)
+        gx = np.abs((x / T - np.round(x / T)) * T)
+        gy = np.abs((y / T - np.round(y / T)) * T)
+        gd = np.minimum(gx, gy)
+        grout = np.clip((0.003 - gd) / foot + 0.5, 0.0, 1.0)
+        albedo -= 2.5 * opt.floor_contrast * grout
+        # Faint fine texture, fixed to the pixels (does not change from frame to frame).
+        albedo += rng.normal(0.0, 0.25 * opt.floor_contrast, (H, W))
+    if opt.floor_markers:
+        foot = np.maximum(t * geo.pixel_angle / np.maximum(-d[..., 2], 1e-3), 1e-4)
+        rm = opt.marker_radius
+        for mx, my in opt.floor_markers:
+            dx, dy = x - mx, y - my
+            rr = np.hypot(dx, dy)
+            near = hit & (rr < rm + 2.0 * foot)
+            if not np.any(near):
+                continue
+            f = foot[near]
+            sx = np.clip(0.5 + dx[near] / f, 0.0, 1.0)
+            sy = np.clip(0.5 + dy[near] / f, 0.0, 1.0)
+            black = sx * sy + (1.0 - sx) * (1.0 - sy)  # quarters with dx dy > 0 are black
+            inside = np.clip(0.5 + (rm - rr[near]) / f, 0.0, 1.0)
+            val = 25.0 * black + 235.0 * (1.0 - black)
+            albedo[near] += inside * (val - albedo[near])
+    albedo = np.where(hit, albedo, 0.4 * opt.floor_grey)  # above the horizon: a wall
+    vignette = None
+    if opt.vignette > 0:
+        cu, cv_ = (W - 1) / 2.0, (H - 1) / 2.0
+        uu, vv = np.meshgrid(np.arange(W) - cu, np.arange(H) - cv_)
+        r2 = (uu * uu + vv * vv) / (cu * cu + cv_ * cv_)
+        vignette = (1.0 - opt.vignette * r2).astype(np.float32)
+        albedo = albedo * vignette  # the floor is drawn through the same lens
+    albedo = albedo.astype(np.float32)
+    lit = np.clip(np.rint(albedo * opt.light), 0, 255).astype(np.uint8)
+    floor = np.ascontiguousarray(np.repeat(lit[:, :, None], 3, axis=2))
+    for a in (albedo, floor) if vignette is None else (albedo, floor, vignette):
+        a.setflags(write=False)
+    return albedo, vignette, floor
 
 
 class OverheadRenderer:
@@ -74,108 +275,17 @@ class OverheadRenderer:
         self.ball = ball if ball is not None else BallAppearance()
         self.options = options if options is not None else RenderOptions()
         self.frame_index = 0
-        H, W = camera.height, camera.width
         self._origin = camera.position.astype(np.float64)
-        # Ray of every pixel centre, map frame, unit length (distortion removed exactly).
-        uu, vv = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
-        px = np.stack([uu.ravel(), vv.ravel()], axis=1)
-        _, d = camera.pixel_rays(px)
-        self._rays = np.ascontiguousarray(d.reshape(H, W, 3).astype(np.float32))
-        self._build_coarse_grid()
-        self._build_floor()
-
-    # ------------------------------------------------------------------------- precompute
-
-    def _build_coarse_grid(self) -> None:
-        H, W = self.camera.height, self.camera.width
-        S = _CELL
-        hc, wc = -(-H // S), -(-W // S)
-        pad = np.pad(
-            self._rays.astype(np.float64), ((0, hc * S - H), (0, wc * S - W), (0, 0)), 'edge'
-        )
-        blocks = pad.reshape(hc, S, wc, S, 3)
-        centre = blocks.mean(axis=(1, 3))
-        centre /= np.linalg.norm(centre, axis=2, keepdims=True)
-        cosang = np.einsum('iajbk,ijk->iajb', blocks, centre)
-        cell_radius = float(np.arccos(np.clip(cosang.min(), -1.0, 1.0)))
-        # Angular size of one pixel (largest over the image), for pixel extents and AA.
-        du = np.einsum('ijk,ijk->ij', self._rays[:, 1:], self._rays[:, :-1]) if W > 1 else None
-        dv = np.einsum('ijk,ijk->ij', self._rays[1:], self._rays[:-1]) if H > 1 else None
-        cmin = min(float(x.min()) for x in (du, dv) if x is not None) if W * H > 1 else 1.0
-        self._pixel_angle = float(np.arccos(np.clip(cmin, -1.0, 1.0))) or 1e-3
-        self._cell_rays = centre
-        self._cell_radius = cell_radius + 2.0 * self._pixel_angle
-        # Floor point of each cell centre ray (for the shadow's bounding box).
-        o = self._origin
-        with np.errstate(divide='ignore', invalid='ignore'):
-            t = -o[2] / centre[..., 2]
-        t = np.where(centre[..., 2] < -1e-9, t, np.nan)
-        self._cell_floor = o[:2] + t[..., None] * centre[..., :2]
-        # Largest floor distance between a cell centre's floor point and its pixels'.
-        with np.errstate(divide='ignore', invalid='ignore'):
-            tp = -o[2] / blocks[..., 2]
-        fp = o[:2] + tp[..., None] * blocks[..., :2]
-        dist = np.linalg.norm(fp - self._cell_floor[:, None, :, None, :], axis=-1)
-        dist = dist[np.isfinite(dist)]
-        self._cell_floor_radius = float(dist.max()) if dist.size else 0.0
-
-    def _build_floor(self) -> None:
-        """Albedo of the floor (grey tiles with grout and a faint texture), lit once."""
-        opt = self.options
-        H, W = self.camera.height, self.camera.width
-        o = self._origin
-        d = self._rays.astype(np.float64)
-        hit = d[..., 2] < -1e-9
-        with np.errstate(divide='ignore', invalid='ignore'):
-            t = np.where(hit, -o[2] / d[..., 2], 0.0)
-        x = o[0] + t * d[..., 0]
-        y = o[1] + t * d[..., 1]
-        albedo = np.full((H, W), float(opt.floor_grey), dtype=np.float64)
-        if opt.floor_contrast > 0:
-            rng = np.random.default_rng(opt.floor_seed)
-            table = rng.normal(0.0, opt.floor_contrast, (64, 64))
-            T = opt.floor_tile
-            ix = np.floor(x / T).astype(np.int64) % 64
-            iy = np.floor(y / T).astype(np.int64) % 64
-            albedo += table[ix, iy]
-            # Grout lines, 6 mm wide, darker, anti-aliased with the pixel's floor footprint.
-            foot = np.maximum(t * self._pixel_angle / np.maximum(-d[..., 2], 1e-3), 1e-4)
-            gx = np.abs((x / T - np.round(x / T)) * T)
-            gy = np.abs((y / T - np.round(y / T)) * T)
-            gd = np.minimum(gx, gy)
-            grout = np.clip((0.003 - gd) / foot + 0.5, 0.0, 1.0)
-            albedo -= 2.5 * opt.floor_contrast * grout
-            # Faint fine texture, fixed to the pixels (does not change from frame to frame).
-            albedo += rng.normal(0.0, 0.25 * opt.floor_contrast, (H, W))
-        if opt.floor_markers:
-            foot = np.maximum(t * self._pixel_angle / np.maximum(-d[..., 2], 1e-3), 1e-4)
-            rm = opt.marker_radius
-            for mx, my in opt.floor_markers:
-                dx, dy = x - mx, y - my
-                rr = np.hypot(dx, dy)
-                near = hit & (rr < rm + 2.0 * foot)
-                if not np.any(near):
-                    continue
-                f = foot[near]
-                sx = np.clip(0.5 + dx[near] / f, 0.0, 1.0)
-                sy = np.clip(0.5 + dy[near] / f, 0.0, 1.0)
-                black = sx * sy + (1.0 - sx) * (1.0 - sy)  # quarters with dx dy > 0 are black
-                inside = np.clip(0.5 + (rm - rr[near]) / f, 0.0, 1.0)
-                val = 25.0 * black + 235.0 * (1.0 - black)
-                albedo[near] += inside * (val - albedo[near])
-        albedo = np.where(hit, albedo, 0.4 * opt.floor_grey)  # above the horizon: a wall
-        self._vignette = None
-        if opt.vignette > 0:
-            cu, cv_ = (W - 1) / 2.0, (H - 1) / 2.0
-            uu, vv = np.meshgrid(np.arange(W) - cu, np.arange(H) - cv_)
-            r2 = (uu * uu + vv * vv) / (cu * cu + cv_ * cv_)
-            self._vignette = (1.0 - opt.vignette * r2).astype(np.float32)
-            albedo = albedo * self._vignette  # the floor is drawn through the same lens
-        self._floor_albedo = albedo.astype(np.float32)
-        self._floor_light = opt.ambient + opt.diffuse * max(float(opt.light[2]), 0.0)
-        lit = np.clip(np.rint(self._floor_albedo * self._floor_light), 0, 255).astype(np.uint8)
-        self._floor = np.ascontiguousarray(np.repeat(lit[:, :, None], 3, axis=2))
-        self._floor.setflags(write=False)
+        geo = camera_geometry(camera)
+        self._rays = geo.rays
+        self._pixel_angle = geo.pixel_angle
+        self._cell_rays = geo.cell_rays
+        self._cell_radius = geo.cell_radius
+        self._cell_floor = geo.cell_floor
+        self._cell_floor_radius = geo.cell_floor_radius
+        look = FloorLook.of(self.options)
+        self._floor_light = look.light
+        self._floor_albedo, self._vignette, self._floor = floor_images(camera, look)
 
     @property
     def floor(self) -> np.ndarray:

@@ -453,3 +453,31 @@ def test_silhouette_with_a_tilted_camera_of_another_size():
         e = cam.sphere_ellipse(c, R)
         d = conic_distance(e, edge_points(cov))
         assert d.max() < 0.15 and abs(cov.sum() - e.area) < 0.03 * 2 * math.pi * e.semi_axes[0]
+
+
+def test_renderers_of_one_camera_share_its_geometry_and_floors():
+    """The per-camera precompute (pixel rays, coarse grid) is made once per camera model, the
+    lit floor once per look; what differs from frame to frame (occluder, noise) is not part of
+    it; a renderer made from the cache draws what a first one draws, and the cache keeps the
+    last FLOORS_PER_CAMERA floors."""
+    from glory_sim import render
+
+    # a small camera no other test has rendered with (the ball fills a quarter of its view)
+    cam = CameraModel.overhead(width=200, height=150, focal_px=110.0)
+    look = RenderOptions(vignette=0.3, floor_markers=((0.4, 0.2),), floor_seed=7)
+    first = OverheadRenderer(cam, BALL, look)
+    pose = (np.array([0.4, 0.3, R]), random_rotation(np.random.default_rng(2)))
+    a = first.render(*pose)
+    assert (np.abs(a.astype(int) - first.floor).sum(axis=2) > 30).sum() > 200  # the ball is in view
+    other = replace(look, occluder=Occluder(center=(20.0, 20.0), size=(10.0, 30.0)), seed=4)
+    second = OverheadRenderer(cam, BALL, other)
+    assert second._rays is first._rays and second.floor is first.floor
+    assert np.array_equal(OverheadRenderer(cam, BALL, look).render(*pose), a)
+    assert not first.floor.flags.writeable and not first._rays.flags.writeable
+    # another look is another floor; the oldest of more than FLOORS_PER_CAMERA is recomputed
+    seeds = range(100, 100 + render.FLOORS_PER_CAMERA)
+    floors = [OverheadRenderer(cam, BALL, replace(look, floor_seed=s)).floor for s in seeds]
+    assert all(f is not first.floor for f in floors)
+    again = OverheadRenderer(cam, BALL, look)
+    assert again.floor is not first.floor and np.array_equal(again.floor, first.floor)
+    assert np.array_equal(again.render(*pose), a)
