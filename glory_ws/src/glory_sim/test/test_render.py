@@ -468,7 +468,8 @@ def test_renderers_of_one_camera_share_its_geometry_and_floors():
     first = OverheadRenderer(cam, BALL, look)
     pose = (np.array([0.4, 0.3, R]), random_rotation(np.random.default_rng(2)))
     a = first.render(*pose)
-    assert (np.abs(a.astype(int) - first.floor).sum(axis=2) > 30).sum() > 200  # the ball is in view
+    ball_px = (np.abs(a.astype(int) - first.floor).sum(axis=2) > 30).sum()
+    assert ball_px > 200  # the ball is in view
     other = replace(look, occluder=Occluder(center=(20.0, 20.0), size=(10.0, 30.0)), seed=4)
     second = OverheadRenderer(cam, BALL, other)
     assert second._rays is first._rays and second.floor is first.floor
