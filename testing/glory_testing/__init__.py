@@ -8,7 +8,9 @@ Fixtures (registered by the repository's root ``conftest.py``):
   teardown (SIGINT, then SIGKILL of its whole process group), its log printed on failure.
 - ``ros_node``: an rclpy node in the test process on the same domain, spun in a thread.
 
-Helpers: ``wait_for(predicate, timeout)``, ``Collector`` (subscribe and keep messages).
+Helpers: ``wait_for(predicate, timeout)``, ``Collector`` (subscribe and keep messages);
+for benches that start nodes without pytest: ``DomainLease``, ``node_env``, ``launch``,
+``RosNode``.
 """
 
 from __future__ import annotations
@@ -171,11 +173,19 @@ def ros_env(tmp_path: Path) -> Iterator[dict[str, str]]:
     bridge's counter file, the emulator's EEPROM, ROS logs) are per test, so that tests
     running at the same time (``make test`` runs them on several workers) share nothing."""
     lease = DomainLease()
+    try:
+        yield node_env(lease.domain_id, tmp_path / 'home')
+    finally:
+        lease.release()
+
+
+def node_env(domain_id: int, home: Path) -> dict[str, str]:
+    """The environment of a child node process: this one's, on ``domain_id``, localhost only,
+    unbuffered, with ``home`` (created) as its HOME (see ``ros_env``)."""
     env = dict(os.environ)
-    home = tmp_path / 'home'
-    home.mkdir(exist_ok=True)
+    home.mkdir(parents=True, exist_ok=True)
     env.update(
-        ROS_DOMAIN_ID=str(lease.domain_id),
+        ROS_DOMAIN_ID=str(domain_id),
         ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
         PYTHONUNBUFFERED='1',
         RCUTILS_COLORIZED_OUTPUT='0',
@@ -185,10 +195,36 @@ def ros_env(tmp_path: Path) -> Iterator[dict[str, str]]:
     env.setdefault('MPLCONFIGDIR', str(Path(os.path.expanduser('~')) / '.config' / 'matplotlib'))
     for var in ('XDG_CACHE_HOME', 'XDG_CONFIG_HOME', 'XDG_DATA_HOME', 'ROS_HOME', 'ROS_LOG_DIR'):
         env.pop(var, None)
-    try:
-        yield env
-    finally:
-        lease.release()
+    return env
+
+
+def launch(
+    script: str | Path,
+    *args: str,
+    env: dict[str, str],
+    log_path: Path,
+    params: dict[str, Any] | None = None,
+    ros_args: list[str] | None = None,
+    name: str | None = None,
+) -> NodeProcess:
+    """Start an entry script as a process of its own session, its output in ``log_path``;
+    ``ros_args`` (params files) before the ``params`` (-p), as in ROS. The caller stops it
+    (``NodeProcess.stop``); the ``start_node`` fixture does so at teardown."""
+    script = Path(script)
+    cmd = [sys.executable, str(script), *args]
+    extra = list(ros_args or []) + _param_args(params)
+    if extra:
+        cmd += ['--ros-args', *extra]
+    with open(log_path, 'wb') as log:
+        popen = subprocess.Popen(
+            cmd,
+            env=env,
+            stdin=subprocess.DEVNULL,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+    return NodeProcess(name or script.stem, popen, log_path)
 
 
 @pytest.fixture
@@ -206,26 +242,16 @@ def start_node(
         ros_args: list[str] | None = None,
         env: dict[str, str] | None = None,
     ) -> NodeProcess:
-        script = Path(script)
-        label = name or script.stem
-        log_path = tmp_path / f'{label}-{len(procs)}.log'
-        cmd = [sys.executable, str(script), *args]
-        # Params files (in ros_args) first, so that -p values override them as in ROS.
-        extra = list(ros_args or []) + _param_args(params)
-        if extra:
-            cmd += ['--ros-args', *extra]
-        child_env = dict(ros_env)
-        child_env.update(env or {})
-        with open(log_path, 'wb') as log:
-            popen = subprocess.Popen(
-                cmd,
-                env=child_env,
-                stdin=subprocess.DEVNULL,
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,
-            )
-        proc = NodeProcess(label, popen, log_path)
+        label = name or Path(script).stem
+        proc = launch(
+            script,
+            *args,
+            env={**ros_env, **(env or {})},
+            log_path=tmp_path / f'{label}-{len(procs)}.log',
+            params=params,
+            ros_args=ros_args,
+            name=label,
+        )
         procs.append(proc)
         return proc
 

@@ -137,16 +137,9 @@ def test_camera_frames_at_30_hz_paced_by_the_tracker_in_lockstep(start_node, ros
     assert info.k[0] > 0 and len(info.p) == 12
 
 
-@pytest.mark.parametrize(
-    ('params', 'name'),
-    [
-        ({'dt': -0.01}, 'dt'),
-        ({'camera_rate': 'fast'}, 'camera_rate'),
-        ({'image_reliability': 'sometimes'}, 'image_reliability'),
-        ({'command_queue': 0}, 'command_queue'),
-        ({'no_such_parameter': 1.0}, 'no_such_parameter'),
-    ],
-)
+# every parameter's wrong type and out-of-range value is refused in-process and a sample
+# through the entry script (testing/test/test_node_params.py); here a name that is none
+@pytest.mark.parametrize(('params', 'name'), [({'no_such_parameter': 1.0}, 'no_such_parameter')])
 def test_bad_parameter_exits_with_one_clear_line(start_node, params, name):
     proc = start_node(SIM, params=params)
     wait_for(lambda: not proc.alive(), 30)
@@ -233,10 +226,11 @@ def test_stale_commands_are_dropped_not_executed_late(start_node, ros_node):
     assert proc.alive()
 
 
-def test_sigint_shutdown_is_clean_20_times_in_a_row(start_node, ros_node):
-    """Issue 13 Sec. 4: exit 0 and no traceback, stopped while stepping and rendering."""
+def test_sigint_shutdown_is_clean_every_time(start_node, ros_node):
+    """Issue 13 Sec. 4: exit 0 and no traceback, stopped while stepping and rendering, in real
+    time and in lockstep by turns (six runs; bench/bench_shutdown.py does many)."""
     clock = ros_node.collect(Clock, '/clock', 10)
-    for i in range(20):
+    for i in range(6):
         lockstep = i % 2 == 1
         params = {'lockstep': lockstep, 'startup_delay': 0.0, 'real_time_factor': 4.0}
         clock.clear()
