@@ -121,6 +121,7 @@ def _recorded_frames(bag: Path, centres: dict) -> list[tuple[int, np.ndarray]]:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('suffix', ['.mp4', '.webm'])
 def test_video_is_browser_playable_with_the_overlay_on_the_ball(tmp_path, suffix):
     import av

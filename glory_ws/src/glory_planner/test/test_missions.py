@@ -109,6 +109,7 @@ def test_sustainable_top_speed_matches_the_simulator():
     assert plateau[1.1] < 0.95 * v_derived, plateau
 
 
+@pytest.mark.slow
 def test_paper_mission_6_2_through_the_rendered_camera_and_the_tracker():
     """The same mission with glory_sim's renderer drawing each 30 Hz frame and glory_vision's
     tracker finding the ball and its stripes (one frame of latency)."""
@@ -122,6 +123,7 @@ def test_paper_mission_6_2_through_the_rendered_camera_and_the_tracker():
     assert r.time_to_2cm <= 16.0, r.time_to_2cm
 
 
+@pytest.mark.slow
 def test_disturbed_goal_through_the_rendered_camera():
     r = run_mission(disturbed_spec(2, tracker='render', duration=30.0))
     assert r.final_error <= 0.02, r.final_error

@@ -18,6 +18,7 @@ import pytest
 HARSH = ChannelOptions(ber=1e-3, p_drop=1e-3, p_insert=1e-3, p_burst=1e-3, burst_max=32, seed=7)
 
 
+@pytest.mark.slow
 def test_one_million_frames_no_wrong_step_executed():
     rep = run_injection(1_000_000, HARSH, LinkProfile(), seed=11)
     assert rep.frames_sent == 1_000_000

@@ -21,12 +21,14 @@ from glory_testing.radio_injection_v2 import (
     transmit,
 )
 import numpy as np
+import pytest
 
 KEY = LinkKey(bytes.fromhex('8f3a2b1c0d9e8f7a6b5c4d3e2f1a0b9c'))
 WRONG = LinkKey(bytes.fromhex('8f3a2b1c0d9e8f7a6b5c4d3e2f1a0b9d'))
 HARSH = ChannelOptions(ber=1e-3, p_drop=1e-3, p_insert=1e-3, p_burst=1e-3, burst_max=32, seed=7)
 
 
+@pytest.mark.slow
 def test_harsh_channel_executes_no_wrong_step():
     tx, rx, verdict, channel = noisy_run(KEY, 100_000, HARSH, seed=11)
     assert channel['bit_flips'] > 4000 and channel['bursts'] > 500
@@ -80,6 +82,7 @@ def live_ok(rx: Receiver, start: int, live) -> None:
     assert verdict.exact + verdict.reversal_holds == live.steps
 
 
+@pytest.mark.slow
 def test_replay_in_order_shuffled_interleaved_after_bridge_restart_and_mcu_reboot(tmp_path):
     counter_file = tmp_path / 'bridge.counter'
     store = EepromCounterStore(tmp_path / 'mcu.eeprom')

@@ -107,6 +107,7 @@ def test_batched_rollouts_equal_the_model_stepped_one_by_one(mission, robot):
                 assert np.abs(np.subtract(u, v)).max() < 1e-12
 
 
+@pytest.mark.slow
 def test_fit_recovers_the_hidden_robot(fitted):
     plan, res = fitted
     fp, sd = res.params, res.std
@@ -136,6 +137,7 @@ def test_fit_recovers_the_hidden_robot(fitted):
         assert 'spin' in res.reasons['spin_damping']
 
 
+@pytest.mark.slow
 def test_override_is_a_robot_file_and_round_trips(fitted, tmp_path, robot):
     plan, res = fitted
     out = tmp_path / 'fitted.yaml'
@@ -157,6 +159,7 @@ def test_override_is_a_robot_file_and_round_trips(fitted, tmp_path, robot):
     assert fp2.camera_latency == pytest.approx(lat, abs=1e-5)
 
 
+@pytest.mark.slow
 def test_open_loop_prediction_fitted_beats_nominal(fitted, robot):
     plan, res = fitted
     fp = res.params
@@ -167,6 +170,7 @@ def test_open_loop_prediction_fitted_beats_nominal(fitted, robot):
     assert math.isnan(mine.drift_at(1e4))
 
 
+@pytest.mark.slow
 def test_fit_without_weights_replays_the_commands(tmp_path, robot, short_commands):
     """A real-robot bag (no /glory/weights): the commands from mid travel; missed steps are
     reported as not identifiable, the rest is still found."""
@@ -192,6 +196,7 @@ def test_fit_without_weights_replays_the_commands(tmp_path, robot, short_command
     assert abs(res.params.rolling_resistance / truth.rolling_resistance - 1.0) < 0.05
 
 
+@pytest.mark.slow
 def test_a_sim_radio_bag_in_a_robot_namespace_replays_what_the_robot_executed(
     tmp_path, robot, short_commands
 ):
@@ -221,6 +226,7 @@ def test_a_sim_radio_bag_in_a_robot_namespace_replays_what_the_robot_executed(
     assert abs(res.params.rolling_resistance / truth.rolling_resistance - 1.0) < 0.05
 
 
+@pytest.mark.slow
 def test_straight_mission_reports_com_and_slope_confounded_with_their_combination(tmp_path, robot):
     """Pushes back and forth along one line turn the shell about one axis: a body-fixed COM
     offset and a world-fixed slope lean the ball alike. The fit must not claim them each;
