@@ -1,8 +1,9 @@
 """Issue 23's tree figures, measured on the non-test Python under glory_ws/src.
 
 Prints files over 500 lines, functions over 80 lines, the size of `Planner` and `run_mission`,
-comparisons with ``'paper'``, the node modules' sizes, ``fmt: skip`` lines and ``sys.path``
-inserts, so a before/after comparison is one command:
+comparisons with ``'paper'``, the node modules' sizes, ``fmt: skip`` lines, ``sys.path``
+inserts and private names (``_name``) that one module takes from another, so a before/after
+comparison is one command:
 
     python3 tools/tree_metrics.py [--root glory_ws/src] [--list]
 """
@@ -44,13 +45,45 @@ def is_paper_comparison(node: ast.AST) -> bool:
     return False
 
 
+def private_imports(tree: ast.AST) -> list[tuple[int, str]]:
+    """(line, 'module._name') of each private name ``tree`` takes from another module of the
+    tree (a relative or ``glory_*`` one): a ``from M import _name`` or ``M._name`` with ``M``
+    an imported module (dunders excepted; the standard library's are not counted)."""
+    out = []
+    modules: dict[str, str] = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.startswith('glory_'):
+                    modules[a.asname or a.name.split('.')[0]] = a.name
+        elif isinstance(node, ast.ImportFrom):
+            src = '.' * node.level + (node.module or '')
+            if not (node.level or src.startswith('glory_')):
+                continue
+            for a in node.names:
+                if a.name.startswith('_') and not a.name.startswith('__'):
+                    out.append((node.lineno, f'{src}.{a.name}'))
+                else:
+                    modules.setdefault(a.asname or a.name, f'{src}.{a.name}')
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in modules
+            and node.attr.startswith('_')
+            and not node.attr.startswith('__')
+        ):
+            out.append((node.lineno, f'{modules[node.value.id]}.{node.attr}'))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--root', default='glory_ws/src')
     ap.add_argument('--list', action='store_true', help='list each offender')
     args = ap.parse_args()
     root = pathlib.Path(args.root)
-    big_files, long_functions, paper, nodes = [], [], [], []
+    big_files, long_functions, paper, nodes, private = [], [], [], [], []
     fmt_skip = 0
     sys_path = []
     planner_lines = run_mission_lines = None
@@ -76,6 +109,7 @@ def main() -> None:
                 planner_lines = node.end_lineno - node.lineno + 1
             if is_paper_comparison(node):
                 paper.append(f'{rel}:{node.lineno}')
+        private += [f'{rel}:{line} {name}' for line, name in private_imports(tree)]
     for path in [*pathlib.Path('.').glob('**/*.py')]:
         if '.venv' in path.parts or 'build' in path.parts:
             continue
@@ -99,6 +133,7 @@ def main() -> None:
     )
     print(f'fmt: skip lines (whole repo): {fmt_skip}')
     print(f'sys.path inserts (whole repo): {len(sys_path)}')
+    print(f'private names taken from another module: {len(private)}')
     if args.list:
         for title, rows in (
             ('files', sorted(big_files, reverse=True)),
@@ -113,6 +148,9 @@ def main() -> None:
             print(f'  {where}')
         print('-- sys.path')
         for where in sys_path:
+            print(f'  {where}')
+        print('-- private names from another module')
+        for where in private:
             print(f'  {where}')
 
 

@@ -88,7 +88,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument('--out', required=True, metavar='YAML', help='calibration file to write')
     p.add_argument('--camera-name', default='overhead', help='camera_name in the YAML')
-    _add_model_options(p.add_argument_group('model and quality'))
+    _add_model_options(p)
     p.add_argument(
         '--corners-dir',
         metavar='DIR',
@@ -98,8 +98,9 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _add_model_options(q: argparse._ArgumentGroup) -> None:
-    """The lens model's and the quality bounds' options."""
+def _add_model_options(p: argparse.ArgumentParser) -> None:
+    """The lens model's and the quality bounds' options, a group of their own."""
+    q = p.add_argument_group('model and quality')
     q.add_argument(
         '--k-coefficients',
         type=int,
