@@ -13,9 +13,15 @@ MSG_SRCS := $(wildcard $(MSGS)/msg/*.msg $(MSGS)/srv/*.srv $(MSGS)/action/*.acti
 	$(MSGS)/package.xml $(wildcard $(MSGS)/cmake/*.cmake)
 ROS_ENV := CMAKE_PREFIX_PATH=$(abspath $(VENV)) AMENT_PREFIX_PATH=$(abspath $(VENV))
 PYTEST_ARGS ?=
-# pytest-xdist workers for `make test`: 1 (serial) by default, as CI runs it; 2 halves the
-# time on 2 cores, but the real-time camera graphs then sometimes drop frames (README)
-TEST_JOBS ?= 1
+# pytest-xdist workers for `make test` (and CI): 2 on this 2-core machine; the tests marked
+# `realtime` (their checks need the CPU they get) then run after the others, one at a time.
+# TEST_JOBS=1: all in one serial run. README "Tests and benchmarks" has the figures.
+TEST_JOBS ?= 2
+# workers for `make test-fast` (in-process tests only: no process, no timing)
+FAST_JOBS ?= 2
+# pytest exits 5 when a selection holds no test (e.g. PYTEST_ARGS names a file without any
+# `realtime` test): not a failure of `make test`
+NO_TESTS_OK := || test $$? -eq 5
 
 .PHONY: help setup test test-fast lint format colcon-check demo demo-exp61 bench clean
 
@@ -67,11 +73,16 @@ test: setup
 	$(VPY) -m ruff check .
 	$(VPY) -m ruff format --check .
 	bash tools/hadolint_check.sh
-	$(VPY) -m pytest $(if $(filter 1,$(TEST_JOBS)),,-n $(TEST_JOBS) --dist loadfile) $(PYTEST_ARGS)
+ifeq ($(TEST_JOBS),1)
+	$(VPY) -m pytest $(PYTEST_ARGS)
+else
+	$(VPY) -m pytest -n $(TEST_JOBS) --dist loadfile -m 'not realtime' $(PYTEST_ARGS) $(NO_TESTS_OK)
+	$(VPY) -m pytest -m realtime $(PYTEST_ARGS) $(NO_TESTS_OK)
+endif
 	$(MAKE) --no-print-directory colcon-check
 
 test-fast: setup
-	$(VPY) -m pytest -m 'not slow' $(PYTEST_ARGS)
+	$(VPY) -m pytest -m 'not slow' $(if $(filter 1,$(FAST_JOBS)),,-n $(FAST_JOBS)) $(PYTEST_ARGS)
 
 lint: setup
 	$(VPY) -m ruff check .

@@ -181,6 +181,7 @@ def test_recorded_bag_is_exact_readable_by_mcap_and_rosbags(recorded_bag):
     assert qos['/latched'].durability.name == 'TRANSIENT_LOCAL'
 
 
+@pytest.mark.realtime
 def test_play_delivers_the_same_bytes_with_qos_and_timing(recorded_bag, start_node, ros_node):
     bag, sent, _wire = recorded_bag
     got, _ = read_bag(bag)

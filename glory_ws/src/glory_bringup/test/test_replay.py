@@ -27,6 +27,7 @@ NEEDED = [
 
 pytestmark = [
     pytest.mark.slow,
+    pytest.mark.realtime,
     pytest.mark.skipif(not all(p.exists() for p in NEEDED), reason='sim/tracker not there'),
 ]
 

@@ -85,6 +85,7 @@ def _speed(msg: Odometry) -> float:
 
 
 @pytest.mark.slow
+@pytest.mark.realtime
 @pytest.mark.timeout(600)
 @pytest.mark.parametrize(
     'profile, victim, diag_name, key',
