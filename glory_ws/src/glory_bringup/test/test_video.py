@@ -122,6 +122,7 @@ def _recorded_frames(bag: Path, centres: dict) -> list[tuple[int, np.ndarray]]:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('suffix', ['.mp4', '.webm'])
 def test_video_is_browser_playable_with_the_overlay_on_the_ball(tmp_path, suffix):
     import av
@@ -204,6 +205,7 @@ def _report(bag: Path, out: Path, video: Path):
     )
 
 
+@pytest.mark.slow
 def test_report_verb_writes_the_video_or_says_there_are_no_frames(tmp_path):
     _write_bag(tmp_path / 'with', frames=True)
     r = _report(tmp_path / 'with', tmp_path / 'r.png', tmp_path / 'm.mp4')

@@ -185,6 +185,7 @@ def test_a_node_binds_loopback_only_whatever_the_range(ros_env: dict[str, str]):
     assert beyond(found['0'], DdsScope().allows), found['0']
 
 
+@pytest.mark.slow
 def test_a_node_started_alone_runs_with_it(tmp_path: Path):
     # run_node applies it before rclpy.init: the environment a node's participant is built in
     code = (

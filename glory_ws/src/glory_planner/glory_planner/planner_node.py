@@ -26,8 +26,10 @@ from glory_common.node import declare, diag_status, retime, run_node
 from glory_common.params import Changes, fill_defaults
 from glory_common.qos import COMMANDS, LATCHED, RELIABLE
 from glory_msgs.msg import MotorCommand, PlannerStatus, StopSequence, TrackerStatus, WeightState
-from glory_sim.model import ParamError as RobotParamError
-from glory_sim.model import robot_file_block
+from glory_sim.model import (
+    RobotParamError,
+    robot_file_block,
+)
 import numpy as np
 from rclpy.action import CancelResponse
 from rclpy.node import Node

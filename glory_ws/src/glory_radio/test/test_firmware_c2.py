@@ -31,6 +31,8 @@ from glory_testing.radio_injection_v2 import (
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow
+
 FIRMWARE = Path(__file__).resolve().parents[1] / 'firmware'
 SOURCES = ('glory_rx2.c', 'grx2_blake2s.c')
 KEY = LinkKey(bytes.fromhex('c0ffee00112233445566778899aabbcc'))

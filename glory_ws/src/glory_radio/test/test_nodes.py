@@ -28,7 +28,6 @@ from glory_testing import script_path, wait_for
 import numpy as np
 import pytest
 
-# real processes, or more than a few seconds each: `make test-fast` leaves them out
 pytestmark = pytest.mark.slow
 
 BRIDGE = script_path('glory_radio', 'radio_bridge_node.py')
