@@ -28,6 +28,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from glory_common.dds import apply_dds_profile
+from glory_common.graph import NameTakenError, refuse_if_taken
 from glory_common.params import Param, ParamError, validate
 
 # Parameters rclpy or the ROS tools may set on any node.
@@ -142,6 +143,7 @@ def run_node(
     *,
     errors: tuple[type[BaseException], ...] = (),
     orderly_sigint: bool = True,
+    name: str = '',
 ) -> int:
     """The Jazzy main: --help, init, build, spin until SIGINT, clean shutdown; the exit code.
 
@@ -159,6 +161,14 @@ def run_node(
 
     Before ``rclpy.init`` the Glory Fast DDS profile is applied (`glory_common.dds`) unless
     the user chose one, so a node started alone gets the same transports as under bringup.py.
+
+    ``name``: the node's name; before the node is built, a node of that name (with the command
+    line's remappings) already on the domain makes it refuse to start: one line, exit 2
+    (`glory_common.graph.refuse_if_taken`; issue 24 Sec. 4, one graph per robot).
+
+    SIGINT may arrive blocked (the runner starts its children so, glory_bringup.named: a
+    signal during the imports would end in a traceback); it is unblocked once the handler is
+    in place, and one that came meanwhile is taken then.
     """
     handle_help(description, table, args)
     apply_dds_profile()  # before the first participant: the graph's transports and discovery
@@ -172,19 +182,23 @@ def run_node(
     node = None
     code = 0
     try:
+        if name:
+            refuse_if_taken(None, name)
         node = make_node()
         if orderly_sigint:
             stop = threading.Event()
             signal.signal(signal.SIGINT, lambda _signum, _frame: stop.set())
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
             executor = SingleThreadedExecutor(context=node.context)
             executor.add_node(node)
             while node.context.ok() and not stop.is_set():
                 executor.spin_once(timeout_sec=0.1)
         else:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ParamError, *errors) as exc:
+    except (ParamError, NameTakenError, *errors) as exc:
         prog = (list(sys.argv if args is None else args) or ['node'])[0]
         print(f'{prog}: {exc}', file=sys.stderr, flush=True)
         code = 2
