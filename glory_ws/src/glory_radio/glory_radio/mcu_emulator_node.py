@@ -220,4 +220,6 @@ class McuEmulator(Node):
 
 
 def main(args=None) -> int:
-    return run_node(McuEmulator, DESCRIPTION, PARAMS, args, errors=(KeyFileError,))
+    return run_node(
+        McuEmulator, DESCRIPTION, PARAMS, args, errors=(KeyFileError,), name='mcu_emulator'
+    )

@@ -12,6 +12,10 @@ ros``, /clock with ``use_sim_time``); message stamps use the node clock.
 Planner silence (issue 13): when no command came for ``command_timeout`` the scheduler sends
 nothing at all, so the robot's watchdog runs its stop sequence or holds; the bridge logs it
 once per silence and reports it on /diagnostics (WARN) until commands come back.
+
+One commander (issue 24): commands are taken from one publisher (``commander``, or the first
+matched); while another publishes on glory/motor_cmd nothing is sent (the robot's watchdog
+stops it), the refusal is logged (ERROR) and /diagnostics say ERROR (the planner then holds).
 """
 
 from __future__ import annotations
@@ -20,7 +24,8 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from glory_common.node import declare, diag_status, run_node
+from glory_common.graph import GatedInput
+from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Param, ParamError, params_of
 from glory_common.qos import COMMANDS
 from glory_msgs.msg import MotorCommand, StopSequence
@@ -44,6 +49,13 @@ from glory_radio.serial_io import Backoff
 
 PARAMS = [
     Param('port', '/dev/ttyUSB0', 'serial device of the radio, or a pyserial URL (socket://)'),
+    Param(
+        'commander',
+        '',
+        "the node whose motor commands are sent ('' = the first publisher matched alone; "
+        'relative names are in this namespace); while another publishes too, nothing is sent '
+        '(the robot stops on its watchdog) and /diagnostics say ERROR',
+    ),
     Param(
         'baud',
         9600,
@@ -129,7 +141,8 @@ class RadioBridge(Node):
         self.cmd_seq_jumps = 0
         self._steps_back_logged = 0
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(MotorCommand, 'glory/motor_cmd', self._on_cmd, COMMANDS)
+        sub = self.create_subscription(MotorCommand, 'glory/motor_cmd', self._on_cmd, COMMANDS)
+        self.commander = GatedInput(self, sub.topic_name, p['commander'], self.get_logger().error)
         self.create_subscription(StopSequence, 'glory/stop_sequence', self._on_stop, 10)
         self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
         self.writer.start()
@@ -175,7 +188,9 @@ class RadioBridge(Node):
         return self.get_clock().now().nanoseconds // 1000
 
     # -- commands ---------------------------------------------------------------------------
-    def _on_cmd(self, msg: MotorCommand) -> None:
+    def _on_cmd(self, msg: MotorCommand, info: dict) -> None:
+        if not self.commander.admit(info):
+            return  # another publisher: nothing sent, reported (one commander, issue 24)
         # The planner numbers its commands consecutively: a jump means commands lost
         # before they reached the bridge (counted, reported; nothing to recover).
         if self._last_cmd_seq is not None and msg.seq != (self._last_cmd_seq + 1) % (1 << 32):
@@ -236,6 +251,9 @@ class RadioBridge(Node):
         self._last_diag = (now, snap.stats['bytes_sent'])
         v1 = self._sched.framer.version == 1
         level, message = bridge_status.judge(snap, v1, self._last_bad)
+        intruder = self.commander.alarm()
+        if intruder:
+            level, message = DiagLevel.ERROR, f'{intruder}; nothing sent'
         self._last_bad = snap.stats['dropped'] + snap.stats['refused_malformed']
         o = self.options
         values = {
@@ -253,6 +271,7 @@ class RadioBridge(Node):
             'cmd_seq_jumps': self.cmd_seq_jumps,
             'reconnects': self.writer.reconnects,
             'write_errors': self.writer.write_errors,
+            **self.commander.values('commands'),
         }
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -267,4 +286,6 @@ class RadioBridge(Node):
 
 
 def main(args=None) -> int:
-    return run_node(RadioBridge, DESCRIPTION, PARAMS, args, errors=(KeyFileError,))
+    return run_node(
+        RadioBridge, DESCRIPTION, PARAMS, args, errors=(KeyFileError,), name='radio_bridge'
+    )

@@ -14,7 +14,10 @@ Two timing modes:
 Commands that are malformed, reverse a motor in one step, leave the travel or outrun the
 step rate are refused (never applied), counted, logged and reported on /diagnostics.
 Commands beyond the queue's depth (overflow) or stamped before their step (stale) are dropped,
-counted, and raise the diagnostics to WARN. The parameters are `SimConfig`'s fields plus the
+counted, and raise the diagnostics to WARN. One commander: the commands are taken from one
+publisher (``commander``, or the first matched); while another publishes on the motor topic
+every command is refused (the motors hold), logged as an ERROR and reported on /diagnostics
+(ERROR). The parameters are `SimConfig`'s fields plus the
 node's two rows (``PARAMS``; ``--help`` prints them).
 """
 
@@ -25,6 +28,7 @@ import time
 
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
+from glory_common.graph import GatedInput
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Param, fill_defaults, params_of
 from glory_common.qos import COMMANDS
@@ -52,6 +56,13 @@ NODE_BLOCK = 'glory_sim'
 PARAMS: list[Param] = [
     *params_of(SimConfig),
     Param('motor_topic', 'glory/motor_cmd', 'topic of the executed motor commands'),
+    Param(
+        'commander',
+        '',
+        "the node whose motor commands are executed ('' = the first publisher matched alone; "
+        'relative names are in this namespace); while another publishes too, every command is '
+        'refused (motors hold) and reported (glory_common.single_publisher)',
+    ),
     Param(
         'stop_sequence_topic',
         'glory/stop_sequence',
@@ -122,6 +133,9 @@ class SimNode(Node):
         self.sub_cmd = self.create_subscription(
             MotorCommand, p['motor_topic'], self.on_command, COMMANDS
         )
+        self.commander = GatedInput(
+            self, self.sub_cmd.topic_name, p['commander'], self.get_logger().error
+        )
         # the robot without a microcontroller: the MCU's stop-sequence rule (issue 13)
         self.onboard: OnboardStop | None = None
         if p['stop_sequence_topic']:
@@ -170,7 +184,9 @@ class SimNode(Node):
         )
 
     # ----- inputs -------------------------------------------------------------------
-    def on_command(self, msg: MotorCommand) -> None:
+    def on_command(self, msg: MotorCommand, info: dict) -> None:
+        if not self.commander.admit(info):
+            return  # another publisher: refused, reported (one commander, issue 24)
         if not self.queue.push(msg, _to_sec(msg.header.stamp)):
             self._log_drops()
 
@@ -318,6 +334,7 @@ class SimNode(Node):
             'command_timeouts': ls.command_timeouts,
             'tracker_timeouts': ls.tracker_timeouts,
             'last_refusal': self.counters['last_refusal'],
+            **self.commander.values('commands'),
             **(
                 {f'stop_sequence_{k}': v for k, v in self.onboard.counters.as_dict().items()}
                 if self.onboard is not None
@@ -338,6 +355,9 @@ class SimNode(Node):
         if q.stale:
             problems.append(f'{q.stale} stale commands dropped')
         level = DiagLevel.WARN if problems else DiagLevel.OK
+        intruder = self.commander.alarm()
+        if intruder:
+            level, problems = DiagLevel.ERROR, [intruder, *problems]
         status = diag_status(
             'glory_sim: simulator',
             'simulation',
@@ -364,7 +384,9 @@ def main(args: list[str] | None = None) -> int:
     # Single-threaded on purpose: the callbacks are short, the lockstep loop has its own
     # thread, and rclpy's MultiThreadedExecutor busy-waits while a callback runs.
     # Bad parameters or unreadable robot/camera/scenario files: one line, exit 2.
-    return run_node(SimNode, DESCRIPTION, PARAMS, args, errors=(ValueError, OSError))
+    return run_node(
+        SimNode, DESCRIPTION, PARAMS, args, errors=(ValueError, OSError), name='glory_sim'
+    )
 
 
 if __name__ == '__main__':
