@@ -15,10 +15,10 @@ def planner_diagnostics(
     pl: Planner, commands_sent: int, goals_accepted: int, stop_stats: dict[str, Any]
 ) -> tuple[DiagLevel, str, dict[str, Any]]:
     """(level, message, values) of the planner's status: WARN while HOLDING or REJECTED,
-    ERROR while the commands go nowhere; the counters of the inputs, the goals and the stop
-    sequences, the weights and the estimate."""
+    ERROR while the commands go nowhere or two trackers publish; the counters of the inputs,
+    the goals and the stop sequences, the weights and the estimate."""
     level = DiagLevel.WARN if pl.phase in (Phase.HOLDING, Phase.REJECTED) else DiagLevel.OK
-    if pl.output_lost:
+    if pl.output_lost or pl.inputs.sources_refused:
         level = DiagLevel.ERROR
     est = pl.est
     values = {

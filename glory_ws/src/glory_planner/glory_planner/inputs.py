@@ -3,7 +3,12 @@ orientation and the weight feedback (no ROS).
 
 `PoseIntake` gates each fix by its confidence, feeds the estimator, and knows whether the
 camera counts as lost (`silent`) and why (`loss_reason`); its first usable fix initialises
-the estimate (the injected ``first_fix`` then starts a goal that waited for it).
+the estimate (the injected ``first_fix`` then starts a goal that waited for it). An estimate
+that turns non-finite (issue 24 Sec. 4: NaN for over 60 s after a second graph joined) is
+dropped at once (the planner holds, as without a camera; ``estimate_resets`` counts it) and
+started again from the next two usable fixes: position from the newer, velocity from the two,
+orientation the last finite one. While ``sources_refused`` says why (two trackers publish),
+no fix is used and the camera counts as lost.
 `WeightFeedback` keeps the commands sent (stamped) and turns a /glory/weights message into
 the step counts to use now.
 """
@@ -22,6 +27,10 @@ from .pairing import StampPairing
 from .robot import RobotConstants
 
 Quat = tuple[float, float, float, float]
+#: m: a fix further from the map origin is not a position (bad input, never used)
+MAX_FIX_M = 1000.0
+#: s: the two fixes an estimate is reset from are at least this far apart (image stamps)
+RESET_BASELINE_S = 0.05
 
 
 class PoseIntake:
@@ -52,12 +61,33 @@ class PoseIntake:
         self.low_confidence: float | None = None  # since the last usable fix
         self.last_pose_time = -math.inf  # s, node clock of the last usable fix
         self.pose_ever = False
+        self.sources_refused = ''  # why no fix is used now (set by the node: two trackers)
+        self.estimate_resets = 0  # estimates dropped because they turned non-finite
+        self.resetting: tuple[float, np.ndarray] | None = None  # (stamp, fix) of a reset
+        self.reset_R: np.ndarray = R0  # the orientation a reset starts from
+
+    def estimate_finite(self) -> bool:
+        """False when the estimate has turned non-finite: then it is dropped (once, counted)
+        and the next two usable fixes start it again (module docstring)."""
+        est = self.est
+        if not est.initialised:
+            return self.resetting is None
+        if np.isfinite(est.x).all() and np.isfinite(est.P).all():
+            if np.isfinite(est.R).all():
+                self.reset_R = est.R.copy()
+            return True
+        est.initialised = False
+        self.estimate_resets += 1
+        self.resetting = (math.nan, np.full(2, math.nan))
+        return False
 
     def silent(self, now: float) -> bool:
         """The camera counts as lost: no usable fix yet, a LOST status since the last one, or
         none for more than ``pose_timeout``."""
         return (
             not self.pose_ever
+            or not self.estimate_finite()
+            or bool(self.sources_refused)
             or self.tracker_lost
             or now - self.last_pose_time > self.pose_timeout
         )
@@ -73,9 +103,12 @@ class PoseIntake:
         confidence: float = 1.0,
     ) -> bool:
         """A tracked centre position (m) stamped with the image time and its confidence
-        (0..1, the TrackerStatus's). False if unusable: not finite, or a low-confidence fix
-        (below min_pose_confidence: counted, not used; only such fixes are a camera loss)."""
+        (0..1, the TrackerStatus's). False if unusable: not finite, further than MAX_FIX_M,
+        refused sources, or a low-confidence fix (below min_pose_confidence: counted, not
+        used; only such fixes are a camera loss)."""
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(stamp)):
+            return False
+        if abs(x) > MAX_FIX_M or abs(y) > MAX_FIX_M or self.sources_refused:
             return False
         if not confidence >= self.min_confidence:  # NaN too
             self.poses_low_confidence += 1
@@ -88,6 +121,8 @@ class PoseIntake:
         usable_quat = (
             quat is not None and all(math.isfinite(c) for c in quat) and math.hypot(*quat) > 0.5
         )
+        if not self.estimate_finite() or self.resetting is not None:
+            return self._reset_from(stamp, z, now)
         if not self.est.initialised:
             # the start orientation is the configured one: a stripe fit may be a symmetric
             # branch until the tracker has our prior; later fixes are gated against it
@@ -99,6 +134,19 @@ class PoseIntake:
         if ok and usable_quat:
             self.on_orientation(stamp, quat, orientation_confidence)
         return ok
+
+    def _reset_from(self, stamp: float, z: np.ndarray, now: float) -> bool:
+        """A usable fix while the estimate is being reset: the first is kept; one at least
+        RESET_BASELINE_S later starts the estimate (position, velocity from the two)."""
+        t0, z0 = self.resetting if self.resetting is not None else (math.nan, z)
+        if not stamp - t0 >= RESET_BASELINE_S:  # the first one (or too close: replace it)
+            self.resetting = (stamp, z)
+            return True
+        self.resetting = None
+        v = (z - z0) / (stamp - t0)
+        self.est.reset(now, z + v * max(0.0, now - stamp), self.reset_R)  # carried to now
+        self.est.set_velocity(v)
+        return True
 
     def on_pose_message(self, stamp: float, x: float, y: float, quat: Quat, now: float) -> bool:
         """A /glory/pose (centre m, stripe orientation w, x, y, z). While TrackerStatus
@@ -146,6 +194,10 @@ class PoseIntake:
 
     def loss_reason(self) -> str:
         """Why the camera counts as lost (the HOLDING text's start)."""
+        if self.sources_refused:
+            return self.sources_refused
+        if self.resetting is not None:
+            return 'the estimate turned non-finite: reset from the next fixes'
         if self.tracker_lost:
             return 'tracker reports LOST'
         if self.low_confidence is not None:

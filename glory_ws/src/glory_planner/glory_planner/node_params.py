@@ -71,6 +71,23 @@ PARAMS: list[Param] = [
         unit='s',
         min=0.1,
     ),
+    Param(
+        'stop_answer_timeout',
+        8.0,
+        '~/stop answers success once the ball is at rest, failure if not at rest this long '
+        'after the call (stop_answer.py)',
+        unit='s',
+        min=0.5,
+        max=600.0,
+    ),
+    Param(
+        'stop_rest_time',
+        0.5,
+        '~/stop: the ball counts as at rest after this long below reached_speed',
+        unit='s',
+        min=0.0,
+        max=10.0,
+    ),
 ]
 
 

@@ -10,8 +10,11 @@ exactly one per timer tick at the step rate on the node clock, seq 0, 1, ..., he
 now), /glory/planner/status (PlannerStatus), /glory/arena (PolygonStamped, latched),
 /glory/stop_sequence and /diagnostics. Actions (relative names) navigate_to_pose,
 follow_waypoints, follow_path (glory_msgs/action, shaped after Nav2's). Service ~/stop
-(std_srvs/Trigger): decelerate and hold. Honours use_sim_time (the timer runs on the node
-clock: with the lockstep simulator one tick = one simulated step = one command).
+(std_srvs/Trigger): decelerate and hold; it answers success once the ball is at rest, failure
+when it is not within stop_answer_timeout (stop_answer.py). One tracker, one commander
+(input_guard.py): poses from two trackers are not fused, and while another node publishes on
+glory/motor_cmd the planner holds. Honours use_sim_time (the timer runs on the node clock: with
+the lockstep simulator one tick = one simulated step = one command).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from glory_sim.model import robot_file_block
 import numpy as np
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.clock import Clock
 from rclpy.node import Node
 from rclpy.task import Future as RclpyFuture
 from rclpy.time import Time
@@ -37,6 +41,7 @@ from std_srvs.srv import Trigger
 
 from .action_goals import ActionGoals
 from .diagnostics import planner_diagnostics
+from .input_guard import PlannerInputs
 from .messages import (
     StopPublisher,
     arena_message,
@@ -50,6 +55,7 @@ from .node_params import DESCRIPTION, NODE_NAME, PARAMS, build_config, robot_par
 from .outcomes import Phase
 from .output_monitor import OutputMonitor
 from .planner import Planner, PlannerConfigError
+from .stop_answer import StopAnswers, rest_reading
 from .stop_worker import StopSequenceWorker, worker_pool
 
 
@@ -78,8 +84,10 @@ class PlannerNode(Node):
         self.pub_arena = self.create_publisher(PolygonStamped, 'glory/arena', LATCHED)
         self.pub_arena.publish(arena_message(pl, self.stamp()))
         self.create_subscription(PoseStamped, 'goal_pose', self.on_goal, RELIABLE)
-        self.create_subscription(PoseStamped, 'glory/pose', self.on_pose, RELIABLE)
-        self.create_subscription(TrackerStatus, 'glory/tracker/status', self.on_tracker, RELIABLE)
+        self.graph_inputs = PlannerInputs(self, pl, self._pose_used)  # one tracker, one commander
+        sub = self.create_subscription
+        sub(PoseStamped, 'glory/pose', self.graph_inputs.on_pose, RELIABLE)
+        sub(TrackerStatus, 'glory/tracker/status', self.graph_inputs.on_tracker, RELIABLE)
         self.create_subscription(WeightState, 'glory/weights', self.on_weights, RELIABLE)
         bridge = values['bridge_diagnostics_name']
         self.monitor = OutputMonitor(
@@ -87,13 +95,17 @@ class PlannerNode(Node):
         )
         if bridge:
             self.create_subscription(DiagnosticArray, '/diagnostics', self.on_other, RELIABLE)
-        self.create_service(Trigger, '~/stop', self.on_stop)
         log = self.log
         status = self.publish_status
+        self.answers = StopAnswers(
+            cfg.reached_speed, values['stop_rest_time'], values['stop_answer_timeout']
+        )
+        self.create_timer(0.1, self.check_stop_answers, clock=Clock())  # wall: see stop_answer
         self.actions = ActionGoals(
             pl, self.now, self.stamp, RclpyFuture, status, self._accepted, log
         )
         group = ReentrantCallbackGroup()  # an execute coroutine waits while ticks run
+        self.create_service(Trigger, '~/stop', self.on_stop, callback_group=group)
         self.action_servers = [
             ActionServer(
                 self,
@@ -160,38 +172,6 @@ class PlannerNode(Node):
             self.log.warning(f'goal rejected: {res.reason}')
         self.publish_status(now, None if res.accepted else res.reason)
 
-    def on_pose(self, msg: PoseStamped) -> None:
-        inputs = self.planner.inputs
-        frame = msg.header.frame_id
-        if frame not in (self.planner.cfg.frame_id, ''):
-            self.log.warning(
-                f'glory/pose in frame {frame!r} ignored (expected {self.planner.cfg.frame_id!r})',
-                throttle_duration_sec=5.0,
-            )
-            return
-        o, pos = msg.pose.orientation, msg.pose.position
-        # a pose waits for its TrackerStatus (the position's confidence) when one will come
-        inputs.tracker_status_expected = self.count_publishers('glory/tracker/status') > 0
-        quat = (float(o.w), float(o.x), float(o.y), float(o.z))
-        unpaired = inputs.pairing.unpaired_poses
-        stamp = stamp_seconds(msg)
-        self._pose_used(
-            self.planner.on_pose_message(stamp, float(pos.x), float(pos.y), quat, self.now())
-        )
-        if inputs.pairing.unpaired_poses > unpaired:
-            self.log.warning(
-                'glory/pose without a glory/tracker/status of the same stamp: not used (its '
-                'confidence is unknown); is the status published?',
-                throttle_duration_sec=5.0,
-            )
-
-    def on_tracker(self, msg: TrackerStatus) -> None:
-        lost = msg.state == TrackerStatus.LOST
-        c, oc = float(msg.confidence), float(msg.orientation_confidence)
-        self._pose_used(
-            self.planner.on_tracker_status(stamp_seconds(msg), lost, c, oc, self.now())
-        )
-
     def _pose_used(self, used: bool) -> None:
         if used:
             self.poses += 1
@@ -214,8 +194,10 @@ class PlannerNode(Node):
             self.monitor.on_status(st.name, level, st.message, self.now())
 
     def check_output(self, now: float) -> None:
-        """Issue 13: commands that go nowhere -> HOLDING, ERROR diagnostics."""
-        reason = self.monitor.check(now, self.pub_cmd.get_subscription_count())
+        """Issue 13: commands that go nowhere, issue 24: another node commanding on our topic
+        -> HOLDING, ERROR diagnostics."""
+        commanders = self.graph_inputs.check()
+        reason = self.monitor.check(now, self.pub_cmd.get_subscription_count()) or commanders
         if reason != self.planner.output_lost:
             if reason:
                 self.log.error(reason)
@@ -223,12 +205,19 @@ class PlannerNode(Node):
                 self.log.info('motor commands delivered again')
             self.planner.output_lost = reason
 
-    def on_stop(self, request, response):
+    async def on_stop(self, request, response):
+        """Decelerate and hold; the answer waits until the ball is at rest (stop_answer.py)."""
         self.planner.stop(self.now())
         self.log.info('stop requested: decelerating and holding')
-        response.success = True
-        response.message = f'stopping ({self.planner.phase.name})'
+        answer = RclpyFuture()
+        self.answers.request(time.monotonic(), answer.set_result)
+        response.success, response.message = await answer
+        (self.log.info if response.success else self.log.error)(f'stop: {response.message}')
         return response
+
+    def check_stop_answers(self) -> None:
+        if self.answers.pending or self.answers.rest_since is not None:
+            self.answers.check(time.monotonic(), rest_reading(self.planner, self.now()))
 
     def _executor_for(self, action):
         """The execute callback of one action (a coroutine function, as rclpy awaits it)."""
@@ -282,6 +271,7 @@ class PlannerNode(Node):
         self.publish_prior()
         stats = self.stops.stats.as_dict()
         level, text, values = planner_diagnostics(self.planner, self.seq, self.goals, stats)
+        values.update(self.graph_inputs.values(), stop_answers_pending=self.answers.pending)
         arr = DiagnosticArray()
         arr.header.stamp = self.stamp()
         arr.status = [diag_status(NODE_NAME, 'glory', level, text, values)]
@@ -291,7 +281,12 @@ class PlannerNode(Node):
 def main(args=None) -> int:
     """Entry point: the planner node until SIGINT; exit 2 on a bad parameter."""
     return run_node(
-        PlannerNode, DESCRIPTION, PARAMS, args, errors=(PlannerConfigError, RobotParamError)
+        PlannerNode,
+        DESCRIPTION,
+        PARAMS,
+        args,
+        errors=(PlannerConfigError, RobotParamError),
+        name=NODE_NAME,
     )
 
 
