@@ -7,12 +7,26 @@
 # restart it when it dies) with respawn_delay [s], respawn_backoff, respawn_max_delay [s] and
 # respawn_limit (restarts in a row), respawn_reset [s] (a run this long counts as healthy) and
 # respawn_standby (keep a spare process with its imports done; default true) (profiles.py).
-# ros_args (false for a plain script), on_exit (fail | shutdown | ignore).
 # enabled: on | off, usually a variable (the viewer: enabled: '${viewer}', --set viewer=on).
 # Placeholders: ${ns} (the --ns namespace), ${<pair>.<end>} (a linked pty pair's device paths),
 # and the profile's variables (set with --set NAME=VALUE).
+# node: the ROS node's name (bringup.py refuses to start a graph whose node names are on the
+# domain already: one graph per robot); scheduling: one of scheduling_classes (below; default
+# normal: the runner's own).
 # Simulated profiles: every node but the simulator runs on the simulator's /clock
 # (use_sim_time: true); its stamps are simulated time (docs/topics.md, "Time").
+# commander: the one node whose motor commands the simulator / the radio bridge execute.
+
+# Scheduling classes (glory_bringup/scheduling.py): nice is an increment to the runner's own
+# niceness (a negative one needs root or CAP_SYS_NICE); policy rr or fifo with a priority is a
+# real-time policy, applied where the system permits it (each node logs what it got and what
+# was refused; GLORY_SCHED_REALTIME=0 turns the real-time policies off). The control path
+# (simulator or radio bridge and microcontroller emulator, planner, tracker) comes before the
+# viewer, the markers and the bag player or recorder.
+scheduling_classes:
+  control: {nice: -5, policy: rr, priority: 20}
+  display: {nice: 10}
+
 profiles:
   sim:
     description: simulator (physics + rendered camera) + tracker + planner + markers, closed loop
@@ -23,22 +37,32 @@ profiles:
       - name: sim
         package: glory_sim
         script: sim_node.py
-        params: {robot_file: '${robot_file}'}
+        node: glory_sim
+        scheduling: control
+        params: {robot_file: '${robot_file}', commander: glory_planner}
       - name: tracker
         package: glory_vision
         script: tracker_node.py
+        node: glory_tracker
+        scheduling: control
         params: {use_sim_time: true}
       - name: planner
         package: glory_planner
         script: planner_node.py
+        node: glory_planner
+        scheduling: control
         params: {robot_params: '${robot_file}', use_sim_time: true}
       - name: markers
         package: glory_bringup
         script: markers_node.py
+        node: glory_markers
+        scheduling: display
         params: {use_sim_time: true}
       - name: viewer
         package: glory_bringup
         script: viewer_node.py
+        node: glory_viewer
+        scheduling: display
         params: {use_sim_time: true}
         on_exit: ignore
         enabled: '${viewer}'
@@ -54,23 +78,33 @@ profiles:
       - name: sim
         package: glory_sim
         script: sim_node.py
+        node: glory_sim
+        scheduling: control
         params: {robot_file: '${robot_file}', lockstep: true, expect_tracker: true, expect_planner: true,
-                 image_reliability: reliable, consumer_timeout: 5.0}
+                 image_reliability: reliable, consumer_timeout: 5.0, commander: glory_planner}
       - name: tracker
         package: glory_vision
         script: tracker_node.py
+        node: glory_tracker
+        scheduling: control
         params: {use_sim_time: true, image_reliability: reliable}
       - name: planner
         package: glory_planner
         script: planner_node.py
+        node: glory_planner
+        scheduling: control
         params: {robot_params: '${robot_file}', use_sim_time: true}
       - name: markers
         package: glory_bringup
         script: markers_node.py
+        node: glory_markers
+        scheduling: display
         params: {use_sim_time: true}
       - name: viewer
         package: glory_bringup
         script: viewer_node.py
+        node: glory_viewer
+        scheduling: display
         params: {use_sim_time: true}
         on_exit: ignore
         enabled: '${viewer}'
@@ -86,18 +120,26 @@ profiles:
       - name: sim
         package: glory_sim
         script: sim_node.py
+        node: glory_sim
+        scheduling: control
         params: {robot_file: '${robot_file}'}
       - name: tracker
         package: glory_vision
         script: tracker_node.py
+        node: glory_tracker
+        scheduling: control
         params: {use_sim_time: true}
       - name: markers
         package: glory_bringup
         script: markers_node.py
+        node: glory_markers
+        scheduling: display
         params: {use_sim_time: true}
       - name: viewer
         package: glory_bringup
         script: viewer_node.py
+        node: glory_viewer
+        scheduling: display
         params: {use_sim_time: true}
         on_exit: ignore
         enabled: '${viewer}'
@@ -115,34 +157,49 @@ profiles:
       - name: sim
         package: glory_sim
         script: sim_node.py
+        node: glory_sim
+        scheduling: control
+        # the emulator runs the stop sequence; the simulator executes what it applies
         params: {robot_file: '${robot_file}', motor_topic: glory/mcu/applied,
-                 stop_sequence_topic: ''}  # the emulator runs the stop sequence
+                 stop_sequence_topic: '', commander: mcu_emulator}
       - name: tracker
         package: glory_vision
         script: tracker_node.py
+        node: glory_tracker
+        scheduling: control
         params: {use_sim_time: true}
       - name: planner
         package: glory_planner
         script: planner_node.py
+        node: glory_planner
+        scheduling: control
         params: {robot_params: '${robot_file}', use_sim_time: true}
       # Protocol v2 with a throwaway simulation key, made on first use (create_key).
       - name: radio_bridge
         package: glory_radio
         script: radio_bridge_node.py
-        params: {use_sim_time: true, port: '${radio.bridge}',
+        node: radio_bridge
+        scheduling: control
+        params: {use_sim_time: true, port: '${radio.bridge}', commander: glory_planner,
                  key_file: ~/.cache/glory/sim_radio.key, create_key: true}
       - name: mcu_emulator
         package: glory_radio
         script: mcu_emulator.py
+        node: mcu_emulator
+        scheduling: control
         params: {use_sim_time: true, port: '${radio.mcu}',
                  key_file: ~/.cache/glory/sim_radio.key, create_key: true}
       - name: markers
         package: glory_bringup
         script: markers_node.py
+        node: glory_markers
+        scheduling: display
         params: {use_sim_time: true}
       - name: viewer
         package: glory_bringup
         script: viewer_node.py
+        node: glory_viewer
+        scheduling: display
         params: {use_sim_time: true}
         on_exit: ignore
         enabled: '${viewer}'
@@ -160,25 +217,35 @@ profiles:
       - name: tracker
         package: glory_vision
         script: tracker_node.py
+        node: glory_tracker
+        scheduling: control
         params: {source: '${camera}'}
         respawn: true
         respawn_limit: 20
       - name: planner
         package: glory_planner
         script: planner_node.py
+        node: glory_planner
+        scheduling: control
         params: {robot_params: '${robot_file}'}
       - name: radio_bridge
         package: glory_radio
         script: radio_bridge_node.py
-        params: {port: '${port}'}
+        node: radio_bridge
+        scheduling: control
+        params: {port: '${port}', commander: glory_planner}
       - name: markers
         package: glory_bringup
         script: markers_node.py
+        node: glory_markers
+        scheduling: display
         respawn: true
         respawn_limit: 20
       - name: viewer
         package: glory_bringup
         script: viewer_node.py
+        node: glory_viewer
+        scheduling: display
         on_exit: ignore
         enabled: '${viewer}'
         respawn: true
@@ -195,12 +262,18 @@ profiles:
       - name: tracker
         package: glory_vision
         script: tracker_node.py
+        node: glory_tracker
+        scheduling: control
       - name: markers
         package: glory_bringup
         script: markers_node.py
+        node: glory_markers
+        scheduling: display
       - name: viewer
         package: glory_bringup
         script: viewer_node.py
+        node: glory_viewer
+        scheduling: display
         on_exit: ignore
         enabled: '${viewer}'
 
@@ -217,12 +290,17 @@ profiles:
       - name: tracker
         package: glory_vision
         script: tracker_node.py
+        node: glory_tracker
+        scheduling: control
       - name: markers
         package: glory_bringup
         script: markers_node.py
+        node: glory_markers
+        scheduling: display
       - name: player
         package: glory_bringup
         script: mission.py
+        scheduling: display
         ros_args: false
         on_exit: shutdown
         args: [play, '${bag}', --rate, '${rate}', --ns, '${ns}', --wait-subscribers, '10',
@@ -230,5 +308,7 @@ profiles:
       - name: viewer
         package: glory_bringup
         script: viewer_node.py
+        node: glory_viewer
+        scheduling: display
         on_exit: ignore
         enabled: '${viewer}'

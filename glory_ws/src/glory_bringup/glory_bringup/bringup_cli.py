@@ -10,6 +10,7 @@ import sys
 from glory_common.dds import apply_dds_profile
 
 from .command_lines import Command, LaunchOptions, build_commands
+from .name_check import mark_checked, names_taken
 from .profiles import (
     Profile,
     ProfileError,
@@ -155,11 +156,18 @@ def main(argv: list[str] | None = None) -> int:
         for cmd in commands:
             print(f'{cmd.name}: {" ".join(cmd.argv)}')
         return 0
-    for relay in relays:
-        print(f'bringup: pty pair {relay.name}: {relay.paths}', file=sys.stderr, flush=True)
-
     env = dict(os.environ)
     apply_dds_profile(env)  # large camera frames through shared memory (glory_common/fastdds.xml)
+    apply_dds_profile()  # the name check's participant too
+    taken = names_taken(commands, env)  # one graph per robot (name_check.py)
+    if taken:
+        for relay in relays:
+            relay.close()
+        print(f'bringup: {taken}', file=sys.stderr, flush=True)
+        return EXIT_USAGE
+    mark_checked(env)
+    for relay in relays:
+        print(f'bringup: pty pair {relay.name}: {relay.paths}', file=sys.stderr, flush=True)
     sup = Supervisor(commands, SupervisorOptions(args.grace, args.term_grace), env=env)
 
     def on_signal(signum: int, _frame: object) -> None:
@@ -175,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
             relay.close()
     for name, how in (outcome.results or {}).items():
         print(f'bringup: {name}: {how}', file=sys.stderr)
-    print(f'bringup: {outcome.reason}', file=sys.stderr, flush=True)
+    print(f'bringup: {outcome.closing_line()}', file=sys.stderr, flush=True)
     return outcome.exit_code
 
 

@@ -5,7 +5,8 @@ line adds (:class:`LaunchOptions`: namespace, ``--param`` overrides, ``--set`` v
 ``--respawn``) into one :class:`Command` per enabled node: its entry script, ``${name}``
 placeholders substituted, its package's ROS params files (``auto``: every file of
 ``config/`` that holds ``ros__parameters``), the profile's ``params`` and the overrides as
-``-p`` (later wins, as rcl applies them), and ``-r __ns:=``.
+``-p`` (later wins, as rcl applies them), and ``-r __ns:=``; with it the ROS node's fully
+qualified name (checked on the domain before the graph starts) and its scheduling class.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from .profiles import (
     normalize_namespace,
     package_dir,
 )
+from .scheduling import SchedClass
 
 _PLACEHOLDER = re.compile(r'\$\{([A-Za-z0-9_.\-]+)\}')
 
@@ -53,6 +55,8 @@ class Command:
     env: Mapping[str, str]
     on_exit: str
     respawn: Respawn | None = None
+    node: str = ''  # the ROS node's fully qualified name ('' = none given)
+    scheduling: SchedClass = field(default_factory=SchedClass)
 
 
 def is_ros_params_file(path: Path) -> bool:
@@ -188,7 +192,9 @@ def build_commands(
         respawn = spec.respawn
         if spec.name in options.respawn:
             respawn = (respawn or Respawn()) if options.respawn[spec.name] else None
-        commands.append(Command(spec.name, tuple(argv), env, spec.on_exit, respawn))
+        node = f'{ns}/{spec.node}' if spec.node else ''
+        sched = profile.classes[spec.scheduling]
+        commands.append(Command(spec.name, tuple(argv), env, spec.on_exit, respawn, node, sched))
     return commands
 
 

@@ -9,6 +9,18 @@ exec, so the runner may start nodes from any thread), and exits at once if the r
 already gone. Then SCRIPT runs as ``__main__`` with ``sys.argv = [SCRIPT, ARG...]``, exactly as
 ``python SCRIPT ARG...`` would run it. No rclpy.
 
+Scheduling (``GLORY_SCHED``, glory_bringup.scheduling): the node's class is applied to this
+process first thing, before any import starts a thread, and one line says what was applied
+and what was refused.
+
+SIGINT during the start (issue 27: ``bringup.py real`` without hardware printed a 20-line
+``Fatal Python error: init_import_site ... KeyboardInterrupt`` from a node the runner stopped
+while it was importing): the runner starts its children with SIGINT blocked, so one sent
+early waits. The script's imports run first with it blocked (the script is run under another
+name, as for a spare, below), then it is unblocked before the script runs as ``__main__``,
+except for a Glory node (its imports include ``glory_common.node``): its ``run_node``
+unblocks it once its own handler is in place, and a SIGINT that came meanwhile is taken then.
+
 Standby (``GLORY_STANDBY=1``, the runner's spare for a respawn): SCRIPT is first run under
 another name, so that its imports happen (our entry scripts import their node's module at the
 top and call ``main`` only under ``if __name__ == '__main__'``) but nothing starts; the process
@@ -25,6 +37,8 @@ from pathlib import Path
 import runpy
 import signal
 import sys
+
+from .scheduling import SCHED_ENV, SchedClass, apply
 
 PR_SET_PDEATHSIG = 1
 PR_SET_NAME = 15
@@ -76,9 +90,22 @@ def warm_message_types() -> int:
     return count
 
 
+def import_script(script: str) -> None:
+    """Run ``script`` under another name than ``__main__``: its imports happen, nothing starts
+    (our entry scripts call ``main`` only under ``if __name__ == '__main__'``)."""
+    runpy.run_path(script, run_name='__glory_standby__')
+
+
+def release_sigint() -> None:
+    """Unblock SIGINT unless the script is a Glory node, whose run_node does it once its
+    handler is in place (module docstring)."""
+    if 'glory_common.node' not in sys.modules:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
 def stand_by(script: str) -> bool:
     """Import what ``script`` imports, then wait for ``go`` on stdin; False at end of file."""
-    runpy.run_path(script, run_name='__glory_standby__')
+    import_script(script)
     warm_message_types()
     inspect.getmodule(sys._getframe())  # fills inspect's module cache (rclpy's logger uses it)
     try:
@@ -98,12 +125,20 @@ def main(argv: list[str] | None = None) -> None:
     name, script, *rest = args
     parent = os.environ.pop(SUPERVISOR_PID_ENV, None)
     standby = os.environ.pop(STANDBY_ENV, '') == '1'
+    sched = os.environ.pop(SCHED_ENV, '')
     die_with_parent(int(parent) if parent and parent.isdigit() else None)
     set_process_name(name)
+    if sched:
+        who = f'{name} (spare)' if standby else name
+        print(f'{who}: {apply(SchedClass.from_env(sched))}', file=sys.stderr, flush=True)
     sys.argv = [script, *rest]
     sys.path[0] = str(Path(script).resolve().parent)  # as `python SCRIPT` sets it
-    if standby and not stand_by(script):
-        return
+    if standby:
+        if not stand_by(script):
+            return
+    else:
+        import_script(script)
+    release_sigint()
     runpy.run_path(script, run_name='__main__')
 
 

@@ -31,6 +31,12 @@ Profile file layout (see ``config/profiles.yaml``)::
             respawn_reset: 10.0                # s: a run this long resets delay and count
             respawn_standby: true              # keep a spare process, imports done
             enabled: '${viewer}'               # optional: on | off (a variable), default on
+            node: glory_sim                    # the ROS node's name: the runner refuses to
+                                               #   start when it is on the domain already
+            scheduling: control                # a class of scheduling_classes (default normal)
+
+    scheduling_classes:                        # at the top, beside profiles: (scheduling.py)
+      control: {nice: -5, policy: rr, priority: 20}
 
 A ``respawn: true`` node that ends is started again (see `Respawn`; docs/missions.md).
 
@@ -51,6 +57,8 @@ from typing import Any
 
 from glory_common.resources import installed_prefix, source_dir
 import yaml
+
+from .scheduling import DEFAULT_CLASS, SchedClass, SchedClassError, parse_classes
 
 ON_EXIT = ('fail', 'shutdown', 'ignore')
 _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_\-]*$')
@@ -75,6 +83,8 @@ class NodeSpec:
     env: Mapping[str, str] = field(default_factory=dict)
     respawn: Respawn | None = None
     enabled: str = 'on'  # 'on' | 'off' after substitution (e.g. '${viewer}')
+    node: str = ''  # the ROS node's name ('' = not checked on the domain before a start)
+    scheduling: str = DEFAULT_CLASS  # a class of the file's scheduling_classes
 
 
 @dataclass(frozen=True)
@@ -122,6 +132,7 @@ class Profile:
     variables: Mapping[str, str] = field(default_factory=dict)
     required: tuple[str, ...] = ()
     source: Path | None = None
+    classes: Mapping[str, SchedClass] = field(default_factory=lambda: parse_classes(None, ''))
 
 
 def load_profiles(path: str | Path | None = None) -> dict[str, Profile]:
@@ -135,13 +146,19 @@ def load_profiles(path: str | Path | None = None) -> dict[str, Profile]:
         raise ProfileError(f'profiles file {path} is not valid YAML: {exc}') from None
     if not isinstance(data, dict) or not isinstance(data.get('profiles'), dict):
         raise ProfileError(f'{path}: expected a mapping with a "profiles:" mapping at the top')
+    try:
+        classes = parse_classes(data.get('scheduling_classes'), str(path))
+    except SchedClassError as exc:
+        raise ProfileError(str(exc)) from None
     profiles = {}
     for name, body in data['profiles'].items():
-        profiles[str(name)] = _parse_profile(str(name), body, path)
+        profiles[str(name)] = _parse_profile(str(name), body, path, classes)
     return profiles
 
 
-def _parse_profile(name: str, body: Any, path: Path) -> Profile:
+def _parse_profile(
+    name: str, body: Any, path: Path, classes: Mapping[str, SchedClass] | None = None
+) -> Profile:
     where = f'{path}: profile {name!r}'
     if not isinstance(body, dict):
         raise ProfileError(f'{where}: expected a mapping')
@@ -152,6 +169,13 @@ def _parse_profile(name: str, body: Any, path: Path) -> Profile:
     if not isinstance(nodes_raw, list) or not nodes_raw:
         raise ProfileError(f'{where}: "nodes" must be a non-empty list')
     nodes = tuple(_parse_node(n, f'{where}, node #{i + 1}') for i, n in enumerate(nodes_raw))
+    classes = dict(classes or parse_classes(None, ''))
+    for node in nodes:
+        if node.scheduling not in classes:
+            raise ProfileError(
+                f'{where}, node {node.name!r}: scheduling class {node.scheduling!r} is not one '
+                f'of scheduling_classes ({", ".join(sorted(classes))})'
+            )
     names = [n.name for n in nodes]
     dup = {n for n in names if names.count(n) > 1}
     if dup:
@@ -177,6 +201,7 @@ def _parse_profile(name: str, body: Any, path: Path) -> Profile:
         variables={str(k): '' if v is None else str(v) for k, v in variables.items()},
         required=tuple(str(r) for r in required),
         source=path,
+        classes=classes,
     )
 
 
@@ -185,7 +210,7 @@ def _parse_node(raw: Any, where: str) -> NodeSpec:
         raise ProfileError(f'{where}: expected a mapping')
     known = {'name', 'package', 'script', 'params_files', 'params', 'args', 'ros_args', 'on_exit'}
     known |= {'env', 'respawn', 'respawn_standby', *RESPAWN_KEYS}
-    known.update(('env', 'enabled'))
+    known.update(('env', 'enabled', 'node', 'scheduling'))
     unknown = set(raw) - known
     if unknown:
         raise ProfileError(f'{where}: unknown keys {sorted(unknown)}')
@@ -228,7 +253,16 @@ def _parse_node(raw: Any, where: str) -> NodeSpec:
         enabled=str(raw.get('enabled', 'on')).lower()
         if raw.get('enabled') is not False
         else 'off',
+        node=_text(raw, 'node', where),
+        scheduling=_text(raw, 'scheduling', where) or DEFAULT_CLASS,
     )
+
+
+def _text(raw: Mapping[str, Any], key: str, where: str) -> str:
+    value = raw.get(key, '')
+    if not isinstance(value, str) or (value and not _NAME.match(value)):
+        raise ProfileError(f'{where}: "{key}" must be a name, got {value!r}')
+    return value
 
 
 def _parse_respawn(raw: Mapping[str, Any], where: str) -> Respawn | None:

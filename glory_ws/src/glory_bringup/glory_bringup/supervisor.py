@@ -11,13 +11,19 @@ of it that has done its imports and waits (glory_bringup.named), so a restart is
 spare's stdin, and a new spare is started after it. Stopping is: SIGINT to every group, wait
 ``sigint_grace`` s, SIGTERM to what is left, wait ``sigterm_grace`` s, SIGKILL. Every group is
 killed at the end, so grandchildren never survive either; spares get end of file, then SIGKILL.
+
+Children are started with SIGINT blocked (glory_bringup.named releases it once the script can
+take it: no traceback from a node stopped while importing) and with their scheduling class
+(``GLORY_SCHED``). The run's outcome names every node that failed, each with its exit and its
+last line of output (the one-line error), not only the first.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections import deque
+from collections.abc import Callable, Iterator, Mapping, Sequence
 import contextlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import os
 from pathlib import Path
 import signal
@@ -29,6 +35,7 @@ from typing import IO
 
 from .command_lines import Command
 from .named import GO, STANDBY_ENV, SUPERVISOR_PID_ENV
+from .scheduling import SCHED_ENV, realtime_allowed
 
 CHECK_FIELDS_ENV = 'ROS_PYTHON_CHECK_FIELDS'
 RESPAWN_ENV = 'GLORY_RESPAWN'
@@ -59,6 +66,16 @@ def describe_returncode(code: int | None) -> str:
 def process_name(node_name: str) -> str:
     """The name a node's process shows in ps/top: ``glory_<node>`` (``glory_tracker``)."""
     return node_name if node_name.startswith('glory_') else f'glory_{node_name}'
+
+
+@contextlib.contextmanager
+def sigint_blocked() -> Iterator[None]:
+    """SIGINT blocked in this thread meanwhile: a child forked now starts with it blocked."""
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def launchable(command: Command) -> bool:
@@ -108,16 +125,20 @@ class Child:
             env[RESPAWN_ENV] = str(restarts)
         if standby:
             env[STANDBY_ENV] = '1'
+        env[SCHED_ENV] = command.scheduling.to_env(realtime_allowed(env))
         self.started_at = time.monotonic()
-        self.popen = subprocess.Popen(
-            launch_argv(command),
-            env=env,
-            stdin=subprocess.PIPE if standby else subprocess.DEVNULL,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,  # setsid; the launcher sets PR_SET_PDEATHSIG
-        )
+        with sigint_blocked():  # released by glory_bringup.named / run_node (module docstring)
+            self.popen = subprocess.Popen(
+                launch_argv(command),
+                env=env,
+                stdin=subprocess.PIPE if standby else subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,  # setsid; the launcher sets PR_SET_PDEATHSIG
+            )
         self.pid = self.popen.pid
+        self.last_lines: deque[str] = deque(maxlen=3)  # its newest non-empty output lines
+        self.ended_on_its_own = False  # exited before the runner stopped it
         self.stop_reason = ''
         self._out = out
         self._lock = lock
@@ -151,6 +172,8 @@ class Child:
         assert self.popen.stdout is not None
         for raw in iter(self.popen.stdout.readline, b''):
             line = raw.decode(errors='replace').rstrip('\n')
+            if line.strip():
+                self.last_lines.append(line.strip())
             with self._lock:
                 self._out.write(self._prefix + line + '\n')
                 self._out.flush()
@@ -174,6 +197,16 @@ class Child:
         if self._reader.is_alive():
             self._reader.join(timeout)
 
+    def why(self) -> str:
+        """Its last line of output (the one-line error of a node that failed), shortened."""
+        if not self.last_lines:
+            return ''
+        line = self.last_lines[-1]
+        head, sep, rest = line.partition(': ')
+        if sep and head.startswith('/') and head.endswith('.py'):
+            line = f'{Path(head).name}: {rest}'  # the script's path as its name
+        return line if len(line) <= 300 else line[:297] + '...'
+
 
 @dataclass
 class RunOutcome:
@@ -183,6 +216,15 @@ class RunOutcome:
     reason: str
     culprit: str | None = None
     results: dict[str, str] | None = None
+    failed: dict[str, str] = field(default_factory=dict)  # node -> how it failed and why
+
+    def closing_line(self) -> str:
+        """The runner's last line: the reason, and every node that failed with its why."""
+        if not self.failed:
+            return self.reason
+        parts = [f'{name}: {why}' for name, why in self.failed.items()]
+        n = len(parts)
+        return f'{self.reason}; {n} node{"s" if n > 1 else ""} failed: ' + '; '.join(parts)
 
 
 class Supervisor:
@@ -257,7 +299,21 @@ class Supervisor:
             raise
         results = self.stop_all()
         outcome.results = results
+        outcome.failed = self.failures()
         return outcome
+
+    def failures(self) -> dict[str, str]:
+        """Every node that failed (after stop_all): exited non-zero on its own, before or during
+        the stop (not by the runner's signals), with its exit and its last output line."""
+        ours = {-signal.SIGINT, -signal.SIGTERM, -signal.SIGKILL}
+        out = {}
+        for child in self.children:
+            code = child.poll()
+            if code is None or code == 0 or (code in ours and not child.ended_on_its_own):
+                continue
+            why = child.why()
+            out[child.name] = describe_returncode(code) + (f' ({why})' if why else '')
+        return out
 
     def _watch(self) -> RunOutcome:
         while True:
@@ -290,6 +346,7 @@ class Supervisor:
                 running += 1
                 continue
             how = describe_returncode(code)
+            child.ended_on_its_own = True
             policy = child.command.respawn
             if policy is not None and now - child.started_at >= policy.reset_after:
                 child.streak = 0  # it ran long enough: this death is a first one again

@@ -295,4 +295,5 @@ def main(args=None) -> int:
         args,
         errors=(SourceError, FileNotFoundError, ValueError, TrackerConfigError),
         orderly_sigint=True,
+        name=NODE_NAME,
     )

@@ -125,4 +125,4 @@ class MarkersNode(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     # orderly_sigint: a KeyboardInterrupt inside take_message was a traceback and exit 1.
-    return run_node(MarkersNode, DESCRIPTION, PARAMS, args)
+    return run_node(MarkersNode, DESCRIPTION, PARAMS, args, name='glory_markers')

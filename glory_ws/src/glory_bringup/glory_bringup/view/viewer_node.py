@@ -286,4 +286,6 @@ class ViewerNode(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    return run_node(ViewerNode, DESCRIPTION, PARAMS, args, errors=(ViewerError,))
+    return run_node(
+        ViewerNode, DESCRIPTION, PARAMS, args, errors=(ViewerError,), name='glory_viewer'
+    )
