@@ -119,7 +119,7 @@ def bench_graph(seconds: float) -> None:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    domain = random.randint(150, 229)
+    domain = int(os.environ.get('ROS_DOMAIN_ID') or random.randint(150, 229))
     env = dict(
         os.environ,
         ROS_DOMAIN_ID=str(domain),

@@ -193,14 +193,19 @@ def test_slow_consumer_is_dropped_and_counted_never_stalling(start_node, ros_nod
             ) from None
         # The graph side is not stalled: the good client and the ROS side keep going.
         n0, r0 = len(good.messages(sid)), int(_viewer_diag(diags)['frames_received'])
+        t0, p0 = time.monotonic(), feed.sent
         wait_for(lambda: len(good.messages(sid)) >= n0 + 20, 60)
-        wait_for(lambda: int(_viewer_diag(diags)['frames_received']) >= r0 + 40, 30)
+        wait_for(lambda: int(_viewer_diag(diags)['frames_received']) >= r0 + 20, 30)
         d = _viewer_diag(diags)
         # Never decoding more than it sends: skipped frames are counted, sent <= rate.
         assert int(d['frames_sent']) + int(d['skipped_rate']) + int(d['skipped_no_client']) + int(
             d['bad_frames']
         ) == int(d['frames_received'])
-        assert int(d['skipped_rate']) > 0
+        # Frames are taken at the image rate (15 Hz, the camera publishing 30): polled, the
+        # others are overwritten inside DDS, never copied into the viewer (view/polling.py)
+        taken, published = int(d['frames_received']) - r0, feed.sent - p0
+        rate = taken / (time.monotonic() - t0)
+        assert rate <= 15.0 * 1.25 and taken <= published, (rate, taken, published)
         assert proc.alive()
         good.close()
         sock.close()

@@ -6,7 +6,9 @@
   the planner and the simulator or the radio bridge);
 - ``LATCHED``: RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1 (``/glory/arena``: a late joiner gets it);
 - ``SENSOR``: ``rclpy.qos.qos_profile_sensor_data`` (BEST_EFFORT, VOLATILE, KEEP_LAST 5: camera
-  frames, where the newest matters and a lost one is not resent).
+  frames, where the newest matters and a lost one is not resent);
+- ``NEWEST``: the same with KEEP_LAST 1, for a reader that wants only the newest frame (the
+  tracker, the viewer: a frame not taken in time is overwritten in DDS, never queued).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
-__all__ = ['COMMANDS', 'LATCHED', 'RELIABLE', 'SENSOR', 'reliable']
+__all__ = ['COMMANDS', 'LATCHED', 'NEWEST', 'RELIABLE', 'SENSOR', 'reliable']
 
 
 def reliable(depth: int = 10) -> QoSProfile:
@@ -41,3 +43,9 @@ LATCHED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
 )
 SENSOR = qos_profile_sensor_data
+NEWEST = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)

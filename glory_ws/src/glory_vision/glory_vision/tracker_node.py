@@ -14,7 +14,8 @@ Orientation in the pose: the full stripe orientation when its confidence reaches
 seen); the identity when unknown. TrackerStatus.orientation_confidence tells which.
 
 Parameters: one table, ``glory_vision.tracker_params.PARAMS`` (``--help`` prints it).
-Images are processed on a worker thread (the executor keeps taking frames meanwhile); SIGINT
+Images are processed on a worker thread (the executor keeps taking frames meanwhile, KEEP_LAST 1:
+the worker always gets the newest frame, never a queue of old ones); SIGINT
 stops that thread before the context is shut down (``run_node(orderly_sigint=True)``).
 """
 
@@ -26,11 +27,12 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, QuaternionStamped
 from glory_common.node import DiagLevel, declare, diag_status, run_node
+from glory_common.qos import NEWEST
 from glory_common.rotations import matrix_to_quat_xyzw, quat_xyzw_to_matrix, yaw_to_quat_xyzw
 from glory_msgs.msg import TrackerStatus
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 
 from .ball import load_ball
@@ -51,9 +53,12 @@ class TrackerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         p = declare(self, PARAMS)
-        image_qos = qos_profile_sensor_data
+        # the newest frame, never a queue (issue 24 Sec. 2): KEEP_LAST 1, so a frame not taken
+        # in time is overwritten inside DDS (never copied into Python), and the worker's slot
+        # below keeps only the newest taken
+        image_qos = NEWEST
         if p['image_reliability'] == 'reliable':
-            image_qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+            image_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
         if not p['source']:
             # First, so that DDS matches it with the camera while the rest is built (a
             # respawned tracker's first frame comes sooner); frames are taken once spinning.

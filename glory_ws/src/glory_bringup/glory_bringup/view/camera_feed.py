@@ -101,7 +101,9 @@ class CameraFeed:
             return None, FrameFate.NO_CLIENT
         t = self._clock()
         settings = self.settings
-        if t - self._last_sent < 0.999 / settings.image_rate:
+        # a quarter period of slack: the viewer polls the camera at image_rate (polling.py),
+        # so a poll a little early is no reason to skip its frame
+        if t - self._last_sent < 0.75 / settings.image_rate:
             return None, FrameFate.RATE
         msg = self._decode(bytes(raw))  # the only frames decoded are sent ones
         draw = self._draw if settings.overlay else None

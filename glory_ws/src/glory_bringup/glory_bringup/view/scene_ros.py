@@ -78,8 +78,9 @@ def subscribe_scene(
 
     The pose and the goal are applied as they come (the travelled path needs every pose).
     Weights and ground truth arrive at the simulator's step rate (100 Hz) but only their
-    latest value is drawn: they are kept serialized and decoded by the returned ``refresh()``,
-    which the node calls before it draws.
+    latest value is drawn: they are subscribed KEEP_LAST 1 (a polled ``node`` takes only the
+    newest, view/polling.py), kept serialized and decoded by the returned ``refresh()``, which
+    the node calls before it draws.
     """
     latest: dict[str, bytes] = {}
 
@@ -112,7 +113,7 @@ def subscribe_scene(
             scene.on_ground_truth((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
 
     node.create_subscription(PoseStamped, 'glory/pose', pose, 10)
-    node.create_subscription(WeightState, RAW_TOPICS['weights'], keep('weights'), 10, raw=True)
+    node.create_subscription(WeightState, RAW_TOPICS['weights'], keep('weights'), 1, raw=True)
     node.create_subscription(PoseStamped, 'goal_pose', goal, 10)
-    node.create_subscription(Odometry, RAW_TOPICS['odom'], keep('odom'), 10, raw=True)
+    node.create_subscription(Odometry, RAW_TOPICS['odom'], keep('odom'), 1, raw=True)
     return refresh

@@ -3,9 +3,11 @@
 It serves on ``ws://host:port`` (default 127.0.0.1:8765; a non-loopback ``host`` is an
 explicit choice, logged as such):
 
-- ``/camera/image_jpeg`` foxglove.CompressedImage: the camera (``camera/image_raw``) as JPEG
-  at ``image_rate`` Hz at most, with the overlay of :func:`glory_vision.overlay.draw_pose_overlay`
-  when ``overlay:=true`` (:mod:`.camera_feed`: a frame is decoded only when it is sent);
+- ``/camera/image_jpeg`` foxglove.CompressedImage: the camera (``camera/image_raw``, polled
+  ``image_rate`` times a second KEEP_LAST 1, only while a client listens: view/polling.py) as
+  JPEG at ``image_rate`` Hz at most, with the overlay of
+  :func:`glory_vision.overlay.draw_pose_overlay` when ``overlay:=true`` (:mod:`.camera_feed`:
+  a frame is decoded only when it is sent);
 - ``/scene`` foxglove.SceneUpdate (frame ``map``) at ``scene_rate`` Hz: the scene of
   :mod:`.scene`, the same description as /glory/markers;
 - ``/tf`` foxglove.FrameTransforms: map -> base_link (tracked pose), map -> camera (the
@@ -35,10 +37,7 @@ from foxglove.messages import CompressedImage, FrameTransforms
 from geometry_msgs.msg import PoseStamped
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Param, config_kwargs, params_of
-from glory_common.qos import RELIABLE, SENSOR, reliable
-import rclpy
-from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from glory_common.qos import NEWEST, RELIABLE, reliable
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image
@@ -57,7 +56,9 @@ from .foxglove_server import (
     start_viewer_server,
     stop_service,
 )
+from .image_cdr import ImageCdrError, read_image
 from .passthrough import Passthrough
+from .polling import PolledNode
 from .scene_ros import (
     RAW_TOPICS,
     SCENE_PARAMS,
@@ -78,7 +79,17 @@ PARAMS: list[Param] = [
     *SCENE_PARAMS,
 ]
 PASSTHROUGH_CHECK_S = 0.5  # how often passed-through subscriptions follow the clients [s]
+INPUT_POLL_HZ = 30.0  # the scene's inputs are taken this often (the tracker's pose rate)
 STATIC_PERIOD_S = 2.0  # how often the unchanging scene entities are resent [s]
+
+
+def _read_frame(raw: bytes) -> Any:
+    """A serialized camera frame's fields, its pixels not copied (image_cdr.py; rclpy's
+    deserializer for what that does not read)."""
+    try:
+        return read_image(raw)
+    except ImageCdrError:
+        return deserialize_message(raw, Image)
 
 
 class ViewerNode(Node):
@@ -103,14 +114,13 @@ class ViewerNode(Node):
         self.gate = ClientGoalGate(self.resolve_topic_name('goal_pose'), self._gate_io())
         self.feed = CameraFeed(
             CameraFeedSettings(**config_kwargs(CameraFeedSettings, v)),
-            decode=lambda raw: deserialize_message(raw, Image),
+            decode=_read_frame,
             draw=None if self.camera is None else scene_overlay(self.camera, self.scene),
             warn=lambda text: self.get_logger().warning(text, throttle_duration_sec=5.0),
         )
         self._serve(server)
         self._static_due = 0.0
         self._start_inputs()
-        self.create_subscription(Image, 'camera/image_raw', self._on_image, SENSOR, raw=True)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(1.0 / v['scene_rate'], self._send_scene)
         self.create_timer(v['diagnostics_period'], self._diagnostics)
@@ -168,24 +178,20 @@ class ViewerNode(Node):
         )
 
     def _start_inputs(self) -> None:
-        # The scene's inputs (pose 30 Hz, weights and ground truth 100 Hz) on a bare node of
-        # their own, spun in a thread: a wake-up there walks 4 entities, not the ~30 of this
-        # node (parameter services, timers, QoS event handlers), which is most of the CPU.
-        self.inputs = rclpy.create_node(
-            'glory_viewer_inputs',
-            namespace=self.get_namespace(),
-            context=self.context,
-            start_parameter_services=False,
-            use_global_arguments=False,
-            enable_rosout=False,
-        )
+        # The scene's inputs (pose 30 Hz, weights and ground truth 100 Hz) and the camera on
+        # bare nodes of their own, each polled in a thread (view/polling.py): a wake-up there
+        # walks a few entities, not the ~30 of this node, and takes only the newest message;
+        # the camera is taken at the rate images are sent, and only while a client listens.
+        ns, ctx = self.get_namespace(), self.context
+        self.inputs = PolledNode(ctx, 'glory_viewer_inputs', ns, INPUT_POLL_HZ)
         self.refresh = subscribe_scene(
             self.inputs, self.scene, on_pose=self._on_pose, on_raw=self.passthrough.forward
         )
-        self._inputs_exec = SingleThreadedExecutor(context=self.context)
-        self._inputs_exec.add_node(self.inputs)
-        self._inputs_thread = threading.Thread(target=self._spin_inputs, daemon=True)
-        self._inputs_thread.start()
+        rate = self.values['image_rate']
+        self.camera_in = PolledNode(ctx, 'glory_viewer_camera', ns, rate, self.ch_image.has_sinks)
+        self.camera_in.subscribe(Image, 'camera/image_raw', self._on_image, NEWEST, raw=True)
+        self.inputs.start()
+        self.camera_in.start()
 
     # ------------------------------------------------------------------------- outgoing
 
@@ -262,20 +268,11 @@ class ViewerNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(msg)
 
-    def _spin_inputs(self) -> None:
-        try:
-            while self.context.ok() and not self._stopping:
-                self._inputs_exec.spin_once(timeout_sec=0.1)
-        except (ExternalShutdownException, RCLError):
-            pass  # shutting down
-
     def destroy_node(self) -> None:
         self._stopping = True
-        thread = getattr(self, '_inputs_thread', None)
-        if thread is not None:
-            thread.join(2.0)
-            self._inputs_exec.shutdown(timeout_sec=1.0)
-            self.inputs.destroy_node()
+        for polled in (getattr(self, 'inputs', None), getattr(self, 'camera_in', None)):
+            if polled is not None:
+                polled.stop()
         server = getattr(self, 'server', None)
         if server is not None:
             server.stop()
