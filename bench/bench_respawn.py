@@ -18,9 +18,11 @@ told apart by their DDS source timestamp (published after the kill = the new tra
 by their DDS reception timestamp, so a late callback in this process does not count.
 ``--goal X Y`` sends a goal first (the kills fall mid-mission while it lasts). Kills are at
 least ``--interval`` s apart; below the respawn_reset (10 s) the backoff doubles the delay.
+``--busy N`` runs N busy processes beside the graph the whole time (glory_testing.load: a
+loaded base station, issue 24 Sec. 2) and prints the CPU they got.
 
 Usage: .venv/bin/python bench/bench_respawn.py [--kills 5] [--interval 11] [--profile sim]
-       [--goal 1.6 2.4] [--log FILE] [-- more bringup.py arguments]
+       [--goal 1.6 2.4] [--busy 4] [--log FILE] [-- more bringup.py arguments]
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ import time
 
 ROOT = Path(__file__).resolve().parents[1]
 from glory_testing import wait_for  # noqa: E402 - the tests' polling helper
+from glory_testing.load import BusyLoad  # noqa: E402 - the load generator
 
 BRINGUP = ROOT / 'glory_ws/src/glory_bringup/scripts/bringup.py'
 STAGES = ('restart', 'ready', 'frame', 'pose')
@@ -127,6 +130,7 @@ def main() -> int:
     ap.add_argument('--profile', default='sim')
     ap.add_argument('--goal', type=float, nargs=2, metavar=('X', 'Y'))
     ap.add_argument('--log', type=Path, help="write the runner's output here")
+    ap.add_argument('--busy', type=int, default=0, help='busy processes beside the graph')
     ap.add_argument('runner_args', nargs='*', help='more bringup.py arguments (after --)')
     args = ap.parse_args()
 
@@ -143,6 +147,7 @@ def main() -> int:
     from rclpy.executors import SingleThreadedExecutor
 
     load_before = os.getloadavg()
+    busy = BusyLoad(args.busy).__enter__()
     cmd = [sys.executable, str(BRINGUP), args.profile, '--respawn', 'tracker', *args.runner_args]
     runner = subprocess.Popen(
         cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
@@ -196,11 +201,15 @@ def main() -> int:
                 os.killpg(runner.pid, signal.SIGKILL)
         node.destroy_node()
         rclpy.try_shutdown()
+        share = busy.share()
+        busy.__exit__(None, None, None)
     load_after = os.getloadavg()
     print(f'{len(rows)} kills of the tracker ({args.profile}), s after the kill: median / max')
     for s in STAGES:
         values = [r[s] for r in rows]
         print(f'  {s:8s} {statistics.median(values):5.2f} / {max(values):5.2f}')
+    if args.busy:
+        print(f'{args.busy} busy processes beside the graph (they got {share:.2f} cores)')
     print(
         'load average (1/5/15 min) before: '
         + ' '.join(f'{v:.2f}' for v in load_before)

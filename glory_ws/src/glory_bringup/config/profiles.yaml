@@ -22,10 +22,13 @@
 # real-time policy, applied where the system permits it (each node logs what it got and what
 # was refused; GLORY_SCHED_REALTIME=0 turns the real-time policies off). The control path
 # (simulator or radio bridge and microcontroller emulator, planner, tracker) comes before the
-# viewer, the markers and the bag player or recorder.
+# viewer, the markers and the bag player or recorder; inside it the planner's 100 Hz step comes
+# first (it preempts a frame being rendered or tracked), then the robot side, then the tracker.
 scheduling_classes:
-  control: {nice: -5, policy: rr, priority: 20}
-  display: {nice: 10}
+  command: {nice: -5, policy: rr, priority: 30}   # the planner
+  robot: {nice: -5, policy: rr, priority: 25}     # simulator, radio bridge, MCU emulator
+  vision: {nice: -5, policy: rr, priority: 20}    # tracker
+  display: {nice: 10}                             # viewer, markers, bag player
 
 profiles:
   sim:
@@ -38,19 +41,19 @@ profiles:
         package: glory_sim
         script: sim_node.py
         node: glory_sim
-        scheduling: control
+        scheduling: robot
         params: {robot_file: '${robot_file}', commander: glory_planner}
       - name: tracker
         package: glory_vision
         script: tracker_node.py
         node: glory_tracker
-        scheduling: control
+        scheduling: vision
         params: {use_sim_time: true}
       - name: planner
         package: glory_planner
         script: planner_node.py
         node: glory_planner
-        scheduling: control
+        scheduling: command
         params: {robot_params: '${robot_file}', use_sim_time: true}
       - name: markers
         package: glory_bringup
@@ -79,20 +82,20 @@ profiles:
         package: glory_sim
         script: sim_node.py
         node: glory_sim
-        scheduling: control
+        scheduling: robot
         params: {robot_file: '${robot_file}', lockstep: true, expect_tracker: true, expect_planner: true,
                  image_reliability: reliable, consumer_timeout: 5.0, commander: glory_planner}
       - name: tracker
         package: glory_vision
         script: tracker_node.py
         node: glory_tracker
-        scheduling: control
+        scheduling: vision
         params: {use_sim_time: true, image_reliability: reliable}
       - name: planner
         package: glory_planner
         script: planner_node.py
         node: glory_planner
-        scheduling: control
+        scheduling: command
         params: {robot_params: '${robot_file}', use_sim_time: true}
       - name: markers
         package: glory_bringup
@@ -121,13 +124,13 @@ profiles:
         package: glory_sim
         script: sim_node.py
         node: glory_sim
-        scheduling: control
+        scheduling: robot
         params: {robot_file: '${robot_file}'}
       - name: tracker
         package: glory_vision
         script: tracker_node.py
         node: glory_tracker
-        scheduling: control
+        scheduling: vision
         params: {use_sim_time: true}
       - name: markers
         package: glory_bringup
@@ -158,7 +161,7 @@ profiles:
         package: glory_sim
         script: sim_node.py
         node: glory_sim
-        scheduling: control
+        scheduling: robot
         # the emulator runs the stop sequence; the simulator executes what it applies
         params: {robot_file: '${robot_file}', motor_topic: glory/mcu/applied,
                  stop_sequence_topic: '', commander: mcu_emulator}
@@ -166,27 +169,27 @@ profiles:
         package: glory_vision
         script: tracker_node.py
         node: glory_tracker
-        scheduling: control
+        scheduling: vision
         params: {use_sim_time: true}
       - name: planner
         package: glory_planner
         script: planner_node.py
         node: glory_planner
-        scheduling: control
+        scheduling: command
         params: {robot_params: '${robot_file}', use_sim_time: true}
       # Protocol v2 with a throwaway simulation key, made on first use (create_key).
       - name: radio_bridge
         package: glory_radio
         script: radio_bridge_node.py
         node: radio_bridge
-        scheduling: control
+        scheduling: robot
         params: {use_sim_time: true, port: '${radio.bridge}', commander: glory_planner,
                  key_file: ~/.cache/glory/sim_radio.key, create_key: true}
       - name: mcu_emulator
         package: glory_radio
         script: mcu_emulator.py
         node: mcu_emulator
-        scheduling: control
+        scheduling: robot
         params: {use_sim_time: true, port: '${radio.mcu}',
                  key_file: ~/.cache/glory/sim_radio.key, create_key: true}
       - name: markers
@@ -218,7 +221,7 @@ profiles:
         package: glory_vision
         script: tracker_node.py
         node: glory_tracker
-        scheduling: control
+        scheduling: vision
         params: {source: '${camera}'}
         respawn: true
         respawn_limit: 20
@@ -226,13 +229,13 @@ profiles:
         package: glory_planner
         script: planner_node.py
         node: glory_planner
-        scheduling: control
+        scheduling: command
         params: {robot_params: '${robot_file}'}
       - name: radio_bridge
         package: glory_radio
         script: radio_bridge_node.py
         node: radio_bridge
-        scheduling: control
+        scheduling: robot
         params: {port: '${port}', commander: glory_planner}
       - name: markers
         package: glory_bringup
@@ -263,7 +266,7 @@ profiles:
         package: glory_vision
         script: tracker_node.py
         node: glory_tracker
-        scheduling: control
+        scheduling: vision
       - name: markers
         package: glory_bringup
         script: markers_node.py
@@ -291,7 +294,7 @@ profiles:
         package: glory_vision
         script: tracker_node.py
         node: glory_tracker
-        scheduling: control
+        scheduling: vision
       - name: markers
         package: glory_bringup
         script: markers_node.py

@@ -11,7 +11,8 @@ already gone. Then SCRIPT runs as ``__main__`` with ``sys.argv = [SCRIPT, ARG...
 
 Scheduling (``GLORY_SCHED``, glory_bringup.scheduling): the node's class is applied to this
 process first thing, before any import starts a thread, and one line says what was applied
-and what was refused.
+and what was refused. A spare applies it only when told to go: it imports at the runner's own
+priority, not against the running control path (its import threads keep that priority).
 
 SIGINT during the start (issue 27: ``bringup.py real`` without hardware printed a 20-line
 ``Fatal Python error: init_import_site ... KeyboardInterrupt`` from a node the runner stopped
@@ -128,14 +129,15 @@ def main(argv: list[str] | None = None) -> None:
     sched = os.environ.pop(SCHED_ENV, '')
     die_with_parent(int(parent) if parent and parent.isdigit() else None)
     set_process_name(name)
-    if sched:
-        who = f'{name} (spare)' if standby else name
-        print(f'{who}: {apply(SchedClass.from_env(sched))}', file=sys.stderr, flush=True)
+    if sched and not standby:
+        print(f'{name}: {apply(SchedClass.from_env(sched))}', file=sys.stderr, flush=True)
     sys.argv = [script, *rest]
     sys.path[0] = str(Path(script).resolve().parent)  # as `python SCRIPT` sets it
     if standby:
         if not stand_by(script):
             return
+        if sched:  # a spare imports at the runner's own priority, not against the nodes
+            print(f'{name}: {apply(SchedClass.from_env(sched))}', file=sys.stderr, flush=True)
     else:
         import_script(script)
     release_sigint()
