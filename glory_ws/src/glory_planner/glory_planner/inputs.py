@@ -139,8 +139,10 @@ class PoseIntake:
         """A usable fix while the estimate is being reset: the first is kept; one at least
         RESET_BASELINE_S later starts the estimate (position, velocity from the two)."""
         t0, z0 = self.resetting if self.resetting is not None else (math.nan, z)
-        if not stamp - t0 >= RESET_BASELINE_S:  # the first one (or too close: replace it)
+        if not (t0 < stamp <= t0 + 1.0):  # the first (or one out of order, or old): keep it
             self.resetting = (stamp, z)
+            return True
+        if stamp - t0 < RESET_BASELINE_S:  # too close to the first for a velocity: wait
             return True
         self.resetting = None
         v = (z - z0) / (stamp - t0)

@@ -212,7 +212,10 @@ class PlannerNode(Node):
         answer = RclpyFuture()
         self.answers.request(time.monotonic(), answer.set_result)
         response.success, response.message = await answer
-        (self.log.info if response.success else self.log.error)(f'stop: {response.message}')
+        if response.success:
+            self.log.info(f'stop: {response.message}')
+        else:
+            self.log.error(f'stop: {response.message}')
         return response
 
     def check_stop_answers(self) -> None:

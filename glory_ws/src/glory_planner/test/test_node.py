@@ -93,7 +93,7 @@ class Driver:
 
 
 def test_lockstep_commands_goal_rejection_hold_and_stop(start_node, ros_node):
-    proc = start_node(NODE, params={'use_sim_time': True})
+    proc = start_node(NODE, params={'use_sim_time': True, 'stop_answer_timeout': 3.0})
     proc.wait_log('planner ready')
     d = Driver(ros_node)
     wait_for(d.matched, 20)
@@ -159,14 +159,31 @@ def test_lockstep_commands_goal_rejection_hold_and_stop(start_node, ros_node):
     d.tick(40)
     assert d.status.messages[-1].phase != PlannerStatus.HOLDING
 
-    # stop service: decelerate and hold
+    # stop service: decelerate and hold; it answers once the ball is at rest (issue 24)
     cli = ros_node.node.create_client(Trigger, '/glory_planner/stop')
     assert cli.wait_for_service(timeout_sec=10.0)
     fut = cli.call_async(Trigger.Request())
-    wait_for(fut.done, 10)
-    assert fut.result().success
     d.tick(20)
+    assert not fut.done()  # braking: no answer yet
     assert d.status.messages[-1].phase in (PlannerStatus.DECELERATING, PlannerStatus.HOLDING)
+    for _ in range(100):
+        if fut.done():
+            break
+        d.tick(10)
+    assert fut.done() and fut.result().success, fut.result()
+    assert fut.result().message.startswith('at rest: speed'), fut.result()
+    assert d.status.messages[-1].phase == PlannerStatus.HOLDING
+    # a stop while the poses are silent: the ball's state is unknown, a failure in 3 s
+    d.tick(30, poses=False)
+    fut = cli.call_async(Trigger.Request())
+    for _ in range(300):
+        if fut.done():
+            break
+        d.tick(10, poses=False)
+    assert fut.done() and not fut.result().success, fut.result()
+    assert 'not at rest 3 s after the stop' in fut.result().message, fut.result()
+    assert 'state is unknown (pose stream silent' in fut.result().message, fut.result()
+    d.tick(30)
     seqs = [m.seq for m in d.cmds.messages]
     assert seqs == list(range(len(seqs)))
 
