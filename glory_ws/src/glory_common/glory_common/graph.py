@@ -153,15 +153,20 @@ class PublisherList:
         return self._publishers
 
 
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name of an endpoint whose node is not known yet
+
+
 def publishers_of(node: Node, topic: str) -> tuple[Publisher, ...]:
-    """The publishers of ``topic`` in the graph (node fully qualified, endpoint GID in hex)."""
-    return tuple(
-        Publisher(
-            qualify(info.node_name, info.node_namespace or '/'),
-            bytes(info.endpoint_gid).hex(),
-        )
-        for info in node.get_publishers_info_by_topic(topic)
-    )
+    """The publishers of ``topic`` in the graph (node fully qualified, endpoint GID in hex;
+    a node whose name has not been discovered yet is 'a node not named yet (GID ...)')."""
+    out = []
+    for info in node.get_publishers_info_by_topic(topic):
+        gid = bytes(info.endpoint_gid).hex()
+        name = qualify(info.node_name, info.node_namespace or '/')
+        if info.node_name == UNKNOWN_NODE:
+            name = f'a node not named yet (GID {gid[:16]})'
+        out.append(Publisher(name, gid))
+    return tuple(out)
 
 
 class GatedInput:

@@ -271,7 +271,7 @@ class RadioBridge(Node):
             'cmd_seq_jumps': self.cmd_seq_jumps,
             'reconnects': self.writer.reconnects,
             'write_errors': self.writer.write_errors,
-            **self.commander.values('commands'),
+            **self.commander.values('commander'),
         }
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()

@@ -334,7 +334,7 @@ class SimNode(Node):
             'command_timeouts': ls.command_timeouts,
             'tracker_timeouts': ls.tracker_timeouts,
             'last_refusal': self.counters['last_refusal'],
-            **self.commander.values('commands'),
+            **self.commander.values('commander'),
             **(
                 {f'stop_sequence_{k}': v for k, v in self.onboard.counters.as_dict().items()}
                 if self.onboard is not None
