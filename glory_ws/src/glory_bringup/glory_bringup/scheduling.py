@@ -125,7 +125,7 @@ def apply(sched: SchedClass) -> str:
                 f'real-time {name} priority {sched.priority} ({why}; needs root, '
                 'CAP_SYS_NICE or an rtprio limit, ulimit -r): time-sharing instead'
             )
-    if not got and not refused:
+    if not got:
         got.append('unchanged')
     text = f'scheduling class {sched.name}: ' + ', '.join(got)
     if refused:

@@ -48,6 +48,9 @@ class SupervisorOptions:
     sigint_grace: float = 3.0
     sigterm_grace: float = 1.0
     poll_period: float = 0.05
+    # s more after sigint_grace for a child still starting (SIGINT still blocked: it takes the
+    # signal, or fails with its own error, once its imports and handlers are done)
+    start_grace: float = 10.0
 
 
 def describe_returncode(code: int | None) -> str:
@@ -192,6 +195,18 @@ class Child:
 
     def group_alive(self) -> bool:
         return self.signal_group(0)
+
+    def starting(self) -> bool:
+        """Still starting: SIGINT blocked in its main thread (glory_bringup.named releases it
+        once the script can take it); False once it can, or when it is gone."""
+        try:
+            status = Path(f'/proc/{self.pid}/status').read_text()
+        except OSError:
+            return False
+        for line in status.splitlines():
+            if line.startswith('SigBlk:'):
+                return bool(int(line.split()[1], 16) & (1 << (signal.SIGINT - 1)))
+        return False
 
     def join_log(self, timeout: float = 1.0) -> None:
         if self._reader.is_alive():
@@ -411,7 +426,7 @@ class Supervisor:
         live = [c for c in self.children if c.poll() is None]
         for child in live:
             child.signal_group(signal.SIGINT)
-        self._wait(live, opts.sigint_grace)
+        self._wait(live, opts.sigint_grace, opts.start_grace)
         live = [c for c in live if c.poll() is None]
         for child in live:
             child.stop_reason = 'needed SIGTERM'
@@ -441,11 +456,19 @@ class Supervisor:
             )
         return results
 
-    def _wait(self, children: Sequence[Child], timeout: float) -> None:
+    def _wait(self, children: Sequence[Child], timeout: float, start_grace: float = 0.0) -> None:
+        """Until every child ended or ``timeout`` s, or ``start_grace`` s more while one of the
+        live children is still starting (it takes the signal once it can: no traceback)."""
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
+        while True:
             if self._signals_seen >= 3:  # impatient user: skip the grace period
                 return
-            if all(c.poll() is not None for c in children):
+            live = [c for c in children if c.poll() is None]
+            if not live:
+                return
+            now = time.monotonic()
+            if now >= deadline + start_grace:
+                return
+            if now >= deadline and not any(c.starting() for c in live):
                 return
             time.sleep(0.02)

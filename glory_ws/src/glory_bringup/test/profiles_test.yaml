@@ -1,5 +1,20 @@
 # Profiles for the runner's own tests (test/test_runner.py); scripts relative to this file.
+scheduling_classes:
+  fast: {nice: -3, policy: rr, priority: 7}
+  lazy: {nice: 5}
 profiles:
+  classes:
+    description: nodes in the scheduling classes above (and one in the default)
+    nodes:
+      - {name: quick, script: nodes/dummy_node.py, scheduling: fast}
+      - {name: idle, script: nodes/dummy_node.py, scheduling: lazy}
+      - {name: plain, script: nodes/dummy_node.py}
+  twofail:
+    description: one node dies by itself, another fails while being stopped; both are named
+    nodes:
+      - {name: first, script: nodes/dummy_node.py, args: [--die-after, '1.0', --exit-code, '3']}
+      - {name: second, script: nodes/dummy_node.py, args: [--fail-on-sigint, '4']}
+      - {name: fine, script: nodes/dummy_node.py}
   dies:
     description: one node exits with code 3 after 1.5 s; the others must be stopped
     nodes:

@@ -6,13 +6,18 @@ SIGKILL), grandchildren included, and leaves no process (checked by pid); linked
 carry bytes both ways; overrides reach the child's command line.
 """
 
+import contextlib
 import os
 from pathlib import Path
 import re
+import shutil
 import signal
+import subprocess
+import sys
 import time
 
 from glory_testing import wait_for
+import pytest
 
 HERE = Path(__file__).parent
 BRINGUP = HERE.parent / 'scripts' / 'bringup.py'
@@ -229,3 +234,72 @@ def test_a_profile_without_its_required_path_is_a_usage_error(start_node, tmp_pa
 def test_replay_without_a_bag_is_a_usage_error(start_node):
     line = _usage_error(start_node, 'replay')
     assert "profile 'replay' needs --set bag=" in line
+
+
+def _sched_of(pid: int) -> tuple[int, int, int]:
+    """(nice, policy, real-time priority) of a process, from /proc/PID/stat."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return int(fields[16]), int(fields[38]), int(fields[37])
+
+
+@pytest.mark.slow
+def test_each_node_gets_the_scheduling_class_of_the_profile(start_node):
+    """Issue 24 Sec. 2: nice (relative to the runner's) and a real-time policy where the
+    system permits it (here: root), said in each node's log line."""
+    runner = start(start_node, 'classes')
+    wait_for(lambda: len(pids_of(runner.log())) == 3, 20)
+    pids, base = pids_of(runner.log()), os.nice(0)
+    assert _sched_of(pids['quick']) == (max(-20, base - 3), os.SCHED_RR, 7), runner.log()
+    assert _sched_of(pids['idle'])[:2] == (min(19, base + 5), os.SCHED_OTHER)
+    assert _sched_of(pids['plain'])[:2] == (base, os.SCHED_OTHER)
+    log = runner.log()
+    assert f'glory_quick: scheduling class fast: nice {base - 3} (-3), SCHED_RR priority 7' in log
+    assert f'glory_idle: scheduling class lazy: nice {min(19, base + 5)} (+5)' in log
+    assert 'REFUSED' not in log
+    runner.signal(signal.SIGINT)
+    assert runner.popen.wait(20) == 0
+
+
+@pytest.mark.slow
+def test_a_scheduling_class_the_system_does_not_permit_is_reported_refused(ros_env, tmp_path):
+    """The same profile run without CAP_SYS_NICE (root without it, as a container without
+    the capability: no negative nice, no real-time policy): each refusal is in the node's log
+    line and the node runs (time-sharing)."""
+    setpriv = shutil.which('setpriv')
+    if setpriv is None or os.geteuid() != 0:
+        pytest.skip('needs root and setpriv (util-linux) to drop CAP_SYS_NICE')
+    drop = [setpriv, '--bounding-set=-sys_nice', '--inh-caps=-sys_nice']
+    cmd = [*drop, sys.executable, str(BRINGUP), 'classes', '--profiles', str(PROFILES)]
+    log_path = tmp_path / 'bringup-unprivileged.log'
+    with open(log_path, 'wb') as out:
+        runner = subprocess.Popen(
+            cmd, env=ros_env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True
+        )
+    try:
+        wait_for(lambda: len(pids_of(log_path.read_text())) == 3, 30)
+        pids, log = pids_of(log_path.read_text()), log_path.read_text()
+        nice_quick, policy, _ = _sched_of(pids['quick'])
+        assert policy == os.SCHED_OTHER and nice_quick == os.nice(0), log
+        line = next(ln for ln in log.splitlines() if 'glory_quick: scheduling class fast' in ln)
+        assert 'fast: unchanged; REFUSED: nice -3' in line, line
+        assert 'real-time SCHED_RR priority 7' in line, line
+        assert 'time-sharing instead' in line, line
+        runner.send_signal(signal.SIGINT)
+        assert runner.wait(20) == 0, log_path.read_text()
+    finally:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(runner.pid, signal.SIGKILL)
+        runner.wait(5)
+
+
+def test_the_closing_line_names_every_node_that_failed_and_why(start_node):
+    """Issue 27: the runner's last line names each node that failed, not only the first:
+    one died by itself (exit 3), one failed while being stopped (exit 4), with their last
+    output line; the one that stopped cleanly is not named."""
+    runner = start(start_node, 'twofail')
+    assert runner.popen.wait(30) == 1, runner.log()
+    last = runner.log().strip().splitlines()[-1]
+    assert last.startswith("bringup: node 'first'") and '2 nodes failed' in last, last
+    assert 'first: exit code 3 (dying with exit code 3)' in last, last
+    assert 'second: exit code 4 (cannot stop cleanly: failing)' in last, last
+    assert 'fine' not in last.split('failed:')[1], last

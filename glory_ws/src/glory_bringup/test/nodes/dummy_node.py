@@ -6,6 +6,7 @@
 --ignore-sigterm  also ignore SIGTERM (the runner must SIGKILL)
 --grandchild      start a sleeping grandchild in the same process group and print its pid
 --pty PATH        open PATH (a pty end), write 'hello from NAME\\n', print what comes back
+--fail-on-sigint N  on SIGINT print 'cannot stop cleanly: failing' and exit with N
 Prints 'ready pid=<pid>', its full argv and the runner-set environment (env ...); everything
 after --ros-args is ignored.
 """
@@ -30,6 +31,7 @@ def main() -> int:
     p.add_argument('--ignore-sigterm', action='store_true')
     p.add_argument('--grandchild', action='store_true')
     p.add_argument('--pty', default=None)
+    p.add_argument('--fail-on-sigint', type=int, default=None)
     args = p.parse_args(argv)
     if args.ignore_sigint:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -59,6 +61,9 @@ def main() -> int:
                 return args.exit_code
             time.sleep(0.05)
     except KeyboardInterrupt:
+        if args.fail_on_sigint is not None:
+            print('cannot stop cleanly: failing', flush=True)
+            return args.fail_on_sigint
         print('interrupted, exiting cleanly', flush=True)
         return 0
 
