@@ -127,6 +127,8 @@ def main(argv: list[str] | None = None) -> None:
     parent = os.environ.pop(SUPERVISOR_PID_ENV, None)
     standby = os.environ.pop(STANDBY_ENV, '') == '1'
     sched = os.environ.pop(SCHED_ENV, '')
+    if sched and SchedClass.from_env(sched) == SchedClass():
+        sched = ''  # the default class: nothing to apply, nothing to say
     die_with_parent(int(parent) if parent and parent.isdigit() else None)
     set_process_name(name)
     if sched and not standby:
@@ -141,7 +143,14 @@ def main(argv: list[str] | None = None) -> None:
     else:
         import_script(script)
     release_sigint()
-    runpy.run_path(script, run_name='__main__')
+    try:
+        runpy.run_path(script, run_name='__main__')
+    finally:
+        # the script is done: a SIGINT from now on (the runner stopping the graph while this
+        # process exits) must not replace its exit code by 'killed by SIGINT': Python puts the
+        # default action back while it finalizes, and its other threads (DDS) take signals
+        # too, so ignored for the whole process (an ignored one is left ignored then)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 if __name__ == '__main__':

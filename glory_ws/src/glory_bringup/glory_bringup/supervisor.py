@@ -8,9 +8,10 @@ takes its children down. Children get ``ROS_PYTHON_CHECK_FIELDS=1`` unless the u
 A child whose command has a respawn policy is started again when it dies (delay, backoff,
 limit; see profiles.Respawn); with ``standby`` (the default) the runner keeps a spare process
 of it that has done its imports and waits (glory_bringup.named), so a restart is a line on the
-spare's stdin, and a new spare is started after it. Stopping is: SIGINT to every group, wait
-``sigint_grace`` s, SIGTERM to what is left, wait ``sigterm_grace`` s, SIGKILL. Every group is
-killed at the end, so grandchildren never survive either; spares get end of file, then SIGKILL.
+spare's stdin, and a new spare is started after it. Stopping is: SIGINT to every child (the
+node, which stops its own helpers), wait ``sigint_grace`` s, SIGTERM to what is left, wait
+``sigterm_grace`` s, SIGKILL. Every group is killed at the end, so grandchildren never survive
+either; spares get end of file, then SIGKILL.
 
 Children are started with SIGINT blocked (glory_bringup.named releases it once the script can
 take it: no traceback from a node stopped while importing) and with their scheduling class
@@ -140,7 +141,7 @@ class Child:
                 start_new_session=True,  # setsid; the launcher sets PR_SET_PDEATHSIG
             )
         self.pid = self.popen.pid
-        self.last_lines: deque[str] = deque(maxlen=3)  # its newest non-empty output lines
+        self.last_lines: deque[str] = deque(maxlen=8)  # its newest non-empty output lines
         self.ended_on_its_own = False  # exited before the runner stopped it
         self.stop_reason = ''
         self._out = out
@@ -193,6 +194,14 @@ class Child:
         except (ProcessLookupError, PermissionError):
             return False
 
+    def signal_leader(self, sig: int) -> bool:
+        """Send ``sig`` to the child process itself; False when it is gone."""
+        try:
+            os.kill(self.pid, sig)
+            return True
+        except (ProcessLookupError, PermissionError):
+            return False
+
     def group_alive(self) -> bool:
         return self.signal_group(0)
 
@@ -213,10 +222,12 @@ class Child:
             self._reader.join(timeout)
 
     def why(self) -> str:
-        """Its last line of output (the one-line error of a node that failed), shortened."""
-        if not self.last_lines:
-            return ''
-        line = self.last_lines[-1]
+        """Why it failed: its one-line error (``SCRIPT.py: ...``, run_node's) among its last
+        lines of output, else the last line that is not a DDS library's log; shortened."""
+        lines = list(self.last_lines)
+        errors = [ln for ln in lines if ln.partition(': ')[0].endswith('.py')]
+        plain = [ln for ln in lines if '\x1b[' not in ln and 'RTPS_' not in ln]
+        line = (errors or plain or lines or [''])[-1]
         head, sep, rest = line.partition(': ')
         if sep and head.startswith('/') and head.endswith('.py'):
             line = f'{Path(head).name}: {rest}'  # the script's path as its name
@@ -425,7 +436,9 @@ class Supervisor:
             spare.dismiss()  # end of file: a waiting spare exits; SIGKILL below if it does not
         live = [c for c in self.children if c.poll() is None]
         for child in live:
-            child.signal_group(signal.SIGINT)
+            # the node itself, not its group: a node stops its own helpers (the planner's
+            # stop-sequence worker), and one of them still starting would print a traceback
+            child.signal_leader(signal.SIGINT)
         self._wait(live, opts.sigint_grace, opts.start_grace)
         live = [c for c in live if c.poll() is None]
         for child in live:
@@ -457,9 +470,13 @@ class Supervisor:
         return results
 
     def _wait(self, children: Sequence[Child], timeout: float, start_grace: float = 0.0) -> None:
-        """Until every child ended or ``timeout`` s, or ``start_grace`` s more while one of the
-        live children is still starting (it takes the signal once it can: no traceback)."""
-        deadline = time.monotonic() + timeout
+        """Until every child ended or ``timeout`` s; a child still starting (it takes the signal
+        once it can: no traceback) gets ``timeout`` from then, within ``start_grace`` s more."""
+        t0 = time.monotonic()
+        end = t0 + timeout + start_grace
+        # a child starting when the signal came gets ``timeout`` from when it can take it
+        until = {c.pid: t0 + timeout for c in children}
+        starting = {c.pid for c in children if start_grace > 0 and c.starting()}
         while True:
             if self._signals_seen >= 3:  # impatient user: skip the grace period
                 return
@@ -467,8 +484,11 @@ class Supervisor:
             if not live:
                 return
             now = time.monotonic()
-            if now >= deadline + start_grace:
-                return
-            if now >= deadline and not any(c.starting() for c in live):
+            for c in live:
+                if c.pid in starting and not c.starting():
+                    starting.discard(c.pid)
+                    until[c.pid] = max(until[c.pid], now + timeout)
+            waiting = [c for c in live if c.pid in starting or now < until[c.pid]]
+            if not waiting or now >= end:
                 return
             time.sleep(0.02)

@@ -121,8 +121,12 @@ def test_linked_pty_pair_carries_bytes_both_ways(start_node):
 
 def test_params_and_namespace_reach_the_command_line(start_node):
     runner = start(start_node, 'steady', '--ns', 'robot1', '--param', 'polite.speed:=0.2')
-    wait_for(lambda: '[polite' in runner.log() and 'argv=' in runner.log(), 20)
-    line = next(x for x in runner.log().splitlines() if x.startswith('[polite') and 'argv=' in x)
+
+    def argv_line() -> str | None:
+        lines = runner.log().splitlines()
+        return next((x for x in lines if x.startswith('[polite') and 'argv=' in x), None)
+
+    line = wait_for(argv_line, 20)
     assert "'--ros-args', '-p', 'answer:=42', '-p', 'speed:=0.2', '-r', '__ns:=/robot1'" in line
     runner.signal(signal.SIGINT)
     runner.popen.wait(15)

@@ -168,7 +168,8 @@ def run_node(
 
     SIGINT may arrive blocked (the runner starts its children so, glory_bringup.named: a
     signal during the imports would end in a traceback); it is unblocked once the handler is
-    in place, and one that came meanwhile is taken then.
+    in place, before the node is built (a SIGINT while it is built, or one that came during
+    the imports, ends the node once it is built, cleanly).
     """
     handle_help(description, table, args)
     apply_dds_profile()  # before the first participant: the graph's transports and discovery
@@ -181,14 +182,15 @@ def run_node(
         rclpy.init(args=args)
     node = None
     code = 0
+    stop = threading.Event()
+    if orderly_sigint:  # before the node is built: a SIGINT meanwhile ends it right after
+        signal.signal(signal.SIGINT, lambda _signum, _frame: stop.set())
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     try:
         if name:
             refuse_if_taken(None, name)
         node = make_node()
         if orderly_sigint:
-            stop = threading.Event()
-            signal.signal(signal.SIGINT, lambda _signum, _frame: stop.set())
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
             executor = SingleThreadedExecutor(context=node.context)
             executor.add_node(node)
             while node.context.ok() and not stop.is_set():
@@ -202,6 +204,11 @@ def run_node(
         prog = (list(sys.argv if args is None else args) or ['node'])[0]
         print(f'{prog}: {exc}', file=sys.stderr, flush=True)
         code = 2
+    except Exception:
+        # stopped while it was being built (SIGINT, or SIGTERM: rclpy shuts the context down
+        # under the constructor): a stop, not a failure, and no traceback
+        if not (stop.is_set() or not rclpy.ok()):
+            raise
     finally:
         if node is not None:
             node.destroy_node()
