@@ -12,7 +12,13 @@ to the camera, scene, transforms and planner status), and prints:
 - the rates of /camera/image_raw, /glory/tracker/status, /glory/planner/status [Hz] with the
   viewer off and on, and what the client received;
 - mission video export speed [frames/s] on a bag of rendered 800x600 frames.
-Usage: .venv/bin/python bench/bench_viewer.py [--seconds 20] [--video-frames 90]
+``--synthetic``: instead of the graph, this process feeds the viewer at full rate (issue 24
+Sec. 2: "the viewer at full camera rate with one client <= 10 % of a core"): a rendered
+800x600 frame (glory_sim's renderer, the ball at (1.0, 2.0)) at 30 Hz with a pose each,
+/glory/weights and /glory/sim/odom at 100 Hz, /glory/planner/status at 10 Hz; prints the
+viewer's CPU with one client and what it sent, independent of how fast a loaded machine runs
+the real graph.
+Usage: .venv/bin/python bench/bench_viewer.py [--seconds 20] [--video-frames 90] [--synthetic]
 """
 
 from __future__ import annotations
@@ -225,6 +231,142 @@ def bench_graph(seconds: float) -> None:
         rclpy.try_shutdown()
 
 
+class FullRateFeed:
+    """The viewer's inputs at full rate, published from this process (--synthetic)."""
+
+    def __init__(self, node) -> None:
+        from geometry_msgs.msg import PoseStamped
+        from glory_msgs.msg import PlannerStatus, WeightState
+        from glory_sim.render import OverheadRenderer
+        from glory_vision.camera import load_camera
+        from glory_vision.imageconv import bgr_to_fields
+        from nav_msgs.msg import Odometry
+        import numpy as np
+        from rclpy.qos import qos_profile_sensor_data
+        from sensor_msgs.msg import Image
+
+        frame = OverheadRenderer(load_camera()).render(np.array([1.0, 2.0, 0.29]), np.eye(3))
+        self.image = Image(**bgr_to_fields(frame))
+        self.image.header.frame_id = 'camera_optical_frame'
+        self.pose, self.weights, self.odom = PoseStamped(), WeightState(), Odometry()
+        self.pose.header.frame_id = 'map'
+        self.pose.pose.position.x, self.pose.pose.position.y = 1.0, 2.0
+        self.pose.pose.position.z, self.pose.pose.orientation.w = 0.29, 1.0
+        self.weights.position = [0.1, 0.1, 0.1, 0.1]
+        self.weights.steps = [300, 300, 300, 300]
+        self.odom.pose.pose.position.x, self.odom.pose.pose.position.y = 1.0, 2.0
+        self.odom.pose.pose.orientation.w = 1.0
+        self.status = PlannerStatus()
+        reliable = 10
+        self.pubs = {
+            'image': node.create_publisher(Image, '/camera/image_raw', qos_profile_sensor_data),
+            'pose': node.create_publisher(PoseStamped, '/glory/pose', reliable),
+            'weights': node.create_publisher(WeightState, '/glory/weights', reliable),
+            'odom': node.create_publisher(Odometry, '/glory/sim/odom', reliable),
+            'status': node.create_publisher(PlannerStatus, '/glory/planner/status', reliable),
+        }
+        self.node = node
+        self.sent = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        k, t0 = 0, time.monotonic()
+        while not self._stop.is_set():
+            stamp = self.node.get_clock().now().to_msg()
+            self.weights.header.stamp = self.odom.header.stamp = stamp
+            self.pubs['weights'].publish(self.weights)
+            self.pubs['odom'].publish(self.odom)
+            if k % 10 == 0:
+                self.pubs['status'].publish(self.status)
+            if k % 10 in (0, 3, 7):  # 30 Hz
+                self.image.header.stamp = self.pose.header.stamp = stamp
+                self.pubs['image'].publish(self.image)
+                self.pubs['pose'].publish(self.pose)
+                self.sent += 1
+            k += 1
+            self._stop.wait(max(0.0, t0 + k * 0.01 - time.monotonic()))
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(2.0)
+
+
+def bench_synthetic(seconds: float) -> None:
+    """The viewer fed at full rate from this process, one client (module docstring)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from glory_testing.foxglove_client import FoxgloveClient
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    domain = int(os.environ.get('ROS_DOMAIN_ID') or random.randint(150, 229))
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(domain),
+        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+        PYTHONUNBUFFERED='1',
+    )
+    os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    tmp = Path(tempfile.mkdtemp(prefix='bench_viewer_'))
+    rclpy.init()
+    node = rclpy.create_node('bench_viewer_feed')
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    threading.Thread(target=lambda: ex.spin(), daemon=True).start()
+    diag: dict[str, str] = {}
+
+    def on_diag(msg):
+        for st in msg.status:
+            if st.name == 'glory_viewer':
+                diag.update({kv.key: kv.value for kv in st.values})
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 50)
+    feed = FullRateFeed(node)
+    viewer = _start(
+        SRC / 'glory_bringup/scripts/viewer_node.py', {'port': 0}, env, tmp / 'viewer.log'
+    )
+    try:
+        url, deadline = None, time.monotonic() + 120
+        while url is None and time.monotonic() < deadline:
+            m = re.search(r'viewer ready: (ws://[0-9.]+:\d+)', (tmp / 'viewer.log').read_text())
+            url = m.group(1) if m else None
+            time.sleep(0.2)
+        c = FoxgloveClient(url)
+        topics = ['/camera/image_jpeg', '/scene', '/tf', '/glory/planner/status']
+        while not all(c.channel(t) for t in topics):
+            time.sleep(0.1)
+        subs = {t: c.subscribe(t) for t in topics}
+        time.sleep(3.0)
+        n0 = {t: len(c.messages(s)) for t, s in subs.items()}
+        cpu0, t0, fed0 = _cpu_s(viewer.pid), time.monotonic(), feed.sent
+        time.sleep(seconds)
+        dt = time.monotonic() - t0
+        cpu = (_cpu_s(viewer.pid) - cpu0) / dt * 100.0
+        got = {t: (len(c.messages(s)) - n0[t]) / dt for t, s in subs.items()}
+        print(f'machine load average: {os.getloadavg()[0]:.1f} (2 cores shared)')
+        print(
+            f'synthetic full rate: camera {(feed.sent - fed0) / dt:.1f} Hz fed (800x600 '
+            'rendered), weights and odom 100 Hz'
+        )
+        print(f'viewer CPU with one client: {cpu:.1f} % of one core (goal <= 10 %)')
+        print('client received [Hz]: ' + ', '.join(f'{t} {v:.1f}' for t, v in got.items()))
+        print(
+            f'viewer counts: sent {diag.get("frames_sent")}, received '
+            f'{diag.get("frames_received")}, skipped (rate) {diag.get("skipped_rate")}'
+        )
+        c.close()
+    finally:
+        feed.stop()
+        try:
+            os.killpg(viewer.pid, 2)
+            viewer.wait(10)
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            os.killpg(viewer.pid, 9)
+        ex.shutdown()
+        rclpy.try_shutdown()
+
+
 def bench_video(frames: int) -> None:
     from glory_bringup.video import write_mission_video
     import test_video as tv
@@ -247,7 +389,11 @@ def main() -> None:
     ap.add_argument('--seconds', type=float, default=20.0)
     ap.add_argument('--video-frames', type=int, default=90)
     ap.add_argument('--skip-graph', action='store_true')
+    ap.add_argument('--synthetic', action='store_true', help='feed the viewer at full rate')
     args = ap.parse_args()
+    if args.synthetic:
+        bench_synthetic(args.seconds)
+        return
     if not args.skip_graph:
         bench_graph(args.seconds)
     bench_video(args.video_frames)

@@ -8,7 +8,8 @@ there: with KEEP_LAST 1 subscriptions only the newest message of a topic is ever
 older ones are overwritten inside DDS, never copied into Python), and a camera polled at the
 rate the viewer sends images takes only the frames it sends. ``active()`` (optional) skips a
 poll when nobody would use what it takes (no client on the image channel). The node has no
-parameter services and no rosout (a wake-up walks its few entities only).
+parameter services and no rosout (a wake-up walks its few entities only). ``after``
+(optional) runs after each poll: what is sent once per poll (the newest pose's transform).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ class PolledNode:
         namespace: str,
         rate: float,
         active: Callable[[], bool] | None = None,
+        after: Callable[[], None] | None = None,
     ) -> None:
         self.node = rclpy.create_node(
             name,
@@ -48,6 +50,7 @@ class PolledNode:
         )
         self.period = 1.0 / rate
         self._active = active
+        self._after = after
         self._context = context
         self._executor = SingleThreadedExecutor(context=context)
         self._executor.add_node(self.node)
@@ -77,6 +80,8 @@ class PolledNode:
                 if self._active is None or self._active():
                     self._drain()
                     self.polls += 1
+                    if self._after is not None:
+                        self._after()
                 next_at = max(next_at + self.period, time.monotonic() - self.period)
                 self._stopping.wait(max(0.0, next_at - time.monotonic()))
         except (ExternalShutdownException, RCLError):

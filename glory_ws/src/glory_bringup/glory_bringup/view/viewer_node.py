@@ -10,8 +10,9 @@ explicit choice, logged as such):
   a frame is decoded only when it is sent);
 - ``/scene`` foxglove.SceneUpdate (frame ``map``) at ``scene_rate`` Hz: the scene of
   :mod:`.scene`, the same description as /glory/markers;
-- ``/tf`` foxglove.FrameTransforms: map -> base_link (tracked pose), map -> camera (the
-  calibrated camera's optical frame) and camera -> camera_optical_frame (identity);
+- ``/tf`` foxglove.FrameTransforms: map -> base_link (the newest tracked pose, 15 times a
+  second), map -> camera (the calibrated camera's optical frame) and camera ->
+  camera_optical_frame (identity), these two every 2 s (they do not change);
 - the ROS topics users plot, passed through as CDR (:mod:`.passthrough`);
 - client publish: only ``/goal_pose`` (:mod:`.client_goal`), republished on ``goal_pose``
   RELIABLE + VOLATILE like ``ros2 topic pub --once``; the planner's ``/glory_planner/stop``
@@ -79,7 +80,7 @@ PARAMS: list[Param] = [
     *SCENE_PARAMS,
 ]
 PASSTHROUGH_CHECK_S = 0.5  # how often passed-through subscriptions follow the clients [s]
-INPUT_POLL_HZ = 30.0  # the scene's inputs are taken this often (the tracker's pose rate)
+INPUT_POLL_HZ = 15.0  # the scene's inputs are taken this often (every pose: the trail)
 STATIC_PERIOD_S = 2.0  # how often the unchanging scene entities are resent [s]
 
 
@@ -183,7 +184,11 @@ class ViewerNode(Node):
         # walks a few entities, not the ~30 of this node, and takes only the newest message;
         # the camera is taken at the rate images are sent, and only while a client listens.
         ns, ctx = self.get_namespace(), self.context
-        self.inputs = PolledNode(ctx, 'glory_viewer_inputs', ns, INPUT_POLL_HZ)
+        self._tf_pose: PoseStamped | None = None
+        self._tf_static_due = 0.0
+        self.inputs = PolledNode(
+            ctx, 'glory_viewer_inputs', ns, INPUT_POLL_HZ, after=self._send_tf
+        )
         self.refresh = subscribe_scene(
             self.inputs, self.scene, on_pose=self._on_pose, on_raw=self.passthrough.forward
         )
@@ -199,10 +204,20 @@ class ViewerNode(Node):
         return self.get_clock().now().nanoseconds
 
     def _on_pose(self, msg: PoseStamped) -> None:
+        self._tf_pose = msg  # sent once per poll of the inputs (_send_tf)
+
+    def _send_tf(self) -> None:
+        """The newest pose's map -> base_link; the camera's (fixed) transforms every few s."""
+        msg, self._tf_pose = self._tf_pose, None
+        if msg is None:
+            return
         p = msg.pose.position
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         tfs = [frame_transform('map', 'base_link', (p.x, p.y, p.z), self.scene.quat_xyzw, stamp)]
-        tfs += camera_transforms(self.camera, stamp)
+        t = time.monotonic()
+        if t >= self._tf_static_due:
+            self._tf_static_due = t + STATIC_PERIOD_S
+            tfs += camera_transforms(self.camera, stamp)
         self.ch_tf.log(FrameTransforms(transforms=tfs), log_time=stamp)
 
     def _send_scene(self) -> None:
