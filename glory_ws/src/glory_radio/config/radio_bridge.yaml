@@ -2,6 +2,7 @@
 radio_bridge:
   ros__parameters:
     port: /dev/ttyUSB0          # serial device of the radio, or a pyserial URL
+    commander: ''               # the node whose commands are sent ('' = the first matched)
     baud: 9600                  # UART baud rate to the radio module [bit/s]
     protocol: v2                # v2: authenticated (default); v1: UNAUTHENTICATED, old firmware
     key_file: ~/.config/glory/radio.key   # 32 hex digits on one line, mode 0600

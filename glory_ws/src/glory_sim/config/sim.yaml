@@ -14,6 +14,7 @@ glory_sim:
     consumer_timeout: 2.0     # s
     real_time_factor: 1.0
     motor_topic: glory/motor_cmd
+    commander: ''             # the node whose commands are executed ('' = the first matched)
     initial_position: [0.0, 0.0]
     initial_orientation: paper_6_1
     initial_weights: [0.0, 0.0, 0.0, 0.0]   # m; all 0 = every weight mid-travel

@@ -274,7 +274,8 @@ def test_node_missing_or_unreadable_video_file_exits_with_an_error(start_node, t
     proc = start_node(NODE, params={'source': str(tmp_path / 'nope.mp4')})
     junk = tmp_path / 'junk.avi'
     junk.write_bytes(b'this is not a video' * 50)
-    proc2 = start_node(NODE, params={'source': str(junk)})
+    # another node name: two trackers of one name on a domain refuse each other (issue 24)
+    proc2 = start_node(NODE, params={'source': str(junk)}, ros_args=['-r', '__node:=tracker_b'])
     wait_for(lambda: not proc.alive() and not proc2.alive(), 30)
     assert proc.popen.returncode == 2
     assert 'nope.mp4' in proc.log() and 'not found' in proc.log()
