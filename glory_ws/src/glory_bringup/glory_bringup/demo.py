@@ -44,9 +44,10 @@ from .demo_watch import EXP61_START, watch_free, watch_goal
 from .mission_cli.goal import send_goal
 from .mission_clock import Watcher, bag_truth_mission_time
 from .process_group import LogSink, ProcessGroup
-from .profiles import ProfileError
+from .profiles import ProfileError, load_profiles
 from .pty_pair import LinkedPtyPair
 from .resources import script_file
+from .scheduling import SchedClass
 
 MISSION = script_file('mission.py')
 # Sec. 6.1 weights shifted into the travel (docs/dynamic_model.md; glory_sim scenarios/exp61)
@@ -260,8 +261,10 @@ def _run(
 
 
 def _start_recorder(argv: list[str], out: Path, verbose: bool) -> ProcessGroup:
-    """``mission.py record`` under a Supervisor, logging to ``out/recorder.log``."""
-    rec = Command('recorder', tuple(argv), {}, 'fail')
+    """``mission.py record`` under a Supervisor, logging to ``out/recorder.log``, in the
+    profiles' ``display`` scheduling class (below the control path, as the viewer)."""
+    display = next(iter(load_profiles().values())).classes.get('display', SchedClass())
+    rec = Command('recorder', tuple(argv), {}, 'fail', scheduling=display)
     return ProcessGroup('recorder', [rec], LogSink(out / 'recorder.log', verbose))
 
 
