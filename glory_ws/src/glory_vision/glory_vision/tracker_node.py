@@ -14,9 +14,8 @@ Orientation in the pose: the full stripe orientation when its confidence reaches
 seen); the identity when unknown. TrackerStatus.orientation_confidence tells which.
 
 Parameters: one table, ``glory_vision.tracker_params.PARAMS`` (``--help`` prints it).
-Images are processed on a worker thread (the executor keeps taking frames meanwhile, KEEP_LAST 1:
-the worker always gets the newest frame, never a queue of old ones); SIGINT
-stops that thread before the context is shut down (``run_node(orderly_sigint=True)``).
+Images (KEEP_LAST 1: the newest, never a queue) go to a worker thread; SIGINT stops that
+thread before the context is shut down (``run_node(orderly_sigint=True)``).
 """
 
 from __future__ import annotations
@@ -53,10 +52,7 @@ class TrackerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         p = declare(self, PARAMS)
-        # the newest frame, never a queue (issue 24 Sec. 2): KEEP_LAST 1, so a frame not taken
-        # in time is overwritten inside DDS (never copied into Python), and the worker's slot
-        # below keeps only the newest taken
-        image_qos = NEWEST
+        image_qos = NEWEST  # the newest frame, never a queue (KEEP_LAST 1; and the slot below)
         if p['image_reliability'] == 'reliable':
             image_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
         if not p['source']:

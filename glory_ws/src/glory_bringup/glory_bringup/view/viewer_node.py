@@ -179,10 +179,8 @@ class ViewerNode(Node):
         )
 
     def _start_inputs(self) -> None:
-        # The scene's inputs (pose 30 Hz, weights and ground truth 100 Hz) and the camera on
-        # bare nodes of their own, each polled in a thread (view/polling.py): a wake-up there
-        # walks a few entities, not the ~30 of this node, and takes only the newest message;
-        # the camera is taken at the rate images are sent, and only while a client listens.
+        # The scene's inputs and the camera on bare nodes of their own, polled in threads
+        # (view/polling.py; the camera at image_rate, only while a client listens).
         ns, ctx = self.get_namespace(), self.context
         self._tf_pose: PoseStamped | None = None
         self._tf_static_due = 0.0
@@ -206,8 +204,7 @@ class ViewerNode(Node):
     def _on_pose(self, msg: PoseStamped) -> None:
         self._tf_pose = msg  # sent once per poll of the inputs (_send_tf)
 
-    def _send_tf(self) -> None:
-        """The newest pose's map -> base_link; the camera's (fixed) transforms every few s."""
+    def _send_tf(self) -> None:  # the newest pose; the camera's (fixed) every few s
         msg, self._tf_pose = self._tf_pose, None
         if msg is None:
             return
