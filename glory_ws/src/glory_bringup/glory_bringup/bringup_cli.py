@@ -14,6 +14,7 @@ from .command_lines import Command, LaunchOptions, build_commands
 from .dds_watch import ListenWatch, graph_scope_line, node_scope
 from .enclaves import with_enclaves
 from .host_split import link_env
+from .name_check import mark_checked, names_taken
 from .profiles import (
     Profile,
     ProfileError,
@@ -161,9 +162,6 @@ def main(argv: list[str] | None = None) -> int:
         for cmd in commands:
             print(f'{cmd.name}: {" ".join(cmd.argv)}')
         return 0
-    for relay in relays:
-        print(f'bringup: pty pair {relay.name}: {relay.paths}', file=sys.stderr, flush=True)
-
     env = dict(os.environ)
     env.update(link)  # a host of two: the dedicated link and its peer (host_split)
     commands = with_enclaves(commands, env)  # SROS2: each node in its own enclave
@@ -177,6 +175,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f'bringup: {exc}', file=sys.stderr)
         return EXIT_USAGE
     print(f'bringup: {graph_scope_line(scopes)}', file=sys.stderr, flush=True)
+    apply_dds_profile()  # the name check's participant too
+    taken = names_taken(commands, env)  # one graph per robot (name_check.py)
+    if taken:
+        for relay in relays:
+            relay.close()
+        print(f'bringup: {taken}', file=sys.stderr, flush=True)
+        return EXIT_USAGE
+    mark_checked(env)
+    for relay in relays:
+        print(f'bringup: pty pair {relay.name}: {relay.paths}', file=sys.stderr, flush=True)
     sup = Supervisor(commands, SupervisorOptions(args.grace, args.term_grace), env=env)
     watch_stop = threading.Event()
     watch = ListenWatch(
@@ -204,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
             relay.close()
     for name, how in (outcome.results or {}).items():
         print(f'bringup: {name}: {how}', file=sys.stderr)
-    print(f'bringup: {outcome.reason}', file=sys.stderr, flush=True)
+    print(f'bringup: {outcome.closing_line()}', file=sys.stderr, flush=True)
     return outcome.exit_code
 
 

@@ -8,16 +8,23 @@ takes its children down. Children get ``ROS_PYTHON_CHECK_FIELDS=1`` unless the u
 A child whose command has a respawn policy is started again when it dies (delay, backoff,
 limit; see profiles.Respawn); with ``standby`` (the default) the runner keeps a spare process
 of it that has done its imports and waits (glory_bringup.named), so a restart is a line on the
-spare's stdin, and a new spare is started after it. Stopping is: SIGINT to every group, wait
-``sigint_grace`` s, SIGTERM to what is left, wait ``sigterm_grace`` s, SIGKILL. Every group is
-killed at the end, so grandchildren never survive either; spares get end of file, then SIGKILL.
+spare's stdin, and a new spare is started after it. Stopping is: SIGINT to every child (the
+node, which stops its own helpers), wait ``sigint_grace`` s, SIGTERM to what is left, wait
+``sigterm_grace`` s, SIGKILL. Every group is killed at the end, so grandchildren never survive
+either; spares get end of file, then SIGKILL.
+
+Children are started with SIGINT blocked (glory_bringup.named releases it once the script can
+take it: no traceback from a node stopped while importing) and with their scheduling class
+(``GLORY_SCHED``). The run's outcome names every node that failed, each with its exit and its
+last line of output (the one-line error), not only the first.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections import deque
+from collections.abc import Callable, Iterator, Mapping, Sequence
 import contextlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import os
 from pathlib import Path
 import signal
@@ -29,6 +36,7 @@ from typing import IO
 
 from .command_lines import Command
 from .named import GO, STANDBY_ENV, SUPERVISOR_PID_ENV
+from .scheduling import SCHED_ENV, realtime_allowed
 
 CHECK_FIELDS_ENV = 'ROS_PYTHON_CHECK_FIELDS'
 RESPAWN_ENV = 'GLORY_RESPAWN'
@@ -41,6 +49,9 @@ class SupervisorOptions:
     sigint_grace: float = 3.0
     sigterm_grace: float = 1.0
     poll_period: float = 0.05
+    # s more after sigint_grace for a child still starting (SIGINT still blocked: it takes the
+    # signal, or fails with its own error, once its imports and handlers are done)
+    start_grace: float = 10.0
 
 
 def describe_returncode(code: int | None) -> str:
@@ -59,6 +70,16 @@ def describe_returncode(code: int | None) -> str:
 def process_name(node_name: str) -> str:
     """The name a node's process shows in ps/top: ``glory_<node>`` (``glory_tracker``)."""
     return node_name if node_name.startswith('glory_') else f'glory_{node_name}'
+
+
+@contextlib.contextmanager
+def sigint_blocked() -> Iterator[None]:
+    """SIGINT blocked in this thread meanwhile: a child forked now starts with it blocked."""
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def launchable(command: Command) -> bool:
@@ -108,16 +129,20 @@ class Child:
             env[RESPAWN_ENV] = str(restarts)
         if standby:
             env[STANDBY_ENV] = '1'
+        env[SCHED_ENV] = command.scheduling.to_env(realtime_allowed(env))
         self.started_at = time.monotonic()
-        self.popen = subprocess.Popen(
-            launch_argv(command),
-            env=env,
-            stdin=subprocess.PIPE if standby else subprocess.DEVNULL,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,  # setsid; the launcher sets PR_SET_PDEATHSIG
-        )
+        with sigint_blocked():  # released by glory_bringup.named / run_node (module docstring)
+            self.popen = subprocess.Popen(
+                launch_argv(command),
+                env=env,
+                stdin=subprocess.PIPE if standby else subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,  # setsid; the launcher sets PR_SET_PDEATHSIG
+            )
         self.pid = self.popen.pid
+        self.last_lines: deque[str] = deque(maxlen=8)  # its newest non-empty output lines
+        self.ended_on_its_own = False  # exited before the runner stopped it
         self.stop_reason = ''
         self._out = out
         self._lock = lock
@@ -151,6 +176,8 @@ class Child:
         assert self.popen.stdout is not None
         for raw in iter(self.popen.stdout.readline, b''):
             line = raw.decode(errors='replace').rstrip('\n')
+            if line.strip():
+                self.last_lines.append(line.strip())
             with self._lock:
                 self._out.write(self._prefix + line + '\n')
                 self._out.flush()
@@ -167,12 +194,44 @@ class Child:
         except (ProcessLookupError, PermissionError):
             return False
 
+    def signal_leader(self, sig: int) -> bool:
+        """Send ``sig`` to the child process itself; False when it is gone."""
+        try:
+            os.kill(self.pid, sig)
+            return True
+        except (ProcessLookupError, PermissionError):
+            return False
+
     def group_alive(self) -> bool:
         return self.signal_group(0)
+
+    def starting(self) -> bool:
+        """Still starting: SIGINT blocked in its main thread (glory_bringup.named releases it
+        once the script can take it); False once it can, or when it is gone."""
+        try:
+            status = Path(f'/proc/{self.pid}/status').read_text()
+        except OSError:
+            return False
+        for line in status.splitlines():
+            if line.startswith('SigBlk:'):
+                return bool(int(line.split()[1], 16) & (1 << (signal.SIGINT - 1)))
+        return False
 
     def join_log(self, timeout: float = 1.0) -> None:
         if self._reader.is_alive():
             self._reader.join(timeout)
+
+    def why(self) -> str:
+        """Why it failed: its one-line error (``SCRIPT.py: ...``, run_node's) among its last
+        lines of output, else the last line that is not a DDS library's log; shortened."""
+        lines = list(self.last_lines)
+        errors = [ln for ln in lines if ln.partition(': ')[0].endswith('.py')]
+        plain = [ln for ln in lines if '\x1b[' not in ln and 'RTPS_' not in ln]
+        line = (errors or plain or lines or [''])[-1]
+        head, sep, rest = line.partition(': ')
+        if sep and head.startswith('/') and head.endswith('.py'):
+            line = f'{Path(head).name}: {rest}'  # the script's path as its name
+        return line if len(line) <= 300 else line[:297] + '...'
 
 
 @dataclass
@@ -183,6 +242,15 @@ class RunOutcome:
     reason: str
     culprit: str | None = None
     results: dict[str, str] | None = None
+    failed: dict[str, str] = field(default_factory=dict)  # node -> how it failed and why
+
+    def closing_line(self) -> str:
+        """The runner's last line: the reason, and every node that failed with its why."""
+        if not self.failed:
+            return self.reason
+        parts = [f'{name}: {why}' for name, why in self.failed.items()]
+        n = len(parts)
+        return f'{self.reason}; {n} node{"s" if n > 1 else ""} failed: ' + '; '.join(parts)
 
 
 class Supervisor:
@@ -257,7 +325,21 @@ class Supervisor:
             raise
         results = self.stop_all()
         outcome.results = results
+        outcome.failed = self.failures()
         return outcome
+
+    def failures(self) -> dict[str, str]:
+        """Every node that failed (after stop_all): exited non-zero on its own, before or during
+        the stop (not by the runner's signals), with its exit and its last output line."""
+        ours = {-signal.SIGINT, -signal.SIGTERM, -signal.SIGKILL}
+        out = {}
+        for child in self.children:
+            code = child.poll()
+            if code is None or code == 0 or (code in ours and not child.ended_on_its_own):
+                continue
+            why = child.why()
+            out[child.name] = describe_returncode(code) + (f' ({why})' if why else '')
+        return out
 
     def _watch(self) -> RunOutcome:
         while True:
@@ -290,6 +372,7 @@ class Supervisor:
                 running += 1
                 continue
             how = describe_returncode(code)
+            child.ended_on_its_own = True
             policy = child.command.respawn
             if policy is not None and now - child.started_at >= policy.reset_after:
                 child.streak = 0  # it ran long enough: this death is a first one again
@@ -353,8 +436,10 @@ class Supervisor:
             spare.dismiss()  # end of file: a waiting spare exits; SIGKILL below if it does not
         live = [c for c in self.children if c.poll() is None]
         for child in live:
-            child.signal_group(signal.SIGINT)
-        self._wait(live, opts.sigint_grace)
+            # the node itself, not its group: a node stops its own helpers (the planner's
+            # stop-sequence worker), and one of them still starting would print a traceback
+            child.signal_leader(signal.SIGINT)
+        self._wait(live, opts.sigint_grace, opts.start_grace)
         live = [c for c in live if c.poll() is None]
         for child in live:
             child.stop_reason = 'needed SIGTERM'
@@ -384,11 +469,26 @@ class Supervisor:
             )
         return results
 
-    def _wait(self, children: Sequence[Child], timeout: float) -> None:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
+    def _wait(self, children: Sequence[Child], timeout: float, start_grace: float = 0.0) -> None:
+        """Until every child ended or ``timeout`` s; a child still starting (it takes the signal
+        once it can: no traceback) gets ``timeout`` from then, within ``start_grace`` s more."""
+        t0 = time.monotonic()
+        end = t0 + timeout + start_grace
+        # a child starting when the signal came gets ``timeout`` from when it can take it
+        until = {c.pid: t0 + timeout for c in children}
+        starting = {c.pid for c in children if start_grace > 0 and c.starting()}
+        while True:
             if self._signals_seen >= 3:  # impatient user: skip the grace period
                 return
-            if all(c.poll() is not None for c in children):
+            live = [c for c in children if c.poll() is None]
+            if not live:
+                return
+            now = time.monotonic()
+            for c in live:
+                if c.pid in starting and not c.starting():
+                    starting.discard(c.pid)
+                    until[c.pid] = max(until[c.pid], now + timeout)
+            waiting = [c for c in live if c.pid in starting or now < until[c.pid]]
+            if not waiting or now >= end:
                 return
             time.sleep(0.02)

@@ -243,4 +243,11 @@ class McuEmulator(Node):
 
 
 def main(args=None) -> int:
-    return run_node(McuEmulator, DESCRIPTION, PARAMS, args, errors=(KeyFileError, AvrBackendError))
+    return run_node(
+        McuEmulator,
+        DESCRIPTION,
+        PARAMS,
+        args,
+        errors=(KeyFileError, AvrBackendError),
+        name='mcu_emulator',
+    )

@@ -15,10 +15,12 @@ Commands that are malformed, reverse a motor in one step, leave the travel or ou
 step rate are refused (never applied), counted, logged and reported on /diagnostics (the step
 and the report: `glory_sim.stepping.SimStepper`).
 Commands beyond the queue's depth (overflow) or stamped before their step (stale) are dropped,
-counted, and raise the diagnostics to WARN. The parameters are `SimConfig`'s fields plus the
-node's two rows (``PARAMS``; ``--help`` prints them). The camera's noise and blur
-(``sim_core.NEXT_FRAME``) change with ``ros2 param set`` from the next frame; the rest is
-read-only.
+counted, and raise the diagnostics to WARN. One commander: the commands are taken from one
+publisher (``commander``, or the first matched); while another publishes on the motor topic
+every command is refused (the motors hold), logged as an ERROR and reported on /diagnostics
+(ERROR). The parameters are `SimConfig`'s fields plus the node's rows (``PARAMS``; ``--help``
+prints them). The camera's noise and blur (``sim_core.NEXT_FRAME``) change with
+``ros2 param set`` from the next frame; the rest is read-only.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import threading
 
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
+from glory_common.graph import GatedInput
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Changes, Param, fill_defaults, make_dynamic, params_of
 from glory_common.qos import COMMANDS
@@ -55,6 +58,13 @@ NODE_BLOCK = 'glory_sim'
 _TABLE: list[Param] = [
     *params_of(SimConfig),
     Param('motor_topic', 'glory/motor_cmd', 'topic of the executed motor commands'),
+    Param(
+        'commander',
+        '',
+        "the node whose motor commands are executed ('' = the first publisher matched alone; "
+        'relative names are in this namespace); while another publishes too, every command is '
+        'refused (motors hold) and reported (glory_common.single_publisher)',
+    ),
     Param(
         'stop_sequence_topic',
         'glory/stop_sequence',
@@ -121,6 +131,9 @@ class SimNode(Node):
         self.sub_cmd = self.create_subscription(
             MotorCommand, p['motor_topic'], self.on_command, COMMANDS
         )
+        self.commander = GatedInput(
+            self, self.sub_cmd.topic_name, p['commander'], self.get_logger().error
+        )
         # the robot without a microcontroller: the MCU's stop-sequence rule (issue 13)
         self.onboard: OnboardStop | None = None
         if p['stop_sequence_topic']:
@@ -184,7 +197,9 @@ class SimNode(Node):
         self.config = config
 
     # ----- inputs -------------------------------------------------------------------
-    def on_command(self, msg: MotorCommand) -> None:
+    def on_command(self, msg: MotorCommand, info: dict) -> None:
+        if not self.commander.admit(info):
+            return  # another publisher: refused, reported (one commander, issue 24)
         if not self.queue.push(msg, _to_sec(msg.header.stamp)):
             self.stepper.log_drops()
 
@@ -274,7 +289,11 @@ class SimNode(Node):
         ls = self.lockstep.counters
         d = self.stepper.diagnostics(ls.command_timeouts, ls.tracker_timeouts)
         level = DiagLevel.WARN if d.problems else DiagLevel.OK
-        status = diag_status('glory_sim: simulator', 'simulation', level, d.summary, d.values)
+        summary, values = d.summary, {**d.values, **self.commander.values('commander')}
+        intruder = self.commander.alarm()
+        if intruder:  # another node on the motor topic (one commander, issue 24)
+            level, summary = DiagLevel.ERROR, ', '.join((intruder, *d.problems))
+        status = diag_status('glory_sim: simulator', 'simulation', level, summary, values)
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()
         try:
@@ -294,7 +313,9 @@ def main(args: list[str] | None = None) -> int:
     # Single-threaded on purpose: the callbacks are short, the lockstep loop has its own
     # thread, and rclpy's MultiThreadedExecutor busy-waits while a callback runs.
     # Bad parameters or unreadable robot/camera/scenario files: one line, exit 2.
-    return run_node(SimNode, DESCRIPTION, PARAMS, args, errors=(ValueError, OSError))
+    return run_node(
+        SimNode, DESCRIPTION, PARAMS, args, errors=(ValueError, OSError), name='glory_sim'
+    )
 
 
 if __name__ == '__main__':

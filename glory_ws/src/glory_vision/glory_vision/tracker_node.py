@@ -15,8 +15,8 @@ seen); the identity when unknown. TrackerStatus.orientation_confidence tells whi
 
 Parameters: one table, ``glory_vision.tracker_params.PARAMS`` (``--help`` prints it); its
 dynamic rows (``tracker_params.DYNAMIC``) change with ``ros2 param set`` from the next frame.
-Images are processed on a worker thread (the executor keeps taking frames meanwhile); SIGINT
-stops that thread before the context is shut down (``run_node(orderly_sigint=True)``).
+Images (KEEP_LAST 1: the newest, never a queue) go to a worker thread; SIGINT stops that
+thread before the context is shut down (``run_node(orderly_sigint=True)``).
 """
 
 from __future__ import annotations
@@ -28,11 +28,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, QuaternionStamped
 from glory_common.node import DiagLevel, declare, diag_status, retime, run_node
 from glory_common.params import Changes
+from glory_common.qos import NEWEST
 from glory_common.rotations import matrix_to_quat_xyzw, quat_xyzw_to_matrix, yaw_to_quat_xyzw
 from glory_msgs.msg import TrackerStatus
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 
 from .ball import load_ball
@@ -53,9 +54,9 @@ class TrackerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         p = self.values = declare(self, PARAMS, self._on_params)
-        image_qos = qos_profile_sensor_data
+        image_qos = NEWEST  # the newest frame, never a queue (KEEP_LAST 1; and the slot below)
         if p['image_reliability'] == 'reliable':
-            image_qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+            image_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
         if not p['source']:
             # First, so that DDS matches it with the camera while the rest is built (a
             # respawned tracker's first frame comes sooner); frames are taken once spinning.
@@ -303,4 +304,5 @@ def main(args=None) -> int:
         args,
         errors=(SourceError, FileNotFoundError, ValueError, TrackerConfigError),
         orderly_sigint=True,
+        name=NODE_NAME,
     )
