@@ -70,11 +70,13 @@ def rollouts(
 ) -> Rollouts:
     """Simulate every candidate from every world ((model at the trigger, rolling resistance
     N m s/rad)) for ``horizon_s`` (s; at least the longest candidate) and return the figures
-    (`Rollouts`). While statuses play, one integrator step spans ``stride`` statuses with
-    the mass properties averaged over them (the COM moves 0.03 mm a status: ``stride`` 5
-    moves the predicted track by well under a millimetre, `test_stop_sequence.py`); once
-    every candidate's statuses are done the weights are frozen and the batch steps
-    ``settle_dt`` at a time (RK4 on a pendulum of a period of seconds)."""
+    (`Rollouts`). While statuses play, one integrator step spans ``stride`` statuses, its
+    three RK4 stages taking the mass properties of the weights' path at the step's start,
+    middle and end (the staircase of steps as the line through its treads' middles: a run
+    moves each weight at a constant rate); once every candidate's statuses are done the
+    weights are frozen and the batch steps ``settle_dt`` at a time (RK4 on a pendulum of a
+    period of seconds). Speeds are the no-slip speed R |omega_h| at each sample (exact at
+    the sample, whatever the step); `test_stop_sequence.py` has the accuracy."""
     n_c, n_w = len(candidates), len(worlds)
     lengths = np.array([sum(c for _, c in runs) for runs in candidates], dtype=int)
     n_status = stride * int(math.ceil(int(lengths.max(initial=0)) / stride))
@@ -93,9 +95,7 @@ def rollouts(
     n_settle = max(1, int(math.ceil((horizon_s - n_status * dt) / settle_dt)))
     R, cs, step_len = p.shell_radius, p.spin_damping, p.step_length
     bases = [_props_basis(m) for m, _ in worlds]
-    P0 = np.stack([b[0] for b in bases])[world]  # (N W, 10)
-    A = np.stack([b[1] for b in bases])[world]  # (N W, 4, 10)
-    Bq = np.stack([b[2] for b in bases])[world]
+    basis = tuple(np.stack([b[i] for b in bases])[world] for i in range(3))
     g = tuple(np.array([m.gravity_at(*m.position) for m, _ in worlds])[world].T)  # 3 x (N W)
     cr = np.array([c for _, c in worlds], dtype=float)[world]
     x = tuple(
@@ -103,58 +103,81 @@ def rollouts(
         for i in range(9)
     )
     steps = np.array([m.steps for m, _ in worlds], dtype=float)[world]
-    n_fine = n_status // stride
-    horizon = n_fine + n_settle
-    xy = np.empty((horizon + 1, n_c * n_w, 2))
-    t = np.zeros(horizon + 1)
-    xy[0, :, 0], xy[0, :, 1] = x[0], x[1]
-    # weight positions after each status (m), (N W, n_status + 1, 4)
+    # weight positions after each status (m), (N W, n_status + 2, 4): then frozen
+    moves = np.cumsum(status[cand], axis=1)
     d_all = step_len * (
         steps[:, None, :]
-        + np.concatenate([np.zeros((n_c * n_w, 1, 4)), np.cumsum(status[cand], axis=1)], axis=1)
+        + np.concatenate([np.zeros((n_c * n_w, 1, 4)), moves, moves[:, -1:]], axis=1)
     )
-
-    def props(d: np.ndarray, d2: np.ndarray) -> tuple:
-        Pm = P0 + np.einsum('bi,bij->bj', d, A) + np.einsum('bi,bij->bj', d2, Bq)
-        return tuple(Pm[:, j] for j in range(10))
-
+    # the path through the treads' middles: at status boundary j, (d_j + d_(j+1)) / 2
+    d_mid = 0.5 * (d_all[:, :-1] + d_all[:, 1:])
+    n_fine = n_status // stride
+    horizon = n_fine + n_settle
+    xs = [x]
+    t = np.zeros(horizon + 1)
     for k in range(n_fine):
-        w = d_all[:, k * stride + 1 : (k + 1) * stride + 1]
-        P = props(w.mean(axis=1), (w * w).mean(axis=1))
-        x = dynamics.rkmk4_array(x, stride * dt, P, g, R, cr, cs)
-        xy[k + 1, :, 0], xy[k + 1, :, 1] = x[0], x[1]
+        j = k * stride
+        if stride == 1:  # the static level exactly: the weights jump, then stay (Model.step)
+            P0 = Pm = P1 = _props(basis, d_all[:, j + 1])
+        else:
+            P0, Pm, P1 = (_props(basis, d_mid[:, i]) for i in (j, j + stride // 2, j + stride))
+        if stride % 2 and stride > 1:  # an odd stride: the middle between two boundaries
+            Pm = _props(basis, 0.5 * (d_mid[:, j + stride // 2] + d_mid[:, j + stride // 2 + 1]))
+        x = dynamics.rkmk4(
+            x,
+            stride * dt,
+            P0,
+            Pm,
+            P1,
+            None,
+            None,
+            None,
+            g,
+            R,
+            cr,
+            cs,
+            dynamics._qmul_exp_array,
+            np.sqrt,
+        )
+        xs.append(x)
         t[k + 1] = t[k] + stride * dt
-    d = d_all[:, -1]
-    P = props(d, d * d)
+    P = _props(basis, d_all[:, -1])
     for k in range(n_fine, horizon):
         x = dynamics.rkmk4_array(x, settle_dt, P, g, R, cr, cs)
-        xy[k + 1, :, 0], xy[k + 1, :, 1] = x[0], x[1]
+        xs.append(x)
         t[k + 1] = t[k] + settle_dt
+    return _figures(xs, t, lengths[cand] * dt, P, R, (n_c, n_w))
+
+
+def _props(basis: tuple[np.ndarray, np.ndarray, np.ndarray], d: np.ndarray) -> tuple:
+    """The props tuple (10 arrays over the batch) for weight positions ``d`` (B, 4), m."""
+    P0, A, Bq = basis
+    Pm = P0 + np.einsum('bi,bij->bj', d, A) + np.einsum('bi,bij->bj', d * d, Bq)
+    return tuple(Pm[:, j] for j in range(10))
+
+
+def _figures(
+    xs: list[tuple], t: np.ndarray, t_end: np.ndarray, P: tuple, R: float, shape: tuple
+) -> Rollouts:
+    """`Rollouts` from the sampled states ``xs`` at times ``t`` (s); ``t_end``: each
+    element's time of its last status, s; ``P``: the final props; ``R``: radius, m."""
+    X = np.array(xs)  # (T + 1, 9, B)
+    horizon = len(t) - 1
+    xy = X[:, 0:2].transpose(0, 2, 1)  # (T + 1, B, 2)
+    vel = _velocity(X, R)  # (T + 1, B, 2)
+    speed = np.hypot(vel[..., 0], vel[..., 1])
     disp = np.hypot(xy[:, :, 0] - xy[0, :, 0], xy[:, :, 1] - xy[0, :, 1])
-    speed = np.hypot(*np.diff(xy, axis=0).transpose(2, 0, 1)) / np.diff(t)[:, None]
-    slow = speed < REST_SPEED
-    rest = np.where(slow.any(axis=0), np.argmax(slow, axis=0), horizon)
-    rest_s = t[rest]
+    rest, rest_s, xr = _first_rest(xy, vel, t)
     idx = np.arange(horizon + 1)[:, None]
-    b_all = np.arange(n_c * n_w)
-    xr = xy[np.minimum(rest + 1, horizon), b_all]  # the position at rest
-    after = np.where(idx >= rest + 1, np.hypot(*(xy - xr).transpose(2, 0, 1)), 0.0).max(axis=0)
-    end = -(-lengths[cand] // stride)  # the sample at (or just after) the last status
-    xe = xy[end, b_all]
+    after = np.where(idx >= rest, np.hypot(*(xy - xr).transpose(2, 0, 1)), 0.0).max(axis=0)
+    # the position when the last status ends, on the path between its two samples
+    end = np.clip(np.searchsorted(t, t_end - 1e-9), 1, horizon)
+    xe = _hermite(xy, vel, t, end, (t_end - t[end - 1]) / (t[end] - t[end - 1]))
     post = np.where(idx >= end, np.hypot(*(xy - xe).transpose(2, 0, 1)), 0.0).max(axis=0)
     # the COM at the end in the map frame (body COM rotated by the final quaternion)
     M = P[0]
     c_body = np.stack([P[1] / M, P[2] / M, P[3] / M])
-    qw, qx, qy, qz = x[2], x[3], x[4], x[5]
-    rot = np.array(
-        [
-            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)],
-            [2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)],
-            [2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)],
-        ]
-    )
-    c_world = np.einsum('ijb,jb->ib', rot, c_body)
-    shape = (n_c, n_w)
+    c_world = np.einsum('ijb,jb->ib', _rotation(X[-1, 2:6]), c_body)
     return Rollouts(
         distance=disp.max(axis=0).reshape(shape),
         rest_s=rest_s.reshape(shape),
@@ -164,6 +187,72 @@ def rollouts(
         com_h=np.hypot(c_world[0], c_world[1]).reshape(shape),
         com_depth=(-c_world[2]).reshape(shape),
         horizon_s=float(t[-1]),
+    )
+
+
+def _rotation(q: np.ndarray) -> np.ndarray:
+    """Body -> map rotation matrices (3, 3, ...) of quaternions q = (w, x, y, z) (4, ...)."""
+    qw, qx, qy, qz = q
+    return np.array(
+        [
+            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)],
+            [2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)],
+            [2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)],
+        ]
+    )
+
+
+def _velocity(X: np.ndarray, R: float) -> np.ndarray:
+    """The centre's map velocity (T, B, 2), m/s, of sampled states X (T, 9, B) by no slip:
+    v = omega_map x (0, 0, R)."""
+    rot = _rotation(X[:, 2:6].transpose(1, 0, 2))  # (3, 3, T, B)
+    w = np.einsum('ijtb,jtb->itb', rot[:2], X[:, 6:9].transpose(1, 0, 2))  # (2, T, B)
+    return np.stack([R * w[1], -R * w[0]], axis=-1)
+
+
+REST_GRID = np.linspace(0.0, 1.0, 21)  # fractions of a sample interval searched for the rest
+
+
+def _first_rest(
+    xy: np.ndarray, vel: np.ndarray, t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per element: the first sample after the first rest (horizon if none), the rest's
+    time s and position (B, 2) m. Between two samples the path is taken as the cubic Hermite
+    through both ends' positions and velocities: the rest is its first point slower than
+    REST_SPEED (so a pendulum's turning point between coarse samples is found)."""
+    horizon = len(t) - 1
+    h = np.diff(t)[None, :, None, None]  # (1, T, 1, 1)
+    x0, x1 = xy[None, :-1], xy[None, 1:]  # (1, T, B, 2)
+    v0, v1 = vel[None, :-1] * h, vel[None, 1:] * h
+    s = REST_GRID[:, None, None, None]  # (G, 1, 1, 1)
+    dv = (6 * s**2 - 6 * s) * (x0 - x1) + (3 * s**2 - 4 * s + 1) * v0 + (3 * s**2 - 2 * s) * v1
+    slow = np.hypot(dv[..., 0], dv[..., 1]) < REST_SPEED * h[..., 0]  # (G, T, B)
+    hit = slow.any(axis=0)  # (T, B): a rest inside interval k - 1 -> k
+    found = hit.any(axis=0)
+    k = np.where(found, np.argmax(hit, axis=0) + 1, horizon)
+    b = np.arange(xy.shape[1])
+    si = REST_GRID[np.argmax(slow[:, k - 1, b], axis=0)]  # the first slow grid point there
+    pos = _hermite(xy, vel, t, k, si)
+    hk = t[k] - t[k - 1]
+    rest_s = np.where(found, t[k - 1] + si * hk, t[-1])
+    xr = np.where(found[:, None], pos, xy[-1])
+    return k, rest_s, xr
+
+
+def _hermite(
+    xy: np.ndarray, vel: np.ndarray, t: np.ndarray, k: np.ndarray, s: np.ndarray
+) -> np.ndarray:
+    """Positions (B, 2), m, at the fraction ``s`` (B,) of each element's interval from sample
+    k - 1 to k (``k`` (B,)) on the cubic Hermite path through both ends' positions and
+    velocities (``xy``, ``vel``: (T + 1, B, 2); ``t``: (T + 1,) s)."""
+    b = np.arange(xy.shape[1])
+    h = (t[k] - t[k - 1])[:, None]
+    s = np.asarray(s, dtype=float)[:, None]
+    return (
+        (2 * s**3 - 3 * s**2 + 1) * xy[k - 1, b]
+        + (s**3 - 2 * s**2 + s) * vel[k - 1, b] * h
+        + (-2 * s**3 + 3 * s**2) * xy[k, b]
+        + (s**3 - s**2) * vel[k, b] * h
     )
 
 

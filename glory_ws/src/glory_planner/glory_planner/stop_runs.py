@@ -168,13 +168,15 @@ def _legs_to_runs(legs: list[list[int]]) -> list[Run]:
     status = np.zeros((total, 4), dtype=np.int64)
     for i, a, n, d in legs:
         status[a : a + n, i] = d
-    runs: list[Run] = []
-    for row in status:
-        st = tuple(int(v) for v in row)
-        if runs and runs[-1][0] == st:
-            runs[-1] = (st, runs[-1][1] + 1)
-        else:
-            runs.append((st, 1))  # type: ignore[arg-type]
+    if not total:
+        return []
+    # a run starts where the status changes (numpy: no per-step Python loop)
+    starts = np.concatenate([[0], 1 + np.nonzero(np.any(status[1:] != status[:-1], axis=1))[0]])
+    counts = np.diff(np.concatenate([starts, [total]]))
+    runs: list[Run] = [
+        (tuple(int(v) for v in status[a]), int(c))  # type: ignore[misc]
+        for a, c in zip(starts, counts, strict=True)
+    ]
     return split_long(runs)
 
 
@@ -184,23 +186,37 @@ def fit_runs(runs: list[Run], previous: Status) -> list[Run] | None:
     motor; its motors that differ move a few steps more or less. None if no merge is legal."""
     runs = [r for r in runs if r[1] > 0]
     while len(runs) > MAX_RUNS:
-        done = False
-        for k in sorted(range(len(runs)), key=lambda j: runs[j][1]):
-            for nb in sorted((k - 1, k + 1), key=lambda j: _differ(runs, k, j)):
-                if not 0 <= nb < len(runs):
-                    continue
-                trial = [*runs[:k], *runs[k + 1 :]]
-                j = nb if nb < k else nb - 1
-                trial[j] = (trial[j][0], trial[j][1] + runs[k][1])
-                trial = _join(trial)
-                if _no_reversal(trial, previous):
-                    runs, done = trial, True
-                    break
-            if done:
-                break
-        if not done:
+        merged = _merge_shortest(runs, previous)
+        if merged is None:
             return None
+        runs = merged
     return runs
+
+
+def _merge_shortest(runs: list[Run], previous: Status) -> list[Run] | None:
+    """One merge of `fit_runs` (the shortest run that can be merged legally), or None.
+    Removing run k only replaces the pairs (k - 1, k) and (k, k + 1) by (k - 1, k + 1), so
+    a merge is legal when no other pair reverses and that new pair does not."""
+    statuses = [previous, *(s for s, _ in runs)]  # statuses[i + 1] is run i
+    bad = {i for i in range(len(runs)) if _reverses(statuses[i], statuses[i + 1])}
+    for k in sorted(range(len(runs)), key=lambda j: runs[j][1]):
+        if bad - {k, k + 1}:
+            continue  # another pair reverses whatever merges here
+        for nb in sorted((k - 1, k + 1), key=lambda j: _differ(runs, k, j)):
+            if not 0 <= nb < len(runs):
+                continue
+            if k + 1 < len(runs) and _reverses(statuses[k], statuses[k + 2]):
+                continue
+            trial = [*runs[:k], *runs[k + 1 :]]
+            j = nb if nb < k else nb - 1
+            trial[j] = (trial[j][0], trial[j][1] + runs[k][1])
+            return _join(trial)
+    return None
+
+
+def _reverses(a: Status, b: Status) -> bool:
+    """A motor goes from 1 to -1 (or back) from status a to status b."""
+    return any(x * y < 0 for x, y in zip(a, b, strict=True))
 
 
 def _differ(runs: list[Run], k: int, j: int) -> int:
@@ -217,15 +233,6 @@ def _join(runs: list[Run]) -> list[Run]:
         else:
             out.append((st, c))
     return out
-
-
-def _no_reversal(runs: list[Run], previous: Status) -> bool:
-    prev = previous
-    for st, _ in runs:
-        if any(a * b < 0 for a, b in zip(st, prev, strict=True)):
-            return False
-        prev = st
-    return True
 
 
 def extremes(ideal: np.ndarray) -> np.ndarray:

@@ -51,6 +51,7 @@ from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
 from .motor import MOTOR_MOVEMENT, allowed_mask
 from .robot import RobotConstants
 from .stop_batch import Rollouts, costs, rollouts
+from .stop_ideal import ideal_brake
 from .stop_runs import (
     FRACTIONS,
     HOLD,
@@ -73,8 +74,9 @@ from .stop_runs import (
 # symmetric (the graph's estimate is right early in the mission, the in-process one 25 % high)
 FRICTION_FACTORS = (-1.0, 1.0)
 HORIZON_S = 8.0  # s simulated from the trigger (a 6-10 s pendulum swings back in it)
-STRIDE = 5  # statuses per integrator step of the batched rollouts (stop_batch.rollouts)
-SETTLE_DT = 0.2  # s, the integrator step once the weights are frozen (stop_batch.rollouts)
+STRIDE = 25  # statuses per integrator step of the batched rollouts (stop_batch.rollouts)
+IDEAL_HOLD = 5  # steps each decision of the ideal brake is held (stop_ideal.ideal_brake)
+SETTLE_DT = 0.5  # s, the integrator step once the weights are frozen (stop_batch.rollouts)
 EQUILIBRIUM_STEP = 0.01  # m: rest positions moved by multiples of this (candidates)
 EQUILIBRIUM_SHIFTS = (-3, -2, -1, 1, 2)
 REFINE_STEPS = (-8, -3, 3, 8)  # a run made this many steps longer (local search)
@@ -307,28 +309,12 @@ class StopSequencer:
         """The weight steps (n + 1, 4) of the planner's own closed-loop brake (desired
         velocity 0, the final COM ``depth`` below the centre) simulated on the model from the
         trigger state, one row per step, until at rest with the weights settled; and the
-        orientation at its end (3, 3), body -> map."""
-        twin = start.clone()
-        prev = np.zeros(4, dtype=np.int8)
-        steps = np.array(twin.steps, dtype=np.int64)
-        rows = [steps.copy()]
-        view = _ModelView(st)
-        still = 0
-        for _ in range(MAX_STEPS):
-            view.look(twin)
-            allowed = allowed_mask(prev, steps, self.lo, self.hi)
-            s = MOTOR_MOVEMENT[strategy.decide(view, np.zeros(2), steps, allowed)]
-            if s.any():
-                twin.apply_command(tuple(int(d) for d in s))
-            twin.step()
-            steps = steps + s
-            prev = s
-            rows.append(steps.copy())
-            vx, vy, _ = twin.velocity
-            still = still + 1 if (not s.any() and math.hypot(vx, vy) < 0.002) else 0
-            if still >= 10:
-                break
-        return np.array(rows), quat_wxyz_to_matrix(twin.quat)
+        orientation at its end (3, 3), body -> map (`stop_ideal.ideal_brake`: a decision
+        every ``IDEAL_HOLD`` steps)."""
+        estimate = (np.asarray(st.bias), float(st.friction), np.asarray(st.disturbance))
+        return ideal_brake(
+            start, strategy, estimate, (self.lo, self.hi), MAX_STEPS, hold=IDEAL_HOLD
+        )
 
     def from_waypoints(
         self, start_steps: np.ndarray, points: list[np.ndarray], previous: Status = HOLD
@@ -377,8 +363,8 @@ class StopSequencer:
                 sent.append(cmd)
                 steps = steps + s
                 prev = s
-        for _ in range(int(round(self.cfg.stop_lead_time * self.step_rate))):
-            m.step()
+        if self.cfg.stop_lead_time > 0:  # the weights frozen: one RK4 step is exact to a um
+            m.step(self.cfg.stop_lead_time)
         return m, sent
 
     def shift_steps(self, st: StopState, R_end: np.ndarray, com_z: float) -> np.ndarray:

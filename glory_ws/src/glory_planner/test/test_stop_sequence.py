@@ -18,7 +18,13 @@ from glory_planner.stop_runs import (
     matched_runs,
     move_runs,
 )
-from glory_planner.stop_sequence import StopSequenceConfig, cruise_for, renewal_periods
+from glory_planner.stop_sequence import (
+    SETTLE_DT,
+    STRIDE,
+    StopSequenceConfig,
+    cruise_for,
+    renewal_periods,
+)
 from glory_sim.model import Disturbances, Model, make_params
 import numpy as np
 import pytest
@@ -115,13 +121,30 @@ def test_batched_rollouts_equal_the_model_stepped_one_by_one():
     c = a.com_world()
     assert r.com_h[0, 0] == pytest.approx(math.hypot(c[0], c[1]), abs=1e-9)
     assert r.com_depth[0, 0] == pytest.approx(-c[2], abs=1e-9)
-    # five statuses per integrator step (what the sequencer uses): within a millimetre
-    runs = [*runs[:-1], ((-1, -1, 1, 1), 48)]  # 180 statuses: the same horizon for both
-    coarse = rollouts([(m, 0.77)], [runs], 6.0, stride=5)
-    fine = rollouts([(m, 0.77)], [runs], 6.0)
+    # what the sequencer uses (STRIDE statuses per integrator step): within a millimetre
+    runs = [*runs[:-1], ((-1, -1, 1, 1), 50)]  # 200 statuses: the same horizon for both
+    coarse = rollouts([(m, 0.77)], [runs], 6.0, stride=STRIDE, settle_dt=SETTLE_DT)
+    fine = rollouts([(m, 0.77)], [runs], 6.0, settle_dt=0.01)
     assert coarse.horizon_s == pytest.approx(fine.horizon_s)
     assert abs(coarse.distance - fine.distance).max() < 1e-3
-    assert abs(coarse.after_rest - fine.after_rest).max() < 2e-3
+    assert abs(coarse.post - fine.post).max() < 1e-3
+
+
+def test_coarse_rollouts_of_a_real_stop_find_its_rest_between_the_samples():
+    # the sequencer's choice from a cruise, judged at its step sizes and status by status:
+    # the first rest (a turning point of the pendulum, between two samples 0.5 s apart) and
+    # the roll after it within a few millimetres, so the cost is the fine one's
+    pl, _ = _cruising()
+    st = pl.stop_state()
+    seq = pl.stop_sequencer
+    plan = seq.compute(st)
+    worlds = seq.worlds(st)
+    coarse = rollouts(worlds, [list(plan.runs)], 8.0, stride=STRIDE, settle_dt=SETTLE_DT)
+    fine = rollouts(worlds, [list(plan.runs)], 8.0, settle_dt=0.01)
+    assert np.all(fine.rest_s < 6.0)  # it comes to rest in every world
+    assert abs(coarse.rest_s - fine.rest_s).max() < 0.05
+    for name in ('distance', 'after_rest', 'post'):
+        assert abs(getattr(coarse, name) - getattr(fine, name)).max() < 2e-3, name
 
 
 def test_the_loss_is_predicted_half_a_renewal_after_the_sequence_is_on_the_robot():
