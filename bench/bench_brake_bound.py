@@ -101,6 +101,36 @@ def optimise(v0, h0, z0, sigma, r_max, G, k, R, settle: bool):
     return (x, t) if c < 10.0 else (math.inf, math.inf)
 
 
+CRUISE_Z = -0.0045  # m: the planner's cruise COM (cruise_com_depth) with margin, the rows used
+REACTION = 0.15  # s: pose_timeout, the shortest reaction to a camera loss
+
+
+def bound(
+    speed: float,
+    reaction: float = REACTION,
+    cruise_z: float = CRUISE_Z,
+    settle: bool = False,
+    worst: bool = True,
+) -> tuple[float, float]:
+    """The fastest brake from ``speed`` (m/s) at the loss: (distance m, time s), including
+    the ``reaction`` (s) rolled at the cruise; the slew of the worst direction (the
+    inradius; ``worst=False``: the best, along a cube axis), the cruise COM ``cruise_z``
+    (m, < 0 below the centre); ``settle``: the COM also back over the contact point at the
+    stop (a rest the ball stays in). The issue 24 target is 1.1 x the distance of
+    ``bound(V)`` (bench_faults.py prints it per case)."""
+    rb = RobotConstants.from_params()
+    p = rb.params
+    c = p.rolling_resistance
+    per = rb.weight_mass * rb.step / rb.mass
+    half = rb.weight_mass / rb.mass * 0.5 * (p.travel_max - p.travel_min)
+    cube = 4.0 / math.sqrt(3.0)
+    sig = (rb.rho if worst else cube) * per * p.max_step_rate
+    h0 = c * speed / (rb.mass * rb.gravity * rb.R)
+    k = c / rb.inertia_contact
+    x, t = optimise(speed, h0, cruise_z, sig, cube * half, rb.accel_gain(), k, rb.R, settle)
+    return x + speed * reaction, t + reaction
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--speed', type=float, default=0.212, help='cruise speed at the loss, m/s')

@@ -8,7 +8,9 @@ camera is lost at cruise (every fix dropped for the rest of the run: the tracker
 with --decoy, every fix is replaced by a stripeless decoy 1 m away of confidence 0.2. Prints
 per case, on ground truth: speed at the loss, time and distance to rest (speed < 1 cm/s),
 drift after rest (largest displacement from the rest point until the end, which includes the
-weights freezing after dead_reckoning_time). Issue 13's targets: 0.25 m, 4 s, 2 cm.
+weights freezing after dead_reckoning_time), and beside the distance the fastest brake the
+steppers allow from that speed (bench_brake_bound.bound: worst slew, the cruise COM 4.5 mm
+low, 0.15 s reaction) and the ratio. Issue 24's targets: within 1.1 x that bound, 4 s, 2 cm.
 
 --oracle v,c,d,b is a diagnostic of what limits the stop: at the loss the planner's estimate
 of the velocity (v), rolling resistance (c), floor disturbance (d, the floor's pull
@@ -33,6 +35,7 @@ from dataclasses import replace
 import math
 from pathlib import Path
 
+from bench_brake_bound import bound  # the fastest brake the steppers allow (worst slew)
 from glory_planner import mission
 from glory_planner.estimator import Estimator
 from glory_planner.mission import MissionSpec, disturbed_spec, run_mission, stop_figures
@@ -45,8 +48,9 @@ ROOT = Path(__file__).resolve().parents[1]
 BEGIN, END = '<!-- bench_faults:begin -->', '<!-- bench_faults:end -->'
 HEADER = (
     '| case | robot | speed at loss m/s | time to rest s | distance to rest m '
-    '| drift after rest cm |\n|---|---|---|---|---|---|'
+    '| bound m (ratio) | drift after rest cm |\n|---|---|---|---|---|---|---|'
 )
+RATIO = 1.1  # issue 24: at rest within 1.1 x the bound (bench_brake_bound.bound, worst slew)
 
 
 def loss_time(spec: MissionSpec, cfg: PlannerConfig, after: float = 0.5) -> float | None:
@@ -169,7 +173,7 @@ def main() -> None:
     )
     print(
         f'{"case":14s} {"t_loss s":>8s} {"v m/s":>6s} {"rest s":>7s} {"dist m":>7s} '
-        f'{"drift cm":>8s}  robot'
+        f'{"bound m":>7s} {"ratio":>5s} {"drift cm":>8s}  robot'
     )
     rows = []
     table = [HEADER]
@@ -189,7 +193,8 @@ def main() -> None:
             replace(spec, events=(ev,), duration=t_loss + AFTER, stop_when_settled=0), cfg
         )
         f = stop_figures(r, t_loss)
-        rows.append(f)
+        b = float(bound(f.speed_at_event)[0])
+        rows.append((f, b))
         robot = (
             f'COM offset {np.round(np.asarray(spec.com_offset) * 1000, 1).tolist()} mm, '
             f'friction x{spec.friction_factor:g}, slope {math.degrees(spec.floor_max_slope):g}'
@@ -197,21 +202,28 @@ def main() -> None:
         )
         print(
             f'{name:14s} {t_loss:8.2f} {f.speed_at_event:6.3f} {f.time_to_rest:7.2f} '
-            f'{f.distance_to_rest:7.3f} {f.drift_after_rest * 100:8.1f}  {robot}'
+            f'{f.distance_to_rest:7.3f} {b:7.3f} {f.distance_to_rest / b:5.2f} '
+            f'{f.drift_after_rest * 100:8.1f}  {robot}'
         )
         table.append(
             f'| {name} | {robot} | {f.speed_at_event:.3f} | {f.time_to_rest:.2f} | '
-            f'{f.distance_to_rest:.3f} | {f.drift_after_rest * 100:.1f} |'
+            f'{f.distance_to_rest:.3f} | {b:.3f} ({f.distance_to_rest / b:.2f}) | '
+            f'{f.drift_after_rest * 100:.1f} |'
         )
     if rows:
-        d = np.array([f.distance_to_rest for f in rows])
-        t = np.array([f.time_to_rest for f in rows])
-        w = np.array([f.drift_after_rest for f in rows])
+        d = np.array([f.distance_to_rest for f, _ in rows])
+        q = d / np.array([b for _, b in rows])
+        t = np.array([f.time_to_rest for f, _ in rows])
+        w = np.array([f.drift_after_rest for f, _ in rows])
+        n = len(rows)
         print(
-            f'{len(rows)} cases: distance to rest median {np.median(d):.3f} max {d.max():.3f} m'
-            f' (target 0.25); time to rest median {np.median(t):.2f} max {t.max():.2f} s '
-            f'(target 4); drift after rest median {np.median(w) * 100:.1f} max '
-            f'{w.max() * 100:.1f} cm (target 2)'
+            f'{n} cases: distance to rest median {np.median(d):.3f} max {d.max():.3f} m, '
+            f'/ bound median {np.median(q):.2f} max {q.max():.2f} ({int(np.sum(q <= RATIO))} '
+            f'of {n} within {RATIO:g} x); time to rest median {np.median(t):.2f} max '
+            f'{t.max():.2f} s ({int(np.sum(t <= 4.0))} of {n} within 4 s); drift after rest '
+            f'median {np.median(w) * 100:.1f} max {w.max() * 100:.1f} cm '
+            f'({int(np.sum(w < 0.02))} of {n} under 2 cm); all three in '
+            f'{int(np.sum((q <= RATIO) & (t <= 4.0) & (w < 0.02)))} of {n}'
         )
     if args.doc:
         doc = Path(args.doc)
