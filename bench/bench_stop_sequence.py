@@ -27,6 +27,7 @@ from dataclasses import replace
 import math
 import time
 
+from bench_faults import with_setting  # the one --set parser of the planner benches
 from glory_planner.mission import MissionSpec, disturbed_spec, run_mission
 from glory_planner.planner import PlannerConfig
 from glory_planner.stop_sequence import StopSequenceConfig
@@ -82,11 +83,27 @@ def main() -> None:
         metavar='NAME=VALUE',
         help='StopSequenceConfig fields, e.g. stop_settle_time=2.0',
     )
+    ap.add_argument(
+        '--planner-set',
+        action='append',
+        default=[],
+        metavar='NAME=VALUE',
+        help='a PlannerConfig field (estimator.x, closed_loop.x), e.g. '
+        'estimator.disturbance_prior=0.002 (bench_faults.with_setting)',
+    )
+    ap.add_argument(
+        '--no-disturbed',
+        action='store_true',
+        help='only the Sec. 6.2 sections (e.g. with a planner told the floor is level)',
+    )
     args = ap.parse_args()
     DELAY = args.delay
     over = {k: float(v) if '.' in v else int(v) for k, v in (a.split('=') for a in args.set)}
     CONFIG = PlannerConfig(stop_sequence=StopSequenceConfig(**over))
-    print(f'stop sequence settings: {CONFIG.stop_sequence}\n')
+    for item in args.planner_set:
+        CONFIG = with_setting(CONFIG, item)
+    print(f'stop sequence settings: {CONFIG.stop_sequence}')
+    print(f'planner settings changed: {", ".join(args.planner_set) or "none"}\n')
     t0 = time.time()
     results = []
     print('## 1. Sec. 6.2 mission, loss in the cruise\n')
@@ -119,7 +136,7 @@ def main() -> None:
     print('\n## 2. Disturbed robots (disturbed_spec, goals at least 1.5 m away), loss at 6 s\n')
     print(HEAD)
     seeds = [s for s in range(40) if math.hypot(*disturbed_spec(s).goal) > 1.5]
-    for seed in seeds[: 2 if args.quick else 6]:
+    for seed in [] if args.no_disturbed else seeds[: 2 if args.quick else 6]:
         spec = disturbed_spec(seed)
         f = one(spec, 6.0, True)
         b = one(spec, 6.0, False)

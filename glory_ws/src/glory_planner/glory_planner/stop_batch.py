@@ -103,14 +103,20 @@ def rollouts(
         for i in range(9)
     )
     steps = np.array([m.steps for m, _ in worlds], dtype=float)[world]
-    # weight positions after each status (m), (N W, n_status + 2, 4): then frozen
-    moves = np.cumsum(status[cand], axis=1)
-    d_all = step_len * (
-        steps[:, None, :]
-        + np.concatenate([np.zeros((n_c * n_w, 1, 4)), moves, moves[:, -1:]], axis=1)
-    )
-    # the path through the treads' middles: at status boundary j, (d_j + d_(j+1)) / 2
-    d_mid = 0.5 * (d_all[:, :-1] + d_all[:, 1:])
+    # each candidate's weight moves after each status (steps), (N, n_status + 2, 4): frozen
+    # after its last; the batch's weight positions (m) are taken where a step needs them
+    moves = np.cumsum(status, axis=1)
+    moves = np.concatenate([np.zeros((n_c, 1, 4)), moves, moves[:, -1:]], axis=1)
+
+    def d_after(j: int) -> np.ndarray:  # after status j - 1 (j = 0: at the trigger)
+        return step_len * (steps + moves[cand, j])
+
+    def d_mid(j: float) -> np.ndarray:  # the treads' middle line at status boundary j
+        a = int(math.floor(j))
+        if j == a:
+            return step_len * (steps + 0.5 * (moves[cand, a] + moves[cand, a + 1]))
+        return 0.5 * (d_mid(a) + d_mid(a + 1))
+
     n_fine = n_status // stride
     horizon = n_fine + n_settle
     xs = [x]
@@ -118,11 +124,9 @@ def rollouts(
     for k in range(n_fine):
         j = k * stride
         if stride == 1:  # the static level exactly: the weights jump, then stay (Model.step)
-            P0 = Pm = P1 = _props(basis, d_all[:, j + 1])
+            P0 = Pm = P1 = _props(basis, d_after(j + 1))
         else:
-            P0, Pm, P1 = (_props(basis, d_mid[:, i]) for i in (j, j + stride // 2, j + stride))
-        if stride % 2 and stride > 1:  # an odd stride: the middle between two boundaries
-            Pm = _props(basis, 0.5 * (d_mid[:, j + stride // 2] + d_mid[:, j + stride // 2 + 1]))
+            P0, Pm, P1 = (_props(basis, d_mid(i)) for i in (j, j + 0.5 * stride, j + stride))
         x = dynamics.rkmk4(
             x,
             stride * dt,
@@ -141,7 +145,7 @@ def rollouts(
         )
         xs.append(x)
         t[k + 1] = t[k] + stride * dt
-    P = _props(basis, d_all[:, -1])
+    P = _props(basis, d_after(n_status + 1))
     for k in range(n_fine, horizon):
         x = dynamics.rkmk4_array(x, settle_dt, P, g, R, cr, cs)
         xs.append(x)

@@ -48,7 +48,7 @@ def ideal_brake(
     estimate: tuple[np.ndarray, float, np.ndarray],
     limits: tuple[int, int],
     max_steps: int,
-    hold: int = 5,
+    hold: int = 3,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The weight steps (n + 1, 4), one row per step, of ``strategy``'s brake to rest from
     the model ``start`` (not changed) deciding every ``hold`` steps, until at rest with the
@@ -57,8 +57,8 @@ def ideal_brake(
     decides with; ``limits``: the travel (lo, hi) in steps the weights stay inside."""
     p = start.params
     dt = start.dt
-    h = hold * dt
     lo, hi = limits
+    h = hold * dt
     view = _View(*estimate)
     x = (*start.position, *start.quat, *start.omega_body)
     g = start.gravity_at(*start.position)

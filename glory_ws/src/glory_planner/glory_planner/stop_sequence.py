@@ -75,8 +75,8 @@ from .stop_runs import (
 FRICTION_FACTORS = (-1.0, 1.0)
 HORIZON_S = 8.0  # s simulated from the trigger (a 6-10 s pendulum swings back in it)
 STRIDE = 25  # statuses per integrator step of the batched rollouts (stop_batch.rollouts)
-IDEAL_HOLD = 5  # steps each decision of the ideal brake is held (stop_ideal.ideal_brake)
-SETTLE_DT = 0.5  # s, the integrator step once the weights are frozen (stop_batch.rollouts)
+IDEAL_HOLD = 3  # steps each decision of the ideal brake is held (stop_ideal.ideal_brake)
+SETTLE_DT = 1.0  # s, the integrator step once the weights are frozen (stop_batch.rollouts)
 EQUILIBRIUM_STEP = 0.01  # m: rest positions moved by multiples of this (candidates)
 EQUILIBRIUM_SHIFTS = (-3, -2, -1, 1, 2)
 REFINE_STEPS = (-8, -3, 3, 8)  # a run made this many steps longer (local search)
@@ -313,7 +313,12 @@ class StopSequencer:
         every ``IDEAL_HOLD`` steps)."""
         estimate = (np.asarray(st.bias), float(st.friction), np.asarray(st.disturbance))
         return ideal_brake(
-            start, strategy, estimate, (self.lo, self.hi), MAX_STEPS, hold=IDEAL_HOLD
+            start,
+            strategy,
+            estimate,
+            (self.lo, self.hi),
+            MAX_STEPS,
+            hold=IDEAL_HOLD,
         )
 
     def from_waypoints(
