@@ -112,7 +112,19 @@ def estimate_at_loss(spec: MissionSpec, cfg: PlannerConfig) -> tuple[float, floa
     finally:
         Estimator.set_velocity = set_velocity
     P, Re, v = seen[0]
-    G = r.extra['planner'].robot.accel_gain()
+    return _sigma_e(P, Re, v, r.extra['planner'].robot.accel_gain())
+
+
+def estimate_at(spec: MissionSpec, cfg: PlannerConfig, t: float) -> tuple[float, float]:
+    """The estimator's stated sigma (m) of the equilibrium's COM error along and across the
+    motion at ``t`` s of the mission (where bench_stop_sequence.py's planner dies)."""
+    r = run_mission(replace(spec, duration=t, stop_when_settled=0), cfg)
+    est = r.extra['planner'].est
+    return _sigma_e(est.P, est.R, est.velocity, est.G)
+
+
+def _sigma_e(P: np.ndarray, Re: np.ndarray, v: np.ndarray, G: float) -> tuple[float, float]:
+    """sigma (m) of R_h b + d / G along and across the velocity ``v`` from the covariance P."""
     J = np.zeros((2, P.shape[0]))
     J[:, IB : IB + 3] = Re[:2]
     J[:, ID : ID + 2] = np.eye(2) / G
@@ -183,7 +195,7 @@ def main() -> None:
     cases = [('Sec. 6.2', MissionSpec())]
     cases += [(f'disturbed {s}', disturbed_spec(s)) for s in range(1, args.n + 1)]
     cfg = PlannerConfig()
-    sig = {'priors': [], 'fitted': [], 'known': []}
+    sig = {'priors': [], 'fitted': [], 'known': [], 'death': []}
     for name, spec in cases:
         a = estimate_at_loss(spec, cfg)
         b = estimate_at_loss(*fitted(spec, cfg))
@@ -199,6 +211,22 @@ def main() -> None:
         print(
             f'| {name} | {a[0] * 1e3:.2f} / {a[1] * 1e3:.2f} | '
             f'{b[0] * 1e3:.2f} / {b[1] * 1e3:.2f} | {k or "(a 0.5 deg field)"} |'
+        )
+    print(
+        "\n## 3b. The same at bench_stop_sequence.py's planner deaths (Sec. 6.2 at 5 / 7.4 / "
+        '9.25 s; the disturbed robots at 6 s), mm\n'
+    )
+    print('| case | planner priors | fitted robot |\n|---|---|---|')
+    for name, spec, t in (
+        *((f'Sec. 6.2 at {t:g} s', MissionSpec(), t) for t in (5.0, 7.4, 9.25)),
+        *((f'disturbed seed {s} at 6 s', disturbed_spec(s), 6.0) for s in (1, 4)),
+    ):
+        a = estimate_at(spec, cfg, t)
+        b = estimate_at(*fitted(spec, cfg), t)
+        sig['death'].append(a[0])
+        print(
+            f'| {name} | {a[0] * 1e3:.2f} / {a[1] * 1e3:.2f} | '
+            f'{b[0] * 1e3:.2f} / {b[1] * 1e3:.2f} |'
         )
     print('\n## 4. The bound: 2-sigma half-width of the rest point, 2 R sigma / a, cm\n')
     print(
@@ -218,6 +246,7 @@ def main() -> None:
         s = np.array([x[0] for x in sig[key]])
         rows.append((f'{label}: estimator (median)', float(np.median(s))))
         rows.append((f'{label}: estimator + floor (median)', float(np.median(np.hypot(s, fl)))))
+    rows.append(('planner priors at a planner death (median)', float(np.median(sig['death']))))
     if sig['known']:
         rows.append(('fitted robot, level floor known', float(sig['known'][0][0])))
     for label, s in rows:
