@@ -14,8 +14,9 @@ planner knows now, with glory_sim's `Model` (the one dynamic model) as the predi
    1 + margin times the estimate.
 2. **The ideal brake.** The planner's own closed-loop brake (``ClosedLoopStrategy.decide``,
    desired velocity 0, the COM ``stop_com_depth`` straight below the centre at the end) is
-   simulated from the trigger state until at rest; it dithers (about 150 runs): too many for
-   the link. When no candidate of it fits the travel, the same with 2/3 of the depth.
+   simulated from the trigger state until at rest (``stop_ideal.ideal_brake``, a decision
+   every ``IDEAL_HOLD`` steps); it dithers (about 150 runs): too many for the link. When no
+   candidate of it fits the travel, the same with 2/3 of the depth.
 3. **Candidates** (at most 8 runs of equal statuses, 255 steps each, 500 steps;
    ``stop_runs.py``): each weight's two moves of the ideal (out to its farthest excursion,
    back to its final steps) at the full step rate with the ideal's mean step times
@@ -23,10 +24,11 @@ planner knows now, with glory_sim's `Model` (the one dynamic model) as the predi
    then the best ones with the rest position moved 1-3 cm along the motion (other final
    steps). No reversal, inside the travel (``check_runs``).
 4. **Choice** (``stop_batch.py``: every candidate from every world in one numpy batch of
-   glory_sim's integrator): the cost is the largest distance, three times the roll after the
-   first rest (a pendulum's turning point counts as rest, its swing back counts) or after the
-   last step, the coast and the roll to equilibrium still to come, and lateness of the first
-   rest; the mean over the worlds decides.
+   glory_sim's integrator, ``STRIDE`` statuses per step, ``SETTLE_DT`` once frozen): the
+   cost is the largest distance, three times the roll after the first rest (a pendulum's
+   turning point counts as rest, its swing back counts) or after the last step, the coast
+   and the roll to equilibrium still to come, and lateness of the first rest; the mean over
+   the worlds decides.
 5. **Refinement.** ``stop_refine_rounds`` rounds of local search: every run 3 and 8 steps
    longer and shorter, one batch each; the best variant is kept while it lowers the cost.
 
