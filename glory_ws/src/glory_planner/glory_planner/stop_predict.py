@@ -7,7 +7,8 @@ the planner live on for ``cruise_s`` steering to its reference velocity and then
 robot's watchdog roll ``lead_time`` with the weights frozen (`trigger_state`), in the
 estimate's world and in the worlds of 1 -+ ``stop_friction_margin`` times its rolling
 resistance (`worlds`); and simulates the planner's own closed-loop brake from there until at
-rest (`ideal`: the weight steps the candidates are built from). `StopSequencer` (the
+rest (`ideal`, a decision every ``IDEAL_HOLD`` steps: the weight steps the candidates are
+built from). `StopSequencer` (the
 candidates and the search) derives from it.
 """
 
@@ -24,6 +25,7 @@ import numpy as np
 from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
 from .motor import MOTOR_MOVEMENT, allowed_mask
 from .robot import RobotConstants
+from .stop_ideal import ideal_brake
 from .stop_runs import MAX_STEPS
 from .stop_state import StopState
 
@@ -35,6 +37,7 @@ if TYPE_CHECKING:  # stop_sequence.py holds the settings and derives from this m
 FRICTION_FACTORS = (-1.0, 1.0)
 EQUILIBRIUM_STEP = 0.01  # m: rest positions moved by multiples of this (candidates)
 FALLBACK_DEPTH = 2.0 / 3.0  # of stop_com_depth, when no candidate fits the travel
+IDEAL_HOLD = 3  # steps each decision of the ideal brake is held (stop_ideal.ideal_brake)
 
 
 class StopPredictor:
@@ -107,28 +110,12 @@ class StopPredictor:
         """The weight steps (n + 1, 4) of the planner's own closed-loop brake (desired
         velocity 0, the final COM ``depth`` below the centre) simulated on the model from the
         trigger state, one row per step, until at rest with the weights settled; and the
-        orientation at its end (3, 3), body -> map."""
-        twin = start.clone()
-        prev = np.zeros(4, dtype=np.int8)
-        steps = np.array(twin.steps, dtype=np.int64)
-        rows = [steps.copy()]
-        view = ModelView(st)
-        still = 0
-        for _ in range(MAX_STEPS):
-            view.look(twin)
-            allowed = allowed_mask(prev, steps, self.lo, self.hi)
-            s = MOTOR_MOVEMENT[strategy.decide(view, np.zeros(2), steps, allowed)]
-            if s.any():
-                twin.apply_command(tuple(int(d) for d in s))
-            twin.step()
-            steps = steps + s
-            prev = s
-            rows.append(steps.copy())
-            vx, vy, _ = twin.velocity
-            still = still + 1 if (not s.any() and math.hypot(vx, vy) < 0.002) else 0
-            if still >= 10:
-                break
-        return np.array(rows), quat_wxyz_to_matrix(twin.quat)
+        orientation at its end (3, 3), body -> map (`stop_ideal.ideal_brake`: a decision
+        every ``IDEAL_HOLD`` steps)."""
+        estimate = (np.asarray(st.bias), float(st.friction), np.asarray(st.disturbance))
+        return ideal_brake(
+            start, strategy, estimate, (self.lo, self.hi), MAX_STEPS, hold=IDEAL_HOLD
+        )
 
     def trigger_state(
         self, st: StopState, cruise_s: float | None = None, replay: list | None = None
@@ -161,8 +148,8 @@ class StopPredictor:
                 sent.append(cmd)
                 steps = steps + s
                 prev = s
-        for _ in range(int(round(self.cfg.stop_lead_time * self.step_rate))):
-            m.step()
+        if self.cfg.stop_lead_time > 0:  # the weights frozen: one RK4 step is exact to a um
+            m.step(self.cfg.stop_lead_time)
         return m, sent
 
     def shift_steps(self, st: StopState, R_end: np.ndarray, com_z: float) -> np.ndarray:

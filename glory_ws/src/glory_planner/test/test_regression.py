@@ -33,18 +33,20 @@ def test_sec_6_2_closed_loop_and_its_stop_sequence_are_the_old_code_s():
     assert r.friction_est == pytest.approx(0.7716546570392281, rel=1e-9)
     assert r.top_speed == pytest.approx(0.228511339126419, rel=1e-9)
     assert int(np.sum(r.phase.astype(int))) == 1235  # the phase at every step
+    # the stop sequence: phase A's cheaper rollouts (STRIDE 25, 1 s settling, the ideal brake
+    # deciding every 3 steps; issue 24) choose slightly other runs than the old code's
     plan = m.planner.stop_sequence(0.3)
     assert [(list(s), c) for s, c in plan.runs] == [
         ([0, 0, 1, -1], 1),
-        ([1, -1, 1, -1], 55),
-        ([1, -1, 1, 0], 1),
-        ([1, -1, 1, 1], 40),
-        ([0, -1, 1, 0], 5),
-        ([-1, 0, 0, 0], 1),
-        ([-1, 1, -1, 0], 96),
-        ([0, 0, -1, 0], 20),
+        ([1, -1, 1, -1], 53),
+        ([1, -1, 1, 0], 6),
+        ([1, -1, 1, 1], 43),
+        ([0, -1, 1, 1], 5),
+        ([-1, -1, 0, 0], 1),
+        ([-1, 0, -1, 0], 1),
+        ([-1, 1, -1, 0], 107),
     ]
-    assert plan.outcome.cost == pytest.approx(0.387611442161265, rel=1e-9)
+    assert plan.outcome.cost == pytest.approx(0.38833788565626537, rel=1e-9)
 
 
 def test_sec_6_2_paper_strategy_and_its_stop_are_the_old_code_s():
