@@ -25,7 +25,7 @@ help:
 	@echo 'make setup       create .venv with pinned ROS 2 Jazzy wheels and build glory_msgs'
 	@echo 'make bench       run the benchmarks in bench/ (prints figures)'
 
-setup: $(STAMPS)/packages $(VENV)/bin/ros2
+setup: $(STAMPS)/packages $(STAMPS)/jit $(VENV)/bin/ros2
 
 $(STAMPS)/tools:
 	@bash tools/check_tools.sh $(PYTHON)
@@ -57,6 +57,14 @@ $(STAMPS)/packages: $(PKG_SETUPS) $(STAMPS)/msgs
 	@# byte-compile the editable sources once: with PYTHONDONTWRITEBYTECODE set, every node
 	@# start would otherwise compile every Glory module again (~0.1 s of CPU per process)
 	@$(VPY) -m compileall -q -j 2 glory_ws/src testing > /dev/null
+	@touch $@
+
+# numba's on-disk cache of glory_sim's compiled integrator (glory_sim/model/jit.py), filled
+# here so that no node compiles it on its control path (~2-7 s of CPU once; loading: 0.2 s)
+JIT_SRCS := $(addprefix glory_ws/src/glory_sim/glory_sim/model/,dynamics.py jit.py) \
+	glory_ws/src/glory_common/glory_common/rotations.py
+$(STAMPS)/jit: $(JIT_SRCS) $(STAMPS)/packages
+	@$(VPY) -m glory_sim.model.jit
 	@touch $@
 
 # Glory's `ros2` (glory_cli); the launcher hands over to a real ros2cli when one is present.

@@ -37,6 +37,7 @@ RUN apt-get update \
         ros-jazzy-builtin-interfaces \
         ros-jazzy-ament-index-python \
         python3-numpy \
+        python3-numba \
         python3-opencv \
         python3-serial \
         python3-yaml \

@@ -17,6 +17,7 @@ trap 'rm -rf "$work"' EXIT
 # Ubuntu 24.04 versions (packages.ubuntu.com, noble / noble-updates) and PyPI equivalents.
 distro_pins=(
   'numpy==1.26.4'                      # python3-numpy 1:1.26.4
+  'numba==0.59.0'                      # python3-numba 0.59.0
   'opencv-python-headless==4.6.0.66'   # python3-opencv 4.6.0
   'PyYAML==6.0.1'                      # python3-yaml 6.0.1
   'matplotlib==3.6.3'                  # python3-matplotlib 3.6.3

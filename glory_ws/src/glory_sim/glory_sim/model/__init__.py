@@ -32,6 +32,10 @@ Simulator (node, scenario runner, planner prediction)
     .rollout(commands, dt=None) -> list[State]  (predict on a clone; self unchanged)
     Disturbances(com_offset, floor_max_slope, floor_wavelength, floor_components,
                  missed_step_prob)
+
+Compiled integrator (numba; the same source as dynamics.py, tested equal to Model.step)
+    jit.rkmk4_batch(X, h, P, g, R, cr, cs) -> states (T + 1, B, 9): B rollouts over T steps
+    jit.warm()                       compile or load numba's cache before a control loop
 """
 
 from .geometry import (

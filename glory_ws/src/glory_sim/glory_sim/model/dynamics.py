@@ -3,6 +3,9 @@
 `accel`, `_dexpinv` and `rkmk4` are plain arithmetic, so they also run elementwise on numpy
 arrays: `rkmk4_array` integrates a batch of independent rollouts at once (the fit's
 segments and their finite-difference perturbations), with the same equations and tableau.
+`rkmk4_batch` steps many rollouts over many steps with plain loops over `rkmk4`: slow in
+Python, it is the source `glory_sim.model.jit` compiles (numba) for the planner's stop
+sequence, the same functions with their callees compiled, tested equal to the model.
 
 The ball is a rigid body (shell, motors, screws) plus four point-mass weights on body-fixed
 spokes, rolling without slip on the floor z = 0 (Sec. 4.5). Everything here is expressed in
@@ -219,6 +222,45 @@ def rkmk4(state, h, P0, Pm, P1, D0, Dm, D1, g, R, cr, cs, qexp=_qmul_exp, sqrt=m
         w1 + h6 * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1]),
         w2 + h6 * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2]),
     )
+
+
+def rkmk4_batch(X, h, P, g, R, cr, cs, out):
+    """`rkmk4` (static level within each stage) for B independent rollouts over T steps.
+
+    X: (B, 9) start states; h: (T,) step lengths, s; P: (T, 3, B, 10) props at each step's
+    start, middle and end; g: (B, 3) gravity, m/s^2; R: radius, m; cr: (B,) rolling
+    resistance, cs: spin damping, N m s/rad. Writes the states into ``out`` (T + 1, B, 9)
+    (``out[0]`` = X) and returns it. Plain loops over plain floats: `glory_sim.model.jit`
+    compiles this same function."""
+    for b in range(X.shape[0]):
+        s = (X[b, 0], X[b, 1], X[b, 2], X[b, 3], X[b, 4], X[b, 5], X[b, 6], X[b, 7], X[b, 8])
+        gb = (g[b, 0], g[b, 1], g[b, 2])
+        for i in range(9):
+            out[0, b, i] = s[i]
+        for k in range(h.shape[0]):
+            s = rkmk4(
+                s,
+                h[k],
+                _props_of(P, k, 0, b),
+                _props_of(P, k, 1, b),
+                _props_of(P, k, 2, b),
+                None,
+                None,
+                None,
+                gb,
+                R,
+                cr[b],
+                cs,
+            )
+            for i in range(9):
+                out[k + 1, b, i] = s[i]
+    return out
+
+
+def _props_of(P, k, j, b):
+    """The props tuple of stage ``j`` of step ``k`` of rollout ``b`` in a (T, 3, B, 10) array."""
+    p = P[k, j, b]
+    return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9])
 
 
 def kinetic_energy(q, w, P, R):
