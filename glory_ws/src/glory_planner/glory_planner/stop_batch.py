@@ -1,10 +1,11 @@
-"""Batched rollouts of stop-sequence candidates (pure numpy + glory_sim's dynamics).
+"""Batched rollouts of stop-sequence candidates (numpy + glory_sim's compiled integrator).
 
 Every candidate run list is simulated from every "world" (the trigger state on glory_sim's
-`Model` with one rolling resistance each) as one numpy batch: `dynamics.rkmk4_array`, the
-same equations and integrator as `Model.step` at the static level, elementwise over the
-batch. A step of the batch costs about ten single-model steps, whatever its size, so a few
-dozen rollouts cost what three did one by one.
+`Model` with one rolling resistance each) as one batch: `glory_sim.model.jit.rkmk4_batch`,
+glory_sim's own integrator (`dynamics.rkmk4`, the static level of `Model.step`) compiled
+with numba, one call for the whole batch over all its steps (about 0.7 ms for 90
+rollouts of 30 steps; numpy over the batch paid 0.4 ms per step). The mass properties of
+every step's three RK4 stages are computed for the whole batch first, in numpy.
 
 The weights' mass properties are affine in each weight's position plus a quadratic inertia
 term (`Model.props`: m d s for the first moment, m d^2 (E - s s^T) for the inertia), so they
@@ -19,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-from glory_sim.model import Model, dynamics
+from glory_sim.model import Model, jit
 import numpy as np
 
 from .stop_runs import Run
@@ -45,7 +46,7 @@ class Rollouts:
     horizon_s: float
 
 
-def _props_basis(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def props_basis(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(P0 (10,), A (4, 10), B (4, 10)): props(d) = P0 + sum_i A_i d_i + B_i d_i^2 (exact:
     the props are a polynomial of degree 2 in each weight's position, without cross terms)."""
     p0 = np.asarray(model.props((0.0, 0.0, 0.0, 0.0)), dtype=float)
@@ -94,78 +95,59 @@ def rollouts(
     dt = m0.dt
     n_settle = max(1, int(math.ceil((horizon_s - n_status * dt) / settle_dt)))
     R, cs, step_len = p.shell_radius, p.spin_damping, p.step_length
-    bases = [_props_basis(m) for m, _ in worlds]
+    bases = [props_basis(m) for m, _ in worlds]
     basis = tuple(np.stack([b[i] for b in bases])[world] for i in range(3))
-    g = tuple(np.array([m.gravity_at(*m.position) for m, _ in worlds])[world].T)  # 3 x (N W)
+    g = np.array([m.gravity_at(*m.position) for m, _ in worlds])[world]  # (N W, 3)
     cr = np.array([c for _, c in worlds], dtype=float)[world]
-    x = tuple(
-        np.array([(*m.position, *m.quat, *m.omega_body)[i] for m, _ in worlds])[world]
-        for i in range(9)
-    )
+    x0 = np.array([(*m.position, *m.quat, *m.omega_body) for m, _ in worlds])[world]
     steps = np.array([m.steps for m, _ in worlds], dtype=float)[world]
     # each candidate's weight moves after each status (steps), (N, n_status + 2, 4): frozen
-    # after its last; the batch's weight positions (m) are taken where a step needs them
+    # after its last
     moves = np.cumsum(status, axis=1)
     moves = np.concatenate([np.zeros((n_c, 1, 4)), moves, moves[:, -1:]], axis=1)
-
-    def d_after(j: int) -> np.ndarray:  # after status j - 1 (j = 0: at the trigger)
-        return step_len * (steps + moves[cand, j])
-
-    def d_mid(j: float) -> np.ndarray:  # the treads' middle line at status boundary j
-        a = int(math.floor(j))
-        if j == a:
-            return step_len * (steps + 0.5 * (moves[cand, a] + moves[cand, a + 1]))
-        return 0.5 * (d_mid(a) + d_mid(a + 1))
-
     n_fine = n_status // stride
-    horizon = n_fine + n_settle
-    xs = [x]
-    t = np.zeros(horizon + 1)
-    for k in range(n_fine):
-        j = k * stride
-        if stride == 1:  # the static level exactly: the weights jump, then stay (Model.step)
-            P0 = Pm = P1 = _props(basis, d_after(j + 1))
-        else:
-            P0, Pm, P1 = (_props(basis, d_mid(i)) for i in (j, j + 0.5 * stride, j + stride))
-        x = dynamics.rkmk4(
-            x,
-            stride * dt,
-            P0,
-            Pm,
-            P1,
-            None,
-            None,
-            None,
-            g,
-            R,
-            cr,
-            cs,
-            dynamics._qmul_exp_array,
-            np.sqrt,
-        )
-        xs.append(x)
-        t[k + 1] = t[k] + stride * dt
-    P = _props(basis, d_after(n_status + 1))
-    for k in range(n_fine, horizon):
-        x = dynamics.rkmk4_array(x, settle_dt, P, g, R, cr, cs)
-        xs.append(x)
-        t[k + 1] = t[k] + settle_dt
-    return _figures(xs, t, lengths[cand] * dt, P, R, (n_c, n_w))
+    if stride == 1:  # the static level exactly: the weights jump, then stay (Model.step)
+        d_stage = np.repeat(moves[:, 1 : n_status + 1, None], 3, axis=2)  # (N, n_fine, 3, 4)
+    else:
+        # the treads' middle line: at status boundary j the mean of the moves after j - 1
+        # and j, linear in between (the stages at a step's start, middle and end)
+        tread = 0.5 * (moves[:, :-1] + moves[:, 1:])  # (N, n_status + 1, 4)
+        j = stride * np.arange(n_fine)[:, None] + np.array([0.0, 0.5, 1.0]) * stride
+        lo = np.floor(j).astype(int)
+        f = (j - lo)[None, :, :, None]
+        d_stage = (1.0 - f) * tread[:, lo] + f * tread[:, np.minimum(lo + 1, n_status)]
+    n_settle = max(1, int(math.ceil((horizon_s - n_status * dt) / settle_dt)))
+    d_end = moves[:, n_status + 1]  # frozen after the last status
+    # weight positions (m) per step and stage of the batch (T, 3, N W, 4), then the props
+    d = np.concatenate(
+        [
+            d_stage[cand].transpose(1, 2, 0, 3),
+            np.broadcast_to(d_end[cand], (1, 3, *d_end[cand].shape)),
+        ],
+        axis=0,
+    )
+    d = step_len * (steps[None, None] + d)
+    P_all = _props_array(basis, d)  # (n_fine + 1, 3, N W, 10)
+    P_all = np.concatenate([P_all[:n_fine], np.repeat(P_all[n_fine:], n_settle, axis=0)])
+    h = np.concatenate([np.full(n_fine, stride * dt), np.full(n_settle, settle_dt)])
+    X = jit.rkmk4_batch(x0, h, P_all, g, R, cr, cs)  # (T + 1, N W, 9)
+    t = np.concatenate([[0.0], np.cumsum(h)])
+    P_end = tuple(P_all[-1, 0, :, i] for i in range(10))
+    return _figures(X.transpose(0, 2, 1), t, lengths[cand] * dt, P_end, R, (n_c, n_w))
 
 
-def _props(basis: tuple[np.ndarray, np.ndarray, np.ndarray], d: np.ndarray) -> tuple:
-    """The props tuple (10 arrays over the batch) for weight positions ``d`` (B, 4), m."""
+def _props_array(basis: tuple[np.ndarray, np.ndarray, np.ndarray], d: np.ndarray) -> np.ndarray:
+    """Props (..., B, 10) for weight positions ``d`` (..., B, 4), m, of batch element b's
+    basis (`props_basis`, stacked over the batch)."""
     P0, A, Bq = basis
-    Pm = P0 + np.einsum('bi,bij->bj', d, A) + np.einsum('bi,bij->bj', d * d, Bq)
-    return tuple(Pm[:, j] for j in range(10))
+    return P0 + np.einsum('...bi,bij->...bj', d, A) + np.einsum('...bi,bij->...bj', d * d, Bq)
 
 
 def _figures(
-    xs: list[tuple], t: np.ndarray, t_end: np.ndarray, P: tuple, R: float, shape: tuple
+    X: np.ndarray, t: np.ndarray, t_end: np.ndarray, P: tuple, R: float, shape: tuple
 ) -> Rollouts:
-    """`Rollouts` from the sampled states ``xs`` at times ``t`` (s); ``t_end``: each
-    element's time of its last status, s; ``P``: the final props; ``R``: radius, m."""
-    X = np.array(xs)  # (T + 1, 9, B)
+    """`Rollouts` from the sampled states ``X`` (T + 1, 9, B) at times ``t`` (s); ``t_end``:
+    each element's time of its last status, s; ``P``: the final props; ``R``: radius, m."""
     horizon = len(t) - 1
     xy = X[:, 0:2].transpose(0, 2, 1)  # (T + 1, B, 2)
     vel = _velocity(X, R)  # (T + 1, B, 2)

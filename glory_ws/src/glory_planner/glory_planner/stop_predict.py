@@ -18,14 +18,14 @@ from dataclasses import replace
 import math
 from typing import TYPE_CHECKING
 
-from glory_common.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
+from glory_common.rotations import matrix_to_quat_wxyz
 from glory_sim.model import Disturbances, Model, RobotParams, make_params
 import numpy as np
 
 from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
 from .motor import MOTOR_MOVEMENT, allowed_mask
 from .robot import RobotConstants
-from .stop_ideal import ideal_brake
+from .stop_ideal import CompiledStepper, StateView, ideal_brake
 from .stop_runs import MAX_STEPS
 from .stop_state import StopState
 
@@ -125,31 +125,28 @@ class StopPredictor:
         ``lead_time`` rolled with frozen weights; and the statuses of the cruise part."""
         m = self.model_at(st)
         extra = self.cfg.stop_cruise_time if cruise_s is None else cruise_s
+        ball = CompiledStepper(m)
         sent: list = []
         if replay is not None:  # the same commands on another world
             for s in replay:
-                if any(s):
-                    m.apply_command(s)
-                m.step()
+                ball.step(np.asarray(s, dtype=np.int64), jump=True)
             sent = replay
         elif extra > 0:  # the planner lives on for a while, steering to its reference
-            view = ModelView(st)
+            view = StateView(st.bias, st.friction, st.disturbance)
             prev = np.asarray(st.previous, dtype=np.int8)
-            steps = np.array(m.steps, dtype=np.int64)
             v_keep = np.asarray(st.velocity if st.desired is None else st.desired, dtype=float)
             for _ in range(int(round(extra * self.step_rate))):
-                view.look(m)
-                allowed = allowed_mask(prev, steps, self.lo, self.hi)
-                s = MOTOR_MOVEMENT[self.cruise.decide(view, v_keep, steps, allowed)]
-                cmd = tuple(int(d) for d in s)
-                if s.any():
-                    m.apply_command(cmd)
-                m.step()
-                sent.append(cmd)
-                steps = steps + s
+                view.look(ball.x[0], ball.R)
+                allowed = allowed_mask(prev, ball.steps, self.lo, self.hi)
+                s = MOTOR_MOVEMENT[self.cruise.decide(view, v_keep, ball.steps, allowed)]
+                ball.step(s.astype(np.int64), jump=True)
+                sent.append(tuple(int(d) for d in s))
                 prev = s
+        t = self.dt * len(sent)
         if self.cfg.stop_lead_time > 0:  # the weights frozen: one RK4 step is exact to a um
-            m.step(self.cfg.stop_lead_time)
+            ball.step(np.zeros(4, dtype=np.int64), jump=True, h=self.cfg.stop_lead_time)
+            t += self.cfg.stop_lead_time
+        m = ball.model(t)
         return m, sent
 
     def shift_steps(self, st: StopState, R_end: np.ndarray, com_z: float) -> np.ndarray:
@@ -175,20 +172,3 @@ class StopPredictor:
             model, _ = self.trigger_state(replace(st, friction=f * st.friction), cruise_s, sent)
             out.append((model, model.params.rolling_resistance))
         return out
-
-
-class ModelView:
-    """The model's state in the estimator's attribute names (what ClosedLoopStrategy.decide
-    reads), with the estimated bias, friction and floor disturbance."""
-
-    def __init__(self, st: StopState) -> None:
-        self.bias = np.asarray(st.bias, dtype=float)
-        self.friction = float(st.friction)
-        self.disturbance = np.asarray(st.disturbance, dtype=float)
-        self.velocity = np.zeros(2)
-        self.R = np.eye(3)
-
-    def look(self, model: Model) -> None:
-        vx, vy, _ = model.velocity
-        self.velocity = np.array([vx, vy])
-        self.R = quat_wxyz_to_matrix(model.quat)
