@@ -36,9 +36,9 @@ glory_planner:
     lateral_accel_max: 0.05              # path: bound of the centripetal acceleration [m/s^2]
     max_waypoints: 1000                  # waypoints accepted in one goal
     max_path_points: 20000               # poses accepted in one path
-    stop_sequence_period: 0.5            # refresh period of the stop sequence on glory/stop_seq
+    stop_sequence_period: 0.2            # refresh period of the stop sequence on glory/stop_seq
     stop_lead_time: 0.3                  # the robot starts the stop sequence this long after th
-    stop_cruise_time: 0.25               # the prediction assumes the planner lives on this long
+    stop_cruise_time: 0.1                # the prediction assumes the planner lives on this long
     stop_candidates: 6                   # candidate run structures simulated per refresh (the c
     stop_com_depth: 0.006                # at the end the COM is this far straight below the cen
     stop_friction_margin: 0.2            # candidates are also simulated with this fraction less, more

@@ -91,18 +91,20 @@ def stamp_seconds(msg) -> float:
 
 
 class StopPublisher:
-    """Publishes stop sequences on ``pub`` (stop_worker.StopOutput), keeps the last one to
-    re-send; nothing once ``closed`` (the node is shutting down)."""
+    """Publishes stop sequences on ``pub`` (stop_worker.StopOutput), each stamped with the
+    time of the snapshot it was computed from (``stamp_at(t)``: the node clock's message
+    stamp of ``t`` s; the robot judges the sequence's age by it), keeps the last one to
+    re-send (its stamp unchanged); nothing once ``closed`` (the node is shutting down)."""
 
-    def __init__(self, pub, stamp, frame_id: str) -> None:
-        self.pub, self.stamp, self.frame_id = pub, stamp, frame_id
+    def __init__(self, pub, stamp_at, frame_id: str) -> None:
+        self.pub, self.stamp_at, self.frame_id = pub, stamp_at, frame_id
         self.last: StopSequence | None = None
         self.closed = False
 
-    def publish(self, plan: StopPlan | None, wall: float) -> None:
+    def publish(self, plan: StopPlan | None, wall: float, t: float) -> None:
         if self.closed:
             return
-        self.last = stop_message(plan, self.stamp(), self.frame_id)
+        self.last = stop_message(plan, self.stamp_at(t), self.frame_id)
         self.pub.publish(self.last)
 
     def renew(self) -> None:

@@ -158,7 +158,7 @@ class OnboardSpec:
     stop_max_age: float = 1.0  # s
     stop_sequences: bool = True  # False: none is kept (the robot then only holds, as v1)
     # s: each stop sequence reaches the robot this long after its snapshot, predicted for it
-    # (the node's computation time in a worker process; 0: at once)
+    # (the node's computation time in its worker thread; 0: at once)
     stop_compute_delay: float = 0.0
 
 

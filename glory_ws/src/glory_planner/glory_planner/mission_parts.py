@@ -275,9 +275,10 @@ class OnboardRobot:
             self.onboard.on_command(t)
             self.worker.tick(t)
 
-    def store(self, plan, t: float) -> None:
-        """A stop sequence reaches the robot (None: cleared)."""
-        self.onboard.store(plan.direction if plan is not None else (), t)
+    def store(self, plan, t: float, computed: float) -> None:
+        """A stop sequence reaches the robot at ``t`` s (None: cleared), computed from the
+        snapshot at ``computed`` s (its age counts from then)."""
+        self.onboard.store(plan.direction if plan is not None else (), t, computed)
 
 
 @dataclass

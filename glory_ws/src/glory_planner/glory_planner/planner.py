@@ -281,7 +281,7 @@ class Planner:
 
     def stop_sequence(self, delay: float = 0.0) -> StopPlan | None:
         """The stop sequence the robot should hold now (None: clear it, the robot holds):
-        computed synchronously (the node computes ``stop_state()`` in a worker process);
+        computed synchronously (the node computes ``stop_state()`` in its worker thread);
         ``delay``: it reaches the robot this long (s) after now (``cruise_for``)."""
         st = self.stop_state()
         if st is None:

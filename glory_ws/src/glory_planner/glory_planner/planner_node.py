@@ -50,7 +50,7 @@ from .node_params import DESCRIPTION, NODE_NAME, PARAMS, build_config, robot_par
 from .outcomes import Phase
 from .output_monitor import OutputMonitor
 from .planner import Planner, PlannerConfigError
-from .stop_worker import StopSequenceWorker, worker_pool
+from .stop_worker import StopSequenceWorker, stop_thread
 
 
 class PlannerNode(Node):
@@ -106,17 +106,16 @@ class PlannerNode(Node):
             )
             for action, name in ACTIONS
         ]
-        # the stop sequence (issue 13): a snapshot every stop_sequence_period, computed in a
-        # low-priority worker process (a few model rollouts: longer than a step, and pure
-        # Python: in a thread it would hold the GIL against the step timer), published when done
-        self._stop_pool = worker_pool()
-        self.stop_out = StopPublisher(self.pub_stop, self.stamp, cfg.frame_id)
+        # the stop sequence (issue 13, 24): a snapshot every stop_sequence_period, computed in
+        # one worker thread (stop_worker.py), published stamped with its snapshot's time
+        self._stop_pool = stop_thread()
+        self.stop_out = StopPublisher(self.pub_stop, self.stamp_at, cfg.frame_id)
         warn = functools.partial(log.warning, throttle_duration_sec=5.0)
         submit = self._stop_pool.submit
         self.stops = StopSequenceWorker(
             pl, submit, self.stop_out, time.perf_counter, warn, log.error
         )
-        self.stops.wait_for(self._stop_pool)
+        log.info(f'stop sequence: integrator compiled in {self.stops.warm_cpu_s:.2f} s CPU')
         period = cfg.stop_sequence.stop_sequence_period
         self.create_timer(period, lambda: self.stops.tick(self.now()))
         rate = cfg.step_rate
@@ -137,6 +136,10 @@ class PlannerNode(Node):
 
     def stamp(self):
         return self.get_clock().now().to_msg()
+
+    def stamp_at(self, t: float):
+        """The node clock's message stamp of ``t`` s."""
+        return Time(nanoseconds=round(t * 1e9), clock_type=self.get_clock().clock_type).to_msg()
 
     def _accepted(self) -> None:
         """A goal accepted (topic or action): counted, its acceptance stamped."""
@@ -262,9 +265,7 @@ class PlannerNode(Node):
 
     def destroy_node(self) -> None:
         self.stop_out.closed = True
-        # wait for the worker (at most one computation): with wait=False the pool's manager
-        # thread closes its wake-up pipe while the interpreter's exit hook writes to it
-        # ("OSError: Bad file descriptor" at exit)
+        # wait for the worker thread (at most one computation, tens of ms)
         self._stop_pool.shutdown(wait=True, cancel_futures=True)
         super().destroy_node()
 

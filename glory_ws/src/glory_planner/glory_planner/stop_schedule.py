@@ -7,7 +7,7 @@ worker, unless the previous computation is still running: then the tick is skipp
 node re-sends its last sequence, ``renew``), so a computation of ``compute_s`` renews every
 `renewal_periods` periods. The sequence is predicted for a loss half a renewal after it is
 on the robot (`cruise_for`). The delay is the worker's smoothed wall time (the node's
-worker process) or a fixed one (the mission's stand-in, `DelayedStopWorker`, in which every
+worker thread) or a fixed one (the mission's stand-in, `DelayedStopWorker`, in which every
 computation takes that long, a clear included).
 """
 
@@ -93,17 +93,17 @@ class StopSchedule:
 
 
 class DelayedStopWorker:
-    """The in-process stand-in for the node's timer and worker process: ticks the schedule
+    """The in-process stand-in for the node's timer and worker thread: ticks the schedule
     every period from t = 0, computes each job at once (``compute``) and delivers its
-    sequence ``delay`` s later (``deliver(plan, t)``), in order. ``computed`` lists
-    (snapshot time s, plan) of every job."""
+    sequence ``delay`` s later (``deliver(plan, t, t_snapshot)``: the robot judges its age
+    from the snapshot), in order. ``computed`` lists (snapshot time s, plan) of every job."""
 
     def __init__(
         self,
         config: StopSequenceConfig,
         snapshot: Callable[[], StopState | None],
         compute: Callable[[StopState, float], StopPlan | None],
-        deliver: Callable[[StopPlan | None, float], None],
+        deliver: Callable[[StopPlan | None, float, float], None],
         delay: float,
     ) -> None:
         self.compute = compute
@@ -111,20 +111,21 @@ class DelayedStopWorker:
         self.delay = delay
         self.period = config.stop_sequence_period
         self.schedule = StopSchedule(config, snapshot, self._submit, fixed_delay=delay)
-        self.pending: deque[tuple[float, StopPlan | None]] = deque()  # (arrival s, plan)
+        # (arrival s, plan, snapshot s)
+        self.pending: deque[tuple[float, StopPlan | None, float]] = deque()
         self.computed: list[tuple[float, StopPlan | None]] = []
         self.next_tick = 0.0
 
     def _submit(self, job: StopJob) -> None:
         plan = self.compute(job.state, job.cruise_s) if job.state is not None else None
-        self.pending.append((job.t + self.delay, plan))
+        self.pending.append((job.t + self.delay, plan, job.t))
         self.computed.append((job.t, plan))
 
     def _arrivals(self, t: float) -> None:
         while self.pending and self.pending[0][0] <= t + 1e-9:
-            _, plan = self.pending.popleft()
+            _, plan, t_snapshot = self.pending.popleft()
             self.schedule.done(plan, self.delay)
-            self.deliver(plan, t)
+            self.deliver(plan, t, t_snapshot)
 
     def tick(self, t: float) -> None:
         """Step time ``t`` (s): deliver what arrived, tick the schedule when a period is up,

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import time
 
 from glory_common.params import setting, validate_fields
-from glory_sim.model import Model
+from glory_sim.model import Model, jit
 import numpy as np
 
 from .stop_batch import Rollouts, costs, rollouts
@@ -82,7 +82,7 @@ class StopSequenceConfig:
     """Settings of the stop sequence (SI units); ranges enforced here."""
 
     stop_sequence_period: float = setting(
-        0.5,
+        0.2,
         'refresh period of the stop sequence on glory/stop_sequence (the radio bridge sends '
         'the newest every stop_period)',
         unit='s',
@@ -98,7 +98,7 @@ class StopSequenceConfig:
         max=2.0,
     )
     stop_cruise_time: float = setting(
-        0.25,
+        0.1,
         'the prediction assumes the planner lives on this long after the snapshot, steering '
         'to its reference speed (half the period splits the age of the sequence at the loss)',
         unit='s',
@@ -204,6 +204,12 @@ class StopSequencer(StopPredictor):
         return split_long(runs)
 
     # ------------------------------------------------------------------ public
+    @staticmethod
+    def warm() -> float:
+        """Compile glory_sim's integrator (or load it from numba's cache) before a control
+        loop needs it (`glory_sim.model.jit.warm`); returns its check's difference."""
+        return jit.warm()
+
     def candidates(
         self, st: StopState, ideal: np.ndarray, prev: Status, shift: np.ndarray | None = None
     ) -> list[tuple[Candidate, list[Run], bool]]:

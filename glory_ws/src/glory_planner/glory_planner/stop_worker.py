@@ -1,23 +1,29 @@
-"""The node's stop sequences: the renewal schedule driven by a worker process (no ROS).
+"""The node's stop sequences: the renewal schedule driven by a worker thread (no ROS).
 
 `StopSequenceWorker` is what the planner node does on its stop-sequence timer, with its I/O
-injected: ``submit(fn, *args)`` starts a computation (the node's low-priority worker process;
-a concurrent.futures-like future back), ``out.publish(plan, wall_s)`` sends the sequence
-(None: an empty one, the robot then holds on a loss), ``out.renew()`` re-sends the last one
-on a tick skipped while the worker is busy (so the bridge's stop_timeout does not clear the
-robot's copy), ``clock()`` the wall clock (s). A computation is predicted for the smoothed
-wall time the previous ones took (stop_schedule.py). A snapshot of nothing to stop is
-published as a clear at once; a failed computation publishes nothing.
+injected: ``submit(fn, *args)`` starts a computation (the node's one worker thread,
+`stop_thread`; a concurrent.futures-like future back), ``out.publish(plan, wall_s, t_s)``
+sends the sequence (None: an empty one, the robot then holds on a loss) stamped with the
+time of the snapshot it was computed from (the robot judges its age by it),
+``out.renew()`` re-sends the last one on a tick skipped while the worker is busy (so the
+bridge's stop_timeout does not clear the robot's copy), ``clock()`` the wall clock (s). A
+computation is predicted for the smoothed wall time the previous ones took
+(stop_schedule.py). A snapshot of nothing to stop is published as a clear at once; a
+failed computation publishes nothing.
+
+A thread, not a process (issue 24): on glory_sim's compiled integrator a refresh costs
+about 20 ms of CPU (docs/planner.md, "Stop sequence"), the compiled rollouts release the
+GIL, and the rest yields it to the step timer at Python's switch interval; a process cost
+its own 0.4-1.2 s wall per refresh on a loaded machine (pickling, a second interpreter at
+nice 10), so the sequence on the robot was old.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
-import multiprocessing
-import os
-import signal
+import time
 from typing import Any, Protocol
 
 from .planner import Planner
@@ -34,7 +40,8 @@ class StopStats:
     refused: int = 0
     skipped_busy: int = 0
     steps: int = 0  # of the last published sequence
-    compute_ms: float = 0.0  # of the last published sequence
+    compute_ms: float = 0.0  # wall time of the last published sequence
+    cpu_ms: float = 0.0  # CPU time (its thread's) of the last published sequence
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -43,15 +50,17 @@ class StopStats:
 class StopOutput(Protocol):
     """Where the sequences go (the node's glory/stop_sequence publisher)."""
 
-    def publish(self, plan: StopPlan | None, wall: float) -> None: ...
+    def publish(self, plan: StopPlan | None, wall: float, t: float) -> None: ...
 
     def renew(self) -> None: ...
 
 
 class StopSequenceWorker:
     """The planner node's stop sequences (module docstring): the planner's snapshot
-    (`Planner.stop_state`) computed by its sequencer (`StopSequencer.compute`, picklable: it
-    runs in the worker); ``warn`` / ``error``: the node's log."""
+    (`Planner.stop_state`) computed by its sequencer (`StopSequencer.compute`, in the
+    worker thread); ``warn`` / ``error``: the node's log. The sequencer's compiled
+    integrator is made ready here (`StopSequencer.warm`; from numba's cache 0.1-0.2 s of
+    CPU, ``warm_cpu_s``), so that no computation compiles on the control path."""
 
     def __init__(
         self,
@@ -62,6 +71,9 @@ class StopSequenceWorker:
         warn: Callable[[str], None],
         error: Callable[[str], None],
     ) -> None:
+        c0 = time.process_time()
+        planner.stop_sequencer.warm()
+        self.warm_cpu_s = time.process_time() - c0
         self.compute = planner.stop_sequencer.compute
         self.submit, self.out = submit, out
         self.clock, self.warn, self.error = clock, warn, error
@@ -73,11 +85,6 @@ class StopSequenceWorker:
         """The node's stop-sequence timer."""
         self.schedule.tick(now)
 
-    def wait_for(self, pool: Any) -> None:
-        """Busy until ``pool`` has started its worker (its imports done before the first goal)."""
-        self.schedule.busy = True
-        pool.submit(_ready).add_done_callback(lambda _f: self.schedule.done(None, 0.0))
-
     def _skipped(self) -> None:
         self.stats.skipped_busy += 1
         self.out.renew()
@@ -85,7 +92,7 @@ class StopSequenceWorker:
     def _start(self, job: StopJob) -> None:
         if job.state is None:  # nothing to stop (no estimate yet, at rest without a goal)
             self.schedule.done(None, 0.0)
-            self.sent(None, 0.0)
+            self.sent(None, 0.0, job.t)
             return
         t0 = self.clock()
         try:
@@ -93,9 +100,9 @@ class StopSequenceWorker:
         except RuntimeError:  # shutting down
             self.schedule.done(None, 0.0)
             return
-        fut.add_done_callback(lambda f, t0=t0: self._finished(f, t0))
+        fut.add_done_callback(lambda f, t0=t0, t=job.t: self._finished(f, t0, t))
 
-    def _finished(self, fut: Any, t0: float) -> None:
+    def _finished(self, fut: Any, t0: float, t: float) -> None:
         if fut.cancelled():
             return
         try:
@@ -113,31 +120,19 @@ class StopSequenceWorker:
                 'stop sequence refused: the estimate is not finite (NaN) or no candidate fits '
                 'the limits; the robot is told to hold instead'
             )
-        self.sent(plan, wall)
+        self.sent(plan, wall, t)
 
-    def sent(self, plan: StopPlan | None, wall: float) -> None:
-        """Publish ``plan`` (computed in ``wall`` s) and count it."""
-        self.out.publish(plan, wall)
+    def sent(self, plan: StopPlan | None, wall: float, t: float) -> None:
+        """Publish ``plan`` (computed in ``wall`` s from the snapshot taken at ``t`` s, the
+        node's clock) and count it."""
+        self.out.publish(plan, wall, t)
         self.stats.published += plan is not None
         self.stats.cleared += plan is None
         self.stats.steps = plan.n_steps if plan is not None else 0
         self.stats.compute_ms = round(wall * 1e3, 1)
+        self.stats.cpu_ms = round(plan.cpu_s * 1e3, 1) if plan is not None else 0.0
 
 
-def worker_pool() -> ProcessPoolExecutor:
-    """The node's stop-sequence worker: one spawned process at low priority (`_low_priority`)."""
-    return ProcessPoolExecutor(
-        max_workers=1, mp_context=multiprocessing.get_context('spawn'), initializer=_low_priority
-    )
-
-
-def _low_priority() -> None:
-    """The stop-sequence worker process yields the CPU to the nodes (nice 10) and leaves
-    SIGINT to the node (which shuts it down; it also ends when the node's pipe closes)."""
-    os.nice(10)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _ready() -> bool:
-    """Nothing: started at once so that the worker's imports are done before the first goal."""
-    return True
+def stop_thread() -> ThreadPoolExecutor:
+    """The node's stop-sequence worker: one thread (module docstring)."""
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix='glory_stop_sequence')

@@ -10,7 +10,7 @@ from glory_planner.stop_sequence import StopSequenceConfig
 from glory_planner.stop_worker import StopSequenceWorker
 import pytest
 
-CFG = StopSequenceConfig()  # period 0.5 s, cruise 0.25 s
+CFG = StopSequenceConfig(stop_sequence_period=0.5, stop_cruise_time=0.25)
 
 
 def test_the_schedule_skips_while_busy_and_predicts_the_smoothed_delay():
@@ -39,7 +39,7 @@ def test_the_schedule_skips_while_busy_and_predicts_the_smoothed_delay():
 def test_the_in_process_worker_renews_as_the_node_timer_does(delay, ticks, arrivals):
     got = []
     worker = DelayedStopWorker(
-        CFG, lambda: 'state', lambda st, c: ('plan', c), lambda p, t: got.append(t), delay
+        CFG, lambda: 'state', lambda st, c: ('plan', c), lambda p, t, t0: got.append(t), delay
     )
     for k in range(200):  # 2 s at 100 steps/s
         worker.tick(k * 0.01)
@@ -50,10 +50,11 @@ def test_the_in_process_worker_renews_as_the_node_timer_does(delay, ticks, arriv
 
 class _Out:
     def __init__(self) -> None:
-        self.sent, self.renewed = [], 0
+        self.sent, self.renewed, self.stamps = [], 0, []
 
-    def publish(self, plan, wall) -> None:
+    def publish(self, plan, wall, t) -> None:
         self.sent.append(plan)
+        self.stamps.append(t)
 
     def renew(self) -> None:
         self.renewed += 1
@@ -83,6 +84,7 @@ def test_the_worker_clears_at_once_when_there_is_nothing_to_stop():
 
 class _Plan:
     n_steps = 7
+    cpu_s = 0.012
 
 
 def test_the_worker_publishes_a_computed_sequence_and_renews_while_busy():
@@ -90,13 +92,15 @@ def test_the_worker_publishes_a_computed_sequence_and_renews_while_busy():
     pl.on_pose(0.0, 0.0, 0.0, None, 0.0, 0.0)
     pl.set_goal(1.0, 1.0, 'map', 0.0)
     w, futures, out, logs = _worker(_Plan(), pl)
-    w.tick(0.0)
+    w.tick(0.25)
     assert len(futures) == 1 and w.schedule.busy and out.sent == []
     w.tick(0.5)
     assert out.renewed == 1 and w.stats.skipped_busy == 1 and len(futures) == 1
     fut, plan = futures[0]
     fut.set_result(plan)
     assert out.sent == [plan] and w.stats.published == 1 and w.stats.steps == 7
+    # stamped with its snapshot's time, not the time it was done (the robot judges its age)
+    assert out.stamps == [0.25] and w.stats.cpu_ms == 12.0
     assert not w.schedule.busy and w.schedule.wall > 0 and not logs
     w.tick(1.0)
     futures[1][0].set_exception(RuntimeError('worker died'))

@@ -34,19 +34,21 @@ def test_sec_6_2_closed_loop_and_its_stop_sequence_are_the_old_code_s():
     assert r.top_speed == pytest.approx(0.228511339126419, rel=1e-9)
     assert int(np.sum(r.phase.astype(int))) == 1235  # the phase at every step
     # the stop sequence: phase A's cheaper rollouts (STRIDE 25, 1 s settling, the ideal brake
-    # deciding every 3 steps; issue 24) choose slightly other runs than the old code's
+    # deciding every 3 steps) and the renewal every 0.2 s (issue 24: stop_cruise_time 0.1 s,
+    # so the loss is predicted 0.5 s after the snapshot for a 0.3 s delay instead of 0.55 s)
+    # choose other runs than the old code's (cost 0.3876 m then)
     plan = m.planner.stop_sequence(0.3)
     assert [(list(s), c) for s, c in plan.runs] == [
         ([0, 0, 1, -1], 1),
-        ([1, -1, 1, -1], 53),
-        ([1, -1, 1, 0], 6),
-        ([1, -1, 1, 1], 43),
-        ([0, -1, 1, 1], 5),
-        ([-1, -1, 0, 0], 1),
-        ([-1, 0, -1, 0], 1),
-        ([-1, 1, -1, 0], 107),
+        ([1, -1, 1, -1], 59),
+        ([1, -1, 1, 0], 1),
+        ([1, -1, 1, 1], 40),
+        ([0, 0, 0, 0], 1),
+        ([-1, 1, -1, 0], 92),
+        ([-1, 0, -1, 0], 16),
+        ([0, 0, -1, 0], 7),
     ]
-    assert plan.outcome.cost == pytest.approx(0.38833788565626537, rel=1e-9)
+    assert plan.outcome.cost == pytest.approx(0.3824305375643552, rel=1e-9)
 
 
 def test_sec_6_2_paper_strategy_and_its_stop_are_the_old_code_s():

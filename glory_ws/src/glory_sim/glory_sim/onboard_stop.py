@@ -5,9 +5,13 @@ emulator) it does what the microcontroller does on its watchdog (docs/radio_prot
 section 7; glory_radio's McuV2 is the radio's implementation, which glory_sim must not
 import: glory_radio stands alone):
 
-- the newest stop sequence received is stored with its receive time; an empty one clears it;
+- the newest stop sequence received is stored with the time it was computed (its message's
+  stamp: the planner's snapshot it was computed from; issue 24: its age is judged from when
+  it was computed, not when it arrived, as the microcontroller judges a stop frame by the
+  time the frame carries); an empty one clears it; a stamp after its arrival (another
+  clock: the planner not on the simulator's /clock) is refused, the previous one kept;
 - when no command came for ``watchdog_timeout`` after commands, the stored sequence runs, one
-  status per step, **if** it was received at most ``stop_max_age`` + ``watchdog_timeout``
+  status per step, **if** it was computed at most ``stop_max_age`` + ``watchdog_timeout``
   before; it is cleared when it starts (it runs once); then the motors hold;
 - a command arriving while it runs takes over at once (the rest is dropped).
 
@@ -21,6 +25,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 Status = tuple[int, int, int, int]
+STAMP_LEAD = 0.05  # s a stamp may lead the arrival (the clocks' granularity), no more
 
 
 @dataclass
@@ -32,6 +37,7 @@ class OnboardStopCounters:
     stale: int = 0  # timeouts with a stored sequence too old to run
     holds: int = 0  # timeouts with nothing to run (plain hold)
     interrupted: int = 0  # sequences cut short by new commands
+    future: int = 0  # refused: stamped after their arrival (another clock)
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
@@ -64,14 +70,22 @@ class OnboardStop:
     def stored_steps(self) -> int:
         return len(self._stored)
 
-    def store(self, direction: Sequence[int], now: float) -> str:
-        """A StopSequence message's flattened statuses (4 per step) received at ``now``;
-        '' if stored (or cleared, when empty), else why it was refused (nothing changes)."""
+    def store(self, direction: Sequence[int], now: float, computed: float | None = None) -> str:
+        """A StopSequence message's flattened statuses (4 per step) received at ``now``,
+        computed at ``computed`` (its stamp, s; None: at ``now``); '' if stored (or cleared,
+        when empty), else why it was refused (nothing changes)."""
         d = [int(v) for v in direction]
         if len(d) % 4 or any(v not in (-1, 0, 1) for v in d):
             return f'stop sequence of {len(d)} values: need 4 per step, each -1, 0 or 1'
+        t = float(now) if computed is None else float(computed)
+        if t > now + STAMP_LEAD:
+            self.counters.future += 1
+            return (
+                f'stop sequence stamped {t:.3f} s, {t - now:.3f} s after its arrival at '
+                f'{now:.3f} s: another clock (is the planner on use_sim_time?)'
+            )
         self._stored = tuple(tuple(d[i : i + 4]) for i in range(0, len(d), 4))  # type: ignore[misc]
-        self._stored_t = float(now)
+        self._stored_t = t
         if self._stored:
             self.counters.received += 1
         else:

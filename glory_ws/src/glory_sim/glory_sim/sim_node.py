@@ -176,9 +176,9 @@ class SimNode(Node):
 
     def on_stop_sequence(self, msg: StopSequence) -> None:
         # the lockstep thread reads it too: the GIL makes store() atomic enough (one tuple)
-        why = self.onboard.store(msg.direction, self.core.t)
+        why = self.onboard.store(msg.direction, self.core.t, _to_sec(msg.header.stamp))
         if why:
-            self.get_logger().error(f'{why}; the previous one is kept')
+            self.get_logger().error(f'{why}; the previous one is kept', throttle_duration_sec=5.0)
 
     def on_tracker_status(self, msg: TrackerStatus) -> None:
         self.lockstep.tracker.seen(_to_sec(msg.header.stamp))

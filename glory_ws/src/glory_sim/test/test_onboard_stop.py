@@ -36,6 +36,31 @@ def test_a_stale_sequence_does_not_run():
     assert rule.counters.stale == 1 and rule.counters.runs == 0
 
 
+def test_the_age_counts_from_when_the_sequence_was_computed_not_when_it_arrived():
+    # computed at 0.0 s, delivered 0.9 s later (a slow computation, a late message): at the
+    # trigger (1.5 + 0.3 s) it is 1.8 s old, over stop_max_age + watchdog, so it does not run,
+    # although it arrived only 0.9 s before
+    rule = OnboardStop(0.3, 1.0)
+    assert rule.store(SEQ, 0.9, computed=0.0) == ''
+    rule.on_command(1.5)
+    assert all(s is None for s in _silence(rule, 1.51, 60))
+    assert rule.counters.stale == 1 and rule.counters.runs == 0
+    # computed at 0.0 s, a trigger at 1.2 s: 1.2 s old, within 1.0 + 0.3 s, it runs
+    rule = OnboardStop(0.3, 1.0)
+    assert rule.store(SEQ, 0.5, computed=0.0) == ''
+    rule.on_command(0.9)
+    assert any(s is not None for s in _silence(rule, 0.91, 60)) and rule.counters.runs == 1
+
+
+def test_a_sequence_stamped_after_its_arrival_is_refused():
+    rule = OnboardStop(0.3, 1.0)
+    assert rule.store(SEQ, 5.0, computed=5.0) == ''
+    why = rule.store([0, 0, 1, 0] * 3, 5.1, computed=1.7e9)  # a wall-clock stamp, sim time
+    assert 'another clock' in why and rule.counters.future == 1
+    assert rule.stored_steps == 5  # the previous one kept
+    assert rule.store(SEQ, 5.2, computed=5.24) == ''  # within the clocks' granularity
+
+
 def test_new_commands_take_over_and_an_empty_message_clears():
     rule = OnboardStop(0.3, 1.0)
     rule.store([1, 0, 0, 0] * 100, 0.0)
