@@ -50,7 +50,8 @@ from .node_params import DESCRIPTION, NODE_NAME, PARAMS, build_config, robot_par
 from .outcomes import Phase
 from .output_monitor import OutputMonitor
 from .planner import Planner, PlannerConfigError
-from .stop_worker import StopSequenceWorker, stop_thread
+from .slices import SliceRunner
+from .stop_worker import StopSequenceWorker
 
 
 class PlannerNode(Node):
@@ -106,15 +107,13 @@ class PlannerNode(Node):
             )
             for action, name in ACTIONS
         ]
-        # the stop sequence (issue 13, 24): a snapshot every stop_sequence_period, computed in
-        # one worker thread (stop_worker.py), published stamped with its snapshot's time
-        self._stop_pool = stop_thread()
+        # the stop sequence (issue 13, 24): a snapshot every stop_sequence_period, computed a
+        # slice after each step's command (stop_worker.py), stamped with its snapshot's time
+        self.stop_runner = SliceRunner()
         self.stop_out = StopPublisher(self.pub_stop, self.stamp_at, cfg.frame_id)
         warn = functools.partial(log.warning, throttle_duration_sec=5.0)
-        submit = self._stop_pool.submit
-        self.stops = StopSequenceWorker(
-            pl, submit, self.stop_out, time.perf_counter, warn, log.error
-        )
+        out, submit = self.stop_out, self.stop_runner.submit
+        self.stops = StopSequenceWorker(pl, submit, out, time.perf_counter, warn, log.error)
         log.info(f'stop sequence: integrator compiled in {self.stops.warm_cpu_s:.2f} s CPU')
         period = cfg.stop_sequence.stop_sequence_period
         self.create_timer(period, lambda: self.stops.tick(self.now()))
@@ -252,6 +251,7 @@ class PlannerNode(Node):
         prev_phase = pl.phase
         self.pub_cmd.publish(motor_command(self.seq, now_msg.to_msg(), pl.step(now)))
         self.seq += 1
+        self.stop_runner.tick(1.0 / self.planner.cfg.step_rate)  # a stop-sequence slice
         if self.actions.runs:
             self.actions.check(now)
         if pl.phase != prev_phase:
@@ -265,8 +265,7 @@ class PlannerNode(Node):
 
     def destroy_node(self) -> None:
         self.stop_out.closed = True
-        # wait for the worker thread (at most one computation, tens of ms)
-        self._stop_pool.shutdown(wait=True, cancel_futures=True)
+        self.stop_runner.shutdown()
         super().destroy_node()
 
     def publish_status(self, now: float, rejected_text: str | None = None) -> None:

@@ -26,10 +26,12 @@ import numpy as np
 
 from .closed_loop import ClosedLoopStrategy
 from .motor import MOTOR_MOVEMENT, allowed_mask
+from .slices import Sliced
 from .stop_batch import props_basis
 
 STILL_SPEED = 0.002  # m/s: at rest (with the weights held) for the ideal's end
 STILL_S = 0.1  # s at rest and held that end the ideal
+SLICE_DECISIONS = 16  # closed-loop decisions (about 60 us each) per slice of a computation
 
 
 class StateView:
@@ -105,12 +107,13 @@ def ideal_brake(
     limits: tuple[int, int],
     max_steps: int,
     hold: int = 3,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> Sliced[tuple[np.ndarray, np.ndarray]]:
     """The weight steps (n + 1, 4), one row per step, of ``strategy``'s brake to rest from
     the model ``start`` (not changed) deciding every ``hold`` steps, until at rest with the
     weights held (or ``max_steps``); and the orientation at its end (3, 3), body -> map.
     ``estimate``: the (bias m, friction N m s/rad, floor disturbance m/s^2) the strategy
-    decides with; ``limits``: the travel (lo, hi) in steps the weights stay inside."""
+    decides with; ``limits``: the travel (lo, hi) in steps the weights stay inside. Sliced
+    (slices.py): it yields every ``SLICE_DECISIONS`` decisions (about 1 ms)."""
     dt = start.dt
     lo, hi = limits
     view = StateView(*estimate)
@@ -119,7 +122,11 @@ def ideal_brake(
     rows = [ball.steps.copy()]
     still = 0
     zero = np.zeros(2)
+    n = 0
     while len(rows) <= max_steps:
+        n += 1
+        if n % SLICE_DECISIONS == 0:
+            yield
         view.look(ball.x[0], ball.R)
         # room for ``hold`` steps inside the travel
         allowed = allowed_mask(prev, ball.steps, lo + hold - 1, hi - hold + 1)

@@ -25,7 +25,8 @@ import numpy as np
 from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
 from .motor import MOTOR_MOVEMENT, allowed_mask
 from .robot import RobotConstants
-from .stop_ideal import CompiledStepper, StateView, ideal_brake
+from .slices import Sliced, finish
+from .stop_ideal import SLICE_DECISIONS, CompiledStepper, StateView, ideal_brake
 from .stop_runs import MAX_STEPS
 from .stop_state import StopState
 
@@ -106,23 +107,26 @@ class StopPredictor:
 
     def ideal(
         self, st: StopState, start: Model, strategy: ClosedLoopStrategy
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> Sliced[tuple[np.ndarray, np.ndarray]]:
         """The weight steps (n + 1, 4) of the planner's own closed-loop brake (desired
         velocity 0, the final COM ``depth`` below the centre) simulated on the model from the
         trigger state, one row per step, until at rest with the weights settled; and the
         orientation at its end (3, 3), body -> map (`stop_ideal.ideal_brake`: a decision
-        every ``IDEAL_HOLD`` steps)."""
+        every ``IDEAL_HOLD`` steps; sliced)."""
         estimate = (np.asarray(st.bias), float(st.friction), np.asarray(st.disturbance))
-        return ideal_brake(
-            start, strategy, estimate, (self.lo, self.hi), MAX_STEPS, hold=IDEAL_HOLD
+        return (
+            yield from ideal_brake(
+                start, strategy, estimate, (self.lo, self.hi), MAX_STEPS, hold=IDEAL_HOLD
+            )
         )
 
     def trigger_state(
         self, st: StopState, cruise_s: float | None = None, replay: list | None = None
-    ) -> tuple[Model, list]:
+    ) -> Sliced[tuple[Model, list]]:
         """The model at the trigger: ``cruise_s`` (default ``stop_cruise_time``) of the planner
         living on (its closed loop on the model, or the statuses ``replay``), then
-        ``lead_time`` rolled with frozen weights; and the statuses of the cruise part."""
+        ``lead_time`` rolled with frozen weights; and the statuses of the cruise part.
+        Sliced: it yields every ``SLICE_DECISIONS`` decisions of the closed loop."""
         m = self.model_at(st)
         extra = self.cfg.stop_cruise_time if cruise_s is None else cruise_s
         ball = CompiledStepper(m)
@@ -135,7 +139,9 @@ class StopPredictor:
             view = StateView(st.bias, st.friction, st.disturbance)
             prev = np.asarray(st.previous, dtype=np.int8)
             v_keep = np.asarray(st.velocity if st.desired is None else st.desired, dtype=float)
-            for _ in range(int(round(extra * self.step_rate))):
+            for k in range(int(round(extra * self.step_rate))):
+                if k and k % SLICE_DECISIONS == 0:
+                    yield
                 view.look(ball.x[0], ball.R)
                 allowed = allowed_mask(prev, ball.steps, self.lo, self.hi)
                 s = MOTOR_MOVEMENT[self.cruise.decide(view, v_keep, ball.steps, allowed)]
@@ -163,12 +169,20 @@ class StopPredictor:
         """The trigger state on the estimated model and on the models with the rolling
         resistance scaled by each of ``FRICTION_FACTORS`` (``stop_friction_margin`` wide),
         with their (clamped) rolling resistance, N m s/rad: the estimate's first."""
-        model, sent = self.trigger_state(st, cruise_s)
+        return finish(self.worlds_sliced(st, cruise_s))
+
+    def worlds_sliced(
+        self, st: StopState, cruise_s: float | None = None
+    ) -> Sliced[list[tuple[Model, float]]]:
+        """`worlds`, yielding between (and within) the trigger states."""
+        model, sent = yield from self.trigger_state(st, cruise_s)
         out = [(model, model.params.rolling_resistance)]
         m = self.cfg.stop_friction_margin
         for f in (1.0 + m * u for u in FRICTION_FACTORS) if m > 0 else ():
+            yield
             # the planner's commands of the estimate's world, replayed (cheaper than its
             # closed loop per world; its own would differ a few steps)
-            model, _ = self.trigger_state(replace(st, friction=f * st.friction), cruise_s, sent)
+            st_f = replace(st, friction=f * st.friction)
+            model, _ = yield from self.trigger_state(st_f, cruise_s, sent)
             out.append((model, model.params.rolling_resistance))
         return out

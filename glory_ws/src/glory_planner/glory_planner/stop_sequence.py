@@ -48,6 +48,7 @@ from glory_common.params import setting, validate_fields
 from glory_sim.model import Model, jit
 import numpy as np
 
+from .slices import Sliced, T, finish
 from .stop_batch import Rollouts, costs, rollouts
 from .stop_predict import StopPredictor
 from .stop_runs import (
@@ -75,6 +76,7 @@ SETTLE_DT = 1.0  # s, the integrator step once the weights are frozen (stop_batc
 EQUILIBRIUM_SHIFTS = (-3, -2, -1, 1, 2)
 REFINE_STEPS = (-8, -3, 3, 8)  # a run made this many steps longer (local search)
 REST_BY_S = 4.0  # s after the loss: a later first rest is penalised (the target: 5 s)
+SLICE_CANDIDATES = 4  # candidates built per slice of the computation (slices.py)
 
 
 @dataclass(frozen=True)
@@ -185,6 +187,33 @@ class StopPlan:
         return len(self.direction) // 4
 
 
+class _SliceClock:
+    """The CPU time (the thread's) of a sliced computation's own slices, s: counted while it
+    runs, not while it waits at a yield."""
+
+    def __init__(self) -> None:
+        self.spent = 0.0
+        self.since = time.thread_time()
+
+    def pause(self) -> Sliced[None]:
+        """A yield that does not count the time it waits."""
+        self.spent += time.thread_time() - self.since
+        yield
+        self.since = time.thread_time()
+
+    def around(self, gen: Sliced[T]) -> Sliced[T]:
+        """``gen``'s result, its yields not counted."""
+        while True:
+            try:
+                next(gen)
+            except StopIteration as stop:
+                return stop.value
+            yield from self.pause()
+
+    def total(self) -> float:
+        return self.spent + time.thread_time() - self.since
+
+
 class StopSequencer(StopPredictor):
     """Computes the stop sequence for the planner's current state (module docstring)."""
 
@@ -213,12 +242,18 @@ class StopSequencer(StopPredictor):
     def candidates(
         self, st: StopState, ideal: np.ndarray, prev: Status, shift: np.ndarray | None = None
     ) -> list[tuple[Candidate, list[Run], bool]]:
+        """`candidates_sliced` at once."""
+        return finish(self.candidates_sliced(st, ideal, prev, shift))
+
+    def candidates_sliced(
+        self, st: StopState, ideal: np.ndarray, prev: Status, shift: np.ndarray | None = None
+    ) -> Sliced[list[tuple[Candidate, list[Run], bool]]]:
         """The first ``stop_candidates`` run structures from the ideal brake that obey the
         link's limits and the travel from the predicted steps, each with whether it stays
         inside the hard limits from today's steps too (module docstring, 3.); then the best
         two with the rest position moved by each of ``EQUILIBRIUM_SHIFTS`` steps of
         ``shift`` (the final steps moved: the ball is predicted to stop beyond or short of
-        the ideal's rest in some of the worlds)."""
+        the ideal's rest in some of the worlds). Sliced: a yield every ``SLICE_CANDIDATES``."""
         n = len(ideal) - 1
         s0 = ideal[0]
         end = ideal[-1]
@@ -248,7 +283,9 @@ class StopSequencer(StopPredictor):
                     (Candidate(0.0 + 0.01 * j), lambda f=fin: way([extremes(ideal), f])),
                 ]
         cands: list[tuple[Candidate, list[Run], bool]] = []
-        for cand, make in order:
+        for i, (cand, make) in enumerate(order):
+            if i and i % SLICE_CANDIDATES == 0:
+                yield
             runs = fit_runs(truncate(make() or [(HOLD, 1)], MAX_STEPS), prev)
             if runs is None:
                 continue
@@ -264,21 +301,30 @@ class StopSequencer(StopPredictor):
         """The best stop sequence found within the budget, or None (state not finite).
         ``cruise_s``: how long the planner is assumed to live on after ``st`` (default
         ``stop_cruise_time``; the node adds the time the computation itself takes)."""
+        return finish(self.compute_sliced(st, cruise_s))
+
+    def compute_sliced(
+        self, st: StopState, cruise_s: float | None = None
+    ) -> Sliced[StopPlan | None]:
+        """`compute` as slices of at most a few ms (slices.py: the node runs one per step
+        period); ``cpu_s`` of the plan counts only the slices' own CPU time."""
         if not st.finite():
             return None
-        t0, c0 = time.perf_counter(), time.thread_time()
-        worlds = self.worlds(st, cruise_s)
+        t0, cpu = time.perf_counter(), _SliceClock()
+        worlds = yield from cpu.around(self.worlds_sliced(st, cruise_s))
         start = worlds[0][0]  # the estimate's world
         prev: Status = tuple(int(d) for d in st.previous)  # type: ignore[assignment]
         cands: list[tuple[Candidate, list[Run], bool]] = []
         for strategy in self.strategies:
-            rows, R_end = self.ideal(st, start, strategy)
+            rows, R_end = yield from cpu.around(self.ideal(st, start, strategy))
             shift = self.shift_steps(st, R_end, strategy.cfg.com_z_target)
-            cands = self.candidates(st, rows, prev, shift)
+            yield from cpu.pause()
+            cands = yield from cpu.around(self.candidates_sliced(st, rows, prev, shift))
             if cands:
                 break
         if not cands:
             return None
+        yield from cpu.pause()
         r, cost = self.judge(worlds, [c[1] for c in cands])
         worst = self.aggregate(cost)
         j = min(range(len(cands)), key=lambda i: (not cands[i][2], float(worst[i])))
@@ -289,6 +335,7 @@ class StopSequencer(StopPredictor):
             variants = self.variants(runs, prev, s0, st.steps if hard else None)
             if not variants:
                 break
+            yield from cpu.pause()
             rv, cv = self.judge(worlds, variants)
             n_roll += cv.size
             agg = self.aggregate(cv)
@@ -311,7 +358,7 @@ class StopSequencer(StopPredictor):
             candidate=cand,
             rollouts=int(n_roll),
             compute_s=time.perf_counter() - t0,
-            cpu_s=time.thread_time() - c0,
+            cpu_s=cpu.total(),
         )
 
     @staticmethod

@@ -1,8 +1,9 @@
-"""The node's stop sequences: the renewal schedule driven by a worker thread (no ROS).
+"""The node's stop sequences: the renewal schedule driven by a sliced computation (no ROS).
 
 `StopSequenceWorker` is what the planner node does on its stop-sequence timer, with its I/O
-injected: ``submit(fn, *args)`` starts a computation (the node's one worker thread,
-`stop_thread`; a concurrent.futures-like future back), ``out.publish(plan, wall_s, t_s)``
+injected: ``submit(fn, *args)`` starts a computation (``fn`` is the sliced
+`StopSequencer.compute_sliced`; the node's `slices.SliceRunner` runs one slice after each
+step's command; a concurrent.futures-like future back), ``out.publish(plan, wall_s, t_s)``
 sends the sequence (None: an empty one, the robot then holds on a loss) stamped with the
 time of the snapshot it was computed from (the robot judges its age by it),
 ``out.renew()`` re-sends the last one on a tick skipped while the worker is busy (so the
@@ -11,17 +12,17 @@ computation is predicted for the smoothed wall time the previous ones took
 (stop_schedule.py). A snapshot of nothing to stop is published as a clear at once; a
 failed computation publishes nothing.
 
-A thread, not a process (issue 24): on glory_sim's compiled integrator a refresh costs
-about 20 ms of CPU (docs/planner.md, "Stop sequence"), the compiled rollouts release the
-GIL, and the rest yields it to the step timer at Python's switch interval; a process cost
-its own 0.4-1.2 s wall per refresh on a loaded machine (pickling, a second interpreter at
-nice 10), so the sequence on the robot was old.
+In the node's own thread, in slices, not in a process (issue 24): on glory_sim's compiled
+integrator a refresh costs about 20 ms of CPU (docs/planner.md, "Stop sequence"), spread
+over a few step periods in slices of a few ms, so no command waits more than a slice. A
+worker process took 0.4-1.2 s wall per refresh on a loaded machine (a second interpreter
+at nice 10), so the sequence on the robot was old; a worker thread held the GIL against
+the step timer (bench/bench_stop_jitter.py: ticks missed at load 20).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 import time
 from typing import Any, Protocol
@@ -57,8 +58,8 @@ class StopOutput(Protocol):
 
 class StopSequenceWorker:
     """The planner node's stop sequences (module docstring): the planner's snapshot
-    (`Planner.stop_state`) computed by its sequencer (`StopSequencer.compute`, in the
-    worker thread); ``warn`` / ``error``: the node's log. The sequencer's compiled
+    (`Planner.stop_state`) computed by its sequencer (`StopSequencer.compute_sliced`, run
+    by ``submit``); ``warn`` / ``error``: the node's log. The sequencer's compiled
     integrator is made ready here (`StopSequencer.warm`; from numba's cache 0.1-0.2 s of
     CPU, ``warm_cpu_s``), so that no computation compiles on the control path."""
 
@@ -74,7 +75,7 @@ class StopSequenceWorker:
         c0 = time.process_time()
         planner.stop_sequencer.warm()
         self.warm_cpu_s = time.process_time() - c0
-        self.compute = planner.stop_sequencer.compute
+        self.compute = planner.stop_sequencer.compute_sliced
         self.submit, self.out = submit, out
         self.clock, self.warn, self.error = clock, warn, error
         self.stats = StopStats()
@@ -131,8 +132,3 @@ class StopSequenceWorker:
         self.stats.steps = plan.n_steps if plan is not None else 0
         self.stats.compute_ms = round(wall * 1e3, 1)
         self.stats.cpu_ms = round(plan.cpu_s * 1e3, 1) if plan is not None else 0.0
-
-
-def stop_thread() -> ThreadPoolExecutor:
-    """The node's stop-sequence worker: one thread (module docstring)."""
-    return ThreadPoolExecutor(max_workers=1, thread_name_prefix='glory_stop_sequence')

@@ -8,6 +8,7 @@ import math
 
 from glory_planner.mission import Mission, MissionSpec, PlannerDies, run_mission
 from glory_planner.planner import Planner, PlannerConfig
+from glory_planner.slices import SliceRunner
 from glory_planner.stop_batch import rollouts
 from glory_planner.stop_runs import (
     MAX_RUNS,
@@ -220,3 +221,51 @@ def test_planner_dies_at_cruise_the_robot_runs_the_sequence_and_stops():
     assert f.rest_distance < 0.42
     assert f.max_distance < hold.max_distance - 0.05
     assert f.after_rest < hold.after_rest
+
+
+def test_the_sliced_computation_is_the_same_plan_in_many_short_slices():
+    # the node runs the stop sequence one slice after each step's command (slices.py): the
+    # same plan as computed at once, spread over many slices, its CPU counted in the slices
+    pl, _ = _cruising()
+    st = pl.stop_state()
+    whole = pl.stop_sequencer.compute(st, 0.15)
+    runner = SliceRunner()
+    fut = runner.submit(pl.stop_sequencer.compute_sliced, st, 0.15)
+    slices = 0
+    while not fut.done():
+        runner.step()
+        slices += 1
+    plan = fut.result()
+    assert plan.runs == whole.runs and plan.outcome == whole.outcome
+    assert slices > 10 and not runner.busy
+    assert 0 < plan.cpu_s <= plan.compute_s + 1e-3
+
+
+def test_the_slice_runner_reports_failures_and_cancels_on_shutdown():
+    def job(n, fail=False):
+        for _ in range(n):
+            yield
+        if fail:
+            raise ValueError('broken')
+        return n
+
+    runner = SliceRunner()
+    a, b, c = runner.submit(job, 2), runner.submit(job, 1, True), runner.submit(job, 5)
+    for _ in range(3):
+        runner.step()
+    assert a.result() == 2 and not b.done()
+    for _ in range(2):
+        runner.step()
+    assert isinstance(b.exception(), ValueError) and not c.done()
+    runner.shutdown()
+    assert c.cancelled() and not runner.busy
+    with pytest.raises(RuntimeError):
+        runner.submit(job, 1)
+    # ticks: a slice per tick on time, none on a tick that came late (the node behind)
+    now = [0.0]
+    runner = SliceRunner(clock=lambda: now[0])
+    d = runner.submit(job, 3)
+    for t in (0.0, 0.01, 0.02, 0.05, 0.06, 0.07):
+        now[0] = t
+        runner.tick(0.01)
+    assert d.result() == 3 and runner.skipped == 2  # the first tick and the one at 0.05 s

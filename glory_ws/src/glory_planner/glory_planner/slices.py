@@ -1,0 +1,100 @@
+"""Cooperative slices: a long computation as a generator that yields between its slices.
+
+The stop sequence (about 20 ms of CPU per refresh) is such a generator
+(`StopSequencer.compute_sliced`). `finish` runs one to its end at once (the in-process
+mission, the benches); `SliceRunner` runs it one slice per call in the caller's own thread:
+the planner node calls `SliceRunner.tick` right after each step's command, so a refresh
+spreads over a few step periods and never delays a command by more than one slice (a few
+ms), with no second thread holding the GIL against the step timer and no second process;
+a tick that came late (the node starved of CPU) runs no slice: the commands first.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Generator
+from concurrent.futures import Future
+import time
+from typing import Any, TypeVar
+
+T = TypeVar('T')
+Sliced = Generator[None, None, T]
+
+
+def finish(gen: Sliced[T]) -> T:
+    """Run the sliced computation ``gen`` to its end; its result."""
+    while True:
+        try:
+            next(gen)
+        except StopIteration as stop:
+            return stop.value
+
+
+class SliceRunner:
+    """Runs submitted sliced computations in order, one slice per `step` (the caller's
+    thread). ``submit(fn, *args)`` takes a generator function and returns a
+    concurrent.futures ``Future`` set when it ends (its done-callbacks run in `step`).
+    ``last_slice_s`` / ``max_slice_s``: the wall time of the last / longest slice, s."""
+
+    def __init__(self, clock: Callable[[], float] = time.perf_counter) -> None:
+        self.clock = clock
+        self._jobs: deque[tuple[Sliced[Any], Future]] = deque()
+        self.closed = False
+        self.last_slice_s = 0.0
+        self.max_slice_s = 0.0
+        self.skipped = 0  # ticks without a slice: the caller was behind
+        self._last_tick = -1e9
+
+    @property
+    def busy(self) -> bool:
+        return bool(self._jobs)
+
+    def submit(self, fn: Callable[..., Sliced[Any]], *args: Any) -> Future:
+        if self.closed:
+            raise RuntimeError('the slice runner is shut down')
+        fut: Future = Future()  # pending until it ends (so that shutdown can cancel it)
+        self._jobs.append((fn(*args), fut))
+        return fut
+
+    def tick(self, period: float) -> None:
+        """The caller's periodic tick (every ``period`` s): one slice, unless this tick came
+        more than 1.5 periods after the previous one (the caller is behind: its own work
+        first; the computation waits for a tick on time)."""
+        now = self.clock()
+        late = now - self._last_tick > 1.5 * period
+        self._last_tick = now
+        if not late:
+            self.step()
+        elif self._jobs:
+            self.skipped += 1
+
+    def step(self) -> None:
+        """One slice of the oldest computation (nothing if none)."""
+        if not self._jobs:
+            return
+        gen, fut = self._jobs[0]
+        t0 = self.clock()
+        try:
+            next(gen)
+            done = False
+        except StopIteration as stop:
+            self._jobs.popleft()
+            done, result, error = True, stop.value, None
+        except Exception as exc:  # the computation failed: its future says so
+            self._jobs.popleft()
+            done, result, error = True, None, exc
+        self.last_slice_s = self.clock() - t0
+        self.max_slice_s = max(self.max_slice_s, self.last_slice_s)
+        if done:
+            if error is not None:
+                fut.set_exception(error)
+            else:
+                fut.set_result(result)
+
+    def shutdown(self) -> None:
+        """Drop what is pending (its futures are cancelled); refuse new work."""
+        self.closed = True
+        while self._jobs:
+            gen, fut = self._jobs.popleft()
+            gen.close()
+            fut.cancel()
