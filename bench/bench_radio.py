@@ -86,7 +86,8 @@ def budget_table() -> None:
     print('v2: short frame = head + steps (5 per 4 bytes, base 82) + MAC 4, COBS +1, 0x00 +1;')
     print(
         f'    plus a long frame (+{long_extra} B: 40-bit time counter, frame sequence) every '
-        'sync_period = 1 s; stop frame: 1+2*runs+4+2 B (+7 when long)'
+        'sync_period = 1 s; stop frame: 1+1+2*runs+4+2 B (+7 when long; the age byte: '
+        'issue 24)'
     )
     print(
         f'    freshness costs the long frames {long_extra - 4} B more than the 32-bit counter '
@@ -99,8 +100,12 @@ def budget_table() -> None:
         b = wire_len(FrameKind.STEPS, n, long=False)
         loads = [(r / n * b + long_extra) / BYTES_PER_S for r in (100, 200)]
         print(f'{n:11d} {b:6d} {b / n:6.2f} {loads[0]:8.1%} {loads[1]:8.1%}')
-    stop = wire_len(FrameKind.STOP, 0, long=True, stop_runs=3)
-    print(f'stop sequence of 3 runs: {stop} B, at 2 Hz {2 * stop / BYTES_PER_S:.1%} of the link')
+    for runs in (3, 8):
+        stop = wire_len(FrameKind.STOP, 0, long=False, stop_runs=runs)
+        print(
+            f'stop sequence of {runs} runs: {stop} B, at 2 Hz {2 * stop / BYTES_PER_S:.1%}, at '
+            f'5 Hz {5 * stop / BYTES_PER_S:.1%} of the link'
+        )
     for name, p in PROFILES_V1:
         print(
             f'{name:24s} {p.bytes_per_step} B/step, load@100 {100 * p.bytes_per_step / 620:.1%}, '
@@ -111,10 +116,26 @@ def budget_table() -> None:
 # ------------------------------------------------------------------------- 2. simulated link
 
 
+def stop_like(runs: int) -> list[tuple[int, int, int, int]]:
+    """A stop sequence of ``runs`` runs (3: 20 back, 10 hold, 20 forward; 8: as the planner's
+    typically are, 8 runs of 10-60 steps), for the link's load."""
+    if runs == 3:
+        return [(0, -1, 0, 0)] * 20 + [(0, 0, 0, 0)] * 10 + [(0, 1, 0, 0)] * 20
+    statuses = [(1, -1, 1, -1), (1, -1, 1, 0), (1, -1, 1, 1), (0, -1, 1, 1)]
+    statuses += [(-1, -1, 0, 0), (-1, 0, -1, 0), (-1, 1, -1, 0), (0, 0, -1, 0)]
+    return [s for i, s in enumerate(statuses[:runs]) for _ in range(10 + 7 * i)]
+
+
 def simulate_link(
-    rate: float, batch: int, seconds: float, seed: int = 0, stop_hz: float = 2.0
+    rate: float,
+    batch: int,
+    seconds: float,
+    seed: int = 0,
+    stop_hz: float = 2.0,
+    stop_runs: int = 3,
 ) -> dict[str, float]:
-    """TxScheduler -> bytes at 620 B/s -> StreamDecoderV2 + McuV2, time in 0.25 ms steps."""
+    """TxScheduler -> bytes at 620 B/s -> StreamDecoderV2 + McuV2, time in 0.25 ms steps;
+    a new stop sequence of ``stop_runs`` runs every 1 / ``stop_hz`` s."""
     rng = np.random.default_rng(seed)
     opts = TxOptions(batch_steps=batch)
     clock = {'t': 0.0}  # the counters: this simulation's time (the receiver's clock too)
@@ -143,7 +164,7 @@ def simulate_link(
             offered.append(t_offer[k])
             k += 1
         if t >= next_stop and k < len(t_offer):
-            tx.set_stop([(0, -1, 0, 0)] * 20 + [(0, 0, 0, 0)] * 10 + [(0, 1, 0, 0)] * 20, t)
+            tx.set_stop(stop_like(stop_runs), t, t - 0.03)  # computed 30 ms before
             next_stop += 1.0 / stop_hz
         while True:
             data, _ = tx.poll(t)
@@ -176,17 +197,19 @@ def simulate_link(
 def link_figures(seconds: float) -> None:
     print(f'\n== 2. simulated link, {seconds:g} s, planner jitter 0..2 ms ==')
     cases = [
-        (100, 3, 0.0),
-        (100, 3, 2.0),
-        (100, 4, 2.0),
-        (200, 5, 0.0),
-        (200, 5, 2.0),
-        (200, 3, 0.0),
+        (100, 3, 0.0, 3),
+        (100, 3, 2.0, 3),
+        (100, 3, 2.0, 8),
+        (100, 3, 5.0, 8),
+        (100, 4, 2.0, 3),
+        (200, 5, 0.0, 3),
+        (200, 5, 2.0, 3),
+        (200, 3, 0.0, 3),
     ]
-    for rate, batch, stop_hz in cases:
-        r = simulate_link(rate, batch, seconds, stop_hz=stop_hz)
+    for rate, batch, stop_hz, runs in cases:
+        r = simulate_link(rate, batch, seconds, stop_hz=stop_hz, stop_runs=runs)
         print(
-            f'{rate} steps/s, batch_steps {batch}, stop sequence {stop_hz:g} Hz: '
+            f'{rate} steps/s, batch_steps {batch}, stop sequence {stop_hz:g} Hz ({runs} runs): '
             f'load {r["load"]:.1%}, '
             f'{r["bytes_per_step"]:.2f} B/step, {r["frames_per_s"]:.1f} frames/s, dropped '
             f'{r["dropped"]}, latency publish->executed median {r["latency_median_ms"]:.1f} ms, '

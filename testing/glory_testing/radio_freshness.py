@@ -1,5 +1,6 @@
 """Freshness experiments on protocol v2 (issue 25): delayed delivery, recordings played at
-power-up, held stop frames, bridge restarts and base-station clock steps.
+power-up, held stop frames, stop sequences sent some time after they were computed (the age
+a stop frame carries, issue 24), bridge restarts and base-station clock steps.
 
 Shared by ``test_freshness.py`` (the Python receiver), ``test_firmware_c2.py`` (the C receiver
 on the same streams) and the bench. A scenario is a :class:`Scenario`: the byte chunks with
@@ -51,24 +52,28 @@ class Bridge:
         self.offset_us = 0  # the base station's clock minus the true time (a clock step)
 
     def frames(
-        self, t0: int, t1: int, stop: tuple | None = None, steps=F
+        self, t0: int, t1: int, stop: tuple | None = None, steps=F, stop_age: int = 0
     ) -> list[tuple[int, int, bytes]]:
-        """(send time, counter, bytes) of the frames sent from ``t0`` to ``t1`` [true us]."""
+        """(send time, counter, bytes) of the frames sent from ``t0`` to ``t1`` [true us];
+        the stop frames state the sequence ``stop_age`` ticks old."""
         out = []
         t = t0
         while t < t1:
             self.clock.t_us = t + self.offset_us
             if stop is not None and t - self._last_stop >= S // 2:
                 self._last_stop = t
-                out.append(self._frame(t, FrameKind.STOP, [_code(s) for s in stop]))
+                codes = [_code(s) for s in stop]
+                out.append(self._frame(t, FrameKind.STOP, codes, stop_age))
             else:
                 out.append(self._frame(t, FrameKind.STEPS, [_code(steps)] * 3))
             t += 30_000
         return out
 
-    def _frame(self, t: int, kind: FrameKind, codes: list[int]) -> tuple[int, int, bytes]:
+    def _frame(
+        self, t: int, kind: FrameKind, codes: list[int], age: int = 0
+    ) -> tuple[int, int, bytes]:
         long = t - self._last_long >= S
-        data = self.enc.encode(kind, codes, long)
+        data = self.enc.encode(kind, codes, long, age)
         if self.enc.last_long:
             self._last_long = t
         return t, self.enc.last_counter, data
@@ -149,6 +154,24 @@ def held_stop_frame(key: LinkKey, late_us: int) -> Scenario:
     idle(sc, first_long[0] + late_us - 5000, 10_000)
     deliver(sc, [first_long], late_us, live=False)
     idle(sc, sc.end_us + 3 * S)
+    return sc
+
+
+def aged_stop_sequence(key: LinkKey, age_ticks: int) -> Scenario:
+    """Live for 2 s with a stop sequence whose frames state it ``age_ticks`` old (computed
+    that long before it was sent: a slow computation, a renewal re-sent), the last stop frame
+    30 ms before the silence; then silence: the watchdog fires 0.3 s after the last frame, and
+    the sequence runs only if it was computed within stop_max_age + watchdog_timeout (1.3 s)
+    by then: about 1.0 s of age at most."""
+    b = Bridge(key)
+    sc = Scenario()
+    stop = (F, F, Z)
+    frames = b.frames(T0, T0 + 2 * S - 60_000, stop, stop_age=age_ticks)
+    b._last_stop = -(10**18)  # a stop frame last, just before the silence
+    frames += b.frames(T0 + 2 * S - 60_000, T0 + 2 * S - 30_000, stop, stop_age=age_ticks)
+    deliver(sc, frames)
+    sc.marks['silence'] = sc.end_us
+    idle(sc, sc.end_us + 2 * S)
     return sc
 
 

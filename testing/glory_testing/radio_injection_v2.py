@@ -250,8 +250,8 @@ def noisy_run(
 
 def random_frames(n: int, seed: int) -> list[bytes]:
     """``n`` frames of random content: half random payload bytes of every valid length (COBS
-    framed), half well-formed frames (random head, counter, fseq, steps or stop runs) with a
-    random tag, which reach the freshness and MAC checks."""
+    framed), half well-formed frames (random head, counter, fseq, steps or a stop body: age
+    and runs) with a random tag, which reach the freshness and MAC checks."""
     rng = np.random.default_rng(seed)
     out = []
     for k in range(n):
@@ -263,6 +263,7 @@ def random_frames(n: int, seed: int) -> list[bytes]:
             if head & 0x40:
                 runs = int(rng.integers(0, 9))
                 body = bytes(b for _ in range(runs) for b in (rng.integers(0, 81), 1))
+                body = bytes([int(rng.integers(0, 256))]) + body if runs else b''  # the age
             else:
                 body = pack_steps(rng.integers(0, 81, size=int(rng.integers(0, 11))).tolist())
             long = ctr.to_bytes(5, 'big') + rng.bytes(2) if head & 0x80 else b''

@@ -13,6 +13,7 @@ import time
 import tty
 
 from glory_msgs.msg import MotorCommand, StopSequence
+from rclpy.clock import Clock
 
 
 def diag_values(collector, name: str) -> dict[str, str] | None:
@@ -89,10 +90,13 @@ class HoldingRelay:
 
 class PlannerThread:
     """A planner as the bridge sees it: ``steps`` (a direction) every ``period`` and, if given,
-    the stop sequence ``stop`` every 0.3 s, while ``running``; silent otherwise."""
+    the stop sequence ``stop`` every 0.3 s stamped with ``clock``'s time (the bridge judges its
+    age by it; default: ROS time = the system clock, a bridge without use_sim_time), while
+    ``running``; silent otherwise."""
 
-    def __init__(self, pub, stop_pub=None, stop=None, period: float = 0.01) -> None:
+    def __init__(self, pub, stop_pub=None, stop=None, period: float = 0.01, clock=None) -> None:
         self.pub, self.stop_pub, self.stop, self.period = pub, stop_pub, stop, period
+        self.clock = clock or Clock()
         self.steps = [0, 1, 0, 0]
         self.running = threading.Event()
         self._quit = threading.Event()
@@ -107,6 +111,7 @@ class PlannerThread:
                 continue
             if self.stop is not None and time.monotonic() - last_stop >= 0.3:
                 msg = StopSequence()
+                msg.header.stamp = self.clock.now().to_msg()
                 msg.direction = [d for s in self.stop for d in s]
                 self.stop_pub.publish(msg)
                 last_stop = time.monotonic()

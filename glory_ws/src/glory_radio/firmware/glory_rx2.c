@@ -97,10 +97,13 @@ static int unpack_steps(const uint8_t *p, uint8_t len, uint8_t codes[GRX2_MAX_BA
 /* A stop body (runs): 0 if well-formed, -1 (length) or -2 (code). */
 static int check_stop(const uint8_t *p, uint8_t len)
 {
-    if (len % 2 || len > 2 * GRX2_MAX_RUNS)
+    /* empty (a clear), or the age byte and 1..8 runs */
+    if (len == 0)
+        return 0;
+    if (len % 2 == 0 || len > 1 + 2 * GRX2_MAX_RUNS)
         return -1;
     uint16_t total = 0;
-    for (uint8_t i = 0; i < len; i += 2) {
+    for (uint8_t i = 1; i < len; i += 2) {
         if (p[i] > 80 || p[i + 1] == 0)
             return -2;
         total = (uint16_t)(total + p[i + 1]);
@@ -319,14 +322,16 @@ static void unsync(grx2_t *s)
     s->loss_received = 0;
 }
 
-/* The stored stop sequence's frame time is recent on the robot's clock. */
+/* The stored stop sequence was computed recently on the robot's clock (its frame's time
+ * less the age the frame states). */
 static int stop_fresh(grx2_t *s)
 {
     int64_t now;
     if (clock_now(s, &now))
         return 0;
     int64_t limit = (int64_t)s->cfg.stop_max_age_us + (int64_t)s->cfg.watchdog_us;
-    return now - (int64_t)(s->stop_counter * GRX2_TICK_US) <= limit;
+    int64_t computed = ((int64_t)s->stop_counter - (int64_t)s->stop_age) * (int64_t)GRX2_TICK_US;
+    return now - computed <= limit;
 }
 
 static void trigger_stop(grx2_t *s, uint32_t now_us)
@@ -404,8 +409,13 @@ static void take(grx2_t *s, uint8_t head, const uint8_t *body, uint8_t body_len,
     uint8_t codes[GRX2_MAX_BATCH];
     if (head & 0x40) {
         C(STOP_FRAMES)++;
-        memcpy(s->stop_runs, body, body_len);
-        s->stop_n = (uint8_t)(body_len / 2);
+        s->stop_n = 0;
+        s->stop_age = 0;
+        if (body_len) {
+            s->stop_age = body[0];
+            memcpy(s->stop_runs, body + 1, (size_t)(body_len - 1));
+            s->stop_n = (uint8_t)((body_len - 1) / 2);
+        }
         s->stop_counter = c;
         if (s->state != GRX2_STOPPING)
             s->state = GRX2_RUNNING;

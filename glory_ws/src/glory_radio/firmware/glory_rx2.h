@@ -33,7 +33,7 @@
 #define GRX2_FSEQ_BYTES 2u
 #define GRX2_LONG_FIELDS 7u
 #define GRX2_MIN_PAYLOAD 5u
-#define GRX2_MAX_PAYLOAD 28u
+#define GRX2_MAX_PAYLOAD 29u /* a long stop frame: head, 7, age, 8 runs, MAC */
 #define GRX2_MAX_BATCH 10u
 #define GRX2_MAX_RUNS 8u
 #define GRX2_MAX_STOP_STEPS 500u
@@ -148,8 +148,9 @@ typedef struct {
     uint8_t q_index[GRX2_MAX_QUEUE];
     uint16_t q_head, q_len;
     uint8_t last_batch;
-    /* stop sequence: stored runs (and their frame's counter: its time) and the one being played */
-    uint8_t stop_runs[2 * GRX2_MAX_RUNS], stop_n;
+    /* stop sequence: stored runs (their frame's counter: its time; and the age the frame
+     * states: ticks since the sequence was computed) and the one being played */
+    uint8_t stop_runs[2 * GRX2_MAX_RUNS], stop_n, stop_age;
     uint64_t stop_counter, play_counter;
     uint8_t play_runs[2 * GRX2_MAX_RUNS], play_n, play_run, play_k;
     uint16_t play_index;

@@ -33,7 +33,7 @@ class V1Framer:
     def heartbeat(self, now: float) -> bytes:
         return self.encoder.heartbeat()
 
-    def stop(self, steps: Sequence[tuple[int, ...]], now: float) -> bytes:
+    def stop(self, steps: Sequence[tuple[int, ...]], now: float, age: int = 0) -> bytes:
         raise NotImplementedError('protocol v1 has no stop sequence')
 
 
@@ -63,12 +63,14 @@ class V2Framer:
         self._last_long = -math.inf
         self._resync_left = RESYNC_LONG_FRAMES
 
-    def _frame(self, kind: FrameKind, steps: Sequence[Sequence[int]], now: float) -> bytes:
+    def _frame(
+        self, kind: FrameKind, steps: Sequence[Sequence[int]], now: float, age: int = 0
+    ) -> bytes:
         """A long frame when a resync is due or ``sync_period`` passed (or the encoder needs
         one: the counter moved more than 63 ticks); the state changes only once it is built
         (a counter that cannot be reserved raises, and nothing is consumed)."""
         want = self._resync_left > 0 or now - self._last_long >= self.sync_period
-        data = self.encoder.encode(kind, [code_of(s) for s in steps], want)
+        data = self.encoder.encode(kind, [code_of(s) for s in steps], want, age)
         if self.encoder.last_long:
             self._resync_left = max(0, self._resync_left - 1)
             self._last_long = now
@@ -81,5 +83,6 @@ class V2Framer:
     def heartbeat(self, now: float) -> bytes:
         return self._frame(FrameKind.STEPS, (), now)
 
-    def stop(self, steps: Sequence[tuple[int, ...]], now: float) -> bytes:
-        return self._frame(FrameKind.STOP, steps, now)
+    def stop(self, steps: Sequence[tuple[int, ...]], now: float, age: int = 0) -> bytes:
+        """A stop frame; ``age``: the sequence's age now, counter ticks (protocol_v2)."""
+        return self._frame(FrameKind.STOP, steps, now, age)

@@ -32,7 +32,9 @@ was busy; v1 (``V1Framer``) sends one step per frame. The stop sequence (v2) is 
 batches: a new one at the next gap (at most one stop frame per ``stop_period / 4``), the same
 one again every ``stop_period`` while it is younger than ``stop_timeout``; when a command
 comes more than ``stop_timeout`` after it (the planner lives on without renewing it), one
-empty stop frame clears it.
+empty stop frame clears it. Its age counts from when it was computed (``set_stop``'s
+``computed``: its message's stamp), and every stop frame carries that age (issue 24), so the
+robot judges a repeat as old as the sequence is.
 docs/radio_protocol.md section 5 gives the latency / load trade-off.
 
 Counters (v2) are the base station's time and must be durably reserved before use
@@ -54,7 +56,17 @@ from glory_common.params import setting, validate_fields
 from glory_radio.framers import V1Framer, V2Framer
 from glory_radio.nvstore import CounterExhaustedError, CounterWriteError
 from glory_radio.protocol import BITS_PER_BYTE_8N1, DELIMITER, LinkProfile
-from glory_radio.protocol_v2 import MAX_BATCH, FrameKind, code_of, pack_stop, wire_len
+from glory_radio.protocol_v2 import (
+    COUNTER_TICK_US,
+    MAX_BATCH,
+    STOP_AGE_MAX,
+    FrameKind,
+    code_of,
+    pack_stop,
+    wire_len,
+)
+
+STAMP_LEAD = 0.05  # s a stop sequence's stamp may lead the node clock (granularity), no more
 
 
 @dataclass(frozen=True)
@@ -242,7 +254,7 @@ class TxScheduler:
         self._last_offer = -math.inf
         self._preamble = False
         self._stop: tuple[tuple[int, ...], ...] | None = None  # None: none known
-        self._stop_rx = -math.inf
+        self._stop_rx = -math.inf  # when the stop sequence was computed (this clock, s)
         self._stop_sent = -math.inf
         self._stop_new = False  # received since the last stop frame
         self._silent = True  # no command for command_timeout (or none yet): send nothing
@@ -317,8 +329,11 @@ class TxScheduler:
         self._silent = False
         return OfferOutcome.QUEUED
 
-    def set_stop(self, steps: Sequence[Sequence[int]], now: float) -> OfferOutcome:
-        """Make ``steps`` the stop sequence sent ahead (v2); an empty one clears it."""
+    def set_stop(
+        self, steps: Sequence[Sequence[int]], now: float, computed: float | None = None
+    ) -> OfferOutcome:
+        """Make ``steps`` the stop sequence sent ahead (v2); an empty one clears it.
+        ``computed``: when it was computed (s, this scheduler's clock; default ``now``)."""
         try:
             if not self.framer.supports_stop:
                 raise ValueError('protocol v1 has no stop sequence')
@@ -328,9 +343,15 @@ class TxScheduler:
             self.stats.stop_refused += 1
             return OfferOutcome.REFUSED
         self._stop = seq
-        self._stop_rx = now
+        self._stop_rx = now if computed is None else min(float(computed), now)
         self._stop_new = True
         return OfferOutcome.QUEUED
+
+    @property
+    def _stop_life(self) -> float:
+        """How long (s) after its computation a stop sequence is sent: ``stop_timeout``, at
+        most the age a stop frame can state (``STOP_AGE_MAX`` ticks)."""
+        return min(self.options.stop_timeout, STOP_AGE_MAX * COUNTER_TICK_US * 1e-6)
 
     def _stop_due(self, now: float) -> float:
         """Time the next stop frame is due (inf: none): a new sequence at once (but not
@@ -340,7 +361,7 @@ class TxScheduler:
         died before never gets its sequence cleared (nothing races the robot's watchdog)."""
         if self._stop is None:
             return math.inf
-        expiry = self._stop_rx + self.options.stop_timeout
+        expiry = self._stop_rx + self._stop_life
         if now > expiry:
             return now if self._last_offer > expiry else math.inf
         period = self.options.stop_period
@@ -365,13 +386,13 @@ class TxScheduler:
             self.stats.step_frames_sent += 1
             return data
         if self._stop is not None and now >= self._stop_due(now):
-            if now - self._stop_rx > opts.stop_timeout:
+            if now - self._stop_rx > self._stop_life:
                 # The planner still commands but stopped renewing it: stale, clear it.
                 data = self.framer.stop((), now)
                 self._stop = None
                 self.stats.stop_clears_sent += 1
             else:
-                data = self.framer.stop(self._stop, now)
+                data = self.framer.stop(self._stop, now, stop_age_ticks(now - self._stop_rx))
             self._stop_sent = now
             self._stop_new = False
             self.stats.stop_frames_sent += 1
@@ -432,3 +453,10 @@ class TxScheduler:
         self._free_at = max(self._free_at, now) + len(data) / opts.bytes_per_s
         self._last_tx = now
         return data, max(0.0, self._free_at - opts.burst_bytes / opts.bytes_per_s - now)
+
+
+def stop_age_ticks(age_s: float) -> int:
+    """A stop sequence's age (s) in counter ticks for its frame, rounded up (the robot never
+    takes it for younger than it is), at most ``STOP_AGE_MAX``."""
+    ticks = math.ceil(max(age_s, 0.0) * 1e6 / COUNTER_TICK_US - 1e-9)
+    return min(ticks, STOP_AGE_MAX)

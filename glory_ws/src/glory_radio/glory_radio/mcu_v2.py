@@ -36,9 +36,10 @@ tested equal):
 - **Stop sequence.** A stop frame replaces the stored stop sequence (an empty one clears it).
   When the link is lost (no valid frame for ``watchdog_timeout``) or the steps stop while
   the link is alive (no step for ``watchdog_timeout`` after steps, e.g. the planner died),
-  the receiver runs the stored stop sequence, if its frame's time is at most
-  ``stop_max_age`` + ``watchdog_timeout`` before the robot's clock, one step per period, then
-  holds; otherwise it holds at once as v1 did (and forgets it). The sequence runs once.
+  the receiver runs the stored stop sequence, if it was computed (its frame's time less the
+  age the frame states) at most ``stop_max_age`` + ``watchdog_timeout`` before the robot's
+  clock, one step per period, then holds; otherwise it holds at once as v1 did (and forgets
+  it). The sequence runs once.
 """
 
 from __future__ import annotations
@@ -197,6 +198,7 @@ class McuV2:
         self._prev = HOLD
         self._stop: tuple[int, ...] = ()
         self._stop_counter = -1
+        self._stop_age = 0  # ticks from its computation to its frame's counter
 
     # ---------------------------------------------------------------- frames
     @property
@@ -287,6 +289,7 @@ class McuV2:
             self.stats.stop_frames += 1
             self._stop = frame.codes
             self._stop_counter = c
+            self._stop_age = frame.age
             if self.state != McuState.STOPPING:
                 self.state = McuState.RUNNING
             return
@@ -386,10 +389,12 @@ class McuV2:
         self.state = McuState.STOPPING
 
     def _stop_fresh(self) -> bool:
-        """The stored stop sequence's frame time is recent on the robot's clock."""
+        """The stored stop sequence was computed recently on the robot's clock: its frame's
+        time less the age the frame states."""
         now = self.clock.now_us()
         limit = self.options.us('stop_max_age') + self.options.us('watchdog_timeout')
-        return now is not None and now - counter_time_us(self._stop_counter) <= limit
+        computed = counter_time_us(self._stop_counter - self._stop_age)
+        return now is not None and now - computed <= limit
 
     def _trigger_stop(self, now_us: int) -> None:
         """Start the stop sequence (if fresh), then the final hold."""

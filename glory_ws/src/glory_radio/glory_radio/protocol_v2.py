@@ -17,8 +17,10 @@ Pure Python (no rclpy), written so that the receiving side ports to C line by li
   long frames (the loss-rate watchdog, ``glory_radio.loss``).
 - A steps body packs 1..10 status codes (0..80, paper Sec. 5.4) in base 82 (digit 81 pads the
   last group), 5 steps per 4 bytes; an empty body is a heartbeat.
-- A stop body is up to 8 runs ``(status code, count 1..255)``; an empty one clears the stop
-  sequence.
+- A stop body is the sequence's age when the frame was sent (1 byte, 10 ms ticks from its
+  computation to the frame's counter, at most 2.55 s) and up to 8 runs ``(status code,
+  count 1..255)``; an empty one clears the stop sequence. The robot judges the sequence's
+  age from ``counter - age``: when it was computed, not when it was sent.
 - MAC = keyed BLAKE2s with a 4-byte digest (RFC 7693; ``hashlib.blake2s``) under the
   128-bit link key, over ``version (2) | counter (5 bytes, big-endian) | head | [fseq] | body``:
   the full counter is authenticated even when only its low bits are sent.
@@ -69,8 +71,10 @@ MAX_STOP_RUNS = StopSequence.MAX_RUNS
 MAX_STOP_STEPS = StopSequence.MAX_STEPS
 MAX_STOP_RUN_LENGTH = StopSequence.MAX_RUN_LENGTH
 LONG_FIELDS = COUNTER_BYTES + FSEQ_BYTES  # what a long frame adds: 7 bytes
+STOP_AGE_BYTES = 1  # a stop body's first byte: the sequence's age at sending, in ticks
+STOP_AGE_MAX = 255  # ticks (2.55 s: a sequence that old is stale for any robot setting)
 MIN_PAYLOAD = 1 + MAC_BYTES
-MAX_PAYLOAD = 1 + LONG_FIELDS + 2 * MAX_STOP_RUNS + MAC_BYTES  # 28
+MAX_PAYLOAD = 1 + LONG_FIELDS + STOP_AGE_BYTES + 2 * MAX_STOP_RUNS + MAC_BYTES  # 29
 # Bytes of the last group for 1..5 steps, and steps a last group of 1..4 bytes can carry.
 _LAST_GROUP_BYTES = (0, 1, 2, 3, 4, 4)
 _LAST_GROUP_CAP = (0, 1, 2, 3, 5)
@@ -183,10 +187,14 @@ def unpack_steps(data: bytes) -> tuple[int, ...]:
     return tuple(codes)
 
 
-def pack_stop(codes: Sequence[int]) -> bytes:
-    """Run-length body of a stop sequence: (code, count) pairs, at most 8 runs, 500 steps."""
+def pack_stop(codes: Sequence[int], age: int = 0) -> bytes:
+    """Stop body: the age (ticks from the sequence's computation to the frame's counter,
+    0..255) and the run-length (code, count) pairs, at most 8 runs, 500 steps; no codes:
+    the empty body (clear)."""
     if len(codes) > MAX_STOP_STEPS:
         raise ValueError(f'a stop sequence has at most {MAX_STOP_STEPS} steps, got {len(codes)}')
+    if not 0 <= age <= STOP_AGE_MAX:
+        raise ValueError(f'stop sequence age {age} ticks outside 0..{STOP_AGE_MAX}')
     runs: list[list[int]] = []
     for c in codes:
         if not 0 <= c <= MAX_STATUS_CODE:
@@ -199,15 +207,18 @@ def pack_stop(codes: Sequence[int]) -> bytes:
         raise ValueError(
             f'a stop sequence has at most {MAX_STOP_RUNS} runs of equal statuses, got {len(runs)}'
         )
-    return bytes(b for run in runs for b in run)
+    if not runs:
+        return b''
+    return bytes((age, *(b for run in runs for b in run)))
 
 
 def unpack_stop(body: bytes) -> tuple[int, ...]:
-    """The expanded status codes of a stop body; FrameV2Error when malformed."""
-    if len(body) % 2 or len(body) > 2 * MAX_STOP_RUNS:
+    """The expanded status codes of a stop body (`stop_age` has its age); FrameV2Error when
+    malformed."""
+    if body and (len(body) % 2 == 0 or len(body) > STOP_AGE_BYTES + 2 * MAX_STOP_RUNS):
         raise FrameV2Error('length', f'stop body of {len(body)} bytes')
     codes: list[int] = []
-    for i in range(0, len(body), 2):
+    for i in range(STOP_AGE_BYTES, len(body), 2):
         code, count = body[i], body[i + 1]
         if code > MAX_STATUS_CODE or count == 0:
             raise FrameV2Error('code', f'stop run ({code}, {count}) invalid')
@@ -215,6 +226,12 @@ def unpack_stop(body: bytes) -> tuple[int, ...]:
     if len(codes) > MAX_STOP_STEPS:
         raise FrameV2Error('code', f'stop sequence of {len(codes)} steps')
     return tuple(codes)
+
+
+def stop_age(body: bytes) -> int:
+    """The age (ticks) a well-formed stop body carries: from the sequence's computation to
+    the frame's counter (0 for a clear)."""
+    return body[0] if body else 0
 
 
 # --------------------------------------------------------------------------- frames
@@ -226,7 +243,8 @@ class FrameV2:
 
     ``counter`` is the full counter of a long frame, None for a short one (the receiver
     reconstructs it from ``head``'s low bits); ``fseq`` the frame sequence of a long frame.
-    ``codes``: the steps, or the expanded stop sequence.
+    ``codes``: the steps, or the expanded stop sequence; ``age``: a stop sequence's age when
+    the frame was sent, ticks (its computation is at ``counter - age``).
     """
 
     head: int
@@ -235,6 +253,7 @@ class FrameV2:
     body: bytes
     tag: bytes
     codes: tuple[int, ...]
+    age: int = 0
 
     @property
     def long(self) -> bool:
@@ -281,8 +300,10 @@ def parse_payload_v2(payload: bytes) -> FrameV2:
         pos = 1 + LONG_FIELDS
         fseq = int.from_bytes(payload[1 + COUNTER_BYTES : pos], 'big')
     body = payload[pos : n - MAC_BYTES]
-    codes = unpack_stop(body) if head & HEAD_STOP else unpack_steps(body)
-    return FrameV2(head, counter, fseq, bytes(body), payload[n - MAC_BYTES :], codes)
+    stop = bool(head & HEAD_STOP)
+    codes = unpack_stop(body) if stop else unpack_steps(body)
+    age = stop_age(body) if stop else 0
+    return FrameV2(head, counter, fseq, bytes(body), payload[n - MAC_BYTES :], codes, age)
 
 
 @dataclass
@@ -380,9 +401,10 @@ class FrameEncoderV2:
         self.last_counter: int | None = None
         self.last_long = False
 
-    def encode(self, kind: FrameKind, codes: Sequence[int], long: bool) -> bytes:
-        """Wire bytes of one frame of ``kind`` carrying ``codes`` (steps or stop sequence)."""
-        body = pack_stop(codes) if kind == FrameKind.STOP else pack_steps(codes)
+    def encode(self, kind: FrameKind, codes: Sequence[int], long: bool, age: int = 0) -> bytes:
+        """Wire bytes of one frame of ``kind`` carrying ``codes`` (steps or stop sequence;
+        ``age``: a stop sequence's age now, ticks)."""
+        body = pack_stop(codes, age) if kind == FrameKind.STOP else pack_steps(codes)
         counter = self._next()
         long = long or self.long_needed(counter)
         self.fseq = (self.fseq + 1) % FSEQ_MOD
@@ -398,9 +420,10 @@ class FrameEncoderV2:
         """Wire bytes of a frame of 0..10 steps (each four directions; none = heartbeat)."""
         return self.encode(FrameKind.STEPS, [code_of(s) for s in steps], long)
 
-    def stop(self, steps: Sequence[Sequence[int]], long: bool = False) -> bytes:
-        """Wire bytes of a stop-sequence frame (no steps: clear the stop sequence)."""
-        return self.encode(FrameKind.STOP, [code_of(s) for s in steps], long)
+    def stop(self, steps: Sequence[Sequence[int]], long: bool = False, age: int = 0) -> bytes:
+        """Wire bytes of a stop-sequence frame (no steps: clear the stop sequence), the
+        sequence ``age`` ticks old (since its computation)."""
+        return self.encode(FrameKind.STOP, [code_of(s) for s in steps], long, age)
 
 
 def code_of(directions: Sequence[int]) -> int:
@@ -413,5 +436,6 @@ def code_of(directions: Sequence[int]) -> int:
 
 def wire_len(kind: FrameKind, n_codes: int, long: bool, stop_runs: int = 0) -> int:
     """Bytes on the wire of a frame (COBS adds one byte below 254, plus the delimiter)."""
-    body = 2 * stop_runs if kind == FrameKind.STOP else steps_field_len(n_codes)
+    stop = STOP_AGE_BYTES + 2 * stop_runs if stop_runs else 0
+    body = stop if kind == FrameKind.STOP else steps_field_len(n_codes)
     return 1 + (LONG_FIELDS if long else 0) + body + MAC_BYTES + 2

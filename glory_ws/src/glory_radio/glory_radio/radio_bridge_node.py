@@ -4,7 +4,9 @@ Wiring only: the frame formats are ``glory_radio.protocol_v2`` (authenticated, t
 and ``glory_radio.protocol`` (v1), the queue/batching/pacing/heartbeat/stop-sequence policy
 ``glory_radio.link.TxScheduler`` (see docs/radio_protocol.md), the serial writer thread
 ``glory_radio.bridge_io.RadioWriter``, the /diagnostics judgement ``glory_radio.bridge_status``.
-The stop sequence comes from glory/stop_sequence (glory_msgs/StopSequence). Pacing uses the
+The stop sequence comes from glory/stop_sequence (glory_msgs/StopSequence); its age counts
+from its stamp (when the planner computed it, on the node clock) and goes into every stop
+frame (issue 24); one stamped ahead of the node clock is refused. Pacing uses the
 monotonic clock (the radio is real time); the frame counters are the base station's time
 (docs/radio_protocol.md, "Freshness"): the system clock, or the node clock (``frame_clock:
 ros``, /clock with ``use_sim_time``); message stamps use the node clock.
@@ -25,12 +27,13 @@ from glory_common.params import Param, ParamError, params_of
 from glory_common.qos import COMMANDS
 from glory_msgs.msg import MotorCommand, StopSequence
 from rclpy.node import Node
+from rclpy.time import Time
 
 from glory_radio import bridge_status
 from glory_radio.bridge_io import RadioWriter
 from glory_radio.framers import V1Framer, V2Framer
 from glory_radio.keys import KeyFileError
-from glory_radio.link import OfferOutcome, TxOptions, TxScheduler
+from glory_radio.link import STAMP_LEAD, OfferOutcome, TxOptions, TxScheduler
 from glory_radio.node_util import (
     PORT_PARAMS,
     PROFILE_PARAMS,
@@ -195,8 +198,23 @@ class RadioBridge(Node):
     def _on_stop(self, msg: StopSequence) -> None:
         flat = [int(d) for d in msg.direction]
         steps = [flat[i : i + 4] for i in range(0, len(flat), 4)]
+        # its age counts from its stamp (when the planner computed it; the node clock)
+        stamp = Time.from_msg(msg.header.stamp, clock_type=self.get_clock().clock_type)
+        age = (self.get_clock().now() - stamp).nanoseconds * 1e-9
+        if age < -STAMP_LEAD:
+            self._log_refused(
+                f'refused StopSequence stamped {-age:.3f} s ahead of this node clock (another '
+                'clock: use_sim_time?); the robot keeps its previous one'
+            )
+            return
+        if flat and age > self._sched.options.stop_timeout:
+            self._log_refused(
+                f'StopSequence computed {age:.2f} s ago (its stamp), over stop_timeout: the '
+                'robot is told to clear its stop sequence (is the planner on this clock?)'
+            )
         with self._cond:
-            result = self._sched.set_stop(steps, time.monotonic())
+            now = time.monotonic()
+            result = self._sched.set_stop(steps, now, now - max(age, 0.0))
             self._cond.notify()
             refused = self._sched.stats.stop_refused
         if result == OfferOutcome.REFUSED:

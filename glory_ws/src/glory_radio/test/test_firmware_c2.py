@@ -379,6 +379,8 @@ SCENARIOS = {
     'held 1 h': lambda tmp: fr.held_back(KEY, 3600 * fr.S),
     'held stop frame 2 s': lambda tmp: fr.held_stop_frame(KEY, 2 * fr.S),
     'held stop frame 0.4 s': lambda tmp: fr.held_stop_frame(KEY, 400_000),
+    'stop sequence 0.6 s old': lambda tmp: fr.aged_stop_sequence(KEY, 60),
+    'stop sequence 1.1 s old': lambda tmp: fr.aged_stop_sequence(KEY, 110),
     'restart, +5 s': lambda tmp: fr.restart_and_clock_step(KEY, tmp / 'ctr', 5 * fr.S),
     'restart, -5 s': lambda tmp: fr.restart_and_clock_step(KEY, tmp / 'ctr', -5 * fr.S),
     'jammed 1 in 2': lambda tmp: fr.selectively_jammed(KEY, 2),
@@ -402,6 +404,9 @@ def test_c_receiver_on_the_freshness_scenarios(lib, tmp_path, name):
         assert counters['clock_jumps'] == (2 if '+' in name else 1)
     if name.startswith('jammed'):
         assert counters['loss_trips'] >= 1
+    if name.startswith('stop sequence'):  # judged by when it was computed (issue 24)
+        assert counters['stale_time'] == 0 and counters['watchdog_trips'] == 1
+        assert counters['stop_runs'] == (1 if '0.6' in name else 0)
     assert len([a for a in moving if a[1] in sc.live]) > 50
 
 

@@ -55,6 +55,22 @@ def test_frames_held_back_and_delivered_late_execute_nothing(late_s):
     assert len(after) >= 90 and after[0].t_us - sc.marks['live'] < 0.1 * S
 
 
+@pytest.mark.parametrize(('age_s', 'runs'), [(0.0, True), (0.6, True), (1.1, False)])
+def test_a_stop_sequence_is_judged_by_when_it_was_computed_not_when_it_was_sent(age_s, runs):
+    """Issue 24: a stop frame states the sequence's age at sending; the robot runs it on the
+    watchdog (0.3 s after the silence) only if it was computed within stop_max_age +
+    watchdog_timeout (1.3 s): sent 30 ms before the silence, 0.6 s old then, it runs; 1.1 s
+    old it does not, although its frame was fresh (before issue 24 it would have run)."""
+    sc = fr.aged_stop_sequence(KEY, round(age_s * 100))
+    out, mcu = run(sc)
+    ran = [a for a in out if a.reason == Reason.STOP]
+    assert mcu.clock.stats.stale_time == 0  # every frame accepted: fresh frames
+    assert bool(ran) == runs and mcu.stats.stop_runs == int(runs)
+    assert mcu.stats.watchdog_trips == 1
+    if runs:
+        assert ran[0].t_us - sc.marks['silence'] < 0.4 * S
+
+
 @pytest.mark.parametrize(('late_s', 'runs'), [(0.4, 1), (2.0, 0), (3600.0, 0)])
 def test_a_held_stop_frame_is_judged_by_its_own_time(late_s, runs):
     """Delivered 0.4 s late (within max_frame_age) it is accepted, and it runs on the watchdog

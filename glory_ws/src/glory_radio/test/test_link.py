@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from glory_radio.link import OfferOutcome, TxOptions, TxScheduler
+from glory_radio.link import OfferOutcome, TxOptions, TxScheduler, stop_age_ticks
 from glory_radio.protocol import LinkProfile, StreamDecoder
 from glory_radio.protocol_v2 import FrameKind, StreamDecoderV2
 from glory_radio.serial_io import Backoff
@@ -240,6 +240,28 @@ def test_v2_a_lone_step_goes_out_after_batch_gap_and_stop_frames_go_between_batc
     s.offer((0, 0, 0, 0), 1.6)
     (first,) = StreamDecoderV2().feed(s.poll(1.6)[0])
     assert first.kind == FrameKind.STOP and len(first.codes) == 20
+
+
+def test_every_stop_frame_states_the_sequence_s_age_since_its_computation():
+    """Issue 24: the robot judges a stop sequence by when it was computed. Computed 0.25 s
+    before it reached the bridge, its first frame says 26 ticks (rounded up: never younger),
+    its repeat a stop_period later 76; the clear comes stop_timeout after the computation,
+    not after the arrival."""
+    s = v2_scheduler()
+    s.offer((0, 0, 0, 0), 0.0)
+    s.poll(0.001)
+    s.set_stop([(0, -1, 0, 0)] * 30, 0.302, computed=0.052)
+    sent = []
+    for k in range(120):
+        t = 0.31 + 0.01 * k
+        s.offer((0, 0, 0, 0), t)
+        while (data := s.poll(t)[0]) is not None:
+            sent += [(t, f) for f in StreamDecoderV2().feed(data) if f.kind == FrameKind.STOP]
+    got = [(round(t, 2), len(f.codes), f.age) for t, f in sent]
+    assert got[0][1:] == (30, 26) and got[1][1:] == (30, 76)
+    assert round(got[1][0] - got[0][0], 2) == 0.5  # stop_period
+    assert got[-1][1:] == (0, 0) and 1.05 <= got[-1][0] <= 1.1  # cleared: 1 s after 0.052 s
+    assert stop_age_ticks(0.0) == 0 and stop_age_ticks(0.0101) == 2 and stop_age_ticks(9) == 255
 
 
 def test_a_counter_file_that_cannot_be_written_stops_sending_and_reports_error(tmp_path):

@@ -156,11 +156,13 @@ HOLD = [0, 0, 0, 0]
 
 class Planner:
     """A live planner as the bridge sees it (a thread): one hold command every ``period``
-    and, if given, the stop sequence ``stop`` again every 0.3 s (the planner renews it every
-    0.5 s), until the ``with`` block ends: then it is silent, as a killed planner."""
+    and, if given, the stop sequence ``stop`` again every 0.3 s, stamped with the time it was
+    "computed" (``clock``'s now, the bridge judges its age by it), until the ``with`` block
+    ends: then it is silent, as a killed planner."""
 
-    def __init__(self, pub, period: float = 0.01, stop_pub=None, stop=None) -> None:
+    def __init__(self, pub, period: float = 0.01, stop_pub=None, stop=None, clock=None) -> None:
         self.pub, self.period, self.stop_pub, self.stop = pub, period, stop_pub, stop
+        self.clock = clock
         self._quit = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -169,6 +171,7 @@ class Planner:
         while not self._quit.is_set():
             if self.stop is not None and time.monotonic() - last_stop >= 0.3:
                 msg = StopSequence()
+                msg.header.stamp = self.clock.now().to_msg()
                 msg.direction = [d for s in self.stop for d in s]
                 self.stop_pub.publish(msg)
                 last_stop = time.monotonic()
@@ -532,7 +535,7 @@ def test_stop_sequence_runs_on_the_robot_when_the_bridge_or_the_planner_dies(
     wait_matched(pub, applied, diags)
     wait_for(lambda: stop_pub.get_subscription_count() >= 1, 15)
     stop = [[0, -1, 0, 0]] * 3 + [HOLD] * 2
-    with Planner(pub, 0.01, stop_pub, stop):
+    with Planner(pub, 0.01, stop_pub, stop, ros_node.node.get_clock()):
         wait_for(
             lambda: int(diag_values(diags, 'glory_radio: mcu_emulator')['stop_frames']) >= 1, 15
         )

@@ -22,6 +22,7 @@ from glory_radio.protocol_v2 import (
     pack_stop,
     parse_payload_v2,
     steps_field_len,
+    stop_age,
     unpack_steps,
     unpack_stop,
     wire_len,
@@ -65,15 +66,25 @@ def test_non_canonical_step_fields_are_rejected(field):
 
 def test_stop_runs_round_trip_and_limits():
     seq = [40] * 300 + [41] * 3 + [13]
-    body = pack_stop(seq)
-    assert body == bytes([40, 255, 40, 45, 41, 3, 13, 1])
-    assert unpack_stop(body) == tuple(seq)
-    assert unpack_stop(b'') == ()
+    body = pack_stop(seq, age=7)  # the age byte (7 ticks = 70 ms since its computation) first
+    assert body == bytes([7, 40, 255, 40, 45, 41, 3, 13, 1])
+    assert unpack_stop(body) == tuple(seq) and stop_age(body) == 7
+    assert pack_stop([]) == b'' and unpack_stop(b'') == () and stop_age(b'') == 0  # a clear
     with pytest.raises(ValueError, match='500'):
         pack_stop([40] * 501)
     with pytest.raises(ValueError, match='runs'):
         pack_stop([40, 41] * 5)
-    for bad in (bytes([40]), bytes([81, 1]), bytes([40, 0]), bytes([40, 255, 41, 255])):
+    with pytest.raises(ValueError, match='age'):
+        pack_stop([40], age=256)
+    bad_bodies = (
+        bytes([0, 40]),  # half a run
+        bytes([40, 1]),  # runs without the age byte
+        bytes([0, 81, 1]),  # code 81
+        bytes([0, 40, 0]),  # count 0
+        bytes([0, 40, 255, 41, 255]),  # 510 steps
+        bytes([0] + [40, 1, 41, 1] * 4 + [42, 1]),  # 9 runs
+    )
+    for bad in bad_bodies:
         with pytest.raises(FrameV2Error):
             unpack_stop(bad)
 

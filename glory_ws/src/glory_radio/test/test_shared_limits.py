@@ -32,10 +32,10 @@ def test_the_firmware_defines_equal_the_message_constants():
 def test_the_codec_refuses_past_the_message_constants():
     n, runs, run = StopSequence.MAX_STEPS, StopSequence.MAX_RUNS, StopSequence.MAX_RUN_LENGTH
     body = protocol_v2.pack_stop([3] * (run + 1))
-    assert len(body) == 4  # two runs: a run never exceeds MAX_RUN_LENGTH
+    assert len(body) == 5  # the age, two runs: a run never exceeds MAX_RUN_LENGTH
     assert protocol_v2.unpack_stop(body) == (3,) * (run + 1)
     alternating = [3, 4] * (runs // 2)
-    assert len(protocol_v2.pack_stop(alternating)) == 2 * runs
+    assert len(protocol_v2.pack_stop(alternating)) == 1 + 2 * runs
     with pytest.raises(ValueError, match='runs'):
         protocol_v2.pack_stop([*alternating, 3])
     protocol_v2.pack_stop([3] * n)
