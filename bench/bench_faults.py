@@ -125,9 +125,31 @@ def with_setting(cfg: PlannerConfig, item: str) -> PlannerConfig:
     return replace(cfg, **{outer[0]: section}) if outer else section
 
 
+def fitted(
+    spec: MissionSpec, cfg: PlannerConfig, bias_prior: float = 0.001, friction_rel: float = 0.05
+) -> tuple[MissionSpec, PlannerConfig]:
+    """The robot after `mission.py fit` (glory_sim.fit.override's planner block): the
+    planner's rolling resistance the true one, its prior std ``friction_rel`` of it (3 x the
+    fit's stated std, at least 5 %), the COM-bias prior at the true offset with std
+    ``bias_prior`` (3 x the fit's, at least 1 mm); no floor gradient (the bench's floors are
+    fields: a fitted constant slope says nothing of the slope where the ball stops)."""
+    est = replace(
+        cfg.estimator,
+        bias_prior_mean=tuple(spec.world.com_offset),
+        bias_prior=bias_prior,
+        friction_prior_rel=friction_rel,
+    )
+    return replace(spec, friction_factor=1.0), replace(cfg, estimator=est)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--n', type=int, default=8, help='seeded disturbed robots')
+    ap.add_argument(
+        '--fitted',
+        action='store_true',
+        help="every robot as after mission.py fit (the planner's priors: fitted())",
+    )
     ap.add_argument('--pose-timeout', type=float, default=None, help='planner pose_timeout, s')
     ap.add_argument('--decoy', action='store_true', help='low-confidence decoy, not a loss')
     ap.add_argument(
@@ -186,7 +208,9 @@ def main() -> None:
     )
     rows = []
     table = [HEADER]
+    base = cfg
     for name, spec in cases:
+        spec, cfg = fitted(spec, base) if args.fitted else (spec, base)
         t_loss = loss_time(spec, cfg, args.after_cruise)
         if t_loss is None:
             print(f'{name:14s} (no cruise, or not driving {args.after_cruise:g} s in: skipped)')

@@ -35,6 +35,7 @@ import argparse
 from dataclasses import replace
 import math
 
+from bench_faults import fitted as faults_fitted
 from bench_faults import loss_time
 from glory_common.rotations import quat_wxyz_rotate_inverse
 from glory_planner.estimator import IB, ID, Estimator
@@ -135,16 +136,10 @@ def _sigma_e(P: np.ndarray, Re: np.ndarray, v: np.ndarray, G: float) -> tuple[fl
 
 
 def fitted(spec: MissionSpec, cfg: PlannerConfig) -> tuple[MissionSpec, PlannerConfig]:
-    """The robot after `mission.py fit`: the planner's rolling resistance the true one (2 %
-    sigma) and the COM bias known (0.2 mm sigma; the fit states 0.007 mm on its excitation
-    mission)."""
-    est = replace(
-        cfg.estimator,
-        bias_prior_mean=tuple(spec.world.com_offset),
-        bias_prior=0.0002,
-        friction_prior_rel=0.02,
-    )
-    return replace(spec, friction_factor=1.0), replace(cfg, estimator=est)
+    """The robot after `mission.py fit` as phase A assumed it (bench_faults.fitted): the
+    planner's rolling resistance the true one (2 % sigma) and the COM bias known (0.2 mm
+    sigma; the fit states 0.007 mm on its excitation mission)."""
+    return faults_fitted(spec, cfg, bias_prior=0.0002, friction_rel=0.02)
 
 
 def known_floor(spec: MissionSpec, cfg: PlannerConfig) -> tuple[MissionSpec, PlannerConfig]:

@@ -78,7 +78,17 @@ def override(tmp_path_factory) -> Path:
             'glory_sim',
             {'com_offset', 'floor_slope', 'camera_latency', 'missed_step_prob'},
         ),
-        (PLANNER_PARAMS, 'glory_planner', {'friction', 'bias_prior_mean', 'bias_prior'}),
+        (
+            PLANNER_PARAMS,
+            'glory_planner',
+            {
+                'friction',
+                'bias_prior_mean',
+                'bias_prior',
+                'friction_prior_rel',
+                'floor_slope_prior',
+            },
+        ),
     ],
 )
 def test_each_block_names_that_nodes_parameters(override, table, block, expected):
@@ -93,6 +103,8 @@ def test_each_block_names_that_nodes_parameters(override, table, block, expected
         assert values['floor_slope'] == pytest.approx(TRUTH.floor_slope, abs=0.0017)
     else:
         assert values['bias_prior_mean'] == pytest.approx(TRUTH.com_offset, abs=5e-4)
+        assert values['floor_slope_prior'] == pytest.approx(TRUTH.floor_slope, abs=0.0017)
+        assert 0.05 <= values['friction_prior_rel'] < 0.5  # identified: tighter than unknown
 
 
 def test_the_nodes_take_the_fitted_values_from_the_file(override, start_node):
@@ -104,7 +116,7 @@ def test_the_nodes_take_the_fitted_values_from_the_file(override, start_node):
     for name in ('com_offset', 'floor_slope', 'camera_latency', 'missed_step_prob'):
         assert f'{name} = ' in sim_line, sim_line
     plan_line = next(ln for ln in planner.log().splitlines() if 'from robot_params' in ln)
-    for name in ('friction', 'bias_prior_mean', 'bias_prior'):
+    for name in ('friction', 'bias_prior_mean', 'bias_prior', 'friction_prior_rel'):
         assert f'{name} = ' in plan_line, plan_line
     # a parameter given explicitly wins over the file
     sim2 = start_node(

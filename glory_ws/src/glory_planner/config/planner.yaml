@@ -27,6 +27,8 @@ glory_planner:
     orientation_min_confidence: 0.5      # use the stripe orientation above this confidence
     bias_prior: 0.004                    # prior std of each body COM-bias component [m]
     bias_prior_mean: [0.0, 0.0, 0.0]     # prior mean of the body COM bias: where the estimate starts [m]
+    friction_prior_rel: 0.5              # prior std of the rolling resistance relative to the nominal
+    floor_slope_prior: [0.0, 0.0]        # floor gradient (dh/dx, dh/dy) where the floor estimate starts
     cruise_fraction: 0.95                # closed loop: cruise speed / sustainable top speed
     adaptive_cruise: true                # closed loop: cruise from the estimated rolling resistanc
     brake_decel: 0.07                    # closed loop: planned deceleration [m/s^2]

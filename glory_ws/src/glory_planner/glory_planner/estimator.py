@@ -77,6 +77,14 @@ class EstimatorConfig:
     disturbance_prior: float = setting(
         0.08, 'prior std of the floor disturbance (0.5 deg is ~0.06 m/s^2)', unit='m/s^2', min=0.0
     )
+    floor_slope_prior: tuple[float, float] = setting(
+        (0.0, 0.0),
+        'floor gradient (dh/dx, dh/dy) where the floor-disturbance estimate starts '
+        '(mission.py fit: the fitted constant slope)',
+        lengths=(2,),
+        min=-0.1,
+        max=0.1,
+    )
     disturbance_walk: float = setting(
         0.01,
         'random walk of the floor disturbance (slopes vary along the floor)',
@@ -180,6 +188,10 @@ class Estimator:
         self.x[IP : IP + 2] = position
         self.x[IB : IB + 3] = c.bias_prior_mean
         self.x[IC] = self.friction_nominal
+        # a constant floor gradient pulls the ball by -G R grad h (the moment of the tilted
+        # gravity about the contact point, as glory_sim's floor_slope)
+        grad = np.asarray(c.floor_slope_prior, dtype=float)
+        self.x[ID : ID + 2] = -self.G * self.robot.R * grad
         sig = np.zeros(N_X)
         sig[IP : IP + 2] = c.pos_noise
         sig[IV : IV + 2] = 0.01

@@ -31,7 +31,14 @@ PARAMS: list[Param] = [
     *params_of(PlannerConfig),
     *_rows(
         EstimatorConfig,
-        ('pos_noise', 'orientation_min_confidence', 'bias_prior', 'bias_prior_mean'),
+        (
+            'pos_noise',
+            'orientation_min_confidence',
+            'bias_prior',
+            'bias_prior_mean',
+            'friction_prior_rel',
+            'floor_slope_prior',
+        ),
     ),
     *_rows(ClosedLoopConfig, ('cruise_fraction', 'adaptive_cruise', 'brake_decel')),
     *_rows(PaperConfig, ('moment_fraction', 'optimum_speed')),

@@ -93,3 +93,32 @@ def test_the_estimator_starts_its_com_bias_at_the_prior_mean():
     assert not plain.bias.any()
     with pytest.raises(ParamError, match='bias_prior_mean'):
         EstimatorConfig(bias_prior_mean=(0.1, 0.0, 0.0))
+
+
+def test_the_estimator_starts_its_floor_disturbance_at_the_fitted_slope():
+    """A fitted floor gradient (mission.py fit: glory_planner.floor_slope_prior) is where the
+    floor disturbance starts: the acceleration glory_sim's model gives a ball at rest with
+    its COM over the contact point on that constant slope; the friction prior's std is
+    friction_prior_rel of the nominal."""
+    from glory_sim.model import Disturbances, Model
+
+    rc = RobotConstants.from_params()
+    grad = (0.006, -0.003)  # 0.34 deg, 0.17 deg
+    cfg = EstimatorConfig(floor_slope_prior=grad, friction_prior_rel=0.05)
+    est = Estimator(rc, cfg, friction=0.77)
+    est.reset(0.0, np.zeros(2), np.eye(3))
+    mid = np.full(4, rc.step_mid)
+    steps = mid + np.linalg.pinv(rc.com_per_step) @ (-rc.com_body(mid))  # COM at the centre
+    m = Model(
+        rc.params,
+        steps=tuple(int(round(v)) for v in steps),
+        disturbances=Disturbances(floor_slope=grad),
+    )
+    dt = 0.01
+    m.step(dt)
+    accel = np.array(m.velocity[:2]) / dt  # from rest
+    assert est.disturbance == pytest.approx(accel, rel=0.05)
+    assert np.linalg.norm(est.disturbance) > 0.005  # a real pull, not zero
+    assert np.sqrt(est.P[7, 7]) == pytest.approx(0.05 * 0.77)
+    with pytest.raises(ParamError, match='floor_slope_prior'):
+        EstimatorConfig(floor_slope_prior=(0.5, 0.0))

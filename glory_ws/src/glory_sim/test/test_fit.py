@@ -146,6 +146,15 @@ def test_override_is_a_robot_file_and_round_trips(fitted, tmp_path, robot):
     spin = res.params.spin_damping if res.identifiable['spin_damping'] else robot.spin_damping
     assert loaded.spin_damping == pytest.approx(spin, rel=1e-5)
     assert data['glory_planner']['friction'] == pytest.approx(loaded.rolling_resistance)
+    # the estimator's priors (issue 24): the fitted floor gradient, the friction's std
+    gp = data['glory_planner']
+    slope = res.params.floor_slope if res.identifiable['slope_x'] else (0.0, 0.0)
+    assert gp['floor_slope_prior'] == pytest.approx(slope, abs=1e-6)
+    rel = 3 * res.std['rolling_resistance'] / res.params.rolling_resistance
+    if res.identifiable['rolling_resistance']:
+        assert gp['friction_prior_rel'] == pytest.approx(max(rel, 0.05), abs=1e-4)
+    else:
+        assert gp['friction_prior_rel'] == 0.5
     assert data['fit']['identifiable']['spin_damping'] is res.identifiable['spin_damping']
     r2, fp2 = load_override(out)
     ok = res.identifiable

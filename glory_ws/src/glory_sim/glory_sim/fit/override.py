@@ -11,7 +11,10 @@ Top-level blocks (all keys SI):
   defaults (glory_common.params.fill_defaults).
 * ``glory_planner:`` the planner node's assumptions (planner.yaml names): ``friction``, the
   COM-bias prior ``bias_prior_mean`` (body frame, where the estimator's bias starts) and
-  ``bias_prior`` (its std); taken the same way from ``robot_params``.
+  ``bias_prior`` (its std), ``friction_prior_rel`` (the rolling resistance's prior std
+  relative to it: 3 times the fit's stated std) and ``floor_slope_prior`` (the fitted
+  constant floor gradient, where the estimator's floor disturbance starts; issue 24); taken
+  the same way from ``robot_params``.
 * ``fit:`` the record of the fit: every estimate (adopted or not), standard deviations,
   identifiability and why, residuals, the mission's statistics.
 
@@ -37,10 +40,24 @@ from .solver import FitResult
 #: the planner's COM-bias prior std is at least this: its planar estimator's bias also takes
 #: up what its model leaves out, beyond the fitted COM offset
 BIAS_PRIOR_MIN_M = 0.001
+#: the planner's friction prior std relative to the fitted value is at least this (its planar
+#: model's rolling resistance also takes up what it leaves out); unidentified: its default
+FRICTION_PRIOR_MIN_REL = 0.05
+FRICTION_PRIOR_UNKNOWN_REL = 0.5
 
 
 def _f(v: float, nd: int = 6) -> float:
     return float(round(float(v), nd))
+
+
+def friction_prior_rel(res: FitResult) -> float:
+    """The planner's rolling-resistance prior std relative to the fitted value: 3 times the
+    fit's stated std (a prior the estimator can trust at 3 sigma), at least
+    ``FRICTION_PRIOR_MIN_REL``; the planner's default 0.5 when the fit could not identify it."""
+    if not res.identifiable['rolling_resistance']:
+        return FRICTION_PRIOR_UNKNOWN_REL
+    rr = res.params.rolling_resistance
+    return max(3.0 * res.std['rolling_resistance'] / rr, FRICTION_PRIOR_MIN_REL)
 
 
 def adopted_params(res: FitResult) -> FitParams:
@@ -80,6 +97,8 @@ def override_dict(res: FitResult, bag: str) -> dict:
             'friction': _f(rr),
             'bias_prior_mean': [_f(c, 7) for c in com],
             'bias_prior': _f(max(3.0 * com_std, BIAS_PRIOR_MIN_M), 7),
+            'friction_prior_rel': _f(friction_prior_rel(res), 4),
+            'floor_slope_prior': [_f(s, 7) for s in slope],
         },
         'fit': {
             'bag': str(bag),
