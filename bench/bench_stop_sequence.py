@@ -12,10 +12,11 @@ loss times are spread over the refresh period (the sequence is up to one period 
 each case the same mission with no stop sequence (a plain hold, protocol v1) is the baseline.
 
 Sections: 1. the Sec. 6.2 mission, loss at several times in the cruise (and two at the end of
-the acceleration); 1b. the same with each sequence reaching the robot 0.6 s after its
-snapshot (the graph's computation time), predicted for it; 2. disturbed robots
-(``disturbed_spec``: COM offset, floor slopes, missed steps, heading and friction errors);
-3. compute time of one refresh (the node runs it in a worker thread).
+the acceleration); 1b. the same with each sequence reaching the robot ``--delay`` s after
+its snapshot (default 0.3 s: the node's sliced computation on a busy machine, a slice per
+step tick; the worker process of before took 0.6 s and more), predicted for it; 2. disturbed
+robots (``disturbed_spec``: COM offset, floor slopes, missed steps, heading and friction
+errors); 3. compute time of one refresh (the node runs it in slices between its step ticks).
 
 Usage: bench/bench_stop_sequence.py [--quick]
 """
@@ -35,7 +36,7 @@ from glory_planner.stop_sequence import StopSequenceConfig
 import numpy as np
 
 CONFIG: PlannerConfig | None = None
-DELAY = 0.6  # s, section 1b
+DELAY = 0.3  # s, section 1b
 
 
 def one(spec: MissionSpec, t_loss: float, stop: bool, delay: float = 0.0) -> DeathFigures:
@@ -125,7 +126,7 @@ def main() -> None:
         print(row(f'Sec. 6.2, loss at {tl:.2f} s', f, b), flush=True)
     print(
         f'\n## 1b. The same, each sequence on the robot {DELAY} s after its snapshot (the '
-        'computation time in the graph, a worker process at nice 10 on 2 loaded cores)\n'
+        'computation spread over the step ticks on a busy machine)\n'
     )
     print(HEAD)
     for tl in times[1::2] if args.quick else times[2:]:

@@ -3,10 +3,11 @@
 The stop sequence (about 20 ms of CPU per refresh) is such a generator
 (`StopSequencer.compute_sliced`). `finish` runs one to its end at once (the in-process
 mission, the benches); `SliceRunner` runs it one slice per call in the caller's own thread:
-the planner node calls `SliceRunner.tick` right after each step's command, so a refresh
-spreads over a few step periods and never delays a command by more than one slice (a few
-ms), with no second thread holding the GIL against the step timer and no second process;
-a tick that came late (the node starved of CPU) runs no slice: the commands first.
+the planner node calls `SliceRunner.tick` right after each step's command, which runs slices
+while they fit in 40 % of the step period, so a refresh spreads over a few step periods and
+never delays a command by more than about one slice (a few ms), with no second thread
+holding the GIL against the step timer and no second process; a tick that came late (the
+node starved of CPU) runs no slice: the commands first.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Any, TypeVar
 
 T = TypeVar('T')
 Sliced = Generator[None, None, T]
+BUDGET = 0.4  # of a tick's period the slices of one tick may take (a 10 ms tick: 4 ms)
 
 
 def finish(gen: Sliced[T]) -> T:
@@ -56,17 +58,20 @@ class SliceRunner:
         self._jobs.append((fn(*args), fut))
         return fut
 
-    def tick(self, period: float) -> None:
-        """The caller's periodic tick (every ``period`` s): one slice, unless this tick came
-        more than 1.5 periods after the previous one (the caller is behind: its own work
-        first; the computation waits for a tick on time)."""
+    def tick(self, period: float, budget: float = BUDGET) -> None:
+        """The caller's periodic tick (every ``period`` s): slices while they fit in
+        ``budget`` of the period (at least one), none if this tick came more than 1.5
+        periods after the previous one (the caller is behind: its own work first; the
+        computation waits for a tick on time)."""
         now = self.clock()
         late = now - self._last_tick > 1.5 * period
         self._last_tick = now
-        if not late:
+        if late:
+            self.skipped += bool(self._jobs)
+            return
+        self.step()
+        while self._jobs and self.clock() - now + self.last_slice_s < budget * period:
             self.step()
-        elif self._jobs:
-            self.skipped += 1
 
     def step(self) -> None:
         """One slice of the oldest computation (nothing if none)."""

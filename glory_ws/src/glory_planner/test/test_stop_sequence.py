@@ -261,11 +261,21 @@ def test_the_slice_runner_reports_failures_and_cancels_on_shutdown():
     assert c.cancelled() and not runner.busy
     with pytest.raises(RuntimeError):
         runner.submit(job, 1)
-    # ticks: a slice per tick on time, none on a tick that came late (the node behind)
+    # ticks: slices while they fit in the budget (each slice here takes 1.5 ms of the clock:
+    # two fit in 4 ms), none on a tick that came late (the node behind)
     now = [0.0]
+
+    def slow(n):
+        for _ in range(n):
+            now[0] += 0.0015
+            yield
+        return n
+
     runner = SliceRunner(clock=lambda: now[0])
-    d = runner.submit(job, 3)
-    for t in (0.0, 0.01, 0.02, 0.05, 0.06, 0.07):
+    d = runner.submit(slow, 5)
+    for t in (0.0, 0.01, 0.05, 0.06, 0.07):
         now[0] = t
         runner.tick(0.01)
-    assert d.result() == 3 and runner.skipped == 2  # the first tick and the one at 0.05 s
+        if t == 0.01:
+            assert not d.done() and runner.max_slice_s == pytest.approx(0.0015)
+    assert d.result() == 5 and runner.skipped == 2  # the first tick and the one at 0.05 s
