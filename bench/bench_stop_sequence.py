@@ -12,10 +12,11 @@ loss times are spread over the refresh period (the sequence is up to one period 
 each case the same mission with no stop sequence (a plain hold, protocol v1) is the baseline.
 
 Sections: 1. the Sec. 6.2 mission, loss at several times in the cruise (and two at the end of
-the acceleration); 1b. the same with each sequence reaching the robot 0.6 s after its
-snapshot (the graph's computation time), predicted for it; 2. disturbed robots
-(``disturbed_spec``: COM offset, floor slopes, missed steps, heading and friction errors);
-3. compute time of one refresh (the node runs it in a worker thread).
+the acceleration); 1b. the same with each sequence reaching the robot ``--delay`` s after
+its snapshot (default 0.3 s: the node's sliced computation on a busy machine, a slice per
+step tick; the worker process of before took 0.6 s and more), predicted for it; 2. disturbed
+robots (``disturbed_spec``: COM offset, floor slopes, missed steps, heading and friction
+errors); 3. compute time of one refresh (the node runs it in slices between its step ticks).
 
 Usage: bench/bench_stop_sequence.py [--quick]
 """
@@ -27,6 +28,7 @@ from dataclasses import replace
 import math
 import time
 
+from bench_faults import with_setting  # the one --set parser of the planner benches
 from glory_planner.mission import MissionSpec, PlannerDies, disturbed_spec, run_mission
 from glory_planner.mission_figures import DeathFigures
 from glory_planner.planner import PlannerConfig
@@ -34,7 +36,7 @@ from glory_planner.stop_sequence import StopSequenceConfig
 import numpy as np
 
 CONFIG: PlannerConfig | None = None
-DELAY = 0.6  # s, section 1b
+DELAY = 0.3  # s, section 1b
 
 
 def one(spec: MissionSpec, t_loss: float, stop: bool, delay: float = 0.0) -> DeathFigures:
@@ -82,11 +84,27 @@ def main() -> None:
         metavar='NAME=VALUE',
         help='StopSequenceConfig fields, e.g. stop_settle_time=2.0',
     )
+    ap.add_argument(
+        '--planner-set',
+        action='append',
+        default=[],
+        metavar='NAME=VALUE',
+        help='a PlannerConfig field (estimator.x, closed_loop.x), e.g. '
+        'estimator.disturbance_prior=0.002 (bench_faults.with_setting)',
+    )
+    ap.add_argument(
+        '--no-disturbed',
+        action='store_true',
+        help='only the Sec. 6.2 sections (e.g. with a planner told the floor is level)',
+    )
     args = ap.parse_args()
     DELAY = args.delay
     over = {k: float(v) if '.' in v else int(v) for k, v in (a.split('=') for a in args.set)}
     CONFIG = PlannerConfig(stop_sequence=StopSequenceConfig(**over))
-    print(f'stop sequence settings: {CONFIG.stop_sequence}\n')
+    for item in args.planner_set:
+        CONFIG = with_setting(CONFIG, item)
+    print(f'stop sequence settings: {CONFIG.stop_sequence}')
+    print(f'planner settings changed: {", ".join(args.planner_set) or "none"}\n')
     t0 = time.time()
     results = []
     print('## 1. Sec. 6.2 mission, loss in the cruise\n')
@@ -108,7 +126,7 @@ def main() -> None:
         print(row(f'Sec. 6.2, loss at {tl:.2f} s', f, b), flush=True)
     print(
         f'\n## 1b. The same, each sequence on the robot {DELAY} s after its snapshot (the '
-        'computation time in the graph, a worker process at nice 10 on 2 loaded cores)\n'
+        'computation spread over the step ticks on a busy machine)\n'
     )
     print(HEAD)
     for tl in times[1::2] if args.quick else times[2:]:
@@ -119,7 +137,7 @@ def main() -> None:
     print('\n## 2. Disturbed robots (disturbed_spec, goals at least 1.5 m away), loss at 6 s\n')
     print(HEAD)
     seeds = [s for s in range(40) if math.hypot(*disturbed_spec(s).goal) > 1.5]
-    for seed in seeds[: 2 if args.quick else 6]:
+    for seed in [] if args.no_disturbed else seeds[: 2 if args.quick else 6]:
         spec = disturbed_spec(seed)
         f = one(spec, 6.0, True)
         b = one(spec, 6.0, False)

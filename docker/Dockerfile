@@ -38,6 +38,7 @@ RUN apt-get update \
         ros-jazzy-ament-index-python \
         ros-jazzy-sros2 \
         python3-numpy \
+        python3-numba \
         python3-opencv \
         python3-serial \
         python3-yaml \

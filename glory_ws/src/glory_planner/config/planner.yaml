@@ -27,6 +27,8 @@ glory_planner:
     orientation_min_confidence: 0.5      # use the stripe orientation above this confidence
     bias_prior: 0.004                    # prior std of each body COM-bias component [m]
     bias_prior_mean: [0.0, 0.0, 0.0]     # prior mean of the body COM bias: where the estimate starts [m]
+    friction_prior_rel: 0.5              # prior std of the rolling resistance relative to the nominal
+    floor_slope_prior: [0.0, 0.0]        # floor gradient (dh/dx, dh/dy) where the floor estimate starts
     cruise_fraction: 0.95                # closed loop: cruise speed / sustainable top speed
     adaptive_cruise: true                # closed loop: cruise from the estimated rolling resistanc
     brake_decel: 0.07                    # closed loop: planned deceleration [m/s^2]
@@ -36,9 +38,9 @@ glory_planner:
     lateral_accel_max: 0.05              # path: bound of the centripetal acceleration [m/s^2]
     max_waypoints: 1000                  # waypoints accepted in one goal
     max_path_points: 20000               # poses accepted in one path
-    stop_sequence_period: 0.5            # refresh period of the stop sequence on glory/stop_seq
+    stop_sequence_period: 0.2            # refresh period of the stop sequence on glory/stop_seq
     stop_lead_time: 0.3                  # the robot starts the stop sequence this long after th
-    stop_cruise_time: 0.25               # the prediction assumes the planner lives on this long
+    stop_cruise_time: 0.1                # the prediction assumes the planner lives on this long
     stop_candidates: 6                   # candidate run structures simulated per refresh (the c
     stop_com_depth: 0.006                # at the end the COM is this far straight below the cen
     stop_friction_margin: 0.2            # candidates are also simulated with this fraction less, more

@@ -58,8 +58,9 @@ from .node_params import DESCRIPTION, NODE_NAME, PARAMS, REPORTING, build_config
 from .outcomes import Phase
 from .output_monitor import OutputMonitor
 from .planner import Planner, PlannerConfigError
+from .slices import SliceRunner
 from .stop_answer import StopAnswers, rest_reading
-from .stop_worker import StopSequenceWorker, worker_pool
+from .stop_worker import StopSequenceWorker
 
 
 class PlannerNode(Node):
@@ -112,17 +113,14 @@ class PlannerNode(Node):
         group = ReentrantCallbackGroup()
         self.create_service(Trigger, '~/stop', self.on_stop, callback_group=group)
         self.action_servers = serve_actions(self, self._executor_for, self.on_cancel)
-        # the stop sequence (issue 13): a snapshot every stop_sequence_period, computed in a
-        # low-priority worker process (a few model rollouts: longer than a step, and pure
-        # Python: in a thread it would hold the GIL against the step timer), published when done
-        self._stop_pool = worker_pool()
-        self.stop_out = StopPublisher(self.pub_stop, self.stamp, cfg.frame_id)
+        # the stop sequence (issue 13, 24): a snapshot every stop_sequence_period, computed a
+        # slice after each step's command (stop_worker.py), stamped with its snapshot's time
+        self.stop_runner = SliceRunner()
+        self.stop_out = StopPublisher(self.pub_stop, self.stamp_at, cfg.frame_id)
         warn = functools.partial(log.warning, throttle_duration_sec=5.0)
-        submit = self._stop_pool.submit
-        self.stops = StopSequenceWorker(
-            pl, submit, self.stop_out, time.perf_counter, warn, log.error
-        )
-        self.stops.wait_for(self._stop_pool)
+        out, submit = self.stop_out, self.stop_runner.submit
+        self.stops = StopSequenceWorker(pl, submit, out, time.perf_counter, warn, log.error)
+        log.info(f'stop sequence: integrator compiled in {self.stops.warm_cpu_s:.2f} s CPU')
         period = cfg.stop_sequence.stop_sequence_period
         self.create_timer(period, lambda: self.stops.tick(self.now()))
         rate = cfg.step_rate
@@ -143,6 +141,10 @@ class PlannerNode(Node):
 
     def stamp(self):
         return self.get_clock().now().to_msg()
+
+    def stamp_at(self, t: float):
+        """The node clock's message stamp of ``t`` s."""
+        return Time(nanoseconds=round(t * 1e9), clock_type=self.get_clock().clock_type).to_msg()
 
     def _accepted(self) -> None:
         """A goal accepted (topic or action): counted, its acceptance stamped."""
@@ -246,6 +248,7 @@ class PlannerNode(Node):
         prev_phase = pl.phase
         self.pub_cmd.publish(motor_command(self.seq, now_msg.to_msg(), pl.step(now)))
         self.seq += 1
+        self.stop_runner.tick(1.0 / self.planner.cfg.step_rate)  # a stop-sequence slice
         if self.actions.runs:
             self.actions.check(now)
         if pl.phase != prev_phase:
@@ -259,10 +262,7 @@ class PlannerNode(Node):
 
     def destroy_node(self) -> None:
         self.stop_out.closed = True
-        # wait for the worker (at most one computation): with wait=False the pool's manager
-        # thread closes its wake-up pipe while the interpreter's exit hook writes to it
-        # ("OSError: Bad file descriptor" at exit)
-        self._stop_pool.shutdown(wait=True, cancel_futures=True)
+        self.stop_runner.shutdown()
         super().destroy_node()
 
     def publish_status(self, now: float, rejected_text: str | None = None) -> None:

@@ -1,10 +1,11 @@
-"""Batched rollouts of stop-sequence candidates (pure numpy + glory_sim's dynamics).
+"""Batched rollouts of stop-sequence candidates (numpy + glory_sim's compiled integrator).
 
 Every candidate run list is simulated from every "world" (the trigger state on glory_sim's
-`Model` with one rolling resistance each) as one numpy batch: `dynamics.rkmk4_array`, the
-same equations and integrator as `Model.step` at the static level, elementwise over the
-batch. A step of the batch costs about ten single-model steps, whatever its size, so a few
-dozen rollouts cost what three did one by one.
+`Model` with one rolling resistance each) as one batch: `glory_sim.model.jit.rkmk4_batch`,
+glory_sim's own integrator (`dynamics.rkmk4`, the static level of `Model.step`) compiled
+with numba, one call for the whole batch over all its steps (about 0.7 ms for 90
+rollouts of 30 steps; numpy over the batch paid 0.4 ms per step). The mass properties of
+every step's three RK4 stages are computed for the whole batch first, in numpy.
 
 The weights' mass properties are affine in each weight's position plus a quadratic inertia
 term (`Model.props`: m d s for the first moment, m d^2 (E - s s^T) for the inertia), so they
@@ -19,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-from glory_sim.model import Model, dynamics
+from glory_sim.model import Model, jit
 import numpy as np
 
 from .stop_runs import Run
@@ -45,7 +46,7 @@ class Rollouts:
     horizon_s: float
 
 
-def _props_basis(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def props_basis(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(P0 (10,), A (4, 10), B (4, 10)): props(d) = P0 + sum_i A_i d_i + B_i d_i^2 (exact:
     the props are a polynomial of degree 2 in each weight's position, without cross terms)."""
     p0 = np.asarray(model.props((0.0, 0.0, 0.0, 0.0)), dtype=float)
@@ -70,11 +71,13 @@ def rollouts(
 ) -> Rollouts:
     """Simulate every candidate from every world ((model at the trigger, rolling resistance
     N m s/rad)) for ``horizon_s`` (s; at least the longest candidate) and return the figures
-    (`Rollouts`). While statuses play, one integrator step spans ``stride`` statuses with
-    the mass properties averaged over them (the COM moves 0.03 mm a status: ``stride`` 5
-    moves the predicted track by well under a millimetre, `test_stop_sequence.py`); once
-    every candidate's statuses are done the weights are frozen and the batch steps
-    ``settle_dt`` at a time (RK4 on a pendulum of a period of seconds)."""
+    (`Rollouts`). While statuses play, one integrator step spans ``stride`` statuses, its
+    three RK4 stages taking the mass properties of the weights' path at the step's start,
+    middle and end (the staircase of steps as the line through its treads' middles: a run
+    moves each weight at a constant rate); once every candidate's statuses are done the
+    weights are frozen and the batch steps ``settle_dt`` at a time (RK4 on a pendulum of a
+    period of seconds). Speeds are the no-slip speed R |omega_h| at each sample (exact at
+    the sample, whatever the step); `test_stop_sequence.py` has the accuracy."""
     n_c, n_w = len(candidates), len(worlds)
     lengths = np.array([sum(c for _, c in runs) for runs in candidates], dtype=int)
     n_status = stride * int(math.ceil(int(lengths.max(initial=0)) / stride))
@@ -92,78 +95,75 @@ def rollouts(
     dt = m0.dt
     n_settle = max(1, int(math.ceil((horizon_s - n_status * dt) / settle_dt)))
     R, cs, step_len = p.shell_radius, p.spin_damping, p.step_length
-    bases = [_props_basis(m) for m, _ in worlds]
-    P0 = np.stack([b[0] for b in bases])[world]  # (N W, 10)
-    A = np.stack([b[1] for b in bases])[world]  # (N W, 4, 10)
-    Bq = np.stack([b[2] for b in bases])[world]
-    g = tuple(np.array([m.gravity_at(*m.position) for m, _ in worlds])[world].T)  # 3 x (N W)
+    bases = [props_basis(m) for m, _ in worlds]
+    basis = tuple(np.stack([b[i] for b in bases])[world] for i in range(3))
+    g = np.array([m.gravity_at(*m.position) for m, _ in worlds])[world]  # (N W, 3)
     cr = np.array([c for _, c in worlds], dtype=float)[world]
-    x = tuple(
-        np.array([(*m.position, *m.quat, *m.omega_body)[i] for m, _ in worlds])[world]
-        for i in range(9)
-    )
+    x0 = np.array([(*m.position, *m.quat, *m.omega_body) for m, _ in worlds])[world]
     steps = np.array([m.steps for m, _ in worlds], dtype=float)[world]
+    # each candidate's weight moves after each status (steps), (N, n_status + 2, 4): frozen
+    # after its last
+    moves = np.cumsum(status, axis=1)
+    moves = np.concatenate([np.zeros((n_c, 1, 4)), moves, moves[:, -1:]], axis=1)
     n_fine = n_status // stride
-    horizon = n_fine + n_settle
-    xy = np.empty((horizon + 1, n_c * n_w, 2))
-    t = np.zeros(horizon + 1)
-    xy[0, :, 0], xy[0, :, 1] = x[0], x[1]
-    # weight positions after each status (m), (N W, n_status + 1, 4)
-    d_all = step_len * (
-        steps[:, None, :]
-        + np.concatenate([np.zeros((n_c * n_w, 1, 4)), np.cumsum(status[cand], axis=1)], axis=1)
+    if stride == 1:  # the static level exactly: the weights jump, then stay (Model.step)
+        d_stage = np.repeat(moves[:, 1 : n_status + 1, None], 3, axis=2)  # (N, n_fine, 3, 4)
+    else:
+        # the treads' middle line: at status boundary j the mean of the moves after j - 1
+        # and j, linear in between (the stages at a step's start, middle and end)
+        tread = 0.5 * (moves[:, :-1] + moves[:, 1:])  # (N, n_status + 1, 4)
+        j = stride * np.arange(n_fine)[:, None] + np.array([0.0, 0.5, 1.0]) * stride
+        lo = np.floor(j).astype(int)
+        f = (j - lo)[None, :, :, None]
+        d_stage = (1.0 - f) * tread[:, lo] + f * tread[:, np.minimum(lo + 1, n_status)]
+    n_settle = max(1, int(math.ceil((horizon_s - n_status * dt) / settle_dt)))
+    d_end = moves[:, n_status + 1]  # frozen after the last status
+    # weight positions (m) per step and stage of the batch (T, 3, N W, 4), then the props
+    d = np.concatenate(
+        [
+            d_stage[cand].transpose(1, 2, 0, 3),
+            np.broadcast_to(d_end[cand], (1, 3, *d_end[cand].shape)),
+        ],
+        axis=0,
     )
+    d = step_len * (steps[None, None] + d)
+    P_all = _props_array(basis, d)  # (n_fine + 1, 3, N W, 10)
+    P_all = np.concatenate([P_all[:n_fine], np.repeat(P_all[n_fine:], n_settle, axis=0)])
+    h = np.concatenate([np.full(n_fine, stride * dt), np.full(n_settle, settle_dt)])
+    X = jit.rkmk4_batch(x0, h, P_all, g, R, cr, cs)  # (T + 1, N W, 9)
+    t = np.concatenate([[0.0], np.cumsum(h)])
+    P_end = tuple(P_all[-1, 0, :, i] for i in range(10))
+    return _figures(X.transpose(0, 2, 1), t, lengths[cand] * dt, P_end, R, (n_c, n_w))
 
-    def props(d: np.ndarray, d2: np.ndarray) -> tuple:
-        Pm = P0 + np.einsum('bi,bij->bj', d, A) + np.einsum('bi,bij->bj', d2, Bq)
-        return tuple(Pm[:, j] for j in range(10))
 
-    for k in range(n_fine):
-        w = d_all[:, k * stride + 1 : (k + 1) * stride + 1]
-        P = props(w.mean(axis=1), (w * w).mean(axis=1))
-        x = dynamics.rkmk4_array(x, stride * dt, P, g, R, cr, cs)
-        xy[k + 1, :, 0], xy[k + 1, :, 1] = x[0], x[1]
-        t[k + 1] = t[k] + stride * dt
-    d = d_all[:, -1]
-    P = props(d, d * d)
-    for k in range(n_fine, horizon):
-        x = dynamics.rkmk4_array(x, settle_dt, P, g, R, cr, cs)
-        xy[k + 1, :, 0], xy[k + 1, :, 1] = x[0], x[1]
-        t[k + 1] = t[k] + settle_dt
-    end = -(-lengths[cand] // stride)  # the sample at (or just after) the last status
-    return _figures(xy, t, end, P, x, (n_c, n_w))
+def _props_array(basis: tuple[np.ndarray, np.ndarray, np.ndarray], d: np.ndarray) -> np.ndarray:
+    """Props (..., B, 10) for weight positions ``d`` (..., B, 4), m, of batch element b's
+    basis (`props_basis`, stacked over the batch)."""
+    P0, A, Bq = basis
+    return P0 + np.einsum('...bi,bij->...bj', d, A) + np.einsum('...bi,bij->...bj', d * d, Bq)
 
 
 def _figures(
-    xy: np.ndarray, t: np.ndarray, end: np.ndarray, P: tuple, x: tuple, shape: tuple[int, int]
+    X: np.ndarray, t: np.ndarray, t_end: np.ndarray, P: tuple, R: float, shape: tuple
 ) -> Rollouts:
-    """The `Rollouts` of a batch's tracks ``xy`` (horizon + 1, B, 2) m at times ``t`` s;
-    ``end``: each element's sample of its last status; ``P``, ``x``: the final mass
-    properties and state (for the COM at the end); ``shape``: (candidates, worlds)."""
+    """`Rollouts` from the sampled states ``X`` (T + 1, 9, B) at times ``t`` (s); ``t_end``:
+    each element's time of its last status, s; ``P``: the final props; ``R``: radius, m."""
     horizon = len(t) - 1
+    xy = X[:, 0:2].transpose(0, 2, 1)  # (T + 1, B, 2)
+    vel = _velocity(X, R)  # (T + 1, B, 2)
+    speed = np.hypot(vel[..., 0], vel[..., 1])
     disp = np.hypot(xy[:, :, 0] - xy[0, :, 0], xy[:, :, 1] - xy[0, :, 1])
-    speed = np.hypot(*np.diff(xy, axis=0).transpose(2, 0, 1)) / np.diff(t)[:, None]
-    slow = speed < REST_SPEED
-    rest = np.where(slow.any(axis=0), np.argmax(slow, axis=0), horizon)
-    rest_s = t[rest]
+    rest, rest_s, xr = _first_rest(xy, vel, t)
     idx = np.arange(horizon + 1)[:, None]
-    b_all = np.arange(xy.shape[1])
-    xr = xy[np.minimum(rest + 1, horizon), b_all]  # the position at rest
-    after = np.where(idx >= rest + 1, np.hypot(*(xy - xr).transpose(2, 0, 1)), 0.0).max(axis=0)
-    xe = xy[end, b_all]
+    after = np.where(idx >= rest, np.hypot(*(xy - xr).transpose(2, 0, 1)), 0.0).max(axis=0)
+    # the position when the last status ends, on the path between its two samples
+    end = np.clip(np.searchsorted(t, t_end - 1e-9), 1, horizon)
+    xe = _hermite(xy, vel, t, end, (t_end - t[end - 1]) / (t[end] - t[end - 1]))
     post = np.where(idx >= end, np.hypot(*(xy - xe).transpose(2, 0, 1)), 0.0).max(axis=0)
     # the COM at the end in the map frame (body COM rotated by the final quaternion)
     M = P[0]
     c_body = np.stack([P[1] / M, P[2] / M, P[3] / M])
-    qw, qx, qy, qz = x[2], x[3], x[4], x[5]
-    rot = np.array(
-        [
-            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)],
-            [2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)],
-            [2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)],
-        ]
-    )
-    c_world = np.einsum('ijb,jb->ib', rot, c_body)
+    c_world = np.einsum('ijb,jb->ib', _rotation(X[-1, 2:6]), c_body)
     return Rollouts(
         distance=disp.max(axis=0).reshape(shape),
         rest_s=rest_s.reshape(shape),
@@ -173,6 +173,72 @@ def _figures(
         com_h=np.hypot(c_world[0], c_world[1]).reshape(shape),
         com_depth=(-c_world[2]).reshape(shape),
         horizon_s=float(t[-1]),
+    )
+
+
+def _rotation(q: np.ndarray) -> np.ndarray:
+    """Body -> map rotation matrices (3, 3, ...) of quaternions q = (w, x, y, z) (4, ...)."""
+    qw, qx, qy, qz = q
+    return np.array(
+        [
+            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)],
+            [2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)],
+            [2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)],
+        ]
+    )
+
+
+def _velocity(X: np.ndarray, R: float) -> np.ndarray:
+    """The centre's map velocity (T, B, 2), m/s, of sampled states X (T, 9, B) by no slip:
+    v = omega_map x (0, 0, R)."""
+    rot = _rotation(X[:, 2:6].transpose(1, 0, 2))  # (3, 3, T, B)
+    w = np.einsum('ijtb,jtb->itb', rot[:2], X[:, 6:9].transpose(1, 0, 2))  # (2, T, B)
+    return np.stack([R * w[1], -R * w[0]], axis=-1)
+
+
+REST_GRID = np.linspace(0.0, 1.0, 21)  # fractions of a sample interval searched for the rest
+
+
+def _first_rest(
+    xy: np.ndarray, vel: np.ndarray, t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per element: the first sample after the first rest (horizon if none), the rest's
+    time s and position (B, 2) m. Between two samples the path is taken as the cubic Hermite
+    through both ends' positions and velocities: the rest is its first point slower than
+    REST_SPEED (so a pendulum's turning point between coarse samples is found)."""
+    horizon = len(t) - 1
+    h = np.diff(t)[None, :, None, None]  # (1, T, 1, 1)
+    x0, x1 = xy[None, :-1], xy[None, 1:]  # (1, T, B, 2)
+    v0, v1 = vel[None, :-1] * h, vel[None, 1:] * h
+    s = REST_GRID[:, None, None, None]  # (G, 1, 1, 1)
+    dv = (6 * s**2 - 6 * s) * (x0 - x1) + (3 * s**2 - 4 * s + 1) * v0 + (3 * s**2 - 2 * s) * v1
+    slow = np.hypot(dv[..., 0], dv[..., 1]) < REST_SPEED * h[..., 0]  # (G, T, B)
+    hit = slow.any(axis=0)  # (T, B): a rest inside interval k - 1 -> k
+    found = hit.any(axis=0)
+    k = np.where(found, np.argmax(hit, axis=0) + 1, horizon)
+    b = np.arange(xy.shape[1])
+    si = REST_GRID[np.argmax(slow[:, k - 1, b], axis=0)]  # the first slow grid point there
+    pos = _hermite(xy, vel, t, k, si)
+    hk = t[k] - t[k - 1]
+    rest_s = np.where(found, t[k - 1] + si * hk, t[-1])
+    xr = np.where(found[:, None], pos, xy[-1])
+    return k, rest_s, xr
+
+
+def _hermite(
+    xy: np.ndarray, vel: np.ndarray, t: np.ndarray, k: np.ndarray, s: np.ndarray
+) -> np.ndarray:
+    """Positions (B, 2), m, at the fraction ``s`` (B,) of each element's interval from sample
+    k - 1 to k (``k`` (B,)) on the cubic Hermite path through both ends' positions and
+    velocities (``xy``, ``vel``: (T + 1, B, 2); ``t``: (T + 1,) s)."""
+    b = np.arange(xy.shape[1])
+    h = (t[k] - t[k - 1])[:, None]
+    s = np.asarray(s, dtype=float)[:, None]
+    return (
+        (2 * s**3 - 3 * s**2 + 1) * xy[k - 1, b]
+        + (s**3 - 2 * s**2 + s) * vel[k - 1, b] * h
+        + (-2 * s**3 + 3 * s**2) * xy[k, b]
+        + (s**3 - s**2) * vel[k, b] * h
     )
 
 

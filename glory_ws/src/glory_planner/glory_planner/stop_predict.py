@@ -7,7 +7,8 @@ the planner live on for ``cruise_s`` steering to its reference velocity and then
 robot's watchdog roll ``lead_time`` with the weights frozen (`trigger_state`), in the
 estimate's world and in the worlds of 1 -+ ``stop_friction_margin`` times its rolling
 resistance (`worlds`); and simulates the planner's own closed-loop brake from there until at
-rest (`ideal`: the weight steps the candidates are built from). `StopSequencer` (the
+rest (`ideal`, a decision every ``IDEAL_HOLD`` steps: the weight steps the candidates are
+built from). `StopSequencer` (the
 candidates and the search) derives from it.
 """
 
@@ -17,13 +18,15 @@ from dataclasses import replace
 import math
 from typing import TYPE_CHECKING
 
-from glory_common.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
+from glory_common.rotations import matrix_to_quat_wxyz
 from glory_sim.model import Disturbances, Model, RobotParams, make_params
 import numpy as np
 
 from .closed_loop import ClosedLoopConfig, ClosedLoopStrategy
 from .motor import MOTOR_MOVEMENT, allowed_mask
 from .robot import RobotConstants
+from .slices import Sliced, finish
+from .stop_ideal import SLICE_DECISIONS, CompiledStepper, StateView, ideal_brake
 from .stop_runs import MAX_STEPS
 from .stop_state import StopState
 
@@ -35,6 +38,7 @@ if TYPE_CHECKING:  # stop_sequence.py holds the settings and derives from this m
 FRICTION_FACTORS = (-1.0, 1.0)
 EQUILIBRIUM_STEP = 0.01  # m: rest positions moved by multiples of this (candidates)
 FALLBACK_DEPTH = 2.0 / 3.0  # of stop_com_depth, when no candidate fits the travel
+IDEAL_HOLD = 3  # steps each decision of the ideal brake is held (stop_ideal.ideal_brake)
 
 
 class StopPredictor:
@@ -103,66 +107,52 @@ class StopPredictor:
 
     def ideal(
         self, st: StopState, start: Model, strategy: ClosedLoopStrategy
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> Sliced[tuple[np.ndarray, np.ndarray]]:
         """The weight steps (n + 1, 4) of the planner's own closed-loop brake (desired
         velocity 0, the final COM ``depth`` below the centre) simulated on the model from the
         trigger state, one row per step, until at rest with the weights settled; and the
-        orientation at its end (3, 3), body -> map."""
-        twin = start.clone()
-        prev = np.zeros(4, dtype=np.int8)
-        steps = np.array(twin.steps, dtype=np.int64)
-        rows = [steps.copy()]
-        view = ModelView(st)
-        still = 0
-        for _ in range(MAX_STEPS):
-            view.look(twin)
-            allowed = allowed_mask(prev, steps, self.lo, self.hi)
-            s = MOTOR_MOVEMENT[strategy.decide(view, np.zeros(2), steps, allowed)]
-            if s.any():
-                twin.apply_command(tuple(int(d) for d in s))
-            twin.step()
-            steps = steps + s
-            prev = s
-            rows.append(steps.copy())
-            vx, vy, _ = twin.velocity
-            still = still + 1 if (not s.any() and math.hypot(vx, vy) < 0.002) else 0
-            if still >= 10:
-                break
-        return np.array(rows), quat_wxyz_to_matrix(twin.quat)
+        orientation at its end (3, 3), body -> map (`stop_ideal.ideal_brake`: a decision
+        every ``IDEAL_HOLD`` steps; sliced)."""
+        estimate = (np.asarray(st.bias), float(st.friction), np.asarray(st.disturbance))
+        return (
+            yield from ideal_brake(
+                start, strategy, estimate, (self.lo, self.hi), MAX_STEPS, hold=IDEAL_HOLD
+            )
+        )
 
     def trigger_state(
         self, st: StopState, cruise_s: float | None = None, replay: list | None = None
-    ) -> tuple[Model, list]:
+    ) -> Sliced[tuple[Model, list]]:
         """The model at the trigger: ``cruise_s`` (default ``stop_cruise_time``) of the planner
         living on (its closed loop on the model, or the statuses ``replay``), then
-        ``lead_time`` rolled with frozen weights; and the statuses of the cruise part."""
+        ``lead_time`` rolled with frozen weights; and the statuses of the cruise part.
+        Sliced: it yields every ``SLICE_DECISIONS`` decisions of the closed loop."""
         m = self.model_at(st)
         extra = self.cfg.stop_cruise_time if cruise_s is None else cruise_s
+        ball = CompiledStepper(m)
         sent: list = []
         if replay is not None:  # the same commands on another world
             for s in replay:
-                if any(s):
-                    m.apply_command(s)
-                m.step()
+                ball.step(np.asarray(s, dtype=np.int64), jump=True)
             sent = replay
         elif extra > 0:  # the planner lives on for a while, steering to its reference
-            view = ModelView(st)
+            view = StateView(st.bias, st.friction, st.disturbance)
             prev = np.asarray(st.previous, dtype=np.int8)
-            steps = np.array(m.steps, dtype=np.int64)
             v_keep = np.asarray(st.velocity if st.desired is None else st.desired, dtype=float)
-            for _ in range(int(round(extra * self.step_rate))):
-                view.look(m)
-                allowed = allowed_mask(prev, steps, self.lo, self.hi)
-                s = MOTOR_MOVEMENT[self.cruise.decide(view, v_keep, steps, allowed)]
-                cmd = tuple(int(d) for d in s)
-                if s.any():
-                    m.apply_command(cmd)
-                m.step()
-                sent.append(cmd)
-                steps = steps + s
+            for k in range(int(round(extra * self.step_rate))):
+                if k and k % SLICE_DECISIONS == 0:
+                    yield
+                view.look(ball.x[0], ball.R)
+                allowed = allowed_mask(prev, ball.steps, self.lo, self.hi)
+                s = MOTOR_MOVEMENT[self.cruise.decide(view, v_keep, ball.steps, allowed)]
+                ball.step(s.astype(np.int64), jump=True)
+                sent.append(tuple(int(d) for d in s))
                 prev = s
-        for _ in range(int(round(self.cfg.stop_lead_time * self.step_rate))):
-            m.step()
+        t = self.dt * len(sent)
+        if self.cfg.stop_lead_time > 0:  # the weights frozen: one RK4 step is exact to a um
+            ball.step(np.zeros(4, dtype=np.int64), jump=True, h=self.cfg.stop_lead_time)
+            t += self.cfg.stop_lead_time
+        m = ball.model(t)
         return m, sent
 
     def shift_steps(self, st: StopState, R_end: np.ndarray, com_z: float) -> np.ndarray:
@@ -179,29 +169,20 @@ class StopPredictor:
         """The trigger state on the estimated model and on the models with the rolling
         resistance scaled by each of ``FRICTION_FACTORS`` (``stop_friction_margin`` wide),
         with their (clamped) rolling resistance, N m s/rad: the estimate's first."""
-        model, sent = self.trigger_state(st, cruise_s)
+        return finish(self.worlds_sliced(st, cruise_s))
+
+    def worlds_sliced(
+        self, st: StopState, cruise_s: float | None = None
+    ) -> Sliced[list[tuple[Model, float]]]:
+        """`worlds`, yielding between (and within) the trigger states."""
+        model, sent = yield from self.trigger_state(st, cruise_s)
         out = [(model, model.params.rolling_resistance)]
         m = self.cfg.stop_friction_margin
         for f in (1.0 + m * u for u in FRICTION_FACTORS) if m > 0 else ():
+            yield
             # the planner's commands of the estimate's world, replayed (cheaper than its
             # closed loop per world; its own would differ a few steps)
-            model, _ = self.trigger_state(replace(st, friction=f * st.friction), cruise_s, sent)
+            st_f = replace(st, friction=f * st.friction)
+            model, _ = yield from self.trigger_state(st_f, cruise_s, sent)
             out.append((model, model.params.rolling_resistance))
         return out
-
-
-class ModelView:
-    """The model's state in the estimator's attribute names (what ClosedLoopStrategy.decide
-    reads), with the estimated bias, friction and floor disturbance."""
-
-    def __init__(self, st: StopState) -> None:
-        self.bias = np.asarray(st.bias, dtype=float)
-        self.friction = float(st.friction)
-        self.disturbance = np.asarray(st.disturbance, dtype=float)
-        self.velocity = np.zeros(2)
-        self.R = np.eye(3)
-
-    def look(self, model: Model) -> None:
-        vx, vy, _ = model.velocity
-        self.velocity = np.array([vx, vy])
-        self.R = quat_wxyz_to_matrix(model.quat)

@@ -14,8 +14,9 @@ planner knows now, with glory_sim's `Model` (the one dynamic model) as the predi
    1 + margin times the estimate.
 2. **The ideal brake.** The planner's own closed-loop brake (``ClosedLoopStrategy.decide``,
    desired velocity 0, the COM ``stop_com_depth`` straight below the centre at the end) is
-   simulated from the trigger state until at rest; it dithers (about 150 runs): too many for
-   the link. When no candidate of it fits the travel, the same with 2/3 of the depth.
+   simulated from the trigger state until at rest (``stop_ideal.ideal_brake``, a decision
+   every ``IDEAL_HOLD`` steps); it dithers (about 150 runs): too many for the link. When no
+   candidate of it fits the travel, the same with 2/3 of the depth.
 3. **Candidates** (at most 8 runs of equal statuses, 255 steps each, 500 steps;
    ``stop_runs.py``): each weight's two moves of the ideal (out to its farthest excursion,
    back to its final steps) at the full step rate with the ideal's mean step times
@@ -23,10 +24,11 @@ planner knows now, with glory_sim's `Model` (the one dynamic model) as the predi
    then the best ones with the rest position moved 1-3 cm along the motion (other final
    steps). No reversal, inside the travel (``check_runs``).
 4. **Choice** (``stop_batch.py``: every candidate from every world in one numpy batch of
-   glory_sim's integrator): the cost is the largest distance, three times the roll after the
-   first rest (a pendulum's turning point counts as rest, its swing back counts) or after the
-   last step, the coast and the roll to equilibrium still to come, and lateness of the first
-   rest; the mean over the worlds decides.
+   glory_sim's integrator, ``STRIDE`` statuses per step, ``SETTLE_DT`` once frozen): the
+   cost is the largest distance, three times the roll after the first rest (a pendulum's
+   turning point counts as rest, its swing back counts) or after the last step, the coast
+   and the roll to equilibrium still to come, and lateness of the first rest; the mean over
+   the worlds decides.
 5. **Refinement.** ``stop_refine_rounds`` rounds of local search: every run 3 and 8 steps
    longer and shorter, one batch each; the best variant is kept while it lowers the cost.
 
@@ -43,9 +45,10 @@ from dataclasses import dataclass
 import time
 
 from glory_common.params import setting, validate_fields
-from glory_sim.model import Model
+from glory_sim.model import Model, jit
 import numpy as np
 
+from .slices import Sliced, T, finish
 from .stop_batch import Rollouts, costs, rollouts
 from .stop_predict import StopPredictor
 from .stop_runs import (
@@ -68,11 +71,12 @@ from .stop_runs import (
 from .stop_state import StopState
 
 HORIZON_S = 8.0  # s simulated from the trigger (a 6-10 s pendulum swings back in it)
-STRIDE = 5  # statuses per integrator step of the batched rollouts (stop_batch.rollouts)
-SETTLE_DT = 0.2  # s, the integrator step once the weights are frozen (stop_batch.rollouts)
+STRIDE = 25  # statuses per integrator step of the batched rollouts (stop_batch.rollouts)
+SETTLE_DT = 1.0  # s, the integrator step once the weights are frozen (stop_batch.rollouts)
 EQUILIBRIUM_SHIFTS = (-3, -2, -1, 1, 2)
 REFINE_STEPS = (-8, -3, 3, 8)  # a run made this many steps longer (local search)
 REST_BY_S = 4.0  # s after the loss: a later first rest is penalised (the target: 5 s)
+SLICE_CANDIDATES = 4  # candidates built per slice of the computation (slices.py)
 
 
 @dataclass(frozen=True)
@@ -80,7 +84,7 @@ class StopSequenceConfig:
     """Settings of the stop sequence (SI units); ranges enforced here."""
 
     stop_sequence_period: float = setting(
-        0.5,
+        0.2,
         'refresh period of the stop sequence on glory/stop_sequence (the radio bridge sends '
         'the newest every stop_period)',
         unit='s',
@@ -96,7 +100,7 @@ class StopSequenceConfig:
         max=2.0,
     )
     stop_cruise_time: float = setting(
-        0.25,
+        0.1,
         'the prediction assumes the planner lives on this long after the snapshot, steering '
         'to its reference speed (half the period splits the age of the sequence at the loss)',
         unit='s',
@@ -183,6 +187,33 @@ class StopPlan:
         return len(self.direction) // 4
 
 
+class _SliceClock:
+    """The CPU time (the thread's) of a sliced computation's own slices, s: counted while it
+    runs, not while it waits at a yield."""
+
+    def __init__(self) -> None:
+        self.spent = 0.0
+        self.since = time.thread_time()
+
+    def pause(self) -> Sliced[None]:
+        """A yield that does not count the time it waits."""
+        self.spent += time.thread_time() - self.since
+        yield
+        self.since = time.thread_time()
+
+    def around(self, gen: Sliced[T]) -> Sliced[T]:
+        """``gen``'s result, its yields not counted."""
+        while True:
+            try:
+                next(gen)
+            except StopIteration as stop:
+                return stop.value
+            yield from self.pause()
+
+    def total(self) -> float:
+        return self.spent + time.thread_time() - self.since
+
+
 class StopSequencer(StopPredictor):
     """Computes the stop sequence for the planner's current state (module docstring)."""
 
@@ -202,15 +233,27 @@ class StopSequencer(StopPredictor):
         return split_long(runs)
 
     # ------------------------------------------------------------------ public
+    @staticmethod
+    def warm() -> float:
+        """Compile glory_sim's integrator (or load it from numba's cache) before a control
+        loop needs it (`glory_sim.model.jit.warm`); returns its check's difference."""
+        return jit.warm()
+
     def candidates(
         self, st: StopState, ideal: np.ndarray, prev: Status, shift: np.ndarray | None = None
     ) -> list[tuple[Candidate, list[Run], bool]]:
+        """`candidates_sliced` at once."""
+        return finish(self.candidates_sliced(st, ideal, prev, shift))
+
+    def candidates_sliced(
+        self, st: StopState, ideal: np.ndarray, prev: Status, shift: np.ndarray | None = None
+    ) -> Sliced[list[tuple[Candidate, list[Run], bool]]]:
         """The first ``stop_candidates`` run structures from the ideal brake that obey the
         link's limits and the travel from the predicted steps, each with whether it stays
         inside the hard limits from today's steps too (module docstring, 3.); then the best
         two with the rest position moved by each of ``EQUILIBRIUM_SHIFTS`` steps of
         ``shift`` (the final steps moved: the ball is predicted to stop beyond or short of
-        the ideal's rest in some of the worlds)."""
+        the ideal's rest in some of the worlds). Sliced: a yield every ``SLICE_CANDIDATES``."""
         n = len(ideal) - 1
         s0 = ideal[0]
         end = ideal[-1]
@@ -240,7 +283,9 @@ class StopSequencer(StopPredictor):
                     (Candidate(0.0 + 0.01 * j), lambda f=fin: way([extremes(ideal), f])),
                 ]
         cands: list[tuple[Candidate, list[Run], bool]] = []
-        for cand, make in order:
+        for i, (cand, make) in enumerate(order):
+            if i and i % SLICE_CANDIDATES == 0:
+                yield
             runs = fit_runs(truncate(make() or [(HOLD, 1)], MAX_STEPS), prev)
             if runs is None:
                 continue
@@ -256,21 +301,30 @@ class StopSequencer(StopPredictor):
         """The best stop sequence found within the budget, or None (state not finite).
         ``cruise_s``: how long the planner is assumed to live on after ``st`` (default
         ``stop_cruise_time``; the node adds the time the computation itself takes)."""
+        return finish(self.compute_sliced(st, cruise_s))
+
+    def compute_sliced(
+        self, st: StopState, cruise_s: float | None = None
+    ) -> Sliced[StopPlan | None]:
+        """`compute` as slices of at most a few ms (slices.py: the node runs one per step
+        period); ``cpu_s`` of the plan counts only the slices' own CPU time."""
         if not st.finite():
             return None
-        t0, c0 = time.perf_counter(), time.thread_time()
-        worlds = self.worlds(st, cruise_s)
+        t0, cpu = time.perf_counter(), _SliceClock()
+        worlds = yield from cpu.around(self.worlds_sliced(st, cruise_s))
         start = worlds[0][0]  # the estimate's world
         prev: Status = tuple(int(d) for d in st.previous)  # type: ignore[assignment]
         cands: list[tuple[Candidate, list[Run], bool]] = []
         for strategy in self.strategies:
-            rows, R_end = self.ideal(st, start, strategy)
+            rows, R_end = yield from cpu.around(self.ideal(st, start, strategy))
             shift = self.shift_steps(st, R_end, strategy.cfg.com_z_target)
-            cands = self.candidates(st, rows, prev, shift)
+            yield from cpu.pause()
+            cands = yield from cpu.around(self.candidates_sliced(st, rows, prev, shift))
             if cands:
                 break
         if not cands:
             return None
+        yield from cpu.pause()
         r, cost = self.judge(worlds, [c[1] for c in cands])
         worst = self.aggregate(cost)
         j = min(range(len(cands)), key=lambda i: (not cands[i][2], float(worst[i])))
@@ -281,6 +335,7 @@ class StopSequencer(StopPredictor):
             variants = self.variants(runs, prev, s0, st.steps if hard else None)
             if not variants:
                 break
+            yield from cpu.pause()
             rv, cv = self.judge(worlds, variants)
             n_roll += cv.size
             agg = self.aggregate(cv)
@@ -303,7 +358,7 @@ class StopSequencer(StopPredictor):
             candidate=cand,
             rollouts=int(n_roll),
             compute_s=time.perf_counter() - t0,
-            cpu_s=time.thread_time() - c0,
+            cpu_s=cpu.total(),
         )
 
     @staticmethod

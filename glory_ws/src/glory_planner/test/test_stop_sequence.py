@@ -8,6 +8,7 @@ import math
 
 from glory_planner.mission import Mission, MissionSpec, PlannerDies, run_mission
 from glory_planner.planner import Planner, PlannerConfig
+from glory_planner.slices import SliceRunner
 from glory_planner.stop_batch import rollouts
 from glory_planner.stop_runs import (
     MAX_RUNS,
@@ -19,7 +20,7 @@ from glory_planner.stop_runs import (
     move_runs,
 )
 from glory_planner.stop_schedule import cruise_for, renewal_periods
-from glory_planner.stop_sequence import StopSequenceConfig
+from glory_planner.stop_sequence import SETTLE_DT, STRIDE, StopSequenceConfig
 from glory_sim.model import Disturbances, Model, make_params
 import numpy as np
 import pytest
@@ -116,13 +117,30 @@ def test_batched_rollouts_equal_the_model_stepped_one_by_one():
     c = a.com_world()
     assert r.com_h[0, 0] == pytest.approx(math.hypot(c[0], c[1]), abs=1e-9)
     assert r.com_depth[0, 0] == pytest.approx(-c[2], abs=1e-9)
-    # five statuses per integrator step (what the sequencer uses): within a millimetre
-    runs = [*runs[:-1], ((-1, -1, 1, 1), 48)]  # 180 statuses: the same horizon for both
-    coarse = rollouts([(m, 0.77)], [runs], 6.0, stride=5)
-    fine = rollouts([(m, 0.77)], [runs], 6.0)
+    # what the sequencer uses (STRIDE statuses per integrator step): within a millimetre
+    runs = [*runs[:-1], ((-1, -1, 1, 1), 50)]  # 200 statuses: the same horizon for both
+    coarse = rollouts([(m, 0.77)], [runs], 6.0, stride=STRIDE, settle_dt=SETTLE_DT)
+    fine = rollouts([(m, 0.77)], [runs], 6.0, settle_dt=0.01)
     assert coarse.horizon_s == pytest.approx(fine.horizon_s)
     assert abs(coarse.distance - fine.distance).max() < 1e-3
-    assert abs(coarse.after_rest - fine.after_rest).max() < 2e-3
+    assert abs(coarse.post - fine.post).max() < 1e-3
+
+
+def test_coarse_rollouts_of_a_real_stop_find_its_rest_between_the_samples():
+    # the sequencer's choice from a cruise, judged at its step sizes and status by status:
+    # the first rest (a turning point of the pendulum, between two samples 0.5 s apart) and
+    # the roll after it within a few millimetres, so the cost is the fine one's
+    pl, _ = _cruising()
+    st = pl.stop_state()
+    seq = pl.stop_sequencer
+    plan = seq.compute(st)
+    worlds = seq.worlds(st)
+    coarse = rollouts(worlds, [list(plan.runs)], 8.0, stride=STRIDE, settle_dt=SETTLE_DT)
+    fine = rollouts(worlds, [list(plan.runs)], 8.0, settle_dt=0.01)
+    assert np.all(fine.rest_s < 6.0)  # it comes to rest in every world
+    assert abs(coarse.rest_s - fine.rest_s).max() < 0.05
+    for name in ('distance', 'after_rest', 'post'):
+        assert abs(getattr(coarse, name) - getattr(fine, name)).max() < 2e-3, name
 
 
 def test_the_loss_is_predicted_half_a_renewal_after_the_sequence_is_on_the_robot():
@@ -203,3 +221,61 @@ def test_planner_dies_at_cruise_the_robot_runs_the_sequence_and_stops():
     assert f.rest_distance < 0.42
     assert f.max_distance < hold.max_distance - 0.05
     assert f.after_rest < hold.after_rest
+
+
+def test_the_sliced_computation_is_the_same_plan_in_many_short_slices():
+    # the node runs the stop sequence one slice after each step's command (slices.py): the
+    # same plan as computed at once, spread over many slices, its CPU counted in the slices
+    pl, _ = _cruising()
+    st = pl.stop_state()
+    whole = pl.stop_sequencer.compute(st, 0.15)
+    runner = SliceRunner()
+    fut = runner.submit(pl.stop_sequencer.compute_sliced, st, 0.15)
+    slices = 0
+    while not fut.done():
+        runner.step()
+        slices += 1
+    plan = fut.result()
+    assert plan.runs == whole.runs and plan.outcome == whole.outcome
+    assert slices > 10 and not runner.busy
+    assert 0 < plan.cpu_s <= plan.compute_s + 1e-3
+
+
+def test_the_slice_runner_reports_failures_and_cancels_on_shutdown():
+    def job(n, fail=False):
+        for _ in range(n):
+            yield
+        if fail:
+            raise ValueError('broken')
+        return n
+
+    runner = SliceRunner()
+    a, b, c = runner.submit(job, 2), runner.submit(job, 1, True), runner.submit(job, 5)
+    for _ in range(3):
+        runner.step()
+    assert a.result() == 2 and not b.done()
+    for _ in range(2):
+        runner.step()
+    assert isinstance(b.exception(), ValueError) and not c.done()
+    runner.shutdown()
+    assert c.cancelled() and not runner.busy
+    with pytest.raises(RuntimeError):
+        runner.submit(job, 1)
+    # ticks: slices while they fit in the budget (each slice here takes 1.5 ms of the clock:
+    # two fit in 4 ms), none on a tick that came late (the node behind)
+    now = [0.0]
+
+    def slow(n):
+        for _ in range(n):
+            now[0] += 0.0015
+            yield
+        return n
+
+    runner = SliceRunner(clock=lambda: now[0])
+    d = runner.submit(slow, 5)
+    for t in (0.0, 0.01, 0.05, 0.06, 0.07):
+        now[0] = t
+        runner.tick(0.01)
+        if t == 0.01:
+            assert not d.done() and runner.max_slice_s == pytest.approx(0.0015)
+    assert d.result() == 5 and runner.skipped == 2  # the first tick and the one at 0.05 s
