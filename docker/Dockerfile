@@ -65,7 +65,9 @@ RUN python3 -m pip install --no-cache-dir --break-system-packages \
         crc==8.0.0 \
         mcap==1.6.0 \
         foxglove-sdk==0.30.3 \
-        av==18.1.1
+        av==18.1.1 \
+        numba==0.68.1 \
+        llvmlite==0.50.0
 
 WORKDIR /ws
 COPY glory_ws/src /ws/src

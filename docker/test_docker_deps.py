@@ -71,6 +71,7 @@ MODULE_PROVIDERS = {
     'ament_index_python': 'ros-jazzy-ament-index-python',
     'rosbags': 'pip:rosbags',
     'mcap': 'pip:mcap',
+    'numba': 'pip:numba',
     'zstandard': 'python3-zstandard',
     'cobs': 'pip:cobs',
     'crc': 'pip:crc',
@@ -575,6 +576,7 @@ def _keystore(root: Path, enclaves: list[str]) -> None:
             (folder / name).write_text('')
 
 
+@pytest.mark.slow
 def test_entrypoint_environment_with_security(fake_install, tmp_path):
     from glory_bringup.enclaves import enclave_names
     from glory_bringup.profiles import load_profiles

@@ -12,8 +12,13 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from glory_common.params import Param, config_kwargs, make_dynamic, params_of
-from glory_sim.model import ParamError as RobotParamError
-from glory_sim.model import RobotParams, default_robot_yaml, load_params, make_params
+from glory_sim.model import (
+    RobotParamError,
+    RobotParams,
+    default_robot_yaml,
+    load_params,
+    make_params,
+)
 
 from .closed_loop import ClosedLoopConfig
 from .config import PlannerConfig

@@ -195,6 +195,7 @@ def test_an_rtc_that_lost_time_refuses_everything_and_the_led_says_so(fw):
     assert len(edges) > 10 and abs(np.median(periods) - 64_000) < 2000  # 8 Hz: 64 ms on/off
 
 
+@pytest.mark.slow
 def test_the_provisioning_image_puts_the_key_where_the_firmware_reads_it(tmp_path):
     """provision.py's Intel HEX, decoded (checksums checked), is the EEPROM the simulated
     robots above boot from: the key at 1008..1023, the counter ring blank."""
