@@ -137,7 +137,10 @@ def _play(args: argparse.Namespace, ros_argv: list[str] | None) -> int:
         _wait_subscribers(pubs, float(getattr(args, 'wait_subscribers', 0.0) or 0.0), stop)
         count = 0
         t_start = time.monotonic()
+        delay = float(getattr(args, 'delay', 0.0) or 0.0)  # -d/--delay: before each loop
         while True:
+            if delay > 0 and stop.event.wait(delay):
+                break
             count += _play_once(reader, store, plan, pubs, clock_pub, clock_hz, args.rate, stop)
             if not getattr(args, 'loop', False) or stop.is_set():
                 break

@@ -208,23 +208,36 @@ def test_a_bag_recorded_with_all_holds_and_reports_every_goal(
         cross = float(re.search(r'max_cross_track_m ([0-9.e-]+)', lines[k]).group(1))
         assert 0.0 < cross < 0.05, lines[k]
 
-    # the player publishes the action topics with their types (the planner is idle now)
-    played = ros_node.collect(
-        NavigateToPose.Impl.FeedbackMessage,
-        '/navigate_to_pose/_action/feedback',
-        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
-    )
+    # the player publishes the action topics with their types (the planner is idle now): in a
+    # loop until every recorded message has arrived (one a subscriber missed while the
+    # player's publisher was still being discovered comes again on the next loop)
+    from glory_bag import BagReader
+    from rclpy.serialization import deserialize_message
+
     topic = '/navigate_to_pose/_action/feedback'
-    play = subprocess.run(
-        [*ROS2, 'bag', 'play', str(bag), '--topics', topic, '-r', '4'],
-        env=ros_env,
-        capture_output=True,
-        text=True,
-        timeout=300,
+    feedback = NavigateToPose.Impl.FeedbackMessage
+    with BagReader(bag) as reader:
+        recorded = {
+            str(deserialize_message(raw, feedback)) for _c, _t, raw in reader.messages([topic])
+        }
+    assert len(recorded) > 1
+    played = ros_node.collect(
+        feedback, topic, QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     )
-    assert play.returncode == 0 and 'skipped' not in play.stderr, play.stderr
-    count = topics[topic]['message_count']
-    wait_for(lambda: len(played) >= count, 30)
+    play = subprocess.Popen(
+        [*ROS2, 'bag', 'play', str(bag), '--topics', topic, '-r', '8', '-l', '-d', '0.5'],
+        env=ros_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        wait_for(lambda: recorded <= {str(m) for m in played.messages}, 120)
+    finally:
+        play.send_signal(signal.SIGINT)
+        _out, err = play.communicate(timeout=60)
+    assert play.returncode == 0 and 'skipped' not in err, err
+    assert {str(m) for m in played.messages} <= recorded  # nothing but what was recorded
     assert all(len(m.goal_id.uuid) == 16 for m in played.messages)
 
     from glory_bringup.report import load_mission

@@ -96,6 +96,13 @@ def _add_play(verbs: argparse._SubParsersAction) -> None:
         'beginning on reaching the end and plays indefinitely.',
     )
     play.add_argument(
+        '-d',
+        '--delay',
+        type=positive_float,
+        default=0.0,
+        help='Sleep duration before play (each loop), in seconds. Negative durations invalid.',
+    )
+    play.add_argument(
         '--clock',
         type=positive_float,
         nargs='?',
