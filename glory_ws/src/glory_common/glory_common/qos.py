@@ -21,7 +21,7 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
-__all__ = ['COMMANDS', 'LATCHED', 'NEWEST', 'RELIABLE', 'SENSOR', 'reliable']
+__all__ = ['COMMANDS', 'LATCHED', 'NEWEST', 'RELIABLE', 'SENSOR', 'reliable', 'sensor']
 
 
 def reliable(depth: int = 10) -> QoSProfile:
@@ -43,6 +43,22 @@ LATCHED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
 )
 SENSOR = qos_profile_sensor_data
+
+
+def sensor(reliable_delivery: bool = False, depth: int | None = None) -> QoSProfile:
+    """``SENSOR`` (KEEP_LAST ``depth``, its own 5 by default), with RELIABLE delivery when
+    ``reliable_delivery`` (a reliable writer still matches best-effort readers; the lockstep
+    simulator's camera, where no frame may be lost)."""
+    return QoSProfile(
+        depth=qos_profile_sensor_data.depth if depth is None else depth,
+        history=HistoryPolicy.KEEP_LAST,
+        durability=qos_profile_sensor_data.durability,
+        reliability=ReliabilityPolicy.RELIABLE
+        if reliable_delivery
+        else qos_profile_sensor_data.reliability,
+    )
+
+
 NEWEST = QoSProfile(
     depth=1,
     reliability=ReliabilityPolicy.BEST_EFFORT,

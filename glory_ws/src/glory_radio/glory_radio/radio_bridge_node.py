@@ -28,7 +28,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from glory_common.graph import GatedInput
 from glory_common.node import DiagLevel, declare, diag_status, retime, run_node
-from glory_common.params import Param, ParamError, params_of
+from glory_common.params import ParamError
 from glory_common.qos import COMMANDS
 from glory_msgs.msg import MotorCommand, StopSequence
 from rclpy.node import Node
@@ -36,13 +36,11 @@ from rclpy.time import Time
 
 from glory_radio import bridge_status
 from glory_radio.bridge_io import RadioWriter
+from glory_radio.bridge_params import PARAMS
 from glory_radio.framers import V1Framer, V2Framer
 from glory_radio.keys import KeyFileError
 from glory_radio.link import STAMP_LEAD, OfferOutcome, TxOptions, TxScheduler
 from glory_radio.node_util import (
-    PORT_PARAMS,
-    PROFILE_PARAMS,
-    PROTOCOL_PARAMS,
     check_port_params,
     load_link_key,
 )
@@ -50,59 +48,6 @@ from glory_radio.nvstore import TxCounter
 from glory_radio.protocol import LinkProfile
 from glory_radio.serial_io import Backoff
 
-PARAMS = [
-    Param('port', '/dev/ttyUSB0', 'serial device of the radio, or a pyserial URL (socket://)'),
-    Param(
-        'commander',
-        '',
-        "the node whose motor commands are sent ('' = the first publisher matched alone; "
-        'relative names are in this namespace); while another publishes too, nothing is sent '
-        '(the robot stops on its watchdog) and /diagnostics say ERROR',
-    ),
-    Param(
-        'baud',
-        9600,
-        'UART baud rate between this computer and the radio module',
-        unit='bit/s',
-        min=50,
-        max=4_000_000,
-    ),
-    *PROTOCOL_PARAMS,
-    Param(
-        'counter_file',
-        '',
-        "v2: the frame counter's file ('': key_file + '.counter'); keep it with the key",
-    ),
-    Param(
-        'counter_reserve',
-        200,
-        "v2: counter ticks (10 ms) reserved per counter_file write; a restarted bridge's "
-        "frames lead the robot's clock by at most this (keep it below the robot's "
-        'max_clock_lead)',
-        unit='ticks',
-        min=1,
-        max=1 << 16,
-    ),
-    Param(
-        'frame_clock',
-        'system',
-        "v2: the time the frame counters carry: 'system' (this computer's clock: the radio and "
-        "the robot's RTC are real time, in simulation too) or 'ros' (the node clock: /clock "
-        'with use_sim_time; for tests of clock steps)',
-        choices=('system', 'ros'),
-    ),
-    *PROFILE_PARAMS,
-    Param(
-        'repeat',
-        1,
-        'v1: send every frame this many times; the receiver drops the copies',
-        min=1,
-        max=3,
-    ),
-    *params_of(TxOptions),
-    Param('write_timeout', 0.5, 'serial write timeout', unit='s', min=0.001, max=60.0),
-    *PORT_PARAMS,
-]
 DESCRIPTION = 'Glory radio bridge: writes /glory/motor_cmd as protocol frames to a serial radio.'
 
 

@@ -27,19 +27,16 @@ from __future__ import annotations
 
 import threading
 
-from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
 from glory_common.graph import GatedInput
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Changes, Param, fill_defaults, make_dynamic, params_of
-from glory_common.qos import COMMANDS
+from glory_common.qos import COMMANDS, sensor
 from glory_msgs.msg import MotorCommand, StopSequence, TrackerStatus, WeightState
 from glory_vision.imageconv import bgr_to_fields
 from nav_msgs.msg import Odometry
-import numpy as np
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 
@@ -47,6 +44,7 @@ from glory_sim.lockstep import CommandQueue, Lockstep, LockstepIO
 from glory_sim.model import robot_file_block
 from glory_sim.onboard_stop import OnboardStop
 from glory_sim.sim_core import NEXT_FRAME, SimConfig, SimCore
+from glory_sim.sim_messages import camera_info, odometry, stamp, to_sec, weight_state
 from glory_sim.stepping import SimStepper, StepIO
 
 DESCRIPTION = 'Glory simulator: dynamic model + rendered overhead camera (docs/topics.md).'
@@ -81,28 +79,6 @@ _TABLE: list[Param] = [
 PARAMS: list[Param] = make_dynamic(_TABLE, 'at the next frame', NEXT_FRAME)
 
 
-def image_qos(reliability: str) -> QoSProfile:
-    """Sensor-data QoS, or the same with RELIABLE delivery (still matches best-effort readers)."""
-    qos = QoSProfile(
-        depth=qos_profile_sensor_data.depth,
-        history=qos_profile_sensor_data.history,
-        durability=qos_profile_sensor_data.durability,
-        reliability=qos_profile_sensor_data.reliability,
-    )
-    if reliability == 'reliable':
-        qos.reliability = ReliabilityPolicy.RELIABLE
-    return qos
-
-
-def _stamp(t: float) -> TimeMsg:
-    ns = round(t * 1e9)
-    return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
-def _to_sec(stamp: TimeMsg) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
 class SimNode(Node):
     """Thin ROS wrapper of `SimCore` and `Lockstep`."""
 
@@ -124,7 +100,7 @@ class SimNode(Node):
         self.pub_clock = self.create_publisher(Clock, '/clock', 10)
         self.pub_odom = self.create_publisher(Odometry, 'glory/sim/odom', 10)
         self.pub_weights = self.create_publisher(WeightState, 'glory/weights', 10)
-        qos = image_qos(p['image_reliability'])
+        qos = sensor(p['image_reliability'] == 'reliable')
         self.pub_image = self.create_publisher(Image, 'camera/image_raw', qos)
         self.pub_info = self.create_publisher(CameraInfo, 'camera/camera_info', qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -200,17 +176,17 @@ class SimNode(Node):
     def on_command(self, msg: MotorCommand, info: dict) -> None:
         if not self.commander.admit(info):
             return  # another publisher: refused, reported (one commander, issue 24)
-        if not self.queue.push(msg, _to_sec(msg.header.stamp)):
+        if not self.queue.push(msg, to_sec(msg.header.stamp)):
             self.stepper.log_drops()
 
     def on_stop_sequence(self, msg: StopSequence) -> None:
         # the lockstep thread reads it too: the GIL makes store() atomic enough (one tuple)
-        why = self.onboard.store(msg.direction, self.core.t, _to_sec(msg.header.stamp))
+        why = self.onboard.store(msg.direction, self.core.t, to_sec(msg.header.stamp))
         if why:
             self.get_logger().error(f'{why}; the previous one is kept', throttle_duration_sec=5.0)
 
     def on_tracker_status(self, msg: TrackerStatus) -> None:
-        self.lockstep.tracker.seen(_to_sec(msg.header.stamp))
+        self.lockstep.tracker.seen(to_sec(msg.header.stamp))
 
     # ----- stepping -------------------------------------------------------------------
     def _realtime_tick(self) -> None:
@@ -235,30 +211,12 @@ class SimNode(Node):
 
     # ----- outputs ------------------------------------------------------------------
     def _publish_clock(self) -> None:
-        self.pub_clock.publish(Clock(clock=_stamp(self.core.t)))
+        self.pub_clock.publish(Clock(clock=stamp(self.core.t)))
 
     def _publish_state(self) -> None:
         s = self.core.snapshot()
-        stamp = _stamp(s.t)
-        odom = Odometry()
-        odom.header.stamp = stamp
-        odom.header.frame_id = 'map'
-        odom.child_frame_id = 'base_link'
-        odom.pose.pose.position.x, odom.pose.pose.position.y = s.position
-        odom.pose.pose.position.z = self.core.radius
-        o = odom.pose.pose.orientation
-        o.w, o.x, o.y, o.z = s.quat
-        v_body, w_body = self.core.body_twist()
-        odom.twist.twist.linear.x, odom.twist.twist.linear.y, odom.twist.twist.linear.z = v_body
-        a = odom.twist.twist.angular
-        a.x, a.y, a.z = w_body
-        self.pub_odom.publish(odom)
-        ws = WeightState()
-        ws.header.stamp = stamp
-        ws.header.frame_id = 'base_link'
-        ws.position = np.asarray(s.weight_positions, dtype=np.float64)
-        ws.steps = np.asarray(s.steps, dtype=np.int32)
-        self.pub_weights.publish(ws)
+        self.pub_odom.publish(odometry(s, self.core.radius, *self.core.body_twist()))
+        self.pub_weights.publish(weight_state(s))
 
     def _publish_frame(self) -> float | None:
         """Publish the due camera frame and its camera_info; returns its stamp, s."""
@@ -266,20 +224,10 @@ class SimNode(Node):
         if frame is None:
             return None
         img = Image(**bgr_to_fields(frame))
-        img.header.stamp = _stamp(t)
+        img.header.stamp = stamp(t)
         img.header.frame_id = 'camera_optical_frame'
         self.pub_image.publish(img)
-        f = self.core.camera_info
-        info = CameraInfo(
-            header=img.header,
-            width=f['width'],
-            height=f['height'],
-            distortion_model=f['distortion_model'],
-            d=[float(v) for v in f['d']],
-            k=[float(v) for v in f['k']],
-            r=[float(v) for v in f['r']],
-            p=[float(v) for v in f['p']],
-        )
+        info = camera_info(img.header, self.core.camera_info)
         self.pub_info.publish(info)
         return t
 

@@ -28,12 +28,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, QuaternionStamped
 from glory_common.node import DiagLevel, declare, diag_status, retime, run_node
 from glory_common.params import Changes
-from glory_common.qos import NEWEST
-from glory_common.rotations import matrix_to_quat_xyzw, quat_xyzw_to_matrix, yaw_to_quat_xyzw
+from glory_common.qos import sensor
+from glory_common.rotations import quat_xyzw_to_matrix
 from glory_msgs.msg import TrackerStatus
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 
 from .ball import load_ball
@@ -42,6 +41,7 @@ from .detect import ImageFrameError
 from .imageconv import EncodingError, bgr_to_fields, fields_to_bgr
 from .overlay import draw_overlay
 from .sources import SourceError, open_source
+from .track_messages import pose_message
 from .tracker import Tracker, TrackerConfigError, TrackResult, TrackState
 from .tracker_params import NODE_NAME, PARAMS, options_from_values
 
@@ -54,9 +54,8 @@ class TrackerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         p = self.values = declare(self, PARAMS, self._on_params)
-        image_qos = NEWEST  # the newest frame, never a queue (KEEP_LAST 1; and the slot below)
-        if p['image_reliability'] == 'reliable':
-            image_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+        # the newest frame, never a queue (KEEP_LAST 1; and the worker's slot below)
+        image_qos = sensor(p['image_reliability'] == 'reliable', depth=1)
         if not p['source']:
             # First, so that DDS matches it with the camera while the rest is built (a
             # respawned tracker's first frame comes sooner); frames are taken once spinning.
@@ -218,26 +217,9 @@ class TrackerNode(Node):
         if res.state != prev and (res.state == TrackState.LOST) != (prev == TrackState.LOST):
             # log track changes (found / lost), not every frame
             self.get_logger().info(f'{res.state.name}: {res.text or res.searched}')
-        orient_mode = 'orientation unknown'
-        if res.state != TrackState.LOST and res.position is not None:
-            pose = PoseStamped()
-            pose.header.stamp = header.stamp
-            pose.header.frame_id = 'map'
-            pose.pose.position.x = float(res.position[0])
-            pose.pose.position.y = float(res.position[1])
-            pose.pose.position.z = float(res.position[2])
-            q = (0.0, 0.0, 0.0, 1.0)
-            min_conf = self.tracker.options.stripes.min_confidence
-            if res.orientation is not None and res.orientation_confidence >= min_conf:
-                q = tuple(float(c) for c in matrix_to_quat_xyzw(res.orientation))
-                orient_mode = 'orientation full' + (
-                    '' if res.orientation_resolved else ' (stripe symmetry unresolved)'
-                )
-            elif res.yaw is not None:
-                q = yaw_to_quat_xyzw(res.yaw)
-                orient_mode = 'orientation yaw only'
-            o = pose.pose.orientation
-            o.x, o.y, o.z, o.w = q
+        min_conf = self.tracker.options.stripes.min_confidence
+        pose, orient_mode = pose_message(res, header.stamp, min_conf)
+        if pose is not None:
             self.pose_pub.publish(pose)
         now = self.get_clock().now().nanoseconds * 1e-9
         status = TrackerStatus()
@@ -253,10 +235,7 @@ class TrackerNode(Node):
         status.text = f'{res.text or res.searched}; {orient_mode}'
         self.status_pub.publish(status)
         if self.overlay_pub is not None:
-            msg = Image()
-            msg.header = header
-            for k, val in bgr_to_fields(draw_overlay(frame, res, self.camera)).items():
-                setattr(msg, k, val)
+            msg = Image(header=header, **bgr_to_fields(draw_overlay(frame, res, self.camera)))
             self.overlay_pub.publish(msg)
 
     def _publish_diagnostics(self) -> None:

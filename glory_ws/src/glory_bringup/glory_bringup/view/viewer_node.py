@@ -19,11 +19,8 @@ explicit choice, logged as such):
   (std_srvs/srv/Trigger) as a service. With a non-loopback ``host`` both are offered only
   with ``remote_control:=true``.
 
-A slow client never stalls the graph: the SDK queues at most ``message_backlog`` messages
-per client and drops the oldest (counted from the SDK's log, :mod:`.foxglove_server`). This
-module only wires parameters (:mod:`.viewer_params`; ``ros2 param set`` changes the camera
-channel from the next frame, the scene and diagnostics rates from the next period), topics and
-timers to those parts.
+A slow client never stalls the graph (the SDK drops its oldest beyond ``message_backlog``:
+:mod:`.foxglove_server`). Parameters: :mod:`.viewer_params` (which are dynamic, and when).
 """
 
 from __future__ import annotations
@@ -78,8 +75,7 @@ STATIC_PERIOD_S = 2.0  # how often the unchanging scene entities are resent [s]
 
 
 def _read_frame(raw: bytes) -> Any:
-    """A serialized camera frame's fields, its pixels not copied (image_cdr.py; rclpy's
-    deserializer for what that does not read)."""
+    """A camera frame's fields, its pixels not copied (image_cdr.py; else rclpy's)."""
     try:
         return read_image(raw)
     except ImageCdrError:
@@ -271,9 +267,8 @@ class ViewerNode(Node):
         values: dict[str, Any] = {**self.feed.counts, **self.gate.snapshot()}
         with self._lock:
             values['stop_calls'] = self.stop_calls
-        median, p95 = self.feed.latency_percentiles()
-        values['latency_median_s'] = f'{median:.4f}'
-        values['latency_p95_s'] = f'{p95:.4f}'
+        for name, latency in zip(('median', 'p95'), self.feed.latency_percentiles(), strict=True):
+            values[f'latency_{name}_s'] = f'{latency:.4f}'
         values['slow_client_drops'] = self.outbox.outbox_full
         values['url'] = f'ws://{self.values["host"]}:{self.server.port}'
         level, message = DiagLevel.OK, 'serving'
@@ -290,12 +285,9 @@ class ViewerNode(Node):
         for polled in (getattr(self, 'inputs', None), getattr(self, 'camera_in', None)):
             if polled is not None:
                 polled.stop()
-        server = getattr(self, 'server', None)
-        if server is not None:
-            server.stop()
-        outbox = getattr(self, 'outbox', None)
-        if outbox is not None:
-            outbox.detach()
+        for part, stop in (('server', 'stop'), ('outbox', 'detach')):  # as far as built
+            if getattr(self, part, None) is not None:
+                getattr(getattr(self, part), stop)()
         super().destroy_node()
 
 

@@ -1,6 +1,6 @@
 """Equations of motion and the integrator (the hot path: plain floats).
 
-`accel`, `_dexpinv` and `rkmk4` are plain arithmetic, so they also run elementwise on numpy
+`accel`, `dexpinv` and `rkmk4` are plain arithmetic, so they also run elementwise on numpy
 arrays: `rkmk4_array` integrates a batch of independent rollouts at once (the fit's
 segments and their finite-difference perturbations), with the same equations and tableau.
 `rkmk4_batch` steps many rollouts over many steps with plain loops over `rkmk4`: slow in
@@ -145,7 +145,7 @@ def accel(q, w, P, D, g, R, cr, cs):
     )
 
 
-def _qmul_exp(q, t0, t1, t2):
+def qmul_exp(q, t0, t1, t2):
     """q * exp(theta) (body-frame increment), not normalised."""
     a = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
     if a < 1e-8:
@@ -157,7 +157,7 @@ def _qmul_exp(q, t0, t1, t2):
     return quat_wxyz_multiply(q, (c, t0 * s, t1 * s, t2 * s))
 
 
-def _dexpinv(t0, t1, t2, w0, w1, w2):
+def dexpinv(t0, t1, t2, w0, w1, w2):
     """Theta' for R = R0 exp(Theta), R' = R [w]x: w + Theta x w / 2 + Theta x (Theta x w) / 12."""
     c0 = t1 * w2 - t2 * w1
     c1 = t2 * w0 - t0 * w2
@@ -169,8 +169,8 @@ def _dexpinv(t0, t1, t2, w0, w1, w2):
     )
 
 
-def _qmul_exp_array(q, t0, t1, t2):
-    """`_qmul_exp` over numpy arrays (sin(a/2)/a = sinc(a/(2 pi))/2, exact at a = 0)."""
+def qmul_exp_array(q, t0, t1, t2):
+    """`qmul_exp` over numpy arrays (sin(a/2)/a = sinc(a/(2 pi))/2, exact at a = 0)."""
     a = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
     c = np.cos(0.5 * a)
     s = 0.5 * np.sinc(a * (0.5 / math.pi))
@@ -180,10 +180,10 @@ def _qmul_exp_array(q, t0, t1, t2):
 def rkmk4_array(state, h, P, g, R, cr, cs):
     """`rkmk4` (static level: props P over the whole step) for a batch of rollouts: every
     entry of `state`, `P`, `g` and `cr`, `cs` may be a numpy array over the batch."""
-    return rkmk4(state, h, P, P, P, None, None, None, g, R, cr, cs, _qmul_exp_array, np.sqrt)
+    return rkmk4(state, h, P, P, P, None, None, None, g, R, cr, cs, qmul_exp_array, np.sqrt)
 
 
-def rkmk4(state, h, P0, Pm, P1, D0, Dm, D1, g, R, cr, cs, qexp=_qmul_exp, sqrt=math.sqrt):
+def rkmk4(state, h, P0, Pm, P1, D0, Dm, D1, g, R, cr, cs, qexp=qmul_exp, sqrt=math.sqrt):
     """One RKMK4 step of length h (s). P0/Pm/P1 and D0/Dm/D1: props and rates at the start,
     middle and end of the step. Returns the new state tuple (quaternion renormalised).
     qexp, sqrt: the quaternion exponential and square root (floats; see `rkmk4_array`)."""
@@ -197,17 +197,17 @@ def rkmk4(state, h, P0, Pm, P1, D0, Dm, D1, g, R, cr, cs, qexp=_qmul_exp, sqrt=m
     th = (hh * f1[0], hh * f1[1], hh * f1[2])
     wa = (w0 + hh * k1[0], w1 + hh * k1[1], w2 + hh * k1[2])
     k2 = accel(qexp(q, *th), wa, Pm, Dm, g, R, cr, cs)
-    f2 = _dexpinv(*th, *wa)
+    f2 = dexpinv(*th, *wa)
     # stage 3
     th = (hh * f2[0], hh * f2[1], hh * f2[2])
     wa = (w0 + hh * k2[0], w1 + hh * k2[1], w2 + hh * k2[2])
     k3 = accel(qexp(q, *th), wa, Pm, Dm, g, R, cr, cs)
-    f3 = _dexpinv(*th, *wa)
+    f3 = dexpinv(*th, *wa)
     # stage 4
     th = (h * f3[0], h * f3[1], h * f3[2])
     wa = (w0 + h * k3[0], w1 + h * k3[1], w2 + h * k3[2])
     k4 = accel(qexp(q, *th), wa, P1, D1, g, R, cr, cs)
-    f4 = _dexpinv(*th, *wa)
+    f4 = dexpinv(*th, *wa)
     h6 = h / 6.0
     qn = qexp(
         q,
@@ -246,9 +246,9 @@ def rkmk4_batch(X, h, P, g, R, cr, cs, out):
             s = rkmk4(
                 s,
                 h[k],
-                _props_of(P, k, 0, b),
-                _props_of(P, k, 1, b),
-                _props_of(P, k, 2, b),
+                props_of(P, k, 0, b),
+                props_of(P, k, 1, b),
+                props_of(P, k, 2, b),
                 None,
                 None,
                 None,
@@ -262,7 +262,7 @@ def rkmk4_batch(X, h, P, g, R, cr, cs, out):
     return out
 
 
-def _props_of(P, k, j, b):
+def props_of(P, k, j, b):
     """The props tuple of stage ``j`` of step ``k`` of rollout ``b`` in a (T, 3, B, 10) array."""
     p = P[k, j, b]
     return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9])

@@ -1,8 +1,8 @@
 """glory_sim's integrator compiled with numba: the same source as `dynamics.py`, faster.
 
 numba compiles a Python function from its bytecode and its globals. Each function here is
-compiled from the code object of its plain version (`dynamics.accel`, `_dexpinv`,
-`_qmul_exp`, `rkmk4`, `rkmk4_batch`, glory_common's `quat_wxyz_multiply`) with the names it
+compiled from the code object of its plain version (`dynamics.accel`, `dexpinv`,
+`qmul_exp`, `rkmk4`, `rkmk4_batch`, glory_common's `quat_wxyz_multiply`) with the names it
 calls bound to their compiled versions (`_rebound`), so the equations keep one home and
 the compiled integrator is the plain one to round-off (`verify`, and glory_sim's
 test_jit.py: equal to `Model.step` to 1e-12).
@@ -63,12 +63,12 @@ def _build(cache: bool) -> dict[str, Any]:
     jit = numba.njit(cache=cache, nogil=True, fastmath=False)
     qmul = jit(rotations.quat_wxyz_multiply)
     accel = jit(dynamics.accel)
-    dexpinv = jit(dynamics._dexpinv)
-    qexp = jit(_rebound(dynamics._qmul_exp, {'quat_wxyz_multiply': qmul}))
+    dexpinv = jit(dynamics.dexpinv)
+    qexp = jit(_rebound(dynamics.qmul_exp, {'quat_wxyz_multiply': qmul}))
     sqrt = jit(_sqrt)
-    rkmk4 = jit(_rebound(dynamics.rkmk4, {'accel': accel, '_dexpinv': dexpinv}, (qexp, sqrt)))
-    props_of = jit(dynamics._props_of)
-    batch = jit(_rebound(dynamics.rkmk4_batch, {'rkmk4': rkmk4, '_props_of': props_of}))
+    rkmk4 = jit(_rebound(dynamics.rkmk4, {'accel': accel, 'dexpinv': dexpinv}, (qexp, sqrt)))
+    props_of = jit(dynamics.props_of)
+    batch = jit(_rebound(dynamics.rkmk4_batch, {'rkmk4': rkmk4, 'props_of': props_of}))
     return {'rkmk4': rkmk4, 'rkmk4_batch': batch}
 
 
