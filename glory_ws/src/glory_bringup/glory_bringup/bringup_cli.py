@@ -174,7 +174,6 @@ def main(argv: list[str] | None = None) -> int:
             relay.close()
         print(f'bringup: {exc}', file=sys.stderr)
         return EXIT_USAGE
-    print(f'bringup: {graph_scope_line(scopes)}', file=sys.stderr, flush=True)
     apply_dds_profile()  # the name check's participant too
     taken = names_taken(commands, env)  # one graph per robot (name_check.py)
     if taken:
@@ -183,6 +182,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'bringup: {taken}', file=sys.stderr, flush=True)
         return EXIT_USAGE
     mark_checked(env)
+    print(f'bringup: {graph_scope_line(scopes)}', file=sys.stderr, flush=True)
     for relay in relays:
         print(f'bringup: pty pair {relay.name}: {relay.paths}', file=sys.stderr, flush=True)
     sup = Supervisor(commands, SupervisorOptions(args.grace, args.term_grace), env=env)

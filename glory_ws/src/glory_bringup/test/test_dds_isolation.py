@@ -127,9 +127,16 @@ def test_every_dds_socket_of_the_graph_is_on_loopback(station: Station):
         30,
     )
     assert not _not_loopback(rows), f'{_not_loopback(rows)}\n{station.log.read_text()[-3000:]}'
-    tcp = lab.run('base', ['ss', '-H', '-l', '-t', '-n', '-p']).stdout.split('\n')
-    viewer = [line for line in tcp if 'glory_viewer' in line]
-    assert viewer and all(line.split()[3].startswith('127.0.0.1:') for line in viewer), tcp
+    # the viewer's WebSocket server starts after its DDS participants
+    viewer = wait_for(
+        lambda: [
+            line
+            for line in lab.run('base', ['ss', '-H', '-l', '-t', '-n', '-p']).stdout.split('\n')
+            if 'glory_viewer' in line
+        ],
+        60,
+    )
+    assert all(line.split()[3].startswith('127.0.0.1:') for line in viewer), viewer
     assert 'DDS listens on loopback only (127.0.0.1)' in station.log.read_text()
 
 

@@ -120,10 +120,13 @@ def test_the_nodes_take_the_fitted_values_from_the_file(override, start_node):
     plan_line = next(ln for ln in planner.log().splitlines() if 'from robot_params' in ln)
     for name in ('friction', 'bias_prior_mean', 'bias_prior', 'friction_prior_rel'):
         assert f'{name} = ' in plan_line, plan_line
-    # a parameter given explicitly wins over the file
+    # a parameter given explicitly wins over the file (a second simulator: another name, one
+    # name per domain)
     sim2 = start_node(
         SIM,
         params={'robot_file': str(override), 'camera_rate': 0.0, 'com_offset': [0.001, 0.0, 0.0]},
+        ros_args=['-r', '__node:=glory_sim_explicit'],
+        name='sim_explicit',
     )
     sim2.wait_log('simulator ready', 60)
     line = next(ln for ln in sim2.log().splitlines() if 'from robot_file' in ln)

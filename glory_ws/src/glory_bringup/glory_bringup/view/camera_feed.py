@@ -14,6 +14,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 import enum
+import threading
 import time
 from typing import Any
 
@@ -86,15 +87,23 @@ class CameraFeed:
         self._warn = warn
         self._clock = clock
         self._last_sent = -float('inf')
-        self.counts = dict.fromkeys(COUNTS, 0)
+        self._counts = dict.fromkeys(COUNTS, 0)
+        self._counts_lock = threading.Lock()  # the camera's poll thread counts, diagnostics read
         self.latency_s: deque[float] = deque(maxlen=300)
 
     def offer(self, raw: bytes, has_client: bool) -> JpegFrame | None:
         """One received frame: the JPEG to send, or None (skipped or refused, counted)."""
-        self.counts['frames_received'] += 1
         frame, fate = self._encode(raw, has_client)
-        self.counts[fate.value] += 1
+        with self._counts_lock:  # received and its fate together: they always add up
+            self._counts['frames_received'] += 1
+            self._counts[fate.value] += 1
         return frame
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """A copy of the frame counts (received = the sum of the fates, at any moment)."""
+        with self._counts_lock:
+            return dict(self._counts)
 
     def _encode(self, raw: bytes, has_client: bool) -> tuple[JpegFrame | None, FrameFate]:
         if not has_client:
