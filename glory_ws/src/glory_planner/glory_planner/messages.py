@@ -1,15 +1,16 @@
 """The planner node's messages from the planner's state (rclpy messages, no node):
-MotorCommand, PlannerStatus, the arena polygon, the orientation prior and the stop
-sequence (`StopPublisher`, which re-sends the last one); and the stamp of a received
-message."""
+MotorCommand, PlannerStatus, the arena polygon, the accepted goal's route (nav_msgs/Path),
+the orientation prior and the stop sequence (`StopPublisher`, which re-sends the last one);
+and the stamp of a received message."""
 
 from __future__ import annotations
 
 import math
 
-from geometry_msgs.msg import Point32, PolygonStamped, QuaternionStamped
+from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped, QuaternionStamped
 from glory_common.rotations import matrix_to_quat_wxyz
 from glory_msgs.msg import MotorCommand, PlannerStatus, StopSequence
+from nav_msgs.msg import Path
 import numpy as np
 
 from .outcomes import Phase
@@ -59,6 +60,24 @@ def arena_message(pl: Planner, stamp) -> PolygonStamped:
     msg.header.stamp = stamp
     msg.header.frame_id = pl.cfg.frame_id
     msg.polygon.points = [Point32(x=float(x), y=float(y), z=0.0) for x, y in pl.arena.vertices]
+    return msg
+
+
+def route_message(pl: Planner, stamp) -> Path:
+    """The route of the goal the planner accepted last (it has accepted one), as it was asked
+    (nav_msgs/Path, map frame): one pose per waypoint, path pose or goal, the ball's centre
+    (z = R, orientation identity: the ball rolls any way), every header stamped ``stamp`` (the
+    goal's acceptance, PlannerStatus.goal_stamp: a report matches route and goal by it)."""
+    req = pl.goals.request
+    msg = Path()
+    msg.header.stamp = stamp
+    msg.header.frame_id = pl.cfg.frame_id
+    for x, y in req.points:
+        p = PoseStamped()
+        p.header = msg.header
+        p.pose.position.x, p.pose.position.y, p.pose.position.z = x, y, float(pl.robot.R)
+        p.pose.orientation.w = 1.0
+        msg.poses.append(p)
     return msg
 
 

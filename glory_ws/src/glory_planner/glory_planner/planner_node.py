@@ -7,8 +7,9 @@ Subscribes /goal_pose (PoseStamped, RELIABLE + VOLATILE; a stream of them is a m
 the confidences of the same image's pose, which waits for it while the topic has a publisher;
 LOST), optional /glory/weights (WeightState). Publishes /glory/motor_cmd (MotorCommand,
 exactly one per timer tick at the step rate on the node clock, seq 0, 1, ..., header.stamp =
-now), /glory/planner/status (PlannerStatus), /glory/arena (PolygonStamped, latched),
-/glory/stop_sequence and /diagnostics. Actions (relative names) navigate_to_pose,
+now), /glory/planner/status (PlannerStatus), /glory/planner/route (nav_msgs/Path, latched:
+the accepted goal's points, stamped with its goal_stamp), /glory/arena (PolygonStamped,
+latched), /glory/stop_sequence and /diagnostics. Actions (relative names) navigate_to_pose,
 follow_waypoints, follow_path (glory_msgs/action, shaped after Nav2's). Service ~/stop
 (std_srvs/Trigger): decelerate and hold; it answers success once the ball is at rest, failure
 when it is not within stop_answer_timeout (stop_answer.py). One tracker, one commander
@@ -29,10 +30,8 @@ from glory_common.node import declare, diag_status, retime, run_node
 from glory_common.params import Changes, fill_defaults
 from glory_common.qos import COMMANDS, LATCHED, RELIABLE
 from glory_msgs.msg import MotorCommand, PlannerStatus, StopSequence, TrackerStatus, WeightState
-from glory_sim.model import (
-    RobotParamError,
-    robot_file_block,
-)
+from glory_sim.model import RobotParamError, robot_file_block
+from nav_msgs.msg import Path
 import numpy as np
 from rclpy.action import CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -50,6 +49,7 @@ from .messages import (
     arena_message,
     motor_command,
     prior_message,
+    route_message,
     stamp_seconds,
     status_message,
 )
@@ -88,6 +88,7 @@ class PlannerNode(Node):
         self.pub_stop = self.create_publisher(StopSequence, 'glory/stop_sequence', RELIABLE)
         self.pub_arena = self.create_publisher(PolygonStamped, 'glory/arena', LATCHED)
         self.pub_arena.publish(arena_message(pl, self.stamp()))
+        self.pub_route = self.create_publisher(Path, 'glory/planner/route', LATCHED)
         self.create_subscription(PoseStamped, 'goal_pose', self.on_goal, RELIABLE)
         self.graph_inputs = PlannerInputs(self, pl, self._pose_used)  # one tracker, one commander
         sub = self.create_subscription
@@ -146,10 +147,13 @@ class PlannerNode(Node):
         """The node clock's message stamp of ``t`` s."""
         return Time(nanoseconds=round(t * 1e9), clock_type=self.get_clock().clock_type).to_msg()
 
-    def _accepted(self) -> None:
-        """A goal accepted (topic or action): counted, its acceptance stamped."""
+    def _accepted(self, new: bool = True) -> None:
+        """A goal accepted (topic or action): counted, its acceptance stamped (not a moving
+        goal's next position: ``new`` False), its route published (latched) with that stamp."""
         self.goals += 1
-        self.goal_stamp = self.stamp()
+        if new:
+            self.goal_stamp = self.stamp()
+        self.pub_route.publish(route_message(self.planner, self.goal_stamp))
 
     def on_params(self, changes: Changes) -> None:
         """``ros2 param set``: the config built again (a bad combination is refused) for the
@@ -170,10 +174,9 @@ class PlannerNode(Node):
         res = self.planner.set_goal(float(p.x), float(p.y), msg.header.frame_id, now)
         self.request_stamp = msg.header.stamp
         if res.accepted:
-            if was_moving and moving.streaming:  # a moving goal keeps its first stamp
-                self.goals += 1
-            else:
-                self._accepted()
+            new = not (was_moving and moving.streaming)  # a moving goal keeps its first stamp
+            self._accepted(new)
+            if new:
                 self.log.info(f'goal accepted: ({p.x:.3f}, {p.y:.3f}) m')
         else:
             self.log.warning(f'goal rejected: {res.reason}')
@@ -288,14 +291,8 @@ class PlannerNode(Node):
 
 def main(args=None) -> int:
     """Entry point: the planner node until SIGINT; exit 2 on a bad parameter."""
-    return run_node(
-        PlannerNode,
-        DESCRIPTION,
-        PARAMS,
-        args,
-        errors=(PlannerConfigError, RobotParamError),
-        name=NODE_NAME,
-    )
+    errors = (PlannerConfigError, RobotParamError)
+    return run_node(PlannerNode, DESCRIPTION, PARAMS, args, errors=errors, name=NODE_NAME)
 
 
 if __name__ == '__main__':

@@ -1,5 +1,5 @@
 """The planner node's pure helpers, without ROS: the stop-sequence schedule and its worker,
-the output-loss monitor."""
+the output-loss monitor, the route message of an accepted goal."""
 
 from concurrent.futures import Future
 
@@ -120,3 +120,27 @@ def test_the_output_monitor_names_why_the_commands_go_nowhere():
     mon.on_status('bridge', 0, 'ok', 2.4)
     assert mon.check(5.0, subscribers=1) == ''
     assert 'silent for 3.6 s' in mon.check(6.0, subscribers=1)
+
+
+def test_the_route_message_is_the_accepted_goals_points_stamped_with_its_acceptance():
+    from builtin_interfaces.msg import Time
+    from glory_planner.goals import GoalKind, GoalRequest
+    from glory_planner.messages import route_message
+
+    pl = Planner(PlannerConfig(strategy='closed_loop'))
+    pts = ((0.5, 0.5), (0.9, 0.6), (1.1, 1.0))
+    req = GoalRequest(GoalKind.WAYPOINTS, pts, ('map',) * 3, stop_at_waypoints=True)
+    assert pl.start_goal(req, 0.0).accepted
+    stamp = Time(sec=12, nanosec=340_000_000)
+    msg = route_message(pl, stamp)
+    assert msg.header.frame_id == 'map' and msg.header.stamp == stamp
+    assert [(p.pose.position.x, p.pose.position.y) for p in msg.poses] == list(pts)
+    assert all(p.header.stamp == stamp and p.header.frame_id == 'map' for p in msg.poses)
+    assert all(p.pose.position.z == pytest.approx(pl.robot.R) for p in msg.poses)
+    refused = GoalRequest(GoalKind.PATH, ((9.0, 9.0), (9.5, 9.0)), ('map',) * 2, path_frame='map')
+    assert not pl.start_goal(refused, 1.0).accepted  # a refusal leaves the accepted route
+    assert len(route_message(pl, stamp).poses) == 3
+    topic = GoalRequest.pose(0.7, 0.2, '', from_topic=True)  # an empty frame taken as map
+    assert pl.start_goal(topic, 2.0).accepted
+    (only,) = route_message(pl, stamp).poses
+    assert (only.pose.position.x, only.pose.position.y, only.header.frame_id) == (0.7, 0.2, 'map')
