@@ -4,7 +4,9 @@ A goal reaches the planner by ``/goal_pose`` or by one of its actions (``navigat
 ``follow_waypoints``, ``follow_path``). The planner's ``PlannerStatus`` carries the goal it
 drives to and ``goal_stamp``, its acceptance time (node clock, one per accepted goal; a moving
 goal keeps its first; a planner that leaves it zero: each new position is a goal, matched to
-no action); each action server publishes its goals' states on
+no action); ``glory/planner/route`` (nav_msgs/Path, latched) the points of the goal it
+accepted (every waypoint, path pose or goal), stamped with that ``goal_stamp``; each action
+server publishes its goals' states on
 ``<action>/_action/status`` (``GoalStatusArray``: id, acceptance stamp, state) and the running
 goal's feedback on ``<action>/_action/feedback``. :class:`GoalLog` takes these messages as
 a bag holds them (decoded, with their log times; rosbags' or rclpy's message objects alike)
@@ -12,13 +14,15 @@ and :meth:`GoalLog.goals` gives one :class:`MissionGoal` per goal: its source, p
 verdict (accepted or rejected, with the planner's reason) and outcome (reached, canceled,
 aborted, preempted, not reached), and for
 
-- ``follow_waypoints``: one goal per waypoint (their number from the feedback's
-  ``current_waypoint``); the planner publishes only the route's end, so an intermediate
-  waypoint's position is unknown (NaN) and its outcome is ``passed`` once the planner moved
-  on to the next (reached within the tolerance or left behind: which one, only the action's
-  result says, and a result is a service reply, not a topic);
+- every accepted goal: the route the planner published for it (``MissionGoal.route``), and
+  its position is the route's end (the goal asked for, not the brake point of a stop);
+- ``follow_waypoints``: one goal per waypoint of the route, each at its position (a bag
+  without the route, from an older planner: their number from the feedback's
+  ``current_waypoint``, an intermediate waypoint's position NaN); an intermediate waypoint's
+  outcome is ``passed`` once the planner moved on to the next (reached within the tolerance
+  or left behind: the report judges that from the track and the position);
 - ``follow_path`` and the last waypoint of ``follow_waypoints``: the largest cross-track to
-  the route the planner published (feedback, else its status), not to a straight line.
+  the route the planner reported (feedback, else its status), not to a straight line.
 
 Used by the mission report (glory_bringup) and the fit's bag reader (glory_sim) alike, so both
 see the same goals. No ROS, no numpy.
@@ -31,6 +35,7 @@ import math
 
 GOAL_TOPIC = 'goal_pose'
 STATUS_TOPIC = 'glory/planner/status'
+ROUTE_TOPIC = 'glory/planner/route'
 ACTIONS = ('navigate_to_pose', 'follow_waypoints', 'follow_path')
 TOPIC_SOURCE = 'topic /goal_pose'
 
@@ -56,7 +61,9 @@ class MissionGoal:
     goal_stamp (NaN); sent_stamp_s: the goal message's header stamp (topic goals; NaN);
     goal_id: the action goal's UUID (hex); waypoint, waypoints: index and count within a
     FollowWaypoints goal; route_cross_track_m: largest |cross-track| to the route of a
-    FollowPath or FollowWaypoints goal, as the planner published it [m].
+    FollowPath or FollowWaypoints goal, as the planner published it [m]; route: the points
+    (x, y) [m] of the route the planner published for the goal (every waypoint's line carries
+    all of them; () without one in the bag).
     """
 
     source: str
@@ -73,6 +80,7 @@ class MissionGoal:
     waypoints: int | None = None
     route_cross_track_m: float = math.nan
     reason: str = ''
+    route: tuple[tuple[float, float], ...] = ()
 
     @property
     def label(self) -> str:
@@ -84,6 +92,11 @@ class MissionGoal:
     @property
     def has_position(self) -> bool:
         return math.isfinite(self.x) and math.isfinite(self.y)
+
+    @property
+    def intermediate(self) -> bool:
+        """A waypoint before the last of its FollowWaypoints goal (passed on the way)."""
+        return self.waypoint is not None and self.waypoint < (self.waypoints or 0) - 1
 
 
 @dataclass
@@ -140,6 +153,7 @@ class GoalLog:
         self._topic_goals: list[tuple[int, float, float, float]] = []  # log, x, y, stamp
         self._statuses: list[tuple[int, int, float, float, float, str, float]] = []
         self._actions: dict[tuple[str, str], _ActionGoal] = {}
+        self._routes: list[tuple[int, float, tuple[tuple[float, float], ...]]] = []
 
     @staticmethod
     def wanted(topic: str) -> bool:
@@ -147,6 +161,7 @@ class GoalLog:
         return (
             topic.endswith(GOAL_TOPIC)
             or topic.endswith(STATUS_TOPIC)
+            or topic.endswith(ROUTE_TOPIC)
             or _action_of(topic, 'status') is not None
             or _action_of(topic, 'feedback') is not None
         )
@@ -168,6 +183,9 @@ class GoalLog:
                     float(msg.cross_track),
                 )
             )
+        elif topic.endswith(ROUTE_TOPIC):
+            points = tuple((float(q.pose.position.x), float(q.pose.position.y)) for q in msg.poses)
+            self._routes.append((log_ns, _stamp(msg.header.stamp), points))
         elif (action := _action_of(topic, 'status')) is not None:
             for st in msg.status_list:
                 self._action_goal(action, st.goal_info, log_ns, int(st.status))
@@ -208,6 +226,12 @@ class GoalLog:
                 g.reached_ns = log_ns
         return sorted(goals.values(), key=lambda g: g.first_ns)
 
+    def _route(self, pg: _PlannerGoal) -> tuple[tuple[float, float], ...]:
+        """The last route published with the goal's stamp (a moving goal's: where it ended),
+        else ()."""
+        same = [r for r in self._routes if r[2] and _same(r[1], pg.stamp_s)]  # NaN: none
+        return max(same, key=lambda r: r[0])[2] if same else ()
+
     def _rejection(self, after_ns: int, before_ns: int) -> str | None:
         """The planner's first rejection text logged in [after_ns, before_ns), else None."""
         for log_ns, phase, *_xy, _stamp_s, text, _ct in sorted(self._statuses):
@@ -231,10 +255,13 @@ class GoalLog:
         used_topic: set[int] = set()
         for i, pg in enumerate(planner):
             nxt = planner[i + 1].first_ns if i + 1 < len(planner) else None
+            route = self._route(pg)
+            if route:  # the goal asked for (a stop's brake point moves the status' goal)
+                pg.x, pg.y = route[-1]
             if i in matched:
-                out.extend(_from_action(pg, matched[i], nxt))
+                out.extend(_from_action(pg, matched[i], nxt, route))
             else:
-                out.append(self._from_topic(pg, nxt, used_topic))
+                out.append(replace(self._from_topic(pg, nxt, used_topic), route=route))
         out.extend(self._unanswered_topic_goals(used_topic))
         for a in actions:
             if a not in matched.values():
@@ -305,8 +332,11 @@ def _outcome(pg: _PlannerGoal, a: _ActionGoal | None, nxt: int | None) -> tuple[
     return 'not reached', None
 
 
-def _from_action(pg: _PlannerGoal, a: _ActionGoal, nxt: int | None) -> list[MissionGoal]:
-    """An accepted action goal; a FollowWaypoints goal gives one goal per waypoint."""
+def _from_action(
+    pg: _PlannerGoal, a: _ActionGoal, nxt: int | None, route: tuple[tuple[float, float], ...]
+) -> list[MissionGoal]:
+    """An accepted action goal; a FollowWaypoints goal gives one goal per waypoint (of its
+    ``route``, else as many as its feedback counted, their positions unknown)."""
     outcome, end = _outcome(pg, a, nxt)
     cross = math.nan
     if a.action in ('follow_path', 'follow_waypoints'):  # a route, not a straight line
@@ -322,19 +352,21 @@ def _from_action(pg: _PlannerGoal, a: _ActionGoal, nxt: int | None) -> list[Miss
         pg.stamp_s,
         goal_id=a.goal_id,
         route_cross_track_m=cross,
+        route=route,
     )
     indices = [w for _t, w, _c in a.feedback if w is not None]
-    if a.action != 'follow_waypoints' or not indices:
+    if a.action != 'follow_waypoints' or not (indices or route):
         return [goal]
-    n = max(indices) + 1
+    n = len(route) if route else max(indices) + 1
     out = []
     for k in range(n - 1):
         passed = [t for t, w, _c in a.feedback if w is not None and w > k]
+        x, y = route[k] if route else (math.nan, math.nan)
         out.append(
             replace(
                 goal,
-                x=math.nan,
-                y=math.nan,
+                x=x,
+                y=y,
                 outcome='passed' if passed else 'not reached',
                 end_ns=passed[0] if passed else None,
                 waypoint=k,

@@ -4,7 +4,8 @@ Messages are rclpy's own classes, built as the planner and the action servers pu
 the README's case (a topic goal, then a NavigateToPose goal that SUCCEEDED), a rejected topic
 goal and a rejected action goal with the planner's reason, FollowWaypoints (one goal per
 waypoint), FollowPath (the planner's cross-track), a goal pre-empted by the next, a moving
-goal, and the same position sent twice.
+goal, and the same position sent twice; the route the planner published (glory/planner/route)
+gives every waypoint its position and a goal its end.
 """
 
 import math
@@ -15,6 +16,7 @@ from glory_common import mission_goals as mg
 from glory_common.mission_goals import GoalLog
 from glory_msgs.action import FollowPath, FollowWaypoints, NavigateToPose
 from glory_msgs.msg import PlannerStatus
+from nav_msgs.msg import Path
 
 S = 1_000_000_000  # ns per s
 
@@ -52,6 +54,15 @@ def feedback(action, uid: int, **fields):
     for k, v in fields.items():
         setattr(fb.feedback, k, v)
     return fb
+
+
+def route(points, stamp: float) -> Path:
+    """The planner's glory/planner/route: one pose per point, stamped with the goal_stamp."""
+    msg = Path()
+    msg.header.frame_id = 'map'
+    msg.header.stamp = _time(stamp)
+    msg.poses = [pose(x, y, stamp) for x, y in points]
+    return msg
 
 
 def test_constants_are_the_messages_own():
@@ -175,3 +186,49 @@ def test_without_planner_statuses_the_verdict_is_unknown():
     assert (g.verdict, g.sent_stamp_s, g.x) == ('unknown', 0.5, 1.0)
     assert GoalLog.wanted('/robot1/navigate_to_pose/_action/feedback')
     assert not GoalLog.wanted('/glory/pose')
+
+
+def test_the_published_route_gives_each_waypoint_its_position():
+    """Canceled while going to waypoint 2 of 4: four goals at the route's points (not three
+    from the feedback's count), the first passed, the rest not reached, the last canceled."""
+    wps = [(0.75, 0.25), (0.8, 0.45), (0.65, 0.6), (0.4, 0.7)]
+    log = GoalLog()
+    log.add('/glory/planner/route', int(0.5 * S), route([(0.3, 0.3)], 0.4))  # an older goal's
+    a = '/follow_waypoints/_action/status'
+    log.add(a, 1 * S, action_status(3, 1.0, GoalStatus.STATUS_EXECUTING))
+    log.add('/glory/planner/route', int(1.01 * S), route(wps, 1.002))
+    fbt = '/follow_waypoints/_action/feedback'
+    for t, wp in ((1.1, 0), (2.0, 0), (3.0, 1), (3.5, 1)):
+        log.add('/glory/planner/status', int(t * S), status(2, 0.4, 0.7, 1.002))
+        log.add(fbt, int(t * S), feedback(FollowWaypoints, 3, current_waypoint=wp))
+    # the cancel brakes: the status' goal becomes the brake point
+    log.add('/glory/planner/status', int(3.6 * S), status(5, 0.79, 0.4, 1.002))
+    log.add(a, 4 * S, action_status(3, 1.0, GoalStatus.STATUS_CANCELED))
+    goals = log.goals()
+    assert [g.label for g in goals] == [f'follow_waypoints waypoint {k}/4' for k in (1, 2, 3, 4)]
+    assert [(g.x, g.y) for g in goals] == wps
+    assert [g.outcome for g in goals] == ['passed', 'not reached', 'not reached', 'canceled']
+    assert goals[0].end_ns == 3 * S and goals[1].end_ns is None
+    assert all(g.route == tuple(wps) and g.has_position for g in goals)
+    assert [g.intermediate for g in goals] == [True, True, True, False]
+    assert all(math.isclose(g.stamp_s, 1.002) for g in goals)
+
+
+def test_a_path_goal_ends_at_its_published_route_and_a_topic_goal_has_its_one_point():
+    pts = [(0.65 - 0.03 * k, 0.6 + 0.004 * k) for k in range(11)]
+    log = GoalLog()
+    log.add('/goal_pose', 1 * S, pose(0.6, -0.4, 1.0))
+    log.add('/glory/planner/status', int(1.1 * S), status(2, 0.6, -0.4, 1.05))
+    log.add('/glory/planner/route', int(1.1 * S), route([(0.6, -0.4)], 1.05))
+    a = '/follow_path/_action/status'
+    log.add(a, 3 * S, action_status(5, 3.0, GoalStatus.STATUS_EXECUTING))
+    log.add('/glory/planner/route', int(3.01 * S), route(pts, 3.003))
+    log.add('/glory/planner/status', int(3.1 * S), status(2, 0.35, 0.64, 3.003))
+    log.add('/glory/planner/status', int(4.0 * S), status(5, 0.5, 0.62, 3.003))  # stopped
+    log.add(a, 5 * S, action_status(5, 3.0, GoalStatus.STATUS_ABORTED))
+    topic, path = log.goals()
+    assert topic.route == ((0.6, -0.4),) and (topic.x, topic.y) == (0.6, -0.4)
+    assert topic.outcome == 'preempted' and not topic.intermediate
+    assert path.source == 'follow_path' and path.route == tuple(pts)
+    assert (path.x, path.y) == pts[-1] and path.outcome == 'aborted'  # not the brake point
+    assert GoalLog.wanted('/robot1/glory/planner/route')

@@ -4,9 +4,9 @@
 ``/glory/motor_cmd`` (as sent), ``/glory/mcu/applied`` (what the microcontroller executed,
 radio profiles), ``/glory/pose`` (PoseStamped, header stamp = image capture), optionally
 ``/glory/weights`` (WeightState: step counts after each simulator step), ``/goal_pose``,
-``/glory/planner/status`` and the navigation actions' status and feedback topics (the goals,
-whatever their source, as the mission report sees them: glory_common.mission_goals; the
-strategy). A robot namespace is accepted: every topic is matched by its suffix. Problems raise
+``/glory/planner/status``, ``/glory/planner/route`` and the navigation actions' status and
+feedback topics (the goals, whatever their source, as the mission report sees them:
+glory_common.mission_goals, one per goal: a FollowWaypoints goal by its end; the strategy). A robot namespace is accepted: every topic is matched by its suffix. Problems raise
 `FitInputError` (exit code 2 in the CLI).
 
 `BagWriter` writes the same topics with the same types (the synthetic missions of the tests
@@ -210,7 +210,7 @@ def read_mission(path: str | Path) -> MissionRecord:
     rec.goals = [
         (g.stamp_s if math.isfinite(g.stamp_s) else g.sent_stamp_s, g.x, g.y)
         for g in goal_log.goals()
-        if g.verdict != 'rejected' and g.has_position
+        if g.verdict != 'rejected' and g.has_position and not g.intermediate  # one per goal
     ]
     rec.strategies = {str(m.strategy) for m in rows[STATUS] if m.strategy}
     return rec
