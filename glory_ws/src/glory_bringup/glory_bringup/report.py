@@ -12,19 +12,22 @@ sample when there is no goal). The time panels share one axis (`time_span`).
 Figures (the same names in the title, in ``mission.py report`` and in the demo's console):
 ``final_error_m`` is the last sample of the track (ground truth, else the tracker) from the
 goal; ``mission_time_s`` runs from the goal to the track's first sample within the tolerance;
-``planner_reached_s`` from the goal to the planner's first REACHED status for it.
+``planner_reached_s`` from the goal to the planner's first REACHED status for it. Each goal's
+own metrics (a bag of several goals, the waypoints of a FollowWaypoints goal): goal_metrics.py;
+the series read: mission_data.py.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 import math
 from pathlib import Path
 
 from glory_bag import BagError, BagReader, make_typestore, verify_bag
-from glory_common.mission_goals import GoalLog, MissionGoal
+from glory_common.mission_goals import GoalLog
 import numpy as np
 
+from .goal_metrics import goal_metrics
+from .mission_data import MissionData, Series
 from .planner_phase import PlannerPhase, phase_name
 
 #: How much of the time before the goal the time panels show [s].
@@ -49,62 +52,6 @@ TOPICS = {
     'status': '/glory/planner/status',
     'tracker': '/glory/tracker/status',
 }
-
-
-@dataclass
-class Series:
-    """Samples of one topic: log times [s], header stamps [s] (nan if none), values."""
-
-    log: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    stamp: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    values: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-
-    def __len__(self) -> int:
-        return len(self.log)
-
-
-@dataclass
-class MissionData:
-    """Everything the report needs, in SI units, times in s from the mission start."""
-
-    bag: Path
-    odom: Series  # x, y, vx, vy, vz
-    pose: Series  # x, y
-    goal: Series  # x, y of every goal (glory_common.mission_goals: any source)
-    weights: Series  # 4 positions [m]
-    motor: Series  # 4 directions
-    status: Series  # phase, distance_remaining, speed, goal x, goal y
-    t0: float = 0.0  # log time of t = 0 [s]
-    time_map: tuple[np.ndarray, np.ndarray] | None = None  # (log, stamp) pairs
-    goals: tuple[MissionGoal, ...] = ()  # the goals of ``goal``, one for one
-
-    def t(self, s: Series) -> np.ndarray:
-        """Mission time [s] of a series' samples.
-
-        A series whose header stamps are on the track's clock uses them; the others (e.g. a
-        goal stamped with the wall clock by another machine) are placed by their log time,
-        mapped onto that clock.
-        """
-        if self.time_map is None:
-            return s.log - self.t0
-        t0 = self._map(np.array([self.t0]))[0]
-        if _same_clock(s.stamp, self.time_map[1]):
-            return s.stamp - t0
-        return self._map(s.log) - t0
-
-    def _map(self, log_times: np.ndarray) -> np.ndarray:
-        log, stamp = self.time_map
-        ts = np.interp(log_times, log, stamp)
-        before, after = log_times < log[0], log_times > log[-1]
-        ts[before] = stamp[0] - (log[0] - log_times[before])
-        ts[after] = stamp[-1] + (log_times[after] - log[-1])
-        return ts
-
-
-def _same_clock(stamps: np.ndarray, ref: np.ndarray, margin: float = 30.0) -> bool:
-    if not len(stamps) or not np.all(np.isfinite(stamps)) or np.any(stamps <= 0):
-        return False
-    return bool(stamps.min() >= ref.min() - margin and stamps.max() <= ref.max() + margin)
 
 
 def _stamp(msg: object) -> float:
@@ -247,93 +194,6 @@ def mission_metrics(
             out[key] = last[key]
     if len(goals) > 1:
         out['goals'] = goals
-    return out
-
-
-def _waypoint_passed(data: MissionData, g: MissionGoal, t: np.ndarray, xy: np.ndarray) -> dict:
-    """When the planner moved on from a waypoint [s] and where the ball was then [m]."""
-    if g.end_ns is None:
-        return {}
-    tp = float(data.t(Series(np.array([g.end_ns * 1e-9]), np.array([math.nan])))[0])
-    j = int(np.clip(np.searchsorted(t, tp), 0, len(t) - 1))
-    return {'passed_s': round(tp, 3), 'passed_at_m': [round(float(v), 4) for v in xy[j]]}
-
-
-def goal_metrics(
-    data: MissionData, k: int, tolerance: float = 0.02, start: np.ndarray | None = None
-) -> dict:
-    """Metrics of goal ``k`` of the bag, from its arrival to the next goal's (or the end).
-
-    source, verdict, outcome, reason: the goal as :mod:`glory_common.mission_goals` found it
-    (``accepted`` when the planner drove to it, ``rejected`` with the planner's reason,
-    ``unknown`` without planner statuses). mission_time_s: from the goal to the track's first
-    sample within ``tolerance``; planner_reached_s: from the goal to the first REACHED status
-    carrying it (None without). A FollowPath or FollowWaypoints goal's max_cross_track_m is the
-    planner's cross-track to its route; an intermediate waypoint (position not published) has
-    when the planner passed it and where the ball was then.
-    """
-    track = data.odom if len(data.odom) else data.pose
-    t = data.t(track)
-    xy = track.values[:, :2]
-    goal_t = data.t(data.goal)
-    t_begin = float(goal_t[k])
-    t_end = float(goal_t[k + 1]) if k + 1 < len(goal_t) else math.inf
-    goal = data.goal.values[k]
-    inside = (t >= t_begin) & (t <= t_end)
-    idx = np.nonzero(inside)[0]
-    i0 = int(np.clip(np.searchsorted(t, t_begin), 0, len(t) - 1))
-    if start is None:
-        start = xy[max(0, i0 - 1)] if t[i0] > t_begin and i0 > 0 else xy[i0]
-    seg = xy[idx] if len(idx) else xy[i0 : i0 + 1]
-    seg_t = t[idx] if len(idx) else t[i0 : i0 + 1]
-    g = data.goals[k] if k < len(data.goals) else None
-    out: dict = {
-        'source': g.label if g is not None else 'topic /goal_pose',
-        'goal_m': [round(float(v), 4) for v in goal],
-        'at_s': round(t_begin, 3),
-        'start_m': [round(float(v), 4) for v in start],
-        'verdict': g.verdict if g is not None else 'unknown',
-    }
-    if g is not None and g.outcome:
-        out['outcome'] = g.outcome
-    if g is not None and g.reason:
-        out['reason'] = g.reason
-    if out['verdict'] == 'rejected':
-        return out
-    if g is not None and not g.has_position:  # an intermediate waypoint
-        return {**out, **_waypoint_passed(data, g, t, xy)}
-    carried = np.zeros(0, bool)
-    if len(data.status):
-        st = data.t(data.status)
-        sv = data.status.values
-        in_seg = (st >= t_begin) & (st <= t_end)
-        carried = (
-            in_seg
-            & np.isclose(sv[:, 3], goal[0], atol=1e-9)
-            & np.isclose(sv[:, 4], goal[1], atol=1e-9)
-        )
-    err = np.linalg.norm(seg - goal, axis=1)
-    out['final_m'] = [round(float(v), 4) for v in seg[-1]]
-    out['final_error_m'] = round(float(err[-1]), 4)
-    line = goal - start
-    length = float(np.linalg.norm(line))
-    if length > 0:
-        rel = seg - start
-        cross = (line[0] * rel[:, 1] - line[1] * rel[:, 0]) / length
-        out['max_cross_track_m'] = round(float(np.max(np.abs(cross))), 4)
-    if g is not None and math.isfinite(g.route_cross_track_m):  # to the route, not a line
-        out['max_cross_track_m'] = round(g.route_cross_track_m, 4)
-    out['path_length_m'] = round(float(np.sum(np.linalg.norm(np.diff(seg, axis=0), axis=1))), 4)
-    planner_t = None
-    if len(data.status):
-        hit = np.nonzero(carried & (sv[:, 0] == PlannerPhase.REACHED))[0]
-        if len(hit):
-            planner_t = float(st[hit[0]])
-    within = np.nonzero(err < tolerance)[0]
-    entered_t = float(seg_t[within[0]]) if len(within) else None
-    out['reached'] = bool(err[-1] < tolerance)
-    out['mission_time_s'] = round(entered_t - t_begin, 3) if entered_t is not None else None
-    out['planner_reached_s'] = round(planner_t - t_begin, 3) if planner_t is not None else None
     return out
 
 

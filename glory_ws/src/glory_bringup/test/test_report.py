@@ -1,9 +1,11 @@
-"""The report from a synthetic Sec. 6.2 bag: metrics, PNG, goal by goal, a damaged bag refused
-with its damaged range and reported once reindexed (pure, no ROS).
+"""The report from a synthetic Sec. 6.2 bag: metrics, PNG, goal by goal (FollowWaypoints'
+waypoints at their published positions), a damaged bag refused with its damaged range and
+reported once reindexed (pure, no ROS).
 
 The bag library itself (info, codecs, options, types): glory_bag/test.
 """
 
+from dataclasses import replace
 from pathlib import Path
 import sys
 
@@ -167,3 +169,52 @@ def test_the_default_title_names_the_bag_once(mission_bag):
         assert first == f'Glory mission report: {mission_bag}'
     finally:
         plt.close(fig)
+
+
+def test_waypoints_are_judged_at_their_published_positions_and_the_end_against_the_route():
+    """A FollowWaypoints goal of two waypoints (its route as the planner published it): the
+    first judged by its closest approach and where the ball was when the planner moved on,
+    the last by the track's end, its cross-track to the route (10 mm off it on the second
+    leg), not to the straight line from the start (24 cm at the corner)."""
+    from glory_bringup.report import MissionData, Series
+    from glory_common.mission_goals import MissionGoal
+
+    t = np.arange(0.0, 8.0, 0.01)
+    x = np.minimum(0.1 * t, 0.4) + 0.01 * np.sin(np.pi * np.clip(t - 4.0, 0.0, 3.0) / 3.0)
+    y = np.clip(0.1 * (t - 4.0), 0.0, 0.3)
+    odom = _series(t, np.column_stack([x, y, 0 * t, 0 * t, 0 * t]))
+    route = ((0.4, 0.0), (0.4, 0.3))
+    base = MissionGoal(
+        'follow_waypoints', 100 * 10**9, verdict='accepted', waypoints=2, route=route
+    )
+    goals = (
+        replace(base, x=0.4, y=0.0, outcome='passed', end_ns=int(104.1e9), waypoint=0),
+        replace(base, x=0.4, y=0.3, outcome='reached', waypoint=1, route_cross_track_m=0.005),
+    )
+    goal = _series([0.0, 0.0], list(route))
+    data = MissionData(Path('b'), odom, Series(), goal, Series(), Series(), Series(), t0=100.0)
+    data.goals = goals
+    m = mission_metrics(data)
+    first, last = m['goals']
+    assert first['source'] == 'follow_waypoints waypoint 1/2' and first['goal_m'] == [0.4, 0.0]
+    assert first['final_error_m'] < 1e-6 and first['reached'] is True
+    assert first['mission_time_s'] == pytest.approx(3.81, abs=0.011)
+    assert first['passed_s'] == pytest.approx(4.1)
+    assert first['passed_error_m'] == pytest.approx(
+        np.hypot(0.01, 0.01 * np.sin(np.pi / 30)), abs=2e-4
+    )
+    assert 'max_cross_track_m' not in first
+    assert last['goal_m'] == [0.4, 0.3] and last['final_error_m'] < 1e-6
+    assert last['max_cross_track_m'] == pytest.approx(0.01, abs=1e-4)
+    assert last['planner_cross_track_m'] == 0.005
+    assert m['goal_m'] == [0.4, 0.3] and m['max_cross_track_m'] == last['max_cross_track_m']
+
+
+def test_the_distance_from_a_route():
+    from glory_bringup.goal_metrics import route_distance
+
+    route = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    pts = np.array([[0.5, 0.2], [1.3, 0.5], [2.0, 2.0], [-0.3, -0.4], [1.0, 0.0]])
+    want = [0.2, 0.3, np.hypot(1.0, 1.0), 0.5, 0.0]
+    assert route_distance(pts, route, chunk=2) == pytest.approx(want)
+    assert route_distance(pts[:1], route[:1]) == pytest.approx([np.hypot(0.5, 0.2)])

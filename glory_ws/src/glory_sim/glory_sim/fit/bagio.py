@@ -6,7 +6,8 @@ radio profiles), ``/glory/pose`` (PoseStamped, header stamp = image capture), op
 ``/glory/weights`` (WeightState: step counts after each simulator step), ``/goal_pose``,
 ``/glory/planner/status``, ``/glory/planner/route`` and the navigation actions' status and
 feedback topics (the goals, whatever their source, as the mission report sees them:
-glory_common.mission_goals, one per goal: a FollowWaypoints goal by its end; the strategy). A robot namespace is accepted: every topic is matched by its suffix. Problems raise
+glory_common.mission_goals, one per goal: a FollowWaypoints goal by its end; the strategy).
+A robot namespace is accepted: every topic is matched by its suffix. Problems raise
 `FitInputError` (exit code 2 in the CLI).
 
 `BagWriter` writes the same topics with the same types (the synthetic missions of the tests
