@@ -1,9 +1,12 @@
 """The navigation actions of the planner node as a real process (lockstep /clock driven by
 the test): bad goals end ABORTED with the error code and the reason (and the planner keeps
-running), cancel ends CANCELED once the ball is at rest, cancel of a finished goal is refused,
-and the arena is latched on glory/arena."""
+running), every accepted goal's route is published latched on glory/planner/route (its
+points, stamped with its goal_stamp), cancel ends CANCELED once the ball is at rest, cancel of
+a finished goal is refused, the arena is latched on glory/arena, and docs/topics.md lists
+every topic and action of the node."""
 
 import math
+from pathlib import Path
 
 from action_msgs.msg import GoalStatus
 from builtin_interfaces.msg import Time
@@ -11,12 +14,15 @@ from geometry_msgs.msg import PolygonStamped, PoseStamped
 from glory_msgs.action import FollowPath, FollowWaypoints, NavigateToPose
 from glory_msgs.msg import MotorCommand, PlannerStatus
 from glory_testing import script_path, wait_for
+from nav_msgs.msg import Path as RoutePath
 import pytest
 from rclpy.action import ActionClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 pytestmark = pytest.mark.slow
+
+CONTRACT = Path(__file__).parents[4] / 'docs' / 'topics.md'
 
 NODE = script_path('glory_planner', 'planner_node.py')
 COMMANDS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -138,11 +144,40 @@ def test_action_goals_bad_input_cancel_and_arena(start_node, ros_node):
         wait_for(lambda w=words: any(w in s.text for s in status.messages), 10)
     assert proc.alive()
 
-    # a goal, canceled: CANCELED once the (here still) ball is at rest, then HOLDING
-    goal = NavigateToPose.Goal(pose=pose(1.5, 1.5))
-    fut = ros_node.call(lambda: clients[NavigateToPose].send_goal_async(goal))
-    wait_for(fut.done, 20)
-    handle = fut.result()
+    # every accepted goal: its route, latched, stamped with the goal_stamp of its statuses
+    routes = ros_node.collect(RoutePath, '/glory/planner/route', LATCHED)
+    wps = [(0.7, 0.6), (0.9, 0.8), (1.1, 0.7)]
+    path = FollowPath.Goal()
+    path.path.header.frame_id = 'map'
+    path_pts = [(0.6 + 0.05 * k, 0.4 + 0.01 * k) for k in range(8)]
+    path.path.poses = [pose(*p) for p in path_pts]
+    goal = NavigateToPose.Goal(pose=pose(1.5, 1.5))  # canceled below
+    accepted = [
+        (FollowWaypoints, FollowWaypoints.Goal(poses=[pose(*w) for w in wps]), wps),
+        (FollowPath, path, path_pts),
+        (NavigateToPose, goal, [(1.5, 1.5)]),
+    ]
+    for action, sent, points in accepted:
+        before = len(routes)
+        fut = ros_node.call(lambda a=action, g=sent: clients[a].send_goal_async(g))
+        wait_for(fut.done, 20)
+        handle = fut.result()
+        assert handle.accepted
+        wait_for(lambda b=before: len(routes) > b, 20)
+        route = routes.messages[-1]
+        assert [(p.pose.position.x, p.pose.position.y) for p in route.poses] == points
+        assert route.header.frame_id == 'map' and all(
+            p.header.frame_id == 'map' for p in route.poses
+        )
+        wait_for(lambda r=route: any(s.goal_stamp == r.header.stamp for s in status.messages), 20)
+        tick(5)
+    late = ros_node.collect(RoutePath, '/glory/planner/route', LATCHED)  # a late joiner
+    wait_for(lambda: late.messages, 20)
+    assert [(p.pose.position.x, p.pose.position.y) for p in late.messages[-1].poses] == [
+        (1.5, 1.5)
+    ]
+
+    # the NavigateToPose goal, canceled: CANCELED once the (here still) ball is at rest
     tick(50)
     cancel = ros_node.call(handle.cancel_goal_async)
     wait_for(cancel.done, 20)
@@ -161,6 +196,27 @@ def test_action_goals_bad_input_cancel_and_arena(start_node, ros_node):
     assert len(cancel.result().goals_canceling) == 0
     tick(20)
     assert proc.alive()
+    _in_the_contract(n)
+
+
+def _in_the_contract(node) -> None:
+    """docs/topics.md lists every topic the planner publishes or subscribes, and its actions."""
+    doc = CONTRACT.read_text()
+    found = node.get_publisher_names_and_types_by_node('glory_planner', '/')
+    found += node.get_subscriber_names_and_types_by_node('glory_planner', '/')
+    names = {name for name, _types in found}
+    assert {'/glory/planner/route', '/glory/motor_cmd', '/goal_pose'} <= names, names
+    missing = set()
+    for name, _types in found:
+        if name in ('/rosout', '/parameter_events'):
+            continue
+        if '/_action/' in name:
+            entry = f'`{name.split("/_action/")[0].lstrip("/")}` (action)'
+        else:
+            entry = f'`{name}`'
+        if entry not in doc:
+            missing.add(entry)
+    assert not missing, f'not in {CONTRACT}: {sorted(missing)}'
 
 
 def test_commands_going_nowhere_hold_with_an_error(start_node, ros_node):
