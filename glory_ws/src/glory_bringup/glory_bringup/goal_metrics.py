@@ -1,15 +1,15 @@
 """The metrics of one goal of a mission bag, from the track (pure numpy, no ROS).
 
-A goal is judged over its span: from its arrival to the next goal's (a FollowWaypoints goal's
-waypoints share its arrival), and an intermediate waypoint to when the planner moved on from
-it. A final goal: where the ball was at the span's end (``final_error_m``), when it came
-within the tolerance, the planner's REACHED; a FollowPath or FollowWaypoints goal's
-``max_cross_track_m`` is the track's largest distance from the route the planner published
-(glory/planner/route), from where the ball was at the goal's arrival through every point, as
-the planner drives it (its own figure: ``planner_cross_track_m``). An intermediate waypoint:
-its closest approach (``final_error_m``, ``final_m``; ``reached`` within the tolerance, as
-the action's ``reached_waypoints`` counts it), and when the planner moved on and where the
-ball was then (``passed_s``, ``passed_at_m``, ``passed_error_m``).
+A goal is judged over its span: from its arrival to the next goal's (the waypoints of a
+FollowWaypoints goal share its arrival and its span). A final goal: where the ball was at the
+span's end (``final_error_m``), when it came within the tolerance, the planner's REACHED; a
+FollowPath or FollowWaypoints goal's ``max_cross_track_m`` is the track's largest distance
+from the route the planner published (glory/planner/route), from where the ball was at the
+goal's arrival through every point, as the planner drives it (its own figure:
+``planner_cross_track_m``). An intermediate waypoint: its closest approach during the goal
+(``final_error_m``, ``final_m``; ``reached`` within the tolerance, as the action's
+``reached_waypoints`` counts it), and when the planner moved on and where the ball was then
+(``passed_s``, ``passed_at_m``, ``passed_error_m``).
 """
 
 from __future__ import annotations
@@ -43,14 +43,11 @@ def route_distance(points: np.ndarray, route: np.ndarray, chunk: int = 512) -> n
     return out
 
 
-def _span_end(data: MissionData, g: MissionGoal | None, goal_t: np.ndarray, k: int) -> float:
-    """When goal ``k``'s span ends [s]: the next goal's arrival; an intermediate waypoint's
-    when the planner moved on from it."""
+def _span_end(goal_t: np.ndarray, k: int) -> float:
+    """When goal ``k``'s span ends [s]: the next goal's arrival (not a waypoint of the same
+    FollowWaypoints goal: they share its arrival)."""
     later = goal_t[k + 1 :][goal_t[k + 1 :] > goal_t[k]]
-    t_end = float(later[0]) if len(later) else math.inf
-    if g is not None and g.intermediate and g.end_ns is not None:
-        t_end = min(t_end, data.t_of_log(g.end_ns))
-    return t_end
+    return float(later[0]) if len(later) else math.inf
 
 
 def _waypoint(data: MissionData, g: MissionGoal, t: np.ndarray, xy: np.ndarray) -> dict:
@@ -121,7 +118,7 @@ def goal_metrics(
     goal_t = data.t(data.goal)
     t_begin = float(goal_t[k])
     g = data.goals[k] if k < len(data.goals) else None
-    t_end = _span_end(data, g, goal_t, k)
+    t_end = _span_end(goal_t, k)
     goal = data.goal.values[k]
     idx = np.nonzero((t >= t_begin) & (t <= t_end))[0]
     i0 = int(np.clip(np.searchsorted(t, t_begin), 0, len(t) - 1))

@@ -6,8 +6,10 @@ process; goals by every interface: a topic goal (reached), a topic goal outside 
 (three waypoints) and FollowPath. Then: the bag holds the action topics with their types and
 the graph's own type hashes, ``ros2 bag info`` lists them, ``ros2 bag play`` publishes them
 with their types, ``mission.py report`` reports each goal with its source and verdict (the
-action goal reached by ground truth, not judged against the earlier topic goal), and the fit's
-bag reader sees the same goals.
+action goal reached by ground truth, not judged against the earlier topic goal; every
+FollowWaypoints waypoint at the position sent, from the route the planner published on
+glory/planner/route; FollowPath judged against that route), and the fit's bag reader sees the
+same goals.
 """
 
 from __future__ import annotations
@@ -41,6 +43,8 @@ ACTION_TOPICS = [
     for a in ('navigate_to_pose', 'follow_waypoints', 'follow_path')
     for part in ('feedback', 'status')
 ]
+WAYPOINTS = [(0.75, 0.25), (0.8, 0.45), (0.65, 0.6)]
+PATH = [(0.65 - 0.03 * k, 0.6 + 0.004 * k) for k in range(11)]
 # the README's line, with a goal near the ball's start
 SEND_GOAL = [
     'action',
@@ -110,7 +114,11 @@ def recorded(start_node, ros_node, ros_env, tmp_path):
         for c in clients.values():
             assert c.wait_for_server(timeout_sec=90.0)
         recorder_log = (tmp_path / 'recorder.log').read_text
-        for topic in ACTION_TOPICS + ['/glory/planner/status', '/goal_pose']:
+        for topic in ACTION_TOPICS + [
+            '/glory/planner/status',
+            '/glory/planner/route',
+            '/goal_pose',
+        ]:
             wait_for(lambda t=topic: f'subscribed to {t} ' in recorder_log(), 60)
         # the planner holds until the tracker feeds it: a second of simulated time first
         wait_for(lambda: odom.messages and odom.messages[-1].header.stamp.sec >= 1, 120)
@@ -130,14 +138,12 @@ def recorded(start_node, ros_node, ros_env, tmp_path):
             [*ROS2, *SEND_GOAL], env=ros_env, capture_output=True, text=True, timeout=300
         )
         assert sent.returncode == 0 and 'status: SUCCEEDED' in sent.stdout, sent.stdout
-        wps = FollowWaypoints.Goal(
-            poses=[_pose(0.75, 0.25), _pose(0.8, 0.45), _pose(0.65, 0.6)], tolerance=0.02
-        )
+        wps = FollowWaypoints.Goal(poses=[_pose(*w) for w in WAYPOINTS], tolerance=0.02)
         res = _run_action(ros_node, clients[FollowWaypoints], wps)
         assert res.status == GoalStatus.STATUS_SUCCEEDED, res.result.error_msg
         path = FollowPath.Goal(max_speed=0.15)
         path.path.header.frame_id = 'map'
-        path.path.poses = [_pose(0.65 - 0.03 * k, 0.6 + 0.004 * k) for k in range(11)]
+        path.path.poses = [_pose(*p) for p in PATH]
         res = _run_action(ros_node, clients[FollowPath], path)
         assert res.status == GoalStatus.STATUS_SUCCEEDED, res.result.error_msg
         for p in procs:
@@ -204,9 +210,18 @@ def test_a_bag_recorded_with_all_holds_and_reports_every_goal(
         assert err < 0.02, lines[k]
     assert 'goal_m [0.55, 0.25]' in lines[2] and 'outcome reached' in lines[2]
     assert 'outcome passed' in lines[3] and 'outcome passed' in lines[4]
-    for k in (5, 6):  # the planner's cross-track to the route, not to a straight line
+    # every waypoint at the position sent (the planner's published route), the path's end too
+    for k, (x, y) in zip((3, 4, 5, 6), WAYPOINTS + [PATH[-1]], strict=True):
+        want = [round(x, 4), round(y, 4)]
+        assert f'goal_m {want}' in lines[k], lines[k]
+    for k in (3, 4):  # passed on the way: the closest approach, where the ball was then
+        closest = float(re.search(r'final_error_m ([0-9.e-]+)', lines[k]).group(1))
+        passed = float(re.search(r'passed_error_m ([0-9.e-]+)', lines[k]).group(1))
+        assert closest < 0.03 and passed < 0.1, lines[k]
+    for k in (5, 6):  # the track's cross-track to the published route, not a straight line
         cross = float(re.search(r'max_cross_track_m ([0-9.e-]+)', lines[k]).group(1))
         assert 0.0 < cross < 0.05, lines[k]
+        assert re.search(r'planner_cross_track_m 0\.0[0-4]', lines[k]), lines[k]
 
     # the player publishes the action topics with their types (the planner is idle now): in a
     # loop until every recorded message has arrived (one a subscriber missed while the
@@ -243,7 +258,11 @@ def test_a_bag_recorded_with_all_holds_and_reports_every_goal(
     from glory_bringup.report import load_mission
     from glory_sim.fit.bagio import read_mission
 
-    goals = [g for g in load_mission(bag).goals if g.verdict == 'accepted' and g.has_position]
+    goals = load_mission(bag).goals
+    routes = [g.route for g in goals if g.source in ('follow_waypoints', 'follow_path')]
+    assert routes == [tuple(WAYPOINTS)] * 3 + [tuple(PATH)]
+    # the fit: one goal per planner goal (the waypoints passed on the way are not goal changes)
+    goals = [g for g in goals if g.verdict == 'accepted' and not g.intermediate]
     fit_goals = read_mission(bag).goals
     assert [(round(x, 6), round(y, 6)) for _t, x, y in fit_goals] == [
         (round(g.x, 6), round(g.y, 6)) for g in goals
