@@ -5,7 +5,7 @@ FollowWaypoints goal share its arrival and its span). A final goal: where the ba
 span's end (``final_error_m``), when it came within the tolerance, the planner's REACHED; a
 FollowPath or FollowWaypoints goal's ``max_cross_track_m`` is the track's largest distance
 from the route the planner published (glory/planner/route), from where the ball was at the
-goal's arrival through every point, as the planner drives it (its own figure:
+goal's arrival through every point and on beyond the end, as the planner drives it (its own figure:
 ``planner_cross_track_m``). An intermediate waypoint: its closest approach during the goal
 (``final_error_m``, ``final_m``; ``reached`` within the tolerance, as the action's
 ``reached_waypoints`` counts it), and when the planner moved on and where the ball was then
@@ -26,18 +26,22 @@ from .planner_phase import PlannerPhase
 ROUTE_SOURCES = ('follow_path', 'follow_waypoints')
 
 
-def route_distance(points: np.ndarray, route: np.ndarray, chunk: int = 512) -> np.ndarray:
-    """Distance [m] of each point (N, 2) from the polyline ``route`` (M >= 1 points, m)."""
+def route_cross_track(points: np.ndarray, route: np.ndarray, chunk: int = 512) -> np.ndarray:
+    """|Cross-track| [m] of each point (N, 2) to the polyline ``route`` (M >= 1 points, m):
+    the distance to its nearest segment, the first and the last continued beyond the route's
+    ends (as the planner measures it: overshooting the end is not off the route)."""
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     route = np.asarray(route, dtype=float).reshape(-1, 2)
     if len(route) == 1:
         return np.linalg.norm(points - route[0], axis=1)
     a, ab = route[:-1], np.diff(route, axis=0)
     length2 = np.maximum(np.sum(ab * ab, axis=1), 1e-18)
+    lo, hi = np.zeros(len(a)), np.ones(len(a))
+    lo[0], hi[-1] = -np.inf, np.inf
     out = np.empty(len(points))
     for i in range(0, len(points), chunk):  # (chunk, M - 1) at a time
         rel = points[i : i + chunk, None, :] - a[None]
-        u = np.clip(np.sum(rel * ab[None], axis=2) / length2, 0.0, 1.0)
+        u = np.clip(np.sum(rel * ab[None], axis=2) / length2, lo, hi)
         gap = rel - u[..., None] * ab[None]
         out[i : i + chunk] = np.sqrt(np.min(np.sum(gap * gap, axis=2), axis=1))
     return out
@@ -92,7 +96,7 @@ def _cross_track(g: MissionGoal | None, seg: np.ndarray, start: np.ndarray, goal
     planner = g is not None and math.isfinite(g.route_cross_track_m)
     if g is not None and g.source in ROUTE_SOURCES and g.route:
         route = np.vstack([start[None, :], np.asarray(g.route, dtype=float)])
-        out['max_cross_track_m'] = round(float(np.max(route_distance(seg, route))), 4)
+        out['max_cross_track_m'] = round(float(np.max(route_cross_track(seg, route))), 4)
         if planner:
             out['planner_cross_track_m'] = round(g.route_cross_track_m, 4)
     elif planner:  # a bag without the route: the planner's own figure

@@ -210,11 +210,12 @@ def test_waypoints_are_judged_at_their_published_positions_and_the_end_against_t
     assert m['goal_m'] == [0.4, 0.3] and m['max_cross_track_m'] == last['max_cross_track_m']
 
 
-def test_the_distance_from_a_route():
-    from glory_bringup.goal_metrics import route_distance
+def test_the_cross_track_to_a_route_continues_beyond_its_ends():
+    from glory_bringup.goal_metrics import route_cross_track
 
     route = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
-    pts = np.array([[0.5, 0.2], [1.3, 0.5], [2.0, 2.0], [-0.3, -0.4], [1.0, 0.0]])
-    want = [0.2, 0.3, np.hypot(1.0, 1.0), 0.5, 0.0]
-    assert route_distance(pts, route, chunk=2) == pytest.approx(want)
-    assert route_distance(pts[:1], route[:1]) == pytest.approx([np.hypot(0.5, 0.2)])
+    # inside, outside the corner, overshooting the end, before the start, on a vertex
+    pts = np.array([[0.5, 0.2], [1.3, 0.5], [1.2, 2.0], [-0.3, -0.4], [1.0, 0.0]])
+    want = [0.2, 0.3, 0.2, 0.4, 0.0]
+    assert route_cross_track(pts, route, chunk=2) == pytest.approx(want)
+    assert route_cross_track(pts[:1], route[:1]) == pytest.approx([np.hypot(0.5, 0.2)])
