@@ -4,7 +4,8 @@
   offers, so a goal published by hand matches);
 - ``COMMANDS``: RELIABLE, VOLATILE, KEEP_LAST 100 (``/glory/motor_cmd``: no step lost between
   the planner and the simulator or the radio bridge);
-- ``LATCHED``: RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1 (``/glory/arena``: a late joiner gets it);
+- ``LATCHED``: RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1 (``/glory/arena``, ``/glory/planner/route``:
+  a late joiner gets it);
 - ``SENSOR``: ``rclpy.qos.qos_profile_sensor_data`` (BEST_EFFORT, VOLATILE, KEEP_LAST 5: camera
   frames, where the newest matters and a lost one is not resent);
 - ``NEWEST``: the same with KEEP_LAST 1, for a reader that wants only the newest frame (the
