@@ -259,8 +259,8 @@ def test_a_bag_recorded_with_all_holds_and_reports_every_goal(
     from glory_sim.fit.bagio import read_mission
 
     goals = load_mission(bag).goals
-    routes = [g.route for g in goals if g.source in ('follow_waypoints', 'follow_path')]
-    assert routes == [tuple(WAYPOINTS)] * 3 + [tuple(PATH)]
+    routes = [g.route for g in goals if g.verdict == 'accepted']  # as the planner published
+    assert routes == [((0.3, 0.0),), ((0.55, 0.25),)] + [tuple(WAYPOINTS)] * 3 + [tuple(PATH)]
     # the fit: one goal per planner goal (the waypoints passed on the way are not goal changes)
     goals = [g for g in goals if g.verdict == 'accepted' and not g.intermediate]
     fit_goals = read_mission(bag).goals
