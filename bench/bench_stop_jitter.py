@@ -8,7 +8,7 @@ a stop sequence every ``stop_sequence_period`` in its worker thread (stop_worker
 period of its commands is read from their stamps (``header.stamp`` = the node clock when its
 step timer fired: the tick's own timing, no transport in it). Compared: the default 0.2 s
 renewal against 5 s (nearly no computation), idle and with ``--load N`` busy processes
-(glory_testing.busy_load). Figures per setting: the tick period's median / p99 / max, the
+(glory_testing.load.BusyLoad). Figures per setting: the tick period's median / p99 / max, the
 share of ticks more than 5 ms late, the refreshes per second and their CPU time (the node's
 ``stop_sequence_cpu_ms`` on /diagnostics: the thread's CPU per refresh).
 
@@ -35,7 +35,7 @@ from geometry_msgs.msg import PoseStamped
 from glory_common.qos import COMMANDS, RELIABLE
 from glory_msgs.msg import MotorCommand
 from glory_testing import DomainLease, RosNode, script_path, wait_for
-from glory_testing.busy_load import busy_processes
+from glory_testing.load import BusyLoad
 import numpy as np
 
 GOAL = (1.6, 2.4)
@@ -139,7 +139,7 @@ def main() -> None:
     )
     print('|---|---|---|---|---|---|---|')
     try:
-        with busy_processes(args.load):
+        with BusyLoad(args.load):
             for period in (float(v) for v in args.periods.split(',')):
                 r = measure(domain, env, period, args.seconds, logdir / f'planner_{period}.log')
                 la = open('/proc/loadavg').read().split()[0]

@@ -16,7 +16,7 @@ after the planner reports CRUISING), watched on ground truth (/glory/sim/odom):
 
 Prints one row per run (the figures beside the bound) and one summary line per kind and
 profile ("k of N within the target"). ``--load N`` runs N busy processes beside the graph
-(glory_testing.busy_load, until issue 24 §2's bench_load.py is there). The DDS domain is
+(glory_testing.load.BusyLoad, as bench_load.py). The DDS domain is
 ROS_DOMAIN_ID from the environment if set, else one leased as the test harness does.
 
 Usage: bench/series_stops.py [--n 20] [--kinds camera,planner,bridge]
@@ -35,8 +35,8 @@ import time
 
 from bench_brake_bound import bound  # the fastest brake the steppers allow (worst slew)
 from glory_testing import DomainLease, NodeProcess, RosNode
-from glory_testing.busy_load import busy_processes
 from glory_testing.graph_stops import LossRun, loss_at_cruise
+from glory_testing.load import BusyLoad
 
 VICTIM = {'camera': 'tracker', 'planner': 'planner', 'bridge': 'radio_bridge'}
 RATIO = 1.1  # camera loss: within 1.1 x the bound
@@ -150,7 +150,7 @@ def main() -> None:
     print('|---|---|---|---|---|---|---|---|---|---|---|')
     summary = []
     try:
-        with busy_processes(args.load):
+        with BusyLoad(args.load):
             for profile in args.profiles.split(','):
                 for kind in args.kinds.split(','):
                     if kind == 'bridge' and profile != 'sim-radio':
