@@ -233,6 +233,8 @@ class ReceiverV2:
             else ''
         )
         if error:
+            if refused and refused not in error:  # what was refused, and why, is never hidden
+                error = f'{error}; refused in the last period: {refused}'
             h = Health(DiagLevel.ERROR, error)
         elif refused or jumped:
             parts = [f'refused in the last period: {refused}'] if refused else []

@@ -289,3 +289,26 @@ def test_the_bridge_clock_never_goes_back():
     wall['us'] += S
     assert clock.now_us() == 1001 * S  # on at the clock's rate from where it was
     assert BaseClock(lambda: 10 * S, floor_us=20 * S).now_us() == 20 * S
+
+
+def test_an_alarm_that_trips_for_another_reason_still_says_what_was_refused_and_why():
+    """The loss-rate watchdog's ERROR in a period where frames were also refused as old: the
+    message names both (the refusal's reason is never hidden behind the first alarm)."""
+    from glory_common.node import DiagLevel
+    from glory_radio.keys import LinkKey
+    from glory_radio.mcu_v2 import McuV2Options
+    from glory_radio.nvstore import EepromCounterStore
+    from glory_radio.receiver import ReceiverV2
+    from glory_radio.robot_clock import ModelRtc
+
+    rx = ReceiverV2(
+        LinkKey(bytes(range(16))), McuV2Options(), EepromCounterStore(None), 0.0, 10, ModelRtc()
+    )
+    rx.health()
+    rx.mcu.clock.stats.stale_time += 3
+    rx.mcu.clock.stats.worst_lag_us = 4_000_000
+    rx.mcu.loss.stats.loss_trips += 1
+    h = rx.health()
+    assert h.level == DiagLevel.ERROR
+    assert 'loss-rate watchdog' in h.message
+    assert "3 were up to 4.0 s older than the robot's clock allows (held back" in h.message

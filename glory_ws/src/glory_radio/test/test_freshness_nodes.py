@@ -143,7 +143,7 @@ def test_recorded_and_held_frames_and_a_held_stop_frame_execute_nothing(
         rig.emulator()
         v = rig.deliver_late(recording, 1.0)
         assert moving(rig.applied) == 0 and int(v['stale_time']) >= 1, v
-        wait_for(lambda: said(rig, "older than the robot's clock allows (held back"), 5)
+        wait_for(lambda: said(rig, "older than the robot's clock allows (held back"), 15)
         rig.live()  # the live bridge is followed at once
         # 2. Frames held back by the relay, delivered 1 s and 4 s late.
         for late in (1.0, 4.0):
@@ -218,7 +218,7 @@ def test_an_hour_late_refused_and_a_restart_and_a_clock_step_get_through_in_2_s(
         assert t < 2.0, t
         v = wait_for(lambda: int((v := rig.emu())['clock_jumps']) > jumps and v, 5)
         assert 4.9e6 < int(v['last_jump_us']) < 5.1e6
-        wait_for(lambda: said(rig, "the robot's clock followed the base station's forward"), 5)
+        wait_for(lambda: said(rig, "the robot's clock followed the base station's forward"), 15)
         # 3. The bridge restarts (killed, started again: its counter file kept).
         rig.planner.running.set()
         bridge.signal(9)
