@@ -101,3 +101,48 @@ def test_excite_writes_a_scenario_the_simulator_runs_without_refusals(tmp_path):
     assert yaml.safe_load(out.read_text())['name'] == 'excite'
     r = verb('excite', '--duration', '-1')
     assert r.returncode == 2
+
+
+@pytest.fixture(scope='module')
+def leaning_mission(tmp_path_factory):
+    """12 s of pushes on a robot with a 2 mm COM offset and 20 % more rolling resistance."""
+    robot = load_params()
+    truth = FitParams(
+        com_offset=(0.002, -0.001, 0.001),
+        rolling_resistance=robot.rolling_resistance * 1.2,
+        spin_damping=robot.spin_damping,
+    )
+    n = 1200
+    c = np.zeros((n, 4), dtype=int)
+    c[100:400, 1] = 1
+    c[401:700, 2] = 1
+    c[701:1000, 1] = -1
+    path = tmp_path_factory.mktemp('cli') / 'leaning'
+    record_mission(path, truth.robot(robot), truth, OpenLoop(c), n / 100, quat0=QUAT0, seed=2)
+    return path
+
+
+def test_a_fit_stopped_by_the_iteration_limit_claims_nothing_and_exits_1(
+    leaning_mission, tmp_path
+):
+    """Two iterations cannot reach the minimum from the nominal robot: NOT CONVERGED, the file
+    written with the nominal values and the reason, exit 1; every printed line < 100 chars.
+    The same bag with the default limit converges and claims (exit 0)."""
+    robot = load_params()
+    out = tmp_path / 'stopped.yaml'
+    r = verb('fit', str(leaning_mission), '--out', str(out), '--max-iter', '2')
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert 'NOT CONVERGED: the iteration limit (2) was reached' in r.stdout, r.stdout
+    assert 'NOTHING CLAIMED' in r.stdout and 'claims nothing' in r.stderr
+    data = yaml.safe_load(out.read_text())
+    assert data['fit']['converged'] is False and 'NOT CONVERGED' in data['fit']['claims_withdrawn']
+    assert not any(data['fit']['identifiable'].values())
+    assert data['glory_sim']['com_offset'] == [0.0, 0.0, 0.0]
+    assert data['robot']['rolling_resistance'] == robot.rolling_resistance
+    assert max(len(line) for line in r.stdout.splitlines()) < 100
+    done = verb('fit', str(leaning_mission), '--out', str(tmp_path / 'done.yaml'))
+    assert done.returncode == 0, done.stdout + done.stderr
+    fit = yaml.safe_load((tmp_path / 'done.yaml').read_text())['fit']
+    assert fit['converged'] is True and fit['claims_withdrawn'] == ''
+    assert abs(fit['estimate']['com_offset'][0] - 0.002) < 5e-4
+    assert max(len(line) for line in done.stdout.splitlines()) < 100, done.stdout

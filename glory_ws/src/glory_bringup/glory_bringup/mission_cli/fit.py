@@ -1,8 +1,9 @@
 """``mission.py fit BAG --out FILE``: fit the robot's parameters to a recorded mission.
 
 Verb module of the mission CLI (``add_parser(subparsers)``, ``run(args, ros_argv) -> int``);
-the work is glory_sim.fit (no rclpy). Exit codes: 0 ok, 1 failure, 2 unusable bag or
-arguments.
+the work is glory_sim.fit (no rclpy). Exit codes: 0 ok, 1 nothing claimed (the fit did not
+converge, or its residuals are a systematic misfit: the file is still written, with the
+nominal values and the reason in its ``fit:`` record), 2 unusable bag or arguments.
 """
 
 from __future__ import annotations
@@ -59,6 +60,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help='unmodelled acceleration the model may leave between segments, m/s^2/sqrt(Hz) '
         '(1e-4: a floor level to ~0.01 deg besides the fitted slope; larger on a rough floor)',
     )
+    p.add_argument(
+        '--max-iter',
+        type=int,
+        default=None,
+        help='Levenberg-Marquardt iterations before the fit says NOT CONVERGED (default 60)',
+    )
     p.set_defaults(func=run, command='fit')
     return p
 
@@ -87,16 +94,20 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
     try:
         if not (args.segment > 0 and args.pos_noise > 0 and args.process_noise > 0):
             raise ParamError('--segment, --pos-noise and --process-noise must be > 0')
+        if args.max_iter is not None and args.max_iter < 1:
+            raise ParamError(f'--max-iter {args.max_iter}: give at least 1 iteration')
         robot = load_params(args.robot)
         plan, warnings, _rec = load_plan(args.bag, robot, options(args))
     except (FitInputError, ParamError) as exc:
         print(f'mission fit: {exc}', file=sys.stderr)
         return EXIT_BAD
     for w in warnings:
-        print(f'mission fit: note: {w}')
+        _say(f'mission fit: note: {w}')
     span = plan.pose_t[-1] - plan.pose_t[0]
     moves = int(abs(plan.moves).sum())
-    print(f'mission fit: {args.bag}: {span:.1f} s, {len(plan.pose_t)} poses, {moves} motor moves')
+    _say(f'mission fit: {args.bag}: {span:.1f} s, {len(plan.pose_t)} poses, {moves} motor moves')
+    _say(f'mission fit: {executed_line(plan)}')
+    extra = {} if args.max_iter is None else {'max_iter': args.max_iter}
     try:
         res = fit_plan(
             plan,
@@ -106,6 +117,7 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
             level=args.level,
             process_noise=args.process_noise,
             log=lambda s: print(f'mission {s}', flush=True),
+            **extra,
         )
     except FitInputError as exc:
         print(f'mission fit: {exc}', file=sys.stderr)
@@ -125,15 +137,43 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
         fitted,
         title=f'{args.bag}: experiment vs model (open loop)',
     )
-    print(
+    _say(
         f'mission fit: wrote {out} and {report} ({res.seconds:.1f} s, '
         f'{res.iterations} iterations, {res.rollouts} rollouts)'
     )
-    print(
+    if res.withdrawn:
+        print(
+            f'mission fit: {out} claims nothing (the nominal values; the estimates and the '
+            f'reason are in its fit: record): {res.withdrawn}',
+            file=sys.stderr,
+        )
+        return EXIT_FAIL
+    _say(
         f'mission fit: load it with: bringup.py sim --set robot_file={out} (the simulator '
         'takes robot: and glory_sim:, the planner robot: and glory_planner:)'
     )
     return 0
+
+
+def executed_line(plan) -> str:
+    """What the replay replays: the executed moves against the commanded ones, and the
+    commands the simulator did not execute (its diagnostics), when known."""
+    cmd, exe = int(abs(plan.commanded).sum()), int(abs(plan.moves).sum())
+    if not plan.exact_moves:
+        return (
+            f'replaying the {cmd} commanded moves (no /glory/weights: what the robot executed '
+            'is not known)'
+        )
+    if plan.dropped is None:
+        drops = 'no simulator diagnostics recorded: how many commands it dropped is not known'
+    else:
+        n = sum(plan.dropped.values())
+        kinds = ', '.join(f'{v} {k}' for k, v in plan.dropped.items())
+        drops = f'{n} commands not executed by the simulator ({kinds})'
+    return (
+        f'replaying the {exe} executed moves (/glory/weights) of {cmd} commanded '
+        f'({cmd - exe} not executed); {drops}'
+    )
 
 
 def print_result(res) -> None:
@@ -150,12 +190,50 @@ def print_result(res) -> None:
         ('slope_y', math.degrees(fp.floor_slope[1]), math.degrees(sd['slope_y']), 'deg'),
         ('missed_step_prob', fp.missed_step_prob * 100, res.missed.std * 100, '%'),
     ]
-    print(
-        f'mission fit: residual rms {res.rms_mm:.2f} mm (nominal model '
-        f'{res.rms_nominal_mm:.2f} mm), inflation {res.inflation:.2f}'
+    from glory_sim.fit.solver import INFLATION_WIDEN
+
+    _say(f'mission fit: {res.convergence}')
+    widened = (
+        f' (> {INFLATION_WIDEN:g}: the residuals are correlated, the sigmas are widened by it)'
+        if res.inflation > INFLATION_WIDEN
+        else ''
     )
+    _say(
+        f'mission fit: residual rms {res.rms_mm:.2f} mm (nominal model '
+        f'{res.rms_nominal_mm:.2f} mm), inflation {res.inflation:.2f}{widened}'
+    )
+    if res.withdrawn:
+        _wrapped(f'mission fit: NOTHING CLAIMED: {res.withdrawn}', '', '  ')
     for name, v, s, unit in rows:
-        flag = '' if ok.get(name, True) else f'  NOT IDENTIFIABLE: {res.reasons.get(name, "")}'
-        print(f'  {name:19s} {v:+10.4f} +- {s:8.4f} {unit}{flag}')
+        line = f'  {name:19s} {v:+10.4f} +- {s:8.4f} {unit}'
+        if res.withdrawn:
+            print(f'{line}  not claimed (see above)')
+        elif ok.get(name, True):
+            print(line)
+        else:
+            print(f'{line}  NOT IDENTIFIABLE:')
+            _wrapped(res.reasons.get(name, ''), '      ', '      ')
     for c in res.combinations:
-        print(f'  identifiable combination: {c.text()}')
+        _wrapped(f'identifiable combination: {c.text()}', '  ', '      ')
+
+
+def _wrapped(text: str, first: str, rest: str) -> None:
+    """Print `text` in lines under 100 characters: the first indented by `first`, the others
+    by `rest`."""
+    import textwrap
+
+    for line in textwrap.wrap(
+        text,
+        width=99,
+        initial_indent=first,
+        subsequent_indent=rest,
+        break_on_hyphens=False,
+        break_long_words=False,
+    ):
+        print(line)
+
+
+def _say(text: str) -> None:
+    """Print a line of the verb's output in lines under 100 characters (continuations
+    indented)."""
+    _wrapped(text, '', '  ')

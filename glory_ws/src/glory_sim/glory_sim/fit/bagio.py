@@ -33,6 +33,9 @@ APPLIED = '/glory/mcu/applied'
 WEIGHTS = '/glory/weights'
 GOAL = '/goal_pose'
 STATUS = '/glory/planner/status'
+DIAGNOSTICS = '/diagnostics'
+#: the simulator's counters of the commands it did not execute (its /diagnostics status)
+DROP_COUNTERS = ('commands_stale', 'commands_overflowed', 'commands_refused')
 TYPES = {
     POSE: 'geometry_msgs/msg/PoseStamped',
     MOTOR: 'glory_msgs/msg/MotorCommand',
@@ -40,6 +43,7 @@ TYPES = {
     WEIGHTS: 'glory_msgs/msg/WeightState',
     GOAL: 'geometry_msgs/msg/PoseStamped',
     STATUS: 'glory_msgs/msg/PlannerStatus',
+    DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
 
 
@@ -73,7 +77,9 @@ class MissionRecord:
     simulator step (K, K x 4) or empty. goals: (t, x, y) of every goal the planner accepted, by
     topic or action (t: its acceptance stamp; a goal without planner statuses: its message's
     header stamp), rejected ones left out.
-    strategies: planner strategy names seen on the status topic.
+    strategies: planner strategy names seen on the status topic. dropped: the commands the
+    simulator did not execute during the track (its /diagnostics counters: stale,
+    overflowed, refused), or None when no simulator diagnostics were recorded.
     """
 
     path: str
@@ -89,6 +95,12 @@ class MissionRecord:
     strategies: set[str] = field(default_factory=set)
     sent_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     sent: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), int))
+    dropped: dict[str, int] | None = None
+
+    @property
+    def dropped_total(self) -> int | None:
+        """Commands the simulator did not execute (None: not known)."""
+        return None if self.dropped is None else sum(self.dropped.values())
 
     @property
     def has_weights(self) -> bool:
@@ -144,6 +156,7 @@ def read_mission(path: str | Path) -> MissionRecord:
         raise FitInputError(f'{path}: no such bag (give the bag directory or its .mcap file)')
     store = make_typestore()
     rows: dict[str, list] = {k: [] for k in TYPES}
+    log_s: dict[str, list] = {k: [] for k in TYPES}  # the recorder's receive times, s
     goal_log = GoalLog()
     try:
         by_file = path.suffix == '.mcap' and (path.parent / 'metadata.yaml').is_file()
@@ -161,6 +174,7 @@ def read_mission(path: str | Path) -> MissionRecord:
                 goal_log.add(conn.topic, log_ns, msg)
                 if conn.topic in back:
                     rows[back[conn.topic]].append(msg)
+                    log_s[back[conn.topic]].append(log_ns * 1e-9)
     except FitInputError:
         raise
     except Exception as exc:  # noqa: BLE001 - rosbags raises many kinds; name the bag
@@ -213,7 +227,30 @@ def read_mission(path: str | Path) -> MissionRecord:
         if g.verdict != 'rejected' and g.has_position
     ]
     rec.strategies = {str(m.strategy) for m in rows[STATUS] if m.strategy}
+    t_cmd = min(log_s[cmd_key], default=0.0)
+    rec.dropped = _dropped(list(zip(log_s[DIAGNOSTICS], rows[DIAGNOSTICS], strict=True)), t_cmd)
     return rec
+
+
+def _dropped(diagnostics: list, t_first_cmd: float) -> dict[str, int] | None:
+    """The simulator's drop counters at its last status minus those at its last status
+    received before the first command (`diagnostics`: (receive time s, message); none
+    before: its counts since it started); None without any."""
+    samples = []
+    for t, msg in diagnostics:
+        for st in msg.status:
+            values = {kv.key: kv.value for kv in st.values}
+            try:
+                samples.append((t, {k: int(values[k]) for k in DROP_COUNTERS}))
+            except (KeyError, ValueError):
+                continue
+    if not samples:
+        return None
+    samples.sort(key=lambda s: s[0])
+    before = [c for t, c in samples if t < t_first_cmd]
+    base = before[-1] if before else dict.fromkeys(DROP_COUNTERS, 0)
+    last = samples[-1][1]
+    return {k.removeprefix('commands_'): max(last[k] - base[k], 0) for k in DROP_COUNTERS}
 
 
 class BagWriter:

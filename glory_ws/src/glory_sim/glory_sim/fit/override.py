@@ -128,6 +128,14 @@ def override_dict(res: FitResult, bag: str) -> dict:
                 for c in res.combinations
             ],
             'missed_steps_per_motor': [_f(p) for p in res.missed.per_motor],
+            'converged': res.converged,
+            'convergence': res.convergence,
+            'claims_withdrawn': res.withdrawn,
+            # what the replay replayed: moves commanded and executed (/glory/weights), and
+            # the commands the simulator did not execute (its diagnostics; None: not known)
+            'moves_commanded': int(res.missed.commanded.sum()),
+            'moves_executed': int(res.missed.executed.sum()),
+            'commands_not_executed': None if res.dropped is None else dict(res.dropped),
             'rms_mm': _f(res.rms_mm, 3),
             'rms_nominal_mm': _f(res.rms_nominal_mm, 3),
             'residual_inflation': _f(res.inflation, 3),

@@ -101,7 +101,8 @@ class ReplayPlan:
 
     moves: (N x 4) executed moves per step; commanded: (N x 4) the commands on the same grid;
     steps0: step counts at t0; quat0: orientation at t0 (w, x, y, z); pose_t, pose_xy: the
-    track (s, m); exact_moves: True when the moves come from /glory/weights.
+    track (s, m); exact_moves: True when the moves come from /glory/weights; dropped: the
+    commands the simulator did not execute by kind (MissionRecord.dropped; None: not known).
     """
 
     t0: float
@@ -114,6 +115,7 @@ class ReplayPlan:
     pose_xy: np.ndarray
     exact_moves: bool
     notes: list[str] = field(default_factory=list)
+    dropped: dict[str, int] | None = None
 
     @property
     def n_steps(self) -> int:
@@ -185,6 +187,7 @@ class ReplayPlan:
             pose_xy=rec.pose_xy[keep],
             exact_moves=exact,
             notes=notes,
+            dropped=rec.dropped,
         )
 
 

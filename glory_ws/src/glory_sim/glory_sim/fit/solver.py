@@ -33,6 +33,24 @@ from .shooting import LAT, N_J, N_S, PROCESS_NOISE, ShootingProblem, from_vector
 
 LAT_BOUNDS = (-0.1, 0.15)  # s
 STOP_GAIN = 4.0  # stop when an iteration lowers the cost (a chi-square) by less than this
+MAX_ITER = 60  # Levenberg-Marquardt iterations before the fit says NOT CONVERGED
+#: residual inflation (lag-1 autocorrelation factor, `_inflation`) above which the output
+#: says the stated sigmas were widened by it (they always are: the covariance's scale)
+INFLATION_WIDEN = 3.0
+#: residual inflation above which nothing is claimed: the residuals are then a systematic
+#: misfit (lag-1 autocorrelation > 0.92, a model that does not explain the track), whose bias
+#: no widening of the sigmas covers (issue 27's fit at 9.95 was 17 sigma off)
+INFLATION_WITHDRAW = 5.0
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """How the Levenberg-Marquardt iteration stopped: converged by its own criteria or at the
+    iteration limit, after `iterations`, in words (`text`)."""
+
+    converged: bool
+    iterations: int
+    text: str
 
 
 @dataclass
@@ -57,6 +75,11 @@ class FitResult:
     process_noise: float = PROCESS_NOISE  # m/s^2/sqrt(Hz), the joins' tolerance
     # well-determined combinations of confounded parameters (identify.Combination)
     combinations: list[Combination] = field(default_factory=list)
+    converged: bool = True
+    convergence: str = ''  # how the iteration stopped (Convergence.text)
+    # why nothing is claimed ('' when the claims stand): not converged, or a systematic misfit
+    withdrawn: str = ''
+    dropped: dict[str, int] | None = None  # commands the simulator did not execute, by kind
 
 
 @dataclass
@@ -94,7 +117,7 @@ def fit_plan(
     segment_s: float = 2.5,
     pos_noise_mm: float = 2.0,
     level: str = 'static',
-    max_iter: int = 25,
+    max_iter: int = MAX_ITER,
     process_noise: float = PROCESS_NOISE,
     log=None,
 ) -> FitResult:
@@ -111,7 +134,7 @@ def fit_plan(
     pb.g_prior = g.copy()
     x = _evaluate(pb, g, pb.chain_references(g, pb.s_init.copy()))
     rms_nominal = _rms(x.res) * pos_noise_mm
-    x, it = _levenberg_marquardt(pb, x, max_iter, pos_noise_mm, log)
+    x, conv = _levenberg_marquardt(pb, x, max_iter, pos_noise_mm, log)
     x, J = _final_step(pb, x, pos_noise_mm, log)
     cov = _covariance(pb, x, J)
     missed = count_missed(plan)
@@ -119,6 +142,11 @@ def fit_plan(
     ident, reasons, combos = identifiability(
         cov.sd, cov.corr, stats, missed, x.g, cov.robust[:N_G, :N_G]
     )
+    withdrawn = withdrawal(conv, cov.inflation)
+    if withdrawn:
+        reasons = {k: withdrawn for k in ident}
+        ident = {k: False for k in ident}
+        combos = []
     return FitResult(
         params=from_vector(x.g, nominal, missed.prob if missed.observable else 0.0),
         nominal=nominal,
@@ -129,7 +157,7 @@ def fit_plan(
         missed=missed,
         rms_mm=_rms(x.res) * pos_noise_mm,
         rms_nominal_mm=rms_nominal,
-        iterations=it,
+        iterations=conv.iterations,
         rollouts=int(round(pb.rollouts)),
         seconds=time.perf_counter() - t_start,
         segment_s=segment_s,
@@ -137,18 +165,42 @@ def fit_plan(
         stats=stats,
         process_noise=process_noise,
         combinations=combos,
+        converged=conv.converged,
+        convergence=conv.text,
+        withdrawn=withdrawn,
+        dropped=plan.dropped,
     )
+
+
+def withdrawal(conv: Convergence, inflation: float) -> str:
+    """Why no parameter may be claimed ('' when the claims stand): the iteration did not
+    converge, or the residual inflation is above INFLATION_WITHDRAW."""
+    if not conv.converged:
+        return f'nothing claimed: {conv.text}'
+    if inflation > INFLATION_WITHDRAW:
+        return (
+            f'nothing claimed: residual inflation {inflation:.2f} > {INFLATION_WITHDRAW:g} '
+            "(the residuals are a systematic misfit, not the tracker's noise: the model does "
+            'not explain this track, and its estimates are biased beyond their sigmas)'
+        )
+    return ''
 
 
 def _levenberg_marquardt(
     pb: ShootingProblem, x: _Iterate, max_iter: int, pos_noise_mm: float, log
-) -> tuple[_Iterate, int]:
-    """Iterate from `x`; return the last accepted iterate and the iteration count."""
+) -> tuple[_Iterate, Convergence]:
+    """Iterate from `x`; return the last accepted iterate and how the iteration stopped.
+
+    Converged (the LM's own criteria, each on a fresh Jacobian): no damped step lowers the
+    cost, or a step lowered it by less than `_small_gain` (a chi-square unit of a parameter)
+    and the undamped Gauss-Newton step promises no more. A small gain on a Broyden-updated
+    Jacobian only triggers a fresh one. The iteration limit reached first: not converged."""
     m_dj = len(np.concatenate(x.res)) + N_J * (pb.n_seg - 1)
     lam = 1e-3
     J = None
     fresh = False
     it = 0
+    last_rel, last_ratio = math.nan, math.nan
     for it in range(1, max_iter + 1):
         if J is None:
             J = np.vstack([pb.jacobian(x.g, x.s, x.ros, x.res, x.vel, x.joins)])
@@ -175,9 +227,12 @@ def _levenberg_marquardt(
             if cost_n < cost:
                 ratio = (cost - cost_n) / max(pred, 1e-12)
                 gain = cost - cost_n
+                last_rel = 1.0 - math.sqrt(cost_n / cost)
+                last_ratio = ratio
                 # Broyden rank-1 update of the data and join rows (the prior rows are linear)
                 y = (x_n.r - x.r)[:m_dj] - J[:m_dj] @ step
                 J[:m_dj] += np.outer(y, step) / float(step @ step)
+                was_fresh = fresh
                 x = x_n
                 lam = max(lam / 3.0, 1e-7)
                 accepted = True
@@ -192,14 +247,32 @@ def _levenberg_marquardt(
             lam *= 4.0
         if not accepted:
             if fresh:
-                break  # no step reduces the cost from a fresh Jacobian: converged
+                return x, Convergence(True, it, 'no step lowers the cost from a fresh Jacobian')
             J = None
             continue
-        if gain < max(STOP_GAIN, 2e-4 * x.cost):
+        if gain < _small_gain(x):
             if not _promises_more(J, x):
-                break
+                if was_fresh:
+                    return x, Convergence(
+                        True,
+                        it,
+                        f'the cost fell by {gain:.2g} (< {_small_gain(x):.2g}) and the '
+                        'Gauss-Newton step promises no more',
+                    )
+                J = None  # judge it on a fresh Jacobian
+                continue
             lam = max(lam / 10.0, 1e-7)
-    return x, it
+    return x, Convergence(
+        False,
+        it,
+        f'NOT CONVERGED: the iteration limit ({max_iter}) was reached while the rms still '
+        f'fell by {last_rel:.1%} per step (step ratio {last_ratio:.2f})',
+    )
+
+
+def _small_gain(x: _Iterate) -> float:
+    """A cost (chi-square) decrease below this is one of less than ~1 sigma of a parameter."""
+    return max(STOP_GAIN, 2e-4 * x.cost)
 
 
 def _promises_more(J: np.ndarray, x: _Iterate) -> bool:
@@ -213,7 +286,7 @@ def _promises_more(J: np.ndarray, x: _Iterate) -> bool:
         promise = float(bb @ np.linalg.solve(J.T @ J + 1e-9 * np.diag(dd), bb))
     except np.linalg.LinAlgError:
         promise = 0.0
-    return promise >= max(STOP_GAIN, 2e-4 * x.cost)
+    return promise >= _small_gain(x)
 
 
 def _final_step(
