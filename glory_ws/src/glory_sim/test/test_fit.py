@@ -236,12 +236,15 @@ def test_a_sim_radio_bag_in_a_robot_namespace_replays_what_the_robot_executed(
 
 
 @pytest.mark.slow
-def test_straight_mission_reports_com_and_slope_confounded_with_their_combination(tmp_path, robot):
+def test_straight_mission_correlates_com_and_slope_and_claims_only_what_it_determines(
+    tmp_path, robot
+):
     """Pushes back and forth along one line turn the shell about one axis: a body-fixed COM
-    offset and a world-fixed slope lean the ball alike. The fit must not claim them each;
-    it names the confounding and states the combinations the mission does determine, whose
-    stated std covers the truth."""
-    from glory_sim.fit.identify import GLOBAL_NAMES
+    offset and a world-fixed slope lean the ball alike, so they are correlated beyond 0.99.
+    A correlation alone withdraws nothing: each lean parameter is either claimed (its
+    marginal std determined, the truth within 3 of it) or not claimed with the reason (the
+    combinations the mission determines, fewer than the group, covering the truth)."""
+    from glory_sim.fit.identify import CONFOUNDED, GLOBAL_NAMES
     from glory_sim.fit.shooting import to_vector
 
     # a small lean, so that the open-loop pushes stay on their line (the x axis)
@@ -252,19 +255,27 @@ def test_straight_mission_reports_com_and_slope_confounded_with_their_combinatio
     record_mission(path, truth.robot(robot), truth, OpenLoop(cmds), 21.0, quat0=QUAT0, seed=5)
     plan, _, _ = load_plan(str(path), robot)
     res = fit_plan(plan, robot)
-    lean = ('com_x', 'com_y', 'com_z', 'slope_x', 'slope_y')
-    confounded = [n for n in lean if 'confounded' in res.reasons.get(n, '')]
-    assert len(confounded) >= 2, res.reasons
-    assert not any(res.identifiable[n] for n in confounded)
-    assert any(n.startswith('com') for n in confounded)
-    assert any(n.startswith('slope') for n in confounded)
-    assert res.combinations
     extent = np.ptp(plan.pose_xy, axis=0)
     assert extent[1] < 0.3 * extent[0], extent  # along one line
+    lean = ('com_x', 'com_y', 'com_z', 'slope_x', 'slope_y')
+    idx = {n: GLOBAL_NAMES.index(n) for n in lean}
+    corr = res.correlation
+    assert max(abs(corr[idx[c], idx[s]]) for c in lean[:3] for s in lean[3:]) > CONFOUNDED, corr
     ref = to_vector(truth, res.nominal)
+    est = to_vector(res.params, res.nominal)
+    sd_scaled = {'com': 1e-3, 'slope': 1e-3}
+    for n in lean:
+        sd = res.std[n] / sd_scaled[n.split('_')[0]]
+        if res.identifiable[n]:
+            assert abs(est[idx[n]] - ref[idx[n]]) < 3.0 * sd + 1e-3, (n, est[idx[n]], sd)
+        else:
+            assert n in res.reasons and res.reasons[n], n
+    if any('confounded' in r for r in res.reasons.values()):
+        assert res.combinations
+        assert 'only' in next(r for r in res.reasons.values() if 'confounded' in r)
     for c in res.combinations:
-        idx = [GLOBAL_NAMES.index(n) for n in c.names]
-        err = c.value - float(np.dot(c.coefficients, ref[idx]))
+        k = [GLOBAL_NAMES.index(n) for n in c.names]
+        err = c.value - float(np.dot(c.coefficients, ref[k]))
         assert abs(err) < 4.0 * c.std + 2e-3, (c.text(), err)
     # at a near-constant speed along one line a time shift looks like a shift along the path:
     # a latency stated to more than 5 ms is not claimed, and the reason says so

@@ -1,13 +1,15 @@
 """What a mission can tell: missed steps counted, mission statistics, identifiability.
 
-A parameter is identifiable when its posterior standard deviation is below half the prior's
-and below the precision that makes it useful (USEFUL_STD), and it is not confounded with
-another one (|correlation| > CONFOUNDED); otherwise the reason is named from the mission (no
-spin, no motion, one rolling axis, a correlation). A confounded group's well-determined
-linear combinations (`Combination`: the posterior covariance's small eigen-directions) are
-reported instead: on a straight mission the shell turns about one axis, so a body-fixed COM
-offset and a world-fixed floor slope lean the ball alike and only their sum is seen. Scaled
-units of the global parameter vector: see GLOBAL_NAMES.
+A parameter is identifiable when its posterior (marginal) standard deviation is below half
+the prior's and below the precision that makes it useful (USEFUL_STD); otherwise the reason
+is named from the mission (no spin, no motion, one rolling axis, a correlation). A strong
+correlation alone withdraws nothing: the marginal std already holds it (if every direction
+of a correlated group is determined, so is every member). A parameter that fails the rule
+and is confounded (|correlation| > CONFOUNDED) with others is reported with the group's
+well-determined linear combinations (`Combination`: the posterior covariance's small
+eigen-directions), fewer than the group's size: on a straight mission the shell turns about
+one axis, so a body-fixed COM offset and a world-fixed floor slope lean the ball alike and
+only their sum is seen. Scaled units of the global parameter vector: see GLOBAL_NAMES.
 """
 
 from __future__ import annotations
@@ -128,7 +130,8 @@ def combinations(
 
 @dataclass
 class MissedSteps:
-    """Counted missed steps: per motor (commanded moves, executed moves), probability and std."""
+    """Counted missed steps: per motor (commanded moves, executed moves), probability and std;
+    `why` says why they are not observable (empty when they are)."""
 
     commanded: np.ndarray
     executed: np.ndarray
@@ -136,20 +139,40 @@ class MissedSteps:
     std: float
     per_motor: np.ndarray
     observable: bool
+    why: str = ''
 
 
 def count_missed(plan: ReplayPlan) -> MissedSteps:
-    """Missed steps from the executed moves against the commands (needs /glory/weights)."""
+    """Missed steps from the executed moves against the commands (needs /glory/weights).
+    Commands the simulator dropped (stale, overflowed, refused: its diagnostics) also leave
+    commanded moves unexecuted: with drops and a shortfall the two cannot be told apart, and
+    the count is only an upper bound (not observable, with the reason)."""
     cmd = np.abs(plan.commanded).sum(axis=0)
     exe = np.abs(plan.moves).sum(axis=0)
     if not plan.exact_moves:
-        return MissedSteps(cmd, exe, 0.0, math.nan, np.zeros(4), False)
+        why = (
+            'no /glory/weights in the bag: a missed step only shows as a random walk of the '
+            'weights, which the track cannot tell from COM offset and slope'
+        )
+        return MissedSteps(cmd, exe, 0.0, math.nan, np.zeros(4), False, why)
     n = max(int(cmd.sum()), 1)
     k = max(int(cmd.sum() - exe.sum()), 0)
     p = k / n
     std = math.sqrt(max(p * (1 - p), 1.0 / n) / n)
     per = np.where(cmd > 0, np.maximum(cmd - exe, 0) / np.maximum(cmd, 1), 0.0)
+    drops = sum((plan.dropped or {}).values())
+    if drops and k:
+        why = (
+            f'the simulator did not execute {drops} commands ({_kinds(plan.dropped)}), whose '
+            f'moves the weights cannot tell from missed steps: {k} of {n} commanded moves '
+            f'({p:.2%}) not executed is only an upper bound'
+        )
+        return MissedSteps(cmd, exe, p, std, per, False, why)
     return MissedSteps(cmd, exe, p, std, per, True)
+
+
+def _kinds(dropped: dict[str, int] | None) -> str:
+    return ', '.join(f'{v} {k}' for k, v in (dropped or {}).items() if v)
 
 
 def model_path(ros: list) -> tuple[np.ndarray, np.ndarray]:
@@ -202,10 +225,10 @@ def identifiability(
     cluster-robust covariance of the scaled globals)."""
     ident: dict[str, bool] = {}
     reasons: dict[str, str] = {}
-    confounded, combos = _confounded(sd, corr, g, cov_robust)
+    determined = [bool(sd[i] / PRIOR_STD[i] < 0.5 and sd[i] < USEFUL_STD[i]) for i in range(N_G)]
+    confounded, combos = _confounded(sd, corr, g, cov_robust, determined)
     for i, name in enumerate(GLOBAL_NAMES):
-        ratio = sd[i] / PRIOR_STD[i]
-        ident[name] = bool(ratio < 0.5 and sd[i] < USEFUL_STD[i] and i not in confounded)
+        ident[name] = determined[i]
         if ident[name]:
             continue
         if i in confounded:
@@ -221,30 +244,34 @@ def identifiability(
         reasons[name] = _why_not(i, sd, corr, stats)
     ident['missed_step_prob'] = missed.observable
     if not missed.observable:
-        reasons['missed_step_prob'] = (
-            'no /glory/weights in the bag: a missed step only shows as a random walk of the '
-            'weights, which the track cannot tell from COM offset and slope'
-        )
+        reasons['missed_step_prob'] = missed.why
     return ident, reasons, combos
 
 
-def _confounded(sd, corr, g, cov_robust) -> tuple[dict[int, str], list[Combination]]:
-    """Parameter index -> why it is confounded (with whom, and what the mission determines
-    of the group), and the groups' determined combinations."""
+def _confounded(
+    sd, corr, g, cov_robust, determined: list[bool]
+) -> tuple[dict[int, str], list[Combination]]:
+    """Index -> why an undetermined parameter of a confounded group is not identifiable (with
+    whom, and how many of the group's independent combinations the mission determines), and
+    the determined combinations of the groups with an undetermined member."""
     combos: list[Combination] = []
     confounded: dict[int, str] = {}
     for group in confounded_groups(corr):
+        if all(determined[i] for i in group):
+            continue  # every direction of the group is determined: nothing is confounded
         cov = corr * np.outer(sd, sd)
         found = combinations(g, cov, group, cov_robust) if g is not None else []
         combos += found
-        said = 'no combination of them to the useful precision'
+        said = f'none of the {len(group)} independent combinations of them to the useful precision'
         if found:
             best = min(found, key=lambda c: c.std / USEFUL_STD[GLOBAL_NAMES.index(c.names[0])])
             said = (
-                f'{len(found)} independent combinations of these {len(group)} to the '
-                f'useful precision (fit.combinations), the best: {best.text()}'
+                f'only {len(found)} of the {len(group)} independent combinations of them to '
+                f'the useful precision (fit.combinations), the best: {best.text()}'
             )
         for i in group:
+            if determined[i]:
+                continue
             others = [j for j in group if j != i]
             worst = max(others, key=lambda j: abs(corr[i, j]))
             confounded[i] = (
