@@ -379,6 +379,10 @@ def mission_figure(
     _plot_weights(data, ax_w)
     _plot_motors(data, ax_m)
     ax_d.set_xlim(*time_span(data))  # one time axis for the four time panels
+    from glory_sim.fit.report import plain_tick_labels
+
+    for ax in (ax_d, ax_v, ax_w, ax_xy, ax_m):
+        plain_tick_labels(ax)  # 0.184, not 1.83999x10^-1 or an offset
     title = _figure_title(metrics, title or f'Glory mission report: {data.bag}', tolerance)
     fig.suptitle(title, fontsize=12)
     return fig, metrics

@@ -27,6 +27,22 @@ def _speed(t: np.ndarray, xy: np.ndarray, window: float = 0.2) -> np.ndarray:
     return out
 
 
+def plain_tick_labels(ax) -> None:
+    """Tick labels as plain numbers on both axes of `ax` (matplotlib Axes): no offset, no
+    scientific notation, and on a log or symlog axis the value itself (`%g`, e.g. 0.184,
+    not 1.83999x10^-1), its minor ticks unlabelled."""
+    from matplotlib.ticker import FuncFormatter, NullFormatter, ScalarFormatter
+
+    for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
+        if scale in ('log', 'symlog'):
+            axis.set_major_formatter(FuncFormatter(lambda v, _pos: f'{v:.3g}'))
+            axis.set_minor_formatter(NullFormatter())
+        else:
+            plain = ScalarFormatter(useOffset=False)
+            plain.set_scientific(False)
+            axis.set_major_formatter(plain)
+
+
 def plot_fit(
     out: str | Path,
     track_t: np.ndarray,
@@ -72,6 +88,7 @@ def plot_fit(
     a4.set_title('path (open loop: the recorded commands through the model)', fontsize=9)
     for a in (a1, a2, a3, a4):
         a.grid(True, alpha=0.3)
+        plain_tick_labels(a)
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
