@@ -146,3 +146,43 @@ def test_a_fit_stopped_by_the_iteration_limit_claims_nothing_and_exits_1(
     assert fit['converged'] is True and fit['claims_withdrawn'] == ''
     assert abs(fit['estimate']['com_offset'][0] - 0.002) < 5e-4
     assert max(len(line) for line in done.stdout.splitlines()) < 100, done.stdout
+
+
+def _override(path: Path, bag: Path, rr_factor: float, rr_std: float) -> Path:
+    """A fitted file for `bag` claiming rolling resistance x rr_factor (std rr_std x nominal)."""
+    robot = load_params()
+    rr = robot.rolling_resistance * rr_factor
+    names = ('com_x', 'com_y', 'com_z', 'spin_damping', 'camera_latency', 'slope_x', 'slope_y')
+    path.write_text(
+        yaml.safe_dump(
+            {
+                'robot': {'rolling_resistance': rr, 'spin_damping': robot.spin_damping},
+                'fit': {
+                    'bag': str(bag),
+                    'estimate': {'rolling_resistance': rr, 'com_offset': [0.0, 0.0, 0.0]},
+                    'std': {'rolling_resistance': rr_std * robot.rolling_resistance},
+                    'identifiable': {'rolling_resistance': True} | dict.fromkeys(names, False),
+                },
+            }
+        )
+    )
+    return path
+
+
+def test_predict_says_when_the_model_predicts_worse_than_the_nominal_and_why(mission, tmp_path):
+    """The mission's robot is the nominal one. A file claiming 15 % more rolling resistance
+    to 0.5 % predicts it worse: said, with both drifts and the 30 sigma difference; the same
+    claim with a 10 % std is within 3 sigma of the nominal: the fit cannot tell them apart."""
+    far = _override(tmp_path / 'far.yaml', mission, 1.15, 0.005)
+    r = verb('predict', str(mission), '--robot', str(far))
+    assert r.returncode == 0, r.stderr
+    out = ' '.join(r.stdout.split())
+    assert 'predicts the mission WORSE than the nominal model: rms drift' in out, r.stdout
+    assert 'on the mission it was fitted to' in out
+    assert 'rolling_resistance (30 sigma)' in out and 'does not describe the robot' in out
+    near = _override(tmp_path / 'near.yaml', mission, 1.15, 0.1)
+    r = verb('predict', str(mission), '--robot', str(near))
+    out = ' '.join(r.stdout.split())
+    assert 'WORSE' in out and 'cannot tell this robot from the nominal one' in out, r.stdout
+    assert 'rolling_resistance, 1.5 sigma' in out
+    assert max(len(line) for line in r.stdout.splitlines()) < 100

@@ -102,11 +102,11 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
         print(f'mission fit: {exc}', file=sys.stderr)
         return EXIT_BAD
     for w in warnings:
-        _say(f'mission fit: note: {w}')
+        say(f'mission fit: note: {w}')
     span = plan.pose_t[-1] - plan.pose_t[0]
     moves = int(abs(plan.moves).sum())
-    _say(f'mission fit: {args.bag}: {span:.1f} s, {len(plan.pose_t)} poses, {moves} motor moves')
-    _say(f'mission fit: {executed_line(plan)}')
+    say(f'mission fit: {args.bag}: {span:.1f} s, {len(plan.pose_t)} poses, {moves} motor moves')
+    say(f'mission fit: {executed_line(plan)}')
     extra = {} if args.max_iter is None else {'max_iter': args.max_iter}
     try:
         res = fit_plan(
@@ -137,7 +137,7 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
         fitted,
         title=f'{args.bag}: experiment vs model (open loop)',
     )
-    _say(
+    say(
         f'mission fit: wrote {out} and {report} ({res.seconds:.1f} s, '
         f'{res.iterations} iterations, {res.rollouts} rollouts)'
     )
@@ -148,7 +148,7 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_FAIL
-    _say(
+    say(
         f'mission fit: load it with: bringup.py sim --set robot_file={out} (the simulator '
         'takes robot: and glory_sim:, the planner robot: and glory_planner:)'
     )
@@ -192,13 +192,13 @@ def print_result(res) -> None:
     ]
     from glory_sim.fit.solver import INFLATION_WIDEN
 
-    _say(f'mission fit: {res.convergence}')
+    say(f'mission fit: {res.convergence}')
     widened = (
         f' (> {INFLATION_WIDEN:g}: the residuals are correlated, the sigmas are widened by it)'
         if res.inflation > INFLATION_WIDEN
         else ''
     )
-    _say(
+    say(
         f'mission fit: residual rms {res.rms_mm:.2f} mm (nominal model '
         f'{res.rms_nominal_mm:.2f} mm), inflation {res.inflation:.2f}{widened}'
     )
@@ -233,7 +233,7 @@ def _wrapped(text: str, first: str, rest: str) -> None:
         print(line)
 
 
-def _say(text: str) -> None:
+def say(text: str) -> None:
     """Print a line of the verb's output in lines under 100 characters (continuations
     indented)."""
     _wrapped(text, '', '  ')

@@ -2,7 +2,9 @@
 
 The recorded commands through the model alone (glory_sim.fit.predict), from the first
 tracked state; prints the drift against the track over time, with the nominal model's beside
-it. Exit codes: 0 ok, 2 unusable bag or robot file.
+it, and compares the two (rms and final drift): a model that predicts worse than the nominal
+one says so, and with a fitted file, why (the fit's claimed values against the nominal ones,
+in its sigmas). Exit codes: 0 ok, 2 unusable bag or robot file.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .fit import EXIT_BAD, add_input_arguments, options
+from .fit import EXIT_BAD, add_input_arguments, options, say
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -34,7 +36,7 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
     from glory_sim.fit.api import load_plan
     from glory_sim.fit.bagio import FitInputError
     from glory_sim.fit.override import load_override
-    from glory_sim.fit.predict import DRIFT_TIMES_S, predict
+    from glory_sim.fit.predict import DRIFT_TIMES_S, compare, predict
     from glory_sim.fit.replay import FitParams
     from glory_sim.model import load_params
 
@@ -47,7 +49,7 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
         print(f'mission predict: {exc}', file=sys.stderr)
         return EXIT_BAD
     for w in warnings:
-        print(f'mission predict: note: {w}')
+        say(f'mission predict: note: {w}')
     mine = predict(plan, robot, fp, level=args.level, from_commands=args.commands)
     nom = predict(
         plan,
@@ -57,7 +59,7 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
         from_commands=args.commands,
     )
     src = 'commands as sent' if mine.from_commands else 'moves recorded on /glory/weights'
-    print(
+    say(
         f'mission predict: {args.bag}: open loop from the first tracked state ({src}), '
         f'robot {args.robot or "nominal"}'
     )
@@ -65,10 +67,51 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
     times = [t for t in DRIFT_TIMES_S if t <= mine.t[-1] + 1e-9] + [float(mine.t[-1])]
     for t in times:
         print(f'  {t:6.1f}   {mine.drift_at(t) * 100:9.2f}   {nom.drift_at(t) * 100:9.2f}')
+    if args.robot:
+        for line in comparison_lines(args.robot, args.bag, compare(mine, nom), nominal_robot):
+            say(f'mission predict: {line}')
     if args.plot:
         from glory_sim.fit.report import plot_fit
 
         title = f'{args.bag}: open-loop prediction ({args.robot or "nominal"})'
         plot_fit(args.plot, plan.pose_t - plan.t0, plan.pose_xy, nom, mine, title=title)
-        print(f'mission predict: wrote {args.plot}')
+        say(f'mission predict: wrote {args.plot}')
     return 0
+
+
+def comparison_lines(robot_file: str, bag: str, cmp, nominal_robot) -> list[str]:
+    """The comparison with the nominal model and, when this model predicts worse, why: on
+    the mission the file was fitted to, or another; the claimed values against the nominal
+    ones in the fit's own sigmas (glory_sim.fit.override.shifts_from_nominal)."""
+    from pathlib import Path
+
+    from glory_sim.fit.override import read_record, shifts_from_nominal
+
+    lines = [cmp.text()]
+    if not cmp.worse:
+        return lines
+    record = read_record(robot_file)
+    if not record:
+        return lines + ['(the robot file carries no fit: record to say why)']
+    same = Path(str(record.get('bag', ''))).resolve() == Path(bag).resolve()
+    where = 'the mission it was fitted to' if same else 'a mission it was not fitted to'
+    shifts = shifts_from_nominal(record, nominal_robot)
+    far = [(n, k) for n, k in shifts if k > 3.0]
+    if not shifts:
+        why = 'it claims nothing (the nominal values), so the two should agree: report this'
+    elif not far:
+        worst = max(shifts, key=lambda s: s[1])
+        why = (
+            f'every claimed value is within 3 of its sigmas of the nominal one (the largest: '
+            f'{worst[0]}, {worst[1]:.1f} sigma): the fit cannot tell this robot from the '
+            'nominal one, and its small estimation errors grow open loop; here the nominal '
+            'robot is the better model'
+        )
+    else:
+        names = ', '.join(f'{n} ({k:.0f} sigma)' for n, k in far)
+        why = (
+            f'it differs from the nominal robot in {names} and still predicts worse: it does '
+            'not describe the robot of this mission (another robot, another floor, or a fit '
+            'to distrust)'
+        )
+    return lines + [f'on {where}: {why}']

@@ -191,3 +191,43 @@ def load_override(path: str | Path | None, base: RobotParams | None = None):
     except (TypeError, ValueError) as exc:
         raise RobotParamError(f'{path}: bad fitted value: {exc}') from None
     return robot, fp
+
+
+def read_record(path: str | Path | None) -> dict:
+    """The `fit:` record of an override file ({} for None, a plain robot.yaml or a file
+    that cannot be read: load_override has said why already)."""
+    if path is None:
+        return {}
+    try:
+        data = yaml.safe_load(Path(path).read_text()) or {}
+    except (OSError, yaml.YAMLError):
+        return {}
+    rec = data.get('fit') if isinstance(data, dict) else None
+    return rec if isinstance(rec, dict) else {}
+
+
+def shifts_from_nominal(record: dict, robot: RobotParams) -> list[tuple[str, float]]:
+    """(name, |adopted - nominal| / stated std) of each parameter the record claims, from
+    the `fit:` record of an override (`robot`: the nominal robot): how far the fit tells
+    the robot from the nominal one, in its own sigmas."""
+    est, std, ok = (
+        record.get('estimate', {}),
+        record.get('std', {}),
+        record.get('identifiable', {}),
+    )
+    rows = []
+    for i, axis in enumerate('xyz'):
+        rows.append((f'com_{axis}', est.get('com_offset', [0.0] * 3)[i], 0.0))
+    rows.append(('rolling_resistance', est.get('rolling_resistance'), robot.rolling_resistance))
+    rows.append(('spin_damping', est.get('spin_damping'), robot.spin_damping))
+    rows.append(('camera_latency', est.get('camera_latency'), 0.0))
+    for i, axis in enumerate('xy'):
+        rows.append((f'slope_{axis}', est.get('floor_slope', [0.0] * 2)[i], 0.0))
+    rows.append(('missed_step_prob', est.get('missed_step_prob'), 0.0))
+    out = []
+    for name, value, nominal in rows:
+        sd = std.get(name)
+        if not ok.get(name) or value is None or not sd or not math.isfinite(sd):
+            continue
+        out.append((name, abs(float(value) - nominal) / float(sd)))
+    return out

@@ -66,3 +66,57 @@ def predict(
     drift = np.hypot(*(plan.pose_xy - xy).T)
     used_commands = from_commands or not plan.exact_moves
     return Prediction(plan.pose_t - plan.t0, xy, drift, ro, used_commands)
+
+
+#: the fitted model predicts worse than the nominal one when its rms drift exceeds the
+#: nominal's by this share and by WORSE_MARGIN_M (below: the same prediction, within noise)
+WORSE_SHARE = 0.1
+WORSE_MARGIN_M = 0.0005
+
+
+@dataclass(frozen=True)
+class DriftComparison:
+    """Two open-loop predictions of one mission (m): rms and final drift of the model given
+    (`mine`) and of the nominal one; `worse` when the given one predicts worse."""
+
+    mine_rms: float
+    nominal_rms: float
+    mine_final: float
+    nominal_final: float
+
+    @property
+    def worse(self) -> bool:
+        excess = self.mine_rms - self.nominal_rms
+        return excess > WORSE_MARGIN_M and excess > WORSE_SHARE * self.nominal_rms
+
+    @property
+    def better(self) -> bool:
+        excess = self.nominal_rms - self.mine_rms
+        return excess > WORSE_MARGIN_M and excess > WORSE_SHARE * self.mine_rms
+
+    def text(self) -> str:
+        """One sentence: both drifts and the comparison."""
+        verdict = (
+            'WORSE than the nominal model'
+            if self.worse
+            else 'better than the nominal model'
+            if self.better
+            else 'as well as the nominal model (within 10 % or 0.05 cm)'
+        )
+        return (
+            f'this model predicts the mission {verdict}: rms drift {self.mine_rms * 100:.2f} cm '
+            f'vs {self.nominal_rms * 100:.2f} cm, at the end {self.mine_final * 100:.2f} cm vs '
+            f'{self.nominal_final * 100:.2f} cm'
+        )
+
+
+def compare(mine: Prediction, nominal: Prediction) -> DriftComparison:
+    """Compare two predictions of the same plan (see DriftComparison)."""
+
+    def rms(p: Prediction) -> float:
+        return float(np.sqrt(np.mean(p.drift**2))) if len(p.drift) else float('nan')
+
+    def final(p: Prediction) -> float:
+        return float(p.drift[-1]) if len(p.drift) else float('nan')
+
+    return DriftComparison(rms(mine), rms(nominal), final(mine), final(nominal))
