@@ -8,6 +8,10 @@ Missed steps are counted, not fitted: executed moves (``/glory/weights``) agains
 A weak prior keeps unidentified directions at the nominal value (their posterior standard
 deviation then stays near the prior's: that is how the fit says a parameter is not
 identifiable from this mission; see identify.py).
+
+Nothing is claimed (`FitResult.withdrawn` says why; every parameter then not identifiable)
+when the iteration did not converge (`Convergence`: the limit reached first, or stalled) or
+the residual inflation is above INFLATION_WITHDRAW (a systematic misfit).
 """
 
 from __future__ import annotations
@@ -192,9 +196,10 @@ def _levenberg_marquardt(
     """Iterate from `x`; return the last accepted iterate and how the iteration stopped.
 
     Converged (the LM's own criteria, each on a fresh Jacobian): no damped step lowers the
-    cost, or a step lowered it by less than `_small_gain` (a chi-square unit of a parameter)
+    cost, or a step lowered it by less than `_small_gain` (a chi-square unit of a parameter),
     and the undamped Gauss-Newton step promises no more. A small gain on a Broyden-updated
-    Jacobian only triggers a fresh one. The iteration limit reached first: not converged."""
+    Jacobian only triggers a fresh one. Not converged: the iteration limit reached first, or
+    no damped step lowers the cost while the Gauss-Newton step promises more (stalled)."""
     m_dj = len(np.concatenate(x.res)) + N_J * (pb.n_seg - 1)
     lam = 1e-3
     J = None
@@ -246,6 +251,13 @@ def _levenberg_marquardt(
                 break
             lam *= 4.0
         if not accepted:
+            if fresh and _promises_more(J, x):
+                return x, Convergence(
+                    False,
+                    it,
+                    'NOT CONVERGED: stalled: no damped step lowers the cost although the '
+                    'Gauss-Newton step from a fresh Jacobian promises more',
+                )
             if fresh:
                 return x, Convergence(True, it, 'no step lowers the cost from a fresh Jacobian')
             J = None
