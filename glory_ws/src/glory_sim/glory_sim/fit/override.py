@@ -130,6 +130,7 @@ def override_dict(res: FitResult, bag: str) -> dict:
             'missed_steps_per_motor': [_f(p) for p in res.missed.per_motor],
             'converged': res.converged,
             'convergence': res.convergence,
+            'iterations': res.iterations,
             'claims_withdrawn': res.withdrawn,
             # what the replay replayed: moves commanded and executed (/glory/weights), and
             # the commands the simulator did not execute (its diagnostics; None: not known)
