@@ -28,7 +28,15 @@ import time
 
 from glory_testing import node_env
 from glory_testing.busy_load import busy_processes
-from glory_testing.fit_graph import MISSION, UNITS, WorkflowRun, hidden_robots, judge, run_workflow
+from glory_testing.fit_graph import (
+    MISSION,
+    UNITS,
+    HiddenRobot,
+    WorkflowRun,
+    hidden_robots,
+    judge,
+    run_workflow,
+)
 import yaml
 
 
@@ -51,6 +59,55 @@ def _refit(robot, workdir: Path, env: dict[str, str]) -> WorkflowRun:
 
 def _line(text: str, key: str) -> str:
     return next((x.strip() for x in text.splitlines() if key in x), '')
+
+
+def _report_run(
+    robot: HiddenRobot, run: int, w: WorkflowRun, counts: Counter, reasons: Counter
+) -> None:
+    """Print one run's table (see the module docstring) and add it to the counts."""
+    counts['runs'] += 1
+    head = (
+        f'  run {run}: {w.seconds:.0f} s, load {os.getloadavg()[0]:.1f}, excite exit '
+        f'{w.excite_rc}, fit exit {w.fit_rc}'
+    )
+    print(head)
+    for key in ('executed', 'dropped'):
+        if line := _line(w.excite_out, key):
+            print(f'    {line}')
+    if w.fitted is None:
+        counts['no file'] += 1
+        print('    no fitted file:', w.fit_out.strip().splitlines()[-1:])
+        return
+    rec = yaml.safe_load(w.fitted.read_text())
+    fit = rec['fit']
+    print(
+        f'    fit: {fit["convergence"]}; rms {fit["rms_mm"]} mm, inflation '
+        f'{fit["residual_inflation"]}; moves executed {fit["moves_executed"]} of '
+        f'{fit["moves_commanded"]}, commands not executed {fit["commands_not_executed"]}'
+    )
+    if fit.get('claims_withdrawn'):
+        counts['withdrawn runs'] += 1
+        print(f'    {fit["claims_withdrawn"]}')
+    for v in judge(robot, rec):
+        unit = UNITS[v.name]
+        if v.claimed:
+            counts['claimed'] += 1
+            counts['within target'] += v.within_target
+            counts['within 3 sigma'] += v.within_3_sigma
+            n_sigma = abs(v.error) / max(v.error_sigma, 1e-12)
+            print(
+                f'    {v.name:19s} truth {v.truth:+9.4f} claimed {v.estimate:+9.4f} +- '
+                f'{v.sigma:.4f}  error {v.error:+.4f} {unit} ({n_sigma:.2f} sigma)  '
+                f'target {"yes" if v.within_target else "NO"}  3 sigma '
+                f'{"yes" if v.within_3_sigma else "NO"}'
+            )
+        else:
+            counts['not claimed'] += 1
+            reasons[v.reason.split(':')[0][:60]] += 1
+            print(
+                f'    {v.name:19s} truth {v.truth:+9.4f} not claimed ({v.estimate:+.4f} '
+                f'+- {v.sigma:.4f}): {v.reason[:150]}'
+            )
 
 
 def main() -> int:
@@ -93,49 +150,7 @@ def main() -> int:
             else:
                 with busy_processes(args.busy):
                     w = run_workflow(robot, workdir, env, duration=args.duration, log=print)
-            counts['runs'] += 1
-            head = (
-                f'  run {run}: {w.seconds:.0f} s, load {os.getloadavg()[0]:.1f}, excite exit '
-                f'{w.excite_rc}, fit exit {w.fit_rc}'
-            )
-            print(head)
-            for key in ('executed', 'dropped'):
-                if line := _line(w.excite_out, key):
-                    print(f'    {line}')
-            if w.fitted is None:
-                counts['no file'] += 1
-                print('    no fitted file:', w.fit_out.strip().splitlines()[-1:])
-                continue
-            rec = yaml.safe_load(w.fitted.read_text())
-            fit = rec['fit']
-            print(
-                f'    fit: {fit["convergence"]}; rms {fit["rms_mm"]} mm, inflation '
-                f'{fit["residual_inflation"]}; moves executed {fit["moves_executed"]} of '
-                f'{fit["moves_commanded"]}, commands not executed {fit["commands_not_executed"]}'
-            )
-            if fit.get('claims_withdrawn'):
-                counts['withdrawn runs'] += 1
-                print(f'    {fit["claims_withdrawn"]}')
-            for v in judge(robot, rec):
-                unit = UNITS[v.name]
-                if v.claimed:
-                    counts['claimed'] += 1
-                    counts['within target'] += v.within_target
-                    counts['within 3 sigma'] += v.within_3_sigma
-                    n_sigma = abs(v.error) / max(v.error_sigma, 1e-12)
-                    print(
-                        f'    {v.name:19s} truth {v.truth:+9.4f} claimed {v.estimate:+9.4f} +- '
-                        f'{v.sigma:.4f}  error {v.error:+.4f} {unit} ({n_sigma:.2f} sigma)  '
-                        f'target {"yes" if v.within_target else "NO"}  3 sigma '
-                        f'{"yes" if v.within_3_sigma else "NO"}'
-                    )
-                else:
-                    counts['not claimed'] += 1
-                    reasons[v.reason.split(':')[0][:60]] += 1
-                    print(
-                        f'    {v.name:19s} truth {v.truth:+9.4f} not claimed ({v.estimate:+.4f} '
-                        f'+- {v.sigma:.4f}): {v.reason[:150]}'
-                    )
+            _report_run(robot, run, w, counts, reasons)
     print(
         f'eval_fit_graph: {counts["runs"]} runs on {len(robots)} robots, load '
         f'{os.getloadavg()[0]:.1f}: {counts["claimed"]} parameters claimed, '

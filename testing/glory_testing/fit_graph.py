@@ -175,42 +175,19 @@ def run_workflow(
         log_path=workdir / 'record.log',
         name='record',
     )
-    graph = None
-    excite = None
+    started: list[NodeProcess] = []  # the graph, then the excitation, as they start
     try:
         rec.wait_log('mission record: ready', 60)
-        graph = launch(
-            BRINGUP,
-            'sim-free',
-            '--set',
-            f'robot_file={robot_file}',
-            '--param',
-            'viewer.port:=8825',
-            env=env,
-            log_path=workdir / 'bringup.log',
-            name='bringup',
-        )
-        excite = launch(
-            MISSION,
-            'excite',
-            '--duration',
-            f'{duration:g}',
-            '--timeout',
-            '120',
-            env=env,
-            log_path=workdir / 'excite.log',
-            name='excite',
-            params={'use_sim_time': True},
-        )
+        _start_graph_and_excite(robot_file, workdir, env, duration, started)
+        graph, excite = started
         wait_for(lambda: not excite.alive() or not graph.alive(), duration * 6 + 180, 0.5)
-        if excite.alive():
-            excite.stop(10.0)
     finally:
-        if excite is not None and excite.alive():
-            excite.stop(10.0)
+        if len(started) > 1 and started[1].alive():
+            started[1].stop(10.0)
         _stop(rec, 60.0)
-        if graph is not None:
-            _stop(graph, 60.0)
+        if started:
+            _stop(started[0], 60.0)
+    excite = started[1]
     log(f'{robot.name}: excite exit {excite.popen.returncode}: ' + _tail(excite.log(), 3))
     fitted = workdir / 'fitted.yaml'
     fit = subprocess.run(
@@ -228,6 +205,40 @@ def run_workflow(
         excite_out=excite.log(),
         fit_out=fit.stdout + fit.stderr,
         seconds=time.monotonic() - t_start,
+    )
+
+
+def _start_graph_and_excite(
+    robot_file: Path, workdir: Path, env: dict[str, str], duration: float, started: list
+) -> None:
+    """`bringup.py sim-free` with the robot file, then `mission.py excite` beside it (it
+    waits for the simulator), each appended to `started` as soon as it runs."""
+    started.append(
+        launch(
+            BRINGUP,
+            'sim-free',
+            '--set',
+            f'robot_file={robot_file}',
+            '--param',
+            'viewer.port:=8825',
+            env=env,
+            log_path=workdir / 'bringup.log',
+            name='bringup',
+        )
+    )
+    started.append(
+        launch(
+            MISSION,
+            'excite',
+            '--duration',
+            f'{duration:g}',
+            '--timeout',
+            '120',
+            env=env,
+            log_path=workdir / 'excite.log',
+            name='excite',
+            params={'use_sim_time': True},
+        )
     )
 
 

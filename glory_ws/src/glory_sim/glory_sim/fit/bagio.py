@@ -216,11 +216,7 @@ def read_mission(path: str | Path) -> MissionRecord:
         sent=np.array([list(m.direction) for m in sent], dtype=np.int8).reshape(-1, 4),
     )
     if rows[WEIGHTS]:
-        w = rows[WEIGHTS]
-        wt = np.array([_stamp(m) for m in w])
-        ws = np.array([list(m.steps) for m in w], dtype=int).reshape(-1, 4)
-        o = np.argsort(wt, kind='stable')
-        rec.weights_t, rec.weights_steps = wt[o], ws[o]
+        rec.weights_t, rec.weights_steps = _weights(rows[WEIGHTS])
     rec.goals = [
         (g.stamp_s if math.isfinite(g.stamp_s) else g.sent_stamp_s, g.x, g.y)
         for g in goal_log.goals()
@@ -230,6 +226,14 @@ def read_mission(path: str | Path) -> MissionRecord:
     t_cmd = min(log_s[cmd_key], default=0.0)
     rec.dropped = _dropped(list(zip(log_s[DIAGNOSTICS], rows[DIAGNOSTICS], strict=True)), t_cmd)
     return rec
+
+
+def _weights(msgs: list) -> tuple[np.ndarray, np.ndarray]:
+    """The weight states in stamp order: (stamps s, step counts K x 4)."""
+    wt = np.array([_stamp(m) for m in msgs])
+    ws = np.array([list(m.steps) for m in msgs], dtype=int).reshape(-1, 4)
+    o = np.argsort(wt, kind='stable')
+    return wt[o], ws[o]
 
 
 def _dropped(diagnostics: list, t_first_cmd: float) -> dict[str, int] | None:

@@ -203,54 +203,14 @@ def _levenberg_marquardt(
     m_dj = len(np.concatenate(x.res)) + N_J * (pb.n_seg - 1)
     lam = 1e-3
     J = None
-    fresh = False
     it = 0
     last_rel, last_ratio = math.nan, math.nan
     for it in range(1, max_iter + 1):
+        fresh = J is None
         if J is None:
             J = np.vstack([pb.jacobian(x.g, x.s, x.ros, x.res, x.vel, x.joins)])
-            fresh = True
-        A = J.T @ J
-        b = -J.T @ x.r
-        d = np.diag(A).copy()
-        d[d <= 0] = 1.0
-        accepted = False
-        gain = math.inf
-        for _ in range(6 if fresh else 3):
-            try:
-                step = np.linalg.solve(A + lam * np.diag(d), b)
-            except np.linalg.LinAlgError:
-                lam *= 10.0
-                continue
-            g_new = x.g + step[:N_G]
-            g_new[3] = max(g_new[3], 0.05)
-            g_new[4] = max(g_new[4], 0.02)
-            _clip_latency(g_new)
-            x_n = _evaluate(pb, g_new, x.s + step[N_G:].reshape(-1, N_S))
-            cost, cost_n = x.cost, x_n.cost
-            pred = float(x.r @ x.r - np.sum((x.r + J @ step) ** 2))
-            if cost_n < cost:
-                ratio = (cost - cost_n) / max(pred, 1e-12)
-                gain = cost - cost_n
-                last_rel = 1.0 - math.sqrt(cost_n / cost)
-                last_ratio = ratio
-                # Broyden rank-1 update of the data and join rows (the prior rows are linear)
-                y = (x_n.r - x.r)[:m_dj] - J[:m_dj] @ step
-                J[:m_dj] += np.outer(y, step) / float(step @ step)
-                was_fresh = fresh
-                x = x_n
-                lam = max(lam / 3.0, 1e-7)
-                accepted = True
-                if log:
-                    rms = _rms(x.res) * pos_noise_mm
-                    log(
-                        f'fit: iteration {it}: rms {rms:.2f} mm, cost {cost_n:.1f}, '
-                        f'ratio {ratio:.2f}, rollouts {pb.rollouts:.0f}'
-                    )
-                fresh = False
-                break
-            lam *= 4.0
-        if not accepted:
+        x_n, lam, ratio = _damped_step(pb, x, J, lam, 6 if fresh else 3, m_dj)
+        if x_n is None:
             if fresh and _promises_more(J, x):
                 return x, Convergence(
                     False,
@@ -262,9 +222,17 @@ def _levenberg_marquardt(
                 return x, Convergence(True, it, 'no step lowers the cost from a fresh Jacobian')
             J = None
             continue
+        gain = x.cost - x_n.cost
+        last_rel, last_ratio = 1.0 - math.sqrt(x_n.cost / x.cost), ratio
+        x = x_n
+        if log:
+            log(
+                f'fit: iteration {it}: rms {_rms(x.res) * pos_noise_mm:.2f} mm, cost '
+                f'{x.cost:.1f}, ratio {ratio:.2f}, rollouts {pb.rollouts:.0f}'
+            )
         if gain < _small_gain(x):
             if not _promises_more(J, x):
-                if was_fresh:
+                if fresh:
                     return x, Convergence(
                         True,
                         it,
@@ -280,6 +248,38 @@ def _levenberg_marquardt(
         f'NOT CONVERGED: the iteration limit ({max_iter}) was reached while the rms still '
         f'fell by {last_rel:.1%} per step (step ratio {last_ratio:.2f})',
     )
+
+
+def _damped_step(
+    pb: ShootingProblem, x: _Iterate, J: np.ndarray, lam: float, tries: int, m_dj: int
+) -> tuple[_Iterate | None, float, float]:
+    """Up to `tries` damped steps from `x` (the damping `lam` x4 after each that does not
+    lower the cost): (the new iterate or None, the damping, the gain ratio actual /
+    predicted). An accepted step Broyden-updates the data and join rows of `J` in place
+    (the prior rows are linear)."""
+    A = J.T @ J
+    b = -J.T @ x.r
+    d = np.diag(A).copy()
+    d[d <= 0] = 1.0
+    for _ in range(tries):
+        try:
+            step = np.linalg.solve(A + lam * np.diag(d), b)
+        except np.linalg.LinAlgError:
+            lam *= 10.0
+            continue
+        g_new = x.g + step[:N_G]
+        g_new[3] = max(g_new[3], 0.05)
+        g_new[4] = max(g_new[4], 0.02)
+        _clip_latency(g_new)
+        x_n = _evaluate(pb, g_new, x.s + step[N_G:].reshape(-1, N_S))
+        if x_n.cost < x.cost:
+            pred = float(x.r @ x.r - np.sum((x.r + J @ step) ** 2))
+            ratio = (x.cost - x_n.cost) / max(pred, 1e-12)
+            y = (x_n.r - x.r)[:m_dj] - J[:m_dj] @ step
+            J[:m_dj] += np.outer(y, step) / float(step @ step)
+            return x_n, max(lam / 3.0, 1e-7), ratio
+        lam *= 4.0
+    return None, lam, math.nan
 
 
 def _small_gain(x: _Iterate) -> float:
