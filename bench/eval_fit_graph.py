@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 from collections import Counter
+from dataclasses import replace
 import os
 from pathlib import Path
 import subprocess
@@ -125,12 +126,27 @@ def main() -> int:
         default=0,
         help='busy processes beside each run (glory_testing.busy_load: a loaded machine)',
     )
+    p.add_argument(
+        '--lead',
+        type=float,
+        help="excite's --lead (s a command is sent before its step; small: stale commands)",
+    )
+    p.add_argument(
+        '--rough',
+        type=float,
+        default=0.0,
+        help="the simulator's floor field on top (floor_max_slope, rad): a floor the fit does "
+        'not model',
+    )
     args = p.parse_args()
+    extra = () if args.lead is None else ('--lead', f'{args.lead:g}')
     if args.domain <= 0:
         p.error('--domain must be > 0 (0 is the default domain other graphs use)')
     root = Path(args.dir or tempfile.mkdtemp(prefix='eval_fit_graph_'))
     env = node_env(args.domain, root / 'home')
     robots = hidden_robots(args.first + args.robots)[args.first :]
+    if args.rough:
+        robots = [replace(r, floor_max_slope=args.rough) for r in robots]
     print(f'eval_fit_graph: {root}, domain {args.domain}, load {os.getloadavg()[0]:.1f}')
     counts: Counter = Counter()
     reasons: Counter = Counter()
@@ -149,7 +165,9 @@ def main() -> int:
                 w = _refit(robot, workdir, env)
             else:
                 with busy_processes(args.busy):
-                    w = run_workflow(robot, workdir, env, duration=args.duration, log=print)
+                    w = run_workflow(
+                        robot, workdir, env, duration=args.duration, excite_args=extra, log=print
+                    )
             _report_run(robot, run, w, counts, reasons)
     print(
         f'eval_fit_graph: {counts["runs"]} runs on {len(robots)} robots, load '

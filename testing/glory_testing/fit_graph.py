@@ -64,7 +64,9 @@ UNITS = {
 
 @dataclass(frozen=True)
 class HiddenRobot:
-    """The truth: rolling resistance N m s/rad, COM offset m (body frame), floor gradient."""
+    """The truth: rolling resistance N m s/rad, COM offset m (body frame), floor gradient;
+    `floor_max_slope` (rad): the simulator's seeded floor field on top, which the fit does
+    not model (a rough floor)."""
 
     name: str
     rolling_resistance: float
@@ -72,6 +74,7 @@ class HiddenRobot:
     floor_slope: tuple[float, float]
     spin_damping: float = 0.1
     missed_step_prob: float = 0.0
+    floor_max_slope: float = 0.0
 
     def write(self, path: Path) -> Path:
         """A robot file: the package's robot.yaml with this rolling resistance and spin
@@ -85,6 +88,7 @@ class HiddenRobot:
             'com_offset': list(self.com_offset),
             'floor_slope': list(self.floor_slope),
             'missed_step_prob': self.missed_step_prob,
+            'floor_max_slope': self.floor_max_slope,
         }
         path.write_text(yaml.safe_dump(data, sort_keys=False))
         return path
@@ -155,10 +159,11 @@ def run_workflow(
     env: dict[str, str],
     *,
     duration: float = 60.0,
+    excite_args: tuple[str, ...] = (),
     log=print,
 ) -> WorkflowRun:
     """docs/fit.md's workflow on `robot` in `workdir` with the environment `env` (its
-    ROS_DOMAIN_ID); `duration` s of excitation."""
+    ROS_DOMAIN_ID); `duration` s of excitation, `excite_args` more arguments of the verb."""
     t_start = time.monotonic()
     workdir.mkdir(parents=True, exist_ok=True)
     robot_file = robot.write(workdir / f'{robot.name}.yaml')
@@ -178,7 +183,7 @@ def run_workflow(
     started: list[NodeProcess] = []  # the graph, then the excitation, as they start
     try:
         rec.wait_log('mission record: ready', 60)
-        _start_graph_and_excite(robot_file, workdir, env, duration, started)
+        _start_graph_and_excite(robot_file, workdir, env, duration, excite_args, started)
         graph, excite = started
         wait_for(lambda: not excite.alive() or not graph.alive(), duration * 6 + 180, 0.5)
     finally:
@@ -209,7 +214,12 @@ def run_workflow(
 
 
 def _start_graph_and_excite(
-    robot_file: Path, workdir: Path, env: dict[str, str], duration: float, started: list
+    robot_file: Path,
+    workdir: Path,
+    env: dict[str, str],
+    duration: float,
+    excite_args: tuple[str, ...],
+    started: list,
 ) -> None:
     """`bringup.py sim-free` with the robot file, then `mission.py excite` beside it (it
     waits for the simulator), each appended to `started` as soon as it runs."""
@@ -234,6 +244,7 @@ def _start_graph_and_excite(
             f'{duration:g}',
             '--timeout',
             '120',
+            *excite_args,
             env=env,
             log_path=workdir / 'excite.log',
             name='excite',

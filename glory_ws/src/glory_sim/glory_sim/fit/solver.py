@@ -40,11 +40,14 @@ STOP_GAIN = 4.0  # stop when an iteration lowers the cost (a chi-square) by less
 MAX_ITER = 60  # Levenberg-Marquardt iterations before the fit says NOT CONVERGED
 #: residual inflation (lag-1 autocorrelation factor, `_inflation`) above which the output
 #: says the stated sigmas were widened by it (they always are: the covariance's scale)
-INFLATION_WIDEN = 3.0
+INFLATION_WIDEN = 2.0
 #: residual inflation above which nothing is claimed: the residuals are then a systematic
-#: misfit (lag-1 autocorrelation > 0.92, a model that does not explain the track), whose bias
-#: no widening of the sigmas covers (issue 27's fit at 9.95 was 17 sigma off)
-INFLATION_WITHDRAW = 5.0
+#: misfit (lag-1 autocorrelation > 0.8, a model that does not explain the track), whose bias
+#: no widening of the sigmas covers. Measured through the graph (docs/fit.md): 15 converged
+#: fits of hidden robots 1.05..1.45, every claim within 1.41 sigma; on a rough floor (the
+#: simulator's floor field, which the fit does not model) 3.55..9.45 with COM errors of 5 to
+#: 18 sigma; issue 27's fit at 9.95 was 17 sigma off
+INFLATION_WITHDRAW = 3.0
 
 
 @dataclass(frozen=True)
