@@ -8,6 +8,10 @@ Missed steps are counted, not fitted: executed moves (``/glory/weights``) agains
 A weak prior keeps unidentified directions at the nominal value (their posterior standard
 deviation then stays near the prior's: that is how the fit says a parameter is not
 identifiable from this mission; see identify.py).
+
+Nothing is claimed (`FitResult.withdrawn` says why; every parameter then not identifiable)
+when the iteration did not converge (`Convergence`: the limit reached first, or stalled) or
+the residual inflation is above INFLATION_WITHDRAW (a systematic misfit).
 """
 
 from __future__ import annotations
@@ -33,6 +37,27 @@ from .shooting import LAT, N_J, N_S, PROCESS_NOISE, ShootingProblem, from_vector
 
 LAT_BOUNDS = (-0.1, 0.15)  # s
 STOP_GAIN = 4.0  # stop when an iteration lowers the cost (a chi-square) by less than this
+MAX_ITER = 60  # Levenberg-Marquardt iterations before the fit says NOT CONVERGED
+#: residual inflation (lag-1 autocorrelation factor, `_inflation`) above which the output
+#: says the stated sigmas were widened by it (they always are: the covariance's scale)
+INFLATION_WIDEN = 2.0
+#: residual inflation above which nothing is claimed: the residuals are then a systematic
+#: misfit (lag-1 autocorrelation > 0.8, a model that does not explain the track), whose bias
+#: no widening of the sigmas covers. Measured through the graph (docs/fit.md): 15 converged
+#: fits of hidden robots 1.05..1.45, every claim within 1.41 sigma; on a rough floor (the
+#: simulator's floor field, which the fit does not model) 3.55..9.45 with COM errors of 5 to
+#: 18 sigma; issue 27's fit at 9.95 was 17 sigma off
+INFLATION_WITHDRAW = 3.0
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """How the Levenberg-Marquardt iteration stopped: converged by its own criteria or at the
+    iteration limit, after `iterations`, in words (`text`)."""
+
+    converged: bool
+    iterations: int
+    text: str
 
 
 @dataclass
@@ -57,6 +82,11 @@ class FitResult:
     process_noise: float = PROCESS_NOISE  # m/s^2/sqrt(Hz), the joins' tolerance
     # well-determined combinations of confounded parameters (identify.Combination)
     combinations: list[Combination] = field(default_factory=list)
+    converged: bool = True
+    convergence: str = ''  # how the iteration stopped (Convergence.text)
+    # why nothing is claimed ('' when the claims stand): not converged, or a systematic misfit
+    withdrawn: str = ''
+    dropped: dict[str, int] | None = None  # commands the simulator did not execute, by kind
 
 
 @dataclass
@@ -94,7 +124,7 @@ def fit_plan(
     segment_s: float = 2.5,
     pos_noise_mm: float = 2.0,
     level: str = 'static',
-    max_iter: int = 25,
+    max_iter: int = MAX_ITER,
     process_noise: float = PROCESS_NOISE,
     log=None,
 ) -> FitResult:
@@ -111,7 +141,7 @@ def fit_plan(
     pb.g_prior = g.copy()
     x = _evaluate(pb, g, pb.chain_references(g, pb.s_init.copy()))
     rms_nominal = _rms(x.res) * pos_noise_mm
-    x, it = _levenberg_marquardt(pb, x, max_iter, pos_noise_mm, log)
+    x, conv = _levenberg_marquardt(pb, x, max_iter, pos_noise_mm, log)
     x, J = _final_step(pb, x, pos_noise_mm, log)
     cov = _covariance(pb, x, J)
     missed = count_missed(plan)
@@ -119,6 +149,11 @@ def fit_plan(
     ident, reasons, combos = identifiability(
         cov.sd, cov.corr, stats, missed, x.g, cov.robust[:N_G, :N_G]
     )
+    withdrawn = withdrawal(conv, cov.inflation)
+    if withdrawn:
+        reasons = {k: withdrawn for k in ident}
+        ident = {k: False for k in ident}
+        combos = []
     return FitResult(
         params=from_vector(x.g, nominal, missed.prob if missed.observable else 0.0),
         nominal=nominal,
@@ -129,7 +164,7 @@ def fit_plan(
         missed=missed,
         rms_mm=_rms(x.res) * pos_noise_mm,
         rms_nominal_mm=rms_nominal,
-        iterations=it,
+        iterations=conv.iterations,
         rollouts=int(round(pb.rollouts)),
         seconds=time.perf_counter() - t_start,
         segment_s=segment_s,
@@ -137,69 +172,122 @@ def fit_plan(
         stats=stats,
         process_noise=process_noise,
         combinations=combos,
+        converged=conv.converged,
+        convergence=conv.text,
+        withdrawn=withdrawn,
+        dropped=plan.dropped,
     )
+
+
+def withdrawal(conv: Convergence, inflation: float) -> str:
+    """Why no parameter may be claimed ('' when the claims stand): the iteration did not
+    converge, or the residual inflation is above INFLATION_WITHDRAW."""
+    if not conv.converged:
+        return f'nothing claimed: {conv.text}'
+    if inflation > INFLATION_WITHDRAW:
+        return (
+            f'nothing claimed: residual inflation {inflation:.2f} > {INFLATION_WITHDRAW:g} '
+            "(the residuals are a systematic misfit, not the tracker's noise: the model does "
+            'not explain this track, and its estimates are biased beyond their sigmas)'
+        )
+    return ''
 
 
 def _levenberg_marquardt(
     pb: ShootingProblem, x: _Iterate, max_iter: int, pos_noise_mm: float, log
-) -> tuple[_Iterate, int]:
-    """Iterate from `x`; return the last accepted iterate and the iteration count."""
+) -> tuple[_Iterate, Convergence]:
+    """Iterate from `x`; return the last accepted iterate and how the iteration stopped.
+
+    Converged (the LM's own criteria, each on a fresh Jacobian): no damped step lowers the
+    cost, or a step lowered it by less than `_small_gain` (a chi-square unit of a parameter),
+    and the undamped Gauss-Newton step promises no more. A small gain on a Broyden-updated
+    Jacobian only triggers a fresh one. Not converged: the iteration limit reached first, or
+    no damped step lowers the cost while the Gauss-Newton step promises more (stalled)."""
     m_dj = len(np.concatenate(x.res)) + N_J * (pb.n_seg - 1)
     lam = 1e-3
     J = None
-    fresh = False
     it = 0
+    last_rel, last_ratio = math.nan, math.nan
     for it in range(1, max_iter + 1):
+        fresh = J is None
         if J is None:
             J = np.vstack([pb.jacobian(x.g, x.s, x.ros, x.res, x.vel, x.joins)])
-            fresh = True
-        A = J.T @ J
-        b = -J.T @ x.r
-        d = np.diag(A).copy()
-        d[d <= 0] = 1.0
-        accepted = False
-        gain = math.inf
-        for _ in range(6 if fresh else 3):
-            try:
-                step = np.linalg.solve(A + lam * np.diag(d), b)
-            except np.linalg.LinAlgError:
-                lam *= 10.0
-                continue
-            g_new = x.g + step[:N_G]
-            g_new[3] = max(g_new[3], 0.05)
-            g_new[4] = max(g_new[4], 0.02)
-            _clip_latency(g_new)
-            x_n = _evaluate(pb, g_new, x.s + step[N_G:].reshape(-1, N_S))
-            cost, cost_n = x.cost, x_n.cost
-            pred = float(x.r @ x.r - np.sum((x.r + J @ step) ** 2))
-            if cost_n < cost:
-                ratio = (cost - cost_n) / max(pred, 1e-12)
-                gain = cost - cost_n
-                # Broyden rank-1 update of the data and join rows (the prior rows are linear)
-                y = (x_n.r - x.r)[:m_dj] - J[:m_dj] @ step
-                J[:m_dj] += np.outer(y, step) / float(step @ step)
-                x = x_n
-                lam = max(lam / 3.0, 1e-7)
-                accepted = True
-                if log:
-                    rms = _rms(x.res) * pos_noise_mm
-                    log(
-                        f'fit: iteration {it}: rms {rms:.2f} mm, cost {cost_n:.1f}, '
-                        f'ratio {ratio:.2f}, rollouts {pb.rollouts:.0f}'
-                    )
-                fresh = False
-                break
-            lam *= 4.0
-        if not accepted:
+        x_n, lam, ratio = _damped_step(pb, x, J, lam, 6 if fresh else 3, m_dj)
+        if x_n is None:
+            if fresh and _promises_more(J, x):
+                return x, Convergence(
+                    False,
+                    it,
+                    'NOT CONVERGED: stalled: no damped step lowers the cost although the '
+                    'Gauss-Newton step from a fresh Jacobian promises more',
+                )
             if fresh:
-                break  # no step reduces the cost from a fresh Jacobian: converged
+                return x, Convergence(True, it, 'no step lowers the cost from a fresh Jacobian')
             J = None
             continue
-        if gain < max(STOP_GAIN, 2e-4 * x.cost):
+        gain = x.cost - x_n.cost
+        last_rel, last_ratio = 1.0 - math.sqrt(x_n.cost / x.cost), ratio
+        x = x_n
+        if log:
+            log(
+                f'fit: iteration {it}: rms {_rms(x.res) * pos_noise_mm:.2f} mm, cost '
+                f'{x.cost:.1f}, ratio {ratio:.2f}, rollouts {pb.rollouts:.0f}'
+            )
+        if gain < _small_gain(x):
             if not _promises_more(J, x):
-                break
+                if fresh:
+                    return x, Convergence(
+                        True,
+                        it,
+                        f'the cost fell by {gain:.2g} (< {_small_gain(x):.2g}) and the '
+                        'Gauss-Newton step promises no more',
+                    )
+                J = None  # judge it on a fresh Jacobian
+                continue
             lam = max(lam / 10.0, 1e-7)
-    return x, it
+    return x, Convergence(
+        False,
+        it,
+        f'NOT CONVERGED: the iteration limit ({max_iter}) was reached while the rms still '
+        f'fell by {last_rel:.1%} per step (step ratio {last_ratio:.2f})',
+    )
+
+
+def _damped_step(
+    pb: ShootingProblem, x: _Iterate, J: np.ndarray, lam: float, tries: int, m_dj: int
+) -> tuple[_Iterate | None, float, float]:
+    """Up to `tries` damped steps from `x` (the damping `lam` x4 after each that does not
+    lower the cost): (the new iterate or None, the damping, the gain ratio actual /
+    predicted). An accepted step Broyden-updates the data and join rows of `J` in place
+    (the prior rows are linear)."""
+    A = J.T @ J
+    b = -J.T @ x.r
+    d = np.diag(A).copy()
+    d[d <= 0] = 1.0
+    for _ in range(tries):
+        try:
+            step = np.linalg.solve(A + lam * np.diag(d), b)
+        except np.linalg.LinAlgError:
+            lam *= 10.0
+            continue
+        g_new = x.g + step[:N_G]
+        g_new[3] = max(g_new[3], 0.05)
+        g_new[4] = max(g_new[4], 0.02)
+        _clip_latency(g_new)
+        x_n = _evaluate(pb, g_new, x.s + step[N_G:].reshape(-1, N_S))
+        if x_n.cost < x.cost:
+            pred = float(x.r @ x.r - np.sum((x.r + J @ step) ** 2))
+            ratio = (x.cost - x_n.cost) / max(pred, 1e-12)
+            y = (x_n.r - x.r)[:m_dj] - J[:m_dj] @ step
+            J[:m_dj] += np.outer(y, step) / float(step @ step)
+            return x_n, max(lam / 3.0, 1e-7), ratio
+        lam *= 4.0
+    return None, lam, math.nan
+
+
+def _small_gain(x: _Iterate) -> float:
+    """A cost (chi-square) decrease below this is one of less than ~1 sigma of a parameter."""
+    return max(STOP_GAIN, 2e-4 * x.cost)
 
 
 def _promises_more(J: np.ndarray, x: _Iterate) -> bool:
@@ -213,7 +301,7 @@ def _promises_more(J: np.ndarray, x: _Iterate) -> bool:
         promise = float(bb @ np.linalg.solve(J.T @ J + 1e-9 * np.diag(dd), bb))
     except np.linalg.LinAlgError:
         promise = 0.0
-    return promise >= max(STOP_GAIN, 2e-4 * x.cost)
+    return promise >= _small_gain(x)
 
 
 def _final_step(
