@@ -145,7 +145,10 @@ def test_a_fit_stopped_by_the_iteration_limit_claims_nothing_and_exits_1(
     fit = yaml.safe_load((tmp_path / 'done.yaml').read_text())['fit']
     assert fit['converged'] is True and fit['claims_withdrawn'] == ''
     assert abs(fit['estimate']['com_offset'][0] - 0.002) < 5e-4
-    assert max(len(line) for line in done.stdout.splitlines()) < 100, done.stdout
+    # every line but the command to copy (its path is the user's): under 100 characters
+    prose = [ln for ln in done.stdout.splitlines() if not ln.startswith('  bringup.py sim ')]
+    assert max(len(line) for line in prose) < 100, done.stdout
+    assert f'  bringup.py sim --set robot_file={tmp_path / "done.yaml"}' in done.stdout
 
 
 def _override(path: Path, bag: Path, rr_factor: float, rr_std: float) -> Path:

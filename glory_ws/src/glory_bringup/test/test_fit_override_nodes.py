@@ -30,12 +30,11 @@ pytestmark = pytest.mark.slow
 MISSION = Path(__file__).resolve().parents[1] / 'scripts' / 'mission.py'
 SIM = script_path('glory_sim', 'sim_node.py')
 PLANNER = script_path('glory_planner', 'planner_node.py')
-# eight directions of 5 s: the latency to ~3 ms (four of them, 24 s: ~6 ms, above the 5 ms
-# that make it identifiable)
-SHORT = ExcitationConfig(
-    directions_deg=(0.0, 180.0, 90.0, 270.0, 45.0, 225.0, 135.0, 315.0), push_s=2.5, coast_s=2.5
-)
-SHORT_S = 41.0
+# eight directions of 5 s, twice: the latency to ~2.3 ms, within the 2.5 ms that claim it
+# (its 5 ms target at 2 sigma; eight once, 41 s: 3.2 ms, not claimed)
+EIGHT = (0.0, 180.0, 90.0, 270.0, 45.0, 225.0, 135.0, 315.0)
+SHORT = ExcitationConfig(directions_deg=EIGHT * 2, push_s=2.5, coast_s=2.5)
+SHORT_S = 81.0
 TRUTH = FitParams(
     com_offset=(0.0021, -0.0012, 0.0015),
     rolling_resistance=0.77 * 1.3,

@@ -278,17 +278,19 @@ def test_straight_mission_correlates_com_and_slope_and_claims_only_what_it_deter
         err = c.value - float(np.dot(c.coefficients, ref[k]))
         assert abs(err) < 4.0 * c.std + 2e-3, (c.text(), err)
     # at a near-constant speed along one line a time shift looks like a shift along the path:
-    # a latency stated to more than 5 ms is not claimed, and the reason says so
+    # a latency stated to more than 2.5 ms (5 ms target at 2 sigma) is not claimed, and the
+    # reason says so
     lat_std = res.std['camera_latency']
-    assert res.identifiable['camera_latency'] == (lat_std < 0.005), lat_std
-    if lat_std >= 0.005:
+    assert res.identifiable['camera_latency'] == (lat_std < 0.0025), lat_std
+    if lat_std >= 0.0025:
         assert 'weakly identified' in res.reasons['camera_latency']
         assert 'along one' in res.reasons['camera_latency']
 
 
-def test_a_latency_stated_to_more_than_5_ms_on_a_straight_mission_is_not_claimed():
-    """The identifiability rule itself: the same posterior, latency std 4 ms (claimed) and
-    8 ms (not claimed, the reason names the straight path and the excitation mission)."""
+def test_a_latency_stated_to_more_than_2_5_ms_on_a_straight_mission_is_not_claimed():
+    """The identifiability rule itself (claimed only within the 5 ms target at 2 sigma): the
+    same posterior, latency std 2 ms (claimed) and 3 ms (not claimed, the reason names the
+    straight path and the excitation mission)."""
     from glory_sim.fit.identify import N_G, MissedSteps, identifiability
 
     stats = {
@@ -301,12 +303,17 @@ def test_a_latency_stated_to_more_than_5_ms_on_a_straight_mission_is_not_claimed
         'moves': 900.0,
     }
     missed = MissedSteps(np.ones(4), np.ones(4), 0.0, 0.01, np.zeros(4), True)
-    sd = np.array([0.1, 0.1, 0.1, 0.01, 0.2, 0.4, 0.5, 0.5])
+    sd = np.array([0.1, 0.1, 0.1, 0.01, 0.2, 0.2, 0.5, 0.5])
     ident, reasons, _ = identifiability(sd, np.eye(N_G), stats, missed)
     assert ident['camera_latency'] and 'camera_latency' not in reasons
-    sd[5] = 0.8  # 8 ms
+    sd[5] = 0.3  # 3 ms
     ident, reasons, _ = identifiability(sd, np.eye(N_G), stats, missed)
     assert not ident['camera_latency']
     why = reasons['camera_latency']
-    assert 'weakly identified' in why and '8.0 ms' in why and 'along one line' in why, why
+    assert (
+        'weakly identified' in why
+        and '3.0 ms' in why
+        and 'above the 2.5 ms' in why
+        and 'along one line' in why
+    ), why
     assert 'mission.py excite' in why

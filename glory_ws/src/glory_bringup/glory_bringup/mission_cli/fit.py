@@ -149,9 +149,10 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
         )
         return EXIT_FAIL
     say(
-        f'mission fit: load it with: bringup.py sim --set robot_file={out} (the simulator '
-        'takes robot: and glory_sim:, the planner robot: and glory_planner:)'
+        'mission fit: load it with the line below (the simulator takes robot: and glory_sim:, '
+        'the planner robot: and glory_planner:)'
     )
+    print(f'  bringup.py sim --set robot_file={out}')  # a command: never wrapped
     return 0
 
 

@@ -43,7 +43,11 @@ PRIOR_STD = np.array([10.0, 10.0, 10.0, 1.0, 2.0, 10.0, 17.0, 17.0])
 # unseen-mission drift 2.0 -> 0.1 cm on robot 1), latency 5 ms (issue 17's target: a std
 # above it is a weakly identified latency, e.g. a straight mission at a near-constant speed),
 # slope 0.1 deg
-USEFUL_STD = np.array([0.5, 0.5, 0.5, 0.1, 0.5, 0.5, 1.745, 1.745])
+# A parameter with a target is claimed only when it is within its target at 2 sigma (the
+# project's decision, issue 24: a camera latency is claimed when its std is at most 2.5 ms):
+# its std at most half the target, COM 0.5 mm, rolling resistance 5 %, latency 5 ms, slope
+# 0.1 deg (bench_fit's and eval_fit_graph's targets); spin damping has none (50 % above).
+USEFUL_STD = np.array([0.25, 0.25, 0.25, 0.025, 0.5, 0.25, 0.8727, 0.8727])
 SCALED_UNITS = ('mm', 'mm', 'mm', 'x nominal', 'x nominal', '10 ms', 'mrad', 'mrad')
 # |correlation| above which two parameters are confounded: the mission determines a
 # combination, not each (bench_fit: COM x/y and slope on the straight Sec. 6.2 missions
@@ -301,7 +305,7 @@ def _why_not(i: int, sd, corr, stats) -> str:
     elif name == 'camera_latency' and stats['direction_spread'] < 0.2:
         why = (
             f'weakly identified on this mission (std {sd[i] * 10:.1f} ms, above the '
-            f'{USEFUL_STD[i] * 10:.0f} ms that makes it useful): the ball rolled along one '
+            f'{USEFUL_STD[i] * 10:.1f} ms that makes it useful): the ball rolled along one '
             'line, where a time shift of the track looks like a shift of position along '
             'the path and only the changes of speed tell it; fit it on mission.py excite'
         )
