@@ -28,7 +28,6 @@ import tempfile
 import time
 
 from glory_testing import node_env
-from glory_testing.busy_load import busy_processes
 from glory_testing.fit_graph import (
     MISSION,
     UNITS,
@@ -38,6 +37,7 @@ from glory_testing.fit_graph import (
     judge,
     run_workflow,
 )
+from glory_testing.load import BusyLoad
 import yaml
 
 
@@ -124,7 +124,7 @@ def main() -> int:
         '--busy',
         type=int,
         default=0,
-        help='busy processes beside each run (glory_testing.busy_load: a loaded machine)',
+        help='busy processes beside each run (glory_testing.load.BusyLoad: a loaded machine)',
     )
     p.add_argument(
         '--lead',
@@ -164,7 +164,7 @@ def main() -> int:
                     continue
                 w = _refit(robot, workdir, env)
             else:
-                with busy_processes(args.busy):
+                with BusyLoad(args.busy):
                     w = run_workflow(
                         robot, workdir, env, duration=args.duration, excite_args=extra, log=print
                     )
