@@ -13,6 +13,10 @@ of steps from a given start state and returns the centre path on the step grid.
 * a constant floor slope (gradient dh/dx, dh/dy): the model's `Disturbances.floor_slope`
   (sim.yaml `floor_slope`; the model's `floor_max_slope` is a seeded sinusoidal field, which
   no fit can reproduce point by point).
+
+Over 500 lines on purpose: the plan, the single rollout and the batched one are one
+concern (the replay on the step grid: the same moves, start states and props); split, the
+batch would import the plan's step-grid conventions back.
 """
 
 from __future__ import annotations
