@@ -10,6 +10,7 @@ there.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 import threading
 
@@ -32,12 +33,14 @@ NODES = {  # script, its ready line, parameters
         {'sink_timeout': 60.0},
     ),
 }
-RUNS = 20
+# 5 runs in the suite (the race it guards was seen 3 times in 14 runs before the fix), the
+# many-run count with GLORY_SIGINT_RUNS=20 (docs/missions.md)
+RUNS = int(os.environ.get('GLORY_SIGINT_RUNS', '5'))
 BAD = ('Traceback', 'Unable to convert', 'context is invalid', '[ERROR]', 'Exception')
 
 
 @pytest.mark.parametrize('which', sorted(NODES))
-def test_sigint_20_times_in_a_row_is_clean(start_node, ros_node, which):
+def test_sigint_many_times_in_a_row_is_clean(start_node, ros_node, which):
     script, ready, params = NODES[which]
     # a sink for the planner's commands: without one it reports (rightly) an ERROR after 1 s
     ros_node.collect(MotorCommand, 'glory/motor_cmd')
