@@ -13,11 +13,11 @@ MSG_SRCS := $(wildcard $(MSGS)/msg/*.msg $(MSGS)/srv/*.srv $(MSGS)/action/*.acti
 	$(MSGS)/package.xml $(wildcard $(MSGS)/cmake/*.cmake)
 ROS_ENV := CMAKE_PREFIX_PATH=$(abspath $(VENV)) AMENT_PREFIX_PATH=$(abspath $(VENV))
 PYTEST_ARGS ?=
-# pytest-xdist workers for `make test` (and CI): 3 on this 2-core machine (most graph tests
-# wait on real time: 2 workers kept the cores ~70 % busy), the longest files first
+# pytest-xdist workers for `make test` (and CI): 2 on this 2-core machine (3 were tried: the
+# graph tests then fail under the contention), the longest files first
 # (glory_testing/order.py); the tests marked `realtime` (their checks need the CPU they get)
 # then run after the others, one at a time. TEST_JOBS=1: all in one serial run.
-TEST_JOBS ?= 3
+TEST_JOBS ?= 2
 # workers for `make test-fast` (in-process tests only: no process, no timing)
 FAST_JOBS ?= 2
 # pytest exits 5 when a selection holds no test (e.g. PYTEST_ARGS names a file without any
@@ -92,15 +92,8 @@ test: setup
 	bash tools/hadolint_check.sh
 ifeq ($(TEST_JOBS),1)
 	$(VPY) -m pytest $(PYTEST_ARGS)
-	$(MAKE) --no-print-directory colcon-check
 else
-	@# the colcon build (build/colcon-check.log) beside the tests that mostly wait on real time
-	@echo 'make test: colcon-check in the background (build/colcon-check.log)'
-	@mkdir -p build; bash tools/colcon_check.sh > build/colcon-check.log 2>&1 & colcon=$$!; \
-	$(VPY) -m pytest -n $(TEST_JOBS) --dist loadfile --no-loadscope-reorder -m 'not realtime' \
-		$(PYTEST_ARGS); rc=$$?; \
-	wait $$colcon; crc=$$?; cat build/colcon-check.log; \
-	[ $$rc -eq 0 -o $$rc -eq 5 ] || exit $$rc; [ $$crc -eq 0 ] || exit $$crc
+	$(VPY) -m pytest -n $(TEST_JOBS) --dist loadfile --no-loadscope-reorder -m 'not realtime' $(PYTEST_ARGS) $(NO_TESTS_OK)
 	$(VPY) -m pytest -m realtime $(PYTEST_ARGS) $(NO_TESTS_OK)
 endif
 	@if $(AVR_FOUND) && $(SIMAVR_FOUND); then \
@@ -108,6 +101,7 @@ endif
 	else \
 		echo "make test: the AVR firmware tests were SKIPPED (no gcc-avr, avr-libc or simavr): install them with \`$(AVR_APT)\` (as root)"; \
 	fi
+	$(MAKE) --no-print-directory colcon-check
 
 test-fast: setup
 	$(VPY) -m pytest -m 'not slow' $(if $(filter 1,$(FAST_JOBS)),,-n $(FAST_JOBS)) $(PYTEST_ARGS)
