@@ -14,9 +14,9 @@ MSG_SRCS := $(wildcard $(MSGS)/msg/*.msg $(MSGS)/srv/*.srv $(MSGS)/action/*.acti
 ROS_ENV := CMAKE_PREFIX_PATH=$(abspath $(VENV)) AMENT_PREFIX_PATH=$(abspath $(VENV))
 PYTEST_ARGS ?=
 # pytest-xdist workers for `make test` (and CI): 2 on this 2-core machine (3 were tried: the
-# graph tests then fail under the contention), the longest files first
-# (glory_testing/order.py); the tests marked `realtime` (their checks need the CPU they get)
-# then run after the others, one at a time. TEST_JOBS=1: all in one serial run.
+# graph tests then fail under the contention; so did the longest files first, which runs two
+# graph files side by side most of the time); the tests marked `realtime` (their checks need
+# the CPU they get) then run after the others, one at a time. TEST_JOBS=1: all serially.
 TEST_JOBS ?= 2
 # workers for `make test-fast` (in-process tests only: no process, no timing)
 FAST_JOBS ?= 2
@@ -93,7 +93,7 @@ test: setup
 ifeq ($(TEST_JOBS),1)
 	$(VPY) -m pytest $(PYTEST_ARGS)
 else
-	$(VPY) -m pytest -n $(TEST_JOBS) --dist loadfile --no-loadscope-reorder -m 'not realtime' $(PYTEST_ARGS) $(NO_TESTS_OK)
+	$(VPY) -m pytest -n $(TEST_JOBS) --dist loadfile -m 'not realtime' $(PYTEST_ARGS) $(NO_TESTS_OK)
 	$(VPY) -m pytest -m realtime $(PYTEST_ARGS) $(NO_TESTS_OK)
 endif
 	@if $(AVR_FOUND) && $(SIMAVR_FOUND); then \
