@@ -25,8 +25,11 @@ def test_the_documented_fit_workflow_claims_only_what_holds(ros_env, tmp_path):
     assert run.fitted is not None, run.fit_out[-3000:]
     record = yaml.safe_load(run.fitted.read_text())
     fit = record['fit']
-    # what the replay replayed: the executed moves, and the simulator's drops (diagnostics)
-    assert 0.95 * fit['moves_commanded'] <= fit['moves_executed'] <= fit['moves_commanded']
+    # what the replay replayed: the executed moves (/glory/weights' cumulative step counts:
+    # exact), and the simulator's drops (diagnostics). The commanded count is the bag's motor
+    # commands, which a recorder on a loaded machine can miss (CI saw 5185 recorded for 5776
+    # executed), so only the executed share is bounded here.
+    assert fit['moves_executed'] >= 0.95 * fit['moves_commanded'], fit
     assert set(fit['commands_not_executed']) == {'stale', 'overflowed', 'refused'}, fit
     if run.fit_rc == 1:  # nothing claimed: the reason is said and the file holds nominal values
         assert fit['claims_withdrawn'] and 'nothing claimed' in fit['claims_withdrawn']
