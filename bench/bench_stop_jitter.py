@@ -34,7 +34,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from glory_common.qos import COMMANDS, RELIABLE
 from glory_msgs.msg import MotorCommand
-from glory_testing import DomainLease, RosNode, script_path, wait_for
+from glory_testing import RosNode, domain_for_bench, script_path, wait_for
 from glory_testing.load import BusyLoad
 import numpy as np
 
@@ -124,12 +124,7 @@ def main() -> None:
     ap.add_argument('--load', type=int, default=0, help='busy processes beside the node')
     ap.add_argument('--periods', default='0.2,5.0', help='stop_sequence_period values, s')
     args = ap.parse_args()
-    lease = None
-    if 'ROS_DOMAIN_ID' in os.environ:
-        domain = int(os.environ['ROS_DOMAIN_ID'])
-    else:
-        lease = DomainLease()
-        domain = lease.domain_id
+    domain, lease = domain_for_bench()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     logdir = Path(tempfile.mkdtemp(prefix='bench_stop_jitter_'))
     print(f'domain {domain}, load {args.load} busy processes, {args.seconds:g} s per setting')

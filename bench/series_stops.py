@@ -34,7 +34,7 @@ import tempfile
 import time
 
 from bench_brake_bound import bound  # the fastest brake the steppers allow (worst slew)
-from glory_testing import DomainLease, NodeProcess, RosNode
+from glory_testing import NodeProcess, RosNode, domain_for_bench
 from glory_testing.graph_stops import LossRun, loss_at_cruise
 from glory_testing.load import BusyLoad
 
@@ -132,12 +132,7 @@ def main() -> None:
     ap.add_argument('--load', type=int, default=0, help='busy processes beside the graph')
     ap.add_argument('--out', default='', help='directory for the node logs (default: a temp)')
     args = ap.parse_args()
-    lease = None
-    if 'ROS_DOMAIN_ID' in os.environ:
-        domain = int(os.environ['ROS_DOMAIN_ID'])
-    else:
-        lease = DomainLease()
-        domain = lease.domain_id
+    domain, lease = domain_for_bench()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix='series_stops_'))
     out.mkdir(parents=True, exist_ok=True)

@@ -92,6 +92,15 @@ class DomainLease:
             self._fd = -1
 
 
+def domain_for_bench() -> tuple[int, DomainLease | None]:
+    """A bench's DDS domain: ROS_DOMAIN_ID from the environment when set (no lease), else one
+    leased as the tests do; the caller releases the lease (None: nothing to release)."""
+    if 'ROS_DOMAIN_ID' in os.environ:
+        return int(os.environ['ROS_DOMAIN_ID']), None
+    lease = DomainLease()
+    return lease.domain_id, lease
+
+
 class NodeProcess:
     """A node entry script running as a child process with its log in a file."""
 
