@@ -10,7 +10,9 @@ step timer fired: the tick's own timing, no transport in it). Compared: the defa
 renewal against 5 s (nearly no computation), idle and with ``--load N`` busy processes
 (glory_testing.load.BusyLoad). Figures per setting: the tick period's median / p99 / max, the
 share of ticks more than 5 ms late, the refreshes per second and their CPU time (the node's
-``stop_sequence_cpu_ms`` on /diagnostics: the thread's CPU per refresh).
+``stop_sequence_cpu_ms`` on /diagnostics: the thread's CPU per refresh) and their wall time
+(``stop_sequence_compute_ms``: from the snapshot to the sequence published, the age a
+sequence has when it leaves the node; the robot runs one computed 1.3 s ago or less).
 
 The DDS domain is ROS_DOMAIN_ID from the environment if set, else one leased as the test
 harness does; discovery stays on localhost.
@@ -106,6 +108,7 @@ def measure(domain: int, env: dict, period: float, seconds: float, log: Path) ->
     d = np.diff(stamps) * 1e3
     pub = [int(v) for v in (_diag(a, 'stop_sequence_published') for a in arrs) if v]
     cpus = [float(v) for v in (_diag(a, 'stop_sequence_cpu_ms') for a in arrs) if v]
+    walls = [float(v) for v in (_diag(a, 'stop_sequence_compute_ms') for a in arrs) if v]
     return {
         'ticks': len(msgs),
         'p50': float(np.median(d)) if len(d) else math.nan,
@@ -115,6 +118,8 @@ def measure(domain: int, env: dict, period: float, seconds: float, log: Path) ->
         'refresh_hz': (pub[-1] - pub[0]) / seconds if len(pub) > 1 else 0.0,
         'cpu_med': float(np.median(cpus)) if cpus else math.nan,
         'cpu_max': float(max(cpus)) if cpus else math.nan,
+        'wall_med': float(np.median(walls)) if walls else math.nan,
+        'wall_max': float(max(walls)) if walls else math.nan,
     }
 
 
@@ -130,9 +135,10 @@ def main() -> None:
     print(f'domain {domain}, load {args.load} busy processes, {args.seconds:g} s per setting')
     print(
         '\n| stop_sequence_period s | ticks | tick period median / p99 / max ms | '
-        'late > 5 ms | refreshes /s | CPU per refresh median / max ms | load average |'
+        'late > 5 ms | refreshes /s | CPU per refresh median / max ms | '
+        'wall per refresh median / max ms | load average |'
     )
-    print('|---|---|---|---|---|---|---|')
+    print('|---|---|---|---|---|---|---|---|')
     try:
         with BusyLoad(args.load):
             for period in (float(v) for v in args.periods.split(',')):
@@ -141,7 +147,8 @@ def main() -> None:
                 print(
                     f'| {period:g} | {r["ticks"]} | {r["p50"]:.2f} / {r["p99"]:.2f} / '
                     f'{r["max"]:.1f} | {r["late"]:.1%} | {r["refresh_hz"]:.1f} | '
-                    f'{r["cpu_med"]:.1f} / {r["cpu_max"]:.1f} | {la} |',
+                    f'{r["cpu_med"]:.1f} / {r["cpu_max"]:.1f} | '
+                    f'{r["wall_med"]:.0f} / {r["wall_max"]:.0f} | {la} |',
                     flush=True,
                 )
     finally:

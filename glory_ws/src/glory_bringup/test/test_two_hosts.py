@@ -315,7 +315,19 @@ def test_a_cut_on_the_commands_side_ends_in_the_robot_s_own_stop(station: BaseSt
     os.kill(bridge, signal.SIGSTOP)  # the radio falls silent: nothing reaches the robot
     try:
         rest = _at_rest_after(camera, t_cut, 20)
-        camera.wait(lambda: stop_runs() > runs_before, 5, "the robot's own stop sequence")
+        try:
+            camera.wait(lambda: stop_runs() > runs_before, 5, "the robot's own stop sequence")
+        except TimeoutError:  # say why: the robot's counters, the planner's refresh times
+            robot = [r for r in camera.records('diag') if r['name'] == 'glory_radio: mcu_emulator']
+            walls = [
+                r['values'].get('stop_sequence_compute_ms')
+                for r in station.base.records('diag', t_cut - 5)
+                if r['name'] == 'glory_planner'
+            ]
+            raise AssertionError(
+                f"no stop run; the robot: {robot[-1]['values']}; the planner's refreshes in "
+                f'the last 5 s took {walls} ms (the robot runs one computed 1.3 s ago or less)'
+            ) from None
     finally:
         os.kill(bridge, signal.SIGCONT)
     stop = math.hypot(rest['x'] - before['x'], rest['y'] - before['y'])

@@ -8,7 +8,7 @@ import math
 
 from glory_planner.mission import Mission, MissionSpec, PlannerDies, run_mission
 from glory_planner.planner import Planner, PlannerConfig
-from glory_planner.slices import SliceRunner
+from glory_planner.slices import OVERDUE, SliceRunner
 from glory_planner.stop_batch import rollouts
 from glory_planner.stop_runs import (
     MAX_RUNS,
@@ -279,3 +279,16 @@ def test_the_slice_runner_reports_failures_and_cancels_on_shutdown():
         if t == 0.01:
             assert not d.done() and runner.max_slice_s == pytest.approx(0.0015)
     assert d.result() == 5 and runner.skipped == 2  # the first tick and the one at 0.05 s
+    assert runner.overdue_slices == 0
+    # a starved caller (every tick late): nothing until the computation is OVERDUE, then
+    # one slice per tick, so it ends however late the ticks come
+    e = runner.submit(slow, 3)
+    t0 = now[0]
+    ticks = [t0 + 0.02 * k for k in range(1, 40)]
+    for t in ticks:
+        now[0] = t
+        runner.tick(0.01)
+        if e.done():
+            break
+    assert e.result() == 3 and runner.overdue_slices == 4  # 3 yields and the return
+    assert now[0] - t0 == pytest.approx(OVERDUE + 0.06, abs=0.021)  # from 0.2 s, 4 ticks
