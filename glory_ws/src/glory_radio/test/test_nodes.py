@@ -762,7 +762,12 @@ def test_whole_ros_path_over_a_noisy_radio_executes_nothing_wrong(
 
     noise = ChannelOptions(ber=2e-3, p_drop=2e-3, p_insert=2e-3, p_burst=2e-3, seed=4)
     with NoisyPtyRelay(tmp_path / 'tx', tmp_path / 'rx', noise) as relay:
-        emu = start_node(EMULATOR, params={'port': str(tmp_path / 'rx'), **SLACK, **key})
+        # This much noise damages about one frame in six, a burst a quarter of a window's
+        # frames: the loss-rate watchdog (max_loss 0.25; its own tests in test_freshness.py) then
+        # trips now and then (1 run in 12 at load 8: loss 268 permille, the robot held for a
+        # window, 138 of 300 steps). Not what this test measures: here it never trips.
+        robot = {'port': str(tmp_path / 'rx'), 'max_loss': 1.0, **SLACK, **key}
+        emu = start_node(EMULATOR, params=robot)
         emu.wait_log('reading port')
         bridge = start_node(BRIDGE, params={'port': str(tmp_path / 'tx'), **NO_DROP, **key})
         bridge.wait_log('open at')
@@ -784,9 +789,13 @@ def test_whole_ros_path_over_a_noisy_radio_executes_nothing_wrong(
         got = [list(m.direction) for m in applied.messages]
         assert relay.channel.stats.bit_flips > 0
         assert int(v['mac_fail']) + int(v['rejected_length']) + int(v['rejected_cobs']) > 0
-        assert 0.6 * len(steps) < len(got) < len(steps)
+        # How many get through depends on where the noise falls: short frames refused while
+        # unsynced (two long frames damaged in a row) cost up to 2 s of steps (179 of 300 at
+        # load 8). Most of them, and never one that was not sent:
+        assert len(steps) / 3 < len(got) < len(steps), str(v)
         assert is_subsequence(got, steps)
         assert int(v['watchdog_trips']) == 0 and int(v['refused_reversal']) == 0
+        assert int(v['loss_trips']) == 0 and int(v['lost_frames']) > 0  # judged, never tripped
 
 
 def test_both_ends_survive_the_radio_vanishing_and_resume(start_node, ros_node, tmp_path, key):
