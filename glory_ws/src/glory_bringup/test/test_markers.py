@@ -1,18 +1,20 @@
 """Markers: geometry (pure) and the node as a process."""
 
-from pathlib import Path
+from pathlib import Path as FilePath
 import time
 
 from geometry_msgs.msg import PoseStamped
 from glory_bringup.view.markers import SPOKES, MarkerOptions, PathTrace, ball_geometry
+from glory_common.qos import LATCHED
 from glory_msgs.msg import WeightState
 from glory_testing import wait_for
+from nav_msgs.msg import Path
 import numpy as np
 import pytest
 from visualization_msgs.msg import MarkerArray
 
-NODE = Path(__file__).parents[1] / 'scripts' / 'markers_node.py'
-CONFIG = Path(__file__).parents[1] / 'config' / 'markers.yaml'
+NODE = FilePath(__file__).parents[1] / 'scripts' / 'markers_node.py'
+CONFIG = FilePath(__file__).parents[1] / 'config' / 'markers.yaml'
 
 
 def test_spokes_are_a_tetrahedron():
@@ -46,6 +48,31 @@ def test_path_keeps_spaced_points_and_rejects_nan():
     assert trace.add((np.nan, 0, 0)) is False
     with pytest.raises(ValueError):
         MarkerOptions(shell_radius=0)
+
+
+def test_the_route_draws_the_waypoints_whatever_the_goal_came_by():
+    from glory_bringup.view.scene import SceneState
+
+    scene = SceneState()
+    scene.on_pose((0.2, 0.3, 0.29), (0.0, 0.0, 0.0, 1.0))
+    # a FollowWaypoints goal: no /goal_pose, only the planner's route
+    assert scene.on_route([(1.0, 0.5), (1.2, 1.5), (0.4, 2.0)])
+    by = {(i.name, i.index): i for i in scene.items(with_static=False)}
+    line = by[('planned_line', 0)].shape.points
+    assert np.allclose(line[:, :2], [(0.2, 0.3), (1.0, 0.5), (1.2, 1.5), (0.4, 2.0)])
+    assert np.allclose(by[('goal', 0)].shape.centre[:2], (0.4, 2.0))
+    assert {('waypoints', 0), ('waypoints', 1)} <= set(by) and ('waypoints', 2) not in by
+    # a topic goal, then the planner's echo of it: one straight line from where the ball was
+    scene.on_pose((0.5, 0.5, 0.29), (0.0, 0.0, 0.0, 1.0))
+    scene.on_goal(1.6, 2.4)
+    scene.on_pose((0.6, 0.7, 0.29), (0.0, 0.0, 0.0, 1.0))
+    assert scene.on_route([(1.6, 2.4)])
+    by = {(i.name, i.index): i for i in scene.items(with_static=False)}
+    assert np.allclose(by[('planned_line', 0)].shape.points[:, :2], [(0.5, 0.5), (1.6, 2.4)])
+    assert not any(name == 'waypoints' for name, _ in by)
+    # refused, the drawn route kept: empty, non-finite
+    assert not scene.on_route([]) and not scene.on_route([(float('nan'), 1.0)])
+    assert scene.rejected == 2 and np.allclose(scene.goal[:2], (1.6, 2.4))
 
 
 @pytest.mark.slow
@@ -98,6 +125,25 @@ def test_node_publishes_ball_stripes_spokes_weights_goal_line_path(start_node, r
     line = by[('planned_line', 0)].points
     assert (line[0].x, line[1].x, line[1].y) == pytest.approx((0.4, 1.6, 2.4))
     assert all(m.header.frame_id == 'map' for m in arr.markers)
+    # a route (as the planner latches it for FollowWaypoints): drawn through its waypoints
+    route_pub = n.create_publisher(Path, '/glory/planner/route', LATCHED)
+    route = Path()
+    route.header.frame_id = 'map'
+    for x, y in ((1.0, 0.5), (1.2, 1.5)):
+        ps = PoseStamped()
+        ps.pose.position.x, ps.pose.position.y = x, y
+        route.poses.append(ps)
+    route_pub.publish(route)
+
+    def through_route():
+        for arr in reversed(out.messages):
+            for m in arr.markers:
+                if m.ns == 'planned_line' and len(m.points) == 3:
+                    return m
+        return None
+
+    line = wait_for(through_route, 15).points
+    assert [c for p in line[1:] for c in (p.x, p.y)] == pytest.approx([1.0, 0.5, 1.2, 1.5])
 
 
 def test_spokes_and_radius_come_from_the_model():

@@ -3,7 +3,8 @@
 :class:`SceneState` keeps what the graph said (tracked pose, weights, goal, travelled path,
 the simulator's ground truth) and :meth:`SceneState.items` describes the scene as a list of
 :class:`SceneItem` in the ``map`` frame: the ball (translucent sphere oriented by the pose),
-its stripes, the four spokes and the weights, the goal, the planned straight line, the
+its stripes, the four spokes and the weights, the goal, the planned line (through the
+accepted route's waypoints), the
 travelled path, the ground-truth ghost ball, the arena (floor outline and grid) and the
 camera's field of view on the floor. ``markers_node`` turns the items into a
 visualization_msgs/MarkerArray for RViz, ``viewer_node`` into a foxglove.SceneUpdate: two
@@ -87,6 +88,7 @@ STRIPE = Rgba(0.9, 0.1, 0.1)
 SPOKE = Rgba(0.6, 0.6, 0.6)
 WEIGHT = Rgba(0.95, 0.75, 0.1)
 GOAL = Rgba(0.1, 0.8, 0.2, 0.8)
+WAYPOINT = Rgba(0.1, 0.8, 0.2, 0.45)
 LINE = Rgba(0.0, 0.0, 0.0, 0.7)
 PATH = Rgba(0.1, 0.7, 0.1)
 ARENA = Rgba(0.3, 0.3, 0.3, 0.8)
@@ -162,6 +164,7 @@ class SceneState:
     weights: list[float] | None = None
     goal: Vec3 | None = None
     line_start: Vec3 | None = None
+    route: list[Vec3] = field(default_factory=list)  # the accepted goal's waypoints, z = R
     truth_centre: Vec3 | None = None
     truth_quat_xyzw: tuple[float, float, float, float] = QUAT_IDENTITY_XYZW
     rejected: int = 0
@@ -197,6 +200,22 @@ class SceneState:
         self.goal = (float(x), float(y), 0.0)
         r = self.options.shell_radius
         self.line_start = None if self.centre is None else (self.centre[0], self.centre[1], r)
+        self.route = [(float(x), float(y), r)]
+        return True
+
+    def on_route(self, points: Sequence[Sequence[float]]) -> bool:
+        """The route of the goal the planner accepted (``glory/planner/route``: every waypoint
+        [m], whatever the goal came by: topic, NavigateToPose, FollowWaypoints, FollowPath):
+        the goal is its last point, the planned line runs from where the ball is through it.
+        An empty or non-finite route is refused (the drawn one stays)."""
+        if not points or any(len(p) < 2 or not _finite(p[:2]) for p in points):
+            return self._refuse()
+        r = self.options.shell_radius
+        route = [(float(p[0]), float(p[1]), r) for p in points]
+        if route != self.route or self.goal is None:  # a new route (not the topic goal's echo)
+            self.line_start = None if self.centre is None else (self.centre[0], self.centre[1], r)
+        self.route = route
+        self.goal = (route[-1][0], route[-1][1], 0.0)
         return True
 
     def on_ground_truth(self, centre: Sequence[float], quat_xyzw: Sequence[float]) -> bool:
@@ -263,8 +282,12 @@ class SceneState:
             g = np.array([self.goal[0], self.goal[1], 0.005])
             items.append(SceneItem('goal', 0, GOAL, Disc(g, 0.04, 0.01)))
             if self.line_start is not None:
-                pts = np.array([self.line_start, (self.goal[0], self.goal[1], r)])
+                route = self.route or [(self.goal[0], self.goal[1], r)]
+                pts = np.array([self.line_start, *route])
                 items.append(SceneItem('planned_line', 0, LINE, Lines(pts, LineKind.STRIP, 0.005)))
+            for i, wp in enumerate(self.route[:-1]):  # the waypoints before the goal
+                w = np.array([wp[0], wp[1], 0.005])
+                items.append(SceneItem('waypoints', i, WAYPOINT, Disc(w, 0.025, 0.01)))
         if len(self.path.points) >= 2:
             pts = np.array(self.path.points)
             items.append(SceneItem('path', 0, PATH, Lines(pts, LineKind.STRIP, st.path_width)))

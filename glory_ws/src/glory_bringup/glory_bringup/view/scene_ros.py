@@ -2,7 +2,8 @@
 
 Both live views (``markers_node`` for RViz, ``viewer_node`` for Foxglove) take their inputs
 here, so they draw the same scene from the same topics: ``glory/pose`` (tracked pose),
-``glory/weights``, ``goal_pose`` (RELIABLE, VOLATILE, as ``ros2 topic pub``) and
+``glory/weights``, ``goal_pose`` (RELIABLE, VOLATILE, as ``ros2 topic pub``),
+``glory/planner/route`` (latched: the accepted goal's waypoints, whatever it came by) and
 ``glory/sim/odom`` (ground truth, only published by the simulator).
 """
 
@@ -13,8 +14,9 @@ from typing import Any
 
 from geometry_msgs.msg import PoseStamped
 from glory_common.params import Param, params_of
+from glory_common.qos import LATCHED
 from glory_msgs.msg import WeightState
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
@@ -92,6 +94,9 @@ def subscribe_scene(
     def goal(msg: PoseStamped) -> None:
         scene.on_goal(msg.pose.position.x, msg.pose.position.y)
 
+    def route(msg: Path) -> None:
+        scene.on_route([(p.pose.position.x, p.pose.position.y) for p in msg.poses])
+
     def keep(key: str) -> Callable[[bytes], None]:
         topic = RAW_TOPICS[key]
 
@@ -115,5 +120,6 @@ def subscribe_scene(
     node.create_subscription(PoseStamped, 'glory/pose', pose, 10)
     node.create_subscription(WeightState, RAW_TOPICS['weights'], keep('weights'), 1, raw=True)
     node.create_subscription(PoseStamped, 'goal_pose', goal, 10)
+    node.create_subscription(Path, 'glory/planner/route', route, LATCHED)
     node.create_subscription(Odometry, RAW_TOPICS['odom'], keep('odom'), 1, raw=True)
     return refresh
