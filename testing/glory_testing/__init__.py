@@ -19,7 +19,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 import contextlib
-import fcntl
 import os
 from pathlib import Path
 import queue
@@ -32,6 +31,8 @@ from typing import Any
 
 from glory_common.dds import apply_dds_profile
 import pytest
+
+from .lease import FileLease
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 SRC = REPO_ROOT / 'glory_ws' / 'src'
@@ -66,30 +67,12 @@ def wait_for(predicate: Callable[[], Any], timeout: float = 10.0, period: float 
         time.sleep(period)
 
 
-class DomainLease:
+class DomainLease(FileLease):
     """An exclusive ROS_DOMAIN_ID on this machine, held by a file lock until released."""
 
     def __init__(self) -> None:
-        LOCK_DIR.mkdir(parents=True, exist_ok=True)
-        start = (os.getpid() * 7919) % len(DOMAIN_RANGE)
-        for i in range(len(DOMAIN_RANGE)):
-            domain = DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)]
-            fd = os.open(LOCK_DIR / f'{domain}.lock', os.O_CREAT | os.O_RDWR, 0o666)
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                os.close(fd)
-                continue
-            self.domain_id = domain
-            self._fd = fd
-            return
-        raise RuntimeError(f'all ROS domain ids in {DOMAIN_RANGE} are taken by other tests')
-
-    def release(self) -> None:
-        if self._fd >= 0:
-            fcntl.flock(self._fd, fcntl.LOCK_UN)
-            os.close(self._fd)
-            self._fd = -1
+        super().__init__(LOCK_DIR, DOMAIN_RANGE, 'ROS domain id')
+        self.domain_id = self.number
 
 
 def domain_for_bench() -> tuple[int, DomainLease | None]:

@@ -19,7 +19,6 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 import contextlib
 from dataclasses import dataclass
-import fcntl
 import json
 import os
 from pathlib import Path
@@ -30,6 +29,8 @@ import sys
 import threading
 import time
 from typing import IO, Any
+
+from .lease import FileLease
 
 LEASE_DIR = Path(os.environ.get('GLORY_NETLAB_LOCK_DIR', '/tmp/glory_netlab_leases'))
 LAB_RANGE = range(1, 255)  # the third octet of 10.231.N.0/24
@@ -98,38 +99,13 @@ class LabHost:
     address: str
 
 
-class _Lease:
-    """An exclusive lab number on this machine, held by a file lock until released."""
-
-    def __init__(self) -> None:
-        LEASE_DIR.mkdir(parents=True, exist_ok=True)
-        start = (os.getpid() * 7919) % len(LAB_RANGE)
-        for i in range(len(LAB_RANGE)):
-            number = LAB_RANGE[(start + i) % len(LAB_RANGE)]
-            fd = os.open(LEASE_DIR / f'{number}.lock', os.O_CREAT | os.O_RDWR, 0o666)
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                os.close(fd)
-                continue
-            self.number, self._fd = number, fd
-            return
-        raise RuntimeError(f'every lab number in {LAB_RANGE} is taken')
-
-    def release(self) -> None:
-        if self._fd >= 0:
-            fcntl.flock(self._fd, fcntl.LOCK_UN)
-            os.close(self._fd)
-            self._fd = -1
-
-
 class NetLab:
     """Hosts ``names`` on one link (see the module doc); a context manager."""
 
     def __init__(self, names: Sequence[str]) -> None:
         if len(names) < 2 or len(set(names)) != len(names):
             raise ValueError(f'a lab needs two or more distinct host names, got {names}')
-        self._lease = _Lease()
+        self._lease = FileLease(LEASE_DIR, LAB_RANGE, 'network lab number')
         n = self._lease.number
         self.subnet = f'10.231.{n}.0/24'
         self.hosts = {
