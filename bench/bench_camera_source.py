@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from glory_msgs.msg import TrackerStatus  # noqa: E402
 from glory_sim.render import OverheadRenderer  # noqa: E402
-from glory_testing import DomainLease, RosNode, wait_for  # noqa: E402
+from glory_testing import RosNode, domain_for_bench, wait_for  # noqa: E402
 from glory_vision.ball import load_ball  # noqa: E402
 from glory_vision.camera import load_camera  # noqa: E402
 
@@ -64,9 +64,9 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         clip = Path(tmp) / 'clip.avi'
         truth = make_clip(clip, args.frames, 30.0)
-        lease = DomainLease()
-        env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id), PYTHONUNBUFFERED='1')
-        ros = RosNode(lease.domain_id, 'bench_camera_source')
+        domain, lease = domain_for_bench()
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
+        ros = RosNode(domain, 'bench_camera_source')
         poses = ros.collect(PoseStamped, '/glory/pose')
         status = ros.collect(TrackerStatus, '/glory/tracker/status')
         cmd = [sys.executable, str(TRACKER), '--ros-args', '-p', f'source:={clip}']
@@ -82,7 +82,8 @@ def main() -> int:
             if proc.poll() is None:
                 proc.kill()
             ros.close()
-            lease.release()
+            if lease is not None:
+                lease.release()
         got = poses.messages
         st = status.messages
         lat = np.array([m.latency for m in st]) * 1e3

@@ -43,12 +43,10 @@ def main() -> int:
     if not ROS2.is_file():
         print(f'{ROS2} is missing: run `make setup`', file=sys.stderr)
         return 1
-    from glory_testing import DomainLease
+    from glory_testing import domain_for_bench
 
-    lease = DomainLease()
-    env = dict(
-        os.environ, ROS_DOMAIN_ID=str(lease.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'
-    )
+    domain, lease = domain_for_bench()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     sub = subprocess.Popen(
         [sys.executable, '-c', SUBSCRIBER], env=env, stdout=subprocess.PIPE, text=True
     )
@@ -96,7 +94,8 @@ def main() -> int:
     finally:
         sub.kill()
         sub.wait()
-        lease.release()
+        if lease is not None:
+            lease.release()
 
 
 if __name__ == '__main__':

@@ -16,7 +16,6 @@ Usage: bench/bench_shutdown.py [--runs 20] [--node sim|tracker|both]
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 import signal
 import statistics
@@ -26,7 +25,7 @@ import time
 
 import cv2
 from glory_msgs.msg import TrackerStatus
-from glory_testing import DomainLease, RosNode, launch, node_env, script_path, wait_for
+from glory_testing import RosNode, domain_for_bench, launch, node_env, script_path, wait_for
 from glory_vision.ball import load_ball
 from glory_vision.camera import load_camera
 from glory_vision.imageconv import bgr_to_fields
@@ -48,8 +47,7 @@ def _frame_msg() -> Image:
 
 def _one_run(node: str, run: int, tmp: Path) -> tuple[bool, float, str]:
     """(clean, seconds from SIGINT to the exit, why not clean) of one start and SIGINT."""
-    lease = None if os.environ.get('ROS_DOMAIN_ID') else DomainLease()
-    domain = int(os.environ['ROS_DOMAIN_ID']) if lease is None else lease.domain_id
+    domain, lease = domain_for_bench()
     ros = RosNode(domain, name='bench_shutdown')
     stop = threading.Event()
     feeder = None

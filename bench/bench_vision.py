@@ -8,7 +8,7 @@ the position / orientation errors over the field of view, and the decoys of issu
 10th percentile, the figure least disturbed by other load) of repeated runs on one core.
 
 With --e2e it also runs the simulator node (glory_sim, lockstep, reliable images) and the
-tracker node as real processes on a private ROS domain and compares /glory/pose with the
+tracker node as real processes on ROS_DOMAIN_ID when set, else a leased domain, and compares /glory/pose with the
 simulator's ground truth /glory/sim/odom at equal stamps.
 
 Usage: bench/bench_vision.py [--frames N] [--repeat K] [--e2e]
@@ -222,10 +222,10 @@ def end_to_end(duration: float = 4.0) -> None:
     import sys
 
     root = Path(__file__).resolve().parents[1]
-    from glory_testing import DomainLease
+    from glory_testing import domain_for_bench
 
-    lease = DomainLease()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id), PYTHONUNBUFFERED='1')
+    domain, lease = domain_for_bench()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.update(ROS_DOMAIN_ID=env['ROS_DOMAIN_ID'])
     src = root / 'glory_ws' / 'src'
@@ -293,7 +293,8 @@ def end_to_end(duration: float = 4.0) -> None:
                 p.kill()
         node.destroy_node()
         rclpy.try_shutdown()
-        lease.release()
+        if lease is not None:
+            lease.release()
     common = sorted(set(poses) & set(odom))
     if not common:
         print('end to end: no pose matched a ground-truth stamp (is glory_sim installed?)')
