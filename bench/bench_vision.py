@@ -8,8 +8,8 @@ the position / orientation errors over the field of view, and the decoys of issu
 10th percentile, the figure least disturbed by other load) of repeated runs on one core.
 
 With --e2e it also runs the simulator node (glory_sim, lockstep, reliable images) and the
-tracker node as real processes on ROS_DOMAIN_ID when set, else a leased domain, and compares /glory/pose with the
-simulator's ground truth /glory/sim/odom at equal stamps.
+tracker node as real processes (on ROS_DOMAIN_ID when set, else a leased domain) and compares
+/glory/pose with the simulator's ground truth /glory/sim/odom at equal stamps.
 
 Usage: bench/bench_vision.py [--frames N] [--repeat K] [--e2e]
 """
