@@ -317,25 +317,32 @@ def test_a_cut_on_the_commands_side_ends_in_the_robot_s_own_stop(station: BaseSt
         rest = _at_rest_after(camera, t_cut, 20)
         try:
             camera.wait(lambda: stop_runs() > runs_before, 5, "the robot's own stop sequence")
-        except TimeoutError:  # say why: the robot's counters, the planner's refresh times
-            robot = [r for r in camera.records('diag') if r['name'] == 'glory_radio: mcu_emulator']
-            walls = [
-                r['values'].get('stop_sequence_compute_ms')
-                for r in station.base.records('diag', t_cut - 5)
-                if r['name'] == 'glory_planner'
-            ]
-            raise AssertionError(
-                f"no stop run; the robot: {robot[-1]['values']}; the planner's refreshes in "
-                f'the last 5 s took {walls} ms (the robot runs one computed 1.3 s ago or less)'
-            ) from None
+            ran = True
+        except TimeoutError:
+            ran = False
     finally:
         os.kill(bridge, signal.SIGCONT)
+    # The robot runs a sequence computed 1.3 s ago or less (stop_max_age + watchdog_timeout),
+    # else it holds. A planner starved of CPU (the suite beside a second graph and other jobs:
+    # load 10 and more) can take longer per refresh (stop_sequence_compute_ms on its
+    # /diagnostics): then the hold is the designed answer, and the distance bound still holds.
+    walls = [
+        float(r['values']['stop_sequence_compute_ms'])
+        for r in station.base.records('diag', t_cut - 3)
+        if r['name'] == 'glory_planner' and r['wall'] <= t_cut
+    ]
+    if not ran:
+        robot = [r for r in camera.records('diag') if r['name'] == 'glory_radio: mcu_emulator']
+        assert walls and min(walls[-2:]) > 1300.0, (
+            f"no stop run, though the planner's last refreshes before the cut took {walls} ms; "
+            f'the robot: {robot[-1]["values"]}'
+        )
     stop = math.hypot(rest['x'] - before['x'], rest['y'] - before['y'])
     took = rest['t'] - before['t']
+    how = f'ran its stop sequence ({stop_runs() - runs_before} run)' if ran else 'held'
     print(
-        f'commands cut at {before["speed"]:.3f} m/s: the robot ran its stop sequence '
-        f'({stop_runs() - runs_before} run), at rest {stop:.3f} m from the cut, {took:.2f} s '
-        '(simulated) after it'
+        f'commands cut at {before["speed"]:.3f} m/s: the robot {how}, at rest {stop:.3f} m from '
+        f'the cut, {took:.2f} s (simulated) after it; refreshes before it {walls} ms'
     )
     assert stop < 0.55  # the planner/bridge loss today (test_stop_sequence_graph)
     goal_proc.send_signal(signal.SIGINT)

@@ -143,8 +143,9 @@ def test_client_publish_goal_only_and_bad_input_refused(start_node, ros_node):
     ):
         c.publish(1, payload)
     c.publish(2, b'\x00\x01\x00\x00garbage')
-    wait_for(lambda: proc.log().count('refused:') + proc.log().count('goal from client') >= 8, 15)
-    assert proc.log().count('refused: ') >= 7, proc.log()[-3000:]
+    # the 7 bad goals and the forbidden channel, each refused in its line ('goal from client 1
+    # refused: ...' counts once, not also as a goal)
+    wait_for(lambda: proc.log().count('refused: ') >= 8, 15)
     # A malformed protocol message: the server says so and carries on.
     c.ws.send('this is not json')
     c.ws.send('{"op": "subscribe", "subscriptions": [{"id": "x"}]}')

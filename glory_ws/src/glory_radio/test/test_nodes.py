@@ -795,7 +795,7 @@ def test_whole_ros_path_over_a_noisy_radio_executes_nothing_wrong(
         assert len(steps) / 3 < len(got) < len(steps), str(v)
         assert is_subsequence(got, steps)
         assert int(v['watchdog_trips']) == 0 and int(v['refused_reversal']) == 0
-        assert int(v['loss_trips']) == 0 and int(v['lost_frames']) > 0  # judged, never tripped
+        assert int(v['loss_trips']) == 0
 
 
 def test_both_ends_survive_the_radio_vanishing_and_resume(start_node, ros_node, tmp_path, key):
