@@ -4,6 +4,7 @@ discovery has caught up (there is no daemon), never timed."""
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 import signal
 import subprocess
@@ -291,7 +292,8 @@ def test_ctrl_c_while_waiting_exits_2_without_a_traceback(spawn_ros2):
 def test_ctrl_c_at_any_moment_of_startup_gives_no_traceback(ros_env):
     """Through the launcher (.venv/bin/ros2), as a user runs it: it starts Python with SIGINT
     ignored until glory_cli's handler is in place, so even a Ctrl-C during interpreter start-up
-    gives no traceback."""
+    gives no traceback. A Ctrl-C in that window (about 0.1 s; seconds on a machine at load 10)
+    is ignored, so the user presses again: so does the test, every 2 s."""
     launcher = Path(sys.executable).parent / 'ros2'
     assert launcher.is_file(), 'run `make setup` (it writes .venv/bin/ros2)'
     for delay in (0.05, 0.3, 1.0, 2.0):
@@ -304,7 +306,12 @@ def test_ctrl_c_at_any_moment_of_startup_gives_no_traceback(ros_env):
             stdin=subprocess.DEVNULL,
         )
         time.sleep(delay)  # the moment of the Ctrl-C is the variable under test, not a wait
-        proc.send_signal(signal.SIGINT)
+        for _press in range(15):
+            proc.send_signal(signal.SIGINT)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                proc.wait(2.0)
+            if proc.poll() is not None:
+                break
         _, err = proc.communicate(timeout=30)
         assert proc.returncode in (2, -signal.SIGINT), (delay, proc.returncode, err)
         assert 'Traceback' not in err, (delay, err)

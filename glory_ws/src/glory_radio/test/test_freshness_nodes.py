@@ -62,7 +62,9 @@ class Rig:
         self.key = load_key_file(key)
         self.params = {'key_file': str(key), 'diagnostics_period': 0.2}
         self.applied = ros_node.collect(MotorCommand, '/glory/mcu/applied', COMMANDS)
-        self.diags = ros_node.collect(DiagnosticArray, '/diagnostics')
+        # deep: a reader behind by seconds on a loaded machine must not lose the one message
+        # that names a refusal (KEEP_LAST 10 did, CI at load ~10)
+        self.diags = ros_node.collect(DiagnosticArray, '/diagnostics', 500)
         node = ros_node.node
         self.pub = node.create_publisher(MotorCommand, '/glory/motor_cmd', COMMANDS)
         stop_pub = node.create_publisher(StopSequence, '/glory/stop_sequence', 10)

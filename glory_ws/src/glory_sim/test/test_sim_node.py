@@ -47,10 +47,21 @@ def test_real_time_mode_runs_the_sec61_roll(start_node, ros_node):
     assert len(stamps) > 20
     p = msgs[-1].pose.pose.position
     assert p.z == 0.29
-    # The free roll of Sec. 6.1 ends 0.50 m away (R times the initial tilt); after 3 s the
-    # ball is well on its way and never beyond.
+    # The free roll of Sec. 6.1 (it ends 0.50 m away, R times the initial tilt, after swinging
+    # out to 0.65 m at 4 s): where the node's ball is at its stamp, the dynamic model itself
+    # has it, step for step (no commands, no disturbances).
+    from glory_sim.model import Model, make_params
+
+    model = Model(make_params(), weight_positions=(0.16, 0.21, 0.14, 0.08))
+    for _ in range(round(stamps[-1] / 0.01)):
+        model.step()
     travelled = float(np.hypot(p.x, p.y))
-    assert 0.05 < travelled < 0.6, travelled
+    model_travelled = float(np.hypot(*model.position[:2]))  # (the node starts yawed 90 deg)
+    assert travelled > 0.05 and abs(travelled - model_travelled) < 1e-6, (
+        stamps[-1],
+        travelled,
+        model_travelled,
+    )
     q = msgs[-1].pose.pose.orientation
     assert abs(q.w**2 + q.x**2 + q.y**2 + q.z**2 - 1.0) < 1e-9
     assert clock.messages and _t(clock.messages[-1].clock) >= 2.9
