@@ -63,7 +63,7 @@ class Rig:
         self.params = {'key_file': str(key), 'diagnostics_period': 0.2}
         self.applied = ros_node.collect(MotorCommand, '/glory/mcu/applied', COMMANDS)
         # deep: a reader behind by seconds on a loaded machine must not lose the one message
-        # that names a refusal (KEEP_LAST 10 did, CI at load ~10)
+        # that names a refusal (with KEEP_LAST 10 it can: CI at load ~10 missed it once)
         self.diags = ros_node.collect(DiagnosticArray, '/diagnostics', 500)
         node = ros_node.node
         self.pub = node.create_publisher(MotorCommand, '/glory/motor_cmd', COMMANDS)
