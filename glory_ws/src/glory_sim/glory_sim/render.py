@@ -1,7 +1,8 @@
 """Overhead camera renderer: what the 2.6 m camera of paper Sec. 3.2 sees.
 
-A shaded blue sphere with the two red stripes of :mod:`glory_vision.ball`, drawn with the
-ball's true orientation and perspective through the calibrated camera of
+A shaded blue sphere with the two red stripes of :mod:`glory_vision.ball` (or several balls,
+each with its own appearance, issue 26: :meth:`OverheadRenderer.render_balls`), drawn with
+each ball's true orientation and perspective through the calibrated camera of
 :mod:`glory_vision.camera` (lens distortion included), on a tiled grey floor.
 
 How a frame is made (docs/camera.md has the details):
@@ -10,15 +11,18 @@ How a frame is made (docs/camera.md has the details):
   every pixel in ``map`` (through ``cv2.undistortPoints``, so any distortion model is handled
   exactly) and a coarse grid of those rays (8x8-pixel cells) to find the ball's pixels
   quickly; once per renderer: the lit floor image.
-* Per frame: copy the floor; find the cells whose rays can hit the (slightly grown) sphere;
-  in their bounding box intersect each pixel's ray with the sphere, take the surface point,
-  rotate it into the body frame, test the stripes (|n . p| < sin(w / 2R)), shade (Lambert with
-  a directional light from above plus ambient) and blend with the floor by the pixel's
-  coverage. Coverage is anti-aliased analytically: the signed distance, in pixels, of the
-  pixel centre from the silhouette (angle to the sphere centre against the silhouette's
-  angular radius, divided by that angle's gradient per pixel) and likewise for the stripe
-  edges. The 50 % coverage line is the exact silhouette.
-* Then optional soft shadow, occluder, gain/brightness, Gaussian blur and Gaussian noise.
+* Per frame: copy the floor; the soft shadows of every ball (their union); then each ball,
+  farthest from the camera first (:mod:`glory_sim.render_ball`): find the cells whose rays
+  can hit the (slightly grown) sphere; in their bounding box intersect each pixel's ray with
+  the sphere, take the surface point, rotate it into the body frame, test the stripes
+  (|n . p| < sin(w / 2R)), shade (Lambert with a directional light from above plus ambient)
+  and blend with what is drawn by the pixel's coverage. Coverage is anti-aliased
+  analytically: the signed distance, in pixels, of the pixel centre from the silhouette
+  (angle to the sphere centre against the silhouette's angular radius, divided by that
+  angle's gradient per pixel) and likewise for the stripe edges. The 50 % coverage line is
+  the exact silhouette.
+* Then optional occluder, gain/brightness, Gaussian blur and Gaussian noise (one draw per
+  frame, whatever the number of balls).
 
 No ROS imports. Options come from the frozen :class:`RenderOptions` (with :class:`Occluder`,
 validated at construction, in :mod:`glory_sim.render_options`).
@@ -27,8 +31,8 @@ validated at construction, in :mod:`glory_sim.render_options`).
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass
-import math
 from typing import Any
 import weakref
 
@@ -37,6 +41,15 @@ from glory_vision.ball import BallAppearance
 from glory_vision.camera import CameraModel
 import numpy as np
 
+from .render_ball import (
+    CELL,
+    Box,
+    RenderView,
+    ball_box,
+    draw_ball,
+    paint_shadows,
+    shadow_cover,
+)
 from .render_options import Occluder, RenderOptions
 
 __all__ = [
@@ -45,26 +58,10 @@ __all__ = [
     'Occluder',
     'OverheadRenderer',
     'RenderOptions',
+    'SceneBall',
     'camera_geometry',
     'floor_images',
 ]
-
-_CELL = 8  # px, side of the coarse grid cells used to find the ball's bounding box
-
-
-def _grad_mag(a: np.ndarray) -> np.ndarray:
-    """|gradient| per pixel of a 2-D array (central differences; 0 along a length-1 axis)."""
-    g2 = np.zeros(a.shape, dtype=np.float32)
-    for axis in (0, 1):
-        if a.shape[axis] >= 2:
-            g = np.gradient(a, axis=axis)
-            g2 += g * g
-    return np.sqrt(g2)
-
-
-def _ramp(signed_px: np.ndarray) -> np.ndarray:
-    """Coverage of a pixel whose centre is signed_px pixels inside an edge (box filter)."""
-    return np.clip(signed_px + 0.5, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -106,7 +103,7 @@ def _compute_geometry(camera: CameraModel) -> CameraGeometry:
     px = np.stack([uu.ravel(), vv.ravel()], axis=1)
     _, d = camera.pixel_rays(px)
     rays = np.ascontiguousarray(d.reshape(H, W, 3).astype(np.float32))
-    S = _CELL
+    S = CELL
     hc, wc = -(-H // S), -(-W // S)
     pad = np.pad(rays.astype(np.float64), ((0, hc * S - H), (0, wc * S - W), (0, 0)), 'edge')
     blocks = pad.reshape(hc, S, wc, S, 3)
@@ -256,12 +253,46 @@ def _compute_floor(
     return albedo, vignette, floor
 
 
+@dataclass(frozen=True)
+class SceneBall:
+    """One ball of a frame of several (:meth:`OverheadRenderer.render_balls`).
+
+    Attributes:
+        center_map: (3,) ball centre in map, m (on the floor: z = its radius).
+        rotation: 3x3 rotation body (base_link) -> map.
+        ball: its appearance (``glory_vision.arena_balls.load_arena_balls()``).
+    """
+
+    center_map: Any
+    rotation: Any
+    ball: BallAppearance
+
+
+def _checked_pose(center_map: Any, rotation: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """(centre (3,), rotation 3x3) as float64, the rotation re-orthonormalised; a ValueError
+    naming ``where`` for a non-finite pose or a matrix that is not a rotation."""
+    c = np.asarray(center_map, dtype=np.float64).reshape(3)
+    rot = np.asarray(rotation, dtype=np.float64).reshape(3, 3)
+    if not (np.all(np.isfinite(c)) and np.all(np.isfinite(rot))):
+        raise ValueError(f'{where}: non-finite pose: centre {c.tolist()}')
+    err = float(np.max(np.abs(rot.T @ rot - np.eye(3))))
+    if err > 1e-3 or np.linalg.det(rot) < 0:
+        raise ValueError(
+            f'{where}: rotation (body -> map) is not a rotation matrix (max |R^T R - I| = '
+            f'{err:.2g}, det {np.linalg.det(rot):.4f}): {rot.tolist()}'
+        )
+    if err > 1e-12:  # re-orthonormalise small drift (nearest rotation, polar decomposition)
+        u, _, vt = np.linalg.svd(rot)
+        rot = u @ vt
+    return c, rot
+
+
 class OverheadRenderer:
-    """Renders BGR frames of the ball seen by the overhead camera.
+    """Renders BGR frames of the ball (or of several balls) seen by the overhead camera.
 
     Args:
         camera: the calibrated camera (``glory_vision.camera.load_camera()``).
-        ball: the ball appearance (``glory_vision.ball.load_ball()``).
+        ball: the ball appearance of :meth:`render` (``glory_vision.ball.load_ball()``).
         options: :class:`RenderOptions` (default: clean image, light from above).
     """
 
@@ -275,17 +306,25 @@ class OverheadRenderer:
         self.ball = ball if ball is not None else BallAppearance()
         self.options = options if options is not None else RenderOptions()
         self.frame_index = 0
-        self._origin = camera.position.astype(np.float64)
         geo = camera_geometry(camera)
         self._rays = geo.rays
-        self._pixel_angle = geo.pixel_angle
-        self._cell_rays = geo.cell_rays
-        self._cell_radius = geo.cell_radius
-        self._cell_floor = geo.cell_floor
-        self._cell_floor_radius = geo.cell_floor_radius
         look = FloorLook.of(self.options)
-        self._floor_light = look.light
-        self._floor_albedo, self._vignette, self._floor = floor_images(camera, look)
+        albedo, vignette, self._floor = floor_images(camera, look)
+        self._view = RenderView(
+            origin=camera.position.astype(np.float64),
+            width=camera.width,
+            height=camera.height,
+            rays=geo.rays,
+            pixel_angle=geo.pixel_angle,
+            cell_rays=geo.cell_rays,
+            cell_radius=geo.cell_radius,
+            cell_floor=geo.cell_floor,
+            cell_floor_radius=geo.cell_floor_radius,
+            options=self.options,
+            floor_albedo=albedo,
+            vignette=vignette,
+            floor_light=look.light,
+        )
 
     @property
     def floor(self) -> np.ndarray:
@@ -294,137 +333,12 @@ class OverheadRenderer:
 
     # ------------------------------------------------------------------------- per frame
 
-    def ball_bbox(self, center_map: Any) -> tuple[int, int, int, int] | None:
-        """Pixel box (u0, v0, u1, v1), end-exclusive, that holds every pixel the ball can
-        touch; None if the ball is out of view (or the camera is inside it)."""
+    def ball_bbox(self, center_map: Any, radius: float | None = None) -> Box | None:
+        """Pixel box (u0, v0, u1, v1), end-exclusive, that holds every pixel the ball
+        (radius m; default this renderer's ball's) can touch; None if the ball is out of view
+        (or the camera is inside it)."""
         c = np.asarray(center_map, dtype=np.float64).reshape(3)
-        v = c - self._origin
-        L = float(np.linalg.norm(v))
-        r = self.ball.radius
-        if L <= r * 1.0001:
-            return None
-        ang = math.asin(r / L) + self._cell_radius
-        if ang >= math.pi:
-            cells = np.ones(self._cell_rays.shape[:2], dtype=bool)
-        else:
-            cells = self._cell_rays @ (v / L) >= math.cos(ang)
-        return self._cells_to_box(cells)
-
-    def _cells_to_box(self, cells: np.ndarray) -> tuple[int, int, int, int] | None:
-        rows = np.flatnonzero(cells.any(axis=1))
-        if rows.size == 0:
-            return None
-        cols = np.flatnonzero(cells.any(axis=0))
-        S = _CELL
-        W, H = self.camera.width, self.camera.height
-        return (
-            int(cols[0] * S),
-            int(rows[0] * S),
-            min(int((cols[-1] + 1) * S), W),
-            min(int((rows[-1] + 1) * S), H),
-        )
-
-    def _shadow(self, img: np.ndarray, c: np.ndarray) -> None:
-        """Darken the floor where the ball blocks the light (soft edge)."""
-        opt = self.options
-        light = opt.light
-        r = self.ball.radius
-        if opt.shadow <= 0 or light[2] <= 0.05 or c[2] - r > 10.0:
-            return
-        # Footprint of the sphere's shadow on z = 0: ellipse around s, axes r and r / l_z.
-        s = c[:2] - light[:2] * (c[2] / light[2])
-        horiz = np.linalg.norm(light[:2])
-        e_par = light[:2] / horiz if horiz > 1e-9 else np.array([1.0, 0.0])
-        e_perp = np.array([-e_par[1], e_par[0]])
-        grow = self._cell_floor_radius + opt.shadow_softness + 0.01
-        a, b = r / light[2] + grow, r + grow
-        rel = self._cell_floor - s
-        with np.errstate(invalid='ignore'):
-            cells = ((rel @ e_par) / a) ** 2 + ((rel @ e_perp) / b) ** 2 <= 1.0
-        box = self._cells_to_box(cells)
-        if box is None:
-            return
-        u0, v0, u1, v1 = box
-        d = self._rays[v0:v1, u0:u1].astype(np.float64)
-        o = self._origin
-        dz = d[..., 2]
-        floor_hit = dz < -1e-9
-        t = np.where(floor_hit, -o[2] / np.where(floor_hit, dz, -1.0), 0.0)
-        fx = o[0] + t * d[..., 0] - c[0]
-        fy = o[1] + t * d[..., 1] - c[1]
-        fz = -c[2]
-        # Distance of the sphere centre from the line floor point + k light (k > 0).
-        along = fx * light[0] + fy * light[1] + fz * light[2]
-        dist2 = fx * fx + fy * fy + fz * fz - along * along
-        dist = np.sqrt(np.maximum(dist2, 0.0))
-        foot = t * self._pixel_angle / np.maximum(-dz, 1e-3)
-        soft = np.maximum(opt.shadow_softness, foot)
-        sh = np.clip((r - dist) / soft + 0.5, 0.0, 1.0) * (along < 0) * floor_hit
-        if not np.any(sh > 0):
-            return
-        full = self._floor_light
-        dark = opt.ambient + opt.diffuse * light[2] * (1.0 - opt.shadow)
-        lit = self._floor_albedo[v0:v1, u0:u1] * (full + (dark - full) * sh)
-        img[v0:v1, u0:u1] = np.clip(np.rint(lit), 0, 255).astype(np.uint8)[..., None]
-
-    def _draw_ball(self, img: np.ndarray, c: np.ndarray, rot: np.ndarray) -> None:
-        box = self.ball_bbox(c)
-        if box is None:
-            return
-        u0, v0, u1, v1 = box
-        opt = self.options
-        ball = self.ball
-        r = ball.radius
-        d = self._rays[v0:v1, u0:u1]
-        oc = (self._origin - c).astype(np.float32)
-        L = float(np.linalg.norm(oc))
-        b = d @ oc  # (h, w): d . (O - C)
-        cos_t = np.clip(-b / L, -1.0, 1.0)
-        theta = np.arccos(cos_t)
-        theta_s = math.asin(r / L)
-        if opt.antialias:
-            g = _grad_mag(theta)
-            g = np.maximum(g, 0.25 * self._pixel_angle)
-            cov = _ramp((theta_s - theta) / g)
-        else:
-            cov = (theta <= theta_s).astype(np.float32)
-        if not np.any(cov > 0):
-            return
-        # Surface point: the ray's entry point; for a miss, the closest point to the centre
-        # (just outside the limb), so that edge pixels take the limb's colour.
-        disc = np.maximum(b * b - (L * L - r * r), 0.0)
-        t = -b - np.sqrt(disc)
-        p = oc + t[..., None] * d  # P - C, map frame
-        n = p / np.linalg.norm(p, axis=2, keepdims=True)
-        nb = n @ rot.astype(np.float32)  # body frame: n_b = rot^T n  (row form n @ rot)
-        gk = nb @ ball.stripe_normals.T.astype(np.float32)  # (h, w, 2): sin(angle to circle)
-        sin_h = math.sin(ball.stripe_half_angle)
-        stripe = np.zeros(cov.shape, dtype=np.float32)
-        for k in range(gk.shape[2]):
-            gkk = gk[..., k]
-            if opt.antialias:
-                gg = np.maximum(_grad_mag(gkk), 1e-6)
-                sk = _ramp((sin_h - np.abs(gkk)) / gg)
-            else:
-                sk = (np.abs(gkk) < sin_h).astype(np.float32)
-            np.maximum(stripe, sk, out=stripe)
-        shell = np.asarray(ball.shell_bgr, dtype=np.float32)
-        red = np.asarray(ball.stripe_bgr, dtype=np.float32)
-        albedo = shell + stripe[..., None] * (red - shell)
-        light = opt.light.astype(np.float32)
-        lam = np.maximum(n @ light, 0.0)
-        shade = opt.ambient + opt.diffuse * lam
-        colour = albedo * shade[..., None]
-        if opt.specular > 0:
-            half = light - d  # l + v, v = -d (towards the camera)
-            half /= np.linalg.norm(half, axis=2, keepdims=True)
-            spec = opt.specular * np.maximum(np.sum(n * half, axis=2), 0.0) ** opt.shininess
-            colour += (255.0 * spec * (lam > 0))[..., None]
-        if self._vignette is not None:
-            colour *= self._vignette[v0:v1, u0:u1, None]
-        under = img[v0:v1, u0:u1].astype(np.float32)
-        out = under + cov[..., None] * (colour - under)
-        img[v0:v1, u0:u1] = np.clip(out + 0.5, 0, 255).astype(np.uint8)
+        return ball_box(self._view, c, self.ball.radius if radius is None else float(radius))
 
     def _draw_occluder(self, img: np.ndarray) -> None:
         occ = self.options.occluder
@@ -449,7 +363,7 @@ class OverheadRenderer:
             )
 
     def render(self, center_map: Any, rotation: Any) -> np.ndarray:
-        """Render one frame.
+        """Render one frame of this renderer's ball.
 
         Args:
             center_map: (3,) ball centre in map, m (on the floor: z = R).
@@ -457,23 +371,46 @@ class OverheadRenderer:
         Returns:
             HxWx3 uint8 BGR image (a new array). Each call advances the noise sequence.
         """
-        c = np.asarray(center_map, dtype=np.float64).reshape(3)
-        rot = np.asarray(rotation, dtype=np.float64).reshape(3, 3)
-        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(rot))):
-            raise ValueError(f'render: non-finite pose: centre {c.tolist()}')
-        err = float(np.max(np.abs(rot.T @ rot - np.eye(3))))
-        if err > 1e-3 or np.linalg.det(rot) < 0:
-            raise ValueError(
-                f'render: rotation (body -> map) is not a rotation matrix (max |R^T R - I| = '
-                f'{err:.2g}, det {np.linalg.det(rot):.4f}): {rot.tolist()}'
-            )
-        if err > 1e-12:  # re-orthonormalise small drift (nearest rotation, polar decomposition)
-            u, _, vt = np.linalg.svd(rot)
-            rot = u @ vt
+        c, rot = _checked_pose(center_map, rotation, 'render')
+        return self._frame([(c, rot, self.ball)])
+
+    def render_balls(self, balls: Sequence[SceneBall]) -> np.ndarray:
+        """Render one frame with every ball of ``balls`` in it (none: the floor alone).
+
+        Every ball's shadow is drawn first (overlapping shadows make one), then the balls
+        from the farthest to the nearest centre from the camera, each blended over what is
+        drawn, so a nearer ball covers a farther one where their images overlap (exact for
+        balls apart; for balls closer than 2R, in contact, the nearer centre wins). One ball
+        gives the image of :meth:`render`, bit for bit. A ball out of view is skipped.
+
+        Returns:
+            HxWx3 uint8 BGR image (a new array). Each call advances the noise sequence once.
+        Raises:
+            ValueError: a non-finite pose or not a rotation (naming the ball's index), a
+                ball that is not a `SceneBall`; nothing is drawn and the noise sequence
+                does not advance.
+        """
+        poses = []
+        for i, b in enumerate(balls):
+            if not isinstance(b, SceneBall) or not isinstance(b.ball, BallAppearance):
+                raise ValueError(
+                    f'render_balls: ball {i}: expected a SceneBall(center_map, rotation, '
+                    f'ball: BallAppearance), got a {type(b).__name__}'
+                )
+            c, rot = _checked_pose(b.center_map, b.rotation, f'render_balls: ball {i}')
+            poses.append((c, rot, b.ball))
+        return self._frame(poses)
+
+    def _frame(self, poses: list[tuple[np.ndarray, np.ndarray, BallAppearance]]) -> np.ndarray:
+        """Floor, shadows, balls far to near, occluder, then the camera's effects and noise."""
         opt = self.options
+        view = self._view
         img = self._floor.copy()
-        self._shadow(img, c)
-        self._draw_ball(img, c, rot)
+        covers = [shadow_cover(view, c, ball.radius) for c, _, ball in poses]
+        paint_shadows(view, img, [cv for cv in covers if cv is not None])
+        far_first = sorted(poses, key=lambda p: -float(np.linalg.norm(p[0] - view.origin)))
+        for c, rot, ball in far_first:
+            draw_ball(view, img, c, rot, ball)
         self._draw_occluder(img)
         if opt.gain != 1.0 or opt.brightness != 0.0:
             # saturate(gain * img + brightness) (convertScaleAbs would mirror negatives)
