@@ -380,7 +380,7 @@ class OverheadRenderer:
         Every ball's shadow is drawn first (overlapping shadows make one), then the balls
         from the farthest to the nearest centre from the camera, each blended over what is
         drawn, so a nearer ball covers a farther one where their images overlap (exact for
-        balls apart; for balls closer than 2R, in contact, the nearer centre wins). One ball
+        balls of one radius apart; closer than 2R, in contact, the nearer centre wins). One ball
         gives the image of :meth:`render`, bit for bit. A ball out of view is skipped.
 
         Returns:
