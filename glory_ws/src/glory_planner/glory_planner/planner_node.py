@@ -280,10 +280,7 @@ class PlannerNode(Node):
 
     def on_diagnostics(self) -> None:
         self.publish_prior()
-        stats = self.stops.stats.as_dict()
-        stats.update(
-            slices_late=self.stop_runner.skipped, slices_overdue=self.stop_runner.overdue_slices
-        )
+        stats = {**self.stops.stats.as_dict(), **self.stop_runner.counts()}
         level, text, values = planner_diagnostics(self.planner, self.seq, self.goals, stats)
         values.update(self.graph_inputs.values(), stop_answers_pending=self.answers.pending)
         arr = DiagnosticArray()

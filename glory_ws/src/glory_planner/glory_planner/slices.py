@@ -109,6 +109,10 @@ class SliceRunner:
             else:
                 fut.set_result(result)
 
+    def counts(self) -> dict[str, int]:
+        """For /diagnostics: ticks that ran no slice (late) and slices on late ticks."""
+        return {'slices_late': self.skipped, 'slices_overdue': self.overdue_slices}
+
     def _next_job(self) -> None:
         self._jobs.popleft()
         self._started = self.clock()
