@@ -20,7 +20,6 @@ import statistics
 import sys
 
 from glory_radio.channel import ChannelOptions, NoisyChannel
-from glory_radio.keys import LinkKey
 from glory_radio.mcu_v2 import McuV2Options
 from glory_testing import radio_avr as ra
 from glory_testing import radio_freshness as fr
@@ -34,11 +33,10 @@ from glory_testing.radio_injection_v2 import (
 )
 import numpy as np
 
-KEY = LinkKey(bytes.fromhex('c0ffee00112233445566778899aabbcc'))
-WRONG = LinkKey(bytes(range(1, 17)))
+KEY, WRONG = ra.KEY, ra.WRONG_KEY
 T0 = fr.T0
-BOOT = 1_100_000
-MHZ = 16.0
+BOOT = ra.BOOT_US
+MHZ = ra.CYC_PER_US
 stacks: list[int] = []
 
 

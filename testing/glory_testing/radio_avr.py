@@ -41,6 +41,9 @@ BYTE_US = 1613  # one byte at 6200 bit/s, 8N1 (10 bits), rounded up: the link's 
 STEP_DELAY_US = 5000  # config.h: the step output's delay after the receiver's schedule
 KEY_ADDR = 1008  # config.h: EE_KEY_ADDR
 NV_LEAD = 594  # config.h: how far a stored reservation leads (2 x 256 + 32 + 50 ticks)
+#: the key both the harness's bridge side and the firmware's EEPROM hold, and another one
+KEY = LinkKey(bytes.fromhex('c0ffee00112233445566778899aabbcc'))
+WRONG_KEY = LinkKey(bytes(range(1, 17)))
 SLOTS, CELL = 64, 10
 COUNTERS = (
     'frames_wellformed rejected_length rejected_cobs rejected_format rejected_code frames_ok '

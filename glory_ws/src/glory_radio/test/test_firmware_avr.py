@@ -13,7 +13,6 @@ import subprocess
 import sys
 
 from glory_radio.channel import ChannelOptions, NoisyChannel
-from glory_radio.keys import LinkKey
 from glory_radio.mcu_v2 import McuV2Options
 from glory_testing import radio_avr as ra
 from glory_testing import radio_freshness as fr
@@ -28,8 +27,7 @@ from glory_testing.radio_injection_v2 import (
 import numpy as np
 import pytest
 
-KEY = LinkKey(bytes.fromhex('c0ffee00112233445566778899aabbcc'))
-WRONG = LinkKey(bytes(range(1, 17)))
+KEY, WRONG = ra.KEY, ra.WRONG_KEY
 T0 = fr.T0
 BOOT_US = ra.BOOT_US
 FLASH_MAX, RAM_MAX = 24 * 1024, 1536  # the targets
