@@ -62,8 +62,7 @@ class Rig:
         self.key = load_key_file(key)
         self.params = {'key_file': str(key), 'diagnostics_period': 0.2}
         self.applied = ros_node.collect(MotorCommand, '/glory/mcu/applied', COMMANDS)
-        # deep: a reader behind by seconds on a loaded machine must not lose the one message
-        # that names a refusal (with KEEP_LAST 10 it can: CI at load ~10 missed it once)
+        # deep: a reader behind by seconds must not lose the one message naming a refusal
         self.diags = ros_node.collect(DiagnosticArray, '/diagnostics', 500)
         node = ros_node.node
         self.pub = node.create_publisher(MotorCommand, '/glory/motor_cmd', COMMANDS)
@@ -94,6 +93,13 @@ class Rig:
         )
         e.wait_log('pty ready')
         self.relay.connect(self.tmp / 'rx')
+        # its diagnostics reach this reader before anything is delivered: a period published
+        # before the match is lost (volatile), and with it the line that names a refusal
+        # (CI at load ~10: the refusal counted, its message never seen)
+        n = len(self.diags)
+        wait_for(
+            lambda: any(st.name == EMU for m in self.diags.messages[n:] for st in m.status), 60
+        )
         return e
 
     def emu(self) -> dict[str, str]:
