@@ -50,6 +50,7 @@ from .segment import (
     cut_outline_points,
     red_mask,
     refine_edges,
+    refine_edges_chroma,
     score_weights,
     silhouette_mask,
     stripe_fraction,
@@ -92,10 +93,24 @@ class BallDetector:
         ball: a ``glory_vision.ball.BallAppearance`` (radius R, colours); the centre is on
             the plane z = R.
         options: detection options.
+        chroma_edges: refine the outline on the chroma (any colour against grey) instead of
+            the linear score of this ball's two colours: for balls whose stripes have other
+            colours (the arena's, :mod:`glory_vision.arena_tracker`).
+        close_px: at full resolution, close the silhouette mask with a square of this size
+            after the opening (0: not): stripes whose blend with the shell is almost grey
+            (yellow on blue) would otherwise cut the silhouette into pieces along their edges.
     """
 
-    def __init__(self, camera: Any, ball: Any, options: DetectOptions | None = None) -> None:
+    def __init__(
+        self,
+        camera: Any,
+        ball: Any,
+        options: DetectOptions | None = None,
+        chroma_edges: bool = False,
+        close_px: int = 0,
+    ) -> None:
         self.camera = camera
+        self.chroma_edges = bool(chroma_edges)
         self.ball = ball
         self.radius = float(ball.radius)
         self._score_w = score_weights(ball.shell_bgr, ball.stripe_bgr)
@@ -106,6 +121,8 @@ class BallDetector:
         self._focal = float(math.sqrt(camera.K[0, 0] * camera.K[1, 1]))
         k = int(self.options.open_kernel)
         self._kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)) if k > 1 else None
+        c = int(close_px)
+        self._close = cv2.getStructuringElement(cv2.MORPH_RECT, (c, c)) if c > 1 else None
         # silhouette radius of the ball below the camera, px (the scale of the blob searches)
         self._r_nominal = (
             self._focal * self.radius / max(float(self._origin[2]) - self.radius, 1e-3)
@@ -242,6 +259,8 @@ class BallDetector:
         mask = silhouette_mask(hsv, opt)
         if self._kernel is not None:
             mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self._kernel)
+        if self._close is not None:
+            mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, self._close)
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
         if not contours:
             return None, DetectStatus.NO_BLOB
@@ -448,9 +467,14 @@ class BallDetector:
             ]
         if opt.subpixel:
             c0 = fit_pts.sum(axis=0) / fit_pts.shape[0]
-            ref, ok = refine_edges(
-                roi, self._score_w, fit_pts, c0, opt.edge_window_px, opt.min_edge_contrast
-            )
+            if self.chroma_edges:
+                ref, ok = refine_edges_chroma(
+                    roi, fit_pts, c0, opt.edge_window_px, opt.min_edge_contrast
+                )
+            else:
+                ref, ok = refine_edges(
+                    roi, self._score_w, fit_pts, c0, opt.edge_window_px, opt.min_edge_contrast
+                )
             n_ok = int(np.count_nonzero(ok))
             if n_ok < max(opt.min_outline_points, opt.min_edge_fraction * len(ok)):
                 return None, DetectStatus.NO_CLEAR_EDGE

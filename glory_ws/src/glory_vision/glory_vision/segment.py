@@ -25,6 +25,7 @@ __all__ = [
     'colour_score',
     'red_mask',
     'refine_edges',
+    'refine_edges_chroma',
     'score_weights',
     'silhouette_mask',
     'stripe_fraction',
@@ -113,6 +114,37 @@ def refine_edges(
     where it crosses the mean of its inner and outer ends. Returns (points (N, 2), ok (N,));
     points whose profile drops by less than ``min_contrast`` (no clear edge) are not ok.
     """
+    samp, d, offs = _radial_samples(bgr, pts, center, window)
+    prof = samp.reshape(-1, 3).astype(np.float32) @ np.asarray(weights, dtype=np.float32)
+    return _edge_crossings(prof.reshape(d.shape[0], -1), pts, d, offs, min_contrast)
+
+
+def refine_edges_chroma(
+    bgr: np.ndarray,
+    pts: np.ndarray,
+    center: np.ndarray,
+    window: int,
+    min_contrast: float = 12.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`refine_edges` with the chroma (distance from grey in the opponent plane,
+    :func:`glory_vision.arena_balls.chroma`) as the score: 0 on any grey and proportional to
+    the coverage of a pixel mixing one colour with a grey floor, whatever that colour, so the
+    half-contrast line is the silhouette of a ball whose stripes have any colour (the arena's
+    balls, issue 26: one linear score cannot be equal on a blue shell and on red, yellow and
+    green stripes)."""
+    samp, d, offs = _radial_samples(bgr, pts, center, window)
+    s = samp.reshape(-1, 3).astype(np.float32)
+    x = s[:, 2] - 0.5 * (s[:, 1] + s[:, 0])
+    y = np.float32(math.sqrt(3.0) / 2.0) * (s[:, 1] - s[:, 0])
+    prof = np.sqrt(x * x + y * y).reshape(d.shape[0], -1)
+    return _edge_crossings(prof, pts, d, offs, min_contrast)
+
+
+def _radial_samples(
+    bgr: np.ndarray, pts: np.ndarray, center: np.ndarray, window: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """BGR samples (N, 2 window + 1, 3) along the radial lines through ``pts``, the unit
+    directions (N, 2) and the offsets (px) of the samples."""
     d = (pts - center).astype(np.float32)
     d /= np.maximum(np.sqrt((d * d).sum(axis=1)), 1e-9)[:, None]
     offs = np.arange(-window, window + 1, dtype=np.float32)
@@ -120,8 +152,13 @@ def refine_edges(
     sx = p32[:, 0:1] + offs * d[:, 0:1]
     sy = p32[:, 1:2] + offs * d[:, 1:2]
     samp = cv2.remap(bgr, sx, sy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    prof = samp.reshape(-1, 3).astype(np.float32) @ np.asarray(weights, dtype=np.float32)
-    prof = prof.reshape(sx.shape)
+    return samp, d, offs
+
+
+def _edge_crossings(
+    prof: np.ndarray, pts: np.ndarray, d: np.ndarray, offs: np.ndarray, min_contrast: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where each score profile (N, K), inside to outside, last crosses the mean of its ends."""
     inner = 0.5 * (prof[:, 0] + prof[:, 1])
     outer = 0.5 * (prof[:, -1] + prof[:, -2])
     mid = 0.5 * (inner + outer)

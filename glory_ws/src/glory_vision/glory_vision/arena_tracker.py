@@ -1,0 +1,491 @@
+"""Several balls in one frame (issue 26): every ball found, each given to its robot or to none.
+
+Per frame (:meth:`ArenaTracker.process`):
+
+1. **Detection**: the one-ball detector's full search (:class:`~glory_vision.detect.
+   BallDetector`, the coarse blobs then the cone fit of each), with a silhouette of every
+   saturated hue (the shell and any stripe colour) and the outline refined on the chroma
+   (one linear score cannot be equal on the shell and on every stripe colour).
+2. **Appearance** of each detection (:func:`disc_appearance`): the stripe pixels of its disc
+   (2 px inside the silhouette, not clipped (a channel >= 250), chroma >= 25, hue >= 40 deg
+   from the shell's, then eroded by 1 px so the stripes' edges, blended with the shell, go,
+   unless too few are left: noise breaks the stripes up);
+   the hue of their mean colour is compared with each robot's stripe hue. Verdict: IDENTIFIED
+   (one robot within ``max_hue_error_deg`` and the next ``min_hue_margin_deg`` further),
+   AMBIGUOUS (too few stripe pixels, or a hue between robots: the candidates are the robots
+   within ``ambiguous_hue_deg``), FOREIGN (a hue of no robot) or STRIPELESS (no stripes: a
+   blue decoy). Never pixel by pixel: a pixel's hue can be another robot's.
+3. **Assignment**: per robot a constant-velocity Kalman filter (the one-ball tracker's) and
+   its innovation gate. An IDENTIFIED detection may go to its robot only (in its gate, else
+   the robot's track restarts there: re-identified by appearance); an AMBIGUOUS one only to
+   a candidate robot whose gate holds it, and only when exactly one robot's gate does;
+   FOREIGN and STRIPELESS ones to none. The assignment is global (an exhaustive search over
+   the allowed pairs, <= 4 robots): most robots served, then the least total cost; two
+   detections never go to one robot, nor one to two. What no robot takes is reported in
+   :attr:`ArenaResult.unidentified`, never given.
+4. **States** per robot as the one-ball tracker's: TRACKING (measured), COASTING (at most
+   ``max_coast_frames`` without), LOST.
+
+Units: m, m/s, s, degrees for hues. No ROS imports.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import enum
+import math
+from typing import Any
+
+import cv2
+from glory_common.params import setting, validate_fields
+import numpy as np
+
+from .arena_balls import ArenaBalls, hue_deg, hue_distance_deg
+from .detect import BallDetector, Detection, DetectOptions
+from .tracker import ConstantVelocityKalman, TrackerOptions, TrackState
+
+__all__ = [
+    'AppearanceVerdict',
+    'ArenaResult',
+    'ArenaTracker',
+    'ArenaTrackerOptions',
+    'DiscAppearance',
+    'RobotTrack',
+    'UnidentifiedBall',
+    'disc_appearance',
+]
+
+CLIPPED = 250  # grey level from which a channel is clipped (a highlight: its hue is not paint)
+_KERNEL3 = np.ones((3, 3), np.uint8)
+# px: the silhouette closed at full resolution (a yellow stripe's edges, blended with the blue
+# shell, are nearly grey and would cut it); 4 px gaps bridged, two balls 5 cm apart are 9 px+
+CLOSE_PX = 5
+# BGR -> opponent plane (x = r - (g + b) / 2, y = sqrt(3) / 2 (g - b)): arena_balls.hue_deg
+_OPPONENT = np.array(
+    [[-0.5, -0.5, 1.0], [-math.sqrt(3.0) / 2.0, math.sqrt(3.0) / 2.0, 0.0]], np.float32
+)
+_BIG = 1e6  # cost of restarting a robot's track on a detection outside its gate
+
+
+class AppearanceVerdict(enum.Enum):
+    """What a detection's stripes say of its robot."""
+
+    IDENTIFIED = 'identified'  # one robot's stripe hue
+    AMBIGUOUS = 'ambiguous'  # between robots, or too few stripe pixels: motion may decide
+    FOREIGN = 'foreign'  # stripes of a hue that is no robot's
+    STRIPELESS = 'stripeless'  # no stripes: a blue decoy
+
+
+@dataclass(frozen=True)
+class ArenaTrackerOptions:
+    """Options of :class:`ArenaTracker`: the one-ball tracker's (filter, gate, states,
+    detection) and those of the appearance."""
+
+    tracker: TrackerOptions = field(
+        default_factory=lambda: TrackerOptions(
+            detect=DetectOptions(blue_hue=(0, 179), max_candidates=12)
+        )
+    )
+    min_stripe_pixels: int = setting(
+        25, 'fewer stripe pixels in a disc leave its robot to motion (AMBIGUOUS)', min=1
+    )
+    stripeless_share: float = setting(
+        0.002,
+        'a disc whose stripe pixels are fewer than this share of its pixels has no stripes '
+        '(STRIPELESS: a blue decoy, never given to a robot)',
+        min=0.0,
+        max=1.0,
+    )
+    max_hue_error_deg: float = setting(
+        30.0,
+        "a disc's stripe hue within this of one robot's can be that robot's",
+        unit='deg',
+        min=0.0,
+        max=180.0,
+    )
+    min_hue_margin_deg: float = setting(
+        12.0,
+        'IDENTIFIED: the second nearest robot hue at least this much further than the nearest',
+        unit='deg',
+        min=0.0,
+    )
+    ambiguous_hue_deg: float = setting(
+        45.0,
+        "AMBIGUOUS: the robots whose stripe hue is within this of the disc's are its "
+        'candidates; none: FOREIGN',
+        unit='deg',
+        min=0.0,
+        max=180.0,
+    )
+    stripe_min_chroma: float = setting(
+        25.0, 'a stripe pixel is at least this far from grey', unit='grey levels', min=0.0
+    )
+    shell_hue_gap_deg: float = setting(
+        40.0, "a stripe pixel's hue is at least this far from the shell's", unit='deg', min=0.0
+    )
+    disc_inset_px: float = setting(
+        3.0, "the disc's pixels are this far inside the silhouette", unit='px', min=0.0
+    )
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+
+
+@dataclass(frozen=True)
+class DiscAppearance:
+    """The stripes seen in one detection's disc.
+
+    Attributes:
+        verdict: see :class:`AppearanceVerdict`.
+        robot: the robot's index (0-based) when IDENTIFIED, else None.
+        candidates: indices of the robots the appearance allows (all when too few pixels).
+        hue_deg: hue of the stripe pixels' mean colour, deg (None without stripe pixels).
+        stripe_pixels: stripe pixels used; disc_pixels: pixels of the disc.
+    """
+
+    verdict: AppearanceVerdict
+    robot: int | None
+    candidates: tuple[int, ...]
+    hue_deg: float | None
+    stripe_pixels: int
+    disc_pixels: int
+
+
+@dataclass(frozen=True)
+class RobotTrack:
+    """One robot after a frame.
+
+    Attributes:
+        name: 'robot1' ...; state: TRACKING / COASTING / LOST.
+        position: (3,) centre in map (z = R), m; None when LOST. velocity: (2,) m/s or None.
+        confidence: 0..1 (the detection's shape confidence, halved when motion alone
+            identified it; halves per coasting frame; 0 when LOST).
+        identified_by: 'appearance', 'motion' or '' (no detection this frame).
+        detection: this frame's detection or None; appearance: its DiscAppearance or None.
+    """
+
+    name: str
+    state: TrackState
+    position: np.ndarray | None
+    velocity: np.ndarray | None
+    confidence: float
+    identified_by: str = ''
+    detection: Detection | None = field(default=None, repr=False)
+    appearance: DiscAppearance | None = None
+
+
+@dataclass(frozen=True)
+class UnidentifiedBall:
+    """A ball found that no robot took: its centre (3,) m, why, and its appearance."""
+
+    center: np.ndarray
+    reason: str
+    appearance: DiscAppearance
+    detection: Detection | None = field(default=None, repr=False)
+
+
+@dataclass(frozen=True)
+class ArenaResult:
+    """One frame: every robot (in the arena's order) and the balls given to none."""
+
+    stamp: float
+    robots: tuple[RobotTrack, ...]
+    unidentified: tuple[UnidentifiedBall, ...]
+    text: str = ''
+
+    def robot(self, name: str) -> RobotTrack:
+        """The track of robot ``name`` ('robot2')."""
+        for r in self.robots:
+            if r.name == name:
+                return r
+        raise ValueError(
+            f'{name!r}: no such robot; the robots are {[r.name for r in self.robots]}'
+        )
+
+
+def disc_appearance(
+    frame: np.ndarray,
+    center_px: tuple[float, float],
+    radius_px: float,
+    stripe_hues: np.ndarray,
+    shell_hue: float,
+    opt: ArenaTrackerOptions,
+) -> DiscAppearance:
+    """The stripes in the disc of radius ``radius_px`` - ``disc_inset_px`` about ``center_px``
+    (u, v) of a BGR ``frame``, against the robots' ``stripe_hues`` (deg) (module docstring)."""
+    u, v = center_px
+    r = radius_px - opt.disc_inset_px
+    h, w = frame.shape[:2]
+    if not (math.isfinite(u) and math.isfinite(v) and math.isfinite(r)) or r < 2:
+        return _verdict(None, 0, 0, stripe_hues, opt)
+    x0, y0 = max(0, int(u - r) - 1), max(0, int(v - r) - 1)
+    x1, y1 = min(w, int(u + r) + 2), min(h, int(v + r) + 2)
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return _verdict(None, 0, 0, stripe_hues, opt)
+    crop = frame[y0:y1, x0:x1]
+    disc = np.zeros(crop.shape[:2], np.uint8)
+    cv2.circle(disc, (int(round(u - x0)), int(round(v - y0))), int(r), 255, -1)
+    n_disc = cv2.countNonZero(disc)
+    xy = cv2.transform(crop.astype(np.float32), _OPPONENT)  # (x, y) of the opponent plane
+    x, y = xy[..., 0], xy[..., 1]
+    mag, hue = cv2.cartToPolar(x, y, angleInDegrees=True)
+    dh = np.abs(hue - np.float32(shell_hue))
+    gap = opt.shell_hue_gap_deg
+    far_from_shell = (dh >= gap) & (dh <= 360.0 - gap)
+    unclipped = cv2.inRange(crop, (0, 0, 0), (CLIPPED - 1,) * 3) > 0
+    stripe = unclipped & (mag >= opt.stripe_min_chroma) & far_from_shell & (disc > 0)
+    raw = stripe.astype(np.uint8)
+    core = cv2.erode(raw, _KERNEL3)  # the stripes' edges (blended with the shell) go
+    n = cv2.countNonZero(core)
+    if n < opt.min_stripe_pixels:  # noise breaks the stripes up: their pixels, edges too
+        core, n = raw, cv2.countNonZero(raw)
+    if n == 0:
+        return _verdict(None, 0, n_disc, stripe_hues, opt)
+    mean_x, mean_y = cv2.mean(xy, mask=core)[:2]
+    return _verdict(math.degrees(math.atan2(mean_y, mean_x)) % 360.0, n, n_disc, stripe_hues, opt)
+
+
+def _verdict(
+    hue: float | None, n: int, n_disc: int, stripe_hues: np.ndarray, opt: ArenaTrackerOptions
+) -> DiscAppearance:
+    everyone = tuple(range(len(stripe_hues)))
+    if n_disc == 0 or n < opt.stripeless_share * n_disc or (hue is None and n == 0):
+        return DiscAppearance(AppearanceVerdict.STRIPELESS, None, (), hue, n, n_disc)
+    if hue is None or n < opt.min_stripe_pixels:
+        return DiscAppearance(AppearanceVerdict.AMBIGUOUS, None, everyone, hue, n, n_disc)
+    d = hue_distance_deg(hue, stripe_hues)
+    order = np.argsort(d)
+    k = int(order[0])
+    second = float(d[order[1]]) if len(d) > 1 else 180.0
+    if d[k] <= opt.max_hue_error_deg and second - d[k] >= opt.min_hue_margin_deg:
+        return DiscAppearance(AppearanceVerdict.IDENTIFIED, k, (k,), hue, n, n_disc)
+    near = tuple(int(i) for i in np.nonzero(d <= opt.ambiguous_hue_deg)[0])
+    if not near:
+        return DiscAppearance(AppearanceVerdict.FOREIGN, None, (), hue, n, n_disc)
+    return DiscAppearance(AppearanceVerdict.AMBIGUOUS, None, near, hue, n, n_disc)
+
+
+class _Track:
+    """One robot's filter and state between frames."""
+
+    def __init__(self, opt: TrackerOptions) -> None:
+        self.kf = ConstantVelocityKalman(opt.meas_sigma, opt.accel_sigma)
+        self.state = TrackState.LOST
+        self.misses = 0
+        self.confidence = 0.0
+
+    def gate(self, det: Detection, opt: TrackerOptions) -> tuple[bool, float]:
+        y, _, d2 = self.kf.innovation(det.center)
+        return d2 <= opt.gate_chi2 or float(np.linalg.norm(y)) <= opt.gate_floor, d2
+
+
+class ArenaTracker:
+    """Tracks every robot of an arena in the frames of one camera (module docstring).
+
+    Args:
+        camera: ``glory_vision.camera.CameraModel``.
+        arena: the robots' appearances (``glory_vision.arena_balls.load_arena_balls()``,
+            ``.first(n)`` for n robots).
+        options: :class:`ArenaTrackerOptions`.
+    """
+
+    def __init__(
+        self, camera: Any, arena: ArenaBalls, options: ArenaTrackerOptions | None = None
+    ) -> None:
+        self.camera = camera
+        self.arena = arena
+        self.options = options or ArenaTrackerOptions()
+        ball = arena.appearances[0]
+        self.radius = float(ball.radius)
+        dopt = self.options.tracker.detect
+        self.detector = BallDetector(camera, ball, dopt, chroma_edges=True, close_px=CLOSE_PX)
+        # each robot's own linear edge score (equal on its shell and its stripes: no dip where
+        # a stripe meets the limb, which the chroma has) for the final fit of its ball
+        self._robot_detectors = [
+            BallDetector(camera, a, dopt, close_px=CLOSE_PX) for a in arena.appearances
+        ]
+        self._stripe_hues = np.array([float(hue_deg(a.stripe_bgr)) for a in arena.appearances])
+        self._shell_hue = float(hue_deg(ball.shell_bgr))
+        self._tracks = [_Track(self.options.tracker) for _ in arena.names]
+        self._stamp: float | None = None
+
+    def reset(self) -> None:
+        """Forget every track."""
+        for t in self._tracks:
+            t.state, t.misses, t.confidence = TrackState.LOST, 0, 0.0
+        self._stamp = None
+
+    def appearance_of(self, frame: np.ndarray, det: Detection) -> DiscAppearance:
+        """The stripes of detection ``det``'s disc in ``frame``."""
+        u, v = det.pixel
+        r = self.detector.expected_radius_px(det.center)
+        return disc_appearance(frame, (u, v), r, self._stripe_hues, self._shell_hue, self.options)
+
+    def process(self, frame: np.ndarray, stamp: float) -> ArenaResult:
+        """Process one BGR frame taken at ``stamp`` (s). Raises ImageFrameError on a bad frame."""
+        frame = self.detector.check_frame(frame)
+        topt = self.options.tracker
+        stamp = float(stamp)
+        text = ''
+        if self._stamp is not None:
+            dt = stamp - self._stamp
+            if not (0.0 <= dt <= topt.max_dt):
+                text = f'tracks restarted: {dt:.3f} s since the last frame'
+                self.reset()
+        dt = 0.0 if self._stamp is None else stamp - self._stamp
+        for t in self._tracks:
+            if t.state != TrackState.LOST:
+                t.kf.predict(dt)
+        dets, images = self._detect(frame)
+        looks = [self.appearance_of(frame, d) for d in dets]
+        pairs = self._allowed(dets, looks)
+        chosen = _assign(len(self._tracks), pairs)
+        robots = []
+        taken: dict[int, str] = {}
+        for i, t in enumerate(self._tracks):
+            j, how = chosen.get(i, (None, ''))
+            det = self._refit(images[j], i, dets[j]) if j is not None else None
+            if det is not None:
+                taken[j] = how
+                restart = t.state == TrackState.LOST or how == 'restart'
+                if restart:
+                    t.kf.init(det.center, topt.init_vel_sigma)
+                else:
+                    t.kf.update(det.center)
+                t.state, t.misses = TrackState.TRACKING, 0
+                t.confidence = det.shape_confidence * (0.5 if how == 'motion' else 1.0)
+            elif t.state != TrackState.LOST:
+                t.misses += 1
+                if t.misses > topt.max_coast_frames:
+                    t.state, t.confidence = TrackState.LOST, 0.0
+                else:
+                    t.state, t.confidence = TrackState.COASTING, t.confidence * 0.5
+            robots.append(self._robot_track(i, t, det, looks[j] if j is not None else None, how))
+        unidentified = tuple(
+            UnidentifiedBall(d.center.copy(), _reason(looks[j]), looks[j], d)
+            for j, d in enumerate(dets)
+            if j not in taken
+        )
+        self._stamp = stamp
+        return ArenaResult(stamp, tuple(robots), unidentified, text)
+
+    def _detect(self, frame: np.ndarray) -> tuple[list[Detection], list[np.ndarray]]:
+        """Every ball of the frame, and the image each was fitted in. The full search first;
+        then, when a track's gate holds none of them (its ball merged with a neighbour's
+        silhouette: the full search finds one ball of a merged blob), the found balls are
+        painted over with grey and the ball is fitted again in the track's predicted box (the
+        cut outline is fitted as an occluded ball's)."""
+        topt = self.options.tracker
+        dets = self.detector.detect_all(frame)
+        images = [frame] * len(dets)
+        missing = [
+            t
+            for t in self._tracks
+            if t.state != TrackState.LOST and not any(t.gate(d, topt)[0] for d in dets)
+        ]
+        if not (missing and dets):
+            return dets, images
+        erased = frame.copy()
+        for d in dets:
+            out = self.camera.sphere_outline(d.center, self.radius, n=48)
+            if np.all(np.isfinite(out)):
+                c = out.mean(axis=0)
+                grown = c + (out - c) * (1.0 + 3.0 / max(d.radius_px, 1.0))
+                cv2.fillPoly(erased, [np.round(grown).astype(np.int32)], (128, 128, 128))
+        for t in missing:
+            pred = np.array([t.kf.x[0], t.kf.x[1], self.radius])
+            box = self.detector.predicted_box(pred, topt.roi_margin_px)
+            if box[2] <= box[0] or box[3] <= box[1]:
+                continue
+            det = self.detector.fit_box(erased, box)
+            if det is not None and all(
+                float(np.linalg.norm(det.center - d.center)) > 0.05 for d in dets
+            ):
+                dets.append(det)
+                images.append(erased)
+        return dets, images
+
+    def _refit(self, frame: np.ndarray, i: int, det: Detection) -> Detection:
+        """``det`` fitted again with robot ``i``'s own edge score (its box grown by the ROI
+        margin); ``det`` itself if that fit fails or lands more than 2 cm away."""
+        m = int(self.options.tracker.detect.roi_margin_px) + 2
+        x0, y0, x1, y1 = det.box
+        box = (max(0, x0 - m), max(0, y0 - m), x1 + m, y1 + m)
+        box = (box[0], box[1], min(self.detector.width, box[2]), min(self.detector.height, box[3]))
+        again = self._robot_detectors[i].fit_box(frame, box)
+        if again is None or float(np.linalg.norm(again.center - det.center)) > 0.02:
+            return det
+        return again
+
+    def _robot_track(
+        self, i: int, t: _Track, det: Detection | None, look: DiscAppearance | None, how: str
+    ) -> RobotTrack:
+        name = self.arena.names[i]
+        if t.state == TrackState.LOST:
+            return RobotTrack(name, TrackState.LOST, None, None, 0.0)
+        pos = np.array([t.kf.x[0], t.kf.x[1], self.radius])
+        by = '' if det is None else ('motion' if how == 'motion' else 'appearance')
+        return RobotTrack(name, t.state, pos, t.kf.velocity, float(t.confidence), by, det, look)
+
+    def _allowed(
+        self, dets: list[Detection], looks: list[DiscAppearance]
+    ) -> dict[int, list[tuple[int, float, str]]]:
+        """Per robot the detections it may take: (detection index, cost, how)."""
+        topt = self.options.tracker
+        pairs: dict[int, list[tuple[int, float, str]]] = {i: [] for i in range(len(self._tracks))}
+        for j, (det, look) in enumerate(zip(dets, looks, strict=True)):
+            gates = {}
+            for i, t in enumerate(self._tracks):
+                if t.state != TrackState.LOST:
+                    ok, d2 = t.gate(det, topt)
+                    if ok:
+                        gates[i] = d2
+            if look.verdict == AppearanceVerdict.IDENTIFIED:
+                i = look.robot
+                if i in gates:
+                    pairs[i].append((j, gates[i], 'appearance'))
+                else:  # LOST, or far from its track: the appearance re-identifies it
+                    pairs[i].append((j, _BIG, 'restart'))
+            elif look.verdict == AppearanceVerdict.AMBIGUOUS and len(gates) == 1:
+                ((i, d2),) = gates.items()
+                if i in look.candidates:
+                    pairs[i].append((j, d2, 'motion'))
+        return pairs
+
+
+def _reason(look: DiscAppearance) -> str:
+    if look.verdict == AppearanceVerdict.STRIPELESS:
+        return 'no stripes (a blue object, not a robot)'
+    if look.verdict == AppearanceVerdict.FOREIGN:
+        return f"stripe hue {look.hue_deg:.0f} deg is no robot's"
+    if look.verdict == AppearanceVerdict.AMBIGUOUS:
+        if look.hue_deg is None or look.stripe_pixels < 1:
+            return "too few stripe pixels and not in exactly one robot's gate"
+        return (
+            f"stripe hue {look.hue_deg:.0f} deg between robots and not in exactly one robot's gate"
+        )
+    return 'its robot took a better detection'
+
+
+def _assign(
+    n_robots: int, pairs: dict[int, list[tuple[int, float, str]]]
+) -> dict[int, tuple[int, str]]:
+    """Robot -> (detection, how): the most robots served, then the least total cost; each
+    detection to one robot at most (exhaustive over the allowed pairs)."""
+    best: tuple[int, float, dict[int, tuple[int, str]]] = (0, 0.0, {})
+
+    def search(i: int, used: frozenset, served: int, cost: float, acc: dict) -> None:
+        nonlocal best
+        if i == n_robots:
+            if served > best[0] or (served == best[0] and cost < best[1]):
+                best = (served, cost, dict(acc))
+            return
+        search(i + 1, used, served, cost, acc)
+        for j, c, how in pairs.get(i, []):
+            if j not in used:
+                acc[i] = (j, how)
+                search(i + 1, used | {j}, served + 1, cost + c, acc)
+                del acc[i]
+
+    search(0, frozenset(), 0, 0.0, {})
+    return best[2]

@@ -1,0 +1,140 @@
+"""Seeded arena sequences for the arena tracker's tests and bench (issue 26).
+
+``crossing_paths``: two balls whose straight paths cross, timed so that their centres come
+exactly ``gap`` apart (default 2R + 5 cm) at the middle of the run, plus optional others
+kept away; each ball rolls without slip (its orientation follows its path). ``render_run``
+renders a run; ``score_run`` runs an :class:`~glory_vision.arena_tracker.ArenaTracker` over
+it and counts, against the truth: identity swaps (a robot's tracked position nearer another
+ball's true centre than its own, or a robot's detection that is another ball), frames with an
+unidentified detection, and the position errors of the TRACKING robots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Any
+
+from glory_common.rotations import quat_wxyz_to_matrix, rolling_rotation
+from glory_sim.render import OverheadRenderer, SceneBall
+from glory_vision.arena_tracker import ArenaTracker
+from glory_vision.tracker import TrackState
+import numpy as np
+
+__all__ = ['RunScore', 'crossing_paths', 'render_run', 'score_run']
+
+R = 0.29
+NEAR_GAP = 2 * R + 0.05  # m between centres: the issue's near pass (5 cm between shells)
+
+
+def _random_rotation(rng: np.random.Generator) -> np.ndarray:
+    q = rng.normal(size=4)
+    return quat_wxyz_to_matrix(q / np.linalg.norm(q))
+
+
+def crossing_paths(
+    seed: int,
+    n_frames: int = 60,
+    fps: float = 30.0,
+    n_balls: int = 2,
+    gap: float = NEAR_GAP,
+    speed: tuple[float, float] = (0.25, 0.5),
+) -> np.ndarray:
+    """Centres (n_frames, n_balls, 2), m: balls 0 and 1 on crossing straight paths, their
+    closest approach ``gap`` at the middle frame; further balls on paths at least ``gap``
+    from every other ball at every frame (drawn until they are). Seeded."""
+    rng = np.random.default_rng(seed)
+    t = (np.arange(n_frames) - (n_frames - 1) / 2.0) / fps
+    centre = np.array([rng.uniform(0.5, 1.1), rng.uniform(0.7, 1.7)])
+    th_a = rng.uniform(0, 2 * math.pi)
+    th_b = th_a + rng.uniform(0.5, math.pi - 0.5) * rng.choice([-1, 1])
+    u_a = rng.uniform(*speed) * np.array([math.cos(th_a), math.sin(th_a)])
+    u_b = rng.uniform(*speed) * np.array([math.cos(th_b), math.sin(th_b)])
+    w = u_a - u_b
+    a = 0.5 * gap * np.array([-w[1], w[0]]) / np.linalg.norm(w)  # perpendicular: closest at 0
+    out = np.zeros((n_frames, n_balls, 2))
+    out[:, 0] = centre + a + t[:, None] * u_a
+    out[:, 1] = centre - a + t[:, None] * u_b
+    for k in range(2, n_balls):
+        for _ in range(1000):
+            p0 = np.array([rng.uniform(-0.3, 1.9), rng.uniform(-0.3, 2.7)])
+            th = rng.uniform(0, 2 * math.pi)
+            u = rng.uniform(0.0, speed[1]) * np.array([math.cos(th), math.sin(th)])
+            path = p0 + t[:, None] * u
+            d = np.linalg.norm(out[:, :k] - path[:, None], axis=2)
+            inside = (path[:, 0] > -0.4) & (path[:, 0] < 2.0) & (path[:, 1] > -0.4)
+            if d.min() >= gap and np.all(inside & (path[:, 1] < 2.8)):
+                out[:, k] = path
+                break
+        else:
+            raise RuntimeError(f'seed {seed}: no room for ball {k}')
+    return out
+
+
+def render_run(
+    renderer: OverheadRenderer, appearances: list[Any], centres: np.ndarray, seed: int = 0
+) -> list[np.ndarray]:
+    """Frames of ``centres`` (n_frames, n_balls, 2): ball k with ``appearances[k]``, rolling
+    without slip from a seeded random orientation."""
+    rng = np.random.default_rng(seed + 1000)
+    rots = [_random_rotation(rng) for _ in range(centres.shape[1])]
+    frames = []
+    for f in range(centres.shape[0]):
+        if f > 0:
+            rots = [
+                rolling_rotation(centres[f, k] - centres[f - 1, k], R) @ rots[k]
+                for k in range(centres.shape[1])
+            ]
+        balls = [
+            SceneBall((*centres[f, k], R), rots[k], appearances[k])
+            for k in range(centres.shape[1])
+        ]
+        frames.append(renderer.render_balls(balls))
+    return frames
+
+
+@dataclass(frozen=True)
+class RunScore:
+    """What a run gave, against the truth (module docstring)."""
+
+    frames: int
+    swaps: int  # frames with a swap
+    unidentified_frames: int  # frames with at least one unidentified detection
+    errors: np.ndarray  # m, every TRACKING robot's position error, frame by frame
+    tracking: int  # robot-frames TRACKING
+    robot_frames: int  # robot-frames in the run
+
+    @property
+    def rms(self) -> float:
+        return float(np.sqrt(np.mean(self.errors**2))) if self.errors.size else math.nan
+
+
+def score_run(
+    tracker: ArenaTracker,
+    frames: list[np.ndarray],
+    centres: np.ndarray,
+    fps: float = 30.0,
+) -> RunScore:
+    """Run ``tracker`` over ``frames``; robot k is ball k (``centres`` (n_frames, n, 2))."""
+    swaps = unid = tracking = 0
+    errors = []
+    n = centres.shape[1]
+    for f, img in enumerate(frames):
+        res = tracker.process(img, f / fps)
+        swapped = False
+        for k, rob in enumerate(res.robots[:n]):
+            if rob.position is None:
+                continue
+            d = np.linalg.norm(centres[f] - rob.position[:2], axis=1)
+            if rob.detection is not None:
+                dd = np.linalg.norm(centres[f] - rob.detection.center[:2], axis=1)
+                if int(np.argmin(dd)) != k and dd.min() < R:
+                    swapped = True
+            if int(np.argmin(d)) != k and d.min() < R:
+                swapped = True
+            if rob.state == TrackState.TRACKING:
+                tracking += 1
+                errors.append(d[k])
+        swaps += swapped
+        unid += bool(res.unidentified)
+    return RunScore(len(frames), swaps, unid, np.array(errors), tracking, len(frames) * n)
