@@ -205,26 +205,31 @@ class ArenaResult:
 
 def disc_appearance(
     frame: np.ndarray,
-    center_px: tuple[float, float],
-    radius_px: float,
+    outline_px: np.ndarray,
     stripe_hues: np.ndarray,
     shell_hue: float,
     opt: ArenaTrackerOptions,
 ) -> DiscAppearance:
-    """The stripes in the disc of radius ``radius_px`` - ``disc_inset_px`` about ``center_px``
-    (u, v) of a BGR ``frame``, against the robots' ``stripe_hues`` (deg) (module docstring)."""
-    u, v = center_px
-    r = radius_px - opt.disc_inset_px
+    """The stripes inside the silhouette ``outline_px`` (N, 2) (u, v; the sphere's outline
+    through the camera model, an ellipse near the image corners) shrunk by ``disc_inset_px``,
+    in a BGR ``frame``, against the robots' ``stripe_hues`` (deg) (module docstring)."""
+    out = np.asarray(outline_px, dtype=np.float64).reshape(-1, 2)
     h, w = frame.shape[:2]
-    if not (math.isfinite(u) and math.isfinite(v) and math.isfinite(r)) or r < 2:
+    if out.shape[0] < 3 or not np.all(np.isfinite(out)):
         return _verdict(None, 0, 0, stripe_hues, opt)
-    x0, y0 = max(0, int(u - r) - 1), max(0, int(v - r) - 1)
-    x1, y1 = min(w, int(u + r) + 2), min(h, int(v + r) + 2)
+    c = out.mean(axis=0)
+    r_mean = float(np.linalg.norm(out - c, axis=1).mean())
+    if r_mean <= opt.disc_inset_px + 2:
+        return _verdict(None, 0, 0, stripe_hues, opt)
+    inner = c + (out - c) * (1.0 - opt.disc_inset_px / r_mean)
+    x0, y0 = (max(0, int(math.floor(v))) for v in inner.min(axis=0))
+    x1, y1 = int(math.ceil(inner[:, 0].max())) + 1, int(math.ceil(inner[:, 1].max())) + 1
+    x1, y1 = min(w, x1), min(h, y1)
     if x1 - x0 < 3 or y1 - y0 < 3:
         return _verdict(None, 0, 0, stripe_hues, opt)
     crop = frame[y0:y1, x0:x1]
     disc = np.zeros(crop.shape[:2], np.uint8)
-    cv2.circle(disc, (int(round(u - x0)), int(round(v - y0))), int(r), 255, -1)
+    cv2.fillPoly(disc, [np.round(inner - (x0, y0)).astype(np.int32)], 255)
     n_disc = cv2.countNonZero(disc)
     xy = cv2.transform(crop.astype(np.float32), _OPPONENT)  # (x, y) of the opponent plane
     x, y = xy[..., 0], xy[..., 1]
@@ -317,9 +322,8 @@ class ArenaTracker:
 
     def appearance_of(self, frame: np.ndarray, det: Detection) -> DiscAppearance:
         """The stripes of detection ``det``'s disc in ``frame``."""
-        u, v = det.pixel
-        r = self.detector.expected_radius_px(det.center)
-        return disc_appearance(frame, (u, v), r, self._stripe_hues, self._shell_hue, self.options)
+        out = self.camera.sphere_outline(det.center, self.radius, n=48)
+        return disc_appearance(frame, out, self._stripe_hues, self._shell_hue, self.options)
 
     def process(self, frame: np.ndarray, stamp: float) -> ArenaResult:
         """Process one BGR frame taken at ``stamp`` (s). Raises ImageFrameError on a bad frame."""
