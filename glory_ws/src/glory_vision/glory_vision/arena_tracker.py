@@ -2,19 +2,24 @@
 
 Per frame (:meth:`ArenaTracker.process`):
 
-1. **Detection**: the one-ball detector's full search (:class:`~glory_vision.detect.
-   BallDetector`, the coarse blobs then the cone fit of each), with a silhouette of every
-   saturated hue (the shell and any stripe colour) and the outline refined on the chroma
-   (one linear score cannot be equal on the shell and on every stripe colour).
+1. **Detection**: each track's predicted box first, fitted with its robot's own linear edge
+   score (:class:`~glory_vision.detect.BallDetector` of its ball), kept if in its gate;
+   then the one-ball detector's full search (coarse blobs, then the cone fit of each),
+   skipping the blobs found, with a silhouette of every saturated hue (the shell and any
+   stripe colour) closed at full resolution and the outline refined on the chroma (one
+   linear score cannot be equal on the shell and on every stripe colour); a ball taken by a
+   robot is then fitted again with that robot's score. A track whose gate holds no ball (its
+   ball merged with a neighbour's silhouette) is fitted again with the balls found painted
+   grey.
 2. **Appearance** of each detection (:func:`disc_appearance`): the stripe pixels of its disc
-   (2 px inside the silhouette, not clipped (a channel >= 250), chroma >= 25, hue >= 40 deg
-   from the shell's, then eroded by 1 px so the stripes' edges, blended with the shell, go,
-   unless too few are left: noise breaks the stripes up);
-   the hue of their mean colour is compared with each robot's stripe hue. Verdict: IDENTIFIED
-   (one robot within ``max_hue_error_deg`` and the next ``min_hue_margin_deg`` further),
-   AMBIGUOUS (too few stripe pixels, or a hue between robots: the candidates are the robots
-   within ``ambiguous_hue_deg``), FOREIGN (a hue of no robot) or STRIPELESS (no stripes: a
-   blue decoy). Never pixel by pixel: a pixel's hue can be another robot's.
+   (3 px inside the sphere's outline; not clipped (a channel >= 250), chroma >= 25, hue
+   >= 40 deg from the shell's; eroded by 1 px so the stripes' edges, blended with the
+   shell, go, unless too few are left: noise breaks the stripes up); the hue of their mean
+   colour is compared with each robot's stripe hue. Verdict: IDENTIFIED (one robot within
+   ``max_hue_error_deg`` and the next ``min_hue_margin_deg`` further), AMBIGUOUS (too few
+   stripe pixels, or a hue between robots: the candidates are the robots within
+   ``ambiguous_hue_deg``), FOREIGN (a hue of no robot) or STRIPELESS (no stripes: a blue
+   decoy). Never pixel by pixel: a pixel's hue can be another robot's.
 3. **Assignment**: per robot a constant-velocity Kalman filter (the one-ball tracker's) and
    its innovation gate. An IDENTIFIED detection may go to its robot only (in its gate, else
    the robot's track restarts there: re-identified by appearance); an AMBIGUOUS one only to
@@ -26,7 +31,10 @@ Per frame (:meth:`ArenaTracker.process`):
 4. **States** per robot as the one-ball tracker's: TRACKING (measured), COASTING (at most
    ``max_coast_frames`` without), LOST.
 
-Units: m, m/s, s, degrees for hues. No ROS imports.
+Units: m, m/s, s, degrees for hues. No ROS imports. Over 500 lines because the appearance
+verdict, the assignment and the tracks are one decision (each rule above refers to the
+others' outcome) and their types are its result; the detection itself is
+:mod:`glory_vision.detect`'s.
 """
 
 from __future__ import annotations
@@ -312,6 +320,7 @@ class ArenaTracker:
         self._stripe_hues = np.array([float(hue_deg(a.stripe_bgr)) for a in arena.appearances])
         self._shell_hue = float(hue_deg(ball.shell_bgr))
         self._tracks = [_Track(self.options.tracker) for _ in arena.names]
+        self._focal = float(math.sqrt(camera.K[0, 0] * camera.K[1, 1]))
         self._stamp: float | None = None
 
     def reset(self) -> None:
@@ -340,7 +349,7 @@ class ArenaTracker:
         for t in self._tracks:
             if t.state != TrackState.LOST:
                 t.kf.predict(dt)
-        dets, images = self._detect(frame)
+        dets, images, owners = self._detect(frame)
         looks = [self.appearance_of(frame, d) for d in dets]
         pairs = self._allowed(dets, looks)
         chosen = _assign(len(self._tracks), pairs)
@@ -348,7 +357,9 @@ class ArenaTracker:
         taken: dict[int, str] = {}
         for i, t in enumerate(self._tracks):
             j, how = chosen.get(i, (None, ''))
-            det = self._refit(images[j], i, dets[j]) if j is not None else None
+            det = None
+            if j is not None:
+                det = dets[j] if owners[j] == i else self._refit(images[j], i, dets[j])
             if det is not None:
                 taken[j] = how
                 restart = t.state == TrackState.LOST or how == 'restart'
@@ -373,14 +384,37 @@ class ArenaTracker:
         self._stamp = stamp
         return ArenaResult(stamp, tuple(robots), unidentified, text)
 
-    def _detect(self, frame: np.ndarray) -> tuple[list[Detection], list[np.ndarray]]:
-        """Every ball of the frame, and the image each was fitted in. The full search first;
-        then, when a track's gate holds none of them (its ball merged with a neighbour's
-        silhouette: the full search finds one ball of a merged blob), the found balls are
-        painted over with grey and the ball is fitted again in the track's predicted box (the
-        cut outline is fitted as an occluded ball's)."""
+    def _detect(
+        self, frame: np.ndarray
+    ) -> tuple[list[Detection], list[np.ndarray], list[int | None]]:
+        """Every ball of the frame, the image each was fitted in and the robot whose edge
+        score fitted it (None: the chroma). First each track's predicted box, with its robot's
+        own score (a ball kept if in its gate); then the full search, skipping the blobs
+        already found; then, when a track's gate still holds none (its ball merged with a
+        neighbour's silhouette: the full search finds one ball of a merged blob), the found
+        balls are painted over with grey and the ball is fitted again in the track's
+        predicted box (the cut outline is fitted as an occluded ball's)."""
         topt = self.options.tracker
-        dets = self.detector.detect_all(frame)
+        dets: list[Detection] = []
+        owners: list[int | None] = []
+        for i, t in enumerate(self._tracks):
+            if t.state == TrackState.LOST:
+                continue
+            box = self._track_box(t)
+            if box[2] <= box[0] or box[3] <= box[1]:
+                continue
+            det = self._robot_detectors[i].fit_box(frame, box)
+            if det is not None and t.gate(det, topt)[0] and _new(det, dets):
+                dets.append(det)
+                owners.append(i)
+        for box in self.detector.candidates(frame):
+            u, v = 0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])
+            if any(d.box[0] <= u < d.box[2] and d.box[1] <= v < d.box[3] for d in dets):
+                continue  # a ball found in its track's box
+            det = self.detector.fit_box(frame, box)
+            if det is not None and _new(det, dets):
+                dets.append(det)
+                owners.append(None)
         images = [frame] * len(dets)
         missing = [
             t
@@ -388,7 +422,7 @@ class ArenaTracker:
             if t.state != TrackState.LOST and not any(t.gate(d, topt)[0] for d in dets)
         ]
         if not (missing and dets):
-            return dets, images
+            return dets, images, owners
         erased = frame.copy()
         for d in dets:
             out = self.camera.sphere_outline(d.center, self.radius, n=48)
@@ -402,12 +436,23 @@ class ArenaTracker:
             if box[2] <= box[0] or box[3] <= box[1]:
                 continue
             det = self.detector.fit_box(erased, box)
-            if det is not None and all(
-                float(np.linalg.norm(det.center - d.center)) > 0.05 for d in dets
-            ):
+            if det is not None and _new(det, dets):
                 dets.append(det)
                 images.append(erased)
-        return dets, images
+                owners.append(None)
+        return dets, images, owners
+
+    def _track_box(self, t: _Track) -> tuple[int, int, int, int]:
+        """The pixel box of a track's predicted silhouette grown by the ROI margin and three
+        predicted standard deviations (as the one-ball tracker's after a miss)."""
+        pred = np.array([t.kf.x[0], t.kf.x[1], self.radius])
+        P = t.kf.P
+        lam = float(np.linalg.eigvalsh(P[:2, :2])[-1])
+        L = float(np.linalg.norm(pred - self.camera.position))
+        sig_px = 3.0 * math.sqrt(max(lam, 0.0)) * self._focal / max(L, 1e-3)
+        return self.detector.predicted_box(
+            pred, self.options.tracker.roi_margin_px + min(sig_px, 200.0)
+        )
 
     def _refit(self, frame: np.ndarray, i: int, det: Detection) -> Detection:
         """``det`` fitted again with robot ``i``'s own edge score (its box grown by the ROI
@@ -455,6 +500,11 @@ class ArenaTracker:
                 if i in look.candidates:
                     pairs[i].append((j, d2, 'motion'))
         return pairs
+
+
+def _new(det: Detection, dets: list[Detection]) -> bool:
+    """``det`` is not one of ``dets`` (no centre within 5 cm)."""
+    return all(float(np.linalg.norm(det.center - d.center)) > 0.05 for d in dets)
 
 
 def _reason(look: DiscAppearance) -> str:
