@@ -31,7 +31,10 @@ the top-left pixel at (0, 0)).
 The masks and edges are in :mod:`glory_vision.segment`, the cone fit in
 :mod:`glory_vision.cone_fit`, the options (:class:`DetectOptions`, each threshold next to its
 range), the outcomes (:class:`DetectStatus`, the check that refused a blob) and the result
-(:class:`Detection`) in :mod:`glory_vision.detection`.
+(:class:`Detection`) in :mod:`glory_vision.detection`. Over 500 lines because the detector
+class holds the one pipeline above, which both trackers share (the one-ball tracker and the
+arena tracker's chroma edges and closing, issue 26): split, its steps would pass their state
+between modules.
 """
 
 from __future__ import annotations
