@@ -26,7 +26,8 @@ from glory_common.single_publisher import Publisher, SinglePublisherGate, qualif
 NAME_CHECK_ENV = 'GLORY_NAME_CHECK_S'
 CHECKED_ENV = 'GLORY_NAMES_CHECKED'
 NAME_CHECK_S = 1.5  # s of discovery before a graph or a node starts (see docs/missions.md)
-SETTLE_S = 0.3  # s more, once a name was found, to find the others
+SETTLE_S = 0.5  # s without a new name, once one was found, before the others are given up
+SETTLE_MAX_S = 3.0  # s after the first find at most
 
 
 class NameTakenError(RuntimeError):
@@ -63,23 +64,34 @@ def nodes_found(
     window: float,
     count_self: bool = False,
     clock: Callable[[], float] = time.monotonic,
+    sleep: Callable[[float], None] = time.sleep,
 ) -> list[str]:
     """Which ``wanted`` fully qualified names are on the domain within ``window`` s (sorted).
 
-    ``count_self``: ``node`` itself bears one of the names (a node's own check): the name
-    counts as found only when it is there twice.
+    Once one is found, the others are looked for until none was added for ``SETTLE_S`` s
+    (every wanted name found ends it at once; at most ``SETTLE_MAX_S`` s after the first
+    find): on a loaded machine a graph's participants are discovered one by one, seconds
+    apart, and the refusal names them all. ``count_self``: ``node`` itself bears one of the
+    names (a node's own check): the name counts as found only when it is there twice.
     """
     wanted = set(wanted)
     deadline = clock() + window
-    settle: float | None = None
+    first: float | None = None
+    changed = 0.0
+    found: set[str] = set()
     while True:
-        found = _found(node, wanted, count_self)
+        now_found = _found(node, wanted, count_self)
         now = clock()
-        if found and settle is None:
-            settle = min(deadline, now + SETTLE_S)
-        if now >= (settle if settle is not None else deadline):
+        if now_found != found:
+            found, changed = now_found, now
+            if found and first is None:
+                first = now
+        if first is None:
+            if now >= deadline:
+                return []
+        elif found == wanted or now - changed >= SETTLE_S or now - first >= SETTLE_MAX_S:
             return sorted(found)
-        time.sleep(0.05)
+        sleep(0.05)
 
 
 def _found(node: Node, wanted: set[str], count_self: bool) -> set[str]:
