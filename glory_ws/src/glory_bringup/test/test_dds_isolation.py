@@ -199,7 +199,9 @@ def test_a_participant_on_the_lab_network_sees_nothing_and_moves_nothing(station
     moved = max(math.hypot(r['x'] - start['x'], r['y'] - start['y']) for r in during)
     assert moved < 1e-3, f'the ball moved {moved:.4f} m during the intrusion'
     phases = {r['phase'] for r in probe.records('status', since=t0)}
-    assert phases == {0}, f'planner phases during the intrusion: {phases}'  # IDLE only
+    # IDLE, or HOLDING when the pose stream paused over 0.15 s on a loaded machine (CI): never
+    # a phase of a goal (ACCELERATING and after), so the intruder's goal never came
+    assert phases <= {0, 5} and 0 in phases, f'planner phases during the intrusion: {phases}'
 
 
 def test_the_graph_s_own_goal_still_works(station: Station):
