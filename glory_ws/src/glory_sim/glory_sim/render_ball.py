@@ -14,11 +14,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import TYPE_CHECKING
 
 from glory_vision.ball import BallAppearance
 import numpy as np
 
 from .render_options import RenderOptions
+
+if TYPE_CHECKING:  # render.py imports this module
+    from .render import CameraGeometry
 
 __all__ = ['CELL', 'RenderView', 'ball_box', 'draw_ball', 'paint_shadows', 'shadow_cover']
 
@@ -29,10 +33,10 @@ Box = tuple[int, int, int, int]  # u0, v0, u1, v1 (end-exclusive) pixels
 
 @dataclass(frozen=True)
 class RenderView:
-    """What drawing a ball needs of its renderer (read-only arrays, see
-    :class:`glory_sim.render.CameraGeometry` for the ray fields).
+    """What drawing a ball needs of its renderer (read-only arrays).
 
-    origin: (3,) camera optical centre in map, m; width, height: image size, px; options:
+    origin: (3,) camera optical centre in map, m; width, height: image size, px; geometry:
+    the camera's rays (:class:`glory_sim.render.CameraGeometry`); options:
     the renderer's options; floor_albedo (H, W) float32 and vignette (H, W) float32 or None:
     of the cached floor; floor_light: the floor's light factor under full light.
     """
@@ -40,12 +44,7 @@ class RenderView:
     origin: np.ndarray
     width: int
     height: int
-    rays: np.ndarray
-    pixel_angle: float
-    cell_rays: np.ndarray
-    cell_radius: float
-    cell_floor: np.ndarray
-    cell_floor_radius: float
+    geometry: CameraGeometry
     options: RenderOptions
     floor_albedo: np.ndarray
     vignette: np.ndarray | None
@@ -90,11 +89,11 @@ def ball_box(view: RenderView, c: np.ndarray, radius: float) -> Box | None:
     r = radius
     if L <= r * 1.0001:
         return None
-    ang = math.asin(r / L) + view.cell_radius
+    ang = math.asin(r / L) + view.geometry.cell_radius
     if ang >= math.pi:
-        cells = np.ones(view.cell_rays.shape[:2], dtype=bool)
+        cells = np.ones(view.geometry.cell_rays.shape[:2], dtype=bool)
     else:
-        cells = view.cell_rays @ (v / L) >= math.cos(ang)
+        cells = view.geometry.cell_rays @ (v / L) >= math.cos(ang)
     return cells_to_box(view, cells)
 
 
@@ -111,16 +110,16 @@ def shadow_cover(view: RenderView, c: np.ndarray, radius: float) -> tuple[Box, n
     horiz = np.linalg.norm(light[:2])
     e_par = light[:2] / horiz if horiz > 1e-9 else np.array([1.0, 0.0])
     e_perp = np.array([-e_par[1], e_par[0]])
-    grow = view.cell_floor_radius + opt.shadow_softness + 0.01
+    grow = view.geometry.cell_floor_radius + opt.shadow_softness + 0.01
     a, b = r / light[2] + grow, r + grow
-    rel = view.cell_floor - s
+    rel = view.geometry.cell_floor - s
     with np.errstate(invalid='ignore'):
         cells = ((rel @ e_par) / a) ** 2 + ((rel @ e_perp) / b) ** 2 <= 1.0
     box = cells_to_box(view, cells)
     if box is None:
         return None
     u0, v0, u1, v1 = box
-    d = view.rays[v0:v1, u0:u1].astype(np.float64)
+    d = view.geometry.rays[v0:v1, u0:u1].astype(np.float64)
     o = view.origin
     dz = d[..., 2]
     floor_hit = dz < -1e-9
@@ -132,7 +131,7 @@ def shadow_cover(view: RenderView, c: np.ndarray, radius: float) -> tuple[Box, n
     along = fx * light[0] + fy * light[1] + fz * light[2]
     dist2 = fx * fx + fy * fy + fz * fz - along * along
     dist = np.sqrt(np.maximum(dist2, 0.0))
-    foot = t * view.pixel_angle / np.maximum(-dz, 1e-3)
+    foot = t * view.geometry.pixel_angle / np.maximum(-dz, 1e-3)
     soft = np.maximum(opt.shadow_softness, foot)
     sh = np.clip((r - dist) / soft + 0.5, 0.0, 1.0) * (along < 0) * floor_hit
     if not np.any(sh > 0):
@@ -181,7 +180,7 @@ def draw_ball(
     u0, v0, u1, v1 = box
     opt = view.options
     r = ball.radius
-    d = view.rays[v0:v1, u0:u1]
+    d = view.geometry.rays[v0:v1, u0:u1]
     oc = (view.origin - c).astype(np.float32)
     L = float(np.linalg.norm(oc))
     b = d @ oc  # (h, w): d . (O - C)
@@ -190,7 +189,7 @@ def draw_ball(
     theta_s = math.asin(r / L)
     if opt.antialias:
         g = _grad_mag(theta)
-        g = np.maximum(g, 0.25 * view.pixel_angle)
+        g = np.maximum(g, 0.25 * view.geometry.pixel_angle)
         cov = _ramp((theta_s - theta) / g)
     else:
         cov = (theta <= theta_s).astype(np.float32)
