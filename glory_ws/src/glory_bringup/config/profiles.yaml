@@ -16,6 +16,11 @@
 # Simulated profiles: every node but the simulator runs on the simulator's /clock
 # (use_sim_time: true); its stamps are simulated time (docs/topics.md, "Time").
 # commander: the one node whose motor commands the simulator / the radio bridge execute.
+# per_robot: true (an arena, issue 26 phase B; glory_bringup/arena_roster.py): the node runs
+# once per robot robot1 .. robotN (N: the profile variable robots, --set robots=N, 1..4) as
+# robotK.<name> (its log prefix and --param robotK.<name>.key:=value target; --param
+# <name>.key:=value reaches every robot's) under -r __ns:=/robotK; ${robot} is robotK inside
+# it only; ${arena_robots} ([robot1, robot2, ...]) in every node of the profile.
 
 # Scheduling classes (glory_bringup/scheduling.py): nice is an increment to the runner's own
 # niceness (a negative one needs root or CAP_SYS_NICE); policy rr or fifo with a priority is a
@@ -253,6 +258,37 @@ profiles:
         enabled: '${viewer}'
         respawn: true
         respawn_limit: 20
+
+  # Several robots in one arena (issue 26 phase B; docs/missions.md, "Arena"): one simulator
+  # of every ball with one overhead camera, one tracker of every ball, and one planner per
+  # robot in /robotK (the simulator executes robot K's commands from /robotK/glory_planner
+  # only). Starting positions and per-robot physics: glory_sim/config/arena.yaml.
+  arena:
+    description: >-
+      N robots in one arena (--set robots=N, 1..4, default 3): arena simulator + arena
+      tracker (shared) + one planner per robot under /robotK
+    variables:
+      robots: '3'            # how many robots: robot1 .. robotN (--set robots=2)
+    nodes:
+      - name: arena_sim
+        package: glory_sim
+        script: arena_sim_node.py
+        node: glory_arena_sim
+        scheduling: robot
+        params: {arena_robots: '${arena_robots}'}
+      - name: arena_tracker
+        package: glory_vision
+        script: arena_tracker_node.py
+        node: glory_arena_tracker
+        scheduling: vision
+        params: {arena_robots: '${arena_robots}', use_sim_time: true}
+      - name: planner
+        package: glory_planner
+        script: planner_node.py
+        node: glory_planner
+        scheduling: command
+        per_robot: true
+        params: {arena_robots: '${arena_robots}', use_sim_time: true}
 
   tracker:
     description: >-

@@ -6,7 +6,8 @@ line adds (:class:`LaunchOptions`: namespace, ``--param`` overrides, ``--set`` v
 placeholders substituted, its package's ROS params files (``auto``: every file of
 ``config/`` that holds ``ros__parameters``), the profile's ``params`` and the overrides as
 ``-p`` (later wins, as rcl applies them), and ``-r __ns:=``; with it the ROS node's fully
-qualified name (checked on the domain before the graph starts) and its scheduling class.
+qualified name (checked on the domain before the graph starts) and its scheduling class. A
+``per_robot`` node of an arena profile is one command per robot (glory_bringup.arena_roster).
 """
 
 from __future__ import annotations
@@ -18,9 +19,20 @@ import re
 import sys
 from typing import Any
 
+from glory_common.arena_names import robot_names
 from glory_common.params import RUNNER_NODE_ENV
 import yaml
 
+from .arena_roster import (
+    ARENA_VAR,
+    ROBOT_VAR,
+    RobotCopy,
+    arena_text,
+    check_target,
+    copy_name,
+    expand,
+    robot_count,
+)
 from .profiles import (
     NodeSpec,
     Profile,
@@ -124,11 +136,18 @@ def substitute(text: str, variables: Mapping[str, str], where: str) -> str:
     return _PLACEHOLDER.sub(repl, text)
 
 
-def _substitute_any(value: Any, variables: Mapping[str, str], where: str) -> Any:
+def _substitute_any(
+    value: Any, variables: Mapping[str, str], where: str, lists: Mapping[str, list] | None = None
+) -> Any:
+    """``substitute`` through lists; a string that is one placeholder of ``lists`` alone
+    (``'${arena_robots}'``) becomes that list (a string-array parameter)."""
     if isinstance(value, str):
+        whole = _PLACEHOLDER.fullmatch(value)
+        if whole and lists and whole.group(1) in lists:
+            return list(lists[whole.group(1)])
         return substitute(value, variables, where)
     if isinstance(value, list):
-        return [_substitute_any(v, variables, where) for v in value]
+        return [_substitute_any(v, variables, where, lists) for v in value]
     return value
 
 
@@ -149,57 +168,85 @@ def build_commands(
     variables.update(options.variables)
     variables.update(pty_paths or {})
     variables['ns'] = ns
-    for node in options.overrides:
-        if node not in {n.name for n in profile.nodes}:
-            raise ProfileError(f'--param: profile {profile.name!r} has no node {node!r}')
-    for node in options.respawn:
-        if node not in {n.name for n in profile.nodes}:
-            raise ProfileError(f'--respawn: profile {profile.name!r} has no node {node!r}')
-    commands = []
+    count = robot_count(profile, variables)
+    copies = expand(profile, count)
+    lists: dict[str, list] = {}
+    if count:
+        lists[ARENA_VAR] = list(robot_names(count))
+        variables[ARENA_VAR] = arena_text(lists[ARENA_VAR])
+    for name in options.overrides:
+        check_target(name, profile, f'--param {name}.KEY', count or None)
+    for name in options.respawn:
+        check_target(name, profile, f'--respawn {name}', count or None)
     base = profile.source.parent if profile.source else Path.cwd()
-    for spec in profile.nodes:
-        where = f'profile {profile.name!r}, node {spec.name!r}'
-        enabled = substitute(spec.enabled, variables, where).strip().lower()
-        if enabled not in ('on', 'off', 'true', 'false'):
-            raise ProfileError(f'{where}: enabled is {enabled!r}; use on or off')
-        if enabled in ('off', 'false'):
-            continue
-        if spec.package:
-            scripts_dir, config_dir = package_dir(spec.package, src_root)
-        else:
-            scripts_dir = config_dir = base
-        script = Path(substitute(spec.script, variables, where))
-        script = script if script.is_absolute() else scripts_dir / script
-        if check_files and not script.is_file():
-            raise ProfileError(f'{where}: entry script {script} does not exist')
-        argv = [options.python, str(script)]
-        argv += [substitute(a, variables, where) for a in spec.args]
-        if spec.ros_args:
-            ros: list[str] = []
-            for f in _params_files(spec, config_dir, where):
-                ros += ['--params-file', str(f)]
-            params = {k: _substitute_any(v, variables, where) for k, v in spec.params.items()}
-            for key, value in params.items():
-                ros += ['-p', f'{key}:={format_param(value)}']
-            for key, value in options.overrides.get(spec.name, {}).items():
-                ros += ['-p', f'{key}:={value}']
-            if ns:
-                ros += ['-r', f'__ns:={ns}']
-            if ros:
-                argv += ['--ros-args', *ros]
-        elif options.overrides.get(spec.name):
-            raise ProfileError(f'{where}: is not a ROS node; --param does not apply')
-        env = {
-            RUNNER_NODE_ENV: spec.name,
-            **{k: substitute(v, variables, where) for k, v in spec.env.items()},
-        }
-        respawn = spec.respawn
-        if spec.name in options.respawn:
-            respawn = (respawn or Respawn()) if options.respawn[spec.name] else None
-        node = f'{ns}/{spec.node}' if spec.node else ''
-        sched = profile.classes[spec.scheduling]
-        commands.append(Command(spec.name, tuple(argv), env, spec.on_exit, respawn, node, sched))
+    commands = []
+    for copy in copies:
+        own = {**variables, ROBOT_VAR: copy.robot} if copy.robot else variables
+        command = _command(profile, copy, options, own, lists, src_root, base, check_files)
+        if command is not None:
+            commands.append(command)
     return commands
+
+
+def _command(
+    profile: Profile,
+    copy: RobotCopy,
+    options: LaunchOptions,
+    variables: Mapping[str, str],
+    lists: Mapping[str, list],
+    src_root: Path,
+    base: Path,
+    check_files: bool,
+) -> Command | None:
+    """One process of the profile (None: it is not enabled)."""
+    spec = copy.spec
+    where = f'profile {profile.name!r}, node {copy.name!r}'
+    enabled = substitute(spec.enabled, variables, where).strip().lower()
+    if enabled not in ('on', 'off', 'true', 'false'):
+        raise ProfileError(f'{where}: enabled is {enabled!r}; use on or off')
+    if enabled in ('off', 'false'):
+        return None
+    if spec.package:
+        scripts_dir, config_dir = package_dir(spec.package, src_root)
+    else:
+        scripts_dir = config_dir = base
+    script = Path(substitute(spec.script, variables, where))
+    script = script if script.is_absolute() else scripts_dir / script
+    if check_files and not script.is_file():
+        raise ProfileError(f'{where}: entry script {script} does not exist')
+    ns = copy.namespace(variables['ns'])
+    # every robot's overrides (planner.key), then this robot's own (robot2.planner.key)
+    overrides = dict(options.overrides.get(spec.name, {}))
+    if copy.robot:
+        overrides.update(options.overrides.get(copy.name, {}))
+    argv = [options.python, str(script)]
+    argv += [substitute(a, variables, where) for a in spec.args]
+    if spec.ros_args:
+        ros: list[str] = []
+        for f in _params_files(spec, config_dir, where):
+            ros += ['--params-file', str(f)]
+        for key, value in spec.params.items():
+            value = _substitute_any(value, variables, where, lists)
+            ros += ['-p', f'{key}:={format_param(value)}']
+        for key, value in overrides.items():
+            ros += ['-p', f'{key}:={value}']
+        if ns:
+            ros += ['-r', f'__ns:={ns}']
+        if ros:
+            argv += ['--ros-args', *ros]
+    elif overrides:
+        raise ProfileError(f'{where}: is not a ROS node; --param does not apply')
+    env = {
+        RUNNER_NODE_ENV: copy.name,
+        **{k: substitute(v, variables, where) for k, v in spec.env.items()},
+    }
+    respawn = spec.respawn
+    for target in (spec.name, copy_name(copy.robot, spec.name)):  # the robot's own wins
+        if target in options.respawn:
+            respawn = (respawn or Respawn()) if options.respawn[target] else None
+    node = f'{ns}/{spec.node}' if spec.node else ''
+    sched = profile.classes[spec.scheduling]
+    return Command(copy.name, tuple(argv), env, spec.on_exit, respawn, node, sched)
 
 
 def _params_files(spec: NodeSpec, config_dir: Path, where: str) -> list[Path]:

@@ -1,8 +1,9 @@
 """SROS2 enclaves of the graph (issue 29, DDS security on the docker path). No rclpy.
 
 Every node of a profile runs in its own enclave ``/glory/<node>`` (``/glory/planner``,
-``/glory/tracker``, ...), and every other Glory tool (``mission.py``, ``ros2``) in
-``/glory/tools``. With ``ROS_SECURITY_ENABLE=true`` the runner gives each child its enclave
+``/glory/tracker``, ...; robot K's planner of an arena ``/glory/robotK/planner``), and every
+other Glory tool (``mission.py``, ``ros2``) in ``/glory/tools``. With
+``ROS_SECURITY_ENABLE=true`` the runner gives each child its enclave
 (``ROS_SECURITY_ENCLAVE_OVERRIDE``) unless the profile sets one; the docker entrypoint makes the
 keystore and the enclaves (``ros2 security create_keystore`` / ``create_enclave``) from
 :func:`enclave_names`, which it reads with ``python3 -m glory_bringup.enclaves PROFILES_YAML``.
@@ -16,6 +17,9 @@ from dataclasses import replace
 from pathlib import Path
 import sys
 
+from glory_common.arena_names import MAX_ROBOTS, robot_names
+
+from .arena_roster import copy_name
 from .command_lines import Command
 from .profiles import Profile, load_profiles
 
@@ -35,13 +39,19 @@ ENCLAVE_FILES = (
 
 
 def enclave_of(node: str) -> str:
-    """The enclave of a profile's node: ``/glory/<node>``."""
-    return f'{ROOT}/{node}'
+    """The enclave of a profile's node: ``/glory/<node>``; robot K's copy of a per-robot node
+    (``robot2.planner``, arena_roster) ``/glory/robot2/planner``."""
+    return f'{ROOT}/{node.replace(".", "/")}'
 
 
 def enclave_names(profiles: Iterable[Profile]) -> list[str]:
-    """Every enclave the graph's processes use: one per node name of ``profiles``, and tools."""
-    names = {enclave_of(node.name) for profile in profiles for node in profile.nodes}
+    """Every enclave the graph's processes use: one per node name of ``profiles`` (a per-robot
+    node's for each of the most robots an arena runs), and tools."""
+    names = set()
+    for profile in profiles:
+        for node in profile.nodes:
+            robots = robot_names(MAX_ROBOTS) if node.per_robot else ('',)
+            names |= {enclave_of(copy_name(robot, node.name)) for robot in robots}
     return sorted(names | {TOOLS})
 
 

@@ -34,6 +34,7 @@ Profile file layout (see ``config/profiles.yaml``)::
             node: glory_sim                    # the ROS node's name: the runner refuses to
                                                #   start when it is on the domain already
             scheduling: control                # a class of scheduling_classes (default normal)
+            per_robot: true                    # one process per robot of the arena (below)
 
     scheduling_classes:                        # at the top, beside profiles: (scheduling.py)
       control: {nice: -5, policy: rr, priority: 20}
@@ -44,6 +45,12 @@ Placeholders ``${name}`` in params and args are replaced by variables: the profi
 ``variables``, ``--set name=value`` on the command line, ``${<pair>.<end>}`` for the pty pair
 paths, and ``${ns}`` for the namespace ('' when none). The command lines themselves are built
 by :mod:`glory_bringup.command_lines`.
+
+An arena (issue 26 phase B; :mod:`glory_bringup.arena_roster`): a profile with a ``per_robot:
+true`` node declares the variable ``robots`` (the number of robots, 1..4); such a node is
+started once per robot, as ``robotK.<name>`` under ``-r __ns:=/robotK``, with ``${robot}``
+(``robotK``) known inside it only, and ``${arena_robots}`` (``[robot1, robot2, ...]``) known
+in every node of the profile.
 """
 
 from __future__ import annotations
@@ -85,6 +92,7 @@ class NodeSpec:
     enabled: str = 'on'  # 'on' | 'off' after substitution (e.g. '${viewer}')
     node: str = ''  # the ROS node's name ('' = not checked on the domain before a start)
     scheduling: str = DEFAULT_CLASS  # a class of the file's scheduling_classes
+    per_robot: bool = False  # one process per robot of the arena (arena_roster)
 
 
 @dataclass(frozen=True)
@@ -194,6 +202,9 @@ def _parse_profile(
     required = body.get('required') or []
     if not isinstance(required, list) or not all(r in variables for r in required):
         raise ProfileError(f'{where}: "required" must list names of its "variables"')
+    from .arena_roster import check_arena_profile  # it builds on this module
+
+    check_arena_profile(nodes, variables, where)
     return Profile(
         name=name,
         nodes=nodes,
@@ -218,7 +229,7 @@ def _parse_node(raw: Any, where: str) -> NodeSpec:
         raise ProfileError(f'{where}: expected a mapping')
     known = {'name', 'package', 'script', 'params_files', 'params', 'args', 'ros_args', 'on_exit'}
     known |= {'env', 'respawn', 'respawn_standby', *RESPAWN_KEYS}
-    known.update(('env', 'enabled', 'node', 'scheduling'))
+    known.update(('env', 'enabled', 'node', 'scheduling', 'per_robot'))
     unknown = set(raw) - known
     if unknown:
         raise ProfileError(f'{where}: unknown keys {sorted(unknown)}')
@@ -247,6 +258,9 @@ def _parse_node(raw: Any, where: str) -> NodeSpec:
         raise ProfileError(f'{where}: "on_exit" must be one of {ON_EXIT}, got {on_exit!r}')
     env = raw.get('env') or {}
     respawn = _parse_respawn(raw, where)
+    per_robot = raw.get('per_robot', False)
+    if not isinstance(per_robot, bool):
+        raise ProfileError(f'{where}: "per_robot" must be true or false, got {per_robot!r}')
     return NodeSpec(
         name=name,
         script=script,
@@ -263,6 +277,7 @@ def _parse_node(raw: Any, where: str) -> NodeSpec:
         else 'off',
         node=_text(raw, 'node', where),
         scheduling=_text(raw, 'scheduling', where) or DEFAULT_CLASS,
+        per_robot=per_robot,
     )
 
 
@@ -304,20 +319,24 @@ def _parse_respawn(raw: Mapping[str, Any], where: str) -> Respawn | None:
 
 
 def parse_overrides(items: Sequence[str], profile: Profile) -> dict[str, dict[str, str]]:
-    """``node.key:=value`` strings -> {node: {key: value}}; unknown nodes are an error."""
-    names = {n.name for n in profile.nodes}
+    """``node.key:=value`` strings -> {node: {key: value}}; unknown nodes are an error.
+
+    In an arena profile ``robotK.node.key:=value`` targets robot K's copy of a per-robot node
+    only (``robotK.node``), ``node.key:=value`` every robot's (arena_roster).
+    """
+    from .arena_roster import split_target  # it builds on this module
+
     out: dict[str, dict[str, str]] = {}
     for item in items:
         target, sep, value = item.partition(':=')
-        node, dot, key = target.partition('.')
-        if not sep or not dot or not node or not key:
+        if not sep or '.' not in target:
             raise ProfileError(
                 f'--param {item!r}: expected NODE.KEY:=VALUE (e.g. planner.rate:=50)'
             )
-        if node not in names:
+        node, key = split_target(target, profile, f'--param {item!r}')
+        if not node or not key:
             raise ProfileError(
-                f'--param {item!r}: profile {profile.name!r} has no node {node!r} '
-                f'(nodes: {", ".join(sorted(names))})'
+                f'--param {item!r}: expected NODE.KEY:=VALUE (e.g. planner.rate:=50)'
             )
         out.setdefault(node, {})[key] = value
     return out
@@ -402,5 +421,6 @@ def describe(profile: Profile) -> str:
     lines = [f'{profile.name}: {profile.description}' if profile.description else profile.name]
     for node in profile.nodes:
         where = f'{node.package}/scripts/{node.script}' if node.package else node.script
-        lines.append(f'    {node.name:<14} {where}')
+        each = '  (per robot: robotK.' + node.name + ' in /robotK)' if node.per_robot else ''
+        lines.append(f'    {node.name:<14} {where}{each}')
     return '\n'.join(lines)
