@@ -189,3 +189,27 @@ def test_predict_says_when_the_model_predicts_worse_than_the_nominal_and_why(mis
     assert 'WORSE' in out and 'cannot tell this robot from the nominal one' in out, r.stdout
     assert 'rolling_resistance, 1.5 sigma' in out
     assert max(len(line) for line in r.stdout.splitlines()) < 100
+
+
+def test_fit_and_predict_read_one_robot_of_an_arena_bag(tmp_path):
+    """Robot 2's recording under /robot2 (issue 26): `predict --robot robot2` replays it with
+    a robot YAML given as --robot-file; a robot the bag does not hold is one line, exit 2."""
+    robot = load_params()
+    c = np.zeros((1200, 4), dtype=int)
+    c[100:400, 1] = 1
+    c[401:700, 1] = -1
+    bag = tmp_path / 'arena'
+    truth = FitParams.nominal(robot)
+    record_mission(bag, robot, truth, OpenLoop(c), 12.0, quat0=QUAT0, namespace='/robot2')
+    nominal = tmp_path / 'nominal.yaml'
+    r = verb('predict', str(bag), '--robot', 'robot2', '--robot-file', str(nominal))
+    assert r.returncode == 2 and str(nominal) in r.stderr  # the YAML is read: it is missing
+    r = verb('predict', str(bag), '--robot', 'robot2')
+    assert r.returncode == 0, r.stderr
+    rows = [line.split() for line in r.stdout.splitlines() if line.strip()[:1].isdigit()]
+    assert rows and all(float(row[1]) < 2.0 for row in rows), r.stdout  # its own track, cm
+    r = verb('fit', str(bag), '--robot', 'robot1', '--out', str(tmp_path / 'f.yaml'))
+    assert r.returncode == 2, r.stdout + r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'no topics under /robot1 (robots found: robot2)' in lines[0]
+    assert not (tmp_path / 'f.yaml').exists()

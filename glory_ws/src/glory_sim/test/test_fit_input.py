@@ -114,3 +114,35 @@ def test_bag_without_weights_replays_the_commands(tmp_path, robot):
     assert np.array_equal(plan.moves, plan.commanded)
     mid = round(0.13 / robot.step_length)
     assert plan.steps0 == (mid,) * 4
+
+
+def _arena_bag(path, robots=('robot1', 'robot2'), duration=12.0):
+    """Each robot's poses and commands under /robotK (an arena bag, issue 26): robot K at
+    y = K m, rolling along x at K mm per step."""
+    w = BagWriter(path)
+    for k in range(int(duration * 100)):
+        t = 100.0 + k * 0.01
+        for robot in robots:
+            n = int(robot[5:])
+            w.motor(f'/{robot}{MOTOR}', t, k, (0, n % 2, 0, 0))
+            if k % 3 == 0:
+                w.pose(f'/{robot}{POSE}', t, 0.001 * n * k, n, 0.29, (1.0, 0.0, 0.0, 0.0))
+    w.close()
+    return path
+
+
+def test_an_arena_bag_is_read_for_the_robot_asked_and_refused_without_one(tmp_path, robot):
+    from glory_sim.fit.bagio import read_mission
+
+    bag = _arena_bag(tmp_path / 'arena')
+    rec = read_mission(bag, 'robot2')
+    assert np.all(rec.pose_xy[:, 1] == 2.0) and len(rec.pose_t) == 400
+    assert rec.pose_xy[-1, 0] == pytest.approx(0.002 * 1197)
+    assert np.all(rec.cmd[:, 1] == 0) and len(rec.cmd) == 1200  # robot 2's commands
+    assert np.all(read_mission(bag, 'robot1').cmd[:, 1] == 1)
+    with pytest.raises(FitInputError, match=r'an arena bag of 2 robots \(robot1, robot2\)'):
+        load_plan(str(bag), robot)
+    with pytest.raises(FitInputError, match=r'--robot robot3: no topics under /robot3'):
+        load_plan(str(bag), robot, LoadOptions(robot='robot3'))
+    one = read_mission(_arena_bag(tmp_path / 'one', ('robot3',)))  # one robot: its own
+    assert np.all(one.pose_xy[:, 1] == 3.0)

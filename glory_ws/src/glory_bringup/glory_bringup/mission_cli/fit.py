@@ -1,5 +1,10 @@
 """``mission.py fit BAG --out FILE``: fit the robot's parameters to a recorded mission.
 
+``--robot`` is a robot of an arena bag (``robot2``: its topics under ``/robot2``) when it is a
+robot's name (``robot1`` .. ``robot9``), else the robot YAML the fit starts from (as before the
+arena); ``--robot-file FILE`` is always the YAML (both: ``--robot robot2 --robot-file f.yaml``).
+The same for ``predict`` (its YAML: the fitted override).
+
 Verb module of the mission CLI (``add_parser(subparsers)``, ``run(args, ros_argv) -> int``);
 the work is glory_sim.fit (no rclpy). Exit codes: 0 ok, 1 nothing claimed (the fit did not
 converge, or its residuals are a systematic misfit: the file is still written, with the
@@ -39,6 +44,31 @@ def add_input_arguments(p: argparse.ArgumentParser) -> None:
         default='static',
         help='model level (default static, as the simulator)',
     )
+    p.add_argument(
+        '--robot-file',
+        default=None,
+        metavar='FILE',
+        help='the robot YAML (the same as --robot FILE; use it with --robot robotK)',
+    )
+
+
+def split_robot(args: argparse.Namespace) -> tuple[str, str | None]:
+    """(arena robot, robot YAML) from ``--robot`` and ``--robot-file`` (module doc); ParamError
+    for a name that is also a file, or two files."""
+    from glory_common.arena_names import ROBOT_NAME
+    from glory_common.params import ParamError
+
+    value, file = args.robot, args.robot_file
+    if value is None or not ROBOT_NAME.match(value):
+        if value is not None and file is not None:
+            raise ParamError(f'--robot {value} and --robot-file {file}: give one robot YAML')
+        return '', file if value is None else value
+    if Path(value).exists():
+        raise ParamError(
+            f'--robot {value}: both an arena robot and a file here; give the file as '
+            f'--robot-file ./{value}'
+        )
+    return value, file
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -50,7 +80,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     add_input_arguments(p)
     p.add_argument('--out', required=True, help='YAML override to write (robot.yaml format)')
     p.add_argument('--report', help='report PNG (default: --out with .png)')
-    p.add_argument('--robot', help="robot YAML the fit starts from (default glory_sim's)")
+    p.add_argument(
+        '--robot',
+        help="robot YAML the fit starts from (default glory_sim's), or robotK: that robot of an "
+        'arena bag',
+    )
     p.add_argument('--segment', type=float, default=2.5, help='shooting segment, s (2.5)')
     p.add_argument('--pos-noise', type=float, default=0.002, help='track noise, m (0.002)')
     p.add_argument(
@@ -70,10 +104,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def options(args: argparse.Namespace):
+def options(args: argparse.Namespace, arena_robot: str = ''):
     from glory_sim.fit.api import LoadOptions
 
     return LoadOptions(
+        robot=arena_robot,
         initial_orientation=args.initial_orientation,
         until=args.until,
         allow_goal_change=args.allow_goal_change,
@@ -96,8 +131,9 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
             raise ParamError('--segment, --pos-noise and --process-noise must be > 0')
         if args.max_iter is not None and args.max_iter < 1:
             raise ParamError(f'--max-iter {args.max_iter}: give at least 1 iteration')
-        robot = load_params(args.robot)
-        plan, warnings, _rec = load_plan(args.bag, robot, options(args))
+        arena_robot, robot_file = split_robot(args)
+        robot = load_params(robot_file)
+        plan, warnings, _rec = load_plan(args.bag, robot, options(args, arena_robot))
     except (FitInputError, ParamError) as exc:
         print(f'mission fit: {exc}', file=sys.stderr)
         return EXIT_BAD

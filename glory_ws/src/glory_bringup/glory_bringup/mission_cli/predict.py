@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .fit import EXIT_BAD, add_input_arguments, options, say
+from .fit import EXIT_BAD, add_input_arguments, options, say, split_robot
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -20,7 +20,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         'predict', help='replay the recorded commands through the model, drift against the track'
     )
     add_input_arguments(p)
-    p.add_argument('--robot', help='fitted override (or robot YAML); default: nominal robot')
+    p.add_argument(
+        '--robot',
+        help='fitted override (or robot YAML; default: nominal robot), or robotK: that robot of '
+        'an arena bag',
+    )
     p.add_argument('--plot', help='also write the Fig. 6/7 figure (track, nominal, this robot)')
     p.add_argument(
         '--commands',
@@ -42,8 +46,9 @@ def run(args: argparse.Namespace, _ros_argv: list[str] | None = None) -> int:
 
     try:
         nominal_robot = load_params()
-        robot, fp = load_override(args.robot, nominal_robot)
-        opt = options(args)
+        arena_robot, robot_file = split_robot(args)
+        robot, fp = load_override(robot_file, nominal_robot)
+        opt = options(args, arena_robot)
         plan, warnings, _ = load_plan(args.bag, robot, opt)
     except (FitInputError, ParamError) as exc:
         print(f'mission predict: {exc}', file=sys.stderr)

@@ -36,6 +36,7 @@ class LoadOptions:
     allow_goal_change: bool = False
     allow_paper: bool = False
     min_duration: float = MIN_DURATION_S
+    robot: str = ''  # an arena bag: this robot's topics (robot2: /robot2/glory/pose, ...)
 
 
 def check_record(rec: MissionRecord, opt: LoadOptions) -> list[str]:
@@ -101,7 +102,7 @@ def load_plan(
 ) -> tuple[ReplayPlan, list[str], MissionRecord]:
     """Read, check and grid a mission bag: (plan, warnings, record)."""
     opt = opt or LoadOptions()
-    rec = read_mission(bag)
+    rec = read_mission(bag, opt.robot)
     warnings = check_record(rec, opt)
     until = None if opt.until is None else float(rec.pose_t[0]) + opt.until
     plan = ReplayPlan.from_record(

@@ -7,8 +7,10 @@ radio profiles), ``/glory/pose`` (PoseStamped, header stamp = image capture), op
 ``/glory/planner/status``, ``/glory/planner/route`` and the navigation actions' status and
 feedback topics (the goals, whatever their source, as the mission report sees them:
 glory_common.mission_goals, one per goal: a FollowWaypoints goal by its end; the strategy).
-A robot namespace is accepted: every topic is matched by its suffix. Problems raise
-`FitInputError` (exit code 2 in the CLI).
+A robot namespace is accepted: every topic is matched by its suffix. An arena bag (issue 26:
+each robot's topics under ``/robotK``) is read for one robot, ``read_mission(path, 'robot2')``
+(its topics only; the shared /diagnostics count only statuses that name it); without one it
+is refused, naming the robots. Problems raise `FitInputError` (exit code 2 in the CLI).
 
 `BagWriter` writes the same topics with the same types (the synthetic missions of the tests
 and the benchmark; `mission.py info/report` read them like recorded ones).
@@ -23,7 +25,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
+import re
 
+from glory_common.arena_names import bag_robot, in_namespace, robot_topic
 from glory_common.mission_goals import GoalLog
 from glory_common.resources import MissingResourceError, interface_dir
 import numpy as np
@@ -126,6 +130,17 @@ def _match(topics: set[str], name: str) -> str | None:
     return hits[0] if hits else None
 
 
+def _robot_match(topics: set[str], name: str, robot: str) -> str | None:
+    """Robot ``robot``'s topic `name` of an arena bag (the shared /diagnostics as it is);
+    robot '': `_match`, outside every arena robot's namespace."""
+    if name == DIAGNOSTICS:
+        return name if name in topics else None
+    if robot:
+        topic = robot_topic(robot, name)
+        return topic if topic in topics else None
+    return _match({t for t in topics if in_namespace(t, '')}, name)
+
+
 def _register_from_bag(store, conn) -> None:
     """The type of a connection the fit reads, from the definition the bag carries when the
     store lacks it (an action's FeedbackMessage). Only the topics read are registered: rosbags'
@@ -148,8 +163,11 @@ def _register_from_bag(store, conn) -> None:
     store.register(types)
 
 
-def read_mission(path: str | Path) -> MissionRecord:
-    """Read a mission bag (rosbag2, MCAP or sqlite3); FitInputError when unusable."""
+def read_mission(path: str | Path, robot: str = '') -> MissionRecord:
+    """Read a mission bag (rosbag2, MCAP or sqlite3); FitInputError when unusable.
+
+    ``robot`` (``robot2``): that robot's topics of an arena bag; '' a one-robot bag's.
+    """
     from rosbags.rosbag2 import Reader
 
     path = Path(path)
@@ -164,9 +182,17 @@ def read_mission(path: str | Path) -> MissionRecord:
         bag = path.parent if by_file else path
         with Reader(bag) as reader:
             present = {c.topic for c in reader.connections}
-            names = {k: _match(present, k) for k in TYPES}
+            try:  # an arena bag without a robot, a robot it does not hold: one line
+                robot = bag_robot(present, robot, (POSE,))
+            except ValueError as exc:
+                raise FitInputError(f'{path}: {exc}') from None
+            names = {k: _robot_match(present, k, robot) for k in TYPES}
             back = {v: k for k, v in names.items() if v is not None}
-            conns = [c for c in reader.connections if c.topic in back or GoalLog.wanted(c.topic)]
+            conns = [
+                c
+                for c in reader.connections
+                if c.topic in back or (GoalLog.wanted(c.topic) and in_namespace(c.topic, robot))
+            ]
             for conn in conns:
                 _register_from_bag(store, conn)
             # (no connection given would mean every one to rosbags)
@@ -182,9 +208,10 @@ def read_mission(path: str | Path) -> MissionRecord:
         raise FitInputError(f'{path}: cannot read the bag ({type(exc).__name__}: {exc})') from None
     poses = rows[POSE]
     if len(poses) == 0:
+        pose = robot_topic(robot, POSE)
         raise FitInputError(
-            f'{path}: no /glory/pose messages: the fit needs the tracked track '
-            f'(topics in the bag: {", ".join(sorted(present)) or "none"}); record /glory/pose'
+            f'{path}: no {pose} messages: the fit needs the tracked track '
+            f'(topics in the bag: {", ".join(sorted(present)) or "none"}); record {pose}'
         )
     cmd_key = APPLIED if rows[APPLIED] else MOTOR
     cmds = rows[cmd_key]
@@ -225,7 +252,8 @@ def read_mission(path: str | Path) -> MissionRecord:
     ]
     rec.strategies = {str(m.strategy) for m in rows[STATUS] if m.strategy}
     t_cmd = min(log_s[cmd_key], default=0.0)
-    rec.dropped = _dropped(list(zip(log_s[DIAGNOSTICS], rows[DIAGNOSTICS], strict=True)), t_cmd)
+    diagnostics = list(zip(log_s[DIAGNOSTICS], rows[DIAGNOSTICS], strict=True))
+    rec.dropped = _dropped(diagnostics, t_cmd, robot)
     return rec
 
 
@@ -237,13 +265,16 @@ def _weights(msgs: list) -> tuple[np.ndarray, np.ndarray]:
     return wt[o], ws[o]
 
 
-def _dropped(diagnostics: list, t_first_cmd: float) -> dict[str, int] | None:
+def _dropped(diagnostics: list, t_first_cmd: float, robot: str = '') -> dict[str, int] | None:
     """The simulator's drop counters at its last status minus those at its last status
     received before the first command (`diagnostics`: (receive time s, message); none
-    before: its counts since it started); None without any."""
+    before: its counts since it started); None without any. ``robot``: only the statuses
+    whose name holds that robot's name count (an arena simulator's, per robot)."""
     samples = []
     for t, msg in diagnostics:
         for st in msg.status:
+            if robot and not re.search(rf'\b{robot}\b', st.name):
+                continue
             values = {kv.key: kv.value for kv in st.values}
             try:
                 samples.append((t, {k: int(values[k]) for k in DROP_COUNTERS}))
