@@ -37,6 +37,7 @@ class MissionData:
     t0: float = 0.0  # log time of t = 0 [s]
     time_map: tuple[np.ndarray, np.ndarray] | None = None  # (log, stamp) pairs
     goals: tuple[MissionGoal, ...] = ()  # the goals of ``goal``, one for one
+    robot: str = ''  # the arena robot whose topics these are ('' = a one-robot bag)
 
     def t(self, s: Series) -> np.ndarray:
         """Mission time [s] of a series' samples.

@@ -14,7 +14,8 @@ Figures (the same names in the title, in ``mission.py report`` and in the demo's
 goal; ``mission_time_s`` runs from the goal to the track's first sample within the tolerance;
 ``planner_reached_s`` from the goal to the planner's first REACHED status for it. Each goal's
 own metrics (a bag of several goals, the waypoints of a FollowWaypoints goal): goal_metrics.py;
-the series read: mission_data.py.
+the series read: mission_data.py. An arena bag holds each robot's topics under ``/robotK``:
+``load_mission(bag, robot='robot2')`` reads robot 2's (``mission.py report --robot robot2``).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import math
 from pathlib import Path
 
 from glory_bag import BagError, BagReader, make_typestore, verify_bag
+from glory_common.arena_names import bag_robot, in_namespace, robot_topic
 from glory_common.mission_goals import GoalLog
 import numpy as np
 
@@ -61,16 +63,26 @@ def _stamp(msg: object) -> float:
     return h.stamp.sec + h.stamp.nanosec * 1e-9
 
 
-def load_mission(path: str | Path) -> MissionData:
-    """Read the report topics of a bag (BagError on a bad bag or a bag without a track)."""
+def load_mission(path: str | Path, robot: str = '') -> MissionData:
+    """Read the report topics of a bag (BagError on a bad bag or a bag without a track).
+
+    ``robot`` (``robot2``): that robot's topics of an arena bag (``/robot2/glory/pose``, ...);
+    '' a one-robot bag's (an arena bag without a robot is a BagError listing its robots).
+    """
     store = make_typestore()
     verify_bag(path, store)
     rows: dict[str, list] = {k: [] for k in TOPICS}
-    by_topic = {v: k for k, v in TOPICS.items()}
     goal_log = GoalLog()
     with BagReader(path, store) as reader:
         present = {c.topic for c in reader.connections}
-        wanted = [t for t in present if t in by_topic or GoalLog.wanted(t)]
+        try:
+            robot = bag_robot(present, robot, (TOPICS['odom'], TOPICS['pose']))
+        except ValueError as exc:
+            raise BagError(f'{path}: {exc}') from None
+        by_topic = {robot_topic(robot, v): k for k, v in TOPICS.items()}
+        wanted = [
+            t for t in present if t in by_topic or (GoalLog.wanted(t) and in_namespace(t, robot))
+        ]
         for topic, stamp, msg in reader.decoded(wanted):
             goal_log.add(topic, stamp, msg)
             key = by_topic.get(topic)
@@ -92,7 +104,8 @@ def load_mission(path: str | Path) -> MissionData:
         else:
             series[key] = Series()
     if not len(series['odom']) and not len(series['pose']):
-        raise BagError(f'{path}: no /glory/sim/odom and no /glory/pose messages: nothing to plot')
+        odom, pose = robot_topic(robot, TOPICS['odom']), robot_topic(robot, TOPICS['pose'])
+        raise BagError(f'{path}: no {odom} and no {pose} messages: nothing to plot')
     data = MissionData(
         Path(path),
         series['odom'],
@@ -102,6 +115,7 @@ def load_mission(path: str | Path) -> MissionData:
         series['motor'],
         series['status'],
         goals=goals,
+        robot=robot,
     )
     log = np.concatenate([data.odom.log, data.pose.log])
     stamp = np.concatenate([data.odom.stamp, data.pose.stamp])
@@ -243,7 +257,8 @@ def mission_figure(
 
     for ax in (ax_d, ax_v, ax_w, ax_xy, ax_m):
         plain_tick_labels(ax)  # 0.184, not 1.83999x10^-1 or an offset
-    title = _figure_title(metrics, title or f'Glory mission report: {data.bag}', tolerance)
+    of = f' ({data.robot})' if data.robot else ''
+    title = _figure_title(metrics, title or f'Glory mission report: {data.bag}{of}', tolerance)
     fig.suptitle(title, fontsize=12)
     return fig, metrics
 

@@ -22,6 +22,7 @@ import time
 
 from glory_bag import BagError, BagReader, make_typestore
 from glory_bag.images import COMPRESSED, IMAGE, decode_to_image
+from glory_common.arena_names import robot_topic
 from glory_vision.imageconv import EncodingError, image_to_bgr
 from glory_vision.overlay import draw_pose_overlay
 import numpy as np
@@ -54,18 +55,22 @@ def _stamp_ns(msg) -> int:
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 
-def read_track(reader: BagReader) -> Track:
-    """Tracked poses, planner status and goals of an open bag."""
+def read_track(reader: BagReader, robot: str = '') -> Track:
+    """Tracked poses, planner status and goals of an open bag (of robot ``robot`` of an arena
+    bag: its topics under ``/robotK``)."""
     topics = {c.topic for c in reader.connections}
-    want = [t for t in ('/glory/pose', '/glory/planner/status', '/goal_pose') if t in topics]
+    pose, status, goal = (
+        robot_topic(robot, t) for t in ('/glory/pose', '/glory/planner/status', '/goal_pose')
+    )
+    want = [t for t in (pose, status, goal) if t in topics]
     ps, pv, ss, sv, goals = [], [], [], [], []
     accepted = None
     for topic, log_ns, msg in reader.decoded(want):
-        if topic == '/glory/pose':
+        if topic == pose:
             p, o = msg.pose.position, msg.pose.orientation
             ps.append(_stamp_ns(msg))
             pv.append((p.x, p.y, p.z, o.x, o.y, o.z, o.w))
-        elif topic == '/glory/planner/status':
+        elif topic == status:
             ss.append(_stamp_ns(msg))
             sv.append((msg.phase, msg.distance_remaining, msg.speed))
             gs = getattr(msg, 'goal_stamp', None)
@@ -113,9 +118,14 @@ def camera_topic(reader: BagReader) -> str:
 
 
 def write_mission_video(
-    bag: str | Path, out: str | Path, camera_file: str | None = None, crf: int = 23
+    bag: str | Path,
+    out: str | Path,
+    camera_file: str | None = None,
+    crf: int = 23,
+    robot: str = '',
 ) -> dict:
-    """Write the mission video of ``bag`` to ``out`` (.mp4: H.264, .webm: VP9).
+    """Write the mission video of ``bag`` to ``out`` (.mp4: H.264, .webm: VP9); ``robot``: the
+    overlay is that robot's of an arena bag (the camera is the arena's, shared).
 
     Returns {'frames', 'duration_s', 'fps', 'codec', 'export_fps'}. Raises VideoError for a
     bag without camera frames or an unknown suffix, BagError for a bad bag.
@@ -135,7 +145,7 @@ def write_mission_video(
     t_start = time.perf_counter()
     with BagReader(bag, store) as reader:
         topic = camera_topic(reader)
-        track = read_track(reader)
+        track = read_track(reader, robot)
         stamps = [s for _c, s, _r in reader.messages([topic])]
         if not stamps:
             raise VideoError(f'{bag}: {topic} has no messages, so there is no video to write')

@@ -1,4 +1,5 @@
-"""``mission.py report BAG --out PNG [--title T] [--start X Y] [--tolerance M] [--video MP4]``.
+"""``mission.py report BAG --out PNG [--title T] [--start X Y] [--tolerance M] [--video MP4]
+[--robot robotK]``.
 
 The figure and the metrics are :mod:`glory_bringup.report` (no rclpy).
 """
@@ -28,6 +29,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help='known start point [m] (default: position when the goal came)',
     )
     p.add_argument('--tolerance', type=float, default=0.02, help='goal tolerance [m]')
+    p.add_argument(
+        '--robot',
+        default='',
+        metavar='robotK',
+        help='an arena bag: report this robot (its topics under /robotK; default: a one-robot '
+        'bag)',
+    )
     p.set_defaults(func=run)
 
 
@@ -35,7 +43,7 @@ def run(args: argparse.Namespace, _ros_argv: list[str]) -> int:
     from ..report import load_mission, plot_mission
     from ..video import VideoError, write_mission_video
 
-    data = load_mission(args.bag)
+    data = load_mission(args.bag, args.robot)
     start = tuple(args.start) if args.start else None
     metrics = plot_mission(data, args.out, title=args.title, start=start, tolerance=args.tolerance)
     print(f'mission report: wrote {args.out}')
@@ -46,7 +54,7 @@ def run(args: argparse.Namespace, _ros_argv: list[str]) -> int:
         print(f'  goal {k}: ' + ', '.join(f'{key} {value}' for key, value in goal.items()))
     if args.video:
         try:
-            v = write_mission_video(args.bag, args.video)
+            v = write_mission_video(args.bag, args.video, robot=data.robot)
         except VideoError as exc:
             print(f'mission report: --video: {exc}', file=sys.stderr)
             return 1
