@@ -28,6 +28,13 @@ profiles:
       - {name: deaf, script: nodes/dummy_node.py, args: [--ignore-sigint]}
       - {name: stubborn, script: nodes/dummy_node.py, args: [--ignore-sigint, --ignore-sigterm]}
       - {name: parent, script: nodes/dummy_node.py, args: [--grandchild]}
+  robots:
+    description: a shared node and one per robot (an arena's per_robot nodes)
+    variables: {robots: '2'}
+    nodes:
+      - {name: shared, script: nodes/dummy_node.py, params: {arena_robots: '${arena_robots}'}}
+      - {name: each, script: nodes/dummy_node.py, per_robot: true, args: [--name, '${robot}'],
+         params: {speed: 0.1}}
   finishes:
     description: a node with on_exit shutdown ends the graph with exit code 0
     nodes:

@@ -134,6 +134,26 @@ def test_params_and_namespace_reach_the_command_line(start_node):
     runner.popen.wait(15)
 
 
+def test_per_robot_nodes_run_once_per_robot_each_in_its_namespace(start_node):
+    runner = start(start_node, 'robots', '--set', 'robots=3', '--param', 'robot2.each.speed:=0.5')
+
+    def argv_lines() -> dict[str, str] | None:
+        found = re.findall(r'^\[([\w.]+)\]\s+(argv=.*)$', runner.log(), re.M)
+        return dict(found) if len(found) == 4 else None
+
+    lines = wait_for(argv_lines, 30)
+    assert sorted(lines) == ['robot1.each', 'robot2.each', 'robot3.each', 'shared']
+    assert "'-p', \"arena_robots:=['robot1', 'robot2', 'robot3']\"" in lines['shared']
+    assert '__ns' not in lines['shared']
+    for k in (1, 2, 3):
+        line = lines[f'robot{k}.each']
+        assert f"'--name', 'robot{k}'" in line and f"'-r', '__ns:=/robot{k}'" in line
+        speeds = re.findall(r"'speed:=([0-9.]+)'", line)  # the profile's, then --param's
+        assert speeds == (['0.1', '0.5'] if k == 2 else ['0.1']), line
+    runner.signal(signal.SIGINT)
+    assert runner.popen.wait(15) == 0, runner.log()
+
+
 def test_unknown_node_in_param_is_a_usage_error(start_node):
     runner = start(start_node, 'steady', '--param', 'nosuch.x:=1')
     assert runner.popen.wait(15) == 2
