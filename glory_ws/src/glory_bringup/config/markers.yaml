@@ -1,6 +1,6 @@
 # Default parameters of the markers node (ROS 2 params-file format); the table is
 # glory_bringup/view/markers_node.py PARAMS (test_config.py checks that they agree).
-glory_markers:
+/**/glory_markers:
   ros__parameters:
     frame_id: map
     rate: 10.0              # Hz

@@ -1,6 +1,6 @@
 # Default parameters of the Foxglove viewer node (ROS 2 params-file format); the table is
 # glory_bringup/view/viewer_node.py PARAMS (test_config.py checks that they agree).
-glory_viewer:
+/**/glory_viewer:
   ros__parameters:
     host: 127.0.0.1          # loopback only; another address is an explicit, logged choice
     port: 8765

@@ -292,6 +292,34 @@ def fill_defaults(
     return taken
 
 
+# ------------------------------------------------------------------------ params files
+
+
+def node_key(node_name: str) -> str:
+    """The key of a node's section in a shipped ROS params file: ``/**/<name>``.
+
+    rcl matches ``/**/glory_planner`` to the node of that name in any namespace (``/robot2``,
+    ``bringup.py --ns``); a bare ``glory_planner`` key matches ``/glory_planner`` only, so a
+    namespaced node would silently run on its built-in defaults.
+    """
+    return f'/**/{node_name}'
+
+
+def params_section(data: Any, node_name: str) -> Mapping[str, Any] | None:
+    """The ``ros__parameters`` of ``node_name`` in a loaded params file, or None.
+
+    Keys tried in rcl's sense for a node without a namespace: ``/**/<name>``, ``<name>``,
+    ``/<name>``. None also when the section is not a mapping.
+    """
+    if not isinstance(data, Mapping):
+        return None
+    for key in (node_key(node_name), node_name, f'/{node_name}'):
+        section = data.get(key)
+        if isinstance(section, Mapping) and isinstance(section.get('ros__parameters'), Mapping):
+            return section['ros__parameters']
+    return None
+
+
 # ------------------------------------------------------------------------ agreement checks
 
 
@@ -303,11 +331,15 @@ def table_disagreements(
     The YAML must list every row, with the row's default, and nothing else.
     """
     data = yaml.safe_load(Path(params_file).read_text()) or {}
-    try:
-        values = data[node_name]['ros__parameters']
-    except (KeyError, TypeError):
-        return [f'{params_file}: no {node_name}.ros__parameters section']
+    values = params_section(data, node_name)
+    if values is None:
+        return [f'{params_file}: no {node_key(node_name)}.ros__parameters section']
     problems = []
+    if node_key(node_name) not in data:
+        problems.append(
+            f'{params_file}: the section is not keyed {node_key(node_name)!r}: the node would '
+            'not take it under a namespace (/robot2, bringup.py --ns)'
+        )
     names = [p.name for p in table]
     if len(set(names)) != len(names):
         problems.append(f'duplicate names in the table: {sorted(names)}')

@@ -10,6 +10,7 @@ from glory_common.params import (
     dataclass_disagreements,
     fill_defaults,
     params_of,
+    params_section,
     setting,
     table_disagreements,
     validate,
@@ -84,12 +85,19 @@ def test_config_dataclass_fields_are_the_table_and_enforce_it():
 def test_params_file_agreement(tmp_path):
     rows = [Param('a', 1.0, 'a'), Param('b', 'x', 'b')]
     good = tmp_path / 'good.yaml'
-    good.write_text('n:\n  ros__parameters:\n    a: 1\n    b: x\n')
+    good.write_text('/**/n:\n  ros__parameters:\n    a: 1\n    b: x\n')
     assert table_disagreements(rows, good, 'n') == []
     bad = tmp_path / 'bad.yaml'
-    bad.write_text('n:\n  ros__parameters:\n    a: 2.0\n    c: 1\n')
+    bad.write_text('/**/n:\n  ros__parameters:\n    a: 2.0\n    c: 1\n')
     problems = '\n'.join(table_disagreements(rows, bad, 'n'))
     assert 'a:' in problems and 'b: missing' in problems and 'c: in' in problems
+    # keyed by the bare name: rcl would not give it to the node under a namespace
+    bare = tmp_path / 'bare.yaml'
+    bare.write_text('n:\n  ros__parameters:\n    a: 1\n    b: x\n')
+    (problem,) = table_disagreements(rows, bare, 'n')
+    assert "not keyed '/**/n'" in problem and 'namespace' in problem
+    assert params_section({'/n': {'ros__parameters': {'a': 1}}}, 'n') == {'a': 1}
+    assert params_section({'n': {'ros__parameters': None}}, 'n') is None
 
 
 def test_declare_on_a_real_node_validates_and_refuses_unknown_names():

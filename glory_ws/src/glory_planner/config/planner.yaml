@@ -1,6 +1,6 @@
 # Glory planner node defaults (docs/planner.md); generated from planner_node.PARAMS,
 # test_config.py checks they agree. Load with --params-file.
-glory_planner:
+/**/glory_planner:
   ros__parameters:
     strategy: closed_loop                # 'closed_loop' (default) or 'paper' (Sec. 5, open loop)
     step_rate: 100.0                     # stepper step rate: one MotorCommand per step period [ste

@@ -1,5 +1,5 @@
 # Microcontroller emulator defaults (docs/radio_protocol.md). Override with -p name:=value.
-mcu_emulator:
+/**/mcu_emulator:
   ros__parameters:
     port: /dev/ttyUSB0          # serial device or pyserial URL to read
     create_pty: false           # true: create a pty pair, bridge writes to pty_link

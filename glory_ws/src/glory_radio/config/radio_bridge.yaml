@@ -1,5 +1,5 @@
 # Radio bridge defaults (docs/radio_protocol.md). Override with -p name:=value.
-radio_bridge:
+/**/radio_bridge:
   ros__parameters:
     port: /dev/ttyUSB0          # serial device of the radio, or a pyserial URL
     commander: ''               # the node whose commands are sent ('' = the first matched)

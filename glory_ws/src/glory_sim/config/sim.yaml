@@ -1,7 +1,7 @@
 # Default parameters of the simulator node (ROS 2 params-file format). The table, with each
 # parameter's range, is glory_sim/sim_node.py PARAMS (`sim_node.py --help` prints it);
 # test/test_config.py keeps this file and the table in agreement.
-glory_sim:
+/**/glory_sim:
   ros__parameters:
     robot_file: ''            # '' = glory_sim/config/robot.yaml (Table 1)
     scenario_file: ''         # a scenario YAML overrides the initial state and disturbances

@@ -2,7 +2,7 @@
 # read without ROS by glory_vision.tracker_params.load_tracker_options. Every row is listed with
 # its default (test/test_config.py checks it); ranges: the node's --help. Units: m, m/s, m/s^2, s,
 # px, deg; HSV in OpenCV units (H 0..179, S and V 0..255).
-glory_tracker:
+/**/glory_tracker:
   ros__parameters:
     # the node: inputs and outputs
     camera_file: ''               # camera calibration YAML

@@ -7,7 +7,7 @@ of the core's config dataclasses, flattened with the sub-config as a prefix:
 (:class:`~glory_vision.orientation.StripeOptions`). The ranges live in those dataclasses, so the
 library enforces them for every user, not only the node.
 
-``config/tracker.yaml`` is the node's ROS params file (``glory_tracker: ros__parameters:``)
+``config/tracker.yaml`` is the node's ROS params file (``/**/glory_tracker: ros__parameters:``)
 listing every row (:data:`DYNAMIC`: the rows ``ros2 param set`` changes while the node runs,
 from the next frame on); :func:`load_tracker_options` reads the options out of it (or out of any
 file of that layout, or of the plain layout: top-level fields with ``detect:`` and
@@ -23,7 +23,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from glory_common.params import Param, ParamError, make_dynamic, params_of
+from glory_common.params import Param, ParamError, make_dynamic, params_of, params_section
 import yaml
 
 from glory_vision.config_files import default_config_path
@@ -193,7 +193,7 @@ def default_tracker_path() -> Path:
 def load_tracker_options(path: str | os.PathLike | None = None) -> TrackerOptions:
     """Tracker options from a YAML file (default: this package's config/tracker.yaml).
 
-    The file is a ROS params file with a ``glory_tracker: ros__parameters:`` section (its node
+    The file is a ROS params file with a ``/**/glory_tracker: ros__parameters:`` section (its node
     rows are skipped), or the plain layout (top-level TrackerOptions fields, ``detect:`` and
     ``stripes:`` mappings). Unknown fields are an error naming the field.
     """
@@ -206,11 +206,9 @@ def load_tracker_options(path: str | os.PathLike | None = None) -> TrackerOption
         raise TrackerConfigError(f'{p}: not valid YAML: {exc}') from exc
     if not isinstance(data, dict):
         raise TrackerConfigError(f'{p}: top level must be a mapping')
-    section = data.get(NODE_NAME)
-    if isinstance(section, dict) and 'ros__parameters' in section:
-        data = section['ros__parameters'] or {}
-        if not isinstance(data, dict):
-            raise TrackerConfigError(f'{p}: {NODE_NAME}.ros__parameters must be a mapping')
+    section = params_section(data, NODE_NAME)
+    if section is not None:
+        data = dict(section)
     for prefix in SUB_CONFIGS:
         if prefix in data and not isinstance(data[prefix], Mapping):
             raise TrackerConfigError(f'{p}: {prefix}: must be a mapping, got {data[prefix]!r}')
