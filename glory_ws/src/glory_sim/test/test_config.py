@@ -102,3 +102,63 @@ def test_the_vision_ball_and_the_robot_have_one_shell_radius():
     from glory_vision.ball import load_ball
 
     assert load_ball().radius == load_params().shell_radius
+
+
+# ----- the arena simulator (issue 26): its table, its params file, its config's ranges
+
+
+def test_arena_table_agrees_with_its_params_file_and_config():
+    from glory_sim.arena_sim import ArenaSimConfig
+    from glory_sim.arena_sim_node import PARAMS as ARENA_PARAMS
+
+    assert table_disagreements(ARENA_PARAMS, CONFIG / 'arena_sim.yaml', 'glory_arena_sim') == []
+    assert dataclass_disagreements(ARENA_PARAMS, ArenaSimConfig) == []
+
+
+def test_the_params_files_are_each_nodes_own_and_the_arena_file_is_none():
+    """bringup's ``params_files: auto`` passes every ROS params file of config/ (a mapping
+    holding ros__parameters) to each node of the package: sim.yaml and arena_sim.yaml name
+    one node each, so neither sets the other's parameters; arena.yaml holds no
+    ros__parameters at all (it is read by glory_sim.arena_file, not by rcl)."""
+    import yaml
+
+    def has_ros_parameters(value) -> bool:
+        if not isinstance(value, dict):
+            return False
+        return 'ros__parameters' in value or any(map(has_ros_parameters, value.values()))
+
+    assert list(yaml.safe_load((CONFIG / 'sim.yaml').read_text())) == ['glory_sim']
+    assert list(yaml.safe_load((CONFIG / 'arena_sim.yaml').read_text())) == ['glory_arena_sim']
+    assert not has_ros_parameters(yaml.safe_load((CONFIG / 'arena.yaml').read_text()))
+
+
+def _arena_rows():
+    from glory_sim.arena_sim import ArenaSimConfig
+    from glory_sim.arena_sim_node import PARAMS as ARENA_PARAMS
+
+    names = ArenaSimConfig.__dataclass_fields__
+    return [p for p in ARENA_PARAMS if p.name in names and p.name != 'arena_robots']
+
+
+@pytest.mark.parametrize('row', _arena_rows(), ids=lambda p: p.name)
+def test_every_arena_core_parameter_refuses_a_wrong_type_and_an_out_of_range_value(row):
+    from glory_sim.arena_sim import ArenaSimConfig
+
+    with pytest.raises(ParamError, match=row.name):
+        ArenaSimConfig(**{row.name: _wrong_type(row)})
+    bad = _out_of_range(row)
+    if bad is None:
+        assert row.kind in ('bool', 'str'), f'{row.name}: a number without a range'
+        return
+    with pytest.raises(ParamError, match=row.name):
+        ArenaSimConfig(**{row.name: bad})
+
+
+@pytest.mark.parametrize(
+    'value', ['robot1', [1, 2], ['robot1', 'robot1'], ['robot0'], [], ['robot1'] * 5]
+)
+def test_arena_robots_refuses_what_is_no_roster(value):
+    from glory_sim.arena_sim import ArenaSimConfig
+
+    with pytest.raises(ParamError, match='arena_robots'):
+        ArenaSimConfig(arena_robots=value)
