@@ -24,6 +24,7 @@ SRC = Path(__file__).resolve().parents[2] / 'glory_ws' / 'src'
 # (package, node module, entry script) of every node in the tree.
 NODES = [
     ('glory_sim', 'glory_sim.sim_node', 'sim_node.py'),
+    ('glory_sim', 'glory_sim.arena_sim_node', 'arena_sim_node.py'),
     ('glory_vision', 'glory_vision.tracker_node', 'tracker_node.py'),
     ('glory_planner', 'glory_planner.planner_node', 'planner_node.py'),
     ('glory_radio', 'glory_radio.radio_bridge_node', 'radio_bridge_node.py'),
