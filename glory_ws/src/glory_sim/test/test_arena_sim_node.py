@@ -111,6 +111,8 @@ def test_commands_on_robot2_move_robot2_only_and_another_publisher_is_refused(
     assert (img.width, img.height, img.encoding) == (800, 600, 'bgr8')
     assert proc.alive()
     planner2.destroy_node()
+    # SIGINT while stepping and rendering: exit 0, nothing but the refusals logged
+    proc.assert_clean_sigint(('Traceback', 'Failed to publish'))
 
 
 def test_two_balls_pushed_together_are_a_contact_error_on_diagnostics(
