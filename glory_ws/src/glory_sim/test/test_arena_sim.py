@@ -145,7 +145,7 @@ def test_one_image_holds_every_ball_at_its_projected_centre_in_its_own_colour():
     hues = hue_deg(img.astype(np.float64))
     for r in sim.robots:
         e = cam.sphere_ellipse(np.array([*r.centre, R]), R)
-        centre = np.asarray(e.center if hasattr(e, 'center') else e.centre)
+        centre = np.asarray(e.center)  # the silhouette's centre (not the projected centre)
         k = min(blobs, key=lambda b: np.linalg.norm(centroids[b] - centre))
         assert np.linalg.norm(centroids[k] - centre) < 1.5, (r.name, centroids[k], centre)
         mine = labels == k
