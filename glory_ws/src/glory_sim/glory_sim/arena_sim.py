@@ -181,8 +181,9 @@ def robot_sim_config(config: ArenaSimConfig, index: int, start: ArenaStart) -> S
     where = f'{start.name}: robot_file {start.robot_file}: glory_sim'
     try:
         block = robot_file_block(start.robot_file, 'glory_sim')
-        used = {k: v for k, v in block.items() if k in ROBOT_BLOCK_KEYS}
-        fill_defaults(params_of(SimConfig), values, used, where)
+        checked = dict(values)  # every key of the block checked, as sim_node checks it
+        fill_defaults(params_of(SimConfig), checked, block, where)
+        values.update({k: checked[k] for k in ROBOT_BLOCK_KEYS if k in checked})
         return SimConfig.from_mapping(values)
     except ParamError as exc:
         raise ParamError(f'{start.name}: {exc}') from None

@@ -111,6 +111,12 @@ def test_robots_are_seeded_apart_and_take_their_robot_files_block(tmp_path):
     # the offset COM rolls robot2 by itself; robot1 stays
     assert math.dist(sim.robot('robot2').centre, (1.4, 0.4)) > 0.01
     assert sim.robot('robot1').centre == pytest.approx((0.2, 0.4), abs=1e-12)
+    # a key of the block that is no simulator parameter is refused, naming robot and file
+    robot.write_text('glory_sim:\n  com_ofset: [0.0, 0.004, 0.0]\n')
+    with pytest.raises(ParamError) as err:
+        _sim(arena)
+    assert str(err.value).startswith('robot2: ') and "'com_ofset'" in str(err.value)
+    assert str(robot) in str(err.value)
 
 
 def test_the_yaw_turns_the_start_orientation_and_so_the_roll():
