@@ -56,7 +56,7 @@ from glory_sim.contact import Contact, ContactMonitor
 from glory_sim.lockstep import CommandQueue
 from glory_sim.model import LEVELS, robot_file_block
 from glory_sim.onboard_stop import OnboardStop
-from glory_sim.sim_core import SimConfig, SimCore
+from glory_sim.sim_core import SimConfig, SimCore, make_renderer
 from glory_sim.stepping import MotorCommandLike, SimStepper, StepIO
 
 #: keys of a robot file's ``glory_sim:`` block (mission.py fit) a robot of the arena takes;
@@ -301,7 +301,13 @@ class ArenaSim:
         self.renderer = None
         self.camera_info: dict[str, Any] = {}
         if config.camera_rate > 0:
-            self.renderer, self.camera_info = _make_renderer(config, self.robots[0].ball)
+            self.renderer, self.camera_info = make_renderer(
+                config.camera_file,
+                self.robots[0].ball,
+                config.image_noise,
+                config.image_blur,
+                config.seed,
+            )
 
     def _step_io(self, start: ArenaStart) -> StepIO:
         name = start.name
@@ -436,15 +442,3 @@ def _one_radius(robots: Sequence[ArenaRobot]) -> float:
                 f'(appearance) differ from {radius} m: every ball of an arena has one radius'
             )
     return radius
-
-
-def _make_renderer(config: ArenaSimConfig, ball: Any) -> tuple[Any, dict[str, Any]]:
-    from glory_vision.camera import load_camera
-
-    from glory_sim.render import OverheadRenderer, RenderOptions
-
-    camera = load_camera(config.camera_file or None)
-    options = RenderOptions(
-        noise_std=config.image_noise, blur_ksize=config.image_blur, seed=config.seed
-    )
-    return OverheadRenderer(camera, ball, options), camera.camera_info_fields()

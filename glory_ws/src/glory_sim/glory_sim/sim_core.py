@@ -327,13 +327,23 @@ class SimCore:
 
 def _make_renderer(config: SimConfig):
     from glory_vision.ball import load_ball
+
+    ball = load_ball(config.ball_file or None)
+    return make_renderer(
+        config.camera_file, ball, config.image_noise, config.image_blur, config.seed
+    )
+
+
+def make_renderer(
+    camera_file: str, ball: Any, noise_std: float, blur_ksize: int, seed: int
+) -> tuple[Any, dict[str, Any]]:
+    """The simulated camera: an `OverheadRenderer` of the calibration ``camera_file`` ('' =
+    glory_vision's) drawing ``ball`` (a BallAppearance) with Gaussian noise ``noise_std``
+    (grey levels), blur ``blur_ksize`` (px) and ``seed``; and its CameraInfo fields."""
     from glory_vision.camera import load_camera
 
     from glory_sim.render import OverheadRenderer, RenderOptions
 
-    camera = load_camera(config.camera_file or None)
-    ball = load_ball(config.ball_file or None)
-    options = RenderOptions(
-        noise_std=config.image_noise, blur_ksize=config.image_blur, seed=config.seed
-    )
+    camera = load_camera(camera_file or None)
+    options = RenderOptions(noise_std=noise_std, blur_ksize=blur_ksize, seed=seed)
     return OverheadRenderer(camera, ball, options), camera.camera_info_fields()
