@@ -3,7 +3,7 @@
 # (`arena_sim_node.py --help` prints it); test/test_config.py keeps this file and the table in
 # agreement. The robots' starts and robot files are the arena file's (config/arena.yaml, not
 # a params file).
-glory_arena_sim:
+/**/glory_arena_sim:
   ros__parameters:
     arena_robots: [robot1, robot2, robot3]   # namespaces /robotK; 1..4 of robot1 .. robot9
     arena_file: ''            # '' = glory_sim/config/arena.yaml

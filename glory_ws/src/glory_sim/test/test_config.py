@@ -127,8 +127,8 @@ def test_the_params_files_are_each_nodes_own_and_the_arena_file_is_none():
             return False
         return 'ros__parameters' in value or any(map(has_ros_parameters, value.values()))
 
-    assert list(yaml.safe_load((CONFIG / 'sim.yaml').read_text())) == ['glory_sim']
-    assert list(yaml.safe_load((CONFIG / 'arena_sim.yaml').read_text())) == ['glory_arena_sim']
+    assert list(yaml.safe_load((CONFIG / 'sim.yaml').read_text())) == ['/**/glory_sim']
+    assert list(yaml.safe_load((CONFIG / 'arena_sim.yaml').read_text())) == ['/**/glory_arena_sim']
     assert not has_ros_parameters(yaml.safe_load((CONFIG / 'arena.yaml').read_text()))
 
 
