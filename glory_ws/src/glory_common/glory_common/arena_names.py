@@ -9,8 +9,10 @@ profile variable ``robots`` (glory_bringup), the reports find them in a bag's to
 
 from __future__ import annotations
 
-from collections.abc import Collection, Iterable
+from collections.abc import Collection, Iterable, Sequence
 import re
+
+from glory_common.params import ParamError, set_hint
 
 #: A robot's name: ``robot1`` .. ``robot9`` (an arena has at most :data:`MAX_ROBOTS`).
 ROBOT_NAME = re.compile(r'^robot[1-9]$')
@@ -24,6 +26,25 @@ def robot_names(count: int) -> tuple[str, ...]:
     if not 1 <= count <= MAX_ROBOTS:
         raise ValueError(f'an arena has 1..{MAX_ROBOTS} robots, not {count}')
     return tuple(f'robot{k}' for k in range(1, count + 1))
+
+
+def check_robot_names(names: Sequence[str], what: str = 'arena_robots') -> tuple[str, ...]:
+    """``names`` as a tuple if each matches ``^robot[1-9]$`` and none repeats; else a
+    ParamError naming ``what`` (one line)."""
+    names = tuple(names)
+    bad = [n for n in names if not isinstance(n, str) or not ROBOT_NAME.match(n)]
+    if bad:
+        raise ParamError(
+            f'{what}: {bad[0]!r} is no robot name; name them robot1 .. robot9 (their '
+            f'namespaces /robot1, ...): {set_hint(what, "[robot1,robot2]")}'
+        )
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ParamError(
+            f'{what}: {dup[0]!r} given twice in {list(names)}; each robot once: '
+            f'{set_hint(what, "[robot1,robot2]")}'
+        )
+    return names
 
 
 def robot_namespace(robot: str) -> str:

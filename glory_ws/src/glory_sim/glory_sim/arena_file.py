@@ -32,26 +32,23 @@ from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
-import re
 from typing import Any
 
-from glory_common.params import ParamError, set_hint
+from glory_common.arena_names import ROBOT_NAME
+from glory_common.params import ParamError
 import numpy as np
 import yaml
 
 __all__ = [
     'EDGE_MARGIN',
     'MIN_START_SEPARATION',
-    'ROBOT_NAME',
     'ArenaFile',
     'ArenaFileError',
     'ArenaStart',
-    'check_robot_names',
     'default_arena_path',
     'load_arena_file',
 ]
 
-ROBOT_NAME = re.compile(r'^robot[1-9]$')  # the namespaces /robot1 .. /robot9
 MIN_START_SEPARATION = 0.8  # m between two starts (the reserved capsules' 0.80 m)
 EDGE_MARGIN = 0.05  # m inside the camera's floor, beyond the radius (planner arena_margin)
 KEYS = ('x', 'y', 'yaw', 'robot_file', 'scenario_file')
@@ -97,25 +94,6 @@ class ArenaFile:
                 f'the file has {list(self.names)}); add them under robots:'
             )
         return tuple(have[n] for n in names)
-
-
-def check_robot_names(names: Sequence[str], what: str = 'arena_robots') -> tuple[str, ...]:
-    """``names`` as a tuple if each matches ``^robot[1-9]$`` and none repeats; else a
-    ParamError naming ``what`` (one line)."""
-    names = tuple(names)
-    bad = [n for n in names if not isinstance(n, str) or not ROBOT_NAME.match(n)]
-    if bad:
-        raise ParamError(
-            f'{what}: {bad[0]!r} is no robot name; name them robot1 .. robot9 (their '
-            f'namespaces /robot1, ...): {set_hint(what, "[robot1,robot2]")}'
-        )
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ParamError(
-            f'{what}: {dup[0]!r} given twice in {list(names)}; each robot once: '
-            f'{set_hint(what, "[robot1,robot2]")}'
-        )
-    return names
 
 
 def default_arena_path() -> Path:

@@ -35,6 +35,7 @@ from dataclasses import dataclass, replace
 import math
 from typing import Any
 
+from glory_common.arena_names import check_robot_names
 from glory_common.params import (
     ParamError,
     config_kwargs,
@@ -51,7 +52,7 @@ from glory_common.rotations import (
 from glory_vision.arena_balls import MAX_ROBOTS
 import numpy as np
 
-from glory_sim.arena_file import ArenaFile, ArenaStart, check_robot_names, load_arena_file
+from glory_sim.arena_file import ArenaFile, ArenaStart, load_arena_file
 from glory_sim.contact import Contact, ContactMonitor
 from glory_sim.lockstep import CommandQueue
 from glory_sim.model import LEVELS, robot_file_block
@@ -65,12 +66,6 @@ ROBOT_BLOCK_KEYS = ('com_offset', 'floor_slope', 'missed_step_prob')
 #: the one-robot simulator's diagnostics values that only its lockstep mode fills
 LOCKSTEP_ONLY = ('command_timeouts', 'tracker_timeouts')
 COMMANDER = 'glory_planner'  # robot K's commander: the node /robotK/glory_planner
-
-
-def robot_name(robot: str, relative: str) -> str:
-    """The absolute name of a robot's topic or node: ``/robot2/glory/sim/odom`` (the one
-    place the per-robot names are built)."""
-    return f'/{robot}/{relative.lstrip("/")}'
 
 
 @dataclass(frozen=True)

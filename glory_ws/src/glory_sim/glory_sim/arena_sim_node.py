@@ -3,19 +3,20 @@
 A thin node around `glory_sim.arena_sim.ArenaSim` (the robots, the camera, contact from the
 truth). Real time only: a wall timer takes one step of every robot per ``dt`` /
 ``real_time_factor``. Per robot K of ``arena_robots`` (absolute names, no namespace on this
-node; `arena_sim.robot_name` builds them): subscribes ``/robotK/glory/motor_cmd`` (commands
-QoS; taken only from ``/robotK/glory_planner``, the one commander: another publisher's
-commands are refused, the motors hold, ERROR on /diagnostics) and
-``/robotK/glory/stop_sequence``; publishes ``/robotK/glory/sim/odom`` (the truth) and
-``/robotK/glory/weights``. Shared: ``/camera/image_raw`` + ``/camera/camera_info`` (every
-ball), ``/clock``, ``/diagnostics`` (one status per robot, the arena's with the closest
-approach so far, one ERROR per contact, at once when one begins and every second). See
-docs/topics.md ("Several robots") and docs/camera.md.
+node; `glory_common.arena_names.robot_topic` builds them): subscribes
+``/robotK/glory/motor_cmd`` (commands QoS; taken only from ``/robotK/glory_planner``, the
+one commander: another publisher's commands are refused, the motors hold, ERROR on
+/diagnostics) and ``/robotK/glory/stop_sequence``; publishes ``/robotK/glory/sim/odom`` (the
+truth) and ``/robotK/glory/weights``. Shared: ``/camera/image_raw`` +
+``/camera/camera_info`` (every ball), ``/clock``, ``/diagnostics`` (one status per robot,
+the arena's with the closest approach so far, one ERROR per contact, at once when one
+begins and every second). See docs/topics.md ("Several robots") and docs/camera.md.
 """
 
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray
+from glory_common.arena_names import robot_topic
 from glory_common.graph import GatedInput
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Param, params_of
@@ -35,7 +36,6 @@ from glory_sim.arena_sim import (
     ArenaRobot,
     ArenaSim,
     ArenaSimConfig,
-    robot_name,
 )
 from glory_sim.contact import Contact
 from glory_sim.sim_messages import camera_info, odometry, stamp, to_sec, weight_state
@@ -104,23 +104,23 @@ class ArenaSimNode(Node):
         )
 
     def _wire(self, name: str, p: dict) -> None:
-        """One robot's topics (absolute names from `robot_name`)."""
+        """One robot's topics (absolute names from `robot_topic`)."""
         self.pub_odom[name] = self.create_publisher(
-            Odometry, robot_name(name, 'glory/sim/odom'), 10
+            Odometry, robot_topic(name, 'glory/sim/odom'), 10
         )
         self.pub_weights[name] = self.create_publisher(
-            WeightState, robot_name(name, 'glory/weights'), 10
+            WeightState, robot_topic(name, 'glory/weights'), 10
         )
-        topic = robot_name(name, p['motor_topic'])
+        topic = robot_topic(name, p['motor_topic'])
         self.create_subscription(
             MotorCommand, topic, lambda m, info: self.on_command(name, m, info), COMMANDS
         )
-        wanted = robot_name(name, p['commander']) if p['commander'] else ''
+        wanted = robot_topic(name, p['commander']) if p['commander'] else ''
         self.commanders[name] = GatedInput(self, topic, wanted, self.get_logger().error)
         if p['stop_sequence_topic']:
             self.create_subscription(
                 StopSequence,
-                robot_name(name, p['stop_sequence_topic']),
+                robot_topic(name, p['stop_sequence_topic']),
                 lambda m: self.on_stop_sequence(name, m),
                 10,
             )

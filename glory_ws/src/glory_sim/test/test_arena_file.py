@@ -6,12 +6,12 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from glory_common.arena_names import check_robot_names
 from glory_common.params import ParamError
 from glory_sim.arena_file import (
     EDGE_MARGIN,
     MIN_START_SEPARATION,
     ArenaFileError,
-    check_robot_names,
     load_arena_file,
 )
 from glory_vision.camera import load_camera

@@ -9,9 +9,10 @@ from dataclasses import dataclass, replace
 import math
 
 import cv2
+from glory_common.arena_names import robot_topic
 from glory_common.params import ParamError
 from glory_sim.arena_file import ArenaFile, ArenaStart
-from glory_sim.arena_sim import ArenaIO, ArenaSim, ArenaSimConfig, robot_name, robot_sim_config
+from glory_sim.arena_sim import ArenaIO, ArenaSim, ArenaSimConfig, robot_sim_config
 from glory_sim.sim_core import SimCore
 from glory_vision.arena_balls import chroma, hue_deg, hue_distance_deg, load_arena_balls
 from glory_vision.camera import load_camera
@@ -280,5 +281,5 @@ def test_a_robot_without_an_appearance_or_a_start_is_refused():
 
 
 def test_robot_names_are_absolute_in_each_namespace():
-    assert robot_name('robot2', 'glory/sim/odom') == '/robot2/glory/sim/odom'
-    assert robot_name('robot1', 'glory_planner') == '/robot1/glory_planner'
+    assert robot_topic('robot2', 'glory/sim/odom') == '/robot2/glory/sim/odom'
+    assert robot_topic('robot1', 'glory_planner') == '/robot1/glory_planner'

@@ -28,6 +28,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from glory_common.arena_names import MAX_ROBOTS
 import numpy as np
 import yaml
 
@@ -47,7 +48,6 @@ __all__ = [
     'load_arena_balls',
 ]
 
-MAX_ROBOTS = 4  # robots in one arena (issue 26)
 MIN_HUE_SEPARATION_DEG = 40.0  # between two robots' stripes, and a stripe and a shell
 MIN_CHROMA = 80.0  # grey levels: a stripe colour's distance from grey (its hue is defined)
 ROBOT_FIELDS = ('shell_bgr', 'stripe_bgr')  # what a robot's entry may set

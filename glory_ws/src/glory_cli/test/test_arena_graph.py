@@ -1,0 +1,136 @@
+"""Issue 26: two robots swap their places through the real arena graph, goals by ros2.
+
+`bringup.py arena --set robots=2` (the documented command: the arena simulator with one
+rendered camera for both balls, the arena tracker, one planner per robot under /robotK),
+then `ros2 topic pub --once /robotK/goal_pose ...` for each robot: robot1 to robot2's start
+and robot2 to robot1's, the straight paths head on. Ground truth from the simulator's
+/robotK/glory/sim/odom (both stamped by the one simulator step): each ball within 2 cm of
+its goal, the centres never closer than 2R + 2 cm = 0.60 m, no contact reported. Then the bad
+inputs: a goal on the other robot's position (refused or delayed with the reason, nothing
+moves), a goal for a robot the arena does not have (nobody takes it, nothing moves).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+import shlex
+import subprocess
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+from glory_msgs.msg import PlannerStatus
+from glory_testing import script_path, wait_for
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
+
+ROBOTS = ('robot1', 'robot2')
+KEPT = 0.60  # m between centres: 2R + 2 cm (the issue)
+
+
+def _ros2(line: str, env: dict[str, str]) -> subprocess.CompletedProcess:
+    argv = shlex.split(line)
+    assert argv[0] == 'ros2'
+    launcher = Path(sys.executable).parent / 'ros2'
+    return subprocess.run(
+        [str(launcher), *argv[1:]], env=env, capture_output=True, text=True, timeout=120
+    )
+
+
+def _goal_line(robot: str, x: float, y: float) -> str:
+    return (
+        f'ros2 topic pub --once /{robot}/goal_pose geometry_msgs/msg/PoseStamped '
+        f'"{{header: {{frame_id: map}}, pose: {{position: {{x: {x:.3f}, y: {y:.3f}}}}}}}"'
+    )
+
+
+def _xy(msg: Odometry) -> np.ndarray:
+    p = msg.pose.pose.position
+    return np.array([p.x, p.y])
+
+
+def _stamp(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def _closest(odoms: dict) -> float:
+    """The smallest centre distance over the steps both robots' odometry holds (m)."""
+    a = {_stamp(m): _xy(m) for m in list(odoms['robot1'].messages)}
+    b = {_stamp(m): _xy(m) for m in list(odoms['robot2'].messages)}
+    both = sorted(set(a) & set(b))
+    assert len(both) > 100, f'only {len(both)} common stamps'
+    return float(min(np.hypot(*(a[t] - b[t])) for t in both))
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(start_node, ros_node, ros_env):
+    odoms = {r: ros_node.collect(Odometry, f'/{r}/glory/sim/odom', 100) for r in ROBOTS}
+    status = {r: ros_node.collect(PlannerStatus, f'/{r}/glory/planner/status', 10) for r in ROBOTS}
+    diags = ros_node.collect(DiagnosticArray, '/diagnostics', 100)
+    graph = start_node(
+        script_path('glory_bringup', 'bringup.py'), 'arena', '--set', 'robots=2', name='arena'
+    )
+
+    def alive() -> None:
+        assert graph.alive(), graph.log()[-4000:]
+
+    wait_for(
+        lambda: (
+            not graph.alive()
+            or all(odoms[r].messages and status[r].messages for r in ROBOTS)
+            and all(status[r].messages[-1].phase == PlannerStatus.HOLDING for r in ROBOTS)
+        ),
+        240,
+        0.2,
+    )
+    alive()
+    start = {r: _xy(odoms[r].messages[-1]) for r in ROBOTS}
+    assert np.hypot(*(start['robot1'] - start['robot2'])) >= 0.8, start
+    goals = {'robot1': start['robot2'], 'robot2': start['robot1']}
+    for r in ROBOTS:
+        res = _ros2(_goal_line(r, *goals[r]), ros_env)
+        assert res.returncode == 0, res.stderr
+
+    def there(r: str, tol: float = 0.02) -> bool:
+        return bool(np.hypot(*(_xy(odoms[r].messages[-1]) - goals[r])) <= tol)
+
+    wait_for(lambda: not graph.alive() or all(there(r) for r in ROBOTS), 600, 0.5)
+    alive()
+    closest = _closest(odoms)
+    contacts = [
+        s.message
+        for a in list(diags.messages)
+        for s in a.status
+        if s.level == b'\x02' and 'contact' in s.message.lower()
+    ]
+    texts = {r: status[r].messages[-1].text for r in ROBOTS}
+    print(f'arena swap: closest approach {closest:.3f} m; contacts {len(contacts)}; {texts}')
+    assert not contacts, contacts
+    assert closest >= KEPT, f'closest approach {closest:.3f} m < {KEPT} m'
+    wait_for(lambda: all(there(r) for r in ROBOTS), 60, 0.5)  # at rest there, not passing
+
+    # bad input 1: robot1 sent onto robot2's position: not taken as a route into it
+    n1 = len(odoms['robot1'].messages)
+    here2 = _xy(odoms['robot2'].messages[-1])
+    res = _ros2(_goal_line('robot1', *here2), ros_env)
+    assert res.returncode == 0, res.stderr
+    wait_for(
+        lambda: (
+            'robot2' in status['robot1'].messages[-1].text
+            and status['robot1'].messages[-1].phase
+            in (PlannerStatus.REJECTED, PlannerStatus.HOLDING)
+        ),
+        60,
+        0.2,
+    )
+    print(f'goal on robot2: {status["robot1"].messages[-1].text}')
+    # bad input 2: a robot this arena does not have: nobody subscribes, nothing moves
+    res = _ros2(_goal_line('robot7', 0.5, 0.5) + ' --max-wait-time-secs 3', ros_env)
+    assert res.returncode != 0 and 'but only got 0 subscribers' in res.stderr, res
+    alive()
+    moved = max(
+        float(np.hypot(*(_xy(m) - goals['robot1']))) for m in list(odoms['robot1'].messages)[n1:]
+    )
+    assert moved <= 0.05, f'robot1 moved {moved:.3f} m after the bad goals'
+    assert there('robot2', 0.05)
