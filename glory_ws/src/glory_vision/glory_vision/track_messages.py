@@ -1,8 +1,14 @@
-"""The tracker's pose message from one frame's result (no node, no publisher).
+"""The trackers' messages from one frame's result (no node, no publisher).
 
-The orientation in the pose (docs/vision.md): the full stripe orientation when its
-confidence reaches ``min_confidence``; a yaw-only rotation about z when only the yaw is known
-(one stripe seen); the identity when unknown. The text names which, for TrackerStatus.
+The one-ball tracker's orientation in the pose (docs/vision.md): the full stripe orientation
+when its confidence reaches ``min_confidence``; a yaw-only rotation about z when only the yaw
+is known (one stripe seen); the identity when unknown. The text names which, for
+TrackerStatus.
+
+The arena tracker's (issue 26): per robot K its pose and status on ``/robotK/...``
+(:func:`robot_topic`, the one place its names are built), the position only: the orientation
+is the identity and ``orientation_confidence`` 0 ("orientation unknown", as the one-ball
+tracker's pose without stripes), so a planner uses the position and never the rotation.
 """
 
 from __future__ import annotations
@@ -11,27 +17,77 @@ from typing import Any
 
 from geometry_msgs.msg import PoseStamped
 from glory_common.rotations import matrix_to_quat_xyzw, yaw_to_quat_xyzw
+from glory_msgs.msg import TrackerStatus
 
 from glory_vision.tracker import TrackState
+
+IDENTITY_XYZW = (0.0, 0.0, 0.0, 1.0)
+ORIENTATION_UNKNOWN = 'orientation unknown'
+
+
+def robot_topic(robot: str, name: str) -> str:
+    """Robot ``robot``'s absolute topic ``name``: ('robot2', 'glory/pose') ->
+    '/robot2/glory/pose' (the one-robot name inside the robot's namespace)."""
+    return f'/{robot}/{name}'
+
+
+def centre_pose(stamp: Any, position: Any, quat_xyzw: Any = IDENTITY_XYZW) -> PoseStamped:
+    """A PoseStamped in ``map`` stamped ``stamp``: a ball's centre ``position`` (3,) m and
+    the rotation ``quat_xyzw`` body -> map."""
+    pose = PoseStamped()
+    pose.header.stamp = stamp
+    pose.header.frame_id = 'map'
+    p = pose.pose.position
+    p.x, p.y, p.z = (float(c) for c in position[:3])
+    o = pose.pose.orientation
+    o.x, o.y, o.z, o.w = (float(c) for c in quat_xyzw)
+    return pose
 
 
 def pose_message(result: Any, stamp: Any, min_confidence: float) -> tuple[PoseStamped | None, str]:
     """The PoseStamped (frame ``map``, the ball's centre [m], stamped with the image's
     ``stamp``) of a tracker ``result``, None while LOST; and the orientation's kind."""
     if result.state == TrackState.LOST or result.position is None:
-        return None, 'orientation unknown'
-    pose = PoseStamped()
-    pose.header.stamp = stamp
-    pose.header.frame_id = 'map'
-    p = pose.pose.position
-    p.x, p.y, p.z = (float(c) for c in result.position[:3])
-    q, mode = (0.0, 0.0, 0.0, 1.0), 'orientation unknown'
+        return None, ORIENTATION_UNKNOWN
+    q, mode = IDENTITY_XYZW, ORIENTATION_UNKNOWN
     if result.orientation is not None and result.orientation_confidence >= min_confidence:
         q = tuple(float(c) for c in matrix_to_quat_xyzw(result.orientation))
         unresolved = '' if result.orientation_resolved else ' (stripe symmetry unresolved)'
         mode = 'orientation full' + unresolved
     elif result.yaw is not None:
         q, mode = yaw_to_quat_xyzw(result.yaw), 'orientation yaw only'
-    o = pose.pose.orientation
-    o.x, o.y, o.z, o.w = q
-    return pose, mode
+    return centre_pose(stamp, result.position, q), mode
+
+
+def robot_pose_message(track: Any, stamp: Any) -> PoseStamped | None:
+    """An arena robot's pose (a ``RobotTrack``): its centre, z = R, the identity rotation;
+    None while LOST."""
+    if track.state == TrackState.LOST or track.position is None:
+        return None
+    return centre_pose(stamp, track.position)
+
+
+def robot_status_message(
+    track: Any, stamp: Any, latency: float, received: int, dropped: int
+) -> TrackerStatus:
+    """An arena robot's TrackerStatus for one frame: its state and position confidence,
+    orientation_confidence 0, the text saying how it was identified."""
+    status = TrackerStatus()
+    status.header.stamp = stamp
+    status.header.frame_id = 'map'
+    status.state = int(track.state)
+    status.confidence = float(track.confidence)
+    status.orientation_confidence = 0.0
+    status.latency = float(max(0.0, latency))
+    status.frames_received = int(received)
+    status.frames_dropped = int(dropped)
+    status.text = f'{track.name} {track.state.name}{_identified(track)}; {ORIENTATION_UNKNOWN}'
+    return status
+
+
+def _identified(track: Any) -> str:
+    if not track.identified_by:
+        return ''
+    look = track.appearance
+    hue = '' if look is None or look.hue_deg is None else f', stripe hue {look.hue_deg:.0f} deg'
+    return f' by {track.identified_by}{hue}'

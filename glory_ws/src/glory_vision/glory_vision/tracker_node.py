@@ -15,13 +15,13 @@ seen); the identity when unknown. TrackerStatus.orientation_confidence tells whi
 
 Parameters: one table, ``glory_vision.tracker_params.PARAMS`` (``--help`` prints it); its
 dynamic rows (``tracker_params.DYNAMIC``) change with ``ros2 param set`` from the next frame.
-Images (KEEP_LAST 1: the newest, never a queue) go to a worker thread; SIGINT stops that
-thread before the context is shut down (``run_node(orderly_sigint=True)``).
+Images (KEEP_LAST 1: the newest, never a queue) go to a worker thread
+(:class:`~glory_vision.frame_intake.FrameIntake`); SIGINT stops that thread before the context
+is shut down (``run_node(orderly_sigint=True)``).
 """
 
 from __future__ import annotations
 
-import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -38,7 +38,8 @@ from sensor_msgs.msg import Image
 from .ball import load_ball
 from .camera import CAMERA_FRAME_ID, load_camera
 from .detect import ImageFrameError
-from .imageconv import EncodingError, bgr_to_fields, fields_to_bgr
+from .frame_intake import ErrorOnce, FrameIntake
+from .imageconv import bgr_to_fields
 from .overlay import draw_overlay
 from .sources import SourceError, open_source
 from .track_messages import pose_message
@@ -56,10 +57,12 @@ class TrackerNode(Node):
         p = self.values = declare(self, PARAMS, self._on_params)
         # the newest frame, never a queue (KEEP_LAST 1; and the worker's slot below)
         image_qos = sensor(p['image_reliability'] == 'reliable', depth=1)
+        self.errors = ErrorOnce(self.get_logger().error)
+        self.intake = FrameIntake(self._process, self._report_refusal, self.errors)
         if not p['source']:
             # First, so that DDS matches it with the camera while the rest is built (a
             # respawned tracker's first frame comes sooner); frames are taken once spinning.
-            self.create_subscription(Image, p['image_topic'], self._on_image, image_qos)
+            self.create_subscription(Image, p['image_topic'], self.intake.put, image_qos)
         # Configuration errors are fatal at start (run_node: one line, exit 2).
         self.camera = load_camera(p['camera_file'] or None)
         self.ball = load_ball(p['ball_file'] or None)
@@ -82,19 +85,9 @@ class TrackerNode(Node):
         self.create_subscription(
             QuaternionStamped, 'glory/tracker/orientation_prior', self._on_prior, 10
         )
-        self.received = 0
-        self.dropped = 0
-        self.refused = 0
         self.processed = 0
         self._proc_time = 0.0
-        self._errors_logged: set[str] = set()
-        self._last_error = ''
         self._last_result: TrackResult | None = None
-        self._lock = threading.Lock()
-        self._slot: Image | None = None
-        self._wake = threading.Event()
-        self._stop = threading.Event()
-        self._worker: threading.Thread | None = None
         self.source = None
         if self.source_spec:
             # SourceError: fatal at start
@@ -105,8 +98,7 @@ class TrackerNode(Node):
                 f'tracker ready: reading {self.source.kind} {self.source_spec!r} at {rate:g} Hz'
             )
         else:
-            self._worker = threading.Thread(target=self._work, name='tracker', daemon=True)
-            self._worker.start()
+            self.intake.start()
             self.get_logger().info(f'tracker ready: subscribed to {p["image_topic"]}')
         self.diag_timer = self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
 
@@ -123,34 +115,7 @@ class TrackerNode(Node):
         try:
             self.tracker.set_orientation_prior(quat_xyzw_to_matrix((q.x, q.y, q.z, q.w)))
         except ValueError as exc:
-            self._error_once(f'orientation prior refused: {exc}')
-
-    def _on_image(self, msg: Image) -> None:
-        with self._lock:
-            self.received += 1
-            if self._slot is not None:
-                self.dropped += 1  # the worker did not take the previous frame in time
-            self._slot = msg
-        self._wake.set()
-
-    def _work(self) -> None:
-        while not self._stop.is_set():
-            if not self._wake.wait(0.1):
-                continue
-            with self._lock:
-                msg, self._slot = self._slot, None
-                self._wake.clear()
-            if msg is None or self._stop.is_set():
-                continue
-            try:
-                try:
-                    frame = fields_to_bgr(msg.encoding, msg.height, msg.width, msg.step, msg.data)
-                except EncodingError as exc:
-                    self._refuse(msg.header, f'image refused: {exc}')
-                    continue
-                self._process(frame, msg.header)
-            except Exception as exc:  # noqa: BLE001 - the worker must outlive any one frame
-                self._error_once(f'frame handling failed: {type(exc).__name__}: {exc}')
+            self.errors.report(f'orientation prior refused: {exc}')
 
     def _on_source_timer(self) -> None:
         if self.source is None:
@@ -158,19 +123,19 @@ class TrackerNode(Node):
         try:
             frame, _label = self.source.read()
         except SourceError as exc:
-            self.received += 1
+            self.intake.count_received()
             self._refuse(None, str(exc))
             return
         if frame is None:
             self.get_logger().info(
-                f'source {self.source_spec!r} ended after {self.received} frames'
+                f'source {self.source_spec!r} ended after {self.intake.counts.received} frames'
             )
             self.source.close()
             self.source = None
             if self.exit_at_end:
                 self.context.shutdown()  # ends run_node's spin; the exit code is 0
             return
-        self.received += 1
+        self.intake.count_received()
         header = Image().header
         header.stamp = self.get_clock().now().to_msg()
         header.frame_id = CAMERA_FRAME_ID
@@ -178,24 +143,22 @@ class TrackerNode(Node):
 
     # ------------------------------------------------------------------ processing
 
-    def _error_once(self, text: str) -> None:
-        self._last_error = text
-        if text not in self._errors_logged:
-            self._errors_logged.add(text)
-            self.get_logger().error(text + ' (logged once)')
-
     def _refuse(self, header, text: str) -> None:
-        with self._lock:
-            self.dropped += 1
-            self.refused += 1
-        self._error_once(text)
+        """A frame refused here (by the tracker, or the source): counted, then reported."""
+        self.intake.count_refusal()
+        self._report_refusal(header, text)
+
+    def _report_refusal(self, header, text: str) -> None:
+        """A refused frame (already counted): logged once, and its status."""
+        self.errors.report(text)
+        counts = self.intake.counts
         status = TrackerStatus()
         if header is not None:
             status.header.stamp = header.stamp
         status.header.frame_id = 'map'
         status.state = int(self.tracker.state)
-        status.frames_received = self.received
-        status.frames_dropped = self.dropped
+        status.frames_received = counts.received
+        status.frames_dropped = counts.dropped
         status.text = text
         self.status_pub.publish(status)
 
@@ -229,9 +192,9 @@ class TrackerNode(Node):
         status.confidence = float(res.confidence)
         status.orientation_confidence = float(res.orientation_confidence)
         status.latency = float(max(0.0, now - stamp))
-        with self._lock:
-            status.frames_received = self.received
-            status.frames_dropped = self.dropped
+        counts = self.intake.counts
+        status.frames_received = counts.received
+        status.frames_dropped = counts.dropped
         status.text = f'{res.text or res.searched}; {orient_mode}'
         self.status_pub.publish(status)
         if self.overlay_pub is not None:
@@ -241,21 +204,22 @@ class TrackerNode(Node):
     def _publish_diagnostics(self) -> None:
         res = self._last_result
         state = res.state if res is not None else TrackState.LOST
-        if self._last_error:
-            level, message = DiagLevel.ERROR, self._last_error
+        last_error = self.errors.take_last()
+        if last_error:
+            level, message = DiagLevel.ERROR, last_error
         elif state == TrackState.LOST:
             level = DiagLevel.WARN
             message = 'no ball in view' if self.processed else 'no frames yet'
         else:
             level, message = DiagLevel.OK, state.name
-        self._last_error = ''
         mean_ms = 1e3 * self._proc_time / self.processed if self.processed else 0.0
+        counts = self.intake.counts
         values = {
             'state': state.name,
-            'frames_received': self.received,
+            'frames_received': counts.received,
             'frames_processed': self.processed,
-            'frames_dropped': self.dropped,
-            'frames_refused': self.refused,
+            'frames_dropped': counts.dropped,
+            'frames_refused': counts.refused,
             'mean_processing_ms': f'{mean_ms:.3f}',
         }
         arr = DiagnosticArray()
@@ -265,10 +229,7 @@ class TrackerNode(Node):
 
     def destroy_node(self) -> None:
         """Stop the worker (it may be publishing) first, then the node's entities."""
-        self._stop.set()
-        self._wake.set()
-        if self._worker is not None:
-            self._worker.join(5.0)
+        self.intake.stop()
         if self.source is not None:
             self.source.close()
         super().destroy_node()
