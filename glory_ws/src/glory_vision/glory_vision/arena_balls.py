@@ -22,10 +22,12 @@ No ROS imports.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
+import re
 from typing import Any
 
 import numpy as np
@@ -38,8 +40,10 @@ __all__ = [
     'MAX_ROBOTS',
     'MIN_CHROMA',
     'MIN_HUE_SEPARATION_DEG',
+    'ROBOT_NAME',
     'ArenaBalls',
     'arena_balls_from_yaml_dict',
+    'check_arena_robots',
     'chroma',
     'default_arena_balls_path',
     'hue_deg',
@@ -51,6 +55,8 @@ MAX_ROBOTS = 4  # robots in one arena (issue 26)
 MIN_HUE_SEPARATION_DEG = 40.0  # between two robots' stripes, and a stripe and a shell
 MIN_CHROMA = 80.0  # grey levels: a stripe colour's distance from grey (its hue is defined)
 ROBOT_FIELDS = ('shell_bgr', 'stripe_bgr')  # what a robot's entry may set
+#: A robot's name: its namespace /robotK (issue 26's contract: ``arena_robots`` of every node).
+ROBOT_NAME = re.compile(r'robot[1-9]')
 
 
 def _opponent(bgr: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -86,7 +92,8 @@ class ArenaBalls:
     """The appearances of an arena's robots.
 
     Attributes:
-        names: the robots, ``('robot1', ..., 'robotN')`` (their namespaces), N <= 4.
+        names: the robots (their namespaces): ``('robot1', ..., 'robotN')`` from a file,
+            any 1..4 distinct names of :data:`ROBOT_NAME` from :meth:`select`.
         appearances: each robot's ball, in the order of ``names``.
     """
 
@@ -94,12 +101,12 @@ class ArenaBalls:
     appearances: tuple[BallAppearance, ...]
 
     def __post_init__(self) -> None:
-        want = tuple(f'robot{k}' for k in range(1, len(self.names) + 1))
-        if not 1 <= len(self.names) <= MAX_ROBOTS or tuple(self.names) != want:
+        if not 1 <= len(self.names) <= MAX_ROBOTS:
             raise BallConfigError(
-                f'robots: expected robot1 .. robotN (N = 1..{MAX_ROBOTS}) in order, got '
-                f'{list(self.names)}; name them by their namespaces /robot1, /robot2, ...'
+                f'robots: {len(self.names)} robots {list(self.names)}; an arena has 1..'
+                f'{MAX_ROBOTS}'
             )
+        check_arena_robots(self.names, where='robots')
         if len(self.appearances) != len(self.names):
             raise BallConfigError(
                 f'robots: {len(self.names)} names but {len(self.appearances)} appearances'
@@ -119,6 +126,36 @@ class ArenaBalls:
         if not 1 <= n <= len(self.names):
             raise ValueError(f'robots: {n} asked, the file describes 1..{len(self.names)}')
         return ArenaBalls(self.names[:n], self.appearances[:n])
+
+    def select(self, robots: Sequence[str], where: str = 'arena_robots') -> ArenaBalls:
+        """The arena of ``robots`` (e.g. a node's ``arena_robots``), in that order: each a
+        robot of this file (else a one-line BallConfigError naming ``where``), no
+        duplicates."""
+        names = check_arena_robots(robots, where)
+        missing = [r for r in names if r not in self.names]
+        if missing:
+            raise BallConfigError(
+                f'{where}: {missing} not in the arena ball appearances (the file describes '
+                f'{list(self.names)}); add their colours to arena_balls.yaml or drop them'
+            )
+        return ArenaBalls(names, tuple(self.appearance(r) for r in names))
+
+
+def check_arena_robots(robots: Sequence[str], where: str = 'arena_robots') -> tuple[str, ...]:
+    """``robots`` as a tuple if every name is a robot's namespace (``robot1`` .. ``robot9``,
+    :data:`ROBOT_NAME`) and none is repeated; else a one-line BallConfigError naming
+    ``where``."""
+    names = tuple(robots)
+    bad = [r for r in names if not (isinstance(r, str) and ROBOT_NAME.fullmatch(r))]
+    if bad:
+        raise BallConfigError(
+            f'{where}: {bad} {"is" if len(bad) == 1 else "are"} no robot name; a robot is '
+            f"named by its namespace, robot1 .. robot9 (e.g. ['robot1', 'robot2'])"
+        )
+    twice = sorted({r for r in names if names.count(r) > 1})
+    if twice:
+        raise BallConfigError(f'{where}: {twice} named more than once in {list(names)}')
+    return names
 
 
 def _check_told_apart(names: tuple[str, ...], balls: tuple[BallAppearance, ...]) -> None:
@@ -198,6 +235,12 @@ def arena_balls_from_yaml_dict(data: Any, base_dir: Path) -> ArenaBalls:
             f'robots: expected a mapping robot1: {{stripe_bgr: [b, g, r]}}, ..., got {robots!r}'
         )
     names = tuple(str(k) for k in robots)
+    want = tuple(f'robot{k}' for k in range(1, len(names) + 1))
+    if not 1 <= len(names) <= MAX_ROBOTS or names != want:
+        raise BallConfigError(
+            f'robots: expected robot1 .. robotN (N = 1..{MAX_ROBOTS}) in order, got '
+            f'{list(names)}; name them by their namespaces /robot1, /robot2, ...'
+        )
     balls = tuple(_robot_ball(base, str(k), v) for k, v in robots.items())
     return ArenaBalls(names, balls)
 
