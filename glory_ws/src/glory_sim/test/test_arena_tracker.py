@@ -8,7 +8,7 @@ from glory_common.rotations import quat_wxyz_to_matrix
 from glory_sim.render import OverheadRenderer, RenderOptions, SceneBall
 from glory_testing.arena_runs import NEAR_GAP, crossing_paths, render_run, score_run
 from glory_vision.arena_balls import load_arena_balls
-from glory_vision.arena_tracker import AppearanceVerdict, ArenaTracker
+from glory_vision.arena_tracker import AppearanceVerdict, ArenaTracker, ArenaTrackerOptions
 from glory_vision.camera import load_camera
 from glory_vision.detect import ImageFrameError
 from glory_vision.tracker import TrackState
@@ -231,3 +231,35 @@ def test_result_is_frozen_and_bad_frames_are_refused():
     with pytest.raises(ImageFrameError, match='calibration'):
         tracker.process(np.zeros((10, 10, 3), np.uint8), 0.1)
     assert math.isfinite(res.stamp)
+
+
+@pytest.mark.parametrize('period', [10, 1])
+def test_full_search_only_when_needed_a_new_ball_reported_within_the_period(period):
+    """Every robot found in its box: the whole frame is searched every ``period`` frames
+    only; a decoy new in view is reported from the next full search on, every frame."""
+    rend = OverheadRenderer(CAM, THREE[0], MILD)
+    tracker = ArenaTracker(CAM, ARENA, ArenaTrackerOptions(full_search_period=period))
+    rng = np.random.default_rng(6)
+    rots = [rot(rng) for _ in range(4)]
+    first_seen = None
+    for f in range(26):
+        pos = [(0.2 + 0.01 * f, 0.4), (1.3, 0.9 + 0.01 * f), (0.7, 2.1)]
+        balls = [SceneBall((*p, R), rots[k], THREE[k]) for k, p in enumerate(pos)]
+        if f >= 12:
+            balls.append(SceneBall((1.6, 2.4, R), rots[3], DECOY))
+        res = tracker.process(rend.render_balls(balls), f * DT)
+        assert all(r.state == TrackState.TRACKING for r in res.robots), f
+        if res.unidentified and first_seen is None:
+            first_seen = f
+        if first_seen is not None:  # from then on every frame (its box is searched)
+            assert [u.appearance.verdict for u in res.unidentified] == [
+                AppearanceVerdict.STRIPELESS
+            ], f
+        else:
+            assert not res.unidentified, f
+    if period == 10:
+        assert first_seen == 20  # full searches at frames 0, 10, 20
+        assert tracker.full_searches == 3
+    else:
+        assert first_seen == 12
+        assert tracker.full_searches == 26

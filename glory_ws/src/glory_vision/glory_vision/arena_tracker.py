@@ -3,14 +3,20 @@
 Per frame (:meth:`ArenaTracker.process`):
 
 1. **Detection**: each track's predicted box first, fitted with its robot's own linear edge
-   score (:class:`~glory_vision.detect.BallDetector` of its ball), kept if in its gate;
-   then the one-ball detector's full search (coarse blobs, then the cone fit of each),
-   skipping the blobs found, with a silhouette of every saturated hue (the shell and any
-   stripe colour) closed at full resolution and the outline refined on the chroma (one
-   linear score cannot be equal on the shell and on every stripe colour); a ball taken by a
-   robot is then fitted again with that robot's score. A track whose gate holds no ball (its
-   ball merged with a neighbour's silhouette) is fitted again with the balls found painted
-   grey.
+   score (:class:`~glory_vision.detect.BallDetector` of its ball), kept if in its gate, and
+   the boxes of the last frame's unidentified balls (so that they are reported every
+   frame). When every robot is served from these (step 3), that is all: the whole frame is
+   searched only when a robot is missed or LOST, and every ``full_search_period`` frames
+   for balls new in view. The full search is the one-ball detector's (coarse blobs, then
+   the cone fit of each), skipping the blobs found, with a silhouette of every saturated hue
+   (the shell and any stripe colour) closed at full resolution and the outline refined on
+   the chroma (one linear score cannot be equal on the shell and on every stripe colour); a
+   ball taken by a robot is then fitted again with that robot's score. A track whose gate
+   holds no ball (its ball merged with a neighbour's silhouette) is fitted again with the
+   balls found painted grey. Skipping the full search does not change which ball a robot
+   gets: each has one the rules below allow it within its gate, another ball cannot be
+   there too (two balls are 2R apart, wider than a TRACKING gate), so a ball the search
+   adds could only be reported (up to ``full_search_period`` frames later).
 2. **Appearance** of each detection (:func:`disc_appearance`): the stripe pixels of its disc
    (3 px inside the sphere's outline; not clipped (a channel >= 250), chroma >= 25, hue
    >= 40 deg from the shell's; eroded by 1 px so the stripes' edges, blended with the
@@ -134,6 +140,15 @@ class ArenaTrackerOptions:
     disc_inset_px: float = setting(
         3.0, "the disc's pixels are this far inside the silhouette", unit='px', min=0.0
     )
+    full_search_period: int = setting(
+        10,
+        'while every robot is found in its predicted box, the whole frame is searched (for '
+        'balls new in view: decoys, unknown robots) every this many frames; a robot missed '
+        'or LOST: every frame; 1 = every frame',
+        unit='frames',
+        min=1,
+        max=1000,
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -240,14 +255,16 @@ def disc_appearance(
     cv2.fillPoly(disc, [np.round(inner - (x0, y0)).astype(np.int32)], 255)
     n_disc = cv2.countNonZero(disc)
     xy = cv2.transform(crop.astype(np.float32), _OPPONENT)  # (x, y) of the opponent plane
-    x, y = xy[..., 0], xy[..., 1]
+    x, y = cv2.split(xy)
     mag, hue = cv2.cartToPolar(x, y, angleInDegrees=True)
-    dh = np.abs(hue - np.float32(shell_hue))
     gap = opt.shell_hue_gap_deg
-    far_from_shell = (dh >= gap) & (dh <= 360.0 - gap)
-    unclipped = cv2.inRange(crop, (0, 0, 0), (CLIPPED - 1,) * 3) > 0
-    stripe = unclipped & (mag >= opt.stripe_min_chroma) & far_from_shell & (disc > 0)
-    raw = stripe.astype(np.uint8)
+    # uint8 masks (255 = true), combined by OpenCV: the disc's stripe pixels
+    far_from_shell = cv2.inRange(cv2.absdiff(hue, float(shell_hue)), gap, 360.0 - gap)
+    unclipped = cv2.inRange(crop, (0, 0, 0), (CLIPPED - 1,) * 3)
+    chromatic = cv2.compare(mag, float(opt.stripe_min_chroma), cv2.CMP_GE)
+    raw = cv2.bitwise_and(
+        cv2.bitwise_and(unclipped, chromatic), cv2.bitwise_and(far_from_shell, disc)
+    )
     core = cv2.erode(raw, _KERNEL3)  # the stripes' edges (blended with the shell) go
     n = cv2.countNonZero(core)
     if n < opt.min_stripe_pixels:  # noise breaks the stripes up: their pixels, edges too
@@ -286,10 +303,41 @@ class _Track:
         self.state = TrackState.LOST
         self.misses = 0
         self.confidence = 0.0
+        self._gate = (0.0, 0.0, 0.0, 0.0, 0.0)  # x, y and the inverse innovation covariance
+
+    def predict(self, dt: float) -> None:
+        """The filter's prediction ``dt`` s on, and its gate for this frame's detections."""
+        self.kf.predict(dt)
+        S = self.kf.P[:2, :2] + self.kf.r * np.eye(2)
+        (a, b), (_, c) = np.linalg.inv(S)
+        self._gate = (float(self.kf.x[0]), float(self.kf.x[1]), float(a), float(b), float(c))
 
     def gate(self, det: Detection, opt: TrackerOptions) -> tuple[bool, float]:
-        y, _, d2 = self.kf.innovation(det.center)
-        return d2 <= opt.gate_chi2 or float(np.linalg.norm(y)) <= opt.gate_floor, d2
+        """(in the gate, squared Mahalanobis distance) of ``det`` (the filter's innovation
+        gate; the inverse taken in :meth:`predict`)."""
+        x, y, a, b, c = self._gate
+        dx, dy = float(det.center[0]) - x, float(det.center[1]) - y
+        d2 = a * dx * dx + 2.0 * b * dx * dy + c * dy * dy
+        return d2 <= opt.gate_chi2 or math.hypot(dx, dy) <= opt.gate_floor, d2
+
+
+@dataclass
+class _Found:
+    """A frame's detections so far: each with the image it was fitted in and the robot whose
+    edge score fitted it (None: the chroma's)."""
+
+    dets: list[Detection] = field(default_factory=list)
+    images: list[np.ndarray] = field(default_factory=list)
+    owners: list[int | None] = field(default_factory=list)
+
+    def add(self, det: Detection | None, image: np.ndarray, owner: int | None) -> bool:
+        """Keep ``det`` if it is not one found already (no centre within 5 cm)."""
+        if det is None or not _new(det, self.dets):
+            return False
+        self.dets.append(det)
+        self.images.append(image)
+        self.owners.append(owner)
+        return True
 
 
 class ArenaTracker:
@@ -311,23 +359,31 @@ class ArenaTracker:
         ball = arena.appearances[0]
         self.radius = float(ball.radius)
         dopt = self.options.tracker.detect
-        self.detector = BallDetector(camera, ball, dopt, chroma_edges=True, close_px=CLOSE_PX)
+        # the stripes are told by their hue (disc_appearance), not the red stripe check
+        self.detector = BallDetector(
+            camera, ball, dopt, chroma_edges=True, close_px=CLOSE_PX, stripe_check=False
+        )
         # each robot's own linear edge score (equal on its shell and its stripes: no dip where
         # a stripe meets the limb, which the chroma has) for the final fit of its ball
         self._robot_detectors = [
-            BallDetector(camera, a, dopt, close_px=CLOSE_PX) for a in arena.appearances
+            BallDetector(camera, a, dopt, close_px=CLOSE_PX, stripe_check=False)
+            for a in arena.appearances
         ]
         self._stripe_hues = np.array([float(hue_deg(a.stripe_bgr)) for a in arena.appearances])
         self._shell_hue = float(hue_deg(ball.shell_bgr))
         self._tracks = [_Track(self.options.tracker) for _ in arena.names]
         self._focal = float(math.sqrt(camera.K[0, 0] * camera.K[1, 1]))
         self._stamp: float | None = None
+        self._strays: list[np.ndarray] = []  # centres of the last frame's unidentified balls
+        self._since_full = 0  # frames since the last full search
+        self.full_searches = 0  # frames searched in full since start
 
     def reset(self) -> None:
         """Forget every track."""
         for t in self._tracks:
             t.state, t.misses, t.confidence = TrackState.LOST, 0, 0.0
         self._stamp = None
+        self._strays = []
 
     def appearance_of(self, frame: np.ndarray, det: Detection) -> DiscAppearance:
         """The stripes of detection ``det``'s disc in ``frame``."""
@@ -348,11 +404,19 @@ class ArenaTracker:
         dt = 0.0 if self._stamp is None else stamp - self._stamp
         for t in self._tracks:
             if t.state != TrackState.LOST:
-                t.kf.predict(dt)
-        dets, images, owners = self._detect(frame)
-        looks = [self.appearance_of(frame, d) for d in dets]
-        pairs = self._allowed(dets, looks)
-        chosen = _assign(len(self._tracks), pairs)
+                t.predict(dt)
+        found = self._search_boxes(frame)
+        looks = [self.appearance_of(frame, d) for d in found.dets]
+        chosen = _assign(len(self._tracks), self._allowed(found.dets, looks))
+        self._since_full += 1
+        if len(chosen) < len(self._tracks) or self._since_full >= self.options.full_search_period:
+            n_boxes = len(found.dets)
+            self._search_frame(frame, found)
+            looks += [self.appearance_of(frame, d) for d in found.dets[n_boxes:]]
+            chosen = _assign(len(self._tracks), self._allowed(found.dets, looks))
+            self._since_full = 0
+            self.full_searches += 1
+        dets, images, owners = found.dets, found.images, found.owners
         robots = []
         taken: dict[int, str] = {}
         for i, t in enumerate(self._tracks):
@@ -381,22 +445,16 @@ class ArenaTracker:
             for j, d in enumerate(dets)
             if j not in taken
         )
+        self._strays = [u.center for u in unidentified]
         self._stamp = stamp
         return ArenaResult(stamp, tuple(robots), unidentified, text)
 
-    def _detect(
-        self, frame: np.ndarray
-    ) -> tuple[list[Detection], list[np.ndarray], list[int | None]]:
-        """Every ball of the frame, the image each was fitted in and the robot whose edge
-        score fitted it (None: the chroma). First each track's predicted box, with its robot's
-        own score (a ball kept if in its gate); then the full search, skipping the blobs
-        already found; then, when a track's gate still holds none (its ball merged with a
-        neighbour's silhouette: the full search finds one ball of a merged blob), the found
-        balls are painted over with grey and the ball is fitted again in the track's
-        predicted box (the cut outline is fitted as an occluded ball's)."""
+    def _search_boxes(self, frame: np.ndarray) -> _Found:
+        """The balls near where they were: each track's predicted box fitted with its robot's
+        own score (kept if in the track's gate), then the boxes of the last frame's
+        unidentified balls (so that they are reported every frame) with the chroma."""
         topt = self.options.tracker
-        dets: list[Detection] = []
-        owners: list[int | None] = []
+        found = _Found()
         for i, t in enumerate(self._tracks):
             if t.state == TrackState.LOST:
                 continue
@@ -404,27 +462,35 @@ class ArenaTracker:
             if box[2] <= box[0] or box[3] <= box[1]:
                 continue
             det = self._robot_detectors[i].fit_box(frame, box)
-            if det is not None and t.gate(det, topt)[0] and _new(det, dets):
-                dets.append(det)
-                owners.append(i)
+            if det is not None and t.gate(det, topt)[0]:
+                found.add(det, frame, i)
+        for centre in self._strays:
+            box = self.detector.predicted_box(centre, 2.0 * topt.roi_margin_px)
+            if box[2] > box[0] and box[3] > box[1]:
+                found.add(self.detector.fit_box(frame, box), frame, None)
+        return found
+
+    def _search_frame(self, frame: np.ndarray, found: _Found) -> None:
+        """Every other ball of the frame into ``found``: the full search, skipping the blobs
+        already found; then, when a track's gate still holds none (its ball merged with a
+        neighbour's silhouette: the full search finds one ball of a merged blob), the found
+        balls are painted over with grey and the ball is fitted again in the track's
+        predicted box (the cut outline is fitted as an occluded ball's)."""
+        topt = self.options.tracker
         for box in self.detector.candidates(frame):
             u, v = 0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])
-            if any(d.box[0] <= u < d.box[2] and d.box[1] <= v < d.box[3] for d in dets):
-                continue  # a ball found in its track's box
-            det = self.detector.fit_box(frame, box)
-            if det is not None and _new(det, dets):
-                dets.append(det)
-                owners.append(None)
-        images = [frame] * len(dets)
+            if any(d.box[0] <= u < d.box[2] and d.box[1] <= v < d.box[3] for d in found.dets):
+                continue  # a ball found in its box
+            found.add(self.detector.fit_box(frame, box), frame, None)
         missing = [
             t
             for t in self._tracks
-            if t.state != TrackState.LOST and not any(t.gate(d, topt)[0] for d in dets)
+            if t.state != TrackState.LOST and not any(t.gate(d, topt)[0] for d in found.dets)
         ]
-        if not (missing and dets):
-            return dets, images, owners
+        if not (missing and found.dets):
+            return
         erased = frame.copy()
-        for d in dets:
+        for d in found.dets:
             out = self.camera.sphere_outline(d.center, self.radius, n=48)
             if np.all(np.isfinite(out)):
                 c = out.mean(axis=0)
@@ -433,21 +499,16 @@ class ArenaTracker:
         for t in missing:
             pred = np.array([t.kf.x[0], t.kf.x[1], self.radius])
             box = self.detector.predicted_box(pred, topt.roi_margin_px)
-            if box[2] <= box[0] or box[3] <= box[1]:
-                continue
-            det = self.detector.fit_box(erased, box)
-            if det is not None and _new(det, dets):
-                dets.append(det)
-                images.append(erased)
-                owners.append(None)
-        return dets, images, owners
+            if box[2] > box[0] and box[3] > box[1]:
+                found.add(self.detector.fit_box(erased, box), erased, None)
 
     def _track_box(self, t: _Track) -> tuple[int, int, int, int]:
         """The pixel box of a track's predicted silhouette grown by the ROI margin and three
         predicted standard deviations (as the one-ball tracker's after a miss)."""
         pred = np.array([t.kf.x[0], t.kf.x[1], self.radius])
         P = t.kf.P
-        lam = float(np.linalg.eigvalsh(P[:2, :2])[-1])
+        a, b, c = float(P[0, 0]), float(P[0, 1]), float(P[1, 1])
+        lam = 0.5 * (a + c) + math.hypot(0.5 * (a - c), b)  # the larger eigenvalue
         L = float(np.linalg.norm(pred - self.camera.position))
         sig_px = 3.0 * math.sqrt(max(lam, 0.0)) * self._focal / max(L, 1e-3)
         return self.detector.predicted_box(

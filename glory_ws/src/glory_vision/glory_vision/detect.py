@@ -102,6 +102,10 @@ class BallDetector:
         close_px: at full resolution, close the silhouette mask with a square of this size
             after the opening (0: not): stripes whose blend with the shell is almost grey
             (yellow on blue) would otherwise cut the silhouette into pieces along their edges.
+        stripe_check: measure the red stripes' share of each blob (``stripe_fraction``; a
+            blob without caps its ``confidence`` at ``stripeless_confidence``). False for
+            balls whose stripes are told by their own measure (the arena's): then
+            ``stripe_fraction`` is NaN and ``confidence`` the shape's.
     """
 
     def __init__(
@@ -111,9 +115,11 @@ class BallDetector:
         options: DetectOptions | None = None,
         chroma_edges: bool = False,
         close_px: int = 0,
+        stripe_check: bool = True,
     ) -> None:
         self.camera = camera
         self.chroma_edges = bool(chroma_edges)
+        self.stripe_check = bool(stripe_check)
         self.ball = ball
         self.radius = float(ball.radius)
         self._score_w = score_weights(ball.shell_bgr, ball.stripe_bgr)
@@ -429,7 +435,9 @@ class BallDetector:
         confidence = _shape_confidence(coverage, inlier_fraction, residual_px, size_ratio, opt)
         if confidence < opt.min_confidence:
             return None, DetectStatus.LOW_CONFIDENCE
-        stripes = self._stripe_fraction(hsv, mask, center, offset)
+        stripes = (
+            self._stripe_fraction(hsv, mask, center, offset) if self.stripe_check else math.nan
+        )
         det = Detection(
             center=center,
             blob_center=pts.mean(axis=0) + offset,
@@ -440,9 +448,9 @@ class BallDetector:
             coverage=coverage,
             inlier_fraction=inlier_fraction,
             confidence=(
-                confidence
-                if stripes >= opt.min_stripe_fraction
-                else min(confidence, opt.stripeless_confidence)
+                min(confidence, opt.stripeless_confidence)
+                if stripes < opt.min_stripe_fraction  # False for NaN: not measured
+                else confidence
             ),
             shape_confidence=confidence,
             stripe_fraction=stripes,

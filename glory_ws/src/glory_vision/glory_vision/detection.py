@@ -249,7 +249,7 @@ class Detection:
         shape_confidence: 0..1 summary of size, residual, coverage and inliers.
         stripe_fraction: fraction of the silhouette's inner pixels (within the model's radius
             of the centre's projection) with a stripe hue (red or the purple of a blurred
-            stripe edge).
+            stripe edge); NaN when not measured (``BallDetector(stripe_check=False)``).
         touches_border: the silhouette is cut by the image border.
         box: (x0, y0, x1, y1) bounding box of the silhouette's outline, px (end exclusive).
     """

@@ -58,6 +58,12 @@ def red_mask(hsv: np.ndarray, opt: DetectOptions) -> np.ndarray:
 
 def silhouette_mask(hsv: np.ndarray, opt: DetectOptions) -> np.ndarray:
     """uint8 mask of the ball's silhouette: blue | red (| the purple hues between them)."""
+    if (
+        tuple(opt.blue_hue) == (0, 179)
+        and opt.red_sat_min >= opt.blue_sat_min
+        and opt.red_val_min >= opt.blue_val_min
+    ):
+        return blue_mask(hsv, opt)  # every saturated hue (the arena's): red is in it
     s_min = min(opt.blue_sat_min, opt.red_sat_min)
     v_min = min(opt.blue_val_min, opt.red_val_min)
     if opt.bridge_hues and opt.blue_hue[1] < opt.red_hue_high_min:

@@ -13,6 +13,7 @@ these). Lengths in m (map frame), pixels in OpenCV convention, angles in rad.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 import math
 from typing import Any
 
@@ -92,12 +93,28 @@ def sphere_outline(camera: Any, center_map: Any, radius: float, n: int = 64) -> 
     # Tangent circle: centre C + u r^2/L, radius r sqrt(L^2 - r^2)/L, in the plane normal u.
     cc = c_map + u * (r * r / L)
     rho = r * math.sqrt(L * L - r * r) / L
-    a = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a = _cross(u, (1.0, 0.0, 0.0) if abs(u[0]) < 0.9 else (0.0, 1.0, 0.0))
     a /= np.linalg.norm(a)
-    b = np.cross(u, a)
-    t = np.linspace(0.0, 2.0 * math.pi, int(n), endpoint=False)
-    pts = cc + rho * (np.cos(t)[:, None] * a + np.sin(t)[:, None] * b)
+    b = _cross(u, a)
+    cos_t, sin_t = _circle(int(n))
+    pts = cc + rho * (cos_t * a + sin_t * b)
     return camera.project(pts)
+
+
+def _cross(p: Any, q: Any) -> np.ndarray:
+    """p x q of two 3-vectors (np.cross costs ten times more on one pair)."""
+    return np.array(
+        [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]]
+    )
+
+
+@lru_cache(maxsize=16)
+def _circle(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin (n, 1) of n angles evenly around the circle from 0 (read-only)."""
+    t = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    c, s = np.cos(t)[:, None], np.sin(t)[:, None]
+    c.flags.writeable = s.flags.writeable = False
+    return c, s
 
 
 def sphere_conic(camera: Any, center_map: Any, radius: float) -> np.ndarray:
