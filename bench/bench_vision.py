@@ -6,12 +6,15 @@ full search (no track), tracked frame (ROI only), with and without the stripe or
 the position / orientation errors over the field of view, and the decoys of issue 13 §6
 (a flat stripeless disc alone; a ball touching a blue box or disc). Timing is the median (and
 10th percentile, the figure least disturbed by other load) of repeated runs on one core.
+The arena case (issue 26): the arena tracker's CPU ms per frame with 1 and with 3 balls in
+view (3 robots; two pass 2R + 5 cm apart), the target 3 balls <= 1.5x one ball
+(``glory_testing.arena_runs.tracker_cost``; bench_arena_tracker.py has the identity figures).
 
 With --e2e it also runs the simulator node (glory_sim, lockstep, reliable images) and the
 tracker node as real processes (on ROS_DOMAIN_ID when set, else a leased domain) and compares
 /glory/pose with the simulator's ground truth /glory/sim/odom at equal stamps.
 
-Usage: bench/bench_vision.py [--frames N] [--repeat K] [--e2e]
+Usage: bench/bench_vision.py [--frames N] [--repeat K] [--arena-seeds S] [--e2e]
 """
 
 from __future__ import annotations
@@ -33,6 +36,9 @@ def main() -> None:
     ap.add_argument('--frames', type=int, default=60, help='frames per condition')
     ap.add_argument('--repeat', type=int, default=5, help='timing repetitions per frame')
     ap.add_argument('--e2e', action='store_true', help='also run sim_node + tracker_node')
+    ap.add_argument(
+        '--arena-seeds', type=int, default=3, help='arena sequences timed (0: no arena case)'
+    )
     args = ap.parse_args()
     cv2.setNumThreads(1)
 
@@ -150,6 +156,8 @@ def main() -> None:
     )
 
     decoys(cam, ball, args.frames // 6)
+    if args.arena_seeds > 0:
+        arena(cam, args.frames, args.arena_seeds)
     if args.e2e:
         end_to_end()
 
@@ -213,6 +221,28 @@ def decoys(cam, ball, n: int) -> None:
         f'a ball touching a blue box or disc: found {found} of {3 * n}, position error max '
         f'{max(errs) if errs else float("nan"):.2f} mm'
     )
+
+
+def arena(cam, n_frames: int, seeds: int) -> None:
+    """Issue 26: the arena tracker's CPU time per frame, 3 balls against 1."""
+    from glory_sim.render import RenderOptions
+    from glory_testing.arena_runs import tracker_cost
+    from glory_vision.arena_balls import load_arena_balls
+
+    rows = tracker_cost(
+        cam,
+        load_arena_balls().first(3),
+        n_frames,
+        range(seeds),
+        RenderOptions(noise_std=3.0, blur_ksize=3),
+    )
+    print(f'arena tracker (3 robots), CPU ms per frame over {seeds} x {n_frames} frames')
+    print(f'{"":40s} {"median":>8s} {"p10":>8s} {"p90":>8s}')
+    for name, ms in rows.items():
+        q = np.percentile(ms, [50, 10, 90])
+        print(f'{name:40s} {q[0]:8.3f} {q[1]:8.3f} {q[2]:8.3f}')
+    ratio = np.median(rows['arena tracker, 3 balls']) / np.median(rows['arena tracker, 1 ball'])
+    print(f'3 balls / 1 ball (medians): {ratio:.2f} (issue 26 target <= 1.5)')
 
 
 def end_to_end(duration: float = 4.0) -> None:

@@ -6,22 +6,25 @@ kept away; each ball rolls without slip (its orientation follows its path). ``re
 renders a run; ``score_run`` runs an :class:`~glory_vision.arena_tracker.ArenaTracker` over
 it and counts, against the truth: identity swaps (a robot's tracked position nearer another
 ball's true centre than its own, or a robot's detection that is another ball), frames with an
-unidentified detection, and the position errors of the TRACKING robots.
+unidentified detection, and the position errors of the TRACKING robots. ``tracker_cost``:
+the CPU time per frame of the arena tracker with 1 and 3 balls (issue 26's target: 3 balls
+<= 1.5x one ball), for bench_vision and bench_arena_tracker.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+import time
 from typing import Any
 
 from glory_common.rotations import quat_wxyz_to_matrix, rolling_rotation
-from glory_sim.render import OverheadRenderer, SceneBall
+from glory_sim.render import OverheadRenderer, RenderOptions, SceneBall
 from glory_vision.arena_tracker import ArenaTracker
-from glory_vision.tracker import TrackState
+from glory_vision.tracker import Tracker, TrackState
 import numpy as np
 
-__all__ = ['RunScore', 'crossing_paths', 'render_run', 'score_run']
+__all__ = ['RunScore', 'cpu_ms', 'crossing_paths', 'render_run', 'score_run', 'tracker_cost']
 
 R = 0.29
 NEAR_GAP = 2 * R + 0.05  # m between centres: the issue's near pass (5 cm between shells)
@@ -138,3 +141,49 @@ def score_run(
         swaps += swapped
         unid += bool(res.unidentified)
     return RunScore(len(frames), swaps, unid, np.array(errors), tracking, len(frames) * n)
+
+
+def cpu_ms(process: Any, frames: list[np.ndarray], fps: float = 30.0) -> np.ndarray:
+    """CPU ms of ``process(frame, stamp)`` per frame, in order (a tracker keeps its state);
+    this thread's CPU time (``time.thread_time``), not the wall clock."""
+    out = []
+    for f, img in enumerate(frames):
+        t0 = time.thread_time()
+        process(img, f / fps)
+        out.append(1e3 * (time.thread_time() - t0))
+    return np.array(out)
+
+
+def tracker_cost(
+    camera: Any,
+    arena: Any,
+    n_frames: int,
+    seeds: Any,
+    render: RenderOptions,
+    options: Any = None,
+) -> dict[str, np.ndarray]:
+    """CPU ms per frame (rendering not timed) over the ``crossing_paths`` of each seed:
+    the arena tracker of ``arena`` (3 robots) with 1 ball in view (the first; the others
+    LOST) and with 3, the one-ball ``Tracker`` on the 1-ball frames, and an arena tracker of
+    robot1 alone on them (its one track served every frame: the per-ball cost)."""
+    three = list(arena.appearances)
+    rows: dict[str, list[np.ndarray]] = {
+        'arena tracker, 1 ball': [],
+        'arena tracker, 3 balls': [],
+        'one-ball Tracker': [],
+        'arena tracker of robot1 alone, 1 ball': [],
+    }
+    for seed in seeds:
+        c = crossing_paths(seed, n_frames=n_frames, n_balls=3)
+        one = render_run(OverheadRenderer(camera, three[0], render), three[:1], c[:, :1], seed)
+        many = render_run(OverheadRenderer(camera, three[0], render), three, c, seed)
+        rows['arena tracker, 1 ball'].append(
+            cpu_ms(ArenaTracker(camera, arena, options).process, one)
+        )
+        rows['arena tracker, 3 balls'].append(
+            cpu_ms(ArenaTracker(camera, arena, options).process, many)
+        )
+        rows['one-ball Tracker'].append(cpu_ms(Tracker(camera, three[0]).process, one))
+        alone = ArenaTracker(camera, arena.first(1), options)
+        rows['arena tracker of robot1 alone, 1 ball'].append(cpu_ms(alone.process, one))
+    return {k: np.concatenate(v) for k, v in rows.items()}
