@@ -3,7 +3,7 @@
 # node's --help. Units: m, m/s, m/s^2, s, px, deg; HSV in OpenCV units (H 0..179, S, V 0..255).
 # The options' defaults are the arena's (ArenaTrackerOptions): every saturated hue is
 # silhouette (detect.blue_hue [0, 179]: the shell and every stripe colour), 12 candidates.
-glory_arena_tracker:
+/**/glory_arena_tracker:
   ros__parameters:
     # the node: robots, files, the shared image topic
     arena_robots: [robot1, robot2, robot3]  # the robots tracked, by their namespaces /robotK

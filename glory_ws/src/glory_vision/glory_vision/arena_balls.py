@@ -27,10 +27,10 @@ from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
-import re
 from typing import Any
 
-from glory_common.arena_names import MAX_ROBOTS
+from glory_common.arena_names import MAX_ROBOTS, check_robot_names
+from glory_common.params import ParamError
 import numpy as np
 import yaml
 
@@ -41,10 +41,8 @@ __all__ = [
     'MAX_ROBOTS',
     'MIN_CHROMA',
     'MIN_HUE_SEPARATION_DEG',
-    'ROBOT_NAME',
     'ArenaBalls',
     'arena_balls_from_yaml_dict',
-    'check_arena_robots',
     'chroma',
     'default_arena_balls_path',
     'hue_deg',
@@ -56,7 +54,6 @@ MIN_HUE_SEPARATION_DEG = 40.0  # between two robots' stripes, and a stripe and a
 MIN_CHROMA = 80.0  # grey levels: a stripe colour's distance from grey (its hue is defined)
 ROBOT_FIELDS = ('shell_bgr', 'stripe_bgr')  # what a robot's entry may set
 #: A robot's name: its namespace /robotK (issue 26's contract: ``arena_robots`` of every node).
-ROBOT_NAME = re.compile(r'robot[1-9]')
 
 
 def _opponent(bgr: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -93,7 +90,7 @@ class ArenaBalls:
 
     Attributes:
         names: the robots (their namespaces): ``('robot1', ..., 'robotN')`` from a file,
-            any 1..4 distinct names of :data:`ROBOT_NAME` from :meth:`select`.
+            any 1..4 distinct robot names (glory_common.arena_names) from :meth:`select`.
         appearances: each robot's ball, in the order of ``names``.
     """
 
@@ -106,7 +103,7 @@ class ArenaBalls:
                 f'robots: {len(self.names)} robots {list(self.names)}; an arena has 1..'
                 f'{MAX_ROBOTS}'
             )
-        check_arena_robots(self.names, where='robots')
+        _robot_names(self.names, 'robots')
         if len(self.appearances) != len(self.names):
             raise BallConfigError(
                 f'robots: {len(self.names)} names but {len(self.appearances)} appearances'
@@ -131,7 +128,7 @@ class ArenaBalls:
         """The arena of ``robots`` (e.g. a node's ``arena_robots``), in that order: each a
         robot of this file (else a one-line BallConfigError naming ``where``), no
         duplicates."""
-        names = check_arena_robots(robots, where)
+        names = _robot_names(robots, where)
         missing = [r for r in names if r not in self.names]
         if missing:
             raise BallConfigError(
@@ -141,21 +138,12 @@ class ArenaBalls:
         return ArenaBalls(names, tuple(self.appearance(r) for r in names))
 
 
-def check_arena_robots(robots: Sequence[str], where: str = 'arena_robots') -> tuple[str, ...]:
-    """``robots`` as a tuple if every name is a robot's namespace (``robot1`` .. ``robot9``,
-    :data:`ROBOT_NAME`) and none is repeated; else a one-line BallConfigError naming
-    ``where``."""
-    names = tuple(robots)
-    bad = [r for r in names if not (isinstance(r, str) and ROBOT_NAME.fullmatch(r))]
-    if bad:
-        raise BallConfigError(
-            f'{where}: {bad} {"is" if len(bad) == 1 else "are"} no robot name; a robot is '
-            f"named by its namespace, robot1 .. robot9 (e.g. ['robot1', 'robot2'])"
-        )
-    twice = sorted({r for r in names if names.count(r) > 1})
-    if twice:
-        raise BallConfigError(f'{where}: {twice} named more than once in {list(names)}')
-    return names
+def _robot_names(robots: Sequence[str], where: str) -> tuple[str, ...]:
+    """`glory_common.arena_names.check_robot_names` as a BallConfigError (one line)."""
+    try:
+        return check_robot_names(robots, where)
+    except ParamError as exc:
+        raise BallConfigError(str(exc)) from None
 
 
 def _check_told_apart(names: tuple[str, ...], balls: tuple[BallAppearance, ...]) -> None:

@@ -18,7 +18,8 @@ robot or to none. Output, for each robot K of ``arena_robots``:
 
 A ball no robot takes (no stripes, a hue of no robot, ambiguous outside exactly one gate) is
 given to none: counted, and reported on ``/diagnostics`` (WARN, the count and the reasons).
-No namespace: the node builds the per-robot names itself (``track_messages.robot_topic``).
+No namespace: the node builds the per-robot names itself
+(``glory_common.arena_names.robot_topic``).
 Parameters: ``glory_vision.arena_tracker_params.PARAMS`` (``--help``), all read-only.
 """
 
@@ -30,6 +31,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
+from glory_common.arena_names import robot_topic
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.qos import sensor
 from glory_msgs.msg import TrackerStatus
@@ -44,7 +46,7 @@ from .ball import BallConfigError
 from .camera import load_camera
 from .detect import ImageFrameError
 from .frame_intake import ErrorOnce, FrameIntake
-from .track_messages import robot_pose_message, robot_status_message, robot_topic
+from .track_messages import robot_pose_message, robot_status_message
 from .tracker import TrackerConfigError, TrackState
 
 DESCRIPTION = (

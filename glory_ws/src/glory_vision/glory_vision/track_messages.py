@@ -25,12 +25,6 @@ IDENTITY_XYZW = (0.0, 0.0, 0.0, 1.0)
 ORIENTATION_UNKNOWN = 'orientation unknown'
 
 
-def robot_topic(robot: str, name: str) -> str:
-    """Robot ``robot``'s absolute topic ``name``: ('robot2', 'glory/pose') ->
-    '/robot2/glory/pose' (the one-robot name inside the robot's namespace)."""
-    return f'/{robot}/{name}'
-
-
 def centre_pose(stamp: Any, position: Any, quat_xyzw: Any = IDENTITY_XYZW) -> PoseStamped:
     """A PoseStamped in ``map`` stamped ``stamp``: a ball's centre ``position`` (3,) m and
     the rotation ``quat_xyzw`` body -> map."""

@@ -9,11 +9,12 @@ from pathlib import Path
 from glory_common.params import (
     ParamError,
     dataclass_disagreements,
+    params_section,
     table_disagreements,
     validate,
 )
 from glory_vision import arena_tracker_params
-from glory_vision.arena_balls import check_arena_robots, load_arena_balls
+from glory_vision.arena_balls import load_arena_balls
 from glory_vision.arena_tracker import ArenaTrackerOptions
 from glory_vision.arena_tracker_params import UNUSED_DETECT, arena_options_from_values
 from glory_vision.ball import BallConfigError
@@ -134,7 +135,7 @@ def test_every_option_has_its_row_with_the_arena_default():
 
 def test_the_shipped_file_gives_the_default_options():
     values = yaml.safe_load((CONFIG / 'arena_tracker.yaml').read_text())
-    values = values[ARENA_NODE]['ros__parameters']
+    values = params_section(values, ARENA_NODE)
     assert arena_options_from_values(values) == ArenaTrackerOptions()
     assert arena_options_from_values({}) == ArenaTrackerOptions()
 
@@ -187,15 +188,16 @@ def test_arena_robots_row_and_names():
         validate(row, [])
     with pytest.raises(ParamError, match='length 5'):
         validate(row, [f'robot{k}' for k in range(1, 6)])
-    assert check_arena_robots(['robot2', 'robot1']) == ('robot2', 'robot1')
+    arena = load_arena_balls()
+    assert arena.select(['robot2', 'robot1']).names == ('robot2', 'robot1')
     for bad, words in (
-        (['robot1', 'Robot2'], "['Robot2'] is no robot name"),
-        (['robot0'], "['robot0'] is no robot name"),
+        (['robot1', 'Robot2'], "'Robot2' is no robot name"),
+        (['robot0'], "'robot0' is no robot name"),
         (['robot10'], 'robot1 .. robot9'),
-        (['robot2', 'robot2'], "['robot2'] named more than once"),
+        (['robot2', 'robot2'], "'robot2' given twice"),
     ):
-        with pytest.raises(BallConfigError, match=words.replace('[', r'\[').replace(']', r'\]')):
-            check_arena_robots(bad)
+        with pytest.raises(BallConfigError, match=words):
+            arena.select(bad)
 
 
 def test_the_robots_are_selected_from_the_appearances_file():
@@ -205,6 +207,6 @@ def test_the_robots_are_selected_from_the_appearances_file():
     assert two.appearances == (arena.appearance('robot3'), arena.appearance('robot1'))
     with pytest.raises(BallConfigError, match=r"arena_robots: \['robot5'\] not in the arena"):
         arena.select(['robot1', 'robot5'])
-    with pytest.raises(BallConfigError, match='named more than once') as exc:
+    with pytest.raises(BallConfigError, match='given twice') as exc:
         arena.select(['robot1', 'robot1'])
     assert '\n' not in str(exc.value)
