@@ -54,3 +54,31 @@ glory_planner:
     bridge_diagnostics_timeout: 3.0      # the bridge status older than this (once seen) is stale [
     stop_answer_timeout: 8.0             # ~/stop answers failure if the ball is not at rest by then [s]
     stop_rest_time: 0.5                  # ~/stop: at rest after this long below reached_speed [s]
+    # several robots in one arena (docs/planner.md "The planner node in an arena")
+    arena_robots: []                     # several robots in one arena: the robots' names (robot1 .
+    contact_gap: 0.02                    # arena: gap kept between two shells (centres at least 2R
+    tracking_margin: 0.07                # arena: bound of |true - reserved| centre while a robot f
+    self_deviation: 0.055                # arena: a robot farther than this from its own reservatio
+    stop_margin: 0.03                    # arena: lateral spread of a stop and drift after rest [m]
+    stop_reaction: 0.5                   # arena: rolled at the reserved speed before any stop brak
+    stop_decel: 0.07                     # arena: deceleration every stop of the robot reaches at l
+    catch_up_speed: 0.03                 # arena: a follower may roll this much faster than its res
+    follow_gain: 1.5                     # arena: speed per metre behind the reservation [1/s]
+    follow_lead: 0.3                     # arena: the reserved speed is asked this early (the loop
+    schedule_speed_max: 0.16             # arena: the fastest a reservation rolls [m/s]
+    schedule_fraction: 0.85              # arena: a reservation rolls at most this share of the cru
+    schedule_accel: 0.05                 # arena: acceleration and deceleration of a reservation [m
+    plan_period: 0.2                     # arena: time grid of the planning check [s]
+    verify_period: 0.05                  # arena: time grid of the check of a finished plan [s]
+    start_delay_step: 0.4                # arena: start delays tried in steps of (rounded to a whol
+    max_start_delay: 40.0                # arena: longest start delay tried [s]
+    detour_offsets: [0.5, 0.9, 1.3]      # arena: lateral offsets of the detours tried, each side o
+    speed_scales: [1.0, 0.6]             # arena: reservation speeds tried, as shares of the fastes
+    commit_delay: 0.6                    # arena: a new reservation moves this long after it is pub
+    batch_window: 0.3                    # arena: goals announced this close in time are planned to
+    publish_period: 0.1                  # arena: period of the reservation messages [s]
+    peer_timeout: 0.4                    # arena: a peer silent this long is failed: an obstacle br
+    rest_speed: 0.01                     # arena: a ball slower than this for rest_time is at rest
+    rest_time: 1.0                       # arena: see rest_speed [s]
+    retry_period: 1.0                    # arena: a delayed goal is planned again this often [s]
+    delay_timeout: 30.0                  # arena: a goal still without a contact-free route after t

@@ -10,8 +10,8 @@ planner now
 - refuses to command while another node publishes on its command topic (as ``mission.py
   excite`` does): `command_reason` names them; the node holds (``Planner.output_lost``) and
   reports ERROR until they are gone;
-- turns its ROS pose and tracker-status messages into the planner's calls (`on_pose`,
-  `on_tracker`), so that the node module only wires callbacks.
+- turns its ROS pose, tracker-status and weights messages into the planner's calls
+  (`on_pose`, `on_tracker`, `on_weights`), so that the node module only wires callbacks.
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ from collections.abc import Callable
 
 from geometry_msgs.msg import PoseStamped
 from glory_common.graph import GatedInput, PublisherList
-from glory_msgs.msg import TrackerStatus
+from glory_msgs.msg import TrackerStatus, WeightState
+import numpy as np
 from rclpy.node import Node
 
 from .messages import stamp_seconds
@@ -79,6 +80,18 @@ class PlannerInputs:
         c, oc = float(msg.confidence), float(msg.orientation_confidence)
         now = self.node.get_clock().now().nanoseconds * 1e-9
         self.used(self.planner.on_tracker_status(stamp_seconds(msg), lost, c, oc, now))
+
+    def on_weights(self, msg: WeightState) -> None:
+        """The weights' step counts (optional feedback); a message that does not fit is
+        ignored with a warning (throttled)."""
+        steps = np.asarray(msg.steps, dtype=np.int64)
+        if not self.planner.on_weights(stamp_seconds(msg), steps):
+            self.log.warning(
+                f'glory/weights stamped {stamp_seconds(msg):.3f} s with steps '
+                f'{steps.tolist()} ignored: wrong size, outside the travel, or a stamp far from '
+                'the commands sent (same clock? use_sim_time)',
+                throttle_duration_sec=5.0,
+            )
 
     # ----------------------------------------------------------------- per tick
     def check(self) -> str:

@@ -10,6 +10,7 @@ the gains scaled to it, the estimator, the arena, the stop sequences, the initia
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 from glory_common.params import Param, config_kwargs, make_dynamic, params_of
 from glory_sim.model import (
@@ -20,6 +21,7 @@ from glory_sim.model import (
     make_params,
 )
 
+from .arena_plan.bounds import ArenaPlanConfig
 from .closed_loop import ClosedLoopConfig
 from .config import PlannerConfig
 from .estimator import EstimatorConfig
@@ -114,6 +116,15 @@ _TABLE: list[Param] = [
         min=0.0,
         max=10.0,
     ),
+    Param(
+        'arena_robots',
+        [],
+        "several robots in one arena: the robots' names (robot1 .. robot9), this one's the "
+        'last part of the namespace (-r __ns:=/robotK); [] = one robot, no arena',
+        item='str',
+    ),
+    # several robots (arena_plan/bounds.py; used only with arena_robots)
+    *(replace(p, description=f'arena: {p.description}') for p in params_of(ArenaPlanConfig)),
 ]
 
 #: The node's parameter table: the core configs' rows (ranges enforced there) + node rows.

@@ -1,21 +1,18 @@
 """ROS 2 node of the Glory planner: wires topics, parameters, timers and actions to `Planner`
 and its pure helpers (stop_worker.py, output_monitor.py, action_goals.py, messages.py,
-diagnostics.py; the parameter table in node_params.py).
+diagnostics.py, input_guard.py; the parameter table in node_params.py).
 
 Subscribes /goal_pose (PoseStamped, RELIABLE + VOLATILE; a stream of them is a moving goal),
-/glory/pose (PoseStamped, the tracker's ball centre), /glory/tracker/status (TrackerStatus:
-the confidences of the same image's pose, which waits for it while the topic has a publisher;
-LOST), optional /glory/weights (WeightState). Publishes /glory/motor_cmd (MotorCommand,
-exactly one per timer tick at the step rate on the node clock, seq 0, 1, ..., header.stamp =
-now), /glory/planner/status (PlannerStatus), /glory/planner/route (nav_msgs/Path, latched:
-the accepted goal's points, stamped with its goal_stamp), /glory/arena (PolygonStamped,
-latched), /glory/stop_sequence and /diagnostics. Actions (relative names) navigate_to_pose,
-follow_waypoints, follow_path (glory_msgs/action, shaped after Nav2's). Service ~/stop
-(std_srvs/Trigger): decelerate and hold; it answers success once the ball is at rest, failure
-when it is not within stop_answer_timeout (stop_answer.py). One tracker, one commander
-(input_guard.py): poses from two trackers are not fused, and while another node publishes on
-glory/motor_cmd the planner holds. Honours use_sim_time (the timer runs on the node clock: with
-the lockstep simulator one tick = one simulated step = one command).
+/glory/pose (the tracker's ball centre), /glory/tracker/status (TrackerStatus: the same
+image's confidences; LOST), optional /glory/weights. Publishes /glory/motor_cmd (one
+MotorCommand per timer tick at the step rate on the node clock, seq 0, 1, ..., stamp = now),
+/glory/planner/status, /glory/planner/route (nav_msgs/Path, latched, stamped with the goal's
+goal_stamp), /glory/arena (latched), /glory/stop_sequence and /diagnostics. Actions
+navigate_to_pose, follow_waypoints, follow_path (shaped after Nav2's). Service ~/stop: brake
+and hold; success once at rest, failure after stop_answer_timeout (stop_answer.py). One
+tracker, one commander (input_guard.py). Honours use_sim_time (lockstep: one tick = one
+simulated step = one command). With ``arena_robots`` (several robots, issue 26) an
+`ArenaMember` plans with the other robots' planners (arena_wiring.py, arena_actions.py).
 Dynamic rows (``ros2 param set``, node_params.py): at the next goal, the reporting rates at once.
 """
 
@@ -32,7 +29,6 @@ from glory_common.qos import COMMANDS, LATCHED, RELIABLE
 from glory_msgs.msg import MotorCommand, PlannerStatus, StopSequence, TrackerStatus, WeightState
 from glory_sim.model import RobotParamError, robot_file_block
 from nav_msgs.msg import Path
-import numpy as np
 from rclpy.action import CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock
@@ -42,6 +38,8 @@ from rclpy.time import Time
 from std_srvs.srv import Trigger
 
 from .action_goals import ActionGoals
+from .arena_actions import ArenaActions
+from .arena_wiring import build_member, wire_arena
 from .diagnostics import planner_diagnostics
 from .input_guard import PlannerInputs
 from .messages import (
@@ -50,7 +48,6 @@ from .messages import (
     motor_command,
     prior_message,
     route_message,
-    stamp_seconds,
     status_message,
 )
 from .navigation import serve_actions
@@ -76,6 +73,7 @@ class PlannerNode(Node):
         cfg = build_config(values)
         params = robot_params(values['robot_params'], self.log.warning)
         pl = self.planner = Planner(cfg, params)
+        member = build_member(self, pl, values)  # arena_robots: several robots (arena_wiring)
         self.seq = self.poses = self.goals = 0  # commands sent, fixes used, goals accepted
         self.goal_stamp = Time(clock_type=self.get_clock().clock_type).to_msg()
         self.request_stamp = self.goal_stamp  # of the last /goal_pose answered
@@ -94,7 +92,7 @@ class PlannerNode(Node):
         sub = self.create_subscription
         sub(PoseStamped, 'glory/pose', self.graph_inputs.on_pose, RELIABLE)
         sub(TrackerStatus, 'glory/tracker/status', self.graph_inputs.on_tracker, RELIABLE)
-        self.create_subscription(WeightState, 'glory/weights', self.on_weights, RELIABLE)
+        sub(WeightState, 'glory/weights', self.graph_inputs.on_weights, RELIABLE)
         bridge = values['bridge_diagnostics_name']
         self.monitor = OutputMonitor(
             values['sink_timeout'], bridge, values['bridge_diagnostics_timeout']
@@ -107,8 +105,11 @@ class PlannerNode(Node):
             cfg.reached_speed, values['stop_rest_time'], values['stop_answer_timeout']
         )
         self.create_timer(0.1, self.check_stop_answers, clock=Clock())  # wall: see stop_answer
-        self.actions = ActionGoals(
-            pl, self.now, self.stamp, RclpyFuture, status, self._accepted, log
+        self.arena = member and wire_arena(self, member, self._accepted, status, RELIABLE)
+        self.actions = (
+            ArenaActions(self.arena, self.now, self.stamp, RclpyFuture, log)
+            if self.arena
+            else ActionGoals(pl, self.now, self.stamp, RclpyFuture, status, self._accepted, log)
         )
         # the stop answer waits (a coroutine) while ticks run
         group = ReentrantCallbackGroup()
@@ -169,10 +170,13 @@ class PlannerNode(Node):
     def on_goal(self, msg: PoseStamped) -> None:
         p = msg.pose.position
         now = self.now()
+        self.request_stamp = msg.header.stamp
+        if self.arena:  # planned with the others; the verdicts come as status (arena_wiring)
+            self.arena.request_goal(float(p.x), float(p.y), msg.header.frame_id, now)
+            return
         moving = self.planner.goals.moving
         was_moving = moving.streaming
         res = self.planner.set_goal(float(p.x), float(p.y), msg.header.frame_id, now)
-        self.request_stamp = msg.header.stamp
         if res.accepted:
             new = not (was_moving and moving.streaming)  # a moving goal keeps its first stamp
             self._accepted(new)
@@ -187,16 +191,6 @@ class PlannerNode(Node):
             self.poses += 1
             if self.poses <= 10:  # early: the tracker needs the prior to resolve the stripes
                 self.publish_prior()
-
-    def on_weights(self, msg: WeightState) -> None:
-        steps = np.asarray(msg.steps, dtype=np.int64)
-        if not self.planner.on_weights(stamp_seconds(msg), steps):
-            self.log.warning(
-                f'glory/weights stamped {stamp_seconds(msg):.3f} s with steps '
-                f'{steps.tolist()} ignored: wrong size, outside the travel, or a stamp far from '
-                'the commands sent (same clock? use_sim_time)',
-                throttle_duration_sec=5.0,
-            )
 
     def on_other(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
@@ -217,7 +211,7 @@ class PlannerNode(Node):
 
     async def on_stop(self, request, response):
         """Decelerate and hold; the answer waits until the ball is at rest (stop_answer.py)."""
-        self.planner.stop(self.now())
+        (self.arena.stop if self.arena else self.planner.stop)(self.now())
         self.log.info('stop requested: decelerating and holding')
         answer = RclpyFuture()
         self.answers.request(time.monotonic(), answer.set_result)
@@ -271,7 +265,10 @@ class PlannerNode(Node):
     def publish_status(self, now: float, rejected_text: str | None = None) -> None:
         """The planner's status (``rejected_text``: a goal just refused, reported once)."""
         args = (self.stamp(), self.goal_stamp, rejected_text, self.request_stamp)
-        self.pub_status.publish(status_message(self.planner, now, *args))
+        msg = status_message(self.planner, now, *args)
+        if self.arena:
+            self.arena.dress(msg, now)
+        self.pub_status.publish(msg)
 
     def publish_prior(self) -> None:
         msg = prior_message(self.planner, self.stamp())
@@ -283,9 +280,12 @@ class PlannerNode(Node):
         stats = {**self.stops.stats.as_dict(), **self.stop_runner.counts()}
         level, text, values = planner_diagnostics(self.planner, self.seq, self.goals, stats)
         values.update(self.graph_inputs.values(), stop_answers_pending=self.answers.pending)
+        name = NODE_NAME
+        if self.arena:  # the member's counters, every peer's health (arena_wiring.py)
+            name, level, text = self.arena.diagnostics(level, text, values)
         arr = DiagnosticArray()
         arr.header.stamp = self.stamp()
-        arr.status = [diag_status(NODE_NAME, 'glory', level, text, values)]
+        arr.status = [diag_status(name, 'glory', level, text, values)]
         self.pub_diag.publish(arr)
 
 

@@ -6,6 +6,7 @@ from pathlib import Path
 from glory_common.params import ParamError, dataclass_disagreements, table_disagreements
 from glory_msgs.action import FollowPath, FollowWaypoints, NavigateToPose
 from glory_msgs.msg import PlannerStatus
+from glory_planner.arena_plan.bounds import ArenaPlanConfig
 from glory_planner.closed_loop import ClosedLoopConfig
 from glory_planner.estimator import Estimator, EstimatorConfig
 from glory_planner.outcomes import GoalError, Phase
@@ -25,7 +26,15 @@ def test_table_agrees_with_the_params_file():
 
 
 @pytest.mark.parametrize(
-    'cls', [PlannerConfig, EstimatorConfig, ClosedLoopConfig, PaperConfig, StopSequenceConfig]
+    'cls',
+    [
+        PlannerConfig,
+        EstimatorConfig,
+        ClosedLoopConfig,
+        PaperConfig,
+        StopSequenceConfig,
+        ArenaPlanConfig,
+    ],
 )
 def test_table_agrees_with_the_core_configs(cls):
     assert dataclass_disagreements(PARAMS, cls) == []
@@ -190,3 +199,15 @@ def test_the_estimator_starts_its_floor_disturbance_at_the_fitted_slope():
     assert np.sqrt(est.P[7, 7]) == pytest.approx(0.05 * 0.77)
     with pytest.raises(ParamError, match='floor_slope_prior'):
         EstimatorConfig(floor_slope_prior=(0.5, 0.0))
+
+
+def test_the_arena_block_is_every_arena_plan_setting():
+    from glory_common.params import params_of
+    from glory_planner.arena_wiring import arena_config
+
+    rows = {p.name: p for p in PARAMS}
+    assert {p.name for p in params_of(ArenaPlanConfig)} <= set(rows)
+    assert rows['arena_robots'].default == [] and rows['arena_robots'].item_kind == 'str'
+    assert arena_config({n: p.default for n, p in rows.items()}) == ArenaPlanConfig()
+    with pytest.raises(ParamError, match='self_deviation'):
+        arena_config({'self_deviation': 0.08, 'tracking_margin': 0.07})

@@ -16,6 +16,7 @@
   starts) and against the stop sets of failed peers (a conflict brakes), brakes when its own
   estimate leaves the reservation by ``self_deviation``, when its camera or its motor output
   is lost; after a brake, at rest, it plans again; returns its message to publish;
+- `stop`: the goal dropped (~/stop, an action's cancel), braking to rest first if rolling;
 - `on_reservation` / `on_peer_pose`: the peers' messages and tracked centres.
 
 Events (`ArenaEvent`) record every verdict with its reason for the status text and the log.
@@ -109,6 +110,22 @@ class ArenaMember:
         elif self.mode is not MemberMode.BRAKING:
             self._wait(now)
         return self._event(now, ArenaVerdict.PENDING, text)
+
+    def stop(self, now: float, why: str) -> ArenaEvent | None:
+        """Drop the goal (~/stop, an action's cancel): brake to rest if the robot rolls (IDLE
+        at rest), else hold where it is at once. None: no goal and idle, nothing to stop."""
+        if self.goal is None and self.mode is MemberMode.IDLE:
+            return None
+        self.goal = None
+        self.priority = -math.inf
+        if self.mode is MemberMode.FOLLOWING and self._moving(now):
+            self._brake(now, why)  # IDLE once at rest (_watch_braking, no goal)
+        elif self.mode is not MemberMode.BRAKING:
+            self.mode, self.schedule, self.res = MemberMode.IDLE, None, None
+            self.dirty = True
+            if self.planner.est.initialised:
+                self._hold_here(now)
+        return self._event(now, ArenaVerdict.CANCELED, f'{why}: goal dropped, holding at rest')
 
     def on_reservation(self, res: Reservation, now: float) -> bool:
         """A peer's reservation message arrives (False: ignored, PeerBook.on_reservation)."""
@@ -453,7 +470,9 @@ class ArenaMember:
         return replace(msg, position=pos, velocity=vel)
 
     def _publish(self, now: float) -> Reservation | None:
-        if not (self.dirty or now >= self.next_publish - 1e-9):
+        # due a quarter period early: a tick's jitter on a real clock must not stretch the
+        # gap between two messages to the next tick (the peers' silence test)
+        if not (self.dirty or now >= self.next_publish - 0.25 * self.cfg.publish_period):
             return None
         if self.rest_xy is None and not self.planner.est.initialised:
             return None  # nothing to say before the first pose

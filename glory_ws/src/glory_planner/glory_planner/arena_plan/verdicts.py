@@ -25,6 +25,7 @@ class ArenaVerdict(enum.Enum):
     BRAKED = 'braked'
     REPLANNED = 'replanned'
     PEER_FAILED = 'peer failed'  # a peer is an obstacle: braking, then at rest
+    CANCELED = 'canceled'  # the goal dropped (~/stop, an action's cancel): holding at rest
 
 
 @dataclass(frozen=True)

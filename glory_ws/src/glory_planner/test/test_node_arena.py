@@ -1,0 +1,223 @@
+"""Two planner nodes in one arena through real DDS (issue 26 phase B): /robot1 and /robot2
+(``-r __ns:=/robotK``, ``arena_robots:=[robot1,robot2]``, the wall clock), the test playing
+the tracker and the simulator for both balls (at rest). Both publish reservations the other
+receives (HOLDING at their poses); a goal on /robot2/goal_pose makes robot2's reservation
+PENDING, then FOLLOWING with a route, and robot2 commands its weights; robot1's goal on
+robot2's goal is rejected (GOAL_TAKEN, in the status text); a reservation with NaN samples on
+/robot1/glory/reservation is refused and counted, the node lives on; a planner whose
+namespace is not in the roster exits 2 with one line."""
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from glory_msgs.msg import MotorCommand, PlannerStatus, TrackerStatus, WeightState
+from glory_msgs.msg import Reservation as ReservationMsg
+from glory_sim.model import Model, default_robot_yaml, load_params, preset_quaternion
+from glory_testing import script_path, wait_for
+import numpy as np
+import pytest
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+pytestmark = pytest.mark.slow
+
+NODE = script_path('glory_planner', 'planner_node.py')
+COMMANDS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+ROSTER = ('robot1', 'robot2')
+STARTS = {'robot1': (0.6, 0.6), 'robot2': (1.8, 0.6)}
+GOAL2 = (1.8, 2.0)
+HOLDING, PENDING = ReservationMsg.HOLDING, ReservationMsg.PENDING
+FOLLOWING = ReservationMsg.FOLLOWING
+
+
+def seconds(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+class ArenaFeed:
+    """Plays the arena tracker and simulator for both balls: a pose and its TrackerStatus per
+    ball at 30 Hz, the weights at 10 Hz as the simulator reports them (the start's steps
+    plus every command received before the newest), stamped on the wall clock (the
+    planners' use_sim_time false). A ball rests at its start until its planner publishes a
+    FOLLOWING reservation; then it is where that reservation puts it (an ideal follower: the
+    ball's dynamics are the simulator's tests, here only the planners' protocol counts)."""
+
+    def __init__(self, ros_node) -> None:
+        n = self.node = ros_node.node
+        self.steps0 = np.array(Model(load_params(default_robot_yaml())).steps)
+        self.quat = preset_quaternion('paper_6_1')  # the planner's default start orientation
+        self.cmds, self.res, self.status, self.pub = {}, {}, {}, {}
+        for r in ROSTER:
+            self.cmds[r] = ros_node.collect(MotorCommand, f'/{r}/glory/motor_cmd', COMMANDS)
+            self.res[r] = ros_node.collect(ReservationMsg, f'/{r}/glory/reservation')
+            self.status[r] = ros_node.collect(PlannerStatus, f'/{r}/glory/planner/status')
+            self.pub[r] = (
+                n.create_publisher(PoseStamped, f'/{r}/glory/pose', 10),
+                n.create_publisher(TrackerStatus, f'/{r}/glory/tracker/status', 10),
+                n.create_publisher(WeightState, f'/{r}/glory/weights', 10),
+                n.create_publisher(PoseStamped, f'/{r}/goal_pose', 10),
+            )
+        self.fake = n.create_publisher(ReservationMsg, '/robot1/glory/reservation', 10)
+        self.diag = ros_node.collect(DiagnosticArray, '/diagnostics')
+        self.frames = 0
+        self.pos = dict(STARTS)
+        ros_node.call(lambda: n.create_timer(1.0 / 30.0, self.on_frame))
+
+    def on_frame(self) -> None:
+        stamp = self.node.get_clock().now().to_msg()
+        self.frames += 1
+        for r in ROSTER:
+            pose, tracker, weights, _ = self.pub[r]
+            res = self.newest(r)
+            if res is not None and res.state == FOLLOWING:
+                k = np.clip((seconds(stamp) - seconds(res.t0)) / res.dt, 0, len(res.x) - 1)
+                i = np.arange(len(res.x))
+                self.pos[r] = (float(np.interp(k, i, res.x)), float(np.interp(k, i, res.y)))
+            p = PoseStamped()
+            p.header.frame_id, p.header.stamp = 'map', stamp
+            p.pose.position.x, p.pose.position.y = self.pos[r]
+            p.pose.position.z = 0.29
+            o = p.pose.orientation
+            o.w, o.x, o.y, o.z = self.quat
+            pose.publish(p)
+            tracker.publish(
+                TrackerStatus(header=p.header, confidence=1.0, orientation_confidence=0.9)
+            )
+            cmds = self.cmds[r].messages
+            if self.frames % 3 == 0 and cmds:
+                done = np.sum([c.direction for c in cmds[:-1]], axis=0) if cmds[1:] else 0
+                ws = WeightState()
+                ws.header.stamp = cmds[-1].header.stamp
+                ws.steps = [int(s) for s in self.steps0 + done]
+                weights.publish(ws)
+
+    def matched(self) -> bool:
+        return all(
+            self.pub[r][3].get_subscription_count() > 0
+            and self.res[r].subscription.get_publisher_count() > 0
+            and self.cmds[r].subscription.get_publisher_count() > 0
+            for r in ROSTER
+        )
+
+    def send_goal(self, robot: str, x: float, y: float) -> None:
+        msg = PoseStamped()
+        msg.header.frame_id = 'map'
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.pose.position.x, msg.pose.position.y = x, y
+        self.pub[robot][3].publish(msg)
+
+    def diag_values(self, robot: str) -> dict[str, str]:
+        """The newest /diagnostics values of ``robot``'s planner."""
+        for arr in reversed(self.diag.messages):
+            for st in arr.status:
+                if st.name == f'{robot}/glory_planner':
+                    return {kv.key: kv.value for kv in st.values}
+        return {}
+
+    def newest(self, robot: str, state: int | None = None, first: bool = False):
+        """``robot``'s newest reservation message (in ``state``; ``first``: the first)."""
+        msgs = [m for m in self.res[robot].messages if state is None or m.state == state]
+        return msgs[0 if first else -1] if msgs else None
+
+
+def _nodes(start_node) -> dict:
+    procs = {}
+    for r in ROSTER:
+        procs[r] = start_node(
+            NODE,
+            params={'arena_robots': list(ROSTER), 'diagnostics_period': 0.5},
+            ros_args=['-r', f'__ns:=/{r}'],
+            name=f'planner_{r}',
+        )
+    for proc in procs.values():
+        proc.wait_log('planner ready', 60)
+        assert 'arena: ' in proc.log()
+    return procs
+
+
+def test_two_planners_share_an_arena_through_dds(start_node, ros_node):
+    procs = _nodes(start_node)
+    feed = ArenaFeed(ros_node)
+    wait_for(feed.matched, 30)
+    # both hold at their poses and hear each other
+    for r in ROSTER:
+        wait_for(lambda r=r: feed.newest(r, HOLDING) is not None, 30)
+        held = feed.newest(r, HOLDING)
+        assert held.robot == r and len(held.x) == 1
+        assert (held.x[0], held.y[0]) == pytest.approx(STARTS[r], abs=0.01)
+    for r, other in (('robot1', 'robot2'), ('robot2', 'robot1')):
+        wait_for(lambda r=r, o=other: feed.diag_values(r).get(f'arena_peer_{o}') == 'ok', 30)
+    n0 = len(feed.cmds['robot2'])
+
+    # a goal for robot2: PENDING (announced at once), then FOLLOWING with a route
+    feed.send_goal('robot2', *GOAL2)
+    wait_for(lambda: feed.newest('robot2', PENDING) is not None, 20)
+    pending = feed.newest('robot2', PENDING, first=True)
+    assert (pending.goal.x, pending.goal.y) == pytest.approx(GOAL2)
+    assert (pending.x[0], pending.y[0]) == pytest.approx(STARTS['robot2'], abs=0.02)
+    wait_for(lambda: feed.newest('robot2', FOLLOWING) is not None, 30)
+    route = feed.newest('robot2', FOLLOWING, first=True)
+    assert len(route.x) > 50 and route.dt == pytest.approx(0.1)
+    assert (route.x[0], route.y[0]) == pytest.approx(STARTS['robot2'], abs=0.02)
+    assert (route.x[-1], route.y[-1]) == pytest.approx(GOAL2, abs=1e-6)
+    assert max(route.speed) == pytest.approx(0.16, abs=0.01)  # schedule_speed_max
+    # planned batch_window after the wait began, moving commit_delay after that
+    assert seconds(route.t_start) >= seconds(pending.t_start) + 0.3 + 0.6 - 1e-6
+    assert seconds(route.t_start) > seconds(route.header.stamp) + 0.3
+    texts = [s.text for s in feed.status['robot2'].messages]
+    assert any('accepted: planning with robot1' in t for t in texts), texts[-5:]
+    assert any(t.startswith('planned (') for t in texts), texts[-5:]
+    # robot2 commands its weights once its start comes (on /robot2 only)
+    t_start = seconds(route.t_start)
+
+    def moving():
+        later = [c for c in feed.cmds['robot2'].messages[n0:] if seconds(c.header.stamp) > t_start]
+        return any(np.any(c.direction) for c in later)
+
+    wait_for(moving, 20)
+
+    # robot1 asks for robot2's goal: rejected, GOAL_TAKEN in the status text
+    feed.status['robot1'].clear()
+    feed.send_goal('robot1', GOAL2[0], GOAL2[1] + 0.05)
+
+    def taken():
+        return [s for s in feed.status['robot1'].messages if '[GOAL_TAKEN]' in s.text]
+
+    wait_for(taken, 20)
+    st = taken()[0]
+    assert 'robot2' in st.text and st.phase == PlannerStatus.REJECTED, st.text
+    assert 'GOAL_TAKEN' in procs['robot1'].log()
+
+    # a reservation with NaN samples on robot1's topic: refused, counted, robot2 lives on
+    bad = ReservationMsg(robot='robot1', state=HOLDING, dt=0.1, x=[math.nan], y=[0.6])
+    bad.speed = [0.0]
+    bad.header.stamp = bad.t0 = feed.node.get_clock().now().to_msg()
+    for _ in range(3):
+        feed.fake.publish(bad)
+    wait_for(lambda: int(feed.diag_values('robot2').get('arena_refused_not_finite', 0)) >= 3, 20)
+    values = feed.diag_values('robot2')
+    assert values['arena_peer_robot1'] == 'ok' and values['arena_mode'] == 'following'
+    assert values['arena_brakes'] == '0' and values['arena_plans'] == '1'
+    log = procs['robot2'].log()
+    assert log.count('non-finite samples: refused and counted') == 1, log[-3000:]
+    n1 = len(feed.res['robot2'])
+    wait_for(lambda: len(feed.res['robot2']) > n1 + 5, 10)  # it lives on, publishing
+    assert all(p.alive() for p in procs.values())
+    # the reservations came every publish_period (0.1 s), none as late as a silence
+    for r in ROSTER:
+        gaps = np.diff(feed.res[r].source_stamps)
+        assert np.max(gaps) < 0.4, np.sort(gaps)[-5:]  # peer_timeout: a silence
+
+
+def test_a_planner_outside_the_roster_exits_2_in_one_line(start_node):
+    for ns, params in [
+        ('/robot3', {'arena_robots': ['robot1', 'robot2']}),
+        ('/robot1', {'arena_robots': ['robot1', 'robot1']}),
+        ('/robot1', {'arena_robots': ['robot1', 'rover']}),
+    ]:
+        proc = start_node(NODE, params=params, ros_args=['-r', f'__ns:={ns}'])
+        wait_for(lambda p=proc: not p.alive(), 60)
+        log = proc.log()
+        assert proc.popen.returncode == 2, log
+        lines = [ln for ln in log.splitlines() if 'arena_robots' in ln]
+        assert len(lines) == 1 and 'Traceback' not in log, log
