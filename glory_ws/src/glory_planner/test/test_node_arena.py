@@ -11,13 +11,16 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
+from glory_msgs.action import FollowPath, NavigateToPose
 from glory_msgs.msg import MotorCommand, PlannerStatus, TrackerStatus, WeightState
 from glory_msgs.msg import Reservation as ReservationMsg
 from glory_sim.model import Model, default_robot_yaml, load_params, preset_quaternion
 from glory_testing import script_path, wait_for
 import numpy as np
 import pytest
+from rclpy.action import ActionClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_srvs.srv import Trigger
 
 pytestmark = pytest.mark.slow
 
@@ -120,6 +123,18 @@ class ArenaFeed:
         return msgs[0 if first else -1] if msgs else None
 
 
+def action_result(ros_node, client, goal):
+    """Send ``goal`` through ``client``, wait for its result (the Result message)."""
+    assert client.wait_for_server(timeout_sec=30.0)
+    fut = ros_node.call(lambda: client.send_goal_async(goal))
+    wait_for(fut.done, 20)
+    handle = fut.result()
+    assert handle.accepted
+    res = ros_node.call(handle.get_result_async)
+    wait_for(res.done, 30)
+    return res.result().result
+
+
 def _nodes(start_node) -> dict:
     procs = {}
     for r in ROSTER:
@@ -187,6 +202,19 @@ def test_two_planners_share_an_arena_through_dds(start_node, ros_node):
     st = taken()[0]
     assert 'robot2' in st.text and st.phase == PlannerStatus.REJECTED, st.text
     assert 'GOAL_TAKEN' in procs['robot1'].log()
+    # the same by robot1's navigate_to_pose: the result carries the verdict; a path for
+    # robot2 is refused (only pose goals are planned together)
+    nav = NavigateToPose.Goal()
+    nav.pose.header.frame_id = 'map'
+    nav.pose.pose.position.x, nav.pose.pose.position.y = GOAL2[0] - 0.05, GOAL2[1]
+    result = action_result(
+        ros_node, ActionClient(feed.node, NavigateToPose, '/robot1/navigate_to_pose'), nav
+    )
+    assert result.error_code == NavigateToPose.Result.GOAL_TAKEN, result.error_msg
+    assert 'robot2' in result.error_msg
+    client = ActionClient(feed.node, FollowPath, '/robot2/follow_path')
+    result = action_result(ros_node, client, FollowPath.Goal())
+    assert result.error_code == FollowPath.Result.UNSUPPORTED and 'pose goals' in result.error_msg
 
     # a reservation with NaN samples on robot1's topic: refused, counted, robot2 lives on
     bad = ReservationMsg(robot='robot1', state=HOLDING, dt=0.1, x=[math.nan], y=[0.6])
@@ -207,6 +235,20 @@ def test_two_planners_share_an_arena_through_dds(start_node, ros_node):
     for r in ROSTER:
         gaps = np.diff(feed.res[r].source_stamps)
         assert np.max(gaps) < 0.4, np.sort(gaps)[-5:]  # peer_timeout: a silence
+
+    # ~/stop: robot2 drops its goal and brakes (BRAKING for robot1). Its answer (at rest)
+    # is the planner's, as for one robot: not waited for (the ball here follows no physics)
+    stop = feed.node.create_client(Trigger, '/robot2/glory_planner/stop')
+    assert stop.wait_for_service(timeout_sec=20.0)
+    n2 = len(feed.res['robot2'])
+    ros_node.call(lambda: stop.call_async(Trigger.Request()))
+    wait_for(
+        lambda: ReservationMsg.BRAKING in [m.state for m in feed.res['robot2'].messages[n2:]], 20
+    )
+    wait_for(
+        lambda: 'goal dropped, braking to rest' in feed.status['robot2'].messages[-1].text, 10
+    )
+    wait_for(lambda: 'braking' in feed.diag_values('robot1').get('arena_peer_robot2', ''), 10)
 
 
 def test_a_planner_outside_the_roster_exits_2_in_one_line(start_node):

@@ -125,7 +125,8 @@ class ArenaMember:
             self.dirty = True
             if self.planner.est.initialised:
                 self._hold_here(now)
-        return self._event(now, ArenaVerdict.CANCELED, f'{why}: goal dropped, holding at rest')
+        then = 'braking to rest, then holding' if self.mode is MemberMode.BRAKING else 'holding'
+        return self._event(now, ArenaVerdict.CANCELED, f'{why}: goal dropped, {then}')
 
     def on_reservation(self, res: Reservation, now: float) -> bool:
         """A peer's reservation message arrives (False: ignored, PeerBook.on_reservation)."""
