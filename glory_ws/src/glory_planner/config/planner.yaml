@@ -78,6 +78,7 @@ glory_planner:
     batch_window: 0.3                    # arena: goals announced this close in time are planned to
     publish_period: 0.1                  # arena: period of the reservation messages [s]
     peer_timeout: 0.4                    # arena: a peer silent this long is failed: an obstacle br
+    pending_timeout: 3.0                 # arena: a peer waiting for its plan (PENDING: at rest) ma
     rest_speed: 0.01                     # arena: a ball slower than this for rest_time is at rest
     rest_time: 1.0                       # arena: see rest_speed [s]
     retry_period: 1.0                    # arena: a delayed goal is planned again this often [s]

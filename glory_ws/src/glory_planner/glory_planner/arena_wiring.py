@@ -215,6 +215,7 @@ class ArenaIO:
     info: Callable[[str], None]
     warning: Callable[[str], None]
     on_event: Callable[[float, ArenaEvent], None]  # a verdict of my goal (status, route)
+    clock: Callable[[], float]  # s, the node clock now (how long a tick took)
 
 
 class ArenaWiring:
@@ -227,6 +228,7 @@ class ArenaWiring:
         self.refused = {c: 0 for c in Refusal}
         self.published = 0
         self.deferred = 0  # ticks deferred after a stall of this node
+        self.slow_plans = 0  # plans that took half the commit_delay or more (node clock)
         self._last_tick = math.nan  # s
         self._just_deferred = False
         self._seen = 0  # member events handled
@@ -272,11 +274,28 @@ class ArenaWiring:
             self._just_deferred = True
             return
         self._just_deferred = False
+        plans = self.member.counters['plans']
         res = self.member.tick(now)
+        if self.member.counters['plans'] > plans:
+            self._check_plan_time(now, self.io.clock() - now)
         if res is not None:
             self.io.publish(reservation_msg(res, self.frame_id))
             self.published += 1
         self._hand_on(now)
+
+    def _check_plan_time(self, now: float, took: float) -> None:
+        """A plan that took half the commit_delay or more (planning runs in the node's
+        executor): the peers may hear of it only after it starts; counted, warned once."""
+        commit = self.member.cfg.commit_delay
+        if not took >= 0.5 * commit:  # (NaN: unknown, not counted)
+            return
+        self.slow_plans += 1
+        if self.slow_plans == 1:
+            self.io.warning(
+                f'planning took {took:.2f} s of the {commit:g} s commit_delay: the others may '
+                'hear of a plan after it starts (brakes, re-plans); on a loaded machine raise '
+                f'it ({set_hint("commit_delay", "3.0")} on every planner of the arena)'
+            )
 
     def _hand_on(self, now: float) -> None:
         events = self.member.events
@@ -333,6 +352,7 @@ class ArenaWiring:
             arena_mode=m.mode.value,
             arena_reservations_published=self.published,
             arena_ticks_deferred=self.deferred,
+            arena_slow_plans=self.slow_plans,
             arena_messages_ignored=m.peers.ignored,
             **{f'arena_{k}': v for k, v in m.counters.items()},
             **{f'arena_refused_{c.name.lower()}': n for c, n in self.refused.items()},
@@ -378,11 +398,12 @@ def wire_arena(
 
     log = node.get_logger()
     pub = node.create_publisher(ReservationMsg, 'glory/reservation', qos)
-    io = ArenaIO(pub.publish, log.info, log.warning, on_event)
-    wiring = ArenaWiring(member, io, member.planner.cfg.frame_id)
 
     def now() -> float:
         return node.get_clock().now().nanoseconds * 1e-9
+
+    io = ArenaIO(pub.publish, log.info, log.warning, on_event, now)
+    wiring = ArenaWiring(member, io, member.planner.cfg.frame_id)
 
     for robot in wiring.peers:
 

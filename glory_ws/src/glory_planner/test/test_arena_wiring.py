@@ -148,10 +148,16 @@ class _Log:
         self.warning: list[str] = []
 
 
-def _wiring(name: str, out: list, log: _Log, cfg: ArenaPlanConfig | None = None):
+def _wiring(name: str, out: list, log: _Log, cfg: ArenaPlanConfig | None = None, clock=None):
     member = ArenaMember(name, ROSTER, Planner(PlannerConfig()), cfg or ArenaPlanConfig())
     events: list = []
-    io = ArenaIO(out.append, log.info.append, log.warning.append, lambda t, e: events.append(e))
+    io = ArenaIO(
+        out.append,
+        log.info.append,
+        log.warning.append,
+        lambda t, e: events.append(e),
+        clock or (lambda: math.nan),
+    )
     return ArenaWiring(member, io), events
 
 
@@ -189,7 +195,11 @@ class _Link:
     def __init__(self, starts, cfg: ArenaPlanConfig | None = None) -> None:
         self.out = {n: [] for n in ROSTER}
         self.log = {n: _Log() for n in ROSTER}
-        made = {n: _wiring(n, self.out[n], self.log[n], cfg) for n in ROSTER}
+        self.plan_wall = 0.0  # s: how long a tick takes on the node clock (planning)
+        made = {
+            n: _wiring(n, self.out[n], self.log[n], cfg, lambda: self.t + self.plan_wall)
+            for n in ROSTER
+        }
         self.w = {n: made[n][0] for n in ROSTER}
         self.events = {n: made[n][1] for n in ROSTER}
         self.starts = dict(zip(ROSTER, starts, strict=True))
@@ -236,6 +246,7 @@ def test_two_members_plan_through_messages_and_a_taken_goal_is_rejected():
     assert seen.goal == pytest.approx((1.8, 2.0))
     verdicts = [e.verdict for e in link.events['robot2']]
     assert verdicts[:2] == [ArenaVerdict.PENDING, ArenaVerdict.PLANNED]
+    assert r2.slow_plans == 0 and not link.log['robot2'].warning
     # robot1 asks for robot2's goal: rejected once planned, with the code in the status
     r1.request_goal(1.8, 2.05, 'map', link.t)
     link.run(0.5)
@@ -373,3 +384,43 @@ def test_a_tick_after_a_stall_of_the_node_is_deferred_once():
     w.tick(t + 1.0)  # late again: deferred
     w.tick(t + 2.0)  # late once more, but not deferred twice in a row: robot2 is silent
     assert w.deferred == 2 and view.health.value == 'failed' and 'silent' in view.failure
+
+
+def test_a_waiting_peer_may_be_silent_while_it_plans_and_plans_after_it_said_so():
+    """On a real clock a batch takes a while to plan, in each planner at once: a PENDING
+    peer (at rest) is failed only after pending_timeout, a following one after peer_timeout;
+    and a member plans only once its PENDING state is out."""
+    link = _Link([(0.6, 0.6), (1.8, 0.6)])
+    link.run(0.5)
+    r1, r2 = link.w['robot1'], link.w['robot2']
+    view = r1.member.peers.peers['robot2']
+    ev = r2.member.request_goal(1.8, 2.0, 'map', link.t)  # not through the wiring: no tick
+    assert ev.verdict is ArenaVerdict.PENDING and r2.member.dirty
+    r2.member.next_attempt = link.t  # due at once, but not yet announced
+    assert r2.member.tick(link.t).state is ReservationState.PENDING  # announced, not planned
+    assert r2.member.mode is MemberMode.PENDING and r2.member.counters['plans'] == 0
+    r1.on_reservation('robot2', reservation_msg(r2.member.message(link.t)), link.t)
+    silent_from = link.t
+    for dt in (0.5, 0.55, 1.5, 1.55, 2.9, 2.95):  # robot2 plans, silent: still ok
+        r1.tick(silent_from + dt)
+        assert view.health.value == 'ok', dt
+    r1.tick(silent_from + 3.05)
+    r1.tick(silent_from + 3.1)
+    assert view.health.value == 'failed' and view.failure == 'silent for more than 3 s'
+    with pytest.raises(ParamError, match='pending_timeout'):
+        ArenaPlanConfig(pending_timeout=0.2)
+
+
+def test_a_plan_that_takes_half_the_commit_delay_is_counted_and_warned_once():
+    link = _Link([(0.6, 0.6), (1.8, 0.6)])
+    link.run(0.5)
+    link.plan_wall = 0.35  # the tick that plans takes 0.35 s of the 0.6 s commit_delay
+    r2 = link.w['robot2']
+    r2.request_goal(1.8, 2.0, 'map', link.t)
+    link.run(0.6)
+    assert r2.member.counters['plans'] == 1 and r2.slow_plans == 1
+    slow = [line for line in link.log['robot2'].warning if 'commit_delay' in line]
+    assert len(slow) == 1 and 'planning took 0.35 s of the 0.6 s' in slow[0]
+    values = {}
+    r2.diagnostics(DiagLevel.OK, 'IDLE: x', values)
+    assert values['arena_slow_plans'] == 1

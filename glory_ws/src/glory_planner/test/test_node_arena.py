@@ -178,7 +178,7 @@ def test_two_planners_share_an_arena_through_dds(start_node, ros_node):
     assert max(route.speed) == pytest.approx(0.16, abs=0.01)  # schedule_speed_max
     # planned batch_window after the wait began, moving commit_delay after that
     assert seconds(route.t_start) >= seconds(pending.t_start) + 0.3 + 0.6 - 1e-6
-    assert seconds(route.t_start) > seconds(route.header.stamp) + 0.3
+    assert seconds(route.t_start) >= seconds(route.header.stamp) + 0.3 - 1e-6
     texts = [s.text for s in feed.status['robot2'].messages]
     assert any('accepted: planning with robot1' in t for t in texts), texts[-5:]
     assert any(t.startswith('planned (') for t in texts), texts[-5:]

@@ -156,6 +156,15 @@ class ArenaPlanConfig:
         min=0.05,
         max=10.0,
     )
+    pending_timeout: float = setting(
+        3.0,
+        'a peer waiting for its plan (PENDING: at rest) may be silent this long before it is '
+        'failed: it is planning (a batch of three takes a second of CPU on a loaded machine); '
+        'a plan is checked against its rest before the start',
+        unit='s',
+        min=0.05,
+        max=60.0,
+    )
     rest_speed: float = setting(
         0.01, 'a ball slower than this for rest_time is at rest', unit='m/s', min=0.0
     )
@@ -173,6 +182,11 @@ class ArenaPlanConfig:
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        if self.pending_timeout < self.peer_timeout:
+            raise ParamError(
+                f'parameter pending_timeout: {self.pending_timeout!r} must be at least '
+                f'peer_timeout {self.peer_timeout!r} (a waiting peer is allowed more silence)'
+            )
         if self.self_deviation >= self.tracking_margin:
             raise ParamError(
                 f'parameter self_deviation: {self.self_deviation!r} must be below '

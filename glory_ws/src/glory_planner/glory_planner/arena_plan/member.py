@@ -152,9 +152,15 @@ class ArenaMember:
             self._watch_following(now)
         elif self.mode is MemberMode.BRAKING:
             self._watch_braking(now)
-        if self.mode is MemberMode.PENDING and now >= self.next_attempt - 1e-9:
+        if self.mode is MemberMode.PENDING and now >= self.next_attempt - 1e-9 and self._announced:
             self._plan(now)
         return self._publish(now)
+
+    @property
+    def _announced(self) -> bool:
+        """My PENDING state is out (or cannot be yet: no pose): planning, which may take a
+        while on a real clock, starts only once the peers know I wait (pending_timeout)."""
+        return not self.dirty or (self.rest_xy is None and not self.planner.est.initialised)
 
     def _track_rest(self, now: float) -> None:
         """Idle or waiting, the robot holds its rest point actively (a hold goal: a ball whose

@@ -6,7 +6,8 @@ each peer (`PeerHealth`):
 
 - OK: its reservations arrive (newer than ``peer_timeout``) and its tracked centre is within
   ``tracking_margin`` (+ the pose noise allowance) of where the reservation puts it;
-- FAILED: silent for ``peer_timeout`` (planner or link lost), off its reservation, or
+- FAILED: silent for ``peer_timeout`` (planner or link lost; ``pending_timeout`` while it
+  waits for its plan, at rest: it may be planning), off its reservation, or
   BRAKING by its own word. Its **stop set** is frozen when the failure is seen: the stop
   capsules of its reservation from the last time it was known good to now (it may have
   failed anywhere in between and stops inside the capsule of that time). Once its tracked
@@ -118,8 +119,9 @@ class PeerBook:
         """Why the peer counts as failed now ('' it does not)."""
         cfg = self.bounds.config
         res = view.res
-        if now - view.arrived > cfg.peer_timeout:
-            return f'silent for more than {cfg.peer_timeout:g} s'
+        limit = cfg.pending_timeout if res.state is ReservationState.PENDING else cfg.peer_timeout
+        if now - view.arrived > limit:
+            return f'silent for more than {limit:g} s'
         if res.state is ReservationState.BRAKING:
             return 'braking off its reservation'
         if view.poses:
