@@ -1,126 +1,34 @@
 """Two planner nodes in one arena through real DDS (issue 26 phase B): /robot1 and /robot2
 (``-r __ns:=/robotK``, ``arena_robots:=[robot1,robot2]``, the wall clock), the test playing
-the tracker and the simulator for both balls (at rest). Both publish reservations the other
-receives (HOLDING at their poses); a goal on /robot2/goal_pose makes robot2's reservation
-PENDING, then FOLLOWING with a route, and robot2 commands its weights; robot1's goal on
-robot2's goal is rejected (GOAL_TAKEN, in the status text); a reservation with NaN samples on
-/robot1/glory/reservation is refused and counted, the node lives on; a planner whose
-namespace is not in the roster exits 2 with one line."""
+the tracker and the simulator (glory_testing.arena_feed: each ball at rest, then an ideal
+follower of its FOLLOWING reservation). Both publish reservations the other receives (HOLDING
+at their poses); a goal on /robot2/goal_pose makes robot2's reservation PENDING, then
+FOLLOWING with a route, and robot2 commands its weights; robot1's goal on robot2's goal is
+rejected (GOAL_TAKEN, in the status text; by navigate_to_pose, in the result); a path is
+UNSUPPORTED; a reservation with NaN samples on /robot1/glory/reservation is refused and
+counted, the node lives on; ~/stop brakes robot2; a planner whose namespace is not in the
+roster, or a bad roster, exits 2 with one line."""
 
 import math
 
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
 from glory_msgs.action import FollowPath, NavigateToPose
-from glory_msgs.msg import MotorCommand, PlannerStatus, TrackerStatus, WeightState
+from glory_msgs.msg import PlannerStatus
 from glory_msgs.msg import Reservation as ReservationMsg
-from glory_sim.model import Model, default_robot_yaml, load_params, preset_quaternion
 from glory_testing import script_path, wait_for
+from glory_testing.arena_feed import ArenaFeed, seconds
 import numpy as np
 import pytest
 from rclpy.action import ActionClient
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 pytestmark = pytest.mark.slow
 
 NODE = script_path('glory_planner', 'planner_node.py')
-COMMANDS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 ROSTER = ('robot1', 'robot2')
 STARTS = {'robot1': (0.6, 0.6), 'robot2': (1.8, 0.6)}
 GOAL2 = (1.8, 2.0)
 HOLDING, PENDING = ReservationMsg.HOLDING, ReservationMsg.PENDING
 FOLLOWING = ReservationMsg.FOLLOWING
-
-
-def seconds(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-class ArenaFeed:
-    """Plays the arena tracker and simulator for both balls: a pose and its TrackerStatus per
-    ball at 30 Hz, the weights at 10 Hz as the simulator reports them (the start's steps
-    plus every command received before the newest), stamped on the wall clock (the
-    planners' use_sim_time false). A ball rests at its start until its planner publishes a
-    FOLLOWING reservation; then it is where that reservation puts it (an ideal follower: the
-    ball's dynamics are the simulator's tests, here only the planners' protocol counts)."""
-
-    def __init__(self, ros_node) -> None:
-        n = self.node = ros_node.node
-        self.steps0 = np.array(Model(load_params(default_robot_yaml())).steps)
-        self.quat = preset_quaternion('paper_6_1')  # the planner's default start orientation
-        self.cmds, self.res, self.status, self.pub = {}, {}, {}, {}
-        for r in ROSTER:
-            self.cmds[r] = ros_node.collect(MotorCommand, f'/{r}/glory/motor_cmd', COMMANDS)
-            self.res[r] = ros_node.collect(ReservationMsg, f'/{r}/glory/reservation')
-            self.status[r] = ros_node.collect(PlannerStatus, f'/{r}/glory/planner/status')
-            self.pub[r] = (
-                n.create_publisher(PoseStamped, f'/{r}/glory/pose', 10),
-                n.create_publisher(TrackerStatus, f'/{r}/glory/tracker/status', 10),
-                n.create_publisher(WeightState, f'/{r}/glory/weights', 10),
-                n.create_publisher(PoseStamped, f'/{r}/goal_pose', 10),
-            )
-        self.fake = n.create_publisher(ReservationMsg, '/robot1/glory/reservation', 10)
-        self.diag = ros_node.collect(DiagnosticArray, '/diagnostics')
-        self.frames = 0
-        self.pos = dict(STARTS)
-        ros_node.call(lambda: n.create_timer(1.0 / 30.0, self.on_frame))
-
-    def on_frame(self) -> None:
-        stamp = self.node.get_clock().now().to_msg()
-        self.frames += 1
-        for r in ROSTER:
-            pose, tracker, weights, _ = self.pub[r]
-            res = self.newest(r)
-            if res is not None and res.state == FOLLOWING:
-                k = np.clip((seconds(stamp) - seconds(res.t0)) / res.dt, 0, len(res.x) - 1)
-                i = np.arange(len(res.x))
-                self.pos[r] = (float(np.interp(k, i, res.x)), float(np.interp(k, i, res.y)))
-            p = PoseStamped()
-            p.header.frame_id, p.header.stamp = 'map', stamp
-            p.pose.position.x, p.pose.position.y = self.pos[r]
-            p.pose.position.z = 0.29
-            o = p.pose.orientation
-            o.w, o.x, o.y, o.z = self.quat
-            pose.publish(p)
-            tracker.publish(
-                TrackerStatus(header=p.header, confidence=1.0, orientation_confidence=0.9)
-            )
-            cmds = self.cmds[r].messages
-            if self.frames % 3 == 0 and cmds:
-                done = np.sum([c.direction for c in cmds[:-1]], axis=0) if cmds[1:] else 0
-                ws = WeightState()
-                ws.header.stamp = cmds[-1].header.stamp
-                ws.steps = [int(s) for s in self.steps0 + done]
-                weights.publish(ws)
-
-    def matched(self) -> bool:
-        return all(
-            self.pub[r][3].get_subscription_count() > 0
-            and self.res[r].subscription.get_publisher_count() > 0
-            and self.cmds[r].subscription.get_publisher_count() > 0
-            for r in ROSTER
-        )
-
-    def send_goal(self, robot: str, x: float, y: float) -> None:
-        msg = PoseStamped()
-        msg.header.frame_id = 'map'
-        msg.header.stamp = self.node.get_clock().now().to_msg()
-        msg.pose.position.x, msg.pose.position.y = x, y
-        self.pub[robot][3].publish(msg)
-
-    def diag_values(self, robot: str) -> dict[str, str]:
-        """The newest /diagnostics values of ``robot``'s planner."""
-        for arr in reversed(self.diag.messages):
-            for st in arr.status:
-                if st.name == f'{robot}/glory_planner':
-                    return {kv.key: kv.value for kv in st.values}
-        return {}
-
-    def newest(self, robot: str, state: int | None = None, first: bool = False):
-        """``robot``'s newest reservation message (in ``state``; ``first``: the first)."""
-        msgs = [m for m in self.res[robot].messages if state is None or m.state == state]
-        return msgs[0 if first else -1] if msgs else None
 
 
 def action_result(ros_node, client, goal):
@@ -152,7 +60,8 @@ def _nodes(start_node) -> dict:
 
 def test_two_planners_share_an_arena_through_dds(start_node, ros_node):
     procs = _nodes(start_node)
-    feed = ArenaFeed(ros_node)
+    feed = ArenaFeed(ros_node, STARTS)
+    fake = feed.node.create_publisher(ReservationMsg, '/robot1/glory/reservation', 10)
     wait_for(feed.matched, 30)
     # both hold at their poses and hear each other
     for r in ROSTER:
@@ -221,7 +130,7 @@ def test_two_planners_share_an_arena_through_dds(start_node, ros_node):
     bad.speed = [0.0]
     bad.header.stamp = bad.t0 = feed.node.get_clock().now().to_msg()
     for _ in range(3):
-        feed.fake.publish(bad)
+        fake.publish(bad)
     wait_for(lambda: int(feed.diag_values('robot2').get('arena_refused_not_finite', 0)) >= 3, 20)
     values = feed.diag_values('robot2')
     assert values['arena_peer_robot1'] == 'ok' and values['arena_mode'] == 'following'
@@ -233,7 +142,7 @@ def test_two_planners_share_an_arena_through_dds(start_node, ros_node):
     assert all(p.alive() for p in procs.values())
     # the reservations came every publish_period (0.1 s), none as late as a silence
     for r in ROSTER:
-        gaps = np.diff(feed.res[r].source_stamps)
+        gaps = feed.gaps(r)
         assert np.max(gaps) < 0.4, np.sort(gaps)[-5:]  # peer_timeout: a silence
 
     # ~/stop: robot2 drops its goal and brakes (BRAKING for robot1). Its answer (at rest)
