@@ -305,6 +305,8 @@ class ArenaWiring:
             if ev.verdict is ArenaVerdict.REJECTED:
                 self._rejected_at = ev.t
                 self.io.warning(f'{ev.text} [{ev.error.name}]')
+            elif ev.verdict in (ArenaVerdict.BRAKED, ArenaVerdict.PEER_FAILED):
+                self.io.warning(f'arena {ev.verdict.value}: {ev.text}')
             else:
                 self.io.info(f'arena {ev.verdict.value}: {ev.text}')
             self.io.on_event(now, ev)
