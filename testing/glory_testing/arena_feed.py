@@ -105,10 +105,10 @@ class ArenaFeed:
         self.pub[robot][3].publish(msg)
 
     def diag_values(self, robot: str) -> dict[str, str]:
-        """The newest /diagnostics values of ``robot``'s planner (``robotK/glory_planner``)."""
+        """The newest /diagnostics values of ``robot``'s planner (``glory_planner: robotK``)."""
         for arr in reversed(self.diag.messages):
             for st in arr.status:
-                if st.name == f'{robot}/glory_planner':
+                if st.name == f'glory_planner: {robot}':
                     return {kv.key: kv.value for kv in st.values}
         return {}
 

@@ -344,10 +344,10 @@ class ArenaWiring:
     def diagnostics(
         self, level: DiagLevel, text: str, values: dict[str, Any]
     ) -> tuple[str, DiagLevel, str]:
-        """The planner's /diagnostics status in an arena: its name (``robotK/glory_planner``:
-        one per robot), level (at least WARN while a peer is failed or a message was refused),
-        message (the phase and the member's text); ``values`` gains the member's counters,
-        the refusals by cause and every peer's health."""
+        """The planner's /diagnostics status in an arena: its name (``glory_planner:
+        robotK``, one per robot, as the arena simulator's), level (at least WARN while a peer
+        is failed or a message was refused), message (the phase and the member's text);
+        ``values`` gains the member's counters, the refusals by cause and every peer's health."""
         m = self.member
         values.update(
             arena_robot=m.name,
@@ -367,7 +367,7 @@ class ArenaWiring:
         if failed or any(self.refused.values()):
             level = max(level, DiagLevel.WARN)
         phase = text.split(':', 1)[0]
-        return f'{m.name}/{NODE_NAME}', level, f'{phase}: {self.status_text}'
+        return f'{NODE_NAME}: {m.name}', level, f'{phase}: {self.status_text}'
 
 
 def build_member(node: Any, planner: Planner, values: dict) -> ArenaMember | None:

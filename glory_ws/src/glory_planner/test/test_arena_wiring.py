@@ -183,7 +183,7 @@ def test_refused_messages_are_counted_logged_once_per_cause_and_never_acted_on()
     assert w.member.peers.peers['robot2'].res is held  # the good one is still what counts
     values = {}
     name, level, text = w.diagnostics(DiagLevel.OK, 'IDLE: no goal', values)
-    assert (name, level, text) == ('robot1/glory_planner', DiagLevel.WARN, 'IDLE: no goal yet')
+    assert (name, level, text) == ('glory_planner: robot1', DiagLevel.WARN, 'IDLE: no goal yet')
     assert values['arena_refused_not_finite'] == 3 and values['arena_refused_older'] == 1
     assert values['arena_robot'] == 'robot1' and values['arena_peer_robot2'] == 'unknown'
 
