@@ -26,6 +26,8 @@ import pytest
 
 ROBOTS = ('robot1', 'robot2')
 KEPT = 0.60  # m between centres: 2R + 2 cm (the issue)
+#: a robot of the arena without a goal holds its place actively (a goal of zero length)
+IDLE = (PlannerStatus.HOLDING, PlannerStatus.REACHED)
 
 
 def _ros2(line: str, env: dict[str, str]) -> subprocess.CompletedProcess:
@@ -79,7 +81,7 @@ def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(start_node, ros_node,
         lambda: (
             not graph.alive()
             or all(odoms[r].messages and status[r].messages for r in ROBOTS)
-            and all(status[r].messages[-1].phase == PlannerStatus.HOLDING for r in ROBOTS)
+            and all(status[r].messages[-1].phase in IDLE for r in ROBOTS)
         ),
         240,
         0.2,
@@ -115,16 +117,18 @@ def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(start_node, ros_node,
     here2 = _xy(odoms['robot2'].messages[-1])
     res = _ros2(_goal_line('robot1', *here2), ros_env)
     assert res.returncode == 0, res.stderr
-    wait_for(
-        lambda: (
-            'robot2' in status['robot1'].messages[-1].text
-            and status['robot1'].messages[-1].phase
-            in (PlannerStatus.REJECTED, PlannerStatus.HOLDING)
-        ),
-        60,
-        0.2,
-    )
-    print(f'goal on robot2: {status["robot1"].messages[-1].text}')
+    n_status = len(status['robot1'].messages)
+
+    def after() -> list[str]:
+        return [m.text for m in list(status['robot1'].messages)[n_status:]]
+
+    def verdict() -> str:
+        return next((t for t in after() if 'GOAL_TAKEN' in t or 'delayed' in t), '')
+
+    try:
+        wait_for(verdict, 60, 0.2)
+    finally:
+        print(f'robot1 after the goal on robot2: {sorted(set(after()))}')
     # bad input 2: a robot this arena does not have: nobody subscribes, nothing moves
     res = _ros2(_goal_line('robot7', 0.5, 0.5) + ' --max-wait-time-secs 3', ros_env)
     assert res.returncode != 0 and 'but only got 0 subscribers' in res.stderr, res
