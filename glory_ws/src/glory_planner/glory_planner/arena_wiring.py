@@ -4,8 +4,8 @@ Pure parts (rclpy messages, no node), after glory_sim/lockstep.py (injected I/O)
 
 - `arena_roster` checks the ``arena_robots`` parameter (names ``robot1`` .. ``robot9``, no
   duplicates), `robot_of_namespace` names this robot after its namespace (``/robot2`` ->
-  robot2; not in the roster: a ParamError, exit 2), `peer_topic` is the one place a peer's
-  absolute topic name is made (``/robotJ/glory/pose``);
+  robot2; not in the roster: a ParamError, exit 2); a peer's absolute topic names
+  (``/robotJ/glory/pose``) from `glory_common.arena_names.robot_topic`;
 - `reservation_msg` / `reservation_of` convert `arena_plan.Reservation` <->
   glory_msgs/Reservation (node-clock seconds <-> builtin_interfaces/Time; a zero Time is
   "none": an idle priority, no start, no brake); a message that does not convert is a
@@ -25,10 +25,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 import enum
 import math
-import re
 from typing import Any
 
 from builtin_interfaces.msg import Time
+from glory_common.arena_names import check_robot_names, robot_topic
 from glory_common.node import DiagLevel
 from glory_common.params import ParamError, config_kwargs, set_hint
 from glory_msgs.msg import PlannerStatus
@@ -44,7 +44,6 @@ from .node_params import NODE_NAME
 from .outcomes import GoalError, Phase
 from .planner import Planner
 
-ROBOT_NAME = re.compile(r'^robot[1-9]$')
 TICK_PERIOD = 0.05  # s: the member's tick (20 Hz, node clock)
 #: A tick this many periods after the last one follows a stall of this node: the peers'
 #: messages that waited meanwhile are taken first (the tick is deferred once), so that a
@@ -53,21 +52,9 @@ STALL_TICKS = 3.0
 
 
 def arena_roster(names: list[str] | tuple[str, ...]) -> tuple[str, ...]:
-    """The ``arena_robots`` parameter checked (ParamError, one line): robot1 .. robot9, no
-    duplicates; empty = no arena."""
-    bad = [n for n in names if not ROBOT_NAME.match(n)]
-    if bad:
-        raise ParamError(
-            f'parameter arena_robots: {bad[0]!r} is no robot name (robot1 .. robot9); '
-            f'set it with {set_hint("arena_robots", "[robot1,robot2]")}'
-        )
-    dup = sorted({n for n in names if list(names).count(n) > 1})
-    if dup:
-        raise ParamError(
-            f'parameter arena_robots: {dup[0]!r} is listed twice in {list(names)}; name each '
-            f'robot once ({set_hint("arena_robots", "[robot1,robot2]")})'
-        )
-    return tuple(names)
+    """The ``arena_robots`` parameter checked (glory_common.arena_names.check_robot_names: a
+    ParamError in one line); empty = no arena."""
+    return check_robot_names(names, 'arena_robots')
 
 
 def robot_of_namespace(namespace: str, roster: tuple[str, ...]) -> str:
@@ -81,11 +68,6 @@ def robot_of_namespace(namespace: str, roster: tuple[str, ...]) -> str:
             f'{list(roster)}; start it with -r __ns:=/robotK for a robot of arena_robots'
         )
     return name
-
-
-def peer_topic(robot: str, relative: str) -> str:
-    """The absolute name of ``robot``'s topic ``relative`` (``/robot2/glory/pose``)."""
-    return f'/{robot}/{relative}'
 
 
 def arena_config(values: dict) -> ArenaPlanConfig:
@@ -160,7 +142,7 @@ def reservation_msg(res: Reservation, frame_id: str = 'map') -> ReservationMsg:
 def reservation_of(msg: ReservationMsg, roster: tuple[str, ...], sender: str) -> Reservation:
     """The `Reservation` of a message received on ``sender``'s topic; RefusedMessageError (one
     line, its cause) when it is not one of the roster's, not ``sender``'s, or malformed."""
-    who = f'reservation on {peer_topic(sender, "glory/reservation")}'
+    who = f'reservation on {robot_topic(sender, "glory/reservation")}'
     if msg.robot not in roster:
         raise RefusedMessageError(
             Refusal.NOT_IN_ROSTER, f'{who}: robot {msg.robot!r} is not in the arena {roster}'
@@ -260,7 +242,7 @@ class ArenaWiring:
         """``robot``'s tracked centre (m) of the image at ``stamp`` (s)."""
         ok = frame in (self.frame_id, '') and self.member.on_peer_pose(robot, stamp, x, y)
         if not ok:
-            where = peer_topic(robot, 'glory/pose')
+            where = robot_topic(robot, 'glory/pose')
             self.refuse(Refusal.BAD_POSE, f'{where}: ({x}, {y}) m in frame {frame!r}')
         return ok
 
@@ -417,9 +399,9 @@ def wire_arena(
             wiring.on_pose(robot, seconds(s), float(p.x), float(p.y), msg.header.frame_id)
 
         node.create_subscription(
-            ReservationMsg, peer_topic(robot, 'glory/reservation'), on_res, qos
+            ReservationMsg, robot_topic(robot, 'glory/reservation'), on_res, qos
         )
-        node.create_subscription(PoseStamped, peer_topic(robot, 'glory/pose'), on_pose, qos)
+        node.create_subscription(PoseStamped, robot_topic(robot, 'glory/pose'), on_pose, qos)
     node.create_timer(TICK_PERIOD, lambda: wiring.tick(now()))
     log.info(f'arena: {member.name} of {", ".join(member.roster)}')
     return wiring

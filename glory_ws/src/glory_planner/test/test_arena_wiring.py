@@ -20,7 +20,6 @@ from glory_planner.arena_wiring import (
     Refusal,
     RefusedMessageError,
     arena_roster,
-    peer_topic,
     reservation_msg,
     reservation_of,
     robot_of_namespace,
@@ -44,7 +43,7 @@ def test_roster_names_and_duplicates_are_checked_in_one_line():
         (['robot1', 'robotA'], "'robotA' is no robot name"),
         (['robot0'], "'robot0' is no robot name"),
         (['robot10'], "'robot10' is no robot name"),
-        (['robot1', 'robot2', 'robot1'], "'robot1' is listed twice"),
+        (['robot1', 'robot2', 'robot1'], "'robot1' given twice"),
     ]:
         with pytest.raises(ParamError, match=words) as err:
             arena_roster(names)
@@ -58,7 +57,6 @@ def test_the_robot_is_the_last_part_of_the_namespace():
         with pytest.raises(ParamError, match=r'no robot of the arena .*__ns:=/robotK') as err:
             robot_of_namespace(ns, ROSTER)
         assert repr(ns) in str(err.value) and '\n' not in str(err.value)
-    assert peer_topic('robot2', 'glory/pose') == '/robot2/glory/pose'
 
 
 def test_times_convert_to_the_nanosecond_and_zero_means_none():
