@@ -19,3 +19,5 @@
     stripe_width: 0.03       # m
     camera_file: ''          # '' = glory_vision/config/camera.yaml
     draw_arena: true
+    arena_robots: []         # an arena's robots ([robot1, robot2]); [] = one robot
+    arena_balls_file: ''     # '' = glory_vision/config/arena_balls.yaml (the stripe colours)

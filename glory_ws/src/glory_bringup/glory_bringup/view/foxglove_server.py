@@ -125,8 +125,9 @@ class ServerCallbacks(ServerListener):
         self._message(client.id, client_channel_id, data)
 
 
-def stop_service(handler: Callable[[Any], bytes]) -> foxglove.Service:
-    """The planner's stop (std_srvs/srv/Trigger, JSON, empty request) as a Foxglove service."""
+def stop_service(handler: Callable[[Any], bytes], name: str = STOP_SERVICE) -> foxglove.Service:
+    """The planner's stop (std_srvs/srv/Trigger, JSON, empty request) as a Foxglove service
+    (``name``: an arena robot's planner's, ``/robot2/glory_planner/stop``)."""
     empty = foxglove.Schema(name='std_srvs/srv/Trigger_Request', encoding='ros2msg', data=b'')
     resp = foxglove.Schema(
         name='std_srvs/srv/Trigger_Response',
@@ -138,7 +139,7 @@ def stop_service(handler: Callable[[Any], bytes]) -> foxglove.Service:
         request=foxglove.MessageSchema(encoding='json', schema=empty),
         response=foxglove.MessageSchema(encoding='json', schema=resp),
     )
-    return foxglove.Service(STOP_SERVICE, schema=schema, handler=handler)
+    return foxglove.Service(name, schema=schema, handler=handler)
 
 
 def start_viewer_server(

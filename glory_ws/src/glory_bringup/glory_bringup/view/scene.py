@@ -97,6 +97,22 @@ FOV = Rgba(0.2, 0.6, 1.0, 0.8)
 
 
 @dataclass(frozen=True)
+class ScenePalette:
+    """The colours of one robot's items (the defaults: the one-robot ball's, red stripes; an
+    arena's robots differ in their stripe colour: view/arena_scene.py)."""
+
+    ball: Rgba = BALL
+    ghost: Rgba = GHOST
+    stripe: Rgba = STRIPE
+    spoke: Rgba = SPOKE
+    weight: Rgba = WEIGHT
+    goal: Rgba = GOAL
+    waypoint: Rgba = WAYPOINT
+    line: Rgba = LINE
+    path: Rgba = PATH
+
+
+@dataclass(frozen=True)
 class SceneStyle:
     """Line widths [m] and the arena: floor rectangle (x_min, y_min, x_max, y_max) [m]."""
 
@@ -159,6 +175,7 @@ class SceneState:
     options: MarkerOptions = field(default_factory=MarkerOptions)
     style: SceneStyle = field(default_factory=SceneStyle)
     footprint: np.ndarray | None = None  # camera FOV polygon on the floor (M, 3)
+    palette: ScenePalette = field(default_factory=ScenePalette)
     centre: Vec3 | None = None
     quat_xyzw: tuple[float, float, float, float] = QUAT_IDENTITY_XYZW
     weights: list[float] | None = None
@@ -258,37 +275,43 @@ class SceneState:
     def items(self, with_static: bool = True) -> list[SceneItem]:
         """The whole scene (``with_static``: include the arena, grid and camera FOV)."""
         items = self.static_items() if with_static else []
-        st, opts = self.style, self.options
+        st, opts, pal = self.style, self.options, self.palette
         r = opts.shell_radius
         if self.centre is not None:
             c = np.array(self.centre)
             geo = ball_geometry(c, self.quat_xyzw, self.weights, opts)
-            items.append(SceneItem('ball', 0, BALL, Sphere(c[None], 2 * r, self.quat_xyzw)))
+            items.append(SceneItem('ball', 0, pal.ball, Sphere(c[None], 2 * r, self.quat_xyzw)))
             for i, circle in enumerate(geo.stripes):
                 items.append(
-                    SceneItem('stripes', i, STRIPE, Lines(circle, LineKind.STRIP, st.stripe_width))
+                    SceneItem(
+                        'stripes', i, pal.stripe, Lines(circle, LineKind.STRIP, st.stripe_width)
+                    )
                 )
             spokes = geo.spokes.reshape(-1, 3)
             items.append(
-                SceneItem('spokes', 0, SPOKE, Lines(spokes, LineKind.LIST, st.spoke_width))
+                SceneItem('spokes', 0, pal.spoke, Lines(spokes, LineKind.LIST, st.spoke_width))
             )
-            items.append(SceneItem('weights', 0, WEIGHT, Sphere(geo.weights, st.weight_diameter)))
+            items.append(
+                SceneItem('weights', 0, pal.weight, Sphere(geo.weights, st.weight_diameter))
+            )
         if self.truth_centre is not None:
             c = np.array(self.truth_centre)
             items.append(
-                SceneItem('ghost', 0, GHOST, Sphere(c[None], 2 * r, self.truth_quat_xyzw))
+                SceneItem('ghost', 0, pal.ghost, Sphere(c[None], 2 * r, self.truth_quat_xyzw))
             )
         if self.goal is not None:
             g = np.array([self.goal[0], self.goal[1], 0.005])
-            items.append(SceneItem('goal', 0, GOAL, Disc(g, 0.04, 0.01)))
+            items.append(SceneItem('goal', 0, pal.goal, Disc(g, 0.04, 0.01)))
             if self.line_start is not None:
                 route = self.route or [(self.goal[0], self.goal[1], r)]
                 pts = np.array([self.line_start, *route])
-                items.append(SceneItem('planned_line', 0, LINE, Lines(pts, LineKind.STRIP, 0.005)))
+                items.append(
+                    SceneItem('planned_line', 0, pal.line, Lines(pts, LineKind.STRIP, 0.005))
+                )
             for i, wp in enumerate(self.route[:-1]):  # the waypoints before the goal
                 w = np.array([wp[0], wp[1], 0.005])
-                items.append(SceneItem('waypoints', i, WAYPOINT, Disc(w, 0.025, 0.01)))
+                items.append(SceneItem('waypoints', i, pal.waypoint, Disc(w, 0.025, 0.01)))
         if len(self.path.points) >= 2:
             pts = np.array(self.path.points)
-            items.append(SceneItem('path', 0, PATH, Lines(pts, LineKind.STRIP, st.path_width)))
+            items.append(SceneItem('path', 0, pal.path, Lines(pts, LineKind.STRIP, st.path_width)))
         return items

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from typing import Any
 
 from geometry_msgs.msg import PoseStamped
+from glory_common.arena_names import robot_topic
 from glory_common.params import Param, params_of
 from glory_common.qos import LATCHED
 from glory_msgs.msg import WeightState
@@ -21,7 +22,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from .markers import MarkerOptions
-from .scene import SceneState, SceneStyle, arena_of, camera_footprint
+from .scene import ScenePalette, SceneState, SceneStyle, arena_of, camera_footprint
 
 #: Rows shared by both live views: the drawn ball (MarkerOptions) and the scene's style.
 SCENE_PARAMS: list[Param] = [
@@ -54,16 +55,26 @@ def load_scene_camera(node: Node, values: dict[str, Any], needed: bool) -> Any:
         return None
 
 
-def make_scene(values: dict[str, Any], camera: Any) -> SceneState:
-    """A SceneState from the validated SCENE_PARAMS values; the arena is ``camera``'s view."""
+def make_scene(
+    values: dict[str, Any],
+    camera: Any,
+    palette: ScenePalette | None = None,
+    shared: bool = True,
+) -> SceneState:
+    """A SceneState from the validated SCENE_PARAMS values; the arena is ``camera``'s view.
+
+    ``palette``: the robot's colours (None: the one-robot ball's); ``shared``: it draws the
+    arena, grid and camera field of view (in an arena, one robot's state only)."""
     opts = MarkerOptions(**{p.name: values[p.name] for p in params_of(MarkerOptions)})
     footprint = None
     arena = None
-    if values['draw_arena'] and camera is not None:
+    if shared and values['draw_arena'] and camera is not None:
         footprint = camera_footprint(camera)
         arena = arena_of(footprint)
     style = SceneStyle(stripe_width=values['stripe_width'], arena=arena)
-    return SceneState(options=opts, style=style, footprint=footprint)
+    return SceneState(
+        options=opts, style=style, footprint=footprint, palette=palette or ScenePalette()
+    )
 
 
 #: Topics subscribed serialized (relative names); ``on_raw`` gets their bytes too.
@@ -75,8 +86,11 @@ def subscribe_scene(
     scene: SceneState,
     on_pose: Callable[[PoseStamped], None] | None = None,
     on_raw: Callable[[str, bytes], None] | None = None,
+    robot: str = '',
 ) -> Callable[[], None]:
-    """Feed ``scene`` from the graph's topics (relative names; ``on_pose`` also gets the pose).
+    """Feed ``scene`` from the graph's topics (relative names; ``on_pose`` also gets the pose;
+    ``on_raw`` the relative name of :data:`RAW_TOPICS` and the bytes). ``robot`` ('robot2'):
+    that arena robot's topics instead (``/robot2/glory/pose``, glory_common.arena_names).
 
     The pose and the goal are applied as they come (the travelled path needs every pose).
     Weights and ground truth arrive at the simulator's step rate (100 Hz) but only their
@@ -117,9 +131,14 @@ def subscribe_scene(
             p, o = msg.pose.pose.position, msg.pose.pose.orientation
             scene.on_ground_truth((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
 
-    node.create_subscription(PoseStamped, 'glory/pose', pose, 10)
-    node.create_subscription(WeightState, RAW_TOPICS['weights'], keep('weights'), 1, raw=True)
-    node.create_subscription(PoseStamped, 'goal_pose', goal, 10)
-    node.create_subscription(Path, 'glory/planner/route', route, LATCHED)
-    node.create_subscription(Odometry, RAW_TOPICS['odom'], keep('odom'), 1, raw=True)
+    def name(topic: str) -> str:
+        return robot_topic(robot, topic) if robot else topic
+
+    node.create_subscription(PoseStamped, name('glory/pose'), pose, 10)
+    node.create_subscription(
+        WeightState, name(RAW_TOPICS['weights']), keep('weights'), 1, raw=True
+    )
+    node.create_subscription(PoseStamped, name('goal_pose'), goal, 10)
+    node.create_subscription(Path, name('glory/planner/route'), route, LATCHED)
+    node.create_subscription(Odometry, name(RAW_TOPICS['odom']), keep('odom'), 1, raw=True)
     return refresh

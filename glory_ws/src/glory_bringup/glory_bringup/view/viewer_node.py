@@ -19,6 +19,12 @@ explicit choice, logged as such):
   (std_srvs/srv/Trigger) as a service. With a non-loopback ``host`` both are offered only
   with ``remote_control:=true``.
 
+In an arena (``arena_robots:=[robot1,robot2]``, :mod:`.arena_scene`) the scene holds every
+robot (entities ``robotK/ball``, ..., in its stripe colour), /tf every ``robotK/base_link``,
+the passthrough channels and the stop service are each robot's (``/robotK/glory/pose``,
+``/robotK/glory_planner/stop``) and a client publishes goals on ``/robotK/goal_pose`` only
+(:mod:`.arena_goals`); the camera is shared.
+
 A slow client never stalls the graph (the SDK drops its oldest beyond ``message_backlog``:
 :mod:`.foxglove_server`). Parameters: :mod:`.viewer_params` (which are dynamic, and when).
 """
@@ -26,7 +32,6 @@ A slow client never stalls the graph (the SDK drops its oldest beyond ``message_
 from __future__ import annotations
 
 from collections.abc import Sequence
-import threading
 import time
 from typing import Any
 
@@ -37,35 +42,30 @@ from foxglove.messages import CompressedImage, FrameTransforms
 from geometry_msgs.msg import PoseStamped
 from glory_common.node import DiagLevel, declare, diag_status, retime, run_node
 from glory_common.params import Changes, config_kwargs
-from glory_common.qos import NEWEST, RELIABLE, reliable
+from glory_common.qos import NEWEST
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image
-from std_srvs.srv import Trigger
 
+from .arena_scene import ArenaViewOptions, arena_scene, combined_draw, robot_frame
 from .camera_feed import CameraFeed, scene_overlay
-from .client_goal import ClientGoalGate, GoalGateIO, goal_from_pose, to_pose_stamped
 from .foxglove_scene import camera_transforms, frame_transform, scene_update, timestamp
 from .foxglove_server import (
-    STOP_SERVICE,
     OutboxFullCounter,
     ServerCallbacks,
     ViewerError,
     ViewerServerOptions,
-    relay_trigger,
     start_viewer_server,
-    stop_service,
 )
 from .image_cdr import ImageCdrError, read_image
-from .passthrough import Passthrough
 from .polling import PolledNode
 from .scene_ros import (
-    RAW_TOPICS,
     load_scene_camera,
     make_scene,
     subscribe_scene,
 )
-from .viewer_params import PARAMS, feed_settings
+from .viewer_params import PARAMS, feed_settings, stripe_colours
+from .viewer_robots import RobotControls, robot_passthroughs
 
 DESCRIPTION = 'glory_viewer: the graph live in Foxglove (ws://127.0.0.1:8765 by default)'
 
@@ -87,10 +87,14 @@ class ViewerNode(Node):
         super().__init__('glory_viewer')
         v = self.values = declare(self, PARAMS, self._on_params)
         self._stopping = False
-        self._lock = threading.Lock()
-        self.stop_calls = 0
         self.camera = load_scene_camera(self, v, needed=v['overlay'] or v['draw_arena'])
-        self.scene = make_scene(v, self.camera)
+        view = ArenaViewOptions(**config_kwargs(ArenaViewOptions, v))
+        self.robots = robots = view.robots  # ('',): the one-robot view
+        self.scene = arena_scene(
+            robots,
+            lambda pal, shared: make_scene(v, self.camera, pal, shared),
+            stripe_colours(view),
+        )
         server = ViewerServerOptions(**config_kwargs(ViewerServerOptions, v))
         if not server.loopback:
             self.get_logger().warning(
@@ -99,13 +103,20 @@ class ViewerNode(Node):
                 f'stop are {"ON" if server.control else "off"} '
                 f'(remote_control:={str(server.remote_control).lower()})'
             )
-        self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', RELIABLE)
-        self.stop_client = self.create_client(Trigger, STOP_SERVICE)
-        self.gate = ClientGoalGate(self.resolve_topic_name('goal_pose'), self._gate_io())
+        self.controls = RobotControls(
+            self,
+            robots,
+            lambda text, key: self.server.publish_status(
+                text, foxglove.StatusLevel.Warning, id=key
+            ),
+            self._now_ns,
+        )
+        self.gate = self.controls.gate
+        draws = [scene_overlay(self.camera, s) for s in self.scene.scenes] if self.camera else []
         self.feed = CameraFeed(
             feed_settings(v, self.camera is not None),
             decode=_read_frame,
-            draw=None if self.camera is None else scene_overlay(self.camera, self.scene),
+            draw=combined_draw(draws) if draws else None,
             warn=lambda text: self.get_logger().warning(text, throttle_duration_sec=5.0),
         )
         self._serve(server)
@@ -114,7 +125,8 @@ class ViewerNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.scene_timer = self.create_timer(1.0 / v['scene_rate'], self._send_scene)
         self.diag_timer = self.create_timer(v['diagnostics_period'], self._diagnostics)
-        self.create_timer(PASSTHROUGH_CHECK_S, self.passthrough.sync)
+        for passthrough in self.passthrough.values():
+            self.create_timer(PASSTHROUGH_CHECK_S, passthrough.sync)
         self.get_logger().info(
             f'viewer ready: ws://{server.host}:{self.server.port} (open it in Foxglove: Open '
             f'connection -> Foxglove WebSocket)'
@@ -134,22 +146,6 @@ class ViewerNode(Node):
 
     # ------------------------------------------------------------------------- wiring
 
-    def _gate_io(self) -> GoalGateIO:
-        log = self.get_logger()
-        return GoalGateIO(
-            decode_cdr=lambda data: goal_from_pose(deserialize_message(bytes(data), PoseStamped)),
-            # the viewer's own scene subscription is matched too: another one is needed
-            subscribers=lambda: self.goal_pub.get_subscription_count() - 1,
-            publish=lambda goal: self.goal_pub.publish(to_pose_stamped(goal)),
-            now_ns=self._now_ns,
-            tell_clients=lambda text, key: self.server.publish_status(
-                text, foxglove.StatusLevel.Warning, id=key
-            ),
-            info=log.info,
-            warn=log.warning,
-            warn_throttled=lambda text: log.warning(text, throttle_duration_sec=2.0),
-        )
-
     def _serve(self, options: ViewerServerOptions) -> None:
         """The WebSocket server, its channels and the passed-through topics."""
         self.outbox = OutboxFullCounter().attach()
@@ -163,34 +159,31 @@ class ViewerNode(Node):
                 f'client {client} subscribed to {topic}'
             ),
         )
-        stop = stop_service(self._call_stop)
-        self.server = start_viewer_server(options, callbacks, [stop], ctx)
+        self.server = start_viewer_server(options, callbacks, self.controls.services(), ctx)
         self.ch_image = CompressedImageChannel('/camera/image_jpeg', context=ctx)
         self.ch_scene = SceneUpdateChannel('/scene', context=ctx)
         self.ch_tf = FrameTransformsChannel('/tf', context=ctx)
-        self.passthrough = Passthrough(
-            ctx,
-            self.resolve_topic_name,
-            self._now_ns,
-            eager=RAW_TOPICS.values(),
-            subscribe=lambda topic, cls, depth, cb: self.create_subscription(
-                cls, topic, cb, reliable(depth), raw=True
-            ),
-            unsubscribe=self.destroy_subscription,
-        )
+        self.passthrough = robot_passthroughs(self, ctx, self.robots, self._now_ns)
 
     def _start_inputs(self) -> None:
         # The scene's inputs and the camera on bare nodes of their own, polled in threads
         # (view/polling.py; the camera at image_rate, only while a client listens).
         ns, ctx = self.get_namespace(), self.context
-        self._tf_pose: PoseStamped | None = None
+        self._tf_pose: dict[str, PoseStamped] = {}  # the newest pose of each robot
         self._tf_static_due = 0.0
         self.inputs = PolledNode(
             ctx, 'glory_viewer_inputs', ns, INPUT_POLL_HZ, after=self._send_tf
         )
-        self.refresh = subscribe_scene(
-            self.inputs, self.scene, on_pose=self._on_pose, on_raw=self.passthrough.forward
-        )
+        self._refresh = [
+            subscribe_scene(
+                self.inputs,
+                self.scene.scene(r),
+                on_pose=lambda msg, r=r: self._tf_pose.__setitem__(r, msg),
+                on_raw=self.passthrough[r].forward,
+                robot=r,
+            )
+            for r in self.robots
+        ]
         rate = self.values['image_rate']
         self.camera_in = PolledNode(ctx, 'glory_viewer_camera', ns, rate, self.ch_image.has_sinks)
         self.camera_in.subscribe(Image, 'camera/image_raw', self._on_image, NEWEST, raw=True)
@@ -202,16 +195,15 @@ class ViewerNode(Node):
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    def _on_pose(self, msg: PoseStamped) -> None:
-        self._tf_pose = msg  # sent once per poll of the inputs (_send_tf)
-
-    def _send_tf(self) -> None:  # the newest pose; the camera's (fixed) every few s
-        msg, self._tf_pose = self._tf_pose, None
-        if msg is None:
+    def _send_tf(self) -> None:  # each robot's newest pose; the camera's (fixed) every few s
+        poses, self._tf_pose = self._tf_pose, {}
+        if not poses:
             return
-        p = msg.pose.position
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        tfs = [frame_transform('map', 'base_link', (p.x, p.y, p.z), self.scene.quat_xyzw, stamp)]
+        tfs = []
+        for robot, msg in poses.items():
+            p, quat = msg.pose.position, self.scene.scene(robot).quat_xyzw
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            tfs.append(frame_transform('map', robot_frame(robot), (p.x, p.y, p.z), quat, stamp))
         t = time.monotonic()
         if t >= self._tf_static_due:
             self._tf_static_due = t + STATIC_PERIOD_S
@@ -222,7 +214,8 @@ class ViewerNode(Node):
         if not self.ch_scene.has_sinks() and not self.ch_tf.has_sinks():
             return
         now = self._now_ns()
-        self.refresh()
+        for refresh in self._refresh:
+            refresh()
         # The arena, grid and camera field of view do not change: resent every few seconds
         # (for clients that subscribe later), the rest on every tick.
         t = time.monotonic()
@@ -231,7 +224,7 @@ class ViewerNode(Node):
             self._static_due = t + STATIC_PERIOD_S
         items = self.scene.items(with_static=with_static)
         self.ch_scene.log(scene_update(items, 'map', now), log_time=now)
-        if self.scene.centre is None:  # no pose yet: still place the camera
+        if not self.scene.any_pose:  # no pose yet: still place the camera
             tfs = camera_transforms(self.camera, now)
             self.ch_tf.log(FrameTransforms(transforms=tfs), log_time=now)
 
@@ -248,25 +241,11 @@ class ViewerNode(Node):
         self.ch_image.log(image, log_time=frame.stamp_ns)
         self.feed.note_latency(self._now_ns(), frame)
 
-    # ------------------------------------------------------------------------- incoming
-
-    def _call_stop(self, request: Any) -> bytes:
-        with self._lock:
-            self.stop_calls += 1
-        self.get_logger().info(f'client {request.client_id}: stop the planner')
-        client = self.stop_client
-        return relay_trigger(
-            lambda timeout: client.wait_for_service(timeout_sec=timeout),
-            lambda: client.call_async(Trigger.Request()),
-            STOP_SERVICE,
-        )
-
     # ------------------------------------------------------------------------- health
 
     def _diagnostics(self) -> None:
         values: dict[str, Any] = {**self.feed.counts, **self.gate.snapshot()}
-        with self._lock:
-            values['stop_calls'] = self.stop_calls
+        values['stop_calls'] = self.controls.stop_calls
         for name, latency in zip(('median', 'p95'), self.feed.latency_percentiles(), strict=True):
             values[f'latency_{name}_s'] = f'{latency:.4f}'
         values['slow_client_drops'] = self.outbox.outbox_full

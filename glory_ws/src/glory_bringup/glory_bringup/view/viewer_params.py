@@ -5,11 +5,12 @@ rows (read-only: the camera model is loaded at start)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from glory_common.params import Param, ParamError, config_kwargs, make_dynamic, params_of
 
+from .arena_scene import ArenaViewOptions
 from .camera_feed import CameraFeedSettings
 from .foxglove_server import ViewerServerOptions
 from .scene_ros import SCENE_PARAMS
@@ -22,6 +23,7 @@ _TABLE: list[Param] = [
     ),
     Param('diagnostics_period', 1.0, 'period of /diagnostics', unit='s', min=0.1, max=60.0),
     *SCENE_PARAMS,
+    *params_of(ArenaViewOptions),
 ]
 _ONLY_SENT = 'only what is sent to the clients'
 #: The camera channel's rows, taken at the next frame, and the rates, from the next period.
@@ -42,3 +44,19 @@ def feed_settings(values: Mapping[str, Any], camera_loaded: bool) -> CameraFeedS
             '(draw_arena and overlay were false); restart with overlay on'
         )
     return settings
+
+
+def stripe_colours(view: ArenaViewOptions) -> Callable[[str], Sequence[float]]:
+    """Each arena robot's stripe colour (BGR) from ``arena_balls_file``, loaded when the view
+    has an arena (ParamError, one line: the file is bad, or names no such robot)."""
+    if not view.arena_robots:
+        return lambda robot: ()
+    from glory_vision.arena_balls import load_arena_balls
+    from glory_vision.ball import BallConfigError
+
+    try:
+        balls = load_arena_balls(view.arena_balls_file or None)
+        colours = {r: balls.appearance(r).stripe_bgr for r in view.arena_robots}
+    except (BallConfigError, OSError, ValueError) as exc:
+        raise ParamError(f'arena_robots: {exc} (arena_balls_file)') from None
+    return colours.__getitem__
