@@ -269,6 +269,8 @@ profiles:
       tracker (shared) + one planner per robot under /robotK
     variables:
       robots: '3'            # how many robots: robot1 .. robotN (--set robots=2)
+      viewer: 'off'          # Foxglove live view of every robot (ws://127.0.0.1:8765): --set viewer=on
+      markers: 'off'         # /robotK/glory/markers for RViz, one node per robot: --set markers=on
     nodes:
       - name: arena_sim
         package: glory_sim
@@ -289,6 +291,25 @@ profiles:
         scheduling: command
         per_robot: true
         params: {arena_robots: '${arena_robots}', use_sim_time: true}
+      # One markers node per robot: its relative topics resolve in /robotK (glory/pose,
+      # goal_pose, ...; the camera's field of view comes from the calibration file, no topic).
+      # Off by default: N more processes, each woken by its robot's 100 Hz weights and odometry.
+      - name: markers
+        package: glory_bringup
+        script: markers_node.py
+        node: glory_markers
+        scheduling: display
+        per_robot: true
+        params: {use_sim_time: true}
+        enabled: '${markers}'
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        node: glory_viewer
+        scheduling: display
+        params: {arena_robots: '${arena_robots}', use_sim_time: true}
+        on_exit: ignore
+        enabled: '${viewer}'
 
   tracker:
     description: >-

@@ -4,6 +4,9 @@ colours, shared items once), the robots' names refused, and goals per robot from
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 from glory_bringup.view.arena_goals import ArenaGoalGate, goal_topic
 from glory_bringup.view.arena_scene import (
     ONE_ROBOT,
@@ -208,3 +211,59 @@ def test_a_robots_goal_is_checked_as_for_one_robot():
     assert gate.snapshot() == {'goals_published': 0, 'goals_refused': 2, 'publish_refused': 1}
     texts = [t for t, k in clients.told if k == 'goal']
     assert 'not finite' in texts[0] and 'not JSON' in texts[1]
+
+
+# ----------------------------------------------------------------------------- layouts
+
+
+@pytest.mark.parametrize('robot', ['robot1', 'robot2', 'robot3', 'robot4'])
+def test_each_robots_shipped_layout_drives_that_robot(robot):
+    """config/foxglove_layout_robotK.json: what layout.py builds; its 3D panel publishes robot
+    K's goals, its plots and Stop are robot K's, and it reads no other robot's topic."""
+    from glory_bringup.view.layout import layout_file_name, layout_json, layout_topics
+
+    config = Path(__file__).parents[1] / 'config'
+    text = (config / layout_file_name(robot)).read_text()
+    assert text == layout_json(robot), (
+        f'regenerate: python -m glory_bringup.view.layout --robot {robot}'
+    )
+    app = json.loads(text)
+    (scene,) = [c for i, c in app['configById'].items() if i.startswith('3D!')]
+    assert scene['publish'] == {'type': 'pose', 'poseTopic': f'/{robot}/goal_pose'}
+    (stop,) = [c for i, c in app['configById'].items() if i.startswith('CallService!')]
+    assert stop['serviceName'] == f'/{robot}/glory_planner/stop'
+    assert layout_topics(app) == {
+        '/camera/image_jpeg',
+        '/scene',
+        f'/{robot}/goal_pose',
+        f'/{robot}/glory/planner/status',
+        f'/{robot}/glory/weights',
+    }
+
+
+# ----------------------------------------------------------------------------- the profile
+
+
+def test_the_arena_profile_runs_one_viewer_of_every_robot_and_markers_per_robot_on_demand():
+    from glory_bringup.command_lines import LaunchOptions, build_commands
+    from glory_bringup.profiles import load_profiles, parse_variables
+
+    arena = load_profiles()['arena']
+
+    def commands(*sets):
+        options = LaunchOptions(variables=parse_variables(list(sets), arena))
+        return {c.name: c for c in build_commands(arena, options, check_files=False)}
+
+    off = commands('robots=2')
+    assert not any(n == 'viewer' or n.endswith('.markers') for n in off), list(off)
+    on = commands('robots=2', 'viewer=on', 'markers=on')
+    viewer = on['viewer']
+    argv = ' '.join(viewer.argv)
+    assert viewer.argv[1].endswith('glory_bringup/scripts/viewer_node.py')
+    assert "arena_robots:=['robot1', 'robot2']" in argv and 'use_sim_time:=true' in argv
+    assert '__ns:=' not in argv and viewer.on_exit == 'ignore'  # shared: no namespace
+    assert viewer.scheduling.nice == 10 and viewer.node == '/glory_viewer'
+    for robot in ('robot1', 'robot2'):
+        markers = on[f'{robot}.markers']
+        assert f'__ns:=/{robot}' in markers.argv and markers.node == f'/{robot}/glory_markers'
+        assert markers.scheduling.nice == 10

@@ -293,7 +293,9 @@ def test_non_loopback_bind_is_logged_and_offers_no_control(start_node):
     c.close()
 
 
-@pytest.mark.parametrize('profile', ['sim', 'sim-lockstep', 'sim-radio', 'real', 'replay'])
+@pytest.mark.parametrize(
+    'profile', ['sim', 'sim-lockstep', 'sim-radio', 'real', 'replay', 'arena']
+)
 def test_profiles_start_the_viewer_only_with_viewer_on(profile):
     from glory_bringup.command_lines import LaunchOptions, build_commands
     from glory_bringup.profiles import load_profiles

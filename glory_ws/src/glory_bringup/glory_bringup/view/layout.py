@@ -14,20 +14,32 @@ Panels: the camera (JPEG channel of the viewer), the 3D scene (click "Publish po
 goal on /goal_pose), plots of speed, distance remaining and cross-track (PlannerStatus), of the
 four weight positions (WeightState), the planner phase over time, and a Stop button (the
 planner's /glory_planner/stop service).
+
+An arena (the viewer with ``arena_robots``): one layout per robot,
+``config/foxglove_layout_robotK.json`` (``python -m glory_bringup.view.layout --robot robot2``):
+its 3D panel shows every robot and publishes robot K's goals (``/robot2/goal_pose``), its plots,
+phase and Stop button are robot K's. A 3D panel's "Publish pose" names one topic, so the robot a
+click drives is chosen by the layout: switching robots is one click in Foxglove's Layouts list,
+and the plots and the Stop button always belong to the robot the clicks drive (one arena
+layout whose publish topic is edited in the panel's settings would leave them another's).
 """
 
 from __future__ import annotations
 
+import argparse
 from collections.abc import Iterator
 import json
 import re
 from typing import Any
 
 import foxglove.layouts as fl
+from glory_common.arena_names import MAX_ROBOTS, robot_names, robot_topic
 
 STATUS = '/glory/planner/status'
 WEIGHTS = '/glory/weights'
 SCENE = '/scene'
+GOAL = '/goal_pose'
+STOP = '/glory_planner/stop'
 #: The SDK's panel types and the app's names for them (the ``Type`` of a panel id).
 APP_PANEL_TYPES = {
     'Image': 'Image',
@@ -44,28 +56,34 @@ APP_DEFAULTS = {
 }
 
 
-def build_layout() -> fl.Layout:
-    """The live-view layout (topic names of the root namespace)."""
+def _topic(robot: str, topic: str) -> str:
+    return robot_topic(robot, topic) if robot else topic
+
+
+def build_layout(robot: str = '') -> fl.Layout:
+    """The live-view layout (topic names of the root namespace; ``robot``: an arena robot's,
+    ``/robot2/glory/planner/status``, its goals and its stop)."""
+    status, weights = _topic(robot, STATUS), _topic(robot, WEIGHTS)
     camera = fl.ImagePanel(
         title='camera',
         config=fl.ImageConfig(image_mode=fl.ImageModeConfig(image_topic='/camera/image_jpeg')),
     )
     scene = fl.ThreeDeePanel(
-        title='3D (Publish pose = goal)',
+        title=f'3D (Publish pose = {robot} goal)' if robot else '3D (Publish pose = goal)',
         config=fl.ThreeDeeConfig(
             follow_tf='map',
             fixed_frame='map',
             follow_mode='follow-none',
-            publish=fl.ThreeDeePublishSettings(type='pose', pose_topic='/goal_pose'),
+            publish=fl.ThreeDeePublishSettings(type='pose', pose_topic=_topic(robot, GOAL)),
         ),
     )
     motion = fl.PlotPanel(
         title='speed, distance remaining, cross-track',
         config=fl.PlotConfig(
             paths=[
-                fl.PlotSeries(value=f'{STATUS}.speed', label='speed [m/s]'),
-                fl.PlotSeries(value=f'{STATUS}.distance_remaining', label='to go [m]'),
-                fl.PlotSeries(value=f'{STATUS}.cross_track', label='cross-track [m]'),
+                fl.PlotSeries(value=f'{status}.speed', label='speed [m/s]'),
+                fl.PlotSeries(value=f'{status}.distance_remaining', label='to go [m]'),
+                fl.PlotSeries(value=f'{status}.cross_track', label='cross-track [m]'),
             ],
             show_legend=True,
         ),
@@ -74,7 +92,7 @@ def build_layout() -> fl.Layout:
         title='weight positions [m]',
         config=fl.PlotConfig(
             paths=[
-                fl.PlotSeries(value=f'{WEIGHTS}.position[{i}]', label=f'spoke {i + 1}')
+                fl.PlotSeries(value=f'{weights}.position[{i}]', label=f'spoke {i + 1}')
                 for i in range(4)
             ],
             show_legend=True,
@@ -83,15 +101,15 @@ def build_layout() -> fl.Layout:
     phase = fl.StateTransitionsPanel(
         title='planner phase',
         config=fl.StateTransitionsConfig(
-            paths=[fl.StateTransitionsSeries(value=f'{STATUS}.phase', label='phase')]
+            paths=[fl.StateTransitionsSeries(value=f'{status}.phase', label='phase')]
         ),
     )
     stop = fl.ServiceCallPanel(
         title='stop',
         config=fl.ServiceCallConfig(
-            service_name='/glory_planner/stop',
+            service_name=_topic(robot, STOP),
             request_payload='{}',
-            button_text='Stop the ball',
+            button_text=f'Stop {robot}' if robot else 'Stop the ball',
             button_color='#d03030',
         ),
     )
@@ -180,10 +198,27 @@ def layout_topics(app: dict[str, Any]) -> set[str]:
     return topics
 
 
-def layout_json() -> str:
-    """The app layout as the indented JSON of config/foxglove_layout.json."""
-    return json.dumps(app_layout(build_layout()), indent=2) + '\n'
+def layout_json(robot: str = '') -> str:
+    """The app layout as the indented JSON of config/foxglove_layout.json (``robot``:
+    config/foxglove_layout_robotK.json)."""
+    return json.dumps(app_layout(build_layout(robot)), indent=2) + '\n'
+
+
+def layout_file_name(robot: str = '') -> str:
+    """The shipped layout's file name in config/: ``foxglove_layout_robot2.json``."""
+    return f'foxglove_layout_{robot}.json' if robot else 'foxglove_layout.json'
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description='print the Foxglove layout of the live view')
+    parser.add_argument(
+        '--robot',
+        default='',
+        choices=robot_names(MAX_ROBOTS),
+        help="an arena robot's layout (its goals, plots and stop); default: one robot",
+    )
+    print(layout_json(parser.parse_args(argv).robot), end='')
 
 
 if __name__ == '__main__':
-    print(layout_json(), end='')
+    main()
