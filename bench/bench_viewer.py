@@ -17,8 +17,11 @@ Sec. 2: "the viewer at full camera rate with one client <= 10 % of a core"): a r
 800x600 frame (glory_sim's renderer, the ball at (1.0, 2.0)) at 30 Hz with a pose each,
 /glory/weights and /glory/sim/odom at 100 Hz, /glory/planner/status at 10 Hz; prints the
 viewer's CPU with one client and what it sent, independent of how fast a loaded machine runs
-the real graph.
-Usage: .venv/bin/python bench/bench_viewer.py [--seconds 20] [--video-frames 90] [--synthetic]
+the real graph. ``--synthetic --arena N``: the same for an arena's viewer of N robots
+(``arena_robots``): every robot's pose, weights, odometry and status at those rates on
+``/robotK/...``, the client subscribed to robot1's status.
+Usage: .venv/bin/python bench/bench_viewer.py [--seconds 20] [--video-frames 90] [--synthetic
+[--arena N]]
 """
 
 from __future__ import annotations
@@ -232,9 +235,10 @@ def bench_graph(seconds: float) -> None:
 
 
 class FullRateFeed:
-    """The viewer's inputs at full rate, published from this process (--synthetic)."""
+    """The viewer's inputs at full rate, published from this process (--synthetic); per robot
+    of ``robots`` in its namespace (an arena), or at the root (``robots`` ('',))."""
 
-    def __init__(self, node) -> None:
+    def __init__(self, node, robots: tuple[str, ...] = ('',)) -> None:
         from geometry_msgs.msg import PoseStamped
         from glory_msgs.msg import PlannerStatus, WeightState
         from glory_sim.render import OverheadRenderer
@@ -258,13 +262,16 @@ class FullRateFeed:
         self.odom.pose.pose.orientation.w = 1.0
         self.status = PlannerStatus()
         reliable = 10
-        self.pubs = {
-            'image': node.create_publisher(Image, '/camera/image_raw', qos_profile_sensor_data),
-            'pose': node.create_publisher(PoseStamped, '/glory/pose', reliable),
-            'weights': node.create_publisher(WeightState, '/glory/weights', reliable),
-            'odom': node.create_publisher(Odometry, '/glory/sim/odom', reliable),
-            'status': node.create_publisher(PlannerStatus, '/glory/planner/status', reliable),
-        }
+        self.image_pub = node.create_publisher(Image, '/camera/image_raw', qos_profile_sensor_data)
+        self.pubs = [
+            {
+                'pose': node.create_publisher(PoseStamped, f'{ns}/glory/pose', reliable),
+                'weights': node.create_publisher(WeightState, f'{ns}/glory/weights', reliable),
+                'odom': node.create_publisher(Odometry, f'{ns}/glory/sim/odom', reliable),
+                'status': node.create_publisher(PlannerStatus, f'{ns}/glory/planner/status', 10),
+            }
+            for ns in (f'/{r}' if r else '' for r in robots)
+        ]
         self.node = node
         self.sent = 0
         self._stop = threading.Event()
@@ -276,14 +283,17 @@ class FullRateFeed:
         while not self._stop.is_set():
             stamp = self.node.get_clock().now().to_msg()
             self.weights.header.stamp = self.odom.header.stamp = stamp
-            self.pubs['weights'].publish(self.weights)
-            self.pubs['odom'].publish(self.odom)
-            if k % 10 == 0:
-                self.pubs['status'].publish(self.status)
-            if k % 10 in (0, 3, 7):  # 30 Hz
-                self.image.header.stamp = self.pose.header.stamp = stamp
-                self.pubs['image'].publish(self.image)
-                self.pubs['pose'].publish(self.pose)
+            self.image.header.stamp = self.pose.header.stamp = stamp
+            frame = k % 10 in (0, 3, 7)  # 30 Hz
+            for pubs in self.pubs:
+                pubs['weights'].publish(self.weights)
+                pubs['odom'].publish(self.odom)
+                if k % 10 == 0:
+                    pubs['status'].publish(self.status)
+                if frame:
+                    pubs['pose'].publish(self.pose)
+            if frame:
+                self.image_pub.publish(self.image)
                 self.sent += 1
             k += 1
             self._stop.wait(max(0.0, t0 + k * 0.01 - time.monotonic()))
@@ -293,8 +303,9 @@ class FullRateFeed:
         self._thread.join(2.0)
 
 
-def bench_synthetic(seconds: float) -> None:
-    """The viewer fed at full rate from this process, one client (module docstring)."""
+def bench_synthetic(seconds: float, arena: int = 0) -> None:
+    """The viewer fed at full rate from this process, one client (module docstring); ``arena``
+    robots (0: the one-robot viewer)."""
     from diagnostic_msgs.msg import DiagnosticArray
     from glory_testing.foxglove_client import FoxgloveClient
     import rclpy
@@ -322,10 +333,10 @@ def bench_synthetic(seconds: float) -> None:
                 diag.update({kv.key: kv.value for kv in st.values})
 
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 50)
-    feed = FullRateFeed(node)
-    viewer = _start(
-        SRC / 'glory_bringup/scripts/viewer_node.py', {'port': 0}, env, tmp / 'viewer.log'
-    )
+    robots = tuple(f'robot{k}' for k in range(1, arena + 1))
+    feed = FullRateFeed(node, robots or ('',))
+    params = {'port': 0, **({'arena_robots': list(robots)} if robots else {})}
+    viewer = _start(SRC / 'glory_bringup/scripts/viewer_node.py', params, env, tmp / 'viewer.log')
     try:
         url, deadline = None, time.monotonic() + 120
         while url is None and time.monotonic() < deadline:
@@ -333,7 +344,8 @@ def bench_synthetic(seconds: float) -> None:
             url = m.group(1) if m else None
             time.sleep(0.2)
         c = FoxgloveClient(url)
-        topics = ['/camera/image_jpeg', '/scene', '/tf', '/glory/planner/status']
+        status = f'/{robots[0]}/glory/planner/status' if robots else '/glory/planner/status'
+        topics = ['/camera/image_jpeg', '/scene', '/tf', status]
         while not all(c.channel(t) for t in topics):
             time.sleep(0.1)
         subs = {t: c.subscribe(t) for t in topics}
@@ -347,7 +359,7 @@ def bench_synthetic(seconds: float) -> None:
         print(f'machine load average: {os.getloadavg()[0]:.1f} (2 cores shared)')
         print(
             f'synthetic full rate: camera {(feed.sent - fed0) / dt:.1f} Hz fed (800x600 '
-            'rendered), weights and odom 100 Hz'
+            f'rendered), weights and odom 100 Hz, {len(robots) or "one"} robot(s)'
         )
         print(f'viewer CPU with one client: {cpu:.1f} % of one core (goal <= 10 %)')
         print('client received [Hz]: ' + ', '.join(f'{t} {v:.1f}' for t, v in got.items()))
@@ -390,9 +402,12 @@ def main() -> None:
     ap.add_argument('--video-frames', type=int, default=90)
     ap.add_argument('--skip-graph', action='store_true')
     ap.add_argument('--synthetic', action='store_true', help='feed the viewer at full rate')
+    ap.add_argument(
+        '--arena', type=int, default=0, choices=range(5), help='--synthetic: N arena robots'
+    )
     args = ap.parse_args()
     if args.synthetic:
-        bench_synthetic(args.seconds)
+        bench_synthetic(args.seconds, args.arena)
         return
     if not args.skip_graph:
         bench_graph(args.seconds)

@@ -17,11 +17,13 @@ import threading
 from geometry_msgs.msg import PoseStamped
 from glory_bringup.view.arena_scene import bgr_rgba
 from glory_bringup.view.layout import layout_json, layout_topics
+from glory_msgs.msg import PlannerStatus
 from glory_testing import wait_for
 from glory_testing.foxglove_client import FoxgloveClient, protobuf_class
 from glory_vision.arena_balls import load_arena_balls
 import pytest
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 
 NODE = Path(__file__).parents[1] / 'scripts' / 'viewer_node.py'
 CONFIG = Path(__file__).parents[1] / 'config' / 'viewer.yaml'
@@ -29,11 +31,13 @@ STARTS = {'robot1': (0.6, 0.6), 'robot2': (1.8, 0.6)}
 
 
 class ArenaPoses:
-    """Publishes each robot's pose on /robotK/glory/pose at 20 Hz until stopped."""
+    """Publishes each robot's pose on /robotK/glory/pose and robot2's planner status at 20 Hz
+    until stopped."""
 
     def __init__(self, node) -> None:
         self.node = node
         self.pubs = {r: node.create_publisher(PoseStamped, f'/{r}/glory/pose', 10) for r in STARTS}
+        self.status = node.create_publisher(PlannerStatus, '/robot2/glory/planner/status', 10)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
@@ -46,6 +50,7 @@ class ArenaPoses:
                 p.pose.position.x, p.pose.position.y, p.pose.position.z = x, y, 0.29
                 p.pose.orientation.w = 1.0
                 self.pubs[robot].publish(p)
+            self.status.publish(PlannerStatus(speed=0.125))
 
     def stop(self) -> None:
         self._stop.set()
@@ -79,6 +84,11 @@ def test_arena_view_shows_every_robot_and_takes_a_goal_per_robot(start_node, ros
         # what robot2's shipped layout reads is served (its 3D panel publishes the goal)
         read = layout_topics(json.loads(layout_json('robot2'))) - {'/robot2/goal_pose'}
         wait_for(lambda: all(c.channel(t) for t in read), 10)
+        # a robot's passed-through topic is that robot's (subscribed while a client listens)
+        status_sid = c.subscribe('/robot2/glory/planner/status')
+        raw = wait_for(lambda: c.messages(status_sid), 20)[-1][1]
+        status = deserialize_message(raw, PlannerStatus)
+        assert status.speed == 0.125
         wait_for(lambda: '/robot2/glory_planner/stop' in c.services, 10)
         assert '/glory_planner/stop' not in c.services
         scene_cls, tf_cls = protobuf_class(c.channel('/scene')), protobuf_class(c.channel('/tf'))

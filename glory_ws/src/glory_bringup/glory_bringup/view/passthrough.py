@@ -36,7 +36,8 @@ Subscribe = Callable[[str, type, int, Callable[[bytes], None]], Any]
 class Passthrough:
     """The passed-through channels, fed from the scene's subscriptions or subscribed lazily.
 
-    ``resolve``: relative topic -> the node's full name (the channel's topic); ``now_ns``: the
+    ``resolve``: relative topic -> the full name subscribed and the channel's topic (the node's
+    namespace, or an arena robot's: glory_common.arena_names.robot_topic); ``now_ns``: the
     node's clock [ns] (the log time); ``eager``: topics forwarded by someone else
     (:meth:`forward`); ``subscribe`` / ``unsubscribe``: the node's raw subscriptions.
     """
@@ -54,6 +55,7 @@ class Passthrough:
         self._subscribe = subscribe
         self._unsubscribe = unsubscribe
         self._channels: dict[str, foxglove.Channel] = {}
+        self._names: dict[str, str] = {}  # relative topic -> the full name subscribed
         self._lazy: dict[str, tuple[type, int]] = {}
         self._subs: dict[str, Any] = {}
         eager = set(eager)
@@ -61,8 +63,9 @@ class Passthrough:
             schema = foxglove.Schema(
                 name=typename, encoding='ros2msg', data=ros2msg_schema(typename)
             )
+            self._names[topic] = resolve(topic)
             self._channels[topic] = foxglove.Channel(
-                resolve(topic), schema=schema, message_encoding='cdr', context=context
+                self._names[topic], schema=schema, message_encoding='cdr', context=context
             )
             if topic not in eager:
                 self._lazy[topic] = (cls, depth)
@@ -79,7 +82,7 @@ class Passthrough:
             wanted = self._channels[topic].has_sinks()
             if wanted and topic not in self._subs:
                 self._subs[topic] = self._subscribe(
-                    topic, cls, depth, lambda raw, t=topic: self.forward(t, raw)
+                    self._names[topic], cls, depth, lambda raw, t=topic: self.forward(t, raw)
                 )
             elif not wanted and topic in self._subs:
                 self._unsubscribe(self._subs.pop(topic))
