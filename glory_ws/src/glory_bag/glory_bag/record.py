@@ -17,6 +17,7 @@ import sys
 import time
 from typing import Any
 
+from glory_common.arena_names import MAX_ROBOTS, arena_topics, robots_in
 from glory_common.session import StopFlag, init_ros, ns_topic
 
 from .cli import fail, load_config, prefix
@@ -61,6 +62,14 @@ def add_record_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument('--duration', type=float, default=0.0, help='stop after S s (0 = never)')
     p.add_argument('--ns', default='', help='robot namespace prefixed to the topics')
+    p.add_argument(
+        '--robots',
+        type=int,
+        default=0,
+        metavar='N',
+        help='an arena of N robots (1..4): the topics of every robot /robotK, the shared ones '
+        '(camera, clock, diagnostics, arena) once',
+    )
 
 
 def add_record_arguments(p: argparse.ArgumentParser) -> None:
@@ -98,10 +107,21 @@ def wanted_topics(args: argparse.Namespace, cfg: dict) -> dict[str, tuple[str, s
     configured = {t: (v[0], v[1]) for t, v in (cfg.get('topics') or {}).items()}
     named = list(getattr(args, 'topics', None) or [])
     if named:
-        return {ns_topic(ns, t): configured.get(t, ('', '')) for t in named}
-    if getattr(args, 'all_topics', False) or getattr(args, 'config_topics', False):
-        return {ns_topic(ns, t): v for t, v in configured.items()}
-    return None
+        base = {t: configured.get(t, ('', '')) for t in named}
+    elif getattr(args, 'all_topics', False) or getattr(args, 'config_topics', False):
+        base = configured
+    else:
+        return None
+    robots = int(getattr(args, 'robots', 0) or 0)
+    if robots:
+        return {ns_topic(ns, t): base[_one_robot(t)] for t in arena_topics(base, robots)}
+    return {ns_topic(ns, t): v for t, v in base.items()}
+
+
+def _one_robot(topic: str) -> str:
+    """``/robot2/glory/pose`` -> ``/glory/pose`` (a shared topic as it is)."""
+    robot = robots_in([topic])
+    return topic[len(robot[0]) + 1 :] if robot else topic
 
 
 def record(args: argparse.Namespace, ros_argv: list[str] | None = None) -> int:
@@ -115,6 +135,9 @@ def record(args: argparse.Namespace, ros_argv: list[str] | None = None) -> int:
     out = Path(getattr(args, 'output', None) or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S'))
     if out.exists() or out.is_symlink():
         return fail(args, verb, f'{out} exists already; not touching it (choose a new path)')
+    robots = int(getattr(args, 'robots', 0) or 0)
+    if not 0 <= robots <= MAX_ROBOTS:
+        return fail(args, verb, f'--robots {robots}: an arena has 1..{MAX_ROBOTS} robots')
     topics = wanted_topics(args, cfg)
     if topics is None:
         return fail(args, verb, 'no topics given: name topics or use -a/--all')

@@ -76,3 +76,27 @@ def test_bagtool_parsers_use_ros2bag_option_names():
     assert play.parse_args(['bag']).clock == 0.0
     with pytest.raises(SystemExit):
         play.parse_args(['bag', '-r', '0'])  # a rate must be > 0
+
+
+def test_record_robots_takes_every_robot_s_mission_topics_and_the_shared_ones_once():
+    import argparse
+
+    from glory_bag.cli import load_config
+    from glory_bag.record import wanted_topics
+
+    cfg = load_config()['record']
+    one = wanted_topics(argparse.Namespace(topics=[], all_topics=True, ns='', robots=0), cfg)
+    three = wanted_topics(argparse.Namespace(topics=[], all_topics=True, ns='', robots=3), cfg)
+    shared = {'/camera/image_raw', '/camera/camera_info', '/diagnostics'} & set(one)
+    assert shared and shared <= set(three)
+    for topic, kind in one.items():
+        if topic in shared:
+            continue
+        assert topic not in three, topic
+        for k in (1, 2, 3):
+            assert three[f'/robot{k}{topic}'] == kind
+    assert len(three) == len(shared) + 3 * (len(one) - len(shared))
+    named = wanted_topics(
+        argparse.Namespace(topics=['/glory/pose', '/clock'], ns='', robots=2), cfg
+    )
+    assert set(named) == {'/clock', '/robot1/glory/pose', '/robot2/glory/pose'}

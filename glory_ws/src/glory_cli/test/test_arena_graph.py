@@ -7,13 +7,17 @@ and robot2 to robot1's, the straight paths head on. Ground truth from the simula
 /robotK/glory/sim/odom (both stamped by the one simulator step): each ball within 2 cm of
 its goal, the centres never closer than 2R + 2 cm = 0.60 m, no contact reported. Then the bad
 inputs: a goal on the other robot's position (refused or delayed with the reason, nothing
-moves), a goal for a robot the arena does not have (nobody takes it, nothing moves).
+moves), a goal for a robot the arena does not have (nobody takes it, nothing moves). The
+whole run is one bag (`mission.py record BAG --robots 2`: every robot's mission topics),
+and `mission.py report BAG --robot robot1` is robot 1's report from it: its start, the goal
+sent to it, its end where the truth put it.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 import shlex
+import signal
 import subprocess
 import sys
 
@@ -23,8 +27,10 @@ from glory_testing import script_path, wait_for
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
+import yaml
 
 ROBOTS = ('robot1', 'robot2')
+MISSION = Path(script_path('glory_bringup', 'mission.py'))
 KEPT = 0.60  # m between centres: 2R + 2 cm (the issue)
 #: a robot of the arena without a goal holds its place actively (a goal of zero length)
 IDLE = (PlannerStatus.HOLDING, PlannerStatus.REACHED)
@@ -66,7 +72,9 @@ def _closest(odoms: dict) -> float:
 
 @pytest.mark.slow
 @pytest.mark.timeout(900)
-def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(start_node, ros_node, ros_env):
+def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(
+    start_node, ros_node, ros_env, tmp_path
+):
     odoms = {r: ros_node.collect(Odometry, f'/{r}/glory/sim/odom', 100) for r in ROBOTS}
     status = {r: ros_node.collect(PlannerStatus, f'/{r}/glory/planner/status', 10) for r in ROBOTS}
     diags = ros_node.collect(DiagnosticArray, '/diagnostics', 100)
@@ -87,6 +95,15 @@ def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(start_node, ros_node,
         0.2,
     )
     alive()
+    bag = tmp_path / 'arena'
+    recorder = subprocess.Popen(
+        [sys.executable, str(MISSION), 'record', str(bag), '--robots', '2', '--images', 'skip'],
+        env=ros_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    wait_for(lambda: (bag / 'metadata.yaml').exists() or any(bag.glob('*.mcap')), 60, 0.2)
     start = {r: _xy(odoms[r].messages[-1]) for r in ROBOTS}
     assert np.hypot(*(start['robot1'] - start['robot2'])) >= 0.8, start
     goals = {'robot1': start['robot2'], 'robot2': start['robot1']}
@@ -138,3 +155,27 @@ def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(start_node, ros_node,
     )
     assert moved <= 0.05, f'robot1 moved {moved:.3f} m after the bad goals'
     assert there('robot2', 0.05)
+
+    # the bag of the arena, and robot 1's report from it
+    recorder.send_signal(signal.SIGINT)
+    out, err = recorder.communicate(timeout=60)
+    assert recorder.returncode == 0, (out[-2000:], err[-2000:])
+    assert '/robot1/goal_pose: 1 received' in out or '/robot1/goal_pose: 2 received' in out, out
+    res = subprocess.run(
+        [sys.executable, str(MISSION), 'report', str(bag), '--robot', 'robot1', '--out', 'r1.png'],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=ros_env,
+        cwd=tmp_path,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    figures = yaml.safe_load(
+        '\n'.join(ln for ln in res.stdout.splitlines() if ln.startswith('  '))
+    )
+    print(f'report --robot robot1: {figures}')
+    assert np.hypot(*(np.array(figures['start_m']) - start['robot1'])) <= 0.01, figures
+    assert np.hypot(*(np.array(figures['final_m'][:2]) - goals['robot1'])) <= 0.02, figures
+    sent = [v for k, v in figures.items() if k.startswith('goal ') and 'topic /goal_pose' in v]
+    x, y = goals['robot1']
+    assert any(f'goal_m [{x:.1f}, {y:.1f}]' in v for v in sent), sent  # the swap's goal

@@ -19,6 +19,10 @@ ROBOT_NAME = re.compile(r'^robot[1-9]$')
 #: The most robots an arena graph runs (the floor holds four 0.29 m balls 0.8 m apart).
 MAX_ROBOTS = 4
 _ROBOT_TOPIC = re.compile(r'^/(robot[1-9])/')
+#: What an arena shares: every other one-robot topic is each robot's, under ``/robotK``.
+SHARED_TOPICS = frozenset(
+    {'/camera/image_raw', '/camera/camera_info', '/clock', '/diagnostics', '/glory/arena'}
+)
 
 
 def robot_names(count: int) -> tuple[str, ...]:
@@ -59,6 +63,15 @@ def robot_topic(robot: str, topic: str) -> str:
     ``glory/pose`` -> ``/robot2/glory/pose``); ``robot`` '' leaves it absolute as it is."""
     relative = topic.lstrip('/')
     return f'{robot_namespace(robot)}/{relative}' if robot else f'/{relative}'
+
+
+def arena_topics(topics: Iterable[str], count: int) -> tuple[str, ...]:
+    """The one-robot ``topics`` (absolute) as an arena of ``count`` robots has them: a shared
+    topic once as it is, every other one per robot (``/robotK/...``), robot by robot."""
+    topics = list(topics)
+    shared = [t for t in topics if t in SHARED_TOPICS]
+    own = [robot_topic(r, t) for r in robot_names(count) for t in topics if t not in shared]
+    return (*shared, *own)
 
 
 def robots_in(topics: Iterable[str]) -> tuple[str, ...]:

@@ -47,3 +47,19 @@ def test_which_robot_a_bag_report_reads():
     assert bag_robot({'/robot3/glory/pose'}, '', track) == 'robot3'  # one namespace only
     with pytest.raises(ValueError, match='leave out --robot'):
         bag_robot({'/glory/pose'}, 'robot1', track)
+
+
+def test_arena_topics_share_the_camera_and_give_every_robot_the_rest():
+    from glory_common.arena_names import arena_topics
+
+    got = arena_topics(['/camera/image_raw', '/glory/pose', '/goal_pose', '/diagnostics'], 2)
+    assert got == (
+        '/camera/image_raw',
+        '/diagnostics',
+        '/robot1/glory/pose',
+        '/robot1/goal_pose',
+        '/robot2/glory/pose',
+        '/robot2/goal_pose',
+    )
+    with pytest.raises(ValueError, match='1..4'):
+        arena_topics(['/glory/pose'], 5)
