@@ -291,6 +291,9 @@ profiles:
         scheduling: command
         per_robot: true
         params: {arena_robots: '${arena_robots}', use_sim_time: true}
+        # one robot's planner lost: that robot stops by itself (its stop sequence, run by the
+        # simulator as the robot), the others go on around it (issue 26): the graph stays up
+        on_exit: ignore
       # One markers node per robot: its relative topics resolve in /robotK (glory/pose,
       # goal_pose, ...; the camera's field of view comes from the calibration file, no topic).
       # Off by default: N more processes, each woken by its robot's 100 Hz weights and odometry.

@@ -15,7 +15,9 @@ sent to it, its end where the truth put it.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+import re
 import shlex
 import signal
 import subprocess
@@ -179,3 +181,67 @@ def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(
     sent = [v for k, v in figures.items() if k.startswith('goal ') and 'topic /goal_pose' in v]
     x, y = goals['robot1']
     assert any(f'goal_m [{x:.1f}, {y:.1f}]' in v for v in sent), sent  # the swap's goal
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_a_killed_planner_s_robot_stops_by_itself_and_the_other_finishes(
+    start_node, ros_node, ros_env
+):
+    """Robot 2's planner killed (SIGKILL) while both roll side by side: robot 2 stops by its
+    own stop sequence (the simulator is the robot) within the capsule of its reservation, the
+    runner keeps the graph up (the arena planner's on_exit: ignore), robot 1 reaches its goal
+    with robot 2 an obstacle at rest; the balls never touch. Two robots: the 3-robot graph
+    takes 1.7-1.9 of this machine's 2 cores (closing note), too close for a pass/fail test."""
+    odoms = {r: ros_node.collect(Odometry, f'/{r}/glory/sim/odom', 100) for r in ROBOTS}
+    status = {r: ros_node.collect(PlannerStatus, f'/{r}/glory/planner/status', 10) for r in ROBOTS}
+    graph = start_node(
+        script_path('glory_bringup', 'bringup.py'), 'arena', '--set', 'robots=2', name='arena'
+    )
+    wait_for(
+        lambda: (
+            not graph.alive()
+            or all(odoms[r].messages and status[r].messages for r in ROBOTS)
+            and all(status[r].messages[-1].phase in IDLE for r in ROBOTS)
+        ),
+        240,
+        0.2,
+    )
+    assert graph.alive(), graph.log()[-4000:]
+    start = {r: _xy(odoms[r].messages[-1]) for r in ROBOTS}
+    goals = {r: start[r] + (0.0, 1.4) for r in ROBOTS}  # side by side, 1.2 m apart
+    for r in ROBOTS:
+        res = _ros2(_goal_line(r, *goals[r]), ros_env)
+        assert res.returncode == 0, res.stderr
+
+    def speed(r: str) -> float:
+        v = odoms[r].messages[-1].twist.twist.linear
+        return float(np.hypot(v.x, v.y))
+
+    wait_for(lambda: speed('robot2') > 0.1, 120, 0.1)
+    pid = int(re.search(r'started robot2\.planner \(pid (\d+)\)', graph.log()).group(1))
+    os.kill(pid, signal.SIGKILL)
+    at_kill = _xy(odoms['robot2'].messages[-1])
+    n_kill = len(odoms['robot2'].messages)
+    wait_for(lambda: len(odoms['robot2'].messages) > n_kill + 300 and speed('robot2') < 0.005, 60)
+    rest = _xy(odoms['robot2'].messages[-1])
+    stop = float(np.hypot(*(rest - at_kill)))
+    wait_for(
+        lambda: (
+            not graph.alive()
+            or np.hypot(*(_xy(odoms['robot1'].messages[-1]) - goals['robot1'])) <= 0.02
+        ),
+        300,
+        0.5,
+    )
+    assert graph.alive(), graph.log()[-4000:]
+    closest = _closest(odoms)
+    drift = float(np.hypot(*(_xy(odoms['robot2'].messages[-1]) - rest)))
+    print(
+        f'planner killed: robot2 stopped {stop:.3f} m after the kill, drift after rest '
+        f'{drift:.3f} m; robot1 reached; closest approach {closest:.3f} m; '
+        f'robot1: {status["robot1"].messages[-1].text}'
+    )
+    assert stop <= 0.35, f'robot2 rolled {stop:.3f} m after its planner died'
+    assert drift <= 0.03 and closest >= KEPT
+    assert f'bringup: robot2.planner (pid {pid}) ended: killed by signal SIGKILL' in graph.log()
