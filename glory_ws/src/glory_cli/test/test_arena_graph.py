@@ -5,7 +5,9 @@ rendered camera for both balls, the arena tracker, one planner per robot under /
 then `ros2 topic pub --once /robotK/goal_pose ...` for each robot: robot1 to robot2's start
 and robot2 to robot1's, the straight paths head on. Ground truth from the simulator's
 /robotK/glory/sim/odom (both stamped by the one simulator step): each ball within 2 cm of
-its goal, the centres never closer than 2R + 2 cm = 0.60 m, no contact reported. Then the bad
+its goal, the centres never closer than 2R + 2 cm = 0.60 m, no contact reported, and every
+tracked pose (/robotK/glory/pose, the arena tracker) nearest its own robot's true centre at
+the same stamp (identities never swap, issue 26) and within 2 cm of it. Then the bad
 inputs: a goal on the other robot's position (refused or delayed with the reason, nothing
 moves), a goal for a robot the arena does not have (nobody takes it, nothing moves). The
 whole run is one bag (`mission.py record BAG --robots 2`: every robot's mission topics),
@@ -24,6 +26,7 @@ import subprocess
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
 from glory_msgs.msg import PlannerStatus
 from glory_testing import script_path, wait_for
 from nav_msgs.msg import Odometry
@@ -63,6 +66,25 @@ def _stamp(msg) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
+def _identities(odoms: dict, poses: dict) -> tuple[int, int, float]:
+    """Every tracked pose of a robot against the truth of the same stamp: (poses compared,
+    poses nearer another robot's true centre than their own = swaps, largest error m)."""
+    truth = {r: {_stamp(m): _xy(m) for m in list(odoms[r].messages)} for r in ROBOTS}
+    compared, swaps, worst = 0, 0, 0.0
+    for r in ROBOTS:
+        for msg in list(poses[r].messages):
+            t = _stamp(msg)
+            if not all(t in truth[q] for q in ROBOTS):
+                continue
+            p = msg.pose.position
+            xy = np.array([p.x, p.y])
+            d = {q: float(np.hypot(*(xy - truth[q][t]))) for q in ROBOTS}
+            compared += 1
+            swaps += min(d, key=d.get) != r
+            worst = max(worst, d[r])
+    return compared, swaps, worst
+
+
 def _closest(odoms: dict) -> float:
     """The smallest centre distance over the steps both robots' odometry holds (m)."""
     a = {_stamp(m): _xy(m) for m in list(odoms['robot1'].messages)}
@@ -80,6 +102,7 @@ def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(
     odoms = {r: ros_node.collect(Odometry, f'/{r}/glory/sim/odom', 100) for r in ROBOTS}
     status = {r: ros_node.collect(PlannerStatus, f'/{r}/glory/planner/status', 10) for r in ROBOTS}
     diags = ros_node.collect(DiagnosticArray, '/diagnostics', 100)
+    poses = {r: ros_node.collect(PoseStamped, f'/{r}/glory/pose', 100) for r in ROBOTS}
     graph = start_node(
         script_path('glory_bringup', 'bringup.py'), 'arena', '--set', 'robots=2', name='arena'
     )
@@ -125,6 +148,11 @@ def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(
         for s in a.status
         if s.level == b'\x02' and 'contact' in s.message.lower()
     ]
+    compared, swaps, worst = _identities(odoms, poses)
+    print(
+        f'identities: {compared} tracked poses, {swaps} nearer the other ball, worst {worst:.4f} m'
+    )
+    assert compared > 500 and swaps == 0 and worst <= 0.02, (compared, swaps, worst)
     texts = {r: status[r].messages[-1].text for r in ROBOTS}
     print(f'arena swap: closest approach {closest:.3f} m; contacts {len(contacts)}; {texts}')
     assert not contacts, contacts
