@@ -70,6 +70,10 @@ def _brake_figures(odom, t_kill: float, t_back: float) -> str:
     )
 
 
+def _stamp_s(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
 def _pid(log: str, node: str) -> int | None:
     found = re.findall(rf'bringup: (?:started|respawned) {node} \(pid (\d+)', log)
     return int(found[-1]) if found else None
@@ -165,11 +169,18 @@ def test_a_respawned_planner_starts_idle_and_holding(start_node, ros_node):
     wait_for(lambda: (p := _pid(runner.log(), 'planner')) != old and p, 60)
     status.clear()
     commands.clear()
-    wait_for(lambda: len(status) >= 5 and len(commands) >= 50, 120)
+
+    def new_commands() -> list:
+        # the respawned planner's: stamped from its first status on (the killed one's last
+        # commands can still arrive after the clear on a loaded machine: CI, stamped before)
+        t0 = _stamp_s(status.messages[0])
+        return [m for m in list(commands.messages) if _stamp_s(m) >= t0]
+
+    wait_for(lambda: len(status) >= 5 and len(new_commands()) >= 50, 120)
     for msg in status.messages:
         assert msg.phase in (PlannerStatus.IDLE, PlannerStatus.HOLDING), msg
         assert math.isnan(msg.goal.x), 'a respawned planner must not resume the old goal'
-    moving = [m for m in commands.messages if np.any(np.asarray(m.direction) != 0)]
+    moving = [m for m in new_commands() if np.any(np.asarray(m.direction) != 0)]
     assert not moving, f'{len(moving)} moving commands from a respawned, goal-less planner'
     assert runner.alive(), runner.log()[-3000:]
     runner.signal(signal.SIGINT)
