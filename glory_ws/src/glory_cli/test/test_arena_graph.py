@@ -95,6 +95,7 @@ def _closest(odoms: dict) -> float:
 
 
 @pytest.mark.slow
+@pytest.mark.realtime  # the arena planners plan inside their executors: CPU they get
 @pytest.mark.timeout(900)
 def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(
     start_node, ros_node, ros_env, tmp_path
@@ -212,6 +213,7 @@ def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(
 
 
 @pytest.mark.slow
+@pytest.mark.realtime  # the arena planners plan inside their executors: CPU they get
 @pytest.mark.timeout(900)
 def test_a_killed_planner_s_robot_stops_by_itself_and_the_other_finishes(
     start_node, ros_node, ros_env
