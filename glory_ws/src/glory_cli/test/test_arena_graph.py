@@ -98,7 +98,7 @@ def _closest(odoms: dict) -> float:
 @pytest.mark.realtime  # the arena planners plan inside their executors: CPU they get
 @pytest.mark.timeout(900)
 def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(
-    start_node, ros_node, ros_env, tmp_path
+    start_node, ros_node, ros_env, tmp_path, request
 ):
     odoms = {r: ros_node.collect(Odometry, f'/{r}/glory/sim/odom', 100) for r in ROBOTS}
     status = {r: ros_node.collect(PlannerStatus, f'/{r}/glory/planner/status', 10) for r in ROBOTS}
@@ -129,6 +129,7 @@ def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(
         stderr=subprocess.PIPE,
         text=True,
     )
+    request.addfinalizer(lambda: recorder.poll() is None and recorder.kill())
     wait_for(lambda: (bag / 'metadata.yaml').exists() or any(bag.glob('*.mcap')), 60, 0.2)
     start = {r: _xy(odoms[r].messages[-1]) for r in ROBOTS}
     assert np.hypot(*(start['robot1'] - start['robot2'])) >= 0.8, start
