@@ -133,6 +133,28 @@ def apply(sched: SchedClass) -> str:
     return text
 
 
+def lift_niceness(pid: int, nice: int) -> bool:
+    """Bring every thread of process ``pid`` niced above ``nice`` back to ``nice`` (the runner's
+    own), where permitted (lowering a niceness needs root, CAP_SYS_NICE or ``ulimit -e``).
+
+    For the stop: a ``display`` node (nice +10) asked to stop while the control path's real-time
+    processes and a busy machine take the CPU got under 1 % of a core and did not finish its
+    shutdown within the SIGINT grace (a cold CI run: SIGKILL). True if every thread was lifted
+    or none needed it; False if one was refused or the process is gone."""
+    try:
+        tids = [int(t) for t in os.listdir(f'/proc/{pid}/task')]
+    except OSError:
+        return False
+    lifted = True
+    for tid in tids:
+        try:
+            if os.getpriority(os.PRIO_PROCESS, tid) > nice:
+                os.setpriority(os.PRIO_PROCESS, tid, nice)  # Linux: one thread per id
+        except OSError:
+            lifted = False
+    return lifted
+
+
 def describe_process(pid: int) -> tuple[int, int]:
     """(nice, policy number) of a running process (from /proc; for checks and benches)."""
     fields = open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()

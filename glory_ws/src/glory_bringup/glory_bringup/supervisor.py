@@ -36,7 +36,7 @@ from typing import IO
 
 from .command_lines import Command
 from .named import GO, STANDBY_ENV, SUPERVISOR_PID_ENV
-from .scheduling import SCHED_ENV, realtime_allowed
+from .scheduling import SCHED_ENV, lift_niceness, realtime_allowed
 
 CHECK_FIELDS_ENV = 'ROS_PYTHON_CHECK_FIELDS'
 RESPAWN_ENV = 'GLORY_RESPAWN'
@@ -435,6 +435,9 @@ class Supervisor:
         for spare in self._dismissed:
             spare.dismiss()  # end of file: a waiting spare exits; SIGKILL below if it does not
         live = [c for c in self.children if c.poll() is None]
+        base = os.nice(0)
+        for child in live:
+            lift_niceness(child.pid, base)  # a display node's shutdown is not starved
         for child in live:
             # the node itself, not its group: a node stops its own helpers (the planner's
             # stop-sequence worker), and one of them still starting would print a traceback

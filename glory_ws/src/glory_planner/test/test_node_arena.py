@@ -88,9 +88,13 @@ def test_two_planners_share_an_arena_through_dds(start_node, ros_node):
     # planned batch_window after the wait began, moving commit_delay after that
     assert seconds(route.t_start) >= seconds(pending.t_start) + 0.3 + 0.6 - 1e-6
     assert seconds(route.t_start) >= seconds(route.header.stamp) + 0.3 - 1e-6
-    texts = [s.text for s in feed.status['robot2'].messages]
-    assert any('accepted: planning with robot1' in t for t in texts), texts[-5:]
-    assert any(t.startswith('planned (') for t in texts), texts[-5:]
+
+    # the status that says so is the next one after the route (its own timer): waited for
+    def texts() -> list[str]:
+        return [s.text for s in feed.status['robot2'].messages]
+
+    wait_for(lambda: any(t.startswith('planned (') for t in texts()), 20)
+    assert any('accepted: planning with robot1' in t for t in texts()), texts()[-5:]
     # robot2 commands its weights once its start comes (on /robot2 only)
     t_start = seconds(route.t_start)
 
