@@ -314,6 +314,61 @@ profiles:
         on_exit: ignore
         enabled: '${viewer}'
 
+  # The arena in lockstep (issue 26): the arena simulator is the clock; before each step it
+  # waits for the arena tracker's status of every robot for the frame it published and for
+  # every robot's command (glory_sim/lockstep.py), so that a run does not depend on the CPU
+  # it gets (3 robots in real time need 1.7 of this machine's 2 cores). A robot whose
+  # command does not come within consumer_timeout holds its motors (its stop sequence runs)
+  # and is not waited for until it sends again: a killed planner costs one timeout.
+  arena-lockstep:
+    description: >-
+      arena in lockstep (--set robots=N, 1..4, default 3): the arena simulator advances only
+      when the arena tracker has processed each frame (reliable images) and every robot's
+      planner has sent each step's command; independent of CPU load
+    variables:
+      robots: '3'            # how many robots: robot1 .. robotN (--set robots=2)
+      viewer: 'off'          # Foxglove live view of every robot (ws://127.0.0.1:8765): --set viewer=on
+      markers: 'off'         # /robotK/glory/markers for RViz, one node per robot: --set markers=on
+    nodes:
+      - name: arena_sim
+        package: glory_sim
+        script: arena_sim_node.py
+        node: glory_arena_sim
+        scheduling: robot
+        params: {arena_robots: '${arena_robots}', lockstep: true, expect_tracker: true,
+                 expect_planner: true, image_reliability: reliable, consumer_timeout: 3.0}
+      - name: arena_tracker
+        package: glory_vision
+        script: arena_tracker_node.py
+        node: glory_arena_tracker
+        scheduling: vision
+        params: {arena_robots: '${arena_robots}', use_sim_time: true,
+                 image_reliability: reliable}
+      - name: planner
+        package: glory_planner
+        script: planner_node.py
+        node: glory_planner
+        scheduling: command
+        per_robot: true
+        params: {arena_robots: '${arena_robots}', use_sim_time: true}
+        on_exit: ignore
+      - name: markers
+        package: glory_bringup
+        script: markers_node.py
+        node: glory_markers
+        scheduling: display
+        per_robot: true
+        params: {use_sim_time: true}
+        enabled: '${markers}'
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        node: glory_viewer
+        scheduling: display
+        params: {arena_robots: '${arena_robots}', use_sim_time: true}
+        on_exit: ignore
+        enabled: '${viewer}'
+
   tracker:
     description: >-
       a fresh tracker (+ markers) on whatever publishes /camera/image_raw: play a recorded

@@ -13,6 +13,12 @@
     dt: 0.01                  # s
     camera_rate: 30.0         # Hz; 0 = no images
     real_time_factor: 1.0
+    lockstep: false           # true: the simulator is the clock (profile arena-lockstep)
+    consumer_timeout: 5.0     # s, lockstep: longest wait for the statuses, for the commands
+    startup_delay: 0.5        # s, lockstep: readers' moment to match before the first frame
+    expect_tracker: false     # lockstep: wait for the tracker (every robot's status) first
+    expect_planner: false     # lockstep: wait for every robot's command publisher first
+    startup_timeout: 120.0    # s
     seed: 0                   # robot k is seeded seed + k - 1
     floor_max_slope: 0.0      # rad
     missed_step_prob: 0.0     # a robot file's glory_sim block sets its robot's own

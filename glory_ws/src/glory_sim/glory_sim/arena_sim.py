@@ -10,8 +10,9 @@ diagnostics), placed at its start of the arena file (`glory_sim.arena_file`).
 `ArenaSim.tick` is one step of every robot (the real-time timer's; dt s of simulated time):
 the camera frame first when one is due (`OverheadRenderer.render_balls`, every ball in its
 robot's appearance from glory_vision.arena_balls, stamped at its capture), then each robot's
-step with its oldest current command, then `/clock`, then the `ContactMonitor` on the true
-centres.
+step with its oldest current command (`ArenaSim.advance`, then the `ContactMonitor` on the
+true centres), then `/clock`. In lockstep the node's `glory_sim.lockstep.Lockstep` runs
+the same parts (`frame_due`, `publish_frame`, `advance`), one member per robot.
 
 **Contact** (centres closer than 2R): both balls are **held** from that step on, for the rest
 of the run: each is frozen where the contact was found (at rest: its angular velocity set to
@@ -54,7 +55,7 @@ import numpy as np
 
 from glory_sim.arena_file import ArenaFile, ArenaStart, load_arena_file
 from glory_sim.contact import Contact, ContactMonitor
-from glory_sim.lockstep import CommandQueue
+from glory_sim.lockstep import CommandQueue, Lockstep, LockstepMember
 from glory_sim.model import LEVELS, robot_file_block
 from glory_sim.onboard_stop import OnboardStop
 from glory_sim.sim_core import SimConfig, SimCore, make_renderer
@@ -63,7 +64,8 @@ from glory_sim.stepping import MotorCommandLike, SimStepper, StepIO
 #: keys of a robot file's ``glory_sim:`` block (mission.py fit) a robot of the arena takes;
 #: camera_latency is the camera's (one shared camera, without latency here)
 ROBOT_BLOCK_KEYS = ('com_offset', 'floor_slope', 'missed_step_prob')
-#: the one-robot simulator's diagnostics values that only its lockstep mode fills
+#: the one-robot simulator's diagnostics values that its lockstep mode fills (the arena's
+#: own: per robot, `ArenaSim.statuses`)
 LOCKSTEP_ONLY = ('command_timeouts', 'tracker_timeouts')
 COMMANDER = 'glory_planner'  # robot K's commander: the node /robotK/glory_planner
 
@@ -94,6 +96,37 @@ class ArenaSimConfig:
     )
     real_time_factor: float = setting(
         1.0, 'real-time mode speed-up', min=0.0, min_open=True, max=1000.0
+    )
+    lockstep: bool = setting(
+        False,
+        "advance as fast as the tracker and every robot's planner allow (the simulator is the "
+        'clock; glory_sim.lockstep)',
+    )
+    consumer_timeout: float = setting(
+        5.0,
+        "lockstep: longest wait for the tracker's statuses of a frame, and for the step's "
+        "commands (then that robot's motors hold; it is not waited for until it sends again)",
+        unit='s',
+        min=0.0,
+        min_open=True,
+        max=3600.0,
+    )
+    startup_delay: float = setting(
+        0.5, 'lockstep: pause for readers to match, before the first frame', unit='s', min=0.0
+    )
+    expect_tracker: bool = setting(
+        False, "lockstep: wait for the tracker (image reader, every robot's status writer)"
+    )
+    expect_planner: bool = setting(
+        False, "lockstep: wait for every robot's motor command publisher before stepping"
+    )
+    startup_timeout: float = setting(
+        120.0,
+        'lockstep: longest wait for the expected consumers',
+        unit='s',
+        min=0.0,
+        min_open=True,
+        max=3600.0,
     )
     seed: int = setting(0, 'seed: robot k (1-based) is seeded seed + k - 1; image noise', min=0)
     floor_max_slope: float = setting(
@@ -210,9 +243,8 @@ class ArenaRobot:
         """True centre (x, y), m, map."""
         return self.core.model.position
 
-    def step(self) -> None:
-        """One step: its oldest current command (or its stop sequence, or hold); held, none."""
-        cmd = self.queue.pop(self.core.t)
+    def step(self, cmd: MotorCommandLike | None) -> None:
+        """One step with its command (None: its stop sequence, or hold); held, none."""
         if self.held is None:
             self.stepper.advance(cmd, clock_published=True)
             return
@@ -330,15 +362,26 @@ class ArenaSim:
         return d > 0.0 and self.t >= d - 1e-9
 
     def tick(self) -> None:
-        """One step of every robot (module docstring); nothing once the duration is over."""
+        """One step of every robot in real time (module docstring): the due frame, every
+        robot's oldest current command, then the clock; nothing once the duration is over."""
         if self.finished():
             return
-        if self._frame_due():
-            self.io.publish_frame(self.render(), self.t)
-        for r in self.robots:
-            r.step()
-        self.step_index += 1
+        if self.frame_due():
+            self.publish_frame()
+        self.advance(tuple(r.queue.pop(r.core.t) for r in self.robots))
         self.io.publish_clock(self.t)
+
+    def publish_frame(self) -> float:
+        """Render every ball now and publish the frame; its stamp [s] (capture time)."""
+        self.io.publish_frame(self.render(), self.t)
+        return self.t
+
+    def advance(self, commands: Sequence[MotorCommandLike | None]) -> None:
+        """One step of every robot with its command (in the order of `robots`; None: its
+        stop sequence or hold), then the contacts on the true centres."""
+        for r, cmd in zip(self.robots, commands, strict=True):
+            r.step(cmd)
+        self.step_index += 1
         if self.monitor is None:
             return
         centres = np.array([r.centre for r in self.robots])
@@ -347,7 +390,8 @@ class ArenaSim:
             self.robot(contact.b).hold(contact)
             self.io.on_contact(contact)
 
-    def _frame_due(self) -> bool:
+    def frame_due(self) -> bool:
+        """A camera frame is due now (call once per step, before it)."""
         if self.renderer is None or self.t < self._next_frame - 1e-9:
             return False
         while self._next_frame <= self.t + 1e-9:
@@ -365,26 +409,40 @@ class ArenaSim:
         return self.renderer.render_balls(balls)
 
     # ----- the diagnostics ------------------------------------------------------------
-    def statuses(self) -> list[ArenaStatus]:
-        """One status per robot, the arena's, then one ERROR per contact (oldest first)."""
-        out = [self._robot_status(r) for r in self.robots]
+    def statuses(self, lockstep: Lockstep | None = None) -> list[ArenaStatus]:
+        """One status per robot, the arena's, then one ERROR per contact (oldest first);
+        with the ``lockstep`` loop, each robot's command timeouts and the tracker's."""
+        members = {m.name: m for m in lockstep.members} if lockstep is not None else {}
+        out = [self._robot_status(r, members.get(r.name)) for r in self.robots]
         contacts = self.monitor.all_contacts() if self.monitor is not None else []
         out.append(self._arena_status(contacts))
+        if lockstep is not None:
+            out[-1].values['tracker_timeouts'] = lockstep.counters.tracker_timeouts
         out += [contact_status(c, self.radius) for c in contacts]
         return out
 
-    def _robot_status(self, r: ArenaRobot) -> ArenaStatus:
+    def _robot_status(self, r: ArenaRobot, member: LockstepMember | None) -> ArenaStatus:
         d = r.stepper.diagnostics(0, 0)
         x, y = r.centre
         values = {k: v for k, v in d.values.items() if k not in LOCKSTEP_ONLY}
         values.update(x=f'{x:.4f}', y=f'{y:.4f}', held=r.held is not None)
         values['held_commands'] = r.held_commands
-        level, message = ('WARN', d.summary) if d.problems else ('OK', d.summary)
+        problems = d.problems
+        if member is not None:  # lockstep: the commands that did not come in time
+            values.update(command_timeouts=member.command_timeouts, absent=member.absent)
+            if member.absent:
+                problems = (
+                    f'no command within {self.config.consumer_timeout} s ('
+                    f'{member.command_timeouts} timeouts): motors hold, not waited for',
+                    *problems,
+                )
+        summary = ', '.join(problems) or d.summary
+        level, message = ('WARN', summary) if problems else ('OK', summary)
         if r.held is not None:
             other = r.held.b if r.held.a == r.name else r.held.a
             level = 'ERROR'
             message = ', '.join(
-                (f'held: in contact with {other} since t = {r.held.t:.3f} s', *d.problems)
+                (f'held: in contact with {other} since t = {r.held.t:.3f} s', *problems)
             )
         return ArenaStatus(f'glory_arena_sim: {r.name}', r.name, level, message, values)
 

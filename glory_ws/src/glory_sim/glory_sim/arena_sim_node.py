@@ -1,8 +1,14 @@
 """Arena simulator node ``glory_arena_sim``: N robots and one overhead camera (issue 26 B).
 
 A thin node around `glory_sim.arena_sim.ArenaSim` (the robots, the camera, contact from the
-truth). Real time only: a wall timer takes one step of every robot per ``dt`` /
-``real_time_factor``. Per robot K of ``arena_robots`` (absolute names, no namespace on this
+truth). Real time: a wall timer takes one step of every robot per ``dt`` /
+``real_time_factor``. Lockstep (``lockstep: true``, profile ``arena-lockstep``): the
+simulator is the clock; `glory_sim.lockstep.Lockstep` (its own thread, one member per robot)
+waits before each step for ``/robotK/glory/tracker/status`` of every robot for the frame it
+published and for every robot's command, each at most ``consumer_timeout``; a robot whose
+command did not come holds its motors (its stop sequence runs) and is counted
+(``command_timeouts`` on its /diagnostics status) and not waited for until it sends again.
+Per robot K of ``arena_robots`` (absolute names, no namespace on this
 node; `glory_common.arena_names.robot_topic` builds them): subscribes
 ``/robotK/glory/motor_cmd`` (commands QoS; taken only from ``/robotK/glory_planner``, the
 one commander: another publisher's commands are refused, the motors hold, ERROR on
@@ -15,13 +21,15 @@ begins and every second). See docs/topics.md ("Several robots") and docs/camera.
 
 from __future__ import annotations
 
+import threading
+
 from diagnostic_msgs.msg import DiagnosticArray
 from glory_common.arena_names import robot_topic
 from glory_common.graph import GatedInput
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.params import Param, params_of
 from glory_common.qos import COMMANDS, sensor
-from glory_msgs.msg import MotorCommand, StopSequence, WeightState
+from glory_msgs.msg import MotorCommand, StopSequence, TrackerStatus, WeightState
 from glory_vision.imageconv import bgr_to_fields
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -38,6 +46,7 @@ from glory_sim.arena_sim import (
     ArenaSimConfig,
 )
 from glory_sim.contact import Contact
+from glory_sim.lockstep import Lockstep, LockstepIO, LockstepMember
 from glory_sim.sim_messages import camera_info, odometry, stamp, to_sec, weight_state
 
 DESCRIPTION = (
@@ -45,6 +54,7 @@ DESCRIPTION = (
     'from the truth (docs/topics.md, "Several robots").'
 )
 IMAGE_RELIABILITY = ('best_effort', 'reliable')
+TRACKER_STATUS = 'glory/tracker/status'  # each robot's, in its namespace (lockstep)
 
 PARAMS: list[Param] = [
     *params_of(ArenaSimConfig),
@@ -91,17 +101,40 @@ class ArenaSimNode(Node):
         )
         self.sim = ArenaSim(self.config, io)
         self.pub_odom, self.pub_weights, self.commanders = {}, {}, {}
+        self.lockstep = self._lockstep()
         for name in self.sim.names:
             self._wire(name, p)
         self.create_timer(1.0, self.publish_diagnostics, clock=rclpy.clock.Clock())
-        self.create_timer(
-            self.config.dt / self.config.real_time_factor, self._tick, clock=rclpy.clock.Clock()
-        )
+        self._thread: threading.Thread | None = None
+        if self.config.lockstep:
+            self._thread = threading.Thread(target=self._lockstep_loop, daemon=True)
+            self._thread.start()
+        else:
+            period = self.config.dt / self.config.real_time_factor
+            self.create_timer(period, self._tick, clock=rclpy.clock.Clock())
         starts = ', '.join(f'{r.name} ({r.centre[0]:g}, {r.centre[1]:g})' for r in self.sim.robots)
         log.info(
-            f'arena simulator ready: {len(self.sim.robots)} robots: {starts}; dt '
-            f'{self.config.dt} s, camera {self.config.camera_rate} Hz'
+            f'arena simulator ready: {len(self.sim.robots)} robots: {starts}; '
+            f'{"lockstep" if self.config.lockstep else "real time"}, dt {self.config.dt} s, '
+            f'camera {self.config.camera_rate} Hz'
         )
+
+    def _lockstep(self) -> Lockstep:
+        """The lockstep loop of every robot (used only with ``lockstep: true``)."""
+        sim, log = self.sim, self.get_logger()
+        members = [LockstepMember(r.name, r.queue) for r in sim.robots]
+        self.command_topic = {n: robot_topic(n, self.values['motor_topic']) for n in sim.names}
+        io = LockstepIO(
+            image_subscribers=self.pub_image.get_subscription_count,
+            tracker_publishers=lambda n: self.count_publishers(robot_topic(n, TRACKER_STATUS)),
+            command_publishers=lambda n: self.count_publishers(self.command_topic[n]),
+            publish_frame=sim.publish_frame,
+            publish_clock=lambda: self._publish_clock(sim.t),
+            advance=sim.advance,
+            warn=log.warning,
+            info=log.info,
+        )
+        return Lockstep(self.config, sim, members, io)
 
     def _wire(self, name: str, p: dict) -> None:
         """One robot's topics (absolute names from `robot_topic`)."""
@@ -116,6 +149,14 @@ class ArenaSimNode(Node):
             MotorCommand, topic, lambda m, info: self.on_command(name, m, info), COMMANDS
         )
         wanted = robot_topic(name, p['commander']) if p['commander'] else ''
+        if self.config.lockstep:
+            gate = self.lockstep.member(name).tracker
+            self.create_subscription(
+                TrackerStatus,
+                robot_topic(name, TRACKER_STATUS),
+                lambda m: gate.seen(to_sec(m.header.stamp)),
+                10,
+            )
         self.commanders[name] = GatedInput(self, topic, wanted, self.get_logger().error)
         if p['stop_sequence_topic']:
             self.create_subscription(
@@ -148,6 +189,15 @@ class ArenaSimNode(Node):
                 return  # SIGINT invalidated the publishers mid-step
             raise
 
+    def _lockstep_loop(self) -> None:
+        try:
+            self.lockstep.run(lambda: rclpy.ok(context=self.context))
+        except Exception:
+            # SIGINT shuts the context down under this thread's feet: end quietly then.
+            if self.lockstep.stopping.is_set() or not rclpy.ok(context=self.context):
+                return
+            raise
+
     def _publish_clock(self, t: float) -> None:
         self.pub_clock.publish(Clock(clock=stamp(t)))
 
@@ -175,7 +225,7 @@ class ArenaSimNode(Node):
             return
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
-        for s in self.sim.statuses():
+        for s in self.sim.statuses(self.lockstep if self.config.lockstep else None):
             level, message, values = DiagLevel[s.level], s.message, s.values
             gate = self.commanders.get(s.hardware_id)
             if gate is not None:
@@ -188,6 +238,12 @@ class ArenaSimNode(Node):
         except Exception:
             if rclpy.ok(context=self.context):
                 raise
+
+    def destroy_node(self) -> None:
+        self.lockstep.stop()
+        if self._thread is not None:
+            self._thread.join(2.0)
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -5,23 +5,34 @@ beyond ``depth`` the oldest is dropped and counted as overflowed; a command stam
 ``max_age`` seconds before the step about to run is dropped and counted as stale, so that a
 flood never makes the robot execute old commands).
 
-`Lockstep` is the lockstep mode (the simulator is the clock): before each step it publishes
-the camera frame when one is due and waits for the tracker's status for that frame, then
-publishes the clock and waits for the step's command, each wait at most ``consumer_timeout``
-seconds, after which the motors hold and the miss is counted. It talks to the ROS side only
-through the callables of `LockstepIO`, so the node stays thin and this loop is testable alone.
+`Lockstep` is the lockstep mode (the simulator is the clock), of one robot (sim_node) or of
+an arena (arena_sim_node: every robot one `LockstepMember`, its own queue and tracker gate):
+before each step it publishes the camera frame when one is due and waits for the tracker's
+status for that frame (every member's: the arena tracker publishes one per robot), then
+publishes the clock and waits for the step's command of every member, each wait at most
+``consumer_timeout`` seconds from its start (one deadline for all the members: a missing
+robot costs one timeout, not one per robot), after which that robot's motors hold for the
+step and the miss is counted for it. It talks to the ROS side only through the callables of
+`LockstepIO`, so the nodes stay thin and this loop is testable alone.
+
+A member whose command timed out is **absent**: it is not waited for again (its step takes
+whatever its queue holds, else its motors hold, and the simulator runs its stop sequence as
+the robot's microcontroller would) until a command of its arrives, then it is waited for
+again. Decided so because a planner that is gone (killed: its DDS writer stays matched until
+its lease expires, tens of seconds) would otherwise cost ``consumer_timeout`` of wall time per
+step and freeze the others, while a planner that is only slow for longer than the timeout
+(far longer than any plan takes) loses the steps of its absence and then rejoins. The
+others' pace is then theirs alone; nothing of it depends on CPU timing but the timeout.
 """
 
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 import threading
 import time
-from typing import Any, Generic, TypeVar
-
-from glory_sim.sim_core import SimConfig, SimCore
+from typing import Any, Generic, Protocol, TypeVar
 
 Cmd = TypeVar('Cmd')
 
@@ -129,47 +140,111 @@ class TrackerGate:
 
 @dataclass
 class LockstepIO:
-    """The ROS side of the lockstep loop (all callables; counts are matched endpoints)."""
+    """The ROS side of the lockstep loop (all callables; counts are matched endpoints, of the
+    member named by the argument: its tracker status writers, its command writers)."""
 
     image_subscribers: Callable[[], int]
-    tracker_publishers: Callable[[], int]
-    command_publishers: Callable[[], int]
+    tracker_publishers: Callable[[str], int]
+    command_publishers: Callable[[str], int]
     publish_frame: Callable[[], float | None]  # publish the due frame; its stamp [s]
     publish_clock: Callable[[], None]
-    advance: Callable[[Any], None]  # apply the command (or None: hold) and step
+    advance: Callable[[tuple[Any, ...]], None]  # every member's command (None: hold); step
     warn: Callable[[str], None]
     info: Callable[[str], None]
 
 
+class SteppedWorld(Protocol):
+    """What the loop reads of the simulation: its time [s] and whether a frame is due now
+    (`SimCore`, `glory_sim.arena_sim.ArenaSim`; ``frame_due`` is called once per step)."""
+
+    @property
+    def t(self) -> float: ...
+
+    def frame_due(self) -> bool: ...
+
+
+class LockstepTiming(Protocol):
+    """The options the loop reads (`SimConfig`, `glory_sim.arena_sim.ArenaSimConfig`), s."""
+
+    consumer_timeout: float
+    startup_delay: float
+    startup_timeout: float
+    expect_tracker: bool
+    expect_planner: bool
+    duration: float
+
+
+@dataclass
+class LockstepMember:
+    """One robot the loop waits for: its command queue, the gate of its tracker status and
+    its counters. ``absent``: its last wait for a command timed out and no command came
+    since (``seen`` = the queue's received count then); it is not waited for until one does."""
+
+    name: str
+    queue: CommandQueue
+    tracker: TrackerGate = field(default_factory=TrackerGate)
+    command_timeouts: int = 0
+    absences: int = 0
+    absent: bool = False
+    seen: int = 0
+
+    def back(self) -> bool:
+        """An absent member sent a command since its timeout: waited for again (True)."""
+        if self.absent and self.queue.counters.received > self.seen:
+            self.absent = False
+        return not self.absent
+
+
 @dataclass
 class LockstepCounters:
-    command_timeouts: int = 0
-    tracker_timeouts: int = 0
+    command_timeouts: int = 0  # every member's
+    tracker_timeouts: int = 0  # frames whose statuses did not all come in time
 
 
 class Lockstep:
-    """The lockstep loop: run it in a thread; `stop()` ends it at the next wait."""
+    """The lockstep loop of one robot or of an arena: run it in a thread; `stop()` ends it at
+    the next wait. ``members``: the robots in the order `LockstepIO.advance` gets their
+    commands (one, named '', for the one-robot simulator)."""
 
     def __init__(
-        self, config: SimConfig, core: SimCore, queue: CommandQueue, io: LockstepIO
+        self,
+        config: LockstepTiming,
+        world: SteppedWorld,
+        members: Sequence[LockstepMember],
+        io: LockstepIO,
     ) -> None:
+        if not members:
+            raise ValueError('Lockstep: at least one member (robot)')
         self.config = config
-        self.core = core
-        self.queue = queue
-        self.tracker = TrackerGate()
+        self.world = world
+        self.members = tuple(members)
         self.io = io
         self.counters = LockstepCounters()
         self.stopping = threading.Event()
         self._last_tracker_warning = -1e9
 
+    @property
+    def queue(self) -> CommandQueue:
+        """The first member's queue (the one-robot simulator's)."""
+        return self.members[0].queue
+
+    @property
+    def tracker(self) -> TrackerGate:
+        """The first member's tracker gate (the one-robot simulator's)."""
+        return self.members[0].tracker
+
+    def member(self, name: str) -> LockstepMember:
+        return next(m for m in self.members if m.name == name)
+
     def stop(self) -> None:
         self.stopping.set()
-        self.queue.wake()
-        self.tracker.wake()
+        for m in self.members:
+            m.queue.wake()
+            m.tracker.wake()
 
     def finished(self) -> bool:
         d = self.config.duration
-        return d > 0.0 and self.core.t >= d - 1e-9
+        return d > 0.0 and self.world.t >= d - 1e-9
 
     def run(self, running: Callable[[], bool]) -> None:
         """Step until stopped, ``running()`` is False or the duration is reached."""
@@ -181,21 +256,26 @@ class Lockstep:
         while not self.stopping.is_set() and running():
             if self.finished():
                 break
-            t = self.core.t
-            if self.core.frame_due():
-                stamp = self.io.publish_frame()  # capture + camera_latency (<= t)
-                if self.io.image_subscribers() > 0:
-                    self.wait_tracker(t if stamp is None else stamp)
-            self.io.publish_clock()
-            self.io.advance(self.wait_command())
+            self.step()
+
+    def step(self) -> None:
+        """One step: the due frame and its tracker statuses, the clock, every command."""
+        t = self.world.t
+        if self.world.frame_due():
+            stamp = self.io.publish_frame()  # capture + camera_latency (<= t)
+            if self.io.image_subscribers() > 0:
+                self.wait_tracker(t if stamp is None else stamp)
+        self.io.publish_clock()
+        self.io.advance(self.wait_commands())
 
     def consumers_ready(self) -> bool:
         c = self.config
         ready = True
         if c.expect_tracker:
-            ready &= self.io.image_subscribers() > 0 and self.io.tracker_publishers() > 0
+            ready &= self.io.image_subscribers() > 0
+            ready &= all(self.io.tracker_publishers(m.name) > 0 for m in self.members)
         if c.expect_planner:
-            ready &= self.io.command_publishers() > 0
+            ready &= all(self.io.command_publishers(m.name) > 0 for m in self.members)
         return ready
 
     def wait_consumers(self) -> None:
@@ -215,27 +295,51 @@ class Lockstep:
             self.io.info('expected consumers matched; stepping')
 
     def wait_tracker(self, t: float) -> None:
-        if not self.config.expect_tracker and self.io.tracker_publishers() == 0:
-            return
-        if self.tracker.wait_for(t, self.config.consumer_timeout, self.stopping):
-            return
-        if self.stopping.is_set():
+        """Wait for every member's tracker status of the frame at ``t`` (one deadline)."""
+        c = self.config
+        deadline = time.monotonic() + c.consumer_timeout
+        late = []
+        for m in self.members:
+            if not c.expect_tracker and self.io.tracker_publishers(m.name) == 0:
+                continue
+            left = max(0.0, deadline - time.monotonic())
+            if not m.tracker.wait_for(t, left, self.stopping):
+                late.append(m.name or 'the robot')
+        if not late or self.stopping.is_set():
             return
         self.counters.tracker_timeouts += 1
         now = time.monotonic()
         if now - self._last_tracker_warning > 5.0:
             self._last_tracker_warning = now
             self.io.warn(
-                f'no tracker status for the frame at t = {t:.3f} s within '
-                f'{self.config.consumer_timeout} s; stepping on '
-                f'({self.counters.tracker_timeouts} so far)'
+                f'no tracker status ({", ".join(late)}) for the frame at t = {t:.3f} s within '
+                f'{c.consumer_timeout} s; stepping on ({self.counters.tracker_timeouts} so far)'
             )
 
-    def wait_command(self) -> Any:
-        t = self.core.t
-        if not self.config.expect_planner and self.io.command_publishers() == 0:
-            return self.queue.pop(t)
-        cmd = self.queue.wait_pop(t, self.config.consumer_timeout, self.stopping)
+    def wait_commands(self) -> tuple[Any, ...]:
+        """Every member's command for this step (None: its motors hold), one deadline."""
+        deadline = time.monotonic() + self.config.consumer_timeout
+        return tuple(self._wait_command(m, deadline) for m in self.members)
+
+    def _wait_command(self, m: LockstepMember, deadline: float) -> Any:
+        t = self.world.t
+        waited = m.back() and (
+            self.config.expect_planner or self.io.command_publishers(m.name) > 0
+        )
+        if not waited:
+            return m.queue.pop(t)
+        left = max(0.0, deadline - time.monotonic())
+        cmd = m.queue.wait_pop(t, left, self.stopping)
         if cmd is None and not self.stopping.is_set():
+            m.command_timeouts += 1
             self.counters.command_timeouts += 1
+            m.absent, m.seen = True, m.queue.counters.received
+            m.absences += 1
+            who = f'{m.name}: ' if m.name else ''
+            self.io.warn(
+                f'{who}no motor command for the step at t = {t:.3f} s within '
+                f'{self.config.consumer_timeout} s: its motors hold (its stop sequence runs), '
+                'the others step on without waiting for it until it sends again '
+                f'({m.command_timeouts} timeouts so far)'
+            )
         return cmd

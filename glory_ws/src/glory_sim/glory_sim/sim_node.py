@@ -40,7 +40,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 
-from glory_sim.lockstep import CommandQueue, Lockstep, LockstepIO
+from glory_sim.lockstep import CommandQueue, Lockstep, LockstepIO, LockstepMember
 from glory_sim.model import robot_file_block
 from glory_sim.onboard_stop import OnboardStop
 from glory_sim.sim_core import NEXT_FRAME, SimConfig, SimCore
@@ -125,14 +125,14 @@ class SimNode(Node):
         self.lockstep = Lockstep(
             self.config,
             self.core,
-            self.queue,
+            [LockstepMember('', self.queue)],
             LockstepIO(
                 image_subscribers=self.pub_image.get_subscription_count,
-                tracker_publishers=lambda: self.count_publishers('glory/tracker/status'),
-                command_publishers=lambda: self.count_publishers(self.sub_cmd.topic_name),
+                tracker_publishers=lambda _: self.count_publishers('glory/tracker/status'),
+                command_publishers=lambda _: self.count_publishers(self.sub_cmd.topic_name),
                 publish_frame=self._publish_frame,
                 publish_clock=self._publish_clock,
-                advance=lambda cmd: self.stepper.advance(cmd, clock_published=True),
+                advance=lambda cmds: self.stepper.advance(cmds[0], clock_published=True),
                 warn=log.warning,
                 info=log.info,
             ),
