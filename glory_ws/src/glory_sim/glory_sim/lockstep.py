@@ -15,14 +15,17 @@ robot costs one timeout, not one per robot), after which that robot's motors hol
 step and the miss is counted for it. It talks to the ROS side only through the callables of
 `LockstepIO`, so the nodes stay thin and this loop is testable alone.
 
-A member whose command timed out is **absent**: it is not waited for again (its step takes
-whatever its queue holds, else its motors hold, and the simulator runs its stop sequence as
-the robot's microcontroller would) until a command of its arrives, then it is waited for
-again. Decided so because a planner that is gone (killed: its DDS writer stays matched until
-its lease expires, tens of seconds) would otherwise cost ``consumer_timeout`` of wall time per
-step and freeze the others, while a planner that is only slow for longer than the timeout
-(far longer than any plan takes) loses the steps of its absence and then rejoins. The
-others' pace is then theirs alone; nothing of it depends on CPU timing but the timeout.
+The first step (t = 0) waits for no command: a planner on /clock ticks first one period
+after time 0 (a wait would only cost a timeout per start). A member whose command timed out
+is **absent**: it is not waited for again (its step takes whatever its queue holds, else its
+motors hold, and the simulator runs its stop sequence as the robot's microcontroller would)
+until a command of its arrives, then it is waited for again. Decided so because a planner
+that is gone (killed: its DDS writer stays matched until its lease expires, tens of seconds)
+would otherwise cost ``consumer_timeout`` of wall time per step and freeze the others, while
+a planner that is only slow for longer than the timeout (far longer than any plan takes)
+loses the steps of its absence and then rejoins. In lockstep the command of step t is the
+one stamped t: one stamped before (by over dt / 2) belongs to a step gone by and is dropped as
+stale (counted), so that a late answer never shifts the commands by a step.
 """
 
 from __future__ import annotations
@@ -75,26 +78,34 @@ class CommandQueue(Generic[Cmd]):
         self._event.set()
         return not overflow
 
-    def pop(self, now_s: float) -> Cmd | None:
-        """The oldest command still current at simulated time ``now_s``, or None."""
+    def pop(self, now_s: float, max_age_s: float | None = None) -> Cmd | None:
+        """The oldest command still current at simulated time ``now_s`` (stamped at most
+        ``max_age_s``, default the queue's, before it), or None."""
         with self._lock:
-            return self._pop_locked(now_s)
+            return self._pop_locked(now_s, self.max_age_s if max_age_s is None else max_age_s)
 
-    def _pop_locked(self, now_s: float) -> Cmd | None:
+    def _pop_locked(self, now_s: float, max_age_s: float) -> Cmd | None:
         while self._items:
             cmd, stamp = self._items.popleft()
-            if stamp > 0.0 and stamp < now_s - self.max_age_s - 1e-9:
+            if stamp > 0.0 and stamp < now_s - max_age_s - 1e-9:
                 self.counters.stale += 1
                 continue
             return cmd
         return None
 
-    def wait_pop(self, now_s: float, timeout_s: float, stop: threading.Event) -> Cmd | None:
+    def wait_pop(
+        self,
+        now_s: float,
+        timeout_s: float,
+        stop: threading.Event,
+        max_age_s: float | None = None,
+    ) -> Cmd | None:
         """Like `pop`, waiting up to ``timeout_s`` for a command; None on timeout or stop."""
         deadline = time.monotonic() + timeout_s
+        age = self.max_age_s if max_age_s is None else max_age_s
         while True:
             with self._lock:
-                cmd = self._pop_locked(now_s)
+                cmd = self._pop_locked(now_s, age)
                 if cmd is not None:
                     return cmd
                 self._event.clear()
@@ -166,6 +177,7 @@ class SteppedWorld(Protocol):
 class LockstepTiming(Protocol):
     """The options the loop reads (`SimConfig`, `glory_sim.arena_sim.ArenaSimConfig`), s."""
 
+    dt: float
     consumer_timeout: float
     startup_delay: float
     startup_timeout: float
@@ -177,8 +189,8 @@ class LockstepTiming(Protocol):
 @dataclass
 class LockstepMember:
     """One robot the loop waits for: its command queue, the gate of its tracker status and
-    its counters. ``absent``: its last wait for a command timed out and no command came
-    since (``seen`` = the queue's received count then); it is not waited for until one does."""
+    its counters. ``absent``: its last wait for a command timed out and none came since
+    (``seen`` = the queue's received count then); it is not waited for until one does."""
 
     name: str
     queue: CommandQueue
@@ -323,13 +335,18 @@ class Lockstep:
 
     def _wait_command(self, m: LockstepMember, deadline: float) -> Any:
         t = self.world.t
-        waited = m.back() and (
-            self.config.expect_planner or self.io.command_publishers(m.name) > 0
+        waited = (
+            m.back()
+            and t > 0.5 * self.config.dt  # no command at t = 0 (module docstring)
+            and (self.config.expect_planner or self.io.command_publishers(m.name) > 0)
         )
+        # the command of step t is stamped t (the planner answers each /clock): an older
+        # one is of a step gone by (a late answer after a timeout), stale, dropped, counted
+        age = 0.5 * self.config.dt
         if not waited:
-            return m.queue.pop(t)
+            return m.queue.pop(t, age)
         left = max(0.0, deadline - time.monotonic())
-        cmd = m.queue.wait_pop(t, left, self.stopping)
+        cmd = m.queue.wait_pop(t, left, self.stopping, age)
         if cmd is None and not self.stopping.is_set():
             m.command_timeouts += 1
             self.counters.command_timeouts += 1

@@ -35,11 +35,12 @@ MOVE = (0, 1, 0, 0)  # one step of motor 2 a step: the weights count the command
 class Cmd:
     seq: int
     direction: tuple[int, int, int, int]
+    stamp: float = 0.0  # the /clock it answers [s]
 
 
 class Planners:
-    """One thread per robot: each /clock t (its inbox) answered by a command stamped t after
-    ``delay`` s; a robot in ``gone`` answers nothing (its planner killed)."""
+    """One thread per robot: each /clock t > 0 (its inbox) answered by a command stamped t
+    after ``delay`` s; a robot in ``gone`` answers nothing (its planner killed)."""
 
     def __init__(self, sim: ArenaSim, delay: dict[str, float] | None = None) -> None:
         self.sim = sim
@@ -60,10 +61,11 @@ class Planners:
             t = self.inbox[name].get()
             if t is None:
                 return
-            if name in self.gone:
+            if name in self.gone or t == 0.0:  # a planner's timer first fires at dt
                 continue
-            time.sleep(self.delay.get(name, 0.0))
-            self.sim.robot(name).queue.push(Cmd(self.sent[name], MOVE), t)
+            delay = self.delay.get(name, 0.0)
+            time.sleep(delay(t) if callable(delay) else delay)
+            self.sim.robot(name).queue.push(Cmd(self.sent[name], MOVE, t), t)
             self.sent[name] += 1
 
     def close(self) -> None:
@@ -92,6 +94,8 @@ def _arena(camera_rate: float = 0.0, timeout: float = 0.3) -> tuple[ArenaSim, li
 
 def _loop(sim: ArenaSim, planners: Planners, steps: list, tracker=None) -> Lockstep:
     def advance(cmds) -> None:
+        late = [c.stamp for c in cmds if c is not None and abs(c.stamp - sim.t) > 1e-9]
+        assert not late, f'step at t = {sim.t:.3f} s took commands of {late}'
         steps.append((sim.t, tuple(c is not None for c in cmds), time.monotonic()))
         sim.advance(cmds)
 
@@ -109,6 +113,11 @@ def _loop(sim: ArenaSim, planners: Planners, steps: list, tracker=None) -> Locks
     return Lockstep(sim.config, sim, members, io)
 
 
+def _first_full(steps: list) -> int:
+    """The first step that had every robot's command."""
+    return next(k for k, (_, got, _) in enumerate(steps) if all(got))
+
+
 def _run(loop: Lockstep, until) -> None:
     th = threading.Thread(target=loop.run, args=(lambda: not until(),), daemon=True)
     th.start()
@@ -123,12 +132,15 @@ def test_every_step_waits_for_every_robot_even_the_slowest():
     loop = _loop(sim, planners, steps)
     _run(loop, lambda: len(steps) >= 40)
     planners.close()
-    assert all(got == (True, True, True) for _, got, _ in steps), steps
+    # no command at t = 0 (a planner's timer first fires one period later), then every one
+    first = _first_full(steps)
+    assert first == 1 and all(got == (True, True, True) for _, got, _ in steps[first:]), steps
     assert loop.counters.command_timeouts == 0
-    wall = steps[-1][2] - steps[0][2]
-    assert wall >= 39 * 0.01, f'{wall:.3f} s: stepped without waiting for robot3'
-    for name in ROBOTS:  # every command executed once, on its own robot
-        assert sim.robot(name).core.model.steps[1] - 433 == len(steps), name
+    wall = steps[-1][2] - steps[first][2]
+    assert wall >= (39 - first) * 0.01, f'{wall:.3f} s: stepped without waiting for robot3'
+    for k, name in enumerate(ROBOTS):  # every command taken executed once, on its own robot
+        taken = sum(got[k] for _, got, _ in steps)
+        assert sim.robot(name).core.model.steps[1] - 433 == taken, name
 
 
 def test_a_gone_robot_times_out_once_and_the_others_advance():
@@ -144,7 +156,8 @@ def test_a_gone_robot_times_out_once_and_the_others_advance():
 
     _run(loop, until)
     planners.close()
-    assert [got for _, got, _ in steps[:20]] == [(True, True, True)] * 20
+    first = _first_full(steps)
+    assert [got for _, got, _ in steps[first:20]] == [(True, True, True)] * (20 - first)
     after = [got for _, got, _ in steps[21:]]
     assert all(g == (True, False, True) for g in after), after
     member = {m.name: m for m in loop.members}
@@ -155,10 +168,11 @@ def test_a_gone_robot_times_out_once_and_the_others_advance():
     gaps = [b[2] - a[2] for a, b in zip(steps, steps[1:], strict=False)]
     assert max(gaps) >= 0.3, sorted(gaps)[-3:]
     assert any('robot2: no motor command' in w for w in warnings), warnings
-    # robot2 took its 20 commands (and the stop sequence it has none of: it holds); the
-    # others every step's
-    assert sim.robot('robot2').core.model.steps[1] - 433 == 20
-    assert sim.robot('robot1').core.model.steps[1] - 433 == len(steps)
+    # robot2 took its commands of the first 20 steps (then the stop sequence it has none
+    # of: it holds); the others every step's from their first on
+    assert sim.robot('robot2').core.model.steps[1] - 433 == sum(g[1] for _, g, _ in steps)
+    assert sum(g[1] for _, g, _ in steps) == 20 - first
+    assert sim.robot('robot1').core.model.steps[1] - 433 == len(steps) - first
     by_name = {s.name: s for s in sim.statuses(loop)}
     st = by_name['glory_arena_sim: robot2']
     assert st.level == 'WARN' and st.values['command_timeouts'] == 1, st
@@ -216,3 +230,31 @@ def test_each_frame_waits_for_every_robot_s_tracker_status():
     for stamp, when in seen:  # the step of each frame ran after all of its statuses
         step = next(s for s in steps if abs(s[0] - stamp) < 1e-9)
         assert step[2] >= when, (stamp, step[2], when)
+
+
+def test_a_late_answer_is_stale_never_executed_at_a_later_step():
+    """robot2 answers the clock of t = 0.1 s after 0.5 s (the timeout is 0.2 s): that step
+    times out, the late command and those of the clocks it missed are dropped as stale
+    (counted), and from its next timely answer on every step takes its own step's commands
+    (each command's stamp checked against its step in advance)."""
+    sim, _ = _arena(timeout=0.2)
+    planners = Planners(sim, delay={'robot2': lambda t: 0.5 if abs(t - 0.1) < 1e-9 else 0.0})
+    steps: list = []
+    loop = _loop(sim, planners, steps)
+    back: list[int] = []  # the step count when robot2 was waited for again
+
+    def until() -> bool:
+        if (
+            not back
+            and loop.member('robot2').command_timeouts
+            and not loop.member('robot2').absent
+        ):
+            back.append(len(steps))
+        return bool(back) and len(steps) >= back[0] + 30
+
+    _run(loop, until)
+    planners.close()
+    r2 = loop.member('robot2')
+    assert r2.command_timeouts == 1 and not r2.absent
+    assert sim.robot('robot2').queue.counters.stale >= 1
+    assert all(got == (True, True, True) for _, got, _ in steps[-20:])
