@@ -24,7 +24,7 @@ FAST_JOBS ?= 2
 # `realtime` test): not a failure of `make test`
 NO_TESTS_OK := || test $$? -eq 5
 
-.PHONY: help setup test test-fast lint format colcon-check demo demo-exp61 bench clean firmware
+.PHONY: help setup test test-fast lint format colcon-check demo demo-exp61 demo-arena bench clean firmware
 
 # The robot's firmware (ATmega328P) and its simulator tests: Debian's gcc-avr, avr-libc, simavr
 FIRMWARE_DIR := glory_ws/src/glory_radio/firmware/avr
@@ -125,6 +125,9 @@ demo: setup
 
 demo-exp61: setup
 	$(VPY) glory_ws/src/glory_bringup/scripts/demo.py --mission exp61
+
+demo-arena: setup
+	$(VPY) glory_ws/src/glory_bringup/scripts/demo.py --mission arena --video
 
 firmware:
 	@$(AVR_FOUND) || { echo "make firmware: gcc-avr or avr-libc is missing: install them with \`$(AVR_APT)\` (as root)"; exit 1; }

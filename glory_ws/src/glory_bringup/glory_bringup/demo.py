@@ -8,6 +8,9 @@ REJECTED / timeout), stop everything, write the report PNG from the bag, print t
 error (ground truth) and the mission time. Exit 0 only when the goal was reached within the
 tolerance (2 cm).
 
+``--mission arena`` (issue 26): three robots rotate their places in the ``arena-lockstep``
+graph, with one report per robot (`glory_bringup.demo_arena`).
+
 ``--mission exp61`` (Sec. 6.1): the ``sim-free`` graph (no planner) with the weights fixed
 at the scenario's positions; the ball rolls until its centre of mass is below its centre.
 Prints the distance travelled; exit 0 when it has settled.
@@ -58,6 +61,8 @@ EXP61_WEIGHTS = '[0.16,0.21,0.14,0.08]'
 MISSIONS = {
     'exp62': dict(profile='sim-lockstep', goal=(1.6, 2.4), timeout=60.0),
     'exp61': dict(profile='sim-free', goal=None, timeout=20.0),
+    # three robots rotate their places in the lockstep arena (demo_arena.py)
+    'arena': dict(profile='arena-lockstep', goal=None, timeout=90.0),
 }
 
 
@@ -71,8 +76,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         '--real-time',
         action='store_true',
-        help='exp62 in the real-time sim profile instead of sim-lockstep (where every frame '
-        'is tracked and every step commanded, whatever the CPU load)',
+        help='exp62 (arena) in the real-time sim (arena) profile instead of sim-lockstep '
+        '(arena-lockstep), where every frame is tracked and every step commanded, whatever '
+        'the CPU load',
     )
     p.add_argument('--out', default='', help='output dir (default out/<mission>-<time>)')
     p.add_argument(
@@ -164,6 +170,10 @@ def _plan(args: argparse.Namespace) -> DemoPlan:
 
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
+    if args.mission == 'arena':
+        from .demo_arena import run_arena
+
+        return run_arena(args, [sys.executable, str(MISSION), 'record'])
     try:
         plan = _plan(args)
     except DemoUsageError as exc:
@@ -196,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
             args, plan, watcher, groups, interrupted, [py, str(MISSION), 'record', str(bag)]
         )
     finally:
-        _stop(groups, watcher, interrupted)
+        stop_groups(groups, watcher, interrupted)
         rclpy.try_shutdown()
     if run is None:
         return 1
@@ -231,7 +241,7 @@ def _run(
     if not args.no_record:
         if args.images:
             record_argv = [*record_argv, '--images', args.images]
-        recorder = groups['recorder'] = _start_recorder(record_argv, plan.out, args.verbose)
+        recorder = groups['recorder'] = start_recorder(record_argv, plan.out, args.verbose)
         _wait(
             lambda: recorder.saw('mission record: ready') or not recorder.alive(), 60, interrupted
         )
@@ -263,7 +273,7 @@ def _run(
     )
 
 
-def _start_recorder(argv: list[str], out: Path, verbose: bool) -> ProcessGroup:
+def start_recorder(argv: list[str], out: Path, verbose: bool) -> ProcessGroup:
     """``mission.py record`` under a Supervisor, logging to ``out/recorder.log``, in the
     profiles' ``display`` scheduling class (below the control path, as the viewer)."""
     display = next(iter(load_profiles().values())).classes.get('display', SchedClass())
@@ -300,7 +310,7 @@ def _graph_up(
     return True
 
 
-def _stop(
+def stop_groups(
     groups: dict[str, ProcessGroup], watcher: Watcher | None, interrupted: threading.Event
 ) -> None:
     """Stop the graph, then the recorder (closing the bag), then the watcher."""

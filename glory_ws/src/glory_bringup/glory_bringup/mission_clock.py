@@ -1,8 +1,9 @@
 """The demo's mission clock: when the planner accepted the goal, when the ground truth got there.
 
 `Watcher` (rclpy, spun in its own thread) follows ``/glory/planner/status``, ``/glory/pose``
-and ``/glory/sim/odom``. Its clock starts at the goal's acceptance, ``PlannerStatus.goal_stamp``
-of the first status naming the goal (a planner that leaves it zero: that status's own stamp,
+and ``/glory/sim/odom`` (robot K's of an arena, ``/robotK/glory/...``: one watcher each).
+Its clock starts at the goal's acceptance, ``PlannerStatus.goal_stamp`` of the first status
+naming the goal (a planner that leaves it zero: that status's own stamp,
 within one status period of the acceptance, and `goal_start_source` says which), never at the
 first status it happens to receive. `bag_truth_mission_time` computes the same mission time
 from a recorded bag alone, to check the printed figure.
@@ -32,13 +33,15 @@ class Watcher:
     start of the mission clock (``goal_started``, from the planner's statuses).
     """
 
-    def __init__(self, rclpy: Any) -> None:
+    def __init__(self, rclpy: Any, robot: str = '') -> None:
         from geometry_msgs.msg import PoseStamped
         from glory_msgs.msg import PlannerStatus
         from nav_msgs.msg import Odometry
         from rclpy.executors import SingleThreadedExecutor
 
-        self.node = rclpy.create_node('glory_demo')
+        self.robot = robot
+        ns = f'/{robot}' if robot else ''
+        self.node = rclpy.create_node(f'glory_demo_{robot}' if robot else 'glory_demo')
         self.status = None
         self.status_count = 0
         self.pose = None
@@ -50,11 +53,11 @@ class Watcher:
         self.truth: list[tuple[float, float, float]] = []  # (stamp, x, y) after the goal
         self.lock = threading.Lock()
         self.sub_status = self.node.create_subscription(
-            PlannerStatus, '/glory/planner/status', self.on_status, QUEUE_DEPTH
+            PlannerStatus, f'{ns}/glory/planner/status', self.on_status, QUEUE_DEPTH
         )
-        self.node.create_subscription(PoseStamped, '/glory/pose', self._on_pose, 10)
+        self.node.create_subscription(PoseStamped, f'{ns}/glory/pose', self._on_pose, 10)
         self.sub_odom = self.node.create_subscription(
-            Odometry, '/glory/sim/odom', self._on_odom, QUEUE_DEPTH
+            Odometry, f'{ns}/glory/sim/odom', self._on_odom, QUEUE_DEPTH
         )
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)

@@ -13,6 +13,11 @@ moves), a goal for a robot the arena does not have (nobody takes it, nothing mov
 whole run is one bag (`mission.py record BAG --robots 2`: every robot's mission topics),
 and `mission.py report BAG --robot robot1` is robot 1's report from it: its start, the goal
 sent to it, its end where the truth put it.
+
+Three robots in lockstep (`bringup.py arena-lockstep --set robots=3`): a rotation, then a
+planner killed while its robot rolls (that robot at rest, the others finish); it replaces the
+two-robot real-time test of the killed planner (the 3-robot graph needs 1.7 of this
+machine's 2 cores in real time; in lockstep the run waits for every planner instead).
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ import shlex
 import signal
 import subprocess
 import sys
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
@@ -213,66 +219,148 @@ def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(
     assert any(f'goal_m [{x:.1f}, {y:.1f}]' in v for v in sent), sent  # the swap's goal
 
 
+ROBOTS3 = ('robot1', 'robot2', 'robot3')
+
+
+def _closest_of(odoms: dict, robots: tuple[str, ...]) -> float:
+    """The smallest centre distance of any two robots over the steps all their odometry
+    holds (m)."""
+    xy = {r: {_stamp(m): _xy(m) for m in list(odoms[r].messages)} for r in robots}
+    both = sorted(set.intersection(*(set(v) for v in xy.values())))
+    assert len(both) > 100, f'only {len(both)} common stamps'
+    return float(
+        min(
+            np.hypot(*(xy[a][t] - xy[b][t]))
+            for t in both
+            for i, a in enumerate(robots)
+            for b in robots[i + 1 :]
+        )
+    )
+
+
+def _sim_values(diags, robot: str) -> dict[str, str]:
+    """The arena simulator's newest /diagnostics values of one robot ({} before any)."""
+    for arr in reversed(list(diags.messages)):
+        for s in arr.status:
+            if s.name == f'glory_arena_sim: {robot}':
+                return {kv.key: kv.value for kv in s.values}
+    return {}
+
+
+def _contacts(diags) -> list[str]:
+    return [
+        s.message
+        for a in list(diags.messages)
+        for s in a.status
+        if s.level == b'\x02' and 'contact' in s.message.lower()
+    ]
+
+
 @pytest.mark.slow
-@pytest.mark.realtime  # the arena planners plan inside their executors: CPU they get
 @pytest.mark.timeout(900)
-def test_a_killed_planner_s_robot_stops_by_itself_and_the_other_finishes(
+def test_three_robots_rotate_in_lockstep_then_a_killed_planner_s_robot_stops(
     start_node, ros_node, ros_env
 ):
-    """Robot 2's planner killed (SIGKILL) while both roll side by side: robot 2 stops by its
-    own stop sequence (the simulator is the robot) within the capsule of its reservation, the
-    runner keeps the graph up (the arena planner's on_exit: ignore), robot 1 reaches its goal
-    with robot 2 an obstacle at rest; the balls never touch. Two robots: the 3-robot graph
-    takes 1.7-1.9 of this machine's 2 cores (closing note), too close for a pass/fail test."""
-    odoms = {r: ros_node.collect(Odometry, f'/{r}/glory/sim/odom', 100) for r in ROBOTS}
-    status = {r: ros_node.collect(PlannerStatus, f'/{r}/glory/planner/status', 10) for r in ROBOTS}
+    """Issue 26's "planner killed in a 3-robot arena", in lockstep (`bringup.py
+    arena-lockstep --set robots=3`: the simulator waits for the tracker and every planner, so
+    the run does not depend on the CPU it gets; not a realtime test). 1: the three rotate
+    their places by `ros2 topic pub --once /robotK/goal_pose` (each to the next one's start),
+    every ball within 2 cm of its goal (truth), the centres never closer than 2R + 2 cm, no
+    contact on /diagnostics. 2: three parallel moves; robot 2's planner SIGKILLed while it
+    rolls: robot 2 stops by its own stop sequence (the simulator is the robot) within 0.35 m
+    and stays at rest, the simulator counts one command timeout for robot 2 alone (then it
+    steps on without waiting for it), robots 1 and 3 reach their goals within 2 cm."""
+    robots = ROBOTS3
+    t_wall0 = time.monotonic()
+    odoms = {r: ros_node.collect(Odometry, f'/{r}/glory/sim/odom', 100) for r in robots}
+    status = {r: ros_node.collect(PlannerStatus, f'/{r}/glory/planner/status', 10) for r in robots}
+    diags = ros_node.collect(DiagnosticArray, '/diagnostics', 100)
     graph = start_node(
-        script_path('glory_bringup', 'bringup.py'), 'arena', '--set', 'robots=2', name='arena'
+        script_path('glory_bringup', 'bringup.py'),
+        'arena-lockstep',
+        '--set',
+        'robots=3',
+        name='arena',
     )
-    wait_for(
-        lambda: (
-            not graph.alive()
-            or all(odoms[r].messages and status[r].messages for r in ROBOTS)
-            and all(status[r].messages[-1].phase in IDLE for r in ROBOTS)
-        ),
-        240,
-        0.2,
-    )
-    assert graph.alive(), graph.log()[-4000:]
-    start = {r: _xy(odoms[r].messages[-1]) for r in ROBOTS}
-    goals = {r: start[r] + (0.0, 1.4) for r in ROBOTS}  # side by side, 1.2 m apart
-    for r in ROBOTS:
-        res = _ros2(_goal_line(r, *goals[r]), ros_env)
-        assert res.returncode == 0, res.stderr
+
+    def alive() -> None:
+        assert graph.alive(), graph.log()[-4000:]
+
+    def there(r: str, goal, tol: float = 0.02) -> bool:
+        return bool(np.hypot(*(_xy(odoms[r].messages[-1]) - goal)) <= tol)
 
     def speed(r: str) -> float:
         v = odoms[r].messages[-1].twist.twist.linear
         return float(np.hypot(v.x, v.y))
 
-    wait_for(lambda: speed('robot2') > 0.1, 120, 0.1)
+    wait_for(
+        lambda: (
+            not graph.alive()
+            or all(odoms[r].messages and status[r].messages for r in robots)
+            and all(status[r].messages[-1].phase in IDLE for r in robots)
+        ),
+        240,
+        0.2,
+    )
+    alive()
+    t_up = time.monotonic()
+    start = {r: _xy(odoms[r].messages[-1]) for r in robots}
+    goals = {r: start[robots[(k + 1) % 3]] for k, r in enumerate(robots)}
+    for r in robots:
+        res = _ros2(_goal_line(r, *goals[r]), ros_env)
+        assert res.returncode == 0, res.stderr
+    wait_for(lambda: not graph.alive() or all(there(r, goals[r]) for r in robots), 600, 0.5)
+    alive()
+    wait_for(lambda: all(there(r, goals[r]) and speed(r) < 0.005 for r in robots), 120, 0.5)
+    t_rotated = time.monotonic()
+    closest = _closest_of(odoms, robots)
+    errors = {r: float(np.hypot(*(_xy(odoms[r].messages[-1]) - goals[r]))) for r in robots}
+    print(
+        f'rotation: errors {", ".join(f"{r} {e * 100:.2f} cm" for r, e in errors.items())}; '
+        f'closest approach {closest:.3f} m; wall: up {t_up - t_wall0:.1f} s, rotation '
+        f'{t_rotated - t_up:.1f} s'
+    )
+    assert not _contacts(diags), _contacts(diags)
+    assert closest >= KEPT, f'closest approach {closest:.3f} m < {KEPT} m'
+
+    # 2: parallel moves, robot 2's planner killed while it rolls
+    before = {r: int(_sim_values(diags, r).get('command_timeouts', -1)) for r in robots}
+    assert min(before.values()) >= 0, before
+    here = {r: _xy(odoms[r].messages[-1]) for r in robots}
+    moves = {'robot1': (0.0, 0.6), 'robot2': (-0.8, 0.0), 'robot3': (0.0, 0.6)}
+    goals2 = {r: here[r] + moves[r] for r in robots}
+    for r in robots:
+        res = _ros2(_goal_line(r, *goals2[r]), ros_env)
+        assert res.returncode == 0, res.stderr
+
+    def rolling() -> bool:  # on its way, a quarter of it behind
+        gone = np.hypot(*(_xy(odoms['robot2'].messages[-1]) - here['robot2']))
+        return bool(gone >= 0.2 and speed('robot2') > 0.05)
+
+    wait_for(lambda: not graph.alive() or rolling(), 300, 0.05)
+    alive()
     pid = int(re.search(r'started robot2\.planner \(pid (\d+)\)', graph.log()).group(1))
     os.kill(pid, signal.SIGKILL)
     at_kill = _xy(odoms['robot2'].messages[-1])
     n_kill = len(odoms['robot2'].messages)
-    wait_for(lambda: len(odoms['robot2'].messages) > n_kill + 300 and speed('robot2') < 0.005, 60)
+    wait_for(lambda: len(odoms['robot2'].messages) > n_kill + 300 and speed('robot2') < 0.005, 120)
     rest = _xy(odoms['robot2'].messages[-1])
     stop = float(np.hypot(*(rest - at_kill)))
-    wait_for(
-        lambda: (
-            not graph.alive()
-            or np.hypot(*(_xy(odoms['robot1'].messages[-1]) - goals['robot1'])) <= 0.02
-        ),
-        300,
-        0.5,
-    )
-    assert graph.alive(), graph.log()[-4000:]
-    closest = _closest(odoms)
+    finished = ('robot1', 'robot3')
+    wait_for(lambda: not graph.alive() or all(there(r, goals2[r]) for r in finished), 600, 0.5)
+    alive()
+    after = {r: int(_sim_values(diags, r).get('command_timeouts', -1)) for r in robots}
     drift = float(np.hypot(*(_xy(odoms['robot2'].messages[-1]) - rest)))
+    closest2 = _closest_of(odoms, robots)
     print(
         f'planner killed: robot2 stopped {stop:.3f} m after the kill, drift after rest '
-        f'{drift:.3f} m; robot1 reached; closest approach {closest:.3f} m; '
-        f'robot1: {status["robot1"].messages[-1].text}'
+        f'{drift:.3f} m; robots 1 and 3 reached; closest approach {closest2:.3f} m; command '
+        f'timeouts {before} -> {after}; wall: phase 2 {time.monotonic() - t_rotated:.1f} s, '
+        f'in all {time.monotonic() - t_wall0:.1f} s'
     )
     assert stop <= 0.35, f'robot2 rolled {stop:.3f} m after its planner died'
-    assert drift <= 0.03 and closest >= KEPT
+    assert drift <= 0.03 and closest2 >= KEPT and not _contacts(diags)
+    assert after['robot2'] == before['robot2'] + 1, (before, after)
+    assert all(after[r] == before[r] for r in finished), (before, after)
+    assert _sim_values(diags, 'robot2')['absent'] == 'True'
     assert f'bringup: robot2.planner (pid {pid}) ended: killed by signal SIGKILL' in graph.log()
