@@ -35,6 +35,7 @@ SIMAVR_FOUND = test -f /usr/include/simavr/sim_avr.h
 
 help:
 	@echo 'make demo        run the paper Sec. 6.2 mission in the simulated graph, with a report'
+	@echo 'make demo-arena  three robots rotate their places in the lockstep arena, reports + video'
 	@echo 'make test        setup, then the whole test suite, ruff and the colcon build check'
 	@echo 'make setup       create .venv with pinned ROS 2 Jazzy wheels and build glory_msgs'
 	@echo 'make bench       run the benchmarks in bench/ (prints figures)'
