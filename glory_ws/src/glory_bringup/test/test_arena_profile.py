@@ -195,3 +195,20 @@ def test_per_robot_enclaves():
     enclaves = {c.name: c.env['ROS_SECURITY_ENCLAVE_OVERRIDE'] for c in secured}
     assert enclaves['robot2.planner'] == '/glory/robot2/planner'
     assert set(enclaves.values()) <= set(names)
+
+
+def test_the_lockstep_arena_is_the_arena_with_the_simulator_as_the_clock():
+    """``arena-lockstep``: the same nodes as ``arena`` (one planner per robot, on_exit ignore),
+    the simulator in lockstep waiting for the tracker and every planner, reliable images."""
+    lock = load_profiles()['arena-lockstep']
+    options = LaunchOptions(variables=parse_variables(['robots=3'], lock), python='py')
+    cmds = {c.name: c for c in build_commands(lock, options, check_files=False)}
+    assert list(cmds) == list(commands('3'))
+    sim = ros_params(cmds['arena_sim'].argv)
+    assert sim['lockstep'] == ['true'] and sim['image_reliability'] == ['reliable'], sim
+    assert sim['expect_tracker'] == ['true'] and sim['expect_planner'] == ['true'], sim
+    assert ros_params(cmds['arena_tracker'].argv)['image_reliability'] == ['reliable']
+    for k in (1, 2, 3):
+        planner = cmds[f'robot{k}.planner']
+        assert planner.on_exit == 'ignore' and f'__ns:=/robot{k}' in remaps(planner.argv)
+        assert ros_params(planner.argv)['use_sim_time'] == ['true']

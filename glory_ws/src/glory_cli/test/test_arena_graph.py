@@ -359,7 +359,9 @@ def test_three_robots_rotate_in_lockstep_then_a_killed_planner_s_robot_stops(
         f'in all {time.monotonic() - t_wall0:.1f} s'
     )
     assert stop <= 0.35, f'robot2 rolled {stop:.3f} m after its planner died'
-    assert drift <= 0.03 and closest2 >= KEPT and not _contacts(diags)
+    # at rest (its weights held where the stop sequence left them, it settles by a few cm)
+    assert drift <= 0.05 and speed('robot2') < 0.005, (drift, speed('robot2'))
+    assert closest2 >= KEPT and not _contacts(diags)
     assert after['robot2'] == before['robot2'] + 1, (before, after)
     assert all(after[r] == before[r] for r in finished), (before, after)
     assert _sim_values(diags, 'robot2')['absent'] == 'True'
