@@ -48,6 +48,9 @@ ROBOTS = ('robot1', 'robot2', 'robot3')
 PROFILE, REAL_TIME_PROFILE = 'arena-lockstep', 'arena'
 TIMEOUT_S = 90.0  # simulated seconds after the goals (the rotation takes about 16 s)
 IDLE = (PlannerPhase.HOLDING, PlannerPhase.REACHED)  # a robot of the arena without a goal
+#: a REACHED counts once the robot was seen in one of these after its goal: an idle robot of
+#: the arena says REACHED (its hold) until the planner sets it off, the new goal named already
+MOVING = (PlannerPhase.ACCELERATING, PlannerPhase.CRUISING, PlannerPhase.DECELERATING)
 
 
 def rotation_goals(starts: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
@@ -209,6 +212,7 @@ def _follow(
     t0 = time.monotonic()
     followers = {r: GoalFollower(timeout, args.wall_timeout, t0) for r in watchers}
     done: dict[str, str | None] = {}  # robot -> its failure (None: reached)
+    moved: set[str] = set()  # robots seen rolling towards their goal
     last_print = 0.0
     while not interrupted.is_set() and len(done) < len(watchers):
         now = time.monotonic()
@@ -219,7 +223,12 @@ def _follow(
         for r, w in watchers.items():
             if r in done:
                 continue
-            step = followers[r].step(w.status, w.goal_start, now)
+            status = w.status
+            if status is not None and w.goal_start is not None and status.phase in MOVING:
+                moved.add(r)
+            if status is not None and status.phase == PlannerPhase.REACHED and r not in moved:
+                status = None  # still the REACHED of its idle hold, before it set off
+            step = followers[r].step(status, w.goal_start, now)
             if step.reached:
                 progress(f'demo: {r} REACHED', final=True)
             if step.failure is not None:

@@ -196,7 +196,6 @@ class LockstepMember:
     queue: CommandQueue
     tracker: TrackerGate = field(default_factory=TrackerGate)
     command_timeouts: int = 0
-    absences: int = 0
     absent: bool = False
     seen: int = 0
 
@@ -351,7 +350,6 @@ class Lockstep:
             m.command_timeouts += 1
             self.counters.command_timeouts += 1
             m.absent, m.seen = True, m.queue.counters.received
-            m.absences += 1
             who = f'{m.name}: ' if m.name else ''
             self.io.warn(
                 f'{who}no motor command for the step at t = {t:.3f} s within '
