@@ -24,7 +24,7 @@ FAST_JOBS ?= 2
 # `realtime` test): not a failure of `make test`
 NO_TESTS_OK := || test $$? -eq 5
 
-.PHONY: help setup test test-fast lint format colcon-check demo demo-exp61 bench clean firmware
+.PHONY: help setup test test-fast lint format colcon-check demo demo-exp61 demo-arena bench clean firmware
 
 # The robot's firmware (ATmega328P) and its simulator tests: Debian's gcc-avr, avr-libc, simavr
 FIRMWARE_DIR := glory_ws/src/glory_radio/firmware/avr
@@ -35,6 +35,7 @@ SIMAVR_FOUND = test -f /usr/include/simavr/sim_avr.h
 
 help:
 	@echo 'make demo        run the paper Sec. 6.2 mission in the simulated graph, with a report'
+	@echo 'make demo-arena  three robots rotate their places in the lockstep arena, reports + video'
 	@echo 'make test        setup, then the whole test suite, ruff and the colcon build check'
 	@echo 'make setup       create .venv with pinned ROS 2 Jazzy wheels and build glory_msgs'
 	@echo 'make bench       run the benchmarks in bench/ (prints figures)'
@@ -125,6 +126,9 @@ demo: setup
 
 demo-exp61: setup
 	$(VPY) glory_ws/src/glory_bringup/scripts/demo.py --mission exp61
+
+demo-arena: setup
+	$(VPY) glory_ws/src/glory_bringup/scripts/demo.py --mission arena --video
 
 firmware:
 	@$(AVR_FOUND) || { echo "make firmware: gcc-avr or avr-libc is missing: install them with \`$(AVR_APT)\` (as root)"; exit 1; }
