@@ -25,11 +25,21 @@ in a set where it fails in nobody's goal (robot 2 along the top row, robot 1 cro
 the camera lost 6 s after the goals for 1.5 s in three sets (every robot must stop); each
 stop distance beside the stop capsule L of its speed.
 
-Identity swaps: the poses are given to the robots by the truth in-process (the hook
-`ArenaSpec.identify` for the multi-ball tracker of the graph phase); unidentified fixes
-are counted.
+Identities (issue 26's Proof: swaps 0, unidentified frames counted): by default every camera
+frame (30 Hz) is rendered as the arena graph renders it (glory_sim's OverheadRenderer: every
+ball in one 800x600 image in its robot's stripes from glory_vision's arena_balls.yaml, image
+noise 3 grey levels and a 3 px blur unless --image-noise / --image-blur) and run through
+glory_vision's ArenaTracker (the core of arena_tracker_node.py); each robot's planner and the
+others' members get the pose the tracker gave that robot one frame later, a robot it gave none
+gets LOST (glory_planner.mission_arena_camera.TrackerIdentities). Scored frame by frame against
+the truth of the capture: swaps (a pose given to robot i nearest the true centre of robot
+j != i), unidentified frames (a robot given no pose) per robot, COASTING frames, the worst
+distance of a pose from its robot's true centre. ``--truth-poses``: the old path for
+comparison (each robot its true centre plus 2 mm of noise; nothing rendered). The camera's CPU
+(rendering, tracking) is printed per frame.
 
-Usage: bench/eval_arena.py [--sets N] [--no-faults] [--no-alone]
+Usage: bench/eval_arena.py [--sets N] [--no-faults] [--no-alone] [--truth-poses]
+       [--image-noise G] [--image-blur PX]
 """
 
 from __future__ import annotations
@@ -50,6 +60,12 @@ from glory_planner.mission_arena import (
     PlannerLost,
     RobotGoal,
     run_arena,
+)
+from glory_planner.mission_arena_camera import (
+    CameraFigures,
+    IdentitySpec,
+    NoiseModelIdentities,
+    TrackerIdentities,
 )
 from glory_planner.mission_figures import stop_figures
 from glory_sim.model import make_params
@@ -134,7 +150,13 @@ def disturbed(seed: int, i: int) -> Disturbed:
     return Disturbed(world, rr, heading, 100 * seed + i)
 
 
-def arena_spec(gs: GoalSet, events=(), duration: float = 150.0) -> ArenaSpec:
+def arena_spec(
+    gs: GoalSet,
+    events=(),
+    duration: float = 150.0,
+    identify: IdentitySpec | None = None,
+) -> ArenaSpec:
+    """Set ``gs`` as an arena mission; ``identify``: who gets which pose (None: the truth)."""
     robots = []
     for i, name in enumerate(NAMES):
         d = disturbed(gs.seed, i)
@@ -149,7 +171,21 @@ def arena_spec(gs: GoalSet, events=(), duration: float = 150.0) -> ArenaSpec:
                 seed=d.seed,
             )
         )
-    return ArenaSpec(tuple(robots), duration=duration, goal_time=GOAL_TIME, events=events)
+    return ArenaSpec(
+        tuple(robots),
+        duration=duration,
+        goal_time=GOAL_TIME,
+        events=events,
+        identify=identify if identify is not None else NoiseModelIdentities(),
+    )
+
+
+def identities(args, seed: int) -> IdentitySpec:
+    """The identity hook of the run: the tracker on rendered frames (noise seeded by the
+    set), or the truth with --truth-poses."""
+    if args.truth_poses:
+        return NoiseModelIdentities()
+    return TrackerIdentities(args.image_noise, args.image_blur, seed)
 
 
 def alone_time(gs: GoalSet, i: int) -> float:
@@ -180,7 +216,16 @@ def main() -> None:
     ap.add_argument('--sets', type=int, default=20)
     ap.add_argument('--no-faults', action='store_true', help='skip the fault runs')
     ap.add_argument('--no-alone', action='store_true', help='skip the one-at-a-time runs')
+    ap.add_argument(
+        '--truth-poses',
+        action='store_true',
+        help='poses from the truth plus 2 mm of noise (no rendering, no tracker)',
+    )
+    ap.add_argument('--image-noise', type=float, default=3.0, help='grey levels (std)')
+    ap.add_argument('--image-blur', type=int, default=3, help='blur kernel, px (odd; 0 = none)')
     args = ap.parse_args()
+    if args.sets < 1:
+        ap.error(f'--sets {args.sets}: give at least 1')
     t_all = time.time()
     bounds = SeparationBounds(make_params().shell_radius, ArenaPlanConfig())
     c = bounds.config
@@ -191,12 +236,20 @@ def main() -> None:
         f'{c.catch_up_speed})^2 / (2 {c.stop_decel}); reservations at <= '
         f'{c.schedule_speed_max} m/s\n'
     )
+    how = (
+        'poses: the truth + 2 mm noise (--truth-poses)'
+        if args.truth_poses
+        else f'poses: rendered frames (noise {args.image_noise:g}, blur {args.image_blur}) '
+        'through the arena tracker, one frame late'
+    )
+    print(how + '\n')
     rows, summary = _goal_sets(args, bounds)
     print(
         '| set | kind | contacts | closest m | reached (2 cm) | time s | alone, summed s | '
-        'ratio | tracking max m | brakes / re-plans | plan CPU s |'
+        'ratio | tracking max m | brakes / re-plans | plan CPU s | frames | swaps | '
+        'unidentified frames r1/r2/r3 | coasting | worst pose error mm |'
     )
-    print('|---|---|---|---|---|---|---|---|---|---|---|')
+    print('|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|')
     for row in rows:
         print(row)
     print()
@@ -204,17 +257,19 @@ def main() -> None:
         print(line)
     if not args.no_faults:
         print()
-        _faults(bounds)
+        _faults(args, bounds)
     print(f'\n(bench wall {time.time() - t_all:.0f} s)')
 
 
 def _goal_sets(args, bounds: SeparationBounds) -> tuple[list[str], list[str]]:
     rows = []
     contacts, closest, all_reached, ratios, times, track = 0, math.inf, 0, [], [], 0.0
-    unidentified, est = 0, 0.0
+    est = 0.0
+    cams: list[CameraFigures] = []
     for seed in range(args.sets):
         gs = goal_set(seed)
-        r = run_arena(arena_spec(gs))
+        r = run_arena(arena_spec(gs, identify=identities(args, seed)))
+        cams.append(r.camera)
         reached = sum(rr.reached for rr in r.robots)
         t_arena = r.makespan - GOAL_TIME
         alone = math.nan
@@ -229,12 +284,11 @@ def _goal_sets(args, bounds: SeparationBounds) -> tuple[list[str], list[str]]:
         rows.append(
             f'| {seed} | {gs.kind} | {len(r.contacts)} | {r.closest.distance:.3f} | '
             f'{reached} of 3 | {_fmt(t_arena, 1)} | {_fmt(alone, 1)} | {_fmt(ratio)} | '
-            f'{tmax:.3f} | {brakes} / {replans} | {cpu:.1f} |'
+            f'{tmax:.3f} | {brakes} / {replans} | {cpu:.1f} | {_identity_cells(r.camera)} |'
         )
         contacts += len(r.contacts)
         closest = min(closest, r.closest.distance)
         all_reached += reached == 3
-        unidentified += r.unidentified
         track = max(track, tmax)
         if math.isfinite(t_arena):
             times.append(t_arena)
@@ -246,8 +300,8 @@ def _goal_sets(args, bounds: SeparationBounds) -> tuple[list[str], list[str]]:
         f'(kept >= {bounds.keep:.2f} m, contact < {bounds.contact:.2f} m); every goal within '
         f'2 cm in {all_reached} of {n}; tracking error max {track:.3f} m (margin '
         f'{bounds.config.tracking_margin} m), estimate from the truth max {est:.3f} m '
-        f'(self_deviation {bounds.config.self_deviation} m + this <= the margin); '
-        f'unidentified fixes {unidentified}',
+        f'(self_deviation {bounds.config.self_deviation} m + this <= the margin)',
+        _identity_summary(cams),
     ]
     if times:
         summary.append(
@@ -263,7 +317,7 @@ def _goal_sets(args, bounds: SeparationBounds) -> tuple[list[str], list[str]]:
     return rows, summary
 
 
-def row_set() -> tuple[ArenaSpec, str]:
+def row_set(identify: IdentitySpec) -> tuple[ArenaSpec, str]:
     """A fault set where the robot that fails is in nobody's goal: robot2 rolls along the
     top row (planned first), robot1 crosses that row, robot3 crosses robot1's line lower down
     (the arena test's scene, here with every robot disturbed)."""
@@ -284,7 +338,9 @@ def row_set() -> tuple[ArenaSpec, str]:
             )
         )
     events = (RobotGoal(2.0, 'robot1', 0.8, -0.4), RobotGoal(2.0, 'robot3', -0.3, 0.3))
-    spec = ArenaSpec(tuple(robots), duration=150.0, goal_time=GOAL_TIME, events=events)
+    spec = ArenaSpec(
+        tuple(robots), duration=150.0, goal_time=GOAL_TIME, events=events, identify=identify
+    )
     return spec, 'row'
 
 
@@ -302,28 +358,38 @@ def _others(r, dead: str) -> str:
     return '; '.join(out)
 
 
-def _faults(bounds: SeparationBounds) -> None:
+def _faults(args, bounds: SeparationBounds) -> None:
     t_fault = GOAL_TIME + 6.0
     print(
         '| fault | set | robot | speed at the fault m/s | at rest after s | stop distance m | '
-        'capsule L m | contacts | closest m | the others |'
+        'capsule L m | contacts | closest m | swaps / unidentified frames | the others |'
     )
-    print('|---|---|---|---|---|---|---|---|---|---|')
-    cases = [(arena_spec(goal_set(s)), f'{s} ({goal_set(s).kind})', t_fault) for s in range(3)]
-    row, name = row_set()
+    print('|---|---|---|---|---|---|---|---|---|---|---|')
+    cases = [
+        (
+            arena_spec(goal_set(s), identify=identities(args, s)),
+            f'{s} ({goal_set(s).kind})',
+            t_fault,
+        )
+        for s in range(3)
+    ]
+    row, name = row_set(identities(args, 99))
     cases.append((row, name, 10.0))
     for spec, label, t in cases:
         r = run_arena(replace(spec, events=(*spec.events, PlannerLost(t, 'robot2'))))
+        ids = f'{r.camera.swaps} / {r.camera.unidentified}'
         d = r.robot('robot2').death
         L = _capsule(bounds, d.speed_dead)
         print(
             f'| planner lost at {t:g} s | {label} | robot2 | {d.speed_dead:.3f} | '
             f'{_fmt(d.rest_time)} | {d.rest_distance:.3f} (after rest {d.after_rest:.3f}) | '
-            f'{L:.3f} | {len(r.contacts)} | {r.closest.distance:.3f} | {_others(r, "robot2")} |'
+            f'{L:.3f} | {len(r.contacts)} | {r.closest.distance:.3f} | {ids} | '
+            f'{_others(r, "robot2")} |'
         )
     for seed in range(3):
         gs = goal_set(seed)
-        r = run_arena(arena_spec(gs, (CameraLost(t_fault, 1.5),)))
+        r = run_arena(arena_spec(gs, (CameraLost(t_fault, 1.5),), identify=identities(args, seed)))
+        ids = f'{r.camera.swaps} / {r.camera.unidentified}'
         for rr in r.robots:
             f = stop_figures(rr, t_fault)
             L = _capsule(bounds, f.speed_at_event)
@@ -331,9 +397,41 @@ def _faults(bounds: SeparationBounds) -> None:
             print(
                 f'| camera lost 1.5 s at {t_fault:g} s | {seed} ({gs.kind}) | {rr.name} | '
                 f'{f.speed_at_event:.3f} | {_fmt(f.time_to_rest)} | {f.distance_to_rest:.3f} | '
-                f'{L:.3f} | {len(r.contacts)} | {r.closest.distance:.3f} | '
+                f'{L:.3f} | {len(r.contacts)} | {r.closest.distance:.3f} | {ids} | '
                 f'{reached} of 3 reached |'
             )
+
+
+def _identity_cells(cam: CameraFigures) -> str:
+    """frames | swaps | unidentified per robot | coasting | worst pose error (table cells)."""
+    unid = '/'.join(str(r.unidentified) for r in cam.robots)
+    coast = sum(r.coasting for r in cam.robots)
+    return f'{cam.frames} | {cam.swaps} | {unid} | {coast} | {1e3 * cam.error_max:.1f}'
+
+
+def _identity_summary(cams: list[CameraFigures]) -> str:
+    """The identities over every set: swaps, unidentified frames per robot, the camera's CPU."""
+    frames = sum(c.frames for c in cams)
+    names = [r.robot for r in cams[0].robots]
+    unid = ', '.join(
+        f'{n} {sum(c.robots[k].unidentified for c in cams)}' for k, n in enumerate(names)
+    )
+    coast = sum(r.coasting for c in cams for r in c.robots)
+    render = sum(c.render_cpu for c in cams)
+    track = sum(c.track_cpu for c in cams)
+    text = (
+        f'identities over {frames} frames x {len(names)} robots: swaps '
+        f'{sum(c.swaps for c in cams)} (frames with a swap {sum(c.swap_frames for c in cams)}; '
+        f'target 0); unidentified frames {unid}; coasting {coast}; worst pose error '
+        f'{1e3 * max(c.error_max for c in cams):.1f} mm; frames with a ball given to no robot '
+        f'{sum(c.unidentified_ball_frames for c in cams)}'
+    )
+    if render + track > 0:
+        text += (
+            f'; camera CPU {render + track:.0f} s (rendering {1e3 * render / frames:.1f} ms, '
+            f'tracking {1e3 * track / frames:.1f} ms per frame)'
+        )
+    return text
 
 
 def _capsule(bounds: SeparationBounds, speed: float) -> float:

@@ -1,13 +1,18 @@
 """In-process arena mission: several robots, one camera, planners that plan together (no ROS).
 
 Each robot is what `mission.Mission` makes of one: glory_sim's `Model` with its own
-disturbances (COM offset, floor, missed steps, its rolling resistance), a `SimulatedCamera`
-(the tracker model: noise, 30 Hz, latency), a `Planner`, the onboard side (`OnboardRobot`,
-with glory_sim's `OnboardStop` and the stop schedule when its planner is scripted to die);
-plus what several robots add (mission_arena_parts.py): an `ArenaMember` per planner, the
-reservation topics between them with their latency (`ReservationLink`), every fix of a
-robot also the others' tracked pose of it (`PoseTap`), and contact detection from the truth
-(glory_sim.contact). Scripted events (frozen): `RobotGoal` (a goal for one robot, by name:
+disturbances (COM offset, floor, missed steps, its rolling resistance), a `Planner`, the
+onboard side (`OnboardRobot`, with glory_sim's `OnboardStop` and the stop schedule when its
+planner is scripted to die); plus what several robots add (mission_arena_parts.py): an
+`ArenaMember` per planner, the reservation topics between them with their latency
+(`ReservationLink`), and contact detection from the truth (glory_sim.contact). One camera
+for all (mission_arena_camera.py, `ArenaCamera`: 30 Hz, one frame of latency): per frame the
+identity hook ``ArenaSpec.identify`` gives each robot its pose (the noise model's truth, or
+`TrackerIdentities`: every ball rendered in one image and the arena tracker's assignment),
+which goes to that robot's planner and, as its tracked pose, to every other live member (the
+graph's /robotK/glory/pose); a robot given no pose gets the tracker's LOST (the planner's
+camera-loss brake). Every frame is scored against the truth (swaps, unidentified frames:
+`ArenaResult.camera`). Scripted events (frozen): `RobotGoal` (a goal for one robot, by name:
 a robot that does not exist is refused), `PlannerLost` (that robot's planner and member
 stop; the robot runs its stop sequence), `CameraLost` (every robot's fixes dropped).
 `ArenaMission(spec).run()` returns a frozen `ArenaResult`; `run_arena(spec)` is the one call
@@ -19,7 +24,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 import math
 
-from glory_common.rotations import quat_wxyz_from_axis_angle, quat_wxyz_multiply
+from glory_common.rotations import (
+    quat_wxyz_from_axis_angle,
+    quat_wxyz_multiply,
+    quat_wxyz_to_matrix,
+)
 from glory_sim.contact import ClosestApproach, Contact, ContactMonitor
 from glory_sim.model import Model, make_params, preset_quaternion
 from glory_sim.onboard_stop import OnboardStop
@@ -29,15 +38,17 @@ from .arena_plan.bounds import ArenaPlanConfig
 from .arena_plan.member import ArenaMember
 from .arena_plan.verdicts import ArenaEvent, ArenaVerdict, resolve_robot
 from .mission import EventScript, OnboardSpec, WorldSpec
-from .mission_arena_parts import (
-    ArenaRobot,
-    Identify,
-    PoseTap,
-    ReservationLink,
-    true_identity,
+from .mission_arena_camera import (
+    ArenaCamera,
+    CameraFigures,
+    IdentitySpec,
+    NoiseModelIdentities,
+    Sighting,
+    TrueBall,
 )
+from .mission_arena_parts import ArenaRobot, ReservationLink
 from .mission_figures import DeathFigures, death_figures
-from .mission_parts import CameraSpec, OnboardRobot, SimulatedCamera
+from .mission_parts import CameraSpec, OnboardRobot
 from .planner import Planner, PlannerConfig
 from .stop_schedule import DelayedStopWorker
 
@@ -104,7 +115,9 @@ class ArenaSpec:
     level: str = 'static'
     stop_when_settled: float = 3.0  # s every live robot with a goal within 1 cm and slow
     events: tuple[ArenaEventSpec, ...] = ()
-    identify: Identify = true_identity  # the tracker's identities (the truth in-process)
+    # who gets which pose, per frame (mission_arena_camera): the truth with the camera model's
+    # noise, or TrackerIdentities (the arena graph's renderer and tracker)
+    identify: IdentitySpec = field(default_factory=NoiseModelIdentities)
 
 
 @dataclass(frozen=True)
@@ -137,7 +150,7 @@ class ArenaResult:
     makespan: float  # s: every goal within 2 cm from then on (inf: not all)
     duration: float  # s simulated
     messages: int  # reservation messages sent
-    unidentified: int  # fixes the identity hook gave to no robot
+    camera: CameraFigures  # the identities frame by frame against the truth (swaps, none)
 
     def robot(self, name: str) -> ArenaRobotResult:
         return next(r for r in self.robots if r.name == name)
@@ -161,6 +174,8 @@ class ArenaMission:
         self.robots = {r.name: self._robot(r, base, r.name in dying) for r in spec.robots}
         self.link = ReservationLink(spec.link_latency)
         self.contacts = ContactMonitor(names, make_params().shell_radius)
+        source = spec.identify.make(names, tuple(r.seed for r in spec.robots), spec.camera)
+        self.camera = ArenaCamera(spec.camera, source, names)
         self.goals_sent = False
 
     def _robot(self, r: ArenaRobotSpec, base: PlannerConfig, dies: bool) -> ArenaRobot:
@@ -190,9 +205,6 @@ class ArenaMission:
         )
         planner = Planner(cfg, nominal)
         member = ArenaMember(r.name, self.roster, planner, spec.arena_plan)
-        rng = np.random.default_rng(r.seed + 1000)
-        camera = SimulatedCamera(spec.camera, model, rng)
-        tap = PoseTap(r.name, planner, lambda: self._peers_of(r.name), spec.identify)
         onboard = OnboardRobot(model, None, None)
         if dies:
             ob = spec.onboard
@@ -204,10 +216,29 @@ class ArenaMission:
                 onboard.store,
                 ob.stop_compute_delay,
             )
-        return ArenaRobot(r.name, model, planner, member, camera, tap, onboard)
+        return ArenaRobot(r.name, model, planner, member, onboard)
 
     def _peers_of(self, name: str) -> list[ArenaMember]:
         return [a.member for n, a in self.robots.items() if n != name and a.alive]
+
+    # ------------------------------------------------------------------ the camera
+    def _balls(self) -> list[TrueBall]:
+        """Every ball's truth now (the camera's capture)."""
+        return [
+            TrueBall(n, *a.model.position, quat_wxyz_to_matrix(a.model.quat))
+            for n, a in self.robots.items()
+        ]
+
+    def _deliver(self, robot: str, stamp: float, seen: Sighting | None, now: float) -> None:
+        """Robot ``robot``'s pose of the frame at ``stamp`` into its planner and, as its
+        tracked pose, into every other live member; None: the tracker's LOST status."""
+        planner = self.robots[robot].planner
+        if seen is None:
+            planner.on_tracker_status(stamp, True, 0.0, 0.0, now)
+            return
+        planner.on_pose(stamp, seen.x, seen.y, None, 0.0, now, confidence=seen.confidence)
+        for m in self._peers_of(robot):
+            m.on_peer_pose(robot, stamp, seen.x, seen.y)
 
     # ------------------------------------------------------------------ events
     def send_goal(self, robot: str, x: float, y: float, t: float) -> ArenaEvent:
@@ -231,8 +262,7 @@ class ArenaMission:
                     a.alive = False
                     a.robot.planner_dies(t)
                 case CameraLost(seconds=s):
-                    for a in self.robots.values():
-                        a.camera.blackout(t, float(s))
+                    self.camera.blackout(t, float(s))
                 case other:
                     raise ValueError(f'unknown arena event {other!r}')
 
@@ -248,8 +278,7 @@ class ArenaMission:
             t = k * dt
             self.play(t)
             alive = {n for n, a in self.robots.items() if a.alive}
-            for a in self.robots.values():
-                a.camera.tick(t, a.model, a.tap)
+            self.camera.tick(t, self._balls, self._deliver)
             self.link.deliver(t, {n: a.member for n, a in self.robots.items()}, alive)
             if k % every == 0:
                 for name in sorted(alive):
@@ -292,7 +321,7 @@ class ArenaMission:
             makespan=makespan,
             duration=t_end,
             messages=self.link.sent,
-            unidentified=sum(a.tap.unidentified for a in self.robots.values()),
+            camera=self.camera.figures(),
         )
 
     def _robot_result(self, a: ArenaRobot) -> ArenaRobotResult:

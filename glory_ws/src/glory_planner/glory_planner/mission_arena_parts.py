@@ -4,11 +4,8 @@ have (no ROS):
 - `ReservationLink`: the glory/reservation topics between the planners: every message
   reaches every other live planner ``latency`` s after it was published (DDS between
   processes), in order;
-- `PoseTap`: stands between a robot's `SimulatedCamera` and its planner: every fix the
-  planner gets is also the peers' tracked pose of that robot (the multi-ball tracker's
-  /robotK/glory/pose, which every planner subscribes to), through ``identify`` (the hook
-  for the tracker's identities: the truth in-process);
-- `ArenaRobot`: one robot's model, planner, member, camera, onboard side and tracks;
+- `ArenaRobot`: one robot's model, planner, member, onboard side and tracks (the one camera
+  of all: mission_arena_camera.py);
 - `ReservedTrack`: per step the distance of the true centre from its reservation while the
   robot follows it (the tracking error e of the proof, measured).
 """
@@ -16,7 +13,6 @@ have (no ROS):
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable
 from dataclasses import dataclass, field
 import math
 
@@ -25,17 +21,8 @@ import numpy as np
 
 from .arena_plan.member import ArenaMember, MemberMode
 from .arena_plan.reservation import Reservation
-from .mission_parts import OnboardRobot, SimulatedCamera, TrackRecorder
+from .mission_parts import OnboardRobot, TrackRecorder
 from .planner import Planner
-
-#: the tracker's identity of a fix: (robot the ball is, its true centre) -> robot it is given
-#: to ('' = unidentified); the truth in-process, the multi-ball tracker later
-Identify = Callable[[str, float, float], str]
-
-
-def true_identity(robot: str, x: float, y: float) -> str:
-    """In-process the tracker never mistakes a ball (the hook of the multi-ball tracker)."""
-    return robot
 
 
 class ReservationLink:
@@ -59,37 +46,6 @@ class ReservationLink:
             for name, m in members.items():
                 if name != msg.robot and name in alive:
                     m.on_reservation(msg, t)
-
-
-class PoseTap:
-    """A planner for `SimulatedCamera` that also hands each fix to the peers (module
-    docstring); everything else is the planner's."""
-
-    def __init__(
-        self,
-        robot: str,
-        planner: Planner,
-        peers: Callable[[], list[ArenaMember]],
-        identify: Identify,
-    ) -> None:
-        self._robot = robot
-        self._planner = planner
-        self._peers = peers
-        self._identify = identify
-        self.unidentified = 0
-
-    def __getattr__(self, name: str):
-        return getattr(self._planner, name)
-
-    def on_pose(self, stamp, x, y, quat, orientation_confidence, now, confidence=1.0) -> bool:
-        used = self._planner.on_pose(stamp, x, y, quat, orientation_confidence, now, confidence)
-        who = self._identify(self._robot, x, y)
-        if not who:
-            self.unidentified += 1
-        for m in self._peers():
-            if who:
-                m.on_peer_pose(who, stamp, x, y)
-        return used
 
 
 @dataclass
@@ -122,8 +78,6 @@ class ArenaRobot:
     model: Model
     planner: Planner
     member: ArenaMember
-    camera: SimulatedCamera
-    tap: PoseTap
     robot: OnboardRobot
     track: TrackRecorder = field(default_factory=TrackRecorder)
     reserved: ReservedTrack = field(default_factory=ReservedTrack)
