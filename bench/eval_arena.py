@@ -38,7 +38,7 @@ distance of a pose from its robot's true centre. ``--truth-poses``: the old path
 comparison (each robot its true centre plus 2 mm of noise; nothing rendered). The camera's CPU
 (rendering, tracking) is printed per frame.
 
-Usage: bench/eval_arena.py [--sets N] [--no-faults] [--no-alone] [--truth-poses]
+Usage: bench/eval_arena.py [--sets N] [--start SEED] [--no-faults] [--no-alone] [--truth-poses]
        [--image-noise G] [--image-blur PX]
 """
 
@@ -213,7 +213,8 @@ def _fmt(x: float, nd: int = 2) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--sets', type=int, default=20)
+    ap.add_argument('--sets', type=int, default=20, help='goal sets to run')
+    ap.add_argument('--start', type=int, default=0, help='seed of the first goal set')
     ap.add_argument('--no-faults', action='store_true', help='skip the fault runs')
     ap.add_argument('--no-alone', action='store_true', help='skip the one-at-a-time runs')
     ap.add_argument(
@@ -226,7 +227,7 @@ def main() -> None:
     args = ap.parse_args()
     if args.sets < 1:
         ap.error(f'--sets {args.sets}: give at least 1')
-    t_all = time.time()
+    t_all, cpu_all = time.time(), time.process_time()
     bounds = SeparationBounds(make_params().shell_radius, ArenaPlanConfig())
     c = bounds.config
     print(
@@ -243,30 +244,29 @@ def main() -> None:
         'through the arena tracker, one frame late'
     )
     print(how + '\n')
-    rows, summary = _goal_sets(args, bounds)
     print(
         '| set | kind | contacts | closest m | reached (2 cm) | time s | alone, summed s | '
         'ratio | tracking max m | brakes / re-plans | plan CPU s | frames | swaps | '
         'unidentified frames r1/r2/r3 | coasting | worst pose error mm |'
     )
-    print('|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|')
-    for row in rows:
-        print(row)
+    print('|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|', flush=True)
+    summary = _goal_sets(args, bounds)
     print()
     for line in summary:
         print(line)
     if not args.no_faults:
         print()
         _faults(args, bounds)
-    print(f'\n(bench wall {time.time() - t_all:.0f} s)')
+    print(f'\n(bench wall {time.time() - t_all:.0f} s, CPU {time.process_time() - cpu_all:.0f} s)')
 
 
-def _goal_sets(args, bounds: SeparationBounds) -> tuple[list[str], list[str]]:
-    rows = []
+def _goal_sets(args, bounds: SeparationBounds) -> list[str]:
+    """Run the goal sets, printing each row as it ends; the summary lines."""
     contacts, closest, all_reached, ratios, times, track = 0, math.inf, 0, [], [], 0.0
     est = 0.0
     cams: list[CameraFigures] = []
-    for seed in range(args.sets):
+    seeds = range(args.start, args.start + args.sets)
+    for seed in seeds:
         gs = goal_set(seed)
         r = run_arena(arena_spec(gs, identify=identities(args, seed)))
         cams.append(r.camera)
@@ -281,10 +281,11 @@ def _goal_sets(args, bounds: SeparationBounds) -> tuple[list[str], list[str]]:
         tmax = max(rr.tracking_error_max for rr in r.robots)
         est = max(est, max(rr.estimate_error_max for rr in r.robots))
         cpu = sum(rr.counters.get('plan_cpu_ms', 0) for rr in r.robots) / 1000.0
-        rows.append(
+        print(
             f'| {seed} | {gs.kind} | {len(r.contacts)} | {r.closest.distance:.3f} | '
             f'{reached} of 3 | {_fmt(t_arena, 1)} | {_fmt(alone, 1)} | {_fmt(ratio)} | '
-            f'{tmax:.3f} | {brakes} / {replans} | {cpu:.1f} | {_identity_cells(r.camera)} |'
+            f'{tmax:.3f} | {brakes} / {replans} | {cpu:.1f} | {_identity_cells(r.camera)} |',
+            flush=True,
         )
         contacts += len(r.contacts)
         closest = min(closest, r.closest.distance)
@@ -296,7 +297,8 @@ def _goal_sets(args, bounds: SeparationBounds) -> tuple[list[str], list[str]]:
             ratios.append(ratio)
     n = args.sets
     summary = [
-        f'{n} sets: contacts {contacts} (target 0); closest approach {closest:.3f} m '
+        f'{n} sets (seeds {seeds.start}-{seeds.stop - 1}): contacts {contacts} (target 0); '
+        f'closest approach {closest:.3f} m '
         f'(kept >= {bounds.keep:.2f} m, contact < {bounds.contact:.2f} m); every goal within '
         f'2 cm in {all_reached} of {n}; tracking error max {track:.3f} m (margin '
         f'{bounds.config.tracking_margin} m), estimate from the truth max {est:.3f} m '
@@ -314,7 +316,7 @@ def _goal_sets(args, bounds: SeparationBounds) -> tuple[list[str], list[str]]:
                 else ''
             )
         )
-    return rows, summary
+    return summary
 
 
 def row_set(identify: IdentitySpec) -> tuple[ArenaSpec, str]:
@@ -384,7 +386,8 @@ def _faults(args, bounds: SeparationBounds) -> None:
             f'| planner lost at {t:g} s | {label} | robot2 | {d.speed_dead:.3f} | '
             f'{_fmt(d.rest_time)} | {d.rest_distance:.3f} (after rest {d.after_rest:.3f}) | '
             f'{L:.3f} | {len(r.contacts)} | {r.closest.distance:.3f} | {ids} | '
-            f'{_others(r, "robot2")} |'
+            f'{_others(r, "robot2")} |',
+            flush=True,
         )
     for seed in range(3):
         gs = goal_set(seed)
