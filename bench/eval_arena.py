@@ -3,9 +3,10 @@
 
 Three robots (glory_sim models, each with its own disturbances: a 3 mm COM offset in a random
 body direction, the 0.5 deg floor field, 1 % missed steps, its rolling resistance x0.8-1.25
-that the planner does not know, +-5 deg heading error, 2 mm camera noise with one frame of
-latency), each with its planner and its arena member (glory_planner.arena_plan), the
-reservations exchanged with 50 ms latency, contact from the truth (glory_sim.contact).
+that the planner does not know, +-5 deg heading error, the camera's noise: rendered image
+noise through the tracker, or 2 mm with --truth-poses; one frame of latency), each with its
+planner and its arena member (glory_planner.arena_plan), the reservations exchanged with
+50 ms latency, contact from the truth (glory_sim.contact).
 20 seeded goal sets whose paths cross, in turn:
 
 - swap+cross: robots 1 and 2 swap, robot 3 crosses their line through its middle to the far
