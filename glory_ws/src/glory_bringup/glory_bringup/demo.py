@@ -46,7 +46,7 @@ from glory_common.session import StopFlag, init_ros
 
 from .bringup_cli import graph_commands
 from .command_lines import Command
-from .demo_watch import EXP61_START, watch_free, watch_goal
+from .demo_watch import EXP61_START, wait_until, watch_free, watch_goal
 from .mission_cli.goal import send_goal
 from .mission_clock import Watcher, bag_truth_mission_time
 from .process_group import LogSink, ProcessGroup
@@ -219,15 +219,6 @@ def main(argv: list[str] | None = None) -> int:
     return 0 if ok and not interrupted.is_set() else 1
 
 
-def _wait(pred: Any, timeout: float, interrupted: threading.Event) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and not interrupted.is_set():
-        if pred():
-            return True
-        time.sleep(0.05)
-    return bool(pred())
-
-
 def _run(
     args: argparse.Namespace,
     plan: DemoPlan,
@@ -242,7 +233,7 @@ def _run(
         if args.images:
             record_argv = [*record_argv, '--images', args.images]
         recorder = groups['recorder'] = start_recorder(record_argv, plan.out, args.verbose)
-        _wait(
+        wait_until(
             lambda: recorder.saw('mission record: ready') or not recorder.alive(), 60, interrupted
         )
         if not recorder.alive():
@@ -257,7 +248,7 @@ def _run(
         return watch_free(watcher, runner, plan.timeout, interrupted)
     # The goal only once this script hears the planner: its clock starts on the planner's
     # statuses, so the status subscription must have matched first.
-    if not _wait(watcher.status_matched, 30, interrupted):
+    if not wait_until(watcher.status_matched, 30, interrupted):
         print('demo: no /glory/planner/status within 30 s', file=sys.stderr)
         return None
     watcher.expect_goal(plan.goal)
@@ -289,7 +280,7 @@ def _graph_up(
     t_wall0: float,
 ) -> bool:
     """Wait for the first tracked pose (and say whether the live view came up)."""
-    up = _wait(
+    up = wait_until(
         lambda: watcher.pose is not None or not runner.alive(), args.startup_timeout, interrupted
     )
     if not runner.alive():
@@ -303,7 +294,7 @@ def _graph_up(
         return False
     print(f'demo: graph up after {time.monotonic() - t_wall0:.1f} s', flush=True)
     if not args.no_viewer:
-        if _wait(lambda: runner.saw('viewer ready'), 10, interrupted):
+        if wait_until(lambda: runner.saw('viewer ready'), 10, interrupted):
             print('demo: live view ws://127.0.0.1:8765, open it in Foxglove', flush=True)
         else:
             print('demo: no live view (the viewer did not start; see the graph log)', flush=True)

@@ -38,7 +38,7 @@ from typing import Any
 from glory_common.session import StopFlag, init_ros
 
 from .bringup_cli import graph_commands
-from .demo_watch import GoalFollower, progress
+from .demo_watch import GoalFollower, progress, wait_until
 from .mission_clock import Watcher
 from .planner_phase import PlannerPhase, phase_name
 from .process_group import LogSink, ProcessGroup
@@ -75,15 +75,6 @@ def closest_approach(
                 if best is None or d < best[0]:
                     best = (d, a, b, t)
     return best
-
-
-def _wait(pred: Any, timeout: float, interrupted: threading.Event) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and not interrupted.is_set():
-        if pred():
-            return True
-        time.sleep(0.05)
-    return bool(pred())
 
 
 def run_arena(args: argparse.Namespace, record_argv: list[str]) -> int:
@@ -129,7 +120,9 @@ def run_arena(args: argparse.Namespace, record_argv: list[str]) -> int:
             if args.images:
                 argv += ['--images', args.images]
             rec = groups['recorder'] = start_recorder(argv, out, args.verbose)
-            _wait(lambda: rec.saw('mission record: ready') or not rec.alive(), 60, interrupted)
+            wait_until(
+                lambda: rec.saw('mission record: ready') or not rec.alive(), 60, interrupted
+            )
             if not rec.alive():
                 print(f'demo: the recorder failed:\n{rec.tail()}', file=sys.stderr)
                 return 1
@@ -170,13 +163,13 @@ def _mission(
             for w in watchers.values()
         ) and all(w.status.phase in IDLE for w in watchers.values())
 
-    ready = _wait(lambda: up() or not runner.alive(), args.startup_timeout, interrupted)
+    ready = wait_until(lambda: up() or not runner.alive(), args.startup_timeout, interrupted)
     if not runner.alive() or not ready:
         why = 'stopped during start-up' if not runner.alive() else 'not up in time'
         print(f'demo: the graph {why}:\n{runner.tail()}', file=sys.stderr)
         return None
     print(f'demo: graph up, every robot tracked and idle ({runner.log.path})', flush=True)
-    if not args.no_viewer and _wait(lambda: runner.saw('viewer ready'), 10, interrupted):
+    if not args.no_viewer and wait_until(lambda: runner.saw('viewer ready'), 10, interrupted):
         print('demo: live view ws://127.0.0.1:8765, open it in Foxglove', flush=True)
     starts = {r: w.truth_xy() for r, w in watchers.items()}
     goals = rotation_goals(starts)

@@ -27,6 +27,17 @@ EXP61_START = (0.0, 0.0)  # the simulator's initial_position [m]
 SETTLED_SPEED = 0.005  # exp61: settled below this speed [m/s] over the last simulated second
 
 
+def wait_until(pred: Any, timeout: float, interrupted: threading.Event) -> bool:
+    """Poll ``pred`` every 50 ms until it holds, ``timeout`` s pass or ``interrupted`` is set;
+    its last value (the demo's waits for a process or a topic)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not interrupted.is_set():
+        if pred():
+            return True
+        time.sleep(0.05)
+    return bool(pred())
+
+
 def progress(text: str, final: bool = False) -> None:
     """A live line: rewritten in place on a terminal, one line each otherwise."""
     if sys.stdout.isatty():
