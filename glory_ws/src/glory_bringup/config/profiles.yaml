@@ -314,6 +314,65 @@ profiles:
         on_exit: ignore
         enabled: '${viewer}'
 
+  # Several real robots in one arena (issue 26: `real` for N robots): the base station's
+  # camera read by the arena tracker, and per robot K its planner and its radio bridge under
+  # /robotK, on its own serial port (${ports}/robotK: a udev symlink per transmitter, see
+  # docs/missions.md, "Arena") with its own key (~/.config/glory/radio_robotK.key) and so its
+  # own freshness counter (key_file + '.counter'). A robot's planner lost: its bridge sends
+  # nothing more, the robot's own stop sequence stops it, the others go on (the graph stays
+  # up); a bridge that cannot start (no key) or dies ends the graph: every robot's frames
+  # stop, every robot stops by its own stop sequence.
+  arena-real:
+    description: >-
+      N real robots (--set robots=N, 1..4, default 3): arena tracker on the camera, per robot
+      a planner and a radio bridge on its own port (${ports}/robotK) with its own key
+    variables:
+      robots: '3'            # how many robots: robot1 .. robotN (--set robots=2)
+      camera: '0'            # OpenCV device index or path (--set camera=/dev/video2)
+      ports: /dev/glory      # robot K's transmitter is ${ports}/robotK (--set ports=/dev/radios)
+      viewer: 'off'          # Foxglove live view of every robot (ws://127.0.0.1:8765): --set viewer=on
+      markers: 'off'         # /robotK/glory/markers for RViz, one node per robot: --set markers=on
+    nodes:
+      - name: arena_tracker
+        package: glory_vision
+        script: arena_tracker_node.py
+        node: glory_arena_tracker
+        scheduling: vision
+        params: {arena_robots: '${arena_robots}', source: '${camera}'}
+        respawn: true
+        respawn_limit: 20
+      - name: planner
+        package: glory_planner
+        script: planner_node.py
+        node: glory_planner
+        scheduling: command
+        per_robot: true
+        params: {arena_robots: '${arena_robots}'}
+        on_exit: ignore
+      - name: radio_bridge
+        package: glory_radio
+        script: radio_bridge_node.py
+        node: radio_bridge
+        scheduling: robot
+        per_robot: true
+        params: {port: '${ports}/${robot}', commander: glory_planner,
+                 key_file: '~/.config/glory/radio_${robot}.key'}
+      - name: markers
+        package: glory_bringup
+        script: markers_node.py
+        node: glory_markers
+        scheduling: display
+        per_robot: true
+        enabled: '${markers}'
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        node: glory_viewer
+        scheduling: display
+        params: {arena_robots: '${arena_robots}'}
+        on_exit: ignore
+        enabled: '${viewer}'
+
   # The arena in lockstep (issue 26): the arena simulator is the clock; before each step it
   # waits for the arena tracker's status of every robot for the frame it published and for
   # every robot's command (glory_sim/lockstep.py), so that a run does not depend on the CPU

@@ -70,3 +70,8 @@ profiles:
     required: [bag]
     nodes:
       - {name: one, script: nodes/dummy_node.py, args: ['${bag}']}
+  slowbuild:
+    description: a node dies while a Glory node is still building (seconds, on a loaded machine)
+    nodes:
+      - {name: quitter, script: nodes/dummy_node.py, args: [--die-after, '0.3', --exit-code, '3']}
+      - {name: builder, script: nodes/slow_build_node.py, args: [--build-s, '4.0']}

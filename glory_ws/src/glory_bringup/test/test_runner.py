@@ -329,3 +329,19 @@ def test_the_closing_line_names_every_node_that_failed_and_why(start_node):
     assert 'first: exit code 3 (dying with exit code 3)' in last, last
     assert 'second: exit code 4 (cannot stop cleanly: failing)' in last, last
     assert 'fine' not in last.split('failed:')[1], last
+
+
+def test_a_node_still_building_when_the_graph_stops_is_waited_for_not_escalated(start_node):
+    # the builder takes 4 s to build, 4x the SIGINT grace: SIGINT stays blocked while it builds
+    # (run_node), the runner reads that as still starting, and the node ends cleanly once built
+    runner = start(start_node, 'slowbuild')
+    code = runner.popen.wait(40)
+    log = runner.log()
+    assert code == 1, log
+    assert "node 'quitter'" in log, log
+    assert 'ignored SIGINT' not in log, log
+    assert 'builder: exit code 0' in log, log
+    lines = [ln for ln in log.splitlines() if ln.startswith('[builder')]
+    said = [ln.split(']', 1)[1].strip() for ln in lines]
+    assert 'built' in said and 'stopped cleanly' in said, log
+    assert said.index('built') < said.index('stopped cleanly'), log

@@ -15,7 +15,8 @@ and `mission.py report BAG --robot robot1` is robot 1's report from it: its star
 sent to it, its end where the truth put it.
 
 Three robots in lockstep (`bringup.py arena-lockstep --set robots=3`): a rotation, then a
-planner killed while its robot rolls (that robot at rest, the others finish); it replaces the
+planner killed while its robot rolls (that robot at rest, the others finish), then the camera
+lost while two robots cruise (every robot at rest: issue 26 "camera lost"); it replaces the
 two-robot real-time test of the killed planner (the 3-robot graph needs 1.7 of this
 machine's 2 cores in real time; in lockstep the run waits for every planner instead).
 """
@@ -34,6 +35,8 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from glory_msgs.msg import PlannerStatus
+from glory_planner.arena_plan.bounds import ArenaPlanConfig, SeparationBounds
+from glory_sim.model import make_params
 from glory_testing import script_path, wait_for
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -258,7 +261,7 @@ def _contacts(diags) -> list[str]:
 
 @pytest.mark.slow
 @pytest.mark.timeout(900)
-def test_three_robots_rotate_in_lockstep_then_a_killed_planner_s_robot_stops(
+def test_three_robots_rotate_then_a_planner_killed_then_the_camera_lost_in_lockstep(
     start_node, ros_node, ros_env
 ):
     """Issue 26's "planner killed in a 3-robot arena", in lockstep (`bringup.py
@@ -269,7 +272,10 @@ def test_three_robots_rotate_in_lockstep_then_a_killed_planner_s_robot_stops(
     contact on /diagnostics. 2: three parallel moves; robot 2's planner SIGKILLed while it
     rolls: robot 2 stops by its own stop sequence (the simulator is the robot) within 0.35 m
     and stays at rest, the simulator counts one command timeout for robot 2 alone (then it
-    steps on without waiting for it), robots 1 and 3 reach their goals within 2 cm."""
+    steps on without waiting for it), robots 1 and 3 reach their goals within 2 cm. 3: the
+    camera lost (the arena tracker frozen by SIGSTOP) while robots 1 and 3 cruise: every
+    robot at rest, each within the stop capsule of its speed at the loss, no contact; the
+    simulator waits for the frozen tracker once (one tracker timeout), then steps on."""
     robots = ROBOTS3
     t_wall0 = time.monotonic()
     odoms = {r: ros_node.collect(Odometry, f'/{r}/glory/sim/odom', 100) for r in robots}
@@ -366,3 +372,75 @@ def test_three_robots_rotate_in_lockstep_then_a_killed_planner_s_robot_stops(
     assert all(after[r] == before[r] for r in finished), (before, after)
     assert _sim_values(diags, 'robot2')['absent'] == 'True'
     assert f'bringup: robot2.planner (pid {pid}) ended: killed by signal SIGKILL' in graph.log()
+
+    # 3: the camera lost (the arena tracker frozen, SIGSTOP: no pose of any robot) while
+    # robots 1 and 3 cruise: both stop by their planners' camera-loss brake, each inside the stop
+    # capsule L of its speed at the loss (the proof's, glory_planner.arena_plan.bounds), robot
+    # 2 stays at rest, no contact; the simulator waits for the frozen tracker once, then steps
+    t_phase3 = time.monotonic()
+    bounds = SeparationBounds(make_params().shell_radius, ArenaPlanConfig())
+    waits_before = _tracker_waits(diags)
+    assert waits_before >= 0, _sim_values(diags, 'arena')
+    here3 = {r: _xy(odoms[r].messages[-1]) for r in robots}
+    goals3 = {r: here3[r] + (0.0, -1.2) for r in finished}  # long enough to cruise
+    for r in finished:
+        res = _ros2(_goal_line(r, *goals3[r]), ros_env)
+        assert res.returncode == 0, res.stderr
+
+    def both_rolling() -> bool:  # mid-route, at cruise (the arena's time law has no phase)
+        return all(
+            np.hypot(*(_xy(odoms[r].messages[-1]) - here3[r])) >= 0.45 and speed(r) > 0.15
+            for r in finished
+        )
+
+    wait_for(lambda: not graph.alive() or both_rolling(), 300, 0.05)
+    alive()
+    tracker_pid = int(re.search(r'started arena_tracker \(pid (\d+)\)', graph.log()).group(1))
+    os.kill(tracker_pid, signal.SIGSTOP)
+    try:
+        at_loss = {r: (_xy(odoms[r].messages[-1]), speed(r)) for r in robots}
+        n_loss = {r: len(odoms[r].messages) for r in robots}
+        wait_for(
+            lambda: (
+                not graph.alive()
+                or all(
+                    len(odoms[r].messages) > n_loss[r] + 300 and speed(r) < 0.005 for r in robots
+                )
+            ),
+            300,
+            0.2,
+        )
+        alive()
+        stops = {r: float(np.hypot(*(_xy(odoms[r].messages[-1]) - at_loss[r][0]))) for r in robots}
+        caps = {r: _capsule(bounds, at_loss[r][1]) for r in robots}
+        closest3 = _closest_of(odoms, robots)
+        wait_for(lambda: _tracker_waits(diags) > waits_before, 30, 0.2)
+        timeouts = _tracker_waits(diags) - waits_before
+    finally:
+        os.kill(tracker_pid, signal.SIGCONT)
+    print(
+        'camera lost: '
+        + ', '.join(
+            f'{r} at {at_loss[r][1]:.3f} m/s stopped in {stops[r]:.3f} m (capsule {caps[r]:.3f} m)'
+            for r in robots
+        )
+        + f'; closest approach {closest3:.3f} m; tracker timeouts +{timeouts}; wall: phase 3 '
+        f'{time.monotonic() - t_phase3:.1f} s (speeds for bench/bench_brake_bound.py --speed)'
+    )
+    for r in finished:
+        assert stops[r] <= caps[r], f'{r}: {stops[r]:.3f} m > capsule {caps[r]:.3f} m'
+    assert stops['robot2'] <= 0.02, stops
+    assert closest3 >= KEPT and not _contacts(diags)
+    assert timeouts == 1, timeouts  # one wait for the frozen tracker, then stepped on
+    alive()
+
+
+def _tracker_waits(diags) -> int:
+    """The arena simulator's count of tracker waits that timed out (-1 before any)."""
+    return int(_sim_values(diags, 'arena').get('tracker_timeouts', -1))
+
+
+def _capsule(bounds: SeparationBounds, speed: float) -> float:
+    """The stop capsule of a robot rolling at ``speed`` (m/s): L with w = speed (m)."""
+    c = bounds.config
+    return speed * c.stop_reaction + speed * speed / (2.0 * c.stop_decel)

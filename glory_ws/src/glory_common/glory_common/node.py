@@ -224,9 +224,11 @@ def run_node(
     (`glory_common.graph.refuse_if_taken`; issue 24 Sec. 4, one graph per robot).
 
     SIGINT may arrive blocked (the runner starts its children so, glory_bringup.named: a
-    signal during the imports would end in a traceback); it is unblocked once the handler is
-    in place, before the node is built (a SIGINT while it is built, or one that came during
-    the imports, ends the node once it is built, cleanly).
+    signal during the imports would end in a traceback); it stays blocked (or is blocked) while
+    the node is built and is unblocked once it is, so a SIGINT that came during the imports or
+    the build ends the node cleanly right after. The runner reads the blocked SIGINT as "still
+    starting" and waits for it (glory_bringup.supervisor.Child.starting): a display node that
+    takes seconds to build on a loaded machine is not escalated to SIGTERM while it builds.
     """
     handle_help(description, table, args)
     prog = (list(sys.argv if args is None else args) or ['node'])[0]
@@ -247,7 +249,8 @@ def run_node(
     stop = threading.Event()
     if orderly_sigint:  # before the node is built: a SIGINT meanwhile ends it right after
         signal.signal(signal.SIGINT, lambda _signum, _frame: stop.set())
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        # blocked while the node is built: the runner sees it still starting (SigBlk) and waits
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         if name:
             refuse_if_taken(None, name)
@@ -255,6 +258,7 @@ def run_node(
         if orderly_sigint:
             executor = SingleThreadedExecutor(context=node.context)
             executor.add_node(node)
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # a pending one: stop
             while node.context.ok() and not stop.is_set():
                 executor.spin_once(timeout_sec=0.1)
         else:
@@ -271,6 +275,8 @@ def run_node(
         if not (stop.is_set() or not rclpy.ok()):
             raise
     finally:
+        if orderly_sigint:  # a build that failed: a SIGINT pending meanwhile only sets ``stop``
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -25,7 +25,10 @@ would otherwise cost ``consumer_timeout`` of wall time per step and freeze the o
 a planner that is only slow for longer than the timeout (far longer than any plan takes)
 loses the steps of its absence and then rejoins. In lockstep the command of step t is the
 one stamped t: one stamped before (by over dt / 2) belongs to a step gone by and is dropped as
-stale (counted), so that a late answer never shifts the commands by a step.
+stale (counted), so that a late answer never shifts the commands by a step. A tracker whose
+status of a frame timed out is absent the same way (`TrackerGate`): the frames go on without
+waiting for it until a status of it arrives, so a lost camera path costs one timeout and the
+planners' camera-loss stop runs at the simulation's own pace.
 """
 
 from __future__ import annotations
@@ -121,11 +124,27 @@ class CommandQueue(Generic[Cmd]):
 
 
 class TrackerGate:
-    """The newest tracker status stamp [s] and a wait for the one of a given frame."""
+    """The newest tracker status stamp [s] and a wait for the one of a given frame.
+
+    ``absent``: its last wait timed out and no status came since (``seen_s`` = the newest
+    stamp then); frames are not waited for until one does (a killed tracker costs one
+    timeout, not one per frame: the planners' camera-loss stop runs at the simulation's pace).
+    """
 
     def __init__(self) -> None:
         self.stamp_s = -1.0
+        self.absent = False
+        self.seen_s = -1.0
         self._event = threading.Event()
+
+    def back(self) -> bool:
+        """An absent tracker sent a status since its timeout: waited for again (True)."""
+        if self.absent and self.stamp_s > self.seen_s:
+            self.absent = False
+        return not self.absent
+
+    def timed_out(self) -> None:
+        self.absent, self.seen_s = True, self.stamp_s
 
     def seen(self, stamp_s: float) -> None:
         self.stamp_s = max(self.stamp_s, stamp_s)
@@ -209,7 +228,7 @@ class LockstepMember:
 @dataclass
 class LockstepCounters:
     command_timeouts: int = 0  # every member's
-    tracker_timeouts: int = 0  # frames whose statuses did not all come in time
+    tracker_timeouts: int = 0  # waits for a frame's statuses that timed out (then: absent)
 
 
 class Lockstep:
@@ -313,18 +332,24 @@ class Lockstep:
         for m in self.members:
             if not c.expect_tracker and self.io.tracker_publishers(m.name) == 0:
                 continue
+            if not m.tracker.back():
+                continue
             left = max(0.0, deadline - time.monotonic())
             if not m.tracker.wait_for(t, left, self.stopping):
-                late.append(m.name or 'the robot')
+                late.append(m)
         if not late or self.stopping.is_set():
             return
+        for m in late:
+            m.tracker.timed_out()
         self.counters.tracker_timeouts += 1
         now = time.monotonic()
         if now - self._last_tracker_warning > 5.0:
             self._last_tracker_warning = now
+            names = ', '.join(m.name or 'the robot' for m in late)
             self.io.warn(
-                f'no tracker status ({", ".join(late)}) for the frame at t = {t:.3f} s within '
-                f'{c.consumer_timeout} s; stepping on ({self.counters.tracker_timeouts} so far)'
+                f'no tracker status ({names}) for the frame at t = {t:.3f} s within '
+                f'{c.consumer_timeout} s; stepping on without waiting for it until it sends '
+                f'again ({self.counters.tracker_timeouts} so far)'
             )
 
     def wait_commands(self) -> tuple[Any, ...]:

@@ -258,3 +258,40 @@ def test_a_late_answer_is_stale_never_executed_at_a_later_step():
     assert r2.command_timeouts == 1 and not r2.absent
     assert sim.robot('robot2').queue.counters.stale >= 1
     assert all(got == (True, True, True) for _, got, _ in steps[-20:])
+
+
+def test_a_tracker_that_stops_answering_times_out_once_and_rejoins_when_it_answers():
+    """A frame every step (camera 100 Hz at dt 0.01); the tracker answers the first 10 frames,
+    then nothing (killed): one timeout for all three robots, then the frames run without
+    waiting for it (one timeout of wall time, not one per frame), and once it answers again it
+    is waited for again."""
+    sim, warnings = _arena(camera_rate=100.0, timeout=0.3)
+    planners = Planners(sim)
+    steps: list = []
+    loop: Lockstep | None = None
+    state = {'frames': 0, 'dead': False}
+
+    def tracker(stamp: float) -> float:
+        state['frames'] += 1
+        if state['frames'] <= 10 or not state['dead']:
+            for m in loop.members:
+                m.tracker.seen(stamp)
+        return stamp
+
+    def until() -> bool:
+        if len(steps) == 10:
+            state['dead'] = True
+        if len(steps) == 60:
+            state['dead'] = False  # it answers the frames from here on
+        return len(steps) >= 90
+
+    loop = _loop(sim, planners, steps, tracker)
+    _run(loop, until)
+    planners.close()
+    assert loop.counters.tracker_timeouts == 1, loop.counters
+    assert all(not m.tracker.absent for m in loop.members)
+    # one timeout of wall time between two steps, no other step waited for the tracker
+    gaps = sorted(b[2] - a[2] for a, b in zip(steps, steps[1:], strict=False))
+    assert gaps[-1] >= 0.3 and gaps[-2] < 0.3, gaps[-3:]
+    assert any('no tracker status (robot1, robot2, robot3)' in w for w in warnings), warnings
+    assert any('until it sends again' in w for w in warnings), warnings

@@ -9,6 +9,9 @@
     arena_robots: [robot1, robot2, robot3]  # the robots tracked, by their namespaces /robotK
     arena_balls_file: ''          # the robots' ball appearances YAML
     camera_file: ''               # camera calibration YAML
+    source: ''                    # OpenCV source instead of the image topic (arena-real: 0)
+    source_rate: 30.0             # frames per second read from source [Hz]
+    exit_at_end: true             # exit when a video/image source ends
     image_topic: '/camera/image_raw'  # input image topic (the shared camera)
     image_reliability: 'best_effort'  # QoS reliability of the images
     diagnostics_period: 1.0       # period of /diagnostics [s]

@@ -43,9 +43,10 @@ from .arena_balls import load_arena_balls
 from .arena_tracker import ArenaResult, ArenaTracker, RobotTrack
 from .arena_tracker_params import NODE_NAME, PARAMS, arena_options_from_values
 from .ball import BallConfigError
-from .camera import load_camera
+from .camera import CAMERA_FRAME_ID, load_camera
 from .detect import ImageFrameError
 from .frame_intake import ErrorOnce, FrameIntake
+from .sources import SourceError, SourcePump
 from .track_messages import robot_pose_message, robot_status_message
 from .tracker import TrackerConfigError, TrackState
 
@@ -64,8 +65,8 @@ class ArenaTrackerNode(Node):
         image_qos = sensor(p['image_reliability'] == 'reliable', depth=1)
         self.errors = ErrorOnce(self.get_logger().error)
         self.intake = FrameIntake(self._process, self._report_refusal, self.errors, 'arena')
-        # first, so that DDS matches it with the camera while the rest is built
-        self.create_subscription(Image, p['image_topic'], self.intake.put, image_qos)
+        if not p['source']:  # first, so that DDS matches it with the camera while it builds
+            self.create_subscription(Image, p['image_topic'], self.intake.put, image_qos)
         # configuration errors are fatal at start (run_node: one line, exit 2)
         self.camera = load_camera(p['camera_file'] or None)
         arena = load_arena_balls(p['arena_balls_file'] or None).select(p['arena_robots'])
@@ -88,14 +89,43 @@ class ArenaTrackerNode(Node):
         self._reasons: Counter[str] = Counter()  # since the last /diagnostics
         self._last: ArenaResult | None = None
         self._lock = threading.Lock()  # the worker's figures, read by the diagnostics timer
-        self.intake.start()
+        self.source: SourcePump | None = None
+        if p['source']:  # a camera of the base station (the `arena-real` profile); fatal
+            size = (self.camera.width, self.camera.height)
+            self.source = SourcePump(p['source'], size, self._on_frame, self._on_error, self._end)
+            rate = p['source_rate'] or self.source.fps or 30.0
+            self.create_timer(1.0 / rate, self.source.tick)
+            where = f'{self.source.kind} {p["source"]!r} at {rate:g} Hz'
+        else:
+            self.intake.start()
+            where = p['image_topic']
         self.get_logger().info(
-            f'arena tracker ready: {len(self.robots)} robots {list(self.robots)} on '
-            f'{p["image_topic"]}'
+            f'arena tracker ready: {len(self.robots)} robots {list(self.robots)} on {where}'
         )
         self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
 
     # ------------------------------------------------------------------ frames
+
+    def _header(self):
+        header = Image().header
+        header.stamp = self.get_clock().now().to_msg()
+        header.frame_id = CAMERA_FRAME_ID
+        return header
+
+    def _on_frame(self, frame: np.ndarray) -> None:
+        """A frame of the ``source`` (the timer's thread): stamped now, processed here."""
+        self.intake.count_received()
+        self._process(frame, self._header())
+
+    def _on_error(self, text: str) -> None:
+        self.intake.count_received()
+        self._refuse(self._header(), text)
+
+    def _end(self) -> None:
+        n = self.intake.counts.received
+        self.get_logger().info(f'source {self.values["source"]!r} ended after {n} frames')
+        if self.values['exit_at_end']:
+            self.context.shutdown()  # ends run_node's spin; the exit code is 0
 
     def _refuse(self, header, text: str) -> None:
         """A frame the tracker refused: counted, then reported."""
@@ -213,6 +243,8 @@ class ArenaTrackerNode(Node):
     def destroy_node(self) -> None:
         """Stop the worker (it may be publishing) first, then the node's entities."""
         self.intake.stop()
+        if self.source is not None:
+            self.source.close()
         super().destroy_node()
 
 
@@ -230,7 +262,7 @@ def main(args=None) -> int:
         DESCRIPTION,
         PARAMS,
         args,
-        errors=(FileNotFoundError, ValueError, TrackerConfigError, BallConfigError),
+        errors=(SourceError, FileNotFoundError, ValueError, TrackerConfigError, BallConfigError),
         orderly_sigint=True,
         name=NODE_NAME,
     )

@@ -61,6 +61,14 @@ NODE_PARAMS: list[Param] = [
     ),
     _SHARED['camera_file'],
     dataclasses.replace(
+        _SHARED['source'],
+        description="OpenCV source instead of the image topic: the base station's camera "
+        '(device index 0, or /dev/videoN; the arena-real profile), a video file or an image '
+        'glob; "" = subscribe to image_topic',
+    ),
+    _SHARED['source_rate'],
+    _SHARED['exit_at_end'],
+    dataclasses.replace(
         _SHARED['image_topic'],
         default='/camera/image_raw',
         description='input image topic (absolute: the one camera every robot shares)',

@@ -3,11 +3,13 @@
 ``open_source(spec)``: ``spec`` is a device index (``0`` or ``device:0``, also
 ``/dev/videoN``), a video file path, or a glob / list of image files (``frames/*.png``).
 Errors (missing file, unreadable video, no images) raise :class:`SourceError` with what and
-where.
+where. :class:`SourcePump` reads one frame per call of its ``tick`` (a node's timer) and
+hands it on: the one-ball tracker's and the arena tracker's ``source`` parameter.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import glob as globmod
 import os
 from pathlib import Path
@@ -16,7 +18,7 @@ import re
 import cv2
 import numpy as np
 
-__all__ = ['FrameSource', 'SourceError', 'open_source']
+__all__ = ['FrameSource', 'SourcePump', 'SourceError', 'open_source']
 
 _IMAGE_EXT = {'.png', '.jpg', '.jpeg', '.bmp', '.tif', '.tiff', '.ppm', '.pgm'}
 
@@ -115,3 +117,45 @@ def open_source(spec: str, size: tuple[int, int] | None = None) -> FrameSource:
     ``size`` (width, height) px is requested from a camera device (the calibrated size).
     """
     return FrameSource(spec, size)
+
+
+class SourcePump:
+    """An opened source read one frame per :meth:`tick` (a node's timer), handed on.
+
+    ``on_frame(frame)``: a BGR frame; ``on_error(text)``: a frame that could not be read (the
+    next tick goes on); ``on_end()``: the source ended (closed here; later ticks do nothing).
+    Opening raises SourceError (fatal at a node's start).
+    """
+
+    def __init__(
+        self,
+        spec: str,
+        size: tuple[int, int] | None,
+        on_frame: Callable[[np.ndarray], None],
+        on_error: Callable[[str], None],
+        on_end: Callable[[], None],
+    ) -> None:
+        self.spec = spec
+        self.source: FrameSource | None = open_source(spec, size)
+        self.kind = self.source.kind
+        self.fps = self.source.fps
+        self._on_frame, self._on_error, self._on_end = on_frame, on_error, on_end
+
+    def tick(self) -> None:
+        if self.source is None:
+            return
+        try:
+            frame, _label = self.source.read()
+        except SourceError as exc:
+            self._on_error(str(exc))
+            return
+        if frame is None:
+            self.close()
+            self._on_end()
+            return
+        self._on_frame(frame)
+
+    def close(self) -> None:
+        if self.source is not None:
+            self.source.close()
+            self.source = None

@@ -41,7 +41,7 @@ from .detect import ImageFrameError
 from .frame_intake import ErrorOnce, FrameIntake
 from .imageconv import bgr_to_fields
 from .overlay import draw_overlay
-from .sources import SourceError, open_source
+from .sources import SourceError, SourcePump
 from .track_messages import pose_message
 from .tracker import Tracker, TrackerConfigError, TrackResult, TrackState
 from .tracker_params import NODE_NAME, PARAMS, options_from_values
@@ -91,9 +91,12 @@ class TrackerNode(Node):
         self.source = None
         if self.source_spec:
             # SourceError: fatal at start
-            self.source = open_source(self.source_spec, (self.camera.width, self.camera.height))
+            size = (self.camera.width, self.camera.height)
+            self.source = SourcePump(
+                self.source_spec, size, self._on_source_frame, self._on_source_error, self._ended
+            )
             rate = p['source_rate'] or self.source.fps or 30.0
-            self.create_timer(1.0 / rate, self._on_source_timer)
+            self.create_timer(1.0 / rate, self.source.tick)
             self.get_logger().info(
                 f'tracker ready: reading {self.source.kind} {self.source_spec!r} at {rate:g} Hz'
             )
@@ -117,24 +120,18 @@ class TrackerNode(Node):
         except ValueError as exc:
             self.errors.report(f'orientation prior refused: {exc}')
 
-    def _on_source_timer(self) -> None:
-        if self.source is None:
-            return
-        try:
-            frame, _label = self.source.read()
-        except SourceError as exc:
-            self.intake.count_received()
-            self._refuse(None, str(exc))
-            return
-        if frame is None:
-            self.get_logger().info(
-                f'source {self.source_spec!r} ended after {self.intake.counts.received} frames'
-            )
-            self.source.close()
-            self.source = None
-            if self.exit_at_end:
-                self.context.shutdown()  # ends run_node's spin; the exit code is 0
-            return
+    def _on_source_error(self, text: str) -> None:
+        self.intake.count_received()
+        self._refuse(None, text)
+
+    def _ended(self) -> None:
+        self.get_logger().info(
+            f'source {self.source_spec!r} ended after {self.intake.counts.received} frames'
+        )
+        if self.exit_at_end:
+            self.context.shutdown()  # ends run_node's spin; the exit code is 0
+
+    def _on_source_frame(self, frame: np.ndarray) -> None:
         self.intake.count_received()
         header = Image().header
         header.stamp = self.get_clock().now().to_msg()
