@@ -64,7 +64,7 @@ class ArenaActions:
             return self._refuse(action, handle, GoalError.UNSUPPORTED, text)
         now = self.clock()
         (x, y), frame = req.points[0], req.frames[0]
-        first = len(self.member.events)
+        first = self.member.events.total
         ev = self.wiring.request_goal(x, y, frame, now)
         if ev.verdict is ArenaVerdict.REJECTED:
             handle.abort()
@@ -114,7 +114,7 @@ class ArenaActions:
             if m.goal is not None or m.mode is not MemberMode.IDLE:
                 continue
             ends = (ArenaVerdict.REACHED, ArenaVerdict.REJECTED, ArenaVerdict.CANCELED)
-            last = next((e for e in reversed(m.events[first:]) if e.verdict in ends), None)
+            last = next((e for e in reversed(m.events.since(first)) if e.verdict in ends), None)
             if last is not None and last.verdict is ArenaVerdict.REACHED:
                 run.final_error = math.hypot(*(m.planner.est.position - m.rest_xy))
                 self._finish(key, GoalError.NONE, 'goal reached')

@@ -281,17 +281,21 @@ class ArenaWiring:
 
     def _hand_on(self, now: float) -> None:
         events = self.member.events
-        while self._seen < len(events):
-            ev = events[self._seen]
-            self._seen += 1
-            if ev.verdict is ArenaVerdict.REJECTED:
-                self._rejected_at = ev.t
-                self.io.warning(f'{ev.text} [{ev.error.name}]')
-            elif ev.verdict in (ArenaVerdict.BRAKED, ArenaVerdict.PEER_FAILED):
-                self.io.warning(f'arena {ev.verdict.value}: {ev.text}')
-            else:
-                self.io.info(f'arena {ev.verdict.value}: {ev.text}')
-            self.io.on_event(now, ev)
+        while self._seen < events.total:  # also those its handling adds
+            fresh, self._seen = events.since(self._seen), events.total
+            for ev in fresh:
+                self._hand_on_one(now, ev)
+
+    def _hand_on_one(self, now: float, ev: ArenaEvent) -> None:
+        """One verdict to the log and to the node (its status, an action's end)."""
+        if ev.verdict is ArenaVerdict.REJECTED:
+            self._rejected_at = ev.t
+            self.io.warning(f'{ev.text} [{ev.error.name}]')
+        elif ev.verdict in (ArenaVerdict.BRAKED, ArenaVerdict.PEER_FAILED):
+            self.io.warning(f'arena {ev.verdict.value}: {ev.text}')
+        else:
+            self.io.info(f'arena {ev.verdict.value}: {ev.text}')
+        self.io.on_event(now, ev)
 
     def request_goal(self, x: float, y: float, frame_id: str, now: float) -> ArenaEvent:
         """A pose goal for this robot (goal_pose, navigate_to_pose) through the member."""
@@ -308,9 +312,9 @@ class ArenaWiring:
     @property
     def status_text(self) -> str:
         """The PlannerStatus text: the member's newest verdict (a rejection with its code)."""
-        evs = self.member.events
-        if evs and evs[-1].error is not GoalError.NONE:
-            return f'{evs[-1].text} [{evs[-1].error.name}]'
+        last = self.member.events.last
+        if last is not None and last.error is not GoalError.NONE:
+            return f'{last.text} [{last.error.name}]'
         return self.member.status_text
 
     def dress(self, msg: PlannerStatus, now: float) -> None:

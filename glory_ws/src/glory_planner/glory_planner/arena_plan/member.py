@@ -42,7 +42,7 @@ from .reservation import Reservation, ReservationState
 from .schedule import Schedule
 from .separation import capsules, pair_margin, segment_distance
 from .space_time import Blocked, BlockReason, Planned, PlanRequest
-from .verdicts import ArenaEvent, ArenaVerdict, resolve_robot
+from .verdicts import ArenaEvent, ArenaVerdict, EventLog, resolve_robot
 
 SAMPLE_PERIOD = 0.1  # s between the samples of a published reservation
 
@@ -83,7 +83,7 @@ class ArenaMember:
         self.next_attempt = math.inf
         self.next_publish = -math.inf
         self.dirty = True
-        self.events: list[ArenaEvent] = []
+        self.events = EventLog()  # the newest verdicts (bounded)
         self.delay_text = ''
         self.counters = {
             'plans': 0,
@@ -490,4 +490,5 @@ class ArenaMember:
     @property
     def status_text(self) -> str:
         """The newest verdict's text (the PlannerStatus text in the graph)."""
-        return self.events[-1].text if self.events else 'no goal yet'
+        last = self.events.last
+        return last.text if last is not None else 'no goal yet'

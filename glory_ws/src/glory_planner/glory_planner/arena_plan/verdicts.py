@@ -8,6 +8,8 @@ robots that are.
 
 from __future__ import annotations
 
+from collections import deque
+from collections.abc import Iterator
 from dataclasses import dataclass
 import enum
 
@@ -38,6 +40,39 @@ class ArenaEvent:
     verdict: ArenaVerdict
     text: str
     error: GoalError = GoalError.NONE
+
+
+class EventLog:
+    """A member's verdicts, the newest ``keep`` of them (a base station left running for days
+    does not grow); ``total`` counts every one appended, so a reader keeps its place by it
+    (``since``) whatever was dropped."""
+
+    def __init__(self, keep: int = 256) -> None:
+        self._kept: deque[ArenaEvent] = deque(maxlen=keep)
+        self.total = 0
+
+    def append(self, ev: ArenaEvent) -> None:
+        self._kept.append(ev)
+        self.total += 1
+
+    def since(self, index: int) -> list[ArenaEvent]:
+        """The events appended from the ``index``-th on (0 = the first ever) still kept."""
+        start = max(index, self.total - len(self._kept))
+        return list(self._kept)[start - (self.total - len(self._kept)) :]
+
+    @property
+    def last(self) -> ArenaEvent | None:
+        return self._kept[-1] if self._kept else None
+
+    def __iter__(self) -> Iterator[ArenaEvent]:
+        return iter(tuple(self._kept))
+
+    def __len__(self) -> int:
+        """How many are kept (at most ``keep``; ``total``: how many ever)."""
+        return len(self._kept)
+
+    def __getitem__(self, k: int) -> ArenaEvent:
+        return self._kept[k]
 
 
 class UnknownRobotError(ValueError):
