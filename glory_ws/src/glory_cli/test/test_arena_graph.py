@@ -273,9 +273,9 @@ def test_three_robots_rotate_then_a_planner_killed_then_the_camera_lost_in_locks
     rolls: robot 2 stops by its own stop sequence (the simulator is the robot) within 0.35 m
     and stays at rest, the simulator counts one command timeout for robot 2 alone (then it
     steps on without waiting for it), robots 1 and 3 reach their goals within 2 cm. 3: the
-    camera lost (the arena tracker frozen by SIGSTOP) while robots 1 and 3 cruise: every
+    camera lost (the arena tracker frozen by SIGSTOP) while robots 1 and 3 roll: every
     robot at rest, each within the stop capsule of its speed at the loss, no contact; the
-    simulator waits for the frozen tracker once (one tracker timeout), then steps on."""
+    simulator waits for the frozen tracker once or twice (tracker timeouts), then steps on."""
     robots = ROBOTS3
     t_wall0 = time.monotonic()
     odoms = {r: ros_node.collect(Odometry, f'/{r}/glory/sim/odom', 100) for r in robots}
@@ -374,7 +374,7 @@ def test_three_robots_rotate_then_a_planner_killed_then_the_camera_lost_in_locks
     assert f'bringup: robot2.planner (pid {pid}) ended: killed by signal SIGKILL' in graph.log()
 
     # 3: the camera lost (the arena tracker frozen, SIGSTOP: no pose of any robot) while
-    # robots 1 and 3 cruise: both stop by their planners' camera-loss brake, each inside the stop
+    # robots 1 and 3 roll: both stop by their planners' camera-loss brake, each inside the stop
     # capsule L of its speed at the loss (the proof's, glory_planner.arena_plan.bounds), robot
     # 2 stays at rest, no contact; the simulator waits for the frozen tracker once, then steps
     t_phase3 = time.monotonic()
@@ -387,9 +387,9 @@ def test_three_robots_rotate_then_a_planner_killed_then_the_camera_lost_in_locks
         res = _ros2(_goal_line(r, *goals3[r]), ros_env)
         assert res.returncode == 0, res.stderr
 
-    def both_rolling() -> bool:  # mid-route, at cruise (the arena's time law has no phase)
+    def both_rolling() -> bool:  # both on their way at once (their plans may start apart)
         return all(
-            np.hypot(*(_xy(odoms[r].messages[-1]) - here3[r])) >= 0.45 and speed(r) > 0.15
+            np.hypot(*(_xy(odoms[r].messages[-1]) - here3[r])) >= 0.3 and speed(r) > 0.08
             for r in finished
         )
 
@@ -431,7 +431,9 @@ def test_three_robots_rotate_then_a_planner_killed_then_the_camera_lost_in_locks
         assert stops[r] <= caps[r], f'{r}: {stops[r]:.3f} m > capsule {caps[r]:.3f} m'
     assert stops['robot2'] <= 0.02, stops
     assert closest3 >= KEPT and not _contacts(diags)
-    assert timeouts == 1, timeouts  # one wait for the frozen tracker, then stepped on
+    # one wait for the frozen tracker, two when the freeze fell between two robots' statuses
+    # of one frame (the one already in is waited for at the next); then it steps on
+    assert timeouts in (1, 2), timeouts
     alive()
 
 

@@ -126,25 +126,26 @@ class CommandQueue(Generic[Cmd]):
 class TrackerGate:
     """The newest tracker status stamp [s] and a wait for the one of a given frame.
 
-    ``absent``: its last wait timed out and no status came since (``seen_s`` = the newest
-    stamp then); frames are not waited for until one does (a killed tracker costs one
-    timeout, not one per frame: the planners' camera-loss stop runs at the simulation's pace).
+    ``absent``: its wait for the frame at ``missed_s`` timed out and no status of that frame
+    or a later one came since; frames are not waited for until one does (a killed or frozen
+    tracker costs one timeout, not one per frame: the planners' camera-loss stop runs at the
+    simulation's pace). A status of an older frame delivered late does not bring it back.
     """
 
     def __init__(self) -> None:
         self.stamp_s = -1.0
         self.absent = False
-        self.seen_s = -1.0
+        self.missed_s = -1.0
         self._event = threading.Event()
 
     def back(self) -> bool:
-        """An absent tracker sent a status since its timeout: waited for again (True)."""
-        if self.absent and self.stamp_s > self.seen_s:
+        """An absent tracker answered the frame it missed, or a later one: waited for again."""
+        if self.absent and self.stamp_s >= self.missed_s - 1e-6:
             self.absent = False
         return not self.absent
 
-    def timed_out(self) -> None:
-        self.absent, self.seen_s = True, self.stamp_s
+    def timed_out(self, frame_t: float) -> None:
+        self.absent, self.missed_s = True, frame_t
 
     def seen(self, stamp_s: float) -> None:
         self.stamp_s = max(self.stamp_s, stamp_s)
@@ -340,7 +341,7 @@ class Lockstep:
         if not late or self.stopping.is_set():
             return
         for m in late:
-            m.tracker.timed_out()
+            m.tracker.timed_out(t)
         self.counters.tracker_timeouts += 1
         now = time.monotonic()
         if now - self._last_tracker_warning > 5.0:

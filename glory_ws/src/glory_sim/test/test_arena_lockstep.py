@@ -263,19 +263,24 @@ def test_a_late_answer_is_stale_never_executed_at_a_later_step():
 def test_a_tracker_that_stops_answering_times_out_once_and_rejoins_when_it_answers():
     """A frame every step (camera 100 Hz at dt 0.01); the tracker answers the first 10 frames,
     then nothing (killed): one timeout for all three robots, then the frames run without
-    waiting for it (one timeout of wall time, not one per frame), and once it answers again it
-    is waited for again."""
+    waiting for it (one timeout of wall time, not one per frame; a late status of an older
+    frame does not bring it back), and once it answers again it is waited for again."""
     sim, warnings = _arena(camera_rate=100.0, timeout=0.3)
     planners = Planners(sim)
     steps: list = []
     loop: Lockstep | None = None
     state = {'frames': 0, 'dead': False}
 
+    stamps: list[float] = []
+
     def tracker(stamp: float) -> float:
         state['frames'] += 1
+        stamps.append(stamp)
         if state['frames'] <= 10 or not state['dead']:
             for m in loop.members:
                 m.tracker.seen(stamp)
+        elif state['frames'] == 14:  # a status older than the frame it missed (the 11th)
+            loop.members[2].tracker.seen(stamps[10] - 0.005)
         return stamp
 
     def until() -> bool:
