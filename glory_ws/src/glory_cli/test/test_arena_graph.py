@@ -412,7 +412,8 @@ def test_three_robots_rotate_then_a_planner_killed_then_the_camera_lost_in_locks
         )
         alive()
         stops = {r: float(np.hypot(*(_xy(odoms[r].messages[-1]) - at_loss[r][0]))) for r in robots}
-        caps = {r: _capsule(bounds, at_loss[r][1]) for r in robots}
+        # the stop capsule the separation proof reserves for that speed (docs/planner.md)
+        caps = {r: float(bounds.stop_length(at_loss[r][1])) for r in robots}
         closest3 = _closest_of(odoms, robots)
         wait_for(lambda: _tracker_waits(diags) > waits_before, 30, 0.2)
         timeouts = _tracker_waits(diags) - waits_before
@@ -440,9 +441,3 @@ def test_three_robots_rotate_then_a_planner_killed_then_the_camera_lost_in_locks
 def _tracker_waits(diags) -> int:
     """The arena simulator's count of tracker waits that timed out (-1 before any)."""
     return int(_sim_values(diags, 'arena').get('tracker_timeouts', -1))
-
-
-def _capsule(bounds: SeparationBounds, speed: float) -> float:
-    """The stop capsule of a robot rolling at ``speed`` (m/s): L with w = speed (m)."""
-    c = bounds.config
-    return speed * c.stop_reaction + speed * speed / (2.0 * c.stop_decel)
