@@ -163,3 +163,45 @@ def test_three_robots_each_pose_in_its_namespace_a_stranger_reported_bad_images_
     assert 'refused' in err.message
     _, v = last_diag(lambda st, v: int(v['frames_refused']) >= 2)
     assert int(v['frames_processed']) >= 9
+
+
+@pytest.mark.slow
+def test_the_camera_read_by_the_node_itself_source_of_image_files(start_node, ros_node, tmp_path):
+    """``source``: the arena tracker reads its frames itself (the arena-real profile's camera;
+    here an image glob of rendered frames, 10 Hz, exit at the end): every robot's pose within
+    5 mm of its truth in every frame, then the node exits 0 by itself."""
+    import cv2
+
+    rend = OverheadRenderer(CAM, ARENA4.appearances[0], RenderOptions(noise_std=3.0, seed=4))
+    rng = np.random.default_rng(3)
+    rots = {r: quat_wxyz_to_matrix(rng.normal(size=4)) for r in ROBOTS}
+    frames = 6
+    for k in range(frames):
+        c = _truth(k)
+        img = rend.render_balls([SceneBall(c[r], rots[r], ARENA4.appearance(r)) for r in ROBOTS])
+        cv2.imwrite(str(tmp_path / f'frame_{k:03d}.png'), img)
+    poses = {r: ros_node.collect(PoseStamped, f'/{r}/glory/pose') for r in ROBOTS}
+    status = {r: ros_node.collect(TrackerStatus, f'/{r}/glory/tracker/status') for r in ROBOTS}
+    proc = start_node(
+        NODE,
+        params={
+            'arena_robots': ROBOTS,
+            'source': str(tmp_path / '*.png'),
+            'source_rate': 10.0,
+            'diagnostics_period': 0.2,
+        },
+    )
+    proc.wait_log('arena tracker ready', 30)
+    assert "on images '" in proc.log(), proc.log()
+    wait_for(lambda: not proc.alive(), 60)
+    assert proc.popen.returncode == 0, proc.log()
+    assert f'ended after {frames} frames' in proc.log(), proc.log()
+    # the first frames may go before DDS matched this test's readers: those that came
+    for r in ROBOTS:
+        got = list(poses[r].messages)
+        assert got and len(status[r].messages) >= len(got), (r, len(got))
+        k0 = frames - len(got)
+        for k, msg in enumerate(got, start=k0):
+            p = msg.pose.position
+            err = float(np.hypot(p.x - _truth(k)[r][0], p.y - _truth(k)[r][1]))
+            assert err <= 0.005, (r, k, err)
