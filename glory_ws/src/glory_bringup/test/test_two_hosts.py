@@ -37,6 +37,9 @@ import signal
 import subprocess
 import time
 
+from glory_planner.stop_schedule import renewal_periods
+from glory_planner.stop_sequence import StopSequenceConfig
+from glory_radio.mcu_v2_options import McuV2Options
 from glory_testing import DomainLease, wait_for
 from glory_testing.netns import (
     INTRUDER,
@@ -322,10 +325,13 @@ def test_a_cut_on_the_commands_side_ends_in_the_robot_s_own_stop(station: BaseSt
             ran = False
     finally:
         os.kill(bridge, signal.SIGCONT)
-    # The robot runs a sequence computed 1.3 s ago or less (stop_max_age + watchdog_timeout),
-    # else it holds. A planner starved of CPU (the suite beside a second graph and other jobs:
-    # load 10 and more) can take longer per refresh (stop_sequence_compute_ms on its
-    # /diagnostics): then the hold is the designed answer, and the distance bound still holds.
+    # The robot runs a sequence computed at most stop_max_age + watchdog_timeout before its
+    # watchdog trips (watchdog_timeout after the cut), else it holds. The newest sequence on
+    # the robot at the cut is at most c + renewal_periods(c) x stop_sequence_period old (c: a
+    # computation's wall time; while one runs the planner's ticks are skipped): a planner
+    # starved of CPU (the suite beside a second graph and other jobs: load 10 and more) can
+    # exceed stop_max_age so (stop_sequence_compute_ms on its /diagnostics). Then the hold is
+    # the designed answer, and the distance bound below still holds.
     walls = [
         float(r['values']['stop_sequence_compute_ms'])
         for r in station.base.records('diag', t_cut - 3)
@@ -333,9 +339,16 @@ def test_a_cut_on_the_commands_side_ends_in_the_robot_s_own_stop(station: BaseSt
     ]
     if not ran:
         robot = [r for r in camera.records('diag') if r['name'] == 'glory_radio: mcu_emulator']
-        assert walls and min(walls[-2:]) > 1300.0, (
-            f"no stop run, though the planner's last refreshes before the cut took {walls} ms; "
-            f'the robot: {robot[-1]["values"]}'
+        config = StopSequenceConfig()
+        oldest = [
+            c / 1000.0 + renewal_periods(config, c / 1000.0) * config.stop_sequence_period
+            for c in walls[-2:]
+        ]
+        max_age = McuV2Options().stop_max_age
+        assert oldest and max(oldest) > max_age, (
+            f"no stop run, though the planner's last refreshes before the cut took {walls} ms "
+            f'(the newest sequence at most {max(oldest, default=0.0):.2f} s old, within the '
+            f"robot's stop_max_age {max_age} s); the robot: {robot[-1]['values']}"
         )
     stop = math.hypot(rest['x'] - before['x'], rest['y'] - before['y'])
     took = rest['t'] - before['t']
