@@ -1,9 +1,10 @@
 """Issue 26: two robots swap their places through the real arena graph, goals by ros2.
 
-`bringup.py arena --set robots=2` (the documented command: the arena simulator with one
-rendered camera for both balls, the arena tracker, one planner per robot under /robotK),
-then `ros2 topic pub --once /robotK/goal_pose ...` for each robot: robot1 to robot2's start
-and robot2 to robot1's, the straight paths head on. Ground truth from the simulator's
+`bringup.py arena-lockstep --set robots=2` (the arena simulator with one rendered camera for
+both balls, the arena tracker, one planner per robot under /robotK; in lockstep, since the
+real-time 2-robot graph takes both cores of this machine: ci22), then `ros2 topic pub --once
+/robotK/goal_pose ...` for each robot: robot1 to robot2's start and robot2 to robot1's, the
+straight paths head on. Ground truth from the simulator's
 /robotK/glory/sim/odom (both stamped by the one simulator step): each ball within 2 cm of
 its goal, the centres never closer than 2R + 2 cm = 0.60 m, no contact reported, and every
 tracked pose (/robotK/glory/pose, the arena tracker) nearest its own robot's true centre at
@@ -16,7 +17,7 @@ sent to it, its end where the truth put it.
 
 Three robots in lockstep (`bringup.py arena-lockstep --set robots=3`): a rotation, then a
 planner killed while its robot rolls (that robot at rest, the others finish), then the camera
-lost while two robots cruise (every robot at rest: issue 26 "camera lost"); it replaces the
+lost while two robots roll (every robot at rest: issue 26 "camera lost"); it replaces the
 two-robot real-time test of the killed planner (the 3-robot graph needs 1.7 of this
 machine's 2 cores in real time; in lockstep the run waits for every planner instead).
 """
@@ -104,7 +105,6 @@ def _closest(odoms: dict) -> float:
 
 
 @pytest.mark.slow
-@pytest.mark.realtime  # the arena planners plan inside their executors: CPU they get
 @pytest.mark.timeout(900)
 def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(
     start_node, ros_node, ros_env, tmp_path, request
@@ -113,8 +113,15 @@ def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(
     status = {r: ros_node.collect(PlannerStatus, f'/{r}/glory/planner/status', 10) for r in ROBOTS}
     diags = ros_node.collect(DiagnosticArray, '/diagnostics', 100)
     poses = {r: ros_node.collect(PoseStamped, f'/{r}/glory/pose', 100) for r in ROBOTS}
+    # in lockstep: in real time the 2-robot graph takes both cores of this machine, and its
+    # SCHED_RR nodes then starve this test's own reader and the recorder (ci22: both robots
+    # at their goals by their planners, the test's odometry never caught up in 600 s)
     graph = start_node(
-        script_path('glory_bringup', 'bringup.py'), 'arena', '--set', 'robots=2', name='arena'
+        script_path('glory_bringup', 'bringup.py'),
+        'arena-lockstep',
+        '--set',
+        'robots=2',
+        name='arena',
     )
 
     def alive() -> None:
