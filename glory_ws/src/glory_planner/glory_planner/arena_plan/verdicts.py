@@ -57,8 +57,8 @@ class EventLog:
 
     def since(self, index: int) -> list[ArenaEvent]:
         """The events appended from the ``index``-th on (0 = the first ever) still kept."""
-        start = max(index, self.total - len(self._kept))
-        return list(self._kept)[start - (self.total - len(self._kept)) :]
+        first_kept = self.total - len(self._kept)  # the index of the oldest one kept
+        return list(self._kept)[max(index - first_kept, 0) :]
 
     @property
     def last(self) -> ArenaEvent | None:
