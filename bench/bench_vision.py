@@ -95,11 +95,17 @@ def main() -> None:
         for k, img in enumerate(frames[1:], start=1):
             ts = []
             for _ in range(args.repeat):
-                x, P, st, stamp, Rm = tr.kf.x.copy(), tr.kf.P.copy(), tr.state, tr._stamp, tr._R
+                x, P, st, stamp, Rm = (
+                    tr.kf.x.copy(),
+                    tr.kf.P.copy(),
+                    tr.state,
+                    tr._stamp,
+                    tr._orient.rotation,
+                )
                 t0 = time.perf_counter()
                 res = tr.process(img, k * dt)
                 ts.append(time.perf_counter() - t0)
-                tr.kf.x, tr.kf.P, tr.state, tr._stamp, tr._R = x, P, st, stamp, Rm
+                tr.kf.x, tr.kf.P, tr.state, tr._stamp, tr._orient.rotation = x, P, st, stamp, Rm
             tr.process(img, k * dt)
             assert res.state == TrackState.TRACKING
             tracked.append(min(ts))

@@ -74,26 +74,34 @@ def crossing_paths(
     return out
 
 
+def truth_rotations(centres: np.ndarray, seed: int = 0) -> np.ndarray:
+    """(n_frames, n_balls, 3, 3) rotations body -> map of balls rolling without slip along
+    ``centres`` (n_frames, n_balls, 2) from a seeded random orientation (:func:`render_run`'s)."""
+    rng = np.random.default_rng(seed + 1000)
+    n_frames, n_balls = centres.shape[:2]
+    out = np.zeros((n_frames, n_balls, 3, 3))
+    out[0] = [_random_rotation(rng) for _ in range(n_balls)]
+    for f in range(1, n_frames):
+        for k in range(n_balls):
+            out[f, k] = rolling_rotation(centres[f, k] - centres[f - 1, k], R) @ out[f - 1, k]
+    return out
+
+
 def render_run(
     renderer: OverheadRenderer, appearances: list[Any], centres: np.ndarray, seed: int = 0
 ) -> list[np.ndarray]:
     """Frames of ``centres`` (n_frames, n_balls, 2): ball k with ``appearances[k]``, rolling
-    without slip from a seeded random orientation."""
-    rng = np.random.default_rng(seed + 1000)
-    rots = [_random_rotation(rng) for _ in range(centres.shape[1])]
-    frames = []
-    for f in range(centres.shape[0]):
-        if f > 0:
-            rots = [
-                rolling_rotation(centres[f, k] - centres[f - 1, k], R) @ rots[k]
+    without slip from a seeded random orientation (:func:`truth_rotations`)."""
+    rots = truth_rotations(centres, seed)
+    return [
+        renderer.render_balls(
+            [
+                SceneBall((*centres[f, k], R), rots[f, k], appearances[k])
                 for k in range(centres.shape[1])
             ]
-        balls = [
-            SceneBall((*centres[f, k], R), rots[k], appearances[k])
-            for k in range(centres.shape[1])
-        ]
-        frames.append(renderer.render_balls(balls))
-    return frames
+        )
+        for f in range(centres.shape[0])
+    ]
 
 
 @dataclass(frozen=True)

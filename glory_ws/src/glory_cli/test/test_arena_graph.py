@@ -8,7 +8,9 @@ straight paths head on. Ground truth from the simulator's
 /robotK/glory/sim/odom (both stamped by the one simulator step): each ball within 2 cm of
 its goal, the centres never closer than 2R + 2 cm = 0.60 m, no contact reported, and every
 tracked pose (/robotK/glory/pose, the arena tracker) nearest its own robot's true centre at
-the same stamp (identities never swap, issue 26) and within 2 cm of it. Then the bad
+the same stamp (identities never swap, issue 26) and within 2 cm of it; each robot's pose
+orientation, where its tracker status says `orientation full`, within 5 deg of its true
+rotation (its own stripes, the symmetry resolved by its planner's prior). Then the bad
 inputs: a goal on the other robot's position (refused or delayed with the reason, nothing
 moves), a goal for a robot the arena does not have (nobody takes it, nothing moves). The
 whole run is one bag (`mission.py record BAG --robots 2`: every robot's mission topics),
@@ -35,7 +37,8 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from glory_msgs.msg import PlannerStatus
+from glory_common.rotations import quat_xyzw_to_matrix, rotation_angle
+from glory_msgs.msg import PlannerStatus, TrackerStatus
 from glory_planner.arena_plan.bounds import ArenaPlanConfig, SeparationBounds
 from glory_sim.model import make_params
 from glory_testing import script_path, wait_for
@@ -95,6 +98,44 @@ def _identities(odoms: dict, poses: dict) -> tuple[int, int, float]:
     return compared, swaps, worst
 
 
+def _orientations(odoms: dict, poses: dict, tracker: dict) -> dict[str, dict[str, float]]:
+    """Per robot its tracked poses against the truth of the same stamp, by the orientation
+    its tracker status of that stamp names: ``full`` (resolved: the rotation itself, its
+    angle to the truth), ``unresolved`` (up to the stripes' symmetry), ``yaw`` (yaw only) and
+    ``unknown``; ``median``/``p95``/``max``: the angles of the ``full`` ones, deg (the arena
+    tracker's fit of that robot's stripes, resolved by that robot's planner's prior)."""
+    out = {}
+    for r in ROBOTS:
+        truth = {_stamp(m): m.pose.pose.orientation for m in list(odoms[r].messages)}
+        text = {_stamp(m): m.text for m in list(tracker[r].messages)}
+        angles, kinds = [], {'full': 0, 'unresolved': 0, 'yaw': 0, 'unknown': 0}
+        for msg in list(poses[r].messages):
+            t = _stamp(msg)
+            q, said = truth.get(t), text.get(t)
+            if q is None or said is None:
+                continue
+            if said.endswith('orientation full'):
+                kinds['full'] += 1
+                o = msg.pose.orientation
+                got = quat_xyzw_to_matrix((o.x, o.y, o.z, o.w))
+                want = quat_xyzw_to_matrix((q.x, q.y, q.z, q.w))
+                angles.append(np.degrees(rotation_angle(got, want)))
+            elif said.endswith('(stripe symmetry unresolved)'):
+                kinds['unresolved'] += 1
+            elif said.endswith('orientation yaw only'):
+                kinds['yaw'] += 1
+            else:
+                kinds['unknown'] += 1
+        a = np.array(angles) if angles else np.array([np.nan])
+        out[r] = {
+            **kinds,
+            'median': round(float(np.median(a)), 2),
+            'p95': round(float(np.percentile(a, 95)), 2),
+            'max': round(float(a.max()), 2),
+        }
+    return out
+
+
 def _closest(odoms: dict) -> float:
     """The smallest centre distance over the steps both robots' odometry holds (m)."""
     a = {_stamp(m): _xy(m) for m in list(odoms['robot1'].messages)}
@@ -113,6 +154,9 @@ def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(
     status = {r: ros_node.collect(PlannerStatus, f'/{r}/glory/planner/status', 10) for r in ROBOTS}
     diags = ros_node.collect(DiagnosticArray, '/diagnostics', 100)
     poses = {r: ros_node.collect(PoseStamped, f'/{r}/glory/pose', 100) for r in ROBOTS}
+    tracker = {
+        r: ros_node.collect(TrackerStatus, f'/{r}/glory/tracker/status', 100) for r in ROBOTS
+    }
     # in lockstep: in real time the 2-robot graph takes both cores of this machine, and its
     # SCHED_RR nodes then starve this test's own reader and the recorder (ci22: both robots
     # at their goals by their planners, the test's odometry never caught up in 600 s)
@@ -171,6 +215,12 @@ def test_two_robots_swap_by_ros2_topic_pub_and_never_touch(
         f'identities: {compared} tracked poses, {swaps} nearer the other ball, worst {worst:.4f} m'
     )
     assert compared > 500 and swaps == 0 and worst <= 0.02, (compared, swaps, worst)
+    orient = _orientations(odoms, poses, tracker)
+    print(f'orientations (poses by their status; angles of the full ones, deg): {orient}')
+    for r, o in orient.items():  # measured: full 531 and 675 of ~955, 0 unresolved, max 1.7
+        n = o['full'] + o['unresolved'] + o['yaw'] + o['unknown']
+        assert n > 500 and o['full'] >= 0.25 * n and o['unresolved'] <= 0.05 * n, (r, o)
+        assert o['max'] < 5.0, (r, o)  # the rotation itself: resolved by its planner's prior
     texts = {r: status[r].messages[-1].text for r in ROBOTS}
     print(f'arena swap: closest approach {closest:.3f} m; contacts {len(contacts)}; {texts}')
     assert not contacts, contacts

@@ -1,16 +1,24 @@
 """The arena tracker on rendered frames (issue 26): every ball found in one frame and given to
-its robot by appearance and motion, never to another; decoys and unknown balls reported."""
+its robot by appearance and motion, never to another; decoys and unknown balls reported; each
+robot's orientation from its own stripes."""
 
 from dataclasses import FrozenInstanceError, replace
 import math
 
-from glory_common.rotations import quat_wxyz_to_matrix
+from glory_common.rotations import quat_wxyz_to_matrix, rotation_angle
 from glory_sim.render import OverheadRenderer, RenderOptions, SceneBall
-from glory_testing.arena_runs import NEAR_GAP, crossing_paths, render_run, score_run
+from glory_testing.arena_runs import (
+    NEAR_GAP,
+    crossing_paths,
+    render_run,
+    score_run,
+    truth_rotations,
+)
 from glory_vision.arena_balls import load_arena_balls
 from glory_vision.arena_tracker import AppearanceVerdict, ArenaTracker, ArenaTrackerOptions
 from glory_vision.camera import load_camera
 from glory_vision.detect import ImageFrameError
+from glory_vision.orientation import snap_to_reference
 from glory_vision.tracker import TrackState
 import numpy as np
 import pytest
@@ -263,3 +271,38 @@ def test_full_search_only_when_needed_a_new_ball_reported_within_the_period(peri
     else:
         assert first_seen == 12
         assert tracker.full_searches == 26
+
+
+def test_each_robot_s_orientation_from_its_own_stripes_resolved_by_its_prior():
+    """Three robots rolling on crossing paths (2R + 5 cm at the closest): each robot's
+    rotation fitted to its own stripe colour's pixels, by the one-ball tracker's rules. With
+    its planner's prior (the truth at frame 0) the stripes' 8-fold symmetry is resolved and
+    stays resolved by continuity: the rotation itself is right; without a prior it is right up
+    to the symmetry and said to be unresolved."""
+    c = crossing_paths(1, n_frames=60, n_balls=3)
+    truth = truth_rotations(c, 1)
+    frames = render_run(OverheadRenderer(CAM, THREE[0], MILD), THREE, c, 1)
+    least = ArenaTrackerOptions().tracker.stripes.min_confidence
+    for prior in (True, False):
+        tracker = ArenaTracker(CAM, ARENA)
+        group = tracker._tracks[0].orient.group
+        if prior:
+            for k in range(3):
+                tracker.set_orientation_prior(k, truth[0, k])
+        full, worst = [0, 0, 0], [0.0, 0.0, 0.0]
+        for f, img in enumerate(frames):
+            for k, rob in enumerate(tracker.process(img, f * DT).robots):
+                if rob.orientation_confidence < least:
+                    continue
+                full[k] += 1
+                assert rob.orientation_resolved == prior, (f, k)
+                if prior:
+                    angle = rotation_angle(rob.orientation, truth[f, k])
+                else:
+                    angle = snap_to_reference(rob.orientation, truth[f, k], group)[1]
+                worst[k] = max(worst[k], math.degrees(angle))
+        print(f'prior {prior}: confident frames {full} of 60, worst {np.round(worst, 2)} deg')
+        assert min(full) >= 50, full  # measured: 56 to 60 of 60
+        assert max(worst) < 3.0, worst  # measured: 1.05 deg at most
+    with pytest.raises(ValueError, match='rotation'):
+        tracker.set_orientation_prior(0, np.zeros((3, 3)))

@@ -1,18 +1,27 @@
 """arena_tracker_node.py as a real process (issue 26): rendered frames of three robots' balls
-in over real DDS, each robot's pose and status out in its own namespace; a ball of no robot
-reported on /diagnostics and given to none; bad images refused in one line, the node lives."""
+in over real DDS, each robot's pose (its position and its own stripes' orientation, resolved by
+its planner's prior) and status out in its own namespace; a ball of no robot reported on
+/diagnostics and given to none; bad images and a bad prior refused in one line, the node
+lives."""
 
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
-from glory_common.rotations import quat_wxyz_to_matrix
+from geometry_msgs.msg import PoseStamped, QuaternionStamped
+from glory_common.rotations import (
+    matrix_to_quat_xyzw,
+    quat_wxyz_to_matrix,
+    quat_xyzw_to_matrix,
+    rolling_rotation,
+    rotation_angle,
+)
 from glory_msgs.msg import TrackerStatus
 from glory_sim.render import OverheadRenderer, RenderOptions, SceneBall
 from glory_testing import wait_for
 from glory_vision.arena_balls import load_arena_balls
 from glory_vision.camera import load_camera
 from glory_vision.imageconv import bgr_to_fields
+from glory_vision.orientation import snap_to_reference, symmetry_group
 import numpy as np
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -94,41 +103,80 @@ def test_three_robots_each_pose_in_its_namespace_a_stranger_reported_bad_images_
         raise TimeoutError(f'no status of every robot for the frame stamped {key}')
 
     rend = OverheadRenderer(CAM, ARENA4.appearances[0], RenderOptions(noise_std=3.0, seed=2))
-    rng = np.random.default_rng(1)
-    rots = {r: quat_wxyz_to_matrix(rng.normal(size=4)) for r in [*ROBOTS, 'robot4']}
-    truth, confidences, errors = {}, [], []
+    rng = np.random.default_rng(11)  # every ball shows both its stripes (not a yaw only)
+    rots0 = {r: quat_wxyz_to_matrix(rng.normal(size=4)) for r in [*ROBOTS, 'robot4']}
+
+    def rots(k: int) -> dict[str, np.ndarray]:
+        """Frame k's rotations body -> map: each ball rolled without slip from frame 0."""
+        c0, c = _truth(0), _truth(k)
+        return {r: rolling_rotation((c[r] - c0[r])[:2], R) @ rots0[r] for r in ROBOTS}
+
+    # robot2's planner gives its model orientation (the truth here): robot2's symmetry resolved
+    prior_pub = ros_node.node.create_publisher(
+        QuaternionStamped, '/robot2/glory/tracker/orientation_prior', 10
+    )
+    wait_for(lambda: prior_pub.get_subscription_count() > 0, 20)
+    prior = QuaternionStamped()
+    prior.header.frame_id = 'map'
+    q = prior.quaternion
+    q.x, q.y, q.z, q.w = (float(v) for v in matrix_to_quat_xyzw(rots0['robot2']))
+    prior_pub.publish(prior)
+    bad = QuaternionStamped()  # all zeros: no rotation; robot3's prior refused, never used
+    bad.quaternion.w = 0.0  # (the message's default is the identity)
+    bad_pub = ros_node.node.create_publisher(
+        QuaternionStamped, '/robot3/glory/tracker/orientation_prior', 10
+    )
+    wait_for(lambda: bad_pub.get_subscription_count() > 0, 20)
+    bad_pub.publish(bad)
+    wait_for(lambda: 'robot3: orientation prior refused' in proc.log(), 10)
+    truth, confidences, errors, full = {}, [], [], {r: 0 for r in ROBOTS}
     for k in range(8):
         c = _truth(k)
-        balls = [SceneBall(c[r], rots[r], ARENA4.appearance(r)) for r in ROBOTS]
-        balls.append(SceneBall((*STRANGER, R), rots['robot4'], ARENA4.appearance('robot4')))
+        balls = [SceneBall(c[r], rots(k)[r], ARENA4.appearance(r)) for r in ROBOTS]
+        balls.append(SceneBall((*STRANGER, R), rots0['robot4'], ARENA4.appearance('robot4')))
         msg = _image(rend.render_balls(balls), k)
-        truth[_key(msg)] = c
+        truth[_key(msg)] = c, rots(k)
         for r, st in send(msg).items():
             assert st.state == TrackerStatus.TRACKING, (k, r, st.text)
             assert st.confidence >= MIN_POSE_CONFIDENCE, (k, r, st.confidence)
             confidences.append(st.confidence)
-            assert st.orientation_confidence == 0.0
             assert st.text.startswith(f'{r} TRACKING by appearance'), st.text
-            assert st.text.endswith('orientation unknown'), st.text
+            if st.orientation_confidence >= 0.4:  # stripes.min_confidence: the full rotation
+                full[r] += 1
+                resolved = '(stripe symmetry unresolved)' not in st.text
+                assert resolved == (r == 'robot2'), st.text  # robot2 alone had a prior
             assert st.header.frame_id == 'map'
+    assert min(full.values()) >= 6, full  # measured: 8 of 8 each
+    group = symmetry_group(ARENA4.appearances[0].stripe_normals)
+    angles = {r: [] for r in ROBOTS}
     for r in ROBOTS:
         got = poses[r].wait(8, 10)
         assert len(got) == 8
         for p in got:
-            c = truth[_key(p)][r]  # stamped with its image's stamp
+            c, rot = truth[_key(p)]  # stamped with its image's stamp
+            c, rot = c[r], rot[r]
             assert p.header.frame_id == 'map'
             err = np.hypot(p.pose.position.x - c[0], p.pose.position.y - c[1])
             assert err < 0.004, (r, err)  # measured: 1.8 mm at most (the yellow ball)
             errors.append(err)
             assert p.pose.position.z == pytest.approx(R)
             o = p.pose.orientation
-            assert (o.x, o.y, o.z, o.w) == (0.0, 0.0, 0.0, 1.0)  # positions only
+            got_rot = quat_xyzw_to_matrix((o.x, o.y, o.z, o.w))
+            if r == 'robot2':  # resolved: the rotation itself
+                angles[r].append(np.degrees(rotation_angle(got_rot, rot)))
+            elif (o.x, o.y, o.z, o.w) != (0.0, 0.0, 0.0, 1.0):  # up to the stripes' symmetry
+                angles[r].append(np.degrees(snap_to_reference(got_rot, rot, group)[1]))
             assert np.hypot(p.pose.position.x - STRANGER[0], p.pose.position.y - STRANGER[1]) > 0.5
     assert not root_poses.messages
+    worst = {r: max(a) for r, a in angles.items()}
     print(
         f'24 poses: error max {1e3 * max(errors):.2f} mm; status confidence min '
-        f'{min(confidences):.2f}'
+        f'{min(confidences):.2f}; orientations {[len(a) for a in angles.values()]}, worst '
+        f'{ {r: round(w, 2) for r, w in worst.items()} } deg'
     )
+    assert all(len(a) >= 6 for a in angles.values()), angles
+    assert max(worst.values()) < 3.0, worst
+    assert proc.log().count('orientation prior refused') == 1  # once, and the node lives
 
     def last_diag(pred):
         def found():
@@ -149,7 +197,7 @@ def test_three_robots_each_pose_in_its_namespace_a_stranger_reported_bad_images_
 
     # Bad images: a mono image and one of the wrong size are refused, one line each
     c = _truth(8)
-    img = rend.render_balls([SceneBall(c[r], rots[r], ARENA4.appearance(r)) for r in ROBOTS])
+    img = rend.render_balls([SceneBall(c[r], rots(8)[r], ARENA4.appearance(r)) for r in ROBOTS])
     for st in send(_image(img, 8, 'mono8')).values():
         assert 'image refused' in st.text and 'mono8' in st.text and '\n' not in st.text
     small = _image(np.zeros((480, 640, 3), np.uint8), 9)

@@ -24,6 +24,7 @@
     stripe_min_chroma: 25.0       # a stripe pixel is at least this far from grey [grey levels]
     shell_hue_gap_deg: 40.0       # a stripe pixel's hue this far from the shell's at least [deg]
     disc_inset_px: 3.0            # the disc's pixels are this far inside the silhouette [px]
+    stripe_hue_window_deg: 24.0   # orientation fit: pixels this near the stripe hue [deg]
     full_search_period: 10        # the whole frame searched every this many frames [frames]
     # the Kalman filter and the search (TrackerOptions)
     meas_sigma: 0.0015            # standard deviation of one position measurement [m]
@@ -64,3 +65,16 @@
     detect.min_edge_fraction: 0.5  # outline fraction that must show a clear edge
     detect.bridge_hues: true      # count the purple hues between blue and red
     detect.min_confidence: 0.3    # detections with a lower shape confidence are not reported
+    # stripe orientation (StripeOptions, the one-ball tracker's): each robot from its own stripes
+    stripes.enabled: true         # estimate the orientation from the stripes at all
+    stripes.max_points: 150       # stripe pixels used at most per frame
+    stripes.min_points: 25        # fewer usable stripe points than this: no estimate
+    stripes.max_incidence_deg: 72.0  # drop points seen at a larger incidence [deg]
+    stripes.inlier_factor: 1.8    # on a stripe: within this many half widths
+    stripes.ransac_pairs: 96      # RANSAC hypotheses for the first circle
+    stripes.ransac_points: 48     # RANSAC hypotheses for the second circle
+    stripes.icp_iterations: 4     # refinement iterations
+    stripes.min_circle_points: 12 # support needed to call a stripe visible
+    stripes.max_reference_deg: 40.0  # refit from scratch beyond this from the reference [deg]
+    stripes.min_confidence: 0.4   # below this the orientation is reported as yaw only or not known
+    stripes.seed: 1               # seed of the RANSAC sampling

@@ -36,6 +36,11 @@ Per frame (:meth:`ArenaTracker.process`):
    :attr:`ArenaResult.unidentified`, never given.
 4. **States** per robot as the one-ball tracker's: TRACKING (measured), COASTING (at most
    ``max_coast_frames`` without), LOST.
+5. **Orientation** per robot from its own stripes (the silhouette's pixels of its stripe
+   colour's HSV hue, within ``stripe_hue_window_deg``), by the one-ball tracker's fit and rules
+   (:class:`~glory_vision.orientation_track.OrientationTrack`): its planner's prior
+   (:meth:`ArenaTracker.set_orientation_prior`) resolves the stripes' symmetry; forgotten when
+   the robot is LOST or its track restarts on a re-identified ball.
 
 Units: m, m/s, s, degrees for hues. No ROS imports. Over 500 lines because the appearance
 verdict, the assignment and the tracks are one decision (each rule above refers to the
@@ -52,10 +57,13 @@ from typing import Any
 
 import cv2
 from glory_common.params import setting, validate_fields
+from glory_common.rotations import matrix_yaw
 import numpy as np
 
 from .arena_balls import ArenaBalls, hue_deg, hue_distance_deg
 from .detect import BallDetector, Detection, DetectOptions
+from .orientation import stripe_points
+from .orientation_track import OrientationTrack
 from .tracker import ConstantVelocityKalman, TrackerOptions, TrackState
 
 __all__ = [
@@ -71,6 +79,7 @@ __all__ = [
 
 CLIPPED = 250  # grey level from which a channel is clipped (a highlight: its hue is not paint)
 _KERNEL3 = np.ones((3, 3), np.uint8)
+_KERNEL5 = np.ones((5, 5), np.uint8)
 # px: the silhouette closed at full resolution (a yellow stripe's edges, blended with the blue
 # shell, are nearly grey and would cut it); 4 px gaps bridged, two balls 5 cm apart are 9 px+
 CLOSE_PX = 5
@@ -140,6 +149,14 @@ class ArenaTrackerOptions:
     disc_inset_px: float = setting(
         3.0, "the disc's pixels are this far inside the silhouette", unit='px', min=0.0
     )
+    stripe_hue_window_deg: float = setting(
+        24.0,
+        "the robot's stripe orientation is fitted to the silhouette's pixels (2 px inside) "
+        "whose HSV hue is within this of its stripe colour's",
+        unit='deg',
+        min=2.0,
+        max=90.0,
+    )
     full_search_period: int = setting(
         10,
         'while every robot is found in its predicted box, the whole frame is searched (for '
@@ -185,6 +202,10 @@ class RobotTrack:
             identified it; halves per coasting frame; 0 when LOST).
         identified_by: 'appearance', 'motion' or '' (no detection this frame).
         detection: this frame's detection or None; appearance: its DiscAppearance or None.
+        orientation: (3, 3) rotation body -> map from its stripes (the one-ball tracker's
+            fit, :class:`~glory_vision.orientation_track.OrientationTrack`), None when not
+            known; orientation_confidence: 0..1; orientation_resolved: the stripes' 8-fold
+            symmetry resolved (by the planner's prior, then by continuity).
     """
 
     name: str
@@ -195,6 +216,14 @@ class RobotTrack:
     identified_by: str = ''
     detection: Detection | None = field(default=None, repr=False)
     appearance: DiscAppearance | None = None
+    orientation: np.ndarray | None = field(default=None, repr=False)
+    orientation_confidence: float = 0.0
+    orientation_resolved: bool = False
+
+    @property
+    def yaw(self) -> float | None:
+        """The yaw of :attr:`orientation`, rad (None when not known)."""
+        return matrix_yaw(self.orientation) if self.orientation is not None else None
 
 
 @dataclass(frozen=True)
@@ -298,8 +327,9 @@ def _verdict(
 class _Track:
     """One robot's filter and state between frames."""
 
-    def __init__(self, opt: TrackerOptions) -> None:
+    def __init__(self, opt: TrackerOptions, ball: Any) -> None:
         self.kf = ConstantVelocityKalman(opt.meas_sigma, opt.accel_sigma)
+        self.orient = OrientationTrack(ball)  # the robot's stripes
         self.state = TrackState.LOST
         self.misses = 0
         self.confidence = 0.0
@@ -370,9 +400,14 @@ class ArenaTracker:
             for a in arena.appearances
         ]
         self._stripe_hues = np.array([float(hue_deg(a.stripe_bgr)) for a in arena.appearances])
+        self._stripe_hsv_hues = [  # OpenCV's HSV hue (0..179) of each robot's stripe colour
+            int(cv2.cvtColor(np.uint8([[a.stripe_bgr]]), cv2.COLOR_BGR2HSV)[0, 0, 0])
+            for a in arena.appearances
+        ]
         self._shell_hue = float(hue_deg(ball.shell_bgr))
-        self._tracks = [_Track(self.options.tracker) for _ in arena.names]
+        self._tracks = [_Track(self.options.tracker, a) for a in arena.appearances]
         self._focal = float(math.sqrt(camera.K[0, 0] * camera.K[1, 1]))
+        self._origin = np.asarray(camera.position, dtype=float).reshape(3)  # m, map
         self._stamp: float | None = None
         self._strays: list[np.ndarray] = []  # centres of the last frame's unidentified balls
         self._since_full = 0  # frames since the last full search
@@ -382,8 +417,15 @@ class ArenaTracker:
         """Forget every track."""
         for t in self._tracks:
             t.state, t.misses, t.confidence = TrackState.LOST, 0, 0.0
+            t.orient.forget()
         self._stamp = None
         self._strays = []
+
+    def set_orientation_prior(self, robot: int, rotation: Any) -> None:
+        """Give robot ``robot``'s (0-based) orientation from outside (its planner's model),
+        body -> map: its next stripe fit is snapped to the symmetric solution nearest it.
+        ValueError when not a finite rotation matrix; IndexError for no such robot."""
+        self._tracks[robot].orient.set_prior(rotation)
 
     def appearance_of(self, frame: np.ndarray, det: Detection) -> DiscAppearance:
         """The stripes of detection ``det``'s disc in ``frame``."""
@@ -429,6 +471,7 @@ class ArenaTracker:
                 restart = t.state == TrackState.LOST or how == 'restart'
                 if restart:
                     t.kf.init(det.center, topt.init_vel_sigma)
+                    t.orient.forget()  # a ball (re-)identified: its orientation from scratch
                 else:
                     t.kf.update(det.center)
                 t.state, t.misses = TrackState.TRACKING, 0
@@ -439,7 +482,12 @@ class ArenaTracker:
                     t.state, t.confidence = TrackState.LOST, 0.0
                 else:
                     t.state, t.confidence = TrackState.COASTING, t.confidence * 0.5
-            robots.append(self._robot_track(i, t, det, looks[j] if j is not None else None, how))
+            look = looks[j] if j is not None else None
+            if t.state == TrackState.LOST:
+                t.orient.forget()
+            else:
+                self._update_orientation(i, t, det, dt)
+            robots.append(self._robot_track(i, t, det, look, how))
         unidentified = tuple(
             UnidentifiedBall(d.center.copy(), _reason(looks[j]), looks[j], d)
             for j, d in enumerate(dets)
@@ -527,6 +575,43 @@ class ArenaTracker:
             return det
         return again
 
+    def _update_orientation(self, i: int, t: _Track, det: Detection | None, dt: float) -> None:
+        """Robot ``i``'s stripe orientation this frame: fitted to its stripe pixels
+        (:meth:`_stripe_vectors`), carried with its rolling without a detection (the one-ball
+        tracker's rules, :class:`OrientationTrack`)."""
+        sopt = self.options.tracker.stripes
+        pos = np.array([t.kf.x[0], t.kf.x[1], self.radius])
+        vectors = None
+        if sopt.enabled and det is not None and det.roi is not None:
+            vectors = self._stripe_vectors(i, det)
+        t.orient.update(vectors, t.kf.velocity, dt, self._origin - pos, sopt)
+
+    def _stripe_vectors(self, i: int, det: Detection) -> np.ndarray:
+        """Unit vectors (N, 3) from the centre to robot ``i``'s stripe points: the
+        silhouette's pixels 2 px inside (its edge mixes with the floor) whose HSV hue is
+        within ``stripe_hue_window_deg`` of the robot's stripe colour (the one-ball tracker's
+        red test, per robot; HSV so that the shaded side's dark stripe pixels count), at most
+        ``stripes.max_points`` (evenly subsampled)."""
+        roi = det.roi
+        sopt = self.options.tracker.stripes
+        inner = cv2.erode(roi.ball, _KERNEL5)
+        hue = cv2.extractChannel(roi.hsv, 0)
+        h0, w = self._stripe_hsv_hues[i], self.options.stripe_hue_window_deg / 2.0  # cv: deg/2
+        lo, hi = h0 - w, h0 + w
+        near = cv2.inRange(hue, max(lo, 0.0), min(hi, 179.0))
+        if lo < 0.0:  # the hue wraps at red
+            near = cv2.bitwise_or(near, cv2.inRange(hue, 180.0 + lo, 179.0))
+        if hi > 179.0:
+            near = cv2.bitwise_or(near, cv2.inRange(hue, 0.0, hi - 180.0))
+        nz = cv2.findNonZero(cv2.bitwise_and(inner, near))
+        if nz is None:
+            return np.zeros((0, 3))
+        nz = nz.reshape(-1, 2)
+        if nz.shape[0] > sopt.max_points:
+            nz = nz[(np.arange(sopt.max_points) * (nz.shape[0] / sopt.max_points)).astype(int)]
+        px = (nz + np.array([roi.x0, roi.y0])).astype(float)
+        return stripe_points(px, self.camera, det.center, self.radius, sopt.max_incidence_deg)
+
     def _robot_track(
         self, i: int, t: _Track, det: Detection | None, look: DiscAppearance | None, how: str
     ) -> RobotTrack:
@@ -535,7 +620,20 @@ class ArenaTracker:
             return RobotTrack(name, TrackState.LOST, None, None, 0.0)
         pos = np.array([t.kf.x[0], t.kf.x[1], self.radius])
         by = '' if det is None else ('motion' if how == 'motion' else 'appearance')
-        return RobotTrack(name, t.state, pos, t.kf.velocity, float(t.confidence), by, det, look)
+        o = t.orient
+        return RobotTrack(
+            name,
+            t.state,
+            pos,
+            t.kf.velocity,
+            float(t.confidence),
+            by,
+            det,
+            look,
+            o.orientation,
+            float(o.confidence),
+            o.is_resolved,
+        )
 
     def _allowed(
         self, dets: list[Detection], looks: list[DiscAppearance]

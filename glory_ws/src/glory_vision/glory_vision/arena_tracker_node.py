@@ -7,10 +7,10 @@ Input: the shared ``/camera/image_raw`` (sensor_msgs/Image; sensor-data QoS, or 
 robot or to none. Output, for each robot K of ``arena_robots``:
 
 - ``/robotK/glory/pose`` (geometry_msgs/PoseStamped, frame ``map``, stamp = the image's,
-  the ball's centre with z = R; nothing while LOST). Positions only: the orientation is the
-  identity and TrackerStatus.orientation_confidence is 0 (text "orientation unknown"), so a
-  planner uses the position, never the rotation (the one-ball tracker's pose without
-  stripes says the same);
+  the ball's centre with z = R; nothing while LOST), its orientation by the one-ball
+  tracker's rules: the robot's stripe orientation (fitted to its disc's stripe pixels) when
+  its confidence reaches ``stripes.min_confidence``, else yaw only, else the identity
+  (TrackerStatus.orientation_confidence and its text say which);
 - ``/robotK/glory/tracker/status`` (glory_msgs/TrackerStatus, the same stamp): one per frame
   processed and one per frame refused; state TRACKING / COASTING / LOST, confidence (the
   detection's shape confidence, halved when only motion identified the ball, halved per
@@ -18,6 +18,9 @@ robot or to none. Output, for each robot K of ``arena_robots``:
 
 A ball no robot takes (no stripes, a hue of no robot, ambiguous outside exactly one gate) is
 given to none: counted, and reported on ``/diagnostics`` (WARN, the count and the reasons).
+Input per robot: ``/robotK/glory/tracker/orientation_prior`` (geometry_msgs/QuaternionStamped,
+body -> map: its planner's model), which resolves the stripes' 8-fold symmetry; a prior that is
+no rotation is refused (logged once), never used.
 No namespace: the node builds the per-robot names itself
 (``glory_common.arena_names.robot_topic``).
 Parameters: ``glory_vision.arena_tracker_params.PARAMS`` (``--help``), all read-only.
@@ -30,10 +33,11 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, QuaternionStamped
 from glory_common.arena_names import robot_topic
 from glory_common.node import DiagLevel, declare, diag_status, run_node
 from glory_common.qos import sensor
+from glory_common.rotations import quat_xyzw_to_matrix
 from glory_msgs.msg import TrackerStatus
 import numpy as np
 from rclpy.node import Node
@@ -81,6 +85,13 @@ class ArenaTrackerNode(Node):
             r: self.create_publisher(TrackerStatus, robot_topic(r, 'glory/tracker/status'), 10)
             for r in self.robots
         }
+        for i, r in enumerate(self.robots):  # each planner's model resolves its stripes
+            self.create_subscription(
+                QuaternionStamped,
+                robot_topic(r, 'glory/tracker/orientation_prior'),
+                lambda msg, i=i: self._on_prior(i, msg),
+                10,
+            )
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.processed = 0
         self._proc_time = 0.0
@@ -103,6 +114,13 @@ class ArenaTrackerNode(Node):
             f'arena tracker ready: {len(self.robots)} robots {list(self.robots)} on {where}'
         )
         self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
+
+    def _on_prior(self, robot: int, msg: QuaternionStamped) -> None:
+        q = msg.quaternion
+        try:
+            self.tracker.set_orientation_prior(robot, quat_xyzw_to_matrix((q.x, q.y, q.z, q.w)))
+        except ValueError as exc:  # never acted on: logged once, the node goes on
+            self.errors.report(f'{self.robots[robot]}: orientation prior refused: {exc}')
 
     # ------------------------------------------------------------------ frames
 
@@ -170,12 +188,15 @@ class ArenaTrackerNode(Node):
                 self._reasons.update(u.reason for u in res.unidentified)
         latency = self.get_clock().now().nanoseconds * 1e-9 - stamp
         counts = self.intake.counts
+        least = self.tracker.options.tracker.stripes.min_confidence
         for track in res.robots:
-            pose = robot_pose_message(track, header.stamp)
+            pose = robot_pose_message(track, header.stamp, least)
             if pose is not None:
                 self.pose_pubs[track.name].publish(pose)
             self.status_pubs[track.name].publish(
-                robot_status_message(track, header.stamp, latency, counts.received, counts.dropped)
+                robot_status_message(
+                    track, header.stamp, latency, counts.received, counts.dropped, least
+                )
             )
 
     def _log_changes(self, res: ArenaResult) -> None:

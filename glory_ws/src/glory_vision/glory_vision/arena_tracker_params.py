@@ -7,8 +7,9 @@ topic, the period of /diagnostics; the one-ball tracker's rows where they mean t
 ``min_stripe_pixels``, ...), the filter's and the search's
 (:class:`~glory_vision.tracker.TrackerOptions`: ``gate_chi2``, ...) and the detection's
 (``detect.*``, :class:`~glory_vision.detect.DetectOptions`) with the arena's defaults (every
-saturated hue is silhouette, 12 candidates a frame). The stripe orientation's rows are not
-here: the arena tracker gives positions only. The ranges live in those dataclasses.
+saturated hue is silhouette, 12 candidates a frame), and the stripe orientation's
+(``stripes.*``, :class:`~glory_vision.orientation.StripeOptions`, the one-ball tracker's: each
+robot's orientation from its own stripes). The ranges live in those dataclasses.
 
 ``config/arena_tracker.yaml`` lists every row with its default (test_config.py checks it).
 """
@@ -23,6 +24,7 @@ from glory_common.params import Param, ParamError, params_of
 
 from glory_vision.arena_tracker import ArenaTrackerOptions
 from glory_vision.detect import DetectOptions
+from glory_vision.orientation import StripeOptions
 from glory_vision.tracker import TrackerConfigError, TrackerOptions
 from glory_vision.tracker_params import NODE_PARAMS as TRACKER_NODE_PARAMS
 
@@ -101,6 +103,7 @@ OPTION_PARAMS: list[Param] = (
     params_of(ArenaTrackerOptions)
     + _rows_with_defaults(TrackerOptions, ARENA_DEFAULTS.tracker)
     + _rows_with_defaults(DetectOptions, ARENA_DEFAULTS.tracker.detect, 'detect.', UNUSED_DETECT)
+    + _rows_with_defaults(StripeOptions, ARENA_DEFAULTS.tracker.stripes, 'stripes.')
 )
 
 PARAMS: list[Param] = NODE_PARAMS + OPTION_PARAMS
@@ -108,6 +111,7 @@ PARAMS: list[Param] = NODE_PARAMS + OPTION_PARAMS
 _APPEARANCE = frozenset(p.name for p in params_of(ArenaTrackerOptions))
 _FILTER = frozenset(p.name for p in params_of(TrackerOptions))
 _DETECT = frozenset(p.name for p in params_of(DetectOptions, exclude=UNUSED_DETECT))
+_STRIPES = frozenset(p.name for p in params_of(StripeOptions))
 _NODE_NAMES = frozenset(p.name for p in NODE_PARAMS)
 
 
@@ -115,20 +119,33 @@ def arena_options_from_values(
     values: Mapping[str, Any], where: str = 'arena tracker options'
 ) -> ArenaTrackerOptions:
     """ArenaTrackerOptions from flat row values (``min_stripe_pixels``, ``gate_chi2``,
-    ``detect.max_candidates``, ...); a missing row takes the arena's default (not the one-ball
-    tracker's). A name that is no row, or a bad value, is a TrackerConfigError naming it."""
-    known = _APPEARANCE | _FILTER | {f'detect.{n}' for n in _DETECT}
+    ``detect.max_candidates``, ``stripes.min_confidence``, ...); a missing row takes the
+    arena's default (not the one-ball tracker's). A name that is no row, or a bad value, is a
+    TrackerConfigError naming it."""
+    known = (
+        _APPEARANCE
+        | _FILTER
+        | {f'detect.{n}' for n in _DETECT}
+        | {f'stripes.{n}' for n in _STRIPES}
+    )
     unknown = sorted(set(values) - known - _NODE_NAMES)
     if unknown:
         raise TrackerConfigError(f'{where}: unknown field(s) {unknown}; known: {sorted(known)}')
     detect = {
         k.removeprefix('detect.'): _plain(v) for k, v in values.items() if k.startswith('detect.')
     }
+    stripes = {
+        k.removeprefix('stripes.'): _plain(v)
+        for k, v in values.items()
+        if k.startswith('stripes.')
+    }
     try:
         dopt = dataclasses.replace(ARENA_DEFAULTS.tracker.detect, **detect)
+        sopt = dataclasses.replace(ARENA_DEFAULTS.tracker.stripes, **stripes)
         topt = dataclasses.replace(
             ARENA_DEFAULTS.tracker,
             detect=dopt,
+            stripes=sopt,
             **{k: v for k, v in values.items() if k in _FILTER},
         )
         return ArenaTrackerOptions(

@@ -6,9 +6,9 @@ is known (one stripe seen); the identity when unknown. The text names which, for
 TrackerStatus.
 
 The arena tracker's (issue 26): per robot K its pose and status on ``/robotK/...``
-(:func:`robot_topic`, the one place its names are built), the position only: the orientation
-is the identity and ``orientation_confidence`` 0 ("orientation unknown", as the one-ball
-tracker's pose without stripes), so a planner uses the position and never the rotation.
+(:func:`robot_topic`, the one place its names are built), by the same rules: the robot's own
+stripe orientation (its stripes' colour) when confident, yaw only, or the identity with
+``orientation_confidence`` 0 ("orientation unknown").
 """
 
 from __future__ import annotations
@@ -53,29 +53,28 @@ def pose_message(result: Any, stamp: Any, min_confidence: float) -> tuple[PoseSt
     return centre_pose(stamp, result.position, q), mode
 
 
-def robot_pose_message(track: Any, stamp: Any) -> PoseStamped | None:
-    """An arena robot's pose (a ``RobotTrack``): its centre, z = R, the identity rotation;
-    None while LOST."""
-    if track.state == TrackState.LOST or track.position is None:
-        return None
-    return centre_pose(stamp, track.position)
+def robot_pose_message(track: Any, stamp: Any, min_confidence: float) -> PoseStamped | None:
+    """An arena robot's pose (a ``RobotTrack``): its centre, z = R, and its orientation by
+    :func:`pose_message`'s rules; None while LOST."""
+    return pose_message(track, stamp, min_confidence)[0]
 
 
 def robot_status_message(
-    track: Any, stamp: Any, latency: float, received: int, dropped: int
+    track: Any, stamp: Any, latency: float, received: int, dropped: int, min_confidence: float
 ) -> TrackerStatus:
-    """An arena robot's TrackerStatus for one frame: its state and position confidence,
-    orientation_confidence 0, the text saying how it was identified."""
+    """An arena robot's TrackerStatus for one frame: its state, position and orientation
+    confidences, the text saying how it was identified and which orientation its pose has."""
     status = TrackerStatus()
     status.header.stamp = stamp
     status.header.frame_id = 'map'
     status.state = int(track.state)
     status.confidence = float(track.confidence)
-    status.orientation_confidence = 0.0
+    status.orientation_confidence = float(track.orientation_confidence)
     status.latency = float(max(0.0, latency))
     status.frames_received = int(received)
     status.frames_dropped = int(dropped)
-    status.text = f'{track.name} {track.state.name}{_identified(track)}; {ORIENTATION_UNKNOWN}'
+    mode = pose_message(track, stamp, min_confidence)[1]
+    status.text = f'{track.name} {track.state.name}{_identified(track)}; {mode}'
     return status
 
 

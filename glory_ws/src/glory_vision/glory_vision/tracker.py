@@ -27,17 +27,12 @@ from typing import Any
 
 import cv2
 from glory_common.params import ParamError, setting, validate_fields
-from glory_common.rotations import matrix_yaw, rolling_rotation, rotation_angle
+from glory_common.rotations import matrix_yaw
 import numpy as np
 
 from .detect import BallDetector, Detection, DetectOptions
-from .orientation import (
-    OrientationEstimate,
-    StripeOptions,
-    fit_stripes,
-    stripe_points,
-    symmetry_group,
-)
+from .orientation import StripeOptions, stripe_points
+from .orientation_track import OrientationTrack
 
 __all__ = [
     'ConstantVelocityKalman',
@@ -234,14 +229,10 @@ class Tracker:
         self.detector = BallDetector(camera, ball, self.options.detect)
         self.kf = ConstantVelocityKalman(self.options.meas_sigma, self.options.accel_sigma)
         self.state = TrackState.LOST
-        self._group = symmetry_group(ball.stripe_normals)
         self._stamp: float | None = None
         self._misses = 0
         self._confidence = 0.0
-        self._R: np.ndarray | None = None  # current orientation estimate (body -> map)
-        self._R_conf = 0.0
-        self._resolved = False
-        self._prior: np.ndarray | None = None
+        self._orient = OrientationTrack(ball)  # the stripe orientation between frames
         self._last_det: Detection | None = None
         self._kernel3 = np.ones((3, 3), np.uint8)
         self._kernel5 = np.ones((5, 5), np.uint8)
@@ -262,10 +253,7 @@ class Tracker:
         The next stripe fit is snapped to the symmetric solution nearest to it, which resolves
         the 8-fold symmetry of the stripes; continuity keeps it resolved afterwards.
         """
-        R = np.asarray(rotation, dtype=float).reshape(3, 3)
-        if not np.all(np.isfinite(R)) or np.max(np.abs(R.T @ R - np.eye(3))) > 1e-3:
-            raise ValueError('orientation prior must be a finite rotation matrix')
-        self._prior = R
+        self._orient.set_prior(rotation)
 
     def reset(self) -> None:
         """Forget the track (the next frame is searched in full)."""
@@ -302,7 +290,7 @@ class Tracker:
                 if better:
                     det = self._pick_new(better)
                     self.kf.init(det.center, opt.init_vel_sigma)
-                    self._R, self._R_conf, self._resolved = None, 0.0, False
+                    self._orient.forget()
                     text = text or 'ball found (the tracked blob shows no stripes)'
                     searched += '+full'
             if det is not None:
@@ -330,7 +318,7 @@ class Tracker:
         self._stamp = stamp
         self._last_det = det
         if self.state == TrackState.LOST:
-            self._R, self._R_conf, self._resolved = None, 0.0, False
+            self._orient.forget()
             return TrackResult(
                 TrackState.LOST, None, None, 0.0, None, None, 0.0, False, None, searched, text
             )
@@ -340,7 +328,7 @@ class Tracker:
         pos = np.array([self.kf.x[0], self.kf.x[1], self.ball.radius])
         vel = self.kf.velocity
         self._update_orientation(det, pos, vel, dt)
-        orient = self._R if self._R_conf > 0 else None
+        orient = self._orient.orientation
         return TrackResult(
             state=self.state,
             position=pos,
@@ -348,8 +336,8 @@ class Tracker:
             confidence=float(self._confidence),
             detection=det,
             orientation=orient,
-            orientation_confidence=float(self._R_conf),
-            orientation_resolved=bool(self._resolved and orient is not None),
+            orientation_confidence=float(self._orient.confidence),
+            orientation_resolved=self._orient.is_resolved,
             yaw=matrix_yaw(orient) if orient is not None else None,
             searched=searched,
             text=text,
@@ -407,48 +395,14 @@ class Tracker:
     def _striped(self, det: Detection | None) -> bool:
         return det is not None and det.stripe_fraction >= self.options.detect.min_stripe_fraction
 
-    def _reference(self, vel: np.ndarray, dt: float) -> np.ndarray | None:
-        if self._prior is not None:
-            return self._prior
-        if self._R is None:
-            return None
-        if dt > 0:
-            return rolling_rotation(vel * dt, self.ball.radius) @ self._R
-        return self._R
-
     def _update_orientation(
         self, det: Detection | None, pos: np.ndarray, vel: np.ndarray, dt: float
     ) -> None:
         sopt = self.options.stripes
-        ref = self._reference(vel, dt)
-        prior_used = self._prior is not None
-        self._prior = None
-        est: OrientationEstimate | None = None
+        U = None
         if sopt.enabled and det is not None and det.roi is not None:
             U = self._stripe_vectors(det)
-            est = fit_stripes(
-                U,
-                self.ball.stripe_normals,
-                self.ball.stripe_half_angle,
-                sopt,
-                reference=ref,
-                group=self._group,
-                view=self.detector._origin - pos,
-            )
-        if est is not None and est.confidence >= sopt.min_confidence:
-            self._R = est.rotation
-            self._R_conf = est.confidence
-            self._resolved = prior_used or (self._resolved and ref is not None)
-            if ref is not None and rotation_angle(est.rotation, ref) > math.radians(40):
-                self._resolved = prior_used
-        elif ref is not None:
-            # No confident stripes this frame: carry the orientation along with the rolling
-            # (refined by the weak stripe fit when there is one, which started from it).
-            self._R = est.rotation if est is not None else ref
-            self._R_conf = max(self._R_conf * 0.8, 0.3 if prior_used else 0.0)
-            self._resolved = self._resolved or prior_used
-        else:
-            self._R_conf = 0.0
+        self._orient.update(U, vel, dt, self.detector._origin - pos, sopt)
 
     def _stripe_vectors(self, det: Detection) -> np.ndarray:
         roi = det.roi

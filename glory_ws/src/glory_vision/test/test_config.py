@@ -130,7 +130,8 @@ def test_every_option_has_its_row_with_the_arena_default():
         assert validate(ROWS[key], ROWS[key].default) == validate(ROWS[key], want), key
     assert ROWS['detect.blue_hue'].default == [0, 179]  # the one-ball tracker's: [95, 135]
     assert ROWS['detect.max_candidates'].default == 12
-    assert not any(name.startswith('stripes.') for name in ROWS)  # positions only
+    for name in StripeOptions.__dataclass_fields__:  # each robot's orientation, issue 26
+        assert ROWS[f'stripes.{name}'].default == getattr(arena.tracker.stripes, name), name
 
 
 def test_the_shipped_file_gives_the_default_options():
@@ -153,6 +154,7 @@ def test_values_reach_their_option():
     assert opt.min_stripe_pixels == 40
     assert opt.tracker.gate_chi2 == 9.0
     assert opt.tracker.detect.max_candidates == 6
+    assert arena_options_from_values({'stripes.enabled': False}).tracker.stripes.enabled is False
     assert opt.tracker.detect.blue_hue == (0, 179)  # the others keep the arena's
 
 
@@ -165,6 +167,7 @@ def test_values_reach_their_option():
         ('gate_chi2', 0.0),
         ('detect.min_coverage', 1.5),
         ('detect.blue_hue', [95, 200]),
+        ('stripes.min_confidence', 1.5),
     ],
 )
 def test_the_arena_core_refuses_out_of_range_values(name, value):
@@ -175,8 +178,8 @@ def test_the_arena_core_refuses_out_of_range_values(name, value):
 def test_an_unknown_or_unused_name_is_refused():
     with pytest.raises(TrackerConfigError, match='min_stripe_pixel'):
         arena_options_from_values({'min_stripe_pixel': 30})
-    with pytest.raises(TrackerConfigError, match='stripes.min_confidence'):
-        arena_options_from_values({'stripes.min_confidence': 0.5})
+    with pytest.raises(TrackerConfigError, match='stripes.min_confidenc'):
+        arena_options_from_values({'stripes.min_confidenc': 0.5})
     with pytest.raises(TrackerConfigError, match='detect.stripeless_confidence'):
         arena_options_from_values({'detect.stripeless_confidence': 0.1})
 
