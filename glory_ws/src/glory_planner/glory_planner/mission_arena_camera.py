@@ -19,9 +19,10 @@ and the camera-lost blackout (no frame is captured, those in flight are lost), a
 frame against the truth of its capture (`IdentityScore`): per robot the frames without a pose
 (unidentified), the COASTING ones, the **swaps** (a pose given to robot i nearest the true
 centre of robot j != i) and the largest distance of a robot's pose from its own true centre.
-`CameraFigures` is the frozen result. Positions only, as the arena tracker's poses (orientation
-unknown): CameraSpec's ``orientation`` and ``tracker`` are the one-robot mission's. Units: m,
-s; CPU in s (``time.thread_time``).
+`CameraFigures` is the frozen result. Positions only: the graph's arena tracker also gives
+each robot its stripe orientation, which these in-process planners are not given (they run on
+their rolling model's); CameraSpec's ``orientation`` and ``tracker`` are the one-robot
+mission's. Units: m, s; CPU in s (``time.thread_time``).
 """
 
 from __future__ import annotations

@@ -14,8 +14,9 @@ from glory_testing.arena_runs import (
     score_run,
     truth_rotations,
 )
+from glory_vision.arena_appearance import AppearanceVerdict
 from glory_vision.arena_balls import load_arena_balls
-from glory_vision.arena_tracker import AppearanceVerdict, ArenaTracker, ArenaTrackerOptions
+from glory_vision.arena_tracker import ArenaTracker, ArenaTrackerOptions
 from glory_vision.camera import load_camera
 from glory_vision.detect import ImageFrameError
 from glory_vision.orientation import snap_to_reference

@@ -1,13 +1,9 @@
 """The arena tracker's appearance verdict and assignment, on synthetic discs (no renderer)."""
 
 import cv2
+from glory_vision.arena_appearance import AppearanceVerdict, disc_appearance
 from glory_vision.arena_balls import hue_deg, load_arena_balls
-from glory_vision.arena_tracker import (
-    AppearanceVerdict,
-    ArenaTrackerOptions,
-    _assign,
-    disc_appearance,
-)
+from glory_vision.arena_tracker import ArenaTrackerOptions, _assign
 import numpy as np
 import pytest
 
