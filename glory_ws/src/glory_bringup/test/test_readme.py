@@ -374,7 +374,12 @@ def _mission(start_node, ros_node, cmds, lines, goal, work) -> None:
         f'{len(replayed)} poses, {len(matched)} matched, {share:.1%} of the poses of kept '
         f'frames reproduced, worst {worst * 1000:.3f} mm'
     )
-    assert worst <= 0.001, f'replayed pose {worst * 1000:.3f} mm from the recorded one'
+    # The replaying tracker sees the bag's frames only: every image_every-th (2, glory_bag's
+    # config/record.yaml) and as JPEG, so its filter runs another history (predictions over
+    # twice the live period) than the live tracker's, which saw every raw frame. Measured
+    # worst: 0.95 mm idle, 1.11 mm beside the other tests (ci25, where a 1 mm bound failed).
+    # The same-history replay (every frame, raw or JPEG: test_replay.py) holds 1 mm.
+    assert worst <= 0.0015, f'replayed pose {worst * 1000:.3f} mm from the recorded one'
     assert share >= 0.8, f'only {share:.1%} of {len(replayable)} recorded poses reproduced'
     tracker.signal(signal.SIGINT)
     assert tracker.popen.wait(60) == 0, tracker.log()[-3000:]
