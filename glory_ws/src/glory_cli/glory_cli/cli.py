@@ -16,6 +16,7 @@ import signal
 import sys
 import traceback
 
+from . import interrupted
 from .fill import FieldError
 from .interfaces import InterfaceError, ensure_ament_prefix
 
@@ -72,6 +73,10 @@ def main(argv: list[str] | None = None) -> int:
         return _run(argv)
     except KeyboardInterrupt:
         return int(signal.SIGINT)
+    except Exception as exc:
+        if not interrupted(exc):  # a Ctrl-C inside an import comes out as its ImportError
+            raise
+        return int(signal.SIGINT)
 
 
 def _run(argv: list[str] | None) -> int:
@@ -96,6 +101,8 @@ def _run(argv: list[str] | None) -> int:
     except (CliError, FieldError, InterfaceError) as exc:
         rc = str(exc)
     except Exception as exc:  # never a traceback for the user; the lead can ask for one
+        if interrupted(exc):  # a Ctrl-C inside a lazy import comes out as its ImportError
+            return int(signal.SIGINT)
         try:
             from rclpy.executors import ExternalShutdownException
         except ImportError:  # pragma: no cover - rclpy is always there

@@ -229,6 +229,16 @@ class ArenaMission:
             for n, a in self.robots.items()
         ]
 
+    def _priors(self) -> dict[str, np.ndarray]:
+        """Every live robot's model orientation (its planner's estimate, its start before
+        the first fix): the tracker's priors, as each planner node publishes its own."""
+        out = {}
+        for name, a in self.robots.items():
+            if a.alive:
+                est = a.planner.est
+                out[name] = est.R if est.initialised else a.planner.R0
+        return out
+
     def _deliver(self, robot: str, stamp: float, seen: Sighting | None, now: float) -> None:
         """Robot ``robot``'s pose of the frame at ``stamp`` into its planner and, as its
         tracked pose, into every other live member; None: the tracker's LOST status."""
@@ -236,7 +246,15 @@ class ArenaMission:
         if seen is None:
             planner.on_tracker_status(stamp, True, 0.0, 0.0, now)
             return
-        planner.on_pose(stamp, seen.x, seen.y, None, 0.0, now, confidence=seen.confidence)
+        planner.on_pose(
+            stamp,
+            seen.x,
+            seen.y,
+            seen.quat_wxyz,
+            seen.orientation_confidence,
+            now,
+            confidence=seen.confidence,
+        )
         for m in self._peers_of(robot):
             m.on_peer_pose(robot, stamp, seen.x, seen.y)
 
@@ -278,7 +296,7 @@ class ArenaMission:
             t = k * dt
             self.play(t)
             alive = {n for n, a in self.robots.items() if a.alive}
-            self.camera.tick(t, self._balls, self._deliver)
+            self.camera.tick(t, self._balls, self._deliver, self._priors)
             self.link.deliver(t, {n: a.member for n, a in self.robots.items()}, alive)
             if k % every == 0:
                 for name in sorted(alive):

@@ -19,16 +19,17 @@ and the camera-lost blackout (no frame is captured, those in flight are lost), a
 frame against the truth of its capture (`IdentityScore`): per robot the frames without a pose
 (unidentified), the COASTING ones, the **swaps** (a pose given to robot i nearest the true
 centre of robot j != i) and the largest distance of a robot's pose from its own true centre.
-`CameraFigures` is the frozen result. Positions only: the graph's arena tracker also gives
-each robot its stripe orientation, which these in-process planners are not given (they run on
-their rolling model's); CameraSpec's ``orientation`` and ``tracker`` are the one-robot
-mission's. Units: m, s; CPU in s (``time.thread_time``).
+`CameraFigures` is the frozen result. Orientation as in the graph: `TrackerSource` gives each
+robot its stripe orientation when resolved (the arena tracker's, its symmetry resolved by the
+planner's model: `ArenaCamera.tick`'s ``priors``, every ``PRIOR_FRAMES`` frames as the
+one-robot mission's tracker prior); `NoiseModelSource` gives positions only. Units: m, s; CPU
+in s (``time.thread_time``).
 """
 
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 import math
 import time
@@ -52,18 +53,26 @@ class TrueBall:
 @dataclass(frozen=True)
 class Sighting:
     """The pose a frame gives one robot: centre (m), confidence 0..1 (the TrackerStatus's),
-    ``measured``: found in this frame (False: COASTING, the tracker's prediction)."""
+    ``measured``: found in this frame (False: COASTING, the tracker's prediction); its stripe
+    orientation body -> map (w, x, y, z) when known and resolved, with its confidence 0..1."""
 
     x: float
     y: float
     confidence: float = 1.0
     measured: bool = True
+    quat_wxyz: tuple[float, float, float, float] | None = None
+    orientation_confidence: float = 0.0
 
 
 class PoseSource(Protocol):
     """The identity hook: one frame's truth -> the pose given to each robot (absent: none)."""
 
     def frame(self, stamp: float, balls: Sequence[TrueBall]) -> dict[str, Sighting]: ...
+
+    def give_prior(self, robot: str, rotation: np.ndarray) -> None:
+        """Robot ``robot``'s model orientation (3x3, body -> map; its planner's), which
+        resolves its stripes' symmetry: the `/robotK/glory/tracker/orientation_prior` of the
+        graph. A source without orientations ignores it."""
 
 
 class IdentitySpec(Protocol):
@@ -90,6 +99,9 @@ class NoiseModelSource:
             zy = b.y + rng.normal(0.0, self.pos_noise)
             out[b.robot] = Sighting(float(zx), float(zy))
         return out
+
+    def give_prior(self, robot: str, rotation: np.ndarray) -> None:
+        """Positions only: nothing to resolve."""
 
 
 @dataclass(frozen=True)
@@ -120,12 +132,18 @@ class TrackerSource:
         )
         self.renderer = OverheadRenderer(camera, arena.appearances[0], options)
         self.tracker = ArenaTracker(camera, arena, ArenaTrackerOptions())
+        self.index = {n: i for i, n in enumerate(arena.names)}
         self.radius = float(arena.appearances[0].radius)
         self.render_cpu = 0.0
         self.track_cpu = 0.0
         self.unidentified_frames = 0  # frames with a ball given to no robot
 
+    def give_prior(self, robot: str, rotation: np.ndarray) -> None:
+        """Robot ``robot``'s model orientation into the tracker (its symmetry's reference)."""
+        self.tracker.set_orientation_prior(self.index[robot], rotation)
+
     def frame(self, stamp: float, balls: Sequence[TrueBall]) -> dict[str, Sighting]:
+        from glory_common.rotations import matrix_to_quat_wxyz
         from glory_sim.render import SceneBall
         from glory_vision.tracker import TrackState
 
@@ -144,7 +162,11 @@ class TrackerSource:
                 continue
             measured = track.state == TrackState.TRACKING
             x, y = float(track.position[0]), float(track.position[1])
-            out[track.name] = Sighting(x, y, float(track.confidence), measured)
+            q, oc = None, 0.0
+            if track.orientation is not None and track.orientation_resolved:
+                q = tuple(float(v) for v in matrix_to_quat_wxyz(track.orientation))
+                oc = float(track.orientation_confidence)
+            out[track.name] = Sighting(x, y, float(track.confidence), measured, q, oc)
         return out
 
 
@@ -263,6 +285,10 @@ class IdentityScore:
 
 #: the delivery of one robot's pose: (robot, stamp s, sighting, now s)
 Deliver = Callable[[str, float, Sighting | None, float], None]
+#: every robot's model orientation now (3x3 body -> map, by robot): the sources' priors
+Priors = Callable[[], Mapping[str, np.ndarray]]
+#: frames between two priors (1 s at 30 Hz, as the one-robot mission's tracker prior)
+PRIOR_FRAMES = 30
 
 
 class ArenaCamera:
@@ -279,18 +305,31 @@ class ArenaCamera:
         self.blackout_until = -math.inf
         self.flight: deque[tuple[float, float, dict[str, Sighting]]] = deque()
         self.score = IdentityScore(names)
+        self.captured = 0  # frames captured
 
     def blackout(self, t: float, seconds: float) -> None:
         """No frame is captured in [t, t + seconds); the frames in flight are lost."""
         self.blackout_until = t + seconds
         self.flight.clear()
 
-    def tick(self, t: float, balls: Callable[[], Sequence[TrueBall]], deliver: Deliver) -> None:
-        """Capture a frame when one is due (``balls()``: the truth now); deliver every frame
-        whose latency has passed: each robot its sighting, or None (LOST)."""
+    def tick(
+        self,
+        t: float,
+        balls: Callable[[], Sequence[TrueBall]],
+        deliver: Deliver,
+        priors: Priors | None = None,
+    ) -> None:
+        """Capture a frame when one is due (``balls()``: the truth now; ``priors()``: each
+        robot's model orientation, given to the source before the first frame and every
+        ``PRIOR_FRAMES`` frames); deliver every frame whose latency has passed: each robot its
+        sighting, or None (LOST)."""
         if t >= self.next_frame - 1e-9:
             self.next_frame += self.frame_dt
             if t >= self.blackout_until - 1e-9:
+                if priors is not None and self.captured % PRIOR_FRAMES == 0:
+                    for robot, rotation in priors().items():
+                        self.source.give_prior(robot, rotation)
+                self.captured += 1
                 truth = balls()
                 given = self.source.frame(t, truth)
                 self.score.score(truth, given)

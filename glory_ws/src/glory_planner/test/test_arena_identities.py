@@ -49,6 +49,9 @@ class SwapOnceSource:
         self.count += 1
         return given
 
+    def give_prior(self, robot: str, rotation) -> None:
+        self.inner.give_prior(robot, rotation)
+
 
 @dataclass(frozen=True)
 class SwapOnce:
@@ -74,12 +77,14 @@ def _scripted_pass(seed: int, n_frames: int = 60):
     return c, frames
 
 
-def _drive(source: PoseSource, truth: list[list[TrueBall]]):
-    """The camera over scripted frames, one tick per frame (30 Hz): every delivery."""
+def _drive(source: PoseSource, truth: list[list[TrueBall]], priors: bool = False):
+    """The camera over scripted frames, one tick per frame (30 Hz): every delivery; with
+    ``priors`` each robot's true rotation as its planner's model (the tracker's prior)."""
     cam = ArenaCamera(CameraSpec(), source, NAMES)
     got: list[tuple[str, float, Sighting | None, float]] = []
     for f, balls in enumerate(truth):
-        cam.tick(f / 30.0, lambda b=balls: b, lambda *a: got.append(a))
+        model = (lambda b=balls: {x.robot: x.rotation for x in b}) if priors else None
+        cam.tick(f / 30.0, lambda b=balls: b, lambda *a: got.append(a), model)
     return cam, got
 
 
@@ -164,3 +169,36 @@ def test_tracker_fed_arena_mission_counts_frames_swaps_and_the_camera_loss():
     lost = run_arena(spec).camera
     assert lost.frames == cam.frames - 45
     assert lost.swap_frames == 1 and lost.swaps == 2 and lost.unidentified == 0
+
+
+@pytest.mark.slow
+def test_the_tracker_s_orientation_reaches_the_planner_once_its_prior_resolves_it():
+    """As in the graph: each robot's stripe orientation is given with its pose once the
+    planner's model (here the truth, every 30 frames) resolves the stripes' symmetry; the
+    ones confident enough for the planner's estimator (its orientation_min_confidence) within
+    3 deg of the true rotation (the others, carried along the rolling at a decaying
+    confidence, it does not use); without a prior, positions only (an unresolved rotation is
+    never given)."""
+    from glory_common.rotations import quat_wxyz_to_matrix, rotation_angle
+    from glory_planner.estimator import EstimatorConfig
+
+    least = EstimatorConfig().orientation_min_confidence
+    _, truth = _scripted_pass(1)
+    source = TrackerIdentities(3.0, 3, 1).make(NAMES, (0, 1), CameraSpec())
+    _, got = _drive(source, truth)
+    assert got and all(seen.quat_wxyz is None for _, _, seen, _ in got if seen is not None)
+    source = TrackerIdentities(3.0, 3, 1).make(NAMES, (0, 1), CameraSpec())
+    _, got = _drive(source, truth, priors=True)
+    angles = []
+    for robot, stamp, seen, _ in got:
+        if (
+            seen is not None
+            and seen.quat_wxyz is not None
+            and seen.orientation_confidence >= least
+        ):
+            want = truth[round(stamp * 30)][NAMES.index(robot)].rotation
+            angles.append(math.degrees(rotation_angle(quat_wxyz_to_matrix(seen.quat_wxyz), want)))
+    print(
+        f'{len(angles)} of {len(got)} poses with a usable orientation, worst {max(angles):.2f} deg'
+    )
+    assert len(angles) >= 0.5 * len(got) and max(angles) < 3.0
