@@ -61,7 +61,7 @@ from .arena_appearance import (
 )
 from .arena_balls import ArenaBalls, hue_deg
 from .detect import BallDetector, Detection, DetectOptions
-from .orientation import stripe_points
+from .orientation import stripe_vectors_in
 from .orientation_track import OrientationTrack
 from .tracker import ConstantVelocityKalman, TrackerOptions, TrackState
 
@@ -496,14 +496,10 @@ class ArenaTracker:
             near = cv2.bitwise_or(near, cv2.inRange(hue, 180.0 + lo, 179.0))
         if hi > 179.0:
             near = cv2.bitwise_or(near, cv2.inRange(hue, 0.0, hi - 180.0))
-        nz = cv2.findNonZero(cv2.bitwise_and(inner, near))
-        if nz is None:
-            return np.zeros((0, 3))
-        nz = nz.reshape(-1, 2)
-        if nz.shape[0] > sopt.max_points:
-            nz = nz[(np.arange(sopt.max_points) * (nz.shape[0] / sopt.max_points)).astype(int)]
-        px = (nz + np.array([roi.x0, roi.y0])).astype(float)
-        return stripe_points(px, self.camera, det.center, self.radius, sopt.max_incidence_deg)
+        stripes = cv2.bitwise_and(inner, near)
+        return stripe_vectors_in(
+            stripes, (roi.x0, roi.y0), self.camera, det.center, self.radius, sopt
+        )
 
     def _robot_track(
         self, i: int, t: _Track, det: Detection | None, look: DiscAppearance | None, how: str

@@ -51,7 +51,7 @@ from .camera import CAMERA_FRAME_ID, load_camera
 from .detect import ImageFrameError
 from .frame_intake import ErrorOnce, FrameIntake
 from .sources import SourceError, SourcePump
-from .track_messages import robot_pose_message, robot_status_message
+from .track_messages import pose_message, robot_status_message
 from .tracker import TrackerConfigError, TrackState
 
 DESCRIPTION = (
@@ -190,12 +190,12 @@ class ArenaTrackerNode(Node):
         counts = self.intake.counts
         least = self.tracker.options.tracker.stripes.min_confidence
         for track in res.robots:
-            pose = robot_pose_message(track, header.stamp, least)
+            pose, orientation = pose_message(track, header.stamp, least)
             if pose is not None:
                 self.pose_pubs[track.name].publish(pose)
             self.status_pubs[track.name].publish(
                 robot_status_message(
-                    track, header.stamp, latency, counts.received, counts.dropped, least
+                    track, header.stamp, latency, counts.received, counts.dropped, orientation
                 )
             )
 

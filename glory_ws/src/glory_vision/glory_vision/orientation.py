@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import math
 from typing import Any
 
+import cv2
 from glory_common.params import setting, validate_fields
 from glory_common.rotations import matrix_yaw, rotation_angle, rotvec_to_matrix
 import numpy as np
@@ -42,6 +43,7 @@ __all__ = [
     'fit_stripes',
     'snap_to_reference',
     'stripe_points',
+    'stripe_vectors_in',
     'symmetry_group',
 ]
 
@@ -212,6 +214,28 @@ def stripe_points(
     keep = cos_inc > math.cos(math.radians(max_incidence_deg))
     n = n[keep]
     return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def stripe_vectors_in(
+    mask: np.ndarray,
+    offset: tuple[int, int],
+    camera: Any,
+    center: np.ndarray,
+    radius: float,
+    options: StripeOptions,
+) -> np.ndarray:
+    """:func:`stripe_points` of the stripe pixels of ``mask`` (uint8, an ROI whose top-left
+    pixel is ``offset`` (x0, y0) in the image): at most ``options.max_points`` of them, evenly
+    subsampled; (0, 3) when there are none."""
+    nz = cv2.findNonZero(mask)  # (N, 1, 2) x, y; far cheaper than np.nonzero
+    if nz is None:
+        return np.zeros((0, 3))
+    nz = nz.reshape(-1, 2)
+    m = options.max_points
+    if nz.shape[0] > m:
+        nz = nz[(np.arange(m) * (nz.shape[0] / m)).astype(int)]
+    px = (nz + np.array(offset)).astype(float)
+    return stripe_points(px, camera, center, radius, options.max_incidence_deg)
 
 
 # ---------------------------------------------------------------------------------- fit

@@ -53,17 +53,12 @@ def pose_message(result: Any, stamp: Any, min_confidence: float) -> tuple[PoseSt
     return centre_pose(stamp, result.position, q), mode
 
 
-def robot_pose_message(track: Any, stamp: Any, min_confidence: float) -> PoseStamped | None:
-    """An arena robot's pose (a ``RobotTrack``): its centre, z = R, and its orientation by
-    :func:`pose_message`'s rules; None while LOST."""
-    return pose_message(track, stamp, min_confidence)[0]
-
-
 def robot_status_message(
-    track: Any, stamp: Any, latency: float, received: int, dropped: int, min_confidence: float
+    track: Any, stamp: Any, latency: float, received: int, dropped: int, orientation: str
 ) -> TrackerStatus:
-    """An arena robot's TrackerStatus for one frame: its state, position and orientation
-    confidences, the text saying how it was identified and which orientation its pose has."""
+    """An arena robot's TrackerStatus for one frame (its pose: :func:`pose_message` of its
+    ``RobotTrack``): its state, position and orientation confidences, the text saying how it
+    was identified and which ``orientation`` its pose has (pose_message's kind)."""
     status = TrackerStatus()
     status.header.stamp = stamp
     status.header.frame_id = 'map'
@@ -73,8 +68,7 @@ def robot_status_message(
     status.latency = float(max(0.0, latency))
     status.frames_received = int(received)
     status.frames_dropped = int(dropped)
-    mode = pose_message(track, stamp, min_confidence)[1]
-    status.text = f'{track.name} {track.state.name}{_identified(track)}; {mode}'
+    status.text = f'{track.name} {track.state.name}{_identified(track)}; {orientation}'
     return status
 
 

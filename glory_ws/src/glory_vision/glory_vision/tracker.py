@@ -31,7 +31,7 @@ from glory_common.rotations import matrix_yaw
 import numpy as np
 
 from .detect import BallDetector, Detection, DetectOptions
-from .orientation import StripeOptions, stripe_points
+from .orientation import StripeOptions, stripe_vectors_in
 from .orientation_track import OrientationTrack
 
 __all__ = [
@@ -415,14 +415,6 @@ class Tracker:
         red = cv2.bitwise_and(inner, cv2.bitwise_not(not_red))
         if opt.red_sat_min > opt.blue_sat_min or opt.red_val_min > opt.blue_val_min:
             red = cv2.bitwise_and(red, roi.red)  # stricter red thresholds than the shell's
-        nz = cv2.findNonZero(red)  # (N, 1, 2) x, y; far cheaper than np.nonzero
-        if nz is None:
-            return np.zeros((0, 3))
-        nz = nz.reshape(-1, 2)
-        m = self.options.stripes.max_points
-        if nz.shape[0] > m:
-            nz = nz[(np.arange(m) * (nz.shape[0] / m)).astype(int)]
-        px = (nz + np.array([roi.x0, roi.y0])).astype(float)
-        return stripe_points(
-            px, self.camera, det.center, self.ball.radius, self.options.stripes.max_incidence_deg
+        return stripe_vectors_in(
+            red, (roi.x0, roi.y0), self.camera, det.center, self.ball.radius, self.options.stripes
         )
