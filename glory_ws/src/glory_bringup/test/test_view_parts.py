@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import threading
 from types import SimpleNamespace
 
 import cv2
@@ -22,7 +23,12 @@ from glory_bringup.view.client_goal import (
     goal_from_pose,
     to_pose_stamped,
 )
-from glory_bringup.view.foxglove_server import OutboxFullCounter, ViewerServerOptions, is_loopback
+from glory_bringup.view.foxglove_server import (
+    OutboxFullCounter,
+    ViewerServerOptions,
+    is_loopback,
+    relay_trigger,
+)
 from glory_common.params import ParamError
 from glory_msgs.msg import PlannerStatus
 import numpy as np
@@ -317,3 +323,25 @@ def test_phase_table_is_the_messages_constants():
     }
     assert {p.name: int(p) for p in PlannerPhase} == constants
     assert phase_name(PlannerStatus.CRUISING) == 'CRUISING' and phase_name(17) == '17'
+
+
+def _answer_after(delay: float, success: bool = True):
+    """A future (as rclpy's client gives) that a Trigger answer completes after ``delay`` s."""
+    from concurrent.futures import Future
+
+    future: Future = Future()
+    answer = SimpleNamespace(success=success, message='at rest: (1.000, 2.000) m')
+    threading.Timer(delay, future.set_result, (answer,)).start()
+    return future
+
+
+def test_relay_trigger_waits_for_a_late_answer_and_says_when_none_came():
+    """The planner's stop answers once the ball is at rest: a relay waits ``answer_wait``."""
+    got = relay_trigger(lambda t: True, lambda: _answer_after(0.3), '/glory_planner/stop', 5.0)
+    assert json.loads(got) == {'success': True, 'message': 'at rest: (1.000, 2.000) m'}
+    with pytest.raises(RuntimeError, match=r'/robot2/glory_planner/stop\) within 0.2 s'):
+        relay_trigger(
+            lambda t: True, lambda: _answer_after(2.0), '/robot2/glory_planner/stop', 0.2
+        )
+    with pytest.raises(RuntimeError, match='not available'):
+        relay_trigger(lambda t: False, lambda: _answer_after(0.0), '/glory_planner/stop', 5.0)

@@ -52,6 +52,14 @@ class ViewerServerOptions:
         64, 'messages queued per client before the oldest is dropped', min=2, max=100000
     )
     remote_control: bool = setting(False, 'offer goal publishing and stop on a non-loopback host')
+    stop_answer_wait: float = setting(
+        12.0,
+        "how long a client's stop call waits for the planner's answer; above the planner's "
+        'stop_answer_timeout (8 s), which answers failure itself when the ball is not at rest',
+        unit='s',
+        min=1.0,
+        max=120.0,
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -174,19 +182,27 @@ def start_viewer_server(
 
 
 def relay_trigger(
-    wait_for_service: Callable[[float], bool], call_async: Callable[[], Any], name: str
+    wait_for_service: Callable[[float], bool],
+    call_async: Callable[[], Any],
+    name: str,
+    answer_wait: float,
 ) -> bytes:
     """Call a std_srvs/Trigger service (``name``) for a client; its answer as JSON bytes.
 
     ``wait_for_service(timeout)`` and ``call_async()`` are the rclpy client's; a service that
-    is not there (2 s) or does not answer (5 s) is a RuntimeError the SDK reports to the client.
+    is not there (2 s) or does not answer within ``answer_wait`` s is a RuntimeError the SDK
+    reports to the client. The planner's stop answers once the ball is at rest (or fails after
+    its own ``stop_answer_timeout``), so ``answer_wait`` must be longer than that.
     """
     if not wait_for_service(2.0):
         raise RuntimeError(f'the planner stop service {name} is not available')
     done = threading.Event()
     future = call_async()
     future.add_done_callback(lambda _f: done.set())
-    if not done.wait(5.0):
-        raise RuntimeError('the planner did not answer the stop call within 5 s')
+    if not done.wait(answer_wait):
+        raise RuntimeError(
+            f'the planner did not answer the stop call ({name}) within {answer_wait:g} s '
+            '(stop_answer_wait); is its node alive and its executor free?'
+        )
     res = future.result()
     return json.dumps({'success': bool(res.success), 'message': res.message}).encode()

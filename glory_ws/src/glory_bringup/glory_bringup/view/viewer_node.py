@@ -110,6 +110,7 @@ class ViewerNode(Node):
                 text, foxglove.StatusLevel.Warning, id=key
             ),
             self._now_ns,
+            server.stop_answer_wait,
         )
         self.gate = self.controls.gate
         draws = [scene_overlay(self.camera, s) for s in self.scene.scenes] if self.camera else []

@@ -31,7 +31,8 @@ from .scene_ros import RAW_TOPICS
 class RobotControls:
     """What a client may do to the robots: publish goals (``gate``), stop a planner
     (:meth:`services`). ``tell_clients(text, status_id)``: a warning status to the clients;
-    ``now_ns``: the node's clock [ns]."""
+    ``now_ns``: the node's clock [ns]; ``stop_answer_wait``: how long a relayed stop waits for
+    the planner's answer [s]."""
 
     def __init__(
         self,
@@ -39,8 +40,10 @@ class RobotControls:
         robots: Sequence[str],
         tell_clients: Callable[[str, str], None],
         now_ns: Callable[[], int],
+        stop_answer_wait: float,
     ) -> None:
         self.node = node
+        self.stop_answer_wait = stop_answer_wait
         self._tell, self._now_ns = tell_clients, now_ns
         self.goal_topics = {r: goal_topic(r) if r else 'goal_pose' for r in robots}
         self.goal_pubs = {
@@ -93,6 +96,7 @@ class RobotControls:
                 lambda timeout: client.wait_for_service(timeout_sec=timeout),
                 lambda: client.call_async(Trigger.Request()),
                 name,
+                self.stop_answer_wait,
             )
 
         return call
