@@ -10,7 +10,7 @@
     overlay: false
     message_backlog: 64      # messages per client before the oldest is dropped
     remote_control: false    # goal publishing and stop from a non-loopback host
-    stop_answer_wait: 12.0   # s, a client's stop call waits this long (planner: 8 s, at rest)
+    stop_answer_wait: 30.0   # s, a client's stop call waits this long (planner: 8 s, at rest)
     diagnostics_period: 1.0  # s
     shell_radius: 0.29       # m, paper Table 1 (glory_sim robot parameters)
     spoke_length: 0.21       # m, centre to the end of the weight travel (travel_max)

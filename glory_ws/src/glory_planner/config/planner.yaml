@@ -52,7 +52,7 @@
     sink_timeout: 1.0                    # no subscriber on glory/motor_cmd for this long: HOLDING,
     bridge_diagnostics_name: 'glory_radio: radio_bridge' # the radio bridge's /diagnostics status (
     bridge_diagnostics_timeout: 3.0      # the bridge status older than this (once seen) is stale [
-    stop_answer_timeout: 8.0             # ~/stop answers failure if the ball is not at rest by then [s]
+    stop_answer_timeout: 8.0             # ~/stop fails if the ball is not at rest by then [s, node clock]
     stop_rest_time: 0.5                  # ~/stop: at rest after this long below reached_speed [s]
     # several robots in one arena (docs/planner.md "The planner node in an arena")
     arena_robots: []                     # several robots in one arena: the robots' names (robot1 .

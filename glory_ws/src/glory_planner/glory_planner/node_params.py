@@ -103,7 +103,8 @@ _TABLE: list[Param] = [
         'stop_answer_timeout',
         8.0,
         '~/stop answers success once the ball is at rest, failure if not at rest this long '
-        'after the call (stop_answer.py)',
+        "after the call, on the node's clock (simulated s with use_sim_time), or at once when "
+        'that clock stops for 2 s of wall time (stop_answer.py)',
         unit='s',
         min=0.5,
         max=600.0,

@@ -104,7 +104,9 @@ class PlannerNode(Node):
         self.answers = StopAnswers(
             cfg.reached_speed, values['stop_rest_time'], values['stop_answer_timeout']
         )
-        self.create_timer(0.1, self.check_stop_answers, clock=Clock())  # wall: see stop_answer
+        self.create_timer(
+            0.1, self.check_stop_answers, clock=Clock()
+        )  # wall: also if /clock stops
         self.arena = member and wire_arena(self, member, self._accepted, status, RELIABLE)
         self.actions = (
             ArenaActions(self.arena, self.now, self.stamp, RclpyFuture, log)
@@ -214,7 +216,7 @@ class PlannerNode(Node):
         (self.arena.stop if self.arena else self.planner.stop)(self.now())
         self.log.info('stop requested: decelerating and holding')
         answer = RclpyFuture()
-        self.answers.request(time.monotonic(), answer.set_result)
+        self.answers.request(self.now(), answer.set_result, time.monotonic())
         response.success, response.message = await answer
         if response.success:
             self.log.info(f'stop: {response.message}')
@@ -224,7 +226,8 @@ class PlannerNode(Node):
 
     def check_stop_answers(self) -> None:
         if self.answers.pending or self.answers.rest_since is not None:
-            self.answers.check(time.monotonic(), rest_reading(self.planner, self.now()))
+            now = self.now()
+            self.answers.check(now, rest_reading(self.planner, now), time.monotonic())
 
     def _executor_for(self, action):
         """The execute callback of one action (a coroutine function, as rclpy awaits it)."""

@@ -6,8 +6,14 @@ at rest, and fails when it is not within ``timeout`` s, saying why. At rest mean
 ``rest_time`` s without a break: the planner neither drives nor brakes (stopped, reached,
 idle), the ball's state is known (a usable fix within the pose timeout, a finite estimate,
 one tracker) and its speed (the track's, `RestReading.speed`) is at most ``rest_speed``.
-Times are the caller's monotonic seconds (wall time: the answer comes also when the node
-clock stops).
+
+Two clocks. ``rest_time`` and ``timeout`` are the robot's seconds: the node's clock (the
+simulated time with ``use_sim_time``), so that a simulation slower than real time (lockstep on
+a loaded machine: ci28 took 7.9 s of wall time for a stop of about 3 simulated seconds) is
+judged by what the ball did, not by the CPU. The wall clock (monotonic) watches the node's
+clock: when it has not advanced for ``clock_stall`` wall seconds (the simulator stopped
+stepping, /clock lost) every pending request fails at once, saying so: an answer comes also
+when the node clock stops.
 """
 
 from __future__ import annotations
@@ -36,19 +42,24 @@ class RestReading:
 
 @dataclass
 class _Request:
-    at: float  # s, monotonic
+    at: float  # s, the node's clock
     reply: Reply
 
 
 class StopAnswers:
     """Pending stop requests and the rest they wait for (module docstring)."""
 
-    def __init__(self, rest_speed: float, rest_time: float, timeout: float) -> None:
+    def __init__(
+        self, rest_speed: float, rest_time: float, timeout: float, clock_stall: float = 2.0
+    ) -> None:
         self.rest_speed = rest_speed
         self.rest_time = rest_time
         self.timeout = timeout
+        self.clock_stall = clock_stall
         self.rest_since: float | None = None
         self._pending: list[_Request] = []
+        self._clock: float | None = None  # the node's clock at its last advance, s
+        self._advanced_at = 0.0  # wall s (monotonic) of that advance
         self.answered_success = 0
         self.answered_failure = 0
 
@@ -56,12 +67,31 @@ class StopAnswers:
     def pending(self) -> int:
         return len(self._pending)
 
-    def request(self, now: float, reply: Reply) -> None:
-        """A stop request at ``now``; ``reply((success, message))`` is called once."""
+    def request(self, now: float, reply: Reply, wall: float | None = None) -> None:
+        """A stop request at ``now`` (the node's clock, s; ``wall``: monotonic s, when the
+        node's clock is watched from then on); ``reply((success, message))`` is called once."""
         self._pending.append(_Request(now, reply))
+        if wall is not None:
+            self._clock_stalled(now, wall)
 
-    def check(self, now: float, reading: RestReading) -> None:
-        """Look at the ball once (call it periodically): answer what can be answered."""
+    def check(self, now: float, reading: RestReading, wall: float | None = None) -> None:
+        """Look at the ball once (call it periodically) at ``now`` on the node's clock (s):
+        answer what can be answered. ``wall`` (monotonic s): watch the node's clock; every
+        pending request fails once it has not advanced for ``clock_stall`` s."""
+        if wall is not None and self._clock_stalled(now, wall):
+            for req in self._pending:
+                self.answered_failure += 1
+                req.reply(
+                    (
+                        False,
+                        f"the node's clock has not advanced for {wall - self._advanced_at:.1f} s "
+                        f'of wall time (at {now:.3f} s): is the simulator stepping, /clock '
+                        'published?',
+                    )
+                )
+            self._pending = []
+            self.rest_since = None
+            return
         at_rest = not reading.unknown and not reading.driving
         at_rest = at_rest and reading.speed <= self.rest_speed
         if not at_rest:
@@ -87,6 +117,19 @@ class StopAnswers:
             else:
                 keep.append(req)
         self._pending = keep
+
+    def _clock_stalled(self, now: float, wall: float) -> bool:
+        """Note the node's clock at ``wall``; True when it has not moved for ``clock_stall``
+        (any change counts: a simulated clock that jumps back restarts the pending requests'
+        times)."""
+        if self._clock is None or now != self._clock:
+            if self._clock is not None and now < self._clock:
+                for req in self._pending:
+                    req.at = min(req.at, now)
+                self.rest_since = None
+            self._clock, self._advanced_at = now, wall
+            return False
+        return bool(self._pending) and wall - self._advanced_at >= self.clock_stall
 
     def _state(self, reading: RestReading) -> str:
         where = f' {reading.where}' if reading.where else ''

@@ -53,9 +53,10 @@ class ViewerServerOptions:
     )
     remote_control: bool = setting(False, 'offer goal publishing and stop on a non-loopback host')
     stop_answer_wait: float = setting(
-        12.0,
-        "how long a client's stop call waits for the planner's answer; above the planner's "
-        'stop_answer_timeout (8 s), which answers failure itself when the ball is not at rest',
+        30.0,
+        "how long a client's stop call waits for the planner's answer (wall s); the planner "
+        "answers within its stop_answer_timeout (8 s) of the robot's time, longer in a "
+        'simulation slower than real time, at once when its clock stops',
         unit='s',
         min=1.0,
         max=120.0,
