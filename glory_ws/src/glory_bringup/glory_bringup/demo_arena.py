@@ -15,9 +15,13 @@ last sample) and the mission time (the goal's acceptance to the truth within the
 tolerance), the closest approach of any two centres (the truth, step by step) and the wall
 time. Exit 0 only when every goal was reached within the tolerance (2 cm).
 
-With the three default starts (config/arena.yaml: three corners of a 1.2 x 1.6 m rectangle)
-the rotation's straight lines are the triangle's sides: the paths meet where each robot
-arrives at the start another one is leaving (the planners order them in time).
+The starts are the demo's arena file (config/arena_demo.yaml, `demo_arena`): the three
+robots on one line down the middle of the floor, 0.9 m apart. The rotation then sends robot3
+the whole line back against robot1 and robot2, who move up it: the paths meet in the middle,
+and the planners let robot3 pass the other two there (its plan a detour round them, theirs
+delayed where it passes). A ``--param arena_sim.arena_file:=FILE`` of the user's comes after
+the demo's and wins (``''``: the simulator's default starts, a rectangle's corners, whose
+rotation drives a triangle's sides that meet only at the starts).
 
 The parts reused: `mission_clock.Watcher` (one per robot), `demo_watch.GoalFollower` (one per
 robot), `process_group`, and demo.py's recorder and stop.
@@ -42,9 +46,10 @@ from .demo_watch import GoalFollower, progress, wait_until
 from .mission_clock import Watcher
 from .planner_phase import PlannerPhase, phase_name
 from .process_group import LogSink, ProcessGroup
-from .profiles import ProfileError
+from .profiles import ProfileError, find_src_root, package_dir
 
 ROBOTS = ('robot1', 'robot2', 'robot3')
+DEMO_ARENA = 'arena_demo.yaml'  # in glory_bringup's config directory
 PROFILE, REAL_TIME_PROFILE = 'arena-lockstep', 'arena'
 TIMEOUT_S = 90.0  # simulated seconds after the goals (the rotation takes about 16 s)
 IDLE = (PlannerPhase.HOLDING, PlannerPhase.REACHED)  # a robot of the arena without a goal
@@ -77,6 +82,11 @@ def closest_approach(
     return best
 
 
+def demo_arena() -> Path:
+    """The demo's arena file (config/arena_demo.yaml: source tree, else the share directory)."""
+    return package_dir('glory_bringup', find_src_root())[1] / DEMO_ARENA
+
+
 def run_arena(args: argparse.Namespace, record_argv: list[str]) -> int:
     """The arena demo (module docstring); ``record_argv``: ``mission.py record`` and its
     python. Returns the exit code: 0 every goal within the tolerance, 1 not, 2 bad usage."""
@@ -92,7 +102,8 @@ def run_arena(args: argparse.Namespace, record_argv: list[str]) -> int:
     profile = REAL_TIME_PROFILE if args.real_time else PROFILE
     variables = {'robots': str(len(ROBOTS)), 'viewer': 'off' if args.no_viewer else 'on'}
     try:
-        graph_cmds, ptys = graph_commands(profile, list(args.param), variables)
+        params = [f'arena_sim.arena_file:={demo_arena()}', *args.param]  # the user's win
+        graph_cmds, ptys = graph_commands(profile, params, variables)
     except ProfileError as exc:
         print(f'demo: {exc}', file=sys.stderr)
         return 2

@@ -39,3 +39,31 @@ def test_usage_errors_exit_2(tmp_path, capsys):
     bad = ['--mission', 'arena', '--out', str(tmp_path / 'b'), '--param', 'robot9.planner.x:=1']
     assert main(bad) == 2
     assert 'robot9' in capsys.readouterr().err
+
+
+def test_the_demo_s_starts_make_the_rotation_meet_in_the_middle():
+    """config/arena_demo.yaml passes the arena file's checks (inside the camera's floor, 0.8 m
+    apart), and the rotation's straight paths overlap in the middle: robot3's runs through
+    robot2's start, against robot1's and robot2's (a triangle's sides would meet only at the
+    starts). The graph gets it first, a user's ``--param`` after it."""
+    import numpy as np
+    from glory_bringup.bringup_cli import graph_commands
+    from glory_bringup.demo_arena import demo_arena
+    from glory_sim.arena_file import load_arena_file
+
+    arena = load_arena_file(str(demo_arena()))
+    starts = {s.name: (s.x, s.y) for s in arena.starts(('robot1', 'robot2', 'robot3'))}
+    goals = rotation_goals(starts)
+    a, b = np.array(starts['robot3']), np.array(goals['robot3'])
+    p = np.array(starts['robot2'])
+    s = np.clip(np.dot(p - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+    assert np.linalg.norm(a + s * (b - a) - p) < 0.29 and 0.2 < s < 0.8  # robot2's start
+    for mover in ('robot1', 'robot2'):  # moving up the line, robot3 down it
+        up = np.subtract(goals[mover], starts[mover])
+        assert np.dot(up, b - a) < 0
+    for user, want in (([], str(demo_arena())), (["arena_sim.arena_file:=''"], "''")):
+        params = [f'arena_sim.arena_file:={demo_arena()}', *user]  # run_arena's order
+        cmds, _ptys = graph_commands('arena-lockstep', params, {'robots': '3'})
+        sim = next(c for c in cmds if any('arena_sim_node.py' in str(x) for x in c.argv))
+        given = [x for x in map(str, sim.argv) if x.startswith('arena_file:=')]
+        assert given == [f'arena_file:={want}'], given
