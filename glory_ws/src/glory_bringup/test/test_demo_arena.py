@@ -3,8 +3,11 @@ approach of the ground truth; its usage errors (exit 2 before anything starts)."
 
 from __future__ import annotations
 
+from glory_bringup.bringup_cli import graph_commands
 from glory_bringup.demo import main
-from glory_bringup.demo_arena import closest_approach, rotation_goals
+from glory_bringup.demo_arena import closest_approach, demo_arena, rotation_goals
+from glory_sim.arena_file import load_arena_file
+import numpy as np
 import pytest
 
 
@@ -46,11 +49,6 @@ def test_the_demo_s_starts_make_the_rotation_meet_in_the_middle():
     apart), and the rotation's straight paths overlap in the middle: robot3's runs through
     robot2's start, against robot1's and robot2's (a triangle's sides would meet only at the
     starts). The graph gets it first, a user's ``--param`` after it."""
-    import numpy as np
-    from glory_bringup.bringup_cli import graph_commands
-    from glory_bringup.demo_arena import demo_arena
-    from glory_sim.arena_file import load_arena_file
-
     arena = load_arena_file(str(demo_arena()))
     starts = {s.name: (s.x, s.y) for s in arena.starts(('robot1', 'robot2', 'robot3'))}
     goals = rotation_goals(starts)
