@@ -102,7 +102,8 @@ def run_arena(args: argparse.Namespace, record_argv: list[str]) -> int:
     profile = REAL_TIME_PROFILE if args.real_time else PROFILE
     variables = {'robots': str(len(ROBOTS)), 'viewer': 'off' if args.no_viewer else 'on'}
     try:
-        params = [f'arena_sim.arena_file:={demo_arena()}', *args.param]  # the user's win
+        # the demo's starts first: a user's --param arena_sim.arena_file comes later and wins
+        params = [f'arena_sim.arena_file:={demo_arena()}', *args.param]
         graph_cmds, ptys = graph_commands(profile, params, variables)
     except ProfileError as exc:
         print(f'demo: {exc}', file=sys.stderr)

@@ -104,9 +104,8 @@ class PlannerNode(Node):
         self.answers = StopAnswers(
             cfg.reached_speed, values['stop_rest_time'], values['stop_answer_timeout']
         )
-        self.create_timer(
-            0.1, self.check_stop_answers, clock=Clock()
-        )  # wall: also if /clock stops
+        # on the wall clock, so that a stop is answered also when /clock stops (stop_answer.py)
+        self.create_timer(0.1, self.check_stop_answers, clock=Clock())
         self.arena = member and wire_arena(self, member, self._accepted, status, RELIABLE)
         self.actions = (
             ArenaActions(self.arena, self.now, self.stamp, RclpyFuture, log)

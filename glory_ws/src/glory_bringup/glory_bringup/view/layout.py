@@ -35,11 +35,12 @@ from typing import Any
 import foxglove.layouts as fl
 from glory_common.arena_names import MAX_ROBOTS, robot_names, robot_topic
 
+from .foxglove_server import STOP_SERVICE
+
 STATUS = '/glory/planner/status'
 WEIGHTS = '/glory/weights'
 SCENE = '/scene'
 GOAL = '/goal_pose'
-STOP = '/glory_planner/stop'
 #: The SDK's panel types and the app's names for them (the ``Type`` of a panel id).
 APP_PANEL_TYPES = {
     'Image': 'Image',
@@ -107,7 +108,7 @@ def build_layout(robot: str = '') -> fl.Layout:
     stop = fl.ServiceCallPanel(
         title='stop',
         config=fl.ServiceCallConfig(
-            service_name=_topic(robot, STOP),
+            service_name=_topic(robot, STOP_SERVICE),
             request_payload='{}',
             button_text=f'Stop {robot}' if robot else 'Stop the ball',
             button_color='#d03030',
