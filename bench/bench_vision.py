@@ -232,7 +232,7 @@ def decoys(cam, ball, n: int) -> None:
 def arena(cam, n_frames: int, seeds: int) -> None:
     """Issue 26: the arena tracker's CPU time per frame, 3 balls against 1."""
     from glory_sim.render import RenderOptions
-    from glory_testing.arena_runs import tracker_cost
+    from glory_testing.arena_runs import cost_ratios, tracker_cost
     from glory_vision.arena_balls import load_arena_balls
 
     rows = tracker_cost(
@@ -247,8 +247,8 @@ def arena(cam, n_frames: int, seeds: int) -> None:
     for name, ms in rows.items():
         q = np.percentile(ms, [50, 10, 90])
         print(f'{name:40s} {q[0]:8.3f} {q[1]:8.3f} {q[2]:8.3f}')
-    ratio = np.median(rows['arena tracker, 3 balls']) / np.median(rows['arena tracker, 1 ball'])
-    print(f'3 balls / 1 ball (medians): {ratio:.2f} (issue 26 target <= 1.5)')
+    for line in cost_ratios(rows):
+        print(line)
 
 
 def end_to_end(duration: float = 4.0) -> None:

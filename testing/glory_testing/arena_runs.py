@@ -24,7 +24,7 @@ from glory_vision.arena_tracker import ArenaTracker
 from glory_vision.tracker import Tracker, TrackState
 import numpy as np
 
-__all__ = ['RunScore', 'cpu_ms', 'crossing_paths', 'render_run', 'score_run', 'tracker_cost']
+__all__ = ['RunScore', 'cost_ratios', 'crossing_paths', 'render_run', 'score_run', 'tracker_cost']
 
 R = 0.29
 NEAR_GAP = 2 * R + 0.05  # m between centres: the issue's near pass (5 cm between shells)
@@ -151,17 +151,6 @@ def score_run(
     return RunScore(len(frames), swaps, unid, np.array(errors), tracking, len(frames) * n)
 
 
-def cpu_ms(process: Any, frames: list[np.ndarray], fps: float = 30.0) -> np.ndarray:
-    """CPU ms of ``process(frame, stamp)`` per frame, in order (a tracker keeps its state);
-    this thread's CPU time (``time.thread_time``), not the wall clock."""
-    out = []
-    for f, img in enumerate(frames):
-        t0 = time.thread_time()
-        process(img, f / fps)
-        out.append(1e3 * (time.thread_time() - t0))
-    return np.array(out)
-
-
 def tracker_cost(
     camera: Any,
     arena: Any,
@@ -169,29 +158,55 @@ def tracker_cost(
     seeds: Any,
     render: RenderOptions,
     options: Any = None,
+    repeats: int = 3,
 ) -> dict[str, np.ndarray]:
     """CPU ms per frame (rendering not timed) over the ``crossing_paths`` of each seed:
     the arena tracker of ``arena`` (3 robots) with 1 ball in view (the first; the others
     LOST) and with 3, the one-ball ``Tracker`` on the 1-ball frames, and an arena tracker of
-    robot1 alone on them (its one track served every frame: the per-ball cost)."""
+    robot1 alone on them (its one track served every frame: the per-ball cost).
+
+    Paired: the four trackers take each frame in turn (one after the other on the same
+    frame, then the next frame), so that a slower or faster spell of the machine falls on all
+    four; each is run ``repeats`` times from a fresh start and each frame's figure is its
+    least CPU time over the repeats (the one least disturbed by other load)."""
     three = list(arena.appearances)
-    rows: dict[str, list[np.ndarray]] = {
-        'arena tracker, 1 ball': [],
-        'arena tracker, 3 balls': [],
-        'one-ball Tracker': [],
-        'arena tracker of robot1 alone, 1 ball': [],
+    makers = {
+        'arena tracker, 1 ball': lambda: ArenaTracker(camera, arena, options),
+        'arena tracker, 3 balls': lambda: ArenaTracker(camera, arena, options),
+        'one-ball Tracker': lambda: Tracker(camera, three[0]),
+        'arena tracker of robot1 alone, 1 ball': lambda: ArenaTracker(
+            camera, arena.first(1), options
+        ),
     }
+    rows: dict[str, list[np.ndarray]] = {name: [] for name in makers}
     for seed in seeds:
         c = crossing_paths(seed, n_frames=n_frames, n_balls=3)
         one = render_run(OverheadRenderer(camera, three[0], render), three[:1], c[:, :1], seed)
         many = render_run(OverheadRenderer(camera, three[0], render), three, c, seed)
-        rows['arena tracker, 1 ball'].append(
-            cpu_ms(ArenaTracker(camera, arena, options).process, one)
-        )
-        rows['arena tracker, 3 balls'].append(
-            cpu_ms(ArenaTracker(camera, arena, options).process, many)
-        )
-        rows['one-ball Tracker'].append(cpu_ms(Tracker(camera, three[0]).process, one))
-        alone = ArenaTracker(camera, arena.first(1), options)
-        rows['arena tracker of robot1 alone, 1 ball'].append(cpu_ms(alone.process, one))
+        frames = {name: many if '3 balls' in name else one for name in makers}
+        runs = {name: np.full((repeats, n_frames), np.inf) for name in makers}
+        for k in range(repeats):
+            trackers = {name: make() for name, make in makers.items()}
+            for f in range(n_frames):
+                for name, tracker in trackers.items():
+                    t0 = time.thread_time()
+                    tracker.process(frames[name][f], f / 30.0)
+                    runs[name][k, f] = 1e3 * (time.thread_time() - t0)
+        for name, ms in runs.items():
+            rows[name].append(ms.min(axis=0))
     return {k: np.concatenate(v) for k, v in rows.items()}
+
+
+def cost_ratios(rows: dict[str, np.ndarray]) -> list[str]:
+    """The lines :func:`tracker_cost`'s benches print: 3 balls against each 1-ball row
+    (medians); issue 26's target is 3 balls <= 1.5x one ball."""
+    three = float(np.median(rows['arena tracker, 3 balls']))
+    return [
+        f'3 balls / {name} (medians): {three / float(np.median(rows[name])):.2f} '
+        '(issue 26 target <= 1.5)'
+        for name in (
+            'arena tracker, 1 ball',
+            'arena tracker of robot1 alone, 1 ball',
+            'one-ball Tracker',
+        )
+    ]

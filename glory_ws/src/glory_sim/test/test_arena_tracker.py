@@ -145,8 +145,10 @@ def test_ball_leaves_the_image_coasts_is_lost_and_is_reidentified_by_appearance(
         assert np.linalg.norm(r3.position[:2] - p3) < 0.01, f
         if r2.position is not None:
             assert np.linalg.norm(r2.position[:2] - (1.0, 2.4)) < 0.02, (f, r2.position)
-        if not out:
-            assert r2.state == TrackState.TRACKING and r2.identified_by == 'appearance', f
+        if not out:  # by its stripes on its first frame and on its first frame back
+            assert r2.state == TrackState.TRACKING, f
+            assert r2.identified_by == ('appearance' if f in (0, 25) else r2.identified_by), f
+            assert r2.identified_by in ('appearance', 'continuity'), f
     assert states[10] == TrackState.COASTING
     assert all(s == TrackState.LOST for s in states[11:25])
     assert states[25] == TrackState.TRACKING
@@ -176,7 +178,7 @@ def test_a_decoy_and_an_unknown_ball_are_reported_never_given():
                 assert np.linalg.norm(rob.detection.center[:2] - b.center_map[:2]) < 0.01, f
         if f >= 5:
             assert res.robots[0].state != TrackState.COASTING or f == 5
-            assert res.robots[0].identified_by in ('appearance', '')
+            assert res.robots[0].identified_by in ('appearance', 'continuity', '')
     assert res.robots[0].state == TrackState.TRACKING  # found again where it went
     reasons = sorted(u.reason for u in res.unidentified)
     assert 'no stripes' in reasons[0] and "no robot's" in reasons[1]
@@ -185,9 +187,11 @@ def test_a_decoy_and_an_unknown_ball_are_reported_never_given():
 def test_an_ambiguous_ball_goes_by_motion_only_to_the_one_robot_whose_gate_holds_it():
     """robot1's stripes turn orange (27 deg: between robot1's red and robot2's yellow) on its
     path: it keeps it by motion (its gate alone holds the ball). An orange ball elsewhere, or in
-    robot3's (green) gate, is unidentified."""
+    robot3's (green) gate, is unidentified. Stripes that change colour on a ball are no real
+    ball's: looked at every frame (``appearance_period`` 1; the default's bound is
+    test_continuity_...)."""
     rend = OverheadRenderer(CAM, THREE[0], MILD)
-    tracker = ArenaTracker(CAM, ARENA)
+    tracker = ArenaTracker(CAM, ARENA, ArenaTrackerOptions(appearance_period=1))
     rng = np.random.default_rng(5)
     rots = [rot(rng) for _ in range(4)]
     for f in range(16):
@@ -208,6 +212,41 @@ def test_an_ambiguous_ball_goes_by_motion_only_to_the_one_robot_whose_gate_holds
         n_unid = 1 + (f >= 10)
         assert len(res.unidentified) == n_unid, f
         assert all(u.appearance.verdict == AppearanceVerdict.AMBIGUOUS for u in res.unidentified)
+
+
+@pytest.mark.parametrize('period', [5, 1])
+def test_continuity_keeps_a_robots_own_ball_and_its_stripes_are_looked_at_every_period(period):
+    """Three robots rolling apart: each robot's ball is identified by its stripes on the first
+    frame, then kept by continuity (not looked at: no appearance, full confidence) for
+    ``period`` - 1 frames, then looked at again. At frame 12 robot1's ball is swapped for a
+    stripeless decoy in its place (no real ball does that; it bounds what continuity can
+    carry): robot1 keeps it for at most ``period`` - 1 frames, then the stripes say it is no
+    robot's: robot1 is let go and the decoy is reported from then on, every frame."""
+    rend = OverheadRenderer(CAM, THREE[0], MILD)
+    tracker = ArenaTracker(CAM, ARENA, ArenaTrackerOptions(appearance_period=period))
+    rng = np.random.default_rng(8)
+    rots = [rot(rng) for _ in range(3)]
+    kinds, reported = {k: [] for k in range(3)}, []
+    for f in range(24):
+        pos = [(0.2 + 0.01 * f, 0.4), (1.3, 0.9 + 0.01 * f), (0.7 - 0.005 * f, 2.1)]
+        looks = [DECOY if f >= 12 else THREE[0], THREE[1], THREE[2]]
+        balls = [SceneBall((*p, R), rots[k], looks[k]) for k, p in enumerate(pos)]
+        res = tracker.process(rend.render_balls(balls), f * DT)
+        for k, rob in enumerate(res.robots):
+            kinds[k].append(rob.identified_by)
+            if rob.identified_by == 'continuity':
+                assert rob.appearance is None and rob.confidence > 0.5, (f, k)
+            elif rob.identified_by == 'appearance':
+                assert rob.appearance.verdict == AppearanceVerdict.IDENTIFIED, (f, k)
+        reported.append([u.appearance.verdict for u in res.unidentified])
+    want = ['appearance' if f % period == 0 else 'continuity' for f in range(24)]
+    assert kinds[1] == kinds[2] == want
+    assert kinds[0][:12] == want[:12]
+    caught = 12 + (-12 % period)  # the first frame robot1's stripes are looked at again
+    assert kinds[0][12:caught] == ['continuity'] * (caught - 12)
+    assert 'continuity' not in kinds[0][caught:] and 'appearance' not in kinds[0][caught:]
+    assert reported[:caught] == [[]] * caught
+    assert all(r == [AppearanceVerdict.STRIPELESS] for r in reported[caught:]), reported
 
 
 def test_two_balls_of_one_robot_get_one_detection_the_other_is_reported():

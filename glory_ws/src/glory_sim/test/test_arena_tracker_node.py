@@ -140,7 +140,8 @@ def test_three_robots_each_pose_in_its_namespace_a_stranger_reported_bad_images_
             assert st.state == TrackerStatus.TRACKING, (k, r, st.text)
             assert st.confidence >= MIN_POSE_CONFIDENCE, (k, r, st.confidence)
             confidences.append(st.confidence)
-            assert st.text.startswith(f'{r} TRACKING by appearance'), st.text
+            by = ('appearance',) if k == 0 else ('appearance', 'continuity')
+            assert st.text.startswith(tuple(f'{r} TRACKING by {b}' for b in by)), st.text
             if st.orientation_confidence >= 0.4:  # stripes.min_confidence: the full rotation
                 full[r] += 1
                 resolved = '(stripe symmetry unresolved)' not in st.text

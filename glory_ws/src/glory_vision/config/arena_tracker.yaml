@@ -25,6 +25,7 @@
     shell_hue_gap_deg: 40.0       # a stripe pixel's hue this far from the shell's at least [deg]
     disc_inset_px: 3.0            # the disc's pixels are this far inside the silhouette [px]
     stripe_hue_window_deg: 24.0   # orientation fit: pixels this near the stripe hue [deg]
+    appearance_period: 5          # a robot's own ball kept by continuity this long [frames]
     full_search_period: 10        # the whole frame searched every this many frames [frames]
     # the Kalman filter and the search (TrackerOptions)
     meas_sigma: 0.0015            # standard deviation of one position measurement [m]

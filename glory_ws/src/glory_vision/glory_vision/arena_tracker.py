@@ -20,6 +20,9 @@ Per frame (:meth:`ArenaTracker.process`):
 2. **Appearance** of each detection (:func:`~glory_vision.arena_appearance.disc_appearance`):
    the hue of its disc's stripe pixels against each robot's stripe hue: IDENTIFIED,
    AMBIGUOUS (with its candidate robots), FOREIGN or STRIPELESS (never pixel by pixel).
+   Not looked at for a robot's own ball kept by continuity (:meth:`ArenaTracker._look`:
+   fitted in its box, in its gate alone, the robot TRACKING and identified by its stripes
+   fewer than ``appearance_period`` frames ago).
 3. **Assignment**: per robot a constant-velocity Kalman filter (the one-ball tracker's) and
    its innovation gate. An IDENTIFIED detection may go to its robot only (in its gate, else
    the robot's track restarts there: re-identified by appearance); an AMBIGUOUS one only to
@@ -79,6 +82,7 @@ _KERNEL5 = np.ones((5, 5), np.uint8)
 # shell, are nearly grey and would cut it); 4 px gaps bridged, two balls 5 cm apart are 9 px+
 CLOSE_PX = 5
 _BIG = 1e6  # cost of restarting a robot's track on a detection outside its gate
+_NEVER = 1 << 30  # frames since a robot's stripes identified it: never (no continuity)
 
 
 @dataclass(frozen=True)
@@ -139,6 +143,16 @@ class ArenaTrackerOptions:
         min=2.0,
         max=90.0,
     )
+    appearance_period: int = setting(
+        5,
+        'a robot TRACKING whose ball is found in its own predicted box, in its gate and in no '
+        "other robot's, away from the image's border, keeps it by continuity without its "
+        'stripes being looked at, for this many frames since they last identified it (two '
+        "balls' centres are 2R = 0.58 m apart, a TRACKING gate 6 cm); 1 = every frame",
+        unit='frames',
+        min=1,
+        max=100,
+    )
     full_search_period: int = setting(
         10,
         'while every robot is found in its predicted box, the whole frame is searched (for '
@@ -162,8 +176,10 @@ class RobotTrack:
         position: (3,) centre in map (z = R), m; None when LOST. velocity: (2,) m/s or None.
         confidence: 0..1 (the detection's shape confidence, halved when motion alone
             identified it; halves per coasting frame; 0 when LOST).
-        identified_by: 'appearance', 'motion' or '' (no detection this frame).
-        detection: this frame's detection or None; appearance: its DiscAppearance or None.
+        identified_by: 'appearance', 'motion', 'continuity' (its ball kept in its gate, the
+            stripes not looked at this frame: ``appearance_period``) or '' (no detection).
+        detection: this frame's detection or None; appearance: its DiscAppearance, None
+            when none or not looked at (continuity).
         orientation: (3, 3) rotation body -> map from its stripes (the one-ball tracker's
             fit, :class:`~glory_vision.orientation_track.OrientationTrack`), None when not
             known; orientation_confidence: 0..1; orientation_resolved: the stripes' 8-fold
@@ -226,6 +242,7 @@ class _Track:
         self.state = TrackState.LOST
         self.misses = 0
         self.confidence = 0.0
+        self.unchecked = _NEVER  # frames since its stripes last identified its ball
         self._gate = (0.0, 0.0, 0.0, 0.0, 0.0)  # x, y and the inverse innovation covariance
 
     def predict(self, dt: float) -> None:
@@ -310,6 +327,7 @@ class ArenaTracker:
         """Forget every track."""
         for t in self._tracks:
             t.state, t.misses, t.confidence = TrackState.LOST, 0, 0.0
+            t.unchecked = _NEVER
             t.orient.forget()
         self._stamp = None
         self._strays = []
@@ -341,14 +359,14 @@ class ArenaTracker:
             if t.state != TrackState.LOST:
                 t.predict(dt)
         found = self._search_boxes(frame)
-        looks = [self.appearance_of(frame, d) for d in found.dets]
-        chosen = _assign(len(self._tracks), self._allowed(found.dets, looks))
+        looks = [self._look(frame, found, j) for j in range(len(found.dets))]
+        chosen = _assign(len(self._tracks), self._allowed(found, looks))
         self._since_full += 1
         if len(chosen) < len(self._tracks) or self._since_full >= self.options.full_search_period:
             n_boxes = len(found.dets)
             self._search_frame(frame, found)
             looks += [self.appearance_of(frame, d) for d in found.dets[n_boxes:]]
-            chosen = _assign(len(self._tracks), self._allowed(found.dets, looks))
+            chosen = _assign(len(self._tracks), self._allowed(found, looks))
             self._since_full = 0
             self.full_searches += 1
         dets, images, owners = found.dets, found.images, found.owners
@@ -369,18 +387,24 @@ class ArenaTracker:
                     t.kf.update(det.center)
                 t.state, t.misses = TrackState.TRACKING, 0
                 t.confidence = det.shape_confidence * (0.5 if how == 'motion' else 1.0)
+                t.unchecked = 0 if how in ('appearance', 'restart') else t.unchecked + 1
             elif t.state != TrackState.LOST:
                 t.misses += 1
+                t.unchecked += 1
                 if t.misses > topt.max_coast_frames:
                     t.state, t.confidence = TrackState.LOST, 0.0
                 else:
                     t.state, t.confidence = TrackState.COASTING, t.confidence * 0.5
             look = looks[j] if j is not None else None
             if t.state == TrackState.LOST:
+                t.unchecked = _NEVER
                 t.orient.forget()
             else:
                 self._update_orientation(i, t, det, dt)
             robots.append(self._robot_track(i, t, det, look, how))
+        for j, d in enumerate(dets):  # a ball kept by continuity that its robot did not take
+            if j not in taken and looks[j] is None:
+                looks[j] = self.appearance_of(frame, d)
         unidentified = tuple(
             UnidentifiedBall(d.center.copy(), unidentified_reason(looks[j]), looks[j], d)
             for j, d in enumerate(dets)
@@ -389,6 +413,29 @@ class ArenaTracker:
         self._strays = [u.center for u in unidentified]
         self._stamp = stamp
         return ArenaResult(stamp, tuple(robots), unidentified, text)
+
+    def _look(self, frame: np.ndarray, found: _Found, j: int) -> DiscAppearance | None:
+        """The appearance of ``found``'s detection ``j``; None (not looked at: its robot keeps
+        it by continuity) when it was fitted in the box of a robot TRACKING in the last frame,
+        whose stripes identified it fewer than ``appearance_period`` frames ago, and it lies
+        in no other robot's gate and is not cut by the image's border. Another ball cannot be
+        in that gate: two centres are at least 2R = 0.58 m apart and a TRACKING gate's radius
+        is 6 cm at steady state (14 cm on the frame after a track starts; ``gate_chi2`` 16),
+        so the robot's own ball would have to be 0.44 m or more from where it was predicted
+        one frame on (13 m/s at 30 Hz). What continuity cannot see, a ball swapped for a
+        look-alike in its place between two frames, lasts ``appearance_period`` - 1 frames
+        at most (test_continuity_...). A ball given by continuity keeps its confidence."""
+        det, i = found.dets[j], found.owners[j]
+        if i is None or det.touches_border:
+            return self.appearance_of(frame, det)
+        t = self._tracks[i]
+        if t.state != TrackState.TRACKING or t.unchecked + 1 >= self.options.appearance_period:
+            return self.appearance_of(frame, det)
+        topt = self.options.tracker
+        for k, other in enumerate(self._tracks):
+            if k != i and other.state != TrackState.LOST and other.gate(det, topt)[0]:
+                return self.appearance_of(frame, det)
+        return None
 
     def _search_boxes(self, frame: np.ndarray) -> _Found:
         """The balls near where they were: each track's predicted box fitted with its robot's
@@ -508,7 +555,7 @@ class ArenaTracker:
         if t.state == TrackState.LOST:
             return RobotTrack(name, TrackState.LOST, None, None, 0.0)
         pos = np.array([t.kf.x[0], t.kf.x[1], self.radius])
-        by = '' if det is None else ('motion' if how == 'motion' else 'appearance')
+        by = '' if det is None else _IDENTIFIED_BY.get(how, 'appearance')
         o = t.orient
         return RobotTrack(
             name,
@@ -525,12 +572,17 @@ class ArenaTracker:
         )
 
     def _allowed(
-        self, dets: list[Detection], looks: list[DiscAppearance]
+        self, found: _Found, looks: list[DiscAppearance | None]
     ) -> dict[int, list[tuple[int, float, str]]]:
-        """Per robot the detections it may take: (detection index, cost, how)."""
+        """Per robot the detections it may take: (detection index, cost, how); a detection
+        not looked at (None, :meth:`_look`) only to the robot whose box it was fitted in."""
         topt = self.options.tracker
         pairs: dict[int, list[tuple[int, float, str]]] = {i: [] for i in range(len(self._tracks))}
-        for j, (det, look) in enumerate(zip(dets, looks, strict=True)):
+        for j, (det, look) in enumerate(zip(found.dets, looks, strict=True)):
+            if look is None:
+                i = found.owners[j]
+                pairs[i].append((j, self._tracks[i].gate(det, topt)[1], 'continuity'))
+                continue
             gates = {}
             for i, t in enumerate(self._tracks):
                 if t.state != TrackState.LOST:
@@ -548,6 +600,10 @@ class ArenaTracker:
                 if i in look.candidates:
                     pairs[i].append((j, d2, 'motion'))
         return pairs
+
+
+#: How a robot took its detection -> RobotTrack.identified_by.
+_IDENTIFIED_BY = {'motion': 'motion', 'continuity': 'continuity'}
 
 
 def _new(det: Detection, dets: list[Detection]) -> bool:
