@@ -223,7 +223,11 @@ class WeightFeedback:
         self.ignored = 0
 
     def record(self, now: float, direction: np.ndarray) -> None:
-        """A status sent at ``now`` (s)."""
+        """A status sent at ``now`` (s). A ``now`` before the last one (the clock went back:
+        a simulator restarted) forgets the commands of the old time first, so that they stay
+        in time order (:meth:`steps_now` reads them from the newest)."""
+        if self.commands and now < self.commands[-1][0]:
+            self.commands.clear()
         self.commands.append((now, direction.astype(np.int64)))
 
     def steps_now(self, stamp: float, steps: np.ndarray | list[int]) -> np.ndarray | None:
@@ -243,8 +247,9 @@ class WeightFeedback:
                 self.ignored += 1
                 return None
         pending = np.zeros(4, dtype=np.int64)
-        for t, d in self.commands:
-            if t >= stamp - 1e-9:
-                pending += d
+        for t, d in reversed(self.commands):  # in time order (record): the newest first
+            if t < stamp - 1e-9:
+                break
+            pending += d
         self.used += 1
         return np.clip(s + pending, rb.step_min, rb.step_max)

@@ -191,6 +191,21 @@ def test_weight_feedback_adds_the_commands_not_yet_applied():
     assert np.array_equal(pl.steps, before)
 
 
+def test_weight_feedback_after_the_clock_went_back_counts_only_the_new_time():
+    """A simulator restarted (its clock back to 0): the commands of the old time are forgotten,
+    the feedback adds only the new ones not yet applied (they are read newest first)."""
+    pl = ready()
+    pl.set_goal(1.6, 2.4, 'map', 0.0)
+    run(pl, 5.0, 60)  # the old time: 5.0 .. 5.59 s
+    run(pl, 0.0, 30)  # the clock went back: 0.0 .. 0.29 s
+    stamps = [t for t, _ in pl.weights.commands]
+    assert stamps[0] == pytest.approx(0.0) and len(stamps) == 30
+    sent = np.array([d for _, d in pl.weights.commands])
+    truth = np.array(pl.steps) - sent[20:].sum(axis=0)
+    assert pl.on_weights(0.20, truth)
+    assert np.array_equal(pl.steps, truth + sent[20:].sum(axis=0))
+
+
 def test_new_goal_preempts():
     pl = ready()
     pl.set_goal(1.6, 2.4, 'map', 0.0)
