@@ -28,8 +28,7 @@ import tempfile
 import time
 
 from glory_testing import RosNode, domain_for_bench, node_env, script_path, wait_for
-
-TICK = os.sysconf('SC_CLK_TCK')
+from glory_testing.load import cpu_seconds
 
 
 def children(pid: int) -> list[int]:
@@ -51,15 +50,6 @@ def children(pid: int) -> list[int]:
     return out
 
 
-def cpu_seconds(pid: int) -> float | None:
-    """utime + stime of ``pid``, s (None when it is gone)."""
-    try:
-        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    except OSError:
-        return None
-    return (int(fields[11]) + int(fields[12])) / TICK
-
-
 def node_name(pid: int) -> str:
     """The node's name from its command line: the script, and its namespace when it has one."""
     try:
@@ -73,7 +63,14 @@ def node_name(pid: int) -> str:
 
 
 def sample(pids: list[int]) -> dict[int, float]:
-    return {p: c for p in pids if (c := cpu_seconds(p)) is not None}
+    """CPU s so far of each of ``pids`` still running."""
+    out = {}
+    for p in pids:
+        try:
+            out[p] = cpu_seconds(p)
+        except OSError:  # it ended
+            pass
+    return out
 
 
 def window(pids: list[int], seconds: float) -> dict[str, float]:
