@@ -241,6 +241,8 @@ def test_continuity_keeps_a_robots_own_ball_and_its_stripes_are_looked_at_every_
         reported.append([u.appearance.verdict for u in res.unidentified])
     want = ['appearance' if f % period == 0 else 'continuity' for f in range(24)]
     assert kinds[1] == kinds[2] == want
+    kept = sum(k.count('continuity') for k in kinds.values())
+    assert tracker.continued == kept and (kept > 0) == (period > 1)
     assert kinds[0][:12] == want[:12]
     caught = 12 + (-12 % period)  # the first frame robot1's stripes are looked at again
     assert kinds[0][12:caught] == ['continuity'] * (caught - 12)

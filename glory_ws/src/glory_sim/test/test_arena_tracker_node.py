@@ -195,6 +195,9 @@ def test_three_robots_each_pose_in_its_namespace_a_stranger_reported_bad_images_
     warn = last_diag(lambda st, v: st.level == b'\x01')[0]
     assert "stripe hue 300 deg is no robot's" in warn.message and 'x' in warn.message
     assert int(v['unidentified_frames']) >= 8 and v['robot2.state'] == 'TRACKING'
+    # every ball of the 8 frames (3 robots and the stranger) looked at or kept by continuity
+    looked, kept = int(v['stripes_looked_at']), int(v['kept_by_continuity'])
+    assert looked + kept >= 8 * 4 and looked >= 8, v
 
     # Bad images: a mono image and one of the wrong size are refused, one line each
     c = _truth(8)

@@ -322,6 +322,8 @@ class ArenaTracker:
         self._strays: list[np.ndarray] = []  # centres of the last frame's unidentified balls
         self._since_full = 0  # frames since the last full search
         self.full_searches = 0  # frames searched in full since start
+        self.looks = 0  # detections whose stripes were looked at since start
+        self.continued = 0  # robot-frames kept by continuity (stripes not looked at)
 
     def reset(self) -> None:
         """Forget every track."""
@@ -340,6 +342,7 @@ class ArenaTracker:
 
     def appearance_of(self, frame: np.ndarray, det: Detection) -> DiscAppearance:
         """The stripes of detection ``det``'s disc in ``frame``."""
+        self.looks += 1
         out = self.camera.sphere_outline(det.center, self.radius, n=48)
         return disc_appearance(frame, out, self._stripe_hues, self._shell_hue, self.options)
 
@@ -388,6 +391,7 @@ class ArenaTracker:
                 t.state, t.misses = TrackState.TRACKING, 0
                 t.confidence = det.shape_confidence * (0.5 if how == 'motion' else 1.0)
                 t.unchecked = 0 if how in ('appearance', 'restart') else t.unchecked + 1
+                self.continued += how == 'continuity'
             elif t.state != TrackState.LOST:
                 t.misses += 1
                 t.unchecked += 1

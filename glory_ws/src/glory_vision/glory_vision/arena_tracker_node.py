@@ -251,6 +251,8 @@ class ArenaTrackerNode(Node):
             'unidentified_balls': unidentified[0],
             'unidentified_frames': unidentified[1],
             'full_searches': self.tracker.full_searches,
+            'stripes_looked_at': self.tracker.looks,
+            'kept_by_continuity': self.tracker.continued,
             'mean_processing_ms': f'{mean_ms:.3f}',
         }
         for t in tracks:
