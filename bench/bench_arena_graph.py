@@ -13,6 +13,7 @@ stale (its /diagnostics ``commands_stale``), the planners' status messages HOLDI
 lost camera, and whether each goal was reached.
 
 Usage: bench/bench_arena_graph.py [--profile arena] [--robots 3] [--window 20]
+[--param NODE.KEY:=VALUE ...]
 (a DDS domain is leased unless ROS_DOMAIN_ID is set)
 """
 
@@ -86,6 +87,12 @@ def main() -> None:
     ap.add_argument('--profile', default='arena', help='arena or arena-lockstep')
     ap.add_argument('--robots', type=int, default=3, choices=(1, 2, 3, 4))
     ap.add_argument('--window', type=float, default=20.0, help='s measured at rest, then rolling')
+    ap.add_argument(
+        '--param',
+        action='append',
+        default=[],
+        help="bringup.py's --param NODE.KEY:=VALUE (repeatable), e.g. arena_sim.weights_rate:=25",
+    )
     args = ap.parse_args()
 
     from diagnostic_msgs.msg import DiagnosticArray
@@ -106,6 +113,7 @@ def main() -> None:
                 args.profile,
                 '--set',
                 f'robots={args.robots}',
+                *(a for p in args.param for a in ('--param', p)),
             ],
             env=env,
             stdout=log,

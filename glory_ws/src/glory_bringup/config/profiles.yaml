@@ -34,6 +34,13 @@ scheduling_classes:
   robot: {nice: -5, policy: rr, priority: 25}     # simulator, radio bridge, MCU emulator
   vision: {nice: -5, policy: rr, priority: 20}    # tracker
   display: {nice: 10}                             # viewer, markers, bag player
+  # The simulated arenas (arena, arena-radio): every node of the control path at one niceness,
+  # no real-time policy. There the simulator, the tracker and per robot a planner (and a
+  # bridge and an emulator) fill the cores; under the policies above the tracker, lowest of
+  # them, starved (arena-radio, 2 robots: its pose stream silent 1500 times in 5 min; arena,
+  # 3 robots: 7-80 camera holds per robot in 20 s), every robot braking for a lost camera;
+  # under one niceness each gets its share (0 holds). docs/missions.md, "Scheduling".
+  shared: {nice: -5}
 
 profiles:
   sim:
@@ -262,7 +269,8 @@ profiles:
   # Several robots in one arena (issue 26 phase B; docs/missions.md, "Arena"): one simulator
   # of every ball with one overhead camera, one tracker of every ball, and one planner per
   # robot in /robotK (the simulator executes robot K's commands from /robotK/glory_planner
-  # only). Starting positions and per-robot physics: glory_sim/config/arena.yaml.
+  # only). Starting positions and per-robot physics: glory_sim/config/arena.yaml. The control
+  # path in class shared (above: under the real-time classes the tracker starved).
   arena:
     description: >-
       N robots in one arena (--set robots=N, 1..4, default 3): arena simulator + arena
@@ -276,19 +284,19 @@ profiles:
         package: glory_sim
         script: arena_sim_node.py
         node: glory_arena_sim
-        scheduling: robot
+        scheduling: shared
         params: {arena_robots: '${arena_robots}'}
       - name: arena_tracker
         package: glory_vision
         script: arena_tracker_node.py
         node: glory_arena_tracker
-        scheduling: vision
+        scheduling: shared
         params: {arena_robots: '${arena_robots}', use_sim_time: true}
       - name: planner
         package: glory_planner
         script: planner_node.py
         node: glory_planner
-        scheduling: command
+        scheduling: shared
         per_robot: true
         params: {arena_robots: '${arena_robots}', use_sim_time: true}
         # one robot's planner lost: that robot stops by itself (its stop sequence, run by the
@@ -297,6 +305,84 @@ profiles:
       # One markers node per robot: its relative topics resolve in /robotK (glory/pose,
       # goal_pose, ...; the camera's field of view comes from the calibration file, no topic).
       # Off by default: N more processes, each woken by its robot's 100 Hz weights and odometry.
+      - name: markers
+        package: glory_bringup
+        script: markers_node.py
+        node: glory_markers
+        scheduling: display
+        per_robot: true
+        params: {use_sim_time: true}
+        enabled: '${markers}'
+      - name: viewer
+        package: glory_bringup
+        script: viewer_node.py
+        node: glory_viewer
+        scheduling: display
+        params: {arena_robots: '${arena_robots}', use_sim_time: true}
+        on_exit: ignore
+        enabled: '${viewer}'
+
+  # The arena with a radio per robot (issue 26: `sim-radio` for N robots): per robot K its
+  # planner, its radio bridge and its microcontroller emulator under /robotK, linked by a
+  # pseudo-terminal of its own (robot_pty_pairs: robotK.radio), with its own throwaway
+  # simulation key (~/.cache/glory/sim_radio_robotK.key, made on first use) and so its own
+  # freshness counter (key_file + '.counter'); the arena simulator executes robot K's steps as
+  # its emulator applied them (/robotK/glory/mcu/applied, from /robotK/mcu_emulator only) and
+  # the emulators run the stop sequences. Real time: 2 robots by default (the machine's CPU,
+  # docs/missions.md "Arena"), the control path in scheduling class shared (above).
+  arena-radio:
+    description: >-
+      N robots in one arena (--set robots=N, 1..4, default 2), each robot's commands going its
+      planner -> its radio bridge -> its pseudo-terminal -> its microcontroller emulator ->
+      the arena simulator (/robotK/glory/mcu/applied); one key and counter file per robot
+    robot_pty_pairs:
+      radio: [bridge, mcu]
+    variables:
+      robots: '2'            # how many robots: robot1 .. robotN (--set robots=3)
+      viewer: 'off'          # Foxglove live view of every robot (ws://127.0.0.1:8765): --set viewer=on
+      markers: 'off'         # /robotK/glory/markers for RViz, one node per robot: --set markers=on
+    nodes:
+      - name: arena_sim
+        package: glory_sim
+        script: arena_sim_node.py
+        node: glory_arena_sim
+        scheduling: shared
+        # each emulator runs its robot's stop sequence; the simulator executes what it applies.
+        # An applied step is what the robot did: executed even when it comes late (up to
+        # 0.5 s), not dropped as stale after 0.05 s; a dropped one made the next step look
+        # like a reversal to the simulator (refused), which the emulator had never applied.
+        params: {arena_robots: '${arena_robots}', motor_topic: glory/mcu/applied,
+                 stop_sequence_topic: '', commander: mcu_emulator, command_max_age: 0.5}
+      - name: arena_tracker
+        package: glory_vision
+        script: arena_tracker_node.py
+        node: glory_arena_tracker
+        scheduling: shared
+        params: {arena_robots: '${arena_robots}', use_sim_time: true}
+      - name: planner
+        package: glory_planner
+        script: planner_node.py
+        node: glory_planner
+        scheduling: shared
+        per_robot: true
+        params: {arena_robots: '${arena_robots}', use_sim_time: true}
+        on_exit: ignore
+      - name: radio_bridge
+        package: glory_radio
+        script: radio_bridge_node.py
+        node: radio_bridge
+        scheduling: shared
+        per_robot: true
+        params: {use_sim_time: true, port: '${radio.bridge}', commander: glory_planner,
+                 key_file: '~/.cache/glory/sim_radio_${robot}.key', create_key: true}
+      - name: mcu_emulator
+        package: glory_radio
+        script: mcu_emulator.py
+        node: mcu_emulator
+        scheduling: shared
+        per_robot: true
+        params: {use_sim_time: true, port: '${radio.mcu}',
+                 key_file: '~/.cache/glory/sim_radio_${robot}.key', create_key: true}
       - name: markers
         package: glory_bringup
         script: markers_node.py

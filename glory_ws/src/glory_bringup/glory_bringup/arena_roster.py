@@ -12,6 +12,11 @@ A node with ``per_robot: true`` is started once per robot of the arena, robots `
 - ``${robot}`` is ``robotK`` inside it (and nowhere else: a shared node's ``${robot}`` is
   refused when the profile file is read).
 
+A pty pair of the profile's ``robot_pty_pairs`` (``radio: [bridge, mcu]``) is made once per
+robot, as ``robotK.radio`` (:func:`robot_pty_pairs`); inside robot K's nodes
+``${radio.bridge}`` is the bridge end of robot K's pair (:func:`robot_variables`), so that
+every robot's radio bridge and emulator share a pseudo-terminal of their own.
+
 ``${arena_robots}`` (``[robot1, robot2, robot3]``) is known in every node of such a profile: a
 parameter that is that placeholder alone becomes a string array (``-p arena_robots:=['robot1',
 ...]``), as every arena node takes it (glory_common.arena_names).
@@ -88,6 +93,26 @@ def expand(profile: Profile, count: int) -> list[RobotCopy]:
         else:
             out.append(RobotCopy(spec))
     return out
+
+
+def robot_pty_pairs(profile: Profile, count: int) -> dict[str, tuple[str, str]]:
+    """The pty pairs to make for ``count`` robots: ``robotK.<pair>`` -> its two ends, for
+    each of the profile's ``robot_pty_pairs`` (robot1 .. robotN, in order)."""
+    return {
+        copy_name(robot, pair): ends
+        for robot in (robot_names(count) if count else ())
+        for pair, ends in profile.robot_pty_pairs.items()
+    }
+
+
+def robot_variables(profile: Profile, robot: str, variables: Mapping[str, str]) -> dict[str, str]:
+    """Robot ``robot``'s copy's variables: ``variables`` with ``${robot}`` and each of its own
+    pty pairs' ends (``radio.bridge`` = ``variables['robot2.radio.bridge']``)."""
+    own = {**variables, ROBOT_VAR: robot}
+    for pair, ends in profile.robot_pty_pairs.items():
+        for end in ends:
+            own[f'{pair}.{end}'] = variables[f'{copy_name(robot, pair)}.{end}']
+    return own
 
 
 def split_target(target: str, profile: Profile, what: str) -> tuple[str, str]:

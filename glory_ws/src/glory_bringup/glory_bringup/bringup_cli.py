@@ -10,6 +10,7 @@ import threading
 
 from glory_common.dds import DdsScopeError, apply_dds_profile
 
+from .arena_roster import robot_count, robot_pty_pairs
 from .command_lines import Command, LaunchOptions, build_commands
 from .dds_watch import ListenWatch, graph_scope_line, node_scope
 from .enclaves import with_enclaves
@@ -34,12 +35,14 @@ def resolve(
     profile: Profile, options: LaunchOptions, dry: bool = False
 ) -> tuple[list[Command], list[LinkedPtyPair]]:
     """A profile's commands, with its pty pairs made (none for a dry run); ProfileError."""
-    relays = [] if dry else [LinkedPtyPair(n, e) for n, e in profile.pty_pairs.items()]
+    count = robot_count(profile, {**profile.variables, **options.variables})
+    pairs = {**profile.pty_pairs, **robot_pty_pairs(profile, count)}
+    relays = [] if dry else [LinkedPtyPair(n, e) for n, e in pairs.items()]
     try:
         pty_paths = {}
         for relay in relays:
             pty_paths.update(relay.paths)
-        for pair, ends in profile.pty_pairs.items():  # placeholders for a dry run
+        for pair, ends in pairs.items():  # placeholders for a dry run
             for end in ends:
                 pty_paths.setdefault(f'{pair}.{end}', f'<pty {pair}.{end}>')
         return build_commands(profile, options, pty_paths, check_files=not dry), relays

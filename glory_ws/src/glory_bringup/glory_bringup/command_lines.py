@@ -25,13 +25,13 @@ import yaml
 
 from .arena_roster import (
     ARENA_VAR,
-    ROBOT_VAR,
     RobotCopy,
     arena_text,
     check_target,
     copy_name,
     expand,
     robot_count,
+    robot_variables,
 )
 from .profiles import (
     NodeSpec,
@@ -181,7 +181,7 @@ def build_commands(
     base = profile.source.parent if profile.source else Path.cwd()
     commands = []
     for copy in copies:
-        own = {**variables, ROBOT_VAR: copy.robot} if copy.robot else variables
+        own = robot_variables(profile, copy.robot, variables) if copy.robot else variables
         command = _command(profile, copy, options, own, lists, src_root, base, check_files)
         if command is not None:
             commands.append(command)

@@ -10,6 +10,7 @@ Profile file layout (see ``config/profiles.yaml``)::
       sim:
         description: ...
         pty_pairs: {radio: [bridge, mcu]}      # optional: linked pseudo-terminals
+        robot_pty_pairs: {radio: [bridge, mcu]}  # optional, an arena: one pair per robot
         variables: {bag: ''}                   # optional: defaults for ${name} placeholders
         required: [bag]                        # optional: variables that must be set (paths
                                                #   that must exist); --set of any other
@@ -50,7 +51,8 @@ An arena (issue 26 phase B; :mod:`glory_bringup.arena_roster`): a profile with a
 true`` node declares the variable ``robots`` (the number of robots, 1..4); such a node is
 started once per robot, as ``robotK.<name>`` under ``-r __ns:=/robotK``, with ``${robot}``
 (``robotK``) known inside it only, and ``${arena_robots}`` (``[robot1, robot2, ...]``) known
-in every node of the profile.
+in every node of the profile. Its ``robot_pty_pairs`` are made once per robot (pair
+``robotK.<pair>``); inside robot K's nodes ``${<pair>.<end>}`` is robot K's pair's end.
 """
 
 from __future__ import annotations
@@ -137,6 +139,7 @@ class Profile:
     nodes: tuple[NodeSpec, ...]
     description: str = ''
     pty_pairs: Mapping[str, tuple[str, str]] = field(default_factory=dict)
+    robot_pty_pairs: Mapping[str, tuple[str, str]] = field(default_factory=dict)
     variables: Mapping[str, str] = field(default_factory=dict)
     required: tuple[str, ...] = ()
     source: Path | None = None
@@ -171,7 +174,15 @@ def _parse_profile(
     where = f'{path}: profile {name!r}'
     if not isinstance(body, dict):
         raise ProfileError(f'{where}: expected a mapping')
-    unknown = set(body) - {'description', 'nodes', 'pty_pairs', 'variables', 'required', 'link'}
+    unknown = set(body) - {
+        'description',
+        'nodes',
+        'pty_pairs',
+        'robot_pty_pairs',
+        'variables',
+        'required',
+        'link',
+    }
     if unknown:
         raise ProfileError(f'{where}: unknown keys {sorted(unknown)}')
     nodes_raw = body.get('nodes')
@@ -189,13 +200,11 @@ def _parse_profile(
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise ProfileError(f'{where}: duplicate node names {sorted(dup)}')
-    pairs: dict[str, tuple[str, str]] = {}
-    for pair, ends in (body.get('pty_pairs') or {}).items():
-        if not (
-            isinstance(ends, list) and len(ends) == 2 and all(_NAME.match(str(e)) for e in ends)
-        ):
-            raise ProfileError(f'{where}: pty_pairs.{pair} must be a list of two end names')
-        pairs[str(pair)] = (str(ends[0]), str(ends[1]))
+    pairs = _parse_pairs(body.get('pty_pairs'), 'pty_pairs', where)
+    robot_pairs = _parse_pairs(body.get('robot_pty_pairs'), 'robot_pty_pairs', where)
+    both = sorted(set(pairs) & set(robot_pairs))
+    if both:
+        raise ProfileError(f'{where}: pty pair {both[0]!r} is in pty_pairs and robot_pty_pairs')
     variables = body.get('variables') or {}
     if not isinstance(variables, dict):
         raise ProfileError(f'{where}: "variables" must be a mapping')
@@ -205,17 +214,42 @@ def _parse_profile(
     from .arena_roster import check_arena_profile  # it builds on this module
 
     check_arena_profile(nodes, variables, where)
+    if robot_pairs and not any(n.per_robot for n in nodes):
+        raise ProfileError(
+            f'{where}: robot_pty_pairs are made once per robot; the profile has no per_robot '
+            'node to use them (use pty_pairs)'
+        )
     return Profile(
         name=name,
         nodes=nodes,
         description=str(body.get('description', '')).strip(),
         pty_pairs=pairs,
+        robot_pty_pairs=robot_pairs,
         variables={str(k): '' if v is None else str(v) for k, v in variables.items()},
         required=tuple(str(r) for r in required),
         source=path,
         link=_parse_link(body.get('link'), where),
         classes=classes,
     )
+
+
+def _parse_pairs(raw: Any, key: str, where: str) -> dict[str, tuple[str, str]]:
+    """``{pair: [end, end]}`` of ``key``; ProfileError naming the pair."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise ProfileError(f'{where}: {key} must be a mapping of pair: [end, end]')
+    pairs: dict[str, tuple[str, str]] = {}
+    for pair, ends in raw.items():
+        if not (
+            _NAME.match(str(pair))
+            and isinstance(ends, list)
+            and len(ends) == 2
+            and all(_NAME.match(str(e)) for e in ends)
+        ):
+            raise ProfileError(f'{where}: {key}.{pair} must be a list of two end names')
+        pairs[str(pair)] = (str(ends[0]), str(ends[1]))
+    return pairs
 
 
 def _parse_link(raw: Any, where: str) -> Any:

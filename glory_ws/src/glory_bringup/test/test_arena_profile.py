@@ -60,14 +60,21 @@ def test_one_planner_per_robot_in_its_namespace(robots):
     assert remaps(sim.argv) == [] and remaps(tracker.argv) == []  # shared: no namespace
     assert 'use_sim_time' not in ros_params(sim.argv)  # the simulator is the clock
     assert ros_params(tracker.argv)['use_sim_time'] == ['true']
-    assert (sim.scheduling.priority, tracker.scheduling.priority) == (25, 20)
+    # the simulated arena's control path at one niceness, no real-time policy (profiles.yaml,
+    # class shared: with SCHED_RR the tracker, lowest, starved and every robot braked)
+    for cmd in (sim, tracker):
+        assert (cmd.scheduling.name, cmd.scheduling.policy, cmd.scheduling.nice) == (
+            'shared',
+            'other',
+            -5,
+        )
     for robot in names:
         planner = cmds[f'{robot}.planner']
         assert planner.argv[1].endswith('glory_planner/scripts/planner_node.py')
         assert remaps(planner.argv) == [f'__ns:=/{robot}']
         assert planner.node == f'/{robot}/glory_planner'  # the commander the simulator takes
         assert ros_params(planner.argv)['use_sim_time'] == ['true']
-        assert planner.scheduling.priority == 30
+        assert (planner.scheduling.name, planner.scheduling.policy) == ('shared', 'other')
 
 
 def test_default_is_three_robots_and_the_list_shows_the_expanded_graph(capsys):
@@ -212,3 +219,89 @@ def test_the_lockstep_arena_is_the_arena_with_the_simulator_as_the_clock():
         planner = cmds[f'robot{k}.planner']
         assert planner.on_exit == 'ignore' and f'__ns:=/robot{k}' in remaps(planner.argv)
         assert ros_params(planner.argv)['use_sim_time'] == ['true']
+
+
+def test_the_radio_arena_gives_each_robot_its_own_pty_key_and_commander():
+    """``arena-radio``: per robot its planner, radio bridge and emulator in /robotK, the two
+    linked by robot K's own pty pair (``robot_pty_pairs``: ``${radio.bridge}`` is robot K's),
+    one key file (its counter file beside it) per robot; the simulator executes each robot's
+    applied steps from its emulator only. Dry run: the pairs are placeholders."""
+    radio = load_profiles()['arena-radio']
+    assert radio.variables['robots'] == '2' and dict(radio.robot_pty_pairs) == {
+        'radio': ('bridge', 'mcu')
+    }
+    pty = {f'robot{k}.radio.{e}': f'/dev/pts/{k}{e}' for k in (1, 2, 3) for e in ('bridge', 'mcu')}
+    options = LaunchOptions(variables=parse_variables(['robots=3'], radio), python='py')
+    cmds = {c.name: c for c in build_commands(radio, options, pty, check_files=False)}
+    per = ('planner', 'radio_bridge', 'mcu_emulator')
+    assert list(cmds) == ['arena_sim', 'arena_tracker'] + [
+        f'robot{k}.{n}' for n in per for k in (1, 2, 3)
+    ]
+    sim = ros_params(cmds['arena_sim'].argv)
+    assert sim['motor_topic'] == ['glory/mcu/applied'] and sim['commander'] == ['mcu_emulator']
+    assert sim['stop_sequence_topic'] == ["''"] and sim['command_max_age'] == ['0.5'], sim
+    keys = set()
+    for k in (1, 2, 3):
+        bridge = ros_params(cmds[f'robot{k}.radio_bridge'].argv)
+        emu = ros_params(cmds[f'robot{k}.mcu_emulator'].argv)
+        assert bridge['port'] == [f'/dev/pts/{k}bridge'] and emu['port'] == [f'/dev/pts/{k}mcu']
+        assert bridge['key_file'] == emu['key_file'] == [f'~/.cache/glory/sim_radio_robot{k}.key']
+        assert bridge['commander'] == ['glory_planner']
+        for n in per:
+            assert remaps(cmds[f'robot{k}.{n}'].argv) == [f'__ns:=/robot{k}']
+            assert cmds[f'robot{k}.{n}'].scheduling.name == 'shared'
+        keys.add(bridge['key_file'][0])
+    assert len(keys) == 3
+
+
+def test_robot_pty_pairs_are_per_robot_and_refused_where_they_cannot_be(tmp_path):
+    ok = tmp_path / 'ok.yaml'
+    ok.write_text(
+        'profiles:\n  p:\n    robot_pty_pairs: {link: [a, b]}\n    variables: {robots: 2}\n'
+        '    nodes:\n'
+        "      - {name: x, script: x.py, per_robot: true, params: {port: '${link.a}'}}\n"
+        "      - {name: y, script: y.py, per_robot: true, params: {port: '${link.b}'}}\n"
+    )
+    prof = load_profiles(ok)['p']
+    from glory_bringup.arena_roster import robot_pty_pairs
+
+    assert robot_pty_pairs(prof, 2) == {'robot1.link': ('a', 'b'), 'robot2.link': ('a', 'b')}
+    pty = {f'robot{k}.link.{e}': f'/dev/pts/{k}{e}' for k in (1, 2) for e in 'ab'}
+    cmds = {c.name: c for c in build_commands(prof, LaunchOptions(python='py'), pty, False)}
+    assert ros_params(cmds['robot2.x'].argv)['port'] == ['/dev/pts/2a']
+    assert ros_params(cmds['robot1.y'].argv)['port'] == ['/dev/pts/1b']
+    cases = [
+        (  # a shared node cannot name a robot's pair
+            '    robot_pty_pairs: {link: [a, b]}\n    variables: {robots: 2}\n    nodes:\n'
+            "      - {name: x, script: x.py, params: {port: '${link.a}'}}\n"
+            '      - {name: y, script: y.py, per_robot: true}\n',
+            'link.a',
+        ),
+        (
+            '    robot_pty_pairs: {link: [a, b]}\n    nodes:\n      - {name: x, script: x.py}\n',
+            'no per_robot node',
+        ),
+        (
+            '    robot_pty_pairs: {link: [a]}\n    variables: {robots: 2}\n    nodes:\n'
+            '      - {name: y, script: y.py, per_robot: true}\n',
+            'robot_pty_pairs.link must be a list of two end names',
+        ),
+        (
+            '    pty_pairs: {link: [a, b]}\n    robot_pty_pairs: {link: [a, b]}\n'
+            '    variables: {robots: 2}\n    nodes:\n'
+            '      - {name: y, script: y.py, per_robot: true}\n',
+            "'link' is in pty_pairs and robot_pty_pairs",
+        ),
+    ]
+    for k, (body, match) in enumerate(cases):
+        path = tmp_path / f'bad{k}.yaml'
+        path.write_text('profiles:\n  p:\n' + body)
+        with pytest.raises(ProfileError, match=match) as err:
+            build_commands(load_profiles(path)['p'], LaunchOptions(python='py'), {}, False)
+        assert '\n' not in str(err.value)
+
+
+def test_bringup_dry_run_lists_each_robots_own_pty_pair(capsys):
+    assert main(['arena-radio', '--set', 'robots=2', '--dry-run']) == 0
+    out = capsys.readouterr().out
+    assert 'port:=<pty robot1.radio.bridge>' in out and 'port:=<pty robot2.radio.mcu>' in out

@@ -36,6 +36,7 @@ from glory_radio.node_util import (
     PROTOCOL_PARAMS,
     check_port_params,
     load_link_key,
+    status_name,
 )
 from glory_radio.nvstore import EepromCounterStore, FileRtc
 from glory_radio.protocol import LinkProfile
@@ -229,7 +230,13 @@ class McuEmulator(Node):
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [
-            diag_status('glory_radio: mcu_emulator', str(values['port']), level, message, values)
+            diag_status(
+                status_name(self, 'glory_radio: mcu_emulator'),
+                str(values['port']),
+                level,
+                message,
+                values,
+            )
         ]
         self.diag_pub.publish(msg)
 

@@ -1,4 +1,4 @@
-"""What only the radio nodes share: the protocol parameter rows.
+"""What only the radio nodes share: the protocol parameter rows, their /diagnostics name.
 
 The rest of the house pattern (declare, diagnostics, --help, main) is ``glory_common.node``.
 """
@@ -120,3 +120,11 @@ def load_link_key(node: Node, p: dict[str, Any], state_suffix: str, state_param:
             f"key_file '{key_file}' {problem}; accepted because allow_insecure_key_file is set"
         )
     return key, state
+
+
+def status_name(node: Node, base: str) -> str:
+    """The /diagnostics status name of a radio node: ``base`` ('glory_radio: radio_bridge'),
+    and in a namespace (an arena's /robotK) ``base: robotK``, as the arena's simulator and
+    planners name theirs, so that each robot's bridge and emulator can be told apart."""
+    ns = node.get_namespace().strip('/')
+    return f'{base}: {ns}' if ns else base

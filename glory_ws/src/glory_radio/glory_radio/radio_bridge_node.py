@@ -43,6 +43,7 @@ from glory_radio.link import STAMP_LEAD, OfferOutcome, TxOptions, TxScheduler
 from glory_radio.node_util import (
     check_port_params,
     load_link_key,
+    status_name,
 )
 from glory_radio.nvstore import TxCounter
 from glory_radio.protocol import LinkProfile
@@ -243,7 +244,13 @@ class RadioBridge(Node):
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [
-            diag_status('glory_radio: radio_bridge', self.p['port'], level, message, values)
+            diag_status(
+                status_name(self, 'glory_radio: radio_bridge'),
+                self.p['port'],
+                level,
+                message,
+                values,
+            )
         ]
         self.diag_pub.publish(msg)
 
