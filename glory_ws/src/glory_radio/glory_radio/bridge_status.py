@@ -41,7 +41,20 @@ def snapshot(sched: TxScheduler, now: float, **rest: Any) -> BridgeSnapshot:
 
 def judge(s: BridgeSnapshot, v1: bool, bad_before: int) -> tuple[DiagLevel, str]:
     """The level and message for one diagnostics period (``bad_before``: drops and refusals
-    counted at the previous report)."""
+    counted at the previous report). On a v1 link every message says it is UNAUTHENTICATED
+    (at least WARN): another condition (a silent planner, a drop) never hides the downgrade."""
+    level, message = _judge(s, bad_before)
+    if not v1:
+        return level, message
+    if level == DiagLevel.OK:  # connected: the link itself is the warning
+        return DiagLevel.WARN, message.replace(
+            'connected (authenticated, protocol v2)',
+            'connected; UNAUTHENTICATED link (protocol v1)',
+        )
+    return level, f'{message}; UNAUTHENTICATED link (protocol v1)'
+
+
+def _judge(s: BridgeSnapshot, bad_before: int) -> tuple[DiagLevel, str]:
     if s.port_state != 'open':
         return DiagLevel.ERROR, f'port {s.port_state}: {s.port_error}'
     if s.counter_error:
@@ -59,8 +72,6 @@ def judge(s: BridgeSnapshot, v1: bool, bad_before: int) -> tuple[DiagLevel, str]
             f'connected; the system clock stepped back: frame times run {s.clock_offset_s:.2f} '
             's ahead of it (until the bridge restarts)' + msg
         )
-    if v1:
-        return DiagLevel.WARN, 'connected; UNAUTHENTICATED link (protocol v1)' + msg
     return DiagLevel.OK, 'connected (authenticated, protocol v2)' + msg
 
 

@@ -295,3 +295,47 @@ def test_a_counter_file_that_cannot_be_written_stops_sending_and_reports_error(t
     s.offer((1, 0, 0, 0), 0.06)
     data, _ = s.poll(0.1)
     assert data and s.counter_error == '' and int(path.read_text()) > 0
+
+
+def test_a_v1_link_is_said_unauthenticated_in_every_bridge_status():
+    """A silent planner, drops, a port error: none hides that the link is protocol v1 (the
+    status said only 'planner silent' before, cold CI ci32); v2's messages are unchanged."""
+    from glory_common.node import DiagLevel
+    from glory_radio.bridge_status import BridgeSnapshot, judge
+
+    stats = {'dropped': 0, 'refused_malformed': 0}
+
+    def snap(**kw):
+        base = dict(
+            stats=stats,
+            queued=0,
+            silent=False,
+            silent_for=0.0,
+            counter_error='',
+            port_state='open',
+            port_error='',
+            bytes_per_s=0.0,
+        )
+        return BridgeSnapshot(**{**base, **kw})
+
+    cases = {
+        'connected': snap(),
+        'planner silent': snap(silent=True, silent_for=0.4),
+        'no command yet': snap(silent=True, silent_for=math.inf),
+        'dropped': snap(stats={'dropped': 3, 'refused_malformed': 0}),
+        'port closed': snap(port_state='closed', port_error='gone'),
+    }
+    for name, s in cases.items():
+        level, message = judge(s, v1=True, bad_before=0)
+        assert 'UNAUTHENTICATED link (protocol v1)' in message, (name, message)
+        assert level >= DiagLevel.WARN, (name, level)
+        level2, message2 = judge(s, v1=False, bad_before=0)
+        assert 'UNAUTHENTICATED' not in message2, (name, message2)
+    assert judge(cases['connected'], v1=False, bad_before=0) == (
+        DiagLevel.OK,
+        'connected (authenticated, protocol v2)',
+    )
+    assert judge(cases['connected'], v1=True, bad_before=0) == (
+        DiagLevel.WARN,
+        'connected; UNAUTHENTICATED link (protocol v1)',
+    )
