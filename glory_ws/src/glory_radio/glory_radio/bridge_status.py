@@ -39,22 +39,21 @@ def snapshot(sched: TxScheduler, now: float, **rest: Any) -> BridgeSnapshot:
     )
 
 
+#: What every status of a v1 link says (:func:`judge`).
+V1_LINK = 'UNAUTHENTICATED link (protocol v1)'
+
+
 def judge(s: BridgeSnapshot, v1: bool, bad_before: int) -> tuple[DiagLevel, str]:
     """The level and message for one diagnostics period (``bad_before``: drops and refusals
     counted at the previous report). On a v1 link every message says it is UNAUTHENTICATED
     (at least WARN): another condition (a silent planner, a drop) never hides the downgrade."""
-    level, message = _judge(s, bad_before)
-    if not v1:
-        return level, message
-    if level == DiagLevel.OK:  # connected: the link itself is the warning
-        return DiagLevel.WARN, message.replace(
-            'connected (authenticated, protocol v2)',
-            'connected; UNAUTHENTICATED link (protocol v1)',
-        )
-    return level, f'{message}; UNAUTHENTICATED link (protocol v1)'
+    level, message = _judge(s, v1, bad_before)
+    if v1 and V1_LINK not in message:
+        message = f'{message}; {V1_LINK}'
+    return level, message
 
 
-def _judge(s: BridgeSnapshot, bad_before: int) -> tuple[DiagLevel, str]:
+def _judge(s: BridgeSnapshot, v1: bool, bad_before: int) -> tuple[DiagLevel, str]:
     if s.port_state != 'open':
         return DiagLevel.ERROR, f'port {s.port_state}: {s.port_error}'
     if s.counter_error:
@@ -72,6 +71,8 @@ def _judge(s: BridgeSnapshot, bad_before: int) -> tuple[DiagLevel, str]:
             f'connected; the system clock stepped back: frame times run {s.clock_offset_s:.2f} '
             's ahead of it (until the bridge restarts)' + msg
         )
+    if v1:
+        return DiagLevel.WARN, f'connected; {V1_LINK}' + msg
     return DiagLevel.OK, 'connected (authenticated, protocol v2)' + msg
 
 
